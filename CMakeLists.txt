@@ -1,0 +1,43 @@
+# SPDX-License-Identifier: MIT
+cmake_minimum_required(VERSION 3.20)
+project(AnimeraMera VERSION 0.1.0 LANGUAGES CXX)
+
+option(ANIMERA_SCALAR_REFERENCE "Build only the scalar reference kernel (no SIMD)" OFF)
+option(ANIMERA_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(ANIMERA_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(ANIMERA_WERROR "Treat compiler warnings as errors" OFF)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+message(STATUS "AnimeraMera ${PROJECT_VERSION} (${CMAKE_BUILD_TYPE})")
+message(STATUS "  ANIMERA_SCALAR_REFERENCE = ${ANIMERA_SCALAR_REFERENCE}")
+message(STATUS "  ANIMERA_SANITIZE         = ${ANIMERA_SANITIZE}")
+message(STATUS "  ANIMERA_BENCHMARKS       = ${ANIMERA_BENCHMARKS}")
+message(STATUS "  ANIMERA_WERROR           = ${ANIMERA_WERROR}")
+
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+find_package(glm REQUIRED)
+find_package(Threads REQUIRED)
+
+# Warnings and sanitizers travel with every target through this interface library.
+add_library(animera_flags INTERFACE)
+target_compile_features(animera_flags INTERFACE cxx_std_20)
+target_compile_options(animera_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+  -Wno-sign-conversion $<$<BOOL:${ANIMERA_WERROR}>:-Werror>)
+if(ANIMERA_SANITIZE)
+  target_compile_options(animera_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
+    -fno-sanitize-recover=undefined)
+  target_link_options(animera_flags INTERFACE -fsanitize=address,undefined)
+endif()
+
+add_subdirectory(src)
+add_subdirectory(bench)  # always: `animera bench kernel` links the competing kernels
+
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

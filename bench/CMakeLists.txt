@@ -1,0 +1,13 @@
+# SPDX-License-Identifier: MIT
+
+# The competing kernels (naive world-space, GLM AoS, ours, memcpy) live in one library so that the
+# Google Benchmark program and `animera bench kernel` measure exactly the same code.
+add_library(animera_bench_kernels STATIC kernel_competitors.cc kernel_table.cc)
+target_include_directories(animera_bench_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(animera_bench_kernels PUBLIC animera_core)
+
+if(ANIMERA_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_executable(kernel_bench kernel_bench.cc)
+  target_link_libraries(kernel_bench PRIVATE animera_bench_kernels benchmark::benchmark)
+endif()

@@ -1,0 +1,52 @@
+// SPDX-License-Identifier: MIT
+//
+// Reads a text file as lines of whitespace-separated tokens, tracking line numbers for error messages.
+// Accepts spaces or tabs, LF or CRLF line ends, and an optional UTF-8 byte order mark.
+#pragma once
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "base/result.h"
+
+namespace animera {
+
+// Reads a whole file into memory. The error names the path and the system's reason.
+Result<std::string> ReadFile(const std::string& path);
+// Writes a whole file, replacing it only once everything is written (write to PATH.tmp, then rename),
+// so an existing file is never left half overwritten.
+Status WriteFile(const std::string& path, std::string_view contents);
+
+class TextReader {
+ public:
+  // `where` names the source in messages (usually the path); `comment` starts a comment to end of line
+  // ('\0' for none).
+  TextReader(std::string_view text, std::string where, char comment = '#');
+
+  // Advances to the next line with at least one token. Returns false at the end of the text.
+  bool NextLine();
+  const std::vector<std::string_view>& tokens() const { return tokens_; }
+  size_t line_number() const { return line_number_; }
+  std::string_view line() const { return line_; }
+  // "where:line: " for messages about the current line.
+  std::string Here() const;
+  const std::string& where() const { return where_; }
+  Error Fail(const std::string& message) const { return MakeError(Here() + message); }
+
+ private:
+  std::string_view text_;
+  std::string where_;
+  char comment_;
+  size_t position_ = 0;
+  size_t line_number_ = 0;
+  std::string_view line_;
+  std::vector<std::string_view> tokens_;
+};
+
+// Parses a whole token as a finite number; false for anything else (including "1.5x", "nan", "inf").
+bool ParseFloat(std::string_view token, float& value);
+bool ParseDouble(std::string_view token, double& value);
+bool ParseInt(std::string_view token, long long& value);
+
+}  // namespace animera

@@ -1,0 +1,63 @@
+// SPDX-License-Identifier: MIT
+//
+// Joint naming families of common skeletons, each a table from a humanoid role to the joint name that
+// family uses. They drive presets and automatic joint maps.
+#pragma once
+
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "rig/skeleton.h"
+
+namespace animera {
+
+// Humanoid roles, ordered root to tips. Left and right limbs are separate roles.
+enum class Role : uint8_t {
+  kHips, kSpine, kChest, kUpperChest, kNeck, kHead,
+  kLeftShoulder, kLeftUpperArm, kLeftLowerArm, kLeftHand,
+  kRightShoulder, kRightUpperArm, kRightLowerArm, kRightHand,
+  kLeftUpperLeg, kLeftLowerLeg, kLeftFoot, kLeftToes,
+  kRightUpperLeg, kRightLowerLeg, kRightFoot, kRightToes,
+  kLeftThumb1, kLeftThumb2, kLeftThumb3, kLeftIndex1, kLeftIndex2, kLeftIndex3,
+  kLeftMiddle1, kLeftMiddle2, kLeftMiddle3, kLeftRing1, kLeftRing2, kLeftRing3,
+  kLeftLittle1, kLeftLittle2, kLeftLittle3,
+  kRightThumb1, kRightThumb2, kRightThumb3, kRightIndex1, kRightIndex2, kRightIndex3,
+  kRightMiddle1, kRightMiddle2, kRightMiddle3, kRightRing1, kRightRing2, kRightRing3,
+  kRightLittle1, kRightLittle2, kRightLittle3,
+  kCount
+};
+std::string_view RoleName(Role role);
+
+struct FamilyJoint {
+  Role role;
+  std::string_view joint;  // the family's joint name for this role (matched after NormalizeJointName)
+};
+
+struct NameFamily {
+  std::string_view id;           // preset name: "cmu", "ipi", "humanik", "unity", "unreal", "biovision"
+  std::string_view description;  // e.g. "Maya HumanIK / Mixamo"
+  std::span<const FamilyJoint> joints;
+};
+
+std::span<const NameFamily> NameFamilies();
+const NameFamily* FindFamily(std::string_view id);
+
+// Lower case, alphanumerics only, with namespaces ("mixamorig:", "Character1_") and common rig prefixes
+// removed, and side markers spelled out: "mixamorig:LeftArm", "left_arm" and "Left Arm" all give
+// "leftarm"; "upperarm_l" gives "leftupperarm"... (see name_families.cc for the exact rules).
+std::string NormalizeJointName(std::string_view name);
+
+// The family matching most of the skeleton's joints (nullptr when none matches at least 3), and how many
+// joints it matched.
+struct FamilyMatch {
+  const NameFamily* family = nullptr;
+  size_t matched = 0;
+};
+FamilyMatch DetectFamily(const Skeleton& skeleton);
+
+// For each joint of `skeleton`, its role in `family` (Role::kCount when it has none).
+std::vector<Role> AssignRoles(const Skeleton& skeleton, const NameFamily& family);
+
+}  // namespace animera

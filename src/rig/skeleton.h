@@ -1,0 +1,89 @@
+// SPDX-License-Identifier: MIT
+//
+// The editable description of a skeleton, and the builder that validates it. A Skeleton is immutable
+// once built: joints are ordered parents before children, exactly one root (joint 0), unique names,
+// finite offsets and unit rest rotations.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "base/result.h"
+#include "math/axes.h"
+#include "math/quat.h"
+
+namespace animera {
+
+inline constexpr int kNoParent = -1;
+
+struct Joint {
+  std::string name;
+  int parent = kNoParent;              // index of the parent joint; kNoParent for the root
+  Vec3 offset{0.0f};                   // rest translation, in the parent joint's frame
+  Quat rest_rotation = kIdentityQuat;  // rest local rotation (Maya's joint orient); identity for BVH
+  std::optional<Vec3> end_site;        // BVH End Site: the tip of a leaf bone, in this joint's frame
+};
+
+class Skeleton {
+ public:
+  Skeleton() = default;
+
+  size_t size() const { return joints_.size(); }
+  bool empty() const { return joints_.empty(); }
+  const Joint& operator[](size_t i) const { return joints_[i]; }
+  const std::vector<Joint>& joints() const { return joints_; }
+  const AxisConvention& axes() const { return axes_; }
+  const std::string& name() const { return name_; }
+
+  // Index of the joint with this exact name, or -1.
+  int Find(std::string_view joint_name) const;
+  // True when `ancestor` is `joint` or lies on its path to the root.
+  bool IsAncestorOrSelf(int ancestor, int joint) const;
+  int Depth(int joint) const;
+
+ private:
+  friend class SkeletonBuilder;
+  std::string name_;
+  AxisConvention axes_;
+  std::vector<Joint> joints_;
+};
+
+// Collects joints and checks them. Parents may be given by name or by insertion index.
+class SkeletonBuilder {
+ public:
+  explicit SkeletonBuilder(std::string name = {}) : name_(std::move(name)) {}
+
+  SkeletonBuilder& SetAxes(const AxisConvention& axes) { axes_ = axes; return *this; }
+  // Adds a joint whose parent is named (empty for the root). Returns its index in insertion order.
+  size_t Add(std::string name, std::string parent, Vec3 offset, Quat rest_rotation = kIdentityQuat,
+             std::optional<Vec3> end_site = std::nullopt);
+  // Adds a joint whose parent is given by insertion index (kNoParent for the root).
+  size_t Add(Joint joint);
+
+  // Validates and returns the skeleton, joints in insertion order (which must list parents first).
+  // `where` prefixes every error message, e.g. the file name.
+  Result<Skeleton> Build(std::string_view where = {}) const;
+
+ private:
+  struct Pending {
+    Joint joint;
+    std::string parent_name;
+    bool parent_by_name = false;
+  };
+  std::string name_;
+  AxisConvention axes_;
+  std::vector<Pending> pending_;
+};
+
+// Rest-pose world transforms (rotation and position) of every joint, computed in double.
+struct RestPose {
+  std::vector<glm::dquat> world_rotation;
+  std::vector<glm::dvec3> world_position;
+};
+RestPose ComputeRestPose(const Skeleton& skeleton);
+// Same, with replacement rest local rotations (used for aligned rest poses).
+RestPose ComputeRestPose(const Skeleton& skeleton, const std::vector<glm::dquat>& rest_local);
+
+}  // namespace animera

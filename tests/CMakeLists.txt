@@ -1,0 +1,39 @@
+# SPDX-License-Identifier: MIT
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Real captures come from Debian's assimp-testmodels package (tools/setup.sh installs it).
+set(ANIMERA_CAPTURE_DIR "/usr/share/assimp/models/BVH" CACHE PATH "Directory holding 01_01.bvh, 01_03.bvh, Boxing_Toes.bvh")
+
+# Shared test code: the world-space oracle, random rigs, paths to test data.
+add_library(animera_test_support STATIC test_support.cc oracle.cc random_rig.cc)
+target_link_libraries(animera_test_support PUBLIC animera_core GTest::gtest)
+target_compile_definitions(animera_test_support PUBLIC
+  ANIMERA_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  ANIMERA_CAPTURE_DIR="${ANIMERA_CAPTURE_DIR}")
+
+# One executable per feature, so a feature's tests build and run on their own.
+function(animera_test name)
+  add_executable(${name} ${name}.cc)
+  target_link_libraries(${name} PRIVATE animera_test_support GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 900)
+endfunction()
+
+foreach(t
+    conventions_test seed_example_test axes_test euler_test skeleton_test
+    bvh_test skeleton_file_test name_families_test joint_map_test
+    rig_builder_test oracle_test kernel_isa_test captures_test seed_rigs_test offline_test)
+  animera_test(${t})
+endforeach()
+
+# The command line is tested as a user runs it, including the cases that must fail.
+add_test(NAME cli.retarget_csv
+  COMMAND animera retarget --source ${ANIMERA_CAPTURE_DIR}/01_01.bvh
+          --target ${ANIMERA_CAPTURE_DIR}/Boxing_Toes.bvh --out ${CMAKE_CURRENT_BINARY_DIR}/cli_retarget.csv)
+add_test(NAME cli.inspect_pair
+  COMMAND animera inspect ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${ANIMERA_CAPTURE_DIR}/Boxing_Toes.bvh)
+add_test(NAME cli.bench_kernel_smoke COMMAND animera bench kernel --joints 20 --quick)
+add_test(NAME cli.rejects_missing_file COMMAND animera inspect ${CMAKE_CURRENT_BINARY_DIR}/no_such_file.bvh)
+set_tests_properties(cli.rejects_missing_file PROPERTIES WILL_FAIL TRUE)
+add_test(NAME cli.rejects_unknown_command COMMAND animera frobnicate)
+set_tests_properties(cli.rejects_unknown_command PROPERTIES WILL_FAIL TRUE)

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# One entry point for a fresh machine: installs what is missing, builds, and runs.
+#   tools/dev.sh demo    the main job on the embedded default
+#   tools/dev.sh test    the whole test suite, in the SIMD build and in the scalar-reference build
+#   tools/dev.sh build   just the SIMD build (build/)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+tools/setup.sh
+
+jobs=$(nproc 2>/dev/null || echo 2)
+captures=/usr/share/assimp/models/BVH
+
+configure_and_build() {  # dir, extra cmake args...
+  local dir=$1; shift
+  cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=Release "$@" >/dev/null
+  cmake --build "$dir" -j "$jobs"
+}
+
+case "${1:-}" in
+  build)
+    configure_and_build build
+    ;;
+  demo)
+    configure_and_build build
+    # Until the live server lands, the main job is the offline retarget of a real CMU capture onto a
+    # character whose joint names, axes and chain lengths all differ from the source.
+    build/src/animera retarget --source "$captures/01_01.bvh" --target tests/data/humanik_target.skel \
+      --out build/demo_01_01_on_humanik.bvh
+    ;;
+  test)
+    configure_and_build build -DANIMERA_WERROR=ON
+    configure_and_build build-scalar -DANIMERA_WERROR=ON -DANIMERA_SCALAR_REFERENCE=ON -DANIMERA_BENCHMARKS=OFF
+    ctest --test-dir build --output-on-failure -j "$jobs"
+    ctest --test-dir build-scalar --output-on-failure -j "$jobs"
+    ;;
+  *)
+    echo "usage: tools/dev.sh demo|test|build" >&2
+    exit 2
+    ;;
+esac
