@@ -8,6 +8,7 @@ add_library(animera_core STATIC
   rig/skeleton.cc
   rig/name_families.cc
   rig/joint_map.cc
+  rig/rig_table.cc
   rig/rig_builder.cc
   kernel/isa.cc
   kernel/retarget_job.cc
@@ -25,8 +26,10 @@ target_link_libraries(animera_core PUBLIC glm::glm animera_flags)
 if(NOT ANIMERA_SCALAR_REFERENCE AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
   target_sources(animera_core PRIVATE kernel/blocks_avx2.cc kernel/blocks_avx512.cc)
   set_source_files_properties(kernel/blocks_avx2.cc PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+  # GCC 12's avx512fintrin.h builds results from deliberately undefined vectors, which
+  # -Wmaybe-uninitialized misreads; the warning is silenced for this file only.
   set_source_files_properties(kernel/blocks_avx512.cc PROPERTIES
-    COMPILE_OPTIONS "-mavx512f;-mavx512vl;-mavx512dq;-mfma")
+    COMPILE_OPTIONS "-mavx512f;-mavx512vl;-mavx512dq;-mfma;-Wno-maybe-uninitialized")
   target_compile_definitions(animera_core PUBLIC ANIMERA_HAVE_X86_SIMD=1)
 endif()
 if(ANIMERA_SCALAR_REFERENCE)

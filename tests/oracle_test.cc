@@ -1,1 +1,139 @@
+// SPDX-License-Identifier: MIT
+//
+// The rig table against the world-space oracle on random skeleton pairs.
+#include <random>
+
 #include <gtest/gtest.h>
+
+#include "kernel/isa.h"
+#include "kernel/retarget_job.h"
+#include "oracle.h"
+#include "random_rig.h"
+#include "rig/rig_builder.h"
+#include "test_support.h"
+
+namespace animera {
+namespace {
+
+using test::OracleRig;
+
+OracleRig MakeOracle(const test::RandomRig& r, const Rig& rig, bool use_rig_rest) {
+  OracleRig o;
+  o.source = &r.source;
+  o.target = &r.target;
+  o.source_of_target = r.map.source_of_target;
+  for (size_t j = 0; j < r.target.size(); ++j) {
+    o.target_rest_local.push_back(use_rig_rest ? ToGlmD(rig.target_rest_local[j]) : ToGlmD(r.target[j].rest_rotation));
+  }
+  o.conversion = rig.conversion;
+  o.root_scale = rig.root_scale;
+  return o;
+}
+
+std::vector<Quat> Retarget(const Rig& rig, std::span<const Quat> source, Vec3 root_in = Vec3(0), Vec3* root_out = nullptr) {
+  std::vector<Quat> target(rig.table.target_joint_count);
+  RetargetJob job{&rig.table, source, root_in, target, root_out};
+  EXPECT_TRUE(job.Run());
+  return target;
+}
+
+// A random axis convention, so conversions include up-axis changes, mirrors and unit changes.
+AxisConvention RandomAxes(std::mt19937& rng) {
+  const char* names[] = {"bvh", "unity", "unreal", "blender", "up=x,forward=-z,hand=left,unit=mm"};
+  return ParseAxisConvention(names[std::uniform_int_distribution<int>(0, 4)(rng)]).value();
+}
+
+constexpr double kTolerance = 1e-5;  // radians
+
+TEST(Oracle, RigTableMatchesWorldSpaceRetargetOnRandomRigs) {
+  std::mt19937 rng(20261212);
+  const std::vector<Isa> isas = SupportedIsas();
+  size_t compared = 0, chains = 0, unmapped = 0;
+  for (int trial = 0; trial < 1200; ++trial) {
+    const test::RandomRig r = test::MakeRandomRig(rng);
+    RigOptions options;
+    options.align_rest_pose = trial % 2 == 1;
+    options.isa = isas[trial % isas.size()];  // every backend this machine has meets the oracle
+    if (trial % 3 == 0) options.source_axes = RandomAxes(rng), options.target_axes = RandomAxes(rng);
+    const Result<Rig> rig = BuildRig(r.source, r.target, r.map, options);
+    ASSERT_TRUE(rig.ok()) << rig.message();
+    chains += rig->coverage.chains.size();
+    unmapped += rig->coverage.unmapped_targets.size();
+    const OracleRig oracle = MakeOracle(r, *rig, options.align_rest_pose);
+    for (int pose = 0; pose < 3; ++pose) {
+      const std::vector<Quat> source = test::RandomPose(rng, r.source.size());
+      const std::vector<Quat> got = Retarget(*rig, source);
+      const std::vector<glm::dquat> want = test::OracleRetarget(oracle, source);
+      for (size_t j = 0; j < got.size(); ++j) {
+        ASSERT_TRUE(test::RotationNear(ToGlmD(got[j]), want[j], kTolerance))
+            << "trial " << trial << " pose " << pose << " target joint " << r.target[j].name << " of "
+            << got.size() << " (maps to " << r.map.source_of_target[j] << ")";
+        ++compared;
+      }
+    }
+  }
+  // The random rigs must actually exercise chains and unmapped joints, or the test proves less than it says.
+  EXPECT_GT(chains, 500u);
+  EXPECT_GT(unmapped, 500u);
+  EXPECT_GT(compared, 50000u);
+}
+
+TEST(Oracle, RestPoseInGivesRestPoseOutWithoutAlignment) {
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 300; ++trial) {
+    const test::RandomRig r = test::MakeRandomRig(rng);
+    RigOptions options;
+    options.align_rest_pose = false;
+    const Result<Rig> rig = BuildRig(r.source, r.target, r.map, options);
+    ASSERT_TRUE(rig.ok()) << rig.message();
+    std::vector<Quat> rest;
+    for (const Joint& j : r.source.joints()) rest.push_back(j.rest_rotation);
+    const std::vector<Quat> got = Retarget(*rig, rest);
+    for (size_t j = 0; j < got.size(); ++j) {
+      ASSERT_TRUE(test::RotationNear(got[j], r.target[j].rest_rotation, 1e-6)) << "trial " << trial << " joint " << j;
+    }
+  }
+}
+
+TEST(Oracle, RestPoseInGivesAlignedRestPoseOut) {
+  std::mt19937 rng(8);
+  for (int trial = 0; trial < 300; ++trial) {
+    const test::RandomRig r = test::MakeRandomRig(rng);
+    const Result<Rig> rig = BuildRig(r.source, r.target, r.map);
+    ASSERT_TRUE(rig.ok()) << rig.message();
+    std::vector<Quat> rest;
+    for (const Joint& j : r.source.joints()) rest.push_back(j.rest_rotation);
+    const std::vector<Quat> got = Retarget(*rig, rest);
+    for (size_t j = 0; j < got.size(); ++j) {
+      ASSERT_TRUE(test::RotationNear(got[j], rig->target_rest_local[j], 1e-6)) << "trial " << trial << " joint " << j;
+    }
+  }
+}
+
+TEST(Oracle, RootTranslationFollowsSourceHips) {
+  std::mt19937 rng(9);
+  size_t checked = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const test::RandomRig r = test::MakeRandomRig(rng);
+    RigOptions options;
+    if (trial % 2 == 0) options.source_axes = RandomAxes(rng), options.target_axes = RandomAxes(rng);
+    const Result<Rig> rig = BuildRig(r.source, r.target, r.map, options);
+    ASSERT_TRUE(rig.ok()) << rig.message();
+    const int joint = rig->table.root.target_joint;
+    if (joint < 0) continue;
+    const std::vector<Quat> source = test::RandomPose(rng, r.source.size());
+    const Vec3 root_in(3.0f, -40.0f, 12.5f);
+    Vec3 root_out(0.0f);
+    Retarget(*rig, source, root_in, &root_out);
+    const glm::dvec3 want = test::OracleRootTranslation(MakeOracle(r, *rig, true), source, root_in,
+                                                        r.map.source_of_target[joint], joint);
+    ASSERT_NEAR(root_out.x, want.x, 1e-3 * (1 + std::abs(want.x))) << "trial " << trial;
+    ASSERT_NEAR(root_out.y, want.y, 1e-3 * (1 + std::abs(want.y))) << "trial " << trial;
+    ASSERT_NEAR(root_out.z, want.z, 1e-3 * (1 + std::abs(want.z))) << "trial " << trial;
+    ++checked;
+  }
+  EXPECT_GT(checked, 200u);
+}
+
+}  // namespace
+}  // namespace animera

@@ -1,0 +1,566 @@
+// SPDX-License-Identifier: MIT
+#include "io/bvh.h"
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <optional>
+
+#include "io/text_reader.h"
+
+namespace animera {
+namespace {
+
+constexpr std::array<std::string_view, 6> kChannelNames = {"Xposition", "Yposition", "Zposition",
+                                                           "Xrotation", "Yrotation", "Zrotation"};
+
+bool IsRotation(Channel c) { return c >= Channel::kXrotation; }
+int AxisOf(Channel c) { return static_cast<int>(c) % 3; }
+
+std::optional<Channel> ParseChannel(std::string_view name) {
+  for (size_t i = 0; i < kChannelNames.size(); ++i) {
+    if (kChannelNames[i] == name) return static_cast<Channel>(i);
+  }
+  return std::nullopt;
+}
+
+// Appends rather than "'" + text + "'", which trips GCC 12's false -Wrestrict warning.
+std::string Quoted(std::string_view text) {
+  std::string quoted;
+  quoted.reserve(text.size() + 2);
+  quoted.append(1, '\'').append(text).append(1, '\'');
+  return quoted;
+}
+
+std::string JoinTokens(const std::vector<std::string_view>& tokens, size_t first, std::string_view glue) {
+  std::string joined;
+  for (size_t i = first; i < tokens.size(); ++i) {
+    if (i > first) joined += glue;
+    joined += tokens[i];
+  }
+  return joined;
+}
+
+// "where:N: " for the line the text ended on; an empty text is reported at line 1, where a person
+// would look.
+std::string AtEnd(const TextReader& reader) {
+  return reader.where() + ":" + std::to_string(std::max<size_t>(reader.line_number(), 1)) + ": ";
+}
+
+// How one joint's channels land in the frame line: the rotation as an Euler order over the listed
+// rotation axes (padded with the unlisted ones at angle 0, so fewer than three channels compose only
+// those listed), and which value, if any, replaces each OFFSET component.
+struct ChannelLayout {
+  EulerOrder order;
+  std::array<int, 3> rotation_value{-1, -1, -1};  // value index for order.axes[i], -1: angle 0
+  std::array<int, 3> position_value{-1, -1, -1};  // value index for X, Y, Z position, -1: OFFSET
+};
+
+ChannelLayout MakeLayout(const std::vector<Channel>& channels, int first_value) {
+  ChannelLayout layout;
+  std::array<bool, 3> used{};
+  int rotations = 0;
+  for (size_t i = 0; i < channels.size(); ++i) {
+    const int value = first_value + static_cast<int>(i);
+    const int axis = AxisOf(channels[i]);
+    if (IsRotation(channels[i])) {
+      layout.order.axes[rotations] = axis;
+      layout.rotation_value[rotations] = value;
+      used[axis] = true;
+      ++rotations;
+    } else {
+      layout.position_value[axis] = value;
+    }
+  }
+  for (int axis = 0; axis < 3; ++axis) {
+    if (!used[axis]) layout.order.axes[rotations++] = axis;
+  }
+  return layout;
+}
+
+// A block of the hierarchy being read: a joint (ROOT/JOINT) or an End Site.
+struct OpenBlock {
+  int joint = -1;  // index into joints; for an End Site, the joint that owns it
+  bool end_site = false;
+  bool opened = false;  // its '{' has been read
+  bool has_offset = false;
+  bool has_channels = false;
+  size_t line = 0;
+  Vec3 offset{0.0f};
+};
+
+struct PendingJoint {
+  std::string name;
+  int parent = kNoParent;
+  Vec3 offset{0.0f};
+  std::optional<Vec3> end_site;
+  size_t end_site_line = 0;
+  std::vector<Channel> channels;
+  size_t line = 0;           // where it was declared
+  size_t channels_line = 0;  // where its CHANNELS were
+};
+
+struct Hierarchy {
+  std::vector<PendingJoint> joints;
+  bool saw_motion = false;  // the reader stands on the MOTION line
+};
+
+std::string JointPrefix(const PendingJoint& joint) { return "joint " + Quoted(joint.name) + ": "; }
+
+// Reads HIERARCHY up to and including the MOTION line (or the end of the text, which leaves
+// saw_motion false).
+Result<Hierarchy> ReadHierarchy(TextReader& reader) {
+  if (!reader.NextLine()) return MakeError(AtEnd(reader) + "empty file; a BVH file starts with HIERARCHY");
+  if (reader.tokens()[0] != "HIERARCHY" || reader.tokens().size() != 1) {
+    return reader.Fail("expected HIERARCHY, found " + Quoted(reader.line()) + "; this is not a BVH file");
+  }
+  Hierarchy hierarchy;
+  std::vector<PendingJoint>& joints = hierarchy.joints;
+  std::vector<OpenBlock> stack;
+  bool root_closed = false;
+  size_t root_line = 0;
+
+  auto describe_open = [&](const OpenBlock& block) {
+    const std::string& name = joints[block.joint].name;
+    return (block.end_site ? "the End Site of joint " + Quoted(name) : "joint " + Quoted(name)) +
+           " (opened on line " + std::to_string(block.line) + ")";
+  };
+  // An error inside a block names its joint.
+  auto fail_in = [&](const std::string& message) {
+    if (stack.empty()) return reader.Fail(message);
+    return reader.Fail(JointPrefix(joints[stack.back().joint]) + message);
+  };
+
+  while (reader.NextLine()) {
+    const std::vector<std::string_view>& t = reader.tokens();
+    const std::string_view keyword = t[0];
+    if (!stack.empty() && !stack.back().opened) {
+      if (keyword != "{" || t.size() != 1) {
+        return fail_in("expected '{' on its own line after " + describe_open(stack.back()) + ", found " +
+                       Quoted(reader.line()));
+      }
+      stack.back().opened = true;
+      continue;
+    }
+    if (keyword == "ROOT" || keyword == "JOINT") {
+      if (keyword == "ROOT" && !joints.empty()) {
+        return reader.Fail("a second ROOT (the first, " + Quoted(joints[0].name) + ", is on line " +
+                           std::to_string(root_line) + "); a BVH file holds exactly one skeleton");
+      }
+      if (keyword == "JOINT") {
+        if (stack.empty()) {
+          return reader.Fail(root_closed ? "JOINT after the root joint has closed; expected MOTION"
+                                         : "JOINT before ROOT");
+        }
+        if (stack.back().end_site) return fail_in("JOINT inside an End Site");
+      }
+      if (t.size() < 2) return reader.Fail(std::string(keyword) + " needs a joint name");
+      PendingJoint joint;
+      // Some exporters (3ds Max Biped) write names with spaces; they are kept, single-spaced.
+      joint.name = JoinTokens(t, 1, " ");
+      joint.parent = stack.empty() ? kNoParent : stack.back().joint;
+      joint.line = reader.line_number();
+      for (const PendingJoint& other : joints) {
+        if (other.name == joint.name) {
+          return reader.Fail(JointPrefix(joint) + "name is used by more than one joint (first on line " +
+                             std::to_string(other.line) + ")");
+        }
+      }
+      if (keyword == "ROOT") root_line = joint.line;
+      joints.push_back(std::move(joint));
+      OpenBlock block;
+      block.joint = static_cast<int>(joints.size() - 1);
+      block.line = reader.line_number();
+      stack.push_back(block);
+    } else if (keyword == "End") {
+      if (t.size() != 2 || (t[1] != "Site" && t[1] != "site")) {
+        return fail_in("expected 'End Site', found " + Quoted(reader.line()));
+      }
+      if (stack.empty()) return reader.Fail("End Site outside any joint");
+      if (stack.back().end_site) return fail_in("End Site inside an End Site");
+      const PendingJoint& owner = joints[stack.back().joint];
+      if (owner.end_site_line != 0) {
+        return fail_in("a second End Site (the first is on line " + std::to_string(owner.end_site_line) +
+                       "); a joint has at most one");
+      }
+      joints[stack.back().joint].end_site_line = reader.line_number();
+      OpenBlock block;
+      block.joint = stack.back().joint;
+      block.end_site = true;
+      block.line = reader.line_number();
+      stack.push_back(block);
+    } else if (keyword == "OFFSET") {
+      if (stack.empty()) return reader.Fail("OFFSET outside any joint");
+      OpenBlock& block = stack.back();
+      if (block.has_offset) return fail_in("a second OFFSET");
+      if (t.size() != 4) return fail_in("OFFSET needs 3 numbers, found " + std::to_string(t.size() - 1));
+      for (int i = 0; i < 3; ++i) {
+        if (!ParseFloat(t[i + 1], block.offset[i])) {
+          return fail_in("OFFSET value " + Quoted(t[i + 1]) + " is not a finite number");
+        }
+      }
+      block.has_offset = true;
+    } else if (keyword == "CHANNELS") {
+      if (stack.empty()) return reader.Fail("CHANNELS outside any joint");
+      OpenBlock& block = stack.back();
+      if (block.end_site) return fail_in("CHANNELS inside an End Site; an End Site has none");
+      if (block.has_channels) return fail_in("a second CHANNELS");
+      long long count = 0;
+      if (t.size() < 2 || !ParseInt(t[1], count) || count < 0 || count > 6) {
+        return fail_in("CHANNELS needs a count from 0 to 6, found " +
+                       (t.size() < 2 ? std::string("nothing") : Quoted(t[1])));
+      }
+      const size_t listed = t.size() - 2;
+      if (listed != static_cast<size_t>(count)) {
+        return fail_in("CHANNELS says " + std::to_string(count) + " but lists " + std::to_string(listed));
+      }
+      PendingJoint& joint = joints[block.joint];
+      for (size_t i = 2; i < t.size(); ++i) {
+        const std::optional<Channel> channel = ParseChannel(t[i]);
+        if (!channel) {
+          return fail_in("unknown channel " + Quoted(t[i]) +
+                         " (channels are Xposition Yposition Zposition Xrotation Yrotation Zrotation)");
+        }
+        if (std::find(joint.channels.begin(), joint.channels.end(), *channel) != joint.channels.end()) {
+          return fail_in("channel " + Quoted(t[i]) + " is listed twice");
+        }
+        joint.channels.push_back(*channel);
+      }
+      joint.channels_line = reader.line_number();
+      block.has_channels = true;
+    } else if (keyword == "{") {
+      return stack.empty() ? reader.Fail("'{' without a ROOT, JOINT or End Site before it")
+                           : fail_in("a second '{'");
+    } else if (keyword == "}") {
+      if (t.size() != 1) return fail_in("expected '}' on its own line, found " + Quoted(reader.line()));
+      if (stack.empty()) return reader.Fail("'}' without an open joint");
+      const OpenBlock block = stack.back();
+      if (!block.has_offset) return fail_in("no OFFSET in " + describe_open(block));
+      PendingJoint& joint = joints[block.joint];
+      if (block.end_site) {
+        joint.end_site = block.offset;
+      } else {
+        // A joint without CHANNELS is read as having none: the file is unambiguous about it.
+        joint.offset = block.offset;
+      }
+      stack.pop_back();
+      if (stack.empty()) root_closed = true;
+    } else if (keyword == "MOTION") {
+      if (!stack.empty()) return reader.Fail("MOTION before " + describe_open(stack.back()) + " is closed");
+      if (joints.empty()) return reader.Fail("MOTION before any ROOT");
+      if (t.size() != 1) return reader.Fail("expected MOTION on its own line, found " + Quoted(reader.line()));
+      hierarchy.saw_motion = true;
+      return hierarchy;
+    } else {
+      return fail_in("unexpected " + Quoted(keyword) + " in the HIERARCHY section");
+    }
+  }
+  if (!stack.empty()) return MakeError(AtEnd(reader) + "the file ends inside " + describe_open(stack.back()));
+  if (joints.empty()) return MakeError(AtEnd(reader) + "the file ends before any ROOT");
+  return hierarchy;
+}
+
+Result<Skeleton> BuildSkeleton(const Hierarchy& hierarchy, const std::string& where) {
+  SkeletonBuilder builder;
+  builder.SetAxes(kBvhAxes);
+  for (const PendingJoint& p : hierarchy.joints) {
+    builder.Add(Joint{p.name, p.parent, p.offset, kIdentityQuat, p.end_site});
+  }
+  return builder.Build(where);
+}
+
+// Reads "Frames: N" or "Frame Time: T", however it is spaced ("Frames:3069", "Frames :  3069").
+std::optional<std::string> HeaderValue(const TextReader& reader, std::string_view label) {
+  const std::string joined = JoinTokens(reader.tokens(), 0, "");
+  if (joined.size() <= label.size() || joined.compare(0, label.size(), label) != 0) return std::nullopt;
+  return joined.substr(label.size());
+}
+
+// One past the largest frame count worth reserving memory for: every value needs at least two
+// bytes ("0 "), so a header claiming more frames than the text can hold does not allocate for them.
+size_t PlausibleFrames(long long header, size_t text_size, size_t values_per_frame) {
+  const size_t most = text_size / (2 * std::max<size_t>(values_per_frame, 1)) + 1;
+  return std::min(static_cast<size_t>(header), most);
+}
+
+}  // namespace
+
+Result<BvhFile> ParseBvh(std::string_view text, const std::string& where) {
+  TextReader reader(text, where, '\0');
+  Result<Hierarchy> read = ReadHierarchy(reader);
+  if (!read) return read.error();
+  const Hierarchy& hierarchy = *read;
+  if (!hierarchy.saw_motion) {
+    return MakeError(AtEnd(reader) + "the file ends after the hierarchy; expected MOTION");
+  }
+  Result<Skeleton> skeleton = BuildSkeleton(hierarchy, where);
+  if (!skeleton) return skeleton.error();
+
+  BvhFile file;
+  file.skeleton = std::move(*skeleton);
+  const size_t joint_count = hierarchy.joints.size();
+  std::vector<ChannelLayout> layouts;
+  // For each value of a frame line, the joint and channel it belongs to (for messages).
+  std::vector<std::pair<int, Channel>> value_owner;
+  for (size_t j = 0; j < joint_count; ++j) {
+    const PendingJoint& p = hierarchy.joints[j];
+    file.channels.push_back(BvhJointChannels{p.channels});
+    layouts.push_back(MakeLayout(p.channels, static_cast<int>(value_owner.size())));
+    for (Channel c : p.channels) value_owner.emplace_back(static_cast<int>(j), c);
+    const bool positions = std::any_of(p.channels.begin(), p.channels.end(),
+                                       [](Channel c) { return !IsRotation(c); });
+    if (positions && p.parent != kNoParent) {
+      file.warnings.push_back(where + ":" + std::to_string(p.channels_line) + ": " + JointPrefix(p) +
+                              "position channels on a non-root joint are read but dropped; only the "
+                              "root's translation is kept, other joints use their OFFSET");
+    }
+  }
+  const size_t values_per_frame = value_owner.size();
+
+  if (!reader.NextLine()) return MakeError(AtEnd(reader) + "the file ends after MOTION; expected 'Frames: N'");
+  const size_t frames_line = reader.line_number();
+  long long header_frames = 0;
+  const std::optional<std::string> frames_text = HeaderValue(reader, "Frames:");
+  if (!frames_text) return reader.Fail("expected 'Frames: N' after MOTION, found " + Quoted(reader.line()));
+  if (!ParseInt(*frames_text, header_frames) || header_frames < 0) {
+    return reader.Fail("the frame count " + Quoted(*frames_text) + " is not a whole number of 0 or more");
+  }
+  if (!reader.NextLine()) return MakeError(AtEnd(reader) + "the file ends after Frames; expected 'Frame Time: T'");
+  const std::optional<std::string> time_text = HeaderValue(reader, "FrameTime:");
+  if (!time_text) return reader.Fail("expected 'Frame Time: T' after Frames, found " + Quoted(reader.line()));
+  double frame_time = 0;
+  if (!ParseDouble(*time_text, frame_time) || !(frame_time > 0)) {
+    return reader.Fail("the frame time " + Quoted(*time_text) + " is not a positive number of seconds");
+  }
+
+  Motion& motion = file.motion;
+  motion.frame_time = frame_time;
+  motion.joint_count = joint_count;
+  if (values_per_frame == 0) {
+    // Without channels every frame line would be empty, and empty lines cannot be counted.
+    if (header_frames > 0) {
+      return MakeError(where + ":" + std::to_string(frames_line) + ": Frames says " +
+                       std::to_string(header_frames) + " but no joint has channels, so there is no frame "
+                       "data to read");
+    }
+    if (reader.NextLine()) return reader.Fail("unexpected " + Quoted(reader.line()) + " after the frame data");
+    return file;
+  }
+
+  const size_t reserve = PlausibleFrames(header_frames, text.size(), values_per_frame);
+  motion.rotations.reserve(reserve * joint_count);
+  motion.root_positions.reserve(reserve);
+  std::vector<double> values(values_per_frame);
+  const Joint& root = file.skeleton[0];
+  while (reader.NextLine()) {
+    const size_t frame = motion.frame_count();
+    const std::vector<std::string_view>& t = reader.tokens();
+    if (t.size() != values_per_frame) {
+      return reader.Fail("frame " + std::to_string(frame) + " has " + std::to_string(t.size()) +
+                         " values, expected " + std::to_string(values_per_frame));
+    }
+    for (size_t v = 0; v < values_per_frame; ++v) {
+      if (!ParseDouble(t[v], values[v])) {
+        const auto& [joint, channel] = value_owner[v];
+        return reader.Fail("frame " + std::to_string(frame) + ": value " + std::to_string(v + 1) + " " +
+                           Quoted(t[v]) + " (joint " + Quoted(hierarchy.joints[joint].name) + " " +
+                           std::string(kChannelNames[static_cast<int>(channel)]) +
+                           ") is not a finite number");
+      }
+    }
+    for (size_t j = 0; j < joint_count; ++j) {
+      const ChannelLayout& layout = layouts[j];
+      std::array<double, 3> radians{};
+      for (int i = 0; i < 3; ++i) {
+        if (layout.rotation_value[i] >= 0) radians[i] = values[layout.rotation_value[i]] * kDegreesToRadians;
+      }
+      motion.rotations.push_back(FromGlm(QuatFromEuler(layout.order, radians)));
+    }
+    Vec3 position = root.offset;
+    for (int axis = 0; axis < 3; ++axis) {
+      const int v = layouts[0].position_value[axis];
+      if (v >= 0) position[axis] = static_cast<float>(values[v]);
+    }
+    motion.root_positions.push_back(position);
+  }
+
+  const size_t frames = motion.frame_count();
+  if (frames < static_cast<size_t>(header_frames)) {
+    return MakeError(AtEnd(reader) + "the file ends after " + std::to_string(frames) +
+                     " frame lines, but Frames on line " + std::to_string(frames_line) + " says " +
+                     std::to_string(header_frames));
+  }
+  if (frames > static_cast<size_t>(header_frames)) {
+    file.warnings.push_back(where + ":" + std::to_string(frames_line) + ": " + std::to_string(frames) +
+                            " frame lines, header says " + std::to_string(header_frames) + "; reading all " +
+                            std::to_string(frames));
+  }
+  return file;
+}
+
+Result<BvhFile> LoadBvh(const std::string& path) {
+  Result<std::string> text = ReadFile(path);
+  if (!text) return text.error();
+  return ParseBvh(*text, path);
+}
+
+Result<Skeleton> ParseBvhSkeleton(std::string_view text, const std::string& where) {
+  TextReader reader(text, where, '\0');
+  Result<Hierarchy> read = ReadHierarchy(reader);
+  if (!read) return read.error();
+  return BuildSkeleton(*read, where);
+}
+
+namespace {
+
+// Shortest text that reads back as exactly this float, in fixed notation: BVH readers differ on
+// exponents, none on plain decimals.
+void AppendFloat(std::string& out, float value) {
+  char buffer[64];
+  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value, std::chars_format::fixed);
+  out.append(buffer, result.ptr);
+}
+
+// Degrees to 6 decimals, as CMU's files have them: 1e-6 degrees is far below 1e-5 radians.
+void AppendDegrees(std::string& out, double degrees) {
+  char buffer[400];
+  const auto result = std::to_chars(buffer, buffer + sizeof buffer, degrees, std::chars_format::fixed, 6);
+  out.append(buffer, result.ptr);
+}
+
+void AppendVec3(std::string& out, const Vec3& v) {
+  for (int i = 0; i < 3; ++i) {
+    out += ' ';
+    AppendFloat(out, v[i]);
+  }
+}
+
+std::vector<BvhJointChannels> DefaultChannels(const Skeleton& skeleton) {
+  using enum Channel;
+  std::vector<BvhJointChannels> channels(skeleton.size(), BvhJointChannels{{kZrotation, kXrotation, kYrotation}});
+  for (size_t j = 0; j < skeleton.size(); ++j) {
+    if (skeleton[j].parent == kNoParent) {
+      channels[j].channels = {kXposition, kYposition, kZposition, kZrotation, kXrotation, kYrotation};
+    }
+  }
+  return channels;
+}
+
+}  // namespace
+
+std::string FormatBvh(const Skeleton& skeleton, const Motion& motion,
+                      const std::vector<BvhJointChannels>* channels) {
+  const std::vector<BvhJointChannels> layout =
+      channels != nullptr && channels->size() == skeleton.size() ? *channels : DefaultChannels(skeleton);
+  std::vector<std::vector<size_t>> children(skeleton.size());
+  std::vector<size_t> roots;
+  for (size_t j = 0; j < skeleton.size(); ++j) {
+    const int parent = skeleton[j].parent;
+    (parent == kNoParent ? roots : children[parent]).push_back(j);
+  }
+
+  std::string out = "HIERARCHY\n";
+  // Depth first, children in skeleton order, without recursion so any depth is safe. A reader numbers
+  // joints in this order, which is the skeleton's own order whenever that is depth first.
+  std::vector<size_t> order;
+  struct Visit {
+    size_t joint;
+    size_t next_child;
+  };
+  std::vector<Visit> stack;
+  for (size_t root : roots) {
+    stack.push_back({root, 0});
+    order.push_back(root);
+    out.append("ROOT ").append(skeleton[root].name).append("\n{\n");
+    while (!stack.empty()) {
+      Visit& visit = stack.back();
+      const Joint& joint = skeleton[visit.joint];
+      const size_t depth = stack.size();
+      auto line = [&](size_t tabs, std::string_view text) { out.append(tabs, '\t').append(text); };
+      if (visit.next_child == 0) {
+        line(depth, "OFFSET");
+        AppendVec3(out, joint.offset);
+        const std::vector<Channel>& list = layout[visit.joint].channels;
+        out += '\n';
+        line(depth, "CHANNELS ");
+        out += std::to_string(list.size());
+        for (Channel c : list) out.append(1, ' ').append(kChannelNames[static_cast<int>(c)]);
+        out += '\n';
+      }
+      if (visit.next_child < children[visit.joint].size()) {
+        const size_t child = children[visit.joint][visit.next_child++];
+        line(depth, "JOINT ");
+        out.append(skeleton[child].name).append("\n");
+        line(depth, "{\n");
+        order.push_back(child);
+        stack.push_back({child, 0});
+        continue;
+      }
+      if (joint.end_site) {
+        line(depth, "End Site\n");
+        line(depth, "{\n");
+        line(depth + 1, "OFFSET");
+        AppendVec3(out, *joint.end_site);
+        out += '\n';
+        line(depth, "}\n");
+      }
+      stack.pop_back();
+      out.append(stack.size(), '\t').append("}\n");
+    }
+  }
+
+  const size_t frames = motion.frame_count();
+  out += "MOTION\nFrames: " + std::to_string(frames) + "\nFrame Time: ";
+  {
+    char buffer[400];
+    const auto result =
+        std::to_chars(buffer, buffer + sizeof buffer, motion.frame_time, std::chars_format::fixed);
+    out.append(buffer, result.ptr);
+  }
+  out += "\n";
+  for (size_t f = 0; f < frames; ++f) {
+    bool first = true;
+    auto separate = [&] {
+      if (!first) out += ' ';
+      first = false;
+    };
+    for (size_t j : order) {
+      const bool has_rotation = j < motion.joint_count && (f + 1) * motion.joint_count <= motion.rotations.size();
+      const Quat rotation = has_rotation ? motion.rotations[f * motion.joint_count + j] : kIdentityQuat;
+      const std::vector<Channel>& list = layout[j].channels;
+      const ChannelLayout euler = MakeLayout(list, 0);
+      const std::array<double, 3> radians = EulerFromQuat(euler.order, ToGlmD(rotation));
+      const Vec3 position = skeleton[j].parent == kNoParent ? motion.root_positions[f] : skeleton[j].offset;
+      int rotation_index = 0;
+      for (Channel c : list) {
+        separate();
+        if (IsRotation(c)) {
+          AppendDegrees(out, radians[rotation_index++] / kDegreesToRadians);
+        } else {
+          AppendFloat(out, position[AxisOf(c)]);
+        }
+      }
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+Status SaveBvh(const std::string& path, const Skeleton& skeleton, const Motion& motion,
+               const std::vector<BvhJointChannels>* channels) {
+  if (skeleton.empty()) return MakeError(path + ": cannot write a BVH file for an empty skeleton");
+  if (motion.joint_count != skeleton.size() ||
+      motion.rotations.size() != motion.frame_count() * motion.joint_count) {
+    return MakeError(path + ": the motion has " + std::to_string(motion.joint_count) + " joints and " +
+                     std::to_string(motion.rotations.size()) + " rotations for " +
+                     std::to_string(motion.frame_count()) + " frames; the skeleton has " +
+                     std::to_string(skeleton.size()) + " joints");
+  }
+  if (channels != nullptr && channels->size() != skeleton.size()) {
+    return MakeError(path + ": " + std::to_string(channels->size()) + " channel lists for " +
+                     std::to_string(skeleton.size()) + " joints");
+  }
+  return WriteFile(path, FormatBvh(skeleton, motion, channels));
+}
+
+}  // namespace animera

@@ -36,14 +36,21 @@ struct BvhFile {
   std::vector<std::string> warnings;      // "file:line: ..." for anything read but not trusted
 };
 
-// `where` names the text in messages (usually its path). Axes default to kBvhAxes.
+// `where` names the text in messages (usually its path). Axes default to kBvhAxes. Joints are numbered
+// in file order. Messages count frames from 0.
 Result<BvhFile> ParseBvh(std::string_view text, const std::string& where);
 Result<BvhFile> LoadBvh(const std::string& path);
+// Reads only the HIERARCHY section, stopping at MOTION (which may be missing), for files used as a
+// skeleton alone.
+Result<Skeleton> ParseBvhSkeleton(std::string_view text, const std::string& where);
 
 // Writes `motion` on `skeleton` as BVH. Each joint's channels come from `channels` when given (same
 // joint count), else the root gets "Xposition Yposition Zposition Zrotation Xrotation Yrotation" and
-// every other joint "Zrotation Xrotation Yrotation". Rest rotations cannot be expressed in BVH, so every
-// rotation written is the joint's full local rotation; offsets are written as they are.
+// every other joint "Zrotation Xrotation Yrotation" (`channels` of another size is ignored; SaveBvh
+// rejects it). Rest rotations cannot be expressed in BVH, so every rotation written is the joint's full
+// local rotation; offsets are written as they are. Joints are written depth first, children in skeleton
+// order, which is how a reader numbers them. Position channels of non-root joints carry the OFFSET;
+// with fewer than three rotation channels only rotations about the listed axes survive.
 std::string FormatBvh(const Skeleton& skeleton, const Motion& motion,
                       const std::vector<BvhJointChannels>* channels = nullptr);
 Status SaveBvh(const std::string& path, const Skeleton& skeleton, const Motion& motion,

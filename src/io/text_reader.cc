@@ -5,8 +5,10 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 namespace animera {
@@ -74,12 +76,29 @@ namespace {
 
 template <class T>
 bool ParseNumber(std::string_view token, T& value) {
-  if (!token.empty() && token.front() == '+') token.remove_prefix(1);
+  // from_chars takes no '+'; strip one, but never let "+-1" through as -1.
+  if (!token.empty() && token.front() == '+') {
+    token.remove_prefix(1);
+    if (!token.empty() && token.front() == '-') return false;
+  }
+  if (token.empty()) return false;
   T parsed{};
   const auto [end, ec] = std::from_chars(token.data(), token.data() + token.size(), parsed);
-  if (ec != std::errc() || end != token.data() + token.size() || token.empty()) return false;
+  if (end != token.data() + token.size()) return false;
   if constexpr (std::is_floating_point_v<T>) {
+    // from_chars reports underflow ("1e-50" as a float) as out of range too; that text is a valid
+    // number whose nearest value is 0 or a denormal, so only overflow is rejected.
+    if (ec == std::errc::result_out_of_range) {
+      const std::string copy(token);
+      const double nearest = std::strtod(copy.c_str(), nullptr);
+      if (!(std::abs(nearest) <= static_cast<double>(std::numeric_limits<T>::min()))) return false;
+      parsed = static_cast<T>(nearest);
+    } else if (ec != std::errc()) {
+      return false;
+    }
     if (!std::isfinite(parsed)) return false;
+  } else {
+    if (ec != std::errc()) return false;
   }
   value = parsed;
   return true;

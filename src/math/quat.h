@@ -51,3 +51,15 @@ inline double AngleBetween(const glm::dquat& a, const glm::dquat& b) {
 inline double AngleBetween(const Quat& a, const Quat& b) { return AngleBetween(ToGlmD(a), ToGlmD(b)); }
 
 }  // namespace animera
+
+namespace animera {
+
+// Hamilton product in float, GLM's order: (a * b) applies b first.
+inline Quat operator*(const Quat& a, const Quat& b) {
+  return Quat{a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y, a.w * b.y + a.y * b.w + a.z * b.x - a.x * b.z,
+              a.w * b.z + a.z * b.w + a.x * b.y - a.y * b.x, a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z};
+}
+
+inline Vec3 Rotate(const Quat& q, const Vec3& v) { return ToGlm(q) * v; }
+
+}  // namespace animera

@@ -1,0 +1,377 @@
+// SPDX-License-Identifier: MIT
+#include "rig/name_families.h"
+
+#include <array>
+#include <unordered_map>
+
+namespace animera {
+
+namespace {
+
+using enum Role;
+
+// Alias rows are spelled through this so that primary rows can leave `alias` to its default.
+constexpr FamilyJoint Alias(Role role, std::string_view joint) { return FamilyJoint{role, joint, true}; }
+
+// CMU's BVH conversions (cgspeed), as in 01_01.bvh. LowerBack, LHipJoint, Neck1, LeftFingerBase and
+// LFingers have no role: the rig builder composes such skipped joints into the next mapped child.
+constexpr FamilyJoint kCmu[] = {
+    {kHips, "Hips"}, {kSpine, "Spine"}, {kChest, "Spine1"}, {kNeck, "Neck"}, {kHead, "Head"},
+    {kLeftShoulder, "LeftShoulder"}, {kLeftUpperArm, "LeftArm"}, {kLeftLowerArm, "LeftForeArm"},
+    {kLeftHand, "LeftHand"},
+    {kRightShoulder, "RightShoulder"}, {kRightUpperArm, "RightArm"}, {kRightLowerArm, "RightForeArm"},
+    {kRightHand, "RightHand"},
+    {kLeftUpperLeg, "LeftUpLeg"}, {kLeftLowerLeg, "LeftLeg"}, {kLeftFoot, "LeftFoot"},
+    {kLeftToes, "LeftToeBase"},
+    {kRightUpperLeg, "RightUpLeg"}, {kRightLowerLeg, "RightLeg"}, {kRightFoot, "RightFoot"},
+    {kRightToes, "RightToeBase"},
+    {kLeftThumb1, "LThumb"}, {kRightThumb1, "RThumb"},
+};
+
+// Biovision-style BVH, as in Boxing_Toes.bvh. Its LeftShoulder is the upper arm (the clavicle is
+// LeftCollar), unlike every other family here.
+constexpr FamilyJoint kBiovision[] = {
+    {kHips, "Hips"}, {kSpine, "Ab"}, {kChest, "Chest"}, {kNeck, "Neck"}, {kHead, "Head"},
+    {kLeftShoulder, "LeftCollar"}, {kLeftUpperArm, "LeftShoulder"}, {kLeftLowerArm, "LeftElbow"},
+    {kLeftHand, "LeftWrist"},
+    {kRightShoulder, "RightCollar"}, {kRightUpperArm, "RightShoulder"}, {kRightLowerArm, "RightElbow"},
+    {kRightHand, "RightWrist"},
+    {kLeftUpperLeg, "LeftHip"}, {kLeftLowerLeg, "LeftKnee"}, {kLeftFoot, "LeftAnkle"}, {kLeftToes, "LeftToes"},
+    {kRightUpperLeg, "RightHip"}, {kRightLowerLeg, "RightKnee"}, {kRightFoot, "RightAnkle"},
+    {kRightToes, "RightToes"},
+};
+
+// iPi Mocap Studio's default BVH export, as far as we know it (no captures to check against).
+// LShoulder is the upper arm, as in Biovision.
+constexpr FamilyJoint kIpi[] = {
+    {kHips, "Hip"}, Alias(kHips, "Hips"),
+    {kSpine, "LowerSpine"}, {kChest, "MiddleSpine"}, {kUpperChest, "Chest"}, {kNeck, "Neck"}, {kHead, "Head"},
+    {kLeftShoulder, "LClavicle"}, {kLeftUpperArm, "LShoulder"}, {kLeftLowerArm, "LForearm"},
+    {kLeftHand, "LHand"},
+    {kRightShoulder, "RClavicle"}, {kRightUpperArm, "RShoulder"}, {kRightLowerArm, "RForearm"},
+    {kRightHand, "RHand"},
+    {kLeftUpperLeg, "LThigh"}, {kLeftLowerLeg, "LShin"}, {kLeftFoot, "LFoot"}, {kLeftToes, "LToe"},
+    {kRightUpperLeg, "RThigh"}, {kRightLowerLeg, "RShin"}, {kRightFoot, "RFoot"}, {kRightToes, "RToe"},
+};
+
+// Maya HumanIK and Mixamo (whose "mixamorig:" namespace and HumanIK's "Character1_" prefix are removed
+// by NormalizeJointName). Spine, Spine1, Spine2 are spine, chest and upper chest, as Unity maps them.
+constexpr FamilyJoint kHumanIk[] = {
+    {kHips, "Hips"}, {kSpine, "Spine"}, {kChest, "Spine1"}, {kUpperChest, "Spine2"}, {kNeck, "Neck"},
+    {kHead, "Head"},
+    {kLeftShoulder, "LeftShoulder"}, {kLeftUpperArm, "LeftArm"}, {kLeftLowerArm, "LeftForeArm"},
+    {kLeftHand, "LeftHand"},
+    {kRightShoulder, "RightShoulder"}, {kRightUpperArm, "RightArm"}, {kRightLowerArm, "RightForeArm"},
+    {kRightHand, "RightHand"},
+    {kLeftUpperLeg, "LeftUpLeg"}, {kLeftLowerLeg, "LeftLeg"}, {kLeftFoot, "LeftFoot"},
+    {kLeftToes, "LeftToeBase"},
+    {kRightUpperLeg, "RightUpLeg"}, {kRightLowerLeg, "RightLeg"}, {kRightFoot, "RightFoot"},
+    {kRightToes, "RightToeBase"},
+    {kLeftThumb1, "LeftHandThumb1"}, {kLeftThumb2, "LeftHandThumb2"}, {kLeftThumb3, "LeftHandThumb3"},
+    {kLeftIndex1, "LeftHandIndex1"}, {kLeftIndex2, "LeftHandIndex2"}, {kLeftIndex3, "LeftHandIndex3"},
+    {kLeftMiddle1, "LeftHandMiddle1"}, {kLeftMiddle2, "LeftHandMiddle2"}, {kLeftMiddle3, "LeftHandMiddle3"},
+    {kLeftRing1, "LeftHandRing1"}, {kLeftRing2, "LeftHandRing2"}, {kLeftRing3, "LeftHandRing3"},
+    {kLeftLittle1, "LeftHandPinky1"}, {kLeftLittle2, "LeftHandPinky2"}, {kLeftLittle3, "LeftHandPinky3"},
+    {kRightThumb1, "RightHandThumb1"}, {kRightThumb2, "RightHandThumb2"}, {kRightThumb3, "RightHandThumb3"},
+    {kRightIndex1, "RightHandIndex1"}, {kRightIndex2, "RightHandIndex2"}, {kRightIndex3, "RightHandIndex3"},
+    {kRightMiddle1, "RightHandMiddle1"}, {kRightMiddle2, "RightHandMiddle2"},
+    {kRightMiddle3, "RightHandMiddle3"},
+    {kRightRing1, "RightHandRing1"}, {kRightRing2, "RightHandRing2"}, {kRightRing3, "RightHandRing3"},
+    {kRightLittle1, "RightHandPinky1"}, {kRightLittle2, "RightHandPinky2"}, {kRightLittle3, "RightHandPinky3"},
+};
+
+// Unity Humanoid bone names; VRM's humanBone names are their camelCase and normalise to the same.
+// VRoid's node names (J_Bip_L_UpperArm...) normalise to these too, except toes and fingers, which are
+// listed as aliases. The thumb follows Unity and VRM 0.x (Proximal is the first joint); VRM 1.0 renamed
+// it (Metacarpal, Proximal, Distal) and is not covered.
+constexpr FamilyJoint kUnity[] = {
+    {kHips, "Hips"}, {kSpine, "Spine"}, {kChest, "Chest"}, {kUpperChest, "UpperChest"}, {kNeck, "Neck"},
+    {kHead, "Head"},
+    {kLeftShoulder, "LeftShoulder"}, {kLeftUpperArm, "LeftUpperArm"}, {kLeftLowerArm, "LeftLowerArm"},
+    {kLeftHand, "LeftHand"},
+    {kRightShoulder, "RightShoulder"}, {kRightUpperArm, "RightUpperArm"}, {kRightLowerArm, "RightLowerArm"},
+    {kRightHand, "RightHand"},
+    {kLeftUpperLeg, "LeftUpperLeg"}, {kLeftLowerLeg, "LeftLowerLeg"}, {kLeftFoot, "LeftFoot"},
+    {kLeftToes, "LeftToes"}, Alias(kLeftToes, "LeftToeBase"),
+    {kRightUpperLeg, "RightUpperLeg"}, {kRightLowerLeg, "RightLowerLeg"}, {kRightFoot, "RightFoot"},
+    {kRightToes, "RightToes"}, Alias(kRightToes, "RightToeBase"),
+    {kLeftThumb1, "LeftThumbProximal"}, {kLeftThumb2, "LeftThumbIntermediate"},
+    {kLeftThumb3, "LeftThumbDistal"},
+    {kLeftIndex1, "LeftIndexProximal"}, {kLeftIndex2, "LeftIndexIntermediate"},
+    {kLeftIndex3, "LeftIndexDistal"},
+    {kLeftMiddle1, "LeftMiddleProximal"}, {kLeftMiddle2, "LeftMiddleIntermediate"},
+    {kLeftMiddle3, "LeftMiddleDistal"},
+    {kLeftRing1, "LeftRingProximal"}, {kLeftRing2, "LeftRingIntermediate"}, {kLeftRing3, "LeftRingDistal"},
+    {kLeftLittle1, "LeftLittleProximal"}, {kLeftLittle2, "LeftLittleIntermediate"},
+    {kLeftLittle3, "LeftLittleDistal"},
+    {kRightThumb1, "RightThumbProximal"}, {kRightThumb2, "RightThumbIntermediate"},
+    {kRightThumb3, "RightThumbDistal"},
+    {kRightIndex1, "RightIndexProximal"}, {kRightIndex2, "RightIndexIntermediate"},
+    {kRightIndex3, "RightIndexDistal"},
+    {kRightMiddle1, "RightMiddleProximal"}, {kRightMiddle2, "RightMiddleIntermediate"},
+    {kRightMiddle3, "RightMiddleDistal"},
+    {kRightRing1, "RightRingProximal"}, {kRightRing2, "RightRingIntermediate"},
+    {kRightRing3, "RightRingDistal"},
+    {kRightLittle1, "RightLittleProximal"}, {kRightLittle2, "RightLittleIntermediate"},
+    {kRightLittle3, "RightLittleDistal"},
+    Alias(kLeftThumb1, "LeftThumb1"), Alias(kLeftThumb2, "LeftThumb2"), Alias(kLeftThumb3, "LeftThumb3"),
+    Alias(kLeftIndex1, "LeftIndex1"), Alias(kLeftIndex2, "LeftIndex2"), Alias(kLeftIndex3, "LeftIndex3"),
+    Alias(kLeftMiddle1, "LeftMiddle1"), Alias(kLeftMiddle2, "LeftMiddle2"), Alias(kLeftMiddle3, "LeftMiddle3"),
+    Alias(kLeftRing1, "LeftRing1"), Alias(kLeftRing2, "LeftRing2"), Alias(kLeftRing3, "LeftRing3"),
+    Alias(kLeftLittle1, "LeftLittle1"), Alias(kLeftLittle2, "LeftLittle2"), Alias(kLeftLittle3, "LeftLittle3"),
+    Alias(kRightThumb1, "RightThumb1"), Alias(kRightThumb2, "RightThumb2"), Alias(kRightThumb3, "RightThumb3"),
+    Alias(kRightIndex1, "RightIndex1"), Alias(kRightIndex2, "RightIndex2"), Alias(kRightIndex3, "RightIndex3"),
+    Alias(kRightMiddle1, "RightMiddle1"), Alias(kRightMiddle2, "RightMiddle2"),
+    Alias(kRightMiddle3, "RightMiddle3"),
+    Alias(kRightRing1, "RightRing1"), Alias(kRightRing2, "RightRing2"), Alias(kRightRing3, "RightRing3"),
+    Alias(kRightLittle1, "RightLittle1"), Alias(kRightLittle2, "RightLittle2"),
+    Alias(kRightLittle3, "RightLittle3"),
+};
+
+// Unreal mannequin, UE4 and UE5. spine_01..03 are spine, chest and upper chest in both, so one table
+// serves both and a UE4 and a UE5 rig map onto each other joint for joint; UE5's spine_04, spine_05
+// and neck_02 have no role, like "root" above the pelvis and the twist, metacarpal and IK bones.
+constexpr FamilyJoint kUnreal[] = {
+    {kHips, "pelvis"}, {kSpine, "spine_01"}, {kChest, "spine_02"}, {kUpperChest, "spine_03"},
+    {kNeck, "neck_01"}, {kHead, "head"},
+    {kLeftShoulder, "clavicle_l"}, {kLeftUpperArm, "upperarm_l"}, {kLeftLowerArm, "lowerarm_l"},
+    {kLeftHand, "hand_l"},
+    {kRightShoulder, "clavicle_r"}, {kRightUpperArm, "upperarm_r"}, {kRightLowerArm, "lowerarm_r"},
+    {kRightHand, "hand_r"},
+    {kLeftUpperLeg, "thigh_l"}, {kLeftLowerLeg, "calf_l"}, {kLeftFoot, "foot_l"}, {kLeftToes, "ball_l"},
+    {kRightUpperLeg, "thigh_r"}, {kRightLowerLeg, "calf_r"}, {kRightFoot, "foot_r"}, {kRightToes, "ball_r"},
+    {kLeftThumb1, "thumb_01_l"}, {kLeftThumb2, "thumb_02_l"}, {kLeftThumb3, "thumb_03_l"},
+    {kLeftIndex1, "index_01_l"}, {kLeftIndex2, "index_02_l"}, {kLeftIndex3, "index_03_l"},
+    {kLeftMiddle1, "middle_01_l"}, {kLeftMiddle2, "middle_02_l"}, {kLeftMiddle3, "middle_03_l"},
+    {kLeftRing1, "ring_01_l"}, {kLeftRing2, "ring_02_l"}, {kLeftRing3, "ring_03_l"},
+    {kLeftLittle1, "pinky_01_l"}, {kLeftLittle2, "pinky_02_l"}, {kLeftLittle3, "pinky_03_l"},
+    {kRightThumb1, "thumb_01_r"}, {kRightThumb2, "thumb_02_r"}, {kRightThumb3, "thumb_03_r"},
+    {kRightIndex1, "index_01_r"}, {kRightIndex2, "index_02_r"}, {kRightIndex3, "index_03_r"},
+    {kRightMiddle1, "middle_01_r"}, {kRightMiddle2, "middle_02_r"}, {kRightMiddle3, "middle_03_r"},
+    {kRightRing1, "ring_01_r"}, {kRightRing2, "ring_02_r"}, {kRightRing3, "ring_03_r"},
+    {kRightLittle1, "pinky_01_r"}, {kRightLittle2, "pinky_02_r"}, {kRightLittle3, "pinky_03_r"},
+};
+
+// Table order decides ties in DetectFamily: CMU before HumanIK, which share most body names.
+constexpr NameFamily kFamilies[] = {
+    {"cmu", "CMU motion capture BVH", kCmu},
+    {"biovision", "Biovision-style BVH (Boxing_Toes.bvh)", kBiovision},
+    {"ipi", "iPi Mocap Studio BVH", kIpi},
+    {"humanik", "Maya HumanIK / Mixamo", kHumanIk},
+    {"unity", "Unity Humanoid / VRM / VRoid", kUnity},
+    {"unreal", "Unreal Engine mannequin (UE4, UE5)", kUnreal},
+};
+
+// VRM's humanBone spelling, so messages and map comments use names people already know.
+constexpr std::string_view kRoleNames[] = {
+    "hips", "spine", "chest", "upperChest", "neck", "head",
+    "leftShoulder", "leftUpperArm", "leftLowerArm", "leftHand",
+    "rightShoulder", "rightUpperArm", "rightLowerArm", "rightHand",
+    "leftUpperLeg", "leftLowerLeg", "leftFoot", "leftToes",
+    "rightUpperLeg", "rightLowerLeg", "rightFoot", "rightToes",
+    "leftThumb1", "leftThumb2", "leftThumb3", "leftIndex1", "leftIndex2", "leftIndex3",
+    "leftMiddle1", "leftMiddle2", "leftMiddle3", "leftRing1", "leftRing2", "leftRing3",
+    "leftLittle1", "leftLittle2", "leftLittle3",
+    "rightThumb1", "rightThumb2", "rightThumb3", "rightIndex1", "rightIndex2", "rightIndex3",
+    "rightMiddle1", "rightMiddle2", "rightMiddle3", "rightRing1", "rightRing2", "rightRing3",
+    "rightLittle1", "rightLittle2", "rightLittle3",
+};
+static_assert(std::size(kRoleNames) == static_cast<size_t>(kCount));
+
+// ASCII only: joint names from files are bytes, and the C locale functions would misread UTF-8.
+bool IsUpper(char c) { return c >= 'A' && c <= 'Z'; }
+bool IsLower(char c) { return c >= 'a' && c <= 'z'; }
+bool IsAlpha(char c) { return IsUpper(c) || IsLower(c); }
+bool IsDigit(char c) { return c >= '0' && c <= '9'; }
+char ToLower(char c) { return IsUpper(c) ? static_cast<char>(c - 'A' + 'a') : c; }
+bool IsSeparator(char c) { return c == '_' || c == '.' || c == ' ' || c == '-'; }
+
+// `lower` is lower case; `text` may be any case.
+bool EqualNoCase(std::string_view text, std::string_view lower) {
+  if (text.size() != lower.size()) return false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    if (ToLower(text[i]) != lower[i]) return false;
+  }
+  return true;
+}
+bool StartsNoCase(std::string_view text, std::string_view lower) {
+  return text.size() >= lower.size() && EqualNoCase(text.substr(0, lower.size()), lower);
+}
+
+enum class Side { kNone, kLeft, kRight };
+
+Side SideOfLetter(char c) {
+  switch (c) {
+    case 'l': case 'L': return Side::kLeft;
+    case 'r': case 'R': return Side::kRight;
+    default: return Side::kNone;
+  }
+}
+
+// Removes one rig prefix from the front of `name`; false when none applies. A prefix is only removed
+// when something follows it, so a joint called just "Bip01" keeps its name.
+bool StripRigPrefix(std::string_view& name, Side& side) {
+  const size_t n = name.size();
+  auto digits_from = [&](size_t i) {
+    while (i < n && IsDigit(name[i])) ++i;
+    return i;
+  };
+  size_t cut = 0;
+  if (StartsNoCase(name, "mixamorig")) {
+    // "mixamorig:" is a namespace, already gone; importers that drop the ':' leave "mixamorig_" or
+    // "mixamorig", and a second import in the same scene adds a number ("mixamorig1").
+    cut = digits_from(9);
+    if (cut < n && IsSeparator(name[cut])) ++cut;
+  } else if (StartsNoCase(name, "character")) {
+    // HumanIK's character prefix, "Character1_Hips".
+    const size_t end = digits_from(9);
+    if (end < n && name[end] == '_') cut = end + 1;
+  } else if (StartsNoCase(name, "bip")) {
+    // 3ds Max Biped, "Bip01 L Thigh" or "Bip001_Pelvis".
+    size_t end = digits_from(3);
+    if (end > 3 && end < n && IsSeparator(name[end])) {
+      while (end < n && IsSeparator(name[end])) ++end;
+      cut = end;
+    }
+  } else if (StartsNoCase(name, "j_bip_") && n > 8 && name[7] == '_') {
+    // VRoid, "J_Bip_C_Hips" and "J_Bip_L_UpperArm": the letter is centre or side. VRoid's J_Sec_ (hair,
+    // cloth) and J_Adj_ bones keep their prefix, so they match nothing.
+    const char where = ToLower(name[6]);
+    if (where == 'c' || where == 'l' || where == 'r') {
+      cut = 8;
+      if (where != 'c') side = SideOfLetter(where);
+    }
+  } else if (StartsNoCase(name, "def-") || StartsNoCase(name, "org-")) {
+    // Blender Rigify's deform and original bones, "DEF-upper_arm.L".
+    cut = 4;
+  }
+  if (cut == 0 || cut >= n) return false;
+  name.remove_prefix(cut);
+  return true;
+}
+
+// Finds and erases "left" or "right" (any case) standing as a word: it must start the name, follow a
+// non-letter, or be capitalised after a lower-case letter ("HandLeft"); and end the name, precede a
+// non-letter, or precede a capital after a lower-case letter ("LeftArm"). So "Cleft" and "Upright"
+// are not sides. An all-lower-case "lefthand" is not found either, but normalises the same anyway.
+bool TakeSideWord(std::string& s, Side& side) {
+  constexpr std::pair<std::string_view, Side> kWords[] = {{"left", Side::kLeft}, {"right", Side::kRight}};
+  for (size_t i = 0; i < s.size(); ++i) {
+    for (const auto& [word, word_side] : kWords) {
+      const size_t j = i + word.size();
+      if (j > s.size() || !EqualNoCase(std::string_view(s).substr(i, word.size()), word)) continue;
+      const bool starts = i == 0 || !IsAlpha(s[i - 1]) || (IsUpper(s[i]) && IsLower(s[i - 1]));
+      const bool ends = j == s.size() || !IsAlpha(s[j]) || (IsUpper(s[j]) && IsLower(s[j - 1]));
+      if (starts && ends) {
+        s.erase(i, word.size());
+        side = word_side;
+        return true;
+      }
+    }
+  }
+  return false;
+}
+
+// Finds and erases a single-letter side marker. Only these shapes count, so that "LowerBack", "Ribs"
+// and "RIBS" keep their first letter:
+//   trailing separator + L/R:          "upperarm_l", "hand.R", "Hand L", "foot-r"
+//   leading L/R + separator:           "l_hand", "R Hand" (what "Bip01 R Hand" leaves)
+//   leading L/R + capital + lower case: "LThigh", "RHand", "lShin"
+bool TakeSideLetter(std::string& s, Side& side) {
+  const size_t n = s.size();
+  if (n < 3) return false;
+  if (IsSeparator(s[n - 2]) && SideOfLetter(s[n - 1]) != Side::kNone) {
+    side = SideOfLetter(s[n - 1]);
+    s.erase(n - 2);
+    return true;
+  }
+  if (SideOfLetter(s[0]) != Side::kNone && IsSeparator(s[1])) {
+    side = SideOfLetter(s[0]);
+    s.erase(0, 2);
+    return true;
+  }
+  if (SideOfLetter(s[0]) != Side::kNone && IsUpper(s[1]) && IsLower(s[2])) {
+    side = SideOfLetter(s[0]);
+    s.erase(0, 1);
+    return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+std::string_view RoleName(Role role) {
+  const auto i = static_cast<size_t>(role);
+  return i < std::size(kRoleNames) ? kRoleNames[i] : std::string_view("none");
+}
+
+std::span<const NameFamily> NameFamilies() { return kFamilies; }
+
+const NameFamily* FindFamily(std::string_view id) {
+  for (const NameFamily& family : kFamilies) {
+    if (family.id == id) return &family;
+  }
+  return nullptr;
+}
+
+// The rules, in order:
+//   1. Namespace: keep only the text after the last ':' or '|' ("mixamorig:Hips", "|root|pelvis").
+//   2. Rig prefixes, removed repeatedly while one applies and something follows it: "mixamorig" (with
+//      optional digits and separator), "CharacterN_", "BipNN" + separators, "J_Bip_C_"/"J_Bip_L_"/
+//      "J_Bip_R_" (L and R set the side), "DEF-", "ORG-". All case-insensitive.
+//   3. Side, unless a prefix set it: "left"/"right" as a word anywhere (TakeSideWord), else a single
+//      L/R letter in one of the shapes TakeSideLetter accepts. The marker is erased.
+//   4. What remains is lower-cased, everything but ASCII letters and digits dropped, and "left" or
+//      "right" put in front.
+std::string NormalizeJointName(std::string_view name) {
+  if (const size_t cut = name.find_last_of(":|"); cut != std::string_view::npos) name.remove_prefix(cut + 1);
+  Side side = Side::kNone;
+  while (StripRigPrefix(name, side)) {
+  }
+  std::string rest(name);
+  if (side == Side::kNone && !TakeSideWord(rest, side)) TakeSideLetter(rest, side);
+
+  std::string out = side == Side::kLeft ? "left" : side == Side::kRight ? "right" : "";
+  for (const char c : rest) {
+    if (IsAlpha(c) || IsDigit(c)) out += ToLower(c);
+  }
+  return out;
+}
+
+std::vector<Role> AssignRoles(const Skeleton& skeleton, const NameFamily& family) {
+  std::unordered_map<std::string, std::vector<size_t>> joints_by_name;
+  for (size_t j = 0; j < skeleton.size(); ++j) joints_by_name[NormalizeJointName(skeleton[j].name)].push_back(j);
+
+  std::vector<Role> roles(skeleton.size(), kCount);
+  std::array<bool, static_cast<size_t>(kCount)> taken{};
+  for (const FamilyJoint& row : family.joints) {
+    bool& role_taken = taken[static_cast<size_t>(row.role)];
+    if (role_taken) continue;
+    const auto it = joints_by_name.find(NormalizeJointName(row.joint));
+    if (it == joints_by_name.end()) continue;
+    for (const size_t j : it->second) {
+      if (roles[j] != kCount) continue;
+      roles[j] = row.role;
+      role_taken = true;
+      break;
+    }
+  }
+  return roles;
+}
+
+FamilyMatch DetectFamily(const Skeleton& skeleton) {
+  FamilyMatch best;
+  const NameFamily* best_family = nullptr;
+  for (const NameFamily& family : kFamilies) {
+    size_t matched = 0;
+    for (const Role role : AssignRoles(skeleton, family)) matched += role != kCount ? 1 : 0;
+    if (matched > best.matched) {
+      best.matched = matched;
+      best_family = &family;
+    }
+  }
+  if (best.matched >= kMinFamilyMatch) best.family = best_family;
+  return best;
+}
+
+}  // namespace animera

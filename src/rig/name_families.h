@@ -30,9 +30,12 @@ enum class Role : uint8_t {
 };
 std::string_view RoleName(Role role);
 
+// One row of a family's table. A role has one primary row; alias rows (listed after it) give other
+// names the family uses for the same role, e.g. iPi's "Hip" and "Hips".
 struct FamilyJoint {
   Role role;
   std::string_view joint;  // the family's joint name for this role (matched after NormalizeJointName)
+  bool alias = false;      // true for an alternative name of a role whose primary row comes earlier
 };
 
 struct NameFamily {
@@ -41,23 +44,33 @@ struct NameFamily {
   std::span<const FamilyJoint> joints;
 };
 
+// In table order: cmu, biovision, ipi, humanik, unity, unreal. FindFamily returns nullptr for an
+// unknown id.
 std::span<const NameFamily> NameFamilies();
 const NameFamily* FindFamily(std::string_view id);
 
 // Lower case, alphanumerics only, with namespaces ("mixamorig:", "Character1_") and common rig prefixes
 // removed, and side markers spelled out: "mixamorig:LeftArm", "left_arm" and "Left Arm" all give
-// "leftarm"; "upperarm_l" gives "leftupperarm"... (see name_families.cc for the exact rules).
+// "leftarm"; "upperarm_l" gives "leftupperarm"... (see name_families.cc and docs/joint-maps.md for the
+// exact rules).
 std::string NormalizeJointName(std::string_view name);
 
-// The family matching most of the skeleton's joints (nullptr when none matches at least 3), and how many
-// joints it matched.
+// Fewer joints than this matching a family's names is taken as "not that family".
+inline constexpr size_t kMinFamilyMatch = 3;
+
+// The family whose names match most of the skeleton's joints (the earlier family in table order on a
+// tie; nullptr when none matches at least kMinFamilyMatch), and how many joints matched: the joints
+// AssignRoles gives a role. `matched` is the best count even when `family` is nullptr.
 struct FamilyMatch {
   const NameFamily* family = nullptr;
   size_t matched = 0;
 };
 FamilyMatch DetectFamily(const Skeleton& skeleton);
 
-// For each joint of `skeleton`, its role in `family` (Role::kCount when it has none).
+// For each joint of `skeleton`, its role in `family` (Role::kCount when it has none). Names are
+// compared after NormalizeJointName. Each role goes to at most one joint: the one matching the earliest
+// table row (primary before alias), and among joints with the same normalised name the first in
+// skeleton order (nearest the root).
 std::vector<Role> AssignRoles(const Skeleton& skeleton, const NameFamily& family);
 
 }  // namespace animera

@@ -1,0 +1,28 @@
+// SPDX-License-Identifier: MIT
+//
+// One frame through one rig table: source local rotations in, target local rotations out. A plain
+// struct of spans that owns nothing; Run() validates, then allocates nothing, throws nothing, and
+// takes no locks, so it is safe in the frame loop and from many threads on the same table.
+#pragma once
+
+#include <span>
+
+#include "math/quat.h"
+#include "rig/rig_table.h"
+
+namespace animera {
+
+struct RetargetJob {
+  const RigTable* rig = nullptr;
+  std::span<const Quat> source;  // source local rotations, source joint order (x,y,z,w, as on the wire)
+  Vec3 source_root_translation{0.0f};  // the source root joint's local translation
+  std::span<Quat> target;        // out: target local rotations, target joint order; must not overlap source
+  Vec3* target_root_translation = nullptr;  // out, optional: local translation of rig->root.target_joint
+
+  // True when the rig is set and the spans have the rig's joint counts.
+  bool Validate() const;
+  // Validate(), then compute. Returns false (and writes nothing) when invalid.
+  bool Run() const;
+};
+
+}  // namespace animera
