@@ -39,6 +39,7 @@ endif()
 add_executable(animera
   cli/main.cc
   cli/args.cc
+  cli/rig_setup.cc
   cli/retarget_command.cc
   cli/inspect_command.cc
   cli/bench_command.cc

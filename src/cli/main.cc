@@ -1,1 +1,46 @@
-int main() { return 0; }
+// SPDX-License-Identifier: MIT
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "cli/args.h"
+#include "cli/commands.h"
+
+namespace {
+
+constexpr const char* kUsage =
+    "AnimeraMera: real-time retargeting of motion capture onto game characters.\n"
+    "\n"
+    "usage: animera COMMAND [OPTIONS]\n"
+    "\n"
+    "commands:\n"
+    "  retarget   retarget a whole BVH capture onto a target skeleton, to CSV or BVH\n"
+    "  inspect    list a skeleton's joints; with two skeletons, the joint map coverage\n"
+    "  bench      benchmarks: `animera bench kernel`\n"
+    "\n"
+    "`animera COMMAND --help` describes a command.\n";
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace animera::cli;
+  if (argc < 2) {
+    std::fputs(kUsage, stderr);
+    return kExitUsage;
+  }
+  const std::string command = argv[1];
+  const std::vector<std::string> args(argv + 2, argv + argc);
+  if (command == "--help" || command == "-h" || command == "help") {
+    std::fputs(kUsage, stdout);
+    return kExitOk;
+  }
+  if (command == "--version") {
+    std::puts("animera 0.1.0");
+    return kExitOk;
+  }
+  if (command == "retarget") return RunRetarget(args);
+  if (command == "inspect") return RunInspect(args);
+  if (command == "bench") return RunBench(args);
+  std::fprintf(stderr, "animera: error: unknown command '%s'\n\n%s", command.c_str(), kUsage);
+  return kExitUsage;
+}

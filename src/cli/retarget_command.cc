@@ -1,0 +1,133 @@
+// SPDX-License-Identifier: MIT
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+
+#include "cli/commands.h"
+#include "cli/rig_setup.h"
+#include "io/bvh.h"
+#include "io/skeleton_file.h"
+#include "io/text_reader.h"
+#include "offline/retarget_clip.h"
+
+namespace animera::cli {
+
+int Fail(const std::string& message, int code) {
+  std::fprintf(stderr, "animera: error: %s\n", message.c_str());
+  return code;
+}
+
+namespace {
+
+constexpr const char* kHelp =
+    "usage: animera retarget --source SRC.bvh --target TGT.bvh|TGT.skel --out OUT.csv|OUT.bvh [options]\n"
+    "\n"
+    "Retargets every frame of a BVH capture onto the target skeleton with the same rig table the live\n"
+    "server uses. CSV columns: frame,joint,qx,qy,qz,qw,px,py,pz (local to the parent joint).\n"
+    "BVH output writes the target skeleton and its motion.\n"
+    "\n"
+    "options:\n"
+    "  --source FILE         the capture (BVH)\n"
+    "  --target FILE         the target skeleton: BVH (hierarchy) or native .skel\n"
+    "  --out FILE            where to write; .csv or .bvh\n"
+    "  --quiet               no report, no progress\n";
+
+struct Target {
+  Skeleton skeleton;
+  std::vector<BvhJointChannels> channels;  // for BVH output
+};
+
+std::vector<BvhJointChannels> ChannelsFromOrders(const std::vector<EulerOrder>& orders) {
+  std::vector<BvhJointChannels> channels(orders.size());
+  for (size_t j = 0; j < orders.size(); ++j) {
+    for (int axis : orders[j].axes) channels[j].channels.push_back(static_cast<Channel>(static_cast<int>(Channel::kXrotation) + axis));
+  }
+  return channels;
+}
+
+Result<Target> LoadTarget(const std::string& path) {
+  Result<std::string> text = ReadFile(path);
+  if (!text) return text.error();
+  const size_t start = text->find_first_not_of(" \t\r\n\xEF\xBB\xBF");
+  if (start != std::string::npos && text->compare(start, 9, "HIERARCHY") == 0) {
+    Result<BvhFile> bvh = ParseBvh(*text, path);
+    if (!bvh) return bvh.error();
+    return Target{std::move(bvh->skeleton), std::move(bvh->channels)};
+  }
+  Result<SkeletonFile> file = ParseSkeletonFile(*text, path);
+  if (!file) return file.error();
+  return Target{std::move(file->skeleton), ChannelsFromOrders(file->channel_orders)};
+}
+
+bool EndsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+}  // namespace
+
+int RunRetarget(const std::vector<std::string>& arguments) {
+  std::vector<OptionSpec> spec = {{"source"}, {"target"}, {"out"}, {"quiet", false}, {"help", false}};
+  for (const OptionSpec& s : RigOptionSpecs()) spec.push_back(s);
+  Result<Args> args = ParseArgs(arguments, spec);
+  if (!args) return Fail(args.message() + " (see animera retarget --help)", kExitUsage);
+  if (args->Has("help")) {
+    std::printf("%s%s", kHelp, RigOptionsHelp().c_str());
+    return kExitOk;
+  }
+  for (const char* required : {"source", "target", "out"}) {
+    if (!args->Has(required)) return Fail(std::string("--") + required + " is required (see animera retarget --help)", kExitUsage);
+  }
+  if (!args->positional.empty()) return Fail("unexpected argument '" + args->positional[0] + "'", kExitUsage);
+  const std::string out = *args->Get("out");
+  const bool csv = EndsWith(out, ".csv");
+  if (!csv && !EndsWith(out, ".bvh")) return Fail("--out must name a .csv or .bvh file: " + out, kExitUsage);
+  const bool quiet = args->Has("quiet");
+
+  Result<BvhFile> source = LoadBvh(*args->Get("source"));
+  if (!source) return Fail(source.message(), kExitFailure);
+  for (const std::string& w : source->warnings) std::fprintf(stderr, "animera: warning: %s\n", w.c_str());
+  Result<Target> target = LoadTarget(*args->Get("target"));
+  if (!target) return Fail(target.message(), kExitFailure);
+
+  Result<RigSetup> setup = SetUpRig(*args, source->skeleton, target->skeleton);
+  if (!setup) return Fail(setup.message(), kExitFailure);
+  const Rig& rig = setup->rig;
+  if (!quiet) {
+    std::printf("source: %s (%zu joints, %zu frames at %.4g fps)\n", args->Get("source")->c_str(),
+                source->skeleton.size(), source->motion.frame_count(), 1.0 / source->motion.frame_time);
+    std::printf("target: %s (%zu joints)\n", args->Get("target")->c_str(), target->skeleton.size());
+    std::printf("%s", rig.coverage.Format().c_str());
+    std::printf("kernel: %s (%u lanes), rest-pose alignment %s, root scale %.6g\n",
+                std::string(IsaName(rig.table.isa)).c_str(), rig.table.lane_width,
+                args->Has("no-align") ? "off" : "on", rig.root_scale);
+  }
+
+  const bool tty = !quiet && isatty(STDERR_FILENO);
+  const auto started = std::chrono::steady_clock::now();
+  const Motion motion = RetargetClip(rig, source->motion, [&](size_t done, size_t total) {
+    if (tty) std::fprintf(stderr, "\rretargeting %zu/%zu frames (%zu%%)", done, total, total ? done * 100 / total : 100);
+  });
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  if (tty) std::fputc('\n', stderr);
+
+  if (csv) {
+    if (Status s = WriteFile(out, FormatRetargetCsv(target->skeleton, motion)); !s) return Fail(s.message(), kExitFailure);
+  } else {
+    std::vector<BvhJointChannels> channels = target->channels;
+    // The joint root motion drives needs position channels to carry it.
+    std::vector<Channel>& moved = channels[motion.translated_joint].channels;
+    if (std::find(moved.begin(), moved.end(), Channel::kXposition) == moved.end()) {
+      moved.insert(moved.begin(), {Channel::kXposition, Channel::kYposition, Channel::kZposition});
+    }
+    if (Status s = SaveBvh(out, target->skeleton, motion, &channels); !s) return Fail(s.message(), kExitFailure);
+  }
+  if (!quiet) {
+    std::printf("wrote %s: %zu frames x %zu joints (retarget %.1f ms, %.0f ns per frame)\n", out.c_str(),
+                motion.frame_count(), target->skeleton.size(), seconds * 1e3,
+                motion.frame_count() ? seconds * 1e9 / static_cast<double>(motion.frame_count()) : 0.0);
+  }
+  return kExitOk;
+}
+
+}  // namespace animera::cli

@@ -16,7 +16,8 @@ struct Motion {
   double frame_time = 1.0 / 30.0;  // seconds between frames
   size_t joint_count = 0;
   std::vector<Quat> rotations;       // frame-major: rotations[frame * joint_count + joint]
-  std::vector<Vec3> root_positions;  // one per frame, the root joint's local translation
+  std::vector<Vec3> root_positions;  // one per frame: the local translation of `translated_joint`
+  size_t translated_joint = 0;       // the joint root motion drives: the root, unless a rig moved another
 
   size_t frame_count() const { return root_positions.size(); }
   std::span<const Quat> Frame(size_t frame) const {

@@ -33,4 +33,11 @@ void RunBlocksScalar(const BlockView& view, const float* source, float* target);
 void RunBlocksAvx2(const BlockView& view, const float* source, float* target);
 void RunBlocksAvx512(const BlockView& view, const float* source, float* target);
 
+// The arithmetic peak probe for benchmarks: 12 independent multiply-add chains at the backend's width
+// (covering FMA latency on two pipes) for `rounds` rounds, i.e. 12 * rounds vector operations. Returns a
+// lane of the result so the work cannot be optimised away. Lives here to be compiled with the same flags.
+float FmaChainsScalar(uint64_t rounds);
+float FmaChainsAvx2(uint64_t rounds);
+float FmaChainsAvx512(uint64_t rounds);
+
 }  // namespace animera

@@ -67,4 +67,17 @@ void RunBlocksAvx2(const BlockView& view, const float* source, float* target) {
   RunBlocksDispatch<Avx2>(view, source, target);
 }
 
+
+float FmaChainsAvx2(uint64_t rounds) {
+  __m256 acc[12];
+  const __m256 m = _mm256_set1_ps(0.999f), a = _mm256_set1_ps(0.001f);
+  for (__m256& x : acc) x = m;
+  for (uint64_t r = 0; r < rounds; ++r) {
+    for (__m256& x : acc) x = _mm256_fmadd_ps(x, m, a);
+  }
+  __m256 sum = acc[0];
+  for (int i = 1; i < 12; ++i) sum = _mm256_add_ps(sum, acc[i]);
+  return _mm256_cvtss_f32(sum);
+}
+
 }  // namespace animera

@@ -68,4 +68,17 @@ void RunBlocksAvx512(const BlockView& view, const float* source, float* target) 
   RunBlocksDispatch<Avx512>(view, source, target);
 }
 
+
+float FmaChainsAvx512(uint64_t rounds) {
+  __m512 acc[12];
+  const __m512 m = _mm512_set1_ps(0.999f), a = _mm512_set1_ps(0.001f);
+  for (__m512& x : acc) x = m;
+  for (uint64_t r = 0; r < rounds; ++r) {
+    for (__m512& x : acc) x = _mm512_fmadd_ps(x, m, a);
+  }
+  __m512 sum = acc[0];
+  for (int i = 1; i < 12; ++i) sum = _mm512_add_ps(sum, acc[i]);
+  return _mm512_cvtss_f32(sum);
+}
+
 }  // namespace animera

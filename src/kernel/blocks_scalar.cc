@@ -69,4 +69,17 @@ void RunBlocksScalar(const BlockView& view, const float* source, float* target) 
   RunBlocksDispatch<Scalar>(view, source, target);
 }
 
+
+float FmaChainsScalar(uint64_t rounds) {
+  F acc[12];
+  const F m{{0.999f, 0.999f, 0.999f, 0.999f}}, a{{0.001f, 0.001f, 0.001f, 0.001f}};
+  for (F& x : acc) x = m;
+  for (uint64_t r = 0; r < rounds; ++r) {
+    for (F& x : acc) x = MulAdd(x, m, a);
+  }
+  float sum = 0;
+  for (const F& x : acc) sum += x.v[0];
+  return sum;
+}
+
 }  // namespace animera
