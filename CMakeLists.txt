@@ -28,6 +28,12 @@ add_library(animera_flags INTERFACE)
 target_compile_features(animera_flags INTERFACE cxx_std_20)
 target_compile_options(animera_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
   -Wno-sign-conversion $<$<BOOL:${ANIMERA_WERROR}>:-Werror>)
+# GCC 12 reports -Wrestrict for `"literal" + std::string` after inlining (GCC bug 105651), a false
+# positive in libstdc++ itself; it is silenced for that compiler version only.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_GREATER_EQUAL 12
+   AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  target_compile_options(animera_flags INTERFACE -Wno-restrict)
+endif()
 if(ANIMERA_SANITIZE)
   target_compile_options(animera_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
     -fno-sanitize-recover=undefined)

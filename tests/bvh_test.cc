@@ -19,6 +19,11 @@ namespace {
 using test::Capture;
 using test::RotationNear;
 
+// Read rotations are floats; expected ones are built in double.
+::testing::AssertionResult RotationNear(const Quat& a, const glm::dquat& b, double radians) {
+  return test::RotationNear(ToGlmD(a), b, radians);
+}
+
 ::testing::AssertionResult Mentions(const std::string& message, const std::string& part) {
   if (message.find(part) != std::string::npos) return ::testing::AssertionSuccess();
   return ::testing::AssertionFailure() << "\"" << message << "\" does not mention \"" << part << "\"";
@@ -316,6 +321,20 @@ TEST(Bvh, RootWithoutPositionChannelsStaysAtOffset) {
   EXPECT_TRUE(RotationNear(file->motion.Frame(1)[0], Rot('Z', 11) * Rot('X', 21) * Rot('Y', 31), 1e-6));
 }
 
+TEST(Bvh, AcceptsOpeningBraceOnJointLine) {
+  std::string text = Replace(kSmall, "ROOT Hips\n{\n", "ROOT Hips {\n");
+  text = Replace(text, "JOINT Spine\n  {\n", "JOINT Spine\t{\n");
+  text = Replace(text, "End Site\n    {\n", "End Site {\n");
+  Result<BvhFile> file = ParseBvh(text, "braces.bvh");
+  ASSERT_TRUE(file.ok()) << file.message();
+  ASSERT_EQ(file->skeleton.size(), 2u);
+  EXPECT_EQ(file->skeleton[1].name, "Spine");
+  ASSERT_TRUE(file->skeleton[1].end_site.has_value());
+  EXPECT_EQ(file->motion.frame_count(), 2u);
+  // A closing brace still stands alone.
+  EXPECT_TRUE(Mentions(ErrorOf(Replace(kSmall, "      OFFSET 0 5 0\n    }", "      OFFSET 0 5 0 }")), "bad.bvh:12:"));
+}
+
 TEST(Bvh, KeepsSpacesInJointNames) {
   const std::string text = Replace(kSmall, "JOINT Spine", "JOINT Bip01 L  Thigh");
   Result<BvhFile> file = ParseBvh(text, "max.bvh");
@@ -492,11 +511,22 @@ TEST(Bvh, HugeFrameCountDoesNotAllocateForIt) {
   EXPECT_TRUE(Mentions(ErrorOf(Replace(kSmall, "Frames: 2", "Frames: 99999999999999999999")), "bad.bvh:17:"));
 }
 
+TEST(Bvh, ReadsFrameHeaderHoweverSpaced) {
+  std::string text = Replace(kSmall, "Frames: 2", "Frames:2");
+  text = Replace(text, "Frame Time: 0.5", "Frame\tTime :  .5");
+  Result<BvhFile> file = ParseBvh(text, "spaced.bvh");
+  ASSERT_TRUE(file.ok()) << file.message();
+  EXPECT_EQ(file->motion.frame_count(), 2u);
+  EXPECT_DOUBLE_EQ(file->motion.frame_time, 0.5);
+}
+
 TEST(Bvh, RejectsBadFrameHeader) {
   EXPECT_TRUE(Mentions(ErrorOf(Replace(kSmall, "Frames: 2\n", "")), "bad.bvh:17:"));
   EXPECT_TRUE(Mentions(ErrorOf(Replace(kSmall, "Frames: 2", "Frames: -2")), "bad.bvh:17:"));
   EXPECT_TRUE(Mentions(ErrorOf(Replace(kSmall, "Frames: 2", "Frames: 2.5")), "bad.bvh:17:"));
   EXPECT_TRUE(Mentions(ErrorOf(Replace(kSmall, "Frames: 2", "Frames:")), "bad.bvh:17:"));
+  EXPECT_TRUE(Mentions(ErrorOf(Replace(kSmall, "Frames: 2", "Frames: 1 0")), "bad.bvh:17:"));
+  EXPECT_TRUE(Mentions(ErrorOf(Replace(kSmall, "Frame Time: 0.5", "Frame Time: 0.5 0.5")), "bad.bvh:18:"));
   EXPECT_TRUE(Mentions(ErrorOf(Replace(kSmall, "Frame Time: 0.5", "Frame Time: 0")), "bad.bvh:18:"));
   EXPECT_TRUE(Mentions(ErrorOf(Replace(kSmall, "Frame Time: 0.5", "Frame Time: -1")), "bad.bvh:18:"));
   EXPECT_TRUE(Mentions(ErrorOf(Replace(kSmall, "Frame Time: 0.5", "Frame Time: nan")), "bad.bvh:18:"));
@@ -534,7 +564,8 @@ TEST(Bvh, RejectsNonNumericValue) {
 }
 
 TEST(Bvh, RejectsNanAndInfinity) {
-  for (const char* bad : {"nan", "NaN", "inf", "-inf", "infinity", "1e999", "0x1p3", "+-4", "--4", "4,5"}) {
+  // 1e39 is a finite double but not a finite float, which positions are kept as.
+  for (const char* bad : {"nan", "NaN", "inf", "-inf", "infinity", "1e999", "1e39", "0x1p3", "+-4", "--4", "4,5"}) {
     const std::string message = ErrorOf(Replace(kSmall, "4 5 6", std::string("4 ") + bad + " 6"));
     EXPECT_TRUE(Mentions(message, "bad.bvh:20:")) << bad;
     EXPECT_TRUE(Mentions(message, "'Hips' Yposition")) << bad;
@@ -599,7 +630,9 @@ TEST(Bvh, RejectsMalformedHierarchyLines) {
 TEST(Bvh, SurvivesEveryTruncation) {
   for (size_t length = 0; length < kSmall.size(); ++length) {
     Result<BvhFile> file = ParseBvh(kSmall.substr(0, length), "cut.bvh");
-    if (!file.ok()) EXPECT_EQ(file.message().rfind("cut.bvh:", 0), 0u) << length << ": " << file.message();
+    if (!file.ok()) {
+      EXPECT_EQ(file.message().rfind("cut.bvh:", 0), 0u) << length << ": " << file.message();
+    }
   }
 }
 

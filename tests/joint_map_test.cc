@@ -1,13 +1,13 @@
 // SPDX-License-Identifier: MIT
 #include "rig/joint_map.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <filesystem>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "io/text_reader.h"
 #include "rig/name_families.h"
@@ -20,38 +20,92 @@ using NameAndParent = std::pair<std::string, std::string>;
 // The joints of the real captures 01_01.bvh and Boxing_Toes.bvh, parents first
 // (name_families_test checks these lists against the files).
 const std::vector<NameAndParent> kCmu0101 = {
-    {"Hips", ""}, {"LHipJoint", "Hips"}, {"LeftUpLeg", "LHipJoint"}, {"LeftLeg", "LeftUpLeg"},
-    {"LeftFoot", "LeftLeg"}, {"LeftToeBase", "LeftFoot"}, {"RHipJoint", "Hips"}, {"RightUpLeg", "RHipJoint"},
-    {"RightLeg", "RightUpLeg"}, {"RightFoot", "RightLeg"}, {"RightToeBase", "RightFoot"},
-    {"LowerBack", "Hips"}, {"Spine", "LowerBack"}, {"Spine1", "Spine"}, {"Neck", "Spine1"}, {"Neck1", "Neck"},
-    {"Head", "Neck1"}, {"LeftShoulder", "Spine1"}, {"LeftArm", "LeftShoulder"}, {"LeftForeArm", "LeftArm"},
-    {"LeftHand", "LeftForeArm"}, {"LeftFingerBase", "LeftHand"}, {"LFingers", "LeftFingerBase"},
-    {"LThumb", "LeftHand"}, {"RightShoulder", "Spine1"}, {"RightArm", "RightShoulder"},
-    {"RightForeArm", "RightArm"}, {"RightHand", "RightForeArm"}, {"RightFingerBase", "RightHand"},
-    {"RFingers", "RightFingerBase"}, {"RThumb", "RightHand"},
+    {"Hips", ""},
+    {"LHipJoint", "Hips"},
+    {"LeftUpLeg", "LHipJoint"},
+    {"LeftLeg", "LeftUpLeg"},
+    {"LeftFoot", "LeftLeg"},
+    {"LeftToeBase", "LeftFoot"},
+    {"RHipJoint", "Hips"},
+    {"RightUpLeg", "RHipJoint"},
+    {"RightLeg", "RightUpLeg"},
+    {"RightFoot", "RightLeg"},
+    {"RightToeBase", "RightFoot"},
+    {"LowerBack", "Hips"},
+    {"Spine", "LowerBack"},
+    {"Spine1", "Spine"},
+    {"Neck", "Spine1"},
+    {"Neck1", "Neck"},
+    {"Head", "Neck1"},
+    {"LeftShoulder", "Spine1"},
+    {"LeftArm", "LeftShoulder"},
+    {"LeftForeArm", "LeftArm"},
+    {"LeftHand", "LeftForeArm"},
+    {"LeftFingerBase", "LeftHand"},
+    {"LFingers", "LeftFingerBase"},
+    {"LThumb", "LeftHand"},
+    {"RightShoulder", "Spine1"},
+    {"RightArm", "RightShoulder"},
+    {"RightForeArm", "RightArm"},
+    {"RightHand", "RightForeArm"},
+    {"RightFingerBase", "RightHand"},
+    {"RFingers", "RightFingerBase"},
+    {"RThumb", "RightHand"},
 };
 const std::vector<NameAndParent> kBoxingToes = {
-    {"Hips", ""}, {"Ab", "Hips"}, {"Chest", "Ab"}, {"Neck", "Chest"}, {"Head", "Neck"},
-    {"LeftCollar", "Chest"}, {"LeftShoulder", "LeftCollar"}, {"LeftElbow", "LeftShoulder"},
-    {"LeftWrist", "LeftElbow"}, {"RightCollar", "Chest"}, {"RightShoulder", "RightCollar"},
-    {"RightElbow", "RightShoulder"}, {"RightWrist", "RightElbow"}, {"LeftHip", "Hips"}, {"LeftKnee", "LeftHip"},
-    {"LeftAnkle", "LeftKnee"}, {"LeftToes", "LeftAnkle"}, {"RightHip", "Hips"}, {"RightKnee", "RightHip"},
-    {"RightAnkle", "RightKnee"}, {"RightToes", "RightAnkle"},
+    {"Hips", ""},
+    {"Ab", "Hips"},
+    {"Chest", "Ab"},
+    {"Neck", "Chest"},
+    {"Head", "Neck"},
+    {"LeftCollar", "Chest"},
+    {"LeftShoulder", "LeftCollar"},
+    {"LeftElbow", "LeftShoulder"},
+    {"LeftWrist", "LeftElbow"},
+    {"RightCollar", "Chest"},
+    {"RightShoulder", "RightCollar"},
+    {"RightElbow", "RightShoulder"},
+    {"RightWrist", "RightElbow"},
+    {"LeftHip", "Hips"},
+    {"LeftKnee", "LeftHip"},
+    {"LeftAnkle", "LeftKnee"},
+    {"LeftToes", "LeftAnkle"},
+    {"RightHip", "Hips"},
+    {"RightKnee", "RightHip"},
+    {"RightAnkle", "RightKnee"},
+    {"RightToes", "RightAnkle"},
 };
 
 // Target (Boxing_Toes) <- source (01_01) by role: every Boxing_Toes joint has a CMU counterpart.
 const std::vector<std::pair<std::string, std::string>> kCmuToBoxing = {
-    {"Hips", "Hips"}, {"Ab", "Spine"}, {"Chest", "Spine1"}, {"Neck", "Neck"}, {"Head", "Head"},
-    {"LeftCollar", "LeftShoulder"}, {"LeftShoulder", "LeftArm"}, {"LeftElbow", "LeftForeArm"},
-    {"LeftWrist", "LeftHand"}, {"RightCollar", "RightShoulder"}, {"RightShoulder", "RightArm"},
-    {"RightElbow", "RightForeArm"}, {"RightWrist", "RightHand"}, {"LeftHip", "LeftUpLeg"},
-    {"LeftKnee", "LeftLeg"}, {"LeftAnkle", "LeftFoot"}, {"LeftToes", "LeftToeBase"}, {"RightHip", "RightUpLeg"},
-    {"RightKnee", "RightLeg"}, {"RightAnkle", "RightFoot"}, {"RightToes", "RightToeBase"},
+    {"Hips", "Hips"},
+    {"Ab", "Spine"},
+    {"Chest", "Spine1"},
+    {"Neck", "Neck"},
+    {"Head", "Head"},
+    {"LeftCollar", "LeftShoulder"},
+    {"LeftShoulder", "LeftArm"},
+    {"LeftElbow", "LeftForeArm"},
+    {"LeftWrist", "LeftHand"},
+    {"RightCollar", "RightShoulder"},
+    {"RightShoulder", "RightArm"},
+    {"RightElbow", "RightForeArm"},
+    {"RightWrist", "RightHand"},
+    {"LeftHip", "LeftUpLeg"},
+    {"LeftKnee", "LeftLeg"},
+    {"LeftAnkle", "LeftFoot"},
+    {"LeftToes", "LeftToeBase"},
+    {"RightHip", "RightUpLeg"},
+    {"RightKnee", "RightLeg"},
+    {"RightAnkle", "RightFoot"},
+    {"RightToes", "RightToeBase"},
 };
 
 Skeleton Build(const std::vector<NameAndParent>& joints, const std::string& name) {
   SkeletonBuilder builder(name);
-  for (const auto& [joint, parent] : joints) builder.Add(joint, parent, parent.empty() ? Vec3(0) : Vec3(0, 1, 0));
+  for (const auto& [joint, parent] : joints) {
+    builder.Add(joint, parent, parent.empty() ? Vec3(0) : Vec3(0, 1, 0));
+  }
   Result<Skeleton> skeleton = builder.Build(name);
   EXPECT_TRUE(skeleton.ok()) << skeleton.message();
   return skeleton.ok() ? std::move(skeleton).value() : Skeleton();
@@ -76,13 +130,28 @@ std::vector<std::pair<std::string, std::string>> Pairs(const JointMap& map, cons
 Role ParentRole(Role role) {
   using enum Role;
   switch (role) {
-    case kHips: return kCount;
-    case kLeftShoulder: case kRightShoulder: return kUpperChest;
-    case kLeftUpperLeg: case kRightUpperLeg: return kHips;
-    case kLeftThumb1: case kLeftIndex1: case kLeftMiddle1: case kLeftRing1: case kLeftLittle1: return kLeftHand;
-    case kRightThumb1: case kRightIndex1: case kRightMiddle1: case kRightRing1: case kRightLittle1:
+    case kHips:
+      return kCount;
+    case kLeftShoulder:
+    case kRightShoulder:
+      return kUpperChest;
+    case kLeftUpperLeg:
+    case kRightUpperLeg:
+      return kHips;
+    case kLeftThumb1:
+    case kLeftIndex1:
+    case kLeftMiddle1:
+    case kLeftRing1:
+    case kLeftLittle1:
+      return kLeftHand;
+    case kRightThumb1:
+    case kRightIndex1:
+    case kRightMiddle1:
+    case kRightRing1:
+    case kRightLittle1:
       return kRightHand;
-    default: return static_cast<Role>(static_cast<int>(role) - 1);  // the rest are chains in enum order
+    default:
+      return static_cast<Role>(static_cast<int>(role) - 1);  // the rest are chains in enum order
   }
 }
 
@@ -92,7 +161,8 @@ Skeleton FamilySkeleton(const NameFamily& family, std::vector<Role>& roles) {
   for (const FamilyJoint& row : family.joints) {
     if (!row.alias) rows.push_back(row);
   }
-  std::sort(rows.begin(), rows.end(), [](const FamilyJoint& a, const FamilyJoint& b) { return a.role < b.role; });
+  std::sort(rows.begin(), rows.end(),
+            [](const FamilyJoint& a, const FamilyJoint& b) { return a.role < b.role; });
   auto name_of = [&](Role role) -> std::string {
     for (const FamilyJoint& row : rows) {
       if (row.role == role) return std::string(row.joint);
@@ -103,7 +173,9 @@ Skeleton FamilySkeleton(const NameFamily& family, std::vector<Role>& roles) {
   roles.clear();
   for (const FamilyJoint& row : rows) {
     std::string parent;
-    for (Role p = ParentRole(row.role); p != Role::kCount && parent.empty(); p = ParentRole(p)) parent = name_of(p);
+    for (Role p = ParentRole(row.role); p != Role::kCount && parent.empty(); p = ParentRole(p)) {
+      parent = name_of(p);
+    }
     joints.emplace_back(std::string(row.joint), parent);
     roles.push_back(row.role);
   }
@@ -153,8 +225,10 @@ TEST(ParseJointMap, ErrorsNameFileLineAndJoint) {
     std::vector<std::string> expected;  // substrings of the message
   };
   const Case cases[] = {
-      {"Hips = Hips\nNope = Spine\n", {"walk.map:2: ", "target joint 'Nope'", "target skeleton 'Boxing_Toes'"}},
-      {"Hips = Hips\n\nAb = Nope\n", {"walk.map:3: ", "source joint 'Nope'", "'Ab'", "source skeleton '01_01'"}},
+      {"Hips = Hips\nNope = Spine\n",
+       {"walk.map:2: ", "target joint 'Nope'", "target skeleton 'Boxing_Toes'"}},
+      {"Hips = Hips\n\nAb = Nope\n",
+       {"walk.map:3: ", "source joint 'Nope'", "'Ab'", "source skeleton '01_01'"}},
       {"Hips = Hips\nAb = Spine\n# again\nHips = LowerBack\n",
        {"walk.map:4: ", "target joint 'Hips'", "listed twice", "line 1"}},
       {"Hips = -\nHips = Hips\n", {"walk.map:2: ", "target joint 'Hips'", "listed twice"}},
@@ -169,7 +243,8 @@ TEST(ParseJointMap, ErrorsNameFileLineAndJoint) {
     Result<JointMap> map = ParseJointMap(c.text, "walk.map", Cmu(), Boxing());
     ASSERT_FALSE(map.ok()) << c.text;
     for (const std::string& part : c.expected) {
-      EXPECT_NE(map.message().find(part), std::string::npos) << "'" << map.message() << "' lacks '" << part << "'";
+      EXPECT_NE(map.message().find(part), std::string::npos)
+          << "'" << map.message() << "' lacks '" << part << "'";
     }
   }
 }
@@ -245,23 +320,32 @@ TEST(AutoJointMap, UsesEachSourceJointOnceAndNeverAgainstRoles) {
 
   // The target's LeftShoulder is an upper arm and the source has none; the source's LeftShoulder is a
   // clavicle, so the shared name must not pair them.
-  const Skeleton small_cmu = Build({{"Hips", ""}, {"Spine", "Hips"}, {"Neck", "Spine"}, {"Head", "Neck"},
-                                    {"LeftShoulder", "Spine"}},
-                                   "small_cmu");
-  const Skeleton small_boxing = Build({{"Hips", ""}, {"Ab", "Hips"}, {"Chest", "Ab"}, {"Neck", "Chest"},
-                                       {"Head", "Neck"}, {"LeftShoulder", "Chest"}},
+  const Skeleton small_cmu =
+      Build({{"Hips", ""}, {"Spine", "Hips"}, {"Neck", "Spine"}, {"Head", "Neck"}, {"LeftShoulder", "Spine"}},
+            "small_cmu");
+  const Skeleton small_boxing = Build({{"Hips", ""},
+                                       {"Ab", "Hips"},
+                                       {"Chest", "Ab"},
+                                       {"Neck", "Chest"},
+                                       {"Head", "Neck"},
+                                       {"LeftShoulder", "Chest"}},
                                       "small_boxing");
   const JointMap small = AutoJointMap(small_cmu, small_boxing);
   EXPECT_EQ(Pairs(small, small_cmu, small_boxing),
-            (std::vector<std::pair<std::string, std::string>>{
-                {"Hips", "Hips"}, {"Ab", "Spine"}, {"Chest", "-"}, {"Neck", "Neck"}, {"Head", "Head"},
-                {"LeftShoulder", "-"}}));
-  EXPECT_EQ(small.description.rfind("auto: cmu -> biovision, 4 by role, 0 by name", 0), 0u) << small.description;
+            (std::vector<std::pair<std::string, std::string>>{{"Hips", "Hips"},
+                                                              {"Ab", "Spine"},
+                                                              {"Chest", "-"},
+                                                              {"Neck", "Neck"},
+                                                              {"Head", "Head"},
+                                                              {"LeftShoulder", "-"}}));
+  EXPECT_EQ(small.description.rfind("auto: cmu -> biovision, 4 by role, 0 by name", 0), 0u)
+      << small.description;
 }
 
 TEST(AutoJointMap, FallsBackToNamesWithoutFamilies) {
   const Skeleton source = Build({{"Root", ""}, {"Tail_L", "Root"}, {"mixamorig:Fin", "Root"}}, "fish");
-  const Skeleton target = Build({{"root", ""}, {"Fin", "root"}, {"LTail", "root"}, {"Gill", "root"}}, "other");
+  const Skeleton target =
+      Build({{"root", ""}, {"Fin", "root"}, {"LTail", "root"}, {"Gill", "root"}}, "other");
   const JointMap map = AutoJointMap(source, target);
   EXPECT_EQ(map.source_of_target, (std::vector<int>{0, 2, 1, -1}));
   EXPECT_EQ(map.description, "auto: unknown -> unknown, 0 by role, 3 by name, 1 of 4 target joints unmapped");
@@ -302,7 +386,8 @@ TEST(PresetJointMap, RejectsUnknownIds) {
 
   Result<JointMap> source_side = PresetJointMap("bvh", Cmu(), Boxing());
   ASSERT_FALSE(source_side.ok());
-  EXPECT_NE(source_side.message().find("unknown source family 'bvh'"), std::string::npos) << source_side.message();
+  EXPECT_NE(source_side.message().find("unknown source family 'bvh'"), std::string::npos)
+      << source_side.message();
 
   Result<JointMap> three = PresetJointMap("cmu:biovision:unity", Cmu(), Boxing());
   ASSERT_FALSE(three.ok());

@@ -1,13 +1,13 @@
 // SPDX-License-Identifier: MIT
 #include "rig/name_families.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <set>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "io/text_reader.h"
 #include "test_support.h"
@@ -19,28 +19,67 @@ using NameAndParent = std::pair<std::string, std::string>;
 
 // The joints of the real captures, parents first, as `grep -E 'ROOT|JOINT'` and the braces give them.
 const std::vector<NameAndParent> kCmu0101 = {
-    {"Hips", ""}, {"LHipJoint", "Hips"}, {"LeftUpLeg", "LHipJoint"}, {"LeftLeg", "LeftUpLeg"},
-    {"LeftFoot", "LeftLeg"}, {"LeftToeBase", "LeftFoot"}, {"RHipJoint", "Hips"}, {"RightUpLeg", "RHipJoint"},
-    {"RightLeg", "RightUpLeg"}, {"RightFoot", "RightLeg"}, {"RightToeBase", "RightFoot"},
-    {"LowerBack", "Hips"}, {"Spine", "LowerBack"}, {"Spine1", "Spine"}, {"Neck", "Spine1"}, {"Neck1", "Neck"},
-    {"Head", "Neck1"}, {"LeftShoulder", "Spine1"}, {"LeftArm", "LeftShoulder"}, {"LeftForeArm", "LeftArm"},
-    {"LeftHand", "LeftForeArm"}, {"LeftFingerBase", "LeftHand"}, {"LFingers", "LeftFingerBase"},
-    {"LThumb", "LeftHand"}, {"RightShoulder", "Spine1"}, {"RightArm", "RightShoulder"},
-    {"RightForeArm", "RightArm"}, {"RightHand", "RightForeArm"}, {"RightFingerBase", "RightHand"},
-    {"RFingers", "RightFingerBase"}, {"RThumb", "RightHand"},
+    {"Hips", ""},
+    {"LHipJoint", "Hips"},
+    {"LeftUpLeg", "LHipJoint"},
+    {"LeftLeg", "LeftUpLeg"},
+    {"LeftFoot", "LeftLeg"},
+    {"LeftToeBase", "LeftFoot"},
+    {"RHipJoint", "Hips"},
+    {"RightUpLeg", "RHipJoint"},
+    {"RightLeg", "RightUpLeg"},
+    {"RightFoot", "RightLeg"},
+    {"RightToeBase", "RightFoot"},
+    {"LowerBack", "Hips"},
+    {"Spine", "LowerBack"},
+    {"Spine1", "Spine"},
+    {"Neck", "Spine1"},
+    {"Neck1", "Neck"},
+    {"Head", "Neck1"},
+    {"LeftShoulder", "Spine1"},
+    {"LeftArm", "LeftShoulder"},
+    {"LeftForeArm", "LeftArm"},
+    {"LeftHand", "LeftForeArm"},
+    {"LeftFingerBase", "LeftHand"},
+    {"LFingers", "LeftFingerBase"},
+    {"LThumb", "LeftHand"},
+    {"RightShoulder", "Spine1"},
+    {"RightArm", "RightShoulder"},
+    {"RightForeArm", "RightArm"},
+    {"RightHand", "RightForeArm"},
+    {"RightFingerBase", "RightHand"},
+    {"RFingers", "RightFingerBase"},
+    {"RThumb", "RightHand"},
 };
 const std::vector<NameAndParent> kBoxingToes = {
-    {"Hips", ""}, {"Ab", "Hips"}, {"Chest", "Ab"}, {"Neck", "Chest"}, {"Head", "Neck"},
-    {"LeftCollar", "Chest"}, {"LeftShoulder", "LeftCollar"}, {"LeftElbow", "LeftShoulder"},
-    {"LeftWrist", "LeftElbow"}, {"RightCollar", "Chest"}, {"RightShoulder", "RightCollar"},
-    {"RightElbow", "RightShoulder"}, {"RightWrist", "RightElbow"}, {"LeftHip", "Hips"}, {"LeftKnee", "LeftHip"},
-    {"LeftAnkle", "LeftKnee"}, {"LeftToes", "LeftAnkle"}, {"RightHip", "Hips"}, {"RightKnee", "RightHip"},
-    {"RightAnkle", "RightKnee"}, {"RightToes", "RightAnkle"},
+    {"Hips", ""},
+    {"Ab", "Hips"},
+    {"Chest", "Ab"},
+    {"Neck", "Chest"},
+    {"Head", "Neck"},
+    {"LeftCollar", "Chest"},
+    {"LeftShoulder", "LeftCollar"},
+    {"LeftElbow", "LeftShoulder"},
+    {"LeftWrist", "LeftElbow"},
+    {"RightCollar", "Chest"},
+    {"RightShoulder", "RightCollar"},
+    {"RightElbow", "RightShoulder"},
+    {"RightWrist", "RightElbow"},
+    {"LeftHip", "Hips"},
+    {"LeftKnee", "LeftHip"},
+    {"LeftAnkle", "LeftKnee"},
+    {"LeftToes", "LeftAnkle"},
+    {"RightHip", "Hips"},
+    {"RightKnee", "RightHip"},
+    {"RightAnkle", "RightKnee"},
+    {"RightToes", "RightAnkle"},
 };
 
 Skeleton Build(const std::vector<NameAndParent>& joints, const std::string& name = "test") {
   SkeletonBuilder builder(name);
-  for (const auto& [joint, parent] : joints) builder.Add(joint, parent, parent.empty() ? Vec3(0) : Vec3(0, 1, 0));
+  for (const auto& [joint, parent] : joints) {
+    builder.Add(joint, parent, parent.empty() ? Vec3(0) : Vec3(0, 1, 0));
+  }
   Result<Skeleton> skeleton = builder.Build(name);
   EXPECT_TRUE(skeleton.ok()) << skeleton.message();
   return skeleton.ok() ? std::move(skeleton).value() : Skeleton();
@@ -50,13 +89,28 @@ Skeleton Build(const std::vector<NameAndParent>& joints, const std::string& name
 Role ParentRole(Role role) {
   using enum Role;
   switch (role) {
-    case kHips: return kCount;
-    case kLeftShoulder: case kRightShoulder: return kUpperChest;
-    case kLeftUpperLeg: case kRightUpperLeg: return kHips;
-    case kLeftThumb1: case kLeftIndex1: case kLeftMiddle1: case kLeftRing1: case kLeftLittle1: return kLeftHand;
-    case kRightThumb1: case kRightIndex1: case kRightMiddle1: case kRightRing1: case kRightLittle1:
+    case kHips:
+      return kCount;
+    case kLeftShoulder:
+    case kRightShoulder:
+      return kUpperChest;
+    case kLeftUpperLeg:
+    case kRightUpperLeg:
+      return kHips;
+    case kLeftThumb1:
+    case kLeftIndex1:
+    case kLeftMiddle1:
+    case kLeftRing1:
+    case kLeftLittle1:
+      return kLeftHand;
+    case kRightThumb1:
+    case kRightIndex1:
+    case kRightMiddle1:
+    case kRightRing1:
+    case kRightLittle1:
       return kRightHand;
-    default: return static_cast<Role>(static_cast<int>(role) - 1);  // the rest are chains in enum order
+    default:
+      return static_cast<Role>(static_cast<int>(role) - 1);  // the rest are chains in enum order
   }
 }
 
@@ -66,7 +120,8 @@ Skeleton FamilySkeleton(const NameFamily& family) {
   for (const FamilyJoint& row : family.joints) {
     if (!row.alias) rows.push_back(row);
   }
-  std::sort(rows.begin(), rows.end(), [](const FamilyJoint& a, const FamilyJoint& b) { return a.role < b.role; });
+  std::sort(rows.begin(), rows.end(),
+            [](const FamilyJoint& a, const FamilyJoint& b) { return a.role < b.role; });
   auto name_of = [&](Role role) -> std::string {
     for (const FamilyJoint& row : rows) {
       if (row.role == role) return std::string(row.joint);
@@ -76,7 +131,9 @@ Skeleton FamilySkeleton(const NameFamily& family) {
   std::vector<NameAndParent> joints;
   for (const FamilyJoint& row : rows) {
     std::string parent;
-    for (Role p = ParentRole(row.role); p != Role::kCount && parent.empty(); p = ParentRole(p)) parent = name_of(p);
+    for (Role p = ParentRole(row.role); p != Role::kCount && parent.empty(); p = ParentRole(p)) {
+      parent = name_of(p);
+    }
     joints.emplace_back(std::string(row.joint), parent);
   }
   return Build(joints, std::string(family.id));
@@ -85,7 +142,9 @@ Skeleton FamilySkeleton(const NameFamily& family) {
 Role Mirror(Role role) {
   using enum Role;
   const int r = static_cast<int>(role);
-  auto in = [&](Role first, Role last) { return r >= static_cast<int>(first) && r <= static_cast<int>(last); };
+  auto in = [&](Role first, Role last) {
+    return r >= static_cast<int>(first) && r <= static_cast<int>(last);
+  };
   if (in(kLeftShoulder, kLeftHand) || in(kLeftUpperLeg, kLeftToes)) return static_cast<Role>(r + 4);
   if (in(kRightShoulder, kRightHand) || in(kRightUpperLeg, kRightToes)) return static_cast<Role>(r - 4);
   if (in(kLeftThumb1, kLeftLittle3)) return static_cast<Role>(r + 15);
@@ -168,11 +227,14 @@ TEST(NameFamilies, TablesHaveUniqueNamesAndRoles) {
     for (const FamilyJoint& row : family.joints) {
       const std::string normalized = NormalizeJointName(row.joint);
       EXPECT_FALSE(normalized.empty()) << family.id << ": " << row.joint;
-      EXPECT_TRUE(names.insert(normalized).second) << family.id << ": " << row.joint << " normalises like another row";
+      EXPECT_TRUE(names.insert(normalized).second)
+          << family.id << ": " << row.joint << " normalises like another row";
       if (row.alias) {
-        EXPECT_TRUE(primary.count(row.role)) << family.id << ": alias " << row.joint << " comes before its primary row";
+        EXPECT_TRUE(primary.count(row.role))
+            << family.id << ": alias " << row.joint << " comes before its primary row";
       } else {
-        EXPECT_TRUE(primary.insert(row.role).second) << family.id << ": role " << RoleName(row.role) << " twice";
+        EXPECT_TRUE(primary.insert(row.role).second)
+            << family.id << ": role " << RoleName(row.role) << " twice";
       }
     }
   }
@@ -190,8 +252,9 @@ TEST(NameFamilies, RoleSetsAreLeftRightSymmetric) {
 
 TEST(NameFamilies, EveryFamilyCoversTheBody) {
   using enum Role;
-  const Role body[] = {kHips, kSpine, kChest, kNeck, kHead, kLeftShoulder, kLeftUpperArm, kLeftLowerArm,
-                       kLeftHand, kLeftUpperLeg, kLeftLowerLeg, kLeftFoot, kLeftToes};
+  const Role body[] = {kHips,         kSpine,        kChest,        kNeck,     kHead,
+                       kLeftShoulder, kLeftUpperArm, kLeftLowerArm, kLeftHand, kLeftUpperLeg,
+                       kLeftLowerLeg, kLeftFoot,     kLeftToes};
   for (const NameFamily& family : NameFamilies()) {
     for (const Role role : body) {
       const bool found = std::any_of(family.joints.begin(), family.joints.end(),
@@ -234,16 +297,24 @@ TEST(DetectFamily, PicksCmuAndBiovisionForTheRealCaptures) {
 }
 
 TEST(DetectFamily, SeesThroughRigPrefixes) {
-  const Skeleton mixamo = Build({{"mixamorig:Hips", ""}, {"mixamorig:Spine", "mixamorig:Hips"},
-                                 {"mixamorig:Spine1", "mixamorig:Spine"}, {"mixamorig:Spine2", "mixamorig:Spine1"},
-                                 {"mixamorig:Neck", "mixamorig:Spine2"}, {"mixamorig:Head", "mixamorig:Neck"}});
+  const Skeleton mixamo = Build({{"mixamorig:Hips", ""},
+                                 {"mixamorig:Spine", "mixamorig:Hips"},
+                                 {"mixamorig:Spine1", "mixamorig:Spine"},
+                                 {"mixamorig:Spine2", "mixamorig:Spine1"},
+                                 {"mixamorig:Neck", "mixamorig:Spine2"},
+                                 {"mixamorig:Head", "mixamorig:Neck"}});
   ASSERT_NE(DetectFamily(mixamo).family, nullptr);
   EXPECT_EQ(DetectFamily(mixamo).family->id, "humanik");
 
-  const Skeleton vroid = Build({{"Root", ""}, {"J_Bip_C_Hips", "Root"}, {"J_Bip_C_Spine", "J_Bip_C_Hips"},
-                                {"J_Bip_C_Chest", "J_Bip_C_Spine"}, {"J_Bip_C_UpperChest", "J_Bip_C_Chest"},
-                                {"J_Bip_L_UpperLeg", "J_Bip_C_Hips"}, {"J_Bip_L_LowerLeg", "J_Bip_L_UpperLeg"},
-                                {"J_Bip_L_Foot", "J_Bip_L_LowerLeg"}, {"J_Bip_L_ToeBase", "J_Bip_L_Foot"}});
+  const Skeleton vroid = Build({{"Root", ""},
+                                {"J_Bip_C_Hips", "Root"},
+                                {"J_Bip_C_Spine", "J_Bip_C_Hips"},
+                                {"J_Bip_C_Chest", "J_Bip_C_Spine"},
+                                {"J_Bip_C_UpperChest", "J_Bip_C_Chest"},
+                                {"J_Bip_L_UpperLeg", "J_Bip_C_Hips"},
+                                {"J_Bip_L_LowerLeg", "J_Bip_L_UpperLeg"},
+                                {"J_Bip_L_Foot", "J_Bip_L_LowerLeg"},
+                                {"J_Bip_L_ToeBase", "J_Bip_L_Foot"}});
   ASSERT_NE(DetectFamily(vroid).family, nullptr);
   EXPECT_EQ(DetectFamily(vroid).family->id, "unity");
   const std::vector<Role> roles = AssignRoles(vroid, *FindFamily("unity"));
@@ -251,9 +322,16 @@ TEST(DetectFamily, SeesThroughRigPrefixes) {
   EXPECT_EQ(roles[4], Role::kUpperChest);
   EXPECT_EQ(roles[8], Role::kLeftToes);  // through the LeftToeBase alias
 
-  const Skeleton ue5 = Build({{"root", ""}, {"pelvis", "root"}, {"spine_01", "pelvis"}, {"spine_02", "spine_01"},
-                              {"spine_03", "spine_02"}, {"spine_04", "spine_03"}, {"spine_05", "spine_04"},
-                              {"neck_01", "spine_05"}, {"neck_02", "neck_01"}, {"head", "neck_02"}});
+  const Skeleton ue5 = Build({{"root", ""},
+                              {"pelvis", "root"},
+                              {"spine_01", "pelvis"},
+                              {"spine_02", "spine_01"},
+                              {"spine_03", "spine_02"},
+                              {"spine_04", "spine_03"},
+                              {"spine_05", "spine_04"},
+                              {"neck_01", "spine_05"},
+                              {"neck_02", "neck_01"},
+                              {"head", "neck_02"}});
   ASSERT_NE(DetectFamily(ue5).family, nullptr);
   EXPECT_EQ(DetectFamily(ue5).family->id, "unreal");
   EXPECT_EQ(AssignRoles(ue5, *FindFamily("unreal")),
@@ -262,7 +340,8 @@ TEST(DetectFamily, SeesThroughRigPrefixes) {
 }
 
 TEST(DetectFamily, ReturnsNullForUnknownNames) {
-  const FamilyMatch match = DetectFamily(Build({{"Hips", ""}, {"Tail1", "Hips"}, {"Tail2", "Tail1"}, {"Head", "Hips"}}));
+  const FamilyMatch match =
+      DetectFamily(Build({{"Hips", ""}, {"Tail1", "Hips"}, {"Tail2", "Tail1"}, {"Head", "Hips"}}));
   EXPECT_EQ(match.family, nullptr);
   EXPECT_EQ(match.matched, 2u);  // Hips and Head match several families, which is not enough
 }

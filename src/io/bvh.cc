@@ -4,7 +4,10 @@
 #include <algorithm>
 #include <array>
 #include <charconv>
+#include <new>
 #include <optional>
+#include <stdexcept>
+#include <unordered_map>
 
 #include "io/text_reader.h"
 
@@ -24,11 +27,16 @@ std::optional<Channel> ParseChannel(std::string_view name) {
   return std::nullopt;
 }
 
-// Appends rather than "'" + text + "'", which trips GCC 12's false -Wrestrict warning.
+// Text quoted for a message: trimmed (a CRLF line keeps its '\r') and cut short, so a line of random
+// bytes cannot make a megabyte message. Appends rather than "'" + text + "'", which trips GCC 12's
+// false -Wrestrict warning.
 std::string Quoted(std::string_view text) {
+  constexpr size_t kMost = 100;
+  const size_t first = text.find_first_not_of(" \t\r");
+  text = first == std::string_view::npos ? std::string_view() : text.substr(first);
+  text = text.substr(0, text.find_last_not_of(" \t\r") + 1);
   std::string quoted;
-  quoted.reserve(text.size() + 2);
-  quoted.append(1, '\'').append(text).append(1, '\'');
+  quoted.append(1, '\'').append(text.substr(0, kMost)).append(text.size() > kMost ? "...'" : "'");
   return quoted;
 }
 
@@ -117,6 +125,7 @@ Result<Hierarchy> ReadHierarchy(TextReader& reader) {
   Hierarchy hierarchy;
   std::vector<PendingJoint>& joints = hierarchy.joints;
   std::vector<OpenBlock> stack;
+  std::unordered_map<std::string, size_t> names;  // joint name -> line it was declared on
   bool root_closed = false;
   size_t root_line = 0;
 
@@ -132,8 +141,12 @@ Result<Hierarchy> ReadHierarchy(TextReader& reader) {
   };
 
   while (reader.NextLine()) {
-    const std::vector<std::string_view>& t = reader.tokens();
+    std::vector<std::string_view> t = reader.tokens();  // a copy: hierarchy lines are few and short
     const std::string_view keyword = t[0];
+    // "ROOT Hips {" is read as if the brace stood on the next line.
+    const bool opens_here =
+        (keyword == "ROOT" || keyword == "JOINT" || keyword == "End") && t.size() > 1 && t.back() == "{";
+    if (opens_here) t.pop_back();
     if (!stack.empty() && !stack.back().opened) {
       if (keyword != "{" || t.size() != 1) {
         return fail_in("expected '{' on its own line after " + describe_open(stack.back()) + ", found " +
@@ -160,17 +173,16 @@ Result<Hierarchy> ReadHierarchy(TextReader& reader) {
       joint.name = JoinTokens(t, 1, " ");
       joint.parent = stack.empty() ? kNoParent : stack.back().joint;
       joint.line = reader.line_number();
-      for (const PendingJoint& other : joints) {
-        if (other.name == joint.name) {
-          return reader.Fail(JointPrefix(joint) + "name is used by more than one joint (first on line " +
-                             std::to_string(other.line) + ")");
-        }
+      if (const auto [it, added] = names.emplace(joint.name, joint.line); !added) {
+        return reader.Fail(JointPrefix(joint) + "name is used by more than one joint (first on line " +
+                           std::to_string(it->second) + ")");
       }
       if (keyword == "ROOT") root_line = joint.line;
       joints.push_back(std::move(joint));
       OpenBlock block;
       block.joint = static_cast<int>(joints.size() - 1);
       block.line = reader.line_number();
+      block.opened = opens_here;
       stack.push_back(block);
     } else if (keyword == "End") {
       if (t.size() != 2 || (t[1] != "Site" && t[1] != "site")) {
@@ -188,6 +200,7 @@ Result<Hierarchy> ReadHierarchy(TextReader& reader) {
       block.joint = stack.back().joint;
       block.end_site = true;
       block.line = reader.line_number();
+      block.opened = opens_here;
       stack.push_back(block);
     } else if (keyword == "OFFSET") {
       if (stack.empty()) return reader.Fail("OFFSET outside any joint");
@@ -269,11 +282,22 @@ Result<Skeleton> BuildSkeleton(const Hierarchy& hierarchy, const std::string& wh
   return builder.Build(where);
 }
 
-// Reads "Frames: N" or "Frame Time: T", however it is spaced ("Frames:3069", "Frames :  3069").
+// Reads "Frames: N" or "Frame Time: T" (label given without spaces), however it is spaced
+// ("Frames:3069", "Frames :  3069"). The value is one token: "Frames: 10 20" is not 1020.
 std::optional<std::string> HeaderValue(const TextReader& reader, std::string_view label) {
-  const std::string joined = JoinTokens(reader.tokens(), 0, "");
-  if (joined.size() <= label.size() || joined.compare(0, label.size(), label) != 0) return std::nullopt;
-  return joined.substr(label.size());
+  const std::vector<std::string_view>& t = reader.tokens();
+  std::string joined;
+  size_t i = 0;
+  while (i < t.size() && joined.size() < label.size()) joined += t[i++];
+  if (joined.size() < label.size() || joined.compare(0, label.size(), label) != 0) return std::nullopt;
+  std::string value = joined.substr(label.size());
+  if (value.empty()) {
+    if (i + 1 != t.size()) return std::nullopt;
+    value = std::string(t[i]);
+  } else if (i != t.size()) {
+    return std::nullopt;
+  }
+  return value;
 }
 
 // One past the largest frame count worth reserving memory for: every value needs at least two
@@ -283,9 +307,7 @@ size_t PlausibleFrames(long long header, size_t text_size, size_t values_per_fra
   return std::min(static_cast<size_t>(header), most);
 }
 
-}  // namespace
-
-Result<BvhFile> ParseBvh(std::string_view text, const std::string& where) {
+Result<BvhFile> ParseBvhText(std::string_view text, const std::string& where) {
   TextReader reader(text, where, '\0');
   Result<Hierarchy> read = ReadHierarchy(reader);
   if (!read) return read.error();
@@ -347,8 +369,10 @@ Result<BvhFile> ParseBvh(std::string_view text, const std::string& where) {
     return file;
   }
 
+  // Joints without channels cost no frame text, so the rotations reserved are capped by the text
+  // size as well; growth past the reserve is still possible and still checked for memory.
   const size_t reserve = PlausibleFrames(header_frames, text.size(), values_per_frame);
-  motion.rotations.reserve(reserve * joint_count);
+  motion.rotations.reserve(std::min(reserve, text.size() / joint_count + 1) * joint_count);
   motion.root_positions.reserve(reserve);
   std::vector<double> values(values_per_frame);
   const Joint& root = file.skeleton[0];
@@ -360,7 +384,16 @@ Result<BvhFile> ParseBvh(std::string_view text, const std::string& where) {
                          " values, expected " + std::to_string(values_per_frame));
     }
     for (size_t v = 0; v < values_per_frame; ++v) {
-      if (!ParseDouble(t[v], values[v])) {
+      // Positions end up as floats, so they must be finite as floats, not just as doubles.
+      bool good = false;
+      if (IsRotation(value_owner[v].second)) {
+        good = ParseDouble(t[v], values[v]);
+      } else {
+        float position = 0;
+        good = ParseFloat(t[v], position);
+        values[v] = position;
+      }
+      if (!good) {
         const auto& [joint, channel] = value_owner[v];
         return reader.Fail("frame " + std::to_string(frame) + ": value " + std::to_string(v + 1) + " " +
                            Quoted(t[v]) + " (joint " + Quoted(hierarchy.joints[joint].name) + " " +
@@ -396,6 +429,20 @@ Result<BvhFile> ParseBvh(std::string_view text, const std::string& where) {
                             std::to_string(frames));
   }
   return file;
+}
+
+}  // namespace
+
+Result<BvhFile> ParseBvh(std::string_view text, const std::string& where) {
+  // A valid file can still ask for more memory than there is (many joints without channels times
+  // many frames); that is reported like any other bad input rather than ending the program.
+  try {
+    return ParseBvhText(text, where);
+  } catch (const std::bad_alloc&) {
+    return MakeError(where + ": out of memory reading the file");
+  } catch (const std::length_error&) {
+    return MakeError(where + ": out of memory reading the file");
+  }
 }
 
 Result<BvhFile> LoadBvh(const std::string& path) {
@@ -435,11 +482,16 @@ void AppendVec3(std::string& out, const Vec3& v) {
   }
 }
 
-std::vector<BvhJointChannels> DefaultChannels(const Skeleton& skeleton) {
+// The joint whose position channels carry Motion::root_positions.
+size_t TranslatedJoint(const Skeleton& skeleton, const Motion& motion) {
+  return motion.translated_joint < skeleton.size() ? motion.translated_joint : 0;
+}
+
+std::vector<BvhJointChannels> DefaultChannels(const Skeleton& skeleton, size_t translated) {
   using enum Channel;
   std::vector<BvhJointChannels> channels(skeleton.size(), BvhJointChannels{{kZrotation, kXrotation, kYrotation}});
   for (size_t j = 0; j < skeleton.size(); ++j) {
-    if (skeleton[j].parent == kNoParent) {
+    if (skeleton[j].parent == kNoParent || j == translated) {
       channels[j].channels = {kXposition, kYposition, kZposition, kZrotation, kXrotation, kYrotation};
     }
   }
@@ -450,8 +502,10 @@ std::vector<BvhJointChannels> DefaultChannels(const Skeleton& skeleton) {
 
 std::string FormatBvh(const Skeleton& skeleton, const Motion& motion,
                       const std::vector<BvhJointChannels>* channels) {
-  const std::vector<BvhJointChannels> layout =
-      channels != nullptr && channels->size() == skeleton.size() ? *channels : DefaultChannels(skeleton);
+  const size_t translated = TranslatedJoint(skeleton, motion);
+  const std::vector<BvhJointChannels> layout = channels != nullptr && channels->size() == skeleton.size()
+                                                   ? *channels
+                                                   : DefaultChannels(skeleton, translated);
   std::vector<std::vector<size_t>> children(skeleton.size());
   std::vector<size_t> roots;
   for (size_t j = 0; j < skeleton.size(); ++j) {
@@ -530,7 +584,7 @@ std::string FormatBvh(const Skeleton& skeleton, const Motion& motion,
       const std::vector<Channel>& list = layout[j].channels;
       const ChannelLayout euler = MakeLayout(list, 0);
       const std::array<double, 3> radians = EulerFromQuat(euler.order, ToGlmD(rotation));
-      const Vec3 position = skeleton[j].parent == kNoParent ? motion.root_positions[f] : skeleton[j].offset;
+      const Vec3 position = j == translated ? motion.root_positions[f] : skeleton[j].offset;
       int rotation_index = 0;
       for (Channel c : list) {
         separate();

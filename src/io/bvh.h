@@ -2,9 +2,11 @@
 //
 // Biovision BVH: HIERARCHY (ROOT/JOINT/End Site, OFFSET, CHANNELS) and MOTION (Frames, Frame Time, one
 // line of channel values per frame). Reading accepts any channel order per joint, 0 to 6 channels,
-// tabs or spaces, LF or CRLF. Rotation channels are degrees; the joint's local rotation is their
-// product in listed order (see math/euler.h). Position channels give the joint's local translation,
-// replacing its OFFSET, as MotionBuilder and most importers read them.
+// tabs or spaces, LF or CRLF, '{' on its own line or ending a ROOT/JOINT/End Site line. Rotation
+// channels are degrees; the joint's local rotation is their product in listed order (see
+// math/euler.h). Position channels give the joint's local translation, replacing its OFFSET, as
+// MotionBuilder and most importers read them; Motion keeps only the root's (root_positions), so
+// position channels on other joints are read, dropped and warned about once. Rules: docs/formats.md.
 //
 // Frame count: when the file holds more complete frame lines than its "Frames:" header says (CMU's
 // Boxing_Toes.bvh has one more), every line is kept and a warning says so; losing captured data would
@@ -45,12 +47,13 @@ Result<BvhFile> LoadBvh(const std::string& path);
 Result<Skeleton> ParseBvhSkeleton(std::string_view text, const std::string& where);
 
 // Writes `motion` on `skeleton` as BVH. Each joint's channels come from `channels` when given (same
-// joint count), else the root gets "Xposition Yposition Zposition Zrotation Xrotation Yrotation" and
-// every other joint "Zrotation Xrotation Yrotation" (`channels` of another size is ignored; SaveBvh
-// rejects it). Rest rotations cannot be expressed in BVH, so every rotation written is the joint's full
-// local rotation; offsets are written as they are. Joints are written depth first, children in skeleton
-// order, which is how a reader numbers them. Position channels of non-root joints carry the OFFSET;
-// with fewer than three rotation channels only rotations about the listed axes survive.
+// joint count), else the root (and Motion::translated_joint) gets "Xposition Yposition Zposition
+// Zrotation Xrotation Yrotation" and every other joint "Zrotation Xrotation Yrotation" (`channels` of
+// another size is ignored; SaveBvh rejects it). Rest rotations cannot be expressed in BVH, so every
+// rotation written is the joint's full local rotation; offsets are written as they are. Joints are
+// written depth first, children in skeleton order, which is how a reader numbers them. Position
+// channels of Motion::translated_joint carry root_positions, those of any other joint its OFFSET; with
+// fewer than three rotation channels only rotations about the listed axes survive.
 std::string FormatBvh(const Skeleton& skeleton, const Motion& motion,
                       const std::vector<BvhJointChannels>* channels = nullptr);
 Status SaveBvh(const std::string& path, const Skeleton& skeleton, const Motion& motion,

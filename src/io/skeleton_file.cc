@@ -25,11 +25,16 @@ bool IsKey(std::string_view token) {
   return false;
 }
 
-// Appends rather than "'" + text + "'", which trips GCC 12's false -Wrestrict warning.
+// Text quoted for a message: trimmed (a CRLF line keeps its '\r') and cut short, so a line of random
+// bytes cannot make a megabyte message. Appends rather than "'" + text + "'", which trips GCC 12's
+// false -Wrestrict warning.
 std::string Quoted(std::string_view text) {
+  constexpr size_t kMost = 100;
+  const size_t first = text.find_first_not_of(" \t\r");
+  text = first == std::string_view::npos ? std::string_view() : text.substr(first);
+  text = text.substr(0, text.find_last_not_of(" \t\r") + 1);
   std::string quoted;
-  quoted.reserve(text.size() + 2);
-  quoted.append(1, '\'').append(text).append(1, '\'');
+  quoted.append(1, '\'').append(text.substr(0, kMost)).append(text.size() > kMost ? "...'" : "'");
   return quoted;
 }
 
@@ -86,8 +91,9 @@ Result<JointLine> ReadJoint(const TextReader& reader) {
   if (joint.name == "-" || IsKey(joint.name)) {
     return reader.Fail("joint " + Quoted(joint.name) + ": this word cannot be a joint name");
   }
-  if (t[2] != "-") joint.parent = std::string(t[2]);
   const std::string prefix = "joint " + Quoted(joint.name) + ": ";
+  if (IsKey(t[2])) return reader.Fail(prefix + "the parent comes before " + Quoted(t[2]) + " ('-' for the root)");
+  if (t[2] != "-") joint.parent = std::string(t[2]);
   size_t i = 3;
   while (i < t.size()) {
     const std::string_view key = t[i];
@@ -164,6 +170,19 @@ void AppendVec3(std::string& out, std::string_view key, const Vec3& v) {
     out += ' ';
     AppendFloat(out, v[i]);
   }
+}
+
+// ToString(AxisConvention) prints an unnamed unit with %g (six digits: inches become 39.3701), which
+// would not read back as the same convention; such a unit is written in full here.
+std::string AxesText(const AxisConvention& axes) {
+  std::string text = ToString(axes);
+  const size_t unit = text.rfind(",unit=");
+  if (unit == std::string::npos || axes.units_per_meter == 100.0 || axes.units_per_meter == 1.0) return text;
+  char buffer[64];
+  const auto result = std::to_chars(buffer, buffer + sizeof buffer, axes.units_per_meter);
+  text.resize(unit + 6);
+  text.append(buffer, result.ptr);
+  return text;
 }
 
 }  // namespace
@@ -272,7 +291,7 @@ std::string FormatSkeletonFile(const Skeleton& skeleton) {
   std::string out(kMagic);
   out += " 1\n";
   if (!skeleton.name().empty()) out.append("name ").append(skeleton.name()).append("\n");
-  out.append("axes ").append(ToString(skeleton.axes())).append("\n");
+  out.append("axes ").append(AxesText(skeleton.axes())).append("\n");
   for (const Joint& joint : skeleton.joints()) {
     out.append("joint ").append(joint.name).append(1, ' ');
     out.append(joint.parent == kNoParent ? std::string("-") : skeleton[joint.parent].name);

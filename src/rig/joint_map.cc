@@ -97,8 +97,9 @@ Result<ResolvedFamily> ResolveFamily(std::string_view id, std::string_view prese
       std::count_if(roles.begin(), roles.end(), [](Role r) { return r != Role::kCount; }));
   if (matched < kMinFamilyMatch) {
     return MakeError(Cat(where, SkeletonLabel(side, skeleton), " does not match family ", Quoted(family->id),
-                         " (", family->description, "): ", std::to_string(matched),
-                         " joint names matched, need ", std::to_string(kMinFamilyMatch)));
+                         " (", family->description, "): only ", std::to_string(matched),
+                         " of its joints have one of the family's names, need ",
+                         std::to_string(kMinFamilyMatch)));
   }
   return ResolvedFamily{family, false};
 }
@@ -137,13 +138,15 @@ Result<JointMap> ParseJointMap(std::string_view text, const std::string& where, 
       return reader.Fail(Cat("expected one target joint name before '=', got ", Quoted(target_name)));
     }
     if (source_name.find(' ') != std::string_view::npos) {
-      return reader.Fail(Cat(target_label, ": expected one source joint name after '=', got ", Quoted(source_name)));
+      return reader.Fail(
+          Cat(target_label, ": expected one source joint name after '=', got ", Quoted(source_name)));
     }
 
     const int t = target.Find(target_name);
     if (t < 0) return reader.Fail(Cat(target_label, ": not in the ", SkeletonLabel("target", target)));
     if (listed_on[t] != 0) {
-      return reader.Fail(Cat(target_label, ": listed twice (first on line ", std::to_string(listed_on[t]), ")"));
+      return reader.Fail(
+          Cat(target_label, ": listed twice (first on line ", std::to_string(listed_on[t]), ")"));
     }
     listed_on[t] = reader.line_number();
     if (source_name == kUnmapped) continue;
@@ -166,7 +169,8 @@ Result<JointMap> LoadJointMap(const std::string& path, const Skeleton& source, c
 Result<JointMap> PresetJointMap(std::string_view preset, const Skeleton& source, const Skeleton& target) {
   const size_t colon = preset.find(':');
   const std::string_view source_id = preset.substr(0, colon);
-  const std::string_view target_id = colon == std::string_view::npos ? std::string_view() : preset.substr(colon + 1);
+  const std::string_view target_id =
+      colon == std::string_view::npos ? std::string_view() : preset.substr(colon + 1);
   if (target_id.find(':') != std::string_view::npos) {
     return MakeError(Cat("joint map preset ", Quoted(preset), ": expected SOURCE:TARGET with ids from ",
                          ValidPresetIds()));
@@ -186,9 +190,9 @@ Result<JointMap> PresetJointMap(std::string_view preset, const Skeleton& source,
                                     : source_detected                  ? " (source detected)"
                                     : target_detected                  ? " (target detected)"
                                                                        : "";
-  map.description = Cat("preset ", source_family->family->id, ":", target_family->family->id, detected, ", ",
-                        std::to_string(mapped), " of ", std::to_string(target.size()),
-                        " target joints mapped by role");
+  map.description =
+      Cat("preset ", source_family->family->id, ":", target_family->family->id, detected, ", ",
+          std::to_string(mapped), " of ", std::to_string(target.size()), " target joints mapped by role");
   return map;
 }
 
@@ -236,8 +240,8 @@ JointMap AutoJointMap(const Skeleton& source, const Skeleton& target) {
   };
   map.description = Cat("auto: ", family_id(source_family), " -> ", family_id(target_family), ", ",
                         std::to_string(by_role), " by role, ", std::to_string(by_name), " by name, ",
-                        std::to_string(target.size() - by_role - by_name), " of ", std::to_string(target.size()),
-                        " target joints unmapped");
+                        std::to_string(target.size() - by_role - by_name), " of ",
+                        std::to_string(target.size()), " target joints unmapped");
   return map;
 }
 
