@@ -353,9 +353,11 @@ TEST(Bvh, ReadsZeroFrames) {
 
 TEST(Bvh, ReadsHierarchyAloneAsSkeleton) {
   const std::string text = "\xEF\xBB\xBF" + kSmall.substr(0, kSmall.find("MOTION"));
-  Result<Skeleton> skeleton = ParseBvhSkeleton(text, "rig.bvh");
+  Result<BvhFile> skeleton = ParseBvhSkeleton(text, "rig.bvh");
   ASSERT_TRUE(skeleton.ok()) << skeleton.message();
-  EXPECT_EQ(skeleton->size(), 2u);
+  EXPECT_EQ(skeleton->skeleton.size(), 2u);
+  EXPECT_EQ(skeleton->channels.size(), 2u);
+  EXPECT_EQ(skeleton->motion.frame_count(), 0u);
   // As a clip it is incomplete.
   EXPECT_TRUE(Mentions(ErrorOf(text, "rig.bvh"), "rig.bvh:15:"));
 }

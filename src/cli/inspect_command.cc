@@ -56,10 +56,10 @@ int RunInspect(const std::vector<std::string>& arguments) {
   }
   std::vector<Skeleton> skeletons;
   for (const std::string& path : args->positional) {
-    Result<Skeleton> skeleton = LoadAnySkeleton(path);
-    if (!skeleton) return Fail(skeleton.message(), kExitFailure);
-    PrintSkeleton(path, *skeleton);
-    skeletons.push_back(std::move(*skeleton));
+    Result<LoadedSkeleton> loaded = LoadAnySkeleton(path);
+    if (!loaded) return Fail(loaded.message(), kExitFailure);
+    PrintSkeleton(path, loaded->skeleton);
+    skeletons.push_back(std::move(loaded->skeleton));
   }
   if (skeletons.size() == 2) {
     Result<RigSetup> setup = SetUpRig(*args, skeletons[0], skeletons[1]);

@@ -33,33 +33,6 @@ constexpr const char* kHelp =
     "  --out FILE            where to write; .csv or .bvh\n"
     "  --quiet               no report, no progress\n";
 
-struct Target {
-  Skeleton skeleton;
-  std::vector<BvhJointChannels> channels;  // for BVH output
-};
-
-std::vector<BvhJointChannels> ChannelsFromOrders(const std::vector<EulerOrder>& orders) {
-  std::vector<BvhJointChannels> channels(orders.size());
-  for (size_t j = 0; j < orders.size(); ++j) {
-    for (int axis : orders[j].axes) channels[j].channels.push_back(static_cast<Channel>(static_cast<int>(Channel::kXrotation) + axis));
-  }
-  return channels;
-}
-
-Result<Target> LoadTarget(const std::string& path) {
-  Result<std::string> text = ReadFile(path);
-  if (!text) return text.error();
-  const size_t start = text->find_first_not_of(" \t\r\n\xEF\xBB\xBF");
-  if (start != std::string::npos && text->compare(start, 9, "HIERARCHY") == 0) {
-    Result<BvhFile> bvh = ParseBvh(*text, path);
-    if (!bvh) return bvh.error();
-    return Target{std::move(bvh->skeleton), std::move(bvh->channels)};
-  }
-  Result<SkeletonFile> file = ParseSkeletonFile(*text, path);
-  if (!file) return file.error();
-  return Target{std::move(file->skeleton), ChannelsFromOrders(file->channel_orders)};
-}
-
 bool EndsWith(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
@@ -87,7 +60,7 @@ int RunRetarget(const std::vector<std::string>& arguments) {
   Result<BvhFile> source = LoadBvh(*args->Get("source"));
   if (!source) return Fail(source.message(), kExitFailure);
   for (const std::string& w : source->warnings) std::fprintf(stderr, "animera: warning: %s\n", w.c_str());
-  Result<Target> target = LoadTarget(*args->Get("target"));
+  Result<LoadedSkeleton> target = LoadAnySkeleton(*args->Get("target"));
   if (!target) return Fail(target.message(), kExitFailure);
 
   Result<RigSetup> setup = SetUpRig(*args, source->skeleton, target->skeleton);
@@ -123,9 +96,9 @@ int RunRetarget(const std::vector<std::string>& arguments) {
     if (Status s = SaveBvh(out, target->skeleton, motion, &channels); !s) return Fail(s.message(), kExitFailure);
   }
   if (!quiet) {
-    std::printf("wrote %s: %zu frames x %zu joints (retarget %.1f ms, %.0f ns per frame)\n", out.c_str(),
-                motion.frame_count(), target->skeleton.size(), seconds * 1e3,
-                motion.frame_count() ? seconds * 1e9 / static_cast<double>(motion.frame_count()) : 0.0);
+    // The time includes first-touch page faults on the output; `animera bench kernel` measures the kernel.
+    std::printf("wrote %s: %zu frames x %zu joints (retarget took %.1f ms)\n", out.c_str(), motion.frame_count(),
+                target->skeleton.size(), seconds * 1e3);
   }
   return kExitOk;
 }

@@ -451,11 +451,17 @@ Result<BvhFile> LoadBvh(const std::string& path) {
   return ParseBvh(*text, path);
 }
 
-Result<Skeleton> ParseBvhSkeleton(std::string_view text, const std::string& where) {
+Result<BvhFile> ParseBvhSkeleton(std::string_view text, const std::string& where) {
   TextReader reader(text, where, '\0');
   Result<Hierarchy> read = ReadHierarchy(reader);
   if (!read) return read.error();
-  return BuildSkeleton(*read, where);
+  Result<Skeleton> skeleton = BuildSkeleton(*read, where);
+  if (!skeleton) return skeleton.error();
+  BvhFile file;
+  file.skeleton = std::move(*skeleton);
+  for (const PendingJoint& p : read->joints) file.channels.push_back(BvhJointChannels{p.channels});
+  file.motion.joint_count = file.skeleton.size();
+  return file;
 }
 
 namespace {

@@ -43,8 +43,8 @@ struct BvhFile {
 Result<BvhFile> ParseBvh(std::string_view text, const std::string& where);
 Result<BvhFile> LoadBvh(const std::string& path);
 // Reads only the HIERARCHY section, stopping at MOTION (which may be missing), for files used as a
-// skeleton alone.
-Result<Skeleton> ParseBvhSkeleton(std::string_view text, const std::string& where);
+// skeleton alone: the result has the skeleton and its channels, and no frames.
+Result<BvhFile> ParseBvhSkeleton(std::string_view text, const std::string& where);
 
 // Writes `motion` on `skeleton` as BVH. Each joint's channels come from `channels` when given (same
 // joint count), else the root (and Motion::translated_joint) gets "Xposition Yposition Zposition

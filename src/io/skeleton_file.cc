@@ -309,18 +309,25 @@ std::string FormatSkeletonFile(const Skeleton& skeleton) {
   return out;
 }
 
-Result<Skeleton> LoadAnySkeleton(const std::string& path) {
+Result<LoadedSkeleton> LoadAnySkeleton(const std::string& path) {
   Result<std::string> text = ReadFile(path);
   if (!text) return text.error();
   std::string_view content = *text;
   if (content.substr(0, 3) == "\xEF\xBB\xBF") content.remove_prefix(3);
   const size_t start = content.find_first_not_of(" \t\r\n");
   if (start != std::string_view::npos && content.substr(start, 9) == "HIERARCHY") {
-    return ParseBvhSkeleton(*text, path);
+    Result<BvhFile> bvh = ParseBvhSkeleton(*text, path);
+    if (!bvh) return bvh.error();
+    return LoadedSkeleton{std::move(bvh->skeleton), std::move(bvh->channels)};
   }
   Result<SkeletonFile> file = ParseSkeletonFile(*text, path);
   if (!file) return file.error();
-  return std::move(file->skeleton);
+  LoadedSkeleton loaded{std::move(file->skeleton), {}};
+  for (const EulerOrder& order : file->channel_orders) {
+    BvhJointChannels& joint = loaded.channels.emplace_back();
+    for (int axis : order.axes) joint.channels.push_back(static_cast<Channel>(static_cast<int>(Channel::kXrotation) + axis));
+  }
+  return loaded;
 }
 
 }  // namespace animera
