@@ -6,7 +6,7 @@ include(GoogleTest)
 set(ANIMERA_CAPTURE_DIR "/usr/share/assimp/models/BVH" CACHE PATH "Directory holding 01_01.bvh, 01_03.bvh, Boxing_Toes.bvh")
 
 # Shared test code: the world-space oracle, random rigs, paths to test data.
-add_library(animera_test_support STATIC test_support.cc oracle.cc random_rig.cc)
+add_library(animera_test_support STATIC test_support.cc oracle.cc random_rig.cc test_skeletons.cc)
 target_link_libraries(animera_test_support PUBLIC animera_core GTest::gtest)
 target_compile_definitions(animera_test_support PUBLIC
   ANIMERA_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"

@@ -11,70 +11,19 @@
 
 #include "io/text_reader.h"
 #include "rig/name_families.h"
+#include "test_skeletons.h"
 
 namespace animera {
 namespace {
 
-using NameAndParent = std::pair<std::string, std::string>;
+using test::kBoxingToes;
+using test::kCmu0101;
+using test::NameAndParent;
+Skeleton Build(const std::vector<NameAndParent>& joints, const std::string& name) { return test::BuildNamed(joints, name); }
 
-// The joints of the real captures 01_01.bvh and Boxing_Toes.bvh, parents first
-// (name_families_test checks these lists against the files).
-const std::vector<NameAndParent> kCmu0101 = {
-    {"Hips", ""},
-    {"LHipJoint", "Hips"},
-    {"LeftUpLeg", "LHipJoint"},
-    {"LeftLeg", "LeftUpLeg"},
-    {"LeftFoot", "LeftLeg"},
-    {"LeftToeBase", "LeftFoot"},
-    {"RHipJoint", "Hips"},
-    {"RightUpLeg", "RHipJoint"},
-    {"RightLeg", "RightUpLeg"},
-    {"RightFoot", "RightLeg"},
-    {"RightToeBase", "RightFoot"},
-    {"LowerBack", "Hips"},
-    {"Spine", "LowerBack"},
-    {"Spine1", "Spine"},
-    {"Neck", "Spine1"},
-    {"Neck1", "Neck"},
-    {"Head", "Neck1"},
-    {"LeftShoulder", "Spine1"},
-    {"LeftArm", "LeftShoulder"},
-    {"LeftForeArm", "LeftArm"},
-    {"LeftHand", "LeftForeArm"},
-    {"LeftFingerBase", "LeftHand"},
-    {"LFingers", "LeftFingerBase"},
-    {"LThumb", "LeftHand"},
-    {"RightShoulder", "Spine1"},
-    {"RightArm", "RightShoulder"},
-    {"RightForeArm", "RightArm"},
-    {"RightHand", "RightForeArm"},
-    {"RightFingerBase", "RightHand"},
-    {"RFingers", "RightFingerBase"},
-    {"RThumb", "RightHand"},
-};
-const std::vector<NameAndParent> kBoxingToes = {
-    {"Hips", ""},
-    {"Ab", "Hips"},
-    {"Chest", "Ab"},
-    {"Neck", "Chest"},
-    {"Head", "Neck"},
-    {"LeftCollar", "Chest"},
-    {"LeftShoulder", "LeftCollar"},
-    {"LeftElbow", "LeftShoulder"},
-    {"LeftWrist", "LeftElbow"},
-    {"RightCollar", "Chest"},
-    {"RightShoulder", "RightCollar"},
-    {"RightElbow", "RightShoulder"},
-    {"RightWrist", "RightElbow"},
-    {"LeftHip", "Hips"},
-    {"LeftKnee", "LeftHip"},
-    {"LeftAnkle", "LeftKnee"},
-    {"LeftToes", "LeftAnkle"},
-    {"RightHip", "Hips"},
-    {"RightKnee", "RightHip"},
-    {"RightAnkle", "RightKnee"},
-    {"RightToes", "RightAnkle"},
-};
+Skeleton Cmu() { return Build(kCmu0101, "01_01"); }
+Skeleton Boxing() { return Build(kBoxingToes, "Boxing_Toes"); }
+using test::FamilySkeleton;
 
 // Target (Boxing_Toes) <- source (01_01) by role: every Boxing_Toes joint has a CMU counterpart.
 const std::vector<std::pair<std::string, std::string>> kCmuToBoxing = {
@@ -101,19 +50,6 @@ const std::vector<std::pair<std::string, std::string>> kCmuToBoxing = {
     {"RightToes", "RightToeBase"},
 };
 
-Skeleton Build(const std::vector<NameAndParent>& joints, const std::string& name) {
-  SkeletonBuilder builder(name);
-  for (const auto& [joint, parent] : joints) {
-    builder.Add(joint, parent, parent.empty() ? Vec3(0) : Vec3(0, 1, 0));
-  }
-  Result<Skeleton> skeleton = builder.Build(name);
-  EXPECT_TRUE(skeleton.ok()) << skeleton.message();
-  return skeleton.ok() ? std::move(skeleton).value() : Skeleton();
-}
-
-Skeleton Cmu() { return Build(kCmu0101, "01_01"); }
-Skeleton Boxing() { return Build(kBoxingToes, "Boxing_Toes"); }
-
 // The source joint name driving each target joint ("-" for none), for readable comparisons.
 std::vector<std::pair<std::string, std::string>> Pairs(const JointMap& map, const Skeleton& source,
                                                        const Skeleton& target) {
@@ -124,62 +60,6 @@ std::vector<std::pair<std::string, std::string>> Pairs(const JointMap& map, cons
     pairs.emplace_back(target[t].name, s >= 0 ? source[static_cast<size_t>(s)].name : "-");
   }
   return pairs;
-}
-
-// A humanoid parent for each role (the builder below skips roles the family lacks).
-Role ParentRole(Role role) {
-  using enum Role;
-  switch (role) {
-    case kHips:
-      return kCount;
-    case kLeftShoulder:
-    case kRightShoulder:
-      return kUpperChest;
-    case kLeftUpperLeg:
-    case kRightUpperLeg:
-      return kHips;
-    case kLeftThumb1:
-    case kLeftIndex1:
-    case kLeftMiddle1:
-    case kLeftRing1:
-    case kLeftLittle1:
-      return kLeftHand;
-    case kRightThumb1:
-    case kRightIndex1:
-    case kRightMiddle1:
-    case kRightRing1:
-    case kRightLittle1:
-      return kRightHand;
-    default:
-      return static_cast<Role>(static_cast<int>(role) - 1);  // the rest are chains in enum order
-  }
-}
-
-// A skeleton made of the family's primary names; `roles` receives each joint's role.
-Skeleton FamilySkeleton(const NameFamily& family, std::vector<Role>& roles) {
-  std::vector<FamilyJoint> rows;
-  for (const FamilyJoint& row : family.joints) {
-    if (!row.alias) rows.push_back(row);
-  }
-  std::sort(rows.begin(), rows.end(),
-            [](const FamilyJoint& a, const FamilyJoint& b) { return a.role < b.role; });
-  auto name_of = [&](Role role) -> std::string {
-    for (const FamilyJoint& row : rows) {
-      if (row.role == role) return std::string(row.joint);
-    }
-    return {};
-  };
-  std::vector<NameAndParent> joints;
-  roles.clear();
-  for (const FamilyJoint& row : rows) {
-    std::string parent;
-    for (Role p = ParentRole(row.role); p != Role::kCount && parent.empty(); p = ParentRole(p)) {
-      parent = name_of(p);
-    }
-    joints.emplace_back(std::string(row.joint), parent);
-    roles.push_back(row.role);
-  }
-  return Build(joints, std::string(family.id));
 }
 
 TEST(ParseJointMap, ReadsTargetSourceLines) {

@@ -25,19 +25,6 @@ bool IsKey(std::string_view token) {
   return false;
 }
 
-// Text quoted for a message: trimmed (a CRLF line keeps its '\r') and cut short, so a line of random
-// bytes cannot make a megabyte message. Appends rather than "'" + text + "'", which trips GCC 12's
-// false -Wrestrict warning.
-std::string Quoted(std::string_view text) {
-  constexpr size_t kMost = 100;
-  const size_t first = text.find_first_not_of(" \t\r");
-  text = first == std::string_view::npos ? std::string_view() : text.substr(first);
-  text = text.substr(0, text.find_last_not_of(" \t\r") + 1);
-  std::string quoted;
-  quoted.append(1, '\'').append(text.substr(0, kMost)).append(text.size() > kMost ? "...'" : "'");
-  return quoted;
-}
-
 std::string JoinTokens(const std::vector<std::string_view>& tokens, size_t first) {
   std::string joined;
   for (size_t i = first; i < tokens.size(); ++i) {

@@ -106,6 +106,17 @@ bool ParseNumber(std::string_view token, T& value) {
 
 }  // namespace
 
+// Appends rather than "'" + text + "'", which trips GCC 12's false -Wrestrict warning.
+std::string Quoted(std::string_view text) {
+  constexpr size_t kMost = 100;
+  const size_t first = text.find_first_not_of(" \t\r");
+  text = first == std::string_view::npos ? std::string_view() : text.substr(first);
+  text = text.substr(0, text.find_last_not_of(" \t\r") + 1);
+  std::string quoted;
+  quoted.append(1, '\'').append(text.substr(0, kMost)).append(text.size() > kMost ? "...'" : "'");
+  return quoted;
+}
+
 bool ParseFloat(std::string_view token, float& value) { return ParseNumber(token, value); }
 bool ParseDouble(std::string_view token, double& value) { return ParseNumber(token, value); }
 bool ParseInt(std::string_view token, long long& value) { return ParseNumber(token, value); }

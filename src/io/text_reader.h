@@ -44,6 +44,10 @@ class TextReader {
   std::vector<std::string_view> tokens_;
 };
 
+// Text quoted for a message: trimmed (a CRLF line keeps its '\r') and cut to 100 characters, so a line
+// of random bytes cannot make a megabyte message.
+std::string Quoted(std::string_view text);
+
 // Parses a whole token as a finite number; false for anything else (including "1.5x", "nan", "inf").
 bool ParseFloat(std::string_view token, float& value);
 bool ParseDouble(std::string_view token, double& value);

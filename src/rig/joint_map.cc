@@ -29,8 +29,6 @@ std::string Cat(const Parts&... parts) {
   return out;
 }
 
-std::string Quoted(std::string_view s) { return Cat("'", s, "'"); }
-
 // "source skeleton 'walk'", or just "source skeleton" when it has no name.
 std::string SkeletonLabel(std::string_view side, const Skeleton& skeleton) {
   if (skeleton.name().empty()) return Cat(side, " skeleton");
