@@ -40,6 +40,7 @@ if(ANIMERA_SANITIZE)
   target_link_options(animera_flags INTERFACE -fsanitize=address,undefined)
 endif()
 
+add_subdirectory(protocol)
 add_subdirectory(src)
 add_subdirectory(bench)  # always: `animera bench kernel` links the competing kernels
 

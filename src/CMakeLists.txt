@@ -36,6 +36,13 @@ if(ANIMERA_SCALAR_REFERENCE)
   target_compile_definitions(animera_core PUBLIC ANIMERA_SCALAR_REFERENCE=1)
 endif()
 
+# The wire protocol: verifying, reading and building the FlatBuffers messages. No sockets here.
+add_library(animera_wire STATIC
+  wire/drop_reason.cc
+  wire/messages.cc
+)
+target_link_libraries(animera_wire PUBLIC animera_core animera_protocol)
+
 add_executable(animera
   cli/main.cc
   cli/args.cc
