@@ -10,6 +10,7 @@ add_library(animera_test_support STATIC test_support.cc oracle.cc random_rig.cc 
 target_link_libraries(animera_test_support PUBLIC animera_core GTest::gtest)
 target_compile_definitions(animera_test_support PUBLIC
   ANIMERA_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  ANIMERA_RIGS_DIR="${PROJECT_SOURCE_DIR}/src/server/rigs"
   ANIMERA_CAPTURE_DIR="${ANIMERA_CAPTURE_DIR}")
 
 # One executable per feature, so a feature's tests build and run on their own.

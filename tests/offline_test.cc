@@ -26,7 +26,7 @@ struct Clip {
 Clip RetargetOntoHumanIk() {
   Clip c;
   c.source = std::move(LoadBvh(test::Capture("01_01.bvh")).value());
-  c.target = std::move(LoadSkeletonFile(test::TestData("humanik_target.skel")).value().skeleton);
+  c.target = std::move(LoadSkeletonFile(test::BuiltinRig("humanik.skel")).value().skeleton);
   c.rig = std::move(BuildRig(c.source.skeleton, c.target, AutoJointMap(c.source.skeleton, c.target)).value());
   c.motion = RetargetClip(c.rig, c.source.motion);
   return c;
@@ -96,7 +96,7 @@ TEST(Offline, CsvHasOneRowPerJointPerFrameWithLocalTransforms) {
 TEST(Offline, BvhOutputReadsBackAsTheSameMotion) {
   const Clip c = RetargetOntoHumanIk();
   const std::string path = ::testing::TempDir() + "/animera_offline_test.bvh";
-  Result<LoadedSkeleton> target = LoadAnySkeleton(test::TestData("humanik_target.skel"));
+  Result<LoadedSkeleton> target = LoadAnySkeleton(test::BuiltinRig("humanik.skel"));
   ASSERT_TRUE(target.ok());
   std::vector<BvhJointChannels> channels = target->channels;
   channels[0].channels.insert(channels[0].channels.begin(), {Channel::kXposition, Channel::kYposition, Channel::kZposition});

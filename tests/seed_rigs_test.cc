@@ -25,9 +25,9 @@ struct SeedRigs {
   Skeleton ipi, humanik;
 };
 SeedRigs Load() {
-  Result<BvhFile> ipi = LoadBvh(test::TestData("ipi_source.bvh"));
+  Result<BvhFile> ipi = LoadBvh(test::BuiltinRig("ipi.bvh"));
   EXPECT_TRUE(ipi.ok()) << ipi.message();
-  Result<SkeletonFile> humanik = LoadSkeletonFile(test::TestData("humanik_target.skel"));
+  Result<SkeletonFile> humanik = LoadSkeletonFile(test::BuiltinRig("humanik.skel"));
   EXPECT_TRUE(humanik.ok()) << humanik.message();
   return {std::move(ipi->skeleton), std::move(humanik->skeleton)};
 }

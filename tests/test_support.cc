@@ -8,6 +8,8 @@ namespace animera::test {
 
 std::string TestData(const std::string& name) { return std::string(ANIMERA_TEST_DATA_DIR) + "/" + name; }
 
+std::string BuiltinRig(const std::string& name) { return std::string(ANIMERA_RIGS_DIR) + "/" + name; }
+
 std::string Capture(const std::string& name) {
   const std::string path = std::string(ANIMERA_CAPTURE_DIR) + "/" + name;
   if (!std::filesystem::exists(path)) {

@@ -25,7 +25,7 @@ case "${1:-}" in
     configure_and_build build
     # Until the live server lands, the main job is the offline retarget of a real CMU capture onto a
     # character whose joint names, axes and chain lengths all differ from the source.
-    build/src/animera retarget --source "$captures/01_01.bvh" --target tests/data/humanik_target.skel \
+    build/src/animera retarget --source "$captures/01_01.bvh" --target src/server/rigs/humanik.skel \
       --out build/demo_01_01_on_humanik.bvh
     ;;
   test)
