@@ -1,0 +1,268 @@
+// SPDX-License-Identifier: MIT
+#include "net/udp_socket.h"
+
+#include <fcntl.h>
+#include <sys/socket.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <cassert>
+#include <cerrno>
+#include <cstring>
+#include <new>
+#include <system_error>
+#include <utility>
+
+namespace animera::net {
+namespace {
+
+constexpr size_t kSlotAlignment = 64;
+
+// Room for the SCM_TIMESTAMPNS message with headroom for one more, aligned as cmsghdr requires.
+union ControlSpace {
+  cmsghdr align;
+  unsigned char bytes[2 * CMSG_SPACE(sizeof(timespec))];
+};
+
+struct AlignedDelete {
+  void operator()(uint8_t* p) const { ::operator delete(p, std::align_val_t{kSlotAlignment}); }
+};
+
+Error SystemError(const std::string& what, int error) { return MakeError(what + ": " + ErrnoText(error)); }
+
+bool IsBackpressure(int error) { return error == EAGAIN || error == EWOULDBLOCK || error == ENOBUFS; }
+
+}  // namespace
+
+uint64_t MonotonicNowNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<uint64_t>(ts.tv_sec) * 1'000'000'000ull + static_cast<uint64_t>(ts.tv_nsec);
+}
+
+std::string ErrnoText(int error) { return std::error_code(error < 0 ? -error : error, std::generic_category()).message(); }
+
+// --- ReceiveBatch -----------------------------------------------------------------------------------
+
+struct ReceiveBatch::Storage {
+  size_t slots = 0, slot_capacity = 0, stride = 0, count = 0;
+  std::unique_ptr<uint8_t[], AlignedDelete> slab;
+  std::unique_ptr<mmsghdr[]> headers;
+  std::unique_ptr<iovec[]> iov;
+  std::unique_ptr<sockaddr_storage[]> names;
+  std::unique_ptr<ControlSpace[]> control;
+  std::unique_ptr<ReceivedDatagram[]> out;
+};
+
+ReceiveBatch::ReceiveBatch(size_t slots, size_t slot_capacity) : storage_(std::make_unique<Storage>()) {
+  assert(slot_capacity > 0);
+  Storage& s = *storage_;
+  s.slots = slots;
+  s.slot_capacity = slot_capacity;
+  // Each slot starts on its own cache line, so decoding one never shares a line with the next.
+  s.stride = (slot_capacity + kSlotAlignment - 1) / kSlotAlignment * kSlotAlignment;
+  s.slab.reset(static_cast<uint8_t*>(::operator new(s.stride * (slots == 0 ? 1 : slots), std::align_val_t{kSlotAlignment})));
+  s.headers = std::make_unique<mmsghdr[]>(slots);
+  s.iov = std::make_unique<iovec[]>(slots);
+  s.names = std::make_unique<sockaddr_storage[]>(slots);
+  s.control = std::make_unique<ControlSpace[]>(slots);
+  s.out = std::make_unique<ReceivedDatagram[]>(slots);
+  for (size_t i = 0; i < slots; ++i) {
+    s.iov[i] = iovec{s.slab.get() + i * s.stride, slot_capacity};
+    msghdr& m = s.headers[i].msg_hdr;
+    m.msg_name = &s.names[i];
+    m.msg_iov = &s.iov[i];
+    m.msg_iovlen = 1;
+    m.msg_control = s.control[i].bytes;
+  }
+}
+
+ReceiveBatch::~ReceiveBatch() = default;
+ReceiveBatch::ReceiveBatch(ReceiveBatch&&) noexcept = default;
+ReceiveBatch& ReceiveBatch::operator=(ReceiveBatch&&) noexcept = default;
+
+size_t ReceiveBatch::capacity() const { return storage_->slots; }
+size_t ReceiveBatch::slot_capacity() const { return storage_->slot_capacity; }
+size_t ReceiveBatch::size() const { return storage_->count; }
+const ReceivedDatagram& ReceiveBatch::operator[](size_t i) const {
+  assert(i < storage_->count);
+  return storage_->out[i];
+}
+std::span<const ReceivedDatagram> ReceiveBatch::datagrams() const { return {storage_->out.get(), storage_->count}; }
+
+// --- SendBatch --------------------------------------------------------------------------------------
+
+struct SendBatch::Storage {
+  size_t capacity = 0, count = 0;
+  std::unique_ptr<mmsghdr[]> headers;
+  std::unique_ptr<iovec[]> iov;
+  std::unique_ptr<Endpoint[]> destinations;
+};
+
+SendBatch::SendBatch(size_t capacity) : storage_(std::make_unique<Storage>()) {
+  Storage& s = *storage_;
+  s.capacity = capacity;
+  s.headers = std::make_unique<mmsghdr[]>(capacity);
+  s.iov = std::make_unique<iovec[]>(capacity);
+  s.destinations = std::make_unique<Endpoint[]>(capacity);
+}
+
+SendBatch::~SendBatch() = default;
+SendBatch::SendBatch(SendBatch&&) noexcept = default;
+SendBatch& SendBatch::operator=(SendBatch&&) noexcept = default;
+
+bool SendBatch::Add(std::span<const uint8_t> payload, const Endpoint& destination) {
+  Storage& s = *storage_;
+  if (s.count == s.capacity) return false;
+  const size_t i = s.count++;
+  s.destinations[i] = destination;
+  // sendmmsg only reads the payload and the address; iovec and msghdr are just not const-qualified.
+  s.iov[i] = iovec{const_cast<uint8_t*>(payload.data()), payload.size()};
+  msghdr& m = s.headers[i].msg_hdr;
+  m = msghdr{};
+  m.msg_name = destination.valid() ? const_cast<sockaddr*>(s.destinations[i].sockaddr_ptr()) : nullptr;
+  m.msg_namelen = destination.sockaddr_length();
+  m.msg_iov = &s.iov[i];
+  m.msg_iovlen = 1;
+  return true;
+}
+
+void SendBatch::Clear() { storage_->count = 0; }
+size_t SendBatch::size() const { return storage_->count; }
+size_t SendBatch::capacity() const { return storage_->capacity; }
+
+// --- UdpSocket --------------------------------------------------------------------------------------
+
+UdpSocket::~UdpSocket() { Close(); }
+
+UdpSocket::UdpSocket(UdpSocket&& other) noexcept : fd_(std::exchange(other.fd_, -1)) {}
+
+UdpSocket& UdpSocket::operator=(UdpSocket&& other) noexcept {
+  if (this != &other) {
+    Close();
+    fd_ = std::exchange(other.fd_, -1);
+  }
+  return *this;
+}
+
+void UdpSocket::Close() {
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+}
+
+Result<UdpSocket> UdpSocket::Bind(const Endpoint& local, const SocketOptions& options) {
+  const std::string where = "udp socket " + local.ToString();
+  if (!local.valid()) return MakeError(where + ": no address to bind");
+  const int fd = ::socket(local.family(), SOCK_DGRAM | SOCK_CLOEXEC | (options.nonblocking ? SOCK_NONBLOCK : 0), 0);
+  if (fd < 0) return SystemError(where + ": socket", errno);
+  UdpSocket socket(fd);
+  const auto set = [&](int option, int value, const char* name) -> Status {
+    if (::setsockopt(fd, SOL_SOCKET, option, &value, sizeof value) != 0) return SystemError(where + ": " + name, errno);
+    return Ok{};
+  };
+  if (options.receive_buffer_bytes > 0) {
+    if (Status s = set(SO_RCVBUF, options.receive_buffer_bytes, "SO_RCVBUF"); !s) return s.error();
+  }
+  if (options.send_buffer_bytes > 0) {
+    if (Status s = set(SO_SNDBUF, options.send_buffer_bytes, "SO_SNDBUF"); !s) return s.error();
+  }
+  if (options.kernel_timestamps) {
+    if (Status s = set(SO_TIMESTAMPNS, 1, "SO_TIMESTAMPNS"); !s) return s.error();
+  }
+  if (::bind(fd, local.sockaddr_ptr(), local.sockaddr_length()) != 0) return SystemError(where + ": bind", errno);
+  return socket;
+}
+
+Status UdpSocket::Connect(const Endpoint& peer) {
+  if (::connect(fd_, peer.sockaddr_ptr(), peer.sockaddr_length()) != 0) {
+    return SystemError("udp socket: connect to " + peer.ToString(), errno);
+  }
+  return Ok{};
+}
+
+Endpoint UdpSocket::LocalEndpoint() const {
+  sockaddr_storage address{};
+  socklen_t length = sizeof address;
+  if (::getsockname(fd_, reinterpret_cast<sockaddr*>(&address), &length) != 0) return Endpoint();
+  return Endpoint::FromSockaddr(reinterpret_cast<const sockaddr*>(&address), length);
+}
+
+int UdpSocket::Receive(ReceiveBatch& batch) {
+  ReceiveBatch::Storage& s = *batch.storage_;
+  s.count = 0;
+  if (s.slots == 0) return 0;
+  // The kernel overwrites these lengths and flags on every call.
+  for (size_t i = 0; i < s.slots; ++i) {
+    msghdr& m = s.headers[i].msg_hdr;
+    m.msg_namelen = sizeof(sockaddr_storage);
+    m.msg_controllen = sizeof(ControlSpace);
+    m.msg_flags = 0;
+    s.headers[i].msg_len = 0;
+  }
+  int n;
+  do {
+    n = ::recvmmsg(fd_, s.headers.get(), static_cast<unsigned>(s.slots), MSG_DONTWAIT, nullptr);
+  } while (n < 0 && errno == EINTR);
+  if (n < 0) return (errno == EAGAIN || errno == EWOULDBLOCK) ? 0 : -errno;
+  const uint64_t now = MonotonicNowNs();
+  for (int k = 0; k < n; ++k) {
+    const size_t i = static_cast<size_t>(k);
+    msghdr& m = s.headers[i].msg_hdr;
+    ReceivedDatagram& d = s.out[i];
+    const size_t length = s.headers[i].msg_len < s.slot_capacity ? s.headers[i].msg_len : s.slot_capacity;
+    d.bytes = {s.slab.get() + i * s.stride, length};
+    d.sender = Endpoint::FromSockaddr(static_cast<const sockaddr*>(m.msg_name), m.msg_namelen);
+    d.truncated = (m.msg_flags & MSG_TRUNC) != 0;
+    d.receive_time_ns = now;
+    d.kernel_realtime_ns = 0;
+    for (cmsghdr* c = CMSG_FIRSTHDR(&m); c != nullptr; c = CMSG_NXTHDR(&m, c)) {
+      if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS) {
+        timespec ts{};
+        std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
+        d.kernel_realtime_ns = static_cast<uint64_t>(ts.tv_sec) * 1'000'000'000ull + static_cast<uint64_t>(ts.tv_nsec);
+      }
+    }
+  }
+  s.count = static_cast<size_t>(n);
+  return n;
+}
+
+SendResult UdpSocket::Send(SendBatch& batch) {
+  SendBatch::Storage& s = *batch.storage_;
+  SendResult result;
+  size_t next = 0;
+  while (next < s.count) {
+    const int n = ::sendmmsg(fd_, s.headers.get() + next, static_cast<unsigned>(s.count - next), MSG_DONTWAIT);
+    if (n > 0) {
+      result.sent += static_cast<size_t>(n);
+      next += static_cast<size_t>(n);
+      continue;
+    }
+    if (n < 0 && errno == EINTR) continue;
+    result.error = n < 0 ? errno : EIO;
+    if (IsBackpressure(result.error)) break;
+    // The error belongs to datagram `next` alone (a bad destination, a datagram too large, an ICMP error
+    // queued on a connected socket); the ones after it still go.
+    ++next;
+  }
+  result.not_sent = s.count - result.sent;
+  return result;
+}
+
+int UdpSocket::SendTo(std::span<const uint8_t> payload, const Endpoint& destination) {
+  ssize_t n;
+  do {
+    n = ::sendto(fd_, payload.data(), payload.size(), 0, destination.sockaddr_ptr(), destination.sockaddr_length());
+  } while (n < 0 && errno == EINTR);
+  return n < 0 ? -errno : 0;
+}
+
+int UdpSocket::Send(std::span<const uint8_t> payload) {
+  ssize_t n;
+  do {
+    n = ::send(fd_, payload.data(), payload.size(), 0);
+  } while (n < 0 && errno == EINTR);
+  return n < 0 ? -errno : 0;
+}
+
+}  // namespace animera::net
