@@ -10,7 +10,7 @@ foreach(schema ${ANIMERA_SCHEMAS})
   set(header ${generated_dir}/protocol/${schema}_generated.h)
   add_custom_command(
     OUTPUT ${header}
-    COMMAND flatbuffers::flatc --cpp --cpp-std c++17 --scoped-enums -o ${generated_dir}/protocol
+    COMMAND flatbuffers::flatc --cpp --cpp-std c++17 --scoped-enums --gen-mutable -o ${generated_dir}/protocol
             ${CMAKE_CURRENT_SOURCE_DIR}/${schema}.fbs
     DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${schema}.fbs ${CMAKE_CURRENT_SOURCE_DIR}/common.fbs
     COMMENT "flatc ${schema}.fbs"

@@ -30,6 +30,9 @@ animera::Axis ReadAxis(fb::Axis axis) {
   return animera::Axis::kPosY;
 }
 
+// The two enums list the axes in the same order, so conversion is a cast.
+static_assert(static_cast<int>(fb::Axis::PosX) == static_cast<int>(animera::Axis::kPosX) &&
+              static_cast<int>(fb::Axis::NegZ) == static_cast<int>(animera::Axis::kNegZ));
 fb::Axis WriteAxis(animera::Axis axis) { return static_cast<fb::Axis>(static_cast<int8_t>(axis)); }
 
 std::string_view View(const flatbuffers::String* s) { return s ? std::string_view(s->data(), s->size()) : std::string_view(); }
@@ -39,6 +42,30 @@ std::vector<std::string> ReadStrings(const flatbuffers::Vector<flatbuffers::Offs
   if (v == nullptr) return out;
   for (const flatbuffers::String* s : *v) out.emplace_back(View(s));
   return out;
+}
+
+// The verifier checks only structure, so an axis convention arrives as raw enum bytes and a double.
+// It is held to what ParseAxisConvention accepts from text: an unknown enum value (a newer sender),
+// up and forward on one axis, or a unit that is not positive and finite would make a singular or NaN
+// conversion in the rig. Returns what is wrong, or an empty string.
+std::string AxesProblem(const fb::AxisConvention* axes) {
+  if (axes == nullptr) return {};
+  const auto known = [](fb::Axis a) { return a >= fb::Axis::MIN && a <= fb::Axis::MAX; };
+  if (!known(axes->up())) return "axis convention: unknown up axis " + std::to_string(static_cast<int>(axes->up()));
+  if (!known(axes->forward())) {
+    return "axis convention: unknown forward axis " + std::to_string(static_cast<int>(axes->forward()));
+  }
+  if (axes->handedness() < fb::Handedness::MIN || axes->handedness() > fb::Handedness::MAX) {
+    return "axis convention: unknown handedness " + std::to_string(static_cast<int>(axes->handedness()));
+  }
+  if (static_cast<int>(axes->up()) / 2 == static_cast<int>(axes->forward()) / 2) {
+    return "axis convention: up and forward must be different axes";
+  }
+  const double units = axes->units_per_meter();
+  if (!(units > 0) || !std::isfinite(units)) {
+    return "axis convention: units_per_meter must be positive and finite, not " + std::to_string(units);
+  }
+  return {};
 }
 
 }  // namespace
@@ -72,15 +99,23 @@ Inspection Inspect(std::span<const uint8_t> datagram) {
 }
 
 DropReason CheckRotations(std::span<animera::Quat> rotations) {
+  // In double: a float norm and reciprocal each add rounding, and renormalising in float left results
+  // up to 1.5e-7 from unit, farther than the float rounding of a unit quaternion (6e-8). Squares of
+  // floats cannot overflow a double, so huge components are caught by the range test below.
+  constexpr double t = kNormTolerance;
+  constexpr double lo = (1 - t) * (1 - t), hi = (1 + t) * (1 + t);
+  // |n - 1| <= 1e-7: already unit to float precision, and its bits are left alone.
+  constexpr double kUnit2 = 2e-7;
   for (animera::Quat& q : rotations) {
     if (!IsFinite(q)) return DropReason::kNonFinite;
-    const float n2 = q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w;
+    const double x = q.x, y = q.y, z = q.z, w = q.w;
+    const double n2 = x * x + y * y + z * z + w * w;
     // |n - 1| <= t  <=>  (1 - t)^2 <= n^2 <= (1 + t)^2, checked without a square root for the common case.
-    constexpr float lo = (1 - kNormTolerance) * (1 - kNormTolerance), hi = (1 + kNormTolerance) * (1 + kNormTolerance);
     if (n2 < lo || n2 > hi) return DropReason::kNotNormalized;
-    if (n2 != 1.0f) {
-      const float inv = 1.0f / std::sqrt(n2);
-      q = animera::Quat{q.x * inv, q.y * inv, q.z * inv, q.w * inv};
+    if (std::abs(n2 - 1.0) > kUnit2) {
+      const double inv = 1.0 / std::sqrt(n2);
+      q = animera::Quat{static_cast<float>(x * inv), static_cast<float>(y * inv), static_cast<float>(z * inv),
+                        static_cast<float>(w * inv)};
     }
   }
   return DropReason::kNone;
@@ -131,7 +166,8 @@ flatbuffers::Offset<fb::Skeleton> WriteSkeleton(flatbuffers::FlatBufferBuilder& 
     const auto name = builder.CreateString(j.name);
     const fb::Vec3 offset(j.offset.x, j.offset.y, j.offset.z);
     const fb::Quat rest(j.rest_rotation.x, j.rest_rotation.y, j.rest_rotation.z, j.rest_rotation.w);
-    joints.push_back(fb::CreateJoint(builder, name, j.parent, &offset, &rest));
+    const fb::Vec3 end = j.end_site ? fb::Vec3(j.end_site->x, j.end_site->y, j.end_site->z) : fb::Vec3();
+    joints.push_back(fb::CreateJoint(builder, name, j.parent, &offset, &rest, j.end_site ? &end : nullptr));
   }
   const auto vector = builder.CreateVector(joints);
   const auto name = builder.CreateString(skeleton.name());
@@ -144,6 +180,7 @@ Result<animera::Skeleton> ReadSkeleton(const fb::Skeleton& skeleton, const std::
     return MakeError(where + ": skeleton has " + std::to_string(skeleton.joints()->size()) + " joints; at most " +
                      std::to_string(kMaxJoints) + " are accepted");
   }
+  if (const std::string problem = AxesProblem(skeleton.axes()); !problem.empty()) return MakeError(where + ": " + problem);
   SkeletonBuilder builder(std::string(View(skeleton.name())));
   builder.SetAxes(ReadAxes(skeleton.axes()));
   for (const fb::Joint* j : *skeleton.joints()) {
@@ -152,6 +189,7 @@ Result<animera::Skeleton> ReadSkeleton(const fb::Skeleton& skeleton, const std::
     joint.parent = j->parent();
     joint.offset = ToVec3(j->offset());
     if (const fb::Quat* r = j->rest_rotation()) joint.rest_rotation = animera::Quat{r->x(), r->y(), r->z(), r->w()};
+    if (const fb::Vec3* e = j->end_site()) joint.end_site = ToVec3(e);
     builder.Add(std::move(joint));
   }
   return builder.Build(where);
@@ -194,6 +232,14 @@ Result<SubscriptionRequest> ReadSubscription(const fb::Subscription& s, const st
   if (const fb::RigOptions* o = s.options()) {
     r.align_rest_pose = o->align_rest_pose();
     r.root_scale = o->root_scale();
+    // 0 asks for the hip-height ratio; NaN or infinity would reach every root position sent.
+    if (!std::isfinite(r.root_scale) || r.root_scale < 0) {
+      return MakeError(where + ": root_scale must be finite and not negative (0: automatic), not " +
+                       std::to_string(r.root_scale));
+    }
+    if (const std::string problem = AxesProblem(o->target_axes()); !problem.empty()) {
+      return MakeError(where + ": target axes: " + problem);
+    }
     if (o->target_axes() != nullptr) r.target_axes = ReadAxes(o->target_axes());
   }
   return r;
