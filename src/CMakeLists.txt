@@ -50,5 +50,39 @@ add_executable(animera
   cli/retarget_command.cc
   cli/inspect_command.cc
   cli/bench_command.cc
+  cli/serve_command.cc
 )
-target_link_libraries(animera PRIVATE animera_core animera_bench_kernels)
+target_link_libraries(animera PRIVATE animera_core animera_server animera_bench_kernels)
+
+# The server's logic without sockets or an event loop (sequence tracking, configuration, the engine),
+# tested on its own; the built-in rigs are compiled in from src/server/rigs.
+set(builtin_rigs ${CMAKE_CURRENT_SOURCE_DIR}/server/rigs/humanik.skel ${CMAKE_CURRENT_SOURCE_DIR}/server/rigs/ipi.bvh
+    ${CMAKE_CURRENT_SOURCE_DIR}/server/rigs/cmu.bvh)
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/embedded_rigs.cc
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/embedded_rigs.cc "-DFILES=${builtin_rigs}"
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed_files.cmake
+  DEPENDS ${builtin_rigs} ${PROJECT_SOURCE_DIR}/cmake/embed_files.cmake
+  COMMENT "embedding built-in rigs"
+  VERBATIM)
+add_library(animera_server_logic STATIC
+  server/sequence.cc
+  server/config.cc
+  server/engine.cc
+  ${CMAKE_CURRENT_BINARY_DIR}/embedded_rigs.cc
+)
+target_link_libraries(animera_server_logic PUBLIC animera_core animera_wire animera_net)
+
+# UDP sockets with batched system calls (recvmmsg / sendmmsg): plain POSIX, no event library.
+add_library(animera_net STATIC net/endpoint.cc net/udp_socket.cc)
+target_link_libraries(animera_net PUBLIC animera_core)
+
+# The server shell: the engine on a libuv event loop.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBUV REQUIRED IMPORTED_TARGET libuv)
+add_library(animera_server STATIC server/server.cc)
+target_link_libraries(animera_server PUBLIC animera_server_logic PkgConfig::LIBUV)
+
+# The client library engines and tools link: senders (live sources) and subscribers.
+add_library(animera_client STATIC client/transport.cc client/sender.cc client/subscriber.cc)
+target_link_libraries(animera_client PUBLIC animera_net animera_wire Threads::Threads)

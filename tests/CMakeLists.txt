@@ -38,3 +38,31 @@ add_test(NAME cli.rejects_missing_file COMMAND animera inspect ${CMAKE_CURRENT_B
 set_tests_properties(cli.rejects_missing_file PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli.rejects_unknown_command COMMAND animera frobnicate)
 set_tests_properties(cli.rejects_unknown_command PROPERTIES WILL_FAIL TRUE)
+
+animera_test(wire_test)
+target_link_libraries(wire_test PRIVATE animera_wire)
+
+animera_test(sequence_test)
+target_link_libraries(sequence_test PRIVATE animera_server_logic)
+
+# UDP sockets over real loopback sockets.
+animera_test(udp_socket_test)
+target_link_libraries(udp_socket_test PRIVATE animera_net)
+
+# The server engine without sockets.
+animera_test(engine_test)
+target_link_libraries(engine_test PRIVATE animera_server_logic)
+
+# The frame path's allocations, counted by a replacement global allocator.
+animera_test(allocation_test)
+target_link_libraries(allocation_test PRIVATE animera_server_logic)
+
+# The client library: lossy and UDP transports, the sender, and the subscriber against a fake server.
+foreach(t client_transport_test client_subscriber_test)
+  animera_test(${t})
+  target_link_libraries(${t} PRIVATE animera_client)
+endforeach()
+
+# The server over real loopback sockets, with the client library.
+animera_test(server_e2e_test)
+target_link_libraries(server_e2e_test PRIVATE animera_server animera_client)

@@ -1,0 +1,74 @@
+// SPDX-License-Identifier: MIT
+#include "client/sender.h"
+
+#include <random>
+#include <utility>
+
+#include "net/udp_socket.h"
+#include "wire/messages.h"
+
+namespace animera::client {
+namespace {
+
+uint64_t RandomSession() {
+  std::random_device device;
+  const uint64_t high = device(), low = device();
+  return (high << 32) ^ low;
+}
+
+}  // namespace
+
+Sender::Sender(net::Endpoint server, std::string stream, uint64_t session, std::unique_ptr<Transport> transport)
+    : server_(server), stream_(std::move(stream)), session_(session), transport_(std::move(transport)) {}
+
+Sender::Sender(Sender&&) noexcept = default;
+Sender& Sender::operator=(Sender&&) noexcept = default;
+Sender::~Sender() = default;
+
+Result<Sender> Sender::Open(const net::Endpoint& server, std::string stream, const SenderOptions& options,
+                            std::unique_ptr<Transport> transport) {
+  if (stream.empty()) return MakeError("sender to " + server.ToString() + ": the stream name is empty");
+  if (transport == nullptr) {
+    Result<std::unique_ptr<UdpTransport>> udp = UdpTransport::Open(server);
+    if (!udp) return MakeError("sender '" + stream + "': " + udp.message());
+    transport = std::move(*udp);
+  }
+  const uint64_t session = options.session ? *options.session : RandomSession();
+  return Sender(server, std::move(stream), session, std::move(transport));
+}
+
+Status Sender::Announce(const Skeleton& skeleton) {
+  wire::BuildSkeletonAnnouncement(builder_, stream_, session_, skeleton);
+  if (builder_.GetSize() > wire::kMaxDatagram) {
+    return MakeError("sender '" + stream_ + "': the announcement of skeleton '" + skeleton.name() + "' (" +
+                     std::to_string(skeleton.size()) + " joints) takes " + std::to_string(builder_.GetSize()) +
+                     " bytes, more than one datagram (" + std::to_string(wire::kMaxDatagram) + ")");
+  }
+  announced_joints_ = skeleton.size();
+  return transport_->Send(wire::Bytes(builder_));
+}
+
+Status Sender::SendFrame(std::span<const Quat> rotations, Vec3 root_position, uint64_t capture_time_ns) {
+  if (rotations.size() > wire::kMaxJoints) {
+    return MakeError("sender '" + stream_ + "': a frame of " + std::to_string(rotations.size()) +
+                     " rotations; at most " + std::to_string(wire::kMaxJoints) + " are accepted");
+  }
+  if (announced_joints_ && rotations.size() != *announced_joints_) {
+    return MakeError("sender '" + stream_ + "': a frame of " + std::to_string(rotations.size()) +
+                     " rotations, but the announced skeleton has " + std::to_string(*announced_joints_) + " joints");
+  }
+  wire::SourceFrameFields fields;
+  fields.stream = stream_;
+  fields.sequence = ++sequence_;
+  fields.session = session_;
+  fields.capture_time_ns = capture_time_ns;
+  fields.root_position = root_position;
+  // Stamped as late as possible: the server measures network time from it.
+  fields.send_time_ns = net::MonotonicNowNs();
+  wire::BuildSourceFrame(builder_, fields, rotations);
+  return transport_->Send(wire::Bytes(builder_));
+}
+
+void Sender::SetTransport(std::unique_ptr<Transport> transport) { transport_ = std::move(transport); }
+
+}  // namespace animera::client

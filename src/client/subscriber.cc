@@ -1,0 +1,555 @@
+// SPDX-License-Identifier: MIT
+#include "client/subscriber.h"
+
+#include <poll.h>
+#include <sys/eventfd.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <bit>
+#include <climits>
+#include <condition_variable>
+#include <cstring>
+#include <mutex>
+#include <optional>
+#include <random>
+#include <string_view>
+#include <thread>
+#include <utility>
+
+namespace animera::client {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using wire::DropReason;
+
+// Frames are at most 16 KiB (kMaxJoints rotations); the slots are sized for any datagram so a large
+// ack or stats reply is never cut.
+constexpr size_t kReceiveSlots = 8;
+constexpr int kStatsSends = 3;
+constexpr size_t kStatsRepliesKept = 8;
+
+uint64_t RandomNonZero() {
+  std::random_device device;
+  uint64_t v = 0;
+  while (v == 0) v = (static_cast<uint64_t>(device()) << 32) ^ device();
+  return v;
+}
+
+std::string Ms(std::chrono::milliseconds d) { return std::to_string(d.count()) + " ms"; }
+
+int PollMs(Clock::time_point now, Clock::time_point until) {
+  if (until <= now) return 0;
+  const auto ms = std::chrono::ceil<std::chrono::milliseconds>(until - now).count();
+  return static_cast<int>(std::min<decltype(ms)>(ms, INT_MAX));
+}
+
+void CpuRelax() {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#else
+  std::this_thread::yield();
+#endif
+}
+
+std::vector<uint8_t> Bytes(const flatbuffers::FlatBufferBuilder& builder) {
+  const std::span<const uint8_t> b = wire::Bytes(builder);
+  return {b.begin(), b.end()};
+}
+
+// The newest frame, published by one writer under a sequence lock. Every shared word is a std::atomic,
+// so readers racing the writer are well defined (and clean under ThreadSanitizer); a reader whose copy
+// overlapped a write sees the version change and copies again. Storage is sized once for
+// wire::kMaxJoints rotations.
+//
+// Ordering: the writer makes the version odd, stores each word with release (so the odd version is
+// visible before any new word), then stores the next even version. A reader loads the version, the
+// words with acquire (so the version check after them cannot move earlier), and the version again: if
+// it saw any word of a newer write, it also sees that write's odd version and retries. The version
+// store and the first version load are seq_cst for WaitForFrame's waiter handshake.
+class FrameStore {
+ public:
+  struct Header {
+    uint64_t sequence = 0, capture_time_ns = 0, source_send_time_ns = 0, server_receive_time_ns = 0,
+             server_send_time_ns = 0, client_receive_time_ns = 0;
+    Vec3 root_position{0.0f};
+    int32_t root_joint = -1;
+    uint32_t rig_generation = 0;
+    uint32_t count = 0;  // rotations
+    uint64_t source_session = 0;
+  };
+
+  FrameStore() : words_(std::make_unique<std::atomic<uint64_t>[]>(kHeaderWords + 2 * wire::kMaxJoints)) {}
+
+  // `rotations`: count * 16 bytes (x, y, z, w floats), any alignment.
+  void Write(const Header& h, const uint8_t* rotations) {
+    const uint64_t v = version_.load(std::memory_order_relaxed);
+    version_.store(v + 1, std::memory_order_relaxed);
+    const uint64_t packed[kHeaderWords] = {
+        h.sequence,
+        h.capture_time_ns,
+        h.source_send_time_ns,
+        h.server_receive_time_ns,
+        h.server_send_time_ns,
+        h.client_receive_time_ns,
+        Bits(h.root_position.x) | static_cast<uint64_t>(Bits(h.root_position.y)) << 32,
+        Bits(h.root_position.z) | static_cast<uint64_t>(static_cast<uint32_t>(h.root_joint)) << 32,
+        h.rig_generation | static_cast<uint64_t>(h.count) << 32,
+        h.source_session,
+    };
+    for (size_t i = 0; i < kHeaderWords; ++i) words_[i].store(packed[i], std::memory_order_release);
+    for (size_t i = 0; i < 2 * size_t{h.count}; ++i) {
+      uint64_t word;
+      std::memcpy(&word, rotations + 8 * i, sizeof word);
+      words_[kHeaderWords + i].store(word, std::memory_order_release);
+    }
+    version_.store(v + 2, std::memory_order_seq_cst);
+  }
+
+  // False before the first Write. `rotations` is resized to the frame's count.
+  bool Read(Header& h, std::vector<Quat>& rotations) const {
+    for (;;) {
+      const uint64_t v = version_.load(std::memory_order_seq_cst);
+      if (v == 0) return false;
+      if (v & 1) {
+        CpuRelax();
+        continue;
+      }
+      uint64_t packed[kHeaderWords];
+      for (size_t i = 0; i < kHeaderWords; ++i) packed[i] = words_[i].load(std::memory_order_acquire);
+      // Checked before resizing, so a torn count never sizes the vector.
+      if (version_.load(std::memory_order_relaxed) != v) continue;
+      const uint32_t count = static_cast<uint32_t>(packed[8] >> 32);
+      rotations.resize(count);
+      auto* out = reinterpret_cast<unsigned char*>(rotations.data());
+      for (size_t i = 0; i < 2 * size_t{count}; ++i) {
+        const uint64_t word = words_[kHeaderWords + i].load(std::memory_order_acquire);
+        std::memcpy(out + 8 * i, &word, sizeof word);
+      }
+      if (version_.load(std::memory_order_relaxed) != v) continue;
+      h.sequence = packed[0];
+      h.capture_time_ns = packed[1];
+      h.source_send_time_ns = packed[2];
+      h.server_receive_time_ns = packed[3];
+      h.server_send_time_ns = packed[4];
+      h.client_receive_time_ns = packed[5];
+      h.root_position = Vec3(Float(packed[6]), Float(packed[6] >> 32), Float(packed[7]));
+      h.root_joint = static_cast<int32_t>(static_cast<uint32_t>(packed[7] >> 32));
+      h.rig_generation = static_cast<uint32_t>(packed[8]);
+      h.count = count;
+      h.source_session = packed[9];
+      return true;
+    }
+  }
+
+ private:
+  static constexpr size_t kHeaderWords = 10;
+  static uint32_t Bits(float f) { return std::bit_cast<uint32_t>(f); }
+  static float Float(uint64_t low) { return std::bit_cast<float>(static_cast<uint32_t>(low)); }
+
+  alignas(64) std::atomic<uint64_t> version_{0};
+  std::unique_ptr<std::atomic<uint64_t>[]> words_;
+};
+
+}  // namespace
+
+struct Subscriber::Core {
+  net::Endpoint server;
+  std::string stream;
+  std::string where;  // "subscription to stream 'x' at host:port", for messages
+  uint64_t request_id = 0;
+  net::UdpSocket socket;
+  net::ReceiveBatch batch{kReceiveSlots, net::ReceiveBatch::kDefaultSlotCapacity};
+  int wake_fd = -1;  // an eventfd: the destructor's wake-up for the receive thread
+  std::chrono::milliseconds heartbeat_interval{1000};
+  std::vector<uint8_t> subscribe_bytes, heartbeat_bytes, unsubscribe_bytes;
+  bool acknowledged = false;  // an Ok or Pending ack arrived: the server holds a subscription to end
+  std::thread thread;
+  std::atomic<bool> stop{false};
+
+  FrameStore store;
+  // Ordering state, touched only by whoever receives: Subscribe's caller, then the receive thread.
+  bool have_frame = false;
+  uint64_t newest_sequence = 0;
+  uint32_t generation = 0;
+  uint64_t session = 0;
+  std::array<uint64_t, kRetiredSessions> retired{};
+  size_t retired_count = 0, retired_next = 0;
+
+  std::atomic<int> waiters{0};
+  std::mutex wait_mutex;
+  std::condition_variable wait_cv;
+
+  mutable std::mutex ack_mutex;
+  std::optional<wire::AckInfo> latest_ack;
+
+  std::mutex stats_mutex;
+  std::condition_variable stats_cv;
+  std::vector<wire::StatsInfo> stats_replies;
+  std::atomic<uint64_t> next_stats_id{1};
+
+  std::atomic<uint64_t> datagrams{0}, frames{0}, acks{0}, stats{0}, heartbeats_sent{0}, send_failures{0},
+      receive_errors{0};
+  std::array<std::atomic<uint64_t>, static_cast<size_t>(DropReason::kCount)> drops{};
+
+  ~Core() {
+    Stop();
+    if (wake_fd >= 0) ::close(wake_fd);
+  }
+
+  void Drop(DropReason reason) { drops[static_cast<size_t>(reason)].fetch_add(1, std::memory_order_relaxed); }
+
+  bool SendControl(std::span<const uint8_t> bytes) {
+    if (socket.SendTo(bytes, server) < 0) {
+      send_failures.fetch_add(1, std::memory_order_relaxed);
+      return false;
+    }
+    return true;
+  }
+
+  std::optional<wire::AckInfo> LatestAck() const {
+    std::lock_guard lock(ack_mutex);
+    return latest_ack;
+  }
+
+  // Receives until the socket is empty.
+  void Drain() {
+    for (;;) {
+      const int n = socket.Receive(batch);
+      if (n < 0) receive_errors.fetch_add(1, std::memory_order_relaxed);
+      if (n <= 0) return;
+      for (const net::ReceivedDatagram& d : batch.datagrams()) Handle(d);
+      if (static_cast<size_t>(n) < batch.capacity()) return;
+    }
+  }
+
+  void Handle(const net::ReceivedDatagram& d) {
+    datagrams.fetch_add(1, std::memory_order_relaxed);
+    if (d.truncated) return Drop(DropReason::kTooLarge);
+    const wire::Inspection inspection = wire::Inspect(d.bytes);
+    if (inspection.drop != DropReason::kNone) return Drop(inspection.drop);
+    switch (inspection.kind) {
+      case wire::MessageKind::kTargetFrame:
+        return HandleFrame(*flatbuffers::GetRoot<fb::TargetFrame>(d.bytes.data()), d.receive_time_ns);
+      case wire::MessageKind::kSubscriptionAck:
+        return HandleAck(*flatbuffers::GetRoot<fb::SubscriptionAck>(d.bytes.data()));
+      case wire::MessageKind::kStats:
+        return HandleStats(*flatbuffers::GetRoot<fb::Stats>(d.bytes.data()));
+      default:
+        return Drop(DropReason::kWrongPort);
+    }
+  }
+
+  void HandleFrame(const fb::TargetFrame& frame, uint64_t receive_ns) {
+    if (frame.stream() != nullptr && frame.stream()->string_view() != stream) return Drop(DropReason::kUnknownStream);
+    const auto* rotations = frame.rotations();
+    const size_t count = rotations != nullptr ? rotations->size() : 0;
+    if (count > wire::kMaxJoints) return Drop(DropReason::kJointCountMismatch);
+    const uint64_t sequence = frame.sequence();
+    const uint32_t rig_generation = frame.rig_generation();
+    const uint64_t source_session = frame.source_session();
+    if (have_frame && rig_generation == generation) {
+      if (source_session != session) {
+        if (IsRetired(source_session)) return Drop(DropReason::kStale);
+        Retire(session);
+      } else if (sequence == newest_sequence) {
+        return Drop(DropReason::kDuplicate);
+      } else if (sequence < newest_sequence && newest_sequence - sequence <= kRestartWindow) {
+        return Drop(DropReason::kStale);
+      }
+    } else if (have_frame && rig_generation < generation) {
+      return Drop(DropReason::kStale);
+    }
+    FrameStore::Header h;
+    h.sequence = sequence;
+    h.capture_time_ns = frame.capture_time_ns();
+    h.source_send_time_ns = frame.source_send_time_ns();
+    h.server_receive_time_ns = frame.server_receive_time_ns();
+    h.server_send_time_ns = frame.server_send_time_ns();
+    h.client_receive_time_ns = receive_ns;
+    h.root_position = wire::ToVec3(frame.root_position());
+    h.root_joint = frame.root_joint();
+    h.rig_generation = rig_generation;
+    h.count = static_cast<uint32_t>(count);
+    h.source_session = source_session;
+    store.Write(h, rotations != nullptr ? rotations->Data() : nullptr);
+    have_frame = true;
+    newest_sequence = sequence;
+    generation = rig_generation;
+    session = source_session;
+    frames.fetch_add(1, std::memory_order_relaxed);
+    // Only a waiting WaitForFrame costs the writer a lock; the seq_cst pair (this load, the waiter's
+    // increment) makes sure one of the two sees the other.
+    if (waiters.load(std::memory_order_seq_cst) > 0) {
+      { std::lock_guard lock(wait_mutex); }
+      wait_cv.notify_all();
+    }
+  }
+
+  bool IsRetired(uint64_t s) const {
+    return std::find(retired.begin(), retired.begin() + static_cast<std::ptrdiff_t>(retired_count), s) !=
+           retired.begin() + static_cast<std::ptrdiff_t>(retired_count);
+  }
+  void Retire(uint64_t s) {
+    retired[retired_next] = s;
+    retired_next = (retired_next + 1) % kRetiredSessions;
+    retired_count = std::min(retired_count + 1, kRetiredSessions);
+  }
+
+  void HandleAck(const fb::SubscriptionAck& message) {
+    if (message.request_id() != request_id ||
+        (message.stream() != nullptr && message.stream()->size() != 0 && message.stream()->string_view() != stream)) {
+      return Drop(DropReason::kUnknownSubscription);
+    }
+    wire::AckInfo ack = wire::ReadSubscriptionAck(message);
+    acks.fetch_add(1, std::memory_order_relaxed);
+    if (ack.status != fb::AckStatus::Error) acknowledged = true;
+    std::lock_guard lock(ack_mutex);
+    latest_ack = std::move(ack);
+  }
+
+  void HandleStats(const fb::Stats& message) {
+    wire::StatsInfo info = wire::ReadStats(message);
+    stats.fetch_add(1, std::memory_order_relaxed);
+    {
+      std::lock_guard lock(stats_mutex);
+      stats_replies.push_back(std::move(info));
+      // Replies nobody waits for any more (a request that timed out) must not pile up.
+      if (stats_replies.size() > kStatsRepliesKept) stats_replies.erase(stats_replies.begin());
+    }
+    stats_cv.notify_all();
+  }
+
+  void Run() {
+    Clock::time_point next_heartbeat = Clock::now() + heartbeat_interval;
+    while (!stop.load(std::memory_order_acquire)) {
+      Clock::time_point now = Clock::now();
+      if (now >= next_heartbeat) {
+        if (SendControl(heartbeat_bytes)) heartbeats_sent.fetch_add(1, std::memory_order_relaxed);
+        next_heartbeat += heartbeat_interval;
+        // After a stall, resume the rhythm from now instead of sending a burst.
+        if (next_heartbeat <= now) next_heartbeat = now + heartbeat_interval;
+      }
+      pollfd fds[2] = {{socket.fd(), POLLIN, 0}, {wake_fd, POLLIN, 0}};
+      ::poll(fds, 2, PollMs(now, next_heartbeat));
+      if (fds[1].revents != 0) break;
+      if (fds[0].revents != 0) Drain();
+    }
+  }
+
+  void Stop() {
+    if (thread.joinable()) {
+      stop.store(true, std::memory_order_release);
+      const uint64_t one = 1;
+      if (::write(wake_fd, &one, sizeof one) < 0) {
+        // The eventfd cannot be full after one write; the stop flag is still seen within a heartbeat.
+      }
+      thread.join();
+    }
+    if (acknowledged) {
+      SendControl(unsubscribe_bytes);
+      acknowledged = false;
+    }
+  }
+};
+
+Subscriber::Subscriber(std::unique_ptr<Core> core) : core_(std::move(core)) {}
+Subscriber::Subscriber(Subscriber&&) noexcept = default;
+Subscriber& Subscriber::operator=(Subscriber&&) noexcept = default;
+Subscriber::~Subscriber() = default;
+
+Result<Subscriber> Subscriber::Subscribe(const net::Endpoint& server, wire::SubscriptionRequest request,
+                                         const SubscriberOptions& options) {
+  const std::string where = "subscription to stream '" + request.stream + "' at " + server.ToString();
+  if (!server.valid()) return MakeError(where + ": no server address");
+  if (request.stream.empty()) return MakeError(where + ": the stream name is empty");
+  Result<net::UdpSocket> socket = net::UdpSocket::Bind(net::Endpoint::Any(server.family(), 0), options.socket);
+  if (!socket) return MakeError(where + ": " + socket.message());
+
+  auto core = std::make_unique<Core>();
+  core->server = server;
+  core->stream = request.stream;
+  core->where = where;
+  core->socket = std::move(*socket);
+  core->wake_fd = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
+  if (core->wake_fd < 0) return MakeError(where + ": eventfd: " + net::ErrnoText(errno));
+
+  request.action = fb::SubscriptionAction::Subscribe;
+  if (request.request_id == 0) request.request_id = RandomNonZero();
+  core->request_id = request.request_id;
+  flatbuffers::FlatBufferBuilder builder;
+  wire::BuildSubscription(builder, request);
+  core->subscribe_bytes = Bytes(builder);
+  if (core->subscribe_bytes.size() > wire::kMaxDatagram) {
+    return MakeError(where + ": the subscription takes " + std::to_string(core->subscribe_bytes.size()) +
+                     " bytes, more than one datagram (" + std::to_string(wire::kMaxDatagram) + ")");
+  }
+  wire::SubscriptionRequest control;
+  control.stream = request.stream;
+  control.request_id = request.request_id;
+  control.action = fb::SubscriptionAction::Heartbeat;
+  wire::BuildSubscription(builder, control);
+  core->heartbeat_bytes = Bytes(builder);
+  control.action = fb::SubscriptionAction::Unsubscribe;
+  wire::BuildSubscription(builder, control);
+  core->unsubscribe_bytes = Bytes(builder);
+
+  const auto interval_for = [&](const wire::AckInfo& ack) {
+    if (options.heartbeat_interval.count() > 0) return options.heartbeat_interval;
+    if (ack.heartbeat_interval_ms > 0) return std::chrono::milliseconds(ack.heartbeat_interval_ms);
+    return std::chrono::milliseconds(1000);
+  };
+
+  const Clock::time_point start = Clock::now();
+  const Clock::time_point deadline = start + options.ack_timeout;
+  const int max_sends = std::max(1, options.send_attempts);
+  const auto spacing = std::chrono::duration_cast<Clock::duration>(options.ack_timeout) / max_sends;
+  int sends = 0;
+  Clock::time_point next_send = start;
+  std::optional<Clock::time_point> next_heartbeat;  // set while the server says Pending
+  for (;;) {
+    const std::optional<wire::AckInfo> ack = core->LatestAck();
+    const Clock::time_point now = Clock::now();
+    if (ack && ack->status == fb::AckStatus::Ok) {
+      core->heartbeat_interval = interval_for(*ack);
+      break;
+    }
+    if (ack && ack->status == fb::AckStatus::Error) return MakeError(where + ": refused by the server: " + ack->message);
+    const bool pending = ack.has_value();
+    if (now >= deadline) {
+      if (pending) {
+        return MakeError(where + ": still pending after " + Ms(options.ack_timeout) +
+                         " (the stream has not announced its skeleton): " + ack->message);
+      }
+      return MakeError(where + ": no answer within " + Ms(options.ack_timeout) + " (" + std::to_string(sends) +
+                       " attempts); is the server running, and is this its subscriber port?");
+    }
+    // Resend only while the server has said nothing: once it answered Pending it knows us, and heartbeats
+    // keep that pending subscription alive.
+    if (!pending && sends < max_sends && now >= next_send) {
+      if (const int rc = core->socket.SendTo(core->subscribe_bytes, server); rc < 0) {
+        return MakeError(where + ": send: " + net::ErrnoText(rc));
+      }
+      ++sends;
+      next_send += spacing;
+    }
+    if (pending && !next_heartbeat) next_heartbeat = now + interval_for(*ack);
+    if (next_heartbeat && now >= *next_heartbeat) {
+      if (core->SendControl(core->heartbeat_bytes)) core->heartbeats_sent.fetch_add(1, std::memory_order_relaxed);
+      *next_heartbeat += interval_for(*ack);
+    }
+    Clock::time_point wake = deadline;
+    if (!pending && sends < max_sends) wake = std::min(wake, next_send);
+    if (next_heartbeat) wake = std::min(wake, *next_heartbeat);
+    pollfd fd{core->socket.fd(), POLLIN, 0};
+    ::poll(&fd, 1, PollMs(now, wake));
+    core->Drain();
+  }
+
+  Core* running = core.get();
+  core->thread = std::thread([running] { running->Run(); });
+  return Subscriber(std::move(core));
+}
+
+bool Subscriber::Latest(TargetFrame& out) const {
+  FrameStore::Header h;
+  if (!core_->store.Read(h, out.rotations)) return false;
+  if (out.stream != core_->stream) out.stream = core_->stream;
+  out.sequence = h.sequence;
+  out.capture_time_ns = h.capture_time_ns;
+  out.source_send_time_ns = h.source_send_time_ns;
+  out.server_receive_time_ns = h.server_receive_time_ns;
+  out.server_send_time_ns = h.server_send_time_ns;
+  out.client_receive_time_ns = h.client_receive_time_ns;
+  out.root_position = h.root_position;
+  out.root_joint = h.root_joint;
+  out.rig_generation = h.rig_generation;
+  out.source_session = h.source_session;
+  return true;
+}
+
+bool Subscriber::WaitForFrame(uint64_t after_sequence, std::chrono::nanoseconds timeout, TargetFrame& out) const {
+  Core& c = *core_;
+  const Clock::time_point deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(timeout);
+  c.waiters.fetch_add(1, std::memory_order_seq_cst);
+  bool got = false;
+  {
+    std::unique_lock lock(c.wait_mutex);
+    for (;;) {
+      if (Latest(out) && out.sequence > after_sequence) {
+        got = true;
+        break;
+      }
+      if (c.wait_cv.wait_until(lock, deadline) == std::cv_status::timeout) {
+        got = Latest(out) && out.sequence > after_sequence;
+        break;
+      }
+    }
+  }
+  c.waiters.fetch_sub(1, std::memory_order_seq_cst);
+  return got;
+}
+
+Result<wire::StatsInfo> Subscriber::RequestStats(std::chrono::milliseconds timeout) {
+  Core& c = *core_;
+  const uint64_t id = c.next_stats_id.fetch_add(1, std::memory_order_relaxed);
+  flatbuffers::FlatBufferBuilder builder;
+  wire::BuildStatsRequest(builder, id);
+  const Clock::time_point start = Clock::now(), deadline = start + timeout;
+  const auto spacing = std::chrono::duration_cast<Clock::duration>(timeout) / kStatsSends;
+  Clock::time_point next_send = start;
+  int sends = 0;
+  std::unique_lock lock(c.stats_mutex);
+  for (;;) {
+    const auto found = std::find_if(c.stats_replies.begin(), c.stats_replies.end(),
+                                    [id](const wire::StatsInfo& s) { return s.request_id == id; });
+    if (found != c.stats_replies.end()) {
+      wire::StatsInfo info = std::move(*found);
+      c.stats_replies.erase(found);
+      return info;
+    }
+    const Clock::time_point now = Clock::now();
+    if (now >= deadline) {
+      return MakeError("stats request to " + c.server.ToString() + ": no reply within " + Ms(timeout) + " (" +
+                       std::to_string(sends) + " attempts)");
+    }
+    if (sends < kStatsSends && now >= next_send) {
+      lock.unlock();
+      c.SendControl(wire::Bytes(builder));
+      lock.lock();
+      ++sends;
+      next_send += spacing;
+      continue;
+    }
+    c.stats_cv.wait_until(lock, sends < kStatsSends ? std::min(deadline, next_send) : deadline);
+  }
+}
+
+wire::AckInfo Subscriber::ack() const {
+  std::optional<wire::AckInfo> ack = core_->LatestAck();
+  return ack ? std::move(*ack) : wire::AckInfo{};
+}
+
+SubscriberCounters Subscriber::counters() const {
+  const Core& c = *core_;
+  SubscriberCounters out;
+  out.datagrams = c.datagrams.load(std::memory_order_relaxed);
+  out.frames = c.frames.load(std::memory_order_relaxed);
+  out.acks = c.acks.load(std::memory_order_relaxed);
+  out.stats = c.stats.load(std::memory_order_relaxed);
+  out.heartbeats_sent = c.heartbeats_sent.load(std::memory_order_relaxed);
+  out.send_failures = c.send_failures.load(std::memory_order_relaxed);
+  out.receive_errors = c.receive_errors.load(std::memory_order_relaxed);
+  for (size_t i = 0; i < out.drops.size(); ++i) out.drops[i] = c.drops[i].load(std::memory_order_relaxed);
+  return out;
+}
+
+const net::Endpoint& Subscriber::server() const { return core_->server; }
+net::Endpoint Subscriber::local_endpoint() const { return core_->socket.LocalEndpoint(); }
+const std::string& Subscriber::stream() const { return core_->stream; }
+uint64_t Subscriber::request_id() const { return core_->request_id; }
+std::chrono::milliseconds Subscriber::heartbeat_interval() const { return core_->heartbeat_interval; }
+
+}  // namespace animera::client

@@ -1,0 +1,134 @@
+// SPDX-License-Identifier: MIT
+//
+// The client side of a subscription, for engines and tools: subscribes to one stream on the server's
+// subscriber port (wire::kDefaultSubscriberPort), then a background thread receives the TargetFrames,
+// keeps the newest, and sends the heartbeats that keep the subscription alive.
+//
+// Threads: Latest() may be called from any number of threads at once and takes no lock: the receive
+// thread publishes each kept frame into preallocated storage under a sequence lock (std::atomic only),
+// and a reader copies it out, retrying in the rare case the writer was mid-frame. The receive thread
+// allocates nothing per frame. The other members may be called from any thread.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "base/result.h"
+#include "math/quat.h"
+#include "net/endpoint.h"
+#include "net/udp_socket.h"
+#include "wire/drop_reason.h"
+#include "wire/messages.h"
+
+namespace animera::client {
+
+// One retargeted frame, copied out of the subscriber. Times are nanoseconds: the capture and source
+// send times are on the source host's CLOCK_MONOTONIC, the server times on the server's, and
+// client_receive_time_ns on this host's (taken right after the receive system call returned).
+struct TargetFrame {
+  std::string stream;
+  uint64_t sequence = 0;  // the source frame's sequence
+  uint64_t capture_time_ns = 0;
+  uint64_t source_send_time_ns = 0;
+  uint64_t server_receive_time_ns = 0;
+  uint64_t server_send_time_ns = 0;
+  uint64_t client_receive_time_ns = 0;
+  // Local to the parent, in the subscriber's skeleton order (SubscriptionAck::target_joints). Resized
+  // to the frame's joint count: reserve it once and copying a frame never allocates.
+  std::vector<Quat> rotations;
+  Vec3 root_position{0.0f};  // local translation of joint `root_joint`
+  int32_t root_joint = -1;   // -1: the server drives no root motion
+  uint32_t rig_generation = 0;
+  uint64_t source_session = 0;  // the source's run: a change means the source restarted
+};
+
+struct SubscriberOptions {
+  // How long Subscribe waits for an Ok acknowledgement. The Subscription is sent up to `send_attempts`
+  // times, evenly spread over the timeout, until the server answers at all.
+  std::chrono::milliseconds ack_timeout{2000};
+  int send_attempts = 4;
+  // 0: the ack's heartbeat_interval_ms, or 1 s when it gives none.
+  std::chrono::milliseconds heartbeat_interval{0};
+  net::SocketOptions socket{.receive_buffer_bytes = 1 << 20};
+};
+
+struct SubscriberCounters {
+  uint64_t datagrams = 0;        // everything the socket delivered
+  uint64_t frames = 0;           // TargetFrames kept as the newest (each one Latest() could return)
+  uint64_t acks = 0;             // SubscriptionAcks for this subscription, repeats included
+  uint64_t stats = 0;            // Stats replies
+  uint64_t heartbeats_sent = 0;
+  uint64_t send_failures = 0;    // heartbeats, subscriptions and stats requests the socket refused
+  uint64_t receive_errors = 0;   // receive calls that failed with an errno
+  // Datagrams dropped, by reason: kTooLarge (truncated), the Inspect reasons, kWrongPort (a valid
+  // message a client does not take), kUnknownStream (a frame of another stream), kUnknownSubscription
+  // (an ack for another request), kJointCountMismatch (more than wire::kMaxJoints rotations), kStale
+  // (older than the newest frame), kDuplicate (the newest frame again).
+  wire::DropCounts drops{};
+};
+
+class Subscriber {
+ public:
+  // Frame ordering, the server's own rules (server::SequenceTracker) applied to what the network
+  // between server and client reorders. A frame is kept when it is newer than the newest kept one:
+  //   - a higher rig_generation starts a new order; a lower one is stale;
+  //   - within a generation, a source_session other than the newest frame's is a source restart: kept,
+  //     and the replaced session is retired (its late frames are stale; the last kRetiredSessions are
+  //     remembered);
+  //   - within a session, by sequence: equal is a duplicate, lower is stale unless more than
+  //     kRestartWindow behind (a source that started again without a new session).
+  static constexpr uint64_t kRestartWindow = 10000;
+  static constexpr size_t kRetiredSessions = 4;
+
+  // Binds an ephemeral UDP port of the server's family, sends `request` (action forced to Subscribe;
+  // request_id 0 is replaced by a random one) and waits for the server's acknowledgement:
+  //   - Ok: returns, with the ack readable through ack(), and starts the receive thread;
+  //   - Error: fails with the server's message;
+  //   - Pending (the stream has not announced its skeleton): keeps waiting, sending heartbeats, for the
+  //     Ok that follows; fails at the timeout saying the subscription is still pending, with the
+  //     server's message.
+  // No answer within the timeout fails naming the server and the time waited. Frames arriving before
+  // the Ok ack are kept.
+  static Result<Subscriber> Subscribe(const net::Endpoint& server, wire::SubscriptionRequest request,
+                                      const SubscriberOptions& options = {});
+
+  Subscriber(Subscriber&&) noexcept;
+  Subscriber& operator=(Subscriber&&) noexcept;
+  // Stops the receive thread, then sends an Unsubscribe.
+  ~Subscriber();
+
+  // Copies the newest frame into `out`; false (and `out` untouched) before the first frame. Lock-free
+  // and, once out.rotations has the capacity, allocation-free (out.stream is assigned only when it
+  // differs).
+  bool Latest(TargetFrame& out) const;
+
+  // Blocks until the newest frame's sequence is greater than `after_sequence` and copies it into
+  // `out`; false at the timeout (`out` may then hold an older frame). Pass 0 for any frame (and after a
+  // source restart, whose sequence starts again).
+  bool WaitForFrame(uint64_t after_sequence, std::chrono::nanoseconds timeout, TargetFrame& out) const;
+
+  // Sends a StatsRequest from this subscription's socket and waits for the matching Stats reply,
+  // resending up to three times within the timeout. Fails at the timeout naming the server.
+  Result<wire::StatsInfo> RequestStats(std::chrono::milliseconds timeout = std::chrono::milliseconds(1000));
+
+  // The newest acknowledgement for this subscription: the Ok that Subscribe returned with, or a later
+  // one (the server acknowledges again when it rebuilds the rig).
+  wire::AckInfo ack() const;
+  SubscriberCounters counters() const;
+
+  const net::Endpoint& server() const;
+  net::Endpoint local_endpoint() const;
+  const std::string& stream() const;
+  uint64_t request_id() const;
+  std::chrono::milliseconds heartbeat_interval() const;
+
+ private:
+  struct Core;
+  explicit Subscriber(std::unique_ptr<Core> core);
+  std::unique_ptr<Core> core_;
+};
+
+}  // namespace animera::client

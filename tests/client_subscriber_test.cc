@@ -1,0 +1,522 @@
+// SPDX-License-Identifier: MIT
+// The Subscriber against a tiny fake server on loopback: acknowledgements, newest-frame ordering,
+// heartbeats, stats, and torn-free lock-free reads while frames stream.
+#include "client/subscriber.h"
+
+#include <poll.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdlib>
+#include <new>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "net/udp_socket.h"
+#include "wire/messages.h"
+
+// Every allocation of this program is counted, so a test can show a path allocates nothing. Not
+// inlined: GCC would otherwise see free() meet operator new and warn of a mismatch.
+namespace {
+std::atomic<uint64_t> g_allocations{0};
+}  // namespace
+
+[[gnu::noinline]] void* operator new(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+[[gnu::noinline]] void operator delete(void* p) noexcept { std::free(p); }
+[[gnu::noinline]] void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace animera::client {
+namespace {
+
+using std::chrono::milliseconds;
+using Clock = std::chrono::steady_clock;
+
+::testing::AssertionResult Mentions(const std::string& message, const std::string& part) {
+  if (message.find(part) != std::string::npos) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << "\"" << message << "\" does not mention \"" << part << "\"";
+}
+
+constexpr const char* kStream = "mocap";
+
+constexpr uint64_t kSession = 7;
+
+// A TargetFrame whose every field derives from `sequence`, so a reader can tell a torn copy: rotation j
+// is (sequence, j, rig_generation, 1), the times are sequence*10 + 0..3, the root is (sequence, 0, 0).
+std::vector<uint8_t> BuildFrame(uint64_t sequence, uint32_t rig_generation, size_t joints,
+                                std::string_view stream = kStream, uint64_t session = kSession) {
+  flatbuffers::FlatBufferBuilder b;
+  const auto name = b.CreateString(stream.data(), stream.size());
+  std::vector<fb::Quat> q;
+  for (size_t j = 0; j < joints; ++j) {
+    q.emplace_back(static_cast<float>(sequence), static_cast<float>(j), static_cast<float>(rig_generation), 1.0f);
+  }
+  const auto rotations = b.CreateVectorOfStructs(q);
+  const fb::Vec3 root(static_cast<float>(sequence), 0, 0);
+  fb::TargetFrameBuilder f(b);
+  f.add_stream(name);
+  f.add_sequence(sequence);
+  f.add_capture_time_ns(sequence * 10);
+  f.add_source_send_time_ns(sequence * 10 + 1);
+  f.add_server_receive_time_ns(sequence * 10 + 2);
+  f.add_server_send_time_ns(sequence * 10 + 3);
+  f.add_rotations(rotations);
+  f.add_root_position(&root);
+  f.add_root_joint(0);
+  f.add_rig_generation(rig_generation);
+  f.add_source_session(session);
+  b.Finish(f.Finish(), fb::TargetFrameIdentifier());
+  const std::span<const uint8_t> bytes = wire::Bytes(b);
+  return {bytes.begin(), bytes.end()};
+}
+
+// Empty string when `frame` is self-consistent, else what is wrong.
+std::string Torn(const TargetFrame& frame) {
+  const uint64_t s = frame.sequence;
+  const float fs = static_cast<float>(s);
+  if (frame.capture_time_ns != s * 10 || frame.source_send_time_ns != s * 10 + 1 ||
+      frame.server_receive_time_ns != s * 10 + 2 || frame.server_send_time_ns != s * 10 + 3) {
+    return "times do not match sequence " + std::to_string(s);
+  }
+  if (frame.root_position.x != fs) return "root does not match sequence " + std::to_string(s);
+  for (size_t j = 0; j < frame.rotations.size(); ++j) {
+    const Quat& q = frame.rotations[j];
+    if (q.x != fs || q.y != static_cast<float>(j) || q.z != static_cast<float>(frame.rig_generation) || q.w != 1.0f) {
+      return "rotation " + std::to_string(j) + " does not match sequence " + std::to_string(s);
+    }
+  }
+  return {};
+}
+
+// Answers like the server: acks on a script, heartbeats recorded, StatsRequests answered.
+class FakeServer {
+ public:
+  struct Reply {
+    milliseconds delay;  // after the first Subscribe
+    fb::AckStatus status;
+    std::string message;
+  };
+
+  explicit FakeServer(std::vector<Reply> replies = {{milliseconds(0), fb::AckStatus::Ok, "rig ready"}},
+                      uint32_t heartbeat_ms = 50)
+      : replies_(std::move(replies)), heartbeat_ms_(heartbeat_ms) {
+    Result<net::UdpSocket> socket = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0));
+    EXPECT_TRUE(socket.ok()) << socket.message();
+    if (socket.ok()) socket_ = std::move(*socket);
+    thread_ = std::thread([this] { Run(); });
+  }
+  ~FakeServer() {
+    stop_.store(true);
+    thread_.join();
+  }
+
+  net::Endpoint endpoint() const { return socket_.LocalEndpoint(); }
+
+  void Send(std::span<const uint8_t> bytes) {
+    const net::Endpoint to = client();
+    ASSERT_TRUE(to.valid()) << "no client has subscribed";
+    ASSERT_EQ(socket_.SendTo(bytes, to), 0);
+  }
+  void SendFrame(uint64_t sequence, uint32_t rig_generation = 1, uint64_t session = kSession) {
+    Send(BuildFrame(sequence, rig_generation, 4, kStream, session));
+  }
+
+  net::Endpoint client() const {
+    std::lock_guard lock(mutex_);
+    return client_;
+  }
+  int subscribes() const {
+    std::lock_guard lock(mutex_);
+    return subscribes_;
+  }
+  int unsubscribes() const {
+    std::lock_guard lock(mutex_);
+    return unsubscribes_;
+  }
+  std::vector<Clock::time_point> heartbeats() const {
+    std::lock_guard lock(mutex_);
+    return heartbeats_;
+  }
+  std::optional<wire::SubscriptionRequest> request() const {
+    std::lock_guard lock(mutex_);
+    return request_;
+  }
+
+ private:
+  void Run() {
+    net::ReceiveBatch batch(8);
+    std::optional<Clock::time_point> first_subscribe;
+    size_t next_reply = 0;
+    while (!stop_.load()) {
+      pollfd p{socket_.fd(), POLLIN, 0};
+      ::poll(&p, 1, 2);
+      if (socket_.Receive(batch) > 0) {
+        for (const net::ReceivedDatagram& d : batch.datagrams()) Handle(d, first_subscribe);
+      }
+      while (first_subscribe && next_reply < replies_.size() && Clock::now() >= *first_subscribe + replies_[next_reply].delay) {
+        SendAck(replies_[next_reply++]);
+      }
+    }
+  }
+
+  void Handle(const net::ReceivedDatagram& d, std::optional<Clock::time_point>& first_subscribe) {
+    const wire::Inspection in = wire::Inspect(d.bytes);
+    if (in.drop != wire::DropReason::kNone) return;
+    if (in.kind == wire::MessageKind::kSubscription) {
+      Result<wire::SubscriptionRequest> r =
+          wire::ReadSubscription(*flatbuffers::GetRoot<fb::Subscription>(d.bytes.data()), "client");
+      ASSERT_TRUE(r.ok()) << r.message();
+      std::lock_guard lock(mutex_);
+      switch (r->action) {
+        case fb::SubscriptionAction::Subscribe:
+          ++subscribes_;
+          client_ = d.sender;
+          request_ = *r;
+          if (!first_subscribe) first_subscribe = Clock::now();
+          break;
+        case fb::SubscriptionAction::Heartbeat:
+          EXPECT_EQ(r->request_id, request_ ? request_->request_id : 0);
+          heartbeats_.push_back(Clock::now());
+          break;
+        case fb::SubscriptionAction::Unsubscribe:
+          ++unsubscribes_;
+          break;
+      }
+    } else if (in.kind == wire::MessageKind::kStatsRequest) {
+      wire::StatsInfo stats;
+      stats.request_id = flatbuffers::GetRoot<fb::StatsRequest>(d.bytes.data())->request_id();
+      stats.frames_in = 123;
+      stats.subscribers = 1;
+      stats.streams.push_back({kStream, 120, 2, 0, false, 1});
+      flatbuffers::FlatBufferBuilder b;
+      wire::BuildStats(b, stats);
+      socket_.SendTo(wire::Bytes(b), d.sender);
+    }
+  }
+
+  void SendAck(const Reply& reply) {
+    wire::AckInfo ack;
+    {
+      std::lock_guard lock(mutex_);
+      ack.stream = request_->stream;
+      ack.request_id = request_->request_id;
+    }
+    ack.status = reply.status;
+    ack.message = reply.message;
+    ack.target_joints = {"Hips", "Spine", "Neck", "Head"};
+    ack.mapped = 4;
+    ack.heartbeat_interval_ms = heartbeat_ms_;
+    ack.expiry_ms = 5 * heartbeat_ms_;
+    flatbuffers::FlatBufferBuilder b;
+    wire::BuildSubscriptionAck(b, ack);
+    socket_.SendTo(wire::Bytes(b), client());
+  }
+
+  net::UdpSocket socket_;
+  std::vector<Reply> replies_;
+  uint32_t heartbeat_ms_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+  mutable std::mutex mutex_;
+  net::Endpoint client_;
+  int subscribes_ = 0, unsubscribes_ = 0;
+  std::vector<Clock::time_point> heartbeats_;
+  std::optional<wire::SubscriptionRequest> request_;
+};
+
+wire::SubscriptionRequest Request() {
+  wire::SubscriptionRequest r;
+  r.stream = kStream;
+  r.rig_name = "humanik";
+  return r;
+}
+
+SubscriberOptions Quick() {
+  SubscriberOptions o;
+  o.ack_timeout = milliseconds(500);
+  return o;
+}
+
+Subscriber SubscribeOrDie(FakeServer& server, SubscriberOptions options = Quick()) {
+  Result<Subscriber> s = Subscriber::Subscribe(server.endpoint(), Request(), options);
+  if (!s.ok()) ADD_FAILURE() << s.message();
+  return std::move(s).value();
+}
+
+// Polls `condition` for up to a second.
+template <class F>
+bool Eventually(F condition) {
+  const auto deadline = Clock::now() + std::chrono::seconds(1);
+  while (Clock::now() < deadline) {
+    if (condition()) return true;
+    std::this_thread::sleep_for(milliseconds(1));
+  }
+  return condition();
+}
+
+uint64_t Drops(const Subscriber& s, wire::DropReason reason) { return s.counters().drops[static_cast<size_t>(reason)]; }
+
+TEST(Subscriber, SubscribesAndReturnsTheAck) {
+  FakeServer server;
+  Result<Subscriber> s = Subscriber::Subscribe(server.endpoint(), Request(), Quick());
+  ASSERT_TRUE(s.ok()) << s.message();
+  const wire::AckInfo ack = s->ack();
+  EXPECT_EQ(ack.status, fb::AckStatus::Ok);
+  EXPECT_EQ(ack.message, "rig ready");
+  EXPECT_EQ(ack.target_joints, (std::vector<std::string>{"Hips", "Spine", "Neck", "Head"}));
+  EXPECT_EQ(s->heartbeat_interval(), milliseconds(50));
+  EXPECT_NE(s->request_id(), 0u);
+  EXPECT_EQ(ack.request_id, s->request_id());
+  const auto request = server.request();
+  ASSERT_TRUE(request.has_value());
+  EXPECT_EQ(request->stream, kStream);
+  EXPECT_EQ(request->rig_name, "humanik");
+  EXPECT_EQ(server.client().port(), s->local_endpoint().port());
+  EXPECT_EQ(s->counters().acks, 1u);
+  TargetFrame frame;
+  EXPECT_FALSE(s->Latest(frame));
+}
+
+TEST(Subscriber, LatestReturnsTheNewestFrame) {
+  FakeServer server;
+  Subscriber s = SubscribeOrDie(server);
+  const uint64_t before = net::MonotonicNowNs();
+  for (uint64_t q = 1; q <= 3; ++q) server.SendFrame(q);
+  TargetFrame frame;
+  frame.rotations.reserve(wire::kMaxJoints);
+  ASSERT_TRUE(s.WaitForFrame(2, std::chrono::seconds(1), frame));
+  EXPECT_EQ(frame.sequence, 3u);
+  EXPECT_EQ(Torn(frame), "");
+  EXPECT_EQ(frame.stream, kStream);
+  EXPECT_EQ(frame.rotations.size(), 4u);
+  EXPECT_EQ(frame.rig_generation, 1u);
+  EXPECT_EQ(frame.root_joint, 0);
+  EXPECT_EQ(frame.source_session, kSession);
+  EXPECT_GE(frame.client_receive_time_ns, before);
+  EXPECT_LE(frame.client_receive_time_ns, net::MonotonicNowNs());
+  TargetFrame again;
+  ASSERT_TRUE(s.Latest(again));
+  EXPECT_EQ(again.sequence, 3u);
+  EXPECT_EQ(again.rotations, frame.rotations);
+  EXPECT_TRUE(Eventually([&] { return s.counters().frames == 3; }));
+}
+
+TEST(Subscriber, OlderFramesDoNotReplaceANewerOne) {
+  FakeServer server;
+  Subscriber s = SubscribeOrDie(server);
+  TargetFrame frame;
+  server.SendFrame(10);
+  ASSERT_TRUE(s.WaitForFrame(0, std::chrono::seconds(1), frame));
+  for (uint64_t q : {7, 8, 9}) server.SendFrame(q);
+  server.SendFrame(10);
+  EXPECT_TRUE(Eventually([&] { return Drops(s, wire::DropReason::kStale) == 3; }));
+  EXPECT_TRUE(Eventually([&] { return Drops(s, wire::DropReason::kDuplicate) == 1; }));
+  ASSERT_TRUE(s.Latest(frame));
+  EXPECT_EQ(frame.sequence, 10u);
+
+  // A new rig generation resets the order; frames of the old one are then stale.
+  server.SendFrame(2, 2);
+  ASSERT_TRUE(Eventually([&] { return s.Latest(frame) && frame.rig_generation == 2; }));
+  EXPECT_EQ(frame.sequence, 2u);
+  server.SendFrame(50, 1);
+  EXPECT_TRUE(Eventually([&] { return Drops(s, wire::DropReason::kStale) == 4; }));
+  ASSERT_TRUE(s.Latest(frame));
+  EXPECT_EQ(frame.sequence, 2u);
+
+  // A source restart (a new session) is kept though its sequence is lower; the retired session's late
+  // frames are then stale.
+  server.SendFrame(1, 2, 8);
+  ASSERT_TRUE(Eventually([&] { return s.Latest(frame) && frame.source_session == 8; }));
+  EXPECT_EQ(frame.sequence, 1u);
+  server.SendFrame(500, 2, kSession);
+  EXPECT_TRUE(Eventually([&] { return Drops(s, wire::DropReason::kStale) == 5; }));
+  ASSERT_TRUE(s.Latest(frame));
+  EXPECT_EQ(frame.source_session, 8u);
+
+  // A restart without a new session: far more than the window behind the newest.
+  server.SendFrame(20000, 2, 8);
+  ASSERT_TRUE(s.WaitForFrame(19999, std::chrono::seconds(1), frame));
+  server.SendFrame(3, 2, 8);
+  ASSERT_TRUE(Eventually([&] { return s.Latest(frame) && frame.sequence == 3; }));
+  EXPECT_EQ(s.counters().frames, 5u);
+}
+
+TEST(Subscriber, SendsHeartbeatsAtTheInterval) {
+  FakeServer server({{milliseconds(0), fb::AckStatus::Ok, "ok"}}, 40);
+  Subscriber s = SubscribeOrDie(server);
+  std::this_thread::sleep_for(milliseconds(420));
+  const std::vector<Clock::time_point> beats = server.heartbeats();
+  // About ten in 420 ms; scheduling on a loaded machine may delay a few.
+  ASSERT_GE(beats.size(), 7u);
+  EXPECT_LE(beats.size(), 11u);
+  const double mean_ms = std::chrono::duration<double, std::milli>(beats.back() - beats.front()).count() /
+                         static_cast<double>(beats.size() - 1);
+  EXPECT_NEAR(mean_ms, 40.0, 10.0);
+  EXPECT_GE(s.counters().heartbeats_sent, beats.size());
+}
+
+TEST(Subscriber, ErrorAckFailsWithTheServerMessage) {
+  FakeServer server({{milliseconds(0), fb::AckStatus::Error, "no rig named 'humanik' in the configuration"}});
+  Result<Subscriber> s = Subscriber::Subscribe(server.endpoint(), Request(), Quick());
+  ASSERT_FALSE(s.ok());
+  EXPECT_TRUE(Mentions(s.message(), "no rig named 'humanik' in the configuration"));
+  EXPECT_TRUE(Mentions(s.message(), kStream));
+  EXPECT_TRUE(Mentions(s.message(), server.endpoint().ToString()));
+}
+
+TEST(Subscriber, NoAnswerFailsAfterTheTimeout) {
+  FakeServer server(std::vector<FakeServer::Reply>{});  // never answers
+  SubscriberOptions options;
+  options.ack_timeout = milliseconds(300);
+  options.send_attempts = 3;
+  const auto start = Clock::now();
+  Result<Subscriber> s = Subscriber::Subscribe(server.endpoint(), Request(), options);
+  const auto elapsed = Clock::now() - start;
+  ASSERT_FALSE(s.ok());
+  EXPECT_GE(elapsed, milliseconds(300));
+  EXPECT_LT(elapsed, milliseconds(800));
+  EXPECT_TRUE(Mentions(s.message(), "no answer within 300 ms"));
+  EXPECT_TRUE(Mentions(s.message(), server.endpoint().ToString()));
+  EXPECT_TRUE(Eventually([&] { return server.subscribes() == 3; }));
+}
+
+TEST(Subscriber, WaitsThroughPendingForTheOk) {
+  FakeServer server({{milliseconds(0), fb::AckStatus::Pending, "waiting for 'mocap' to announce"},
+                     {milliseconds(120), fb::AckStatus::Ok, "rig built"}},
+                    30);
+  Result<Subscriber> s = Subscriber::Subscribe(server.endpoint(), Request(), Quick());
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(s->ack().status, fb::AckStatus::Ok);
+  EXPECT_EQ(s->ack().message, "rig built");
+  EXPECT_EQ(server.subscribes(), 1);      // no resend once the server answered
+  EXPECT_GE(server.heartbeats().size(), 2u);  // the pending subscription was kept alive
+}
+
+TEST(Subscriber, StillPendingAtTheTimeoutFails) {
+  FakeServer server({{milliseconds(0), fb::AckStatus::Pending, "waiting for 'mocap' to announce"}});
+  SubscriberOptions options;
+  options.ack_timeout = milliseconds(200);
+  Result<Subscriber> s = Subscriber::Subscribe(server.endpoint(), Request(), options);
+  ASSERT_FALSE(s.ok());
+  EXPECT_TRUE(Mentions(s.message(), "still pending after 200 ms"));
+  EXPECT_TRUE(Mentions(s.message(), "waiting for 'mocap' to announce"));
+  // The server held a pending subscription: it is ended.
+  EXPECT_TRUE(Eventually([&] { return server.unsubscribes() == 1; }));
+}
+
+TEST(Subscriber, RequestStatsReturnsTheReply) {
+  FakeServer server;
+  Subscriber s = SubscribeOrDie(server);
+  Result<wire::StatsInfo> stats = s.RequestStats(milliseconds(500));
+  ASSERT_TRUE(stats.ok()) << stats.message();
+  EXPECT_EQ(stats->frames_in, 123u);
+  ASSERT_EQ(stats->streams.size(), 1u);
+  EXPECT_EQ(stats->streams[0].name, kStream);
+  Result<wire::StatsInfo> second = s.RequestStats(milliseconds(500));
+  ASSERT_TRUE(second.ok()) << second.message();
+  EXPECT_NE(second->request_id, stats->request_id);
+  EXPECT_EQ(s.counters().stats, 2u);
+}
+
+TEST(Subscriber, DestructorUnsubscribes) {
+  FakeServer server;
+  {
+    Subscriber s = SubscribeOrDie(server);
+    EXPECT_EQ(server.unsubscribes(), 0);
+  }
+  EXPECT_TRUE(Eventually([&] { return server.unsubscribes() == 1; }));
+}
+
+TEST(Subscriber, CountsWhatItDoesNotTake) {
+  FakeServer server;
+  Subscriber s = SubscribeOrDie(server);
+  const std::vector<uint8_t> junk(32, 0xAB);
+  server.Send(junk);
+  server.Send(BuildFrame(5, 1, 4, "other-stream"));
+  flatbuffers::FlatBufferBuilder b;
+  wire::BuildStatsRequest(b, 1);  // a valid message, but one a client never takes
+  server.Send(wire::Bytes(b));
+  EXPECT_TRUE(Eventually([&] { return Drops(s, wire::DropReason::kUnknownIdentifier) == 1; }));
+  EXPECT_TRUE(Eventually([&] { return Drops(s, wire::DropReason::kUnknownStream) == 1; }));
+  EXPECT_TRUE(Eventually([&] { return Drops(s, wire::DropReason::kWrongPort) == 1; }));
+  TargetFrame frame;
+  EXPECT_FALSE(s.Latest(frame));
+  EXPECT_EQ(s.counters().frames, 0u);
+}
+
+TEST(Subscriber, ReceivingAndReadingFramesAllocatesNothing) {
+  FakeServer server({{milliseconds(0), fb::AckStatus::Ok, "ok"}}, 10000);  // no heartbeat in the window
+  Subscriber s = SubscribeOrDie(server);
+  std::vector<std::vector<uint8_t>> frames;
+  for (uint64_t q = 1; q <= 200; ++q) frames.push_back(BuildFrame(q, 1, 1 + q % 64));
+  TargetFrame frame;
+  frame.rotations.reserve(wire::kMaxJoints);
+  server.Send(frames[0]);
+  ASSERT_TRUE(s.WaitForFrame(0, std::chrono::seconds(1), frame));  // the first copy sets out.stream
+  const uint64_t before = g_allocations.load();
+  for (size_t i = 1; i < frames.size(); ++i) server.Send(frames[i]);
+  const bool got = s.WaitForFrame(199, std::chrono::seconds(1), frame);
+  const uint64_t allocations = g_allocations.load() - before;
+  ASSERT_TRUE(got);
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(Torn(frame), "");
+}
+
+TEST(Subscriber, ReaderNeverSeesATornFrame) {
+  FakeServer server;
+  Subscriber s = SubscribeOrDie(server);
+  constexpr uint64_t kFrames = 20000;
+  std::atomic<bool> done{false};
+  std::atomic<uint64_t> reads{0}, distinct{0};
+  std::string failure;
+  std::thread reader([&] {
+    TargetFrame frame;
+    frame.rotations.reserve(wire::kMaxJoints);
+    uint64_t last = 0;
+    while (!done.load()) {
+      if (!s.Latest(frame)) continue;
+      reads.fetch_add(1);
+      const std::string torn = Torn(frame);
+      // Joint counts vary with the sequence, so a count from another frame is caught too.
+      if (torn.empty() && frame.rotations.size() != 1 + frame.sequence % 64) {
+        failure = "frame " + std::to_string(frame.sequence) + " has " + std::to_string(frame.rotations.size()) + " rotations";
+        break;
+      }
+      if (!torn.empty()) {
+        failure = torn;
+        break;
+      }
+      if (frame.sequence < last) {
+        failure = "went back from " + std::to_string(last) + " to " + std::to_string(frame.sequence);
+        break;
+      }
+      if (frame.sequence != last) distinct.fetch_add(1);
+      last = frame.sequence;
+    }
+  });
+  for (uint64_t q = 1; q <= kFrames; ++q) {
+    server.Send(BuildFrame(q, 1, 1 + q % 64));
+    // Small pauses keep the client's socket buffer from overflowing most of the stream.
+    if (q % 64 == 0) std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  TargetFrame last;
+  s.WaitForFrame(kFrames - 1, std::chrono::seconds(1), last);
+  done.store(true);
+  reader.join();
+  EXPECT_EQ(failure, "");
+  EXPECT_GT(reads.load(), 1000u);
+  EXPECT_GT(distinct.load(), 100u);
+  EXPECT_GT(s.counters().frames, kFrames / 2);
+}
+
+}  // namespace
+}  // namespace animera::client
