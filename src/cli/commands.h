@@ -12,6 +12,7 @@ namespace animera::cli {
 int RunRetarget(const std::vector<std::string>& args);
 int RunInspect(const std::vector<std::string>& args);
 int RunBench(const std::vector<std::string>& args);
+int RunServe(const std::vector<std::string>& args);
 
 // Prints "animera: error: MESSAGE" to stderr and returns `code`.
 int Fail(const std::string& message, int code);

@@ -14,6 +14,7 @@ constexpr const char* kUsage =
     "usage: animera COMMAND [OPTIONS]\n"
     "\n"
     "commands:\n"
+    "  serve      the live retargeting server\n"
     "  retarget   retarget a whole BVH capture onto a target skeleton, to CSV or BVH\n"
     "  inspect    list a skeleton's joints; with two skeletons, the joint map coverage\n"
     "  bench      benchmarks: `animera bench kernel`\n"
@@ -38,6 +39,7 @@ int main(int argc, char** argv) {
     std::puts("animera 0.1.0");
     return kExitOk;
   }
+  if (command == "serve") return RunServe(args);
   if (command == "retarget") return RunRetarget(args);
   if (command == "inspect") return RunInspect(args);
   if (command == "bench") return RunBench(args);

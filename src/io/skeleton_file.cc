@@ -296,18 +296,16 @@ std::string FormatSkeletonFile(const Skeleton& skeleton) {
   return out;
 }
 
-Result<LoadedSkeleton> LoadAnySkeleton(const std::string& path) {
-  Result<std::string> text = ReadFile(path);
-  if (!text) return text.error();
-  std::string_view content = *text;
+Result<LoadedSkeleton> ParseAnySkeleton(std::string_view text, const std::string& where) {
+  std::string_view content = text;
   if (content.substr(0, 3) == "\xEF\xBB\xBF") content.remove_prefix(3);
   const size_t start = content.find_first_not_of(" \t\r\n");
   if (start != std::string_view::npos && content.substr(start, 9) == "HIERARCHY") {
-    Result<BvhFile> bvh = ParseBvhSkeleton(*text, path);
+    Result<BvhFile> bvh = ParseBvhSkeleton(text, where);
     if (!bvh) return bvh.error();
     return LoadedSkeleton{std::move(bvh->skeleton), std::move(bvh->channels)};
   }
-  Result<SkeletonFile> file = ParseSkeletonFile(*text, path);
+  Result<SkeletonFile> file = ParseSkeletonFile(text, where);
   if (!file) return file.error();
   LoadedSkeleton loaded{std::move(file->skeleton), {}};
   for (const EulerOrder& order : file->channel_orders) {
@@ -315,6 +313,12 @@ Result<LoadedSkeleton> LoadAnySkeleton(const std::string& path) {
     for (int axis : order.axes) joint.channels.push_back(static_cast<Channel>(static_cast<int>(Channel::kXrotation) + axis));
   }
   return loaded;
+}
+
+Result<LoadedSkeleton> LoadAnySkeleton(const std::string& path) {
+  Result<std::string> text = ReadFile(path);
+  if (!text) return text.error();
+  return ParseAnySkeleton(*text, path);
 }
 
 }  // namespace animera

@@ -46,5 +46,6 @@ struct LoadedSkeleton {
 // Loads a skeleton from a .bvh (hierarchy only is used) or a native .skel file, chosen by content:
 // a file starting with "HIERARCHY" is BVH.
 Result<LoadedSkeleton> LoadAnySkeleton(const std::string& path);
+Result<LoadedSkeleton> ParseAnySkeleton(std::string_view text, const std::string& where);
 
 }  // namespace animera

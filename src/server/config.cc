@@ -1,0 +1,144 @@
+// SPDX-License-Identifier: MIT
+#include "server/config.h"
+
+#include <filesystem>
+#include <limits>
+
+#include "io/skeleton_file.h"
+#include "io/text_reader.h"
+#include "server/embedded_files.h"
+
+namespace animera::server {
+namespace {
+
+std::string StemOf(std::string_view file_name) {
+  return std::filesystem::path(std::string(file_name)).stem().string();
+}
+
+Result<uint32_t> ParseMilliseconds(const TextReader& reader, std::string_view token, uint32_t lowest) {
+  long long value = 0;
+  if (!ParseInt(token, value) || value < lowest || value > std::numeric_limits<uint32_t>::max()) {
+    return reader.Fail("expected a whole number of at least " + std::to_string(lowest) + ", not " + Quoted(token));
+  }
+  return static_cast<uint32_t>(value);
+}
+
+}  // namespace
+
+ServerConfig DefaultServerConfig() {
+  ServerConfig config;
+  for (const EmbeddedFile& file : EmbeddedFiles()) {
+    Result<LoadedSkeleton> skeleton = ParseAnySkeleton(file.contents, "built-in rig " + std::string(file.name));
+    // The built-in rigs are tested; one that fails to parse is a build defect, not a user error.
+    if (skeleton) config.rigs[StemOf(file.name)] = std::make_shared<const Skeleton>(std::move(skeleton->skeleton));
+  }
+  return config;
+}
+
+Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string& path) {
+  ServerConfig config = DefaultServerConfig();
+  config.source = path;
+  const std::filesystem::path base = std::filesystem::path(path).parent_path();
+  auto resolve = [&](std::string_view file) {
+    const std::filesystem::path p(std::string{file});
+    return (p.is_absolute() || base.empty() ? p : base / p).string();
+  };
+  bool listed_ingress = false, listed_subscribers = false;
+  TextReader reader(text, path);
+  while (reader.NextLine()) {
+    const std::vector<std::string_view>& t = reader.tokens();
+    const std::string_view key = t[0];
+    auto expect = [&](size_t count, const char* form) -> Status {
+      if (t.size() != count) return reader.Fail("expected `" + std::string(form) + "`");
+      return Ok{};
+    };
+    if (key == "listen") {
+      if (Status s = expect(3, "listen ingress|subscribers HOST:PORT"); !s) return s.error();
+      std::vector<std::string>* list = t[1] == "ingress" ? &config.ingress : t[1] == "subscribers" ? &config.subscribers : nullptr;
+      if (list == nullptr) return reader.Fail("listen takes `ingress` or `subscribers`, not " + Quoted(t[1]));
+      bool& listed = t[1] == "ingress" ? listed_ingress : listed_subscribers;
+      if (!listed) list->clear(), listed = true;
+      list->emplace_back(t[2]);
+    } else if (key == "rig") {
+      if (Status s = expect(3, "rig NAME FILE"); !s) return s.error();
+      Result<LoadedSkeleton> skeleton = LoadAnySkeleton(resolve(t[2]));
+      if (!skeleton) return reader.Fail("rig " + Quoted(t[1]) + ": " + skeleton.message());
+      config.rigs[std::string(t[1])] = std::make_shared<const Skeleton>(std::move(skeleton->skeleton));
+    } else if (key == "stream") {
+      if (t.size() != 4 || t[2] != "skeleton") return reader.Fail("expected `stream NAME skeleton RIG`");
+      if (!config.rigs.count(std::string(t[3]))) {
+        return reader.Fail("stream " + Quoted(t[1]) + ": no rig named " + Quoted(t[3]) + " (define it with `rig` first)");
+      }
+      config.stream_skeletons[std::string(t[1])] = std::string(t[3]);
+    } else if (key == "destination") {
+      Destination d;
+      d.address = std::string(t.size() > 1 ? t[1] : "");
+      d.where = reader.Here();
+      d.where.resize(d.where.size() - 2);  // "file:line"
+      for (size_t i = 2; i < t.size(); ++i) {
+        const std::string_view k = t[i];
+        if (k == "no-align") {
+          d.align_rest_pose = false;
+          continue;
+        }
+        if (i + 1 >= t.size()) return reader.Fail("destination: " + Quoted(k) + " needs a value");
+        const std::string value(t[++i]);
+        if (k == "stream") d.stream = value;
+        else if (k == "rig") d.rig = value;
+        else if (k == "preset") d.preset = value;
+        else if (k == "map") {
+          Result<std::string> map = ReadFile(resolve(value));
+          if (!map) return reader.Fail("destination map: " + map.message());
+          d.joint_map = std::move(*map);
+        } else {
+          return reader.Fail("destination: unknown setting " + Quoted(k) + " (stream, rig, preset, map, no-align)");
+        }
+      }
+      if (d.address.empty() || d.stream.empty() || d.rig.empty()) {
+        return reader.Fail("expected `destination HOST:PORT stream NAME rig RIG [preset P | map FILE] [no-align]`");
+      }
+      if (!config.rigs.count(d.rig)) return reader.Fail("destination: no rig named " + Quoted(d.rig));
+      if (!d.preset.empty() && !d.joint_map.empty()) return reader.Fail("destination: preset and map cannot be used together");
+      config.destinations.push_back(std::move(d));
+    } else {
+      struct Setting {
+        const char* name;
+        uint32_t ServerConfig::*field;
+        uint32_t lowest;
+      };
+      static constexpr Setting kSettings[] = {
+          {"stream_timeout_ms", &ServerConfig::stream_timeout_ms, 1},
+          {"heartbeat_interval_ms", &ServerConfig::heartbeat_interval_ms, 1},
+          {"subscription_expiry_ms", &ServerConfig::subscription_expiry_ms, 1},
+          {"max_subscriptions", &ServerConfig::max_subscriptions, 0},
+          {"max_subscriptions_per_address", &ServerConfig::max_subscriptions_per_address, 0},
+          {"subscribe_requests_per_second", &ServerConfig::subscribe_requests_per_second, 1},
+          {"receive_batch", &ServerConfig::receive_batch, 1},
+          {"stats_interval_ms", &ServerConfig::stats_interval_ms, 10},
+      };
+      const Setting* setting = nullptr;
+      for (const Setting& s : kSettings) {
+        if (key == s.name) setting = &s;
+      }
+      if (setting == nullptr) return reader.Fail("unknown setting " + Quoted(key));
+      if (Status s = expect(2, (std::string(setting->name) + " VALUE").c_str()); !s) return s.error();
+      Result<uint32_t> value = ParseMilliseconds(reader, t[1], setting->lowest);
+      if (!value) return value.error();
+      config.*(setting->field) = *value;
+    }
+  }
+  if (config.receive_batch > 1024) return MakeError(path + ": receive_batch is at most 1024");
+  if (config.subscription_expiry_ms <= config.heartbeat_interval_ms) {
+    return MakeError(path + ": subscription_expiry_ms must be longer than heartbeat_interval_ms");
+  }
+  if (config.ingress.empty() || config.subscribers.empty()) return MakeError(path + ": nothing to listen on");
+  return config;
+}
+
+Result<ServerConfig> LoadServerConfig(const std::string& path) {
+  Result<std::string> text = ReadFile(path);
+  if (!text) return text.error();
+  return ParseServerConfig(*text, path);
+}
+
+}  // namespace animera::server

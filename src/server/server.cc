@@ -1,0 +1,384 @@
+// SPDX-License-Identifier: MIT
+#include "server/server.h"
+
+#include <unistd.h>
+#include <uv.h>
+
+#include <cerrno>
+#include <cinttypes>
+#include <csignal>
+#include <mutex>
+
+#include "net/udp_socket.h"
+#include "server/engine.h"
+
+namespace animera::server {
+
+struct Server::Loop {
+  struct Socket {
+    net::UdpSocket socket;
+    net::Endpoint local;
+    uv_poll_t poll{};
+    bool ingress = false;
+    uint8_t index = 0;  // among sockets of its kind
+    Loop* loop = nullptr;
+  };
+
+  ServeOptions options;
+  uv_loop_t uv{};
+  std::unique_ptr<Engine> engine;
+  std::vector<std::unique_ptr<Socket>> sockets;  // ingress first, then subscriber sockets
+  std::vector<Socket*> subscriber_sockets;
+  std::vector<net::Endpoint> ingress_endpoints, subscriber_endpoints;
+  net::ReceiveBatch batch;
+  std::vector<Inbound> inbound;
+  std::vector<net::SendBatch> send_batches;   // one per subscriber socket
+  std::vector<std::vector<size_t>> send_index;  // per subscriber socket: outgoing index of each entry
+  std::vector<char> sent;  // per outgoing datagram: did the kernel take it
+  uv_timer_t tick{}, stop_timer{};
+  uv_signal_t sigint{}, sigterm{}, sighup{};
+  uv_async_t stop_async{};
+  int exit_code = 0;
+  uint64_t last_stats_ns = 0;
+  wire::StatsInfo previous;
+  mutable std::mutex latest_mutex;  // guards `latest` only; the frame path never takes it
+  wire::StatsInfo latest;
+  bool reloading = false;
+  bool display_dirty = false;
+
+  explicit Loop(size_t batch_size) : batch(batch_size) {}
+
+  void Send();
+  void OnReadable(Socket& s);
+  void OnTick();
+  void Reload();
+  void Log(const std::string& message) {
+    if (display_dirty) std::fputc('\n', options.log), display_dirty = false;
+    std::fprintf(options.log, "animera serve: %s\n", message.c_str());
+    std::fflush(options.log);
+  }
+};
+
+namespace {
+
+uint64_t Now() { return net::MonotonicNowNs(); }
+
+struct BuildRequest {
+  uv_work_t work{};
+  Server::Loop* loop = nullptr;
+  std::unique_ptr<RigBuild> build;
+};
+
+struct ReloadRequest {
+  uv_work_t work{};
+  Server::Loop* loop = nullptr;
+  std::string path;
+  Result<ServerConfig> result = MakeError("not loaded");
+};
+
+void CloseAll(uv_loop_t* uv) {
+  uv_walk(
+      uv, [](uv_handle_t* h, void*) {
+        if (!uv_is_closing(h)) uv_close(h, nullptr);
+      },
+      nullptr);
+}
+
+}  // namespace
+
+void Server::Loop::Send() {
+  const std::span<const Outbound> out = engine->outgoing();
+  if (out.empty()) return;
+  for (auto& b : send_batches) b.Clear();
+  for (auto& i : send_index) i.clear();
+  sent.assign(out.size(), 0);
+  engine->StampSendTime(Now());
+  for (size_t i = 0; i < out.size(); ++i) {
+    const size_t socket = out[i].socket < send_batches.size() ? out[i].socket : 0;
+    // A subscriber's address family must match the socket; IPv4 clients of an IPv6 socket are fine.
+    if (!send_batches[socket].Add(out[i].bytes, *out[i].to)) {
+      // Batch full: send what we have and start again.
+      const net::SendResult r = subscriber_sockets[socket]->socket.Send(send_batches[socket]);
+      for (size_t k = 0; k < r.sent; ++k) sent[send_index[socket][k]] = 1;
+      send_batches[socket].Clear();
+      send_index[socket].clear();
+      send_batches[socket].Add(out[i].bytes, *out[i].to);
+    }
+    send_index[socket].push_back(i);
+  }
+  for (size_t socket = 0; socket < send_batches.size(); ++socket) {
+    if (send_batches[socket].size() == 0) continue;
+    const net::SendResult r = subscriber_sockets[socket]->socket.Send(send_batches[socket]);
+    for (size_t k = 0; k < r.sent; ++k) sent[send_index[socket][k]] = 1;
+  }
+  engine->FinishSend(std::span<const char>(sent));
+}
+
+void Server::Loop::OnReadable(Socket& s) {
+  // Drain the socket: a batch that comes back full may have more behind it; one that comes back short
+  // has emptied the queue, so there is no extra empty read before sleeping again.
+  for (;;) {
+    const int n = s.socket.Receive(batch);
+    if (n <= 0) break;
+    inbound.clear();
+    for (size_t i = 0; i < static_cast<size_t>(n); ++i) {
+      const net::ReceivedDatagram& d = batch[i];
+      // The batch's slots are our own memory: frames may be renormalised in place.
+      inbound.push_back({std::span<uint8_t>(const_cast<uint8_t*>(d.bytes.data()), d.bytes.size()), d.sender,
+                         d.receive_time_ns, d.truncated, s.index});
+    }
+    if (s.ingress) {
+      engine->OnIngress(inbound);
+    } else {
+      engine->OnSubscriber(inbound, Now());
+    }
+    Send();
+    if (static_cast<size_t>(n) < batch.capacity()) break;
+  }
+}
+
+void Server::Loop::OnTick() {
+  const uint64_t now = Now();
+  engine->Tick(now);
+  Send();
+  if (now - last_stats_ns >= uint64_t{engine->config().stats_interval_ms} * 1'000'000) {
+    wire::StatsInfo snapshot = engine->Snapshot(now);
+    if (options.display && last_stats_ns != 0) {
+      const double seconds = static_cast<double>(now - last_stats_ns) * 1e-9;
+      std::fprintf(options.log, "\r%s\033[K", FormatStatsLine(snapshot, previous, seconds).c_str());
+      std::fflush(options.log);
+      display_dirty = true;
+    }
+    last_stats_ns = now;
+    previous = snapshot;
+    std::lock_guard lock(latest_mutex);
+    latest = std::move(snapshot);
+  }
+}
+
+void Server::Loop::Reload() {
+  if (options.config_path.empty()) {
+    Log("SIGHUP: running on the embedded defaults, nothing to reload");
+    return;
+  }
+  if (reloading) return;
+  reloading = true;
+  auto* r = new ReloadRequest;
+  r->loop = this;
+  r->path = options.config_path;
+  r->work.data = r;
+  uv_queue_work(
+      &uv, &r->work, [](uv_work_t* w) {
+        auto* req = static_cast<ReloadRequest*>(w->data);
+        req->result = LoadServerConfig(req->path);
+      },
+      [](uv_work_t* w, int) {
+        std::unique_ptr<ReloadRequest> req(static_cast<ReloadRequest*>(w->data));
+        Loop& loop = *req->loop;
+        loop.reloading = false;
+        if (!req->result) {
+          loop.Log("reload failed, keeping the running configuration: " + req->result.message());
+          return;
+        }
+        loop.engine->Reconfigure(std::move(*req->result), Now());
+        loop.Send();
+        loop.Log("reloaded " + req->path + " (listening addresses change only on restart)");
+      });
+}
+
+Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions options) {
+  auto loop = std::make_unique<Loop>(config.receive_batch);
+  Loop* l = loop.get();
+  l->options = options;
+  if (const int e = uv_loop_init(&l->uv); e != 0) return MakeError(std::string("event loop: ") + uv_strerror(e));
+
+  auto bind_all = [&](const std::vector<std::string>& addresses, bool ingress) -> Status {
+    uint8_t index = 0;
+    for (const std::string& text : addresses) {
+      Result<net::Endpoint> address = net::Endpoint::Parse(text);
+      if (!address) return MakeError(config.source + ": " + address.message());
+      net::SocketOptions socket_options;
+      socket_options.receive_buffer_bytes = 4 << 20;
+      socket_options.send_buffer_bytes = 4 << 20;
+      Result<net::UdpSocket> socket = net::UdpSocket::Bind(*address, socket_options);
+      if (!socket) {
+        const bool optional_v6 = address->is_v6() && text.rfind("[::1]", 0) == 0 && addresses.size() > 1;
+        if (optional_v6) {
+          std::fprintf(options.log, "animera serve: warning: %s (continuing without IPv6)\n", socket.message().c_str());
+          continue;
+        }
+        return socket.error();
+      }
+      auto s = std::make_unique<Loop::Socket>();
+      s->socket = std::move(*socket);
+      s->local = s->socket.LocalEndpoint();
+      s->ingress = ingress;
+      s->index = index++;
+      s->loop = l;
+      (ingress ? l->ingress_endpoints : l->subscriber_endpoints).push_back(s->local);
+      if (!ingress) l->subscriber_sockets.push_back(s.get());
+      l->sockets.push_back(std::move(s));
+    }
+    return Ok{};
+  };
+  if (Status s = bind_all(config.ingress, true); !s) return s.error();
+  if (Status s = bind_all(config.subscribers, false); !s) return s.error();
+  for (size_t i = 0; i < l->subscriber_sockets.size(); ++i) {
+    l->send_batches.emplace_back(256);
+    l->send_index.emplace_back().reserve(256);
+  }
+  l->inbound.reserve(config.receive_batch);
+  l->sent.reserve(config.max_subscriptions + 64);
+
+  auto queue = [l](std::unique_ptr<RigBuild> build) {
+    auto* r = new BuildRequest;
+    r->loop = l;
+    r->build = std::move(build);
+    r->work.data = r;
+    uv_queue_work(
+        &l->uv, &r->work, [](uv_work_t* w) { static_cast<BuildRequest*>(w->data)->build->Run(); },
+        [](uv_work_t* w, int status) {
+          std::unique_ptr<BuildRequest> req(static_cast<BuildRequest*>(w->data));
+          if (status == UV_ECANCELED) return;
+          req->loop->engine->CompleteBuild(std::move(req->build));
+          req->loop->Send();
+        });
+  };
+  l->engine = std::make_unique<Engine>(std::move(config), queue, Now());
+
+  for (auto& s : l->sockets) {
+    uv_poll_init(&l->uv, &s->poll, s->socket.fd());
+    s->poll.data = s.get();
+    uv_poll_start(&s->poll, UV_READABLE, [](uv_poll_t* p, int status, int) {
+      auto* socket = static_cast<Loop::Socket*>(p->data);
+      if (status < 0) return;  // a poll error on a UDP socket (e.g. a queued ICMP error) clears on the next read
+      socket->loop->OnReadable(*socket);
+    });
+  }
+  uv_timer_init(&l->uv, &l->tick);
+  l->tick.data = l;
+  uv_timer_start(&l->tick, [](uv_timer_t* t) { static_cast<Loop*>(t->data)->OnTick(); }, 50, 50);
+  uv_async_init(&l->uv, &l->stop_async, [](uv_async_t* a) { uv_stop(a->loop); });
+  if (options.duration_seconds > 0) {
+    uv_timer_init(&l->uv, &l->stop_timer);
+    uv_timer_start(&l->stop_timer, [](uv_timer_t* t) { uv_stop(t->loop); },
+                   static_cast<uint64_t>(options.duration_seconds * 1000), 0);
+  }
+  if (options.handle_signals) {
+    uv_signal_init(&l->uv, &l->sigint);
+    uv_signal_init(&l->uv, &l->sigterm);
+    uv_signal_init(&l->uv, &l->sighup);
+    l->sighup.data = l;
+    uv_signal_start(&l->sigint, [](uv_signal_t* s, int) { uv_stop(s->loop); }, SIGINT);
+    uv_signal_start(&l->sigterm, [](uv_signal_t* s, int) { uv_stop(s->loop); }, SIGTERM);
+    uv_signal_start(&l->sighup, [](uv_signal_t* s, int) { static_cast<Loop*>(s->data)->Reload(); }, SIGHUP);
+  }
+  return std::unique_ptr<Server>(new Server(std::move(loop)));
+}
+
+Server::Server(std::unique_ptr<Loop> loop) : loop_(std::move(loop)) {}
+
+Server::~Server() {
+  CloseAll(&loop_->uv);
+  // Let close callbacks and any finished thread-pool work run before the loop goes.
+  while (uv_run(&loop_->uv, UV_RUN_NOWAIT) != 0) {
+  }
+  uv_loop_close(&loop_->uv);
+}
+
+int Server::Run() {
+  Loop& l = *loop_;
+  uv_run(&l.uv, UV_RUN_DEFAULT);
+  const wire::StatsInfo final_stats = l.engine->Snapshot(Now());
+  {
+    std::lock_guard lock(l.latest_mutex);
+    l.latest = final_stats;
+  }
+  if (l.display_dirty) std::fputc('\n', l.options.log);
+  if (l.options.summary) std::printf("%s", FormatSummary(final_stats).c_str());
+  return l.exit_code;
+}
+
+void Server::Stop() { uv_async_send(&loop_->stop_async); }
+
+const std::vector<net::Endpoint>& Server::ingress() const { return loop_->ingress_endpoints; }
+const std::vector<net::Endpoint>& Server::subscribers() const { return loop_->subscriber_endpoints; }
+
+wire::StatsInfo Server::LatestStats() const {
+  std::lock_guard lock(loop_->latest_mutex);
+  return loop_->latest;
+}
+
+namespace {
+
+std::string Micros(uint64_t ns) {
+  char s[32];
+  if (ns < 10'000) std::snprintf(s, sizeof s, "%.1fus", static_cast<double>(ns) / 1e3);
+  else if (ns < 10'000'000) std::snprintf(s, sizeof s, "%.0fus", static_cast<double>(ns) / 1e3);
+  else std::snprintf(s, sizeof s, "%.0fms", static_cast<double>(ns) / 1e6);
+  return s;
+}
+
+const wire::StageLatencyInfo* Stage(const wire::StatsInfo& s, std::string_view name) {
+  for (const auto& l : s.latency) {
+    if (l.stage == name) return &l;
+  }
+  return nullptr;
+}
+
+}  // namespace
+
+std::string FormatStatsLine(const wire::StatsInfo& now, const wire::StatsInfo& before, double seconds) {
+  char line[512];
+  const double in = static_cast<double>(now.frames_in - before.frames_in) / seconds;
+  const double out = static_cast<double>(now.frames_out - before.frames_out) / seconds;
+  std::string latency;
+  for (const char* name : {"server", "network_in"}) {
+    if (const auto* l = Stage(now, name); l && l->count) latency += std::string(" | ") + name + " p50 " + Micros(l->p50_ns) + " p99 " + Micros(l->p99_ns);
+  }
+  std::string drops;
+  for (const auto& [reason, count] : now.drops) drops += " " + reason + ":" + std::to_string(count);
+  size_t stale = 0;
+  for (const auto& s : now.streams) stale += s.stale;
+  std::snprintf(line, sizeof line, "in %.0f/s out %.0f/s | streams %zu (%zu stale) subs %u%s | drops%s", in, out,
+                now.streams.size(), stale, now.subscribers, latency.c_str(), drops.empty() ? " 0" : drops.c_str());
+  return line;
+}
+
+std::string FormatSummary(const wire::StatsInfo& s) {
+  std::string out;
+  char line[512];
+  std::snprintf(line, sizeof line, "summary: %.1f s, %" PRIu64 " datagrams in, %" PRIu64 " frames in, %" PRIu64
+                " frames out, %u subscribers at exit\n",
+                static_cast<double>(s.uptime_ns) * 1e-9, s.datagrams_in, s.frames_in, s.frames_out, s.subscribers);
+  out += line;
+  out += "latency (ns)        count       p50       p90       p99       max\n";
+  for (const auto& l : s.latency) {
+    std::snprintf(line, sizeof line, "  %-14s %8" PRIu64 " %9" PRIu64 " %9" PRIu64 " %9" PRIu64 " %9" PRIu64 "\n", l.stage.c_str(),
+                  l.count, l.p50_ns, l.p90_ns, l.p99_ns, l.max_ns);
+    out += line;
+  }
+  if (s.drops.empty()) {
+    out += "drops: none\n";
+  } else {
+    out += "drops:\n";
+    for (const auto& [reason, count] : s.drops) {
+      std::string description(reason);
+      for (size_t r = 0; r < static_cast<size_t>(wire::DropReason::kCount); ++r) {
+        if (wire::DropReasonName(static_cast<wire::DropReason>(r)) == reason) {
+          description = wire::DropReasonDescription(static_cast<wire::DropReason>(r));
+        }
+      }
+      std::snprintf(line, sizeof line, "  %-12s %10" PRIu64 "  %s\n", reason.c_str(), count, description.c_str());
+      out += line;
+    }
+  }
+  for (const auto& st : s.streams) {
+    std::snprintf(line, sizeof line, "stream %s: %" PRIu64 " frames, %" PRIu64 " missing, %" PRIu64 " restarts, %u subscribers%s\n",
+                  st.name.c_str(), st.frames, st.gaps, st.restarts, st.subscribers, st.stale ? ", stale" : "");
+    out += line;
+  }
+  return out;
+}
+
+}  // namespace animera::server

@@ -1,0 +1,60 @@
+// SPDX-License-Identifier: MIT
+//
+// `animera serve`: the engine (server/engine.h) on a libuv event loop. Each listening socket is a
+// uv_poll_t driving our own batched system calls (recvmmsg until the socket is drained, one sendmmsg per
+// batch), rig builds go to libuv's thread pool, SIGINT/SIGTERM stop the loop, SIGHUP reloads the
+// configuration (a bad one keeps the old and says why), and a timer drives expiry and the stats line.
+#pragma once
+
+#include <atomic>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "base/result.h"
+#include "net/endpoint.h"
+#include "server/config.h"
+#include "wire/messages.h"
+
+namespace animera::server {
+
+struct ServeOptions {
+  std::string config_path;           // for SIGHUP reloads; empty: the embedded defaults
+  bool display = false;              // the live one-line stats display (on stderr)
+  bool summary = true;               // the summary at exit (on stdout)
+  double duration_seconds = 0;       // stop after this long; 0: until a signal or Stop()
+  bool handle_signals = true;        // SIGINT/SIGTERM/SIGHUP (off for servers embedded in tests)
+  FILE* log = stderr;                // messages (reloads, bind warnings)
+};
+
+class Server {
+ public:
+  // Binds every configured address (an address that cannot be bound is an error, except that IPv6
+  // loopback is skipped with a warning on machines without IPv6).
+  static Result<std::unique_ptr<Server>> Start(ServerConfig config, ServeOptions options);
+  ~Server();
+
+  // Runs the loop until Stop, a signal or the duration; returns the process exit code.
+  int Run();
+  // Thread-safe.
+  void Stop();
+
+  // The bound addresses, with the real ports (useful when the configuration asked for port 0).
+  const std::vector<net::Endpoint>& ingress() const;
+  const std::vector<net::Endpoint>& subscribers() const;
+  // Thread-safe: the latest stats, refreshed by the loop at each stats interval.
+  wire::StatsInfo LatestStats() const;
+
+  struct Loop;  // the libuv state, in server.cc
+
+ private:
+  explicit Server(std::unique_ptr<Loop> loop);
+  std::unique_ptr<Loop> loop_;
+};
+
+// The summary printed at exit, and the body of the live line, from a stats snapshot.
+std::string FormatSummary(const wire::StatsInfo& stats);
+std::string FormatStatsLine(const wire::StatsInfo& now, const wire::StatsInfo& before, double seconds);
+
+}  // namespace animera::server

@@ -1,0 +1,381 @@
+// SPDX-License-Identifier: MIT
+//
+// The server engine without sockets: datagrams in, datagrams out, rig builds run synchronously.
+#include <cmath>
+#include <cstring>
+#include <deque>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "io/bvh.h"
+#include "io/skeleton_file.h"
+#include "kernel/retarget_job.h"
+#include "server/engine.h"
+#include "test_support.h"
+
+namespace animera::server {
+namespace {
+
+using wire::DropReason;
+
+constexpr uint64_t kMs = 1'000'000;
+
+// An engine with rig builds queued and run on demand, and helpers to feed it.
+struct Harness {
+  std::deque<std::unique_ptr<RigBuild>> builds;
+  Engine engine;
+  uint64_t now = 1'000 * kMs;
+  std::vector<std::vector<uint8_t>> sent;  // everything the engine sent, in order
+  net::Endpoint client = net::Endpoint::LoopbackV4(40000);
+  net::Endpoint source = net::Endpoint::LoopbackV4(40001);
+
+  explicit Harness(ServerConfig config = DefaultServerConfig())
+      : engine(std::move(config), [this](std::unique_ptr<RigBuild> b) { builds.push_back(std::move(b)); }, now) {}
+
+  void Flush() {
+    std::vector<char> ok(engine.outgoing().size(), 1);
+    engine.StampSendTime(now);
+    for (const Outbound& o : engine.outgoing()) sent.emplace_back(o.bytes.begin(), o.bytes.end());
+    engine.FinishSend(ok);
+  }
+  void RunBuilds() {
+    while (!builds.empty()) {
+      std::unique_ptr<RigBuild> b = std::move(builds.front());
+      builds.pop_front();
+      b->Run();
+      engine.CompleteBuild(std::move(b));
+      Flush();
+    }
+  }
+  void Ingress(std::vector<std::vector<uint8_t>> datagrams) {
+    std::vector<Inbound> batch;
+    for (auto& d : datagrams) batch.push_back({std::span<uint8_t>(d), source, now, false, 0});
+    engine.OnIngress(batch);
+    Flush();
+  }
+  void Control(std::vector<uint8_t> datagram, const net::Endpoint& from) {
+    Inbound in{std::span<uint8_t>(datagram), from, now, false, 0};
+    engine.OnSubscriber(std::span<Inbound>(&in, 1), now);
+    Flush();
+  }
+  size_t drops(DropReason r) const { return engine.stats().drops[static_cast<size_t>(r)]; }
+};
+
+std::vector<uint8_t> Bytes(const flatbuffers::FlatBufferBuilder& b) { return {b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize()}; }
+
+std::vector<uint8_t> Announcement(const std::string& stream, const Skeleton& skeleton, uint64_t session = 7) {
+  flatbuffers::FlatBufferBuilder b;
+  wire::BuildSkeletonAnnouncement(b, stream, session, skeleton);
+  return Bytes(b);
+}
+
+std::vector<uint8_t> Frame(const std::string& stream, uint64_t sequence, std::span<const Quat> rotations,
+                           Vec3 root = Vec3(1, 2, 3), uint64_t session = 7) {
+  flatbuffers::FlatBufferBuilder b;
+  wire::BuildSourceFrame(b, {stream, sequence, session, 10, 20, root}, rotations);
+  return Bytes(b);
+}
+
+std::vector<uint8_t> Subscribe(const std::string& stream, const std::string& rig, uint64_t request_id = 1,
+                               fb::SubscriptionAction action = fb::SubscriptionAction::Subscribe) {
+  wire::SubscriptionRequest r;
+  r.action = action;
+  r.stream = stream;
+  r.rig_name = rig;
+  r.request_id = request_id;
+  flatbuffers::FlatBufferBuilder b;
+  wire::BuildSubscription(b, r);
+  return Bytes(b);
+}
+
+Skeleton Cmu() { return std::move(LoadAnySkeleton(test::BuiltinRig("cmu.bvh")).value().skeleton); }
+
+std::vector<const fb::TargetFrame*> Frames(const Harness& h) {
+  std::vector<const fb::TargetFrame*> out;
+  for (const auto& d : h.sent) {
+    if (wire::Inspect(d).kind == wire::MessageKind::kTargetFrame) out.push_back(fb::GetTargetFrame(d.data()));
+  }
+  return out;
+}
+std::vector<wire::AckInfo> Acks(const Harness& h) {
+  std::vector<wire::AckInfo> out;
+  for (const auto& d : h.sent) {
+    if (wire::Inspect(d).kind == wire::MessageKind::kSubscriptionAck) out.push_back(wire::ReadSubscriptionAck(*fb::GetSubscriptionAck(d.data())));
+  }
+  return out;
+}
+
+TEST(Engine, SubscriberBeforeSourceGetsPendingThenOkThenFrames) {
+  Harness h;
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  ASSERT_EQ(Acks(h).size(), 1u);
+  EXPECT_EQ(Acks(h)[0].status, fb::AckStatus::Pending);
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  h.RunBuilds();
+  ASSERT_EQ(Acks(h).size(), 2u);
+  const wire::AckInfo ok = Acks(h)[1];
+  EXPECT_EQ(ok.status, fb::AckStatus::Ok) << ok.message;
+  EXPECT_EQ(ok.target_joints.size(), 22u);
+  EXPECT_EQ(ok.target_joints[0], "Hips");
+  EXPECT_NE(ok.coverage_report.find("LowerBack * Spine"), std::string::npos) << ok.coverage_report;
+
+  std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  pose[3] = FromGlm(glm::angleAxis(0.5, glm::dvec3(1, 0, 0)));
+  h.Ingress({Frame("mocap", 1, pose)});
+  const auto frames = Frames(h);
+  ASSERT_EQ(frames.size(), 1u);
+  EXPECT_EQ(frames[0]->sequence(), 1u);
+  EXPECT_EQ(frames[0]->rotations()->size(), 22u);
+  EXPECT_EQ(frames[0]->server_send_time_ns(), h.now);
+  EXPECT_EQ(frames[0]->capture_time_ns(), 10u);
+  EXPECT_EQ(frames[0]->source_send_time_ns(), 20u);
+  EXPECT_EQ(frames[0]->root_joint(), 0);
+  EXPECT_EQ(h.engine.stats().frames_out, 1u);
+}
+
+TEST(Engine, FramesEqualTheOfflineRetargetOfTheSameInput) {
+  Harness h;
+  Result<BvhFile> capture = LoadBvh(test::Capture("01_01.bvh"));
+  ASSERT_TRUE(capture.ok());
+  h.Ingress({Announcement("mocap", capture->skeleton)});
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  const Skeleton humanik = std::move(LoadAnySkeleton(test::BuiltinRig("humanik.skel")).value().skeleton);
+  const Rig offline = BuildRig(capture->skeleton, humanik, AutoJointMap(capture->skeleton, humanik)).value();
+  for (uint64_t f = 0; f < 300; ++f) {
+    h.Ingress({Frame("mocap", f + 1, capture->motion.Frame(f), capture->motion.root_positions[f])});
+  }
+  const auto frames = Frames(h);
+  ASSERT_EQ(frames.size(), 300u);
+  for (size_t f = 0; f < frames.size(); ++f) {
+    std::vector<Quat> want(humanik.size());
+    Vec3 root(0.0f);
+    ASSERT_TRUE((RetargetJob{&offline.table, capture->motion.Frame(f), capture->motion.root_positions[f], want, &root}.Run()));
+    const std::span<const Quat> got = wire::Rotations(*frames[f]);
+    for (size_t j = 0; j < want.size(); ++j) ASSERT_EQ(got[j], want[j]) << "frame " << f << " joint " << j;
+    EXPECT_EQ(wire::ToVec3(frames[f]->root_position()), root);
+  }
+}
+
+TEST(Engine, KeepsOnlyTheNewestFrameOfABatch) {
+  Harness h;
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  h.Ingress({Frame("mocap", 1, pose), Frame("mocap", 2, pose), Frame("mocap", 3, pose)});
+  const auto frames = Frames(h);
+  ASSERT_EQ(frames.size(), 1u);
+  EXPECT_EQ(frames[0]->sequence(), 3u);
+  EXPECT_EQ(h.drops(DropReason::kSupersededInBatch), 2u);
+}
+
+// Every kind of bad input is counted under its own reason and the good stream keeps flowing.
+TEST(Engine, BadInputTableIsCountedAndTheGoodStreamFlows) {
+  ServerConfig config = DefaultServerConfig();
+  config.max_subscriptions_per_address = 4;
+  config.subscribe_requests_per_second = 20;
+  Harness h(config);
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("good", cmu)});
+  h.Control(Subscribe("good", "humanik"), h.client);
+  h.RunBuilds();
+  std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  uint64_t sequence = 0;
+  auto good_frame = [&] { return Frame("good", ++sequence, pose); };
+
+  auto nan_pose = pose;
+  nan_pose[4].y = std::nanf("");
+  auto inf_pose = pose;
+  inf_pose[2].w = INFINITY;
+  auto long_pose = pose;
+  long_pose[5] = Quat{0.5f, 0.5f, 0.5f, 0.9f};
+  auto slightly_long = pose;
+  slightly_long[6] = Quat{0, 0, 0, 1.0005f};  // within tolerance: renormalised, not dropped
+  std::vector<Quat> short_pose(cmu.size() - 1, kIdentityQuat);
+  std::vector<uint8_t> lying = Frame("good", 999, pose);
+  {
+    // Patch the rotations vector's length to claim more elements than the datagram holds.
+    const fb::SourceFrame* f = fb::GetSourceFrame(lying.data());
+    const auto* length = reinterpret_cast<const uint8_t*>(f->rotations()) ;
+    uint32_t big = 100000;
+    std::memcpy(lying.data() + (length - lying.data()), &big, 4);
+  }
+  std::vector<uint8_t> wrong_id = good_frame();
+  std::memcpy(wrong_id.data() + 4, "XXXX", 4);
+  std::vector<uint8_t> random(300);
+  std::mt19937 rng(3);
+  for (auto& b : random) b = static_cast<uint8_t>(rng());
+  std::vector<uint8_t> truncated = good_frame();
+  truncated.resize(truncated.size() / 2);
+  std::vector<uint8_t> oversize(wire::kMaxDatagram + 10, 0);
+  std::vector<uint8_t> nan_root = Frame("good", 1000, pose, Vec3(NAN, 0, 0));
+
+  struct Case {
+    const char* name;
+    std::vector<uint8_t> datagram;
+    DropReason reason;
+  };
+  std::vector<Case> ingress = {
+      {"empty", {}, DropReason::kEmpty},
+      {"three bytes", {1, 2, 3}, DropReason::kTooShort},
+      {"oversize", oversize, DropReason::kTooLarge},
+      {"wrong identifier", wrong_id, DropReason::kUnknownIdentifier},
+      {"random bytes", random, DropReason::kUnknownIdentifier},
+      {"truncated frame", truncated, DropReason::kMalformed},
+      {"vector length that lies", lying, DropReason::kMalformed},
+      {"unknown stream", Frame("nobody", 1, pose), DropReason::kUnknownStream},
+      {"wrong joint count", Frame("good", 2000, short_pose), DropReason::kJointCountMismatch},
+      {"NaN rotation", Frame("good", 2001, nan_pose), DropReason::kNonFinite},
+      {"infinite rotation", Frame("good", 2002, inf_pose), DropReason::kNonFinite},
+      {"NaN root position", nan_root, DropReason::kNonFinite},
+      {"unnormalised rotation", Frame("good", 2003, long_pose), DropReason::kNotNormalized},
+      {"subscription sent to ingress", Subscribe("good", "humanik"), DropReason::kWrongPort},
+      {"bad skeleton announcement", {}, DropReason::kBadSkeleton},
+  };
+  {
+    // A skeleton with a cycle cannot even be expressed as parents-first; a non-unit rest rotation can.
+    Skeleton bad = cmu;
+    flatbuffers::FlatBufferBuilder b;
+    auto name = b.CreateString("bad");
+    std::vector<flatbuffers::Offset<fb::Joint>> joints;
+    const fb::Quat rest(0, 0, 0, 3);
+    joints.push_back(fb::CreateJoint(b, b.CreateString("Hips"), -1, nullptr, &rest));
+    auto skeleton = fb::CreateSkeleton(b, name, b.CreateVector(joints));
+    b.Finish(fb::CreateSkeletonAnnouncement(b, b.CreateString("good2"), 1, skeleton), fb::SkeletonAnnouncementIdentifier());
+    ingress.back().datagram = Bytes(b);
+  }
+  for (Case& c : ingress) {
+    const size_t before = h.drops(c.reason);
+    const size_t frames_before = Frames(h).size();
+    h.Ingress({c.datagram, good_frame()});
+    EXPECT_EQ(h.drops(c.reason), before + 1) << c.name;
+    EXPECT_EQ(Frames(h).size(), frames_before + 1) << c.name << ": the good stream must keep flowing";
+  }
+  // Stale and duplicate.
+  h.Ingress({good_frame()});
+  const uint64_t newest = sequence;
+  h.Ingress({Frame("good", newest, pose)});
+  EXPECT_EQ(h.drops(DropReason::kDuplicate), 1u);
+  h.Ingress({Frame("good", newest - 5, pose)});
+  EXPECT_EQ(h.drops(DropReason::kStale), 1u);
+  // Within tolerance: renormalised and sent.
+  const size_t frames_before = Frames(h).size();
+  h.Ingress({Frame("good", ++sequence, slightly_long)});
+  EXPECT_EQ(Frames(h).size(), frames_before + 1);
+
+  // Control port: malformed subscription, unknown rig, no target, heartbeat for nobody, frame on the
+  // wrong port, a subscribe flood.
+  std::vector<uint8_t> malformed = Subscribe("good", "humanik");
+  malformed.resize(malformed.size() - 7);
+  const size_t bad_before = h.drops(DropReason::kMalformed);
+  h.Control(malformed, h.client);
+  EXPECT_EQ(h.drops(DropReason::kMalformed), bad_before + 1);
+  h.Control(Subscribe("good", "no-such-rig"), net::Endpoint::LoopbackV4(41000));
+  EXPECT_EQ(h.drops(DropReason::kBadSubscription), 1u);
+  EXPECT_NE(Acks(h).back().message.find("no rig named 'no-such-rig'"), std::string::npos) << Acks(h).back().message;
+  h.Control(Subscribe("good", ""), net::Endpoint::LoopbackV4(41001));
+  EXPECT_EQ(h.drops(DropReason::kBadSubscription), 2u);
+  h.Control(Subscribe("good", "humanik", 1, fb::SubscriptionAction::Heartbeat), net::Endpoint::LoopbackV4(41002));
+  EXPECT_EQ(h.drops(DropReason::kUnknownSubscription), 1u);
+  h.Control(good_frame(), h.client);
+  EXPECT_EQ(h.drops(DropReason::kWrongPort), 2u);
+  const net::Endpoint flooder = net::Endpoint::LoopbackV4(42000);
+  for (int i = 0; i < 100; ++i) h.Control(Subscribe("good", "humanik", static_cast<uint64_t>(i)), flooder.WithPort(static_cast<uint16_t>(42000)));
+  EXPECT_GE(h.drops(DropReason::kSubscriptionLimit), 80u);  // over the request rate, dropped without an answer
+  h.RunBuilds();
+  EXPECT_LE(h.engine.subscriber_count(), 2u);  // the flood became at most one subscription
+
+  // The good stream still flows after all of it.
+  const size_t frames_end = Frames(h).size();
+  h.Ingress({good_frame()});
+  EXPECT_GE(Frames(h).size(), frames_end + 1);
+}
+
+TEST(Engine, HeartbeatsKeepSubscriptionsAliveAndSilenceExpiresThem) {
+  ServerConfig config = DefaultServerConfig();
+  config.subscription_expiry_ms = 300;
+  config.heartbeat_interval_ms = 100;
+  Harness h(config);
+  h.Ingress({Announcement("mocap", Cmu())});
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  EXPECT_EQ(h.engine.subscriber_count(), 1u);
+  for (int i = 0; i < 10; ++i) {
+    h.now += 100 * kMs;
+    h.Control(Subscribe("mocap", "", 1, fb::SubscriptionAction::Heartbeat), h.client);
+    h.engine.Tick(h.now);
+  }
+  EXPECT_EQ(h.engine.subscriber_count(), 1u);
+  h.now += 301 * kMs;
+  h.engine.Tick(h.now);
+  EXPECT_EQ(h.engine.subscriber_count(), 0u);
+  // Unsubscribe ends one at once.
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  EXPECT_EQ(h.engine.subscriber_count(), 1u);
+  h.Control(Subscribe("mocap", "", 1, fb::SubscriptionAction::Unsubscribe), h.client);
+  EXPECT_EQ(h.engine.subscriber_count(), 0u);
+}
+
+TEST(Engine, StreamsGoStaleAndARestartedSenderIsRecognised) {
+  Harness h;
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  h.Ingress({Frame("mocap", 100, pose)});
+  h.now += 2000 * kMs;
+  h.engine.Tick(h.now);
+  ASSERT_EQ(h.engine.Snapshot(h.now).streams.size(), 1u);
+  EXPECT_TRUE(h.engine.Snapshot(h.now).streams[0].stale);
+  // The sender restarts: new session, sequence from 1 again.
+  h.Ingress({Frame("mocap", 1, pose, Vec3(0), 8)});
+  EXPECT_EQ(h.engine.Snapshot(h.now).streams[0].restarts, 1u);
+  EXPECT_FALSE(h.engine.Snapshot(h.now).streams[0].stale);
+  EXPECT_EQ(h.drops(DropReason::kStale), 0u);
+}
+
+TEST(Engine, ANewSkeletonRebuildsEveryRigOfTheStream) {
+  Harness h;
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  h.Ingress({Frame("mocap", 1, pose)});
+  ASSERT_EQ(Frames(h).size(), 1u);
+  const uint32_t generation = Frames(h)[0]->rig_generation();
+  // Repeating the same announcement costs nothing and changes nothing.
+  h.Ingress({Announcement("mocap", cmu)});
+  EXPECT_TRUE(h.builds.empty());
+  // A different skeleton (the iPi one) replaces it: frames of the old size are refused until the
+  // source sends the new one, and the rig is rebuilt.
+  const Skeleton ipi = std::move(LoadAnySkeleton(test::BuiltinRig("ipi.bvh")).value().skeleton);
+  h.Ingress({Announcement("mocap", ipi)});
+  ASSERT_EQ(h.builds.size(), 1u);
+  h.RunBuilds();
+  h.Ingress({Frame("mocap", 2, pose)});
+  EXPECT_EQ(h.drops(DropReason::kJointCountMismatch), 1u);
+  const std::vector<Quat> ipi_pose(ipi.size(), kIdentityQuat);
+  h.Ingress({Frame("mocap", 3, ipi_pose)});
+  ASSERT_EQ(Frames(h).size(), 2u);
+  EXPECT_NE(Frames(h)[1]->rig_generation(), generation);
+}
+
+TEST(Engine, StatsRequestIsAnswered) {
+  Harness h;
+  flatbuffers::FlatBufferBuilder b;
+  wire::BuildStatsRequest(b, 77);
+  h.Control(Bytes(b), h.client);
+  ASSERT_FALSE(h.sent.empty());
+  ASSERT_EQ(wire::Inspect(h.sent.back()).kind, wire::MessageKind::kStats);
+  const wire::StatsInfo stats = wire::ReadStats(*fb::GetStats(h.sent.back().data()));
+  EXPECT_EQ(stats.request_id, 77u);
+  EXPECT_EQ(stats.datagrams_in, 1u);
+}
+
+}  // namespace
+}  // namespace animera::server
