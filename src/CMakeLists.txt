@@ -40,6 +40,7 @@ endif()
 add_library(animera_wire STATIC
   wire/drop_reason.cc
   wire/messages.cc
+  wire/sequence.cc
 )
 target_link_libraries(animera_wire PUBLIC animera_core animera_protocol)
 
@@ -66,7 +67,6 @@ add_custom_command(
   COMMENT "embedding built-in rigs"
   VERBATIM)
 add_library(animera_server_logic STATIC
-  server/sequence.cc
   server/config.cc
   server/engine.cc
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_rigs.cc

@@ -43,7 +43,7 @@ animera_test(wire_test)
 target_link_libraries(wire_test PRIVATE animera_wire)
 
 animera_test(sequence_test)
-target_link_libraries(sequence_test PRIVATE animera_server_logic)
+target_link_libraries(sequence_test PRIVATE animera_wire)
 
 # UDP sockets over real loopback sockets.
 animera_test(udp_socket_test)

@@ -19,6 +19,8 @@
 #include <thread>
 #include <utility>
 
+#include "wire/sequence.h"
+
 namespace animera::client {
 namespace {
 
@@ -172,11 +174,8 @@ struct Subscriber::Core {
   FrameStore store;
   // Ordering state, touched only by whoever receives: Subscribe's caller, then the receive thread.
   bool have_frame = false;
-  uint64_t newest_sequence = 0;
   uint32_t generation = 0;
-  uint64_t session = 0;
-  std::array<uint64_t, kRetiredSessions> retired{};
-  size_t retired_count = 0, retired_next = 0;
+  wire::SequenceTracker order;  // within the current rig generation
 
   std::atomic<int> waiters{0};
   std::mutex wait_mutex;
@@ -250,18 +249,11 @@ struct Subscriber::Core {
     const uint64_t sequence = frame.sequence();
     const uint32_t rig_generation = frame.rig_generation();
     const uint64_t source_session = frame.source_session();
-    if (have_frame && rig_generation == generation) {
-      if (source_session != session) {
-        if (IsRetired(source_session)) return Drop(DropReason::kStale);
-        Retire(session);
-      } else if (sequence == newest_sequence) {
-        return Drop(DropReason::kDuplicate);
-      } else if (sequence < newest_sequence && newest_sequence - sequence <= kRestartWindow) {
-        return Drop(DropReason::kStale);
-      }
-    } else if (have_frame && rig_generation < generation) {
-      return Drop(DropReason::kStale);
-    }
+    if (have_frame && rig_generation < generation) return Drop(DropReason::kStale);
+    if (!have_frame || rig_generation > generation) order.Reset();
+    const wire::SequenceVerdict verdict = order.Observe(source_session, sequence);
+    if (verdict.kind == wire::SequenceVerdict::Kind::kDuplicate) return Drop(DropReason::kDuplicate);
+    if (verdict.kind == wire::SequenceVerdict::Kind::kStale) return Drop(DropReason::kStale);
     FrameStore::Header h;
     h.sequence = sequence;
     h.capture_time_ns = frame.capture_time_ns();
@@ -276,9 +268,7 @@ struct Subscriber::Core {
     h.source_session = source_session;
     store.Write(h, rotations != nullptr ? rotations->Data() : nullptr);
     have_frame = true;
-    newest_sequence = sequence;
     generation = rig_generation;
-    session = source_session;
     frames.fetch_add(1, std::memory_order_relaxed);
     // Only a waiting WaitForFrame costs the writer a lock; the seq_cst pair (this load, the waiter's
     // increment) makes sure one of the two sees the other.
@@ -288,15 +278,6 @@ struct Subscriber::Core {
     }
   }
 
-  bool IsRetired(uint64_t s) const {
-    return std::find(retired.begin(), retired.begin() + static_cast<std::ptrdiff_t>(retired_count), s) !=
-           retired.begin() + static_cast<std::ptrdiff_t>(retired_count);
-  }
-  void Retire(uint64_t s) {
-    retired[retired_next] = s;
-    retired_next = (retired_next + 1) % kRetiredSessions;
-    retired_count = std::min(retired_count + 1, kRetiredSessions);
-  }
 
   void HandleAck(const fb::SubscriptionAck& message) {
     if (message.request_id() != request_id ||

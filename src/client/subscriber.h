@@ -72,16 +72,10 @@ struct SubscriberCounters {
 
 class Subscriber {
  public:
-  // Frame ordering, the server's own rules (server::SequenceTracker) applied to what the network
-  // between server and client reorders. A frame is kept when it is newer than the newest kept one:
-  //   - a higher rig_generation starts a new order; a lower one is stale;
-  //   - within a generation, a source_session other than the newest frame's is a source restart: kept,
-  //     and the replaced session is retired (its late frames are stale; the last kRetiredSessions are
-  //     remembered);
-  //   - within a session, by sequence: equal is a duplicate, lower is stale unless more than
-  //     kRestartWindow behind (a source that started again without a new session).
-  static constexpr uint64_t kRestartWindow = 10000;
-  static constexpr size_t kRetiredSessions = 4;
+  // Frame ordering: a frame is kept when it is newer than the newest kept one. A higher rig_generation
+  // starts a new order and a lower one is stale; within a generation, (source_session, sequence)
+  // follow the protocol's rules (wire::SequenceTracker): a new session is a source restart, an equal
+  // sequence a duplicate, a lower one stale.
 
   // Binds an ephemeral UDP port of the server's family, sends `request` (action forced to Subscribe;
   // request_id 0 is replaced by a random one) and waits for the server's acknowledgement:

@@ -17,7 +17,7 @@ struct Engine::Stream {
   std::shared_ptr<const Skeleton> skeleton;  // null: frames are dropped until one is known
   bool announced = false;                    // from the source (else from the configuration)
   uint64_t announcement_hash = 0;            // of the last announcement's bytes, to skip repeats cheaply
-  SequenceTracker sequence;
+  wire::SequenceTracker sequence;
   uint64_t earlier_gaps = 0, earlier_restarts = 0;  // from before the tracker was last reset
   uint64_t frames = 0;
   uint64_t last_frame_ns = 0;
@@ -158,12 +158,12 @@ void Engine::OnSourceFrame(Inbound& d) {
     Drop(DropReason::kNonFinite);
     return;
   }
-  const SequenceVerdict verdict = stream.sequence.Observe(frame->session(), frame->sequence());
-  if (verdict.kind == SequenceVerdict::Kind::kDuplicate) {
+  const wire::SequenceVerdict verdict = stream.sequence.Observe(frame->session(), frame->sequence());
+  if (verdict.kind == wire::SequenceVerdict::Kind::kDuplicate) {
     Drop(DropReason::kDuplicate);
     return;
   }
-  if (verdict.kind == SequenceVerdict::Kind::kStale) {
+  if (verdict.kind == wire::SequenceVerdict::Kind::kStale) {
     Drop(DropReason::kStale);
     return;
   }

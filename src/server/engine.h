@@ -28,7 +28,7 @@
 #include "net/endpoint.h"
 #include "rig/rig_builder.h"
 #include "server/config.h"
-#include "server/sequence.h"
+#include "wire/sequence.h"
 #include "wire/drop_reason.h"
 #include "wire/messages.h"
 

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 //
-// Per-stream sequence tracking: decides whether an arriving frame is the newest of its stream, a
-// duplicate or a late arrival, and counts the frames that never arrived in order. Pure arithmetic on
+// Per-stream sequence tracking: the protocol's ordering rules, shared by the server (for source frames)
+// and the subscriber (for target frames). Decides whether an arriving frame is the newest of its
+// stream, a duplicate or a late arrival, and counts the frames that never arrived in order. Pure arithmetic on
 // (session, sequence) pairs: no sockets, no clock, no allocation, O(1) per frame, one tracker per stream,
 // not thread-safe (the receive loop owns it).
 //
@@ -30,7 +31,7 @@
 #include <cstddef>
 #include <cstdint>
 
-namespace animera::server {
+namespace animera::wire {
 
 struct SequenceVerdict {
   enum class Kind { kAccept, kDuplicate, kStale };
@@ -79,4 +80,4 @@ class SequenceTracker {
   uint64_t accepted_ = 0, duplicates_ = 0, stale_ = 0, gaps_ = 0, restarts_ = 0;
 };
 
-}  // namespace animera::server
+}  // namespace animera::wire

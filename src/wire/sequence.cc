@@ -1,9 +1,9 @@
 // SPDX-License-Identifier: MIT
-#include "server/sequence.h"
+#include "wire/sequence.h"
 
 #include <algorithm>
 
-namespace animera::server {
+namespace animera::wire {
 
 SequenceVerdict SequenceTracker::Observe(uint64_t session, uint64_t sequence) {
   using Kind = SequenceVerdict::Kind;
@@ -50,4 +50,4 @@ bool SequenceTracker::IsRetired(uint64_t session) const {
 
 void SequenceTracker::Reset() { *this = SequenceTracker(reset_window_); }
 
-}  // namespace animera::server
+}  // namespace animera::wire
