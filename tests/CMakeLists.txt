@@ -66,3 +66,17 @@ endforeach()
 # The server over real loopback sockets, with the client library.
 animera_test(server_e2e_test)
 target_link_libraries(server_e2e_test PRIVATE animera_server animera_client)
+
+# The server as a process: signals, reloads, the embedded default.
+add_test(NAME cli.serve_signals COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/serve_signals_test.sh $<TARGET_FILE:animera>)
+add_test(NAME cli.serve_embedded_default_runs
+  COMMAND animera serve --duration 0.3 --ingress 127.0.0.1:0 --subscribers 127.0.0.1:0 --no-display)
+add_test(NAME cli.serve_rejects_bad_config COMMAND animera serve --config ${CMAKE_CURRENT_SOURCE_DIR}/data/formats/humanoid.skel)
+set_tests_properties(cli.serve_rejects_bad_config PROPERTIES WILL_FAIL TRUE)
+
+# The running server's allocations, per thread.
+animera_test(server_allocation_test)
+target_link_libraries(server_allocation_test PRIVATE animera_server animera_client)
+# GCC inlines the replacement operator delete and then mistakes its free() for a mismatch with new.
+target_compile_options(server_allocation_test PRIVATE -Wno-mismatched-new-delete)
+target_compile_options(allocation_test PRIVATE -Wno-mismatched-new-delete)

@@ -3,6 +3,8 @@
 // The whole path over real loopback sockets on ephemeral ports: a sender streaming a real capture, the
 // server on its event loop in a thread, two subscribers with different target skeletons. Each receives
 // frames equal to the offline retarget of the same input.
+#include <poll.h>
+
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -240,6 +242,60 @@ TEST(ServerEndToEnd, GarbageOnTheWireIsCountedAndTheStreamKeepsFlowing) {
   EXPECT_EQ(empty, 20u);
   EXPECT_EQ(identifier, 40u);
   EXPECT_EQ(stats->frames_in, 20u);
+}
+
+TEST(ServerEndToEnd, StaticDestinationReceivesFramesWithoutSubscribing) {
+  Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), {.nonblocking = false});
+  ASSERT_TRUE(receiver.ok());
+  server::ServerConfig config = server::DefaultServerConfig();
+  config.destinations.push_back({receiver->LocalEndpoint().ToString(), "mocap", "humanik", "", "", true, "test"});
+  RunningServer server(config);
+  const Skeleton cmu = Builtin("cmu.bvh");
+  Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
+  ASSERT_TRUE(sender.ok());
+  ASSERT_TRUE(sender->Announce(cmu).ok());
+  std::this_thread::sleep_for(50ms);  // the rig builds when the skeleton arrives
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  ASSERT_TRUE(sender->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
+  net::ReceiveBatch batch(4);
+  pollfd p{receiver->fd(), POLLIN, 0};
+  ASSERT_EQ(poll(&p, 1, 2000), 1) << "no frame at the destination";
+  ASSERT_EQ(receiver->Receive(batch), 1);
+  ASSERT_EQ(wire::Inspect(batch[0].bytes).kind, wire::MessageKind::kTargetFrame);
+  const fb::TargetFrame* frame = fb::GetTargetFrame(batch[0].bytes.data());
+  EXPECT_EQ(frame->rotations()->size(), 22u);
+  EXPECT_EQ(frame->sequence(), 1u);
+}
+
+TEST(ServerEndToEnd, WorksOverIpv6Loopback) {
+  Result<net::UdpSocket> probe = net::UdpSocket::Bind(net::Endpoint::LoopbackV6(0));
+  if (!probe.ok()) GTEST_SKIP() << "no IPv6 loopback on this machine: " << probe.message();
+  server::ServerConfig config = server::DefaultServerConfig();
+  config.ingress = {"[::1]:0"};
+  config.subscribers = {"[::1]:0"};
+  server::ServeOptions options;
+  options.handle_signals = false;
+  options.summary = false;
+  Result<std::unique_ptr<server::Server>> s = server::Server::Start(std::move(config), options);
+  ASSERT_TRUE(s.ok()) << s.message();
+  std::thread loop([&] { (*s)->Run(); });
+  const Skeleton cmu = Builtin("cmu.bvh");
+  Result<client::Sender> sender = client::Sender::Open((*s)->ingress()[0], "six");
+  ASSERT_TRUE(sender.ok());
+  ASSERT_TRUE(sender->Announce(cmu).ok());
+  wire::SubscriptionRequest request;
+  request.stream = "six";
+  request.rig_name = "ipi";
+  Result<client::Subscriber> sub = client::Subscriber::Subscribe((*s)->subscribers()[0], request);
+  ASSERT_TRUE(sub.ok()) << sub.message();
+  EXPECT_TRUE(sub->local_endpoint().is_v6());
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  ASSERT_TRUE(sender->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
+  client::TargetFrame got;
+  EXPECT_TRUE(sub->WaitForFrame(0, 2s, got));
+  EXPECT_EQ(got.rotations.size(), 22u);
+  (*s)->Stop();
+  loop.join();
 }
 
 }  // namespace

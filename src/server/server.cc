@@ -143,7 +143,7 @@ void Server::Loop::OnTick() {
   Send();
   if (now - last_stats_ns >= uint64_t{engine->config().stats_interval_ms} * 1'000'000) {
     wire::StatsInfo snapshot = engine->Snapshot(now);
-    if (options.display && last_stats_ns != 0) {
+    if (options.display) {
       const double seconds = static_cast<double>(now - last_stats_ns) * 1e-9;
       std::fprintf(options.log, "\r%s\033[K", FormatStatsLine(snapshot, previous, seconds).c_str());
       std::fflush(options.log);
@@ -245,6 +245,7 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
         });
   };
   l->engine = std::make_unique<Engine>(std::move(config), queue, Now());
+  l->last_stats_ns = Now();  // the first stats snapshot comes one interval in
 
   for (auto& s : l->sockets) {
     uv_poll_init(&l->uv, &s->poll, s->socket.fd());

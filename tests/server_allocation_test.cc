@@ -1,0 +1,110 @@
+// SPDX-License-Identifier: MIT
+//
+// The running server's event-loop thread allocates nothing per frame in steady state: recvmmsg into the
+// slab, verification, retargeting for two subscribers, sendmmsg, with heartbeats and a repeated
+// announcement in between. Counted by a replacement global allocator, per thread.
+#include <atomic>
+#include <cstdlib>
+#include <new>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "client/sender.h"
+#include "client/subscriber.h"
+#include "io/skeleton_file.h"
+#include "net/udp_socket.h"
+#include "server/server.h"
+#include "test_support.h"
+
+namespace {
+thread_local uint64_t t_allocations = 0;
+}  // namespace
+
+void* operator new(std::size_t size) {
+  ++t_allocations;
+  if (void* p = std::malloc(size ? size : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size) { return operator new(size); }
+void* operator new(std::size_t size, std::align_val_t align) {
+  ++t_allocations;
+  const std::size_t a = static_cast<std::size_t>(align);
+  if (void* p = std::aligned_alloc(a, (size + a - 1) / a * a)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size, std::align_val_t align) { return operator new(size, align); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+
+namespace animera {
+namespace {
+
+using namespace std::chrono_literals;
+
+TEST(ServerAllocation, EventLoopAllocatesNothingPerFrameInSteadyState) {
+  server::ServerConfig config = server::DefaultServerConfig();
+  config.ingress = {"127.0.0.1:0"};
+  config.subscribers = {"127.0.0.1:0"};
+  config.stats_interval_ms = 3'600'000;  // the stats snapshot (strings) is not part of the frame path
+  config.heartbeat_interval_ms = 50;     // so heartbeats do arrive during the window
+  server::ServeOptions options;
+  options.handle_signals = false;
+  options.summary = false;
+  Result<std::unique_ptr<server::Server>> s = server::Server::Start(std::move(config), options);
+  ASSERT_TRUE(s.ok()) << s.message();
+  std::atomic<uint64_t*> loop_counter{nullptr};
+  std::thread loop([&] {
+    loop_counter = &t_allocations;
+    (*s)->Run();
+  });
+
+  const Skeleton cmu = std::move(LoadAnySkeleton(test::BuiltinRig("cmu.bvh")).value().skeleton);
+  Result<client::Sender> sender = client::Sender::Open((*s)->ingress()[0], "mocap");
+  ASSERT_TRUE(sender.ok());
+  ASSERT_TRUE(sender->Announce(cmu).ok());
+  std::vector<client::Subscriber> subscribers;
+  for (const char* rig : {"humanik", "ipi"}) {
+    wire::SubscriptionRequest request;
+    request.stream = "mocap";
+    request.rig_name = rig;
+    Result<client::Subscriber> sub = client::Subscriber::Subscribe((*s)->subscribers()[0], request);
+    ASSERT_TRUE(sub.ok()) << sub.message();
+    subscribers.push_back(std::move(*sub));
+  }
+  std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  client::TargetFrame got;
+  got.rotations.reserve(64);
+  auto send = [&](int n) {
+    for (int i = 0; i < n; ++i) {
+      pose[3] = FromGlm(glm::angleAxis(0.001 * i, glm::dvec3(0, 1, 0)));
+      ASSERT_TRUE(sender->SendFrame(pose, Vec3(0, 17, 0), net::MonotonicNowNs()).ok());
+      if (i % 100 == 0) {
+        ASSERT_TRUE(sender->Announce(cmu).ok());  // repeated, as sources do
+      }
+      ASSERT_TRUE(subscribers[1].WaitForFrame(sender->sequence() - 1, 2s, got));
+    }
+  };
+  send(200);  // warm-up: builders and slabs reach their size
+  while (loop_counter.load() == nullptr) std::this_thread::yield();
+  const uint64_t before = *loop_counter.load();
+  const uint64_t frames_before = subscribers[0].counters().frames;
+  const uint64_t heartbeats_before = subscribers[0].counters().heartbeats_sent;
+  send(1000);
+  std::this_thread::sleep_for(120ms);  // heartbeats, ticks
+  const uint64_t allocations = *loop_counter.load() - before;  // a word read racily but only ever grows
+  EXPECT_GT(subscribers[0].counters().frames - frames_before, 900u);
+  EXPECT_GT(subscribers[0].counters().heartbeats_sent - heartbeats_before, 0u) << "the window must include heartbeats";
+  EXPECT_EQ(allocations, 0u) << "heap allocations on the event-loop thread during 1000 frames";
+  (*s)->Stop();
+  loop.join();
+}
+
+}  // namespace
+}  // namespace animera
