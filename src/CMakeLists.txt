@@ -52,8 +52,13 @@ add_executable(animera
   cli/inspect_command.cc
   cli/bench_command.cc
   cli/serve_command.cc
+  cli/demo_command.cc
+  cli/play_command.cc
+  cli/record_command.cc
+  cli/replay_command.cc
+  cli/dump_command.cc
 )
-target_link_libraries(animera PRIVATE animera_core animera_server animera_bench_kernels)
+target_link_libraries(animera PRIVATE animera_core animera_server animera_client animera_tools animera_bench_kernels)
 
 # The server's logic without sockets or an event loop (sequence tracking, configuration, the engine),
 # tested on its own; the built-in rigs are compiled in from src/server/rigs.
@@ -86,3 +91,14 @@ target_link_libraries(animera_server PUBLIC animera_server_logic PkgConfig::LIBU
 # The client library engines and tools link: senders (live sources) and subscribers.
 add_library(animera_client STATIC client/transport.cc client/sender.cc client/subscriber.cc)
 target_link_libraries(animera_client PUBLIC animera_net animera_wire Threads::Threads)
+
+# The tools around the server: the BVH player, the recording format, recorder, replay and dump.
+add_library(animera_tools STATIC
+  tools/pacer.cc
+  tools/recording.cc
+  tools/player.cc
+  tools/recorder.cc
+  tools/replayer.cc
+  tools/dump.cc
+)
+target_link_libraries(animera_tools PUBLIC animera_client animera_net animera_wire animera_core)

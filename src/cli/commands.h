@@ -13,6 +13,11 @@ int RunRetarget(const std::vector<std::string>& args);
 int RunInspect(const std::vector<std::string>& args);
 int RunBench(const std::vector<std::string>& args);
 int RunServe(const std::vector<std::string>& args);
+int RunDemo(const std::vector<std::string>& args);
+int RunPlay(const std::vector<std::string>& args);
+int RunRecord(const std::vector<std::string>& args);
+int RunReplay(const std::vector<std::string>& args);
+int RunDump(const std::vector<std::string>& args);
 
 // Prints "animera: error: MESSAGE" to stderr and returns `code`.
 int Fail(const std::string& message, int code);

@@ -15,6 +15,11 @@ constexpr const char* kUsage =
     "\n"
     "commands:\n"
     "  serve      the live retargeting server\n"
+    "  demo       the whole live path on this machine: server, player, subscriber, for ten seconds\n"
+    "  play       stream a BVH capture to a server as a live source\n"
+    "  record     record datagrams as they arrive (a source's, or a subscription's) to a file\n"
+    "  replay     send a recording again, byte for byte, with its recorded timing\n"
+    "  dump       list a recording, or write its frames as CSV\n"
     "  retarget   retarget a whole BVH capture onto a target skeleton, to CSV or BVH\n"
     "  inspect    list a skeleton's joints; with two skeletons, the joint map coverage\n"
     "  bench      benchmarks: `animera bench kernel`\n"
@@ -40,6 +45,11 @@ int main(int argc, char** argv) {
     return kExitOk;
   }
   if (command == "serve") return RunServe(args);
+  if (command == "demo") return RunDemo(args);
+  if (command == "play") return RunPlay(args);
+  if (command == "record") return RunRecord(args);
+  if (command == "replay") return RunReplay(args);
+  if (command == "dump") return RunDump(args);
   if (command == "retarget") return RunRetarget(args);
   if (command == "inspect") return RunInspect(args);
   if (command == "bench") return RunBench(args);
