@@ -10,28 +10,10 @@
 
 #include "kernel/block_view.h"
 #include "kernel/retarget_job.h"
+#include "synthetic_rig.h"
 
 namespace animera::bench {
 namespace {
-
-glm::quat RandomRotation(std::mt19937& rng) {
-  std::normal_distribution<float> n(0.0f, 1.0f);
-  return glm::normalize(glm::quat(n(rng), n(rng), n(rng), n(rng)));
-}
-
-Skeleton MakeSkeleton(std::mt19937& rng, const std::vector<int>& parents, const std::string& prefix) {
-  SkeletonBuilder builder(prefix);
-  std::uniform_real_distribution<float> u(-10, 10);
-  for (size_t i = 0; i < parents.size(); ++i) {
-    Joint j;
-    j.name = prefix + std::to_string(i);
-    j.parent = parents[i];
-    j.offset = Vec3(u(rng), u(rng), u(rng));
-    j.rest_rotation = FromGlm(RandomRotation(rng));
-    builder.Add(std::move(j));
-  }
-  return std::move(builder.Build().value());
-}
 
 glm::mat4 Local(const Vec3& offset, const glm::quat& q) {
   return glm::translate(glm::mat4(1.0f), offset) * glm::mat4_cast(q);
@@ -40,21 +22,20 @@ glm::mat4 Local(const Vec3& offset, const glm::quat& q) {
 }  // namespace
 
 KernelBenchRig MakeKernelBenchRig(size_t joints, Isa isa, uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::vector<int> parents(joints);
-  for (size_t i = 0; i < joints; ++i) {
-    parents[i] = i == 0 ? kNoParent : (rng() % 4 != 0 ? static_cast<int>(i) - 1 : static_cast<int>(rng() % i));
-  }
+  SyntheticPair pair = MakeSyntheticPair(joints, seed);
+  std::mt19937 rng(seed + 1);
+  const std::vector<int>& parents = pair.parents;
   KernelBenchRig r;
-  r.source = MakeSkeleton(rng, parents, "s");
-  r.target = MakeSkeleton(rng, parents, "t");
+  r.source = std::move(pair.source);
+  r.target = std::move(pair.target);
   JointMap map;
   for (size_t i = 0; i < joints; ++i) map.source_of_target.push_back(static_cast<int>(i));
   RigOptions options;
   options.align_rest_pose = false;  // naive does not align; all variants compute the same rotations
   options.isa = isa;
   r.rig = std::move(BuildRig(r.source, r.target, map, options).value());
-  for (size_t i = 0; i < joints; ++i) r.pose.push_back(FromGlm(RandomRotation(rng)));
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (size_t i = 0; i < joints; ++i) r.pose.push_back(FromGlm(glm::normalize(glm::dquat(n(rng), n(rng), n(rng), n(rng)))));
 
   r.source_parent = parents;
   r.target_parent = parents;

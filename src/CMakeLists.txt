@@ -58,7 +58,8 @@ add_executable(animera
   cli/replay_command.cc
   cli/dump_command.cc
 )
-target_link_libraries(animera PRIVATE animera_core animera_server animera_client animera_tools animera_bench_kernels)
+target_link_libraries(animera PRIVATE animera_core animera_server animera_client animera_tools animera_bench_kernels
+  animera_bench_network)
 
 # The server's logic without sockets or an event loop (sequence tracking, configuration, the engine),
 # tested on its own; the built-in rigs are compiled in from src/server/rigs.

@@ -13,7 +13,7 @@ namespace {
 
 constexpr const char* kHelp =
     "usage: animera serve [--config FILE] [--ingress ADDRS] [--subscribers ADDRS] [--duration SECONDS]\n"
-    "                     [--display | --no-display] [--quiet]\n"
+    "                     [--display | --no-display] [--quiet] [--busy-poll]\n"
     "\n"
     "Runs the live retargeting server. Sources send skeletons and frames to the ingress address; clients\n"
     "subscribe on the subscriber address and receive each frame retargeted to their own skeleton.\n"
@@ -26,7 +26,8 @@ constexpr const char* kHelp =
     "  --duration SECONDS   stop after this long\n"
     "  --display            the live stats line even when stderr is not a terminal\n"
     "  --no-display         no live stats line\n"
-    "  --quiet              no startup report and no summary\n";
+    "  --quiet              no startup report and no summary\n"
+    "  --busy-poll          latency mode: spin on the sockets instead of sleeping (takes a whole core)\n";
 
 std::vector<std::string> SplitCommas(const std::string& text) {
   std::vector<std::string> out;
@@ -43,7 +44,7 @@ std::vector<std::string> SplitCommas(const std::string& text) {
 
 int RunServe(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"config"}, {"ingress"}, {"subscribers"}, {"duration"}, {"display", false},
-                                            {"no-display", false}, {"quiet", false}, {"help", false}});
+                                            {"no-display", false}, {"quiet", false}, {"busy-poll", false}, {"help", false}});
   if (!args) return Fail(args.message() + " (see animera serve --help)", kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -63,6 +64,7 @@ int RunServe(const std::vector<std::string>& arguments) {
   options.display = args->Has("display") || (!args->Has("no-display") && isatty(STDERR_FILENO));
   options.summary = !args->Has("quiet");
   options.duration_seconds = duration->value_or(0);
+  options.busy_poll = args->Has("busy-poll");
   const bool quiet = args->Has("quiet");
   std::string rigs;
   for (const auto& [name, skeleton] : config->rigs) rigs += (rigs.empty() ? "" : ", ") + name + " (" + std::to_string(skeleton->size()) + " joints)";

@@ -48,8 +48,15 @@ struct Server::Loop {
 
   explicit Loop(size_t batch_size) : batch(batch_size) {}
 
+  bool stopping = false;
+
   void Send();
-  void OnReadable(Socket& s);
+  bool OnReadable(Socket& s);
+  void RequestStop() {
+    stopping = true;
+    uv_stop(&uv);
+  }
+  void RunBusy();
   void OnTick();
   void Reload();
   void Log(const std::string& message) {
@@ -114,12 +121,14 @@ void Server::Loop::Send() {
   engine->FinishSend(std::span<const char>(sent));
 }
 
-void Server::Loop::OnReadable(Socket& s) {
+bool Server::Loop::OnReadable(Socket& s) {
   // Drain the socket: a batch that comes back full may have more behind it; one that comes back short
   // has emptied the queue, so there is no extra empty read before sleeping again.
+  bool received = false;
   for (;;) {
     const int n = s.socket.Receive(batch);
     if (n <= 0) break;
+    received = true;
     inbound.clear();
     for (size_t i = 0; i < static_cast<size_t>(n); ++i) {
       const net::ReceivedDatagram& d = batch[i];
@@ -134,6 +143,22 @@ void Server::Loop::OnReadable(Socket& s) {
     }
     Send();
     if (static_cast<size_t>(n) < batch.capacity()) break;
+  }
+  return received;
+}
+
+void Server::Loop::RunBusy() {
+  // The latency mode: no epoll on the frame path. The sockets are read in a spin; libuv runs without
+  // waiting about once a millisecond for timers, signals, finished rig builds and Stop().
+  for (auto& s : sockets) uv_poll_stop(&s->poll);
+  uint64_t next_loop = 0;
+  while (!stopping) {
+    for (auto& s : sockets) OnReadable(*s);
+    const uint64_t now = Now();
+    if (now >= next_loop) {
+      uv_run(&uv, UV_RUN_NOWAIT);
+      next_loop = now + 1'000'000;
+    }
   }
 }
 
@@ -259,19 +284,21 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
   uv_timer_init(&l->uv, &l->tick);
   l->tick.data = l;
   uv_timer_start(&l->tick, [](uv_timer_t* t) { static_cast<Loop*>(t->data)->OnTick(); }, 50, 50);
-  uv_async_init(&l->uv, &l->stop_async, [](uv_async_t* a) { uv_stop(a->loop); });
+  uv_async_init(&l->uv, &l->stop_async, [](uv_async_t* a) { static_cast<Loop*>(a->data)->RequestStop(); });
+  l->stop_async.data = l;
   if (options.duration_seconds > 0) {
     uv_timer_init(&l->uv, &l->stop_timer);
-    uv_timer_start(&l->stop_timer, [](uv_timer_t* t) { uv_stop(t->loop); },
+    l->stop_timer.data = l;
+    uv_timer_start(&l->stop_timer, [](uv_timer_t* t) { static_cast<Loop*>(t->data)->RequestStop(); },
                    static_cast<uint64_t>(options.duration_seconds * 1000), 0);
   }
   if (options.handle_signals) {
     uv_signal_init(&l->uv, &l->sigint);
     uv_signal_init(&l->uv, &l->sigterm);
     uv_signal_init(&l->uv, &l->sighup);
-    l->sighup.data = l;
-    uv_signal_start(&l->sigint, [](uv_signal_t* s, int) { uv_stop(s->loop); }, SIGINT);
-    uv_signal_start(&l->sigterm, [](uv_signal_t* s, int) { uv_stop(s->loop); }, SIGTERM);
+    l->sighup.data = l->sigint.data = l->sigterm.data = l;
+    uv_signal_start(&l->sigint, [](uv_signal_t* s, int) { static_cast<Loop*>(s->data)->RequestStop(); }, SIGINT);
+    uv_signal_start(&l->sigterm, [](uv_signal_t* s, int) { static_cast<Loop*>(s->data)->RequestStop(); }, SIGTERM);
     uv_signal_start(&l->sighup, [](uv_signal_t* s, int) { static_cast<Loop*>(s->data)->Reload(); }, SIGHUP);
   }
   return std::unique_ptr<Server>(new Server(std::move(loop)));
@@ -289,7 +316,11 @@ Server::~Server() {
 
 int Server::Run() {
   Loop& l = *loop_;
-  uv_run(&l.uv, UV_RUN_DEFAULT);
+  if (l.options.busy_poll) {
+    l.RunBusy();
+  } else {
+    uv_run(&l.uv, UV_RUN_DEFAULT);
+  }
   const wire::StatsInfo final_stats = l.engine->Snapshot(Now());
   {
     std::lock_guard lock(l.latest_mutex);

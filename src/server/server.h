@@ -25,6 +25,7 @@ struct ServeOptions {
   bool summary = true;               // the summary at exit (on stdout)
   double duration_seconds = 0;       // stop after this long; 0: until a signal or Stop()
   bool handle_signals = true;        // SIGINT/SIGTERM/SIGHUP (off for servers embedded in tests)
+  bool busy_poll = false;            // spin on the sockets instead of sleeping: a core for microseconds
   FILE* log = stderr;                // messages (reloads, bind warnings)
 };
 
