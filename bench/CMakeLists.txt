@@ -7,7 +7,7 @@ target_include_directories(animera_bench_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_D
 target_link_libraries(animera_bench_kernels PUBLIC animera_core)
 
 # The network benchmarks: the server against a raw relay doing no work, in the same run.
-add_library(animera_bench_network STATIC latency_bench.cc raw_relay.cc svg_plot.cc)
+add_library(animera_bench_network STATIC latency_bench.cc throughput_bench.cc raw_relay.cc svg_plot.cc)
 target_link_libraries(animera_bench_network PUBLIC animera_bench_kernels animera_server)
 
 if(ANIMERA_BENCHMARKS)

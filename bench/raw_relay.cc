@@ -2,6 +2,8 @@
 #include "raw_relay.h"
 
 #include <poll.h>
+#include <pthread.h>
+#include <sched.h>
 #include <sys/socket.h>
 
 #include <cerrno>
@@ -10,7 +12,7 @@
 namespace animera::bench {
 
 Result<std::unique_ptr<RawRelay>> RawRelay::Start(RelayMode mode, size_t reply_bytes,
-                                                  std::vector<net::Endpoint> destinations) {
+                                                  std::vector<net::Endpoint> destinations, int cpu) {
   std::unique_ptr<RawRelay> relay(new RawRelay);
   relay->mode_ = mode;
   relay->reply_bytes_ = reply_bytes;
@@ -25,7 +27,15 @@ Result<std::unique_ptr<RawRelay>> RawRelay::Start(RelayMode mode, size_t reply_b
   relay->socket_ = std::move(*socket);
   relay->endpoint_ = relay->socket_.LocalEndpoint();
   RawRelay* r = relay.get();
-  relay->thread_ = std::thread([r] { r->Run(); });
+  relay->thread_ = std::thread([r, cpu] {
+    if (cpu >= 0 && std::thread::hardware_concurrency() > 1) {
+      cpu_set_t set;
+      CPU_ZERO(&set);
+      CPU_SET(cpu, &set);
+      pthread_setaffinity_np(pthread_self(), sizeof set, &set);
+    }
+    r->Run();
+  });
   return relay;
 }
 

@@ -26,8 +26,9 @@ enum class RelayMode { kBlocking, kBusyPoll, kBatched };
 class RawRelay {
  public:
   // Binds 127.0.0.1:0 and starts the relay thread. `destinations` empty: reply to each sender.
+  // `cpu` >= 0 pins the relay thread to that CPU.
   static Result<std::unique_ptr<RawRelay>> Start(RelayMode mode, size_t reply_bytes,
-                                                 std::vector<net::Endpoint> destinations = {});
+                                                 std::vector<net::Endpoint> destinations = {}, int cpu = -1);
   ~RawRelay();
 
   const net::Endpoint& endpoint() const { return endpoint_; }

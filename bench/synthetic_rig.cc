@@ -39,4 +39,9 @@ SyntheticPair MakeSyntheticPair(size_t joints, uint32_t seed, bool source_axes) 
   return pair;
 }
 
+Skeleton MakeSyntheticTarget(const std::vector<int>& parents, uint32_t seed) {
+  std::mt19937 rng(seed);
+  return MakeSkeleton(rng, parents, "joint", true);
+}
+
 }  // namespace animera::bench

@@ -20,5 +20,7 @@ struct SyntheticPair {
 
 // `source_axes` false gives the source identity rest rotations, as a BVH capture has.
 SyntheticPair MakeSyntheticPair(size_t joints, uint32_t seed, bool source_axes = true);
+// Another target for the same tree and names, with its own random joint axes and bone lengths.
+Skeleton MakeSyntheticTarget(const std::vector<int>& parents, uint32_t seed);
 
 }  // namespace animera::bench

@@ -1,4 +1,5 @@
 // SPDX-License-Identifier: MIT
+#include <algorithm>
 #include <cstdio>
 #include <tuple>
 
@@ -6,6 +7,7 @@
 #include "cli/commands.h"
 #include "kernel_table.h"
 #include "latency_bench.h"
+#include "throughput_bench.h"
 #include "net/endpoint.h"
 
 namespace animera::cli {
@@ -15,6 +17,8 @@ constexpr const char* kHelp =
     "usage: animera bench kernel [--joints N] [--isa NAME] [--quick]\n"
     "       animera bench latency [--joints N] [--rate HZ] [--seconds S] [--busy-poll] [--to HOST:PORT]\n"
     "                             [--to-subscribers HOST:PORT] [--svg FILE]\n"
+    "       animera bench throughput [--joints N] [--step-seconds S] [--quick] [--svg FILE]\n"
+    "       animera bench throughput --to HOST:PORT [--rate FPS] [--seconds S] [--streams N] [--subscribers M]\n"
     "\n"
     "Times the retarget kernel against a naive world-space implementation, a GLM quaternion loop and\n"
     "memcpy, side by side in one run, and the FMA bound of the ISA. Prints a table, then one JSON line.\n"
@@ -26,7 +30,59 @@ constexpr const char* kHelp =
     "latency: round trips through the server (our own on loopback, or --to a running one) against a raw\n"
     "UDP relay doing no work, interleaved frame by frame; percentiles, their ratios, the server's stages\n"
     "and the output jitter. --busy-poll runs the server's latency mode against a busy-polling relay.\n"
-    "Defaults: 150 joints, 1000 Hz, 5 s.\n";
+    "Defaults: 150 joints, 1000 Hz, 5 s.\n"
+    "\n"
+    "throughput: the highest frame rate one pinned server core sustains with under 0.1% loss, against a\n"
+    "raw batched relay on the same core; fan-out to 1, 4, 16 subscribers and 1, 4, 16 streams; and the\n"
+    "peak resident memory of a server process serving 16 streams to 16 subscribers each.\n";
+
+int RunThroughput(const std::vector<std::string>& arguments) {
+  Result<Args> args = ParseArgs(arguments, {{"joints"}, {"step-seconds"}, {"quick", false}, {"svg"}, {"to"}, {"rate"},
+                                            {"seconds"}, {"streams"}, {"subscribers"}, {"help", false}});
+  if (!args) return Fail(args.message(), kExitUsage);
+  if (args->Has("help")) {
+    std::printf("%s", kHelp);
+    return kExitOk;
+  }
+  if (const auto to = args->Get("to")) {
+    // A fixed load on a running server, for system-call counts and memory measurements.
+    Result<net::Endpoint> ingress = net::Endpoint::Parse(*to);
+    if (!ingress) return Fail("--to: " + ingress.message(), kExitUsage);
+    double numbers[5] = {150, 1000, 2, 1, 1};  // joints, rate, seconds, streams, subscribers
+    const char* names[5] = {"joints", "rate", "seconds", "streams", "subscribers"};
+    for (int i = 0; i < 5; ++i) {
+      Result<std::optional<double>> v = args->GetNumber(names[i]);
+      if (!v) return Fail(v.message(), kExitUsage);
+      if (*v) numbers[i] = **v;
+    }
+    Result<bench::RatePoint> load = bench::OfferLoad(*ingress, ingress->WithPort(static_cast<uint16_t>(ingress->port() + 1)),
+                                                     static_cast<size_t>(numbers[3]), static_cast<size_t>(numbers[4]),
+                                                     static_cast<size_t>(numbers[0]), numbers[1], numbers[2]);
+    if (!load) return Fail(load.message(), kExitFailure);
+    std::printf("{\"benchmark\":\"load\",\"offered_fps\":%.0f,\"delivered_fps\":%.0f,\"loss\":%.5f}\n", load->offered,
+                load->delivered, load->loss);
+    return kExitOk;
+  }
+  bench::ThroughputBenchOptions options;
+  Result<std::optional<double>> joints = args->GetNumber("joints"), step = args->GetNumber("step-seconds");
+  if (!joints) return Fail(joints.message(), kExitUsage);
+  if (!step) return Fail(step.message(), kExitUsage);
+  if (*joints) options.joints = static_cast<size_t>(std::clamp(**joints, 1.0, 1024.0));
+  if (*step) options.step_seconds = std::clamp(**step, 0.05, 60.0);
+  if (args->Has("quick")) {
+    options.quick = true;
+    options.step_seconds = std::min(options.step_seconds, 0.1);
+    options.fan_outs = {1, 4};
+    options.stream_counts = {1, 4};
+  }
+  Result<bench::ThroughputReport> report = bench::RunThroughputBench(options);
+  if (!report) return Fail(report.message(), kExitFailure);
+  if (const auto svg = args->Get("svg")) {
+    if (Status s = bench::WriteThroughputSvg(*svg, *report); !s) return Fail(s.message(), kExitFailure);
+  }
+  std::printf("%s", bench::FormatThroughputReport(*report).c_str());
+  return kExitOk;
+}
 
 int RunLatency(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"joints"}, {"rate"}, {"seconds"}, {"busy-poll", false}, {"to"},
@@ -73,6 +129,7 @@ int RunBench(const std::vector<std::string>& arguments) {
     return arguments.empty() ? kExitUsage : kExitOk;
   }
   if (arguments[0] == "latency") return RunLatency({arguments.begin() + 1, arguments.end()});
+  if (arguments[0] == "throughput") return RunThroughput({arguments.begin() + 1, arguments.end()});
   if (arguments[0] != "kernel") return Fail("unknown benchmark '" + arguments[0] + "' (see animera bench --help)", kExitUsage);
   Result<Args> args = ParseArgs({arguments.begin() + 1, arguments.end()}, {{"joints"}, {"isa"}, {"quick", false}, {"help", false}});
   if (!args) return Fail(args.message(), kExitUsage);

@@ -70,6 +70,9 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
         return reader.Fail("stream " + Quoted(t[1]) + ": no rig named " + Quoted(t[3]) + " (define it with `rig` first)");
       }
       config.stream_skeletons[std::string(t[1])] = std::string(t[3]);
+    } else if (key == "publish_every_frame") {
+      if (t.size() != 2 || (t[1] != "on" && t[1] != "off")) return reader.Fail("expected `publish_every_frame on|off`");
+      config.publish_every_frame = t[1] == "on";
     } else if (key == "destination") {
       Destination d;
       d.address = std::string(t.size() > 1 ? t[1] : "");

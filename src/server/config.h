@@ -50,6 +50,10 @@ struct ServerConfig {
   uint32_t subscribe_requests_per_second = 100;  // per address; more are dropped as a flood
   uint32_t receive_batch = 64;               // datagrams per recvmmsg
   uint32_t stats_interval_ms = 1000;         // the live stats line
+  // Off (the default): of several frames of one stream in one receive batch only the newest is
+  // retargeted, so a server that fell behind catches up at once. On: every frame is retargeted and sent
+  // (for recording every pose; under overload the backlog then grows instead).
+  bool publish_every_frame = false;
 };
 
 // The embedded defaults, with the built-in rigs.

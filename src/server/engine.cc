@@ -40,8 +40,11 @@ struct Engine::Subscriber {
   uint32_t generation = 0;
   std::shared_ptr<const Rig> rig;
   uint64_t last_heard_ns = 0;
-  flatbuffers::FlatBufferBuilder builder{1024};
-  uint64_t frame_receive_ns = 0;  // of the frame waiting in builder
+  // Builders used in turn, so frames waiting in outgoing() keep their bytes: one when only the newest
+  // frame of a batch is published, a ring when every frame is.
+  std::vector<std::unique_ptr<flatbuffers::FlatBufferBuilder>> builders;
+  size_t next_builder = 0;
+  size_t builders_waiting = 0;  // holding frames in outgoing()
   uint64_t frames_sent = 0;
   Stream* stream = nullptr;
 };
@@ -175,6 +178,13 @@ void Engine::OnSourceFrame(Inbound& d) {
   if (frame->capture_time_ns() != 0 && frame->capture_time_ns() <= frame->send_time_ns()) {
     stats_.capture.Record(frame->send_time_ns() - frame->capture_time_ns());
   }
+  if (config_.publish_every_frame) {
+    stream.pending = frame;
+    stream.pending_receive_ns = d.receive_ns;
+    Publish(stream);
+    stream.pending = nullptr;
+    return;
+  }
   if (stream.pending != nullptr) {
     Drop(DropReason::kSupersededInBatch);  // only the newest pose of a batch goes out
   } else {
@@ -189,9 +199,15 @@ void Engine::Publish(Stream& stream) {
   const std::span<const Quat> source = wire::Rotations(frame);
   const Vec3 root_in = wire::ToVec3(frame.root_position());
   for (Subscriber* s : stream.subscribers) {
-    if (s->state != Subscriber::State::kReady || outgoing_.size() == outgoing_.capacity()) continue;
+    if (s->state != Subscriber::State::kReady) continue;
+    // Every builder of this subscriber holds a frame not yet sent (only with publish_every_frame), or
+    // outgoing() is full: the shell sends what is waiting first.
+    if ((s->builders_waiting == s->builders.size() || outgoing_.size() == outgoing_.capacity()) && flush_) flush_();
+    if (s->builders_waiting == s->builders.size() || outgoing_.size() == outgoing_.capacity()) continue;
     const RigTable& table = s->rig->table;
-    flatbuffers::FlatBufferBuilder& b = s->builder;
+    flatbuffers::FlatBufferBuilder& b = *s->builders[s->next_builder];
+    s->next_builder = (s->next_builder + 1) % s->builders.size();
+    ++s->builders_waiting;
     b.Clear();
     b.ForceDefaults(true);  // every time field present, so StampSendTime can write it in place
     const auto name = b.CreateString(stream.name);
@@ -216,7 +232,6 @@ void Engine::Publish(Stream& stream) {
     t.add_rig_generation(s->generation);
     t.add_source_session(frame.session());
     b.Finish(t.Finish(), fb::TargetFrameIdentifier());
-    s->frame_receive_ns = stream.pending_receive_ns;
     outgoing_.push_back({wire::Bytes(b), &s->address, s->socket, true});
     outgoing_owner_.push_back(s);
   }
@@ -242,9 +257,12 @@ void Engine::FinishSend(std::span<const char> sent) {
     }
     ++stats_.frames_out;
     ++s->frames_sent;
-    const uint64_t send_ns = fb::GetTargetFrame(o.bytes.data())->server_send_time_ns();
-    if (send_ns >= s->frame_receive_ns) stats_.server.Record(send_ns - s->frame_receive_ns);
+    const fb::TargetFrame* f = fb::GetTargetFrame(o.bytes.data());
+    if (f->server_send_time_ns() >= f->server_receive_time_ns()) {
+      stats_.server.Record(f->server_send_time_ns() - f->server_receive_time_ns());
+    }
   }
+  for (Subscriber* s : outgoing_owner_) s->builders_waiting = 0;
   outgoing_.clear();
   outgoing_owner_.clear();
   replies_.clear();
@@ -315,11 +333,17 @@ void Engine::CompleteBuild(std::unique_ptr<RigBuild> build) {
   }
   s.rig = std::make_shared<const Rig>(std::move(*build->result));
   s.state = Subscriber::State::kReady;
-  // Reserve the builder for a whole frame now, off the frame path.
-  fb::Quat* scratch = nullptr;
-  s.builder.Clear();
-  s.builder.CreateUninitializedVectorOfStructs<fb::Quat>(s.rig->table.target_joint_count + 16, &scratch);
-  s.builder.Clear();
+  // Size the builders for a whole frame now, off the frame path.
+  if (s.builders.empty()) {
+    const size_t ring = config_.publish_every_frame ? 16 : 1;
+    for (size_t i = 0; i < ring; ++i) s.builders.push_back(std::make_unique<flatbuffers::FlatBufferBuilder>(1024));
+  }
+  for (auto& b : s.builders) {
+    fb::Quat* scratch = nullptr;
+    b->Clear();
+    b->CreateUninitializedVectorOfStructs<fb::Quat>(s.rig->table.target_joint_count + 16, &scratch);
+    b->Clear();
+  }
   SendAck(s, fb::AckStatus::Ok, s.rig->coverage.Summary());
 }
 

@@ -97,6 +97,9 @@ class Engine {
   void StampSendTime(uint64_t now_ns);
   // Records latency for frames sent and counts the rest as send failures; then forgets them.
   void FinishSend(std::span<const char> sent);
+  // With publish_every_frame, called in the middle of OnIngress when a builder must be reused before
+  // the batch ends: the shell sends outgoing() and calls FinishSend, as after any call.
+  void SetFlush(std::function<void()> flush) { flush_ = std::move(flush); }
 
   const EngineStats& stats() const { return stats_; }
   wire::StatsInfo Snapshot(uint64_t now_ns) const;
@@ -129,6 +132,7 @@ class Engine {
 
   ServerConfig config_;
   BuildQueue queue_;
+  std::function<void()> flush_;
   uint64_t started_ns_;
   uint64_t next_subscriber_id_ = 1;
   std::unordered_map<std::string, std::unique_ptr<Stream>, StringHash, std::equal_to<>> streams_;

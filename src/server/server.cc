@@ -270,6 +270,7 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
         });
   };
   l->engine = std::make_unique<Engine>(std::move(config), queue, Now());
+  l->engine->SetFlush([l] { l->Send(); });
   l->last_stats_ns = Now();  // the first stats snapshot comes one interval in
 
   for (auto& s : l->sockets) {

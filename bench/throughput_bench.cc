@@ -1,0 +1,454 @@
+// SPDX-License-Identifier: MIT
+#include "throughput_bench.h"
+
+#include <poll.h>
+#include <pthread.h>
+#include <sched.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cinttypes>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <thread>
+
+#include <flatbuffers/flatbuffers.h>
+
+#include "io/text_reader.h"
+#include "net/udp_socket.h"
+#include "raw_relay.h"
+#include "server/server.h"
+#include "svg_plot.h"
+#include "synthetic_rig.h"
+#include "wire/messages.h"
+
+namespace animera::bench {
+namespace {
+
+using net::MonotonicNowNs;
+
+// Pins the calling thread to one CPU when the machine has more than one.
+void PinTo(int cpu) {
+  if (std::thread::hardware_concurrency() < 2) return;
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(cpu, &set);
+  pthread_setaffinity_np(pthread_self(), sizeof set, &set);
+}
+
+void SleepUntil(uint64_t deadline_ns) {
+  const timespec t{static_cast<time_t>(deadline_ns / 1'000'000'000), static_cast<long>(deadline_ns % 1'000'000'000)};
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &t, nullptr) != 0) {
+  }
+}
+
+std::vector<uint8_t> Bytes(const flatbuffers::FlatBufferBuilder& b) { return {b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize()}; }
+
+Result<net::UdpSocket> OpenSocket() {
+  net::SocketOptions options;
+  options.kernel_timestamps = false;
+  options.receive_buffer_bytes = 8 << 20;
+  options.send_buffer_bytes = 8 << 20;
+  return net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), options);
+}
+
+// The receiving side: one socket per subscriber, counted by a thread on the load generator's CPU.
+class Receivers {
+ public:
+  Status Open(size_t count) {
+    for (size_t i = 0; i < count; ++i) {
+      Result<net::UdpSocket> s = OpenSocket();
+      if (!s) return s.error();
+      sockets_.push_back(std::move(*s));
+    }
+    return Ok{};
+  }
+  void Start(int cpu) {
+    thread_ = std::thread([this, cpu] {
+      PinTo(cpu);
+      net::ReceiveBatch batch(64, 4096);
+      std::vector<pollfd> fds;
+      for (auto& s : sockets_) fds.push_back({s.fd(), POLLIN, 0});
+      while (!stop_.load(std::memory_order_relaxed)) {
+        if (poll(fds.data(), fds.size(), 20) <= 0) continue;
+        for (size_t i = 0; i < fds.size(); ++i) {
+          if (!(fds[i].revents & POLLIN)) continue;
+          int n;
+          while ((n = sockets_[i].Receive(batch)) > 0) received_.fetch_add(static_cast<uint64_t>(n), std::memory_order_relaxed);
+        }
+      }
+    });
+  }
+  void Stop() {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+  }
+  ~Receivers() { Stop(); }
+  uint64_t received() const { return received_.load(std::memory_order_relaxed); }
+  std::vector<net::UdpSocket>& sockets() { return sockets_; }
+
+ private:
+  std::vector<net::UdpSocket> sockets_;
+  std::atomic<bool> stop_{false};
+  std::atomic<uint64_t> received_{0};
+  std::thread thread_;
+};
+
+// Offered load: frames for `streams` streams, sent round-robin with increasing sequence numbers, in
+// sendmmsg batches paced to `rate` frames per second in all. Each stream has a batch's worth of
+// prebuilt frames, so no frame is rewritten before the batch holding it has gone.
+class Sender {
+ public:
+  static constexpr size_t kBatch = 32;
+
+  Status Open(const SyntheticPair& pair, size_t streams) {
+    Result<net::UdpSocket> s = OpenSocket();
+    if (!s) return s.error();
+    socket_ = std::move(*s);
+    std::vector<Quat> pose(pair.source.size(), kIdentityQuat);
+    flatbuffers::FlatBufferBuilder b;
+    frames_.resize(streams);
+    for (size_t i = 0; i < streams; ++i) {
+      wire::BuildSourceFrame(b, {"stream" + std::to_string(i), 1, 1, 1, 1, Vec3(0, 90, 0)}, pose);
+      frames_[i].assign(kBatch, Bytes(b));
+    }
+    sequences_.assign(streams, 1);
+    return Ok{};
+  }
+  net::UdpSocket& socket() { return socket_; }
+
+  // Sends for `seconds` at `rate` frames per second; returns the frames the kernel took.
+  uint64_t Run(const net::Endpoint& to, double rate, double seconds) {
+    net::SendBatch batch(kBatch);
+    // Evenly spaced single frames while the clock can pace them (about 20 kHz); batches above that.
+    const size_t burst = static_cast<size_t>(std::clamp(std::ceil(rate / 20000.0), 1.0, static_cast<double>(kBatch)));
+    const uint64_t total = static_cast<uint64_t>(rate * seconds);
+    const double ns_per_frame = 1e9 / rate;
+    const uint64_t start = MonotonicNowNs();
+    uint64_t offered = 0, sent = 0;
+    size_t stream = 0;
+    while (offered < total) {
+      SleepUntil(start + static_cast<uint64_t>(static_cast<double>(offered) * ns_per_frame));
+      batch.Clear();
+      const size_t n = static_cast<size_t>(std::min<uint64_t>(burst, total - offered));
+      for (size_t k = 0; k < n; ++k) {
+        std::vector<uint8_t>& f = frames_[stream][k];
+        auto* frame = flatbuffers::GetMutableRoot<fb::SourceFrame>(f.data());
+        frame->mutate_sequence(++sequences_[stream]);
+        frame->mutate_send_time_ns(MonotonicNowNs());
+        batch.Add(f, to);
+        stream = (stream + 1) % frames_.size();
+      }
+      offered += n;
+      sent += socket_.Send(batch).sent;
+    }
+    return sent;
+  }
+
+ private:
+  net::UdpSocket socket_;
+  std::vector<std::vector<std::vector<uint8_t>>> frames_;  // [stream][slot]
+  std::vector<uint64_t> sequences_;
+};
+
+// What one load step measured.
+struct Step {
+  double offered = 0, delivered = 0, loss = 0;
+};
+
+// A system under test: something that takes frames on `ingress()` and delivers them to receivers.
+struct Target {
+  virtual ~Target() = default;
+  virtual net::Endpoint ingress() const = 0;
+};
+
+class ServerTarget : public Target {
+ public:
+  Status Start(int cpu) {
+    server::ServerConfig config = server::DefaultServerConfig();
+    config.ingress = {"127.0.0.1:0"};
+    config.subscribers = {"127.0.0.1:0"};
+    config.stats_interval_ms = 3'600'000;
+    config.max_subscriptions_per_address = 1024;
+    config.publish_every_frame = true;  // capacity: every frame retargeted and sent, none skipped
+    server::ServeOptions serve;
+    serve.handle_signals = false;
+    serve.summary = false;
+    Result<std::unique_ptr<server::Server>> s = server::Server::Start(std::move(config), serve);
+    if (!s) return s.error();
+    server_ = std::move(*s);
+    thread_ = std::thread([this, cpu] {
+      PinTo(cpu);
+      server_->Run();
+    });
+    return Ok{};
+  }
+  ~ServerTarget() override {
+    if (server_) {
+      server_->Stop();
+      thread_.join();
+    }
+  }
+  net::Endpoint ingress() const override { return server_->ingress()[0]; }
+  net::Endpoint subscribers() const { return server_->subscribers()[0]; }
+
+ private:
+  std::unique_ptr<server::Server> server_;
+  std::thread thread_;
+};
+
+// Announces every stream and subscribes each receiver socket to its stream with its own target
+// skeleton (different joint axes each, so every subscriber has its own rig).
+Status Subscribe(const SyntheticPair& pair, size_t streams, size_t per_stream, Sender& sender, Receivers& receivers,
+                 const net::Endpoint& ingress, const net::Endpoint& subscribers) {
+  flatbuffers::FlatBufferBuilder b;
+  for (size_t i = 0; i < streams; ++i) {
+    wire::BuildSkeletonAnnouncement(b, "stream" + std::to_string(i), 1, pair.source);
+    sender.socket().SendTo(wire::Bytes(b), ingress);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  for (size_t i = 0; i < streams * per_stream; ++i) {
+    wire::SubscriptionRequest request;
+    request.stream = "stream" + std::to_string(i / per_stream);
+    request.target = i == 0 ? pair.target : MakeSyntheticTarget(pair.parents, static_cast<uint32_t>(1000 + i));
+    request.request_id = i + 1;
+    wire::BuildSubscription(b, request);
+    receivers.sockets()[i].SendTo(wire::Bytes(b), subscribers);
+  }
+  // Wait for every acknowledgement.
+  net::ReceiveBatch batch(8, 65536);
+  size_t acked = 0;
+  const uint64_t deadline = MonotonicNowNs() + 3'000'000'000ull;
+  std::vector<bool> done(receivers.sockets().size(), false);
+  while (acked < done.size() && MonotonicNowNs() < deadline) {
+    for (size_t i = 0; i < done.size(); ++i) {
+      if (done[i]) continue;
+      const int n = receivers.sockets()[i].Receive(batch);
+      for (int k = 0; k < n; ++k) {
+        if (wire::Inspect(batch[static_cast<size_t>(k)].bytes).kind != wire::MessageKind::kSubscriptionAck) continue;
+        const fb::SubscriptionAck* ack = fb::GetSubscriptionAck(batch[static_cast<size_t>(k)].bytes.data());
+        if (ack->status() == fb::AckStatus::Error) return MakeError("subscription refused: " + ack->message()->str());
+        if (ack->status() == fb::AckStatus::Ok && !done[i]) done[i] = true, ++acked;
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  if (acked < done.size()) return MakeError("only " + std::to_string(acked) + " of " + std::to_string(done.size()) + " subscriptions acknowledged");
+  return Ok{};
+}
+
+// Offers rising rates until the loss passes the limit, then narrows the edge; returns the curve and the
+// highest rate sustained.
+ThroughputCase Sweep(const std::string& name, size_t streams, size_t subscribers, Sender& sender, Receivers& receivers,
+                     const net::Endpoint& ingress, const ThroughputBenchOptions& options) {
+  ThroughputCase c;
+  c.name = name;
+  c.streams = streams;
+  c.subscribers = subscribers;
+  // One step: the offered rate actually achieved (the generator may fall short), what arrived, and
+  // the share lost; it passes when the generator kept up and the loss stayed under the limit.
+  auto step = [&](double rate) {
+    const uint64_t before = receivers.received();
+    const uint64_t start = MonotonicNowNs();
+    const uint64_t sent = sender.Run(ingress, rate, options.step_seconds);
+    const double send_seconds = static_cast<double>(MonotonicNowNs() - start) * 1e-9;
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));  // in flight
+    const uint64_t got = receivers.received() - before;
+    const double expected = static_cast<double>(sent) * static_cast<double>(subscribers) / static_cast<double>(streams);
+    RatePoint p{static_cast<double>(sent) / send_seconds, static_cast<double>(got) / send_seconds,
+                expected > 0 ? std::max(0.0, 1.0 - static_cast<double>(got) / expected) : 1.0};
+    c.curve.push_back(p);
+    if (p.offered < 0.97 * rate) c.generator_limited = true;
+    return p.loss < options.loss_limit && !c.generator_limited;
+  };
+  double good = 0, bad = 0;
+  for (double rate = options.quick ? 5000 : 10000; rate < 5e6; rate *= options.quick ? 4 : 1.6) {
+    if (step(rate)) {
+      good = c.curve.back().offered;
+    } else {
+      bad = rate;
+      break;
+    }
+  }
+  for (int i = 0; i < (options.quick ? 1 : 4) && good > 0 && bad > 0 && !c.generator_limited; ++i) {
+    const double mid = (good + bad) / 2;
+    if (step(mid)) {
+      good = c.curve.back().offered;
+    } else {
+      bad = mid;
+    }
+  }
+  c.sustained = good;
+  std::sort(c.curve.begin(), c.curve.end(), [](const RatePoint& a, const RatePoint& b) { return a.offered < b.offered; });
+  return c;
+}
+
+uint64_t PeakRss(pid_t pid) {
+  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmHWM:", 0) == 0) return std::stoull(line.substr(6)) * 1024;
+  }
+  return 0;
+}
+
+}  // namespace
+
+Result<ThroughputReport> RunThroughputBench(const ThroughputBenchOptions& options) {
+  ThroughputReport report;
+  report.options = options;
+  const SyntheticPair pair = MakeSyntheticPair(options.joints, 150, false);
+  const int server_cpu = 0, load_cpu = std::thread::hardware_concurrency() > 1 ? 1 : 0;
+
+  auto server_case = [&](const std::string& name, size_t streams, size_t per_stream) -> Result<ThroughputCase> {
+    ServerTarget target;
+    if (Status s = target.Start(server_cpu); !s) return s.error();
+    Sender sender;
+    if (Status s = sender.Open(pair, streams); !s) return s.error();
+    Receivers receivers;
+    if (Status s = receivers.Open(streams * per_stream); !s) return s.error();
+    if (Status s = Subscribe(pair, streams, per_stream, sender, receivers, target.ingress(), target.subscribers()); !s) return s.error();
+    receivers.Start(load_cpu);
+    PinTo(load_cpu);
+    return Sweep(name, streams, streams * per_stream, sender, receivers, target.ingress(), options);
+  };
+  auto raw_case = [&](const std::string& name, size_t fan_out) -> Result<ThroughputCase> {
+    Receivers receivers;
+    if (Status s = receivers.Open(fan_out); !s) return s.error();
+    std::vector<net::Endpoint> destinations;
+    for (auto& s : receivers.sockets()) destinations.push_back(s.LocalEndpoint());
+    // The relay answers with as many bytes as the server does (a TargetFrame of the same joints).
+    const size_t reply = 64 + 16 * options.joints + 48;
+    Result<std::unique_ptr<RawRelay>> relay = RawRelay::Start(RelayMode::kBatched, reply, destinations, server_cpu);
+    if (!relay) return relay.error();
+    Sender sender;
+    if (Status s = sender.Open(pair, 1); !s) return s.error();
+    receivers.Start(load_cpu);
+    PinTo(load_cpu);
+    return Sweep(name, 1, fan_out, sender, receivers, (*relay)->endpoint(), options);
+  };
+
+  for (size_t fan_out : options.fan_outs) {
+    for (bool raw : {false, true}) {
+      const std::string name = std::string(raw ? "raw" : "server") + " 1 stream x " + std::to_string(fan_out);
+      Result<ThroughputCase> c = raw ? raw_case(name, fan_out) : server_case(name, 1, fan_out);
+      if (!c) return c.error();
+      report.cases.push_back(std::move(*c));
+    }
+  }
+  for (size_t streams : options.stream_counts) {
+    if (streams == 1) continue;  // measured above
+    Result<ThroughputCase> c = server_case("server " + std::to_string(streams) + " streams x 1", streams, 1);
+    if (!c) return c.error();
+    report.cases.push_back(std::move(*c));
+  }
+  if (report.cases.size() >= 2 && report.cases[1].sustained > 0) report.server_over_raw = report.cases[0].sustained / report.cases[1].sustained;
+  Result<uint64_t> rss = MeasureServerPeakRss(16, 16, options.joints, options.quick ? 100 : 250, options.quick ? 0.5 : 2.0);
+  if (!rss) return rss.error();
+  report.peak_rss_bytes = *rss;
+  return report;
+}
+
+std::string FormatThroughputReport(const ThroughputReport& r) {
+  std::string out;
+  char line[512];
+  std::snprintf(line, sizeof line, "throughput benchmark: %zu joints, one server core, loss limit %.2f%%\n", r.options.joints,
+                r.options.loss_limit * 100);
+  out += line;
+  out += "  case                               sustained frames/s   delivered/s at that rate\n";
+  for (const ThroughputCase& c : r.cases) {
+    double delivered = 0;
+    for (const RatePoint& p : c.curve) {
+      if (p.offered == c.sustained) delivered = p.delivered;
+    }
+    std::snprintf(line, sizeof line, "  %-34s %18.0f %22.0f%s\n", c.name.c_str(), c.sustained, delivered,
+                  c.generator_limited ? "  (the load generator's limit, not the system's)" : "");
+    out += line;
+  }
+  std::snprintf(line, sizeof line, "  server / raw (1 x 1): %.3f; server peak RSS at 16 streams x 16 subscribers: %.1f MB\n",
+                r.server_over_raw, static_cast<double>(r.peak_rss_bytes) / (1 << 20));
+  out += line;
+  out += "{\"benchmark\":\"throughput\",\"joints\":" + std::to_string(r.options.joints) + ",\"cases\":[";
+  for (size_t i = 0; i < r.cases.size(); ++i) {
+    const ThroughputCase& c = r.cases[i];
+    std::snprintf(line, sizeof line,
+                  "%s{\"name\":\"%s\",\"streams\":%zu,\"subscribers\":%zu,\"sustained_fps\":%.0f,\"generator_limited\":%s,\"curve\":[",
+                  i ? "," : "", c.name.c_str(), c.streams, c.subscribers, c.sustained, c.generator_limited ? "true" : "false");
+    out += line;
+    for (size_t k = 0; k < c.curve.size(); ++k) {
+      std::snprintf(line, sizeof line, "%s{\"offered\":%.0f,\"delivered\":%.0f,\"loss\":%.5f}", k ? "," : "", c.curve[k].offered,
+                    c.curve[k].delivered, c.curve[k].loss);
+      out += line;
+    }
+    out += "]}";
+  }
+  std::snprintf(line, sizeof line, "],\"server_over_raw\":%.3f,\"peak_rss_bytes_16x16\":%" PRIu64 "}\n", r.server_over_raw,
+                r.peak_rss_bytes);
+  out += line;
+  return out;
+}
+
+Status WriteThroughputSvg(const std::string& path, const ThroughputReport& r) {
+  Chart chart;
+  chart.title = "delivered against offered frame rate, " + std::to_string(r.options.joints) + " joints, one core";
+  chart.x_label = "offered frames per second (thousands)";
+  chart.y_label = "delivered frames per second (thousands)";
+  const char* colors[] = {"#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#7f7f7f"};
+  size_t k = 0;
+  for (const ThroughputCase& c : r.cases) {
+    Series s{c.name, colors[k++ % 8], {}};
+    for (const RatePoint& p : c.curve) s.points.emplace_back(p.offered / 1e3, p.delivered / 1e3);
+    chart.series.push_back(std::move(s));
+  }
+  return WriteFile(path, RenderSvg(chart, 860, 460));
+}
+
+Result<RatePoint> OfferLoad(const net::Endpoint& ingress, const net::Endpoint& subscribers, size_t streams, size_t per_stream,
+                            size_t joints, double rate, double seconds) {
+  const SyntheticPair pair = MakeSyntheticPair(joints, 150, false);
+  Sender sender;
+  Receivers receivers;
+  if (Status s = sender.Open(pair, streams); !s) return s.error();
+  if (Status s = receivers.Open(streams * per_stream); !s) return s.error();
+  if (Status s = Subscribe(pair, streams, per_stream, sender, receivers, ingress, subscribers); !s) return s.error();
+  receivers.Start(std::thread::hardware_concurrency() > 1 ? 1 : 0);
+  const uint64_t start = MonotonicNowNs();
+  const uint64_t sent = sender.Run(ingress, rate, seconds);
+  const double send_seconds = static_cast<double>(MonotonicNowNs() - start) * 1e-9;
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  const double expected = static_cast<double>(sent) * static_cast<double>(per_stream);
+  const double got = static_cast<double>(receivers.received());
+  receivers.Stop();
+  return RatePoint{static_cast<double>(sent) / send_seconds, got / send_seconds, expected > 0 ? std::max(0.0, 1.0 - got / expected) : 1.0};
+}
+
+Result<uint64_t> MeasureServerPeakRss(size_t streams, size_t per_stream, size_t joints, double rate_per_stream, double seconds) {
+  // The server as its own process (this binary's `serve`), so its resident memory is its own.
+  Result<net::UdpSocket> probe = OpenSocket();
+  if (!probe) return probe.error();
+  const uint16_t port = probe->LocalEndpoint().port();
+  probe->Close();
+  const std::string ingress = "127.0.0.1:" + std::to_string(port), subscribers = "127.0.0.1:" + std::to_string(port + 1);
+  const pid_t pid = fork();
+  if (pid == 0) {
+    execl("/proc/self/exe", "animera", "serve", "--ingress", ingress.c_str(), "--subscribers", subscribers.c_str(), "--quiet",
+          "--no-display", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  if (pid < 0) return MakeError("cannot start a server process");
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  Result<RatePoint> load = OfferLoad(net::Endpoint::Parse(ingress).value(), net::Endpoint::Parse(subscribers).value(), streams,
+                                     per_stream, joints, rate_per_stream * static_cast<double>(streams), seconds);
+  const uint64_t rss = PeakRss(pid);
+  kill(pid, SIGTERM);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (!load) return load.error();
+  return rss;
+}
+
+}  // namespace animera::bench

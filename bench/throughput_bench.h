@@ -1,0 +1,62 @@
+// SPDX-License-Identifier: MIT
+//
+// `animera bench throughput`: the highest frame rate one server core sustains with under 0.1% loss,
+// against a raw batched relay (recvmmsg/sendmmsg, no work) measured in the same run on the same core.
+// The server (or relay) thread is pinned to one CPU and the load generator to another, so "one core"
+// means one core. Also fan-out (one stream to 1, 4, 16 subscribers, each with its own rig) and many
+// streams (1, 4, 16 performers), and the server's peak resident memory.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "base/result.h"
+#include "net/endpoint.h"
+
+namespace animera::bench {
+
+struct ThroughputBenchOptions {
+  size_t joints = 150;
+  double step_seconds = 0.5;          // how long each offered rate is held
+  double loss_limit = 0.001;          // sustained: less than this share of frames lost
+  std::vector<size_t> fan_outs{1, 4, 16};
+  std::vector<size_t> stream_counts{1, 4, 16};
+  bool quick = false;                 // a few short steps, for smoke tests
+  std::string svg_path;               // the throughput curves, when set
+};
+
+struct RatePoint {
+  double offered = 0;    // frames per second actually sent, all streams
+  double delivered = 0;  // frames per second received, summed over subscribers
+  double loss = 0;       // share of expected frames that did not arrive
+};
+
+struct ThroughputCase {
+  std::string name;      // "server 1x1", "raw 1x1", "server fan-out 16", ...
+  size_t streams = 1, subscribers = 1;
+  double sustained = 0;  // highest offered frame rate (frames/s, all streams) with loss under the limit
+  bool generator_limited = false;  // the load generator could not offer more: the system's limit is higher
+  std::vector<RatePoint> curve;
+};
+
+struct ThroughputReport {
+  ThroughputBenchOptions options;
+  std::vector<ThroughputCase> cases;
+  double server_over_raw = 0;         // sustained rate ratio, 1 stream to 1 subscriber
+  uint64_t peak_rss_bytes = 0;        // VmHWM of this process after the 16 x 16 case (server inside)
+  uint64_t baseline_rss_bytes = 0;    // VmHWM before any server ran
+};
+
+Result<ThroughputReport> RunThroughputBench(const ThroughputBenchOptions& options);
+
+// A fixed load on a running server: `streams` streams at `rate` frames per second in all, each to
+// `per_stream` subscribers of their own; what was offered, delivered and lost.
+Result<RatePoint> OfferLoad(const net::Endpoint& ingress, const net::Endpoint& subscribers, size_t streams, size_t per_stream,
+                            size_t joints, double rate, double seconds);
+// The peak resident memory (VmHWM) of a separate `animera serve` process under such a load.
+Result<uint64_t> MeasureServerPeakRss(size_t streams, size_t per_stream, size_t joints, double rate_per_stream, double seconds);
+std::string FormatThroughputReport(const ThroughputReport& report);
+Status WriteThroughputSvg(const std::string& path, const ThroughputReport& report);
+
+}  // namespace animera::bench
