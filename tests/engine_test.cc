@@ -174,6 +174,25 @@ TEST(Engine, KeepsOnlyTheNewestFrameOfABatch) {
 }
 
 // Every kind of bad input is counted under its own reason and the good stream keeps flowing.
+TEST(Engine, PublishEveryFrameSendsEveryFrameOfABatch) {
+  ServerConfig config = DefaultServerConfig();
+  config.publish_every_frame = true;
+  Harness h(config);
+  h.engine.SetFlush([&] { h.Flush(); });  // the shell's send, mid-batch when builders run out
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  std::vector<std::vector<uint8_t>> batch;
+  for (uint64_t i = 1; i <= 40; ++i) batch.push_back(Frame("mocap", i, pose));  // more than one ring of builders
+  h.Ingress(batch);
+  const auto frames = Frames(h);
+  ASSERT_EQ(frames.size(), 40u);
+  for (size_t i = 0; i < frames.size(); ++i) EXPECT_EQ(frames[i]->sequence(), i + 1) << "in order, none skipped or reused";
+  EXPECT_EQ(h.drops(DropReason::kSupersededInBatch), 0u);
+}
+
 TEST(Engine, BadInputTableIsCountedAndTheGoodStreamFlows) {
   ServerConfig config = DefaultServerConfig();
   config.max_subscriptions_per_address = 4;

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
 # One entry point for a fresh machine: installs what is missing, builds, and runs.
-#   tools/dev.sh demo    the main job on the embedded default
+#   tools/dev.sh demo    the main job on the embedded default: the live demo
 #   tools/dev.sh test    the whole test suite, in the SIMD build and in the scalar-reference build
 #   tools/dev.sh build   just the SIMD build (build/)
 set -euo pipefail
@@ -23,10 +23,9 @@ case "${1:-}" in
     ;;
   demo)
     configure_and_build build
-    # Until the live server lands, the main job is the offline retarget of a real CMU capture onto a
-    # character whose joint names, axes and chain lengths all differ from the source.
-    build/src/animera retarget --source "$captures/01_01.bvh" --target src/server/rigs/humanik.skel \
-      --out build/demo_01_01_on_humanik.bvh
+    # The live path for ten seconds: server, the player streaming a real CMU capture, and a subscriber
+    # whose character's joint names, axes and chain lengths all differ from the source.
+    build/src/animera demo --seconds 10 --capture "$captures/01_01.bvh"
     ;;
   test)
     configure_and_build build -DANIMERA_WERROR=ON

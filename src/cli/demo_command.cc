@@ -1,9 +1,127 @@
 // SPDX-License-Identifier: MIT
+#include <atomic>
+#include <cinttypes>
+#include <cstdio>
+#include <thread>
+
+#include "base/latency_histogram.h"
 #include "cli/args.h"
 #include "cli/commands.h"
+#include "client/subscriber.h"
+#include "io/bvh.h"
+#include "net/udp_socket.h"
+#include "server/server.h"
+#include "tools/player.h"
 
 namespace animera::cli {
+namespace {
 
-int RunDemo(const std::vector<std::string>&) { return Fail("demo: not built yet", kExitFailure); }
+constexpr const char* kHelp =
+    "usage: animera demo [--seconds S] [--capture FILE.bvh] [--rig NAME]\n"
+    "\n"
+    "The whole live path on this machine: a server on loopback, the player streaming a real capture as\n"
+    "a live source, and a subscriber whose character differs from the source (names, joint axes, spine\n"
+    "length), for about ten seconds with the server's live stats line; then the server's summary and the\n"
+    "subscriber's. Exit status 0 when frames flowed end to end.\n"
+    "\n"
+    "  --seconds S      how long (default 10)\n"
+    "  --capture FILE   the source capture (default: CMU 01_01 from Debian's assimp-testmodels)\n"
+    "  --rig NAME       the subscriber's built-in rig: humanik (default), ipi, cmu\n";
+
+constexpr const char* kDefaultCapture = "/usr/share/assimp/models/BVH/01_01.bvh";
+
+}  // namespace
+
+int RunDemo(const std::vector<std::string>& arguments) {
+  Result<Args> args = ParseArgs(arguments, {{"seconds"}, {"capture"}, {"rig"}, {"help", false}});
+  if (!args) return Fail(args.message() + " (see animera demo --help)", kExitUsage);
+  if (args->Has("help")) {
+    std::printf("%s", kHelp);
+    return kExitOk;
+  }
+  Result<std::optional<double>> seconds_arg = args->GetNumber("seconds");
+  if (!seconds_arg) return Fail(seconds_arg.message(), kExitUsage);
+  const double seconds = seconds_arg->value_or(10.0);
+  const std::string capture_path = args->Get("capture").value_or(kDefaultCapture);
+  const std::string rig = args->Get("rig").value_or("humanik");
+
+  Result<BvhFile> capture = LoadBvh(capture_path);
+  if (!capture) {
+    return Fail(capture.message() + (capture_path == kDefaultCapture ? " (install assimp-testmodels: tools/setup.sh)" : ""),
+                kExitFailure);
+  }
+
+  // The server, on ephemeral loopback ports so a running server is never in the way.
+  server::ServerConfig config = server::DefaultServerConfig();
+  config.ingress = {"127.0.0.1:0"};
+  config.subscribers = {"127.0.0.1:0"};
+  server::ServeOptions serve;
+  serve.display = true;
+  serve.handle_signals = false;
+  Result<std::unique_ptr<server::Server>> server = server::Server::Start(std::move(config), serve);
+  if (!server) return Fail(server.message(), kExitFailure);
+  std::thread loop([&] { (*server)->Run(); });
+  auto stop_server = [&] {
+    (*server)->Stop();
+    loop.join();
+  };
+  std::printf("demo: server on %s (ingress) and %s (subscribers)\n", (*server)->ingress()[0].ToString().c_str(),
+              (*server)->subscribers()[0].ToString().c_str());
+
+  // The source: the capture played as a live stream, looping.
+  std::atomic<bool> stop_player{false};
+  tools::PlayOptions play;
+  play.server = (*server)->ingress()[0];
+  play.stream = "mocap";
+  play.loop = true;
+  Result<tools::PlayReport> played = MakeError("not run");
+  std::thread player([&] { played = tools::Play(capture->skeleton, capture->motion, play, &stop_player); });
+
+  // The subscriber: a character unlike the source.
+  wire::SubscriptionRequest request;
+  request.stream = "mocap";
+  request.rig_name = rig;
+  Result<client::Subscriber> subscriber = client::Subscriber::Subscribe((*server)->subscribers()[0], request);
+  if (!subscriber) {
+    stop_player = true;
+    player.join();
+    stop_server();
+    return Fail("subscribing: " + subscriber.message(), kExitFailure);
+  }
+  std::printf("demo: %s (%zu joints) <- %s (%zu joints, %zu frames at %.0f fps)\n%s", rig.c_str(),
+              subscriber->ack().target_joints.size(), capture_path.c_str(), capture->skeleton.size(),
+              capture->motion.frame_count(), 1.0 / capture->motion.frame_time, subscriber->ack().coverage_report.c_str());
+  std::fflush(stdout);
+
+  // Watch frames arrive: end-to-end latency from capture to this subscriber.
+  LatencyHistogram end_to_end;
+  client::TargetFrame frame;
+  frame.rotations.reserve(256);
+  uint64_t last_sequence = 0, received = 0;
+  const uint64_t until = net::MonotonicNowNs() + static_cast<uint64_t>(seconds * 1e9);
+  while (net::MonotonicNowNs() < until) {
+    if (!subscriber->WaitForFrame(last_sequence, std::chrono::milliseconds(200), frame)) continue;
+    if (frame.sequence <= last_sequence) continue;
+    received += 1;
+    last_sequence = frame.sequence;
+    if (frame.client_receive_time_ns >= frame.capture_time_ns) end_to_end.Record(frame.client_receive_time_ns - frame.capture_time_ns);
+  }
+  stop_player = true;
+  player.join();
+  const client::SubscriberCounters counters = subscriber->counters();
+  subscriber = MakeError("closed");  // unsubscribes
+  stop_server();
+
+  if (!played) return Fail("player: " + played.message(), kExitFailure);
+  std::printf("player: %s\n", played->Format().c_str());
+  std::printf("subscriber: %" PRIu64 " frames received of %" PRIu64 " sent (%" PRIu64 " kept as newest)", counters.frames,
+              played->frames, received);
+  std::printf("; capture to subscriber p50 %.1f us, p99 %.1f us, max %.1f us\n", static_cast<double>(end_to_end.Percentile(0.5)) / 1e3,
+              static_cast<double>(end_to_end.Percentile(0.99)) / 1e3, static_cast<double>(end_to_end.max()) / 1e3);
+  if (played->frames == 0 || counters.frames < played->frames * 9 / 10) {
+    return Fail("frames did not flow end to end", kExitFailure);
+  }
+  return kExitOk;
+}
 
 }  // namespace animera::cli
