@@ -80,3 +80,86 @@ target_link_libraries(server_allocation_test PRIVATE animera_server animera_clie
 # GCC inlines the replacement operator delete and then mistakes its free() for a mismatch with new.
 target_compile_options(server_allocation_test PRIVATE -Wno-mismatched-new-delete)
 target_compile_options(allocation_test PRIVATE -Wno-mismatched-new-delete)
+
+# The tools around the server: the BVH player against a bare socket, the recording format, and
+# play -> serve -> record -> dump / replay end to end.
+foreach(t player_test recording_test tools_e2e_test)
+  animera_test(${t})
+  target_link_libraries(${t} PRIVATE animera_tools animera_server)
+endforeach()
+
+# The tools as a user runs them, including the cases that must fail.
+add_test(NAME cli.play_help COMMAND animera play --help)
+add_test(NAME cli.record_help COMMAND animera record --help)
+add_test(NAME cli.replay_help COMMAND animera replay --help)
+add_test(NAME cli.dump_help COMMAND animera dump --help)
+# No server listening: the refused sends are counted and reported, and play still succeeds.
+set(play_without_server [=[
+out=$("$1" play "$2" --to 127.0.0.1:9 --frames 30 --fps 300) || exit 1
+echo "$out"
+echo "$out" | grep -q "sent 30 frames"
+]=])
+add_test(NAME cli.play_without_server
+  COMMAND sh -c "${play_without_server}" sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh)
+# SIGINT stops play cleanly, and it still prints what it sent.
+set(play_sigint [=[
+"$1" play "$2" --to 127.0.0.1:9 --loop > "$3" &
+pid=$!
+sleep 0.5
+kill -INT $pid
+wait $pid || exit 1
+cat "$3"
+grep -q "stopped" "$3"
+]=])
+add_test(NAME cli.play_stops_on_sigint
+  COMMAND sh -c "${play_sigint}" sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh
+          ${CMAKE_CURRENT_BINARY_DIR}/cli_play_sigint.out)
+# record --listen on an ephemeral port, play into it, SIGINT: every datagram recorded, dump reads
+# them all, and the same file cut short makes dump fail naming the cut.
+set(record_play_dump [=[
+set -e
+rm -f "$3.rec" "$3.out" "$3.cut" "$3.err"
+"$1" record --out "$3.rec" --listen 127.0.0.1:0 > "$3.out" &
+pid=$!
+i=0
+while ! grep -q "listening on" "$3.out"
+do
+  sleep 0.05
+  i=$((i + 1))
+  test $i -lt 100
+done
+port=$(sed -n 's/.*listening on 127.0.0.1:\([0-9]*\).*/\1/p' "$3.out")
+"$1" play "$2" --to 127.0.0.1:$port --frames 20 --fps 200 --quiet
+sleep 0.3
+kill -INT $pid
+wait $pid
+cat "$3.out"
+grep -q "recorded 21 records" "$3.out"
+"$1" dump "$3.rec" | grep -q "summary: 21 records"
+"$1" replay "$3.rec" --to 127.0.0.1:9 --speed 4 | grep -q "21 records selected"
+size=$(wc -c < "$3.rec")
+head -c $((size - 5)) "$3.rec" > "$3.cut"
+if "$1" dump "$3.cut" > /dev/null 2> "$3.err"
+then
+  exit 1
+fi
+cat "$3.err"
+grep -q "cut short" "$3.err"
+]=])
+add_test(NAME cli.record_play_dump_replay
+  COMMAND sh -c "${record_play_dump}" sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh
+          ${CMAKE_CURRENT_BINARY_DIR}/cli_record)
+add_test(NAME cli.dump_rejects_a_bvh COMMAND animera dump ${ANIMERA_CAPTURE_DIR}/01_01.bvh)
+set_tests_properties(cli.dump_rejects_a_bvh PROPERTIES WILL_FAIL TRUE)
+add_test(NAME cli.dump_rejects_missing_file COMMAND animera dump ${CMAKE_CURRENT_BINARY_DIR}/no_such_recording.rec)
+set_tests_properties(cli.dump_rejects_missing_file PROPERTIES WILL_FAIL TRUE)
+add_test(NAME cli.replay_rejects_a_bvh COMMAND animera replay ${ANIMERA_CAPTURE_DIR}/01_01.bvh --to 127.0.0.1:9)
+set_tests_properties(cli.replay_rejects_a_bvh PROPERTIES WILL_FAIL TRUE)
+add_test(NAME cli.play_rejects_fps_and_speed COMMAND animera play ${ANIMERA_CAPTURE_DIR}/01_01.bvh --fps 30 --speed 2)
+set_tests_properties(cli.play_rejects_fps_and_speed PROPERTIES WILL_FAIL TRUE)
+add_test(NAME cli.record_rejects_both_modes
+  COMMAND animera record --out ${CMAKE_CURRENT_BINARY_DIR}/cli_both.rec --listen 127.0.0.1:0 --subscribe 127.0.0.1:1)
+set_tests_properties(cli.record_rejects_both_modes PROPERTIES WILL_FAIL TRUE)
+
+# The live demo end to end, shortened.
+add_test(NAME cli.demo_short COMMAND animera demo --seconds 1.5)

@@ -1,9 +1,92 @@
 // SPDX-License-Identifier: MIT
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
 #include "cli/args.h"
 #include "cli/commands.h"
+#include "io/bvh.h"
+#include "net/endpoint.h"
+#include "tools/player.h"
+#include "wire/messages.h"
 
 namespace animera::cli {
+namespace {
 
-int RunPlay(const std::vector<std::string>&) { return Fail("play: not built yet", kExitFailure); }
+constexpr const char* kHelp =
+    "usage: animera play FILE.bvh [--to HOST:PORT] [--stream NAME] [--fps F | --speed X] [--loop]\n"
+    "                    [--frames N] [--quiet]\n"
+    "\n"
+    "Streams a BVH capture to a server as a live source: announces the skeleton (again about once a\n"
+    "second), then sends one SourceFrame per capture frame at the file's frame time, each stamped with\n"
+    "its intended time. At the end, or on SIGINT, prints the frames sent, the time taken and how far the\n"
+    "send intervals strayed from the intended ones (p50/p99/max). Sends the socket refuses (no server\n"
+    "listening) are counted and reported; playing goes on.\n"
+    "\n"
+    "options:\n"
+    "  --to HOST:PORT   the server's ingress address (default 127.0.0.1:47800)\n"
+    "  --stream NAME    the stream name (default: the file name without its extension)\n"
+    "  --fps F          play at F frames per second instead of the file's frame time\n"
+    "  --speed X        play X times as fast as recorded (0.5: half speed)\n"
+    "  --loop           start again from the first frame at the end (the sequence continues)\n"
+    "  --frames N       stop after N frames\n"
+    "  --quiet          print nothing but errors\n";
+
+}  // namespace
+
+int RunPlay(const std::vector<std::string>& arguments) {
+  Result<Args> args = ParseArgs(arguments, {{"to"}, {"stream"}, {"fps"}, {"speed"}, {"loop", false}, {"frames"},
+                                            {"quiet", false}, {"help", false}});
+  if (!args) return Fail(args.message() + " (see animera play --help)", kExitUsage);
+  if (args->Has("help")) {
+    std::printf("%s", kHelp);
+    return kExitOk;
+  }
+  if (args->positional.size() != 1) {
+    return Fail(args->positional.empty() ? "play needs a BVH file (see animera play --help)"
+                                         : "unexpected argument '" + args->positional[1] + "'",
+                kExitUsage);
+  }
+  const std::string file = args->positional[0];
+  tools::PlayOptions options;
+  Result<net::Endpoint> to = net::Endpoint::Parse(
+      args->Get("to").value_or("127.0.0.1:" + std::to_string(wire::kDefaultIngressPort)));
+  if (!to) return Fail("--to: " + to.message(), kExitUsage);
+  options.server = *to;
+  options.stream = args->Get("stream").value_or(std::filesystem::path(file).stem().string());
+  if (options.stream.empty()) return Fail("--stream: the stream name is empty", kExitUsage);
+  if (args->Has("fps") && args->Has("speed")) return Fail("give --fps or --speed, not both", kExitUsage);
+  Result<std::optional<double>> fps = args->GetNumber("fps");
+  Result<std::optional<double>> speed = args->GetNumber("speed");
+  Result<std::optional<double>> frames = args->GetNumber("frames");
+  for (const auto* n : {&fps, &speed, &frames}) {
+    if (!*n) return Fail(n->message(), kExitUsage);
+  }
+  if (fps->has_value() && !(**fps > 0)) return Fail("--fps must be positive", kExitUsage);
+  if (speed->has_value() && !(**speed > 0)) return Fail("--speed must be positive", kExitUsage);
+  if (frames->has_value() && (!(**frames >= 1) || std::floor(**frames) != **frames)) {
+    return Fail("--frames expects a whole number of frames, at least 1", kExitUsage);
+  }
+  options.fps = fps->value_or(0);
+  options.speed = speed->value_or(1);
+  options.max_frames = static_cast<uint64_t>(frames->value_or(0));
+  options.loop = args->Has("loop");
+  const bool quiet = args->Has("quiet");
+
+  Result<BvhFile> capture = LoadBvh(file);
+  if (!capture) return Fail(capture.message(), kExitFailure);
+  for (const std::string& w : capture->warnings) std::fprintf(stderr, "animera: warning: %s\n", w.c_str());
+  if (!quiet) {
+    std::printf("play: %s (%zu joints, %zu frames at %.4g fps) to %s as stream '%s'\n", file.c_str(),
+                capture->skeleton.size(), capture->motion.frame_count(), 1.0 / capture->motion.frame_time,
+                options.server.ToString().c_str(), options.stream.c_str());
+    std::fflush(stdout);
+  }
+  const std::atomic<bool>* stop = tools::StopOnSignals();
+  Result<tools::PlayReport> report = tools::Play(capture->skeleton, capture->motion, options, stop);
+  if (!report) return Fail(report.message(), kExitFailure);
+  if (!quiet) std::printf("play: %s\n", report->Format().c_str());
+  return kExitOk;
+}
 
 }  // namespace animera::cli

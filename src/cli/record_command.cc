@@ -1,9 +1,125 @@
 // SPDX-License-Identifier: MIT
+#include <cstdio>
+
 #include "cli/args.h"
 #include "cli/commands.h"
+#include "io/skeleton_file.h"
+#include "io/text_reader.h"
+#include "net/endpoint.h"
+#include "tools/player.h"
+#include "tools/recorder.h"
 
 namespace animera::cli {
+namespace {
 
-int RunRecord(const std::vector<std::string>&) { return Fail("record: not built yet", kExitFailure); }
+constexpr const char* kHelp =
+    "usage: animera record --out FILE --listen HOST:PORT [--duration S] [--quiet]\n"
+    "       animera record --out FILE --subscribe HOST:PORT --stream NAME (--target SKELETON | --rig NAME)\n"
+    "                      [--preset P | --map FILE] [--no-align] [--duration S] [--quiet]\n"
+    "\n"
+    "Records every datagram as it arrives, with its arrival time (CLOCK_MONOTONIC), to a recording file\n"
+    "(docs/tools.md) for `animera replay` and `animera dump`. Stops on SIGINT or SIGTERM, or after\n"
+    "--duration; the file is written at least every 100 ms, so a recorder killed outright still leaves\n"
+    "a file readable up to its last whole record.\n"
+    "\n"
+    "  --out FILE             the recording to write (replaced if it exists)\n"
+    "  --listen HOST:PORT     bind this address and record whatever arrives (point a source at it)\n"
+    "  --subscribe HOST:PORT  subscribe to a server's subscriber port and record its acknowledgements\n"
+    "                         and target frames; heartbeats keep the subscription alive\n"
+    "  --stream NAME          the stream to subscribe to\n"
+    "  --target SKELETON      the target skeleton (BVH or .skel), sent inline with the subscription\n"
+    "  --rig NAME             instead of --target: a rig of the server's (humanik, ipi, cmu, ...)\n"
+    "  --preset SRC:TGT       naming families for the joint map (e.g. cmu:humanik)\n"
+    "  --map FILE             a joint map file (`target = source` lines); default: automatic\n"
+    "  --no-align             no rest-pose alignment\n"
+    "  --duration S           stop after S seconds\n"
+    "  --quiet                print nothing but errors\n";
+
+}  // namespace
+
+int RunRecord(const std::vector<std::string>& arguments) {
+  Result<Args> args = ParseArgs(arguments, {{"out"}, {"listen"}, {"subscribe"}, {"stream"}, {"target"}, {"rig"},
+                                            {"preset"}, {"map"}, {"no-align", false}, {"duration"}, {"quiet", false},
+                                            {"help", false}});
+  if (!args) return Fail(args.message() + " (see animera record --help)", kExitUsage);
+  if (args->Has("help")) {
+    std::printf("%s", kHelp);
+    return kExitOk;
+  }
+  if (!args->positional.empty()) return Fail("unexpected argument '" + args->positional[0] + "'", kExitUsage);
+  if (!args->Has("out")) return Fail("--out is required (see animera record --help)", kExitUsage);
+  if (args->Has("listen") == args->Has("subscribe")) {
+    return Fail("give one of --listen and --subscribe (see animera record --help)", kExitUsage);
+  }
+  const bool subscribe = args->Has("subscribe");
+  for (const char* option : {"stream", "target", "rig", "preset", "map", "no-align"}) {
+    if (!subscribe && args->Has(option)) return Fail(std::string("--") + option + " goes with --subscribe", kExitUsage);
+  }
+  Result<std::optional<double>> duration = args->GetNumber("duration");
+  if (!duration) return Fail(duration.message(), kExitUsage);
+  if (duration->has_value() && !(**duration > 0)) return Fail("--duration must be positive", kExitUsage);
+
+  tools::RecordOptions options;
+  options.path = *args->Get("out");
+  options.duration_seconds = duration->value_or(0);
+  const bool quiet = args->Has("quiet");
+  std::string what;
+  if (!subscribe) {
+    Result<net::Endpoint> listen = net::Endpoint::Parse(*args->Get("listen"));
+    if (!listen) return Fail("--listen: " + listen.message(), kExitUsage);
+    options.listen = *listen;
+  } else {
+    Result<net::Endpoint> server = net::Endpoint::Parse(*args->Get("subscribe"));
+    if (!server) return Fail("--subscribe: " + server.message(), kExitUsage);
+    if (!args->Has("stream")) return Fail("--subscribe needs --stream", kExitUsage);
+    if (args->Has("target") == args->Has("rig")) return Fail("--subscribe needs one of --target and --rig", kExitUsage);
+    if (args->Has("preset") && args->Has("map")) return Fail("give --preset or --map, not both", kExitUsage);
+    options.server = *server;
+    wire::SubscriptionRequest& request = options.subscription;
+    request.stream = *args->Get("stream");
+    if (request.stream.empty()) return Fail("--stream: the stream name is empty", kExitUsage);
+    options.description = "subscribe " + server->ToString() + " stream " + request.stream;
+    if (const auto target = args->Get("target")) {
+      Result<LoadedSkeleton> skeleton = LoadAnySkeleton(*target);
+      if (!skeleton) return Fail(skeleton.message(), kExitFailure);
+      request.target = std::move(skeleton->skeleton);
+      options.description += " target " + *target;
+    } else {
+      request.rig_name = *args->Get("rig");
+      options.description += " rig " + request.rig_name;
+    }
+    if (const auto preset = args->Get("preset")) {
+      request.preset = *preset;
+      options.description += " preset " + *preset;
+    }
+    if (const auto map = args->Get("map")) {
+      Result<std::string> text = ReadFile(*map);
+      if (!text) return Fail(text.message(), kExitFailure);
+      request.joint_map = std::move(*text);
+      options.description += " map " + *map;
+    }
+    if (args->Has("no-align")) {
+      request.align_rest_pose = false;
+      options.description += " no-align";
+    }
+  }
+
+  Result<tools::Recorder> recorder = tools::Recorder::Open(std::move(options));
+  if (!recorder) return Fail(recorder.message(), kExitFailure);
+  if (!quiet) {
+    if (subscribe) {
+      std::printf("record: subscribing to stream '%s' at %s, writing %s\n", args->Get("stream")->c_str(),
+                  args->Get("subscribe")->c_str(), args->Get("out")->c_str());
+    } else {
+      std::printf("record: listening on %s, writing %s\n", recorder->local_endpoint().ToString().c_str(),
+                  args->Get("out")->c_str());
+    }
+    std::fflush(stdout);
+  }
+  const tools::RecordReport report = recorder->Run(tools::StopOnSignals());
+  if (!quiet || !report.failure.empty()) std::printf("record: %s: %s\n", args->Get("out")->c_str(), report.Format().c_str());
+  if (!report.failure.empty()) return Fail(report.failure, kExitFailure);
+  return kExitOk;
+}
 
 }  // namespace animera::cli

@@ -1,1 +1,156 @@
 // SPDX-License-Identifier: MIT
+#include "tools/player.h"
+
+#include <signal.h>
+#include <time.h>
+
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include <flatbuffers/flatbuffers.h>
+
+#include "client/sender.h"
+#include "net/udp_socket.h"
+#include "wire/messages.h"
+
+namespace animera::tools {
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+void OnStopSignal(int signal_number) {
+  // A second signal means the clean stop is not wanted (or is stuck): die of it as usual.
+  if (g_stop.exchange(true)) {
+    ::signal(signal_number, SIG_DFL);
+    ::raise(signal_number);
+  }
+}
+
+}  // namespace
+
+bool WaitUntilOrStop(const Pacer& pacer, uint64_t deadline_ns, const std::atomic<bool>* stop, uint64_t& now_ns) {
+  constexpr uint64_t kSlice = 50'000'000;
+  if (stop != nullptr) {
+    for (;;) {
+      now_ns = net::MonotonicNowNs();
+      if (stop->load(std::memory_order_relaxed)) return false;
+      if (deadline_ns <= now_ns + kSlice) break;
+      const uint64_t wake = now_ns + kSlice;
+      const timespec t{static_cast<time_t>(wake / 1'000'000'000), static_cast<long>(wake % 1'000'000'000)};
+      // EINTR (a signal) returns early, which is the point: the flag is looked at again.
+      ::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &t, nullptr);
+    }
+  }
+  now_ns = pacer.WaitUntil(deadline_ns);
+  return true;
+}
+
+const std::atomic<bool>* StopOnSignals() {
+  static const bool installed = [] {
+    struct sigaction action {};
+    action.sa_handler = OnStopSignal;
+    sigemptyset(&action.sa_mask);
+    ::sigaction(SIGINT, &action, nullptr);
+    ::sigaction(SIGTERM, &action, nullptr);
+    return true;
+  }();
+  (void)installed;
+  return &g_stop;
+}
+
+std::string PlayReport::Format() const {
+  char text[256];
+  const double seconds = static_cast<double>(duration_ns) / 1e9;
+  std::snprintf(text, sizeof text, "sent %llu frames in %.3f s (%.2f fps intended), %llu announcements%s; ",
+                static_cast<unsigned long long>(frames), seconds, period_ns ? 1e9 / static_cast<double>(period_ns) : 0.0,
+                static_cast<unsigned long long>(announcements), stopped ? ", stopped" : "");
+  std::string out = text + interval_error.Format();
+  if (frames_failed > 0 || announcements_failed > 0) {
+    std::snprintf(text, sizeof text, "\nsend failures: %llu of %llu frames, %llu of %llu announcements (first: ",
+                  static_cast<unsigned long long>(frames_failed), static_cast<unsigned long long>(frames),
+                  static_cast<unsigned long long>(announcements_failed), static_cast<unsigned long long>(announcements));
+    out += text + first_failure + ")";
+  }
+  return out;
+}
+
+Result<PlayReport> Play(const Skeleton& skeleton, const Motion& motion, const PlayOptions& options,
+                        const std::atomic<bool>* stop) {
+  const std::string where = "play to " + options.server.ToString();
+  if (options.stream.empty()) return MakeError(where + ": the stream name is empty");
+  if (motion.frame_count() == 0) return MakeError(where + ": the capture has no frames");
+  if (motion.joint_count != skeleton.size() || motion.rotations.size() != motion.frame_count() * motion.joint_count) {
+    return MakeError(where + ": the motion has " + std::to_string(motion.joint_count) + " joints per frame, the skeleton " +
+                     std::to_string(skeleton.size()));
+  }
+  if (!(options.fps >= 0) || !std::isfinite(options.fps)) return MakeError(where + ": the frame rate must be positive");
+  if (!(options.speed > 0) || !std::isfinite(options.speed)) return MakeError(where + ": the speed must be positive");
+  const double period_s = options.fps > 0 ? 1.0 / options.fps : motion.frame_time / options.speed;
+  const double period_exact_ns = period_s * 1e9;
+  if (!(period_exact_ns >= 1.0) || !std::isfinite(period_exact_ns)) {
+    return MakeError(where + ": a frame period of " + std::to_string(period_s) + " s cannot be played");
+  }
+
+  client::SenderOptions sender_options;
+  sender_options.session = options.session;
+  Result<client::Sender> sender = client::Sender::Open(options.server, options.stream, sender_options);
+  if (!sender) return MakeError(where + ": " + sender.message());
+  // Re-announcements send these bytes as they are, so the loop builds nothing.
+  flatbuffers::FlatBufferBuilder announcement;
+  wire::BuildSkeletonAnnouncement(announcement, options.stream, sender->session(), skeleton);
+  if (announcement.GetSize() > wire::kMaxDatagram) {
+    return MakeError(where + ": the announcement of '" + skeleton.name() + "' (" + std::to_string(skeleton.size()) +
+                     " joints) takes " + std::to_string(announcement.GetSize()) + " bytes, more than one datagram");
+  }
+
+  PlayReport report;
+  report.period_ns = static_cast<uint64_t>(std::llround(period_exact_ns));
+  const auto count_failure = [&report](const Status& s, uint64_t& failures) {
+    if (s) return;
+    ++failures;
+    if (report.first_failure.empty()) report.first_failure = s.message();
+  };
+  ++report.announcements;
+  count_failure(sender->Announce(skeleton), report.announcements_failed);
+
+  const size_t frame_count = motion.frame_count();
+  uint64_t total = options.max_frames > 0 ? options.max_frames : (options.loop ? UINT64_MAX : frame_count);
+  if (!options.loop && total > frame_count) total = frame_count;
+  const uint64_t announce_ns = static_cast<uint64_t>(std::max(0.001, options.announce_interval_seconds) * 1e9);
+  const Pacer pacer(options.spin_ns);
+  // A millisecond's head start lets the announcement be read before the first frame arrives.
+  const uint64_t start = net::MonotonicNowNs() + 1'000'000;
+  uint64_t next_announce = start + announce_ns;
+  uint64_t first_send = 0, last_send = 0;
+  size_t f = 0;
+  for (uint64_t k = 0; k < total; ++k) {
+    const uint64_t deadline = start + static_cast<uint64_t>(std::llround(static_cast<double>(k) * period_exact_ns));
+    uint64_t now = 0;
+    if (!WaitUntilOrStop(pacer, deadline, stop, now)) {
+      report.stopped = true;
+      break;
+    }
+    count_failure(sender->SendFrame(motion.Frame(f), motion.root_positions[f], deadline), report.frames_failed);
+    now = net::MonotonicNowNs();
+    report.interval_error.Record(now, deadline);
+    if (report.frames++ == 0) first_send = now;
+    last_send = now;
+    if (++f == frame_count) {
+      f = 0;
+      if (k + 1 < total) ++report.loops;
+    }
+    // After the frame, so the announcement never delays one.
+    if (now >= next_announce) {
+      ++report.announcements;
+      count_failure(sender->transport().Send(wire::Bytes(announcement)), report.announcements_failed);
+      next_announce += announce_ns;
+      if (next_announce <= now) next_announce = now + announce_ns;
+    }
+  }
+  report.duration_ns = last_send - first_send;
+  report.last_sequence = sender->sequence();
+  return report;
+}
+
+}  // namespace animera::tools

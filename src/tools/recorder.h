@@ -1,0 +1,92 @@
+// SPDX-License-Identifier: MIT
+//
+// The recorder behind `animera record`: every datagram a socket receives goes into a recording file
+// (tools/recording.h) exactly as it arrived, with its CLOCK_MONOTONIC receive time (the time right after
+// the recvmmsg call that returned it, so datagrams of one batch share it).
+//
+// Two modes:
+//   - listen: binds an address and records whatever arrives there, from anyone (in place of a server,
+//     or on a port a source is pointed at);
+//   - subscribe: subscribes to a server's subscriber port from its own socket, connected to the server
+//     so only the server's datagrams arrive, and records them all: the SubscriptionAcks (they carry the
+//     target joint order dump needs), then the TargetFrames. It resends the Subscribe until answered,
+//     heartbeats at the interval the ack asks for, subscribes again when the server has forgotten it
+//     (an Error ack to a heartbeat: the server restarted; then it resends until answered, however
+//     long), and unsubscribes at the end.
+//
+// The receive loop allocates nothing per datagram and never waits longer than 100 ms at a time, so the
+// stop flag, the duration and the writer's flush interval are all kept.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "base/result.h"
+#include "net/endpoint.h"
+#include "net/udp_socket.h"
+#include "tools/recording.h"
+#include "wire/messages.h"
+
+namespace animera::tools {
+
+struct RecordOptions {
+  std::string path;
+  // What is recorded, for the file's header; empty: made from the mode ("listen 127.0.0.1:47800",
+  // "subscribe 127.0.0.1:47801 stream mocap").
+  std::string description;
+  std::optional<net::Endpoint> listen;  // listen mode, or
+  net::Endpoint server;                 // subscribe mode: the server's subscriber address
+  wire::SubscriptionRequest subscription;  // subscribe mode: the stream, target, map, options
+  double duration_seconds = 0;          // > 0: stop after this long
+  std::chrono::milliseconds ack_timeout{2000};  // for the first answer to the Subscribe
+  int subscribe_attempts = 4;           // Subscribes sent, spread over ack_timeout, until answered
+  size_t receive_batch = 64;            // datagrams per recvmmsg
+  net::SocketOptions socket{.receive_buffer_bytes = 4 << 20};
+  RecordingWriterOptions writer;
+};
+
+struct RecordReport {
+  uint64_t records = 0;          // records in the file
+  uint64_t bytes = 0;            // the file's size
+  uint64_t datagrams = 0;        // received (records plus the ones not recorded)
+  uint64_t frames = 0;           // SourceFrames and TargetFrames among the records (by identifier)
+  uint64_t acks = 0;             // SubscriptionAcks among the records
+  uint64_t too_large = 0;        // datagrams over kMaxPayload (or cut by the kernel): not recorded
+  uint64_t receive_errors = 0;   // receive calls that failed (ECONNREFUSED while the server is down)
+  uint64_t subscribes = 0, heartbeats = 0, send_failures = 0;
+  uint64_t duration_ns = 0;
+  bool stopped = false;          // by the stop flag (not the duration)
+  std::string failure;           // empty: a clean end; else why recording stopped early
+  std::string Format() const;    // "recorded 1234 records (567 KB) in 12.3 s: ..."
+};
+
+class Recorder {
+ public:
+  // Creates the file (header written) and the socket; in subscribe mode nothing is sent yet. Fails
+  // for a file or socket that cannot be set up, a subscription without a stream, or one that does not
+  // fit in a datagram.
+  static Result<Recorder> Open(RecordOptions options);
+
+  Recorder(Recorder&&) noexcept;
+  Recorder& operator=(Recorder&&) noexcept;
+  ~Recorder();
+
+  // The bound address (listen mode: the real port after binding port 0).
+  net::Endpoint local_endpoint() const;
+
+  // Records until *stop, the duration, or a failure: the file cannot be written, or in subscribe mode
+  // the server refuses the subscription or does not answer within ack_timeout. The file is flushed,
+  // fsynced and closed either way, and the report says what it holds. Call once.
+  RecordReport Run(const std::atomic<bool>* stop = nullptr);
+
+ private:
+  struct State;
+  explicit Recorder(std::unique_ptr<State> state);
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace animera::tools
