@@ -267,6 +267,56 @@ TEST(ServerEndToEnd, StaticDestinationReceivesFramesWithoutSubscribing) {
   EXPECT_EQ(frame->sequence(), 1u);
 }
 
+// While frames stream on one ingress socket the server waits in that socket's receive call; control
+// traffic and frames on another ingress socket must still be served promptly.
+TEST(ServerEndToEnd, StreamingOnOneSocketStillServesTheOthers) {
+  Result<net::UdpSocket> probe = net::UdpSocket::Bind(net::Endpoint::LoopbackV6(0));
+  if (!probe.ok()) GTEST_SKIP() << "no IPv6 loopback on this machine: " << probe.message();
+  server::ServerConfig config = server::DefaultServerConfig();
+  config.ingress = {"127.0.0.1:0", "[::1]:0"};
+  config.subscribers = {"127.0.0.1:0"};
+  server::ServeOptions options;
+  options.handle_signals = false;
+  options.summary = false;
+  Result<std::unique_ptr<server::Server>> s = server::Server::Start(std::move(config), options);
+  ASSERT_TRUE(s.ok()) << s.message();
+  std::thread loop([&] { (*s)->Run(); });
+  const Skeleton cmu = Builtin("cmu.bvh");
+  Result<client::Sender> v4 = client::Sender::Open((*s)->ingress()[0], "four");
+  Result<client::Sender> v6 = client::Sender::Open((*s)->ingress()[1], "six");
+  ASSERT_TRUE(v4.ok() && v6.ok());
+  ASSERT_TRUE(v4->Announce(cmu).ok());
+  ASSERT_TRUE(v6->Announce(cmu).ok());
+  wire::SubscriptionRequest request;
+  request.rig_name = "ipi";
+  request.stream = "four";
+  Result<client::Subscriber> four = client::Subscriber::Subscribe((*s)->subscribers()[0], request);
+  request.stream = "six";
+  Result<client::Subscriber> six = client::Subscriber::Subscribe((*s)->subscribers()[0], request);
+  ASSERT_TRUE(four.ok() && six.ok());
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  client::TargetFrame got;
+  for (int i = 0; i < 200; ++i) {  // long enough a streak to put the server on its fast path
+    ASSERT_TRUE(v4->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
+    ASSERT_TRUE(four->WaitForFrame(v4->sequence() - 1, 2s, got)) << i;
+  }
+  EXPECT_GT((*s)->fast_path_entries(), 0u) << "the streak should have put the loop on its fast path";
+  // Control traffic is answered while frames flow on the other socket.
+  const uint64_t asked = net::MonotonicNowNs();
+  const Result<wire::StatsInfo> stats = four->RequestStats();
+  ASSERT_TRUE(stats.ok()) << stats.message();
+  EXPECT_LT(net::MonotonicNowNs() - asked, 500'000'000u);
+  // A frame on the IPv6 socket gets through, and so do v4 frames after it.
+  const uint64_t sent = net::MonotonicNowNs();
+  ASSERT_TRUE(v6->SendFrame(pose, Vec3(0), sent).ok());
+  ASSERT_TRUE(six->WaitForFrame(0, 2s, got));
+  EXPECT_LT(got.client_receive_time_ns - sent, 50'000'000u) << "the other ingress socket waited too long";
+  ASSERT_TRUE(v4->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
+  EXPECT_TRUE(four->WaitForFrame(v4->sequence() - 1, 2s, got));
+  (*s)->Stop();
+  loop.join();
+}
+
 TEST(ServerEndToEnd, WorksOverIpv6Loopback) {
   Result<net::UdpSocket> probe = net::UdpSocket::Bind(net::Endpoint::LoopbackV6(0));
   if (!probe.ok()) GTEST_SKIP() << "no IPv6 loopback on this machine: " << probe.message();

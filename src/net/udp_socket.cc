@@ -187,7 +187,26 @@ Endpoint UdpSocket::LocalEndpoint() const {
   return Endpoint::FromSockaddr(reinterpret_cast<const sockaddr*>(&address), length);
 }
 
-int UdpSocket::Receive(ReceiveBatch& batch) {
+int UdpSocket::Receive(ReceiveBatch& batch) { return ReceiveWith(batch, MSG_DONTWAIT); }
+int UdpSocket::ReceiveWaiting(ReceiveBatch& batch) { return ReceiveWith(batch, MSG_WAITFORONE); }
+
+Status UdpSocket::SetBlocking(bool blocking) {
+  const int flags = fcntl(fd_, F_GETFL);
+  if (flags < 0 || fcntl(fd_, F_SETFL, blocking ? flags & ~O_NONBLOCK : flags | O_NONBLOCK) < 0) {
+    return MakeError("socket " + LocalEndpoint().ToString() + ": cannot change blocking mode: " + ErrnoText(errno));
+  }
+  return Ok{};
+}
+
+Status UdpSocket::SetReceiveTimeout(uint64_t timeout_ns) {
+  const timeval t{static_cast<time_t>(timeout_ns / 1'000'000'000), static_cast<suseconds_t>(timeout_ns % 1'000'000'000 / 1000)};
+  if (setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &t, sizeof t) != 0) {
+    return MakeError("socket " + LocalEndpoint().ToString() + ": cannot set the receive timeout: " + ErrnoText(errno));
+  }
+  return Ok{};
+}
+
+int UdpSocket::ReceiveWith(ReceiveBatch& batch, int flags) {
   ReceiveBatch::Storage& s = *batch.storage_;
   s.count = 0;
   if (s.slots == 0) return 0;
@@ -201,7 +220,7 @@ int UdpSocket::Receive(ReceiveBatch& batch) {
   }
   int n;
   do {
-    n = ::recvmmsg(fd_, s.headers.get(), static_cast<unsigned>(s.slots), MSG_DONTWAIT, nullptr);
+    n = ::recvmmsg(fd_, s.headers.get(), static_cast<unsigned>(s.slots), flags, nullptr);
   } while (n < 0 && errno == EINTR);
   if (n < 0) return (errno == EAGAIN || errno == EWOULDBLOCK) ? 0 : -errno;
   const uint64_t now = MonotonicNowNs();

@@ -128,6 +128,13 @@ class UdpSocket {
   // Fills `batch` with up to capacity() datagrams using one recvmmsg(MSG_DONTWAIT): returns how many
   // (0 when none is waiting: EAGAIN) or a negative errno. Never blocks, never allocates.
   int Receive(ReceiveBatch& batch);
+  // The same, but waiting for the first datagram (recvmmsg with MSG_WAITFORONE): one system call both
+  // waits and receives. The socket must be blocking (SetBlocking(true)); the wait ends after the
+  // receive timeout with 0. Never allocates.
+  int ReceiveWaiting(ReceiveBatch& batch);
+  // O_NONBLOCK off or on; and SO_RCVTIMEO, the longest a blocking receive waits (0: forever).
+  Status SetBlocking(bool blocking);
+  Status SetReceiveTimeout(uint64_t timeout_ns);
 
   // Sends the whole batch with sendmmsg(MSG_DONTWAIT), calling again until every datagram went or the
   // kernel refused. EAGAIN and ENOBUFS stop the batch: the rest are reported as not sent (never
@@ -144,6 +151,7 @@ class UdpSocket {
 
  private:
   explicit UdpSocket(int fd) : fd_(fd) {}
+  int ReceiveWith(ReceiveBatch& batch, int flags);
   int fd_ = -1;
 };
 

@@ -49,9 +49,16 @@ struct Server::Loop {
   explicit Loop(size_t batch_size) : batch(batch_size) {}
 
   bool stopping = false;
+  // Blocking mode's fast path (see RunBlocking): the ingress socket frames have been arriving on.
+  Socket* streak_socket = nullptr;
+  uint64_t streak_frames = 0;
+  bool other_ingress_active = false;  // a frame arrived on another ingress socket while on the fast path
+  std::atomic<uint64_t> fast_path_entries{0};
 
   void Send();
   bool OnReadable(Socket& s);
+  void HandleBatch(Socket& s, int n);
+  void RunBlocking();
   void RequestStop() {
     stopping = true;
     uv_stop(&uv);
@@ -121,6 +128,29 @@ void Server::Loop::Send() {
   engine->FinishSend(std::span<const char>(sent));
 }
 
+void Server::Loop::HandleBatch(Socket& s, int n) {
+  inbound.clear();
+    for (size_t i = 0; i < static_cast<size_t>(n); ++i) {
+      const net::ReceivedDatagram& d = batch[i];
+      // The batch's slots are our own memory: frames may be renormalised in place.
+      inbound.push_back({std::span<uint8_t>(const_cast<uint8_t*>(d.bytes.data()), d.bytes.size()), d.sender,
+                         d.receive_time_ns, d.truncated, s.index});
+    }
+  if (s.ingress) {
+    if (&s == streak_socket) {
+      streak_frames += static_cast<uint64_t>(n);
+    } else {
+      if (streak_socket != nullptr) other_ingress_active = true;
+      streak_socket = &s;
+      streak_frames = static_cast<uint64_t>(n);
+    }
+    engine->OnIngress(inbound);
+  } else {
+    engine->OnSubscriber(inbound, Now());
+  }
+  Send();
+}
+
 bool Server::Loop::OnReadable(Socket& s) {
   // Drain the socket: a batch that comes back full may have more behind it; one that comes back short
   // has emptied the queue, so there is no extra empty read before sleeping again.
@@ -129,22 +159,64 @@ bool Server::Loop::OnReadable(Socket& s) {
     const int n = s.socket.Receive(batch);
     if (n <= 0) break;
     received = true;
-    inbound.clear();
-    for (size_t i = 0; i < static_cast<size_t>(n); ++i) {
-      const net::ReceivedDatagram& d = batch[i];
-      // The batch's slots are our own memory: frames may be renormalised in place.
-      inbound.push_back({std::span<uint8_t>(const_cast<uint8_t*>(d.bytes.data()), d.bytes.size()), d.sender,
-                         d.receive_time_ns, d.truncated, s.index});
-    }
-    if (s.ingress) {
-      engine->OnIngress(inbound);
-    } else {
-      engine->OnSubscriber(inbound, Now());
-    }
-    Send();
+    HandleBatch(s, n);
     if (static_cast<size_t>(n) < batch.capacity()) break;
   }
   return received;
+}
+
+void Server::Loop::RunBlocking() {
+  // The event loop waits in epoll for anything, then reads the socket: two system calls to get a frame
+  // where a plain receive needs one. So while every frame arrives on one ingress socket, the loop
+  // waits in that socket's recvmmsg instead (MSG_WAITFORONE: one call waits and receives) with a
+  // 1 ms receive timeout, and runs libuv without waiting about once a millisecond for everything else
+  // (the other sockets, timers, signals, finished rig builds, Stop). Control traffic then waits up to
+  // a millisecond. A frame on another ingress socket, or 100 ms without frames, returns to epoll.
+  constexpr uint64_t kSlice = 1'000'000;
+  constexpr uint64_t kStreak = 32;        // frames on one socket before the fast path is taken
+  constexpr int kIdleSlices = 100;
+  Socket* fast = nullptr;
+  int idle = 0;
+  uint64_t last_loop = 0;
+  auto leave = [&] {
+    // Back to non-blocking for the event loop's reads; should that fail the socket stays blocking with
+    // a 1 ms timeout, which bounds any read to that.
+    if (Status s = fast->socket.SetBlocking(false); !s) Log(s.message());
+    fast = nullptr;
+  };
+  while (!stopping) {
+    if (fast == nullptr) {
+      uv_run(&uv, UV_RUN_ONCE);
+      if (streak_socket != nullptr && streak_frames >= kStreak && !other_ingress_active && !stopping) {
+        if (streak_socket->socket.SetReceiveTimeout(kSlice) && streak_socket->socket.SetBlocking(true)) {
+          fast = streak_socket;
+          fast_path_entries.fetch_add(1, std::memory_order_relaxed);
+          idle = 0;
+          last_loop = Now();
+        }
+      }
+      other_ingress_active = false;
+      continue;
+    }
+    const int n = fast->socket.ReceiveWaiting(batch);
+    if (n > 0) {
+      HandleBatch(*fast, n);
+      idle = 0;
+    } else {
+      ++idle;
+    }
+    const uint64_t now = Now();
+    if (n <= 0 || now - last_loop >= kSlice) {
+      uv_run(&uv, UV_RUN_NOWAIT);
+      last_loop = now;
+    }
+    if (idle >= kIdleSlices || other_ingress_active || stopping) {
+      leave();
+      streak_frames = 0;
+      other_ingress_active = false;
+    }
+  }
+  if (fast != nullptr) leave();
 }
 
 void Server::Loop::RunBusy() {
@@ -225,6 +297,7 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
       net::SocketOptions socket_options;
       socket_options.receive_buffer_bytes = 4 << 20;
       socket_options.send_buffer_bytes = 4 << 20;
+      socket_options.kernel_timestamps = false;  // the receive time is read after recvmmsg; the kernel's is unused
       Result<net::UdpSocket> socket = net::UdpSocket::Bind(*address, socket_options);
       if (!socket) {
         const bool optional_v6 = address->is_v6() && text.rfind("[::1]", 0) == 0 && addresses.size() > 1;
@@ -320,7 +393,7 @@ int Server::Run() {
   if (l.options.busy_poll) {
     l.RunBusy();
   } else {
-    uv_run(&l.uv, UV_RUN_DEFAULT);
+    l.RunBlocking();
   }
   const wire::StatsInfo final_stats = l.engine->Snapshot(Now());
   {
@@ -333,6 +406,8 @@ int Server::Run() {
 }
 
 void Server::Stop() { uv_async_send(&loop_->stop_async); }
+
+uint64_t Server::fast_path_entries() const { return loop_->fast_path_entries.load(std::memory_order_relaxed); }
 
 const std::vector<net::Endpoint>& Server::ingress() const { return loop_->ingress_endpoints; }
 const std::vector<net::Endpoint>& Server::subscribers() const { return loop_->subscriber_endpoints; }

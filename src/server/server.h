@@ -4,6 +4,9 @@
 // uv_poll_t driving our own batched system calls (recvmmsg until the socket is drained, one sendmmsg per
 // batch), rig builds go to libuv's thread pool, SIGINT/SIGTERM stop the loop, SIGHUP reloads the
 // configuration (a bad one keeps the old and says why), and a timer drives expiry and the stats line.
+// While all frames arrive on one ingress socket, the loop waits in that socket's receive call rather
+// than in epoll (one system call to wait and receive instead of two), running libuv every millisecond
+// for everything else; see Loop::RunBlocking. --busy-poll spins instead of waiting at all.
 #pragma once
 
 #include <atomic>
@@ -44,6 +47,9 @@ class Server {
   // The bound addresses, with the real ports (useful when the configuration asked for port 0).
   const std::vector<net::Endpoint>& ingress() const;
   const std::vector<net::Endpoint>& subscribers() const;
+  // Thread-safe: how often the loop took its fast path (waiting in one ingress socket's receive call
+  // instead of epoll while all frames arrived there).
+  uint64_t fast_path_entries() const;
   // Thread-safe: the latest stats, refreshed by the loop at each stats interval.
   wire::StatsInfo LatestStats() const;
 
