@@ -26,19 +26,22 @@ using net::MonotonicNowNs;
 
 constexpr uint64_t kTimeoutNs = 100'000'000;  // a frame without an answer by then is lost
 
-// One client socket, blocking with a receive timeout: one system call per answer, like the relay. (The
-// client never spins: with a spinning server or relay it would need a third core.)
+// One client socket. Blocking, with a receive timeout: one system call per answer, like the relay. Or,
+// in busy-poll mode, spinning on a non-blocking socket as a latency-sensitive client would; the phases
+// then keep only two spinners (client, and server or relay) on the machine at a time.
 class Client {
  public:
-  static Result<Client> Open() {
+  static Result<Client> Open(bool spin = false) {
     net::SocketOptions options;
-    options.nonblocking = false;
+    options.nonblocking = spin;
     options.kernel_timestamps = false;
     options.receive_buffer_bytes = 1 << 20;
     Result<net::UdpSocket> socket = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), options);
     if (!socket) return socket.error();
-    const timeval timeout{0, 100'000};
-    setsockopt(socket->fd(), SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
+    if (!spin) {
+      const timeval timeout{0, 100'000};
+      setsockopt(socket->fd(), SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
+    }
     Client c;
     c.socket_ = std::move(*socket);
     return c;
@@ -88,7 +91,7 @@ class ServerPath {
       subscribers_ = own_->subscribers()[0];
       thread_ = std::thread([this] { own_->Run(); });
     }
-    Result<Client> client = Client::Open();
+    Result<Client> client = Client::Open(options.busy_poll);
     if (!client) return client.error();
     client_ = std::move(*client);
     wire::BuildSkeletonAnnouncement(builder_, "latency", 1, pair.source);
@@ -99,6 +102,10 @@ class ServerPath {
     request.request_id = 1;
     wire::BuildSubscription(builder_, request);
     const std::vector<uint8_t> subscription = Bytes(builder_);
+    request.action = fb::SubscriptionAction::Heartbeat;
+    request.target.reset();
+    wire::BuildSubscription(builder_, request);
+    heartbeat_ = Bytes(builder_);
     for (int attempt = 0; attempt < 20; ++attempt) {
       client_.Send(announcement, ingress_);
       client_.Send(subscription, subscribers_);
@@ -162,6 +169,7 @@ class ServerPath {
       }
       last_send_ = sent;
       last_receive_ = received;
+      KeepAlive(received);
       return true;
     }
     if (report != nullptr) ++report->server.sent, ++report->server.lost;
@@ -170,6 +178,12 @@ class ServerPath {
     return false;
   }
   size_t reply_bytes() const { return reply_bytes_; }
+  // The subscription ends without heartbeats; one goes out every half second, after a round trip.
+  void KeepAlive(uint64_t now_ns) {
+    if (now_ns - last_heartbeat_ < 500'000'000) return;
+    client_.Send(heartbeat_, subscribers_);
+    last_heartbeat_ = now_ns;
+  }
   // A new phase starts a new output-interval series.
   void BreakJitterSeries() { last_send_ = 0; }
 
@@ -183,6 +197,8 @@ class ServerPath {
   uint64_t sequence_ = 0;
   size_t reply_bytes_ = 0;
   uint64_t last_send_ = 0, last_receive_ = 0;
+  std::vector<uint8_t> heartbeat_;
+  uint64_t last_heartbeat_ = 0;
 };
 
 // The path through the raw relay, sending the same bytes and getting as many back.
@@ -192,7 +208,7 @@ class RelayPath {
     Result<std::unique_ptr<RawRelay>> relay = RawRelay::Start(mode, reply_bytes);
     if (!relay) return relay.error();
     relay_ = std::move(*relay);
-    Result<Client> client = Client::Open();
+    Result<Client> client = Client::Open(mode == RelayMode::kBusyPoll);
     if (!client) return client.error();
     client_ = std::move(*client);
     return Ok{};

@@ -263,21 +263,21 @@ ThroughputCase Sweep(const std::string& name, size_t streams, size_t subscribers
                 expected > 0 ? std::max(0.0, 1.0 - static_cast<double>(got) / expected) : 1.0};
     c.curve.push_back(p);
     if (p.offered < 0.97 * rate) c.generator_limited = true;
-    return p.loss < options.loss_limit && !c.generator_limited;
+    return p.loss < options.loss_limit;
   };
   double good = 0, bad = 0;
   for (double rate = options.quick ? 5000 : 10000; rate < 5e6; rate *= options.quick ? 4 : 1.6) {
-    if (step(rate)) {
-      good = c.curve.back().offered;
-    } else {
+    if (step(rate)) good = std::max(good, c.curve.back().offered);
+    if (c.curve.back().loss >= options.loss_limit) {
       bad = rate;
       break;
     }
+    if (c.generator_limited) break;  // the generator offered all it could, and nothing was lost
   }
   for (int i = 0; i < (options.quick ? 1 : 4) && good > 0 && bad > 0 && !c.generator_limited; ++i) {
     const double mid = (good + bad) / 2;
     if (step(mid)) {
-      good = c.curve.back().offered;
+      good = std::max(good, c.curve.back().offered);
     } else {
       bad = mid;
     }
