@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 //
 // A fixed-size log-linear histogram of nanosecond durations: recording is a few instructions and never
-// allocates, so it can sit in the frame loop. Values are kept to about 3% (32 sub-buckets per power of
+// allocates, so it can sit in the frame loop. Values are kept to under 1% (128 sub-buckets per power of
 // two) from 1 ns up to ~9 s; anything longer lands in the last bucket (and max() is exact).
 #pragma once
 
@@ -14,7 +14,7 @@ namespace animera {
 
 class LatencyHistogram {
  public:
-  static constexpr int kSubBits = 5;                    // 32 sub-buckets per power of two
+  static constexpr int kSubBits = 7;                    // 128 sub-buckets per power of two
   static constexpr int kSub = 1 << kSubBits;
   static constexpr int kOctaves = 34 - kSubBits;        // up to 2^34 ns ~ 17 s
   static constexpr int kBuckets = kSub + kOctaves * kSub;

@@ -220,13 +220,21 @@ void Server::Loop::RunBlocking() {
 }
 
 void Server::Loop::RunBusy() {
-  // The latency mode: no epoll on the frame path. The sockets are read in a spin; libuv runs without
-  // waiting about once a millisecond for timers, signals, finished rig builds and Stop().
+  // The latency mode: no epoll on the frame path. The ingress sockets are read in a spin; the
+  // subscriber sockets, whose traffic is control, every 50 us, so a frame is not kept waiting behind
+  // their empty reads; libuv runs without waiting about once a millisecond for timers, signals,
+  // finished rig builds and Stop().
   for (auto& s : sockets) uv_poll_stop(&s->poll);
-  uint64_t next_loop = 0;
+  uint64_t next_loop = 0, next_control = 0;
   while (!stopping) {
-    for (auto& s : sockets) OnReadable(*s);
+    for (auto& s : sockets) {
+      if (s->ingress) OnReadable(*s);
+    }
     const uint64_t now = Now();
+    if (now >= next_control) {
+      for (Socket* s : subscriber_sockets) OnReadable(*s);
+      next_control = now + 50'000;
+    }
     if (now >= next_loop) {
       uv_run(&uv, UV_RUN_NOWAIT);
       next_loop = now + 1'000'000;
