@@ -281,7 +281,7 @@ Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options) {
 
   // Busy-poll: a spinning server and a spinning relay would need more cores than a small machine has
   // next to the client, so they take turns in short phases of the same run, each spinning alone.
-  constexpr int kPhases = 10;
+  constexpr int kPhases = 40;  // short phases, so a disturbance falls on both paths alike
   const uint64_t per_phase = std::max<uint64_t>(1, frames / kPhases), warm_per_phase = std::max<uint64_t>(10, warmup / kPhases);
   server_path.Stop();
   for (int phase = 0; phase < 2 * kPhases; ++phase) {

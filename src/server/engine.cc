@@ -40,11 +40,14 @@ struct Engine::Subscriber {
   uint32_t generation = 0;
   std::shared_ptr<const Rig> rig;
   uint64_t last_heard_ns = 0;
-  // Builders used in turn, so frames waiting in outgoing() keep their bytes: one when only the newest
-  // frame of a batch is published, a ring when every frame is.
-  std::vector<std::unique_ptr<flatbuffers::FlatBufferBuilder>> builders;
-  size_t next_builder = 0;
-  size_t builders_waiting = 0;  // holding frames in outgoing()
+  // Finished TargetFrames built once when the rig is ready and then rewritten in place each frame: the
+  // layout never changes (same stream, same joint count, every field present), so a frame costs the
+  // kernel writing rotations straight into the buffer and a handful of scalar stores. Used in turn, so
+  // frames waiting in outgoing() keep their bytes: one when only the newest frame of a batch is
+  // published, a ring when every frame is.
+  std::vector<AlignedVector<uint8_t>> frames;
+  size_t next_frame = 0;
+  size_t frames_waiting = 0;  // in outgoing()
   uint64_t frames_sent = 0;
   Stream* stream = nullptr;
 };
@@ -200,39 +203,30 @@ void Engine::Publish(Stream& stream) {
   const Vec3 root_in = wire::ToVec3(frame.root_position());
   for (Subscriber* s : stream.subscribers) {
     if (s->state != Subscriber::State::kReady) continue;
-    // Every builder of this subscriber holds a frame not yet sent (only with publish_every_frame), or
+    // Every prebuilt frame of this subscriber waits to be sent (only with publish_every_frame), or
     // outgoing() is full: the shell sends what is waiting first.
-    if ((s->builders_waiting == s->builders.size() || outgoing_.size() == outgoing_.capacity()) && flush_) flush_();
-    if (s->builders_waiting == s->builders.size() || outgoing_.size() == outgoing_.capacity()) continue;
+    if ((s->frames_waiting == s->frames.size() || outgoing_.size() == outgoing_.capacity()) && flush_) flush_();
+    if (s->frames_waiting == s->frames.size() || outgoing_.size() == outgoing_.capacity()) continue;
     const RigTable& table = s->rig->table;
-    flatbuffers::FlatBufferBuilder& b = *s->builders[s->next_builder];
-    s->next_builder = (s->next_builder + 1) % s->builders.size();
-    ++s->builders_waiting;
-    b.Clear();
-    b.ForceDefaults(true);  // every time field present, so StampSendTime can write it in place
-    const auto name = b.CreateString(stream.name);
-    fb::Quat* out = nullptr;
-    const auto rotations = b.CreateUninitializedVectorOfStructs<fb::Quat>(table.target_joint_count, &out);
-    // Run the kernel straight into the builder before anything else can move its buffer.
+    AlignedVector<uint8_t>& bytes = s->frames[s->next_frame];
+    s->next_frame = (s->next_frame + 1) % s->frames.size();
+    ++s->frames_waiting;
+    fb::TargetFrame* t = fb::GetMutableTargetFrame(bytes.data());
     Vec3 root_out(0.0f);
-    RetargetJob{&table, source, root_in, std::span<Quat>(reinterpret_cast<Quat*>(out), table.target_joint_count),
+    RetargetJob{&table, source, root_in,
+                std::span<Quat>(reinterpret_cast<Quat*>(t->mutable_rotations()->data()), table.target_joint_count),
                 table.root.target_joint >= 0 ? &root_out : nullptr}
         .Run();
-    fb::TargetFrameBuilder t(b);
-    t.add_stream(name);
-    t.add_sequence(frame.sequence());
-    t.add_capture_time_ns(frame.capture_time_ns());
-    t.add_source_send_time_ns(frame.send_time_ns());
-    t.add_server_receive_time_ns(stream.pending_receive_ns);
-    t.add_server_send_time_ns(0);
-    t.add_rotations(rotations);
-    const fb::Vec3 root(root_out.x, root_out.y, root_out.z);
-    t.add_root_position(&root);
-    t.add_root_joint(table.root.target_joint);
-    t.add_rig_generation(s->generation);
-    t.add_source_session(frame.session());
-    b.Finish(t.Finish(), fb::TargetFrameIdentifier());
-    outgoing_.push_back({wire::Bytes(b), &s->address, s->socket, true});
+    t->mutate_sequence(frame.sequence());
+    t->mutate_capture_time_ns(frame.capture_time_ns());
+    t->mutate_source_send_time_ns(frame.send_time_ns());
+    t->mutate_server_receive_time_ns(stream.pending_receive_ns);
+    t->mutate_source_session(frame.session());
+    fb::Vec3* root = t->mutable_root_position();
+    root->mutate_x(root_out.x);
+    root->mutate_y(root_out.y);
+    root->mutate_z(root_out.z);
+    outgoing_.push_back({std::span<const uint8_t>(bytes.data(), bytes.size()), &s->address, s->socket, true});
     outgoing_owner_.push_back(s);
   }
 }
@@ -262,7 +256,7 @@ void Engine::FinishSend(std::span<const char> sent) {
       stats_.server.Record(f->server_send_time_ns() - f->server_receive_time_ns());
     }
   }
-  for (Subscriber* s : outgoing_owner_) s->builders_waiting = 0;
+  for (Subscriber* s : outgoing_owner_) s->frames_waiting = 0;
   outgoing_.clear();
   outgoing_owner_.clear();
   replies_.clear();
@@ -333,18 +327,39 @@ void Engine::CompleteBuild(std::unique_ptr<RigBuild> build) {
   }
   s.rig = std::make_shared<const Rig>(std::move(*build->result));
   s.state = Subscriber::State::kReady;
-  // Size the builders for a whole frame now, off the frame path.
-  if (s.builders.empty()) {
-    const size_t ring = config_.publish_every_frame ? 16 : 1;
-    for (size_t i = 0; i < ring; ++i) s.builders.push_back(std::make_unique<flatbuffers::FlatBufferBuilder>(1024));
-  }
-  for (auto& b : s.builders) {
-    fb::Quat* scratch = nullptr;
-    b->Clear();
-    b->CreateUninitializedVectorOfStructs<fb::Quat>(s.rig->table.target_joint_count + 16, &scratch);
-    b->Clear();
-  }
+  BuildFrameTemplates(s);
   SendAck(s, fb::AckStatus::Ok, s.rig->coverage.Summary());
+}
+
+void Engine::BuildFrameTemplates(Subscriber& s) {
+  // Every field is written (ForceDefaults) so each can be rewritten in place; the rotations are 64-byte
+  // aligned in the buffer, and the buffer itself is, so the kernel's full-width stores never split a
+  // cache line.
+  flatbuffers::FlatBufferBuilder b(1024);
+  b.ForceDefaults(true);
+  const uint32_t joints = s.rig->table.target_joint_count;
+  const auto name = b.CreateString(s.stream->name);
+  b.ForceVectorAlignment(joints, sizeof(fb::Quat), 64);
+  fb::Quat* rotations = nullptr;
+  const auto vector = b.CreateUninitializedVectorOfStructs<fb::Quat>(joints, &rotations);
+  for (uint32_t j = 0; j < joints; ++j) rotations[j] = fb::Quat(0, 0, 0, 1);
+  fb::TargetFrameBuilder t(b);
+  t.add_stream(name);
+  t.add_sequence(0);
+  t.add_capture_time_ns(0);
+  t.add_source_send_time_ns(0);
+  t.add_server_receive_time_ns(0);
+  t.add_server_send_time_ns(0);
+  t.add_rotations(vector);
+  const fb::Vec3 root(0, 0, 0);
+  t.add_root_position(&root);
+  t.add_root_joint(s.rig->table.root.target_joint);
+  t.add_rig_generation(s.generation);
+  t.add_source_session(0);
+  b.Finish(t.Finish(), fb::TargetFrameIdentifier());
+  const size_t ring = config_.publish_every_frame ? 16 : 1;
+  s.frames.assign(ring, AlignedVector<uint8_t>(b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize()));
+  s.next_frame = 0;
 }
 
 void Engine::SendAck(Subscriber& s, fb::AckStatus status, const std::string& message) {

@@ -5,8 +5,8 @@
 // it directly.
 //
 // Frame path (OnIngress): verify each datagram, check it against its stream's skeleton and sequence,
-// keep only the newest frame per stream in the batch, retarget it for every ready subscriber into that
-// subscriber's reused FlatBuffers builder, and list the results for sending. In steady state this
+// keep only the newest frame per stream in the batch, retarget it for every ready subscriber straight
+// into that subscriber's prebuilt TargetFrame, and list the results for sending. In steady state this
 // allocates nothing, throws nothing and takes no locks.
 //
 // Everything else (announcements, subscriptions, stats requests, expiry) is control traffic and may
@@ -123,6 +123,7 @@ class Engine {
   Stream& StreamNamed(std::string_view name);
   void SetSkeleton(Stream& stream, std::shared_ptr<const Skeleton> skeleton);
   void StartBuild(Subscriber& s);
+  void BuildFrameTemplates(Subscriber& s);
   void Reply(const Inbound& to, std::function<void(flatbuffers::FlatBufferBuilder&)> build);
   void SendAck(Subscriber& s, fb::AckStatus status, const std::string& message);
   void Remove(Subscriber& s);
