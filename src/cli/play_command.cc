@@ -30,13 +30,14 @@ constexpr const char* kHelp =
     "  --speed X        play X times as fast as recorded (0.5: half speed)\n"
     "  --loop           start again from the first frame at the end (the sequence continues)\n"
     "  --frames N       stop after N frames\n"
+    "  --spin-us N      spin this long before each frame instead of sleeping (default 200)\n"
     "  --quiet          print nothing but errors\n";
 
 }  // namespace
 
 int RunPlay(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"to"}, {"stream"}, {"fps"}, {"speed"}, {"loop", false}, {"frames"},
-                                            {"quiet", false}, {"help", false}});
+                                            {"quiet", false}, {"spin-us"}, {"help", false}});
   if (!args) return Fail(args.message() + " (see animera play --help)", kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -59,7 +60,8 @@ int RunPlay(const std::vector<std::string>& arguments) {
   Result<std::optional<double>> fps = args->GetNumber("fps");
   Result<std::optional<double>> speed = args->GetNumber("speed");
   Result<std::optional<double>> frames = args->GetNumber("frames");
-  for (const auto* n : {&fps, &speed, &frames}) {
+  Result<std::optional<double>> spin = args->GetNumber("spin-us");
+  for (const auto* n : {&fps, &speed, &frames, &spin}) {
     if (!*n) return Fail(n->message(), kExitUsage);
   }
   if (fps->has_value() && !(**fps > 0)) return Fail("--fps must be positive", kExitUsage);
@@ -71,6 +73,10 @@ int RunPlay(const std::vector<std::string>& arguments) {
   options.speed = speed->value_or(1);
   options.max_frames = static_cast<uint64_t>(frames->value_or(0));
   options.loop = args->Has("loop");
+  if (spin->has_value()) {
+    if (!(**spin >= 0 && **spin <= 1e6)) return Fail("--spin-us must be between 0 and 1000000", kExitUsage);
+    options.spin_ns = static_cast<uint64_t>(**spin * 1e3);
+  }
   const bool quiet = args->Has("quiet");
 
   Result<BvhFile> capture = LoadBvh(file);

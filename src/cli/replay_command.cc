@@ -25,13 +25,15 @@ constexpr const char* kHelp =
     "  --loop             start again at the end, until interrupted\n"
     "  --from SECONDS     skip the records earlier than this after the first record\n"
     "  --until SECONDS    stop at the records later than this after the first record\n"
+    "  --spin-us N        spin this long before each send instead of sleeping (default 200); more\n"
+    "                     costs CPU and removes the scheduler's late wake-ups from the timing\n"
     "  --quiet            print nothing but errors\n";
 
 }  // namespace
 
 int RunReplay(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"to"}, {"speed"}, {"loop", false}, {"from"}, {"until"}, {"quiet", false},
-                                            {"help", false}});
+                                            {"spin-us"}, {"help", false}});
   if (!args) return Fail(args.message() + " (see animera replay --help)", kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -51,7 +53,8 @@ int RunReplay(const std::vector<std::string>& arguments) {
   Result<std::optional<double>> speed = args->GetNumber("speed");
   Result<std::optional<double>> from = args->GetNumber("from");
   Result<std::optional<double>> until = args->GetNumber("until");
-  for (const auto* n : {&speed, &from, &until}) {
+  Result<std::optional<double>> spin = args->GetNumber("spin-us");
+  for (const auto* n : {&speed, &from, &until, &spin}) {
     if (!*n) return Fail(n->message(), kExitUsage);
   }
   if (speed->has_value() && !(**speed > 0)) return Fail("--speed must be positive", kExitUsage);
@@ -60,6 +63,10 @@ int RunReplay(const std::vector<std::string>& arguments) {
   options.speed = speed->value_or(1);
   options.from_seconds = from->value_or(0);
   options.until_seconds = *until;
+  if (spin->has_value()) {
+    if (!(**spin >= 0 && **spin <= 1e6)) return Fail("--spin-us must be between 0 and 1000000", kExitUsage);
+    options.spin_ns = static_cast<uint64_t>(**spin * 1e3);
+  }
   const bool quiet = args->Has("quiet");
   const std::string& file = args->positional[0];
 
