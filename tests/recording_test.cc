@@ -78,6 +78,8 @@ ReadResult ReadAll(RecordingReader& reader, std::vector<Record>& out, std::vecto
   for (;;) {
     const ReadResult result = reader.Next(r);
     if (result != ReadResult::kRecord) return result;
+    // Records start at any byte offset; the payload handed out is aligned for FlatBuffers all the same.
+    EXPECT_EQ(reinterpret_cast<uintptr_t>(r.payload.data()) % 16, 0u) << "record " << r.index;
     out.push_back(r);
     payloads.emplace_back(r.payload.begin(), r.payload.end());
   }

@@ -308,6 +308,12 @@ struct RecordingReader::State {
   std::string path;
   int fd = -1;
   std::unique_ptr<uint8_t[]> window = std::make_unique<uint8_t[]>(kReaderWindow);
+  // Records sit at any byte offset in the window; FlatBuffers needs its buffers aligned, so each
+  // payload is copied here first.
+  struct alignas(16) PayloadBuffer {
+    uint8_t bytes[kMaxPayload];
+  };
+  std::unique_ptr<PayloadBuffer> payload = std::make_unique<PayloadBuffer>();
   uint64_t start = 0;  // file offset of window[0]
   size_t filled = 0;
   uint64_t pos = 0;
@@ -481,7 +487,8 @@ ReadResult RecordingReader::Next(Record& record) {
   record.index = s.next_index++;
   record.offset = s.pos;
   record.arrival_ns = Get64(s.At() + 8);
-  record.payload = {s.At() + kRecordHeaderSize, size};
+  if (size != 0) std::memcpy(s.payload->bytes, s.At() + kRecordHeaderSize, size);
+  record.payload = {s.payload->bytes, size};
   s.pos += kRecordHeaderSize + size;
   ++s.records_read;
   s.payload_bytes += size;

@@ -102,7 +102,7 @@ struct Record {
   uint64_t index = 0;   // from 0; a damaged stretch skipped by Resync counts as one record
   uint64_t offset = 0;  // of the record's marker
   uint64_t arrival_ns = 0;
-  std::span<const uint8_t> payload;  // valid until the next call on the reader
+  std::span<const uint8_t> payload;  // 16-byte aligned; valid until the next call on the reader
 };
 
 enum class ReadResult {
