@@ -3,6 +3,7 @@
 # One entry point for a fresh machine: installs what is missing, builds, and runs.
 #   tools/dev.sh demo    the main job on the embedded default: the live demo
 #   tools/dev.sh test    the whole test suite, in the SIMD build and in the scalar-reference build
+#   tools/dev.sh sanitize  the whole test suite under AddressSanitizer and UndefinedBehaviorSanitizer
 #   tools/dev.sh build   just the SIMD build (build/)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -33,8 +34,13 @@ case "${1:-}" in
     ctest --test-dir build --output-on-failure -j "$jobs"
     ctest --test-dir build-scalar --output-on-failure -j "$jobs"
     ;;
+  sanitize)
+    configure_and_build build-sanitize -DANIMERA_WERROR=ON -DANIMERA_SANITIZE=ON -DANIMERA_BENCHMARKS=OFF \
+      -DCMAKE_BUILD_TYPE=RelWithDebInfo
+    ctest --test-dir build-sanitize --output-on-failure -j "$jobs"
+    ;;
   *)
-    echo "usage: tools/dev.sh demo|test|build" >&2
+    echo "usage: tools/dev.sh demo|test|sanitize|build" >&2
     exit 2
     ;;
 esac
