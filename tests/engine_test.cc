@@ -219,9 +219,11 @@ TEST(Engine, BadInputTableIsCountedAndTheGoodStreamFlows) {
   {
     // Patch the rotations vector's length to claim more elements than the datagram holds.
     const fb::SourceFrame* f = fb::GetSourceFrame(lying.data());
-    const auto* length = reinterpret_cast<const uint8_t*>(f->rotations()) ;
+    const size_t length_at =
+        reinterpret_cast<uintptr_t>(f->rotations()) - reinterpret_cast<uintptr_t>(lying.data());
+    ASSERT_LT(length_at + 4, lying.size());
     uint32_t big = 100000;
-    std::memcpy(lying.data() + (length - lying.data()), &big, 4);
+    std::memcpy(lying.data() + length_at, &big, 4);
   }
   std::vector<uint8_t> wrong_id = good_frame();
   std::memcpy(wrong_id.data() + 4, "XXXX", 4);
