@@ -64,8 +64,10 @@ foreach(t client_transport_test client_subscriber_test)
 endforeach()
 
 # The server over real loopback sockets, with the client library.
+add_library(animera_test_loopback STATIC loopback.cc)
+target_link_libraries(animera_test_loopback PUBLIC animera_server animera_net GTest::gtest)
 animera_test(server_e2e_test)
-target_link_libraries(server_e2e_test PRIVATE animera_server animera_client)
+target_link_libraries(server_e2e_test PRIVATE animera_test_loopback animera_client)
 
 # The server as a process: signals, reloads, the embedded default.
 add_test(NAME cli.serve_signals COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/serve_signals_test.sh $<TARGET_FILE:animera>)
@@ -77,15 +79,19 @@ set_tests_properties(cli.serve_rejects_bad_config PROPERTIES WILL_FAIL TRUE)
 # The running server's allocations, per thread.
 animera_test(server_allocation_test)
 target_link_libraries(server_allocation_test PRIVATE animera_server animera_client)
-# GCC inlines the replacement operator delete and then mistakes its free() for a mismatch with new.
-target_compile_options(server_allocation_test PRIVATE -Wno-mismatched-new-delete)
-target_compile_options(allocation_test PRIVATE -Wno-mismatched-new-delete)
+
+# The counting allocator of the tests that show a path allocates nothing. An object library, so the
+# replacement operator new is always linked in.
+add_library(animera_test_allocations OBJECT allocation_counter.cc)
+foreach(t allocation_test server_allocation_test client_transport_test client_subscriber_test)
+  target_link_libraries(${t} PRIVATE animera_test_allocations)
+endforeach()
 
 # The tools around the server: the BVH player against a bare socket, the recording format, and
 # play -> serve -> record -> dump / replay end to end.
 foreach(t player_test recording_test tools_e2e_test)
   animera_test(${t})
-  target_link_libraries(${t} PRIVATE animera_tools animera_server)
+  target_link_libraries(${t} PRIVATE animera_tools animera_test_loopback)
 endforeach()
 
 # The tools as a user runs them, including the cases that must fail.

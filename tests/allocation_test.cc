@@ -3,41 +3,17 @@
 // The frame path allocates nothing in steady state: a counting global allocator around the engine
 // (receive, verify, sequence, retarget for two subscribers, stamp, finish) over a thousand frames.
 #include <atomic>
-#include <cstdlib>
-#include <new>
 
 #include <gtest/gtest.h>
 
+#include "allocation_counter.h"
 #include "io/skeleton_file.h"
 #include "server/engine.h"
 #include "test_support.h"
 
 namespace {
-std::atomic<uint64_t> g_allocations{0};
 void* volatile g_escape = nullptr;
 }  // namespace
-
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size ? size : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void* operator new(std::size_t size, std::align_val_t align) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  const std::size_t a = static_cast<std::size_t>(align);
-  if (void* p = std::aligned_alloc(a, (size + a - 1) / a * a)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size, std::align_val_t align) { return operator new(size, align); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 
 namespace animera::server {
 namespace {
@@ -45,11 +21,11 @@ namespace {
 std::vector<uint8_t> Bytes(const flatbuffers::FlatBufferBuilder& b) { return {b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize()}; }
 
 TEST(Allocation, CountingAllocatorSeesAllocations) {
-  const uint64_t before = g_allocations.load();
+  const uint64_t before = test::Allocations();
   std::vector<int> v;
   v.reserve(1000);
   g_escape = v.data();  // the allocation may not be elided once its address escapes
-  EXPECT_EQ(g_allocations.load(), before + 1);  // the counter works, so a zero below means something
+  EXPECT_EQ(test::Allocations(), before + 1);  // the counter works, so a zero below means something
 }
 
 TEST(Allocation, SteadyStateFramePathAllocatesNothing) {
@@ -103,14 +79,14 @@ TEST(Allocation, SteadyStateFramePathAllocatesNothing) {
   for (size_t i = 0; i < 100; ++i) feed(frames[i], true, source);  // warm-up: builders reach their size
 
   const uint64_t frames_out_before = engine.stats().frames_out;
-  const uint64_t before = g_allocations.load();
+  const uint64_t before = test::Allocations();
   for (size_t i = 100; i < frames.size(); ++i) {
     feed(frames[i], true, source);
     if (i == 500) feed(heartbeat_bytes, false, net::Endpoint::LoopbackV4(2000));
     if (i == 700) feed(announcement, true, source);
     if (i % 100 == 0) engine.Tick(2);
   }
-  const uint64_t allocations = g_allocations.load() - before;
+  const uint64_t allocations = test::Allocations() - before;
   EXPECT_EQ(engine.stats().frames_out - frames_out_before, 2000u);  // 1000 frames to two subscribers
   EXPECT_EQ(allocations, 0u) << "heap allocations during 1000 frames in steady state";
   RecordProperty("allocations_per_1000_frames", std::to_string(allocations));

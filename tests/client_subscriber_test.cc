@@ -7,8 +7,6 @@
 
 #include <atomic>
 #include <chrono>
-#include <cstdlib>
-#include <new>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -18,22 +16,9 @@
 
 #include <gtest/gtest.h>
 
+#include "allocation_counter.h"
 #include "net/udp_socket.h"
 #include "wire/messages.h"
-
-// Every allocation of this program is counted, so a test can show a path allocates nothing. Not
-// inlined: GCC would otherwise see free() meet operator new and warn of a mismatch.
-namespace {
-std::atomic<uint64_t> g_allocations{0};
-}  // namespace
-
-[[gnu::noinline]] void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-[[gnu::noinline]] void operator delete(void* p) noexcept { std::free(p); }
-[[gnu::noinline]] void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace animera::client {
 namespace {
@@ -462,10 +447,10 @@ TEST(Subscriber, ReceivingAndReadingFramesAllocatesNothing) {
   frame.rotations.reserve(wire::kMaxJoints);
   server.Send(frames[0]);
   ASSERT_TRUE(s.WaitForFrame(0, std::chrono::seconds(1), frame));  // the first copy sets out.stream
-  const uint64_t before = g_allocations.load();
+  const uint64_t before = test::Allocations();
   for (size_t i = 1; i < frames.size(); ++i) server.Send(frames[i]);
   const bool got = s.WaitForFrame(199, std::chrono::seconds(1), frame);
-  const uint64_t allocations = g_allocations.load() - before;
+  const uint64_t allocations = test::Allocations() - before;
   ASSERT_TRUE(got);
   EXPECT_EQ(allocations, 0u);
   EXPECT_EQ(Torn(frame), "");

@@ -8,32 +8,17 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <cstdlib>
 #include <cstring>
-#include <new>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "allocation_counter.h"
 #include "client/sender.h"
 #include "net/udp_socket.h"
 #include "rig/skeleton.h"
 #include "wire/messages.h"
-
-// Every allocation of this program is counted, so a test can show a path allocates nothing. Not
-// inlined: GCC would otherwise see free() meet operator new and warn of a mismatch.
-namespace {
-std::atomic<uint64_t> g_allocations{0};
-}  // namespace
-
-[[gnu::noinline]] void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-[[gnu::noinline]] void operator delete(void* p) noexcept { std::free(p); }
-[[gnu::noinline]] void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace animera::client {
 namespace {
@@ -345,9 +330,9 @@ TEST(Sender, AllocatesNothingPerFrameAfterTheFirst) {
   ASSERT_TRUE(sender.ok()) << sender.message();
   const std::vector<Quat> pose = Pose(1);
   ASSERT_TRUE(sender->SendFrame(pose, Vec3(0.0f), 1).ok());
-  const uint64_t before = g_allocations.load();
+  const uint64_t before = test::Allocations();
   for (uint64_t f = 2; f <= 100; ++f) ASSERT_TRUE(sender->SendFrame(pose, Vec3(0.0f), f).ok());
-  EXPECT_EQ(g_allocations.load() - before, 0u);
+  EXPECT_EQ(test::Allocations() - before, 0u);
   EXPECT_EQ(ReceiveAll(server, 100).size(), 100u);
 }
 

@@ -17,6 +17,7 @@
 #include <gtest/gtest.h>
 
 #include "io/bvh.h"
+#include "loopback.h"
 #include "net/udp_socket.h"
 #include "test_support.h"
 #include "tools/player.h"
@@ -26,60 +27,8 @@ namespace animera::tools {
 namespace {
 
 using namespace std::chrono_literals;
-
-struct Datagram {
-  std::vector<uint8_t> bytes;
-  uint64_t receive_ns;
-};
-
-// Collects every datagram sent to its port, with receive times, on its own thread.
-class Collector {
- public:
-  Collector() {
-    Result<net::UdpSocket> s = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), {.receive_buffer_bytes = 1 << 20});
-    EXPECT_TRUE(s.ok()) << s.message();
-    socket_ = std::move(*s);
-    thread_ = std::thread([this] { Run(); });
-  }
-  ~Collector() {
-    stop_ = true;
-    thread_.join();
-  }
-  net::Endpoint endpoint() const { return socket_.LocalEndpoint(); }
-
-  // Waits until `n` datagrams have arrived (or the timeout), then returns all so far.
-  std::vector<Datagram> Wait(size_t n, std::chrono::milliseconds timeout = 3000ms) {
-    const auto until = std::chrono::steady_clock::now() + timeout;
-    for (;;) {
-      {
-        std::lock_guard lock(mutex_);
-        if (received_.size() >= n || std::chrono::steady_clock::now() >= until) return received_;
-      }
-      std::this_thread::sleep_for(1ms);
-    }
-  }
-
- private:
-  void Run() {
-    net::ReceiveBatch batch(16);
-    while (!stop_) {
-      pollfd fd{socket_.fd(), POLLIN, 0};
-      if (::poll(&fd, 1, 5) <= 0) continue;
-      const int n = socket_.Receive(batch);
-      std::lock_guard lock(mutex_);
-      for (int i = 0; i < n; ++i) {
-        const net::ReceivedDatagram& d = batch[static_cast<size_t>(i)];
-        received_.push_back({{d.bytes.begin(), d.bytes.end()}, d.receive_time_ns});
-      }
-    }
-  }
-
-  net::UdpSocket socket_;
-  std::thread thread_;
-  std::atomic<bool> stop_{false};
-  std::mutex mutex_;
-  std::vector<Datagram> received_;
-};
+using Datagram = test::CollectedDatagram;
+using Collector = test::DatagramCollector;
 
 const BvhFile& Capture() {
   static const BvhFile capture = [] {

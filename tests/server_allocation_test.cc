@@ -4,44 +4,17 @@
 // slab, verification, retargeting for two subscribers, sendmmsg, with heartbeats and a repeated
 // announcement in between. Counted by a replacement global allocator, per thread.
 #include <atomic>
-#include <cstdlib>
-#include <new>
 #include <thread>
 
 #include <gtest/gtest.h>
 
+#include "allocation_counter.h"
 #include "client/sender.h"
 #include "client/subscriber.h"
 #include "io/skeleton_file.h"
 #include "net/udp_socket.h"
 #include "server/server.h"
 #include "test_support.h"
-
-namespace {
-thread_local uint64_t t_allocations = 0;
-}  // namespace
-
-void* operator new(std::size_t size) {
-  ++t_allocations;
-  if (void* p = std::malloc(size ? size : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void* operator new(std::size_t size, std::align_val_t align) {
-  ++t_allocations;
-  const std::size_t a = static_cast<std::size_t>(align);
-  if (void* p = std::aligned_alloc(a, (size + a - 1) / a * a)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size, std::align_val_t align) { return operator new(size, align); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 
 namespace animera {
 namespace {
@@ -59,9 +32,9 @@ TEST(ServerAllocation, EventLoopAllocatesNothingPerFrameInSteadyState) {
   options.summary = false;
   Result<std::unique_ptr<server::Server>> s = server::Server::Start(std::move(config), options);
   ASSERT_TRUE(s.ok()) << s.message();
-  std::atomic<uint64_t*> loop_counter{nullptr};
+  std::atomic<const uint64_t*> loop_counter{nullptr};
   std::thread loop([&] {
-    loop_counter = &t_allocations;
+    loop_counter = test::ThisThreadAllocations();
     (*s)->Run();
   });
 

@@ -15,6 +15,7 @@
 #include "io/bvh.h"
 #include "io/skeleton_file.h"
 #include "kernel/retarget_job.h"
+#include "loopback.h"
 #include "net/udp_socket.h"
 #include "rig/joint_map.h"
 #include "rig/rig_builder.h"
@@ -25,34 +26,7 @@ namespace animera {
 namespace {
 
 using namespace std::chrono_literals;
-
-// A server on 127.0.0.1 with ephemeral ports, running in a thread for the test's lifetime.
-class RunningServer {
- public:
-  explicit RunningServer(server::ServerConfig config = server::DefaultServerConfig()) {
-    config.ingress = {"127.0.0.1:0"};
-    config.subscribers = {"127.0.0.1:0"};
-    config.stats_interval_ms = 50;
-    server::ServeOptions options;
-    options.handle_signals = false;
-    options.summary = false;
-    Result<std::unique_ptr<server::Server>> s = server::Server::Start(std::move(config), options);
-    EXPECT_TRUE(s.ok()) << s.message();
-    server_ = std::move(*s);
-    thread_ = std::thread([this] { server_->Run(); });
-  }
-  ~RunningServer() {
-    server_->Stop();
-    thread_.join();
-  }
-  net::Endpoint ingress() const { return server_->ingress()[0]; }
-  net::Endpoint subscribers() const { return server_->subscribers()[0]; }
-  server::Server& get() { return *server_; }
-
- private:
-  std::unique_ptr<server::Server> server_;
-  std::thread thread_;
-};
+using test::RunningServer;
 
 Result<client::Subscriber> SubscribeTo(const RunningServer& server, const std::string& stream, const std::string& rig,
                                        std::optional<Skeleton> inline_target = std::nullopt) {

@@ -28,6 +28,7 @@
 #include "io/bvh.h"
 #include "io/skeleton_file.h"
 #include "kernel/retarget_job.h"
+#include "loopback.h"
 #include "net/udp_socket.h"
 #include "rig/joint_map.h"
 #include "rig/rig_builder.h"
@@ -43,6 +44,9 @@ namespace animera::tools {
 namespace {
 
 using namespace std::chrono_literals;
+using test::RunningServer;
+using Datagram = test::CollectedDatagram;
+using Collector = test::DatagramCollector;
 
 ::testing::AssertionResult Contains(const std::string& text, const std::string& part) {
   if (text.find(part) != std::string::npos) return ::testing::AssertionSuccess();
@@ -52,34 +56,6 @@ using namespace std::chrono_literals;
 std::string TempPath(const std::string& name) {
   return ::testing::TempDir() + "tools_e2e_" + std::to_string(::getpid()) + "_" + name;
 }
-
-// A server on 127.0.0.1 with ephemeral ports, running in a thread for the test's lifetime.
-class RunningServer {
- public:
-  explicit RunningServer(server::ServerConfig config = server::DefaultServerConfig(), std::string ingress = "127.0.0.1:0",
-                         std::string subscribers = "127.0.0.1:0") {
-    config.ingress = {std::move(ingress)};
-    config.subscribers = {std::move(subscribers)};
-    config.stats_interval_ms = 50;
-    server::ServeOptions options;
-    options.handle_signals = false;
-    options.summary = false;
-    Result<std::unique_ptr<server::Server>> s = server::Server::Start(std::move(config), options);
-    EXPECT_TRUE(s.ok()) << s.message();
-    server_ = std::move(*s);
-    thread_ = std::thread([this] { server_->Run(); });
-  }
-  ~RunningServer() {
-    server_->Stop();
-    thread_.join();
-  }
-  net::Endpoint ingress() const { return server_->ingress()[0]; }
-  net::Endpoint subscribers() const { return server_->subscribers()[0]; }
-
- private:
-  std::unique_ptr<server::Server> server_;
-  std::thread thread_;
-};
 
 // A recorder running in a thread until Finish().
 class RunningRecorder {
@@ -105,56 +81,6 @@ class RunningRecorder {
   std::atomic<bool> stop_{false};
   RecordReport report_;
   std::thread thread_;
-};
-
-struct Datagram {
-  std::vector<uint8_t> bytes;
-  uint64_t receive_ns;
-};
-
-// Collects every datagram sent to its port, with receive times, on its own thread.
-class Collector {
- public:
-  Collector() {
-    Result<net::UdpSocket> s = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), {.receive_buffer_bytes = 4 << 20});
-    EXPECT_TRUE(s.ok()) << s.message();
-    socket_ = std::move(*s);
-    thread_ = std::thread([this] {
-      net::ReceiveBatch batch(16);
-      while (!stop_) {
-        pollfd fd{socket_.fd(), POLLIN, 0};
-        if (::poll(&fd, 1, 5) <= 0) continue;
-        const int n = socket_.Receive(batch);
-        std::lock_guard lock(mutex_);
-        for (int i = 0; i < n; ++i) {
-          const net::ReceivedDatagram& d = batch[static_cast<size_t>(i)];
-          received_.push_back({{d.bytes.begin(), d.bytes.end()}, d.receive_time_ns});
-        }
-      }
-    });
-  }
-  ~Collector() {
-    stop_ = true;
-    thread_.join();
-  }
-  net::Endpoint endpoint() const { return socket_.LocalEndpoint(); }
-  std::vector<Datagram> Wait(size_t n, std::chrono::milliseconds timeout = 3000ms) {
-    const auto until = std::chrono::steady_clock::now() + timeout;
-    for (;;) {
-      {
-        std::lock_guard lock(mutex_);
-        if (received_.size() >= n || std::chrono::steady_clock::now() >= until) return received_;
-      }
-      std::this_thread::sleep_for(1ms);
-    }
-  }
-
- private:
-  net::UdpSocket socket_;
-  std::thread thread_;
-  std::atomic<bool> stop_{false};
-  std::mutex mutex_;
-  std::vector<Datagram> received_;
 };
 
 const BvhFile& Capture() {

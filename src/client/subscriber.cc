@@ -14,7 +14,6 @@
 #include <cstring>
 #include <mutex>
 #include <optional>
-#include <random>
 #include <string_view>
 #include <thread>
 #include <utility>
@@ -33,13 +32,6 @@ constexpr size_t kReceiveSlots = 8;
 constexpr int kStatsSends = 3;
 constexpr size_t kStatsRepliesKept = 8;
 
-uint64_t RandomNonZero() {
-  std::random_device device;
-  uint64_t v = 0;
-  while (v == 0) v = (static_cast<uint64_t>(device()) << 32) ^ device();
-  return v;
-}
-
 std::string Ms(std::chrono::milliseconds d) { return std::to_string(d.count()) + " ms"; }
 
 int PollMs(Clock::time_point now, Clock::time_point until) {
@@ -54,11 +46,6 @@ void CpuRelax() {
 #else
   std::this_thread::yield();
 #endif
-}
-
-std::vector<uint8_t> Bytes(const flatbuffers::FlatBufferBuilder& builder) {
-  const std::span<const uint8_t> b = wire::Bytes(builder);
-  return {b.begin(), b.end()};
 }
 
 // The newest frame, published by one writer under a sequence lock. Every shared word is a std::atomic,
@@ -357,25 +344,12 @@ Result<Subscriber> Subscriber::Subscribe(const net::Endpoint& server, wire::Subs
   core->wake_fd = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
   if (core->wake_fd < 0) return MakeError(where + ": eventfd: " + net::ErrnoText(errno));
 
-  request.action = fb::SubscriptionAction::Subscribe;
-  if (request.request_id == 0) request.request_id = RandomNonZero();
-  core->request_id = request.request_id;
-  flatbuffers::FlatBufferBuilder builder;
-  wire::BuildSubscription(builder, request);
-  core->subscribe_bytes = Bytes(builder);
-  if (core->subscribe_bytes.size() > wire::kMaxDatagram) {
-    return MakeError(where + ": the subscription takes " + std::to_string(core->subscribe_bytes.size()) +
-                     " bytes, more than one datagram (" + std::to_string(wire::kMaxDatagram) + ")");
-  }
-  wire::SubscriptionRequest control;
-  control.stream = request.stream;
-  control.request_id = request.request_id;
-  control.action = fb::SubscriptionAction::Heartbeat;
-  wire::BuildSubscription(builder, control);
-  core->heartbeat_bytes = Bytes(builder);
-  control.action = fb::SubscriptionAction::Unsubscribe;
-  wire::BuildSubscription(builder, control);
-  core->unsubscribe_bytes = Bytes(builder);
+  Result<wire::SubscriptionDatagrams> datagrams = wire::BuildSubscriptionDatagrams(std::move(request), where);
+  if (!datagrams) return datagrams.error();
+  core->request_id = datagrams->request_id;
+  core->subscribe_bytes = std::move(datagrams->subscribe);
+  core->heartbeat_bytes = std::move(datagrams->heartbeat);
+  core->unsubscribe_bytes = std::move(datagrams->unsubscribe);
 
   const auto interval_for = [&](const wire::AckInfo& ack) {
     if (options.heartbeat_interval.count() > 0) return options.heartbeat_interval;

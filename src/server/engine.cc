@@ -114,19 +114,20 @@ Engine::Stream& Engine::StreamNamed(std::string_view name) {
 
 // --- Frame path -------------------------------------------------------------------------------------
 
+wire::Inspection Engine::Admit(const Inbound& d) {
+  ++stats_.datagrams_in;
+  wire::Inspection inspection;
+  inspection.drop = DropReason::kTooLarge;
+  if (!d.truncated) inspection = wire::Inspect(d.bytes);
+  if (inspection.drop != DropReason::kNone) Drop(inspection.drop);
+  return inspection;
+}
+
 void Engine::OnIngress(std::span<Inbound> batch) {
   touched_.clear();
   for (Inbound& d : batch) {
-    ++stats_.datagrams_in;
-    if (d.truncated) {
-      Drop(DropReason::kTooLarge);
-      continue;
-    }
-    const wire::Inspection inspection = wire::Inspect(d.bytes);
-    if (inspection.drop != DropReason::kNone) {
-      Drop(inspection.drop);
-      continue;
-    }
+    const wire::Inspection inspection = Admit(d);
+    if (inspection.drop != DropReason::kNone) continue;
     switch (inspection.kind) {
       case wire::MessageKind::kSourceFrame: OnSourceFrame(d); break;
       case wire::MessageKind::kSkeletonAnnouncement: OnAnnouncement(d); break;
@@ -406,16 +407,8 @@ bool Engine::AllowRequest(const net::Endpoint& from, uint64_t now_ns) {
 
 void Engine::OnSubscriber(std::span<Inbound> batch, uint64_t now_ns) {
   for (Inbound& d : batch) {
-    ++stats_.datagrams_in;
-    if (d.truncated) {
-      Drop(DropReason::kTooLarge);
-      continue;
-    }
-    const wire::Inspection inspection = wire::Inspect(d.bytes);
-    if (inspection.drop != DropReason::kNone) {
-      Drop(inspection.drop);
-      continue;
-    }
+    const wire::Inspection inspection = Admit(d);
+    if (inspection.drop != DropReason::kNone) continue;
     switch (inspection.kind) {
       case wire::MessageKind::kSubscription: OnSubscription(d, now_ns); break;
       case wire::MessageKind::kStatsRequest: OnStatsRequest(d, now_ns); break;

@@ -128,6 +128,8 @@ class Engine {
   void SendAck(Subscriber& s, fb::AckStatus status, const std::string& message);
   void Remove(Subscriber& s);
   void Drop(wire::DropReason reason) { ++stats_.drops[static_cast<size_t>(reason)]; }
+  // Counts the datagram in and verifies it; one that is cut short or malformed is counted as dropped.
+  wire::Inspection Admit(const Inbound& d);
   bool AllowRequest(const net::Endpoint& from, uint64_t now_ns);
   void AddDestinations(uint64_t now_ns);
 

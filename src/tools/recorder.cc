@@ -6,7 +6,6 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
-#include <random>
 #include <vector>
 
 #include <flatbuffers/flatbuffers.h>
@@ -15,18 +14,6 @@ namespace animera::tools {
 namespace {
 
 constexpr uint64_t kMaxWaitNs = 100'000'000;
-
-uint64_t RandomNonZero() {
-  std::random_device device;
-  uint64_t v = 0;
-  while (v == 0) v = (static_cast<uint64_t>(device()) << 32) ^ device();
-  return v;
-}
-
-std::vector<uint8_t> Copy(const flatbuffers::FlatBufferBuilder& builder) {
-  const std::span<const uint8_t> b = wire::Bytes(builder);
-  return {b.begin(), b.end()};
-}
 
 bool HasIdentifier(std::span<const uint8_t> d, const char* identifier) {
   return d.size() >= 8 && std::memcmp(d.data() + 4, identifier, 4) == 0;
@@ -88,33 +75,19 @@ Result<Recorder> Recorder::Open(RecordOptions options) {
     const std::string where = "subscription to stream '" + options.subscription.stream + "' at " + options.server.ToString();
     if (!options.server.valid()) return MakeError("record: no address to listen on or subscribe to");
     if (options.subscription.stream.empty()) return MakeError(where + ": the stream name is empty");
-    wire::SubscriptionRequest& request = options.subscription;
-    request.action = fb::SubscriptionAction::Subscribe;
-    if (request.request_id == 0) request.request_id = RandomNonZero();
-    s->request_id = request.request_id;
-    flatbuffers::FlatBufferBuilder builder;
-    wire::BuildSubscription(builder, request);
-    s->subscribe_bytes = Copy(builder);
-    if (s->subscribe_bytes.size() > wire::kMaxDatagram) {
-      return MakeError(where + ": the subscription takes " + std::to_string(s->subscribe_bytes.size()) +
-                       " bytes, more than one datagram (" + std::to_string(wire::kMaxDatagram) + ")");
-    }
-    wire::SubscriptionRequest control;
-    control.stream = request.stream;
-    control.request_id = request.request_id;
-    control.action = fb::SubscriptionAction::Heartbeat;
-    wire::BuildSubscription(builder, control);
-    s->heartbeat_bytes = Copy(builder);
-    control.action = fb::SubscriptionAction::Unsubscribe;
-    wire::BuildSubscription(builder, control);
-    s->unsubscribe_bytes = Copy(builder);
+    Result<wire::SubscriptionDatagrams> datagrams = wire::BuildSubscriptionDatagrams(options.subscription, where);
+    if (!datagrams) return datagrams.error();
+    s->request_id = datagrams->request_id;
+    s->subscribe_bytes = std::move(datagrams->subscribe);
+    s->heartbeat_bytes = std::move(datagrams->heartbeat);
+    s->unsubscribe_bytes = std::move(datagrams->unsubscribe);
     Result<net::UdpSocket> socket = net::UdpSocket::Bind(net::Endpoint::Any(options.server.family(), 0), options.socket);
     if (!socket) return MakeError(where + ": " + socket.message());
     // Connected: only the server's datagrams are delivered, and an ICMP refusal shows as an error.
     if (Status c = socket->Connect(options.server); !c) return MakeError(where + ": " + c.message());
     s->socket = std::move(*socket);
     if (options.description.empty()) {
-      options.description = "subscribe " + options.server.ToString() + " stream " + request.stream;
+      options.description = "subscribe " + options.server.ToString() + " stream " + options.subscription.stream;
     }
   } else {
     Result<net::UdpSocket> socket = net::UdpSocket::Bind(*options.listen, options.socket);

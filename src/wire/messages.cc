@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <random>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -252,6 +253,36 @@ void BuildSubscription(flatbuffers::FlatBufferBuilder& builder, const Subscripti
   const auto options = fb::CreateRigOptions(builder, r.align_rest_pose, r.root_scale, axes);
   builder.Finish(fb::CreateSubscription(builder, r.action, stream, r.request_id, rig, target, map, preset, options),
                  fb::SubscriptionIdentifier());
+}
+
+Result<SubscriptionDatagrams> BuildSubscriptionDatagrams(SubscriptionRequest request, const std::string& where) {
+  // A random id tells this subscription's acks from an earlier run's on the same port.
+  std::random_device device;
+  while (request.request_id == 0) request.request_id = (static_cast<uint64_t>(device()) << 32) ^ device();
+  const auto copy = [](const flatbuffers::FlatBufferBuilder& builder) {
+    const std::span<const uint8_t> b = Bytes(builder);
+    return std::vector<uint8_t>(b.begin(), b.end());
+  };
+  SubscriptionDatagrams out;
+  out.request_id = request.request_id;
+  flatbuffers::FlatBufferBuilder builder;
+  request.action = fb::SubscriptionAction::Subscribe;
+  BuildSubscription(builder, request);
+  out.subscribe = copy(builder);
+  if (out.subscribe.size() > kMaxDatagram) {
+    return MakeError(where + ": the subscription takes " + std::to_string(out.subscribe.size()) +
+                     " bytes, more than one datagram (" + std::to_string(kMaxDatagram) + ")");
+  }
+  SubscriptionRequest control;
+  control.stream = request.stream;
+  control.request_id = request.request_id;
+  control.action = fb::SubscriptionAction::Heartbeat;
+  BuildSubscription(builder, control);
+  out.heartbeat = copy(builder);
+  control.action = fb::SubscriptionAction::Unsubscribe;
+  BuildSubscription(builder, control);
+  out.unsubscribe = copy(builder);
+  return out;
 }
 
 Result<SubscriptionRequest> ReadSubscription(const fb::Subscription& s, const std::string& where) {

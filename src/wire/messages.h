@@ -110,6 +110,14 @@ struct SubscriptionRequest {
 };
 
 void BuildSubscription(flatbuffers::FlatBufferBuilder& builder, const SubscriptionRequest& request);
+// The three datagrams a subscriber sends for one subscription, built once before it starts: the
+// whole request, and the small Heartbeat and Unsubscribe that name the same stream and request id.
+struct SubscriptionDatagrams {
+  uint64_t request_id = 0;  // the request's, or a random non-zero one when it had none
+  std::vector<uint8_t> subscribe, heartbeat, unsubscribe;
+};
+// Fails, prefixed with `where`, when the request does not fit one datagram.
+Result<SubscriptionDatagrams> BuildSubscriptionDatagrams(SubscriptionRequest request, const std::string& where);
 // Errors (an inline skeleton that does not validate) name the sender.
 Result<SubscriptionRequest> ReadSubscription(const fb::Subscription& subscription, const std::string& where);
 

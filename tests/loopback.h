@@ -1,0 +1,61 @@
+// SPDX-License-Identifier: MIT
+//
+// Loopback fixtures for the tests that run the real thing over UDP: a server in a thread, and a bare
+// socket that collects whatever is sent to it.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "net/udp_socket.h"
+#include "server/server.h"
+
+namespace animera::test {
+
+// A server on 127.0.0.1 (ephemeral ports unless told), running in a thread for the fixture's lifetime.
+// Stats are reported every 50 ms so tests see them soon.
+class RunningServer {
+ public:
+  explicit RunningServer(server::ServerConfig config = server::DefaultServerConfig(),
+                         std::string ingress = "127.0.0.1:0", std::string subscribers = "127.0.0.1:0");
+  ~RunningServer();
+  net::Endpoint ingress() const { return server_->ingress()[0]; }
+  net::Endpoint subscribers() const { return server_->subscribers()[0]; }
+  server::Server& get() { return *server_; }
+
+ private:
+  std::unique_ptr<server::Server> server_;
+  std::thread thread_;
+};
+
+struct CollectedDatagram {
+  std::vector<uint8_t> bytes;
+  uint64_t receive_ns;
+};
+
+// Collects every datagram sent to its port, with receive times, on its own thread.
+class DatagramCollector {
+ public:
+  DatagramCollector();
+  ~DatagramCollector();
+  net::Endpoint endpoint() const { return socket_.LocalEndpoint(); }
+  // Waits until `n` datagrams have arrived (or the timeout), then returns all so far.
+  std::vector<CollectedDatagram> Wait(size_t n, std::chrono::milliseconds timeout = std::chrono::milliseconds(3000));
+
+ private:
+  void Run();
+
+  net::UdpSocket socket_;
+  std::thread thread_;
+  std::atomic<bool> stop_{false};
+  std::mutex mutex_;
+  std::vector<CollectedDatagram> received_;
+};
+
+}  // namespace animera::test
