@@ -31,37 +31,26 @@ Endpoint::Endpoint() {
   address_.any.sa_family = AF_UNSPEC;
 }
 
-Endpoint Endpoint::LoopbackV4(uint16_t port) {
+Endpoint Endpoint::V4(uint32_t host_order_address, uint16_t port) {
   Endpoint e;
   e.address_.v4.sin_family = AF_INET;
-  e.address_.v4.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  e.address_.v4.sin_addr.s_addr = htonl(host_order_address);
   e.address_.v4.sin_port = htons(port);
   return e;
 }
 
-Endpoint Endpoint::LoopbackV6(uint16_t port) {
+Endpoint Endpoint::V6(const in6_addr& address, uint16_t port) {
   Endpoint e;
   e.address_.v6.sin6_family = AF_INET6;
-  e.address_.v6.sin6_addr = in6addr_loopback;
+  e.address_.v6.sin6_addr = address;
   e.address_.v6.sin6_port = htons(port);
   return e;
 }
 
-Endpoint Endpoint::AnyV4(uint16_t port) {
-  Endpoint e;
-  e.address_.v4.sin_family = AF_INET;
-  e.address_.v4.sin_addr.s_addr = htonl(INADDR_ANY);
-  e.address_.v4.sin_port = htons(port);
-  return e;
-}
-
-Endpoint Endpoint::AnyV6(uint16_t port) {
-  Endpoint e;
-  e.address_.v6.sin6_family = AF_INET6;
-  e.address_.v6.sin6_addr = in6addr_any;
-  e.address_.v6.sin6_port = htons(port);
-  return e;
-}
+Endpoint Endpoint::LoopbackV4(uint16_t port) { return V4(INADDR_LOOPBACK, port); }
+Endpoint Endpoint::LoopbackV6(uint16_t port) { return V6(in6addr_loopback, port); }
+Endpoint Endpoint::AnyV4(uint16_t port) { return V4(INADDR_ANY, port); }
+Endpoint Endpoint::AnyV6(uint16_t port) { return V6(in6addr_any, port); }
 
 Endpoint Endpoint::Any(int family, uint16_t port) { return family == AF_INET6 ? AnyV6(port) : AnyV4(port); }
 

@@ -60,6 +60,8 @@ class Endpoint {
   size_t Hash() const;
 
  private:
+  static Endpoint V4(uint32_t host_order_address, uint16_t port);
+  static Endpoint V6(const in6_addr& address, uint16_t port);
   union Address {
     sockaddr any;
     sockaddr_in v4;
