@@ -339,6 +339,15 @@ Result<ThroughputReport> RunThroughputBench(const ThroughputBenchOptions& option
       if (!c) return c.error();
       report.cases.push_back(std::move(*c));
     }
+    const ThroughputCase& server = report.cases[report.cases.size() - 2];
+    const ThroughputCase& raw = report.cases.back();
+    ThroughputRatio ratio;
+    ratio.subscribers = fan_out;
+    ratio.server_over_raw = raw.sustained > 0 ? server.sustained / raw.sustained : 0;
+    if (server.generator_limited && raw.generator_limited) ratio.bound = RatioBound::kUnknown;
+    else if (server.generator_limited) ratio.bound = RatioBound::kAtLeast;
+    else if (raw.generator_limited) ratio.bound = RatioBound::kAtMost;
+    report.ratios.push_back(ratio);
   }
   for (size_t streams : options.stream_counts) {
     if (streams == 1) continue;  // measured above
@@ -346,12 +355,35 @@ Result<ThroughputReport> RunThroughputBench(const ThroughputBenchOptions& option
     if (!c) return c.error();
     report.cases.push_back(std::move(*c));
   }
-  if (report.cases.size() >= 2 && report.cases[1].sustained > 0) report.server_over_raw = report.cases[0].sustained / report.cases[1].sustained;
   Result<uint64_t> rss = MeasureServerPeakRss(16, 16, options.joints, options.quick ? 100 : 250, options.quick ? 0.5 : 2.0);
   if (!rss) return rss.error();
   report.peak_rss_bytes = *rss;
   return report;
 }
+
+namespace {
+
+const char* RatioBoundName(RatioBound bound) {
+  switch (bound) {
+    case RatioBound::kExact: return "exact";
+    case RatioBound::kAtLeast: return "at_least";
+    case RatioBound::kAtMost: return "at_most";
+    case RatioBound::kUnknown: return "unknown";
+  }
+  return "unknown";
+}
+
+const char* RatioBoundMeaning(RatioBound bound) {
+  switch (bound) {
+    case RatioBound::kExact: return "";
+    case RatioBound::kAtLeast: return " (at least: the server side hit the load generator's limit)";
+    case RatioBound::kAtMost: return " (at most: the raw side hit the load generator's limit)";
+    case RatioBound::kUnknown: return " (not measurable: both sides hit the load generator's limit)";
+  }
+  return "";
+}
+
+}  // namespace
 
 std::string FormatThroughputReport(const ThroughputReport& r) {
   std::string out;
@@ -369,8 +401,13 @@ std::string FormatThroughputReport(const ThroughputReport& r) {
                   c.generator_limited ? "  (the load generator's limit, not the system's)" : "");
     out += line;
   }
-  std::snprintf(line, sizeof line, "  server / raw (1 x 1): %.3f; server peak RSS at 16 streams x 16 subscribers: %.1f MB\n",
-                r.server_over_raw, static_cast<double>(r.peak_rss_bytes) / (1 << 20));
+  for (const ThroughputRatio& q : r.ratios) {
+    std::snprintf(line, sizeof line, "  server / raw, 1 stream x %zu: %.3f%s\n", q.subscribers, q.server_over_raw,
+                  RatioBoundMeaning(q.bound));
+    out += line;
+  }
+  std::snprintf(line, sizeof line, "  server peak RSS at 16 streams x 16 subscribers: %.1f MB\n",
+                static_cast<double>(r.peak_rss_bytes) / (1 << 20));
   out += line;
   out += "{\"benchmark\":\"throughput\",\"joints\":" + std::to_string(r.options.joints) + ",\"cases\":[";
   for (size_t i = 0; i < r.cases.size(); ++i) {
@@ -386,8 +423,13 @@ std::string FormatThroughputReport(const ThroughputReport& r) {
     }
     out += "]}";
   }
-  std::snprintf(line, sizeof line, "],\"server_over_raw\":%.3f,\"peak_rss_bytes_16x16\":%" PRIu64 "}\n", r.server_over_raw,
-                r.peak_rss_bytes);
+  out += "],\"ratios\":[";
+  for (size_t i = 0; i < r.ratios.size(); ++i) {
+    std::snprintf(line, sizeof line, "%s{\"subscribers\":%zu,\"server_over_raw\":%.3f,\"bound\":\"%s\"}", i ? "," : "",
+                  r.ratios[i].subscribers, r.ratios[i].server_over_raw, RatioBoundName(r.ratios[i].bound));
+    out += line;
+  }
+  std::snprintf(line, sizeof line, "],\"peak_rss_bytes_16x16\":%" PRIu64 "}\n", r.peak_rss_bytes);
   out += line;
   return out;
 }

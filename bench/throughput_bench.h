@@ -40,10 +40,20 @@ struct ThroughputCase {
   std::vector<RatePoint> curve;
 };
 
+// Server against raw relay at one fan-out. A side the load generator capped is only a lower bound on
+// its own rate, so the ratio is exact only when neither side was capped.
+enum class RatioBound { kExact, kAtLeast /* server capped */, kAtMost /* raw capped */, kUnknown /* both */ };
+
+struct ThroughputRatio {
+  size_t subscribers = 1;
+  double server_over_raw = 0;
+  RatioBound bound = RatioBound::kExact;
+};
+
 struct ThroughputReport {
   ThroughputBenchOptions options;
   std::vector<ThroughputCase> cases;
-  double server_over_raw = 0;         // sustained rate ratio, 1 stream to 1 subscriber
+  std::vector<ThroughputRatio> ratios;  // one per fan-out, in options.fan_outs order
   uint64_t peak_rss_bytes = 0;        // VmHWM of this process after the 16 x 16 case (server inside)
   uint64_t baseline_rss_bytes = 0;    // VmHWM before any server ran
 };

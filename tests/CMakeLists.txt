@@ -34,6 +34,17 @@ add_test(NAME cli.retarget_csv
 add_test(NAME cli.inspect_pair
   COMMAND animera inspect ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${ANIMERA_CAPTURE_DIR}/Boxing_Toes.bvh)
 add_test(NAME cli.bench_kernel_smoke COMMAND animera bench kernel --joints 20 --quick)
+# The network benchmarks as smoke runs: they start, measure both paths and print their JSON. Their
+# figures are not judged here (timing on a shared machine); run alone, as they pin threads to cores.
+add_test(NAME cli.bench_latency_smoke COMMAND animera bench latency --seconds 1 --rate 500)
+add_test(NAME cli.bench_throughput_smoke COMMAND animera bench throughput --quick)
+set_tests_properties(cli.bench_latency_smoke PROPERTIES RUN_SERIAL TRUE
+  PASS_REGULAR_EXPRESSION "\"server\":\\{\"p50\":[0-9.]+.*\"raw\":\\{\"p50\":[0-9.]+.*\"ratio\":\\{\"p50\"")
+set_tests_properties(cli.bench_throughput_smoke PROPERTIES RUN_SERIAL TRUE
+  PASS_REGULAR_EXPRESSION "\"ratios\":\\[\\{\"subscribers\":1,.*\"peak_rss_bytes_16x16\":[1-9]")
+# A pass pattern makes ctest ignore the exit code; a sanitizer report or an error still fails the run.
+set_tests_properties(cli.bench_latency_smoke cli.bench_throughput_smoke PROPERTIES
+  FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 add_test(NAME cli.rejects_missing_file COMMAND animera inspect ${CMAKE_CURRENT_BINARY_DIR}/no_such_file.bvh)
 set_tests_properties(cli.rejects_missing_file PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli.rejects_unknown_command COMMAND animera frobnicate)
