@@ -257,11 +257,48 @@ TEST(PresetJointMap, MapsEveryRoleSharedByTwoFamilies) {
   }
 }
 
+// VRM 1.0 and Unity (or VRM 0.x) both have a "LeftThumbProximal", one joint apart: the first thumb bone
+// in Unity, the second in VRM 1.0. Each rig is detected as its own family and the thumbs pair by bone.
+TEST(AutoJointMap, PairsVrm1ThumbsWithUnitysByBoneNotByName) {
+  const Skeleton vrm1 = Build({{"hips", ""},
+                               {"spine", "hips"},
+                               {"chest", "spine"},
+                               {"leftUpperArm", "chest"},
+                               {"leftLowerArm", "leftUpperArm"},
+                               {"leftHand", "leftLowerArm"},
+                               {"leftThumbMetacarpal", "leftHand"},
+                               {"leftThumbProximal", "leftThumbMetacarpal"},
+                               {"leftThumbDistal", "leftThumbProximal"}},
+                              "vrm1");
+  const Skeleton unity = Build({{"Hips", ""},
+                                {"Spine", "Hips"},
+                                {"Chest", "Spine"},
+                                {"LeftUpperArm", "Chest"},
+                                {"LeftLowerArm", "LeftUpperArm"},
+                                {"LeftHand", "LeftLowerArm"},
+                                {"LeftThumbProximal", "LeftHand"},
+                                {"LeftThumbIntermediate", "LeftThumbProximal"},
+                                {"LeftThumbDistal", "LeftThumbIntermediate"}},
+                               "unity");
+  ASSERT_NE(DetectFamily(vrm1).family, nullptr);
+  EXPECT_EQ(DetectFamily(vrm1).family->id, "vrm1");
+  ASSERT_NE(DetectFamily(unity).family, nullptr);
+  EXPECT_EQ(DetectFamily(unity).family->id, "unity");
+  // Joint for joint, in both directions: the two rigs list the same bones in the same order.
+  const std::vector<int> same_bones = {0, 1, 2, 3, 4, 5, 6, 7, 8};
+  EXPECT_EQ(AutoJointMap(vrm1, unity).source_of_target, same_bones);
+  EXPECT_EQ(AutoJointMap(unity, vrm1).source_of_target, same_bones);
+  // Read as the other family, the names would pair the wrong bones.
+  Result<JointMap> misread = PresetJointMap("unity:unity", vrm1, unity);
+  ASSERT_TRUE(misread.ok()) << misread.message();
+  EXPECT_EQ(misread->source_of_target[6], 7);  // Unity's first thumb bone <- VRM 1.0's second
+}
+
 TEST(PresetJointMap, RejectsUnknownIds) {
   Result<JointMap> map = PresetJointMap("cmu:maya", Cmu(), Boxing());
   ASSERT_FALSE(map.ok());
   EXPECT_NE(map.message().find("'maya'"), std::string::npos) << map.message();
-  EXPECT_NE(map.message().find("auto, cmu, biovision, ipi, humanik, unity, unreal"), std::string::npos)
+  EXPECT_NE(map.message().find("auto, cmu, biovision, ipi, humanik, unity, vrm1, unreal"), std::string::npos)
       << map.message();
 
   Result<JointMap> source_side = PresetJointMap("bvh", Cmu(), Boxing());

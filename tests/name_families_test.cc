@@ -103,7 +103,7 @@ TEST(NameFamilies, IdsAreUniqueAndFindable) {
     EXPECT_EQ(FindFamily(family.id), &family);
     EXPECT_FALSE(family.description.empty()) << family.id;
   }
-  EXPECT_EQ(ids, (std::set<std::string_view>{"cmu", "biovision", "ipi", "humanik", "unity", "unreal"}));
+  EXPECT_EQ(ids, (std::set<std::string_view>{"cmu", "biovision", "ipi", "humanik", "unity", "vrm1", "unreal"}));
   EXPECT_EQ(FindFamily("auto"), nullptr);
   EXPECT_EQ(FindFamily("CMU"), nullptr);
 }

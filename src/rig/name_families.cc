@@ -155,7 +155,7 @@ constexpr FamilyJoint kHumanIk[] = {
 // Unity Humanoid bone names; VRM's humanBone names are their camelCase and normalise to the same.
 // VRoid's node names (J_Bip_L_UpperArm...) normalise to these too, except toes and fingers, which are
 // listed as aliases. The thumb follows Unity and VRM 0.x (Proximal is the first joint); VRM 1.0 renamed
-// it (Metacarpal, Proximal, Distal) and is not covered.
+// it, see kVrm1.
 constexpr FamilyJoint kUnity[] = {
     {kHips, "Hips"},
     {kSpine, "Spine"},
@@ -243,6 +243,22 @@ constexpr FamilyJoint kUnity[] = {
     Alias(kRightLittle3, "RightLittle3"),
 };
 
+// VRM 1.0: Unity's table with the thumb renamed. Its Metacarpal, Proximal, Distal are the bones Unity and
+// VRM 0.x call Proximal, Intermediate, Distal, so "ThumbProximal" names the first thumb joint in one and
+// the second in the other; which family a skeleton is decides it (a VRM 1.0 rig has ThumbMetacarpal).
+constexpr auto kVrm1 = [] {
+  std::array<FamilyJoint, std::size(kUnity)> rows{};
+  for (size_t i = 0; i < rows.size(); ++i) {
+    rows[i] = kUnity[i];
+    if (rows[i].alias) continue;
+    if (rows[i].role == kLeftThumb1) rows[i].joint = "LeftThumbMetacarpal";
+    if (rows[i].role == kLeftThumb2) rows[i].joint = "LeftThumbProximal";
+    if (rows[i].role == kRightThumb1) rows[i].joint = "RightThumbMetacarpal";
+    if (rows[i].role == kRightThumb2) rows[i].joint = "RightThumbProximal";
+  }
+  return rows;
+}();
+
 // Unreal mannequin, UE4 and UE5. spine_01..03 are spine, chest and upper chest in both, so one table
 // serves both and a UE4 and a UE5 rig map onto each other joint for joint; UE5's spine_04, spine_05
 // and neck_02 have no role, like "root" above the pelvis and the twist, metacarpal and IK bones.
@@ -307,7 +323,8 @@ constexpr NameFamily kFamilies[] = {
     {"biovision", "Biovision-style BVH (Boxing_Toes.bvh)", kBiovision},
     {"ipi", "iPi Mocap Studio BVH", kIpi},
     {"humanik", "Maya HumanIK / Mixamo", kHumanIk},
-    {"unity", "Unity Humanoid / VRM / VRoid", kUnity},
+    {"unity", "Unity Humanoid / VRM 0.x / VRoid", kUnity},
+    {"vrm1", "VRM 1.0 humanoid", kVrm1},
     {"unreal", "Unreal Engine mannequin, UE4 and UE5", kUnreal},
 };
 

@@ -39,12 +39,12 @@ struct FamilyJoint {
 };
 
 struct NameFamily {
-  std::string_view id;           // preset name: "cmu", "ipi", "humanik", "unity", "unreal", "biovision"
+  std::string_view id;           // preset name: "cmu", "ipi", "humanik", "unity", "vrm1", "unreal"...
   std::string_view description;  // e.g. "Maya HumanIK / Mixamo"
   std::span<const FamilyJoint> joints;
 };
 
-// In table order: cmu, biovision, ipi, humanik, unity, unreal. FindFamily returns nullptr for an
+// In table order: cmu, biovision, ipi, humanik, unity, vrm1, unreal. FindFamily returns nullptr for an
 // unknown id.
 std::span<const NameFamily> NameFamilies();
 const NameFamily* FindFamily(std::string_view id);
