@@ -37,10 +37,10 @@ struct Log {
 class RecordingTransport final : public Transport {
  public:
   explicit RecordingTransport(Log* log) : log_(log) {}
-  Status Send(std::span<const uint8_t> datagram) override {
-    if (log_->fail) return MakeError("recording transport: told to fail");
+  SendStatus Send(std::span<const uint8_t> datagram) override {
+    if (log_->fail) return SendStatus::Rejected();
     log_->datagrams.emplace_back(datagram.begin(), datagram.end());
-    return Ok{};
+    return SendStatus();
   }
 
  private:
@@ -183,9 +183,10 @@ TEST(LossyTransport, ReportsTheInnerError) {
   Log log;
   log.fail = true;
   auto link = Lossy(&log, 1, 0.0, 0.0, 0.0);
-  const Status status = link->Send(Numbered(0));
+  const SendStatus status = link->Send(Numbered(0));
   ASSERT_FALSE(status.ok());
-  EXPECT_TRUE(Mentions(status.message(), "told to fail"));
+  EXPECT_EQ(status.kind(), SendStatus::Kind::kRejected);
+  EXPECT_TRUE(Mentions(status.message(), "rejected"));
 }
 
 // --- Sender over real loopback -------------------------------------------------------------------
@@ -234,7 +235,7 @@ TEST(Sender, AnnouncesThenStreamsFrames) {
   ASSERT_TRUE(sender->Announce(skeleton).ok());
   const uint64_t before = net::MonotonicNowNs();
   for (uint64_t f = 1; f <= 3; ++f) {
-    const Status sent = sender->SendFrame(Pose(f), Vec3(1.0f * static_cast<float>(f), 2, 3), 1000 * f);
+    const SendStatus sent = sender->SendFrame(Pose(f), Vec3(1.0f * static_cast<float>(f), 2, 3), 1000 * f);
     ASSERT_TRUE(sent.ok()) << sent.message();
     EXPECT_EQ(sender->sequence(), f);
   }
@@ -287,9 +288,10 @@ TEST(Sender, RejectsAFrameThatDoesNotMatchTheSkeleton) {
   ASSERT_TRUE(sender.ok()) << sender.message();
   ASSERT_TRUE(sender->Announce(ThreeJoints()).ok());
   const std::vector<Quat> two(2);
-  const Status status = sender->SendFrame(two, Vec3(0.0f), 0);
+  const SendStatus status = sender->SendFrame(two, Vec3(0.0f), 0);
   ASSERT_FALSE(status.ok());
-  EXPECT_TRUE(Mentions(status.message(), "mocap"));
+  EXPECT_EQ(status.kind(), SendStatus::Kind::kJointCountMismatch);
+  EXPECT_TRUE(Mentions(status.message(), "2 rotations"));
   EXPECT_TRUE(Mentions(status.message(), "3 joints"));
   EXPECT_EQ(sender->sequence(), 0u);
 }
@@ -336,6 +338,29 @@ TEST(Sender, AllocatesNothingPerFrameAfterTheFirst) {
   EXPECT_EQ(ReceiveAll(server, 100).size(), 100u);
 }
 
+// No server listening: the connected socket gets ICMP "port unreachable" back and later sends fail.
+// Counting those failures must not allocate either, or a source started before its server would
+// allocate every frame.
+TEST(Sender, AllocatesNothingWhenNoServerListens) {
+  net::Endpoint closed;
+  {
+    net::UdpSocket probe = BindOrFail(net::Endpoint::LoopbackV4(0));
+    closed = probe.LocalEndpoint();
+  }
+  Result<Sender> sender = Sender::Open(closed, "mocap");
+  ASSERT_TRUE(sender.ok()) << sender.message();
+  const std::vector<Quat> pose = Pose(1);
+  (void)sender->SendFrame(pose, Vec3(0.0f), 1);  // grows the builder
+  uint64_t refused = 0;
+  const uint64_t before = test::Allocations();
+  for (uint64_t f = 2; f <= 200; ++f) {
+    const SendStatus s = sender->SendFrame(pose, Vec3(0.0f), f);
+    refused += s.kind() == SendStatus::Kind::kSystem ? 1 : 0;
+  }
+  EXPECT_EQ(test::Allocations() - before, 0u);
+  EXPECT_GT(refused, 0u);  // the failure path did run
+}
+
 TEST(UdpTransport, ReportsNoListenerNamingTheDestination) {
   net::Endpoint closed;
   {
@@ -348,7 +373,7 @@ TEST(UdpTransport, ReportsNoListenerNamingTheDestination) {
   std::string error;
   const std::vector<uint8_t> payload(8, 1);
   for (int i = 0; i < 20 && error.empty(); ++i) {
-    const Status s = (*udp)->Send(payload);
+    const SendStatus s = (*udp)->Send(payload);
     if (!s.ok()) error = s.message();
   }
   EXPECT_TRUE(Mentions(error, closed.ToString()));

@@ -45,17 +45,18 @@ Status Sender::Announce(const Skeleton& skeleton) {
                      " bytes, more than one datagram (" + std::to_string(wire::kMaxDatagram) + ")");
   }
   announced_joints_ = skeleton.size();
-  return transport_->Send(wire::Bytes(builder_));
+  if (const SendStatus sent = transport_->Send(wire::Bytes(builder_)); !sent) {
+    return MakeError("sender '" + stream_ + "': announcement: " + sent.message());
+  }
+  return Ok{};
 }
 
-Status Sender::SendFrame(std::span<const Quat> rotations, Vec3 root_position, uint64_t capture_time_ns) {
+SendStatus Sender::SendFrame(std::span<const Quat> rotations, Vec3 root_position, uint64_t capture_time_ns) {
   if (rotations.size() > wire::kMaxJoints) {
-    return MakeError("sender '" + stream_ + "': a frame of " + std::to_string(rotations.size()) +
-                     " rotations; at most " + std::to_string(wire::kMaxJoints) + " are accepted");
+    return SendStatus::Frame(SendStatus::Kind::kTooManyJoints, rotations.size(), wire::kMaxJoints);
   }
   if (announced_joints_ && rotations.size() != *announced_joints_) {
-    return MakeError("sender '" + stream_ + "': a frame of " + std::to_string(rotations.size()) +
-                     " rotations, but the announced skeleton has " + std::to_string(*announced_joints_) + " joints");
+    return SendStatus::Frame(SendStatus::Kind::kJointCountMismatch, rotations.size(), *announced_joints_);
   }
   wire::SourceFrameFields fields;
   fields.stream = stream_;

@@ -15,10 +15,38 @@ Result<std::unique_ptr<UdpTransport>> UdpTransport::Open(const net::Endpoint& de
   return std::unique_ptr<UdpTransport>(new UdpTransport(std::move(*socket), destination, options.connect));
 }
 
-Status UdpTransport::Send(std::span<const uint8_t> datagram) {
+SendStatus SendStatus::System(int error, const net::Endpoint& destination) {
+  SendStatus s(Kind::kSystem);
+  s.error_ = error;
+  s.destination_ = destination;
+  return s;
+}
+
+SendStatus SendStatus::Frame(Kind kind, size_t count, size_t limit) {
+  SendStatus s(kind);
+  s.count_ = count;
+  s.limit_ = limit;
+  return s;
+}
+
+std::string SendStatus::message() const {
+  switch (kind_) {
+    case Kind::kOk: return "";
+    case Kind::kSystem: return "send to " + destination_.ToString() + ": " + net::ErrnoText(error_);
+    case Kind::kTooManyJoints:
+      return "a frame of " + std::to_string(count_) + " rotations; at most " + std::to_string(limit_) + " are accepted";
+    case Kind::kJointCountMismatch:
+      return "a frame of " + std::to_string(count_) + " rotations, but the announced skeleton has " +
+             std::to_string(limit_) + " joints";
+    case Kind::kRejected: return "the transport rejected the datagram";
+  }
+  return "";
+}
+
+SendStatus UdpTransport::Send(std::span<const uint8_t> datagram) {
   const int rc = connected_ ? socket_.Send(datagram) : socket_.SendTo(datagram, destination_);
-  if (rc < 0) return MakeError("send to " + destination_.ToString() + ": " + net::ErrnoText(rc));
-  return Ok{};
+  if (rc < 0) return SendStatus::System(rc, destination_);
+  return SendStatus();
 }
 
 LossyTransport::LossyTransport(std::unique_ptr<Transport> inner, uint64_t seed, double drop_probability,
@@ -41,18 +69,18 @@ bool LossyTransport::Draw(double probability) {
   return u < probability;
 }
 
-Status LossyTransport::Forward(std::span<const uint8_t> datagram, bool twice) {
+SendStatus LossyTransport::Forward(std::span<const uint8_t> datagram, bool twice) {
   ++counts_.forwarded;
-  Status status = inner_->Send(datagram);
+  SendStatus status = inner_->Send(datagram);
   if (twice) {
     ++counts_.forwarded;
-    Status again = inner_->Send(datagram);
-    if (status.ok()) status = std::move(again);
+    const SendStatus again = inner_->Send(datagram);
+    if (status.ok()) status = again;
   }
   return status;
 }
 
-Status LossyTransport::Send(std::span<const uint8_t> datagram) {
+SendStatus LossyTransport::Send(std::span<const uint8_t> datagram) {
   ++counts_.offered;
   // All three draws happen for every datagram, so one decision never shifts the stream of the others.
   const bool drop = Draw(drop_);
@@ -60,7 +88,7 @@ Status LossyTransport::Send(std::span<const uint8_t> datagram) {
   const bool reorder = Draw(reorder_);
   if (drop) {
     ++counts_.dropped;
-    return Ok{};
+    return SendStatus();
   }
   if (duplicate) ++counts_.duplicated;
   if (reorder && !held_) {
@@ -68,19 +96,19 @@ Status LossyTransport::Send(std::span<const uint8_t> datagram) {
     held_bytes_.assign(datagram.begin(), datagram.end());
     held_ = true;
     held_twice_ = duplicate;
-    return Ok{};
+    return SendStatus();
   }
-  Status status = Forward(datagram, duplicate);
+  SendStatus status = Forward(datagram, duplicate);
   if (held_) {
     held_ = false;
-    Status released = Forward(held_bytes_, held_twice_);
-    if (status.ok()) status = std::move(released);
+    const SendStatus released = Forward(held_bytes_, held_twice_);
+    if (status.ok()) status = released;
   }
   return status;
 }
 
-Status LossyTransport::Flush() {
-  if (!held_ || inner_ == nullptr) return Ok{};
+SendStatus LossyTransport::Flush() {
+  if (!held_ || inner_ == nullptr) return SendStatus();
   held_ = false;
   return Forward(held_bytes_, held_twice_);
 }

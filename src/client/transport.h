@@ -9,6 +9,7 @@
 #include <memory>
 #include <random>
 #include <span>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -18,12 +19,47 @@
 
 namespace animera::client {
 
+// How one send went, returned without allocating: senders call Send once per frame, and while no server
+// listens every one of them may fail. message() spells it out, allocating, when someone asks.
+class SendStatus {
+ public:
+  enum class Kind : uint8_t {
+    kOk,
+    kSystem,              // the socket refused it: error() is the errno, destination() where it went
+    kTooManyJoints,       // a frame of count() rotations; at most limit() are accepted
+    kJointCountMismatch,  // a frame of count() rotations for an announced skeleton of limit() joints
+    kRejected,            // a test transport's refusal
+  };
+
+  SendStatus() = default;
+  static SendStatus System(int error, const net::Endpoint& destination);
+  static SendStatus Frame(Kind kind, size_t count, size_t limit);
+  static SendStatus Rejected() { return SendStatus(Kind::kRejected); }
+
+  bool ok() const { return kind_ == Kind::kOk; }
+  explicit operator bool() const { return ok(); }
+  Kind kind() const { return kind_; }
+  int error() const { return error_; }
+  const net::Endpoint& destination() const { return destination_; }
+  size_t count() const { return count_; }
+  size_t limit() const { return limit_; }
+  // "send to 127.0.0.1:47800: Connection refused", "a frame of 31 rotations, but ...", "" when ok.
+  std::string message() const;
+
+ private:
+  explicit SendStatus(Kind kind) : kind_(kind) {}
+  Kind kind_ = Kind::kOk;
+  int error_ = 0;
+  size_t count_ = 0, limit_ = 0;
+  net::Endpoint destination_;
+};
+
 class Transport {
  public:
   virtual ~Transport() = default;
-  // Sends one datagram; the span is only read during the call. An error names the destination and the
-  // system's reason (a full socket buffer included: nothing is queued).
-  virtual Status Send(std::span<const uint8_t> datagram) = 0;
+  // Sends one datagram; the span is only read during the call. A failure carries the destination and
+  // the system's reason (a full socket buffer included: nothing is queued).
+  virtual SendStatus Send(std::span<const uint8_t> datagram) = 0;
 };
 
 // A UDP socket sending to one destination. Connected by default, so the kernel routes once and an
@@ -41,7 +77,7 @@ class UdpTransport final : public Transport {
     return Open(destination, Options{});
   }
 
-  Status Send(std::span<const uint8_t> datagram) override;
+  SendStatus Send(std::span<const uint8_t> datagram) override;
 
   const net::Endpoint& destination() const { return destination_; }
   net::UdpSocket& socket() { return socket_; }
@@ -78,10 +114,10 @@ class LossyTransport final : public Transport {
   ~LossyTransport() override;
 
   // The status of the inner transport's first failing send of this datagram (and of a held one it
-  // releases); a dropped datagram reports Ok.
-  Status Send(std::span<const uint8_t> datagram) override;
+  // releases); a dropped datagram reports ok.
+  SendStatus Send(std::span<const uint8_t> datagram) override;
   // Sends the held datagram, if any.
-  Status Flush();
+  SendStatus Flush();
 
   const Counts& counts() const { return counts_; }
   bool holding() const { return held_; }
@@ -89,7 +125,7 @@ class LossyTransport final : public Transport {
 
  private:
   bool Draw(double probability);
-  Status Forward(std::span<const uint8_t> datagram, bool twice);
+  SendStatus Forward(std::span<const uint8_t> datagram, bool twice);
 
   std::unique_ptr<Transport> inner_;
   std::mt19937_64 random_;

@@ -106,7 +106,9 @@ Result<PlayReport> Play(const Skeleton& skeleton, const Motion& motion, const Pl
 
   PlayReport report;
   report.period_ns = static_cast<uint64_t>(std::llround(period_exact_ns));
-  const auto count_failure = [&report](const Status& s, uint64_t& failures) {
+  // A Status from the announcement, a SendStatus from frames: only the first failure is spelled out, so
+  // a refusing server costs the frame loop a count, not an allocation per frame.
+  const auto count_failure = [&report](const auto& s, uint64_t& failures) {
     if (s) return;
     ++failures;
     if (report.first_failure.empty()) report.first_failure = s.message();
