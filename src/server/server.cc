@@ -45,6 +45,8 @@ struct Server::Loop {
   wire::StatsInfo latest;
   bool reloading = false;
   bool display_dirty = false;
+  // On a terminal the stats line is rewritten in place; anywhere else each one is a line of its own.
+  bool display_in_place = false;
 
   explicit Loop(size_t batch_size) : batch(batch_size) {}
 
@@ -250,9 +252,14 @@ void Server::Loop::OnTick() {
     wire::StatsInfo snapshot = engine->Snapshot(now);
     if (options.display) {
       const double seconds = static_cast<double>(now - last_stats_ns) * 1e-9;
-      std::fprintf(options.log, "\r%s\033[K", FormatStatsLine(snapshot, previous, seconds).c_str());
+      const std::string line = FormatStatsLine(snapshot, previous, seconds);
+      if (display_in_place) {
+        std::fprintf(options.log, "\r%s\033[K", line.c_str());
+        display_dirty = true;
+      } else {
+        std::fprintf(options.log, "%s\n", line.c_str());  // a log file or a pipe: one line per interval
+      }
       std::fflush(options.log);
-      display_dirty = true;
     }
     last_stats_ns = now;
     previous = snapshot;
@@ -295,6 +302,7 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
   auto loop = std::make_unique<Loop>(config.receive_batch);
   Loop* l = loop.get();
   l->options = options;
+  l->display_in_place = options.log != nullptr && isatty(fileno(options.log));
   if (const int e = uv_loop_init(&l->uv); e != 0) return MakeError(std::string("event loop: ") + uv_strerror(e));
 
   auto bind_all = [&](const std::vector<std::string>& addresses, bool ingress) -> Status {
