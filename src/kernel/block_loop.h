@@ -13,9 +13,8 @@
 //   B::Load(const float*)     W consecutive floats
 //   B::LoadGathered(source, gather) -> SoaQuat<F>   W source quaternions in SoA position order
 //   B::StoreInterleaved(float* out, SoaQuat<F>)     W quaternions, AoS, target order
+//   B::StoreInterleaved(float* out, SoaQuat<F>, n)  only the first n (1..W) of them: the last block
 #pragma once
-
-#include <cstring>
 
 #include "kernel/block_view.h"
 
@@ -36,7 +35,7 @@ inline SoaQuat<F> operator*(const SoaQuat<F>& a, const SoaQuat<F>& b) {
 }
 
 template <class B, bool kMirror>
-inline void RunBlock(const animera::BlockView& view, uint32_t block, const float* source, float* out) {
+inline SoaQuat<typename B::F> ComputeBlock(const animera::BlockView& view, uint32_t block, const float* source) {
   constexpr uint32_t W = B::kWidth;
   const float* c = view.coefficients + static_cast<size_t>(block) * 8 * W;
   SoaQuat<typename B::F> k = B::LoadGathered(source, view.gather + static_cast<size_t>(block) * W);
@@ -48,7 +47,7 @@ inline void RunBlock(const animera::BlockView& view, uint32_t block, const float
   const SoaQuat<typename B::F> a{B::Load(c), B::Load(c + W), B::Load(c + 2 * W), B::Load(c + 3 * W)};
   const SoaQuat<typename B::F> cr{B::Load(c + 4 * W), B::Load(c + 5 * W), B::Load(c + 6 * W),
                                   B::Load(c + 7 * W)};
-  B::StoreInterleaved(out, a * k * cr);
+  return a * k * cr;
 }
 
 template <class B, bool kMirror>
@@ -56,13 +55,13 @@ inline void RunBlocksWith(const animera::BlockView& view, const float* source, f
   constexpr uint32_t W = B::kWidth;
   if (view.block_count == 0) return;
   const uint32_t full = view.tail_lanes == W ? view.block_count : view.block_count - 1;
-  for (uint32_t b = 0; b < full; ++b) RunBlock<B, kMirror>(view, b, source, target + static_cast<size_t>(b) * W * 4);
+  for (uint32_t b = 0; b < full; ++b) {
+    B::StoreInterleaved(target + static_cast<size_t>(b) * W * 4, ComputeBlock<B, kMirror>(view, b, source));
+  }
+  // A partial last block stores only its real joints, so the caller's buffer needs no padding.
   if (full != view.block_count) {
-    // The last block is partial: compute it whole into the stack, copy out only its real joints, so the
-    // caller's buffer needs no padding.
-    alignas(64) float tail[W * 4];
-    RunBlock<B, kMirror>(view, full, source, tail);
-    std::memcpy(target + static_cast<size_t>(full) * W * 4, tail, view.tail_lanes * 4 * sizeof(float));
+    B::StoreInterleaved(target + static_cast<size_t>(full) * W * 4, ComputeBlock<B, kMirror>(view, full, source),
+                        view.tail_lanes);
   }
 }
 

@@ -57,6 +57,16 @@ struct Avx2 {
     _mm256_storeu_ps(out + 16, c);
     _mm256_storeu_ps(out + 24, d);
   }
+  static void StoreInterleaved(float* out, const SoaQuat<F>& q, uint32_t count) {
+    __m256 v[4] = {q.x.v, q.y.v, q.z.v, q.w.v};
+    Transpose(v[0], v[1], v[2], v[3]);
+    // Vector k holds quaternions 2k and 2k+1; lanes past `count` quaternions are masked off.
+    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    for (uint32_t k = 0; k < 4; ++k) {
+      const int floats = 4 * static_cast<int>(count) - 8 * static_cast<int>(k);
+      _mm256_maskstore_ps(out + 8 * k, _mm256_cmpgt_epi32(_mm256_set1_epi32(floats), lane), v[k]);
+    }
+  }
 };
 
 }  // namespace

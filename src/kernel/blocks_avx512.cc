@@ -58,6 +58,15 @@ struct Avx512 {
     _mm512_storeu_ps(out + 32, c);
     _mm512_storeu_ps(out + 48, d);
   }
+  static void StoreInterleaved(float* out, const SoaQuat<F>& q, uint32_t count) {
+    __m512 v[4] = {q.x.v, q.y.v, q.z.v, q.w.v};
+    Transpose(v[0], v[1], v[2], v[3]);
+    // Vector k holds quaternions 4k..4k+3; masked stores write none of the others (and never fault).
+    for (uint32_t k = 0; k < 4; ++k) {
+      const uint32_t n = count > 4 * k ? (count - 4 * k < 4 ? count - 4 * k : 4) : 0;
+      _mm512_mask_storeu_ps(out + 16 * k, static_cast<__mmask16>((1u << (4 * n)) - 1), v[k]);
+    }
+  }
 };
 
 }  // namespace

@@ -54,8 +54,8 @@ struct Scalar {
     }
     return q;
   }
-  static void StoreInterleaved(float* out, const SoaQuat<F>& q) {
-    for (int e = 0; e < 4; ++e) {
+  static void StoreInterleaved(float* out, const SoaQuat<F>& q, uint32_t count = 4) {
+    for (uint32_t e = 0; e < count; ++e) {
       out[4 * e + 0] = q.x.v[e], out[4 * e + 1] = q.y.v[e], out[4 * e + 2] = q.z.v[e], out[4 * e + 3] = q.w.v[e];
     }
   }
