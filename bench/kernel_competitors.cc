@@ -103,29 +103,21 @@ void CopyMemcpy(std::span<const Quat> source, std::span<Quat> target) {
   std::memcpy(static_cast<void*>(target.data()), source.data(), std::min(source.size_bytes(), target.size_bytes()));
 }
 
-double FmaBoundNsPerJoint(Isa isa, double seconds) {
-  float (*chains)(uint64_t) = FmaChainsScalar;
+FmaProbe FmaProbeFor(Isa isa) {
+  FmaProbe probe;
+  probe.chains = FmaChainsScalar;
 #if defined(ANIMERA_HAVE_X86_SIMD)
-  if (isa == Isa::kAvx512) chains = FmaChainsAvx512;
-  if (isa == Isa::kAvx2) chains = FmaChainsAvx2;
+  if (isa == Isa::kAvx512) probe.chains = FmaChainsAvx512;
+  if (isa == Isa::kAvx2) probe.chains = FmaChainsAvx2;
 #endif
-  // Grow the round count until one run lasts long enough to time, then take the best of a few runs.
-  uint64_t rounds = 1 << 12;
-  double best = 1e30;
-  volatile float sink = 0;
-  for (int run = 0; run < 40; ++run) {
-    const auto start = std::chrono::steady_clock::now();
-    sink = sink + chains(rounds);
-    const double ns = std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - start).count();
-    if (ns < seconds * 1e9 / 10) {
-      rounds *= 2;
-      continue;
-    }
-    best = std::min(best, ns / static_cast<double>(rounds * 12));
-  }
-  // best: ns per vector operation; each covers LaneWidth lanes... of the probe's own width.
-  const double lanes = isa == Isa::kAvx512 ? 16 : isa == Isa::kAvx2 ? 8 : 4;
-  return kFmaOpsPerJoint * best / lanes;
+  // Each vector operation of the probe covers as many lanes as the probe's own width.
+  probe.lanes = isa == Isa::kAvx512 ? 16 : isa == Isa::kAvx2 ? 8 : 4;
+  return probe;
+}
+
+double FmaProbe::NsPerJoint(double ns_per_run) const {
+  const double ns_per_operation = ns_per_run / static_cast<double>(kRounds * 12);
+  return kFmaOpsPerJoint * ns_per_operation / lanes;
 }
 
 }  // namespace animera::bench

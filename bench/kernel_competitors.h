@@ -50,9 +50,17 @@ void RetargetKernel(const KernelBenchRig& r, std::span<const Quat> source, std::
 void CopyMemcpy(std::span<const Quat> source, std::span<Quat> target);
 
 // The arithmetic floor for `isa`: the kernel's 32 multiply/FMA operations per joint (two Hamilton
-// products) divided by this core's measured peak rate of such operations at the ISA's width.
-// Measured, not assumed: a loop of independent FMA chains run for about `seconds`.
-double FmaBoundNsPerJoint(Isa isa, double seconds = 0.05);
+// products) at this core's measured peak rate of such operations at the ISA's width. Measured, not
+// assumed: one Run() is kRounds rounds of 12 independent FMA chains, timed like any other variant.
+struct FmaProbe {
+  static constexpr uint64_t kRounds = 256;
+  float (*chains)(uint64_t rounds) = nullptr;
+  double lanes = 4;
+  float Run() const { return chains(kRounds); }
+  // ns per joint at peak, from the measured ns of one Run().
+  double NsPerJoint(double ns_per_run) const;
+};
+FmaProbe FmaProbeFor(Isa isa);
 inline constexpr int kFmaOpsPerJoint = 32;
 
 }  // namespace animera::bench

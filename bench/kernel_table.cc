@@ -71,21 +71,28 @@ KernelComparison CompareKernels(const KernelComparisonOptions& options) {
     for (size_t j = 0; j < n; ++j) result.max_kernel_error = std::max(result.max_kernel_error, AngleBetween(naive[j], kernel[j]));
   }
 
-  Timed variants[4] = {
+  // The FMA probe takes its turn in the same rounds, so a slow spell of a shared machine moves the bound
+  // with the kernels instead of only the kernels.
+  const FmaProbe probe = FmaProbeFor(options.isa);
+  volatile float probe_sink = 0;
+  Timed variants[5] = {
       Timed([&] { RetargetNaive(rig, rig.pose, target, scratch); Escape(target.data()); }),
       Timed([&] { RetargetGlm(rig, rig.pose, target); Escape(target.data()); }),
       Timed([&] { RetargetKernel(rig, rig.pose, target); Escape(target.data()); }),
       Timed([&] { CopyMemcpy(rig.pose, target); Escape(target.data()); }),
+      Timed([&] { probe_sink = probe_sink + probe.Run(); }),
   };
   for (Timed& t : variants) Calibrate(t, options.round_seconds);
+  const double per_joint = 1.0 / static_cast<double>(std::max<size_t>(n, 1));
   for (int round = 0; round < options.rounds; ++round) {
-    for (Timed& t : variants) t.samples.push_back(Sample(t) / static_cast<double>(std::max<size_t>(n, 1)));
+    for (int v = 0; v < 4; ++v) variants[v].samples.push_back(Sample(variants[v]) * per_joint);
+    variants[4].samples.push_back(probe.NsPerJoint(Sample(variants[4])));
   }
   result.naive = Median(variants[0].samples);
   result.glm = Median(variants[1].samples);
   result.kernel = Median(variants[2].samples);
   result.memcpy = Median(variants[3].samples);
-  result.fma_bound = FmaBoundNsPerJoint(options.isa, options.round_seconds * 2);
+  result.fma_bound = Median(variants[4].samples);
   return result;
 }
 
