@@ -3,11 +3,13 @@
 #include "net/udp_socket.h"
 
 #include <poll.h>
+#include <time.h>
 
 #include <chrono>
 #include <cerrno>
 #include <cstdint>
 #include <string>
+#include <thread>
 #include <unordered_map>
 #include <vector>
 
@@ -338,6 +340,50 @@ TEST(UdpSocket, ConnectedSendReachesThePeer) {
   const auto got = ReceiveAll(receiver, slots, 1);
   ASSERT_EQ(got.size(), 1u);
   EXPECT_EQ(got[0], a);
+}
+
+TEST(ArrivalMonotonicNs, UsesTheKernelStampAndNeverTheFuture) {
+  ReceivedDatagram d;
+  d.receive_time_ns = 5'000'000;
+  EXPECT_EQ(ArrivalMonotonicNs(d, 1'000'000'000), 5'000'000u);  // no kernel stamp: the read time
+  d.kernel_realtime_ns = 1'004'000'000;
+  EXPECT_EQ(ArrivalMonotonicNs(d, 1'000'000'000), 4'000'000u);
+  d.kernel_realtime_ns = 1'006'000'000;  // after the read: a clock step, not an arrival
+  EXPECT_EQ(ArrivalMonotonicNs(d, 1'000'000'000), 5'000'000u);
+  d.kernel_realtime_ns = 999'000'000;  // before the monotonic clock's start
+  EXPECT_EQ(ArrivalMonotonicNs(d, 1'000'000'000), 5'000'000u);
+
+  timespec realtime{};
+  clock_gettime(CLOCK_REALTIME, &realtime);
+  const int64_t offset = static_cast<int64_t>(realtime.tv_sec) * 1'000'000'000 + realtime.tv_nsec -
+                         static_cast<int64_t>(MonotonicNowNs());
+  EXPECT_NEAR(static_cast<double>(RealtimeMinusMonotonicNs()), static_cast<double>(offset), 1e6);
+}
+
+// Datagrams that wait in the socket come out of one Receive with one read time; their kernel stamps
+// still tell them apart, 2 ms apart as sent.
+TEST(UdpSocket, KernelStampsSeparateTheDatagramsOfOneBatch) {
+  UdpSocket receiver = BindOrFail(Endpoint::LoopbackV4(0));
+  UdpSocket sender = BindOrFail(Endpoint::LoopbackV4(0));
+  ASSERT_TRUE(sender.Connect(receiver.LocalEndpoint()).ok());
+  for (size_t i = 0; i < 4; ++i) {
+    ASSERT_EQ(sender.Send(Payload(i, 16)), 0);
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  ReceiveBatch slots(8);
+  ASSERT_EQ(receiver.Receive(slots), 4);
+  const int64_t offset = RealtimeMinusMonotonicNs();
+  uint64_t previous = 0;
+  for (const ReceivedDatagram& d : slots.datagrams()) {
+    ASSERT_NE(d.kernel_realtime_ns, 0u);
+    EXPECT_EQ(d.receive_time_ns, slots.datagrams()[0].receive_time_ns);
+    const uint64_t arrival = ArrivalMonotonicNs(d, offset);
+    EXPECT_LE(arrival, d.receive_time_ns);
+    if (previous != 0) {
+      EXPECT_GE(arrival - previous, 1'500'000u);  // slept 2 ms between sends
+    }
+    previous = arrival;
+  }
 }
 
 }  // namespace

@@ -40,6 +40,26 @@ uint64_t MonotonicNowNs() {
   return static_cast<uint64_t>(ts.tv_sec) * 1'000'000'000ull + static_cast<uint64_t>(ts.tv_nsec);
 }
 
+int64_t RealtimeMinusMonotonicNs() {
+  auto read = [](clockid_t clock) {
+    timespec ts{};
+    clock_gettime(clock, &ts);
+    return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + static_cast<int64_t>(ts.tv_nsec);
+  };
+  // The realtime read sits between two monotonic ones; their midpoint is its best monotonic match.
+  const int64_t before = read(CLOCK_MONOTONIC);
+  const int64_t realtime = read(CLOCK_REALTIME);
+  const int64_t after = read(CLOCK_MONOTONIC);
+  return realtime - (before + (after - before) / 2);
+}
+
+uint64_t ArrivalMonotonicNs(const ReceivedDatagram& d, int64_t realtime_minus_monotonic_ns) {
+  if (d.kernel_realtime_ns == 0) return d.receive_time_ns;
+  const int64_t arrival = static_cast<int64_t>(d.kernel_realtime_ns) - realtime_minus_monotonic_ns;
+  if (arrival <= 0 || static_cast<uint64_t>(arrival) > d.receive_time_ns) return d.receive_time_ns;
+  return static_cast<uint64_t>(arrival);
+}
+
 std::string ErrnoText(int error) { return std::error_code(error < 0 ? -error : error, std::generic_category()).message(); }
 
 // --- ReceiveBatch -----------------------------------------------------------------------------------

@@ -46,6 +46,15 @@ struct ReceivedDatagram {
   uint64_t kernel_realtime_ns = 0;   // the kernel's CLOCK_REALTIME arrival stamp; 0 when absent
 };
 
+// CLOCK_REALTIME minus CLOCK_MONOTONIC now, read as closely together as the calls allow: converts the
+// kernel's realtime arrival stamps to monotonic time.
+int64_t RealtimeMinusMonotonicNs();
+
+// A datagram's arrival on CLOCK_MONOTONIC: the kernel's own stamp when it has one, so each datagram of a
+// batch keeps its own time and the reader's wake-up delay is left out; else receive_time_ns. Never later
+// than receive_time_ns, so a wall-clock step between stamp and read cannot put an arrival in the future.
+uint64_t ArrivalMonotonicNs(const ReceivedDatagram& d, int64_t realtime_minus_monotonic_ns);
+
 // N receive slots allocated once at construction: each a 64-byte aligned buffer of `slot_capacity`
 // bytes, with its address and control-message space. Receive fills slots 0..size()-1.
 class ReceiveBatch {

@@ -163,6 +163,7 @@ RecordReport Recorder::Run(const std::atomic<bool>* stop) {
     held = true;
   };
 
+  uint64_t last_arrival = 0;
   while (r.failure.empty()) {
     uint64_t now = net::MonotonicNowNs();
     if (stop != nullptr && stop->load(std::memory_order_relaxed)) {
@@ -209,13 +210,16 @@ RecordReport Recorder::Run(const std::atomic<bool>* stop) {
         break;
       }
       if (n == 0) break;
+      const int64_t realtime_offset = net::RealtimeMinusMonotonicNs();
       for (const net::ReceivedDatagram& d : s.batch.datagrams()) {
         ++r.datagrams;
         if (d.truncated || d.bytes.size() > kMaxPayload) {
           ++r.too_large;
           continue;
         }
-        if (Status a = writer.Append(d.bytes, d.receive_time_ns); !a) {
+        // Each datagram's own kernel arrival stamp, kept in order: replay reproduces these intervals.
+        last_arrival = std::max(last_arrival, net::ArrivalMonotonicNs(d, realtime_offset));
+        if (Status a = writer.Append(d.bytes, last_arrival); !a) {
           r.failure = a.message();
           break;
         }
