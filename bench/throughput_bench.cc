@@ -206,25 +206,40 @@ class ServerTarget : public Target {
 Status Subscribe(const SyntheticPair& pair, size_t streams, size_t per_stream, Sender& sender, Receivers& receivers,
                  const net::Endpoint& ingress, const net::Endpoint& subscribers) {
   flatbuffers::FlatBufferBuilder b;
+  std::vector<std::vector<uint8_t>> announcements, requests;
   for (size_t i = 0; i < streams; ++i) {
     wire::BuildSkeletonAnnouncement(b, "stream" + std::to_string(i), 1, pair.source);
-    sender.socket().SendTo(wire::Bytes(b), ingress);
+    const std::span<const uint8_t> bytes = wire::Bytes(b);
+    announcements.emplace_back(bytes.begin(), bytes.end());
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(20));
   for (size_t i = 0; i < streams * per_stream; ++i) {
     wire::SubscriptionRequest request;
     request.stream = "stream" + std::to_string(i / per_stream);
     request.target = i == 0 ? pair.target : MakeSyntheticTarget(pair.parents, static_cast<uint32_t>(1000 + i));
     request.request_id = i + 1;
     wire::BuildSubscription(b, request);
-    receivers.sockets()[i].SendTo(wire::Bytes(b), subscribers);
+    const std::span<const uint8_t> bytes = wire::Bytes(b);
+    requests.emplace_back(bytes.begin(), bytes.end());
   }
-  // Wait for every acknowledgement.
+  // Announce, subscribe, and repeat both for whoever has no acknowledgement yet: a server process that
+  // is still starting, or a datagram lost to a full buffer, only delays the run.
+  std::vector<bool> done(receivers.sockets().size(), false);
+  auto send_all = [&] {
+    for (const auto& a : announcements) sender.socket().SendTo(a, ingress);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    for (size_t i = 0; i < requests.size(); ++i) {
+      if (!done[i]) receivers.sockets()[i].SendTo(requests[i], subscribers);
+    }
+  };
   net::ReceiveBatch batch(8, 65536);
   size_t acked = 0;
-  const uint64_t deadline = MonotonicNowNs() + 3'000'000'000ull;
-  std::vector<bool> done(receivers.sockets().size(), false);
+  const uint64_t deadline = MonotonicNowNs() + 5'000'000'000ull;
+  uint64_t next_send = 0;
   while (acked < done.size() && MonotonicNowNs() < deadline) {
+    if (MonotonicNowNs() >= next_send) {
+      send_all();
+      next_send = MonotonicNowNs() + 500'000'000;
+    }
     for (size_t i = 0; i < done.size(); ++i) {
       if (done[i]) continue;
       const int n = receivers.sockets()[i].Receive(batch);
@@ -250,7 +265,7 @@ ThroughputCase Sweep(const std::string& name, size_t streams, size_t subscribers
   c.streams = streams;
   c.subscribers = subscribers;
   // One step: the offered rate actually achieved (the generator may fall short), what arrived, and
-  // the share lost; it passes when the generator kept up and the loss stayed under the limit.
+  // the share lost; it passes when the loss stayed under the limit.
   auto step = [&](double rate) {
     const uint64_t before = receivers.received();
     const uint64_t start = MonotonicNowNs();
@@ -262,17 +277,21 @@ ThroughputCase Sweep(const std::string& name, size_t streams, size_t subscribers
     RatePoint p{static_cast<double>(sent) / send_seconds, static_cast<double>(got) / send_seconds,
                 expected > 0 ? std::max(0.0, 1.0 - static_cast<double>(got) / expected) : 1.0};
     c.curve.push_back(p);
-    if (p.offered < 0.97 * rate) c.generator_limited = true;
     return p.loss < options.loss_limit;
   };
   double good = 0, bad = 0;
   for (double rate = options.quick ? 5000 : 10000; rate < 5e6; rate *= options.quick ? 4 : 1.6) {
-    if (step(rate)) good = std::max(good, c.curve.back().offered);
-    if (c.curve.back().loss >= options.loss_limit) {
+    if (!step(rate)) {
       bad = rate;
       break;
     }
-    if (c.generator_limited) break;  // the generator offered all it could, and nothing was lost
+    good = std::max(good, c.curve.back().offered);
+    // Short of the asked rate with nothing lost: the generator offered all it could. A short step that
+    // lost frames says nothing about the generator, and the edge search below goes on.
+    if (c.curve.back().offered < 0.97 * rate) {
+      c.generator_limited = true;
+      break;
+    }
   }
   for (int i = 0; i < (options.quick ? 1 : 4) && good > 0 && bad > 0 && !c.generator_limited; ++i) {
     const double mid = (good + bad) / 2;

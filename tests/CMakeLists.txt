@@ -39,9 +39,9 @@ add_test(NAME cli.bench_kernel_smoke COMMAND animera bench kernel --joints 20 --
 add_test(NAME cli.bench_latency_smoke COMMAND animera bench latency --seconds 1 --rate 500)
 add_test(NAME cli.bench_throughput_smoke COMMAND animera bench throughput --quick)
 set_tests_properties(cli.bench_latency_smoke PROPERTIES RUN_SERIAL TRUE
-  PASS_REGULAR_EXPRESSION "\"server\":\\{\"p50\":[0-9.]+.*\"raw\":\\{\"p50\":[0-9.]+.*\"ratio\":\\{\"p50\"")
+  PASS_REGULAR_EXPRESSION "\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+.*\"raw\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+.*\"ratio\":\\{\"p50\"")
 set_tests_properties(cli.bench_throughput_smoke PROPERTIES RUN_SERIAL TRUE
-  PASS_REGULAR_EXPRESSION "\"ratios\":\\[\\{\"subscribers\":1,.*\"peak_rss_bytes_16x16\":[1-9]")
+  PASS_REGULAR_EXPRESSION "\"sustained_fps\":[1-9].*\"ratios\":\\[\\{\"subscribers\":1,\"server_over_raw\":(0\\.0*[1-9]|[1-9]).*\"peak_rss_bytes_16x16\":[1-9]")
 # A pass pattern makes ctest ignore the exit code; a sanitizer report or an error still fails the run.
 set_tests_properties(cli.bench_latency_smoke cli.bench_throughput_smoke PROPERTIES
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")

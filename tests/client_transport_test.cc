@@ -6,6 +6,7 @@
 #include <poll.h>
 
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -13,6 +14,8 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+
+#include <cerrno>
 
 #include "allocation_counter.h"
 #include "client/sender.h"
@@ -355,7 +358,10 @@ TEST(Sender, AllocatesNothingWhenNoServerListens) {
   const uint64_t before = test::Allocations();
   for (uint64_t f = 2; f <= 200; ++f) {
     const SendStatus s = sender->SendFrame(pose, Vec3(0.0f), f);
-    refused += s.kind() == SendStatus::Kind::kSystem ? 1 : 0;
+    if (s.kind() == SendStatus::Kind::kSystem) {
+      ++refused;
+      EXPECT_EQ(s.error(), ECONNREFUSED);
+    }
   }
   EXPECT_EQ(test::Allocations() - before, 0u);
   EXPECT_GT(refused, 0u);  // the failure path did run

@@ -2,6 +2,7 @@
 //
 // Every SIMD backend against the scalar reference, and the scalar reference against the formula
 // evaluated in double, for joint counts that exercise block padding.
+#include <array>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -15,7 +16,14 @@
 namespace animera {
 namespace {
 
-constexpr size_t kJointCounts[] = {0, 1, 3, 7, 8, 9, 15, 16, 17, 63, 150};
+// Every count up to two AVX-512 blocks and one more (so every tail length of every ISA, with and
+// without full blocks before it), then a few larger ones.
+constexpr auto kJointCounts = [] {
+  std::array<size_t, 34 + 3> counts{};
+  for (size_t n = 0; n < 34; ++n) counts[n] = n;
+  counts[34] = 63, counts[35] = 150, counts[36] = 257;
+  return counts;
+}();
 
 struct Case {
   uint32_t source_count = 0;
@@ -47,7 +55,7 @@ constexpr uint32_t kMirrorSign[3] = {0, 0x80000000u, 0x80000000u};
 std::vector<Quat> RunOn(Isa isa, const Case& c, std::span<const Quat> source) {
   const RigTable table = PackRigTable(isa, c.source_count, c.plans, c.mirror ? kMirrorSign : nullptr);
   // Guard words after the output catch any write past the last target joint.
-  std::vector<Quat> target(c.plans.size() + 4, Quat{7, 7, 7, 7});
+  std::vector<Quat> target(c.plans.size() + 16, Quat{7, 7, 7, 7});  // a whole AVX-512 block of canaries
   RetargetJob job{&table, source, Vec3(0.0f), std::span<Quat>(target).first(c.plans.size()), nullptr};
   EXPECT_TRUE(job.Run());
   for (size_t i = c.plans.size(); i < target.size(); ++i) EXPECT_EQ(target[i], (Quat{7, 7, 7, 7})) << "wrote past the end";

@@ -48,8 +48,9 @@ class Sender {
   // sends it. `rotations` are local to the parent in the announced joint order; `capture_time_ns` is the
   // capture instant on this host's CLOCK_MONOTONIC. The sequence advances even when the transport fails,
   // since the server must see the loss as a gap. Fails (before building) for more than
-  // wire::kMaxJoints rotations or a count that differs from the announced skeleton's joints. Allocates
-  // nothing, failures included.
+  // wire::kMaxJoints rotations or a count that differs from the announced skeleton's joints. Once the
+  // builder has grown, allocates nothing, failures included (the status names no stream: the caller
+  // knows which sender it asked).
   SendStatus SendFrame(std::span<const Quat> rotations, Vec3 root_position, uint64_t capture_time_ns);
 
   uint64_t sequence() const { return sequence_; }  // of the last frame built; 0 before the first

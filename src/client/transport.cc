@@ -45,7 +45,7 @@ std::string SendStatus::message() const {
 
 SendStatus UdpTransport::Send(std::span<const uint8_t> datagram) {
   const int rc = connected_ ? socket_.Send(datagram) : socket_.SendTo(datagram, destination_);
-  if (rc < 0) return SendStatus::System(rc, destination_);
+  if (rc < 0) return SendStatus::System(-rc, destination_);
   return SendStatus();
 }
 

@@ -21,11 +21,11 @@ namespace animera::client {
 
 // How one send went, returned without allocating: senders call Send once per frame, and while no server
 // listens every one of them may fail. message() spells it out, allocating, when someone asks.
-class SendStatus {
+class [[nodiscard]] SendStatus {
  public:
   enum class Kind : uint8_t {
     kOk,
-    kSystem,              // the socket refused it: error() is the errno, destination() where it went
+    kSystem,              // the socket refused it: error() is the (positive) errno, destination() where it went
     kTooManyJoints,       // a frame of count() rotations; at most limit() are accepted
     kJointCountMismatch,  // a frame of count() rotations for an announced skeleton of limit() joints
     kRejected,            // a test transport's refusal
