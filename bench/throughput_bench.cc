@@ -233,7 +233,8 @@ Status Subscribe(const SyntheticPair& pair, size_t streams, size_t per_stream, S
   };
   net::ReceiveBatch batch(8, 65536);
   size_t acked = 0;
-  const uint64_t deadline = MonotonicNowNs() + 5'000'000'000ull;
+  // Every subscription is a rig build on the server: allow for many, and for slow (sanitizer) builds.
+  const uint64_t deadline = MonotonicNowNs() + 5'000'000'000ull + 50'000'000ull * requests.size();
   uint64_t next_send = 0;
   while (acked < done.size() && MonotonicNowNs() < deadline) {
     if (MonotonicNowNs() >= next_send) {
@@ -374,7 +375,9 @@ Result<ThroughputReport> RunThroughputBench(const ThroughputBenchOptions& option
     if (!c) return c.error();
     report.cases.push_back(std::move(*c));
   }
-  Result<uint64_t> rss = MeasureServerPeakRss(16, 16, options.joints, options.quick ? 100 : 250, options.quick ? 0.5 : 2.0);
+  if (options.quick) report.rss_streams = report.rss_subscribers = 4;
+  Result<uint64_t> rss = MeasureServerPeakRss(report.rss_streams, report.rss_subscribers, options.joints,
+                                              options.quick ? 100 : 250, options.quick ? 0.5 : 2.0);
   if (!rss) return rss.error();
   report.peak_rss_bytes = *rss;
   return report;
@@ -425,8 +428,8 @@ std::string FormatThroughputReport(const ThroughputReport& r) {
                   RatioBoundMeaning(q.bound));
     out += line;
   }
-  std::snprintf(line, sizeof line, "  server peak RSS at 16 streams x 16 subscribers: %.1f MB\n",
-                static_cast<double>(r.peak_rss_bytes) / (1 << 20));
+  std::snprintf(line, sizeof line, "  server peak RSS at %zu streams x %zu subscribers: %.1f MB\n", r.rss_streams,
+                r.rss_subscribers, static_cast<double>(r.peak_rss_bytes) / (1 << 20));
   out += line;
   out += "{\"benchmark\":\"throughput\",\"joints\":" + std::to_string(r.options.joints) + ",\"cases\":[";
   for (size_t i = 0; i < r.cases.size(); ++i) {
@@ -448,7 +451,8 @@ std::string FormatThroughputReport(const ThroughputReport& r) {
                   r.ratios[i].subscribers, r.ratios[i].server_over_raw, RatioBoundName(r.ratios[i].bound));
     out += line;
   }
-  std::snprintf(line, sizeof line, "],\"peak_rss_bytes_16x16\":%" PRIu64 "}\n", r.peak_rss_bytes);
+  std::snprintf(line, sizeof line, "],\"peak_rss\":{\"streams\":%zu,\"subscribers\":%zu,\"bytes\":%" PRIu64 "}}\n",
+                r.rss_streams, r.rss_subscribers, r.peak_rss_bytes);
   out += line;
   return out;
 }

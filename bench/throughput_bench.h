@@ -54,7 +54,8 @@ struct ThroughputReport {
   ThroughputBenchOptions options;
   std::vector<ThroughputCase> cases;
   std::vector<ThroughputRatio> ratios;  // one per fan-out, in options.fan_outs order
-  uint64_t peak_rss_bytes = 0;        // VmHWM of this process after the 16 x 16 case (server inside)
+  uint64_t peak_rss_bytes = 0;        // VmHWM of a server process serving rss_streams x rss_subscribers
+  size_t rss_streams = 16, rss_subscribers = 16;  // 4 x 4 with --quick: 256 rig builds are slow under sanitizers
   uint64_t baseline_rss_bytes = 0;    // VmHWM before any server ran
 };
 
