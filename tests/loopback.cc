@@ -9,9 +9,10 @@
 
 namespace animera::test {
 
-RunningServer::RunningServer(server::ServerConfig config, std::string ingress, std::string subscribers) {
-  config.ingress = {std::move(ingress)};
-  config.subscribers = {std::move(subscribers)};
+RunningServer::RunningServer(server::ServerConfig config, std::vector<std::string> ingress,
+                             std::vector<std::string> subscribers) {
+  config.ingress = std::move(ingress);
+  config.subscribers = std::move(subscribers);
   config.stats_interval_ms = 50;
   server::ServeOptions options;
   options.handle_signals = false;

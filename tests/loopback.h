@@ -18,15 +18,17 @@
 
 namespace animera::test {
 
-// A server on 127.0.0.1 (ephemeral ports unless told), running in a thread for the fixture's lifetime.
+// A server on 127.0.0.1 (ephemeral ports unless other addresses are given), running in a thread for the fixture's lifetime.
 // Stats are reported every 50 ms so tests see them soon.
 class RunningServer {
  public:
   explicit RunningServer(server::ServerConfig config = server::DefaultServerConfig(),
-                         std::string ingress = "127.0.0.1:0", std::string subscribers = "127.0.0.1:0");
+                         std::vector<std::string> ingress = {"127.0.0.1:0"},
+                         std::vector<std::string> subscribers = {"127.0.0.1:0"});
   ~RunningServer();
-  net::Endpoint ingress() const { return server_->ingress()[0]; }
-  net::Endpoint subscribers() const { return server_->subscribers()[0]; }
+  // The bound addresses, in the order given.
+  net::Endpoint ingress(size_t i = 0) const { return server_->ingress()[i]; }
+  net::Endpoint subscribers(size_t i = 0) const { return server_->subscribers()[i]; }
   server::Server& get() { return *server_; }
 
  private:

@@ -246,27 +246,19 @@ TEST(ServerEndToEnd, StaticDestinationReceivesFramesWithoutSubscribing) {
 TEST(ServerEndToEnd, StreamingOnOneSocketStillServesTheOthers) {
   Result<net::UdpSocket> probe = net::UdpSocket::Bind(net::Endpoint::LoopbackV6(0));
   if (!probe.ok()) GTEST_SKIP() << "no IPv6 loopback on this machine: " << probe.message();
-  server::ServerConfig config = server::DefaultServerConfig();
-  config.ingress = {"127.0.0.1:0", "[::1]:0"};
-  config.subscribers = {"127.0.0.1:0"};
-  server::ServeOptions options;
-  options.handle_signals = false;
-  options.summary = false;
-  Result<std::unique_ptr<server::Server>> s = server::Server::Start(std::move(config), options);
-  ASSERT_TRUE(s.ok()) << s.message();
-  std::thread loop([&] { (*s)->Run(); });
+  RunningServer server(server::DefaultServerConfig(), {"127.0.0.1:0", "[::1]:0"});
   const Skeleton cmu = Builtin("cmu.bvh");
-  Result<client::Sender> v4 = client::Sender::Open((*s)->ingress()[0], "four");
-  Result<client::Sender> v6 = client::Sender::Open((*s)->ingress()[1], "six");
+  Result<client::Sender> v4 = client::Sender::Open(server.ingress(0), "four");
+  Result<client::Sender> v6 = client::Sender::Open(server.ingress(1), "six");
   ASSERT_TRUE(v4.ok() && v6.ok());
   ASSERT_TRUE(v4->Announce(cmu).ok());
   ASSERT_TRUE(v6->Announce(cmu).ok());
   wire::SubscriptionRequest request;
   request.rig_name = "ipi";
   request.stream = "four";
-  Result<client::Subscriber> four = client::Subscriber::Subscribe((*s)->subscribers()[0], request);
+  Result<client::Subscriber> four = client::Subscriber::Subscribe(server.subscribers(), request);
   request.stream = "six";
-  Result<client::Subscriber> six = client::Subscriber::Subscribe((*s)->subscribers()[0], request);
+  Result<client::Subscriber> six = client::Subscriber::Subscribe(server.subscribers(), request);
   ASSERT_TRUE(four.ok() && six.ok());
   const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
   client::TargetFrame got;
@@ -274,7 +266,7 @@ TEST(ServerEndToEnd, StreamingOnOneSocketStillServesTheOthers) {
     ASSERT_TRUE(v4->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
     ASSERT_TRUE(four->WaitForFrame(v4->sequence() - 1, 2s, got)) << i;
   }
-  EXPECT_GT((*s)->fast_path_entries(), 0u) << "the streak should have put the loop on its fast path";
+  EXPECT_GT(server.get().fast_path_entries(), 0u) << "the streak should have put the loop on its fast path";
   // Control traffic is answered while frames flow on the other socket.
   const uint64_t asked = net::MonotonicNowNs();
   const Result<wire::StatsInfo> stats = four->RequestStats();
@@ -287,30 +279,20 @@ TEST(ServerEndToEnd, StreamingOnOneSocketStillServesTheOthers) {
   EXPECT_LT(got.client_receive_time_ns - sent, 50'000'000u) << "the other ingress socket waited too long";
   ASSERT_TRUE(v4->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
   EXPECT_TRUE(four->WaitForFrame(v4->sequence() - 1, 2s, got));
-  (*s)->Stop();
-  loop.join();
 }
 
 TEST(ServerEndToEnd, WorksOverIpv6Loopback) {
   Result<net::UdpSocket> probe = net::UdpSocket::Bind(net::Endpoint::LoopbackV6(0));
   if (!probe.ok()) GTEST_SKIP() << "no IPv6 loopback on this machine: " << probe.message();
-  server::ServerConfig config = server::DefaultServerConfig();
-  config.ingress = {"[::1]:0"};
-  config.subscribers = {"[::1]:0"};
-  server::ServeOptions options;
-  options.handle_signals = false;
-  options.summary = false;
-  Result<std::unique_ptr<server::Server>> s = server::Server::Start(std::move(config), options);
-  ASSERT_TRUE(s.ok()) << s.message();
-  std::thread loop([&] { (*s)->Run(); });
+  RunningServer server(server::DefaultServerConfig(), {"[::1]:0"}, {"[::1]:0"});
   const Skeleton cmu = Builtin("cmu.bvh");
-  Result<client::Sender> sender = client::Sender::Open((*s)->ingress()[0], "six");
+  Result<client::Sender> sender = client::Sender::Open(server.ingress(), "six");
   ASSERT_TRUE(sender.ok());
   ASSERT_TRUE(sender->Announce(cmu).ok());
   wire::SubscriptionRequest request;
   request.stream = "six";
   request.rig_name = "ipi";
-  Result<client::Subscriber> sub = client::Subscriber::Subscribe((*s)->subscribers()[0], request);
+  Result<client::Subscriber> sub = client::Subscriber::Subscribe(server.subscribers(), request);
   ASSERT_TRUE(sub.ok()) << sub.message();
   EXPECT_TRUE(sub->local_endpoint().is_v6());
   const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
@@ -318,8 +300,6 @@ TEST(ServerEndToEnd, WorksOverIpv6Loopback) {
   client::TargetFrame got;
   EXPECT_TRUE(sub->WaitForFrame(0, 2s, got));
   EXPECT_EQ(got.rotations.size(), 22u);
-  (*s)->Stop();
-  loop.join();
 }
 
 }  // namespace

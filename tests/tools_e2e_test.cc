@@ -318,7 +318,7 @@ TEST(ToolsEndToEnd, ARecorderSubscribesAgainAfterTheServerRestarts) {
   play.max_frames = 20;
   ASSERT_TRUE(Play(capture.skeleton, capture.motion, play).ok());
   first.reset();  // the server goes away and comes back on the same ports, knowing nobody
-  RunningServer second(config, ingress.ToString(), subscribers.ToString());
+  RunningServer second(config, {ingress.ToString()}, {subscribers.ToString()});
   std::this_thread::sleep_for(200ms);  // a heartbeat, its Error, and the new Subscribe
   ASSERT_TRUE(Play(capture.skeleton, capture.motion, play).ok());
   std::this_thread::sleep_for(100ms);
