@@ -52,9 +52,8 @@ RawRelay::~RawRelay() {
 void RawRelay::Run() {
   std::vector<uint8_t> reply(reply_bytes_, 0x5a);
   if (mode_ == RelayMode::kBatched) {
-    net::ReceiveBatch batch(64, 2048);
+    net::ReceiveBatch batch(64);  // the server's slot size: both receive every byte of a request
     net::SendBatch out(64 * std::max<size_t>(1, destinations_.size()));
-    std::vector<net::Endpoint> senders(64);
     while (!stop_.load(std::memory_order_relaxed)) {
       const int n = socket_.Receive(batch);
       if (n <= 0) {
@@ -65,9 +64,8 @@ void RawRelay::Run() {
       received_.fetch_add(static_cast<uint64_t>(n), std::memory_order_relaxed);
       out.Clear();
       for (int i = 0; i < n; ++i) {
-        senders[static_cast<size_t>(i)] = batch[static_cast<size_t>(i)].sender;
         if (destinations_.empty()) {
-          out.Add(reply, senders[static_cast<size_t>(i)]);
+          out.Add(reply, batch[static_cast<size_t>(i)].sender);
         } else {
           for (const net::Endpoint& d : destinations_) out.Add(reply, d);
         }

@@ -78,7 +78,10 @@ class Receivers {
         for (size_t i = 0; i < fds.size(); ++i) {
           if (!(fds[i].revents & POLLIN)) continue;
           int n;
-          while ((n = sockets_[i].Receive(batch)) > 0) received_.fetch_add(static_cast<uint64_t>(n), std::memory_order_relaxed);
+          while ((n = sockets_[i].Receive(batch)) > 0) {
+            received_.fetch_add(static_cast<uint64_t>(n), std::memory_order_relaxed);
+            last_bytes_.store(batch[0].bytes.size(), std::memory_order_relaxed);
+          }
         }
       }
     });
@@ -89,12 +92,14 @@ class Receivers {
   }
   ~Receivers() { Stop(); }
   uint64_t received() const { return received_.load(std::memory_order_relaxed); }
+  size_t last_bytes() const { return last_bytes_.load(std::memory_order_relaxed); }  // of a datagram received
   std::vector<net::UdpSocket>& sockets() { return sockets_; }
 
  private:
   std::vector<net::UdpSocket> sockets_;
   std::atomic<bool> stop_{false};
   std::atomic<uint64_t> received_{0};
+  std::atomic<size_t> last_bytes_{0};
   std::thread thread_;
 };
 
@@ -324,6 +329,9 @@ Result<ThroughputReport> RunThroughputBench(const ThroughputBenchOptions& option
   const SyntheticPair pair = MakeSyntheticPair(options.joints, 150, false);
   const int server_cpu = 0, load_cpu = std::thread::hardware_concurrency() > 1 ? 1 : 0;
 
+  // The relay answers with as many bytes as the server did: the size of the TargetFrames the server
+  // cases received (measured, so it follows the protocol), before any server case ran an estimate.
+  size_t reply_bytes = 64 + 16 * options.joints + 48;
   auto server_case = [&](const std::string& name, size_t streams, size_t per_stream) -> Result<ThroughputCase> {
     ServerTarget target;
     if (Status s = target.Start(server_cpu); !s) return s.error();
@@ -334,16 +342,16 @@ Result<ThroughputReport> RunThroughputBench(const ThroughputBenchOptions& option
     if (Status s = Subscribe(pair, streams, per_stream, sender, receivers, target.ingress(), target.subscribers()); !s) return s.error();
     receivers.Start(load_cpu);
     PinTo(load_cpu);
-    return Sweep(name, streams, streams * per_stream, sender, receivers, target.ingress(), options);
+    ThroughputCase c = Sweep(name, streams, streams * per_stream, sender, receivers, target.ingress(), options);
+    if (receivers.last_bytes() > 0) reply_bytes = receivers.last_bytes();
+    return c;
   };
   auto raw_case = [&](const std::string& name, size_t fan_out) -> Result<ThroughputCase> {
     Receivers receivers;
     if (Status s = receivers.Open(fan_out); !s) return s.error();
     std::vector<net::Endpoint> destinations;
     for (auto& s : receivers.sockets()) destinations.push_back(s.LocalEndpoint());
-    // The relay answers with as many bytes as the server does (a TargetFrame of the same joints).
-    const size_t reply = 64 + 16 * options.joints + 48;
-    Result<std::unique_ptr<RawRelay>> relay = RawRelay::Start(RelayMode::kBatched, reply, destinations, server_cpu);
+    Result<std::unique_ptr<RawRelay>> relay = RawRelay::Start(RelayMode::kBatched, reply_bytes, destinations, server_cpu);
     if (!relay) return relay.error();
     Sender sender;
     if (Status s = sender.Open(pair, 1); !s) return s.error();

@@ -222,7 +222,7 @@ TEST(ServerEndToEnd, StaticDestinationReceivesFramesWithoutSubscribing) {
   Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), {.nonblocking = false});
   ASSERT_TRUE(receiver.ok());
   server::ServerConfig config = server::DefaultServerConfig();
-  config.destinations.push_back({receiver->LocalEndpoint().ToString(), "mocap", "humanik", "", "", true, "test"});
+  config.destinations.push_back({receiver->LocalEndpoint().ToString(), "mocap", "humanik", "", "", true});
   RunningServer server(config);
   const Skeleton cmu = Builtin("cmu.bvh");
   Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");

@@ -100,8 +100,7 @@ int RunDemo(const std::vector<std::string>& arguments) {
   uint64_t last_sequence = 0, received = 0;
   const uint64_t until = net::MonotonicNowNs() + static_cast<uint64_t>(seconds * 1e9);
   while (net::MonotonicNowNs() < until) {
-    if (!subscriber->WaitForFrame(last_sequence, std::chrono::milliseconds(200), frame)) continue;
-    if (frame.sequence <= last_sequence) continue;
+    if (!subscriber->WaitForFrame(last_sequence, std::chrono::milliseconds(200), frame)) continue;  // newer only
     received += 1;
     last_sequence = frame.sequence;
     if (frame.client_receive_time_ns >= frame.capture_time_ns) end_to_end.Record(frame.client_receive_time_ns - frame.capture_time_ns);
@@ -114,7 +113,7 @@ int RunDemo(const std::vector<std::string>& arguments) {
 
   if (!played) return Fail("player: " + played.message(), kExitFailure);
   std::printf("player: %s\n", played->Format().c_str());
-  std::printf("subscriber: %" PRIu64 " frames received of %" PRIu64 " sent (%" PRIu64 " kept as newest)", counters.frames,
+  std::printf("subscriber: %" PRIu64 " frames received of %" PRIu64 " sent (%" PRIu64 " seen by this loop)", counters.frames,
               played->frames, received);
   std::printf("; capture to subscriber p50 %.1f us, p99 %.1f us, max %.1f us\n", static_cast<double>(end_to_end.Percentile(0.5)) / 1e3,
               static_cast<double>(end_to_end.Percentile(0.99)) / 1e3, static_cast<double>(end_to_end.max()) / 1e3);

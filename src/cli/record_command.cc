@@ -63,7 +63,6 @@ int RunRecord(const std::vector<std::string>& arguments) {
   options.path = *args->Get("out");
   options.duration_seconds = duration->value_or(0);
   const bool quiet = args->Has("quiet");
-  std::string what;
   if (!subscribe) {
     Result<net::Endpoint> listen = net::Endpoint::Parse(*args->Get("listen"));
     if (!listen) return Fail("--listen: " + listen.message(), kExitUsage);

@@ -33,10 +33,6 @@ constexpr const char* kHelp =
     "  --out FILE            where to write; .csv or .bvh\n"
     "  --quiet               no report, no progress\n";
 
-bool EndsWith(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
-
 }  // namespace
 
 int RunRetarget(const std::vector<std::string>& arguments) {
@@ -53,8 +49,8 @@ int RunRetarget(const std::vector<std::string>& arguments) {
   }
   if (!args->positional.empty()) return Fail("unexpected argument '" + args->positional[0] + "'", kExitUsage);
   const std::string out = *args->Get("out");
-  const bool csv = EndsWith(out, ".csv");
-  if (!csv && !EndsWith(out, ".bvh")) return Fail("--out must name a .csv or .bvh file: " + out, kExitUsage);
+  const bool csv = out.ends_with(".csv");
+  if (!csv && !out.ends_with(".bvh")) return Fail("--out must name a .csv or .bvh file: " + out, kExitUsage);
   const bool quiet = args->Has("quiet");
 
   Result<BvhFile> source = LoadBvh(*args->Get("source"));

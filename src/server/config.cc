@@ -76,8 +76,6 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
     } else if (key == "destination") {
       Destination d;
       d.address = std::string(t.size() > 1 ? t[1] : "");
-      d.where = reader.Here();
-      d.where.resize(d.where.size() - 2);  // "file:line"
       for (size_t i = 2; i < t.size(); ++i) {
         const std::string_view k = t[i];
         if (k == "no-align") {

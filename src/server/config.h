@@ -31,7 +31,6 @@ struct Destination {
   std::string preset;
   std::string joint_map;  // map file contents
   bool align_rest_pose = true;
-  std::string where;      // "file:line", for messages
 };
 
 struct ServerConfig {

@@ -48,7 +48,6 @@ struct Engine::Subscriber {
   std::vector<AlignedVector<uint8_t>> frames;
   size_t next_frame = 0;
   size_t frames_waiting = 0;  // in outgoing()
-  uint64_t frames_sent = 0;
   Stream* stream = nullptr;
 };
 
@@ -241,17 +240,14 @@ void Engine::StampSendTime(uint64_t now_ns) {
 }
 
 void Engine::FinishSend(std::span<const char> sent) {
-  size_t frame = 0;
   for (size_t i = 0; i < outgoing_.size() && i < sent.size(); ++i) {
     const Outbound& o = outgoing_[i];
     if (!o.is_frame) continue;
-    Subscriber* s = outgoing_owner_[frame++];
     if (!sent[i]) {
       Drop(DropReason::kSendFailed);
       continue;
     }
     ++stats_.frames_out;
-    ++s->frames_sent;
     const fb::TargetFrame* f = fb::GetTargetFrame(o.bytes.data());
     if (f->server_send_time_ns() >= f->server_receive_time_ns()) {
       stats_.server.Record(f->server_send_time_ns() - f->server_receive_time_ns());
@@ -267,7 +263,6 @@ void Engine::FinishSend(std::span<const char> sent) {
 // --- Skeletons --------------------------------------------------------------------------------------
 
 void Engine::OnAnnouncement(const Inbound& d) {
-  ++stats_.announcements;
   const fb::SkeletonAnnouncement* a = fb::GetSkeletonAnnouncement(d.bytes.data());
   Stream& stream = StreamNamed(std::string_view(a->stream()->data(), a->stream()->size()));
   // Sources repeat their announcement; identical bytes need no parsing (and no allocation).

@@ -64,7 +64,7 @@ struct RigBuild {
 };
 
 struct EngineStats {
-  uint64_t datagrams_in = 0, frames_in = 0, frames_out = 0, announcements = 0;
+  uint64_t datagrams_in = 0, frames_in = 0, frames_out = 0;
   wire::DropCounts drops{};
   LatencyHistogram server;      // receive -> send, per frame sent
   LatencyHistogram network_in;  // source send -> server receive (same host clock)
@@ -104,7 +104,6 @@ class Engine {
   const EngineStats& stats() const { return stats_; }
   wire::StatsInfo Snapshot(uint64_t now_ns) const;
   size_t subscriber_count() const;
-  size_t stream_count() const { return streams_.size(); }
   const ServerConfig& config() const { return config_; }
 
  private:
@@ -162,7 +161,7 @@ class Engine {
   std::unordered_map<SubscriberKey, uint64_t, KeyHash, KeyEqual> by_key_;
   std::vector<Stream*> touched_;       // streams with a new frame in the current batch
   std::vector<Outbound> outgoing_;
-  std::vector<Subscriber*> outgoing_owner_;  // per outgoing frame, for latency bookkeeping
+  std::vector<Subscriber*> outgoing_owner_;  // per outgoing frame: whose frame slots FinishSend frees
   // Replies to control requests live here until sent (control traffic: allocation is fine).
   std::vector<std::unique_ptr<flatbuffers::FlatBufferBuilder>> replies_;
   std::vector<std::unique_ptr<net::Endpoint>> reply_to_;

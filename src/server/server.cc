@@ -38,7 +38,6 @@ struct Server::Loop {
   uv_timer_t tick{}, stop_timer{};
   uv_signal_t sigint{}, sigterm{}, sighup{};
   uv_async_t stop_async{};
-  int exit_code = 0;
   uint64_t last_stats_ns = 0;
   wire::StatsInfo previous;
   mutable std::mutex latest_mutex;  // guards `latest` only; the frame path never takes it
@@ -418,7 +417,7 @@ int Server::Run() {
   }
   if (l.display_dirty) std::fputc('\n', l.options.log);
   if (l.options.summary) std::printf("%s", FormatSummary(final_stats).c_str());
-  return l.exit_code;
+  return 0;
 }
 
 void Server::Stop() { uv_async_send(&loop_->stop_async); }

@@ -14,6 +14,7 @@ namespace animera::tools {
 namespace {
 
 constexpr uint64_t kMaxWaitNs = 100'000'000;
+static_assert(kMaxPayload == wire::kMaxDatagram, "a recording holds any datagram the protocol allows");
 
 bool HasIdentifier(std::span<const uint8_t> d, const char* identifier) {
   return d.size() >= 8 && std::memcmp(d.data() + 4, identifier, 4) == 0;
@@ -127,7 +128,6 @@ RecordReport Recorder::Run(const std::atomic<bool>* stop) {
   uint64_t wait_deadline = start + ack_timeout_ns, next_subscribe = start, heartbeat_ns = 1'000'000'000;
   uint64_t next_heartbeat = kNever;
   int sent_attempts = 0;
-  bool held = false;           // the server holds a subscription to end with an Unsubscribe
   bool resubscribing = false;  // after the server forgot us: resend until answered, however long
 
   const auto send = [&](const std::vector<uint8_t>& bytes, uint64_t& counter) {
@@ -148,7 +148,6 @@ RecordReport Recorder::Run(const std::atomic<bool>* stop) {
       }
       // The server no longer knows us (it restarted): subscribe again.
       phase = Phase::kWaiting;
-      held = false;
       resubscribing = true;
       sent_attempts = 0;
       next_subscribe = now;
@@ -158,9 +157,8 @@ RecordReport Recorder::Run(const std::atomic<bool>* stop) {
     }
     if (ack.heartbeat_interval_ms > 0) heartbeat_ns = uint64_t{ack.heartbeat_interval_ms} * 1'000'000;
     if (phase == Phase::kWaiting) next_heartbeat = now + heartbeat_ns;
-    phase = Phase::kHeld;
+    phase = Phase::kHeld;  // the server holds a subscription, to end with an Unsubscribe
     resubscribing = false;
-    held = true;
   };
 
   uint64_t last_arrival = 0;
@@ -223,9 +221,9 @@ RecordReport Recorder::Run(const std::atomic<bool>* stop) {
           r.failure = a.message();
           break;
         }
-        if (HasIdentifier(d.bytes, "AMTF") || HasIdentifier(d.bytes, "AMSF")) {
+        if (HasIdentifier(d.bytes, fb::TargetFrameIdentifier()) || HasIdentifier(d.bytes, fb::SourceFrameIdentifier())) {
           ++r.frames;
-        } else if (HasIdentifier(d.bytes, "AMAK")) {
+        } else if (HasIdentifier(d.bytes, fb::SubscriptionAckIdentifier())) {
           ++r.acks;
           if (s.subscribe) on_ack(d.bytes, d.receive_time_ns);
         }
@@ -234,7 +232,7 @@ RecordReport Recorder::Run(const std::atomic<bool>* stop) {
     }
   }
 
-  if (held) {
+  if (phase == Phase::kHeld) {
     uint64_t unsubscribes = 0;
     send(s.unsubscribe_bytes, unsubscribes);
   }

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT
 //
 // The recorder behind `animera record`: every datagram a socket receives goes into a recording file
-// (tools/recording.h) exactly as it arrived, with its CLOCK_MONOTONIC receive time (the time right after
-// the recvmmsg call that returned it, so datagrams of one batch share it).
+// (tools/recording.h) exactly as it arrived, with its arrival time on CLOCK_MONOTONIC: the kernel's own
+// receive stamp of that datagram (net::ArrivalMonotonicNs), so datagrams read in one batch keep theirs.
 //
 // Two modes:
 //   - listen: binds an address and records whatever arrives there, from anyone (in place of a server,
