@@ -22,7 +22,7 @@ constexpr const char* kUsage =
     "  dump       list a recording, or write its frames as CSV\n"
     "  retarget   retarget a whole BVH capture onto a target skeleton, to CSV or BVH\n"
     "  inspect    list a skeleton's joints; with two skeletons, the joint map coverage\n"
-    "  bench      benchmarks: `animera bench kernel`\n"
+    "  bench      benchmarks: `animera bench kernel|latency|throughput`\n"
     "\n"
     "`animera COMMAND --help` describes a command.\n";
 
