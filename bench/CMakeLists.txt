@@ -4,7 +4,7 @@
 # Google Benchmark program and `animera bench kernel` measure exactly the same code.
 add_library(animera_bench_kernels STATIC kernel_competitors.cc kernel_table.cc synthetic_rig.cc)
 target_include_directories(animera_bench_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(animera_bench_kernels PUBLIC animera_core)
+target_link_libraries(animera_bench_kernels PUBLIC animera_rig)
 
 # The network benchmarks: the server against a raw relay doing no work, in the same run.
 add_library(animera_bench_network STATIC latency_bench.cc throughput_bench.cc raw_relay.cc svg_plot.cc)

@@ -11,10 +11,12 @@
 
 #include "kernel/retarget_job.h"
 #include "rig/joint_map.h"
-#include "rig/rig_builder.h"
-#include "server/engine.h"
+#include "rig/retarget_builder.h"
+#include "engine/engine.h"
+#include "protocols/native/decoder.h"
+#include "server/config.h"
 #include "synthetic_rig.h"
-#include "wire/messages.h"
+#include "protocols/native/messages.h"
 
 namespace animera::bench {
 namespace {
@@ -26,16 +28,16 @@ std::vector<uint8_t> Bytes(const flatbuffers::FlatBufferBuilder& b) {
 // A running engine with one ready subscriber, and a queue of source frames to feed it.
 struct EngineRig {
   explicit EngineRig(size_t joints) : pair(MakeSyntheticPair(joints, 150, false)) {
-    engine = std::make_unique<server::Engine>(
-        server::DefaultServerConfig(), [this](std::unique_ptr<server::RigBuild> b) { builds.push_back(std::move(b)); }, 1);
+    engine = std::make_unique<engine::Engine>(
+        server::DefaultServerConfig(), [this](std::unique_ptr<engine::RetargetBuild> b) { builds.push_back(std::move(b)); }, 1);
     flatbuffers::FlatBufferBuilder b;
-    wire::BuildSkeletonAnnouncement(b, "bench", 1, pair.source);
+    native::BuildSkeletonAnnouncement(b, "bench", 1, pair.source);
     std::vector<uint8_t> announcement = Bytes(b);
     Feed(announcement, true);
-    wire::SubscriptionRequest request;
+    SubscriptionRequest request;
     request.stream = "bench";
     request.target = pair.target;
-    wire::BuildSubscription(b, request);
+    native::BuildSubscription(b, request);
     std::vector<uint8_t> subscription = Bytes(b);
     Feed(subscription, false);
     for (auto& build : builds) {
@@ -50,15 +52,14 @@ struct EngineRig {
       pose[j] = Quat{std::sin(a), 0.0f, 0.0f, std::cos(a)};
     }
     for (uint64_t i = 1; i <= kFrames; ++i) {
-      wire::BuildSourceFrame(b, {"bench", i, 1, i, i, Vec3(0, 1, 0)}, pose);
+      native::BuildSourceFrame(b, {"bench", i, 1, i, i, Vec3(0, 1, 0)}, pose);
       frames.push_back(Bytes(b));
     }
   }
 
   void Feed(std::vector<uint8_t>& d, bool ingress) {
-    server::Inbound in{std::span<uint8_t>(d), from, 2, false, 0};
-    ingress ? engine->OnIngress(std::span<server::Inbound>(&in, 1))
-            : engine->OnSubscriber(std::span<server::Inbound>(&in, 1), 2);
+    Datagram in{std::span<uint8_t>(d), from, 2, false, 0};
+    engine->OnDatagrams(std::span<Datagram>(&in, 1), ingress ? ingress_decoder : subscriber_decoder, 2);
     Finish();
   }
   void Finish() {
@@ -68,8 +69,10 @@ struct EngineRig {
 
   static constexpr uint64_t kFrames = 1 << 14;
   SyntheticPair pair;
-  std::unique_ptr<server::Engine> engine;
-  std::vector<std::unique_ptr<server::RigBuild>> builds;
+  native::Decoder ingress_decoder{native::Port::kIngress};
+  native::Decoder subscriber_decoder{native::Port::kSubscribers};
+  std::unique_ptr<engine::Engine> engine;
+  std::vector<std::unique_ptr<engine::RetargetBuild>> builds;
   std::vector<std::vector<uint8_t>> frames;
   std::vector<char> sent = std::vector<char>(64, 1);
   net::Endpoint from = net::Endpoint::LoopbackV4(1000);
@@ -101,28 +104,28 @@ void FramePath(benchmark::State& state) {
 // Its parts, each on the same datagram.
 void Verify(benchmark::State& state) {
   EngineRig rig(static_cast<size_t>(state.range(0)));
-  for (auto _ : state) benchmark::DoNotOptimize(wire::Inspect(rig.frames[0]));
+  for (auto _ : state) benchmark::DoNotOptimize(native::Inspect(rig.frames[0]));
 }
 
 void CheckRotations(benchmark::State& state) {
   EngineRig rig(static_cast<size_t>(state.range(0)));
   auto* frame = fb::GetMutableSourceFrame(rig.frames[0].data());
-  const std::span<Quat> rotations(const_cast<Quat*>(wire::Rotations(*frame).data()), frame->rotations()->size());
+  const std::span<Quat> rotations(const_cast<Quat*>(native::Rotations(*frame).data()), frame->rotations()->size());
   for (auto _ : state) {
-    benchmark::DoNotOptimize(wire::CheckRotations(rotations));
+    benchmark::DoNotOptimize(animera::CheckRotations(rotations));
     benchmark::ClobberMemory();
   }
 }
 
 void Retarget(benchmark::State& state) {
   EngineRig rig(static_cast<size_t>(state.range(0)));
-  Result<Rig> built = BuildRig(rig.pair.source, rig.pair.target, AutoJointMap(rig.pair.source, rig.pair.target), RigOptions{});
+  Result<animera::Retarget> built = BuildRetarget(rig.pair.source, rig.pair.target, AutoJointMap(rig.pair.source, rig.pair.target), RetargetOptions{});
   if (!built) {
     state.SkipWithError(built.message().c_str());
     return;
   }
   const auto* frame = fb::GetSourceFrame(rig.frames[0].data());
-  const std::span<const Quat> source = wire::Rotations(*frame);
+  const std::span<const Quat> source = native::Rotations(*frame);
   AlignedVector<Quat> target(built->table.target_joint_count);
   Vec3 root(0.0f);
   for (auto _ : state) {

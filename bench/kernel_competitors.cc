@@ -30,10 +30,10 @@ KernelBenchRig MakeKernelBenchRig(size_t joints, Isa isa, uint32_t seed) {
   r.target = std::move(pair.target);
   JointMap map;
   for (size_t i = 0; i < joints; ++i) map.source_of_target.push_back(static_cast<int>(i));
-  RigOptions options;
+  RetargetOptions options;
   options.align_rest_pose = false;  // naive does not align; all variants compute the same rotations
   options.isa = isa;
-  r.rig = std::move(BuildRig(r.source, r.target, map, options).value());
+  r.rig = std::move(BuildRetarget(r.source, r.target, map, options).value());
   std::normal_distribution<double> n(0.0, 1.0);
   for (size_t i = 0; i < joints; ++i) r.pose.push_back(FromGlm(glm::normalize(glm::dquat(n(rng), n(rng), n(rng), n(rng)))));
 
@@ -49,7 +49,7 @@ KernelBenchRig MakeKernelBenchRig(size_t joints, Isa isa, uint32_t seed) {
     r.target_rest_local.push_back(tl);
   }
   // The glm variant gets the rig's own A and C, unpacked from the SIMD blocks.
-  const RigTable& t = r.rig.table;
+  const RetargetTable& t = r.rig.table;
   const uint32_t w = t.lane_width, lanes = w / 4;
   r.a.resize(joints);
   r.c.resize(joints);

@@ -16,7 +16,7 @@
 #include <glm/mat4x4.hpp>
 
 #include "base/aligned_allocator.h"
-#include "rig/rig_builder.h"
+#include "rig/retarget_builder.h"
 
 namespace animera::bench {
 
@@ -25,7 +25,7 @@ namespace animera::bench {
 // per-joint work and none has chains to skip.
 struct KernelBenchRig {
   Skeleton source, target;
-  Rig rig;
+  Retarget rig;
   AlignedVector<Quat> pose;  // one source frame, as it arrives on the wire
 
   // For naive: rest world matrices, rest local matrices, parents.

@@ -15,9 +15,9 @@
 #include "raw_relay.h"
 #include "server/server.h"
 #include "synthetic_rig.h"
-#include "io/text_reader.h"
+#include "base/text_reader.h"
 #include "svg_plot.h"
-#include "wire/messages.h"
+#include "protocols/native/messages.h"
 
 namespace animera::bench {
 namespace {
@@ -94,17 +94,17 @@ class ServerPath {
     Result<Client> client = Client::Open(options.busy_poll);
     if (!client) return client.error();
     client_ = std::move(*client);
-    wire::BuildSkeletonAnnouncement(builder_, "latency", 1, pair.source);
+    native::BuildSkeletonAnnouncement(builder_, "latency", 1, pair.source);
     const std::vector<uint8_t> announcement = Bytes(builder_);
-    wire::SubscriptionRequest request;
+    SubscriptionRequest request;
     request.stream = "latency";
     request.target = pair.target;
     request.request_id = 1;
-    wire::BuildSubscription(builder_, request);
+    native::BuildSubscription(builder_, request);
     const std::vector<uint8_t> subscription = Bytes(builder_);
-    request.action = fb::SubscriptionAction::Heartbeat;
+    request.action = SubscriptionAction::kHeartbeat;
     request.target.reset();
-    wire::BuildSubscription(builder_, request);
+    native::BuildSubscription(builder_, request);
     heartbeat_ = Bytes(builder_);
     for (int attempt = 0; attempt < 20; ++attempt) {
       client_.Send(announcement, ingress_);
@@ -113,7 +113,7 @@ class ServerPath {
       ssize_t n;
       while ((n = client_.Receive(buffer_.data(), buffer_.size(), deadline)) >= 0) {
         const std::span<const uint8_t> d(buffer_.data(), static_cast<size_t>(n));
-        if (wire::Inspect(d).kind != wire::MessageKind::kSubscriptionAck) continue;
+        if (native::Inspect(d).kind != native::MessageKind::kSubscriptionAck) continue;
         const fb::SubscriptionAck* ack = fb::GetSubscriptionAck(d.data());
         if (ack->status() == fb::AckStatus::Error) {
           return MakeError("the server refused the benchmark's subscription: " + ack->message()->str());
@@ -134,24 +134,24 @@ class ServerPath {
   ~ServerPath() { Stop(); }
 
   // The frame as sent, for the relay to send the same bytes.
-  std::span<const uint8_t> frame() const { return wire::Bytes(builder_); }
+  std::span<const uint8_t> frame() const { return native::Bytes(builder_); }
 
   // One frame there and back; false when no answer came within the timeout.
   bool RoundTrip(std::span<const Quat> pose, LatencyReport* report) {
     ++sequence_;
     // Built before the clock is read, so the round trip starts where the relay's does: at the send
     // call. The send time goes into the finished buffer in place.
-    wire::BuildSourceFrame(builder_, {"latency", sequence_, 1, 1, 1, Vec3(0, 90, 0)}, pose);
+    native::BuildSourceFrame(builder_, {"latency", sequence_, 1, 1, 1, Vec3(0, 90, 0)}, pose);
     auto* frame = flatbuffers::GetMutableRoot<fb::SourceFrame>(builder_.GetBufferPointer());
     const uint64_t sent = MonotonicNowNs();
     frame->mutate_capture_time_ns(sent);
     frame->mutate_send_time_ns(sent);
-    client_.Send(wire::Bytes(builder_), ingress_);
+    client_.Send(native::Bytes(builder_), ingress_);
     ssize_t n;
     while ((n = client_.Receive(buffer_.data(), buffer_.size(), sent + kTimeoutNs)) >= 0) {
       const uint64_t received = MonotonicNowNs();
       const std::span<const uint8_t> d(buffer_.data(), static_cast<size_t>(n));
-      if (wire::Inspect(d).kind != wire::MessageKind::kTargetFrame) continue;
+      if (native::Inspect(d).kind != native::MessageKind::kTargetFrame) continue;
       const fb::TargetFrame* answer = fb::GetTargetFrame(d.data());
       if (answer->sequence() != sequence_) continue;
       reply_bytes_ = d.size();

@@ -18,13 +18,13 @@
 
 #include <flatbuffers/flatbuffers.h>
 
-#include "io/text_reader.h"
+#include "base/text_reader.h"
 #include "net/udp_socket.h"
 #include "raw_relay.h"
 #include "server/server.h"
 #include "svg_plot.h"
 #include "synthetic_rig.h"
-#include "wire/messages.h"
+#include "protocols/native/messages.h"
 
 namespace animera::bench {
 namespace {
@@ -118,7 +118,7 @@ class Sender {
     flatbuffers::FlatBufferBuilder b;
     frames_.resize(streams);
     for (size_t i = 0; i < streams; ++i) {
-      wire::BuildSourceFrame(b, {"stream" + std::to_string(i), 1, 1, 1, 1, Vec3(0, 90, 0)}, pose);
+      native::BuildSourceFrame(b, {"stream" + std::to_string(i), 1, 1, 1, 1, Vec3(0, 90, 0)}, pose);
       frames_[i].assign(kBatch, Bytes(b));
     }
     sequences_.assign(streams, 1);
@@ -213,17 +213,17 @@ Status Subscribe(const SyntheticPair& pair, size_t streams, size_t per_stream, S
   flatbuffers::FlatBufferBuilder b;
   std::vector<std::vector<uint8_t>> announcements, requests;
   for (size_t i = 0; i < streams; ++i) {
-    wire::BuildSkeletonAnnouncement(b, "stream" + std::to_string(i), 1, pair.source);
-    const std::span<const uint8_t> bytes = wire::Bytes(b);
+    native::BuildSkeletonAnnouncement(b, "stream" + std::to_string(i), 1, pair.source);
+    const std::span<const uint8_t> bytes = native::Bytes(b);
     announcements.emplace_back(bytes.begin(), bytes.end());
   }
   for (size_t i = 0; i < streams * per_stream; ++i) {
-    wire::SubscriptionRequest request;
+    SubscriptionRequest request;
     request.stream = "stream" + std::to_string(i / per_stream);
     request.target = i == 0 ? pair.target : MakeSyntheticTarget(pair.parents, static_cast<uint32_t>(1000 + i));
     request.request_id = i + 1;
-    wire::BuildSubscription(b, request);
-    const std::span<const uint8_t> bytes = wire::Bytes(b);
+    native::BuildSubscription(b, request);
+    const std::span<const uint8_t> bytes = native::Bytes(b);
     requests.emplace_back(bytes.begin(), bytes.end());
   }
   // Announce, subscribe, and repeat both for whoever has no acknowledgement yet: a server process that
@@ -250,7 +250,7 @@ Status Subscribe(const SyntheticPair& pair, size_t streams, size_t per_stream, S
       if (done[i]) continue;
       const int n = receivers.sockets()[i].Receive(batch);
       for (int k = 0; k < n; ++k) {
-        if (wire::Inspect(batch[static_cast<size_t>(k)].bytes).kind != wire::MessageKind::kSubscriptionAck) continue;
+        if (native::Inspect(batch[static_cast<size_t>(k)].bytes).kind != native::MessageKind::kSubscriptionAck) continue;
         const fb::SubscriptionAck* ack = fb::GetSubscriptionAck(batch[static_cast<size_t>(k)].bytes.data());
         if (ack->status() == fb::AckStatus::Error) return MakeError("subscription refused: " + ack->message()->str());
         if (ack->status() == fb::AckStatus::Ok && !done[i]) done[i] = true, ++acked;

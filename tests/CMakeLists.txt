@@ -7,10 +7,11 @@ set(ANIMERA_CAPTURE_DIR "/usr/share/assimp/models/BVH" CACHE PATH "Directory hol
 
 # Shared test code: the world-space oracle, random rigs, paths to test data.
 add_library(animera_test_support STATIC test_support.cc oracle.cc random_rig.cc test_skeletons.cc)
-target_link_libraries(animera_test_support PUBLIC animera_core GTest::gtest)
+target_link_libraries(animera_test_support PUBLIC animera_io GTest::gtest)
 target_compile_definitions(animera_test_support PUBLIC
   ANIMERA_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
-  ANIMERA_RIGS_DIR="${PROJECT_SOURCE_DIR}/src/server/rigs"
+  ANIMERA_CHARACTERS_DIR="${PROJECT_SOURCE_DIR}/src/io/characters"
+  ANIMERA_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
   ANIMERA_CAPTURE_DIR="${ANIMERA_CAPTURE_DIR}")
 
 # One executable per feature, so a feature's tests build and run on their own.
@@ -51,10 +52,20 @@ add_test(NAME cli.rejects_unknown_command COMMAND animera frobnicate)
 set_tests_properties(cli.rejects_unknown_command PROPERTIES WILL_FAIL TRUE)
 
 animera_test(wire_test)
-target_link_libraries(wire_test PRIVATE animera_wire)
+target_link_libraries(wire_test PRIVATE animera_protocols)
+
+# OSC 1.0, checked against liblo (Debian's python3-liblo, an implementation we did not write).
+animera_test(osc_test)
+target_link_libraries(osc_test PRIVATE animera_protocols)
+
+# The built-in characters.
+animera_test(unity_character_test)
+
+# Folders depend only on folders before them (src/CMakeLists.txt), and the engine on no protocol.
+add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}/src -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake)
 
 animera_test(sequence_test)
-target_link_libraries(sequence_test PRIVATE animera_wire)
+target_link_libraries(sequence_test PRIVATE animera_protocols)
 
 # UDP sockets over real loopback sockets.
 animera_test(udp_socket_test)
@@ -62,11 +73,11 @@ target_link_libraries(udp_socket_test PRIVATE animera_net)
 
 # The server engine without sockets.
 animera_test(engine_test)
-target_link_libraries(engine_test PRIVATE animera_server_logic)
+target_link_libraries(engine_test PRIVATE animera_server)
 
 # The frame path's allocations, counted by a replacement global allocator.
 animera_test(allocation_test)
-target_link_libraries(allocation_test PRIVATE animera_server_logic)
+target_link_libraries(allocation_test PRIVATE animera_server)
 
 # The client library: lossy and UDP transports, the sender, and the subscriber against a fake server.
 foreach(t client_transport_test client_subscriber_test)

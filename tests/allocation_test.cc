@@ -8,14 +8,18 @@
 
 #include "allocation_counter.h"
 #include "io/skeleton_file.h"
-#include "server/engine.h"
+#include "io/formats.h"
+#include "engine/engine.h"
+#include "protocols/native/decoder.h"
+#include "protocols/native/messages.h"
+#include "server/config.h"
 #include "test_support.h"
 
 namespace {
 void* volatile g_escape = nullptr;
 }  // namespace
 
-namespace animera::server {
+namespace animera::engine {
 namespace {
 
 std::vector<uint8_t> Bytes(const flatbuffers::FlatBufferBuilder& b) { return {b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize()}; }
@@ -29,28 +33,29 @@ TEST(Allocation, CountingAllocatorSeesAllocations) {
 }
 
 TEST(Allocation, SteadyStateFramePathAllocatesNothing) {
-  std::vector<std::unique_ptr<RigBuild>> builds;
-  Engine engine(DefaultServerConfig(), [&](std::unique_ptr<RigBuild> b) { builds.push_back(std::move(b)); }, 1);
+  std::vector<std::unique_ptr<RetargetBuild>> builds;
+  native::Decoder ingress_decoder(native::Port::kIngress), control_decoder(native::Port::kSubscribers);
+  Engine engine(server::DefaultServerConfig(), [&](std::unique_ptr<RetargetBuild> b) { builds.push_back(std::move(b)); }, 1);
   std::vector<char> ok(64, 1);
   auto finish = [&] {
     engine.StampSendTime(2);
     engine.FinishSend(std::span<const char>(ok).first(engine.outgoing().size()));
   };
   auto feed = [&](std::vector<uint8_t>& d, bool ingress, const net::Endpoint& from) {
-    Inbound in{std::span<uint8_t>(d), from, 2, false, 0};
-    ingress ? engine.OnIngress(std::span<Inbound>(&in, 1)) : engine.OnSubscriber(std::span<Inbound>(&in, 1), 2);
+    Datagram in{std::span<uint8_t>(d), from, 2, false, 0};
+    engine.OnDatagrams(std::span<Datagram>(&in, 1), ingress ? static_cast<IngressDecoder&>(ingress_decoder) : control_decoder, 2);
     finish();
   };
-  const Skeleton cmu = std::move(LoadAnySkeleton(test::BuiltinRig("cmu.bvh")).value().skeleton);
+  const Skeleton cmu = std::move(LoadCharacter(test::BuiltinCharacter("cmu.bvh"), false).value().skeleton);
   flatbuffers::FlatBufferBuilder b;
-  wire::BuildSkeletonAnnouncement(b, "mocap", 1, cmu);
+  native::BuildSkeletonAnnouncement(b, "mocap", 1, cmu);
   std::vector<uint8_t> announcement = Bytes(b);
   feed(announcement, true, net::Endpoint::LoopbackV4(1000));
   for (const char* rig : {"humanik", "ipi"}) {
-    wire::SubscriptionRequest r;
+    SubscriptionRequest r;
     r.stream = "mocap";
-    r.rig_name = rig;
-    wire::BuildSubscription(b, r);
+    r.character = rig;
+    native::BuildSubscription(b, r);
     std::vector<uint8_t> s = Bytes(b);
     feed(s, false, net::Endpoint::LoopbackV4(rig[0] == 'h' ? 2000 : 2001));
   }
@@ -67,13 +72,13 @@ TEST(Allocation, SteadyStateFramePathAllocatesNothing) {
   std::vector<Quat> pose(cmu.size(), kIdentityQuat);
   for (uint64_t i = 1; i <= 1100; ++i) {
     pose[3] = FromGlm(glm::angleAxis(0.001 * static_cast<double>(i), glm::dvec3(0, 1, 0)));
-    wire::BuildSourceFrame(b, {"mocap", i, 1, i, i, Vec3(0, 1, 0)}, pose);
+    native::BuildSourceFrame(b, {"mocap", i, 1, i, i, Vec3(0, 1, 0)}, pose);
     frames.push_back(Bytes(b));
   }
-  wire::SubscriptionRequest heartbeat;
-  heartbeat.action = fb::SubscriptionAction::Heartbeat;
+  SubscriptionRequest heartbeat;
+  heartbeat.action = SubscriptionAction::kHeartbeat;
   heartbeat.stream = "mocap";
-  wire::BuildSubscription(b, heartbeat);
+  native::BuildSubscription(b, heartbeat);
   std::vector<uint8_t> heartbeat_bytes = Bytes(b);
   const net::Endpoint source = net::Endpoint::LoopbackV4(1000);
   for (size_t i = 0; i < 100; ++i) feed(frames[i], true, source);  // warm-up: builders reach their size
@@ -93,4 +98,4 @@ TEST(Allocation, SteadyStateFramePathAllocatesNothing) {
 }
 
 }  // namespace
-}  // namespace animera::server
+}  // namespace animera::engine

@@ -10,7 +10,7 @@
 
 #include <gtest/gtest.h>
 
-#include "io/text_reader.h"
+#include "base/text_reader.h"
 #include "test_support.h"
 
 namespace animera {

@@ -6,9 +6,9 @@
 #include <gtest/gtest.h>
 
 #include "io/bvh.h"
-#include "offline/retarget_clip.h"
+#include "rig/retarget_clip.h"
 #include "oracle.h"
-#include "rig/rig_builder.h"
+#include "rig/retarget_builder.h"
 #include "test_support.h"
 
 namespace animera {
@@ -35,7 +35,7 @@ Pair LoadPair(const std::string& capture) {
 
 TEST(Captures, CmuToBoxingCoverage) {
   const Pair p = LoadPair("01_01.bvh");
-  const Rig rig = BuildRig(p.source.skeleton, p.target.skeleton, p.map).value();
+  const Retarget rig = BuildRetarget(p.source.skeleton, p.target.skeleton, p.map).value();
   const Coverage& c = rig.coverage;
   EXPECT_EQ(c.mapped.size(), 21u);
   EXPECT_TRUE(c.unmapped_targets.empty());
@@ -57,9 +57,9 @@ TEST(Captures, CmuToBoxingCoverage) {
 TEST(Captures, WithoutAlignmentMappedWorldRotationsEqualTheSource) {
   for (const char* capture : {"01_01.bvh", "01_03.bvh"}) {
     const Pair p = LoadPair(capture);
-    RigOptions options;
+    RetargetOptions options;
     options.align_rest_pose = false;
-    const Rig rig = BuildRig(p.source.skeleton, p.target.skeleton, p.map, options).value();
+    const Retarget rig = BuildRetarget(p.source.skeleton, p.target.skeleton, p.map, options).value();
     const Motion out = RetargetClip(rig, p.source.motion);
     ASSERT_EQ(out.frame_count(), p.source.motion.frame_count());
     double worst = 0;
@@ -83,7 +83,7 @@ TEST(Captures, WithAlignmentLimbBoneDirectionsAgreeWithinOneDegree) {
       {"RightHip", "RightKnee"}, {"RightKnee", "RightAnkle"}, {"RightAnkle", "RightToes"}, {"Ab", "Chest"}};
   for (const char* capture : {"01_01.bvh", "01_03.bvh"}) {
     const Pair p = LoadPair(capture);
-    const Rig rig = BuildRig(p.source.skeleton, p.target.skeleton, p.map).value();
+    const Retarget rig = BuildRetarget(p.source.skeleton, p.target.skeleton, p.map).value();
     const Motion out = RetargetClip(rig, p.source.motion);
     double worst = 0, unaligned_rest = 0;
     const Skeleton& ts = p.target.skeleton;
@@ -110,7 +110,7 @@ TEST(Captures, WithAlignmentLimbBoneDirectionsAgreeWithinOneDegree) {
 
 TEST(Captures, RootTranslationPutsTheTargetHipsAtScaledHeight) {
   const Pair p = LoadPair("01_01.bvh");
-  const Rig rig = BuildRig(p.source.skeleton, p.target.skeleton, p.map).value();
+  const Retarget rig = BuildRetarget(p.source.skeleton, p.target.skeleton, p.map).value();
   const Motion out = RetargetClip(rig, p.source.motion);
   EXPECT_EQ(out.translated_joint, 0u);  // Boxing's root is its hips
   for (size_t f = 0; f < out.frame_count(); f += 100) {

@@ -18,7 +18,7 @@
 
 #include "allocation_counter.h"
 #include "net/udp_socket.h"
-#include "wire/messages.h"
+#include "protocols/native/messages.h"
 
 namespace animera::client {
 namespace {
@@ -36,14 +36,14 @@ constexpr const char* kStream = "mocap";
 constexpr uint64_t kSession = 7;
 
 // A TargetFrame whose every field derives from `sequence`, so a reader can tell a torn copy: rotation j
-// is (sequence, j, rig_generation, 1), the times are sequence*10 + 0..3, the root is (sequence, 0, 0).
-std::vector<uint8_t> BuildFrame(uint64_t sequence, uint32_t rig_generation, size_t joints,
+// is (sequence, j, retarget_generation, 1), the times are sequence*10 + 0..3, the root is (sequence, 0, 0).
+std::vector<uint8_t> BuildFrame(uint64_t sequence, uint32_t retarget_generation, size_t joints,
                                 std::string_view stream = kStream, uint64_t session = kSession) {
   flatbuffers::FlatBufferBuilder b;
   const auto name = b.CreateString(stream.data(), stream.size());
   std::vector<fb::Quat> q;
   for (size_t j = 0; j < joints; ++j) {
-    q.emplace_back(static_cast<float>(sequence), static_cast<float>(j), static_cast<float>(rig_generation), 1.0f);
+    q.emplace_back(static_cast<float>(sequence), static_cast<float>(j), static_cast<float>(retarget_generation), 1.0f);
   }
   const auto rotations = b.CreateVectorOfStructs(q);
   const fb::Vec3 root(static_cast<float>(sequence), 0, 0);
@@ -57,10 +57,10 @@ std::vector<uint8_t> BuildFrame(uint64_t sequence, uint32_t rig_generation, size
   f.add_rotations(rotations);
   f.add_root_position(&root);
   f.add_root_joint(0);
-  f.add_rig_generation(rig_generation);
+  f.add_retarget_generation(retarget_generation);
   f.add_source_session(session);
   b.Finish(f.Finish(), fb::TargetFrameIdentifier());
-  const std::span<const uint8_t> bytes = wire::Bytes(b);
+  const std::span<const uint8_t> bytes = native::Bytes(b);
   return {bytes.begin(), bytes.end()};
 }
 
@@ -75,7 +75,7 @@ std::string Torn(const TargetFrame& frame) {
   if (frame.root_position.x != fs) return "root does not match sequence " + std::to_string(s);
   for (size_t j = 0; j < frame.rotations.size(); ++j) {
     const Quat& q = frame.rotations[j];
-    if (q.x != fs || q.y != static_cast<float>(j) || q.z != static_cast<float>(frame.rig_generation) || q.w != 1.0f) {
+    if (q.x != fs || q.y != static_cast<float>(j) || q.z != static_cast<float>(frame.retarget_generation) || q.w != 1.0f) {
       return "rotation " + std::to_string(j) + " does not match sequence " + std::to_string(s);
     }
   }
@@ -87,11 +87,11 @@ class FakeServer {
  public:
   struct Reply {
     milliseconds delay;  // after the first Subscribe
-    fb::AckStatus status;
+    AckStatus status;
     std::string message;
   };
 
-  explicit FakeServer(std::vector<Reply> replies = {{milliseconds(0), fb::AckStatus::Ok, "rig ready"}},
+  explicit FakeServer(std::vector<Reply> replies = {{milliseconds(0), AckStatus::kOk, "rig ready"}},
                       uint32_t heartbeat_ms = 50)
       : replies_(std::move(replies)), heartbeat_ms_(heartbeat_ms) {
     Result<net::UdpSocket> socket = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0));
@@ -111,8 +111,8 @@ class FakeServer {
     ASSERT_TRUE(to.valid()) << "no client has subscribed";
     ASSERT_EQ(socket_.SendTo(bytes, to), 0);
   }
-  void SendFrame(uint64_t sequence, uint32_t rig_generation = 1, uint64_t session = kSession) {
-    Send(BuildFrame(sequence, rig_generation, 4, kStream, session));
+  void SendFrame(uint64_t sequence, uint32_t retarget_generation = 1, uint64_t session = kSession) {
+    Send(BuildFrame(sequence, retarget_generation, 4, kStream, session));
   }
 
   net::Endpoint client() const {
@@ -131,7 +131,7 @@ class FakeServer {
     std::lock_guard lock(mutex_);
     return heartbeats_;
   }
-  std::optional<wire::SubscriptionRequest> request() const {
+  std::optional<SubscriptionRequest> request() const {
     std::lock_guard lock(mutex_);
     return request_;
   }
@@ -154,42 +154,42 @@ class FakeServer {
   }
 
   void Handle(const net::ReceivedDatagram& d, std::optional<Clock::time_point>& first_subscribe) {
-    const wire::Inspection in = wire::Inspect(d.bytes);
-    if (in.drop != wire::DropReason::kNone) return;
-    if (in.kind == wire::MessageKind::kSubscription) {
-      Result<wire::SubscriptionRequest> r =
-          wire::ReadSubscription(*flatbuffers::GetRoot<fb::Subscription>(d.bytes.data()), "client");
+    const native::Inspection in = native::Inspect(d.bytes);
+    if (in.drop != DropReason::kNone) return;
+    if (in.kind == native::MessageKind::kSubscription) {
+      Result<SubscriptionRequest> r =
+          native::ReadSubscription(*flatbuffers::GetRoot<fb::Subscription>(d.bytes.data()), "client");
       ASSERT_TRUE(r.ok()) << r.message();
       std::lock_guard lock(mutex_);
       switch (r->action) {
-        case fb::SubscriptionAction::Subscribe:
+        case SubscriptionAction::kSubscribe:
           ++subscribes_;
           client_ = d.sender;
           request_ = *r;
           if (!first_subscribe) first_subscribe = Clock::now();
           break;
-        case fb::SubscriptionAction::Heartbeat:
+        case SubscriptionAction::kHeartbeat:
           EXPECT_EQ(r->request_id, request_ ? request_->request_id : 0);
           heartbeats_.push_back(Clock::now());
           break;
-        case fb::SubscriptionAction::Unsubscribe:
+        case SubscriptionAction::kUnsubscribe:
           ++unsubscribes_;
           break;
       }
-    } else if (in.kind == wire::MessageKind::kStatsRequest) {
-      wire::StatsInfo stats;
+    } else if (in.kind == native::MessageKind::kStatsRequest) {
+      StatsInfo stats;
       stats.request_id = flatbuffers::GetRoot<fb::StatsRequest>(d.bytes.data())->request_id();
       stats.frames_in = 123;
       stats.subscribers = 1;
       stats.streams.push_back({kStream, 120, 2, 0, false, 1});
       flatbuffers::FlatBufferBuilder b;
-      wire::BuildStats(b, stats);
-      socket_.SendTo(wire::Bytes(b), d.sender);
+      native::BuildStats(b, stats);
+      socket_.SendTo(native::Bytes(b), d.sender);
     }
   }
 
   void SendAck(const Reply& reply) {
-    wire::AckInfo ack;
+    AckInfo ack;
     {
       std::lock_guard lock(mutex_);
       ack.stream = request_->stream;
@@ -202,8 +202,8 @@ class FakeServer {
     ack.heartbeat_interval_ms = heartbeat_ms_;
     ack.expiry_ms = 5 * heartbeat_ms_;
     flatbuffers::FlatBufferBuilder b;
-    wire::BuildSubscriptionAck(b, ack);
-    socket_.SendTo(wire::Bytes(b), client());
+    native::BuildSubscriptionAck(b, ack);
+    socket_.SendTo(native::Bytes(b), client());
   }
 
   net::UdpSocket socket_;
@@ -215,13 +215,13 @@ class FakeServer {
   net::Endpoint client_;
   int subscribes_ = 0, unsubscribes_ = 0;
   std::vector<Clock::time_point> heartbeats_;
-  std::optional<wire::SubscriptionRequest> request_;
+  std::optional<SubscriptionRequest> request_;
 };
 
-wire::SubscriptionRequest Request() {
-  wire::SubscriptionRequest r;
+SubscriptionRequest Request() {
+  SubscriptionRequest r;
   r.stream = kStream;
-  r.rig_name = "humanik";
+  r.character = "humanik";
   return r;
 }
 
@@ -248,14 +248,14 @@ bool Eventually(F condition) {
   return condition();
 }
 
-uint64_t Drops(const Subscriber& s, wire::DropReason reason) { return s.counters().drops[static_cast<size_t>(reason)]; }
+uint64_t Drops(const Subscriber& s, DropReason reason) { return s.counters().drops[static_cast<size_t>(reason)]; }
 
 TEST(Subscriber, SubscribesAndReturnsTheAck) {
   FakeServer server;
   Result<Subscriber> s = Subscriber::Subscribe(server.endpoint(), Request(), Quick());
   ASSERT_TRUE(s.ok()) << s.message();
-  const wire::AckInfo ack = s->ack();
-  EXPECT_EQ(ack.status, fb::AckStatus::Ok);
+  const AckInfo ack = s->ack();
+  EXPECT_EQ(ack.status, AckStatus::kOk);
   EXPECT_EQ(ack.message, "rig ready");
   EXPECT_EQ(ack.target_joints, (std::vector<std::string>{"Hips", "Spine", "Neck", "Head"}));
   EXPECT_EQ(s->heartbeat_interval(), milliseconds(50));
@@ -264,7 +264,7 @@ TEST(Subscriber, SubscribesAndReturnsTheAck) {
   const auto request = server.request();
   ASSERT_TRUE(request.has_value());
   EXPECT_EQ(request->stream, kStream);
-  EXPECT_EQ(request->rig_name, "humanik");
+  EXPECT_EQ(request->character, "humanik");
   EXPECT_EQ(server.client().port(), s->local_endpoint().port());
   EXPECT_EQ(s->counters().acks, 1u);
   TargetFrame frame;
@@ -277,13 +277,13 @@ TEST(Subscriber, LatestReturnsTheNewestFrame) {
   const uint64_t before = net::MonotonicNowNs();
   for (uint64_t q = 1; q <= 3; ++q) server.SendFrame(q);
   TargetFrame frame;
-  frame.rotations.reserve(wire::kMaxJoints);
+  frame.rotations.reserve(kMaxJoints);
   ASSERT_TRUE(s.WaitForFrame(2, std::chrono::seconds(1), frame));
   EXPECT_EQ(frame.sequence, 3u);
   EXPECT_EQ(Torn(frame), "");
   EXPECT_EQ(frame.stream, kStream);
   EXPECT_EQ(frame.rotations.size(), 4u);
-  EXPECT_EQ(frame.rig_generation, 1u);
+  EXPECT_EQ(frame.retarget_generation, 1u);
   EXPECT_EQ(frame.root_joint, 0);
   EXPECT_EQ(frame.source_session, kSession);
   EXPECT_GE(frame.client_receive_time_ns, before);
@@ -303,17 +303,17 @@ TEST(Subscriber, OlderFramesDoNotReplaceANewerOne) {
   ASSERT_TRUE(s.WaitForFrame(0, std::chrono::seconds(1), frame));
   for (uint64_t q : {7, 8, 9}) server.SendFrame(q);
   server.SendFrame(10);
-  EXPECT_TRUE(Eventually([&] { return Drops(s, wire::DropReason::kStale) == 3; }));
-  EXPECT_TRUE(Eventually([&] { return Drops(s, wire::DropReason::kDuplicate) == 1; }));
+  EXPECT_TRUE(Eventually([&] { return Drops(s, DropReason::kStale) == 3; }));
+  EXPECT_TRUE(Eventually([&] { return Drops(s, DropReason::kDuplicate) == 1; }));
   ASSERT_TRUE(s.Latest(frame));
   EXPECT_EQ(frame.sequence, 10u);
 
   // A new rig generation resets the order; frames of the old one are then stale.
   server.SendFrame(2, 2);
-  ASSERT_TRUE(Eventually([&] { return s.Latest(frame) && frame.rig_generation == 2; }));
+  ASSERT_TRUE(Eventually([&] { return s.Latest(frame) && frame.retarget_generation == 2; }));
   EXPECT_EQ(frame.sequence, 2u);
   server.SendFrame(50, 1);
-  EXPECT_TRUE(Eventually([&] { return Drops(s, wire::DropReason::kStale) == 4; }));
+  EXPECT_TRUE(Eventually([&] { return Drops(s, DropReason::kStale) == 4; }));
   ASSERT_TRUE(s.Latest(frame));
   EXPECT_EQ(frame.sequence, 2u);
 
@@ -323,7 +323,7 @@ TEST(Subscriber, OlderFramesDoNotReplaceANewerOne) {
   ASSERT_TRUE(Eventually([&] { return s.Latest(frame) && frame.source_session == 8; }));
   EXPECT_EQ(frame.sequence, 1u);
   server.SendFrame(500, 2, kSession);
-  EXPECT_TRUE(Eventually([&] { return Drops(s, wire::DropReason::kStale) == 5; }));
+  EXPECT_TRUE(Eventually([&] { return Drops(s, DropReason::kStale) == 5; }));
   ASSERT_TRUE(s.Latest(frame));
   EXPECT_EQ(frame.source_session, 8u);
 
@@ -336,7 +336,7 @@ TEST(Subscriber, OlderFramesDoNotReplaceANewerOne) {
 }
 
 TEST(Subscriber, SendsHeartbeatsAtTheInterval) {
-  FakeServer server({{milliseconds(0), fb::AckStatus::Ok, "ok"}}, 40);
+  FakeServer server({{milliseconds(0), AckStatus::kOk, "ok"}}, 40);
   Subscriber s = SubscribeOrDie(server);
   std::this_thread::sleep_for(milliseconds(420));
   const std::vector<Clock::time_point> beats = server.heartbeats();
@@ -350,7 +350,7 @@ TEST(Subscriber, SendsHeartbeatsAtTheInterval) {
 }
 
 TEST(Subscriber, ErrorAckFailsWithTheServerMessage) {
-  FakeServer server({{milliseconds(0), fb::AckStatus::Error, "no rig named 'humanik' in the configuration"}});
+  FakeServer server({{milliseconds(0), AckStatus::kError, "no rig named 'humanik' in the configuration"}});
   Result<Subscriber> s = Subscriber::Subscribe(server.endpoint(), Request(), Quick());
   ASSERT_FALSE(s.ok());
   EXPECT_TRUE(Mentions(s.message(), "no rig named 'humanik' in the configuration"));
@@ -375,19 +375,19 @@ TEST(Subscriber, NoAnswerFailsAfterTheTimeout) {
 }
 
 TEST(Subscriber, WaitsThroughPendingForTheOk) {
-  FakeServer server({{milliseconds(0), fb::AckStatus::Pending, "waiting for 'mocap' to announce"},
-                     {milliseconds(120), fb::AckStatus::Ok, "rig built"}},
+  FakeServer server({{milliseconds(0), AckStatus::kPending, "waiting for 'mocap' to announce"},
+                     {milliseconds(120), AckStatus::kOk, "rig built"}},
                     30);
   Result<Subscriber> s = Subscriber::Subscribe(server.endpoint(), Request(), Quick());
   ASSERT_TRUE(s.ok()) << s.message();
-  EXPECT_EQ(s->ack().status, fb::AckStatus::Ok);
+  EXPECT_EQ(s->ack().status, AckStatus::kOk);
   EXPECT_EQ(s->ack().message, "rig built");
   EXPECT_EQ(server.subscribes(), 1);      // no resend once the server answered
   EXPECT_GE(server.heartbeats().size(), 2u);  // the pending subscription was kept alive
 }
 
 TEST(Subscriber, StillPendingAtTheTimeoutFails) {
-  FakeServer server({{milliseconds(0), fb::AckStatus::Pending, "waiting for 'mocap' to announce"}});
+  FakeServer server({{milliseconds(0), AckStatus::kPending, "waiting for 'mocap' to announce"}});
   SubscriberOptions options;
   options.ack_timeout = milliseconds(200);
   Result<Subscriber> s = Subscriber::Subscribe(server.endpoint(), Request(), options);
@@ -401,12 +401,12 @@ TEST(Subscriber, StillPendingAtTheTimeoutFails) {
 TEST(Subscriber, RequestStatsReturnsTheReply) {
   FakeServer server;
   Subscriber s = SubscribeOrDie(server);
-  Result<wire::StatsInfo> stats = s.RequestStats(milliseconds(500));
+  Result<StatsInfo> stats = s.RequestStats(milliseconds(500));
   ASSERT_TRUE(stats.ok()) << stats.message();
   EXPECT_EQ(stats->frames_in, 123u);
   ASSERT_EQ(stats->streams.size(), 1u);
   EXPECT_EQ(stats->streams[0].name, kStream);
-  Result<wire::StatsInfo> second = s.RequestStats(milliseconds(500));
+  Result<StatsInfo> second = s.RequestStats(milliseconds(500));
   ASSERT_TRUE(second.ok()) << second.message();
   EXPECT_NE(second->request_id, stats->request_id);
   EXPECT_EQ(s.counters().stats, 2u);
@@ -428,23 +428,23 @@ TEST(Subscriber, CountsWhatItDoesNotTake) {
   server.Send(junk);
   server.Send(BuildFrame(5, 1, 4, "other-stream"));
   flatbuffers::FlatBufferBuilder b;
-  wire::BuildStatsRequest(b, 1);  // a valid message, but one a client never takes
-  server.Send(wire::Bytes(b));
-  EXPECT_TRUE(Eventually([&] { return Drops(s, wire::DropReason::kUnknownIdentifier) == 1; }));
-  EXPECT_TRUE(Eventually([&] { return Drops(s, wire::DropReason::kUnknownStream) == 1; }));
-  EXPECT_TRUE(Eventually([&] { return Drops(s, wire::DropReason::kWrongPort) == 1; }));
+  native::BuildStatsRequest(b, 1);  // a valid message, but one a client never takes
+  server.Send(native::Bytes(b));
+  EXPECT_TRUE(Eventually([&] { return Drops(s, DropReason::kUnknownIdentifier) == 1; }));
+  EXPECT_TRUE(Eventually([&] { return Drops(s, DropReason::kUnknownStream) == 1; }));
+  EXPECT_TRUE(Eventually([&] { return Drops(s, DropReason::kWrongPort) == 1; }));
   TargetFrame frame;
   EXPECT_FALSE(s.Latest(frame));
   EXPECT_EQ(s.counters().frames, 0u);
 }
 
 TEST(Subscriber, ReceivingAndReadingFramesAllocatesNothing) {
-  FakeServer server({{milliseconds(0), fb::AckStatus::Ok, "ok"}}, 10000);  // no heartbeat in the window
+  FakeServer server({{milliseconds(0), AckStatus::kOk, "ok"}}, 10000);  // no heartbeat in the window
   Subscriber s = SubscribeOrDie(server);
   std::vector<std::vector<uint8_t>> frames;
   for (uint64_t q = 1; q <= 200; ++q) frames.push_back(BuildFrame(q, 1, 1 + q % 64));
   TargetFrame frame;
-  frame.rotations.reserve(wire::kMaxJoints);
+  frame.rotations.reserve(kMaxJoints);
   server.Send(frames[0]);
   ASSERT_TRUE(s.WaitForFrame(0, std::chrono::seconds(1), frame));  // the first copy sets out.stream
   const uint64_t before = test::Allocations();
@@ -465,7 +465,7 @@ TEST(Subscriber, ReaderNeverSeesATornFrame) {
   std::string failure;
   std::thread reader([&] {
     TargetFrame frame;
-    frame.rotations.reserve(wire::kMaxJoints);
+    frame.rotations.reserve(kMaxJoints);
     uint64_t last = 0;
     while (!done.load()) {
       if (!s.Latest(frame)) continue;

@@ -21,7 +21,7 @@
 #include "client/sender.h"
 #include "net/udp_socket.h"
 #include "rig/skeleton.h"
-#include "wire/messages.h"
+#include "protocols/native/messages.h"
 
 namespace animera::client {
 namespace {
@@ -246,22 +246,22 @@ TEST(Sender, AnnouncesThenStreamsFrames) {
 
   const auto got = ReceiveAll(server, 4);
   ASSERT_EQ(got.size(), 4u);
-  const wire::Inspection first = wire::Inspect(got[0]);
-  ASSERT_EQ(first.drop, wire::DropReason::kNone);
-  ASSERT_EQ(first.kind, wire::MessageKind::kSkeletonAnnouncement);
+  const native::Inspection first = native::Inspect(got[0]);
+  ASSERT_EQ(first.drop, DropReason::kNone);
+  ASSERT_EQ(first.kind, native::MessageKind::kSkeletonAnnouncement);
   const auto* announcement = flatbuffers::GetRoot<fb::SkeletonAnnouncement>(got[0].data());
   EXPECT_EQ(announcement->stream()->str(), "mocap");
   EXPECT_EQ(announcement->session(), 42u);
-  Result<Skeleton> announced = wire::ReadSkeleton(*announcement->skeleton(), "announcement");
+  Result<Skeleton> announced = native::ReadSkeleton(*announcement->skeleton(), "announcement");
   ASSERT_TRUE(announced.ok()) << announced.message();
   ASSERT_EQ(announced->size(), 3u);
   EXPECT_EQ((*announced)[2].name, "Head");
 
   for (uint64_t f = 1; f <= 3; ++f) {
     const std::vector<uint8_t>& d = got[f];
-    const wire::Inspection in = wire::Inspect(d);
-    ASSERT_EQ(in.drop, wire::DropReason::kNone);
-    ASSERT_EQ(in.kind, wire::MessageKind::kSourceFrame);
+    const native::Inspection in = native::Inspect(d);
+    ASSERT_EQ(in.drop, DropReason::kNone);
+    ASSERT_EQ(in.kind, native::MessageKind::kSourceFrame);
     const auto* frame = flatbuffers::GetRoot<fb::SourceFrame>(d.data());
     EXPECT_EQ(frame->stream()->str(), "mocap");
     EXPECT_EQ(frame->sequence(), f);
@@ -270,10 +270,10 @@ TEST(Sender, AnnouncesThenStreamsFrames) {
     EXPECT_GE(frame->send_time_ns(), before);
     EXPECT_LE(frame->send_time_ns(), after);
     const std::vector<Quat> pose = Pose(f);
-    const std::span<const Quat> rotations = wire::Rotations(*frame);
+    const std::span<const Quat> rotations = native::Rotations(*frame);
     ASSERT_EQ(rotations.size(), pose.size());
     for (size_t j = 0; j < pose.size(); ++j) EXPECT_EQ(rotations[j], pose[j]) << "frame " << f << " joint " << j;
-    EXPECT_EQ(wire::ToVec3(frame->root_position()), Vec3(1.0f * static_cast<float>(f), 2, 3));
+    EXPECT_EQ(native::ToVec3(frame->root_position()), Vec3(1.0f * static_cast<float>(f), 2, 3));
   }
 }
 
@@ -321,7 +321,7 @@ TEST(Sender, StreamsThroughALossyLink) {
   ASSERT_EQ(got.size(), kept);
   uint64_t last = 0;
   for (const auto& d : got) {
-    ASSERT_EQ(wire::Inspect(d).kind, wire::MessageKind::kSourceFrame);
+    ASSERT_EQ(native::Inspect(d).kind, native::MessageKind::kSourceFrame);
     const uint64_t sequence = flatbuffers::GetRoot<fb::SourceFrame>(d.data())->sequence();
     EXPECT_GT(sequence, last);  // gaps where the link dropped, never a repeat
     last = sequence;

@@ -10,20 +10,28 @@
 
 #include "io/bvh.h"
 #include "io/skeleton_file.h"
+#include "io/formats.h"
 #include "kernel/retarget_job.h"
-#include "server/engine.h"
+#include "engine/engine.h"
+#include "protocols/native/decoder.h"
+#include "protocols/native/messages.h"
+#include "server/config.h"
 #include "test_support.h"
 
-namespace animera::server {
+namespace animera::engine {
 namespace {
 
-using wire::DropReason;
+using server::DefaultServerConfig;
+using server::ServerConfig;
+
 
 constexpr uint64_t kMs = 1'000'000;
 
 // An engine with rig builds queued and run on demand, and helpers to feed it.
 struct Harness {
-  std::deque<std::unique_ptr<RigBuild>> builds;
+  std::deque<std::unique_ptr<RetargetBuild>> builds;
+  native::Decoder ingress{native::Port::kIngress};
+  native::Decoder control{native::Port::kSubscribers};
   Engine engine;
   uint64_t now = 1'000 * kMs;
   std::vector<std::vector<uint8_t>> sent;  // everything the engine sent, in order
@@ -31,7 +39,7 @@ struct Harness {
   net::Endpoint source = net::Endpoint::LoopbackV4(40001);
 
   explicit Harness(ServerConfig config = DefaultServerConfig())
-      : engine(std::move(config), [this](std::unique_ptr<RigBuild> b) { builds.push_back(std::move(b)); }, now) {}
+      : engine(std::move(config), [this](std::unique_ptr<RetargetBuild> b) { builds.push_back(std::move(b)); }, now) {}
 
   void Flush() {
     std::vector<char> ok(engine.outgoing().size(), 1);
@@ -41,7 +49,7 @@ struct Harness {
   }
   void RunBuilds() {
     while (!builds.empty()) {
-      std::unique_ptr<RigBuild> b = std::move(builds.front());
+      std::unique_ptr<RetargetBuild> b = std::move(builds.front());
       builds.pop_front();
       b->Run();
       engine.CompleteBuild(std::move(b));
@@ -49,14 +57,14 @@ struct Harness {
     }
   }
   void Ingress(std::vector<std::vector<uint8_t>> datagrams) {
-    std::vector<Inbound> batch;
+    std::vector<Datagram> batch;
     for (auto& d : datagrams) batch.push_back({std::span<uint8_t>(d), source, now, false, 0});
-    engine.OnIngress(batch);
+    engine.OnDatagrams(batch, ingress, now);
     Flush();
   }
   void Control(std::vector<uint8_t> datagram, const net::Endpoint& from) {
-    Inbound in{std::span<uint8_t>(datagram), from, now, false, 0};
-    engine.OnSubscriber(std::span<Inbound>(&in, 1), now);
+    Datagram in{std::span<uint8_t>(datagram), from, now, false, 0};
+    engine.OnDatagrams(std::span<Datagram>(&in, 1), control, now);
     Flush();
   }
   size_t drops(DropReason r) const { return engine.stats().drops[static_cast<size_t>(r)]; }
@@ -66,42 +74,42 @@ std::vector<uint8_t> Bytes(const flatbuffers::FlatBufferBuilder& b) { return {b.
 
 std::vector<uint8_t> Announcement(const std::string& stream, const Skeleton& skeleton, uint64_t session = 7) {
   flatbuffers::FlatBufferBuilder b;
-  wire::BuildSkeletonAnnouncement(b, stream, session, skeleton);
+  native::BuildSkeletonAnnouncement(b, stream, session, skeleton);
   return Bytes(b);
 }
 
 std::vector<uint8_t> Frame(const std::string& stream, uint64_t sequence, std::span<const Quat> rotations,
                            Vec3 root = Vec3(1, 2, 3), uint64_t session = 7) {
   flatbuffers::FlatBufferBuilder b;
-  wire::BuildSourceFrame(b, {stream, sequence, session, 10, 20, root}, rotations);
+  native::BuildSourceFrame(b, {stream, sequence, session, 10, 20, root}, rotations);
   return Bytes(b);
 }
 
 std::vector<uint8_t> Subscribe(const std::string& stream, const std::string& rig, uint64_t request_id = 1,
-                               fb::SubscriptionAction action = fb::SubscriptionAction::Subscribe) {
-  wire::SubscriptionRequest r;
+                               SubscriptionAction action = SubscriptionAction::kSubscribe) {
+  SubscriptionRequest r;
   r.action = action;
   r.stream = stream;
-  r.rig_name = rig;
+  r.character = rig;
   r.request_id = request_id;
   flatbuffers::FlatBufferBuilder b;
-  wire::BuildSubscription(b, r);
+  native::BuildSubscription(b, r);
   return Bytes(b);
 }
 
-Skeleton Cmu() { return std::move(LoadAnySkeleton(test::BuiltinRig("cmu.bvh")).value().skeleton); }
+Skeleton Cmu() { return std::move(LoadCharacter(test::BuiltinCharacter("cmu.bvh"), false).value().skeleton); }
 
 std::vector<const fb::TargetFrame*> Frames(const Harness& h) {
   std::vector<const fb::TargetFrame*> out;
   for (const auto& d : h.sent) {
-    if (wire::Inspect(d).kind == wire::MessageKind::kTargetFrame) out.push_back(fb::GetTargetFrame(d.data()));
+    if (native::Inspect(d).kind == native::MessageKind::kTargetFrame) out.push_back(fb::GetTargetFrame(d.data()));
   }
   return out;
 }
-std::vector<wire::AckInfo> Acks(const Harness& h) {
-  std::vector<wire::AckInfo> out;
+std::vector<AckInfo> Acks(const Harness& h) {
+  std::vector<AckInfo> out;
   for (const auto& d : h.sent) {
-    if (wire::Inspect(d).kind == wire::MessageKind::kSubscriptionAck) out.push_back(wire::ReadSubscriptionAck(*fb::GetSubscriptionAck(d.data())));
+    if (native::Inspect(d).kind == native::MessageKind::kSubscriptionAck) out.push_back(native::ReadSubscriptionAck(*fb::GetSubscriptionAck(d.data())));
   }
   return out;
 }
@@ -110,13 +118,13 @@ TEST(Engine, SubscriberBeforeSourceGetsPendingThenOkThenFrames) {
   Harness h;
   h.Control(Subscribe("mocap", "humanik"), h.client);
   ASSERT_EQ(Acks(h).size(), 1u);
-  EXPECT_EQ(Acks(h)[0].status, fb::AckStatus::Pending);
+  EXPECT_EQ(Acks(h)[0].status, AckStatus::kPending);
   const Skeleton cmu = Cmu();
   h.Ingress({Announcement("mocap", cmu)});
   h.RunBuilds();
   ASSERT_EQ(Acks(h).size(), 2u);
-  const wire::AckInfo ok = Acks(h)[1];
-  EXPECT_EQ(ok.status, fb::AckStatus::Ok) << ok.message;
+  const AckInfo ok = Acks(h)[1];
+  EXPECT_EQ(ok.status, AckStatus::kOk) << ok.message;
   EXPECT_EQ(ok.target_joints.size(), 22u);
   EXPECT_EQ(ok.target_joints[0], "Hips");
   EXPECT_NE(ok.coverage_report.find("LowerBack * Spine"), std::string::npos) << ok.coverage_report;
@@ -142,8 +150,8 @@ TEST(Engine, FramesEqualTheOfflineRetargetOfTheSameInput) {
   h.Ingress({Announcement("mocap", capture->skeleton)});
   h.Control(Subscribe("mocap", "humanik"), h.client);
   h.RunBuilds();
-  const Skeleton humanik = std::move(LoadAnySkeleton(test::BuiltinRig("humanik.skel")).value().skeleton);
-  const Rig offline = BuildRig(capture->skeleton, humanik, AutoJointMap(capture->skeleton, humanik)).value();
+  const Skeleton humanik = std::move(LoadCharacter(test::BuiltinCharacter("humanik.skel"), false).value().skeleton);
+  const Retarget offline = BuildRetarget(capture->skeleton, humanik, AutoJointMap(capture->skeleton, humanik)).value();
   for (uint64_t f = 0; f < 300; ++f) {
     h.Ingress({Frame("mocap", f + 1, capture->motion.Frame(f), capture->motion.root_positions[f])});
   }
@@ -153,9 +161,9 @@ TEST(Engine, FramesEqualTheOfflineRetargetOfTheSameInput) {
     std::vector<Quat> want(humanik.size());
     Vec3 root(0.0f);
     ASSERT_TRUE((RetargetJob{&offline.table, capture->motion.Frame(f), capture->motion.root_positions[f], want, &root}.Run()));
-    const std::span<const Quat> got = wire::Rotations(*frames[f]);
+    const std::span<const Quat> got = native::Rotations(*frames[f]);
     for (size_t j = 0; j < want.size(); ++j) ASSERT_EQ(got[j], want[j]) << "frame " << f << " joint " << j;
-    EXPECT_EQ(wire::ToVec3(frames[f]->root_position()), root);
+    EXPECT_EQ(native::ToVec3(frames[f]->root_position()), root);
   }
 }
 
@@ -232,7 +240,7 @@ TEST(Engine, BadInputTableIsCountedAndTheGoodStreamFlows) {
   for (auto& b : random) b = static_cast<uint8_t>(rng());
   std::vector<uint8_t> truncated = good_frame();
   truncated.resize(truncated.size() / 2);
-  std::vector<uint8_t> oversize(wire::kMaxDatagram + 10, 0);
+  std::vector<uint8_t> oversize(kMaxDatagram + 10, 0);
   std::vector<uint8_t> nan_root = Frame("good", 1000, pose, Vec3(NAN, 0, 0));
 
   struct Case {
@@ -297,10 +305,10 @@ TEST(Engine, BadInputTableIsCountedAndTheGoodStreamFlows) {
   EXPECT_EQ(h.drops(DropReason::kMalformed), bad_before + 1);
   h.Control(Subscribe("good", "no-such-rig"), net::Endpoint::LoopbackV4(41000));
   EXPECT_EQ(h.drops(DropReason::kBadSubscription), 1u);
-  EXPECT_NE(Acks(h).back().message.find("no rig named 'no-such-rig'"), std::string::npos) << Acks(h).back().message;
+  EXPECT_NE(Acks(h).back().message.find("no character named 'no-such-rig'"), std::string::npos) << Acks(h).back().message;
   h.Control(Subscribe("good", ""), net::Endpoint::LoopbackV4(41001));
   EXPECT_EQ(h.drops(DropReason::kBadSubscription), 2u);
-  h.Control(Subscribe("good", "humanik", 1, fb::SubscriptionAction::Heartbeat), net::Endpoint::LoopbackV4(41002));
+  h.Control(Subscribe("good", "humanik", 1, SubscriptionAction::kHeartbeat), net::Endpoint::LoopbackV4(41002));
   EXPECT_EQ(h.drops(DropReason::kUnknownSubscription), 1u);
   h.Control(good_frame(), h.client);
   EXPECT_EQ(h.drops(DropReason::kWrongPort), 2u);
@@ -327,7 +335,7 @@ TEST(Engine, HeartbeatsKeepSubscriptionsAliveAndSilenceExpiresThem) {
   EXPECT_EQ(h.engine.subscriber_count(), 1u);
   for (int i = 0; i < 10; ++i) {
     h.now += 100 * kMs;
-    h.Control(Subscribe("mocap", "", 1, fb::SubscriptionAction::Heartbeat), h.client);
+    h.Control(Subscribe("mocap", "", 1, SubscriptionAction::kHeartbeat), h.client);
     h.engine.Tick(h.now);
   }
   EXPECT_EQ(h.engine.subscriber_count(), 1u);
@@ -338,7 +346,7 @@ TEST(Engine, HeartbeatsKeepSubscriptionsAliveAndSilenceExpiresThem) {
   h.Control(Subscribe("mocap", "humanik"), h.client);
   h.RunBuilds();
   EXPECT_EQ(h.engine.subscriber_count(), 1u);
-  h.Control(Subscribe("mocap", "", 1, fb::SubscriptionAction::Unsubscribe), h.client);
+  h.Control(Subscribe("mocap", "", 1, SubscriptionAction::kUnsubscribe), h.client);
   EXPECT_EQ(h.engine.subscriber_count(), 0u);
 }
 
@@ -368,13 +376,13 @@ TEST(Engine, ANewSkeletonRebuildsEveryRigOfTheStream) {
   const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
   h.Ingress({Frame("mocap", 1, pose)});
   ASSERT_EQ(Frames(h).size(), 1u);
-  const uint32_t generation = Frames(h)[0]->rig_generation();
+  const uint32_t generation = Frames(h)[0]->retarget_generation();
   // Repeating the same announcement costs nothing and changes nothing.
   h.Ingress({Announcement("mocap", cmu)});
   EXPECT_TRUE(h.builds.empty());
   // A different skeleton (the iPi one) replaces it: frames of the old size are refused until the
   // source sends the new one, and the rig is rebuilt.
-  const Skeleton ipi = std::move(LoadAnySkeleton(test::BuiltinRig("ipi.bvh")).value().skeleton);
+  const Skeleton ipi = std::move(LoadCharacter(test::BuiltinCharacter("ipi.bvh"), false).value().skeleton);
   h.Ingress({Announcement("mocap", ipi)});
   ASSERT_EQ(h.builds.size(), 1u);
   h.RunBuilds();
@@ -383,20 +391,20 @@ TEST(Engine, ANewSkeletonRebuildsEveryRigOfTheStream) {
   const std::vector<Quat> ipi_pose(ipi.size(), kIdentityQuat);
   h.Ingress({Frame("mocap", 3, ipi_pose)});
   ASSERT_EQ(Frames(h).size(), 2u);
-  EXPECT_NE(Frames(h)[1]->rig_generation(), generation);
+  EXPECT_NE(Frames(h)[1]->retarget_generation(), generation);
 }
 
 TEST(Engine, StatsRequestIsAnswered) {
   Harness h;
   flatbuffers::FlatBufferBuilder b;
-  wire::BuildStatsRequest(b, 77);
+  native::BuildStatsRequest(b, 77);
   h.Control(Bytes(b), h.client);
   ASSERT_FALSE(h.sent.empty());
-  ASSERT_EQ(wire::Inspect(h.sent.back()).kind, wire::MessageKind::kStats);
-  const wire::StatsInfo stats = wire::ReadStats(*fb::GetStats(h.sent.back().data()));
+  ASSERT_EQ(native::Inspect(h.sent.back()).kind, native::MessageKind::kStats);
+  const StatsInfo stats = native::ReadStats(*fb::GetStats(h.sent.back().data()));
   EXPECT_EQ(stats.request_id, 77u);
   EXPECT_EQ(stats.datagrams_in, 1u);
 }
 
 }  // namespace
-}  // namespace animera::server
+}  // namespace animera::engine

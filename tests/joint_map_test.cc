@@ -9,7 +9,7 @@
 #include <utility>
 #include <vector>
 
-#include "io/text_reader.h"
+#include "base/text_reader.h"
 #include "rig/name_families.h"
 #include "test_skeletons.h"
 

@@ -10,7 +10,7 @@
 #include "kernel/isa.h"
 #include "kernel/retarget_job.h"
 #include "random_rig.h"
-#include "rig/rig_table.h"
+#include "kernel/retarget_table.h"
 #include "test_support.h"
 
 namespace animera {
@@ -53,7 +53,7 @@ Case RandomCase(std::mt19937& rng, size_t joints, bool with_chains, bool mirror)
 constexpr uint32_t kMirrorSign[3] = {0, 0x80000000u, 0x80000000u};
 
 std::vector<Quat> RunOn(Isa isa, const Case& c, std::span<const Quat> source) {
-  const RigTable table = PackRigTable(isa, c.source_count, c.plans, c.mirror ? kMirrorSign : nullptr);
+  const RetargetTable table = PackRetargetTable(isa, c.source_count, c.plans, c.mirror ? kMirrorSign : nullptr);
   // Guard words after the output catch any write past the last target joint.
   std::vector<Quat> target(c.plans.size() + 16, Quat{7, 7, 7, 7});  // a whole AVX-512 block of canaries
   RetargetJob job{&table, source, Vec3(0.0f), std::span<Quat>(target).first(c.plans.size()), nullptr};
@@ -132,7 +132,7 @@ TEST(KernelIsa, BestIsaIsSupportedAndWidest) {
 TEST(RetargetJob, RefusesWrongSizesOverlapAndMissingRig) {
   std::mt19937 rng(3);
   const Case c = RandomCase(rng, 10, false, false);
-  const RigTable table = PackRigTable(Isa::kScalar, c.source_count, c.plans);
+  const RetargetTable table = PackRetargetTable(Isa::kScalar, c.source_count, c.plans);
   std::vector<Quat> source(c.source_count), target(10), both(c.source_count + 10);
   EXPECT_TRUE((RetargetJob{&table, source, Vec3(0), target, nullptr}.Run()));
   EXPECT_FALSE((RetargetJob{nullptr, source, Vec3(0), target, nullptr}.Run()));

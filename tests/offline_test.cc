@@ -8,10 +8,12 @@
 
 #include "io/bvh.h"
 #include "io/skeleton_file.h"
-#include "io/text_reader.h"
-#include "offline/retarget_clip.h"
+#include "io/formats.h"
+#include "base/text_reader.h"
+#include "rig/retarget_clip.h"
+#include "io/csv.h"
 #include "oracle.h"
-#include "rig/rig_builder.h"
+#include "rig/retarget_builder.h"
 #include "test_support.h"
 
 namespace animera {
@@ -20,14 +22,14 @@ namespace {
 struct Clip {
   BvhFile source;
   Skeleton target;
-  Rig rig;
+  Retarget rig;
   Motion motion;
 };
 Clip RetargetOntoHumanIk() {
   Clip c;
   c.source = std::move(LoadBvh(test::Capture("01_01.bvh")).value());
-  c.target = std::move(LoadSkeletonFile(test::BuiltinRig("humanik.skel")).value().skeleton);
-  c.rig = std::move(BuildRig(c.source.skeleton, c.target, AutoJointMap(c.source.skeleton, c.target)).value());
+  c.target = std::move(LoadSkeletonFile(test::BuiltinCharacter("humanik.skel")).value().skeleton);
+  c.rig = std::move(BuildRetarget(c.source.skeleton, c.target, AutoJointMap(c.source.skeleton, c.target)).value());
   c.motion = RetargetClip(c.rig, c.source.motion);
   return c;
 }
@@ -96,7 +98,7 @@ TEST(Offline, CsvHasOneRowPerJointPerFrameWithLocalTransforms) {
 TEST(Offline, BvhOutputReadsBackAsTheSameMotion) {
   const Clip c = RetargetOntoHumanIk();
   const std::string path = ::testing::TempDir() + "/animera_offline_test.bvh";
-  Result<LoadedSkeleton> target = LoadAnySkeleton(test::BuiltinRig("humanik.skel"));
+  Result<CharacterFile> target = LoadCharacter(test::BuiltinCharacter("humanik.skel"), false);
   ASSERT_TRUE(target.ok());
   std::vector<BvhJointChannels> channels = target->channels;
   channels[0].channels.insert(channels[0].channels.begin(), {Channel::kXposition, Channel::kYposition, Channel::kZposition});

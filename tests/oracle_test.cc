@@ -9,7 +9,7 @@
 #include "kernel/retarget_job.h"
 #include "oracle.h"
 #include "random_rig.h"
-#include "rig/rig_builder.h"
+#include "rig/retarget_builder.h"
 #include "test_support.h"
 
 namespace animera {
@@ -17,7 +17,7 @@ namespace {
 
 using test::OracleRig;
 
-OracleRig MakeOracle(const test::RandomRig& r, const Rig& rig, bool use_rig_rest) {
+OracleRig MakeOracle(const test::RandomRig& r, const Retarget& rig, bool use_rig_rest) {
   OracleRig o;
   o.source = &r.source;
   o.target = &r.target;
@@ -30,7 +30,7 @@ OracleRig MakeOracle(const test::RandomRig& r, const Rig& rig, bool use_rig_rest
   return o;
 }
 
-std::vector<Quat> Retarget(const Rig& rig, std::span<const Quat> source, Vec3 root_in = Vec3(0), Vec3* root_out = nullptr) {
+std::vector<Quat> RunRetarget(const Retarget& rig, std::span<const Quat> source, Vec3 root_in = Vec3(0), Vec3* root_out = nullptr) {
   std::vector<Quat> target(rig.table.target_joint_count);
   RetargetJob job{&rig.table, source, root_in, target, root_out};
   EXPECT_TRUE(job.Run());
@@ -51,18 +51,18 @@ TEST(Oracle, RigTableMatchesWorldSpaceRetargetOnRandomRigs) {
   size_t compared = 0, chains = 0, unmapped = 0;
   for (int trial = 0; trial < 1200; ++trial) {
     const test::RandomRig r = test::MakeRandomRig(rng);
-    RigOptions options;
+    RetargetOptions options;
     options.align_rest_pose = trial % 2 == 1;
     options.isa = isas[trial % isas.size()];  // every backend this machine has meets the oracle
     if (trial % 3 == 0) options.source_axes = RandomAxes(rng), options.target_axes = RandomAxes(rng);
-    const Result<Rig> rig = BuildRig(r.source, r.target, r.map, options);
+    const Result<Retarget> rig = BuildRetarget(r.source, r.target, r.map, options);
     ASSERT_TRUE(rig.ok()) << rig.message();
     chains += rig->coverage.chains.size();
     unmapped += rig->coverage.unmapped_targets.size();
     const OracleRig oracle = MakeOracle(r, *rig, options.align_rest_pose);
     for (int pose = 0; pose < 3; ++pose) {
       const std::vector<Quat> source = test::RandomPose(rng, r.source.size());
-      const std::vector<Quat> got = Retarget(*rig, source);
+      const std::vector<Quat> got = RunRetarget(*rig, source);
       const std::vector<glm::dquat> want = test::OracleRetarget(oracle, source);
       for (size_t j = 0; j < got.size(); ++j) {
         ASSERT_TRUE(test::RotationNear(ToGlmD(got[j]), want[j], kTolerance))
@@ -82,13 +82,13 @@ TEST(Oracle, RestPoseInGivesRestPoseOutWithoutAlignment) {
   std::mt19937 rng(7);
   for (int trial = 0; trial < 300; ++trial) {
     const test::RandomRig r = test::MakeRandomRig(rng);
-    RigOptions options;
+    RetargetOptions options;
     options.align_rest_pose = false;
-    const Result<Rig> rig = BuildRig(r.source, r.target, r.map, options);
+    const Result<Retarget> rig = BuildRetarget(r.source, r.target, r.map, options);
     ASSERT_TRUE(rig.ok()) << rig.message();
     std::vector<Quat> rest;
     for (const Joint& j : r.source.joints()) rest.push_back(j.rest_rotation);
-    const std::vector<Quat> got = Retarget(*rig, rest);
+    const std::vector<Quat> got = RunRetarget(*rig, rest);
     for (size_t j = 0; j < got.size(); ++j) {
       ASSERT_TRUE(test::RotationNear(got[j], r.target[j].rest_rotation, 1e-6)) << "trial " << trial << " joint " << j;
     }
@@ -99,11 +99,11 @@ TEST(Oracle, RestPoseInGivesAlignedRestPoseOut) {
   std::mt19937 rng(8);
   for (int trial = 0; trial < 300; ++trial) {
     const test::RandomRig r = test::MakeRandomRig(rng);
-    const Result<Rig> rig = BuildRig(r.source, r.target, r.map);
+    const Result<Retarget> rig = BuildRetarget(r.source, r.target, r.map);
     ASSERT_TRUE(rig.ok()) << rig.message();
     std::vector<Quat> rest;
     for (const Joint& j : r.source.joints()) rest.push_back(j.rest_rotation);
-    const std::vector<Quat> got = Retarget(*rig, rest);
+    const std::vector<Quat> got = RunRetarget(*rig, rest);
     for (size_t j = 0; j < got.size(); ++j) {
       ASSERT_TRUE(test::RotationNear(got[j], rig->target_rest_local[j], 1e-6)) << "trial " << trial << " joint " << j;
     }
@@ -115,16 +115,16 @@ TEST(Oracle, RootTranslationFollowsSourceHips) {
   size_t checked = 0;
   for (int trial = 0; trial < 300; ++trial) {
     const test::RandomRig r = test::MakeRandomRig(rng);
-    RigOptions options;
+    RetargetOptions options;
     if (trial % 2 == 0) options.source_axes = RandomAxes(rng), options.target_axes = RandomAxes(rng);
-    const Result<Rig> rig = BuildRig(r.source, r.target, r.map, options);
+    const Result<Retarget> rig = BuildRetarget(r.source, r.target, r.map, options);
     ASSERT_TRUE(rig.ok()) << rig.message();
     const int joint = rig->table.root.target_joint;
     if (joint < 0) continue;
     const std::vector<Quat> source = test::RandomPose(rng, r.source.size());
     const Vec3 root_in(3.0f, -40.0f, 12.5f);
     Vec3 root_out(0.0f);
-    Retarget(*rig, source, root_in, &root_out);
+    RunRetarget(*rig, source, root_in, &root_out);
     const glm::dvec3 want = test::OracleRootTranslation(MakeOracle(r, *rig, true), source, root_in,
                                                         r.map.source_of_target[joint], joint);
     ASSERT_NEAR(root_out.x, want.x, 1e-3 * (1 + std::abs(want.x))) << "trial " << trial;

@@ -21,7 +21,7 @@
 #include "net/udp_socket.h"
 #include "test_support.h"
 #include "tools/player.h"
-#include "wire/messages.h"
+#include "protocols/native/messages.h"
 
 namespace animera::tools {
 namespace {
@@ -39,9 +39,9 @@ const BvhFile& Capture() {
   return capture;
 }
 
-wire::MessageKind Kind(const Datagram& d) {
-  const wire::Inspection i = wire::Inspect(d.bytes);
-  return i.drop == wire::DropReason::kNone ? i.kind : wire::MessageKind::kUnknown;
+native::MessageKind Kind(const Datagram& d) {
+  const native::Inspection i = native::Inspect(d.bytes);
+  return i.drop == DropReason::kNone ? i.kind : native::MessageKind::kUnknown;
 }
 
 const fb::SourceFrame& Frame(const Datagram& d) { return *flatbuffers::GetRoot<fb::SourceFrame>(d.bytes.data()); }
@@ -50,7 +50,7 @@ const fb::SourceFrame& Frame(const Datagram& d) { return *flatbuffers::GetRoot<f
 std::vector<const Datagram*> Frames(const std::vector<Datagram>& all) {
   std::vector<const Datagram*> frames;
   for (const Datagram& d : all) {
-    if (Kind(d) == wire::MessageKind::kSourceFrame) frames.push_back(&d);
+    if (Kind(d) == native::MessageKind::kSourceFrame) frames.push_back(&d);
   }
   return frames;
 }
@@ -99,10 +99,10 @@ TEST(Player, AnnouncesThenStreamsTheCaptureBitForBit) {
 
   const std::vector<Datagram> all = collector.Wait(kFrames + 1);
   ASSERT_EQ(all.size(), kFrames + 1);
-  ASSERT_EQ(Kind(all[0]), wire::MessageKind::kSkeletonAnnouncement);
+  ASSERT_EQ(Kind(all[0]), native::MessageKind::kSkeletonAnnouncement);
   const auto& announcement = *flatbuffers::GetRoot<fb::SkeletonAnnouncement>(all[0].bytes.data());
   EXPECT_EQ(announcement.stream()->str(), "01_01");
-  Result<Skeleton> announced = wire::ReadSkeleton(*announcement.skeleton(), "test");
+  Result<Skeleton> announced = native::ReadSkeleton(*announcement.skeleton(), "test");
   ASSERT_TRUE(announced.ok()) << announced.message();
   ASSERT_EQ(announced->size(), capture.skeleton.size());
   for (size_t j = 0; j < announced->size(); ++j) EXPECT_EQ((*announced)[j].name, capture.skeleton[j].name);
@@ -114,11 +114,11 @@ TEST(Player, AnnouncesThenStreamsTheCaptureBitForBit) {
     EXPECT_EQ(f.sequence(), i + 1);
     EXPECT_EQ(f.session(), announcement.session());
     EXPECT_EQ(f.stream()->str(), "01_01");
-    const std::span<const Quat> sent = wire::Rotations(f);
+    const std::span<const Quat> sent = native::Rotations(f);
     const std::span<const Quat> want = capture.motion.Frame(i);
     ASSERT_EQ(sent.size(), want.size());
     ASSERT_EQ(std::memcmp(sent.data(), want.data(), want.size_bytes()), 0) << "frame " << i;
-    EXPECT_EQ(wire::ToVec3(f.root_position()), capture.motion.root_positions[i]);
+    EXPECT_EQ(native::ToVec3(f.root_position()), capture.motion.root_positions[i]);
     EXPECT_GE(f.send_time_ns(), f.capture_time_ns());
   }
   ExpectRate(frames, *report, capture.motion.frame_time * 1e9);
@@ -165,7 +165,7 @@ TEST(Player, LoopStartsAgainAndTheSequenceContinues) {
     const fb::SourceFrame& f = Frame(*frames[i]);
     EXPECT_EQ(f.sequence(), i + 1);
     const std::span<const Quat> want = five.Frame(i % 5);
-    ASSERT_EQ(std::memcmp(wire::Rotations(f).data(), want.data(), want.size_bytes()), 0) << "frame " << i;
+    ASSERT_EQ(std::memcmp(native::Rotations(f).data(), want.data(), want.size_bytes()), 0) << "frame " << i;
   }
 }
 
@@ -194,7 +194,7 @@ TEST(Player, AnnouncesAgainPeriodically) {
   const std::vector<Datagram> all = collector.Wait(40 + report->announcements);
   std::vector<const Datagram*> announcements;
   for (const Datagram& d : all) {
-    if (Kind(d) == wire::MessageKind::kSkeletonAnnouncement) announcements.push_back(&d);
+    if (Kind(d) == native::MessageKind::kSkeletonAnnouncement) announcements.push_back(&d);
   }
   EXPECT_EQ(announcements.size(), report->announcements);
   EXPECT_GE(announcements.size(), 3u);  // at the start, then about every 50 ms of 200

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 //
-// Rig builder behaviour beyond the oracle: rest-pose alignment, root scaling, handedness, coverage and
+// Retarget builder behaviour beyond the oracle: rest-pose alignment, root scaling, handedness, coverage and
 // the errors it reports.
 #include <random>
 
@@ -10,7 +10,7 @@
 #include "kernel/retarget_job.h"
 #include "oracle.h"
 #include "random_rig.h"
-#include "rig/rig_builder.h"
+#include "rig/retarget_builder.h"
 #include "test_support.h"
 
 namespace animera {
@@ -18,7 +18,7 @@ namespace {
 
 const double kHalfPi = 1.5707963267948966;
 
-std::vector<Quat> Retarget(const Rig& rig, std::span<const Quat> source, Vec3 root_in = Vec3(0), Vec3* root_out = nullptr) {
+std::vector<Quat> RunRetarget(const Retarget& rig, std::span<const Quat> source, Vec3 root_in = Vec3(0), Vec3* root_out = nullptr) {
   std::vector<Quat> target(rig.table.target_joint_count);
   EXPECT_TRUE((RetargetJob{&rig.table, source, root_in, target, root_out}.Run()));
   return target;
@@ -56,27 +56,27 @@ PosePair TPoseAndAPose() {
 
 TEST(RigBuilder, AlignmentTurnsAPoseTargetIntoTheSourceTPose) {
   const PosePair p = TPoseAndAPose();
-  const Rig rig = BuildRig(p.source, p.target, p.map).value();
+  const Retarget rig = BuildRetarget(p.source, p.target, p.map).value();
   std::vector<Quat> rest(3, kIdentityQuat);
-  const std::vector<Quat> out = Retarget(rig, rest);
+  const std::vector<Quat> out = RunRetarget(rig, rest);
   const std::vector<glm::dvec3> tp = test::WorldPositions(p.target, test::ToDouble(out), glm::dvec3(0, 20, 0));
   EXPECT_LT(AngleDeg(tp[2] - tp[1], glm::dvec3(1, 0, 0)), 1e-4);  // the arm now points along +X
   // Without alignment the rest pose passes through unchanged: the arm still hangs at 45 degrees.
-  RigOptions off;
+  RetargetOptions off;
   off.align_rest_pose = false;
-  const Rig plain = BuildRig(p.source, p.target, p.map, off).value();
-  const std::vector<glm::dvec3> pp = test::WorldPositions(p.target, test::ToDouble(Retarget(plain, rest)), glm::dvec3(0, 20, 0));
+  const Retarget plain = BuildRetarget(p.source, p.target, p.map, off).value();
+  const std::vector<glm::dvec3> pp = test::WorldPositions(p.target, test::ToDouble(RunRetarget(plain, rest)), glm::dvec3(0, 20, 0));
   EXPECT_NEAR(AngleDeg(pp[2] - pp[1], glm::dvec3(1, 0, 0)), 45.0, 1e-4);
 }
 
 TEST(RigBuilder, AlignedTargetBonesFollowSourceBonesInMotion) {
   const PosePair p = TPoseAndAPose();
-  const Rig rig = BuildRig(p.source, p.target, p.map).value();
+  const Retarget rig = BuildRetarget(p.source, p.target, p.map).value();
   std::mt19937 rng(5);
   for (int i = 0; i < 50; ++i) {
     const std::vector<Quat> pose = test::RandomPose(rng, 3);
     const std::vector<glm::dvec3> sp = test::WorldPositions(p.source, test::ToDouble(pose), glm::dvec3(0));
-    const std::vector<glm::dvec3> tp = test::WorldPositions(p.target, test::ToDouble(Retarget(rig, pose)), glm::dvec3(0));
+    const std::vector<glm::dvec3> tp = test::WorldPositions(p.target, test::ToDouble(RunRetarget(rig, pose)), glm::dvec3(0));
     EXPECT_LT(AngleDeg(tp[2] - tp[1], sp[2] - sp[1]), 1e-3) << "pose " << i;
   }
 }
@@ -86,7 +86,7 @@ TEST(RigBuilder, AlignmentMatchesEverySingleChildBoneOnRandomRigs) {
   size_t bones = 0;
   for (int trial = 0; trial < 300; ++trial) {
     const test::RandomRig r = test::MakeRandomRig(rng);
-    const Rig rig = BuildRig(r.source, r.target, r.map).value();
+    const Retarget rig = BuildRetarget(r.source, r.target, r.map).value();
     std::vector<glm::dquat> source_rest, target_aligned;
     for (const Joint& j : r.source.joints()) source_rest.push_back(ToGlmD(j.rest_rotation));
     for (const Quat& q : rig.target_rest_local) target_aligned.push_back(ToGlmD(q));
@@ -123,17 +123,17 @@ TEST(RigBuilder, RootTranslationScalesByHipHeight) {
   t.Add("foot", "pelvis", Vec3(0, -2.5f, 0));
   const Skeleton source = std::move(s.Build().value()), target = std::move(t.Build().value());
   const JointMap map{{-1, 0, 1}, "by hand"};
-  const Rig rig = BuildRig(source, target, map).value();
+  const Retarget rig = BuildRetarget(source, target, map).value();
   EXPECT_NEAR(rig.root_scale, 2.5, 1e-6);
   EXPECT_EQ(rig.table.root.target_joint, 1);  // pelvis: the topmost mapped joint
   Vec3 root(0.0f);
-  Retarget(rig, std::vector<Quat>(2, kIdentityQuat), Vec3(4, 1, -2), &root);
+  RunRetarget(rig, std::vector<Quat>(2, kIdentityQuat), Vec3(4, 1, -2), &root);
   EXPECT_NEAR(root.x, 10.0f, 1e-5);
   EXPECT_NEAR(root.y, 2.5f, 1e-5);
   EXPECT_NEAR(root.z, -5.0f, 1e-5);
-  RigOptions fixed;
+  RetargetOptions fixed;
   fixed.root_scale = 1.0;
-  Retarget(BuildRig(source, target, map, fixed).value(), std::vector<Quat>(2, kIdentityQuat), Vec3(4, 1, -2), &root);
+  RunRetarget(BuildRetarget(source, target, map, fixed).value(), std::vector<Quat>(2, kIdentityQuat), Vec3(4, 1, -2), &root);
   EXPECT_NEAR(root.x, 4.0f, 1e-5);
 }
 
@@ -146,13 +146,13 @@ TEST(RigBuilder, HandednessFlipIsAMirrorNotARotation) {
   t.SetAxes(ParseAxisConvention("unity").value());
   t.Add("Hips", "", Vec3(0));
   const Skeleton source = std::move(s.Build().value()), target = std::move(t.Build().value());
-  const Rig rig = BuildRig(source, target, JointMap{{0}, "one"}).value();
+  const Retarget rig = BuildRetarget(source, target, JointMap{{0}, "one"}).value();
   EXPECT_TRUE(rig.table.mirror);
   const Quat left_turn = FromGlm(glm::angleAxis(kHalfPi, glm::dvec3(0, 1, 0)));
-  const std::vector<Quat> out = Retarget(rig, std::vector<Quat>{left_turn});
+  const std::vector<Quat> out = RunRetarget(rig, std::vector<Quat>{left_turn});
   EXPECT_TRUE(test::RotationNear(out[0], FromGlm(glm::angleAxis(-kHalfPi, glm::dvec3(0, 1, 0))), 1e-6));
   // Same handedness: no mirror.
-  EXPECT_FALSE(BuildRig(source, source, JointMap{{0}, "one"}).value().table.mirror);
+  EXPECT_FALSE(BuildRetarget(source, source, JointMap{{0}, "one"}).value().table.mirror);
 }
 
 TEST(RigBuilder, UpAxisConversionTurnsYUpIntoZUp) {
@@ -162,16 +162,16 @@ TEST(RigBuilder, UpAxisConversionTurnsYUpIntoZUp) {
   t.SetAxes(ParseAxisConvention("blender").value());
   t.Add("Hips", "", Vec3(0));
   const Skeleton source = std::move(s.Build().value()), target = std::move(t.Build().value());
-  const Rig rig = BuildRig(source, target, JointMap{{0}, "one"}).value();
+  const Retarget rig = BuildRetarget(source, target, JointMap{{0}, "one"}).value();
   EXPECT_FALSE(rig.table.mirror);  // both right-handed
   // A turn about the source's up (Y) is a turn about the target's up (Z), same sense.
-  const std::vector<Quat> out = Retarget(rig, std::vector<Quat>{FromGlm(glm::angleAxis(0.5, glm::dvec3(0, 1, 0)))});
+  const std::vector<Quat> out = RunRetarget(rig, std::vector<Quat>{FromGlm(glm::angleAxis(0.5, glm::dvec3(0, 1, 0)))});
   EXPECT_TRUE(test::RotationNear(out[0], FromGlm(glm::angleAxis(0.5, glm::dvec3(0, 0, 1))), 1e-6));
   // Positions: 1 m up in centimetres becomes 1 m up in metres (with a fixed, unit-only root scale).
-  RigOptions units;
+  RetargetOptions units;
   units.root_scale = 0.01;
   Vec3 root(0.0f);
-  Retarget(BuildRig(source, target, JointMap{{0}, "one"}, units).value(), std::vector<Quat>{kIdentityQuat}, Vec3(0, 100, 0), &root);
+  RunRetarget(BuildRetarget(source, target, JointMap{{0}, "one"}, units).value(), std::vector<Quat>{kIdentityQuat}, Vec3(0, 100, 0), &root);
   EXPECT_NEAR(root.z, 1.0f, 1e-6);
   EXPECT_NEAR(root.x, 0.0f, 1e-6);
 }
@@ -187,7 +187,7 @@ TEST(RigBuilder, CoverageReportsChainsUnmappedAndUnused) {
   t.Add("spine", "pelvis", Vec3(0, 2, 0));
   t.Add("spine_twist", "spine", Vec3(0, 0.5f, 0));
   const Skeleton source = std::move(s.Build().value()), target = std::move(t.Build().value());
-  const Rig rig = BuildRig(source, target, JointMap{{0, 2, -1}, "by hand"}).value();
+  const Retarget rig = BuildRetarget(source, target, JointMap{{0, 2, -1}, "by hand"}).value();
   const Coverage& c = rig.coverage;
   EXPECT_EQ(c.mapped.size(), 2u);
   ASSERT_EQ(c.chains.size(), 1u);
@@ -210,7 +210,7 @@ TEST(RigBuilder, RejectsMapsThatCrossTheHierarchy) {
   t.Add("calf_l", "thigh_l", Vec3(0, -1, 0));
   const Skeleton source = std::move(s.Build().value()), target = std::move(t.Build().value());
   // calf_l -> RightLeg while its mapped parent thigh_l -> LeftLeg: not an ancestor.
-  const Result<Rig> rig = BuildRig(source, target, JointMap{{0, 1, 2}, "bad"});
+  const Result<Retarget> rig = BuildRetarget(source, target, JointMap{{0, 1, 2}, "bad"});
   ASSERT_FALSE(rig.ok());
   EXPECT_NE(rig.message().find("'calf_l'"), std::string::npos) << rig.message();
   EXPECT_NE(rig.message().find("'thigh_l'"), std::string::npos) << rig.message();
@@ -221,10 +221,10 @@ TEST(RigBuilder, RejectsMapsOfTheWrongSizeOrRange) {
   SkeletonBuilder s("source");
   s.Add("Hips", "", Vec3(0));
   const Skeleton source = std::move(s.Build().value());
-  const Result<Rig> small = BuildRig(source, source, JointMap{{}, ""});
+  const Result<Retarget> small = BuildRetarget(source, source, JointMap{{}, ""});
   ASSERT_FALSE(small.ok());
   EXPECT_NE(small.message().find("1 joints"), std::string::npos) << small.message();
-  const Result<Rig> range = BuildRig(source, source, JointMap{{3}, ""});
+  const Result<Retarget> range = BuildRetarget(source, source, JointMap{{3}, ""});
   ASSERT_FALSE(range.ok());
   EXPECT_NE(range.message().find("'Hips'"), std::string::npos) << range.message();
 }

@@ -9,9 +9,10 @@
 
 #include "io/bvh.h"
 #include "io/skeleton_file.h"
-#include "offline/retarget_clip.h"
+#include "io/formats.h"
+#include "rig/retarget_clip.h"
 #include "oracle.h"
-#include "rig/rig_builder.h"
+#include "rig/retarget_builder.h"
 #include "test_support.h"
 
 namespace animera {
@@ -25,9 +26,9 @@ struct SeedRigs {
   Skeleton ipi, humanik;
 };
 SeedRigs Load() {
-  Result<BvhFile> ipi = LoadBvh(test::BuiltinRig("ipi.bvh"));
+  Result<BvhFile> ipi = LoadBvh(test::BuiltinCharacter("ipi.bvh"));
   EXPECT_TRUE(ipi.ok()) << ipi.message();
-  Result<SkeletonFile> humanik = LoadSkeletonFile(test::BuiltinRig("humanik.skel"));
+  Result<SkeletonFile> humanik = LoadSkeletonFile(test::BuiltinCharacter("humanik.skel"));
   EXPECT_TRUE(humanik.ok()) << humanik.message();
   return {std::move(ipi->skeleton), std::move(humanik->skeleton)};
 }
@@ -75,7 +76,7 @@ TEST(SeedRigs, HumanIkJointsFollowMayaConventionXAlongTheBone) {
 TEST(SeedRigs, AutoMapCoversEveryJoint) {
   const SeedRigs rigs = Load();
   const JointMap map = AutoJointMap(rigs.ipi, rigs.humanik);
-  const Rig rig = BuildRig(rigs.ipi, rigs.humanik, map).value();
+  const Retarget rig = BuildRetarget(rigs.ipi, rigs.humanik, map).value();
   EXPECT_EQ(rig.coverage.mapped.size(), rigs.humanik.size()) << rig.coverage.Format();
   EXPECT_TRUE(rig.coverage.unused_sources.empty()) << rig.coverage.Format();
   EXPECT_EQ(map.source_of_target[rigs.humanik.Find("LeftArm")], rigs.ipi.Find("LShoulder"));
@@ -87,9 +88,9 @@ TEST(SeedRigs, RealCaptureKeepsWorldBoneDirectionsAcrossDifferentJointAxes) {
   Result<BvhFile> cmu = LoadBvh(test::Capture("01_01.bvh"));
   ASSERT_TRUE(cmu.ok()) << cmu.message();
   // The capture onto the iPi skeleton first (the seed's source), then iPi -> HumanIK.
-  const Rig to_ipi = BuildRig(cmu->skeleton, rigs.ipi, AutoJointMap(cmu->skeleton, rigs.ipi)).value();
+  const Retarget to_ipi = BuildRetarget(cmu->skeleton, rigs.ipi, AutoJointMap(cmu->skeleton, rigs.ipi)).value();
   const Motion ipi_motion = RetargetClip(to_ipi, cmu->motion);
-  const Rig to_humanik = BuildRig(rigs.ipi, rigs.humanik, AutoJointMap(rigs.ipi, rigs.humanik)).value();
+  const Retarget to_humanik = BuildRetarget(rigs.ipi, rigs.humanik, AutoJointMap(rigs.ipi, rigs.humanik)).value();
   const Motion humanik_motion = RetargetClip(to_humanik, ipi_motion);
 
   const std::vector<int>& map = AutoJointMap(rigs.ipi, rigs.humanik).source_of_target;

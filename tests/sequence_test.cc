@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-#include "wire/sequence.h"
+#include "protocols/sequence.h"
 
 #include <algorithm>
 #include <cstdint>
@@ -9,7 +9,7 @@
 
 #include <gtest/gtest.h>
 
-namespace animera::wire {
+namespace animera::native {
 namespace {
 
 using Kind = SequenceVerdict::Kind;
@@ -358,4 +358,4 @@ TEST(SequenceTracker, RestartWithSequenceResetInSameSession) {
 }
 
 }  // namespace
-}  // namespace animera::wire
+}  // namespace animera::native

@@ -12,6 +12,7 @@
 #include "client/sender.h"
 #include "client/subscriber.h"
 #include "io/skeleton_file.h"
+#include "io/formats.h"
 #include "net/udp_socket.h"
 #include "server/server.h"
 #include "test_support.h"
@@ -38,15 +39,15 @@ TEST(ServerAllocation, EventLoopAllocatesNothingPerFrameInSteadyState) {
     (*s)->Run();
   });
 
-  const Skeleton cmu = std::move(LoadAnySkeleton(test::BuiltinRig("cmu.bvh")).value().skeleton);
+  const Skeleton cmu = std::move(LoadCharacter(test::BuiltinCharacter("cmu.bvh"), false).value().skeleton);
   Result<client::Sender> sender = client::Sender::Open((*s)->ingress()[0], "mocap");
   ASSERT_TRUE(sender.ok());
   ASSERT_TRUE(sender->Announce(cmu).ok());
   std::vector<client::Subscriber> subscribers;
   for (const char* rig : {"humanik", "ipi"}) {
-    wire::SubscriptionRequest request;
+    SubscriptionRequest request;
     request.stream = "mocap";
-    request.rig_name = rig;
+    request.character = rig;
     Result<client::Subscriber> sub = client::Subscriber::Subscribe((*s)->subscribers()[0], request);
     ASSERT_TRUE(sub.ok()) << sub.message();
     subscribers.push_back(std::move(*sub));

@@ -14,11 +14,12 @@
 #include "client/transport.h"
 #include "io/bvh.h"
 #include "io/skeleton_file.h"
+#include "io/formats.h"
 #include "kernel/retarget_job.h"
 #include "loopback.h"
 #include "net/udp_socket.h"
 #include "rig/joint_map.h"
-#include "rig/rig_builder.h"
+#include "rig/retarget_builder.h"
 #include "server/server.h"
 #include "test_support.h"
 
@@ -30,18 +31,18 @@ using test::RunningServer;
 
 Result<client::Subscriber> SubscribeTo(const RunningServer& server, const std::string& stream, const std::string& rig,
                                        std::optional<Skeleton> inline_target = std::nullopt) {
-  wire::SubscriptionRequest request;
+  SubscriptionRequest request;
   request.stream = stream;
-  request.rig_name = rig;
+  request.character = rig;
   request.target = std::move(inline_target);
   return client::Subscriber::Subscribe(server.subscribers(), request);
 }
 
-Skeleton Builtin(const std::string& file) { return std::move(LoadAnySkeleton(test::BuiltinRig(file)).value().skeleton); }
+Skeleton Builtin(const std::string& file) { return std::move(LoadCharacter(test::BuiltinCharacter(file), false).value().skeleton); }
 
 // Frames are compared to RetargetJob on a rig built here from the same skeletons and map.
 struct Expected {
-  Rig rig;
+  Retarget rig;
   std::vector<Quat> Frame(const Motion& m, size_t f, Vec3* root) const {
     std::vector<Quat> out(rig.table.target_joint_count);
     RetargetJob{&rig.table, m.Frame(f), m.root_positions[f], out, root}.Run();
@@ -69,8 +70,8 @@ TEST(ServerEndToEnd, TwoSubscribersWithDifferentSkeletonsReceiveTheOfflineRetarg
   EXPECT_NE(b->ack().coverage_report.find("LowerBack * Spine"), std::string::npos);
 
   const Skeleton humanik = Builtin("humanik.skel");
-  const Expected expect_a{BuildRig(capture->skeleton, humanik, AutoJointMap(capture->skeleton, humanik)).value()};
-  const Expected expect_b{BuildRig(capture->skeleton, boxing->skeleton, AutoJointMap(capture->skeleton, boxing->skeleton)).value()};
+  const Expected expect_a{BuildRetarget(capture->skeleton, humanik, AutoJointMap(capture->skeleton, humanik)).value()};
+  const Expected expect_b{BuildRetarget(capture->skeleton, boxing->skeleton, AutoJointMap(capture->skeleton, boxing->skeleton)).value()};
 
   client::TargetFrame got;
   size_t compared = 0;
@@ -92,7 +93,7 @@ TEST(ServerEndToEnd, TwoSubscribersWithDifferentSkeletonsReceiveTheOfflineRetarg
   }
   EXPECT_GT(compared, 390u);  // nearly every frame, for both subscribers
 
-  const Result<wire::StatsInfo> stats = a->RequestStats();
+  const Result<StatsInfo> stats = a->RequestStats();
   ASSERT_TRUE(stats.ok()) << stats.message();
   EXPECT_EQ(stats->frames_in, 200u);
   EXPECT_EQ(stats->subscribers, 2u);
@@ -130,7 +131,7 @@ TEST(ServerEndToEnd, LossyLinkIsCountedAndTheNewestFrameWins) {
   std::this_thread::sleep_for(100ms);
   ASSERT_TRUE(sub->Latest(got));
 
-  const Result<wire::StatsInfo> stats = sub->RequestStats();
+  const Result<StatsInfo> stats = sub->RequestStats();
   ASSERT_TRUE(stats.ok()) << stats.message();
   auto drops = [&](const std::string& reason) -> uint64_t {
     for (const auto& [name, count] : stats->drops) {
@@ -158,9 +159,9 @@ TEST(ServerEndToEnd, PendingSubscriptionCompletesWhenTheSourceAnnounces) {
   RunningServer server;
   std::optional<Result<client::Subscriber>> sub;
   std::thread subscribing([&] {
-    wire::SubscriptionRequest request;
+    SubscriptionRequest request;
     request.stream = "late";
-    request.rig_name = "humanik";
+    request.character = "humanik";
     client::SubscriberOptions options;
     options.ack_timeout = 3s;
     sub.emplace(client::Subscriber::Subscribe(server.subscribers(), request, options));
@@ -171,14 +172,14 @@ TEST(ServerEndToEnd, PendingSubscriptionCompletesWhenTheSourceAnnounces) {
   ASSERT_TRUE(sender->Announce(Builtin("cmu.bvh")).ok());
   subscribing.join();
   ASSERT_TRUE(sub->ok()) << sub->message();
-  EXPECT_EQ((*sub)->ack().status, fb::AckStatus::Ok);
+  EXPECT_EQ((*sub)->ack().status, AckStatus::kOk);
 }
 
 TEST(ServerEndToEnd, UnknownRigIsRefusedWithAMessageAPersonCanActOn) {
   RunningServer server;
   Result<client::Subscriber> sub = SubscribeTo(server, "mocap", "no-such-rig");
   ASSERT_FALSE(sub.ok());
-  EXPECT_NE(sub.message().find("no rig named 'no-such-rig'"), std::string::npos) << sub.message();
+  EXPECT_NE(sub.message().find("no character named 'no-such-rig'"), std::string::npos) << sub.message();
   EXPECT_NE(sub.message().find("humanik"), std::string::npos) << "the message lists the rigs there are";
 }
 
@@ -206,7 +207,7 @@ TEST(ServerEndToEnd, GarbageOnTheWireIsCountedAndTheStreamKeepsFlowing) {
     ASSERT_TRUE(sender->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
     ASSERT_TRUE(sub->WaitForFrame(sender->sequence() - 1, 2s, got)) << i;
   }
-  const Result<wire::StatsInfo> stats = sub->RequestStats();
+  const Result<StatsInfo> stats = sub->RequestStats();
   ASSERT_TRUE(stats.ok());
   uint64_t empty = 0, identifier = 0;
   for (const auto& [name, count] : stats->drops) {
@@ -222,7 +223,7 @@ TEST(ServerEndToEnd, StaticDestinationReceivesFramesWithoutSubscribing) {
   Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), {.nonblocking = false});
   ASSERT_TRUE(receiver.ok());
   server::ServerConfig config = server::DefaultServerConfig();
-  config.destinations.push_back({receiver->LocalEndpoint().ToString(), "mocap", "humanik", "", "", true});
+  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "humanik", "", "", true, OutputFormat::kNative});
   RunningServer server(config);
   const Skeleton cmu = Builtin("cmu.bvh");
   Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
@@ -235,7 +236,7 @@ TEST(ServerEndToEnd, StaticDestinationReceivesFramesWithoutSubscribing) {
   pollfd p{receiver->fd(), POLLIN, 0};
   ASSERT_EQ(poll(&p, 1, 2000), 1) << "no frame at the destination";
   ASSERT_EQ(receiver->Receive(batch), 1);
-  ASSERT_EQ(wire::Inspect(batch[0].bytes).kind, wire::MessageKind::kTargetFrame);
+  ASSERT_EQ(native::Inspect(batch[0].bytes).kind, native::MessageKind::kTargetFrame);
   const fb::TargetFrame* frame = fb::GetTargetFrame(batch[0].bytes.data());
   EXPECT_EQ(frame->rotations()->size(), 22u);
   EXPECT_EQ(frame->sequence(), 1u);
@@ -253,8 +254,8 @@ TEST(ServerEndToEnd, StreamingOnOneSocketStillServesTheOthers) {
   ASSERT_TRUE(v4.ok() && v6.ok());
   ASSERT_TRUE(v4->Announce(cmu).ok());
   ASSERT_TRUE(v6->Announce(cmu).ok());
-  wire::SubscriptionRequest request;
-  request.rig_name = "ipi";
+  SubscriptionRequest request;
+  request.character = "ipi";
   request.stream = "four";
   Result<client::Subscriber> four = client::Subscriber::Subscribe(server.subscribers(), request);
   request.stream = "six";
@@ -269,7 +270,7 @@ TEST(ServerEndToEnd, StreamingOnOneSocketStillServesTheOthers) {
   EXPECT_GT(server.get().fast_path_entries(), 0u) << "the streak should have put the loop on its fast path";
   // Control traffic is answered while frames flow on the other socket.
   const uint64_t asked = net::MonotonicNowNs();
-  const Result<wire::StatsInfo> stats = four->RequestStats();
+  const Result<StatsInfo> stats = four->RequestStats();
   ASSERT_TRUE(stats.ok()) << stats.message();
   EXPECT_LT(net::MonotonicNowNs() - asked, 500'000'000u);
   // A frame on the IPv6 socket gets through, and so do v4 frames after it.
@@ -289,9 +290,9 @@ TEST(ServerEndToEnd, WorksOverIpv6Loopback) {
   Result<client::Sender> sender = client::Sender::Open(server.ingress(), "six");
   ASSERT_TRUE(sender.ok());
   ASSERT_TRUE(sender->Announce(cmu).ok());
-  wire::SubscriptionRequest request;
+  SubscriptionRequest request;
   request.stream = "six";
-  request.rig_name = "ipi";
+  request.character = "ipi";
   Result<client::Subscriber> sub = client::Subscriber::Subscribe(server.subscribers(), request);
   ASSERT_TRUE(sub.ok()) << sub.message();
   EXPECT_TRUE(sub->local_endpoint().is_v6());

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 #include "io/skeleton_file.h"
+#include "io/formats.h"
 
 #include <cmath>
 #include <filesystem>
@@ -9,7 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "io/bvh.h"
-#include "io/text_reader.h"
+#include "base/text_reader.h"
 #include "test_support.h"
 
 namespace animera {
@@ -334,7 +335,7 @@ TEST(SkeletonFile, SurvivesRandomEdits) {
 // --- Choosing the parser ---------------------------------------------------------------------------
 
 TEST(SkeletonFile, LoadAnySkeletonPicksBvhByContent) {
-  Result<LoadedSkeleton> cmu = LoadAnySkeleton(Capture("01_01.bvh"));
+  Result<CharacterFile> cmu = LoadCharacter(Capture("01_01.bvh"), false);
   ASSERT_TRUE(cmu.ok()) << cmu.message();
   EXPECT_EQ(cmu->skeleton.size(), 31u);
   EXPECT_EQ(cmu->skeleton.axes(), kBvhAxes);
@@ -343,7 +344,7 @@ TEST(SkeletonFile, LoadAnySkeletonPicksBvhByContent) {
   EXPECT_EQ(cmu->channels[0].channels.size(), 6u);
   EXPECT_EQ(cmu->channels[1].channels[0], Channel::kZrotation);
   // A byte order mark, blank lines and indentation before HIERARCHY, and no MOTION section.
-  Result<LoadedSkeleton> loaded = LoadAnySkeleton(TestData("formats/hierarchy_only.bvh"));
+  Result<CharacterFile> loaded = LoadCharacter(TestData("formats/hierarchy_only.bvh"), false);
   ASSERT_TRUE(loaded.ok()) << loaded.message();
   const Skeleton& bare = loaded->skeleton;
   ASSERT_EQ(bare.size(), 2u);
@@ -353,7 +354,7 @@ TEST(SkeletonFile, LoadAnySkeletonPicksBvhByContent) {
 }
 
 TEST(SkeletonFile, LoadAnySkeletonPicksNativeByContent) {
-  Result<LoadedSkeleton> native = LoadAnySkeleton(TestData("formats/humanoid.skel"));
+  Result<CharacterFile> native = LoadCharacter(TestData("formats/humanoid.skel"), false);
   ASSERT_TRUE(native.ok()) << native.message();
   EXPECT_EQ(native->skeleton.name(), "HumanIK");
   EXPECT_EQ(native->skeleton.size(), 6u);
@@ -365,19 +366,19 @@ TEST(SkeletonFile, LoadAnySkeletonPicksNativeByContent) {
   const std::string dir = ::testing::TempDir();
   const std::string native_path = dir + "/animera_skeleton_file_test_native.bvh";
   ASSERT_TRUE(WriteFile(native_path, kExample).ok());
-  Result<LoadedSkeleton> renamed = LoadAnySkeleton(native_path);
+  Result<CharacterFile> renamed = LoadCharacter(native_path, false);
   ASSERT_TRUE(renamed.ok()) << renamed.message();
   EXPECT_EQ(renamed->skeleton.name(), "HumanIK");
   const std::string broken_path = dir + "/animera_skeleton_file_test_broken.skel";
   ASSERT_TRUE(WriteFile(broken_path, "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0\n").ok());
-  Result<LoadedSkeleton> broken = LoadAnySkeleton(broken_path);
+  Result<CharacterFile> broken = LoadCharacter(broken_path, false);
   ASSERT_FALSE(broken.ok());
   EXPECT_TRUE(Mentions(broken.message(), broken_path + ":4:"));
   EXPECT_TRUE(Mentions(broken.message(), "OFFSET"));
   std::filesystem::remove(native_path);
   std::filesystem::remove(broken_path);
 
-  Result<LoadedSkeleton> missing = LoadAnySkeleton("/nonexistent/rig.skel");
+  Result<CharacterFile> missing = LoadCharacter("/nonexistent/rig.skel", false);
   ASSERT_FALSE(missing.ok());
   EXPECT_TRUE(Mentions(missing.message(), "/nonexistent/rig.skel"));
 }

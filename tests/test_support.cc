@@ -8,7 +8,7 @@ namespace animera::test {
 
 std::string TestData(const std::string& name) { return std::string(ANIMERA_TEST_DATA_DIR) + "/" + name; }
 
-std::string BuiltinRig(const std::string& name) { return std::string(ANIMERA_RIGS_DIR) + "/" + name; }
+std::string BuiltinCharacter(const std::string& name) { return std::string(ANIMERA_CHARACTERS_DIR) + "/" + name; }
 
 std::string Capture(const std::string& name) {
   const std::string path = std::string(ANIMERA_CAPTURE_DIR) + "/" + name;

@@ -27,11 +27,12 @@
 
 #include "io/bvh.h"
 #include "io/skeleton_file.h"
+#include "io/formats.h"
 #include "kernel/retarget_job.h"
 #include "loopback.h"
 #include "net/udp_socket.h"
 #include "rig/joint_map.h"
-#include "rig/rig_builder.h"
+#include "rig/retarget_builder.h"
 #include "server/server.h"
 #include "test_support.h"
 #include "tools/dump.h"
@@ -147,7 +148,7 @@ std::vector<CsvRow> ParseCsv(const std::string& text) {
 TEST(ToolsEndToEnd, PlayServeRecordDumpEqualsTheOfflineRetarget) {
   RunningServer server;
   const BvhFile& capture = Capture();
-  Result<LoadedSkeleton> humanik = LoadAnySkeleton(test::BuiltinRig("humanik.skel"));
+  Result<CharacterFile> humanik = LoadCharacter(test::BuiltinCharacter("humanik.skel"), false);
   ASSERT_TRUE(humanik.ok()) << humanik.message();
   const std::string path = TempPath("subscribed.rec");
 
@@ -187,7 +188,7 @@ TEST(ToolsEndToEnd, PlayServeRecordDumpEqualsTheOfflineRetarget) {
   const std::vector<CsvRow> rows = ParseCsv(csv.out);
   const Skeleton& target = humanik->skeleton;
   ASSERT_EQ(rows.size() % target.size(), 0u);
-  const Rig rig = BuildRig(capture.skeleton, target, AutoJointMap(capture.skeleton, target)).value();
+  const Retarget rig = BuildRetarget(capture.skeleton, target, AutoJointMap(capture.skeleton, target)).value();
   const int root_joint = static_cast<int>(rig.table.root.target_joint);
   std::vector<Quat> want(target.size());
   size_t frames = 0;
@@ -268,7 +269,7 @@ TEST(ToolsEndToEnd, ARecorderKeepsItsSubscriptionAliveWithHeartbeats) {
   record.path = path;
   record.server = server.subscribers();
   record.subscription.stream = "mocap";
-  record.subscription.rig_name = "humanik";
+  record.subscription.character = "humanik";
   RunningRecorder recorder(record);
   PlayOptions play;
   play.server = server.ingress();
@@ -289,7 +290,7 @@ TEST(ToolsEndToEnd, ARecorderKeepsItsSubscriptionAliveWithHeartbeats) {
   Record r;
   uint64_t last_sequence = 0;
   while (reader->Next(r) == ReadResult::kRecord) {
-    if (wire::Inspect(r.payload).kind == wire::MessageKind::kTargetFrame) {
+    if (native::Inspect(r.payload).kind == native::MessageKind::kTargetFrame) {
       last_sequence = flatbuffers::GetRoot<fb::TargetFrame>(r.payload.data())->sequence();
     }
   }
@@ -308,7 +309,7 @@ TEST(ToolsEndToEnd, ARecorderSubscribesAgainAfterTheServerRestarts) {
   record.path = path;
   record.server = subscribers;
   record.subscription.stream = "mocap";
-  record.subscription.rig_name = "humanik";
+  record.subscription.character = "humanik";
   RunningRecorder recorder(record);
   const BvhFile& capture = Capture();
   PlayOptions play;
@@ -332,10 +333,10 @@ TEST(ToolsEndToEnd, ARecorderSubscribesAgainAfterTheServerRestarts) {
   std::set<uint64_t> sessions;
   uint64_t frames = 0;
   for (Record r; reader->Next(r) == ReadResult::kRecord;) {
-    const wire::MessageKind kind = wire::Inspect(r.payload).kind;
-    if (kind == wire::MessageKind::kSubscriptionAck) {
+    const native::MessageKind kind = native::Inspect(r.payload).kind;
+    if (kind == native::MessageKind::kSubscriptionAck) {
       acks.push_back(flatbuffers::GetRoot<fb::SubscriptionAck>(r.payload.data())->status());
-    } else if (kind == wire::MessageKind::kTargetFrame) {
+    } else if (kind == native::MessageKind::kTargetFrame) {
       sessions.insert(flatbuffers::GetRoot<fb::TargetFrame>(r.payload.data())->source_session());
       ++frames;
     }
@@ -362,7 +363,7 @@ TEST(ToolsEndToEnd, RecordingFailsClearlyWithoutAServerOrWithARefusal) {
     record.path = path;
     record.server = nobody;
     record.subscription.stream = "mocap";
-    record.subscription.rig_name = "humanik";
+    record.subscription.character = "humanik";
     record.ack_timeout = 300ms;
     Result<Recorder> recorder = Recorder::Open(record);
     ASSERT_TRUE(recorder.ok()) << recorder.message();
@@ -376,7 +377,7 @@ TEST(ToolsEndToEnd, RecordingFailsClearlyWithoutAServerOrWithARefusal) {
     record.path = path;
     record.server = server.subscribers();
     record.subscription.stream = "mocap";
-    record.subscription.rig_name = "no-such-rig";
+    record.subscription.character = "no-such-rig";
     Result<Recorder> recorder = Recorder::Open(record);
     ASSERT_TRUE(recorder.ok()) << recorder.message();
     const RecordReport report = recorder->Run();

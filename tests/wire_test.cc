@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-#include "wire/messages.h"
+#include "protocols/native/messages.h"
+#include "protocols/ingress.h"
 
 #include <sys/mman.h>
 #include <unistd.h>
@@ -16,7 +17,7 @@
 
 #include "test_support.h"
 
-namespace animera::wire {
+namespace animera::native {
 namespace {
 
 using Buffer = std::vector<uint8_t>;
@@ -208,7 +209,7 @@ Buffer AnnouncementBytes() {
 
 SubscriptionRequest TestSubscription() {
   SubscriptionRequest r;
-  r.action = fb::SubscriptionAction::Subscribe;
+  r.action = SubscriptionAction::kSubscribe;
   r.stream = "mocap-1";
   r.request_id = 77;
   r.target = TestSkeleton();
@@ -230,7 +231,7 @@ AckInfo TestAck() {
   AckInfo a;
   a.stream = "mocap-1";
   a.request_id = 77;
-  a.status = fb::AckStatus::Ok;
+  a.status = AckStatus::kOk;
   a.message = "mapped 3/4 target joints";
   a.mapped = 3;
   a.target_joint_count = 4;
@@ -405,7 +406,7 @@ TEST(WireRoundTrip, SubscriptionWithInlineSkeletonMapPresetAndOptions) {
   EXPECT_EQ(r->action, want.action);
   EXPECT_EQ(r->stream, want.stream);
   EXPECT_EQ(r->request_id, want.request_id);
-  EXPECT_EQ(r->rig_name, "");
+  EXPECT_EQ(r->character, "");
   ASSERT_TRUE(r->target.has_value());
   ExpectSameSkeleton(*r->target, *want.target);
   EXPECT_EQ(r->joint_map, want.joint_map);
@@ -418,17 +419,17 @@ TEST(WireRoundTrip, SubscriptionWithInlineSkeletonMapPresetAndOptions) {
 
 TEST(WireRoundTrip, SubscriptionByRigNameKeepsDefaults) {
   SubscriptionRequest want;
-  want.action = fb::SubscriptionAction::Heartbeat;
+  want.action = SubscriptionAction::kHeartbeat;
   want.stream = "mocap-1";
   want.request_id = 3;
-  want.rig_name = "humanik";
+  want.character = "humanik";
   flatbuffers::FlatBufferBuilder b;
   BuildSubscription(b, want);
   ASSERT_EQ(Inspect(Bytes(b)).drop, DropReason::kNone);
   Result<SubscriptionRequest> r = ReadSubscription(*fb::GetSubscription(b.GetBufferPointer()), "c");
   ASSERT_TRUE(r.ok()) << r.message();
-  EXPECT_EQ(r->action, fb::SubscriptionAction::Heartbeat);
-  EXPECT_EQ(r->rig_name, "humanik");
+  EXPECT_EQ(r->action, SubscriptionAction::kHeartbeat);
+  EXPECT_EQ(r->character, "humanik");
   EXPECT_FALSE(r->target.has_value());
   EXPECT_EQ(r->joint_map, "");
   EXPECT_EQ(r->preset, "");
@@ -445,7 +446,7 @@ TEST(WireRoundTrip, SubscriptionWithoutOptionsTableUsesSchemaDefaults) {
   ASSERT_EQ(Inspect(Bytes(b)).drop, DropReason::kNone);
   Result<SubscriptionRequest> r = ReadSubscription(*fb::GetSubscription(b.GetBufferPointer()), "c");
   ASSERT_TRUE(r.ok()) << r.message();
-  EXPECT_EQ(r->action, fb::SubscriptionAction::Unsubscribe);
+  EXPECT_EQ(r->action, SubscriptionAction::kUnsubscribe);
   EXPECT_EQ(r->request_id, 8u);
   EXPECT_TRUE(r->align_rest_pose);
   EXPECT_EQ(r->root_scale, 0.0f);
@@ -453,7 +454,7 @@ TEST(WireRoundTrip, SubscriptionWithoutOptionsTableUsesSchemaDefaults) {
 }
 
 TEST(WireRoundTrip, AckWithCoverage) {
-  for (fb::AckStatus status : {fb::AckStatus::Ok, fb::AckStatus::Pending, fb::AckStatus::Error}) {
+  for (AckStatus status : {AckStatus::kOk, AckStatus::kPending, AckStatus::kError}) {
     AckInfo want = TestAck();
     want.status = status;
     flatbuffers::FlatBufferBuilder b;
@@ -485,7 +486,7 @@ TEST(WireRoundTrip, AckWithoutCoverageReadsEmpty) {
   ASSERT_EQ(Inspect(Bytes(b)).drop, DropReason::kNone);
   const AckInfo got = ReadSubscriptionAck(*fb::GetSubscriptionAck(b.GetBufferPointer()));
   EXPECT_EQ(got.stream, "");
-  EXPECT_EQ(got.status, fb::AckStatus::Error);
+  EXPECT_EQ(got.status, AckStatus::kError);
   EXPECT_EQ(got.message, "no rig named 'x'");
   EXPECT_EQ(got.mapped, 0u);
   EXPECT_TRUE(got.target_joints.empty());
@@ -542,7 +543,7 @@ TEST(WireRoundTrip, TargetFrameRotationsReadInPlace) {
   ASSERT_EQ(Rotations(*f).size(), 2u);
   EXPECT_EQ(Rotations(*f)[1], (Quat{0.5f, 0.5f, 0.5f, 0.5f}));
   EXPECT_EQ(f->root_joint(), 0);
-  EXPECT_EQ(f->rig_generation(), 2u);
+  EXPECT_EQ(f->retarget_generation(), 2u);
   // rotations is optional in a TargetFrame: absent reads as none.
   const Buffer bare = TargetFrameBytes(false);
   ASSERT_EQ(InspectBytes(bare).drop, DropReason::kNone);
@@ -1085,7 +1086,7 @@ TEST(WireReadSubscription, BadOptionsNameSender) {
   {
     flatbuffers::FlatBufferBuilder fbb;
     const auto axes = fb::CreateAxisConvention(fbb, fb::Axis::PosX, fb::Axis::NegX);
-    const auto options = fb::CreateRigOptions(fbb, true, 0, axes);
+    const auto options = fb::CreateRetargetOptions(fbb, true, 0, axes);
     fbb.Finish(fb::CreateSubscription(fbb, fb::SubscriptionAction::Subscribe, fbb.CreateString("s"), 1,
                                       fbb.CreateString("humanik"), 0, 0, 0, options),
                fb::SubscriptionIdentifier());
@@ -1096,7 +1097,7 @@ TEST(WireReadSubscription, BadOptionsNameSender) {
   }
   for (float scale : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(), -2.0f}) {
     flatbuffers::FlatBufferBuilder fbb;
-    const auto options = fb::CreateRigOptions(fbb, true, scale);
+    const auto options = fb::CreateRetargetOptions(fbb, true, scale);
     fbb.Finish(fb::CreateSubscription(fbb, fb::SubscriptionAction::Subscribe, fbb.CreateString("s"), 1,
                                       fbb.CreateString("humanik"), 0, 0, 0, options),
                fb::SubscriptionIdentifier());
@@ -1131,4 +1132,4 @@ TEST(WireDropReason, EveryReasonHasAUniqueNameAndADescription) {
 }
 
 }  // namespace
-}  // namespace animera::wire
+}  // namespace animera::native

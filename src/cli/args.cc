@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "cli/args.h"
 
-#include "io/text_reader.h"
+#include "base/text_reader.h"
 
 namespace animera::cli {
 

@@ -8,7 +8,7 @@
 #include "cli/args.h"
 #include "cli/commands.h"
 #include "client/subscriber.h"
-#include "io/bvh.h"
+#include "io/formats.h"
 #include "net/udp_socket.h"
 #include "server/server.h"
 #include "tools/player.h"
@@ -45,11 +45,12 @@ int RunDemo(const std::vector<std::string>& arguments) {
   const std::string capture_path = args->Get("capture").value_or(kDefaultCapture);
   const std::string rig = args->Get("rig").value_or("humanik");
 
-  Result<BvhFile> capture = LoadBvh(capture_path);
+  Result<CharacterFile> capture = LoadCharacter(capture_path);
   if (!capture) {
     return Fail(capture.message() + (capture_path == kDefaultCapture ? " (install assimp-testmodels: tools/setup.sh)" : ""),
                 kExitFailure);
   }
+  if (!capture->motion) return Fail(capture->path + ": has no motion to play (a skeleton without a clip)", kExitFailure);
 
   // The server, on ephemeral loopback ports so a running server is never in the way.
   server::ServerConfig config = server::DefaultServerConfig();
@@ -75,12 +76,12 @@ int RunDemo(const std::vector<std::string>& arguments) {
   play.stream = "mocap";
   play.loop = true;
   Result<tools::PlayReport> played = MakeError("not run");
-  std::thread player([&] { played = tools::Play(capture->skeleton, capture->motion, play, &stop_player); });
+  std::thread player([&] { played = tools::Play(capture->skeleton, *capture->motion, play, &stop_player); });
 
   // The subscriber: a character unlike the source.
-  wire::SubscriptionRequest request;
+  SubscriptionRequest request;
   request.stream = "mocap";
-  request.rig_name = rig;
+  request.character = rig;
   Result<client::Subscriber> subscriber = client::Subscriber::Subscribe((*server)->subscribers()[0], request);
   if (!subscriber) {
     stop_player = true;
@@ -90,7 +91,7 @@ int RunDemo(const std::vector<std::string>& arguments) {
   }
   std::printf("demo: %s (%zu joints) <- %s (%zu joints, %zu frames at %.0f fps)\n%s", rig.c_str(),
               subscriber->ack().target_joints.size(), capture_path.c_str(), capture->skeleton.size(),
-              capture->motion.frame_count(), 1.0 / capture->motion.frame_time, subscriber->ack().coverage_report.c_str());
+              capture->motion->frame_count(), 1.0 / capture->motion->frame_time, subscriber->ack().coverage_report.c_str());
   std::fflush(stdout);
 
   // Watch frames arrive: end-to-end latency from capture to this subscriber.

@@ -2,8 +2,8 @@
 #include <cstdio>
 
 #include "cli/commands.h"
-#include "cli/rig_setup.h"
-#include "io/skeleton_file.h"
+#include "cli/retarget_setup.h"
+#include "io/formats.h"
 #include "math/euler.h"
 #include "rig/name_families.h"
 
@@ -13,8 +13,9 @@ namespace {
 constexpr const char* kHelp =
     "usage: animera inspect FILE [FILE2] [options]\n"
     "\n"
-    "With one skeleton (BVH or .skel): its joints, parents, offsets and rest rotations.\n"
-    "With two (source, then target): both summaries and the joint map coverage the rig options give.\n"
+    "With one character (a file, or a built-in character's name): its joints, parents, offsets and rest\n"
+    "rotations. With two (source, then target): both summaries and the joint map coverage the retarget\n"
+    "options give. Formats: bvh, skel; built-in characters: humanik, ipi, cmu, unity.\n"
     "\n"
     "options:\n";
 
@@ -44,28 +45,29 @@ void PrintSkeleton(const std::string& path, const Skeleton& skeleton) {
 
 int RunInspect(const std::vector<std::string>& arguments) {
   std::vector<OptionSpec> spec = {{"help", false}};
-  for (const OptionSpec& s : RigOptionSpecs()) spec.push_back(s);
+  for (const OptionSpec& s : RetargetOptionSpecs()) spec.push_back(s);
   Result<Args> args = ParseArgs(arguments, spec);
   if (!args) return Fail(args.message() + " (see animera inspect --help)", kExitUsage);
   if (args->Has("help")) {
-    std::printf("%s%s", kHelp, RigOptionsHelp().c_str());
+    std::printf("%s%s", kHelp, RetargetOptionsHelp().c_str());
     return kExitOk;
   }
   if (args->positional.empty() || args->positional.size() > 2) {
-    return Fail("inspect takes one or two skeleton files (see animera inspect --help)", kExitUsage);
+    return Fail("inspect takes one or two characters (see animera inspect --help)", kExitUsage);
   }
   std::vector<Skeleton> skeletons;
   for (const std::string& path : args->positional) {
-    Result<LoadedSkeleton> loaded = LoadAnySkeleton(path);
+    Result<CharacterFile> loaded = LoadCharacter(path, false);
     if (!loaded) return Fail(loaded.message(), kExitFailure);
-    PrintSkeleton(path, loaded->skeleton);
+    for (const std::string& w : loaded->warnings) std::fprintf(stderr, "animera: warning: %s\n", w.c_str());
+    PrintSkeleton(loaded->path, loaded->skeleton);
     skeletons.push_back(std::move(loaded->skeleton));
   }
   if (skeletons.size() == 2) {
-    Result<RigSetup> setup = SetUpRig(*args, skeletons[0], skeletons[1]);
+    Result<RetargetSetup> setup = SetUpRetarget(*args, skeletons[0], skeletons[1]);
     if (!setup) return Fail(setup.message(), kExitFailure);
     std::printf("\ncoverage of %s -> %s\n%s", args->positional[0].c_str(), args->positional[1].c_str(),
-                setup->rig.coverage.Format().c_str());
+                setup->retarget.coverage.Format().c_str());
   }
   return kExitOk;
 }

@@ -5,10 +5,10 @@
 
 #include "cli/args.h"
 #include "cli/commands.h"
-#include "io/bvh.h"
+#include "io/formats.h"
 #include "net/endpoint.h"
 #include "tools/player.h"
-#include "wire/messages.h"
+#include "protocols/native/messages.h"
 
 namespace animera::cli {
 namespace {
@@ -51,7 +51,7 @@ int RunPlay(const std::vector<std::string>& arguments) {
   const std::string file = args->positional[0];
   tools::PlayOptions options;
   Result<net::Endpoint> to = net::Endpoint::Parse(
-      args->Get("to").value_or("127.0.0.1:" + std::to_string(wire::kDefaultIngressPort)));
+      args->Get("to").value_or("127.0.0.1:" + std::to_string(native::kDefaultIngressPort)));
   if (!to) return Fail("--to: " + to.message(), kExitUsage);
   options.server = *to;
   options.stream = args->Get("stream").value_or(std::filesystem::path(file).stem().string());
@@ -79,17 +79,18 @@ int RunPlay(const std::vector<std::string>& arguments) {
   }
   const bool quiet = args->Has("quiet");
 
-  Result<BvhFile> capture = LoadBvh(file);
+  Result<CharacterFile> capture = LoadCharacter(file);
   if (!capture) return Fail(capture.message(), kExitFailure);
+  if (!capture->motion) return Fail(capture->path + ": has no motion to play (a skeleton without a clip)", kExitFailure);
   for (const std::string& w : capture->warnings) std::fprintf(stderr, "animera: warning: %s\n", w.c_str());
   if (!quiet) {
     std::printf("play: %s (%zu joints, %zu frames at %.4g fps) to %s as stream '%s'\n", file.c_str(),
-                capture->skeleton.size(), capture->motion.frame_count(), 1.0 / capture->motion.frame_time,
+                capture->skeleton.size(), capture->motion->frame_count(), 1.0 / capture->motion->frame_time,
                 options.server.ToString().c_str(), options.stream.c_str());
     std::fflush(stdout);
   }
   const std::atomic<bool>* stop = tools::StopOnSignals();
-  Result<tools::PlayReport> report = tools::Play(capture->skeleton, capture->motion, options, stop);
+  Result<tools::PlayReport> report = tools::Play(capture->skeleton, *capture->motion, options, stop);
   if (!report) return Fail(report.message(), kExitFailure);
   if (!quiet) std::printf("play: %s\n", report->Format().c_str());
   return kExitOk;

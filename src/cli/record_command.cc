@@ -3,8 +3,8 @@
 
 #include "cli/args.h"
 #include "cli/commands.h"
-#include "io/skeleton_file.h"
-#include "io/text_reader.h"
+#include "io/formats.h"
+#include "base/text_reader.h"
 #include "net/endpoint.h"
 #include "tools/player.h"
 #include "tools/recorder.h"
@@ -74,18 +74,18 @@ int RunRecord(const std::vector<std::string>& arguments) {
     if (args->Has("target") == args->Has("rig")) return Fail("--subscribe needs one of --target and --rig", kExitUsage);
     if (args->Has("preset") && args->Has("map")) return Fail("give --preset or --map, not both", kExitUsage);
     options.server = *server;
-    wire::SubscriptionRequest& request = options.subscription;
+    SubscriptionRequest& request = options.subscription;
     request.stream = *args->Get("stream");
     if (request.stream.empty()) return Fail("--stream: the stream name is empty", kExitUsage);
     options.description = "subscribe " + server->ToString() + " stream " + request.stream;
     if (const auto target = args->Get("target")) {
-      Result<LoadedSkeleton> skeleton = LoadAnySkeleton(*target);
+      Result<CharacterFile> skeleton = LoadCharacter(*target, false);
       if (!skeleton) return Fail(skeleton.message(), kExitFailure);
       request.target = std::move(skeleton->skeleton);
       options.description += " target " + *target;
     } else {
-      request.rig_name = *args->Get("rig");
-      options.description += " rig " + request.rig_name;
+      request.character = *args->Get("rig");
+      options.description += " rig " + request.character;
     }
     if (const auto preset = args->Get("preset")) {
       request.preset = *preset;

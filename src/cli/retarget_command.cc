@@ -5,11 +5,11 @@
 #include <cstdio>
 
 #include "cli/commands.h"
-#include "cli/rig_setup.h"
-#include "io/bvh.h"
-#include "io/skeleton_file.h"
-#include "io/text_reader.h"
-#include "offline/retarget_clip.h"
+#include "cli/retarget_setup.h"
+#include "base/text_reader.h"
+#include "io/csv.h"
+#include "io/formats.h"
+#include "rig/retarget_clip.h"
 
 namespace animera::cli {
 
@@ -21,15 +21,15 @@ int Fail(const std::string& message, int code) {
 namespace {
 
 constexpr const char* kHelp =
-    "usage: animera retarget --source SRC.bvh --target TGT.bvh|TGT.skel --out OUT.csv|OUT.bvh [options]\n"
+    "usage: animera retarget --source SRC --target TGT --out OUT.csv|OUT.bvh [options]\n"
     "\n"
-    "Retargets every frame of a BVH capture onto the target skeleton with the same rig table the live\n"
+    "Retargets every frame of a capture onto the target character with the same retarget table the live\n"
     "server uses. CSV columns: frame,joint,qx,qy,qz,qw,px,py,pz (local to the parent joint).\n"
     "BVH output writes the target skeleton and its motion.\n"
     "\n"
     "options:\n"
-    "  --source FILE         the capture (BVH)\n"
-    "  --target FILE         the target skeleton: BVH (hierarchy) or native .skel\n"
+    "  --source FILE         the capture: a character file with motion (BVH)\n"
+    "  --target FILE|NAME    the target character: a file (BVH, .skel) or a built-in character's name\n"
     "  --out FILE            where to write; .csv or .bvh\n"
     "  --quiet               no report, no progress\n";
 
@@ -37,11 +37,11 @@ constexpr const char* kHelp =
 
 int RunRetarget(const std::vector<std::string>& arguments) {
   std::vector<OptionSpec> spec = {{"source"}, {"target"}, {"out"}, {"quiet", false}, {"help", false}};
-  for (const OptionSpec& s : RigOptionSpecs()) spec.push_back(s);
+  for (const OptionSpec& s : RetargetOptionSpecs()) spec.push_back(s);
   Result<Args> args = ParseArgs(arguments, spec);
   if (!args) return Fail(args.message() + " (see animera retarget --help)", kExitUsage);
   if (args->Has("help")) {
-    std::printf("%s%s", kHelp, RigOptionsHelp().c_str());
+    std::printf("%s%s", kHelp, RetargetOptionsHelp().c_str());
     return kExitOk;
   }
   for (const char* required : {"source", "target", "out"}) {
@@ -53,18 +53,19 @@ int RunRetarget(const std::vector<std::string>& arguments) {
   if (!csv && !out.ends_with(".bvh")) return Fail("--out must name a .csv or .bvh file: " + out, kExitUsage);
   const bool quiet = args->Has("quiet");
 
-  Result<BvhFile> source = LoadBvh(*args->Get("source"));
+  Result<CharacterFile> source = LoadCharacter(*args->Get("source"));
   if (!source) return Fail(source.message(), kExitFailure);
   for (const std::string& w : source->warnings) std::fprintf(stderr, "animera: warning: %s\n", w.c_str());
-  Result<LoadedSkeleton> target = LoadAnySkeleton(*args->Get("target"));
+  if (!source->motion) return Fail(source->path + ": has no motion to retarget (a skeleton without a clip)", kExitFailure);
+  Result<CharacterFile> target = LoadCharacter(*args->Get("target"), false);
   if (!target) return Fail(target.message(), kExitFailure);
 
-  Result<RigSetup> setup = SetUpRig(*args, source->skeleton, target->skeleton);
+  Result<RetargetSetup> setup = SetUpRetarget(*args, source->skeleton, target->skeleton);
   if (!setup) return Fail(setup.message(), kExitFailure);
-  const Rig& rig = setup->rig;
+  const Retarget& rig = setup->retarget;
   if (!quiet) {
     std::printf("source: %s (%zu joints, %zu frames at %.4g fps)\n", args->Get("source")->c_str(),
-                source->skeleton.size(), source->motion.frame_count(), 1.0 / source->motion.frame_time);
+                source->skeleton.size(), source->motion->frame_count(), 1.0 / source->motion->frame_time);
     std::printf("target: %s (%zu joints)\n", args->Get("target")->c_str(), target->skeleton.size());
     std::printf("%s", rig.coverage.Format().c_str());
     std::printf("kernel: %s (%u lanes), rest-pose alignment %s, root scale %.6g\n",
@@ -74,7 +75,7 @@ int RunRetarget(const std::vector<std::string>& arguments) {
 
   const bool tty = !quiet && isatty(STDERR_FILENO);
   const auto started = std::chrono::steady_clock::now();
-  const Motion motion = RetargetClip(rig, source->motion, [&](size_t done, size_t total) {
+  const Motion motion = RetargetClip(rig, *source->motion, [&](size_t done, size_t total) {
     if (tty) std::fprintf(stderr, "\rretargeting %zu/%zu frames (%zu%%)", done, total, total ? done * 100 / total : 100);
   });
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();

@@ -67,7 +67,7 @@ int RunServe(const std::vector<std::string>& arguments) {
   options.busy_poll = args->Has("busy-poll");
   const bool quiet = args->Has("quiet");
   std::string rigs;
-  for (const auto& [name, skeleton] : config->rigs) rigs += (rigs.empty() ? "" : ", ") + name + " (" + std::to_string(skeleton->size()) + " joints)";
+  for (const auto& [name, skeleton] : config->characters) rigs += (rigs.empty() ? "" : ", ") + name + " (" + std::to_string(skeleton->size()) + " joints)";
   const std::string source = config->source;
 
   Result<std::unique_ptr<server::Server>> server = server::Server::Start(std::move(*config), options);

@@ -5,7 +5,7 @@
 #include <utility>
 
 #include "net/udp_socket.h"
-#include "wire/messages.h"
+#include "protocols/native/messages.h"
 
 namespace animera::client {
 namespace {
@@ -38,27 +38,27 @@ Result<Sender> Sender::Open(const net::Endpoint& server, std::string stream, con
 }
 
 Status Sender::Announce(const Skeleton& skeleton) {
-  wire::BuildSkeletonAnnouncement(builder_, stream_, session_, skeleton);
-  if (builder_.GetSize() > wire::kMaxDatagram) {
+  native::BuildSkeletonAnnouncement(builder_, stream_, session_, skeleton);
+  if (builder_.GetSize() > kMaxDatagram) {
     return MakeError("sender '" + stream_ + "': the announcement of skeleton '" + skeleton.name() + "' (" +
                      std::to_string(skeleton.size()) + " joints) takes " + std::to_string(builder_.GetSize()) +
-                     " bytes, more than one datagram (" + std::to_string(wire::kMaxDatagram) + ")");
+                     " bytes, more than one datagram (" + std::to_string(kMaxDatagram) + ")");
   }
   announced_joints_ = skeleton.size();
-  if (const SendStatus sent = transport_->Send(wire::Bytes(builder_)); !sent) {
+  if (const SendStatus sent = transport_->Send(native::Bytes(builder_)); !sent) {
     return MakeError("sender '" + stream_ + "': announcement: " + sent.message());
   }
   return Ok{};
 }
 
 SendStatus Sender::SendFrame(std::span<const Quat> rotations, Vec3 root_position, uint64_t capture_time_ns) {
-  if (rotations.size() > wire::kMaxJoints) {
-    return SendStatus::Frame(SendStatus::Kind::kTooManyJoints, rotations.size(), wire::kMaxJoints);
+  if (rotations.size() > kMaxJoints) {
+    return SendStatus::Frame(SendStatus::Kind::kTooManyJoints, rotations.size(), kMaxJoints);
   }
   if (announced_joints_ && rotations.size() != *announced_joints_) {
     return SendStatus::Frame(SendStatus::Kind::kJointCountMismatch, rotations.size(), *announced_joints_);
   }
-  wire::SourceFrameFields fields;
+  native::SourceFrameFields fields;
   fields.stream = stream_;
   fields.sequence = ++sequence_;
   fields.session = session_;
@@ -66,8 +66,8 @@ SendStatus Sender::SendFrame(std::span<const Quat> rotations, Vec3 root_position
   fields.root_position = root_position;
   // Stamped as late as possible: the server measures network time from it.
   fields.send_time_ns = net::MonotonicNowNs();
-  wire::BuildSourceFrame(builder_, fields, rotations);
-  return transport_->Send(wire::Bytes(builder_));
+  native::BuildSourceFrame(builder_, fields, rotations);
+  return transport_->Send(native::Bytes(builder_));
 }
 
 void Sender::SetTransport(std::unique_ptr<Transport> transport) { transport_ = std::move(transport); }

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 //
 // A live source: announces its skeleton and streams SourceFrames to the server's ingress port
-// (wire::kDefaultIngressPort). One Sender is one stream of one run (session); it is not thread-safe.
+// (native::kDefaultIngressPort). One Sender is one stream of one run (session); it is not thread-safe.
 #pragma once
 
 #include <cstdint>
@@ -40,7 +40,7 @@ class Sender {
   // Sends a SkeletonAnnouncement. Send it before the first frame and again whenever the server may have
   // missed it (periodically, since announcements travel over UDP too). Later frames must carry one
   // rotation per joint of the last announced skeleton. Fails when the announcement does not fit in one
-  // datagram (wire::kMaxDatagram) or the transport fails.
+  // datagram (kMaxDatagram) or the transport fails.
   Status Announce(const Skeleton& skeleton);
 
   // Builds a SourceFrame (sequence one more than the last, send_time_ns = CLOCK_MONOTONIC now) in a
@@ -48,7 +48,7 @@ class Sender {
   // sends it. `rotations` are local to the parent in the announced joint order; `capture_time_ns` is the
   // capture instant on this host's CLOCK_MONOTONIC. The sequence advances even when the transport fails,
   // since the server must see the loss as a gap. Fails (before building) for more than
-  // wire::kMaxJoints rotations or a count that differs from the announced skeleton's joints. Once the
+  // kMaxJoints rotations or a count that differs from the announced skeleton's joints. Once the
   // builder has grown, allocates nothing, failures included (the status names no stream: the caller
   // knows which sender it asked).
   SendStatus SendFrame(std::span<const Quat> rotations, Vec3 root_position, uint64_t capture_time_ns);

@@ -18,13 +18,12 @@
 #include <thread>
 #include <utility>
 
-#include "wire/sequence.h"
+#include "protocols/sequence.h"
 
 namespace animera::client {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-using wire::DropReason;
 
 // Frames are at most 16 KiB (kMaxJoints rotations); the slots are sized for any datagram so a large
 // ack or stats reply is never cut.
@@ -51,7 +50,7 @@ void CpuRelax() {
 // The newest frame, published by one writer under a sequence lock. Every shared word is a std::atomic,
 // so readers racing the writer are well defined (and clean under ThreadSanitizer); a reader whose copy
 // overlapped a write sees the version change and copies again. Storage is sized once for
-// wire::kMaxJoints rotations.
+// kMaxJoints rotations.
 //
 // Ordering: the writer makes the version odd, stores each word with release (so the odd version is
 // visible before any new word), then stores the next even version. A reader loads the version, the
@@ -65,12 +64,12 @@ class FrameStore {
              server_send_time_ns = 0, client_receive_time_ns = 0;
     Vec3 root_position{0.0f};
     int32_t root_joint = -1;
-    uint32_t rig_generation = 0;
+    uint32_t retarget_generation = 0;
     uint32_t count = 0;  // rotations
     uint64_t source_session = 0;
   };
 
-  FrameStore() : words_(std::make_unique<std::atomic<uint64_t>[]>(kHeaderWords + 2 * wire::kMaxJoints)) {}
+  FrameStore() : words_(std::make_unique<std::atomic<uint64_t>[]>(kHeaderWords + 2 * kMaxJoints)) {}
 
   // `rotations`: count * 16 bytes (x, y, z, w floats), any alignment.
   void Write(const Header& h, const uint8_t* rotations) {
@@ -85,7 +84,7 @@ class FrameStore {
         h.client_receive_time_ns,
         Bits(h.root_position.x) | static_cast<uint64_t>(Bits(h.root_position.y)) << 32,
         Bits(h.root_position.z) | static_cast<uint64_t>(static_cast<uint32_t>(h.root_joint)) << 32,
-        h.rig_generation | static_cast<uint64_t>(h.count) << 32,
+        h.retarget_generation | static_cast<uint64_t>(h.count) << 32,
         h.source_session,
     };
     for (size_t i = 0; i < kHeaderWords; ++i) words_[i].store(packed[i], std::memory_order_release);
@@ -126,7 +125,7 @@ class FrameStore {
       h.client_receive_time_ns = packed[5];
       h.root_position = Vec3(Float(packed[6]), Float(packed[6] >> 32), Float(packed[7]));
       h.root_joint = static_cast<int32_t>(static_cast<uint32_t>(packed[7] >> 32));
-      h.rig_generation = static_cast<uint32_t>(packed[8]);
+      h.retarget_generation = static_cast<uint32_t>(packed[8]);
       h.count = count;
       h.source_session = packed[9];
       return true;
@@ -162,18 +161,18 @@ struct Subscriber::Core {
   // Ordering state, touched only by whoever receives: Subscribe's caller, then the receive thread.
   bool have_frame = false;
   uint32_t generation = 0;
-  wire::SequenceTracker order;  // within the current rig generation
+  SequenceTracker order;  // within the current rig generation
 
   std::atomic<int> waiters{0};
   std::mutex wait_mutex;
   std::condition_variable wait_cv;
 
   mutable std::mutex ack_mutex;
-  std::optional<wire::AckInfo> latest_ack;
+  std::optional<AckInfo> latest_ack;
 
   std::mutex stats_mutex;
   std::condition_variable stats_cv;
-  std::vector<wire::StatsInfo> stats_replies;
+  std::vector<StatsInfo> stats_replies;
   std::atomic<uint64_t> next_stats_id{1};
 
   std::atomic<uint64_t> datagrams{0}, frames{0}, acks{0}, stats{0}, heartbeats_sent{0}, send_failures{0},
@@ -195,7 +194,7 @@ struct Subscriber::Core {
     return true;
   }
 
-  std::optional<wire::AckInfo> LatestAck() const {
+  std::optional<AckInfo> LatestAck() const {
     std::lock_guard lock(ack_mutex);
     return latest_ack;
   }
@@ -214,14 +213,14 @@ struct Subscriber::Core {
   void Handle(const net::ReceivedDatagram& d) {
     datagrams.fetch_add(1, std::memory_order_relaxed);
     if (d.truncated) return Drop(DropReason::kTooLarge);
-    const wire::Inspection inspection = wire::Inspect(d.bytes);
+    const native::Inspection inspection = native::Inspect(d.bytes);
     if (inspection.drop != DropReason::kNone) return Drop(inspection.drop);
     switch (inspection.kind) {
-      case wire::MessageKind::kTargetFrame:
+      case native::MessageKind::kTargetFrame:
         return HandleFrame(*flatbuffers::GetRoot<fb::TargetFrame>(d.bytes.data()), d.receive_time_ns);
-      case wire::MessageKind::kSubscriptionAck:
+      case native::MessageKind::kSubscriptionAck:
         return HandleAck(*flatbuffers::GetRoot<fb::SubscriptionAck>(d.bytes.data()));
-      case wire::MessageKind::kStats:
+      case native::MessageKind::kStats:
         return HandleStats(*flatbuffers::GetRoot<fb::Stats>(d.bytes.data()));
       default:
         return Drop(DropReason::kWrongPort);
@@ -232,15 +231,15 @@ struct Subscriber::Core {
     if (frame.stream() != nullptr && frame.stream()->string_view() != stream) return Drop(DropReason::kUnknownStream);
     const auto* rotations = frame.rotations();
     const size_t count = rotations != nullptr ? rotations->size() : 0;
-    if (count > wire::kMaxJoints) return Drop(DropReason::kJointCountMismatch);
+    if (count > kMaxJoints) return Drop(DropReason::kJointCountMismatch);
     const uint64_t sequence = frame.sequence();
-    const uint32_t rig_generation = frame.rig_generation();
+    const uint32_t retarget_generation = frame.retarget_generation();
     const uint64_t source_session = frame.source_session();
-    if (have_frame && rig_generation < generation) return Drop(DropReason::kStale);
-    if (!have_frame || rig_generation > generation) order.Reset();
-    const wire::SequenceVerdict verdict = order.Observe(source_session, sequence);
-    if (verdict.kind == wire::SequenceVerdict::Kind::kDuplicate) return Drop(DropReason::kDuplicate);
-    if (verdict.kind == wire::SequenceVerdict::Kind::kStale) return Drop(DropReason::kStale);
+    if (have_frame && retarget_generation < generation) return Drop(DropReason::kStale);
+    if (!have_frame || retarget_generation > generation) order.Reset();
+    const SequenceVerdict verdict = order.Observe(source_session, sequence);
+    if (verdict.kind == SequenceVerdict::Kind::kDuplicate) return Drop(DropReason::kDuplicate);
+    if (verdict.kind == SequenceVerdict::Kind::kStale) return Drop(DropReason::kStale);
     FrameStore::Header h;
     h.sequence = sequence;
     h.capture_time_ns = frame.capture_time_ns();
@@ -248,14 +247,14 @@ struct Subscriber::Core {
     h.server_receive_time_ns = frame.server_receive_time_ns();
     h.server_send_time_ns = frame.server_send_time_ns();
     h.client_receive_time_ns = receive_ns;
-    h.root_position = wire::ToVec3(frame.root_position());
+    h.root_position = native::ToVec3(frame.root_position());
     h.root_joint = frame.root_joint();
-    h.rig_generation = rig_generation;
+    h.retarget_generation = retarget_generation;
     h.count = static_cast<uint32_t>(count);
     h.source_session = source_session;
     store.Write(h, rotations != nullptr ? rotations->Data() : nullptr);
     have_frame = true;
-    generation = rig_generation;
+    generation = retarget_generation;
     frames.fetch_add(1, std::memory_order_relaxed);
     // Only a waiting WaitForFrame costs the writer a lock; the seq_cst pair (this load, the waiter's
     // increment) makes sure one of the two sees the other.
@@ -271,15 +270,15 @@ struct Subscriber::Core {
         (message.stream() != nullptr && message.stream()->size() != 0 && message.stream()->string_view() != stream)) {
       return Drop(DropReason::kUnknownSubscription);
     }
-    wire::AckInfo ack = wire::ReadSubscriptionAck(message);
+    AckInfo ack = native::ReadSubscriptionAck(message);
     acks.fetch_add(1, std::memory_order_relaxed);
-    if (ack.status != fb::AckStatus::Error) acknowledged = true;
+    if (ack.status != AckStatus::kError) acknowledged = true;
     std::lock_guard lock(ack_mutex);
     latest_ack = std::move(ack);
   }
 
   void HandleStats(const fb::Stats& message) {
-    wire::StatsInfo info = wire::ReadStats(message);
+    StatsInfo info = native::ReadStats(message);
     stats.fetch_add(1, std::memory_order_relaxed);
     {
       std::lock_guard lock(stats_mutex);
@@ -328,7 +327,7 @@ Subscriber::Subscriber(Subscriber&&) noexcept = default;
 Subscriber& Subscriber::operator=(Subscriber&&) noexcept = default;
 Subscriber::~Subscriber() = default;
 
-Result<Subscriber> Subscriber::Subscribe(const net::Endpoint& server, wire::SubscriptionRequest request,
+Result<Subscriber> Subscriber::Subscribe(const net::Endpoint& server, SubscriptionRequest request,
                                          const SubscriberOptions& options) {
   const std::string where = "subscription to stream '" + request.stream + "' at " + server.ToString();
   if (!server.valid()) return MakeError(where + ": no server address");
@@ -344,14 +343,14 @@ Result<Subscriber> Subscriber::Subscribe(const net::Endpoint& server, wire::Subs
   core->wake_fd = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
   if (core->wake_fd < 0) return MakeError(where + ": eventfd: " + net::ErrnoText(errno));
 
-  Result<wire::SubscriptionDatagrams> datagrams = wire::BuildSubscriptionDatagrams(std::move(request), where);
+  Result<native::SubscriptionDatagrams> datagrams = native::BuildSubscriptionDatagrams(std::move(request), where);
   if (!datagrams) return datagrams.error();
   core->request_id = datagrams->request_id;
   core->subscribe_bytes = std::move(datagrams->subscribe);
   core->heartbeat_bytes = std::move(datagrams->heartbeat);
   core->unsubscribe_bytes = std::move(datagrams->unsubscribe);
 
-  const auto interval_for = [&](const wire::AckInfo& ack) {
+  const auto interval_for = [&](const AckInfo& ack) {
     if (options.heartbeat_interval.count() > 0) return options.heartbeat_interval;
     if (ack.heartbeat_interval_ms > 0) return std::chrono::milliseconds(ack.heartbeat_interval_ms);
     return std::chrono::milliseconds(1000);
@@ -365,13 +364,13 @@ Result<Subscriber> Subscriber::Subscribe(const net::Endpoint& server, wire::Subs
   Clock::time_point next_send = start;
   std::optional<Clock::time_point> next_heartbeat;  // set while the server says Pending
   for (;;) {
-    const std::optional<wire::AckInfo> ack = core->LatestAck();
+    const std::optional<AckInfo> ack = core->LatestAck();
     const Clock::time_point now = Clock::now();
-    if (ack && ack->status == fb::AckStatus::Ok) {
+    if (ack && ack->status == AckStatus::kOk) {
       core->heartbeat_interval = interval_for(*ack);
       break;
     }
-    if (ack && ack->status == fb::AckStatus::Error) return MakeError(where + ": refused by the server: " + ack->message);
+    if (ack && ack->status == AckStatus::kError) return MakeError(where + ": refused by the server: " + ack->message);
     const bool pending = ack.has_value();
     if (now >= deadline) {
       if (pending) {
@@ -420,7 +419,7 @@ bool Subscriber::Latest(TargetFrame& out) const {
   out.client_receive_time_ns = h.client_receive_time_ns;
   out.root_position = h.root_position;
   out.root_joint = h.root_joint;
-  out.rig_generation = h.rig_generation;
+  out.retarget_generation = h.retarget_generation;
   out.source_session = h.source_session;
   return true;
 }
@@ -447,11 +446,11 @@ bool Subscriber::WaitForFrame(uint64_t after_sequence, std::chrono::nanoseconds 
   return got;
 }
 
-Result<wire::StatsInfo> Subscriber::RequestStats(std::chrono::milliseconds timeout) {
+Result<StatsInfo> Subscriber::RequestStats(std::chrono::milliseconds timeout) {
   Core& c = *core_;
   const uint64_t id = c.next_stats_id.fetch_add(1, std::memory_order_relaxed);
   flatbuffers::FlatBufferBuilder builder;
-  wire::BuildStatsRequest(builder, id);
+  native::BuildStatsRequest(builder, id);
   const Clock::time_point start = Clock::now(), deadline = start + timeout;
   const auto spacing = std::chrono::duration_cast<Clock::duration>(timeout) / kStatsSends;
   Clock::time_point next_send = start;
@@ -459,9 +458,9 @@ Result<wire::StatsInfo> Subscriber::RequestStats(std::chrono::milliseconds timeo
   std::unique_lock lock(c.stats_mutex);
   for (;;) {
     const auto found = std::find_if(c.stats_replies.begin(), c.stats_replies.end(),
-                                    [id](const wire::StatsInfo& s) { return s.request_id == id; });
+                                    [id](const StatsInfo& s) { return s.request_id == id; });
     if (found != c.stats_replies.end()) {
-      wire::StatsInfo info = std::move(*found);
+      StatsInfo info = std::move(*found);
       c.stats_replies.erase(found);
       return info;
     }
@@ -472,7 +471,7 @@ Result<wire::StatsInfo> Subscriber::RequestStats(std::chrono::milliseconds timeo
     }
     if (sends < kStatsSends && now >= next_send) {
       lock.unlock();
-      c.SendControl(wire::Bytes(builder));
+      c.SendControl(native::Bytes(builder));
       lock.lock();
       ++sends;
       next_send += spacing;
@@ -482,9 +481,9 @@ Result<wire::StatsInfo> Subscriber::RequestStats(std::chrono::milliseconds timeo
   }
 }
 
-wire::AckInfo Subscriber::ack() const {
-  std::optional<wire::AckInfo> ack = core_->LatestAck();
-  return ack ? std::move(*ack) : wire::AckInfo{};
+AckInfo Subscriber::ack() const {
+  std::optional<AckInfo> ack = core_->LatestAck();
+  return ack ? std::move(*ack) : AckInfo{};
 }
 
 SubscriberCounters Subscriber::counters() const {

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 //
 // The client side of a subscription, for engines and tools: subscribes to one stream on the server's
-// subscriber port (wire::kDefaultSubscriberPort), then a background thread receives the TargetFrames,
+// subscriber port (native::kDefaultSubscriberPort), then a background thread receives the TargetFrames,
 // keeps the newest, and sends the heartbeats that keep the subscription alive.
 //
 // Threads: Latest() may be called from any number of threads at once and takes no lock: the receive
@@ -20,8 +20,8 @@
 #include "math/quat.h"
 #include "net/endpoint.h"
 #include "net/udp_socket.h"
-#include "wire/drop_reason.h"
-#include "wire/messages.h"
+#include "protocols/drop_reason.h"
+#include "protocols/native/messages.h"
 
 namespace animera::client {
 
@@ -41,7 +41,7 @@ struct TargetFrame {
   std::vector<Quat> rotations;
   Vec3 root_position{0.0f};  // local translation of joint `root_joint`
   int32_t root_joint = -1;   // -1: the server drives no root motion
-  uint32_t rig_generation = 0;
+  uint32_t retarget_generation = 0;
   uint64_t source_session = 0;  // the source's run: a change means the source restarted
 };
 
@@ -65,16 +65,16 @@ struct SubscriberCounters {
   uint64_t receive_errors = 0;   // receive calls that failed with an errno
   // Datagrams dropped, by reason: kTooLarge (truncated), the Inspect reasons, kWrongPort (a valid
   // message a client does not take), kUnknownStream (a frame of another stream), kUnknownSubscription
-  // (an ack for another request), kJointCountMismatch (more than wire::kMaxJoints rotations), kStale
+  // (an ack for another request), kJointCountMismatch (more than kMaxJoints rotations), kStale
   // (older than the newest frame), kDuplicate (the newest frame again).
-  wire::DropCounts drops{};
+  DropCounts drops{};
 };
 
 class Subscriber {
  public:
-  // Frame ordering: a frame is kept when it is newer than the newest kept one. A higher rig_generation
+  // Frame ordering: a frame is kept when it is newer than the newest kept one. A higher retarget_generation
   // starts a new order and a lower one is stale; within a generation, (source_session, sequence)
-  // follow the protocol's rules (wire::SequenceTracker): a new session is a source restart, an equal
+  // follow the protocol's rules (SequenceTracker): a new session is a source restart, an equal
   // sequence a duplicate, a lower one stale.
 
   // Binds an ephemeral UDP port of the server's family, sends `request` (action forced to Subscribe;
@@ -86,7 +86,7 @@ class Subscriber {
   //     server's message.
   // No answer within the timeout fails naming the server and the time waited. Frames arriving before
   // the Ok ack are kept.
-  static Result<Subscriber> Subscribe(const net::Endpoint& server, wire::SubscriptionRequest request,
+  static Result<Subscriber> Subscribe(const net::Endpoint& server, SubscriptionRequest request,
                                       const SubscriberOptions& options = {});
 
   Subscriber(Subscriber&&) noexcept;
@@ -106,11 +106,11 @@ class Subscriber {
 
   // Sends a StatsRequest from this subscription's socket and waits for the matching Stats reply,
   // resending up to three times within the timeout. Fails at the timeout naming the server.
-  Result<wire::StatsInfo> RequestStats(std::chrono::milliseconds timeout = std::chrono::milliseconds(1000));
+  Result<StatsInfo> RequestStats(std::chrono::milliseconds timeout = std::chrono::milliseconds(1000));
 
   // The newest acknowledgement for this subscription: the Ok that Subscribe returned with, or a later
   // one (the server acknowledges again when it rebuilds the rig).
-  wire::AckInfo ack() const;
+  AckInfo ack() const;
   SubscriberCounters counters() const;
 
   const net::Endpoint& server() const;

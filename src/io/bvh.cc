@@ -9,7 +9,7 @@
 #include <stdexcept>
 #include <unordered_map>
 
-#include "io/text_reader.h"
+#include "base/text_reader.h"
 
 namespace animera {
 namespace {

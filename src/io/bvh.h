@@ -19,7 +19,7 @@
 #include <vector>
 
 #include "base/result.h"
-#include "io/motion.h"
+#include "rig/motion.h"
 #include "math/euler.h"
 #include "rig/skeleton.h"
 

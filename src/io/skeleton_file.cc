@@ -9,7 +9,7 @@
 #include <unordered_map>
 
 #include "io/bvh.h"
-#include "io/text_reader.h"
+#include "base/text_reader.h"
 
 namespace animera {
 namespace {
@@ -294,31 +294,6 @@ std::string FormatSkeletonFile(const Skeleton& skeleton) {
     out += '\n';
   }
   return out;
-}
-
-Result<LoadedSkeleton> ParseAnySkeleton(std::string_view text, const std::string& where) {
-  std::string_view content = text;
-  if (content.substr(0, 3) == "\xEF\xBB\xBF") content.remove_prefix(3);
-  const size_t start = content.find_first_not_of(" \t\r\n");
-  if (start != std::string_view::npos && content.substr(start, 9) == "HIERARCHY") {
-    Result<BvhFile> bvh = ParseBvhSkeleton(text, where);
-    if (!bvh) return bvh.error();
-    return LoadedSkeleton{std::move(bvh->skeleton), std::move(bvh->channels)};
-  }
-  Result<SkeletonFile> file = ParseSkeletonFile(text, where);
-  if (!file) return file.error();
-  LoadedSkeleton loaded{std::move(file->skeleton), {}};
-  for (const EulerOrder& order : file->channel_orders) {
-    BvhJointChannels& joint = loaded.channels.emplace_back();
-    for (int axis : order.axes) joint.channels.push_back(static_cast<Channel>(static_cast<int>(Channel::kXrotation) + axis));
-  }
-  return loaded;
-}
-
-Result<LoadedSkeleton> LoadAnySkeleton(const std::string& path) {
-  Result<std::string> text = ReadFile(path);
-  if (!text) return text.error();
-  return ParseAnySkeleton(*text, path);
 }
 
 }  // namespace animera

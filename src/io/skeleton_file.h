@@ -21,7 +21,6 @@
 #include <vector>
 
 #include "base/result.h"
-#include "io/bvh.h"
 #include "math/euler.h"
 #include "rig/skeleton.h"
 
@@ -35,17 +34,5 @@ struct SkeletonFile {
 Result<SkeletonFile> ParseSkeletonFile(std::string_view text, const std::string& where);
 Result<SkeletonFile> LoadSkeletonFile(const std::string& path);
 std::string FormatSkeletonFile(const Skeleton& skeleton);
-
-// A skeleton from either format, with the BVH channels to write it back with: a BVH file's own, or a
-// .skel file's channel orders (rotation channels only).
-struct LoadedSkeleton {
-  Skeleton skeleton;
-  std::vector<BvhJointChannels> channels;
-};
-
-// Loads a skeleton from a .bvh (hierarchy only is used) or a native .skel file, chosen by content:
-// a file starting with "HIERARCHY" is BVH.
-Result<LoadedSkeleton> LoadAnySkeleton(const std::string& path);
-Result<LoadedSkeleton> ParseAnySkeleton(std::string_view text, const std::string& where);
 
 }  // namespace animera

@@ -7,13 +7,13 @@
 namespace animera {
 namespace {
 
-Quat Mirror(const RigTable& rig, Quat q) {
+Quat Mirror(const RetargetTable& rig, Quat q) {
   if (!rig.mirror) return q;
   auto flip = [](float v, uint32_t sign) { return std::bit_cast<float>(std::bit_cast<uint32_t>(v) ^ sign); };
   return Quat{flip(q.x, rig.mirror_sign[0]), flip(q.y, rig.mirror_sign[1]), flip(q.z, rig.mirror_sign[2]), q.w};
 }
 
-void RunBlocks(const RigTable& rig, const Quat* source, Quat* target) {
+void RunBlocks(const RetargetTable& rig, const Quat* source, Quat* target) {
   const BlockView view = rig.View();
   const float* in = reinterpret_cast<const float*>(source);
   float* out = reinterpret_cast<float*>(target);
@@ -41,7 +41,7 @@ bool RetargetJob::Validate() const {
 
 bool RetargetJob::Run() const {
   if (!Validate()) return false;
-  const RigTable& r = *rig;
+  const RetargetTable& r = *rig;
 
   RunBlocks(r, source.data(), target.data());
 

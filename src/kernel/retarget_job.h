@@ -8,12 +8,12 @@
 #include <span>
 
 #include "math/quat.h"
-#include "rig/rig_table.h"
+#include "kernel/retarget_table.h"
 
 namespace animera {
 
 struct RetargetJob {
-  const RigTable* rig = nullptr;
+  const RetargetTable* rig = nullptr;
   std::span<const Quat> source;  // source local rotations, source joint order (x,y,z,w, as on the wire)
   Vec3 source_root_translation{0.0f};  // the source root joint's local translation
   std::span<Quat> target;        // out: target local rotations, target joint order; must not overlap source

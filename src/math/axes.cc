@@ -145,4 +145,21 @@ glm::dmat3 ConversionMatrix(const AxisConvention& source, const AxisConvention& 
   return scale * t * glm::transpose(s);
 }
 
+AxisChange AxisChange::Between(const AxisConvention& from, const AxisConvention& to) {
+  AxisChange c;
+  if (from == to) return c;
+  const glm::dmat3 m = ConversionMatrix(from, to);
+  c.scale = static_cast<float>(to.units_per_meter / from.units_per_meter);
+  c.orthogonal = glm::mat3(m / (to.units_per_meter / from.units_per_meter));
+  c.determinant = glm::determinant(m) < 0 ? -1.0f : 1.0f;
+  c.identity = false;
+  return c;
+}
+
+Quat AxisChange::Rotation(const Quat& q) const {
+  if (identity) return q;
+  const Vec3 axis = determinant * (orthogonal * Vec3(q.x, q.y, q.z));
+  return Quat{axis.x, axis.y, axis.z, q.w};
+}
+
 }  // namespace animera

@@ -10,6 +10,7 @@
 #include <glm/mat3x3.hpp>
 
 #include "base/result.h"
+#include "math/quat.h"
 
 namespace animera {
 
@@ -27,6 +28,8 @@ struct AxisConvention {
 
 // Maya, MotionBuilder and BVH files: Y up, facing +Z, right-handed, centimetres.
 inline constexpr AxisConvention kBvhAxes{};
+// Unity (and VMC on the wire): Y up, facing +Z, left-handed, metres.
+inline constexpr AxisConvention kUnityAxes{Axis::kPosY, Axis::kPosZ, Handedness::kLeft, 1.0};
 
 // Parses a named convention ("bvh", "maya", "unity", "unreal", "blender") or a list of settings,
 // e.g. "up=z,forward=x,hand=left,unit=cm". A name may be followed by settings that override it:
@@ -41,5 +44,20 @@ glm::dmat3 ConversionMatrix(const AxisConvention& source, const AxisConvention& 
 
 // The unit vector for an axis.
 glm::dvec3 AxisVector(Axis axis);
+
+// One conversion applied to local poses: a rotation R becomes M R M^-1 (its axis n goes to
+// det(Q) Q n, Q = M with the unit scale divided out, and its angle stays), a position p becomes M p.
+// For code that moves poses between conventions one joint at a time (wire adapters); the retarget
+// itself folds conversions into its table (docs/math.md).
+struct AxisChange {
+  glm::mat3 orthogonal{1.0f};  // Q
+  float determinant = 1.0f;    // det Q: -1 when the handedness differs
+  float scale = 1.0f;          // the unit ratio
+  bool identity = true;        // nothing to do
+
+  static AxisChange Between(const AxisConvention& from, const AxisConvention& to);
+  Quat Rotation(const Quat& q) const;
+  Vec3 Position(const Vec3& p) const { return identity ? p : scale * (orthogonal * p); }
+};
 
 }  // namespace animera

@@ -5,7 +5,7 @@
 #include <array>
 #include <unordered_map>
 
-#include "io/text_reader.h"
+#include "base/text_reader.h"
 #include "rig/name_families.h"
 
 namespace animera {

@@ -485,7 +485,7 @@ const NameFamily* FindFamily(std::string_view id) {
 
 // The rules, in order:
 //   1. Namespace: keep only the text after the last ':' or '|' ("mixamorig:Hips", "|root|pelvis").
-//   2. Rig prefixes, removed repeatedly while one applies and something follows it: "mixamorig" (with
+//   2. Retarget prefixes, removed repeatedly while one applies and something follows it: "mixamorig" (with
 //      optional digits and separator), "CharacterN_", "BipNN" + separators, "J_Bip_C_"/"J_Bip_L_"/
 //      "J_Bip_R_" (L and R set the side), "DEF-", "ORG-". All case-insensitive.
 //   3. Side, unless a prefix set it: "left"/"right" as a word anywhere (TakeSideWord), else a single

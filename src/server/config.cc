@@ -4,16 +4,11 @@
 #include <filesystem>
 #include <limits>
 
-#include "io/skeleton_file.h"
-#include "io/text_reader.h"
-#include "server/embedded_files.h"
+#include "base/text_reader.h"
+#include "io/formats.h"
 
 namespace animera::server {
 namespace {
-
-std::string StemOf(std::string_view file_name) {
-  return std::filesystem::path(std::string(file_name)).stem().string();
-}
 
 Result<uint32_t> ParseMilliseconds(const TextReader& reader, std::string_view token, uint32_t lowest) {
   long long value = 0;
@@ -27,10 +22,10 @@ Result<uint32_t> ParseMilliseconds(const TextReader& reader, std::string_view to
 
 ServerConfig DefaultServerConfig() {
   ServerConfig config;
-  for (const EmbeddedFile& file : EmbeddedFiles()) {
-    Result<LoadedSkeleton> skeleton = ParseAnySkeleton(file.contents, "built-in rig " + std::string(file.name));
-    // The built-in rigs are tested; one that fails to parse is a build defect, not a user error.
-    if (skeleton) config.rigs[StemOf(file.name)] = std::make_shared<const Skeleton>(std::move(skeleton->skeleton));
+  for (const std::string& name : BuiltinCharacterNames()) {
+    Result<CharacterFile> character = LoadCharacter(name, false);
+    // The built-in characters are tested; one that fails to parse is a build defect, not a user error.
+    if (character) config.characters[name] = std::make_shared<const Skeleton>(std::move(character->skeleton));
   }
   return config;
 }
@@ -43,7 +38,7 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
     const std::filesystem::path p(std::string{file});
     return (p.is_absolute() || base.empty() ? p : base / p).string();
   };
-  bool listed_ingress = false, listed_subscribers = false;
+  bool listed_ingress = false, listed_subscribers = false, listed_vmc = false;
   TextReader reader(text, path);
   while (reader.NextLine()) {
     const std::vector<std::string_view>& t = reader.tokens();
@@ -52,30 +47,50 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
       if (t.size() != count) return reader.Fail("expected `" + std::string(form) + "`");
       return Ok{};
     };
-    if (key == "listen") {
-      if (Status s = expect(3, "listen ingress|subscribers HOST:PORT"); !s) return s.error();
+    if (key == "listen" && t.size() >= 2 && t[1] == "vmc") {
+      if (t.size() < 3) return reader.Fail("expected `listen vmc HOST:PORT [stream NAME] [skeleton FILE]`");
+      VmcListener listener;
+      listener.address = std::string(t[2]);
+      if (Result<net::Endpoint> e = net::Endpoint::Parse(listener.address); !e) return reader.Fail("listen vmc: " + e.message());
+      for (size_t i = 3; i < t.size(); i += 2) {
+        if (i + 1 >= t.size()) return reader.Fail("listen vmc: " + Quoted(t[i]) + " needs a value");
+        if (t[i] == "stream") {
+          listener.stream = std::string(t[i + 1]);
+        } else if (t[i] == "skeleton") {
+          Result<CharacterFile> skeleton = LoadCharacter(resolve(t[i + 1]), false);
+          if (!skeleton) return reader.Fail("listen vmc skeleton: " + skeleton.message());
+          listener.skeleton = std::make_shared<const Skeleton>(std::move(skeleton->skeleton));
+        } else {
+          return reader.Fail("listen vmc: unknown setting " + Quoted(t[i]) + " (stream, skeleton)");
+        }
+      }
+      if (!listed_vmc) config.vmc.clear(), listed_vmc = true;
+      config.vmc.push_back(std::move(listener));
+    } else if (key == "listen") {
+      if (Status s = expect(3, "listen ingress|subscribers|vmc HOST:PORT"); !s) return s.error();
       std::vector<std::string>* list = t[1] == "ingress" ? &config.ingress : t[1] == "subscribers" ? &config.subscribers : nullptr;
-      if (list == nullptr) return reader.Fail("listen takes `ingress` or `subscribers`, not " + Quoted(t[1]));
+      if (list == nullptr) return reader.Fail("listen takes `ingress`, `subscribers` or `vmc`, not " + Quoted(t[1]));
       bool& listed = t[1] == "ingress" ? listed_ingress : listed_subscribers;
       if (!listed) list->clear(), listed = true;
       list->emplace_back(t[2]);
-    } else if (key == "rig") {
-      if (Status s = expect(3, "rig NAME FILE"); !s) return s.error();
-      Result<LoadedSkeleton> skeleton = LoadAnySkeleton(resolve(t[2]));
-      if (!skeleton) return reader.Fail("rig " + Quoted(t[1]) + ": " + skeleton.message());
-      config.rigs[std::string(t[1])] = std::make_shared<const Skeleton>(std::move(skeleton->skeleton));
+    } else if (key == "character" || key == "rig") {
+      if (Status s = expect(3, "character NAME FILE"); !s) return s.error();
+      Result<CharacterFile> skeleton = LoadCharacter(resolve(t[2]), false);
+      if (!skeleton) return reader.Fail("character " + Quoted(t[1]) + ": " + skeleton.message());
+      config.characters[std::string(t[1])] = std::make_shared<const Skeleton>(std::move(skeleton->skeleton));
     } else if (key == "stream") {
-      if (t.size() != 4 || t[2] != "skeleton") return reader.Fail("expected `stream NAME skeleton RIG`");
-      if (!config.rigs.count(std::string(t[3]))) {
-        return reader.Fail("stream " + Quoted(t[1]) + ": no rig named " + Quoted(t[3]) + " (define it with `rig` first)");
+      if (t.size() != 4 || t[2] != "skeleton") return reader.Fail("expected `stream NAME skeleton CHARACTER`");
+      if (!config.characters.count(std::string(t[3]))) {
+        return reader.Fail("stream " + Quoted(t[1]) + ": no character named " + Quoted(t[3]) + " (define it with `character` first)");
       }
       config.stream_skeletons[std::string(t[1])] = std::string(t[3]);
     } else if (key == "publish_every_frame") {
       if (t.size() != 2 || (t[1] != "on" && t[1] != "off")) return reader.Fail("expected `publish_every_frame on|off`");
       config.publish_every_frame = t[1] == "on";
     } else if (key == "destination") {
-      Destination d;
-      d.address = std::string(t.size() > 1 ? t[1] : "");
+      engine::Destination d;
+      const std::string address(t.size() > 1 ? t[1] : "");
+      std::string character;
       for (size_t i = 2; i < t.size(); ++i) {
         const std::string_view k = t[i];
         if (k == "no-align") {
@@ -85,20 +100,28 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
         if (i + 1 >= t.size()) return reader.Fail("destination: " + Quoted(k) + " needs a value");
         const std::string value(t[++i]);
         if (k == "stream") d.stream = value;
-        else if (k == "rig") d.rig = value;
+        else if (k == "character" || k == "rig") character = value;
         else if (k == "preset") d.preset = value;
-        else if (k == "map") {
+        else if (k == "format") {
+          Result<OutputFormat> format = ParseOutputFormat(value);
+          if (!format) return reader.Fail("destination: " + format.message());
+          d.format = *format;
+        } else if (k == "map") {
           Result<std::string> map = ReadFile(resolve(value));
           if (!map) return reader.Fail("destination map: " + map.message());
           d.joint_map = std::move(*map);
         } else {
-          return reader.Fail("destination: unknown setting " + Quoted(k) + " (stream, rig, preset, map, no-align)");
+          return reader.Fail("destination: unknown setting " + Quoted(k) + " (stream, character, format, preset, map, no-align)");
         }
       }
-      if (d.address.empty() || d.stream.empty() || d.rig.empty()) {
-        return reader.Fail("expected `destination HOST:PORT stream NAME rig RIG [preset P | map FILE] [no-align]`");
+      if (address.empty() || d.stream.empty() || character.empty()) {
+        return reader.Fail("expected `destination HOST:PORT stream NAME|* character NAME [format native|vmc] [preset P | map FILE] [no-align]`");
       }
-      if (!config.rigs.count(d.rig)) return reader.Fail("destination: no rig named " + Quoted(d.rig));
+      Result<net::Endpoint> resolved = net::Endpoint::Parse(address);
+      if (!resolved) return reader.Fail("destination: " + resolved.message());
+      d.address = *resolved;
+      if (!config.characters.count(character)) return reader.Fail("destination: no character named " + Quoted(character));
+      d.character = character;
       if (!d.preset.empty() && !d.joint_map.empty()) return reader.Fail("destination: preset and map cannot be used together");
       config.destinations.push_back(std::move(d));
     } else {
@@ -140,6 +163,14 @@ Result<ServerConfig> LoadServerConfig(const std::string& path) {
   Result<std::string> text = ReadFile(path);
   if (!text) return text.error();
   return ParseServerConfig(*text, path);
+}
+
+Result<net::Endpoint> ParseVmcAddress(std::string_view text) {
+  // "[v6]" and "host" lack a port; "[v6]:port" and "host:port" have one.
+  const bool bracketed = !text.empty() && text[0] == '[';
+  const bool has_port = bracketed ? text.find("]:") != std::string_view::npos : text.find(':') != std::string_view::npos;
+  if (has_port) return net::Endpoint::Parse(text);
+  return net::Endpoint::Parse(std::string(text) + ":" + std::to_string(kDefaultVmcPort));
 }
 
 }  // namespace animera::server

@@ -9,18 +9,24 @@
 #include <csignal>
 #include <mutex>
 
+#include "engine/engine.h"
 #include "net/udp_socket.h"
-#include "server/engine.h"
+#include "protocols/native/decoder.h"
+#include "protocols/vmc/decoder.h"
 
 namespace animera::server {
+
+using engine::Engine;
+using engine::RetargetBuild;
 
 struct Server::Loop {
   struct Socket {
     net::UdpSocket socket;
     net::Endpoint local;
+    std::unique_ptr<IngressDecoder> decoder;  // the protocol spoken on this socket
     uv_poll_t poll{};
-    bool ingress = false;
-    uint8_t index = 0;  // among sockets of its kind
+    bool ingress = false;  // sources send frames here (native ingress, VMC); else a subscriber socket
+    uint8_t index = 0;     // among sockets of its kind
     Loop* loop = nullptr;
   };
 
@@ -29,9 +35,10 @@ struct Server::Loop {
   std::unique_ptr<Engine> engine;
   std::vector<std::unique_ptr<Socket>> sockets;  // ingress first, then subscriber sockets
   std::vector<Socket*> subscriber_sockets;
-  std::vector<net::Endpoint> ingress_endpoints, subscriber_endpoints;
+  std::vector<net::Endpoint> ingress_endpoints, subscriber_endpoints, vmc_endpoints;
   net::ReceiveBatch batch;
-  std::vector<Inbound> inbound;
+  std::vector<Datagram> inbound;
+  uint32_t stats_interval_ms = 1000;
   std::vector<net::SendBatch> send_batches;   // one per subscriber socket
   std::vector<std::vector<size_t>> send_index;  // per subscriber socket: outgoing index of each entry
   std::vector<char> sent;  // per outgoing datagram: did the kernel take it
@@ -39,9 +46,9 @@ struct Server::Loop {
   uv_signal_t sigint{}, sigterm{}, sighup{};
   uv_async_t stop_async{};
   uint64_t last_stats_ns = 0;
-  wire::StatsInfo previous;
+  StatsInfo previous;
   mutable std::mutex latest_mutex;  // guards `latest` only; the frame path never takes it
-  wire::StatsInfo latest;
+  StatsInfo latest;
   bool reloading = false;
   bool display_dirty = false;
   // On a terminal the stats line is rewritten in place; anywhere else each one is a line of its own.
@@ -81,7 +88,7 @@ uint64_t Now() { return net::MonotonicNowNs(); }
 struct BuildRequest {
   uv_work_t work{};
   Server::Loop* loop = nullptr;
-  std::unique_ptr<RigBuild> build;
+  std::unique_ptr<RetargetBuild> build;
 };
 
 struct ReloadRequest {
@@ -102,7 +109,7 @@ void CloseAll(uv_loop_t* uv) {
 }  // namespace
 
 void Server::Loop::Send() {
-  const std::span<const Outbound> out = engine->outgoing();
+  const std::span<const engine::Outbound> out = engine->outgoing();
   if (out.empty()) return;
   for (auto& b : send_batches) b.Clear();
   for (auto& i : send_index) i.clear();
@@ -131,12 +138,12 @@ void Server::Loop::Send() {
 
 void Server::Loop::HandleBatch(Socket& s, int n) {
   inbound.clear();
-    for (size_t i = 0; i < static_cast<size_t>(n); ++i) {
-      const net::ReceivedDatagram& d = batch[i];
-      // The batch's slots are our own memory: frames may be renormalised in place.
-      inbound.push_back({std::span<uint8_t>(const_cast<uint8_t*>(d.bytes.data()), d.bytes.size()), d.sender,
-                         d.receive_time_ns, d.truncated, s.index});
-    }
+  for (size_t i = 0; i < static_cast<size_t>(n); ++i) {
+    const net::ReceivedDatagram& d = batch[i];
+    // The batch's slots are our own memory: frames may be renormalised in place.
+    inbound.push_back({std::span<uint8_t>(const_cast<uint8_t*>(d.bytes.data()), d.bytes.size()), d.sender,
+                       d.receive_time_ns, d.truncated, s.index});
+  }
   if (s.ingress) {
     if (&s == streak_socket) {
       streak_frames += static_cast<uint64_t>(n);
@@ -145,10 +152,9 @@ void Server::Loop::HandleBatch(Socket& s, int n) {
       streak_socket = &s;
       streak_frames = static_cast<uint64_t>(n);
     }
-    engine->OnIngress(inbound);
-  } else {
-    engine->OnSubscriber(inbound, Now());
   }
+  // Control requests are timed by their arrival, read right after the receive call returned.
+  engine->OnDatagrams(inbound, *s.decoder, inbound.back().receive_ns);
   Send();
 }
 
@@ -247,8 +253,8 @@ void Server::Loop::OnTick() {
   const uint64_t now = Now();
   engine->Tick(now);
   Send();
-  if (now - last_stats_ns >= uint64_t{engine->config().stats_interval_ms} * 1'000'000) {
-    wire::StatsInfo snapshot = engine->Snapshot(now);
+  if (now - last_stats_ns >= uint64_t{stats_interval_ms} * 1'000'000) {
+    StatsInfo snapshot = engine->Snapshot(now);
     if (options.display) {
       const double seconds = static_cast<double>(now - last_stats_ns) * 1e-9;
       const std::string line = FormatStatsLine(snapshot, previous, seconds);
@@ -291,6 +297,7 @@ void Server::Loop::Reload() {
           loop.Log("reload failed, keeping the running configuration: " + req->result.message());
           return;
         }
+        loop.stats_interval_ms = req->result->stats_interval_ms;
         loop.engine->Reconfigure(std::move(*req->result), Now());
         loop.Send();
         loop.Log("reloaded " + req->path + " (listening addresses change only on restart)");
@@ -304,9 +311,14 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
   l->display_in_place = options.log != nullptr && isatty(fileno(options.log));
   if (const int e = uv_loop_init(&l->uv); e != 0) return MakeError(std::string("event loop: ") + uv_strerror(e));
 
-  auto bind_all = [&](const std::vector<std::string>& addresses, bool ingress) -> Status {
+  l->stats_interval_ms = config.stats_interval_ms;
+  // Each socket gets the decoder of the protocol spoken there.
+  using MakeDecoder = std::function<std::unique_ptr<IngressDecoder>(size_t)>;
+  auto bind_all = [&](const std::vector<std::string>& addresses, bool ingress, std::vector<net::Endpoint>& endpoints,
+                      const MakeDecoder& make_decoder) -> Status {
     uint8_t index = 0;
-    for (const std::string& text : addresses) {
+    for (size_t i = 0; i < addresses.size(); ++i) {
+      const std::string& text = addresses[i];
       Result<net::Endpoint> address = net::Endpoint::Parse(text);
       if (!address) return MakeError(config.source + ": " + address.message());
       net::SocketOptions socket_options;
@@ -325,25 +337,37 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
       auto s = std::make_unique<Loop::Socket>();
       s->socket = std::move(*socket);
       s->local = s->socket.LocalEndpoint();
+      s->decoder = make_decoder(i);
       s->ingress = ingress;
       s->index = index++;
       s->loop = l;
-      (ingress ? l->ingress_endpoints : l->subscriber_endpoints).push_back(s->local);
+      endpoints.push_back(s->local);
       if (!ingress) l->subscriber_sockets.push_back(s.get());
       l->sockets.push_back(std::move(s));
     }
     return Ok{};
   };
-  if (Status s = bind_all(config.ingress, true); !s) return s.error();
-  if (Status s = bind_all(config.subscribers, false); !s) return s.error();
+  const auto native_decoder = [](native::Port port) {
+    return [port](size_t) -> std::unique_ptr<IngressDecoder> { return std::make_unique<native::Decoder>(port); };
+  };
+  std::vector<std::string> vmc_addresses;
+  for (const VmcListener& v : config.vmc) vmc_addresses.push_back(v.address);
+  const auto vmc_decoder = [&](size_t i) -> std::unique_ptr<IngressDecoder> {
+    return std::make_unique<vmc::Decoder>(vmc::DecoderOptions{config.vmc[i].stream, config.vmc[i].skeleton});
+  };
+  if (Status s = bind_all(config.ingress, true, l->ingress_endpoints, native_decoder(native::Port::kIngress)); !s) return s.error();
+  if (Status s = bind_all(config.subscribers, false, l->subscriber_endpoints, native_decoder(native::Port::kSubscribers)); !s) {
+    return s.error();
+  }
+  if (Status s = bind_all(vmc_addresses, true, l->vmc_endpoints, vmc_decoder); !s) return s.error();
   for (size_t i = 0; i < l->subscriber_sockets.size(); ++i) {
     l->send_batches.emplace_back(256);
     l->send_index.emplace_back().reserve(256);
   }
   l->inbound.reserve(config.receive_batch);
-  l->sent.reserve(config.max_subscriptions + 64);
+  l->sent.reserve(8 * (size_t{config.max_subscriptions} + 64));
 
-  auto queue = [l](std::unique_ptr<RigBuild> build) {
+  auto queue = [l](std::unique_ptr<RetargetBuild> build) {
     auto* r = new BuildRequest;
     r->loop = l;
     r->build = std::move(build);
@@ -357,7 +381,7 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
           req->loop->Send();
         });
   };
-  l->engine = std::make_unique<Engine>(std::move(config), queue, Now());
+  l->engine = std::make_unique<Engine>(std::move(static_cast<engine::EngineConfig&>(config)), queue, Now());
   l->engine->SetFlush([l] { l->Send(); });
   l->last_stats_ns = Now();  // the first stats snapshot comes one interval in
 
@@ -410,7 +434,7 @@ int Server::Run() {
   } else {
     l.RunBlocking();
   }
-  const wire::StatsInfo final_stats = l.engine->Snapshot(Now());
+  const StatsInfo final_stats = l.engine->Snapshot(Now());
   {
     std::lock_guard lock(l.latest_mutex);
     l.latest = final_stats;
@@ -426,8 +450,9 @@ uint64_t Server::fast_path_entries() const { return loop_->fast_path_entries.loa
 
 const std::vector<net::Endpoint>& Server::ingress() const { return loop_->ingress_endpoints; }
 const std::vector<net::Endpoint>& Server::subscribers() const { return loop_->subscriber_endpoints; }
+const std::vector<net::Endpoint>& Server::vmc() const { return loop_->vmc_endpoints; }
 
-wire::StatsInfo Server::LatestStats() const {
+StatsInfo Server::LatestStats() const {
   std::lock_guard lock(loop_->latest_mutex);
   return loop_->latest;
 }
@@ -442,7 +467,7 @@ std::string Micros(uint64_t ns) {
   return s;
 }
 
-const wire::StageLatencyInfo* Stage(const wire::StatsInfo& s, std::string_view name) {
+const StageLatencyInfo* Stage(const StatsInfo& s, std::string_view name) {
   for (const auto& l : s.latency) {
     if (l.stage == name) return &l;
   }
@@ -451,7 +476,7 @@ const wire::StageLatencyInfo* Stage(const wire::StatsInfo& s, std::string_view n
 
 }  // namespace
 
-std::string FormatStatsLine(const wire::StatsInfo& now, const wire::StatsInfo& before, double seconds) {
+std::string FormatStatsLine(const StatsInfo& now, const StatsInfo& before, double seconds) {
   char line[512];
   const double in = static_cast<double>(now.frames_in - before.frames_in) / seconds;
   const double out = static_cast<double>(now.frames_out - before.frames_out) / seconds;
@@ -468,7 +493,7 @@ std::string FormatStatsLine(const wire::StatsInfo& now, const wire::StatsInfo& b
   return line;
 }
 
-std::string FormatSummary(const wire::StatsInfo& s) {
+std::string FormatSummary(const StatsInfo& s) {
   std::string out;
   char line[512];
   std::snprintf(line, sizeof line, "summary: %.1f s, %" PRIu64 " datagrams in, %" PRIu64 " frames in, %" PRIu64
@@ -487,9 +512,9 @@ std::string FormatSummary(const wire::StatsInfo& s) {
     out += "drops:\n";
     for (const auto& [reason, count] : s.drops) {
       std::string description(reason);
-      for (size_t r = 0; r < static_cast<size_t>(wire::DropReason::kCount); ++r) {
-        if (wire::DropReasonName(static_cast<wire::DropReason>(r)) == reason) {
-          description = wire::DropReasonDescription(static_cast<wire::DropReason>(r));
+      for (size_t r = 0; r < static_cast<size_t>(DropReason::kCount); ++r) {
+        if (DropReasonName(static_cast<DropReason>(r)) == reason) {
+          description = DropReasonDescription(static_cast<DropReason>(r));
         }
       }
       std::snprintf(line, sizeof line, "  %-12s %10" PRIu64 "  %s\n", reason.c_str(), count, description.c_str());

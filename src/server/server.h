@@ -18,7 +18,7 @@
 #include "base/result.h"
 #include "net/endpoint.h"
 #include "server/config.h"
-#include "wire/messages.h"
+#include "protocols/control.h"
 
 namespace animera::server {
 
@@ -47,11 +47,12 @@ class Server {
   // The bound addresses, with the real ports (useful when the configuration asked for port 0).
   const std::vector<net::Endpoint>& ingress() const;
   const std::vector<net::Endpoint>& subscribers() const;
+  const std::vector<net::Endpoint>& vmc() const;  // VMC listeners
   // Thread-safe: how often the loop took its fast path (waiting in one ingress socket's receive call
   // instead of epoll while all frames arrived there).
   uint64_t fast_path_entries() const;
   // Thread-safe: the latest stats, refreshed by the loop at each stats interval.
-  wire::StatsInfo LatestStats() const;
+  StatsInfo LatestStats() const;
 
   struct Loop;  // the libuv state, in server.cc
 
@@ -61,7 +62,7 @@ class Server {
 };
 
 // The summary printed at exit, and the body of the live line, from a stats snapshot.
-std::string FormatSummary(const wire::StatsInfo& stats);
-std::string FormatStatsLine(const wire::StatsInfo& now, const wire::StatsInfo& before, double seconds);
+std::string FormatSummary(const StatsInfo& stats);
+std::string FormatStatsLine(const StatsInfo& now, const StatsInfo& before, double seconds);
 
 }  // namespace animera::server

@@ -10,12 +10,12 @@
 #include <optional>
 
 #include "tools/recording.h"
-#include "wire/messages.h"
+#include "protocols/native/messages.h"
 
 namespace animera::tools {
 namespace {
 
-using wire::MessageKind;
+using native::MessageKind;
 
 constexpr size_t kKinds = static_cast<size_t>(MessageKind::kUnknown) + 1;
 
@@ -86,8 +86,8 @@ class Dumper {
     if (!first_arrival_) first_arrival_ = record.arrival_ns;
     last_arrival_ = record.arrival_ns;
     bytes_ += record.payload.size();
-    const wire::Inspection inspection = wire::Inspect(record.payload);
-    const bool valid = inspection.drop == wire::DropReason::kNone;
+    const native::Inspection inspection = native::Inspect(record.payload);
+    const bool valid = inspection.drop == DropReason::kNone;
     const MessageKind kind = valid ? inspection.kind : MessageKind::kUnknown;
     ++counts_[static_cast<size_t>(kind)];
     if (!valid) ++report.not_messages;
@@ -160,14 +160,14 @@ class Dumper {
 
   void SourceRows(const fb::SourceFrame& f, const Record& record, DumpReport& report) {
     const auto found = source_names_.find(View(f.stream()));
-    Rows(wire::Rotations(f), found == source_names_.end() ? nullptr : &found->second, 0, wire::ToVec3(f.root_position()),
+    Rows(native::Rotations(f), found == source_names_.end() ? nullptr : &found->second, 0, native::ToVec3(f.root_position()),
          {f.sequence(), f.capture_time_ns(), f.send_time_ns(), 0, 0, record.arrival_ns}, View(f.stream()), report);
   }
 
   void TargetRows(const fb::TargetFrame& f, const Record& record, DumpReport& report) {
     const auto found = target_names_.find(View(f.stream()));
-    Rows(wire::Rotations(f), found == target_names_.end() ? nullptr : &found->second, f.root_joint(),
-         wire::ToVec3(f.root_position()),
+    Rows(native::Rotations(f), found == target_names_.end() ? nullptr : &found->second, f.root_joint(),
+         native::ToVec3(f.root_position()),
          {f.sequence(), f.capture_time_ns(), f.source_send_time_ns(), f.server_receive_time_ns(), f.server_send_time_ns(),
           record.arrival_ns},
          View(f.stream()), report);
@@ -184,10 +184,10 @@ class Dumper {
     return out + "\"";
   }
 
-  static std::string Garbage(std::span<const uint8_t> payload, const wire::Inspection& inspection) {
-    std::string what = "not a message: " + std::string(wire::DropReasonDescription(inspection.drop));
+  static std::string Garbage(std::span<const uint8_t> payload, const native::Inspection& inspection) {
+    std::string what = "not a message: " + std::string(DropReasonDescription(inspection.drop));
     if (inspection.kind != MessageKind::kUnknown) what += Printf(" (identifier of a %s)", KindName(inspection.kind));
-    if (inspection.drop == wire::DropReason::kUnknownIdentifier) {
+    if (inspection.drop == DropReason::kUnknownIdentifier) {
       std::string id;
       for (size_t i = 4; i < 8; ++i) {
         const uint8_t c = payload[i];
@@ -203,7 +203,7 @@ class Dumper {
       case MessageKind::kSourceFrame: {
         const auto& f = *flatbuffers::GetRoot<fb::SourceFrame>(data);
         return Printf("SourceFrame '%s' seq %" PRIu64 " session %s, %zu joints; capture %s, send %s, arrival %s",
-                      std::string(View(f.stream())).c_str(), f.sequence(), Hex(f.session()).c_str(), wire::Rotations(f).size(),
+                      std::string(View(f.stream())).c_str(), f.sequence(), Hex(f.session()).c_str(), native::Rotations(f).size(),
                       f.capture_time_ns() ? Printf("%" PRIu64 " ns", f.capture_time_ns()).c_str() : "-",
                       Since(f.send_time_ns(), f.capture_time_ns()).c_str(), Since(arrival, f.capture_time_ns()).c_str());
       }
@@ -218,15 +218,15 @@ class Dumper {
       case MessageKind::kSubscription: {
         const auto& s = *flatbuffers::GetRoot<fb::Subscription>(data);
         std::string target;
-        if (s.rig_name() != nullptr && s.rig_name()->size() > 0) target = ", rig '" + std::string(View(s.rig_name())) + "'";
+        if (s.character() != nullptr && s.character()->size() > 0) target = ", character '" + std::string(View(s.character())) + "'";
         if (s.target() != nullptr) target += Printf(", inline skeleton of %u joints", s.target()->joints()->size());
         return Printf("Subscription %s '%s' request %s%s", fb::EnumNameSubscriptionAction(s.action()),
                       std::string(View(s.stream())).c_str(), Hex(s.request_id()).c_str(), target.c_str());
       }
       case MessageKind::kSubscriptionAck: {
-        const wire::AckInfo a = wire::ReadSubscriptionAck(*flatbuffers::GetRoot<fb::SubscriptionAck>(data));
+        const AckInfo a = native::ReadSubscriptionAck(*flatbuffers::GetRoot<fb::SubscriptionAck>(data));
         std::string out = Printf("SubscriptionAck '%s' request %s %s", a.stream.c_str(), Hex(a.request_id).c_str(),
-                                 fb::EnumNameAckStatus(a.status));
+                                 std::string(AckStatusName(a.status)).c_str());
         if (!a.message.empty()) out += ": " + a.message;
         if (a.target_joint_count > 0 || a.source_joint_count > 0) {
           out += Printf("; coverage: %u of %u target joints mapped, %u source joints; unmapped targets: ", a.mapped,
@@ -242,7 +242,7 @@ class Dumper {
         const uint64_t c = f.capture_time_ns();
         return Printf("TargetFrame '%s' seq %" PRIu64 " generation %u, %zu joints, root joint %d; capture %s, source send %s, "
                       "server receive %s, server send %s, arrival %s",
-                      std::string(View(f.stream())).c_str(), f.sequence(), f.rig_generation(), wire::Rotations(f).size(),
+                      std::string(View(f.stream())).c_str(), f.sequence(), f.retarget_generation(), native::Rotations(f).size(),
                       f.root_joint(), c ? Printf("%" PRIu64 " ns", c).c_str() : "-", Since(f.source_send_time_ns(), c).c_str(),
                       Since(f.server_receive_time_ns(), c).c_str(), Since(f.server_send_time_ns(), c).c_str(),
                       Since(arrival, c).c_str());

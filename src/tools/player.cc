@@ -12,7 +12,7 @@
 
 #include "client/sender.h"
 #include "net/udp_socket.h"
-#include "wire/messages.h"
+#include "protocols/native/messages.h"
 
 namespace animera::tools {
 namespace {
@@ -98,8 +98,8 @@ Result<PlayReport> Play(const Skeleton& skeleton, const Motion& motion, const Pl
   if (!sender) return MakeError(where + ": " + sender.message());
   // Re-announcements send these bytes as they are, so the loop builds nothing.
   flatbuffers::FlatBufferBuilder announcement;
-  wire::BuildSkeletonAnnouncement(announcement, options.stream, sender->session(), skeleton);
-  if (announcement.GetSize() > wire::kMaxDatagram) {
+  native::BuildSkeletonAnnouncement(announcement, options.stream, sender->session(), skeleton);
+  if (announcement.GetSize() > kMaxDatagram) {
     return MakeError(where + ": the announcement of '" + skeleton.name() + "' (" + std::to_string(skeleton.size()) +
                      " joints) takes " + std::to_string(announcement.GetSize()) + " bytes, more than one datagram");
   }
@@ -145,7 +145,7 @@ Result<PlayReport> Play(const Skeleton& skeleton, const Motion& motion, const Pl
     // After the frame, so the announcement never delays one.
     if (now >= next_announce) {
       ++report.announcements;
-      count_failure(sender->transport().Send(wire::Bytes(announcement)), report.announcements_failed);
+      count_failure(sender->transport().Send(native::Bytes(announcement)), report.announcements_failed);
       next_announce += announce_ns;
       if (next_announce <= now) next_announce = now + announce_ns;
     }

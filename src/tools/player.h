@@ -16,7 +16,7 @@
 #include <string>
 
 #include "base/result.h"
-#include "io/motion.h"
+#include "rig/motion.h"
 #include "net/endpoint.h"
 #include "rig/skeleton.h"
 #include "tools/pacer.h"

@@ -14,7 +14,7 @@ namespace animera::tools {
 namespace {
 
 constexpr uint64_t kMaxWaitNs = 100'000'000;
-static_assert(kMaxPayload == wire::kMaxDatagram, "a recording holds any datagram the protocol allows");
+static_assert(kMaxPayload == kMaxDatagram, "a recording holds any datagram the protocol allows");
 
 bool HasIdentifier(std::span<const uint8_t> d, const char* identifier) {
   return d.size() >= 8 && std::memcmp(d.data() + 4, identifier, 4) == 0;
@@ -76,7 +76,7 @@ Result<Recorder> Recorder::Open(RecordOptions options) {
     const std::string where = "subscription to stream '" + options.subscription.stream + "' at " + options.server.ToString();
     if (!options.server.valid()) return MakeError("record: no address to listen on or subscribe to");
     if (options.subscription.stream.empty()) return MakeError(where + ": the stream name is empty");
-    Result<wire::SubscriptionDatagrams> datagrams = wire::BuildSubscriptionDatagrams(options.subscription, where);
+    Result<native::SubscriptionDatagrams> datagrams = native::BuildSubscriptionDatagrams(options.subscription, where);
     if (!datagrams) return datagrams.error();
     s->request_id = datagrams->request_id;
     s->subscribe_bytes = std::move(datagrams->subscribe);
@@ -138,10 +138,10 @@ RecordReport Recorder::Run(const std::atomic<bool>* stop) {
     }
   };
   const auto on_ack = [&](std::span<const uint8_t> bytes, uint64_t now) {
-    if (wire::Inspect(bytes).drop != wire::DropReason::kNone) return;
-    const wire::AckInfo ack = wire::ReadSubscriptionAck(*flatbuffers::GetRoot<fb::SubscriptionAck>(bytes.data()));
+    if (native::Inspect(bytes).drop != DropReason::kNone) return;
+    const AckInfo ack = native::ReadSubscriptionAck(*flatbuffers::GetRoot<fb::SubscriptionAck>(bytes.data()));
     if (ack.request_id != s.request_id) return;
-    if (ack.status == fb::AckStatus::Error) {
+    if (ack.status == AckStatus::kError) {
       if (phase == Phase::kWaiting) {
         r.failure = where + ": refused by the server: " + ack.message;
         return;

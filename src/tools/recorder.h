@@ -29,7 +29,7 @@
 #include "net/endpoint.h"
 #include "net/udp_socket.h"
 #include "tools/recording.h"
-#include "wire/messages.h"
+#include "protocols/native/messages.h"
 
 namespace animera::tools {
 
@@ -40,7 +40,7 @@ struct RecordOptions {
   std::string description;
   std::optional<net::Endpoint> listen;  // listen mode, or
   net::Endpoint server;                 // subscribe mode: the server's subscriber address
-  wire::SubscriptionRequest subscription;  // subscribe mode: the stream, target, map, options
+  SubscriptionRequest subscription;  // subscribe mode: the stream, target, map, options
   double duration_seconds = 0;          // > 0: stop after this long
   std::chrono::milliseconds ack_timeout{2000};  // for the first answer to the Subscribe
   int subscribe_attempts = 4;           // Subscribes sent, spread over ack_timeout, until answered

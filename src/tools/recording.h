@@ -31,7 +31,7 @@ inline constexpr char kRecordingMagic[8] = {'A', 'N', 'I', 'M', 'R', 'E', 'C', '
 inline constexpr uint16_t kRecordingVersion = 1;
 inline constexpr uint8_t kRecordMarker[4] = {0x89, 'R', 'E', 'C'};
 inline constexpr size_t kRecordHeaderSize = 20;                        // marker, size, time, crc
-inline constexpr size_t kMaxPayload = 65507;                           // wire::kMaxDatagram
+inline constexpr size_t kMaxPayload = 65507;                           // kMaxDatagram
 inline constexpr size_t kMaxRecordSize = kRecordHeaderSize + kMaxPayload;
 inline constexpr size_t kMaxDescription = 64 * 1024;
 

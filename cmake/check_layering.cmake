@@ -1,0 +1,36 @@
+# SPDX-License-Identifier: MIT
+# Script mode: checks that every #include "folder/..." in src/ names a folder at or before the
+# including file's own folder in the order below, and that the engine includes no protocol's own
+# headers (only the seams at the top of protocols/).
+#   cmake -DSOURCE_DIR=src -P check_layering.cmake
+set(order base math kernel rig io net protocols engine server client tools cli)
+file(GLOB_RECURSE files RELATIVE ${SOURCE_DIR} ${SOURCE_DIR}/*.h ${SOURCE_DIR}/*.cc)
+set(problems "")
+foreach(file ${files})
+  string(REGEX MATCH "^[^/]+" folder ${file})
+  list(FIND order ${folder} own)
+  if(own EQUAL -1)
+    string(APPEND problems "\n  ${file}: folder '${folder}' is not in the layer order")
+    continue()
+  endif()
+  file(STRINGS ${SOURCE_DIR}/${file} includes REGEX "^#include \"[^\"]+\"")
+  foreach(line ${includes})
+    string(REGEX REPLACE "^#include \"([^\"]+)\".*" "\\1" path "${line}")
+    string(REGEX MATCH "^[^/]+" target "${path}")
+    list(FIND order ${target} theirs)
+    if(theirs EQUAL -1)
+      continue()  # generated headers (protocol/...) and headers of other projects
+    endif()
+    if(theirs GREATER own)
+      string(APPEND problems "\n  ${file}: includes ${path} (${target} comes after ${folder})")
+    endif()
+    if(folder STREQUAL "engine" AND path MATCHES "^protocols/[^/]+/")
+      string(APPEND problems "\n  ${file}: includes ${path} (the engine sees protocols only through their seams)")
+    endif()
+  endforeach()
+endforeach()
+if(problems)
+  message(FATAL_ERROR "layering:${problems}")
+endif()
+list(LENGTH files count)
+message(STATUS "layering: ${count} files follow the order ${order}")

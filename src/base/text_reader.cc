@@ -1,0 +1,124 @@
+// SPDX-License-Identifier: MIT
+#include "base/text_reader.h"
+
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+namespace animera {
+
+Result<std::string> ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return MakeError(path + ": cannot open: " + std::strerror(errno));
+  std::ostringstream contents;
+  contents << in.rdbuf();
+  if (in.bad()) return MakeError(path + ": read failed: " + std::strerror(errno));
+  return contents.str();
+}
+
+Status WriteFile(const std::string& path, std::string_view contents) {
+  const std::string temporary = path + ".tmp";
+  {
+    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
+    if (!out) return MakeError(path + ": cannot create: " + std::strerror(errno));
+    out.write(contents.data(), static_cast<std::streamsize>(contents.size()));
+    out.flush();
+    if (!out) {
+      const std::string reason = std::strerror(errno);
+      std::remove(temporary.c_str());
+      return MakeError(path + ": write failed: " + reason);
+    }
+  }
+  if (std::rename(temporary.c_str(), path.c_str()) != 0) {
+    const std::string reason = std::strerror(errno);
+    std::remove(temporary.c_str());
+    return MakeError(path + ": cannot replace: " + reason);
+  }
+  return Ok{};
+}
+
+TextReader::TextReader(std::string_view text, std::string where, char comment)
+    : text_(text), where_(std::move(where)), comment_(comment) {
+  if (text_.substr(0, 3) == "\xEF\xBB\xBF") position_ = 3;
+}
+
+bool TextReader::NextLine() {
+  while (position_ < text_.size()) {
+    const size_t end = std::min(text_.find('\n', position_), text_.size());
+    line_ = text_.substr(position_, end - position_);
+    position_ = end + 1;
+    ++line_number_;
+    std::string_view content = line_;
+    if (comment_ != '\0') content = content.substr(0, content.find(comment_));
+    tokens_.clear();
+    size_t i = 0;
+    while (i < content.size()) {
+      while (i < content.size() && (content[i] == ' ' || content[i] == '\t' || content[i] == '\r')) ++i;
+      const size_t start = i;
+      while (i < content.size() && content[i] != ' ' && content[i] != '\t' && content[i] != '\r') ++i;
+      if (i > start) tokens_.push_back(content.substr(start, i - start));
+    }
+    if (!tokens_.empty()) return true;
+  }
+  tokens_.clear();
+  return false;
+}
+
+std::string TextReader::Here() const { return where_ + ":" + std::to_string(line_number_) + ": "; }
+
+namespace {
+
+template <class T>
+bool ParseNumber(std::string_view token, T& value) {
+  // from_chars takes no '+'; strip one, but never let "+-1" through as -1.
+  if (!token.empty() && token.front() == '+') {
+    token.remove_prefix(1);
+    if (!token.empty() && token.front() == '-') return false;
+  }
+  if (token.empty()) return false;
+  T parsed{};
+  const auto [end, ec] = std::from_chars(token.data(), token.data() + token.size(), parsed);
+  if (end != token.data() + token.size()) return false;
+  if constexpr (std::is_floating_point_v<T>) {
+    // from_chars reports underflow ("1e-50" as a float) as out of range too; that text is a valid
+    // number whose nearest value is 0 or a denormal, so only overflow is rejected.
+    if (ec == std::errc::result_out_of_range) {
+      const std::string copy(token);
+      const double nearest = std::strtod(copy.c_str(), nullptr);
+      if (!(std::abs(nearest) <= static_cast<double>(std::numeric_limits<T>::min()))) return false;
+      parsed = static_cast<T>(nearest);
+    } else if (ec != std::errc()) {
+      return false;
+    }
+    if (!std::isfinite(parsed)) return false;
+  } else {
+    if (ec != std::errc()) return false;
+  }
+  value = parsed;
+  return true;
+}
+
+}  // namespace
+
+// Appends rather than "'" + text + "'", which trips GCC 12's false -Wrestrict warning.
+std::string Quoted(std::string_view text) {
+  constexpr size_t kMost = 100;
+  const size_t first = text.find_first_not_of(" \t\r");
+  text = first == std::string_view::npos ? std::string_view() : text.substr(first);
+  text = text.substr(0, text.find_last_not_of(" \t\r") + 1);
+  std::string quoted;
+  quoted.append(1, '\'').append(text.substr(0, kMost)).append(text.size() > kMost ? "...'" : "'");
+  return quoted;
+}
+
+bool ParseFloat(std::string_view token, float& value) { return ParseNumber(token, value); }
+bool ParseDouble(std::string_view token, double& value) { return ParseNumber(token, value); }
+bool ParseInt(std::string_view token, long long& value) { return ParseNumber(token, value); }
+
+}  // namespace animera

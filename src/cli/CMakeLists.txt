@@ -1,0 +1,17 @@
+# SPDX-License-Identifier: MIT
+# The animera command.
+add_executable(animera
+  main.cc
+  args.cc
+  retarget_setup.cc
+  retarget_command.cc
+  inspect_command.cc
+  bench_command.cc
+  serve_command.cc
+  demo_command.cc
+  play_command.cc
+  record_command.cc
+  replay_command.cc
+  dump_command.cc
+)
+target_link_libraries(animera PRIVATE animera_server animera_tools animera_bench_kernels animera_bench_network)

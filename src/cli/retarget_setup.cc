@@ -1,0 +1,52 @@
+// SPDX-License-Identifier: MIT
+#include "cli/retarget_setup.h"
+
+namespace animera::cli {
+
+std::vector<OptionSpec> RetargetOptionSpecs() {
+  return {{"map"}, {"preset"}, {"no-align", false}, {"source-axes"}, {"target-axes"}, {"root-scale"}, {"isa"}};
+}
+
+std::string RetargetOptionsHelp() {
+  return "  --map FILE            joint map file: one `target = source` per line\n"
+         "  --preset SRC:TGT      name families, e.g. cmu:humanik, ipi:unreal, cmu: (detect the target)\n"
+         "                        (default: automatic, by family roles, then by normalised names)\n"
+         "  --no-align            do not align the target rest pose to the source's bone directions\n"
+         "  --source-axes SPEC    source axis convention: bvh|maya|unity|unreal|blender or\n"
+         "                        up=y,forward=z,hand=right,unit=cm (default: the skeleton's own)\n"
+         "  --target-axes SPEC    target axis convention (same forms)\n"
+         "  --root-scale X        root translation factor (default: ratio of rest hip heights)\n"
+         "  --isa NAME            kernel backend: scalar|avx2|avx512 (default: the best this CPU runs)\n";
+}
+
+Result<RetargetSetup> SetUpRetarget(const Args& args, const Skeleton& source, const Skeleton& target) {
+  if (args.Has("map") && args.Has("preset")) return MakeError("--map and --preset cannot be used together");
+  Result<JointMap> map = args.Has("map")      ? LoadJointMap(*args.Get("map"), source, target)
+                         : args.Has("preset") ? PresetJointMap(*args.Get("preset"), source, target)
+                                              : Result<JointMap>(AutoJointMap(source, target));
+  if (!map) return map.error();
+
+  RetargetOptions options;
+  options.align_rest_pose = !args.Has("no-align");
+  for (const char* side : {"source-axes", "target-axes"}) {
+    if (const auto spec = args.Get(side)) {
+      Result<AxisConvention> axes = ParseAxisConvention(*spec);
+      if (!axes) return MakeError("--" + std::string(side) + ": " + axes.message());
+      (std::string(side) == "source-axes" ? options.source_axes : options.target_axes) = *axes;
+    }
+  }
+  Result<std::optional<double>> scale = args.GetNumber("root-scale");
+  if (!scale) return scale.error();
+  options.root_scale = *scale;
+  if (const auto name = args.Get("isa")) {
+    const std::optional<Isa> isa = ParseIsa(*name);
+    if (!isa) return MakeError("--isa: unknown backend '" + *name + "' (scalar, avx2, avx512)");
+    if (!IsaSupported(*isa)) return MakeError("--isa: this CPU or build cannot run '" + *name + "'");
+    options.isa = *isa;
+  }
+  Result<Retarget> retarget = BuildRetarget(source, target, *map, options);
+  if (!retarget) return retarget.error();
+  return RetargetSetup{std::move(*map), std::move(*retarget)};
+}
+
+}  // namespace animera::cli

@@ -1,0 +1,664 @@
+// SPDX-License-Identifier: MIT
+#include "engine/engine.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "kernel/retarget_job.h"
+#include "rig/joint_map.h"
+
+namespace animera::engine {
+
+struct Engine::Stream {
+  std::string name;
+  std::shared_ptr<const Skeleton> skeleton;  // null: poses are dropped until one is known
+  bool announced = false;                    // from the source (else from the configuration)
+  uint64_t announcement_fingerprint = 0;     // of the last announcement, to skip repeats cheaply
+  SequenceTracker sequence;
+  uint64_t earlier_gaps = 0, earlier_restarts = 0;  // from before the tracker was last reset
+  uint64_t frames = 0;
+  uint64_t last_frame_ns = 0;
+  bool stale = true;
+  std::vector<Output*> outputs;
+  // The newest pose of the current batch, published after the batch.
+  SourcePose pending;
+  bool has_pending = false;
+};
+
+struct Engine::Output {
+  enum class State { kWaitingForSkeleton, kBuilding, kReady, kFailed };
+  uint64_t id = 0;
+  Stream* stream = nullptr;
+  OutputSpec spec;
+  State state = State::kWaitingForSkeleton;
+  uint32_t generation = 0;
+  std::shared_ptr<const Retarget> retarget;
+  std::unique_ptr<EgressEncoder> encoder;
+  std::string failure;  // kFailed: the build's error
+  std::vector<Subscription*> recipients;
+  size_t next_slot = 0;
+  size_t waiting = 0;  // slots holding datagrams in outgoing()
+};
+
+struct Engine::Subscription {
+  uint64_t id = 0;
+  net::Endpoint address;
+  uint8_t socket = 0;
+  bool is_static = false;  // a configured destination: no acknowledgements, heartbeats or expiry
+  std::string stream;
+  uint64_t request_id = 0;
+  const ControlEncoder* replies = nullptr;
+  Output* output = nullptr;
+  uint64_t last_heard_ns = 0;
+};
+
+namespace {
+
+bool SameSkeleton(const Skeleton& a, const Skeleton& b) {
+  if (&a == &b) return true;
+  if (a.size() != b.size() || !(a.axes() == b.axes()) || a.name() != b.name()) return false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    const Joint &x = a[i], &y = b[i];
+    if (x.name != y.name || x.parent != y.parent || x.offset != y.offset || !(x.rest_rotation == y.rest_rotation) ||
+        x.end_site != y.end_site) {
+      return false;
+    }
+  }
+  return true;
+}
+
+// Frame slots per output: one when only the newest frame of a batch is published, a ring when every
+// frame is (several may then wait in outgoing() at once).
+size_t SlotsFor(const EngineConfig& config) { return config.publish_every_frame ? 16 : 1; }
+
+}  // namespace
+
+bool SameOutput(const OutputSpec& a, const OutputSpec& b) {
+  return a.format == b.format && a.joint_map == b.joint_map && a.preset == b.preset && a.align_rest_pose == b.align_rest_pose &&
+         a.root_scale == b.root_scale && a.target_axes == b.target_axes && a.target && b.target &&
+         SameSkeleton(*a.target, *b.target);
+}
+
+void RetargetBuild::Run() {
+  const Skeleton& target = *spec.target;
+  Result<JointMap> map = !spec.joint_map.empty() ? ParseJointMap(spec.joint_map, where + " joint map", *source, target)
+                         : !spec.preset.empty()  ? PresetJointMap(spec.preset, *source, target)
+                                                 : Result<JointMap>(AutoJointMap(*source, target));
+  if (!map) {
+    result = map.error();
+    return;
+  }
+  RetargetOptions options;
+  options.align_rest_pose = spec.align_rest_pose;
+  if (spec.root_scale > 0) options.root_scale = spec.root_scale;
+  if (spec.target_axes) options.target_axes = *spec.target_axes;
+  result = BuildRetarget(*source, target, *map, options);
+  if (!result) return;
+  Result<std::unique_ptr<EgressEncoder>> made =
+      MakeEncoder(spec.format, EncoderSetup{stream, &target, &result->table, generation, slots, time_origin_ns});
+  if (!made) {
+    result = MakeError(where + ": " + made.message());
+    return;
+  }
+  encoder = std::move(*made);
+}
+
+Engine::Engine(EngineConfig config, BuildQueue queue, uint64_t now_ns)
+    : config_(std::move(config)), queue_(std::move(queue)), started_ns_(now_ns) {
+  // Sized once for the most the configuration allows, so the frame path never grows them; a batch that
+  // needs more is sent in parts (SetFlush).
+  touched_.reserve(64);
+  outgoing_.reserve(8 * (size_t{config_.max_subscriptions} + 64));
+  sending_.reserve(outgoing_.capacity());
+  for (const auto& [stream, character] : config_.stream_skeletons) SetSkeleton(StreamNamed(stream), config_.characters.at(character));
+  AddDestinations(now_ns);
+}
+
+Engine::~Engine() = default;
+
+size_t Engine::subscriber_count() const { return subscriptions_.size(); }
+size_t Engine::output_count() const { return outputs_.size(); }
+
+Engine::Stream& Engine::StreamNamed(std::string_view name) {
+  auto it = streams_.find(name);
+  if (it != streams_.end()) return *it->second;
+  auto stream = std::make_unique<Stream>();
+  stream->name = std::string(name);
+  stream->outputs.reserve(16);
+  Stream& s = *stream;
+  streams_.emplace(s.name, std::move(stream));
+  if (touched_.capacity() < streams_.size()) touched_.reserve(streams_.size() * 2);
+  for (const Destination& d : config_.destinations) {
+    if (d.stream == kEveryStream) AddDestination(d, s, now_ns_);
+  }
+  return s;
+}
+
+// --- Frame path -------------------------------------------------------------------------------------
+
+void Engine::OnDatagrams(std::span<Datagram> batch, IngressDecoder& decoder, uint64_t now_ns) {
+  now_ns_ = now_ns;
+  touched_.clear();
+  for (Datagram& d : batch) {
+    ++stats_.datagrams_in;
+    decoder.Decode(d, *this);
+  }
+  for (Stream* s : touched_) {
+    Publish(*s);
+    s->has_pending = false;
+  }
+  touched_.clear();
+  decoder.EndBatch(*this);
+}
+
+void Engine::OnPose(SourcePose& pose, const Datagram&) {
+  auto it = streams_.find(pose.stream);
+  if (it == streams_.end() || it->second->skeleton == nullptr) return Drop(DropReason::kUnknownStream);
+  Stream& stream = *it->second;
+  if (pose.rotations.size() != stream.skeleton->size()) return Drop(DropReason::kJointCountMismatch);
+  if (const DropReason r = CheckRotations(pose.rotations); r != DropReason::kNone) return Drop(r);
+  const Vec3 root = pose.root_position;
+  if (!std::isfinite(root.x) || !std::isfinite(root.y) || !std::isfinite(root.z)) return Drop(DropReason::kNonFinite);
+  const SequenceVerdict verdict = stream.sequence.Observe(pose.session, pose.sequence);
+  if (verdict.kind == SequenceVerdict::Kind::kDuplicate) return Drop(DropReason::kDuplicate);
+  if (verdict.kind == SequenceVerdict::Kind::kStale) return Drop(DropReason::kStale);
+  ++stats_.frames_in;
+  ++stream.frames;
+  stream.last_frame_ns = pose.receive_ns;
+  stream.stale = false;
+  if (pose.send_time_ns != 0 && pose.send_time_ns <= pose.receive_ns) stats_.network_in.Record(pose.receive_ns - pose.send_time_ns);
+  if (pose.capture_time_ns != 0 && pose.capture_time_ns <= pose.send_time_ns) {
+    stats_.capture.Record(pose.send_time_ns - pose.capture_time_ns);
+  }
+  stream.pending = pose;
+  if (config_.publish_every_frame) {
+    Publish(stream);
+    return;
+  }
+  if (stream.has_pending) {
+    Drop(DropReason::kSupersededInBatch);  // only the newest pose of a batch goes out
+  } else {
+    stream.has_pending = true;
+    touched_.push_back(&stream);
+  }
+}
+
+void Engine::Publish(Stream& stream) {
+  const SourcePose& pose = stream.pending;
+  const FrameStamps stamps{pose.sequence, pose.session, pose.capture_time_ns, pose.send_time_ns, pose.receive_ns};
+  for (Output* o : stream.outputs) {
+    if (o->state != Output::State::kReady || o->recipients.empty()) continue;
+    EgressEncoder& encoder = *o->encoder;
+    // Every slot of this output waits to be sent (only with publish_every_frame): send what waits first.
+    if (o->waiting == encoder.slots()) Flush(nullptr, 0);
+    if (o->waiting == encoder.slots()) {
+      stats_.drops[static_cast<size_t>(DropReason::kSendFailed)] += o->recipients.size();
+      continue;
+    }
+    const size_t slot = o->next_slot;
+    o->next_slot = (slot + 1) % encoder.slots();
+    ++o->waiting;
+    const RetargetTable& table = o->retarget->table;
+    Vec3 root(0.0f);
+    RetargetJob{&table, pose.rotations, pose.root_position, encoder.Rotations(slot).first(table.target_joint_count),
+                table.root.target_joint >= 0 ? &root : nullptr}
+        .Run();
+    encoder.Encode(slot, stamps, root);
+    ++stats_.kernel_runs;
+    sending_.push_back({o, slot});
+    for (const Subscription* s : o->recipients) PushFrame(*o, slot, *s, pose.receive_ns);
+  }
+}
+
+void Engine::PushFrame(Output& output, size_t slot, const Subscription& to, uint64_t receive_ns) {
+  const std::span<const std::span<const uint8_t>> datagrams = output.encoder->Datagrams(slot);
+  for (size_t i = 0; i < datagrams.size(); ++i) {
+    if (outgoing_.size() == outgoing_.capacity()) Flush(&output, slot);
+    if (outgoing_.size() == outgoing_.capacity()) {
+      // No shell to send in parts (a test): the rest of this frame cannot go.
+      Drop(DropReason::kSendFailed);
+      return;
+    }
+    outgoing_.push_back({datagrams[i], &to.address, to.socket, true, i + 1 == datagrams.size(), receive_ns});
+  }
+}
+
+void Engine::Flush(Output* current, size_t slot) {
+  if (!flush_ || outgoing_.empty()) return;
+  flush_();
+  // The output being pushed still has its slot in use (and its remaining datagrams to stamp).
+  if (current != nullptr) {
+    current->waiting = 1;
+    sending_.push_back({current, slot});
+  }
+}
+
+void Engine::StampSendTime(uint64_t now_ns) {
+  send_ns_ = now_ns;
+  for (const Slot& s : sending_) s.output->encoder->StampSendTime(s.slot, now_ns);
+}
+
+void Engine::FinishSend(std::span<const char> sent) {
+  for (size_t i = 0; i < outgoing_.size() && i < sent.size(); ++i) {
+    const Outbound& o = outgoing_[i];
+    if (!o.is_frame) continue;
+    frame_ok_ = frame_ok_ && sent[i];
+    if (!o.ends_frame) continue;
+    if (frame_ok_) {
+      ++stats_.frames_out;
+      if (send_ns_ >= o.receive_ns) stats_.server.Record(send_ns_ - o.receive_ns);
+    } else {
+      Drop(DropReason::kSendFailed);
+    }
+    frame_ok_ = true;
+  }
+  for (const Slot& s : sending_) s.output->waiting = 0;
+  sending_.clear();
+  outgoing_.clear();
+  replies_.clear();
+}
+
+// --- Skeletons --------------------------------------------------------------------------------------
+
+void Engine::OnSkeleton(const SkeletonAnnouncement& a, const Datagram& from) {
+  Stream& stream = StreamNamed(a.stream);
+  if (stream.announced && a.fingerprint == stream.announcement_fingerprint) return;
+  Result<Skeleton> skeleton = a.Read("stream '" + stream.name + "' from " + from.from.ToString());
+  if (!skeleton) return Drop(DropReason::kBadSkeleton);
+  stream.announced = true;
+  stream.announcement_fingerprint = a.fingerprint;
+  if (stream.skeleton && SameSkeleton(*stream.skeleton, *skeleton)) return;
+  SetSkeleton(stream, std::make_shared<const Skeleton>(std::move(*skeleton)));
+}
+
+void Engine::SetSkeleton(Stream& stream, std::shared_ptr<const Skeleton> skeleton) {
+  stream.skeleton = std::move(skeleton);
+  // A new skeleton is a new sequence of frames, and every output of the stream must be rebuilt.
+  stream.earlier_gaps += stream.sequence.gaps();
+  stream.earlier_restarts += stream.sequence.restarts();
+  stream.sequence.Reset();
+  for (Output* o : stream.outputs) StartBuild(*o);
+}
+
+// --- Outputs and subscriptions ----------------------------------------------------------------------
+
+Engine::Output& Engine::OutputFor(Stream& stream, OutputSpec spec) {
+  for (Output* o : stream.outputs) {
+    if (SameOutput(o->spec, spec)) return *o;
+  }
+  auto output = std::make_unique<Output>();
+  output->id = next_id_++;
+  output->stream = &stream;
+  output->spec = std::move(spec);
+  output->recipients.reserve(4);
+  Output& o = *output;
+  stream.outputs.push_back(&o);
+  outputs_.emplace(o.id, std::move(output));
+  StartBuild(o);
+  return o;
+}
+
+void Engine::Attach(Subscription& s, Output& output) {
+  s.output = &output;
+  output.recipients.push_back(&s);
+}
+
+void Engine::Detach(Subscription& s) {
+  Output* o = s.output;
+  if (o == nullptr) return;
+  s.output = nullptr;
+  auto& list = o->recipients;
+  list.erase(std::remove(list.begin(), list.end(), &s), list.end());
+  if (!list.empty()) return;
+  // Nobody receives it any more. Datagrams only wait in outgoing() between a call and FinishSend, never
+  // when this runs, so no pending datagram points into its encoder; a build still running for it finds
+  // no output when it completes.
+  auto& outputs = o->stream->outputs;
+  outputs.erase(std::remove(outputs.begin(), outputs.end(), o), outputs.end());
+  outputs_.erase(o->id);
+}
+
+void Engine::StartBuild(Output& o) {
+  Stream& stream = *o.stream;
+  if (stream.skeleton == nullptr) {
+    o.state = Output::State::kWaitingForSkeleton;
+    return;
+  }
+  o.state = Output::State::kBuilding;
+  // Generations count builds across all outputs, so a subscription moved to another output never sees
+  // its generation go back.
+  o.generation = next_generation_++;
+  auto build = std::make_unique<RetargetBuild>();
+  build->output_id = o.id;
+  build->generation = o.generation;
+  build->source = stream.skeleton;
+  build->spec = o.spec;
+  build->stream = stream.name;
+  build->where = "output " + std::string(OutputFormatName(o.spec.format)) + " of stream '" + stream.name + "' to '" +
+                 o.spec.target->name() + "'";
+  build->slots = SlotsFor(config_);
+  build->time_origin_ns = started_ns_;
+  queue_(std::move(build));
+}
+
+void Engine::CompleteBuild(std::unique_ptr<RetargetBuild> build) {
+  auto it = outputs_.find(build->output_id);
+  if (it == outputs_.end()) return;  // nobody wants it any more
+  Output& o = *it->second;
+  if (build->generation != o.generation) return;  // superseded by a newer build
+  if (!build->result) {
+    o.state = Output::State::kFailed;
+    o.failure = build->result.message();
+    o.retarget.reset();
+    o.encoder.reset();
+    // Subscribers are told and forgotten (the last one takes the output with it); destinations wait for
+    // a skeleton that works.
+    const std::string failure = o.failure;
+    const std::vector<Subscription*> recipients = o.recipients;
+    for (Subscription* s : recipients) {
+      if (s->is_static) continue;
+      SendAck(*s, AckStatus::kError, failure);
+      Drop(DropReason::kBadSubscription);
+      Remove(*s);
+    }
+    return;
+  }
+  o.retarget = std::make_shared<const Retarget>(std::move(*build->result));
+  o.encoder = std::move(build->encoder);
+  o.next_slot = 0;
+  o.waiting = 0;
+  o.state = Output::State::kReady;
+  for (const Subscription* s : o.recipients) Acknowledge(*s);
+}
+
+void Engine::Acknowledge(const Subscription& s) {
+  const Output& o = *s.output;
+  switch (o.state) {
+    case Output::State::kReady: return SendAck(s, AckStatus::kOk, o.retarget->coverage.Summary());
+    case Output::State::kWaitingForSkeleton:
+      return SendAck(s, AckStatus::kPending,
+                     "stream '" + o.stream->name + "' has not announced its skeleton yet; the retarget is built when it does");
+    case Output::State::kBuilding: return;  // acknowledged when the build completes
+    case Output::State::kFailed: return SendAck(s, AckStatus::kError, o.failure);
+  }
+}
+
+void Engine::SendAck(const Subscription& s, AckStatus status, const std::string& message) {
+  if (s.is_static || s.replies == nullptr) return;  // a destination asked for nothing
+  AckInfo ack;
+  ack.stream = s.stream;
+  ack.request_id = s.request_id;
+  ack.status = status;
+  ack.message = message;
+  const Output* o = s.output;
+  if (o != nullptr && o->retarget && status == AckStatus::kOk) {
+    const Coverage& c = o->retarget->coverage;
+    ack.mapped = static_cast<uint32_t>(c.mapped.size());
+    ack.target_joint_count = static_cast<uint32_t>(c.target_joints);
+    ack.source_joint_count = static_cast<uint32_t>(c.source_joints);
+    ack.unmapped_targets = c.unmapped_targets;
+    ack.unused_sources = c.unused_sources;
+    ack.coverage_report = c.Format();
+  }
+  if (o != nullptr) {
+    for (const Joint& j : o->spec.target->joints()) ack.target_joints.push_back(j.name);
+  }
+  ack.heartbeat_interval_ms = config_.heartbeat_interval_ms;
+  ack.expiry_ms = config_.subscription_expiry_ms;
+  std::vector<uint8_t> bytes;
+  s.replies->EncodeAck(ack, bytes);
+  Reply(s.address, s.socket, std::move(bytes));
+}
+
+void Engine::Reply(const net::Endpoint& to, uint8_t socket, std::vector<uint8_t> bytes) {
+  auto reply = std::make_unique<PendingReply>(PendingReply{std::move(bytes), to});
+  if (outgoing_.size() == outgoing_.capacity()) Flush(nullptr, 0);
+  outgoing_.push_back({reply->bytes, &reply->to, socket, false, false, 0});
+  replies_.push_back(std::move(reply));
+}
+
+bool Engine::AllowRequest(const net::Endpoint& from, uint64_t now_ns) {
+  RequestBudget& b = budgets_[from];
+  if (now_ns - b.window_start_ns >= 1'000'000'000ull) b.window_start_ns = now_ns, b.count = 0;
+  return ++b.count <= config_.subscribe_requests_per_second;
+}
+
+void Engine::OnControl(const ControlRequest& request, const Datagram& from) {
+  using Kind = ControlRequest::Kind;
+  if (request.kind == Kind::kStats) return OnStatsRequest(request, from);
+  if (request.kind == Kind::kSubscribe) return OnSubscribe(request, from);
+  Subscription* existing = nullptr;
+  if (auto found = by_key_.find(KeyView{from.from, request.stream}); found != by_key_.end()) {
+    existing = subscriptions_.at(found->second).get();
+  }
+  if (existing == nullptr || existing->is_static) {
+    Drop(DropReason::kUnknownSubscription);
+    // A server that restarted no longer knows the client: say so, so the client subscribes again.
+    if (request.kind == Kind::kHeartbeat && AllowRequest(from.from, now_ns_)) {
+      AckInfo ack;
+      ack.stream = std::string(request.stream);
+      ack.request_id = request.request_id;
+      ack.status = AckStatus::kError;
+      ack.message = "not subscribed to stream '" + std::string(request.stream) + "'; subscribe again";
+      std::vector<uint8_t> bytes;
+      request.replies->EncodeAck(ack, bytes);
+      Reply(from.from, from.socket, std::move(bytes));
+    }
+    return;
+  }
+  if (request.kind == Kind::kHeartbeat) {
+    existing->last_heard_ns = now_ns_;
+  } else {
+    Remove(*existing);
+  }
+}
+
+void Engine::OnSubscribe(const ControlRequest& request, const Datagram& from) {
+  if (!AllowRequest(from.from, now_ns_)) {
+    Drop(DropReason::kSubscriptionLimit);  // a flood: no answer, so it cannot be amplified
+    return;
+  }
+  auto refuse = [&](DropReason reason, const std::string& why) {
+    Drop(reason);
+    AckInfo ack;
+    ack.stream = std::string(request.stream);
+    ack.request_id = request.request_id;
+    ack.status = AckStatus::kError;
+    ack.message = why;
+    std::vector<uint8_t> bytes;
+    request.replies->EncodeAck(ack, bytes);
+    Reply(from.from, from.socket, std::move(bytes));
+  };
+  const std::string where = "subscription from " + from.from.ToString();
+  Result<SubscriptionRequest> read = request.ReadSubscription(where);
+  if (!read) return refuse(DropReason::kBadSubscription, read.message());
+  SubscriptionRequest& r = *read;
+  OutputSpec spec;
+  if (r.target) {
+    spec.target = std::make_shared<const Skeleton>(std::move(*r.target));
+  } else if (!r.character.empty()) {
+    auto character = config_.characters.find(r.character);
+    if (character == config_.characters.end()) {
+      std::string names;
+      for (const auto& [name, skeleton] : config_.characters) names += (names.empty() ? "" : ", ") + name;
+      return refuse(DropReason::kBadSubscription,
+                    where + ": no character named '" + r.character + "' (this server has: " + names + ")");
+    }
+    spec.target = character->second;
+  } else {
+    return refuse(DropReason::kBadSubscription, where + ": names no target (give a character name or a skeleton)");
+  }
+  if (!r.joint_map.empty() && !r.preset.empty()) {
+    return refuse(DropReason::kBadSubscription, where + ": give a joint map or a preset, not both");
+  }
+  spec.joint_map = std::move(r.joint_map);
+  spec.preset = std::move(r.preset);
+  spec.align_rest_pose = r.align_rest_pose;
+  spec.root_scale = r.root_scale;
+  spec.target_axes = r.target_axes;
+
+  Subscription* s = nullptr;
+  if (auto found = by_key_.find(KeyView{from.from, request.stream}); found != by_key_.end()) {
+    s = subscriptions_.at(found->second).get();
+  }
+  if (s == nullptr) {
+    size_t from_address = 0;
+    for (const auto& [id, other] : subscriptions_) from_address += other->address == from.from;
+    if (subscriptions_.size() >= config_.max_subscriptions || from_address >= config_.max_subscriptions_per_address) {
+      return refuse(DropReason::kSubscriptionLimit, "subscription limit reached (" + std::to_string(config_.max_subscriptions) +
+                                                        " in all, " + std::to_string(config_.max_subscriptions_per_address) +
+                                                        " per address)");
+    }
+    auto fresh = std::make_unique<Subscription>();
+    fresh->id = next_id_++;
+    fresh->address = from.from;
+    fresh->stream = std::string(request.stream);
+    by_key_.emplace(SubscriptionKey{from.from, fresh->stream}, fresh->id);
+    s = fresh.get();
+    subscriptions_.emplace(s->id, std::move(fresh));
+  }
+  s->socket = from.socket;
+  s->request_id = r.request_id;
+  s->replies = request.replies;
+  s->last_heard_ns = now_ns_;
+  Stream& stream = StreamNamed(request.stream);
+  // A repeated Subscribe (the client missed the answer) keeps its output and its build.
+  if (s->output == nullptr || !SameOutput(s->output->spec, spec)) {
+    Detach(*s);
+    Attach(*s, OutputFor(stream, std::move(spec)));
+  }
+  if (s->output->state == Output::State::kFailed) {
+    const std::string failure = s->output->failure;
+    Drop(DropReason::kBadSubscription);
+    SendAck(*s, AckStatus::kError, failure);
+    Remove(*s);
+    return;
+  }
+  Acknowledge(*s);
+}
+
+void Engine::Remove(Subscription& s) {
+  Detach(s);
+  if (auto it = by_key_.find(KeyView{s.address, s.stream}); it != by_key_.end() && it->second == s.id) by_key_.erase(it);
+  subscriptions_.erase(s.id);
+}
+
+void Engine::OnStatsRequest(const ControlRequest& request, const Datagram& from) {
+  if (!AllowRequest(from.from, now_ns_)) {
+    Drop(DropReason::kSubscriptionLimit);
+    return;
+  }
+  StatsInfo info = Snapshot(now_ns_);
+  info.request_id = request.request_id;
+  std::vector<uint8_t> bytes;
+  request.replies->EncodeStats(info, bytes);
+  Reply(from.from, from.socket, std::move(bytes));
+}
+
+StatsInfo Engine::Snapshot(uint64_t now_ns) const {
+  StatsInfo info;
+  info.uptime_ns = now_ns - started_ns_;
+  info.datagrams_in = stats_.datagrams_in;
+  info.frames_in = stats_.frames_in;
+  info.frames_out = stats_.frames_out;
+  info.subscribers = static_cast<uint32_t>(subscriptions_.size());
+  info.outputs = static_cast<uint32_t>(outputs_.size());
+  for (size_t r = 1; r < stats_.drops.size(); ++r) {
+    if (stats_.drops[r]) info.drops.emplace_back(std::string(DropReasonName(static_cast<DropReason>(r))), stats_.drops[r]);
+  }
+  auto stage = [&](const char* name, const LatencyHistogram& h) {
+    info.latency.push_back({name, h.count(), h.Percentile(0.5), h.Percentile(0.9), h.Percentile(0.99), h.max()});
+  };
+  stage("server", stats_.server);
+  stage("network_in", stats_.network_in);
+  stage("source", stats_.capture);
+  for (const auto& [name, s] : streams_) {
+    uint32_t recipients = 0;
+    for (const Output* o : s->outputs) recipients += static_cast<uint32_t>(o->recipients.size());
+    info.streams.push_back({name, s->frames, s->earlier_gaps + s->sequence.gaps(), s->earlier_restarts + s->sequence.restarts(),
+                            s->stale, recipients});
+  }
+  return info;
+}
+
+// --- Housekeeping -----------------------------------------------------------------------------------
+
+void Engine::Tick(uint64_t now_ns) {
+  now_ns_ = now_ns;
+  const uint64_t expiry = uint64_t{config_.subscription_expiry_ms} * 1'000'000;
+  std::vector<Subscription*> expired;
+  for (auto& [id, s] : subscriptions_) {
+    if (!s->is_static && now_ns - s->last_heard_ns > expiry) expired.push_back(s.get());
+  }
+  for (Subscription* s : expired) Remove(*s);
+  const uint64_t timeout = uint64_t{config_.stream_timeout_ms} * 1'000'000;
+  for (auto& [name, s] : streams_) {
+    if (!s->stale && now_ns - s->last_frame_ns > timeout) s->stale = true;
+  }
+  for (auto it = budgets_.begin(); it != budgets_.end();) {
+    it = now_ns - it->second.window_start_ns > 10'000'000'000ull ? budgets_.erase(it) : std::next(it);
+  }
+}
+
+void Engine::AddDestination(const Destination& d, Stream& stream, uint64_t now_ns) {
+  auto s = std::make_unique<Subscription>();
+  s->id = next_id_++;
+  s->address = d.address;
+  s->is_static = true;
+  s->stream = stream.name;
+  s->last_heard_ns = now_ns;
+  OutputSpec spec;
+  spec.target = config_.characters.at(d.character);
+  spec.preset = d.preset;
+  spec.joint_map = d.joint_map;
+  spec.align_rest_pose = d.align_rest_pose;
+  spec.format = d.format;
+  Subscription& ref = *s;
+  subscriptions_.emplace(s->id, std::move(s));
+  Attach(ref, OutputFor(stream, std::move(spec)));
+}
+
+void Engine::AddDestinations(uint64_t now_ns) {
+  now_ns_ = now_ns;
+  for (const Destination& d : config_.destinations) {
+    if (d.stream == kEveryStream) {
+      std::vector<Stream*> streams;
+      for (auto& [name, s] : streams_) streams.push_back(s.get());
+      for (Stream* s : streams) AddDestination(d, *s, now_ns);
+    } else {
+      AddDestination(d, StreamNamed(d.stream), now_ns);
+    }
+  }
+}
+
+void Engine::Reconfigure(EngineConfig config, uint64_t now_ns) {
+  now_ns_ = now_ns;
+  std::vector<Subscription*> destinations;
+  for (auto& [id, s] : subscriptions_) {
+    if (s->is_static) destinations.push_back(s.get());
+  }
+  for (Subscription* s : destinations) Remove(*s);
+  const EngineConfig previous = std::exchange(config_, std::move(config));
+  outgoing_.reserve(8 * (size_t{config_.max_subscriptions} + 64));
+  sending_.reserve(outgoing_.capacity());
+  for (const auto& [stream, character] : config_.stream_skeletons) {
+    Stream& s = StreamNamed(stream);
+    if (!s.announced) SetSkeleton(s, config_.characters.at(character));
+  }
+  // Outputs to a configured character take its new definition; their subscribers move with them.
+  std::vector<Output*> changed;
+  for (auto& [id, o] : outputs_) {
+    for (const auto& [name, skeleton] : previous.characters) {
+      if (skeleton != o->spec.target) continue;
+      auto now = config_.characters.find(name);
+      if (now != config_.characters.end() && now->second != skeleton) {
+        o->spec.target = now->second;
+        changed.push_back(o.get());
+      }
+    }
+  }
+  for (Output* o : changed) StartBuild(*o);
+  AddDestinations(now_ns);
+}
+
+}  // namespace animera::engine

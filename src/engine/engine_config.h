@@ -1,0 +1,49 @@
+// SPDX-License-Identifier: MIT
+//
+// What the engine is configured with: the characters it knows, the skeletons of streams that do not
+// announce one, static destinations, limits and timeouts. The server's configuration file
+// (server/config.h, docs/server.md) fills it in.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "net/endpoint.h"
+#include "protocols/egress.h"
+#include "rig/skeleton.h"
+
+namespace animera::engine {
+
+// Frames sent to an address nobody subscribed from: no acknowledgements, no heartbeats, no expiry.
+struct Destination {
+  net::Endpoint address;
+  std::string stream;  // kEveryStream: each stream the server has, as it appears
+  std::string character;
+  std::string preset;
+  std::string joint_map;  // map file contents
+  bool align_rest_pose = true;
+  OutputFormat format = OutputFormat::kNative;
+};
+inline constexpr const char* kEveryStream = "*";
+
+struct EngineConfig {
+  std::map<std::string, std::shared_ptr<const Skeleton>> characters;  // name -> skeleton
+  std::map<std::string, std::string> stream_skeletons;                // stream -> character name
+  std::vector<Destination> destinations;
+
+  uint32_t stream_timeout_ms = 1000;         // a stream with no frame for this long is reported stale
+  uint32_t heartbeat_interval_ms = 1000;     // told to subscribers
+  uint32_t subscription_expiry_ms = 5000;    // a subscription without a heartbeat for this long ends
+  uint32_t max_subscriptions = 1024;
+  uint32_t max_subscriptions_per_address = 64;
+  uint32_t subscribe_requests_per_second = 100;  // per address; more are dropped as a flood
+  // Off (the default): of several frames of one stream in one receive batch only the newest is
+  // retargeted, so a server that fell behind catches up at once. On: every frame is retargeted and sent
+  // (for recording every pose; under overload the backlog then grows instead).
+  bool publish_every_frame = false;
+};
+
+}  // namespace animera::engine

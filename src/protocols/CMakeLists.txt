@@ -1,0 +1,17 @@
+# SPDX-License-Identifier: MIT
+# The seams (ingress.h, egress.h, control.h) and the protocols behind them: native (our FlatBuffers
+# messages, protocol/), osc, vmc. No sockets here.
+add_library(animera_protocols STATIC
+  drop_reason.cc
+  sequence.cc
+  ingress.cc
+  egress.cc
+  native/messages.cc
+  native/decoder.cc
+  native/frame_encoder.cc
+  osc/osc.cc
+  vmc/humanoid.cc
+  vmc/encoder.cc
+  vmc/decoder.cc
+)
+target_link_libraries(animera_protocols PUBLIC animera_io animera_net animera_protocol)

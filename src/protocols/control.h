@@ -1,0 +1,83 @@
+// SPDX-License-Identifier: MIT
+//
+// Control traffic in protocol-neutral terms: what a client asks for (a subscription, stats) and what the
+// engine answers (an acknowledgement, a stats snapshot). A control protocol (today only the native one,
+// protocols/native) turns its datagrams into these and these back into datagrams through a
+// ControlEncoder; the engine sees only these structs. Control traffic may allocate.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "math/axes.h"
+#include "rig/skeleton.h"
+
+namespace animera {
+
+enum class SubscriptionAction : uint8_t { kSubscribe, kHeartbeat, kUnsubscribe };
+// kPending: the stream has no skeleton yet; the retarget is built when it has one, and a second
+// acknowledgement follows.
+enum class AckStatus : uint8_t { kOk, kPending, kError };
+inline std::string_view AckStatusName(AckStatus s) {
+  return s == AckStatus::kOk ? "Ok" : s == AckStatus::kPending ? "Pending" : "Error";
+}
+
+struct SubscriptionRequest {
+  SubscriptionAction action = SubscriptionAction::kSubscribe;
+  std::string stream;
+  uint64_t request_id = 0;
+  std::string character;                      // a character of the server's configuration, or
+  std::optional<Skeleton> target;             // the client's own skeleton
+  std::string joint_map;                      // map file text, or
+  std::string preset;                         // family ids; neither: automatic
+  bool align_rest_pose = true;
+  float root_scale = 0.0f;                    // 0: hip height ratio
+  std::optional<AxisConvention> target_axes;
+};
+
+struct AckInfo {
+  std::string stream;
+  uint64_t request_id = 0;
+  AckStatus status = AckStatus::kOk;
+  std::string message;
+  uint32_t mapped = 0, target_joint_count = 0, source_joint_count = 0;
+  std::vector<std::string> unmapped_targets, unused_sources;
+  std::string coverage_report;
+  std::vector<std::string> target_joints;
+  uint32_t heartbeat_interval_ms = 0, expiry_ms = 0;
+};
+
+struct StageLatencyInfo {
+  std::string stage;
+  uint64_t count = 0, p50_ns = 0, p90_ns = 0, p99_ns = 0, max_ns = 0;
+};
+struct StreamInfo {
+  std::string name;
+  uint64_t frames = 0, gaps = 0, restarts = 0;
+  bool stale = false;
+  uint32_t subscribers = 0;
+};
+struct StatsInfo {
+  uint64_t request_id = 0, uptime_ns = 0, datagrams_in = 0, frames_in = 0, frames_out = 0;
+  uint32_t subscribers = 0;
+  uint32_t outputs = 0;   // distinct retargets computed per source frame (identical subscriptions share one)
+  std::vector<std::pair<std::string, uint64_t>> drops;  // reason name, count (non-zero only)
+  std::vector<StageLatencyInfo> latency;
+  std::vector<StreamInfo> streams;
+};
+
+// How a control protocol writes its answers. Implementations are long-lived (they outlive every
+// subscription that refers to them) and stateless.
+class ControlEncoder {
+ public:
+  virtual ~ControlEncoder() = default;
+  // Each replaces `out` with one datagram.
+  virtual void EncodeAck(const AckInfo& ack, std::vector<uint8_t>& out) const = 0;
+  virtual void EncodeStats(const StatsInfo& stats, std::vector<uint8_t>& out) const = 0;
+};
+
+}  // namespace animera

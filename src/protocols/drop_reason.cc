@@ -1,0 +1,54 @@
+// SPDX-License-Identifier: MIT
+#include "protocols/drop_reason.h"
+
+namespace animera {
+namespace {
+
+struct Text {
+  std::string_view name, description;
+};
+
+constexpr Text kTexts[] = {
+    {"none", "not dropped"},
+    {"empty", "an empty datagram"},
+    {"short", "a datagram too short to hold a message"},
+    {"oversize", "a datagram larger than the receive buffer"},
+    {"identifier", "a datagram that is not an AnimeraMera message"},
+    {"port", "a message sent to the wrong port"},
+    {"malformed", "a message the FlatBuffers verifier rejected"},
+    {"stream", "a frame for a stream with no known skeleton"},
+    {"joints", "a frame whose rotation count does not match its skeleton"},
+    {"nan", "a frame with a NaN or infinite value"},
+    {"norm", "a frame with a rotation too far from unit length"},
+    {"stale", "a frame older than its stream's newest"},
+    {"duplicate", "a frame repeating a sequence number"},
+    {"superseded", "a frame replaced by a newer one in the same receive batch"},
+    {"skeleton", "a skeleton that does not validate"},
+    {"subscription", "a subscription that cannot be served"},
+    {"limit", "a subscription over the limits"},
+    {"unsubscribed", "a heartbeat or unsubscribe for no subscription"},
+    {"send", "an outgoing frame the socket refused"},
+    {"osc", "a datagram that is neither an OSC message nor a bundle"},
+    {"osc_truncated", "an OSC datagram cut short inside a string, argument or bundle element"},
+    {"osc_padding", "an OSC datagram with non-zero padding"},
+    {"osc_tags", "an OSC message with missing or unknown type tags"},
+    {"osc_size", "an OSC bundle whose element size lies"},
+    {"osc_trailing", "an OSC message with bytes after its last argument"},
+    {"osc_depth", "OSC bundles nested too deep"},
+    {"osc_count", "an OSC datagram with too many messages"},
+    {"vmc_address", "a VMC message with an unknown address (ignored)"},
+    {"vmc_args", "a VMC message with too few arguments or wrong types (ignored)"},
+    {"vmc_extra", "a VMC message with more arguments than it takes (extra ones ignored, message used)"},
+    {"vmc_bone", "a VMC bone the stream's skeleton does not have"},
+    {"vmc_senders", "a VMC sender over the listener's limit of senders"},
+};
+static_assert(std::size(kTexts) == static_cast<size_t>(DropReason::kCount));
+
+}  // namespace
+
+std::string_view DropReasonName(DropReason reason) { return kTexts[static_cast<size_t>(reason)].name; }
+std::string_view DropReasonDescription(DropReason reason) {
+  return kTexts[static_cast<size_t>(reason)].description;
+}
+
+}  // namespace animera

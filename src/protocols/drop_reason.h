@@ -1,0 +1,58 @@
+// SPDX-License-Identifier: MIT
+//
+// Why a datagram, a request or (for protocols that bundle several messages in a datagram, such as VMC)
+// a message was dropped. Every drop is counted under exactly one reason, and each reason has a name for
+// the stats line and a sentence for people. The list is shared by every protocol: the engine counts
+// them without knowing which protocol reported them.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string_view>
+
+namespace animera {
+
+enum class DropReason : uint8_t {
+  kNone,
+  kEmpty,                  // a zero-length datagram
+  kTooShort,               // shorter than a FlatBuffers root offset and identifier
+  kTooLarge,               // larger than the receive buffer: truncated by the kernel
+  kUnknownIdentifier,      // not one of our file identifiers
+  kWrongPort,              // a valid message sent to the port that does not take it
+  kMalformed,              // the FlatBuffers verifier rejected it (offsets or lengths that lie)
+  kUnknownStream,          // a frame for a stream with no announced or configured skeleton
+  kJointCountMismatch,     // rotations do not match the stream's skeleton
+  kNonFinite,              // a NaN or infinite rotation or position
+  kNotNormalized,          // a rotation too far from unit length to renormalise
+  kStale,                  // older than the newest frame of its stream
+  kDuplicate,              // the same sequence number again
+  kSupersededInBatch,      // an older frame of a stream that had a newer one in the same receive batch
+  kBadSkeleton,            // an announced or inline skeleton that does not validate
+  kBadSubscription,        // a subscription missing its target, naming an unknown rig, or with a bad map
+  kSubscriptionLimit,      // too many subscriptions, or from one address too often
+  kUnknownSubscription,    // a heartbeat or unsubscribe for no subscription
+  kSendFailed,             // the socket refused an outgoing datagram (never queued: the next pose replaces it)
+  // OSC (protocols/osc): a datagram that is not valid OSC 1.0 delivers none of its messages.
+  kOscNotOsc,              // neither a message ('/') nor a bundle ("#bundle")
+  kOscTruncated,           // a string, argument or bundle element runs past the end
+  kOscPadding,             // non-zero padding bytes
+  kOscTypeTags,            // type tags missing, without ',', or with an unknown tag
+  kOscElementSize,         // a bundle element size that lies
+  kOscTrailing,            // bytes after a message's last argument
+  kOscTooDeep,             // bundles nested too deep
+  kOscTooMany,             // too many messages in one datagram
+  // VMC (protocols/vmc), per message; the other messages of the datagram are still used.
+  kVmcAddress,             // an address VMC does not define: ignored, as the specification says
+  kVmcArguments,           // too few arguments, or of the wrong types: ignored, as the specification says
+  kVmcExtraArguments,      // more arguments than the message takes: the extra ones were ignored, the message used
+  kVmcBone,                // a bone name the stream's skeleton does not have
+  kVmcSenders,             // a new sender while the listener already follows as many as it may
+  kCount
+};
+
+std::string_view DropReasonName(DropReason reason);         // short, for the stats line: "nan"
+std::string_view DropReasonDescription(DropReason reason);  // a sentence for people
+
+using DropCounts = std::array<uint64_t, static_cast<size_t>(DropReason::kCount)>;
+
+}  // namespace animera

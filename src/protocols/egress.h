@@ -1,0 +1,69 @@
+// SPDX-License-Identifier: MIT
+//
+// The egress seam: an encoder per output format turns the kernel's output for one retarget into the
+// datagrams of one frame. One encoder serves one output, and one output serves every subscription and
+// destination that asked for the same stream, character, map, options and format: its frame is computed
+// and encoded once, and the same bytes go to each address. To add a format, see docs/architecture.md.
+//
+// An encoder owns `slots()` frame slots, used in turn by the engine, so frames waiting to be sent keep
+// their bytes: the kernel writes rotations straight into Rotations(slot) (which may lie inside the
+// datagram itself, as in the native format), then Encode writes everything else. Encoders are built off
+// the frame path (on the retarget build thread); Rotations, Encode and StampSendTime allocate nothing,
+// throw nothing and never block.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+
+#include "base/result.h"
+#include "kernel/retarget_table.h"
+#include "math/quat.h"
+#include "rig/skeleton.h"
+
+namespace animera {
+
+// What the source frame said about itself, carried into the output.
+struct FrameStamps {
+  uint64_t sequence = 0;
+  uint64_t session = 0;
+  uint64_t capture_time_ns = 0;          // source clock; 0: unknown
+  uint64_t source_send_time_ns = 0;      // source clock; 0: unknown
+  uint64_t server_receive_time_ns = 0;   // server clock
+};
+
+// Everything an encoder is built from.
+struct EncoderSetup {
+  std::string stream;
+  const Skeleton* target = nullptr;       // the character, in its own axis convention
+  const RetargetTable* table = nullptr;   // joint counts and the root-motion joint
+  uint32_t generation = 0;                // changes whenever the output is rebuilt
+  size_t slots = 1;
+  uint64_t time_origin_ns = 0;            // the server's start (for formats that send relative time)
+};
+
+class EgressEncoder {
+ public:
+  virtual ~EgressEncoder() = default;
+  virtual size_t slots() const = 0;
+  // Where the kernel writes the frame's target rotations (target joint order, 16-byte aligned).
+  virtual std::span<Quat> Rotations(size_t slot) = 0;
+  // Completes the slot's datagrams from the rotations written and the root joint's translation (in the
+  // character's units; ignored when the table moves no joint).
+  virtual void Encode(size_t slot, const FrameStamps& stamps, Vec3 root_translation) = 0;
+  // The slot's datagrams, in sending order; valid until the slot is encoded again.
+  virtual std::span<const std::span<const uint8_t>> Datagrams(size_t slot) const = 0;
+  // Just before the send call: formats that carry their send time write it.
+  virtual void StampSendTime(size_t, uint64_t) {}
+};
+
+enum class OutputFormat : uint8_t { kNative, kVmc };
+inline constexpr OutputFormat kOutputFormats[] = {OutputFormat::kNative, OutputFormat::kVmc};
+
+std::string_view OutputFormatName(OutputFormat format);  // "native", "vmc"
+Result<OutputFormat> ParseOutputFormat(std::string_view name);
+// The registry of encoders (protocols/egress.cc).
+Result<std::unique_ptr<EgressEncoder>> MakeEncoder(OutputFormat format, const EncoderSetup& setup);
+
+}  // namespace animera

@@ -1,0 +1,36 @@
+// SPDX-License-Identifier: MIT
+//
+// The native protocol as an ingress adapter: verified FlatBuffers datagrams (messages.h) in, poses,
+// announcements and control requests out. Frames are read in place: a pose's rotations are the
+// datagram's own bytes. Each listening port takes its own messages; a valid message sent to the other
+// port is dropped as kWrongPort.
+#pragma once
+
+#include "protocols/control.h"
+#include "protocols/ingress.h"
+
+namespace animera::native {
+
+enum class Port : uint8_t {
+  kIngress,      // sources: SourceFrame, SkeletonAnnouncement
+  kSubscribers,  // clients: Subscription, StatsRequest
+};
+
+// Acknowledgements and stats in the native protocol.
+class ControlReplies final : public ControlEncoder {
+ public:
+  void EncodeAck(const AckInfo& ack, std::vector<uint8_t>& out) const override;
+  void EncodeStats(const StatsInfo& stats, std::vector<uint8_t>& out) const override;
+};
+
+class Decoder final : public IngressDecoder {
+ public:
+  explicit Decoder(Port port) : port_(port) {}
+  void Decode(Datagram& datagram, IngressSink& sink) override;
+
+ private:
+  Port port_;
+  ControlReplies replies_;
+};
+
+}  // namespace animera::native

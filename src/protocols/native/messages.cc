@@ -1,0 +1,352 @@
+// SPDX-License-Identifier: MIT
+#include "protocols/native/messages.h"
+
+#include <cmath>
+#include <cstring>
+#include <random>
+
+namespace animera::native {
+namespace {
+
+// Limits for the verifier: our messages are shallow, and a small table budget stops a crafted buffer
+// from making verification itself expensive.
+constexpr flatbuffers::uoffset_t kMaxDepth = 16;
+constexpr flatbuffers::uoffset_t kMaxTables = 4 * kMaxJoints + 64;
+
+template <class Root>
+bool Verify(std::span<const uint8_t> datagram, const char* identifier) {
+  flatbuffers::Verifier verifier(datagram.data(), datagram.size(), kMaxDepth, kMaxTables);
+  return verifier.VerifyBuffer<Root>(identifier);
+}
+
+animera::Axis ReadAxis(fb::Axis axis) {
+  switch (axis) {
+    case fb::Axis::PosX: return animera::Axis::kPosX;
+    case fb::Axis::NegX: return animera::Axis::kNegX;
+    case fb::Axis::PosY: return animera::Axis::kPosY;
+    case fb::Axis::NegY: return animera::Axis::kNegY;
+    case fb::Axis::PosZ: return animera::Axis::kPosZ;
+    case fb::Axis::NegZ: return animera::Axis::kNegZ;
+  }
+  return animera::Axis::kPosY;
+}
+
+// The two enums list the axes in the same order, so conversion is a cast.
+static_assert(static_cast<int>(fb::Axis::PosX) == static_cast<int>(animera::Axis::kPosX) &&
+              static_cast<int>(fb::Axis::NegZ) == static_cast<int>(animera::Axis::kNegZ));
+// The neutral control enums list their values in the schema's order, so writing them is a cast.
+static_assert(static_cast<int>(fb::SubscriptionAction::Subscribe) == static_cast<int>(SubscriptionAction::kSubscribe) &&
+              static_cast<int>(fb::SubscriptionAction::Unsubscribe) == static_cast<int>(SubscriptionAction::kUnsubscribe));
+static_assert(static_cast<int>(fb::AckStatus::Ok) == static_cast<int>(AckStatus::kOk) &&
+              static_cast<int>(AckStatus::kError) == static_cast<int>(AckStatus::kError));
+fb::Axis WriteAxis(animera::Axis axis) { return static_cast<fb::Axis>(static_cast<int8_t>(axis)); }
+
+std::string_view View(const flatbuffers::String* s) { return s ? std::string_view(s->data(), s->size()) : std::string_view(); }
+
+std::vector<std::string> ReadStrings(const flatbuffers::Vector<flatbuffers::Offset<flatbuffers::String>>* v) {
+  std::vector<std::string> out;
+  if (v == nullptr) return out;
+  for (const flatbuffers::String* s : *v) out.emplace_back(View(s));
+  return out;
+}
+
+// The verifier checks only structure, so an axis convention arrives as raw enum bytes and a double.
+// It is held to what ParseAxisConvention accepts from text: an unknown enum value (a newer sender),
+// up and forward on one axis, or a unit that is not positive and finite would make a singular or NaN
+// conversion in the rig. Returns what is wrong, or an empty string.
+std::string AxesProblem(const fb::AxisConvention* axes) {
+  if (axes == nullptr) return {};
+  const auto known = [](fb::Axis a) { return a >= fb::Axis::MIN && a <= fb::Axis::MAX; };
+  if (!known(axes->up())) return "axis convention: unknown up axis " + std::to_string(static_cast<int>(axes->up()));
+  if (!known(axes->forward())) {
+    return "axis convention: unknown forward axis " + std::to_string(static_cast<int>(axes->forward()));
+  }
+  if (axes->handedness() < fb::Handedness::MIN || axes->handedness() > fb::Handedness::MAX) {
+    return "axis convention: unknown handedness " + std::to_string(static_cast<int>(axes->handedness()));
+  }
+  if (static_cast<int>(axes->up()) / 2 == static_cast<int>(axes->forward()) / 2) {
+    return "axis convention: up and forward must be different axes";
+  }
+  const double units = axes->units_per_meter();
+  if (!(units > 0) || !std::isfinite(units)) {
+    return "axis convention: units_per_meter must be positive and finite, not " + std::to_string(units);
+  }
+  return {};
+}
+
+}  // namespace
+
+Inspection Inspect(std::span<const uint8_t> datagram) {
+  if (datagram.empty()) return {MessageKind::kUnknown, DropReason::kEmpty};
+  // A root offset, then the 4-byte identifier.
+  if (datagram.size() < 8) return {MessageKind::kUnknown, DropReason::kTooShort};
+  if (datagram.size() > kMaxDatagram) return {MessageKind::kUnknown, DropReason::kTooLarge};
+  const char* id = reinterpret_cast<const char*>(datagram.data()) + 4;
+  struct Known {
+    const char* identifier;
+    MessageKind kind;
+    bool (*verify)(std::span<const uint8_t>, const char*);
+  };
+  static const Known kKnown[] = {
+      {fb::SourceFrameIdentifier(), MessageKind::kSourceFrame, Verify<fb::SourceFrame>},
+      {fb::SkeletonAnnouncementIdentifier(), MessageKind::kSkeletonAnnouncement, Verify<fb::SkeletonAnnouncement>},
+      {fb::SubscriptionIdentifier(), MessageKind::kSubscription, Verify<fb::Subscription>},
+      {fb::SubscriptionAckIdentifier(), MessageKind::kSubscriptionAck, Verify<fb::SubscriptionAck>},
+      {fb::TargetFrameIdentifier(), MessageKind::kTargetFrame, Verify<fb::TargetFrame>},
+      {fb::StatsRequestIdentifier(), MessageKind::kStatsRequest, Verify<fb::StatsRequest>},
+      {fb::StatsIdentifier(), MessageKind::kStats, Verify<fb::Stats>},
+  };
+  for (const Known& k : kKnown) {
+    if (std::memcmp(id, k.identifier, 4) != 0) continue;
+    if (!k.verify(datagram, k.identifier)) return {k.kind, DropReason::kMalformed};
+    return {k.kind, DropReason::kNone};
+  }
+  return {MessageKind::kUnknown, DropReason::kUnknownIdentifier};
+}
+
+void BuildSourceFrame(flatbuffers::FlatBufferBuilder& builder, const SourceFrameFields& fields,
+                      std::span<const animera::Quat> rotations) {
+  builder.Clear();
+  const auto stream = builder.CreateString(fields.stream.data(), fields.stream.size());
+  fb::Quat* out = nullptr;
+  const auto vector = builder.CreateUninitializedVectorOfStructs<fb::Quat>(rotations.size(), &out);
+  if (!rotations.empty()) std::memcpy(static_cast<void*>(out), rotations.data(), rotations.size_bytes());
+  fb::SourceFrameBuilder frame(builder);
+  frame.add_stream(stream);
+  frame.add_sequence(fields.sequence);
+  frame.add_session(fields.session);
+  frame.add_capture_time_ns(fields.capture_time_ns);
+  frame.add_send_time_ns(fields.send_time_ns);
+  frame.add_rotations(vector);
+  const fb::Vec3 root(fields.root_position.x, fields.root_position.y, fields.root_position.z);
+  frame.add_root_position(&root);
+  builder.Finish(frame.Finish(), fb::SourceFrameIdentifier());
+}
+
+flatbuffers::Offset<fb::AxisConvention> WriteAxes(flatbuffers::FlatBufferBuilder& builder,
+                                                    const animera::AxisConvention& axes) {
+  return fb::CreateAxisConvention(builder, WriteAxis(axes.up), WriteAxis(axes.forward),
+                              axes.handedness == animera::Handedness::kLeft ? fb::Handedness::Left
+                                                                            : fb::Handedness::Right,
+                              axes.units_per_meter);
+}
+
+animera::AxisConvention ReadAxes(const fb::AxisConvention* axes) {
+  if (axes == nullptr) return kBvhAxes;
+  animera::AxisConvention a;
+  a.up = ReadAxis(axes->up());
+  a.forward = ReadAxis(axes->forward());
+  a.handedness = axes->handedness() == fb::Handedness::Left ? animera::Handedness::kLeft : animera::Handedness::kRight;
+  a.units_per_meter = axes->units_per_meter();
+  return a;
+}
+
+flatbuffers::Offset<fb::Skeleton> WriteSkeleton(flatbuffers::FlatBufferBuilder& builder,
+                                                  const animera::Skeleton& skeleton) {
+  std::vector<flatbuffers::Offset<fb::Joint>> joints;
+  joints.reserve(skeleton.size());
+  for (const animera::Joint& j : skeleton.joints()) {
+    const auto name = builder.CreateString(j.name);
+    const fb::Vec3 offset(j.offset.x, j.offset.y, j.offset.z);
+    const fb::Quat rest(j.rest_rotation.x, j.rest_rotation.y, j.rest_rotation.z, j.rest_rotation.w);
+    const fb::Vec3 end = j.end_site ? fb::Vec3(j.end_site->x, j.end_site->y, j.end_site->z) : fb::Vec3();
+    joints.push_back(fb::CreateJoint(builder, name, j.parent, &offset, &rest, j.end_site ? &end : nullptr));
+  }
+  const auto vector = builder.CreateVector(joints);
+  const auto name = builder.CreateString(skeleton.name());
+  const auto axes = WriteAxes(builder, skeleton.axes());
+  return fb::CreateSkeleton(builder, name, vector, axes);
+}
+
+Result<animera::Skeleton> ReadSkeleton(const fb::Skeleton& skeleton, const std::string& where) {
+  if (skeleton.joints()->size() > kMaxJoints) {
+    return MakeError(where + ": skeleton has " + std::to_string(skeleton.joints()->size()) + " joints; at most " +
+                     std::to_string(kMaxJoints) + " are accepted");
+  }
+  if (const std::string problem = AxesProblem(skeleton.axes()); !problem.empty()) return MakeError(where + ": " + problem);
+  SkeletonBuilder builder(std::string(View(skeleton.name())));
+  builder.SetAxes(ReadAxes(skeleton.axes()));
+  for (const fb::Joint* j : *skeleton.joints()) {
+    animera::Joint joint;
+    joint.name = std::string(View(j->name()));
+    joint.parent = j->parent();
+    joint.offset = ToVec3(j->offset());
+    if (const fb::Quat* r = j->rest_rotation()) joint.rest_rotation = animera::Quat{r->x(), r->y(), r->z(), r->w()};
+    if (const fb::Vec3* e = j->end_site()) joint.end_site = ToVec3(e);
+    builder.Add(std::move(joint));
+  }
+  return builder.Build(where);
+}
+
+void BuildSkeletonAnnouncement(flatbuffers::FlatBufferBuilder& builder, std::string_view stream, uint64_t session,
+                               const animera::Skeleton& skeleton) {
+  builder.Clear();
+  const auto name = builder.CreateString(stream.data(), stream.size());
+  const auto body = WriteSkeleton(builder, skeleton);
+  builder.Finish(fb::CreateSkeletonAnnouncement(builder, name, session, body), fb::SkeletonAnnouncementIdentifier());
+}
+
+void BuildSubscription(flatbuffers::FlatBufferBuilder& builder, const SubscriptionRequest& r) {
+  builder.Clear();
+  const auto stream = builder.CreateString(r.stream);
+  const auto rig = r.character.empty() ? 0 : builder.CreateString(r.character);
+  const auto target = r.target ? WriteSkeleton(builder, *r.target) : 0;
+  const auto map = r.joint_map.empty() ? 0 : builder.CreateString(r.joint_map);
+  const auto preset = r.preset.empty() ? 0 : builder.CreateString(r.preset);
+  const auto axes = r.target_axes ? WriteAxes(builder, *r.target_axes) : 0;
+  const auto options = fb::CreateRetargetOptions(builder, r.align_rest_pose, r.root_scale, axes);
+  builder.Finish(fb::CreateSubscription(builder, static_cast<fb::SubscriptionAction>(r.action), stream, r.request_id, rig, target, map, preset, options),
+                 fb::SubscriptionIdentifier());
+}
+
+Result<SubscriptionDatagrams> BuildSubscriptionDatagrams(SubscriptionRequest request, const std::string& where) {
+  // A random id tells this subscription's acks from an earlier run's on the same port.
+  std::random_device device;
+  while (request.request_id == 0) request.request_id = (static_cast<uint64_t>(device()) << 32) ^ device();
+  const auto copy = [](const flatbuffers::FlatBufferBuilder& builder) {
+    const std::span<const uint8_t> b = Bytes(builder);
+    return std::vector<uint8_t>(b.begin(), b.end());
+  };
+  SubscriptionDatagrams out;
+  out.request_id = request.request_id;
+  flatbuffers::FlatBufferBuilder builder;
+  request.action = SubscriptionAction::kSubscribe;
+  BuildSubscription(builder, request);
+  out.subscribe = copy(builder);
+  if (out.subscribe.size() > kMaxDatagram) {
+    return MakeError(where + ": the subscription takes " + std::to_string(out.subscribe.size()) +
+                     " bytes, more than one datagram (" + std::to_string(kMaxDatagram) + ")");
+  }
+  SubscriptionRequest control;
+  control.stream = request.stream;
+  control.request_id = request.request_id;
+  control.action = SubscriptionAction::kHeartbeat;
+  BuildSubscription(builder, control);
+  out.heartbeat = copy(builder);
+  control.action = SubscriptionAction::kUnsubscribe;
+  BuildSubscription(builder, control);
+  out.unsubscribe = copy(builder);
+  return out;
+}
+
+Result<SubscriptionRequest> ReadSubscription(const fb::Subscription& s, const std::string& where) {
+  SubscriptionRequest r;
+  switch (s.action()) {
+    case fb::SubscriptionAction::Subscribe: r.action = SubscriptionAction::kSubscribe; break;
+    case fb::SubscriptionAction::Heartbeat: r.action = SubscriptionAction::kHeartbeat; break;
+    case fb::SubscriptionAction::Unsubscribe: r.action = SubscriptionAction::kUnsubscribe; break;
+    default: return MakeError(where + ": unknown subscription action " + std::to_string(static_cast<int>(s.action())));
+  }
+  r.stream = std::string(View(s.stream()));
+  r.request_id = s.request_id();
+  r.character = std::string(View(s.character()));
+  if (s.target() != nullptr) {
+    Result<animera::Skeleton> target = ReadSkeleton(*s.target(), where);
+    if (!target) return target.error();
+    r.target = std::move(*target);
+  }
+  r.joint_map = std::string(View(s.joint_map()));
+  r.preset = std::string(View(s.preset()));
+  if (const fb::RetargetOptions* o = s.options()) {
+    r.align_rest_pose = o->align_rest_pose();
+    r.root_scale = o->root_scale();
+    // 0 asks for the hip-height ratio; NaN or infinity would reach every root position sent.
+    if (!std::isfinite(r.root_scale) || r.root_scale < 0) {
+      return MakeError(where + ": root_scale must be finite and not negative (0: automatic), not " +
+                       std::to_string(r.root_scale));
+    }
+    if (const std::string problem = AxesProblem(o->target_axes()); !problem.empty()) {
+      return MakeError(where + ": target axes: " + problem);
+    }
+    if (o->target_axes() != nullptr) r.target_axes = ReadAxes(o->target_axes());
+  }
+  return r;
+}
+
+void BuildSubscriptionAck(flatbuffers::FlatBufferBuilder& builder, const AckInfo& a) {
+  builder.Clear();
+  const auto stream = builder.CreateString(a.stream);
+  const auto message = builder.CreateString(a.message);
+  const auto unmapped = builder.CreateVectorOfStrings(a.unmapped_targets);
+  const auto unused = builder.CreateVectorOfStrings(a.unused_sources);
+  const auto report = builder.CreateString(a.coverage_report);
+  const auto coverage = fb::CreateCoverage(builder, a.mapped, a.target_joint_count, a.source_joint_count, unmapped, unused, report);
+  const auto joints = builder.CreateVectorOfStrings(a.target_joints);
+  builder.Finish(fb::CreateSubscriptionAck(builder, stream, a.request_id, static_cast<fb::AckStatus>(a.status), message, coverage, joints,
+                                       a.heartbeat_interval_ms, a.expiry_ms),
+                 fb::SubscriptionAckIdentifier());
+}
+
+AckInfo ReadSubscriptionAck(const fb::SubscriptionAck& s) {
+  AckInfo a;
+  a.stream = std::string(View(s.stream()));
+  a.request_id = s.request_id();
+  a.status = s.status() == fb::AckStatus::Ok        ? AckStatus::kOk
+             : s.status() == fb::AckStatus::Pending ? AckStatus::kPending
+                                                    : AckStatus::kError;
+  a.message = std::string(View(s.message()));
+  if (const fb::Coverage* c = s.coverage()) {
+    a.mapped = c->mapped();
+    a.target_joint_count = c->target_joints();
+    a.source_joint_count = c->source_joints();
+    a.unmapped_targets = ReadStrings(c->unmapped_targets());
+    a.unused_sources = ReadStrings(c->unused_sources());
+    a.coverage_report = std::string(View(c->report()));
+  }
+  a.target_joints = ReadStrings(s.target_joints());
+  a.heartbeat_interval_ms = s.heartbeat_interval_ms();
+  a.expiry_ms = s.expiry_ms();
+  return a;
+}
+
+void BuildStatsRequest(flatbuffers::FlatBufferBuilder& builder, uint64_t request_id) {
+  builder.Clear();
+  builder.Finish(fb::CreateStatsRequest(builder, request_id), fb::StatsRequestIdentifier());
+}
+
+void BuildStats(flatbuffers::FlatBufferBuilder& builder, const StatsInfo& s) {
+  builder.Clear();
+  std::vector<flatbuffers::Offset<fb::DropCount>> drops;
+  for (const auto& [reason, count] : s.drops) drops.push_back(fb::CreateDropCount(builder, builder.CreateString(reason), count));
+  std::vector<flatbuffers::Offset<fb::StageLatency>> latency;
+  for (const StageLatencyInfo& l : s.latency) {
+    latency.push_back(fb::CreateStageLatency(builder, builder.CreateString(l.stage), l.count, l.p50_ns, l.p90_ns, l.p99_ns, l.max_ns));
+  }
+  std::vector<flatbuffers::Offset<fb::StreamStats>> streams;
+  for (const StreamInfo& st : s.streams) {
+    streams.push_back(fb::CreateStreamStats(builder, builder.CreateString(st.name), st.frames, st.gaps, st.restarts, st.stale,
+                                        st.subscribers));
+  }
+  const auto d = builder.CreateVector(drops);
+  const auto l = builder.CreateVector(latency);
+  const auto st = builder.CreateVector(streams);
+  builder.Finish(fb::CreateStats(builder, s.request_id, s.uptime_ns, s.datagrams_in, s.frames_in, s.frames_out, s.subscribers, d, l, st, s.outputs),
+                 fb::StatsIdentifier());
+}
+
+StatsInfo ReadStats(const fb::Stats& s) {
+  StatsInfo out;
+  out.request_id = s.request_id();
+  out.uptime_ns = s.uptime_ns();
+  out.datagrams_in = s.datagrams_in();
+  out.frames_in = s.frames_in();
+  out.frames_out = s.frames_out();
+  out.subscribers = s.subscribers();
+  out.outputs = s.outputs();
+  if (s.drops()) {
+    for (const fb::DropCount* d : *s.drops()) out.drops.emplace_back(std::string(View(d->reason())), d->count());
+  }
+  if (s.latency()) {
+    for (const fb::StageLatency* l : *s.latency()) {
+      out.latency.push_back({std::string(View(l->stage())), l->count(), l->p50_ns(), l->p90_ns(), l->p99_ns(), l->max_ns()});
+    }
+  }
+  if (s.streams()) {
+    for (const fb::StreamStats* st : *s.streams()) {
+      out.streams.push_back({std::string(View(st->name())), st->frames(), st->gaps(), st->restarts(), st->stale(), st->subscribers()});
+    }
+  }
+  return out;
+}
+
+}  // namespace animera::native

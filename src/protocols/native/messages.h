@@ -1,0 +1,123 @@
+// SPDX-License-Identifier: MIT
+//
+// The wire protocol in C++ terms: identifying and verifying datagrams, and building and reading each
+// message (protocol/*.fbs, documented in protocol/README.md). Frames are read in place (zero copy);
+// everything else is converted to plain structs.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <flatbuffers/flatbuffers.h>
+
+#include "base/result.h"
+#include "math/quat.h"
+#include "protocol/skeleton_announcement_generated.h"
+#include "protocol/source_frame_generated.h"
+#include "protocol/stats_generated.h"
+#include "protocol/stats_request_generated.h"
+#include "protocol/subscription_ack_generated.h"
+#include "protocol/subscription_generated.h"
+#include "protocol/target_frame_generated.h"
+#include "protocols/control.h"
+#include "protocols/datagram.h"
+#include "rig/skeleton.h"
+#include "protocols/drop_reason.h"
+
+namespace animera::native {
+
+static_assert(sizeof(fb::Quat) == sizeof(animera::Quat) && alignof(fb::Quat) == alignof(animera::Quat),
+              "fb::Quat and animera::Quat must share their bytes");
+
+inline constexpr uint16_t kDefaultIngressPort = 47800;     // sources send frames and skeletons here
+inline constexpr uint16_t kDefaultSubscriberPort = 47801;  // clients subscribe here; frames come from here
+
+enum class MessageKind : uint8_t {
+  kSourceFrame,
+  kSkeletonAnnouncement,
+  kSubscription,
+  kSubscriptionAck,
+  kTargetFrame,
+  kStatsRequest,
+  kStats,
+  kUnknown
+};
+
+struct Inspection {
+  MessageKind kind = MessageKind::kUnknown;
+  DropReason drop = DropReason::kNone;  // kNone: a verified message of `kind`
+};
+
+// Checks size, identifier and structure (the FlatBuffers verifier, with depth and table limits). Only
+// a datagram this accepts may be read with the accessors below.
+Inspection Inspect(std::span<const uint8_t> datagram);
+
+// --- Frames (read in place) -------------------------------------------------------------------------
+
+inline std::span<const animera::Quat> Rotations(const fb::SourceFrame& frame) {
+  return {reinterpret_cast<const animera::Quat*>(frame.rotations()->data()), frame.rotations()->size()};
+}
+inline std::span<const animera::Quat> Rotations(const fb::TargetFrame& frame) {
+  if (frame.rotations() == nullptr) return {};
+  return {reinterpret_cast<const animera::Quat*>(frame.rotations()->data()), frame.rotations()->size()};
+}
+inline animera::Vec3 ToVec3(const fb::Vec3* v) { return v ? animera::Vec3(v->x(), v->y(), v->z()) : animera::Vec3(0.0f); }
+
+struct SourceFrameFields {
+  std::string_view stream;
+  uint64_t sequence = 0;
+  uint64_t session = 0;
+  uint64_t capture_time_ns = 0;
+  uint64_t send_time_ns = 0;
+  animera::Vec3 root_position{0.0f};
+};
+// Builds a finished SourceFrame in `builder` (cleared first).
+void BuildSourceFrame(flatbuffers::FlatBufferBuilder& builder, const SourceFrameFields& fields,
+                      std::span<const animera::Quat> rotations);
+
+// --- Skeletons --------------------------------------------------------------------------------------
+
+flatbuffers::Offset<fb::Skeleton> WriteSkeleton(flatbuffers::FlatBufferBuilder& builder, const animera::Skeleton& skeleton);
+// Validates like any skeleton file; `where` names the sender in messages.
+Result<animera::Skeleton> ReadSkeleton(const fb::Skeleton& skeleton, const std::string& where);
+
+void BuildSkeletonAnnouncement(flatbuffers::FlatBufferBuilder& builder, std::string_view stream, uint64_t session,
+                               const animera::Skeleton& skeleton);
+
+// --- Subscriptions ----------------------------------------------------------------------------------
+
+void BuildSubscription(flatbuffers::FlatBufferBuilder& builder, const SubscriptionRequest& request);
+// The three datagrams a subscriber sends for one subscription, built once before it starts: the
+// whole request, and the small Heartbeat and Unsubscribe that name the same stream and request id.
+struct SubscriptionDatagrams {
+  uint64_t request_id = 0;  // the request's, or a random non-zero one when it had none
+  std::vector<uint8_t> subscribe, heartbeat, unsubscribe;
+};
+// Fails, prefixed with `where`, when the request does not fit one datagram.
+Result<SubscriptionDatagrams> BuildSubscriptionDatagrams(SubscriptionRequest request, const std::string& where);
+// Errors (an inline skeleton that does not validate) name the sender.
+Result<SubscriptionRequest> ReadSubscription(const fb::Subscription& subscription, const std::string& where);
+
+void BuildSubscriptionAck(flatbuffers::FlatBufferBuilder& builder, const AckInfo& ack);
+AckInfo ReadSubscriptionAck(const fb::SubscriptionAck& ack);
+
+// --- Stats ------------------------------------------------------------------------------------------
+
+void BuildStatsRequest(flatbuffers::FlatBufferBuilder& builder, uint64_t request_id);
+void BuildStats(flatbuffers::FlatBufferBuilder& builder, const StatsInfo& stats);
+StatsInfo ReadStats(const fb::Stats& stats);
+
+// --- Axis conventions -------------------------------------------------------------------------------
+
+flatbuffers::Offset<fb::AxisConvention> WriteAxes(flatbuffers::FlatBufferBuilder& builder, const animera::AxisConvention& axes);
+animera::AxisConvention ReadAxes(const fb::AxisConvention* axes);  // null: BVH's convention
+
+inline std::span<const uint8_t> Bytes(const flatbuffers::FlatBufferBuilder& builder) {
+  return {builder.GetBufferPointer(), builder.GetSize()};
+}
+
+}  // namespace animera::native

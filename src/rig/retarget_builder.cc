@@ -1,0 +1,275 @@
+// SPDX-License-Identifier: MIT
+#include "rig/retarget_builder.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include <glm/geometric.hpp>
+#include <glm/gtc/quaternion.hpp>
+#include <glm/matrix.hpp>
+
+namespace animera {
+namespace {
+
+constexpr uint32_t kSignBit = 0x80000000u;
+
+// The handedness mirror used when the axis conversion flips handedness: negate x. For a rotation
+// quaternion, conjugating by a mirror F maps the vector part v to det(F) F v, here (x, y, z) -> (x, -y, -z).
+constexpr glm::dvec3 kMirrorScale{-1.0, 1.0, 1.0};
+glm::dquat MirrorRotation(const glm::dquat& q) { return glm::dquat(q.w, q.x, -q.y, -q.z); }
+
+// The shortest rotation taking direction `from` onto direction `to`.
+glm::dquat SwingBetween(glm::dvec3 from, glm::dvec3 to) {
+  from = glm::normalize(from);
+  to = glm::normalize(to);
+  const double d = glm::dot(from, to);
+  if (d < -1.0 + 1e-12) {
+    // Opposite directions: half a turn about any axis perpendicular to `from`.
+    glm::dvec3 axis = glm::cross(from, glm::dvec3(1, 0, 0));
+    if (glm::length(axis) < 1e-6) axis = glm::cross(from, glm::dvec3(0, 1, 0));
+    return glm::angleAxis(3.14159265358979323846, glm::normalize(axis));
+  }
+  const glm::dvec3 c = glm::cross(from, to);
+  return glm::normalize(glm::dquat(1.0 + d, c.x, c.y, c.z));
+}
+
+double HipHeight(const std::vector<glm::dvec3>& positions, const Skeleton& skeleton,
+                 const std::vector<glm::dquat>& world_rotation, int hips, glm::dvec3 up) {
+  double lowest = std::numeric_limits<double>::max();
+  for (size_t i = 0; i < skeleton.size(); ++i) {
+    lowest = std::min(lowest, glm::dot(positions[i], up));
+    if (skeleton[i].end_site) {
+      lowest = std::min(lowest, glm::dot(positions[i] + world_rotation[i] * glm::dvec3(*skeleton[i].end_site), up));
+    }
+  }
+  return glm::dot(positions[hips], up) - lowest;
+}
+
+std::string JoinNames(const std::vector<std::string>& names) {
+  std::string s;
+  for (const std::string& n : names) s += (s.empty() ? "" : ", ") + n;
+  return s.empty() ? "(none)" : s;
+}
+
+}  // namespace
+
+std::string Coverage::Summary() const {
+  char line[256];
+  std::snprintf(line, sizeof line,
+                "mapped %zu/%zu target joints, %zu unmapped, %zu of %zu source joints unused, %zu chains",
+                mapped.size(), target_joints, unmapped_targets.size(), unused_sources.size(), source_joints,
+                chains.size());
+  return line;
+}
+
+std::string Coverage::Format() const {
+  std::string s = "map: " + map_description + "\n" + Summary() + "\n";
+  for (const auto& [target, source] : mapped) s += "  " + target + " <- " + source + "\n";
+  for (const auto& [target, chain] : chains) {
+    std::string c;
+    for (const std::string& n : chain) c += (c.empty() ? "" : " * ") + n;
+    s += "  chain: " + target + " <- " + c + "\n";
+  }
+  s += "unmapped target joints (keep their rest rotation): " + JoinNames(unmapped_targets) + "\n";
+  s += "unused source joints: " + JoinNames(unused_sources) + "\n";
+  return s;
+}
+
+Result<Retarget> BuildRetarget(const Skeleton& source, const Skeleton& target, const JointMap& map,
+                     const RetargetOptions& options) {
+  const size_t ns = source.size(), nt = target.size();
+  const std::vector<int>& m = map.source_of_target;
+  if (m.size() != nt) {
+    return MakeError("joint map has " + std::to_string(m.size()) + " entries but target skeleton '" + target.name() +
+                     "' has " + std::to_string(nt) + " joints");
+  }
+  for (size_t j = 0; j < nt; ++j) {
+    if (m[j] < -1 || m[j] >= static_cast<int>(ns)) {
+      return MakeError("target joint '" + target[j].name + "': map names source joint #" + std::to_string(m[j]) +
+                       " but the source has " + std::to_string(ns) + " joints");
+    }
+  }
+  const Isa isa = options.isa.value_or(BestIsa());
+  if (!IsaSupported(isa)) return MakeError("rig: ISA " + std::string(IsaName(isa)) + " is not supported here");
+
+  // Axis conversion: M = scale * Rc (* F when handedness flips). The mirror F is applied to source data as
+  // a sign step; only the proper rotation Rc is folded into A and C.
+  const AxisConvention source_axes = options.source_axes.value_or(source.axes());
+  const AxisConvention target_axes = options.target_axes.value_or(target.axes());
+  const glm::dmat3 conversion = ConversionMatrix(source_axes, target_axes);
+  const double unit_scale = target_axes.units_per_meter / source_axes.units_per_meter;
+  glm::dmat3 rotation_part = conversion / unit_scale;
+  const bool mirror = glm::determinant(rotation_part) < 0;
+  if (mirror) {
+    rotation_part = rotation_part * glm::dmat3(glm::dvec3(kMirrorScale.x, 0, 0), glm::dvec3(0, kMirrorScale.y, 0),
+                                               glm::dvec3(0, 0, kMirrorScale.z));
+  }
+  const glm::dquat rc = glm::normalize(glm::quat_cast(rotation_part));
+
+  // Source rest pose, mirrored when needed, then expressed in target coordinates: S_i = Rc * G0_i.
+  std::vector<glm::dquat> source_local(ns);
+  for (size_t i = 0; i < ns; ++i) {
+    const glm::dquat q = ToGlmD(source[i].rest_rotation);
+    source_local[i] = mirror ? MirrorRotation(q) : q;
+  }
+  std::vector<glm::dquat> s_world(ns);
+  std::vector<glm::dvec3> s_position(ns);  // target coordinates, source units
+  {
+    std::vector<glm::dquat> g(ns);
+    std::vector<glm::dvec3> p(ns);
+    for (size_t i = 0; i < ns; ++i) {
+      const glm::dvec3 offset = glm::dvec3(source[i].offset) * (mirror ? kMirrorScale : glm::dvec3(1.0));
+      const int parent = source[i].parent;
+      g[i] = parent == kNoParent ? source_local[i] : g[parent] * source_local[i];
+      p[i] = parent == kNoParent ? offset : p[parent] + g[parent] * offset;
+      s_world[i] = rc * g[i];
+      s_position[i] = rc * p[i];
+    }
+  }
+  auto source_world = [&](int i) { return i < 0 ? rc : s_world[i]; };
+
+  // Nearest mapped ancestor of each target joint, and the source chain each mapped joint reads.
+  std::vector<int> mapped_ancestor(nt, -1);
+  for (size_t j = 0; j < nt; ++j) {
+    for (int a = target[j].parent; a != kNoParent; a = target[a].parent) {
+      if (m[a] >= 0) {
+        mapped_ancestor[j] = a;
+        break;
+      }
+    }
+  }
+  std::vector<std::vector<uint32_t>> chain(nt);  // source joints, root side first
+  std::vector<bool> source_used(ns, false);
+  for (size_t j = 0; j < nt; ++j) {
+    if (m[j] < 0) continue;
+    const int a = mapped_ancestor[j];
+    const int ma = a < 0 ? -1 : m[a];
+    if (ma >= 0 && !source.IsAncestorOrSelf(ma, m[j])) {
+      return MakeError("target joint '" + target[j].name + "' maps to source joint '" + source[m[j]].name +
+                       "', but its mapped ancestor '" + target[a].name + "' maps to '" + source[ma].name +
+                       "', which is not an ancestor of '" + source[m[j]].name +
+                       "' in the source; the map must follow both hierarchies");
+    }
+    for (int s = m[j]; s != ma; s = source[s].parent) chain[j].push_back(static_cast<uint32_t>(s));
+    std::reverse(chain[j].begin(), chain[j].end());
+    for (uint32_t s : chain[j]) source_used[s] = true;
+  }
+
+  // Target rest pose, aligned to the source's when asked: a mapped joint with exactly one mapped bone
+  // below it is swung so that bone points where the source's does. Relative geometry below a joint
+  // does not change, so the bone vector in the joint's own frame comes from the unaligned rest pose.
+  const RestPose target_rest = ComputeRestPose(target);
+  std::vector<glm::dquat> rest_local(nt), rest_world(nt);
+  for (size_t j = 0; j < nt; ++j) {
+    const int p = target[j].parent;
+    rest_local[j] = ToGlmD(target[j].rest_rotation);
+    rest_world[j] = p == kNoParent ? rest_local[j] : rest_world[p] * rest_local[j];
+    if (!options.align_rest_pose || m[j] < 0) continue;
+    int next = -1, count = 0;
+    for (size_t c = j + 1; c < nt; ++c) {
+      if (m[c] >= 0 && mapped_ancestor[c] == static_cast<int>(j) && m[c] != m[j]) next = static_cast<int>(c), ++count;
+    }
+    if (count != 1) continue;
+    const glm::dvec3 bone_local = glm::conjugate(target_rest.world_rotation[j]) *
+                                  (target_rest.world_position[next] - target_rest.world_position[j]);
+    const glm::dvec3 bone_world = rest_world[j] * bone_local;
+    const glm::dvec3 source_bone = s_position[m[next]] - s_position[m[j]];
+    if (glm::length(bone_world) < 1e-9 || glm::length(source_bone) < 1e-9) continue;
+    rest_world[j] = SwingBetween(bone_world, source_bone) * rest_world[j];
+    rest_local[j] = p == kNoParent ? rest_world[j] : glm::conjugate(rest_world[p]) * rest_world[j];
+  }
+  auto parent_world = [&](size_t j) {
+    return target[j].parent == kNoParent ? glm::dquat(1, 0, 0, 0) : rest_world[target[j].parent];
+  };
+
+  Retarget rig;
+  rig.conversion = conversion;
+  rig.target_rest_local.resize(nt);
+  for (size_t j = 0; j < nt; ++j) rig.target_rest_local[j] = FromGlm(glm::normalize(rest_local[j]));
+
+  // Per joint A and C, then the table layout.
+  std::vector<JointPlan> plans(nt);
+  for (size_t j = 0; j < nt; ++j) {
+    if (m[j] < 0) {
+      // Unmapped: keeps its (aligned) rest local rotation; its children still come out right because
+      // their A uses this joint's rest world rotation.
+      plans[j].a = FromGlm(glm::normalize(rest_local[j]));
+      continue;
+    }
+    const int ma = mapped_ancestor[j] < 0 ? -1 : m[mapped_ancestor[j]];
+    plans[j].a = FromGlm(glm::normalize(glm::conjugate(parent_world(j)) * source_world(ma)));
+    plans[j].c = FromGlm(glm::normalize(glm::conjugate(source_world(m[j])) * rest_world[j]));
+    plans[j].sources = chain[j];
+  }
+  // The mirror's vector part picks up det(F) = -1: components the mirror keeps change sign.
+  const uint32_t mirror_sign[3] = {kMirrorScale.x < 0 ? 0 : kSignBit, kMirrorScale.y < 0 ? 0 : kSignBit,
+                                   kMirrorScale.z < 0 ? 0 : kSignBit};
+  rig.table = PackRetargetTable(isa, static_cast<uint32_t>(ns), plans, mirror ? mirror_sign : nullptr);
+  RetargetTable& table = rig.table;
+
+  // Root motion: the topmost mapped target joint (its ancestors are all unmapped and stay at rest) takes
+  // the source hips' world position, scaled, in its parent's rest frame.
+  int hips_target = -1;
+  for (size_t j = 0; j < nt && hips_target < 0; ++j) {
+    if (m[j] >= 0) hips_target = static_cast<int>(j);
+  }
+  rig.root_scale = unit_scale;
+  if (hips_target >= 0) {
+    const int hips_source = m[hips_target];
+    if (options.root_scale) {
+      rig.root_scale = *options.root_scale;
+    } else {
+      const RestPose source_rest = ComputeRestPose(source);
+      const RestPose aligned = ComputeRestPose(target, rest_local);
+      const double hs = HipHeight(source_rest.world_position, source, source_rest.world_rotation, hips_source,
+                                  AxisVector(source_axes.up));
+      const double ht = HipHeight(aligned.world_position, target, aligned.world_rotation, hips_target,
+                                  AxisVector(target_axes.up));
+      if (hs > 1e-9 && ht > 1e-9) rig.root_scale = ht / hs;
+    }
+    RootMotion& root = table.root;
+    root.target_joint = hips_target;
+    root.mirror_scale = mirror ? Vec3(kMirrorScale) : Vec3(1.0f);
+    std::vector<int> path;
+    for (int s = source[hips_source].parent; s != kNoParent; s = source[s].parent) path.push_back(s);
+    std::reverse(path.begin(), path.end());
+    for (size_t i = 0; i < path.size(); ++i) {
+      const int next = i + 1 < path.size() ? path[i + 1] : hips_source;
+      const glm::dvec3 offset = glm::dvec3(source[next].offset) * (mirror ? kMirrorScale : glm::dvec3(1.0));
+      root.path.push_back({static_cast<uint32_t>(path[i]), Vec3(offset)});
+      source_used[path[i]] = true;
+    }
+    const RestPose aligned = ComputeRestPose(target, rest_local);
+    const int p = target[hips_target].parent;
+    const glm::dquat parent_rotation = p == kNoParent ? glm::dquat(1, 0, 0, 0) : aligned.world_rotation[p];
+    const glm::dvec3 parent_position = p == kNoParent ? glm::dvec3(0.0) : aligned.world_position[p];
+    const glm::dmat3 to_parent = glm::mat3_cast(glm::conjugate(parent_rotation));
+    root.linear = glm::mat3(rig.root_scale * to_parent * glm::mat3_cast(rc));
+    root.constant = Vec3(-(to_parent * parent_position));
+  }
+
+  Coverage& coverage = rig.coverage;
+  coverage.map_description = map.description.empty() ? "given" : map.description;
+  coverage.source_joints = ns;
+  coverage.target_joints = nt;
+  for (size_t j = 0; j < nt; ++j) {
+    if (m[j] < 0) {
+      coverage.unmapped_targets.push_back(target[j].name);
+      continue;
+    }
+    coverage.mapped.emplace_back(target[j].name, source[m[j]].name);
+    if (chain[j].size() >= 2) {
+      std::vector<std::string> names;
+      for (uint32_t s : chain[j]) names.push_back(source[s].name);
+      coverage.chains.emplace_back(target[j].name, std::move(names));
+    }
+  }
+  for (size_t i = 0; i < ns; ++i) {
+    if (!source_used[i]) coverage.unused_sources.push_back(source[i].name);
+  }
+  return rig;
+}
+
+}  // namespace animera

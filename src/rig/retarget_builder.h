@@ -1,0 +1,65 @@
+// SPDX-License-Identifier: MIT
+//
+// Builds the immutable rig table for a source skeleton, a target skeleton and a joint map, once, off
+// the frame path. docs/math.md derives what it computes; the errors name the joints concerned.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "base/result.h"
+#include "kernel/isa.h"
+#include "math/axes.h"
+#include "rig/joint_map.h"
+#include "kernel/retarget_table.h"
+#include "rig/skeleton.h"
+
+namespace animera {
+
+struct RetargetOptions {
+  // Swing each mapped target bone onto the source's rest bone direction first, so a difference of rest
+  // poses (A-pose vs T-pose, splayed legs) does not leak into the result.
+  bool align_rest_pose = true;
+  // Factor for root translation; by default the ratio of the skeletons' rest hip heights (falling back
+  // to the unit ratio when a hip height is zero).
+  std::optional<double> root_scale;
+  // Axis conventions; by default each skeleton's own.
+  std::optional<AxisConvention> source_axes;
+  std::optional<AxisConvention> target_axes;
+  // Backend the table is laid out for; by default BestIsa().
+  std::optional<Isa> isa;
+};
+
+// What a map covers, for people: reported by every build.
+struct Coverage {
+  std::string map_description;
+  size_t source_joints = 0;
+  size_t target_joints = 0;
+  std::vector<std::pair<std::string, std::string>> mapped;  // (target, source), target order
+  std::vector<std::string> unmapped_targets;                // keep their rest local rotation
+  std::vector<std::string> unused_sources;                  // read by no target joint
+  // Target joints that read several source joints composed: (target, source chain root first).
+  std::vector<std::pair<std::string, std::vector<std::string>>> chains;
+
+  // A multi-line report: counts, then mapped pairs, chains, unmapped and unused joints.
+  std::string Format() const;
+  // One line: "mapped 21/21 target joints, 0 unmapped, 10 of 31 source joints unused, 2 chains".
+  std::string Summary() const;
+};
+
+struct Retarget {
+  RetargetTable table;
+  Coverage coverage;
+  // The target local rotations the rig produces for the source's rest pose: the target's rest pose,
+  // aligned to the source's when alignment is on.
+  std::vector<Quat> target_rest_local;
+  double root_scale = 1.0;
+  glm::dmat3 conversion{1.0};  // source coordinates -> target coordinates (see ConversionMatrix)
+};
+
+Result<Retarget> BuildRetarget(const Skeleton& source, const Skeleton& target, const JointMap& map,
+                     const RetargetOptions& options = {});
+
+}  // namespace animera
