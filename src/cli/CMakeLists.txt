@@ -15,3 +15,5 @@ add_executable(animera
   dump_command.cc
 )
 target_link_libraries(animera PRIVATE animera_server animera_tools animera_bench_kernels animera_bench_network)
+# Where the quick start and the scripts find it.
+set_target_properties(animera PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/src)

@@ -6,6 +6,7 @@
 #include "cli/args.h"
 #include "cli/commands.h"
 #include "kernel/isa.h"
+#include "server/config.h"
 #include "server/server.h"
 
 namespace animera::cli {
@@ -13,21 +14,59 @@ namespace {
 
 constexpr const char* kHelp =
     "usage: animera serve [--config FILE] [--ingress ADDRS] [--subscribers ADDRS] [--duration SECONDS]\n"
+    "                     [--vmc-out ADDRS [--vmc-character NAME] [--vmc-stream NAME]] [--vmc-in ADDRS]\n"
     "                     [--display | --no-display] [--quiet] [--busy-poll]\n"
     "\n"
     "Runs the live retargeting server. Sources send skeletons and frames to the ingress address; clients\n"
     "subscribe on the subscriber address and receive each frame retargeted to their own skeleton.\n"
     "With no configuration it listens on loopback (127.0.0.1 and ::1), ports 47800 (ingress) and 47801\n"
-    "(subscribers), with the built-in rigs. SIGINT/SIGTERM stop it; SIGHUP reloads --config.\n"
+    "(subscribers), with the built-in characters. SIGINT/SIGTERM stop it; SIGHUP reloads --config.\n"
     "\n"
     "  --config FILE        server configuration (docs/server.md)\n"
     "  --ingress ADDRS      comma-separated host:port list, replacing the configuration's\n"
     "  --subscribers ADDRS  the same for the subscriber port\n"
+    "  --vmc-out ADDRS      send every frame as VMC (OSC) to these receivers, HOST[:PORT] (port 39539 by\n"
+    "                       default): EVMC4U in Unity, VMC4UE or VMCLiveLink in Unreal (docs/vmc.md)\n"
+    "  --vmc-character NAME the character sent over VMC (default: unity, VRM's normalised humanoid)\n"
+    "  --vmc-stream NAME    the stream sent over VMC (default: every stream)\n"
+    "  --vmc-in ADDRS       listen for VMC performers (apps that send VMC) on HOST[:PORT]; each sender\n"
+    "                       is a stream named vmc:ADDRESS:PORT\n"
     "  --duration SECONDS   stop after this long\n"
     "  --display            the live stats line even when stderr is not a terminal\n"
     "  --no-display         no live stats line\n"
     "  --quiet              no startup report and no summary\n"
     "  --busy-poll          latency mode: spin on the sockets instead of sleeping (takes a whole core)\n";
+
+std::vector<std::string> SplitCommas(const std::string& text);
+
+// --vmc-out, --vmc-character, --vmc-stream and --vmc-in, onto the configuration.
+Status AddVmc(const Args& args, server::ServerConfig& config) {
+  if ((args.Has("vmc-character") || args.Has("vmc-stream")) && !args.Has("vmc-out")) {
+    return MakeError("--vmc-character and --vmc-stream go with --vmc-out");
+  }
+  if (const auto out = args.Get("vmc-out")) {
+    const std::string character = args.Get("vmc-character").value_or("unity");
+    if (!config.characters.count(character)) return MakeError("--vmc-character: no character named '" + character + "'");
+    for (const std::string& text : SplitCommas(*out)) {
+      Result<net::Endpoint> address = server::ParseVmcAddress(text);
+      if (!address) return MakeError("--vmc-out: " + address.message());
+      engine::Destination d;
+      d.address = *address;
+      d.stream = args.Get("vmc-stream").value_or(engine::kEveryStream);
+      d.character = character;
+      d.format = OutputFormat::kVmc;
+      config.destinations.push_back(std::move(d));
+    }
+  }
+  if (const auto in = args.Get("vmc-in")) {
+    for (const std::string& text : SplitCommas(*in)) {
+      Result<net::Endpoint> address = server::ParseVmcAddress(text);
+      if (!address) return MakeError("--vmc-in: " + address.message());
+      config.vmc.push_back({address->ToString(), "", nullptr});
+    }
+  }
+  return Ok{};
+}
 
 std::vector<std::string> SplitCommas(const std::string& text) {
   std::vector<std::string> out;
@@ -43,8 +82,9 @@ std::vector<std::string> SplitCommas(const std::string& text) {
 }  // namespace
 
 int RunServe(const std::vector<std::string>& arguments) {
-  Result<Args> args = ParseArgs(arguments, {{"config"}, {"ingress"}, {"subscribers"}, {"duration"}, {"display", false},
-                                            {"no-display", false}, {"quiet", false}, {"busy-poll", false}, {"help", false}});
+  Result<Args> args = ParseArgs(arguments, {{"config"}, {"ingress"}, {"subscribers"}, {"duration"}, {"vmc-out"}, {"vmc-character"},
+                                            {"vmc-stream"}, {"vmc-in"}, {"display", false}, {"no-display", false},
+                                            {"quiet", false}, {"busy-poll", false}, {"help", false}});
   if (!args) return Fail(args.message() + " (see animera serve --help)", kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -56,6 +96,7 @@ int RunServe(const std::vector<std::string>& arguments) {
   if (!config) return Fail(config.message(), kExitFailure);
   if (const auto list = args->Get("ingress")) config->ingress = SplitCommas(*list);
   if (const auto list = args->Get("subscribers")) config->subscribers = SplitCommas(*list);
+  if (Status s = AddVmc(*args, *config); !s) return Fail(s.message(), kExitUsage);
   Result<std::optional<double>> duration = args->GetNumber("duration");
   if (!duration) return Fail(duration.message(), kExitUsage);
 
@@ -66,18 +107,29 @@ int RunServe(const std::vector<std::string>& arguments) {
   options.duration_seconds = duration->value_or(0);
   options.busy_poll = args->Has("busy-poll");
   const bool quiet = args->Has("quiet");
-  std::string rigs;
-  for (const auto& [name, skeleton] : config->characters) rigs += (rigs.empty() ? "" : ", ") + name + " (" + std::to_string(skeleton->size()) + " joints)";
+  std::string characters, vmc_out;
+  for (const auto& [name, skeleton] : config->characters) {
+    characters += (characters.empty() ? "" : ", ") + name + " (" + std::to_string(skeleton->size()) + " joints)";
+  }
+  for (const engine::Destination& d : config->destinations) {
+    vmc_out += std::string(vmc_out.empty() ? "" : ", ") + OutputFormatName(d.format).data() + " to " + d.address.ToString() +
+               " (stream " + d.stream + ", character " + d.character + ")";
+  }
   const std::string source = config->source;
 
   Result<std::unique_ptr<server::Server>> server = server::Server::Start(std::move(*config), options);
   if (!server) return Fail(server.message(), kExitFailure);
   if (!quiet) {
-    std::string ingress, subscribers;
+    std::string ingress, subscribers, vmc_in;
     for (const auto& e : (*server)->ingress()) ingress += (ingress.empty() ? "" : ", ") + e.ToString();
     for (const auto& e : (*server)->subscribers()) subscribers += (subscribers.empty() ? "" : ", ") + e.ToString();
-    std::printf("animera serve: configuration %s\n  ingress %s\n  subscribers %s\n  rigs %s\n  kernel %s (%u lanes)\n", source.c_str(),
-                ingress.c_str(), subscribers.c_str(), rigs.c_str(), std::string(IsaName(BestIsa())).c_str(), LaneWidth(BestIsa()));
+    for (const auto& e : (*server)->vmc()) vmc_in += (vmc_in.empty() ? "" : ", ") + e.ToString();
+    std::printf("animera serve: configuration %s\n  ingress %s\n  subscribers %s\n", source.c_str(), ingress.c_str(),
+                subscribers.c_str());
+    if (!vmc_in.empty()) std::printf("  vmc in %s\n", vmc_in.c_str());
+    if (!vmc_out.empty()) std::printf("  destinations %s\n", vmc_out.c_str());
+    std::printf("  characters %s\n  kernel %s (%u lanes)\n", characters.c_str(), std::string(IsaName(BestIsa())).c_str(),
+                LaneWidth(BestIsa()));
     std::fflush(stdout);
   }
   return (*server)->Run();
