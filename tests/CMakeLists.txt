@@ -58,6 +58,10 @@ target_link_libraries(wire_test PRIVATE animera_protocols)
 animera_test(osc_test)
 target_link_libraries(osc_test PRIVATE animera_protocols)
 
+# VMC out and in without sockets.
+animera_test(vmc_test)
+target_link_libraries(vmc_test PRIVATE animera_server)
+
 # The built-in characters.
 animera_test(unity_character_test)
 

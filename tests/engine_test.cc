@@ -406,5 +406,103 @@ TEST(Engine, StatsRequestIsAnswered) {
   EXPECT_EQ(stats.datagrams_in, 1u);
 }
 
+
+// --- Shared outputs ---------------------------------------------------------------------------------
+
+std::vector<uint8_t> SubscribeWith(const std::string& stream, const std::string& character, bool align) {
+  SubscriptionRequest r;
+  r.stream = stream;
+  r.character = character;
+  r.align_rest_pose = align;
+  flatbuffers::FlatBufferBuilder b;
+  native::BuildSubscription(b, r);
+  return Bytes(b);
+}
+
+TEST(Engine, IdenticalSubscribersShareOneKernelRunAndOneDatagram) {
+  Harness h;
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  const net::Endpoint a = net::Endpoint::LoopbackV4(41001), b = net::Endpoint::LoopbackV4(41002);
+  h.Control(Subscribe("mocap", "humanik"), a);
+  h.Control(Subscribe("mocap", "humanik"), b);
+  EXPECT_EQ(h.builds.size(), 1u) << "one build for both";
+  h.RunBuilds();
+  ASSERT_EQ(Acks(h).size(), 2u);
+  EXPECT_EQ(Acks(h)[0].status, AckStatus::kOk);
+  EXPECT_EQ(Acks(h)[1].status, AckStatus::kOk);
+  EXPECT_EQ(h.engine.subscriber_count(), 2u);
+  EXPECT_EQ(h.engine.output_count(), 1u);
+
+  std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  pose[3] = FromGlm(glm::angleAxis(0.5, glm::dvec3(1, 0, 0)));
+  h.sent.clear();
+  const uint64_t runs = h.engine.stats().kernel_runs;
+  h.Ingress({Frame("mocap", 1, pose)});
+  EXPECT_EQ(h.engine.stats().kernel_runs, runs + 1);
+  EXPECT_EQ(h.engine.stats().frames_out, 2u);
+  ASSERT_EQ(h.sent.size(), 2u);
+  EXPECT_EQ(h.sent[0], h.sent[1]) << "the same bytes to each address";
+
+  // Other options are another output: computed and sent on their own.
+  h.Control(SubscribeWith("mocap", "humanik", false), net::Endpoint::LoopbackV4(41003));
+  h.RunBuilds();
+  EXPECT_EQ(h.engine.output_count(), 2u);
+  h.sent.clear();
+  h.Ingress({Frame("mocap", 2, pose)});
+  EXPECT_EQ(h.engine.stats().kernel_runs, runs + 3);
+  const auto frames = Frames(h);
+  ASSERT_EQ(frames.size(), 3u);
+  EXPECT_NE(frames[0]->retarget_generation(), frames[2]->retarget_generation());
+}
+
+TEST(Engine, ARepeatedSubscribeKeepsItsBuildAndIsAnsweredAgain) {
+  Harness h;
+  h.Ingress({Announcement("mocap", Cmu())});
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.Control(Subscribe("mocap", "humanik"), h.client);  // resent while building
+  EXPECT_EQ(h.builds.size(), 1u);
+  h.RunBuilds();
+  EXPECT_EQ(Acks(h).size(), 1u) << "the build's Ok answers both";
+  h.Control(Subscribe("mocap", "humanik"), h.client);  // resent after the Ok was lost
+  EXPECT_TRUE(h.builds.empty()) << "nothing to rebuild";
+  ASSERT_EQ(Acks(h).size(), 2u);
+  EXPECT_EQ(Acks(h)[1].status, AckStatus::kOk);
+  EXPECT_EQ(h.engine.output_count(), 1u);
+}
+
+TEST(Engine, ASharedOutputLastsAsLongAsItsLastRecipient) {
+  ServerConfig config = DefaultServerConfig();
+  const net::Endpoint destination = net::Endpoint::LoopbackV4(41100);
+  config.destinations.push_back({destination, "mocap", "humanik", "", "", true, OutputFormat::kNative});
+  Harness h(std::move(config));
+  h.Ingress({Announcement("mocap", Cmu())});
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  EXPECT_EQ(h.engine.output_count(), 1u) << "the destination and the subscriber share";
+  EXPECT_EQ(h.engine.subscriber_count(), 2u);
+  h.Control(Subscribe("mocap", "humanik", 1, SubscriptionAction::kUnsubscribe), h.client);
+  EXPECT_EQ(h.engine.output_count(), 1u);
+  h.sent.clear();
+  std::vector<Quat> pose(Cmu().size(), kIdentityQuat);
+  h.Ingress({Frame("mocap", 1, pose)});
+  EXPECT_EQ(Frames(h).size(), 1u) << "the destination still receives";
+}
+
+TEST(Engine, EveryStreamDestinationFollowsStreamsAsTheyAppear) {
+  ServerConfig config = DefaultServerConfig();
+  config.destinations.push_back({net::Endpoint::LoopbackV4(41200), kEveryStream, "humanik", "", "", true, OutputFormat::kNative});
+  Harness h(std::move(config));
+  EXPECT_EQ(h.engine.output_count(), 0u);
+  h.Ingress({Announcement("one", Cmu()), Announcement("two", Cmu())});
+  h.RunBuilds();
+  EXPECT_EQ(h.engine.output_count(), 2u);
+  std::vector<Quat> pose(Cmu().size(), kIdentityQuat);
+  h.Ingress({Frame("one", 1, pose), Frame("two", 1, pose)});
+  const auto frames = Frames(h);
+  ASSERT_EQ(frames.size(), 2u);
+  EXPECT_NE(frames[0]->stream()->str(), frames[1]->stream()->str());
+}
+
 }  // namespace
 }  // namespace animera::engine
