@@ -13,6 +13,7 @@
 #include "rig/joint_map.h"
 #include "rig/retarget_builder.h"
 #include "engine/engine.h"
+#include "io/formats.h"
 #include "protocols/native/decoder.h"
 #include "server/config.h"
 #include "synthetic_rig.h"
@@ -25,21 +26,26 @@ std::vector<uint8_t> Bytes(const flatbuffers::FlatBufferBuilder& b) {
   return {b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize()};
 }
 
-// A running engine with one ready subscriber, and a queue of source frames to feed it.
+// A running engine with ready subscribers (one by default; `identical` ones share one output, the others
+// each have their own target skeleton), and a queue of source frames to feed it.
 struct EngineRig {
-  explicit EngineRig(size_t joints) : pair(MakeSyntheticPair(joints, 150, false)) {
+  explicit EngineRig(size_t joints, size_t subscribers = 1, bool identical = true) : pair(MakeSyntheticPair(joints, 150, false)) {
     engine = std::make_unique<engine::Engine>(
         server::DefaultServerConfig(), [this](std::unique_ptr<engine::RetargetBuild> b) { builds.push_back(std::move(b)); }, 1);
     flatbuffers::FlatBufferBuilder b;
     native::BuildSkeletonAnnouncement(b, "bench", 1, pair.source);
     std::vector<uint8_t> announcement = Bytes(b);
     Feed(announcement, true);
-    SubscriptionRequest request;
-    request.stream = "bench";
-    request.target = pair.target;
-    native::BuildSubscription(b, request);
-    std::vector<uint8_t> subscription = Bytes(b);
-    Feed(subscription, false);
+    for (size_t i = 0; i < subscribers; ++i) {
+      SubscriptionRequest request;
+      request.stream = "bench";
+      request.target = i == 0 || identical ? pair.target : MakeSyntheticTarget(pair.parents, static_cast<uint32_t>(1000 + i));
+      native::BuildSubscription(b, request);
+      std::vector<uint8_t> subscription = Bytes(b);
+      from = net::Endpoint::LoopbackV4(static_cast<uint16_t>(2000 + i));
+      Feed(subscription, false);
+    }
+    from = net::Endpoint::LoopbackV4(1000);
     for (auto& build : builds) {
       build->Run();
       engine->CompleteBuild(std::move(build));
@@ -74,7 +80,7 @@ struct EngineRig {
   std::unique_ptr<engine::Engine> engine;
   std::vector<std::unique_ptr<engine::RetargetBuild>> builds;
   std::vector<std::vector<uint8_t>> frames;
-  std::vector<char> sent = std::vector<char>(64, 1);
+  std::vector<char> sent = std::vector<char>(4096, 1);
   net::Endpoint from = net::Endpoint::LoopbackV4(1000);
 };
 
@@ -135,7 +141,72 @@ void Retarget(benchmark::State& state) {
   }
 }
 
+// Fan-out: one source frame to `subscribers` addresses, identical subscribers sharing one output (one
+// kernel run, one datagram) or each with its own retarget.
+void FanOut(benchmark::State& state) {
+  EngineRig rig(150, static_cast<size_t>(state.range(0)), state.range(1) != 0);
+  size_t next = 0;
+  uint64_t session = 1;
+  for (auto _ : state) {
+    if (next == rig.frames.size()) {
+      state.PauseTiming();
+      ++session;
+      for (auto& f : rig.frames) fb::GetMutableSourceFrame(f.data())->mutate_session(session);
+      next = 0;
+      state.ResumeTiming();
+    }
+    rig.Feed(rig.frames[next++], true);
+  }
+  state.counters["kernel_runs_per_frame"] =
+      static_cast<double>(rig.engine->stats().kernel_runs) / static_cast<double>(rig.engine->stats().frames_in);
+}
+
+// VMC out: one 55-bone frame of the built-in unity character encoded (Unity-space floats written into
+// the prebuilt bundles), and the same with the retarget before it.
+struct VmcRig {
+  VmcRig() {
+    source = LoadCharacter("cmu", false).value().skeleton;
+    target = LoadCharacter("unity", false).value().skeleton;
+    retarget = BuildRetarget(source, target, AutoJointMap(source, target)).value();
+    encoder = std::move(MakeEncoder(OutputFormat::kVmc, EncoderSetup{"bench", &target, &retarget->table, 1, 1, 0}).value());
+    pose.assign(source.size(), kIdentityQuat);
+    for (size_t j = 0; j < pose.size(); ++j) pose[j] = Quat{std::sin(0.01f * static_cast<float>(j)), 0, 0, std::cos(0.01f * static_cast<float>(j))};
+  }
+  Skeleton source, target;
+  std::optional<animera::Retarget> retarget;
+  std::unique_ptr<EgressEncoder> encoder;
+  std::vector<Quat> pose;
+};
+
+void VmcEncode(benchmark::State& state) {
+  VmcRig rig;
+  const std::span<Quat> rotations = rig.encoder->Rotations(0);
+  RetargetJob{&rig.retarget->table, rig.pose, Vec3(0, 17, 0), rotations, nullptr}.Run();
+  uint64_t sequence = 0;
+  for (auto _ : state) {
+    rig.encoder->Encode(0, FrameStamps{++sequence, 1, 0, 0, sequence}, Vec3(0, 0.95f, 0));
+    benchmark::ClobberMemory();
+  }
+  state.counters["bones"] = static_cast<double>(rotations.size());
+  state.counters["datagrams"] = static_cast<double>(rig.encoder->Datagrams(0).size());
+}
+
+void VmcRetargetAndEncode(benchmark::State& state) {
+  VmcRig rig;
+  const std::span<Quat> rotations = rig.encoder->Rotations(0);
+  uint64_t sequence = 0;
+  Vec3 root(0.0f);
+  for (auto _ : state) {
+    RetargetJob{&rig.retarget->table, rig.pose, Vec3(0, 17, 0), rotations, &root}.Run();
+    rig.encoder->Encode(0, FrameStamps{++sequence, 1, 0, 0, sequence}, root);
+    benchmark::ClobberMemory();
+  }
+}
+
 BENCHMARK(FramePath)->Arg(150);
+BENCHMARK(FanOut)->ArgNames({"subscribers", "identical"})->Args({16, 1})->Args({16, 0});
+BENCHMARK(VmcEncode);
+BENCHMARK(VmcRetargetAndEncode);
 BENCHMARK(Verify)->Arg(150);
 BENCHMARK(CheckRotations)->Arg(150);
 BENCHMARK(Retarget)->Arg(150);

@@ -207,9 +207,10 @@ class ServerTarget : public Target {
 };
 
 // Announces every stream and subscribes each receiver socket to its stream with its own target
-// skeleton (different joint axes each, so every subscriber has its own rig).
+// skeleton (different joint axes each, so every subscriber has its own retarget), or, `identical`,
+// all with the same one (one shared output).
 Status Subscribe(const SyntheticPair& pair, size_t streams, size_t per_stream, Sender& sender, Receivers& receivers,
-                 const net::Endpoint& ingress, const net::Endpoint& subscribers) {
+                 const net::Endpoint& ingress, const net::Endpoint& subscribers, bool identical = false) {
   flatbuffers::FlatBufferBuilder b;
   std::vector<std::vector<uint8_t>> announcements, requests;
   for (size_t i = 0; i < streams; ++i) {
@@ -220,7 +221,7 @@ Status Subscribe(const SyntheticPair& pair, size_t streams, size_t per_stream, S
   for (size_t i = 0; i < streams * per_stream; ++i) {
     SubscriptionRequest request;
     request.stream = "stream" + std::to_string(i / per_stream);
-    request.target = i == 0 ? pair.target : MakeSyntheticTarget(pair.parents, static_cast<uint32_t>(1000 + i));
+    request.target = i == 0 || identical ? pair.target : MakeSyntheticTarget(pair.parents, static_cast<uint32_t>(1000 + i));
     request.request_id = i + 1;
     native::BuildSubscription(b, request);
     const std::span<const uint8_t> bytes = native::Bytes(b);
@@ -332,14 +333,16 @@ Result<ThroughputReport> RunThroughputBench(const ThroughputBenchOptions& option
   // The relay answers with as many bytes as the server did: the size of the TargetFrames the server
   // cases received (measured, so it follows the protocol), before any server case ran an estimate.
   size_t reply_bytes = 64 + 16 * options.joints + 48;
-  auto server_case = [&](const std::string& name, size_t streams, size_t per_stream) -> Result<ThroughputCase> {
+  auto server_case = [&](const std::string& name, size_t streams, size_t per_stream, bool identical = false) -> Result<ThroughputCase> {
     ServerTarget target;
     if (Status s = target.Start(server_cpu); !s) return s.error();
     Sender sender;
     if (Status s = sender.Open(pair, streams); !s) return s.error();
     Receivers receivers;
     if (Status s = receivers.Open(streams * per_stream); !s) return s.error();
-    if (Status s = Subscribe(pair, streams, per_stream, sender, receivers, target.ingress(), target.subscribers()); !s) return s.error();
+    if (Status s = Subscribe(pair, streams, per_stream, sender, receivers, target.ingress(), target.subscribers(), identical); !s) {
+      return s.error();
+    }
     receivers.Start(load_cpu);
     PinTo(load_cpu);
     ThroughputCase c = Sweep(name, streams, streams * per_stream, sender, receivers, target.ingress(), options);
@@ -360,10 +363,15 @@ Result<ThroughputReport> RunThroughputBench(const ThroughputBenchOptions& option
     return Sweep(name, 1, fan_out, sender, receivers, (*relay)->endpoint(), options);
   };
 
-  for (size_t fan_out : options.fan_outs) {
+  // Distinct fan-outs first, then identical ones, each server case followed by the raw relay at its fan-out.
+  std::vector<std::pair<size_t, bool>> fan_outs;
+  for (size_t f : options.fan_outs) fan_outs.emplace_back(f, false);
+  for (size_t f : options.identical_fan_outs) fan_outs.emplace_back(f, true);
+  for (const auto& [fan_out, identical] : fan_outs) {
     for (bool raw : {false, true}) {
-      const std::string name = std::string(raw ? "raw" : "server") + " 1 stream x " + std::to_string(fan_out);
-      Result<ThroughputCase> c = raw ? raw_case(name, fan_out) : server_case(name, 1, fan_out);
+      const std::string name = std::string(raw ? "raw" : "server") + " 1 stream x " + std::to_string(fan_out) +
+                               (identical && !raw ? " identical" : "");
+      Result<ThroughputCase> c = raw ? raw_case(name, fan_out) : server_case(name, 1, fan_out, identical);
       if (!c) return c.error();
       report.cases.push_back(std::move(*c));
     }
@@ -371,6 +379,7 @@ Result<ThroughputReport> RunThroughputBench(const ThroughputBenchOptions& option
     const ThroughputCase& raw = report.cases.back();
     ThroughputRatio ratio;
     ratio.subscribers = fan_out;
+    ratio.identical = identical;
     ratio.server_over_raw = raw.sustained > 0 ? server.sustained / raw.sustained : 0;
     if (server.generator_limited && raw.generator_limited) ratio.bound = RatioBound::kUnknown;
     else if (server.generator_limited) ratio.bound = RatioBound::kAtLeast;
@@ -432,8 +441,8 @@ std::string FormatThroughputReport(const ThroughputReport& r) {
     out += line;
   }
   for (const ThroughputRatio& q : r.ratios) {
-    std::snprintf(line, sizeof line, "  server / raw, 1 stream x %zu: %.3f%s\n", q.subscribers, q.server_over_raw,
-                  RatioBoundMeaning(q.bound));
+    std::snprintf(line, sizeof line, "  server / raw, 1 stream x %zu%s: %.3f%s\n", q.subscribers, q.identical ? " identical" : "",
+                  q.server_over_raw, RatioBoundMeaning(q.bound));
     out += line;
   }
   std::snprintf(line, sizeof line, "  server peak RSS at %zu streams x %zu subscribers: %.1f MB\n", r.rss_streams,
@@ -455,8 +464,9 @@ std::string FormatThroughputReport(const ThroughputReport& r) {
   }
   out += "],\"ratios\":[";
   for (size_t i = 0; i < r.ratios.size(); ++i) {
-    std::snprintf(line, sizeof line, "%s{\"subscribers\":%zu,\"server_over_raw\":%.3f,\"bound\":\"%s\"}", i ? "," : "",
-                  r.ratios[i].subscribers, r.ratios[i].server_over_raw, RatioBoundName(r.ratios[i].bound));
+    std::snprintf(line, sizeof line, "%s{\"subscribers\":%zu,\"identical\":%s,\"server_over_raw\":%.3f,\"bound\":\"%s\"}",
+                  i ? "," : "", r.ratios[i].subscribers, r.ratios[i].identical ? "true" : "false", r.ratios[i].server_over_raw,
+                  RatioBoundName(r.ratios[i].bound));
     out += line;
   }
   std::snprintf(line, sizeof line, "],\"peak_rss\":{\"streams\":%zu,\"subscribers\":%zu,\"bytes\":%" PRIu64 "}}\n",

@@ -3,8 +3,10 @@
 // `animera bench throughput`: the highest frame rate one server core sustains with under 0.1% loss,
 // against a raw batched relay (recvmmsg/sendmmsg, no work) measured in the same run on the same core.
 // The server (or relay) thread is pinned to one CPU and the load generator to another, so "one core"
-// means one core. Also fan-out (one stream to 1, 4, 16 subscribers, each with its own rig) and many
-// streams (1, 4, 16 performers), and the server's peak resident memory.
+// means one core. Also fan-out (one stream to 1, 4, 16 subscribers, each with its own target skeleton,
+// so its own retarget), fan-out to identical subscribers (one shared output: one kernel run and one
+// encoding per frame, sent to each), many streams (1, 4, 16 performers), and the server's peak
+// resident memory.
 #pragma once
 
 #include <optional>
@@ -21,6 +23,7 @@ struct ThroughputBenchOptions {
   double step_seconds = 0.5;          // how long each offered rate is held
   double loss_limit = 0.001;          // sustained: less than this share of frames lost
   std::vector<size_t> fan_outs{1, 4, 16};
+  std::vector<size_t> identical_fan_outs{16};  // subscribers asking for the same output
   std::vector<size_t> stream_counts{1, 4, 16};
   bool quick = false;                 // a few short steps, for smoke tests
   std::string svg_path;               // the throughput curves, when set
@@ -46,6 +49,7 @@ enum class RatioBound { kExact, kAtLeast /* server capped */, kAtMost /* raw cap
 
 struct ThroughputRatio {
   size_t subscribers = 1;
+  bool identical = false;  // the subscribers share one output
   double server_over_raw = 0;
   RatioBound bound = RatioBound::kExact;
 };

@@ -21,10 +21,11 @@ constexpr const char* kHelp =
     "       animera bench throughput --to HOST:PORT [--rate FPS] [--seconds S] [--streams N] [--subscribers M]\n"
     "\n"
     "Times the retarget kernel against a naive world-space implementation, a GLM quaternion loop and\n"
-    "memcpy, side by side in one run, and the FMA bound of the ISA. Prints a table, then one JSON line.\n"
+    "memcpy, side by side in one run, and the FMA bound of each ISA. The GLM loop and the kernel are\n"
+    "timed once per ISA, each compiled for it. Prints a table, one row per ISA, then one JSON line.\n"
     "\n"
     "  --joints N    joints per skeleton (default 150)\n"
-    "  --isa NAME    scalar|avx2|avx512 (default: the best this CPU runs)\n"
+    "  --isa NAME    scalar|avx2|avx512: only this ISA (default: every one this CPU runs)\n"
     "  --quick       a short run, for smoke tests\n"
     "\n"
     "latency: round trips through the server (our own on loopback, or --to a running one) against a raw\n"
@@ -33,8 +34,9 @@ constexpr const char* kHelp =
     "Defaults: 150 joints, 1000 Hz, 5 s.\n"
     "\n"
     "throughput: the highest frame rate one pinned server core sustains with under 0.1% loss, against a\n"
-    "raw batched relay on the same core; fan-out to 1, 4, 16 subscribers and 1, 4, 16 streams; and the\n"
-    "peak resident memory of a server process serving 16 streams to 16 subscribers each.\n";
+    "raw batched relay on the same core; fan-out to 1, 4, 16 subscribers (each its own retarget) and to\n"
+    "16 identical subscribers (one shared output), 1, 4, 16 streams; and the peak resident memory of a\n"
+    "server process serving 16 streams to 16 subscribers each.\n";
 
 int RunThroughput(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"joints"}, {"step-seconds"}, {"quick", false}, {"svg"}, {"to"}, {"rate"},
@@ -73,6 +75,7 @@ int RunThroughput(const std::vector<std::string>& arguments) {
     options.quick = true;
     options.step_seconds = std::min(options.step_seconds, 0.1);
     options.fan_outs = {1, 4};
+    options.identical_fan_outs = {4};
     options.stream_counts = {1, 4};
   }
   Result<bench::ThroughputReport> report = bench::RunThroughputBench(options);
@@ -138,7 +141,7 @@ int RunBench(const std::vector<std::string>& arguments) {
     return kExitOk;
   }
   bench::KernelComparisonOptions options;
-  options.isa = BestIsa();
+  options.isas = SupportedIsas();
   Result<std::optional<double>> joints = args->GetNumber("joints");
   if (!joints) return Fail(joints.message(), kExitUsage);
   if (*joints) {
@@ -148,7 +151,7 @@ int RunBench(const std::vector<std::string>& arguments) {
   if (const auto name = args->Get("isa")) {
     const std::optional<Isa> isa = ParseIsa(*name);
     if (!isa || !IsaSupported(*isa)) return Fail("--isa: '" + *name + "' is not a backend this CPU runs", kExitUsage);
-    options.isa = *isa;
+    options.isas = {*isa};
   }
   if (args->Has("quick")) options.rounds = 3, options.round_seconds = 0.002;
   std::printf("%s", bench::FormatKernelComparison(bench::CompareKernels(options)).c_str());
