@@ -12,6 +12,9 @@
 #include "engine/engine.h"
 #include "protocols/native/decoder.h"
 #include "protocols/native/messages.h"
+#include "protocols/osc/osc.h"
+#include "protocols/vmc/decoder.h"
+#include "protocols/vmc/humanoid.h"
 #include "server/config.h"
 #include "test_support.h"
 
@@ -95,6 +98,94 @@ TEST(Allocation, SteadyStateFramePathAllocatesNothing) {
   EXPECT_EQ(engine.stats().frames_out - frames_out_before, 2000u);  // 1000 frames to two subscribers
   EXPECT_EQ(allocations, 0u) << "heap allocations during 1000 frames in steady state";
   RecordProperty("allocations_per_1000_frames", std::to_string(allocations));
+}
+
+
+// VMC both ways: a performer's bundles in through the VMC decoder, retargeted onto the unity character
+// for a VMC destination and onto HumanIK for a native subscriber.
+TEST(Allocation, SteadyStateVmcInAndOutAllocatesNothing) {
+  std::vector<std::unique_ptr<RetargetBuild>> builds;
+  server::ServerConfig config = server::DefaultServerConfig();
+  Destination vmc_out;
+  vmc_out.address = net::Endpoint::LoopbackV4(39539);
+  vmc_out.stream = "performer";
+  vmc_out.character = "unity";
+  vmc_out.format = OutputFormat::kVmc;
+  config.destinations.push_back(vmc_out);
+  Engine engine(std::move(config), [&](std::unique_ptr<RetargetBuild> b) { builds.push_back(std::move(b)); }, 1);
+  vmc::Decoder vmc_in({"performer", nullptr});
+  native::Decoder control(native::Port::kSubscribers);
+  std::vector<char> ok(64, 1);
+  size_t datagrams_out = 0;
+  auto finish = [&] {
+    datagrams_out += engine.outgoing().size();
+    engine.StampSendTime(2);
+    engine.FinishSend(std::span<const char>(ok).first(engine.outgoing().size()));
+  };
+  auto feed = [&](std::vector<uint8_t>& d, IngressDecoder& decoder, const net::Endpoint& from) {
+    Datagram in{std::span<uint8_t>(d), from, 2, false, 0};
+    engine.OnDatagrams(std::span<Datagram>(&in, 1), decoder, 2);
+    finish();
+  };
+  auto build_all = [&] {
+    for (auto& build : builds) {
+      build->Run();
+      engine.CompleteBuild(std::move(build));
+      finish();
+    }
+    builds.clear();
+  };
+  // A performer's frames: every humanoid bone at its rest offset, the spine turning, in two bundles.
+  const Skeleton& humanoid = vmc::Humanoid();
+  std::vector<std::vector<uint8_t>> frames;
+  std::vector<uint8_t> buffer(4096);
+  for (int i = 0; i < 1100; ++i) {
+    for (size_t half = 0; half < 2; ++half) {
+      osc::Writer w(buffer);
+      w.BeginBundle();
+      for (size_t j = half * humanoid.size() / 2; j < (half == 0 ? humanoid.size() / 2 : humanoid.size()); ++j) {
+        const Quat q = j == 1 ? FromGlm(glm::angleAxis(0.001 * i, glm::dvec3(0, 1, 0))) : kIdentityQuat;
+        const Vec3 p = humanoid[j].offset;
+        w.BeginMessage("/VMC/Ext/Bone/Pos", "sfffffff");
+        w.AddString(humanoid[j].name);
+        for (float v : {p.x, p.y, p.z, q.x, q.y, q.z, q.w}) w.AddFloat(v);
+        w.EndMessage();
+      }
+      if (half == 1) {
+        w.BeginMessage("/VMC/Ext/Blend/Apply", "");
+        w.EndMessage();
+      }
+      w.EndBundle();
+      ASSERT_FALSE(w.overflowed());
+      frames.emplace_back(w.bytes().begin(), w.bytes().end());
+    }
+  }
+  const net::Endpoint performer = net::Endpoint::LoopbackV4(39540);
+  feed(frames[0], vmc_in, performer);
+  feed(frames[1], vmc_in, performer);
+  SubscriptionRequest r;
+  r.stream = "performer";
+  r.character = "humanik";
+  flatbuffers::FlatBufferBuilder b;
+  native::BuildSubscription(b, r);
+  std::vector<uint8_t> subscription = Bytes(b);
+  feed(subscription, control, net::Endpoint::LoopbackV4(2000));
+  build_all();
+  ASSERT_EQ(engine.output_count(), 2u);
+  for (size_t i = 2; i < 200; ++i) feed(frames[i], vmc_in, performer);  // warm-up: 99 frames (two bundles each)
+
+  const uint64_t frames_out_before = engine.stats().frames_out;
+  datagrams_out = 0;
+  const uint64_t before = test::Allocations();
+  for (size_t i = 200; i < frames.size(); ++i) {
+    feed(frames[i], vmc_in, performer);
+    if (i % 100 == 0) engine.Tick(2);
+  }
+  const uint64_t allocations = test::Allocations() - before;
+  EXPECT_EQ(engine.stats().frames_out - frames_out_before, 2000u) << "1000 frames, each to VMC and to the subscriber";
+  EXPECT_EQ(datagrams_out, 1000u * 5) << "four VMC bundles and one TargetFrame per frame";
+  EXPECT_EQ(allocations, 0u) << "heap allocations during 1000 frames in steady state";
+  RecordProperty("allocations_per_1000_vmc_frames", std::to_string(allocations));
 }
 
 }  // namespace
