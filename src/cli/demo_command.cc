@@ -10,6 +10,7 @@
 #include "client/subscriber.h"
 #include "io/formats.h"
 #include "net/udp_socket.h"
+#include "server/config.h"
 #include "server/server.h"
 #include "tools/player.h"
 
@@ -17,23 +18,26 @@ namespace animera::cli {
 namespace {
 
 constexpr const char* kHelp =
-    "usage: animera demo [--seconds S] [--capture FILE.bvh] [--rig NAME]\n"
+    "usage: animera demo [--seconds S] [--capture FILE] [--character NAME] [--vmc-out HOST[:PORT]]\n"
     "\n"
     "The whole live path on this machine: a server on loopback, the player streaming a real capture as\n"
     "a live source, and a subscriber whose character differs from the source (names, joint axes, spine\n"
     "length), for about ten seconds with the server's live stats line; then the server's summary and the\n"
     "subscriber's. Exit status 0 when frames flowed end to end.\n"
     "\n"
-    "  --seconds S      how long (default 10)\n"
-    "  --capture FILE   the source capture (default: CMU 01_01 from Debian's assimp-testmodels)\n"
-    "  --rig NAME       the subscriber's built-in rig: humanik (default), ipi, cmu\n";
+    "  --seconds S          how long (default 10)\n"
+    "  --capture FILE       the source capture (default: CMU 01_01 from Debian's assimp-testmodels)\n"
+    "  --character NAME     the subscriber's built-in character: humanik (default), ipi, cmu, unity\n"
+    "  --vmc-out HOST[:PORT]  also send the capture as VMC, retargeted onto the unity character, to a\n"
+    "                       VMC receiver (EVMC4U in Unity, VMC4UE or VMCLiveLink in Unreal; port 39539 by\n"
+    "                       default; docs/vmc.md): an avatar moves with no mocap suit\n";
 
 constexpr const char* kDefaultCapture = "/usr/share/assimp/models/BVH/01_01.bvh";
 
 }  // namespace
 
 int RunDemo(const std::vector<std::string>& arguments) {
-  Result<Args> args = ParseArgs(arguments, {{"seconds"}, {"capture"}, {"rig"}, {"help", false}});
+  Result<Args> args = ParseArgs(arguments, {{"seconds"}, {"capture"}, {"character"}, {"rig"}, {"vmc-out"}, {"help", false}});
   if (!args) return Fail(args.message() + " (see animera demo --help)", kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -43,7 +47,8 @@ int RunDemo(const std::vector<std::string>& arguments) {
   if (!seconds_arg) return Fail(seconds_arg.message(), kExitUsage);
   const double seconds = seconds_arg->value_or(10.0);
   const std::string capture_path = args->Get("capture").value_or(kDefaultCapture);
-  const std::string rig = args->Get("rig").value_or("humanik");
+  // --rig is the older spelling of --character.
+  const std::string rig = args->Get("character").value_or(args->Get("rig").value_or("humanik"));
 
   Result<CharacterFile> capture = LoadCharacter(capture_path);
   if (!capture) {
@@ -56,6 +61,17 @@ int RunDemo(const std::vector<std::string>& arguments) {
   server::ServerConfig config = server::DefaultServerConfig();
   config.ingress = {"127.0.0.1:0"};
   config.subscribers = {"127.0.0.1:0"};
+  if (const auto vmc = args->Get("vmc-out")) {
+    Result<net::Endpoint> address = server::ParseVmcAddress(*vmc);
+    if (!address) return Fail("--vmc-out: " + address.message(), kExitUsage);
+    engine::Destination d;
+    d.address = *address;
+    d.stream = "mocap";
+    d.character = "unity";
+    d.format = OutputFormat::kVmc;
+    config.destinations.push_back(std::move(d));
+    std::printf("demo: sending VMC to %s (the unity character; docs/vmc.md)\n", address->ToString().c_str());
+  }
   server::ServeOptions serve;
   serve.display = true;
   serve.handle_signals = false;
