@@ -51,8 +51,8 @@ set_tests_properties(cli.rejects_missing_file PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli.rejects_unknown_command COMMAND animera frobnicate)
 set_tests_properties(cli.rejects_unknown_command PROPERTIES WILL_FAIL TRUE)
 
-animera_test(wire_test)
-target_link_libraries(wire_test PRIVATE animera_protocols)
+animera_test(native_messages_test)
+target_link_libraries(native_messages_test PRIVATE animera_protocols)
 
 # OSC 1.0, checked against liblo (Debian's python3-liblo, an implementation we did not write).
 animera_test(osc_test)

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 //
-// A std::vector allocator returning cache-line aligned storage, so SIMD loads of rig tables never split
+// A std::vector allocator returning cache-line aligned storage, so SIMD loads of retarget tables never split
 // a cache line.
 #pragma once
 

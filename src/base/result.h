@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 //
-// Set-up code (files, rigs, config) reports failure as a Result carrying a message a person can act on:
+// Set-up code (files, characters, config) reports failure as a Result carrying a message a person can act on:
 // it names the file, the line and the joint where they are known, e.g. "walk.bvh:12: joint 'LeftArm': ...".
 // The frame loop never builds one.
 #pragma once

@@ -20,7 +20,7 @@ constexpr const char* kHelp =
     "replay; either is reported and the exit code is 1.\n"
     "\n"
     "  --to HOST:PORT     where to send (a server's ingress port for a source recording, a client's\n"
-    "                     port for a subscription recording)\n"
+    "                     port for a subscription recording, a VMC receiver for a recording of VMC)\n"
     "  --speed X          X times as fast as recorded\n"
     "  --loop             start again at the end, until interrupted\n"
     "  --from SECONDS     skip the records earlier than this after the first record\n"

@@ -161,7 +161,7 @@ struct Subscriber::Core {
   // Ordering state, touched only by whoever receives: Subscribe's caller, then the receive thread.
   bool have_frame = false;
   uint32_t generation = 0;
-  SequenceTracker order;  // within the current rig generation
+  SequenceTracker order;  // within the current retarget generation
 
   std::atomic<int> waiters{0};
   std::mutex wait_mutex;

@@ -109,7 +109,7 @@ class Subscriber {
   Result<StatsInfo> RequestStats(std::chrono::milliseconds timeout = std::chrono::milliseconds(1000));
 
   // The newest acknowledgement for this subscription: the Ok that Subscribe returned with, or a later
-  // one (the server acknowledges again when it rebuilds the rig).
+  // one (the server acknowledges again when it rebuilds the retarget).
   AckInfo ack() const;
   SubscriberCounters counters() const;
 

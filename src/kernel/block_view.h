@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 //
-// What a SIMD backend sees of a rig table: raw pointers and counts, nothing with inline code. The
+// What a SIMD backend sees of a retarget table: raw pointers and counts, nothing with inline code. The
 // backends are compiled with ISA flags of their own (-mavx512f...), and any inline function they shared
 // with the rest of the program could be emitted with those instructions and picked by the linker for
 // everyone; keeping this interface plain data rules that out.
@@ -28,7 +28,7 @@ struct BlockView {
   bool mirror = false;
 };
 
-// `source` and `target` are arrays of x,y,z,w floats; target holds at least the rig's target joints.
+// `source` and `target` are arrays of x,y,z,w floats; target holds at least the table's target joints.
 void RunBlocksScalar(const BlockView& view, const float* source, float* target);
 void RunBlocksAvx2(const BlockView& view, const float* source, float* target);
 void RunBlocksAvx512(const BlockView& view, const float* source, float* target);

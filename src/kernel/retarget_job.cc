@@ -7,17 +7,17 @@
 namespace animera {
 namespace {
 
-Quat Mirror(const RetargetTable& rig, Quat q) {
-  if (!rig.mirror) return q;
+Quat Mirror(const RetargetTable& table, Quat q) {
+  if (!table.mirror) return q;
   auto flip = [](float v, uint32_t sign) { return std::bit_cast<float>(std::bit_cast<uint32_t>(v) ^ sign); };
-  return Quat{flip(q.x, rig.mirror_sign[0]), flip(q.y, rig.mirror_sign[1]), flip(q.z, rig.mirror_sign[2]), q.w};
+  return Quat{flip(q.x, table.mirror_sign[0]), flip(q.y, table.mirror_sign[1]), flip(q.z, table.mirror_sign[2]), q.w};
 }
 
-void RunBlocks(const RetargetTable& rig, const Quat* source, Quat* target) {
-  const BlockView view = rig.View();
+void RunBlocks(const RetargetTable& table, const Quat* source, Quat* target) {
+  const BlockView view = table.View();
   const float* in = reinterpret_cast<const float*>(source);
   float* out = reinterpret_cast<float*>(target);
-  switch (rig.isa) {
+  switch (table.isa) {
 #if defined(ANIMERA_HAVE_X86_SIMD)
     case Isa::kAvx512: RunBlocksAvx512(view, in, out); return;
     case Isa::kAvx2: RunBlocksAvx2(view, in, out); return;
@@ -29,19 +29,19 @@ void RunBlocks(const RetargetTable& rig, const Quat* source, Quat* target) {
 }  // namespace
 
 bool RetargetJob::Validate() const {
-  if (rig == nullptr) return false;
-  if (source.size() != rig->source_joint_count || target.size() != rig->target_joint_count) return false;
+  if (table == nullptr) return false;
+  if (source.size() != table->source_joint_count || target.size() != table->target_joint_count) return false;
   // Blocks read sources while writing targets; overlapping spans would feed results back in.
   const auto* s = reinterpret_cast<const char*>(source.data());
   const auto* t = reinterpret_cast<const char*>(target.data());
   if (!source.empty() && !target.empty() && s < t + target.size_bytes() && t < s + source.size_bytes()) return false;
-  // A rig built for another ISA is refused rather than run on instructions the CPU may lack.
-  return IsaSupported(rig->isa);
+  // A table built for another ISA is refused rather than run on instructions the CPU may lack.
+  return IsaSupported(table->isa);
 }
 
 bool RetargetJob::Run() const {
   if (!Validate()) return false;
-  const RetargetTable& r = *rig;
+  const RetargetTable& r = *table;
 
   RunBlocks(r, source.data(), target.data());
 

@@ -34,7 +34,7 @@ struct ChainJoint {
 
 // Root motion: the source's hips position drives one target joint's local translation.
 struct RootMotion {
-  int32_t target_joint = -1;  // -1: the rig moves no joint
+  int32_t target_joint = -1;  // -1: the retarget moves no joint
   // Walk from the source root down to the source hips: position += rotation_so_far * offset, where the
   // rotation accumulates the source local rotation of each step's joint (already mirrored).
   struct Step {

@@ -28,7 +28,7 @@ enum class DropReason : uint8_t {
   kDuplicate,              // the same sequence number again
   kSupersededInBatch,      // an older frame of a stream that had a newer one in the same receive batch
   kBadSkeleton,            // an announced or inline skeleton that does not validate
-  kBadSubscription,        // a subscription missing its target, naming an unknown rig, or with a bad map
+  kBadSubscription,        // a subscription missing its target, naming an unknown character, or with a bad map
   kSubscriptionLimit,      // too many subscriptions, or from one address too often
   kUnknownSubscription,    // a heartbeat or unsubscribe for no subscription
   kSendFailed,             // the socket refused an outgoing datagram (never queued: the next pose replaces it)

@@ -177,7 +177,7 @@ void Server::Loop::RunBlocking() {
   // where a plain receive needs one. So while every frame arrives on one ingress socket, the loop
   // waits in that socket's recvmmsg instead (MSG_WAITFORONE: one call waits and receives) with a
   // 1 ms receive timeout, and runs libuv without waiting about once a millisecond for everything else
-  // (the other sockets, timers, signals, finished rig builds, Stop). Control traffic then waits up to
+  // (the other sockets, timers, signals, finished retarget builds, Stop). Control traffic then waits up to
   // a millisecond. A frame on another ingress socket, or 100 ms without frames, returns to epoll.
   constexpr uint64_t kSlice = 1'000'000;
   constexpr uint64_t kStreak = 32;        // frames on one socket before the fast path is taken
@@ -230,7 +230,7 @@ void Server::Loop::RunBusy() {
   // The latency mode: no epoll on the frame path. The ingress sockets are read in a spin; the
   // subscriber sockets, whose traffic is control, every 50 us, so a frame is not kept waiting behind
   // their empty reads; libuv runs without waiting about once a millisecond for timers, signals,
-  // finished rig builds and Stop().
+  // finished retarget builds and Stop().
   for (auto& s : sockets) uv_poll_stop(&s->poll);
   uint64_t next_loop = 0, next_control = 0;
   while (!stopping) {

@@ -2,7 +2,7 @@
 //
 // `animera serve`: the engine (server/engine.h) on a libuv event loop. Each listening socket is a
 // uv_poll_t driving our own batched system calls (recvmmsg until the socket is drained, one sendmmsg per
-// batch), rig builds go to libuv's thread pool, SIGINT/SIGTERM stop the loop, SIGHUP reloads the
+// batch), retarget builds go to libuv's thread pool, SIGINT/SIGTERM stop the loop, SIGHUP reloads the
 // configuration (a bad one keeps the old and says why), and a timer drives expiry and the stats line.
 // While all frames arrive on one ingress socket, the loop waits in that socket's receive call rather
 // than in epoll (one system call to wait and receive instead of two), running libuv every millisecond

@@ -4,13 +4,16 @@
 #include <time.h>
 
 #include <array>
+#include <charconv>
 #include <cinttypes>
+#include <cstring>
 #include <ctime>
 #include <map>
 #include <optional>
 
 #include "tools/recording.h"
 #include "protocols/native/messages.h"
+#include "protocols/osc/osc.h"
 
 namespace animera::tools {
 namespace {
@@ -66,17 +69,184 @@ std::string Utc(uint64_t realtime_ns) {
   return text;
 }
 
+// ---- OSC
+
+constexpr size_t kMessageColumn = 33;  // where a listing line's message starts: "%9s %13s %7s  "
+
+// '/' starts a message, "#bundle\0" a bundle. A FlatBuffers message starts with its root offset, a
+// multiple of 4, so its first byte is never either.
+bool LooksLikeOsc(std::span<const uint8_t> d) {
+  return !d.empty() && (d[0] == '/' || (d.size() >= 8 && std::memcmp(d.data(), "#bundle", 8) == 0));
+}
+
+uint32_t BigEndian32(const uint8_t* p) {
+  return uint32_t{p[0]} << 24 | uint32_t{p[1]} << 16 | uint32_t{p[2]} << 8 | uint32_t{p[3]};
+}
+
+// The fewest digits that read back to the same value (std::to_chars), so "0.95" and not "0.949999988".
+template <class T>
+std::string Shortest(T value) {
+  char text[64];
+  const auto [end, error] = std::to_chars(text, text + sizeof text, value);
+  return error == std::errc() ? std::string(text, end) : "?";
+}
+
+std::string Quoted(std::string_view s, char quote = '"') {
+  std::string out(1, quote);
+  for (const char c : s) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == quote || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (u < 0x20 || u == 0x7f) {
+      out += Printf("\\x%02x", u);
+    } else {
+      out += c;  // UTF-8 as it is: VRM bone names need not be ASCII
+    }
+  }
+  return out + quote;
+}
+
+// 1 is "immediately"; a time after 1970 is shown in UTC to the microsecond; anything else as its bits.
+std::string TimeTagText(osc::TimeTag t) {
+  if (t == osc::kImmediately) return "immediately";
+  constexpr uint64_t kUnixEpoch = 2'208'988'800;  // 1970-01-01 in NTP seconds (since 1900)
+  const uint64_t seconds = t >> 32;
+  if (seconds < kUnixEpoch) return Hex(t);
+  const time_t unix_seconds = static_cast<time_t>(seconds - kUnixEpoch);
+  tm u{};
+  gmtime_r(&unix_seconds, &u);
+  char text[64];
+  std::strftime(text, sizeof text, "%Y-%m-%d %H:%M:%S", &u);
+  return Printf("%s.%06u UTC", text, static_cast<unsigned>(((t & 0xffffffffu) * 1'000'000) >> 32));
+}
+
+std::string BlobText(std::span<const uint8_t> blob) {
+  constexpr size_t kShown = 32;
+  std::string out = Printf("blob[%zu]:", blob.size());
+  for (size_t i = 0; i < std::min(blob.size(), kShown); ++i) out += Printf("%02x", blob[i]);
+  return blob.size() > kShown ? out + "..." : out;
+}
+
+// A message as one line: address, type tags with their ',', then each argument after a space.
+std::string MessageText(const osc::Message& m, osc::Arguments a) {
+  std::string out = std::string(m.address) + " ," + std::string(m.type_tags);
+  while (a.remaining() > 0) {
+    out += ' ';
+    switch (a.next_tag()) {
+      case 'i': { int32_t v = 0; a.NextInt(v); out += std::to_string(v); break; }
+      case 'f': { float v = 0; a.NextFloat(v); out += Shortest(v); break; }
+      case 's': { std::string_view v; a.NextString(v); out += Quoted(v); break; }
+      case 'S': { std::string_view v; a.NextSymbol(v); out += Quoted(v); break; }
+      case 'b': { std::span<const uint8_t> v; a.NextBlob(v); out += BlobText(v); break; }
+      case 'h': { int64_t v = 0; a.NextInt64(v); out += std::to_string(v); break; }
+      case 't': { osc::TimeTag v = 0; a.NextTimeTag(v); out += Hex(v); break; }
+      case 'd': { double v = 0; a.NextDouble(v); out += Shortest(v); break; }
+      case 'c': { char v = 0; a.NextChar(v); out += Quoted(std::string_view(&v, 1), '\''); break; }
+      case 'r': { uint32_t v = 0; a.NextRgba(v); out += Printf("0x%08" PRIx32, v); break; }
+      case 'm': { uint32_t v = 0; a.NextMidi(v); out += Printf("0x%08" PRIx32, v); break; }
+      case 'T': case 'F': { bool v = false; a.NextBool(v); out += v ? "true" : "false"; break; }
+      case 'N': a.NextNil(); out += "nil"; break;
+      case 'I': a.NextInfinitum(); out += "infinitum"; break;
+      case '[': a.NextArrayBegin(); out += '['; break;
+      case ']': a.NextArrayEnd(); out += ']'; break;
+      default:  // the reader accepts no other tag; should one appear, it is not read as a value
+        if (!a.Skip()) return out;
+        out += '?';
+        break;
+    }
+  }
+  return out;
+}
+
+// What the VMC messages of one datagram amount to: "VMC: root, 18 bones" or "VMC: 14 bones, OK 1,
+// T 0.35, Apply".
+struct VmcTally {
+  uint64_t roots = 0, bones = 0, blends = 0, applies = 0, other = 0;
+  std::optional<int32_t> ok;
+  std::optional<float> time;
+
+  void Add(const osc::Message& m, osc::Arguments a) {
+    const std::string_view address = m.address;
+    if (!address.starts_with("/VMC/")) return;
+    int32_t i = 0;
+    float f = 0;
+    if (address == "/VMC/Ext/Bone/Pos") {
+      ++bones;
+    } else if (address == "/VMC/Ext/Root/Pos") {
+      ++roots;
+    } else if (address == "/VMC/Ext/Blend/Val") {
+      ++blends;
+    } else if (address == "/VMC/Ext/Blend/Apply") {
+      ++applies;
+    } else if (address == "/VMC/Ext/OK" && a.NextInt(i)) {
+      ok = i;
+    } else if (address == "/VMC/Ext/T" && a.NextFloat(f)) {
+      time = f;
+    } else {
+      ++other;
+    }
+  }
+
+  std::string Text() const {
+    std::vector<std::string> parts;
+    const auto count = [&](uint64_t n, const char* one, const char* many) {
+      if (n == 1) parts.emplace_back(one);
+      if (n > 1) parts.push_back(Printf("%" PRIu64 " %s", n, many));
+    };
+    count(roots, "root", "roots");
+    count(bones, "1 bone", "bones");
+    count(blends, "1 blend shape value", "blend shape values");
+    if (ok) parts.push_back(Printf("OK %d", *ok));
+    if (time) parts.push_back("T " + Shortest(*time));
+    count(other, "1 other VMC message", "other VMC messages");
+    count(applies, "Apply", "Applies");
+    if (parts.empty()) return "";
+    return "VMC: " + Join(parts);
+  }
+};
+
+struct OscLine {
+  size_t depth;  // 0: the datagram itself (on the record's line); each bundle adds 1
+  std::string text;
+};
+
+// Walks a packet osc::Validate accepted, so every element size in it is trusted: appends a line per
+// bundle and message to `lines`, calls on_message(message, arguments) for each message in order, and
+// returns how many messages the packet holds. Each message is read by osc::Read on its own bytes.
+template <class F>
+size_t WalkOsc(std::span<const uint8_t> packet, size_t depth, std::vector<OscLine>& lines, F& on_message) {
+  if (packet[0] == '/') {
+    osc::Read(packet, [&](const osc::Message& m, osc::Arguments a) {
+      lines.push_back({depth, MessageText(m, a)});
+      on_message(m, a);
+    });
+    return 1;
+  }
+  const size_t at = lines.size();
+  lines.push_back({depth, ""});
+  size_t messages = 0;
+  for (size_t i = osc::kBundleHeaderSize; i < packet.size();) {
+    const size_t size = BigEndian32(packet.data() + i);
+    messages += WalkOsc(packet.subspan(i + osc::kElementPrefixSize, size), depth + 1, lines, on_message);
+    i += osc::kElementPrefixSize + size;
+  }
+  const osc::TimeTag time_tag = uint64_t{BigEndian32(packet.data() + 8)} << 32 | BigEndian32(packet.data() + 12);
+  lines[at].text = Printf("OSC bundle (time tag %s): %zu message%s", TimeTagText(time_tag).c_str(), messages,
+                          messages == 1 ? "" : "s");
+  return messages;
+}
+
+// ---- The listing and the CSV
+
 class Dumper {
  public:
   Dumper(const DumpOptions& options, std::FILE* out) : options_(options), out_(out) {}
 
+  // The CSV's header waits for its first frame, which chooses the layout (Summary writes the native
+  // one when there was none).
   void Header(const std::string& path, const RecordingInfo& info) {
-    if (options_.csv) {
-      std::fputs("frame,joint,qx,qy,qz,qw,px,py,pz,sequence,capture_time_ns,source_send_time_ns,"
-                 "server_receive_time_ns,server_send_time_ns,arrival_ns,stream\n",
-                 out_);
-      return;
-    }
+    if (options_.csv) return;
     std::fprintf(out_, "recording %s: format %u, created %s\ndescription: %s\n", path.c_str(), info.version,
                  Utc(info.created_realtime_ns).c_str(), info.description.c_str());
     std::fprintf(out_, "%9s %13s %7s  %s\n", "record", "time (s)", "bytes", "message");
@@ -87,6 +257,10 @@ class Dumper {
     last_arrival_ = record.arrival_ns;
     bytes_ += record.payload.size();
     const native::Inspection inspection = native::Inspect(record.payload);
+    if (inspection.drop != DropReason::kNone && LooksLikeOsc(record.payload)) {
+      AddOsc(record, report);
+      return;
+    }
     const bool valid = inspection.drop == DropReason::kNone;
     const MessageKind kind = valid ? inspection.kind : MessageKind::kUnknown;
     ++counts_[static_cast<size_t>(kind)];
@@ -99,9 +273,7 @@ class Dumper {
       if (valid && kind == MessageKind::kTargetFrame) TargetRows(*flatbuffers::GetRoot<fb::TargetFrame>(data), record, report);
       return;
     }
-    const double t = static_cast<double>(static_cast<int64_t>(record.arrival_ns - *first_arrival_)) / 1e9;
-    const std::string what = valid ? Describe(kind, data, record.arrival_ns) : Garbage(record.payload, inspection);
-    std::fprintf(out_, "%9" PRIu64 " %13.6f %7zu  %s\n", record.index, t, record.payload.size(), what.c_str());
+    Line(record, valid ? Describe(kind, data, record.arrival_ns) : Garbage(record.payload, inspection));
   }
 
   void Problem(const std::string& message) {
@@ -109,18 +281,91 @@ class Dumper {
   }
 
   void Summary(const DumpReport& report) {
-    if (options_.csv) return;
-    std::string kinds;
-    for (size_t k = 0; k < kKinds; ++k) {
-      if (counts_[k] == 0) continue;
-      kinds += Printf("%s%" PRIu64 " %s", kinds.empty() ? "" : ", ", counts_[k], KindName(static_cast<MessageKind>(k)));
+    if (options_.csv) {
+      UseLayout(Layout::kNative);
+      return;
     }
+    std::string kinds;
+    const auto add = [&](uint64_t n, const std::string& what) {
+      if (n > 0) kinds += Printf("%s%" PRIu64 " %s", kinds.empty() ? "" : ", ", n, what.c_str());
+    };
+    for (size_t k = 0; k < kKinds; ++k) {
+      if (k == static_cast<size_t>(MessageKind::kUnknown)) continue;
+      add(counts_[k], KindName(static_cast<MessageKind>(k)));
+    }
+    add(report.osc, report.vmc_frames > 0 ? Printf("OSC (%" PRIu64 " VMC frames)", report.vmc_frames) : "OSC");
+    add(counts_[static_cast<size_t>(MessageKind::kUnknown)], KindName(MessageKind::kUnknown));
     const double span = first_arrival_ ? static_cast<double>(last_arrival_ - *first_arrival_) / 1e9 : 0.0;
     std::fprintf(out_, "summary: %" PRIu64 " records (%" PRIu64 " bytes of datagrams) over %.6f s%s%s%s\n", report.records,
                  bytes_, span, kinds.empty() ? "" : ": ", kinds.c_str(), report.lost ? "; part of the file was lost" : "");
   }
 
  private:
+  enum class Layout { kNone, kNative, kVmc };
+
+  // The CSV's layout is the first frame's; true when `layout` is it.
+  bool UseLayout(Layout layout) {
+    if (layout_ == Layout::kNone) {
+      layout_ = layout;
+      std::fputs(layout == Layout::kVmc ? "record,frame,arrival_ns,bone,px,py,pz,qx,qy,qz,qw\n"
+                                        : "frame,joint,qx,qy,qz,qw,px,py,pz,sequence,capture_time_ns,source_send_time_ns,"
+                                          "server_receive_time_ns,server_send_time_ns,arrival_ns,stream\n",
+                 out_);
+    }
+    return layout_ == layout;
+  }
+
+  void Line(const Record& record, const std::string& what) {
+    const double t = static_cast<double>(static_cast<int64_t>(record.arrival_ns - *first_arrival_)) / 1e9;
+    std::fprintf(out_, "%9" PRIu64 " %13.6f %7zu  %s\n", record.index, t, record.payload.size(), what.c_str());
+  }
+
+  void AddOsc(const Record& record, DumpReport& report) {
+    const osc::ReadStatus status = osc::Validate(record.payload);
+    if (!status.ok()) {
+      ++counts_[static_cast<size_t>(MessageKind::kUnknown)];
+      ++report.not_messages;
+      if (!options_.csv) {
+        Line(record, "not a message: " + std::string(osc::ReadResultDescription(status.result)) +
+                         Printf(" (OSC, at byte %zu)", status.offset));
+      }
+      return;
+    }
+    ++report.osc;
+    VmcTally tally;
+    const auto on_message = [&](const osc::Message& m, osc::Arguments a) {
+      tally.Add(m, a);
+      if (m.address == "/VMC/Ext/Blend/Apply") ++report.vmc_frames;  // after the frame's rows: they share its number
+      if (options_.csv && m.address == "/VMC/Ext/Bone/Pos") BoneRow(record, a, report);
+    };
+    lines_.clear();
+    WalkOsc(record.payload, 0, lines_, on_message);
+    if (options_.csv) return;
+    if (const std::string vmc = tally.Text(); !vmc.empty() && lines_.size() > 1) lines_[0].text += "; " + vmc;
+    Line(record, lines_[0].text);
+    for (size_t i = 1; i < lines_.size(); ++i) {
+      std::fprintf(out_, "%*s%s\n", static_cast<int>(kMessageColumn + 2 * lines_[i].depth), "", lines_[i].text.c_str());
+    }
+  }
+
+  void BoneRow(const Record& record, osc::Arguments a, DumpReport& report) {
+    std::string_view name;
+    float v[7];
+    bool read = a.NextString(name);
+    for (float& f : v) read = read && a.NextFloat(f);
+    if (!read) {
+      ++report.unreadable_bones;
+      return;
+    }
+    if (!UseLayout(Layout::kVmc)) {
+      ++report.other_layout;
+      return;
+    }
+    std::fprintf(out_, "%" PRIu64 ",%" PRIu64 ",%" PRIu64 ",%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", record.index,
+                 report.vmc_frames, record.arrival_ns, CsvField(name).c_str(), v[0], v[1], v[2], v[3], v[4], v[5], v[6]);
+    ++report.vmc_rows;
+  }
+
   // Joint names for the CSV, from the announcements and acks recorded so far.
   void Learn(MessageKind kind, const uint8_t* data) {
     if (kind == MessageKind::kSkeletonAnnouncement) {
@@ -143,6 +388,10 @@ class Dumper {
 
   void Rows(std::span<const Quat> rotations, const std::vector<std::string>* names, int root, Vec3 root_position,
             const Times& t, std::string_view stream, DumpReport& report) {
+    if (!UseLayout(Layout::kNative)) {
+      ++report.other_layout;
+      return;
+    }
     const bool named = names != nullptr && names->size() == rotations.size();
     if (!named) ++report.unnamed_frames;
     const std::string quoted = CsvField(stream);
@@ -266,6 +515,8 @@ class Dumper {
   std::optional<uint64_t> first_arrival_;
   uint64_t last_arrival_ = 0, bytes_ = 0, frames_written_ = 0;
   std::array<uint64_t, kKinds> counts_{};
+  Layout layout_ = Layout::kNone;
+  std::vector<OscLine> lines_;  // of the OSC record being listed
   std::map<std::string, std::vector<std::string>, std::less<>> source_names_, target_names_;
 };
 

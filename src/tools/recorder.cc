@@ -10,6 +10,8 @@
 
 #include <flatbuffers/flatbuffers.h>
 
+#include "protocols/osc/osc.h"
+
 namespace animera::tools {
 namespace {
 
@@ -18,6 +20,24 @@ static_assert(kMaxPayload == kMaxDatagram, "a recording holds any datagram the p
 
 bool HasIdentifier(std::span<const uint8_t> d, const char* identifier) {
   return d.size() >= 8 && std::memcmp(d.data() + 4, identifier, 4) == 0;
+}
+
+// '/' starts an OSC message and "#bundle\0" a bundle; a FlatBuffers message, starting with its root
+// offset (a multiple of 4), never starts with either.
+bool LooksLikeOsc(std::span<const uint8_t> d) {
+  return !d.empty() && (d[0] == '/' || (d.size() >= 8 && std::memcmp(d.data(), "#bundle", 8) == 0));
+}
+
+// Counts a valid OSC datagram and the VMC frames it ends; osc::Read validates it first and allocates
+// nothing.
+void CountOsc(std::span<const uint8_t> d, RecordReport& r) {
+  uint64_t applies = 0;
+  const osc::ReadStatus status = osc::Read(d, [&](const osc::Message& m, osc::Arguments) {
+    if (m.address == "/VMC/Ext/Blend/Apply") ++applies;
+  });
+  if (!status.ok()) return;
+  ++r.osc;
+  r.vmc_frames += applies;
 }
 
 std::string SizeText(uint64_t n) {
@@ -36,10 +56,20 @@ std::string SizeText(uint64_t n) {
 
 std::string RecordReport::Format() const {
   char text[512];
-  std::snprintf(text, sizeof text, "recorded %llu records (%s) in %.3f s: %llu frames, %llu acks",
-                static_cast<unsigned long long>(records), SizeText(bytes).c_str(), static_cast<double>(duration_ns) / 1e9,
-                static_cast<unsigned long long>(frames), static_cast<unsigned long long>(acks));
+  std::snprintf(text, sizeof text, "recorded %llu records (%s) in %.3f s: ", static_cast<unsigned long long>(records),
+                SizeText(bytes).c_str(), static_cast<double>(duration_ns) / 1e9);
   std::string out = text;
+  const bool native = osc == 0 || frames > 0 || acks > 0;
+  if (native) {
+    std::snprintf(text, sizeof text, "%llu frames, %llu acks", static_cast<unsigned long long>(frames),
+                  static_cast<unsigned long long>(acks));
+    out += text;
+  }
+  if (osc > 0) {
+    std::snprintf(text, sizeof text, "%s%llu OSC datagrams, %llu VMC frames (Blend/Apply)", native ? ", " : "",
+                  static_cast<unsigned long long>(osc), static_cast<unsigned long long>(vmc_frames));
+    out += text;
+  }
   if (subscribes > 0) {
     std::snprintf(text, sizeof text, "; %llu subscribes, %llu heartbeats sent", static_cast<unsigned long long>(subscribes),
                   static_cast<unsigned long long>(heartbeats));
@@ -221,7 +251,9 @@ RecordReport Recorder::Run(const std::atomic<bool>* stop) {
           r.failure = a.message();
           break;
         }
-        if (HasIdentifier(d.bytes, fb::TargetFrameIdentifier()) || HasIdentifier(d.bytes, fb::SourceFrameIdentifier())) {
+        if (LooksLikeOsc(d.bytes)) {
+          CountOsc(d.bytes, r);
+        } else if (HasIdentifier(d.bytes, fb::TargetFrameIdentifier()) || HasIdentifier(d.bytes, fb::SourceFrameIdentifier())) {
           ++r.frames;
         } else if (HasIdentifier(d.bytes, fb::SubscriptionAckIdentifier())) {
           ++r.acks;

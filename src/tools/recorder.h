@@ -14,6 +14,10 @@
 //     (an Error ack to a heartbeat: the server restarted; then it resends until answered, however
 //     long), and unsubscribes at the end.
 //
+// The report counts what it recorded by looking at each datagram, never changing it: FlatBuffers
+// messages by their identifier, OSC (VMC) datagrams by validating them (osc::Validate) and counting
+// their /VMC/Ext/Blend/Apply messages, each of which ends a VMC frame.
+//
 // The receive loop allocates nothing per datagram and never waits longer than 100 ms at a time, so the
 // stop flag, the duration and the writer's flush interval are all kept.
 #pragma once
@@ -55,13 +59,17 @@ struct RecordReport {
   uint64_t datagrams = 0;        // received (records plus the ones not recorded)
   uint64_t frames = 0;           // SourceFrames and TargetFrames among the records (by identifier)
   uint64_t acks = 0;             // SubscriptionAcks among the records
+  uint64_t osc = 0;              // valid OSC datagrams among the records (a VMC sender's bundles)
+  uint64_t vmc_frames = 0;       // /VMC/Ext/Blend/Apply messages in them: VMC frames
   uint64_t too_large = 0;        // datagrams over kMaxPayload (or cut by the kernel): not recorded
   uint64_t receive_errors = 0;   // receive calls that failed (ECONNREFUSED while the server is down)
   uint64_t subscribes = 0, heartbeats = 0, send_failures = 0;
   uint64_t duration_ns = 0;
   bool stopped = false;          // by the stop flag (not the duration)
   std::string failure;           // empty: a clean end; else why recording stopped early
-  std::string Format() const;    // "recorded 1234 records (567 KB) in 12.3 s: ..."
+  // "recorded 1234 records (567 KB) in 12.3 s: 1200 frames, 2 acks"; with OSC "...: 40 OSC datagrams,
+  // 10 VMC frames (Blend/Apply)", the native counts then only when there are some.
+  std::string Format() const;
 };
 
 class Recorder {

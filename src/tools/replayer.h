@@ -6,6 +6,11 @@
 // start so the timing never drifts, and waited for with a Pacer. The file is streamed (the reader's
 // window only), read ahead of each wait so reading never delays a send.
 //
+// Nothing in a payload is read or rewritten, so any protocol replays the same way: FlatBuffers
+// messages keep their recorded sessions and sequences, and OSC (VMC) datagrams go out as recorded. Only
+// the sender's address is new (the replay's socket), so a receiver that follows senders by address (the
+// server's VMC input) sees a new sender.
+//
 // A damaged recording is replayed as far as it can be: a damaged record is skipped by resynchronising
 // on the next whole one, a truncated tail ends the pass; each is reported in `problems` and sets
 // `lost`. Send failures (no one listening) are counted, not fatal.

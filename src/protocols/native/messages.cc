@@ -53,7 +53,7 @@ std::vector<std::string> ReadStrings(const flatbuffers::Vector<flatbuffers::Offs
 // The verifier checks only structure, so an axis convention arrives as raw enum bytes and a double.
 // It is held to what ParseAxisConvention accepts from text: an unknown enum value (a newer sender),
 // up and forward on one axis, or a unit that is not positive and finite would make a singular or NaN
-// conversion in the rig. Returns what is wrong, or an empty string.
+// conversion in the retarget. Returns what is wrong, or an empty string.
 std::string AxesProblem(const fb::AxisConvention* axes) {
   if (axes == nullptr) return {};
   const auto known = [](fb::Axis a) { return a >= fb::Axis::MIN && a <= fb::Axis::MAX; };
@@ -189,13 +189,13 @@ void BuildSkeletonAnnouncement(flatbuffers::FlatBufferBuilder& builder, std::str
 void BuildSubscription(flatbuffers::FlatBufferBuilder& builder, const SubscriptionRequest& r) {
   builder.Clear();
   const auto stream = builder.CreateString(r.stream);
-  const auto rig = r.character.empty() ? 0 : builder.CreateString(r.character);
+  const auto character = r.character.empty() ? 0 : builder.CreateString(r.character);
   const auto target = r.target ? WriteSkeleton(builder, *r.target) : 0;
   const auto map = r.joint_map.empty() ? 0 : builder.CreateString(r.joint_map);
   const auto preset = r.preset.empty() ? 0 : builder.CreateString(r.preset);
   const auto axes = r.target_axes ? WriteAxes(builder, *r.target_axes) : 0;
   const auto options = fb::CreateRetargetOptions(builder, r.align_rest_pose, r.root_scale, axes);
-  builder.Finish(fb::CreateSubscription(builder, static_cast<fb::SubscriptionAction>(r.action), stream, r.request_id, rig, target, map, preset, options),
+  builder.Finish(fb::CreateSubscription(builder, static_cast<fb::SubscriptionAction>(r.action), stream, r.request_id, character, target, map, preset, options),
                  fb::SubscriptionIdentifier());
 }
 
