@@ -6,7 +6,7 @@ include(GoogleTest)
 set(ANIMERA_CAPTURE_DIR "/usr/share/assimp/models/BVH" CACHE PATH "Directory holding 01_01.bvh, 01_03.bvh, Boxing_Toes.bvh")
 
 # Shared test code: the world-space oracle, random rigs, paths to test data.
-add_library(animera_test_support STATIC test_support.cc oracle.cc random_rig.cc test_skeletons.cc)
+add_library(animera_test_support STATIC test_support.cc oracle.cc random_rig.cc test_skeletons.cc python_peer.cc)
 target_link_libraries(animera_test_support PUBLIC animera_io GTest::gtest)
 target_compile_definitions(animera_test_support PUBLIC
   ANIMERA_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
@@ -23,7 +23,7 @@ endfunction()
 
 foreach(t
     conventions_test seed_example_test axes_test euler_test skeleton_test
-    bvh_test skeleton_file_test name_families_test joint_map_test
+    bvh_test skeleton_file_test formats_test name_families_test joint_map_test
     rig_builder_test oracle_test kernel_isa_test captures_test seed_rigs_test offline_test)
   animera_test(${t})
 endforeach()
@@ -195,3 +195,56 @@ set_tests_properties(cli.record_rejects_both_modes PROPERTIES WILL_FAIL TRUE)
 
 # The live demo end to end, shortened.
 add_test(NAME cli.demo_short COMMAND animera demo --seconds 1.5)
+
+# The tools with VMC: OSC listing and CSV, and a server's --vmc-out recorded, dumped and replayed to a
+# liblo marionette (Debian's python3-liblo, run with /usr/bin/python3).
+animera_test(vmc_tools_test)
+target_link_libraries(vmc_tools_test PRIVATE animera_tools animera_test_loopback)
+
+# record --listen takes a server's VMC output; dump lists it as OSC and writes the VMC CSV.
+set(vmc_record_dump [=[
+set -e
+rm -f "$3.rec" "$3.out" "$3.serve" "$3.dump" "$3.csv"
+"$1" record --out "$3.rec" --listen 127.0.0.1:0 > "$3.out" &
+record=$!
+i=0
+while ! grep -q "listening on" "$3.out" 2> /dev/null
+do
+  sleep 0.05
+  i=$((i + 1))
+  test $i -lt 100
+done
+port=$(sed -n 's/.*listening on 127.0.0.1:\([0-9]*\).*/\1/p' "$3.out")
+"$1" serve --vmc-out 127.0.0.1:$port --ingress 127.0.0.1:0 --subscribers 127.0.0.1:0 --no-display > "$3.serve" &
+serve=$!
+i=0
+while ! grep -q "^  ingress" "$3.serve" 2> /dev/null
+do
+  sleep 0.05
+  i=$((i + 1))
+  test $i -lt 100
+done
+ingress=$(sed -n 's/^  ingress \(127\.0\.0\.1:[0-9]*\).*/\1/p' "$3.serve")
+"$1" play "$2" --to $ingress --frames 20 --fps 120 --quiet
+sleep 0.3
+kill -INT $serve
+wait $serve
+kill -INT $record
+wait $record
+cat "$3.out"
+grep -q "OSC datagrams, [1-9][0-9]* VMC frames" "$3.out"
+"$1" dump "$3.rec" > "$3.dump"
+head -5 "$3.dump"
+grep -q "^        0      0.000000 .*  OSC bundle (time tag immediately): .*; VMC: root, " "$3.dump"
+grep -q '^                                   /VMC/Ext/Bone/Pos ,sfffffff "Hips" ' "$3.dump"
+grep -q '^                                   /VMC/Ext/Blend/Apply ,$' "$3.dump"
+grep "^summary: " "$3.dump"
+grep -q "^summary: .* OSC ([1-9][0-9]* VMC frames)$" "$3.dump"
+"$1" dump "$3.rec" --csv > "$3.csv"
+head -2 "$3.csv"
+test "$(head -1 "$3.csv")" = "record,frame,arrival_ns,bone,px,py,pz,qx,qy,qz,qw"
+grep -q "^[0-9]*,0,[0-9]*,Hips," "$3.csv"
+]=])
+add_test(NAME cli.vmc_record_dump
+  COMMAND sh -c "${vmc_record_dump}" sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh
+          ${CMAKE_CURRENT_BINARY_DIR}/cli_vmc)

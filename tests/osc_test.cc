@@ -5,13 +5,9 @@
 #include "protocols/osc/osc.h"
 
 #include <arpa/inet.h>
-#include <fcntl.h>
 #include <netinet/in.h>
 #include <poll.h>
-#include <signal.h>
-#include <spawn.h>
 #include <sys/socket.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -26,6 +22,8 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+
+#include "python_peer.h"
 
 #ifndef ANIMERA_TEST_SOURCE_DIR
 #error "define ANIMERA_TEST_SOURCE_DIR as the tests directory (it holds osc/liblo_peer.py)"
@@ -556,73 +554,8 @@ TEST(OscWriter, SplitsBonesIntoBundlesOfAtMost1200Bytes) {
 
 // ---- Cross-check with liblo
 
-constexpr const char* kPython = "/usr/bin/python3";
 const std::string kPeerScript = ANIMERA_TEST_SOURCE_DIR "/osc/liblo_peer.py";
 constexpr auto kPeerTimeout = std::chrono::seconds(5);
-
-// liblo_peer.py as a child process, its stdout read line by line against a deadline. Killed and reaped
-// on destruction, so a stuck peer never outlives the test.
-class Peer {
- public:
-  explicit Peer(const std::vector<std::string>& args) {
-    std::vector<std::string> words = {kPython, "-u", kPeerScript};
-    words.insert(words.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (std::string& word : words) argv.push_back(word.data());
-    argv.push_back(nullptr);
-    int fds[2];
-    if (::pipe2(fds, O_CLOEXEC) != 0) return;
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_adddup2(&actions, fds[1], STDOUT_FILENO);
-    const int rc = posix_spawn(&pid_, kPython, &actions, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&actions);
-    ::close(fds[1]);
-    if (rc != 0) {
-      pid_ = -1;
-      ::close(fds[0]);
-      error_ = std::strerror(rc);
-      return;
-    }
-    out_ = fds[0];
-  }
-  ~Peer() {
-    if (out_ >= 0) ::close(out_);
-    if (pid_ > 0) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-    }
-  }
-
-  bool started() const { return out_ >= 0; }
-  const std::string& error() const { return error_; }
-
-  // The next line without its '\n'; nullopt at the end of output or at the deadline.
-  std::optional<std::string> ReadLine(Clock::time_point deadline) {
-    for (;;) {
-      if (const size_t end = pending_.find('\n'); end != std::string::npos) {
-        std::string line = pending_.substr(0, end);
-        pending_.erase(0, end + 1);
-        return line;
-      }
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
-      pollfd p{out_, POLLIN, 0};
-      if (left <= 0 || ::poll(&p, 1, static_cast<int>(left)) <= 0) return std::nullopt;
-      char chunk[4096];
-      const ssize_t n = ::read(out_, chunk, sizeof chunk);
-      if (n <= 0) {
-        if (pending_.empty()) return std::nullopt;
-        return std::exchange(pending_, {});
-      }
-      pending_.append(chunk, static_cast<size_t>(n));
-    }
-  }
-
- private:
-  pid_t pid_ = -1;
-  int out_ = -1;
-  std::string pending_, error_;
-};
 
 class LoopbackSocket {
  public:
@@ -672,21 +605,11 @@ class LoopbackSocket {
   bool bound_ = false;
 };
 
-// Fails (never skips) without the peer: CI installs python3-liblo, and a cross-check that silently does
-// not run checks nothing.
-::testing::AssertionResult PeerAvailable() {
-  if (::access(kPython, X_OK) != 0) {
-    return ::testing::AssertionFailure() << kPython << " is missing: the OSC cross-check needs Debian's python3 "
-                                         << "and python3-liblo (apt install python3-liblo)";
-  }
-  if (::access(kPeerScript.c_str(), R_OK) != 0) return ::testing::AssertionFailure() << kPeerScript << " is missing";
-  return ::testing::AssertionSuccess();
-}
 
 TEST(OscLiblo, LibloDecodesOurWriter) {
-  ASSERT_TRUE(PeerAvailable());
-  Peer peer({"receive"});
-  ASSERT_TRUE(peer.started()) << "cannot run " << kPython << ": " << peer.error();
+  ASSERT_TRUE(test::PythonPeerAvailable(kPeerScript));
+  test::PythonPeer peer(kPeerScript, {"receive"});
+  ASSERT_TRUE(peer.started()) << "cannot run " << test::kSystemPython << ": " << peer.error();
   const auto deadline = Clock::now() + kPeerTimeout;
   const std::optional<std::string> hello = peer.ReadLine(deadline);
   ASSERT_TRUE(hello.has_value()) << "the liblo peer printed nothing in time (its stderr is above)";
@@ -773,11 +696,11 @@ TEST(OscLiblo, LibloDecodesOurWriter) {
 }
 
 TEST(OscLiblo, ReaderDecodesLiblo) {
-  ASSERT_TRUE(PeerAvailable());
+  ASSERT_TRUE(test::PythonPeerAvailable(kPeerScript));
   LoopbackSocket socket;
   ASSERT_TRUE(socket.bound());
-  Peer peer({"send", std::to_string(socket.port())});
-  ASSERT_TRUE(peer.started()) << "cannot run " << kPython << ": " << peer.error();
+  test::PythonPeer peer(kPeerScript, {"send", std::to_string(socket.port())});
+  ASSERT_TRUE(peer.started()) << "cannot run " << test::kSystemPython << ": " << peer.error();
   const auto deadline = Clock::now() + kPeerTimeout;
   const std::optional<std::string> done = peer.ReadLine(deadline);
   ASSERT_TRUE(done.has_value()) << "the liblo peer printed nothing in time (its stderr is above)";

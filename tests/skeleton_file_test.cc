@@ -332,56 +332,5 @@ TEST(SkeletonFile, SurvivesRandomEdits) {
   }
 }
 
-// --- Choosing the parser ---------------------------------------------------------------------------
-
-TEST(SkeletonFile, LoadAnySkeletonPicksBvhByContent) {
-  Result<CharacterFile> cmu = LoadCharacter(Capture("01_01.bvh"), false);
-  ASSERT_TRUE(cmu.ok()) << cmu.message();
-  EXPECT_EQ(cmu->skeleton.size(), 31u);
-  EXPECT_EQ(cmu->skeleton.axes(), kBvhAxes);
-  // The file's own channels come along, for writing BVH back in the same layout.
-  ASSERT_EQ(cmu->channels.size(), 31u);
-  EXPECT_EQ(cmu->channels[0].channels.size(), 6u);
-  EXPECT_EQ(cmu->channels[1].channels[0], Channel::kZrotation);
-  // A byte order mark, blank lines and indentation before HIERARCHY, and no MOTION section.
-  Result<CharacterFile> loaded = LoadCharacter(TestData("formats/hierarchy_only.bvh"), false);
-  ASSERT_TRUE(loaded.ok()) << loaded.message();
-  const Skeleton& bare = loaded->skeleton;
-  ASSERT_EQ(bare.size(), 2u);
-  EXPECT_EQ(bare[1].name, "Spine");
-  ASSERT_TRUE(bare[1].end_site.has_value());
-  EXPECT_EQ(*bare[1].end_site, Vec3(0, 30, 0));
-}
-
-TEST(SkeletonFile, LoadAnySkeletonPicksNativeByContent) {
-  Result<CharacterFile> native = LoadCharacter(TestData("formats/humanoid.skel"), false);
-  ASSERT_TRUE(native.ok()) << native.message();
-  EXPECT_EQ(native->skeleton.name(), "HumanIK");
-  EXPECT_EQ(native->skeleton.size(), 6u);
-  // A .skel file's channel orders become rotation-only BVH channels.
-  ASSERT_EQ(native->channels.size(), 6u);
-  EXPECT_EQ(native->channels[0].channels.size(), 3u);
-
-  // The name does not decide: native content in a .bvh file is read as native, and the other way round.
-  const std::string dir = ::testing::TempDir();
-  const std::string native_path = dir + "/animera_skeleton_file_test_native.bvh";
-  ASSERT_TRUE(WriteFile(native_path, kExample).ok());
-  Result<CharacterFile> renamed = LoadCharacter(native_path, false);
-  ASSERT_TRUE(renamed.ok()) << renamed.message();
-  EXPECT_EQ(renamed->skeleton.name(), "HumanIK");
-  const std::string broken_path = dir + "/animera_skeleton_file_test_broken.skel";
-  ASSERT_TRUE(WriteFile(broken_path, "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0\n").ok());
-  Result<CharacterFile> broken = LoadCharacter(broken_path, false);
-  ASSERT_FALSE(broken.ok());
-  EXPECT_TRUE(Mentions(broken.message(), broken_path + ":4:"));
-  EXPECT_TRUE(Mentions(broken.message(), "OFFSET"));
-  std::filesystem::remove(native_path);
-  std::filesystem::remove(broken_path);
-
-  Result<CharacterFile> missing = LoadCharacter("/nonexistent/rig.skel", false);
-  ASSERT_FALSE(missing.ok());
-  EXPECT_TRUE(Mentions(missing.message(), "/nonexistent/rig.skel"));
-}
-
 }  // namespace
 }  // namespace animera

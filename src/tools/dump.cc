@@ -73,12 +73,6 @@ std::string Utc(uint64_t realtime_ns) {
 
 constexpr size_t kMessageColumn = 33;  // where a listing line's message starts: "%9s %13s %7s  "
 
-// '/' starts a message, "#bundle\0" a bundle. A FlatBuffers message starts with its root offset, a
-// multiple of 4, so its first byte is never either.
-bool LooksLikeOsc(std::span<const uint8_t> d) {
-  return !d.empty() && (d[0] == '/' || (d.size() >= 8 && std::memcmp(d.data(), "#bundle", 8) == 0));
-}
-
 uint32_t BigEndian32(const uint8_t* p) {
   return uint32_t{p[0]} << 24 | uint32_t{p[1]} << 16 | uint32_t{p[2]} << 8 | uint32_t{p[3]};
 }
@@ -257,7 +251,7 @@ class Dumper {
     last_arrival_ = record.arrival_ns;
     bytes_ += record.payload.size();
     const native::Inspection inspection = native::Inspect(record.payload);
-    if (inspection.drop != DropReason::kNone && LooksLikeOsc(record.payload)) {
+    if (inspection.drop != DropReason::kNone && osc::LooksLikeOsc(record.payload)) {
       AddOsc(record, report);
       return;
     }

@@ -22,12 +22,6 @@ bool HasIdentifier(std::span<const uint8_t> d, const char* identifier) {
   return d.size() >= 8 && std::memcmp(d.data() + 4, identifier, 4) == 0;
 }
 
-// '/' starts an OSC message and "#bundle\0" a bundle; a FlatBuffers message, starting with its root
-// offset (a multiple of 4), never starts with either.
-bool LooksLikeOsc(std::span<const uint8_t> d) {
-  return !d.empty() && (d[0] == '/' || (d.size() >= 8 && std::memcmp(d.data(), "#bundle", 8) == 0));
-}
-
 // Counts a valid OSC datagram and the VMC frames it ends; osc::Read validates it first and allocates
 // nothing.
 void CountOsc(std::span<const uint8_t> d, RecordReport& r) {
@@ -251,7 +245,7 @@ RecordReport Recorder::Run(const std::atomic<bool>* stop) {
           r.failure = a.message();
           break;
         }
-        if (LooksLikeOsc(d.bytes)) {
+        if (osc::LooksLikeOsc(d.bytes)) {
           CountOsc(d.bytes, r);
         } else if (HasIdentifier(d.bytes, fb::TargetFrameIdentifier()) || HasIdentifier(d.bytes, fb::SourceFrameIdentifier())) {
           ++r.frames;

@@ -439,4 +439,8 @@ size_t Writer::AddBlob(std::span<const uint8_t> value) {
   return static_cast<size_t>(at - buffer_.data());
 }
 
+bool LooksLikeOsc(std::span<const uint8_t> d) {
+  return !d.empty() && (d[0] == '/' || (d.size() >= 8 && std::memcmp(d.data(), "#bundle", 8) == 0));
+}
+
 }  // namespace animera::osc

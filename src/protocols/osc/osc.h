@@ -123,6 +123,11 @@ class Visitor {
   ~Visitor() = default;
 };
 
+// True when a datagram starts as OSC does: '/' (a message) or "#bundle\0" (a bundle). A cheap test of
+// the first bytes, to tell OSC from other protocols (a FlatBuffers message starts with its root offset,
+// a multiple of 4, so never with either); Read validates the rest.
+bool LooksLikeOsc(std::span<const uint8_t> datagram);
+
 // Validates the whole datagram, then, only if it is valid, calls the visitor for each message in order
 // (depth first through nested bundles). A datagram that fails anywhere delivers nothing.
 ReadStatus Read(std::span<const uint8_t> datagram, Visitor& visitor);
