@@ -5,6 +5,14 @@
 add_library(animera_bench_kernels STATIC kernel_competitors.cc kernel_table.cc synthetic_rig.cc)
 target_include_directories(animera_bench_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(animera_bench_kernels PUBLIC animera_rig)
+# The GLM competitor once per ISA, compiled with the flags of the kernel backend it is timed against and
+# under the same condition as the backends (src/kernel/CMakeLists.txt); glm_view.h says how GLM's
+# inline templates are kept from leaking out of these files.
+if(NOT ANIMERA_SCALAR_REFERENCE AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+  target_sources(animera_bench_kernels PRIVATE glm_avx2.cc glm_avx512.cc)
+  set_source_files_properties(glm_avx2.cc PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+  set_source_files_properties(glm_avx512.cc PROPERTIES COMPILE_OPTIONS "-mavx512f;-mavx512vl;-mavx512dq;-mfma")
+endif()
 
 # The network benchmarks: the server against a raw relay doing no work, in the same run.
 add_library(animera_bench_network STATIC latency_bench.cc throughput_bench.cc raw_relay.cc svg_plot.cc)

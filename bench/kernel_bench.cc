@@ -1,25 +1,29 @@
 // SPDX-License-Identifier: MIT
 //
 // Google Benchmark program for the retarget kernel and its competitors (see kernel_competitors.h).
-// Items processed are joints, so the rates compare directly across joint counts.
+// Items processed are joints, so the rates compare directly across joint counts. The GLM loop and the
+// kernel run once per ISA this CPU supports (Glm/avx2/150 against Kernel/avx2/150), each compiled for
+// that ISA, so each pair compares code built for the same instructions.
 #include <benchmark/benchmark.h>
 
 #include <map>
+#include <string>
+#include <utility>
 
 #include "kernel_competitors.h"
 
 namespace animera::bench {
 namespace {
 
-const KernelBenchRig& RigFor(size_t joints) {
-  static std::map<size_t, KernelBenchRig> rigs;
-  auto it = rigs.find(joints);
-  if (it == rigs.end()) it = rigs.emplace(joints, MakeKernelBenchRig(joints, BestIsa())).first;
+const KernelBenchRig& RigFor(size_t joints, Isa isa) {
+  static std::map<std::pair<size_t, Isa>, KernelBenchRig> rigs;
+  auto it = rigs.find({joints, isa});
+  if (it == rigs.end()) it = rigs.emplace(std::pair{joints, isa}, MakeKernelBenchRig(joints, isa)).first;
   return it->second;
 }
 
 void Naive(benchmark::State& state) {
-  const KernelBenchRig& rig = RigFor(static_cast<size_t>(state.range(0)));
+  const KernelBenchRig& rig = RigFor(static_cast<size_t>(state.range(0)), BestIsa());
   std::vector<Quat> target(rig.pose.size());
   NaiveScratch scratch;
   for (auto _ : state) {
@@ -30,8 +34,8 @@ void Naive(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * state.range(0));
 }
 
-void Glm(benchmark::State& state) {
-  const KernelBenchRig& rig = RigFor(static_cast<size_t>(state.range(0)));
+void Glm(benchmark::State& state, Isa isa) {
+  const KernelBenchRig& rig = RigFor(static_cast<size_t>(state.range(0)), isa);
   std::vector<Quat> target(rig.pose.size());
   for (auto _ : state) {
     RetargetGlm(rig, rig.pose, target);
@@ -41,10 +45,9 @@ void Glm(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * state.range(0));
 }
 
-void Kernel(benchmark::State& state) {
-  const KernelBenchRig& rig = RigFor(static_cast<size_t>(state.range(0)));
+void Kernel(benchmark::State& state, Isa isa) {
+  const KernelBenchRig& rig = RigFor(static_cast<size_t>(state.range(0)), isa);
   std::vector<Quat> target(rig.pose.size());
-  state.SetLabel(std::string(IsaName(rig.rig.table.isa)));
   for (auto _ : state) {
     RetargetKernel(rig, rig.pose, target);
     benchmark::DoNotOptimize(target.data());
@@ -61,6 +64,7 @@ void KernelCold(benchmark::State& state) {
   std::vector<KernelBenchRig> rigs;
   for (size_t i = 0; i < copies; ++i) rigs.push_back(MakeKernelBenchRig(joints, BestIsa(), static_cast<uint32_t>(i + 1)));
   std::vector<Quat> target(joints);
+  state.SetLabel(std::string(IsaName(rigs.front().rig.table.isa)));
   size_t next = 0;
   for (auto _ : state) {
     const KernelBenchRig& rig = rigs[next];
@@ -73,7 +77,7 @@ void KernelCold(benchmark::State& state) {
 }
 
 void Memcpy(benchmark::State& state) {
-  const KernelBenchRig& rig = RigFor(static_cast<size_t>(state.range(0)));
+  const KernelBenchRig& rig = RigFor(static_cast<size_t>(state.range(0)), BestIsa());
   std::vector<Quat> target(rig.pose.size());
   for (auto _ : state) {
     CopyMemcpy(rig.pose, target);
@@ -83,13 +87,26 @@ void Memcpy(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * state.range(0));
 }
 
-BENCHMARK(Naive)->Arg(16)->Arg(150)->Arg(1024);
-BENCHMARK(Glm)->Arg(16)->Arg(150)->Arg(1024);
-BENCHMARK(Kernel)->Arg(16)->Arg(150)->Arg(1024);
-BENCHMARK(KernelCold)->Arg(150);
-BENCHMARK(Memcpy)->Arg(16)->Arg(150)->Arg(1024);
+// Registered at run time: only the ISAs this CPU runs get GLM and kernel cases.
+void RegisterAll() {
+  benchmark::RegisterBenchmark("Naive", Naive)->Arg(16)->Arg(150)->Arg(1024);
+  for (Isa isa : SupportedIsas()) {
+    const std::string name(IsaName(isa));
+    benchmark::RegisterBenchmark(("Glm/" + name).c_str(), Glm, isa)->Arg(16)->Arg(150)->Arg(1024);
+    benchmark::RegisterBenchmark(("Kernel/" + name).c_str(), Kernel, isa)->Arg(16)->Arg(150)->Arg(1024);
+  }
+  benchmark::RegisterBenchmark("KernelCold", KernelCold)->Arg(150);
+  benchmark::RegisterBenchmark("Memcpy", Memcpy)->Arg(16)->Arg(150)->Arg(1024);
+}
 
 }  // namespace
 }  // namespace animera::bench
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  animera::bench::RegisterAll();
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

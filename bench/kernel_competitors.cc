@@ -8,6 +8,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/matrix.hpp>
 
+#include "glm_view.h"
 #include "kernel/block_view.h"
 #include "kernel/retarget_job.h"
 #include "synthetic_rig.h"
@@ -90,6 +91,24 @@ void RetargetNaive(const KernelBenchRig& r, std::span<const Quat> source, std::s
 }
 
 void RetargetGlm(const KernelBenchRig& r, std::span<const Quat> source, std::span<Quat> target) {
+  static_assert(sizeof(glm::quat) == sizeof(Quat));
+#if defined(ANIMERA_HAVE_X86_SIMD)
+  // The rig was built for a supported ISA, so its GLM loop runs here too.
+  const Isa isa = r.rig.table.isa;
+  if (isa == Isa::kAvx2 || isa == Isa::kAvx512) {
+    const GlmView view{reinterpret_cast<const float*>(r.a.data()), reinterpret_cast<const float*>(r.c.data()),
+                       r.read.data(), target.size()};
+    const float* in = reinterpret_cast<const float*>(source.data());
+    float* out = reinterpret_cast<float*>(target.data());
+    if (isa == Isa::kAvx512) {
+      RetargetGlmAvx512(view, in, out);
+    } else {
+      RetargetGlmAvx2(view, in, out);
+    }
+    return;
+  }
+#endif
+  // The baseline x86-64 build, as the scalar kernel backend is.
   const glm::quat* in = reinterpret_cast<const glm::quat*>(source.data());  // same x,y,z,w layout
   glm::quat* out = reinterpret_cast<glm::quat*>(target.data());
   for (size_t j = 0; j < target.size(); ++j) out[j] = r.a[j] * in[r.read[j]] * r.c[j];

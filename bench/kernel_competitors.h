@@ -3,7 +3,8 @@
 // The retarget kernels compared in benchmarks, all computing the same thing on the same rig:
 //   naive   world-space 4x4 matrices: source forward kinematics, per joint a matrix inverse for the
 //           world delta and another for the local rotation, as a straightforward implementation does;
-//   glm     the per-joint sandwich A * q * C on glm::quat, array-of-structures, one joint at a time;
+//   glm     the per-joint sandwich A * q * C on glm::quat, array-of-structures, one joint at a time,
+//           compiled once per ISA with the kernel backend's flags (glm_view.h) and run for the rig's;
 //   kernel  ours: RetargetJob on the rig table, from the datagram's x,y,z,w layout;
 //   memcpy  copying the source rotations to the target: the speed of light for moving the bytes.
 #pragma once
@@ -37,6 +38,7 @@ struct KernelBenchRig {
   std::vector<uint32_t> read;
 };
 
+// The rig table is laid out for `isa`, and RetargetKernel and RetargetGlm run that ISA's code.
 KernelBenchRig MakeKernelBenchRig(size_t joints, Isa isa, uint32_t seed = 1);
 
 // Scratch the naive variant needs (world matrices), allocated once outside the timed loop.
