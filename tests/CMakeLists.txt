@@ -97,6 +97,8 @@ target_link_libraries(server_e2e_test PRIVATE animera_test_loopback animera_clie
 
 # The server as a process: signals, reloads, the embedded default.
 add_test(NAME cli.serve_signals COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/serve_signals_test.sh $<TARGET_FILE:animera>)
+add_test(NAME cli.serve_vmc_out_survives_reload
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/serve_vmc_reload_test.sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh)
 add_test(NAME cli.serve_embedded_default_runs
   COMMAND animera serve --duration 0.3 --ingress 127.0.0.1:0 --subscribers 127.0.0.1:0 --no-display)
 add_test(NAME cli.serve_rejects_bad_config COMMAND animera serve --config ${CMAKE_CURRENT_SOURCE_DIR}/data/formats/humanoid.skel)

@@ -242,6 +242,28 @@ TEST(ServerEndToEnd, StaticDestinationReceivesFramesWithoutSubscribing) {
   EXPECT_EQ(frame->sequence(), 1u);
 }
 
+// A destination leaves from a socket of its own family that is bound to no address: an IPv6 receiver
+// gets VMC while every subscriber socket is IPv4 loopback.
+TEST(ServerEndToEnd, DestinationsReachAnyAddressWhateverTheSubscriberSockets) {
+  Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV6(0), {.nonblocking = false});
+  if (!receiver.ok()) GTEST_SKIP() << "no IPv6 loopback on this machine: " << receiver.message();
+  server::ServerConfig config = server::DefaultServerConfig();
+  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "unity", "", "", true, OutputFormat::kVmc});
+  RunningServer server(config);  // subscriber sockets: 127.0.0.1 only
+  const Skeleton cmu = Builtin("cmu.bvh");
+  Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
+  ASSERT_TRUE(sender.ok());
+  ASSERT_TRUE(sender->Announce(cmu).ok());
+  std::this_thread::sleep_for(50ms);  // the retarget builds when the skeleton arrives
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  ASSERT_TRUE(sender->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
+  net::ReceiveBatch batch(8);
+  pollfd p{receiver->fd(), POLLIN, 0};
+  ASSERT_EQ(poll(&p, 1, 2000), 1) << "no VMC at the IPv6 destination";
+  ASSERT_GE(receiver->Receive(batch), 1);
+  EXPECT_EQ(std::string(reinterpret_cast<const char*>(batch[0].bytes.data()), 7), "#bundle");
+}
+
 // While frames stream on one ingress socket the server waits in that socket's receive call; control
 // traffic and frames on another ingress socket must still be served promptly.
 TEST(ServerEndToEnd, StreamingOnOneSocketStillServesTheOthers) {

@@ -303,20 +303,49 @@ TEST(VmcDecoder, BonesMissingFromAFrameKeepTheirLastValueAndNewBonesReannounce) 
   Sink sink;
   const Quat a = FromGlm(glm::angleAxis(0.2, glm::dvec3(0, 0, 1))), b = FromGlm(glm::angleAxis(0.4, glm::dvec3(0, 0, 1)));
   Feed(decoder, sink, Bundle({BonePos("Hips", Vec3(0, 1, 0)), BonePos("Spine", Vec3(0, 0.1f, 0), a), kApply}));
+  ASSERT_EQ(sink.poses.size(), 1u);
+  // A frame with a bone fewer than the last waits for the next to begin (its Hips again), then goes out
+  // with the Spine it lacked at its last value.
   Feed(decoder, sink, Bundle({BonePos("Hips", Vec3(0, 1.1f, 0)), kApply}));
-  ASSERT_EQ(sink.poses.size(), 2u);
+  EXPECT_EQ(sink.poses.size(), 1u);
+  Feed(decoder, sink, Bundle({BonePos("Hips", Vec3(0, 1.2f, 0)), BonePos("Spine", Vec3(0, 0.1f, 0), b), kApply}));
+  ASSERT_EQ(sink.poses.size(), 3u);
+  EXPECT_EQ(sink.poses[1].root.y, 1.1f);
   EXPECT_EQ(sink.poses[1].rotations[1], a) << "the Spine was not sent again";
+  EXPECT_EQ(sink.poses[2].rotations[1], b);
   EXPECT_EQ(sink.skeletons.size(), 1u) << "a moving Hips is root motion, not a new skeleton";
   // A bone never seen before, and an offset that moved: each a new skeleton.
-  Feed(decoder, sink, Bundle({BonePos("Chest", Vec3(0, 0.1f, 0), b), kApply}));
-  Feed(decoder, sink, Bundle({BonePos("Spine", Vec3(0, 0.12f, 0), a), kApply}));
-  Feed(decoder, sink, Bundle({BonePos("Spine", Vec3(0, 0.1205f, 0), a), kApply}));  // within tolerance
+  Feed(decoder, sink, Bundle({BonePos("Hips", Vec3(0, 1, 0)), BonePos("Spine", Vec3(0, 0.1f, 0), a), BonePos("Chest", Vec3(0, 0.1f, 0), b), kApply}));
+  Feed(decoder, sink, Bundle({BonePos("Hips", Vec3(0, 1, 0)), BonePos("Spine", Vec3(0, 0.12f, 0), a), BonePos("Chest", Vec3(0, 0.1f, 0), b), kApply}));
+  Feed(decoder, sink, Bundle({BonePos("Hips", Vec3(0, 1, 0)), BonePos("Spine", Vec3(0, 0.1205f, 0), a), BonePos("Chest", Vec3(0, 0.1f, 0), b), kApply}));  // within tolerance
   EXPECT_EQ(sink.skeletons.size(), 3u);
   EXPECT_EQ(sink.skeletons[1].size(), 3u);
   EXPECT_NEAR(sink.skeletons[2][1].offset.y, 0.12f, 1e-6);
-  ASSERT_EQ(sink.poses.size(), 5u);
-  EXPECT_EQ(sink.poses[4].sequence, 5u);
-  EXPECT_EQ(sink.poses[4].session, sink.poses[0].session);
+  ASSERT_EQ(sink.poses.size(), 6u);
+  EXPECT_EQ(sink.poses[5].sequence, 6u);
+  EXPECT_EQ(sink.poses[5].session, sink.poses[0].session);
+}
+
+// Virtual Motion Capture sends Apply before its last bundle (Root/Pos and the last bones): the frame
+// waits for them, so each frame goes out whole.
+TEST(VmcDecoder, AnApplyBeforeTheLastBonesWaitsForThem) {
+  vmc::Decoder decoder({});
+  Sink sink;
+  const auto frame = [&](float y, Quat chest) {
+    Feed(decoder, sink, Bundle({BonePos("Hips", Vec3(0, y, 0)), BonePos("Spine", Vec3(0, 0.1f, 0))}));
+    Feed(decoder, sink, Bundle({{"/VMC/Ext/Blend/Val", "", {}}, kApply}));
+    Feed(decoder, sink, Bundle({{"/VMC/Ext/Root/Pos", "root", {0, 0, y, 0, 0, 0, 1}}, BonePos("Chest", Vec3(0, 0.1f, 0), chest)}));
+  };
+  const Quat a = FromGlm(glm::angleAxis(0.2, glm::dvec3(1, 0, 0))), b = FromGlm(glm::angleAxis(0.5, glm::dvec3(1, 0, 0)));
+  frame(1.0f, a);  // the first frame has no count yet: it goes out at Apply, without its Chest
+  frame(1.1f, b);
+  frame(1.2f, a);
+  ASSERT_EQ(sink.poses.size(), 3u);
+  EXPECT_EQ(sink.skeletons.back().size(), 3u);
+  EXPECT_EQ(sink.poses[1].rotations[2], b) << "the second frame's own Chest, sent after its Apply";
+  EXPECT_EQ(sink.poses[2].rotations[2], a);
+  EXPECT_NEAR(sink.poses[2].root.z, 1.2f, 1e-6) << "and its own Root/Pos";
+  EXPECT_NEAR(sink.poses[2].root.y, 1.2f, 1e-6);
 }
 
 TEST(VmcDecoder, WithoutApplyAFrameEndsWhenItsBonesAreBackOrABoneRepeats) {

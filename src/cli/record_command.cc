@@ -14,7 +14,7 @@ namespace {
 
 constexpr const char* kHelp =
     "usage: animera record --out FILE --listen HOST:PORT [--duration S] [--quiet]\n"
-    "       animera record --out FILE --subscribe HOST:PORT --stream NAME (--target SKELETON | --rig NAME)\n"
+    "       animera record --out FILE --subscribe HOST:PORT --stream NAME (--target FILE | --character NAME)\n"
     "                      [--preset P | --map FILE] [--no-align] [--duration S] [--quiet]\n"
     "\n"
     "Records every datagram as it arrives, with its arrival time (CLOCK_MONOTONIC), to a recording file\n"
@@ -28,8 +28,9 @@ constexpr const char* kHelp =
     "  --subscribe HOST:PORT  subscribe to a server's subscriber port and record its acknowledgements\n"
     "                         and target frames; heartbeats keep the subscription alive\n"
     "  --stream NAME          the stream to subscribe to\n"
-    "  --target SKELETON      the target skeleton (BVH or .skel), sent inline with the subscription\n"
-    "  --rig NAME             instead of --target: a rig of the server's (humanik, ipi, cmu, ...)\n"
+    "  --target FILE          the target character (a file or a built-in name), sent inline\n"
+    "  --character NAME       instead of --target: a character of the server's (humanik, ipi, cmu, unity,\n"
+    "                         ...); --rig is its older spelling\n"
     "  --preset SRC:TGT       naming families for the joint map (e.g. cmu:humanik)\n"
     "  --map FILE             a joint map file (`target = source` lines); default: automatic\n"
     "  --no-align             no rest-pose alignment\n"
@@ -39,7 +40,7 @@ constexpr const char* kHelp =
 }  // namespace
 
 int RunRecord(const std::vector<std::string>& arguments) {
-  Result<Args> args = ParseArgs(arguments, {{"out"}, {"listen"}, {"subscribe"}, {"stream"}, {"target"}, {"rig"},
+  Result<Args> args = ParseArgs(arguments, {{"out"}, {"listen"}, {"subscribe"}, {"stream"}, {"target"}, {"character"}, {"rig"},
                                             {"preset"}, {"map"}, {"no-align", false}, {"duration"}, {"quiet", false},
                                             {"help", false}});
   if (!args) return Fail(args.message() + " (see animera record --help)", kExitUsage);
@@ -53,7 +54,7 @@ int RunRecord(const std::vector<std::string>& arguments) {
     return Fail("give one of --listen and --subscribe (see animera record --help)", kExitUsage);
   }
   const bool subscribe = args->Has("subscribe");
-  for (const char* option : {"stream", "target", "rig", "preset", "map", "no-align"}) {
+  for (const char* option : {"stream", "target", "character", "rig", "preset", "map", "no-align"}) {
     if (!subscribe && args->Has(option)) return Fail(std::string("--") + option + " goes with --subscribe", kExitUsage);
   }
   Result<std::optional<double>> duration = args->GetNumber("duration");
@@ -72,7 +73,9 @@ int RunRecord(const std::vector<std::string>& arguments) {
     Result<net::Endpoint> server = net::Endpoint::Parse(*args->Get("subscribe"));
     if (!server) return Fail("--subscribe: " + server.message(), kExitUsage);
     if (!args->Has("stream")) return Fail("--subscribe needs --stream", kExitUsage);
-    if (args->Has("target") == args->Has("rig")) return Fail("--subscribe needs one of --target and --rig", kExitUsage);
+    const std::optional<std::string> character = args->Has("character") ? args->Get("character") : args->Get("rig");
+    if (args->Has("character") && args->Has("rig")) return Fail("give --character (or --rig), not both", kExitUsage);
+    if (args->Has("target") == character.has_value()) return Fail("--subscribe needs one of --target and --character", kExitUsage);
     if (args->Has("preset") && args->Has("map")) return Fail("give --preset or --map, not both", kExitUsage);
     options.server = *server;
     SubscriptionRequest& request = options.subscription;
@@ -85,8 +88,8 @@ int RunRecord(const std::vector<std::string>& arguments) {
       request.target = std::move(skeleton->skeleton);
       options.description += " target " + *target;
     } else {
-      request.character = *args->Get("rig");
-      options.description += " rig " + request.character;
+      request.character = *character;
+      options.description += " character " + request.character;
     }
     if (const auto preset = args->Get("preset")) {
       request.preset = *preset;

@@ -106,6 +106,7 @@ int RunServe(const std::vector<std::string>& arguments) {
   options.summary = !args->Has("quiet");
   options.duration_seconds = duration->value_or(0);
   options.busy_poll = args->Has("busy-poll");
+  options.adjust = [vmc = *args](server::ServerConfig& reloaded) { return AddVmc(vmc, reloaded); };
   const bool quiet = args->Has("quiet");
   std::string characters, vmc_out;
   for (const auto& [name, skeleton] : config->characters) {

@@ -604,6 +604,7 @@ void Engine::AddDestination(const Destination& d, Stream& stream, uint64_t now_n
   auto s = std::make_unique<Subscription>();
   s->id = next_id_++;
   s->address = d.address;
+  s->socket = kDestinationSocket;
   s->is_static = true;
   s->stream = stream.name;
   s->last_heard_ns = now_ns;

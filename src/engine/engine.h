@@ -40,8 +40,12 @@
 
 namespace animera::engine {
 
-// A datagram to send from the subscriber socket `socket`. The bytes live in the engine (an output's
-// encoder or the reply buffer) until FinishSend.
+// Outbound::socket of a destination's datagrams: the shell sends them from a socket of its own that can
+// reach any interface, whatever the subscriber sockets are bound to.
+inline constexpr uint8_t kDestinationSocket = 0xFF;
+
+// A datagram to send from the subscriber socket `socket` (or kDestinationSocket). The bytes live in the
+// engine (an output's encoder or the reply buffer) until FinishSend.
 struct Outbound {
   std::span<const uint8_t> bytes;
   const net::Endpoint* to = nullptr;

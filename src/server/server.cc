@@ -39,8 +39,12 @@ struct Server::Loop {
   net::ReceiveBatch batch;
   std::vector<Datagram> inbound;
   uint32_t stats_interval_ms = 1000;
-  std::vector<net::SendBatch> send_batches;   // one per subscriber socket
-  std::vector<std::vector<size_t>> send_index;  // per subscriber socket: outgoing index of each entry
+  // Sockets frames leave from: the subscriber sockets, then the IPv4 and IPv6 destination sockets (null
+  // where the machine has no IPv6), each with its send batch.
+  std::vector<net::UdpSocket*> senders;
+  net::UdpSocket destination_v4, destination_v6;
+  std::vector<net::SendBatch> send_batches;
+  std::vector<std::vector<size_t>> send_index;  // per sender: outgoing index of each entry
   std::vector<char> sent;  // per outgoing datagram: did the kernel take it
   uv_timer_t tick{}, stop_timer{};
   uv_signal_t sigint{}, sigterm{}, sighup{};
@@ -95,6 +99,7 @@ struct ReloadRequest {
   uv_work_t work{};
   Server::Loop* loop = nullptr;
   std::string path;
+  std::function<Status(ServerConfig&)> adjust;
   Result<ServerConfig> result = MakeError("not loaded");
 };
 
@@ -115,23 +120,28 @@ void Server::Loop::Send() {
   for (auto& i : send_index) i.clear();
   sent.assign(out.size(), 0);
   engine->StampSendTime(Now());
+  const auto flush = [&](size_t socket) {
+    const net::SendResult r = senders[socket]->Send(send_batches[socket]);
+    for (size_t k = 0; k < r.sent; ++k) sent[send_index[socket][k]] = 1;
+    send_batches[socket].Clear();
+    send_index[socket].clear();
+  };
+  const size_t destinations = subscriber_sockets.size();  // the first destination socket
   for (size_t i = 0; i < out.size(); ++i) {
-    const size_t socket = out[i].socket < send_batches.size() ? out[i].socket : 0;
-    // A subscriber's address family must match the socket; IPv4 clients of an IPv6 socket are fine.
+    // Replies and subscribers' frames leave from the socket the subscriber spoke to (IPv4 clients of an
+    // IPv6 socket are fine); destinations from the wildcard socket of their family, which reaches any
+    // interface whatever the subscriber sockets are bound to.
+    size_t socket = out[i].socket < destinations ? out[i].socket : 0;
+    if (out[i].socket == engine::kDestinationSocket) socket = destinations + (out[i].to->is_v6() ? 1 : 0);
+    if (senders[socket] == nullptr) continue;  // no IPv6 on this machine: counted as not sent
     if (!send_batches[socket].Add(out[i].bytes, *out[i].to)) {
-      // Batch full: send what we have and start again.
-      const net::SendResult r = subscriber_sockets[socket]->socket.Send(send_batches[socket]);
-      for (size_t k = 0; k < r.sent; ++k) sent[send_index[socket][k]] = 1;
-      send_batches[socket].Clear();
-      send_index[socket].clear();
+      flush(socket);  // batch full: send what we have and start again
       send_batches[socket].Add(out[i].bytes, *out[i].to);
     }
     send_index[socket].push_back(i);
   }
   for (size_t socket = 0; socket < send_batches.size(); ++socket) {
-    if (send_batches[socket].size() == 0) continue;
-    const net::SendResult r = subscriber_sockets[socket]->socket.Send(send_batches[socket]);
-    for (size_t k = 0; k < r.sent; ++k) sent[send_index[socket][k]] = 1;
+    if (send_batches[socket].size() != 0) flush(socket);
   }
   engine->FinishSend(std::span<const char>(sent));
 }
@@ -283,11 +293,15 @@ void Server::Loop::Reload() {
   auto* r = new ReloadRequest;
   r->loop = this;
   r->path = options.config_path;
+  r->adjust = options.adjust;
   r->work.data = r;
   uv_queue_work(
       &uv, &r->work, [](uv_work_t* w) {
         auto* req = static_cast<ReloadRequest*>(w->data);
         req->result = LoadServerConfig(req->path);
+        if (req->result && req->adjust) {
+          if (Status s = req->adjust(*req->result); !s) req->result = s.error();
+        }
       },
       [](uv_work_t* w, int) {
         std::unique_ptr<ReloadRequest> req(static_cast<ReloadRequest*>(w->data));
@@ -360,7 +374,19 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
     return s.error();
   }
   if (Status s = bind_all(vmc_addresses, true, l->vmc_endpoints, vmc_decoder); !s) return s.error();
-  for (size_t i = 0; i < l->subscriber_sockets.size(); ++i) {
+  for (Loop::Socket* s : l->subscriber_sockets) l->senders.push_back(&s->socket);
+  net::SocketOptions send_only;
+  send_only.send_buffer_bytes = 4 << 20;
+  send_only.receive_buffer_bytes = 4096;  // nothing is read from it
+  send_only.kernel_timestamps = false;
+  Result<net::UdpSocket> v4 = net::UdpSocket::Bind(net::Endpoint::AnyV4(0), send_only);
+  if (!v4) return MakeError("destination socket: " + v4.message());
+  l->destination_v4 = std::move(*v4);
+  l->senders.push_back(&l->destination_v4);
+  Result<net::UdpSocket> v6 = net::UdpSocket::Bind(net::Endpoint::AnyV6(0), send_only);
+  if (v6) l->destination_v6 = std::move(*v6);
+  l->senders.push_back(v6 ? &l->destination_v6 : nullptr);
+  for (size_t i = 0; i < l->senders.size(); ++i) {
     l->send_batches.emplace_back(256);
     l->send_index.emplace_back().reserve(256);
   }

@@ -11,6 +11,7 @@
 
 #include <atomic>
 #include <cstdio>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -30,6 +31,9 @@ struct ServeOptions {
   bool handle_signals = true;        // SIGINT/SIGTERM/SIGHUP (off for servers embedded in tests)
   bool busy_poll = false;            // spin on the sockets instead of sleeping: a core for microseconds
   FILE* log = stderr;                // messages (reloads, bind warnings)
+  // Applied to every configuration SIGHUP reloads, so what the command line added (`--vmc-out`, ...)
+  // outlives a reload. Runs on a worker thread; a failure keeps the running configuration.
+  std::function<Status(ServerConfig&)> adjust;
 };
 
 class Server {

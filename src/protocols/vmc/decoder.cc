@@ -57,13 +57,17 @@ struct Decoder::Sender {
   uint64_t sequence = 0;
   uint64_t last_seen_ns = 0;
   float time = 0.0f;
-  bool applies = false;
+  bool applies = false;      // has sent /VMC/Ext/Blend/Apply
+  bool apply_seen = false;   // in the frame being assembled
   std::vector<Bone> bones;  // humanoid bones (Humanoid() order), or the configured skeleton's joints
   Vec3 root_position{0.0f};
   Quat root_rotation = kIdentityQuat;
   uint64_t frame = 1;        // the frame being assembled
   size_t updated = 0;        // distinct bones updated in it
   size_t previous_updated = 0;
+  // Just after a frame completed at the end of a datagram, bones it lacked are late ones of it (a
+  // sender whose Apply comes before its last bones), until a bone it had arrives (the next frame).
+  bool late = false;
   // The announced skeleton and the pose in its joint order.
   bool announced = false;
   uint64_t version = 0;
@@ -126,6 +130,17 @@ void Decoder::Decode(Datagram& d, IngressSink& sink) {
   // new one made) only for valid OSC.
   const osc::ReadStatus status = osc::Read(d.bytes, static_cast<osc::Visitor&>(*this));
   if (!status.ok()) sink.OnDrop(OscDrop(status.result));
+  // A frame ends with a datagram, never inside one: messages after its last bone (Root/Pos, status)
+  // belong to it. It is complete once it has Apply (from a sender that sends it) and as many bones as
+  // the frame before; the first frame has nothing to count against, so Apply alone completes it.
+  if (current_ != nullptr) {
+    Sender& s = *current_;
+    const bool counted = s.previous_updated == 0 ? s.apply_seen : s.updated >= s.previous_updated;
+    if (s.updated > 0 && counted && (s.apply_seen || !s.applies)) {
+      Complete(s);
+      s.late = true;
+    }
+  }
   current_ = nullptr;
   refused_ = false;
   sink_ = nullptr;
@@ -162,8 +177,8 @@ void Decoder::OnMessage(const osc::Message& m, osc::Arguments a) {
     return OnBone(name, v);
   }
   if (address == "/VMC/Ext/Blend/Apply") {
-    s.applies = true;
-    return Complete(s);
+    s.applies = s.apply_seen = true;
+    return;
   }
   if (address == "/VMC/Ext/T") {
     float t = 0;
@@ -189,13 +204,20 @@ void Decoder::OnBone(std::string_view name, const float v[7]) {
   }
   if (bone < 0) return sink_->OnDrop(DropReason::kVmcBone);
   Sender::Bone& b = s.bones[static_cast<size_t>(bone)];
-  if (!s.applies && b.frame == s.frame) Complete(s);  // the bone again: the next frame has begun
+  if (s.late && b.frame + 1 != s.frame) {
+    // Lacking from the frame that just went out: a late bone of it. It counts towards that frame's size,
+    // so the next frame waits for it; its value is the next frame's until that one sends its own.
+    b.frame = s.frame - 1;
+    ++s.previous_updated;
+  } else {
+    s.late = false;
+    if (b.frame == s.frame) Complete(s);  // the bone again: the next frame has begun
+    ++s.updated;
+    b.frame = s.frame;
+  }
   b.seen = true;
   b.position = Vec3(v[0], v[1], v[2]);
   b.rotation = Quat{v[3], v[4], v[5], v[6]};
-  if (b.frame != s.frame) ++s.updated;
-  b.frame = s.frame;
-  if (!s.applies && s.previous_updated > 0 && s.updated == s.previous_updated) Complete(s);
 }
 
 void Decoder::Announce(Sender& s) {
@@ -284,6 +306,7 @@ void Decoder::Complete(Sender& s) {
   }
   s.previous_updated = s.updated;
   s.updated = 0;
+  s.apply_seen = false;
   ++s.frame;
 }
 

@@ -13,10 +13,14 @@
 // that sends its model's own bone rotations), that skeleton is the stream's: bones are its joints by
 // name, rotations are taken relative to its rest pose, converted from Unity space to its axes.
 //
-// Frames. A frame is complete at /VMC/Ext/Blend/Apply. For a sender that has never sent Apply, a frame
-// is complete when every bone of its previous frame has arrived again, or when a bone arrives a second
-// time (the next frame has begun; the first is complete without the bones it lacked). Bones missing
-// from a frame keep their last value. The avatar root (/VMC/Ext/Root/Pos) is folded into the Hips.
+// Frames. A frame is complete at the end of a datagram once it has /VMC/Ext/Blend/Apply and as many
+// bones as the sender's previous frame (the first frame: at Apply). Apply alone is not enough, because
+// Virtual Motion Capture sends it before its last bundle (Root/Pos and the last bones); a frame that
+// reaches its count without an Apply from a sender that sends one waits for it. For a sender that
+// never sends Apply, the count alone completes a frame. A bone that arrives a second time always ends
+// the frame before it (the next one has begun; the frame is complete without the bones it lacked), so a
+// frame with fewer bones than the one before still goes out, one frame late. Bones missing from a
+// frame keep their last value. The avatar root (/VMC/Ext/Root/Pos) is folded into the Hips.
 // VMC carries no capture time: a pose's capture time is the arrival of the datagram that completed it;
 // /VMC/Ext/T is kept per sender for diagnostics. Each sender's session is chosen when it is first
 // seen, and its frames are numbered from 1.
