@@ -250,3 +250,11 @@ grep -q "^[0-9]*,0,[0-9]*,Hips," "$3.csv"
 add_test(NAME cli.vmc_record_dump
   COMMAND sh -c "${vmc_record_dump}" sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh
           ${CMAKE_CURRENT_BINARY_DIR}/cli_vmc)
+
+# VMC with the commands a user runs, against liblo both ways: serve --vmc-out fed by play, received by a
+# liblo marionette (what EVMC4U would see) and equal to the offline retarget; the same frames encoded
+# again by liblo into serve's VMC listener, retargeted onto HumanIK for record --subscribe, equal to the
+# direct retarget within 1e-4 rad.
+add_test(NAME cli.vmc_against_liblo
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/vmc_liblo_test.sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh
+          ${CMAKE_CURRENT_SOURCE_DIR})
