@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
-# Installs the Debian packages the build, the tests and the demo need. Safe to run again: it installs
+# Installs the Debian packages the build, the tests and the demo need (python3-liblo: an OSC
+# implementation we did not write, which the VMC tests check our OSC against). Safe to run again: it installs
 # only what is missing, and does nothing when everything is there.
 set -euo pipefail
 
@@ -9,6 +10,7 @@ packages=(
   libglm-dev libuv1-dev libflatbuffers-dev flatbuffers-compiler
   libgtest-dev libbenchmark-dev
   assimp-testmodels
+  python3-liblo
 )
 
 missing=()
