@@ -11,6 +11,7 @@
 
 #include <flatbuffers/flatbuffers.h>
 
+#include "io/formats.h"
 #include "net/udp_socket.h"
 #include "raw_relay.h"
 #include "server/server.h"
@@ -47,6 +48,7 @@ class Client {
     return c;
   }
   int Send(std::span<const uint8_t> bytes, const net::Endpoint& to) { return socket_.SendTo(bytes, to); }
+  net::Endpoint local() const { return socket_.LocalEndpoint(); }
   // Receives one datagram into `buffer`: its length, or -1 past the deadline.
   ssize_t Receive(uint8_t* buffer, size_t capacity, uint64_t deadline_ns) {
     for (;;) {
@@ -71,7 +73,12 @@ std::vector<uint8_t> Bytes(const flatbuffers::FlatBufferBuilder& b) { return {b.
 // skeleton inline. One round trip sends a frame and waits for the answer with its sequence.
 class ServerPath {
  public:
-  Status Start(const LatencyBenchOptions& options, const SyntheticPair& pair) {
+  Status Start(const LatencyBenchOptions& options, const Skeleton& source, const Skeleton& target) {
+    vmc_ = options.vmc;
+    Result<Client> client = Client::Open(options.busy_poll);
+    if (!client) return client.error();
+    client_ = std::move(*client);
+    if (options.to && vmc_) return MakeError("--vmc measures our own server (it sends VMC to the benchmark's socket)");
     if (options.to) {
       ingress_ = *options.to;
       subscribers_ = options.to_subscribers.value_or(options.to->WithPort(static_cast<uint16_t>(options.to->port() + 1)));
@@ -80,6 +87,7 @@ class ServerPath {
       config.ingress = {"127.0.0.1:0"};
       config.subscribers = {"127.0.0.1:0"};
       config.stats_interval_ms = 3'600'000;
+      if (vmc_) config.destinations.push_back({client_.local(), "latency", "unity", "", "", true, OutputFormat::kVmc});
       server::ServeOptions serve;
       serve.handle_signals = false;
       serve.summary = false;
@@ -91,14 +99,21 @@ class ServerPath {
       subscribers_ = own_->subscribers()[0];
       thread_ = std::thread([this] { own_->Run(); });
     }
-    Result<Client> client = Client::Open(options.busy_poll);
-    if (!client) return client.error();
-    client_ = std::move(*client);
-    native::BuildSkeletonAnnouncement(builder_, "latency", 1, pair.source);
+    native::BuildSkeletonAnnouncement(builder_, "latency", 1, source);
     const std::vector<uint8_t> announcement = Bytes(builder_);
+    if (vmc_) {
+      // A destination: no subscription, frames flow once the announced skeleton's retarget is built.
+      const std::vector<Quat> rest(source.size(), kIdentityQuat);
+      for (int attempt = 0; attempt < 20; ++attempt) {
+        client_.Send(announcement, ingress_);
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        if (RoundTrip(rest, nullptr)) return Ok{};
+      }
+      return MakeError("no VMC from the server at " + ingress_.ToString());
+    }
     SubscriptionRequest request;
     request.stream = "latency";
-    request.target = pair.target;
+    request.target = target;
     request.request_id = 1;
     native::BuildSubscription(builder_, request);
     const std::vector<uint8_t> subscription = Bytes(builder_);
@@ -151,6 +166,15 @@ class ServerPath {
     while ((n = client_.Receive(buffer_.data(), buffer_.size(), sent + kTimeoutNs)) >= 0) {
       const uint64_t received = MonotonicNowNs();
       const std::span<const uint8_t> d(buffer_.data(), static_cast<size_t>(n));
+      if (vmc_) {
+        // The frame's last bundle ends with Apply; the others are its bones.
+        if (!EndsFrame(d)) continue;
+        reply_bytes_ = d.size();
+        if (report == nullptr) return true;
+        ++report->server.sent;
+        report->server.round_trip.Record(received - sent);
+        return true;
+      }
       if (native::Inspect(d).kind != native::MessageKind::kTargetFrame) continue;
       const fb::TargetFrame* answer = fb::GetTargetFrame(d.data());
       if (answer->sequence() != sequence_) continue;
@@ -188,9 +212,15 @@ class ServerPath {
   void BreakJitterSeries() { last_send_ = 0; }
 
  private:
+  static bool EndsFrame(std::span<const uint8_t> d) {
+    constexpr std::string_view kApply = "/VMC/Ext/Blend/Apply";
+    return std::string_view(reinterpret_cast<const char*>(d.data()), d.size()).find(kApply) != std::string_view::npos;
+  }
+
   std::unique_ptr<server::Server> own_;
   std::thread thread_;
   net::Endpoint ingress_, subscribers_;
+  bool vmc_ = false;
   Client client_;
   flatbuffers::FlatBufferBuilder builder_;
   std::vector<uint8_t> buffer_ = std::vector<uint8_t>(65536);
@@ -241,7 +271,10 @@ Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options) {
   LatencyReport report;
   report.options = options;
   const SyntheticPair pair = MakeSyntheticPair(options.joints, 150, /*source_axes=*/false);
-  std::vector<Quat> pose(options.joints, kIdentityQuat);
+  const Skeleton cmu = options.vmc ? LoadCharacter("cmu", false).value().skeleton : Skeleton();
+  const Skeleton& source = options.vmc ? cmu : pair.source;
+  const size_t joints = source.size();
+  std::vector<Quat> pose(joints, kIdentityQuat);
   const uint64_t period = static_cast<uint64_t>(1e9 / options.rate_hz);
   const uint64_t frames = static_cast<uint64_t>(options.seconds * options.rate_hz);
   const uint64_t warmup = static_cast<uint64_t>(options.warmup_seconds * options.rate_hz);
@@ -252,10 +285,10 @@ Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options) {
     while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &t, nullptr) != 0) {
     }
   };
-  auto move = [&](uint64_t i) { pose[i % options.joints] = FromGlm(glm::angleAxis(0.001 * static_cast<double>(i), glm::dvec3(0, 1, 0))); };
+  auto move = [&](uint64_t i) { pose[i % joints] = FromGlm(glm::angleAxis(0.001 * static_cast<double>(i), glm::dvec3(0, 1, 0))); };
 
   ServerPath server_path;
-  if (Status s = server_path.Start(options, pair); !s) return s.error();
+  if (Status s = server_path.Start(options, source, pair.target); !s) return s.error();
   server_path.RoundTrip(pose, nullptr);  // learn the answer's size for the relay
   report.request_bytes = server_path.frame().size();
   report.reply_bytes = server_path.reply_bytes();
@@ -287,7 +320,7 @@ Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options) {
   for (int phase = 0; phase < 2 * kPhases; ++phase) {
     const bool on_server = phase % 2 == 0;
     if (on_server) {
-      if (Status s = server_path.Start(options, pair); !s) return s.error();
+      if (Status s = server_path.Start(options, source, pair.target); !s) return s.error();
       server_path.BreakJitterSeries();
     } else {
       if (Status s = relay_path.Start(relay_mode, report.reply_bytes); !s) return s.error();
@@ -333,10 +366,11 @@ std::string FormatLatencyReport(const LatencyReport& r) {
   char line[512];
   const Quantiles s = Of(r.server.round_trip), w = Of(r.raw.round_trip);
   std::snprintf(line, sizeof line,
-                "latency benchmark: %zu joints, %.0f Hz (alternating server and raw relay), %.1f s, %s mode\n"
-                "  datagrams: %zu bytes in, %zu bytes out\n",
-                r.options.joints, r.options.rate_hz, r.options.seconds, r.options.busy_poll ? "busy-poll" : "blocking",
-                r.request_bytes, r.reply_bytes);
+                "latency benchmark: %s, %.0f Hz (alternating server and raw relay), %.1f s, %s mode\n"
+                "  datagrams: %zu bytes in, %zu bytes out%s\n",
+                r.options.vmc ? "VMC out (cmu to the unity character, 55 bones)" : (std::to_string(r.options.joints) + " joints").c_str(),
+                r.options.rate_hz, r.options.seconds, r.options.busy_poll ? "busy-poll" : "blocking", r.request_bytes, r.reply_bytes,
+                r.options.vmc ? " (the last of the frame's bundles; the round trip ends when it arrives)" : "");
   out += line;
   out += "  round trip (us)        p50      p90      p99    p99.9      max   frames  lost\n";
   std::snprintf(line, sizeof line, "  server           %8.2f %8.2f %8.2f %8.2f %8.2f %8" PRIu64 " %5" PRIu64 "\n", Us(s.p50), Us(s.p90),
@@ -348,19 +382,21 @@ std::string FormatLatencyReport(const LatencyReport& r) {
   std::snprintf(line, sizeof line, "  server / raw     %8.3f %8.3f %8.3f %8.3f %8.3f\n", Ratio(s.p50, w.p50), Ratio(s.p90, w.p90),
                 Ratio(s.p99, w.p99), Ratio(s.p999, w.p999), Ratio(s.max, w.max));
   out += line;
-  out += "  server stages (us)     p50      p90      p99    p99.9      max\n";
+  if (r.options.vmc) out += "  server stages: VMC carries no timestamps, so only round trips are timed\n";
+  if (!r.options.vmc) out += "  server stages (us)     p50      p90      p99    p99.9      max\n";
   for (const auto& [name, h] : {std::pair{"network in", &r.network_in}, std::pair{"server", &r.server_stage},
                                 std::pair{"network out", &r.network_out}, std::pair{"jitter", &r.jitter}}) {
+    if (r.options.vmc) break;
     const Quantiles q = Of(*h);
     std::snprintf(line, sizeof line, "  %-15s %8.2f %8.2f %8.2f %8.2f %8.2f\n", name, Us(q.p50), Us(q.p90), Us(q.p99), Us(q.p999),
                   Us(q.max));
     out += line;
   }
   std::snprintf(line, sizeof line,
-                "{\"benchmark\":\"latency\",\"mode\":\"%s\",\"joints\":%zu,\"rate_hz\":%.0f,\"seconds\":%.2f,"
+                "{\"benchmark\":\"latency\",\"mode\":\"%s\",\"output\":\"%s\",\"joints\":%zu,\"rate_hz\":%.0f,\"seconds\":%.2f,"
                 "\"request_bytes\":%zu,\"reply_bytes\":%zu,\"unit\":\"us\",",
-                r.options.busy_poll ? "busy-poll" : "blocking", r.options.joints, r.options.rate_hz, r.options.seconds,
-                r.request_bytes, r.reply_bytes);
+                r.options.busy_poll ? "busy-poll" : "blocking", r.options.vmc ? "vmc" : "native", r.options.joints, r.options.rate_hz,
+                r.options.seconds, r.request_bytes, r.reply_bytes);
   out += line;
   out += "\"server\":" + QuantilesJson(s) + ",\"raw\":" + QuantilesJson(w) + ",";
   std::snprintf(line, sizeof line,

@@ -4,6 +4,7 @@
 // no work (raw_relay.h), interleaved frame by frame in one run so both meet the same machine. One client
 // thread sends a timestamped source frame, waits for its answer, and records the round trip and, for
 // the server, the stages its timestamps reveal; even frames go to the server, odd ones to the relay.
+// With `vmc`, the server's answer is VMC (a frame of OSC bundles) and only round trips are timed.
 #pragma once
 
 #include <optional>
@@ -21,6 +22,11 @@ struct LatencyBenchOptions {
   double seconds = 5;
   double warmup_seconds = 0.5;   // frames before this are not counted
   bool busy_poll = false;        // the server's latency mode against a busy-polling relay; the client spins too
+  // VMC out instead of a subscription: our server sends each frame, retargeted onto the built-in unity
+  // character, as VMC bundles to the client (a destination), and a round trip ends at the bundle holding
+  // /VMC/Ext/Blend/Apply. The source is the built-in cmu skeleton (a humanoid, so bones map); the relay
+  // answers with one datagram as large as that last bundle.
+  bool vmc = false;
   // A running server instead of our own: its ingress; subscribers at `to_subscribers`, or ingress port + 1.
   std::optional<net::Endpoint> to;
   std::optional<net::Endpoint> to_subscribers;

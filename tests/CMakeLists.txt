@@ -39,6 +39,10 @@ add_test(NAME cli.bench_kernel_smoke COMMAND animera bench kernel --joints 20 --
 # figures are not judged here (timing on a shared machine); run alone, as they pin threads to cores.
 add_test(NAME cli.bench_latency_smoke COMMAND animera bench latency --seconds 1 --rate 500)
 add_test(NAME cli.bench_throughput_smoke COMMAND animera bench throughput --quick)
+add_test(NAME cli.bench_latency_vmc_smoke COMMAND animera bench latency --vmc --seconds 1 --rate 500)
+set_tests_properties(cli.bench_latency_vmc_smoke PROPERTIES RUN_SERIAL TRUE
+  PASS_REGULAR_EXPRESSION "\"output\":\"vmc\".*\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+"
+  FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 set_tests_properties(cli.bench_latency_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+.*\"raw\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+.*\"ratio\":\\{\"p50\"")
 set_tests_properties(cli.bench_throughput_smoke PROPERTIES RUN_SERIAL TRUE
