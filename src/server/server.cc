@@ -38,6 +38,7 @@ struct Server::Loop {
   std::vector<net::Endpoint> ingress_endpoints, subscriber_endpoints, vmc_endpoints;
   net::ReceiveBatch batch;
   std::vector<Datagram> inbound;
+  std::vector<const vmc::Decoder*> vmc_decoders;  // for the summary: what each VMC sender said
   uint32_t stats_interval_ms = 1000;
   // Sockets frames leave from: the subscriber sockets, then the IPv4 and IPv6 destination sockets (null
   // where the machine has no IPv6), each with its send batch.
@@ -367,7 +368,9 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
   std::vector<std::string> vmc_addresses;
   for (const VmcListener& v : config.vmc) vmc_addresses.push_back(v.address);
   const auto vmc_decoder = [&](size_t i) -> std::unique_ptr<IngressDecoder> {
-    return std::make_unique<vmc::Decoder>(vmc::DecoderOptions{config.vmc[i].stream, config.vmc[i].skeleton});
+    auto decoder = std::make_unique<vmc::Decoder>(vmc::DecoderOptions{config.vmc[i].stream, config.vmc[i].skeleton});
+    l->vmc_decoders.push_back(decoder.get());
+    return decoder;
   };
   if (Status s = bind_all(config.ingress, true, l->ingress_endpoints, native_decoder(native::Port::kIngress)); !s) return s.error();
   if (Status s = bind_all(config.subscribers, false, l->subscriber_endpoints, native_decoder(native::Port::kSubscribers)); !s) {
@@ -466,7 +469,16 @@ int Server::Run() {
     l.latest = final_stats;
   }
   if (l.display_dirty) std::fputc('\n', l.options.log);
-  if (l.options.summary) std::printf("%s", FormatSummary(final_stats).c_str());
+  if (l.options.summary) {
+    std::printf("%s", FormatSummary(final_stats).c_str());
+    // VMC carries no capture time; what the senders said of their own clock (/VMC/Ext/T) is kept for this.
+    for (const vmc::Decoder* d : l.vmc_decoders) {
+      for (const vmc::Decoder::SenderInfo& sender : d->Senders()) {
+        std::printf("vmc sender %s: stream %s, %" PRIu64 " frames, last /VMC/Ext/T %.3f s%s\n", sender.address.ToString().c_str(),
+                    sender.stream.c_str(), sender.frames, static_cast<double>(sender.time), sender.applies ? "" : ", never sent Apply");
+      }
+    }
+  }
   return 0;
 }
 
