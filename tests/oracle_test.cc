@@ -45,7 +45,7 @@ AxisConvention RandomAxes(std::mt19937& rng) {
 
 constexpr double kTolerance = 1e-5;  // radians
 
-TEST(Oracle, RigTableMatchesWorldSpaceRetargetOnRandomRigs) {
+TEST(Oracle, RetargetTableMatchesWorldSpaceRetargetOnRandomRigs) {
   std::mt19937 rng(20261212);
   const std::vector<Isa> isas = SupportedIsas();
   size_t compared = 0, chains = 0, unmapped = 0;

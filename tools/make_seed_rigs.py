@@ -1,9 +1,8 @@
 #!/usr/bin/env python3
 # SPDX-License-Identifier: MIT
-"""Writes the built-in skeletons: the seed's two, built-in rigs of the server and the tests' seed case,
-and the Unity humanoid character. Run from the repository root; the outputs are committed under
-src/io/characters (where the seed's two moved from src/server/rigs). `--out DIR` writes them to DIR
-instead, e.g. to compare a run with the committed files.
+"""Writes the built-in characters: the seed's two (also the tests' seed case) and the Unity humanoid.
+Run from the repository root; the outputs are committed under src/io/characters. `--out DIR` writes
+them to DIR instead, e.g. to compare a run with the committed files.
 
   ipi.bvh        iPi Soft names, BVH (identity rest rotations), T-pose, Y up, centimetres.
   humanik.skel   Maya HumanIK names and Maya's joint convention: every joint's X axis runs along

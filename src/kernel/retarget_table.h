@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 //
 // The immutable runtime table of one retarget: source skeleton -> target skeleton under one joint map
-// and one set of options, laid out exactly as the frame loop reads it. Built by BuildRetarget (rig_builder.h);
+// and one set of options, laid out exactly as the frame loop reads it. Built by BuildRetarget (rig/retarget_builder.h);
 // run by RetargetJob (kernel/retarget_job.h). Holds no names and no strings.
 //
 // Per target joint j:  target_local_j = A_j * K_j * C_j, where K_j is the source's local rotation of

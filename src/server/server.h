@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 //
-// `animera serve`: the engine (server/engine.h) on a libuv event loop. Each listening socket is a
+// `animera serve`: the engine (engine/engine.h) on a libuv event loop. Each listening socket is a
 // uv_poll_t driving our own batched system calls (recvmmsg until the socket is drained, one sendmmsg per
 // batch), retarget builds go to libuv's thread pool, SIGINT/SIGTERM stop the loop, SIGHUP reloads the
 // configuration (a bad one keeps the old and says why), and a timer drives expiry and the stats line.
