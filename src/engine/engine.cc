@@ -212,13 +212,12 @@ void Engine::Publish(Stream& stream) {
 
 void Engine::PushFrame(Output& output, size_t slot, const Subscription& to, uint64_t receive_ns) {
   const std::span<const std::span<const uint8_t>> datagrams = output.encoder->Datagrams(slot);
+  if (!flush_ && outgoing_.size() + datagrams.size() > outgoing_.capacity()) {
+    Drop(DropReason::kSendFailed);  // no shell to send in parts (a test): this frame cannot go whole
+    return;
+  }
   for (size_t i = 0; i < datagrams.size(); ++i) {
     if (outgoing_.size() == outgoing_.capacity()) Flush(&output, slot);
-    if (outgoing_.size() == outgoing_.capacity()) {
-      // No shell to send in parts (a test): the rest of this frame cannot go.
-      Drop(DropReason::kSendFailed);
-      return;
-    }
     outgoing_.push_back({datagrams[i], &to.address, to.socket, true, i + 1 == datagrams.size(), receive_ns});
   }
 }
