@@ -148,6 +148,44 @@ TEST(VmcEncoder, ConvertsACharacterInItsOwnAxesToUnitySpace) {
   EXPECT_NEAR(f.bones[0].position.y, 1.0f, 1e-6);
 }
 
+// The conversions docs/vmc.md tabulates, one character per convention: the rotation and the offset a
+// joint has in its own axes, and what arrives in Unity space.
+TEST(VmcEncoder, ConvertsEachConventionAsDocumented) {
+  struct Row {
+    const char* axes;
+    Quat (*rotation)(Quat);
+    Vec3 (*position)(Vec3);
+  };
+  const Row rows[] = {
+      {"unity", [](Quat q) { return q; }, [](Vec3 p) { return p; }},
+      {"bvh", [](Quat q) { return Quat{q.x, -q.y, -q.z, q.w}; }, [](Vec3 p) { return 0.01f * Vec3(-p.x, p.y, p.z); }},
+      {"unreal", [](Quat q) { return Quat{q.y, q.z, q.x, q.w}; }, [](Vec3 p) { return 0.01f * Vec3(p.y, p.z, p.x); }},
+      {"up=z,forward=y,hand=left,unit=cm", [](Quat q) { return Quat{-q.x, q.z, q.y, q.w}; },
+       [](Vec3 p) { return 0.01f * Vec3(-p.x, p.z, p.y); }},
+  };
+  const Quat q = FromGlm(glm::normalize(glm::dquat(0.8, 0.1, 0.3, 0.5)));
+  const Vec3 offset(1, 2, 3);
+  RetargetOptions off;
+  off.align_rest_pose = false;
+  for (const Row& row : rows) {
+    SkeletonBuilder b(row.axes);
+    b.SetAxes(ParseAxisConvention(row.axes).value());
+    b.Add("root", "", Vec3(0));
+    b.Add("arm", "root", offset);
+    const Skeleton character = b.Build().value();
+    VmcOut out(character, character, off);
+    const VmcFrame f = out.Encode(std::vector<Quat>{kIdentityQuat, q}, Vec3(0));
+    ASSERT_EQ(f.bones.size(), 2u);
+    const Quat want = row.rotation(q);
+    EXPECT_NEAR(f.bones[1].rotation.x, want.x, 1e-6) << row.axes;
+    EXPECT_NEAR(f.bones[1].rotation.y, want.y, 1e-6) << row.axes;
+    EXPECT_NEAR(f.bones[1].rotation.z, want.z, 1e-6) << row.axes;
+    EXPECT_NEAR(f.bones[1].rotation.w, want.w, 1e-6) << row.axes;
+    const Vec3 p = row.position(offset);
+    EXPECT_NEAR(glm::length(f.bones[1].position - p), 0.0f, 1e-6) << row.axes;
+  }
+}
+
 // World positions in Unity space from a VMC frame: identity rests, the sent offsets, Unity's hierarchy.
 std::map<std::string, glm::dvec3> UnityWorld(const VmcFrame& f) {
   const Skeleton& h = vmc::Humanoid();
