@@ -121,9 +121,11 @@ endforeach()
 
 # The tools around the server: the BVH player against a bare socket, the recording format, and
 # play -> serve -> record -> dump / replay end to end.
+add_library(animera_test_tools STATIC tools_support.cc)
+target_link_libraries(animera_test_tools PUBLIC animera_tools GTest::gtest)
 foreach(t player_test recording_test tools_e2e_test)
   animera_test(${t})
-  target_link_libraries(${t} PRIVATE animera_tools animera_test_loopback)
+  target_link_libraries(${t} PRIVATE animera_tools animera_test_loopback animera_test_tools)
 endforeach()
 
 # The tools as a user runs them, including the cases that must fail.
@@ -205,7 +207,7 @@ add_test(NAME cli.demo_short COMMAND animera demo --seconds 1.5)
 # The tools with VMC: OSC listing and CSV, and a server's --vmc-out recorded, dumped and replayed to a
 # liblo marionette (Debian's python3-liblo, run with /usr/bin/python3).
 animera_test(vmc_tools_test)
-target_link_libraries(vmc_tools_test PRIVATE animera_tools animera_test_loopback)
+target_link_libraries(vmc_tools_test PRIVATE animera_tools animera_test_loopback animera_test_tools)
 
 # record --listen takes a server's VMC output; dump lists it as OSC and writes the VMC CSV.
 set(vmc_record_dump [=[

@@ -40,6 +40,7 @@
 #include "tools/recorder.h"
 #include "tools/recording.h"
 #include "tools/replayer.h"
+#include "tools_support.h"
 
 namespace animera::tools {
 namespace {
@@ -59,31 +60,6 @@ std::string TempPath(const std::string& name) {
 }
 
 // A recorder running in a thread until Finish().
-class RunningRecorder {
- public:
-  explicit RunningRecorder(RecordOptions options) {
-    Result<Recorder> r = Recorder::Open(std::move(options));
-    EXPECT_TRUE(r.ok()) << r.message();
-    recorder_.emplace(std::move(*r));
-    thread_ = std::thread([this] { report_ = recorder_->Run(&stop_); });
-  }
-  ~RunningRecorder() { Finish(); }
-  net::Endpoint endpoint() const { return recorder_->local_endpoint(); }
-  const RecordReport& Finish() {
-    if (thread_.joinable()) {
-      stop_ = true;
-      thread_.join();
-    }
-    return report_;
-  }
-
- private:
-  std::optional<Recorder> recorder_;
-  std::atomic<bool> stop_{false};
-  RecordReport report_;
-  std::thread thread_;
-};
-
 const BvhFile& Capture() {
   static const BvhFile capture = [] {
     Result<BvhFile> c = LoadBvh(test::Capture("01_01.bvh"));
@@ -91,27 +67,6 @@ const BvhFile& Capture() {
     return std::move(*c);
   }();
   return capture;
-}
-
-// Dump's output (and its problem lines) as strings.
-struct DumpOutput {
-  Result<DumpReport> report = MakeError("not run");
-  std::string out, problems;
-};
-DumpOutput RunDump(const std::string& path, bool csv) {
-  DumpOutput d;
-  std::FILE* out = std::tmpfile();
-  std::FILE* problems = std::tmpfile();
-  d.report = Dump(path, DumpOptions{csv}, out, problems);
-  for (auto [file, text] : {std::pair{out, &d.out}, std::pair{problems, &d.problems}}) {
-    std::fflush(file);
-    std::rewind(file);
-    char buffer[65536];
-    size_t n;
-    while ((n = std::fread(buffer, 1, sizeof buffer, file)) > 0) text->append(buffer, n);
-    std::fclose(file);
-  }
-  return d;
 }
 
 struct CsvRow {

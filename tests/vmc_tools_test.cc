@@ -35,6 +35,7 @@
 #include "tools/recorder.h"
 #include "tools/recording.h"
 #include "tools/replayer.h"
+#include "tools_support.h"
 
 #ifndef ANIMERA_TEST_SOURCE_DIR
 #error "define ANIMERA_TEST_SOURCE_DIR as the tests directory (it holds vmc/liblo_marionette.py)"
@@ -70,53 +71,7 @@ std::vector<std::string> Lines(const std::string& text) {
   return lines;
 }
 
-// Dump's output (and its problem lines) as strings.
-struct DumpOutput {
-  Result<DumpReport> report = MakeError("not run");
-  std::string out, problems;
-};
-DumpOutput RunDump(const std::string& path, bool csv) {
-  DumpOutput d;
-  std::FILE* out = std::tmpfile();
-  std::FILE* problems = std::tmpfile();
-  d.report = Dump(path, DumpOptions{csv}, out, problems);
-  for (auto [file, text] : {std::pair{out, &d.out}, std::pair{problems, &d.problems}}) {
-    std::fflush(file);
-    std::rewind(file);
-    char buffer[65536];
-    size_t n;
-    while ((n = std::fread(buffer, 1, sizeof buffer, file)) > 0) text->append(buffer, n);
-    std::fclose(file);
-  }
-  return d;
-}
-
 // A recorder running in a thread until Finish().
-class RunningRecorder {
- public:
-  explicit RunningRecorder(RecordOptions options) {
-    Result<Recorder> r = Recorder::Open(std::move(options));
-    EXPECT_TRUE(r.ok()) << r.message();
-    recorder_.emplace(std::move(*r));
-    thread_ = std::thread([this] { report_ = recorder_->Run(&stop_); });
-  }
-  ~RunningRecorder() { Finish(); }
-  net::Endpoint endpoint() const { return recorder_->local_endpoint(); }
-  const RecordReport& Finish() {
-    if (thread_.joinable()) {
-      stop_ = true;
-      thread_.join();
-    }
-    return report_;
-  }
-
- private:
-  std::optional<Recorder> recorder_;
-  std::atomic<bool> stop_{false};
-  RecordReport report_;
-  std::thread thread_;
-};
-
 // ---- Building OSC datagrams and recordings
 
 constexpr osc::TimeTag Seconds(uint32_t whole, uint32_t fraction = 0) { return osc::TimeTag{whole} << 32 | fraction; }

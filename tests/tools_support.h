@@ -1,0 +1,51 @@
+// SPDX-License-Identifier: MIT
+//
+// What the tools' tests share: a recorder running in a thread, and dump's output as strings.
+#pragma once
+
+#include <atomic>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "tools/dump.h"
+#include "tools/recorder.h"
+
+namespace animera::tools {
+
+// A recorder running in a thread until Finish().
+class RunningRecorder {
+ public:
+  explicit RunningRecorder(RecordOptions options) {
+    Result<Recorder> r = Recorder::Open(std::move(options));
+    EXPECT_TRUE(r.ok()) << r.message();
+    recorder_.emplace(std::move(*r));
+    thread_ = std::thread([this] { report_ = recorder_->Run(&stop_); });
+  }
+  ~RunningRecorder() { Finish(); }
+  net::Endpoint endpoint() const { return recorder_->local_endpoint(); }
+  const RecordReport& Finish() {
+    if (thread_.joinable()) {
+      stop_ = true;
+      thread_.join();
+    }
+    return report_;
+  }
+
+ private:
+  std::optional<Recorder> recorder_;
+  std::atomic<bool> stop_{false};
+  RecordReport report_;
+  std::thread thread_;
+};
+
+// Dump's output (and its problem lines) as strings.
+struct DumpOutput {
+  Result<DumpReport> report = MakeError("not run");
+  std::string out, problems;
+};
+DumpOutput RunDump(const std::string& path, bool csv);
+
+}  // namespace animera::tools
