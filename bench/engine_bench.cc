@@ -87,22 +87,24 @@ struct EngineRig {
 // The whole frame path: one datagram in, verified, sequenced, retargeted into the subscriber's
 // prebuilt TargetFrame, stamped and finished. Frames are fed in sequence order; when the queue runs
 // out the session changes, which the sequence tracker takes as a sender restart.
-void FramePath(benchmark::State& state) {
-  EngineRig rig(static_cast<size_t>(state.range(0)));
+void FeedFrames(benchmark::State& state, EngineRig& rig) {
   size_t next = 0;
   uint64_t session = 1;
   for (auto _ : state) {
     if (next == rig.frames.size()) {
       state.PauseTiming();
       ++session;
-      for (auto& f : rig.frames) {
-        fb::GetMutableSourceFrame(f.data())->mutate_session(session);
-      }
+      for (auto& f : rig.frames) fb::GetMutableSourceFrame(f.data())->mutate_session(session);
       next = 0;
       state.ResumeTiming();
     }
     rig.Feed(rig.frames[next++], true);
   }
+}
+
+void FramePath(benchmark::State& state) {
+  EngineRig rig(static_cast<size_t>(state.range(0)));
+  FeedFrames(state, rig);
   if (rig.engine->stats().frames_out == 0) state.SkipWithError("no frames went out");
   state.counters["frames_out"] = static_cast<double>(rig.engine->stats().frames_out);
 }
@@ -145,18 +147,7 @@ void Retarget(benchmark::State& state) {
 // kernel run, one datagram) or each with its own retarget.
 void FanOut(benchmark::State& state) {
   EngineRig rig(150, static_cast<size_t>(state.range(0)), state.range(1) != 0);
-  size_t next = 0;
-  uint64_t session = 1;
-  for (auto _ : state) {
-    if (next == rig.frames.size()) {
-      state.PauseTiming();
-      ++session;
-      for (auto& f : rig.frames) fb::GetMutableSourceFrame(f.data())->mutate_session(session);
-      next = 0;
-      state.ResumeTiming();
-    }
-    rig.Feed(rig.frames[next++], true);
-  }
+  FeedFrames(state, rig);
   state.counters["kernel_runs_per_frame"] =
       static_cast<double>(rig.engine->stats().kernel_runs) / static_cast<double>(rig.engine->stats().frames_in);
 }

@@ -85,13 +85,14 @@ std::vector<uint8_t> Frame(const std::string& stream, uint64_t sequence, std::sp
   return Bytes(b);
 }
 
-std::vector<uint8_t> Subscribe(const std::string& stream, const std::string& rig, uint64_t request_id = 1,
-                               SubscriptionAction action = SubscriptionAction::kSubscribe) {
+std::vector<uint8_t> Subscribe(const std::string& stream, const std::string& character, uint64_t request_id = 1,
+                               SubscriptionAction action = SubscriptionAction::kSubscribe, bool align = true) {
   SubscriptionRequest r;
   r.action = action;
   r.stream = stream;
-  r.character = rig;
+  r.character = character;
   r.request_id = request_id;
+  r.align_rest_pose = align;
   flatbuffers::FlatBufferBuilder b;
   native::BuildSubscription(b, r);
   return Bytes(b);
@@ -409,16 +410,6 @@ TEST(Engine, StatsRequestIsAnswered) {
 
 // --- Shared outputs ---------------------------------------------------------------------------------
 
-std::vector<uint8_t> SubscribeWith(const std::string& stream, const std::string& character, bool align) {
-  SubscriptionRequest r;
-  r.stream = stream;
-  r.character = character;
-  r.align_rest_pose = align;
-  flatbuffers::FlatBufferBuilder b;
-  native::BuildSubscription(b, r);
-  return Bytes(b);
-}
-
 TEST(Engine, IdenticalSubscribersShareOneKernelRunAndOneDatagram) {
   Harness h;
   const Skeleton cmu = Cmu();
@@ -445,7 +436,7 @@ TEST(Engine, IdenticalSubscribersShareOneKernelRunAndOneDatagram) {
   EXPECT_EQ(h.sent[0], h.sent[1]) << "the same bytes to each address";
 
   // Other options are another output: computed and sent on their own.
-  h.Control(SubscribeWith("mocap", "humanik", false), net::Endpoint::LoopbackV4(41003));
+  h.Control(Subscribe("mocap", "humanik", 1, SubscriptionAction::kSubscribe, false), net::Endpoint::LoopbackV4(41003));
   h.RunBuilds();
   EXPECT_EQ(h.engine.output_count(), 2u);
   h.sent.clear();
