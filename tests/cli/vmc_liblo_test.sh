@@ -39,7 +39,9 @@ ingress=$(sed -n 's/^  ingress \(127\.0\.0\.1:[0-9]*\).*/\1/p' "$dir/serve1")
 wait "$marionette"
 tail -1 "$dir/received"
 "$animera" retarget --source "$capture" --target unity --out "$dir/unity.csv" --quiet
-"$python" "$tests/vmc/check_vmc.py" received "$dir/received" "$dir/unity.csv"
+# The server may miss a frame or two while it builds the retarget (sanitizer builds are slow): the
+# check says which frames arrived, and the second half follows them.
+"$python" "$tests/vmc/check_vmc.py" received "$dir/received" "$dir/unity.csv" "$dir/matches"
 
 # 2. liblo's VMC in, retargeted onto HumanIK.
 cat > "$dir/serve.conf" <<CONF
@@ -63,5 +65,5 @@ wait "$record"
 cat "$dir/record"
 "$animera" dump "$dir/humanik.rec" --csv > "$dir/humanik_live.csv"
 "$animera" retarget --source "$capture" --target humanik --out "$dir/humanik.csv" --quiet
-"$python" "$tests/vmc/check_vmc.py" retargeted "$dir/humanik_live.csv" "$dir/humanik.csv" 1e-4 $((frames / 2))
+"$python" "$tests/vmc/check_vmc.py" retargeted "$dir/humanik_live.csv" "$dir/humanik.csv" "$dir/matches" 1e-4 $((frames / 2))
 echo "ok"

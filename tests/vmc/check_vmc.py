@@ -3,14 +3,16 @@
 # Checks for tests/cli/vmc_liblo_test.sh, on what liblo decoded (liblo_marionette.py's lines) and on
 # CSV files (`animera retarget`, `animera dump --csv`). Plain Python 3; exits 1 saying what is wrong.
 #
-#   check_vmc.py received MARIONETTE_OUTPUT REFERENCE_CSV
+#   check_vmc.py received MARIONETTE_OUTPUT REFERENCE_CSV MATCHES_OUT
 #       Every datagram a bundle of at most 1200 bytes; every frame Root/Pos first, then one Bone/Pos
 #       ("sfffffff") per character joint in the reference's joint order, then /VMC/Ext/OK 1,
 #       /VMC/Ext/T and one /VMC/Ext/Blend/Apply last; each frame's bones equal (to float32) a frame of
-#       the offline retarget REFERENCE_CSV, the frames in order.
-#   check_vmc.py retargeted DUMP_CSV REFERENCE_CSV RADIANS MIN_FRAMES
-#       Each recorded TargetFrame (dump --csv) equals the reference frame its sequence names (sequence
-#       1 is frame 0), every joint within RADIANS, sign-agnostically; at least MIN_FRAMES frames.
+#       the offline retarget REFERENCE_CSV, the frames in order. Writes which reference frame each
+#       received frame is to MATCHES_OUT (one index per line).
+#   check_vmc.py retargeted DUMP_CSV REFERENCE_CSV MATCHES RADIANS MIN_FRAMES
+#       Each recorded TargetFrame (dump --csv) equals the reference frame its sequence names: sequence
+#       n is the n-th frame sent on, which MATCHES (from `received`) maps to a reference frame; every
+#       joint within RADIANS, sign-agnostically; at least MIN_FRAMES frames.
 import csv
 import json
 import math
@@ -49,7 +51,7 @@ def reference(path):
     return joints, frames
 
 
-def received(marionette, reference_csv):
+def received(marionette, reference_csv, matches_out):
     joints, ref = reference(reference_csv)
     frames, current = [], []
     for line in open(marionette):
@@ -67,7 +69,7 @@ def received(marionette, reference_csv):
     if not frames:
         fail("no frame received")
     addresses = ["/VMC/Ext/Root/Pos"] + ["/VMC/Ext/Bone/Pos"] * len(joints) + ["/VMC/Ext/OK", "/VMC/Ext/T", "/VMC/Ext/Blend/Apply"]
-    matched = -1
+    matched, matches = -1, []
     for n, frame in enumerate(frames):
         if [m[0] for m in frame] != addresses:
             fail("frame %d: messages %s" % (n, [m[0] for m in frame][:5]))
@@ -84,15 +86,19 @@ def received(marionette, reference_csv):
         for k in range(matched + 1, min(len(ref), matched + 20)):
             if all(abs(a - b) <= 1e-6 * max(1.0, abs(b)) for got, want in zip(values, ref[k]) for a, b in zip(got, want)):
                 matched = k
+                matches.append(k)
                 break
         else:
             fail("frame %d matches no reference frame after %d" % (n, matched))
-    print("check_vmc: %d frames, %d bones each, equal to the offline retarget (reference frames up to %d)"
-          % (len(frames), len(joints), matched))
+    with open(matches_out, "w") as out:
+        out.write("".join("%d\n" % k for k in matches))
+    print("check_vmc: %d frames, %d bones each, equal to the offline retarget (reference frames %d to %d)"
+          % (len(frames), len(joints), matches[0], matched))
 
 
-def retargeted(dump_csv, reference_csv, radians, min_frames):
+def retargeted(dump_csv, reference_csv, matches_file, radians, min_frames):
     joints, ref = reference(reference_csv)
+    matches = [int(line) for line in open(matches_file)]
     worst, frames = 0.0, {}
     with open(dump_csv) as f:
         for row in csv.DictReader(f):
@@ -100,7 +106,7 @@ def retargeted(dump_csv, reference_csv, radians, min_frames):
     for sequence, rows in frames.items():
         if [r["joint"] for r in rows] != joints:
             fail("sequence %d: joints differ from the reference" % sequence)
-        want = ref[sequence - 1]
+        want = ref[matches[sequence - 1]]
         for r, w in zip(rows, want):
             worst = max(worst, angle([float(r[k]) for k in ("qx", "qy", "qz", "qw")], w[3:]))
     if len(frames) < min_frames:
@@ -111,8 +117,8 @@ def retargeted(dump_csv, reference_csv, radians, min_frames):
 
 
 if sys.argv[1] == "received":
-    received(sys.argv[2], sys.argv[3])
+    received(sys.argv[2], sys.argv[3], sys.argv[4])
 elif sys.argv[1] == "retargeted":
-    retargeted(sys.argv[2], sys.argv[3], float(sys.argv[4]), int(sys.argv[5]))
+    retargeted(sys.argv[2], sys.argv[3], sys.argv[4], float(sys.argv[5]), int(sys.argv[6]))
 else:
     fail("unknown check " + sys.argv[1])
