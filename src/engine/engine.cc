@@ -35,7 +35,15 @@ struct Engine::Output {
   std::shared_ptr<const Retarget> retarget;
   std::unique_ptr<EgressEncoder> encoder;
   std::string failure;  // kFailed: the build's error
-  std::vector<Subscription*> recipients;
+  // Where each frame goes, with the address copied in so the frame path reads only this list. Datagrams
+  // in outgoing() point at these addresses; the list changes only on control calls, never while any
+  // wait (FinishSend has run by then).
+  struct Recipient {
+    Subscription* subscription;
+    net::Endpoint address;
+    uint8_t socket;
+  };
+  std::vector<Recipient> recipients;
   size_t next_slot = 0;
   size_t waiting = 0;  // slots holding datagrams in outgoing()
 };
@@ -206,19 +214,20 @@ void Engine::Publish(Stream& stream) {
     encoder.Encode(slot, stamps, root);
     ++stats_.kernel_runs;
     sending_.push_back({o, slot});
-    for (const Subscription* s : o->recipients) PushFrame(*o, slot, *s, pose.receive_ns);
+    const std::span<const std::span<const uint8_t>> datagrams = encoder.Datagrams(slot);
+    for (const Output::Recipient& r : o->recipients) PushFrame(*o, slot, datagrams, r.address, r.socket, pose.receive_ns);
   }
 }
 
-void Engine::PushFrame(Output& output, size_t slot, const Subscription& to, uint64_t receive_ns) {
-  const std::span<const std::span<const uint8_t>> datagrams = output.encoder->Datagrams(slot);
+void Engine::PushFrame(Output& output, size_t slot, std::span<const std::span<const uint8_t>> datagrams,
+                       const net::Endpoint& to, uint8_t socket, uint64_t receive_ns) {
   if (!flush_ && outgoing_.size() + datagrams.size() > outgoing_.capacity()) {
     Drop(DropReason::kSendFailed);  // no shell to send in parts (a test): this frame cannot go whole
     return;
   }
   for (size_t i = 0; i < datagrams.size(); ++i) {
     if (outgoing_.size() == outgoing_.capacity()) Flush(&output, slot);
-    outgoing_.push_back({datagrams[i], &to.address, to.socket, true, i + 1 == datagrams.size(), receive_ns});
+    outgoing_.push_back({datagrams[i], &to, socket, true, i + 1 == datagrams.size(), receive_ns});
   }
 }
 
@@ -299,7 +308,7 @@ Engine::Output& Engine::OutputFor(Stream& stream, OutputSpec spec) {
 
 void Engine::Attach(Subscription& s, Output& output) {
   s.output = &output;
-  output.recipients.push_back(&s);
+  output.recipients.push_back({&s, s.address, s.socket});
 }
 
 void Engine::Detach(Subscription& s) {
@@ -307,7 +316,7 @@ void Engine::Detach(Subscription& s) {
   if (o == nullptr) return;
   s.output = nullptr;
   auto& list = o->recipients;
-  list.erase(std::remove(list.begin(), list.end(), &s), list.end());
+  list.erase(std::remove_if(list.begin(), list.end(), [&](const Output::Recipient& r) { return r.subscription == &s; }), list.end());
   if (!list.empty()) return;
   // Nobody receives it any more. Datagrams only wait in outgoing() between a call and FinishSend, never
   // when this runs, so no pending datagram points into its encoder; a build still running for it finds
@@ -353,7 +362,8 @@ void Engine::CompleteBuild(std::unique_ptr<RetargetBuild> build) {
     // Subscribers are told and forgotten (the last one takes the output with it); destinations wait for
     // a skeleton that works.
     const std::string failure = o.failure;
-    const std::vector<Subscription*> recipients = o.recipients;
+    std::vector<Subscription*> recipients;
+    for (const Output::Recipient& r : o.recipients) recipients.push_back(r.subscription);
     for (Subscription* s : recipients) {
       if (s->is_static) continue;
       SendAck(*s, AckStatus::kError, failure);
@@ -367,7 +377,7 @@ void Engine::CompleteBuild(std::unique_ptr<RetargetBuild> build) {
   o.next_slot = 0;
   o.waiting = 0;
   o.state = Output::State::kReady;
-  for (const Subscription* s : o.recipients) Acknowledge(*s);
+  for (const Output::Recipient& r : o.recipients) Acknowledge(*r.subscription);
 }
 
 void Engine::Acknowledge(const Subscription& s) {
@@ -525,6 +535,10 @@ void Engine::OnSubscribe(const ControlRequest& request, const Datagram& from) {
   if (s->output == nullptr || !SameOutput(s->output->spec, spec)) {
     Detach(*s);
     Attach(*s, OutputFor(stream, std::move(spec)));
+  } else {
+    for (Output::Recipient& recipient : s->output->recipients) {
+      if (recipient.subscription == s) recipient.socket = s->socket;  // it may have come in on another socket
+    }
   }
   if (s->output->state == Output::State::kFailed) {
     const std::string failure = s->output->failure;

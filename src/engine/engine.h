@@ -142,7 +142,8 @@ class Engine : private IngressSink {
   void OnDrop(DropReason reason) override { Drop(reason); }
 
   void Publish(Stream& stream);
-  void PushFrame(Output& output, size_t slot, const Subscription& to, uint64_t receive_ns);
+  void PushFrame(Output& output, size_t slot, std::span<const std::span<const uint8_t>> datagrams, const net::Endpoint& to,
+                 uint8_t socket, uint64_t receive_ns);
   void Flush(Output* current, size_t slot);
   void OnSubscribe(const ControlRequest& request, const Datagram& from);
   void OnStatsRequest(const ControlRequest& request, const Datagram& from);

@@ -37,39 +37,56 @@ class FrameEncoder final : public EgressEncoder {
     t.add_retarget_generation(setup.generation);
     t.add_source_session(0);
     b.Finish(t.Finish(), fb::TargetFrameIdentifier());
-    frames_.assign(setup.slots, AlignedVector<uint8_t>(b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize()));
-    for (const AlignedVector<uint8_t>& f : frames_) views_.emplace_back(f.data(), f.size());
+    // Every field is present and the buffers never move, so each field's address is found once; a frame
+    // is then plain stores (FlatBuffers scalars are little-endian, as WriteScalar writes them). A slot
+    // keeps its addresses next to its view, so a frame touches one small record besides the bytes.
+    slots_.resize(setup.slots);
+    for (Slot& slot : slots_) {
+      slot.bytes.assign(b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize());
+      slot.view = std::span<const uint8_t>(slot.bytes.data(), slot.bytes.size());
+      fb::TargetFrame* frame = fb::GetMutableTargetFrame(slot.bytes.data());
+      flatbuffers::Table* table = flatbuffers::GetMutableRoot<flatbuffers::Table>(slot.bytes.data());  // the same, untyped
+      const auto at = [table](flatbuffers::voffset_t field) { return table->GetAddressOf(field); };
+      slot.sequence = at(fb::TargetFrame::VT_SEQUENCE);
+      slot.capture_time = at(fb::TargetFrame::VT_CAPTURE_TIME_NS);
+      slot.source_send_time = at(fb::TargetFrame::VT_SOURCE_SEND_TIME_NS);
+      slot.server_receive_time = at(fb::TargetFrame::VT_SERVER_RECEIVE_TIME_NS);
+      slot.server_send_time = at(fb::TargetFrame::VT_SERVER_SEND_TIME_NS);
+      slot.session = at(fb::TargetFrame::VT_SOURCE_SESSION);
+      slot.root = frame->mutable_root_position();
+      slot.rotations = std::span<Quat>(reinterpret_cast<Quat*>(frame->mutable_rotations()->data()), joints);
+    }
   }
 
-  size_t slots() const override { return frames_.size(); }
+  size_t slots() const override { return slots_.size(); }
 
-  std::span<Quat> Rotations(size_t slot) override {
-    fb::TargetFrame* t = fb::GetMutableTargetFrame(frames_[slot].data());
-    return {reinterpret_cast<Quat*>(t->mutable_rotations()->data()), t->rotations()->size()};
-  }
+  std::span<Quat> Rotations(size_t slot) override { return slots_[slot].rotations; }
 
   void Encode(size_t slot, const FrameStamps& s, Vec3 root_translation) override {
-    fb::TargetFrame* t = fb::GetMutableTargetFrame(frames_[slot].data());
-    t->mutate_sequence(s.sequence);
-    t->mutate_capture_time_ns(s.capture_time_ns);
-    t->mutate_source_send_time_ns(s.source_send_time_ns);
-    t->mutate_server_receive_time_ns(s.server_receive_time_ns);
-    t->mutate_source_session(s.session);
-    fb::Vec3* root = t->mutable_root_position();
-    root->mutate_x(root_translation.x);
-    root->mutate_y(root_translation.y);
-    root->mutate_z(root_translation.z);
+    const Slot& f = slots_[slot];
+    flatbuffers::WriteScalar(f.sequence, s.sequence);
+    flatbuffers::WriteScalar(f.capture_time, s.capture_time_ns);
+    flatbuffers::WriteScalar(f.source_send_time, s.source_send_time_ns);
+    flatbuffers::WriteScalar(f.server_receive_time, s.server_receive_time_ns);
+    flatbuffers::WriteScalar(f.session, s.session);
+    f.root->mutate_x(root_translation.x);
+    f.root->mutate_y(root_translation.y);
+    f.root->mutate_z(root_translation.z);
   }
 
-  std::span<const std::span<const uint8_t>> Datagrams(size_t slot) const override { return {&views_[slot], 1}; }
+  std::span<const std::span<const uint8_t>> Datagrams(size_t slot) const override { return {&slots_[slot].view, 1}; }
 
-  void StampSendTime(size_t slot, uint64_t now_ns) override {
-    fb::GetMutableTargetFrame(frames_[slot].data())->mutate_server_send_time_ns(now_ns);
-  }
+  void StampSendTime(size_t slot, uint64_t now_ns) override { flatbuffers::WriteScalar(slots_[slot].server_send_time, now_ns); }
 
  private:
-  std::vector<AlignedVector<uint8_t>> frames_;
-  std::vector<std::span<const uint8_t>> views_;
+  struct Slot {
+    std::span<const uint8_t> view;
+    uint8_t *sequence, *capture_time, *source_send_time, *server_receive_time, *server_send_time, *session;
+    fb::Vec3* root;
+    std::span<Quat> rotations;
+    AlignedVector<uint8_t> bytes;
+  };
+  std::vector<Slot> slots_;
 };
 
 }  // namespace
