@@ -34,6 +34,13 @@ struct Engine::Output {
   uint32_t generation = 0;
   std::shared_ptr<const Retarget> retarget;
   std::unique_ptr<EgressEncoder> encoder;
+  // The encoder's slots as plain data, read once when it is installed (they never change), so the frame
+  // path reaches the kernel's output and the datagrams without a call into the encoder.
+  struct SlotView {
+    std::span<Quat> rotations;
+    std::span<const std::span<const uint8_t>> datagrams;
+  };
+  std::vector<SlotView> slots;
   std::string failure;  // kFailed: the build's error
   // Where each frame goes, with the address copied in so the frame path reads only this list. Datagrams
   // in outgoing() point at these addresses; the list changes only on control calls, never while any
@@ -196,26 +203,25 @@ void Engine::Publish(Stream& stream) {
   const FrameStamps stamps{pose.sequence, pose.session, pose.capture_time_ns, pose.send_time_ns, pose.receive_ns};
   for (Output* o : stream.outputs) {
     if (o->state != Output::State::kReady || o->recipients.empty()) continue;
-    EgressEncoder& encoder = *o->encoder;
     // Every slot of this output waits to be sent (only with publish_every_frame): send what waits first.
-    if (o->waiting == encoder.slots()) Flush(nullptr, 0);
-    if (o->waiting == encoder.slots()) {
+    if (o->waiting == o->slots.size()) Flush(nullptr, 0);
+    if (o->waiting == o->slots.size()) {
       stats_.drops[static_cast<size_t>(DropReason::kSendFailed)] += o->recipients.size();
       continue;
     }
     const size_t slot = o->next_slot;
-    o->next_slot = (slot + 1) % encoder.slots();
+    o->next_slot = slot + 1 == o->slots.size() ? 0 : slot + 1;
     ++o->waiting;
     const RetargetTable& table = o->retarget->table;
     Vec3 root(0.0f);
-    RetargetJob{&table, pose.rotations, pose.root_position, encoder.Rotations(slot).first(table.target_joint_count),
+    const Output::SlotView& view = o->slots[slot];
+    RetargetJob{&table, pose.rotations, pose.root_position, view.rotations,
                 table.root.target_joint >= 0 ? &root : nullptr}
         .Run();
-    encoder.Encode(slot, stamps, root);
+    o->encoder->Encode(slot, stamps, root);
     ++stats_.kernel_runs;
     sending_.push_back({o, slot});
-    const std::span<const std::span<const uint8_t>> datagrams = encoder.Datagrams(slot);
-    for (const Output::Recipient& r : o->recipients) PushFrame(*o, slot, datagrams, r.address, r.socket, pose.receive_ns);
+    for (const Output::Recipient& r : o->recipients) PushFrame(*o, slot, view.datagrams, r.address, r.socket, pose.receive_ns);
   }
 }
 
@@ -359,6 +365,7 @@ void Engine::CompleteBuild(std::unique_ptr<RetargetBuild> build) {
     o.failure = build->result.message();
     o.retarget.reset();
     o.encoder.reset();
+    o.slots.clear();
     // Subscribers are told and forgotten (the last one takes the output with it); destinations wait for
     // a skeleton that works.
     const std::string failure = o.failure;
@@ -374,6 +381,10 @@ void Engine::CompleteBuild(std::unique_ptr<RetargetBuild> build) {
   }
   o.retarget = std::make_shared<const Retarget>(std::move(*build->result));
   o.encoder = std::move(build->encoder);
+  o.slots.clear();
+  for (size_t i = 0; i < o.encoder->slots(); ++i) {
+    o.slots.push_back({o.encoder->Rotations(i).first(o.retarget->table.target_joint_count), o.encoder->Datagrams(i)});
+  }
   o.next_slot = 0;
   o.waiting = 0;
   o.state = Output::State::kReady;

@@ -47,12 +47,13 @@ class EgressEncoder {
  public:
   virtual ~EgressEncoder() = default;
   virtual size_t slots() const = 0;
-  // Where the kernel writes the frame's target rotations (target joint order, 16-byte aligned).
+  // Where the kernel writes the frame's target rotations (target joint order, 16-byte aligned). The same
+  // span for the encoder's whole life, as is each slot's Datagrams(): the engine reads both once.
   virtual std::span<Quat> Rotations(size_t slot) = 0;
   // Completes the slot's datagrams from the rotations written and the root joint's translation (in the
   // character's units; ignored when the table moves no joint).
   virtual void Encode(size_t slot, const FrameStamps& stamps, Vec3 root_translation) = 0;
-  // The slot's datagrams, in sending order; valid until the slot is encoded again.
+  // The slot's datagrams, in sending order; their bytes are what the last Encode of the slot wrote.
   virtual std::span<const std::span<const uint8_t>> Datagrams(size_t slot) const = 0;
   // Just before the send call: formats that carry their send time write it.
   virtual void StampSendTime(size_t, uint64_t) {}
