@@ -156,8 +156,8 @@ void FanOut(benchmark::State& state) {
 // the prebuilt bundles), and the same with the retarget before it.
 struct VmcRig {
   VmcRig() {
-    source = LoadCharacter("cmu", false).value().skeleton;
-    target = LoadCharacter("unity", false).value().skeleton;
+    source = LoadCharacter("cmu", SkeletonOnly()).value().skeleton;
+    target = LoadCharacter("unity", SkeletonOnly()).value().skeleton;
     retarget = BuildRetarget(source, target, AutoJointMap(source, target)).value();
     encoder = std::move(MakeEncoder(OutputFormat::kVmc, EncoderSetup{"bench", &target, &retarget->table, 1, 1, 0}).value());
     pose.assign(source.size(), kIdentityQuat);

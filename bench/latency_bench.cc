@@ -271,7 +271,7 @@ Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options) {
   LatencyReport report;
   report.options = options;
   const SyntheticPair pair = MakeSyntheticPair(options.joints, 150, /*source_axes=*/false);
-  const Skeleton cmu = options.vmc ? LoadCharacter("cmu", false).value().skeleton : Skeleton();
+  const Skeleton cmu = options.vmc ? LoadCharacter("cmu", SkeletonOnly()).value().skeleton : Skeleton();
   const Skeleton& source = options.vmc ? cmu : pair.source;
   const size_t joints = source.size();
   std::vector<Quat> pose(joints, kIdentityQuat);

@@ -49,7 +49,7 @@ TEST(Allocation, SteadyStateFramePathAllocatesNothing) {
     engine.OnDatagrams(std::span<Datagram>(&in, 1), ingress ? static_cast<IngressDecoder&>(ingress_decoder) : control_decoder, 2);
     finish();
   };
-  const Skeleton cmu = std::move(LoadCharacter(test::BuiltinCharacter("cmu.bvh"), false).value().skeleton);
+  const Skeleton cmu = std::move(LoadCharacter(test::BuiltinCharacter("cmu.bvh"), SkeletonOnly()).value().skeleton);
   flatbuffers::FlatBufferBuilder b;
   native::BuildSkeletonAnnouncement(b, "mocap", 1, cmu);
   std::vector<uint8_t> announcement = Bytes(b);

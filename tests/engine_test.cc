@@ -98,7 +98,7 @@ std::vector<uint8_t> Subscribe(const std::string& stream, const std::string& cha
   return Bytes(b);
 }
 
-Skeleton Cmu() { return std::move(LoadCharacter(test::BuiltinCharacter("cmu.bvh"), false).value().skeleton); }
+Skeleton Cmu() { return std::move(LoadCharacter(test::BuiltinCharacter("cmu.bvh"), SkeletonOnly()).value().skeleton); }
 
 std::vector<const fb::TargetFrame*> Frames(const Harness& h) {
   std::vector<const fb::TargetFrame*> out;
@@ -151,7 +151,7 @@ TEST(Engine, FramesEqualTheOfflineRetargetOfTheSameInput) {
   h.Ingress({Announcement("mocap", capture->skeleton)});
   h.Control(Subscribe("mocap", "humanik"), h.client);
   h.RunBuilds();
-  const Skeleton humanik = std::move(LoadCharacter(test::BuiltinCharacter("humanik.skel"), false).value().skeleton);
+  const Skeleton humanik = std::move(LoadCharacter(test::BuiltinCharacter("humanik.skel"), SkeletonOnly()).value().skeleton);
   const Retarget offline = BuildRetarget(capture->skeleton, humanik, AutoJointMap(capture->skeleton, humanik)).value();
   for (uint64_t f = 0; f < 300; ++f) {
     h.Ingress({Frame("mocap", f + 1, capture->motion.Frame(f), capture->motion.root_positions[f])});
@@ -383,7 +383,7 @@ TEST(Engine, ANewSkeletonRebuildsEveryRigOfTheStream) {
   EXPECT_TRUE(h.builds.empty());
   // A different skeleton (the iPi one) replaces it: frames of the old size are refused until the
   // source sends the new one, and the rig is rebuilt.
-  const Skeleton ipi = std::move(LoadCharacter(test::BuiltinCharacter("ipi.bvh"), false).value().skeleton);
+  const Skeleton ipi = std::move(LoadCharacter(test::BuiltinCharacter("ipi.bvh"), SkeletonOnly()).value().skeleton);
   h.Ingress({Announcement("mocap", ipi)});
   ASSERT_EQ(h.builds.size(), 1u);
   h.RunBuilds();

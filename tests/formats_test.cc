@@ -31,7 +31,7 @@ const std::string kExample =
     "joint LeftUpLeg Hips   offset -6 -9 0  rotation 0 0 1 0   end 0 0 5\n";
 
 TEST(Formats, PicksBvhByContent) {
-  Result<CharacterFile> cmu = LoadCharacter(Capture("01_01.bvh"), false);
+  Result<CharacterFile> cmu = LoadCharacter(Capture("01_01.bvh"), SkeletonOnly());
   ASSERT_TRUE(cmu.ok()) << cmu.message();
   EXPECT_EQ(cmu->skeleton.size(), 31u);
   EXPECT_EQ(cmu->skeleton.axes(), kBvhAxes);
@@ -40,7 +40,7 @@ TEST(Formats, PicksBvhByContent) {
   EXPECT_EQ(cmu->channels[0].channels.size(), 6u);
   EXPECT_EQ(cmu->channels[1].channels[0], Channel::kZrotation);
   // A byte order mark, blank lines and indentation before HIERARCHY, and no MOTION section.
-  Result<CharacterFile> loaded = LoadCharacter(TestData("formats/hierarchy_only.bvh"), false);
+  Result<CharacterFile> loaded = LoadCharacter(TestData("formats/hierarchy_only.bvh"), SkeletonOnly());
   ASSERT_TRUE(loaded.ok()) << loaded.message();
   const Skeleton& bare = loaded->skeleton;
   ASSERT_EQ(bare.size(), 2u);
@@ -50,7 +50,7 @@ TEST(Formats, PicksBvhByContent) {
 }
 
 TEST(Formats, PicksNativeByContentWhateverTheName) {
-  Result<CharacterFile> native = LoadCharacter(TestData("formats/humanoid.skel"), false);
+  Result<CharacterFile> native = LoadCharacter(TestData("formats/humanoid.skel"), SkeletonOnly());
   ASSERT_TRUE(native.ok()) << native.message();
   EXPECT_EQ(native->skeleton.name(), "HumanIK");
   EXPECT_EQ(native->skeleton.size(), 6u);
@@ -62,19 +62,19 @@ TEST(Formats, PicksNativeByContentWhateverTheName) {
   const std::string dir = ::testing::TempDir();
   const std::string native_path = dir + "/animera_skeleton_file_test_native.bvh";
   ASSERT_TRUE(WriteFile(native_path, kExample).ok());
-  Result<CharacterFile> renamed = LoadCharacter(native_path, false);
+  Result<CharacterFile> renamed = LoadCharacter(native_path, SkeletonOnly());
   ASSERT_TRUE(renamed.ok()) << renamed.message();
   EXPECT_EQ(renamed->skeleton.name(), "HumanIK");
   const std::string broken_path = dir + "/animera_skeleton_file_test_broken.skel";
   ASSERT_TRUE(WriteFile(broken_path, "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0\n").ok());
-  Result<CharacterFile> broken = LoadCharacter(broken_path, false);
+  Result<CharacterFile> broken = LoadCharacter(broken_path, SkeletonOnly());
   ASSERT_FALSE(broken.ok());
   EXPECT_TRUE(Mentions(broken.message(), broken_path + ":4:"));
   EXPECT_TRUE(Mentions(broken.message(), "OFFSET"));
   std::filesystem::remove(native_path);
   std::filesystem::remove(broken_path);
 
-  Result<CharacterFile> missing = LoadCharacter("/nonexistent/rig.skel", false);
+  Result<CharacterFile> missing = LoadCharacter("/nonexistent/rig.skel", SkeletonOnly());
   ASSERT_FALSE(missing.ok());
   EXPECT_TRUE(Mentions(missing.message(), "/nonexistent/rig.skel"));
 }
@@ -85,7 +85,7 @@ TEST(Formats, ClipsComeOnlyWhenAskedFor) {
   EXPECT_EQ(with->format, "bvh");
   ASSERT_TRUE(with->motion.has_value());
   EXPECT_EQ(with->motion->frame_count(), 2752u);
-  Result<CharacterFile> without = LoadCharacter(Capture("01_01.bvh"), false);
+  Result<CharacterFile> without = LoadCharacter(Capture("01_01.bvh"), SkeletonOnly());
   ASSERT_TRUE(without.ok());
   EXPECT_FALSE(without->motion.has_value());
   // A .skel file has no clip to give.
@@ -99,28 +99,28 @@ TEST(Formats, BuiltinCharactersLoadByName) {
   const std::vector<std::string> names = BuiltinCharacterNames();
   EXPECT_EQ(names, (std::vector<std::string>{"humanik", "ipi", "cmu", "unity"}));
   for (const std::string& name : names) {
-    Result<CharacterFile> c = LoadCharacter(name, false);
+    Result<CharacterFile> c = LoadCharacter(name, SkeletonOnly());
     ASSERT_TRUE(c.ok()) << name << ": " << c.message();
     EXPECT_EQ(c->path, "built-in " + name + (name == "humanik" || name == "unity" ? ".skel" : ".bvh"));
     // The same bytes as the file in the source tree.
-    Result<CharacterFile> file = LoadCharacter(test::BuiltinCharacter(c->path.substr(9)), false);
+    Result<CharacterFile> file = LoadCharacter(test::BuiltinCharacter(c->path.substr(9)), SkeletonOnly());
     ASSERT_TRUE(file.ok()) << file.message();
     ASSERT_EQ(c->skeleton.size(), file->skeleton.size());
     for (size_t j = 0; j < c->skeleton.size(); ++j) EXPECT_EQ(c->skeleton[j].name, file->skeleton[j].name);
   }
-  EXPECT_EQ(LoadCharacter("unity", false)->skeleton.size(), 55u);
+  EXPECT_EQ(LoadCharacter("unity", SkeletonOnly())->skeleton.size(), 55u);
 }
 
 TEST(Formats, APathIsAlwaysAFile) {
   // Named like a built-in but written as a path: the file is read (here, it does not exist).
   const std::string dir = ::testing::TempDir();
-  Result<CharacterFile> missing = LoadCharacter(dir + "/humanik", false);
+  Result<CharacterFile> missing = LoadCharacter(dir + "/humanik", SkeletonOnly());
   ASSERT_FALSE(missing.ok());
   EXPECT_TRUE(Mentions(missing.message(), dir + "/humanik"));
-  Result<CharacterFile> dotted = LoadCharacter("humanik.skel", false);  // relative, with an extension
+  Result<CharacterFile> dotted = LoadCharacter("humanik.skel", SkeletonOnly());  // relative, with an extension
   EXPECT_FALSE(dotted.ok());
   // A bare name that is neither a file nor a built-in says which built-ins there are.
-  Result<CharacterFile> unknown = LoadCharacter("nosuchcharacter", false);
+  Result<CharacterFile> unknown = LoadCharacter("nosuchcharacter", SkeletonOnly());
   ASSERT_FALSE(unknown.ok());
   EXPECT_TRUE(Mentions(unknown.message(), "humanik, ipi, cmu, unity"));
 }
@@ -128,13 +128,13 @@ TEST(Formats, APathIsAlwaysAFile) {
 TEST(Formats, UnknownContentNamesTheFileAndTheFormats) {
   const std::string path = ::testing::TempDir() + "/animera_formats_test.dat";
   ASSERT_TRUE(WriteFile(path, "glTF\x02\x00\x00\x00 binary").ok());
-  Result<CharacterFile> c = LoadCharacter(path, false);
+  Result<CharacterFile> c = LoadCharacter(path, SkeletonOnly());
   ASSERT_FALSE(c.ok());
   EXPECT_TRUE(Mentions(c.message(), path));
   EXPECT_TRUE(Mentions(c.message(), "bvh, skel"));
   std::filesystem::remove(path);
   // The extension decides when the content says nothing: a broken .skel gets the .skel parser's error.
-  Result<CharacterFile> skel = ParseCharacter("joint Hips - offset 0 0 0\n", "broken.skel", false);
+  Result<CharacterFile> skel = ParseCharacter("joint Hips - offset 0 0 0\n", "broken.skel", SkeletonOnly());
   ASSERT_FALSE(skel.ok());
   EXPECT_TRUE(Mentions(skel.message(), "broken.skel:1:"));
 }

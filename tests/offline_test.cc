@@ -98,7 +98,7 @@ TEST(Offline, CsvHasOneRowPerJointPerFrameWithLocalTransforms) {
 TEST(Offline, BvhOutputReadsBackAsTheSameMotion) {
   const Clip c = RetargetOntoHumanIk();
   const std::string path = ::testing::TempDir() + "/animera_offline_test.bvh";
-  Result<CharacterFile> target = LoadCharacter(test::BuiltinCharacter("humanik.skel"), false);
+  Result<CharacterFile> target = LoadCharacter(test::BuiltinCharacter("humanik.skel"), SkeletonOnly());
   ASSERT_TRUE(target.ok());
   std::vector<BvhJointChannels> channels = target->channels;
   channels[0].channels.insert(channels[0].channels.begin(), {Channel::kXposition, Channel::kYposition, Channel::kZposition});

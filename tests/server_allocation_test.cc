@@ -39,7 +39,7 @@ TEST(ServerAllocation, EventLoopAllocatesNothingPerFrameInSteadyState) {
     (*s)->Run();
   });
 
-  const Skeleton cmu = std::move(LoadCharacter(test::BuiltinCharacter("cmu.bvh"), false).value().skeleton);
+  const Skeleton cmu = std::move(LoadCharacter(test::BuiltinCharacter("cmu.bvh"), SkeletonOnly()).value().skeleton);
   Result<client::Sender> sender = client::Sender::Open((*s)->ingress()[0], "mocap");
   ASSERT_TRUE(sender.ok());
   ASSERT_TRUE(sender->Announce(cmu).ok());

@@ -38,7 +38,7 @@ Result<client::Subscriber> SubscribeTo(const RunningServer& server, const std::s
   return client::Subscriber::Subscribe(server.subscribers(), request);
 }
 
-Skeleton Builtin(const std::string& file) { return std::move(LoadCharacter(test::BuiltinCharacter(file), false).value().skeleton); }
+Skeleton Builtin(const std::string& file) { return std::move(LoadCharacter(test::BuiltinCharacter(file), SkeletonOnly()).value().skeleton); }
 
 // Frames are compared to RetargetJob on a rig built here from the same skeletons and map.
 struct Expected {

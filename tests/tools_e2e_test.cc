@@ -103,7 +103,7 @@ std::vector<CsvRow> ParseCsv(const std::string& text) {
 TEST(ToolsEndToEnd, PlayServeRecordDumpEqualsTheOfflineRetarget) {
   RunningServer server;
   const BvhFile& capture = Capture();
-  Result<CharacterFile> humanik = LoadCharacter(test::BuiltinCharacter("humanik.skel"), false);
+  Result<CharacterFile> humanik = LoadCharacter(test::BuiltinCharacter("humanik.skel"), SkeletonOnly());
   ASSERT_TRUE(humanik.ok()) << humanik.message();
   const std::string path = TempPath("subscribed.rec");
 

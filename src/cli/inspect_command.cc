@@ -57,7 +57,7 @@ int RunInspect(const std::vector<std::string>& arguments) {
   }
   std::vector<Skeleton> skeletons;
   for (const std::string& path : args->positional) {
-    Result<CharacterFile> loaded = LoadCharacter(path, false);
+    Result<CharacterFile> loaded = LoadCharacter(path, SkeletonOnly());
     if (!loaded) return Fail(loaded.message(), kExitFailure);
     for (const std::string& w : loaded->warnings) std::fprintf(stderr, "animera: warning: %s\n", w.c_str());
     PrintSkeleton(loaded->path, loaded->skeleton);

@@ -83,7 +83,7 @@ int RunRecord(const std::vector<std::string>& arguments) {
     if (request.stream.empty()) return Fail("--stream: the stream name is empty", kExitUsage);
     options.description = "subscribe " + server->ToString() + " stream " + request.stream;
     if (const auto target = args->Get("target")) {
-      Result<CharacterFile> skeleton = LoadCharacter(*target, false);
+      Result<CharacterFile> skeleton = LoadCharacter(*target, SkeletonOnly());
       if (!skeleton) return Fail(skeleton.message(), kExitFailure);
       request.target = std::move(skeleton->skeleton);
       options.description += " target " + *target;

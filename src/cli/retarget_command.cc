@@ -57,7 +57,7 @@ int RunRetarget(const std::vector<std::string>& arguments) {
   if (!source) return Fail(source.message(), kExitFailure);
   for (const std::string& w : source->warnings) std::fprintf(stderr, "animera: warning: %s\n", w.c_str());
   if (!source->motion) return Fail(source->path + ": has no motion to retarget (a skeleton without a clip)", kExitFailure);
-  Result<CharacterFile> target = LoadCharacter(*args->Get("target"), false);
+  Result<CharacterFile> target = LoadCharacter(*args->Get("target"), SkeletonOnly());
   if (!target) return Fail(target.message(), kExitFailure);
 
   Result<RetargetSetup> setup = SetUpRetarget(*args, source->skeleton, target->skeleton);

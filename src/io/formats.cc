@@ -19,14 +19,15 @@ std::string_view SkipBomAndSpace(std::string_view text) {
 
 bool IsBvh(std::string_view bytes) { return SkipBomAndSpace(bytes).substr(0, 9) == "HIERARCHY"; }
 
-Result<CharacterFile> ParseBvhCharacter(std::string_view bytes, const std::string& where, bool with_motion) {
-  Result<BvhFile> bvh = with_motion ? ParseBvh(bytes, where) : ParseBvhSkeleton(bytes, where);
+Result<CharacterFile> ParseBvhCharacter(std::string_view bytes, const std::string& where, const LoadOptions& options) {
+  Result<BvhFile> bvh = options.with_motion ? ParseBvh(bytes, where) : ParseBvhSkeleton(bytes, where);
   if (!bvh) return bvh.error();
   CharacterFile file;
   file.skeleton = std::move(bvh->skeleton);
   file.channels = std::move(bvh->channels);
   file.warnings = std::move(bvh->warnings);
-  if (with_motion) file.motion = std::move(bvh->motion);
+  if (options.with_motion) file.motion = std::move(bvh->motion);
+  file.clips = {""};  // BVH has one clip, without a name
   return file;
 }
 
@@ -40,7 +41,7 @@ bool IsSkel(std::string_view bytes) {
   return text.substr(0, 16) == "animera-skeleton";
 }
 
-Result<CharacterFile> ParseSkelCharacter(std::string_view bytes, const std::string& where, bool) {
+Result<CharacterFile> ParseSkelCharacter(std::string_view bytes, const std::string& where, const LoadOptions&) {
   Result<SkeletonFile> skel = ParseSkeletonFile(bytes, where);
   if (!skel) return skel.error();
   CharacterFile file;
@@ -79,7 +80,7 @@ const EmbeddedFile* FindBuiltin(std::string_view name) {
 
 std::span<const CharacterFormat> CharacterFormats() { return kFormats; }
 
-Result<CharacterFile> ParseCharacter(std::string_view bytes, const std::string& where, bool with_motion) {
+Result<CharacterFile> ParseCharacter(std::string_view bytes, const std::string& where, const LoadOptions& options) {
   const CharacterFormat* format = nullptr;
   for (const CharacterFormat& f : kFormats) {
     if (format == nullptr && f.recognise(bytes)) format = &f;
@@ -95,16 +96,16 @@ Result<CharacterFile> ParseCharacter(std::string_view bytes, const std::string& 
     return MakeError(where + ": not a character file this program reads (" + known + "); it starts with " +
                      Quoted(bytes.substr(0, std::min<size_t>(bytes.size(), 40))));
   }
-  Result<CharacterFile> file = format->parse(bytes, where, with_motion);
+  Result<CharacterFile> file = format->parse(bytes, where, options);
   if (!file) return file;
   file->path = where;
   file->format = std::string(format->name);
   return file;
 }
 
-Result<CharacterFile> LoadCharacter(const std::string& name_or_path, bool with_motion) {
+Result<CharacterFile> LoadCharacter(const std::string& name_or_path, const LoadOptions& options) {
   if (const EmbeddedFile* builtin = IsBuiltinCharacter(name_or_path) ? FindBuiltin(name_or_path) : nullptr) {
-    return ParseCharacter(builtin->contents, "built-in " + std::string(builtin->name), with_motion);
+    return ParseCharacter(builtin->contents, "built-in " + std::string(builtin->name), options);
   }
   Result<std::string> bytes = ReadFile(name_or_path);
   if (!bytes) {
@@ -115,7 +116,7 @@ Result<CharacterFile> LoadCharacter(const std::string& name_or_path, bool with_m
     }
     return bytes.error();
   }
-  return ParseCharacter(*bytes, name_or_path, with_motion);
+  return ParseCharacter(*bytes, name_or_path, options);
 }
 
 std::vector<std::string> BuiltinCharacterNames() {

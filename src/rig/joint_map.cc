@@ -178,10 +178,13 @@ Result<JointMap> PresetJointMap(std::string_view preset, const Skeleton& source,
   Result<ResolvedFamily> target_family = ResolveFamily(target_id, preset, "target", target);
   if (!target_family) return target_family.error();
 
+  // A side left to detection takes the roles its file declares, when it declares them.
+  const auto roles = [](const Skeleton& skeleton, const ResolvedFamily& family) {
+    return family.detected && !skeleton.roles().empty() ? skeleton.roles() : AssignRoles(skeleton, *family.family);
+  };
   JointMap map;
   map.source_of_target.assign(target.size(), -1);
-  const size_t mapped = MatchByRole(AssignRoles(source, *source_family->family),
-                                    AssignRoles(target, *target_family->family), map.source_of_target);
+  const size_t mapped = MatchByRole(roles(source, *source_family), roles(target, *target_family), map.source_of_target);
   const bool source_detected = source_family->detected;
   const bool target_detected = target_family->detected;
   const std::string_view detected = source_detected && target_detected ? " (both detected)"
@@ -197,13 +200,14 @@ Result<JointMap> PresetJointMap(std::string_view preset, const Skeleton& source,
 JointMap AutoJointMap(const Skeleton& source, const Skeleton& target) {
   const FamilyMatch source_family = DetectFamily(source);
   const FamilyMatch target_family = DetectFamily(target);
-  // A skeleton whose family is unknown has no roles; its joints are matched by name only.
-  const std::vector<Role> source_roles = source_family.family != nullptr
-                                             ? AssignRoles(source, *source_family.family)
-                                             : std::vector<Role>(source.size(), Role::kCount);
-  const std::vector<Role> target_roles = target_family.family != nullptr
-                                             ? AssignRoles(target, *target_family.family)
-                                             : std::vector<Role>(target.size(), Role::kCount);
+  // Roles the file declares (VRM's humanoid map) are taken as they are; otherwise they come from the
+  // detected family, and a skeleton whose family is unknown has none: its joints match by name only.
+  const auto roles = [](const Skeleton& skeleton, const FamilyMatch& family) {
+    if (!skeleton.roles().empty()) return skeleton.roles();
+    return family.family != nullptr ? AssignRoles(skeleton, *family.family) : std::vector<Role>(skeleton.size(), Role::kCount);
+  };
+  const std::vector<Role> source_roles = roles(source, source_family);
+  const std::vector<Role> target_roles = roles(target, target_family);
 
   JointMap map;
   map.source_of_target.assign(target.size(), -1);
@@ -233,10 +237,11 @@ JointMap AutoJointMap(const Skeleton& source, const Skeleton& target) {
     }
   }
 
-  auto family_id = [](const FamilyMatch& match) {
+  auto family_id = [](const Skeleton& skeleton, const FamilyMatch& match) {
+    if (!skeleton.roles().empty()) return std::string_view("roles from the file");
     return match.family != nullptr ? match.family->id : std::string_view("unknown");
   };
-  map.description = Cat("auto: ", family_id(source_family), " -> ", family_id(target_family), ", ",
+  map.description = Cat("auto: ", family_id(source, source_family), " -> ", family_id(target, target_family), ", ",
                         std::to_string(by_role), " by role, ", std::to_string(by_name), " by name, ",
                         std::to_string(target.size() - by_role - by_name), " of ",
                         std::to_string(target.size()), " target joints unmapped");

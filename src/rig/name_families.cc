@@ -545,4 +545,12 @@ FamilyMatch DetectFamily(const Skeleton& skeleton) {
   return best;
 }
 
+Role RoleOfName(const NameFamily& family, std::string_view name) {
+  const std::string normalized = NormalizeJointName(name);
+  for (const FamilyJoint& row : family.joints) {
+    if (NormalizeJointName(row.joint) == normalized) return row.role;
+  }
+  return Role::kCount;
+}
+
 }  // namespace animera

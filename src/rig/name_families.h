@@ -9,26 +9,11 @@
 #include <string_view>
 #include <vector>
 
+#include "rig/role.h"
 #include "rig/skeleton.h"
 
 namespace animera {
 
-// Humanoid roles, ordered root to tips. Left and right limbs are separate roles.
-enum class Role : uint8_t {
-  kHips, kSpine, kChest, kUpperChest, kNeck, kHead,
-  kLeftShoulder, kLeftUpperArm, kLeftLowerArm, kLeftHand,
-  kRightShoulder, kRightUpperArm, kRightLowerArm, kRightHand,
-  kLeftUpperLeg, kLeftLowerLeg, kLeftFoot, kLeftToes,
-  kRightUpperLeg, kRightLowerLeg, kRightFoot, kRightToes,
-  kLeftThumb1, kLeftThumb2, kLeftThumb3, kLeftIndex1, kLeftIndex2, kLeftIndex3,
-  kLeftMiddle1, kLeftMiddle2, kLeftMiddle3, kLeftRing1, kLeftRing2, kLeftRing3,
-  kLeftLittle1, kLeftLittle2, kLeftLittle3,
-  kRightThumb1, kRightThumb2, kRightThumb3, kRightIndex1, kRightIndex2, kRightIndex3,
-  kRightMiddle1, kRightMiddle2, kRightMiddle3, kRightRing1, kRightRing2, kRightRing3,
-  kRightLittle1, kRightLittle2, kRightLittle3,
-  kCount
-};
-std::string_view RoleName(Role role);
 
 // One row of a family's table. A role has one primary row; alias rows (listed after it) give other
 // names the family uses for the same role, e.g. iPi's "Hip" and "Hips".
@@ -72,5 +57,10 @@ FamilyMatch DetectFamily(const Skeleton& skeleton);
 // table row (primary before alias), and among joints with the same normalised name the first in
 // skeleton order (nearest the root).
 std::vector<Role> AssignRoles(const Skeleton& skeleton, const NameFamily& family);
+
+// The role a family gives this name (compared after NormalizeJointName, primary and alias rows), or
+// Role::kCount. For files that name their bones by a family's names, e.g. VRM's humanoid map:
+// RoleOfName(*FindFamily("unity"), "leftUpperLeg") is Role::kLeftUpperLeg.
+Role RoleOfName(const NameFamily& family, std::string_view name);
 
 }  // namespace animera

@@ -123,6 +123,23 @@ Result<Skeleton> SkeletonBuilder::Build(std::string_view where) const {
                            j.rest_rotation.w / norm};
     skeleton.joints_.push_back(std::move(j));
   }
+  if (!roles_.empty()) {
+    if (roles_.size() != pending_.size()) {
+      return MakeError(prefix + std::to_string(roles_.size()) + " humanoid roles for " + std::to_string(pending_.size()) +
+                       " joints");
+    }
+    std::vector<int> holder(static_cast<size_t>(Role::kCount), -1);
+    for (size_t i = 0; i < roles_.size(); ++i) {
+      if (roles_[i] == Role::kCount) continue;
+      int& h = holder[static_cast<size_t>(roles_[i])];
+      if (h >= 0) {
+        return fail(pending_[i].joint.name, "is the " + std::string(RoleName(roles_[i])) + ", and so is '" +
+                                                pending_[static_cast<size_t>(h)].joint.name + "'");
+      }
+      h = static_cast<int>(i);
+    }
+    skeleton.roles_ = roles_;
+  }
   return skeleton;
 }
 

@@ -13,6 +13,7 @@
 #include "base/result.h"
 #include "math/axes.h"
 #include "math/quat.h"
+#include "rig/role.h"
 
 namespace animera {
 
@@ -36,6 +37,9 @@ class Skeleton {
   const std::vector<Joint>& joints() const { return joints_; }
   const AxisConvention& axes() const { return axes_; }
   const std::string& name() const { return name_; }
+  // The humanoid role of each joint, when the file says (VRM's humanoid map): Role::kCount for a joint
+  // with none. Empty when the file says nothing; joint maps then guess roles from names.
+  const std::vector<Role>& roles() const { return roles_; }
 
   // Index of the joint with this exact name, or -1.
   int Find(std::string_view joint_name) const;
@@ -48,6 +52,7 @@ class Skeleton {
   std::string name_;
   AxisConvention axes_;
   std::vector<Joint> joints_;
+  std::vector<Role> roles_;
 };
 
 // Collects joints and checks them. Parents may be given by name or by insertion index.
@@ -56,6 +61,8 @@ class SkeletonBuilder {
   explicit SkeletonBuilder(std::string name = {}) : name_(std::move(name)) {}
 
   SkeletonBuilder& SetAxes(const AxisConvention& axes) { axes_ = axes; return *this; }
+  // One role per joint in insertion order (Role::kCount: none); each role at most once.
+  SkeletonBuilder& SetRoles(std::vector<Role> roles) { roles_ = std::move(roles); return *this; }
   // Adds a joint whose parent is named (empty for the root). Returns its index in insertion order.
   size_t Add(std::string name, std::string parent, Vec3 offset, Quat rest_rotation = kIdentityQuat,
              std::optional<Vec3> end_site = std::nullopt);
@@ -75,6 +82,7 @@ class SkeletonBuilder {
   std::string name_;
   AxisConvention axes_;
   std::vector<Pending> pending_;
+  std::vector<Role> roles_;
 };
 
 // Rest-pose world transforms (rotation and position) of every joint, computed in double.

@@ -23,7 +23,7 @@ Result<uint32_t> ParseMilliseconds(const TextReader& reader, std::string_view to
 ServerConfig DefaultServerConfig() {
   ServerConfig config;
   for (const std::string& name : BuiltinCharacterNames()) {
-    Result<CharacterFile> character = LoadCharacter(name, false);
+    Result<CharacterFile> character = LoadCharacter(name, SkeletonOnly());
     // The built-in characters are tested; one that fails to parse is a build defect, not a user error.
     if (character) config.characters[name] = std::make_shared<const Skeleton>(std::move(character->skeleton));
   }
@@ -57,7 +57,7 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
         if (t[i] == "stream") {
           listener.stream = std::string(t[i + 1]);
         } else if (t[i] == "skeleton") {
-          Result<CharacterFile> skeleton = LoadCharacter(resolve(t[i + 1]), false);
+          Result<CharacterFile> skeleton = LoadCharacter(resolve(t[i + 1]), SkeletonOnly());
           if (!skeleton) return reader.Fail("listen vmc skeleton: " + skeleton.message());
           listener.skeleton = std::make_shared<const Skeleton>(std::move(skeleton->skeleton));
         } else {
@@ -75,7 +75,7 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
       list->emplace_back(t[2]);
     } else if (key == "character" || key == "rig") {
       if (Status s = expect(3, "character NAME FILE"); !s) return s.error();
-      Result<CharacterFile> skeleton = LoadCharacter(resolve(t[2]), false);
+      Result<CharacterFile> skeleton = LoadCharacter(resolve(t[2]), SkeletonOnly());
       if (!skeleton) return reader.Fail("character " + Quoted(t[1]) + ": " + skeleton.message());
       config.characters[std::string(t[1])] = std::make_shared<const Skeleton>(std::move(skeleton->skeleton));
     } else if (key == "stream") {

@@ -11,7 +11,7 @@ namespace animera::vmc {
 
 const Skeleton& Humanoid() {
   static const Skeleton humanoid = [] {
-    Result<CharacterFile> file = LoadCharacter("unity", false);
+    Result<CharacterFile> file = LoadCharacter("unity", SkeletonOnly());
     if (!file) {  // the built-in file is tested; this is a broken build, not a user error
       std::fprintf(stderr, "animera: built-in character 'unity': %s\n", file.message().c_str());
       std::abort();
