@@ -127,11 +127,11 @@ TEST(Formats, APathIsAlwaysAFile) {
 
 TEST(Formats, UnknownContentNamesTheFileAndTheFormats) {
   const std::string path = ::testing::TempDir() + "/animera_formats_test.dat";
-  ASSERT_TRUE(WriteFile(path, "glTF\x02\x00\x00\x00 binary").ok());
+  ASSERT_TRUE(WriteFile(path, "PK\x03\x04 a zip archive").ok());
   Result<CharacterFile> c = LoadCharacter(path, SkeletonOnly());
   ASSERT_FALSE(c.ok());
   EXPECT_TRUE(Mentions(c.message(), path));
-  EXPECT_TRUE(Mentions(c.message(), "bvh, skel"));
+  EXPECT_TRUE(Mentions(c.message(), "bvh, skel, gltf, fbx"));
   std::filesystem::remove(path);
   // The extension decides when the content says nothing: a broken .skel gets the .skel parser's error.
   Result<CharacterFile> skel = ParseCharacter("joint Hips - offset 0 0 0\n", "broken.skel", SkeletonOnly());

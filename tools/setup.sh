@@ -1,15 +1,17 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
-# Installs the Debian packages the build, the tests and the demo need (python3-liblo: an OSC
-# implementation we did not write, which the VMC tests check our OSC against). Safe to run again: it installs
-# only what is missing, and does nothing when everything is there.
+# Installs the Debian packages the build, the tests and the demo need. For the tests: assimp-testmodels
+# (real captures, glTF and FBX files, broken ones among them), castle-game-engine-doc (a glTF humanoid
+# avatar), python3-liblo (an OSC implementation we did not write, which the VMC tests check ours against).
+# Safe to run again: it installs only what is missing, and does nothing when everything is there.
 set -euo pipefail
 
 packages=(
   cmake g++ make pkg-config
   libglm-dev libuv1-dev libflatbuffers-dev flatbuffers-compiler
   libgtest-dev libbenchmark-dev
-  assimp-testmodels
+  libtinygltf-dev libassimp-dev
+  assimp-testmodels castle-game-engine-doc
   python3-liblo
 )
 

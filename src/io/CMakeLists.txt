@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: MIT
-# Character file formats behind one registry (formats.h), CSV output, and the built-in characters,
+# Character file formats behind one registry (formats.h: BVH, .skel, glTF/VRM, FBX), CSV output, and the
+# built-in characters,
 # compiled in from characters/ so that every command knows them by name with no file at hand.
 set(builtin_characters ${CMAKE_CURRENT_SOURCE_DIR}/characters/humanik.skel ${CMAKE_CURRENT_SOURCE_DIR}/characters/ipi.bvh
     ${CMAKE_CURRENT_SOURCE_DIR}/characters/cmu.bvh ${CMAKE_CURRENT_SOURCE_DIR}/characters/unity.skel)
@@ -10,5 +11,9 @@ add_custom_command(
   DEPENDS ${builtin_characters} ${PROJECT_SOURCE_DIR}/cmake/embed_files.cmake
   COMMENT "embedding built-in characters"
   VERBATIM)
-add_library(animera_io STATIC bvh.cc skeleton_file.cc csv.cc formats.cc ${CMAKE_CURRENT_BINARY_DIR}/embedded_characters.cc)
-target_link_libraries(animera_io PUBLIC animera_rig)
+# glTF and VRM through Debian's TinyGLTF, FBX (and the other formats assimp reads) through its assimp.
+find_package(TinyGLTF REQUIRED)
+find_package(assimp REQUIRED)
+add_library(animera_io STATIC bvh.cc skeleton_file.cc csv.cc gltf.cc scene.cc formats.cc
+  ${CMAKE_CURRENT_BINARY_DIR}/embedded_characters.cc)
+target_link_libraries(animera_io PUBLIC animera_rig PRIVATE TinyGLTF::TinyGLTF assimp::assimp)
