@@ -495,5 +495,68 @@ TEST(Engine, EveryStreamDestinationFollowsStreamsAsTheyAppear) {
   EXPECT_NE(frames[0]->stream()->str(), frames[1]->stream()->str());
 }
 
+
+// Finite but absurd input is refused where it enters, so nothing non-finite can leave: a root position
+// past kMaxCoordinate, a root scale past kMaxRootScale, a skeleton offset past kMaxCoordinate.
+TEST(Engine, AbsurdValuesNeverLeaveTheServer) {
+  Harness h;
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  h.Ingress({Frame("mocap", 1, pose, Vec3(3e38f, 0, 0))});
+  EXPECT_EQ(h.drops(DropReason::kOutOfRange), 1u);
+  h.Ingress({Frame("mocap", 2, pose, Vec3(0, -2e6f, 0))});
+  EXPECT_EQ(h.drops(DropReason::kOutOfRange), 2u);
+  EXPECT_TRUE(Frames(h).empty());
+  h.Ingress({Frame("mocap", 3, pose, Vec3(0, 9e5f, 0))});  // far, but within range
+  ASSERT_EQ(Frames(h).size(), 1u);
+  const Vec3 root = native::ToVec3(Frames(h)[0]->root_position());
+  EXPECT_TRUE(std::isfinite(root.x) && std::isfinite(root.y) && std::isfinite(root.z));
+
+  // A root scale of 3e38 (finite) is refused with a reason.
+  SubscriptionRequest huge;
+  huge.stream = "mocap";
+  huge.character = "humanik";
+  huge.root_scale = 3e38f;
+  flatbuffers::FlatBufferBuilder b;
+  native::BuildSubscription(b, huge);
+  h.Control(Bytes(b), net::Endpoint::LoopbackV4(41500));
+  EXPECT_EQ(Acks(h).back().status, AckStatus::kError);
+  EXPECT_NE(Acks(h).back().message.find("root_scale"), std::string::npos) << Acks(h).back().message;
+
+  // A skeleton with a joint 1e30 units from its parent does not validate.
+  const Result<Skeleton> built = [&] {
+    SkeletonBuilder sb("far");
+    for (size_t i = 0; i < cmu.size(); ++i) {
+      Joint j = cmu[i];
+      if (i == 3) j.offset = Vec3(1e30f, 0, 0);
+      sb.Add(std::move(j));
+    }
+    return sb.Build();
+  }();
+  ASSERT_FALSE(built.ok());
+  EXPECT_NE(built.message().find("more than 1000000 units"), std::string::npos) << built.message();
+}
+
+// An action from a newer protocol is not taken for a Subscribe.
+TEST(Engine, AnUnknownSubscriptionActionIsDropped) {
+  Harness h;
+  h.Ingress({Announcement("mocap", Cmu())});
+  std::vector<uint8_t> odd = Subscribe("mocap", "humanik");
+  {
+    flatbuffers::FlatBufferBuilder b;
+    b.Finish(fb::CreateSubscription(b, static_cast<fb::SubscriptionAction>(7), b.CreateString("mocap"), 1, b.CreateString("humanik")),
+             fb::SubscriptionIdentifier());
+    odd = Bytes(b);
+  }
+  h.Control(odd, h.client);
+  EXPECT_EQ(h.drops(DropReason::kBadSubscription), 1u);
+  EXPECT_EQ(h.engine.subscriber_count(), 0u);
+  EXPECT_TRUE(h.builds.empty());
+  EXPECT_TRUE(Acks(h).empty());
+}
+
 }  // namespace
 }  // namespace animera::engine

@@ -174,6 +174,9 @@ void Engine::OnPose(SourcePose& pose, const Datagram&) {
   if (const DropReason r = CheckRotations(pose.rotations); r != DropReason::kNone) return Drop(r);
   const Vec3 root = pose.root_position;
   if (!std::isfinite(root.x) || !std::isfinite(root.y) || !std::isfinite(root.z)) return Drop(DropReason::kNonFinite);
+  if (std::abs(root.x) > kMaxCoordinate || std::abs(root.y) > kMaxCoordinate || std::abs(root.z) > kMaxCoordinate) {
+    return Drop(DropReason::kOutOfRange);
+  }
   const SequenceVerdict verdict = stream.sequence.Observe(pose.session, pose.sequence);
   if (verdict.kind == SequenceVerdict::Kind::kDuplicate) return Drop(DropReason::kDuplicate);
   if (verdict.kind == SequenceVerdict::Kind::kStale) return Drop(DropReason::kStale);
@@ -218,6 +221,9 @@ void Engine::Publish(Stream& stream) {
     RetargetJob{&table, pose.rotations, pose.root_position, view.rotations,
                 table.root.target_joint >= 0 ? &root : nullptr}
         .Run();
+    // Finite by construction: unit rotations in (checked in OnPose) through unit sandwiches stay unit,
+    // and the root out is at most kMaxRootScale * (kMaxJoints + 1) * kMaxCoordinate times a unit ratio
+    // (offsets and root positions are bounded by kMaxCoordinate), about 1e15, far inside float.
     o->encoder->Encode(slot, stamps, root);
     ++stats_.kernel_runs;
     sending_.push_back({o, slot});

@@ -28,6 +28,7 @@ constexpr Text kTexts[] = {
     {"limit", "a subscription over the limits"},
     {"unsubscribed", "a heartbeat or unsubscribe for no subscription"},
     {"send", "an outgoing frame the socket refused"},
+    {"range", "a frame with a root position more than a million units out"},
     {"osc", "a datagram that is neither an OSC message nor a bundle"},
     {"osc_truncated", "an OSC datagram cut short inside a string, argument or bundle element"},
     {"osc_padding", "an OSC datagram with non-zero padding"},

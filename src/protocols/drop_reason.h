@@ -32,6 +32,7 @@ enum class DropReason : uint8_t {
   kSubscriptionLimit,      // too many subscriptions, or from one address too often
   kUnknownSubscription,    // a heartbeat or unsubscribe for no subscription
   kSendFailed,             // the socket refused an outgoing datagram (never queued: the next pose replaces it)
+  kOutOfRange,             // finite but absurd: a root position beyond kMaxCoordinate (rig/skeleton.h)
   // OSC (protocols/osc): a datagram that is not valid OSC 1.0 delivers none of its messages.
   kOscNotOsc,              // neither a message ('/') nor a bundle ("#bundle")
   kOscTruncated,           // a string, argument or bundle element runs past the end

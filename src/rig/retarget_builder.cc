@@ -229,6 +229,10 @@ Result<Retarget> BuildRetarget(const Skeleton& source, const Skeleton& target, c
                                   AxisVector(target_axes.up));
       if (hs > 1e-9 && ht > 1e-9) rig.root_scale = ht / hs;
     }
+    if (!(rig.root_scale > 0) || rig.root_scale > kMaxRootScale) {
+      return MakeError("root scale " + std::to_string(rig.root_scale) + (options.root_scale ? "" : " (the ratio of the hip heights)") +
+                       " is out of range: it must be above 0 and at most " + std::to_string(static_cast<int>(kMaxRootScale)));
+    }
     RootMotion& root = table.root;
     root.target_joint = hips_target;
     root.mirror_scale = mirror ? Vec3(kMirrorScale) : Vec3(1.0f);

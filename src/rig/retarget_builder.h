@@ -18,12 +18,16 @@
 
 namespace animera {
 
+// The largest root scale a retarget takes: a thousand (metres onto a character in millimetres). Larger
+// ones only come from degenerate skeletons or typing errors, and would carry root positions out of float.
+inline constexpr double kMaxRootScale = 1000.0;
+
 struct RetargetOptions {
   // Swing each mapped target bone onto the source's rest bone direction first, so a difference of rest
   // poses (A-pose vs T-pose, splayed legs) does not leak into the result.
   bool align_rest_pose = true;
   // Factor for root translation; by default the ratio of the skeletons' rest hip heights (falling back
-  // to the unit ratio when a hip height is zero).
+  // to the unit ratio when a hip height is zero). At most kMaxRootScale, given or computed.
   std::optional<double> root_scale;
   // Axis conventions; by default each skeleton's own.
   std::optional<AxisConvention> source_axes;

@@ -113,6 +113,13 @@ Result<Skeleton> SkeletonBuilder::Build(std::string_view where) const {
     j.parent = parent[i];
     if (!IsFinite(j.offset)) return fail(j.name, "offset is not finite");
     if (j.end_site && !IsFinite(*j.end_site)) return fail(j.name, "end site is not finite");
+    const auto beyond = [](const Vec3& v) {
+      return std::abs(v.x) > kMaxCoordinate || std::abs(v.y) > kMaxCoordinate || std::abs(v.z) > kMaxCoordinate;
+    };
+    if (beyond(j.offset) || (j.end_site && beyond(*j.end_site))) {
+      return fail(j.name, "offset or end site is more than " + std::to_string(static_cast<long>(kMaxCoordinate)) +
+                              " units from its parent");
+    }
     if (!IsFinite(j.rest_rotation)) return fail(j.name, "rest rotation is not finite");
     const float norm = Norm(j.rest_rotation);
     if (std::abs(norm - 1.0f) > 1e-3f) {

@@ -18,6 +18,10 @@
 namespace animera {
 
 inline constexpr int kNoParent = -1;
+// The farthest a joint (or an end site) may be from its parent, and a root from its origin, in the
+// skeleton's units: a million (10 km in centimetres). Beyond it nothing is a body, and products of such
+// lengths with scales run out of float.
+inline constexpr float kMaxCoordinate = 1e6f;
 
 struct Joint {
   std::string name;

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "protocols/native/messages.h"
 
+#include "rig/retarget_builder.h"
+
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -250,10 +252,10 @@ Result<SubscriptionRequest> ReadSubscription(const fb::Subscription& s, const st
   if (const fb::RetargetOptions* o = s.options()) {
     r.align_rest_pose = o->align_rest_pose();
     r.root_scale = o->root_scale();
-    // 0 asks for the hip-height ratio; NaN or infinity would reach every root position sent.
-    if (!std::isfinite(r.root_scale) || r.root_scale < 0) {
-      return MakeError(where + ": root_scale must be finite and not negative (0: automatic), not " +
-                       std::to_string(r.root_scale));
+    // 0 asks for the hip-height ratio; NaN, infinity or a huge factor would reach every root position sent.
+    if (!std::isfinite(r.root_scale) || r.root_scale < 0 || r.root_scale > kMaxRootScale) {
+      return MakeError(where + ": root_scale must be from 0 (automatic) to " + std::to_string(static_cast<int>(kMaxRootScale)) +
+                       ", not " + std::to_string(r.root_scale));
     }
     if (const std::string problem = AxesProblem(o->target_axes()); !problem.empty()) {
       return MakeError(where + ": target axes: " + problem);

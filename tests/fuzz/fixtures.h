@@ -1,0 +1,86 @@
+// SPDX-License-Identifier: MIT
+//
+// What the fuzz targets and the seed generator (make_seeds.cc) share: the configuration and skeletons
+// the engines start from, the datagrams that prime them (a stream with a skeleton and a subscriber, so
+// that a fuzzed frame reaches the kernel and the encoder), and builders for seed datagrams. Seeds made
+// from the same fixtures match the primed state: a seed frame has the primed stream's name and joint
+// count.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "math/quat.h"
+#include "protocols/control.h"
+#include "protocols/native/decoder.h"
+#include "protocols/vmc/decoder.h"
+#include "rig/skeleton.h"
+#include "server/config.h"
+#include "fuzz/engine_driver.h"
+
+namespace animera::fuzz {
+
+// The server's embedded defaults (the built-in characters), read once.
+const server::ServerConfig& DefaultConfig();
+// A built-in character's skeleton ("cmu", "humanik", "ipi", "unity"), read once.
+const Skeleton& Builtin(const std::string& name);
+
+// --- Native datagrams --------------------------------------------------------------------------------
+
+inline constexpr std::string_view kNativeStream = "mocap";  // announced with the cmu skeleton
+inline constexpr uint64_t kNativeSession = 7;
+
+std::vector<uint8_t> Announcement(std::string_view stream, const Skeleton& skeleton, uint64_t session = kNativeSession);
+std::vector<uint8_t> SourceFrame(std::string_view stream, uint64_t sequence, std::span<const Quat> rotations,
+                                 Vec3 root = Vec3(0.0f), uint64_t session = kNativeSession);
+std::vector<uint8_t> Subscription(const SubscriptionRequest& request);
+// A subscription to `stream` onto a configured character, request id 1.
+SubscriptionRequest SubscribeTo(std::string_view stream, std::string_view character);
+
+// --- VMC datagrams -----------------------------------------------------------------------------------
+
+inline constexpr std::string_view kVmcStream = "performer";  // the normalised humanoid
+inline constexpr std::string_view kVmcModelStream = "model";  // the built-in "unity" as a configured skeleton
+inline constexpr uint16_t kVmcSenderPort = 39000;
+
+struct VmcBone {
+  std::string name;
+  Vec3 position{0.0f};
+  Quat rotation = kIdentityQuat;
+};
+// A humanoid of 21 bones with plausible offsets (metres, Unity space): what the primed VMC sender sends.
+const std::vector<VmcBone>& PrimeHumanoid();
+// One datagram: a bundle of /VMC/Ext/Root/Pos (when `root`), a /VMC/Ext/Bone/Pos per bone, /VMC/Ext/T and,
+// when `apply`, /VMC/Ext/Blend/Apply.
+std::vector<uint8_t> VmcFrame(std::span<const VmcBone> bones, bool root = true, bool apply = true, float time = 1.0f);
+
+// --- Primed engines ----------------------------------------------------------------------------------
+
+// An engine on the default configuration that has heard kNativeStream announce the cmu skeleton and a
+// client subscribe to it onto humanik (the build run and its acknowledgement sent): a frame of cmu's
+// joint count from SourceAddress() now goes through the kernel and out to ClientAddress().
+struct PrimedNativeEngine {
+  PrimedNativeEngine();
+  native::Decoder ingress{native::Port::kIngress};
+  native::Decoder control{native::Port::kSubscribers};
+  EngineDriver driver;
+};
+
+// An engine on the default configuration with two VMC decoders, one per way a VMC listener reads bones:
+// `humanoid` (the normalised humanoid, stream kVmcStream) and `model` (the built-in "unity" as the
+// sender's own skeleton, stream kVmcModelStream). Each has heard one whole frame from the sender at
+// VmcSenderAddress() and has a client subscribed onto humanik, so the next frame goes out.
+struct PrimedVmcEngine {
+  PrimedVmcEngine();
+  vmc::Decoder humanoid;
+  vmc::Decoder model;
+  native::Decoder control{native::Port::kSubscribers};
+  EngineDriver driver;
+};
+inline net::Endpoint VmcSenderAddress() { return net::Endpoint::LoopbackV4(kVmcSenderPort); }
+
+}  // namespace animera::fuzz
