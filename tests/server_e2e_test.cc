@@ -264,6 +264,40 @@ TEST(ServerEndToEnd, DestinationsReachAnyAddressWhateverTheSubscriberSockets) {
   EXPECT_EQ(std::string(reinterpret_cast<const char*>(batch[0].bytes.data()), 7), "#bundle");
 }
 
+// Datagrams the kernel refuses in the middle of a send batch (a broadcast address without
+// SO_BROADCAST) cost their destination its frame and no other: the counts follow each datagram.
+TEST(ServerEndToEnd, ARefusedDatagramIsCountedForItsOwnDestination) {
+  Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), {.nonblocking = false});
+  ASSERT_TRUE(receiver.ok());
+  server::ServerConfig config = server::DefaultServerConfig();
+  // The refused one first, and in VMC: four datagrams of one frame, all refused, ahead of the good one.
+  config.destinations.push_back({net::Endpoint::Parse("255.255.255.255:9").value(), "mocap", "unity", "", "", true,
+                                 OutputFormat::kVmc});
+  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "humanik", "", "", true, OutputFormat::kNative});
+  RunningServer server(config);
+  const Skeleton cmu = Builtin("cmu.bvh");
+  Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
+  ASSERT_TRUE(sender.ok());
+  ASSERT_TRUE(sender->Announce(cmu).ok());
+  std::this_thread::sleep_for(100ms);  // the retarget builds when the skeleton arrives
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  constexpr int kFrames = 5;
+  net::ReceiveBatch batch(8);
+  int received = 0;
+  for (int i = 0; i < kFrames; ++i) {
+    ASSERT_TRUE(sender->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
+    pollfd p{receiver->fd(), POLLIN, 0};
+    if (poll(&p, 1, 1000) == 1) received += receiver->Receive(batch);
+  }
+  EXPECT_EQ(received, kFrames) << "the good destination gets every frame";
+  std::this_thread::sleep_for(150ms);  // a stats interval
+  const StatsInfo stats = server.get().LatestStats();
+  uint64_t refused = 0;
+  for (const auto& [reason, count] : stats.drops) refused += reason == "send" ? count : 0;
+  EXPECT_EQ(stats.frames_out, static_cast<uint64_t>(kFrames)) << "only the good destination's frames went out";
+  EXPECT_EQ(refused, static_cast<uint64_t>(kFrames)) << "one refused frame per source frame, the broadcast one";
+}
+
 // While frames stream on one ingress socket the server waits in that socket's receive call; control
 // traffic and frames on another ingress socket must still be served promptly.
 TEST(ServerEndToEnd, StreamingOnOneSocketStillServesTheOthers) {

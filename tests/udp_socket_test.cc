@@ -323,6 +323,10 @@ TEST(SendBatch, SkipsOnlyTheDatagramThatFails) {
   EXPECT_EQ(result.sent, 2u);
   EXPECT_EQ(result.not_sent, 1u);
   EXPECT_NE(result.error, 0);
+  // Which ones went, not only how many: the first and the third.
+  EXPECT_TRUE(batch.sent(0));
+  EXPECT_FALSE(batch.sent(1));
+  EXPECT_TRUE(batch.sent(2));
   ReceiveBatch slots(4);
   const auto got = ReceiveAll(receiver, slots, 2);
   ASSERT_EQ(got.size(), 2u);

@@ -117,6 +117,7 @@ struct SendBatch::Storage {
   std::unique_ptr<mmsghdr[]> headers;
   std::unique_ptr<iovec[]> iov;
   std::unique_ptr<Endpoint[]> destinations;
+  std::unique_ptr<bool[]> sent;
 };
 
 SendBatch::SendBatch(size_t capacity) : storage_(std::make_unique<Storage>()) {
@@ -125,6 +126,7 @@ SendBatch::SendBatch(size_t capacity) : storage_(std::make_unique<Storage>()) {
   s.headers = std::make_unique<mmsghdr[]>(capacity);
   s.iov = std::make_unique<iovec[]>(capacity);
   s.destinations = std::make_unique<Endpoint[]>(capacity);
+  s.sent = std::make_unique<bool[]>(capacity);
 }
 
 SendBatch::~SendBatch() = default;
@@ -136,6 +138,7 @@ bool SendBatch::Add(std::span<const uint8_t> payload, const Endpoint& destinatio
   if (s.count == s.capacity) return false;
   const size_t i = s.count++;
   s.destinations[i] = destination;
+  s.sent[i] = false;
   // sendmmsg only reads the payload and the address; iovec and msghdr are just not const-qualified.
   s.iov[i] = iovec{const_cast<uint8_t*>(payload.data()), payload.size()};
   msghdr& m = s.headers[i].msg_hdr;
@@ -148,6 +151,7 @@ bool SendBatch::Add(std::span<const uint8_t> payload, const Endpoint& destinatio
 }
 
 void SendBatch::Clear() { storage_->count = 0; }
+bool SendBatch::sent(size_t i) const { return i < storage_->count && storage_->sent[i]; }
 size_t SendBatch::size() const { return storage_->count; }
 size_t SendBatch::capacity() const { return storage_->capacity; }
 
@@ -273,6 +277,7 @@ SendResult UdpSocket::Send(SendBatch& batch) {
   while (next < s.count) {
     const int n = ::sendmmsg(fd_, s.headers.get() + next, static_cast<unsigned>(s.count - next), MSG_DONTWAIT);
     if (n > 0) {
+      for (size_t k = next; k < next + static_cast<size_t>(n); ++k) s.sent[k] = true;
       result.sent += static_cast<size_t>(n);
       next += static_cast<size_t>(n);
       continue;

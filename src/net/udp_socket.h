@@ -98,6 +98,9 @@ class SendBatch {
   size_t size() const;
   size_t capacity() const;
   bool full() const { return size() == capacity(); }
+  // After UdpSocket::Send: whether the kernel took datagram i (a refused one in the middle leaves the
+  // ones after it sent, so a count alone cannot say which).
+  bool sent(size_t i) const;
 
  private:
   friend class UdpSocket;

@@ -122,8 +122,10 @@ void Server::Loop::Send() {
   sent.assign(out.size(), 0);
   engine->StampSendTime(Now());
   const auto flush = [&](size_t socket) {
-    const net::SendResult r = senders[socket]->Send(send_batches[socket]);
-    for (size_t k = 0; k < r.sent; ++k) sent[send_index[socket][k]] = 1;
+    net::SendBatch& out_batch = send_batches[socket];
+    senders[socket]->Send(out_batch);
+    // Credited datagram by datagram: one refused in the middle does not stop the ones after it.
+    for (size_t k = 0; k < out_batch.size(); ++k) sent[send_index[socket][k]] = out_batch.sent(k) ? 1 : 0;
     send_batches[socket].Clear();
     send_index[socket].clear();
   };
