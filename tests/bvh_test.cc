@@ -580,14 +580,22 @@ TEST(Bvh, RejectsNanAndInfinity) {
 }
 
 TEST(Bvh, AcceptsExtremeButFiniteValues) {
-  std::string text = Replace(kSmall, "OFFSET 0 10 0", "OFFSET 1e-50 3e38 -0");
+  std::string text = Replace(kSmall, "OFFSET 0 10 0", "OFFSET 1e-50 1e6 -0");
   text = Replace(text, "4 5 6 11 21 31", "4 5 6 1e300 -1e-320 31");
   Result<BvhFile> file = ParseBvh(text, "extreme.bvh");
   ASSERT_TRUE(file.ok()) << file.message();
   EXPECT_EQ(file->skeleton[1].offset.x, 0.0f);
-  EXPECT_EQ(file->skeleton[1].offset.y, 3e38f);
+  EXPECT_EQ(file->skeleton[1].offset.y, 1e6f);
   EXPECT_TRUE(IsFinite(file->motion.Frame(1)[0]));
   EXPECT_NEAR(Norm(file->motion.Frame(1)[0]), 1.0f, 1e-5f);
+}
+
+// Past kMaxCoordinate nothing is a body, and lengths times scales would run out of float.
+TEST(Bvh, RejectsAnOffsetPastAMillionUnits) {
+  const std::string message = ErrorOf(Replace(kSmall, "OFFSET 0 10 0", "OFFSET 0 3e38 0"));
+  EXPECT_TRUE(Mentions(message, "bad.bvh:8:")) << message;
+  EXPECT_TRUE(Mentions(message, "'Spine'")) << message;
+  EXPECT_TRUE(Mentions(message, "3e38")) << message;
 }
 
 TEST(Bvh, RejectsSecondRoot) {

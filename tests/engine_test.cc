@@ -496,6 +496,54 @@ TEST(Engine, EveryStreamDestinationFollowsStreamsAsTheyAppear) {
 }
 
 
+// SIGHUP rereads the configuration from disk: every character is a new object, equal to the running one.
+TEST(Engine, AReloadWithAnUnchangedConfigurationRebuildsNothing) {
+  auto configured = [] {
+    ServerConfig config = DefaultServerConfig();
+    config.destinations.push_back({net::Endpoint::LoopbackV4(41300), "mocap", "humanik", "", "", true, OutputFormat::kNative});
+    config.destinations.push_back({net::Endpoint::LoopbackV4(41301), kEveryStream, "humanik", "", "", true, OutputFormat::kNative});
+    config.stream_skeletons["mocap"] = "cmu";
+    return config;
+  };
+  Harness h(configured());
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  ASSERT_EQ(h.engine.output_count(), 1u);
+  ASSERT_EQ(h.engine.subscriber_count(), 3u);
+  std::vector<Quat> pose(Cmu().size(), kIdentityQuat);
+  h.Ingress({Frame("mocap", 1, pose)});
+  EXPECT_EQ(Frames(h).size(), 3u) << "one frame to each destination and the subscriber";
+
+  h.engine.Reconfigure(configured(), h.now);
+  h.Flush();
+  EXPECT_TRUE(h.builds.empty()) << "an unchanged configuration rebuilds nothing";
+  EXPECT_EQ(h.engine.output_count(), 1u);
+  EXPECT_EQ(h.engine.subscriber_count(), 3u);
+  h.sent.clear();
+  h.Ingress({Frame("mocap", 2, pose)});
+  EXPECT_EQ(Frames(h).size(), 3u) << "no destination lost or doubled";
+
+  // A changed character is rebuilt, and a destination taken out of the file stops.
+  ServerConfig changed = configured();
+  changed.destinations.pop_back();
+  const Skeleton& humanik = *changed.characters.at("humanik");
+  SkeletonBuilder longer(humanik.name());
+  longer.SetAxes(humanik.axes());
+  for (Joint j : humanik.joints()) {
+    j.offset *= 1.5f;
+    longer.Add(std::move(j));
+  }
+  changed.characters["humanik"] = std::make_shared<const Skeleton>(longer.Build().value());
+  h.engine.Reconfigure(std::move(changed), h.now);
+  h.Flush();
+  EXPECT_EQ(h.builds.size(), 1u) << "the one output to the changed character";
+  EXPECT_EQ(h.engine.subscriber_count(), 2u);
+  h.RunBuilds();
+  h.sent.clear();
+  h.Ingress({Frame("mocap", 3, pose)});
+  EXPECT_EQ(Frames(h).size(), 2u);
+}
+
 // Finite but absurd input is refused where it enters, so nothing non-finite can leave: a root position
 // past kMaxCoordinate, a root scale past kMaxRootScale, a skeleton offset past kMaxCoordinate.
 TEST(Engine, AbsurdValuesNeverLeaveTheServer) {

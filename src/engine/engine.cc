@@ -60,6 +60,7 @@ struct Engine::Subscription {
   net::Endpoint address;
   uint8_t socket = 0;
   bool is_static = false;  // a configured destination: no acknowledgements, heartbeats or expiry
+  size_t destination = 0;  // which one (an index into the configuration's destinations)
   std::string stream;
   uint64_t request_id = 0;
   const ControlEncoder* replies = nullptr;
@@ -68,19 +69,6 @@ struct Engine::Subscription {
 };
 
 namespace {
-
-bool SameSkeleton(const Skeleton& a, const Skeleton& b) {
-  if (&a == &b) return true;
-  if (a.size() != b.size() || !(a.axes() == b.axes()) || a.name() != b.name()) return false;
-  for (size_t i = 0; i < a.size(); ++i) {
-    const Joint &x = a[i], &y = b[i];
-    if (x.name != y.name || x.parent != y.parent || x.offset != y.offset || !(x.rest_rotation == y.rest_rotation) ||
-        x.end_site != y.end_site) {
-      return false;
-    }
-  }
-  return true;
-}
 
 // Frame slots per output: one when only the newest frame of a batch is published, a ring when every
 // frame is (several may then wait in outgoing() at once).
@@ -91,7 +79,7 @@ size_t SlotsFor(const EngineConfig& config) { return config.publish_every_frame 
 bool SameOutput(const OutputSpec& a, const OutputSpec& b) {
   return a.format == b.format && a.joint_map == b.joint_map && a.preset == b.preset && a.align_rest_pose == b.align_rest_pose &&
          a.root_scale == b.root_scale && a.target_axes == b.target_axes && a.target && b.target &&
-         SameSkeleton(*a.target, *b.target);
+         (a.target == b.target || *a.target == *b.target);
 }
 
 void RetargetBuild::Run() {
@@ -126,7 +114,7 @@ Engine::Engine(EngineConfig config, BuildQueue queue, uint64_t now_ns)
   outgoing_.reserve(8 * (size_t{config_.max_subscriptions} + 64));
   sending_.reserve(outgoing_.capacity());
   for (const auto& [stream, character] : config_.stream_skeletons) SetSkeleton(StreamNamed(stream), config_.characters.at(character));
-  AddDestinations(now_ns);
+  AddDestinations(now_ns, {});
 }
 
 Engine::~Engine() = default;
@@ -143,8 +131,8 @@ Engine::Stream& Engine::StreamNamed(std::string_view name) {
   Stream& s = *stream;
   streams_.emplace(s.name, std::move(stream));
   if (touched_.capacity() < streams_.size()) touched_.reserve(streams_.size() * 2);
-  for (const Destination& d : config_.destinations) {
-    if (d.stream == kEveryStream) AddDestination(d, s, now_ns_);
+  for (size_t i = 0; i < config_.destinations.size(); ++i) {
+    if (config_.destinations[i].stream == kEveryStream) AddDestination(i, s, now_ns_);
   }
   return s;
 }
@@ -287,7 +275,7 @@ void Engine::OnSkeleton(const SkeletonAnnouncement& a, const Datagram& from) {
   if (!skeleton) return Drop(DropReason::kBadSkeleton);
   stream.announced = true;
   stream.announcement_fingerprint = a.fingerprint;
-  if (stream.skeleton && SameSkeleton(*stream.skeleton, *skeleton)) return;
+  if (stream.skeleton && *stream.skeleton == *skeleton) return;
   SetSkeleton(stream, std::make_shared<const Skeleton>(std::move(*skeleton)));
 }
 
@@ -630,12 +618,19 @@ void Engine::Tick(uint64_t now_ns) {
   }
 }
 
-void Engine::AddDestination(const Destination& d, Stream& stream, uint64_t now_ns) {
+void Engine::AddDestination(size_t index, Stream& stream, uint64_t now_ns) {
+  const Destination& d = config_.destinations[index];
+  for (const Output* o : stream.outputs) {
+    for (const Output::Recipient& r : o->recipients) {
+      if (r.subscription->is_static && r.subscription->destination == index) return;  // already there
+    }
+  }
   auto s = std::make_unique<Subscription>();
   s->id = next_id_++;
   s->address = d.address;
   s->socket = kDestinationSocket;
   s->is_static = true;
+  s->destination = index;
   s->stream = stream.name;
   s->last_heard_ns = now_ns;
   OutputSpec spec;
@@ -649,47 +644,77 @@ void Engine::AddDestination(const Destination& d, Stream& stream, uint64_t now_n
   Attach(ref, OutputFor(stream, std::move(spec)));
 }
 
-void Engine::AddDestinations(uint64_t now_ns) {
+void Engine::AddDestinations(uint64_t now_ns, const std::vector<bool>& running) {
   now_ns_ = now_ns;
-  for (const Destination& d : config_.destinations) {
+  for (size_t i = 0; i < config_.destinations.size(); ++i) {
+    if (i < running.size() && running[i]) continue;
+    const Destination& d = config_.destinations[i];
     if (d.stream == kEveryStream) {
       std::vector<Stream*> streams;
       for (auto& [name, s] : streams_) streams.push_back(s.get());
-      for (Stream* s : streams) AddDestination(d, *s, now_ns);
+      for (Stream* s : streams) AddDestination(i, *s, now_ns);
     } else {
-      AddDestination(d, StreamNamed(d.stream), now_ns);
+      AddDestination(i, StreamNamed(d.stream), now_ns);
     }
   }
 }
 
 void Engine::Reconfigure(EngineConfig config, uint64_t now_ns) {
   now_ns_ = now_ns;
-  std::vector<Subscription*> destinations;
-  for (auto& [id, s] : subscriptions_) {
-    if (s->is_static) destinations.push_back(s.get());
+  // What did not change keeps running: a character equal to the running one keeps the running
+  // definition (so its outputs are not rebuilt), a destination equal to a running one its subscription.
+  for (auto& [name, skeleton] : config.characters) {
+    auto running = config_.characters.find(name);
+    if (running != config_.characters.end() && *running->second == *skeleton) skeleton = running->second;
   }
-  for (Subscription* s : destinations) Remove(*s);
+  std::vector<int> kept_as(config_.destinations.size(), -1);  // running destination -> its index in `config`
+  std::vector<bool> running(config.destinations.size(), false);
+  for (size_t i = 0; i < config_.destinations.size(); ++i) {
+    const Destination& was = config_.destinations[i];
+    for (size_t j = 0; j < config.destinations.size(); ++j) {
+      const Destination& is = config.destinations[j];
+      if (!running[j] && was == is && config_.characters.at(was.character) == config.characters.at(is.character)) {
+        kept_as[i] = static_cast<int>(j);
+        running[j] = true;
+        break;
+      }
+    }
+  }
+  std::vector<Subscription*> removed;
+  for (auto& [id, s] : subscriptions_) {
+    if (!s->is_static) continue;
+    if (kept_as[s->destination] < 0) {
+      removed.push_back(s.get());
+    } else {
+      s->destination = static_cast<size_t>(kept_as[s->destination]);
+    }
+  }
+  for (Subscription* s : removed) Remove(*s);
+  const bool slots_changed = SlotsFor(config) != SlotsFor(config_);
   const EngineConfig previous = std::exchange(config_, std::move(config));
   outgoing_.reserve(8 * (size_t{config_.max_subscriptions} + 64));
   sending_.reserve(outgoing_.capacity());
   for (const auto& [stream, character] : config_.stream_skeletons) {
     Stream& s = StreamNamed(stream);
-    if (!s.announced) SetSkeleton(s, config_.characters.at(character));
+    const auto& skeleton = config_.characters.at(character);
+    if (!s.announced && s.skeleton != skeleton) SetSkeleton(s, skeleton);
   }
-  // Outputs to a configured character take its new definition; their subscribers move with them.
+  // Outputs to a changed character take its new definition; their subscribers move with them.
   std::vector<Output*> changed;
   for (auto& [id, o] : outputs_) {
+    bool rebuild = slots_changed && o->state != Output::State::kWaitingForSkeleton;
     for (const auto& [name, skeleton] : previous.characters) {
       if (skeleton != o->spec.target) continue;
       auto now = config_.characters.find(name);
       if (now != config_.characters.end() && now->second != skeleton) {
         o->spec.target = now->second;
-        changed.push_back(o.get());
+        rebuild = true;
       }
     }
+    if (rebuild) changed.push_back(o.get());
   }
   for (Output* o : changed) StartBuild(*o);
-  AddDestinations(now_ns);
+  AddDestinations(now_ns, running);
 }
 
 }  // namespace animera::engine

@@ -105,7 +105,8 @@ class Engine : private IngressSink {
   // Expiry and stale streams; call every few tens of milliseconds.
   void Tick(uint64_t now_ns);
   void CompleteBuild(std::unique_ptr<RetargetBuild> build);
-  // Replaces characters, stream skeletons, destinations and settings.
+  // Replaces characters, stream skeletons, destinations and settings. What is unchanged keeps running:
+  // no rebuild, no new subscription.
   void Reconfigure(EngineConfig config, uint64_t now_ns);
 
   // Call order: after each OnDatagrams, Tick, CompleteBuild or Reconfigure, send outgoing() and call
@@ -159,8 +160,9 @@ class Engine : private IngressSink {
   void Remove(Subscription& s);
   void Drop(DropReason reason) { ++stats_.drops[static_cast<size_t>(reason)]; }
   bool AllowRequest(const net::Endpoint& from, uint64_t now_ns);
-  void AddDestinations(uint64_t now_ns);
-  void AddDestination(const Destination& d, Stream& stream, uint64_t now_ns);
+  // Subscribes every configured destination not marked as already running.
+  void AddDestinations(uint64_t now_ns, const std::vector<bool>& running);
+  void AddDestination(size_t index, Stream& stream, uint64_t now_ns);
 
   EngineConfig config_;
   BuildQueue queue_;

@@ -26,6 +26,8 @@ struct Destination {
   std::string joint_map;  // map file contents
   bool align_rest_pose = true;
   OutputFormat format = OutputFormat::kNative;
+
+  friend bool operator==(const Destination&, const Destination&) = default;
 };
 inline constexpr const char* kEveryStream = "*";
 

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <charconv>
+#include <cmath>
 #include <new>
 #include <optional>
 #include <stdexcept>
@@ -197,6 +198,10 @@ Result<Hierarchy> ReadHierarchy(TextReader& reader) {
       for (int i = 0; i < 3; ++i) {
         if (!ParseFloat(t[i + 1], block.offset[i])) {
           return fail_in("OFFSET value " + Quoted(t[i + 1]) + " is not a finite number");
+        }
+        if (std::abs(block.offset[i]) > kMaxCoordinate) {
+          return fail_in("OFFSET value " + Quoted(t[i + 1]) + " is more than " + std::to_string(static_cast<long>(kMaxCoordinate)) +
+                         " units from the parent");
         }
       }
       block.has_offset = true;

@@ -29,6 +29,8 @@ struct Joint {
   Vec3 offset{0.0f};                   // rest translation, in the parent joint's frame
   Quat rest_rotation = kIdentityQuat;  // rest local rotation (Maya's joint orient); identity for BVH
   std::optional<Vec3> end_site;        // BVH End Site: the tip of a leaf bone, in this joint's frame
+
+  friend bool operator==(const Joint&, const Joint&) = default;
 };
 
 class Skeleton {
@@ -50,6 +52,9 @@ class Skeleton {
   // True when `ancestor` is `joint` or lies on its path to the root.
   bool IsAncestorOrSelf(int ancestor, int joint) const;
   int Depth(int joint) const;
+
+  // Equal when every joint, role, the axes and the name are: the same character, wherever it came from.
+  friend bool operator==(const Skeleton&, const Skeleton&) = default;
 
  private:
   friend class SkeletonBuilder;
