@@ -52,6 +52,7 @@ set_tests_properties(cli.bench_latency_smoke cli.bench_throughput_smoke PROPERTI
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 add_test(NAME cli.rejects_missing_file COMMAND animera inspect ${CMAKE_CURRENT_BINARY_DIR}/no_such_file.bvh)
 set_tests_properties(cli.rejects_missing_file PROPERTIES WILL_FAIL TRUE)
+add_test(NAME cli.exit_codes COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/exit_codes_test.sh $<TARGET_FILE:animera>)
 add_test(NAME cli.rejects_unknown_command COMMAND animera frobnicate)
 set_tests_properties(cli.rejects_unknown_command PROPERTIES WILL_FAIL TRUE)
 
@@ -78,6 +79,10 @@ target_link_libraries(sequence_test PRIVATE animera_protocols)
 # UDP sockets over real loopback sockets.
 animera_test(udp_socket_test)
 target_link_libraries(udp_socket_test PRIVATE animera_net)
+
+# The server's configuration file.
+animera_test(server_config_test)
+target_link_libraries(server_config_test PRIVATE animera_server)
 
 # The server engine without sockets.
 animera_test(engine_test)

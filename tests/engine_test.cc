@@ -544,6 +544,29 @@ TEST(Engine, AReloadWithAnUnchangedConfigurationRebuildsNothing) {
   EXPECT_EQ(Frames(h).size(), 2u);
 }
 
+TEST(Engine, AnAnswerTooLargeForADatagramBecomesAClearError) {
+  // 2000 joints named with 40 characters each: their names alone are more than one datagram.
+  SkeletonBuilder giant("giant");
+  for (int i = 0; i < 2000; ++i) {
+    char name[64];
+    std::snprintf(name, sizeof name, "a_joint_with_a_rather_long_name_%08d", i);
+    giant.Add(name, i == 0 ? "" : "a_joint_with_a_rather_long_name_00000000", Vec3(0, 1, 0));
+  }
+  ServerConfig config = DefaultServerConfig();
+  config.characters["giant"] = std::make_shared<const Skeleton>(giant.Build().value());
+  Harness h(std::move(config));
+  h.Ingress({Announcement("mocap", Cmu())});
+  h.Control(Subscribe("mocap", "giant"), h.client);
+  h.RunBuilds();
+  const auto acks = Acks(h);
+  ASSERT_EQ(acks.size(), 1u) << "an answer arrives";
+  EXPECT_EQ(acks[0].status, AckStatus::kError);
+  EXPECT_NE(acks[0].message.find("more than one datagram"), std::string::npos) << acks[0].message;
+  for (const auto& d : h.sent) EXPECT_LE(d.size(), kMaxDatagram);
+  EXPECT_EQ(h.engine.subscriber_count(), 0u);
+  EXPECT_EQ(h.drops(DropReason::kBadSubscription), 1u);
+}
+
 // Finite but absurd input is refused where it enters, so nothing non-finite can leave: a root position
 // past kMaxCoordinate, a root scale past kMaxRootScale, a skeleton offset past kMaxCoordinate.
 TEST(Engine, AbsurdValuesNeverLeaveTheServer) {

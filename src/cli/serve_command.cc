@@ -94,8 +94,14 @@ int RunServe(const std::vector<std::string>& arguments) {
   Result<server::ServerConfig> config = args->Has("config") ? server::LoadServerConfig(*args->Get("config"))
                                                             : Result<server::ServerConfig>(server::DefaultServerConfig());
   if (!config) return Fail(config.message(), kExitFailure);
-  if (const auto list = args->Get("ingress")) config->ingress = SplitCommas(*list);
-  if (const auto list = args->Get("subscribers")) config->subscribers = SplitCommas(*list);
+  for (const char* name : {"ingress", "subscribers"}) {
+    const auto list = args->Get(name);
+    if (!list) continue;
+    for (const std::string& address : SplitCommas(*list)) {
+      if (Result<net::Endpoint> e = net::Endpoint::Parse(address); !e) return Fail("--" + std::string(name) + ": " + e.message(), kExitUsage);
+    }
+    (std::string_view(name) == "ingress" ? config->ingress : config->subscribers) = SplitCommas(*list);
+  }
   if (Status s = AddVmc(*args, *config); !s) return Fail(s.message(), kExitUsage);
   Result<std::optional<double>> duration = args->GetNumber("duration");
   if (!duration) return Fail(duration.message(), kExitUsage);

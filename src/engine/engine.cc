@@ -70,6 +70,9 @@ struct Engine::Subscription {
 
 namespace {
 
+// Longer error messages are cut: an error that quotes a whole joint map must still fit an ack.
+constexpr size_t kMaxAckMessage = 4096;
+
 // Frame slots per output: one when only the newest frame of a batch is published, a ring when every
 // frame is (several may then wait in outgoing() at once).
 size_t SlotsFor(const EngineConfig& config) { return config.publish_every_frame ? 16 : 1; }
@@ -382,28 +385,36 @@ void Engine::CompleteBuild(std::unique_ptr<RetargetBuild> build) {
   o.next_slot = 0;
   o.waiting = 0;
   o.state = Output::State::kReady;
-  for (const Output::Recipient& r : o.recipients) Acknowledge(*r.subscription);
+  std::vector<Subscription*> unanswerable;
+  for (const Output::Recipient& r : o.recipients) {
+    if (!Acknowledge(*r.subscription)) unanswerable.push_back(r.subscription);
+  }
+  for (Subscription* s : unanswerable) {
+    Drop(DropReason::kBadSubscription);
+    Remove(*s);
+  }
 }
 
-void Engine::Acknowledge(const Subscription& s) {
+bool Engine::Acknowledge(const Subscription& s) {
   const Output& o = *s.output;
   switch (o.state) {
     case Output::State::kReady: return SendAck(s, AckStatus::kOk, o.retarget->coverage.Summary());
     case Output::State::kWaitingForSkeleton:
       return SendAck(s, AckStatus::kPending,
                      "stream '" + o.stream->name + "' has not announced its skeleton yet; the retarget is built when it does");
-    case Output::State::kBuilding: return;  // acknowledged when the build completes
+    case Output::State::kBuilding: return true;  // acknowledged when the build completes
     case Output::State::kFailed: return SendAck(s, AckStatus::kError, o.failure);
   }
+  return true;
 }
 
-void Engine::SendAck(const Subscription& s, AckStatus status, const std::string& message) {
-  if (s.is_static || s.replies == nullptr) return;  // a destination asked for nothing
+bool Engine::SendAck(const Subscription& s, AckStatus status, const std::string& message) {
+  if (s.is_static || s.replies == nullptr) return true;  // a destination asked for nothing
   AckInfo ack;
   ack.stream = s.stream;
   ack.request_id = s.request_id;
   ack.status = status;
-  ack.message = message;
+  ack.message = message.substr(0, kMaxAckMessage);
   const Output* o = s.output;
   if (o != nullptr && o->retarget && status == AckStatus::kOk) {
     const Coverage& c = o->retarget->coverage;
@@ -421,7 +432,28 @@ void Engine::SendAck(const Subscription& s, AckStatus status, const std::string&
   ack.expiry_ms = config_.subscription_expiry_ms;
   std::vector<uint8_t> bytes;
   s.replies->EncodeAck(ack, bytes);
+  if (bytes.size() > kMaxDatagram) {
+    // The report and the name lists are conveniences; the counts and the target's joint names are what
+    // a client needs to read frames.
+    ack.coverage_report.clear();
+    ack.unmapped_targets.clear();
+    ack.unused_sources.clear();
+    s.replies->EncodeAck(ack, bytes);
+  }
+  const bool fits = bytes.size() <= kMaxDatagram;
+  if (!fits) {
+    AckInfo refusal;
+    refusal.stream = s.stream;
+    refusal.request_id = s.request_id;
+    refusal.status = AckStatus::kError;
+    refusal.message = "the answer to this subscription is " + std::to_string(bytes.size()) + " bytes, more than one datagram (" +
+                      std::to_string(kMaxDatagram) + "): the target has too many joints or too long joint names";
+    refusal.heartbeat_interval_ms = config_.heartbeat_interval_ms;
+    refusal.expiry_ms = config_.subscription_expiry_ms;
+    s.replies->EncodeAck(refusal, bytes);
+  }
   Reply(s.address, s.socket, std::move(bytes));
+  return fits;
 }
 
 void Engine::Reply(const net::Endpoint& to, uint8_t socket, std::vector<uint8_t> bytes) {
@@ -478,7 +510,7 @@ void Engine::OnSubscribe(const ControlRequest& request, const Datagram& from) {
     ack.stream = std::string(request.stream);
     ack.request_id = request.request_id;
     ack.status = AckStatus::kError;
-    ack.message = why;
+    ack.message = why.substr(0, kMaxAckMessage);
     std::vector<uint8_t> bytes;
     request.replies->EncodeAck(ack, bytes);
     Reply(from.from, from.socket, std::move(bytes));
@@ -552,7 +584,10 @@ void Engine::OnSubscribe(const ControlRequest& request, const Datagram& from) {
     Remove(*s);
     return;
   }
-  Acknowledge(*s);
+  if (!Acknowledge(*s)) {
+    Drop(DropReason::kBadSubscription);
+    Remove(*s);
+  }
 }
 
 void Engine::Remove(Subscription& s) {

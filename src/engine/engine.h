@@ -154,8 +154,9 @@ class Engine : private IngressSink {
   void Attach(Subscription& s, Output& output);
   void Detach(Subscription& s);
   void StartBuild(Output& output);
-  void Acknowledge(const Subscription& s);
-  void SendAck(const Subscription& s, AckStatus status, const std::string& message);
+  // Both false when the answer does not fit a datagram: an Error ack saying so went instead.
+  bool Acknowledge(const Subscription& s);
+  bool SendAck(const Subscription& s, AckStatus status, const std::string& message);
   void Reply(const net::Endpoint& to, uint8_t socket, std::vector<uint8_t> bytes);
   void Remove(Subscription& s);
   void Drop(DropReason reason) { ++stats_.drops[static_cast<size_t>(reason)]; }

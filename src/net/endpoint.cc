@@ -136,6 +136,22 @@ uint16_t Endpoint::port() const {
   return 0;
 }
 
+bool Endpoint::is_unspecified() const {
+  if (is_v4()) return address_.v4.sin_addr.s_addr == htonl(INADDR_ANY);
+  if (is_v6()) return IN6_IS_ADDR_UNSPECIFIED(&address_.v6.sin6_addr);
+  return true;
+}
+
+bool Endpoint::is_loopback() const {
+  if (is_v4()) return (ntohl(address_.v4.sin_addr.s_addr) >> 24) == 127;
+  if (is_v6()) {
+    const in6_addr& a = address_.v6.sin6_addr;
+    if (IN6_IS_ADDR_LOOPBACK(&a)) return true;
+    return IN6_IS_ADDR_V4MAPPED(&a) && a.s6_addr[12] == 127;  // ::ffff:127.x.y.z
+  }
+  return false;
+}
+
 Endpoint Endpoint::WithPort(uint16_t port) const {
   Endpoint e = *this;
   if (is_v4()) e.address_.v4.sin_port = htons(port);

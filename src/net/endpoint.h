@@ -47,6 +47,8 @@ class Endpoint {
   bool is_v4() const { return family() == AF_INET; }
   bool is_v6() const { return family() == AF_INET6; }
   uint16_t port() const;  // host byte order
+  bool is_unspecified() const;  // 0.0.0.0 or ::, the wildcard
+  bool is_loopback() const;     // 127.0.0.0/8, ::1 or an IPv4-mapped 127.x.y.z
   Endpoint WithPort(uint16_t port) const;
 
   const sockaddr* sockaddr_ptr() const { return &address_.any; }

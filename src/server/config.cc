@@ -71,6 +71,7 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
       std::vector<std::string>* list = t[1] == "ingress" ? &config.ingress : t[1] == "subscribers" ? &config.subscribers : nullptr;
       if (list == nullptr) return reader.Fail("listen takes `ingress`, `subscribers` or `vmc`, not " + Quoted(t[1]));
       bool& listed = t[1] == "ingress" ? listed_ingress : listed_subscribers;
+      if (Result<net::Endpoint> e = net::Endpoint::Parse(t[2]); !e) return reader.Fail("listen " + std::string(t[1]) + ": " + e.message());
       if (!listed) list->clear(), listed = true;
       list->emplace_back(t[2]);
     } else if (key == "character" || key == "rig") {
@@ -119,6 +120,9 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
       }
       Result<net::Endpoint> resolved = net::Endpoint::Parse(address);
       if (!resolved) return reader.Fail("destination: " + resolved.message());
+      if (resolved->port() == 0 || resolved->is_unspecified()) {
+        return reader.Fail("destination: " + Quoted(address) + " is not an address frames can be sent to");
+      }
       d.address = *resolved;
       if (!config.characters.count(character)) return reader.Fail("destination: no character named " + Quoted(character));
       d.character = character;

@@ -1,0 +1,32 @@
+#!/bin/sh
+# Exit codes as README.md documents them: 2 when the command line is wrong, 1 when the command ran and
+# failed. Usage: exit_codes_test.sh ANIMERA
+animera=$1
+failures=0
+expect() {
+  want=$1
+  shift
+  "$animera" "$@" >/dev/null 2>&1 </dev/null
+  got=$?
+  if [ "$got" != "$want" ]; then
+    echo "animera $*: exit $got, expected $want"
+    failures=$((failures + 1))
+  fi
+}
+for command in serve play record replay retarget inspect dump demo bench "bench kernel" "bench latency" "bench throughput"; do
+  # shellcheck disable=SC2086  # "bench kernel" is two words
+  expect 2 $command --no-such-option
+done
+expect 2 frobnicate
+expect 2 serve --ingress nonsense
+expect 2 serve --subscribers 127.0.0.1:notaport
+expect 2 serve --duration soon
+expect 2 serve --vmc-out 127.0.0.1:99999
+expect 2 play --to bad:addr x.bvh
+expect 2 replay --speed abc x
+expect 2 retarget a b c d
+expect 2 inspect
+expect 1 inspect /no/such/file.bvh
+expect 1 serve --config /no/such/file.conf
+[ "$failures" = 0 ] && echo "every exit code as documented"
+exit "$failures"
