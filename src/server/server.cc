@@ -104,12 +104,14 @@ struct ReloadRequest {
   Result<ServerConfig> result = MakeError("not loaded");
 };
 
-void CloseAll(uv_loop_t* uv) {
+// Closes every handle, or every one but the signal handles: those stay until the very end, so a second
+// Ctrl-C while retarget builds finish is still caught rather than killing the process.
+void CloseAll(uv_loop_t* uv, bool keep_signals = false) {
   uv_walk(
-      uv, [](uv_handle_t* h, void*) {
-        if (!uv_is_closing(h)) uv_close(h, nullptr);
+      uv, [](uv_handle_t* h, void* keep) {
+        if (!uv_is_closing(h) && !(keep != nullptr && h->type == UV_SIGNAL)) uv_close(h, nullptr);
       },
-      nullptr);
+      keep_signals ? uv : nullptr);
 }
 
 }  // namespace
@@ -291,7 +293,7 @@ void Server::Loop::Reload() {
     Log("SIGHUP: running on the embedded defaults, nothing to reload");
     return;
   }
-  if (reloading) return;
+  if (reloading || stopping) return;
   reloading = true;
   auto* r = new ReloadRequest;
   r->loop = this;
@@ -451,10 +453,14 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
 Server::Server(std::unique_ptr<Loop> loop) : loop_(std::move(loop)) {}
 
 Server::~Server() {
+  loop_->stopping = true;
+  // The signal handles go on catching, unreferenced: they do not keep the loop running.
+  for (uv_signal_t* s : {&loop_->sigint, &loop_->sigterm, &loop_->sighup}) uv_unref(reinterpret_cast<uv_handle_t*>(s));
+  CloseAll(&loop_->uv, /*keep_signals=*/true);
+  // Let close callbacks and retarget builds still running finish before the loop goes.
+  uv_run(&loop_->uv, UV_RUN_DEFAULT);
   CloseAll(&loop_->uv);
-  // Let close callbacks and any finished thread-pool work run before the loop goes.
-  while (uv_run(&loop_->uv, UV_RUN_NOWAIT) != 0) {
-  }
+  uv_run(&loop_->uv, UV_RUN_DEFAULT);
   uv_loop_close(&loop_->uv);
 }
 

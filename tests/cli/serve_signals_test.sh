@@ -36,4 +36,17 @@ wait "$pid"
 status=$?
 [ "$status" -eq 0 ] || { echo "exit status $status after SIGTERM"; exit 1; }
 wait_for "$dir/out" "summary:"
+
+# Two quick Ctrl-Cs: the second must not kill the server before its summary.
+for _ in 1 2 3; do
+  "$animera" serve --config "$dir/serve.conf" --no-display > "$dir/out2" 2>&1 &
+  pid=$!
+  wait_for "$dir/out2" "kernel"
+  kill -INT "$pid"
+  kill -INT "$pid"
+  status=0
+  wait "$pid" || status=$?
+  [ "$status" -eq 0 ] || { echo "exit status $status after two SIGINTs"; cat "$dir/out2"; exit 1; }
+  grep -q "summary:" "$dir/out2" || { echo "no summary after two SIGINTs"; cat "$dir/out2"; exit 1; }
+done
 echo "ok"
