@@ -6,6 +6,8 @@
 // here (indices, accessor types and byte ranges, finite numbers), because TinyGLTF checks little of it.
 #include "io/gltf.h"
 
+#include <tiny_gltf.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -13,17 +15,15 @@
 #include <cstring>
 #include <exception>
 #include <filesystem>
+#include <glm/gtc/quaternion.hpp>
+#include <glm/mat3x3.hpp>
+#include <glm/mat4x4.hpp>
+#include <glm/matrix.hpp>
 #include <limits>
 #include <map>
 #include <optional>
 #include <set>
 #include <utility>
-
-#include <glm/gtc/quaternion.hpp>
-#include <glm/mat3x3.hpp>
-#include <glm/mat4x4.hpp>
-#include <glm/matrix.hpp>
-#include <tiny_gltf.h>
 
 #include "rig/name_families.h"
 
@@ -89,11 +89,13 @@ bool Finite(const dvec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) &&
 // Images are neither decoded nor copied: a character needs none, and TinyGLTF hands this callback a
 // pointer into a buffer view whose length it has not checked against the buffer, so reading it could
 // run past the end of a broken file's buffer. The images' bytes stay untouched where they are.
-bool KeepImageAsIs(tinygltf::Image*, const int, std::string*, std::string*, int, int, const unsigned char*, int, void*) {
+bool KeepImageAsIs(tinygltf::Image*, const int, std::string*, std::string*, int, int, const unsigned char*, int,
+                   void*) {
   return true;
 }
 
-Result<tinygltf::Model> LoadModel(std::string_view bytes, const std::string& where, std::vector<std::string>& warnings) {
+Result<tinygltf::Model> LoadModel(std::string_view bytes, const std::string& where,
+                                  std::vector<std::string>& warnings) {
   if (bytes.size() > std::numeric_limits<unsigned int>::max()) {
     return MakeError(Cat(where, ": is ", Str(bytes.size()), " bytes; glTF files over 4 GiB are not read"));
   }
@@ -106,8 +108,8 @@ Result<tinygltf::Model> LoadModel(std::string_view bytes, const std::string& whe
   bool ok = false;
   try {
     ok = bytes.substr(0, 4) == "glTF"
-             ? loader.LoadBinaryFromMemory(&model, &error, &warning, reinterpret_cast<const unsigned char*>(bytes.data()),
-                                           length, base_dir)
+             ? loader.LoadBinaryFromMemory(&model, &error, &warning,
+                                           reinterpret_cast<const unsigned char*>(bytes.data()), length, base_dir)
              : loader.LoadASCIIFromString(&model, &error, &warning, bytes.data(), length, base_dir);
   } catch (const std::exception& e) {
     return MakeError(Cat(where, ": TinyGLTF failed reading it: ", e.what()));
@@ -116,7 +118,11 @@ Result<tinygltf::Model> LoadModel(std::string_view bytes, const std::string& whe
   if (!ok) {
     std::string message;
     for (const std::string& line : Lines(error)) message += Cat(message.empty() ? "" : "; ", line);
-    return MakeError(Cat(where, ": not a glTF file TinyGLTF can read: ", message.empty() ? "no reason given" : message));
+    if (message.find("File not found") != std::string::npos) {
+      message += Cat(" (a .gltf's buffers are found relative to its own directory, '",
+                     base_dir.empty() ? "." : base_dir, "')");
+    }
+    return MakeError(Cat(where, ": TinyGLTF cannot read it: ", message.empty() ? "no reason given" : message));
   }
   return model;
 }
@@ -148,28 +154,45 @@ struct Context {
 
 std::string_view TypeName(int type) {
   switch (type) {
-    case TINYGLTF_TYPE_SCALAR: return "SCALAR";
-    case TINYGLTF_TYPE_VEC2: return "VEC2";
-    case TINYGLTF_TYPE_VEC3: return "VEC3";
-    case TINYGLTF_TYPE_VEC4: return "VEC4";
-    case TINYGLTF_TYPE_MAT2: return "MAT2";
-    case TINYGLTF_TYPE_MAT3: return "MAT3";
-    case TINYGLTF_TYPE_MAT4: return "MAT4";
-    default: return "an unknown type";
+    case TINYGLTF_TYPE_SCALAR:
+      return "SCALAR";
+    case TINYGLTF_TYPE_VEC2:
+      return "VEC2";
+    case TINYGLTF_TYPE_VEC3:
+      return "VEC3";
+    case TINYGLTF_TYPE_VEC4:
+      return "VEC4";
+    case TINYGLTF_TYPE_MAT2:
+      return "MAT2";
+    case TINYGLTF_TYPE_MAT3:
+      return "MAT3";
+    case TINYGLTF_TYPE_MAT4:
+      return "MAT4";
+    default:
+      return "an unknown type";
   }
 }
 
 std::string_view ComponentName(int component) {
   switch (component) {
-    case TINYGLTF_COMPONENT_TYPE_BYTE: return "byte";
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return "unsigned byte";
-    case TINYGLTF_COMPONENT_TYPE_SHORT: return "short";
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return "unsigned short";
-    case TINYGLTF_COMPONENT_TYPE_INT: return "int";
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: return "unsigned int";
-    case TINYGLTF_COMPONENT_TYPE_FLOAT: return "float";
-    case TINYGLTF_COMPONENT_TYPE_DOUBLE: return "double";
-    default: return "an unknown component type";
+    case TINYGLTF_COMPONENT_TYPE_BYTE:
+      return "byte";
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+      return "unsigned byte";
+    case TINYGLTF_COMPONENT_TYPE_SHORT:
+      return "short";
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+      return "unsigned short";
+    case TINYGLTF_COMPONENT_TYPE_INT:
+      return "int";
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
+      return "unsigned int";
+    case TINYGLTF_COMPONENT_TYPE_FLOAT:
+      return "float";
+    case TINYGLTF_COMPONENT_TYPE_DOUBLE:
+      return "double";
+    default:
+      return "an unknown component type";
   }
 }
 
@@ -178,24 +201,49 @@ std::string_view ComponentName(int component) {
 // glTF data need not be aligned for the host.
 double ReadComponent(const unsigned char* p, int component, bool normalized) {
   switch (component) {
-    case TINYGLTF_COMPONENT_TYPE_FLOAT: { float v; std::memcpy(&v, p, 4); return v; }
-    case TINYGLTF_COMPONENT_TYPE_BYTE: { int8_t v; std::memcpy(&v, p, 1); return normalized ? std::max(v / 127.0, -1.0) : v; }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: { uint8_t v; std::memcpy(&v, p, 1); return normalized ? v / 255.0 : v; }
-    case TINYGLTF_COMPONENT_TYPE_SHORT: { int16_t v; std::memcpy(&v, p, 2); return normalized ? std::max(v / 32767.0, -1.0) : v; }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: { uint16_t v; std::memcpy(&v, p, 2); return normalized ? v / 65535.0 : v; }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: { uint32_t v; std::memcpy(&v, p, 4); return v; }
-    default: return std::numeric_limits<double>::quiet_NaN();
+    case TINYGLTF_COMPONENT_TYPE_FLOAT: {
+      float v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    case TINYGLTF_COMPONENT_TYPE_BYTE: {
+      int8_t v;
+      std::memcpy(&v, p, 1);
+      return normalized ? std::max(v / 127.0, -1.0) : v;
+    }
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: {
+      uint8_t v;
+      std::memcpy(&v, p, 1);
+      return normalized ? v / 255.0 : v;
+    }
+    case TINYGLTF_COMPONENT_TYPE_SHORT: {
+      int16_t v;
+      std::memcpy(&v, p, 2);
+      return normalized ? std::max(v / 32767.0, -1.0) : v;
+    }
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
+      uint16_t v;
+      std::memcpy(&v, p, 2);
+      return normalized ? v / 65535.0 : v;
+    }
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: {
+      uint32_t v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    default:
+      return std::numeric_limits<double>::quiet_NaN();
   }
 }
 
 // The bytes of `count` elements of `element` bytes, `stride` apart, from `offset` in buffer view
 // `view_index`, checked to lie inside the view and the view inside its buffer.
-Result<const unsigned char*> ViewBytes(const Context& c, int view_index, uint64_t offset, uint64_t count, uint64_t element,
-                                       uint64_t stride, const std::string& what) {
+Result<const unsigned char*> ViewBytes(const Context& c, int view_index, uint64_t offset, uint64_t count,
+                                       uint64_t element, uint64_t stride, const std::string& what) {
   const tinygltf::Model& m = c.model;
   if (view_index < 0 || view_index >= static_cast<int>(m.bufferViews.size())) {
-    return c.Fail(Cat(what, ": bufferView ", Str(view_index), " is out of range (the file has ",
-                      Str(m.bufferViews.size()), ")"));
+    return c.Fail(
+        Cat(what, ": bufferView ", Str(view_index), " is out of range (the file has ", Str(m.bufferViews.size()), ")"));
   }
   const tinygltf::BufferView& view = m.bufferViews[view_index];
   const std::string view_label = Cat("bufferView ", Str(view_index));
@@ -226,9 +274,10 @@ Result<const unsigned char*> ViewBytes(const Context& c, int view_index, uint64_
 
 // Reads accessor `index` as `type` elements into doubles, element after element. Only floats are
 // taken, and, where `allow_normalized` (rotation keys), normalised (unsigned) bytes and shorts, as the
-// glTF spec allows for animation outputs. Sparse accessors are applied. Every value must be finite.
+// glTF spec allows for animation outputs. Sparse accessors are applied. Every value must be finite,
+// unless the caller checks that itself (to name what the value belongs to).
 Result<std::vector<double>> ReadAccessor(const Context& c, int index, int type, bool allow_normalized,
-                                         const std::string& purpose) {
+                                         const std::string& purpose, bool check_finite = true) {
   const tinygltf::Model& m = c.model;
   if (index < 0 || index >= static_cast<int>(m.accessors.size())) {
     return c.Fail(Cat(purpose, ": accessor ", Str(index), " is out of range (the file has ", Str(m.accessors.size()),
@@ -239,9 +288,9 @@ Result<std::vector<double>> ReadAccessor(const Context& c, int index, int type, 
   if (a.type != type) return c.Fail(Cat(what, ": type is ", TypeName(a.type), ", expected ", TypeName(type)));
   const bool is_float = a.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT;
   const bool is_normalized_int =
-      a.normalized && (a.componentType == TINYGLTF_COMPONENT_TYPE_BYTE || a.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE ||
-                       a.componentType == TINYGLTF_COMPONENT_TYPE_SHORT ||
-                       a.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT);
+      a.normalized &&
+      (a.componentType == TINYGLTF_COMPONENT_TYPE_BYTE || a.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE ||
+       a.componentType == TINYGLTF_COMPONENT_TYPE_SHORT || a.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT);
   if (!is_float && !(allow_normalized && is_normalized_int)) {
     return c.Fail(Cat(what, ": components are ", a.normalized ? "normalized " : "", ComponentName(a.componentType),
                       ", expected float", allow_normalized ? " or normalized (unsigned) byte or short" : ""));
@@ -281,23 +330,28 @@ Result<std::vector<double>> ReadAccessor(const Context& c, int index, int type, 
   if (a.sparse.isSparse) {
     const auto& sparse = a.sparse;
     if (sparse.count < 1 || static_cast<uint64_t>(sparse.count) > a.count) {
-      return c.Fail(Cat(what, ": sparse count ", Str(sparse.count), " is not between 1 and the accessor's count ", Str(a.count)));
+      return c.Fail(
+          Cat(what, ": sparse count ", Str(sparse.count), " is not between 1 and the accessor's count ", Str(a.count)));
     }
     const int index_type = sparse.indices.componentType;
     if (index_type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && index_type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
         index_type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT) {
-      return c.Fail(Cat(what, ": sparse indices are ", ComponentName(index_type), ", expected an unsigned integer type"));
+      return c.Fail(
+          Cat(what, ": sparse indices are ", ComponentName(index_type), ", expected an unsigned integer type"));
     }
     if (sparse.indices.byteOffset < 0 || sparse.values.byteOffset < 0) {
       return c.Fail(Cat(what, ": sparse byteOffset is negative"));
     }
-    const uint64_t index_size = static_cast<uint64_t>(tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(index_type)));
+    const uint64_t index_size =
+        static_cast<uint64_t>(tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(index_type)));
     const auto n = static_cast<uint64_t>(sparse.count);
-    Result<const unsigned char*> indices = ViewBytes(c, sparse.indices.bufferView, static_cast<uint64_t>(sparse.indices.byteOffset),
-                                                     n, index_size, index_size, Cat(what, " sparse indices"));
+    Result<const unsigned char*> indices =
+        ViewBytes(c, sparse.indices.bufferView, static_cast<uint64_t>(sparse.indices.byteOffset), n, index_size,
+                  index_size, Cat(what, " sparse indices"));
     if (!indices) return indices.error();
-    Result<const unsigned char*> substitutes = ViewBytes(c, sparse.values.bufferView, static_cast<uint64_t>(sparse.values.byteOffset),
-                                                         n, element, element, Cat(what, " sparse values"));
+    Result<const unsigned char*> substitutes =
+        ViewBytes(c, sparse.values.bufferView, static_cast<uint64_t>(sparse.values.byteOffset), n, element, element,
+                  Cat(what, " sparse values"));
     if (!substitutes) return substitutes.error();
     for (uint64_t i = 0; i < n; ++i) {
       const double target = ReadComponent(*indices + i * index_size, index_type, false);
@@ -305,12 +359,12 @@ Result<std::vector<double>> ReadAccessor(const Context& c, int index, int type, 
         return c.Fail(Cat(what, ": sparse index ", Num(target, 12), " is out of range (count ", Str(a.count), ")"));
       }
       for (int k = 0; k < components; ++k) {
-        values[static_cast<size_t>(target) * components + k] =
-            ReadComponent(*substitutes + i * element + static_cast<uint64_t>(k * component_size), a.componentType, a.normalized);
+        values[static_cast<size_t>(target) * components + k] = ReadComponent(
+            *substitutes + i * element + static_cast<uint64_t>(k * component_size), a.componentType, a.normalized);
       }
     }
   }
-  for (size_t i = 0; i < values.size(); ++i) {
+  for (size_t i = 0; check_finite && i < values.size(); ++i) {
     if (!std::isfinite(values[i])) {
       return c.Fail(Cat(what, ": element ", Str(i / components), " is not finite (NaN or infinite)"));
     }
@@ -351,7 +405,7 @@ dmat3 NearestRotation(const dmat3& a) {
 }
 
 struct Decomposed {
-  Trs trs;              // translation, the nearest rotation, and the columns' lengths as the scale
+  Trs trs;               // translation, the nearest rotation, and the columns' lengths as the scale
   bool sheared = false;  // the 3x3 part is not a rotation times a scale along the local axes
 };
 
@@ -364,7 +418,8 @@ std::optional<Decomposed> Decompose(const dmat4& m, std::string* why) {
       return std::nullopt;
     }
   }
-  if (std::abs(m[0][3]) > 1e-6 || std::abs(m[1][3]) > 1e-6 || std::abs(m[2][3]) > 1e-6 || std::abs(m[3][3] - 1.0) > 1e-6) {
+  if (std::abs(m[0][3]) > 1e-6 || std::abs(m[1][3]) > 1e-6 || std::abs(m[2][3]) > 1e-6 ||
+      std::abs(m[3][3] - 1.0) > 1e-6) {
     *why = Cat("is not an affine transform (its last row is ", Num(m[0][3]), " ", Num(m[1][3]), " ", Num(m[2][3]), " ",
                Num(m[3][3]), ", not 0 0 0 1)");
     return std::nullopt;
@@ -373,7 +428,8 @@ std::optional<Decomposed> Decompose(const dmat4& m, std::string* why) {
   const dvec3 scale(glm::length(a[0]), glm::length(a[1]), glm::length(a[2]));
   const double det = glm::determinant(a);
   const double largest = std::max({scale.x, scale.y, scale.z});
-  if (!(largest > 0) || !(std::abs(det) > 1e-9 * largest * largest * largest) || !(std::min({scale.x, scale.y, scale.z}) > 0)) {
+  if (!(largest > 0) || !(std::abs(det) > 1e-9 * largest * largest * largest) ||
+      !(std::min({scale.x, scale.y, scale.z}) > 0)) {
     *why = Cat("is singular (determinant ", Num(det), "): it flattens space, so no rotation can be read from it");
     return std::nullopt;
   }
@@ -399,7 +455,8 @@ Result<Trs> NodeTransform(const Context& c, int index) {
     return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
   };
   if (!node.matrix.empty()) {
-    if (node.matrix.size() != 16) return c.Fail(Cat(label, ": matrix has ", Str(node.matrix.size()), " numbers, not 16"));
+    if (node.matrix.size() != 16)
+      return c.Fail(Cat(label, ": matrix is a list of ", Str(node.matrix.size()), " numbers, not 16"));
     if (!all_finite(node.matrix)) return c.Fail(Cat(label, ": matrix is not finite (NaN or infinite)"));
     dmat4 m;
     for (int col = 0; col < 4; ++col) {
@@ -413,7 +470,7 @@ Result<Trs> NodeTransform(const Context& c, int index) {
   }
   const auto check = [&](const std::vector<double>& v, size_t size, const char* name) -> std::optional<Error> {
     if (!v.empty() && v.size() != size) {
-      return c.Fail(Cat(label, ": ", name, " has ", Str(v.size()), " numbers, not ", Str(size)));
+      return c.Fail(Cat(label, ": ", name, " is a list of ", Str(v.size()), " numbers, not ", Str(size)));
     }
     if (!all_finite(v)) return c.Fail(Cat(label, ": ", name, " is not finite (NaN or infinite)"));
     return std::nullopt;
@@ -427,7 +484,9 @@ Result<Trs> NodeTransform(const Context& c, int index) {
     // glTF stores x, y, z, w; glm::dquat takes w first.
     const dquat q(node.rotation[3], node.rotation[0], node.rotation[1], node.rotation[2]);
     const double norm = glm::length(q);
-    if (!(norm > 1e-6)) return c.Fail(Cat(label, ": rotation (", Num(q.x), " ", Num(q.y), " ", Num(q.z), " ", Num(q.w), ") is not a unit quaternion"));
+    if (!(norm > 1e-6))
+      return c.Fail(Cat(label, ": rotation (", Num(q.x), " ", Num(q.y), " ", Num(q.z), " ", Num(q.w),
+                        ") is not a unit quaternion"));
     x.r = q / norm;
   }
   if (!node.scale.empty()) {
@@ -451,12 +510,13 @@ Result<std::vector<int>> NodeParents(const Context& c) {
   for (int i = 0; i < n; ++i) {
     for (const int child : c.model.nodes[i].children) {
       if (child < 0 || child >= n) {
-        return c.Fail(Cat(c.NodeLabel(i), ": child ", Str(child), " is out of range (the file has ", Str(n), " nodes)"));
+        return c.Fail(
+            Cat(c.NodeLabel(i), ": child ", Str(child), " is out of range (the file has ", Str(n), " nodes)"));
       }
       if (child == i) return c.Fail(Cat(c.NodeLabel(i), " lists itself as its own child"));
       if (parent[child] != -1) {
-        return c.Fail(Cat(c.NodeLabel(child), " is a child of both ", c.NodeLabel(parent[child]), " and ", c.NodeLabel(i),
-                          "; glTF nodes form trees"));
+        return c.Fail(Cat(c.NodeLabel(child), " is a child of both ", c.NodeLabel(parent[child]), " and ",
+                          c.NodeLabel(i), "; glTF nodes form trees"));
       }
       parent[child] = i;
     }
@@ -572,8 +632,9 @@ std::vector<std::string> SkinNames(const Context& c) {
 Result<int> ChooseSkin(const Context& c, const LoadOptions& options, const std::optional<Humanoid>& humanoid) {
   const auto& skins = c.model.skins;
   if (skins.empty()) {
-    return c.Fail(Cat("has no skin: a character is the joints of a skin, and this file has none (", Str(c.model.nodes.size()),
-                      " nodes, ", Str(c.model.meshes.size()), " meshes, ", Str(c.model.animations.size()), " animations)"));
+    return c.Fail(Cat(
+        "has no skin: a character is the joints of a skin, and this file has none (nodes: ", Str(c.model.nodes.size()),
+        ", meshes: ", Str(c.model.meshes.size()), ", animations: ", Str(c.model.animations.size()), ")"));
   }
   const std::vector<std::string> names = SkinNames(c);
   const std::string listing = Cat(Str(skins.size()), " skins: ", List(names, 50));
@@ -630,7 +691,8 @@ Result<std::vector<SkeletonJoint>> CollectJoints(const Context& c, int skin, con
   for (size_t k = 0; k < s.joints.size(); ++k) {
     const int node = s.joints[k];
     if (node < 0 || node >= n) {
-      return c.Fail(Cat(c.SkinLabel(skin), ": joint ", Str(k), " is node ", Str(node), ", out of range (the file has ", Str(n), " nodes)"));
+      return c.Fail(Cat(c.SkinLabel(skin), ": joint ", Str(k), " is node ", Str(node), ", out of range (the file has ",
+                        Str(n), " nodes)"));
     }
     if (slot[node] != -1) return c.Fail(Cat(c.SkinLabel(skin), ": ", c.NodeLabel(node), " is listed twice as a joint"));
     slot[node] = static_cast<int>(k);
@@ -669,17 +731,16 @@ Result<std::vector<SkeletonJoint>> CollectJoints(const Context& c, int skin, con
     if (!common.empty()) {
       added_root = common.back();
       member[added_root] = 1;
-      c.Warn(Cat(c.SkinLabel(skin), "'s joints have ", Str(roots.size()), " roots (", List(root_names), "); ",
+      c.Warn(Cat("the joints of ", c.SkinLabel(skin), " have ", Str(roots.size()), " roots (", List(root_names), "); ",
                  c.NodeLabel(added_root), ", their lowest common ancestor, is added as the skeleton's root joint"));
     } else {
       origin_root = true;
-      c.Warn(Cat(c.SkinLabel(skin), "'s joints have ", Str(roots.size()), " roots (", List(root_names),
+      c.Warn(Cat("the joints of ", c.SkinLabel(skin), " have ", Str(roots.size()), " roots (", List(root_names),
                  ") in separate node trees; a root joint 'root' at the scene origin is added above them"));
     }
   }
 
   std::vector<SkeletonJoint> joints;
-  std::vector<int> index_of_node(static_cast<size_t>(n), -1);
   if (origin_root) joints.push_back(SkeletonJoint{-1, kNoParent, -1, {}, {}});
   // Depth first over the node forest, children in file order: parents come before their children, and
   // the order is the one a BVH writer keeps.
@@ -699,7 +760,6 @@ Result<std::vector<SkeletonJoint>> CollectJoints(const Context& c, int skin, con
       const int stop = above == kNoParent ? -1 : joints[above].node;
       for (int p = node; p != -1 && p != stop; p = parent[p]) j.path.insert(j.path.begin(), p);
       here = static_cast<int>(joints.size());
-      index_of_node[node] = here;
       joints.push_back(std::move(j));
     }
     const std::vector<int>& children = c.model.nodes[node].children;
@@ -710,8 +770,9 @@ Result<std::vector<SkeletonJoint>> CollectJoints(const Context& c, int skin, con
   std::set<std::string> taken;
   std::vector<std::string> renamed;
   for (SkeletonJoint& j : joints) {
-    std::string name = j.node < 0 ? std::string("root")
-                                  : (c.model.nodes[j.node].name.empty() ? Cat("node ", Str(j.node)) : c.model.nodes[j.node].name);
+    std::string name =
+        j.node < 0 ? std::string("root")
+                   : (c.model.nodes[j.node].name.empty() ? Cat("node ", Str(j.node)) : c.model.nodes[j.node].name);
     if (taken.count(name) != 0) {
       const std::string suffix = j.node < 0 ? std::string("origin") : Str(j.node);
       std::string unique = Cat(name, "_", suffix);
@@ -796,7 +857,8 @@ dquat SampleQuat(const Sampler& s, double t) {
   const auto value = [&](size_t key) { return glm::normalize(QuatAt(s.values, cubic ? 3 * key + 1 : key)); };
   if (p.held || s.interpolation == Interpolation::kStep) return value(p.key);
   if (cubic) {
-    const dquat q(Hermite(s, p.key, p.u, 3), Hermite(s, p.key, p.u, 0), Hermite(s, p.key, p.u, 1), Hermite(s, p.key, p.u, 2));
+    const dquat q(Hermite(s, p.key, p.u, 3), Hermite(s, p.key, p.u, 0), Hermite(s, p.key, p.u, 1),
+                  Hermite(s, p.key, p.u, 2));
     const double norm = glm::length(q);
     return norm > 1e-9 ? q / norm : value(p.key);
   }
@@ -804,9 +866,9 @@ dquat SampleQuat(const Sampler& s, double t) {
 }
 
 Result<Sampler> ReadSampler(const Context& c, const tinygltf::Animation& animation, const std::string& clip, int index,
-                            int width) {
+                            int width, const std::string& target) {
   const tinygltf::AnimationSampler& gs = animation.samplers[index];
-  const std::string what = Cat("clip '", clip, "' sampler ", Str(index));
+  const std::string what = Cat("clip '", clip, "' sampler ", Str(index), " (", target, ")");
   Sampler s;
   s.width = width;
   if (gs.interpolation == "LINEAR" || gs.interpolation.empty()) {
@@ -833,14 +895,16 @@ Result<Sampler> ReadSampler(const Context& c, const tinygltf::Animation& animati
   const size_t per_key = s.interpolation == Interpolation::kCubic ? 3 : 1;
   const size_t keys = values->size() / static_cast<size_t>(width);
   if (keys != times->size() * per_key) {
-    return c.Fail(Cat(what, ": output accessor ", Str(gs.output), " has ", Str(keys), " values for ", Str(times->size()),
-                      " key times", per_key == 3 ? " (CUBICSPLINE needs 3 per key)" : " (it needs one per key)"));
+    return c.Fail(Cat(what, ": output accessor ", Str(gs.output), " has ", Str(keys), " values for ",
+                      Str(times->size()), " key times",
+                      per_key == 3 ? " (CUBICSPLINE needs 3 per key)" : " (it needs one per key)"));
   }
   if (width == 4) {
     for (size_t k = 0; k < times->size(); ++k) {
       const size_t at = per_key == 3 ? 3 * k + 1 : k;
       if (!(glm::length(QuatAt(*values, at)) > 1e-6)) {
-        return c.Fail(Cat(what, ": output accessor ", Str(gs.output), ": rotation key ", Str(k), " is zero, not a unit quaternion"));
+        return c.Fail(Cat(what, ": output accessor ", Str(gs.output), ": rotation key ", Str(k),
+                          " is zero, not a unit quaternion"));
       }
     }
   }
@@ -920,20 +984,21 @@ Status GltfReader::ReadNodeTransforms() {
 }
 
 Result<dmat4> GltfReader::NodeWorld(int node) {
-  if (node_world_[node]) return *node_world_[node];
-  if (!local_[node]) {
-    Result<Trs> trs = NodeTransform(c_, node);
-    if (!trs) return trs.error();
-    local_[node] = *trs;
+  // Up to the first node whose world transform is known (or the top), then down again: no recursion,
+  // however deep the tree.
+  std::vector<int> chain;
+  for (int n = node; n != -1 && !node_world_[n]; n = parent_[n]) chain.push_back(n);
+  for (auto it = chain.rbegin(); it != chain.rend(); ++it) {
+    const int n = *it;
+    if (!local_[n]) {
+      Result<Trs> trs = NodeTransform(c_, n);
+      if (!trs) return trs.error();
+      local_[n] = *trs;
+    }
+    const dmat4 local = ToMatrix(*local_[n]);
+    node_world_[n] = parent_[n] == -1 ? local : *node_world_[parent_[n]] * local;
   }
-  dmat4 world = ToMatrix(*local_[node]);
-  if (parent_[node] != -1) {
-    Result<dmat4> above = NodeWorld(parent_[node]);
-    if (!above) return above.error();
-    world = *above * world;
-  }
-  node_world_[node] = world;
-  return world;
+  return *node_world_[node];
 }
 
 // The rest pose is the bind pose. A skinned vertex v (in the mesh's own coordinates) is drawn at
@@ -946,12 +1011,13 @@ Status GltfReader::BuildRestPose(int skin) {
   const tinygltf::Skin& s = c_.model.skins[skin];
   std::vector<double> ibm;
   if (s.inverseBindMatrices >= 0) {
-    Result<std::vector<double>> read =
-        ReadAccessor(c_, s.inverseBindMatrices, TINYGLTF_TYPE_MAT4, false, Cat("inverse bind matrices of ", c_.SkinLabel(skin)));
+    Result<std::vector<double>> read = ReadAccessor(
+        c_, s.inverseBindMatrices, TINYGLTF_TYPE_MAT4, false, Cat("inverse bind matrices of ", c_.SkinLabel(skin)),
+        /*check_finite=*/false);  // checked per joint below, to name the joint
     if (!read) return read.error();
     if (read->size() / 16 < s.joints.size()) {
-      return c_.Fail(Cat("accessor ", Str(s.inverseBindMatrices), " (inverse bind matrices of ", c_.SkinLabel(skin), ") holds ",
-                         Str(read->size() / 16), " matrices for ", Str(s.joints.size()), " joints"));
+      return c_.Fail(Cat("accessor ", Str(s.inverseBindMatrices), " (inverse bind matrices of ", c_.SkinLabel(skin),
+                         ") holds ", Str(read->size() / 16), " matrices for ", Str(s.joints.size()), " joints"));
     }
     ibm = std::move(*read);
   } else {
@@ -967,10 +1033,12 @@ Status GltfReader::BuildRestPose(int skin) {
     } else if (j.skin_slot >= 0 && !ibm.empty()) {
       dmat4 m;
       for (int col = 0; col < 4; ++col) {
-        for (int row = 0; row < 4; ++row) m[col][row] = ibm[static_cast<size_t>(j.skin_slot) * 16 + static_cast<size_t>(col * 4 + row)];
+        for (int row = 0; row < 4; ++row)
+          m[col][row] = ibm[static_cast<size_t>(j.skin_slot) * 16 + static_cast<size_t>(col * 4 + row)];
       }
       std::string why;
-      if (!Decompose(m, &why)) return c_.Fail(Cat("inverse bind matrix of joint '", j.name, "' (", c_.NodeLabel(j.node), ") ", why));
+      if (!Decompose(m, &why))
+        return c_.Fail(Cat("inverse bind matrix of joint '", j.name, "' (", c_.NodeLabel(j.node), ") ", why));
       world_matrix[i] = glm::inverse(m);
       from_bind_[i] = true;
     } else {
@@ -995,7 +1063,8 @@ Status GltfReader::BuildRestPose(int skin) {
                          from_bind_[i] ? "(the inverse of its inverse bind matrix) " : "", why));
     }
     rest_world_[i] = {d->trs.t, d->trs.r};
-    const dmat4 local = j.parent == kNoParent ? world_matrix[i] : glm::inverse(world_matrix[j.parent]) * world_matrix[i];
+    const dmat4 local =
+        j.parent == kNoParent ? world_matrix[i] : glm::inverse(world_matrix[j.parent]) * world_matrix[i];
     std::string local_why;
     const std::optional<Decomposed> l = Decompose(local, &local_why);
     if (l) {
@@ -1004,7 +1073,8 @@ Status GltfReader::BuildRestPose(int skin) {
       const bool is_uniform = std::abs(sc.x - mean) < 1e-4 * mean && std::abs(sc.y - mean) < 1e-4 * mean &&
                               std::abs(sc.z - mean) < 1e-4 * mean && !l->sheared;
       if (!is_uniform) {
-        non_uniform.push_back(Cat("'", j.name, "' (", Num(sc.x), " ", Num(sc.y), " ", Num(sc.z), l->sheared ? ", sheared" : "", ")"));
+        non_uniform.push_back(
+            Cat("'", j.name, "' (", Num(sc.x), " ", Num(sc.y), " ", Num(sc.z), l->sheared ? ", sheared" : "", ")"));
       } else if (std::abs(mean - 1.0) > 1e-4) {
         uniform.push_back(Cat("'", j.name, "' (", Num(mean), ")"));
       }
@@ -1028,7 +1098,8 @@ Status GltfReader::BuildRestPose(int skin) {
     c_.Warn(Cat("uniform scale folded into the offsets below it (joints keep their world positions): ", List(uniform)));
   }
   if (!non_uniform.empty()) {
-    c_.Warn(Cat("non-uniform scale dropped (joints keep their world positions and the nearest rotation): ", List(non_uniform)));
+    c_.Warn(Cat("non-uniform scale dropped (joints keep their world positions and the nearest rotation): ",
+                List(non_uniform)));
   }
   return Ok{};
 }
@@ -1064,14 +1135,16 @@ void GltfReader::CompareWithNodePose() {
     }
   }
   if (differ.empty() && worst_position <= 1e-4) return;
-  std::string text = Cat("the nodes' pose is not the bind pose (inverseBindMatrices); the rest pose is the bind pose, "
-                         "the one the mesh was rigged in. ");
+  std::string text =
+      Cat("the nodes' pose is not the bind pose (inverseBindMatrices); the rest pose is the bind pose, "
+          "the one the mesh was rigged in. ");
   if (!differ.empty()) {
-    text += Cat(Str(differ.size()), " of ", Str(compared), " joints are rotated otherwise, relative to their parents: ",
-                List(differ, 64));
+    text += Cat(Str(differ.size()), " of ", Str(compared),
+                " joints are rotated otherwise, relative to their parents: ", List(differ, 64));
   }
   if (worst_position > 1e-4) {
-    text += Cat(differ.empty() ? "" : "; ", "joints lie up to ", Num(worst_position), " apart ('", worst_position_joint, "')");
+    text += Cat(differ.empty() ? "" : "; ", "the two poses place joints up to ", Num(worst_position), " apart ('",
+                worst_position_joint, "')");
   }
   c_.Warn(text);
 }
@@ -1082,7 +1155,8 @@ std::vector<Role> GltfReader::Roles(const Humanoid& humanoid, int skin) const {
   std::vector<std::string> not_joints;
   std::map<Role, std::string> given;
   for (const HumanBone& b : humanoid.bones) {
-    const auto it = std::find_if(joints_.begin(), joints_.end(), [&](const SkeletonJoint& j) { return j.node == b.node; });
+    const auto it =
+        std::find_if(joints_.begin(), joints_.end(), [&](const SkeletonJoint& j) { return j.node == b.node; });
     if (it == joints_.end()) {
       not_joints.push_back(Cat("'", b.bone, "' (", c_.NodeLabel(b.node), ")"));
       continue;
@@ -1091,7 +1165,8 @@ std::vector<Role> GltfReader::Roles(const Humanoid& humanoid, int skin) const {
     if (role == Role::kCount) continue;  // eyes, jaw...: humanoid bones no Role stands for
     Role& slot = roles[static_cast<size_t>(it - joints_.begin())];
     if (given.count(role) != 0 || slot != Role::kCount) {
-      c_.Warn(Cat("VRM humanoid bone '", b.bone, "' (", c_.NodeLabel(b.node), ") repeats a bone or a node; the first is kept"));
+      c_.Warn(Cat("VRM humanoid bone '", b.bone, "' (", c_.NodeLabel(b.node),
+                  ") repeats a bone or a node; the first is kept"));
       continue;
     }
     slot = role;
@@ -1124,27 +1199,32 @@ Result<Motion> GltfReader::SampleClip(int index, const std::string& name) {
     const std::string what = Cat("clip '", name, "' channel ", Str(k));
     if (channel.target_node < 0) continue;  // targets something other than a node (an extension's)
     if (channel.target_node >= static_cast<int>(node_count)) {
-      return c_.Fail(Cat(what, ": target node ", Str(channel.target_node), " is out of range (the file has ", Str(node_count), " nodes)"));
+      return c_.Fail(Cat(what, ": target node ", Str(channel.target_node), " is out of range (the file has ",
+                         Str(node_count), " nodes)"));
     }
     if (!on_path[channel.target_node]) continue;  // moves a node the skeleton does not hang from
     const std::string& path = channel.target_path;
     const bool is_translation = path == "translation", is_rotation = path == "rotation", is_scale = path == "scale";
     if (!is_translation && !is_rotation && !is_scale) continue;  // morph weights, or a path some extension adds
     if (channel.sampler < 0 || channel.sampler >= static_cast<int>(animation.samplers.size())) {
-      return c_.Fail(Cat(what, ": sampler ", Str(channel.sampler), " is out of range (the clip has ", Str(animation.samplers.size()), ")"));
+      return c_.Fail(Cat(what, ": sampler ", Str(channel.sampler), " is out of range (the clip has ",
+                         Str(animation.samplers.size()), ")"));
     }
     auto found = samplers.find(channel.sampler);
     if (found == samplers.end()) {
-      Result<Sampler> s = ReadSampler(c_, animation, name, channel.sampler, is_rotation ? 4 : 3);
+      Result<Sampler> s = ReadSampler(c_, animation, name, channel.sampler, is_rotation ? 4 : 3,
+                                      Cat(c_.NodeLabel(channel.target_node), " ", path));
       if (!s) return s.error();
       found = samplers.emplace(channel.sampler, std::move(*s)).first;
     }
     const Sampler& s = found->second;
     if (s.width != (is_rotation ? 4 : 3)) {
-      return c_.Fail(Cat(what, ": sampler ", Str(channel.sampler), " drives both a rotation and a translation or scale"));
+      return c_.Fail(
+          Cat(what, ": sampler ", Str(channel.sampler), " drives both a rotation and a translation or scale"));
     }
     if (is_scale) {
-      const bool unit = std::all_of(s.values.begin(), s.values.end(), [](double v) { return std::abs(v - 1.0) < 1e-4; });
+      const bool unit =
+          std::all_of(s.values.begin(), s.values.end(), [](double v) { return std::abs(v - 1.0) < 1e-4; });
       if (!unit) scaled.push_back(c_.NodeLabel(channel.target_node));
       continue;
     }
@@ -1155,8 +1235,10 @@ Result<Motion> GltfReader::SampleClip(int index, const std::string& name) {
     }
     slot = &s;
   }
-  if (!scaled.empty()) c_.Warn(Cat("clip '", name, "': animated scale is ignored (a skeleton holds no scale): ", List(scaled)));
-  if (!repeated.empty()) c_.Warn(Cat("clip '", name, "': targets animated twice; the first channel is used: ", List(repeated)));
+  if (!scaled.empty())
+    c_.Warn(Cat("clip '", name, "': animated scale is ignored (a skeleton holds no scale): ", List(scaled)));
+  if (!repeated.empty())
+    c_.Warn(Cat("clip '", name, "': targets animated twice; the first channel is used: ", List(repeated)));
 
   std::vector<const Sampler*> used;
   for (size_t n = 0; n < node_count; ++n) {
@@ -1177,12 +1259,14 @@ Result<Motion> GltfReader::SampleClip(int index, const std::string& name) {
   const double rate = FrameRate(used);
   const double frames_exact = (end - start) * rate;
   if (frames_exact > static_cast<double>(kMaxFrames)) {
-    return c_.Fail(Cat("clip '", name, "' lasts ", Num(end - start), " s, ", Num(frames_exact, 10), " frames at ", Num(rate), " Hz; this reader takes at most ",
-                       Str(kMaxFrames)));
+    return c_.Fail(Cat("clip '", name, "' lasts ", Num(end - start), " s, ", Num(frames_exact, 10), " frames at ",
+                       Num(rate), " Hz; this reader takes at most ", Str(kMaxFrames)));
   }
-  const size_t frames = frames_exact > 0 ? static_cast<size_t>(std::ceil(frames_exact - 1e-6)) + 1 : 1;
+  // A last key within a thousandth of a frame of a frame's time is that frame (key times are floats).
+  const size_t frames = frames_exact > 0 ? static_cast<size_t>(std::ceil(frames_exact - 1e-3)) + 1 : 1;
   if (frames * joints_.size() > kMaxFrameValues) {
-    return c_.Fail(Cat("clip '", name, "': ", Str(frames), " frames of ", Str(joints_.size()), " joints is more than this reader holds"));
+    return c_.Fail(Cat("clip '", name, "': ", Str(frames), " frames of ", Str(joints_.size()),
+                       " joints is more than this reader holds"));
   }
 
   Motion motion;
@@ -1230,8 +1314,10 @@ Result<Motion> GltfReader::SampleClip(int index, const std::string& name) {
     }
   }
   if (!moved.empty()) {
-    c_.Warn(Cat("clip '", name, "': translations of joints other than the root are not kept (a frame carries the root's); "
-                "these move away from their rest offsets by up to: ", List(moved)));
+    c_.Warn(Cat("clip '", name,
+                "': translations of joints other than the root are not kept (a frame carries the root's); "
+                "these move away from their rest offsets by up to: ",
+                List(moved)));
   }
   return motion;
 }
@@ -1267,7 +1353,8 @@ Result<CharacterFile> GltfReader::Read(const LoadOptions& options) {
     int chosen = 0;
     if (!options.clip.empty()) {
       const auto it = std::find(file.clips.begin(), file.clips.end(), options.clip);
-      if (it == file.clips.end()) return c_.Fail(Cat("has no clip named '", options.clip, "' (clips: ", List(file.clips, 50), ")"));
+      if (it == file.clips.end())
+        return c_.Fail(Cat("has no clip named '", options.clip, "' (clips: ", List(file.clips, 50), ")"));
       chosen = static_cast<int>(it - file.clips.begin());
     }
     Result<Motion> motion = SampleClip(chosen, file.clips[static_cast<size_t>(chosen)]);

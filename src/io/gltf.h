@@ -1,7 +1,13 @@
 // SPDX-License-Identifier: MIT
 //
 // glTF 2.0 (.gltf with its buffers, .glb) and VRM (0.x: extension "VRM"; 1.0: "VRMC_vrm") characters,
-// read with Debian's TinyGLTF. docs/formats.md has the rules.
+// read with Debian's TinyGLTF. docs/formats.md ("glTF 2.0 and VRM") has the rules. In short: the
+// skeleton is one skin's joints (LoadOptions::skin picks among several), parents first, in the bind
+// pose of its inverse bind matrices, in glTF's axes (Y up, +Z forward, right-handed, metres; VRM 0.x
+// faces -Z); a VRM's humanoid map gives the joints their roles; the clip is one animation
+// (LoadOptions::clip, else the first) sampled at the rate its keys suggest, each frame holding the
+// file's animated node rotations; `clips` names every animation. Called through the registry
+// (io/formats.h), never directly by commands.
 #pragma once
 
 #include <string>
