@@ -460,6 +460,12 @@ Server::~Server() {
   // Let close callbacks and retarget builds still running finish before the loop goes.
   uv_run(&loop_->uv, UV_RUN_DEFAULT);
   CloseAll(&loop_->uv);
+  // Closing the last signal handle put back the default action, which would kill the process on a late
+  // second Ctrl-C between here and its exit, after the summary: the process is ending, so ignore them.
+  if (loop_->options.handle_signals) {
+    std::signal(SIGINT, SIG_IGN);
+    std::signal(SIGTERM, SIG_IGN);
+  }
   uv_run(&loop_->uv, UV_RUN_DEFAULT);
   uv_loop_close(&loop_->uv);
 }

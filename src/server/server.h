@@ -28,7 +28,9 @@ struct ServeOptions {
   bool display = false;              // the live one-line stats display (on stderr)
   bool summary = true;               // the summary at exit (on stdout)
   double duration_seconds = 0;       // stop after this long; 0: until a signal or Stop()
-  bool handle_signals = true;        // SIGINT/SIGTERM/SIGHUP (off for servers embedded in tests)
+  // SIGINT/SIGTERM stop the server, SIGHUP reloads (off for servers embedded in tests). Once the server
+  // is destroyed SIGINT and SIGTERM are ignored: the process is ending and its summary is written.
+  bool handle_signals = true;
   bool busy_poll = false;            // spin on the sockets instead of sleeping: a core for microseconds
   FILE* log = stderr;                // messages (reloads, bind warnings)
   // Applied to every configuration SIGHUP reloads, so what the command line added (`--vmc-out`, ...)

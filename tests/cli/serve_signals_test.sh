@@ -43,7 +43,7 @@ for _ in 1 2 3; do
   pid=$!
   wait_for "$dir/out2" "kernel"
   kill -INT "$pid"
-  kill -INT "$pid"
+  kill -INT "$pid" 2>/dev/null || true  # it may have exited already
   status=0
   wait "$pid" || status=$?
   [ "$status" -eq 0 ] || { echo "exit status $status after two SIGINTs"; cat "$dir/out2"; exit 1; }
