@@ -69,6 +69,23 @@ target_link_libraries(vmc_test PRIVATE animera_server)
 
 # The built-in characters.
 animera_test(unity_character_test)
+# The VRM test characters are made at build time from castle-game-engine-doc's avatar (GPL-2+/LGPL-2+,
+# so derived files stay out of the repository): tools/make_test_vrm.py, standard-library python3.
+set(ANIMERA_AVATAR_GLTF "/usr/share/doc/castle-game-engine-doc/examples/fps_game/data/avatar/avatar.gltf" CACHE FILEPATH
+    "castle-game-engine-doc's fps_game avatar, from which the VRM test characters are made")
+set(vrm_dir ${CMAKE_CURRENT_BINARY_DIR}/generated)
+add_custom_command(OUTPUT ${vrm_dir}/avatar_vrm0.vrm ${vrm_dir}/avatar_vrm1.vrm
+  COMMAND python3 ${PROJECT_SOURCE_DIR}/tools/make_test_vrm.py ${ANIMERA_AVATAR_GLTF} ${vrm_dir}
+  DEPENDS ${PROJECT_SOURCE_DIR}/tools/make_test_vrm.py ${ANIMERA_AVATAR_GLTF}
+  COMMENT "Making the VRM test characters")
+add_custom_target(animera_test_vrm DEPENDS ${vrm_dir}/avatar_vrm0.vrm ${vrm_dir}/avatar_vrm1.vrm)
+animera_test(gltf_test)
+add_dependencies(gltf_test animera_test_vrm)
+target_compile_definitions(gltf_test PRIVATE ANIMERA_GENERATED_DIR="${vrm_dir}" ANIMERA_AVATAR_GLTF="${ANIMERA_AVATAR_GLTF}")
+animera_test(fbx_test)
+# fbx_test reads the files again with assimp itself, to check the loader against assimp's own keys and glTF importer.
+find_package(assimp REQUIRED)
+target_link_libraries(fbx_test PRIVATE assimp::assimp)
 
 # Folders depend only on folders before them (src/CMakeLists.txt), and the engine on no protocol.
 add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}/src -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake)
@@ -269,3 +286,53 @@ add_test(NAME cli.vmc_record_dump
 add_test(NAME cli.vmc_against_liblo
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/vmc_liblo_test.sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh
           ${CMAKE_CURRENT_SOURCE_DIR})
+
+# glTF output (io/gltf_writer.h), read back by importers we did not write: assimp and TinyGLTF's loader.
+find_package(TinyGLTF REQUIRED)
+find_package(assimp REQUIRED)
+animera_test(gltf_writer_test)
+target_link_libraries(gltf_writer_test PRIVATE TinyGLTF::TinyGLTF assimp::assimp animera_test_allocations)
+
+# Characters written out and read back, and retargets written as glTF, as a user runs them.
+set(inspect_out [=[
+set -e
+rm -f "$2.skel" "$2.glb" "$2.bvh"
+"$1" inspect humanik --out "$2.skel" | grep -q "wrote $2.skel: 22 joints"
+"$1" inspect "$2.skel" | grep -q "22 joints, axes up=+y,forward=+z,hand=right,unit=cm"
+"$1" inspect humanik --out "$2.glb" | grep -q "wrote $2.glb: 22 joints"
+"$1" inspect "$2.glb" | grep -q "22 joints, axes up=+y,forward=+z,hand=right,unit=m"
+"$1" inspect humanik --out "$2.bvh" > /dev/null
+"$1" inspect "$2.bvh" | grep -q "^  clips: one unnamed clip$"
+]=])
+add_test(NAME cli.inspect_out_and_back
+  COMMAND sh -c "${inspect_out}" sh $<TARGET_FILE:animera> ${CMAKE_CURRENT_BINARY_DIR}/cli_inspect_out)
+add_test(NAME cli.inspect_rejects_unknown_out COMMAND animera inspect humanik --out ${CMAKE_CURRENT_BINARY_DIR}/cli_inspect.txt)
+set_tests_properties(cli.inspect_rejects_unknown_out PROPERTIES WILL_FAIL TRUE)
+add_test(NAME cli.retarget_glb
+  COMMAND animera retarget --source ${ANIMERA_CAPTURE_DIR}/01_01.bvh --target humanik --out ${CMAKE_CURRENT_BINARY_DIR}/cli_retarget.glb)
+set_tests_properties(cli.retarget_glb PROPERTIES
+  PASS_REGULAR_EXPRESSION "wrote .*cli_retarget.glb: 2752 frames x 22 joints, animation '01_01' on 22 nodes")
+# Into a skinned character's own file (castle-game-engine-doc's avatar: meshes, materials, five clips),
+# and the clip read back by name.
+set(retarget_into_avatar [=[
+set -e
+"$1" retarget --source "$2" --target "$3" --out "$4.glb" 2> /dev/null | grep -q "into a copy of $3"
+"$1" inspect "$4.glb" 2> /dev/null | grep -q "^  clips: 'bored', 'crouch', 'idle', 'run', 'walk', '01_01'$"
+"$1" play "$4.glb" --clip 01_01 --to 127.0.0.1:9 --frames 3 --fps 300 2> /dev/null | grep -q "2752 frames"
+]=])
+add_test(NAME cli.retarget_into_avatar
+  COMMAND sh -c "${retarget_into_avatar}" sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh
+          /usr/share/doc/castle-game-engine-doc/examples/fps_game/data/avatar/avatar.gltf ${CMAKE_CURRENT_BINARY_DIR}/cli_avatar)
+# An unknown --clip fails with exit 1 and names the clips there are.
+set(unknown_clip [=[
+"$1" retarget --source "$2" --clip nope --target humanik --out "$3" 2> "$3.err"
+rc=$?
+cat "$3.err"
+test $rc -eq 1 && grep -q "has no clip named 'nope' (clips: one unnamed clip)" "$3.err"
+]=])
+add_test(NAME cli.retarget_rejects_unknown_clip
+  COMMAND sh -c "${unknown_clip}" sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${CMAKE_CURRENT_BINARY_DIR}/cli_clip.glb)
+# A .vrm is only ever a VRM (or glTF) target's own file with the animation added.
+add_test(NAME cli.retarget_rejects_vrm_of_a_skeleton
+  COMMAND animera retarget --source ${ANIMERA_CAPTURE_DIR}/01_01.bvh --target humanik --out ${CMAKE_CURRENT_BINARY_DIR}/cli_retarget.vrm)
+set_tests_properties(cli.retarget_rejects_vrm_of_a_skeleton PROPERTIES WILL_FAIL TRUE)

@@ -1,9 +1,15 @@
 // SPDX-License-Identifier: MIT
 #include <cstdio>
+#include <optional>
+#include <string>
 
+#include "base/text_reader.h"
 #include "cli/commands.h"
 #include "cli/retarget_setup.h"
+#include "io/bvh.h"
 #include "io/formats.h"
+#include "io/gltf_writer.h"
+#include "io/skeleton_file.h"
 #include "math/euler.h"
 #include "rig/name_families.h"
 
@@ -11,13 +17,50 @@ namespace animera::cli {
 namespace {
 
 constexpr const char* kHelp =
-    "usage: animera inspect FILE [FILE2] [options]\n"
+    "usage: animera inspect FILE [FILE2] [--out OUT.skel|OUT.bvh|OUT.glb|OUT.gltf] [--skin NAME] [options]\n"
     "\n"
     "With one character (a file, or a built-in character's name): its joints, parents, offsets and rest\n"
-    "rotations. With two (source, then target): both summaries and the joint map coverage the retarget\n"
-    "options give. Formats: bvh, skel; built-in characters: humanik, ipi, cmu, unity.\n"
+    "rotations, and the clips the file holds. With two (source, then target): both summaries and the\n"
+    "joint map coverage the retarget options give. Formats: bvh, skel, gltf (and VRM), fbx; built-in\n"
+    "characters: humanik, ipi, cmu, unity.\n"
     "\n"
-    "options:\n";
+    "options:\n"
+    "  --out FILE            write the (first) character's skeleton: .skel (rest rotations and axes),\n"
+    "                        .bvh (its rest pose as one frame: BVH has no rest rotations), or .glb/.gltf\n"
+    "                        (a skin of its joints in glTF's axes and metres, no mesh)\n"
+    "  --skin NAME           which skin of a glTF file with several\n";
+
+// The files --out writes (a .vrm would need a VRM's humanoid map, which a skeleton alone has not).
+bool Writable(const std::string& out) {
+  return out.ends_with(".skel") || out.ends_with(".bvh") || out.ends_with(".glb") || out.ends_with(".gltf");
+}
+
+// Writes the character's skeleton to `out` (Writable), in the format its extension names.
+int WriteCharacter(const CharacterFile& file, const std::string& out) {
+  const Skeleton& skeleton = file.skeleton;
+  if (out.ends_with(".skel")) {
+    // A .skel line is whitespace-separated tokens, '#' starting a comment.
+    for (const Joint& j : skeleton.joints()) {
+      if (j.name.find_first_of(" \t#") != std::string::npos) {
+        return Fail(out + ": joint '" + j.name + "': a .skel joint name cannot hold spaces or '#'; write .bvh or .glb", kExitFailure);
+      }
+    }
+    if (Status s = WriteFile(out, FormatSkeletonFile(skeleton)); !s) return Fail(s.message(), kExitFailure);
+  } else if (out.ends_with(".bvh")) {
+    Motion rest;
+    rest.joint_count = skeleton.size();
+    for (const Joint& j : skeleton.joints()) rest.rotations.push_back(j.rest_rotation);
+    rest.root_positions.push_back(skeleton[0].offset);
+    const bool own = file.channels.size() == skeleton.size();
+    if (Status s = SaveBvh(out, skeleton, rest, own ? &file.channels : nullptr); !s) return Fail(s.message(), kExitFailure);
+  } else {
+    Result<GltfReport> report = SaveGltf(out, skeleton, nullptr, GltfWriteOptions{});
+    if (!report) return Fail(report.message(), kExitFailure);
+    for (const std::string& w : report->warnings) std::fprintf(stderr, "animera: warning: %s\n", w.c_str());
+  }
+  std::printf("wrote %s: %zu joints\n", out.c_str(), skeleton.size());
+  return kExitOk;
+}
 
 void PrintSkeleton(const std::string& path, const Skeleton& skeleton) {
   const FamilyMatch family = DetectFamily(skeleton);
@@ -44,7 +87,7 @@ void PrintSkeleton(const std::string& path, const Skeleton& skeleton) {
 }  // namespace
 
 int RunInspect(const std::vector<std::string>& arguments) {
-  std::vector<OptionSpec> spec = {{"help", false}};
+  std::vector<OptionSpec> spec = {{"out"}, {"skin"}, {"help", false}};
   for (const OptionSpec& s : RetargetOptionSpecs()) spec.push_back(s);
   Result<Args> args = ParseArgs(arguments, spec);
   if (!args) return Fail(args.message() + " (see animera inspect --help)", kExitUsage);
@@ -55,12 +98,20 @@ int RunInspect(const std::vector<std::string>& arguments) {
   if (args->positional.empty() || args->positional.size() > 2) {
     return Fail("inspect takes one or two characters (see animera inspect --help)", kExitUsage);
   }
+  const std::optional<std::string> out = args->Get("out");
+  if (out && !Writable(*out)) {
+    return Fail("--out must name a .skel, .bvh, .glb or .gltf file: " + *out, kExitUsage);
+  }
   std::vector<Skeleton> skeletons;
   for (const std::string& path : args->positional) {
-    Result<CharacterFile> loaded = LoadCharacter(path, SkeletonOnly());
+    Result<CharacterFile> loaded = LoadCharacter(path, LoadOptions{false, {}, args->Get("skin").value_or("")});
     if (!loaded) return Fail(loaded.message(), kExitFailure);
     for (const std::string& w : loaded->warnings) std::fprintf(stderr, "animera: warning: %s\n", w.c_str());
     PrintSkeleton(loaded->path, loaded->skeleton);
+    std::printf("  clips: %s\n", ClipList(loaded->clips).c_str());
+    if (out && skeletons.empty()) {
+      if (const int code = WriteCharacter(*loaded, *out); code != kExitOk) return code;
+    }
     skeletons.push_back(std::move(loaded->skeleton));
   }
   if (skeletons.size() == 2) {

@@ -5,6 +5,7 @@
 
 #include "cli/args.h"
 #include "cli/commands.h"
+#include "cli/retarget_setup.h"
 #include "io/formats.h"
 #include "net/endpoint.h"
 #include "tools/player.h"
@@ -14,16 +15,19 @@ namespace animera::cli {
 namespace {
 
 constexpr const char* kHelp =
-    "usage: animera play FILE.bvh [--to HOST:PORT] [--stream NAME] [--fps F | --speed X] [--loop]\n"
-    "                    [--frames N] [--quiet]\n"
+    "usage: animera play FILE [--clip NAME] [--skin NAME] [--to HOST:PORT] [--stream NAME]\n"
+    "                    [--fps F | --speed X] [--loop] [--frames N] [--quiet]\n"
     "\n"
-    "Streams a BVH capture to a server as a live source: announces the skeleton (again about once a\n"
-    "second), then sends one SourceFrame per capture frame at the file's frame time, each stamped with\n"
-    "its intended time. At the end, or on SIGINT, prints the frames sent, the time taken and how far the\n"
-    "send intervals strayed from the intended ones (p50/p99/max). Sends the socket refuses (no server\n"
-    "listening) are counted and reported; playing goes on.\n"
+    "Streams a capture (a character file with a clip: BVH, glTF, FBX) to a server as a live source:\n"
+    "announces the skeleton (again about once a second), then sends one SourceFrame per capture frame at\n"
+    "the file's frame time, each stamped with its intended time. At the end, or on SIGINT, prints the\n"
+    "frames sent, the time taken and how far the send intervals strayed from the intended ones\n"
+    "(p50/p99/max). Sends the socket refuses (no server listening) are counted and reported; playing\n"
+    "goes on.\n"
     "\n"
     "options:\n"
+    "  --clip NAME      which clip of a file with several (glTF animations, FBX takes); default: the first\n"
+    "  --skin NAME      which skin of a glTF file with several\n"
     "  --to HOST:PORT   the server's ingress address (default 127.0.0.1:47800)\n"
     "  --stream NAME    the stream name (default: the file name without its extension)\n"
     "  --fps F          play at F frames per second instead of the file's frame time\n"
@@ -36,15 +40,15 @@ constexpr const char* kHelp =
 }  // namespace
 
 int RunPlay(const std::vector<std::string>& arguments) {
-  Result<Args> args = ParseArgs(arguments, {{"to"}, {"stream"}, {"fps"}, {"speed"}, {"loop", false}, {"frames"},
-                                            {"quiet", false}, {"spin-us"}, {"help", false}});
+  Result<Args> args = ParseArgs(arguments, {{"clip"}, {"skin"}, {"to"}, {"stream"}, {"fps"}, {"speed"}, {"loop", false},
+                                            {"frames"}, {"quiet", false}, {"spin-us"}, {"help", false}});
   if (!args) return Fail(args.message() + " (see animera play --help)", kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
     return kExitOk;
   }
   if (args->positional.size() != 1) {
-    return Fail(args->positional.empty() ? "play needs a BVH file (see animera play --help)"
+    return Fail(args->positional.empty() ? "play needs a capture file (see animera play --help)"
                                          : "unexpected argument '" + args->positional[1] + "'",
                 kExitUsage);
   }
@@ -79,7 +83,7 @@ int RunPlay(const std::vector<std::string>& arguments) {
   }
   const bool quiet = args->Has("quiet");
 
-  Result<CharacterFile> capture = LoadCharacter(file);
+  Result<CharacterFile> capture = LoadClip(file, args->Get("clip").value_or(""), args->Get("skin").value_or(""));
   if (!capture) return Fail(capture.message(), kExitFailure);
   if (!capture->motion) return Fail(capture->path + ": has no motion to play (a skeleton without a clip)", kExitFailure);
   for (const std::string& w : capture->warnings) std::fprintf(stderr, "animera: warning: %s\n", w.c_str());

@@ -1,14 +1,17 @@
 // SPDX-License-Identifier: MIT
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <optional>
 
 #include "cli/commands.h"
 #include "cli/retarget_setup.h"
 #include "base/text_reader.h"
 #include "io/csv.h"
 #include "io/formats.h"
+#include "io/gltf_writer.h"
 #include "rig/retarget_clip.h"
 
 namespace animera::cli {
@@ -21,22 +24,32 @@ int Fail(const std::string& message, int code) {
 namespace {
 
 constexpr const char* kHelp =
-    "usage: animera retarget --source SRC --target TGT --out OUT.csv|OUT.bvh [options]\n"
+    "usage: animera retarget --source SRC --target TGT --out OUT.csv|OUT.bvh|OUT.glb|OUT.gltf [options]\n"
     "\n"
     "Retargets every frame of a capture onto the target character with the same retarget table the live\n"
     "server uses. CSV columns: frame,joint,qx,qy,qz,qw,px,py,pz (local to the parent joint).\n"
-    "BVH output writes the target skeleton and its motion.\n"
+    "BVH output writes the target skeleton and its motion. glTF output (.glb binary, .gltf JSON with the\n"
+    "buffer embedded) writes one animation named after the source clip: into a copy of the target's own\n"
+    "file when the target is a glTF or VRM file (its meshes, materials, skins, images and extensions\n"
+    "kept; .vrm: a VRM target as VRM), otherwise a skeleton of the target's joints in glTF's axes and\n"
+    "metres.\n"
     "\n"
     "options:\n"
-    "  --source FILE         the capture: a character file with motion (BVH)\n"
-    "  --target FILE|NAME    the target character: a file (BVH, .skel) or a built-in character's name\n"
-    "  --out FILE            where to write; .csv or .bvh\n"
+    "  --source FILE         the capture: a character file with motion (BVH, glTF, FBX)\n"
+    "  --clip NAME           which clip of a source with several (glTF animations, FBX takes);\n"
+    "                        default: the first\n"
+    "  --source-skin NAME    which skin of a glTF source with several\n"
+    "  --target FILE|NAME    the target character: a file (BVH, .skel, glTF, VRM, FBX) or a built-in\n"
+    "                        character's name\n"
+    "  --skin NAME           which skin of a glTF target with several\n"
+    "  --out FILE            where to write; .csv, .bvh, .glb, .gltf or .vrm\n"
     "  --quiet               no report, no progress\n";
 
 }  // namespace
 
 int RunRetarget(const std::vector<std::string>& arguments) {
-  std::vector<OptionSpec> spec = {{"source"}, {"target"}, {"out"}, {"quiet", false}, {"help", false}};
+  std::vector<OptionSpec> spec = {{"source"}, {"clip"},  {"source-skin"}, {"target"}, {"skin"},
+                                  {"out"},    {"quiet", false}, {"help", false}};
   for (const OptionSpec& s : RetargetOptionSpecs()) spec.push_back(s);
   Result<Args> args = ParseArgs(arguments, spec);
   if (!args) return Fail(args.message() + " (see animera retarget --help)", kExitUsage);
@@ -49,23 +62,35 @@ int RunRetarget(const std::vector<std::string>& arguments) {
   }
   if (!args->positional.empty()) return Fail("unexpected argument '" + args->positional[0] + "'", kExitUsage);
   const std::string out = *args->Get("out");
-  const bool csv = out.ends_with(".csv");
-  if (!csv && !out.ends_with(".bvh")) return Fail("--out must name a .csv or .bvh file: " + out, kExitUsage);
+  const bool csv = out.ends_with(".csv"), bvh = out.ends_with(".bvh");
+  const std::optional<GltfContainer> gltf = GltfContainerFor(out);
+  if (!csv && !bvh && !gltf) return Fail("--out must name a .csv, .bvh, .glb, .gltf or .vrm file: " + out, kExitUsage);
   const bool quiet = args->Has("quiet");
 
-  Result<CharacterFile> source = LoadCharacter(*args->Get("source"));
+  const std::string clip = args->Get("clip").value_or("");
+  Result<CharacterFile> source = LoadClip(*args->Get("source"), clip, args->Get("source-skin").value_or(""));
   if (!source) return Fail(source.message(), kExitFailure);
   for (const std::string& w : source->warnings) std::fprintf(stderr, "animera: warning: %s\n", w.c_str());
   if (!source->motion) return Fail(source->path + ": has no motion to retarget (a skeleton without a clip)", kExitFailure);
-  Result<CharacterFile> target = LoadCharacter(*args->Get("target"), SkeletonOnly());
+  Result<CharacterFile> target = LoadCharacter(*args->Get("target"), LoadOptions{false, {}, args->Get("skin").value_or("")});
   if (!target) return Fail(target.message(), kExitFailure);
+  for (const std::string& w : target->warnings) std::fprintf(stderr, "animera: warning: %s\n", w.c_str());
+  // A glTF or VRM target is written back whole with the animation; anything else as a skeleton alone,
+  // which a .vrm cannot be (it has no humanoid map).
+  const bool into_target = gltf && target->format == "gltf" && !IsBuiltinCharacter(*args->Get("target"));
+  if (gltf && !into_target && out.ends_with(".vrm")) {
+    return Fail("--out " + out + ": a .vrm is written into a glTF or VRM target's own file; " + target->path +
+                    " is not one (write .glb or .gltf)",
+                kExitUsage);
+  }
 
   Result<RetargetSetup> setup = SetUpRetarget(*args, source->skeleton, target->skeleton);
   if (!setup) return Fail(setup.message(), kExitFailure);
   const Retarget& rig = setup->retarget;
   if (!quiet) {
-    std::printf("source: %s (%zu joints, %zu frames at %.4g fps)\n", args->Get("source")->c_str(),
-                source->skeleton.size(), source->motion->frame_count(), 1.0 / source->motion->frame_time);
+    std::printf("source: %s, clip '%s' (%zu joints, %zu frames at %.4g fps)\n", args->Get("source")->c_str(),
+                ClipName(*source, clip).c_str(), source->skeleton.size(), source->motion->frame_count(),
+                1.0 / source->motion->frame_time);
     std::printf("target: %s (%zu joints)\n", args->Get("target")->c_str(), target->skeleton.size());
     std::printf("%s", rig.coverage.Format().c_str());
     std::printf("kernel: %s (%u lanes), rest-pose alignment %s, root scale %.6g\n",
@@ -81,8 +106,22 @@ int RunRetarget(const std::vector<std::string>& arguments) {
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   if (tty) std::fputc('\n', stderr);
 
+  const auto writing = std::chrono::steady_clock::now();
+  std::string into;  // what the glTF output was written into, for the report
   if (csv) {
     if (Status s = WriteFile(out, FormatRetargetCsv(target->skeleton, motion)); !s) return Fail(s.message(), kExitFailure);
+  } else if (gltf) {
+    GltfWriteOptions options;
+    options.animation_name = ClipName(*source, clip);
+    if (into_target) {
+      options.base_file = target->path;
+      options.skin = args->Get("skin").value_or("");
+      into = ", into a copy of " + target->path;
+    }
+    Result<GltfReport> report = SaveGltf(out, target->skeleton, &motion, options);
+    if (!report) return Fail(report.message(), kExitFailure);
+    for (const std::string& w : report->warnings) std::fprintf(stderr, "animera: warning: %s\n", w.c_str());
+    into = ", animation '" + options.animation_name + "' on " + std::to_string(report->animated_nodes) + " nodes" + into;
   } else {
     std::vector<BvhJointChannels> channels = target->channels;
     // The joint root motion drives needs position channels to carry it.
@@ -92,10 +131,11 @@ int RunRetarget(const std::vector<std::string>& arguments) {
     }
     if (Status s = SaveBvh(out, target->skeleton, motion, &channels); !s) return Fail(s.message(), kExitFailure);
   }
+  const double write_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - writing).count();
   if (!quiet) {
     // The time includes first-touch page faults on the output; `animera bench kernel` measures the kernel.
-    std::printf("wrote %s: %zu frames x %zu joints (retarget took %.1f ms)\n", out.c_str(), motion.frame_count(),
-                target->skeleton.size(), seconds * 1e3);
+    std::printf("wrote %s: %zu frames x %zu joints%s (retarget took %.1f ms, writing %.1f ms)\n", out.c_str(),
+                motion.frame_count(), target->skeleton.size(), into.c_str(), seconds * 1e3, write_seconds * 1e3);
   }
   return kExitOk;
 }

@@ -1,6 +1,9 @@
 // SPDX-License-Identifier: MIT
 #include "cli/retarget_setup.h"
 
+#include <algorithm>
+#include <filesystem>
+
 namespace animera::cli {
 
 std::vector<OptionSpec> RetargetOptionSpecs() {
@@ -47,6 +50,40 @@ Result<RetargetSetup> SetUpRetarget(const Args& args, const Skeleton& source, co
   Result<Retarget> retarget = BuildRetarget(source, target, *map, options);
   if (!retarget) return retarget.error();
   return RetargetSetup{std::move(*map), std::move(*retarget)};
+}
+
+std::string ClipList(const std::vector<std::string>& clips) {
+  if (clips.empty()) return "none";
+  if (clips.size() == 1 && clips[0].empty()) return "one unnamed clip";
+  std::string list;
+  for (const std::string& clip : clips) list += (list.empty() ? "'" : ", '") + clip + "'";
+  return list;
+}
+
+Result<CharacterFile> LoadClip(const std::string& path, const std::string& clip, const std::string& skin) {
+  const auto unknown = [&](const CharacterFile& file) {
+    return MakeError(file.path + ": has no clip named '" + clip + "' (clips: " + ClipList(file.clips) + ")");
+  };
+  const auto has = [&](const CharacterFile& file) {
+    return std::find(file.clips.begin(), file.clips.end(), clip) != file.clips.end();
+  };
+  Result<CharacterFile> file = LoadCharacter(path, LoadOptions{true, clip, skin});
+  if (file) {
+    // A format with one clip (BVH) reads it whatever the name asked for.
+    if (!clip.empty() && !has(*file)) return unknown(*file);
+    return file;
+  }
+  if (clip.empty()) return file;
+  // The format refused the clip: make sure the message lists the clips there are.
+  Result<CharacterFile> skeleton = LoadCharacter(path, LoadOptions{false, {}, skin});
+  if (skeleton && !has(*skeleton) && file.message().find("clips:") == std::string::npos) return unknown(*skeleton);
+  return file;
+}
+
+std::string ClipName(const CharacterFile& file, const std::string& clip) {
+  if (!clip.empty()) return clip;
+  if (!file.clips.empty() && !file.clips[0].empty()) return file.clips[0];
+  return std::filesystem::path(file.path).stem().string();
 }
 
 }  // namespace animera::cli

@@ -18,31 +18,46 @@
 // other buffers are embedded as data: URIs; images held outside the file or in data: URIs move into
 // buffer 0 as buffer views, byte for byte (never decoded or re-encoded).
 //
-// Which node a joint drives: the glTF reader names joints after their nodes, "node N" for an unnamed
-// node N. A joint is matched to the node of its name, the joints of the skin `skin` (every skin's, when
-// empty) first, then every node; or to node N for "node N". A joint with no node is reported and not
-// written.
+// Which node a joint drives: the one the glTF reader (src/io/gltf.cc) named it after. The reader names
+// a joint after its node ("node N" for an unnamed node N) and makes repeated names unique as "NAME_N"
+// (N the node's index). So a name that is exactly one node's name among the joints of the skin `skin`
+// (every skin's, when empty) is that node; then "NAME_N" is node N when N is called NAME; then any
+// other node of that name not yet taken. A joint with no node (the reader's added "root" at the origin,
+// or a skeleton from elsewhere) is reported and not animated.
 //
-// What the node's value is. ASSUMPTION, shared with the reader (src/io/gltf.cc): the skeleton is in the
-// file's own coordinates (units_per_meter says its unit; its up and forward are labels and change
-// nothing here) and each joint's frame, posed, IS its node's world frame: the skeleton's world is the
-// scene's world (a root joint's rest rotation is its world rotation, whatever nodes lie above it), and
-// a joint's local rotation is relative to its parent joint's frame, with any nodes between the two
-// folded in. This holds whether the reader took the rest pose from the nodes or from the skin's inverse
-// bind matrices (the bind pose; castle's avatar's differs from its nodes' pose by up to 130 degrees):
-// either way the rotation a joint's node must take to put the joint's frame where the motion says is
+// What the node's value is. The reader's convention, which this writer relies on: the skeleton is in
+// the file's own coordinates (units_per_meter says its unit; its up and forward are labels and change
+// nothing here), its rest pose is the skin's bind pose (the inverse of each inverse bind matrix; the
+// nodes' pose for joints without one), the root joint's rest transform is its world transform in the
+// scene (whatever nodes lie above it), and a joint's local rotation is the product of the rotations of
+// the nodes below its parent joint's node down to its own. So each joint's frame, posed, is its node's
+// world frame (without scale), and the rotation a joint's node must take to put it where the motion
+// says is
 //     node rotation = C^-1 * L_a1 * ... * L_j
 // where C is the fixed transform of the nodes between the node of j's nearest animated ancestor joint k
 // and j's node (for no such k: the world transform of the nodes above j's node), and a1..j are the
-// skeleton joints below k down to j (normally just j, so the node's rotation is L_j itself when no node
-// lies between). The moved joint's translation is C^-1 applied to its position in k's frame, in metres.
-// A rest pose that matches neither the nodes' pose nor the bind pose (a reader on another convention)
-// is reported as a warning naming the joint.
+// skeleton joints below k down to j: normally just j, so with no node between, the node's rotation is
+// L_j itself, whether or not the nodes' own pose is the bind pose (castle's avatar's differs from it by
+// up to 130 degrees, and the keys then differ from its nodes' rotations as much at rest). The moved
+// joint's translation is
+// its position in k's frame, in metres, taken through k's node scale and C^-1 into node
+// coordinates. A rest pose that matches neither the nodes' pose nor the bind pose (a reader on another
+// convention) is reported as a warning naming the joint.
 //
 // Keys: one per frame at f * frame_time seconds (a float accessor with min and max), LINEAR; a rotation
 // (VEC4 float, unit, each key on the hemisphere of the one before so interpolation takes the short way)
-// for every matched joint, and a translation (VEC3 float) for Motion::translated_joint. An animated node
-// whose file gives a matrix gets its translation, rotation and scale instead (glTF animates only those).
+// for every matched joint, and a translation (VEC3 float) for Motion::translated_joint. A matched node
+// whose own translation is not the skeleton's offset (more than 1e-5 m apart: a file whose nodes' pose
+// differs from its bind pose in lengths too) gets a one-key translation holding it at the offset. An
+// animated node whose file gives a matrix gets its translation, rotation and scale instead (glTF
+// animates only those).
+//
+// The base file's JSON is not rewritten from TinyGLTF's model, which drops empty arrays and objects,
+// nulls and integers past 32 bits in extensions and extras (VRM 0.x files have such), and keeps no text
+// of the top level's extensions: it is kept as text, member for member, and only buffers, images moved
+// into buffer 0, animated nodes given as a matrix, and the appended buffer views, accessors and
+// animation change. TinyGLTF reads the file's data (nodes, skins, buffers, images); the JSON and the
+// .glb container are written here, for a new skeleton too.
 #pragma once
 
 #include <optional>
