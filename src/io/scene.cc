@@ -4,8 +4,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <optional>
+#include <stdexcept>
 #include <span>
 #include <string>
 #include <unordered_map>
@@ -35,7 +37,7 @@ constexpr std::string_view kHelperTag = "_$AssimpFbx$_";
 
 // Guards against files that would take more memory than any character needs.
 constexpr size_t kMaxFrames = 1'000'000;
-constexpr size_t kMaxSamples = 50'000'000;  // frames times joints
+constexpr size_t kMaxSamples = 20'000'000;  // frames times joints: 320 MB of rotations
 constexpr size_t kMaxNames = 8;             // joints named in one warning
 
 // Differences below these are the same pose (radians; a fraction of the offset, at least of one unit).
@@ -75,7 +77,14 @@ dmat4 FromAssimp(const aiMatrix4x4& m) {
 }
 
 dquat FromAssimp(const aiQuaternion& q) { return glm::normalize(dquat(q.w, q.x, q.y, q.z)); }
+
 dvec3 FromAssimp(const aiVector3D& v) { return dvec3(v.x, v.y, v.z); }
+
+// The same rotation with w >= 0, so that files and printouts read the same way every time.
+Quat Canonical(const dquat& q) {
+  const dquat n = glm::normalize(q);
+  return FromGlm(n.w < 0 ? -n : n);
+}
 
 bool IsFinite(const dmat4& m) {
   for (int c = 0; c < 4; ++c) {
@@ -133,6 +142,18 @@ double Mean(const dvec3& s) { return (s.x + s.y + s.z) / 3.0; }
 
 // --- Metadata -----------------------------------------------------------------------------------------
 
+// assimp keeps GlobalSettings' doubles as floats; the file wrote a decimal (2.54 for inches), which is the
+// shortest one that rounds to that float.
+double ShortestDecimal(float value) {
+  char text[32];
+  for (int digits = 1; digits <= 9; ++digits) {
+    std::snprintf(text, sizeof text, "%.*g", digits, static_cast<double>(value));
+    const double d = std::strtod(text, nullptr);
+    if (static_cast<float>(d) == value) return d;
+  }
+  return value;
+}
+
 bool MetaNumber(const aiScene& scene, const char* key, double& value) {
   const aiMetadata* meta = scene.mMetaData;
   if (meta == nullptr) return false;
@@ -143,7 +164,7 @@ bool MetaNumber(const aiScene& scene, const char* key, double& value) {
     switch (e.mType) {
       case AI_INT32: value = *static_cast<const int32_t*>(e.mData); return true;
       case AI_UINT64: value = static_cast<double>(*static_cast<const uint64_t*>(e.mData)); return true;
-      case AI_FLOAT: value = *static_cast<const float*>(e.mData); return true;
+      case AI_FLOAT: value = ShortestDecimal(*static_cast<const float*>(e.mData)); return true;
       case AI_DOUBLE: value = *static_cast<const double*>(e.mData); return true;
       default: return false;
     }
@@ -309,10 +330,16 @@ Status SceneReader::CollectModels() {
     stack.pop_back();
     const std::string name = p.node->mName.C_Str();
     const dmat4 matrix = FromAssimp(p.node->mTransformation);
-    if (!IsFinite(matrix)) return MakeError(where_ + ": node " + Quote(name) + ": its transform is not finite");
+    const size_t tag = name.find(kHelperTag);
+    if (!IsFinite(matrix)) {
+      return MakeError(where_ + ": node " +
+                       (tag == std::string::npos ? Quote(name) + ": its transform"
+                                                 : Quote(name.substr(0, tag)) + ": its " + name.substr(tag + kHelperTag.size())) +
+                       " is not finite");
+    }
     int parent = p.parent;
     std::vector<Part> below;
-    if (const size_t tag = name.find(kHelperTag); tag != std::string::npos) {
+    if (tag != std::string::npos) {
       const std::string kind = name.substr(tag + kHelperTag.size());
       below = std::move(p.parts);
       if (kind.rfind("Geometric", 0) != 0) below.push_back({kind, matrix});
@@ -591,7 +618,7 @@ Result<Skeleton> SceneReader::BuildSkeleton() {
     }
     const dquat inverse = glm::conjugate(parent_rotation);
     joint.offset = Vec3(inverse * (world[j].position - parent_position));
-    joint.rest_rotation = FromGlm(glm::normalize(inverse * world[j].rotation));
+    joint.rest_rotation = Canonical(inverse * world[j].rotation);
     if (end_site_[j]) {
       const dvec3 tip = dvec3(rest_world_[j] * models_[*end_site_[j]].local[3]);
       joint.end_site = Vec3(glm::conjugate(world[j].rotation) * (tip - world[j].position));
@@ -726,7 +753,13 @@ Result<Motion> SceneReader::SampleTake(const aiAnimation& take, const std::strin
       }
       const int p = j == 0 ? -1 : joint_of_[models_[joints_[j]].parent];
       const dquat parent_rotation = p < 0 ? dquat(1, 0, 0, 0) : parts[p].rotation;
-      out[j] = FromGlm(glm::normalize(glm::conjugate(parent_rotation) * parts[j].rotation));
+      // w >= 0 on the first frame, then the hemisphere of the frame before, so a clip never flips sign.
+      Quat q = Canonical(glm::conjugate(parent_rotation) * parts[j].rotation);
+      if (f > 0) {
+        const Quat& before = motion.Frame(f - 1)[j];
+        if (q.x * before.x + q.y * before.y + q.z * before.z + q.w * before.w < 0) q = Quat{-q.x, -q.y, -q.z, -q.w};
+      }
+      out[j] = q;
       if (j == 0) {
         motion.root_positions[f] = Vec3(parts[j].position);
         continue;
@@ -746,8 +779,9 @@ Result<Motion> SceneReader::SampleTake(const aiAnimation& take, const std::strin
     if (rescaled[j] || skewed[j]) scaled_names.push_back(models_[joints_[j]].name);
   }
   if (!moved_names.empty()) {
-    warnings_.push_back(where + ": translates " + NameList(moved_names) +
-                        " away from the rest offsets; only the root's translation is kept");
+    warnings_.push_back(where + ": moves " + NameList(moved_names) +
+                        " away from the rest offset (a translation, or a turn about a pivot); only the root's "
+                        "translation is kept");
   }
   if (!scaled_names.empty()) {
     warnings_.push_back(where + ": scales " + NameList(scaled_names) + "; scale is not kept, only rotations");
@@ -825,15 +859,22 @@ Result<CharacterFile> ParseSceneCharacter(std::string_view bytes, const std::str
   // Keep pivots and pre/post rotations as separate "$AssimpFbx$" helper nodes: this reader folds them
   // into their joint itself (docs/formats.md says why), and so knows each component.
   importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_PRESERVE_PIVOTS, true);
-  // Takes are read even for a skeleton alone: a file without a skinned mesh has its skeleton in them.
+  // A skeleton needs no textures, cameras or lights. Takes are read even for a skeleton alone: a file
+  // without a skinned mesh has its skeleton in them.
   importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_TEXTURES, false);
   importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_CAMERAS, false);
   importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_LIGHTS, false);
   // Bones without weights still say where the skeleton is.
   importer.SetPropertyBool(AI_CONFIG_IMPORT_REMOVE_EMPTY_BONES, false);
-  const aiScene* scene = importer.ReadFileFromMemory(bytes.data(), bytes.size(), 0, hint.c_str());
+  const aiScene* scene = nullptr;
+  std::string reason;
+  try {
+    scene = importer.ReadFileFromMemory(bytes.data(), bytes.size(), 0, hint.c_str());
+  } catch (const std::exception& e) {  // assimp catches its own; this is for anything that gets past it
+    reason = e.what();
+  }
   if (scene == nullptr) {
-    std::string reason = importer.GetErrorString();
+    if (reason.empty()) reason = importer.GetErrorString();
     if (reason.empty()) reason = "unknown error";
     return MakeError(where + ": assimp cannot read it as FBX: " + reason);
   }
@@ -842,3 +883,16 @@ Result<CharacterFile> ParseSceneCharacter(std::string_view bytes, const std::str
 }
 
 }  // namespace animera
+
+// Debian's assimp 5.2 is built with its assertions on, and a failed one calls std::abort(): a broken file
+// (a cut or corrupted FBX) would end the program. This definition takes the place of assimp's own (the
+// executable's symbol wins over the shared library's; assimp 5.2 has no setAiAssertHandler to call), and
+// turns the failure into an exception, which assimp's importer catches and reports as the file's error
+// ("assimp cannot read it as FBX: assimp's check ... failed"). tests/fbx_test.cc feeds it such files.
+namespace Assimp {
+void aiAssertViolation(const char* expression, const char* file, int line);
+void aiAssertViolation(const char* expression, const char* file, int line) {
+  throw std::runtime_error(std::string("assimp's check '") + expression + "' failed (" + file + ":" +
+                           std::to_string(line) + ")");
+}
+}  // namespace Assimp
