@@ -56,9 +56,10 @@ struct Harness {
       Flush();
     }
   }
-  void Ingress(std::vector<std::vector<uint8_t>> datagrams) {
+  void Ingress(std::vector<std::vector<uint8_t>> datagrams) { IngressFrom(std::move(datagrams), source); }
+  void IngressFrom(std::vector<std::vector<uint8_t>> datagrams, const net::Endpoint& from) {
     std::vector<Datagram> batch;
-    for (auto& d : datagrams) batch.push_back({std::span<uint8_t>(d), source, now, false, 0});
+    for (auto& d : datagrams) batch.push_back({std::span<uint8_t>(d), from, now, false, 0});
     engine.OnDatagrams(batch, ingress, now);
     Flush();
   }
@@ -565,6 +566,124 @@ TEST(Engine, AnAnswerTooLargeForADatagramBecomesAClearError) {
   for (const auto& d : h.sent) EXPECT_LE(d.size(), kMaxDatagram);
   EXPECT_EQ(h.engine.subscriber_count(), 0u);
   EXPECT_EQ(h.drops(DropReason::kBadSubscription), 1u);
+}
+
+net::Endpoint At(const char* text) { return net::Endpoint::Parse(text).value(); }
+net::AddressRange Range(const char* text) { return net::AddressRange::Parse(text).value(); }
+
+// Another host (127.0.0.2 here, any address on a studio network) cannot take over a live stream, by
+// frames with a session of its own or by announcements; the stream's own host restarting can.
+TEST(Engine, AStreamBelongsToTheHostThatAnnouncedIt) {
+  Harness h;
+  const Skeleton cmu = Cmu();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  const net::Endpoint attacker = At("127.0.0.2:5000");
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  h.Ingress({Frame("mocap", 1, pose)});
+  h.IngressFrom({Frame("mocap", 1'000'000, pose, Vec3(0), 666)}, attacker);
+  const Skeleton ipi = std::move(LoadCharacter(test::BuiltinCharacter("ipi.bvh"), SkeletonOnly()).value().skeleton);
+  h.IngressFrom({Announcement("mocap", ipi, 666)}, attacker);
+  EXPECT_TRUE(h.builds.empty()) << "a foreign announcement rebuilds nothing";
+  EXPECT_EQ(h.drops(DropReason::kForeignSource), 2u);
+  h.Ingress({Frame("mocap", 2, pose)});
+  ASSERT_EQ(Frames(h).size(), 2u) << "the real source is not locked out";
+  EXPECT_EQ(Frames(h)[1]->sequence(), 2u);
+
+  // The source restarts: same host, new port, new session.
+  h.IngressFrom({Frame("mocap", 1, pose, Vec3(0), 8)}, At("127.0.0.1:40999"));
+  EXPECT_EQ(Frames(h).size(), 3u);
+  EXPECT_EQ(h.engine.Snapshot(h.now).streams[0].restarts, 1u);
+
+  // Silent for its timeout, the stream may go to another host.
+  h.now += 1001 * kMs;
+  h.IngressFrom({Frame("mocap", 1, pose, Vec3(0), 9)}, attacker);
+  EXPECT_EQ(Frames(h).size(), 4u);
+  h.Ingress({Frame("mocap", 3, pose)});
+  EXPECT_EQ(h.drops(DropReason::kForeignSource), 3u) << "and then it is that host's";
+}
+
+TEST(Engine, ATakeoverHostMayTakeALiveStream) {
+  ServerConfig config = DefaultServerConfig();
+  config.takeover = {Range("127.0.0.3")};
+  Harness h(std::move(config));
+  const Skeleton cmu = Cmu();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  h.Ingress({Announcement("mocap", cmu), Frame("mocap", 1, pose)});
+  h.IngressFrom({Frame("mocap", 1, pose, Vec3(0), 50)}, At("127.0.0.2:1"));
+  EXPECT_EQ(h.drops(DropReason::kForeignSource), 1u);
+  h.IngressFrom({Frame("mocap", 1, pose, Vec3(0), 51)}, At("127.0.0.3:1"));
+  EXPECT_EQ(h.drops(DropReason::kForeignSource), 1u) << "the backup machine took it";
+  EXPECT_EQ(h.engine.Snapshot(h.now).streams[0].frames, 2u);
+}
+
+TEST(Engine, AllowlistsDropEveryoneElse) {
+  ServerConfig config = DefaultServerConfig();
+  config.allow_sources = {Range("10.0.0.0/8"), Range("127.0.0.1")};
+  config.allow_subscribers = {Range("192.168.7.0/24")};
+  Harness h(std::move(config));
+  h.IngressFrom({Announcement("other", Cmu())}, At("127.0.0.2:1"));
+  h.Ingress({Announcement("mocap", Cmu())});
+  EXPECT_EQ(h.engine.Snapshot(h.now).streams.size(), 1u);
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  EXPECT_TRUE(h.sent.empty()) << "no answer to an address outside the list";
+  EXPECT_EQ(h.drops(DropReason::kNotAllowed), 2u);
+  h.Control(Subscribe("mocap", "humanik"), At("192.168.7.9:4000"));
+  EXPECT_EQ(h.engine.subscriber_count(), 1u);
+}
+
+// Streams cost memory; anyone can invent names. They come only from valid announcements, up to
+// max_streams, and are forgotten once nobody sends or listens.
+TEST(Engine, StreamsAreBoundedAndForgotten) {
+  ServerConfig config = DefaultServerConfig();
+  config.max_streams = 4;
+  config.stream_forget_ms = 10'000;
+  config.stream_skeletons["configured"] = "cmu";  // configured: counted, never forgotten
+  config.destinations.push_back({At("127.0.0.1:41400"), kEveryStream, "humanik", "", "", true, OutputFormat::kNative});
+  Harness h(std::move(config));
+  h.Control(Subscribe("invented", "humanik"), h.client);
+  EXPECT_EQ(h.engine.Snapshot(h.now).streams.size(), 1u) << "a Subscribe creates no stream";
+  ASSERT_EQ(Acks(h).size(), 1u);
+  EXPECT_EQ(Acks(h)[0].status, AckStatus::kPending);
+  for (int i = 0; i < 10; ++i) h.Ingress({Announcement("stream" + std::to_string(i), Cmu())});
+  EXPECT_EQ(h.engine.Snapshot(h.now).streams.size(), 4u);
+  EXPECT_EQ(h.drops(DropReason::kStreamLimit), 7u);
+
+  // The subscription that came first (kept alive by its heartbeats) gets its stream when it is announced.
+  for (int i = 0; i < 10; ++i) {
+    h.now += 2'000 * kMs;
+    h.Control(Subscribe("invented", "", 1, SubscriptionAction::kHeartbeat), h.client);
+    h.engine.Tick(h.now);
+  }
+  EXPECT_EQ(h.engine.subscriber_count(), 2u) << "it, and the destination on the configured stream";
+  EXPECT_EQ(h.engine.Snapshot(h.now).streams.size(), 1u) << "only the configured stream is left";
+  h.Ingress({Announcement("invented", Cmu())});
+  h.RunBuilds();
+  EXPECT_EQ(Acks(h).back().status, AckStatus::kOk);
+  const std::vector<Quat> pose(Cmu().size(), kIdentityQuat);
+  h.Ingress({Frame("invented", 1, pose)});
+  EXPECT_EQ(Frames(h).size(), 2u) << "to the subscriber and the every-stream destination";
+  // A stream with a subscriber is kept while the subscription lives.
+  for (int i = 0; i < 8; ++i) {
+    h.now += 2'000 * kMs;
+    h.Control(Subscribe("invented", "", 1, SubscriptionAction::kHeartbeat), h.client);
+    h.engine.Tick(h.now);
+  }
+  EXPECT_EQ(h.engine.Snapshot(h.now).streams.size(), 2u);
+}
+
+// Limits count hosts, not ports: one machine opening many sockets is still one machine.
+TEST(Engine, SubscriptionLimitsArePerHost) {
+  ServerConfig config = DefaultServerConfig();
+  config.max_subscriptions_per_address = 3;
+  Harness h(std::move(config));
+  h.Ingress({Announcement("mocap", Cmu())});
+  for (uint16_t port = 50000; port < 50006; ++port) h.Control(Subscribe("mocap", "humanik"), net::Endpoint::LoopbackV4(port));
+  EXPECT_EQ(h.engine.subscriber_count(), 3u);
+  EXPECT_EQ(h.drops(DropReason::kSubscriptionLimit), 3u);
+  h.Control(Subscribe("mocap", "humanik"), At("127.0.0.5:50000"));
+  EXPECT_EQ(h.engine.subscriber_count(), 4u) << "another host has its own allowance";
 }
 
 // Finite but absurd input is refused where it enters, so nothing non-finite can leave: a root position

@@ -3,6 +3,7 @@
 // The server's configuration file: what it accepts, and errors that name the file and the line.
 #include <gtest/gtest.h>
 
+#include "net/address_range.h"
 #include "server/config.h"
 
 namespace animera::server {
@@ -47,6 +48,50 @@ TEST(ServerConfig, DestinationsAreCheckedAndResolvedWhenTheFileLoads) {
   Result<ServerConfig> named = ParseServerConfig(std::string(kListen) + "destination localhost:9 stream * character unity\n", "studio.conf");
   ASSERT_TRUE(named.ok()) << named.message();
   EXPECT_TRUE(named->destinations[0].address.is_loopback()) << "resolved once, at load";
+}
+
+TEST(ServerConfig, AllowlistsAndStreamBounds) {
+  Result<ServerConfig> config = ParseServerConfig(std::string(kListen) +
+                                                      "allow sources 10.0.0.0/8 192.168.1.20\n"
+                                                      "allow sources fd00::/8\n"
+                                                      "allow subscribers 192.168.1.0/24\n"
+                                                      "allow takeover 10.0.0.2\n"
+                                                      "max_streams 8\nstream_forget_ms 5000\n",
+                                                  "studio.conf");
+  ASSERT_TRUE(config.ok()) << config.message();
+  ASSERT_EQ(config->allow_sources.size(), 3u);
+  EXPECT_EQ(config->allow_sources[2].ToString(), "fd00::/8");
+  EXPECT_EQ(config->allow_subscribers.size(), 1u);
+  EXPECT_EQ(config->takeover.size(), 1u);
+  EXPECT_EQ(config->max_streams, 8u);
+  EXPECT_EQ(config->stream_forget_ms, 5000u);
+  for (const char* bad : {"allow sources 10.0.0.1/8", "allow sources example.com", "allow everyone 10.0.0.0/8", "allow sources",
+                          "allow sources 10.0.0.0/33", "max_streams 0"}) {
+    const std::string message = ErrorOf(std::string(kListen) + bad + "\n");
+    EXPECT_TRUE(Mentions(message, "studio.conf:3:")) << bad << ": " << message;
+  }
+}
+
+TEST(AddressRange, HoldsWhatItsPrefixSays) {
+  const auto range = [](const char* text) { return net::AddressRange::Parse(text).value(); };
+  const auto at = [](const char* text) { return net::Endpoint::Parse(text).value(); };
+  EXPECT_TRUE(range("10.0.0.0/8").Contains(at("10.255.1.2:9")));
+  EXPECT_FALSE(range("10.0.0.0/8").Contains(at("11.0.0.1:9")));
+  EXPECT_TRUE(range("192.168.1.128/25").Contains(at("192.168.1.200:1")));
+  EXPECT_FALSE(range("192.168.1.128/25").Contains(at("192.168.1.100:1")));
+  EXPECT_TRUE(range("192.168.1.20").Contains(at("192.168.1.20:7")));
+  EXPECT_FALSE(range("192.168.1.20").Contains(at("192.168.1.21:7")));
+  EXPECT_TRUE(range("0.0.0.0/0").Contains(at("8.8.8.8:53")));
+  EXPECT_FALSE(range("0.0.0.0/0").Contains(at("[::1]:53"))) << "families do not mix";
+  EXPECT_TRUE(range("fd00::/8").Contains(at("[fd12::5]:1")));
+  EXPECT_TRUE(range("::1").Contains(at("[::1]:1")));
+  // A dual-stack socket reports IPv4 peers as ::ffff:a.b.c.d: they are IPv4 to a range.
+  EXPECT_TRUE(range("127.0.0.0/8").Contains(at("[::ffff:127.0.0.9]:1")));
+  EXPECT_TRUE(range("::ffff:10.0.0.0/104").Contains(at("10.1.2.3:1")));
+  EXPECT_EQ(range("::ffff:10.0.0.0/104").ToString(), "10.0.0.0/8");
+  for (const char* bad : {"10.0.0.1/8", "10.0.0.0/", "10.0.0.0/x", "[::1", "fd00::/129", "host.example", ""}) {
+    EXPECT_FALSE(net::AddressRange::Parse(bad).ok()) << bad;
+  }
 }
 
 TEST(Endpoint, KnowsLoopbackAndWildcardAddresses) {

@@ -20,6 +20,11 @@ struct Engine::Stream {
   uint64_t last_frame_ns = 0;
   bool stale = true;
   std::vector<Output*> outputs;
+  // The host it belongs to (source binding): set by the announcement that made it, or by the first
+  // frame of a configured stream; `last_heard_ns` is when that host last sent a frame or announcement.
+  net::Endpoint source;
+  bool bound = false;
+  uint64_t last_heard_ns = 0;
   // The newest pose of the current batch, published after the batch.
   SourcePose pending;
   bool has_pending = false;
@@ -64,7 +69,8 @@ struct Engine::Subscription {
   std::string stream;
   uint64_t request_id = 0;
   const ControlEncoder* replies = nullptr;
-  Output* output = nullptr;
+  Output* output = nullptr;  // null: the stream is not on the server yet, and `wanted` waits for it
+  OutputSpec wanted;
   uint64_t last_heard_ns = 0;
 };
 
@@ -131,12 +137,19 @@ Engine::Stream& Engine::StreamNamed(std::string_view name) {
   auto stream = std::make_unique<Stream>();
   stream->name = std::string(name);
   stream->outputs.reserve(16);
+  stream->last_heard_ns = now_ns_;
   Stream& s = *stream;
   streams_.emplace(s.name, std::move(stream));
   if (touched_.capacity() < streams_.size()) touched_.reserve(streams_.size() * 2);
   for (size_t i = 0; i < config_.destinations.size(); ++i) {
     if (config_.destinations[i].stream == kEveryStream) AddDestination(i, s, now_ns_);
   }
+  // Subscriptions that came before the stream.
+  std::vector<Subscription*> waiting;
+  for (auto& [id, sub] : subscriptions_) {
+    if (!sub->is_static && sub->output == nullptr && sub->stream == s.name) waiting.push_back(sub.get());
+  }
+  for (Subscription* sub : waiting) Attach(*sub, OutputFor(s, std::move(sub->wanted)));
   return s;
 }
 
@@ -145,8 +158,13 @@ Engine::Stream& Engine::StreamNamed(std::string_view name) {
 void Engine::OnDatagrams(std::span<Datagram> batch, IngressDecoder& decoder, uint64_t now_ns) {
   now_ns_ = now_ns;
   touched_.clear();
+  const std::vector<net::AddressRange>& allowed = decoder.serves_subscribers() ? config_.allow_subscribers : config_.allow_sources;
   for (Datagram& d : batch) {
     ++stats_.datagrams_in;
+    if (!allowed.empty() && !net::Allowed(allowed, d.from)) {
+      Drop(DropReason::kNotAllowed);
+      continue;
+    }
     decoder.Decode(d, *this);
   }
   for (Stream* s : touched_) {
@@ -157,10 +175,24 @@ void Engine::OnDatagrams(std::span<Datagram> batch, IngressDecoder& decoder, uin
   decoder.EndBatch(*this);
 }
 
-void Engine::OnPose(SourcePose& pose, const Datagram&) {
+bool Engine::Claim(Stream& stream, const net::Endpoint& from) {
+  const bool owner = stream.bound && stream.source.SameHost(from);
+  if (!owner) {
+    const bool silent = now_ns_ - stream.last_heard_ns > uint64_t{config_.stream_timeout_ms} * 1'000'000;
+    const bool may_take_over = !config_.takeover.empty() && net::Allowed(config_.takeover, from);
+    if (stream.bound && !silent && !may_take_over) return false;
+    stream.bound = true;
+  }
+  stream.source = from;  // the port may change: a restarted source, a new socket
+  stream.last_heard_ns = now_ns_;
+  return true;
+}
+
+void Engine::OnPose(SourcePose& pose, const Datagram& from) {
   auto it = streams_.find(pose.stream);
   if (it == streams_.end() || it->second->skeleton == nullptr) return Drop(DropReason::kUnknownStream);
   Stream& stream = *it->second;
+  if (!Claim(stream, from.from)) return Drop(DropReason::kForeignSource);
   if (pose.rotations.size() != stream.skeleton->size()) return Drop(DropReason::kJointCountMismatch);
   if (const DropReason r = CheckRotations(pose.rotations); r != DropReason::kNone) return Drop(r);
   const Vec3 root = pose.root_position;
@@ -272,10 +304,16 @@ void Engine::FinishSend(std::span<const char> sent) {
 // --- Skeletons --------------------------------------------------------------------------------------
 
 void Engine::OnSkeleton(const SkeletonAnnouncement& a, const Datagram& from) {
-  Stream& stream = StreamNamed(a.stream);
-  if (stream.announced && a.fingerprint == stream.announcement_fingerprint) return;
-  Result<Skeleton> skeleton = a.Read("stream '" + stream.name + "' from " + from.from.ToString());
+  auto it = streams_.find(a.stream);
+  Stream* existing = it != streams_.end() ? it->second.get() : nullptr;
+  if (existing != nullptr && !Claim(*existing, from.from)) return Drop(DropReason::kForeignSource);
+  if (existing == nullptr && streams_.size() >= config_.max_streams) return Drop(DropReason::kStreamLimit);
+  if (existing != nullptr && existing->announced && a.fingerprint == existing->announcement_fingerprint) return;
+  Result<Skeleton> skeleton = a.Read("stream '" + std::string(a.stream) + "' from " + from.from.ToString());
   if (!skeleton) return Drop(DropReason::kBadSkeleton);
+  // A stream exists from its first valid announcement, and belongs to the host that made it.
+  Stream& stream = existing != nullptr ? *existing : StreamNamed(a.stream);
+  if (existing == nullptr) Claim(stream, from.from);
   stream.announced = true;
   stream.announcement_fingerprint = a.fingerprint;
   if (stream.skeleton && *stream.skeleton == *skeleton) return;
@@ -396,6 +434,10 @@ void Engine::CompleteBuild(std::unique_ptr<RetargetBuild> build) {
 }
 
 bool Engine::Acknowledge(const Subscription& s) {
+  if (s.output == nullptr) {
+    return SendAck(s, AckStatus::kPending,
+                   "stream '" + s.stream + "' is not on this server yet; the retarget is built when its source announces it");
+  }
   const Output& o = *s.output;
   switch (o.state) {
     case Output::State::kReady: return SendAck(s, AckStatus::kOk, o.retarget->coverage.Summary());
@@ -464,7 +506,7 @@ void Engine::Reply(const net::Endpoint& to, uint8_t socket, std::vector<uint8_t>
 }
 
 bool Engine::AllowRequest(const net::Endpoint& from, uint64_t now_ns) {
-  RequestBudget& b = budgets_[from];
+  RequestBudget& b = budgets_[from.WithPort(0)];  // per host: a flood from many ports is one flood
   if (now_ns - b.window_start_ns >= 1'000'000'000ull) b.window_start_ns = now_ns, b.count = 0;
   return ++b.count <= config_.subscribe_requests_per_second;
 }
@@ -549,7 +591,7 @@ void Engine::OnSubscribe(const ControlRequest& request, const Datagram& from) {
   }
   if (s == nullptr) {
     size_t from_address = 0;
-    for (const auto& [id, other] : subscriptions_) from_address += other->address == from.from;
+    for (const auto& [id, other] : subscriptions_) from_address += other->address.SameHost(from.from);
     if (subscriptions_.size() >= config_.max_subscriptions || from_address >= config_.max_subscriptions_per_address) {
       return refuse(DropReason::kSubscriptionLimit, "subscription limit reached (" + std::to_string(config_.max_subscriptions) +
                                                         " in all, " + std::to_string(config_.max_subscriptions_per_address) +
@@ -567,7 +609,15 @@ void Engine::OnSubscribe(const ControlRequest& request, const Datagram& from) {
   s->request_id = r.request_id;
   s->replies = request.replies;
   s->last_heard_ns = now_ns_;
-  Stream& stream = StreamNamed(request.stream);
+  // A Subscribe creates no stream (anyone can send one): it waits for the stream's announcement.
+  auto found_stream = streams_.find(request.stream);
+  if (found_stream == streams_.end()) {
+    Detach(*s);
+    s->wanted = std::move(spec);
+    Acknowledge(*s);
+    return;
+  }
+  Stream& stream = *found_stream->second;
   // A repeated Subscribe (the client missed the answer) keeps its output and its build.
   if (s->output == nullptr || !SameOutput(s->output->spec, spec)) {
     Detach(*s);
@@ -588,6 +638,21 @@ void Engine::OnSubscribe(const ControlRequest& request, const Datagram& from) {
     Drop(DropReason::kBadSubscription);
     Remove(*s);
   }
+}
+
+bool Engine::Configured(const std::string& stream) const {
+  if (config_.stream_skeletons.count(stream) != 0) return true;
+  return std::any_of(config_.destinations.begin(), config_.destinations.end(), [&](const Destination& d) { return d.stream == stream; });
+}
+
+void Engine::Forget(Stream& stream) {
+  // Only destinations to every stream are left on it: they go with it, and so do its outputs.
+  std::vector<Subscription*> recipients;
+  for (const Output* o : stream.outputs) {
+    for (const Output::Recipient& r : o->recipients) recipients.push_back(r.subscription);
+  }
+  for (Subscription* s : recipients) Remove(*s);
+  streams_.erase(streams_.find(stream.name));
 }
 
 void Engine::Remove(Subscription& s) {
@@ -648,6 +713,18 @@ void Engine::Tick(uint64_t now_ns) {
   for (auto& [name, s] : streams_) {
     if (!s->stale && now_ns - s->last_frame_ns > timeout) s->stale = true;
   }
+  // Streams nobody sends or listens to are forgotten, so invented names cannot pile up.
+  const uint64_t forget = uint64_t{config_.stream_forget_ms} * 1'000'000;
+  std::vector<std::string> forgotten;
+  for (auto& [name, s] : streams_) {
+    if (now_ns - s->last_heard_ns <= forget || Configured(name)) continue;
+    bool listened = false;
+    for (const Output* o : s->outputs) {
+      for (const Output::Recipient& r : o->recipients) listened = listened || !r.subscription->is_static;
+    }
+    if (!listened) forgotten.push_back(name);
+  }
+  for (const std::string& name : forgotten) Forget(*streams_.at(name));
   for (auto it = budgets_.begin(); it != budgets_.end();) {
     it = now_ns - it->second.window_start_ns > 10'000'000'000ull ? budgets_.erase(it) : std::next(it);
   }

@@ -149,6 +149,11 @@ class Engine : private IngressSink {
   void OnSubscribe(const ControlRequest& request, const Datagram& from);
   void OnStatsRequest(const ControlRequest& request, const Datagram& from);
   Stream& StreamNamed(std::string_view name);
+  // May `from` speak for the stream? Its own host may; another only once the stream is silent for
+  // stream_timeout_ms, or when listed in `takeover`. Binds the stream to `from` when it may.
+  bool Claim(Stream& stream, const net::Endpoint& from);
+  bool Configured(const std::string& stream) const;
+  void Forget(Stream& stream);
   void SetSkeleton(Stream& stream, std::shared_ptr<const Skeleton> skeleton);
   Output& OutputFor(Stream& stream, OutputSpec spec);
   void Attach(Subscription& s, Output& output);

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "net/address_range.h"
 #include "net/endpoint.h"
 #include "protocols/egress.h"
 #include "rig/skeleton.h"
@@ -37,15 +38,23 @@ struct EngineConfig {
   std::vector<Destination> destinations;
 
   uint32_t stream_timeout_ms = 1000;         // a stream with no frame for this long is reported stale
+  // A stream with no frame and no subscriber for this long is forgotten (configured ones never are).
+  uint32_t stream_forget_ms = 60'000;
+  uint32_t max_streams = 64;
   uint32_t heartbeat_interval_ms = 1000;     // told to subscribers
   uint32_t subscription_expiry_ms = 5000;    // a subscription without a heartbeat for this long ends
   uint32_t max_subscriptions = 1024;
-  uint32_t max_subscriptions_per_address = 64;
-  uint32_t subscribe_requests_per_second = 100;  // per address; more are dropped as a flood
+  uint32_t max_subscriptions_per_address = 64;   // per host: every port of one IP address counts
+  uint32_t subscribe_requests_per_second = 100;  // per host; more are dropped as a flood
   // Off (the default): of several frames of one stream in one receive batch only the newest is
   // retargeted, so a server that fell behind catches up at once. On: every frame is retargeted and sent
   // (for recording every pose; under overload the backlog then grows instead).
   bool publish_every_frame = false;
+
+  // Who may send. Empty: anyone (the default, for loopback). A stream belongs to the host that announced
+  // it (or sent its first frame); others may take it over only once it is stale, or at any time when
+  // listed in `takeover`.
+  std::vector<net::AddressRange> allow_sources, allow_subscribers, takeover;
 };
 
 }  // namespace animera::engine

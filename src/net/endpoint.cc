@@ -142,6 +142,23 @@ bool Endpoint::is_unspecified() const {
   return true;
 }
 
+std::span<const uint8_t> Endpoint::host_bytes() const {
+  if (is_v4()) return {reinterpret_cast<const uint8_t*>(&address_.v4.sin_addr), 4};
+  if (is_v6()) {
+    const uint8_t* a = address_.v6.sin6_addr.s6_addr;
+    if (IN6_IS_ADDR_V4MAPPED(&address_.v6.sin6_addr)) return {a + 12, 4};
+    return {a, 16};
+  }
+  return {};
+}
+
+bool Endpoint::SameHost(const Endpoint& other) const {
+  const std::span<const uint8_t> a = host_bytes(), b = other.host_bytes();
+  if (a.size() != b.size() || std::memcmp(a.data(), b.data(), a.size()) != 0) return false;
+  // Link-local IPv6 addresses are per interface.
+  return a.size() != 16 || address_.v6.sin6_scope_id == other.address_.v6.sin6_scope_id;
+}
+
 bool Endpoint::is_loopback() const {
   if (is_v4()) return (ntohl(address_.v4.sin_addr.s_addr) >> 24) == 127;
   if (is_v6()) {

@@ -11,6 +11,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <string>
 #include <string_view>
 
@@ -49,6 +50,11 @@ class Endpoint {
   uint16_t port() const;  // host byte order
   bool is_unspecified() const;  // 0.0.0.0 or ::, the wildcard
   bool is_loopback() const;     // 127.0.0.0/8, ::1 or an IPv4-mapped 127.x.y.z
+  // The host's address bytes (4 or 16), an IPv4-mapped IPv6 address (::ffff:a.b.c.d, what a dual-stack
+  // socket reports for an IPv4 peer) as its 4 IPv4 bytes; empty for an empty endpoint.
+  std::span<const uint8_t> host_bytes() const;
+  // Same host, whatever the port: limits and source binding are per host, a port is free to change.
+  bool SameHost(const Endpoint& other) const;
   Endpoint WithPort(uint16_t port) const;
 
   const sockaddr* sockaddr_ptr() const { return &address_.any; }

@@ -42,6 +42,9 @@ constexpr Text kTexts[] = {
     {"vmc_extra", "a VMC message with more arguments than it takes (extra ones ignored, message used)"},
     {"vmc_bone", "a VMC bone the stream's skeleton does not have"},
     {"vmc_senders", "a VMC sender over the listener's limit of senders"},
+    {"not_allowed", "a datagram from an address outside the port's allowlist"},
+    {"foreign", "a frame or announcement for a live stream another host owns"},
+    {"streams", "an announcement for a new stream over max_streams"},
 };
 static_assert(std::size(kTexts) == static_cast<size_t>(DropReason::kCount));
 

@@ -48,6 +48,10 @@ enum class DropReason : uint8_t {
   kVmcExtraArguments,      // more arguments than the message takes: the extra ones were ignored, the message used
   kVmcBone,                // a bone name the stream's skeleton does not have
   kVmcSenders,             // a new sender while the listener already follows as many as it may
+  // Who may send what (engine/engine_config.h).
+  kNotAllowed,             // from an address outside the allowlist of the port it came to
+  kForeignSource,          // a frame or announcement for a live stream another host owns
+  kStreamLimit,            // an announcement for a new stream while the server has max_streams
   kCount
 };
 

@@ -85,6 +85,9 @@ class IngressDecoder {
   virtual void Decode(Datagram& datagram, IngressSink& sink) = 0;
   // After the last datagram of a receive batch, once the engine has used every pose of the batch.
   virtual void EndBatch(IngressSink&) {}
+  // Who sends to this socket: sources (frames, announcements) or subscribers (control). The engine
+  // applies the matching allowlist.
+  virtual bool serves_subscribers() const { return false; }
 };
 
 // Checks rotations and renormalises, in place, any within kNormTolerance of unit length. Returns

@@ -85,6 +85,18 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
         return reader.Fail("stream " + Quoted(t[1]) + ": no character named " + Quoted(t[3]) + " (define it with `character` first)");
       }
       config.stream_skeletons[std::string(t[1])] = std::string(t[3]);
+    } else if (key == "allow") {
+      std::vector<net::AddressRange>* list = t.size() < 2            ? nullptr
+                                             : t[1] == "sources"     ? &config.allow_sources
+                                             : t[1] == "subscribers" ? &config.allow_subscribers
+                                             : t[1] == "takeover"    ? &config.takeover
+                                                                     : nullptr;
+      if (list == nullptr || t.size() < 3) return reader.Fail("expected `allow sources|subscribers|takeover RANGE...` (e.g. 10.0.0.0/8)");
+      for (size_t i = 2; i < t.size(); ++i) {
+        Result<net::AddressRange> range = net::AddressRange::Parse(t[i]);
+        if (!range) return reader.Fail("allow " + std::string(t[1]) + ": " + range.message());
+        list->push_back(*range);
+      }
     } else if (key == "publish_every_frame") {
       if (t.size() != 2 || (t[1] != "on" && t[1] != "off")) return reader.Fail("expected `publish_every_frame on|off`");
       config.publish_every_frame = t[1] == "on";
@@ -136,6 +148,8 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
       };
       static constexpr Setting kSettings[] = {
           {"stream_timeout_ms", &ServerConfig::stream_timeout_ms, 1},
+          {"stream_forget_ms", &ServerConfig::stream_forget_ms, 1},
+          {"max_streams", &ServerConfig::max_streams, 1},
           {"heartbeat_interval_ms", &ServerConfig::heartbeat_interval_ms, 1},
           {"subscription_expiry_ms", &ServerConfig::subscription_expiry_ms, 1},
           {"max_subscriptions", &ServerConfig::max_subscriptions, 0},

@@ -26,6 +26,7 @@ class ControlReplies final : public ControlEncoder {
 class Decoder final : public IngressDecoder {
  public:
   explicit Decoder(Port port) : port_(port) {}
+  bool serves_subscribers() const override { return port_ == Port::kSubscribers; }
   void Decode(Datagram& datagram, IngressSink& sink) override;
 
  private:
