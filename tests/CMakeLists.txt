@@ -127,6 +127,12 @@ add_test(NAME cli.serve_vmc_out_survives_reload
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/serve_vmc_reload_test.sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh)
 add_test(NAME cli.serve_embedded_default_runs
   COMMAND animera serve --duration 0.3 --ingress 127.0.0.1:0 --subscribers 127.0.0.1:0 --no-display)
+set_tests_properties(cli.serve_embedded_default_runs PROPERTIES FAIL_REGULAR_EXPRESSION "reachable beyond")
+# Bound beyond loopback with no allowlist: a warning naming the address and the setting.
+add_test(NAME cli.serve_warns_when_open_to_the_network
+  COMMAND animera serve --duration 0.2 --ingress 0.0.0.0:0 --subscribers 127.0.0.1:0 --no-display --quiet)
+set_tests_properties(cli.serve_warns_when_open_to_the_network PROPERTIES
+  PASS_REGULAR_EXPRESSION "warning: ingress 0\\.0\\.0\\.0:[0-9]+ is reachable beyond this machine.*allow sources")
 add_test(NAME cli.serve_rejects_bad_config COMMAND animera serve --config ${CMAKE_CURRENT_SOURCE_DIR}/data/formats/humanoid.skel)
 set_tests_properties(cli.serve_rejects_bad_config PROPERTIES WILL_FAIL TRUE)
 

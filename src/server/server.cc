@@ -381,6 +381,20 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
     return s.error();
   }
   if (Status s = bind_all(vmc_addresses, true, l->vmc_endpoints, vmc_decoder); !s) return s.error();
+  // Beyond loopback, anyone on the network can send: say so when nothing limits who.
+  const auto warn_if_open = [&](const std::vector<net::Endpoint>& endpoints, const std::vector<net::AddressRange>& allowed,
+                                const char* kind, const char* setting) {
+    for (const net::Endpoint& e : endpoints) {
+      if (e.is_loopback() || !allowed.empty()) continue;
+      std::fprintf(options.log,
+                   "animera serve: warning: %s %s is reachable beyond this machine and any host may send to it; "
+                   "limit who with `allow %s` (docs/server.md, Security)\n",
+                   kind, e.ToString().c_str(), setting);
+    }
+  };
+  warn_if_open(l->ingress_endpoints, config.allow_sources, "ingress", "sources");
+  warn_if_open(l->vmc_endpoints, config.allow_sources, "vmc", "sources");
+  warn_if_open(l->subscriber_endpoints, config.allow_subscribers, "subscribers", "subscribers");
   for (Loop::Socket* s : l->subscriber_sockets) l->senders.push_back(&s->socket);
   net::SocketOptions send_only;
   send_only.send_buffer_bytes = 4 << 20;
