@@ -686,6 +686,32 @@ TEST(Engine, SubscriptionLimitsArePerHost) {
   EXPECT_EQ(h.engine.subscriber_count(), 4u) << "another host has its own allowance";
 }
 
+TEST(Engine, StatsAlwaysFitsOneDatagram) {
+  ServerConfig config = DefaultServerConfig();
+  config.max_streams = 5000;
+  Harness h(std::move(config));
+  const Skeleton cmu = Cmu();
+  for (int i = 0; i < 2000; ++i) {
+    char suffix[16];
+    std::snprintf(suffix, sizeof suffix, "%05d", i);
+    h.Ingress({Announcement(std::string(200, 's') + suffix, cmu)});
+  }
+  h.Ingress({Announcement(std::string(kMaxStreamName + 1, 'x'), cmu)});
+  EXPECT_EQ(h.drops(DropReason::kStreamName), 1u);
+  h.sent.clear();
+  flatbuffers::FlatBufferBuilder b;
+  native::BuildStatsRequest(b, 9);
+  h.Control(Bytes(b), h.client);
+  ASSERT_EQ(h.sent.size(), 1u);
+  EXPECT_LE(h.sent[0].size(), kMaxDatagram);
+  ASSERT_EQ(native::Inspect(h.sent[0]).kind, native::MessageKind::kStats);
+  const StatsInfo stats = native::ReadStats(*fb::GetStats(h.sent[0].data()));
+  EXPECT_EQ(stats.request_id, 9u);
+  EXPECT_EQ(stats.streams_total, 2000u);
+  EXPECT_GT(stats.streams.size(), 100u);
+  EXPECT_LT(stats.streams.size(), 2000u);
+}
+
 // Finite but absurd input is refused where it enters, so nothing non-finite can leave: a root position
 // past kMaxCoordinate, a root scale past kMaxRootScale, a skeleton offset past kMaxCoordinate.
 TEST(Engine, AbsurdValuesNeverLeaveTheServer) {

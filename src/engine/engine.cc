@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <tuple>
 
 #include "kernel/retarget_job.h"
 #include "rig/joint_map.h"
@@ -308,6 +309,7 @@ void Engine::OnSkeleton(const SkeletonAnnouncement& a, const Datagram& from) {
   Stream* existing = it != streams_.end() ? it->second.get() : nullptr;
   if (existing != nullptr && !Claim(*existing, from.from)) return Drop(DropReason::kForeignSource);
   if (existing == nullptr && streams_.size() >= config_.max_streams) return Drop(DropReason::kStreamLimit);
+  if (a.stream.empty() || a.stream.size() > kMaxStreamName) return Drop(DropReason::kStreamName);
   if (existing != nullptr && existing->announced && a.fingerprint == existing->announcement_fingerprint) return;
   Result<Skeleton> skeleton = a.Read("stream '" + std::string(a.stream) + "' from " + from.from.ToString());
   if (!skeleton) return Drop(DropReason::kBadSkeleton);
@@ -558,6 +560,9 @@ void Engine::OnSubscribe(const ControlRequest& request, const Datagram& from) {
     Reply(from.from, from.socket, std::move(bytes));
   };
   const std::string where = "subscription from " + from.from.ToString();
+  if (request.stream.empty() || request.stream.size() > kMaxStreamName) {
+    return refuse(DropReason::kStreamName, where + ": a stream name is 1 to " + std::to_string(kMaxStreamName) + " bytes");
+  }
   Result<SubscriptionRequest> read = request.ReadSubscription(where);
   if (!read) return refuse(DropReason::kBadSubscription, read.message());
   SubscriptionRequest& r = *read;
@@ -670,6 +675,18 @@ void Engine::OnStatsRequest(const ControlRequest& request, const Datagram& from)
   info.request_id = request.request_id;
   std::vector<uint8_t> bytes;
   request.replies->EncodeStats(info, bytes);
+  if (bytes.size() > kMaxDatagram) {
+    // Too many streams for one datagram: the most listened to and busiest are listed, and
+    // streams_total says how many there are.
+    std::sort(info.streams.begin(), info.streams.end(), [](const StreamInfo& a, const StreamInfo& b) {
+      return std::tie(a.subscribers, a.frames) > std::tie(b.subscribers, b.frames);
+    });
+    while (bytes.size() > kMaxDatagram && !info.streams.empty()) {
+      const size_t keep = info.streams.size() * (kMaxDatagram - 1024) / bytes.size();
+      info.streams.resize(std::min(keep, info.streams.size() - 1));
+      request.replies->EncodeStats(info, bytes);
+    }
+  }
   Reply(from.from, from.socket, std::move(bytes));
 }
 
@@ -681,6 +698,7 @@ StatsInfo Engine::Snapshot(uint64_t now_ns) const {
   info.frames_out = stats_.frames_out;
   info.subscribers = static_cast<uint32_t>(subscriptions_.size());
   info.outputs = static_cast<uint32_t>(outputs_.size());
+  info.streams_total = static_cast<uint32_t>(streams_.size());
   for (size_t r = 1; r < stats_.drops.size(); ++r) {
     if (stats_.drops[r]) info.drops.emplace_back(std::string(DropReasonName(static_cast<DropReason>(r))), stats_.drops[r]);
   }

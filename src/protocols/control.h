@@ -68,6 +68,7 @@ struct StatsInfo {
   std::vector<std::pair<std::string, uint64_t>> drops;  // reason name, count (non-zero only)
   std::vector<StageLatencyInfo> latency;
   std::vector<StreamInfo> streams;
+  uint32_t streams_total = 0;  // streams on the server; `streams` may list fewer, to fit one datagram
 };
 
 // How a control protocol writes its answers. Implementations are long-lived (they outlive every

@@ -45,6 +45,7 @@ constexpr Text kTexts[] = {
     {"not_allowed", "a datagram from an address outside the port's allowlist"},
     {"foreign", "a frame or announcement for a live stream another host owns"},
     {"streams", "an announcement for a new stream over max_streams"},
+    {"stream_name", "an empty stream name or one longer than 256 bytes"},
 };
 static_assert(std::size(kTexts) == static_cast<size_t>(DropReason::kCount));
 

@@ -52,6 +52,7 @@ enum class DropReason : uint8_t {
   kNotAllowed,             // from an address outside the allowlist of the port it came to
   kForeignSource,          // a frame or announcement for a live stream another host owns
   kStreamLimit,            // an announcement for a new stream while the server has max_streams
+  kStreamName,             // an empty stream name, or one longer than kMaxStreamName
   kCount
 };
 

@@ -93,6 +93,9 @@ class IngressDecoder {
 // Checks rotations and renormalises, in place, any within kNormTolerance of unit length. Returns
 // kNonFinite, kNotNormalized or kNone. Allocation-free; the engine runs it on every pose.
 inline constexpr float kNormTolerance = 1e-3f;
+
+// The longest stream name the engine takes, in bytes: names are shown, logged and listed in Stats.
+inline constexpr size_t kMaxStreamName = 256;
 DropReason CheckRotations(std::span<Quat> rotations);
 
 }  // namespace animera

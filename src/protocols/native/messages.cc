@@ -322,7 +322,8 @@ void BuildStats(flatbuffers::FlatBufferBuilder& builder, const StatsInfo& s) {
   const auto d = builder.CreateVector(drops);
   const auto l = builder.CreateVector(latency);
   const auto st = builder.CreateVector(streams);
-  builder.Finish(fb::CreateStats(builder, s.request_id, s.uptime_ns, s.datagrams_in, s.frames_in, s.frames_out, s.subscribers, d, l, st, s.outputs),
+  builder.Finish(fb::CreateStats(builder, s.request_id, s.uptime_ns, s.datagrams_in, s.frames_in, s.frames_out, s.subscribers, d, l, st, s.outputs,
+                                 s.streams_total),
                  fb::StatsIdentifier());
 }
 
@@ -335,6 +336,7 @@ StatsInfo ReadStats(const fb::Stats& s) {
   out.frames_out = s.frames_out();
   out.subscribers = s.subscribers();
   out.outputs = s.outputs();
+  out.streams_total = s.streams_total();
   if (s.drops()) {
     for (const fb::DropCount* d : *s.drops()) out.drops.emplace_back(std::string(View(d->reason())), d->count());
   }
