@@ -44,8 +44,14 @@ struct EngineRig {
       std::vector<uint8_t> subscription = Bytes(b);
       from = net::Endpoint::LoopbackV4(static_cast<uint16_t>(2000 + i));
       Feed(subscription, false);
+      // Answered with a Challenge: the same request again with its token, as a client sends it.
+      request.token = std::exchange(token, {});
+      native::BuildSubscription(b, request);
+      subscription = Bytes(b);
+      Feed(subscription, false);
     }
     from = net::Endpoint::LoopbackV4(1000);
+    setting_up = false;
     for (auto& build : builds) {
       build->Run();
       engine->CompleteBuild(std::move(build));
@@ -69,6 +75,12 @@ struct EngineRig {
     Finish();
   }
   void Finish() {
+    for (const engine::Outbound& o : setting_up ? engine->outgoing() : std::span<const engine::Outbound>()) {
+      if (native::Inspect(o.bytes).kind == native::MessageKind::kChallenge) {
+        const std::span<const uint8_t> t = native::ChallengeToken(*fb::GetChallenge(o.bytes.data()));
+        token.assign(t.begin(), t.end());
+      }
+    }
     engine->StampSendTime(3);
     engine->FinishSend(std::span<const char>(sent).first(engine->outgoing().size()));
   }
@@ -82,6 +94,8 @@ struct EngineRig {
   std::vector<std::vector<uint8_t>> frames;
   std::vector<char> sent = std::vector<char>(4096, 1);
   net::Endpoint from = net::Endpoint::LoopbackV4(1000);
+  std::vector<uint8_t> token;  // of the last Challenge
+  bool setting_up = true;      // afterwards Finish looks at nothing it sends
 };
 
 // The whole frame path: one datagram in, verified, sequenced, retargeted into the subscriber's

@@ -115,12 +115,20 @@ class ServerPath {
     request.stream = "latency";
     request.target = target;
     request.request_id = 1;
-    native::BuildSubscription(builder_, request);
-    const std::vector<uint8_t> subscription = Bytes(builder_);
-    request.action = SubscriptionAction::kHeartbeat;
-    request.target.reset();
-    native::BuildSubscription(builder_, request);
-    heartbeat_ = Bytes(builder_);
+    std::vector<uint8_t> subscription;
+    // Built again with the server's token when it answers with a Challenge.
+    const auto build = [&] {
+      native::BuildSubscription(builder_, request);
+      subscription = Bytes(builder_);
+      SubscriptionRequest heartbeat;
+      heartbeat.action = SubscriptionAction::kHeartbeat;
+      heartbeat.stream = request.stream;
+      heartbeat.request_id = request.request_id;
+      heartbeat.token = request.token;
+      native::BuildSubscription(builder_, heartbeat);
+      heartbeat_ = Bytes(builder_);
+    };
+    build();
     for (int attempt = 0; attempt < 20; ++attempt) {
       client_.Send(announcement, ingress_);
       client_.Send(subscription, subscribers_);
@@ -128,6 +136,13 @@ class ServerPath {
       ssize_t n;
       while ((n = client_.Receive(buffer_.data(), buffer_.size(), deadline)) >= 0) {
         const std::span<const uint8_t> d(buffer_.data(), static_cast<size_t>(n));
+        if (native::Inspect(d).kind == native::MessageKind::kChallenge) {
+          const std::span<const uint8_t> token = native::ChallengeToken(*fb::GetChallenge(d.data()));
+          request.token.assign(token.begin(), token.end());
+          build();
+          client_.Send(subscription, subscribers_);
+          continue;
+        }
         if (native::Inspect(d).kind != native::MessageKind::kSubscriptionAck) continue;
         const fb::SubscriptionAck* ack = fb::GetSubscriptionAck(d.data());
         if (ack->status() == fb::AckStatus::Error) {

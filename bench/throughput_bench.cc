@@ -218,6 +218,7 @@ Status Subscribe(const SyntheticPair& pair, size_t streams, size_t per_stream, S
     const std::span<const uint8_t> bytes = native::Bytes(b);
     announcements.emplace_back(bytes.begin(), bytes.end());
   }
+  std::vector<SubscriptionRequest> wanted;
   for (size_t i = 0; i < streams * per_stream; ++i) {
     SubscriptionRequest request;
     request.stream = "stream" + std::to_string(i / per_stream);
@@ -226,6 +227,7 @@ Status Subscribe(const SyntheticPair& pair, size_t streams, size_t per_stream, S
     native::BuildSubscription(b, request);
     const std::span<const uint8_t> bytes = native::Bytes(b);
     requests.emplace_back(bytes.begin(), bytes.end());
+    wanted.push_back(std::move(request));
   }
   // Announce, subscribe, and repeat both for whoever has no acknowledgement yet: a server process that
   // is still starting, or a datagram lost to a full buffer, only delays the run.
@@ -251,7 +253,17 @@ Status Subscribe(const SyntheticPair& pair, size_t streams, size_t per_stream, S
       if (done[i]) continue;
       const int n = receivers.sockets()[i].Receive(batch);
       for (int k = 0; k < n; ++k) {
-        if (native::Inspect(batch[static_cast<size_t>(k)].bytes).kind != native::MessageKind::kSubscriptionAck) continue;
+        const std::span<const uint8_t> d = batch[static_cast<size_t>(k)].bytes;
+        if (native::Inspect(d).kind == native::MessageKind::kChallenge) {
+          // The server's address token: the same request again, carrying it.
+          const std::span<const uint8_t> token = native::ChallengeToken(*fb::GetChallenge(d.data()));
+          wanted[i].token.assign(token.begin(), token.end());
+          native::BuildSubscription(b, wanted[i]);
+          requests[i].assign(b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize());
+          receivers.sockets()[i].SendTo(requests[i], subscribers);
+          continue;
+        }
+        if (native::Inspect(d).kind != native::MessageKind::kSubscriptionAck) continue;
         const fb::SubscriptionAck* ack = fb::GetSubscriptionAck(batch[static_cast<size_t>(k)].bytes.data());
         if (ack->status() == fb::AckStatus::Error) return MakeError("subscription refused: " + ack->message()->str());
         if (ack->status() == fb::AckStatus::Ok && !done[i]) done[i] = true, ++acked;

@@ -110,7 +110,7 @@ animera_test(allocation_test)
 target_link_libraries(allocation_test PRIVATE animera_server)
 
 # The client library: lossy and UDP transports, the sender, and the subscriber against a fake server.
-foreach(t client_transport_test client_subscriber_test)
+foreach(t client_transport_test client_subscriber_test client_session_test)
   animera_test(${t})
   target_link_libraries(${t} PRIVATE animera_client)
 endforeach()

@@ -3,10 +3,12 @@
 // The frame path allocates nothing in steady state: a counting global allocator around the engine
 // (receive, verify, sequence, retarget for two subscribers, stamp, finish) over a thousand frames.
 #include <atomic>
+#include <map>
 
 #include <gtest/gtest.h>
 
 #include "allocation_counter.h"
+#include "native_client.h"
 #include "io/skeleton_file.h"
 #include "io/formats.h"
 #include "engine/engine.h"
@@ -40,7 +42,11 @@ TEST(Allocation, SteadyStateFramePathAllocatesNothing) {
   native::Decoder ingress_decoder(native::Port::kIngress), control_decoder(native::Port::kSubscribers);
   Engine engine(server::DefaultServerConfig(), [&](std::unique_ptr<RetargetBuild> b) { builds.push_back(std::move(b)); }, 1);
   std::vector<char> ok(64, 1);
+  std::map<uint16_t, std::vector<uint8_t>> tokens;  // the Challenge each client port was answered with
   auto finish = [&] {
+    for (const Outbound& o : engine.outgoing()) {
+      if (auto t = test::ChallengeTokenOf(o.bytes)) tokens[o.to->port()] = std::move(*t);
+    }
     engine.StampSendTime(2);
     engine.FinishSend(std::span<const char>(ok).first(engine.outgoing().size()));
   };
@@ -60,7 +66,10 @@ TEST(Allocation, SteadyStateFramePathAllocatesNothing) {
     r.character = rig;
     native::BuildSubscription(b, r);
     std::vector<uint8_t> s = Bytes(b);
-    feed(s, false, net::Endpoint::LoopbackV4(rig[0] == 'h' ? 2000 : 2001));
+    const net::Endpoint client = net::Endpoint::LoopbackV4(rig[0] == 'h' ? 2000 : 2001);
+    feed(s, false, client);
+    std::vector<uint8_t> proven = test::WithToken(s, tokens.at(client.port()));  // as a client answers the Challenge
+    feed(proven, false, client);
   }
   for (auto& build : builds) {
     build->Run();
@@ -81,6 +90,7 @@ TEST(Allocation, SteadyStateFramePathAllocatesNothing) {
   SubscriptionRequest heartbeat;
   heartbeat.action = SubscriptionAction::kHeartbeat;
   heartbeat.stream = "mocap";
+  heartbeat.token = tokens.at(2000);
   native::BuildSubscription(b, heartbeat);
   std::vector<uint8_t> heartbeat_bytes = Bytes(b);
   const net::Endpoint source = net::Endpoint::LoopbackV4(1000);
@@ -117,7 +127,11 @@ TEST(Allocation, SteadyStateVmcInAndOutAllocatesNothing) {
   native::Decoder control(native::Port::kSubscribers);
   std::vector<char> ok(64, 1);
   size_t datagrams_out = 0;
+  std::vector<uint8_t> token;  // the Challenge the subscriber was answered with
   auto finish = [&] {
+    for (const Outbound& o : engine.outgoing()) {
+      if (auto t = test::ChallengeTokenOf(o.bytes)) token = std::move(*t);
+    }
     datagrams_out += engine.outgoing().size();
     engine.StampSendTime(2);
     engine.FinishSend(std::span<const char>(ok).first(engine.outgoing().size()));
@@ -169,6 +183,8 @@ TEST(Allocation, SteadyStateVmcInAndOutAllocatesNothing) {
   flatbuffers::FlatBufferBuilder b;
   native::BuildSubscription(b, r);
   std::vector<uint8_t> subscription = Bytes(b);
+  feed(subscription, control, net::Endpoint::LoopbackV4(2000));
+  subscription = test::WithToken(subscription, token);
   feed(subscription, control, net::Endpoint::LoopbackV4(2000));
   build_all();
   ASSERT_EQ(engine.output_count(), 2u);

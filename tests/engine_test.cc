@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <deque>
+#include <map>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -16,6 +17,8 @@
 #include "protocols/native/decoder.h"
 #include "protocols/native/messages.h"
 #include "server/config.h"
+#include "native_client.h"
+#include "random_rig.h"
 #include "test_support.h"
 
 namespace animera::engine {
@@ -35,6 +38,9 @@ struct Harness {
   Engine engine;
   uint64_t now = 1'000 * kMs;
   std::vector<std::vector<uint8_t>> sent;  // everything the engine sent, in order
+  std::vector<net::Endpoint> sent_to;      // and where
+  std::map<std::string, std::vector<uint8_t>> tokens;  // what the server gave each client address
+  size_t challenges_answered = 0;
   net::Endpoint client = net::Endpoint::LoopbackV4(40000);
   net::Endpoint source = net::Endpoint::LoopbackV4(40001);
 
@@ -44,7 +50,11 @@ struct Harness {
   void Flush() {
     std::vector<char> ok(engine.outgoing().size(), 1);
     engine.StampSendTime(now);
-    for (const Outbound& o : engine.outgoing()) sent.emplace_back(o.bytes.begin(), o.bytes.end());
+    sent_to.resize(std::min(sent_to.size(), sent.size()));  // a test cleared `sent`
+    for (const Outbound& o : engine.outgoing()) {
+      sent.emplace_back(o.bytes.begin(), o.bytes.end());
+      sent_to.push_back(*o.to);
+    }
     engine.FinishSend(ok);
   }
   void RunBuilds() {
@@ -63,7 +73,28 @@ struct Harness {
     engine.OnDatagrams(batch, ingress, now);
     Flush();
   }
-  void Control(std::vector<uint8_t> datagram, const net::Endpoint& from) {
+  // As a client does: with the token the server gave this address, and, when the server challenges
+  // it instead of answering, once more with the new token (the Challenge is then taken out of `sent`).
+  void Control(const std::vector<uint8_t>& datagram, const net::Endpoint& from) {
+    for (int round = 0; round < 2; ++round) {
+      auto token = tokens.find(from.ToString());
+      const size_t before = sent.size(), unproven = drops(DropReason::kUnproven);
+      RawControl(token == tokens.end() ? datagram : test::WithToken(datagram, token->second), from);
+      for (size_t i = before; i < sent.size();) {
+        if (std::optional<std::vector<uint8_t>> t = test::ChallengeTokenOf(sent[i]); t && sent_to[i] == from) {
+          tokens[from.ToString()] = std::move(*t);
+          sent.erase(sent.begin() + static_cast<ptrdiff_t>(i));
+          sent_to.erase(sent_to.begin() + static_cast<ptrdiff_t>(i));
+        } else {
+          ++i;
+        }
+      }
+      if (drops(DropReason::kUnproven) == unproven) return;  // served (perhaps with a renewed token)
+      ++challenges_answered;
+    }
+  }
+  // Exactly these bytes, as an attacker or an old client sends them.
+  void RawControl(std::vector<uint8_t> datagram, const net::Endpoint& from) {
     Datagram in{std::span<uint8_t>(datagram), from, now, false, 0};
     engine.OnDatagrams(std::span<Datagram>(&in, 1), control, now);
     Flush();
@@ -405,7 +436,7 @@ TEST(Engine, StatsRequestIsAnswered) {
   ASSERT_EQ(native::Inspect(h.sent.back()).kind, native::MessageKind::kStats);
   const StatsInfo stats = native::ReadStats(*fb::GetStats(h.sent.back().data()));
   EXPECT_EQ(stats.request_id, 77u);
-  EXPECT_EQ(stats.datagrams_in, 1u);
+  EXPECT_EQ(stats.datagrams_in, 1u + h.challenges_answered);
 }
 
 
@@ -772,6 +803,176 @@ TEST(Engine, AnUnknownSubscriptionActionIsDropped) {
   EXPECT_EQ(h.engine.subscriber_count(), 0u);
   EXPECT_TRUE(h.builds.empty());
   EXPECT_TRUE(Acks(h).empty());
+}
+
+// --- Address validation -----------------------------------------------------------------------------
+
+// What the engine sent to `to` since `from_index`, in bytes.
+size_t BytesSentTo(const Harness& h, const net::Endpoint& to, size_t from_index = 0) {
+  size_t n = 0;
+  for (size_t i = from_index; i < h.sent.size(); ++i) n += h.sent_to[i] == to ? h.sent[i].size() : 0;
+  return n;
+}
+
+TEST(Engine, AnUnprovenAddressGetsOnlyAChallengeAtMostThreeTimesItsRequest) {
+  Harness h;
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  std::mt19937 rng(11);
+  SubscriptionRequest big;
+  big.stream = "mocap";
+  big.request_id = 5;
+  big.target = test::RandomSkeleton(rng, 1024, true, "j");
+  flatbuffers::FlatBufferBuilder b;
+  native::BuildSubscription(b, big);
+  const std::vector<uint8_t> inline_skeleton = Bytes(b);
+  native::BuildStatsRequest(b, 3);
+  const std::vector<uint8_t> stats = Bytes(b);
+  b.Clear();
+  b.Finish(fb::CreateStatsRequest(b), fb::StatsRequestIdentifier());  // the smallest request there is
+  const std::vector<uint8_t> tiny_stats = Bytes(b);
+  struct Case {
+    const char* name;
+    std::vector<uint8_t> request;
+    bool answered;  // with a Challenge
+  };
+  const std::vector<Case> cases = {
+      {"subscribe by character", Subscribe("mocap", "humanik"), true},
+      {"subscribe with a 1024-joint skeleton", inline_skeleton, true},
+      {"heartbeat", Subscribe("mocap", "humanik", 1, SubscriptionAction::kHeartbeat), true},
+      {"unsubscribe", Subscribe("mocap", "humanik", 1, SubscriptionAction::kUnsubscribe), false},
+      {"stats request", stats, true},
+      {"the smallest stats request (an empty table)", tiny_stats, true},
+  };
+  uint16_t port = 42000;
+  for (const Case& c : cases) {
+    const net::Endpoint victim = net::Endpoint::LoopbackV4(port++);
+    const size_t before = h.sent.size(), unproven = h.drops(DropReason::kUnproven);
+    h.RawControl(c.request, victim);
+    EXPECT_EQ(h.drops(DropReason::kUnproven), unproven + 1) << c.name;
+    const size_t out = BytesSentTo(h, victim, before);
+    EXPECT_LE(out, 3 * c.request.size()) << c.name;
+    EXPECT_EQ(h.sent.size() - before, c.answered ? 1u : 0u) << c.name;
+    if (c.answered) {
+      EXPECT_TRUE(test::ChallengeTokenOf(h.sent.back()).has_value()) << c.name;
+    }
+  }
+  EXPECT_EQ(h.engine.subscriber_count(), 0u) << "nothing is subscribed before the address is proven";
+  EXPECT_TRUE(h.builds.empty()) << "and nothing is built";
+  const size_t before = h.sent.size();
+  h.Ingress({Frame("mocap", 1, std::vector<Quat>(cmu.size(), kIdentityQuat))});
+  EXPECT_EQ(h.sent.size(), before) << "no frame goes to an unproven address";
+}
+
+TEST(Engine, ATokenIsGoodOnlyForItsAddressAndPortAndForTwoPeriods) {
+  ServerConfig config = DefaultServerConfig();
+  config.token_period_ms = 1000;
+  Harness h(config);
+  h.Ingress({Announcement("mocap", Cmu())});
+  const net::Endpoint a = net::Endpoint::LoopbackV4(43000), same_host = net::Endpoint::LoopbackV4(43001),
+                      other_host = net::Endpoint::Parse("127.0.0.2:43000").value();
+  flatbuffers::FlatBufferBuilder b;
+  native::BuildStatsRequest(b, 1);
+  const std::vector<uint8_t> stats = Bytes(b);
+  h.RawControl(stats, a);
+  ASSERT_FALSE(h.sent.empty());
+  const std::vector<uint8_t> token = test::ChallengeTokenOf(h.sent.back()).value();
+  EXPECT_EQ(token.size(), AddressTokens::kSize);
+  const auto answer = [&](const net::Endpoint& from) {
+    h.RawControl(test::WithToken(stats, token), from);
+    return native::Inspect(h.sent.back()).kind;
+  };
+  EXPECT_EQ(answer(a), native::MessageKind::kStats);
+  EXPECT_EQ(answer(same_host), native::MessageKind::kChallenge) << "another port";
+  EXPECT_EQ(answer(other_host), native::MessageKind::kChallenge) << "another host";
+  std::vector<uint8_t> forged = token;
+  forged.back() ^= 1;
+  h.RawControl(test::WithToken(stats, forged), a);
+  EXPECT_EQ(native::Inspect(h.sent.back()).kind, native::MessageKind::kChallenge) << "a forged MAC";
+
+  // The next period: still served, and a fresh token follows the answer.
+  h.now += 1000 * kMs;
+  const size_t before = h.sent.size();
+  h.RawControl(test::WithToken(stats, token), a);
+  ASSERT_EQ(h.sent.size(), before + 2);
+  EXPECT_EQ(native::Inspect(h.sent[before]).kind, native::MessageKind::kStats);
+  const std::vector<uint8_t> renewed = test::ChallengeTokenOf(h.sent[before + 1]).value();
+  EXPECT_NE(renewed, token);
+  // Two periods on, the old token is no good, the renewed one is.
+  h.now += 1000 * kMs;
+  EXPECT_EQ(answer(a), native::MessageKind::kChallenge);
+  h.RawControl(test::WithToken(stats, renewed), a);
+  EXPECT_EQ(native::Inspect(h.sent[h.sent.size() - 2]).kind, native::MessageKind::kStats);
+
+  // A server run of its own has a key of its own: this server's tokens mean nothing there.
+  Harness other(config);
+  other.RawControl(test::WithToken(stats, renewed), a);
+  EXPECT_EQ(native::Inspect(other.sent.back()).kind, native::MessageKind::kChallenge);
+}
+
+TEST(Engine, AProvenSubscriberIsServedAndItsHeartbeatsNeedTheToken) {
+  Harness h;
+  h.Ingress({Announcement("mocap", Cmu())});
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  EXPECT_EQ(h.challenges_answered, 1u);
+  h.RunBuilds();
+  ASSERT_EQ(Acks(h).size(), 1u);
+  EXPECT_EQ(Acks(h)[0].status, AckStatus::kOk);
+  // A forged heartbeat (no token) does not keep the subscription alive; the client's own do.
+  const std::vector<uint8_t> heartbeat = Subscribe("mocap", "humanik", 1, SubscriptionAction::kHeartbeat);
+  for (int i = 0; i < 6; ++i) {
+    h.now += 1000 * kMs;
+    h.RawControl(heartbeat, h.client);
+    h.engine.Tick(h.now);
+  }
+  EXPECT_EQ(h.engine.subscriber_count(), 0u) << "expired: forged heartbeats do not count";
+  // A forged Unsubscribe does not end a real subscription.
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  ASSERT_EQ(h.engine.subscriber_count(), 1u);
+  h.RawControl(Subscribe("mocap", "humanik", 1, SubscriptionAction::kUnsubscribe), h.client);
+  EXPECT_EQ(h.engine.subscriber_count(), 1u);
+  h.Control(Subscribe("mocap", "humanik", 1, SubscriptionAction::kUnsubscribe), h.client);
+  EXPECT_EQ(h.engine.subscriber_count(), 0u);
+}
+
+TEST(Engine, AFloodOfForgedSubscribesBuildsNothingAndReflectsAtMostThreeTimesIt) {
+  Harness h;
+  h.Ingress({Announcement("mocap", Cmu())});
+  std::mt19937 rng(5);
+  SubscriptionRequest r;
+  r.stream = "mocap";
+  r.target = test::RandomSkeleton(rng, 1024, true, "j");
+  flatbuffers::FlatBufferBuilder b;
+  size_t in = 0;
+  const size_t before = h.sent.size();
+  for (uint32_t i = 0; i < 1100; ++i) {
+    r.request_id = i + 1;
+    native::BuildSubscription(b, r);
+    // Forged sources: 11 hosts, 100 ports each, as a spoofer on the same network could send.
+    const net::Endpoint from = net::Endpoint::Parse("127.0.1." + std::to_string(1 + i % 11) + ":" + std::to_string(20000 + i)).value();
+    h.RawControl(Bytes(b), from);
+    in += b.GetSize();
+  }
+  size_t out = 0;
+  for (size_t i = before; i < h.sent.size(); ++i) out += h.sent[i].size();
+  EXPECT_TRUE(h.builds.empty());
+  EXPECT_EQ(h.engine.subscriber_count(), 0u);
+  EXPECT_EQ(h.drops(DropReason::kUnproven), 1100u);
+  EXPECT_LE(out, 3 * in);
+  EXPECT_LE(out, in / 100) << "challenges are small next to 1024-joint requests";
+}
+
+TEST(Engine, WithoutAddressValidationRequestsAreServedAtOnce) {
+  ServerConfig config = DefaultServerConfig();
+  config.validate_addresses = false;
+  Harness h(config);
+  h.Ingress({Announcement("mocap", Cmu())});
+  h.RawControl(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  ASSERT_EQ(Acks(h).size(), 1u);
+  EXPECT_EQ(Acks(h)[0].status, AckStatus::kOk);
+  EXPECT_EQ(h.drops(DropReason::kUnproven), 0u);
 }
 
 }  // namespace

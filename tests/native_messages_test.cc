@@ -104,6 +104,7 @@ void ReadEverything(std::span<const uint8_t> d, MessageKind kind) {
     }
     case MessageKind::kStatsRequest: (void)fb::GetStatsRequest(d.data())->request_id(); break;
     case MessageKind::kStats: (void)ReadStats(*fb::GetStats(d.data())); break;
+    case MessageKind::kChallenge: EXPECT_LE(ChallengeToken(*fb::GetChallenge(d.data())).size(), d.size()); break;
     case MessageKind::kUnknown: ADD_FAILURE() << "an unknown message was accepted"; break;
   }
 }
@@ -120,6 +121,7 @@ bool GeneratedVerifierAccepts(std::span<const uint8_t> d, MessageKind kind) {
     case MessageKind::kTargetFrame: return fb::VerifyTargetFrameBuffer(v);
     case MessageKind::kStatsRequest: return fb::VerifyStatsRequestBuffer(v);
     case MessageKind::kStats: return fb::VerifyStatsBuffer(v);
+    case MessageKind::kChallenge: return fb::VerifyChallengeBuffer(v);
     case MessageKind::kUnknown: return false;
   }
   return false;
@@ -134,6 +136,7 @@ const char* IdentifierOf(MessageKind kind) {
     case MessageKind::kTargetFrame: return "AMTF";
     case MessageKind::kStatsRequest: return "AMSQ";
     case MessageKind::kStats: return "AMST";
+    case MessageKind::kChallenge: return "AMCH";
     case MessageKind::kUnknown: return nullptr;
   }
   return nullptr;
@@ -218,6 +221,7 @@ SubscriptionRequest TestSubscription() {
   r.align_rest_pose = false;
   r.root_scale = 1.5f;
   r.target_axes = AxisConvention{Axis::kPosY, Axis::kPosZ, Handedness::kLeft, 1.0};
+  r.token = {9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 1, 2, 3, 4, 5, 6};
   return r;
 }
 
@@ -271,9 +275,17 @@ Buffer StatsBytes() {
   return Copy(b);
 }
 
+const std::vector<uint8_t> kToken = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16};
+
 Buffer StatsRequestBytes() {
   flatbuffers::FlatBufferBuilder b;
-  BuildStatsRequest(b, 0xabcdef);
+  BuildStatsRequest(b, 0xabcdef, kToken);
+  return Copy(b);
+}
+
+Buffer ChallengeBytes() {
+  flatbuffers::FlatBufferBuilder b;
+  BuildChallenge(b, 0x1234, kToken);
   return Copy(b);
 }
 
@@ -300,7 +312,8 @@ std::vector<Sample> AllSamples() {
           {"SubscriptionAck", MessageKind::kSubscriptionAck, AckBytes()},
           {"TargetFrame", MessageKind::kTargetFrame, TargetFrameBytes(true)},
           {"StatsRequest", MessageKind::kStatsRequest, StatsRequestBytes()},
-          {"Stats", MessageKind::kStats, StatsBytes()}};
+          {"Stats", MessageKind::kStats, StatsBytes()},
+          {"Challenge", MessageKind::kChallenge, ChallengeBytes()}};
 }
 
 // --- Round trips ------------------------------------------------------------------------------------
@@ -415,6 +428,7 @@ TEST(WireRoundTrip, SubscriptionWithInlineSkeletonMapPresetAndOptions) {
   EXPECT_EQ(r->root_scale, 1.5f);
   ASSERT_TRUE(r->target_axes.has_value());
   EXPECT_EQ(*r->target_axes, *want.target_axes);
+  EXPECT_EQ(r->token, want.token);
 }
 
 TEST(WireRoundTrip, SubscriptionByRigNameKeepsDefaults) {
@@ -436,6 +450,7 @@ TEST(WireRoundTrip, SubscriptionByRigNameKeepsDefaults) {
   EXPECT_TRUE(r->align_rest_pose);
   EXPECT_EQ(r->root_scale, 0.0f);
   EXPECT_FALSE(r->target_axes.has_value());
+  EXPECT_TRUE(r->token.empty());
 }
 
 TEST(WireRoundTrip, SubscriptionWithoutOptionsTableUsesSchemaDefaults) {
@@ -499,6 +514,20 @@ TEST(WireRoundTrip, StatsRequest) {
   ASSERT_EQ(in.kind, MessageKind::kStatsRequest);
   ASSERT_EQ(in.drop, DropReason::kNone);
   EXPECT_EQ(fb::GetStatsRequest(bytes.data())->request_id(), 0xabcdefu);
+  const auto* token = fb::GetStatsRequest(bytes.data())->token();
+  ASSERT_NE(token, nullptr);
+  EXPECT_EQ(std::vector<uint8_t>(token->begin(), token->end()), kToken);
+}
+
+TEST(WireRoundTrip, Challenge) {
+  const Buffer bytes = ChallengeBytes();
+  const Inspection in = InspectBytes(bytes);
+  ASSERT_EQ(in.kind, MessageKind::kChallenge);
+  ASSERT_EQ(in.drop, DropReason::kNone);
+  const fb::Challenge& c = *fb::GetChallenge(bytes.data());
+  EXPECT_EQ(c.request_id(), 0x1234u);
+  const std::span<const uint8_t> token = ChallengeToken(c);
+  EXPECT_EQ(std::vector<uint8_t>(token.begin(), token.end()), kToken);
 }
 
 TEST(WireRoundTrip, Stats) {

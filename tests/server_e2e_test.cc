@@ -5,6 +5,7 @@
 // frames equal to the offline retarget of the same input.
 #include <poll.h>
 
+#include <optional>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -173,6 +174,39 @@ TEST(ServerEndToEnd, PendingSubscriptionCompletesWhenTheSourceAnnounces) {
   subscribing.join();
   ASSERT_TRUE(sub->ok()) << sub->message();
   EXPECT_EQ((*sub)->ack().status, AckStatus::kOk);
+}
+
+// The server restarts on the same ports: the subscriber's token and subscription mean nothing to the
+// new one, and the subscriber subscribes again by itself (client/session.h), so frames flow again.
+TEST(ServerEndToEnd, ASubscriberSubscribesAgainAfterTheServerRestarts) {
+  server::ServerConfig config = server::DefaultServerConfig();
+  config.heartbeat_interval_ms = 50;
+  std::optional<RunningServer> server(std::in_place, config);
+  const std::string ingress = server->ingress().ToString(), subscribers = server->subscribers().ToString();
+  const Skeleton cmu = Builtin("cmu.bvh");
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  const auto stream_for = [&](std::chrono::milliseconds how_long) {
+    Result<client::Sender> sender = client::Sender::Open(server->ingress(), "mocap");
+    ASSERT_TRUE(sender.ok()) << sender.message();
+    ASSERT_TRUE(sender->Announce(cmu).ok());
+    for (auto until = std::chrono::steady_clock::now() + how_long; std::chrono::steady_clock::now() < until;) {
+      (void)sender->SendFrame(pose, Vec3(0, 90, 0), 0);  // a refusal while the server is down is expected
+      std::this_thread::sleep_for(5ms);
+    }
+  };
+  stream_for(50ms);
+  Result<client::Subscriber> sub = SubscribeTo(*server, "mocap", "humanik");
+  ASSERT_TRUE(sub.ok()) << sub.message();
+  stream_for(100ms);
+  const uint64_t before = sub->counters().frames;
+  EXPECT_GT(before, 0u);
+
+  server.reset();
+  std::this_thread::sleep_for(200ms);  // heartbeats go unanswered
+  server.emplace(config, std::vector<std::string>{ingress}, std::vector<std::string>{subscribers});
+  stream_for(1500ms);
+  EXPECT_GT(sub->counters().frames, before + 50) << "frames from the new server";
+  EXPECT_EQ(sub->ack().status, AckStatus::kOk);
 }
 
 TEST(ServerEndToEnd, UnknownRigIsRefusedWithAMessageAPersonCanActOn) {

@@ -338,7 +338,7 @@ TEST(ToolsEndToEnd, RecordingFailsClearlyWithoutAServerOrWithARefusal) {
     const RecordReport report = recorder->Run();
     EXPECT_TRUE(Contains(report.failure, "refused by the server: ")) << report.failure;
     EXPECT_TRUE(Contains(report.failure, "no-such-rig")) << report.failure;
-    EXPECT_EQ(report.records, 1u);  // the Error ack itself is recorded
+    EXPECT_EQ(report.records, 2u);  // the Challenge and the Error ack are recorded too
   }
   std::remove(path.c_str());
 }

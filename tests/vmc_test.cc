@@ -15,6 +15,7 @@
 #include "engine/engine.h"
 #include "io/formats.h"
 #include "kernel/retarget_job.h"
+#include "native_client.h"
 #include "oracle.h"
 #include "protocols/native/decoder.h"
 #include "protocols/native/messages.h"
@@ -469,10 +470,22 @@ struct Harness {
     engine.FinishSend(ok);
   }
   void Run(IngressDecoder& decoder, std::vector<std::vector<uint8_t>> datagrams, uint16_t port = 40000) {
+    const size_t before = sent.size();
     std::vector<Datagram> batch;
     for (auto& d : datagrams) batch.push_back({d, net::Endpoint::LoopbackV4(port), 2, false, 0});
     engine.OnDatagrams(batch, decoder, 2);
     Flush();
+    // Control requests, as a client sends them: a Challenge is answered with the request again.
+    std::optional<std::vector<uint8_t>> token;
+    for (size_t i = before; i < sent.size(); ++i) {
+      if (!token) token = test::ChallengeTokenOf(sent[i]);
+    }
+    if (token && decoder.serves_subscribers()) {
+      sent.resize(before);
+      sent_to.resize(before);
+      for (auto& d : datagrams) d = test::WithToken(d, *token);
+      return Run(decoder, std::move(datagrams), port);
+    }
     while (!builds.empty()) {
       builds.front()->Run();
       engine.CompleteBuild(std::move(builds.front()));

@@ -18,6 +18,7 @@
 #include <thread>
 #include <utility>
 
+#include "client/session.h"
 #include "protocols/sequence.h"
 
 namespace animera::client {
@@ -32,12 +33,6 @@ constexpr int kStatsSends = 3;
 constexpr size_t kStatsRepliesKept = 8;
 
 std::string Ms(std::chrono::milliseconds d) { return std::to_string(d.count()) + " ms"; }
-
-int PollMs(Clock::time_point now, Clock::time_point until) {
-  if (until <= now) return 0;
-  const auto ms = std::chrono::ceil<std::chrono::milliseconds>(until - now).count();
-  return static_cast<int>(std::min<decltype(ms)>(ms, INT_MAX));
-}
 
 void CpuRelax() {
 #if defined(__x86_64__) || defined(__i386__)
@@ -151,9 +146,10 @@ struct Subscriber::Core {
   net::UdpSocket socket;
   net::ReceiveBatch batch{kReceiveSlots, net::ReceiveBatch::kDefaultSlotCapacity};
   int wake_fd = -1;  // an eventfd: the destructor's wake-up for the receive thread
-  std::chrono::milliseconds heartbeat_interval{1000};
-  std::vector<uint8_t> subscribe_bytes, heartbeat_bytes, unsubscribe_bytes;
-  bool acknowledged = false;  // an Ok or Pending ack arrived: the server holds a subscription to end
+  // Touched only by whoever receives: Subscribe's caller, then the receive thread (and the destructor
+  // after it stopped).
+  std::optional<SubscriptionSession> session;
+  std::atomic<int64_t> heartbeat_interval_ms{1000};
   std::thread thread;
   std::atomic<bool> stop{false};
 
@@ -173,6 +169,8 @@ struct Subscriber::Core {
   std::mutex stats_mutex;
   std::condition_variable stats_cv;
   std::vector<StatsInfo> stats_replies;
+  std::vector<uint8_t> stats_token;  // the session's token, for stats requests from other threads
+  std::atomic<uint64_t> stats_token_changes{0};
   std::atomic<uint64_t> next_stats_id{1};
 
   std::atomic<uint64_t> datagrams{0}, frames{0}, acks{0}, stats{0}, heartbeats_sent{0}, send_failures{0},
@@ -217,11 +215,15 @@ struct Subscriber::Core {
     if (inspection.drop != DropReason::kNone) return Drop(inspection.drop);
     switch (inspection.kind) {
       case native::MessageKind::kTargetFrame:
+        session->OnHeard(d.receive_time_ns);
         return HandleFrame(*flatbuffers::GetRoot<fb::TargetFrame>(d.bytes.data()), d.receive_time_ns);
       case native::MessageKind::kSubscriptionAck:
-        return HandleAck(*flatbuffers::GetRoot<fb::SubscriptionAck>(d.bytes.data()));
+        return HandleAck(*flatbuffers::GetRoot<fb::SubscriptionAck>(d.bytes.data()), d.receive_time_ns);
       case native::MessageKind::kStats:
+        session->OnHeard(d.receive_time_ns);
         return HandleStats(*flatbuffers::GetRoot<fb::Stats>(d.bytes.data()));
+      case native::MessageKind::kChallenge:
+        return HandleChallenge(*flatbuffers::GetRoot<fb::Challenge>(d.bytes.data()), d.receive_time_ns);
       default:
         return Drop(DropReason::kWrongPort);
     }
@@ -265,16 +267,46 @@ struct Subscriber::Core {
   }
 
 
-  void HandleAck(const fb::SubscriptionAck& message) {
-    if (message.request_id() != request_id ||
-        (message.stream() != nullptr && message.stream()->size() != 0 && message.stream()->string_view() != stream)) {
-      return Drop(DropReason::kUnknownSubscription);
-    }
+  void HandleAck(const fb::SubscriptionAck& message, uint64_t receive_ns) {
     AckInfo ack = native::ReadSubscriptionAck(message);
+    if (!session->OnAck(ack, receive_ns)) return Drop(DropReason::kUnknownSubscription);
     acks.fetch_add(1, std::memory_order_relaxed);
-    if (ack.status != AckStatus::kError) acknowledged = true;
+    if (ack.heartbeat_interval_ms > 0) heartbeat_interval_ms.store(static_cast<int64_t>(session->heartbeat_interval_ns() / 1'000'000));
     std::lock_guard lock(ack_mutex);
     latest_ack = std::move(ack);
+  }
+
+  void HandleChallenge(const fb::Challenge& message, uint64_t receive_ns) {
+    const std::span<const uint8_t> token = native::ChallengeToken(message);
+    if (!session->OnChallenge(message.request_id(), token, receive_ns)) {
+      // A stats request's: the token is this socket's all the same.
+      if (message.request_id() == 0 || message.request_id() >= next_stats_id.load(std::memory_order_relaxed)) {
+        return Drop(DropReason::kUnknownSubscription);
+      }
+      session->AdoptToken(token);
+    }
+    {
+      std::lock_guard lock(stats_mutex);
+      stats_token.assign(session->token().begin(), session->token().end());
+      stats_token_changes.fetch_add(1, std::memory_order_relaxed);
+    }
+    stats_cv.notify_all();
+  }
+
+  // Sends whatever the session has due now.
+  void SendDue(uint64_t now_ns) {
+    for (;;) {
+      const SubscriptionSession::Outgoing out = session->Next(now_ns);
+      if (out.bytes.empty()) return;
+      if (SendControl(out.bytes) && out.kind == SubscriptionSession::Kind::kHeartbeat) {
+        heartbeats_sent.fetch_add(1, std::memory_order_relaxed);
+      }
+    }
+  }
+
+  static int PollMsUntil(uint64_t now_ns, uint64_t until_ns) {
+    if (until_ns <= now_ns) return 0;
+    return static_cast<int>(std::min<uint64_t>((until_ns - now_ns + 999'999) / 1'000'000, INT_MAX));
   }
 
   void HandleStats(const fb::Stats& message) {
@@ -289,18 +321,13 @@ struct Subscriber::Core {
     stats_cv.notify_all();
   }
 
+  // Heartbeats, and subscribing again whenever the server forgets us (session.h).
   void Run() {
-    Clock::time_point next_heartbeat = Clock::now() + heartbeat_interval;
     while (!stop.load(std::memory_order_acquire)) {
-      Clock::time_point now = Clock::now();
-      if (now >= next_heartbeat) {
-        if (SendControl(heartbeat_bytes)) heartbeats_sent.fetch_add(1, std::memory_order_relaxed);
-        next_heartbeat += heartbeat_interval;
-        // After a stall, resume the rhythm from now instead of sending a burst.
-        if (next_heartbeat <= now) next_heartbeat = now + heartbeat_interval;
-      }
+      const uint64_t now = net::MonotonicNowNs();
+      SendDue(now);
       pollfd fds[2] = {{socket.fd(), POLLIN, 0}, {wake_fd, POLLIN, 0}};
-      ::poll(fds, 2, PollMs(now, next_heartbeat));
+      ::poll(fds, 2, PollMsUntil(now, session->next_wake_ns()));
       if (fds[1].revents != 0) break;
       if (fds[0].revents != 0) Drain();
     }
@@ -315,9 +342,8 @@ struct Subscriber::Core {
       }
       thread.join();
     }
-    if (acknowledged) {
-      SendControl(unsubscribe_bytes);
-      acknowledged = false;
+    if (session) {
+      if (const std::span<const uint8_t> bye = session->Unsubscribe(); !bye.empty()) SendControl(bye);
     }
   }
 };
@@ -343,64 +369,35 @@ Result<Subscriber> Subscriber::Subscribe(const net::Endpoint& server, Subscripti
   core->wake_fd = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
   if (core->wake_fd < 0) return MakeError(where + ": eventfd: " + net::ErrnoText(errno));
 
-  Result<native::SubscriptionDatagrams> datagrams = native::BuildSubscriptionDatagrams(std::move(request), where);
-  if (!datagrams) return datagrams.error();
-  core->request_id = datagrams->request_id;
-  core->subscribe_bytes = std::move(datagrams->subscribe);
-  core->heartbeat_bytes = std::move(datagrams->heartbeat);
-  core->unsubscribe_bytes = std::move(datagrams->unsubscribe);
+  SessionOptions session_options;
+  session_options.ack_timeout_ns = static_cast<uint64_t>(std::max<int64_t>(1, options.ack_timeout.count())) * 1'000'000;
+  session_options.attempts = options.send_attempts;
+  session_options.heartbeat_interval_ns = static_cast<uint64_t>(std::max<int64_t>(0, options.heartbeat_interval.count())) * 1'000'000;
+  session_options.silence_ns = static_cast<uint64_t>(std::max<int64_t>(1, options.silence.count())) * 1'000'000;
+  const uint64_t start = net::MonotonicNowNs();
+  Result<SubscriptionSession> session = SubscriptionSession::Create(std::move(request), where, session_options, start);
+  if (!session) return session.error();
+  core->session.emplace(std::move(*session));
+  core->request_id = core->session->request_id();
 
-  const auto interval_for = [&](const AckInfo& ack) {
-    if (options.heartbeat_interval.count() > 0) return options.heartbeat_interval;
-    if (ack.heartbeat_interval_ms > 0) return std::chrono::milliseconds(ack.heartbeat_interval_ms);
-    return std::chrono::milliseconds(1000);
-  };
-
-  const Clock::time_point start = Clock::now();
-  const Clock::time_point deadline = start + options.ack_timeout;
-  const int max_sends = std::max(1, options.send_attempts);
-  const auto spacing = std::chrono::duration_cast<Clock::duration>(options.ack_timeout) / max_sends;
-  int sends = 0;
-  Clock::time_point next_send = start;
-  std::optional<Clock::time_point> next_heartbeat;  // set while the server says Pending
+  // Until Ok: the session resends, answers challenges and heartbeats a pending subscription; frames
+  // arriving meanwhile are kept.
+  const uint64_t deadline = start + session_options.ack_timeout_ns;
   for (;;) {
-    const std::optional<AckInfo> ack = core->LatestAck();
-    const Clock::time_point now = Clock::now();
-    if (ack && ack->status == AckStatus::kOk) {
-      core->heartbeat_interval = interval_for(*ack);
-      break;
+    const uint64_t now = net::MonotonicNowNs();
+    core->SendDue(now);
+    const SubscriptionSession& s = *core->session;
+    if (s.state() == SubscriptionSession::State::kActive) break;
+    if (s.state() == SubscriptionSession::State::kFailed) return MakeError(s.failure());
+    if (now >= deadline && s.state() == SubscriptionSession::State::kPending) {
+      return MakeError(where + ": still pending after " + Ms(options.ack_timeout) +
+                       " (the stream has not announced its skeleton): " + s.ack()->message);
     }
-    if (ack && ack->status == AckStatus::kError) return MakeError(where + ": refused by the server: " + ack->message);
-    const bool pending = ack.has_value();
-    if (now >= deadline) {
-      if (pending) {
-        return MakeError(where + ": still pending after " + Ms(options.ack_timeout) +
-                         " (the stream has not announced its skeleton): " + ack->message);
-      }
-      return MakeError(where + ": no answer within " + Ms(options.ack_timeout) + " (" + std::to_string(sends) +
-                       " attempts); is the server running, and is this its subscriber port?");
-    }
-    // Resend only while the server has said nothing: once it answered Pending it knows us, and heartbeats
-    // keep that pending subscription alive.
-    if (!pending && sends < max_sends && now >= next_send) {
-      if (const int rc = core->socket.SendTo(core->subscribe_bytes, server); rc < 0) {
-        return MakeError(where + ": send: " + net::ErrnoText(rc));
-      }
-      ++sends;
-      next_send += spacing;
-    }
-    if (pending && !next_heartbeat) next_heartbeat = now + interval_for(*ack);
-    if (next_heartbeat && now >= *next_heartbeat) {
-      if (core->SendControl(core->heartbeat_bytes)) core->heartbeats_sent.fetch_add(1, std::memory_order_relaxed);
-      *next_heartbeat += interval_for(*ack);
-    }
-    Clock::time_point wake = deadline;
-    if (!pending && sends < max_sends) wake = std::min(wake, next_send);
-    if (next_heartbeat) wake = std::min(wake, *next_heartbeat);
     pollfd fd{core->socket.fd(), POLLIN, 0};
-    ::poll(&fd, 1, PollMs(now, wake));
+    ::poll(&fd, 1, Core::PollMsUntil(now, std::min(deadline, s.next_wake_ns())));
     core->Drain();
   }
+  core->heartbeat_interval_ms.store(static_cast<int64_t>(core->session->heartbeat_interval_ns() / 1'000'000));
 
   Core* running = core.get();
   core->thread = std::thread([running] { running->Run(); });
@@ -450,11 +447,11 @@ Result<StatsInfo> Subscriber::RequestStats(std::chrono::milliseconds timeout) {
   Core& c = *core_;
   const uint64_t id = c.next_stats_id.fetch_add(1, std::memory_order_relaxed);
   flatbuffers::FlatBufferBuilder builder;
-  native::BuildStatsRequest(builder, id);
   const Clock::time_point start = Clock::now(), deadline = start + timeout;
   const auto spacing = std::chrono::duration_cast<Clock::duration>(timeout) / kStatsSends;
   Clock::time_point next_send = start;
   int sends = 0;
+  uint64_t token_changes = ~uint64_t{0};  // the request is built again with each new token
   std::unique_lock lock(c.stats_mutex);
   for (;;) {
     const auto found = std::find_if(c.stats_replies.begin(), c.stats_replies.end(),
@@ -469,12 +466,19 @@ Result<StatsInfo> Subscriber::RequestStats(std::chrono::milliseconds timeout) {
       return MakeError("stats request to " + c.server.ToString() + ": no reply within " + Ms(timeout) + " (" +
                        std::to_string(sends) + " attempts)");
     }
-    if (sends < kStatsSends && now >= next_send) {
+    // A new token (a Challenge answered this request, or the session's was renewed): send at once.
+    const uint64_t changes = c.stats_token_changes.load(std::memory_order_relaxed);
+    const bool new_token = changes != token_changes;
+    if (new_token) {
+      token_changes = changes;
+      native::BuildStatsRequest(builder, id, c.stats_token);
+    }
+    if ((sends < kStatsSends && now >= next_send) || (new_token && sends > 0)) {
       lock.unlock();
       c.SendControl(native::Bytes(builder));
       lock.lock();
       ++sends;
-      next_send += spacing;
+      next_send = now + spacing;
       continue;
     }
     c.stats_cv.wait_until(lock, sends < kStatsSends ? std::min(deadline, next_send) : deadline);
@@ -504,6 +508,8 @@ const net::Endpoint& Subscriber::server() const { return core_->server; }
 net::Endpoint Subscriber::local_endpoint() const { return core_->socket.LocalEndpoint(); }
 const std::string& Subscriber::stream() const { return core_->stream; }
 uint64_t Subscriber::request_id() const { return core_->request_id; }
-std::chrono::milliseconds Subscriber::heartbeat_interval() const { return core_->heartbeat_interval; }
+std::chrono::milliseconds Subscriber::heartbeat_interval() const {
+  return std::chrono::milliseconds(core_->heartbeat_interval_ms.load(std::memory_order_relaxed));
+}
 
 }  // namespace animera::client

@@ -2,7 +2,9 @@
 //
 // The client side of a subscription, for engines and tools: subscribes to one stream on the server's
 // subscriber port (native::kDefaultSubscriberPort), then a background thread receives the TargetFrames,
-// keeps the newest, and sends the heartbeats that keep the subscription alive.
+// keeps the newest, and sends the heartbeats that keep the subscription alive. The conversation is a
+// SubscriptionSession (client/session.h): challenges answered, and a subscription the server forgot (it
+// restarted) or that went silent subscribed again.
 //
 // Threads: Latest() may be called from any number of threads at once and takes no lock: the receive
 // thread publishes each kept frame into preallocated storage under a sequence lock (std::atomic only),
@@ -52,6 +54,8 @@ struct SubscriberOptions {
   int send_attempts = 4;
   // 0: the ack's heartbeat_interval_ms, or 1 s when it gives none.
   std::chrono::milliseconds heartbeat_interval{0};
+  // Nothing from the server for this long (no frame, no ack) while subscribed: subscribe again.
+  std::chrono::milliseconds silence{10'000};
   net::SocketOptions socket{.receive_buffer_bytes = 1 << 20};
 };
 
@@ -78,7 +82,8 @@ class Subscriber {
   // sequence a duplicate, a lower one stale.
 
   // Binds an ephemeral UDP port of the server's family, sends `request` (action forced to Subscribe;
-  // request_id 0 is replaced by a random one) and waits for the server's acknowledgement:
+  // request_id 0 is replaced by a random one) and waits for the server's acknowledgement (a Challenge
+  // on the way is answered at once):
   //   - Ok: returns, with the ack readable through ack(), and starts the receive thread;
   //   - Error: fails with the server's message;
   //   - Pending (the stream has not announced its skeleton): keeps waiting, sending heartbeats, for the

@@ -1,4 +1,7 @@
 # SPDX-License-Identifier: MIT
 # The engine: poses in, retargeted frames out, in no protocol's terms. No sockets, no event loop.
-add_library(animera_engine STATIC engine.cc)
-target_link_libraries(animera_engine PUBLIC animera_protocols)
+# libsodium: the keyed MAC of address tokens (address_tokens.h).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+add_library(animera_engine STATIC engine.cc address_tokens.cc)
+target_link_libraries(animera_engine PUBLIC animera_protocols PRIVATE PkgConfig::SODIUM)

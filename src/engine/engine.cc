@@ -79,6 +79,12 @@ namespace {
 
 // Longer error messages are cut: an error that quotes a whole joint map must still fit an ack.
 constexpr size_t kMaxAckMessage = 4096;
+// What an address that has not proven itself may get back, as a multiple of what it sent.
+constexpr size_t kMaxAmplification = 3;
+
+std::unique_ptr<AddressTokens> MakeTokens(const EngineConfig& config) {
+  return std::make_unique<AddressTokens>(uint64_t{config.token_period_ms} * 1'000'000);
+}
 
 // Frame slots per output: one when only the newest frame of a batch is published, a ring when every
 // frame is (several may then wait in outgoing() at once).
@@ -117,7 +123,7 @@ void RetargetBuild::Run() {
 }
 
 Engine::Engine(EngineConfig config, BuildQueue queue, uint64_t now_ns)
-    : config_(std::move(config)), queue_(std::move(queue)), started_ns_(now_ns) {
+    : config_(std::move(config)), queue_(std::move(queue)), started_ns_(now_ns), tokens_(MakeTokens(config_)) {
   // Sized once for the most the configuration allows, so the frame path never grows them; a batch that
   // needs more is sent in parts (SetFlush).
   touched_.reserve(64);
@@ -514,6 +520,27 @@ bool Engine::AllowRequest(const net::Endpoint& from, uint64_t now_ns) {
 }
 
 void Engine::OnControl(const ControlRequest& request, const Datagram& from) {
+  if (!config_.validate_addresses) return Serve(request, from);
+  const AddressTokens::Verdict verdict = tokens_->Check(request.token, from.from, now_ns_);
+  if (verdict == AddressTokens::Verdict::kInvalid) return Challenge(request, from, true);
+  Serve(request, from);
+  // Proven, with a token near its end: the next one comes with the answer.
+  if (verdict == AddressTokens::Verdict::kRenew) Challenge(request, from, false);
+}
+
+void Engine::Challenge(const ControlRequest& request, const Datagram& from, bool count_drop) {
+  if (count_drop) Drop(DropReason::kUnproven);
+  // An Unsubscribe needs no answer. A Heartbeat gets one, so that a client whose token the server no
+  // longer takes (it restarted) learns it at once.
+  if (request.kind == ControlRequest::Kind::kUnsubscribe || !AllowRequest(from.from, now_ns_)) return;
+  const AddressTokens::Token token = tokens_->Issue(from.from, now_ns_);
+  std::vector<uint8_t> bytes;
+  request.replies->EncodeChallenge(request.request_id, token, bytes);
+  if (count_drop && bytes.size() > kMaxAmplification * from.bytes.size()) return;
+  Reply(from.from, from.socket, std::move(bytes));
+}
+
+void Engine::Serve(const ControlRequest& request, const Datagram& from) {
   using Kind = ControlRequest::Kind;
   if (request.kind == Kind::kStats) return OnStatsRequest(request, from);
   if (request.kind == Kind::kSubscribe) return OnSubscribe(request, from);
@@ -821,6 +848,8 @@ void Engine::Reconfigure(EngineConfig config, uint64_t now_ns) {
   }
   for (Subscription* s : removed) Remove(*s);
   const bool slots_changed = SlotsFor(config) != SlotsFor(config_);
+  // A new period is a new key: tokens issued under the old one are challenged again.
+  if (config.token_period_ms != config_.token_period_ms) tokens_ = MakeTokens(config);
   const EngineConfig previous = std::exchange(config_, std::move(config));
   outgoing_.reserve(8 * (size_t{config_.max_subscriptions} + 64));
   sending_.reserve(outgoing_.capacity());

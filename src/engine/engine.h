@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "base/latency_histogram.h"
+#include "engine/address_tokens.h"
 #include "engine/engine_config.h"
 #include "net/endpoint.h"
 #include "protocols/control.h"
@@ -146,6 +147,10 @@ class Engine : private IngressSink {
   void PushFrame(Output& output, size_t slot, std::span<const std::span<const uint8_t>> datagrams, const net::Endpoint& to,
                  uint8_t socket, uint64_t receive_ns);
   void Flush(Output* current, size_t slot);
+  void Serve(const ControlRequest& request, const Datagram& from);
+  // Answers a request from an unproven address with a Challenge, when that is small enough and the
+  // host's request budget allows (the address may be forged: this is all a forger can make us send).
+  void Challenge(const ControlRequest& request, const Datagram& from, bool count_drop);
   void OnSubscribe(const ControlRequest& request, const Datagram& from);
   void OnStatsRequest(const ControlRequest& request, const Datagram& from);
   Stream& StreamNamed(std::string_view name);
@@ -221,6 +226,7 @@ class Engine : private IngressSink {
     uint32_t count = 0;
   };
   std::unordered_map<net::Endpoint, RequestBudget> budgets_;
+  std::unique_ptr<AddressTokens> tokens_;  // a key per server run (and per token period)
   EngineStats stats_;
 };
 

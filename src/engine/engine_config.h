@@ -55,6 +55,13 @@ struct EngineConfig {
   // it (or sent its first frame); others may take it over only once it is stale, or at any time when
   // listed in `takeover`.
   std::vector<net::AddressRange> allow_sources, allow_subscribers, takeover;
+
+  // Address validation (engine/address_tokens.h): a control request is served only when it carries a
+  // token the server sent to its address and port; any other gets at most a Challenge three times its
+  // size. Off: every request is served as it comes, for clients older than protocol 0.3 on a network
+  // where source addresses cannot be forged.
+  bool validate_addresses = true;
+  uint32_t token_period_ms = 30'000;  // a token is valid for one to two periods
 };
 
 }  // namespace animera::engine

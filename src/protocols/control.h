@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -37,6 +38,7 @@ struct SubscriptionRequest {
   bool align_rest_pose = true;
   float root_scale = 0.0f;                    // 0: hip height ratio
   std::optional<AxisConvention> target_axes;
+  std::vector<uint8_t> token;                 // the server's address token (a Challenge's), or empty
 };
 
 struct AckInfo {
@@ -79,6 +81,8 @@ class ControlEncoder {
   // Each replaces `out` with one datagram.
   virtual void EncodeAck(const AckInfo& ack, std::vector<uint8_t>& out) const = 0;
   virtual void EncodeStats(const StatsInfo& stats, std::vector<uint8_t>& out) const = 0;
+  // Asks the client at an unproven address to send request `request_id` again carrying `token`.
+  virtual void EncodeChallenge(uint64_t request_id, std::span<const uint8_t> token, std::vector<uint8_t>& out) const = 0;
 };
 
 }  // namespace animera

@@ -53,6 +53,7 @@ enum class DropReason : uint8_t {
   kForeignSource,          // a frame or announcement for a live stream another host owns
   kStreamLimit,            // an announcement for a new stream while the server has max_streams
   kStreamName,             // an empty stream name, or one longer than kMaxStreamName
+  kUnproven,               // a request without a valid address token: answered with a Challenge at most
   kCount
 };
 

@@ -57,6 +57,7 @@ struct ControlRequest {
   Kind kind = Kind::kSubscribe;
   std::string_view stream;  // kStats: empty
   uint64_t request_id = 0;
+  std::span<const uint8_t> token;           // the address token the client echoes; empty: none
   const ControlEncoder* replies = nullptr;  // how to answer (long-lived)
   Result<SubscriptionRequest> (*read)(const void* context, const std::string& where) = nullptr;
   const void* context = nullptr;  // valid during the OnControl call only

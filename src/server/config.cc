@@ -100,6 +100,9 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
     } else if (key == "publish_every_frame") {
       if (t.size() != 2 || (t[1] != "on" && t[1] != "off")) return reader.Fail("expected `publish_every_frame on|off`");
       config.publish_every_frame = t[1] == "on";
+    } else if (key == "validate_addresses") {
+      if (t.size() != 2 || (t[1] != "on" && t[1] != "off")) return reader.Fail("expected `validate_addresses on|off`");
+      config.validate_addresses = t[1] == "on";
     } else if (key == "destination") {
       engine::Destination d;
       const std::string address(t.size() > 1 ? t[1] : "");
@@ -157,6 +160,7 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
           {"subscribe_requests_per_second", &ServerConfig::subscribe_requests_per_second, 1},
           {"receive_batch", &ServerConfig::receive_batch, 1},
           {"stats_interval_ms", &ServerConfig::stats_interval_ms, 10},
+          {"token_period_ms", &ServerConfig::token_period_ms, 1000},
       };
       const Setting* setting = nullptr;
       for (const Setting& s : kSettings) {

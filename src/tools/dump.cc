@@ -31,6 +31,7 @@ const char* KindName(MessageKind kind) {
     case MessageKind::kTargetFrame: return "TargetFrame";
     case MessageKind::kStatsRequest: return "StatsRequest";
     case MessageKind::kStats: return "Stats";
+    case MessageKind::kChallenge: return "Challenge";
     case MessageKind::kUnknown: break;
   }
   return "not a message";
@@ -463,6 +464,7 @@ class Dumper {
         std::string target;
         if (s.character() != nullptr && s.character()->size() > 0) target = ", character '" + std::string(View(s.character())) + "'";
         if (s.target() != nullptr) target += Printf(", inline skeleton of %u joints", s.target()->joints()->size());
+        if (s.token() != nullptr && s.token()->size() > 0) target += ", with a token";
         return Printf("Subscription %s '%s' request %s%s", fb::EnumNameSubscriptionAction(s.action()),
                       std::string(View(s.stream())).c_str(), Hex(s.request_id()).c_str(), target.c_str());
       }
@@ -490,8 +492,14 @@ class Dumper {
                       Since(f.server_receive_time_ns(), c).c_str(), Since(f.server_send_time_ns(), c).c_str(),
                       Since(arrival, c).c_str());
       }
-      case MessageKind::kStatsRequest:
-        return "StatsRequest request " + Hex(flatbuffers::GetRoot<fb::StatsRequest>(data)->request_id());
+      case MessageKind::kStatsRequest: {
+        const auto& r = *flatbuffers::GetRoot<fb::StatsRequest>(data);
+        return "StatsRequest request " + Hex(r.request_id()) + (r.token() && r.token()->size() ? ", with a token" : "");
+      }
+      case MessageKind::kChallenge: {
+        const auto& c = *flatbuffers::GetRoot<fb::Challenge>(data);
+        return Printf("Challenge request %s: a %u-byte token", Hex(c.request_id()).c_str(), c.token() ? c.token()->size() : 0u);
+      }
       case MessageKind::kStats: {
         const auto& s = *flatbuffers::GetRoot<fb::Stats>(data);
         return Printf("Stats request %s: uptime %.3f s, %" PRIu64 " datagrams in, %" PRIu64 " frames in, %" PRIu64

@@ -10,6 +10,7 @@
 
 #include <flatbuffers/flatbuffers.h>
 
+#include "client/session.h"
 #include "protocols/osc/osc.h"
 
 namespace animera::tools {
@@ -81,8 +82,6 @@ struct Recorder::State {
   net::UdpSocket socket;
   net::ReceiveBatch batch{1};
   bool subscribe = false;
-  uint64_t request_id = 0;
-  std::vector<uint8_t> subscribe_bytes, heartbeat_bytes, unsubscribe_bytes;
   bool ran = false;
 };
 
@@ -100,12 +99,9 @@ Result<Recorder> Recorder::Open(RecordOptions options) {
     const std::string where = "subscription to stream '" + options.subscription.stream + "' at " + options.server.ToString();
     if (!options.server.valid()) return MakeError("record: no address to listen on or subscribe to");
     if (options.subscription.stream.empty()) return MakeError(where + ": the stream name is empty");
-    Result<native::SubscriptionDatagrams> datagrams = native::BuildSubscriptionDatagrams(options.subscription, where);
-    if (!datagrams) return datagrams.error();
-    s->request_id = datagrams->request_id;
-    s->subscribe_bytes = std::move(datagrams->subscribe);
-    s->heartbeat_bytes = std::move(datagrams->heartbeat);
-    s->unsubscribe_bytes = std::move(datagrams->unsubscribe);
+    // Checked now (a request too large for a datagram); Run starts the session itself.
+    Result<client::SubscriptionSession> session = client::SubscriptionSession::Create(options.subscription, where, {}, 0);
+    if (!session) return session.error();
     Result<net::UdpSocket> socket = net::UdpSocket::Bind(net::Endpoint::Any(options.server.family(), 0), options.socket);
     if (!socket) return MakeError(where + ": " + socket.message());
     // Connected: only the server's datagrams are delivered, and an ICMP refusal shows as an error.
@@ -141,48 +137,42 @@ RecordReport Recorder::Run(const std::atomic<bool>* stop) {
   const std::string where = "subscription to stream '" + o.subscription.stream + "' at " + o.server.ToString();
   constexpr uint64_t kNever = UINT64_MAX;
 
-  // Subscription state: waiting for the first answer to a Subscribe, then held (Pending or Ok) with
-  // heartbeats.
-  enum class Phase { kListening, kWaiting, kHeld } phase = s.subscribe ? Phase::kWaiting : Phase::kListening;
   const uint64_t start = net::MonotonicNowNs();
   const uint64_t end = o.duration_seconds > 0 ? start + static_cast<uint64_t>(o.duration_seconds * 1e9) : kNever;
-  const uint64_t ack_timeout_ns = static_cast<uint64_t>(std::max<int64_t>(1, o.ack_timeout.count())) * 1'000'000;
-  const int attempts = std::max(1, o.subscribe_attempts);
-  const uint64_t spacing = ack_timeout_ns / static_cast<uint64_t>(attempts);
-  uint64_t wait_deadline = start + ack_timeout_ns, next_subscribe = start, heartbeat_ns = 1'000'000'000;
-  uint64_t next_heartbeat = kNever;
-  int sent_attempts = 0;
-  bool resubscribing = false;  // after the server forgot us: resend until answered, however long
-
-  const auto send = [&](const std::vector<uint8_t>& bytes, uint64_t& counter) {
-    if (s.socket.Send(bytes) < 0) {
-      ++r.send_failures;
-    } else {
-      ++counter;
+  // Subscribe mode: the session (client/session.h) says what to send when.
+  std::optional<client::SubscriptionSession> session;
+  if (s.subscribe) {
+    client::SessionOptions so;
+    so.ack_timeout_ns = static_cast<uint64_t>(std::max<int64_t>(1, o.ack_timeout.count())) * 1'000'000;
+    so.attempts = o.subscribe_attempts;
+    Result<client::SubscriptionSession> made = client::SubscriptionSession::Create(o.subscription, where, so, start);
+    if (!made) {
+      r.failure = made.message();
+      return r;
+    }
+    session.emplace(std::move(*made));
+  }
+  const auto send_due = [&](uint64_t now) {
+    for (;;) {
+      const client::SubscriptionSession::Outgoing out = session->Next(now);
+      if (out.bytes.empty()) return;
+      if (s.socket.Send(out.bytes) < 0) {
+        ++r.send_failures;
+      } else {
+        ++(out.kind == client::SubscriptionSession::Kind::kSubscribe ? r.subscribes : r.heartbeats);
+      }
     }
   };
-  const auto on_ack = [&](std::span<const uint8_t> bytes, uint64_t now) {
-    if (native::Inspect(bytes).drop != DropReason::kNone) return;
-    const AckInfo ack = native::ReadSubscriptionAck(*flatbuffers::GetRoot<fb::SubscriptionAck>(bytes.data()));
-    if (ack.request_id != s.request_id) return;
-    if (ack.status == AckStatus::kError) {
-      if (phase == Phase::kWaiting) {
-        r.failure = where + ": refused by the server: " + ack.message;
-        return;
-      }
-      // The server no longer knows us (it restarted): subscribe again.
-      phase = Phase::kWaiting;
-      resubscribing = true;
-      sent_attempts = 0;
-      next_subscribe = now;
-      wait_deadline = now + ack_timeout_ns;
-      next_heartbeat = kNever;
-      return;
+  const auto on_answer = [&](std::span<const uint8_t> bytes, uint64_t now) {
+    session->OnHeard(now);
+    const native::Inspection inspection = native::Inspect(bytes);
+    if (inspection.drop != DropReason::kNone) return;
+    if (inspection.kind == native::MessageKind::kSubscriptionAck) {
+      session->OnAck(native::ReadSubscriptionAck(*flatbuffers::GetRoot<fb::SubscriptionAck>(bytes.data())), now);
+    } else if (inspection.kind == native::MessageKind::kChallenge) {
+      const fb::Challenge& c = *flatbuffers::GetRoot<fb::Challenge>(bytes.data());
+      session->OnChallenge(c.request_id(), native::ChallengeToken(c), now);
     }
-    if (ack.heartbeat_interval_ms > 0) heartbeat_ns = uint64_t{ack.heartbeat_interval_ms} * 1'000'000;
-    if (phase == Phase::kWaiting) next_heartbeat = now + heartbeat_ns;
-    phase = Phase::kHeld;  // the server holds a subscription, to end with an Unsubscribe
-    resubscribing = false;
   };
 
   uint64_t last_arrival = 0;
@@ -193,21 +183,12 @@ RecordReport Recorder::Run(const std::atomic<bool>* stop) {
       break;
     }
     if (now >= end) break;
-    if (phase == Phase::kWaiting) {
-      if (!resubscribing && now >= wait_deadline) {
-        r.failure = where + ": no answer within " + std::to_string(o.ack_timeout.count()) + " ms (" +
-                    std::to_string(sent_attempts) + " attempts); is the server running, and is this its subscriber port?";
+    if (session) {
+      send_due(now);
+      if (session->state() == client::SubscriptionSession::State::kFailed) {
+        r.failure = session->failure();
         break;
       }
-      if ((resubscribing || sent_attempts < attempts) && now >= next_subscribe) {
-        send(s.subscribe_bytes, r.subscribes);
-        ++sent_attempts;
-        next_subscribe += spacing;
-      }
-    } else if (phase == Phase::kHeld && now >= next_heartbeat) {
-      send(s.heartbeat_bytes, r.heartbeats);
-      next_heartbeat += heartbeat_ns;
-      if (next_heartbeat <= now) next_heartbeat = now + heartbeat_ns;  // after a stall, no burst
     }
     if (Status f = writer.FlushIfDue(now); !f) {
       r.failure = f.message();
@@ -215,11 +196,7 @@ RecordReport Recorder::Run(const std::atomic<bool>* stop) {
     }
 
     uint64_t wake = std::min({end, now + kMaxWaitNs, writer.next_flush_ns()});
-    if (phase == Phase::kWaiting) {
-      if (!resubscribing) wake = std::min(wake, wait_deadline);
-      if (resubscribing || sent_attempts < attempts) wake = std::min(wake, next_subscribe);
-    }
-    if (phase == Phase::kHeld) wake = std::min(wake, next_heartbeat);
+    if (session) wake = std::min(wake, session->next_wake_ns());
     pollfd fd{s.socket.fd(), POLLIN, 0};
     const int timeout_ms = wake > now ? static_cast<int>((wake - now + 999'999) / 1'000'000) : 0;
     ::poll(&fd, 1, timeout_ms);  // EINTR (a signal) only brings the stop check forward
@@ -251,16 +228,15 @@ RecordReport Recorder::Run(const std::atomic<bool>* stop) {
           ++r.frames;
         } else if (HasIdentifier(d.bytes, fb::SubscriptionAckIdentifier())) {
           ++r.acks;
-          if (s.subscribe) on_ack(d.bytes, d.receive_time_ns);
         }
+        if (session) on_answer(d.bytes, d.receive_time_ns);
       }
       if (!r.failure.empty() || static_cast<size_t>(n) < s.batch.capacity()) break;
     }
   }
 
-  if (phase == Phase::kHeld) {
-    uint64_t unsubscribes = 0;
-    send(s.unsubscribe_bytes, unsubscribes);
+  if (session) {
+    if (const std::span<const uint8_t> bye = session->Unsubscribe(); !bye.empty() && s.socket.Send(bye) < 0) ++r.send_failures;
   }
   const Status closed = writer.Close();
   if (!closed && r.failure.empty()) r.failure = closed.message();

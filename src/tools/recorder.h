@@ -9,10 +9,11 @@
 //     or on a port a source is pointed at);
 //   - subscribe: subscribes to a server's subscriber port from its own socket, connected to the server
 //     so only the server's datagrams arrive, and records them all: the SubscriptionAcks (they carry the
-//     target joint order dump needs), then the TargetFrames. It resends the Subscribe until answered,
-//     heartbeats at the interval the ack asks for, subscribes again when the server has forgotten it
-//     (an Error ack to a heartbeat: the server restarted; then it resends until answered, however
-//     long), and unsubscribes at the end.
+//     target joint order dump needs), then the TargetFrames. The conversation is a client
+//     SubscriptionSession (client/session.h), as client::Subscriber's: it resends the Subscribe until
+//     answered, answers the server's Challenge, heartbeats at the interval the ack asks for, subscribes
+//     again when the server has forgotten it (an Error ack to a heartbeat: the server restarted) or
+//     went silent, and unsubscribes at the end.
 //
 // The report counts what it recorded by looking at each datagram, never changing it: FlatBuffers
 // messages by their identifier, OSC (VMC) datagrams by validating them (osc::Validate) and counting

@@ -41,6 +41,12 @@ void ControlReplies::EncodeStats(const StatsInfo& stats, std::vector<uint8_t>& o
   Copy(builder, out);
 }
 
+void ControlReplies::EncodeChallenge(uint64_t request_id, std::span<const uint8_t> token, std::vector<uint8_t>& out) const {
+  flatbuffers::FlatBufferBuilder builder(64);
+  BuildChallenge(builder, request_id, token);
+  Copy(builder, out);
+}
+
 void Decoder::Decode(Datagram& d, IngressSink& sink) {
   if (d.truncated) return sink.OnDrop(DropReason::kTooLarge);
   const Inspection inspection = Inspect(d.bytes);
@@ -80,6 +86,7 @@ void Decoder::Decode(Datagram& d, IngressSink& sink) {
       }
       request.stream = View(s->stream());
       request.request_id = s->request_id();
+      if (s->token() != nullptr) request.token = {s->token()->data(), s->token()->size()};
       request.replies = &replies_;
       request.read = &ReadRequest;
       request.context = s;
@@ -89,7 +96,9 @@ void Decoder::Decode(Datagram& d, IngressSink& sink) {
       if (ingress) break;
       ControlRequest request;
       request.kind = ControlRequest::Kind::kStats;
-      request.request_id = fb::GetStatsRequest(d.bytes.data())->request_id();
+      const fb::StatsRequest* stats = fb::GetStatsRequest(d.bytes.data());
+      request.request_id = stats->request_id();
+      if (stats->token() != nullptr) request.token = {stats->token()->data(), stats->token()->size()};
       request.replies = &replies_;
       return sink.OnControl(request, d);
     }

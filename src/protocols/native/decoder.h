@@ -21,6 +21,7 @@ class ControlReplies final : public ControlEncoder {
  public:
   void EncodeAck(const AckInfo& ack, std::vector<uint8_t>& out) const override;
   void EncodeStats(const StatsInfo& stats, std::vector<uint8_t>& out) const override;
+  void EncodeChallenge(uint64_t request_id, std::span<const uint8_t> token, std::vector<uint8_t>& out) const override;
 };
 
 class Decoder final : public IngressDecoder {

@@ -97,6 +97,7 @@ Inspection Inspect(std::span<const uint8_t> datagram) {
       {fb::TargetFrameIdentifier(), MessageKind::kTargetFrame, Verify<fb::TargetFrame>},
       {fb::StatsRequestIdentifier(), MessageKind::kStatsRequest, Verify<fb::StatsRequest>},
       {fb::StatsIdentifier(), MessageKind::kStats, Verify<fb::Stats>},
+      {fb::ChallengeIdentifier(), MessageKind::kChallenge, Verify<fb::Challenge>},
   };
   for (const Known& k : kKnown) {
     if (std::memcmp(id, k.identifier, 4) != 0) continue;
@@ -197,7 +198,9 @@ void BuildSubscription(flatbuffers::FlatBufferBuilder& builder, const Subscripti
   const auto preset = r.preset.empty() ? 0 : builder.CreateString(r.preset);
   const auto axes = r.target_axes ? WriteAxes(builder, *r.target_axes) : 0;
   const auto options = fb::CreateRetargetOptions(builder, r.align_rest_pose, r.root_scale, axes);
-  builder.Finish(fb::CreateSubscription(builder, static_cast<fb::SubscriptionAction>(r.action), stream, r.request_id, character, target, map, preset, options),
+  const auto token = r.token.empty() ? 0 : builder.CreateVector(r.token);
+  builder.Finish(fb::CreateSubscription(builder, static_cast<fb::SubscriptionAction>(r.action), stream, r.request_id, character,
+                                        target, map, preset, options, token),
                  fb::SubscriptionIdentifier());
 }
 
@@ -222,6 +225,7 @@ Result<SubscriptionDatagrams> BuildSubscriptionDatagrams(SubscriptionRequest req
   SubscriptionRequest control;
   control.stream = request.stream;
   control.request_id = request.request_id;
+  control.token = request.token;
   control.action = SubscriptionAction::kHeartbeat;
   BuildSubscription(builder, control);
   out.heartbeat = copy(builder);
@@ -241,6 +245,7 @@ Result<SubscriptionRequest> ReadSubscription(const fb::Subscription& s, const st
   }
   r.stream = std::string(View(s.stream()));
   r.request_id = s.request_id();
+  if (s.token() != nullptr) r.token.assign(s.token()->begin(), s.token()->end());
   r.character = std::string(View(s.character()));
   if (s.target() != nullptr) {
     Result<animera::Skeleton> target = ReadSkeleton(*s.target(), where);
@@ -301,9 +306,16 @@ AckInfo ReadSubscriptionAck(const fb::SubscriptionAck& s) {
   return a;
 }
 
-void BuildStatsRequest(flatbuffers::FlatBufferBuilder& builder, uint64_t request_id) {
+void BuildStatsRequest(flatbuffers::FlatBufferBuilder& builder, uint64_t request_id, std::span<const uint8_t> token) {
   builder.Clear();
-  builder.Finish(fb::CreateStatsRequest(builder, request_id), fb::StatsRequestIdentifier());
+  const auto t = token.empty() ? 0 : builder.CreateVector(token.data(), token.size());
+  builder.Finish(fb::CreateStatsRequest(builder, request_id, t), fb::StatsRequestIdentifier());
+}
+
+void BuildChallenge(flatbuffers::FlatBufferBuilder& builder, uint64_t request_id, std::span<const uint8_t> token) {
+  builder.Clear();
+  const auto t = builder.CreateVector(token.data(), token.size());
+  builder.Finish(fb::CreateChallenge(builder, request_id, t), fb::ChallengeIdentifier());
 }
 
 void BuildStats(flatbuffers::FlatBufferBuilder& builder, const StatsInfo& s) {

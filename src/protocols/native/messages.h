@@ -16,6 +16,7 @@
 
 #include "base/result.h"
 #include "math/quat.h"
+#include "protocol/challenge_generated.h"
 #include "protocol/skeleton_announcement_generated.h"
 #include "protocol/source_frame_generated.h"
 #include "protocol/stats_generated.h"
@@ -44,6 +45,7 @@ enum class MessageKind : uint8_t {
   kTargetFrame,
   kStatsRequest,
   kStats,
+  kChallenge,
   kUnknown
 };
 
@@ -91,8 +93,9 @@ void BuildSkeletonAnnouncement(flatbuffers::FlatBufferBuilder& builder, std::str
 // --- Subscriptions ----------------------------------------------------------------------------------
 
 void BuildSubscription(flatbuffers::FlatBufferBuilder& builder, const SubscriptionRequest& request);
-// The three datagrams a subscriber sends for one subscription, built once before it starts: the
-// whole request, and the small Heartbeat and Unsubscribe that name the same stream and request id.
+// The three datagrams a subscriber sends for one subscription, built again whenever its token changes:
+// the whole request, and the small Heartbeat and Unsubscribe that name the same stream, request id and
+// token.
 struct SubscriptionDatagrams {
   uint64_t request_id = 0;  // the request's, or a random non-zero one when it had none
   std::vector<uint8_t> subscribe, heartbeat, unsubscribe;
@@ -107,9 +110,17 @@ AckInfo ReadSubscriptionAck(const fb::SubscriptionAck& ack);
 
 // --- Stats ------------------------------------------------------------------------------------------
 
-void BuildStatsRequest(flatbuffers::FlatBufferBuilder& builder, uint64_t request_id);
+void BuildStatsRequest(flatbuffers::FlatBufferBuilder& builder, uint64_t request_id, std::span<const uint8_t> token = {});
 void BuildStats(flatbuffers::FlatBufferBuilder& builder, const StatsInfo& stats);
 StatsInfo ReadStats(const fb::Stats& stats);
+
+// --- Address validation -----------------------------------------------------------------------------
+
+void BuildChallenge(flatbuffers::FlatBufferBuilder& builder, uint64_t request_id, std::span<const uint8_t> token);
+inline std::span<const uint8_t> ChallengeToken(const fb::Challenge& challenge) {
+  return challenge.token() ? std::span<const uint8_t>(challenge.token()->data(), challenge.token()->size())
+                           : std::span<const uint8_t>();
+}
 
 // --- Axis conventions -------------------------------------------------------------------------------
 
