@@ -8,7 +8,7 @@ set -euo pipefail
 
 packages=(
   cmake g++ make pkg-config
-  libglm-dev libuv1-dev libflatbuffers-dev flatbuffers-compiler
+  libglm-dev libuv1-dev libflatbuffers-dev flatbuffers-compiler libsodium-dev
   libgtest-dev libbenchmark-dev
   libtinygltf-dev libassimp-dev
   assimp-testmodels castle-game-engine-doc
