@@ -15,8 +15,9 @@ if(NOT ANIMERA_SCALAR_REFERENCE AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64
 endif()
 
 # The network benchmarks: the server against a raw relay doing no work, in the same run.
-add_library(animera_bench_network STATIC latency_bench.cc throughput_bench.cc raw_relay.cc svg_plot.cc)
-target_link_libraries(animera_bench_network PUBLIC animera_bench_kernels animera_server)
+add_library(animera_bench_network STATIC latency_bench.cc throughput_bench.cc flood_bench.cc server_process.cc raw_relay.cc
+    svg_plot.cc)
+target_link_libraries(animera_bench_network PUBLIC animera_bench_kernels animera_server animera_client)
 
 if(ANIMERA_BENCHMARKS)
   find_package(benchmark REQUIRED)

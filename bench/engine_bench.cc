@@ -123,6 +123,29 @@ void FramePath(benchmark::State& state) {
   state.counters["frames_out"] = static_cast<double>(rig.engine->stats().frames_out);
 }
 
+// A forged Subscribe with an inline skeleton of N joints, as a flood brings them: what the engine spends
+// on one before it answers with a Challenge (address validation, protocol/README.md).
+void ForgedSubscribe(benchmark::State& state) {
+  EngineRig rig(150);
+  SubscriptionRequest request;
+  request.stream = "bench";
+  request.target = MakeSyntheticTarget(rig.pair.parents, 5);
+  if (state.range(0) != 150) request.target = MakeSyntheticPair(static_cast<size_t>(state.range(0)), 9, false).target;
+  flatbuffers::FlatBufferBuilder b;
+  native::BuildSubscription(b, request);
+  std::vector<uint8_t> subscribe = Bytes(b);
+  uint16_t port = 0;
+  const uint64_t unproven = rig.engine->stats().drops[static_cast<size_t>(DropReason::kUnproven)];
+  for (auto _ : state) {
+    rig.from = net::Endpoint::Parse("127.2." + std::to_string(port >> 8) + "." + std::to_string(port & 0xff) + ":9").value();
+    ++port;
+    rig.Feed(subscribe, false);
+  }
+  if (rig.engine->subscriber_count() != 1) state.SkipWithError("a forged Subscribe was served");
+  state.counters["unproven"] = static_cast<double>(rig.engine->stats().drops[static_cast<size_t>(DropReason::kUnproven)] - unproven);
+  state.counters["bytes"] = static_cast<double>(subscribe.size());
+}
+
 // Its parts, each on the same datagram.
 void Verify(benchmark::State& state) {
   EngineRig rig(static_cast<size_t>(state.range(0)));
@@ -209,6 +232,7 @@ void VmcRetargetAndEncode(benchmark::State& state) {
 }
 
 BENCHMARK(FramePath)->Arg(150);
+BENCHMARK(ForgedSubscribe)->Arg(1024);
 BENCHMARK(FanOut)->ArgNames({"subscribers", "identical"})->Args({16, 1})->Args({16, 0});
 BENCHMARK(VmcEncode);
 BENCHMARK(VmcRetargetAndEncode);

@@ -4,8 +4,6 @@
 #include <poll.h>
 #include <pthread.h>
 #include <sched.h>
-#include <signal.h>
-#include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -13,7 +11,6 @@
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <thread>
 
 #include <flatbuffers/flatbuffers.h>
@@ -21,6 +18,7 @@
 #include "base/text_reader.h"
 #include "net/udp_socket.h"
 #include "raw_relay.h"
+#include "server_process.h"
 #include "server/server.h"
 #include "svg_plot.h"
 #include "synthetic_rig.h"
@@ -325,15 +323,6 @@ ThroughputCase Sweep(const std::string& name, size_t streams, size_t subscribers
   return c;
 }
 
-uint64_t PeakRss(pid_t pid) {
-  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
-  std::string line;
-  while (std::getline(status, line)) {
-    if (line.rfind("VmHWM:", 0) == 0) return std::stoull(line.substr(6)) * 1024;
-  }
-  return 0;
-}
-
 }  // namespace
 
 Result<ThroughputReport> RunThroughputBench(const ThroughputBenchOptions& options) {
@@ -522,28 +511,13 @@ Result<RatePoint> OfferLoad(const net::Endpoint& ingress, const net::Endpoint& s
 }
 
 Result<uint64_t> MeasureServerPeakRss(size_t streams, size_t per_stream, size_t joints, double rate_per_stream, double seconds) {
-  // The server as its own process (this binary's `serve`), so its resident memory is its own.
-  Result<net::UdpSocket> probe = OpenSocket();
-  if (!probe) return probe.error();
-  const uint16_t port = probe->LocalEndpoint().port();
-  probe->Close();
-  const std::string ingress = "127.0.0.1:" + std::to_string(port), subscribers = "127.0.0.1:" + std::to_string(port + 1);
-  const pid_t pid = fork();
-  if (pid == 0) {
-    execl("/proc/self/exe", "animera", "serve", "--ingress", ingress.c_str(), "--subscribers", subscribers.c_str(), "--quiet",
-          "--no-display", static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  if (pid < 0) return MakeError("cannot start a server process");
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  Result<RatePoint> load = OfferLoad(net::Endpoint::Parse(ingress).value(), net::Endpoint::Parse(subscribers).value(), streams,
-                                     per_stream, joints, rate_per_stream * static_cast<double>(streams), seconds);
-  const uint64_t rss = PeakRss(pid);
-  kill(pid, SIGTERM);
-  int status = 0;
-  waitpid(pid, &status, 0);
+  // The server as its own process, so its resident memory is its own.
+  Result<ServerProcess> server = ServerProcess::Start();
+  if (!server) return server.error();
+  Result<RatePoint> load = OfferLoad(server->ingress(), server->subscribers(), streams, per_stream, joints,
+                                     rate_per_stream * static_cast<double>(streams), seconds);
   if (!load) return load.error();
-  return rss;
+  return server->PeakRss();
 }
 
 }  // namespace animera::bench

@@ -8,6 +8,7 @@
 #include "kernel_table.h"
 #include "latency_bench.h"
 #include "throughput_bench.h"
+#include "flood_bench.h"
 #include "net/endpoint.h"
 
 namespace animera::cli {
@@ -19,6 +20,7 @@ constexpr const char* kHelp =
     "                             [--to-subscribers HOST:PORT] [--svg FILE]\n"
     "       animera bench throughput [--joints N] [--step-seconds S] [--quick] [--svg FILE]\n"
     "       animera bench throughput --to HOST:PORT [--rate FPS] [--seconds S] [--streams N] [--subscribers M]\n"
+    "       animera bench flood [--subscribes N] [--joints N] [--hosts N] [--rate HZ] [--seconds S] [--proven]\n"
     "\n"
     "Times the retarget kernel against a naive world-space implementation, a GLM quaternion loop and\n"
     "memcpy, side by side in one run, and the FMA bound of each ISA. The GLM loop and the kernel are\n"
@@ -38,7 +40,13 @@ constexpr const char* kHelp =
     "throughput: the highest frame rate one pinned server core sustains with under 0.1% loss, against a\n"
     "raw batched relay on the same core; fan-out to 1, 4, 16 subscribers (each its own retarget) and to\n"
     "16 identical subscribers (one shared output), 1, 4, 16 streams; and the peak resident memory of a\n"
-    "server process serving 16 streams to 16 subscribers each.\n";
+    "server process serving 16 streams to 16 subscribers each.\n"
+    "\n"
+    "flood: a server process streaming a capture at 120 fps to one live subscriber, quiet for S seconds,\n"
+    "then for S seconds under a flood of N Subscribes (default 1100) with inline skeletons of --joints\n"
+    "joints (default 1024) from --hosts loopback addresses (default 100), each unanswered (forged), or with\n"
+    "--proven each Challenge answered; the live subscriber's frames kept, largest gap and latency in both\n"
+    "phases, and the server's resident memory. Default S: 3.\n";
 
 int RunThroughput(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"joints"}, {"step-seconds"}, {"quick", false}, {"svg"}, {"to"}, {"rate"},
@@ -86,6 +94,35 @@ int RunThroughput(const std::vector<std::string>& arguments) {
     if (Status s = bench::WriteThroughputSvg(*svg, *report); !s) return Fail(s.message(), kExitFailure);
   }
   std::printf("%s", bench::FormatThroughputReport(*report).c_str());
+  return kExitOk;
+}
+
+int RunFlood(const std::vector<std::string>& arguments) {
+  Result<Args> args = ParseArgs(arguments, {{"subscribes"}, {"joints"}, {"hosts"}, {"rate"}, {"seconds"}, {"proven", false},
+                                            {"help", false}});
+  if (!args) return Fail(args.message(), kExitUsage);
+  if (args->Has("help")) {
+    std::printf("%s", kHelp);
+    return kExitOk;
+  }
+  bench::FloodBenchOptions options;
+  for (auto [name, lo, hi] : {std::tuple{"subscribes", 1.0, 10000.0}, std::tuple{"joints", 1.0, 1024.0},
+                              std::tuple{"hosts", 1.0, 60000.0}, std::tuple{"rate", 1.0, 1000.0}, std::tuple{"seconds", 0.5, 600.0}}) {
+    Result<std::optional<double>> v = args->GetNumber(name);
+    if (!v) return Fail(v.message(), kExitUsage);
+    if (!*v) continue;
+    if (**v < lo || **v > hi) return Fail(std::string("--") + name + " is out of range", kExitUsage);
+    const std::string_view n = name;
+    if (n == "subscribes") options.subscribes = static_cast<size_t>(**v);
+    if (n == "joints") options.joints = static_cast<size_t>(**v);
+    if (n == "hosts") options.hosts = static_cast<size_t>(**v);
+    if (n == "rate") options.rate_hz = **v;
+    if (n == "seconds") options.quiet_seconds = options.flood_seconds = **v;
+  }
+  options.proven = args->Has("proven");
+  Result<bench::FloodReport> report = bench::RunFloodBench(options);
+  if (!report) return Fail(report.message(), kExitFailure);
+  std::printf("%s", bench::FormatFloodReport(*report).c_str());
   return kExitOk;
 }
 
@@ -137,6 +174,7 @@ int RunBench(const std::vector<std::string>& arguments) {
   }
   if (arguments[0] == "latency") return RunLatency({arguments.begin() + 1, arguments.end()});
   if (arguments[0] == "throughput") return RunThroughput({arguments.begin() + 1, arguments.end()});
+  if (arguments[0] == "flood") return RunFlood({arguments.begin() + 1, arguments.end()});
   if (arguments[0] != "kernel") return Fail("unknown benchmark '" + arguments[0] + "' (see animera bench --help)", kExitUsage);
   Result<Args> args = ParseArgs({arguments.begin() + 1, arguments.end()}, {{"joints"}, {"isa"}, {"quick", false}, {"help", false}});
   if (!args) return Fail(args.message(), kExitUsage);

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "protocols/native/decoder.h"
 
+#include <cstring>
+
 #include "protocols/native/messages.h"
 
 namespace animera::native {
@@ -18,8 +20,18 @@ Result<Skeleton> ReadAnnounced(const void* context, const std::string& where) {
   return ReadSkeleton(*static_cast<const fb::SkeletonAnnouncement*>(context)->skeleton(), where);
 }
 
+// The whole Subscription, verified now: the engine asks only once its sender has proven its address.
 Result<SubscriptionRequest> ReadRequest(const void* context, const std::string& where) {
-  return ReadSubscription(*static_cast<const fb::Subscription*>(context), where);
+  const std::span<const uint8_t> bytes = static_cast<const Datagram*>(context)->bytes;
+  const Inspection inspection = Inspect(bytes);
+  if (inspection.drop != DropReason::kNone) {
+    return MakeError(where + ": the subscription does not verify (" + std::string(DropReasonDescription(inspection.drop)) + ")");
+  }
+  return ReadSubscription(*fb::GetSubscription(bytes.data()), where);
+}
+
+bool IsSubscription(std::span<const uint8_t> d) {
+  return d.size() >= 8 && std::memcmp(d.data() + 4, fb::SubscriptionIdentifier(), 4) == 0;
 }
 
 void Copy(const flatbuffers::FlatBufferBuilder& builder, std::vector<uint8_t>& out) {
@@ -49,6 +61,13 @@ void ControlReplies::EncodeChallenge(uint64_t request_id, std::span<const uint8_
 
 void Decoder::Decode(Datagram& d, IngressSink& sink) {
   if (d.truncated) return sink.OnDrop(DropReason::kTooLarge);
+  // A Subscription is verified in two steps: its header now, its body (an inline skeleton may be 4000
+  // tables) only when the engine reads it, after the sender proved its address. A flood of forged
+  // Subscribes then costs the verification of a few fields each.
+  if (port_ == Port::kSubscribers && IsSubscription(d.bytes)) {
+    if (const DropReason drop = InspectSubscriptionHeader(d.bytes); drop != DropReason::kNone) return sink.OnDrop(drop);
+    return DecodeSubscription(d, sink);
+  }
   const Inspection inspection = Inspect(d.bytes);
   if (inspection.drop != DropReason::kNone) return sink.OnDrop(inspection.drop);
   const bool ingress = port_ == Port::kIngress;
@@ -74,24 +93,6 @@ void Decoder::Decode(Datagram& d, IngressSink& sink) {
       // Sources repeat their announcement; identical bytes are the same announcement.
       return sink.OnSkeleton({View(a->stream()), a->session(), Fnv1a(d.bytes), &ReadAnnounced, a}, d);
     }
-    case MessageKind::kSubscription: {
-      if (ingress) break;
-      const fb::Subscription* s = fb::GetSubscription(d.bytes.data());
-      ControlRequest request;
-      switch (s->action()) {
-        case fb::SubscriptionAction::Subscribe: request.kind = ControlRequest::Kind::kSubscribe; break;
-        case fb::SubscriptionAction::Heartbeat: request.kind = ControlRequest::Kind::kHeartbeat; break;
-        case fb::SubscriptionAction::Unsubscribe: request.kind = ControlRequest::Kind::kUnsubscribe; break;
-        default: return sink.OnDrop(DropReason::kBadSubscription);  // an action from a newer protocol
-      }
-      request.stream = View(s->stream());
-      request.request_id = s->request_id();
-      if (s->token() != nullptr) request.token = {s->token()->data(), s->token()->size()};
-      request.replies = &replies_;
-      request.read = &ReadRequest;
-      request.context = s;
-      return sink.OnControl(request, d);
-    }
     case MessageKind::kStatsRequest: {
       if (ingress) break;
       ControlRequest request;
@@ -105,6 +106,24 @@ void Decoder::Decode(Datagram& d, IngressSink& sink) {
     default: break;
   }
   sink.OnDrop(DropReason::kWrongPort);
+}
+
+void Decoder::DecodeSubscription(Datagram& d, IngressSink& sink) {
+  const fb::Subscription* s = fb::GetSubscription(d.bytes.data());  // only the header's fields are read
+  ControlRequest request;
+  switch (s->action()) {
+    case fb::SubscriptionAction::Subscribe: request.kind = ControlRequest::Kind::kSubscribe; break;
+    case fb::SubscriptionAction::Heartbeat: request.kind = ControlRequest::Kind::kHeartbeat; break;
+    case fb::SubscriptionAction::Unsubscribe: request.kind = ControlRequest::Kind::kUnsubscribe; break;
+    default: return sink.OnDrop(DropReason::kBadSubscription);  // an action from a newer protocol
+  }
+  request.stream = View(s->stream());
+  request.request_id = s->request_id();
+  if (s->token() != nullptr) request.token = {s->token()->data(), s->token()->size()};
+  request.replies = &replies_;
+  request.read = &ReadRequest;
+  request.context = &d;
+  sink.OnControl(request, d);
 }
 
 }  // namespace animera::native

@@ -31,6 +31,8 @@ class Decoder final : public IngressDecoder {
   void Decode(Datagram& datagram, IngressSink& sink) override;
 
  private:
+  void DecodeSubscription(Datagram& datagram, IngressSink& sink);
+
   Port port_;
   ControlReplies replies_;
 };

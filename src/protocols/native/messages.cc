@@ -107,6 +107,29 @@ Inspection Inspect(std::span<const uint8_t> datagram) {
   return {MessageKind::kUnknown, DropReason::kUnknownIdentifier};
 }
 
+namespace {
+
+// The fields of fb::Subscription that say what it is, who it is for and whether its sender is proven,
+// verified as the generated Verify does, without the skeleton, map and options.
+struct SubscriptionHeader : private flatbuffers::Table {
+  bool Verify(flatbuffers::Verifier& v) const {
+    using S = fb::Subscription;
+    return VerifyTableStart(v) && VerifyField<int8_t>(v, S::VT_ACTION, 1) && VerifyOffsetRequired(v, S::VT_STREAM) &&
+           v.VerifyString(GetPointer<const flatbuffers::String*>(S::VT_STREAM)) && VerifyField<uint64_t>(v, S::VT_REQUEST_ID, 8) &&
+           VerifyOffset(v, S::VT_TOKEN) && v.VerifyVector(GetPointer<const flatbuffers::Vector<uint8_t>*>(S::VT_TOKEN)) && v.EndTable();
+  }
+};
+
+}  // namespace
+
+DropReason InspectSubscriptionHeader(std::span<const uint8_t> datagram) {
+  if (datagram.empty()) return DropReason::kEmpty;
+  if (datagram.size() < 8) return DropReason::kTooShort;
+  if (datagram.size() > kMaxDatagram) return DropReason::kTooLarge;
+  flatbuffers::Verifier verifier(datagram.data(), datagram.size(), kMaxDepth, kMaxTables);
+  return verifier.VerifyBuffer<SubscriptionHeader>(fb::SubscriptionIdentifier()) ? DropReason::kNone : DropReason::kMalformed;
+}
+
 void BuildSourceFrame(flatbuffers::FlatBufferBuilder& builder, const SourceFrameFields& fields,
                       std::span<const animera::Quat> rotations) {
   builder.Clear();

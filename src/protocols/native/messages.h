@@ -58,6 +58,11 @@ struct Inspection {
 // a datagram this accepts may be read with the accessors below.
 Inspection Inspect(std::span<const uint8_t> datagram);
 
+// A Subscription's own fields alone (action, stream, request_id, token), whatever its size: what the
+// server needs to decide whether to read the rest. A datagram it accepts may be read through those four
+// accessors only; everything else needs Inspect. kNone, or the reason Inspect would give.
+DropReason InspectSubscriptionHeader(std::span<const uint8_t> datagram);
+
 // --- Frames (read in place) -------------------------------------------------------------------------
 
 inline std::span<const animera::Quat> Rotations(const fb::SourceFrame& frame) {

@@ -1,0 +1,52 @@
+// SPDX-License-Identifier: MIT
+//
+// `animera bench flood`: a live stream under a flood of Subscribes. A server process of its own
+// (server_process.h) receives a 120 fps capture (the built-in cmu skeleton) and serves one live
+// subscriber (client::Subscriber, onto humanik). After a quiet phase, a flooder sends Subscribes with
+// inline 1024-joint skeletons from many source addresses at once (sockets bound to 127.1.0.0/16, as a
+// forger on the network would send them), then the stream goes on. Reported: the live subscriber's
+// frames kept, its largest gap between frames and its latency percentiles (capture to receipt), quiet
+// and during the flood, side by side; the server's resident memory; what the server counted.
+//
+// `proven`: the flooder also answers every Challenge, as real hosts would, so the server reads the
+// skeletons and builds their retargets within its per-host limits.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "base/latency_histogram.h"
+#include "base/result.h"
+
+namespace animera::bench {
+
+struct FloodBenchOptions {
+  size_t subscribes = 1100;
+  size_t joints = 1024;       // of each flooding Subscribe's inline skeleton
+  size_t hosts = 100;         // distinct source addresses the flood comes from
+  double rate_hz = 120;       // of the live stream
+  double quiet_seconds = 3, flood_seconds = 3;
+  bool proven = false;
+};
+
+struct FloodPhase {
+  uint64_t sent = 0, kept = 0;  // frames the source sent, frames the subscriber kept
+  uint64_t max_gap_ns = 0;      // between consecutive frames the subscriber kept
+  LatencyHistogram latency;     // capture -> subscriber receipt (one host: one clock)
+};
+
+struct FloodReport {
+  FloodBenchOptions options;
+  FloodPhase quiet, flood;
+  uint64_t flood_bytes = 0, flood_datagrams = 0;  // what the flooder sent
+  uint64_t answer_bytes = 0, answers = 0;         // what came back to the flooder's sockets
+  uint64_t peak_rss = 0, rss_after = 0;           // the server process's, bytes
+  uint64_t unproven = 0, limited = 0;             // the server's drop counts (Stats)
+  uint32_t subscribers_after = 0;
+};
+
+Result<FloodReport> RunFloodBench(const FloodBenchOptions& options);
+// A table for people, then, as the last line, one JSON object with every figure.
+std::string FormatFloodReport(const FloodReport& report);
+
+}  // namespace animera::bench
