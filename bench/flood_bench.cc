@@ -173,6 +173,7 @@ Result<FloodReport> RunFloodBench(const FloodBenchOptions& options) {
       last = frame.sequence;
       for (Watch& w : watches) {
         if (frame.capture_time_ns < w.start_ns || frame.capture_time_ns >= w.end_ns) continue;
+        ++w.phase->kept;
         w.phase->latency.Record(frame.client_receive_time_ns - frame.capture_time_ns);
         if (w.last_receive_ns != 0) w.phase->max_gap_ns = std::max(w.phase->max_gap_ns, frame.client_receive_time_ns - w.last_receive_ns);
         w.last_receive_ns = frame.client_receive_time_ns;
@@ -182,20 +183,18 @@ Result<FloodReport> RunFloodBench(const FloodBenchOptions& options) {
   const auto sleep_until = [](uint64_t t) {
     while (MonotonicNowNs() < t) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   };
-  // Frames kept: the subscriber's own count (each frame it kept as the newest), sampled at the phase
-  // boundaries with the source's.
+  // Frames sent per phase, by the source's count at the boundaries; frames kept are those the live
+  // reader saw (WaitForFrame), by capture time.
   sleep_until(t0);
-  uint64_t sent0 = frames_sent.load(), kept0 = live->counters().frames;
+  uint64_t sent0 = frames_sent.load();
   sleep_until(t1);
   report.quiet.sent = frames_sent.load() - sent0;
-  report.quiet.kept = live->counters().frames - kept0;
-  sent0 = frames_sent.load(), kept0 = live->counters().frames;
+  sent0 = frames_sent.load();
   flooder.Send(server->subscribers(), report);
   flooder.Answer(server->subscribers(), options.proven, t2, report);
   sleep_until(t2);
   report.flood.sent = frames_sent.load() - sent0;
-  std::this_thread::sleep_for(std::chrono::milliseconds(30));  // the phase's last frames in flight
-  report.flood.kept = live->counters().frames - kept0;
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));  // the phase's last frames in flight
   report.peak_rss = server->PeakRss();
   report.rss_after = server->Rss();
   if (Result<StatsInfo> stats = live->RequestStats(); stats) {

@@ -30,7 +30,7 @@ struct FloodBenchOptions {
 };
 
 struct FloodPhase {
-  uint64_t sent = 0, kept = 0;  // frames the source sent, frames the subscriber kept
+  uint64_t sent = 0, kept = 0;  // frames the source sent, frames the live reader saw (by capture time)
   uint64_t max_gap_ns = 0;      // between consecutive frames the subscriber kept
   LatencyHistogram latency;     // capture -> subscriber receipt (one host: one clock)
 };

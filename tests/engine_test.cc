@@ -963,6 +963,52 @@ TEST(Engine, AFloodOfForgedSubscribesBuildsNothingAndReflectsAtMostThreeTimesIt)
   EXPECT_LE(out, in / 100) << "challenges are small next to 1024-joint requests";
 }
 
+TEST(Engine, OutputJointsAndBuildsPerHostAreBounded) {
+  ServerConfig config = DefaultServerConfig();
+  config.max_output_joints = 3 * 22;  // the stream's own three humanik-sized outputs
+  config.max_builds_per_host = 2;
+  Harness h(config);
+  h.Ingress({Announcement("mocap", Cmu())});
+  const auto subscribe = [&](bool align, const std::string& preset, uint16_t port) {
+    SubscriptionRequest r;
+    r.stream = "mocap";
+    r.character = "humanik";
+    r.align_rest_pose = align;
+    r.preset = preset;
+    flatbuffers::FlatBufferBuilder b;
+    native::BuildSubscription(b, r);
+    h.Control(Bytes(b), net::Endpoint::LoopbackV4(port));
+    return Acks(h).empty() ? AckInfo{} : Acks(h).back();
+  };
+  // Builds stay queued (not run) here: the host's third build is refused.
+  subscribe(true, "", 44000);
+  subscribe(false, "", 44001);
+  EXPECT_EQ(h.builds.size(), 2u);
+  const AckInfo third = subscribe(true, "cmu:humanik", 44002);
+  EXPECT_EQ(third.status, AckStatus::kError);
+  EXPECT_NE(third.message.find("max_builds_per_host"), std::string::npos) << third.message;
+  EXPECT_EQ(h.drops(DropReason::kSubscriptionLimit), 1u);
+  EXPECT_EQ(h.builds.size(), 2u);
+  // Once built, the host may ask again; a shared output costs nothing more.
+  h.RunBuilds();
+  EXPECT_EQ(subscribe(true, "cmu:humanik", 44002).status, AckStatus::kOk);
+  EXPECT_EQ(subscribe(true, "", 44003).status, AckStatus::kOk) << "shares the first output";
+  EXPECT_EQ(h.engine.output_count(), 3u);
+  // A fourth distinct output would pass max_output_joints.
+  SubscriptionRequest r;
+  r.stream = "mocap";
+  r.character = "humanik";
+  r.align_rest_pose = false;
+  r.preset = "cmu:humanik";
+  flatbuffers::FlatBufferBuilder b;
+  native::BuildSubscription(b, r);
+  h.Control(Bytes(b), net::Endpoint::Parse("127.0.0.9:44004").value());
+  EXPECT_EQ(Acks(h).back().status, AckStatus::kError);
+  EXPECT_NE(Acks(h).back().message.find("max_output_joints"), std::string::npos) << Acks(h).back().message;
+  EXPECT_EQ(h.engine.output_count(), 3u);
+  EXPECT_EQ(h.engine.subscriber_count(), 4u);
+}
+
 TEST(Engine, WithoutAddressValidationRequestsAreServedAtOnce) {
   ServerConfig config = DefaultServerConfig();
   config.validate_addresses = false;

@@ -34,6 +34,7 @@ struct Engine::Stream {
 struct Engine::Output {
   enum class State { kWaitingForSkeleton, kBuilding, kReady, kFailed };
   uint64_t id = 0;
+  net::Endpoint requested_by;  // the host whose Subscribe made it (port 0); none for destinations
   Stream* stream = nullptr;
   OutputSpec spec;
   State state = State::kWaitingForSkeleton;
@@ -156,7 +157,17 @@ Engine::Stream& Engine::StreamNamed(std::string_view name) {
   for (auto& [id, sub] : subscriptions_) {
     if (!sub->is_static && sub->output == nullptr && sub->stream == s.name) waiting.push_back(sub.get());
   }
-  for (Subscription* sub : waiting) Attach(*sub, OutputFor(s, std::move(sub->wanted)));
+  for (Subscription* sub : waiting) {
+    if (const std::string over = OverBudget(s, sub->wanted, sub->address); !over.empty()) {
+      Drop(DropReason::kSubscriptionLimit);
+      SendAck(*sub, AckStatus::kError, "subscription to stream '" + s.name + "': " + over);
+      Remove(*sub);
+      continue;
+    }
+    Output& output = OutputFor(s, std::move(sub->wanted));
+    if (output.requested_by == net::Endpoint() && output.recipients.empty()) output.requested_by = sub->address.WithPort(0);
+    Attach(*sub, output);
+  }
   return s;
 }
 
@@ -590,6 +601,24 @@ void Engine::OnSubscribe(const ControlRequest& request, const Datagram& from) {
   if (request.stream.empty() || request.stream.size() > kMaxStreamName) {
     return refuse(DropReason::kStreamName, where + ": a stream name is 1 to " + std::to_string(kMaxStreamName) + " bytes");
   }
+  // The limits that need nothing of the request's body come first: reading an inline skeleton of a
+  // thousand joints costs far more than refusing it.
+  Subscription* s = nullptr;
+  if (auto found = by_key_.find(KeyView{from.from, request.stream}); found != by_key_.end()) {
+    s = subscriptions_.at(found->second).get();
+  }
+  if (s == nullptr) {
+    size_t from_address = 0;
+    for (const auto& [id, other] : subscriptions_) from_address += other->address.SameHost(from.from);
+    if (subscriptions_.size() >= config_.max_subscriptions || from_address >= config_.max_subscriptions_per_address) {
+      return refuse(DropReason::kSubscriptionLimit, "subscription limit reached (" + std::to_string(config_.max_subscriptions) +
+                                                        " in all, " + std::to_string(config_.max_subscriptions_per_address) +
+                                                        " per address)");
+    }
+  }
+  if (s == nullptr) {
+    if (const std::string busy = BuildsBusy(from.from); !busy.empty()) return refuse(DropReason::kSubscriptionLimit, where + ": " + busy);
+  }
   Result<SubscriptionRequest> read = request.ReadSubscription(where);
   if (!read) return refuse(DropReason::kBadSubscription, read.message());
   SubscriptionRequest& r = *read;
@@ -617,18 +646,7 @@ void Engine::OnSubscribe(const ControlRequest& request, const Datagram& from) {
   spec.root_scale = r.root_scale;
   spec.target_axes = r.target_axes;
 
-  Subscription* s = nullptr;
-  if (auto found = by_key_.find(KeyView{from.from, request.stream}); found != by_key_.end()) {
-    s = subscriptions_.at(found->second).get();
-  }
   if (s == nullptr) {
-    size_t from_address = 0;
-    for (const auto& [id, other] : subscriptions_) from_address += other->address.SameHost(from.from);
-    if (subscriptions_.size() >= config_.max_subscriptions || from_address >= config_.max_subscriptions_per_address) {
-      return refuse(DropReason::kSubscriptionLimit, "subscription limit reached (" + std::to_string(config_.max_subscriptions) +
-                                                        " in all, " + std::to_string(config_.max_subscriptions_per_address) +
-                                                        " per address)");
-    }
     auto fresh = std::make_unique<Subscription>();
     fresh->id = next_id_++;
     fresh->address = from.from;
@@ -652,8 +670,14 @@ void Engine::OnSubscribe(const ControlRequest& request, const Datagram& from) {
   Stream& stream = *found_stream->second;
   // A repeated Subscribe (the client missed the answer) keeps its output and its build.
   if (s->output == nullptr || !SameOutput(s->output->spec, spec)) {
+    if (const std::string over = OverBudget(stream, spec, from.from); !over.empty()) {
+      Remove(*s);
+      return refuse(DropReason::kSubscriptionLimit, where + ": " + over);
+    }
     Detach(*s);
-    Attach(*s, OutputFor(stream, std::move(spec)));
+    Output& output = OutputFor(stream, std::move(spec));
+    if (output.requested_by == net::Endpoint() && output.recipients.empty()) output.requested_by = from.from.WithPort(0);
+    Attach(*s, output);
   } else {
     for (Output::Recipient& recipient : s->output->recipients) {
       if (recipient.subscription == s) recipient.socket = s->socket;  // it may have come in on another socket
@@ -670,6 +694,27 @@ void Engine::OnSubscribe(const ControlRequest& request, const Datagram& from) {
     Drop(DropReason::kBadSubscription);
     Remove(*s);
   }
+}
+
+std::string Engine::OverBudget(const Stream& stream, const OutputSpec& spec, const net::Endpoint& host) const {
+  for (const Output* o : stream.outputs) {
+    if (SameOutput(o->spec, spec)) return {};  // shared: costs nothing more
+  }
+  size_t joints = spec.target->size();
+  for (const auto& [id, o] : outputs_) joints += o->spec.target->size();
+  if (joints > config_.max_output_joints) {
+    return "the server's outputs would have " + std::to_string(joints) + " target joints, over its limit of " +
+           std::to_string(config_.max_output_joints) + " (max_output_joints)";
+  }
+  return BuildsBusy(host);
+}
+
+std::string Engine::BuildsBusy(const net::Endpoint& host) const {
+  const net::Endpoint requester = host.WithPort(0);
+  size_t building = 0;
+  for (const auto& [id, o] : outputs_) building += o->state == Output::State::kBuilding && o->requested_by == requester;
+  if (building < config_.max_builds_per_host) return {};
+  return std::to_string(building) + " retargets are already building for this host (max_builds_per_host); subscribe again shortly";
 }
 
 bool Engine::Configured(const std::string& stream) const {

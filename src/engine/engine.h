@@ -161,6 +161,10 @@ class Engine : private IngressSink {
   void Forget(Stream& stream);
   void SetSkeleton(Stream& stream, std::shared_ptr<const Skeleton> skeleton);
   Output& OutputFor(Stream& stream, OutputSpec spec);
+  // Why a new output for `spec` asked by `host` would be over the limits (max_output_joints,
+  // max_builds_per_host), or empty when it is within them or shares an existing output.
+  std::string OverBudget(const Stream& stream, const OutputSpec& spec, const net::Endpoint& host) const;
+  std::string BuildsBusy(const net::Endpoint& host) const;  // max_builds_per_host reached: why
   void Attach(Subscription& s, Output& output);
   void Detach(Subscription& s);
   void StartBuild(Output& output);

@@ -46,6 +46,12 @@ struct EngineConfig {
   uint32_t max_subscriptions = 1024;
   uint32_t max_subscriptions_per_address = 64;   // per host: every port of one IP address counts
   uint32_t subscribe_requests_per_second = 100;  // per host; more are dropped as a flood
+  // What serving costs: each output runs the kernel and sends its frame every source frame, in
+  // proportion to its target's joints. A Subscribe that needs a new output is refused when the outputs
+  // would have more target joints than this in all, or when its host already has this many builds
+  // queued or running.
+  uint32_t max_output_joints = 16'384;
+  uint32_t max_builds_per_host = 4;
   // Off (the default): of several frames of one stream in one receive batch only the newest is
   // retargeted, so a server that fell behind catches up at once. On: every frame is retargeted and sent
   // (for recording every pose; under overload the backlog then grows instead).
