@@ -263,7 +263,9 @@ Status Subscribe(const SyntheticPair& pair, size_t streams, size_t per_stream, S
         }
         if (native::Inspect(d).kind != native::MessageKind::kSubscriptionAck) continue;
         const fb::SubscriptionAck* ack = fb::GetSubscriptionAck(batch[static_cast<size_t>(k)].bytes.data());
-        if (ack->status() == fb::AckStatus::Error) return MakeError("subscription refused: " + ack->message()->str());
+        if (ack->status() == fb::AckStatus::Error && ack->retry_after_ms() == 0) {
+          return MakeError("subscription refused: " + ack->message()->str());
+        }
         if (ack->status() == fb::AckStatus::Ok && !done[i]) done[i] = true, ++acked;
       }
     }

@@ -108,6 +108,19 @@ TEST(Session, ARefusalEndsIt) {
   EXPECT_TRUE(s.Next(10 * kMs).bytes.empty());
 }
 
+TEST(Session, ABusyServerIsAskedAgainWhenItSaysSo) {
+  SubscriptionSession s = Make();
+  s.Next(0);
+  AckInfo busy = Ack(AckStatus::kError, 0, "4 retargets are already building for this host");
+  busy.retry_after_ms = 100;
+  s.OnAck(busy, kMs);
+  EXPECT_EQ(s.state(), State::kSubscribing) << "busy is not a refusal";
+  EXPECT_TRUE(s.Next(50 * kMs).bytes.empty());
+  EXPECT_EQ(s.Next(101 * kMs).kind, Kind::kSubscribe);
+  s.OnAck(Ack(AckStatus::kOk), 102 * kMs);
+  EXPECT_EQ(s.state(), State::kActive);
+}
+
 TEST(Session, PendingHeartbeatsUntilOk) {
   SubscriptionSession s = Make();
   s.Next(0);

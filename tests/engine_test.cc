@@ -987,6 +987,7 @@ TEST(Engine, OutputJointsAndBuildsPerHostAreBounded) {
   const AckInfo third = subscribe(true, "cmu:humanik", 44002);
   EXPECT_EQ(third.status, AckStatus::kError);
   EXPECT_NE(third.message.find("max_builds_per_host"), std::string::npos) << third.message;
+  EXPECT_GT(third.retry_after_ms, 0u) << "busy, not refused";
   EXPECT_EQ(h.drops(DropReason::kSubscriptionLimit), 1u);
   EXPECT_EQ(h.builds.size(), 2u);
   // Once built, the host may ask again; a shared output costs nothing more.
@@ -1005,6 +1006,7 @@ TEST(Engine, OutputJointsAndBuildsPerHostAreBounded) {
   h.Control(Bytes(b), net::Endpoint::Parse("127.0.0.9:44004").value());
   EXPECT_EQ(Acks(h).back().status, AckStatus::kError);
   EXPECT_NE(Acks(h).back().message.find("max_output_joints"), std::string::npos) << Acks(h).back().message;
+  EXPECT_EQ(Acks(h).back().retry_after_ms, 0u) << "refused: asking again will not help";
   EXPECT_EQ(h.engine.output_count(), 3u);
   EXPECT_EQ(h.engine.subscriber_count(), 4u);
 }

@@ -120,6 +120,13 @@ bool SubscriptionSession::OnAck(const AckInfo& ack, uint64_t now_ns) {
   if (state_ == State::kFailed) return true;
   ack_ = ack;
   if (ack.status == AckStatus::kError) {
+    if (state_ == State::kSubscribing && ack.retry_after_ms > 0) {
+      // Busy, not refused: the same Subscribe again once the server said it may succeed.
+      next_subscribe_ns_ = now_ns + uint64_t{ack.retry_after_ms} * 1'000'000;
+      deadline_ns_ = std::max(deadline_ns_, next_subscribe_ns_ + 1);
+      sends_ = std::min(sends_, options_.attempts - 1);
+      return true;
+    }
     if (state_ == State::kSubscribing) {
       // The answer to our Subscribe: the server refuses it, and sending it again would not change that.
       state_ = State::kFailed;

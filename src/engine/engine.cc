@@ -80,6 +80,8 @@ namespace {
 
 // Longer error messages are cut: an error that quotes a whole joint map must still fit an ack.
 constexpr size_t kMaxAckMessage = 4096;
+// A host at max_builds_per_host is told to subscribe again after this long: builds take milliseconds.
+constexpr uint32_t kBusyRetryMs = 100;
 // What an address that has not proven itself may get back, as a multiple of what it sent.
 constexpr size_t kMaxAmplification = 3;
 
@@ -586,13 +588,14 @@ void Engine::OnSubscribe(const ControlRequest& request, const Datagram& from) {
     Drop(DropReason::kSubscriptionLimit);  // a flood: no answer, so it cannot be amplified
     return;
   }
-  auto refuse = [&](DropReason reason, const std::string& why) {
+  auto refuse = [&](DropReason reason, const std::string& why, uint32_t retry_after_ms = 0) {
     Drop(reason);
     AckInfo ack;
     ack.stream = std::string(request.stream);
     ack.request_id = request.request_id;
     ack.status = AckStatus::kError;
     ack.message = why.substr(0, kMaxAckMessage);
+    ack.retry_after_ms = retry_after_ms;
     std::vector<uint8_t> bytes;
     request.replies->EncodeAck(ack, bytes);
     Reply(from.from, from.socket, std::move(bytes));
@@ -617,7 +620,9 @@ void Engine::OnSubscribe(const ControlRequest& request, const Datagram& from) {
     }
   }
   if (s == nullptr) {
-    if (const std::string busy = BuildsBusy(from.from); !busy.empty()) return refuse(DropReason::kSubscriptionLimit, where + ": " + busy);
+    if (const std::string busy = BuildsBusy(from.from); !busy.empty()) {
+      return refuse(DropReason::kSubscriptionLimit, where + ": " + busy, kBusyRetryMs);
+    }
   }
   Result<SubscriptionRequest> read = request.ReadSubscription(where);
   if (!read) return refuse(DropReason::kBadSubscription, read.message());
@@ -672,7 +677,7 @@ void Engine::OnSubscribe(const ControlRequest& request, const Datagram& from) {
   if (s->output == nullptr || !SameOutput(s->output->spec, spec)) {
     if (const std::string over = OverBudget(stream, spec, from.from); !over.empty()) {
       Remove(*s);
-      return refuse(DropReason::kSubscriptionLimit, where + ": " + over);
+      return refuse(DropReason::kSubscriptionLimit, where + ": " + over, BuildsBusy(from.from).empty() ? 0 : kBusyRetryMs);
     }
     Detach(*s);
     Output& output = OutputFor(stream, std::move(spec));

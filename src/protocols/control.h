@@ -51,6 +51,7 @@ struct AckInfo {
   std::string coverage_report;
   std::vector<std::string> target_joints;
   uint32_t heartbeat_interval_ms = 0, expiry_ms = 0;
+  uint32_t retry_after_ms = 0;  // kError: 0, refused; else busy, and the same request may succeed after this long
 };
 
 struct StageLatencyInfo {

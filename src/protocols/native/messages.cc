@@ -303,7 +303,7 @@ void BuildSubscriptionAck(flatbuffers::FlatBufferBuilder& builder, const AckInfo
   const auto coverage = fb::CreateCoverage(builder, a.mapped, a.target_joint_count, a.source_joint_count, unmapped, unused, report);
   const auto joints = builder.CreateVectorOfStrings(a.target_joints);
   builder.Finish(fb::CreateSubscriptionAck(builder, stream, a.request_id, static_cast<fb::AckStatus>(a.status), message, coverage, joints,
-                                       a.heartbeat_interval_ms, a.expiry_ms),
+                                       a.heartbeat_interval_ms, a.expiry_ms, a.retry_after_ms),
                  fb::SubscriptionAckIdentifier());
 }
 
@@ -326,6 +326,7 @@ AckInfo ReadSubscriptionAck(const fb::SubscriptionAck& s) {
   a.target_joints = ReadStrings(s.target_joints());
   a.heartbeat_interval_ms = s.heartbeat_interval_ms();
   a.expiry_ms = s.expiry_ms();
+  a.retry_after_ms = s.retry_after_ms();
   return a;
 }
 
