@@ -151,10 +151,11 @@ endforeach()
 # play -> serve -> record -> dump / replay end to end.
 add_library(animera_test_tools STATIC tools_support.cc)
 target_link_libraries(animera_test_tools PUBLIC animera_tools GTest::gtest)
-foreach(t player_test recording_test tools_e2e_test)
+foreach(t player_test recording_test tools_e2e_test replay_sessions_test)
   animera_test(${t})
   target_link_libraries(${t} PRIVATE animera_tools animera_test_loopback animera_test_tools)
 endforeach()
+target_link_libraries(replay_sessions_test PRIVATE animera_test_allocations)
 
 # The tools as a user runs them, including the cases that must fail.
 add_test(NAME cli.play_help COMMAND animera play --help)

@@ -12,10 +12,14 @@ namespace {
 
 constexpr const char* kHelp =
     "usage: animera replay FILE --to HOST:PORT [--speed X] [--loop] [--from SECONDS] [--until SECONDS]\n"
-    "                      [--quiet]\n"
+    "                      [--exact] [--spin-us N] [--quiet]\n"
     "\n"
-    "Sends a recording's datagrams (from `animera record`) again, byte for byte and in order, keeping\n"
-    "the recorded intervals, and prints how far the send intervals strayed from them (p50/p99/max).\n"
+    "Sends a recording's datagrams (from `animera record`) again, in order, keeping the recorded\n"
+    "intervals, and prints how far the send intervals strayed from them (p50/p99/max).\n"
+    "Each pass (each run, each --loop) is a new run of the recorded sources: SourceFrames and\n"
+    "SkeletonAnnouncements go out with a new random session (sequences and everything else as\n"
+    "recorded), so a server that has seen them before takes them as a restarted source instead of\n"
+    "dropping them as stale. Everything else (VMC bundles, TargetFrames, acks) goes out byte for byte.\n"
     "A damaged record is skipped (reading resumes at the next whole one) and a cut-short tail ends the\n"
     "replay; either is reported and the exit code is 1.\n"
     "\n"
@@ -25,6 +29,8 @@ constexpr const char* kHelp =
     "  --loop             start again at the end, until interrupted\n"
     "  --from SECONDS     skip the records earlier than this after the first record\n"
     "  --until SECONDS    stop at the records later than this after the first record\n"
+    "  --exact            send every datagram byte for byte, source sessions included (a server that\n"
+    "                     has seen them drops the frames as stale)\n"
     "  --spin-us N        spin this long before each send instead of sleeping (default 200); more\n"
     "                     costs CPU and removes the scheduler's late wake-ups from the timing\n"
     "  --quiet            print nothing but errors\n";
@@ -33,7 +39,7 @@ constexpr const char* kHelp =
 
 int RunReplay(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"to"}, {"speed"}, {"loop", false}, {"from"}, {"until"}, {"quiet", false},
-                                            {"spin-us"}, {"help", false}});
+                                            {"exact", false}, {"spin-us"}, {"help", false}});
   if (!args) return Fail(args.message() + " (see animera replay --help)", kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -50,6 +56,7 @@ int RunReplay(const std::vector<std::string>& arguments) {
   tools::ReplayOptions options;
   options.destination = *to;
   options.loop = args->Has("loop");
+  options.exact = args->Has("exact");
   Result<std::optional<double>> speed = args->GetNumber("speed");
   Result<std::optional<double>> from = args->GetNumber("from");
   Result<std::optional<double>> until = args->GetNumber("until");

@@ -8,16 +8,21 @@
 #include "net/udp_socket.h"
 #include "tools/player.h"
 #include "tools/recording.h"
+#include "tools/replay_sessions.h"
 
 namespace animera::tools {
 
 std::string ReplayReport::Format() const {
   char text[256];
-  std::snprintf(text, sizeof text, "sent %llu datagrams in %.3f s (%llu %s, %llu records selected)%s; ",
+  std::snprintf(text, sizeof text, "sent %llu datagrams in %.3f s (%llu %s, %llu records selected",
                 static_cast<unsigned long long>(sent), static_cast<double>(duration_ns) / 1e9,
                 static_cast<unsigned long long>(passes), passes == 1 ? "pass" : "passes",
-                static_cast<unsigned long long>(selected), stopped ? ", stopped" : "");
-  std::string out = text + interval_error.Format();
+                static_cast<unsigned long long>(selected));
+  std::string out = text;
+  if (new_sessions > 0) out += "; " + std::to_string(new_sessions) + " with new source sessions";
+  if (kept > 0) out += "; " + std::to_string(kept) + " source messages sent with their recorded session";
+  out += stopped ? "), stopped; " : "); ";
+  out += interval_error.Format();
   if (send_failures > 0) {
     out += "\nsend failures: " + std::to_string(send_failures) + " (first: " + first_failure + ")";
   }
@@ -43,6 +48,8 @@ Result<ReplayReport> Replay(const std::string& path, const ReplayOptions& option
   const uint64_t from_ns = static_cast<uint64_t>(options.from_seconds * 1e9);
   const uint64_t until_ns = options.until_seconds ? static_cast<uint64_t>(*options.until_seconds * 1e9) : UINT64_MAX;
   const Pacer pacer(options.spin_ns);
+  SessionRewriter sessions;
+  uint64_t key = 0;
   ReplayReport report;
   std::optional<RecordingReader> reader(std::move(*first));
   uint64_t pass_start = 0, first_send = 0, last_send = 0;
@@ -57,6 +64,10 @@ Result<ReplayReport> Replay(const std::string& path, const ReplayOptions& option
       reader.emplace(std::move(*again));
     }
     const bool first_pass = ++report.passes == 1;
+    if (!options.exact) {
+      key = NewPassKey(key);
+      sessions.StartPass(key);
+    }
     const auto problem = [&](const std::string& message) {
       report.lost = true;
       if (first_pass) report.problems.push_back(message);
@@ -93,12 +104,14 @@ Result<ReplayReport> Replay(const std::string& path, const ReplayOptions& option
       const uint64_t offset = std::max(last_offset, record.arrival_ns > *selection_first ? record.arrival_ns - *selection_first : 0);
       const uint64_t deadline =
           pass_start + static_cast<uint64_t>(std::llround(static_cast<double>(offset) / options.speed));
+      // Before the wait, like the reading, so it never delays the send.
+      const std::span<const uint8_t> payload = options.exact ? record.payload : sessions.Rewrite(record.payload);
       uint64_t now = 0;
       if (!WaitUntilOrStop(pacer, deadline, stop, now)) {
         report.stopped = true;
         break;
       }
-      const int rc = socket->Send(record.payload);
+      const int rc = socket->Send(payload);
       now = net::MonotonicNowNs();
       report.interval_error.Record(now, deadline);
       if (rc < 0) {
@@ -121,6 +134,9 @@ Result<ReplayReport> Replay(const std::string& path, const ReplayOptions& option
     pass_start += static_cast<uint64_t>(std::llround(static_cast<double>(last_offset + gap) / options.speed));
   }
   report.duration_ns = last_send - first_send;
+  report.new_sessions = sessions.overwritten() + sessions.rebuilt();
+  report.rebuilt = sessions.rebuilt();
+  report.kept = sessions.kept();
   return report;
 }
 
