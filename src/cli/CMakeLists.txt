@@ -14,6 +14,7 @@ add_executable(animera
   replay_command.cc
   dump_command.cc
 )
+target_compile_definitions(animera PRIVATE ANIMERA_VERSION="${PROJECT_VERSION}")
 target_link_libraries(animera PRIVATE animera_server animera_tools animera_bench_kernels animera_bench_network)
 # Where the quick start and the scripts find it.
 set_target_properties(animera PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/src)

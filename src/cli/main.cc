@@ -16,12 +16,13 @@ constexpr const char* kUsage =
     "commands:\n"
     "  serve      the live retargeting server\n"
     "  demo       the whole live path on this machine: server, player, subscriber, for ten seconds\n"
-    "  play       stream a BVH capture to a server as a live source\n"
+    "  play       stream a clip (BVH, glTF/VRM or FBX; --clip NAME) to a server as a live source\n"
     "  record     record datagrams as they arrive (a source's, or a subscription's) to a file\n"
-    "  replay     send a recording again, byte for byte, with its recorded timing\n"
+    "  replay     send a recording again with its recorded timing (sources get new sessions; --exact)\n"
     "  dump       list a recording, or write its frames as CSV\n"
-    "  retarget   retarget a whole BVH capture onto a target skeleton, to CSV or BVH\n"
-    "  inspect    list a skeleton's joints; with two skeletons, the joint map coverage\n"
+    "  retarget   retarget a whole clip (any character file) onto a target character, to CSV, BVH,\n"
+    "             or glTF (.glb, .gltf, .vrm)\n"
+    "  inspect    list a character's joints and clips; with two, the joint map coverage\n"
     "  bench      benchmarks: `animera bench kernel|latency|throughput`\n"
     "\n"
     "`animera COMMAND --help` describes a command.\n";
@@ -41,7 +42,7 @@ int main(int argc, char** argv) {
     return kExitOk;
   }
   if (command == "--version") {
-    std::puts("animera 0.1.0");
+    std::puts("animera " ANIMERA_VERSION);
     return kExitOk;
   }
   if (command == "serve") return RunServe(args);

@@ -18,7 +18,7 @@ constexpr const char* kHelp =
     "usage: animera play FILE [--clip NAME] [--skin NAME] [--to HOST:PORT] [--stream NAME]\n"
     "                    [--fps F | --speed X] [--loop] [--frames N] [--quiet]\n"
     "\n"
-    "Streams a capture (a character file with a clip: BVH, glTF, FBX) to a server as a live source:\n"
+    "Streams a capture (a character file with a clip: BVH, glTF/VRM, FBX) to a server as a live source:\n"
     "announces the skeleton (again about once a second), then sends one SourceFrame per capture frame at\n"
     "the file's frame time, each stamped with its intended time. At the end, or on SIGINT, prints the\n"
     "frames sent, the time taken and how far the send intervals strayed from the intended ones\n"

@@ -24,7 +24,8 @@ int Fail(const std::string& message, int code) {
 namespace {
 
 constexpr const char* kHelp =
-    "usage: animera retarget --source SRC --target TGT --out OUT.csv|OUT.bvh|OUT.glb|OUT.gltf [options]\n"
+    "usage: animera retarget --source SRC --target TGT --out OUT.csv|OUT.bvh|OUT.glb|OUT.gltf|OUT.vrm\n"
+    "                        [options]\n"
     "\n"
     "Retargets every frame of a capture onto the target character with the same retarget table the live\n"
     "server uses. CSV columns: frame,joint,qx,qy,qz,qw,px,py,pz (local to the parent joint).\n"
@@ -35,7 +36,7 @@ constexpr const char* kHelp =
     "metres.\n"
     "\n"
     "options:\n"
-    "  --source FILE         the capture: a character file with motion (BVH, glTF, FBX)\n"
+    "  --source FILE         the capture: a character file with motion (BVH, glTF/VRM, FBX)\n"
     "  --clip NAME           which clip of a source with several (glTF animations, FBX takes);\n"
     "                        default: the first\n"
     "  --source-skin NAME    which skin of a glTF source with several\n"
