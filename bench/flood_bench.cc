@@ -159,6 +159,21 @@ Result<FloodReport> RunFloodBench(const FloodBenchOptions& options) {
     return live.error();
   }
 
+  // Control traffic while frames flow (the server is in its blocking fast path by now).
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  for (int i = 0; i < 100; ++i) {  // within the per-host request rate (100 a second)
+    const uint64_t start = MonotonicNowNs();
+    if (live->RequestStats()) report.stats_round_trip.Record(MonotonicNowNs() - start);
+    std::this_thread::sleep_for(std::chrono::microseconds(9000 + 37 * i % 5000));  // at every phase of the frame interval
+  }
+  for (int i = 0; i < 30; ++i) {
+    const uint64_t start = MonotonicNowNs();
+    if (Result<client::Subscriber> other = client::Subscriber::Subscribe(server->subscribers(), request); other) {
+      report.subscribe_to_ok.Record(MonotonicNowNs() - start);
+    }
+    std::this_thread::sleep_for(std::chrono::microseconds(9100 + 53 * i % 5000));
+  }
+
   // The phases, by capture time: fixed before the receiving thread starts, which only reads them.
   const uint64_t t0 = MonotonicNowNs() + 300'000'000;  // past the subscription's own start
   const uint64_t t1 = t0 + static_cast<uint64_t>(options.quiet_seconds * 1e9);
@@ -240,6 +255,15 @@ std::string FormatFloodReport(const FloodReport& r) {
                 static_cast<unsigned long long>(r.unproven), static_cast<unsigned long long>(r.limited), r.subscribers_after,
                 static_cast<double>(r.peak_rss) / 1e6, static_cast<double>(r.rss_after) / 1e6, p99_ratio);
   out += line;
+  const LatencyHistogram& st = r.stats_round_trip;
+  const LatencyHistogram& so = r.subscribe_to_ok;
+  std::snprintf(line, sizeof line,
+                "control with the stream live: StatsRequest -> Stats p50 %s p99 %s max %s (%llu); Subscribe -> Ok (with its "
+                "Challenge) p50 %s p99 %s max %s (%llu)\n",
+                Ms(st.Percentile(0.5)).c_str(), Ms(st.Percentile(0.99)).c_str(), Ms(st.max()).c_str(),
+                static_cast<unsigned long long>(st.count()), Ms(so.Percentile(0.5)).c_str(), Ms(so.Percentile(0.99)).c_str(),
+                Ms(so.max()).c_str(), static_cast<unsigned long long>(so.count()));
+  out += line;
   const auto phase_json = [](const FloodPhase& p) {
     char text[256];
     std::snprintf(text, sizeof text, "{\"sent\":%llu,\"kept\":%llu,\"max_gap_ms\":%.3f,\"p50_ms\":%.3f,\"p99_ms\":%.3f,\"max_ms\":%.3f}",
@@ -251,12 +275,13 @@ std::string FormatFloodReport(const FloodReport& r) {
   std::snprintf(line, sizeof line,
                 "{\"benchmark\":\"flood\",\"mode\":\"%s\",\"subscribes\":%zu,\"joints\":%zu,\"hosts\":%zu,\"rate_hz\":%.0f,\"quiet\":%s,"
                 "\"flood\":%s,\"p99_ratio\":%.3f,\"flood_bytes\":%llu,\"answer_bytes\":%llu,\"unproven\":%llu,\"limited\":%llu,"
-                "\"subscribers_after\":%u,\"peak_rss\":%llu,\"rss_after\":%llu}\n",
+                "\"subscribers_after\":%u,\"peak_rss\":%llu,\"rss_after\":%llu,\"stats_rtt_p99_ms\":%.3f,\"subscribe_ok_p99_ms\":%.3f}\n",
                 o.proven ? "proven" : "forged", o.subscribes, o.joints, o.hosts, o.rate_hz, phase_json(r.quiet).c_str(),
                 phase_json(r.flood).c_str(), p99_ratio, static_cast<unsigned long long>(r.flood_bytes),
                 static_cast<unsigned long long>(r.answer_bytes), static_cast<unsigned long long>(r.unproven),
                 static_cast<unsigned long long>(r.limited), r.subscribers_after, static_cast<unsigned long long>(r.peak_rss),
-                static_cast<unsigned long long>(r.rss_after));
+                static_cast<unsigned long long>(r.rss_after), static_cast<double>(st.Percentile(0.99)) / 1e6,
+                static_cast<double>(so.Percentile(0.99)) / 1e6);
   out += line;
   return out;
 }

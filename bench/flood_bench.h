@@ -6,7 +6,8 @@
 // inline 1024-joint skeletons from many source addresses at once (sockets bound to 127.1.0.0/16, as a
 // forger on the network would send them), then the stream goes on. Reported: the live subscriber's
 // frames kept, its largest gap between frames and its latency percentiles (capture to receipt), quiet
-// and during the flood, side by side; the server's resident memory; what the server counted.
+// and during the flood, side by side; the server's resident memory; what the server counted. Before the
+// quiet phase, how long control traffic takes with the stream live.
 //
 // `proven`: the flooder also answers every Challenge, as real hosts would, so the server reads the
 // skeletons and builds their retargets within its per-host limits.
@@ -42,6 +43,9 @@ struct FloodReport {
   uint64_t answer_bytes = 0, answers = 0;         // what came back to the flooder's sockets
   uint64_t peak_rss = 0, rss_after = 0;           // the server process's, bytes
   uint64_t unproven = 0, limited = 0;             // the server's drop counts (Stats)
+  // Control traffic with the stream live, before the flood: a StatsRequest answered, and a new
+  // subscriber's whole Subscribe (Challenge, then Ok from the shared output), each timed by the client.
+  LatencyHistogram stats_round_trip, subscribe_to_ok;
   uint32_t subscribers_after = 0;
 };
 

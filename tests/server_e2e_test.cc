@@ -332,6 +332,36 @@ TEST(ServerEndToEnd, ARefusedDatagramIsCountedForItsOwnDestination) {
   EXPECT_EQ(refused, static_cast<uint64_t>(kFrames)) << "one refused frame per source frame, the broadcast one";
 }
 
+// While frames stream the server waits in the ingress socket's receive call, whose timeout the kernel
+// rounds up to its tick; a request on the subscriber port ends that wait at once (the waker), rather
+// than at the next frame or the timeout.
+TEST(ServerEndToEnd, ControlTrafficEndsTheFastPathWait) {
+  RunningServer server;
+  const Skeleton cmu = Builtin("cmu.bvh");
+  Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
+  ASSERT_TRUE(sender.ok());
+  ASSERT_TRUE(sender->Announce(cmu).ok());
+  Result<client::Subscriber> sub = SubscribeTo(server, "mocap", "ipi");
+  ASSERT_TRUE(sub.ok()) << sub.message();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  client::TargetFrame got;
+  for (int i = 0; i < 100; ++i) {  // a streak: the loop takes its fast path
+    ASSERT_TRUE(sender->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
+    ASSERT_TRUE(sub->WaitForFrame(sender->sequence() - 1, 2s, got)) << i;
+  }
+  ASSERT_GT(server.get().fast_path_entries(), 0u);
+  const uint64_t wakes = server.get().fast_path_wakes();
+  for (int i = 0; i < 5; ++i) {
+    ASSERT_TRUE(sub->RequestStats().ok());
+    ASSERT_TRUE(sender->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());  // still streaming
+    ASSERT_TRUE(sub->WaitForFrame(sender->sequence() - 1, 2s, got));
+  }
+  EXPECT_GT(server.get().fast_path_wakes(), wakes) << "the stats requests woke the fast path";
+  const Result<StatsInfo> stats = sub->RequestStats();
+  ASSERT_TRUE(stats.ok()) << stats.message();
+  for (const auto& [reason, count] : stats->drops) EXPECT_NE(reason, "empty") << "wake datagrams are not counted as anything";
+}
+
 // While frames stream on one ingress socket the server waits in that socket's receive call; control
 // traffic and frames on another ingress socket must still be served promptly.
 TEST(ServerEndToEnd, StreamingOnOneSocketStillServesTheOthers) {

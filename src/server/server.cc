@@ -13,6 +13,7 @@
 #include "net/udp_socket.h"
 #include "protocols/native/decoder.h"
 #include "protocols/vmc/decoder.h"
+#include "server/fast_path_waker.h"
 
 namespace animera::server {
 
@@ -27,6 +28,7 @@ struct Server::Loop {
     uv_poll_t poll{};
     bool ingress = false;  // sources send frames here (native ingress, VMC); else a subscriber socket
     uint8_t index = 0;     // among sockets of its kind
+    size_t wake_target = 0;  // ingress: its index among the waker's targets
     Loop* loop = nullptr;
   };
 
@@ -66,7 +68,9 @@ struct Server::Loop {
   Socket* streak_socket = nullptr;
   uint64_t streak_frames = 0;
   bool other_ingress_active = false;  // a frame arrived on another ingress socket while on the fast path
-  std::atomic<uint64_t> fast_path_entries{0};
+  std::atomic<uint64_t> fast_path_entries{0}, fast_path_wakes{0};
+  std::unique_ptr<FastPathWaker> waker;  // blocking mode: wakes the fast path for control traffic
+  bool woken = false;                    // the last batch held a wake datagram
 
   void Send();
   bool OnReadable(Socket& s);
@@ -155,6 +159,11 @@ void Server::Loop::HandleBatch(Socket& s, int n) {
   inbound.clear();
   for (size_t i = 0; i < static_cast<size_t>(n); ++i) {
     const net::ReceivedDatagram& d = batch[i];
+    if (s.ingress && waker && waker->IsWake(d.sender)) {
+      woken = true;  // not a datagram of anyone's: control traffic is waiting
+      fast_path_wakes.fetch_add(1, std::memory_order_relaxed);
+      continue;
+    }
     // The batch's slots are our own memory: frames may be renormalised in place.
     inbound.push_back({std::span<uint8_t>(const_cast<uint8_t*>(d.bytes.data()), d.bytes.size()), d.sender,
                        d.receive_time_ns, d.truncated, s.index});
@@ -168,6 +177,7 @@ void Server::Loop::HandleBatch(Socket& s, int n) {
       streak_frames = static_cast<uint64_t>(n);
     }
   }
+  if (inbound.empty()) return;
   // Control requests are timed by their arrival, read right after the receive call returned.
   engine->OnDatagrams(inbound, *s.decoder, inbound.back().receive_ns);
   Send();
@@ -192,8 +202,10 @@ void Server::Loop::RunBlocking() {
   // where a plain receive needs one. So while every frame arrives on one ingress socket, the loop
   // waits in that socket's recvmmsg instead (MSG_WAITFORONE: one call waits and receives) with a
   // 1 ms receive timeout, and runs libuv without waiting about once a millisecond for everything else
-  // (the other sockets, timers, signals, finished retarget builds, Stop). Control traffic then waits up to
-  // a millisecond. A frame on another ingress socket, or 100 ms without frames, returns to epoll.
+  // (the other sockets, timers, signals, finished retarget builds, Stop). The kernel rounds that timeout
+  // up to its tick, so control traffic would wait up to a frame interval: the waker
+  // (fast_path_waker.h) ends the wait as soon as a subscriber socket has something. A frame on another
+  // ingress socket, or 100 ms without frames, returns to epoll.
   constexpr uint64_t kSlice = 1'000'000;
   constexpr uint64_t kStreak = 32;        // frames on one socket before the fast path is taken
   constexpr int kIdleSlices = 100;
@@ -204,6 +216,7 @@ void Server::Loop::RunBlocking() {
     // Back to non-blocking for the event loop's reads; should that fail the socket stays blocking with
     // a 1 ms timeout, which bounds any read to that.
     if (Status s = fast->socket.SetBlocking(false); !s) Log(s.message());
+    if (waker) waker->Disarm();
     fast = nullptr;
   };
   while (!stopping) {
@@ -212,6 +225,7 @@ void Server::Loop::RunBlocking() {
       if (streak_socket != nullptr && streak_frames >= kStreak && !other_ingress_active && !stopping) {
         if (streak_socket->socket.SetReceiveTimeout(kSlice) && streak_socket->socket.SetBlocking(true)) {
           fast = streak_socket;
+          if (waker) waker->Arm(fast->wake_target);
           fast_path_entries.fetch_add(1, std::memory_order_relaxed);
           idle = 0;
           last_loop = Now();
@@ -228,9 +242,11 @@ void Server::Loop::RunBlocking() {
       ++idle;
     }
     const uint64_t now = Now();
-    if (n <= 0 || now - last_loop >= kSlice) {
+    if (n <= 0 || woken || now - last_loop >= kSlice) {
       uv_run(&uv, UV_RUN_NOWAIT);
       last_loop = now;
+      if (waker && woken) waker->Arm(fast->wake_target);  // the subscriber sockets were read: watch again
+      woken = false;
     }
     if (idle >= kIdleSlices || other_ingress_active || stopping) {
       leave();
@@ -489,7 +505,22 @@ int Server::Run() {
   if (l.options.busy_poll) {
     l.RunBusy();
   } else {
+    std::vector<int> watched;
+    for (const Loop::Socket* s : l.subscriber_sockets) watched.push_back(s->socket.fd());
+    std::vector<net::Endpoint> targets;
+    for (auto& s : l.sockets) {
+      if (!s->ingress) continue;
+      s->wake_target = targets.size();
+      targets.push_back(s->local);
+    }
+    // Without a waker (no descriptors left), the receive timeout still bounds a control request's wait.
+    if (Result<std::unique_ptr<FastPathWaker>> w = FastPathWaker::Start(watched, targets); w) {
+      l.waker = std::move(*w);
+    } else {
+      l.Log(w.message());
+    }
     l.RunBlocking();
+    l.waker.reset();
   }
   const StatsInfo final_stats = l.engine->Snapshot(Now());
   {
@@ -513,6 +544,7 @@ int Server::Run() {
 void Server::Stop() { uv_async_send(&loop_->stop_async); }
 
 uint64_t Server::fast_path_entries() const { return loop_->fast_path_entries.load(std::memory_order_relaxed); }
+uint64_t Server::fast_path_wakes() const { return loop_->fast_path_wakes.load(std::memory_order_relaxed); }
 
 const std::vector<net::Endpoint>& Server::ingress() const { return loop_->ingress_endpoints; }
 const std::vector<net::Endpoint>& Server::subscribers() const { return loop_->subscriber_endpoints; }

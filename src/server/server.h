@@ -57,6 +57,8 @@ class Server {
   // Thread-safe: how often the loop took its fast path (waiting in one ingress socket's receive call
   // instead of epoll while all frames arrived there).
   uint64_t fast_path_entries() const;
+  // Thread-safe: how often control traffic ended a fast-path wait early (server/fast_path_waker.h).
+  uint64_t fast_path_wakes() const;
   // Thread-safe: the latest stats, refreshed by the loop at each stats interval.
   StatsInfo LatestStats() const;
 
