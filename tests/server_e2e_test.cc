@@ -19,6 +19,7 @@
 #include "kernel/retarget_job.h"
 #include "loopback.h"
 #include "net/udp_socket.h"
+#include "protocols/native/messages.h"
 #include "rig/joint_map.h"
 #include "rig/retarget_builder.h"
 #include "server/server.h"
@@ -330,6 +331,42 @@ TEST(ServerEndToEnd, ARefusedDatagramIsCountedForItsOwnDestination) {
   for (const auto& [reason, count] : stats.drops) refused += reason == "send" ? count : 0;
   EXPECT_EQ(stats.frames_out, static_cast<uint64_t>(kFrames)) << "only the good destination's frames went out";
   EXPECT_EQ(refused, static_cast<uint64_t>(kFrames)) << "one refused frame per source frame, the broadcast one";
+}
+
+// A Subscribe from an address that never answers (as a forger's victim would not): over real sockets on
+// another loopback address, it gets one Challenge, no larger than three times itself, and no frame.
+TEST(ServerEndToEnd, AForgedSubscribeGetsOnlyAChallenge) {
+  RunningServer server;
+  Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
+  ASSERT_TRUE(sender.ok());
+  const Skeleton cmu = Builtin("cmu.bvh");
+  ASSERT_TRUE(sender->Announce(cmu).ok());
+  Result<net::UdpSocket> victim = net::UdpSocket::Bind(net::Endpoint::Parse("127.0.0.7:0").value());
+  ASSERT_TRUE(victim.ok()) << victim.message();
+  SubscriptionRequest r;
+  r.stream = "mocap";
+  r.character = "humanik";
+  r.request_id = 9;
+  flatbuffers::FlatBufferBuilder b;
+  native::BuildSubscription(b, r);
+  ASSERT_GE(victim->SendTo(native::Bytes(b), server.subscribers()), 0);
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  for (int i = 0; i < 20; ++i) {
+    ASSERT_TRUE(sender->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
+    std::this_thread::sleep_for(5ms);
+  }
+  std::this_thread::sleep_for(50ms);
+  net::ReceiveBatch batch(16, net::ReceiveBatch::kDefaultSlotCapacity);
+  size_t received = 0, bytes = 0;
+  for (int n; (n = victim->Receive(batch)) > 0;) {
+    for (int i = 0; i < n; ++i) {
+      ++received;
+      bytes += batch[static_cast<size_t>(i)].bytes.size();
+      EXPECT_EQ(native::Inspect(batch[static_cast<size_t>(i)].bytes).kind, native::MessageKind::kChallenge);
+    }
+  }
+  EXPECT_EQ(received, 1u);
+  EXPECT_LE(bytes, 3 * b.GetSize());
 }
 
 // While frames stream the server waits in the ingress socket's receive call, whose timeout the kernel
