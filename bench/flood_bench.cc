@@ -2,12 +2,14 @@
 #include "flood_bench.h"
 
 #include <poll.h>
+#include <unistd.h>
 #include <sys/resource.h>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <optional>
 #include <thread>
 
 #include <flatbuffers/flatbuffers.h>
@@ -19,17 +21,106 @@
 #include "protocols/native/messages.h"
 #include "server_process.h"
 #include "synthetic_rig.h"
+#include "throughput_bench.h"
 
 namespace animera::bench {
 namespace {
 
 using net::MonotonicNowNs;
 
-// The live subscriber's view of one phase, filled by the receiving thread.
-struct Watch {
-  uint64_t start_ns = 0, end_ns = 0;  // capture times the phase covers
-  uint64_t last_receive_ns = 0;
-  FloodPhase* phase = nullptr;
+// A live stream and its subscriber: the built-in cmu skeleton at `rate_hz` into the server, retargeted
+// onto humanik, and every frame the subscriber's reader sees recorded with its capture and receipt
+// times (one host: one clock). Phases are cut from the record afterwards.
+class LiveProbe {
+ public:
+  struct Seen {
+    uint64_t capture_ns, receive_ns;
+  };
+
+  Status Start(const ServerProcess& server, double rate_hz) {
+    Result<CharacterFile> cmu = LoadCharacter("cmu", SkeletonOnly());
+    if (!cmu) return cmu.error();
+    skeleton_ = std::move(cmu->skeleton);
+    Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
+    if (!sender) return sender.error();
+    sender_.emplace(std::move(*sender));
+    if (Status a = sender_->Announce(skeleton_); !a) return a.error();
+    seen_.reserve(1 << 20);
+    sends_.reserve(1 << 20);
+    period_ns_ = static_cast<uint64_t>(1e9 / rate_hz);
+    source_ = std::thread([this] { RunSource(); });
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    SubscriptionRequest request;
+    request.stream = "mocap";
+    request.character = "humanik";
+    Result<client::Subscriber> live = client::Subscriber::Subscribe(server.subscribers(), request);
+    if (!live) return live.error();
+    live_.emplace(std::move(*live));
+    receiver_ = std::thread([this] { RunReceiver(); });
+    return Ok{};
+  }
+  void Stop() {
+    stop_ = true;
+    if (source_.joinable()) source_.join();
+    if (receiver_.joinable()) receiver_.join();
+  }
+  ~LiveProbe() { Stop(); }
+
+  client::Subscriber& subscriber() { return *live_; }
+  // After Stop: the frames sent (capture times) and the frames seen, each in order.
+  const std::vector<uint64_t>& sends() const { return sends_; }
+  const std::vector<Seen>& seen() const { return seen_; }
+
+  // The frames captured in [start, end): sent, seen, the largest gap between receipts and the latency.
+  FloodPhase Phase(uint64_t start, uint64_t end) const {
+    FloodPhase p;
+    for (uint64_t c : sends_) p.sent += c >= start && c < end;
+    uint64_t last = 0;
+    for (const Seen& f : seen_) {
+      if (f.capture_ns < start || f.capture_ns >= end) continue;
+      ++p.kept;
+      p.latency.Record(f.receive_ns - f.capture_ns);
+      if (last != 0) p.max_gap_ns = std::max(p.max_gap_ns, f.receive_ns - last);
+      last = f.receive_ns;
+    }
+    return p;
+  }
+
+ private:
+  void RunSource() {
+    std::vector<Quat> pose(skeleton_.size(), kIdentityQuat);
+    uint64_t next = MonotonicNowNs(), next_announce = next + 1'000'000'000;
+    while (!stop_.load(std::memory_order_relaxed)) {
+      const uint64_t now = MonotonicNowNs();
+      if (now < next) {
+        std::this_thread::sleep_for(std::chrono::nanoseconds(std::min<uint64_t>(next - now, 1'000'000)));
+        continue;
+      }
+      if (now >= next_announce) (void)sender_->Announce(skeleton_), next_announce += 1'000'000'000;
+      (void)sender_->SendFrame(pose, Vec3(0, 90, 0), now);  // a refused send is a lost frame, counted as one
+      if (sends_.size() < sends_.capacity()) sends_.push_back(now);
+      next += period_ns_;
+    }
+  }
+  void RunReceiver() {
+    client::TargetFrame frame;
+    frame.rotations.reserve(kMaxJoints);
+    uint64_t last = 0;
+    while (!stop_.load(std::memory_order_relaxed)) {
+      if (!live_->WaitForFrame(last, std::chrono::milliseconds(50), frame) || frame.sequence == last) continue;
+      last = frame.sequence;
+      if (seen_.size() < seen_.capacity()) seen_.push_back({frame.capture_time_ns, frame.client_receive_time_ns});
+    }
+  }
+
+  Skeleton skeleton_;
+  std::optional<client::Sender> sender_;
+  std::optional<client::Subscriber> live_;
+  uint64_t period_ns_ = 0;
+  std::atomic<bool> stop_{false};
+  std::vector<uint64_t> sends_;  // written by the source thread, read after Stop
+  std::vector<Seen> seen_;       // written by the receiver thread, read after Stop
+  std::thread source_, receiver_;
 };
 
 // The flooder: one socket per Subscribe, each bound to its own 127.1.x.y address.
@@ -120,52 +211,21 @@ Result<FloodReport> RunFloodBench(const FloodBenchOptions& options) {
   report.options = options;
   Result<ServerProcess> server = ServerProcess::Start();
   if (!server) return server.error();
-  Result<CharacterFile> cmu = LoadCharacter("cmu", SkeletonOnly());
-  if (!cmu) return cmu.error();
   Flooder flooder;
   if (Status s = flooder.Open(options); !s) return s.error();
-
-  // The live source, at the rate asked, announcing again every second.
-  Result<client::Sender> sender = client::Sender::Open(server->ingress(), "mocap");
-  if (!sender) return sender.error();
-  if (Status a = sender->Announce(cmu->skeleton); !a) return a.error();
-  std::atomic<bool> stop{false};
-  std::atomic<uint64_t> frames_sent{0};
-  const uint64_t period = static_cast<uint64_t>(1e9 / options.rate_hz);
-  std::thread source([&] {
-    std::vector<Quat> pose(cmu->skeleton.size(), kIdentityQuat);
-    uint64_t next = MonotonicNowNs(), next_announce = next + 1'000'000'000;
-    while (!stop.load(std::memory_order_relaxed)) {
-      const uint64_t now = MonotonicNowNs();
-      if (now < next) {
-        std::this_thread::sleep_for(std::chrono::nanoseconds(std::min<uint64_t>(next - now, 1'000'000)));
-        continue;
-      }
-      if (now >= next_announce) (void)sender->Announce(cmu->skeleton), next_announce += 1'000'000'000;
-      (void)sender->SendFrame(pose, Vec3(0, 90, 0), now);  // a refused send is a lost frame, counted as one
-      frames_sent.fetch_add(1, std::memory_order_relaxed);
-      next += period;
-    }
-  });
-
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  SubscriptionRequest request;
-  request.stream = "mocap";
-  request.character = "humanik";
-  Result<client::Subscriber> live = client::Subscriber::Subscribe(server->subscribers(), request);
-  if (!live) {
-    stop = true;
-    source.join();
-    return live.error();
-  }
+  LiveProbe probe;
+  if (Status s = probe.Start(*server, options.rate_hz); !s) return s.error();
 
   // Control traffic while frames flow (the server is in its blocking fast path by now).
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   for (int i = 0; i < 100; ++i) {  // within the per-host request rate (100 a second)
     const uint64_t start = MonotonicNowNs();
-    if (live->RequestStats()) report.stats_round_trip.Record(MonotonicNowNs() - start);
+    if (probe.subscriber().RequestStats()) report.stats_round_trip.Record(MonotonicNowNs() - start);
     std::this_thread::sleep_for(std::chrono::microseconds(9000 + 37 * i % 5000));  // at every phase of the frame interval
   }
+  SubscriptionRequest request;
+  request.stream = "mocap";
+  request.character = "humanik";
   for (int i = 0; i < 30; ++i) {
     const uint64_t start = MonotonicNowNs();
     if (Result<client::Subscriber> other = client::Subscriber::Subscribe(server->subscribers(), request); other) {
@@ -174,54 +234,102 @@ Result<FloodReport> RunFloodBench(const FloodBenchOptions& options) {
     std::this_thread::sleep_for(std::chrono::microseconds(9100 + 53 * i % 5000));
   }
 
-  // The phases, by capture time: fixed before the receiving thread starts, which only reads them.
-  const uint64_t t0 = MonotonicNowNs() + 300'000'000;  // past the subscription's own start
-  const uint64_t t1 = t0 + static_cast<uint64_t>(options.quiet_seconds * 1e9);
-  const uint64_t t2 = t1 + static_cast<uint64_t>(options.flood_seconds * 1e9);
-  Watch watches[2] = {{t0, t1, 0, &report.quiet}, {t1, t2, 0, &report.flood}};
-  std::thread receiver([&] {
-    client::TargetFrame frame;
-    frame.rotations.reserve(kMaxJoints);
-    uint64_t last = 0;
-    while (!stop.load(std::memory_order_relaxed)) {
-      if (!live->WaitForFrame(last, std::chrono::milliseconds(50), frame) || frame.sequence == last) continue;
-      last = frame.sequence;
-      for (Watch& w : watches) {
-        if (frame.capture_time_ns < w.start_ns || frame.capture_time_ns >= w.end_ns) continue;
-        ++w.phase->kept;
-        w.phase->latency.Record(frame.client_receive_time_ns - frame.capture_time_ns);
-        if (w.last_receive_ns != 0) w.phase->max_gap_ns = std::max(w.phase->max_gap_ns, frame.client_receive_time_ns - w.last_receive_ns);
-        w.last_receive_ns = frame.client_receive_time_ns;
-      }
-    }
-  });
   const auto sleep_until = [](uint64_t t) {
     while (MonotonicNowNs() < t) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   };
-  // Frames sent per phase, by the source's count at the boundaries; frames kept are those the live
-  // reader saw (WaitForFrame), by capture time.
-  sleep_until(t0);
-  uint64_t sent0 = frames_sent.load();
+  const uint64_t t0 = MonotonicNowNs() + 300'000'000;
+  const uint64_t t1 = t0 + static_cast<uint64_t>(options.quiet_seconds * 1e9);
+  const uint64_t t2 = t1 + static_cast<uint64_t>(options.flood_seconds * 1e9);
   sleep_until(t1);
-  report.quiet.sent = frames_sent.load() - sent0;
-  sent0 = frames_sent.load();
   flooder.Send(server->subscribers(), report);
   flooder.Answer(server->subscribers(), options.proven, t2, report);
   sleep_until(t2);
-  report.flood.sent = frames_sent.load() - sent0;
   std::this_thread::sleep_for(std::chrono::milliseconds(50));  // the phase's last frames in flight
   report.peak_rss = server->PeakRss();
   report.rss_after = server->Rss();
-  if (Result<StatsInfo> stats = live->RequestStats(); stats) {
+  if (Result<StatsInfo> stats = probe.subscriber().RequestStats(); stats) {
     for (const auto& [reason, count] : stats->drops) {
       if (reason == DropReasonName(DropReason::kUnproven)) report.unproven = count;
       if (reason == DropReasonName(DropReason::kSubscriptionLimit)) report.limited = count;
     }
     report.subscribers_after = stats->subscribers;
   }
-  stop = true;
-  source.join();
-  receiver.join();
+  probe.Stop();
+  report.quiet = probe.Phase(t0, t1);
+  report.flood = probe.Phase(t1, t2);
+  return report;
+}
+
+Result<OverloadReport> RunOverloadBench(const OverloadBenchOptions& options) {
+  OverloadReport report;
+  report.options = options;
+  // Subscriptions of the load never heartbeat: they must outlive the run.
+  const std::string config_path = "/tmp/animera-overload-" + std::to_string(getpid()) + ".conf";
+  if (FILE* f = std::fopen(config_path.c_str(), "w")) {
+    std::fprintf(f, "subscription_expiry_ms 3600000\n");
+    std::fclose(f);
+  } else {
+    return MakeError("cannot write " + config_path);
+  }
+  Result<ServerProcess> server = ServerProcess::Start({"--config", config_path});
+  std::remove(config_path.c_str());
+  if (!server) return server.error();
+
+  // The sustained rate first, unless given: the most the server delivered in rising 1 s steps, each
+  // on a fresh server process (the load's sender starts its sequences anew each time), until delivery
+  // stops growing.
+  report.sustained_fps = options.sustained_fps;
+  for (double rate = 5'000; options.sustained_fps == 0 && rate < 4e6; rate *= 1.5) {
+    Result<ServerProcess> step = ServerProcess::Start();
+    if (!step) return step.error();
+    Result<RatePoint> p = OfferLoad(step->ingress(), step->subscribers(), 1, 1, options.joints, rate, 1.0);
+    if (!p) return p.error();
+    const bool growing = p->delivered > 1.1 * report.sustained_fps;
+    report.sustained_fps = std::max(report.sustained_fps, p->delivered);
+    if (!growing) break;
+  }
+  if (report.sustained_fps == 0) return MakeError("overload: nothing was delivered");
+  const uint64_t rss_before = server->Rss();
+
+  LiveProbe probe;
+  if (Status s = probe.Start(*server, options.probe_rate_hz); !s) return s.error();
+  const uint64_t t0 = MonotonicNowNs() + 300'000'000;
+  const uint64_t t1 = t0 + 2'000'000'000;  // quiet
+  while (MonotonicNowNs() < t1) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  std::atomic<bool> loading{true};
+  Result<RatePoint> load = MakeError("no load");
+  std::thread loader([&] {
+    load = OfferLoad(server->ingress(), server->subscribers(), 1, 1, options.joints, 2 * report.sustained_fps, options.seconds);
+    loading = false;
+  });
+  while (loading.load()) {
+    report.rss_samples.push_back(server->Rss());
+    std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  }
+  loader.join();
+  const uint64_t t2 = MonotonicNowNs();
+  std::this_thread::sleep_for(std::chrono::milliseconds(2000));  // after
+  const uint64_t t3 = MonotonicNowNs();
+  probe.Stop();
+  if (!load) return load.error();
+  report.offered_fps = load->offered;
+  report.delivered_fps = load->delivered;
+  report.rss_before = rss_before;
+  report.rss_after = server->Rss();
+  report.quiet = probe.Phase(t0, t1);
+  report.overload = probe.Phase(t1 + 1'000'000'000, t2);
+  report.after = probe.Phase(t2 + 200'000'000, t3);
+  // Recovery: from the load's end to the first frame of the live stream back at its quiet p99 or below
+  // (frames are sent at the probe's rate, so to within one frame interval); `after` shows it stays there.
+  const uint64_t baseline = report.quiet.latency.Percentile(0.99);
+  uint64_t recovered = t3;
+  for (const LiveProbe::Seen& f : probe.seen()) {
+    if (f.capture_ns >= t2 && f.receive_ns - f.capture_ns <= baseline) {
+      recovered = f.capture_ns;
+      break;
+    }
+  }
+  report.recovery_ns = recovered > t2 ? recovered - t2 : 0;
   return report;
 }
 
@@ -282,6 +390,45 @@ std::string FormatFloodReport(const FloodReport& r) {
                 static_cast<unsigned long long>(r.limited), r.subscribers_after, static_cast<unsigned long long>(r.peak_rss),
                 static_cast<unsigned long long>(r.rss_after), static_cast<double>(st.Percentile(0.99)) / 1e6,
                 static_cast<double>(so.Percentile(0.99)) / 1e6);
+  out += line;
+  return out;
+}
+
+std::string FormatOverloadReport(const OverloadReport& r) {
+  std::string out;
+  char line[512];
+  std::snprintf(line, sizeof line,
+                "overload: %.0f s at %.0f frames/s offered (2x the %.0f sustained, %zu joints, one subscriber), %.0f delivered; a "
+                "%.0f fps live subscriber alongside\n",
+                r.options.seconds, r.offered_fps, r.sustained_fps, r.options.joints, r.delivered_fps, r.options.probe_rate_hz);
+  out += line;
+  out += "phase     frames sent  kept     kept %   max gap     latency p50 / p99 / max\n";
+  for (const auto& [name, p] : {std::pair{"quiet", &r.quiet}, std::pair{"overload", &r.overload}, std::pair{"after", &r.after}}) {
+    std::snprintf(line, sizeof line, "%-9s %11llu %6llu %9.2f   %-10s  %s / %s / %s\n", name, static_cast<unsigned long long>(p->sent),
+                  static_cast<unsigned long long>(p->kept), p->sent ? 100.0 * static_cast<double>(p->kept) / static_cast<double>(p->sent) : 0.0,
+                  Ms(p->max_gap_ns).c_str(), Ms(p->latency.Percentile(0.5)).c_str(), Ms(p->latency.Percentile(0.99)).c_str(),
+                  Ms(p->latency.max()).c_str());
+    out += line;
+  }
+  uint64_t lo = UINT64_MAX, hi = 0;
+  for (uint64_t v : r.rss_samples) lo = std::min(lo, v), hi = std::max(hi, v);
+  if (r.rss_samples.empty()) lo = 0;
+  std::snprintf(line, sizeof line,
+                "server RSS: %.1f MB before, %.1f to %.1f MB during (%zu samples), %.1f MB after; latency back at its quiet p99 "
+                "%s after the overload ended\n",
+                static_cast<double>(r.rss_before) / 1e6, static_cast<double>(lo) / 1e6, static_cast<double>(hi) / 1e6,
+                r.rss_samples.size(), static_cast<double>(r.rss_after) / 1e6, Ms(r.recovery_ns).c_str());
+  out += line;
+  std::snprintf(line, sizeof line,
+                "{\"benchmark\":\"overload\",\"seconds\":%.0f,\"sustained_fps\":%.0f,\"offered_fps\":%.0f,\"delivered_fps\":%.0f,"
+                "\"quiet_p99_ms\":%.3f,\"overload_p99_ms\":%.3f,\"after_p99_ms\":%.3f,\"overload_kept\":%.4f,\"rss_before\":%llu,"
+                "\"rss_min\":%llu,\"rss_max\":%llu,\"rss_after\":%llu,\"recovery_ms\":%.3f}\n",
+                r.options.seconds, r.sustained_fps, r.offered_fps, r.delivered_fps,
+                static_cast<double>(r.quiet.latency.Percentile(0.99)) / 1e6, static_cast<double>(r.overload.latency.Percentile(0.99)) / 1e6,
+                static_cast<double>(r.after.latency.Percentile(0.99)) / 1e6,
+                r.overload.sent ? static_cast<double>(r.overload.kept) / static_cast<double>(r.overload.sent) : 0.0,
+                static_cast<unsigned long long>(r.rss_before), static_cast<unsigned long long>(lo), static_cast<unsigned long long>(hi),
+                static_cast<unsigned long long>(r.rss_after), static_cast<double>(r.recovery_ns) / 1e6);
   out += line;
   return out;
 }

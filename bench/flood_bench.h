@@ -15,6 +15,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "base/latency_histogram.h"
 #include "base/result.h"
@@ -52,5 +53,29 @@ struct FloodReport {
 Result<FloodReport> RunFloodBench(const FloodBenchOptions& options);
 // A table for people, then, as the last line, one JSON object with every figure.
 std::string FormatFloodReport(const FloodReport& report);
+
+// `animera bench overload`: the same live stream and subscriber while the server is offered twice the
+// frame rate it sustains (the most it delivered in rising 1 s steps, unless given) for `seconds`:
+// one stream of `joints` joints to one subscriber of its own. Reported: the live subscriber quiet,
+// during and after the overload; the server's resident memory sampled every second; and how long after
+// the overload ends its latency is back at its quiet p99.
+struct OverloadBenchOptions {
+  double seconds = 60;
+  size_t joints = 150;
+  double sustained_fps = 0;  // 0: measure it
+  double probe_rate_hz = 120;
+};
+
+struct OverloadReport {
+  OverloadBenchOptions options;
+  double sustained_fps = 0, offered_fps = 0, delivered_fps = 0;
+  FloodPhase quiet, overload, after;  // overload: from its second second on
+  std::vector<uint64_t> rss_samples;  // bytes, once a second during the overload
+  uint64_t rss_before = 0, rss_after = 0;
+  uint64_t recovery_ns = 0;
+};
+
+Result<OverloadReport> RunOverloadBench(const OverloadBenchOptions& options);
+std::string FormatOverloadReport(const OverloadReport& report);
 
 }  // namespace animera::bench

@@ -21,6 +21,7 @@ constexpr const char* kHelp =
     "       animera bench throughput [--joints N] [--step-seconds S] [--quick] [--svg FILE]\n"
     "       animera bench throughput --to HOST:PORT [--rate FPS] [--seconds S] [--streams N] [--subscribers M]\n"
     "       animera bench flood [--subscribes N] [--joints N] [--hosts N] [--rate HZ] [--seconds S] [--proven]\n"
+    "       animera bench overload [--seconds S] [--joints N] [--sustained FPS]\n"
     "\n"
     "Times the retarget kernel against a naive world-space implementation, a GLM quaternion loop and\n"
     "memcpy, side by side in one run, and the FMA bound of each ISA. The GLM loop and the kernel are\n"
@@ -46,7 +47,12 @@ constexpr const char* kHelp =
     "then for S seconds under a flood of N Subscribes (default 1100) with inline skeletons of --joints\n"
     "joints (default 1024) from --hosts loopback addresses (default 100), each unanswered (forged), or with\n"
     "--proven each Challenge answered; the live subscriber's frames kept, largest gap and latency in both\n"
-    "phases, and the server's resident memory. Default S: 3.\n";
+    "phases, and the server's resident memory. Default S: 3.\n"
+    "\n"
+    "overload: the same live subscriber while a server process is offered twice the frame rate it\n"
+    "sustains (the most it delivers in rising steps, or --sustained) for S seconds (default 60):\n"
+    "frames kept, latency before, during and after, resident memory each second, and how soon after\n"
+    "the overload latency recovers.\n";
 
 int RunThroughput(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"joints"}, {"step-seconds"}, {"quick", false}, {"svg"}, {"to"}, {"rate"},
@@ -126,6 +132,30 @@ int RunFlood(const std::vector<std::string>& arguments) {
   return kExitOk;
 }
 
+int RunOverload(const std::vector<std::string>& arguments) {
+  Result<Args> args = ParseArgs(arguments, {{"seconds"}, {"joints"}, {"sustained"}, {"help", false}});
+  if (!args) return Fail(args.message(), kExitUsage);
+  if (args->Has("help")) {
+    std::printf("%s", kHelp);
+    return kExitOk;
+  }
+  bench::OverloadBenchOptions options;
+  for (auto [name, lo, hi] : {std::tuple{"seconds", 1.0, 3600.0}, std::tuple{"joints", 1.0, 1024.0}, std::tuple{"sustained", 1.0, 1e7}}) {
+    Result<std::optional<double>> v = args->GetNumber(name);
+    if (!v) return Fail(v.message(), kExitUsage);
+    if (!*v) continue;
+    if (**v < lo || **v > hi) return Fail(std::string("--") + name + " is out of range", kExitUsage);
+    const std::string_view n = name;
+    if (n == "seconds") options.seconds = **v;
+    if (n == "joints") options.joints = static_cast<size_t>(**v);
+    if (n == "sustained") options.sustained_fps = **v;
+  }
+  Result<bench::OverloadReport> report = bench::RunOverloadBench(options);
+  if (!report) return Fail(report.message(), kExitFailure);
+  std::printf("%s", bench::FormatOverloadReport(*report).c_str());
+  return kExitOk;
+}
+
 int RunLatency(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"joints"}, {"rate"}, {"seconds"}, {"busy-poll", false}, {"vmc", false}, {"to"},
                                             {"to-subscribers"}, {"svg"}, {"help", false}});
@@ -175,6 +205,7 @@ int RunBench(const std::vector<std::string>& arguments) {
   if (arguments[0] == "latency") return RunLatency({arguments.begin() + 1, arguments.end()});
   if (arguments[0] == "throughput") return RunThroughput({arguments.begin() + 1, arguments.end()});
   if (arguments[0] == "flood") return RunFlood({arguments.begin() + 1, arguments.end()});
+  if (arguments[0] == "overload") return RunOverload({arguments.begin() + 1, arguments.end()});
   if (arguments[0] != "kernel") return Fail("unknown benchmark '" + arguments[0] + "' (see animera bench --help)", kExitUsage);
   Result<Args> args = ParseArgs({arguments.begin() + 1, arguments.end()}, {{"joints"}, {"isa"}, {"quick", false}, {"help", false}});
   if (!args) return Fail(args.message(), kExitUsage);
