@@ -46,7 +46,7 @@ constexpr Text kTexts[] = {
     {"foreign", "a frame or announcement for a live stream another host owns"},
     {"streams", "an announcement for a new stream over max_streams"},
     {"stream_name", "an empty stream name or one longer than 256 bytes"},
-    {"unproven", "a request from an address that has not echoed a valid token"},
+    {"unproven", "a request without a valid address token, answered with a Challenge (each client's first is one)"},
 };
 static_assert(std::size(kTexts) == static_cast<size_t>(DropReason::kCount));
 
