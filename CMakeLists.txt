@@ -6,6 +6,7 @@ option(ANIMERA_SCALAR_REFERENCE "Build only the scalar reference kernel (no SIMD
 option(ANIMERA_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(ANIMERA_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(ANIMERA_WERROR "Treat compiler warnings as errors" OFF)
+option(ANIMERA_FUZZ "Build the libFuzzer targets in tests/fuzz (Clang; instruments and sanitizes everything)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -16,6 +17,7 @@ message(STATUS "  ANIMERA_SCALAR_REFERENCE = ${ANIMERA_SCALAR_REFERENCE}")
 message(STATUS "  ANIMERA_SANITIZE         = ${ANIMERA_SANITIZE}")
 message(STATUS "  ANIMERA_BENCHMARKS       = ${ANIMERA_BENCHMARKS}")
 message(STATUS "  ANIMERA_WERROR           = ${ANIMERA_WERROR}")
+message(STATUS "  ANIMERA_FUZZ             = ${ANIMERA_FUZZ}")
 
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
@@ -47,4 +49,10 @@ add_subdirectory(bench)  # always: `animera bench kernel` links the competing ke
 if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
   enable_testing()
   add_subdirectory(tests)
+endif()
+
+# Fuzz targets, one per parser (docs/fuzzing.md). tests/fuzz sets the instrumentation on animera_flags,
+# which every library links, so the whole build is instrumented.
+if(ANIMERA_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

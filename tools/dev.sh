@@ -4,6 +4,8 @@
 #   tools/dev.sh demo    the main job on the embedded default: the live demo
 #   tools/dev.sh test    the whole test suite, in the SIMD build and in the scalar-reference build
 #   tools/dev.sh sanitize  the whole test suite under AddressSanitizer and UndefinedBehaviorSanitizer
+#   tools/dev.sh fuzz    the libFuzzer targets (docs/fuzzing.md): a Clang build of their own (build-fuzz/),
+#                        each target over its seeds and then fuzzing for a few seconds
 #   tools/dev.sh build   just the SIMD build (build/)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -39,8 +41,15 @@ case "${1:-}" in
       -DCMAKE_BUILD_TYPE=RelWithDebInfo
     ctest --test-dir build-sanitize --output-on-failure -j "$jobs"
     ;;
+  fuzz)
+    # Instrumented and sanitized throughout (cmake/fuzzing.cmake); warnings are not errors here, as the
+    # project's warning set is tuned for GCC.
+    CC=clang CXX=clang++ configure_and_build build-fuzz -DANIMERA_FUZZ=ON -DANIMERA_BENCHMARKS=OFF \
+      -DCMAKE_BUILD_TYPE=RelWithDebInfo
+    ctest --test-dir build-fuzz -L '^fuzz$' --output-on-failure -j "$jobs"
+    ;;
   *)
-    echo "usage: tools/dev.sh demo|test|sanitize|build" >&2
+    echo "usage: tools/dev.sh demo|test|sanitize|fuzz|build" >&2
     exit 2
     ;;
 esac

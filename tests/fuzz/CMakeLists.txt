@@ -11,19 +11,21 @@ target_link_libraries(animera_fuzz_support PUBLIC animera_server)
 
 animera_fuzz_target(native SOURCES native_fuzz.cc LIBS animera_fuzz_support DICT dict/native.dict)
 animera_fuzz_target(vmc SOURCES vmc_fuzz.cc LIBS animera_fuzz_support DICT dict/vmc.dict)
-animera_fuzz_target(bvh SOURCES bvh_fuzz.cc LIBS animera_io DICT dict/bvh.dict ARGS -max_len=65536)
-animera_fuzz_target(skel SOURCES skel_fuzz.cc LIBS animera_io DICT dict/skel.dict ARGS -max_len=65536)
-animera_fuzz_target(server_config SOURCES server_config_fuzz.cc LIBS animera_server DICT dict/server_config.dict
+animera_fuzz_target(bvh SOURCES bvh_fuzz.cc LIBS animera_io DICT dict/bvh.dict ARGS -max_len=16384)
+animera_fuzz_target(skel SOURCES skel_fuzz.cc LIBS animera_io DICT dict/skel.dict ARGS -max_len=16384)
+animera_fuzz_target(server_config SOURCES server_config_fuzz.cc file_guard.cc LIBS animera_server DICT dict/server_config.dict
   ARGS -max_len=16384)
 animera_fuzz_target(joint_map SOURCES joint_map_fuzz.cc LIBS animera_fuzz_support DICT dict/joint_map.dict
   ARGS -max_len=16384)
 animera_fuzz_target(recording SOURCES recording_fuzz.cc LIBS animera_tools DICT dict/recording.dict
-  ARGS -max_len=131072)
-animera_fuzz_target(character SOURCES character_fuzz.cc LIBS animera_io DICT dict/character.dict ARGS -max_len=131072)
+  ARGS -max_len=65536)
+animera_fuzz_target(character SOURCES character_fuzz.cc file_guard.cc LIBS animera_io DICT dict/character.dict ARGS -max_len=65536)
 
 # The seed corpora, rebuilt whenever the generator, the script or a file they read changes: made by
 # make_seeds (protocol datagrams, recordings, maps: things built with the project's own writers) and
 # make_seeds.py (the real files, copied, trimmed or repacked).
+set(ANIMERA_FUZZ_VRM_AVATAR "/usr/share/doc/castle-game-engine-doc/examples/fps_game/data/avatar/avatar.gltf"
+    CACHE FILEPATH "castle-game-engine-doc's fps_game avatar, made into VRM seeds by tools/make_test_vrm.py")
 set(ANIMERA_GLTF_AVATAR_DIR
     "/usr/share/doc/castle-game-engine-doc/examples/animations/expose_transformations_to_animate_children/data/humanoid"
     CACHE PATH "Directory of castle-game-engine-doc's humanoid.gltf and humanoid.bin (a glTF seed)")
@@ -37,8 +39,13 @@ add_custom_command(
   COMMAND animera_make_seeds ${seeds} ${ANIMERA_CAPTURE_DIR}/01_01.bvh
   COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/make_seeds.py --out ${seeds} --source ${PROJECT_SOURCE_DIR}
           --captures ${ANIMERA_CAPTURE_DIR} --gltf-models /usr/share/assimp/models/glTF2 --avatar ${ANIMERA_GLTF_AVATAR_DIR}
+          --vrm-avatar ${ANIMERA_FUZZ_VRM_AVATAR}
   COMMAND ${CMAKE_COMMAND} -E touch ${seeds}/.stamp
   DEPENDS animera_make_seeds ${CMAKE_CURRENT_SOURCE_DIR}/make_seeds.py ${PROJECT_SOURCE_DIR}/docs/server.md ${seed_inputs}
   COMMENT "writing the fuzz seed corpora"
   VERBATIM)
 add_custom_target(animera_fuzz_seeds ALL DEPENDS ${seeds}/.stamp)
+
+# Everything `tools/dev.sh fuzz` needs: the fuzzers and their seeds.
+add_custom_target(animera_fuzz DEPENDS animera_fuzz_seeds fuzz_native fuzz_vmc fuzz_bvh fuzz_skel fuzz_server_config
+  fuzz_joint_map fuzz_recording fuzz_character)

@@ -2,11 +2,13 @@
 //
 // The character-file registry (io/formats.h): any bytes through ParseCharacter, as every command, the
 // server configuration and the tools read a character. Content the registry recognises is read once,
-// under a name with that format's extension; content it does not is read under each extension in
-// turn (.bvh, .skel, .gltf, .glb, .vrm), which picks the format. Each is read twice: with its motion
-// (a clip) and as a skeleton alone. Names are files of an empty, read-only temporary directory, so a
-// glTF's relative buffer and image URIs resolve to nothing. FBX content (assimp) is left out: see
-// docs/fuzzing.md.
+// under a name with that format's extension (.bvh, .skel, .glb for binary glTF, .gltf for JSON); content
+// it does not is read under .bvh, .skel and .gltf in turn, where the extension picks the format (.glb and
+// .vrm pick the same reader as .gltf). The last byte's low bit picks what is asked for: clear, the
+// character with its motion; set, the skeleton alone (SkeletonOnly). Names are files of an empty,
+// read-only temporary directory, and the reading runs under a FileGuard (file_guard.h): a glTF's buffer
+// and image URIs, wherever they point, open nothing, and an attempt to write aborts. FBX content
+// (assimp) is left out: see docs/fuzzing.md.
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -15,6 +17,7 @@
 #include <string>
 #include <string_view>
 
+#include "fuzz/file_guard.h"
 #include "io/formats.h"
 
 namespace {
@@ -35,18 +38,23 @@ struct EmptyDirectory {
   std::string path;
 };
 
-constexpr std::string_view kExtensions[] = {".bvh", ".skel", ".gltf", ".glb", ".vrm"};
+constexpr std::string_view kExtensions[] = {".bvh", ".skel", ".gltf"};
 
 volatile size_t g_sink;
 
 void Parse(std::string_view bytes, const std::string& where) {
   using namespace animera;
-  for (const LoadOptions& options : {LoadOptions{}, SkeletonOnly()}) {
-    Result<CharacterFile> file = ParseCharacter(bytes, where, options);
+  const LoadOptions options = !bytes.empty() && (bytes.back() & 1) ? SkeletonOnly() : LoadOptions{};
+  {
+    Result<CharacterFile> file = [&] {
+      const fuzz::FileGuard guard;
+      return ParseCharacter(bytes, where, options);
+    }();
     if (!file) {
       g_sink = file.message().size();
-      continue;
+      return;
     }
+    if (!options.with_motion && file->motion) Fail("a clip read when only the skeleton was asked for");
     if (file->skeleton.empty()) Fail("a character without joints");
     if (!file->skeleton.roles().empty() && file->skeleton.roles().size() != file->skeleton.size()) {
       Fail("roles that are not one per joint");
@@ -71,7 +79,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   if (recognised != nullptr && recognised->name == "fbx") return -1;  // assimp: not fuzzed (docs/fuzzing.md)
   if (recognised != nullptr) {
-    Parse(bytes, directory.path + "/fuzz" + std::string(recognised->extensions.front()));
+    const std::string_view extension = recognised->name != "gltf" ? recognised->extensions.front()
+                                       : bytes.substr(0, 4) == "glTF"  ? ".glb"
+                                                                       : ".gltf";
+    Parse(bytes, directory.path + "/fuzz" + std::string(extension));
     return 0;
   }
   for (std::string_view extension : kExtensions) Parse(bytes, directory.path + "/fuzz" + std::string(extension));

@@ -32,6 +32,8 @@ class EngineDriver {
   void Receive(IngressDecoder& decoder, std::span<const uint8_t> bytes, const net::Endpoint& from);
   // Expiry and staleness, `advance_ns` after the last call.
   void Tick(uint64_t advance_ns);
+  // Lets time pass without a call (the next control request starts a new rate-limit window after 1 s).
+  void Wait(uint64_t ns) { now_ns_ += ns; }
 
   // Called with each datagram sent, after it is checked (the seed generator keeps them).
   void OnSend(std::function<void(std::span<const uint8_t>)> on_send) { on_send_ = std::move(on_send); }

@@ -4,10 +4,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <map>
+#include <optional>
 
 #include "io/formats.h"
 #include "protocols/native/messages.h"
 #include "protocols/osc/osc.h"
+#include "rig/joint_map.h"
 
 namespace animera::fuzz {
 namespace {
@@ -20,6 +22,34 @@ std::vector<uint8_t> Copy(const flatbuffers::FlatBufferBuilder& builder) {
 [[noreturn]] void FixtureFailed(const std::string& what) {
   std::fprintf(stderr, "fuzz fixtures: %s\n", what.c_str());
   std::abort();
+}
+
+// The automatic map from `source` onto humanik, as map text. The primed subscriptions carry it, so that
+// priming an engine per input builds from a map file (cheap) instead of matching names (most of a run's
+// time when it was automatic).
+std::string MapOntoHumanik(const Skeleton& source) {
+  const Skeleton& humanik = Builtin("humanik");
+  return FormatJointMap(AutoJointMap(source, humanik), source, humanik);
+}
+
+// The skeleton a VMC decoder announces for a datagram from the primed sender.
+Skeleton AnnouncedByVmc(vmc::Decoder& decoder, std::span<const uint8_t> frame) {
+  struct Sink final : IngressSink {
+    std::optional<Skeleton> skeleton;
+    void OnPose(SourcePose&, const Datagram&) override {}
+    void OnSkeleton(const SkeletonAnnouncement& a, const Datagram&) override {
+      Result<Skeleton> read = a.Read("prime");
+      if (read) skeleton = std::move(*read);
+    }
+    void OnControl(const ControlRequest&, const Datagram&) override {}
+    void OnDrop(DropReason) override {}
+  } sink;
+  const AlignedCopy copy(frame);
+  Datagram d{copy.bytes(), VmcSenderAddress(), 1, false, 0};
+  decoder.Decode(d, sink);
+  decoder.EndBatch(sink);
+  if (!sink.skeleton) FixtureFailed("the VMC decoder announced no skeleton for the prime frame");
+  return std::move(*sink.skeleton);
 }
 
 }  // namespace
@@ -108,9 +138,15 @@ std::vector<uint8_t> VmcFrame(std::span<const VmcBone> bones, bool root, bool ap
   return {w.bytes().begin(), w.bytes().end()};
 }
 
+SubscriptionRequest PrimeSubscription(std::string_view stream, const Skeleton& source) {
+  SubscriptionRequest r = SubscribeTo(stream, "humanik");
+  r.joint_map = MapOntoHumanik(source);
+  return r;
+}
+
 PrimedNativeEngine::PrimedNativeEngine() : driver(DefaultConfig()) {
   static const std::vector<uint8_t> announcement = Announcement(kNativeStream, Builtin("cmu"));
-  static const std::vector<uint8_t> subscription = Subscription(SubscribeTo(kNativeStream, "humanik"));
+  static const std::vector<uint8_t> subscription = Subscription(PrimeSubscription(kNativeStream, Builtin("cmu")));
   driver.Receive(ingress, announcement, SourceAddress());
   driver.Receive(control, subscription, ClientAddress());
   if (driver.engine().output_count() != 1 || driver.builds_run() != 1) FixtureFailed("the native engine did not prime");
@@ -121,13 +157,34 @@ PrimedVmcEngine::PrimedVmcEngine()
       model({std::string(kVmcModelStream), DefaultConfig().characters.at("unity")}),
       driver(DefaultConfig()) {
   static const std::vector<uint8_t> frame = VmcFrame(PrimeHumanoid());
-  static const std::vector<uint8_t> humanoid_subscription = Subscription(SubscribeTo(kVmcStream, "humanik"));
-  static const std::vector<uint8_t> model_subscription = Subscription(SubscribeTo(kVmcModelStream, "humanik"));
+  static const std::vector<uint8_t> humanoid_subscription = [] {
+    vmc::Decoder decoder({std::string(kVmcStream), nullptr});
+    return Subscription(PrimeSubscription(kVmcStream, AnnouncedByVmc(decoder, frame)));
+  }();
+  static const std::vector<uint8_t> model_subscription =
+      Subscription(PrimeSubscription(kVmcModelStream, *DefaultConfig().characters.at("unity")));
   driver.Receive(humanoid, frame, VmcSenderAddress());
   driver.Receive(model, frame, VmcSenderAddress());
   driver.Receive(control, humanoid_subscription, ClientAddress());
   driver.Receive(control, model_subscription, ClientAddress());
   if (driver.engine().output_count() != 2 || driver.builds_run() != 2) FixtureFailed("the VMC engine did not prime");
+}
+
+EngineMark Mark(EngineDriver& driver) {
+  const engine::EngineStats& stats = driver.engine().stats();
+  EngineMark m;
+  m.frames_in = stats.frames_in;
+  m.builds = driver.builds_run();
+  for (uint64_t d : stats.drops) m.drops += d;
+  m.bad_skeletons = stats.drops[static_cast<size_t>(DropReason::kBadSkeleton)];
+  m.subscribers = driver.engine().subscriber_count();
+  m.outputs = driver.engine().output_count();
+  return m;
+}
+
+bool SameState(const EngineMark& a, const EngineMark& b) {
+  return a.frames_in == b.frames_in && a.builds == b.builds && a.bad_skeletons == b.bad_skeletons &&
+         a.subscribers == b.subscribers && a.outputs == b.outputs;
 }
 
 }  // namespace animera::fuzz

@@ -40,6 +40,9 @@ std::vector<uint8_t> SourceFrame(std::string_view stream, uint64_t sequence, std
 std::vector<uint8_t> Subscription(const SubscriptionRequest& request);
 // A subscription to `stream` onto a configured character, request id 1.
 SubscriptionRequest SubscribeTo(std::string_view stream, std::string_view character);
+// What the primed engines subscribe with: onto humanik, with the automatic map from `source` written out
+// as a map file (building from a map is far cheaper than matching names, and engines are primed per input).
+SubscriptionRequest PrimeSubscription(std::string_view stream, const Skeleton& source);
 
 // --- VMC datagrams -----------------------------------------------------------------------------------
 
@@ -61,7 +64,7 @@ std::vector<uint8_t> VmcFrame(std::span<const VmcBone> bones, bool root = true, 
 // --- Primed engines ----------------------------------------------------------------------------------
 
 // An engine on the default configuration that has heard kNativeStream announce the cmu skeleton and a
-// client subscribe to it onto humanik (the build run and its acknowledgement sent): a frame of cmu's
+// client subscribe to it onto humanik (PrimeSubscription; the build run and its acknowledgement sent): a frame of cmu's
 // joint count from SourceAddress() now goes through the kernel and out to ClientAddress().
 struct PrimedNativeEngine {
   PrimedNativeEngine();
@@ -82,5 +85,43 @@ struct PrimedVmcEngine {
   EngineDriver driver;
 };
 inline net::Endpoint VmcSenderAddress() { return net::Endpoint::LoopbackV4(kVmcSenderPort); }
+
+// What an input can have left in a primed engine, as seen from outside: a frame taken in, a build run,
+// a subscription or an output made or removed, a skeleton announced (or refused: its stream is made
+// first). Two marks that differ only in the other counters mean the engine is as primed.
+struct EngineMark {
+  uint64_t frames_in = 0, builds = 0, drops = 0, bad_skeletons = 0;
+  size_t subscribers = 0, outputs = 0;
+};
+EngineMark Mark(EngineDriver& driver);
+bool SameState(const EngineMark& a, const EngineMark& b);
+
+// One primed engine reused from input to input while inputs leave it as primed, made again after one
+// that may not have (the caller says, from marks and what it knows of its decoders) and every
+// kReuseLimit inputs. Priming costs far more than most inputs (a retarget build, an announcement, an
+// acknowledgement), and most fuzzed datagrams are dropped without a trace; an input that changed
+// something is also run on to a Tick past every timeout before the engine goes. Between inputs a second
+// passes, so each input's control requests start a fresh rate-limit window as on a new engine.
+template <class Primed>
+class PrimedReuse {
+ public:
+  static constexpr size_t kReuseLimit = 10000;
+  Primed& Get() {
+    if (!primed_ || uses_ >= kReuseLimit) primed_ = std::make_unique<Primed>(), uses_ = 0;
+    ++uses_;
+    primed_->driver.Wait(1'000'000'000ull);
+    return *primed_;
+  }
+  // After the input: `changed` when it may have left the engine otherwise than primed.
+  void Done(bool changed) {
+    if (!changed) return;
+    primed_->driver.Tick(20'000'000'000ull);  // past the stream timeout, subscription and sender expiry
+    primed_.reset();
+  }
+
+ private:
+  std::unique_ptr<Primed> primed_;
+  size_t uses_ = 0;
+};
 
 }  // namespace animera::fuzz

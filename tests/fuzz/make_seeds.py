@@ -16,8 +16,10 @@ import argparse
 import base64
 import json
 import pathlib
-import shutil
 import struct
+import subprocess
+import sys
+import tempfile
 
 
 def write(out, target, name, data):
@@ -49,9 +51,10 @@ def glb(document, binary):
     return struct.pack("<4sII", b"glTF", 2, 12 + len(chunks)) + chunks
 
 
-def skeleton_only(document, buffer):
-    """The nodes, skins and animations of a glTF document, with only the accessors they use, in one new
-    buffer: meshes, materials, textures and images dropped."""
+def skeleton_only(document, buffer, animations=None):
+    """The nodes, skins and animations (the first `animations` of them, when given) of a glTF document,
+    with only the accessors they use, in one new buffer: meshes, materials, textures and images dropped."""
+    document = dict(document, animations=document.get("animations", [])[:animations])
     used = set()
     for skin in document.get("skins", []):
         if "inverseBindMatrices" in skin:
@@ -87,7 +90,34 @@ def skeleton_only(document, buffer):
     result = {"asset": document["asset"], "scene": document.get("scene", 0), "scenes": document.get("scenes", []),
               "nodes": nodes, "skins": skins, "animations": animations, "accessors": accessors,
               "bufferViews": views, "buffers": [{"byteLength": len(data)}]}
+    for key in ("extensions", "extensionsUsed"):  # a VRM's humanoid map refers to nodes only
+        if key in document:
+            result[key] = document[key]
     return result, bytes(data)
+
+
+def buffer_bytes(document, directory):
+    """The bytes of a .gltf's first buffer: its data: URI decoded, or the file it names."""
+    uri = document["buffers"][0]["uri"]
+    if uri.startswith("data:"):
+        return base64.b64decode(uri.split(",", 1)[1])
+    return (directory / uri).read_bytes()
+
+
+def read_glb(data):
+    """The JSON document and the BIN chunk of a binary glTF container."""
+    magic, _, length = struct.unpack_from("<4sII", data)
+    assert magic == b"glTF", "not a GLB"
+    offset, document, binary = 12, None, b""
+    while offset + 8 <= length:
+        size, kind = struct.unpack_from("<II", data, offset)
+        chunk = data[offset + 8:offset + 8 + size]
+        if kind == 0x4E4F534A:
+            document = json.loads(chunk)
+        elif kind == 0x004E4942:
+            binary = chunk
+        offset += 8 + size
+    return document, binary
 
 
 def tiny_vrm(version):
@@ -154,6 +184,7 @@ def main():
     parser.add_argument("--captures", type=pathlib.Path, required=True, help="01_01.bvh, 01_03.bvh, Boxing_Toes.bvh")
     parser.add_argument("--gltf-models", type=pathlib.Path, required=True, help="assimp's glTF2 test models")
     parser.add_argument("--avatar", type=pathlib.Path, required=True, help="humanoid.gltf and humanoid.bin")
+    parser.add_argument("--vrm-avatar", type=pathlib.Path, help="the avatar tools/make_test_vrm.py makes VRM files of")
     args = parser.parse_args()
     out, source = args.out, args.source
 
@@ -182,11 +213,34 @@ def main():
     avatar = args.avatar / "humanoid.gltf"
     if avatar.exists():
         document = json.loads(avatar.read_text(encoding="utf-8"))
-        buffer = (args.avatar / document["buffers"][0]["uri"]).read_bytes()
-        skeleton, data = skeleton_only(document, buffer)
+        skeleton, data = skeleton_only(document, buffer_bytes(document, args.avatar))
         write(out, "character", "castle_humanoid_skeleton.glb", glb(skeleton, data))
         skeleton["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(data).decode()
         write(out, "character", "castle_humanoid_skeleton.gltf", json.dumps(skeleton))
+    # The project's own test characters (VRM avatars among them), repacked to their skeleton when large.
+    for path in test_data:
+        if path.suffix not in (".gltf", ".glb", ".vrm"):
+            continue
+        data = path.read_bytes()
+        if len(data) > 65536 and data[:4] == b"glTF":
+            document, binary = read_glb(data)
+            data = glb(*skeleton_only(document, binary, 1))
+        write(out, "character", "test_data_" + path.name, data)
+    # The VRM test characters as tools/make_test_vrm.py makes them (the build makes them too, but not
+    # in a place this script may rely on), without their clips and with the first: under -max_len.
+    maker = source / "tools/make_test_vrm.py"
+    if maker.exists() and args.vrm_avatar and args.vrm_avatar.exists():
+        with tempfile.TemporaryDirectory() as scratch:
+            subprocess.run([sys.executable, str(maker), str(args.vrm_avatar), scratch], check=True,
+                           stdout=subprocess.DEVNULL)
+            for path in sorted(pathlib.Path(scratch).glob("*.vrm")):
+                document, binary = read_glb(path.read_bytes())
+                for clips in (0, 1):
+                    write(out, "character", "%s.%d_clips.vrm" % (path.stem, clips),
+                          glb(*skeleton_only(document, binary, clips)))
+        document = json.loads(args.vrm_avatar.read_text(encoding="utf-8"))
+        write(out, "character", "fps_avatar_skeleton.glb",
+              glb(*skeleton_only(document, buffer_bytes(document, args.vrm_avatar.parent), 1)))
     write(out, "character", "tiny_vrm0.vrm", tiny_vrm(0))
     write(out, "character", "tiny_vrm1.vrm", tiny_vrm(1))
     write(out, "character", "tiny_vrm1.glb", glb(json.loads(tiny_vrm(1)), b""))

@@ -5,9 +5,10 @@
 //      ReadSubscription, ReadSubscriptionAck, ReadStats, the frames' views), as the server and the client
 //      library read them. Whatever a reader accepts is written again with the Build* functions and must
 //      verify and read back: the writers are checked against the readers.
-//   2. The engine's admission of it (a fresh engine per input, primed: fixtures.h): the datagram through
-//      the ingress port's decoder from the source, then through the subscriber port's decoder from the
-//      subscribed client, the retarget builds it starts run at once, and a Tick past every timeout.
+//   2. The engine's admission of it (a primed engine, fixtures.h, made again after any input that
+//      changed it: PrimedReuse): the datagram through the ingress port's decoder from the source, then
+//      through the subscriber port's decoder from the subscribed client, the retarget builds it starts
+//      run at once, and, when it changed anything, a Tick past every timeout.
 #include <cstdio>
 #include <cstdlib>
 
@@ -129,9 +130,16 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const fuzz::AlignedCopy copy(bytes);
     fuzz::ReadEveryField(copy.bytes());
   }
-  fuzz::PrimedNativeEngine primed;
+  static fuzz::PrimedReuse<fuzz::PrimedNativeEngine> engines;
+  fuzz::PrimedNativeEngine& primed = engines.Get();
+  const fuzz::EngineMark before = fuzz::Mark(primed.driver);
   primed.driver.Receive(primed.ingress, bytes, fuzz::SourceAddress());
+  const fuzz::EngineMark between = fuzz::Mark(primed.driver);
   primed.driver.Receive(primed.control, bytes, fuzz::ClientAddress());
-  primed.driver.Tick(10'000'000'000ull);  // past the stream timeout and the subscription expiry
+  const fuzz::EngineMark after = fuzz::Mark(primed.driver);
+  // Every datagram on the ingress port is a pose, an announcement or a drop: one that counted no drop
+  // and took no frame was an announcement, which makes its stream even when it is the primed one again.
+  const bool announced = between.drops == before.drops && between.frames_in == before.frames_in;
+  engines.Done(announced || !fuzz::SameState(before, after));
   return 0;
 }

@@ -2,10 +2,11 @@
 //
 // The server configuration file (server/config.h): any bytes through ParseServerConfig, as the file
 // `server.conf` of an empty, read-only temporary directory, so every relative name it gives
-// (`character NAME FILE`, `listen vmc ... skeleton FILE`, `map FILE`) resolves to nothing. Inputs that
-// could name a file outside that directory (an absolute path, "..") are refused before the call, and
-// host names are never resolved (getaddrinfo below fails for every name): a run reads no file and sends
-// no packet. Nothing is written; the directory is checked to stay empty.
+// (`character NAME FILE`, `listen vmc ... skeleton FILE`, `map FILE`) resolves to nothing. Names that
+// point elsewhere (absolute, with "..") are not refused but fail to open: the call runs under a
+// FileGuard (file_guard.h), which also aborts on any attempt to write. Host names are never resolved
+// (getaddrinfo below fails for every name). So a run reads no file, writes none and sends no packet; the
+// directory is checked to stay empty as well.
 #include <dirent.h>
 #include <netdb.h>
 #include <sys/stat.h>
@@ -16,6 +17,7 @@
 #include <string>
 #include <string_view>
 
+#include "fuzz/file_guard.h"
 #include "server/config.h"
 
 // Endpoint::Parse resolves a host name that is not a numeric address (destination, listen vmc). In the
@@ -52,21 +54,6 @@ struct EmptyDirectory {
   std::string path;
 };
 
-// True when the text could name a file outside the directory: "..", or a '/' that begins a name (an
-// absolute path) rather than separating two parts of one. Stricter than the parser's tokens on purpose.
-bool MayLeave(std::string_view text) {
-  if (text.find("..") != std::string_view::npos) return true;
-  for (size_t i = 0; i < text.size(); ++i) {
-    if (text[i] != '/') continue;
-    if (i == 0) return true;
-    const unsigned char before = static_cast<unsigned char>(text[i - 1]);
-    const bool joins = (before >= 'a' && before <= 'z') || (before >= 'A' && before <= 'Z') || (before >= '0' && before <= '9') ||
-                       before == '_' || before == '-' || before == '.';
-    if (!joins) return true;
-  }
-  return false;
-}
-
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -74,8 +61,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static const std::string path = directory.path + "/server.conf";
   static uint64_t runs = 0;
   const std::string_view text(reinterpret_cast<const char*>(data), size);
-  if (MayLeave(text)) return -1;
-  (void)animera::server::ParseServerConfig(text, path);
+  {
+    const animera::fuzz::FileGuard guard;
+    (void)animera::server::ParseServerConfig(text, path);
+  }
   if (++runs % 4096 == 0 && !directory.empty()) Fail("the parser created a file");
   return 0;
 }

@@ -5,9 +5,12 @@
 //      succeed), and a datagram that is a single message (no bundle, no 'c' argument, whose high bytes
 //      the format ignores) written again with osc::Writer must come out byte for byte the same: the
 //      writer is checked against the reader.
-//   2. The engine's admission of it (a fresh engine per input, primed: fixtures.h): the datagram from the
-//      primed sender through both ways a VMC listener reads bones (the normalised humanoid, and a
-//      configured skeleton), the builds it starts run at once, and a Tick past every timeout.
+//   2. The engine's admission of it (a primed engine, fixtures.h, made again after any input that may
+//      have changed it: PrimedReuse): the datagram from the primed sender through both ways a VMC
+//      listener reads bones (the normalised humanoid, and a configured skeleton), the builds it starts
+//      run at once, and, when it may have changed anything, a Tick past every timeout. A decoder drops
+//      a datagram that is not valid OSC before it looks at its sender, so only those leave both
+//      decoders and the engine as primed.
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -104,13 +107,17 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace animera;
   if (size > kMaxDatagram) return -1;  // no UDP datagram is larger
   const std::span<const uint8_t> bytes(data, size);
+  bool valid = false;
   {
     const fuzz::AlignedCopy copy(bytes);
     fuzz::ReadOsc(copy.bytes());
+    valid = osc::Validate(copy.bytes()).ok();
   }
-  fuzz::PrimedVmcEngine primed;
+  static fuzz::PrimedReuse<fuzz::PrimedVmcEngine> engines;
+  fuzz::PrimedVmcEngine& primed = engines.Get();
+  const fuzz::EngineMark before = fuzz::Mark(primed.driver);
   primed.driver.Receive(primed.humanoid, bytes, fuzz::VmcSenderAddress());
   primed.driver.Receive(primed.model, bytes, fuzz::VmcSenderAddress());
-  primed.driver.Tick(20'000'000'000ull);  // past every timeout, the VMC sender's included
+  engines.Done(valid || !fuzz::SameState(before, fuzz::Mark(primed.driver)));
   return 0;
 }
