@@ -43,9 +43,11 @@ case "${1:-}" in
     ;;
   fuzz)
     # Instrumented and sanitized throughout (cmake/fuzzing.cmake); warnings are not errors here, as the
-    # project's warning set is tuned for GCC.
-    CC=clang CXX=clang++ configure_and_build build-fuzz -DANIMERA_FUZZ=ON -DANIMERA_BENCHMARKS=OFF \
-      -DCMAKE_BUILD_TYPE=RelWithDebInfo
+    # project's warning set is tuned for GCC. Only the fuzzers and their seeds are built (animera_fuzz):
+    # the unit tests already ran in the other builds.
+    CC=clang CXX=clang++ cmake -S . -B build-fuzz -DANIMERA_FUZZ=ON -DANIMERA_BENCHMARKS=OFF \
+      -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+    cmake --build build-fuzz -j "$jobs" --target animera_fuzz
     ctest --test-dir build-fuzz -L '^fuzz$' --output-on-failure -j "$jobs"
     ;;
   *)

@@ -605,64 +605,88 @@ void EmbedImages(tinygltf::Model& model, const std::string& where, std::vector<s
 // written back from it would not be the file. The JSON is kept as parsed text instead, every number and
 // string as written, and only what the animation needs is added or changed.
 
+// An object's members are a struct of their own, not std::pair<std::string, Json>: with libstdc++ 12,
+// Clang (the fuzz build, docs/fuzzing.md) cannot instantiate that pair while Json is incomplete, as
+// Json's own default constructor needs it. Json's functions are defined after JsonMember, since each
+// makes or destroys a Json and Clang instantiates vector's constexpr destructor where it is used.
+struct JsonMember;
+
 struct Json {
   enum class Kind { kLiteral, kString, kArray, kObject };
   Kind kind = Kind::kLiteral;
   std::string text;                                       // a literal (number, true, false, null) as written; a string's raw contents
   std::vector<Json> items;                                // array
-  std::vector<std::pair<std::string, Json>> members;      // object: raw keys, in file order
+  std::vector<JsonMember> members;                        // object: raw keys, in file order
 
-  static Json Literal(std::string text) { return Json{Kind::kLiteral, std::move(text), {}, {}}; }
-  static Json Array() { return Json{Kind::kArray, {}, {}, {}}; }
-  static Json Object() { return Json{Kind::kObject, {}, {}, {}}; }
-  static Json String(std::string_view text) {
-    Json j{Kind::kString, {}, {}, {}};
-    for (const char c : text) {
-      if (c == '"' || c == '\\') {
-        j.text += '\\';
-        j.text += c;
-      } else if (static_cast<unsigned char>(c) < 0x20) {
-        char escaped[8];
-        std::snprintf(escaped, sizeof escaped, "\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
-        j.text += escaped;
-      } else {
-        j.text += c;
-      }
-    }
-    return j;
-  }
-  static Json Number(double v) {
-    char text[32];
-    const auto end = std::to_chars(text, text + sizeof text, v).ptr;  // the shortest text that reads back as v
-    return Literal(std::string(text, end));
-  }
-  static Json Number(size_t v) { return Literal(std::to_string(v)); }
-  static Json Numbers(const std::vector<double>& values) {
-    Json a = Array();
-    for (double v : values) a.items.push_back(Number(v));
-    return a;
-  }
+  static Json Literal(std::string text);
+  static Json Array();
+  static Json Object();
+  static Json String(std::string_view text);
+  static Json Number(double v);
+  static Json Number(size_t v);
+  static Json Numbers(const std::vector<double>& values);
 
-  Json* Find(std::string_view key) {
-    for (auto& [k, v] : members) {
-      if (k == key) return &v;
-    }
-    return nullptr;
-  }
-  Json& Set(std::string_view key, Json value) {
-    if (Json* found = Find(key)) return *found = std::move(value);
-    members.emplace_back(std::string(key), std::move(value));
-    return members.back().second;
-  }
-  void Erase(std::string_view key) {
-    members.erase(std::remove_if(members.begin(), members.end(), [&](const auto& m) { return m.first == key; }), members.end());
-  }
+  Json* Find(std::string_view key);
+  Json& Set(std::string_view key, Json value);
+  void Erase(std::string_view key);
   // The array member `key`, made one when missing.
-  Json& ArrayMember(std::string_view key) {
-    Json* found = Find(key);
-    return found != nullptr && found->kind == Kind::kArray ? *found : Set(key, Array());
-  }
+  Json& ArrayMember(std::string_view key);
 };
+
+struct JsonMember {
+  std::string key;
+  Json value;
+};
+
+Json Json::Literal(std::string text) { return Json{Kind::kLiteral, std::move(text), {}, {}}; }
+Json Json::Array() { return Json{Kind::kArray, {}, {}, {}}; }
+Json Json::Object() { return Json{Kind::kObject, {}, {}, {}}; }
+Json Json::String(std::string_view text) {
+  Json j{Kind::kString, {}, {}, {}};
+  for (const char c : text) {
+    if (c == '"' || c == '\\') {
+      j.text += '\\';
+      j.text += c;
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      char escaped[8];
+      std::snprintf(escaped, sizeof escaped, "\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
+      j.text += escaped;
+    } else {
+      j.text += c;
+    }
+  }
+  return j;
+}
+Json Json::Number(double v) {
+  char text[32];
+  const auto end = std::to_chars(text, text + sizeof text, v).ptr;  // the shortest text that reads back as v
+  return Literal(std::string(text, end));
+}
+Json Json::Number(size_t v) { return Literal(std::to_string(v)); }
+Json Json::Numbers(const std::vector<double>& values) {
+  Json a = Array();
+  for (double v : values) a.items.push_back(Number(v));
+  return a;
+}
+Json* Json::Find(std::string_view key) {
+  for (JsonMember& m : members) {
+    if (m.key == key) return &m.value;
+  }
+  return nullptr;
+}
+Json& Json::Set(std::string_view key, Json value) {
+  if (Json* found = Find(key)) return *found = std::move(value);
+  members.push_back(JsonMember{std::string(key), std::move(value)});
+  return members.back().value;
+}
+void Json::Erase(std::string_view key) {
+  members.erase(std::remove_if(members.begin(), members.end(), [&](const JsonMember& m) { return m.key == key; }),
+                members.end());
+}
+Json& Json::ArrayMember(std::string_view key) {
+  Json* found = Find(key);
+  return found != nullptr && found->kind == Kind::kArray ? *found : Set(key, Array());
+}
 
 class JsonParser {
  public:
@@ -721,7 +745,7 @@ class JsonParser {
           ++at_;
         }
         if (!Value(item, depth + 1)) return false;
-        if (object) out.members.emplace_back(std::move(key), std::move(item));
+        if (object) out.members.push_back(JsonMember{std::move(key), std::move(item)});
         else out.items.push_back(std::move(item));
         SkipSpace();
         if (at_ < text_.size() && text_[at_] == ',') {
@@ -780,9 +804,9 @@ void WriteJson(const Json& v, std::string& out, int indent, int depth = 0) {
         if (i > 0) out += ',';
         newline(depth + 1);
         out += '"';
-        out += v.members[i].first;
+        out += v.members[i].key;
         out += indent >= 0 ? "\": " : "\":";
-        WriteJson(v.members[i].second, out, indent, depth + 1);
+        WriteJson(v.members[i].value, out, indent, depth + 1);
       }
       if (!v.members.empty()) newline(depth);
       out += '}';

@@ -170,21 +170,4 @@ PrimedVmcEngine::PrimedVmcEngine()
   if (driver.engine().output_count() != 2 || driver.builds_run() != 2) FixtureFailed("the VMC engine did not prime");
 }
 
-EngineMark Mark(EngineDriver& driver) {
-  const engine::EngineStats& stats = driver.engine().stats();
-  EngineMark m;
-  m.frames_in = stats.frames_in;
-  m.builds = driver.builds_run();
-  for (uint64_t d : stats.drops) m.drops += d;
-  m.bad_skeletons = stats.drops[static_cast<size_t>(DropReason::kBadSkeleton)];
-  m.subscribers = driver.engine().subscriber_count();
-  m.outputs = driver.engine().output_count();
-  return m;
-}
-
-bool SameState(const EngineMark& a, const EngineMark& b) {
-  return a.frames_in == b.frames_in && a.builds == b.builds && a.bad_skeletons == b.bad_skeletons &&
-         a.subscribers == b.subscribers && a.outputs == b.outputs;
-}
-
 }  // namespace animera::fuzz

@@ -86,42 +86,39 @@ struct PrimedVmcEngine {
 };
 inline net::Endpoint VmcSenderAddress() { return net::Endpoint::LoopbackV4(kVmcSenderPort); }
 
-// What an input can have left in a primed engine, as seen from outside: a frame taken in, a build run,
-// a subscription or an output made or removed, a skeleton announced (or refused: its stream is made
-// first). Two marks that differ only in the other counters mean the engine is as primed.
-struct EngineMark {
-  uint64_t frames_in = 0, builds = 0, drops = 0, bad_skeletons = 0;
-  size_t subscribers = 0, outputs = 0;
-};
-EngineMark Mark(EngineDriver& driver);
-bool SameState(const EngineMark& a, const EngineMark& b);
-
-// One primed engine reused from input to input while inputs leave it as primed, made again after one
-// that may not have (the caller says, from marks and what it knows of its decoders) and every
-// kReuseLimit inputs. Priming costs far more than most inputs (a retarget build, an announcement, an
-// acknowledgement), and most fuzzed datagrams are dropped without a trace; an input that changed
-// something is also run on to a Tick past every timeout before the engine goes. Between inputs a second
-// passes, so each input's control requests start a fresh rate-limit window as on a new engine.
+// One primed engine reused for the inputs that cannot change it, and one primed afresh for every other
+// input. An inert input is one that both decoders drop as soon as they look at it (native: not a message
+// native::Inspect verifies; VMC: not valid OSC, which a VMC decoder refuses before it looks at the
+// sender): it reaches nothing in the engine but the count of datagrams and of drops, and those only a
+// stats reply reports, which no inert input asks for. So every input meets an engine in the state a
+// freshly primed one has, and a crash reproduces from its input alone. Priming costs far more than most
+// inputs (a retarget build, an announcement, an acknowledgement), and most fuzzed datagrams are inert.
+// A second passes between priming and the input, so the input's control requests start a rate-limit
+// window of their own. After an input that was not inert the engine is run on to a Tick past every
+// timeout of the default configuration (subscriptions expire, streams go stale and are forgotten,
+// request budgets are dropped) and then discarded.
 template <class Primed>
 class PrimedReuse {
  public:
-  static constexpr size_t kReuseLimit = 10000;
-  Primed& Get() {
-    if (!primed_ || uses_ >= kReuseLimit) primed_ = std::make_unique<Primed>(), uses_ = 0;
-    ++uses_;
-    primed_->driver.Wait(1'000'000'000ull);
+  // The engine for the next input, which is `inert` or not as above.
+  Primed& Get(bool inert) {
+    if (!inert || !primed_) {
+      primed_ = std::make_unique<Primed>();
+      primed_->driver.Wait(1'000'000'000ull);
+    }
+    inert_ = inert;
     return *primed_;
   }
-  // After the input: `changed` when it may have left the engine otherwise than primed.
-  void Done(bool changed) {
-    if (!changed) return;
-    primed_->driver.Tick(20'000'000'000ull);  // past the stream timeout, subscription and sender expiry
+  // After the input.
+  void Done() {
+    if (inert_) return;
+    primed_->driver.Tick(61'000'000'000ull);  // stream_forget_ms is 60 s
     primed_.reset();
   }
 
  private:
   std::unique_ptr<Primed> primed_;
-  size_t uses_ = 0;
+  bool inert_ = false;
 };
 
 }  // namespace animera::fuzz

@@ -5,10 +5,10 @@
 //      ReadSubscription, ReadSubscriptionAck, ReadStats, the frames' views), as the server and the client
 //      library read them. Whatever a reader accepts is written again with the Build* functions and must
 //      verify and read back: the writers are checked against the readers.
-//   2. The engine's admission of it (a primed engine, fixtures.h, made again after any input that
-//      changed it: PrimedReuse): the datagram through the ingress port's decoder from the source, then
-//      through the subscriber port's decoder from the subscribed client, the retarget builds it starts
-//      run at once, and, when it changed anything, a Tick past every timeout.
+//   2. The engine's admission of it (a primed engine, fixtures.h: the one of earlier inputs when this
+//      one does not verify, else a new one: PrimedReuse): the datagram through the ingress port's
+//      decoder from the source, then through the subscriber port's decoder from the subscribed client,
+//      the retarget builds it starts run at once, and, when it verified, a Tick past every timeout.
 #include <cstdio>
 #include <cstdlib>
 
@@ -126,20 +126,16 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace animera;
   if (size > kMaxDatagram) return -1;  // no UDP datagram is larger
   const std::span<const uint8_t> bytes(data, size);
+  bool inert = false;  // both decoders drop a datagram Inspect does not verify before anything else looks at it
   {
     const fuzz::AlignedCopy copy(bytes);
     fuzz::ReadEveryField(copy.bytes());
+    inert = native::Inspect(copy.bytes()).drop != DropReason::kNone;
   }
   static fuzz::PrimedReuse<fuzz::PrimedNativeEngine> engines;
-  fuzz::PrimedNativeEngine& primed = engines.Get();
-  const fuzz::EngineMark before = fuzz::Mark(primed.driver);
+  fuzz::PrimedNativeEngine& primed = engines.Get(inert);
   primed.driver.Receive(primed.ingress, bytes, fuzz::SourceAddress());
-  const fuzz::EngineMark between = fuzz::Mark(primed.driver);
   primed.driver.Receive(primed.control, bytes, fuzz::ClientAddress());
-  const fuzz::EngineMark after = fuzz::Mark(primed.driver);
-  // Every datagram on the ingress port is a pose, an announcement or a drop: one that counted no drop
-  // and took no frame was an announcement, which makes its stream even when it is the primed one again.
-  const bool announced = between.drops == before.drops && between.frames_in == before.frames_in;
-  engines.Done(announced || !fuzz::SameState(before, after));
+  engines.Done();
   return 0;
 }

@@ -5,11 +5,11 @@
 //      succeed), and a datagram that is a single message (no bundle, no 'c' argument, whose high bytes
 //      the format ignores) written again with osc::Writer must come out byte for byte the same: the
 //      writer is checked against the reader.
-//   2. The engine's admission of it (a primed engine, fixtures.h, made again after any input that may
-//      have changed it: PrimedReuse): the datagram from the primed sender through both ways a VMC
-//      listener reads bones (the normalised humanoid, and a configured skeleton), the builds it starts
-//      run at once, and, when it may have changed anything, a Tick past every timeout. A decoder drops
-//      a datagram that is not valid OSC before it looks at its sender, so only those leave both
+//   2. The engine's admission of it (a primed engine, fixtures.h: the one of earlier inputs when this
+//      one is not valid OSC, else a new one: PrimedReuse): the datagram from the primed sender through
+//      both ways a VMC listener reads bones (the normalised humanoid, and a configured skeleton), the
+//      builds it starts run at once, and, when it was valid OSC, a Tick past every timeout. A decoder
+//      drops a datagram that is not valid OSC before it looks at its sender, so only those leave both
 //      decoders and the engine as primed.
 #include <cstdio>
 #include <cstdlib>
@@ -114,10 +114,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     valid = osc::Validate(copy.bytes()).ok();
   }
   static fuzz::PrimedReuse<fuzz::PrimedVmcEngine> engines;
-  fuzz::PrimedVmcEngine& primed = engines.Get();
-  const fuzz::EngineMark before = fuzz::Mark(primed.driver);
+  fuzz::PrimedVmcEngine& primed = engines.Get(/*inert=*/!valid);
   primed.driver.Receive(primed.humanoid, bytes, fuzz::VmcSenderAddress());
   primed.driver.Receive(primed.model, bytes, fuzz::VmcSenderAddress());
-  engines.Done(valid || !fuzz::SameState(before, fuzz::Mark(primed.driver)));
+  engines.Done();
   return 0;
 }
