@@ -5,6 +5,7 @@
 #include <fcntl.h>
 #include <sys/stat.h>
 
+#include <cctype>
 #include <cerrno>
 #include <cstdarg>
 #include <cstdio>
@@ -28,8 +29,21 @@ F Next(const char* name) {
 }
 
 [[noreturn]] void Written(const char* call, const char* path) {
+  g_armed = false;  // so that libFuzzer can write the input that did this
   std::fprintf(stderr, "file_guard: the parser tried to open '%s' for writing (%s)\n", path ? path : "(null)", call);
   std::abort();
+}
+
+// libFuzzer's artifacts (crash-, leak-, timeout-, oom-, slow-unit-, after -artifact_prefix) end in '-' and
+// the input's SHA-1 in hex. libFuzzer writes one from its crash, timeout and sanitizer death handlers,
+// which run inside the parser's call when the parser crashes or hangs, with the guard still armed.
+bool FuzzerArtifact(const char* path) {
+  const size_t n = path != nullptr ? std::strlen(path) : 0;
+  if (n < 41 || path[n - 41] != '-') return false;
+  for (size_t i = n - 40; i < n; ++i) {
+    if (!std::isxdigit(static_cast<unsigned char>(path[i]))) return false;
+  }
+  return true;
 }
 
 bool Writes(int flags) { return (flags & (O_WRONLY | O_RDWR | O_CREAT | O_TRUNC | O_APPEND)) != 0; }
@@ -39,7 +53,10 @@ bool Writes(const char* mode) { return mode != nullptr && std::strpbrk(mode, "wa
 template <class Mode>
 bool Refuse(const char* call, const char* path, Mode mode) {
   if (!g_armed) return false;
-  if (Writes(mode)) Written(call, path);
+  if (Writes(mode)) {
+    if (FuzzerArtifact(path)) return false;
+    Written(call, path);
+  }
   ++g_refused;
   errno = ENOENT;
   return true;
