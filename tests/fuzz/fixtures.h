@@ -40,6 +40,9 @@ std::vector<uint8_t> SourceFrame(std::string_view stream, uint64_t sequence, std
 std::vector<uint8_t> Subscription(const SubscriptionRequest& request);
 // A subscription to `stream` onto a configured character, request id 1.
 SubscriptionRequest SubscribeTo(std::string_view stream, std::string_view character);
+// What the primed engines subscribe with: onto humanik, with the automatic map from `source` written out
+// as a map file (building from a map is far cheaper than matching names, and engines are primed per input).
+SubscriptionRequest PrimeSubscription(std::string_view stream, const Skeleton& source);
 
 // --- VMC datagrams -----------------------------------------------------------------------------------
 
@@ -61,7 +64,7 @@ std::vector<uint8_t> VmcFrame(std::span<const VmcBone> bones, bool root = true, 
 // --- Primed engines ----------------------------------------------------------------------------------
 
 // An engine on the default configuration that has heard kNativeStream announce the cmu skeleton and a
-// client subscribe to it onto humanik (the build run and its acknowledgement sent): a frame of cmu's
+// client subscribe to it onto humanik (PrimeSubscription; the build run and its acknowledgement sent): a frame of cmu's
 // joint count from SourceAddress() now goes through the kernel and out to ClientAddress().
 struct PrimedNativeEngine {
   PrimedNativeEngine();
@@ -82,5 +85,40 @@ struct PrimedVmcEngine {
   EngineDriver driver;
 };
 inline net::Endpoint VmcSenderAddress() { return net::Endpoint::LoopbackV4(kVmcSenderPort); }
+
+// One primed engine reused for the inputs that cannot change it, and one primed afresh for every other
+// input. An inert input is one that both decoders drop as soon as they look at it (native: not a message
+// native::Inspect verifies; VMC: not valid OSC, which a VMC decoder refuses before it looks at the
+// sender): it reaches nothing in the engine but the count of datagrams and of drops, and those only a
+// stats reply reports, which no inert input asks for. So every input meets an engine in the state a
+// freshly primed one has, and a crash reproduces from its input alone. Priming costs far more than most
+// inputs (a retarget build, an announcement, an acknowledgement), and most fuzzed datagrams are inert.
+// A second passes between priming and the input, so the input's control requests start a rate-limit
+// window of their own. After an input that was not inert the engine is run on to a Tick past every
+// timeout of the default configuration (subscriptions expire, streams go stale and are forgotten,
+// request budgets are dropped) and then discarded.
+template <class Primed>
+class PrimedReuse {
+ public:
+  // The engine for the next input, which is `inert` or not as above.
+  Primed& Get(bool inert) {
+    if (!inert || !primed_) {
+      primed_ = std::make_unique<Primed>();
+      primed_->driver.Wait(1'000'000'000ull);
+    }
+    inert_ = inert;
+    return *primed_;
+  }
+  // After the input.
+  void Done() {
+    if (inert_) return;
+    primed_->driver.Tick(61'000'000'000ull);  // stream_forget_ms is 60 s
+    primed_.reset();
+  }
+
+ private:
+  std::unique_ptr<Primed> primed_;
+  bool inert_ = false;
+};
 
 }  // namespace animera::fuzz

@@ -5,9 +5,10 @@
 //      ReadSubscription, ReadSubscriptionAck, ReadStats, the frames' views), as the server and the client
 //      library read them. Whatever a reader accepts is written again with the Build* functions and must
 //      verify and read back: the writers are checked against the readers.
-//   2. The engine's admission of it (a fresh engine per input, primed: fixtures.h): the datagram through
-//      the ingress port's decoder from the source, then through the subscriber port's decoder from the
-//      subscribed client, the retarget builds it starts run at once, and a Tick past every timeout.
+//   2. The engine's admission of it (a primed engine, fixtures.h: the one of earlier inputs when this
+//      one does not verify, else a new one: PrimedReuse): the datagram through the ingress port's
+//      decoder from the source, then through the subscriber port's decoder from the subscribed client,
+//      the retarget builds it starts run at once, and, when it verified, a Tick past every timeout.
 #include <cstdio>
 #include <cstdlib>
 
@@ -125,13 +126,16 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace animera;
   if (size > kMaxDatagram) return -1;  // no UDP datagram is larger
   const std::span<const uint8_t> bytes(data, size);
+  bool inert = false;  // both decoders drop a datagram Inspect does not verify before anything else looks at it
   {
     const fuzz::AlignedCopy copy(bytes);
     fuzz::ReadEveryField(copy.bytes());
+    inert = native::Inspect(copy.bytes()).drop != DropReason::kNone;
   }
-  fuzz::PrimedNativeEngine primed;
+  static fuzz::PrimedReuse<fuzz::PrimedNativeEngine> engines;
+  fuzz::PrimedNativeEngine& primed = engines.Get(inert);
   primed.driver.Receive(primed.ingress, bytes, fuzz::SourceAddress());
   primed.driver.Receive(primed.control, bytes, fuzz::ClientAddress());
-  primed.driver.Tick(10'000'000'000ull);  // past the stream timeout and the subscription expiry
+  engines.Done();
   return 0;
 }
