@@ -9,6 +9,7 @@
 //      one does not verify, else a new one: PrimedReuse): the datagram through the ingress port's
 //      decoder from the source, then through the subscriber port's decoder from the subscribed client,
 //      the retarget builds it starts run at once, and, when it verified, a Tick past every timeout.
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 
@@ -115,6 +116,18 @@ void ReadEveryField(std::span<const uint8_t> bytes) {
       break;
     }
     case native::MessageKind::kStatsRequest: g_sink = static_cast<float>(fb::GetStatsRequest(data)->request_id()); break;
+    case native::MessageKind::kChallenge: {
+      const std::span<const uint8_t> token = native::ChallengeToken(*fb::GetChallenge(data));
+      const uint64_t request_id = fb::GetChallenge(data)->request_id();
+      MustReadBack(
+          [&](const uint8_t* written) {
+            const std::span<const uint8_t> back = native::ChallengeToken(*fb::GetChallenge(written));
+            if (!std::equal(back.begin(), back.end(), token.begin(), token.end())) Mismatch("a challenge does not read back");
+          },
+          [&](flatbuffers::FlatBufferBuilder& b) { native::BuildChallenge(b, request_id, token); }, native::MessageKind::kChallenge,
+          "a challenge does not verify once written again");
+      break;
+    }
     case native::MessageKind::kUnknown: break;
   }
 }
