@@ -855,6 +855,7 @@ TEST(Engine, AnUnprovenAddressGetsOnlyAChallengeAtMostThreeTimesItsRequest) {
     EXPECT_EQ(h.sent.size() - before, c.answered ? 1u : 0u) << c.name;
     if (c.answered) {
       EXPECT_TRUE(test::ChallengeTokenOf(h.sent.back()).has_value()) << c.name;
+      EXPECT_LE(h.sent.back().size(), 56u) << c.name << ": the size protocol/README.md gives";
     }
   }
   EXPECT_EQ(h.engine.subscriber_count(), 0u) << "nothing is subscribed before the address is proven";
