@@ -160,15 +160,15 @@ Engine::Stream& Engine::StreamNamed(std::string_view name) {
     if (!sub->is_static && sub->output == nullptr && sub->stream == s.name) waiting.push_back(sub.get());
   }
   for (Subscription* sub : waiting) {
-    if (const std::string over = OverBudget(s, sub->wanted, sub->address); !over.empty()) {
+    std::string over = OverBudget(s, sub->wanted);
+    if (over.empty()) over = BuildsBusy(sub->address);
+    if (!over.empty()) {
       Drop(DropReason::kSubscriptionLimit);
       SendAck(*sub, AckStatus::kError, "subscription to stream '" + s.name + "': " + over);
       Remove(*sub);
       continue;
     }
-    Output& output = OutputFor(s, std::move(sub->wanted));
-    if (output.requested_by == net::Endpoint() && output.recipients.empty()) output.requested_by = sub->address.WithPort(0);
-    Attach(*sub, output);
+    Attach(*sub, OutputFor(s, std::move(sub->wanted), sub->address));
   }
   return s;
 }
@@ -352,12 +352,13 @@ void Engine::SetSkeleton(Stream& stream, std::shared_ptr<const Skeleton> skeleto
 
 // --- Outputs and subscriptions ----------------------------------------------------------------------
 
-Engine::Output& Engine::OutputFor(Stream& stream, OutputSpec spec) {
+Engine::Output& Engine::OutputFor(Stream& stream, OutputSpec spec, const net::Endpoint& requester) {
   for (Output* o : stream.outputs) {
     if (SameOutput(o->spec, spec)) return *o;
   }
   auto output = std::make_unique<Output>();
   output->id = next_id_++;
+  output->requested_by = requester.valid() ? requester.WithPort(0) : net::Endpoint();
   output->stream = &stream;
   output->spec = std::move(spec);
   output->recipients.reserve(4);
@@ -618,8 +619,6 @@ void Engine::OnSubscribe(const ControlRequest& request, const Datagram& from) {
                                                         " in all, " + std::to_string(config_.max_subscriptions_per_address) +
                                                         " per address)");
     }
-  }
-  if (s == nullptr) {
     if (const std::string busy = BuildsBusy(from.from); !busy.empty()) {
       return refuse(DropReason::kSubscriptionLimit, where + ": " + busy, kBusyRetryMs);
     }
@@ -675,14 +674,16 @@ void Engine::OnSubscribe(const ControlRequest& request, const Datagram& from) {
   Stream& stream = *found_stream->second;
   // A repeated Subscribe (the client missed the answer) keeps its output and its build.
   if (s->output == nullptr || !SameOutput(s->output->spec, spec)) {
-    if (const std::string over = OverBudget(stream, spec, from.from); !over.empty()) {
+    if (const std::string over = OverBudget(stream, spec); !over.empty()) {
       Remove(*s);
-      return refuse(DropReason::kSubscriptionLimit, where + ": " + over, BuildsBusy(from.from).empty() ? 0 : kBusyRetryMs);
+      return refuse(DropReason::kSubscriptionLimit, where + ": " + over);
+    }
+    if (const std::string busy = BuildsBusy(from.from); !busy.empty()) {
+      Remove(*s);
+      return refuse(DropReason::kSubscriptionLimit, where + ": " + busy, kBusyRetryMs);
     }
     Detach(*s);
-    Output& output = OutputFor(stream, std::move(spec));
-    if (output.requested_by == net::Endpoint() && output.recipients.empty()) output.requested_by = from.from.WithPort(0);
-    Attach(*s, output);
+    Attach(*s, OutputFor(stream, std::move(spec), from.from));
   } else {
     for (Output::Recipient& recipient : s->output->recipients) {
       if (recipient.subscription == s) recipient.socket = s->socket;  // it may have come in on another socket
@@ -701,17 +702,15 @@ void Engine::OnSubscribe(const ControlRequest& request, const Datagram& from) {
   }
 }
 
-std::string Engine::OverBudget(const Stream& stream, const OutputSpec& spec, const net::Endpoint& host) const {
+std::string Engine::OverBudget(const Stream& stream, const OutputSpec& spec) const {
   for (const Output* o : stream.outputs) {
     if (SameOutput(o->spec, spec)) return {};  // shared: costs nothing more
   }
   size_t joints = spec.target->size();
   for (const auto& [id, o] : outputs_) joints += o->spec.target->size();
-  if (joints > config_.max_output_joints) {
-    return "the server's outputs would have " + std::to_string(joints) + " target joints, over its limit of " +
-           std::to_string(config_.max_output_joints) + " (max_output_joints)";
-  }
-  return BuildsBusy(host);
+  if (joints <= config_.max_output_joints) return {};
+  return "the server's outputs would have " + std::to_string(joints) + " target joints, over its limit of " +
+         std::to_string(config_.max_output_joints) + " (max_output_joints)";
 }
 
 std::string Engine::BuildsBusy(const net::Endpoint& host) const {

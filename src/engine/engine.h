@@ -160,10 +160,11 @@ class Engine : private IngressSink {
   bool Configured(const std::string& stream) const;
   void Forget(Stream& stream);
   void SetSkeleton(Stream& stream, std::shared_ptr<const Skeleton> skeleton);
-  Output& OutputFor(Stream& stream, OutputSpec spec);
-  // Why a new output for `spec` asked by `host` would be over the limits (max_output_joints,
-  // max_builds_per_host), or empty when it is within them or shares an existing output.
-  std::string OverBudget(const Stream& stream, const OutputSpec& spec, const net::Endpoint& host) const;
+  // The stream's output for `spec`, made (and its build started) when there is none; `requester`, the
+  // subscriber whose request made it, counts its build against its host (none for destinations).
+  Output& OutputFor(Stream& stream, OutputSpec spec, const net::Endpoint& requester = {});
+  // Why a new output for `spec` would pass max_output_joints, or empty when it would not or shares one.
+  std::string OverBudget(const Stream& stream, const OutputSpec& spec) const;
   std::string BuildsBusy(const net::Endpoint& host) const;  // max_builds_per_host reached: why
   void Attach(Subscription& s, Output& output);
   void Detach(Subscription& s);
