@@ -7,6 +7,7 @@
 #include <benchmark/benchmark.h>
 
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "kernel/retarget_job.h"
@@ -18,6 +19,7 @@
 #include "server/config.h"
 #include "synthetic_rig.h"
 #include "protocols/native/messages.h"
+#include "protocols/shared_key.h"
 
 namespace animera::bench {
 namespace {
@@ -69,8 +71,8 @@ struct EngineRig {
     }
   }
 
-  void Feed(std::vector<uint8_t>& d, bool ingress) {
-    Datagram in{std::span<uint8_t>(d), from, 2, false, 0};
+  void Feed(std::span<uint8_t> d, bool ingress) {
+    Datagram in{d, from, 2, false, 0};
     engine->OnDatagrams(std::span<Datagram>(&in, 1), ingress ? ingress_decoder : subscriber_decoder, 2);
     Finish();
   }
@@ -82,6 +84,9 @@ struct EngineRig {
       }
     }
     engine->StampSendTime(3);
+    if (key) {  // what the server's send does with a shared key: one tag per datagram
+      for (const engine::Outbound& o : engine->outgoing()) benchmark::DoNotOptimize(key->TagOf(o.bytes));
+    }
     engine->FinishSend(std::span<const char>(sent).first(engine->outgoing().size()));
   }
 
@@ -95,6 +100,7 @@ struct EngineRig {
   std::vector<char> sent = std::vector<char>(4096, 1);
   net::Endpoint from = net::Endpoint::LoopbackV4(1000);
   std::vector<uint8_t> token;  // of the last Challenge
+  std::optional<SharedKey> key;  // set: frames arrive tagged and are verified, and what leaves is tagged
   bool setting_up = true;      // afterwards Finish looks at nothing it sends
 };
 
@@ -104,23 +110,47 @@ struct EngineRig {
 void FeedFrames(benchmark::State& state, EngineRig& rig) {
   size_t next = 0;
   uint64_t session = 1;
+  // With a key, each frame carries its tag after its bytes, as it arrives from a keyed source.
+  const auto tag_all = [&] {
+    for (auto& f : rig.frames) {
+      f.resize(f.size() - SharedKey::kTagSize);
+      const SharedKey::Tag tag = rig.key->TagOf(f);
+      f.insert(f.end(), tag.begin(), tag.end());
+    }
+  };
+  if (rig.key) {
+    for (auto& f : rig.frames) f.resize(f.size() + SharedKey::kTagSize);
+    tag_all();
+  }
   for (auto _ : state) {
     if (next == rig.frames.size()) {
       state.PauseTiming();
       ++session;
       for (auto& f : rig.frames) fb::GetMutableSourceFrame(f.data())->mutate_session(session);
+      if (rig.key) tag_all();
       next = 0;
       state.ResumeTiming();
     }
-    rig.Feed(rig.frames[next++], true);
+    std::span<uint8_t> datagram(rig.frames[next++]);
+    if (rig.key) {
+      const std::optional<std::span<uint8_t>> body = rig.key->Verify(datagram);
+      if (!body) {
+        state.SkipWithError("a tag did not verify");
+        return;
+      }
+      datagram = *body;
+    }
+    rig.Feed(datagram, true);
   }
 }
 
 void FramePath(benchmark::State& state) {
   EngineRig rig(static_cast<size_t>(state.range(0)));
+  if (state.range(1) != 0) rig.key = SharedKey::Generate();
   FeedFrames(state, rig);
   if (rig.engine->stats().frames_out == 0) state.SkipWithError("no frames went out");
   state.counters["frames_out"] = static_cast<double>(rig.engine->stats().frames_out);
+  state.counters["in_bytes"] = static_cast<double>(rig.frames[0].size());
 }
 
 // A forged Subscribe with an inline skeleton of N joints, as a flood brings them: what the engine spends
@@ -231,7 +261,9 @@ void VmcRetargetAndEncode(benchmark::State& state) {
   }
 }
 
-BENCHMARK(FramePath)->Arg(150);
+// keyed: the same with a shared key (protocols/shared_key.h): the frame's tag verified on the way in,
+// the TargetFrame's computed on the way out.
+BENCHMARK(FramePath)->ArgNames({"joints", "keyed"})->Args({150, 0})->Args({150, 1});
 BENCHMARK(ForgedSubscribe)->Arg(1024);
 BENCHMARK(FanOut)->ArgNames({"subscribers", "identical"})->Args({16, 1})->Args({16, 0});
 BENCHMARK(VmcEncode);

@@ -120,11 +120,19 @@ add_library(animera_test_loopback STATIC loopback.cc)
 target_link_libraries(animera_test_loopback PUBLIC animera_server animera_net GTest::gtest)
 animera_test(server_e2e_test)
 target_link_libraries(server_e2e_test PRIVATE animera_test_loopback animera_client)
+animera_test(shared_key_test)
+target_link_libraries(shared_key_test PRIVATE animera_test_loopback animera_client)
+# The known answers in shared_key_test.cc, computed again by implementations we did not write (OpenSSL
+# through Debian's python3-cryptography).
+add_test(NAME shared_key.reference
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/shared_key_reference.py ${CMAKE_CURRENT_SOURCE_DIR}/shared_key_test.cc)
 
 # The server as a process: signals, reloads, the embedded default.
 add_test(NAME cli.serve_signals COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/serve_signals_test.sh $<TARGET_FILE:animera>)
 add_test(NAME cli.serve_vmc_out_survives_reload
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/serve_vmc_reload_test.sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh)
+add_test(NAME cli.shared_key
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/shared_key_test.sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh)
 add_test(NAME cli.serve_embedded_default_runs
   COMMAND animera serve --duration 0.3 --ingress 127.0.0.1:0 --subscribers 127.0.0.1:0 --no-display)
 set_tests_properties(cli.serve_embedded_default_runs PROPERTIES FAIL_REGULAR_EXPRESSION "reachable beyond")

@@ -2,7 +2,8 @@
 # SPDX-License-Identifier: MIT
 # Installs the Debian packages the build, the tests and the demo need. For the tests: assimp-testmodels
 # (real captures, glTF and FBX files, broken ones among them), castle-game-engine-doc (a glTF humanoid
-# avatar), python3-liblo (an OSC implementation we did not write, which the VMC tests check ours against).
+# avatar), python3-liblo (an OSC implementation we did not write, which the VMC tests check ours against),
+# python3-cryptography (OpenSSL's ChaCha20-Poly1305, which the shared key's known answers are checked against).
 # For the fuzz build (tools/dev.sh fuzz): clang and its runtimes with libFuzzer (libclang-rt-14-dev on
 # Debian 12, whose clang is 14).
 # Safe to run again: it installs only what is missing, and does nothing when everything is there.
@@ -14,7 +15,7 @@ packages=(
   libgtest-dev libbenchmark-dev
   libtinygltf-dev libassimp-dev
   assimp-testmodels castle-game-engine-doc
-  python3-liblo
+  python3-liblo python3-cryptography
   clang libclang-rt-14-dev
 )
 

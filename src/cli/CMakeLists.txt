@@ -13,6 +13,7 @@ add_executable(animera
   record_command.cc
   replay_command.cc
   dump_command.cc
+  keygen_command.cc
 )
 target_compile_definitions(animera PRIVATE ANIMERA_VERSION="${PROJECT_VERSION}")
 target_link_libraries(animera PRIVATE animera_server animera_tools animera_bench_kernels animera_bench_network)

@@ -4,8 +4,12 @@
 // (cli/args.h).
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
+
+#include "cli/args.h"
+#include "protocols/shared_key.h"
 
 namespace animera::cli {
 
@@ -18,6 +22,10 @@ int RunPlay(const std::vector<std::string>& args);
 int RunRecord(const std::vector<std::string>& args);
 int RunReplay(const std::vector<std::string>& args);
 int RunDump(const std::vector<std::string>& args);
+int RunKeygen(const std::vector<std::string>& args);
+
+// `--key FILE`: the shared key it holds, none without the option, an error naming the file.
+Result<std::optional<SharedKey>> KeyOption(const Args& args);
 
 // Prints "animera: error: MESSAGE" to stderr and returns `code`.
 int Fail(const std::string& message, int code);

@@ -24,6 +24,7 @@ constexpr const char* kUsage =
     "             or glTF (.glb, .gltf, .vrm)\n"
     "  inspect    list a character's joints and clips; with two, the joint map coverage\n"
     "  bench      benchmarks: `animera bench kernel|latency|throughput`\n"
+    "  keygen     write a new shared key (for networks where addresses can be forged)\n"
     "\n"
     "`animera COMMAND --help` describes a command.\n";
 
@@ -51,6 +52,7 @@ int main(int argc, char** argv) {
   if (command == "record") return RunRecord(args);
   if (command == "replay") return RunReplay(args);
   if (command == "dump") return RunDump(args);
+  if (command == "keygen") return RunKeygen(args);
   if (command == "retarget") return RunRetarget(args);
   if (command == "inspect") return RunInspect(args);
   if (command == "bench") return RunBench(args);

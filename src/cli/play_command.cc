@@ -16,7 +16,7 @@ namespace {
 
 constexpr const char* kHelp =
     "usage: animera play FILE [--clip NAME] [--skin NAME] [--to HOST:PORT] [--stream NAME]\n"
-    "                    [--fps F | --speed X] [--loop] [--frames N] [--quiet]\n"
+    "                    [--fps F | --speed X] [--loop] [--frames N] [--key FILE] [--quiet]\n"
     "\n"
     "Streams a capture (a character file with a clip: BVH, glTF/VRM, FBX) to a server as a live source:\n"
     "announces the skeleton (again about once a second), then sends one SourceFrame per capture frame at\n"
@@ -34,6 +34,7 @@ constexpr const char* kHelp =
     "  --speed X        play X times as fast as recorded (0.5: half speed)\n"
     "  --loop           start again from the first frame at the end (the sequence continues)\n"
     "  --frames N       stop after N frames\n"
+    "  --key FILE       the server's shared key (animera keygen): every datagram leaves tagged\n"
     "  --spin-us N      spin this long before each frame instead of sleeping (default 200)\n"
     "  --quiet          print nothing but errors\n";
 
@@ -41,7 +42,7 @@ constexpr const char* kHelp =
 
 int RunPlay(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"clip"}, {"skin"}, {"to"}, {"stream"}, {"fps"}, {"speed"}, {"loop", false},
-                                            {"frames"}, {"quiet", false}, {"spin-us"}, {"help", false}});
+                                            {"frames"}, {"quiet", false}, {"spin-us"}, {"key"}, {"help", false}});
   if (!args) return Fail(args.message() + " (see animera play --help)", kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -77,6 +78,9 @@ int RunPlay(const std::vector<std::string>& arguments) {
   options.speed = speed->value_or(1);
   options.max_frames = static_cast<uint64_t>(frames->value_or(0));
   options.loop = args->Has("loop");
+  Result<std::optional<SharedKey>> key = KeyOption(*args);
+  if (!key) return Fail(key.message(), kExitFailure);
+  options.key = *key;
   if (spin->has_value()) {
     if (!(**spin >= 0 && **spin <= 1e6)) return Fail("--spin-us must be between 0 and 1000000", kExitUsage);
     options.spin_ns = static_cast<uint64_t>(**spin * 1e3);

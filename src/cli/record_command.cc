@@ -13,9 +13,9 @@ namespace animera::cli {
 namespace {
 
 constexpr const char* kHelp =
-    "usage: animera record --out FILE --listen HOST:PORT [--duration S] [--quiet]\n"
+    "usage: animera record --out FILE --listen HOST:PORT [--key FILE] [--duration S] [--quiet]\n"
     "       animera record --out FILE --subscribe HOST:PORT --stream NAME (--target FILE | --character NAME)\n"
-    "                      [--preset P | --map FILE] [--no-align] [--duration S] [--quiet]\n"
+    "                      [--preset P | --map FILE] [--no-align] [--key FILE] [--duration S] [--quiet]\n"
     "\n"
     "Records every datagram as it arrives, with its arrival time (CLOCK_MONOTONIC), to a recording file\n"
     "(docs/tools.md) for `animera replay` and `animera dump`. Stops on SIGINT or SIGTERM, or after\n"
@@ -34,6 +34,8 @@ constexpr const char* kHelp =
     "  --preset SRC:TGT       naming families for the joint map (e.g. cmu:humanik)\n"
     "  --map FILE             a joint map file (`target = source` lines); default: automatic\n"
     "  --no-align             no rest-pose alignment\n"
+    "  --key FILE             the shared key of the traffic (animera keygen): datagrams are recorded\n"
+    "                         without their tag, those without a good one not at all (counted)\n"
     "  --duration S           stop after S seconds\n"
     "  --quiet                print nothing but errors\n";
 
@@ -41,7 +43,7 @@ constexpr const char* kHelp =
 
 int RunRecord(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"out"}, {"listen"}, {"subscribe"}, {"stream"}, {"target"}, {"character"}, {"rig"},
-                                            {"preset"}, {"map"}, {"no-align", false}, {"duration"}, {"quiet", false},
+                                            {"preset"}, {"map"}, {"no-align", false}, {"duration"}, {"key"}, {"quiet", false},
                                             {"help", false}});
   if (!args) return Fail(args.message() + " (see animera record --help)", kExitUsage);
   if (args->Has("help")) {
@@ -64,6 +66,9 @@ int RunRecord(const std::vector<std::string>& arguments) {
   tools::RecordOptions options;
   options.path = *args->Get("out");
   options.duration_seconds = duration->value_or(0);
+  Result<std::optional<SharedKey>> key = KeyOption(*args);
+  if (!key) return Fail(key.message(), kExitFailure);
+  options.key = *key;
   const bool quiet = args->Has("quiet");
   if (!subscribe) {
     Result<net::Endpoint> listen = net::Endpoint::Parse(*args->Get("listen"));

@@ -12,7 +12,7 @@ namespace {
 
 constexpr const char* kHelp =
     "usage: animera replay FILE --to HOST:PORT [--speed X] [--loop] [--from SECONDS] [--until SECONDS]\n"
-    "                      [--exact] [--spin-us N] [--quiet]\n"
+    "                      [--exact] [--key FILE] [--spin-us N] [--quiet]\n"
     "\n"
     "Sends a recording's datagrams (from `animera record`) again, in order, keeping the recorded\n"
     "intervals, and prints how far the send intervals strayed from them (p50/p99/max).\n"
@@ -31,6 +31,7 @@ constexpr const char* kHelp =
     "  --until SECONDS    stop at the records later than this after the first record\n"
     "  --exact            send every datagram byte for byte, source sessions included (a server that\n"
     "                     has seen them drops the frames as stale)\n"
+    "  --key FILE         the server's shared key (animera keygen): native datagrams leave tagged\n"
     "  --spin-us N        spin this long before each send instead of sleeping (default 200); more\n"
     "                     costs CPU and removes the scheduler's late wake-ups from the timing\n"
     "  --quiet            print nothing but errors\n";
@@ -39,7 +40,7 @@ constexpr const char* kHelp =
 
 int RunReplay(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"to"}, {"speed"}, {"loop", false}, {"from"}, {"until"}, {"quiet", false},
-                                            {"exact", false}, {"spin-us"}, {"help", false}});
+                                            {"exact", false}, {"key"}, {"spin-us"}, {"help", false}});
   if (!args) return Fail(args.message() + " (see animera replay --help)", kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -57,6 +58,9 @@ int RunReplay(const std::vector<std::string>& arguments) {
   options.destination = *to;
   options.loop = args->Has("loop");
   options.exact = args->Has("exact");
+  Result<std::optional<SharedKey>> key = KeyOption(*args);
+  if (!key) return Fail(key.message(), kExitFailure);
+  options.key = *key;
   Result<std::optional<double>> speed = args->GetNumber("speed");
   Result<std::optional<double>> from = args->GetNumber("from");
   Result<std::optional<double>> until = args->GetNumber("until");

@@ -15,7 +15,7 @@ namespace {
 constexpr const char* kHelp =
     "usage: animera serve [--config FILE] [--ingress ADDRS] [--subscribers ADDRS] [--duration SECONDS]\n"
     "                     [--vmc-out ADDRS [--vmc-character NAME] [--vmc-stream NAME]] [--vmc-in ADDRS]\n"
-    "                     [--display | --no-display] [--quiet] [--busy-poll]\n"
+    "                     [--key FILE] [--display | --no-display] [--quiet] [--busy-poll]\n"
     "\n"
     "Runs the live retargeting server. Sources send skeletons and frames to the ingress address; clients\n"
     "subscribe on the subscriber address and receive each frame retargeted to their own skeleton.\n"
@@ -31,6 +31,8 @@ constexpr const char* kHelp =
     "  --vmc-stream NAME    the stream sent over VMC (default: every stream)\n"
     "  --vmc-in ADDRS       listen for VMC performers (apps that send VMC) on HOST[:PORT]; each sender\n"
     "                       is a stream named vmc:ADDRESS:PORT\n"
+    "  --key FILE           a shared key (animera keygen): native datagrams without its tag are dropped,\n"
+    "                       and all that leaves carries it (replaces the configuration's `key`)\n"
     "  --duration SECONDS   stop after this long\n"
     "  --display            the live stats line even when stderr is not a terminal\n"
     "  --no-display         no live stats line\n"
@@ -83,7 +85,7 @@ std::vector<std::string> SplitCommas(const std::string& text) {
 
 int RunServe(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"config"}, {"ingress"}, {"subscribers"}, {"duration"}, {"vmc-out"}, {"vmc-character"},
-                                            {"vmc-stream"}, {"vmc-in"}, {"display", false}, {"no-display", false},
+                                            {"vmc-stream"}, {"vmc-in"}, {"key"}, {"display", false}, {"no-display", false},
                                             {"quiet", false}, {"busy-poll", false}, {"help", false}});
   if (!args) return Fail(args.message() + " (see animera serve --help)", kExitUsage);
   if (args->Has("help")) {
@@ -103,6 +105,9 @@ int RunServe(const std::vector<std::string>& arguments) {
     (std::string_view(name) == "ingress" ? config->ingress : config->subscribers) = SplitCommas(*list);
   }
   if (Status s = AddVmc(*args, *config); !s) return Fail(s.message(), kExitUsage);
+  Result<std::optional<SharedKey>> key = KeyOption(*args);
+  if (!key) return Fail(key.message(), kExitFailure);
+  if (*key) config->key = *key;
   Result<std::optional<double>> duration = args->GetNumber("duration");
   if (!duration) return Fail(duration.message(), kExitUsage);
 
@@ -112,7 +117,10 @@ int RunServe(const std::vector<std::string>& arguments) {
   options.summary = !args->Has("quiet");
   options.duration_seconds = duration->value_or(0);
   options.busy_poll = args->Has("busy-poll");
-  options.adjust = [vmc = *args](server::ServerConfig& reloaded) { return AddVmc(vmc, reloaded); };
+  options.adjust = [vmc = *args, key = *key](server::ServerConfig& reloaded) {
+    if (key) reloaded.key = key;
+    return AddVmc(vmc, reloaded);
+  };
   const bool quiet = args->Has("quiet");
   std::string characters, vmc_out;
   for (const auto& [name, skeleton] : config->characters) {

@@ -29,7 +29,9 @@ Result<Sender> Sender::Open(const net::Endpoint& server, std::string stream, con
                             std::unique_ptr<Transport> transport) {
   if (stream.empty()) return MakeError("sender to " + server.ToString() + ": the stream name is empty");
   if (transport == nullptr) {
-    Result<std::unique_ptr<UdpTransport>> udp = UdpTransport::Open(server);
+    UdpTransport::Options transport_options;
+    transport_options.key = options.key;
+    Result<std::unique_ptr<UdpTransport>> udp = UdpTransport::Open(server, transport_options);
     if (!udp) return MakeError("sender '" + stream + "': " + udp.message());
     transport = std::move(*udp);
   }

@@ -24,6 +24,8 @@ struct SenderOptions {
   // The run's identifier, carried by every message; a new value tells the server the source restarted.
   // Absent: 64 random bits from std::random_device.
   std::optional<uint64_t> session;
+  // Set: the UdpTransport Open makes tags every datagram (a transport passed in is used as it is).
+  std::optional<SharedKey> key = std::nullopt;
 };
 
 class Sender {

@@ -144,6 +144,7 @@ struct Subscriber::Core {
   std::string where;  // "subscription to stream 'x' at host:port", for messages
   uint64_t request_id = 0;
   net::UdpSocket socket;
+  std::optional<SharedKey> key;
   net::ReceiveBatch batch{kReceiveSlots, net::ReceiveBatch::kDefaultSlotCapacity};
   int wake_fd = -1;  // an eventfd: the destructor's wake-up for the receive thread
   // Touched only by whoever receives: Subscribe's caller, then the receive thread (and the destructor
@@ -185,7 +186,10 @@ struct Subscriber::Core {
   void Drop(DropReason reason) { drops[static_cast<size_t>(reason)].fetch_add(1, std::memory_order_relaxed); }
 
   bool SendControl(std::span<const uint8_t> bytes) {
-    if (socket.SendTo(bytes, server) < 0) {
+    SharedKey::Tag tag;
+    std::span<const uint8_t> trailer;
+    if (key) tag = key->TagOf(bytes), trailer = tag;
+    if (socket.SendTo(bytes, server, trailer) < 0) {
       send_failures.fetch_add(1, std::memory_order_relaxed);
       return false;
     }
@@ -211,19 +215,25 @@ struct Subscriber::Core {
   void Handle(const net::ReceivedDatagram& d) {
     datagrams.fetch_add(1, std::memory_order_relaxed);
     if (d.truncated) return Drop(DropReason::kTooLarge);
-    const native::Inspection inspection = native::Inspect(d.bytes);
+    std::span<const uint8_t> bytes = d.bytes;
+    if (key) {
+      const std::optional<std::span<const uint8_t>> body = key->Verify(bytes);
+      if (!body) return Drop(DropReason::kUnauthenticated);
+      bytes = *body;
+    }
+    const native::Inspection inspection = native::Inspect(bytes);
     if (inspection.drop != DropReason::kNone) return Drop(inspection.drop);
     switch (inspection.kind) {
       case native::MessageKind::kTargetFrame:
         session->OnHeard(d.receive_time_ns);
-        return HandleFrame(*flatbuffers::GetRoot<fb::TargetFrame>(d.bytes.data()), d.receive_time_ns);
+        return HandleFrame(*flatbuffers::GetRoot<fb::TargetFrame>(bytes.data()), d.receive_time_ns);
       case native::MessageKind::kSubscriptionAck:
-        return HandleAck(*flatbuffers::GetRoot<fb::SubscriptionAck>(d.bytes.data()), d.receive_time_ns);
+        return HandleAck(*flatbuffers::GetRoot<fb::SubscriptionAck>(bytes.data()), d.receive_time_ns);
       case native::MessageKind::kStats:
         session->OnHeard(d.receive_time_ns);
-        return HandleStats(*flatbuffers::GetRoot<fb::Stats>(d.bytes.data()));
+        return HandleStats(*flatbuffers::GetRoot<fb::Stats>(bytes.data()));
       case native::MessageKind::kChallenge:
-        return HandleChallenge(*flatbuffers::GetRoot<fb::Challenge>(d.bytes.data()), d.receive_time_ns);
+        return HandleChallenge(*flatbuffers::GetRoot<fb::Challenge>(bytes.data()), d.receive_time_ns);
       default:
         return Drop(DropReason::kWrongPort);
     }
@@ -366,6 +376,7 @@ Result<Subscriber> Subscriber::Subscribe(const net::Endpoint& server, Subscripti
   core->stream = request.stream;
   core->where = where;
   core->socket = std::move(*socket);
+  core->key = options.key;
   core->wake_fd = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
   if (core->wake_fd < 0) return MakeError(where + ": eventfd: " + net::ErrnoText(errno));
 

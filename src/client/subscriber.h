@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,7 @@
 #include "net/udp_socket.h"
 #include "protocols/drop_reason.h"
 #include "protocols/native/messages.h"
+#include "protocols/shared_key.h"
 
 namespace animera::client {
 
@@ -57,6 +59,9 @@ struct SubscriberOptions {
   // Nothing from the server for this long (no frame, no ack) while subscribed: subscribe again.
   std::chrono::milliseconds silence{10'000};
   net::SocketOptions socket{.receive_buffer_bytes = 1 << 20};
+  // The server's shared key, when it has one: what is sent is tagged, and what arrives without a good
+  // tag is dropped (kUnauthenticated).
+  std::optional<SharedKey> key = std::nullopt;
 };
 
 struct SubscriberCounters {

@@ -12,7 +12,7 @@ Result<std::unique_ptr<UdpTransport>> UdpTransport::Open(const net::Endpoint& de
   if (options.connect) {
     if (Status s = socket->Connect(destination); !s) return s.error();
   }
-  return std::unique_ptr<UdpTransport>(new UdpTransport(std::move(*socket), destination, options.connect));
+  return std::unique_ptr<UdpTransport>(new UdpTransport(std::move(*socket), destination, options));
 }
 
 SendStatus SendStatus::System(int error, const net::Endpoint& destination) {
@@ -44,7 +44,10 @@ std::string SendStatus::message() const {
 }
 
 SendStatus UdpTransport::Send(std::span<const uint8_t> datagram) {
-  const int rc = connected_ ? socket_.Send(datagram) : socket_.SendTo(datagram, destination_);
+  SharedKey::Tag tag;
+  std::span<const uint8_t> trailer;
+  if (key_) tag = key_->TagOf(datagram), trailer = tag;
+  const int rc = connected_ ? socket_.Send(datagram, trailer) : socket_.SendTo(datagram, destination_, trailer);
   if (rc < 0) return SendStatus::System(-rc, destination_);
   return SendStatus();
 }

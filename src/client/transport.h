@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <random>
 #include <span>
 #include <string>
@@ -16,6 +17,7 @@
 #include "base/result.h"
 #include "net/endpoint.h"
 #include "net/udp_socket.h"
+#include "protocols/shared_key.h"
 
 namespace animera::client {
 
@@ -69,6 +71,7 @@ class UdpTransport final : public Transport {
   struct Options {
     bool connect = true;
     net::SocketOptions socket;
+    std::optional<SharedKey> key = std::nullopt;  // set: every datagram leaves with its tag (protocols/shared_key.h)
   };
 
   // Binds an ephemeral port of the destination's family.
@@ -83,11 +86,12 @@ class UdpTransport final : public Transport {
   net::UdpSocket& socket() { return socket_; }
 
  private:
-  UdpTransport(net::UdpSocket socket, net::Endpoint destination, bool connected)
-      : socket_(std::move(socket)), destination_(destination), connected_(connected) {}
+  UdpTransport(net::UdpSocket socket, net::Endpoint destination, const Options& options)
+      : socket_(std::move(socket)), destination_(destination), connected_(options.connect), key_(options.key) {}
   net::UdpSocket socket_;
   net::Endpoint destination_;
   bool connected_ = false;
+  std::optional<SharedKey> key_;
 };
 
 // Wraps `inner` with a lossy link. For each datagram, in this order and with one draw each from a

@@ -282,7 +282,8 @@ void Engine::PushFrame(Output& output, size_t slot, std::span<const std::span<co
   }
   for (size_t i = 0; i < datagrams.size(); ++i) {
     if (outgoing_.size() == outgoing_.capacity()) Flush(&output, slot);
-    outgoing_.push_back({datagrams[i], &to, socket, true, i + 1 == datagrams.size(), receive_ns});
+    outgoing_.push_back({datagrams[i], &to, socket, true, i + 1 == datagrams.size(), receive_ns,
+                         output.spec.format == OutputFormat::kNative});
   }
 }
 

@@ -54,6 +54,7 @@ struct Outbound {
   bool is_frame = false;    // part of a retargeted frame
   bool ends_frame = false;  // the last datagram of that frame for this address
   uint64_t receive_ns = 0;  // is_frame: when the source frame arrived
+  bool native = true;       // in the native protocol (replies always are), which a shared key tags
 };
 
 // What one output computes: a stream's frames retargeted onto a character and encoded in a format.
@@ -121,6 +122,13 @@ class Engine : private IngressSink {
   // Called in the middle of OnDatagrams when outgoing() or an output's frame slots are full: the shell
   // sends outgoing() and calls FinishSend, as after any call.
   void SetFlush(std::function<void()> flush) { flush_ = std::move(flush); }
+
+  // A datagram the shell refused before any decoder saw it (a bad shared-key tag): counted as received
+  // and dropped for `reason`.
+  void CountRejected(DropReason reason) {
+    ++stats_.datagrams_in;
+    Drop(reason);
+  }
 
   const EngineStats& stats() const { return stats_; }
   StatsInfo Snapshot(uint64_t now_ns) const;

@@ -124,7 +124,7 @@ SendBatch::SendBatch(size_t capacity) : storage_(std::make_unique<Storage>()) {
   Storage& s = *storage_;
   s.capacity = capacity;
   s.headers = std::make_unique<mmsghdr[]>(capacity);
-  s.iov = std::make_unique<iovec[]>(capacity);
+  s.iov = std::make_unique<iovec[]>(2 * capacity);  // a payload and a trailer each
   s.destinations = std::make_unique<Endpoint[]>(capacity);
   s.sent = std::make_unique<bool[]>(capacity);
 }
@@ -133,20 +133,21 @@ SendBatch::~SendBatch() = default;
 SendBatch::SendBatch(SendBatch&&) noexcept = default;
 SendBatch& SendBatch::operator=(SendBatch&&) noexcept = default;
 
-bool SendBatch::Add(std::span<const uint8_t> payload, const Endpoint& destination) {
+bool SendBatch::Add(std::span<const uint8_t> payload, const Endpoint& destination, std::span<const uint8_t> trailer) {
   Storage& s = *storage_;
   if (s.count == s.capacity) return false;
   const size_t i = s.count++;
   s.destinations[i] = destination;
   s.sent[i] = false;
   // sendmmsg only reads the payload and the address; iovec and msghdr are just not const-qualified.
-  s.iov[i] = iovec{const_cast<uint8_t*>(payload.data()), payload.size()};
+  s.iov[2 * i] = iovec{const_cast<uint8_t*>(payload.data()), payload.size()};
+  s.iov[2 * i + 1] = iovec{const_cast<uint8_t*>(trailer.data()), trailer.size()};
   msghdr& m = s.headers[i].msg_hdr;
   m = msghdr{};
   m.msg_name = destination.valid() ? const_cast<sockaddr*>(s.destinations[i].sockaddr_ptr()) : nullptr;
   m.msg_namelen = destination.sockaddr_length();
-  m.msg_iov = &s.iov[i];
-  m.msg_iovlen = 1;
+  m.msg_iov = &s.iov[2 * i];
+  m.msg_iovlen = trailer.empty() ? 1 : 2;
   return true;
 }
 
@@ -293,20 +294,24 @@ SendResult UdpSocket::Send(SendBatch& batch) {
   return result;
 }
 
-int UdpSocket::SendTo(std::span<const uint8_t> payload, const Endpoint& destination) {
+int UdpSocket::SendTo(std::span<const uint8_t> payload, const Endpoint& destination, std::span<const uint8_t> trailer) {
+  // sendmsg only reads the payload and the address; iovec and msghdr are just not const-qualified.
+  iovec iov[2] = {{const_cast<uint8_t*>(payload.data()), payload.size()},
+                  {const_cast<uint8_t*>(trailer.data()), trailer.size()}};
+  msghdr m{};
+  m.msg_name = destination.valid() ? const_cast<sockaddr*>(destination.sockaddr_ptr()) : nullptr;
+  m.msg_namelen = destination.valid() ? destination.sockaddr_length() : 0;
+  m.msg_iov = iov;
+  m.msg_iovlen = trailer.empty() ? 1 : 2;
   ssize_t n;
   do {
-    n = ::sendto(fd_, payload.data(), payload.size(), 0, destination.sockaddr_ptr(), destination.sockaddr_length());
+    n = ::sendmsg(fd_, &m, 0);
   } while (n < 0 && errno == EINTR);
   return n < 0 ? -errno : 0;
 }
 
-int UdpSocket::Send(std::span<const uint8_t> payload) {
-  ssize_t n;
-  do {
-    n = ::send(fd_, payload.data(), payload.size(), 0);
-  } while (n < 0 && errno == EINTR);
-  return n < 0 ? -errno : 0;
+int UdpSocket::Send(std::span<const uint8_t> payload, std::span<const uint8_t> trailer) {
+  return SendTo(payload, Endpoint(), trailer);
 }
 
 }  // namespace animera::net

@@ -92,8 +92,9 @@ class SendBatch {
   SendBatch& operator=(const SendBatch&) = delete;
 
   // False (and nothing added) when the batch is full. An empty destination (Endpoint()) means the
-  // connected peer.
-  bool Add(std::span<const uint8_t> payload, const Endpoint& destination);
+  // connected peer. A trailer is sent right after the payload, in the same datagram (a second iovec, so
+  // bytes shared by many datagrams need not be copied to append something).
+  bool Add(std::span<const uint8_t> payload, const Endpoint& destination, std::span<const uint8_t> trailer = {});
   void Clear();
   size_t size() const;
   size_t capacity() const;
@@ -154,10 +155,11 @@ class UdpSocket {
   // The batch is left as it was; Clear() it to reuse.
   SendResult Send(SendBatch& batch);
 
-  // One datagram: 0 or a negative errno. Blocks only when the socket is blocking and its buffer full.
-  int SendTo(std::span<const uint8_t> payload, const Endpoint& destination);
+  // One datagram, the trailer's bytes right after the payload's: 0 or a negative errno. Blocks only when
+  // the socket is blocking and its buffer full.
+  int SendTo(std::span<const uint8_t> payload, const Endpoint& destination, std::span<const uint8_t> trailer = {});
   // One datagram to the connected peer: 0 or a negative errno.
-  int Send(std::span<const uint8_t> payload);
+  int Send(std::span<const uint8_t> payload, std::span<const uint8_t> trailer = {});
 
   void Close();
 

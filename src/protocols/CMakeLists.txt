@@ -1,9 +1,12 @@
 # SPDX-License-Identifier: MIT
 # The seams (ingress.h, egress.h, control.h) and the protocols behind them: native (our FlatBuffers
-# messages, protocol/), osc, vmc. No sockets here.
+# messages, protocol/), osc, vmc. No sockets here. libsodium: the shared key's tags (shared_key.h).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
 add_library(animera_protocols STATIC
   drop_reason.cc
   sequence.cc
+  shared_key.cc
   ingress.cc
   egress.cc
   native/messages.cc
@@ -14,4 +17,4 @@ add_library(animera_protocols STATIC
   vmc/encoder.cc
   vmc/decoder.cc
 )
-target_link_libraries(animera_protocols PUBLIC animera_io animera_net animera_protocol)
+target_link_libraries(animera_protocols PUBLIC animera_io animera_net animera_protocol PRIVATE PkgConfig::SODIUM)

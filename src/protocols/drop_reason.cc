@@ -47,6 +47,7 @@ constexpr Text kTexts[] = {
     {"streams", "an announcement for a new stream over max_streams"},
     {"stream_name", "an empty stream name or one longer than 256 bytes"},
     {"unproven", "a request without a valid address token, answered with a Challenge (each client's first is one)"},
+    {"unauthenticated", "a datagram without a good tag of the shared key"},
 };
 static_assert(std::size(kTexts) == static_cast<size_t>(DropReason::kCount));
 

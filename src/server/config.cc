@@ -100,6 +100,11 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
     } else if (key == "publish_every_frame") {
       if (t.size() != 2 || (t[1] != "on" && t[1] != "off")) return reader.Fail("expected `publish_every_frame on|off`");
       config.publish_every_frame = t[1] == "on";
+    } else if (key == "key") {
+      if (Status s = expect(2, "key FILE"); !s) return s.error();
+      Result<SharedKey> shared = SharedKey::Load(resolve(t[1]));
+      if (!shared) return reader.Fail("key: " + shared.message());
+      config.key = *shared;
     } else if (key == "validate_addresses") {
       if (t.size() != 2 || (t[1] != "on" && t[1] != "off")) return reader.Fail("expected `validate_addresses on|off`");
       config.validate_addresses = t[1] == "on";

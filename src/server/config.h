@@ -8,6 +8,7 @@
 //   character hero chars/hero.skel          # a named character (any character file), relative to this file
 //   stream cmu skeleton cmu                 # a stream's source skeleton when the source does not announce
 //   destination 127.0.0.1:39539 stream cmu character unity [format vmc] [preset P | map FILE] [no-align]
+//   key animera.key                         # a shared key: every native datagram tagged (protocols/shared_key.h)
 //   stream_timeout_ms 1000                  # and the other settings below
 //
 // `rig` is accepted for `character` (its older name). With no file, the embedded defaults apply: both
@@ -16,11 +17,13 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "base/result.h"
 #include "engine/engine_config.h"
+#include "protocols/shared_key.h"
 #include "rig/skeleton.h"
 
 namespace animera::server {
@@ -41,6 +44,8 @@ struct ServerConfig : engine::EngineConfig {
   std::vector<std::string> ingress{"127.0.0.1:47800", "[::1]:47800"};
   std::vector<std::string> subscribers{"127.0.0.1:47801", "[::1]:47801"};
   std::vector<VmcListener> vmc;
+  // Set: native datagrams in and out carry its tag, and those in without a good one are dropped.
+  std::optional<SharedKey> key = std::nullopt;
   uint32_t receive_batch = 64;        // datagrams per recvmmsg
   uint32_t stats_interval_ms = 1000;  // the live stats line
 };

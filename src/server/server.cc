@@ -27,6 +27,7 @@ struct Server::Loop {
     std::unique_ptr<IngressDecoder> decoder;  // the protocol spoken on this socket
     uv_poll_t poll{};
     bool ingress = false;  // sources send frames here (native ingress, VMC); else a subscriber socket
+    bool native = true;    // speaks the native protocol, whose datagrams a shared key tags
     uint8_t index = 0;     // among sockets of its kind
     size_t wake_target = 0;  // ingress: its index among the waker's targets
     Loop* loop = nullptr;
@@ -49,6 +50,8 @@ struct Server::Loop {
   std::vector<net::SendBatch> send_batches;
   std::vector<std::vector<size_t>> send_index;  // per sender: outgoing index of each entry
   std::vector<char> sent;  // per outgoing datagram: did the kernel take it
+  std::optional<SharedKey> key;      // set: native datagrams are tagged out and verified in
+  std::vector<SharedKey::Tag> tags;  // per outgoing datagram, when tagged
   uv_timer_t tick{}, stop_timer{};
   uv_signal_t sigint{}, sigterm{}, sighup{};
   uv_async_t stop_async{};
@@ -127,6 +130,17 @@ void Server::Loop::Send() {
   for (auto& i : send_index) i.clear();
   sent.assign(out.size(), 0);
   engine->StampSendTime(Now());
+  if (key) {
+    // After the send time is stamped, so the tag covers the bytes that leave. An output's frame goes to
+    // each of its addresses in a row: its tag is computed once.
+    tags.resize(out.size());
+    for (size_t i = 0; i < out.size(); ++i) {
+      if (!out[i].native) continue;
+      const bool same = i > 0 && out[i - 1].native && out[i - 1].bytes.data() == out[i].bytes.data() &&
+                        out[i - 1].bytes.size() == out[i].bytes.size();
+      tags[i] = same ? tags[i - 1] : key->TagOf(out[i].bytes);
+    }
+  }
   const auto flush = [&](size_t socket) {
     net::SendBatch& out_batch = send_batches[socket];
     senders[socket]->Send(out_batch);
@@ -143,9 +157,10 @@ void Server::Loop::Send() {
     size_t socket = out[i].socket < destinations ? out[i].socket : 0;
     if (out[i].socket == engine::kDestinationSocket) socket = destinations + (out[i].to->is_v6() ? 1 : 0);
     if (senders[socket] == nullptr) continue;  // no IPv6 on this machine: counted as not sent
-    if (!send_batches[socket].Add(out[i].bytes, *out[i].to)) {
+    const std::span<const uint8_t> tag = key && out[i].native ? std::span<const uint8_t>(tags[i]) : std::span<const uint8_t>();
+    if (!send_batches[socket].Add(out[i].bytes, *out[i].to, tag)) {
       flush(socket);  // batch full: send what we have and start again
-      send_batches[socket].Add(out[i].bytes, *out[i].to);
+      send_batches[socket].Add(out[i].bytes, *out[i].to, tag);
     }
     send_index[socket].push_back(i);
   }
@@ -165,8 +180,16 @@ void Server::Loop::HandleBatch(Socket& s, int n) {
       continue;
     }
     // The batch's slots are our own memory: frames may be renormalised in place.
-    inbound.push_back({std::span<uint8_t>(const_cast<uint8_t*>(d.bytes.data()), d.bytes.size()), d.sender,
-                       d.receive_time_ns, d.truncated, s.index});
+    std::span<uint8_t> bytes(const_cast<uint8_t*>(d.bytes.data()), d.bytes.size());
+    if (key && s.native && !d.truncated) {  // a truncated one lost its tag: the decoder drops it as oversize
+      const std::optional<std::span<uint8_t>> body = key->Verify(bytes);
+      if (!body) {
+        engine->CountRejected(DropReason::kUnauthenticated);
+        continue;
+      }
+      bytes = *body;
+    }
+    inbound.push_back({bytes, d.sender, d.receive_time_ns, d.truncated, s.index});
   }
   if (s.ingress) {
     if (&s == streak_socket) {
@@ -333,6 +356,7 @@ void Server::Loop::Reload() {
           return;
         }
         loop.stats_interval_ms = req->result->stats_interval_ms;
+        loop.key = req->result->key;
         loop.engine->Reconfigure(std::move(*req->result), Now());
         loop.Send();
         loop.Log("reloaded " + req->path + " (listening addresses change only on restart)");
@@ -396,21 +420,26 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
   if (Status s = bind_all(config.subscribers, false, l->subscriber_endpoints, native_decoder(native::Port::kSubscribers)); !s) {
     return s.error();
   }
+  const size_t first_vmc = l->sockets.size();
   if (Status s = bind_all(vmc_addresses, true, l->vmc_endpoints, vmc_decoder); !s) return s.error();
-  // Beyond loopback, anyone on the network can send: say so when nothing limits who.
+  for (size_t i = first_vmc; i < l->sockets.size(); ++i) l->sockets[i]->native = false;
+  l->key = config.key;
+  // Beyond loopback, anyone on the network can send: say so when nothing limits who. A shared key limits
+  // who for the native ports; VMC is never tagged.
   const auto warn_if_open = [&](const std::vector<net::Endpoint>& endpoints, const std::vector<net::AddressRange>& allowed,
-                                const char* kind, const char* setting) {
+                                const char* kind, const char* setting, bool keyed) {
     for (const net::Endpoint& e : endpoints) {
-      if (e.is_loopback() || !allowed.empty()) continue;
+      if (e.is_loopback() || !allowed.empty() || keyed) continue;
       std::fprintf(options.log,
                    "animera serve: warning: %s %s is reachable beyond this machine and any host may send to it; "
-                   "limit who with `allow %s` (docs/server.md, Security)\n",
-                   kind, e.ToString().c_str(), setting);
+                   "limit who with `allow %s`%s (docs/server.md, Security)\n",
+                   kind, e.ToString().c_str(), setting, std::string_view(kind) == "vmc" ? "" : " or a shared `key`");
     }
   };
-  warn_if_open(l->ingress_endpoints, config.allow_sources, "ingress", "sources");
-  warn_if_open(l->vmc_endpoints, config.allow_sources, "vmc", "sources");
-  warn_if_open(l->subscriber_endpoints, config.allow_subscribers, "subscribers", "subscribers");
+  const bool keyed = config.key.has_value();
+  warn_if_open(l->ingress_endpoints, config.allow_sources, "ingress", "sources", keyed);
+  warn_if_open(l->vmc_endpoints, config.allow_sources, "vmc", "sources", false);
+  warn_if_open(l->subscriber_endpoints, config.allow_subscribers, "subscribers", "subscribers", keyed);
   for (Loop::Socket* s : l->subscriber_sockets) l->senders.push_back(&s->socket);
   net::SocketOptions send_only;
   send_only.send_buffer_bytes = 4 << 20;
@@ -429,6 +458,7 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
   }
   l->inbound.reserve(config.receive_batch);
   l->sent.reserve(8 * (size_t{config.max_subscriptions} + 64));
+  l->tags.reserve(l->sent.capacity());
 
   auto queue = [l](std::unique_ptr<RetargetBuild> build) {
     auto* r = new BuildRequest;
@@ -615,7 +645,7 @@ std::string FormatSummary(const StatsInfo& s) {
           description = DropReasonDescription(static_cast<DropReason>(r));
         }
       }
-      std::snprintf(line, sizeof line, "  %-12s %10" PRIu64 "  %s\n", reason.c_str(), count, description.c_str());
+      std::snprintf(line, sizeof line, "  %-15s %10" PRIu64 "  %s\n", reason.c_str(), count, description.c_str());
       out += line;
     }
   }

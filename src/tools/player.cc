@@ -94,6 +94,7 @@ Result<PlayReport> Play(const Skeleton& skeleton, const Motion& motion, const Pl
 
   client::SenderOptions sender_options;
   sender_options.session = options.session;
+  sender_options.key = options.key;
   Result<client::Sender> sender = client::Sender::Open(options.server, options.stream, sender_options);
   if (!sender) return MakeError(where + ": " + sender.message());
   // Re-announcements send these bytes as they are, so the loop builds nothing.

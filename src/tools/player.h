@@ -18,6 +18,7 @@
 #include "base/result.h"
 #include "rig/motion.h"
 #include "net/endpoint.h"
+#include "protocols/shared_key.h"
 #include "rig/skeleton.h"
 #include "tools/pacer.h"
 
@@ -32,6 +33,7 @@ struct PlayOptions {
   uint64_t max_frames = 0;  // > 0: stop after this many frames (looped or not)
   double announce_interval_seconds = 1.0;
   std::optional<uint64_t> session;  // absent: random (client::SenderOptions)
+  std::optional<SharedKey> key = std::nullopt;     // the server's shared key: every datagram tagged
   uint64_t spin_ns = 200'000;       // Pacer: spin this long before each deadline
 };
 

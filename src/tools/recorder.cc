@@ -71,6 +71,7 @@ std::string RecordReport::Format() const {
     out += text;
   }
   if (too_large > 0) out += "; " + std::to_string(too_large) + " datagrams too large to record";
+  if (unauthenticated > 0) out += "; " + std::to_string(unauthenticated) + " datagrams without a good tag of the key, not recorded";
   if (receive_errors > 0) out += "; " + std::to_string(receive_errors) + " receive errors";
   if (send_failures > 0) out += "; " + std::to_string(send_failures) + " sends refused";
   return out;
@@ -152,11 +153,17 @@ RecordReport Recorder::Run(const std::atomic<bool>* stop) {
     }
     session.emplace(std::move(*made));
   }
+  const auto send = [&](std::span<const uint8_t> bytes) {
+    SharedKey::Tag tag;
+    std::span<const uint8_t> trailer;
+    if (o.key) tag = o.key->TagOf(bytes), trailer = tag;
+    return s.socket.Send(bytes, trailer);
+  };
   const auto send_due = [&](uint64_t now) {
     for (;;) {
       const client::SubscriptionSession::Outgoing out = session->Next(now);
       if (out.bytes.empty()) return;
-      if (s.socket.Send(out.bytes) < 0) {
+      if (send(out.bytes) < 0) {
         ++r.send_failures;
       } else {
         ++(out.kind == client::SubscriptionSession::Kind::kSubscribe ? r.subscribes : r.heartbeats);
@@ -216,27 +223,36 @@ RecordReport Recorder::Run(const std::atomic<bool>* stop) {
           ++r.too_large;
           continue;
         }
+        std::span<const uint8_t> bytes = d.bytes;
+        if (o.key) {
+          const std::optional<std::span<const uint8_t>> body = o.key->Verify(bytes);
+          if (!body) {
+            ++r.unauthenticated;
+            continue;
+          }
+          bytes = *body;
+        }
         // Each datagram's own kernel arrival stamp, kept in order: replay reproduces these intervals.
         last_arrival = std::max(last_arrival, net::ArrivalMonotonicNs(d, realtime_offset));
-        if (Status a = writer.Append(d.bytes, last_arrival); !a) {
+        if (Status a = writer.Append(bytes, last_arrival); !a) {
           r.failure = a.message();
           break;
         }
-        if (osc::LooksLikeOsc(d.bytes)) {
-          CountOsc(d.bytes, r);
-        } else if (HasIdentifier(d.bytes, fb::TargetFrameIdentifier()) || HasIdentifier(d.bytes, fb::SourceFrameIdentifier())) {
+        if (osc::LooksLikeOsc(bytes)) {
+          CountOsc(bytes, r);
+        } else if (HasIdentifier(bytes, fb::TargetFrameIdentifier()) || HasIdentifier(bytes, fb::SourceFrameIdentifier())) {
           ++r.frames;
-        } else if (HasIdentifier(d.bytes, fb::SubscriptionAckIdentifier())) {
+        } else if (HasIdentifier(bytes, fb::SubscriptionAckIdentifier())) {
           ++r.acks;
         }
-        if (session) on_answer(d.bytes, d.receive_time_ns);
+        if (session) on_answer(bytes, d.receive_time_ns);
       }
       if (!r.failure.empty() || static_cast<size_t>(n) < s.batch.capacity()) break;
     }
   }
 
   if (session) {
-    if (const std::span<const uint8_t> bye = session->Unsubscribe(); !bye.empty() && s.socket.Send(bye) < 0) ++r.send_failures;
+    if (const std::span<const uint8_t> bye = session->Unsubscribe(); !bye.empty() && send(bye) < 0) ++r.send_failures;
   }
   const Status closed = writer.Close();
   if (!closed && r.failure.empty()) r.failure = closed.message();

@@ -35,6 +35,7 @@
 #include "net/udp_socket.h"
 #include "tools/recording.h"
 #include "protocols/native/messages.h"
+#include "protocols/shared_key.h"
 
 namespace animera::tools {
 
@@ -52,6 +53,9 @@ struct RecordOptions {
   size_t receive_batch = 64;            // datagrams per recvmmsg
   net::SocketOptions socket{.receive_buffer_bytes = 4 << 20};
   RecordingWriterOptions writer;
+  // The shared key of the traffic recorded: what the recorder sends is tagged, and what arrives is
+  // recorded without its tag, or counted as unauthenticated and not recorded.
+  std::optional<SharedKey> key = std::nullopt;
 };
 
 struct RecordReport {
@@ -63,6 +67,7 @@ struct RecordReport {
   uint64_t osc = 0;              // valid OSC datagrams among the records (a VMC sender's bundles)
   uint64_t vmc_frames = 0;       // /VMC/Ext/Blend/Apply messages in them: VMC frames
   uint64_t too_large = 0;        // datagrams over kMaxPayload (or cut by the kernel): not recorded
+  uint64_t unauthenticated = 0;  // with a key: datagrams without a good tag, not recorded
   uint64_t receive_errors = 0;   // receive calls that failed (ECONNREFUSED while the server is down)
   uint64_t subscribes = 0, heartbeats = 0, send_failures = 0;
   uint64_t duration_ns = 0;

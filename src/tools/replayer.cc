@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "net/udp_socket.h"
+#include "protocols/osc/osc.h"
 #include "tools/player.h"
 #include "tools/recording.h"
 #include "tools/replay_sessions.h"
@@ -106,12 +107,15 @@ Result<ReplayReport> Replay(const std::string& path, const ReplayOptions& option
           pass_start + static_cast<uint64_t>(std::llround(static_cast<double>(offset) / options.speed));
       // Before the wait, like the reading, so it never delays the send.
       const std::span<const uint8_t> payload = options.exact ? record.payload : sessions.Rewrite(record.payload);
+      SharedKey::Tag tag;
+      std::span<const uint8_t> trailer;
+      if (options.key && !osc::LooksLikeOsc(payload)) tag = options.key->TagOf(payload), trailer = tag;
       uint64_t now = 0;
       if (!WaitUntilOrStop(pacer, deadline, stop, now)) {
         report.stopped = true;
         break;
       }
-      const int rc = socket->Send(payload);
+      const int rc = socket->Send(payload, trailer);
       now = net::MonotonicNowNs();
       report.interval_error.Record(now, deadline);
       if (rc < 0) {

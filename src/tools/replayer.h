@@ -27,6 +27,7 @@
 
 #include "base/result.h"
 #include "net/endpoint.h"
+#include "protocols/shared_key.h"
 #include "tools/pacer.h"
 
 namespace animera::tools {
@@ -39,6 +40,7 @@ struct ReplayOptions {
   std::optional<double> until_seconds = std::nullopt;  // ... and at most this long after it
   uint64_t spin_ns = 200'000;           // Pacer: spin this long before each deadline
   bool exact = false;                   // send every datagram as recorded: no new source sessions
+  std::optional<SharedKey> key = std::nullopt;         // set: native datagrams leave tagged (OSC never is)
 };
 
 struct ReplayReport {
