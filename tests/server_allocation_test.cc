@@ -4,6 +4,7 @@
 // slab, verification, retargeting for two subscribers, sendmmsg, with heartbeats and a repeated
 // announcement in between. Counted by a replacement global allocator, per thread.
 #include <atomic>
+#include <optional>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -22,8 +23,10 @@ namespace {
 
 using namespace std::chrono_literals;
 
-TEST(ServerAllocation, EventLoopAllocatesNothingPerFrameInSteadyState) {
+// `key`: with a shared key, every datagram verified in and tagged out as well.
+void ExpectNoAllocationPerFrame(std::optional<SharedKey> key) {
   server::ServerConfig config = server::DefaultServerConfig();
+  config.key = key;
   config.ingress = {"127.0.0.1:0"};
   config.subscribers = {"127.0.0.1:0"};
   config.stats_interval_ms = 3'600'000;  // the stats snapshot (strings) is not part of the frame path
@@ -40,7 +43,9 @@ TEST(ServerAllocation, EventLoopAllocatesNothingPerFrameInSteadyState) {
   });
 
   const Skeleton cmu = std::move(LoadCharacter(test::BuiltinCharacter("cmu.bvh"), SkeletonOnly()).value().skeleton);
-  Result<client::Sender> sender = client::Sender::Open((*s)->ingress()[0], "mocap");
+  client::SenderOptions sender_options;
+  sender_options.key = key;
+  Result<client::Sender> sender = client::Sender::Open((*s)->ingress()[0], "mocap", sender_options);
   ASSERT_TRUE(sender.ok());
   ASSERT_TRUE(sender->Announce(cmu).ok());
   std::vector<client::Subscriber> subscribers;
@@ -48,7 +53,9 @@ TEST(ServerAllocation, EventLoopAllocatesNothingPerFrameInSteadyState) {
     SubscriptionRequest request;
     request.stream = "mocap";
     request.character = rig;
-    Result<client::Subscriber> sub = client::Subscriber::Subscribe((*s)->subscribers()[0], request);
+    client::SubscriberOptions subscriber_options;
+    subscriber_options.key = key;
+    Result<client::Subscriber> sub = client::Subscriber::Subscribe((*s)->subscribers()[0], request, subscriber_options);
     ASSERT_TRUE(sub.ok()) << sub.message();
     subscribers.push_back(std::move(*sub));
   }
@@ -74,11 +81,16 @@ TEST(ServerAllocation, EventLoopAllocatesNothingPerFrameInSteadyState) {
   std::this_thread::sleep_for(120ms);  // heartbeats, ticks
   const uint64_t allocations = *loop_counter.load() - before;  // a word read racily but only ever grows
   EXPECT_GT(subscribers[0].counters().frames - frames_before, 900u);
+  EXPECT_EQ(subscribers[0].counters().drops[static_cast<size_t>(DropReason::kUnauthenticated)], 0u);
   EXPECT_GT(subscribers[0].counters().heartbeats_sent - heartbeats_before, 0u) << "the window must include heartbeats";
   EXPECT_EQ(allocations, 0u) << "heap allocations on the event-loop thread during 1000 frames";
   (*s)->Stop();
   loop.join();
 }
+
+TEST(ServerAllocation, EventLoopAllocatesNothingPerFrameInSteadyState) { ExpectNoAllocationPerFrame(std::nullopt); }
+
+TEST(ServerAllocation, NorWithASharedKey) { ExpectNoAllocationPerFrame(SharedKey::Generate()); }
 
 }  // namespace
 }  // namespace animera
