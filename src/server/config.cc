@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <limits>
+#include <map>
 
 #include "base/text_reader.h"
 #include "io/formats.h"
@@ -21,12 +22,19 @@ Result<uint32_t> ParseMilliseconds(const TextReader& reader, std::string_view to
 }  // namespace
 
 ServerConfig DefaultServerConfig() {
+  // Parsed once per process: every configuration (and every SIGHUP reload) starts from them, and the
+  // skeletons are immutable, so all share them.
+  static const auto builtins = [] {
+    std::map<std::string, std::shared_ptr<const Skeleton>> characters;
+    for (const std::string& name : BuiltinCharacterNames()) {
+      Result<CharacterFile> character = LoadCharacter(name, SkeletonOnly());
+      // The built-in characters are tested; one that fails to parse is a build defect, not a user error.
+      if (character) characters[name] = std::make_shared<const Skeleton>(std::move(character->skeleton));
+    }
+    return characters;
+  }();
   ServerConfig config;
-  for (const std::string& name : BuiltinCharacterNames()) {
-    Result<CharacterFile> character = LoadCharacter(name, SkeletonOnly());
-    // The built-in characters are tested; one that fails to parse is a build defect, not a user error.
-    if (character) config.characters[name] = std::make_shared<const Skeleton>(std::move(character->skeleton));
-  }
+  for (const auto& [name, skeleton] : builtins) config.characters[name] = skeleton;
   return config;
 }
 

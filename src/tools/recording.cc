@@ -210,7 +210,7 @@ Result<RecordingWriter> RecordingWriter::Create(const std::string& path, std::st
   auto s = std::make_unique<State>();
   s->path = path;
   s->capacity = std::max(options.buffer_bytes, kMaxRecordSize);
-  s->buffer = std::make_unique<uint8_t[]>(s->capacity);
+  s->buffer = std::make_unique_for_overwrite<uint8_t[]>(s->capacity);
   s->flush_interval_ns = options.flush_interval_ns;
   s->fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (s->fd < 0) return MakeError(path + ": cannot create: " + net::ErrnoText(errno));
@@ -307,13 +307,14 @@ struct RecordingReader::State {
 
   std::string path;
   int fd = -1;
-  std::unique_ptr<uint8_t[]> window = std::make_unique<uint8_t[]>(kReaderWindow);
+  // Not zeroed (both are written before they are read): an Open costs no more than its reads.
+  std::unique_ptr<uint8_t[]> window = std::make_unique_for_overwrite<uint8_t[]>(kReaderWindow);
   // Records sit at any byte offset in the window; FlatBuffers needs its buffers aligned, so each
   // payload is copied here first.
   struct alignas(16) PayloadBuffer {
     uint8_t bytes[kMaxPayload];
   };
-  std::unique_ptr<PayloadBuffer> payload = std::make_unique<PayloadBuffer>();
+  std::unique_ptr<PayloadBuffer> payload = std::make_unique_for_overwrite<PayloadBuffer>();
   uint64_t start = 0;  // file offset of window[0]
   size_t filled = 0;
   uint64_t pos = 0;
