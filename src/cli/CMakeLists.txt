@@ -13,8 +13,9 @@ add_executable(animera
   record_command.cc
   replay_command.cc
   dump_command.cc
+  view_command.cc
 )
 target_compile_definitions(animera PRIVATE ANIMERA_VERSION="${PROJECT_VERSION}")
-target_link_libraries(animera PRIVATE animera_server animera_tools animera_bench_kernels animera_bench_network)
+target_link_libraries(animera PRIVATE animera_server animera_viewer animera_tools animera_bench_kernels animera_bench_network)
 # Where the quick start and the scripts find it.
 set_target_properties(animera PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/src)

@@ -18,6 +18,7 @@ int RunPlay(const std::vector<std::string>& args);
 int RunRecord(const std::vector<std::string>& args);
 int RunReplay(const std::vector<std::string>& args);
 int RunDump(const std::vector<std::string>& args);
+int RunView(const std::vector<std::string>& args);
 
 // Prints "animera: error: MESSAGE" to stderr and returns `code`.
 int Fail(const std::string& message, int code);

@@ -8,6 +8,7 @@
 #include "kernel/isa.h"
 #include "server/config.h"
 #include "server/server.h"
+#include "viewer/viewer.h"
 
 namespace animera::cli {
 namespace {
@@ -15,7 +16,7 @@ namespace {
 constexpr const char* kHelp =
     "usage: animera serve [--config FILE] [--ingress ADDRS] [--subscribers ADDRS] [--duration SECONDS]\n"
     "                     [--vmc-out ADDRS [--vmc-character NAME] [--vmc-stream NAME]] [--vmc-in ADDRS]\n"
-    "                     [--display | --no-display] [--quiet] [--busy-poll]\n"
+    "                     [--viewer [HOST:]PORT] [--display | --no-display] [--quiet] [--busy-poll]\n"
     "\n"
     "Runs the live retargeting server. Sources send skeletons and frames to the ingress address; clients\n"
     "subscribe on the subscriber address and receive each frame retargeted to their own skeleton.\n"
@@ -31,6 +32,9 @@ constexpr const char* kHelp =
     "  --vmc-stream NAME    the stream sent over VMC (default: every stream)\n"
     "  --vmc-in ADDRS       listen for VMC performers (apps that send VMC) on HOST[:PORT]; each sender\n"
     "                       is a stream named vmc:ADDRESS:PORT\n"
+    "  --viewer [HOST:]PORT serve the web viewer there (host 127.0.0.1 unless given; port 0: any free\n"
+    "                       port): source and target skeletons live, the stats, coverage and fidelity\n"
+    "                       (docs/viewer.md)\n"
     "  --duration SECONDS   stop after this long\n"
     "  --display            the live stats line even when stderr is not a terminal\n"
     "  --no-display         no live stats line\n"
@@ -83,7 +87,7 @@ std::vector<std::string> SplitCommas(const std::string& text) {
 
 int RunServe(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"config"}, {"ingress"}, {"subscribers"}, {"duration"}, {"vmc-out"}, {"vmc-character"},
-                                            {"vmc-stream"}, {"vmc-in"}, {"display", false}, {"no-display", false},
+                                            {"vmc-stream"}, {"vmc-in"}, {"viewer"}, {"display", false}, {"no-display", false},
                                             {"quiet", false}, {"busy-poll", false}, {"help", false}});
   if (!args) return Fail(args.message() + " (see animera serve --help)", kExitUsage);
   if (args->Has("help")) {
@@ -106,7 +110,18 @@ int RunServe(const std::vector<std::string>& arguments) {
   Result<std::optional<double>> duration = args->GetNumber("duration");
   if (!duration) return Fail(duration.message(), kExitUsage);
 
+  std::optional<viewer::ViewerOptions> viewing;
+  if (const auto address = args->Get("viewer")) {
+    Result<net::Endpoint> e = viewer::ParseViewerAddress(*address);
+    if (!e) return Fail("--viewer: " + e.message(), kExitUsage);
+    viewing.emplace();
+    viewing->address = *e;
+    // The viewer serves what subscribers receive, so the same hosts may watch it.
+    viewing->allow = config->allow_subscribers;
+  }
+
   server::ServeOptions options;
+  options.pose_board = viewing.has_value();
   options.config_path = args->Get("config").value_or("");
   options.display = args->Has("display") || (!args->Has("no-display") && isatty(STDERR_FILENO));
   options.summary = !args->Has("quiet");
@@ -126,6 +141,12 @@ int RunServe(const std::vector<std::string>& arguments) {
 
   Result<std::unique_ptr<server::Server>> server = server::Server::Start(std::move(*config), options);
   if (!server) return Fail(server.message(), kExitFailure);
+  Result<std::unique_ptr<viewer::Viewer>> view = std::unique_ptr<viewer::Viewer>();
+  if (viewing) {
+    const server::Server* s = server->get();
+    view = viewer::Viewer::Start(*s->poses(), [s] { return s->LatestStats(); }, *viewing);
+    if (!view) return Fail(view.message(), kExitFailure);
+  }
   if (!quiet) {
     std::string ingress, subscribers, vmc_in;
     for (const auto& e : (*server)->ingress()) ingress += (ingress.empty() ? "" : ", ") + e.ToString();
@@ -135,6 +156,7 @@ int RunServe(const std::vector<std::string>& arguments) {
                 subscribers.c_str());
     if (!vmc_in.empty()) std::printf("  vmc in %s\n", vmc_in.c_str());
     if (!vmc_out.empty()) std::printf("  destinations %s\n", vmc_out.c_str());
+    if (*view) std::printf("  viewer %s\n", (*view)->Url().c_str());
     std::printf("  characters %s\n  kernel %s (%u lanes)\n", characters.c_str(), std::string(IsaName(BestIsa())).c_str(),
                 LaneWidth(BestIsa()));
     std::fflush(stdout);

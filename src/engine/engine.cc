@@ -29,6 +29,7 @@ struct Engine::Stream {
   // The newest pose of the current batch, published after the batch.
   SourcePose pending;
   bool has_pending = false;
+  std::shared_ptr<PoseTrack> track;  // with a pose board: the newest pose, for observers
 };
 
 struct Engine::Output {
@@ -60,6 +61,7 @@ struct Engine::Output {
   std::vector<Recipient> recipients;
   size_t next_slot = 0;
   size_t waiting = 0;  // slots holding datagrams in outgoing()
+  std::shared_ptr<PoseTrack> track;  // with a pose board, once ready: the newest target pose
 };
 
 struct Engine::Subscription {
@@ -125,8 +127,8 @@ void RetargetBuild::Run() {
   encoder = std::move(*made);
 }
 
-Engine::Engine(EngineConfig config, BuildQueue queue, uint64_t now_ns)
-    : config_(std::move(config)), queue_(std::move(queue)), started_ns_(now_ns), tokens_(MakeTokens(config_)) {
+Engine::Engine(EngineConfig config, BuildQueue queue, uint64_t now_ns, PoseBoard* board)
+    : config_(std::move(config)), queue_(std::move(queue)), started_ns_(now_ns), tokens_(MakeTokens(config_)), board_(board) {
   // Sized once for the most the configuration allows, so the frame path never grows them; a batch that
   // needs more is sent in parts (SetFlush).
   touched_.reserve(64);
@@ -247,6 +249,7 @@ void Engine::OnPose(SourcePose& pose, const Datagram& from) {
 void Engine::Publish(Stream& stream) {
   const SourcePose& pose = stream.pending;
   const FrameStamps stamps{pose.sequence, pose.session, pose.capture_time_ns, pose.send_time_ns, pose.receive_ns};
+  if (stream.track) stream.track->Write(pose.rotations, pose.root_position);
   for (Output* o : stream.outputs) {
     if (o->state != Output::State::kReady || o->recipients.empty()) continue;
     // Every slot of this output waits to be sent (only with publish_every_frame): send what waits first.
@@ -268,6 +271,7 @@ void Engine::Publish(Stream& stream) {
     // and the root out is at most kMaxRootScale * (kMaxJoints + 1) * kMaxCoordinate times a unit ratio
     // (offsets and root positions are bounded by kMaxCoordinate), about 1e15, far inside float.
     o->encoder->Encode(slot, stamps, root);
+    if (o->track) o->track->Write(view.rotations, root);
     ++stats_.kernel_runs;
     sending_.push_back({o, slot});
     for (const Output::Recipient& r : o->recipients) PushFrame(*o, slot, view.datagrams, r.address, r.socket, pose.receive_ns);
@@ -347,6 +351,10 @@ void Engine::SetSkeleton(Stream& stream, std::shared_ptr<const Skeleton> skeleto
   stream.earlier_gaps += stream.sequence.gaps();
   stream.earlier_restarts += stream.sequence.restarts();
   stream.sequence.Reset();
+  if (board_ != nullptr) {
+    stream.track = std::make_shared<PoseTrack>(stream.skeleton->size());
+    scene_changed_ = true;
+  }
   for (Output* o : stream.outputs) StartBuild(*o);
 }
 
@@ -370,6 +378,7 @@ Engine::Output& Engine::OutputFor(Stream& stream, OutputSpec spec, const net::En
 }
 
 void Engine::Attach(Subscription& s, Output& output) {
+  scene_changed_ = true;
   s.output = &output;
   output.recipients.push_back({&s, s.address, s.socket});
 }
@@ -377,6 +386,7 @@ void Engine::Attach(Subscription& s, Output& output) {
 void Engine::Detach(Subscription& s) {
   Output* o = s.output;
   if (o == nullptr) return;
+  scene_changed_ = true;
   s.output = nullptr;
   auto& list = o->recipients;
   list.erase(std::remove_if(list.begin(), list.end(), [&](const Output::Recipient& r) { return r.subscription == &s; }), list.end());
@@ -445,6 +455,8 @@ void Engine::CompleteBuild(std::unique_ptr<RetargetBuild> build) {
   o.next_slot = 0;
   o.waiting = 0;
   o.state = Output::State::kReady;
+  if (board_ != nullptr) o.track = std::make_shared<PoseTrack>(o.retarget->table.target_joint_count);
+  scene_changed_ = true;
   std::vector<Subscription*> unanswerable;
   for (const Output::Recipient& r : o.recipients) {
     if (!Acknowledge(*r.subscription)) unanswerable.push_back(r.subscription);
@@ -734,6 +746,7 @@ void Engine::Forget(Stream& stream) {
   }
   for (Subscription* s : recipients) Remove(*s);
   streams_.erase(streams_.find(stream.name));
+  scene_changed_ = true;
 }
 
 void Engine::Remove(Subscription& s) {
@@ -822,6 +835,32 @@ void Engine::Tick(uint64_t now_ns) {
   for (auto it = budgets_.begin(); it != budgets_.end();) {
     it = now_ns - it->second.window_start_ns > 10'000'000'000ull ? budgets_.erase(it) : std::next(it);
   }
+  if (board_ != nullptr && scene_changed_) PublishScene();
+}
+
+void Engine::PublishScene() {
+  scene_changed_ = false;
+  ObservedScene scene;
+  for (const auto& [name, s] : streams_) {
+    if (s->skeleton && s->track) scene.streams.push_back({s->name, s->skeleton, s->track});
+  }
+  std::sort(scene.streams.begin(), scene.streams.end(), [](const ObservedStream& a, const ObservedStream& b) { return a.name < b.name; });
+  for (const auto& [id, o] : outputs_) {
+    if (o->state != Output::State::kReady || !o->track) continue;
+    ObservedOutput out;
+    out.id = o->id;
+    out.stream = o->stream->name;
+    out.target = o->spec.target;
+    out.target_axes = o->spec.target_axes.value_or(o->spec.target->axes());
+    out.format = o->spec.format;
+    out.coverage = o->retarget->coverage;
+    out.root_joint = o->retarget->table.root.target_joint;
+    for (const Output::Recipient& r : o->recipients) ++(r.subscription->is_static ? out.destinations : out.subscriptions);
+    out.track = o->track;
+    scene.outputs.push_back(std::move(out));
+  }
+  std::sort(scene.outputs.begin(), scene.outputs.end(), [](const ObservedOutput& a, const ObservedOutput& b) { return a.id < b.id; });
+  board_->Publish(std::move(scene));
 }
 
 void Engine::AddDestination(size_t index, Stream& stream, uint64_t now_ns) {

@@ -31,6 +31,7 @@
 #include "base/latency_histogram.h"
 #include "engine/address_tokens.h"
 #include "engine/engine_config.h"
+#include "engine/pose_board.h"
 #include "net/endpoint.h"
 #include "protocols/control.h"
 #include "protocols/drop_reason.h"
@@ -98,7 +99,9 @@ class Engine : private IngressSink {
   using BuildQueue = std::function<void(std::unique_ptr<RetargetBuild>)>;
 
   // `queue` receives builds; it must eventually hand each back to CompleteBuild on the loop thread.
-  Engine(EngineConfig config, BuildQueue queue, uint64_t now_ns);
+  // `board`, when given (it must outlive the engine), receives every source and target pose as it is
+  // published and, at each Tick after a change, what the streams and outputs are.
+  Engine(EngineConfig config, BuildQueue queue, uint64_t now_ns, PoseBoard* board = nullptr);
   ~Engine();
 
   // One receive batch from one socket, read by that socket's decoder. `now_ns` times control requests.
@@ -179,6 +182,7 @@ class Engine : private IngressSink {
   // Subscribes every configured destination not marked as already running.
   void AddDestinations(uint64_t now_ns, const std::vector<bool>& running);
   void AddDestination(size_t index, Stream& stream, uint64_t now_ns);
+  void PublishScene();
 
   EngineConfig config_;
   BuildQueue queue_;
@@ -233,6 +237,8 @@ class Engine : private IngressSink {
   std::unordered_map<net::Endpoint, RequestBudget> budgets_;
   std::unique_ptr<AddressTokens> tokens_;  // a key per server run (and per token period)
   EngineStats stats_;
+  PoseBoard* board_ = nullptr;
+  bool scene_changed_ = false;  // since the board's scene was last published
 };
 
 }  // namespace animera::engine

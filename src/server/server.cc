@@ -34,6 +34,7 @@ struct Server::Loop {
 
   ServeOptions options;
   uv_loop_t uv{};
+  std::unique_ptr<engine::PoseBoard> board;  // declared before the engine, which writes to it
   std::unique_ptr<Engine> engine;
   std::vector<std::unique_ptr<Socket>> sockets;  // ingress first, then subscriber sockets
   std::vector<Socket*> subscriber_sockets;
@@ -444,7 +445,8 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
           req->loop->Send();
         });
   };
-  l->engine = std::make_unique<Engine>(std::move(static_cast<engine::EngineConfig&>(config)), queue, Now());
+  if (options.pose_board) l->board = std::make_unique<engine::PoseBoard>();
+  l->engine = std::make_unique<Engine>(std::move(static_cast<engine::EngineConfig&>(config)), queue, Now(), l->board.get());
   l->engine->SetFlush([l] { l->Send(); });
   l->last_stats_ns = Now();  // the first stats snapshot comes one interval in
 
@@ -549,6 +551,8 @@ uint64_t Server::fast_path_wakes() const { return loop_->fast_path_wakes.load(st
 const std::vector<net::Endpoint>& Server::ingress() const { return loop_->ingress_endpoints; }
 const std::vector<net::Endpoint>& Server::subscribers() const { return loop_->subscriber_endpoints; }
 const std::vector<net::Endpoint>& Server::vmc() const { return loop_->vmc_endpoints; }
+
+const engine::PoseBoard* Server::poses() const { return loop_->board.get(); }
 
 StatsInfo Server::LatestStats() const {
   std::lock_guard lock(loop_->latest_mutex);

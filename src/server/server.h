@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "base/result.h"
+#include "engine/pose_board.h"
 #include "net/endpoint.h"
 #include "server/config.h"
 #include "protocols/control.h"
@@ -32,6 +33,8 @@ struct ServeOptions {
   // is destroyed SIGINT and SIGTERM are ignored: the process is ending and its summary is written.
   bool handle_signals = true;
   bool busy_poll = false;            // spin on the sockets instead of sleeping: a core for microseconds
+  // Publish every pose to a pose board (engine/pose_board.h) for observers on other threads (the viewer).
+  bool pose_board = false;
   FILE* log = stderr;                // messages (reloads, bind warnings)
   // Applied to every configuration SIGHUP reloads, so what the command line added (`--vmc-out`, ...)
   // outlives a reload. Runs on a worker thread; a failure keeps the running configuration.
@@ -61,6 +64,9 @@ class Server {
   uint64_t fast_path_wakes() const;
   // Thread-safe: the latest stats, refreshed by the loop at each stats interval.
   StatsInfo LatestStats() const;
+  // With ServeOptions::pose_board, the board the engine publishes to (thread-safe; lives as long as the
+  // server); else null.
+  const engine::PoseBoard* poses() const;
 
   struct Loop;  // the libuv state, in server.cc
 

@@ -1,0 +1,158 @@
+// SPDX-License-Identifier: MIT
+#include <atomic>
+#include <cstdio>
+#include <fstream>
+#include <thread>
+
+#include "cli/args.h"
+#include "cli/commands.h"
+#include "cli/retarget_setup.h"
+#include "io/formats.h"
+#include "net/udp_socket.h"
+#include "server/config.h"
+#include "server/server.h"
+#include "tools/player.h"
+#include "tools/recording.h"
+#include "tools/replayer.h"
+#include "viewer/viewer.h"
+
+namespace animera::cli {
+namespace {
+
+constexpr const char* kHelp =
+    "usage: animera view FILE [--targets NAMES] [--viewer [HOST:]PORT] [--seconds S] [--speed X]\n"
+    "                    [--stream NAME] [--clip NAME] [--skin NAME]\n"
+    "\n"
+    "Shows a recording or a capture in the web viewer, with no live source: a server on loopback ports,\n"
+    "FILE played into it again and again, and each target character retargeted from it. FILE is a\n"
+    "recording of sources (`animera record --listen`, .rec) or any character file (BVH, .skel, glTF/VRM,\n"
+    "FBX): its clip, or its rest pose when it has none. Prints the viewer's address; runs until SIGINT.\n"
+    "\n"
+    "  --targets NAMES      comma-separated characters, files or built-in names (default: humanik)\n"
+    "  --viewer [HOST:]PORT where the viewer listens (default 127.0.0.1:47880; port 0: any free port)\n"
+    "  --seconds S          stop after this long\n"
+    "  --speed X            play faster or slower\n"
+    "  --stream NAME        the stream a character file is played as (default: capture)\n"
+    "  --clip NAME, --skin NAME  which clip and skin of a file with several\n";
+
+bool IsRecording(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  char magic[sizeof tools::kRecordingMagic] = {};
+  in.read(magic, sizeof magic);
+  return in && std::equal(std::begin(magic), std::end(magic), std::begin(tools::kRecordingMagic));
+}
+
+std::vector<std::string> SplitList(const std::string& text) {
+  std::vector<std::string> out;
+  size_t start = 0;
+  while (start <= text.size()) {
+    const size_t end = std::min(text.find(',', start), text.size());
+    if (end > start) out.push_back(text.substr(start, end - start));
+    start = end + 1;
+  }
+  return out;
+}
+
+// A skeleton without a clip is shown in its rest pose: one frame of its rest rotations.
+Motion RestPoseMotion(const Skeleton& skeleton) {
+  Motion m;
+  m.frame_time = 1.0 / 30.0;
+  m.joint_count = skeleton.size();
+  for (const Joint& j : skeleton.joints()) m.rotations.push_back(j.rest_rotation);
+  m.root_positions.push_back(skeleton[0].offset);
+  return m;
+}
+
+}  // namespace
+
+int RunView(const std::vector<std::string>& arguments) {
+  Result<Args> args = ParseArgs(arguments, {{"targets"}, {"viewer"}, {"seconds"}, {"speed"}, {"stream"}, {"clip"}, {"skin"}, {"help", false}});
+  if (!args) return Fail(args.message() + " (see animera view --help)", kExitUsage);
+  if (args->Has("help")) {
+    std::printf("%s", kHelp);
+    return kExitOk;
+  }
+  if (args->positional.size() != 1) return Fail("view takes one FILE (see animera view --help)", kExitUsage);
+  const std::string path = args->positional[0];
+  Result<std::optional<double>> seconds = args->GetNumber("seconds");
+  if (!seconds) return Fail(seconds.message(), kExitUsage);
+  Result<std::optional<double>> speed = args->GetNumber("speed");
+  if (!speed) return Fail(speed.message(), kExitUsage);
+  if (speed->value_or(1) <= 0) return Fail("--speed must be above 0", kExitUsage);
+  Result<net::Endpoint> viewer_address = viewer::ParseViewerAddress(args->Get("viewer").value_or(std::to_string(viewer::kDefaultViewerPort)));
+  if (!viewer_address) return Fail("--viewer: " + viewer_address.message(), kExitUsage);
+
+  const bool recording = IsRecording(path);
+  std::optional<CharacterFile> capture;
+  if (!recording) {
+    Result<CharacterFile> file = LoadClip(path, args->Get("clip").value_or(""), args->Get("skin").value_or(""));
+    if (!file) return Fail(file.message(), kExitFailure);
+    if (!file->motion) file->motion = RestPoseMotion(file->skeleton);
+    capture = std::move(*file);
+  }
+
+  // Each target is a destination for every stream, sent to a socket of ours that nobody reads: the
+  // server computes and sends its frames as for any receiver, and the viewer shows them.
+  net::SocketOptions sink_options;
+  sink_options.receive_buffer_bytes = 4096;
+  Result<net::UdpSocket> sink = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), sink_options);
+  if (!sink) return Fail("view: " + sink.message(), kExitFailure);
+  server::ServerConfig config = server::DefaultServerConfig();
+  config.ingress = {"127.0.0.1:0"};
+  config.subscribers = {"127.0.0.1:0"};
+  for (const std::string& name : SplitList(args->Get("targets").value_or("humanik"))) {
+    if (config.characters.count(name) == 0) {
+      Result<CharacterFile> target = LoadCharacter(name, SkeletonOnly());
+      if (!target) return Fail("--targets: " + target.message(), kExitFailure);
+      config.characters[name] = std::make_shared<const Skeleton>(std::move(target->skeleton));
+    }
+    engine::Destination d;
+    d.address = sink->LocalEndpoint();
+    d.stream = engine::kEveryStream;
+    d.character = name;
+    config.destinations.push_back(std::move(d));
+  }
+
+  server::ServeOptions serve;
+  serve.pose_board = true;
+  serve.display = false;
+  serve.summary = false;
+  serve.duration_seconds = seconds->value_or(0);
+  Result<std::unique_ptr<server::Server>> server = server::Server::Start(std::move(config), serve);
+  if (!server) return Fail(server.message(), kExitFailure);
+  const server::Server* s = server->get();
+  viewer::ViewerOptions viewing;
+  viewing.address = *viewer_address;
+  Result<std::unique_ptr<viewer::Viewer>> view = viewer::Viewer::Start(*s->poses(), [s] { return s->LatestStats(); }, viewing);
+  if (!view) return Fail(view.message(), kExitFailure);
+
+  std::atomic<bool> stop{false};
+  std::string report;
+  std::thread source([&] {
+    if (recording) {
+      tools::ReplayOptions replay;
+      replay.destination = s->ingress()[0];
+      replay.speed = speed->value_or(1);
+      replay.loop = true;
+      Result<tools::ReplayReport> r = tools::Replay(path, replay, &stop);
+      report = r ? "replayed " + std::to_string(r->sent) + " datagrams in " + std::to_string(r->passes) + " passes" : "replay: " + r.message();
+    } else {
+      tools::PlayOptions play;
+      play.server = s->ingress()[0];
+      play.stream = args->Get("stream").value_or("capture");
+      play.speed = speed->value_or(1);
+      play.loop = true;
+      Result<tools::PlayReport> r = tools::Play(capture->skeleton, *capture->motion, play, &stop);
+      report = r ? r->Format() : "player: " + r.message();
+    }
+  });
+  std::printf("view: %s (%s) in the viewer at %s\n", path.c_str(), recording ? "a recording" : capture->format.c_str(), (*view)->Url().c_str());
+  std::fflush(stdout);
+  const int code = (*server)->Run();
+  stop = true;
+  source.join();
+  std::printf("view: %s\n", report.c_str());
+  return code;
+}
+
+}  // namespace animera::cli

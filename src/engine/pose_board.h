@@ -1,0 +1,84 @@
+// SPDX-License-Identifier: MIT
+//
+// The latest poses, for observers on other threads (the viewer): each stream's source pose and each
+// output's target pose, with what they are poses of. The frame path writes a pose into its track (a
+// seqlock over atomic words: it never waits, allocates or fails) and readers copy it out at their own
+// rate, trying again when a write overlapped. What the tracks belong to (skeletons, coverage, who
+// receives each output) changes only on control calls and is published as an immutable scene, swapped
+// under a mutex the frame path never takes.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "math/axes.h"
+#include "math/quat.h"
+#include "protocols/egress.h"
+#include "rig/retarget_builder.h"
+#include "rig/skeleton.h"
+
+namespace animera::engine {
+
+// One pose, written by one thread and read by any number.
+class PoseTrack {
+ public:
+  explicit PoseTrack(size_t joints);
+
+  size_t joints() const { return joints_; }
+  // The writer (the loop thread). `rotations` holds joints() rotations, local to their parents;
+  // `root_position` is the root joint's local translation.
+  void Write(std::span<const Quat> rotations, Vec3 root_position) noexcept;
+  // Any thread. False when nothing was written yet, or when writes kept overlapping the copy (try at
+  // the next tick). `writes` counts every Write so far, so a reader sees whether the pose is new.
+  bool Read(std::vector<Quat>& rotations, Vec3& root_position, uint64_t& writes) const;
+
+ private:
+  size_t joints_;
+  size_t words_count_;
+  std::atomic<uint64_t> sequence_{0};  // odd while a write is under way; writes = sequence / 2
+  std::unique_ptr<std::atomic<uint32_t>[]> words_;  // the rotations, then the root position, as float bits
+};
+
+struct ObservedStream {
+  std::string name;
+  std::shared_ptr<const Skeleton> skeleton;
+  std::shared_ptr<const PoseTrack> track;  // the source pose, in the skeleton's joint order
+};
+
+struct ObservedOutput {
+  uint64_t id = 0;
+  std::string stream;
+  std::shared_ptr<const Skeleton> target;
+  AxisConvention target_axes;  // the convention its rotations are in (a subscriber may ask for another)
+  OutputFormat format = OutputFormat::kNative;
+  Coverage coverage;
+  int root_joint = -1;  // the target joint whose local translation the track's root position is; -1: none
+  uint32_t subscriptions = 0, destinations = 0;
+  std::shared_ptr<const PoseTrack> track;  // the target pose, in the target's joint order
+};
+
+struct ObservedScene {
+  uint64_t version = 0;  // increases with every change
+  std::vector<ObservedStream> streams;   // streams with a skeleton, by name
+  std::vector<ObservedOutput> outputs;   // ready outputs, by id
+};
+
+// Where the engine publishes what it serves for observers. Thread-safe.
+class PoseBoard {
+ public:
+  PoseBoard();
+  std::shared_ptr<const ObservedScene> Scene() const;
+  // The engine, on its control path: `scene.version` is set here.
+  void Publish(ObservedScene scene);
+
+ private:
+  mutable std::mutex mutex_;  // guards scene_ only, held for a pointer copy
+  std::shared_ptr<const ObservedScene> scene_;
+};
+
+}  // namespace animera::engine

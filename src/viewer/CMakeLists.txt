@@ -1,0 +1,19 @@
+# SPDX-License-Identifier: MIT
+# The web viewer: libwebsockets (Debian's libwebsockets-dev) serving the page in page/, compiled in, and
+# three.js from Debian's libjs-three, read where the package puts it.
+set(ANIMERA_THREE_DIR "/usr/share/javascript/three" CACHE PATH "Debian's libjs-three, served to the viewer's page under /three/")
+set(page_files ${CMAKE_CURRENT_SOURCE_DIR}/page/index.html ${CMAKE_CURRENT_SOURCE_DIR}/page/viewer.js
+    ${CMAKE_CURRENT_SOURCE_DIR}/page/viewer.css)
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/page_files.cc
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/page_files.cc "-DFILES=${page_files}"
+          -DHEADER=viewer/page_files.h -DTYPE=PageFile -DFUNCTION=PageFiles -DNAMESPACE=animera::viewer
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed_files.cmake
+  DEPENDS ${page_files} ${PROJECT_SOURCE_DIR}/cmake/embed_files.cmake
+  COMMENT "embedding the viewer's page"
+  VERBATIM)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(WEBSOCKETS REQUIRED IMPORTED_TARGET libwebsockets)
+add_library(animera_viewer STATIC view_model.cc viewer.cc ${CMAKE_CURRENT_BINARY_DIR}/page_files.cc)
+target_link_libraries(animera_viewer PUBLIC animera_server PRIVATE PkgConfig::WEBSOCKETS)
+target_compile_definitions(animera_viewer PUBLIC ANIMERA_THREE_DIR="${ANIMERA_THREE_DIR}")

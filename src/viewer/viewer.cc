@@ -1,0 +1,374 @@
+// SPDX-License-Identifier: MIT
+#include "viewer/viewer.h"
+
+#include <libwebsockets.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cstring>
+#include <thread>
+
+#include "viewer/page_files.h"
+#include "viewer/view_model.h"
+
+namespace animera::viewer {
+
+Result<net::Endpoint> ParseViewerAddress(std::string_view text) {
+  const bool digits = !text.empty() && std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; });
+  if (digits) {
+    unsigned port = 0;
+    std::from_chars(text.data(), text.data() + text.size(), port);
+    if (port > 65535) return MakeError("viewer port " + std::string(text) + " is out of range");
+    return net::Endpoint::LoopbackV4(static_cast<uint16_t>(port));
+  }
+  Result<net::Endpoint> e = net::Endpoint::Parse(text);
+  if (!e) return MakeError("viewer address: " + e.message());
+  return e;
+}
+
+namespace {
+
+// A message for every page, with the room libwebsockets writes its frame header into before it.
+struct Message {
+  std::vector<unsigned char> bytes;
+  size_t size = 0;
+  uint64_t serial = 0;  // 0: none yet
+  void Set(const std::string& text) {
+    bytes.resize(LWS_PRE + text.size());
+    std::memcpy(bytes.data() + LWS_PRE, text.data(), text.size());
+    size = text.size();
+    ++serial;
+  }
+};
+
+// Per WebSocket connection (libwebsockets allocates it zeroed): the serial of what it last took.
+struct Page {
+  uint64_t scene, stats, frame;
+};
+
+// Per HTTP connection: the embedded file being sent and how far.
+struct Transfer {
+  const PageFile* file;
+  size_t offset;
+};
+
+// The address without its port, as libwebsockets' `iface` takes it.
+std::string HostOf(const net::Endpoint& e) {
+  std::string text = e.ToString();
+  text = text.substr(0, text.rfind(':'));
+  if (!text.empty() && text.front() == '[') text = text.substr(1, text.size() - 2);
+  return text;
+}
+
+std::string Header(lws* wsi, lws_token_indexes token) {
+  const int n = lws_hdr_total_length(wsi, token);
+  if (n <= 0) return {};
+  std::string value(static_cast<size_t>(n) + 1, '\0');
+  lws_hdr_copy(wsi, value.data(), n + 1, token);
+  value.resize(static_cast<size_t>(n));
+  return value;
+}
+
+const char* MimeType(std::string_view name) {
+  if (name.ends_with(".html")) return "text/html; charset=utf-8";
+  if (name.ends_with(".js")) return "text/javascript; charset=utf-8";
+  if (name.ends_with(".css")) return "text/css; charset=utf-8";
+  return "application/octet-stream";
+}
+
+}  // namespace
+
+struct Viewer::State {
+  const engine::PoseBoard* board = nullptr;
+  std::function<StatsInfo()> stats;
+  ViewerOptions options;
+  net::Endpoint bound;
+  std::string iface, three_origin;
+  lws_protocols protocols[3]{};
+  lws_http_mount three_mount{};
+  lws_context* context = nullptr;
+  std::thread thread;
+  std::atomic<bool> stopping{false};
+  struct Timer {
+    lws_sorted_usec_list_t sul;  // first: the callback's pointer is the Timer's
+    State* state;
+  } timer{};
+  lws_usec_t interval_us = 16'667;
+
+  Message scene_message, stats_message, frame_message;
+  std::shared_ptr<const engine::ObservedScene> scene;
+  std::vector<std::vector<MappedBone>> bones;  // per output of `scene`
+  std::vector<WorldPose> stream_poses, target_poses;
+  std::vector<uint64_t> stream_writes, target_writes;
+  std::vector<std::vector<std::optional<float>>> fidelity;
+  std::vector<Quat> rotations;
+  StatsInfo previous_stats;
+  bool have_stats = false;
+
+  std::atomic<uint64_t> ticks{0}, frames_sent{0}, frames_skipped{0}, refused{0};
+  std::atomic<uint32_t> pages{0};
+
+  void Tick();
+  void ComposeScene();
+  int SendNext(lws* wsi, Page& page);
+};
+
+void Viewer::State::ComposeScene() {
+  bones.clear();
+  stream_poses.assign(scene->streams.size(), {});
+  stream_writes.assign(scene->streams.size(), 0);
+  target_poses.assign(scene->outputs.size(), {});
+  target_writes.assign(scene->outputs.size(), 0);
+  fidelity.assign(scene->outputs.size(), {});
+  for (const engine::ObservedOutput& o : scene->outputs) {
+    const auto s = std::find_if(scene->streams.begin(), scene->streams.end(), [&](const engine::ObservedStream& x) { return x.name == o.stream; });
+    bones.push_back(s == scene->streams.end() ? std::vector<MappedBone>{} : MappedBones(*s->skeleton, *o.target, o.coverage));
+  }
+  scene_message.Set(SceneMessage(*scene));
+}
+
+void Viewer::State::Tick() {
+  std::shared_ptr<const engine::ObservedScene> now = board->Scene();
+  if (!scene || now->version != scene->version) {
+    scene = std::move(now);
+    ComposeScene();
+  }
+  // Each pose as the engine last wrote it; a pose never written yet (or a copy a write kept
+  // overlapping, at most a tick late) keeps what was shown, or the rest pose at first.
+  Vec3 root(0.0f);
+  for (size_t i = 0; i < scene->streams.size(); ++i) {
+    const engine::ObservedStream& s = scene->streams[i];
+    if (s.track->Read(rotations, root, stream_writes[i])) {
+      ComputeWorldPose(*s.skeleton, s.skeleton->axes(), rotations, 0, root, stream_poses[i]);
+    } else if (stream_poses[i].positions.empty()) {
+      ComputeWorldPose(*s.skeleton, s.skeleton->axes(), {}, -1, root, stream_poses[i]);
+    }
+  }
+  for (size_t i = 0; i < scene->outputs.size(); ++i) {
+    const engine::ObservedOutput& o = scene->outputs[i];
+    if (o.track->Read(rotations, root, target_writes[i])) {
+      ComputeWorldPose(*o.target, o.target_axes, rotations, o.root_joint, root, target_poses[i]);
+    } else if (target_poses[i].positions.empty()) {
+      ComputeWorldPose(*o.target, o.target_axes, {}, -1, root, target_poses[i]);
+    }
+    fidelity[i].assign(o.target->size(), std::nullopt);
+    for (size_t k = 0; k < scene->streams.size(); ++k) {
+      if (scene->streams[k].name == o.stream) fidelity[i] = BoneAngles(stream_poses[k], target_poses[i], bones[i], o.target->size());
+    }
+  }
+  std::vector<std::string> ids;
+  std::vector<PoseView> streams, targets;
+  for (size_t i = 0; i < scene->streams.size(); ++i) streams.push_back({scene->streams[i].name, stream_writes[i], &stream_poses[i], nullptr});
+  for (size_t i = 0; i < scene->outputs.size(); ++i) ids.push_back(std::to_string(scene->outputs[i].id));
+  for (size_t i = 0; i < scene->outputs.size(); ++i) targets.push_back({ids[i], target_writes[i], &target_poses[i], &fidelity[i]});
+  const uint64_t tick = ticks.fetch_add(1, std::memory_order_relaxed) + 1;
+  frame_message.Set(FrameMessage(tick, streams, targets));
+
+  if (stats) {
+    StatsInfo latest = stats();
+    if (latest.uptime_ns != 0 && (!have_stats || latest.uptime_ns != previous_stats.uptime_ns)) {
+      const double seconds = have_stats && latest.uptime_ns > previous_stats.uptime_ns
+                                 ? static_cast<double>(latest.uptime_ns - previous_stats.uptime_ns) * 1e-9
+                                 : 0.0;
+      stats_message.Set(StatsMessage(latest, previous_stats, seconds));
+      previous_stats = std::move(latest);
+      have_stats = true;
+    }
+  }
+  lws_callback_on_writable_all_protocol(context, &protocols[1]);
+}
+
+int Viewer::State::SendNext(lws* wsi, Page& page) {
+  // One write per writable callback (libwebsockets' rule): the scene first, then the stats, then the
+  // newest frame. Frames composed while this page could not take them are skipped, not queued.
+  Message* message = nullptr;
+  uint64_t* taken = nullptr;
+  if (page.scene != scene_message.serial) {
+    message = &scene_message, taken = &page.scene;
+  } else if (page.stats != stats_message.serial) {
+    message = &stats_message, taken = &page.stats;
+  } else if (page.frame != frame_message.serial) {
+    if (page.frame != 0 && frame_message.serial > page.frame + 1) {
+      frames_skipped.fetch_add(frame_message.serial - page.frame - 1, std::memory_order_relaxed);
+    }
+    message = &frame_message, taken = &page.frame;
+    frames_sent.fetch_add(1, std::memory_order_relaxed);
+  }
+  if (message == nullptr) return 0;
+  const int n = lws_write(wsi, message->bytes.data() + LWS_PRE, message->size, LWS_WRITE_TEXT);
+  if (n < static_cast<int>(message->size)) return -1;
+  *taken = message->serial;
+  if (page.scene != scene_message.serial || page.stats != stats_message.serial || page.frame != frame_message.serial) {
+    lws_callback_on_writable(wsi);
+  }
+  return 0;
+}
+
+namespace {
+
+Viewer::State& StateOf(lws* wsi) { return *static_cast<Viewer::State*>(lws_context_user(lws_get_context(wsi))); }
+
+int HttpCallback(lws* wsi, lws_callback_reasons reason, void* user, void* in, size_t len) {
+  auto* transfer = static_cast<Transfer*>(user);
+  switch (reason) {
+    case LWS_CALLBACK_FILTER_NETWORK_CONNECTION: {
+      Viewer::State& state = StateOf(wsi);
+      if (state.options.allow.empty()) return 0;
+      const auto* args = static_cast<const lws_filter_network_conn_args*>(user);
+      const net::Endpoint peer = net::Endpoint::FromSockaddr(reinterpret_cast<const sockaddr*>(&args->cli_addr), args->clilen);
+      if (net::Allowed(state.options.allow, peer)) return 0;
+      state.refused.fetch_add(1, std::memory_order_relaxed);
+      return 1;
+    }
+    case LWS_CALLBACK_HTTP: {
+      // Only the page's own files; /three/ is a file mount onto the three.js package.
+      std::string_view uri(static_cast<const char*>(in), len);
+      if (uri.empty() || uri == "/") uri = "/index.html";
+      transfer->file = FindPageFile(uri.substr(1));
+      transfer->offset = 0;
+      if (transfer->file == nullptr || lws_hdr_total_length(wsi, WSI_TOKEN_GET_URI) <= 0) {
+        if (lws_return_http_status(wsi, HTTP_STATUS_NOT_FOUND, nullptr)) return -1;
+        return lws_http_transaction_completed(wsi) ? -1 : 0;
+      }
+      unsigned char buffer[LWS_PRE + 1024];
+      unsigned char *start = buffer + LWS_PRE, *p = start, *end = buffer + sizeof buffer - 1;
+      if (lws_add_http_common_headers(wsi, HTTP_STATUS_OK, MimeType(transfer->file->name), transfer->file->contents.size(), &p, end) ||
+          lws_add_http_header_by_name(wsi, reinterpret_cast<const unsigned char*>("cache-control:"),
+                                      reinterpret_cast<const unsigned char*>("no-store"), 8, &p, end) ||
+          lws_add_http_header_by_name(wsi, reinterpret_cast<const unsigned char*>("x-content-type-options:"),
+                                      reinterpret_cast<const unsigned char*>("nosniff"), 7, &p, end) ||
+          lws_finalize_write_http_header(wsi, start, &p, end)) {
+        return 1;
+      }
+      lws_callback_on_writable(wsi);
+      return 0;
+    }
+    case LWS_CALLBACK_HTTP_WRITEABLE: {
+      if (transfer == nullptr || transfer->file == nullptr) break;
+      constexpr size_t kChunk = 16 * 1024;
+      unsigned char buffer[LWS_PRE + kChunk];
+      const std::string_view body = transfer->file->contents;
+      const size_t n = std::min(kChunk, body.size() - transfer->offset);
+      std::memcpy(buffer + LWS_PRE, body.data() + transfer->offset, n);
+      transfer->offset += n;
+      const bool last = transfer->offset == body.size();
+      if (lws_write(wsi, buffer + LWS_PRE, n, last ? LWS_WRITE_HTTP_FINAL : LWS_WRITE_HTTP) != static_cast<int>(n)) return 1;
+      if (!last) {
+        lws_callback_on_writable(wsi);
+        return 0;
+      }
+      transfer->file = nullptr;
+      return lws_http_transaction_completed(wsi) ? -1 : 0;
+    }
+    default: break;
+  }
+  return lws_callback_http_dummy(wsi, reason, user, in, len);
+}
+
+int PageCallback(lws* wsi, lws_callback_reasons reason, void* user, void* in, size_t len) {
+  auto* page = static_cast<Page*>(user);
+  switch (reason) {
+    case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION: {
+      // A browser names the page that opens a WebSocket; only our own page (same host and port) may.
+      const std::string origin = Header(wsi, WSI_TOKEN_ORIGIN);
+      const std::string host = Header(wsi, WSI_TOKEN_HOST);
+      if (origin.empty() || origin == "http://" + host) return 0;
+      StateOf(wsi).refused.fetch_add(1, std::memory_order_relaxed);
+      return 1;
+    }
+    case LWS_CALLBACK_ESTABLISHED:
+      *page = Page{};
+      StateOf(wsi).pages.fetch_add(1, std::memory_order_relaxed);
+      lws_callback_on_writable(wsi);
+      return 0;
+    case LWS_CALLBACK_CLOSED: StateOf(wsi).pages.fetch_sub(1, std::memory_order_relaxed); return 0;
+    case LWS_CALLBACK_SERVER_WRITEABLE: return StateOf(wsi).SendNext(wsi, *page);
+    case LWS_CALLBACK_RECEIVE: return 0;  // read-only: nothing a page says is acted on
+    default: break;
+  }
+  (void)in, (void)len;
+  return 0;
+}
+
+void OnTimer(lws_sorted_usec_list_t* sul) {
+  Viewer::State& state = *reinterpret_cast<Viewer::State::Timer*>(sul)->state;
+  if (state.stopping.load(std::memory_order_relaxed)) return;
+  state.Tick();
+  lws_sul_schedule(state.context, 0, sul, OnTimer, state.interval_us);
+}
+
+void LogLine(int level, const char* line) {
+  (void)level;
+  std::fprintf(stderr, "animera viewer: libwebsockets: %s", line);
+}
+
+}  // namespace
+
+Result<std::unique_ptr<Viewer>> Viewer::Start(const engine::PoseBoard& board, std::function<StatsInfo()> stats, ViewerOptions options) {
+  auto state = std::make_unique<State>();
+  State& s = *state;
+  s.board = &board;
+  s.stats = std::move(stats);
+  s.options = std::move(options);
+  if (s.options.rate_hz > 0) s.interval_us = static_cast<lws_usec_t>(1e6 / s.options.rate_hz);
+  s.iface = HostOf(s.options.address);
+  s.three_origin = s.options.three_dir;
+  s.protocols[0] = {"http", HttpCallback, sizeof(Transfer), 0, 0, nullptr, 0};
+  s.protocols[1] = {"animera-viewer", PageCallback, sizeof(Page), 1024, 0, nullptr, 0};
+  s.three_mount.mountpoint = "/three";
+  s.three_mount.mountpoint_len = 6;
+  s.three_mount.origin = s.three_origin.c_str();
+  s.three_mount.origin_protocol = LWSMPRO_FILE;
+
+  lws_set_log_level(LLL_ERR, LogLine);
+  lws_context_creation_info info{};
+  info.port = s.options.address.port();
+  info.iface = s.iface.c_str();
+  info.protocols = s.protocols;
+  info.mounts = &s.three_mount;
+  info.user = &s;
+  info.options = LWS_SERVER_OPTION_FAIL_UPON_UNABLE_TO_BIND | (s.options.address.is_v4() ? LWS_SERVER_OPTION_DISABLE_IPV6 : 0);
+  s.context = lws_create_context(&info);
+  if (s.context == nullptr) return MakeError("viewer: cannot listen on " + s.options.address.ToString() + " (in use, or not an address of this machine)");
+  lws_vhost* vhost = lws_get_vhost_by_name(s.context, "default");
+  const int port = vhost != nullptr ? lws_get_vhost_listen_port(vhost) : -1;
+  if (port <= 0) {
+    lws_context_destroy(s.context);
+    return MakeError("viewer: no listening port on " + s.options.address.ToString());
+  }
+  s.bound = s.options.address.WithPort(static_cast<uint16_t>(port));
+  if (!s.bound.is_loopback() && s.options.allow.empty() && s.options.log != nullptr) {
+    std::fprintf(s.options.log,
+                 "animera viewer: warning: viewer %s is reachable beyond this machine and any host may watch the poses and stats; "
+                 "limit who with `allow subscribers` (docs/server.md, Security)\n",
+                 s.bound.ToString().c_str());
+  }
+  s.timer.state = &s;
+  lws_sul_schedule(s.context, 0, &s.timer.sul, OnTimer, 1);
+  s.thread = std::thread([&s] {
+    while (!s.stopping.load(std::memory_order_relaxed)) lws_service(s.context, 0);
+  });
+  return std::unique_ptr<Viewer>(new Viewer(std::move(state)));
+}
+
+Viewer::Viewer(std::unique_ptr<State> state) : state_(std::move(state)) {}
+
+Viewer::~Viewer() {
+  state_->stopping.store(true, std::memory_order_relaxed);
+  lws_cancel_service(state_->context);
+  state_->thread.join();
+  lws_context_destroy(state_->context);
+}
+
+const net::Endpoint& Viewer::address() const { return state_->bound; }
+
+std::string Viewer::Url() const { return "http://" + state_->bound.ToString() + "/"; }
+
+ViewerCounters Viewer::counters() const {
+  const State& s = *state_;
+  return {s.ticks.load(std::memory_order_relaxed), s.frames_sent.load(std::memory_order_relaxed),
+          s.frames_skipped.load(std::memory_order_relaxed), s.refused.load(std::memory_order_relaxed),
+          s.pages.load(std::memory_order_relaxed)};
+}
+
+}  // namespace animera::viewer

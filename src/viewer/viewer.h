@@ -1,0 +1,72 @@
+// SPDX-License-Identifier: MIT
+//
+// The web viewer: an HTTP and WebSocket server (libwebsockets) on a thread of its own that serves a
+// page drawing each stream's source skeleton and each output's target character, live, with the
+// server's stats and each target's coverage and fidelity (viewer/view_model.h).
+//
+// It is one more consumer of poses and never makes the frame path wait: at its own rate (60 Hz) it
+// copies the latest poses out of the engine's pose board (engine/pose_board.h, a seqlock per track)
+// and composes one frame message for every page. A page whose connection has not taken the previous
+// message yet skips to the newest one when it can: nothing queues. It is read-only: nothing a page
+// sends is acted on, and it serves the poses, the joint names, the coverage reports and the stats,
+// never the configuration. WebSocket upgrades from another origin are refused (a web page elsewhere
+// cannot read the poses through a browser), and so is any connection from an address outside `allow`.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <cstdio>
+#include <functional>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "base/result.h"
+#include "engine/pose_board.h"
+#include "net/address_range.h"
+#include "net/endpoint.h"
+#include "protocols/control.h"
+
+namespace animera::viewer {
+
+inline constexpr uint16_t kDefaultViewerPort = 47880;
+
+// "PORT" (on 127.0.0.1), "HOST:PORT" or "[V6]:PORT"; a numeric host.
+Result<net::Endpoint> ParseViewerAddress(std::string_view text);
+
+struct ViewerOptions {
+  net::Endpoint address = net::Endpoint::LoopbackV4(kDefaultViewerPort);  // TCP; port 0: any free port
+  std::string three_dir = ANIMERA_THREE_DIR;  // Debian's libjs-three, served under /three/
+  std::vector<net::AddressRange> allow;       // who may connect; empty: anyone who can reach the address
+  double rate_hz = 60;                        // frame messages per second
+  FILE* log = stderr;
+};
+
+struct ViewerCounters {
+  uint64_t ticks = 0;            // frame messages composed
+  uint64_t frames_sent = 0;      // frame messages written to pages
+  uint64_t frames_skipped = 0;   // frame messages a page was not ready for, replaced by a newer one
+  uint64_t refused = 0;          // connections refused (address not allowed, or a foreign origin)
+  uint32_t pages = 0;            // WebSocket connections open now
+};
+
+class Viewer {
+ public:
+  // Listens and starts the viewer's thread. `board` must outlive the viewer; `stats` is called on the
+  // viewer's thread (Server::LatestStats is thread-safe).
+  static Result<std::unique_ptr<Viewer>> Start(const engine::PoseBoard& board, std::function<StatsInfo()> stats, ViewerOptions options);
+  ~Viewer();  // stops the thread and closes every connection
+
+  const net::Endpoint& address() const;  // with the real port
+  std::string Url() const;                // http://HOST:PORT/
+  ViewerCounters counters() const;        // thread-safe
+
+  struct State;  // in viewer.cc
+
+ private:
+  explicit Viewer(std::unique_ptr<State> state);
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace animera::viewer
