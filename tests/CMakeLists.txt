@@ -105,6 +105,10 @@ target_link_libraries(server_config_test PRIVATE animera_server)
 animera_test(engine_test)
 target_link_libraries(engine_test PRIVATE animera_server)
 
+# The pose board's seqlock under a concurrent reader.
+animera_test(pose_board_test)
+target_link_libraries(pose_board_test PRIVATE animera_engine)
+
 # The frame path's allocations, counted by a replacement global allocator.
 animera_test(allocation_test)
 target_link_libraries(allocation_test PRIVATE animera_server)

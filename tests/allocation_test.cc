@@ -37,10 +37,12 @@ TEST(Allocation, CountingAllocatorSeesAllocations) {
   EXPECT_EQ(test::Allocations(), before + 1);  // the counter works, so a zero below means something
 }
 
-TEST(Allocation, SteadyStateFramePathAllocatesNothing) {
+// With a pose board, every pose is also written to it (the viewer's feed), and that allocates nothing
+// either.
+void ExpectSteadyStateAllocatesNothing(PoseBoard* board) {
   std::vector<std::unique_ptr<RetargetBuild>> builds;
   native::Decoder ingress_decoder(native::Port::kIngress), control_decoder(native::Port::kSubscribers);
-  Engine engine(server::DefaultServerConfig(), [&](std::unique_ptr<RetargetBuild> b) { builds.push_back(std::move(b)); }, 1);
+  Engine engine(server::DefaultServerConfig(), [&](std::unique_ptr<RetargetBuild> b) { builds.push_back(std::move(b)); }, 1, board);
   std::vector<char> ok(64, 1);
   std::map<uint16_t, std::vector<uint8_t>> tokens;  // the Challenge each client port was answered with
   auto finish = [&] {
@@ -95,6 +97,7 @@ TEST(Allocation, SteadyStateFramePathAllocatesNothing) {
   std::vector<uint8_t> heartbeat_bytes = Bytes(b);
   const net::Endpoint source = net::Endpoint::LoopbackV4(1000);
   for (size_t i = 0; i < 100; ++i) feed(frames[i], true, source);  // warm-up: builders reach their size
+  engine.Tick(2);  // and the pose board's scene is published, once: it changes only with control traffic
 
   const uint64_t frames_out_before = engine.stats().frames_out;
   const uint64_t before = test::Allocations();
@@ -107,7 +110,26 @@ TEST(Allocation, SteadyStateFramePathAllocatesNothing) {
   const uint64_t allocations = test::Allocations() - before;
   EXPECT_EQ(engine.stats().frames_out - frames_out_before, 2000u);  // 1000 frames to two subscribers
   EXPECT_EQ(allocations, 0u) << "heap allocations during 1000 frames in steady state";
-  RecordProperty("allocations_per_1000_frames", std::to_string(allocations));
+  ::testing::Test::RecordProperty("allocations_per_1000_frames", std::to_string(allocations));
+  if (board != nullptr) {
+    const std::shared_ptr<const ObservedScene> scene = board->Scene();
+    ASSERT_EQ(scene->streams.size(), 1u);
+    ASSERT_EQ(scene->outputs.size(), 2u);
+    std::vector<Quat> rotations;
+    Vec3 root(0.0f);
+    uint64_t writes = 0;
+    for (const ObservedOutput& o : scene->outputs) {
+      ASSERT_TRUE(o.track->Read(rotations, root, writes));
+      EXPECT_EQ(writes, 1100u) << "every frame reached the board";
+    }
+  }
+}
+
+TEST(Allocation, SteadyStateFramePathAllocatesNothing) { ExpectSteadyStateAllocatesNothing(nullptr); }
+
+TEST(Allocation, SteadyStateFramePathWithAPoseBoardAllocatesNothing) {
+  PoseBoard board;
+  ExpectSteadyStateAllocatesNothing(&board);
 }
 
 

@@ -44,8 +44,8 @@ struct Harness {
   net::Endpoint client = net::Endpoint::LoopbackV4(40000);
   net::Endpoint source = net::Endpoint::LoopbackV4(40001);
 
-  explicit Harness(ServerConfig config = DefaultServerConfig())
-      : engine(std::move(config), [this](std::unique_ptr<RetargetBuild> b) { builds.push_back(std::move(b)); }, now) {}
+  explicit Harness(ServerConfig config = DefaultServerConfig(), PoseBoard* board = nullptr)
+      : engine(std::move(config), [this](std::unique_ptr<RetargetBuild> b) { builds.push_back(std::move(b)); }, now, board) {}
 
   void Flush() {
     std::vector<char> ok(engine.outgoing().size(), 1);
@@ -174,6 +174,58 @@ TEST(Engine, SubscriberBeforeSourceGetsPendingThenOkThenFrames) {
   EXPECT_EQ(frames[0]->source_send_time_ns(), 20u);
   EXPECT_EQ(frames[0]->root_joint(), 0);
   EXPECT_EQ(h.engine.stats().frames_out, 1u);
+}
+
+// The pose board (what the viewer reads) holds exactly what the frame path sent: the source pose as
+// received, the target pose as in the subscriber's TargetFrame, and the coverage the ack reported.
+TEST(Engine, PoseBoardHoldsTheSentPosesAndWhatTheyArePosesOf) {
+  PoseBoard board;
+  Harness h(DefaultServerConfig(), &board);
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  EXPECT_EQ(board.Scene()->outputs.size(), 0u) << "published at Tick, not before";
+  h.engine.Tick(h.now);
+  const std::shared_ptr<const ObservedScene> scene = board.Scene();
+  ASSERT_EQ(scene->streams.size(), 1u);
+  ASSERT_EQ(scene->outputs.size(), 1u);
+  EXPECT_EQ(scene->streams[0].name, "mocap");
+  EXPECT_EQ(*scene->streams[0].skeleton, cmu);
+  const ObservedOutput& output = scene->outputs[0];
+  EXPECT_EQ(output.stream, "mocap");
+  EXPECT_EQ(output.target->name(), "HumanIK");
+  EXPECT_EQ(output.subscriptions, 1u);
+  EXPECT_EQ(output.destinations, 0u);
+  ASSERT_EQ(Acks(h).size(), 1u);
+  EXPECT_EQ(output.coverage.Summary(), Acks(h)[0].message);
+  std::vector<Quat> read;
+  Vec3 root(0.0f);
+  uint64_t writes = 0;
+  EXPECT_FALSE(scene->streams[0].track->Read(read, root, writes)) << "no pose yet";
+
+  std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  for (uint64_t f = 1; f <= 3; ++f) {
+    pose[3] = FromGlm(glm::angleAxis(0.2 * static_cast<double>(f), glm::dvec3(1, 0, 0)));
+    h.Ingress({Frame("mocap", f, pose, Vec3(1, 2, static_cast<float>(f)))});
+  }
+  ASSERT_TRUE(scene->streams[0].track->Read(read, root, writes));
+  EXPECT_EQ(writes, 3u);
+  EXPECT_EQ(read, pose);
+  EXPECT_EQ(root, Vec3(1, 2, 3));
+  const auto frames = Frames(h);
+  ASSERT_EQ(frames.size(), 3u);
+  ASSERT_TRUE(output.track->Read(read, root, writes));
+  EXPECT_EQ(writes, 3u);
+  const std::span<const Quat> sent = native::Rotations(*frames.back());
+  EXPECT_EQ(read, std::vector<Quat>(sent.begin(), sent.end()));
+  EXPECT_EQ(root, native::ToVec3(frames.back()->root_position()));
+
+  // The subscriber leaves: the output goes from the next scene, and the version says it changed.
+  h.Control(Subscribe("mocap", "humanik", 2, SubscriptionAction::kUnsubscribe), h.client);
+  h.engine.Tick(h.now);
+  EXPECT_EQ(board.Scene()->outputs.size(), 0u);
+  EXPECT_GT(board.Scene()->version, scene->version);
 }
 
 TEST(Engine, FramesEqualTheOfflineRetargetOfTheSameInput) {

@@ -13,31 +13,37 @@
 #include "server/config.h"
 #include "server/server.h"
 #include "tools/player.h"
+#include "viewer/viewer.h"
 
 namespace animera::cli {
 namespace {
 
 constexpr const char* kHelp =
     "usage: animera demo [--seconds S] [--capture FILE] [--character NAME] [--vmc-out HOST[:PORT]]\n"
+    "                    [--viewer [HOST:]PORT | --no-viewer]\n"
     "\n"
     "The whole live path on this machine: a server on loopback, the player streaming a real capture as\n"
     "a live source, and a subscriber whose character differs from the source (names, joint axes, spine\n"
     "length), for about ten seconds with the server's live stats line; then the server's summary and the\n"
-    "subscriber's. Exit status 0 when frames flowed end to end.\n"
+    "subscriber's. The web viewer shows it live; the demo prints its address. Exit status 0 when frames\n"
+    "flowed end to end.\n"
     "\n"
     "  --seconds S          how long (default 10)\n"
     "  --capture FILE       the source capture (default: CMU 01_01 from Debian's assimp-testmodels)\n"
     "  --character NAME     the subscriber's built-in character: humanik (default), ipi, cmu, unity\n"
     "  --vmc-out HOST[:PORT]  also send the capture as VMC, retargeted onto the unity character, to a\n"
     "                       VMC receiver (EVMC4U in Unity, VMC4UE or VMCLiveLink in Unreal; port 39539 by\n"
-    "                       default; docs/vmc.md): an avatar moves with no mocap suit\n";
+    "                       default; docs/vmc.md): an avatar moves with no mocap suit\n"
+    "  --viewer [HOST:]PORT where the web viewer listens (default 127.0.0.1:47880, or any free port when\n"
+    "                       that is taken)\n"
+    "  --no-viewer          no viewer\n";
 
 constexpr const char* kDefaultCapture = "/usr/share/assimp/models/BVH/01_01.bvh";
 
 }  // namespace
 
 int RunDemo(const std::vector<std::string>& arguments) {
-  Result<Args> args = ParseArgs(arguments, {{"seconds"}, {"capture"}, {"character"}, {"rig"}, {"vmc-out"}, {"help", false}});
+  Result<Args> args = ParseArgs(arguments, {{"seconds"}, {"capture"}, {"character"}, {"rig"}, {"vmc-out"}, {"viewer"}, {"no-viewer", false}, {"help", false}});
   if (!args) return Fail(args.message() + " (see animera demo --help)", kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -72,11 +78,31 @@ int RunDemo(const std::vector<std::string>& arguments) {
     config.destinations.push_back(std::move(d));
     std::printf("demo: sending VMC to %s (the unity character; docs/vmc.md)\n", address->ToString().c_str());
   }
+  std::optional<net::Endpoint> viewer_address;
+  if (!args->Has("no-viewer")) {
+    Result<net::Endpoint> e = viewer::ParseViewerAddress(args->Get("viewer").value_or(std::to_string(viewer::kDefaultViewerPort)));
+    if (!e) return Fail("--viewer: " + e.message(), kExitUsage);
+    viewer_address = *e;
+  }
   server::ServeOptions serve;
   serve.display = true;
   serve.handle_signals = false;
+  serve.pose_board = viewer_address.has_value();
   Result<std::unique_ptr<server::Server>> server = server::Server::Start(std::move(config), serve);
   if (!server) return Fail(server.message(), kExitFailure);
+  Result<std::unique_ptr<viewer::Viewer>> view = std::unique_ptr<viewer::Viewer>();
+  if (viewer_address) {
+    const server::Server* s = server->get();
+    viewer::ViewerOptions viewing;
+    viewing.address = *viewer_address;
+    view = viewer::Viewer::Start(*s->poses(), [s] { return s->LatestStats(); }, viewing);
+    if (!view && !args->Has("viewer")) {  // the default port is taken (another demo): any free one
+      viewing.address = viewer_address->WithPort(0);
+      view = viewer::Viewer::Start(*s->poses(), [s] { return s->LatestStats(); }, viewing);
+    }
+    if (!view) return Fail(view.message(), kExitFailure);
+    std::printf("demo: the viewer is at %s\n", (*view)->Url().c_str());
+  }
   std::thread loop([&] { (*server)->Run(); });
   auto stop_server = [&] {
     (*server)->Stop();
@@ -126,6 +152,7 @@ int RunDemo(const std::vector<std::string>& arguments) {
   player.join();
   const client::SubscriberCounters counters = subscriber->counters();
   subscriber = MakeError("closed");  // unsubscribes
+  view = std::unique_ptr<viewer::Viewer>();  // before the server it reads from
   stop_server();
 
   if (!played) return Fail("player: " + played.message(), kExitFailure);

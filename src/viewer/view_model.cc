@@ -54,16 +54,22 @@ std::vector<MappedBone> MappedBones(const Skeleton& source, const Skeleton& targ
     const int ti = target.Find(t), si = source.Find(s);
     if (ti >= 0 && si >= 0) source_of[static_cast<size_t>(ti)] = si;
   }
-  std::vector<MappedBone> bones;
+  // Each mapped joint's next mapped joints: those whose nearest mapped ancestor it is.
+  std::vector<std::vector<int>> next(target.size());
   for (size_t t = 0; t < target.size(); ++t) {
     if (source_of[t] < 0) continue;
     int ancestor = target[t].parent;
     while (ancestor != kNoParent && source_of[static_cast<size_t>(ancestor)] < 0) ancestor = target[static_cast<size_t>(ancestor)].parent;
-    if (ancestor == kNoParent) continue;
-    const int s = source_of[t], sa = source_of[static_cast<size_t>(ancestor)];
+    if (ancestor != kNoParent) next[static_cast<size_t>(ancestor)].push_back(static_cast<int>(t));
+  }
+  std::vector<MappedBone> bones;
+  for (size_t t = 0; t < target.size(); ++t) {
+    if (source_of[t] < 0 || next[t].size() != 1) continue;  // an end, or a branch (hips, chest): no one bone
+    const int c = next[t][0];
+    const int s = source_of[t], sc = source_of[static_cast<size_t>(c)];
     // Only a source segment down the hierarchy is a bone (a map may cross limbs; that stands out elsewhere).
-    if (sa == s || !source.IsAncestorOrSelf(sa, s)) continue;
-    bones.push_back({static_cast<int>(t), ancestor, s, sa});
+    if (s == sc || !source.IsAncestorOrSelf(s, sc)) continue;
+    bones.push_back({static_cast<int>(t), c, s, sc});
   }
   return bones;
 }
@@ -74,9 +80,9 @@ std::vector<std::optional<float>> BoneAngles(const WorldPose& source, const Worl
   constexpr float kShortest = 1e-5f;  // metres: co-located joints have no direction
   for (const MappedBone& b : bones) {
     const auto at = [](const WorldPose& p, int j) { return p.positions[static_cast<size_t>(j)]; };
-    if (static_cast<size_t>(b.target_joint) >= target.positions.size() || static_cast<size_t>(b.source_joint) >= source.positions.size()) continue;
-    const glm::vec3 t = at(target, b.target_joint) - at(target, b.target_parent);
-    const glm::vec3 s = at(source, b.source_joint) - at(source, b.source_parent);
+    if (static_cast<size_t>(b.target_child) >= target.positions.size() || static_cast<size_t>(b.source_child) >= source.positions.size()) continue;
+    const glm::vec3 t = at(target, b.target_child) - at(target, b.target_joint);
+    const glm::vec3 s = at(source, b.source_child) - at(source, b.source_joint);
     const float tl = glm::length(t), sl = glm::length(s);
     if (tl < kShortest || sl < kShortest) continue;
     const float cosine = std::clamp(glm::dot(t, s) / (tl * sl), -1.0f, 1.0f);

@@ -4,11 +4,12 @@
 // (three.js's: Y up, facing +Z, right-handed, metres), the fidelity of each mapped target bone, and
 // the JSON messages the page reads (docs/viewer.md lists their fields).
 //
-// Fidelity. A target joint t mapped to source joint s ends a bone: the segment from t's nearest mapped
-// ancestor ta to t. Its source counterpart is the segment from the source joint of ta to s. The angle
-// between the two world directions, both in the display frame, is that bone's fidelity: near 0 when
-// the target's limb points where the actor's does; a wrong map or a wrong rest pose shows as tens of
-// degrees. Joints with no such bone (the root, unmapped joints, zero-length segments) have none.
+// Fidelity. A mapped target joint t starts a bone when exactly one mapped joint c has t as its nearest
+// mapped ancestor: the bone is the segment t -> c, the one t's rotation turns. Its source counterpart
+// is the segment between the source joints t and c map to. The angle between the two world
+// directions, both in the display frame, is t's fidelity: near 0 when the target's limb points where
+// the actor's does; a wrong map or a wrong rest pose shows as tens of degrees. Ends, branches (hips,
+// chest: no one bone), unmapped joints and zero-length segments have none.
 #pragma once
 
 #include <array>
@@ -47,13 +48,13 @@ void ComputeWorldPose(const Skeleton& skeleton, const AxisConvention& axes, std:
 std::array<glm::vec3, 3> DisplayBasis(const AxisConvention& axes);
 
 struct MappedBone {
-  int target_joint = -1, target_parent = -1;  // the bone ta -> t
-  int source_joint = -1, source_parent = -1;  // source(ta) -> source(t)
+  int target_joint = -1, target_child = -1;  // the bone t -> c
+  int source_joint = -1, source_child = -1;  // source(t) -> source(c)
 };
 // The bones whose fidelity is measured (see above), from a coverage report's mapped pairs.
 std::vector<MappedBone> MappedBones(const Skeleton& source, const Skeleton& target, const Coverage& coverage);
-// Per target joint, the angle in degrees between the target bone ending there and its source bone;
-// nullopt where the joint ends no measured bone.
+// Per target joint, the angle in degrees between the target bone it starts and its source bone;
+// nullopt where the joint starts no measured bone.
 std::vector<std::optional<float>> BoneAngles(const WorldPose& source, const WorldPose& target, std::span<const MappedBone> bones,
                                              size_t target_joints);
 
