@@ -125,6 +125,11 @@ target_link_libraries(animera_test_loopback PUBLIC animera_server animera_net GT
 animera_test(server_e2e_test)
 target_link_libraries(server_e2e_test PRIVATE animera_test_loopback animera_client)
 
+# The web viewer: its model, and the running viewer's feed read over a WebSocket (nlohmann-json reads
+# its JSON) and compared with the server's frames and stats.
+animera_test(viewer_test)
+target_link_libraries(viewer_test PRIVATE animera_viewer animera_client)
+
 # The server as a process: signals, reloads, the embedded default.
 add_test(NAME cli.serve_signals COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/serve_signals_test.sh $<TARGET_FILE:animera>)
 add_test(NAME cli.serve_vmc_out_survives_reload

@@ -2,6 +2,7 @@
 #include "viewer/viewer.h"
 
 #include <libwebsockets.h>
+#include <sys/ioctl.h>
 
 #include <algorithm>
 #include <charconv>
@@ -180,7 +181,9 @@ void Viewer::State::Tick() {
 
 int Viewer::State::SendNext(lws* wsi, Page& page) {
   // One write per writable callback (libwebsockets' rule): the scene first, then the stats, then the
-  // newest frame. Frames composed while this page could not take them are skipped, not queued.
+  // newest frame. Frames composed while this page could not take them are skipped, not queued: a
+  // connection whose socket still holds kMaxQueuedBytes unsent is passed over until the next tick.
+  constexpr int kMaxQueuedBytes = 64 * 1024;
   Message* message = nullptr;
   uint64_t* taken = nullptr;
   if (page.scene != scene_message.serial) {
@@ -188,9 +191,14 @@ int Viewer::State::SendNext(lws* wsi, Page& page) {
   } else if (page.stats != stats_message.serial) {
     message = &stats_message, taken = &page.stats;
   } else if (page.frame != frame_message.serial) {
-    if (page.frame != 0 && frame_message.serial > page.frame + 1) {
-      frames_skipped.fetch_add(frame_message.serial - page.frame - 1, std::memory_order_relaxed);
+    const uint64_t missed = page.frame == 0 ? 0 : frame_message.serial - page.frame - 1;
+    int queued = 0;
+    if (ioctl(lws_get_socket_fd(wsi), TIOCOUTQ, &queued) == 0 && queued > kMaxQueuedBytes) {
+      frames_skipped.fetch_add(missed + 1, std::memory_order_relaxed);
+      page.frame = frame_message.serial;
+      return 0;
     }
+    frames_skipped.fetch_add(missed, std::memory_order_relaxed);
     message = &frame_message, taken = &page.frame;
     frames_sent.fetch_add(1, std::memory_order_relaxed);
   }

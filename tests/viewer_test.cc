@@ -1,0 +1,464 @@
+// SPDX-License-Identifier: MIT
+//
+// The viewer: its model without sockets (kinematics in the display frame, fidelity), and the running
+// viewer over real loopback sockets, its WebSocket feed decoded here and compared with the frames the
+// server sends a subscriber, its stats with the server's, and its refusals.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "client/sender.h"
+#include "client/subscriber.h"
+#include "io/bvh.h"
+#include "io/formats.h"
+#include "kernel/retarget_job.h"
+#include "rig/joint_map.h"
+#include "rig/retarget_builder.h"
+#include "server/server.h"
+#include "test_support.h"
+#include "viewer/view_model.h"
+#include "viewer/viewer.h"
+
+namespace animera::viewer {
+namespace {
+
+using namespace std::chrono_literals;
+using nlohmann::json;
+
+Skeleton Builtin(const std::string& file) { return std::move(LoadCharacter(test::BuiltinCharacter(file), SkeletonOnly()).value().skeleton); }
+
+// World positions by another route: rig/skeleton.h's double-precision ComputeRestPose on the pose's
+// local rotations, carried into the display frame by the conversion matrix.
+std::vector<glm::dvec3> ReferencePositions(const Skeleton& skeleton, std::span<const Quat> local, int root_joint, Vec3 root) {
+  SkeletonBuilder builder(skeleton.name());
+  builder.SetAxes(skeleton.axes());
+  for (size_t j = 0; j < skeleton.size(); ++j) {
+    Joint joint = skeleton[j];
+    if (static_cast<int>(j) == root_joint) joint.offset = root;
+    builder.Add(joint);
+  }
+  const Skeleton moved = builder.Build().value();
+  std::vector<glm::dquat> rotations;
+  for (const Quat& q : local) rotations.push_back(ToGlmD(q));
+  const RestPose pose = ComputeRestPose(moved, rotations);
+  const glm::dmat3 m = ConversionMatrix(skeleton.axes(), kDisplayAxes);
+  std::vector<glm::dvec3> out;
+  for (const glm::dvec3& p : pose.world_position) out.push_back(m * p);
+  return out;
+}
+
+std::vector<Quat> SomePose(size_t joints) {
+  std::vector<Quat> pose;
+  for (size_t j = 0; j < joints; ++j) {
+    const double a = 0.1 + 0.05 * static_cast<double>(j);
+    pose.push_back(FromGlm(glm::angleAxis(a, glm::normalize(glm::dvec3(1, 2 + static_cast<double>(j % 3), 0.5)))));
+  }
+  return pose;
+}
+
+TEST(ViewModel, WorldPoseMatchesTheSkeletonsOwnKinematicsInTheDisplayFrame) {
+  const Skeleton cmu = Builtin("cmu.bvh");
+  const std::vector<Quat> pose = SomePose(cmu.size());
+  WorldPose world;
+  ComputeWorldPose(cmu, cmu.axes(), pose, 0, Vec3(10, 20, 30), world);
+  const std::vector<glm::dvec3> want = ReferencePositions(cmu, pose, 0, Vec3(10, 20, 30));
+  ASSERT_EQ(world.positions.size(), cmu.size());
+  for (size_t j = 0; j < cmu.size(); ++j) {
+    EXPECT_NEAR(glm::distance(glm::dvec3(world.positions[j]), want[j]), 0.0, 1e-5) << cmu[j].name;
+  }
+  EXPECT_NEAR(world.positions[0].z, 0.30f, 1e-6) << "centimetres become metres";
+}
+
+TEST(ViewModel, AZUpMillimetreSkeletonStandsUpInMetres) {
+  SkeletonBuilder b("zup");
+  b.SetAxes(ParseAxisConvention("up=z,forward=x,hand=right,unit=mm").value());
+  b.Add("root", "", Vec3(0.0f));
+  b.Add("head", "root", Vec3(0, 0, 1500));
+  const Skeleton s = b.Build().value();
+  WorldPose world;
+  ComputeWorldPose(s, s.axes(), {}, -1, Vec3(0.0f), world);
+  EXPECT_NEAR(world.positions[1].x, 0.0f, 1e-6);
+  EXPECT_NEAR(world.positions[1].y, 1.5f, 1e-6);
+  EXPECT_NEAR(world.positions[1].z, 0.0f, 1e-6);
+  // Its own up axis (z) is the display's up (y).
+  const auto basis = DisplayBasis(s.axes());
+  EXPECT_NEAR(basis[2].y, 1.0f, 1e-6);
+}
+
+TEST(ViewModel, FidelityIsTheAngleBetweenBoneDirections) {
+  const Skeleton humanik = Builtin("humanik.skel");
+  const Retarget same = BuildRetarget(humanik, humanik, AutoJointMap(humanik, humanik)).value();
+  const std::vector<MappedBone> bones = MappedBones(humanik, humanik, same.coverage);
+  ASSERT_GE(bones.size(), 10u);
+  std::vector<Quat> pose(humanik.size());
+  for (size_t j = 0; j < humanik.size(); ++j) pose[j] = humanik[j].rest_rotation;
+  WorldPose source, target;
+  ComputeWorldPose(humanik, humanik.axes(), pose, -1, Vec3(0.0f), source);
+  ComputeWorldPose(humanik, humanik.axes(), pose, -1, Vec3(0.0f), target);
+  std::vector<std::optional<float>> degrees = BoneAngles(source, target, bones, humanik.size());
+  size_t measured = 0;
+  for (const auto& d : degrees) {
+    if (!d) continue;
+    ++measured;
+    EXPECT_NEAR(*d, 0.0f, 0.05f);
+  }
+  EXPECT_EQ(measured, bones.size());
+  EXPECT_FALSE(degrees[0].has_value()) << "the hips branch: no one bone";
+
+  // Turn the left forearm 40 degrees about an axis across its bone: its bone alone is 40 degrees off.
+  const int forearm = humanik.Find("LeftForeArm");
+  const int hand = humanik.Find("LeftHand");
+  ASSERT_GE(forearm, 0);
+  const glm::dvec3 along = glm::normalize(glm::dvec3(humanik[static_cast<size_t>(hand)].offset));
+  const glm::dvec3 across = glm::normalize(glm::cross(along, std::abs(along.y) < 0.9 ? glm::dvec3(0, 1, 0) : glm::dvec3(1, 0, 0)));
+  pose[static_cast<size_t>(forearm)] = FromGlm(ToGlmD(pose[static_cast<size_t>(forearm)]) * glm::angleAxis(glm::radians(40.0), across));
+  ComputeWorldPose(humanik, humanik.axes(), pose, -1, Vec3(0.0f), target);
+  degrees = BoneAngles(source, target, bones, humanik.size());
+  ASSERT_TRUE(degrees[static_cast<size_t>(forearm)].has_value());
+  EXPECT_NEAR(*degrees[static_cast<size_t>(forearm)], 40.0f, 0.05f);
+  for (const char* name : {"LeftArm", "RightForeArm", "Spine", "LeftLeg"}) {
+    EXPECT_NEAR(degrees[static_cast<size_t>(humanik.Find(name))].value_or(-1), 0.0f, 0.05f) << name;
+  }
+}
+
+// A real capture retargeted with rest alignment: the target's bones point where the actor's do (every
+// bone that is one bone in both). Without alignment, CMU's rest pose and HumanIK's differ, and it shows.
+TEST(ViewModel, FidelityOfARealRetargetIsSmallAndAWrongRestPoseStandsOut) {
+  Result<BvhFile> capture = LoadBvh(test::Capture("01_01.bvh"));
+  ASSERT_TRUE(capture.ok()) << capture.message();
+  const Skeleton& cmu = capture->skeleton;
+  const Skeleton humanik = Builtin("humanik.skel");
+  RetargetOptions unaligned;
+  unaligned.align_rest_pose = false;
+  float worst_aligned = 0, worst_unaligned = 0;
+  for (const bool align : {true, false}) {
+    const Retarget rig = BuildRetarget(cmu, humanik, AutoJointMap(cmu, humanik), align ? RetargetOptions{} : unaligned).value();
+    const std::vector<MappedBone> bones = MappedBones(cmu, humanik, rig.coverage);
+    ASSERT_GE(bones.size(), 12u);
+    std::vector<Quat> out(humanik.size());
+    WorldPose source, target;
+    for (size_t f = 0; f < capture->motion.frame_count(); f += 50) {
+      Vec3 root(0.0f);
+      ASSERT_TRUE((RetargetJob{&rig.table, capture->motion.Frame(f), capture->motion.root_positions[f], out, &root}.Run()));
+      ComputeWorldPose(cmu, cmu.axes(), capture->motion.Frame(f), 0, capture->motion.root_positions[f], source);
+      ComputeWorldPose(humanik, humanik.axes(), out, rig.table.root.target_joint, root, target);
+      const auto degrees = BoneAngles(source, target, bones, humanik.size());
+      for (const MappedBone& b : bones) {
+        // Where the target bone stands for several source bones (the neck: CMU's Neck and Neck1 onto
+        // HumanIK's one Neck), the shorter chain departs from the actor's as the skipped joint turns.
+        if (cmu[static_cast<size_t>(b.source_child)].parent != b.source_joint) continue;
+        const float d = degrees[static_cast<size_t>(b.target_joint)].value_or(0);
+        (align ? worst_aligned : worst_unaligned) = std::max(align ? worst_aligned : worst_unaligned, d);
+      }
+    }
+  }
+  RecordProperty("worst_aligned_degrees", std::to_string(worst_aligned));
+  RecordProperty("worst_unaligned_degrees", std::to_string(worst_unaligned));
+  EXPECT_LT(worst_aligned, 6.0f);
+  EXPECT_GT(worst_unaligned, 20.0f);
+}
+
+TEST(ViewModel, JsonStringsAreEscaped) {
+  EXPECT_EQ(JsonString("a\"b\\c\n"), "\"a\\\"b\\\\c\\u000a\"");
+  EXPECT_EQ(json::parse(JsonString("joint \"1\"\t")).get<std::string>(), "joint \"1\"\t");
+}
+
+TEST(ViewerAddress, PortAloneIsLoopback) {
+  EXPECT_EQ(ParseViewerAddress("8080").value(), net::Endpoint::LoopbackV4(8080));
+  EXPECT_EQ(ParseViewerAddress("0.0.0.0:9000").value(), net::Endpoint::AnyV4(9000));
+  EXPECT_FALSE(ParseViewerAddress("70000").ok());
+  EXPECT_FALSE(ParseViewerAddress("nowhere:x").ok());
+}
+
+// --- The running viewer ---------------------------------------------------------------------------
+
+// A TCP connection to the viewer, speaking just enough HTTP and WebSocket (RFC 6455) for the tests.
+class Connection {
+ public:
+  explicit Connection(const net::Endpoint& to, int receive_buffer = 0) {
+    fd_ = socket(AF_INET, SOCK_STREAM, 0);
+    if (receive_buffer > 0) setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &receive_buffer, sizeof receive_buffer);
+    timeval timeout{5, 0};
+    setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
+    connected_ = connect(fd_, to.sockaddr_ptr(), to.sockaddr_length()) == 0;
+    host_ = to.ToString();
+  }
+  ~Connection() { close(fd_); }
+  bool connected() const { return connected_; }
+
+  // Sends a request; returns the response's head (status line and headers), leaving the body buffered.
+  std::string Request(const std::string& request) {
+    const std::string full = request + "Host: " + host_ + "\r\n\r\n";
+    if (send(fd_, full.data(), full.size(), MSG_NOSIGNAL) != static_cast<ssize_t>(full.size())) return {};
+    while (buffer_.find("\r\n\r\n") == std::string::npos) {
+      if (!Fill()) return {};
+    }
+    const size_t end = buffer_.find("\r\n\r\n");
+    std::string head = buffer_.substr(0, end);
+    buffer_.erase(0, end + 4);
+    return head;
+  }
+  std::string Get(const std::string& path) { return Request("GET " + path + " HTTP/1.1\r\n"); }
+  std::string Body(size_t length) {
+    while (buffer_.size() < length) {
+      if (!Fill()) break;
+    }
+    std::string body = buffer_.substr(0, length);
+    buffer_.erase(0, std::min(length, buffer_.size()));
+    return body;
+  }
+  bool Upgrade(const std::string& origin = "") {
+    const std::string head = Request(
+        "GET / HTTP/1.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+        "Sec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: animera-viewer\r\n" +
+        (origin.empty() ? std::string() : "Origin: " + origin + "\r\n"));
+    return head.find(" 101 ") != std::string::npos;
+  }
+  // The next text message, parsed; null when the connection ends or times out.
+  json Message() {
+    std::string payload;
+    for (;;) {
+      if (!Need(2)) return nullptr;
+      const auto b0 = static_cast<uint8_t>(buffer_[0]), b1 = static_cast<uint8_t>(buffer_[1]);
+      size_t header = 2, length = b1 & 0x7F;
+      if (length == 126 || length == 127) {
+        const size_t bytes = length == 126 ? 2 : 8;
+        if (!Need(2 + bytes)) return nullptr;
+        length = 0;
+        for (size_t i = 0; i < bytes; ++i) length = length << 8 | static_cast<uint8_t>(buffer_[2 + i]);
+        header += bytes;
+      }
+      if (!Need(header + length)) return nullptr;
+      const std::string data = buffer_.substr(header, length);
+      buffer_.erase(0, header + length);
+      if ((b0 & 0x0F) == 8) return nullptr;  // close
+      payload += data;
+      if (b0 & 0x80) return json::parse(payload);
+    }
+  }
+  json Next(const std::string& type) {
+    for (json m = Message(); !m.is_null(); m = Message()) {
+      if (m["type"] == type) return m;
+    }
+    return nullptr;
+  }
+
+ private:
+  bool Fill() {
+    char chunk[65536];
+    const ssize_t n = recv(fd_, chunk, sizeof chunk, 0);
+    if (n <= 0) return false;
+    buffer_.append(chunk, static_cast<size_t>(n));
+    return true;
+  }
+  bool Need(size_t n) {
+    while (buffer_.size() < n) {
+      if (!Fill()) return false;
+    }
+    return true;
+  }
+  int fd_ = -1;
+  bool connected_ = false;
+  std::string host_, buffer_;
+};
+
+// A server with a pose board, a viewer on it, a source sending one fixed pose at 100 Hz (so frames keep
+// coming and the latest is always that pose) and a HumanIK subscriber.
+struct Running {
+  std::unique_ptr<server::Server> server;
+  std::thread loop;
+  std::unique_ptr<Viewer> viewer;
+  std::atomic<bool> stop{false};
+  std::thread source;
+  Skeleton cmu = Builtin("cmu.bvh");
+  std::vector<Quat> pose = SomePose(cmu.size());
+  Vec3 root{5, 90, -20};
+
+  explicit Running(ViewerOptions options = {}) {
+    server::ServerConfig config = server::DefaultServerConfig();
+    config.ingress = {"127.0.0.1:0"};
+    config.subscribers = {"127.0.0.1:0"};
+    config.stats_interval_ms = 200;
+    server::ServeOptions serve;
+    serve.handle_signals = false;
+    serve.summary = false;
+    serve.pose_board = true;
+    server = std::move(server::Server::Start(std::move(config), serve).value());
+    loop = std::thread([this] { server->Run(); });
+    options.address = net::Endpoint::LoopbackV4(0);
+    const server::Server* s = server.get();
+    Result<std::unique_ptr<Viewer>> v = Viewer::Start(*s->poses(), [s] { return s->LatestStats(); }, options);
+    EXPECT_TRUE(v.ok()) << v.message();
+    if (v) viewer = std::move(*v);
+    source = std::thread([this] {
+      client::Sender sender = std::move(client::Sender::Open(server->ingress()[0], "mocap").value());
+      for (uint64_t n = 0; !stop; ++n) {
+        if (n % 100 == 0) {
+          EXPECT_TRUE(sender.Announce(cmu).ok());
+        }
+        (void)sender.SendFrame(pose, root, net::MonotonicNowNs());  // a refused send is retried by the next
+        std::this_thread::sleep_for(10ms);
+      }
+    });
+  }
+  ~Running() {
+    stop = true;
+    source.join();
+    viewer.reset();
+    server->Stop();
+    loop.join();
+  }
+};
+
+TEST(Viewer, FeedCarriesTheServersPosesStatsAndCoverage) {
+  Running r;
+  ASSERT_TRUE(r.viewer);
+  SubscriptionRequest request;
+  request.stream = "mocap";
+  request.character = "humanik";
+  Result<client::Subscriber> subscriber = client::Subscriber::Subscribe(r.server->subscribers()[0], request);
+  ASSERT_TRUE(subscriber.ok()) << subscriber.message();
+  client::TargetFrame sent;
+  ASSERT_TRUE(subscriber->WaitForFrame(0, 3s, sent));
+
+  Connection page(r.viewer->address());
+  ASSERT_TRUE(page.Upgrade());
+  // The scene that lists the subscription (the first may come before the engine's Tick published it).
+  json scene;
+  for (int i = 0; i < 200 && (scene.is_null() || scene["targets"].empty()); ++i) scene = page.Next("scene");
+  ASSERT_FALSE(scene.is_null());
+  ASSERT_EQ(scene["streams"].size(), 1u);
+  EXPECT_EQ(scene["streams"][0]["name"], "mocap");
+  EXPECT_EQ(scene["streams"][0]["joints"].size(), r.cmu.size());
+  ASSERT_EQ(scene["targets"].size(), 1u);
+  const json& target = scene["targets"][0];
+  EXPECT_EQ(target["character"], "HumanIK");
+  EXPECT_EQ(target["subscriptions"], 1);
+  EXPECT_EQ(target["coverage"]["summary"], subscriber->ack().message);
+  EXPECT_EQ(target["joints"].get<std::vector<std::string>>(), subscriber->ack().target_joints);
+
+  // A frame with both poses: the source as sent, the target as the subscriber received it.
+  json frame;
+  for (int i = 0; i < 200 && (frame.is_null() || frame["targets"].empty() || frame["targets"][0]["writes"] == 0); ++i) frame = page.Next("frame");
+  ASSERT_FALSE(frame.is_null());
+  const json& source = frame["streams"][0];
+  const std::vector<glm::dvec3> want_source = ReferencePositions(r.cmu, r.pose, 0, r.root);
+  ASSERT_EQ(source["p"].size(), 3 * r.cmu.size());
+  for (size_t j = 0; j < r.cmu.size(); ++j) {
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(source["p"][3 * j + static_cast<size_t>(k)].get<double>(), want_source[j][k], 1e-4) << r.cmu[j].name;
+  }
+  ASSERT_TRUE(subscriber->Latest(sent));
+  const Skeleton humanik = Builtin("humanik.skel");
+  const std::vector<glm::dvec3> want_target = ReferencePositions(humanik, sent.rotations, sent.root_joint, sent.root_position);
+  const json& got = frame["targets"][0];
+  ASSERT_EQ(got["p"].size(), 3 * humanik.size());
+  for (size_t j = 0; j < humanik.size(); ++j) {
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(got["p"][3 * j + static_cast<size_t>(k)].get<double>(), want_target[j][k], 1e-4) << humanik[j].name;
+  }
+  ASSERT_EQ(got["fidelity"].size(), humanik.size());
+  size_t measured = 0;
+  for (const json& d : got["fidelity"]) measured += d.is_number();
+  EXPECT_GE(measured, 10u);
+
+  // Frames keep coming, each with a later tick.
+  const json later = page.Next("frame");
+  ASSERT_FALSE(later.is_null());
+  EXPECT_GT(later["tick"].get<uint64_t>(), frame["tick"].get<uint64_t>());
+
+  // A stats message is the server's own snapshot: find the one the server holds now.
+  bool matched = false;
+  for (int i = 0; i < 50 && !matched; ++i) {
+    const json stats = page.Next("stats");
+    ASSERT_FALSE(stats.is_null());
+    const StatsInfo server_stats = r.server->LatestStats();
+    if (stats["uptime_ns"].get<uint64_t>() != server_stats.uptime_ns) continue;
+    matched = true;
+    EXPECT_EQ(stats["frames_in"].get<uint64_t>(), server_stats.frames_in);
+    EXPECT_EQ(stats["frames_out"].get<uint64_t>(), server_stats.frames_out);
+    EXPECT_EQ(stats["subscribers"].get<uint32_t>(), server_stats.subscribers);
+    ASSERT_EQ(stats["latency"].size(), server_stats.latency.size());
+    for (size_t l = 0; l < server_stats.latency.size(); ++l) {
+      EXPECT_EQ(stats["latency"][l]["stage"], server_stats.latency[l].stage);
+      EXPECT_EQ(stats["latency"][l]["p99_ns"].get<uint64_t>(), server_stats.latency[l].p99_ns);
+    }
+    EXPECT_EQ(stats["drops"].size(), server_stats.drops.size());
+  }
+  EXPECT_TRUE(matched) << "no stats message equal to the server's snapshot";
+  EXPECT_EQ(r.viewer->counters().pages, 1u);
+}
+
+TEST(Viewer, ServesThePageAndThreeJsAndNothingElse) {
+  Running r;
+  ASSERT_TRUE(r.viewer);
+  Connection c(r.viewer->address());
+  const std::string head = c.Get("/");
+  EXPECT_NE(head.find(" 200 "), std::string::npos) << head;
+  EXPECT_NE(head.find("text/html"), std::string::npos) << head;
+  const size_t at = head.find("content-length: ");
+  ASSERT_NE(at, std::string::npos) << head;
+  const std::string body = c.Body(std::stoul(head.substr(at + 16)));
+  EXPECT_NE(body.find("/viewer.js"), std::string::npos);
+  Connection three(r.viewer->address());
+  EXPECT_NE(three.Get("/three/build/three.module.js").find(" 200 "), std::string::npos) << "libjs-three under /three/";
+  Connection missing(r.viewer->address());
+  EXPECT_NE(missing.Get("/config").find(" 404 "), std::string::npos);
+}
+
+// Another origin's page in a browser may not read the poses; nor may a host outside the allowlist.
+TEST(Viewer, RefusesForeignOriginsAndAddressesOutsideTheAllowlist) {
+  Running r;
+  ASSERT_TRUE(r.viewer);
+  Connection foreign(r.viewer->address());
+  EXPECT_FALSE(foreign.Upgrade("http://elsewhere.example"));
+  Connection own(r.viewer->address());
+  EXPECT_TRUE(own.Upgrade("http://" + r.viewer->address().ToString()));
+  EXPECT_EQ(r.viewer->counters().refused, 1u);
+
+  ViewerOptions only_elsewhere;
+  only_elsewhere.allow = {net::AddressRange::Parse("10.0.0.0/8").value()};
+  Running limited(only_elsewhere);
+  ASSERT_TRUE(limited.viewer);
+  Connection outside(limited.viewer->address());
+  EXPECT_TRUE(outside.Get("/").empty()) << "closed without an answer";
+  EXPECT_EQ(limited.viewer->counters().refused, 1u);
+}
+
+// A page that stops reading gets nothing queued for it: once its connection is full the viewer skips
+// the frames it cannot take, sends the newest when it reads again, and goes on serving another page.
+TEST(Viewer, APageThatStopsReadingIsSkippedNotQueued) {
+  Running r;
+  ASSERT_TRUE(r.viewer);
+  Connection stalled(r.viewer->address(), 4096);
+  ASSERT_TRUE(stalled.Upgrade());
+  const json first = stalled.Next("frame");
+  ASSERT_FALSE(first.is_null());
+  std::this_thread::sleep_for(3s);  // about 180 frame messages of some 2 KB: far beyond the buffers
+  const uint64_t ticks = r.viewer->counters().ticks;
+  uint64_t received = 0, last = first["tick"].get<uint64_t>();
+  while (last < ticks) {
+    const json m = stalled.Next("frame");
+    ASSERT_FALSE(m.is_null());
+    last = m["tick"].get<uint64_t>();
+    ++received;
+  }
+  EXPECT_LT(received, ticks - first["tick"].get<uint64_t>()) << "every frame was queued for the stalled page";
+  EXPECT_GT(r.viewer->counters().frames_skipped, 0u);
+  Connection live(r.viewer->address());
+  ASSERT_TRUE(live.Upgrade());
+  const json a = live.Next("frame"), b = live.Next("frame");
+  ASSERT_FALSE(a.is_null());
+  ASSERT_FALSE(b.is_null());
+  EXPECT_GT(b["tick"].get<uint64_t>(), a["tick"].get<uint64_t>());
+}
+
+}  // namespace
+}  // namespace animera::viewer
