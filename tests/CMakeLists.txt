@@ -130,6 +130,14 @@ target_link_libraries(server_e2e_test PRIVATE animera_test_loopback animera_clie
 animera_test(viewer_test)
 target_link_libraries(viewer_test PRIVATE animera_viewer animera_client)
 
+# The viewer in a real browser: headless Chromium (tools/setup.sh installs it) loads the page from
+# `animera serve --viewer` fed by `animera play`; skipped only when Chromium is absent. Serial, as the
+# browser's software rendering takes a core; the screenshot lands in the build directory.
+add_test(NAME viewer.browser
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/browser_test.py $<TARGET_FILE:animera>
+          ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${CMAKE_CURRENT_BINARY_DIR}/viewer)
+set_tests_properties(viewer.browser PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 600)
+
 # The server as a process: signals, reloads, the embedded default.
 add_test(NAME cli.serve_signals COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/serve_signals_test.sh $<TARGET_FILE:animera>)
 add_test(NAME cli.serve_vmc_out_survives_reload

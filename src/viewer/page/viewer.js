@@ -378,5 +378,21 @@ function Draw() {
   requestAnimationFrame(Draw);
 }
 
+// For tests: where on the page the highest joint of the first target shown is, and its name.
+window.animeraViewer = {
+  JointOnScreen() {
+    for (const [key, f] of figures) {
+      if (!key.startsWith("t:") || !f.group.visible || !f.p) continue;
+      let best = 0;
+      for (let j = 1; j < f.joints.length; ++j) if (f.p[3 * j + 1] > f.p[3 * best + 1]) best = j;
+      const v = new THREE.Vector3();
+      f.spheres[best].getWorldPosition(v).project(camera);
+      const r = canvas.getBoundingClientRect();
+      return { x: r.left + ((v.x + 1) / 2) * r.width, y: r.top + ((1 - v.y) / 2) * r.height, joint: f.joints[best] };
+    }
+    return null;
+  },
+};
+
 Connect();
 Draw();
