@@ -3,6 +3,7 @@
 
 #include <sys/socket.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <cinttypes>
 #include <cmath>
@@ -19,6 +20,7 @@
 #include "base/text_reader.h"
 #include "svg_plot.h"
 #include "protocols/native/messages.h"
+#include "viewer/viewer.h"
 
 namespace animera::bench {
 namespace {
@@ -71,9 +73,49 @@ std::vector<uint8_t> Bytes(const flatbuffers::FlatBufferBuilder& b) { return {b.
 
 // The path through the server: ours (started here) or a running one, subscribed with the target
 // skeleton inline. One round trip sends a frame and waits for the answer with its sequence.
+// A page of the viewer: a WebSocket connection on its own thread that takes every byte the viewer sends.
+class ViewerPage {
+ public:
+  Status Open(const net::Endpoint& viewer) {
+    fd_ = socket(AF_INET, SOCK_STREAM, 0);
+    if (fd_ < 0 || connect(fd_, viewer.sockaddr_ptr(), viewer.sockaddr_length()) != 0) return MakeError("viewer page: cannot connect");
+    const std::string upgrade = "GET / HTTP/1.1\r\nHost: " + viewer.ToString() +
+                                "\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+                                "Sec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: animera-viewer\r\n\r\n";
+    if (send(fd_, upgrade.data(), upgrade.size(), MSG_NOSIGNAL) != static_cast<ssize_t>(upgrade.size())) return MakeError("viewer page: cannot send");
+    char head[512];
+    const ssize_t n = recv(fd_, head, sizeof head - 1, 0);
+    if (n <= 0 || std::string_view(head, static_cast<size_t>(n)).find(" 101 ") == std::string_view::npos) {
+      return MakeError("viewer page: the viewer refused the WebSocket");
+    }
+    reader_ = std::thread([this] {
+      char buffer[65536];
+      for (;;) {
+        const ssize_t got = recv(fd_, buffer, sizeof buffer, 0);
+        if (got <= 0) return;
+        bytes_.fetch_add(static_cast<uint64_t>(got), std::memory_order_relaxed);
+      }
+    });
+    return Ok{};
+  }
+  ~ViewerPage() {
+    if (fd_ >= 0) shutdown(fd_, SHUT_RDWR);
+    if (reader_.joinable()) reader_.join();
+    if (fd_ >= 0) close(fd_);
+  }
+  uint64_t bytes() const { return bytes_.load(std::memory_order_relaxed); }
+
+ private:
+  int fd_ = -1;
+  std::thread reader_;
+  std::atomic<uint64_t> bytes_{0};
+};
+
 class ServerPath {
  public:
-  Status Start(const LatencyBenchOptions& options, const Skeleton& source, const Skeleton& target) {
+  // `with_viewer`: the server publishes to a pose board, and the web viewer serves it to one page.
+  Status Start(const LatencyBenchOptions& options, const Skeleton& source, const Skeleton& target, bool with_viewer = false) {
+    with_viewer_ = with_viewer;
     vmc_ = options.vmc;
     Result<Client> client = Client::Open(options.busy_poll);
     if (!client) return client.error();
@@ -92,9 +134,20 @@ class ServerPath {
       serve.handle_signals = false;
       serve.summary = false;
       serve.busy_poll = options.busy_poll;
+      serve.pose_board = with_viewer;
       Result<std::unique_ptr<server::Server>> started = server::Server::Start(std::move(config), serve);
       if (!started) return started.error();
       own_ = std::move(*started);
+      if (with_viewer) {
+        viewer::ViewerOptions viewing;
+        viewing.address = net::Endpoint::LoopbackV4(0);
+        const server::Server* s = own_.get();
+        Result<std::unique_ptr<viewer::Viewer>> v = viewer::Viewer::Start(*s->poses(), [s] { return s->LatestStats(); }, viewing);
+        if (!v) return v.error();
+        viewer_ = std::move(*v);
+        page_ = std::make_unique<ViewerPage>();
+        if (Status opened = page_->Open(viewer_->address()); !opened) return opened;
+      }
       ingress_ = own_->ingress()[0];
       subscribers_ = own_->subscribers()[0];
       thread_ = std::thread([this] { own_->Run(); });
@@ -155,6 +208,8 @@ class ServerPath {
   }
 
   void Stop() {
+    page_.reset();
+    viewer_.reset();
     if (own_) {
       own_->Stop();
       thread_.join();
@@ -195,6 +250,15 @@ class ServerPath {
       if (answer->sequence() != sequence_) continue;
       reply_bytes_ = d.size();
       if (report == nullptr) return true;
+      if (with_viewer_) {
+        ++report->with_viewer.sent;
+        report->with_viewer.round_trip.Record(received - sent);
+        if (answer->server_send_time_ns() >= answer->server_receive_time_ns()) {
+          report->with_viewer_stage.Record(answer->server_send_time_ns() - answer->server_receive_time_ns());
+        }
+        KeepAlive(received);
+        return true;
+      }
       ++report->server.sent;
       report->server.round_trip.Record(received - sent);
       if (answer->server_receive_time_ns() >= sent) report->network_in.Record(answer->server_receive_time_ns() - sent);
@@ -211,7 +275,10 @@ class ServerPath {
       KeepAlive(received);
       return true;
     }
-    if (report != nullptr) ++report->server.sent, ++report->server.lost;
+    if (report != nullptr) {
+      PathLatency& path = with_viewer_ ? report->with_viewer : report->server;
+      ++path.sent, ++path.lost;
+    }
     client_.Drain(buffer_.data(), buffer_.size());
     last_send_ = 0;
     return false;
@@ -225,6 +292,15 @@ class ServerPath {
   }
   // A new phase starts a new output-interval series.
   void BreakJitterSeries() { last_send_ = 0; }
+  // With a viewer: what it did while the server ran.
+  void ReportViewer(LatencyReport& report) const {
+    if (!viewer_) return;
+    const viewer::ViewerCounters c = viewer_->counters();
+    report.viewer_ticks = c.ticks;
+    report.viewer_frames_sent = c.frames_sent;
+    report.viewer_frames_skipped = c.frames_skipped;
+    report.page_bytes = page_->bytes();
+  }
 
  private:
   static bool EndsFrame(std::span<const uint8_t> d) {
@@ -234,8 +310,11 @@ class ServerPath {
 
   std::unique_ptr<server::Server> own_;
   std::thread thread_;
+  std::unique_ptr<viewer::Viewer> viewer_;
+  std::unique_ptr<ViewerPage> page_;  // declared after the viewer: closed before it
   net::Endpoint ingress_, subscribers_;
   bool vmc_ = false;
+  bool with_viewer_ = false;
   Client client_;
   flatbuffers::FlatBufferBuilder builder_;
   std::vector<uint8_t> buffer_ = std::vector<uint8_t>(65536);
@@ -310,20 +389,34 @@ Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options) {
   const std::vector<uint8_t> request(server_path.frame().begin(), server_path.frame().end());
   RelayPath relay_path;
 
+  if (options.viewer && (options.busy_poll || options.to || options.vmc)) {
+    return MakeError("--viewer compares two servers of our own in blocking mode with native output");
+  }
+  ServerPath viewer_path;
+  if (options.viewer) {
+    if (Status s = viewer_path.Start(options, source, pair.target, /*with_viewer=*/true); !s) return s.error();
+  }
+
   if (!options.busy_poll) {
-    // Blocking: both paths up at once, frames alternating between them.
+    // Blocking: every path up at once, frames taking turns between them.
     if (Status s = relay_path.Start(relay_mode, report.reply_bytes); !s) return s.error();
     const uint64_t start = MonotonicNowNs() + 10'000'000;
+    const uint64_t paths = options.viewer ? 3 : 2;
     for (uint64_t i = 0; i < warmup + frames; ++i) {
       wait(i, start);
       move(i);
       LatencyReport* counted = i >= warmup ? &report : nullptr;
-      if (i % 2 == 0) {
+      // With three paths the order turns each round, so no path always follows the same one.
+      const uint64_t turn = options.viewer ? (i + i / paths) % paths : i % paths;
+      if (turn == 0) {
         server_path.RoundTrip(pose, counted);
+      } else if (turn == 1 && options.viewer) {
+        viewer_path.RoundTrip(pose, counted);
       } else {
         relay_path.RoundTrip(request, counted);
       }
     }
+    viewer_path.ReportViewer(report);
     return report;
   }
 
@@ -381,10 +474,11 @@ std::string FormatLatencyReport(const LatencyReport& r) {
   char line[512];
   const Quantiles s = Of(r.server.round_trip), w = Of(r.raw.round_trip);
   std::snprintf(line, sizeof line,
-                "latency benchmark: %s, %.0f Hz (alternating server and raw relay), %.1f s, %s mode\n"
+                "latency benchmark: %s, %.0f Hz (%s), %.1f s, %s mode\n"
                 "  datagrams: %zu bytes in, %zu bytes out%s\n",
                 r.options.vmc ? "VMC out (cmu to the unity character, 55 bones)" : (std::to_string(r.options.joints) + " joints").c_str(),
-                r.options.rate_hz, r.options.seconds, r.options.busy_poll ? "busy-poll" : "blocking", r.request_bytes, r.reply_bytes,
+                r.options.rate_hz, r.options.viewer ? "server, server with a viewer and raw relay in turn" : "alternating server and raw relay",
+                r.options.seconds, r.options.busy_poll ? "busy-poll" : "blocking", r.request_bytes, r.reply_bytes,
                 r.options.vmc ? " (the last of the frame's bundles; the round trip ends when it arrives)" : "");
   out += line;
   out += "  round trip (us)        p50      p90      p99    p99.9      max   frames  lost\n";
@@ -397,6 +491,23 @@ std::string FormatLatencyReport(const LatencyReport& r) {
   std::snprintf(line, sizeof line, "  server / raw     %8.3f %8.3f %8.3f %8.3f %8.3f\n", Ratio(s.p50, w.p50), Ratio(s.p90, w.p90),
                 Ratio(s.p99, w.p99), Ratio(s.p999, w.p999), Ratio(s.max, w.max));
   out += line;
+  const Quantiles v = Of(r.with_viewer.round_trip), vs = Of(r.with_viewer_stage), ss = Of(r.server_stage);
+  if (r.options.viewer) {
+    std::snprintf(line, sizeof line, "  server + viewer  %8.2f %8.2f %8.2f %8.2f %8.2f %8" PRIu64 " %5" PRIu64 "\n", Us(v.p50), Us(v.p90),
+                  Us(v.p99), Us(v.p999), Us(v.max), r.with_viewer.sent, r.with_viewer.lost);
+    out += line;
+    std::snprintf(line, sizeof line, "  viewer / none    %8.3f %8.3f %8.3f %8.3f %8.3f   (round trip)\n", Ratio(v.p50, s.p50),
+                  Ratio(v.p90, s.p90), Ratio(v.p99, s.p99), Ratio(v.p999, s.p999), Ratio(v.max, s.max));
+    out += line;
+    std::snprintf(line, sizeof line, "  viewer / none    %8.3f %8.3f %8.3f %8.3f %8.3f   (server stage: %.2f us p50 with, %.2f us without)\n",
+                  Ratio(vs.p50, ss.p50), Ratio(vs.p90, ss.p90), Ratio(vs.p99, ss.p99), Ratio(vs.p999, ss.p999), Ratio(vs.max, ss.max),
+                  Us(vs.p50), Us(ss.p50));
+    out += line;
+    std::snprintf(line, sizeof line, "  viewer: %" PRIu64 " frame messages composed, %" PRIu64 " sent to its page (%" PRIu64
+                  " skipped), %" PRIu64 " bytes read by the page\n",
+                  r.viewer_ticks, r.viewer_frames_sent, r.viewer_frames_skipped, r.page_bytes);
+    out += line;
+  }
   if (r.options.vmc) out += "  server stages: VMC carries no timestamps, so only round trips are timed\n";
   if (!r.options.vmc) out += "  server stages (us)     p50      p90      p99    p99.9      max\n";
   for (const auto& [name, h] : {std::pair{"network in", &r.network_in}, std::pair{"server", &r.server_stage},
@@ -420,6 +531,16 @@ std::string FormatLatencyReport(const LatencyReport& r) {
   out += line;
   out += "\"stages\":{\"network_in\":" + QuantilesJson(Of(r.network_in)) + ",\"server\":" + QuantilesJson(Of(r.server_stage)) +
          ",\"network_out\":" + QuantilesJson(Of(r.network_out)) + "},\"jitter\":" + QuantilesJson(Of(r.jitter)) + ",";
+  if (r.options.viewer) {
+    out += "\"with_viewer\":" + QuantilesJson(v) + ",\"with_viewer_stage\":" + QuantilesJson(vs) + ",";
+    std::snprintf(line, sizeof line,
+                  "\"viewer_ratio\":{\"p50\":%.3f,\"p99\":%.3f,\"stage_p50\":%.3f,\"stage_p99\":%.3f},\"viewer\":{\"ticks\":%" PRIu64
+                  ",\"frames_sent\":%" PRIu64 ",\"frames_skipped\":%" PRIu64 ",\"page_bytes\":%" PRIu64 ",\"frames\":%" PRIu64
+                  ",\"lost\":%" PRIu64 "},",
+                  Ratio(v.p50, s.p50), Ratio(v.p99, s.p99), Ratio(vs.p50, ss.p50), Ratio(vs.p99, ss.p99), r.viewer_ticks,
+                  r.viewer_frames_sent, r.viewer_frames_skipped, r.page_bytes, r.with_viewer.sent, r.with_viewer.lost);
+    out += line;
+  }
   std::snprintf(line, sizeof line, "\"frames\":{\"server\":%" PRIu64 ",\"raw\":%" PRIu64 "},\"lost\":{\"server\":%" PRIu64
                 ",\"raw\":%" PRIu64 "}}\n",
                 r.server.sent, r.raw.sent, r.server.lost, r.raw.lost);

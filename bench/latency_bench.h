@@ -31,6 +31,10 @@ struct LatencyBenchOptions {
   std::optional<net::Endpoint> to;
   std::optional<net::Endpoint> to_subscribers;
   std::string svg_path;          // a plot of both distributions, when set
+  // A second server of ours, with its pose board on and the web viewer serving it to one connected page
+  // that reads every message, in the same run: frames go in turn to the server without a viewer, the
+  // server with one, and the relay. Blocking mode, our own server, native output only.
+  bool viewer = false;
 };
 
 struct PathLatency {
@@ -41,6 +45,9 @@ struct PathLatency {
 struct LatencyReport {
   LatencyBenchOptions options;
   PathLatency server, raw;
+  PathLatency with_viewer;                 // options.viewer: the server with a viewer and a page
+  LatencyHistogram with_viewer_stage;      // its server stage
+  uint64_t viewer_ticks = 0, viewer_frames_sent = 0, viewer_frames_skipped = 0, page_bytes = 0;
   LatencyHistogram network_in, server_stage, network_out;  // the server path's stages
   LatencyHistogram jitter;        // |output interval - input interval| between consecutive server frames
   size_t request_bytes = 0, reply_bytes = 0;

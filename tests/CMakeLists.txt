@@ -39,6 +39,11 @@ add_test(NAME cli.bench_kernel_smoke COMMAND animera bench kernel --joints 20 --
 # figures are not judged here (timing on a shared machine); run alone, as they pin threads to cores.
 add_test(NAME cli.bench_latency_smoke COMMAND animera bench latency --seconds 1 --rate 500)
 add_test(NAME cli.bench_throughput_smoke COMMAND animera bench throughput --quick)
+# With a viewer and its page on a second server: both servers answered and the page was sent frames.
+add_test(NAME cli.bench_latency_viewer_smoke COMMAND animera bench latency --viewer --seconds 1 --rate 300)
+set_tests_properties(cli.bench_latency_viewer_smoke PROPERTIES RUN_SERIAL TRUE
+  PASS_REGULAR_EXPRESSION "\"with_viewer\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+.*\"viewer\":\\{\"ticks\":[1-9][0-9]*,\"frames_sent\":[1-9]"
+  FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 add_test(NAME cli.bench_latency_vmc_smoke COMMAND animera bench latency --vmc --seconds 1 --rate 500)
 set_tests_properties(cli.bench_latency_vmc_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"output\":\"vmc\".*\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+"

@@ -16,7 +16,7 @@ namespace {
 
 constexpr const char* kHelp =
     "usage: animera bench kernel [--joints N] [--isa NAME] [--quick]\n"
-    "       animera bench latency [--joints N] [--rate HZ] [--seconds S] [--busy-poll] [--vmc] [--to HOST:PORT]\n"
+    "       animera bench latency [--joints N] [--rate HZ] [--seconds S] [--busy-poll] [--vmc] [--viewer] [--to HOST:PORT]\n"
     "                             [--to-subscribers HOST:PORT] [--svg FILE]\n"
     "       animera bench throughput [--joints N] [--step-seconds S] [--quick] [--svg FILE]\n"
     "       animera bench throughput --to HOST:PORT [--rate FPS] [--seconds S] [--streams N] [--subscribers M]\n"
@@ -36,6 +36,8 @@ constexpr const char* kHelp =
     "and the output jitter. --busy-poll runs the server's latency mode against a busy-polling relay.\n"
     "--vmc: the server answers in VMC (the cmu skeleton retargeted onto the unity character, sent as\n"
     "OSC bundles to the benchmark as a destination); a round trip ends at the bundle holding Apply.\n"
+    "--viewer: a second server of ours with the web viewer on and a page connected takes every third\n"
+    "frame, so the two servers (viewer and none) are compared in one run.\n"
     "Defaults: 150 joints, 1000 Hz, 5 s.\n"
     "\n"
     "throughput: the highest frame rate one pinned server core sustains with under 0.1% loss, against a\n"
@@ -158,7 +160,7 @@ int RunOverload(const std::vector<std::string>& arguments) {
 
 int RunLatency(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"joints"}, {"rate"}, {"seconds"}, {"busy-poll", false}, {"vmc", false}, {"to"},
-                                            {"to-subscribers"}, {"svg"}, {"help", false}});
+                                            {"to-subscribers"}, {"svg"}, {"viewer", false}, {"help", false}});
   if (!args) return Fail(args.message(), kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -177,6 +179,7 @@ int RunLatency(const std::vector<std::string>& arguments) {
   }
   options.busy_poll = args->Has("busy-poll");
   options.vmc = args->Has("vmc");
+  options.viewer = args->Has("viewer");
   if (options.vmc && (args->Has("to") || args->Has("joints"))) return Fail("--vmc measures our own server with its own skeletons", kExitUsage);
   for (auto [name, target] : {std::pair{"to", &options.to}, std::pair{"to-subscribers", &options.to_subscribers}}) {
     if (const auto text = args->Get(name)) {
