@@ -142,6 +142,11 @@ add_test(NAME viewer.browser
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/browser_test.py $<TARGET_FILE:animera>
           ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${CMAKE_CURRENT_BINARY_DIR}/viewer)
 set_tests_properties(viewer.browser PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 600)
+# `animera view` with no live source: a recording made here, a BVH capture, a character without a clip.
+add_test(NAME viewer.view_files
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/view_files_test.py $<TARGET_FILE:animera>
+          ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${PROJECT_SOURCE_DIR}/src/io/characters/humanik.skel ${CMAKE_CURRENT_BINARY_DIR}/viewer)
+set_tests_properties(viewer.view_files PROPERTIES TIMEOUT 300)
 
 # The server as a process: signals, reloads, the embedded default.
 add_test(NAME cli.serve_signals COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/serve_signals_test.sh $<TARGET_FILE:animera>)
