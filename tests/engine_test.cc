@@ -228,6 +228,33 @@ TEST(Engine, PoseBoardHoldsTheSentPosesAndWhatTheyArePosesOf) {
   EXPECT_GT(board.Scene()->version, scene->version);
 }
 
+// At display rate: of poses 1 ms apart, a board with a 5 ms interval gets one in five, source and target
+// together, and the subscriber still gets every frame.
+TEST(Engine, PoseBoardKeepsOnePosePerIntervalPerStream) {
+  PoseBoard board(5 * kMs);
+  Harness h(DefaultServerConfig(), &board);
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  h.engine.Tick(h.now);
+  std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  for (uint64_t f = 1; f <= 20; ++f) {
+    h.now += kMs;
+    h.Ingress({Frame("mocap", f, pose)});
+  }
+  EXPECT_EQ(Frames(h).size(), 20u);
+  const std::shared_ptr<const ObservedScene> scene = board.Scene();
+  ASSERT_EQ(scene->outputs.size(), 1u);
+  std::vector<Quat> read;
+  Vec3 root(0.0f);
+  uint64_t source_writes = 0, target_writes = 0;
+  ASSERT_TRUE(scene->streams[0].track->Read(read, root, source_writes));
+  ASSERT_TRUE(scene->outputs[0].track->Read(read, root, target_writes));
+  EXPECT_EQ(source_writes, 4u);
+  EXPECT_EQ(target_writes, 4u);
+}
+
 TEST(Engine, FramesEqualTheOfflineRetargetOfTheSameInput) {
   Harness h;
   Result<BvhFile> capture = LoadBvh(test::Capture("01_01.bvh"));

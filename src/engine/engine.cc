@@ -30,6 +30,7 @@ struct Engine::Stream {
   SourcePose pending;
   bool has_pending = false;
   std::shared_ptr<PoseTrack> track;  // with a pose board: the newest pose, for observers
+  uint64_t next_observed_ns = 0;     // poses arriving before this are not written to the board
 };
 
 struct Engine::Output {
@@ -249,7 +250,11 @@ void Engine::OnPose(SourcePose& pose, const Datagram& from) {
 void Engine::Publish(Stream& stream) {
   const SourcePose& pose = stream.pending;
   const FrameStamps stamps{pose.sequence, pose.session, pose.capture_time_ns, pose.send_time_ns, pose.receive_ns};
-  if (stream.track) stream.track->Write(pose.rotations, pose.root_position);
+  const bool observed = stream.track && pose.receive_ns >= stream.next_observed_ns;
+  if (observed) {
+    stream.track->Write(pose.rotations, pose.root_position);
+    stream.next_observed_ns = pose.receive_ns + board_->interval_ns();
+  }
   for (Output* o : stream.outputs) {
     if (o->state != Output::State::kReady || o->recipients.empty()) continue;
     // Every slot of this output waits to be sent (only with publish_every_frame): send what waits first.
@@ -271,7 +276,7 @@ void Engine::Publish(Stream& stream) {
     // and the root out is at most kMaxRootScale * (kMaxJoints + 1) * kMaxCoordinate times a unit ratio
     // (offsets and root positions are bounded by kMaxCoordinate), about 1e15, far inside float.
     o->encoder->Encode(slot, stamps, root);
-    if (o->track) o->track->Write(view.rotations, root);
+    if (observed && o->track) o->track->Write(view.rotations, root);
     ++stats_.kernel_runs;
     sending_.push_back({o, slot});
     for (const Output::Recipient& r : o->recipients) PushFrame(*o, slot, view.datagrams, r.address, r.socket, pose.receive_ns);

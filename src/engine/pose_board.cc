@@ -50,7 +50,7 @@ bool PoseTrack::Read(std::vector<Quat>& rotations, Vec3& root_position, uint64_t
   return false;
 }
 
-PoseBoard::PoseBoard() : scene_(std::make_shared<const ObservedScene>()) {}
+PoseBoard::PoseBoard(uint64_t interval_ns) : interval_ns_(interval_ns), scene_(std::make_shared<const ObservedScene>()) {}
 
 std::shared_ptr<const ObservedScene> PoseBoard::Scene() const {
   std::lock_guard lock(mutex_);

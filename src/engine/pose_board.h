@@ -71,12 +71,17 @@ struct ObservedScene {
 // Where the engine publishes what it serves for observers. Thread-safe.
 class PoseBoard {
  public:
-  PoseBoard();
+  // `interval_ns`: of a stream's poses arriving closer together than this, the engine writes only the
+  // first of each interval (with its outputs' poses), so observers that look at display rate cost the
+  // frame path next to nothing however fast a source sends; 0: every pose.
+  explicit PoseBoard(uint64_t interval_ns = 0);
+  uint64_t interval_ns() const { return interval_ns_; }
   std::shared_ptr<const ObservedScene> Scene() const;
   // The engine, on its control path: `scene.version` is set here.
   void Publish(ObservedScene scene);
 
  private:
+  uint64_t interval_ns_;
   mutable std::mutex mutex_;  // guards scene_ only, held for a pointer copy
   std::shared_ptr<const ObservedScene> scene_;
 };

@@ -445,7 +445,7 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
           req->loop->Send();
         });
   };
-  if (options.pose_board) l->board = std::make_unique<engine::PoseBoard>();
+  if (options.pose_board) l->board = std::make_unique<engine::PoseBoard>(options.pose_board_interval_ns);
   l->engine = std::make_unique<Engine>(std::move(static_cast<engine::EngineConfig&>(config)), queue, Now(), l->board.get());
   l->engine->SetFlush([l] { l->Send(); });
   l->last_stats_ns = Now();  // the first stats snapshot comes one interval in

@@ -33,8 +33,10 @@ struct ServeOptions {
   // is destroyed SIGINT and SIGTERM are ignored: the process is ending and its summary is written.
   bool handle_signals = true;
   bool busy_poll = false;            // spin on the sockets instead of sleeping: a core for microseconds
-  // Publish every pose to a pose board (engine/pose_board.h) for observers on other threads (the viewer).
+  // Publish poses to a pose board (engine/pose_board.h) for observers on other threads (the viewer): at
+  // most one per stream every pose_board_interval_ns (120 Hz, twice the viewer's rate, by default).
   bool pose_board = false;
+  uint64_t pose_board_interval_ns = 1'000'000'000 / 120;
   FILE* log = stderr;                // messages (reloads, bind warnings)
   // Applied to every configuration SIGHUP reloads, so what the command line added (`--vmc-out`, ...)
   // outlives a reload. Runs on a worker thread; a failure keeps the running configuration.
