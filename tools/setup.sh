@@ -5,6 +5,9 @@
 # avatar), python3-liblo (an OSC implementation we did not write, which the VMC tests check ours against).
 # For the fuzz build (tools/dev.sh fuzz): clang and its runtimes with libFuzzer (libclang-rt-14-dev on
 # Debian 12, whose clang is 14).
+# The web viewer: libwebsockets-dev (its HTTP and WebSocket server), libjs-three (three.js, served to the
+# page from the package); for its tests, chromium (the headless browser the page is tested in) and
+# nlohmann-json3-dev (reads the viewer's JSON feed in the C++ test).
 # Safe to run again: it installs only what is missing, and does nothing when everything is there.
 set -euo pipefail
 
@@ -16,6 +19,7 @@ packages=(
   assimp-testmodels castle-game-engine-doc
   python3-liblo
   clang libclang-rt-14-dev
+  libwebsockets-dev libjs-three chromium nlohmann-json3-dev
 )
 
 missing=()

@@ -107,7 +107,7 @@ class Figure {
   }
 }
 
-// Green within 5 degrees, through yellow at 20, red from 45; grey where no bone is measured.
+// Green within 5 degrees, through yellow at 25, red from 45; grey where no bone is measured.
 function FidelityColour(degrees) {
   if (degrees === null || degrees === undefined) return 0x8a8f99;
   const t = Math.min(Math.max((degrees - 5) / 40, 0), 1);
