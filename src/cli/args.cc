@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "cli/args.h"
 
+#include <algorithm>
+
 #include "base/text_reader.h"
 
 namespace animera::cli {
@@ -53,6 +55,17 @@ Result<Args> ParseArgs(const std::vector<std::string>& arguments, const std::vec
     args.values[name] = value;
   }
   return args;
+}
+
+std::vector<std::string> SplitCommas(const std::string& text) {
+  std::vector<std::string> out;
+  size_t start = 0;
+  while (start <= text.size()) {
+    const size_t end = std::min(text.find(',', start), text.size());
+    if (end > start) out.push_back(text.substr(start, end - start));
+    start = end + 1;
+  }
+  return out;
 }
 
 }  // namespace animera::cli

@@ -33,6 +33,9 @@ struct Args {
 
 Result<Args> ParseArgs(const std::vector<std::string>& arguments, const std::vector<OptionSpec>& spec);
 
+// "a,b,,c" -> {"a", "b", "c"}: a comma-separated option value, empty items dropped.
+std::vector<std::string> SplitCommas(const std::string& text);
+
 // Exit codes shared by every command (documented in README.md).
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailure = 1;  // the command ran and failed: bad file, bad map...

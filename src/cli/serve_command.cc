@@ -41,8 +41,6 @@ constexpr const char* kHelp =
     "  --quiet              no startup report and no summary\n"
     "  --busy-poll          latency mode: spin on the sockets instead of sleeping (takes a whole core)\n";
 
-std::vector<std::string> SplitCommas(const std::string& text);
-
 // --vmc-out, --vmc-character, --vmc-stream and --vmc-in, onto the configuration.
 Status AddVmc(const Args& args, server::ServerConfig& config) {
   if ((args.Has("vmc-character") || args.Has("vmc-stream")) && !args.Has("vmc-out")) {
@@ -70,17 +68,6 @@ Status AddVmc(const Args& args, server::ServerConfig& config) {
     }
   }
   return Ok{};
-}
-
-std::vector<std::string> SplitCommas(const std::string& text) {
-  std::vector<std::string> out;
-  size_t start = 0;
-  while (start <= text.size()) {
-    const size_t end = std::min(text.find(',', start), text.size());
-    if (end > start) out.push_back(text.substr(start, end - start));
-    start = end + 1;
-  }
-  return out;
 }
 
 }  // namespace

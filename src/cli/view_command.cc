@@ -42,17 +42,6 @@ bool IsRecording(const std::string& path) {
   return in && std::equal(std::begin(magic), std::end(magic), std::begin(tools::kRecordingMagic));
 }
 
-std::vector<std::string> SplitList(const std::string& text) {
-  std::vector<std::string> out;
-  size_t start = 0;
-  while (start <= text.size()) {
-    const size_t end = std::min(text.find(',', start), text.size());
-    if (end > start) out.push_back(text.substr(start, end - start));
-    start = end + 1;
-  }
-  return out;
-}
-
 // A skeleton without a clip is shown in its rest pose: one frame of its rest rotations.
 Motion RestPoseMotion(const Skeleton& skeleton) {
   Motion m;
@@ -100,7 +89,7 @@ int RunView(const std::vector<std::string>& arguments) {
   server::ServerConfig config = server::DefaultServerConfig();
   config.ingress = {"127.0.0.1:0"};
   config.subscribers = {"127.0.0.1:0"};
-  for (const std::string& name : SplitList(args->Get("targets").value_or("humanik"))) {
+  for (const std::string& name : SplitCommas(args->Get("targets").value_or("humanik"))) {
     if (config.characters.count(name) == 0) {
       Result<CharacterFile> target = LoadCharacter(name, SkeletonOnly());
       if (!target) return Fail("--targets: " + target.message(), kExitFailure);
