@@ -172,7 +172,7 @@ def main():
 
         profile = tempfile.mkdtemp(prefix="animera-chromium-")
         browser = subprocess.Popen([chromium, "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
-                                    "--enable-unsafe-swiftshader", "--no-first-run", "--window-size=1280,1000",
+                                    "--enable-unsafe-swiftshader", "--no-first-run", "--window-size=1280,1400",
                                     f"--user-data-dir={profile}", "--remote-debugging-port=0", "about:blank"],
                                    stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         processes.append(browser)
@@ -240,11 +240,41 @@ def main():
         with open(path, "wb") as f:
             f.write(base64.b64decode(shot["data"]))
         # Counted on a half-size copy: pure-Python PNG decoding is slow.
-        small = page.call("Page.captureScreenshot", format="png", clip={"x": 0, "y": 0, "width": 1280, "height": 900, "scale": 0.5})
+        small = page.call("Page.captureScreenshot", format="png", clip={"x": 0, "y": 0, "width": 1280, "height": 1200, "scale": 0.5})
         differing, width, height = png_pixels_differing(base64.b64decode(small["data"]))
         print(f"screenshot {path}: {width}x{height}, {differing} pixels differ from the background")
         if differing < 0.02 * width * height:
             fail("the screenshot is nearly blank")
+
+        # Overlaid, every figure stands at the origin; side by side, each has its own place. Joint axes
+        # show on every figure shown.
+        def choose(element, value):
+            page.evaluate(f"""(() => {{ const e = document.getElementById("{element}");
+              if (e.type === "checkbox") e.checked = {str(value).lower()}; else e.value = "{value}";
+              e.dispatchEvent(new Event("change")); return true; }})()""")
+
+        def canvas_status():
+            return page.evaluate('Object.assign({}, document.getElementById("canvas-status").dataset)')
+        side = canvas_status()["offsets"].split(",")
+        if len(side) != 3 or len(set(side)) != 3:
+            fail(f"side by side, the figures stand at {side}")
+        choose("layout-select", "overlay")
+        overlaid = canvas_status()["offsets"].split(",")
+        if [float(x) for x in overlaid] != [0.0, 0.0, 0.0]:
+            fail(f"overlaid, the figures stand at {overlaid}")
+        choose("axes-toggle", True)
+        wait_for("joint axes on all three figures", lambda: canvas_status().get("axisFigures") == "3", timeout=15)
+        choose("layout-select", "side")
+        print("layout and axes: side by side at", side, "overlaid at", overlaid, "axes on 3 figures")
+
+        # Picking one target shows the source and that target, and its coverage.
+        humanik = page.evaluate('document.querySelector("#target-list li[data-character=HumanIK]").dataset.id')
+        choose("target-select", humanik)
+        shown = canvas_status()["offsets"].split(",")
+        coverage = page.evaluate('document.getElementById("coverage-summary").textContent')
+        if len(shown) != 2 or not coverage.startswith("HumanIK:"):
+            fail(f"with HumanIK picked: figures at {shown}, coverage '{coverage}'")
+        print("picked HumanIK:", coverage)
 
         # Stop the server: what the page showed never exceeds what its summary counts.
         serve.send_signal(2)

@@ -93,7 +93,7 @@ class Figure {
       for (let j = 0; j < n; ++j) {
         rotation.set(q[4 * j], q[4 * j + 1], q[4 * j + 2], q[4 * j + 3]);
         for (let a = 0; a < 3; ++a) {
-          v.copy(this.basis[a]).applyQuaternion(rotation).multiplyScalar(0.07);
+          v.copy(this.basis[a]).applyQuaternion(rotation).multiplyScalar(0.07 / this.group.scale.x);  // 7 cm on screen
           const o = j * 18 + a * 6;
           this.axisPositions.set([p[3 * j], p[3 * j + 1], p[3 * j + 2], p[3 * j] + v.x, p[3 * j + 1] + v.y, p[3 * j + 2] + v.z], o);
         }
@@ -195,6 +195,7 @@ function Layout() {
   SelectedTargets().forEach((t) => shown.add("t:" + t.id));
   const overlay = $("layout-select").value === "overlay";
   const oneHeight = $("height-toggle").checked;
+  const offsets = [];
   let slot = 0;
   for (const [key, f] of figures) {
     f.group.visible = shown.has(key);
@@ -203,8 +204,23 @@ function Layout() {
     const scale = oneHeight && f.height > 0.01 ? 1.7 / f.height : 1;
     f.group.scale.setScalar(scale);
     f.spheres.forEach((m) => m.scale.setScalar(1 / scale));  // joints keep their size on screen
+    offsets.push(f.group.position.x);
     ++slot;
   }
+  $("canvas-status").dataset.offsets = offsets.join(",");
+  FrameAll(slot);
+}
+
+// Backs the camera off (keeping its direction) until `slots` figures side by side fit the view's width.
+let framedSlots = 0;
+function FrameAll(slots) {
+  framedSlots = slots;
+  const halfWidth = (Math.max(slots, 1) - 1) * kSpacing / 2 + 1.0;
+  const tanHalf = Math.tan((camera.fov * Math.PI) / 360);
+  const distance = Math.max(3.5, halfWidth / (tanHalf * camera.aspect), 1.3 / tanHalf);
+  const direction = camera.position.clone().sub(controls.target).normalize();
+  camera.position.copy(controls.target).addScaledVector(direction, distance);
+  controls.update();
 }
 
 // Keeps the visible figures' roots in the middle of the view as a capture walks about.
@@ -239,6 +255,9 @@ function OnFrame(message) {
     f.update(t.p, t.q, showAxes);
     f.colourJoints(t.fidelity);
   }
+  let withAxes = 0;
+  for (const f of figures.values()) withAxes += f.group.visible && f.axes.visible ? 1 : 0;
+  $("canvas-status").dataset.axisFigures = withAxes;
   const stream = SelectedStream();
   const writes = stream ? (message.streams.find((s) => s.name === stream.name) || { writes: 0 }).writes : 0;
   const counter = $("frame-counter");
@@ -371,6 +390,7 @@ function Draw() {
     renderer.setSize(w, h, false);
     camera.aspect = w / Math.max(h, 1);
     camera.updateProjectionMatrix();
+    FrameAll(framedSlots);
   }
   Follow();
   renderer.render(scene3, camera);
