@@ -194,6 +194,7 @@ class Connection {
   }
   ~Connection() { close(fd_); }
   bool connected() const { return connected_; }
+  void SetHost(std::string host) { host_ = std::move(host); }
 
   // Sends a request; returns the response's head (status line and headers), leaving the body buffered.
   std::string Request(const std::string& request) {
@@ -413,15 +414,24 @@ TEST(Viewer, ServesThePageAndThreeJsAndNothingElse) {
   EXPECT_NE(missing.Get("/config").find(" 404 "), std::string::npos);
 }
 
-// Another origin's page in a browser may not read the poses; nor may a host outside the allowlist.
+// Another origin's page in a browser may not read the poses, nor one reached through a rebound DNS name,
+// nor a host outside the allowlist.
 TEST(Viewer, RefusesForeignOriginsAndAddressesOutsideTheAllowlist) {
   Running r;
   ASSERT_TRUE(r.viewer);
   Connection foreign(r.viewer->address());
   EXPECT_FALSE(foreign.Upgrade("http://elsewhere.example"));
+  // A name rebound to 127.0.0.1 makes the Origin match the Host: the name itself gives it away.
+  Connection rebound(r.viewer->address());
+  const std::string name = "rebound.example:" + std::to_string(r.viewer->address().port());
+  rebound.SetHost(name);
+  EXPECT_FALSE(rebound.Upgrade("http://" + name));
   Connection own(r.viewer->address());
   EXPECT_TRUE(own.Upgrade("http://" + r.viewer->address().ToString()));
-  EXPECT_EQ(r.viewer->counters().refused, 1u);
+  Connection local(r.viewer->address());
+  local.SetHost("localhost:" + std::to_string(r.viewer->address().port()));
+  EXPECT_TRUE(local.Upgrade("http://localhost:" + std::to_string(r.viewer->address().port())));
+  EXPECT_EQ(r.viewer->counters().refused, 2u);
 
   ViewerOptions only_elsewhere;
   only_elsewhere.allow = {net::AddressRange::Parse("10.0.0.0/8").value()};

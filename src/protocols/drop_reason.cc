@@ -56,5 +56,11 @@ std::string_view DropReasonName(DropReason reason) { return kTexts[static_cast<s
 std::string_view DropReasonDescription(DropReason reason) {
   return kTexts[static_cast<size_t>(reason)].description;
 }
+std::string_view DropReasonDescription(std::string_view name) {
+  for (const auto& text : kTexts) {
+    if (text.name == name) return text.description;
+  }
+  return {};
+}
 
 }  // namespace animera

@@ -59,6 +59,8 @@ enum class DropReason : uint8_t {
 
 std::string_view DropReasonName(DropReason reason);         // short, for the stats line: "nan"
 std::string_view DropReasonDescription(DropReason reason);  // a sentence for people
+// The sentence for a reason given by its short name (as stats carry them); empty for an unknown name.
+std::string_view DropReasonDescription(std::string_view name);
 
 using DropCounts = std::array<uint64_t, static_cast<size_t>(DropReason::kCount)>;
 

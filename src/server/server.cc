@@ -613,12 +613,8 @@ std::string FormatSummary(const StatsInfo& s) {
   } else {
     out += "drops:\n";
     for (const auto& [reason, count] : s.drops) {
-      std::string description(reason);
-      for (size_t r = 0; r < static_cast<size_t>(DropReason::kCount); ++r) {
-        if (DropReasonName(static_cast<DropReason>(r)) == reason) {
-          description = DropReasonDescription(static_cast<DropReason>(r));
-        }
-      }
+      std::string description(DropReasonDescription(std::string_view(reason)));
+      if (description.empty()) description = reason;
       std::snprintf(line, sizeof line, "  %-12s %10" PRIu64 "  %s\n", reason.c_str(), count, description.c_str());
       out += line;
     }

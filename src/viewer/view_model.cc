@@ -265,11 +265,8 @@ std::string StatsMessage(const StatsInfo& now, const StatsInfo& before, double s
   });
   out += ",\"drops\":";
   List(out, now.drops, [&](const std::pair<std::string, uint64_t>& d) {
-    std::string description;
-    for (size_t r = 0; r < static_cast<size_t>(DropReason::kCount); ++r) {
-      if (DropReasonName(static_cast<DropReason>(r)) == d.first) description = DropReasonDescription(static_cast<DropReason>(r));
-    }
-    out += "{\"reason\":" + JsonString(d.first) + ",\"count\":" + std::to_string(d.second) + ",\"description\":" + JsonString(description) + "}";
+    out += "{\"reason\":" + JsonString(d.first) + ",\"count\":" + std::to_string(d.second) +
+           ",\"description\":" + JsonString(DropReasonDescription(std::string_view(d.first))) + "}";
   });
   out += ",\"streams\":";
   List(out, now.streams, [&](const StreamInfo& s) {

@@ -70,6 +70,18 @@ std::string Header(lws* wsi, lws_token_indexes token) {
   return value;
 }
 
+// A Host header naming this machine: "localhost", 127.x.y.z or [::1], with or without a port. A page
+// reached under any other name on a loopback viewer came through a DNS name rebound to 127.0.0.1.
+bool IsLoopbackHost(std::string_view host) {
+  std::string_view name = host;
+  if (name.starts_with('[')) {
+    name = name.substr(1, name.find(']') == std::string_view::npos ? name.size() : name.find(']') - 1);
+  } else if (const size_t colon = name.rfind(':'); colon != std::string_view::npos) {
+    name = name.substr(0, colon);
+  }
+  return name == "localhost" || name.starts_with("127.") || name == "::1";
+}
+
 const char* MimeType(std::string_view name) {
   if (name.ends_with(".html")) return "text/html; charset=utf-8";
   if (name.ends_with(".js")) return "text/javascript; charset=utf-8";
@@ -277,11 +289,14 @@ int PageCallback(lws* wsi, lws_callback_reasons reason, void* user, void* in, si
   auto* page = static_cast<Page*>(user);
   switch (reason) {
     case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION: {
-      // A browser names the page that opens a WebSocket; only our own page (same host and port) may.
+      // A browser names the page that opens a WebSocket; only our own page (same host and port) may,
+      // and on loopback only under a loopback name.
+      Viewer::State& state = StateOf(wsi);
       const std::string origin = Header(wsi, WSI_TOKEN_ORIGIN);
       const std::string host = Header(wsi, WSI_TOKEN_HOST);
-      if (origin.empty() || origin == "http://" + host) return 0;
-      StateOf(wsi).refused.fetch_add(1, std::memory_order_relaxed);
+      const bool same_origin = origin.empty() || origin == "http://" + host;
+      if (same_origin && (!state.bound.is_loopback() || IsLoopbackHost(host))) return 0;
+      state.refused.fetch_add(1, std::memory_order_relaxed);
       return 1;
     }
     case LWS_CALLBACK_ESTABLISHED:
