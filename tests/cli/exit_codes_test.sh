@@ -13,7 +13,7 @@ expect() {
     failures=$((failures + 1))
   fi
 }
-for command in serve play record replay retarget inspect dump demo bench "bench kernel" "bench latency" "bench throughput"; do
+for command in serve play record replay retarget inspect dump demo view bench "bench kernel" "bench latency" "bench throughput"; do
   # shellcheck disable=SC2086  # "bench kernel" is two words
   expect 2 $command --no-such-option
 done
@@ -28,5 +28,12 @@ expect 2 retarget a b c d
 expect 2 inspect
 expect 1 inspect /no/such/file.bvh
 expect 1 serve --config /no/such/file.conf
+expect 2 serve --viewer 70000
+expect 2 serve --viewer nowhere:x
+expect 2 view
+expect 2 view a.bvh b.bvh
+expect 2 view x.bvh --speed 0
+expect 1 view /no/such/file.bvh
+expect 1 view /no/such/file.bvh --viewer 0
 [ "$failures" = 0 ] && echo "every exit code as documented"
 exit "$failures"

@@ -9,6 +9,7 @@ usage: browser_test.py ANIMERA CAPTURE OUT_DIR; exit 77 (skipped) only when Chro
 """
 import base64
 import json
+import math
 import os
 import re
 import shutil
@@ -266,6 +267,24 @@ def main():
         wait_for("joint axes on all three figures", lambda: canvas_status().get("axisFigures") == "3", timeout=15)
         choose("layout-select", "side")
         print("layout and axes: side by side at", side, "overlaid at", overlaid, "axes on 3 figures")
+
+        # The mouse orbits (left drag) and zooms (wheel).
+        view = page.evaluate("window.animeraViewer.Camera()")
+        x, y = point["x"], point["y"]
+        page.call("Input.dispatchMouseEvent", type="mousePressed", x=x, y=y, button="left", buttons=1, clickCount=1)
+        for step in range(1, 11):
+            page.call("Input.dispatchMouseEvent", type="mouseMoved", x=x + 20 * step, y=y, button="left", buttons=1)
+        page.call("Input.dispatchMouseEvent", type="mouseReleased", x=x + 200, y=y, button="left", buttons=0, clickCount=1)
+        turned = page.evaluate("window.animeraViewer.Camera()")
+        cosine = sum(a * b for a, b in zip(view["direction"], turned["direction"]))
+        if cosine > 0.99:
+            fail(f"dragging did not orbit: {view} then {turned}")
+        for _ in range(3):  # each wheel step dollies by 1/0.95 (OrbitControls)
+            page.call("Input.dispatchMouseEvent", type="mouseWheel", x=x, y=y, deltaX=0, deltaY=300)
+        zoomed = wait_for("the wheel to zoom", lambda: (lambda c: c if c["distance"] > turned["distance"] * 1.1 else None)(
+            page.evaluate("window.animeraViewer.Camera()")), timeout=15)
+        print(f"orbit: turned {math.degrees(math.acos(max(-1.0, min(1.0, cosine)))):.0f} degrees; "
+              f"zoom: {turned['distance']:.2f} m -> {zoomed['distance']:.2f} m")
 
         # Picking one target shows the source and that target, and its coverage.
         humanik = page.evaluate('document.querySelector("#target-list li[data-character=HumanIK]").dataset.id')

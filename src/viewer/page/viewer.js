@@ -412,6 +412,12 @@ window.animeraViewer = {
     }
     return null;
   },
+  // The camera's distance from what it orbits, and the direction it looks from.
+  Camera() {
+    const offset = camera.position.clone().sub(controls.target);
+    const d = offset.length();
+    return { distance: d, direction: [offset.x / d, offset.y / d, offset.z / d] };
+  },
 };
 
 Connect();
