@@ -160,6 +160,15 @@ add_test(NAME cli.serve_warns_when_open_to_the_network
   COMMAND animera serve --duration 0.2 --ingress 0.0.0.0:0 --subscribers 127.0.0.1:0 --no-display --quiet)
 set_tests_properties(cli.serve_warns_when_open_to_the_network PROPERTIES
   PASS_REGULAR_EXPRESSION "warning: ingress 0\\.0\\.0\\.0:[0-9]+ is reachable beyond this machine.*allow sources")
+# The viewer beyond loopback with no allowlist: the same warning; on loopback, none.
+add_test(NAME cli.serve_viewer_warns_when_open_to_the_network
+  COMMAND animera serve --duration 0.3 --ingress 127.0.0.1:0 --subscribers 127.0.0.1:0 --viewer 0.0.0.0:0 --no-display --quiet)
+set_tests_properties(cli.serve_viewer_warns_when_open_to_the_network PROPERTIES
+  PASS_REGULAR_EXPRESSION "warning: viewer 0\\.0\\.0\\.0:[0-9]+ is reachable beyond this machine.*allow subscribers")
+add_test(NAME cli.serve_viewer_on_loopback_is_quiet
+  COMMAND animera serve --duration 0.3 --ingress 127.0.0.1:0 --subscribers 127.0.0.1:0 --viewer 127.0.0.1:0 --no-display)
+set_tests_properties(cli.serve_viewer_on_loopback_is_quiet PROPERTIES
+  PASS_REGULAR_EXPRESSION "viewer http://127\\.0\\.0\\.1:[0-9]+/" FAIL_REGULAR_EXPRESSION "reachable beyond")
 add_test(NAME cli.serve_rejects_bad_config COMMAND animera serve --config ${CMAKE_CURRENT_SOURCE_DIR}/data/formats/humanoid.skel)
 set_tests_properties(cli.serve_rejects_bad_config PROPERTIES WILL_FAIL TRUE)
 
