@@ -18,6 +18,7 @@ import struct
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import urllib.request
 import zlib
@@ -100,6 +101,7 @@ PAGE_STATE = """(() => {
     nonblank: Number(document.getElementById("canvas-status").dataset.nonblank),
     fidelity: q("#fidelity-list li").map((li) => [li.dataset.joint, Number(li.dataset.degrees)]),
     coverage: document.getElementById("coverage-summary").textContent,
+    mapped: q("#coverage-mapped li").length,
     tip: document.getElementById("tip").hidden ? "" : document.getElementById("tip").textContent,
   };
 })()"""
@@ -155,6 +157,7 @@ def main():
         return 77
     os.makedirs(out_dir, exist_ok=True)
     processes = []
+    profile = None
     try:
         vmc_sink = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         vmc_sink.bind(("127.0.0.1", 0))
@@ -185,6 +188,8 @@ def main():
             m = re.search(r"DevTools listening on ws://127\.0\.0\.1:(\d+)/", line)
             if m:
                 devtools_port = int(m.group(1))
+        # Chromium goes on logging (software GL's warnings): read it all, or a full pipe would stall it.
+        threading.Thread(target=lambda: [None for _ in browser.stderr], daemon=True).start()
         page = DevTools(devtools_port)
         page.call("Page.enable")
         page.call("Page.navigate", url=f"http://127.0.0.1:{viewer_port}/")
@@ -199,8 +204,8 @@ def main():
             fail("targets listed: " + targets)
         if "server" not in state["latency_stages"]:
             fail(f"latency stages shown: {state['latency_stages']}")
-        if "mapped" not in state["coverage"]:
-            fail("coverage shown: " + state["coverage"])
+        if "mapped" not in state["coverage"] or state["mapped"] < 10:
+            fail(f"coverage shown: {state['coverage']}, {state['mapped']} mapped pairs listed")
         if len(state["fidelity"]) < 8:
             fail(f"fidelity list: {state['fidelity']}")
         degrees = [d for _, d in state["fidelity"]]
@@ -309,6 +314,8 @@ def main():
             if p.poll() is None:
                 p.kill()
                 p.wait()
+        if profile:
+            shutil.rmtree(profile, ignore_errors=True)
 
 
 if __name__ == "__main__":

@@ -179,10 +179,12 @@ function RefreshTargets() {
 function ShowCoverage() {
   const t = SelectedTargets()[0];
   Text($("coverage-summary"), t ? `${t.character}: ${t.coverage.summary} (map: ${t.coverage.map})` : "no target");
-  const unmapped = $("coverage-unmapped"), chains = $("coverage-chains");
+  const mapped = $("coverage-mapped"), unmapped = $("coverage-unmapped"), chains = $("coverage-chains");
+  mapped.textContent = "";
   unmapped.textContent = "";
   chains.textContent = "";
   if (!t) return;
+  for (const [target, source] of t.coverage.mapped) Item(mapped, `${target} ← ${source}`, { joint: target, source });
   for (const j of t.coverage.unmapped) Item(unmapped, j, { joint: j });
   for (const [target, sources] of t.coverage.chains) Item(chains, `${target} ← ${sources.join(" · ")}`, { joint: target });
 }
