@@ -141,8 +141,7 @@ class ServerPath {
       if (with_viewer) {
         viewer::ViewerOptions viewing;
         viewing.address = net::Endpoint::LoopbackV4(0);
-        const server::Server* s = own_.get();
-        Result<std::unique_ptr<viewer::Viewer>> v = viewer::Viewer::Start(*s->poses(), [s] { return s->LatestStats(); }, viewing);
+        Result<std::unique_ptr<viewer::Viewer>> v = viewer::Viewer::Of(*own_, viewing);
         if (!v) return v.error();
         viewer_ = std::move(*v);
         page_ = std::make_unique<ViewerPage>();

@@ -296,8 +296,7 @@ struct Running {
     server = std::move(server::Server::Start(std::move(config), serve).value());
     loop = std::thread([this] { server->Run(); });
     options.address = net::Endpoint::LoopbackV4(0);
-    const server::Server* s = server.get();
-    Result<std::unique_ptr<Viewer>> v = Viewer::Start(*s->poses(), [s] { return s->LatestStats(); }, options);
+    Result<std::unique_ptr<Viewer>> v = Viewer::Of(*server, options);
     EXPECT_TRUE(v.ok()) << v.message();
     if (v) viewer = std::move(*v);
     source = std::thread([this] {

@@ -92,14 +92,9 @@ int RunDemo(const std::vector<std::string>& arguments) {
   if (!server) return Fail(server.message(), kExitFailure);
   Result<std::unique_ptr<viewer::Viewer>> view = std::unique_ptr<viewer::Viewer>();
   if (viewer_address) {
-    const server::Server* s = server->get();
     viewer::ViewerOptions viewing;
     viewing.address = *viewer_address;
-    view = viewer::Viewer::Start(*s->poses(), [s] { return s->LatestStats(); }, viewing);
-    if (!view && !args->Has("viewer")) {  // the default port is taken (another demo): any free one
-      viewing.address = viewer_address->WithPort(0);
-      view = viewer::Viewer::Start(*s->poses(), [s] { return s->LatestStats(); }, viewing);
-    }
+    view = viewer::Viewer::Of(**server, viewing, /*or_any_port=*/!args->Has("viewer"));
     if (!view) return Fail(view.message(), kExitFailure);
     std::printf("demo: the viewer is at %s\n", (*view)->Url().c_str());
   }

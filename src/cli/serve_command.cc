@@ -130,8 +130,7 @@ int RunServe(const std::vector<std::string>& arguments) {
   if (!server) return Fail(server.message(), kExitFailure);
   Result<std::unique_ptr<viewer::Viewer>> view = std::unique_ptr<viewer::Viewer>();
   if (viewing) {
-    const server::Server* s = server->get();
-    view = viewer::Viewer::Start(*s->poses(), [s] { return s->LatestStats(); }, *viewing);
+    view = viewer::Viewer::Of(**server, *viewing);
     if (!view) return Fail(view.message(), kExitFailure);
   }
   if (!quiet) {

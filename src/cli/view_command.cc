@@ -29,7 +29,8 @@ constexpr const char* kHelp =
     "FBX): its clip, or its rest pose when it has none. Prints the viewer's address; runs until SIGINT.\n"
     "\n"
     "  --targets NAMES      comma-separated characters, files or built-in names (default: humanik)\n"
-    "  --viewer [HOST:]PORT where the viewer listens (default 127.0.0.1:47880; port 0: any free port)\n"
+    "  --viewer [HOST:]PORT where the viewer listens (default 127.0.0.1:47880, or any free port when that\n"
+    "                       is taken; port 0: any free port)\n"
     "  --seconds S          stop after this long\n"
     "  --speed X            play faster or slower\n"
     "  --stream NAME        the stream a character file is played as (default: capture)\n"
@@ -112,7 +113,7 @@ int RunView(const std::vector<std::string>& arguments) {
   const server::Server* s = server->get();
   viewer::ViewerOptions viewing;
   viewing.address = *viewer_address;
-  Result<std::unique_ptr<viewer::Viewer>> view = viewer::Viewer::Start(*s->poses(), [s] { return s->LatestStats(); }, viewing);
+  Result<std::unique_ptr<viewer::Viewer>> view = viewer::Viewer::Of(*s, viewing, /*or_any_port=*/!args->Has("viewer"));
   if (!view) return Fail(view.message(), kExitFailure);
 
   std::atomic<bool> stop{false};

@@ -374,6 +374,16 @@ Result<std::unique_ptr<Viewer>> Viewer::Start(const engine::PoseBoard& board, st
   return std::unique_ptr<Viewer>(new Viewer(std::move(state)));
 }
 
+Result<std::unique_ptr<Viewer>> Viewer::Of(const server::Server& server, ViewerOptions options, bool or_any_port) {
+  if (server.poses() == nullptr) return MakeError("viewer: the server was started without a pose board");
+  const server::Server* s = &server;
+  const auto stats = [s] { return s->LatestStats(); };
+  Result<std::unique_ptr<Viewer>> viewer = Start(*server.poses(), stats, options);
+  if (viewer || !or_any_port) return viewer;
+  options.address = options.address.WithPort(0);
+  return Start(*server.poses(), stats, options);
+}
+
 Viewer::Viewer(std::unique_ptr<State> state) : state_(std::move(state)) {}
 
 Viewer::~Viewer() {

@@ -27,6 +27,7 @@
 #include "net/address_range.h"
 #include "net/endpoint.h"
 #include "protocols/control.h"
+#include "server/server.h"
 
 namespace animera::viewer {
 
@@ -56,6 +57,9 @@ class Viewer {
   // Listens and starts the viewer's thread. `board` must outlive the viewer; `stats` is called on the
   // viewer's thread (Server::LatestStats is thread-safe).
   static Result<std::unique_ptr<Viewer>> Start(const engine::PoseBoard& board, std::function<StatsInfo()> stats, ViewerOptions options);
+  // The viewer of a server started with ServeOptions::pose_board (which must outlive it), showing its
+  // LatestStats. `or_any_port`: when the address's port is taken, any free one.
+  static Result<std::unique_ptr<Viewer>> Of(const server::Server& server, ViewerOptions options, bool or_any_port = false);
   ~Viewer();  // stops the thread and closes every connection
 
   const net::Endpoint& address() const;  // with the real port
