@@ -343,7 +343,8 @@ Result<std::unique_ptr<Viewer>> Viewer::Start(const engine::PoseBoard& board, st
   s.three_mount.origin = s.three_origin.c_str();
   s.three_mount.origin_protocol = LWSMPRO_FILE;
 
-  lws_set_log_level(LLL_ERR, LogLine);
+  // Quiet while listening: a port in use is reported once, below, in our words.
+  lws_set_log_level(0, LogLine);
   lws_context_creation_info info{};
   info.port = s.options.address.port();
   info.iface = s.iface.c_str();
@@ -352,6 +353,7 @@ Result<std::unique_ptr<Viewer>> Viewer::Start(const engine::PoseBoard& board, st
   info.user = &s;
   info.options = LWS_SERVER_OPTION_FAIL_UPON_UNABLE_TO_BIND | (s.options.address.is_v4() ? LWS_SERVER_OPTION_DISABLE_IPV6 : 0);
   s.context = lws_create_context(&info);
+  lws_set_log_level(LLL_ERR, LogLine);
   if (s.context == nullptr) return MakeError("viewer: cannot listen on " + s.options.address.ToString() + " (in use, or not an address of this machine)");
   lws_vhost* vhost = lws_get_vhost_by_name(s.context, "default");
   const int port = vhost != nullptr ? lws_get_vhost_listen_port(vhost) : -1;
