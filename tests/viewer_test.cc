@@ -411,6 +411,9 @@ TEST(Viewer, ServesThePageAndThreeJsAndNothingElse) {
   EXPECT_NE(three.Get("/three/build/three.module.js").find(" 200 "), std::string::npos) << "libjs-three under /three/";
   Connection missing(r.viewer->address());
   EXPECT_NE(missing.Get("/config").find(" 404 "), std::string::npos);
+  Connection climbing(r.viewer->address());
+  const std::string escape = climbing.Get("/three/../../../../etc/passwd");
+  EXPECT_EQ(escape.find(" 200 "), std::string::npos) << "a path out of the three.js directory: " << escape;
 }
 
 // Another origin's page in a browser may not read the poses, nor one reached through a rebound DNS name,
