@@ -8,8 +8,9 @@
 // mapped ancestor: the bone is the segment t -> c, the one t's rotation turns. Its source counterpart
 // is the segment between the source joints t and c map to. The angle between the two world
 // directions, both in the display frame, is t's fidelity: near 0 when the target's limb points where
-// the actor's does; a wrong map or a wrong rest pose shows as tens of degrees. Ends, branches (hips,
-// chest: no one bone), unmapped joints and zero-length segments have none.
+// the actor's does; a wrong rest pose shows as tens of degrees (a map swapping whole limbs does not:
+// both bones then point alike). Ends, branches (hips, chest: no one bone), unmapped joints and
+// zero-length segments have none.
 #pragma once
 
 #include <array>
