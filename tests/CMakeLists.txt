@@ -39,6 +39,11 @@ add_test(NAME cli.bench_kernel_smoke COMMAND animera bench kernel --joints 20 --
 # figures are not judged here (timing on a shared machine); run alone, as they pin threads to cores.
 add_test(NAME cli.bench_latency_smoke COMMAND animera bench latency --seconds 1 --rate 500)
 add_test(NAME cli.bench_throughput_smoke COMMAND animera bench throughput --quick)
+# With a viewer and its page on a second server: both servers answered and the page was sent frames.
+add_test(NAME cli.bench_latency_viewer_smoke COMMAND animera bench latency --viewer --seconds 1 --rate 300)
+set_tests_properties(cli.bench_latency_viewer_smoke PROPERTIES RUN_SERIAL TRUE
+  PASS_REGULAR_EXPRESSION "\"with_viewer\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+.*\"viewer\":\\{\"ticks\":[1-9][0-9]*,\"frames_sent\":[1-9]"
+  FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 add_test(NAME cli.bench_latency_vmc_smoke COMMAND animera bench latency --vmc --seconds 1 --rate 500)
 set_tests_properties(cli.bench_latency_vmc_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"output\":\"vmc\".*\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+"
@@ -105,6 +110,10 @@ target_link_libraries(server_config_test PRIVATE animera_server)
 animera_test(engine_test)
 target_link_libraries(engine_test PRIVATE animera_server)
 
+# The pose board's seqlock under a concurrent reader.
+animera_test(pose_board_test)
+target_link_libraries(pose_board_test PRIVATE animera_engine)
+
 # The frame path's allocations, counted by a replacement global allocator.
 animera_test(allocation_test)
 target_link_libraries(allocation_test PRIVATE animera_server)
@@ -127,6 +136,24 @@ target_link_libraries(shared_key_test PRIVATE animera_test_loopback animera_clie
 add_test(NAME shared_key.reference
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/shared_key_reference.py ${CMAKE_CURRENT_SOURCE_DIR}/shared_key_test.cc)
 
+# The web viewer: its model, and the running viewer's feed read over a WebSocket (nlohmann-json reads
+# its JSON) and compared with the server's frames and stats.
+animera_test(viewer_test)
+target_link_libraries(viewer_test PRIVATE animera_viewer animera_client)
+
+# The viewer in a real browser: headless Chromium (tools/setup.sh installs it) loads the page from
+# `animera serve --viewer` fed by `animera play`; skipped only when Chromium is absent. Serial, as the
+# browser's software rendering takes a core; the screenshot lands in the build directory.
+add_test(NAME viewer.browser
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/browser_test.py $<TARGET_FILE:animera>
+          ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${CMAKE_CURRENT_BINARY_DIR}/viewer)
+set_tests_properties(viewer.browser PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 600)
+# `animera view` with no live source: a recording made here, a BVH capture, a character without a clip.
+add_test(NAME viewer.view_files
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/view_files_test.py $<TARGET_FILE:animera>
+          ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${PROJECT_SOURCE_DIR}/src/io/characters/humanik.skel ${CMAKE_CURRENT_BINARY_DIR}/viewer)
+set_tests_properties(viewer.view_files PROPERTIES TIMEOUT 300)
+
 # The server as a process: signals, reloads, the embedded default.
 add_test(NAME cli.serve_signals COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/serve_signals_test.sh $<TARGET_FILE:animera>)
 add_test(NAME cli.serve_vmc_out_survives_reload
@@ -141,6 +168,15 @@ add_test(NAME cli.serve_warns_when_open_to_the_network
   COMMAND animera serve --duration 0.2 --ingress 0.0.0.0:0 --subscribers 127.0.0.1:0 --no-display --quiet)
 set_tests_properties(cli.serve_warns_when_open_to_the_network PROPERTIES
   PASS_REGULAR_EXPRESSION "warning: ingress 0\\.0\\.0\\.0:[0-9]+ is reachable beyond this machine.*allow sources")
+# The viewer beyond loopback with no allowlist: the same warning; on loopback, none.
+add_test(NAME cli.serve_viewer_warns_when_open_to_the_network
+  COMMAND animera serve --duration 0.3 --ingress 127.0.0.1:0 --subscribers 127.0.0.1:0 --viewer 0.0.0.0:0 --no-display --quiet)
+set_tests_properties(cli.serve_viewer_warns_when_open_to_the_network PROPERTIES
+  PASS_REGULAR_EXPRESSION "warning: viewer 0\\.0\\.0\\.0:[0-9]+ is reachable beyond this machine.*allow subscribers")
+add_test(NAME cli.serve_viewer_on_loopback_is_quiet
+  COMMAND animera serve --duration 0.3 --ingress 127.0.0.1:0 --subscribers 127.0.0.1:0 --viewer 127.0.0.1:0 --no-display)
+set_tests_properties(cli.serve_viewer_on_loopback_is_quiet PROPERTIES
+  PASS_REGULAR_EXPRESSION "viewer http://127\\.0\\.0\\.1:[0-9]+/" FAIL_REGULAR_EXPRESSION "reachable beyond")
 add_test(NAME cli.serve_rejects_bad_config COMMAND animera serve --config ${CMAKE_CURRENT_SOURCE_DIR}/data/formats/humanoid.skel)
 set_tests_properties(cli.serve_rejects_bad_config PROPERTIES WILL_FAIL TRUE)
 

@@ -8,6 +8,7 @@
 #include "kernel/isa.h"
 #include "server/config.h"
 #include "server/server.h"
+#include "viewer/viewer.h"
 
 namespace animera::cli {
 namespace {
@@ -15,7 +16,7 @@ namespace {
 constexpr const char* kHelp =
     "usage: animera serve [--config FILE] [--ingress ADDRS] [--subscribers ADDRS] [--duration SECONDS]\n"
     "                     [--vmc-out ADDRS [--vmc-character NAME] [--vmc-stream NAME]] [--vmc-in ADDRS]\n"
-    "                     [--key FILE] [--display | --no-display] [--quiet] [--busy-poll]\n"
+    "                     [--key FILE] [--viewer [HOST:]PORT] [--display | --no-display] [--quiet] [--busy-poll]\n"
     "\n"
     "Runs the live retargeting server. Sources send skeletons and frames to the ingress address; clients\n"
     "subscribe on the subscriber address and receive each frame retargeted to their own skeleton.\n"
@@ -33,13 +34,14 @@ constexpr const char* kHelp =
     "                       is a stream named vmc:ADDRESS:PORT\n"
     "  --key FILE           a shared key (animera keygen): native datagrams without its tag are dropped,\n"
     "                       and all that leaves carries it (replaces the configuration's `key`)\n"
+    "  --viewer [HOST:]PORT serve the web viewer there (host 127.0.0.1 unless given; port 0: any free\n"
+    "                       port): source and target skeletons live, the stats, coverage and fidelity\n"
+    "                       (docs/viewer.md)\n"
     "  --duration SECONDS   stop after this long\n"
     "  --display            the live stats line even when stderr is not a terminal\n"
     "  --no-display         no live stats line\n"
     "  --quiet              no startup report and no summary\n"
     "  --busy-poll          latency mode: spin on the sockets instead of sleeping (takes a whole core)\n";
-
-std::vector<std::string> SplitCommas(const std::string& text);
 
 // --vmc-out, --vmc-character, --vmc-stream and --vmc-in, onto the configuration.
 Status AddVmc(const Args& args, server::ServerConfig& config) {
@@ -70,22 +72,11 @@ Status AddVmc(const Args& args, server::ServerConfig& config) {
   return Ok{};
 }
 
-std::vector<std::string> SplitCommas(const std::string& text) {
-  std::vector<std::string> out;
-  size_t start = 0;
-  while (start <= text.size()) {
-    const size_t end = std::min(text.find(',', start), text.size());
-    if (end > start) out.push_back(text.substr(start, end - start));
-    start = end + 1;
-  }
-  return out;
-}
-
 }  // namespace
 
 int RunServe(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"config"}, {"ingress"}, {"subscribers"}, {"duration"}, {"vmc-out"}, {"vmc-character"},
-                                            {"vmc-stream"}, {"vmc-in"}, {"key"}, {"display", false}, {"no-display", false},
+                                            {"vmc-stream"}, {"vmc-in"}, {"key"}, {"viewer"}, {"display", false}, {"no-display", false},
                                             {"quiet", false}, {"busy-poll", false}, {"help", false}});
   if (!args) return Fail(args.message() + " (see animera serve --help)", kExitUsage);
   if (args->Has("help")) {
@@ -111,7 +102,18 @@ int RunServe(const std::vector<std::string>& arguments) {
   Result<std::optional<double>> duration = args->GetNumber("duration");
   if (!duration) return Fail(duration.message(), kExitUsage);
 
+  std::optional<viewer::ViewerOptions> viewing;
+  if (const auto address = args->Get("viewer")) {
+    Result<net::Endpoint> e = viewer::ParseViewerAddress(*address);
+    if (!e) return Fail("--viewer: " + e.message(), kExitUsage);
+    viewing.emplace();
+    viewing->address = *e;
+    // The viewer serves what subscribers receive, so the same hosts may watch it.
+    viewing->allow = config->allow_subscribers;
+  }
+
   server::ServeOptions options;
+  options.pose_board = viewing.has_value();
   options.config_path = args->Get("config").value_or("");
   options.display = args->Has("display") || (!args->Has("no-display") && isatty(STDERR_FILENO));
   options.summary = !args->Has("quiet");
@@ -134,6 +136,11 @@ int RunServe(const std::vector<std::string>& arguments) {
 
   Result<std::unique_ptr<server::Server>> server = server::Server::Start(std::move(*config), options);
   if (!server) return Fail(server.message(), kExitFailure);
+  Result<std::unique_ptr<viewer::Viewer>> view = std::unique_ptr<viewer::Viewer>();
+  if (viewing) {
+    view = viewer::Viewer::Of(**server, *viewing);
+    if (!view) return Fail(view.message(), kExitFailure);
+  }
   if (!quiet) {
     std::string ingress, subscribers, vmc_in;
     for (const auto& e : (*server)->ingress()) ingress += (ingress.empty() ? "" : ", ") + e.ToString();
@@ -143,6 +150,7 @@ int RunServe(const std::vector<std::string>& arguments) {
                 subscribers.c_str());
     if (!vmc_in.empty()) std::printf("  vmc in %s\n", vmc_in.c_str());
     if (!vmc_out.empty()) std::printf("  destinations %s\n", vmc_out.c_str());
+    if (*view) std::printf("  viewer %s\n", (*view)->Url().c_str());
     std::printf("  characters %s\n  kernel %s (%u lanes)\n", characters.c_str(), std::string(IsaName(BestIsa())).c_str(),
                 LaneWidth(BestIsa()));
     std::fflush(stdout);

@@ -35,6 +35,7 @@ struct Server::Loop {
 
   ServeOptions options;
   uv_loop_t uv{};
+  std::unique_ptr<engine::PoseBoard> board;  // declared before the engine, which writes to it
   std::unique_ptr<Engine> engine;
   std::vector<std::unique_ptr<Socket>> sockets;  // ingress first, then subscriber sockets
   std::vector<Socket*> subscriber_sockets;
@@ -474,7 +475,8 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
           req->loop->Send();
         });
   };
-  l->engine = std::make_unique<Engine>(std::move(static_cast<engine::EngineConfig&>(config)), queue, Now());
+  if (options.pose_board) l->board = std::make_unique<engine::PoseBoard>(options.pose_board_interval_ns);
+  l->engine = std::make_unique<Engine>(std::move(static_cast<engine::EngineConfig&>(config)), queue, Now(), l->board.get());
   l->engine->SetFlush([l] { l->Send(); });
   l->last_stats_ns = Now();  // the first stats snapshot comes one interval in
 
@@ -580,6 +582,8 @@ const std::vector<net::Endpoint>& Server::ingress() const { return loop_->ingres
 const std::vector<net::Endpoint>& Server::subscribers() const { return loop_->subscriber_endpoints; }
 const std::vector<net::Endpoint>& Server::vmc() const { return loop_->vmc_endpoints; }
 
+const engine::PoseBoard* Server::poses() const { return loop_->board.get(); }
+
 StatsInfo Server::LatestStats() const {
   std::lock_guard lock(loop_->latest_mutex);
   return loop_->latest;
@@ -639,12 +643,8 @@ std::string FormatSummary(const StatsInfo& s) {
   } else {
     out += "drops:\n";
     for (const auto& [reason, count] : s.drops) {
-      std::string description(reason);
-      for (size_t r = 0; r < static_cast<size_t>(DropReason::kCount); ++r) {
-        if (DropReasonName(static_cast<DropReason>(r)) == reason) {
-          description = DropReasonDescription(static_cast<DropReason>(r));
-        }
-      }
+      std::string description(DropReasonDescription(std::string_view(reason)));
+      if (description.empty()) description = reason;
       std::snprintf(line, sizeof line, "  %-15s %10" PRIu64 "  %s\n", reason.c_str(), count, description.c_str());
       out += line;
     }
