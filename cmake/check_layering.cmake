@@ -3,7 +3,7 @@
 # including file's own folder in the order below, and that the engine includes no protocol's own
 # headers (only the seams at the top of protocols/).
 #   cmake -DSOURCE_DIR=src -P check_layering.cmake
-set(order base math kernel rig io net protocols engine server client tools cli)
+set(order base math timing kernel rig io net protocols engine server client tools cli)
 file(GLOB_RECURSE files RELATIVE ${SOURCE_DIR} ${SOURCE_DIR}/*.h ${SOURCE_DIR}/*.cc)
 set(problems "")
 foreach(file ${files})

@@ -2,9 +2,9 @@
 #
 # One library per folder, each depending only on folders before it in this order (checked by every
 # build, below, and by the `layering` test):
-#   base, math, kernel, rig, io, net, protocols, engine, server, client, tools, cli
+#   base, math, timing, kernel, rig, io, net, protocols, engine, server, client, tools, cli
 # base..io are the core: no networking and no event library.
-foreach(folder base math kernel rig io net protocols engine server client tools cli)
+foreach(folder base math timing kernel rig io net protocols engine server client tools cli)
   add_subdirectory(${folder})
 endforeach()
 

@@ -343,3 +343,7 @@ add_test(NAME cli.retarget_rejects_unknown_clip
 add_test(NAME cli.retarget_rejects_vrm_of_a_skeleton
   COMMAND animera retarget --source ${ANIMERA_CAPTURE_DIR}/01_01.bvh --target humanik --out ${CMAKE_CURRENT_BINARY_DIR}/cli_retarget.vrm)
 set_tests_properties(cli.retarget_rejects_vrm_of_a_skeleton PROPERTIES WILL_FAIL TRUE)
+
+# Delivery timing (src/timing) against analytic motion.
+animera_test(timing_test)
+target_link_libraries(timing_test PRIVATE animera_timing animera_test_allocations)
