@@ -228,8 +228,9 @@ TEST(Timeline, PredictionIsExactUndampedAndFollowsTheDampingLaw) {
 }
 
 TEST(Timeline, ClockDeliveryNeverStepsBackwards) {
-  // Arrivals with heavy jitter and a clock estimate that keeps dropping as faster frames come: the
-  // instants delivered on a 144 Hz clock still only go forward.
+  // Arrivals with heavy jitter, and a source that slows from 120 to 30 fps halfway: with a delay of 8
+  // source frames, the delay in time grows faster than the clock advances while the period estimate
+  // catches up, so (now - D) itself goes back. The instants delivered on a 144 Hz clock only go forward.
   const SteadyMotion m = SteadyMotion::Random(3, 8);
   Timeline timeline(3, {});
   std::mt19937 rng(17);
@@ -237,26 +238,26 @@ TEST(Timeline, ClockDeliveryNeverStepsBackwards) {
   std::vector<Quat> rotations(3);
   SampledPose out{rotations};
   DeliveryCursor cursor;
-  const Delivery clock = ClockDelivery(144, 0.5);
+  const Delivery clock = ClockDelivery(144, 8);
   const int64_t offset = 5'000'000'000;  // local = source + 5 s
-  int64_t last = 0, next_tick = offset, arrival = 0;
-  int backwards_estimates = 0;
-  int64_t previous_offset = 0;
+  int64_t last = 0, next_tick = offset, arrival = 0, capture = 0, raw_last = 0;
+  int raw_backwards = 0;
   for (uint64_t i = 0; i < 2000; ++i) {
-    const int64_t capture = static_cast<int64_t>(i + 1) * kPeriod;  // 0 would mean "no capture time"
+    capture += i < 1000 ? kPeriod : 4 * kPeriod;
     arrival = std::max(arrival, capture + offset + static_cast<int64_t>(jitter(rng)));
     while (next_tick < arrival) {
       if (timeline.Sample(clock, next_tick, cursor, out)) {
         EXPECT_GE(out.source_time_ns, last) << "tick " << next_tick;
         last = out.source_time_ns;
+        const int64_t raw = timeline.clock().ToSource(next_tick - std::llround(8 * timeline.period_ns()));
+        raw_backwards += raw < raw_last;
+        raw_last = raw;
       }
       next_tick += 1'000'000'000 / 144;
     }
     timeline.Add(Frame(i, capture, arrival, m.Pose(Seconds(capture)), m.RootAt(Seconds(capture))));
-    backwards_estimates += timeline.clock().offset_ns() < previous_offset;
-    previous_offset = timeline.clock().offset_ns();
   }
-  EXPECT_GT(backwards_estimates, 5);  // the case the guard is for did occur
+  EXPECT_GT(raw_backwards, 3);  // the case the guard is for did occur
 }
 
 TEST(ClockMapping, RecoversOffsetAndFollowsDrift) {
