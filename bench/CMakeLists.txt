@@ -30,3 +30,8 @@ if(ANIMERA_BENCHMARKS)
   add_executable(io_bench io_bench.cc)
   target_link_libraries(io_bench PRIVATE animera_io animera_bench_kernels assimp::assimp benchmark::benchmark)
 endif()
+
+# Delivery timing over real captures with simulated arrivals (and this machine's own, recorded live).
+add_library(animera_bench_timing STATIC timing_bench.cc)
+target_include_directories(animera_bench_timing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(animera_bench_timing PUBLIC animera_tools animera_timing)

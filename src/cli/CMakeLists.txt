@@ -15,6 +15,6 @@ add_executable(animera
   dump_command.cc
 )
 target_compile_definitions(animera PRIVATE ANIMERA_VERSION="${PROJECT_VERSION}")
-target_link_libraries(animera PRIVATE animera_server animera_tools animera_bench_kernels animera_bench_network)
+target_link_libraries(animera PRIVATE animera_server animera_tools animera_bench_kernels animera_bench_network animera_bench_timing)
 # Where the quick start and the scripts find it.
 set_target_properties(animera PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/src)

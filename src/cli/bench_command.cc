@@ -9,6 +9,7 @@
 #include "latency_bench.h"
 #include "throughput_bench.h"
 #include "flood_bench.h"
+#include "timing_bench.h"
 #include "net/endpoint.h"
 
 namespace animera::cli {
@@ -22,6 +23,8 @@ constexpr const char* kHelp =
     "       animera bench throughput --to HOST:PORT [--rate FPS] [--seconds S] [--streams N] [--subscribers M]\n"
     "       animera bench flood [--subscribes N] [--joints N] [--hosts N] [--rate HZ] [--seconds S] [--proven]\n"
     "       animera bench overload [--seconds S] [--joints N] [--sustained FPS]\n"
+    "       animera bench timing [--arrivals RECORDING] [--record-seconds S] [--clock-seconds S] [--captures FILE,...]\n"
+    "                            [--seed N] [--quick]\n"
     "\n"
     "Times the retarget kernel against a naive world-space implementation, a GLM quaternion loop and\n"
     "memcpy, side by side in one run, and the FMA bound of each ISA. The GLM loop and the kernel are\n"
@@ -52,7 +55,15 @@ constexpr const char* kHelp =
     "overload: the same live subscriber while a server process is offered twice the frame rate it\n"
     "sustains (the most it delivers in rising steps, or --sustained) for S seconds (default 60):\n"
     "frames kept, latency before, during and after, resident memory each second, and how soon after\n"
-    "the overload latency recovers.\n";
+    "the overload latency recovers.\n"
+    "\n"
+    "timing: each delivery mode (latest; clock with a delay of 0.5, 1, 1.5 source frames; predict 0.5 and 1\n"
+    "source frame; with and without smoothing) on the real captures 01_01, 01_03 and Boxing_Toes (or\n"
+    "--captures FILE,FILE), under this machine's own arrival jitter (`animera play` recorded with\n"
+    "`record --listen` for --record-seconds, default 10, or --arrivals RECORDING), a heavy-tailed model,\n"
+    "1 % and 5 % loss and bursts of 5 lost frames, sampled by display clocks of 60, 90 and 144 Hz: error\n"
+    "against the true pose, steps, output jitter, latency; and a real clock thread's tick accuracy at each\n"
+    "rate (--clock-seconds each, default 5). A table, the goals, then one JSON object.\n";
 
 int RunThroughput(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"joints"}, {"step-seconds"}, {"quick", false}, {"svg"}, {"to"}, {"rate"},
@@ -156,6 +167,41 @@ int RunOverload(const std::vector<std::string>& arguments) {
   return kExitOk;
 }
 
+int RunTiming(const std::vector<std::string>& arguments) {
+  Result<Args> args = ParseArgs(arguments, {{"arrivals"}, {"record-seconds"}, {"clock-seconds"}, {"captures"}, {"seed"},
+                                            {"quick", false}, {"help", false}});
+  if (!args) return Fail(args.message(), kExitUsage);
+  if (args->Has("help")) {
+    std::printf("%s", kHelp);
+    return kExitOk;
+  }
+  bench::TimingBenchOptions options;
+  for (auto [name, lo, hi] : {std::tuple{"record-seconds", 2.0, 3600.0}, std::tuple{"clock-seconds", 0.1, 3600.0},
+                              std::tuple{"seed", 0.0, 4e9}}) {
+    Result<std::optional<double>> v = args->GetNumber(name);
+    if (!v) return Fail(v.message(), kExitUsage);
+    if (!*v) continue;
+    if (**v < lo || **v > hi) return Fail(std::string("--") + name + " is out of range", kExitUsage);
+    const std::string_view n = name;
+    if (n == "record-seconds") options.record_seconds = **v;
+    if (n == "clock-seconds") options.clock_seconds = **v;
+    if (n == "seed") options.seed = static_cast<uint32_t>(**v);
+  }
+  options.arrivals = args->Get("arrivals").value_or("");
+  if (const auto list = args->Get("captures")) {
+    for (size_t at = 0; at <= list->size();) {
+      const size_t comma = std::min(list->find(',', at), list->size());
+      if (comma > at) options.captures.push_back(list->substr(at, comma - at));
+      at = comma + 1;
+    }
+  }
+  options.quick = args->Has("quick");
+  Result<std::string> report = bench::RunTimingBench(options);
+  if (!report) return Fail(report.message(), kExitFailure);
+  std::printf("%s", report->c_str());
+  return kExitOk;
+}
+
 int RunLatency(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"joints"}, {"rate"}, {"seconds"}, {"busy-poll", false}, {"vmc", false}, {"to"},
                                             {"to-subscribers"}, {"svg"}, {"help", false}});
@@ -206,6 +252,7 @@ int RunBench(const std::vector<std::string>& arguments) {
   if (arguments[0] == "throughput") return RunThroughput({arguments.begin() + 1, arguments.end()});
   if (arguments[0] == "flood") return RunFlood({arguments.begin() + 1, arguments.end()});
   if (arguments[0] == "overload") return RunOverload({arguments.begin() + 1, arguments.end()});
+  if (arguments[0] == "timing") return RunTiming({arguments.begin() + 1, arguments.end()});
   if (arguments[0] != "kernel") return Fail("unknown benchmark '" + arguments[0] + "' (see animera bench --help)", kExitUsage);
   Result<Args> args = ParseArgs({arguments.begin() + 1, arguments.end()}, {{"joints"}, {"isa"}, {"quick", false}, {"help", false}});
   if (!args) return Fail(args.message(), kExitUsage);

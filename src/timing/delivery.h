@@ -60,7 +60,7 @@ std::string FormatDelivery(const Delivery& delivery);
 struct TimelineOptions {
   size_t capacity = 16;                   // frames kept
   double max_extrapolation_frames = 2;    // kClock: how far past the newest frame the motion is continued
-  double prediction_damping_frames = 4;   // kPredict: the velocity's decay time; 0: undamped
+  double prediction_damping_frames = 1;   // kPredict: the velocity's decay time; 0: undamped (benchmarked: docs/timing.md)
   double max_prediction_seconds = 0.25;   // kPredict: H is cut to this
   double max_turn_radians = 0.8;          // continued motion turns no joint further than this (~46 degrees)
   double default_period_seconds = 1.0 / 60;  // the frame period until the source's is known

@@ -1,0 +1,454 @@
+// SPDX-License-Identifier: MIT
+#include "timing_bench.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <random>
+#include <thread>
+
+#include "io/formats.h"
+#include "protocols/native/messages.h"
+#include "timing/delivery.h"
+#include "timing/rotation_motion.h"
+#include "tools/pacer.h"
+#include "tools/player.h"
+#include "tools/recorder.h"
+#include "tools/recording.h"
+
+namespace animera::bench {
+namespace {
+
+using timing::Delivery;
+
+constexpr int64_t kLost = INT64_MIN;
+constexpr double kDriftPpm = 30;                       // the source clock runs this much fast
+constexpr int64_t kSourceEpoch = 1'000'000'000'000;    // and this far from the local clock
+constexpr int64_t kStart = 5'000'000'000;              // local time of the first capture frame
+constexpr double kWarmupSeconds = 0.5;                 // ticks before this are not counted
+
+double Degrees(double radians) { return radians * 180.0 / 3.14159265358979323846; }
+
+double Percentile(std::vector<double> values, double q) {
+  if (values.empty()) return 0;
+  const size_t rank = std::min(values.size() - 1, static_cast<size_t>(q * static_cast<double>(values.size())));
+  std::nth_element(values.begin(), values.begin() + static_cast<ptrdiff_t>(rank), values.end());
+  return values[rank];
+}
+
+struct Capture {
+  std::string name;
+  Motion motion;
+  // Source frame k is capture frame 2k, captured at local time kStart + 2k * frame_time.
+  size_t source_frames() const { return (motion.frame_count() + 1) / 2; }
+  int64_t source_period_ns() const { return std::llround(2 * motion.frame_time * 1e9); }
+  int64_t LocalCapture(size_t k) const { return kStart + std::llround(static_cast<double>(2 * k) * motion.frame_time * 1e9); }
+  // The true pose at local time `local`: the full-rate capture, slerped between its frames.
+  void Truth(int64_t local, std::vector<Quat>& out) const {
+    const double f = std::clamp(static_cast<double>(local - kStart) * 1e-9 / motion.frame_time, 0.0,
+                                static_cast<double>(motion.frame_count() - 1));
+    const size_t a = std::min(static_cast<size_t>(f), motion.frame_count() - 1), b = std::min(a + 1, motion.frame_count() - 1);
+    const auto fa = motion.Frame(a), fb = motion.Frame(b);
+    for (size_t j = 0; j < out.size(); ++j) out[j] = timing::Slerp(fa[j], fb[j], f - static_cast<double>(a));
+  }
+};
+
+int64_t SourceClock(int64_t local) { return kSourceEpoch + std::llround(static_cast<double>(local) * (1 + kDriftPpm * 1e-6)); }
+int64_t LocalOfSource(int64_t source) {
+  return std::llround(static_cast<double>(source - kSourceEpoch) / (1 + kDriftPpm * 1e-6));
+}
+
+// Delays (capture to arrival) of real frames, in order.
+Result<std::vector<int64_t>> ReadDelays(const std::string& path) {
+  Result<tools::RecordingReader> reader = tools::RecordingReader::Open(path);
+  if (!reader) return reader.error();
+  std::vector<int64_t> delays;
+  tools::Record record;
+  while (reader->Next(record) == tools::ReadResult::kRecord) {
+    if (native::Inspect(record.payload).kind != native::MessageKind::kSourceFrame) continue;
+    const auto* frame = flatbuffers::GetRoot<fb::SourceFrame>(record.payload.data());
+    if (frame->capture_time_ns() == 0) continue;
+    delays.push_back(static_cast<int64_t>(record.arrival_ns) - static_cast<int64_t>(frame->capture_time_ns()));
+  }
+  if (delays.size() < 100) return MakeError(path + ": fewer than 100 SourceFrames with capture times");
+  // Another host's capture clock is not ours: keep the delays' spread and put the least at 0.1 ms.
+  const int64_t least = *std::min_element(delays.begin(), delays.end());
+  if (least < 0 || least > 10'000'000) {
+    for (int64_t& d : delays) d = d - least + 100'000;
+  }
+  return delays;
+}
+
+// `animera play` into `record --listen` on loopback for `seconds`: this machine's own jitter.
+Result<std::vector<int64_t>> RecordRealDelays(const Capture& capture, const Skeleton& skeleton, double seconds) {
+  const std::string path = (std::filesystem::temp_directory_path() / ("animera-timing-" + std::to_string(::getpid()) + ".rec")).string();
+  tools::RecordOptions record;
+  record.path = path;
+  record.listen = net::Endpoint::Parse("127.0.0.1:0").value();
+  record.duration_seconds = seconds + 1;
+  Result<tools::Recorder> recorder = tools::Recorder::Open(record);
+  if (!recorder) return recorder.error();
+  std::atomic<bool> stop{false};
+  tools::RecordReport report;
+  std::thread listening([&] { report = recorder->Run(&stop); });
+  tools::PlayOptions play;
+  play.server = recorder->local_endpoint();
+  play.stream = "timing";
+  play.fps = 1e9 / static_cast<double>(capture.source_period_ns());
+  play.loop = true;
+  play.max_frames = static_cast<uint64_t>(seconds * play.fps);
+  Result<tools::PlayReport> played = tools::Play(skeleton, capture.motion, play);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  stop = true;
+  listening.join();
+  if (!played) return played.error();
+  Result<std::vector<int64_t>> delays = ReadDelays(path);
+  std::filesystem::remove(path);
+  return delays;
+}
+
+struct ArrivalModel {
+  std::string name;
+  std::string description;
+};
+
+// Local arrival time of each source frame of `capture` (kLost: never arrives).
+std::vector<int64_t> Arrivals(const std::string& model, const Capture& capture, const std::vector<int64_t>& real,
+                              double heavy_scale, uint32_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const size_t n = capture.source_frames();
+  std::vector<int64_t> arrival(n);
+  if (model == "heavy") {
+    int64_t queue = 0;
+    for (size_t k = 0; k < n; ++k) {
+      // A stall beyond a quarter second is a dropout, not jitter: the tail is cut there.
+      const double extra = std::min(heavy_scale * (std::pow(1.0 - u(rng), -1.0 / 1.5) - 1.0), 250e6);
+      queue = std::max(queue, capture.LocalCapture(k) + 300'000 + static_cast<int64_t>(extra));
+      arrival[k] = queue;
+    }
+    return arrival;
+  }
+  const size_t offset = static_cast<size_t>(rng() % real.size());
+  for (size_t k = 0; k < n; ++k) arrival[k] = capture.LocalCapture(k) + real[(offset + k) % real.size()];
+  const double loss = model == "loss1" ? 0.01 : model == "loss5" ? 0.05 : 0.0;
+  for (size_t k = 0; k < n; ++k) {
+    if (loss > 0 && u(rng) < loss) arrival[k] = kLost;
+    if (model == "burst5" && u(rng) < 0.01) {
+      for (size_t b = k; b < std::min(n, k + 5); ++b) arrival[b] = kLost;
+      k += 4;
+    }
+  }
+  return arrival;
+}
+
+// Arrival intervals' deviation from nominal (sequence steps times the period), in order of sequence.
+std::vector<double> IntervalDeviations(const std::vector<int64_t>& arrival, int64_t period) {
+  std::vector<double> deviation;
+  int64_t last = kLost;
+  size_t last_k = 0;
+  for (size_t k = 0; k < arrival.size(); ++k) {
+    if (arrival[k] == kLost) continue;
+    if (last != kLost) deviation.push_back(std::abs(static_cast<double>(arrival[k] - last) - static_cast<double>((k - last_k) * period)));
+    last = arrival[k];
+    last_k = k;
+  }
+  return deviation;
+}
+
+double IntervalP95OverNominal(const std::vector<int64_t>& arrival, int64_t period) {
+  std::vector<double> intervals;
+  for (size_t k = 1; k < arrival.size(); ++k) intervals.push_back(static_cast<double>(arrival[k] - arrival[k - 1]));
+  return Percentile(intervals, 0.95) / static_cast<double>(period);
+}
+
+struct Variant {
+  std::string name;
+  Delivery delivery;
+  double intended_delay_frames = 0;  // D: the instant it means to show is the display instant minus this
+};
+
+std::vector<Variant> Variants() {
+  std::vector<Variant> v;
+  for (bool smooth : {false, true}) {
+    const std::string tag = smooth ? " +smooth" : "";
+    const auto add = [&](std::string name, Delivery d, double delay) {
+      d.smooth = smooth;
+      v.push_back({name + tag, d, delay});
+    };
+    add("latest", Delivery{}, 0);
+    for (double d : {0.5, 1.0, 1.5}) add("clock D=" + std::string(d == 0.5 ? "0.5" : d == 1.0 ? "1" : "1.5"), timing::ClockDelivery(0, d), d);
+    for (double h : {0.5, 1.0}) add("predict H=" + std::string(h == 0.5 ? "0.5" : "1"), timing::PredictDelivery(h), 0);
+  }
+  return v;
+}
+
+struct Figures {
+  std::vector<double> error_now, error_intended, steps, latency, jitter;
+};
+
+struct Row {
+  std::string arrival;
+  double display_hz = 0;
+  std::string variant;
+  double now_p50 = 0, now_p99 = 0, intended_p50 = 0, intended_p99 = 0, step_p99 = 0, jitter_p99_us = 0, latency_p50_ms = 0;
+  bool clock = false, latest = false, predict_1 = false, smooth = false;
+};
+
+// Samples every variant at each display tick over one capture and arrival sequence.
+void Simulate(const Capture& capture, const std::vector<int64_t>& arrival, double display_hz, double phase,
+              const std::vector<Variant>& variants, std::vector<Figures>& figures) {
+  const size_t joints = capture.motion.joint_count;
+  timing::TimelineOptions raw_options, smooth_options;
+  smooth_options.smooth = true;
+  timing::Timeline raw(joints, raw_options), smoothed(joints, smooth_options);
+  std::vector<size_t> order;
+  for (size_t k = 0; k < arrival.size(); ++k) {
+    if (arrival[k] != kLost) order.push_back(k);
+  }
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return arrival[a] < arrival[b]; });
+  std::vector<timing::DeliveryCursor> cursors(variants.size());
+  std::vector<std::vector<Quat>> previous(variants.size(), std::vector<Quat>(joints));
+  std::vector<Quat> out_rotations(joints), truth_now(joints), truth_intended(joints), truth_previous(joints);
+  const int64_t period = capture.source_period_ns();
+  const int64_t tick_ns = std::llround(1e9 / display_hz);
+  const int64_t end = capture.LocalCapture(capture.source_frames() - 1) - 2 * period;
+  size_t next = 0;
+  bool first = true;
+  for (int64_t t = kStart + std::llround(phase * static_cast<double>(tick_ns)); t < end; t += tick_ns) {
+    while (next < order.size() && arrival[order[next]] <= t) {
+      const size_t k = order[next++];
+      const int64_t local = capture.LocalCapture(k);
+      const timing::TimedFrame frame{1, k + 1, SourceClock(local), arrival[k], capture.motion.Frame(2 * k),
+                                     capture.motion.root_positions[2 * k]};
+      raw.Add(frame);
+      smoothed.Add(frame);
+    }
+    const bool counted = t >= kStart + static_cast<int64_t>(kWarmupSeconds * 1e9);
+    capture.Truth(t, truth_now);
+    for (size_t v = 0; v < variants.size(); ++v) {
+      const timing::Timeline& timeline = variants[v].delivery.smooth ? smoothed : raw;
+      timing::SampledPose out{out_rotations};
+      if (!timeline.Sample(variants[v].delivery, t, cursors[v], out)) continue;
+      if (counted && !first) {
+        Figures& f = figures[v];
+        const int64_t intended = t - std::llround(variants[v].intended_delay_frames * static_cast<double>(period));
+        capture.Truth(intended, truth_intended);
+        capture.Truth(t - tick_ns, truth_previous);
+        for (size_t j = 0; j < joints; ++j) {
+          f.error_now.push_back(Degrees(AngleBetween(out_rotations[j], truth_now[j])));
+          f.error_intended.push_back(Degrees(AngleBetween(out_rotations[j], truth_intended[j])));
+          const double step = AngleBetween(out_rotations[j], previous[v][j]) - AngleBetween(truth_now[j], truth_previous[j]);
+          f.steps.push_back(Degrees(std::max(step, 0.0)));
+        }
+        f.latency.push_back(static_cast<double>(t - LocalOfSource(out.source_time_ns)) * 1e-6);
+      }
+      std::copy(out_rotations.begin(), out_rotations.end(), previous[v].begin());
+    }
+    first = false;
+  }
+}
+
+// A clock thread on this machine: sleep, then spin the last 200 us to each deadline. Per tick, how late
+// it woke (`late`, microseconds) and how far each interval strayed from the period (`interval`).
+struct ClockAccuracy {
+  std::vector<double> late, interval;
+};
+
+ClockAccuracy MeasureClock(double rate_hz, double seconds) {
+  const tools::Pacer pacer(200'000);
+  const uint64_t period = static_cast<uint64_t>(std::llround(1e9 / rate_hz));
+  timespec now{};
+  clock_gettime(CLOCK_MONOTONIC, &now);
+  const uint64_t start = static_cast<uint64_t>(now.tv_sec) * 1'000'000'000ull + static_cast<uint64_t>(now.tv_nsec) + 10'000'000;
+  ClockAccuracy accuracy;
+  const uint64_t ticks = static_cast<uint64_t>(seconds * rate_hz);
+  uint64_t previous = 0;
+  for (uint64_t k = 0; k < ticks; ++k) {
+    const uint64_t deadline = start + k * period;
+    const uint64_t actual = pacer.WaitUntil(deadline);
+    accuracy.late.push_back(static_cast<double>(actual - deadline) * 1e-3);
+    if (k > 0) accuracy.interval.push_back(std::abs(static_cast<double>(actual - previous) - static_cast<double>(period)) * 1e-3);
+    previous = actual;
+  }
+  return accuracy;
+}
+
+std::string Json(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.4g", v);
+  return text;
+}
+
+}  // namespace
+
+Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
+  std::vector<std::string> paths = options.captures;
+  if (paths.empty()) {
+    for (const char* name : {"01_01.bvh", "01_03.bvh", "Boxing_Toes.bvh"}) paths.push_back(options.capture_dir + "/" + name);
+    if (options.quick) paths.resize(1);
+  }
+  std::vector<Capture> captures;
+  Skeleton first_skeleton;
+  for (const std::string& path : paths) {
+    Result<CharacterFile> file = LoadCharacter(path);
+    if (!file) return file.error();
+    if (!file->motion || file->motion->frame_count() < 200) return MakeError(path + ": needs a clip of at least 200 frames");
+    if (captures.empty()) first_skeleton = file->skeleton;
+    captures.push_back({std::filesystem::path(path).filename().string(), std::move(*file->motion)});
+  }
+  Result<std::vector<int64_t>> real = options.arrivals.empty()
+                                          ? RecordRealDelays(captures[0], first_skeleton, options.quick ? 2.0 : options.record_seconds)
+                                          : ReadDelays(options.arrivals);
+  if (!real) return real.error();
+
+  // The heavy-tailed model's scale: bisected until the interval p95 is 3x nominal on the first capture.
+  double lo = 0, hi = 2.0 * static_cast<double>(captures[0].source_period_ns());
+  for (int i = 0; i < 40; ++i) {
+    const double mid = (lo + hi) / 2;
+    const double ratio = IntervalP95OverNominal(Arrivals("heavy", captures[0], *real, mid, options.seed), captures[0].source_period_ns());
+    (ratio < 3.0 ? lo : hi) = mid;
+  }
+  const double heavy_scale = (lo + hi) / 2;
+
+  const std::vector<std::string> models = {"real", "heavy", "loss1", "loss5", "burst5"};
+  const std::vector<double> displays = options.quick ? std::vector<double>{90} : std::vector<double>{60, 90, 144};
+  const std::vector<Variant> variants = Variants();
+
+  std::vector<ClockAccuracy> clock_accuracy;
+  for (double hz : displays) clock_accuracy.push_back(MeasureClock(hz, options.quick ? 0.5 : options.clock_seconds));
+
+  std::vector<Row> rows;
+  std::string arrivals_json;
+  for (const std::string& model : models) {
+    std::vector<double> jitter;
+    double p95_ratio = 0, lost = 0, frames = 0;
+    std::vector<std::vector<int64_t>> arrivals;
+    for (size_t c = 0; c < captures.size(); ++c) {
+      arrivals.push_back(Arrivals(model, captures[c], *real, heavy_scale, options.seed + static_cast<uint32_t>(c)));
+      const std::vector<double> d = IntervalDeviations(arrivals.back(), captures[c].source_period_ns());
+      jitter.insert(jitter.end(), d.begin(), d.end());
+      std::vector<int64_t> kept;
+      for (int64_t a : arrivals.back()) {
+        if (a != kLost) kept.push_back(a);
+      }
+      p95_ratio = std::max(p95_ratio, IntervalP95OverNominal(kept, captures[c].source_period_ns()));
+      lost += static_cast<double>(arrivals.back().size() - kept.size());
+      frames += static_cast<double>(arrivals.back().size());
+    }
+    arrivals_json += std::string(arrivals_json.empty() ? "" : ",") + "\"" + model + "\":{\"interval_p95_over_nominal\":" + Json(p95_ratio) +
+                     ",\"loss\":" + Json(lost / frames) + ",\"arrival_jitter_p99_us\":" + Json(Percentile(jitter, 0.99) * 1e-3) + "}";
+    for (size_t d = 0; d < displays.size(); ++d) {
+      std::vector<Figures> figures(variants.size());
+      for (size_t c = 0; c < captures.size(); ++c) {
+        Simulate(captures[c], arrivals[c], displays[d], 0.37 + 0.21 * static_cast<double>(c), variants, figures);
+      }
+      for (size_t v = 0; v < variants.size(); ++v) {
+        const Variant& var = variants[v];
+        const Figures& f = figures[v];
+        Row r;
+        r.arrival = model;
+        r.display_hz = displays[d];
+        r.variant = var.name;
+        r.now_p50 = Percentile(f.error_now, 0.5);
+        r.now_p99 = Percentile(f.error_now, 0.99);
+        r.intended_p50 = Percentile(f.error_intended, 0.5);
+        r.intended_p99 = Percentile(f.error_intended, 0.99);
+        r.step_p99 = Percentile(f.steps, 0.99);
+        r.clock = var.delivery.mode == timing::DeliveryMode::kClock;
+        r.latest = var.delivery.mode == timing::DeliveryMode::kLatest;
+        r.predict_1 = var.delivery.mode == timing::DeliveryMode::kPredict && var.delivery.horizon_frames == 1.0;
+        r.smooth = var.delivery.smooth;
+        r.jitter_p99_us = r.clock ? Percentile(clock_accuracy[d].interval, 0.99) : Percentile(jitter, 0.99) * 1e-3;
+        r.latency_p50_ms = Percentile(f.latency, 0.5);
+        rows.push_back(r);
+      }
+    }
+  }
+
+  std::string out;
+  char line[256];
+  std::snprintf(line, sizeof line, "captures:");
+  out += line;
+  for (const Capture& c : captures) out += " " + c.name + " (" + std::to_string(c.source_frames()) + " source frames)";
+  out += "\nerror: degrees per joint against the true pose at the display instant (now) and at display - D (intended)\n";
+  out += "step: p99 degrees a joint turned between ticks beyond the truth; jitter: p99 output interval deviation\n\n";
+  std::snprintf(line, sizeof line, "%-7s %4s %-22s %9s %9s %9s %9s %8s %10s %10s\n", "arrival", "Hz", "mode", "now p50", "now p99",
+                "int p50", "int p99", "step p99", "jitter us", "latency ms");
+  out += line;
+  for (const Row& r : rows) {
+    std::snprintf(line, sizeof line, "%-7s %4.0f %-22s %9.3f %9.3f %9.3f %9.3f %8.3f %10.1f %10.2f\n", r.arrival.c_str(), r.display_hz,
+                  r.variant.c_str(), r.now_p50, r.now_p99, r.intended_p50, r.intended_p99, r.step_p99, r.jitter_p99_us, r.latency_p50_ms);
+    out += line;
+  }
+  // The goals, judged per arrival model and display rate.
+  out += "\n";
+  std::string goals_json;
+  bool clock_beats_latest = true, predict_beats_latest = true;
+  for (const std::string& model : models) {
+    for (double hz : displays) {
+      double latest = 0, best_clock = 1e9, predict = 0;
+      std::string best;
+      for (const Row& r : rows) {
+        if (r.arrival != model || r.display_hz != hz) continue;
+        if (r.latest && !r.smooth) latest = r.now_p99;
+        if (r.predict_1 && !r.smooth) predict = r.now_p99;
+        if (r.clock && r.now_p99 < best_clock) {
+          best_clock = r.now_p99;
+          best = r.variant;
+        }
+      }
+      clock_beats_latest = clock_beats_latest && best_clock < latest;
+      predict_beats_latest = predict_beats_latest && predict < latest;
+      std::snprintf(line, sizeof line, "%-7s %4.0f Hz: latest p99 %.3f, best clock (%s) %.3f, predict H=1 %.3f\n", model.c_str(), hz, latest,
+                    best.c_str(), best_clock, predict);
+      out += line;
+      goals_json += std::string(goals_json.empty() ? "" : ",") + "{\"arrival\":\"" + model + "\",\"display_hz\":" + Json(hz) +
+                    ",\"latest_p99\":" + Json(latest) + ",\"best_clock\":\"" + best + "\",\"best_clock_p99\":" + Json(best_clock) +
+                    ",\"predict_1_p99\":" + Json(predict) + "}";
+    }
+  }
+  std::string clock_json;
+  double worst_clock_p99 = 0;
+  for (size_t d = 0; d < displays.size(); ++d) {
+    const ClockAccuracy& a = clock_accuracy[d];
+    const double p50 = Percentile(a.interval, 0.5), p99 = Percentile(a.interval, 0.99);
+    const double max = a.interval.empty() ? 0 : *std::max_element(a.interval.begin(), a.interval.end());
+    const double late_p50 = Percentile(a.late, 0.5), late_p99 = Percentile(a.late, 0.99);
+    worst_clock_p99 = std::max(worst_clock_p99, p99);
+    std::snprintf(line, sizeof line,
+                  "clock %3.0f Hz: interval deviation p50 %.1f us, p99 %.1f us, max %.1f us; wake after the deadline p50 %.1f us, "
+                  "p99 %.1f us; %zu ticks\n",
+                  displays[d], p50, p99, max, late_p50, late_p99, a.late.size());
+    out += line;
+    clock_json += std::string(clock_json.empty() ? "" : ",") + "{\"hz\":" + Json(displays[d]) + ",\"interval_p50_us\":" + Json(p50) +
+                  ",\"interval_p99_us\":" + Json(p99) + ",\"interval_max_us\":" + Json(max) + ",\"late_p50_us\":" + Json(late_p50) +
+                  ",\"late_p99_us\":" + Json(late_p99) + ",\"ticks\":" + std::to_string(a.late.size()) + "}";
+  }
+  std::snprintf(line, sizeof line, "goals: a clock mode under latest's p99 everywhere: %s; clock p99 <= 100 us: %s; predict H=1 under latest's p99: %s\n",
+                clock_beats_latest ? "met" : "NOT met", worst_clock_p99 <= 100 ? "met" : "NOT met", predict_beats_latest ? "met" : "NOT met");
+  out += line;
+
+  std::string json = "{\"benchmark\":\"timing\",\"captures\":[";
+  for (size_t c = 0; c < captures.size(); ++c) json += std::string(c ? "," : "") + "\"" + captures[c].name + "\"";
+  json += "],\"real_arrivals\":\"" + (options.arrivals.empty() ? std::string("play to record --listen, loopback") : options.arrivals) + "\"";
+  json += ",\"heavy_scale_ms\":" + Json(heavy_scale * 1e-6) + ",\"arrivals\":{" + arrivals_json + "},\"clock\":[" + clock_json + "],\"rows\":[";
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const Row& r = rows[i];
+    json += std::string(i ? "," : "") + "{\"arrival\":\"" + r.arrival + "\",\"display_hz\":" + Json(r.display_hz) + ",\"mode\":\"" +
+            r.variant + "\",\"now_p50\":" + Json(r.now_p50) + ",\"now_p99\":" + Json(r.now_p99) + ",\"intended_p50\":" + Json(r.intended_p50) +
+            ",\"intended_p99\":" + Json(r.intended_p99) + ",\"step_p99\":" + Json(r.step_p99) + ",\"jitter_p99_us\":" + Json(r.jitter_p99_us) +
+            ",\"latency_p50_ms\":" + Json(r.latency_p50_ms) + "}";
+  }
+  json += "],\"goals\":{\"clock_below_latest\":" + std::string(clock_beats_latest ? "true" : "false") +
+          ",\"clock_p99_within_100us\":" + std::string(worst_clock_p99 <= 100 ? "true" : "false") +
+          ",\"predict_1_below_latest\":" + std::string(predict_beats_latest ? "true" : "false") + ",\"cases\":[" + goals_json + "]}}";
+  out += "\n" + json + "\n";
+  return out;
+}
+
+}  // namespace animera::bench
