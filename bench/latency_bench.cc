@@ -87,7 +87,7 @@ class ServerPath {
       config.ingress = {"127.0.0.1:0"};
       config.subscribers = {"127.0.0.1:0"};
       config.stats_interval_ms = 3'600'000;
-      if (vmc_) config.destinations.push_back({client_.local(), "latency", "unity", "", "", true, OutputFormat::kVmc});
+      if (vmc_) config.destinations.push_back({client_.local(), "latency", "unity", "", "", true, OutputFormat::kVmc, {}});
       server::ServeOptions serve;
       serve.handle_signals = false;
       serve.summary = false;

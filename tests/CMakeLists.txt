@@ -347,3 +347,7 @@ set_tests_properties(cli.retarget_rejects_vrm_of_a_skeleton PROPERTIES WILL_FAIL
 # Delivery timing (src/timing) against analytic motion.
 animera_test(timing_test)
 target_link_libraries(timing_test PRIVATE animera_timing animera_test_allocations)
+
+# Delivery on the server's clock, end to end: the player, the server, a recorder and a VMC receiver.
+animera_test(delivery_e2e_test)
+target_link_libraries(delivery_e2e_test PRIVATE animera_tools animera_test_loopback animera_test_tools)

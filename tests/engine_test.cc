@@ -497,7 +497,7 @@ TEST(Engine, ARepeatedSubscribeKeepsItsBuildAndIsAnsweredAgain) {
 TEST(Engine, ASharedOutputLastsAsLongAsItsLastRecipient) {
   ServerConfig config = DefaultServerConfig();
   const net::Endpoint destination = net::Endpoint::LoopbackV4(41100);
-  config.destinations.push_back({destination, "mocap", "humanik", "", "", true, OutputFormat::kNative});
+  config.destinations.push_back({destination, "mocap", "humanik", "", "", true, OutputFormat::kNative, {}});
   Harness h(std::move(config));
   h.Ingress({Announcement("mocap", Cmu())});
   h.Control(Subscribe("mocap", "humanik"), h.client);
@@ -514,7 +514,7 @@ TEST(Engine, ASharedOutputLastsAsLongAsItsLastRecipient) {
 
 TEST(Engine, EveryStreamDestinationFollowsStreamsAsTheyAppear) {
   ServerConfig config = DefaultServerConfig();
-  config.destinations.push_back({net::Endpoint::LoopbackV4(41200), kEveryStream, "humanik", "", "", true, OutputFormat::kNative});
+  config.destinations.push_back({net::Endpoint::LoopbackV4(41200), kEveryStream, "humanik", "", "", true, OutputFormat::kNative, {}});
   Harness h(std::move(config));
   EXPECT_EQ(h.engine.output_count(), 0u);
   h.Ingress({Announcement("one", Cmu()), Announcement("two", Cmu())});
@@ -532,8 +532,8 @@ TEST(Engine, EveryStreamDestinationFollowsStreamsAsTheyAppear) {
 TEST(Engine, AReloadWithAnUnchangedConfigurationRebuildsNothing) {
   auto configured = [] {
     ServerConfig config = DefaultServerConfig();
-    config.destinations.push_back({net::Endpoint::LoopbackV4(41300), "mocap", "humanik", "", "", true, OutputFormat::kNative});
-    config.destinations.push_back({net::Endpoint::LoopbackV4(41301), kEveryStream, "humanik", "", "", true, OutputFormat::kNative});
+    config.destinations.push_back({net::Endpoint::LoopbackV4(41300), "mocap", "humanik", "", "", true, OutputFormat::kNative, {}});
+    config.destinations.push_back({net::Endpoint::LoopbackV4(41301), kEveryStream, "humanik", "", "", true, OutputFormat::kNative, {}});
     config.stream_skeletons["mocap"] = "cmu";
     return config;
   };
@@ -671,7 +671,7 @@ TEST(Engine, StreamsAreBoundedAndForgotten) {
   config.max_streams = 4;
   config.stream_forget_ms = 10'000;
   config.stream_skeletons["configured"] = "cmu";  // configured: counted, never forgotten
-  config.destinations.push_back({At("127.0.0.1:41400"), kEveryStream, "humanik", "", "", true, OutputFormat::kNative});
+  config.destinations.push_back({At("127.0.0.1:41400"), kEveryStream, "humanik", "", "", true, OutputFormat::kNative, {}});
   Harness h(std::move(config));
   h.Control(Subscribe("invented", "humanik"), h.client);
   EXPECT_EQ(h.engine.Snapshot(h.now).streams.size(), 1u) << "a Subscribe creates no stream";

@@ -258,7 +258,7 @@ TEST(ServerEndToEnd, StaticDestinationReceivesFramesWithoutSubscribing) {
   Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), {.nonblocking = false});
   ASSERT_TRUE(receiver.ok());
   server::ServerConfig config = server::DefaultServerConfig();
-  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "humanik", "", "", true, OutputFormat::kNative});
+  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "humanik", "", "", true, OutputFormat::kNative, {}});
   RunningServer server(config);
   const Skeleton cmu = Builtin("cmu.bvh");
   Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
@@ -283,7 +283,7 @@ TEST(ServerEndToEnd, DestinationsReachAnyAddressWhateverTheSubscriberSockets) {
   Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV6(0), {.nonblocking = false});
   if (!receiver.ok()) GTEST_SKIP() << "no IPv6 loopback on this machine: " << receiver.message();
   server::ServerConfig config = server::DefaultServerConfig();
-  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "unity", "", "", true, OutputFormat::kVmc});
+  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "unity", "", "", true, OutputFormat::kVmc, {}});
   RunningServer server(config);  // subscriber sockets: 127.0.0.1 only
   const Skeleton cmu = Builtin("cmu.bvh");
   Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
@@ -307,8 +307,8 @@ TEST(ServerEndToEnd, ARefusedDatagramIsCountedForItsOwnDestination) {
   server::ServerConfig config = server::DefaultServerConfig();
   // The refused one first, and in VMC: four datagrams of one frame, all refused, ahead of the good one.
   config.destinations.push_back({net::Endpoint::Parse("255.255.255.255:9").value(), "mocap", "unity", "", "", true,
-                                 OutputFormat::kVmc});
-  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "humanik", "", "", true, OutputFormat::kNative});
+                                 OutputFormat::kVmc, {}});
+  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "humanik", "", "", true, OutputFormat::kNative, {}});
   RunningServer server(config);
   const Skeleton cmu = Builtin("cmu.bvh");
   Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");

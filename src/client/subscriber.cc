@@ -62,6 +62,7 @@ class FrameStore {
     uint32_t retarget_generation = 0;
     uint32_t count = 0;  // rotations
     uint64_t source_session = 0;
+    uint64_t pose_time_ns = 0;
   };
 
   FrameStore() : words_(std::make_unique<std::atomic<uint64_t>[]>(kHeaderWords + 2 * kMaxJoints)) {}
@@ -81,6 +82,7 @@ class FrameStore {
         Bits(h.root_position.z) | static_cast<uint64_t>(static_cast<uint32_t>(h.root_joint)) << 32,
         h.retarget_generation | static_cast<uint64_t>(h.count) << 32,
         h.source_session,
+        h.pose_time_ns,
     };
     for (size_t i = 0; i < kHeaderWords; ++i) words_[i].store(packed[i], std::memory_order_release);
     for (size_t i = 0; i < 2 * size_t{h.count}; ++i) {
@@ -123,12 +125,13 @@ class FrameStore {
       h.retarget_generation = static_cast<uint32_t>(packed[8]);
       h.count = count;
       h.source_session = packed[9];
+      h.pose_time_ns = packed[10];
       return true;
     }
   }
 
  private:
-  static constexpr size_t kHeaderWords = 10;
+  static constexpr size_t kHeaderWords = 11;
   static uint32_t Bits(float f) { return std::bit_cast<uint32_t>(f); }
   static float Float(uint64_t low) { return std::bit_cast<float>(static_cast<uint32_t>(low)); }
 
@@ -157,6 +160,7 @@ struct Subscriber::Core {
   // Ordering state, touched only by whoever receives: Subscribe's caller, then the receive thread.
   bool have_frame = false;
   uint32_t generation = 0;
+  uint64_t last_pose_time = 0;  // of the newest kept frame
   SequenceTracker order;  // within the current retarget generation
 
   std::atomic<int> waiters{0};
@@ -239,8 +243,12 @@ struct Subscriber::Core {
     const uint64_t source_session = frame.source_session();
     if (have_frame && retarget_generation < generation) return Drop(DropReason::kStale);
     if (!have_frame || retarget_generation > generation) order.Reset();
+    // An older server sends no pose time: the capture time stands in.
+    const uint64_t pose_time = frame.pose_time_ns() != 0 ? frame.pose_time_ns() : frame.capture_time_ns();
     const SequenceVerdict verdict = order.Observe(source_session, sequence);
-    if (verdict.kind == SequenceVerdict::Kind::kDuplicate) return Drop(DropReason::kDuplicate);
+    // A clock delivery sends several poses from one newest source frame: the same sequence, a later pose.
+    const bool later_pose = verdict.kind == SequenceVerdict::Kind::kDuplicate && pose_time > last_pose_time;
+    if (verdict.kind == SequenceVerdict::Kind::kDuplicate && !later_pose) return Drop(DropReason::kDuplicate);
     if (verdict.kind == SequenceVerdict::Kind::kStale) return Drop(DropReason::kStale);
     FrameStore::Header h;
     h.sequence = sequence;
@@ -254,7 +262,9 @@ struct Subscriber::Core {
     h.retarget_generation = retarget_generation;
     h.count = static_cast<uint32_t>(count);
     h.source_session = source_session;
+    h.pose_time_ns = pose_time;
     store.Write(h, rotations != nullptr ? rotations->Data() : nullptr);
+    last_pose_time = pose_time;
     have_frame = true;
     generation = retarget_generation;
     frames.fetch_add(1, std::memory_order_relaxed);
@@ -418,6 +428,7 @@ bool Subscriber::Latest(TargetFrame& out) const {
   out.root_joint = h.root_joint;
   out.retarget_generation = h.retarget_generation;
   out.source_session = h.source_session;
+  out.pose_time_ns = h.pose_time_ns;
   return true;
 }
 

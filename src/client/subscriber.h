@@ -45,6 +45,9 @@ struct TargetFrame {
   int32_t root_joint = -1;   // -1: the server drives no root motion
   uint32_t retarget_generation = 0;
   uint64_t source_session = 0;  // the source's run: a change means the source restarted
+  // The instant of the source's capture clock this pose is (timing/delivery.h): the capture time for a
+  // frame sent as it came, between or past capture times for a clock or predict delivery.
+  uint64_t pose_time_ns = 0;
 };
 
 struct SubscriberOptions {
@@ -79,7 +82,8 @@ class Subscriber {
   // Frame ordering: a frame is kept when it is newer than the newest kept one. A higher retarget_generation
   // starts a new order and a lower one is stale; within a generation, (source_session, sequence)
   // follow the protocol's rules (SequenceTracker): a new session is a source restart, an equal
-  // sequence a duplicate, a lower one stale.
+  // sequence a duplicate unless its pose_time_ns is later (a clock delivery's next tick), a lower one
+  // stale.
 
   // Binds an ephemeral UDP port of the server's family, sends `request` (action forced to Subscribe;
   // request_id 0 is replaced by a random one) and waits for the server's acknowledgement (a Challenge

@@ -60,6 +60,16 @@ struct Engine::Output {
   std::vector<Recipient> recipients;
   size_t next_slot = 0;
   size_t waiting = 0;  // slots holding datagrams in outgoing()
+  // A delivery other than plain latest: the stream's frames on a timeline (made with the encoder), and
+  // the pose sampled from it in the source's joint order, which the kernel then retargets. Slerp and
+  // lerp commute with the kernel's per-joint sandwich and its affine root, so this equals interpolating
+  // the retargeted frames.
+  std::unique_ptr<timing::Timeline> timeline;
+  timing::DeliveryCursor cursor;
+  std::vector<Quat> sampled;
+  FrameStamps newest;             // of the newest frame on the timeline
+  uint64_t tick_ns = 0;           // clock: the period
+  uint64_t next_tick_ns = 0;      // clock: when the next frame is due; 0: at the next OnClock
 };
 
 struct Engine::Subscription {
@@ -96,7 +106,7 @@ size_t SlotsFor(const EngineConfig& config) { return config.publish_every_frame 
 }  // namespace
 
 bool SameOutput(const OutputSpec& a, const OutputSpec& b) {
-  return a.format == b.format && a.joint_map == b.joint_map && a.preset == b.preset && a.align_rest_pose == b.align_rest_pose &&
+  return a.format == b.format && a.delivery == b.delivery && a.joint_map == b.joint_map && a.preset == b.preset && a.align_rest_pose == b.align_rest_pose &&
          a.root_scale == b.root_scale && a.target_axes == b.target_axes && a.target && b.target &&
          (a.target == b.target || *a.target == *b.target);
 }
@@ -249,29 +259,71 @@ void Engine::Publish(Stream& stream) {
   const FrameStamps stamps{pose.sequence, pose.session, pose.capture_time_ns, pose.send_time_ns, pose.receive_ns};
   for (Output* o : stream.outputs) {
     if (o->state != Output::State::kReady || o->recipients.empty()) continue;
-    // Every slot of this output waits to be sent (only with publish_every_frame): send what waits first.
-    if (o->waiting == o->slots.size()) Flush(nullptr, 0);
-    if (o->waiting == o->slots.size()) {
-      stats_.drops[static_cast<size_t>(DropReason::kSendFailed)] += o->recipients.size();
+    if (o->timeline == nullptr) {
+      Emit(*o, pose.rotations, pose.root_position, stamps, pose.receive_ns);
       continue;
     }
-    const size_t slot = o->next_slot;
-    o->next_slot = slot + 1 == o->slots.size() ? 0 : slot + 1;
-    ++o->waiting;
-    const RetargetTable& table = o->retarget->table;
-    Vec3 root(0.0f);
-    const Output::SlotView& view = o->slots[slot];
-    RetargetJob{&table, pose.rotations, pose.root_position, view.rotations,
-                table.root.target_joint >= 0 ? &root : nullptr}
-        .Run();
-    // Finite by construction: unit rotations in (checked in OnPose) through unit sandwiches stay unit,
-    // and the root out is at most kMaxRootScale * (kMaxJoints + 1) * kMaxCoordinate times a unit ratio
-    // (offsets and root positions are bounded by kMaxCoordinate), about 1e15, far inside float.
-    o->encoder->Encode(slot, stamps, root);
-    ++stats_.kernel_runs;
-    sending_.push_back({o, slot});
-    for (const Output::Recipient& r : o->recipients) PushFrame(*o, slot, view.datagrams, r.address, r.socket, pose.receive_ns);
+    const timing::TimedFrame frame{pose.session, pose.sequence, static_cast<int64_t>(pose.capture_time_ns),
+                                   static_cast<int64_t>(pose.receive_ns), pose.rotations, pose.root_position};
+    if (!o->timeline->Add(frame)) continue;  // not newer on the source's clock
+    o->newest = stamps;
+    if (o->spec.delivery.mode == timing::DeliveryMode::kClock) continue;  // sent by OnClock
+    timing::SampledPose sampled{o->sampled};
+    if (!o->timeline->Sample(o->spec.delivery, static_cast<int64_t>(pose.receive_ns), o->cursor, sampled)) continue;
+    FrameStamps at = stamps;
+    at.pose_time_ns = static_cast<uint64_t>(sampled.source_time_ns);
+    at.pose_server_time_ns = static_cast<uint64_t>(sampled.local_time_ns);
+    Emit(*o, o->sampled, sampled.root, at, pose.receive_ns);
   }
+}
+
+void Engine::OnClock(uint64_t now_ns) {
+  for (Output* o : clocked_) {
+    if (o->state != Output::State::kReady || o->recipients.empty() || o->stream->stale || now_ns < o->next_tick_ns) continue;
+    o->next_tick_ns = o->next_tick_ns == 0 ? now_ns + o->tick_ns : o->next_tick_ns + o->tick_ns;
+    if (o->next_tick_ns <= now_ns) o->next_tick_ns += (now_ns - o->next_tick_ns) / o->tick_ns * o->tick_ns + o->tick_ns;
+    timing::SampledPose sampled{o->sampled};
+    if (!o->timeline->Sample(o->spec.delivery, static_cast<int64_t>(now_ns), o->cursor, sampled)) continue;
+    FrameStamps at = o->newest;
+    at.pose_time_ns = static_cast<uint64_t>(sampled.source_time_ns);
+    at.pose_server_time_ns = static_cast<uint64_t>(sampled.local_time_ns);
+    // The server stage counts from the tick: how long the frame took to go, not how long it was meant to wait.
+    Emit(*o, o->sampled, sampled.root, at, now_ns);
+  }
+}
+
+uint64_t Engine::NextClockDeadline() const {
+  uint64_t next = 0;
+  for (const Output* o : clocked_) {
+    if (o->state != Output::State::kReady || o->recipients.empty() || o->stream->stale) continue;
+    const uint64_t due = o->next_tick_ns == 0 ? 1 : o->next_tick_ns;
+    next = next == 0 ? due : std::min(next, due);
+  }
+  return next;
+}
+
+void Engine::Emit(Output& o, std::span<const Quat> source, Vec3 source_root, const FrameStamps& stamps, uint64_t receive_ns) {
+  // Every slot of this output waits to be sent (only with publish_every_frame): send what waits first.
+  if (o.waiting == o.slots.size()) Flush(nullptr, 0);
+  if (o.waiting == o.slots.size()) {
+    stats_.drops[static_cast<size_t>(DropReason::kSendFailed)] += o.recipients.size();
+    return;
+  }
+  const size_t slot = o.next_slot;
+  o.next_slot = slot + 1 == o.slots.size() ? 0 : slot + 1;
+  ++o.waiting;
+  const RetargetTable& table = o.retarget->table;
+  Vec3 root(0.0f);
+  const Output::SlotView& view = o.slots[slot];
+  RetargetJob{&table, source, source_root, view.rotations, table.root.target_joint >= 0 ? &root : nullptr}.Run();
+  // Finite by construction: unit rotations in (checked in OnPose) through unit sandwiches stay unit,
+  // and the root out is at most kMaxRootScale * (kMaxJoints + 1) * kMaxCoordinate times a unit ratio
+  // (offsets and root positions are bounded by kMaxCoordinate), about 1e15, far inside float. A
+  // timeline's samples are unit rotations, and roots between or a bounded step past checked ones.
+  o.encoder->Encode(slot, stamps, root);
+  ++stats_.kernel_runs;
+  sending_.push_back({&o, slot});
+  for (const Output::Recipient& r : o.recipients) PushFrame(o, slot, view.datagrams, r.address, r.socket, receive_ns);
 }
 
 void Engine::PushFrame(Output& output, size_t slot, std::span<const std::span<const uint8_t>> datagrams,
@@ -386,6 +438,7 @@ void Engine::Detach(Subscription& s) {
   // no output when it completes.
   auto& outputs = o->stream->outputs;
   outputs.erase(std::remove(outputs.begin(), outputs.end(), o), outputs.end());
+  clocked_.erase(std::remove(clocked_.begin(), clocked_.end(), o), clocked_.end());
   outputs_.erase(o->id);
 }
 
@@ -444,6 +497,20 @@ void Engine::CompleteBuild(std::unique_ptr<RetargetBuild> build) {
   }
   o.next_slot = 0;
   o.waiting = 0;
+  const timing::Delivery& delivery = o.spec.delivery;
+  if (delivery != timing::Delivery{}) {
+    timing::TimelineOptions options;
+    options.smooth = delivery.smooth;
+    options.smoothing = delivery.smoothing;
+    o.timeline = std::make_unique<timing::Timeline>(build->source->size(), options);
+    o.sampled.assign(build->source->size(), Quat{});
+    o.cursor = {};
+    if (delivery.mode == timing::DeliveryMode::kClock) {
+      o.tick_ns = static_cast<uint64_t>(std::llround(1e9 / delivery.rate_hz));
+      o.next_tick_ns = 0;
+      if (std::find(clocked_.begin(), clocked_.end(), &o) == clocked_.end()) clocked_.push_back(&o);
+    }
+  }
   o.state = Output::State::kReady;
   std::vector<Subscription*> unanswerable;
   for (const Output::Recipient& r : o.recipients) {
@@ -649,6 +716,7 @@ void Engine::OnSubscribe(const ControlRequest& request, const Datagram& from) {
   spec.align_rest_pose = r.align_rest_pose;
   spec.root_scale = r.root_scale;
   spec.target_axes = r.target_axes;
+  spec.delivery = r.delivery;
 
   if (s == nullptr) {
     auto fresh = std::make_unique<Subscription>();
@@ -845,6 +913,7 @@ void Engine::AddDestination(size_t index, Stream& stream, uint64_t now_ns) {
   spec.joint_map = d.joint_map;
   spec.align_rest_pose = d.align_rest_pose;
   spec.format = d.format;
+  spec.delivery = d.delivery;
   Subscription& ref = *s;
   subscriptions_.emplace(s->id, std::move(s));
   Attach(ref, OutputFor(stream, std::move(spec)));

@@ -38,6 +38,7 @@
 #include "protocols/ingress.h"
 #include "protocols/sequence.h"
 #include "rig/retarget_builder.h"
+#include "timing/delivery.h"
 
 namespace animera::engine {
 
@@ -65,6 +66,7 @@ struct OutputSpec {
   float root_scale = 0.0f;  // 0: hip height ratio
   std::optional<AxisConvention> target_axes;
   OutputFormat format = OutputFormat::kNative;
+  timing::Delivery delivery;  // latest: each frame as it comes; else through a timing::Timeline
 };
 bool SameOutput(const OutputSpec& a, const OutputSpec& b);
 
@@ -105,6 +107,13 @@ class Engine : private IngressSink {
   void OnDatagrams(std::span<Datagram> batch, IngressDecoder& decoder, uint64_t now_ns);
   // Expiry and stale streams; call every few tens of milliseconds.
   void Tick(uint64_t now_ns);
+  // Outputs with a clock delivery send the pose of their timeline at `now_ns` when a tick of theirs is
+  // due (a tick missed because the loop was late is skipped, not sent in a burst). Frame path: no
+  // allocation, no lock.
+  void OnClock(uint64_t now_ns);
+  // When OnClock next has something to send (CLOCK_MONOTONIC ns); 0: no clock delivery is running. A
+  // clock output that has not ticked yet is due at once.
+  uint64_t NextClockDeadline() const;
   void CompleteBuild(std::unique_ptr<RetargetBuild> build);
   // Replaces characters, stream skeletons, destinations and settings. What is unchanged keeps running:
   // no rebuild, no new subscription.
@@ -144,6 +153,9 @@ class Engine : private IngressSink {
   void OnDrop(DropReason reason) override { Drop(reason); }
 
   void Publish(Stream& stream);
+  // Runs the kernel from `source` into the output's next slot and lists its datagrams for every
+  // recipient; `receive_ns` is what the server latency stage counts from.
+  void Emit(Output& output, std::span<const Quat> source, Vec3 source_root, const FrameStamps& stamps, uint64_t receive_ns);
   void PushFrame(Output& output, size_t slot, std::span<const std::span<const uint8_t>> datagrams, const net::Endpoint& to,
                  uint8_t socket, uint64_t receive_ns);
   void Flush(Output* current, size_t slot);
@@ -211,6 +223,7 @@ class Engine : private IngressSink {
   };
   std::unordered_map<SubscriptionKey, uint64_t, KeyHash, KeyEqual> by_key_;
   std::vector<Stream*> touched_;  // streams with a new pose in the current batch
+  std::vector<Output*> clocked_;  // ready outputs with a clock delivery
   std::vector<Outbound> outgoing_;
   // Frame slots holding datagrams in outgoing_: stamped before the send, freed after it.
   struct Slot {

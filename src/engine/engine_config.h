@@ -15,6 +15,7 @@
 #include "net/endpoint.h"
 #include "protocols/egress.h"
 #include "rig/skeleton.h"
+#include "timing/delivery.h"
 
 namespace animera::engine {
 
@@ -27,6 +28,7 @@ struct Destination {
   std::string joint_map;  // map file contents
   bool align_rest_pose = true;
   OutputFormat format = OutputFormat::kNative;
+  timing::Delivery delivery;  // when frames go out and which pose each is (default: latest)
 
   friend bool operator==(const Destination&, const Destination&) = default;
 };

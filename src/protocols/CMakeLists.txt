@@ -14,4 +14,4 @@ add_library(animera_protocols STATIC
   vmc/encoder.cc
   vmc/decoder.cc
 )
-target_link_libraries(animera_protocols PUBLIC animera_io animera_net animera_protocol)
+target_link_libraries(animera_protocols PUBLIC animera_io animera_net animera_protocol animera_timing)

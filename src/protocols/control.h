@@ -16,6 +16,7 @@
 
 #include "math/axes.h"
 #include "rig/skeleton.h"
+#include "timing/delivery.h"
 
 namespace animera {
 
@@ -39,6 +40,7 @@ struct SubscriptionRequest {
   float root_scale = 0.0f;                    // 0: hip height ratio
   std::optional<AxisConvention> target_axes;
   std::vector<uint8_t> token;                 // the server's address token (a Challenge's), or empty
+  timing::Delivery delivery;                  // when frames go out and which pose each is (default: latest)
 };
 
 struct AckInfo {

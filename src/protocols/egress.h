@@ -31,6 +31,10 @@ struct FrameStamps {
   uint64_t capture_time_ns = 0;          // source clock; 0: unknown
   uint64_t source_send_time_ns = 0;      // source clock; 0: unknown
   uint64_t server_receive_time_ns = 0;   // server clock
+  // The instant the pose is (timing/delivery.h), on the source's clock and on the server's: the capture
+  // time and the receive time for a frame sent as it came; 0: the same as those.
+  uint64_t pose_time_ns = 0;
+  uint64_t pose_server_time_ns = 0;
 };
 
 // Everything an encoder is built from.

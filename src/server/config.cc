@@ -113,6 +113,15 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
           d.align_rest_pose = false;
           continue;
         }
+        if (k == "delivery") {
+          // The rest of the line: `delivery clock 90 delay 1 smooth` (timing/delivery.h).
+          std::vector<std::string_view> words(t.begin() + static_cast<ptrdiff_t>(i) + 1, t.end());
+          if (words.empty()) return reader.Fail("destination: `delivery` needs a mode (latest, clock RATE [delay FRAMES], predict FRAMES)");
+          Result<timing::Delivery> delivery = timing::ParseDelivery(words);
+          if (!delivery) return reader.Fail("destination delivery: " + delivery.message());
+          d.delivery = *delivery;
+          break;
+        }
         if (i + 1 >= t.size()) return reader.Fail("destination: " + Quoted(k) + " needs a value");
         const std::string value(t[++i]);
         if (k == "stream") d.stream = value;
@@ -127,11 +136,13 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
           if (!map) return reader.Fail("destination map: " + map.message());
           d.joint_map = std::move(*map);
         } else {
-          return reader.Fail("destination: unknown setting " + Quoted(k) + " (stream, character, format, preset, map, no-align)");
+          return reader.Fail("destination: unknown setting " + Quoted(k) + " (stream, character, format, preset, map, no-align, delivery)");
         }
       }
       if (address.empty() || d.stream.empty() || character.empty()) {
-        return reader.Fail("expected `destination HOST:PORT stream NAME|* character NAME [format native|vmc] [preset P | map FILE] [no-align]`");
+        return reader.Fail(
+            "expected `destination HOST:PORT stream NAME|* character NAME [format native|vmc] [preset P | map FILE] [no-align] "
+            "[delivery MODE...]`");
       }
       Result<net::Endpoint> resolved = net::Endpoint::Parse(address);
       if (!resolved) return reader.Fail("destination: " + resolved.message());

@@ -1,12 +1,15 @@
 // SPDX-License-Identifier: MIT
 #include "server/server.h"
 
+#include <sys/prctl.h>
+#include <sys/timerfd.h>
 #include <unistd.h>
 #include <uv.h>
 
 #include <cerrno>
 #include <cinttypes>
 #include <csignal>
+#include <cstring>
 #include <mutex>
 
 #include "engine/engine.h"
@@ -50,6 +53,11 @@ struct Server::Loop {
   std::vector<std::vector<size_t>> send_index;  // per sender: outgoing index of each entry
   std::vector<char> sent;  // per outgoing datagram: did the kernel take it
   uv_timer_t tick{}, stop_timer{};
+  // Clock deliveries (timing/delivery.h): a timerfd armed a little before the engine's next deadline,
+  // then a spin to it, so ticks leave on time without a core spinning between them.
+  int clock_fd = -1;
+  uv_poll_t clock_poll{};
+  uint64_t clock_deadline_ns = 0;  // what clock_fd is armed for; 0: disarmed
   uv_signal_t sigint{}, sigterm{}, sighup{};
   uv_async_t stop_async{};
   uint64_t last_stats_ns = 0;
@@ -73,6 +81,8 @@ struct Server::Loop {
   bool woken = false;                    // the last batch held a wake datagram
 
   void Send();
+  void ArmClock();
+  void RunClock();
   bool OnReadable(Socket& s);
   void HandleBatch(Socket& s, int n);
   void RunBlocking();
@@ -120,9 +130,42 @@ void CloseAll(uv_loop_t* uv, bool keep_signals = false) {
 
 }  // namespace
 
+// Wake this long before a clock deadline and spin the rest: the scheduler's wake-up jitter (tens of
+// microseconds, more on a busy machine) then falls before the deadline instead of after it.
+constexpr uint64_t kClockSpinNs = 200'000;
+
+void Server::Loop::ArmClock() {
+  const uint64_t deadline = engine->NextClockDeadline();
+  if (deadline == clock_deadline_ns || clock_fd < 0) return;
+  clock_deadline_ns = deadline;
+  itimerspec when{};
+  if (deadline != 0) {
+    const uint64_t wake = deadline > kClockSpinNs ? deadline - kClockSpinNs : 1;
+    when.it_value.tv_sec = static_cast<time_t>(wake / 1'000'000'000);
+    when.it_value.tv_nsec = static_cast<long>(wake % 1'000'000'000);
+  }
+  timerfd_settime(clock_fd, TFD_TIMER_ABSTIME, &when, nullptr);  // a time past fires at once; zero disarms
+}
+
+void Server::Loop::RunClock() {
+  uint64_t expirations = 0;
+  while (read(clock_fd, &expirations, sizeof expirations) > 0) {
+  }
+  uint64_t now = Now();
+  // Armed for a later deadline since it fired (busy mode runs the clock from its spin): not yet.
+  if (clock_deadline_ns == 0 || now + kClockSpinNs < clock_deadline_ns) return;
+  while (now < clock_deadline_ns) now = Now();
+  clock_deadline_ns = 0;  // re-armed by Send
+  engine->OnClock(now);
+  Send();
+}
+
 void Server::Loop::Send() {
   const std::span<const engine::Outbound> out = engine->outgoing();
-  if (out.empty()) return;
+  if (out.empty()) {
+    ArmClock();
+    return;
+  }
   for (auto& b : send_batches) b.Clear();
   for (auto& i : send_index) i.clear();
   sent.assign(out.size(), 0);
@@ -153,6 +196,7 @@ void Server::Loop::Send() {
     if (send_batches[socket].size() != 0) flush(socket);
   }
   engine->FinishSend(std::span<const char>(sent));
+  ArmClock();
 }
 
 void Server::Loop::HandleBatch(Socket& s, int n) {
@@ -222,7 +266,8 @@ void Server::Loop::RunBlocking() {
   while (!stopping) {
     if (fast == nullptr) {
       uv_run(&uv, UV_RUN_ONCE);
-      if (streak_socket != nullptr && streak_frames >= kStreak && !other_ingress_active && !stopping) {
+      // A clock delivery needs the loop to wake at its deadlines, which a wait in recvmmsg would not.
+      if (streak_socket != nullptr && streak_frames >= kStreak && !other_ingress_active && !stopping && clock_deadline_ns == 0) {
         if (streak_socket->socket.SetReceiveTimeout(kSlice) && streak_socket->socket.SetBlocking(true)) {
           fast = streak_socket;
           if (waker) waker->Arm(fast->wake_target);
@@ -248,7 +293,7 @@ void Server::Loop::RunBlocking() {
       if (waker && woken) waker->Arm(fast->wake_target);  // the subscriber sockets were read: watch again
       woken = false;
     }
-    if (idle >= kIdleSlices || other_ingress_active || stopping) {
+    if (idle >= kIdleSlices || other_ingress_active || stopping || clock_deadline_ns != 0) {
       leave();
       streak_frames = 0;
       other_ingress_active = false;
@@ -269,6 +314,7 @@ void Server::Loop::RunBusy() {
       if (s->ingress) OnReadable(*s);
     }
     const uint64_t now = Now();
+    if (clock_deadline_ns != 0 && now >= clock_deadline_ns) RunClock();
     if (now >= next_control) {
       for (Socket* s : subscriber_sockets) OnReadable(*s);
       next_control = now + 50'000;
@@ -457,6 +503,14 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
       socket->loop->OnReadable(*socket);
     });
   }
+  l->clock_fd = timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC);
+  if (l->clock_fd < 0) return MakeError(std::string("clock timer: ") + std::strerror(errno));
+  uv_poll_init(&l->uv, &l->clock_poll, l->clock_fd);
+  l->clock_poll.data = l;
+  uv_poll_start(&l->clock_poll, UV_READABLE, [](uv_poll_t* p, int status, int) {
+    if (status >= 0) static_cast<Loop*>(p->data)->RunClock();
+  });
+  l->ArmClock();  // destinations with a clock may already be waiting for their build
   uv_timer_init(&l->uv, &l->tick);
   l->tick.data = l;
   uv_timer_start(&l->tick, [](uv_timer_t* t) { static_cast<Loop*>(t->data)->OnTick(); }, 50, 50);
@@ -498,10 +552,14 @@ Server::~Server() {
   }
   uv_run(&loop_->uv, UV_RUN_DEFAULT);
   uv_loop_close(&loop_->uv);
+  if (loop_->clock_fd >= 0) close(loop_->clock_fd);
 }
 
 int Server::Run() {
   Loop& l = *loop_;
+  // Timers on this thread (the clock's, epoll's) expire within a microsecond of when they are set for,
+  // not the default 50 us later.
+  prctl(PR_SET_TIMERSLACK, 1000UL);
   if (l.options.busy_poll) {
     l.RunBusy();
   } else {

@@ -36,6 +36,7 @@ class FrameEncoder final : public EgressEncoder {
     t.add_root_joint(setup.table->root.target_joint);
     t.add_retarget_generation(setup.generation);
     t.add_source_session(0);
+    t.add_pose_time_ns(0);
     b.Finish(t.Finish(), fb::TargetFrameIdentifier());
     // Every field is present and the buffers never move, so each field's address is found once; a frame
     // is then plain stores (FlatBuffers scalars are little-endian, as WriteScalar writes them). A slot
@@ -53,6 +54,7 @@ class FrameEncoder final : public EgressEncoder {
       slot.server_receive_time = at(fb::TargetFrame::VT_SERVER_RECEIVE_TIME_NS);
       slot.server_send_time = at(fb::TargetFrame::VT_SERVER_SEND_TIME_NS);
       slot.session = at(fb::TargetFrame::VT_SOURCE_SESSION);
+      slot.pose_time = at(fb::TargetFrame::VT_POSE_TIME_NS);
       slot.root = frame->mutable_root_position();
       slot.rotations = std::span<Quat>(reinterpret_cast<Quat*>(frame->mutable_rotations()->data()), joints);
     }
@@ -69,6 +71,7 @@ class FrameEncoder final : public EgressEncoder {
     flatbuffers::WriteScalar(f.source_send_time, s.source_send_time_ns);
     flatbuffers::WriteScalar(f.server_receive_time, s.server_receive_time_ns);
     flatbuffers::WriteScalar(f.session, s.session);
+    flatbuffers::WriteScalar(f.pose_time, s.pose_time_ns != 0 ? s.pose_time_ns : s.capture_time_ns);
     f.root->mutate_x(root_translation.x);
     f.root->mutate_y(root_translation.y);
     f.root->mutate_z(root_translation.z);
@@ -81,7 +84,7 @@ class FrameEncoder final : public EgressEncoder {
  private:
   struct Slot {
     std::span<const uint8_t> view;
-    uint8_t *sequence, *capture_time, *source_send_time, *server_receive_time, *server_send_time, *session;
+    uint8_t *sequence, *capture_time, *source_send_time, *server_receive_time, *server_send_time, *session, *pose_time;
     fb::Vec3* root;
     std::span<Quat> rotations;
     AlignedVector<uint8_t> bytes;

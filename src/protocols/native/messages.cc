@@ -4,6 +4,7 @@
 #include "rig/retarget_builder.h"
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <random>
 
@@ -222,8 +223,15 @@ void BuildSubscription(flatbuffers::FlatBufferBuilder& builder, const Subscripti
   const auto axes = r.target_axes ? WriteAxes(builder, *r.target_axes) : 0;
   const auto options = fb::CreateRetargetOptions(builder, r.align_rest_pose, r.root_scale, axes);
   const auto token = r.token.empty() ? 0 : builder.CreateVector(r.token);
+  // Latest, unsmoothed, is what an absent field means: it is left out, and older servers see the same bytes.
+  const timing::Delivery& d = r.delivery;
+  const auto delivery = d == timing::Delivery{}
+                            ? 0
+                            : fb::CreateDelivery(builder, static_cast<fb::DeliveryMode>(d.mode), static_cast<float>(d.rate_hz),
+                                                 static_cast<float>(d.delay_frames), static_cast<float>(d.horizon_frames), d.smooth,
+                                                 static_cast<float>(d.smoothing.min_cutoff_hz), static_cast<float>(d.smoothing.beta));
   builder.Finish(fb::CreateSubscription(builder, static_cast<fb::SubscriptionAction>(r.action), stream, r.request_id, character,
-                                        target, map, preset, options, token),
+                                        target, map, preset, options, token, delivery),
                  fb::SubscriptionIdentifier());
 }
 
@@ -258,6 +266,36 @@ Result<SubscriptionDatagrams> BuildSubscriptionDatagrams(SubscriptionRequest req
   return out;
 }
 
+namespace {
+
+Result<timing::Delivery> ReadDelivery(const fb::Delivery& d) {
+  // Through the same words a configuration file spells, so both are checked by one rule.
+  std::string words;
+  char number[32];
+  const auto add = [&](const char* word, float value) {
+    std::snprintf(number, sizeof number, " %.9g", static_cast<double>(value));
+    words += word;
+    words += number;
+  };
+  switch (d.mode()) {
+    case fb::DeliveryMode::Latest: words = "latest"; break;
+    case fb::DeliveryMode::Clock:
+      add("clock", d.rate_hz());
+      add(" delay", d.delay_frames());
+      break;
+    case fb::DeliveryMode::Predict: add("predict", d.horizon_frames()); break;
+    default: return MakeError("unknown mode " + std::to_string(static_cast<int>(d.mode())));
+  }
+  if (d.smooth()) {
+    add(" smooth", d.smooth_min_cutoff_hz());
+    std::snprintf(number, sizeof number, " %.9g", static_cast<double>(d.smooth_beta()));
+    words += number;
+  }
+  return timing::ParseDelivery(words);
+}
+
+}  // namespace
+
 Result<SubscriptionRequest> ReadSubscription(const fb::Subscription& s, const std::string& where) {
   SubscriptionRequest r;
   switch (s.action()) {
@@ -289,6 +327,11 @@ Result<SubscriptionRequest> ReadSubscription(const fb::Subscription& s, const st
       return MakeError(where + ": target axes: " + problem);
     }
     if (o->target_axes() != nullptr) r.target_axes = ReadAxes(o->target_axes());
+  }
+  if (const fb::Delivery* d = s.delivery()) {
+    Result<timing::Delivery> delivery = ReadDelivery(*d);
+    if (!delivery) return MakeError(where + ": delivery: " + delivery.message());
+    r.delivery = *delivery;
   }
   return r;
 }

@@ -65,7 +65,9 @@ class Encoder final : public EgressEncoder {
       const Vec3 p = change_.Position(root_translation);
       for (int k = 0; k < 3; ++k) osc::Writer::PutFloat(bytes + at.position[k], p[k]);
     }
-    const uint64_t since = stamps.server_receive_time_ns > time_origin_ns_ ? stamps.server_receive_time_ns - time_origin_ns_ : 0;
+    // The pose's own instant on the server's clock: the receive time for a frame sent as it came.
+    const uint64_t pose_at = stamps.pose_server_time_ns != 0 ? stamps.pose_server_time_ns : stamps.server_receive_time_ns;
+    const uint64_t since = pose_at > time_origin_ns_ ? pose_at - time_origin_ns_ : 0;
     osc::Writer::PutFloat(bytes + layout_.time, static_cast<float>(static_cast<double>(since) * 1e-9));
   }
 

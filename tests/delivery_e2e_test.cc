@@ -1,0 +1,183 @@
+// SPDX-License-Identifier: MIT
+//
+// Delivery on the server's clock, end to end over loopback: `animera play`'s player streams a real
+// capture at 120 fps; a subscriber asks for `clock 90` and a VMC destination is configured with
+// `delivery clock 60`. Frames arrive at the clock's rate, and each pose is the offline retarget of the
+// capture interpolated (or, past the newest frame, continued) at the instant the frame is stamped with.
+#include <unistd.h>
+
+#include <algorithm>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "io/bvh.h"
+#include "io/formats.h"
+#include "kernel/retarget_job.h"
+#include "loopback.h"
+#include "protocols/native/messages.h"
+#include "protocols/osc/osc.h"
+#include "rig/joint_map.h"
+#include "rig/retarget_builder.h"
+#include "server/server.h"
+#include "test_support.h"
+#include "timing/rotation_motion.h"
+#include "tools/player.h"
+#include "tools/recording.h"
+#include "tools_support.h"
+
+namespace animera {
+namespace {
+
+using namespace std::chrono_literals;
+
+const BvhFile& Capture() {
+  static const BvhFile capture = [] {
+    Result<BvhFile> c = LoadBvh(test::Capture("01_01.bvh"));
+    EXPECT_TRUE(c.ok()) << c.message();
+    return std::move(*c);
+  }();
+  return capture;
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v[v.size() / 2];
+}
+
+// The server keeps every frame (publish_every_frame), so the timeline it samples holds the capture's
+// consecutive frames and the expected pose is a formula over them.
+server::ServerConfig EveryFrameConfig() {
+  server::ServerConfig config = server::DefaultServerConfig();
+  config.publish_every_frame = true;
+  return config;
+}
+
+tools::PlayReport PlayCapture(const net::Endpoint& to, uint64_t frames) {
+  tools::PlayOptions play;
+  play.server = to;
+  play.stream = "mocap";
+  play.fps = 120;
+  play.max_frames = frames;
+  Result<tools::PlayReport> played = tools::Play(Capture().skeleton, Capture().motion, play);
+  EXPECT_TRUE(played.ok()) << played.message();
+  return played.ok() ? *played : tools::PlayReport{};
+}
+
+TEST(DeliveryEndToEnd, ClockSubscriberGets90HzOfTheOfflineRetargetAtTheStampedInstants) {
+  test::RunningServer server(EveryFrameConfig());
+  const BvhFile& capture = Capture();
+  const std::string path = ::testing::TempDir() + "delivery_e2e_" + std::to_string(::getpid()) + ".rec";
+  tools::RecordOptions record;
+  record.path = path;
+  record.server = server.subscribers();
+  record.subscription.stream = "mocap";
+  record.subscription.character = "humanik";
+  record.subscription.delivery = timing::ClockDelivery(90, 1);
+  tools::RunningRecorder recorder(record);
+  std::this_thread::sleep_for(100ms);  // subscribed (pending) before the source starts
+  const tools::PlayReport played = PlayCapture(server.ingress(), 300);
+  ASSERT_EQ(played.frames, 300u);
+  std::this_thread::sleep_for(100ms);
+  ASSERT_TRUE(recorder.Finish().failure.empty()) << recorder.Finish().failure;
+
+  const Skeleton humanik = LoadCharacter("humanik", SkeletonOnly()).value().skeleton;
+  const Retarget rig = BuildRetarget(capture.skeleton, humanik, AutoJointMap(capture.skeleton, humanik)).value();
+  const auto offline = [&](size_t f, Vec3& root) {
+    std::vector<Quat> out(humanik.size());
+    RetargetJob{&rig.table, capture.motion.Frame(f), capture.motion.root_positions[f], out, &root}.Run();
+    return out;
+  };
+  const double period = static_cast<double>(played.period_ns);
+
+  Result<tools::RecordingReader> reader = tools::RecordingReader::Open(path);
+  ASSERT_TRUE(reader.ok()) << reader.message();
+  tools::Record r;
+  std::vector<double> intervals;
+  uint64_t last_send = 0, first_send = 0;
+  size_t frames = 0, interpolated = 0, continued = 0;
+  double worst = 0, worst_root = 0;
+  while (reader->Next(r) == tools::ReadResult::kRecord) {
+    if (native::Inspect(r.payload).kind != native::MessageKind::kTargetFrame) continue;
+    const fb::TargetFrame& f = *fb::GetTargetFrame(r.payload.data());
+    ++frames;
+    if (last_send != 0) intervals.push_back(static_cast<double>(f.server_send_time_ns() - last_send));
+    if (first_send == 0) first_send = f.server_send_time_ns();
+    last_send = f.server_send_time_ns();
+    // Where the stamped instant lies among the capture's frames: the newest frame is sequence s, frame
+    // s - 1, captured (the player's deadline) at capture_time_ns.
+    const int64_t past = static_cast<int64_t>(f.pose_time_ns()) - static_cast<int64_t>(f.capture_time_ns());
+    const double at = static_cast<double>(f.sequence() - 1) + static_cast<double>(past) / period;
+    if (at < 1) continue;
+    std::vector<Quat> want(humanik.size());
+    Vec3 root(0.0f);
+    if (past <= 0) {
+      const size_t a = static_cast<size_t>(at);
+      Vec3 ra(0.0f), rb(0.0f);
+      const std::vector<Quat> qa = offline(a, ra), qb = offline(a + 1, rb);
+      const double s = at - static_cast<double>(a);
+      for (size_t j = 0; j < want.size(); ++j) want[j] = timing::Slerp(qa[j], qb[j], s);
+      root = ra + (rb - ra) * static_cast<float>(s);
+      ++interpolated;
+    } else {
+      const size_t newest = f.sequence() - 1;
+      Vec3 ra(0.0f), rb(0.0f);
+      const std::vector<Quat> qa = offline(newest - 1, ra), qb = offline(newest, rb);
+      const double s = static_cast<double>(past) / period;
+      for (size_t j = 0; j < want.size(); ++j) want[j] = timing::Continue(qa[j], qb[j], s, timing::TimelineOptions{}.max_turn_radians);
+      root = rb + (rb - ra) * static_cast<float>(s);
+      ++continued;
+    }
+    const std::span<const Quat> got = native::Rotations(f);
+    ASSERT_EQ(got.size(), want.size());
+    for (size_t j = 0; j < want.size(); ++j) worst = std::max(worst, AngleBetween(got[j], want[j]));
+    const Vec3 got_root = native::ToVec3(f.root_position());
+    worst_root = std::max(worst_root, static_cast<double>(glm::length(got_root - root)));
+  }
+  std::remove(path.c_str());
+  // 300 frames at 120 fps are 2.5 s: about 225 ticks at 90 Hz.
+  const double seconds = static_cast<double>(last_send - first_send) * 1e-9;
+  std::printf("%zu frames in %.3f s, %zu interpolated, %zu continued past the newest frame; worst joint %.2g rad, root %.2g\n", frames,
+              seconds, interpolated, continued, worst, worst_root);
+  EXPECT_GT(frames, 200u);
+  EXPECT_NEAR(Median(intervals), 1e9 / 90, 200'000);  // the server's clock, not the source's 8.3 ms
+  EXPECT_NEAR(static_cast<double>(frames - 1) / seconds, 90.0, 3.0);
+  EXPECT_GT(interpolated, frames / 2);
+  EXPECT_LT(worst, 1e-4) << "radians, worst joint of any frame";
+  EXPECT_LT(worst_root, 1e-2) << "target units";
+}
+
+TEST(DeliveryEndToEnd, VmcDestinationOnA60HzClockStampsEachPosesInstant) {
+  test::DatagramCollector receiver;
+  server::ServerConfig config = EveryFrameConfig();
+  engine::Destination vmc{receiver.endpoint(), "mocap", "unity", "", "", true, OutputFormat::kVmc, timing::ClockDelivery(60, 1)};
+  config.destinations.push_back(vmc);
+  test::RunningServer server(config);
+  PlayCapture(server.ingress(), 240);
+  std::this_thread::sleep_for(100ms);
+  const std::vector<test::CollectedDatagram> got = receiver.Wait(1u << 30, 0ms);
+  // /VMC/Ext/T: the pose's instant on the server's clock, in seconds since it started.
+  std::vector<double> times, arrivals;
+  for (const test::CollectedDatagram& d : got) {
+    const osc::ReadStatus status = osc::Read(d.bytes, [&](const osc::Message& m, osc::Arguments args) {
+      float t = 0;
+      if (m.address == "/VMC/Ext/T" && args.NextFloat(t)) {
+        times.push_back(t);
+        arrivals.push_back(static_cast<double>(d.receive_ns) * 1e-9);
+      }
+    });
+    ASSERT_TRUE(status.ok());
+  }
+  ASSERT_GT(times.size(), 100u);  // 2 s at 60 Hz: about 120
+  std::vector<double> steps, gaps;
+  for (size_t i = 1; i < times.size(); ++i) {
+    EXPECT_GE(times[i], times[i - 1]) << "frame " << i << ": the instant never goes back";
+    steps.push_back(times[i] - times[i - 1]);
+    gaps.push_back(arrivals[i] - arrivals[i - 1]);
+  }
+  EXPECT_NEAR(Median(gaps), 1.0 / 60, 0.0005);
+  EXPECT_NEAR(Median(steps), 1.0 / 60, 0.0005);  // consecutive poses are one tick apart on the source's timeline
+}
+
+}  // namespace
+}  // namespace animera
