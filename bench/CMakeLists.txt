@@ -34,4 +34,4 @@ endif()
 # Delivery timing over real captures with simulated arrivals (and this machine's own, recorded live).
 add_library(animera_bench_timing STATIC timing_bench.cc)
 target_include_directories(animera_bench_timing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(animera_bench_timing PUBLIC animera_tools animera_timing)
+target_link_libraries(animera_bench_timing PUBLIC animera_tools animera_server animera_timing)

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "timing_bench.h"
 
+#include <poll.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -15,7 +16,8 @@
 #include "protocols/native/messages.h"
 #include "timing/delivery.h"
 #include "timing/rotation_motion.h"
-#include "tools/pacer.h"
+#include "net/udp_socket.h"
+#include "server/server.h"
 #include "tools/player.h"
 #include "tools/recorder.h"
 #include "tools/recording.h"
@@ -253,27 +255,69 @@ void Simulate(const Capture& capture, const std::vector<int64_t>& arrival, doubl
   }
 }
 
-// A clock thread on this machine: sleep, then spin the last 200 us to each deadline. Per tick, how late
-// it woke (`late`, microseconds) and how far each interval strayed from the period (`interval`).
+// The server's own clock on this machine: a server in this process with a native destination on
+// `delivery clock RATE`, fed by the player at the capture's source rate. Per frame sent: how far the
+// interval between server_send_time_ns stamps (read right before sendmmsg) strayed from the period
+// (`interval`), and the same for the arrival stamps at the destination (`arrival`, microseconds).
 struct ClockAccuracy {
-  std::vector<double> late, interval;
+  std::vector<double> interval, arrival;
 };
 
-ClockAccuracy MeasureClock(double rate_hz, double seconds) {
-  const tools::Pacer pacer(200'000);
-  const uint64_t period = static_cast<uint64_t>(std::llround(1e9 / rate_hz));
-  timespec now{};
-  clock_gettime(CLOCK_MONOTONIC, &now);
-  const uint64_t start = static_cast<uint64_t>(now.tv_sec) * 1'000'000'000ull + static_cast<uint64_t>(now.tv_nsec) + 10'000'000;
+Result<ClockAccuracy> MeasureServerClock(double rate_hz, double seconds, const Capture& capture, const Skeleton& skeleton) {
+  Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), {.nonblocking = false});
+  if (!receiver) return receiver.error();
+  server::ServerConfig config = server::DefaultServerConfig();
+  config.ingress = {"127.0.0.1:0"};
+  config.subscribers = {"127.0.0.1:0"};
+  engine::Destination destination{receiver->LocalEndpoint(), "timing", "cmu", "", "", true, OutputFormat::kNative,
+                                  timing::ClockDelivery(rate_hz, 1)};
+  config.destinations.push_back(destination);
+  server::ServeOptions serve;
+  serve.handle_signals = false;
+  serve.summary = false;
+  Result<std::unique_ptr<server::Server>> started = server::Server::Start(std::move(config), serve);
+  if (!started) return started.error();
+  server::Server& running = **started;
+  std::thread loop([&] { running.Run(); });
+  std::atomic<bool> stop{false};
+  tools::PlayOptions play;
+  play.server = running.ingress()[0];
+  play.stream = "timing";
+  play.fps = 1e9 / static_cast<double>(capture.source_period_ns());
+  play.loop = true;
+  Result<tools::PlayReport> played = MakeError("not played");
+  std::thread source([&] { played = tools::Play(skeleton, capture.motion, play, &stop); });
+
+  const int64_t realtime_minus_monotonic = net::RealtimeMinusMonotonicNs();
+  net::ReceiveBatch batch(16);
   ClockAccuracy accuracy;
-  const uint64_t ticks = static_cast<uint64_t>(seconds * rate_hz);
-  uint64_t previous = 0;
-  for (uint64_t k = 0; k < ticks; ++k) {
-    const uint64_t deadline = start + k * period;
-    const uint64_t actual = pacer.WaitUntil(deadline);
-    accuracy.late.push_back(static_cast<double>(actual - deadline) * 1e-3);
-    if (k > 0) accuracy.interval.push_back(std::abs(static_cast<double>(actual - previous) - static_cast<double>(period)) * 1e-3);
-    previous = actual;
+  const double period = 1e3 / rate_hz * 1e3;  // microseconds
+  const uint64_t warm_up = net::MonotonicNowNs() + 500'000'000, end = warm_up + static_cast<uint64_t>(seconds * 1e9);
+  uint64_t last_send = 0, last_arrival = 0;
+  while (net::MonotonicNowNs() < end) {
+    pollfd p{receiver->fd(), POLLIN, 0};
+    if (poll(&p, 1, 100) <= 0) continue;
+    const int n = receiver->Receive(batch);
+    for (int i = 0; i < n; ++i) {
+      if (native::Inspect(batch[i].bytes).kind != native::MessageKind::kTargetFrame) continue;
+      const uint64_t send = fb::GetTargetFrame(batch[i].bytes.data())->server_send_time_ns();
+      const uint64_t arrival = net::ArrivalMonotonicNs(batch[i], realtime_minus_monotonic);
+      if (send >= warm_up && last_send != 0) {
+        accuracy.interval.push_back(std::abs(static_cast<double>(send - last_send) * 1e-3 - period));
+        accuracy.arrival.push_back(std::abs(static_cast<double>(arrival - last_arrival) * 1e-3 - period));
+      }
+      last_send = send;
+      last_arrival = arrival;
+    }
+  }
+  stop = true;
+  source.join();
+  running.Stop();
+  loop.join();
+  if (!played) return played.error();
+  if (accuracy.interval.size() < static_cast<size_t>(seconds * rate_hz / 2)) {
+    return MakeError("the server's clock at " + std::to_string(rate_hz) + " Hz sent " + std::to_string(accuracy.interval.size()) +
+                     " frames in " + std::to_string(seconds) + " s");
   }
   return accuracy;
 }
@@ -320,7 +364,11 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
   const std::vector<Variant> variants = Variants();
 
   std::vector<ClockAccuracy> clock_accuracy;
-  for (double hz : displays) clock_accuracy.push_back(MeasureClock(hz, options.quick ? 0.5 : options.clock_seconds));
+  for (double hz : displays) {
+    Result<ClockAccuracy> measured = MeasureServerClock(hz, options.quick ? 1.0 : options.clock_seconds, captures[0], first_skeleton);
+    if (!measured) return measured.error();
+    clock_accuracy.push_back(std::move(*measured));
+  }
 
   std::vector<Row> rows;
   std::string arrivals_json;
@@ -417,17 +465,17 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
   for (size_t d = 0; d < displays.size(); ++d) {
     const ClockAccuracy& a = clock_accuracy[d];
     const double p50 = Percentile(a.interval, 0.5), p99 = Percentile(a.interval, 0.99);
-    const double max = a.interval.empty() ? 0 : *std::max_element(a.interval.begin(), a.interval.end());
-    const double late_p50 = Percentile(a.late, 0.5), late_p99 = Percentile(a.late, 0.99);
+    const double max = *std::max_element(a.interval.begin(), a.interval.end());
+    const double arrival_p50 = Percentile(a.arrival, 0.5), arrival_p99 = Percentile(a.arrival, 0.99);
     worst_clock_p99 = std::max(worst_clock_p99, p99);
     std::snprintf(line, sizeof line,
-                  "clock %3.0f Hz: interval deviation p50 %.1f us, p99 %.1f us, max %.1f us; wake after the deadline p50 %.1f us, "
-                  "p99 %.1f us; %zu ticks\n",
-                  displays[d], p50, p99, max, late_p50, late_p99, a.late.size());
+                  "server clock %3.0f Hz: send interval deviation p50 %.1f us, p99 %.1f us, max %.1f us; at the receiver p50 %.1f us, "
+                  "p99 %.1f us; %zu intervals\n",
+                  displays[d], p50, p99, max, arrival_p50, arrival_p99, a.interval.size());
     out += line;
-    clock_json += std::string(clock_json.empty() ? "" : ",") + "{\"hz\":" + Json(displays[d]) + ",\"interval_p50_us\":" + Json(p50) +
-                  ",\"interval_p99_us\":" + Json(p99) + ",\"interval_max_us\":" + Json(max) + ",\"late_p50_us\":" + Json(late_p50) +
-                  ",\"late_p99_us\":" + Json(late_p99) + ",\"ticks\":" + std::to_string(a.late.size()) + "}";
+    clock_json += std::string(clock_json.empty() ? "" : ",") + "{\"hz\":" + Json(displays[d]) + ",\"send_p50_us\":" + Json(p50) +
+                  ",\"send_p99_us\":" + Json(p99) + ",\"send_max_us\":" + Json(max) + ",\"arrival_p50_us\":" + Json(arrival_p50) +
+                  ",\"arrival_p99_us\":" + Json(arrival_p99) + ",\"intervals\":" + std::to_string(a.interval.size()) + "}";
   }
   std::snprintf(line, sizeof line, "goals: a clock mode under latest's p99 everywhere: %s; clock p99 <= 100 us: %s; predict H=1 under latest's p99: %s\n",
                 clock_beats_latest ? "met" : "NOT met", worst_clock_p99 <= 100 ? "met" : "NOT met", predict_beats_latest ? "met" : "NOT met");

@@ -20,8 +20,9 @@
 // step: how much more the delivered pose turned than the true one did; per tick the latency the mode
 // adds (display instant minus the true local instant of the pose delivered). Output interval jitter:
 // for latest and predict the arrival intervals' deviation from the source period (they send on
-// arrival), for the clock modes the deviation of a real clock thread's ticks on this machine (a
-// tools::Pacer, sleeping then spinning the last 200 us), measured at each display rate in the same run.
+// arrival), for the clock modes the deviation of the server's own clock on this machine (a server in
+// this process with a `delivery clock RATE` destination, fed by the player: the intervals between the
+// send times its frames carry), measured at each display rate in the same run.
 // Retargeting turns each joint by a constant sandwich (A q C), which keeps angles between rotations,
 // so the errors on the source's joints are the errors on a character's.
 #pragma once
@@ -39,7 +40,7 @@ struct TimingBenchOptions {
   std::string capture_dir = "/usr/share/assimp/models/BVH";
   std::string arrivals;               // a recording of SourceFrames (record --listen); empty: make one
   double record_seconds = 10;         // of the recording made for the real arrivals
-  double clock_seconds = 5;           // per display rate, for the clock's accuracy
+  double clock_seconds = 5;           // per display rate, for the server clock's accuracy
   bool quick = false;                 // one capture, one display rate: a smoke run
   uint32_t seed = 1;
 };
