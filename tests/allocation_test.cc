@@ -111,6 +111,74 @@ TEST(Allocation, SteadyStateFramePathAllocatesNothing) {
 }
 
 
+// Deliveries other than latest: a clock output in the native format and a smoothed one in VMC, and a
+// predicting one, each fed a thousand frames with the clock ticking between them.
+TEST(Allocation, SteadyStateClockAndPredictDeliveriesAllocateNothing) {
+  std::vector<std::unique_ptr<RetargetBuild>> builds;
+  server::ServerConfig config = server::DefaultServerConfig();
+  const auto add = [&](uint16_t port, const char* character, OutputFormat format, timing::Delivery delivery) {
+    Destination d;
+    d.address = net::Endpoint::LoopbackV4(port);
+    d.stream = "mocap";
+    d.character = character;
+    d.format = format;
+    d.delivery = delivery;
+    config.destinations.push_back(d);
+  };
+  timing::Delivery smoothed_clock = timing::ClockDelivery(60, 1);
+  smoothed_clock.smooth = true;
+  add(41000, "humanik", OutputFormat::kNative, timing::ClockDelivery(90, 1));
+  add(41001, "unity", OutputFormat::kVmc, smoothed_clock);
+  add(41002, "ipi", OutputFormat::kNative, timing::PredictDelivery(1));
+  config.stream_skeletons["mocap"] = "cmu";
+  Engine engine(std::move(config), [&](std::unique_ptr<RetargetBuild> b) { builds.push_back(std::move(b)); }, 1);
+  native::Decoder decoder(native::Port::kIngress);
+  std::vector<char> ok(256, 1);
+  const auto finish = [&] {
+    engine.StampSendTime(2);
+    engine.FinishSend(std::span<const char>(ok).first(engine.outgoing().size()));
+  };
+  for (auto& build : builds) {
+    build->Run();
+    engine.CompleteBuild(std::move(build));
+    finish();
+  }
+  const Skeleton cmu = std::move(LoadCharacter(test::BuiltinCharacter("cmu.bvh"), SkeletonOnly()).value().skeleton);
+  flatbuffers::FlatBufferBuilder b;
+  std::vector<std::vector<uint8_t>> frames;
+  std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  constexpr uint64_t kPeriod = 8'333'333, kStart = 1'000'000'000;
+  for (uint64_t i = 1; i <= 1100; ++i) {
+    pose[3] = FromGlm(glm::angleAxis(0.01 * static_cast<double>(i), glm::dvec3(0, 1, 0)));
+    native::BuildSourceFrame(b, {"mocap", i, 1, kStart + i * kPeriod, kStart + i * kPeriod, Vec3(0, 1, 0)}, pose);
+    frames.push_back(Bytes(b));
+  }
+  const net::Endpoint source = net::Endpoint::LoopbackV4(1000);
+  const auto step = [&](size_t i) {
+    const uint64_t arrival = kStart + (i + 1) * kPeriod + 500'000;
+    Datagram in{std::span<uint8_t>(frames[i]), source, arrival, false, 0};
+    engine.OnDatagrams(std::span<Datagram>(&in, 1), decoder, arrival);
+    finish();
+    // The shell's clock: every deadline until the next frame arrives.
+    for (uint64_t due = engine.NextClockDeadline(); due != 0 && due < arrival + kPeriod; due = engine.NextClockDeadline()) {
+      engine.OnClock(std::max(due, arrival));
+      finish();
+    }
+  };
+  for (size_t i = 0; i < 100; ++i) step(i);  // warm-up
+  const uint64_t frames_out_before = engine.stats().frames_out;
+  const uint64_t before = test::Allocations();
+  for (size_t i = 100; i < frames.size(); ++i) {
+    step(i);
+    if (i % 100 == 0) engine.Tick(kStart + (i + 1) * kPeriod);
+  }
+  const uint64_t allocations = test::Allocations() - before;
+  // 1000 source frames are 8.33 s: 750 ticks at 90 Hz, 500 at 60 Hz, and 1000 predicted frames.
+  const uint64_t sent = engine.stats().frames_out - frames_out_before;
+  EXPECT_NEAR(static_cast<double>(sent), 2250.0, 3.0);
+  EXPECT_EQ(allocations, 0u) << "heap allocations during 1000 frames with clock and predict deliveries";
+}
+
 // VMC both ways: a performer's bundles in through the VMC decoder, retargeted onto the unity character
 // for a VMC destination and onto HumanIK for a native subscriber.
 TEST(Allocation, SteadyStateVmcInAndOutAllocatesNothing) {

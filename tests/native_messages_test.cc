@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <tuple>
 #include <random>
 #include <set>
 #include <string>
@@ -451,6 +452,48 @@ TEST(WireRoundTrip, SubscriptionByRigNameKeepsDefaults) {
   EXPECT_EQ(r->root_scale, 0.0f);
   EXPECT_FALSE(r->target_axes.has_value());
   EXPECT_TRUE(r->token.empty());
+}
+
+TEST(WireRoundTrip, SubscriptionDeliveryRoundTripsAndLatestIsLeftOut) {
+  SubscriptionRequest want;
+  want.stream = "mocap";
+  want.character = "humanik";
+  want.delivery = timing::ClockDelivery(144, 1.5);
+  want.delivery.smooth = true;
+  want.delivery.smoothing.min_cutoff_hz = 2.5;
+  want.delivery.smoothing.beta = 0.25;
+  flatbuffers::FlatBufferBuilder b;
+  BuildSubscription(b, want);
+  ASSERT_EQ(Inspect(Bytes(b)).drop, DropReason::kNone);
+  Result<SubscriptionRequest> r = ReadSubscription(*fb::GetSubscription(b.GetBufferPointer()), "c");
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(r->delivery, want.delivery);
+  want.delivery = timing::PredictDelivery(0.5);
+  BuildSubscription(b, want);
+  EXPECT_EQ(ReadSubscription(*fb::GetSubscription(b.GetBufferPointer()), "c")->delivery, want.delivery);
+  // Latest is what an absent table means, so it is not written: an older server reads the same bytes.
+  want.delivery = timing::Delivery{};
+  BuildSubscription(b, want);
+  EXPECT_EQ(fb::GetSubscription(b.GetBufferPointer())->delivery(), nullptr);
+  EXPECT_EQ(ReadSubscription(*fb::GetSubscription(b.GetBufferPointer()), "c")->delivery, timing::Delivery{});
+}
+
+TEST(WireRoundTrip, AnOutOfRangeDeliveryIsRefusedSayingWhy) {
+  for (const auto& [mode, rate, delay, horizon, says] :
+       {std::tuple{fb::DeliveryMode::Clock, 0.0f, 1.0f, 0.0f, "clock rate"}, std::tuple{fb::DeliveryMode::Clock, 90.0f, -1.0f, 0.0f, "delay"},
+        std::tuple{fb::DeliveryMode::Predict, 0.0f, 1.0f, 99.0f, "horizon"},
+        std::tuple{fb::DeliveryMode::Clock, std::numeric_limits<float>::quiet_NaN(), 1.0f, 0.0f, "clock rate"},
+        std::tuple{static_cast<fb::DeliveryMode>(7), 0.0f, 1.0f, 0.0f, "unknown mode 7"}}) {
+    flatbuffers::FlatBufferBuilder b;
+    const auto stream = b.CreateString("s");
+    const auto delivery = fb::CreateDelivery(b, mode, rate, delay, horizon);
+    b.Finish(fb::CreateSubscription(b, fb::SubscriptionAction::Subscribe, stream, 1, 0, 0, 0, 0, 0, 0, delivery),
+             fb::SubscriptionIdentifier());
+    Result<SubscriptionRequest> r = ReadSubscription(*fb::GetSubscription(b.GetBufferPointer()), "from 127.0.0.1:5");
+    ASSERT_FALSE(r.ok()) << says;
+    EXPECT_NE(r.message().find("from 127.0.0.1:5: delivery: "), std::string::npos) << r.message();
+    EXPECT_NE(r.message().find(says), std::string::npos) << r.message();
+  }
 }
 
 TEST(WireRoundTrip, SubscriptionWithoutOptionsTableUsesSchemaDefaults) {

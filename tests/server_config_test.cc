@@ -50,6 +50,30 @@ TEST(ServerConfig, DestinationsAreCheckedAndResolvedWhenTheFileLoads) {
   EXPECT_TRUE(named->destinations[0].address.is_loopback()) << "resolved once, at load";
 }
 
+TEST(ServerConfig, ADestinationTakesADeliveryAtTheEndOfItsLine) {
+  Result<ServerConfig> config = ParseServerConfig(std::string(kListen) +
+                                                      "destination 127.0.0.1:39539 stream * character unity format vmc delivery clock 90 delay 1.5 smooth\n"
+                                                      "destination 127.0.0.1:9000 stream mocap character humanik delivery predict 1\n"
+                                                      "destination 127.0.0.1:9001 stream mocap character humanik\n",
+                                                  "studio.conf");
+  ASSERT_TRUE(config.ok()) << config.message();
+  ASSERT_EQ(config->destinations.size(), 3u);
+  EXPECT_EQ(config->destinations[0].format, OutputFormat::kVmc);
+  EXPECT_EQ(config->destinations[0].delivery.mode, timing::DeliveryMode::kClock);
+  EXPECT_EQ(config->destinations[0].delivery.rate_hz, 90);
+  EXPECT_EQ(config->destinations[0].delivery.delay_frames, 1.5);
+  EXPECT_TRUE(config->destinations[0].delivery.smooth);
+  EXPECT_EQ(config->destinations[1].delivery, timing::PredictDelivery(1));
+  EXPECT_EQ(config->destinations[2].delivery, timing::Delivery{});  // latest, the default
+  for (const auto& [bad, says] : {std::pair{"delivery", "needs a mode"}, std::pair{"delivery clock", "needs a rate"},
+                                  std::pair{"delivery clock 2000", "1 to 1000"}, std::pair{"delivery sometimes", "'sometimes'"},
+                                  std::pair{"delivery clock 90 format vmc", "'format'"}}) {
+    const std::string message = ErrorOf(std::string(kListen) + "# comment\ndestination 127.0.0.1:9 stream * character unity " + bad + "\n");
+    EXPECT_TRUE(Mentions(message, "studio.conf:4:")) << bad << ": " << message;
+    EXPECT_TRUE(Mentions(message, says)) << bad << ": " << message;
+  }
+}
+
 TEST(ServerConfig, AllowlistsAndStreamBounds) {
   Result<ServerConfig> config = ParseServerConfig(std::string(kListen) +
                                                       "allow sources 10.0.0.0/8 192.168.1.20\n"

@@ -63,6 +63,7 @@ class FrameStore {
     uint32_t count = 0;  // rotations
     uint64_t source_session = 0;
     uint64_t pose_time_ns = 0;
+    uint64_t kept_index = 0;  // the how-manyth frame kept, from 0
   };
 
   FrameStore() : words_(std::make_unique<std::atomic<uint64_t>[]>(kHeaderWords + 2 * kMaxJoints)) {}
@@ -83,6 +84,7 @@ class FrameStore {
         h.retarget_generation | static_cast<uint64_t>(h.count) << 32,
         h.source_session,
         h.pose_time_ns,
+        h.kept_index,
     };
     for (size_t i = 0; i < kHeaderWords; ++i) words_[i].store(packed[i], std::memory_order_release);
     for (size_t i = 0; i < 2 * size_t{h.count}; ++i) {
@@ -126,12 +128,13 @@ class FrameStore {
       h.count = count;
       h.source_session = packed[9];
       h.pose_time_ns = packed[10];
+      h.kept_index = packed[11];
       return true;
     }
   }
 
  private:
-  static constexpr size_t kHeaderWords = 11;
+  static constexpr size_t kHeaderWords = 12;
   static uint32_t Bits(float f) { return std::bit_cast<uint32_t>(f); }
   static float Float(uint64_t low) { return std::bit_cast<float>(static_cast<uint32_t>(low)); }
 
@@ -157,6 +160,10 @@ struct Subscriber::Core {
   std::atomic<bool> stop{false};
 
   FrameStore store;
+  // The last kRecentFrames frames kept, frame k in recent[k % kRecentFrames], for Samplers; `kept`
+  // counts them and is stored after the frame is.
+  std::array<FrameStore, Subscriber::kRecentFrames> recent;
+  std::atomic<uint64_t> kept{0};
   // Ordering state, touched only by whoever receives: Subscribe's caller, then the receive thread.
   bool have_frame = false;
   uint32_t generation = 0;
@@ -263,7 +270,10 @@ struct Subscriber::Core {
     h.count = static_cast<uint32_t>(count);
     h.source_session = source_session;
     h.pose_time_ns = pose_time;
+    h.kept_index = kept.load(std::memory_order_relaxed);
     store.Write(h, rotations != nullptr ? rotations->Data() : nullptr);
+    recent[h.kept_index % Subscriber::kRecentFrames].Write(h, rotations != nullptr ? rotations->Data() : nullptr);
+    kept.store(h.kept_index + 1, std::memory_order_release);
     last_pose_time = pose_time;
     have_frame = true;
     generation = retarget_generation;
@@ -414,10 +424,10 @@ Result<Subscriber> Subscriber::Subscribe(const net::Endpoint& server, Subscripti
   return Subscriber(std::move(core));
 }
 
-bool Subscriber::Latest(TargetFrame& out) const {
-  FrameStore::Header h;
-  if (!core_->store.Read(h, out.rotations)) return false;
-  if (out.stream != core_->stream) out.stream = core_->stream;
+namespace {
+
+void CopyOut(const FrameStore::Header& h, const std::string& stream, TargetFrame& out) {
+  if (out.stream != stream) out.stream = stream;
   out.sequence = h.sequence;
   out.capture_time_ns = h.capture_time_ns;
   out.source_send_time_ns = h.source_send_time_ns;
@@ -429,6 +439,25 @@ bool Subscriber::Latest(TargetFrame& out) const {
   out.retarget_generation = h.retarget_generation;
   out.source_session = h.source_session;
   out.pose_time_ns = h.pose_time_ns;
+}
+
+}  // namespace
+
+bool Subscriber::Latest(TargetFrame& out) const {
+  FrameStore::Header h;
+  if (!core_->store.Read(h, out.rotations)) return false;
+  CopyOut(h, core_->stream, out);
+  return true;
+}
+
+uint64_t Subscriber::kept_frames() const { return core_->kept.load(std::memory_order_acquire); }
+
+bool Subscriber::Recent(uint64_t index, TargetFrame& out) const {
+  if (index >= kept_frames()) return false;
+  FrameStore::Header h;
+  // The slot may hold a newer frame by now (or be mid-write, which Read waits out): it says which it is.
+  if (!core_->recent[index % kRecentFrames].Read(h, out.rotations) || h.kept_index != index) return false;
+  CopyOut(h, core_->stream, out);
   return true;
 }
 

@@ -108,6 +108,13 @@ class Subscriber {
   // differs).
   bool Latest(TargetFrame& out) const;
 
+  // The frames kept so far (each one Latest() returned or could have), and the `index`-th of them
+  // (from 0) while it is among the last kRecentFrames: false for one not kept yet or already
+  // overwritten. Lock-free and allocation-free like Latest(). A Sampler (client/sampler.h) reads these.
+  static constexpr size_t kRecentFrames = 8;
+  uint64_t kept_frames() const;
+  bool Recent(uint64_t index, TargetFrame& out) const;
+
   // Blocks until the newest frame's sequence is greater than `after_sequence` and copies it into
   // `out`; false at the timeout (`out` may then hold an older frame). Pass 0 for any frame (and after a
   // source restart, whose sequence starts again).
