@@ -258,12 +258,14 @@ void Simulate(const Capture& capture, const std::vector<int64_t>& arrival, doubl
 // The server's own clock on this machine: a server in this process with a native destination on
 // `delivery clock RATE`, fed by the player at the capture's source rate. Per frame sent: how far the
 // interval between server_send_time_ns stamps (read right before sendmmsg) strayed from the period
-// (`interval`), and the same for the arrival stamps at the destination (`arrival`, microseconds).
+// (`interval`), and the same for the arrival stamps at the destination (`arrival`, microseconds). The
+// default (blocking) loop, and with `busy_poll` the loop that spins on its sockets and never sleeps.
 struct ClockAccuracy {
   std::vector<double> interval, arrival;
 };
 
-Result<ClockAccuracy> MeasureServerClock(double rate_hz, double seconds, const Capture& capture, const Skeleton& skeleton) {
+Result<ClockAccuracy> MeasureServerClock(double rate_hz, double seconds, const Capture& capture, const Skeleton& skeleton,
+                                         bool busy_poll) {
   Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), {.nonblocking = false});
   if (!receiver) return receiver.error();
   server::ServerConfig config = server::DefaultServerConfig();
@@ -275,6 +277,7 @@ Result<ClockAccuracy> MeasureServerClock(double rate_hz, double seconds, const C
   server::ServeOptions serve;
   serve.handle_signals = false;
   serve.summary = false;
+  serve.busy_poll = busy_poll;
   Result<std::unique_ptr<server::Server>> started = server::Server::Start(std::move(config), serve);
   if (!started) return started.error();
   server::Server& running = **started;
@@ -363,11 +366,14 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
   const std::vector<double> displays = options.quick ? std::vector<double>{90} : std::vector<double>{60, 90, 144};
   const std::vector<Variant> variants = Variants();
 
-  std::vector<ClockAccuracy> clock_accuracy;
+  std::vector<ClockAccuracy> clock_accuracy, busy_clock_accuracy;
   for (double hz : displays) {
-    Result<ClockAccuracy> measured = MeasureServerClock(hz, options.quick ? 1.0 : options.clock_seconds, captures[0], first_skeleton);
-    if (!measured) return measured.error();
-    clock_accuracy.push_back(std::move(*measured));
+    for (bool busy : {false, true}) {
+      Result<ClockAccuracy> measured =
+          MeasureServerClock(hz, options.quick ? 1.0 : options.clock_seconds, captures[0], first_skeleton, busy);
+      if (!measured) return measured.error();
+      (busy ? busy_clock_accuracy : clock_accuracy).push_back(std::move(*measured));
+    }
   }
 
   std::vector<Row> rows;
@@ -463,19 +469,22 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
   std::string clock_json;
   double worst_clock_p99 = 0;
   for (size_t d = 0; d < displays.size(); ++d) {
-    const ClockAccuracy& a = clock_accuracy[d];
-    const double p50 = Percentile(a.interval, 0.5), p99 = Percentile(a.interval, 0.99);
-    const double max = *std::max_element(a.interval.begin(), a.interval.end());
-    const double arrival_p50 = Percentile(a.arrival, 0.5), arrival_p99 = Percentile(a.arrival, 0.99);
-    worst_clock_p99 = std::max(worst_clock_p99, p99);
-    std::snprintf(line, sizeof line,
-                  "server clock %3.0f Hz: send interval deviation p50 %.1f us, p99 %.1f us, max %.1f us; at the receiver p50 %.1f us, "
-                  "p99 %.1f us; %zu intervals\n",
-                  displays[d], p50, p99, max, arrival_p50, arrival_p99, a.interval.size());
-    out += line;
-    clock_json += std::string(clock_json.empty() ? "" : ",") + "{\"hz\":" + Json(displays[d]) + ",\"send_p50_us\":" + Json(p50) +
-                  ",\"send_p99_us\":" + Json(p99) + ",\"send_max_us\":" + Json(max) + ",\"arrival_p50_us\":" + Json(arrival_p50) +
-                  ",\"arrival_p99_us\":" + Json(arrival_p99) + ",\"intervals\":" + std::to_string(a.interval.size()) + "}";
+    for (bool busy : {false, true}) {
+      const ClockAccuracy& a = (busy ? busy_clock_accuracy : clock_accuracy)[d];
+      const double p50 = Percentile(a.interval, 0.5), p99 = Percentile(a.interval, 0.99);
+      const double max = *std::max_element(a.interval.begin(), a.interval.end());
+      const double arrival_p50 = Percentile(a.arrival, 0.5), arrival_p99 = Percentile(a.arrival, 0.99);
+      if (!busy) worst_clock_p99 = std::max(worst_clock_p99, p99);
+      std::snprintf(line, sizeof line,
+                    "server clock %3.0f Hz%s: send interval deviation p50 %.1f us, p99 %.1f us, max %.1f us; at the receiver p50 "
+                    "%.1f us, p99 %.1f us; %zu intervals\n",
+                    displays[d], busy ? " (busy-poll)" : "", p50, p99, max, arrival_p50, arrival_p99, a.interval.size());
+      out += line;
+      clock_json += std::string(clock_json.empty() ? "" : ",") + "{\"hz\":" + Json(displays[d]) + ",\"busy_poll\":" +
+                    (busy ? "true" : "false") + ",\"send_p50_us\":" + Json(p50) + ",\"send_p99_us\":" + Json(p99) +
+                    ",\"send_max_us\":" + Json(max) + ",\"arrival_p50_us\":" + Json(arrival_p50) + ",\"arrival_p99_us\":" +
+                    Json(arrival_p99) + ",\"intervals\":" + std::to_string(a.interval.size()) + "}";
+    }
   }
   std::snprintf(line, sizeof line, "goals: a clock mode under latest's p99 everywhere: %s; clock p99 <= 100 us: %s; predict H=1 under latest's p99: %s\n",
                 clock_beats_latest ? "met" : "NOT met", worst_clock_p99 <= 100 ? "met" : "NOT met", predict_beats_latest ? "met" : "NOT met");
