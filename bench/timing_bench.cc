@@ -474,15 +474,17 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
       const double p50 = Percentile(a.interval, 0.5), p99 = Percentile(a.interval, 0.99);
       const double max = *std::max_element(a.interval.begin(), a.interval.end());
       const double arrival_p50 = Percentile(a.arrival, 0.5), arrival_p99 = Percentile(a.arrival, 0.99);
+      const double over_100us = static_cast<double>(std::count_if(a.interval.begin(), a.interval.end(), [](double v) { return v > 100; })) /
+                                static_cast<double>(a.interval.size());
       if (!busy) worst_clock_p99 = std::max(worst_clock_p99, p99);
       std::snprintf(line, sizeof line,
-                    "server clock %3.0f Hz%s: send interval deviation p50 %.1f us, p99 %.1f us, max %.1f us; at the receiver p50 "
-                    "%.1f us, p99 %.1f us; %zu intervals\n",
-                    displays[d], busy ? " (busy-poll)" : "", p50, p99, max, arrival_p50, arrival_p99, a.interval.size());
+                    "server clock %3.0f Hz%s: send interval deviation p50 %.1f us, p99 %.1f us, max %.1f us, over 100 us %.1f %%; at the "
+                    "receiver p50 %.1f us, p99 %.1f us; %zu intervals\n",
+                    displays[d], busy ? " (busy-poll)" : "", p50, p99, max, 100 * over_100us, arrival_p50, arrival_p99, a.interval.size());
       out += line;
       clock_json += std::string(clock_json.empty() ? "" : ",") + "{\"hz\":" + Json(displays[d]) + ",\"busy_poll\":" +
                     (busy ? "true" : "false") + ",\"send_p50_us\":" + Json(p50) + ",\"send_p99_us\":" + Json(p99) +
-                    ",\"send_max_us\":" + Json(max) + ",\"arrival_p50_us\":" + Json(arrival_p50) + ",\"arrival_p99_us\":" +
+                    ",\"send_max_us\":" + Json(max) + ",\"over_100us\":" + Json(over_100us) + ",\"arrival_p50_us\":" + Json(arrival_p50) + ",\"arrival_p99_us\":" +
                     Json(arrival_p99) + ",\"intervals\":" + std::to_string(a.interval.size()) + "}";
     }
   }

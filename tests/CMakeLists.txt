@@ -351,3 +351,8 @@ target_link_libraries(timing_test PRIVATE animera_timing animera_test_allocation
 # Delivery on the server's clock, end to end: the player, the server, a recorder and a VMC receiver.
 animera_test(delivery_e2e_test)
 target_link_libraries(delivery_e2e_test PRIVATE animera_tools animera_test_loopback animera_test_tools)
+# The timing benchmark as a smoke run: one capture, one display rate, every mode, the goals and the JSON.
+add_test(NAME cli.bench_timing_smoke COMMAND animera bench timing --quick)
+set_tests_properties(cli.bench_timing_smoke PROPERTIES RUN_SERIAL TRUE
+  PASS_REGULAR_EXPRESSION "\"benchmark\":\"timing\".*\"mode\":\"clock D=1\",\"now_p50\":[0-9].*\"goals\":\\{"
+  FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")

@@ -118,13 +118,15 @@ std::vector<uint8_t> Frame(const std::string& stream, uint64_t sequence, std::sp
 }
 
 std::vector<uint8_t> Subscribe(const std::string& stream, const std::string& character, uint64_t request_id = 1,
-                               SubscriptionAction action = SubscriptionAction::kSubscribe, bool align = true) {
+                               SubscriptionAction action = SubscriptionAction::kSubscribe, bool align = true,
+                               timing::Delivery delivery = {}) {
   SubscriptionRequest r;
   r.action = action;
   r.stream = stream;
   r.character = character;
   r.request_id = request_id;
   r.align_rest_pose = align;
+  r.delivery = delivery;
   flatbuffers::FlatBufferBuilder b;
   native::BuildSubscription(b, r);
   return Bytes(b);
@@ -477,6 +479,30 @@ TEST(Engine, IdenticalSubscribersShareOneKernelRunAndOneDatagram) {
   const auto frames = Frames(h);
   ASSERT_EQ(frames.size(), 3u);
   EXPECT_NE(frames[0]->retarget_generation(), frames[2]->retarget_generation());
+}
+
+TEST(Engine, AnotherDeliveryIsAnotherOutputAndTheSameOneIsShared) {
+  Harness h;
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik"), net::Endpoint::LoopbackV4(41001));
+  h.Control(Subscribe("mocap", "humanik", 1, SubscriptionAction::kSubscribe, true, timing::ClockDelivery(90, 1)), net::Endpoint::LoopbackV4(41002));
+  h.Control(Subscribe("mocap", "humanik", 1, SubscriptionAction::kSubscribe, true, timing::ClockDelivery(90, 1)), net::Endpoint::LoopbackV4(41003));
+  h.Control(Subscribe("mocap", "humanik", 1, SubscriptionAction::kSubscribe, true, timing::PredictDelivery(1)), net::Endpoint::LoopbackV4(41004));
+  h.RunBuilds();
+  EXPECT_EQ(h.engine.subscriber_count(), 4u);
+  EXPECT_EQ(h.engine.output_count(), 3u) << "latest, clock 90 (shared by two), predict 1";
+  // On arrival only latest and predict send; the clock sends on its ticks, to both of its subscribers.
+  std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  h.sent.clear();
+  h.Ingress({Frame("mocap", 1, pose)});
+  EXPECT_EQ(h.sent.size(), 2u);
+  ASSERT_NE(h.engine.NextClockDeadline(), 0u);
+  h.sent.clear();
+  h.engine.OnClock(h.engine.NextClockDeadline() + 1'000'000);
+  h.Flush();
+  EXPECT_EQ(h.sent.size(), 2u);
+  EXPECT_EQ(h.sent[0], h.sent[1]) << "one clock output, the same bytes to each address";
 }
 
 TEST(Engine, ARepeatedSubscribeKeepsItsBuildAndIsAnsweredAgain) {

@@ -56,8 +56,13 @@ inline std::vector<uint8_t> WithToken(std::span<const uint8_t> request, std::spa
     }
     const auto stream = CopyString(b, s.stream()), character = CopyString(b, s.character());
     const auto map = CopyString(b, s.joint_map()), preset = CopyString(b, s.preset());
+    flatbuffers::Offset<fb::Delivery> delivery = 0;
+    if (const fb::Delivery* d = s.delivery()) {
+      delivery = fb::CreateDelivery(b, d->mode(), d->rate_hz(), d->delay_frames(), d->horizon_frames(), d->smooth(),
+                                    d->smooth_min_cutoff_hz(), d->smooth_beta());
+    }
     const auto t = b.CreateVector(token.data(), token.size());
-    b.Finish(fb::CreateSubscription(b, s.action(), stream, s.request_id(), character, target, map, preset, options, t),
+    b.Finish(fb::CreateSubscription(b, s.action(), stream, s.request_id(), character, target, map, preset, options, t, delivery),
              fb::SubscriptionIdentifier());
   } else {
     return {request.begin(), request.end()};

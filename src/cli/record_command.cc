@@ -15,7 +15,7 @@ namespace {
 constexpr const char* kHelp =
     "usage: animera record --out FILE --listen HOST:PORT [--duration S] [--quiet]\n"
     "       animera record --out FILE --subscribe HOST:PORT --stream NAME (--target FILE | --character NAME)\n"
-    "                      [--preset P | --map FILE] [--no-align] [--duration S] [--quiet]\n"
+    "                      [--preset P | --map FILE] [--no-align] [--delivery \"MODE ...\"] [--duration S] [--quiet]\n"
     "\n"
     "Records every datagram as it arrives, with its arrival time (CLOCK_MONOTONIC), to a recording file\n"
     "(docs/tools.md) for `animera replay` and `animera dump`. Stops on SIGINT or SIGTERM, or after\n"
@@ -34,6 +34,8 @@ constexpr const char* kHelp =
     "  --preset SRC:TGT       naming families for the joint map (e.g. cmu:humanik)\n"
     "  --map FILE             a joint map file (`target = source` lines); default: automatic\n"
     "  --no-align             no rest-pose alignment\n"
+    "  --delivery \"MODE ...\"  when frames go out and which pose each is (docs/timing.md): latest (the\n"
+    "                         default), \"clock 90 [delay 1]\", \"predict 1\", each optionally ending in smooth\n"
     "  --duration S           stop after S seconds\n"
     "  --quiet                print nothing but errors\n";
 
@@ -41,7 +43,7 @@ constexpr const char* kHelp =
 
 int RunRecord(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"out"}, {"listen"}, {"subscribe"}, {"stream"}, {"target"}, {"character"}, {"rig"},
-                                            {"preset"}, {"map"}, {"no-align", false}, {"duration"}, {"quiet", false},
+                                            {"preset"}, {"map"}, {"no-align", false}, {"delivery"}, {"duration"}, {"quiet", false},
                                             {"help", false}});
   if (!args) return Fail(args.message() + " (see animera record --help)", kExitUsage);
   if (args->Has("help")) {
@@ -54,7 +56,7 @@ int RunRecord(const std::vector<std::string>& arguments) {
     return Fail("give one of --listen and --subscribe (see animera record --help)", kExitUsage);
   }
   const bool subscribe = args->Has("subscribe");
-  for (const char* option : {"stream", "target", "character", "rig", "preset", "map", "no-align"}) {
+  for (const char* option : {"stream", "target", "character", "rig", "preset", "map", "no-align", "delivery"}) {
     if (!subscribe && args->Has(option)) return Fail(std::string("--") + option + " goes with --subscribe", kExitUsage);
   }
   Result<std::optional<double>> duration = args->GetNumber("duration");
@@ -104,6 +106,12 @@ int RunRecord(const std::vector<std::string>& arguments) {
     if (args->Has("no-align")) {
       request.align_rest_pose = false;
       options.description += " no-align";
+    }
+    if (const auto delivery = args->Get("delivery")) {
+      Result<timing::Delivery> d = timing::ParseDelivery(*delivery);
+      if (!d) return Fail("--delivery: " + d.message(), kExitUsage);
+      request.delivery = *d;
+      options.description += " delivery " + timing::FormatDelivery(*d);
     }
   }
 

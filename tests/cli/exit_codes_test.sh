@@ -13,7 +13,7 @@ expect() {
     failures=$((failures + 1))
   fi
 }
-for command in serve play record replay retarget inspect dump demo bench "bench kernel" "bench latency" "bench throughput"; do
+for command in serve play record replay retarget inspect dump demo bench "bench kernel" "bench latency" "bench throughput" "bench timing"; do
   # shellcheck disable=SC2086  # "bench kernel" is two words
   expect 2 $command --no-such-option
 done
@@ -24,6 +24,9 @@ expect 2 serve --duration soon
 expect 2 serve --vmc-out 127.0.0.1:99999
 expect 2 play --to bad:addr x.bvh
 expect 2 replay --speed abc x
+expect 2 record --out x.rec --subscribe 127.0.0.1:9 --stream s --character unity --delivery "clock often"
+expect 2 record --out x.rec --listen 127.0.0.1:0 --delivery "clock 90"
+expect 2 bench timing --record-seconds 0
 expect 2 retarget a b c d
 expect 2 inspect
 expect 1 inspect /no/such/file.bvh
