@@ -150,7 +150,7 @@ endforeach()
 # The tools around the server: the BVH player against a bare socket, the recording format, and
 # play -> serve -> record -> dump / replay end to end.
 add_library(animera_test_tools STATIC tools_support.cc)
-target_link_libraries(animera_test_tools PUBLIC animera_tools GTest::gtest)
+target_link_libraries(animera_test_tools PUBLIC animera_tools animera_test_support GTest::gtest)
 foreach(t player_test recording_test tools_e2e_test replay_sessions_test)
   animera_test(${t})
   target_link_libraries(${t} PRIVATE animera_tools animera_test_loopback animera_test_tools)

@@ -30,15 +30,7 @@ namespace animera {
 namespace {
 
 using namespace std::chrono_literals;
-
-const BvhFile& Capture() {
-  static const BvhFile capture = [] {
-    Result<BvhFile> c = LoadBvh(test::Capture("01_01.bvh"));
-    EXPECT_TRUE(c.ok()) << c.message();
-    return std::move(*c);
-  }();
-  return capture;
-}
+using tools::Capture;
 
 double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());

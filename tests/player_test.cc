@@ -21,6 +21,7 @@
 #include "net/udp_socket.h"
 #include "test_support.h"
 #include "tools/player.h"
+#include "tools_support.h"
 #include "protocols/native/messages.h"
 
 namespace animera::tools {
@@ -29,15 +30,6 @@ namespace {
 using namespace std::chrono_literals;
 using Datagram = test::CollectedDatagram;
 using Collector = test::DatagramCollector;
-
-const BvhFile& Capture() {
-  static const BvhFile capture = [] {
-    Result<BvhFile> c = LoadBvh(test::Capture("01_01.bvh"));
-    EXPECT_TRUE(c.ok()) << c.message();
-    return std::move(*c);
-  }();
-  return capture;
-}
 
 native::MessageKind Kind(const Datagram& d) {
   const native::Inspection i = native::Inspect(d.bytes);

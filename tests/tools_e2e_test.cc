@@ -59,16 +59,6 @@ std::string TempPath(const std::string& name) {
   return ::testing::TempDir() + "tools_e2e_" + std::to_string(::getpid()) + "_" + name;
 }
 
-// A recorder running in a thread until Finish().
-const BvhFile& Capture() {
-  static const BvhFile capture = [] {
-    Result<BvhFile> c = LoadBvh(test::Capture("01_01.bvh"));
-    EXPECT_TRUE(c.ok()) << c.message();
-    return std::move(*c);
-  }();
-  return capture;
-}
-
 struct CsvRow {
   uint64_t frame;
   std::string joint;

@@ -3,7 +3,18 @@
 
 #include <cstdio>
 
+#include "test_support.h"
+
 namespace animera::tools {
+
+const BvhFile& Capture() {
+  static const BvhFile capture = [] {
+    Result<BvhFile> c = LoadBvh(test::Capture("01_01.bvh"));
+    EXPECT_TRUE(c.ok()) << c.message();
+    return std::move(*c);
+  }();
+  return capture;
+}
 
 DumpOutput RunDump(const std::string& path, bool csv) {
   DumpOutput d;

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 //
-// What the tools' tests share: a recorder running in a thread, and dump's output as strings.
+// What the tools' tests share: the capture they stream, a recorder running in a thread, and dump's
+// output as strings.
 #pragma once
 
 #include <atomic>
@@ -10,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include "io/bvh.h"
 #include "tools/dump.h"
 #include "tools/recorder.h"
 
@@ -40,6 +42,9 @@ class RunningRecorder {
   RecordReport report_;
   std::thread thread_;
 };
+
+// CMU 01_01 from Debian's assimp-testmodels, loaded once: the capture the tools' tests stream.
+const BvhFile& Capture();
 
 // Dump's output (and its problem lines) as strings.
 struct DumpOutput {

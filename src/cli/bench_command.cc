@@ -167,6 +167,16 @@ int RunOverload(const std::vector<std::string>& arguments) {
   return kExitOk;
 }
 
+// --name's value into `out` when it is given: an error naming the option unless it is a number in [lo, hi].
+Status NumberOption(const Args& args, const char* name, double lo, double hi, double& out) {
+  Result<std::optional<double>> v = args.GetNumber(name);
+  if (!v) return v.error();
+  if (!*v) return Ok{};
+  if (**v < lo || **v > hi) return MakeError(std::string("--") + name + " is out of range");
+  out = **v;
+  return Ok{};
+}
+
 int RunTiming(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"arrivals"}, {"record-seconds"}, {"clock-seconds"}, {"captures"}, {"seed"},
                                             {"quick", false}, {"help", false}});
@@ -176,17 +186,12 @@ int RunTiming(const std::vector<std::string>& arguments) {
     return kExitOk;
   }
   bench::TimingBenchOptions options;
-  for (auto [name, lo, hi] : {std::tuple{"record-seconds", 2.0, 3600.0}, std::tuple{"clock-seconds", 0.1, 3600.0},
-                              std::tuple{"seed", 0.0, 4e9}}) {
-    Result<std::optional<double>> v = args->GetNumber(name);
-    if (!v) return Fail(v.message(), kExitUsage);
-    if (!*v) continue;
-    if (**v < lo || **v > hi) return Fail(std::string("--") + name + " is out of range", kExitUsage);
-    const std::string_view n = name;
-    if (n == "record-seconds") options.record_seconds = **v;
-    if (n == "clock-seconds") options.clock_seconds = **v;
-    if (n == "seed") options.seed = static_cast<uint32_t>(**v);
+  double seed = options.seed;
+  for (auto [name, lo, hi, out] : {std::tuple{"record-seconds", 2.0, 3600.0, &options.record_seconds},
+                                   std::tuple{"clock-seconds", 0.1, 3600.0, &options.clock_seconds}, std::tuple{"seed", 0.0, 4e9, &seed}}) {
+    if (Status s = NumberOption(*args, name, lo, hi, *out); !s) return Fail(s.message(), kExitUsage);
   }
+  options.seed = static_cast<uint32_t>(seed);
   options.arrivals = args->Get("arrivals").value_or("");
   if (const auto list = args->Get("captures")) {
     for (size_t at = 0; at <= list->size();) {

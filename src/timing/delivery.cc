@@ -56,48 +56,39 @@ Delivery PredictDelivery(double horizon_frames) {
 Result<Delivery> ParseDelivery(std::span<const std::string_view> words) {
   Delivery d;
   size_t i = 0;
-  const auto next = [&]() -> std::string_view { return i < words.size() ? words[i++] : std::string_view(); };
-  const std::string_view mode = next();
+  // The next word as a number in [lo, hi] into `out`; `missing` is the error when there is none.
+  const auto take = [&](const std::string& missing, std::string_view what, double lo, double hi, double& out) -> Status {
+    if (i >= words.size()) return MakeError(missing);
+    Result<double> v = Number(words[i++], what, lo, hi);
+    if (!v) return v.error();
+    out = *v;
+    return Ok{};
+  };
+  const std::string_view mode = i < words.size() ? words[i++] : std::string_view();
+  Status read = Ok{};
   if (mode == "latest") {
     d.mode = DeliveryMode::kLatest;
   } else if (mode == "clock") {
     d.mode = DeliveryMode::kClock;
-    const std::string_view rate = next();
-    if (rate.empty()) return MakeError("'clock' needs a rate in Hz (clock 90)");
-    Result<double> r = Number(rate, "the clock rate (Hz)", 1, 1000);
-    if (!r) return r.error();
-    d.rate_hz = *r;
-    if (i < words.size() && words[i] == "delay") {
+    read = take("'clock' needs a rate in Hz (clock 90)", "the clock rate (Hz)", 1, 1000, d.rate_hz);
+    if (read && i < words.size() && words[i] == "delay") {
       ++i;
-      const std::string_view delay = next();
-      if (delay.empty()) return MakeError("'delay' needs a number of source frames (delay 1)");
-      Result<double> v = Number(delay, "the delay (source frames)", 0, 16);
-      if (!v) return v.error();
-      d.delay_frames = *v;
+      read = take("'delay' needs a number of source frames (delay 1)", "the delay (source frames)", 0, 16, d.delay_frames);
     }
   } else if (mode == "predict") {
     d.mode = DeliveryMode::kPredict;
-    const std::string_view horizon = next();
-    if (horizon.empty()) return MakeError("'predict' needs a horizon in source frames (predict 1)");
-    Result<double> v = Number(horizon, "the prediction horizon (source frames)", 0, 16);
-    if (!v) return v.error();
-    d.horizon_frames = *v;
+    read = take("'predict' needs a horizon in source frames (predict 1)", "the prediction horizon (source frames)", 0, 16,
+                d.horizon_frames);
   } else {
     return MakeError("a delivery is 'latest', 'clock RATE [delay FRAMES]' or 'predict FRAMES', not '" + std::string(mode) + "'");
   }
+  if (!read) return read.error();
   if (i < words.size() && words[i] == "smooth") {
     ++i;
     d.smooth = true;
-    if (i < words.size()) {
-      Result<double> v = Number(words[i++], "the smoothing's minimum cutoff (Hz)", 0.01, 1000);
-      if (!v) return v.error();
-      d.smoothing.min_cutoff_hz = *v;
-    }
-    if (i < words.size()) {
-      Result<double> v = Number(words[i++], "the smoothing's beta", 0, 1000);
-      if (!v) return v.error();
-      d.smoothing.beta = *v;
-    }
+    if (i < words.size()) read = take("", "the smoothing's minimum cutoff (Hz)", 0.01, 1000, d.smoothing.min_cutoff_hz);
+    if (read && i < words.size()) read = take("", "the smoothing's beta", 0, 1000, d.smoothing.beta);
+    if (!read) return read.error();
   }
   if (i < words.size()) return MakeError("unexpected '" + std::string(words[i]) + "' in the delivery");
   return d;
