@@ -70,6 +70,9 @@ TEST(DeliveryEndToEnd, ClockSubscriberGets90HzOfTheOfflineRetargetAtTheStampedIn
   std::this_thread::sleep_for(100ms);  // subscribed (pending) before the source starts
   const tools::PlayReport played = PlayCapture(server.ingress(), 300);
   ASSERT_EQ(played.frames, 300u);
+  // 300 frames on one socket would take the loop to recvmmsg's wait (docs/server.md); a clock keeps it
+  // in epoll, where its timer wakes it.
+  EXPECT_EQ(server.get().fast_path_entries(), 0u);
   std::this_thread::sleep_for(100ms);
   ASSERT_TRUE(recorder.Finish().failure.empty()) << recorder.Finish().failure;
 

@@ -505,6 +505,41 @@ TEST(Engine, AnotherDeliveryIsAnotherOutputAndTheSameOneIsShared) {
   EXPECT_EQ(h.sent[0], h.sent[1]) << "one clock output, the same bytes to each address";
 }
 
+TEST(Engine, AClockSkipsTheTicksItMissedAndStopsWhenItsStreamIsStale) {
+  Harness h;
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik", 1, SubscriptionAction::kSubscribe, true, timing::ClockDelivery(100, 1)), h.client);
+  h.RunBuilds();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  h.Ingress({Frame("mocap", 1, pose)});
+  const auto tick = [&](uint64_t at) {
+    h.sent.clear();
+    h.now = at;  // sent as soon as made
+    h.engine.OnClock(at);
+    h.Flush();
+    return h.sent.size();
+  };
+  const uint64_t start = h.now;
+  EXPECT_EQ(tick(start), 1u);  // a clock that has not ticked is due at once
+  const uint64_t next = h.engine.NextClockDeadline();
+  EXPECT_EQ(next, start + 10 * kMs);
+  EXPECT_EQ(tick(next - 1), 0u) << "not before its deadline";
+  EXPECT_EQ(tick(next), 1u);
+  // The loop was away for 55 ms: one frame, not five, and the next deadline keeps the clock's phase.
+  EXPECT_EQ(tick(next + 55 * kMs), 1u);
+  EXPECT_EQ(h.engine.NextClockDeadline(), next + 60 * kMs);
+  // The server stage counts from the tick, not from the frame's arrival 65 ms before.
+  EXPECT_LT(h.engine.stats().server.max(), kMs);
+  // No frame for stream_timeout_ms: the stream is stale and its clock stops.
+  h.now += 2'000 * kMs;
+  h.engine.Tick(h.now);
+  EXPECT_EQ(h.engine.NextClockDeadline(), 0u);
+  EXPECT_EQ(tick(h.now), 0u);
+  h.Ingress({Frame("mocap", 2, pose)});  // and starts again with the stream
+  EXPECT_NE(h.engine.NextClockDeadline(), 0u);
+}
+
 TEST(Engine, ARepeatedSubscribeKeepsItsBuildAndIsAnsweredAgain) {
   Harness h;
   h.Ingress({Announcement("mocap", Cmu())});
