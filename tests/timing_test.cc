@@ -388,6 +388,29 @@ TEST(OneEuro, SteadiesAJointAtRest) {
   EXPECT_LT(std::sqrt(smoothed), std::sqrt(raw) / 3);
 }
 
+TEST(Timeline, FramesWithoutACaptureTimeArePlacedAtTheirArrival) {
+  // VMC carries no capture time (0): the receive time stands in, so the source timeline is ours.
+  const SteadyMotion m = SteadyMotion::Random(2, 4);
+  Timeline timeline(2, {});
+  for (uint64_t i = 1; i <= 5; ++i) {
+    const int64_t arrival = 3'000'000'000 + static_cast<int64_t>(i) * kPeriod;
+    ASSERT_TRUE(timeline.Add(Frame(i, 0, arrival, m.Pose(Seconds(arrival)), m.RootAt(Seconds(arrival)))));
+  }
+  EXPECT_EQ(timeline.clock().offset_ns(), 0);
+  std::vector<Quat> rotations(2);
+  SampledPose out{rotations};
+  DeliveryCursor cursor;
+  ASSERT_TRUE(timeline.Sample(Delivery{}, 0, cursor, out));
+  EXPECT_EQ(out.source_time_ns, 3'000'000'000 + 5 * kPeriod);
+  EXPECT_EQ(out.local_time_ns, out.source_time_ns);
+  const int64_t now = 3'000'000'000 + 5 * kPeriod + kPeriod / 2;  // half a frame after the newest arrival
+  DeliveryCursor clock_cursor;  // its own: a cursor belongs to one consumer
+  ASSERT_TRUE(timeline.Sample(ClockDelivery(90, 1), now, clock_cursor, out));
+  EXPECT_EQ(out.kind, SampleKind::kInterpolated);
+  EXPECT_EQ(out.source_time_ns, now - kPeriod);
+  EXPECT_LT(WorstError(m, rotations, Seconds(now - kPeriod)), kFloatTolerance);
+}
+
 TEST(PoseHistory, KeepsTheNewestAndOnlyMovesForward) {
   PoseHistory h(2, 3);
   const std::vector<Quat> pose(2);
