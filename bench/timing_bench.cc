@@ -484,11 +484,13 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
       out += line;
       clock_json += std::string(clock_json.empty() ? "" : ",") + "{\"hz\":" + Json(displays[d]) + ",\"busy_poll\":" +
                     (busy ? "true" : "false") + ",\"send_p50_us\":" + Json(p50) + ",\"send_p99_us\":" + Json(p99) +
-                    ",\"send_max_us\":" + Json(max) + ",\"over_100us\":" + Json(over_100us) + ",\"arrival_p50_us\":" + Json(arrival_p50) + ",\"arrival_p99_us\":" +
-                    Json(arrival_p99) + ",\"intervals\":" + std::to_string(a.interval.size()) + "}";
+                    ",\"send_max_us\":" + Json(max) + ",\"over_100us\":" + Json(over_100us) +
+                    ",\"arrival_p50_us\":" + Json(arrival_p50) + ",\"arrival_p99_us\":" + Json(arrival_p99) +
+                    ",\"intervals\":" + std::to_string(a.interval.size()) + "}";
     }
   }
-  std::snprintf(line, sizeof line, "goals: a clock mode under latest's p99 everywhere: %s; clock p99 <= 100 us: %s; predict H=1 under latest's p99: %s\n",
+  std::snprintf(line, sizeof line,
+                "goals: a clock mode under latest's p99 everywhere: %s; clock p99 <= 100 us: %s; predict H=1 under latest's p99: %s\n",
                 clock_beats_latest ? "met" : "NOT met", worst_clock_p99 <= 100 ? "met" : "NOT met", predict_beats_latest ? "met" : "NOT met");
   out += line;
 

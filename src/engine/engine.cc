@@ -106,8 +106,8 @@ size_t SlotsFor(const EngineConfig& config) { return config.publish_every_frame 
 }  // namespace
 
 bool SameOutput(const OutputSpec& a, const OutputSpec& b) {
-  return a.format == b.format && a.delivery == b.delivery && a.joint_map == b.joint_map && a.preset == b.preset && a.align_rest_pose == b.align_rest_pose &&
-         a.root_scale == b.root_scale && a.target_axes == b.target_axes && a.target && b.target &&
+  return a.format == b.format && a.delivery == b.delivery && a.joint_map == b.joint_map && a.preset == b.preset &&
+         a.align_rest_pose == b.align_rest_pose && a.root_scale == b.root_scale && a.target_axes == b.target_axes && a.target && b.target &&
          (a.target == b.target || *a.target == *b.target);
 }
 
