@@ -194,7 +194,7 @@ endforeach()
 # The tools around the server: the BVH player against a bare socket, the recording format, and
 # play -> serve -> record -> dump / replay end to end.
 add_library(animera_test_tools STATIC tools_support.cc)
-target_link_libraries(animera_test_tools PUBLIC animera_tools GTest::gtest)
+target_link_libraries(animera_test_tools PUBLIC animera_tools animera_test_support GTest::gtest)
 foreach(t player_test recording_test tools_e2e_test replay_sessions_test)
   animera_test(${t})
   target_link_libraries(${t} PRIVATE animera_tools animera_test_loopback animera_test_tools)
@@ -387,3 +387,16 @@ add_test(NAME cli.retarget_rejects_unknown_clip
 add_test(NAME cli.retarget_rejects_vrm_of_a_skeleton
   COMMAND animera retarget --source ${ANIMERA_CAPTURE_DIR}/01_01.bvh --target humanik --out ${CMAKE_CURRENT_BINARY_DIR}/cli_retarget.vrm)
 set_tests_properties(cli.retarget_rejects_vrm_of_a_skeleton PROPERTIES WILL_FAIL TRUE)
+
+# Delivery timing (src/timing) against analytic motion.
+animera_test(timing_test)
+target_link_libraries(timing_test PRIVATE animera_timing animera_test_allocations)
+
+# Delivery on the server's clock, end to end: the player, the server, a recorder and a VMC receiver.
+animera_test(delivery_e2e_test)
+target_link_libraries(delivery_e2e_test PRIVATE animera_tools animera_test_loopback animera_test_tools)
+# The timing benchmark as a smoke run: one capture, one display rate, every mode, the goals and the JSON.
+add_test(NAME cli.bench_timing_smoke COMMAND animera bench timing --quick)
+set_tests_properties(cli.bench_timing_smoke PROPERTIES RUN_SERIAL TRUE
+  PASS_REGULAR_EXPRESSION "\"benchmark\":\"timing\".*\"mode\":\"clock D=1\",\"now_p50\":[0-9].*\"goals\":\\{"
+  FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")

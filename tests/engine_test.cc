@@ -118,13 +118,15 @@ std::vector<uint8_t> Frame(const std::string& stream, uint64_t sequence, std::sp
 }
 
 std::vector<uint8_t> Subscribe(const std::string& stream, const std::string& character, uint64_t request_id = 1,
-                               SubscriptionAction action = SubscriptionAction::kSubscribe, bool align = true) {
+                               SubscriptionAction action = SubscriptionAction::kSubscribe, bool align = true,
+                               timing::Delivery delivery = {}) {
   SubscriptionRequest r;
   r.action = action;
   r.stream = stream;
   r.character = character;
   r.request_id = request_id;
   r.align_rest_pose = align;
+  r.delivery = delivery;
   flatbuffers::FlatBufferBuilder b;
   native::BuildSubscription(b, r);
   return Bytes(b);
@@ -558,6 +560,65 @@ TEST(Engine, IdenticalSubscribersShareOneKernelRunAndOneDatagram) {
   EXPECT_NE(frames[0]->retarget_generation(), frames[2]->retarget_generation());
 }
 
+TEST(Engine, AnotherDeliveryIsAnotherOutputAndTheSameOneIsShared) {
+  Harness h;
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik"), net::Endpoint::LoopbackV4(41001));
+  h.Control(Subscribe("mocap", "humanik", 1, SubscriptionAction::kSubscribe, true, timing::ClockDelivery(90, 1)), net::Endpoint::LoopbackV4(41002));
+  h.Control(Subscribe("mocap", "humanik", 1, SubscriptionAction::kSubscribe, true, timing::ClockDelivery(90, 1)), net::Endpoint::LoopbackV4(41003));
+  h.Control(Subscribe("mocap", "humanik", 1, SubscriptionAction::kSubscribe, true, timing::PredictDelivery(1)), net::Endpoint::LoopbackV4(41004));
+  h.RunBuilds();
+  EXPECT_EQ(h.engine.subscriber_count(), 4u);
+  EXPECT_EQ(h.engine.output_count(), 3u) << "latest, clock 90 (shared by two), predict 1";
+  // On arrival only latest and predict send; the clock sends on its ticks, to both of its subscribers.
+  std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  h.sent.clear();
+  h.Ingress({Frame("mocap", 1, pose)});
+  EXPECT_EQ(h.sent.size(), 2u);
+  ASSERT_NE(h.engine.NextClockDeadline(), 0u);
+  h.sent.clear();
+  h.engine.OnClock(h.engine.NextClockDeadline() + 1'000'000);
+  h.Flush();
+  EXPECT_EQ(h.sent.size(), 2u);
+  EXPECT_EQ(h.sent[0], h.sent[1]) << "one clock output, the same bytes to each address";
+}
+
+TEST(Engine, AClockSkipsTheTicksItMissedAndStopsWhenItsStreamIsStale) {
+  Harness h;
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik", 1, SubscriptionAction::kSubscribe, true, timing::ClockDelivery(100, 1)), h.client);
+  h.RunBuilds();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  h.Ingress({Frame("mocap", 1, pose)});
+  const auto tick = [&](uint64_t at) {
+    h.sent.clear();
+    h.now = at;  // sent as soon as made
+    h.engine.OnClock(at);
+    h.Flush();
+    return h.sent.size();
+  };
+  const uint64_t start = h.now;
+  EXPECT_EQ(tick(start), 1u);  // a clock that has not ticked is due at once
+  const uint64_t next = h.engine.NextClockDeadline();
+  EXPECT_EQ(next, start + 10 * kMs);
+  EXPECT_EQ(tick(next - 1), 0u) << "not before its deadline";
+  EXPECT_EQ(tick(next), 1u);
+  // The loop was away for 55 ms: one frame, not five, and the next deadline keeps the clock's phase.
+  EXPECT_EQ(tick(next + 55 * kMs), 1u);
+  EXPECT_EQ(h.engine.NextClockDeadline(), next + 60 * kMs);
+  // The server stage counts from the tick, not from the frame's arrival 65 ms before.
+  EXPECT_LT(h.engine.stats().server.max(), kMs);
+  // No frame for stream_timeout_ms: the stream is stale and its clock stops.
+  h.now += 2'000 * kMs;
+  h.engine.Tick(h.now);
+  EXPECT_EQ(h.engine.NextClockDeadline(), 0u);
+  EXPECT_EQ(tick(h.now), 0u);
+  h.Ingress({Frame("mocap", 2, pose)});  // and starts again with the stream
+  EXPECT_NE(h.engine.NextClockDeadline(), 0u);
+}
+
 TEST(Engine, ARepeatedSubscribeKeepsItsBuildAndIsAnsweredAgain) {
   Harness h;
   h.Ingress({Announcement("mocap", Cmu())});
@@ -576,7 +637,7 @@ TEST(Engine, ARepeatedSubscribeKeepsItsBuildAndIsAnsweredAgain) {
 TEST(Engine, ASharedOutputLastsAsLongAsItsLastRecipient) {
   ServerConfig config = DefaultServerConfig();
   const net::Endpoint destination = net::Endpoint::LoopbackV4(41100);
-  config.destinations.push_back({destination, "mocap", "humanik", "", "", true, OutputFormat::kNative});
+  config.destinations.push_back({destination, "mocap", "humanik", "", "", true, OutputFormat::kNative, {}});
   Harness h(std::move(config));
   h.Ingress({Announcement("mocap", Cmu())});
   h.Control(Subscribe("mocap", "humanik"), h.client);
@@ -593,7 +654,7 @@ TEST(Engine, ASharedOutputLastsAsLongAsItsLastRecipient) {
 
 TEST(Engine, EveryStreamDestinationFollowsStreamsAsTheyAppear) {
   ServerConfig config = DefaultServerConfig();
-  config.destinations.push_back({net::Endpoint::LoopbackV4(41200), kEveryStream, "humanik", "", "", true, OutputFormat::kNative});
+  config.destinations.push_back({net::Endpoint::LoopbackV4(41200), kEveryStream, "humanik", "", "", true, OutputFormat::kNative, {}});
   Harness h(std::move(config));
   EXPECT_EQ(h.engine.output_count(), 0u);
   h.Ingress({Announcement("one", Cmu()), Announcement("two", Cmu())});
@@ -611,8 +672,8 @@ TEST(Engine, EveryStreamDestinationFollowsStreamsAsTheyAppear) {
 TEST(Engine, AReloadWithAnUnchangedConfigurationRebuildsNothing) {
   auto configured = [] {
     ServerConfig config = DefaultServerConfig();
-    config.destinations.push_back({net::Endpoint::LoopbackV4(41300), "mocap", "humanik", "", "", true, OutputFormat::kNative});
-    config.destinations.push_back({net::Endpoint::LoopbackV4(41301), kEveryStream, "humanik", "", "", true, OutputFormat::kNative});
+    config.destinations.push_back({net::Endpoint::LoopbackV4(41300), "mocap", "humanik", "", "", true, OutputFormat::kNative, {}});
+    config.destinations.push_back({net::Endpoint::LoopbackV4(41301), kEveryStream, "humanik", "", "", true, OutputFormat::kNative, {}});
     config.stream_skeletons["mocap"] = "cmu";
     return config;
   };
@@ -750,7 +811,7 @@ TEST(Engine, StreamsAreBoundedAndForgotten) {
   config.max_streams = 4;
   config.stream_forget_ms = 10'000;
   config.stream_skeletons["configured"] = "cmu";  // configured: counted, never forgotten
-  config.destinations.push_back({At("127.0.0.1:41400"), kEveryStream, "humanik", "", "", true, OutputFormat::kNative});
+  config.destinations.push_back({At("127.0.0.1:41400"), kEveryStream, "humanik", "", "", true, OutputFormat::kNative, {}});
   Harness h(std::move(config));
   h.Control(Subscribe("invented", "humanik"), h.client);
   EXPECT_EQ(h.engine.Snapshot(h.now).streams.size(), 1u) << "a Subscribe creates no stream";

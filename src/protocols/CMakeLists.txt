@@ -17,4 +17,4 @@ add_library(animera_protocols STATIC
   vmc/encoder.cc
   vmc/decoder.cc
 )
-target_link_libraries(animera_protocols PUBLIC animera_io animera_net animera_protocol PRIVATE PkgConfig::SODIUM)
+target_link_libraries(animera_protocols PUBLIC animera_io animera_net animera_protocol animera_timing PRIVATE PkgConfig::SODIUM)
