@@ -3,6 +3,7 @@
 // The pose track's seqlock: a reader on another thread never sees half of one pose and half of
 // another, however the writes overlap its copies.
 #include <atomic>
+#include <chrono>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -36,12 +37,17 @@ TEST(PoseTrack, ReadsBackWhatWasWritten) {
 TEST(PoseTrack, ConcurrentReaderNeverSeesATornPose) {
   PoseTrack track(64);
   std::atomic<bool> done{false};
+  std::atomic<uint64_t> reads_so_far{0};
+  // The writer keeps writing until the reader has read 10 000 whole poses while it wrote (or 10 s
+  // passed): on a loaded machine a fixed number of writes can end before the reader ever runs.
   std::thread writer([&] {
     std::vector<Quat> pose(64);
     Vec3 root(0.0f);
-    for (int k = 1; k <= 200'000; ++k) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    for (int k = 1; k < (1 << 24) && reads_so_far.load(std::memory_order_relaxed) < 10'000; ++k) {
       Fill(pose, root, static_cast<float>(k));
       track.Write(pose, root);
+      if ((k & 1023) == 0 && std::chrono::steady_clock::now() > deadline) break;
     }
     done = true;
   });
@@ -51,7 +57,7 @@ TEST(PoseTrack, ConcurrentReaderNeverSeesATornPose) {
   while (!done.load()) {
     uint64_t writes = 0;
     if (!track.Read(read, root, writes)) continue;
-    ++reads;
+    reads_so_far.store(++reads, std::memory_order_relaxed);
     const float k = root.x;
     for (const Quat& q : read) torn += q.x != k || q.y != k || q.z != k || q.w != k;
     torn += root.y != k || root.z != k;
