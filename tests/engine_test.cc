@@ -739,6 +739,36 @@ TEST(Engine, AnAnswerTooLargeForADatagramBecomesAClearError) {
   EXPECT_EQ(h.drops(DropReason::kBadSubscription), 1u);
 }
 
+// The shell appends a shared key's tag to every datagram it sends: answers leave room for it. 1000
+// joints named with 40 characters: their ack fits one datagram, but not one with 32 000 bytes kept free.
+TEST(Engine, AnswersLeaveRoomForWhatTheShellAppends) {
+  SkeletonBuilder big("big");
+  for (int i = 0; i < 1000; ++i) {
+    char name[64];
+    std::snprintf(name, sizeof name, "a_joint_with_a_rather_long_name_%08d", i);
+    big.Add(name, i == 0 ? "" : "a_joint_with_a_rather_long_name_00000000", Vec3(0, 1, 0));
+  }
+  const auto skeleton = std::make_shared<const Skeleton>(big.Build().value());
+  for (const size_t trailer : {size_t{0}, size_t{32'000}}) {
+    ServerConfig config = DefaultServerConfig();
+    config.characters["big"] = skeleton;
+    config.datagram_trailer = trailer;
+    Harness h(std::move(config));
+    h.Ingress({Announcement("mocap", Cmu())});
+    h.Control(Subscribe("mocap", "big"), h.client);
+    h.RunBuilds();
+    const auto acks = Acks(h);
+    ASSERT_FALSE(acks.empty()) << trailer;
+    if (trailer == 0) {
+      EXPECT_EQ(acks.back().status, AckStatus::kOk) << acks.back().message;
+    } else {
+      EXPECT_EQ(acks.back().status, AckStatus::kError);
+      EXPECT_NE(acks.back().message.find("more than one datagram (33507)"), std::string::npos) << acks.back().message;
+    }
+    for (const auto& d : h.sent) EXPECT_LE(d.size() + trailer, kMaxDatagram) << trailer;
+  }
+}
+
 net::Endpoint At(const char* text) { return net::Endpoint::Parse(text).value(); }
 net::AddressRange Range(const char* text) { return net::AddressRange::Parse(text).value(); }
 

@@ -91,7 +91,11 @@ std::vector<CsvRow> ParseCsv(const std::string& text) {
 }
 
 TEST(ToolsEndToEnd, PlayServeRecordDumpEqualsTheOfflineRetarget) {
-  RunningServer server;
+  // Every frame retargeted: on a loaded machine the server would otherwise send only the newest of each
+  // receive batch, and the count below would measure the machine's load, not the path.
+  server::ServerConfig config = server::DefaultServerConfig();
+  config.publish_every_frame = true;
+  RunningServer server(std::move(config));
   const BvhFile& capture = Capture();
   Result<CharacterFile> humanik = LoadCharacter(test::BuiltinCharacter("humanik.skel"), SkeletonOnly());
   ASSERT_TRUE(humanik.ok()) << humanik.message();
@@ -161,7 +165,7 @@ TEST(ToolsEndToEnd, PlayServeRecordDumpEqualsTheOfflineRetarget) {
       ASSERT_LE(row.server_send, row.arrival);
     }
   }
-  // A loaded machine may lose a few (the first while the rig builds); nearly all must be there.
+  // The first may go while the rig builds, and loopback may drop a few; nearly all must be there.
   std::printf("%zu of %llu frames recorded\n", frames, static_cast<unsigned long long>(kFrames));
   EXPECT_GE(frames, kFrames * 9 / 10);
   EXPECT_EQ(csv.report->frames, frames);

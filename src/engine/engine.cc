@@ -586,7 +586,8 @@ bool Engine::SendAck(const Subscription& s, AckStatus status, const std::string&
   ack.expiry_ms = config_.subscription_expiry_ms;
   std::vector<uint8_t> bytes;
   s.replies->EncodeAck(ack, bytes);
-  if (bytes.size() > kMaxDatagram) {
+  const size_t max_reply = MaxReply();
+  if (bytes.size() > max_reply) {
     // The report and the name lists are conveniences; the counts and the target's joint names are what
     // a client needs to read frames.
     ack.coverage_report.clear();
@@ -594,14 +595,14 @@ bool Engine::SendAck(const Subscription& s, AckStatus status, const std::string&
     ack.unused_sources.clear();
     s.replies->EncodeAck(ack, bytes);
   }
-  const bool fits = bytes.size() <= kMaxDatagram;
+  const bool fits = bytes.size() <= max_reply;
   if (!fits) {
     AckInfo refusal;
     refusal.stream = s.stream;
     refusal.request_id = s.request_id;
     refusal.status = AckStatus::kError;
     refusal.message = "the answer to this subscription is " + std::to_string(bytes.size()) + " bytes, more than one datagram (" +
-                      std::to_string(kMaxDatagram) + "): the target has too many joints or too long joint names";
+                      std::to_string(max_reply) + "): the target has too many joints or too long joint names";
     refusal.heartbeat_interval_ms = config_.heartbeat_interval_ms;
     refusal.expiry_ms = config_.subscription_expiry_ms;
     s.replies->EncodeAck(refusal, bytes);
@@ -843,14 +844,15 @@ void Engine::OnStatsRequest(const ControlRequest& request, const Datagram& from)
   info.request_id = request.request_id;
   std::vector<uint8_t> bytes;
   request.replies->EncodeStats(info, bytes);
-  if (bytes.size() > kMaxDatagram) {
+  const size_t max_reply = MaxReply();
+  if (bytes.size() > max_reply) {
     // Too many streams for one datagram: the most listened to and busiest are listed, and
     // streams_total says how many there are.
     std::sort(info.streams.begin(), info.streams.end(), [](const StreamInfo& a, const StreamInfo& b) {
       return std::tie(a.subscribers, a.frames) > std::tie(b.subscribers, b.frames);
     });
-    while (bytes.size() > kMaxDatagram && !info.streams.empty()) {
-      const size_t keep = info.streams.size() * (kMaxDatagram - 1024) / bytes.size();
+    while (bytes.size() > max_reply && !info.streams.empty()) {
+      const size_t keep = info.streams.size() * (max_reply - 1024) / bytes.size();
       info.streams.resize(std::min(keep, info.streams.size() - 1));
       request.replies->EncodeStats(info, bytes);
     }

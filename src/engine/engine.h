@@ -201,6 +201,8 @@ class Engine : private IngressSink {
   void Remove(Subscription& s);
   void Drop(DropReason reason) { ++stats_.drops[static_cast<size_t>(reason)]; }
   bool AllowRequest(const net::Endpoint& from, uint64_t now_ns);
+  // The largest answer: one datagram, less what the shell appends to it.
+  size_t MaxReply() const { return kMaxDatagram - std::min(config_.datagram_trailer, kMaxDatagram / 2); }
   // Subscribes every configured destination not marked as already running.
   void AddDestinations(uint64_t now_ns, const std::vector<bool>& running);
   void AddDestination(size_t index, Stream& stream, uint64_t now_ns);

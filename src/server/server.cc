@@ -404,6 +404,7 @@ void Server::Loop::Reload() {
         }
         loop.stats_interval_ms = req->result->stats_interval_ms;
         loop.key = req->result->key;
+        req->result->datagram_trailer = loop.key ? SharedKey::kTagSize : 0;
         loop.engine->Reconfigure(std::move(*req->result), Now());
         loop.Send();
         loop.Log("reloaded " + req->path + " (listening addresses change only on restart)");
@@ -471,6 +472,7 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
   if (Status s = bind_all(vmc_addresses, true, l->vmc_endpoints, vmc_decoder); !s) return s.error();
   for (size_t i = first_vmc; i < l->sockets.size(); ++i) l->sockets[i]->native = false;
   l->key = config.key;
+  config.datagram_trailer = config.key ? SharedKey::kTagSize : 0;  // the engine's answers leave room for the tag
   // Beyond loopback, anyone on the network can send: say so when nothing limits who. A shared key limits
   // who for the native ports; VMC is never tagged.
   const auto warn_if_open = [&](const std::vector<net::Endpoint>& endpoints, const std::vector<net::AddressRange>& allowed,
