@@ -716,16 +716,21 @@ TEST(Engine, AReloadWithAnUnchangedConfigurationRebuildsNothing) {
   EXPECT_EQ(Frames(h).size(), 2u);
 }
 
-TEST(Engine, AnAnswerTooLargeForADatagramBecomesAClearError) {
-  // 2000 joints named with 40 characters each: their names alone are more than one datagram.
-  SkeletonBuilder giant("giant");
-  for (int i = 0; i < 2000; ++i) {
+// `joints` joints named with 40 characters each, all children of the first: an ack lists every name.
+std::shared_ptr<const Skeleton> LongNamedSkeleton(int joints) {
+  SkeletonBuilder builder("long_names");
+  for (int i = 0; i < joints; ++i) {
     char name[64];
     std::snprintf(name, sizeof name, "a_joint_with_a_rather_long_name_%08d", i);
-    giant.Add(name, i == 0 ? "" : "a_joint_with_a_rather_long_name_00000000", Vec3(0, 1, 0));
+    builder.Add(name, i == 0 ? "" : "a_joint_with_a_rather_long_name_00000000", Vec3(0, 1, 0));
   }
+  return std::make_shared<const Skeleton>(builder.Build().value());
+}
+
+TEST(Engine, AnAnswerTooLargeForADatagramBecomesAClearError) {
+  // 2000 joints: their names alone are more than one datagram.
   ServerConfig config = DefaultServerConfig();
-  config.characters["giant"] = std::make_shared<const Skeleton>(giant.Build().value());
+  config.characters["giant"] = LongNamedSkeleton(2000);
   Harness h(std::move(config));
   h.Ingress({Announcement("mocap", Cmu())});
   h.Control(Subscribe("mocap", "giant"), h.client);
@@ -742,13 +747,7 @@ TEST(Engine, AnAnswerTooLargeForADatagramBecomesAClearError) {
 // The shell appends a shared key's tag to every datagram it sends: answers leave room for it. 1000
 // joints named with 40 characters: their ack fits one datagram, but not one with 32 000 bytes kept free.
 TEST(Engine, AnswersLeaveRoomForWhatTheShellAppends) {
-  SkeletonBuilder big("big");
-  for (int i = 0; i < 1000; ++i) {
-    char name[64];
-    std::snprintf(name, sizeof name, "a_joint_with_a_rather_long_name_%08d", i);
-    big.Add(name, i == 0 ? "" : "a_joint_with_a_rather_long_name_00000000", Vec3(0, 1, 0));
-  }
-  const auto skeleton = std::make_shared<const Skeleton>(big.Build().value());
+  const std::shared_ptr<const Skeleton> skeleton = LongNamedSkeleton(1000);
   for (const size_t trailer : {size_t{0}, size_t{32'000}}) {
     ServerConfig config = DefaultServerConfig();
     config.characters["big"] = skeleton;
