@@ -6,7 +6,7 @@
 // crypto_aead_xchacha20poly1305_ietf, IETF draft-irtf-cfrg-xchacha) computes over the datagram's bytes as
 // associated data with nothing encrypted. A datagram whose tag does not verify is dropped before any
 // decoder reads it. VMC traffic is never tagged: its receivers and performer apps would not know the
-// trailer. Poly1305 rather than a keyed hash: about five times faster on a frame (bench/README.md).
+// trailer.
 //
 // Nonces never repeat under one key: each process draws a random 16-byte prefix once and counts the
 // other 8 bytes up, so two senders sharing the key collide only if their prefixes do (1 in 2^128).
