@@ -209,7 +209,9 @@ std::string Ms(uint64_t ns) {
 Result<FloodReport> RunFloodBench(const FloodBenchOptions& options) {
   FloodReport report;
   report.options = options;
-  Result<ServerProcess> server = ServerProcess::Start();
+  std::vector<std::string> serve_args;
+  if (options.realtime_priority > 0) serve_args = {"--realtime-priority", std::to_string(options.realtime_priority)};
+  Result<ServerProcess> server = ServerProcess::Start(serve_args);
   if (!server) return server.error();
   Flooder flooder;
   if (Status s = flooder.Open(options); !s) return s.error();

@@ -2,6 +2,8 @@
 #include "timing_bench.h"
 
 #include <poll.h>
+#include <pthread.h>
+#include <sched.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -9,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <iterator>
 #include <random>
 #include <thread>
 
@@ -259,13 +262,40 @@ void Simulate(const Capture& capture, const std::vector<int64_t>& arrival, doubl
 // `delivery clock RATE`, fed by the player at the capture's source rate. Per frame sent: how far the
 // interval between server_send_time_ns stamps (read right before sendmmsg) strayed from the period
 // (`interval`), and the same for the arrival stamps at the destination (`arrival`, microseconds). The
-// default (blocking) loop, and with `busy_poll` the loop that spins on its sockets and never sleeps.
+// default (blocking) loop, the loop that spins on its sockets and never sleeps, and the default loop at
+// real-time priority (ServeOptions::realtime_priority).
 struct ClockAccuracy {
   std::vector<double> interval, arrival;
 };
 
+// The server's loops: the default, busy-polling, and the default at real-time priority 10.
+enum class ClockLoop { kBlocking, kBusyPoll, kRealtime };
+constexpr ClockLoop kClockLoops[] = {ClockLoop::kBlocking, ClockLoop::kBusyPoll, ClockLoop::kRealtime};
+constexpr int kBenchRealtimePriority = 10;
+
+const char* ClockLoopLabel(ClockLoop loop) {
+  switch (loop) {
+    case ClockLoop::kBlocking: return "";
+    case ClockLoop::kBusyPoll: return " (busy-poll)";
+    case ClockLoop::kRealtime: return " (real-time)";
+  }
+  return "";
+}
+
+// Whether this process may raise a thread to real-time priority (the server would warn and not).
+bool RealtimeAllowed() {
+  bool allowed = false;
+  std::thread probe([&] {
+    sched_param p{};
+    p.sched_priority = kBenchRealtimePriority;
+    allowed = pthread_setschedparam(pthread_self(), SCHED_FIFO, &p) == 0;
+  });
+  probe.join();
+  return allowed;
+}
+
 Result<ClockAccuracy> MeasureServerClock(double rate_hz, double seconds, const Capture& capture, const Skeleton& skeleton,
-                                         bool busy_poll) {
+                                         ClockLoop kind) {
   Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), {.nonblocking = false});
   if (!receiver) return receiver.error();
   server::ServerConfig config = server::DefaultServerConfig();
@@ -277,7 +307,8 @@ Result<ClockAccuracy> MeasureServerClock(double rate_hz, double seconds, const C
   server::ServeOptions serve;
   serve.handle_signals = false;
   serve.summary = false;
-  serve.busy_poll = busy_poll;
+  serve.busy_poll = kind == ClockLoop::kBusyPoll;
+  serve.realtime_priority = kind == ClockLoop::kRealtime ? kBenchRealtimePriority : 0;
   Result<std::unique_ptr<server::Server>> started = server::Server::Start(std::move(config), serve);
   if (!started) return started.error();
   server::Server& running = **started;
@@ -366,15 +397,18 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
   const std::vector<double> displays = options.quick ? std::vector<double>{90} : std::vector<double>{60, 90, 144};
   const std::vector<Variant> variants = Variants();
 
-  std::vector<ClockAccuracy> clock_accuracy, busy_clock_accuracy;
+  // Per loop kind (ClockLoop), per display rate; the real-time loop only where this process may raise it.
+  const bool realtime = RealtimeAllowed();
+  std::vector<ClockAccuracy> accuracy_of[std::size(kClockLoops)];
   for (double hz : displays) {
-    for (bool busy : {false, true}) {
-      Result<ClockAccuracy> measured =
-          MeasureServerClock(hz, options.quick ? 1.0 : options.clock_seconds, captures[0], first_skeleton, busy);
+    for (ClockLoop kind : kClockLoops) {
+      if (kind == ClockLoop::kRealtime && !realtime) continue;
+      Result<ClockAccuracy> measured = MeasureServerClock(hz, options.quick ? 1.0 : options.clock_seconds, captures[0], first_skeleton, kind);
       if (!measured) return measured.error();
-      (busy ? busy_clock_accuracy : clock_accuracy).push_back(std::move(*measured));
+      accuracy_of[static_cast<size_t>(kind)].push_back(std::move(*measured));
     }
   }
+  const std::vector<ClockAccuracy>& clock_accuracy = accuracy_of[static_cast<size_t>(ClockLoop::kBlocking)];
 
   std::vector<Row> rows;
   std::string arrivals_json;
@@ -467,31 +501,40 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
     }
   }
   std::string clock_json;
-  double worst_clock_p99 = 0;
+  double worst_p99[std::size(kClockLoops)] = {};
   for (size_t d = 0; d < displays.size(); ++d) {
-    for (bool busy : {false, true}) {
-      const ClockAccuracy& a = (busy ? busy_clock_accuracy : clock_accuracy)[d];
+    for (ClockLoop kind : kClockLoops) {
+      const std::vector<ClockAccuracy>& measured = accuracy_of[static_cast<size_t>(kind)];
+      if (measured.empty()) continue;
+      const ClockAccuracy& a = measured[d];
       const double p50 = Percentile(a.interval, 0.5), p99 = Percentile(a.interval, 0.99);
       const double max = *std::max_element(a.interval.begin(), a.interval.end());
       const double arrival_p50 = Percentile(a.arrival, 0.5), arrival_p99 = Percentile(a.arrival, 0.99);
       const double over_100us = static_cast<double>(std::count_if(a.interval.begin(), a.interval.end(), [](double v) { return v > 100; })) /
                                 static_cast<double>(a.interval.size());
-      if (!busy) worst_clock_p99 = std::max(worst_clock_p99, p99);
+      double& worst = worst_p99[static_cast<size_t>(kind)];
+      worst = std::max(worst, p99);
       std::snprintf(line, sizeof line,
                     "server clock %3.0f Hz%s: send interval deviation p50 %.1f us, p99 %.1f us, max %.1f us, over 100 us %.1f %%; at the "
                     "receiver p50 %.1f us, p99 %.1f us; %zu intervals\n",
-                    displays[d], busy ? " (busy-poll)" : "", p50, p99, max, 100 * over_100us, arrival_p50, arrival_p99, a.interval.size());
+                    displays[d], ClockLoopLabel(kind), p50, p99, max, 100 * over_100us, arrival_p50, arrival_p99, a.interval.size());
       out += line;
       clock_json += std::string(clock_json.empty() ? "" : ",") + "{\"hz\":" + Json(displays[d]) + ",\"busy_poll\":" +
-                    (busy ? "true" : "false") + ",\"send_p50_us\":" + Json(p50) + ",\"send_p99_us\":" + Json(p99) +
+                    (kind == ClockLoop::kBusyPoll ? "true" : "false") + ",\"realtime\":" + (kind == ClockLoop::kRealtime ? "true" : "false") +
+                    ",\"send_p50_us\":" + Json(p50) + ",\"send_p99_us\":" + Json(p99) +
                     ",\"send_max_us\":" + Json(max) + ",\"over_100us\":" + Json(over_100us) +
                     ",\"arrival_p50_us\":" + Json(arrival_p50) + ",\"arrival_p99_us\":" + Json(arrival_p99) +
                     ",\"intervals\":" + std::to_string(a.interval.size()) + "}";
     }
   }
+  const double blocking_p99 = worst_p99[static_cast<size_t>(ClockLoop::kBlocking)];
+  const double realtime_p99 = worst_p99[static_cast<size_t>(ClockLoop::kRealtime)];
+  const std::string realtime_goal = !realtime ? "not measured (real-time priority not permitted)" : realtime_p99 <= 100 ? "met" : "NOT met";
   std::snprintf(line, sizeof line,
-                "goals: a clock mode under latest's p99 everywhere: %s; clock p99 <= 100 us: %s; predict H=1 under latest's p99: %s\n",
-                clock_beats_latest ? "met" : "NOT met", worst_clock_p99 <= 100 ? "met" : "NOT met", predict_beats_latest ? "met" : "NOT met");
+                "goals: a clock mode under latest's p99 everywhere: %s; clock p99 <= 100 us: %s (real-time loop: %s); predict H=1 under "
+                "latest's p99: %s\n",
+                clock_beats_latest ? "met" : "NOT met", blocking_p99 <= 100 ? "met" : "NOT met", realtime_goal.c_str(),
+                predict_beats_latest ? "met" : "NOT met");
   out += line;
 
   std::string json = "{\"benchmark\":\"timing\",\"captures\":[";
@@ -506,7 +549,8 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
             ",\"latency_p50_ms\":" + Json(r.latency_p50_ms) + "}";
   }
   json += "],\"goals\":{\"clock_below_latest\":" + std::string(clock_beats_latest ? "true" : "false") +
-          ",\"clock_p99_within_100us\":" + std::string(worst_clock_p99 <= 100 ? "true" : "false") +
+          ",\"clock_p99_within_100us\":" + std::string(blocking_p99 <= 100 ? "true" : "false") +
+          ",\"realtime_clock_p99_within_100us\":" + std::string(!realtime ? "null" : realtime_p99 <= 100 ? "true" : "false") +
           ",\"predict_1_below_latest\":" + std::string(predict_beats_latest ? "true" : "false") + ",\"cases\":[" + goals_json + "]}}";
   out += "\n" + json + "\n";
   return out;

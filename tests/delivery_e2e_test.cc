@@ -4,9 +4,13 @@
 // capture at 120 fps; a subscriber asks for `clock 90` and a VMC destination is configured with
 // `delivery clock 60`. Frames arrive at the clock's rate, and each pose is the offline retarget of the
 // capture interpolated (or, past the newest frame, continued) at the instant the frame is stamped with.
+#include <dirent.h>
+#include <sched.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -172,6 +176,74 @@ TEST(DeliveryEndToEnd, VmcDestinationOnA60HzClockStampsEachPosesInstant) {
   }
   EXPECT_NEAR(Median(gaps), 1.0 / 60, 0.0005);
   EXPECT_NEAR(Median(steps), 1.0 / 60, 0.0005);  // consecutive poses are one tick apart on the source's timeline
+}
+
+// The threads of this process other than `except`, by thread id, with their scheduling policy.
+std::vector<std::pair<pid_t, int>> OtherThreadPolicies(pid_t except) {
+  std::vector<std::pair<pid_t, int>> threads;
+  DIR* dir = opendir("/proc/self/task");
+  if (dir == nullptr) return threads;
+  while (const dirent* e = readdir(dir)) {
+    const pid_t tid = static_cast<pid_t>(std::atoi(e->d_name));
+    if (tid > 0 && tid != except) threads.emplace_back(tid, sched_getscheduler(tid));
+  }
+  closedir(dir);
+  return threads;
+}
+
+TEST(DeliveryEndToEnd, RealtimePriorityRaisesTheLoopThreadAloneAndRestoresIt) {
+  server::ServerConfig config = EveryFrameConfig();
+  config.ingress = {"127.0.0.1:0"};
+  config.subscribers = {"127.0.0.1:0"};
+  server::ServeOptions options;
+  options.handle_signals = false;
+  options.summary = false;
+  options.realtime_priority = 7;
+  Result<std::unique_ptr<server::Server>> started = server::Server::Start(std::move(config), options);
+  ASSERT_TRUE(started.ok()) << started.message();
+  server::Server& running = **started;
+  std::atomic<pid_t> loop_tid{0};
+  std::atomic<int> policy_after{-1};
+  std::thread loop([&] {
+    loop_tid = static_cast<pid_t>(syscall(SYS_gettid));
+    running.Run();
+    policy_after = sched_getscheduler(0);
+  });
+  while (loop_tid == 0) std::this_thread::sleep_for(1ms);
+  int policy = SCHED_OTHER;
+  for (int i = 0; i < 200 && (policy = sched_getscheduler(loop_tid)) != SCHED_FIFO; ++i) std::this_thread::sleep_for(5ms);
+  if (policy != SCHED_FIFO) {
+    running.Stop();
+    loop.join();
+    GTEST_SKIP() << "this process may not raise a thread to real-time priority (no CAP_SYS_NICE)";
+  }
+  sched_param param{};
+  ASSERT_EQ(sched_getparam(loop_tid, &param), 0);
+  EXPECT_EQ(param.sched_priority, 7);
+
+  // A subscription makes the loop queue a retarget build: libuv's workers must not have inherited the
+  // loop's policy.
+  tools::RecordOptions record;
+  record.path = ::testing::TempDir() + "delivery_realtime_" + std::to_string(::getpid()) + ".rec";
+  record.server = running.subscribers()[0];
+  record.subscription.stream = "mocap";
+  record.subscription.character = "humanik";
+  tools::RunningRecorder recorder(record);
+  std::this_thread::sleep_for(100ms);
+  const tools::PlayReport played = PlayCapture(running.ingress()[0], 60);
+  std::this_thread::sleep_for(100ms);
+  const tools::RecordReport& report = recorder.Finish();
+  EXPECT_TRUE(report.failure.empty()) << report.failure;
+  EXPECT_GT(report.frames, 0u) << "the build ran and frames were sent";
+  const std::vector<std::pair<pid_t, int>> others = OtherThreadPolicies(loop_tid);
+  EXPECT_GE(others.size(), 5u) << "the test's own thread and libuv's worker pool";
+  for (const auto& [tid, other_policy] : others) EXPECT_EQ(other_policy, SCHED_OTHER) << "thread " << tid;
+
+  running.Stop();
+  loop.join();
+  EXPECT_EQ(policy_after, SCHED_OTHER) << "Run gives its thread back as it found it";
+  EXPECT_EQ(played.frames, 60u);
+  std::remove(record.path.c_str());
 }
 
 }  // namespace

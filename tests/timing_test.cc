@@ -14,6 +14,7 @@
 
 #include "allocation_counter.h"
 #include "timing/rotation_motion.h"
+#include "timing/wake_margin.h"
 
 namespace animera::timing {
 namespace {
@@ -450,6 +451,24 @@ TEST(Delivery, ParsesEachModeAndNamesWhatIsWrong) {
   EXPECT_NE(ParseDelivery("clock 5000").message().find("1 to 1000"), std::string::npos);
   EXPECT_NE(ParseDelivery("predict 1 later").message().find("'later'"), std::string::npos);
   EXPECT_NE(ParseDelivery("often").message().find("'often'"), std::string::npos);
+}
+
+TEST(WakeMargin, CoversTheRecentWorstLatenessThenDecaysBackWithinBounds) {
+  WakeMargin m;  // 200 us to 2 ms, 50 us headroom, 0.995 per wake
+  EXPECT_EQ(m.margin(), 200'000u);
+  uint64_t t = 1'000'000'000;
+  for (int i = 0; i < 100; ++i) m.Woke(t, t + 20'000);  // wakes 20 us late: the floor covers them
+  EXPECT_EQ(m.margin(), 200'000u);
+  m.Woke(t, t + 400'000);  // one 400 us late
+  EXPECT_EQ(m.margin(), 650'000u);
+  m.Woke(t, t + 5'000);  // the next one is on time: the worst decays by 0.995 only
+  EXPECT_NEAR(static_cast<double>(m.margin()), 1.5 * 400'000 * 0.995 + 50'000, 1.0);
+  for (int i = 0; i < 1000; ++i) m.Woke(t, t);  // 1000 on time: back to the floor
+  EXPECT_EQ(m.margin(), 200'000u);
+  m.Woke(t, t + 50'000'000);  // 50 ms late (a suspended machine): capped
+  EXPECT_EQ(m.margin(), 2'000'000u);
+  m.Woke(t + 10, t);  // woke before the plan: not late
+  EXPECT_EQ(m.margin(), 2'000'000u);
 }
 
 TEST(Timeline, AddAndSampleAllocateNothing) {

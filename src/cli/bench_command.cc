@@ -22,6 +22,7 @@ constexpr const char* kHelp =
     "       animera bench throughput [--joints N] [--step-seconds S] [--quick] [--svg FILE]\n"
     "       animera bench throughput --to HOST:PORT [--rate FPS] [--seconds S] [--streams N] [--subscribers M]\n"
     "       animera bench flood [--subscribes N] [--joints N] [--hosts N] [--rate HZ] [--seconds S] [--proven]\n"
+    "                           [--realtime-priority N]\n"
     "       animera bench overload [--seconds S] [--joints N] [--sustained FPS]\n"
     "       animera bench timing [--arrivals RECORDING] [--record-seconds S] [--clock-seconds S] [--captures FILE,...]\n"
     "                            [--seed N] [--quick]\n"
@@ -52,7 +53,8 @@ constexpr const char* kHelp =
     "then for S seconds under a flood of N Subscribes (default 1100) with inline skeletons of --joints\n"
     "joints (default 1024) from --hosts loopback addresses (default 100), each unanswered (forged), or with\n"
     "--proven each Challenge answered; the live subscriber's frames kept, largest gap and latency in both\n"
-    "phases, and the server's resident memory. Default S: 3.\n"
+    "phases, and the server's resident memory. Default S: 3. --realtime-priority N: the server runs with\n"
+    "`serve --realtime-priority N`.\n"
     "\n"
     "overload: the same live subscriber while a server process is offered twice the frame rate it\n"
     "sustains (the most it delivers in rising steps, or --sustained) for S seconds (default 60):\n"
@@ -64,8 +66,9 @@ constexpr const char* kHelp =
     "--captures FILE,FILE), under this machine's own arrival jitter (`animera play` recorded with\n"
     "`record --listen` for --record-seconds, default 10, or --arrivals RECORDING), a heavy-tailed model,\n"
     "1 % and 5 % loss and bursts of 5 lost frames, sampled by display clocks of 60, 90 and 144 Hz: error\n"
-    "against the true pose, steps, output jitter, latency; and a real clock thread's tick accuracy at each\n"
-    "rate (--clock-seconds each, default 5). A table, the goals, then one JSON object.\n";
+    "against the true pose, steps, output jitter, latency; and the server's clock accuracy at each rate\n"
+    "(--clock-seconds each, default 5): its default loop, busy-polling, and at real-time priority where\n"
+    "this process may raise it. A table, the goals, then one JSON object.\n";
 
 int RunThroughput(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"joints"}, {"step-seconds"}, {"quick", false}, {"svg"}, {"to"}, {"rate"},
@@ -118,7 +121,7 @@ int RunThroughput(const std::vector<std::string>& arguments) {
 
 int RunFlood(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"subscribes"}, {"joints"}, {"hosts"}, {"rate"}, {"seconds"}, {"proven", false},
-                                            {"help", false}});
+                                            {"realtime-priority"}, {"help", false}});
   if (!args) return Fail(args.message(), kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -126,7 +129,8 @@ int RunFlood(const std::vector<std::string>& arguments) {
   }
   bench::FloodBenchOptions options;
   for (auto [name, lo, hi] : {std::tuple{"subscribes", 1.0, 10000.0}, std::tuple{"joints", 1.0, 1024.0},
-                              std::tuple{"hosts", 1.0, 60000.0}, std::tuple{"rate", 1.0, 1000.0}, std::tuple{"seconds", 0.5, 600.0}}) {
+                              std::tuple{"hosts", 1.0, 60000.0}, std::tuple{"rate", 1.0, 1000.0}, std::tuple{"seconds", 0.5, 600.0},
+                              std::tuple{"realtime-priority", 1.0, 99.0}}) {
     Result<std::optional<double>> v = args->GetNumber(name);
     if (!v) return Fail(v.message(), kExitUsage);
     if (!*v) continue;
@@ -137,6 +141,7 @@ int RunFlood(const std::vector<std::string>& arguments) {
     if (n == "hosts") options.hosts = static_cast<size_t>(**v);
     if (n == "rate") options.rate_hz = **v;
     if (n == "seconds") options.quiet_seconds = options.flood_seconds = **v;
+    if (n == "realtime-priority") options.realtime_priority = static_cast<int>(**v);
   }
   options.proven = args->Has("proven");
   Result<bench::FloodReport> report = bench::RunFloodBench(options);

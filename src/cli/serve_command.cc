@@ -16,7 +16,8 @@ namespace {
 constexpr const char* kHelp =
     "usage: animera serve [--config FILE] [--ingress ADDRS] [--subscribers ADDRS] [--duration SECONDS]\n"
     "                     [--vmc-out ADDRS [--vmc-character NAME] [--vmc-stream NAME]] [--vmc-in ADDRS]\n"
-    "                     [--key FILE] [--viewer [HOST:]PORT] [--display | --no-display] [--quiet] [--busy-poll]\n"
+    "                     [--key FILE] [--viewer [HOST:]PORT] [--display | --no-display] [--quiet]\n"
+    "                     [--busy-poll | --realtime-priority N]\n"
     "\n"
     "Runs the live retargeting server. Sources send skeletons and frames to the ingress address; clients\n"
     "subscribe on the subscriber address and receive each frame retargeted to their own skeleton.\n"
@@ -41,7 +42,10 @@ constexpr const char* kHelp =
     "  --display            the live stats line even when stderr is not a terminal\n"
     "  --no-display         no live stats line\n"
     "  --quiet              no startup report and no summary\n"
-    "  --busy-poll          latency mode: spin on the sockets instead of sleeping (takes a whole core)\n";
+    "  --busy-poll          latency mode: spin on the sockets instead of sleeping (takes a whole core)\n"
+    "  --realtime-priority N  run the event loop at real-time priority N (SCHED_FIFO, 1-99), so its\n"
+    "                       wake-ups (frames, clock deliveries) come first on a busy machine; needs\n"
+    "                       CAP_SYS_NICE or an rtprio limit, else a warning and the usual priority\n";
 
 // --vmc-out, --vmc-character, --vmc-stream and --vmc-in, onto the configuration.
 Status AddVmc(const Args& args, server::ServerConfig& config) {
@@ -77,7 +81,7 @@ Status AddVmc(const Args& args, server::ServerConfig& config) {
 int RunServe(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"config"}, {"ingress"}, {"subscribers"}, {"duration"}, {"vmc-out"}, {"vmc-character"},
                                             {"vmc-stream"}, {"vmc-in"}, {"key"}, {"viewer"}, {"display", false}, {"no-display", false},
-                                            {"quiet", false}, {"busy-poll", false}, {"help", false}});
+                                            {"quiet", false}, {"busy-poll", false}, {"realtime-priority"}, {"help", false}});
   if (!args) return Fail(args.message() + " (see animera serve --help)", kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -101,6 +105,14 @@ int RunServe(const std::vector<std::string>& arguments) {
   if (*key) config->key = *key;
   Result<std::optional<double>> duration = args->GetNumber("duration");
   if (!duration) return Fail(duration.message(), kExitUsage);
+  Result<std::optional<double>> realtime = args->GetNumber("realtime-priority");
+  if (!realtime) return Fail(realtime.message(), kExitUsage);
+  if (*realtime && (**realtime < 1 || **realtime > 99 || **realtime != static_cast<int>(**realtime))) {
+    return Fail("--realtime-priority: a whole number from 1 to 99", kExitUsage);
+  }
+  if (*realtime && args->Has("busy-poll")) {
+    return Fail("--realtime-priority and --busy-poll: a real-time thread that never sleeps is throttled by the kernel", kExitUsage);
+  }
 
   std::optional<viewer::ViewerOptions> viewing;
   if (const auto address = args->Get("viewer")) {
@@ -119,6 +131,7 @@ int RunServe(const std::vector<std::string>& arguments) {
   options.summary = !args->Has("quiet");
   options.duration_seconds = duration->value_or(0);
   options.busy_poll = args->Has("busy-poll");
+  options.realtime_priority = static_cast<int>(realtime->value_or(0));
   options.adjust = [vmc = *args, key = *key](server::ServerConfig& reloaded) {
     if (key) reloaded.key = key;
     return AddVmc(vmc, reloaded);

@@ -1,11 +1,14 @@
 // SPDX-License-Identifier: MIT
 #include "server/server.h"
 
+#include <pthread.h>
+#include <sched.h>
 #include <sys/prctl.h>
 #include <sys/timerfd.h>
 #include <unistd.h>
 #include <uv.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cinttypes>
 #include <csignal>
@@ -17,6 +20,7 @@
 #include "protocols/native/decoder.h"
 #include "protocols/vmc/decoder.h"
 #include "server/fast_path_waker.h"
+#include "timing/wake_margin.h"
 
 namespace animera::server {
 
@@ -57,11 +61,15 @@ struct Server::Loop {
   std::optional<SharedKey> key;      // set: native datagrams are tagged out and verified in
   std::vector<SharedKey::Tag> tags;  // per outgoing datagram, when tagged
   uv_timer_t tick{}, stop_timer{};
-  // Clock deliveries (timing/delivery.h): a timerfd armed a little before the engine's next deadline,
-  // then a spin to it, so ticks leave on time without a core spinning between them.
+  // Clock deliveries (timing/delivery.h): a timerfd armed a little before the engine's next deadline
+  // (timing/wake_margin.h: how early follows how late the wakes have been), then a spin to it serving
+  // the sockets, so ticks leave on time without a core spinning between them.
   int clock_fd = -1;
   uv_poll_t clock_poll{};
   uint64_t clock_deadline_ns = 0;  // what clock_fd is armed for; 0: disarmed
+  uint64_t clock_wake_ns = 0;      // when it is armed to fire
+  timing::WakeMargin clock_margin;
+  uv_work_t pool_start{};  // a no-op that starts libuv's worker pool (RealtimeScope)
   uv_signal_t sigint{}, sigterm{}, sighup{};
   uv_async_t stop_async{};
   uint64_t last_stats_ns = 0;
@@ -134,19 +142,17 @@ void CloseAll(uv_loop_t* uv, bool keep_signals = false) {
 
 }  // namespace
 
-// Wake this long before a clock deadline and spin the rest: the scheduler's wake-up jitter (tens of
-// microseconds, more on a busy machine) then falls before the deadline instead of after it.
-constexpr uint64_t kClockSpinNs = 200'000;
-
 void Server::Loop::ArmClock() {
   const uint64_t deadline = engine->NextClockDeadline();
   if (deadline == clock_deadline_ns || clock_fd < 0) return;
   clock_deadline_ns = deadline;
   itimerspec when{};
   if (deadline != 0) {
-    const uint64_t wake = deadline > kClockSpinNs ? deadline - kClockSpinNs : 1;
+    const uint64_t margin = clock_margin.margin();
+    const uint64_t wake = deadline > margin ? deadline - margin : 1;
     when.it_value.tv_sec = static_cast<time_t>(wake / 1'000'000'000);
     when.it_value.tv_nsec = static_cast<long>(wake % 1'000'000'000);
+    clock_wake_ns = std::max(wake, Now());  // armed late, it fires at once: not a late wake
   }
   timerfd_settime(clock_fd, TFD_TIMER_ABSTIME, &when, nullptr);  // a time past fires at once; zero disarms
 }
@@ -157,8 +163,15 @@ void Server::Loop::RunClock() {
   }
   uint64_t now = Now();
   // Armed for a later deadline since it fired (busy mode runs the clock from its spin): not yet.
-  if (clock_deadline_ns == 0 || now + kClockSpinNs < clock_deadline_ns) return;
-  while (now < clock_deadline_ns) now = Now();
+  if (clock_deadline_ns == 0 || now + clock_margin.margin() < clock_deadline_ns) return;
+  if (!options.busy_poll) clock_margin.Woke(clock_wake_ns, now);  // busy mode sees the timer once a ms
+  // The rest of the margin is spent reading the sockets, so frames do not wait behind the spin.
+  while (now < clock_deadline_ns) {
+    if (!options.busy_poll) {
+      for (auto& s : sockets) OnReadable(*s);
+    }
+    now = Now();
+  }
   clock_deadline_ns = 0;  // re-armed by Send
   engine->OnClock(now);
   Send();
@@ -589,6 +602,39 @@ Server::~Server() {
   if (loop_->clock_fd >= 0) close(loop_->clock_fd);
 }
 
+namespace {
+
+// The loop thread at real-time priority for one Run, restored after. Threads inherit their creator's
+// policy, so libuv's worker pool (the retarget builds) is started before the thread is raised.
+class RealtimeScope {
+ public:
+  RealtimeScope(Server::Loop& l, int priority) {
+    if (priority <= 0) return;
+    uv_queue_work(&l.uv, &l.pool_start, [](uv_work_t*) {}, nullptr);  // starts the pool at the old policy
+    if (pthread_getschedparam(pthread_self(), &policy_, &param_) != 0) return;
+    sched_param raised{};
+    raised.sched_priority = priority;
+    if (const int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &raised); e != 0) {
+      l.Log("real-time priority " + std::to_string(priority) + " refused (" + std::strerror(e) +
+            "; it needs CAP_SYS_NICE or an RLIMIT_RTPRIO of at least that): the loop runs at its usual priority");
+      return;
+    }
+    raised_ = true;
+  }
+  ~RealtimeScope() {
+    if (raised_) pthread_setschedparam(pthread_self(), policy_, &param_);
+  }
+  RealtimeScope(const RealtimeScope&) = delete;
+  RealtimeScope& operator=(const RealtimeScope&) = delete;
+
+ private:
+  bool raised_ = false;
+  int policy_ = SCHED_OTHER;
+  sched_param param_{};
+};
+
+}  // namespace
+
 int Server::Run() {
   Loop& l = *loop_;
   // Timers on this thread (the clock's, epoll's) expire within a microsecond of when they are set for,
@@ -611,6 +657,7 @@ int Server::Run() {
     } else {
       l.Log(w.message());
     }
+    const RealtimeScope realtime(l, l.options.realtime_priority);  // after the waker's thread is started
     l.RunBlocking();
     l.waker.reset();
   }

@@ -33,6 +33,12 @@ struct ServeOptions {
   // is destroyed SIGINT and SIGTERM are ignored: the process is ending and its summary is written.
   bool handle_signals = true;
   bool busy_poll = false;            // spin on the sockets instead of sleeping: a core for microseconds
+  // 1-99: Run raises its thread to SCHED_FIFO at this priority for the loop (and restores it after), so
+  // a wake-up preempts ordinary threads at once instead of after the scheduler's granularity
+  // (milliseconds on a busy machine). Retarget builds and the other threads keep the ordinary policy.
+  // Not with busy_poll (a real-time thread that never sleeps is throttled by the kernel). Refused by the
+  // system (no CAP_SYS_NICE, RLIMIT_RTPRIO too low): a warning on the log, and the loop runs as before.
+  int realtime_priority = 0;
   // Publish poses to a pose board (engine/pose_board.h) for observers on other threads (the viewer): at
   // most one per stream every pose_board_interval_ns (120 Hz, twice the viewer's rate, by default).
   bool pose_board = false;
