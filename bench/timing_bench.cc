@@ -171,10 +171,17 @@ double IntervalP95OverNominal(const std::vector<int64_t>& arrival, int64_t perio
   return Percentile(intervals, 0.95) / static_cast<double>(period);
 }
 
+// References, not modes: the true pose where a perfect delivery would put it, to show the least error
+// the lag itself costs. kDelayed: the truth at (display instant - D); kAhead: the truth H source frames
+// past the newest frame that has arrived.
+enum class Ideal { kNone, kDelayed, kAhead };
+
 struct Variant {
   std::string name;
   Delivery delivery;
   double intended_delay_frames = 0;  // D: the instant it means to show is the display instant minus this
+  Ideal ideal = Ideal::kNone;
+  double ideal_frames = 0;  // D or H of an ideal reference
 };
 
 std::vector<Variant> Variants() {
@@ -189,6 +196,8 @@ std::vector<Variant> Variants() {
     for (double d : {0.5, 1.0, 1.5}) add("clock D=" + std::string(d == 0.5 ? "0.5" : d == 1.0 ? "1" : "1.5"), timing::ClockDelivery(0, d), d);
     for (double h : {0.5, 1.0}) add("predict H=" + std::string(h == 0.5 ? "0.5" : "1"), timing::PredictDelivery(h), 0);
   }
+  v.push_back({"ideal clock D=0.5", Delivery{}, 0.5, Ideal::kDelayed, 0.5});
+  v.push_back({"ideal predict H=1", Delivery{}, 0, Ideal::kAhead, 1});
   return v;
 }
 
@@ -224,6 +233,7 @@ void Simulate(const Capture& capture, const std::vector<int64_t>& arrival, doubl
   const int64_t end = capture.LocalCapture(capture.source_frames() - 1) - 2 * period;
   size_t next = 0;
   bool first = true;
+  int64_t newest_local = kLost;  // capture instant of the newest frame arrived
   for (int64_t t = kStart + std::llround(phase * static_cast<double>(tick_ns)); t < end; t += tick_ns) {
     while (next < order.size() && arrival[order[next]] <= t) {
       const size_t k = order[next++];
@@ -232,13 +242,22 @@ void Simulate(const Capture& capture, const std::vector<int64_t>& arrival, doubl
                                      capture.motion.root_positions[2 * k]};
       raw.Add(frame);
       smoothed.Add(frame);
+      newest_local = std::max(newest_local, local);
     }
     const bool counted = t >= kStart + static_cast<int64_t>(kWarmupSeconds * 1e9);
     capture.Truth(t, truth_now);
     for (size_t v = 0; v < variants.size(); ++v) {
       const timing::Timeline& timeline = variants[v].delivery.smooth ? smoothed : raw;
       timing::SampledPose out{out_rotations};
-      if (!timeline.Sample(variants[v].delivery, t, cursors[v], out)) continue;
+      if (variants[v].ideal != Ideal::kNone) {
+        if (newest_local == kLost) continue;
+        const int64_t shift = std::llround(variants[v].ideal_frames * static_cast<double>(period));
+        const int64_t shown = variants[v].ideal == Ideal::kDelayed ? t - shift : newest_local + shift;
+        capture.Truth(shown, out_rotations);
+        out.source_time_ns = SourceClock(shown);
+      } else if (!timeline.Sample(variants[v].delivery, t, cursors[v], out)) {
+        continue;
+      }
       if (counted && !first) {
         Figures& f = figures[v];
         const int64_t intended = t - std::llround(variants[v].intended_delay_frames * static_cast<double>(period));
@@ -447,11 +466,12 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
         r.intended_p50 = Percentile(f.error_intended, 0.5);
         r.intended_p99 = Percentile(f.error_intended, 0.99);
         r.step_p99 = Percentile(f.steps, 0.99);
-        r.clock = var.delivery.mode == timing::DeliveryMode::kClock;
-        r.latest = var.delivery.mode == timing::DeliveryMode::kLatest;
-        r.predict_1 = var.delivery.mode == timing::DeliveryMode::kPredict && var.delivery.horizon_frames == 1.0;
+        const bool mode = var.ideal == Ideal::kNone;
+        r.clock = mode && var.delivery.mode == timing::DeliveryMode::kClock;
+        r.latest = mode && var.delivery.mode == timing::DeliveryMode::kLatest;
+        r.predict_1 = mode && var.delivery.mode == timing::DeliveryMode::kPredict && var.delivery.horizon_frames == 1.0;
         r.smooth = var.delivery.smooth;
-        r.jitter_p99_us = r.clock ? Percentile(clock_accuracy[d].interval, 0.99) : Percentile(jitter, 0.99) * 1e-3;
+        r.jitter_p99_us = !mode ? 0 : r.clock ? Percentile(clock_accuracy[d].interval, 0.99) : Percentile(jitter, 0.99) * 1e-3;
         r.latency_p50_ms = Percentile(f.latency, 0.5);
         rows.push_back(r);
       }

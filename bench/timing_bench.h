@@ -15,7 +15,9 @@
 //   burst5     the real delays with bursts of 5 lost frames, one burst per 100 frames on average
 // A display clock (60, 90, 144 Hz, its phase unrelated to the source's) samples each mode at every tick:
 // latest; clock with D = 0.5, 1, 1.5 source frames; predict with H = 0.5, 1 source frame; each with and
-// without One-Euro smoothing. Per joint and tick: the angle between the delivered pose and the true pose
+// without One-Euro smoothing; and two references that are not modes, the truth where a perfect clock
+// D = 0.5 and a perfect predict H = 1 would put the pose ("ideal", jitter 0): the error their lag alone
+// costs. Per joint and tick: the angle between the delivered pose and the true pose
 // at the display instant, and at (display instant - D); per joint and pair of consecutive ticks the
 // step: how much more the delivered pose turned than the true one did; per tick the latency the mode
 // adds (display instant minus the true local instant of the pose delivered). Output interval jitter:
