@@ -171,6 +171,8 @@ void Server::Loop::RunClock() {
       for (auto& s : sockets) OnReadable(*s);
     }
     now = Now();
+    // What was read may have ended the output due (its stream gone) and re-armed for a later one.
+    if (clock_deadline_ns == 0 || now + clock_margin.margin() < clock_deadline_ns) return;
   }
   clock_deadline_ns = 0;  // re-armed by Send
   engine->OnClock(now);
