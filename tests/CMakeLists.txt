@@ -58,6 +58,7 @@ set_tests_properties(cli.bench_latency_smoke cli.bench_throughput_smoke PROPERTI
 add_test(NAME cli.rejects_missing_file COMMAND animera inspect ${CMAKE_CURRENT_BINARY_DIR}/no_such_file.bvh)
 set_tests_properties(cli.rejects_missing_file PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli.exit_codes COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/exit_codes_test.sh $<TARGET_FILE:animera>)
+add_test(NAME cli.realtime_refused COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/realtime_refused_test.sh $<TARGET_FILE:animera>)
 add_test(NAME cli.rejects_unknown_command COMMAND animera frobnicate)
 set_tests_properties(cli.rejects_unknown_command PROPERTIES WILL_FAIL TRUE)
 
