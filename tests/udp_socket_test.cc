@@ -364,6 +364,31 @@ TEST(ArrivalMonotonicNs, UsesTheKernelStampAndNeverTheFuture) {
   EXPECT_NEAR(static_cast<double>(RealtimeMinusMonotonicNs()), static_cast<double>(offset), 1e6);
 }
 
+// A try interrupted between its first monotonic read and the realtime read would put the offset 5 us
+// too high (every arrival converted with it 5 us early); the narrowest try is the one kept.
+int64_t scripted_reads[9];
+size_t next_read = 0;
+int64_t ScriptedRead(clockid_t) { return scripted_reads[next_read++ % 9]; }
+
+TEST(RealtimeMinusMonotonicNs, KeepsTheTryWhoseReadsWereClosest) {
+  // Each try: monotonic, realtime, monotonic. Realtime is monotonic + 1e9 throughout.
+  const int64_t tries[3][3] = {{1'000, 1'000'011'000, 11'000},   // 10 us window, read late: offset +5 us
+                               {20'000, 1'000'020'400, 20'800},  // 800 ns window, midpoint 20'400: exact
+                               {30'000, 1'000'031'000, 32'000}};  // 2 us window: 0, but wider
+  for (size_t t = 0; t < 3; ++t)
+    for (size_t k = 0; k < 3; ++k) scripted_reads[3 * t + k] = tries[t][k];
+  next_read = 0;
+  static_assert(kOffsetReads >= 3);
+  EXPECT_EQ(RealtimeMinusMonotonicNs(ScriptedRead), 1'000'000'000);
+  EXPECT_EQ(next_read, 3u * kOffsetReads) << "no try was close enough to stop early";
+
+  // A close pair ends the search at once.
+  scripted_reads[0] = 50'000, scripted_reads[1] = 1'000'050'100, scripted_reads[2] = 50'200;
+  next_read = 0;
+  EXPECT_EQ(RealtimeMinusMonotonicNs(ScriptedRead), 1'000'000'000);
+  EXPECT_EQ(next_read, 3u);
+}
+
 // Datagrams that wait in the socket come out of one Receive with one read time; their kernel stamps
 // still tell them apart, 2 ms apart as sent.
 TEST(UdpSocket, KernelStampsSeparateTheDatagramsOfOneBatch) {

@@ -40,17 +40,28 @@ uint64_t MonotonicNowNs() {
   return static_cast<uint64_t>(ts.tv_sec) * 1'000'000'000ull + static_cast<uint64_t>(ts.tv_nsec);
 }
 
-int64_t RealtimeMinusMonotonicNs() {
-  auto read = [](clockid_t clock) {
-    timespec ts{};
-    clock_gettime(clock, &ts);
-    return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + static_cast<int64_t>(ts.tv_nsec);
-  };
-  // The realtime read sits between two monotonic ones; their midpoint is its best monotonic match.
-  const int64_t before = read(CLOCK_MONOTONIC);
-  const int64_t realtime = read(CLOCK_REALTIME);
-  const int64_t after = read(CLOCK_MONOTONIC);
-  return realtime - (before + (after - before) / 2);
+int64_t RealtimeMinusMonotonicNs(ClockRead read) {
+  if (read == nullptr) {
+    read = [](clockid_t clock) {
+      timespec ts{};
+      clock_gettime(clock, &ts);
+      return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + static_cast<int64_t>(ts.tv_nsec);
+    };
+  }
+  // The realtime read sits between two monotonic ones; their midpoint is its best monotonic match, off
+  // by at most half their distance. A pair this close was not interrupted: no need to try again.
+  constexpr int64_t kCloseEnoughNs = 250;
+  int64_t best_offset = 0, best_window = INT64_MAX;
+  for (int i = 0; i < kOffsetReads && best_window > kCloseEnoughNs; ++i) {
+    const int64_t before = read(CLOCK_MONOTONIC);
+    const int64_t realtime = read(CLOCK_REALTIME);
+    const int64_t after = read(CLOCK_MONOTONIC);
+    if (after - before < best_window) {
+      best_window = after - before;
+      best_offset = realtime - (before + (after - before) / 2);
+    }
+  }
+  return best_offset;
 }
 
 uint64_t ArrivalMonotonicNs(const ReceivedDatagram& d, int64_t realtime_minus_monotonic_ns) {

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <sys/socket.h>
+#include <time.h>
 
 #include <cstddef>
 #include <cstdint>
@@ -47,8 +48,13 @@ struct ReceivedDatagram {
 };
 
 // CLOCK_REALTIME minus CLOCK_MONOTONIC now, read as closely together as the calls allow: converts the
-// kernel's realtime arrival stamps to monotonic time.
-int64_t RealtimeMinusMonotonicNs();
+// kernel's realtime arrival stamps to monotonic time. A realtime read between two monotonic ones, tried
+// up to kOffsetReads times, keeping the narrowest pair: a preemption inside one try would otherwise move
+// every arrival converted with it by half its length (seen: 4 us on a loaded machine, an arrival before
+// the server's send stamp). `read` (nanoseconds of a clock) is for tests.
+using ClockRead = int64_t (*)(clockid_t clock);
+inline constexpr int kOffsetReads = 8;
+int64_t RealtimeMinusMonotonicNs(ClockRead read = nullptr);
 
 // A datagram's arrival on CLOCK_MONOTONIC: the kernel's own stamp when it has one, so each datagram of a
 // batch keeps its own time and the reader's wake-up delay is left out; else receive_time_ns. Never later
