@@ -193,7 +193,7 @@ std::vector<Variant> Variants() {
       v.push_back({name + tag, d, delay});
     };
     add("latest", Delivery{}, 0);
-    for (double d : {0.5, 1.0, 1.5}) add("clock D=" + std::string(d == 0.5 ? "0.5" : d == 1.0 ? "1" : "1.5"), timing::ClockDelivery(0, d), d);
+    for (const char* d : {"0.25", "0.5", "1", "1.5"}) add(std::string("clock D=") + d, timing::ClockDelivery(0, std::atof(d)), std::atof(d));
     for (double h : {0.5, 1.0}) add("predict H=" + std::string(h == 0.5 ? "0.5" : "1"), timing::PredictDelivery(h), 0);
   }
   v.push_back({"ideal clock D=0.5", Delivery{}, 0.5, Ideal::kDelayed, 0.5});
@@ -215,9 +215,10 @@ struct Row {
 
 // Samples every variant at each display tick over one capture and arrival sequence.
 void Simulate(const Capture& capture, const std::vector<int64_t>& arrival, double display_hz, double phase,
-              const std::vector<Variant>& variants, std::vector<Figures>& figures) {
+              const std::vector<Variant>& variants, double continuation_gain, std::vector<Figures>& figures) {
   const size_t joints = capture.motion.joint_count;
   timing::TimelineOptions raw_options, smooth_options;
+  raw_options.continuation_gain = smooth_options.continuation_gain = continuation_gain;
   smooth_options.smooth = true;
   timing::Timeline raw(joints, raw_options), smoothed(joints, smooth_options);
   std::vector<size_t> order;
@@ -452,7 +453,7 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
     for (size_t d = 0; d < displays.size(); ++d) {
       std::vector<Figures> figures(variants.size());
       for (size_t c = 0; c < captures.size(); ++c) {
-        Simulate(captures[c], arrivals[c], displays[d], 0.37 + 0.21 * static_cast<double>(c), variants, figures);
+        Simulate(captures[c], arrivals[c], displays[d], 0.37 + 0.21 * static_cast<double>(c), variants, options.continuation_gain, figures);
       }
       for (size_t v = 0; v < variants.size(); ++v) {
         const Variant& var = variants[v];
@@ -483,6 +484,8 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
   std::snprintf(line, sizeof line, "captures:");
   out += line;
   for (const Capture& c : captures) out += " " + c.name + " (" + std::to_string(c.source_frames()) + " source frames)";
+  std::snprintf(line, sizeof line, "\nclock modes continue past the newest frame at %.3g of its speed", options.continuation_gain);
+  out += line;
   out += "\nerror: degrees per joint against the true pose at the display instant (now) and at display - D (intended)\n";
   out += "step: p99 degrees a joint turned between ticks beyond the truth; jitter: p99 output interval deviation\n\n";
   std::snprintf(line, sizeof line, "%-7s %4s %-22s %9s %9s %9s %9s %8s %10s %10s\n", "arrival", "Hz", "mode", "now p50", "now p99",
@@ -560,7 +563,7 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
   std::string json = "{\"benchmark\":\"timing\",\"captures\":[";
   for (size_t c = 0; c < captures.size(); ++c) json += std::string(c ? "," : "") + "\"" + captures[c].name + "\"";
   json += "],\"real_arrivals\":\"" + (options.arrivals.empty() ? std::string("play to record --listen, loopback") : options.arrivals) + "\"";
-  json += ",\"heavy_scale_ms\":" + Json(heavy_scale * 1e-6) + ",\"arrivals\":{" + arrivals_json + "},\"clock\":[" + clock_json + "],\"rows\":[";
+  json += ",\"continuation_gain\":" + Json(options.continuation_gain) + ",\"heavy_scale_ms\":" + Json(heavy_scale * 1e-6) + ",\"arrivals\":{" + arrivals_json + "},\"clock\":[" + clock_json + "],\"rows\":[";
   for (size_t i = 0; i < rows.size(); ++i) {
     const Row& r = rows[i];
     json += std::string(i ? "," : "") + "{\"arrival\":\"" + r.arrival + "\",\"display_hz\":" + Json(r.display_hz) + ",\"mode\":\"" +

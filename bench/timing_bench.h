@@ -14,7 +14,7 @@
 //   loss1, loss5   the real delays with 1 % and 5 % of frames lost at random
 //   burst5     the real delays with bursts of 5 lost frames, one burst per 100 frames on average
 // A display clock (60, 90, 144 Hz, its phase unrelated to the source's) samples each mode at every tick:
-// latest; clock with D = 0.5, 1, 1.5 source frames; predict with H = 0.5, 1 source frame; each with and
+// latest; clock with D = 0.25, 0.5, 1, 1.5 source frames; predict with H = 0.5, 1 source frame; each with and
 // without One-Euro smoothing; and two references that are not modes, the truth where a perfect clock
 // D = 0.5 and a perfect predict H = 1 would put the pose ("ideal", jitter 0): the error their lag alone
 // costs. Per joint and tick: the angle between the delivered pose and the true pose
@@ -34,6 +34,7 @@
 #include <vector>
 
 #include "base/result.h"
+#include "timing/delivery.h"
 
 namespace animera::bench {
 
@@ -43,6 +44,7 @@ struct TimingBenchOptions {
   std::string arrivals;               // a recording of SourceFrames (record --listen); empty: make one
   double record_seconds = 10;         // of the recording made for the real arrivals
   double clock_seconds = 5;           // per display rate, for the server clock's accuracy
+  double continuation_gain = timing::TimelineOptions{}.continuation_gain;  // the clock modes' (timing/delivery.h)
   bool quick = false;                 // one capture, one display rate: a smoke run
   uint32_t seed = 1;
 };

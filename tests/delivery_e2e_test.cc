@@ -122,8 +122,10 @@ TEST(DeliveryEndToEnd, ClockSubscriberGets90HzOfTheOfflineRetargetAtTheStampedIn
       const size_t newest = f.sequence() - 1;
       Vec3 ra(0.0f), rb(0.0f);
       const std::vector<Quat> qa = offline(newest - 1, ra), qb = offline(newest, rb);
-      const double s = static_cast<double>(past) / period;
-      for (size_t j = 0; j < want.size(); ++j) want[j] = timing::Continue(qa[j], qb[j], s, timing::TimelineOptions{}.max_turn_radians);
+      // Continued past the newest frame at the share of the speed the server carries.
+      const timing::TimelineOptions server_timeline;
+      const double s = server_timeline.continuation_gain * static_cast<double>(past) / period;
+      for (size_t j = 0; j < want.size(); ++j) want[j] = timing::Continue(qa[j], qb[j], s, server_timeline.max_turn_radians);
       root = rb + (rb - ra) * static_cast<float>(s);
       ++continued;
     }

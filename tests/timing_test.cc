@@ -149,7 +149,9 @@ TEST(Timeline, InterpolationUnderAccelerationIsLinearInAngleBetweenFrames) {
 
 TEST(Timeline, ExtrapolationIsExactWithinItsBoundThenHolds) {
   const SteadyMotion m = SteadyMotion::Random(7, 5, 3.0);
-  Timeline timeline(7, {});
+  TimelineOptions full_speed;
+  full_speed.continuation_gain = 1;
+  Timeline timeline(7, full_speed);
   for (uint64_t i = 0; i < 4; ++i) {
     const int64_t t = static_cast<int64_t>(i + 1) * kPeriod;
     ASSERT_TRUE(timeline.Add(Frame(i, t, t, m.Pose(Seconds(t)), m.RootAt(Seconds(t)))));
@@ -181,8 +183,35 @@ TEST(Timeline, ExtrapolationIsExactWithinItsBoundThenHolds) {
   EXPECT_LT(WorstError(m, rotations, Seconds(kPeriod)), kFloatTolerance);
 }
 
+// The default continuation carries a share g of the speed: past the newest frame by p, the pose is the
+// motion's at newest + g p (and the root's too), while the sample still says it stands for newest + p.
+TEST(Timeline, ContinuationCarriesTheGainsShareOfTheSpeed) {
+  const SteadyMotion m = SteadyMotion::Random(7, 8, 3.0);
+  TimelineOptions options;
+  const double g = options.continuation_gain;
+  ASSERT_GT(g, 0.0);
+  ASSERT_LT(g, 1.0);
+  Timeline timeline(7, options);
+  for (uint64_t i = 0; i < 4; ++i) {
+    const int64_t t = static_cast<int64_t>(i + 1) * kPeriod;
+    ASSERT_TRUE(timeline.Add(Frame(i, t, t, m.Pose(Seconds(t)), m.RootAt(Seconds(t)))));
+  }
+  const int64_t newest = 4 * kPeriod;
+  std::vector<Quat> rotations(7);
+  SampledPose out{rotations};
+  for (int64_t past : {kPeriod / 3, kPeriod}) {
+    ASSERT_TRUE(timeline.SampleAt(newest + past, kPeriod, out));
+    EXPECT_EQ(out.kind, SampleKind::kExtrapolated);
+    EXPECT_EQ(out.source_time_ns, newest + past);
+    EXPECT_LT(WorstError(m, rotations, Seconds(newest) + g * Seconds(past)), kFloatTolerance);
+    EXPECT_GT(WorstError(m, rotations, Seconds(newest + past)), 100 * kFloatTolerance);
+    EXPECT_NEAR(out.root.x, m.RootAt(Seconds(newest) + g * Seconds(past)).x, 1e-4);
+  }
+}
+
 TEST(Timeline, ExtrapolationTurnsNoJointBeyondTheLimit) {
   TimelineOptions options;
+  options.continuation_gain = 1;
   options.max_turn_radians = 0.1;
   Timeline timeline(1, options);
   const glm::dvec3 axis(0, 0, 1);

@@ -25,7 +25,7 @@ constexpr const char* kHelp =
     "                           [--realtime-priority N]\n"
     "       animera bench overload [--seconds S] [--joints N] [--sustained FPS]\n"
     "       animera bench timing [--arrivals RECORDING] [--record-seconds S] [--clock-seconds S] [--captures FILE,...]\n"
-    "                            [--seed N] [--quick]\n"
+    "                            [--continuation GAIN] [--seed N] [--quick]\n"
     "\n"
     "Times the retarget kernel against a naive world-space implementation, a GLM quaternion loop and\n"
     "memcpy, side by side in one run, and the FMA bound of each ISA. The GLM loop and the kernel are\n"
@@ -61,14 +61,15 @@ constexpr const char* kHelp =
     "frames kept, latency before, during and after, resident memory each second, and how soon after\n"
     "the overload latency recovers.\n"
     "\n"
-    "timing: each delivery mode (latest; clock with a delay of 0.5, 1, 1.5 source frames; predict 0.5 and 1\n"
+    "timing: each delivery mode (latest; clock with a delay of 0.25, 0.5, 1, 1.5 source frames; predict 0.5 and 1\n"
     "source frame; with and without smoothing) on the real captures 01_01, 01_03 and Boxing_Toes (or\n"
     "--captures FILE,FILE), under this machine's own arrival jitter (`animera play` recorded with\n"
     "`record --listen` for --record-seconds, default 10, or --arrivals RECORDING), a heavy-tailed model,\n"
     "1 % and 5 % loss and bursts of 5 lost frames, sampled by display clocks of 60, 90 and 144 Hz: error\n"
     "against the true pose, steps, output jitter, latency; and the server's clock accuracy at each rate\n"
     "(--clock-seconds each, default 5): its default loop, busy-polling, and at real-time priority where\n"
-    "this process may raise it. A table, the goals, then one JSON object.\n";
+    "this process may raise it. A table, the goals, then one JSON object. --continuation GAIN (0 to 1): the\n"
+    "share of the speed the clock modes carry past the newest frame, instead of the server's (0.25).\n";
 
 int RunThroughput(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"joints"}, {"step-seconds"}, {"quick", false}, {"svg"}, {"to"}, {"rate"},
@@ -186,7 +187,7 @@ Status NumberOption(const Args& args, const char* name, double lo, double hi, do
 
 int RunTiming(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"arrivals"}, {"record-seconds"}, {"clock-seconds"}, {"captures"}, {"seed"},
-                                            {"quick", false}, {"help", false}});
+                                            {"continuation"}, {"quick", false}, {"help", false}});
   if (!args) return Fail(args.message(), kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -195,7 +196,8 @@ int RunTiming(const std::vector<std::string>& arguments) {
   bench::TimingBenchOptions options;
   double seed = options.seed;
   for (auto [name, lo, hi, out] : {std::tuple{"record-seconds", 2.0, 3600.0, &options.record_seconds},
-                                   std::tuple{"clock-seconds", 0.1, 3600.0, &options.clock_seconds}, std::tuple{"seed", 0.0, 4e9, &seed}}) {
+                                   std::tuple{"clock-seconds", 0.1, 3600.0, &options.clock_seconds}, std::tuple{"seed", 0.0, 4e9, &seed},
+                                   std::tuple{"continuation", 0.0, 1.0, &options.continuation_gain}}) {
     if (Status s = NumberOption(*args, name, lo, hi, *out); !s) return Fail(s.message(), kExitUsage);
   }
   options.seed = static_cast<uint32_t>(seed);

@@ -176,7 +176,8 @@ bool Timeline::SampleAt(int64_t t, int64_t max_extrapolation_ns, SampledPose& ou
       out.kind = past == 0 ? SampleKind::kFrame : SampleKind::kHeld;
     } else {
       const PoseView before = history_.at(n - 2);
-      const double s = static_cast<double>(extra) / static_cast<double>(newest.time_ns - before.time_ns);
+      // The pose this instant is estimated to have: the motion carried on at the gain's share of its speed.
+      const double s = options_.continuation_gain * static_cast<double>(extra) / static_cast<double>(newest.time_ns - before.time_ns);
       for (size_t j = 0; j < out.rotations.size(); ++j) {
         out.rotations[j] = Continue(before.rotations[j], newest.rotations[j], s, options_.max_turn_radians);
       }

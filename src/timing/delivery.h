@@ -5,8 +5,9 @@
 //   latest               each new frame as it is (the default)
 //   clock RATE [delay D] on a local clock at RATE Hz, the pose at (now - D source frames) on the source's
 //                        timeline: rotations slerped and the root lerped between the two frames around
-//                        it; when that instant is past the newest frame, the motion continued for at
-//                        most `max_extrapolation_frames`, then held; its instant never goes backwards
+//                        it; when that instant is past the newest frame, the motion continued at
+//                        `continuation_gain` of its speed for at most `max_extrapolation_frames`, then
+//                        held; its instant never goes backwards
 //   predict H            the pose H source frames after the newest frame, from each joint's angular
 //                        velocity over the last two frames, damped and bounded (TimelineOptions)
 //   ... smooth [MIN_CUTOFF [BETA]]  any of the above on frames first passed through the One-Euro filter
@@ -59,7 +60,11 @@ std::string FormatDelivery(const Delivery& delivery);
 
 struct TimelineOptions {
   size_t capacity = 16;                   // frames kept
-  double max_extrapolation_frames = 2;    // kClock: how far past the newest frame the motion is continued
+  double max_extrapolation_frames = 1;    // kClock: how far past the newest frame the motion is continued
+  // kClock: the share of the last two frames' angular (and root) velocity carried past the newest frame.
+  // Below 1 because that velocity is a difference of two noisy captures: measured on the real captures
+  // in docs/timing.md (`bench timing --continuation G`).
+  double continuation_gain = 0.25;
   double prediction_damping_frames = 1;   // kPredict: the velocity's decay time; 0: undamped (benchmarked: docs/timing.md)
   double max_prediction_seconds = 0.25;   // kPredict: H is cut to this
   double max_turn_radians = 0.8;          // continued motion turns no joint further than this (~46 degrees)
