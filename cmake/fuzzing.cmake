@@ -24,6 +24,13 @@ target_compile_definitions(animera_flags INTERFACE "FLATBUFFERS_ASSERT=(void)")
 # -Wno-maybe-uninitialized) are unknown to Clang.
 target_compile_options(animera_flags INTERFACE -Wno-unknown-warning-option)
 
+# ANIMERA_FUZZ_COVERAGE (tools/dev.sh fuzz-coverage): also compiled for llvm-cov's source-based
+# coverage, so replaying a corpus tells which lines of the parsers it reached.
+option(ANIMERA_FUZZ_COVERAGE "Also instrument the fuzz build for llvm-cov line coverage" OFF)
+if(ANIMERA_FUZZ_COVERAGE)
+  target_compile_options(animera_flags INTERFACE -fprofile-instr-generate -fcoverage-mapping)
+endif()
+
 # animera_fuzz_target(NAME SOURCES... [LIBS libs...] [DICT file]): the fuzzer fuzz_NAME and its ctest
 # fuzz.NAME, which runs it over its seeds (seeds/NAME, made by the animera_fuzz_seeds target) and any
 # saved crash inputs (tests/fuzz/crashes/NAME), then fuzzes for ANIMERA_FUZZ_SECONDS.
@@ -33,7 +40,7 @@ function(animera_fuzz_target name)
   add_executable(fuzz_${name} ${arg_SOURCES})
   target_link_libraries(fuzz_${name} PRIVATE ${arg_LIBS})
   target_include_directories(fuzz_${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-  target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+  target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer $<$<BOOL:${ANIMERA_FUZZ_COVERAGE}>:-fprofile-instr-generate>)
   set(corpus ${CMAKE_CURRENT_BINARY_DIR}/corpus/${name})
   set(options -max_total_time=${ANIMERA_FUZZ_SECONDS} -print_final_stats=1 -timeout=10 -rss_limit_mb=2048
       -create_missing_dirs=1

@@ -6,6 +6,9 @@
 #   tools/dev.sh sanitize  the whole test suite under AddressSanitizer and UndefinedBehaviorSanitizer
 #   tools/dev.sh fuzz    the libFuzzer targets (docs/fuzzing.md): a Clang build of their own (build-fuzz/),
 #                        each target over its seeds and then fuzzing for a few seconds
+#   tools/dev.sh fuzz-coverage [CORPORA]  line coverage the fuzz corpora (default build-fuzz's, from
+#                        the campaigns) reach in the parsers their targets drive: a build of its own
+#                        (build-fuzzcov/) replays each corpus once and llvm-cov reports the parser's files
 #   tools/dev.sh build   just the SIMD build (build/)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -50,8 +53,39 @@ case "${1:-}" in
     cmake --build build-fuzz -j "$jobs" --target animera_fuzz
     ctest --test-dir build-fuzz -L '^fuzz$' --output-on-failure -j "$jobs"
     ;;
+  fuzz-coverage)
+    corpora=${2:-build-fuzz/tests/fuzz/corpus}
+    CC=clang CXX=clang++ cmake -S . -B build-fuzzcov -DANIMERA_FUZZ=ON -DANIMERA_FUZZ_COVERAGE=ON \
+      -DANIMERA_BENCHMARKS=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+    cmake --build build-fuzzcov -j "$jobs" --target animera_fuzz
+    llvm=$(clang --version | sed -n 's/.*clang version \([0-9]*\).*/\1/p' | head -n 1)
+    fuzz=build-fuzzcov/tests/fuzz
+    rm -rf "$fuzz/profiles" && mkdir -p "$fuzz/profiles"
+    # Each target and the files of the parser it is there for (tests/fuzz/*_fuzz.cc say which).
+    while read -r name files; do
+      inputs=("$fuzz/seeds/$name")
+      [ -d "$corpora/$name" ] && inputs+=("$corpora/$name")
+      count=$(find "${inputs[@]}" -type f | wc -l)
+      LLVM_PROFILE_FILE="$fuzz/profiles/$name.profraw" "$fuzz/fuzz_$name" -runs=0 -rss_limit_mb=4096 -timeout=60 \
+        "${inputs[@]}" >"$fuzz/profiles/$name.log" 2>&1
+      "llvm-profdata-$llvm" merge -sparse "$fuzz/profiles/$name.profraw" -o "$fuzz/profiles/$name.profdata"
+      echo "== $name: $count inputs"
+      # shellcheck disable=SC2086 # the file list is words
+      "llvm-cov-$llvm" report "$fuzz/fuzz_$name" -instr-profile="$fuzz/profiles/$name.profdata" $files |
+        awk 'NR > 2 && !/^-/ { printf "  %-38s lines %5s, %5s missed: %7s; branches %5s, %5s missed: %7s\n", $1, $8, $9, $10, $11, $12, $13 }'
+    done <<'TARGETS'
+native src/protocols/native/decoder.cc src/protocols/native/messages.cc src/protocols/ingress.cc src/protocols/shared_key.cc src/engine/engine.cc src/engine/address_tokens.cc
+vmc src/protocols/osc/osc.cc src/protocols/vmc/decoder.cc src/protocols/vmc/humanoid.cc
+bvh src/io/bvh.cc
+skel src/io/skeleton_file.cc
+server_config src/server/config.cc
+joint_map src/rig/joint_map.cc
+recording src/tools/recording.cc
+character src/io/formats.cc src/io/bvh.cc src/io/skeleton_file.cc src/io/gltf.cc src/io/scene.cc
+TARGETS
+    ;;
   *)
-    echo "usage: tools/dev.sh demo|test|sanitize|fuzz|build" >&2
+    echo "usage: tools/dev.sh demo|test|sanitize|fuzz|fuzz-coverage|build" >&2
     exit 2
     ;;
 esac
