@@ -29,6 +29,7 @@ target_compile_options(animera_flags INTERFACE -Wno-unknown-warning-option)
 option(ANIMERA_FUZZ_COVERAGE "Also instrument the fuzz build for llvm-cov line coverage" OFF)
 if(ANIMERA_FUZZ_COVERAGE)
   target_compile_options(animera_flags INTERFACE -fprofile-instr-generate -fcoverage-mapping)
+  target_link_options(animera_flags INTERFACE -fprofile-instr-generate)
 endif()
 
 # animera_fuzz_target(NAME SOURCES... [LIBS libs...] [DICT file]): the fuzzer fuzz_NAME and its ctest

@@ -550,7 +550,11 @@ TEST(Sampler, SamplesTheReceivedFramesOnTheSourceTimelineAtRenderTime) {
     frames.push_back(BuildMovingFrame(k, kEpoch + k * kPeriod, {truth(0, t), truth(1, t), truth(2, t)},
                                       Vec3(static_cast<float>(50 * t), 0, 0)));
   }
-  Sampler clock(s, timing::ClockDelivery(0, 1));  // the render loop is the clock
+  // The render loop is the clock. Continued at full speed past the newest frame, so that a sample taken
+  // before its frame came is exact too (the default share of the speed: Timeline tests).
+  timing::TimelineOptions full_speed;
+  full_speed.continuation_gain = 1;
+  Sampler clock(s, timing::ClockDelivery(0, 1), full_speed);
   Sampler latest(s, timing::Delivery{});
   SampledFrame out, newest;
   out.rotations.reserve(3);

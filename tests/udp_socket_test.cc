@@ -11,6 +11,7 @@
 #include <string>
 #include <thread>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -365,26 +366,34 @@ TEST(ArrivalMonotonicNs, UsesTheKernelStampAndNeverTheFuture) {
 }
 
 // A try interrupted between its first monotonic read and the realtime read would put the offset 5 us
-// too high (every arrival converted with it 5 us early); the narrowest try is the one kept.
-int64_t scripted_reads[9];
+// too high (every arrival converted with it 5 us early); the narrowest try is the one kept, whether it
+// comes first or last and whatever offset the others give.
+std::vector<int64_t> scripted_reads;
 size_t next_read = 0;
-int64_t ScriptedRead(clockid_t) { return scripted_reads[next_read++ % 9]; }
+int64_t ScriptedRead(clockid_t) { return scripted_reads.at(next_read++); }
 
 TEST(RealtimeMinusMonotonicNs, KeepsTheTryWhoseReadsWereClosest) {
-  // Each try: monotonic, realtime, monotonic. Realtime is monotonic + 1e9 throughout.
-  const int64_t tries[3][3] = {{1'000, 1'000'011'000, 11'000},   // 10 us window, read late: offset +5 us
-                               {20'000, 1'000'020'400, 20'800},  // 800 ns window, midpoint 20'400: exact
-                               {30'000, 1'000'031'000, 32'000}};  // 2 us window: 0, but wider
-  for (size_t t = 0; t < 3; ++t)
-    for (size_t k = 0; k < 3; ++k) scripted_reads[3 * t + k] = tries[t][k];
-  next_read = 0;
-  static_assert(kOffsetReads >= 3);
+  // Each try: monotonic, realtime, monotonic. Realtime is monotonic + 1e9 throughout; `late` is how
+  // long after the first read the realtime read came, `window` how far apart the monotonic reads are.
+  const auto script = [](std::vector<std::pair<int64_t, int64_t>> tries) {
+    scripted_reads.clear();
+    next_read = 0;
+    int64_t at = 1'000;
+    for (auto [window, late] : tries) {
+      scripted_reads.insert(scripted_reads.end(), {at, 1'000'000'000 + at + late, at + window});
+      at += 100'000;
+    }
+  };
+  static_assert(kOffsetReads == 8);
+  // The narrowest (800 ns, read at its middle: exact) fourth; the others wider and off either way.
+  script({{10'000, 10'000}, {2'000, 0}, {3'000, 2'900}, {800, 400}, {5'000, 500}, {1'200, 1'100}, {4'000, 0}, {900, 800}});
   EXPECT_EQ(RealtimeMinusMonotonicNs(ScriptedRead), 1'000'000'000);
   EXPECT_EQ(next_read, 3u * kOffsetReads) << "no try was close enough to stop early";
-
+  // The narrowest last, after one that is nearly as narrow but read late.
+  script({{9'000, 0}, {700, 690}, {3'000, 2'900}, {4'000, 0}, {5'000, 500}, {1'200, 1'100}, {4'000, 0}, {600, 300}});
+  EXPECT_EQ(RealtimeMinusMonotonicNs(ScriptedRead), 1'000'000'000);
   // A close pair ends the search at once.
-  scripted_reads[0] = 50'000, scripted_reads[1] = 1'000'050'100, scripted_reads[2] = 50'200;
-  next_read = 0;
+  script({{200, 100}});
   EXPECT_EQ(RealtimeMinusMonotonicNs(ScriptedRead), 1'000'000'000);
   EXPECT_EQ(next_read, 3u);
 }

@@ -11,6 +11,7 @@
 #                        (build-fuzzcov/) replays each corpus once and llvm-cov reports the parser's files
 #   tools/dev.sh build   just the SIMD build (build/)
 set -euo pipefail
+caller_dir=$PWD  # where relative paths given on the command line start
 cd "$(dirname "$0")/.."
 tools/setup.sh
 
@@ -54,24 +55,36 @@ case "${1:-}" in
     ctest --test-dir build-fuzz -L '^fuzz$' --output-on-failure -j "$jobs"
     ;;
   fuzz-coverage)
-    corpora=${2:-build-fuzz/tests/fuzz/corpus}
+    corpora=build-fuzz/tests/fuzz/corpus
+    if [ -n "${2:-}" ]; then corpora=$(cd "$caller_dir" && realpath -m "$2"); fi
     CC=clang CXX=clang++ cmake -S . -B build-fuzzcov -DANIMERA_FUZZ=ON -DANIMERA_FUZZ_COVERAGE=ON \
       -DANIMERA_BENCHMARKS=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
     cmake --build build-fuzzcov -j "$jobs" --target animera_fuzz
-    llvm=$(clang --version | sed -n 's/.*clang version \([0-9]*\).*/\1/p' | head -n 1)
+    llvm=$(clang --version | sed -n 's/.*clang version \([0-9]*\).*/-\1/p' | head -n 1)
+    command -v "llvm-cov$llvm" >/dev/null || llvm=""  # the unversioned names, where the versioned are missing
     fuzz=build-fuzzcov/tests/fuzz
     rm -rf "$fuzz/profiles" && mkdir -p "$fuzz/profiles"
     # Each target and the files of the parser it is there for (tests/fuzz/*_fuzz.cc say which).
     while read -r name files; do
-      inputs=("$fuzz/seeds/$name")
-      [ -d "$corpora/$name" ] && inputs+=("$corpora/$name")
+      inputs=()
+      for dir in "$fuzz/seeds/$name" "$corpora/$name"; do
+        if [ -d "$dir" ]; then inputs+=("$dir"); fi
+      done
+      if [ ${#inputs[@]} -eq 0 ]; then
+        echo "== $name: no seeds and no corpus"
+        continue
+      fi
       count=$(find "${inputs[@]}" -type f | wc -l)
-      LLVM_PROFILE_FILE="$fuzz/profiles/$name.profraw" "$fuzz/fuzz_$name" -runs=0 -rss_limit_mb=4096 -timeout=60 \
-        "${inputs[@]}" >"$fuzz/profiles/$name.log" 2>&1
-      "llvm-profdata-$llvm" merge -sparse "$fuzz/profiles/$name.profraw" -o "$fuzz/profiles/$name.profdata"
+      # A crash or a leak in the replay is a finding: say so, and report what ran before it.
+      if ! LLVM_PROFILE_FILE="$fuzz/profiles/$name.profraw" "$fuzz/fuzz_$name" -runs=0 -rss_limit_mb=4096 -timeout=60 \
+          -artifact_prefix="$fuzz/profiles/$name-" "${inputs[@]}" </dev/null >"$fuzz/profiles/$name.log" 2>&1; then
+        echo "== $name: the replay failed, see $fuzz/profiles/$name.log"
+      fi
+      [ -f "$fuzz/profiles/$name.profraw" ] || continue
+      "llvm-profdata$llvm" merge -sparse "$fuzz/profiles/$name.profraw" -o "$fuzz/profiles/$name.profdata"
       echo "== $name: $count inputs"
       # shellcheck disable=SC2086 # the file list is words
-      "llvm-cov-$llvm" report "$fuzz/fuzz_$name" -instr-profile="$fuzz/profiles/$name.profdata" $files |
+      "llvm-cov$llvm" report "$fuzz/fuzz_$name" -instr-profile="$fuzz/profiles/$name.profdata" $files |
         awk 'NR > 2 && !/^-/ { printf "  %-38s lines %5s, %5s missed: %7s; branches %5s, %5s missed: %7s\n", $1, $8, $9, $10, $11, $12, $13 }'
     done <<'TARGETS'
 native src/protocols/native/decoder.cc src/protocols/native/messages.cc src/protocols/ingress.cc src/protocols/shared_key.cc src/engine/engine.cc src/engine/address_tokens.cc
