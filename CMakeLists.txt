@@ -7,6 +7,7 @@ option(ANIMERA_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSaniti
 option(ANIMERA_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(ANIMERA_WERROR "Treat compiler warnings as errors" OFF)
 option(ANIMERA_FUZZ "Build the libFuzzer targets in tests/fuzz (Clang; instruments and sanitizes everything)" OFF)
+option(ANIMERA_FUZZ_COVERAGE "With ANIMERA_FUZZ: also instrument for llvm-cov line coverage (tools/dev.sh fuzz-coverage)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -18,6 +19,7 @@ message(STATUS "  ANIMERA_SANITIZE         = ${ANIMERA_SANITIZE}")
 message(STATUS "  ANIMERA_BENCHMARKS       = ${ANIMERA_BENCHMARKS}")
 message(STATUS "  ANIMERA_WERROR           = ${ANIMERA_WERROR}")
 message(STATUS "  ANIMERA_FUZZ             = ${ANIMERA_FUZZ}")
+message(STATUS "  ANIMERA_FUZZ_COVERAGE    = ${ANIMERA_FUZZ_COVERAGE}")
 
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)

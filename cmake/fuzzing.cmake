@@ -26,7 +26,6 @@ target_compile_options(animera_flags INTERFACE -Wno-unknown-warning-option)
 
 # ANIMERA_FUZZ_COVERAGE (tools/dev.sh fuzz-coverage): also compiled for llvm-cov's source-based
 # coverage, so replaying a corpus tells which lines of the parsers it reached.
-option(ANIMERA_FUZZ_COVERAGE "Also instrument the fuzz build for llvm-cov line coverage" OFF)
 if(ANIMERA_FUZZ_COVERAGE)
   target_compile_options(animera_flags INTERFACE -fprofile-instr-generate -fcoverage-mapping)
   target_link_options(animera_flags INTERFACE -fprofile-instr-generate)
