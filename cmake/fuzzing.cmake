@@ -28,7 +28,7 @@ target_compile_options(animera_flags INTERFACE -Wno-unknown-warning-option)
 # coverage, so replaying a corpus tells which lines of the parsers it reached.
 if(ANIMERA_FUZZ_COVERAGE)
   target_compile_options(animera_flags INTERFACE -fprofile-instr-generate -fcoverage-mapping)
-  target_link_options(animera_flags INTERFACE -fprofile-instr-generate)
+  target_link_options(animera_flags INTERFACE -fprofile-instr-generate)  # every program, the fuzzers too
 endif()
 
 # animera_fuzz_target(NAME SOURCES... [LIBS libs...] [DICT file]): the fuzzer fuzz_NAME and its ctest
@@ -40,7 +40,7 @@ function(animera_fuzz_target name)
   add_executable(fuzz_${name} ${arg_SOURCES})
   target_link_libraries(fuzz_${name} PRIVATE ${arg_LIBS})
   target_include_directories(fuzz_${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-  target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer $<$<BOOL:${ANIMERA_FUZZ_COVERAGE}>:-fprofile-instr-generate>)
+  target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
   set(corpus ${CMAKE_CURRENT_BINARY_DIR}/corpus/${name})
   set(options -max_total_time=${ANIMERA_FUZZ_SECONDS} -print_final_stats=1 -timeout=10 -rss_limit_mb=2048
       -create_missing_dirs=1

@@ -32,22 +32,18 @@ Error SystemError(const std::string& what, int error) { return MakeError(what + 
 
 bool IsBackpressure(int error) { return error == EAGAIN || error == EWOULDBLOCK || error == ENOBUFS; }
 
-}  // namespace
-
-uint64_t MonotonicNowNs() {
+int64_t ClockNs(clockid_t clock) {
   timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<uint64_t>(ts.tv_sec) * 1'000'000'000ull + static_cast<uint64_t>(ts.tv_nsec);
+  clock_gettime(clock, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + static_cast<int64_t>(ts.tv_nsec);
 }
 
+}  // namespace
+
+uint64_t MonotonicNowNs() { return static_cast<uint64_t>(ClockNs(CLOCK_MONOTONIC)); }
+
 int64_t RealtimeMinusMonotonicNs(ClockRead read) {
-  if (read == nullptr) {
-    read = [](clockid_t clock) {
-      timespec ts{};
-      clock_gettime(clock, &ts);
-      return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + static_cast<int64_t>(ts.tv_nsec);
-    };
-  }
+  if (read == nullptr) read = ClockNs;
   // The realtime read sits between two monotonic ones; their midpoint is its best monotonic match, off
   // by at most half their distance. A pair this close was not interrupted: no need to try again.
   constexpr int64_t kCloseEnoughNs = 250;
