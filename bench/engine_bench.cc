@@ -20,6 +20,7 @@
 #include "synthetic_rig.h"
 #include "protocols/native/messages.h"
 #include "protocols/shared_key.h"
+#include "protocols/registry/output_formats.h"
 
 namespace animera::bench {
 namespace {
@@ -30,10 +31,11 @@ std::vector<uint8_t> Bytes(const flatbuffers::FlatBufferBuilder& b) {
 
 // A running engine with ready subscribers (one by default; `identical` ones share one output, the others
 // each have their own target skeleton), and a queue of source frames to feed it.
-struct EngineRig {
+struct EngineRig final : engine::Transmitter {
   explicit EngineRig(size_t joints, size_t subscribers = 1, bool identical = true) : pair(MakeSyntheticPair(joints, 150, false)) {
     engine = std::make_unique<engine::Engine>(
         server::DefaultServerConfig(), [this](std::unique_ptr<engine::RetargetBuild> b) { builds.push_back(std::move(b)); }, 1);
+    out = std::make_unique<engine::Outbox>(*this, engine::OutboxCapacity(engine->config()));
     flatbuffers::FlatBufferBuilder b;
     native::BuildSkeletonAnnouncement(b, "bench", 1, pair.source);
     std::vector<uint8_t> announcement = Bytes(b);
@@ -56,8 +58,7 @@ struct EngineRig {
     setting_up = false;
     for (auto& build : builds) {
       build->Run();
-      engine->CompleteBuild(std::move(build));
-      Finish();
+      engine->CompleteBuild(std::move(build), *out);
     }
     builds.clear();
     std::vector<Quat> pose(joints);
@@ -73,35 +74,34 @@ struct EngineRig {
 
   void Feed(std::span<uint8_t> d, bool ingress) {
     Datagram in{d, from, 2, false, 0};
-    engine->OnDatagrams(std::span<Datagram>(&in, 1), ingress ? ingress_decoder : subscriber_decoder, 2);
-    Finish();
+    engine->OnDatagrams(std::span<Datagram>(&in, 1), ingress ? ingress_decoder : subscriber_decoder, 2, *out);
   }
-  void Finish() {
-    for (const engine::Outbound& o : setting_up ? engine->outgoing() : std::span<const engine::Outbound>()) {
-      if (native::Inspect(o.bytes).kind == native::MessageKind::kChallenge) {
+  // The shell's send, without the sockets.
+  uint64_t Now() override { return 3; }
+  void Transmit(std::span<const engine::Outbound> datagrams, std::span<char> taken) override {
+    for (size_t i = 0; i < datagrams.size(); ++i) {
+      const engine::Outbound& o = datagrams[i];
+      if (setting_up && native::Inspect(o.bytes).kind == native::MessageKind::kChallenge) {
         const std::span<const uint8_t> t = native::ChallengeToken(*fb::GetChallenge(o.bytes.data()));
         token.assign(t.begin(), t.end());
       }
+      if (key) benchmark::DoNotOptimize(key->TagOf(o.bytes));  // with a shared key: one tag per datagram
+      taken[i] = 1;
     }
-    engine->StampSendTime(3);
-    if (key) {  // what the server's send does with a shared key: one tag per datagram
-      for (const engine::Outbound& o : engine->outgoing()) benchmark::DoNotOptimize(key->TagOf(o.bytes));
-    }
-    engine->FinishSend(std::span<const char>(sent).first(engine->outgoing().size()));
   }
 
   static constexpr uint64_t kFrames = 1 << 14;
   SyntheticPair pair;
   native::Decoder ingress_decoder{native::Port::kIngress};
-  native::Decoder subscriber_decoder{native::Port::kSubscribers};
+  native::Decoder subscriber_decoder{native::Port::kSubscribers, &DefaultOutputFormat()};
   std::unique_ptr<engine::Engine> engine;
+  std::unique_ptr<engine::Outbox> out;
   std::vector<std::unique_ptr<engine::RetargetBuild>> builds;
   std::vector<std::vector<uint8_t>> frames;
-  std::vector<char> sent = std::vector<char>(4096, 1);
   net::Endpoint from = net::Endpoint::LoopbackV4(1000);
   std::vector<uint8_t> token;  // of the last Challenge
   std::optional<SharedKey> key;  // set: frames arrive tagged and are verified, and what leaves is tagged
-  bool setting_up = true;      // afterwards Finish looks at nothing it sends
+  bool setting_up = true;      // afterwards Transmit looks for no Challenge
 };
 
 // The whole frame path: one datagram in, verified, sequenced, retargeted into the subscriber's
@@ -148,8 +148,8 @@ void FramePath(benchmark::State& state) {
   EngineRig rig(static_cast<size_t>(state.range(0)));
   if (state.range(1) != 0) rig.key = SharedKey::Generate();
   FeedFrames(state, rig);
-  if (rig.engine->stats().frames_out == 0) state.SkipWithError("no frames went out");
-  state.counters["frames_out"] = static_cast<double>(rig.engine->stats().frames_out);
+  if (rig.out->counts().frames_out == 0) state.SkipWithError("no frames went out");
+  state.counters["frames_out"] = static_cast<double>(rig.out->counts().frames_out);
   state.counters["in_bytes"] = static_cast<double>(rig.frames[0].size());
 }
 
@@ -226,7 +226,7 @@ struct VmcRig {
     source = LoadCharacter("cmu", SkeletonOnly()).value().skeleton;
     target = LoadCharacter("unity", SkeletonOnly()).value().skeleton;
     retarget = BuildRetarget(source, target, AutoJointMap(source, target)).value();
-    encoder = std::move(MakeEncoder(OutputFormat::kVmc, EncoderSetup{"bench", &target, &retarget->table, 1, 1, 0}).value());
+    encoder = std::move(FindOutputFormat("vmc").value()->make(EncoderSetup{"bench", &target, &retarget->table, 1, 1, 0}).value());
     pose.assign(source.size(), kIdentityQuat);
     for (size_t j = 0; j < pose.size(); ++j) pose[j] = Quat{std::sin(0.01f * static_cast<float>(j)), 0, 0, std::cos(0.01f * static_cast<float>(j))};
   }

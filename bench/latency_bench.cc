@@ -21,6 +21,7 @@
 #include "svg_plot.h"
 #include "protocols/native/messages.h"
 #include "viewer/viewer.h"
+#include "protocols/registry/output_formats.h"
 
 namespace animera::bench {
 namespace {
@@ -126,10 +127,16 @@ class ServerPath {
       subscribers_ = options.to_subscribers.value_or(options.to->WithPort(static_cast<uint16_t>(options.to->port() + 1)));
     } else {
       server::ServerConfig config = server::DefaultServerConfig();
-      config.ingress = {"127.0.0.1:0"};
-      config.subscribers = {"127.0.0.1:0"};
+      config.listeners = server::ServerConfig::EphemeralListeners();
       config.stats_interval_ms = 3'600'000;
-      if (vmc_) config.destinations.push_back({client_.local(), "latency", "unity", "", "", true, OutputFormat::kVmc, {}});
+      if (vmc_) {
+        engine::Destination vmc;
+        vmc.address = client_.local();
+        vmc.stream = "latency";
+        vmc.character = "unity";
+        vmc.format = FindOutputFormat("vmc").value();
+        config.destinations.push_back(std::move(vmc));
+      }
       server::ServeOptions serve;
       serve.handle_signals = false;
       serve.summary = false;
@@ -147,8 +154,8 @@ class ServerPath {
         page_ = std::make_unique<ViewerPage>();
         if (Status opened = page_->Open(viewer_->address()); !opened) return opened;
       }
-      ingress_ = own_->ingress()[0];
-      subscribers_ = own_->subscribers()[0];
+      ingress_ = own_->Bound("ingress")[0];
+      subscribers_ = own_->Bound("subscribers")[0];
       thread_ = std::thread([this] { own_->Run(); });
     }
     native::BuildSkeletonAnnouncement(builder_, "latency", 1, source);

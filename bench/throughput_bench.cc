@@ -173,8 +173,7 @@ class ServerTarget : public Target {
  public:
   Status Start(int cpu) {
     server::ServerConfig config = server::DefaultServerConfig();
-    config.ingress = {"127.0.0.1:0"};
-    config.subscribers = {"127.0.0.1:0"};
+    config.listeners = server::ServerConfig::EphemeralListeners();
     config.stats_interval_ms = 3'600'000;
     config.max_subscriptions_per_address = 1024;
     config.publish_every_frame = true;  // capacity: every frame retargeted and sent, none skipped
@@ -196,8 +195,8 @@ class ServerTarget : public Target {
       thread_.join();
     }
   }
-  net::Endpoint ingress() const override { return server_->ingress()[0]; }
-  net::Endpoint subscribers() const { return server_->subscribers()[0]; }
+  net::Endpoint ingress() const override { return server_->Bound("ingress")[0]; }
+  net::Endpoint subscribers() const { return server_->Bound("subscribers")[0]; }
 
  private:
   std::unique_ptr<server::Server> server_;

@@ -25,6 +25,7 @@
 #include "tools/player.h"
 #include "tools/recorder.h"
 #include "tools/recording.h"
+#include "protocols/registry/output_formats.h"
 
 namespace animera::bench {
 namespace {
@@ -320,9 +321,8 @@ Result<ClockAccuracy> MeasureServerClock(double rate_hz, double seconds, const C
   Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), {.nonblocking = false});
   if (!receiver) return receiver.error();
   server::ServerConfig config = server::DefaultServerConfig();
-  config.ingress = {"127.0.0.1:0"};
-  config.subscribers = {"127.0.0.1:0"};
-  engine::Destination destination{receiver->LocalEndpoint(), "timing", "cmu", "", "", true, OutputFormat::kNative,
+  config.listeners = server::ServerConfig::EphemeralListeners();
+  engine::Destination destination{receiver->LocalEndpoint(), "timing", "cmu", {}, FindOutputFormat("native").value(),
                                   timing::ClockDelivery(rate_hz, 1)};
   config.destinations.push_back(destination);
   server::ServeOptions serve;
@@ -336,7 +336,7 @@ Result<ClockAccuracy> MeasureServerClock(double rate_hz, double seconds, const C
   std::thread loop([&] { running.Run(); });
   std::atomic<bool> stop{false};
   tools::PlayOptions play;
-  play.server = running.ingress()[0];
+  play.server = running.Bound("ingress")[0];
   play.stream = "timing";
   play.fps = 1e9 / static_cast<double>(capture.source_period_ns());
   play.loop = true;

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "allocation_counter.h"
+#include "collecting_transmitter.h"
 #include "native_client.h"
 #include "io/skeleton_file.h"
 #include "io/formats.h"
@@ -19,6 +20,7 @@
 #include "protocols/vmc/humanoid.h"
 #include "server/config.h"
 #include "test_support.h"
+#include "protocols/registry/output_formats.h"
 
 namespace {
 void* volatile g_escape = nullptr;
@@ -41,21 +43,18 @@ TEST(Allocation, CountingAllocatorSeesAllocations) {
 // either.
 void ExpectSteadyStateAllocatesNothing(PoseBoard* board) {
   std::vector<std::unique_ptr<RetargetBuild>> builds;
-  native::Decoder ingress_decoder(native::Port::kIngress), control_decoder(native::Port::kSubscribers);
+  native::Decoder ingress_decoder(native::Port::kIngress), control_decoder(native::Port::kSubscribers, &DefaultOutputFormat());
   Engine engine(server::DefaultServerConfig(), [&](std::unique_ptr<RetargetBuild> b) { builds.push_back(std::move(b)); }, 1, board);
-  std::vector<char> ok(64, 1);
   std::map<uint16_t, std::vector<uint8_t>> tokens;  // the Challenge each client port was answered with
-  auto finish = [&] {
-    for (const Outbound& o : engine.outgoing()) {
-      if (auto t = test::ChallengeTokenOf(o.bytes)) tokens[o.to->port()] = std::move(*t);
-    }
-    engine.StampSendTime(2);
-    engine.FinishSend(std::span<const char>(ok).first(engine.outgoing().size()));
+  test::CollectingTransmitter shell;
+  shell.now = 2;
+  shell.seen = [&](const Outbound& o) {
+    if (auto t = test::ChallengeTokenOf(o.bytes)) tokens[o.to.port()] = std::move(*t);
   };
+  Outbox out(shell, OutboxCapacity(engine.config()));
   auto feed = [&](std::vector<uint8_t>& d, bool ingress, const net::Endpoint& from) {
     Datagram in{std::span<uint8_t>(d), from, 2, false, 0};
-    engine.OnDatagrams(std::span<Datagram>(&in, 1), ingress ? static_cast<IngressDecoder&>(ingress_decoder) : control_decoder, 2);
-    finish();
+    engine.OnDatagrams(std::span<Datagram>(&in, 1), ingress ? static_cast<IngressDecoder&>(ingress_decoder) : control_decoder, 2, out);
   };
   const Skeleton cmu = std::move(LoadCharacter(test::BuiltinCharacter("cmu.bvh"), SkeletonOnly()).value().skeleton);
   flatbuffers::FlatBufferBuilder b;
@@ -75,8 +74,7 @@ void ExpectSteadyStateAllocatesNothing(PoseBoard* board) {
   }
   for (auto& build : builds) {
     build->Run();
-    engine.CompleteBuild(std::move(build));
-    finish();
+    engine.CompleteBuild(std::move(build), out);
   }
   ASSERT_EQ(engine.subscriber_count(), 2u);
 
@@ -97,18 +95,18 @@ void ExpectSteadyStateAllocatesNothing(PoseBoard* board) {
   std::vector<uint8_t> heartbeat_bytes = Bytes(b);
   const net::Endpoint source = net::Endpoint::LoopbackV4(1000);
   for (size_t i = 0; i < 100; ++i) feed(frames[i], true, source);  // warm-up: builders reach their size
-  engine.Tick(2);  // and the pose board's scene is published, once: it changes only with control traffic
+  engine.Tick(2, out);  // and the pose board's scene is published, once: it changes only with control traffic
 
-  const uint64_t frames_out_before = engine.stats().frames_out;
+  const uint64_t frames_out_before = out.counts().frames_out;
   const uint64_t before = test::Allocations();
   for (size_t i = 100; i < frames.size(); ++i) {
     feed(frames[i], true, source);
     if (i == 500) feed(heartbeat_bytes, false, net::Endpoint::LoopbackV4(2000));
     if (i == 700) feed(announcement, true, source);
-    if (i % 100 == 0) engine.Tick(2);
+    if (i % 100 == 0) engine.Tick(2, out);
   }
   const uint64_t allocations = test::Allocations() - before;
-  EXPECT_EQ(engine.stats().frames_out - frames_out_before, 2000u);  // 1000 frames to two subscribers
+  EXPECT_EQ(out.counts().frames_out - frames_out_before, 2000u);  // 1000 frames to two subscribers
   EXPECT_EQ(allocations, 0u) << "heap allocations during 1000 frames in steady state";
   ::testing::Test::RecordProperty("allocations_per_1000_frames", std::to_string(allocations));
   if (board != nullptr) {
@@ -138,7 +136,7 @@ TEST(Allocation, SteadyStateFramePathWithAPoseBoardAllocatesNothing) {
 TEST(Allocation, SteadyStateClockAndPredictDeliveriesAllocateNothing) {
   std::vector<std::unique_ptr<RetargetBuild>> builds;
   server::ServerConfig config = server::DefaultServerConfig();
-  const auto add = [&](uint16_t port, const char* character, OutputFormat format, timing::Delivery delivery) {
+  const auto add = [&](uint16_t port, const char* character, const OutputFormat* format, timing::Delivery delivery) {
     Destination d;
     d.address = net::Endpoint::LoopbackV4(port);
     d.stream = "mocap";
@@ -149,21 +147,18 @@ TEST(Allocation, SteadyStateClockAndPredictDeliveriesAllocateNothing) {
   };
   timing::Delivery smoothed_clock = timing::ClockDelivery(60, 1);
   smoothed_clock.smooth = true;
-  add(41000, "humanik", OutputFormat::kNative, timing::ClockDelivery(90, 1));
-  add(41001, "unity", OutputFormat::kVmc, smoothed_clock);
-  add(41002, "ipi", OutputFormat::kNative, timing::PredictDelivery(1));
+  add(41000, "humanik", FindOutputFormat("native").value(), timing::ClockDelivery(90, 1));
+  add(41001, "unity", FindOutputFormat("vmc").value(), smoothed_clock);
+  add(41002, "ipi", FindOutputFormat("native").value(), timing::PredictDelivery(1));
   config.stream_skeletons["mocap"] = "cmu";
   Engine engine(std::move(config), [&](std::unique_ptr<RetargetBuild> b) { builds.push_back(std::move(b)); }, 1);
   native::Decoder decoder(native::Port::kIngress);
-  std::vector<char> ok(256, 1);
-  const auto finish = [&] {
-    engine.StampSendTime(2);
-    engine.FinishSend(std::span<const char>(ok).first(engine.outgoing().size()));
-  };
+  test::CollectingTransmitter shell;
+  shell.now = 2;
+  Outbox out(shell, OutboxCapacity(engine.config()));
   for (auto& build : builds) {
     build->Run();
-    engine.CompleteBuild(std::move(build));
-    finish();
+    engine.CompleteBuild(std::move(build), out);
   }
   const Skeleton cmu = std::move(LoadCharacter(test::BuiltinCharacter("cmu.bvh"), SkeletonOnly()).value().skeleton);
   flatbuffers::FlatBufferBuilder b;
@@ -179,24 +174,22 @@ TEST(Allocation, SteadyStateClockAndPredictDeliveriesAllocateNothing) {
   const auto step = [&](size_t i) {
     const uint64_t arrival = kStart + (i + 1) * kPeriod + 500'000;
     Datagram in{std::span<uint8_t>(frames[i]), source, arrival, false, 0};
-    engine.OnDatagrams(std::span<Datagram>(&in, 1), decoder, arrival);
-    finish();
+    engine.OnDatagrams(std::span<Datagram>(&in, 1), decoder, arrival, out);
     // The shell's clock: every deadline until the next frame arrives.
     for (uint64_t due = engine.NextClockDeadline(); due != 0 && due < arrival + kPeriod; due = engine.NextClockDeadline()) {
-      engine.OnClock(std::max(due, arrival));
-      finish();
+      engine.OnClock(std::max(due, arrival), out);
     }
   };
   for (size_t i = 0; i < 100; ++i) step(i);  // warm-up
-  const uint64_t frames_out_before = engine.stats().frames_out;
+  const uint64_t frames_out_before = out.counts().frames_out;
   const uint64_t before = test::Allocations();
   for (size_t i = 100; i < frames.size(); ++i) {
     step(i);
-    if (i % 100 == 0) engine.Tick(kStart + (i + 1) * kPeriod);
+    if (i % 100 == 0) engine.Tick(kStart + (i + 1) * kPeriod, out);
   }
   const uint64_t allocations = test::Allocations() - before;
   // 1000 source frames are 8.33 s: 750 ticks at 90 Hz, 500 at 60 Hz, and 1000 predicted frames.
-  const uint64_t sent = engine.stats().frames_out - frames_out_before;
+  const uint64_t sent = out.counts().frames_out - frames_out_before;
   EXPECT_NEAR(static_cast<double>(sent), 2250.0, 3.0);
   EXPECT_EQ(allocations, 0u) << "heap allocations during 1000 frames with clock and predict deliveries";
 }
@@ -210,32 +203,26 @@ TEST(Allocation, SteadyStateVmcInAndOutAllocatesNothing) {
   vmc_out.address = net::Endpoint::LoopbackV4(39539);
   vmc_out.stream = "performer";
   vmc_out.character = "unity";
-  vmc_out.format = OutputFormat::kVmc;
+  vmc_out.format = FindOutputFormat("vmc").value();
   config.destinations.push_back(vmc_out);
   Engine engine(std::move(config), [&](std::unique_ptr<RetargetBuild> b) { builds.push_back(std::move(b)); }, 1);
   vmc::Decoder vmc_in({"performer", nullptr});
-  native::Decoder control(native::Port::kSubscribers);
-  std::vector<char> ok(64, 1);
-  size_t datagrams_out = 0;
+  native::Decoder control(native::Port::kSubscribers, &DefaultOutputFormat());
   std::vector<uint8_t> token;  // the Challenge the subscriber was answered with
-  auto finish = [&] {
-    for (const Outbound& o : engine.outgoing()) {
-      if (auto t = test::ChallengeTokenOf(o.bytes)) token = std::move(*t);
-    }
-    datagrams_out += engine.outgoing().size();
-    engine.StampSendTime(2);
-    engine.FinishSend(std::span<const char>(ok).first(engine.outgoing().size()));
+  test::CollectingTransmitter shell;
+  shell.now = 2;
+  shell.seen = [&](const Outbound& o) {
+    if (auto t = test::ChallengeTokenOf(o.bytes)) token = std::move(*t);
   };
+  Outbox out(shell, OutboxCapacity(engine.config()));
   auto feed = [&](std::vector<uint8_t>& d, IngressDecoder& decoder, const net::Endpoint& from) {
     Datagram in{std::span<uint8_t>(d), from, 2, false, 0};
-    engine.OnDatagrams(std::span<Datagram>(&in, 1), decoder, 2);
-    finish();
+    engine.OnDatagrams(std::span<Datagram>(&in, 1), decoder, 2, out);
   };
   auto build_all = [&] {
     for (auto& build : builds) {
       build->Run();
-      engine.CompleteBuild(std::move(build));
-      finish();
+      engine.CompleteBuild(std::move(build), out);
     }
     builds.clear();
   };
@@ -280,16 +267,16 @@ TEST(Allocation, SteadyStateVmcInAndOutAllocatesNothing) {
   ASSERT_EQ(engine.output_count(), 2u);
   for (size_t i = 2; i < 200; ++i) feed(frames[i], vmc_in, performer);  // warm-up: 99 frames (two bundles each)
 
-  const uint64_t frames_out_before = engine.stats().frames_out;
-  datagrams_out = 0;
+  const uint64_t frames_out_before = out.counts().frames_out;
+  const uint64_t datagrams_before = shell.datagrams;
   const uint64_t before = test::Allocations();
   for (size_t i = 200; i < frames.size(); ++i) {
     feed(frames[i], vmc_in, performer);
-    if (i % 100 == 0) engine.Tick(2);
+    if (i % 100 == 0) engine.Tick(2, out);
   }
   const uint64_t allocations = test::Allocations() - before;
-  EXPECT_EQ(engine.stats().frames_out - frames_out_before, 2000u) << "1000 frames, each to VMC and to the subscriber";
-  EXPECT_EQ(datagrams_out, 1000u * 5) << "four VMC bundles and one TargetFrame per frame";
+  EXPECT_EQ(out.counts().frames_out - frames_out_before, 2000u) << "1000 frames, each to VMC and to the subscriber";
+  EXPECT_EQ(shell.datagrams - datagrams_before, 1000u * 5) << "four VMC bundles and one TargetFrame per frame";
   EXPECT_EQ(allocations, 0u) << "heap allocations during 1000 frames in steady state";
   RecordProperty("allocations_per_1000_vmc_frames", std::to_string(allocations));
 }

@@ -29,6 +29,7 @@
 #include "tools/player.h"
 #include "tools/recording.h"
 #include "tools_support.h"
+#include "protocols/registry/output_formats.h"
 
 namespace animera {
 namespace {
@@ -151,7 +152,7 @@ TEST(DeliveryEndToEnd, ClockSubscriberGets90HzOfTheOfflineRetargetAtTheStampedIn
 TEST(DeliveryEndToEnd, VmcDestinationOnA60HzClockStampsEachPosesInstant) {
   test::DatagramCollector receiver;
   server::ServerConfig config = EveryFrameConfig();
-  engine::Destination vmc{receiver.endpoint(), "mocap", "unity", "", "", true, OutputFormat::kVmc, timing::ClockDelivery(60, 1)};
+  engine::Destination vmc{receiver.endpoint(), "mocap", "unity", {}, FindOutputFormat("vmc").value(), timing::ClockDelivery(60, 1)};
   config.destinations.push_back(vmc);
   test::RunningServer server(config);
   PlayCapture(server.ingress(), 240);
@@ -195,8 +196,7 @@ std::vector<std::pair<pid_t, int>> OtherThreadPolicies(pid_t except) {
 
 TEST(DeliveryEndToEnd, RealtimePriorityRaisesTheLoopThreadAloneAndRestoresIt) {
   server::ServerConfig config = EveryFrameConfig();
-  config.ingress = {"127.0.0.1:0"};
-  config.subscribers = {"127.0.0.1:0"};
+  config.listeners = server::ServerConfig::EphemeralListeners();
   server::ServeOptions options;
   options.handle_signals = false;
   options.summary = false;
@@ -227,12 +227,12 @@ TEST(DeliveryEndToEnd, RealtimePriorityRaisesTheLoopThreadAloneAndRestoresIt) {
   // loop's policy.
   tools::RecordOptions record;
   record.path = ::testing::TempDir() + "delivery_realtime_" + std::to_string(::getpid()) + ".rec";
-  record.server = running.subscribers()[0];
+  record.server = running.Bound("subscribers")[0];
   record.subscription.stream = "mocap";
   record.subscription.character = "humanik";
   tools::RunningRecorder recorder(record);
   std::this_thread::sleep_for(100ms);
-  const tools::PlayReport played = PlayCapture(running.ingress()[0], 60);
+  const tools::PlayReport played = PlayCapture(running.Bound("ingress")[0], 60);
   std::this_thread::sleep_for(100ms);
   const tools::RecordReport& report = recorder.Finish();
   EXPECT_TRUE(report.failure.empty()) << report.failure;

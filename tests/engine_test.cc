@@ -16,10 +16,12 @@
 #include "engine/engine.h"
 #include "protocols/native/decoder.h"
 #include "protocols/native/messages.h"
+#include "protocols/registry/output_formats.h"
 #include "server/config.h"
 #include "native_client.h"
 #include "random_rig.h"
 #include "test_support.h"
+#include "protocols/registry/output_formats.h"
 
 namespace animera::engine {
 namespace {
@@ -30,48 +32,60 @@ using server::ServerConfig;
 
 constexpr uint64_t kMs = 1'000'000;
 
-// An engine with rig builds queued and run on demand, and helpers to feed it.
-struct Harness {
+// An engine with rig builds queued and run on demand, and helpers to feed it; what the engine sends is
+// collected in `sent` (the harness is the outbox's transmitter, as the shell's send path is).
+struct Harness final : Transmitter {
   std::deque<std::unique_ptr<RetargetBuild>> builds;
   native::Decoder ingress{native::Port::kIngress};
-  native::Decoder control{native::Port::kSubscribers};
+  native::Decoder control{native::Port::kSubscribers, &DefaultOutputFormat()};
   Engine engine;
+  Outbox out;
   uint64_t now = 1'000 * kMs;
   std::vector<std::vector<uint8_t>> sent;  // everything the engine sent, in order
   std::vector<net::Endpoint> sent_to;      // and where
   std::map<std::string, std::vector<uint8_t>> tokens;  // what the server gave each client address
   size_t challenges_answered = 0;
+  size_t transmits = 0;  // calls of the transmitter
   net::Endpoint client = net::Endpoint::LoopbackV4(40000);
   net::Endpoint source = net::Endpoint::LoopbackV4(40001);
 
-  explicit Harness(ServerConfig config = DefaultServerConfig(), PoseBoard* board = nullptr)
-      : engine(std::move(config), [this](std::unique_ptr<RetargetBuild> b) { builds.push_back(std::move(b)); }, now, board) {}
+  explicit Harness(ServerConfig config = DefaultServerConfig(), PoseBoard* board = nullptr, size_t outbox = 0)
+      : engine(WithFormats(config), [this](std::unique_ptr<RetargetBuild> b) { builds.push_back(std::move(b)); }, now, board),
+        out(*this, outbox != 0 ? outbox : OutboxCapacity(engine.config())) {}
 
-  void Flush() {
-    std::vector<char> ok(engine.outgoing().size(), 1);
-    engine.StampSendTime(now);
-    sent_to.resize(std::min(sent_to.size(), sent.size()));  // a test cleared `sent`
-    for (const Outbound& o : engine.outgoing()) {
-      sent.emplace_back(o.bytes.begin(), o.bytes.end());
-      sent_to.push_back(*o.to);
+  static ServerConfig WithFormats(ServerConfig& config) {
+    for (Destination& d : config.destinations) {
+      if (d.format == nullptr) d.format = &DefaultOutputFormat();
     }
-    engine.FinishSend(ok);
+    return std::move(config);
+  }
+  uint64_t Now() override { return now; }
+  void Transmit(std::span<const Outbound> datagrams, std::span<char> taken) override {
+    ++transmits;
+    sent_to.resize(std::min(sent_to.size(), sent.size()));  // a test cleared `sent`
+    for (size_t i = 0; i < datagrams.size(); ++i) {
+      sent.emplace_back(datagrams[i].bytes.begin(), datagrams[i].bytes.end());
+      sent_to.push_back(datagrams[i].to);
+      taken[i] = 1;
+    }
   }
   void RunBuilds() {
     while (!builds.empty()) {
       std::unique_ptr<RetargetBuild> b = std::move(builds.front());
       builds.pop_front();
       b->Run();
-      engine.CompleteBuild(std::move(b));
-      Flush();
+      engine.CompleteBuild(std::move(b), out);
     }
   }
+  void Tick() { engine.Tick(now, out); }
+  void OnClock(uint64_t at) { engine.OnClock(at, out); }
+  void Reconfigure(ServerConfig config) { engine.Reconfigure(WithFormats(config), now, out); }
+  StatsInfo Snapshot() const { return engine.Snapshot(now, out.counts()); }
   void Ingress(std::vector<std::vector<uint8_t>> datagrams) { IngressFrom(std::move(datagrams), source); }
   void IngressFrom(std::vector<std::vector<uint8_t>> datagrams, const net::Endpoint& from) {
     std::vector<Datagram> batch;
     for (auto& d : datagrams) batch.push_back({std::span<uint8_t>(d), from, now, false, 0});
-    engine.OnDatagrams(batch, ingress, now);
-    Flush();
+    engine.OnDatagrams(batch, ingress, now, out);
   }
   // As a client does: with the token the server gave this address, and, when the server challenges
   // it instead of answering, once more with the new token (the Challenge is then taken out of `sent`).
@@ -96,10 +110,11 @@ struct Harness {
   // Exactly these bytes, as an attacker or an old client sends them.
   void RawControl(std::vector<uint8_t> datagram, const net::Endpoint& from) {
     Datagram in{std::span<uint8_t>(datagram), from, now, false, 0};
-    engine.OnDatagrams(std::span<Datagram>(&in, 1), control, now);
-    Flush();
+    engine.OnDatagrams(std::span<Datagram>(&in, 1), control, now, out);
   }
-  size_t drops(DropReason r) const { return engine.stats().drops[static_cast<size_t>(r)]; }
+  size_t drops(DropReason r) const {
+    return engine.stats().drops[static_cast<size_t>(r)] + (r == DropReason::kSendFailed ? out.counts().frames_failed : 0);
+  }
 };
 
 std::vector<uint8_t> Bytes(const flatbuffers::FlatBufferBuilder& b) { return {b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize()}; }
@@ -125,7 +140,7 @@ std::vector<uint8_t> Subscribe(const std::string& stream, const std::string& cha
   r.stream = stream;
   r.character = character;
   r.request_id = request_id;
-  r.align_rest_pose = align;
+  r.retarget.align_rest_pose = align;
   r.delivery = delivery;
   flatbuffers::FlatBufferBuilder b;
   native::BuildSubscription(b, r);
@@ -175,7 +190,7 @@ TEST(Engine, SubscriberBeforeSourceGetsPendingThenOkThenFrames) {
   EXPECT_EQ(frames[0]->capture_time_ns(), 10u);
   EXPECT_EQ(frames[0]->source_send_time_ns(), 20u);
   EXPECT_EQ(frames[0]->root_joint(), 0);
-  EXPECT_EQ(h.engine.stats().frames_out, 1u);
+  EXPECT_EQ(h.out.counts().frames_out, 1u);
 }
 
 // The pose board (what the viewer reads) holds exactly what the frame path sent: the source pose as
@@ -188,7 +203,7 @@ TEST(Engine, PoseBoardHoldsTheSentPosesAndWhatTheyArePosesOf) {
   h.Control(Subscribe("mocap", "humanik"), h.client);
   h.RunBuilds();
   EXPECT_EQ(board.Scene()->outputs.size(), 0u) << "published at Tick, not before";
-  h.engine.Tick(h.now);
+  h.Tick();
   const std::shared_ptr<const ObservedScene> scene = board.Scene();
   ASSERT_EQ(scene->streams.size(), 1u);
   ASSERT_EQ(scene->outputs.size(), 1u);
@@ -225,7 +240,7 @@ TEST(Engine, PoseBoardHoldsTheSentPosesAndWhatTheyArePosesOf) {
 
   // The subscriber leaves: the output goes from the next scene, and the version says it changed.
   h.Control(Subscribe("mocap", "humanik", 2, SubscriptionAction::kUnsubscribe), h.client);
-  h.engine.Tick(h.now);
+  h.Tick();
   EXPECT_EQ(board.Scene()->outputs.size(), 0u);
   EXPECT_GT(board.Scene()->version, scene->version);
 }
@@ -239,7 +254,7 @@ TEST(Engine, PoseBoardKeepsOnePosePerIntervalPerStream) {
   h.Ingress({Announcement("mocap", cmu)});
   h.Control(Subscribe("mocap", "humanik"), h.client);
   h.RunBuilds();
-  h.engine.Tick(h.now);
+  h.Tick();
   std::vector<Quat> pose(cmu.size(), kIdentityQuat);
   for (uint64_t f = 1; f <= 20; ++f) {
     h.now += kMs;
@@ -300,7 +315,6 @@ TEST(Engine, PublishEveryFrameSendsEveryFrameOfABatch) {
   ServerConfig config = DefaultServerConfig();
   config.publish_every_frame = true;
   Harness h(config);
-  h.engine.SetFlush([&] { h.Flush(); });  // the shell's send, mid-batch when builders run out
   const Skeleton cmu = Cmu();
   h.Ingress({Announcement("mocap", cmu)});
   h.Control(Subscribe("mocap", "humanik"), h.client);
@@ -450,11 +464,11 @@ TEST(Engine, HeartbeatsKeepSubscriptionsAliveAndSilenceExpiresThem) {
   for (int i = 0; i < 10; ++i) {
     h.now += 100 * kMs;
     h.Control(Subscribe("mocap", "", 1, SubscriptionAction::kHeartbeat), h.client);
-    h.engine.Tick(h.now);
+    h.Tick();
   }
   EXPECT_EQ(h.engine.subscriber_count(), 1u);
   h.now += 301 * kMs;
-  h.engine.Tick(h.now);
+  h.Tick();
   EXPECT_EQ(h.engine.subscriber_count(), 0u);
   // Unsubscribe ends one at once.
   h.Control(Subscribe("mocap", "humanik"), h.client);
@@ -471,13 +485,13 @@ TEST(Engine, StreamsGoStaleAndARestartedSenderIsRecognised) {
   const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
   h.Ingress({Frame("mocap", 100, pose)});
   h.now += 2000 * kMs;
-  h.engine.Tick(h.now);
-  ASSERT_EQ(h.engine.Snapshot(h.now).streams.size(), 1u);
-  EXPECT_TRUE(h.engine.Snapshot(h.now).streams[0].stale);
+  h.Tick();
+  ASSERT_EQ(h.Snapshot().streams.size(), 1u);
+  EXPECT_TRUE(h.Snapshot().streams[0].stale);
   // The sender restarts: new session, sequence from 1 again.
   h.Ingress({Frame("mocap", 1, pose, Vec3(0), 8)});
-  EXPECT_EQ(h.engine.Snapshot(h.now).streams[0].restarts, 1u);
-  EXPECT_FALSE(h.engine.Snapshot(h.now).streams[0].stale);
+  EXPECT_EQ(h.Snapshot().streams[0].restarts, 1u);
+  EXPECT_FALSE(h.Snapshot().streams[0].stale);
   EXPECT_EQ(h.drops(DropReason::kStale), 0u);
 }
 
@@ -544,7 +558,7 @@ TEST(Engine, IdenticalSubscribersShareOneKernelRunAndOneDatagram) {
   const uint64_t runs = h.engine.stats().kernel_runs;
   h.Ingress({Frame("mocap", 1, pose)});
   EXPECT_EQ(h.engine.stats().kernel_runs, runs + 1);
-  EXPECT_EQ(h.engine.stats().frames_out, 2u);
+  EXPECT_EQ(h.out.counts().frames_out, 2u);
   ASSERT_EQ(h.sent.size(), 2u);
   EXPECT_EQ(h.sent[0], h.sent[1]) << "the same bytes to each address";
 
@@ -578,8 +592,7 @@ TEST(Engine, AnotherDeliveryIsAnotherOutputAndTheSameOneIsShared) {
   EXPECT_EQ(h.sent.size(), 2u);
   ASSERT_NE(h.engine.NextClockDeadline(), 0u);
   h.sent.clear();
-  h.engine.OnClock(h.engine.NextClockDeadline() + 1'000'000);
-  h.Flush();
+  h.OnClock(h.engine.NextClockDeadline() + 1'000'000);
   EXPECT_EQ(h.sent.size(), 2u);
   EXPECT_EQ(h.sent[0], h.sent[1]) << "one clock output, the same bytes to each address";
 }
@@ -595,8 +608,7 @@ TEST(Engine, AClockSkipsTheTicksItMissedAndStopsWhenItsStreamIsStale) {
   const auto tick = [&](uint64_t at) {
     h.sent.clear();
     h.now = at;  // sent as soon as made
-    h.engine.OnClock(at);
-    h.Flush();
+    h.OnClock(at);
     return h.sent.size();
   };
   const uint64_t start = h.now;
@@ -609,10 +621,10 @@ TEST(Engine, AClockSkipsTheTicksItMissedAndStopsWhenItsStreamIsStale) {
   EXPECT_EQ(tick(next + 55 * kMs), 1u);
   EXPECT_EQ(h.engine.NextClockDeadline(), next + 60 * kMs);
   // The server stage counts from the tick, not from the frame's arrival 65 ms before.
-  EXPECT_LT(h.engine.stats().server.max(), kMs);
+  EXPECT_LT(h.out.counts().server.max(), kMs);
   // No frame for stream_timeout_ms: the stream is stale and its clock stops.
   h.now += 2'000 * kMs;
-  h.engine.Tick(h.now);
+  h.Tick();
   EXPECT_EQ(h.engine.NextClockDeadline(), 0u);
   EXPECT_EQ(tick(h.now), 0u);
   h.Ingress({Frame("mocap", 2, pose)});  // and starts again with the stream
@@ -637,7 +649,7 @@ TEST(Engine, ARepeatedSubscribeKeepsItsBuildAndIsAnsweredAgain) {
 TEST(Engine, ASharedOutputLastsAsLongAsItsLastRecipient) {
   ServerConfig config = DefaultServerConfig();
   const net::Endpoint destination = net::Endpoint::LoopbackV4(41100);
-  config.destinations.push_back({destination, "mocap", "humanik", "", "", true, OutputFormat::kNative, {}});
+  config.destinations.push_back({destination, "mocap", "humanik", {}, FindOutputFormat("native").value(), {}});
   Harness h(std::move(config));
   h.Ingress({Announcement("mocap", Cmu())});
   h.Control(Subscribe("mocap", "humanik"), h.client);
@@ -654,7 +666,7 @@ TEST(Engine, ASharedOutputLastsAsLongAsItsLastRecipient) {
 
 TEST(Engine, EveryStreamDestinationFollowsStreamsAsTheyAppear) {
   ServerConfig config = DefaultServerConfig();
-  config.destinations.push_back({net::Endpoint::LoopbackV4(41200), kEveryStream, "humanik", "", "", true, OutputFormat::kNative, {}});
+  config.destinations.push_back({net::Endpoint::LoopbackV4(41200), kEveryStream, "humanik", {}, FindOutputFormat("native").value(), {}});
   Harness h(std::move(config));
   EXPECT_EQ(h.engine.output_count(), 0u);
   h.Ingress({Announcement("one", Cmu()), Announcement("two", Cmu())});
@@ -672,8 +684,8 @@ TEST(Engine, EveryStreamDestinationFollowsStreamsAsTheyAppear) {
 TEST(Engine, AReloadWithAnUnchangedConfigurationRebuildsNothing) {
   auto configured = [] {
     ServerConfig config = DefaultServerConfig();
-    config.destinations.push_back({net::Endpoint::LoopbackV4(41300), "mocap", "humanik", "", "", true, OutputFormat::kNative, {}});
-    config.destinations.push_back({net::Endpoint::LoopbackV4(41301), kEveryStream, "humanik", "", "", true, OutputFormat::kNative, {}});
+    config.destinations.push_back({net::Endpoint::LoopbackV4(41300), "mocap", "humanik", {}, FindOutputFormat("native").value(), {}});
+    config.destinations.push_back({net::Endpoint::LoopbackV4(41301), kEveryStream, "humanik", {}, FindOutputFormat("native").value(), {}});
     config.stream_skeletons["mocap"] = "cmu";
     return config;
   };
@@ -686,8 +698,7 @@ TEST(Engine, AReloadWithAnUnchangedConfigurationRebuildsNothing) {
   h.Ingress({Frame("mocap", 1, pose)});
   EXPECT_EQ(Frames(h).size(), 3u) << "one frame to each destination and the subscriber";
 
-  h.engine.Reconfigure(configured(), h.now);
-  h.Flush();
+  h.Reconfigure(configured());
   EXPECT_TRUE(h.builds.empty()) << "an unchanged configuration rebuilds nothing";
   EXPECT_EQ(h.engine.output_count(), 1u);
   EXPECT_EQ(h.engine.subscriber_count(), 3u);
@@ -706,8 +717,7 @@ TEST(Engine, AReloadWithAnUnchangedConfigurationRebuildsNothing) {
     longer.Add(std::move(j));
   }
   changed.characters["humanik"] = std::make_shared<const Skeleton>(longer.Build().value());
-  h.engine.Reconfigure(std::move(changed), h.now);
-  h.Flush();
+  h.Reconfigure(std::move(changed));
   EXPECT_EQ(h.builds.size(), 1u) << "the one output to the changed character";
   EXPECT_EQ(h.engine.subscriber_count(), 2u);
   h.RunBuilds();
@@ -794,7 +804,7 @@ TEST(Engine, AStreamBelongsToTheHostThatAnnouncedIt) {
   // The source restarts: same host, new port, new session.
   h.IngressFrom({Frame("mocap", 1, pose, Vec3(0), 8)}, At("127.0.0.1:40999"));
   EXPECT_EQ(Frames(h).size(), 3u);
-  EXPECT_EQ(h.engine.Snapshot(h.now).streams[0].restarts, 1u);
+  EXPECT_EQ(h.Snapshot().streams[0].restarts, 1u);
 
   // Silent for its timeout, the stream may go to another host.
   h.now += 1001 * kMs;
@@ -815,7 +825,7 @@ TEST(Engine, ATakeoverHostMayTakeALiveStream) {
   EXPECT_EQ(h.drops(DropReason::kForeignSource), 1u);
   h.IngressFrom({Frame("mocap", 1, pose, Vec3(0), 51)}, At("127.0.0.3:1"));
   EXPECT_EQ(h.drops(DropReason::kForeignSource), 1u) << "the backup machine took it";
-  EXPECT_EQ(h.engine.Snapshot(h.now).streams[0].frames, 2u);
+  EXPECT_EQ(h.Snapshot().streams[0].frames, 2u);
 }
 
 TEST(Engine, AllowlistsDropEveryoneElse) {
@@ -825,7 +835,7 @@ TEST(Engine, AllowlistsDropEveryoneElse) {
   Harness h(std::move(config));
   h.IngressFrom({Announcement("other", Cmu())}, At("127.0.0.2:1"));
   h.Ingress({Announcement("mocap", Cmu())});
-  EXPECT_EQ(h.engine.Snapshot(h.now).streams.size(), 1u);
+  EXPECT_EQ(h.Snapshot().streams.size(), 1u);
   h.Control(Subscribe("mocap", "humanik"), h.client);
   EXPECT_TRUE(h.sent.empty()) << "no answer to an address outside the list";
   EXPECT_EQ(h.drops(DropReason::kNotAllowed), 2u);
@@ -840,24 +850,24 @@ TEST(Engine, StreamsAreBoundedAndForgotten) {
   config.max_streams = 4;
   config.stream_forget_ms = 10'000;
   config.stream_skeletons["configured"] = "cmu";  // configured: counted, never forgotten
-  config.destinations.push_back({At("127.0.0.1:41400"), kEveryStream, "humanik", "", "", true, OutputFormat::kNative, {}});
+  config.destinations.push_back({At("127.0.0.1:41400"), kEveryStream, "humanik", {}, FindOutputFormat("native").value(), {}});
   Harness h(std::move(config));
   h.Control(Subscribe("invented", "humanik"), h.client);
-  EXPECT_EQ(h.engine.Snapshot(h.now).streams.size(), 1u) << "a Subscribe creates no stream";
+  EXPECT_EQ(h.Snapshot().streams.size(), 1u) << "a Subscribe creates no stream";
   ASSERT_EQ(Acks(h).size(), 1u);
   EXPECT_EQ(Acks(h)[0].status, AckStatus::kPending);
   for (int i = 0; i < 10; ++i) h.Ingress({Announcement("stream" + std::to_string(i), Cmu())});
-  EXPECT_EQ(h.engine.Snapshot(h.now).streams.size(), 4u);
+  EXPECT_EQ(h.Snapshot().streams.size(), 4u);
   EXPECT_EQ(h.drops(DropReason::kStreamLimit), 7u);
 
   // The subscription that came first (kept alive by its heartbeats) gets its stream when it is announced.
   for (int i = 0; i < 10; ++i) {
     h.now += 2'000 * kMs;
     h.Control(Subscribe("invented", "", 1, SubscriptionAction::kHeartbeat), h.client);
-    h.engine.Tick(h.now);
+    h.Tick();
   }
   EXPECT_EQ(h.engine.subscriber_count(), 2u) << "it, and the destination on the configured stream";
-  EXPECT_EQ(h.engine.Snapshot(h.now).streams.size(), 1u) << "only the configured stream is left";
+  EXPECT_EQ(h.Snapshot().streams.size(), 1u) << "only the configured stream is left";
   h.Ingress({Announcement("invented", Cmu())});
   h.RunBuilds();
   EXPECT_EQ(Acks(h).back().status, AckStatus::kOk);
@@ -868,9 +878,9 @@ TEST(Engine, StreamsAreBoundedAndForgotten) {
   for (int i = 0; i < 8; ++i) {
     h.now += 2'000 * kMs;
     h.Control(Subscribe("invented", "", 1, SubscriptionAction::kHeartbeat), h.client);
-    h.engine.Tick(h.now);
+    h.Tick();
   }
-  EXPECT_EQ(h.engine.Snapshot(h.now).streams.size(), 2u);
+  EXPECT_EQ(h.Snapshot().streams.size(), 2u);
 }
 
 // Limits count hosts, not ports: one machine opening many sockets is still one machine.
@@ -935,7 +945,7 @@ TEST(Engine, AbsurdValuesNeverLeaveTheServer) {
   SubscriptionRequest huge;
   huge.stream = "mocap";
   huge.character = "humanik";
-  huge.root_scale = 3e38f;
+  huge.retarget.root_scale = 3e38;
   flatbuffers::FlatBufferBuilder b;
   native::BuildSubscription(b, huge);
   h.Control(Bytes(b), net::Endpoint::LoopbackV4(41500));
@@ -1093,7 +1103,7 @@ TEST(Engine, AProvenSubscriberIsServedAndItsHeartbeatsNeedTheToken) {
   for (int i = 0; i < 6; ++i) {
     h.now += 1000 * kMs;
     h.RawControl(heartbeat, h.client);
-    h.engine.Tick(h.now);
+    h.Tick();
   }
   EXPECT_EQ(h.engine.subscriber_count(), 0u) << "expired: forged heartbeats do not count";
   // A forged Unsubscribe does not end a real subscription.
@@ -1143,8 +1153,8 @@ TEST(Engine, OutputJointsAndBuildsPerHostAreBounded) {
     SubscriptionRequest r;
     r.stream = "mocap";
     r.character = "humanik";
-    r.align_rest_pose = align;
-    r.preset = preset;
+    r.retarget.align_rest_pose = align;
+    r.retarget.preset = preset;
     flatbuffers::FlatBufferBuilder b;
     native::BuildSubscription(b, r);
     h.Control(Bytes(b), net::Endpoint::LoopbackV4(port));
@@ -1169,8 +1179,8 @@ TEST(Engine, OutputJointsAndBuildsPerHostAreBounded) {
   SubscriptionRequest r;
   r.stream = "mocap";
   r.character = "humanik";
-  r.align_rest_pose = false;
-  r.preset = "cmu:humanik";
+  r.retarget.align_rest_pose = false;
+  r.retarget.preset = "cmu:humanik";
   flatbuffers::FlatBufferBuilder b;
   native::BuildSubscription(b, r);
   h.Control(Bytes(b), net::Endpoint::Parse("127.0.0.9:44004").value());

@@ -11,8 +11,8 @@ namespace animera::test {
 
 RunningServer::RunningServer(server::ServerConfig config, std::vector<std::string> ingress,
                              std::vector<std::string> subscribers) {
-  config.ingress = std::move(ingress);
-  config.subscribers = std::move(subscribers);
+  EXPECT_TRUE(config.Listen("ingress", ingress).ok());
+  EXPECT_TRUE(config.Listen("subscribers", subscribers).ok());
   config.stats_interval_ms = 50;
   server::ServeOptions options;
   options.handle_signals = false;

@@ -27,8 +27,8 @@ class RunningServer {
                          std::vector<std::string> subscribers = {"127.0.0.1:0"});
   ~RunningServer();
   // The bound addresses, in the order given.
-  net::Endpoint ingress(size_t i = 0) const { return server_->ingress()[i]; }
-  net::Endpoint subscribers(size_t i = 0) const { return server_->subscribers()[i]; }
+  net::Endpoint ingress(size_t i = 0) const { return server_->Bound("ingress").at(i); }
+  net::Endpoint subscribers(size_t i = 0) const { return server_->Bound("subscribers").at(i); }
   server::Server& get() { return *server_; }
 
  private:

@@ -217,11 +217,11 @@ SubscriptionRequest TestSubscription() {
   r.stream = "mocap-1";
   r.request_id = 77;
   r.target = TestSkeleton();
-  r.joint_map = "Hips = hip\nSpine = abdomen\n";
-  r.preset = "cmu:humanik";
-  r.align_rest_pose = false;
-  r.root_scale = 1.5f;
-  r.target_axes = AxisConvention{Axis::kPosY, Axis::kPosZ, Handedness::kLeft, 1.0};
+  r.retarget.joint_map = "Hips = hip\nSpine = abdomen\n";
+  r.retarget.preset = "cmu:humanik";
+  r.retarget.align_rest_pose = false;
+  r.retarget.root_scale = 1.5;
+  r.retarget.target_axes = AxisConvention{Axis::kPosY, Axis::kPosZ, Handedness::kLeft, 1.0};
   r.token = {9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 1, 2, 3, 4, 5, 6};
   return r;
 }
@@ -423,12 +423,12 @@ TEST(WireRoundTrip, SubscriptionWithInlineSkeletonMapPresetAndOptions) {
   EXPECT_EQ(r->character, "");
   ASSERT_TRUE(r->target.has_value());
   ExpectSameSkeleton(*r->target, *want.target);
-  EXPECT_EQ(r->joint_map, want.joint_map);
-  EXPECT_EQ(r->preset, want.preset);
-  EXPECT_EQ(r->align_rest_pose, false);
-  EXPECT_EQ(r->root_scale, 1.5f);
-  ASSERT_TRUE(r->target_axes.has_value());
-  EXPECT_EQ(*r->target_axes, *want.target_axes);
+  EXPECT_EQ(r->retarget.joint_map, want.retarget.joint_map);
+  EXPECT_EQ(r->retarget.preset, want.retarget.preset);
+  EXPECT_EQ(r->retarget.align_rest_pose, false);
+  EXPECT_EQ(r->retarget.root_scale, 1.5);
+  ASSERT_TRUE(r->retarget.target_axes.has_value());
+  EXPECT_EQ(*r->retarget.target_axes, *want.retarget.target_axes);
   EXPECT_EQ(r->token, want.token);
 }
 
@@ -446,11 +446,11 @@ TEST(WireRoundTrip, SubscriptionByRigNameKeepsDefaults) {
   EXPECT_EQ(r->action, SubscriptionAction::kHeartbeat);
   EXPECT_EQ(r->character, "humanik");
   EXPECT_FALSE(r->target.has_value());
-  EXPECT_EQ(r->joint_map, "");
-  EXPECT_EQ(r->preset, "");
-  EXPECT_TRUE(r->align_rest_pose);
-  EXPECT_EQ(r->root_scale, 0.0f);
-  EXPECT_FALSE(r->target_axes.has_value());
+  EXPECT_EQ(r->retarget.joint_map, "");
+  EXPECT_EQ(r->retarget.preset, "");
+  EXPECT_TRUE(r->retarget.align_rest_pose);
+  EXPECT_FALSE(r->retarget.root_scale.has_value()) << "0 on the wire: automatic";
+  EXPECT_FALSE(r->retarget.target_axes.has_value());
   EXPECT_TRUE(r->token.empty());
 }
 
@@ -506,9 +506,9 @@ TEST(WireRoundTrip, SubscriptionWithoutOptionsTableUsesSchemaDefaults) {
   ASSERT_TRUE(r.ok()) << r.message();
   EXPECT_EQ(r->action, SubscriptionAction::kUnsubscribe);
   EXPECT_EQ(r->request_id, 8u);
-  EXPECT_TRUE(r->align_rest_pose);
-  EXPECT_EQ(r->root_scale, 0.0f);
-  EXPECT_FALSE(r->target_axes.has_value());
+  EXPECT_TRUE(r->retarget.align_rest_pose);
+  EXPECT_FALSE(r->retarget.root_scale.has_value()) << "0 on the wire: automatic";
+  EXPECT_FALSE(r->retarget.target_axes.has_value());
 }
 
 TEST(WireRoundTrip, AckWithCoverage) {

@@ -27,8 +27,7 @@ using namespace std::chrono_literals;
 void ExpectNoAllocationPerFrame(std::optional<SharedKey> key) {
   server::ServerConfig config = server::DefaultServerConfig();
   config.key = key;
-  config.ingress = {"127.0.0.1:0"};
-  config.subscribers = {"127.0.0.1:0"};
+  config.listeners = server::ServerConfig::EphemeralListeners();
   config.stats_interval_ms = 3'600'000;  // the stats snapshot (strings) is not part of the frame path
   config.heartbeat_interval_ms = 50;     // so heartbeats do arrive during the window
   server::ServeOptions options;
@@ -45,7 +44,7 @@ void ExpectNoAllocationPerFrame(std::optional<SharedKey> key) {
   const Skeleton cmu = std::move(LoadCharacter(test::BuiltinCharacter("cmu.bvh"), SkeletonOnly()).value().skeleton);
   client::SenderOptions sender_options;
   sender_options.key = key;
-  Result<client::Sender> sender = client::Sender::Open((*s)->ingress()[0], "mocap", sender_options);
+  Result<client::Sender> sender = client::Sender::Open((*s)->Bound("ingress")[0], "mocap", sender_options);
   ASSERT_TRUE(sender.ok());
   ASSERT_TRUE(sender->Announce(cmu).ok());
   std::vector<client::Subscriber> subscribers;
@@ -55,7 +54,7 @@ void ExpectNoAllocationPerFrame(std::optional<SharedKey> key) {
     request.character = rig;
     client::SubscriberOptions subscriber_options;
     subscriber_options.key = key;
-    Result<client::Subscriber> sub = client::Subscriber::Subscribe((*s)->subscribers()[0], request, subscriber_options);
+    Result<client::Subscriber> sub = client::Subscriber::Subscribe((*s)->Bound("subscribers")[0], request, subscriber_options);
     ASSERT_TRUE(sub.ok()) << sub.message();
     subscribers.push_back(std::move(*sub));
   }

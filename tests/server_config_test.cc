@@ -5,6 +5,7 @@
 
 #include "net/address_range.h"
 #include "server/config.h"
+#include "protocols/registry/output_formats.h"
 
 namespace animera::server {
 namespace {
@@ -25,10 +26,10 @@ TEST(ServerConfig, ReadsListenersDestinationsAndSettings) {
                                                       "stream_timeout_ms 250\n",
                                                   "studio.conf");
   ASSERT_TRUE(config.ok()) << config.message();
-  EXPECT_EQ(config->ingress, std::vector<std::string>{"127.0.0.1:47800"});
+  EXPECT_EQ(config->AddressesOf("ingress"), std::vector<std::string>{"127.0.0.1:47800"});
   ASSERT_EQ(config->destinations.size(), 1u);
   EXPECT_TRUE(config->destinations[0].address.is_v6());
-  EXPECT_EQ(config->destinations[0].format, OutputFormat::kVmc);
+  EXPECT_EQ(config->destinations[0].format, FindOutputFormat("vmc").value());
   EXPECT_EQ(config->stream_timeout_ms, 250u);
 }
 
@@ -58,7 +59,7 @@ TEST(ServerConfig, ADestinationTakesADeliveryAtTheEndOfItsLine) {
                                                   "studio.conf");
   ASSERT_TRUE(config.ok()) << config.message();
   ASSERT_EQ(config->destinations.size(), 3u);
-  EXPECT_EQ(config->destinations[0].format, OutputFormat::kVmc);
+  EXPECT_EQ(config->destinations[0].format, FindOutputFormat("vmc").value());
   EXPECT_EQ(config->destinations[0].delivery.mode, timing::DeliveryMode::kClock);
   EXPECT_EQ(config->destinations[0].delivery.rate_hz, 90);
   EXPECT_EQ(config->destinations[0].delivery.delay_frames, 1.5);

@@ -24,6 +24,7 @@
 #include "rig/retarget_builder.h"
 #include "server/server.h"
 #include "test_support.h"
+#include "protocols/registry/output_formats.h"
 
 namespace animera {
 namespace {
@@ -258,7 +259,7 @@ TEST(ServerEndToEnd, StaticDestinationReceivesFramesWithoutSubscribing) {
   Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), {.nonblocking = false});
   ASSERT_TRUE(receiver.ok());
   server::ServerConfig config = server::DefaultServerConfig();
-  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "humanik", "", "", true, OutputFormat::kNative, {}});
+  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "humanik", {}, FindOutputFormat("native").value(), {}});
   RunningServer server(config);
   const Skeleton cmu = Builtin("cmu.bvh");
   Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
@@ -283,7 +284,7 @@ TEST(ServerEndToEnd, DestinationsReachAnyAddressWhateverTheSubscriberSockets) {
   Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV6(0), {.nonblocking = false});
   if (!receiver.ok()) GTEST_SKIP() << "no IPv6 loopback on this machine: " << receiver.message();
   server::ServerConfig config = server::DefaultServerConfig();
-  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "unity", "", "", true, OutputFormat::kVmc, {}});
+  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "unity", {}, FindOutputFormat("vmc").value(), {}});
   RunningServer server(config);  // subscriber sockets: 127.0.0.1 only
   const Skeleton cmu = Builtin("cmu.bvh");
   Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
@@ -306,9 +307,8 @@ TEST(ServerEndToEnd, ARefusedDatagramIsCountedForItsOwnDestination) {
   ASSERT_TRUE(receiver.ok());
   server::ServerConfig config = server::DefaultServerConfig();
   // The refused one first, and in VMC: four datagrams of one frame, all refused, ahead of the good one.
-  config.destinations.push_back({net::Endpoint::Parse("255.255.255.255:9").value(), "mocap", "unity", "", "", true,
-                                 OutputFormat::kVmc, {}});
-  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "humanik", "", "", true, OutputFormat::kNative, {}});
+  config.destinations.push_back({net::Endpoint::Parse("255.255.255.255:9").value(), "mocap", "unity", {}, FindOutputFormat("vmc").value(), {}});
+  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "humanik", {}, FindOutputFormat("native").value(), {}});
   RunningServer server(config);
   const Skeleton cmu = Builtin("cmu.bvh");
   Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");

@@ -286,8 +286,7 @@ struct Running {
 
   explicit Running(ViewerOptions options = {}) {
     server::ServerConfig config = server::DefaultServerConfig();
-    config.ingress = {"127.0.0.1:0"};
-    config.subscribers = {"127.0.0.1:0"};
+    config.listeners = server::ServerConfig::EphemeralListeners();
     config.stats_interval_ms = 200;
     server::ServeOptions serve;
     serve.handle_signals = false;
@@ -300,7 +299,7 @@ struct Running {
     EXPECT_TRUE(v.ok()) << v.message();
     if (v) viewer = std::move(*v);
     source = std::thread([this] {
-      client::Sender sender = std::move(client::Sender::Open(server->ingress()[0], "mocap").value());
+      client::Sender sender = std::move(client::Sender::Open(server->Bound("ingress")[0], "mocap").value());
       for (uint64_t n = 0; !stop; ++n) {
         if (n % 100 == 0) {
           EXPECT_TRUE(sender.Announce(cmu).ok());
@@ -325,7 +324,7 @@ TEST(Viewer, FeedCarriesTheServersPosesStatsAndCoverage) {
   SubscriptionRequest request;
   request.stream = "mocap";
   request.character = "humanik";
-  Result<client::Subscriber> subscriber = client::Subscriber::Subscribe(r.server->subscribers()[0], request);
+  Result<client::Subscriber> subscriber = client::Subscriber::Subscribe(r.server->Bound("subscribers")[0], request);
   ASSERT_TRUE(subscriber.ok()) << subscriber.message();
   client::TargetFrame sent;
   ASSERT_TRUE(subscriber->WaitForFrame(0, 3s, sent));

@@ -26,7 +26,9 @@
 #include "rig/joint_map.h"
 #include "rig/retarget_builder.h"
 #include "server/config.h"
+#include "collecting_transmitter.h"
 #include "test_support.h"
+#include "protocols/registry/output_formats.h"
 
 namespace animera {
 namespace {
@@ -459,22 +461,24 @@ struct Harness {
   std::deque<std::unique_ptr<engine::RetargetBuild>> builds;
   engine::Engine engine;
   std::vector<std::vector<uint8_t>> sent;
-  std::vector<const net::Endpoint*> sent_to;
+  std::vector<net::Endpoint> sent_to;
+  test::CollectingTransmitter shell;
+  engine::Outbox out;
 
   explicit Harness(engine::EngineConfig config)
-      : engine(std::move(config), [this](std::unique_ptr<engine::RetargetBuild> b) { builds.push_back(std::move(b)); }, 1) {}
-  void Flush() {
-    engine.StampSendTime(2);
-    for (const engine::Outbound& o : engine.outgoing()) sent.emplace_back(o.bytes.begin(), o.bytes.end()), sent_to.push_back(o.to);
-    std::vector<char> ok(engine.outgoing().size(), 1);
-    engine.FinishSend(ok);
+      : engine(std::move(config), [this](std::unique_ptr<engine::RetargetBuild> b) { builds.push_back(std::move(b)); }, 1),
+        out(shell, engine::OutboxCapacity(engine.config())) {
+    shell.now = 2;
+    shell.seen = [this](const engine::Outbound& o) {
+      sent.emplace_back(o.bytes.begin(), o.bytes.end());
+      sent_to.push_back(o.to);
+    };
   }
   void Run(IngressDecoder& decoder, std::vector<std::vector<uint8_t>> datagrams, uint16_t port = 40000) {
     const size_t before = sent.size();
     std::vector<Datagram> batch;
     for (auto& d : datagrams) batch.push_back({d, net::Endpoint::LoopbackV4(port), 2, false, 0});
-    engine.OnDatagrams(batch, decoder, 2);
-    Flush();
+    engine.OnDatagrams(batch, decoder, 2, out);
     // Control requests, as a client sends them: a Challenge is answered with the request again.
     std::optional<std::vector<uint8_t>> token;
     for (size_t i = before; i < sent.size(); ++i) {
@@ -488,9 +492,8 @@ struct Harness {
     }
     while (!builds.empty()) {
       builds.front()->Run();
-      engine.CompleteBuild(std::move(builds.front()));
+      engine.CompleteBuild(std::move(builds.front()), out);
       builds.pop_front();
-      Flush();
     }
   }
   std::vector<std::vector<uint8_t>> TakeSent() {
@@ -512,7 +515,7 @@ std::vector<uint8_t> Subscription(const std::string& stream, const std::string& 
   SubscriptionRequest r;
   r.stream = stream;
   r.character = character;
-  r.align_rest_pose = align;
+  r.retarget.align_rest_pose = align;
   flatbuffers::FlatBufferBuilder b;
   native::BuildSubscription(b, r);
   return Bytes(b);
@@ -542,8 +545,8 @@ TEST(Vmc, RoundTripThroughVmcEqualsTheDirectRetarget) {
     to_vmc.address = net::Endpoint::LoopbackV4(39539);
     to_vmc.stream = "mocap";
     to_vmc.character = "unity";
-    to_vmc.align_rest_pose = align;
-    to_vmc.format = OutputFormat::kVmc;
+    to_vmc.retarget.align_rest_pose = align;
+    to_vmc.format = FindOutputFormat("vmc").value();
     performer_config.destinations.push_back(to_vmc);
     Harness performer(std::move(performer_config));
     native::Decoder ingress(native::Port::kIngress);
@@ -551,7 +554,7 @@ TEST(Vmc, RoundTripThroughVmcEqualsTheDirectRetarget) {
 
     Harness marionette(server::DefaultServerConfig());
     vmc::Decoder vmc_in({"performer", nullptr});
-    native::Decoder control(native::Port::kSubscribers);
+    native::Decoder control(native::Port::kSubscribers, &DefaultOutputFormat());
     RetargetOptions options;
     options.align_rest_pose = align;
     double worst_local = 0, worst_direction = 0;
@@ -601,7 +604,7 @@ TEST(Vmc, RoundTripThroughVmcEqualsTheDirectRetarget) {
 TEST(Vmc, MalformedInputIsCountedWhileTheStreamKeepsFlowing) {
   Harness h(server::DefaultServerConfig());
   vmc::Decoder vmc_in({"performer", nullptr});
-  native::Decoder control(native::Port::kSubscribers);
+  native::Decoder control(native::Port::kSubscribers, &DefaultOutputFormat());
   const auto frame = [](float y) { return Bundle({BonePos("Hips", Vec3(0, y, 0)), BonePos("Spine", Vec3(0, 0.1f, 0)), kApply}); };
   h.Run(vmc_in, {frame(1.0f)});
   h.Run(control, {Subscription("performer", "humanik")}, 50001);

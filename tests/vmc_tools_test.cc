@@ -36,6 +36,7 @@
 #include "tools/recording.h"
 #include "tools/replayer.h"
 #include "tools_support.h"
+#include "protocols/registry/output_formats.h"
 
 #ifndef ANIMERA_TEST_SOURCE_DIR
 #error "define ANIMERA_TEST_SOURCE_DIR as the tests directory (it holds vmc/liblo_marionette.py)"
@@ -554,7 +555,7 @@ TEST(VmcTools, RecordDumpAndReplayAServersVmcOutputThroughLiblo) {
   vmc.address = recorder.endpoint();
   vmc.stream = engine::kEveryStream;
   vmc.character = "unity";
-  vmc.format = OutputFormat::kVmc;
+  vmc.format = FindOutputFormat("vmc").value();
   config.destinations.push_back(vmc);
   const std::shared_ptr<const Skeleton> unity = config.characters.at("unity");
   std::optional<test::RunningServer> server(std::in_place, config);

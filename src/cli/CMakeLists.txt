@@ -15,6 +15,7 @@ add_executable(animera
   dump_command.cc
   keygen_command.cc
   view_command.cc
+  server_flags.cc
 )
 target_compile_definitions(animera PRIVATE ANIMERA_VERSION="${PROJECT_VERSION}")
 target_link_libraries(animera PRIVATE animera_server animera_viewer animera_tools animera_bench_kernels animera_bench_network animera_bench_timing)

@@ -7,6 +7,7 @@
 #include "base/latency_histogram.h"
 #include "cli/args.h"
 #include "cli/commands.h"
+#include "cli/server_flags.h"
 #include "client/subscriber.h"
 #include "io/formats.h"
 #include "net/udp_socket.h"
@@ -18,8 +19,8 @@
 namespace animera::cli {
 namespace {
 
-constexpr const char* kHelp =
-    "usage: animera demo [--seconds S] [--capture FILE] [--character NAME] [--vmc-out HOST[:PORT]]\n"
+std::string Help() {
+  return "usage: animera demo [--seconds S] [--capture FILE] [--character NAME] [--FORMAT-out ADDRS...]\n"
     "                    [--viewer [HOST:]PORT | --no-viewer]\n"
     "\n"
     "The whole live path on this machine: a server on loopback, the player streaming a real capture as\n"
@@ -31,22 +32,24 @@ constexpr const char* kHelp =
     "  --seconds S          how long (default 10)\n"
     "  --capture FILE       the source capture (default: CMU 01_01 from Debian's assimp-testmodels)\n"
     "  --character NAME     the subscriber's built-in character: humanik (default), ipi, cmu, unity\n"
-    "  --vmc-out HOST[:PORT]  also send the capture as VMC, retargeted onto the unity character, to a\n"
-    "                       VMC receiver (EVMC4U in Unity, VMC4UE or VMCLiveLink in Unreal; port 39539 by\n"
-    "                       default; docs/vmc.md): an avatar moves with no mocap suit\n"
     "  --viewer [HOST:]PORT where the web viewer listens (default 127.0.0.1:47880, or any free port when\n"
     "                       that is taken)\n"
-    "  --no-viewer          no viewer\n";
+    "  --no-viewer          no viewer\n"
+    "and, to make an avatar move in an engine with no mocap suit (e.g. --vmc-out for EVMC4U in Unity, VMC4UE\n"
+    "or VMCLiveLink in Unreal; docs/vmc.md):\n" + OutputFlagsHelp();
+}
 
 constexpr const char* kDefaultCapture = "/usr/share/assimp/models/BVH/01_01.bvh";
 
 }  // namespace
 
 int RunDemo(const std::vector<std::string>& arguments) {
-  Result<Args> args = ParseArgs(arguments, {{"seconds"}, {"capture"}, {"character"}, {"rig"}, {"vmc-out"}, {"viewer"}, {"no-viewer", false}, {"help", false}});
+  std::vector<OptionSpec> specs = {{"seconds"}, {"capture"}, {"character"}, {"rig"}, {"viewer"}, {"no-viewer", false}, {"help", false}};
+  for (const OptionSpec& spec : OutputFlagSpecs()) specs.push_back(spec);
+  Result<Args> args = ParseArgs(arguments, specs);
   if (!args) return Fail(args.message() + " (see animera demo --help)", kExitUsage);
   if (args->Has("help")) {
-    std::printf("%s", kHelp);
+    std::printf("%s", Help().c_str());
     return kExitOk;
   }
   Result<std::optional<double>> seconds_arg = args->GetNumber("seconds");
@@ -65,18 +68,11 @@ int RunDemo(const std::vector<std::string>& arguments) {
 
   // The server, on ephemeral loopback ports so a running server is never in the way.
   server::ServerConfig config = server::DefaultServerConfig();
-  config.ingress = {"127.0.0.1:0"};
-  config.subscribers = {"127.0.0.1:0"};
-  if (const auto vmc = args->Get("vmc-out")) {
-    Result<net::Endpoint> address = server::ParseVmcAddress(*vmc);
-    if (!address) return Fail("--vmc-out: " + address.message(), kExitUsage);
-    engine::Destination d;
-    d.address = *address;
-    d.stream = "mocap";
-    d.character = "unity";
-    d.format = OutputFormat::kVmc;
-    config.destinations.push_back(std::move(d));
-    std::printf("demo: sending VMC to %s (the unity character; docs/vmc.md)\n", address->ToString().c_str());
+  config.listeners = server::ServerConfig::EphemeralListeners();
+  if (Status s = ApplyOutputFlags(*args, config, "mocap"); !s) return Fail(s.message(), kExitUsage);
+  for (const engine::Destination& d : config.destinations) {
+    std::printf("demo: sending %s to %s (the %s character)\n", std::string(d.format->name).c_str(), d.address.ToString().c_str(),
+                d.character.c_str());
   }
   std::optional<net::Endpoint> viewer_address;
   if (!args->Has("no-viewer")) {
@@ -103,13 +99,13 @@ int RunDemo(const std::vector<std::string>& arguments) {
     (*server)->Stop();
     loop.join();
   };
-  std::printf("demo: server on %s (ingress) and %s (subscribers)\n", (*server)->ingress()[0].ToString().c_str(),
-              (*server)->subscribers()[0].ToString().c_str());
+  std::printf("demo: server on %s (ingress) and %s (subscribers)\n", (*server)->Bound("ingress")[0].ToString().c_str(),
+              (*server)->Bound("subscribers")[0].ToString().c_str());
 
   // The source: the capture played as a live stream, looping.
   std::atomic<bool> stop_player{false};
   tools::PlayOptions play;
-  play.server = (*server)->ingress()[0];
+  play.server = (*server)->Bound("ingress")[0];
   play.stream = "mocap";
   play.loop = true;
   Result<tools::PlayReport> played = MakeError("not run");
@@ -119,7 +115,7 @@ int RunDemo(const std::vector<std::string>& arguments) {
   SubscriptionRequest request;
   request.stream = "mocap";
   request.character = rig;
-  Result<client::Subscriber> subscriber = client::Subscriber::Subscribe((*server)->subscribers()[0], request);
+  Result<client::Subscriber> subscriber = client::Subscriber::Subscribe((*server)->Bound("subscribers")[0], request);
   if (!subscriber) {
     stop_player = true;
     player.join();

@@ -100,17 +100,17 @@ int RunRecord(const std::vector<std::string>& arguments) {
       options.description += " character " + request.character;
     }
     if (const auto preset = args->Get("preset")) {
-      request.preset = *preset;
+      request.retarget.preset = *preset;
       options.description += " preset " + *preset;
     }
     if (const auto map = args->Get("map")) {
       Result<std::string> text = ReadFile(*map);
       if (!text) return Fail(text.message(), kExitFailure);
-      request.joint_map = std::move(*text);
+      request.retarget.joint_map = std::move(*text);
       options.description += " map " + *map;
     }
     if (args->Has("no-align")) {
-      request.align_rest_pose = false;
+      request.retarget.align_rest_pose = false;
       options.description += " no-align";
     }
     if (const auto delivery = args->Get("delivery")) {

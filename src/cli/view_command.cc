@@ -88,8 +88,7 @@ int RunView(const std::vector<std::string>& arguments) {
   Result<net::UdpSocket> sink = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), sink_options);
   if (!sink) return Fail("view: " + sink.message(), kExitFailure);
   server::ServerConfig config = server::DefaultServerConfig();
-  config.ingress = {"127.0.0.1:0"};
-  config.subscribers = {"127.0.0.1:0"};
+  config.listeners = server::ServerConfig::EphemeralListeners();
   for (const std::string& name : SplitCommas(args->Get("targets").value_or("humanik"))) {
     if (config.characters.count(name) == 0) {
       Result<CharacterFile> target = LoadCharacter(name, SkeletonOnly());
@@ -121,14 +120,14 @@ int RunView(const std::vector<std::string>& arguments) {
   std::thread source([&] {
     if (recording) {
       tools::ReplayOptions replay;
-      replay.destination = s->ingress()[0];
+      replay.destination = s->Bound("ingress")[0];
       replay.speed = speed->value_or(1);
       replay.loop = true;
       Result<tools::ReplayReport> r = tools::Replay(path, replay, &stop);
       report = r ? "replayed " + std::to_string(r->sent) + " datagrams in " + std::to_string(r->passes) + " passes" : "replay: " + r.message();
     } else {
       tools::PlayOptions play;
-      play.server = s->ingress()[0];
+      play.server = s->Bound("ingress")[0];
       play.stream = args->Get("stream").value_or("capture");
       play.speed = speed->value_or(1);
       play.loop = true;

@@ -14,6 +14,7 @@
 #include "net/address_range.h"
 #include "net/endpoint.h"
 #include "protocols/egress.h"
+#include "rig/retarget_builder.h"
 #include "rig/skeleton.h"
 #include "timing/delivery.h"
 
@@ -24,11 +25,9 @@ struct Destination {
   net::Endpoint address;
   std::string stream;  // kEveryStream: each stream the server has, as it appears
   std::string character;
-  std::string preset;
-  std::string joint_map;  // map file contents
-  bool align_rest_pose = true;
-  OutputFormat format = OutputFormat::kNative;
-  timing::Delivery delivery;  // when frames go out and which pose each is (default: latest)
+  RetargetOptions retarget;              // the map and the builder's options
+  const OutputFormat* format = nullptr;  // a row of protocols/registry/output_formats.h; required
+  timing::Delivery delivery;             // when frames go out and which pose each is (default: latest)
 
   friend bool operator==(const Destination&, const Destination&) = default;
 };
@@ -75,5 +74,9 @@ struct EngineConfig {
   // answers are kept this much under the largest datagram. Set by the server, not the file.
   size_t datagram_trailer = 0;
 };
+
+// The outbox (engine/outbox.h) a configuration needs so that a batch is sent in few parts: room for every
+// subscription's frame of a few datagrams, and replies.
+inline size_t OutboxCapacity(const EngineConfig& config) { return 8 * (size_t{config.max_subscriptions} + 64); }
 
 }  // namespace animera::engine

@@ -55,7 +55,7 @@ struct ObservedOutput {
   std::string stream;
   std::shared_ptr<const Skeleton> target;
   AxisConvention target_axes;  // the convention its rotations are in (a subscriber may ask for another)
-  OutputFormat format = OutputFormat::kNative;
+  const OutputFormat* format = nullptr;
   Coverage coverage;
   int root_joint = -1;  // the target joint whose local translation the track's root position is; -1: none
   uint32_t subscriptions = 0, destinations = 0;

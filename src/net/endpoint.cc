@@ -47,6 +47,14 @@ Endpoint Endpoint::V6(const in6_addr& address, uint16_t port) {
   return e;
 }
 
+Result<Endpoint> Endpoint::Parse(std::string_view text, uint16_t default_port) {
+  // "[v6]" and "host" lack a port; "[v6]:port" and "host:port" have one.
+  const bool bracketed = !text.empty() && text[0] == '[';
+  const bool has_port = bracketed ? text.find("]:") != std::string_view::npos : text.find(':') != std::string_view::npos;
+  if (has_port) return Parse(text);
+  return Parse(std::string(text) + ":" + std::to_string(default_port));
+}
+
 Endpoint Endpoint::LoopbackV4(uint16_t port) { return V4(INADDR_LOOPBACK, port); }
 Endpoint Endpoint::LoopbackV6(uint16_t port) { return V6(in6addr_loopback, port); }
 Endpoint Endpoint::AnyV4(uint16_t port) { return V4(INADDR_ANY, port); }

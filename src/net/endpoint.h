@@ -30,6 +30,8 @@ class Endpoint {
   // allowed (an ephemeral port when binding). IPv6 addresses need brackets. Errors quote the text and
   // say what is wrong with it.
   static Result<Endpoint> Parse(std::string_view text);
+  // As Parse, and "host" or "[v6]" without a port take `default_port`.
+  static Result<Endpoint> Parse(std::string_view text, uint16_t default_port);
 
   static Endpoint LoopbackV4(uint16_t port);  // 127.0.0.1
   static Endpoint LoopbackV6(uint16_t port);  // ::1

@@ -8,7 +8,8 @@ add_library(animera_protocols STATIC
   sequence.cc
   shared_key.cc
   ingress.cc
-  egress.cc
+  registry/output_formats.cc
+  registry/listeners.cc
   native/messages.cc
   native/decoder.cc
   native/frame_encoder.cc

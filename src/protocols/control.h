@@ -14,7 +14,7 @@
 #include <utility>
 #include <vector>
 
-#include "math/axes.h"
+#include "rig/retarget_builder.h"
 #include "rig/skeleton.h"
 #include "timing/delivery.h"
 
@@ -34,13 +34,9 @@ struct SubscriptionRequest {
   uint64_t request_id = 0;
   std::string character;                      // a character of the server's configuration, or
   std::optional<Skeleton> target;             // the client's own skeleton
-  std::string joint_map;                      // map file text, or
-  std::string preset;                         // family ids; neither: automatic
-  bool align_rest_pose = true;
-  float root_scale = 0.0f;                    // 0: hip height ratio
-  std::optional<AxisConvention> target_axes;
-  std::vector<uint8_t> token;                 // the server's address token (a Challenge's), or empty
+  RetargetOptions retarget;                   // the map and the builder's options (source_axes and isa unused)
   timing::Delivery delivery;                  // when frames go out and which pose each is (default: latest)
+  std::vector<uint8_t> token;                 // the server's address token (a Challenge's), or empty
 };
 
 struct AckInfo {
@@ -81,6 +77,8 @@ struct StatsInfo {
 class ControlEncoder {
  public:
   virtual ~ControlEncoder() = default;
+  // Whether a shared key (protocols/shared_key.h) tags these answers, as it tags the requests.
+  virtual bool keyed() const = 0;
   // Each replaces `out` with one datagram.
   virtual void EncodeAck(const AckInfo& ack, std::vector<uint8_t>& out) const = 0;
   virtual void EncodeStats(const StatsInfo& stats, std::vector<uint8_t>& out) const = 0;

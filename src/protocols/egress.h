@@ -3,7 +3,8 @@
 // The egress seam: an encoder per output format turns the kernel's output for one retarget into the
 // datagrams of one frame. One encoder serves one output, and one output serves every subscription and
 // destination that asked for the same stream, character, map, options and format: its frame is computed
-// and encoded once, and the same bytes go to each address. To add a format, see docs/architecture.md.
+// and encoded once, and the same bytes go to each address. To add a format, see docs/architecture.md:
+// an encoder in its protocol's folder and one row in protocols/registry/output_formats.cc.
 //
 // An encoder owns `slots()` frame slots, used in turn by the engine, so frames waiting to be sent keep
 // their bytes: the kernel writes rotations straight into Rotations(slot) (which may lie inside the
@@ -16,6 +17,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <string_view>
 
 #include "base/result.h"
 #include "kernel/retarget_table.h"
@@ -63,12 +65,18 @@ class EgressEncoder {
   virtual void StampSendTime(size_t, uint64_t) {}
 };
 
-enum class OutputFormat : uint8_t { kNative, kVmc };
-inline constexpr OutputFormat kOutputFormats[] = {OutputFormat::kNative, OutputFormat::kVmc};
-
-std::string_view OutputFormatName(OutputFormat format);  // "native", "vmc"
-Result<OutputFormat> ParseOutputFormat(std::string_view name);
-// The registry of encoders (protocols/egress.cc).
-Result<std::unique_ptr<EgressEncoder>> MakeEncoder(OutputFormat format, const EncoderSetup& setup);
+// One output format: a row of the registry (protocols/registry/output_formats.h). Rows are long-lived
+// (static), so outputs, destinations and subscriptions refer to them by pointer.
+struct OutputFormat {
+  std::string_view name;         // `format NAME` in a destination
+  std::string_view description;  // one line, for help and errors
+  bool keyed = false;            // a shared key (protocols/shared_key.h) tags its datagrams
+  Result<std::unique_ptr<EgressEncoder>> (*make)(const EncoderSetup& setup) = nullptr;
+  // For receivers that take it without subscribing: `serve --FLAG HOST[:PORT]` sends every frame there
+  // (the receivers' usual port when none is given) retargeted onto `character`; empty: no flag.
+  std::string_view flag;
+  uint16_t default_port = 0;
+  std::string_view character;
+};
 
 }  // namespace animera

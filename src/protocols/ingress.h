@@ -19,6 +19,7 @@
 #include "protocols/control.h"
 #include "protocols/datagram.h"
 #include "protocols/drop_reason.h"
+#include "protocols/egress.h"
 #include "rig/skeleton.h"
 
 namespace animera {
@@ -59,6 +60,7 @@ struct ControlRequest {
   uint64_t request_id = 0;
   std::span<const uint8_t> token;           // the address token the client echoes; empty: none
   const ControlEncoder* replies = nullptr;  // how to answer (long-lived)
+  const OutputFormat* frames = nullptr;     // kSubscribe: the format the subscriber's frames go out in
   Result<SubscriptionRequest> (*read)(const void* context, const std::string& where) = nullptr;
   const void* context = nullptr;  // valid during the OnControl call only
 
@@ -89,6 +91,9 @@ class IngressDecoder {
   // Who sends to this socket: sources (frames, announcements) or subscribers (control). The engine
   // applies the matching allowlist.
   virtual bool serves_subscribers() const { return false; }
+  // What the server prints about this socket's senders at exit (lines ending in '\n'), beyond the
+  // engine's own counts: what the protocol tells of its senders that frames do not carry. Off the frame path.
+  virtual std::string Summary() const { return {}; }
 };
 
 // Checks rotations and renormalises, in place, any within kNormTolerance of unit length. Returns

@@ -276,4 +276,19 @@ Result<Retarget> BuildRetarget(const Skeleton& source, const Skeleton& target, c
   return rig;
 }
 
+Result<JointMap> ChooseJointMap(const Skeleton& source, const Skeleton& target, const RetargetOptions& options,
+                                const std::string& where) {
+  if (!options.joint_map.empty() && !options.preset.empty()) return MakeError(where + ": give a joint map or a preset, not both");
+  if (!options.joint_map.empty()) return ParseJointMap(options.joint_map, where, source, target);
+  if (!options.preset.empty()) return PresetJointMap(options.preset, source, target);
+  return AutoJointMap(source, target);
+}
+
+Result<Retarget> BuildRetarget(const Skeleton& source, const Skeleton& target, const RetargetOptions& options,
+                               const std::string& where) {
+  Result<JointMap> map = ChooseJointMap(source, target, options, where);
+  if (!map) return map.error();
+  return BuildRetarget(source, target, *map, options);
+}
+
 }  // namespace animera

@@ -22,7 +22,14 @@ namespace animera {
 // ones only come from degenerate skeletons or typing errors, and would carry root positions out of float.
 inline constexpr double kMaxRootScale = 1000.0;
 
+// How a retarget is built: which joint reads which, and the builder's settings. One value type for every
+// place that asks for a retarget (the command line, a subscription, a configured destination, the
+// engine's outputs): two equal values build the same table.
 struct RetargetOptions {
+  // The joint map: a map file's text (`target = source` lines, rig/joint_map.h), or a preset of naming
+  // families (`cmu:humanik`); neither: automatic. Not both (ChooseJointMap refuses it).
+  std::string joint_map;
+  std::string preset;
   // Swing each mapped target bone onto the source's rest bone direction first, so a difference of rest
   // poses (A-pose vs T-pose, splayed legs) does not leak into the result.
   bool align_rest_pose = true;
@@ -34,6 +41,8 @@ struct RetargetOptions {
   std::optional<AxisConvention> target_axes;
   // Backend the table is laid out for; by default BestIsa().
   std::optional<Isa> isa;
+
+  friend bool operator==(const RetargetOptions&, const RetargetOptions&) = default;
 };
 
 // What a map covers, for people: reported by every build.
@@ -63,7 +72,15 @@ struct Retarget {
   glm::dmat3 conversion{1.0};  // source coordinates -> target coordinates (see ConversionMatrix)
 };
 
+// Builds with `map`; the map fields of `options` are not read.
 Result<Retarget> BuildRetarget(const Skeleton& source, const Skeleton& target, const JointMap& map,
                      const RetargetOptions& options = {});
+
+// The joint map `options` asks for; `where` names the map text in errors (its file, or who sent it).
+Result<JointMap> ChooseJointMap(const Skeleton& source, const Skeleton& target, const RetargetOptions& options,
+                                const std::string& where);
+// ChooseJointMap, then BuildRetarget.
+Result<Retarget> BuildRetarget(const Skeleton& source, const Skeleton& target, const RetargetOptions& options,
+                               const std::string& where);
 
 }  // namespace animera

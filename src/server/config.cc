@@ -1,12 +1,14 @@
 // SPDX-License-Identifier: MIT
 #include "server/config.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <limits>
 #include <map>
 
 #include "base/text_reader.h"
 #include "io/formats.h"
+#include "protocols/registry/output_formats.h"
 
 namespace animera::server {
 namespace {
@@ -19,7 +21,72 @@ Result<uint32_t> ParseMilliseconds(const TextReader& reader, std::string_view to
   return static_cast<uint32_t>(value);
 }
 
+// `listen KIND HOST[:PORT] [stream NAME] [skeleton FILE]`.
+template <class Resolve>
+Result<Listener> ParseListen(const TextReader& reader, const std::vector<std::string_view>& t, const Resolve& resolve) {
+  std::string kinds;
+  for (const ListenerKind& k : ListenerKinds()) kinds += (kinds.empty() ? "" : "|") + std::string(k.name);
+  if (t.size() < 3) return reader.Fail("expected `listen " + kinds + " HOST[:PORT]`");
+  Result<const ListenerKind*> kind = FindListenerKind(t[1]);
+  if (!kind) return reader.Fail("listen: " + kind.message());
+  Listener listener{*kind, std::string(t[2]), {}};
+  const std::string what = "listen " + std::string(t[1]);
+  if (Result<net::Endpoint> e = ParseListenAddress(**kind, listener.address); !e) return reader.Fail(what + ": " + e.message());
+  if (t.size() > 3 && !(*kind)->settings) return reader.Fail(what + ": takes only an address");
+  for (size_t i = 3; i < t.size(); i += 2) {
+    if (i + 1 >= t.size()) return reader.Fail(what + ": " + Quoted(t[i]) + " needs a value");
+    if (t[i] == "stream") {
+      listener.settings.stream = std::string(t[i + 1]);
+    } else if (t[i] == "skeleton") {
+      Result<CharacterFile> skeleton = LoadCharacter(resolve(t[i + 1]), SkeletonOnly());
+      if (!skeleton) return reader.Fail(what + " skeleton: " + skeleton.message());
+      listener.settings.skeleton = std::make_shared<const Skeleton>(std::move(skeleton->skeleton));
+    } else {
+      return reader.Fail(what + ": unknown setting " + Quoted(t[i]) + " (stream, skeleton)");
+    }
+  }
+  return listener;
+}
+
 }  // namespace
+
+std::vector<Listener> ServerConfig::DefaultListeners() {
+  std::vector<Listener> listeners;
+  for (const ListenerKind& kind : ListenerKinds()) {
+    if (!kind.on_by_default) continue;
+    const std::string port = std::to_string(kind.default_port);
+    listeners.push_back({&kind, "127.0.0.1:" + port, {}});
+    listeners.push_back({&kind, "[::1]:" + port, {}});
+  }
+  return listeners;
+}
+
+std::vector<Listener> ServerConfig::EphemeralListeners() {
+  std::vector<Listener> listeners;
+  for (const ListenerKind& kind : ListenerKinds()) {
+    if (kind.on_by_default) listeners.push_back({&kind, "127.0.0.1:0", {}});
+  }
+  return listeners;
+}
+
+Status ServerConfig::Listen(std::string_view kind_name, const std::vector<std::string>& addresses, const ListenerSettings& settings) {
+  Result<const ListenerKind*> kind = FindListenerKind(kind_name);
+  if (!kind) return kind.error();
+  for (const std::string& address : addresses) {
+    if (Result<net::Endpoint> e = ParseListenAddress(**kind, address); !e) return e.error();
+  }
+  std::erase_if(listeners, [&](const Listener& l) { return l.kind == *kind; });
+  for (const std::string& address : addresses) listeners.push_back({*kind, address, settings});
+  return Ok{};
+}
+
+std::vector<std::string> ServerConfig::AddressesOf(std::string_view kind) const {
+  std::vector<std::string> addresses;
+  for (const Listener& l : listeners) {
+    if (l.kind->name == kind) addresses.push_back(l.address);
+  }
+  return addresses;
+}
 
 ServerConfig DefaultServerConfig() {
   // Parsed once per process: every configuration (and every SIGHUP reload) starts from them, and the
@@ -46,7 +113,7 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
     const std::filesystem::path p(std::string{file});
     return (p.is_absolute() || base.empty() ? p : base / p).string();
   };
-  bool listed_ingress = false, listed_subscribers = false, listed_vmc = false;
+  std::vector<const ListenerKind*> listed;
   TextReader reader(text, path);
   while (reader.NextLine()) {
     const std::vector<std::string_view>& t = reader.tokens();
@@ -55,33 +122,15 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
       if (t.size() != count) return reader.Fail("expected `" + std::string(form) + "`");
       return Ok{};
     };
-    if (key == "listen" && t.size() >= 2 && t[1] == "vmc") {
-      if (t.size() < 3) return reader.Fail("expected `listen vmc HOST:PORT [stream NAME] [skeleton FILE]`");
-      VmcListener listener;
-      listener.address = std::string(t[2]);
-      if (Result<net::Endpoint> e = net::Endpoint::Parse(listener.address); !e) return reader.Fail("listen vmc: " + e.message());
-      for (size_t i = 3; i < t.size(); i += 2) {
-        if (i + 1 >= t.size()) return reader.Fail("listen vmc: " + Quoted(t[i]) + " needs a value");
-        if (t[i] == "stream") {
-          listener.stream = std::string(t[i + 1]);
-        } else if (t[i] == "skeleton") {
-          Result<CharacterFile> skeleton = LoadCharacter(resolve(t[i + 1]), SkeletonOnly());
-          if (!skeleton) return reader.Fail("listen vmc skeleton: " + skeleton.message());
-          listener.skeleton = std::make_shared<const Skeleton>(std::move(skeleton->skeleton));
-        } else {
-          return reader.Fail("listen vmc: unknown setting " + Quoted(t[i]) + " (stream, skeleton)");
-        }
+    if (key == "listen") {
+      Result<Listener> listener = ParseListen(reader, t, resolve);
+      if (!listener) return listener.error();
+      // The first line of a kind replaces its defaults.
+      if (std::find(listed.begin(), listed.end(), listener->kind) == listed.end()) {
+        listed.push_back(listener->kind);
+        std::erase_if(config.listeners, [&](const Listener& l) { return l.kind == listener->kind; });
       }
-      if (!listed_vmc) config.vmc.clear(), listed_vmc = true;
-      config.vmc.push_back(std::move(listener));
-    } else if (key == "listen") {
-      if (Status s = expect(3, "listen ingress|subscribers|vmc HOST:PORT"); !s) return s.error();
-      std::vector<std::string>* list = t[1] == "ingress" ? &config.ingress : t[1] == "subscribers" ? &config.subscribers : nullptr;
-      if (list == nullptr) return reader.Fail("listen takes `ingress`, `subscribers` or `vmc`, not " + Quoted(t[1]));
-      bool& listed = t[1] == "ingress" ? listed_ingress : listed_subscribers;
-      if (Result<net::Endpoint> e = net::Endpoint::Parse(t[2]); !e) return reader.Fail("listen " + std::string(t[1]) + ": " + e.message());
-      if (!listed) list->clear(), listed = true;
-      list->emplace_back(t[2]);
+      config.listeners.push_back(std::move(*listener));
     } else if (key == "character" || key == "rig") {
       if (Status s = expect(3, "character NAME FILE"); !s) return s.error();
       Result<CharacterFile> skeleton = LoadCharacter(resolve(t[2]), SkeletonOnly());
@@ -118,12 +167,13 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
       config.validate_addresses = t[1] == "on";
     } else if (key == "destination") {
       engine::Destination d;
+      d.format = &DefaultOutputFormat();
       const std::string address(t.size() > 1 ? t[1] : "");
       std::string character;
       for (size_t i = 2; i < t.size(); ++i) {
         const std::string_view k = t[i];
         if (k == "no-align") {
-          d.align_rest_pose = false;
+          d.retarget.align_rest_pose = false;
           continue;
         }
         if (k == "delivery") {
@@ -139,23 +189,23 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
         const std::string value(t[++i]);
         if (k == "stream") d.stream = value;
         else if (k == "character" || k == "rig") character = value;
-        else if (k == "preset") d.preset = value;
+        else if (k == "preset") d.retarget.preset = value;
         else if (k == "format") {
-          Result<OutputFormat> format = ParseOutputFormat(value);
+          Result<const OutputFormat*> format = FindOutputFormat(value);
           if (!format) return reader.Fail("destination: " + format.message());
           d.format = *format;
         } else if (k == "map") {
           Result<std::string> map = ReadFile(resolve(value));
           if (!map) return reader.Fail("destination map: " + map.message());
-          d.joint_map = std::move(*map);
+          d.retarget.joint_map = std::move(*map);
         } else {
           return reader.Fail("destination: unknown setting " + Quoted(k) + " (stream, character, format, preset, map, no-align, delivery)");
         }
       }
       if (address.empty() || d.stream.empty() || character.empty()) {
         return reader.Fail(
-            "expected `destination HOST:PORT stream NAME|* character NAME [format native|vmc] [preset P | map FILE] [no-align] "
-            "[delivery MODE...]`");
+            "expected `destination HOST:PORT stream NAME|* character NAME [format " + OutputFormatNames() +
+            "] [preset P | map FILE] [no-align] [delivery MODE...]`");
       }
       Result<net::Endpoint> resolved = net::Endpoint::Parse(address);
       if (!resolved) return reader.Fail("destination: " + resolved.message());
@@ -165,7 +215,9 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
       d.address = *resolved;
       if (!config.characters.count(character)) return reader.Fail("destination: no character named " + Quoted(character));
       d.character = character;
-      if (!d.preset.empty() && !d.joint_map.empty()) return reader.Fail("destination: preset and map cannot be used together");
+      if (!d.retarget.preset.empty() && !d.retarget.joint_map.empty()) {
+        return reader.Fail("destination: preset and map cannot be used together");
+      }
       config.destinations.push_back(std::move(d));
     } else {
       struct Setting {
@@ -203,7 +255,7 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
   if (config.subscription_expiry_ms <= config.heartbeat_interval_ms) {
     return MakeError(path + ": subscription_expiry_ms must be longer than heartbeat_interval_ms");
   }
-  if (config.ingress.empty() || config.subscribers.empty()) return MakeError(path + ": nothing to listen on");
+  if (config.listeners.empty()) return MakeError(path + ": nothing to listen on");
   return config;
 }
 
@@ -211,14 +263,6 @@ Result<ServerConfig> LoadServerConfig(const std::string& path) {
   Result<std::string> text = ReadFile(path);
   if (!text) return text.error();
   return ParseServerConfig(*text, path);
-}
-
-Result<net::Endpoint> ParseVmcAddress(std::string_view text) {
-  // "[v6]" and "host" lack a port; "[v6]:port" and "host:port" have one.
-  const bool bracketed = !text.empty() && text[0] == '[';
-  const bool has_port = bracketed ? text.find("]:") != std::string_view::npos : text.find(':') != std::string_view::npos;
-  if (has_port) return net::Endpoint::Parse(text);
-  return net::Endpoint::Parse(std::string(text) + ":" + std::to_string(kDefaultVmcPort));
 }
 
 }  // namespace animera::server

@@ -5,6 +5,7 @@
 //   listen ingress 127.0.0.1:47800          # where sources send (repeat for more addresses)
 //   listen subscribers 127.0.0.1:47801      # where clients subscribe
 //   listen vmc 0.0.0.0:39539 [stream NAME] [skeleton FILE]   # VMC performers send here
+//                                           # (any row of protocols/registry/listeners.h)
 //   character hero chars/hero.skel          # a named character (any character file), relative to this file
 //   stream cmu skeleton cmu                 # a stream's source skeleton when the source does not announce
 //   destination 127.0.0.1:39539 stream cmu character unity [format vmc] [preset P | map FILE] [no-align]
@@ -12,8 +13,9 @@
 //   stream_timeout_ms 1000                  # and the other settings below
 //
 // `rig` is accepted for `character` (its older name). With no file, the embedded defaults apply: both
-// loopback addresses on the default ports, and the built-in characters (humanik, ipi, cmu, unity). A file
-// starts from those defaults; its `listen` lines replace the default addresses of their kind.
+// loopback addresses on the default ports of the listeners that are on by default, and the built-in
+// characters (humanik, ipi, cmu, unity). A file starts from those defaults; its `listen` lines replace
+// the default addresses of their kind.
 #pragma once
 
 #include <memory>
@@ -23,34 +25,41 @@
 
 #include "base/result.h"
 #include "engine/engine_config.h"
+#include "protocols/registry/listeners.h"
 #include "protocols/shared_key.h"
 #include "rig/skeleton.h"
 
 namespace animera::server {
 
-// A socket VMC performers send to. Each sender (address and port) is a stream: named `stream`, or
-// "vmc:ADDRESS:PORT" after the sender when no name is given.
-struct VmcListener {
-  std::string address;  // host:port
-  std::string stream;
-  // The model whose own bone rotations the sender sends; null: VRM's normalised humanoid (identity
-  // rests, offsets from the sender's bone positions).
-  std::shared_ptr<const Skeleton> skeleton;
+// One socket to listen on: a row of the listener registry (protocols/registry/listeners.h), an address,
+// and what its decoder is made with.
+struct Listener {
+  const ListenerKind* kind = nullptr;
+  std::string address;  // HOST[:PORT]; the kind's default port when none is given
+  ListenerSettings settings;
 };
 
 // What the engine is configured with, plus where the server listens and how its loop runs.
 struct ServerConfig : engine::EngineConfig {
   std::string source = "embedded defaults";  // the file it came from, for messages
-  std::vector<std::string> ingress{"127.0.0.1:47800", "[::1]:47800"};
-  std::vector<std::string> subscribers{"127.0.0.1:47801", "[::1]:47801"};
-  std::vector<VmcListener> vmc;
-  // Set: native datagrams in and out carry its tag, and those in without a good one are dropped.
+  // Every socket, in the order given; with none of a kind that is on by default, that kind listens on
+  // loopback (127.0.0.1 and ::1) at its default port.
+  std::vector<Listener> listeners = DefaultListeners();
+  // Set: datagrams of keyed listeners and formats carry its tag, and those in without a good one are dropped.
   std::optional<SharedKey> key = std::nullopt;
   uint32_t receive_batch = 64;        // datagrams per recvmmsg
   uint32_t stats_interval_ms = 1000;  // the live stats line
-};
 
-inline constexpr uint16_t kDefaultVmcPort = 39539;  // a VMC marionette's (receiver's) port
+  // Replaces the listeners of `kind` (a registry row's name) with `addresses`.
+  Status Listen(std::string_view kind, const std::vector<std::string>& addresses, const ListenerSettings& settings = {});
+  // The addresses listed for `kind`.
+  std::vector<std::string> AddressesOf(std::string_view kind) const;
+
+  static std::vector<Listener> DefaultListeners();
+  // The kinds that are on by default, each on 127.0.0.1 at any free port: for servers that commands and
+  // tests embed.
+  static std::vector<Listener> EphemeralListeners();
+};
 
 // The embedded defaults, with the built-in characters.
 ServerConfig DefaultServerConfig();
@@ -58,8 +67,5 @@ ServerConfig DefaultServerConfig();
 // Errors name the file, the line and what is wrong; relative paths are taken from the file's directory.
 Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string& path);
 Result<ServerConfig> LoadServerConfig(const std::string& path);
-
-// `HOST[:PORT]` with kDefaultVmcPort when the port is left out ("[::1]" for IPv6).
-Result<net::Endpoint> ParseVmcAddress(std::string_view text);
 
 }  // namespace animera::server

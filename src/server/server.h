@@ -1,12 +1,13 @@
 // SPDX-License-Identifier: MIT
 //
-// `animera serve`: the engine (engine/engine.h) on a libuv event loop. Each listening socket is a
-// uv_poll_t driving our own batched system calls (recvmmsg until the socket is drained, one sendmmsg per
-// batch), retarget builds go to libuv's thread pool, SIGINT/SIGTERM stop the loop, SIGHUP reloads the
-// configuration (a bad one keeps the old and says why), and a timer drives expiry and the stats line.
-// While all frames arrive on one ingress socket, the loop waits in that socket's receive call rather
-// than in epoll (one system call to wait and receive instead of two), running libuv every millisecond
-// for everything else; see Loop::RunBlocking. --busy-poll spins instead of waiting at all.
+// `animera serve`: the engine (engine/engine.h) on a libuv event loop, the shell around it. Each
+// listening socket (server/sockets.h: one per configured listener, its decoder from the listener
+// registry) is a uv_poll_t driving our own batched system calls (recvmmsg until the socket is drained);
+// what the engine sends leaves through the send path (server/send_path.h); retarget builds and reloads
+// go to libuv's thread pool (server/background.h); clock deliveries wake on a timer of their own
+// (server/delivery_clock.h); SIGINT/SIGTERM stop the loop, SIGHUP reloads the configuration (a bad one
+// keeps the old and says why), and a timer drives expiry and the stats (server/stats_report.h). How the
+// loop waits is server/run_modes.h. The shell knows no protocol: only the registries' rows.
 #pragma once
 
 #include <atomic>
@@ -14,13 +15,16 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <string_view>
+#include <utility>
 #include <vector>
 
 #include "base/result.h"
 #include "engine/pose_board.h"
 #include "net/endpoint.h"
-#include "server/config.h"
 #include "protocols/control.h"
+#include "server/config.h"
+#include "server/stats_report.h"
 
 namespace animera::server {
 
@@ -61,10 +65,11 @@ class Server {
   // Thread-safe.
   void Stop();
 
-  // The bound addresses, with the real ports (useful when the configuration asked for port 0).
-  const std::vector<net::Endpoint>& ingress() const;
-  const std::vector<net::Endpoint>& subscribers() const;
-  const std::vector<net::Endpoint>& vmc() const;  // VMC listeners
+  // The addresses bound for the listeners of `kind` (a registry row's name), in the configuration's
+  // order, with the real ports (useful when the configuration asked for port 0).
+  std::vector<net::Endpoint> Bound(std::string_view kind) const;
+  // Every bound listener: its kind's name and address, in the configuration's order.
+  std::vector<std::pair<std::string, net::Endpoint>> Listening() const;
   // Thread-safe: how often the loop took its fast path (waiting in one ingress socket's receive call
   // instead of epoll while all frames arrived there).
   uint64_t fast_path_entries() const;
@@ -76,15 +81,11 @@ class Server {
   // server); else null.
   const engine::PoseBoard* poses() const;
 
-  struct Loop;  // the libuv state, in server.cc
+  struct Loop;  // the loop's state, in server.cc
 
  private:
   explicit Server(std::unique_ptr<Loop> loop);
   std::unique_ptr<Loop> loop_;
 };
-
-// The summary printed at exit, and the body of the live line, from a stats snapshot.
-std::string FormatSummary(const StatsInfo& stats);
-std::string FormatStatsLine(const StatsInfo& now, const StatsInfo& before, double seconds);
 
 }  // namespace animera::server

@@ -174,7 +174,7 @@ std::string SceneMessage(const engine::ObservedScene& scene) {
   out += ",\"targets\":";
   List(out, scene.outputs, [&](const engine::ObservedOutput& o) {
     out += "{\"id\":" + JsonString(std::to_string(o.id)) + ",\"stream\":" + JsonString(o.stream) +
-           ",\"character\":" + JsonString(o.target->name()) + ",\"format\":" + JsonString(OutputFormatName(o.format)) +
+           ",\"character\":" + JsonString(o.target->name()) + ",\"format\":" + JsonString(o.format->name) +
            ",\"subscriptions\":" + std::to_string(o.subscriptions) + ",\"destinations\":" + std::to_string(o.destinations) + ",";
     SkeletonFields(out, *o.target, o.target_axes);
     const Coverage& c = o.coverage;

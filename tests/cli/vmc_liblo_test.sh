@@ -53,7 +53,7 @@ CONF
 pids+=($!)
 wait_for "$dir/serve2" "kernel"
 subscribers=$(sed -n 's/^  subscribers \(127\.0\.0\.1:[0-9]*\).*/\1/p' "$dir/serve2")
-vmc=$(sed -n 's/^  vmc in 127\.0\.0\.1:\([0-9]*\).*/\1/p' "$dir/serve2")
+vmc=$(sed -n 's/^  vmc 127\.0\.0\.1:\([0-9]*\).*/\1/p' "$dir/serve2")
 "$animera" record --out "$dir/humanik.rec" --subscribe "$subscribers" --stream performer --character humanik > "$dir/record" &
 record=$!
 pids+=($record)

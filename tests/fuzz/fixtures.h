@@ -69,7 +69,7 @@ std::vector<uint8_t> VmcFrame(std::span<const VmcBone> bones, bool root = true, 
 struct PrimedNativeEngine {
   PrimedNativeEngine();
   native::Decoder ingress{native::Port::kIngress};
-  native::Decoder control{native::Port::kSubscribers};
+  native::Decoder control{native::Port::kSubscribers, &DefaultOutputFormat()};
   EngineDriver driver;
 };
 
@@ -81,7 +81,7 @@ struct PrimedVmcEngine {
   PrimedVmcEngine();
   vmc::Decoder humanoid;
   vmc::Decoder model;
-  native::Decoder control{native::Port::kSubscribers};
+  native::Decoder control{native::Port::kSubscribers, &DefaultOutputFormat()};
   EngineDriver driver;
 };
 inline net::Endpoint VmcSenderAddress() { return net::Endpoint::LoopbackV4(kVmcSenderPort); }

@@ -28,6 +28,7 @@
 #include "protocols/osc/osc.h"
 #include "rig/joint_map.h"
 #include "tools/recording.h"
+#include "protocols/registry/output_formats.h"
 
 namespace animera::fuzz {
 namespace {
@@ -244,7 +245,7 @@ std::vector<Bytes> VmcSeeds(Out& out, const BvhFile& capture) {
   destination.address = net::Endpoint::LoopbackV4(39539);
   destination.stream = std::string(kNativeStream);
   destination.character = "unity";
-  destination.format = OutputFormat::kVmc;
+  destination.format = FindOutputFormat("vmc").value();
   config.destinations.push_back(destination);
   EngineDriver performer(config);
   std::vector<Bytes> sent;

@@ -121,6 +121,7 @@ void Decoder::DecodeSubscription(Datagram& d, IngressSink& sink) {
   request.request_id = s->request_id();
   if (s->token() != nullptr) request.token = {s->token()->data(), s->token()->size()};
   request.replies = &replies_;
+  request.frames = frames_;
   request.read = &ReadRequest;
   request.context = &d;
   sink.OnControl(request, d);

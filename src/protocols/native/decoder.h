@@ -19,6 +19,7 @@ enum class Port : uint8_t {
 // Acknowledgements and stats in the native protocol.
 class ControlReplies final : public ControlEncoder {
  public:
+  bool keyed() const override { return true; }
   void EncodeAck(const AckInfo& ack, std::vector<uint8_t>& out) const override;
   void EncodeStats(const StatsInfo& stats, std::vector<uint8_t>& out) const override;
   void EncodeChallenge(uint64_t request_id, std::span<const uint8_t> token, std::vector<uint8_t>& out) const override;
@@ -26,7 +27,8 @@ class ControlReplies final : public ControlEncoder {
 
 class Decoder final : public IngressDecoder {
  public:
-  explicit Decoder(Port port) : port_(port) {}
+  // `frames`: the format subscribers on this port receive (kSubscribers).
+  explicit Decoder(Port port, const OutputFormat* frames = nullptr) : port_(port), frames_(frames) {}
   bool serves_subscribers() const override { return port_ == Port::kSubscribers; }
   void Decode(Datagram& datagram, IngressSink& sink) override;
 
@@ -34,6 +36,7 @@ class Decoder final : public IngressDecoder {
   void DecodeSubscription(Datagram& datagram, IngressSink& sink);
 
   Port port_;
+  const OutputFormat* frames_;
   ControlReplies replies_;
 };
 

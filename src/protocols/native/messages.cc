@@ -218,10 +218,13 @@ void BuildSubscription(flatbuffers::FlatBufferBuilder& builder, const Subscripti
   const auto stream = builder.CreateString(r.stream);
   const auto character = r.character.empty() ? 0 : builder.CreateString(r.character);
   const auto target = r.target ? WriteSkeleton(builder, *r.target) : 0;
-  const auto map = r.joint_map.empty() ? 0 : builder.CreateString(r.joint_map);
-  const auto preset = r.preset.empty() ? 0 : builder.CreateString(r.preset);
-  const auto axes = r.target_axes ? WriteAxes(builder, *r.target_axes) : 0;
-  const auto options = fb::CreateRetargetOptions(builder, r.align_rest_pose, r.root_scale, axes);
+  const RetargetOptions& o = r.retarget;
+  const auto map = o.joint_map.empty() ? 0 : builder.CreateString(o.joint_map);
+  const auto preset = o.preset.empty() ? 0 : builder.CreateString(o.preset);
+  const auto axes = o.target_axes ? WriteAxes(builder, *o.target_axes) : 0;
+  // 0 on the wire: the hip-height ratio.
+  const auto options =
+      fb::CreateRetargetOptions(builder, o.align_rest_pose, static_cast<float>(o.root_scale.value_or(0.0)), axes);
   const auto token = r.token.empty() ? 0 : builder.CreateVector(r.token);
   // Latest, unsmoothed, is what an absent field means: it is left out, and older servers see the same bytes.
   const timing::Delivery& d = r.delivery;
@@ -313,20 +316,21 @@ Result<SubscriptionRequest> ReadSubscription(const fb::Subscription& s, const st
     if (!target) return target.error();
     r.target = std::move(*target);
   }
-  r.joint_map = std::string(View(s.joint_map()));
-  r.preset = std::string(View(s.preset()));
+  r.retarget.joint_map = std::string(View(s.joint_map()));
+  r.retarget.preset = std::string(View(s.preset()));
   if (const fb::RetargetOptions* o = s.options()) {
-    r.align_rest_pose = o->align_rest_pose();
-    r.root_scale = o->root_scale();
+    r.retarget.align_rest_pose = o->align_rest_pose();
+    const float root_scale = o->root_scale();
     // 0 asks for the hip-height ratio; NaN, infinity or a huge factor would reach every root position sent.
-    if (!std::isfinite(r.root_scale) || r.root_scale < 0 || r.root_scale > kMaxRootScale) {
+    if (!std::isfinite(root_scale) || root_scale < 0 || root_scale > kMaxRootScale) {
       return MakeError(where + ": root_scale must be from 0 (automatic) to " + std::to_string(static_cast<int>(kMaxRootScale)) +
-                       ", not " + std::to_string(r.root_scale));
+                       ", not " + std::to_string(root_scale));
     }
+    if (root_scale > 0) r.retarget.root_scale = root_scale;
     if (const std::string problem = AxesProblem(o->target_axes()); !problem.empty()) {
       return MakeError(where + ": target axes: " + problem);
     }
-    if (o->target_axes() != nullptr) r.target_axes = ReadAxes(o->target_axes());
+    if (o->target_axes() != nullptr) r.retarget.target_axes = ReadAxes(o->target_axes());
   }
   if (const fb::Delivery* d = s.delivery()) {
     Result<timing::Delivery> delivery = ReadDelivery(*d);

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "protocols/vmc/humanoid.h"
@@ -89,6 +90,17 @@ Decoder::~Decoder() = default;
 std::vector<Decoder::SenderInfo> Decoder::Senders() const {
   std::vector<SenderInfo> out;
   for (const auto& s : senders_) out.push_back({s->stream, s->address, s->sequence, s->time, s->applies});
+  return out;
+}
+
+std::string Decoder::Summary() const {
+  std::string out;
+  for (const SenderInfo& s : Senders()) {
+    char line[64];
+    std::snprintf(line, sizeof line, ", last /VMC/Ext/T %.3f s", static_cast<double>(s.time));
+    out += "vmc sender " + s.address.ToString() + ": stream " + s.stream + ", " + std::to_string(s.frames) + " frames" + line +
+           (s.applies ? "" : ", never sent Apply") + "\n";
+  }
   return out;
 }
 

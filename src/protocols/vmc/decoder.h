@@ -66,6 +66,8 @@ class Decoder final : public IngressDecoder, private osc::Visitor {
     bool applies = false;  // sends /VMC/Ext/Blend/Apply
   };
   std::vector<SenderInfo> Senders() const;
+  // One line per sender: its stream, frames and last /VMC/Ext/T (VMC carries no capture time).
+  std::string Summary() const override;
 
  private:
   struct Sender;

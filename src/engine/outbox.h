@@ -1,0 +1,109 @@
+// SPDX-License-Identifier: MIT
+//
+// The outbox: what an engine call leaves to send, handed to the shell's Transmitter when it fills and
+// when the call ends, and each frame credited once it has gone. The engine writes into it and never
+// sends; the shell sends and never reaches into the engine.
+//
+// A frame is an encoder slot whose datagrams go to each recipient of an output. The slot keeps its bytes
+// until the frame has gone: BeginFrame counts it in the output's `in_flight`, and Flush counts it out
+// once the transmitter has taken its datagrams. A flush in the middle of a frame (the outbox filled while
+// its datagrams were being listed) keeps that frame's slot counted for the datagrams still to come.
+//
+// Frame path: BeginFrame, PushFrame, EndFrame and Flush allocate nothing once the outbox has its
+// capacity, throw nothing and never block (the transmitter's sends do not wait: a full socket buffer is
+// a datagram not sent, counted). Replies are control traffic and may allocate.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "base/latency_histogram.h"
+#include "net/endpoint.h"
+#include "protocols/egress.h"
+
+namespace animera::engine {
+
+// Outbound::socket of a destination's datagrams: the shell sends them from a socket of its own that can
+// reach any interface, whatever the subscriber sockets are bound to.
+inline constexpr uint8_t kDestinationSocket = 0xFF;
+
+// A datagram to send from the subscriber socket `socket` (or kDestinationSocket). Its bytes live in an
+// encoder's slot or in the outbox (a reply) until the flush that sends it returns.
+struct Outbound {
+  std::span<const uint8_t> bytes;
+  net::Endpoint to;
+  uint8_t socket = 0;
+  bool keyed = false;       // a shared key tags it: a property of its format (OutputFormat::keyed, ControlEncoder::keyed)
+  bool is_frame = false;    // part of a retargeted frame
+  bool ends_frame = false;  // the last datagram of that frame for this address
+  uint64_t receive_ns = 0;  // is_frame: when the source frame arrived (or the clock tick that made it)
+};
+
+// The shell's sending.
+class Transmitter {
+ public:
+  // The send time stamped into frames that carry one, read just before Transmit.
+  virtual uint64_t Now() = 0;
+  // Sends every datagram and sets sent[i] when the socket took datagrams[i]. Must not call the engine.
+  virtual void Transmit(std::span<const Outbound> datagrams, std::span<char> sent) = 0;
+
+ protected:
+  ~Transmitter() = default;
+};
+
+// What left, counted as it left.
+struct SendCounts {
+  uint64_t frames_out = 0;     // frames sent whole, one per address
+  uint64_t frames_failed = 0;  // frames the socket did not take whole (DropReason::kSendFailed)
+  LatencyHistogram server;     // receive -> send, per frame sent whole
+};
+
+class Outbox {
+ public:
+  // `capacity`: datagrams listed before the outbox sends what it holds.
+  Outbox(Transmitter& transmitter, size_t capacity);
+  Outbox(const Outbox&) = delete;
+  Outbox& operator=(const Outbox&) = delete;
+
+  // Grows the capacity (control path); never shrinks it.
+  void Reserve(size_t capacity);
+
+  // A frame in `slot` of `encoder`: its datagrams are listed with PushFrame until EndFrame.
+  // `in_flight` (the output's count of slots waiting to be sent) is incremented now and decremented
+  // once the frame has gone; it must outlive the frame's flush.
+  void BeginFrame(EgressEncoder& encoder, size_t slot, size_t& in_flight);
+  // The frame's datagrams once more, to `to`. Sends what the outbox holds first when it is full.
+  void PushFrame(std::span<const std::span<const uint8_t>> datagrams, const net::Endpoint& to, uint8_t socket, bool keyed,
+                 uint64_t receive_ns);
+  void EndFrame();
+
+  // An answer to a control request; the outbox keeps its bytes until they are sent.
+  void Reply(std::vector<uint8_t> bytes, const net::Endpoint& to, uint8_t socket, bool keyed);
+
+  // Sends everything listed: the frames' send time is stamped, the transmitter sends, each frame sent
+  // whole to an address is counted and timed, the rest counted as failures. A no-op when empty.
+  void Flush();
+
+  bool empty() const { return datagrams_.empty(); }
+  const SendCounts& counts() const { return counts_; }
+
+ private:
+  struct Frame {
+    EgressEncoder* encoder;
+    size_t slot;
+    size_t* in_flight;
+  };
+  Transmitter& transmitter_;
+  std::vector<Outbound> datagrams_;
+  std::vector<char> sent_;
+  std::vector<Frame> frames_;  // slots with datagrams in datagrams_
+  bool frame_open_ = false;    // the last of frames_ is still being listed
+  bool frame_whole_ = true;    // every datagram so far of the frame being credited was sent
+  std::vector<std::unique_ptr<std::vector<uint8_t>>> replies_;  // each reply's bytes, at a fixed address
+  SendCounts counts_;
+};
+
+}  // namespace animera::engine
