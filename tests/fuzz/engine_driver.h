@@ -6,7 +6,7 @@
 //     as a slot of the shell's receive slab is (decoders renormalise rotations in place);
 //   - a retarget build the engine queues runs on the calling thread, after the call that queued it has
 //     returned, and is then handed back to CompleteBuild, as the shell's build thread does;
-//   - after every call what the engine left in outgoing() is stamped, checked and "sent" (FinishSend).
+//   - what the engine sends through its outbox is checked here, as the shell's transmitter would send it.
 // The check is an oracle of its own: the engine must only ever send whole, well-formed datagrams (a
 // verified native message or valid OSC) to a real address, whatever it was fed. A datagram that is not
 // aborts the run, so the fuzzer reports it as a crash.
@@ -24,7 +24,7 @@
 
 namespace animera::fuzz {
 
-class EngineDriver {
+class EngineDriver final : engine::Transmitter {
  public:
   explicit EngineDriver(engine::EngineConfig config);
 
@@ -44,12 +44,14 @@ class EngineDriver {
 
  private:
   void RunBuilds();
-  void Send();
+  // engine::Transmitter
+  uint64_t Now() override { return now_ns_; }
+  void Transmit(std::span<const engine::Outbound> datagrams, std::span<char> sent) override;
 
   std::vector<std::unique_ptr<engine::RetargetBuild>> queued_;
   uint64_t now_ns_;
   engine::Engine engine_;
-  std::vector<char> sent_;
+  engine::Outbox out_;
   std::function<void(std::span<const uint8_t>)> on_send_;
   uint64_t datagrams_sent_ = 0, builds_run_ = 0;
   volatile uint8_t checksum_ = 0;  // of every byte sent, so that reading them is not optimised away
