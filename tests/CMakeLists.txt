@@ -111,7 +111,8 @@ target_link_libraries(server_config_test PRIVATE animera_server)
 animera_test(engine_test)
 target_link_libraries(engine_test PRIVATE animera_server)
 
-# The pose board's seqlock under a concurrent reader.
+# The sequence lock, and the pose board's tracks on it, under concurrent readers.
+animera_test(seqlock_test)
 animera_test(pose_board_test)
 target_link_libraries(pose_board_test PRIVATE animera_engine)
 

@@ -11,13 +11,13 @@
 #include <bit>
 #include <climits>
 #include <condition_variable>
-#include <cstring>
 #include <mutex>
 #include <optional>
 #include <string_view>
 #include <thread>
 #include <utility>
 
+#include "base/seqlock.h"
 #include "client/session.h"
 #include "protocols/sequence.h"
 
@@ -42,16 +42,8 @@ void CpuRelax() {
 #endif
 }
 
-// The newest frame, published by one writer under a sequence lock. Every shared word is a std::atomic,
-// so readers racing the writer are well defined (and clean under ThreadSanitizer); a reader whose copy
-// overlapped a write sees the version change and copies again. Storage is sized once for
-// kMaxJoints rotations.
-//
-// Ordering: the writer makes the version odd, stores each word with release (so the odd version is
-// visible before any new word), then stores the next even version. A reader loads the version, the
-// words with acquire (so the version check after them cannot move earlier), and the version again: if
-// it saw any word of a newer write, it also sees that write's odd version and retries. The version
-// store and the first version load are seq_cst for WaitForFrame's waiter handshake.
+// The newest frame, published by one writer under a sequence lock (base/seqlock.h): a reader whose
+// copy overlapped a write copies again. Storage is sized once for kMaxJoints rotations.
 class FrameStore {
  public:
   struct Header {
@@ -66,12 +58,10 @@ class FrameStore {
     uint64_t kept_index = 0;  // the how-manyth frame kept, from 0
   };
 
-  FrameStore() : words_(std::make_unique<std::atomic<uint64_t>[]>(kHeaderWords + 2 * kMaxJoints)) {}
+  FrameStore() : lock_(kHeaderWords + Seqlock::WordsFor(kMaxJoints * sizeof(Quat))) {}
 
   // `rotations`: count * 16 bytes (x, y, z, w floats), any alignment.
   void Write(const Header& h, const uint8_t* rotations) {
-    const uint64_t v = version_.load(std::memory_order_relaxed);
-    version_.store(v + 1, std::memory_order_relaxed);
     const uint64_t packed[kHeaderWords] = {
         h.sequence,
         h.capture_time_ns,
@@ -86,36 +76,29 @@ class FrameStore {
         h.pose_time_ns,
         h.kept_index,
     };
-    for (size_t i = 0; i < kHeaderWords; ++i) words_[i].store(packed[i], std::memory_order_release);
-    for (size_t i = 0; i < 2 * size_t{h.count}; ++i) {
-      uint64_t word;
-      std::memcpy(&word, rotations + 8 * i, sizeof word);
-      words_[kHeaderWords + i].store(word, std::memory_order_release);
-    }
-    version_.store(v + 2, std::memory_order_seq_cst);
+    lock_.BeginWrite();
+    lock_.Store(0, std::as_bytes(std::span(packed)));
+    lock_.Store(kHeaderWords, {reinterpret_cast<const std::byte*>(rotations), size_t{h.count} * sizeof(Quat)});
+    lock_.EndWrite();
   }
 
   // False before the first Write. `rotations` is resized to the frame's count.
   bool Read(Header& h, std::vector<Quat>& rotations) const {
     for (;;) {
-      const uint64_t v = version_.load(std::memory_order_seq_cst);
-      if (v == 0) return false;
-      if (v & 1) {
+      uint64_t v = 0;
+      if (!lock_.BeginRead(v)) {
         CpuRelax();
         continue;
       }
+      if (v == 0) return false;
       uint64_t packed[kHeaderWords];
-      for (size_t i = 0; i < kHeaderWords; ++i) packed[i] = words_[i].load(std::memory_order_acquire);
+      lock_.Load(0, std::as_writable_bytes(std::span(packed)));
       // Checked before resizing, so a torn count never sizes the vector.
-      if (version_.load(std::memory_order_relaxed) != v) continue;
+      if (!lock_.EndRead(v)) continue;
       const uint32_t count = static_cast<uint32_t>(packed[8] >> 32);
       rotations.resize(count);
-      auto* out = reinterpret_cast<unsigned char*>(rotations.data());
-      for (size_t i = 0; i < 2 * size_t{count}; ++i) {
-        const uint64_t word = words_[kHeaderWords + i].load(std::memory_order_acquire);
-        std::memcpy(out + 8 * i, &word, sizeof word);
-      }
-      if (version_.load(std::memory_order_relaxed) != v) continue;
+      lock_.Load(kHeaderWords, std::as_writable_bytes(std::span(rotations)));
+      if (!lock_.EndRead(v)) continue;
       h.sequence = packed[0];
       h.capture_time_ns = packed[1];
       h.source_send_time_ns = packed[2];
@@ -138,8 +121,7 @@ class FrameStore {
   static uint32_t Bits(float f) { return std::bit_cast<uint32_t>(f); }
   static float Float(uint64_t low) { return std::bit_cast<float>(static_cast<uint32_t>(low)); }
 
-  alignas(64) std::atomic<uint64_t> version_{0};
-  std::unique_ptr<std::atomic<uint64_t>[]> words_;
+  Seqlock lock_;
 };
 
 }  // namespace
@@ -288,8 +270,10 @@ struct Subscriber::Core {
     have_frame = true;
     generation = retarget_generation;
     frames.fetch_add(1, std::memory_order_relaxed);
-    // Only a waiting WaitForFrame costs the writer a lock; the seq_cst pair (this load, the waiter's
-    // increment) makes sure one of the two sees the other.
+    // Only a waiting WaitForFrame costs the writer a lock. The seq_cst fences here and in WaitForFrame
+    // (after its increment, before its first Latest) make sure that of the frame just stored and the
+    // waiter's increment, at least one side sees the other's.
+    std::atomic_thread_fence(std::memory_order_seq_cst);
     if (waiters.load(std::memory_order_seq_cst) > 0) {
       { std::lock_guard lock(wait_mutex); }
       wait_cv.notify_all();
@@ -476,6 +460,7 @@ bool Subscriber::WaitForFrame(uint64_t after_sequence, std::chrono::nanoseconds 
   Core& c = *core_;
   const Clock::time_point deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(timeout);
   c.waiters.fetch_add(1, std::memory_order_seq_cst);
+  std::atomic_thread_fence(std::memory_order_seq_cst);  // HandleFrame says why
   bool got = false;
   {
     std::unique_lock lock(c.wait_mutex);

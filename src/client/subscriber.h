@@ -7,9 +7,9 @@
 // restarted) or that went silent subscribed again.
 //
 // Threads: Latest() may be called from any number of threads at once and takes no lock: the receive
-// thread publishes each kept frame into preallocated storage under a sequence lock (std::atomic only),
-// and a reader copies it out, retrying in the rare case the writer was mid-frame. The receive thread
-// allocates nothing per frame. The other members may be called from any thread.
+// thread publishes each kept frame into preallocated storage under a sequence lock (base/seqlock.h:
+// std::atomic only), and a reader copies it out, retrying in the rare case the writer was mid-frame.
+// The receive thread allocates nothing per frame. The other members may be called from any thread.
 #pragma once
 
 #include <chrono>

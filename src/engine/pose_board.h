@@ -8,7 +8,6 @@
 // under a mutex the frame path never takes.
 #pragma once
 
-#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -16,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "base/seqlock.h"
 #include "math/axes.h"
 #include "math/quat.h"
 #include "protocols/egress.h"
@@ -24,7 +24,7 @@
 
 namespace animera::engine {
 
-// One pose, written by one thread and read by any number.
+// One pose, written by one thread and read by any number (base/seqlock.h).
 class PoseTrack {
  public:
   explicit PoseTrack(size_t joints);
@@ -39,9 +39,7 @@ class PoseTrack {
 
  private:
   size_t joints_;
-  size_t words_count_;
-  std::atomic<uint64_t> sequence_{0};  // odd while a write is under way; writes = sequence / 2
-  std::unique_ptr<std::atomic<uint32_t>[]> words_;  // the rotations, then the root position, as float bits
+  Seqlock lock_;  // the rotations, then the root position
 };
 
 struct ObservedStream {
