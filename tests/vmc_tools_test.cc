@@ -193,7 +193,7 @@ TEST(VmcDump, ListsOscMessagesBundlesAndTheirArguments) {
       RecordLine(1, records[1].size(), "OSC bundle (time tag immediately): 6 messages; VMC: root, OK 1, T 1.5, Apply"),
       indent + "  /VMC/Ext/Root/Pos ,sfffffff \"root\" 0 0 0 0 0 0 1",
       indent + "  OSC bundle (time tag 2025-05-01 10:00:00.500000 UTC): 2 messages",
-      indent + "    /a ,s \"say \\\"hi\\\"\\\\\\x0a\"",
+      indent + "    /a ,s \"say \\\"hi\\\"\\\\\\n\"",
       indent + "    /b ,ihdTFNI[ic]Sbtrm -7 1099511627781 0.1 true false nil infinitum [ 3 'A' ] \"sym\" blob[3]:010203 "
                "0x0000000300000000 0x11223344 0x01903c7f",
       indent + "  /VMC/Ext/OK ,i 1",

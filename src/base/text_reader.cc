@@ -104,16 +104,80 @@ bool ParseNumber(std::string_view token, T& value) {
   return true;
 }
 
+// The length of the valid UTF-8 sequence `text` begins with, or 0 when it begins with none (or with
+// ASCII).
+size_t Utf8SequenceLength(std::string_view text) {
+  const auto byte = [&](size_t i) { return static_cast<unsigned char>(text[i]); };
+  const unsigned char lead = byte(0);
+  size_t length = 0;
+  unsigned char low = 0x80, high = 0xBF;  // the second byte's range: narrower after E0, ED, F0, F4
+  if (lead >= 0xC2 && lead <= 0xDF) {
+    length = 2;
+  } else if (lead >= 0xE0 && lead <= 0xEF) {
+    length = 3;
+    if (lead == 0xE0) low = 0xA0;   // overlong
+    if (lead == 0xED) high = 0x9F;  // surrogates
+  } else if (lead >= 0xF0 && lead <= 0xF4) {
+    length = 4;
+    if (lead == 0xF0) low = 0x90;   // overlong
+    if (lead == 0xF4) high = 0x8F;  // past U+10FFFF
+  } else {
+    return 0;
+  }
+  if (text.size() < length || byte(1) < low || byte(1) > high) return 0;
+  for (size_t i = 2; i < length; ++i) {
+    if (byte(i) < 0x80 || byte(i) > 0xBF) return 0;
+  }
+  return length;
+}
+
+void AppendEscaped(std::string& out, std::string_view text, char quote) {
+  for (size_t i = 0; i < text.size();) {
+    const char c = text[i];
+    const auto u = static_cast<unsigned char>(c);
+    if (u >= 0x80) {
+      const size_t length = Utf8SequenceLength(text.substr(i));
+      if (length > 0) {
+        out.append(text.substr(i, length));
+        i += length;
+        continue;
+      }
+    }
+    ++i;
+    if (c == quote || c == '\\') {
+      out.push_back('\\');
+      out.push_back(c);
+    } else if (c == '\n' || c == '\r' || c == '\t') {
+      out.push_back('\\');
+      out.push_back(c == '\n' ? 'n' : c == '\r' ? 'r' : 't');
+    } else if (u < 0x20 || u >= 0x7f) {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "\\x%02x", u);
+      out.append(hex);
+    } else {
+      out.push_back(c);
+    }
+  }
+}
+
 }  // namespace
 
 // Appends rather than "'" + text + "'", which trips GCC 12's false -Wrestrict warning.
-std::string Quoted(std::string_view text) {
-  constexpr size_t kMost = 100;
-  const size_t first = text.find_first_not_of(" \t\r");
-  text = first == std::string_view::npos ? std::string_view() : text.substr(first);
-  text = text.substr(0, text.find_last_not_of(" \t\r") + 1);
-  std::string quoted;
-  quoted.append(1, '\'').append(text.substr(0, kMost)).append(text.size() > kMost ? "...'" : "'");
+std::string Quoted(std::string_view text, const QuoteStyle& style) {
+  if (style.trim) {
+    const size_t first = text.find_first_not_of(" \t\r");
+    text = first == std::string_view::npos ? std::string_view() : text.substr(first);
+    text = text.substr(0, text.find_last_not_of(" \t\r") + 1);
+  }
+  const std::string_view shown = text.substr(0, style.most);
+  std::string quoted(1, style.quote);
+  if (style.escape) {
+    AppendEscaped(quoted, shown, style.quote);
+  } else {
+    quoted.append(shown);
+  }
+  if (text.size() > shown.size()) quoted.append("...");
+  quoted.push_back(style.quote);
   return quoted;
 }
 

@@ -44,9 +44,20 @@ class TextReader {
   std::vector<std::string_view> tokens_;
 };
 
-// Text quoted for a message: trimmed (a CRLF line keeps its '\r') and cut to 100 characters, so a line
-// of random bytes cannot make a megabyte message.
-std::string Quoted(std::string_view text);
+// How Quoted shows text. The default suits a line of a text file in a message.
+struct QuoteStyle {
+  char quote = '\'';
+  size_t most = 100;  // bytes of the text shown; longer text ends in "..." inside the quotes
+  bool trim = true;   // leading and trailing spaces, tabs and '\r' dropped
+  // For bytes that may be anything (a file's first bytes, a string off the wire): the quote and '\'
+  // after a '\'; newline, carriage return and tab as \n, \r, \t; other control characters, and
+  // bytes that are not part of valid UTF-8, as \xNN. Valid UTF-8 is shown as it is.
+  bool escape = false;
+};
+
+// Text quoted for a message, cut to `style.most` bytes, so a line of random bytes cannot make a
+// megabyte message.
+std::string Quoted(std::string_view text, const QuoteStyle& style = {});
 
 // Parses a whole token as a finite number; false for anything else (including "1.5x", "nan", "inf").
 bool ParseFloat(std::string_view token, float& value);

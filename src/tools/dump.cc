@@ -11,6 +11,7 @@
 #include <map>
 #include <optional>
 
+#include "base/text_reader.h"
 #include "tools/recording.h"
 #include "protocols/native/messages.h"
 #include "protocols/osc/osc.h"
@@ -86,21 +87,10 @@ std::string Shortest(T value) {
   return error == std::errc() ? std::string(text, end) : "?";
 }
 
-std::string Quoted(std::string_view s, char quote = '"') {
-  std::string out(1, quote);
-  for (const char c : s) {
-    const auto u = static_cast<unsigned char>(c);
-    if (c == quote || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (u < 0x20 || u == 0x7f) {
-      out += Printf("\\x%02x", u);
-    } else {
-      out += c;  // UTF-8 as it is: VRM bone names need not be ASCII
-    }
-  }
-  return out + quote;
-}
+// Strings in the listing: whole, in double quotes, escaped (UTF-8 as it is: VRM bone names need not be
+// ASCII); a char argument in single quotes.
+constexpr QuoteStyle kListedString{.quote = '"', .most = std::string_view::npos, .trim = false, .escape = true};
+constexpr QuoteStyle kListedChar{.quote = '\'', .most = std::string_view::npos, .trim = false, .escape = true};
 
 // 1 is "immediately"; a time after 1970 is shown in UTC to the microsecond; anything else as its bits.
 std::string TimeTagText(osc::TimeTag t) {
@@ -131,13 +121,13 @@ std::string MessageText(const osc::Message& m, osc::Arguments a) {
     switch (a.next_tag()) {
       case 'i': { int32_t v = 0; a.NextInt(v); out += std::to_string(v); break; }
       case 'f': { float v = 0; a.NextFloat(v); out += Shortest(v); break; }
-      case 's': { std::string_view v; a.NextString(v); out += Quoted(v); break; }
-      case 'S': { std::string_view v; a.NextSymbol(v); out += Quoted(v); break; }
+      case 's': { std::string_view v; a.NextString(v); out += Quoted(v, kListedString); break; }
+      case 'S': { std::string_view v; a.NextSymbol(v); out += Quoted(v, kListedString); break; }
       case 'b': { std::span<const uint8_t> v; a.NextBlob(v); out += BlobText(v); break; }
       case 'h': { int64_t v = 0; a.NextInt64(v); out += std::to_string(v); break; }
       case 't': { osc::TimeTag v = 0; a.NextTimeTag(v); out += Hex(v); break; }
       case 'd': { double v = 0; a.NextDouble(v); out += Shortest(v); break; }
-      case 'c': { char v = 0; a.NextChar(v); out += Quoted(std::string_view(&v, 1), '\''); break; }
+      case 'c': { char v = 0; a.NextChar(v); out += Quoted(std::string_view(&v, 1), kListedChar); break; }
       case 'r': { uint32_t v = 0; a.NextRgba(v); out += Printf("0x%08" PRIx32, v); break; }
       case 'm': { uint32_t v = 0; a.NextMidi(v); out += Printf("0x%08" PRIx32, v); break; }
       case 'T': case 'F': { bool v = false; a.NextBool(v); out += v ? "true" : "false"; break; }
@@ -432,12 +422,7 @@ class Dumper {
     std::string what = "not a message: " + std::string(DropReasonDescription(inspection.drop));
     if (inspection.kind != MessageKind::kUnknown) what += Printf(" (identifier of a %s)", KindName(inspection.kind));
     if (inspection.drop == DropReason::kUnknownIdentifier) {
-      std::string id;
-      for (size_t i = 4; i < 8; ++i) {
-        const uint8_t c = payload[i];
-        id += c >= 0x20 && c < 0x7f ? std::string(1, static_cast<char>(c)) : Printf("\\x%02x", c);
-      }
-      what += " (identifier \"" + id + "\")";
+      what += " (identifier " + Quoted(std::string_view(reinterpret_cast<const char*>(payload.data()) + 4, 4), kListedString) + ")";
     }
     return what;
   }

@@ -13,6 +13,7 @@
 #include <optional>
 #include <utility>
 
+#include "base/text_reader.h"
 #include "net/udp_socket.h"
 
 namespace animera::tools {
@@ -73,32 +74,8 @@ std::pair<size_t, int> WriteAll(int fd, const uint8_t* bytes, size_t size) {
   return {done, 0};
 }
 
-// The start of a file, for "not a recording" messages: printable ASCII as it is, the rest escaped.
-std::string QuoteBytes(const uint8_t* p, size_t n) {
-  constexpr size_t kShown = 16;
-  std::string out = "\"";
-  for (size_t i = 0; i < n && i < kShown; ++i) {
-    const uint8_t c = p[i];
-    if (c == '\n') {
-      out += "\\n";
-    } else if (c == '\r') {
-      out += "\\r";
-    } else if (c == '\t') {
-      out += "\\t";
-    } else if (c == '"' || c == '\\') {
-      out += '\\';
-      out += static_cast<char>(c);
-    } else if (c >= 0x20 && c < 0x7f) {
-      out += static_cast<char>(c);
-    } else {
-      char hex[8];
-      std::snprintf(hex, sizeof hex, "\\x%02x", c);
-      out += hex;
-    }
-  }
-  out += n > kShown ? "...\"" : "\"";
-  return out;
-}
+// The start of a file, for "not a recording" messages.
+constexpr QuoteStyle kFileStart{.quote = '"', .most = 16, .trim = false, .escape = true};
 
 std::string HexBytes(const uint8_t* p, size_t n) {
   std::string out;
@@ -402,7 +379,8 @@ Result<RecordingReader> RecordingReader::Open(const std::string& path) {
   const uint8_t* h = s->At();
   if (available == 0) return MakeError(path + ": not an AnimeraMera recording (the file is empty)");
   if (std::memcmp(h, kRecordingMagic, std::min<size_t>(available, 8)) != 0) {
-    return MakeError(path + ": not an AnimeraMera recording (starts with " + QuoteBytes(h, available) + ")");
+    const std::string_view start(reinterpret_cast<const char*>(h), available);
+    return MakeError(path + ": not an AnimeraMera recording (starts with " + Quoted(start, kFileStart) + ")");
   }
   const auto cut_short = [&](size_t needed) {
     return MakeError(path + ": the recording header is cut short (" + std::to_string(s->Available()) + " of " +
