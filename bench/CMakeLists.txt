@@ -16,7 +16,7 @@ endif()
 
 # The network benchmarks: the server against a raw relay doing no work, in the same run.
 add_library(animera_bench_network STATIC latency_bench.cc throughput_bench.cc flood_bench.cc server_process.cc raw_relay.cc
-    svg_plot.cc)
+    subscriptions.cc svg_plot.cc)
 target_link_libraries(animera_bench_network PUBLIC animera_bench_kernels animera_server animera_viewer animera_client)
 
 if(ANIMERA_BENCHMARKS)

@@ -12,14 +12,13 @@
 #include <optional>
 #include <thread>
 
-#include <flatbuffers/flatbuffers.h>
-
 #include "client/sender.h"
 #include "client/subscriber.h"
 #include "io/formats.h"
 #include "net/udp_socket.h"
 #include "protocols/native/messages.h"
 #include "server_process.h"
+#include "subscriptions.h"
 #include "synthetic_rig.h"
 #include "throughput_bench.h"
 
@@ -123,10 +122,11 @@ class LiveProbe {
   std::thread source_, receiver_;
 };
 
-// The flooder: one socket per Subscribe, each bound to its own 127.1.x.y address.
+// The flooder: one socket per Subscribe, each bound to its own 127.1.x.y address, and each Subscribe a
+// client::SubscriptionSession sent once (Subscriptions, subscriptions.h).
 class Flooder {
  public:
-  Status Open(const FloodBenchOptions& o) {
+  Status Open(const FloodBenchOptions& o, const net::Endpoint& server) {
     // One descriptor per socket: raise the soft limit as far as the hard one allows.
     rlimit limit{};
     if (getrlimit(RLIMIT_NOFILE, &limit) == 0 && limit.rlim_cur < limit.rlim_max) {
@@ -134,68 +134,61 @@ class Flooder {
       setrlimit(RLIMIT_NOFILE, &limit);
     }
     const SyntheticPair pair = MakeSyntheticPair(o.joints, 77, false);
-    parents_ = pair.parents;
-    flatbuffers::FlatBufferBuilder b;
     for (size_t i = 0; i < o.subscribes; ++i) {
       const size_t host = i % std::max<size_t>(1, o.hosts);
       const std::string address = "127.1." + std::to_string(host / 250) + "." + std::to_string(1 + host % 250) + ":0";
       Result<net::UdpSocket> s = net::UdpSocket::Bind(net::Endpoint::Parse(address).value(), {});
       if (!s) return MakeError("flooder: " + s.message());
       sockets_.push_back(std::move(*s));
-      requests_.push_back(Request(i, {}));
+    }
+    // Sent once when the flood begins, however long after this, and not resent for want of an answer;
+    // a challenge or a busy server's answer is acted on as a real client would (proven only).
+    client::SessionOptions once;
+    once.attempts = 1;
+    once.ack_timeout_ns = 3'600'000'000'000ull;
+    for (size_t i = 0; i < o.subscribes; ++i) {
+      SubscriptionRequest r;
+      r.stream = "mocap";  // the live stream itself: the worst case
+      r.request_id = i + 1;
+      r.target = MakeSyntheticTarget(pair.parents, static_cast<uint32_t>(1000 + i));
+      if (Status added = subscriptions_.Add(sockets_[i], server, std::move(r), once); !added) return added;
     }
     return Ok{};
   }
 
   // Every Subscribe once, as fast as the sockets take them.
-  void Send(const net::Endpoint& server, FloodReport& report) {
-    for (size_t i = 0; i < sockets_.size(); ++i) Send(i, server, report);
-  }
+  void Send(FloodReport& report) { Count(subscriptions_.SendDue(MonotonicNowNs()), report); }
 
-  // Until `until_ns`: reads what comes back and, proven, answers each Challenge with the Subscribe again.
-  void Answer(const net::Endpoint& server, bool proven, uint64_t until_ns, FloodReport& report) {
+  // Until `until_ns`: reads what comes back and, proven, hands it to the sessions, sending what they
+  // then have due (a Challenge's Subscribe again, heartbeats once Ok).
+  void Answer(bool proven, uint64_t until_ns, FloodReport& report) {
     net::ReceiveBatch batch(8, net::ReceiveBatch::kDefaultSlotCapacity);
     std::vector<pollfd> fds;
     for (const net::UdpSocket& s : sockets_) fds.push_back({s.fd(), POLLIN, 0});
     while (MonotonicNowNs() < until_ns) {
+      if (proven) Count(subscriptions_.SendDue(MonotonicNowNs()), report);
       if (::poll(fds.data(), fds.size(), 10) <= 0) continue;
       for (size_t i = 0; i < fds.size(); ++i) {
         if (fds[i].revents == 0) continue;
         const int n = sockets_[i].Receive(batch);
         for (int k = 0; k < n; ++k) {
-          const std::span<const uint8_t> d = batch[static_cast<size_t>(k)].bytes;
+          const net::ReceivedDatagram& d = batch[static_cast<size_t>(k)];
           ++report.answers;
-          report.answer_bytes += d.size();
-          if (!proven || native::Inspect(d).kind != native::MessageKind::kChallenge) continue;
-          const std::span<const uint8_t> token = native::ChallengeToken(*fb::GetChallenge(d.data()));
-          requests_[i] = Request(i, {token.begin(), token.end()});
-          Send(i, server, report);
+          report.answer_bytes += d.bytes.size();
+          if (proven) subscriptions_.OnDatagram(i, d.bytes, d.receive_time_ns);
         }
       }
     }
   }
 
  private:
-  std::vector<uint8_t> Request(size_t i, std::vector<uint8_t> token) {
-    SubscriptionRequest r;
-    r.stream = "mocap";  // the live stream itself: the worst case
-    r.request_id = i + 1;
-    r.target = MakeSyntheticTarget(parents_, static_cast<uint32_t>(1000 + i));
-    r.token = std::move(token);
-    flatbuffers::FlatBufferBuilder b;
-    native::BuildSubscription(b, r);
-    return {b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize()};
-  }
-  void Send(size_t i, const net::Endpoint& server, FloodReport& report) {
-    if (sockets_[i].SendTo(requests_[i], server) >= 0) {
-      ++report.flood_datagrams;
-      report.flood_bytes += requests_[i].size();
-    }
+  static void Count(const Subscriptions::Sent& sent, FloodReport& report) {
+    report.flood_datagrams += sent.datagrams;
+    report.flood_bytes += sent.bytes;
   }
 
-  std::vector<int> parents_;
   std::vector<net::UdpSocket> sockets_;
-  std::vector<std::vector<uint8_t>> requests_;
+  Subscriptions subscriptions_;  // subscription i on socket i
 };
 
 std::string Ms(uint64_t ns) {
@@ -214,7 +207,7 @@ Result<FloodReport> RunFloodBench(const FloodBenchOptions& options) {
   Result<ServerProcess> server = ServerProcess::Start(serve_args);
   if (!server) return server.error();
   Flooder flooder;
-  if (Status s = flooder.Open(options); !s) return s.error();
+  if (Status s = flooder.Open(options, server->subscribers()); !s) return s.error();
   LiveProbe probe;
   if (Status s = probe.Start(*server, options.rate_hz); !s) return s.error();
 
@@ -243,8 +236,8 @@ Result<FloodReport> RunFloodBench(const FloodBenchOptions& options) {
   const uint64_t t1 = t0 + static_cast<uint64_t>(options.quiet_seconds * 1e9);
   const uint64_t t2 = t1 + static_cast<uint64_t>(options.flood_seconds * 1e9);
   sleep_until(t1);
-  flooder.Send(server->subscribers(), report);
-  flooder.Answer(server->subscribers(), options.proven, t2, report);
+  flooder.Send(report);
+  flooder.Answer(options.proven, t2, report);
   sleep_until(t2);
   std::this_thread::sleep_for(std::chrono::milliseconds(50));  // the phase's last frames in flight
   report.peak_rss = server->PeakRss();
@@ -265,7 +258,8 @@ Result<FloodReport> RunFloodBench(const FloodBenchOptions& options) {
 Result<OverloadReport> RunOverloadBench(const OverloadBenchOptions& options) {
   OverloadReport report;
   report.options = options;
-  // Subscriptions of the load never heartbeat: they must outlive the run.
+  // The load's subscriptions heartbeat, but at twice the rate the server sustains a heartbeat may wait
+  // behind frames past the default expiry: a long one keeps the load from ending for that alone.
   const std::string config_path = "/tmp/animera-overload-" + std::to_string(getpid()) + ".conf";
   if (FILE* f = std::fopen(config_path.c_str(), "w")) {
     std::fprintf(f, "subscription_expiry_ms 3600000\n");

@@ -18,6 +18,7 @@
 #include "server/server.h"
 #include "synthetic_rig.h"
 #include "base/text_reader.h"
+#include "subscriptions.h"
 #include "svg_plot.h"
 #include "protocols/native/messages.h"
 #include "viewer/viewer.h"
@@ -51,6 +52,7 @@ class Client {
   }
   int Send(std::span<const uint8_t> bytes, const net::Endpoint& to) { return socket_.SendTo(bytes, to); }
   net::Endpoint local() const { return socket_.LocalEndpoint(); }
+  net::UdpSocket& socket() { return socket_; }
   // Receives one datagram into `buffer`: its length, or -1 past the deadline.
   ssize_t Receive(uint8_t* buffer, size_t capacity, uint64_t deadline_ns) {
     for (;;) {
@@ -68,8 +70,6 @@ class Client {
  private:
   net::UdpSocket socket_;
 };
-
-std::vector<uint8_t> Bytes(const flatbuffers::FlatBufferBuilder& b) { return {b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize()}; }
 
 // The path through the server: ours (started here) or a running one, subscribed with the target
 // skeleton inline. One round trip sends a frame and waits for the answer with its sequence.
@@ -151,13 +151,13 @@ class ServerPath {
       subscribers_ = own_->subscribers()[0];
       thread_ = std::thread([this] { own_->Run(); });
     }
-    native::BuildSkeletonAnnouncement(builder_, "latency", 1, source);
-    const std::vector<uint8_t> announcement = Bytes(builder_);
+    flatbuffers::FlatBufferBuilder announcement;
+    native::BuildSkeletonAnnouncement(announcement, "latency", 1, source);
     if (vmc_) {
       // A destination: no subscription, frames flow once the announced skeleton's retarget is built.
       const std::vector<Quat> rest(source.size(), kIdentityQuat);
       for (int attempt = 0; attempt < 20; ++attempt) {
-        client_.Send(announcement, ingress_);
+        client_.Send(native::Bytes(announcement), ingress_);
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
         if (RoundTrip(rest, nullptr)) return Ok{};
       }
@@ -166,47 +166,16 @@ class ServerPath {
     SubscriptionRequest request;
     request.stream = "latency";
     request.target = target;
-    request.request_id = 1;
-    std::vector<uint8_t> subscription;
-    // Built again with the server's token when it answers with a Challenge.
-    const auto build = [&] {
-      native::BuildSubscription(builder_, request);
-      subscription = Bytes(builder_);
-      SubscriptionRequest heartbeat;
-      heartbeat.action = SubscriptionAction::kHeartbeat;
-      heartbeat.stream = request.stream;
-      heartbeat.request_id = request.request_id;
-      heartbeat.token = request.token;
-      native::BuildSubscription(builder_, heartbeat);
-      heartbeat_ = Bytes(builder_);
-    };
-    build();
-    for (int attempt = 0; attempt < 20; ++attempt) {
-      client_.Send(announcement, ingress_);
-      client_.Send(subscription, subscribers_);
-      const uint64_t deadline = MonotonicNowNs() + 100'000'000;
-      ssize_t n;
-      while ((n = client_.Receive(buffer_.data(), buffer_.size(), deadline)) >= 0) {
-        const std::span<const uint8_t> d(buffer_.data(), static_cast<size_t>(n));
-        if (native::Inspect(d).kind == native::MessageKind::kChallenge) {
-          const std::span<const uint8_t> token = native::ChallengeToken(*fb::GetChallenge(d.data()));
-          request.token.assign(token.begin(), token.end());
-          build();
-          client_.Send(subscription, subscribers_);
-          continue;
-        }
-        if (native::Inspect(d).kind != native::MessageKind::kSubscriptionAck) continue;
-        const fb::SubscriptionAck* ack = fb::GetSubscriptionAck(d.data());
-        if (ack->status() == fb::AckStatus::Error) {
-          return MakeError("the server refused the benchmark's subscription: " + ack->message()->str());
-        }
-        if (ack->status() == fb::AckStatus::Ok) return Ok{};
-      }
-    }
-    return MakeError("no acknowledgement from the server at " + subscribers_.ToString());
+    client::SessionOptions session;
+    session.attempts = 20;  // one Subscribe every 100 ms within the default 2 s
+    subscription_ = Subscriptions();
+    if (Status added = subscription_.Add(client_.socket(), subscribers_, std::move(request), session); !added) return added;
+    return subscription_.WaitUntilActive([&] { client_.Send(native::Bytes(announcement), ingress_); },
+                                         MonotonicNowNs() + session.ack_timeout_ns);
   }
 
   void Stop() {
+    subscription_.Unsubscribe();
     page_.reset();
     viewer_.reset();
     if (own_) {
@@ -235,6 +204,7 @@ class ServerPath {
     while ((n = client_.Receive(buffer_.data(), buffer_.size(), sent + kTimeoutNs)) >= 0) {
       const uint64_t received = MonotonicNowNs();
       const std::span<const uint8_t> d(buffer_.data(), static_cast<size_t>(n));
+      if (!subscription_.empty()) subscription_.OnDatagram(0, d, received);
       if (vmc_) {
         // The frame's last bundle ends with Apply; the others are its bones.
         if (!EndsFrame(d)) continue;
@@ -283,12 +253,8 @@ class ServerPath {
     return false;
   }
   size_t reply_bytes() const { return reply_bytes_; }
-  // The subscription ends without heartbeats; one goes out every half second, after a round trip.
-  void KeepAlive(uint64_t now_ns) {
-    if (now_ns - last_heartbeat_ < 500'000'000) return;
-    client_.Send(heartbeat_, subscribers_);
-    last_heartbeat_ = now_ns;
-  }
+  // Heartbeats (and anything else the session has due), after a round trip rather than within one.
+  void KeepAlive(uint64_t now_ns) { subscription_.SendDue(now_ns); }
   // A new phase starts a new output-interval series.
   void BreakJitterSeries() { last_send_ = 0; }
   // With a viewer: what it did while the server ran.
@@ -320,8 +286,7 @@ class ServerPath {
   uint64_t sequence_ = 0;
   size_t reply_bytes_ = 0;
   uint64_t last_send_ = 0, last_receive_ = 0;
-  std::vector<uint8_t> heartbeat_;
-  uint64_t last_heartbeat_ = 0;
+  Subscriptions subscription_;  // none with VMC out
 };
 
 // The path through the raw relay, sending the same bytes and getting as many back.

@@ -19,6 +19,7 @@
 #include "net/udp_socket.h"
 #include "raw_relay.h"
 #include "server_process.h"
+#include "subscriptions.h"
 #include "server/server.h"
 #include "svg_plot.h"
 #include "synthetic_rig.h"
@@ -44,8 +45,6 @@ void SleepUntil(uint64_t deadline_ns) {
   }
 }
 
-std::vector<uint8_t> Bytes(const flatbuffers::FlatBufferBuilder& b) { return {b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize()}; }
-
 Result<net::UdpSocket> OpenSocket() {
   net::SocketOptions options;
   options.kernel_timestamps = false;
@@ -54,7 +53,8 @@ Result<net::UdpSocket> OpenSocket() {
   return net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), options);
 }
 
-// The receiving side: one socket per subscriber, counted by a thread on the load generator's CPU.
+// The receiving side: one socket per subscriber, counted by a thread on the load generator's CPU, which
+// also keeps the subscriptions alive.
 class Receivers {
  public:
   Status Open(size_t count) {
@@ -72,6 +72,7 @@ class Receivers {
       std::vector<pollfd> fds;
       for (auto& s : sockets_) fds.push_back({s.fd(), POLLIN, 0});
       while (!stop_.load(std::memory_order_relaxed)) {
+        subscriptions_.SendDue(MonotonicNowNs());
         if (poll(fds.data(), fds.size(), 20) <= 0) continue;
         for (size_t i = 0; i < fds.size(); ++i) {
           if (!(fds[i].revents & POLLIN)) continue;
@@ -79,6 +80,8 @@ class Receivers {
           while ((n = sockets_[i].Receive(batch)) > 0) {
             received_.fetch_add(static_cast<uint64_t>(n), std::memory_order_relaxed);
             last_bytes_.store(batch[0].bytes.size(), std::memory_order_relaxed);
+            if (subscriptions_.empty()) continue;
+            for (const net::ReceivedDatagram& d : batch.datagrams()) subscriptions_.OnDatagram(i, d.bytes, d.receive_time_ns);
           }
         }
       }
@@ -87,14 +90,18 @@ class Receivers {
   void Stop() {
     stop_ = true;
     if (thread_.joinable()) thread_.join();
+    subscriptions_.Unsubscribe();
   }
   ~Receivers() { Stop(); }
   uint64_t received() const { return received_.load(std::memory_order_relaxed); }
   size_t last_bytes() const { return last_bytes_.load(std::memory_order_relaxed); }  // of a datagram received
   std::vector<net::UdpSocket>& sockets() { return sockets_; }
+  // Subscription i is on socket i; once Start is called, only the receiving thread touches them.
+  Subscriptions& subscriptions() { return subscriptions_; }
 
  private:
   std::vector<net::UdpSocket> sockets_;
+  Subscriptions subscriptions_;
   std::atomic<bool> stop_{false};
   std::atomic<uint64_t> received_{0};
   std::atomic<size_t> last_bytes_{0};
@@ -117,7 +124,8 @@ class Sender {
     frames_.resize(streams);
     for (size_t i = 0; i < streams; ++i) {
       native::BuildSourceFrame(b, {"stream" + std::to_string(i), 1, 1, 1, 1, Vec3(0, 90, 0)}, pose);
-      frames_[i].assign(kBatch, Bytes(b));
+      const std::span<const uint8_t> frame = native::Bytes(b);
+      frames_[i].assign(kBatch, std::vector<uint8_t>(frame.begin(), frame.end()));
     }
     sequences_.assign(streams, 1);
     return Ok{};
@@ -210,69 +218,30 @@ class ServerTarget : public Target {
 Status Subscribe(const SyntheticPair& pair, size_t streams, size_t per_stream, Sender& sender, Receivers& receivers,
                  const net::Endpoint& ingress, const net::Endpoint& subscribers, bool identical = false) {
   flatbuffers::FlatBufferBuilder b;
-  std::vector<std::vector<uint8_t>> announcements, requests;
+  std::vector<std::vector<uint8_t>> announcements;
   for (size_t i = 0; i < streams; ++i) {
     native::BuildSkeletonAnnouncement(b, "stream" + std::to_string(i), 1, pair.source);
     const std::span<const uint8_t> bytes = native::Bytes(b);
     announcements.emplace_back(bytes.begin(), bytes.end());
   }
-  std::vector<SubscriptionRequest> wanted;
-  for (size_t i = 0; i < streams * per_stream; ++i) {
+  // Every subscription is a rig build on the server: allow for many, and for slow (sanitizer) builds. A
+  // server process that is still starting, or a datagram lost to a full buffer, only delays the run:
+  // each Subscribe goes again every half second until answered.
+  const size_t count = streams * per_stream;
+  client::SessionOptions options;
+  options.ack_timeout_ns = 5'000'000'000ull + 50'000'000ull * count;
+  options.attempts = static_cast<int>(options.ack_timeout_ns / 500'000'000ull);
+  for (size_t i = 0; i < count; ++i) {
     SubscriptionRequest request;
     request.stream = "stream" + std::to_string(i / per_stream);
     request.target = i == 0 || identical ? pair.target : MakeSyntheticTarget(pair.parents, static_cast<uint32_t>(1000 + i));
-    request.request_id = i + 1;
-    native::BuildSubscription(b, request);
-    const std::span<const uint8_t> bytes = native::Bytes(b);
-    requests.emplace_back(bytes.begin(), bytes.end());
-    wanted.push_back(std::move(request));
+    if (Status s = receivers.subscriptions().Add(receivers.sockets()[i], subscribers, std::move(request), options); !s) return s;
   }
-  // Announce, subscribe, and repeat both for whoever has no acknowledgement yet: a server process that
-  // is still starting, or a datagram lost to a full buffer, only delays the run.
-  std::vector<bool> done(receivers.sockets().size(), false);
-  auto send_all = [&] {
-    for (const auto& a : announcements) sender.socket().SendTo(a, ingress);
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    for (size_t i = 0; i < requests.size(); ++i) {
-      if (!done[i]) receivers.sockets()[i].SendTo(requests[i], subscribers);
-    }
-  };
-  net::ReceiveBatch batch(8, 65536);
-  size_t acked = 0;
-  // Every subscription is a rig build on the server: allow for many, and for slow (sanitizer) builds.
-  const uint64_t deadline = MonotonicNowNs() + 5'000'000'000ull + 50'000'000ull * requests.size();
-  uint64_t next_send = 0;
-  while (acked < done.size() && MonotonicNowNs() < deadline) {
-    if (MonotonicNowNs() >= next_send) {
-      send_all();
-      next_send = MonotonicNowNs() + 500'000'000;
-    }
-    for (size_t i = 0; i < done.size(); ++i) {
-      if (done[i]) continue;
-      const int n = receivers.sockets()[i].Receive(batch);
-      for (int k = 0; k < n; ++k) {
-        const std::span<const uint8_t> d = batch[static_cast<size_t>(k)].bytes;
-        if (native::Inspect(d).kind == native::MessageKind::kChallenge) {
-          // The server's address token: the same request again, carrying it.
-          const std::span<const uint8_t> token = native::ChallengeToken(*fb::GetChallenge(d.data()));
-          wanted[i].token.assign(token.begin(), token.end());
-          native::BuildSubscription(b, wanted[i]);
-          requests[i].assign(b.GetBufferPointer(), b.GetBufferPointer() + b.GetSize());
-          receivers.sockets()[i].SendTo(requests[i], subscribers);
-          continue;
-        }
-        if (native::Inspect(d).kind != native::MessageKind::kSubscriptionAck) continue;
-        const fb::SubscriptionAck* ack = fb::GetSubscriptionAck(batch[static_cast<size_t>(k)].bytes.data());
-        if (ack->status() == fb::AckStatus::Error && ack->retry_after_ms() == 0) {
-          return MakeError("subscription refused: " + ack->message()->str());
-        }
-        if (ack->status() == fb::AckStatus::Ok && !done[i]) done[i] = true, ++acked;
-      }
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  if (acked < done.size()) return MakeError("only " + std::to_string(acked) + " of " + std::to_string(done.size()) + " subscriptions acknowledged");
-  return Ok{};
+  return receivers.subscriptions().WaitUntilActive(
+      [&] {
+        for (const auto& a : announcements) sender.socket().SendTo(a, ingress);
+      },
+      MonotonicNowNs() + options.ack_timeout_ns);
 }
 
 // Offers rising rates until the loss passes the limit, then narrows the edge; returns the curve and the

@@ -210,5 +210,31 @@ TEST(Session, UnsubscribesOnceAndOnlyWhenHeld) {
   EXPECT_TRUE(s.Unsubscribe().empty());
 }
 
+TEST(Session, ReadsTheServersDatagramsAsTheyArrive) {
+  SessionOptions options;
+  options.silence_ns = 1'000 * kMs;
+  SubscriptionSession s = Make(0, options);
+  s.Next(0);
+  flatbuffers::FlatBufferBuilder b;
+  native::BuildChallenge(b, 7, kToken1);
+  EXPECT_FALSE(s.OnDatagram(native::Bytes(b), kMs)) << "another request's challenge";
+  native::BuildChallenge(b, 42, kToken1);
+  ASSERT_TRUE(s.OnDatagram(native::Bytes(b), kMs));
+  EXPECT_EQ(Read(s.Next(kMs).bytes).token, kToken1);
+
+  native::BuildSubscriptionAck(b, Ack(AckStatus::kOk, /*heartbeat_ms=*/10'000));
+  std::vector<uint8_t> cut(native::Bytes(b).begin(), native::Bytes(b).end());
+  cut.resize(cut.size() / 2);
+  EXPECT_FALSE(s.OnDatagram(cut, 2 * kMs)) << "an ack's identifier on bytes that do not verify";
+  EXPECT_EQ(s.state(), State::kSubscribing);
+  ASSERT_TRUE(s.OnDatagram(native::Bytes(b), 2 * kMs));
+  EXPECT_EQ(s.state(), State::kActive);
+
+  // Anything else (a frame) is not an answer, but shows the server is there.
+  native::BuildSourceFrame(b, {"mocap", 1, 1, 1, 1, Vec3(0.0f)}, std::vector<Quat>(3, kIdentityQuat));
+  for (uint64_t t = 500 * kMs; t <= 1'500 * kMs; t += 500 * kMs) EXPECT_FALSE(s.OnDatagram(native::Bytes(b), t));
+  EXPECT_EQ(s.next_wake_ns(), 2'500 * kMs) << "silent only a second after the last frame";
+}
+
 }  // namespace
 }  // namespace animera::client

@@ -157,6 +157,17 @@ bool SubscriptionSession::OnChallenge(uint64_t request_id, std::span<const uint8
   return true;
 }
 
+bool SubscriptionSession::OnDatagram(std::span<const uint8_t> datagram, uint64_t now_ns) {
+  OnHeard(now_ns);
+  // Only an ack or a challenge is worth the verifier.
+  const bool ack = datagram.size() >= 8 && fb::SubscriptionAckBufferHasIdentifier(datagram.data());
+  const bool challenge = datagram.size() >= 8 && fb::ChallengeBufferHasIdentifier(datagram.data());
+  if ((!ack && !challenge) || native::Inspect(datagram).drop != DropReason::kNone) return false;
+  if (ack) return OnAck(native::ReadSubscriptionAck(*flatbuffers::GetRoot<fb::SubscriptionAck>(datagram.data())), now_ns);
+  const fb::Challenge& c = *flatbuffers::GetRoot<fb::Challenge>(datagram.data());
+  return OnChallenge(c.request_id(), native::ChallengeToken(c), now_ns);
+}
+
 void SubscriptionSession::AdoptToken(std::span<const uint8_t> token) {
   if (std::equal(token.begin(), token.end(), request_.token.begin(), request_.token.end())) return;
   request_.token.assign(token.begin(), token.end());

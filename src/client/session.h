@@ -59,6 +59,10 @@ class SubscriptionSession {
   // The server's answers; acks and challenges for other requests are ignored (false).
   bool OnAck(const AckInfo& ack, uint64_t now_ns);
   bool OnChallenge(uint64_t request_id, std::span<const uint8_t> token, uint64_t now_ns);
+  // A datagram from the server as it arrived, for loops that read the socket themselves: it shows the
+  // server is there (OnHeard), and an ack or a challenge, once verified, goes to OnAck or OnChallenge
+  // (true when it was this session's). Anything else (a frame) costs a look at its identifier.
+  bool OnDatagram(std::span<const uint8_t> datagram, uint64_t now_ns);
   // A token that came with the answer to another request from the same socket (a StatsRequest's).
   void AdoptToken(std::span<const uint8_t> token);
   // Anything at all arrived from the server (a frame shows the subscription is alive).

@@ -170,17 +170,6 @@ RecordReport Recorder::Run(const std::atomic<bool>* stop) {
       }
     }
   };
-  const auto on_answer = [&](std::span<const uint8_t> bytes, uint64_t now) {
-    session->OnHeard(now);
-    const native::Inspection inspection = native::Inspect(bytes);
-    if (inspection.drop != DropReason::kNone) return;
-    if (inspection.kind == native::MessageKind::kSubscriptionAck) {
-      session->OnAck(native::ReadSubscriptionAck(*flatbuffers::GetRoot<fb::SubscriptionAck>(bytes.data())), now);
-    } else if (inspection.kind == native::MessageKind::kChallenge) {
-      const fb::Challenge& c = *flatbuffers::GetRoot<fb::Challenge>(bytes.data());
-      session->OnChallenge(c.request_id(), native::ChallengeToken(c), now);
-    }
-  };
 
   uint64_t last_arrival = 0;
   while (r.failure.empty()) {
@@ -245,7 +234,7 @@ RecordReport Recorder::Run(const std::atomic<bool>* stop) {
         } else if (HasIdentifier(bytes, fb::SubscriptionAckIdentifier())) {
           ++r.acks;
         }
-        if (session) on_answer(bytes, d.receive_time_ns);
+        if (session) session->OnDatagram(bytes, d.receive_time_ns);
       }
       if (!r.failure.empty() || static_cast<size_t>(n) < s.batch.capacity()) break;
     }
