@@ -22,7 +22,7 @@ function(animera_test name)
 endfunction()
 
 foreach(t
-    conventions_test seed_example_test axes_test euler_test skeleton_test
+    quoted_test conventions_test seed_example_test axes_test euler_test skeleton_test
     bvh_test skeleton_file_test formats_test name_families_test joint_map_test
     retarget_builder_test oracle_test kernel_isa_test captures_test seed_rigs_test offline_test)
   animera_test(${t})
@@ -111,7 +111,8 @@ target_link_libraries(server_config_test PRIVATE animera_server)
 animera_test(engine_test)
 target_link_libraries(engine_test PRIVATE animera_server)
 
-# The pose board's seqlock under a concurrent reader.
+# The sequence lock, and the pose board's tracks on it, under concurrent readers.
+animera_test(seqlock_test)
 animera_test(pose_board_test)
 target_link_libraries(pose_board_test PRIVATE animera_engine)
 
