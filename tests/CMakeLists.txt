@@ -402,3 +402,13 @@ add_test(NAME cli.bench_timing_smoke COMMAND animera bench timing --quick)
 set_tests_properties(cli.bench_timing_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"benchmark\":\"timing\".*\"mode\":\"clock D=1\",\"now_p50\":[0-9].*\"goals\":\\{"
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
+
+# A protocol is one registry row: a test-only decoder and encoder through the real server.
+animera_test(registry_test)
+target_link_libraries(registry_test PRIVATE animera_test_loopback animera_client)
+
+# The engine's rooms on their own: the outbox, and admission.
+foreach(t outbox_test admission_test)
+  animera_test(${t})
+  target_link_libraries(${t} PRIVATE animera_engine)
+endforeach()
