@@ -33,6 +33,22 @@ TEST(ServerConfig, ReadsListenersDestinationsAndSettings) {
   EXPECT_EQ(config->stream_timeout_ms, 250u);
 }
 
+TEST(ServerConfig, ListenReplacesTheAddressesOfItsKindOnly) {
+  Result<ServerConfig> config =
+      ParseServerConfig(std::string(kListen) + "listen vmc 127.0.0.1:39600 stream performer\nlisten vmc 127.0.0.1:39601\n", "studio.conf");
+  ASSERT_TRUE(config.ok()) << config.message();
+  EXPECT_EQ(config->AddressesOf("vmc"), (std::vector<std::string>{"127.0.0.1:39600", "127.0.0.1:39601"}));
+  ASSERT_TRUE(config->Listen("vmc", {"127.0.0.1"}).ok());  // as `serve --vmc-in 127.0.0.1` does
+  EXPECT_EQ(config->AddressesOf("vmc"), std::vector<std::string>{"127.0.0.1"});
+  EXPECT_EQ(config->AddressesOf("ingress"), std::vector<std::string>{"127.0.0.1:47800"});
+  EXPECT_FALSE(config->Listen("vmc", {"127.0.0.1:notaport"}).ok());
+  EXPECT_EQ(config->AddressesOf("vmc"), std::vector<std::string>{"127.0.0.1"}) << "a bad list changes nothing";
+  EXPECT_FALSE(config->Listen("nosuch", {"127.0.0.1:1"}).ok());
+  // With no file, the kinds that are on by default listen on both loopback addresses.
+  EXPECT_EQ(DefaultServerConfig().AddressesOf("ingress"), (std::vector<std::string>{"127.0.0.1:47800", "[::1]:47800"}));
+  EXPECT_TRUE(DefaultServerConfig().AddressesOf("vmc").empty());
+}
+
 TEST(ServerConfig, ABadListenAddressFailsOnItsLine) {
   const std::string message = ErrorOf("# studio\nlisten ingress 127.0.0.1:notaport\nlisten subscribers 127.0.0.1:0\n");
   EXPECT_TRUE(Mentions(message, "studio.conf:2:")) << message;
