@@ -89,7 +89,7 @@ case "${1:-}" in
     done <<'TARGETS'
 native src/protocols/native/decoder.cc src/protocols/native/messages.cc src/protocols/ingress.cc src/protocols/shared_key.cc src/engine/engine.cc src/engine/address_tokens.cc
 vmc src/protocols/osc/osc.cc src/protocols/vmc/decoder.cc src/protocols/vmc/humanoid.cc
-bvh src/io/bvh.cc
+bvh src/io/bvh.cc src/io/bvh_channels.cc src/io/bvh_writer.cc
 skel src/io/skeleton_file.cc
 server_config src/server/config.cc
 joint_map src/rig/joint_map.cc

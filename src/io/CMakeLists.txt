@@ -14,6 +14,6 @@ add_custom_command(
 # glTF and VRM through Debian's TinyGLTF, FBX (and the other formats assimp reads) through its assimp.
 find_package(TinyGLTF REQUIRED)
 find_package(assimp REQUIRED)
-add_library(animera_io STATIC bvh.cc skeleton_file.cc csv.cc gltf.cc gltf_writer.cc scene.cc formats.cc
+add_library(animera_io STATIC bvh.cc bvh_channels.cc bvh_writer.cc skeleton_file.cc csv.cc gltf.cc gltf_writer.cc scene.cc formats.cc
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_characters.cc)
 target_link_libraries(animera_io PUBLIC animera_rig PRIVATE TinyGLTF::TinyGLTF assimp::assimp)
