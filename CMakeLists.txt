@@ -44,9 +44,27 @@ if(ANIMERA_SANITIZE)
   target_link_options(animera_flags INTERFACE -fsanitize=address,undefined)
 endif()
 
+# One library per folder of cmake/architecture.cmake, each linked to and seeing only what its row uses
+# (cmake/walls.cmake); bench/ is one of them, always built: `animera bench kernel` links the competing
+# kernels.
+include(cmake/walls.cmake)
 add_subdirectory(protocol)
-add_subdirectory(src)
-add_subdirectory(bench)  # always: `animera bench kernel` links the competing kernels
+animera_add_folders()
+
+# The table is checked on every build: an include it does not allow, in src/, bench/ or tests/, fails
+# the build (cmake/check_layering.cmake), as does the `layering` test.
+file(GLOB_RECURSE animera_checked_files CONFIGURE_DEPENDS
+  ${PROJECT_SOURCE_DIR}/src/*.h ${PROJECT_SOURCE_DIR}/src/*.cc ${PROJECT_SOURCE_DIR}/bench/*.h
+  ${PROJECT_SOURCE_DIR}/bench/*.cc ${PROJECT_SOURCE_DIR}/tests/*.h ${PROJECT_SOURCE_DIR}/tests/*.cc)
+add_custom_command(
+  OUTPUT ${PROJECT_BINARY_DIR}/layering.ok
+  COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake
+  COMMAND ${CMAKE_COMMAND} -E touch ${PROJECT_BINARY_DIR}/layering.ok
+  DEPENDS ${animera_checked_files} ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake
+          ${PROJECT_SOURCE_DIR}/cmake/folders.cmake ${PROJECT_SOURCE_DIR}/cmake/architecture.cmake
+  COMMENT "checking includes against cmake/architecture.cmake"
+  VERBATIM)
+add_custom_target(animera_layering ALL DEPENDS ${PROJECT_BINARY_DIR}/layering.ok)
 
 if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
   enable_testing()
@@ -58,3 +76,6 @@ endif()
 if(ANIMERA_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
+
+# Every library links only what its row names (after all targets, the tests' among them, are defined).
+animera_check_links()

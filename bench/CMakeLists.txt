@@ -1,9 +1,12 @@
 # SPDX-License-Identifier: MIT
+# Benchmarks, and the code `animera bench` runs: animera_bench (its row in cmake/architecture.cmake)
+# carries the three libraries below and the tree of bench/'s headers, included as "bench/...".
+animera_library(bench INTERFACE)
+target_link_libraries(animera_bench INTERFACE animera_bench_kernels animera_bench_network animera_bench_timing)
 
 # The competing kernels (naive world-space, GLM AoS, ours, memcpy) live in one library so that the
 # Google Benchmark program and `animera bench kernel` measure exactly the same code.
 add_library(animera_bench_kernels STATIC kernel_competitors.cc kernel_table.cc synthetic_rig.cc)
-target_include_directories(animera_bench_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(animera_bench_kernels PUBLIC animera_rig)
 # The GLM competitor once per ISA, compiled with the flags of the kernel backend it is timed against and
 # under the same condition as the backends (src/kernel/CMakeLists.txt); glm_view.h says how GLM's
@@ -33,5 +36,4 @@ endif()
 
 # Delivery timing over real captures with simulated arrivals (and this machine's own, recorded live).
 add_library(animera_bench_timing STATIC timing_bench.cc)
-target_include_directories(animera_bench_timing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(animera_bench_timing PUBLIC animera_tools animera_server animera_timing)

@@ -19,7 +19,7 @@
 #include "server/config.h"
 #include "synthetic_rig.h"
 #include "protocols/native/messages.h"
-#include "protocols/shared_key.h"
+#include "protocols/shared_key/shared_key.h"
 
 namespace animera::bench {
 namespace {
@@ -261,7 +261,7 @@ void VmcRetargetAndEncode(benchmark::State& state) {
   }
 }
 
-// keyed: the same with a shared key (protocols/shared_key.h): the frame's tag verified on the way in,
+// keyed: the same with a shared key (protocols/shared_key/shared_key.h): the frame's tag verified on the way in,
 // the TargetFrame's computed on the way out.
 BENCHMARK(FramePath)->ArgNames({"joints", "keyed"})->Args({150, 0})->Args({150, 1});
 BENCHMARK(ForgedSubscribe)->Arg(1024);

@@ -63,11 +63,11 @@ add_test(NAME cli.rejects_unknown_command COMMAND animera frobnicate)
 set_tests_properties(cli.rejects_unknown_command PROPERTIES WILL_FAIL TRUE)
 
 animera_test(native_messages_test)
-target_link_libraries(native_messages_test PRIVATE animera_protocols)
+target_link_libraries(native_messages_test PRIVATE animera_protocols_native)
 
 # OSC 1.0, checked against liblo (Debian's python3-liblo, an implementation we did not write).
 animera_test(osc_test)
-target_link_libraries(osc_test PRIVATE animera_protocols)
+target_link_libraries(osc_test PRIVATE animera_protocols_osc)
 
 # VMC out and in without sockets.
 animera_test(vmc_test)
@@ -93,8 +93,21 @@ animera_test(fbx_test)
 find_package(assimp REQUIRED)
 target_link_libraries(fbx_test PRIVATE assimp::assimp)
 
-# Folders depend only on folders before them (src/CMakeLists.txt), and the engine on no protocol.
-add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}/src -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake)
+# Every include in src/, bench/ and tests/ is one cmake/architecture.cmake allows; and the check itself
+# rejects each kind of wrong include, written into a scratch tree, naming the file (tests/layering).
+add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake)
+add_test(NAME layering.rejects_wrong_includes
+  COMMAND ${CMAKE_COMMAND} -DCHECKER=${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake
+          -DSCRATCH=${CMAKE_CURRENT_BINARY_DIR}/layering -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/layering_test.cmake)
+
+# What an engine plugin embeds: a program that links the client library alone links, and its link line
+# (the linker's map) holds no character file format: no animera_io, assimp, TinyGLTF, draco or minizip.
+add_executable(client_only client_only.cc)
+target_link_libraries(client_only PRIVATE animera_client)
+target_link_options(client_only PRIVATE "LINKER:-Map=${CMAKE_CURRENT_BINARY_DIR}/client_only.map")
+add_test(NAME client.link_closure
+  COMMAND ${CMAKE_COMMAND} -DMAP=${CMAKE_CURRENT_BINARY_DIR}/client_only.map -P ${CMAKE_CURRENT_SOURCE_DIR}/client_closure.cmake)
+add_test(NAME client.only_runs COMMAND client_only)
 
 animera_test(sequence_test)
 target_link_libraries(sequence_test PRIVATE animera_protocols)

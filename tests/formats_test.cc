@@ -9,6 +9,7 @@
 #include "base/text_reader.h"
 #include "io/bvh.h"
 #include "io/formats.h"
+#include "rig/unity_humanoid.h"
 #include "test_support.h"
 
 namespace animera {
@@ -102,11 +103,15 @@ TEST(Formats, BuiltinCharactersLoadByName) {
     Result<CharacterFile> c = LoadCharacter(name, SkeletonOnly());
     ASSERT_TRUE(c.ok()) << name << ": " << c.message();
     EXPECT_EQ(c->path, "built-in " + name + (name == "humanik" || name == "unity" ? ".skel" : ".bvh"));
-    // The same bytes as the file in the source tree.
-    Result<CharacterFile> file = LoadCharacter(test::BuiltinCharacter(c->path.substr(9)), SkeletonOnly());
-    ASSERT_TRUE(file.ok()) << file.message();
-    ASSERT_EQ(c->skeleton.size(), file->skeleton.size());
-    for (size_t j = 0; j < c->skeleton.size(); ++j) EXPECT_EQ(c->skeleton[j].name, file->skeleton[j].name);
+    // The same joints as its source: the file in the source tree, or rig's Unity humanoid.
+    Skeleton source = UnityHumanoid();
+    if (name != "unity") {
+      Result<CharacterFile> file = LoadCharacter(test::BuiltinCharacter(c->path.substr(9)), SkeletonOnly());
+      ASSERT_TRUE(file.ok()) << file.message();
+      source = std::move(file->skeleton);
+    }
+    ASSERT_EQ(c->skeleton.size(), source.size());
+    for (size_t j = 0; j < c->skeleton.size(); ++j) EXPECT_EQ(c->skeleton[j].name, source[j].name);
   }
   EXPECT_EQ(LoadCharacter("unity", SkeletonOnly())->skeleton.size(), 55u);
 }

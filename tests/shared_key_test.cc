@@ -18,7 +18,7 @@
 #include "loopback.h"
 #include "net/udp_socket.h"
 #include "protocols/native/messages.h"
-#include "protocols/shared_key.h"
+#include "protocols/shared_key/shared_key.h"
 #include "test_support.h"
 
 namespace animera {

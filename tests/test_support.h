@@ -13,7 +13,7 @@ namespace animera::test {
 
 // A file under tests/data.
 std::string TestData(const std::string& name);
-// A built-in character's file (src/io/characters): "humanik.skel", "ipi.bvh", "cmu.bvh", "unity.skel".
+// A built-in character's file (src/io/characters): "humanik.skel", "ipi.bvh", "cmu.bvh".
 std::string BuiltinCharacter(const std::string& name);
 // A real capture from the assimp-testmodels package: "01_01.bvh", "01_03.bvh", "Boxing_Toes.bvh".
 // Fails the calling test (does not skip) when the package is missing: tools/setup.sh installs it.

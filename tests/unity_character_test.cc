@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT
 //
-// The built-in "unity" character (src/io/characters/unity.skel, written by tools/make_seed_rigs.py):
-// the 55 Unity HumanBodyBones in VRM's normalised T-pose, in Unity space. VMC streams carry local
-// rotations relative to exactly this rest pose, so the names, the hierarchy, the identity rest
+// The built-in "unity" character (rig/unity_humanoid.h, read through io's built-ins as every command
+// reads it): the 55 Unity HumanBodyBones in VRM's normalised T-pose, in Unity space. VMC streams carry
+// local rotations relative to exactly this rest pose, so the names, the hierarchy, the identity rest
 // rotations and the axes are what make it a character a VMC stream drives as it is.
 #include <algorithm>
 #include <array>
@@ -16,16 +16,13 @@
 
 #include <gtest/gtest.h>
 
-#include "io/skeleton_file.h"
 #include "io/formats.h"
+#include "io/skeleton_file.h"
 #include "math/axes.h"
 #include "rig/name_families.h"
 #include "rig/skeleton.h"
+#include "rig/unity_humanoid.h"
 #include "test_support.h"
-
-#ifndef ANIMERA_CHARACTERS_DIR
-#error "ANIMERA_CHARACTERS_DIR must name the directory of the built-in characters (src/io/characters)"
-#endif
 
 namespace animera {
 namespace {
@@ -83,10 +80,8 @@ const std::map<std::string, std::string>& ExpectedParents() {
   return parents;
 }
 
-std::string CharacterPath(const std::string& name) { return std::string(ANIMERA_CHARACTERS_DIR) + "/" + name; }
-
 Skeleton LoadUnity() {
-  Result<SkeletonFile> file = LoadSkeletonFile(CharacterPath("unity.skel"));
+  Result<CharacterFile> file = LoadCharacter("unity", SkeletonOnly());
   EXPECT_TRUE(file.ok()) << file.message();
   return file.ok() ? std::move(file->skeleton) : Skeleton();
 }
@@ -96,6 +91,19 @@ bool StartsWith(std::string_view s, std::string_view prefix) { return s.substr(0
 // The world position of a joint's end site in the rest pose.
 glm::dvec3 EndSitePosition(const Skeleton& s, const RestPose& rest, size_t j) {
   return rest.world_position[j] + rest.world_rotation[j] * glm::dvec3(*s[j].end_site);
+}
+
+// The built-in is rig's humanoid written as .skel and read back: the text loses nothing, and it is
+// the file `animera inspect unity --out unity.skel` writes.
+TEST(UnityCharacter, IsTheUnityHumanoidReadBackFromItsSkelText) {
+  const Result<CharacterFile> file = LoadCharacter("unity", SkeletonOnly());
+  ASSERT_TRUE(file.ok()) << file.message();
+  EXPECT_EQ(file->path, "built-in unity.skel");
+  EXPECT_EQ(file->format, "skel");
+  EXPECT_TRUE(file->skeleton == UnityHumanoid());
+  EXPECT_EQ(FormatSkeletonFile(file->skeleton), FormatSkeletonFile(UnityHumanoid()));
+  EXPECT_EQ(file->skeleton.name(), "Unity");
+  EXPECT_EQ(file->channels.size(), 55u);
 }
 
 TEST(UnityCharacter, HasExactlyTheHumanBodyBones) {

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: MIT
 # The animera command.
-add_executable(animera
+animera_library(cli PROGRAM animera
   main.cc
   args.cc
   retarget_setup.cc
@@ -17,6 +17,5 @@ add_executable(animera
   view_command.cc
 )
 target_compile_definitions(animera PRIVATE ANIMERA_VERSION="${PROJECT_VERSION}")
-target_link_libraries(animera PRIVATE animera_server animera_viewer animera_tools animera_bench_kernels animera_bench_network animera_bench_timing)
 # Where the quick start and the scripts find it.
 set_target_properties(animera PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/src)

@@ -3,13 +3,13 @@
 #include <cstdio>
 #include <tuple>
 
+#include "bench/flood_bench.h"
+#include "bench/kernel_table.h"
+#include "bench/latency_bench.h"
+#include "bench/throughput_bench.h"
+#include "bench/timing_bench.h"
 #include "cli/args.h"
 #include "cli/commands.h"
-#include "kernel_table.h"
-#include "latency_bench.h"
-#include "throughput_bench.h"
-#include "flood_bench.h"
-#include "timing_bench.h"
 #include "net/endpoint.h"
 
 namespace animera::cli {

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "cli/args.h"
-#include "protocols/shared_key.h"
+#include "protocols/shared_key/shared_key.h"
 
 namespace animera::cli {
 

@@ -25,7 +25,7 @@
 #include "net/udp_socket.h"
 #include "protocols/drop_reason.h"
 #include "protocols/native/messages.h"
-#include "protocols/shared_key.h"
+#include "protocols/shared_key/shared_key.h"
 
 namespace animera::client {
 

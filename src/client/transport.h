@@ -17,7 +17,7 @@
 #include "base/result.h"
 #include "net/endpoint.h"
 #include "net/udp_socket.h"
-#include "protocols/shared_key.h"
+#include "protocols/shared_key/shared_key.h"
 
 namespace animera::client {
 
@@ -71,7 +71,7 @@ class UdpTransport final : public Transport {
   struct Options {
     bool connect = true;
     net::SocketOptions socket;
-    std::optional<SharedKey> key = std::nullopt;  // set: every datagram leaves with its tag (protocols/shared_key.h)
+    std::optional<SharedKey> key = std::nullopt;  // set: every datagram leaves with its tag (protocols/shared_key/shared_key.h)
   };
 
   // Binds an ephemeral port of the destination's family.

@@ -3,5 +3,5 @@
 # libsodium: the keyed MAC of address tokens (address_tokens.h).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
-add_library(animera_engine STATIC engine.cc address_tokens.cc pose_board.cc)
-target_link_libraries(animera_engine PUBLIC animera_protocols PRIVATE PkgConfig::SODIUM)
+animera_library(engine engine.cc address_tokens.cc pose_board.cc)
+target_link_libraries(animera_engine PRIVATE PkgConfig::SODIUM)

@@ -71,7 +71,7 @@ struct EngineConfig {
   bool validate_addresses = true;
   uint32_t token_period_ms = 30'000;  // a token is valid for one to two periods
 
-  // Bytes the shell appends to every datagram it sends (a shared key's tag, protocols/shared_key.h):
+  // Bytes the shell appends to every datagram it sends (a shared key's tag, protocols/shared_key/shared_key.h):
   // answers are kept this much under the largest datagram. Set by the server, not the file.
   size_t datagram_trailer = 0;
 };

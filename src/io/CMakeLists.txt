@@ -1,9 +1,9 @@
 # SPDX-License-Identifier: MIT
 # Character file formats behind one registry (formats.h: BVH, .skel, glTF/VRM, FBX), CSV output, and the
-# built-in characters,
-# compiled in from characters/ so that every command knows them by name with no file at hand.
+# built-in characters, compiled in from characters/ (and "unity" from rig/unity_humanoid.h) so that every
+# command knows them by name with no file at hand.
 set(builtin_characters ${CMAKE_CURRENT_SOURCE_DIR}/characters/humanik.skel ${CMAKE_CURRENT_SOURCE_DIR}/characters/ipi.bvh
-    ${CMAKE_CURRENT_SOURCE_DIR}/characters/cmu.bvh ${CMAKE_CURRENT_SOURCE_DIR}/characters/unity.skel)
+    ${CMAKE_CURRENT_SOURCE_DIR}/characters/cmu.bvh)
 add_custom_command(
   OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/embedded_characters.cc
   COMMAND ${CMAKE_COMMAND} -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/embedded_characters.cc "-DFILES=${builtin_characters}"
@@ -14,6 +14,6 @@ add_custom_command(
 # glTF and VRM through Debian's TinyGLTF, FBX (and the other formats assimp reads) through its assimp.
 find_package(TinyGLTF REQUIRED)
 find_package(assimp REQUIRED)
-add_library(animera_io STATIC bvh.cc skeleton_file.cc csv.cc gltf.cc gltf_writer.cc scene.cc formats.cc
+animera_library(io bvh.cc skeleton_file.cc csv.cc gltf.cc gltf_writer.cc scene.cc formats.cc builtin_characters.cc
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_characters.cc)
-target_link_libraries(animera_io PUBLIC animera_rig PRIVATE TinyGLTF::TinyGLTF assimp::assimp)
+target_link_libraries(animera_io PRIVATE TinyGLTF::TinyGLTF assimp::assimp)

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 //
-// Files compiled into the binary (src/io/characters): the built-in characters, known by name to every
-// command (io/formats.h), so `animera serve` works with no configuration at all.
+// Files compiled into the binary (src/io/characters): the built-in characters kept as files (with "unity",
+// io/builtin_characters.h), known by name to every command (io/formats.h), so `animera serve` works with
+// no configuration at all.
 #pragma once
 
 #include <span>

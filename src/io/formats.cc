@@ -5,7 +5,7 @@
 #include <filesystem>
 
 #include "base/text_reader.h"
-#include "io/embedded_files.h"
+#include "io/builtin_characters.h"
 #include "io/gltf.h"
 #include "io/scene.h"
 #include "io/skeleton_file.h"
@@ -77,7 +77,7 @@ std::string Lower(std::string text) {
 std::string StemOf(std::string_view file_name) { return std::filesystem::path(std::string(file_name)).stem().string(); }
 
 const EmbeddedFile* FindBuiltin(std::string_view name) {
-  for (const EmbeddedFile& file : EmbeddedFiles()) {
+  for (const EmbeddedFile& file : BuiltinCharacterFiles()) {
     if (StemOf(file.name) == name) return &file;
   }
   return nullptr;
@@ -128,7 +128,7 @@ Result<CharacterFile> LoadCharacter(const std::string& name_or_path, const LoadO
 
 std::vector<std::string> BuiltinCharacterNames() {
   std::vector<std::string> names;
-  for (const EmbeddedFile& file : EmbeddedFiles()) names.push_back(StemOf(file.name));
+  for (const EmbeddedFile& file : BuiltinCharacterFiles()) names.push_back(StemOf(file.name));
   return names;
 }
 

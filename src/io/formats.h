@@ -3,8 +3,8 @@
 // The registry of character file formats: every command, the server configuration and the tools load a
 // skeleton (and, where the file has one, a motion clip) through LoadCharacter, never through a format's
 // own loader. A format is picked by content first (a BVH file starts with HIERARCHY whatever its name),
-// then by extension. The built-in characters (io/characters/*) are found by name wherever a file is
-// expected: "humanik", "unity". To add a format, see docs/architecture.md.
+// then by extension. The built-in characters (io/builtin_characters.h) are found by name wherever a file
+// is expected: "humanik", "unity". To add a format, see docs/architecture.md.
 #pragma once
 
 #include <optional>

@@ -1,7 +1,6 @@
 # SPDX-License-Identifier: MIT
 # The retarget table and the job that runs it: ISA detection and the scalar / AVX2 / AVX-512 backends.
-add_library(animera_kernel STATIC isa.cc retarget_table.cc retarget_job.cc blocks_scalar.cc)
-target_link_libraries(animera_kernel PUBLIC animera_math)
+animera_library(kernel isa.cc retarget_table.cc retarget_job.cc blocks_scalar.cc)
 
 # SIMD backends are compiled for their ISA in their own files and chosen at run time, so one binary
 # runs on any x86-64. The scalar-reference build leaves them out entirely.

@@ -1,20 +1,9 @@
 # SPDX-License-Identifier: MIT
-# The seams (ingress.h, egress.h, control.h) and the protocols behind them: native (our FlatBuffers
-# messages, protocol/), osc, vmc. No sockets here. libsodium: the shared key's tags (shared_key.h).
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
-add_library(animera_protocols STATIC
-  drop_reason.cc
-  sequence.cc
-  shared_key.cc
-  ingress.cc
-  egress.cc
-  native/messages.cc
-  native/decoder.cc
-  native/frame_encoder.cc
-  osc/osc.cc
-  vmc/humanoid.cc
-  vmc/encoder.cc
-  vmc/decoder.cc
-)
-target_link_libraries(animera_protocols PUBLIC animera_io animera_net animera_protocol animera_timing PRIVATE PkgConfig::SODIUM)
+# The seams every protocol sits behind (ingress.h, egress.h, control.h, datagram.h, drop reasons, the
+# sequence rule); the protocols themselves are folders of their own (native/, osc/, vmc/, shared_key/).
+# No sockets here.
+animera_library(protocols drop_reason.cc sequence.cc ingress.cc)
+
+# The encoder registry (egress.h's MakeEncoder over native and vmc), until it moves to a folder of its
+# own (cmake/architecture.cmake).
+animera_library(protocols/registry egress.cc)

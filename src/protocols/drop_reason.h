@@ -54,7 +54,7 @@ enum class DropReason : uint8_t {
   kStreamLimit,            // an announcement for a new stream while the server has max_streams
   kStreamName,             // an empty stream name, or one longer than kMaxStreamName
   kUnproven,               // a request without a valid address token: answered with a Challenge at most
-  kUnauthenticated,        // with a shared key set: a native datagram without a good tag (protocols/shared_key.h)
+  kUnauthenticated,        // with a shared key set: a native datagram without a good tag (protocols/shared_key/shared_key.h)
   kCount
 };
 

@@ -8,7 +8,7 @@
 //   character hero chars/hero.skel          # a named character (any character file), relative to this file
 //   stream cmu skeleton cmu                 # a stream's source skeleton when the source does not announce
 //   destination 127.0.0.1:39539 stream cmu character unity [format vmc] [preset P | map FILE] [no-align]
-//   key animera.key                         # a shared key: every native datagram tagged (protocols/shared_key.h)
+//   key animera.key                         # a shared key: every native datagram tagged (protocols/shared_key/shared_key.h)
 //   stream_timeout_ms 1000                  # and the other settings below
 //
 // `rig` is accepted for `character` (its older name). With no file, the embedded defaults apply: both
@@ -23,7 +23,7 @@
 
 #include "base/result.h"
 #include "engine/engine_config.h"
-#include "protocols/shared_key.h"
+#include "protocols/shared_key/shared_key.h"
 #include "rig/skeleton.h"
 
 namespace animera::server {

@@ -2,6 +2,4 @@
 # Delivery timing without sockets or threads: the source clock mapped onto the local one, a short pose
 # history, interpolation, bounded extrapolation and prediction, One-Euro smoothing, delivery modes, how
 # early to wake before a clock deadline.
-add_library(animera_timing STATIC clock_mapping.cc pose_history.cc rotation_motion.cc one_euro.cc delivery.cc
-  wake_margin.cc)
-target_link_libraries(animera_timing PUBLIC animera_math)
+animera_library(timing clock_mapping.cc pose_history.cc rotation_motion.cc one_euro.cc delivery.cc wake_margin.cc)

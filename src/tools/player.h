@@ -18,7 +18,7 @@
 #include "base/result.h"
 #include "rig/motion.h"
 #include "net/endpoint.h"
-#include "protocols/shared_key.h"
+#include "protocols/shared_key/shared_key.h"
 #include "rig/skeleton.h"
 #include "tools/pacer.h"
 

@@ -35,7 +35,7 @@
 #include "net/udp_socket.h"
 #include "tools/recording.h"
 #include "protocols/native/messages.h"
-#include "protocols/shared_key.h"
+#include "protocols/shared_key/shared_key.h"
 
 namespace animera::tools {
 

@@ -27,7 +27,7 @@
 
 #include "base/result.h"
 #include "net/endpoint.h"
-#include "protocols/shared_key.h"
+#include "protocols/shared_key/shared_key.h"
 #include "tools/pacer.h"
 
 namespace animera::tools {

@@ -14,6 +14,6 @@ add_custom_command(
   VERBATIM)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(WEBSOCKETS REQUIRED IMPORTED_TARGET libwebsockets)
-add_library(animera_viewer STATIC view_model.cc viewer.cc ${CMAKE_CURRENT_BINARY_DIR}/page_files.cc)
-target_link_libraries(animera_viewer PUBLIC animera_server PRIVATE PkgConfig::WEBSOCKETS)
+animera_library(viewer view_model.cc viewer.cc ${CMAKE_CURRENT_BINARY_DIR}/page_files.cc)
+target_link_libraries(animera_viewer PRIVATE PkgConfig::WEBSOCKETS)
 target_compile_definitions(animera_viewer PUBLIC ANIMERA_THREE_DIR="${ANIMERA_THREE_DIR}")

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-#include "protocols/shared_key.h"
+#include "protocols/shared_key/shared_key.h"
 
 #include <fcntl.h>
 #include <sodium.h>

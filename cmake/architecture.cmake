@@ -1,0 +1,51 @@
+# SPDX-License-Identifier: MIT
+# The architecture in one table: each folder (src/FOLDER, or DIRECTORY) is one library, animera_FOLDER
+# with '/' as '_', and uses only the folders on its row and what those use in turn. Read by the build
+# (cmake/walls.cmake: each library is linked to its row and sees only the headers of its uses) and by
+# cmake/check_layering.cmake (every include in src/, bench/ and tests/ is checked against it).
+# docs/architecture.md says what each folder holds. A new folder is one row here, below the folders it
+# uses, and a CMakeLists.txt in it calling animera_library.
+#
+#   animera_folder(FOLDER [USES folder...] [LINKS_ONLY folder...] [FILES path...] [DIRECTORY path]
+#                  [FLATBUFFERS] [PROTOCOL_HEADERS])
+#     USES              the folders it includes and links (each named on an earlier row)
+#     LINKS_ONLY        folders whose code it links without seeing their headers
+#     FILES             its files that lie outside its folder (paths from the repository's top)
+#     DIRECTORY         where the folder is, when not src/FOLDER
+#     FLATBUFFERS       may include <flatbuffers/...>: it reads or builds native messages itself
+#     PROTOCOL_HEADERS  may include the headers flatc generates (protocol/*_generated.h), and links them
+
+animera_folder(base)
+animera_folder(math                 USES base)
+animera_folder(timing               USES math)
+animera_folder(kernel               USES math)
+animera_folder(rig                  USES kernel)
+animera_folder(io                   USES rig)
+animera_folder(net                  USES base)
+# The seams: the top-level files of src/protocols (ingress.h, egress.h, control.h, datagram.h,
+# drop_reason, sequence).
+animera_folder(protocols            USES rig timing net)
+animera_folder(protocols/shared_key USES base)
+animera_folder(protocols/native     USES protocols FLATBUFFERS PROTOCOL_HEADERS)
+animera_folder(protocols/osc)
+animera_folder(protocols/vmc        USES protocols protocols/osc)
+# The encoder registry (MakeEncoder). It moves to src/protocols/registry/, with the ingress listeners'
+# rows next to the output formats', and then loses FILES.
+animera_folder(protocols/registry   USES protocols protocols/native protocols/vmc FILES src/protocols/egress.cc)
+# The one known exception: the engine still makes its encoders through the registry, so it links the
+# registry's code (it sees none of its headers); the edge goes once the engine no longer calls MakeEncoder.
+animera_folder(engine               USES protocols LINKS_ONLY protocols/registry)
+animera_folder(server               USES engine io protocols/native protocols/vmc protocols/shared_key)
+animera_folder(viewer               USES server)
+animera_folder(client               USES protocols protocols/native protocols/shared_key timing net FLATBUFFERS)
+animera_folder(tools                USES client protocols/osc FLATBUFFERS)
+animera_folder(bench                USES viewer tools io DIRECTORY bench)
+animera_folder(cli                  USES viewer tools io bench)
+
+# The files of tests/ and bench/ that read or build the wire format's bytes themselves, and so may
+# include <flatbuffers/...> and protocol/*_generated.h (tests/ has no row: it may include every folder).
+set(ANIMERA_WIRE_FORMAT_FILES
+  bench/latency_bench.cc
+  bench/throughput_bench.cc
+  bench/flood_bench.cc
+  tests/native_client.h)
