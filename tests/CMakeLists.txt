@@ -100,6 +100,27 @@ add_test(NAME layering.rejects_wrong_includes
   COMMAND ${CMAKE_COMMAND} -DCHECKER=${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake
           -DSCRATCH=${CMAKE_CURRENT_BINARY_DIR}/layering -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/layering_test.cmake)
 
+# The walls are the compiler's (cmake/walls.cmake): a library's include path holds no folder its row does
+# not use, so each of these includes fails to compile against it, while a folder it uses compiles. Each
+# probe is built on demand, outside `all`, one at a time.
+function(animera_wall_probe name library header)
+  set(source ${CMAKE_CURRENT_BINARY_DIR}/walls/${name}.cc)
+  file(CONFIGURE OUTPUT ${source} CONTENT "#include \"${header}\"\n")
+  add_library(wall_${name} OBJECT EXCLUDE_FROM_ALL ${source})
+  target_link_libraries(wall_${name} PRIVATE ${library})
+  add_test(NAME walls.${name} COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target wall_${name})
+  set_tests_properties(walls.${name} PROPERTIES RESOURCE_LOCK animera_build_tree)
+  if(ARGN STREQUAL "FAILS")
+    string(REPLACE "." "\\." pattern "${header}")
+    set_tests_properties(walls.${name} PROPERTIES
+      PASS_REGULAR_EXPRESSION "${pattern}: No such file or directory|'${pattern}' file not found")
+  endif()
+endfunction()
+animera_wall_probe(vmc_sees_rig animera_protocols_vmc rig/unity_humanoid.h)
+animera_wall_probe(vmc_sees_no_io animera_protocols_vmc io/formats.h FAILS)
+animera_wall_probe(client_sees_no_io animera_client io/formats.h FAILS)
+animera_wall_probe(engine_sees_no_native animera_engine protocols/native/messages.h FAILS)
+
 # What an engine plugin embeds: a program that links the client library alone links, and its link line
 # (the linker's map) holds no character file format: no animera_io, assimp, TinyGLTF, draco or minizip.
 add_executable(client_only client_only.cc)
