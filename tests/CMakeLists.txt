@@ -63,15 +63,15 @@ add_test(NAME cli.rejects_unknown_command COMMAND animera frobnicate)
 set_tests_properties(cli.rejects_unknown_command PROPERTIES WILL_FAIL TRUE)
 
 animera_test(native_messages_test)
-target_link_libraries(native_messages_test PRIVATE animera_protocols)
+target_link_libraries(native_messages_test PRIVATE animera_protocols_native)
 
 # OSC 1.0, checked against liblo (Debian's python3-liblo, an implementation we did not write).
 animera_test(osc_test)
-target_link_libraries(osc_test PRIVATE animera_protocols)
+target_link_libraries(osc_test PRIVATE animera_protocols_osc)
 
 # VMC out and in without sockets.
 animera_test(vmc_test)
-target_link_libraries(vmc_test PRIVATE animera_server)
+target_link_libraries(vmc_test PRIVATE animera_server animera_protocols_native animera_protocols_vmc)
 
 # The built-in characters.
 animera_test(unity_character_test)
@@ -93,8 +93,42 @@ animera_test(fbx_test)
 find_package(assimp REQUIRED)
 target_link_libraries(fbx_test PRIVATE assimp::assimp)
 
-# Folders depend only on folders before them (src/CMakeLists.txt), and the engine on no protocol.
-add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}/src -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake)
+# Every include in src/, bench/ and tests/ is one cmake/architecture.cmake allows; and the check itself
+# rejects each kind of wrong include, written into a scratch tree, naming the file (tests/layering).
+add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake)
+add_test(NAME layering.rejects_wrong_includes
+  COMMAND ${CMAKE_COMMAND} -DCHECKER=${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake
+          -DSCRATCH=${CMAKE_CURRENT_BINARY_DIR}/layering -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/layering_test.cmake)
+
+# The walls are the compiler's (cmake/walls.cmake): a library's include path holds no folder its row does
+# not use, so each of these includes fails to compile against it, while a folder it uses compiles. Each
+# probe is built on demand, outside `all`, one at a time.
+function(animera_wall_probe name library header)
+  set(source ${CMAKE_CURRENT_BINARY_DIR}/walls/${name}.cc)
+  file(CONFIGURE OUTPUT ${source} CONTENT "#include \"${header}\"\n")
+  add_library(wall_${name} OBJECT EXCLUDE_FROM_ALL ${source})
+  target_link_libraries(wall_${name} PRIVATE ${library})
+  add_test(NAME walls.${name} COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target wall_${name})
+  set_tests_properties(walls.${name} PROPERTIES RESOURCE_LOCK animera_build_tree)
+  if(ARGN STREQUAL "FAILS")
+    string(REPLACE "." "\\." pattern "${header}")
+    set_tests_properties(walls.${name} PROPERTIES
+      PASS_REGULAR_EXPRESSION "${pattern}: No such file or directory|'${pattern}' file not found")
+  endif()
+endfunction()
+animera_wall_probe(vmc_sees_rig animera_protocols_vmc rig/unity_humanoid.h)
+animera_wall_probe(vmc_sees_no_io animera_protocols_vmc io/formats.h FAILS)
+animera_wall_probe(client_sees_no_io animera_client io/formats.h FAILS)
+animera_wall_probe(engine_sees_no_native animera_engine protocols/native/messages.h FAILS)
+
+# What an engine plugin embeds: a program that links the client library alone links, and its link line
+# (the linker's map) holds no character file format: no animera_io, assimp, TinyGLTF, draco or minizip.
+add_executable(client_only client_only.cc)
+target_link_libraries(client_only PRIVATE animera_client)
+target_link_options(client_only PRIVATE "LINKER:-Map=${CMAKE_CURRENT_BINARY_DIR}/client_only.map")
+add_test(NAME client.link_closure
+  COMMAND ${CMAKE_COMMAND} -DMAP=${CMAKE_CURRENT_BINARY_DIR}/client_only.map -P ${CMAKE_CURRENT_SOURCE_DIR}/client_closure.cmake)
+add_test(NAME client.only_runs COMMAND client_only)
 
 animera_test(sequence_test)
 target_link_libraries(sequence_test PRIVATE animera_protocols)
@@ -109,7 +143,7 @@ target_link_libraries(server_config_test PRIVATE animera_server)
 
 # The server engine without sockets.
 animera_test(engine_test)
-target_link_libraries(engine_test PRIVATE animera_server)
+target_link_libraries(engine_test PRIVATE animera_server animera_protocols_native)
 
 # The sequence lock, and the pose board's tracks on it, under concurrent readers.
 animera_test(seqlock_test)
@@ -118,7 +152,7 @@ target_link_libraries(pose_board_test PRIVATE animera_engine)
 
 # The frame path's allocations, counted by a replacement global allocator.
 animera_test(allocation_test)
-target_link_libraries(allocation_test PRIVATE animera_server)
+target_link_libraries(allocation_test PRIVATE animera_server animera_protocols_native animera_protocols_vmc)
 
 # The client library: lossy and UDP transports, the sender, and the subscriber against a fake server.
 foreach(t client_transport_test client_subscriber_test client_session_test)

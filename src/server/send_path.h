@@ -15,7 +15,7 @@
 #include "base/result.h"
 #include "engine/outbox.h"
 #include "net/udp_socket.h"
-#include "protocols/shared_key.h"
+#include "protocols/shared_key/shared_key.h"
 
 namespace animera::server {
 

@@ -7,7 +7,7 @@ include(${PROJECT_SOURCE_DIR}/cmake/fuzzing.cmake)
 # What the targets and the seed generator share: the engine driven without sockets, the primed engines.
 add_library(animera_fuzz_support STATIC engine_driver.cc fixtures.cc)
 target_include_directories(animera_fuzz_support PUBLIC ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(animera_fuzz_support PUBLIC animera_server)
+target_link_libraries(animera_fuzz_support PUBLIC animera_server animera_protocols_native animera_protocols_vmc)
 
 animera_fuzz_target(native SOURCES native_fuzz.cc LIBS animera_fuzz_support DICT dict/native.dict)
 animera_fuzz_target(vmc SOURCES vmc_fuzz.cc LIBS animera_fuzz_support DICT dict/vmc.dict)

@@ -148,7 +148,7 @@ std::vector<uint8_t> VmcFrame(std::span<const VmcBone> bones, bool root, bool ap
 
 SubscriptionRequest PrimeSubscription(std::string_view stream, const Skeleton& source) {
   SubscriptionRequest r = SubscribeTo(stream, "humanik");
-  r.joint_map = MapOntoHumanik(source);
+  r.retarget.joint_map = MapOntoHumanik(source);
   return r;
 }
 

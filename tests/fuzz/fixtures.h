@@ -17,6 +17,7 @@
 #include "math/quat.h"
 #include "protocols/control.h"
 #include "protocols/native/decoder.h"
+#include "protocols/registry/output_formats.h"
 #include "protocols/vmc/decoder.h"
 #include "rig/skeleton.h"
 #include "server/config.h"

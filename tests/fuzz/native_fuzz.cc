@@ -85,7 +85,7 @@ void ReadEveryField(std::span<const uint8_t> bytes) {
           [&](const uint8_t* written) {
             Result<SubscriptionRequest> back = native::ReadSubscription(*fb::GetSubscription(written), "again");
             if (!back || back->stream != request->stream || back->character != request->character ||
-                back->joint_map != request->joint_map || back->target.has_value() != request->target.has_value()) {
+                back->retarget != request->retarget || back->target.has_value() != request->target.has_value()) {
               Mismatch("a subscription does not read back");
             }
           },
