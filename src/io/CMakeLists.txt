@@ -11,9 +11,13 @@ add_custom_command(
   DEPENDS ${builtin_characters} ${PROJECT_SOURCE_DIR}/cmake/embed_files.cmake
   COMMENT "embedding built-in characters"
   VERBATIM)
-# glTF and VRM through Debian's TinyGLTF, FBX (and the other formats assimp reads) through its assimp.
+# glTF and VRM through Debian's TinyGLTF, the JSON the glTF writer edits through nlohmann-json, FBX (and the
+# other formats assimp reads) through its assimp. Keys of both are sampled by one module, key_sampling.cc.
 find_package(TinyGLTF REQUIRED)
+find_package(nlohmann_json REQUIRED)
 find_package(assimp REQUIRED)
-add_library(animera_io STATIC bvh.cc skeleton_file.cc csv.cc gltf.cc gltf_writer.cc scene.cc formats.cc
+add_library(animera_io STATIC bvh.cc skeleton_file.cc csv.cc key_sampling.cc glb.cc
+  gltf.cc gltf_accessors.cc gltf_nodes.cc gltf_skin.cc gltf_vrm.cc
+  gltf_writer.cc gltf_tracks.cc gltf_json.cc scene.cc formats.cc
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_characters.cc)
-target_link_libraries(animera_io PUBLIC animera_rig PRIVATE TinyGLTF::TinyGLTF assimp::assimp)
+target_link_libraries(animera_io PUBLIC animera_rig PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json assimp::assimp)

@@ -23,6 +23,9 @@
 #include <glm/mat4x4.hpp>
 #include <glm/matrix.hpp>
 
+#include "base/text_reader.h"
+#include "io/key_sampling.h"
+
 namespace animera {
 namespace {
 
@@ -44,8 +47,6 @@ constexpr size_t kMaxNames = 8;             // joints named in one warning
 constexpr double kPoseAngle = 1e-4;
 constexpr double kPoseLength = 1e-4;
 constexpr double kScaleTolerance = 1e-4;
-
-std::string Quote(std::string_view name) { return "'" + std::string(name) + "'"; }
 
 std::string NameList(const std::vector<std::string>& names) {
   std::string out;
@@ -75,10 +76,6 @@ dmat4 FromAssimp(const aiMatrix4x4& m) {
   }
   return r;
 }
-
-dquat FromAssimp(const aiQuaternion& q) { return glm::normalize(dquat(q.w, q.x, q.y, q.z)); }
-
-dvec3 FromAssimp(const aiVector3D& v) { return dvec3(v.x, v.y, v.z); }
 
 // The same rotation with w >= 0, so that files and printouts read the same way every time.
 Quat Canonical(const dquat& q) {
@@ -253,31 +250,56 @@ struct Binding {
   }
 };
 
-template <class Key>
-size_t KeyBefore(const Key* keys, unsigned count, double time) {
-  // The last key at or before `time` (0 when time is before the first).
-  const Key* end = keys + count;
-  const Key* it = std::upper_bound(keys, end, time, [](double t, const Key& k) { return t < k.mTime; });
-  return it == keys ? 0 : static_cast<size_t>(it - keys - 1);
+// A channel's keys in the sampler's form (key_sampling.h): lerp and slerp between keys, held before the
+// first and after the last. An empty track (no times): the channel has no such keys.
+struct ChannelKeys {
+  KeyTrack position, rotation, scaling;
+};
+
+KeyTrack VectorKeys(const aiVectorKey* keys, unsigned count) {
+  KeyTrack track;
+  track.width = 3;
+  track.times.reserve(count);
+  track.values.reserve(3 * size_t{count});
+  for (unsigned k = 0; k < count; ++k) {
+    track.times.push_back(keys[k].mTime);
+    track.values.insert(track.values.end(), {keys[k].mValue.x, keys[k].mValue.y, keys[k].mValue.z});
+  }
+  return track;
 }
 
-dvec3 SampleVector(const aiVectorKey* keys, unsigned count, double time) {
-  const size_t i = KeyBefore(keys, count, time);
-  if (i + 1 >= count || time <= keys[i].mTime) return FromAssimp(keys[i].mValue);
-  const double t0 = keys[i].mTime, t1 = keys[i + 1].mTime;
-  const double f = t1 > t0 ? (time - t0) / (t1 - t0) : 0.0;
-  return glm::mix(FromAssimp(keys[i].mValue), FromAssimp(keys[i + 1].mValue), f);
+KeyTrack RotationKeys(const aiQuatKey* keys, unsigned count) {
+  KeyTrack track;
+  track.width = 4;
+  track.times.reserve(count);
+  track.values.reserve(4 * size_t{count});
+  for (unsigned k = 0; k < count; ++k) {
+    const aiQuaternion& q = keys[k].mValue;
+    track.times.push_back(keys[k].mTime);
+    track.values.insert(track.values.end(), {q.x, q.y, q.z, q.w});
+  }
+  return track;
 }
 
-dquat SampleRotation(const aiQuatKey* keys, unsigned count, double time) {
-  const size_t i = KeyBefore(keys, count, time);
-  if (i + 1 >= count || time <= keys[i].mTime) return FromAssimp(keys[i].mValue);
-  const double t0 = keys[i].mTime, t1 = keys[i + 1].mTime;
-  const double f = t1 > t0 ? (time - t0) / (t1 - t0) : 0.0;
-  const dquat a = FromAssimp(keys[i].mValue);
-  dquat b = FromAssimp(keys[i + 1].mValue);
-  if (glm::dot(a, b) < 0) b = -b;  // the short way round
-  return glm::normalize(glm::slerp(a, b, f));
+ChannelKeys KeysOf(const aiNodeAnim& c) {
+  return {VectorKeys(c.mPositionKeys, c.mNumPositionKeys), RotationKeys(c.mRotationKeys, c.mNumRotationKeys),
+          VectorKeys(c.mScalingKeys, c.mNumScalingKeys)};
+}
+
+// The keys one take has for one model: its Binding's channels, converted once for the take.
+struct ModelKeys {
+  std::optional<ChannelKeys> whole;
+  std::vector<std::optional<ChannelKeys>> parts;
+};
+
+ModelKeys KeysOf(const Binding& binding) {
+  ModelKeys keys;
+  if (binding.whole != nullptr) keys.whole = KeysOf(*binding.whole);
+  keys.parts.resize(binding.parts.size());
+  for (size_t i = 0; i < binding.parts.size(); ++i) {
+    if (binding.parts[i] != nullptr) keys.parts[i] = KeysOf(*binding.parts[i]);
+  }
+  return keys;
 }
 
 class SceneReader {
@@ -297,8 +319,8 @@ class SceneReader {
   // The model a channel drives and the part it drives (-1: the whole local transform), or {-1, -1}.
   std::pair<int, int> ResolveChannel(const std::string& channel_name, bool prefer_joints) const;
   std::vector<Binding> Bind(const aiAnimation& take, std::vector<std::string>* unresolved) const;
-  dmat4 Evaluate(int model, const Binding& binding, double ticks) const;
-  std::string Node(int model) const { return where_ + ": node " + Quote(models_[model].name); }
+  dmat4 Evaluate(int model, const ModelKeys& keys, double ticks) const;
+  std::string Node(int model) const { return where_ + ": node " + Quoted(models_[model].name); }
 
   const aiScene& scene_;
   std::string where_;
@@ -333,8 +355,8 @@ Status SceneReader::CollectModels() {
     const size_t tag = name.find(kHelperTag);
     if (!IsFinite(matrix)) {
       return MakeError(where_ + ": node " +
-                       (tag == std::string::npos ? Quote(name) + ": its transform"
-                                                 : Quote(name.substr(0, tag)) + ": its " + name.substr(tag + kHelperTag.size())) +
+                       (tag == std::string::npos ? Quoted(name) + ": its transform"
+                                                 : Quoted(name.substr(0, tag)) + ": its " + name.substr(tag + kHelperTag.size())) +
                        " is not finite");
     }
     int parent = p.parent;
@@ -447,21 +469,21 @@ Status SceneReader::ChooseJoints() {
       }
       if (candidates.empty()) candidates = ModelsNamed(name);
       if (candidates.empty()) {
-        return MakeError(where_ + ": mesh " + Quote(mesh->mName.C_Str()) + " skins to bone " + Quote(name) +
+        return MakeError(where_ + ": mesh " + Quoted(mesh->mName.C_Str()) + " skins to bone " + Quoted(name) +
                          ", which no node is named");
       }
       if (candidates.size() > 1) {
-        return MakeError(where_ + ": mesh " + Quote(mesh->mName.C_Str()) + " skins to bone " + Quote(name) + ", and " +
+        return MakeError(where_ + ": mesh " + Quoted(mesh->mName.C_Str()) + " skins to bone " + Quoted(name) + ", and " +
                          std::to_string(candidates.size()) + " nodes have that name");
       }
       const int model = candidates[0];
       const dmat4 offset = FromAssimp(bone->mOffsetMatrix);
       if (!IsFinite(offset) || !(std::abs(glm::determinant(offset)) > 1e-30)) {
-        return MakeError(where_ + ": bone " + Quote(name) + ": its offset (inverse bind) matrix in mesh " +
-                         Quote(mesh->mName.C_Str()) + " is " + (IsFinite(offset) ? "singular" : "not finite"));
+        return MakeError(where_ + ": bone " + Quoted(name) + ": its offset (inverse bind) matrix in mesh " +
+                         Quoted(mesh->mName.C_Str()) + " is " + (IsFinite(offset) ? "singular" : "not finite"));
       }
       const dmat4 bind = mesh_world * glm::inverse(offset);
-      if (!IsFinite(bind)) return MakeError(where_ + ": bone " + Quote(name) + ": its bind pose is not finite");
+      if (!IsFinite(bind)) return MakeError(where_ + ": bone " + Quoted(name) + ": its bind pose is not finite");
       if (!is_bone_[model]) {
         is_bone_[model] = true;
         bind_[model] = bind;
@@ -516,7 +538,7 @@ Status SceneReader::ChooseJoints() {
   if (root == 0) {
     const bool bones = std::find(is_bone_.begin(), is_bone_.end(), true) != is_bone_.end();
     warnings_.push_back(where_ + ": the " + (bones ? "bones" : "animated nodes") +
-                        " have no common ancestor below the scene root, so the scene root " + Quote(models_[0].name) +
+                        " have no common ancestor below the scene root, so the scene root " + Quoted(models_[0].name) +
                         " is the root joint");
   }
   std::vector<bool> in(n, false);
@@ -628,14 +650,14 @@ Result<Skeleton> SceneReader::BuildSkeleton() {
   return builder.Build(where_);
 }
 
-dmat4 SceneReader::Evaluate(int model, const Binding& binding, double ticks) const {
+dmat4 SceneReader::Evaluate(int model, const ModelKeys& keys, double ticks) const {
   const Model& m = models_[model];
-  if (binding.whole != nullptr) {
-    const aiNodeAnim& c = *binding.whole;
+  if (keys.whole) {
+    const ChannelKeys& c = *keys.whole;
     const Rigid rest = Decompose(m.local);
-    const dvec3 t = c.mNumPositionKeys ? SampleVector(c.mPositionKeys, c.mNumPositionKeys, ticks) : rest.position;
-    const dquat r = c.mNumRotationKeys ? SampleRotation(c.mRotationKeys, c.mNumRotationKeys, ticks) : rest.rotation;
-    const dvec3 s = c.mNumScalingKeys ? SampleVector(c.mScalingKeys, c.mNumScalingKeys, ticks) : rest.scale;
+    const dvec3 t = c.position.times.empty() ? rest.position : SampleVector(c.position, ticks);
+    const dquat r = c.rotation.times.empty() ? rest.rotation : SampleRotation(c.rotation, ticks);
+    const dvec3 s = c.scaling.times.empty() ? rest.scale : SampleVector(c.scaling, ticks);
     dmat4 rotation = glm::mat4_cast(r);
     // assimp 5.2 writes one channel for a model whose only extra components are pre and post rotations,
     // with rotation keys Pre * R * Post, while FBX (and assimp's own PostRotation helper node, which
@@ -648,15 +670,15 @@ dmat4 SceneReader::Evaluate(int model, const Binding& binding, double ticks) con
   dmat4 local(1.0);
   for (size_t i = 0; i < m.parts.size(); ++i) {
     const Part& part = m.parts[i];
-    const aiNodeAnim* c = i < binding.parts.size() ? binding.parts[i] : nullptr;
+    const ChannelKeys* c = i < keys.parts.size() && keys.parts[i] ? &*keys.parts[i] : nullptr;
     if (c == nullptr) {
       local = local * part.matrix;
-    } else if (IsRotationKind(part.kind) && c->mNumRotationKeys > 0) {
-      local = local * glm::mat4_cast(SampleRotation(c->mRotationKeys, c->mNumRotationKeys, ticks));
-    } else if (part.kind == "Scaling" && c->mNumScalingKeys > 0) {
-      local = local * glm::scale(dmat4(1.0), SampleVector(c->mScalingKeys, c->mNumScalingKeys, ticks));
-    } else if (!IsRotationKind(part.kind) && part.kind != "Scaling" && c->mNumPositionKeys > 0) {
-      local = local * glm::translate(dmat4(1.0), SampleVector(c->mPositionKeys, c->mNumPositionKeys, ticks));
+    } else if (IsRotationKind(part.kind) && !c->rotation.times.empty()) {
+      local = local * glm::mat4_cast(SampleRotation(c->rotation, ticks));
+    } else if (part.kind == "Scaling" && !c->scaling.times.empty()) {
+      local = local * glm::scale(dmat4(1.0), SampleVector(c->scaling, ticks));
+    } else if (!IsRotationKind(part.kind) && part.kind != "Scaling" && !c->position.times.empty()) {
+      local = local * glm::translate(dmat4(1.0), SampleVector(c->position, ticks));
     } else {
       local = local * part.matrix;
     }
@@ -665,7 +687,7 @@ dmat4 SceneReader::Evaluate(int model, const Binding& binding, double ticks) con
 }
 
 Result<Motion> SceneReader::SampleTake(const aiAnimation& take, const std::string& take_name) {
-  const std::string where = where_ + ": take " + Quote(take_name);
+  const std::string where = where_ + ": take " + Quoted(take_name);
   // The file's frame rate: assimp gives ticks as frames at the FBX TimeMode's rate. TimeMode "default"
   // names none (assimp then counts seconds); FBX's default is 30 frames a second.
   double frame_mode = -1;
@@ -707,8 +729,13 @@ Result<Motion> SceneReader::SampleTake(const aiAnimation& take, const std::strin
     if (!finite_keys(ch->mPositionKeys, ch->mNumPositionKeys, vec_ok) ||
         !finite_keys(ch->mScalingKeys, ch->mNumScalingKeys, vec_ok) ||
         !finite_keys(ch->mRotationKeys, ch->mNumRotationKeys, quat_ok)) {
-      return MakeError(where + ": node " + Quote(ch->mNodeName.C_Str()) + ": a key is not finite");
+      return MakeError(where + ": node " + Quoted(ch->mNodeName.C_Str()) + ": a key is not finite");
     }
+  }
+
+  std::vector<ModelKeys> keys(models_.size());
+  for (size_t m = 0; m < models_.size(); ++m) {
+    if (bindings[m].animated()) keys[m] = KeysOf(bindings[m]);
   }
 
   // Which models move: the joints and what lies above the root (folded into it).
@@ -734,13 +761,12 @@ Result<Motion> SceneReader::SampleTake(const aiAnimation& take, const std::strin
   for (size_t f = 0; f < frames; ++f) {
     const double ticks = static_cast<double>(f) / fps * ticks_per_second;
     dmat4 top(1.0);
-    for (int m : above) top = top * (bindings[m].animated() ? Evaluate(m, bindings[m], ticks) : models_[m].local);
+    for (int m : above) top = top * (bindings[m].animated() ? Evaluate(m, keys[m], ticks) : models_[m].local);
     for (size_t j = 0; j < joints_.size(); ++j) {
       const int m = joints_[j];
-      const Binding& b = bindings[m];
-      const dmat4 local = b.animated() ? Evaluate(m, b, ticks) : rest_local[j];
+      const dmat4 local = bindings[m].animated() ? Evaluate(m, keys[m], ticks) : rest_local[j];
       world[j] = j == 0 ? top * local : world[joint_of_[models_[m].parent]] * local;
-      if (!IsFinite(world[j])) return MakeError(where + ": node " + Quote(models_[m].name) + ": frame " +
+      if (!IsFinite(world[j])) return MakeError(where + ": node " + Quoted(models_[m].name) + ": frame " +
                                                 std::to_string(f) + " is not finite");
     }
     std::span<Quat> out = motion.Frame(f);
@@ -748,7 +774,7 @@ Result<Motion> SceneReader::SampleTake(const aiAnimation& take, const std::strin
     for (size_t j = 0; j < joints_.size(); ++j) {
       parts[j] = Decompose(world[j]);
       if (parts[j].singular) {
-        return MakeError(where + ": node " + Quote(models_[joints_[j]].name) + ": frame " + std::to_string(f) +
+        return MakeError(where + ": node " + Quoted(models_[joints_[j]].name) + ": frame " + std::to_string(f) +
                          " scales it to nothing");
       }
       const int p = j == 0 ? -1 : joint_of_[models_[joints_[j]].parent];
@@ -814,8 +840,8 @@ Result<CharacterFile> SceneReader::Read(const LoadOptions& options) {
       }
       if (chosen < 0) {
         std::string names;
-        for (const std::string& c : file.clips) names += (names.empty() ? "" : ", ") + Quote(c);
-        return MakeError(where_ + ": no take named " + Quote(options.clip) +
+        for (const std::string& c : file.clips) names += (names.empty() ? "" : ", ") + Quoted(c);
+        return MakeError(where_ + ": no take named " + Quoted(options.clip) +
                          (file.clips.empty() ? " (the file has no takes)" : " (takes: " + names + ")"));
       }
     } else if (!file.clips.empty()) {

@@ -32,12 +32,6 @@ glm::dquat Turn(const Step& step, double angle) {
 
 }  // namespace
 
-Quat Slerp(const Quat& a, const Quat& b, double s) {
-  const glm::dquat qa = glm::normalize(ToGlmD(a)), qb = glm::normalize(ToGlmD(b));
-  const Step step = StepBetween(qa, qb);
-  return FromGlm(glm::normalize(Turn(step, s * step.angle) * qa));
-}
-
 Quat Continue(const Quat& a, const Quat& b, double s, double max_angle) {
   const glm::dquat qa = glm::normalize(ToGlmD(a)), qb = glm::normalize(ToGlmD(b));
   const Step step = StepBetween(qa, qb);

@@ -10,11 +10,13 @@
 #pragma once
 
 #include "math/quat.h"
+#include "math/slerp.h"
 
 namespace animera::timing {
 
-// The rotation a fraction `s` of the way from `a` to `b` along the shorter arc (s = 0: a, s = 1: b).
-Quat Slerp(const Quat& a, const Quat& b, double s);
+// The rotation a fraction `s` of the way from `a` to `b` along the shorter arc (s = 0: a, s = 1: b):
+// math/slerp.h's, named here too for the sites that call it as timing::Slerp.
+using animera::Slerp;
 
 // The motion from `a` to `b` continued: `s` more of the same step past `b` (s = 0: b; s = 1: b then
 // the rotation from a to b once more). When that would turn the joint by more than `max_angle` radians
