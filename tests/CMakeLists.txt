@@ -24,7 +24,8 @@ endfunction()
 foreach(t
     conventions_test seed_example_test axes_test euler_test skeleton_test
     bvh_test skeleton_file_test formats_test name_families_test joint_map_test
-    retarget_builder_test oracle_test kernel_isa_test captures_test seed_rigs_test offline_test)
+    retarget_builder_test oracle_test kernel_isa_test captures_test seed_rigs_test offline_test
+    slerp_test key_sampling_test)
   animera_test(${t})
 endforeach()
 
@@ -344,6 +345,9 @@ find_package(TinyGLTF REQUIRED)
 find_package(assimp REQUIRED)
 animera_test(gltf_writer_test)
 target_link_libraries(gltf_writer_test PRIVATE TinyGLTF::TinyGLTF assimp::assimp animera_test_allocations)
+# The GLB container on its own, read back by TinyGLTF too.
+animera_test(glb_test)
+target_link_libraries(glb_test PRIVATE TinyGLTF::TinyGLTF)
 
 # Characters written out and read back, and retargets written as glTF, as a user runs them.
 set(inspect_out [=[
