@@ -1,15 +1,21 @@
 // SPDX-License-Identifier: MIT
 //
 // The GLB container (io/glb.h) on its own: what it writes reads back, byte for byte and through
-// TinyGLTF (a reader we did not write), and a cut or overlong chunk is an error naming the file.
+// TinyGLTF (a reader we did not write), and a cut or overlong chunk is an error naming the file, which
+// the glTF reader and writer give before TinyGLTF sees the bytes.
 #include "io/glb.h"
 
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <string>
 
 #include <gtest/gtest.h>
 #include <tiny_gltf.h>
+
+#include "base/text_reader.h"
+#include "io/formats.h"
+#include "io/gltf_writer.h"
 
 namespace animera {
 namespace {
@@ -95,6 +101,30 @@ TEST(Glb, ACutOrOverlongChunkIsAnErrorNamingTheFile) {
   EXPECT_NE(message("glTF").find("broken.glb"), std::string::npos);
   EXPECT_FALSE(IsGlb(kJson));
   EXPECT_NE(message(kJson).find("broken.glb: not a .glb"), std::string::npos);
+}
+
+TEST(Glb, TheGltfReaderAndWriterRefuseABinChunkPastTheEndBeforeTinyGltfReadsIt) {
+  // TinyGLTF 2.7 checks a BIN chunk's length without the chunk's own 8-byte header: a chunk claiming
+  // the 8 bytes after the file would have it read them. The container is checked first, and the
+  // error names the chunk (TinyGLTF alone would read the file, then find no skin in it).
+  const std::string json = R"({"asset":{"version":"2.0"},"buffers":[{"byteLength":16}]})";
+  std::string glb = WriteGlb(json, std::string(8, '\7'));
+  const size_t bin_length_at = 20 + (json.size() + 3) / 4 * 4;
+  PutU32(glb, bin_length_at, 16);
+  Result<CharacterFile> read = ParseCharacter(glb, "past.glb");
+  ASSERT_FALSE(read.ok());
+  EXPECT_NE(read.message().find("past.glb: its BIN chunk of 16 bytes"), std::string::npos) << read.message();
+
+  const std::string path = ::testing::TempDir() + "/animera_glb_past.glb";
+  ASSERT_TRUE(WriteFile(path, glb).ok());
+  Result<CharacterFile> humanik = LoadCharacter("humanik", SkeletonOnly());
+  ASSERT_TRUE(humanik.ok()) << humanik.message();
+  GltfWriteOptions options;
+  options.base_file = path;
+  Result<GltfBytes> written = FormatGltf(humanik->skeleton, nullptr, options);
+  ASSERT_FALSE(written.ok());
+  EXPECT_NE(written.message().find(path + ": its BIN chunk of 16 bytes"), std::string::npos) << written.message();
+  std::remove(path.c_str());
 }
 
 }  // namespace

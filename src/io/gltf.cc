@@ -72,6 +72,11 @@ Result<tinygltf::Model> LoadModel(std::string_view bytes, const std::string& whe
   if (bytes.size() > std::numeric_limits<unsigned int>::max()) {
     return MakeError(Cat(where, ": is ", Str(bytes.size()), " bytes; glTF files over 4 GiB are not read"));
   }
+  // TinyGLTF 2.7 checks a BIN chunk's length without the chunk's own 8-byte header, so a chunk that
+  // claims those bytes would have it read past the end of the file: the container is checked first.
+  if (IsGlb(bytes)) {
+    if (Result<GlbChunks> chunks = ReadGlb(bytes, where); !chunks) return chunks.error();
+  }
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&KeepImageAsIs, nullptr);
   tinygltf::Model model;

@@ -115,7 +115,7 @@ Result<tinygltf::Model> LoadModel(const std::string& bytes, const std::string& p
   std::string error, warning;
   const std::string dir = std::filesystem::path(path).parent_path().string();
   const auto size = static_cast<unsigned int>(bytes.size());
-  const bool ok = bytes.compare(0, 4, "glTF") == 0
+  const bool ok = IsGlb(bytes)
                       ? loader.LoadBinaryFromMemory(&model, &error, &warning,
                                                     reinterpret_cast<const unsigned char*>(bytes.data()), size, dir)
                       : loader.LoadASCIIFromString(&model, &error, &warning, bytes.data(), size, dir);
@@ -351,7 +351,8 @@ Result<GltfBytes> FormatGltf(const Skeleton& skeleton, const Motion* motion, con
   const bool binary = options.container == GltfContainer::kBinary;
   tinygltf::Model model;
   Plan plan;
-  std::string file;  // the base file's bytes
+  std::string file;                          // the base file's bytes
+  std::optional<std::string_view> base_json;  // its JSON (a .glb's JSON chunk); none without a base file
   gltf::BaseCounts base;  // how many views, accessors and animations the base file has
   if (options.base_file.empty()) {
     plan.change = AxisChange::Between(skeleton.axes(), kGltfAxes);
@@ -360,6 +361,12 @@ Result<GltfBytes> FormatGltf(const Skeleton& skeleton, const Motion* motion, con
     Result<std::string> bytes = ReadFile(options.base_file);
     if (!bytes) return bytes.error();
     file = std::move(*bytes);
+    base_json = file;
+    if (IsGlb(file)) {  // checked before TinyGLTF reads it: see the glTF reader's LoadModel
+      Result<GlbChunks> chunks = ReadGlb(file, options.base_file);
+      if (!chunks) return chunks.error();
+      base_json = chunks->json;
+    }
     Result<tinygltf::Model> loaded = LoadModel(file, options.base_file, warnings);
     if (!loaded) return loaded.error();
     model = std::move(*loaded);
@@ -386,17 +393,8 @@ Result<GltfBytes> FormatGltf(const Skeleton& skeleton, const Motion* motion, con
   // An empty buffer is no buffer (TinyGLTF cannot even read one back as a data: URI).
   if (model.buffers.size() == 1 && model.buffers[0].data.empty()) model.buffers.clear();
 
-  // The file's own JSON (a .glb's JSON chunk), or a new one for the skeleton, with what the model gained put in.
+  // The file's own JSON, or a new one for the skeleton, with what the model gained put in.
   const std::string& where = options.base_file.empty() ? std::string("glTF output") : options.base_file;
-  std::optional<std::string_view> base_json;
-  if (!options.base_file.empty()) {
-    base_json = file;
-    if (IsGlb(file)) {
-      Result<GlbChunks> chunks = ReadGlb(file, where);
-      if (!chunks) return chunks.error();
-      base_json = chunks->json;
-    }
-  }
   Result<std::string> json = gltf::GltfJson(model, base_json, base, binary, where);
   if (!json) return json.error();
   if (binary) {
