@@ -94,7 +94,7 @@ skel src/io/skeleton_file.cc
 server_config src/server/config.cc
 joint_map src/rig/joint_map.cc
 recording src/tools/recording.cc
-character src/io/formats.cc src/io/bvh.cc src/io/skeleton_file.cc src/io/glb.cc src/io/gltf.cc src/io/gltf_accessors.cc src/io/gltf_nodes.cc src/io/gltf_skin.cc src/io/gltf_vrm.cc src/io/key_sampling.cc src/io/scene.cc
+character src/io/formats.cc src/io/bvh.cc src/io/skeleton_file.cc src/io/glb.cc src/io/gltf.cc src/io/gltf_accessors.cc src/io/gltf_nodes.cc src/io/gltf_skin.cc src/io/gltf_vrm.cc src/io/key_sampling.cc src/io/scene.cc src/io/scene_settings.cc src/io/scene_take.cc
 TARGETS
     ;;
   *)

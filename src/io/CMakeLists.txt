@@ -18,6 +18,6 @@ find_package(nlohmann_json REQUIRED)
 find_package(assimp REQUIRED)
 add_library(animera_io STATIC bvh.cc skeleton_file.cc csv.cc key_sampling.cc glb.cc
   gltf.cc gltf_accessors.cc gltf_nodes.cc gltf_skin.cc gltf_vrm.cc
-  gltf_writer.cc gltf_tracks.cc gltf_json.cc scene.cc formats.cc
+  gltf_writer.cc gltf_tracks.cc gltf_json.cc scene.cc scene_settings.cc scene_take.cc formats.cc
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_characters.cc)
 target_link_libraries(animera_io PUBLIC animera_rig PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json assimp::assimp)
