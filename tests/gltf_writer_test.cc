@@ -925,6 +925,27 @@ TEST(GltfWriter, JointsWithoutANodeAreReportedAndTheRestWritten) {
   EXPECT_NE(no_skin.message().find("no skin named 'Body' (its skins: 'skin 0')"), std::string::npos) << no_skin.message();
 }
 
+TEST(GltfWriter, NamesThatAreNotUtf8AreWrittenAsUtf8) {
+  // A BVH joint name may be any bytes, here Latin-1's "H\xfcfte": JSON is UTF-8, so the byte that is no
+  // UTF-8 becomes U+FFFD and the file still reads back.
+  SkeletonBuilder builder("latin1");
+  builder.Add("H\xfc" "fte", "", Vec3(0, 1, 0));
+  builder.Add("Spine", "H\xfc" "fte", Vec3(0, 0.2f, 0));
+  Result<Skeleton> skeleton = builder.Build("latin1.bvh");
+  ASSERT_TRUE(skeleton.ok()) << skeleton.message();
+  for (const char* name : {"latin1.gltf", "latin1.glb"}) {
+    SCOPED_TRACE(name);
+    const std::string path = TempPath(name);
+    Result<GltfReport> report = SaveGltf(path, *skeleton, nullptr, GltfWriteOptions{});
+    ASSERT_TRUE(report.ok()) << report.message();
+    const tinygltf::Model m = LoadTiny(path);
+    ASSERT_EQ(m.nodes.size(), 2u);
+    EXPECT_EQ(m.nodes[0].name, "H\xef\xbf\xbd" "fte");
+    EXPECT_EQ(m.nodes[1].name, "Spine");
+    std::remove(path.c_str());
+  }
+}
+
 TEST(GltfWriter, AllocatesNothingPerKey) {
   // The keys are written into a buffer sized once: a clip 500 times as long allocates as often.
   const std::string base = TempPath("allocations.glb");

@@ -6,9 +6,9 @@
 # python3-cryptography (OpenSSL's ChaCha20-Poly1305, which the shared key's known answers are checked against).
 # For the fuzz build (tools/dev.sh fuzz): clang and its runtimes with libFuzzer (libclang-rt-14-dev on
 # Debian 12, whose clang is 14).
+# nlohmann-json3-dev: the JSON the glTF writer edits (src/io), and the viewer's JSON feed read in its C++ test.
 # The web viewer: libwebsockets-dev (its HTTP and WebSocket server), libjs-three (three.js, served to the
-# page from the package); for its tests, chromium (the headless browser the page is tested in) and
-# nlohmann-json3-dev (reads the viewer's JSON feed in the C++ test).
+# page from the package); for its tests, chromium (the headless browser the page is tested in).
 # Safe to run again: it installs only what is missing, and does nothing when everything is there.
 set -euo pipefail
 
@@ -16,11 +16,11 @@ packages=(
   cmake g++ make pkg-config
   libglm-dev libuv1-dev libflatbuffers-dev flatbuffers-compiler libsodium-dev
   libgtest-dev libbenchmark-dev
-  libtinygltf-dev libassimp-dev
+  libtinygltf-dev libassimp-dev nlohmann-json3-dev
   assimp-testmodels castle-game-engine-doc
   python3-liblo python3-cryptography
   clang libclang-rt-14-dev
-  libwebsockets-dev libjs-three chromium nlohmann-json3-dev
+  libwebsockets-dev libjs-three chromium
 )
 
 missing=()

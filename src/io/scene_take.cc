@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <span>
+#include <type_traits>
 
 #include <glm/gtc/matrix_transform.hpp>
 
@@ -20,34 +21,29 @@ struct ChannelKeys {
   KeyTrack position, rotation, scaling;
 };
 
-KeyTrack VectorKeys(const aiVectorKey* keys, unsigned count) {
+// A channel's keys of one kind (aiVectorKey: x y z; aiQuatKey: x y z w) as the sampler takes them.
+template <class Key>
+KeyTrack TrackOf(const Key* keys, unsigned count) {
+  constexpr bool kRotation = std::is_same_v<Key, aiQuatKey>;
   KeyTrack track;
-  track.width = 3;
+  track.width = kRotation ? 4 : 3;
   track.times.reserve(count);
-  track.values.reserve(3 * size_t{count});
+  track.values.reserve(static_cast<size_t>(track.width) * count);
   for (unsigned k = 0; k < count; ++k) {
+    const auto& v = keys[k].mValue;
     track.times.push_back(keys[k].mTime);
-    track.values.insert(track.values.end(), {keys[k].mValue.x, keys[k].mValue.y, keys[k].mValue.z});
-  }
-  return track;
-}
-
-KeyTrack RotationKeys(const aiQuatKey* keys, unsigned count) {
-  KeyTrack track;
-  track.width = 4;
-  track.times.reserve(count);
-  track.values.reserve(4 * size_t{count});
-  for (unsigned k = 0; k < count; ++k) {
-    const aiQuaternion& q = keys[k].mValue;
-    track.times.push_back(keys[k].mTime);
-    track.values.insert(track.values.end(), {q.x, q.y, q.z, q.w});
+    if constexpr (kRotation) {
+      track.values.insert(track.values.end(), {v.x, v.y, v.z, v.w});
+    } else {
+      track.values.insert(track.values.end(), {v.x, v.y, v.z});
+    }
   }
   return track;
 }
 
 ChannelKeys KeysOf(const aiNodeAnim& c) {
-  return {VectorKeys(c.mPositionKeys, c.mNumPositionKeys), RotationKeys(c.mRotationKeys, c.mNumRotationKeys),
-          VectorKeys(c.mScalingKeys, c.mNumScalingKeys)};
+  return {TrackOf(c.mPositionKeys, c.mNumPositionKeys), TrackOf(c.mRotationKeys, c.mNumRotationKeys),
+          TrackOf(c.mScalingKeys, c.mNumScalingKeys)};
 }
 
 }  // namespace
