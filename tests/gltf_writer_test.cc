@@ -782,6 +782,32 @@ TEST(GltfWriter, ExtensionsAndExtrasAreWrittenBackAsTheFileHasThem) {
   std::remove(base.c_str());
 }
 
+TEST(GltfWriter, ABaseFileNestedTooDeepIsRefusedNamingIt) {
+  // The JSON is written back recursively, so a member nested deeper than 512 is refused, not followed.
+  const std::string base = TempPath("deep.gltf");
+  WriteSkinnedHumanIk(base);
+  Result<std::string> text = ReadFile(base);
+  ASSERT_TRUE(text.ok());
+  Result<CharacterFile> character = LoadCharacter(base, SkeletonOnly());
+  ASSERT_TRUE(character.ok()) << character.message();
+  GltfWriteOptions options;
+  options.base_file = base;
+  for (const int depth : {500, 600}) {
+    std::string edited = *text;
+    edited.insert(edited.find('{') + 1, "\"deep\":" + std::string(static_cast<size_t>(depth), '[') +
+                                            std::string(static_cast<size_t>(depth), ']') + ",");
+    ASSERT_TRUE(WriteFile(base, edited).ok());
+    Result<GltfBytes> bytes = FormatGltf(character->skeleton, nullptr, options);
+    if (depth == 500) {
+      EXPECT_TRUE(bytes.ok()) << bytes.message();
+    } else {
+      ASSERT_FALSE(bytes.ok());
+      EXPECT_EQ(bytes.message(), base + ": its JSON is nested more than 512 deep");
+    }
+  }
+  std::remove(base.c_str());
+}
+
 TEST(GltfWriter, SimpleSkinKeepsItsMeshAndSkinWithUnnamedNodes) {
   Result<CharacterFile> character = LoadCharacter(SimpleSkin(), SkeletonOnly());
   ASSERT_TRUE(character.ok()) << character.message();

@@ -18,9 +18,9 @@
 // other buffers are embedded as data: URIs; images held outside the file or in data: URIs move into
 // buffer 0 as buffer views, byte for byte (never decoded or re-encoded).
 //
-// Which node a joint drives: the one the glTF reader (src/io/gltf.cc) named it after. The reader names
-// a joint after its node ("node N" for an unnamed node N) and makes repeated names unique as "NAME_N"
-// (N the node's index). So a name that is exactly one node's name among the joints of the skin `skin`
+// Which node a joint drives: the one the glTF reader (src/io/gltf_skin.h) named it after. The reader
+// names a joint after its node ("node N" for an unnamed node N) and makes repeated names unique as
+// "NAME_N" (N the node's index). So a name that is exactly one node's name among the joints of the skin `skin`
 // (every skin's, when empty) is that node; then "NAME_N" is node N when N is called NAME; then any
 // other node of that name not yet taken. A joint with no node (the reader's added "root" at the origin,
 // or a skeleton from elsewhere) is reported and not animated.
@@ -54,10 +54,11 @@
 //
 // The base file's JSON is not rewritten from TinyGLTF's model, which drops empty arrays and objects,
 // nulls and integers past 32 bits in extensions and extras (VRM 0.x files have such), and keeps no text
-// of the top level's extensions: it is kept as text, member for member, and only buffers, images moved
-// into buffer 0, animated nodes given as a matrix, and the appended buffer views, accessors and
-// animation change. TinyGLTF reads the file's data (nodes, skins, buffers, images); the JSON and the
-// .glb container are written here, for a new skeleton too.
+// of the top level's extensions: it is parsed with nlohmann-json and kept member for member, in the
+// file's order (gltf_json.h), and only buffers, images moved into buffer 0, animated nodes given as a
+// matrix, and the appended buffer views, accessors and animation change. TinyGLTF reads the file's data
+// (nodes, skins, buffers, images); the JSON (gltf_json.h) and the .glb container (glb.h) are written
+// here, for a new skeleton too. Which node each joint drives is planned in gltf_tracks.h.
 #pragma once
 
 #include <optional>

@@ -27,16 +27,16 @@ using glm::dquat;
 using glm::dvec3;
 
 // assimp names the nodes it makes for one FBX model's transform components "<model>_$AssimpFbx$_<component>".
-constexpr std::string_view kHelperTag = "_$AssimpFbx$_";
+inline constexpr std::string_view kHelperTag = "_$AssimpFbx$_";
 
 // Guards against files that would take more memory than any character needs.
-constexpr size_t kMaxFrames = 1'000'000;
-constexpr size_t kMaxSamples = 20'000'000;  // frames times joints: 320 MB of rotations
+inline constexpr size_t kMaxFrames = 1'000'000;
+inline constexpr size_t kMaxSamples = 20'000'000;  // frames times joints: 320 MB of rotations
 
 // Differences below these are the same pose (radians; a fraction of the offset, at least of one unit).
-constexpr double kPoseAngle = 1e-4;
-constexpr double kPoseLength = 1e-4;
-constexpr double kScaleTolerance = 1e-4;
+inline constexpr double kPoseAngle = 1e-4;
+inline constexpr double kPoseLength = 1e-4;
+inline constexpr double kScaleTolerance = 1e-4;
 
 // Names joined with ", ", at most eight, then how many more.
 std::string NameList(const std::vector<std::string>& names);
