@@ -782,6 +782,32 @@ TEST(GltfWriter, ExtensionsAndExtrasAreWrittenBackAsTheFileHasThem) {
   std::remove(base.c_str());
 }
 
+TEST(GltfWriter, ABaseFileNestedTooDeepIsRefusedNamingIt) {
+  // The JSON is written back recursively, so a member nested deeper than 512 is refused, not followed.
+  const std::string base = TempPath("deep.gltf");
+  WriteSkinnedHumanIk(base);
+  Result<std::string> text = ReadFile(base);
+  ASSERT_TRUE(text.ok());
+  Result<CharacterFile> character = LoadCharacter(base, SkeletonOnly());
+  ASSERT_TRUE(character.ok()) << character.message();
+  GltfWriteOptions options;
+  options.base_file = base;
+  for (const int depth : {500, 600}) {
+    std::string edited = *text;
+    edited.insert(edited.find('{') + 1, "\"deep\":" + std::string(static_cast<size_t>(depth), '[') +
+                                            std::string(static_cast<size_t>(depth), ']') + ",");
+    ASSERT_TRUE(WriteFile(base, edited).ok());
+    Result<GltfBytes> bytes = FormatGltf(character->skeleton, nullptr, options);
+    if (depth == 500) {
+      EXPECT_TRUE(bytes.ok()) << bytes.message();
+    } else {
+      ASSERT_FALSE(bytes.ok());
+      EXPECT_EQ(bytes.message(), base + ": its JSON is nested more than 512 deep");
+    }
+  }
+  std::remove(base.c_str());
+}
+
 TEST(GltfWriter, SimpleSkinKeepsItsMeshAndSkinWithUnnamedNodes) {
   Result<CharacterFile> character = LoadCharacter(SimpleSkin(), SkeletonOnly());
   ASSERT_TRUE(character.ok()) << character.message();
@@ -923,6 +949,27 @@ TEST(GltfWriter, JointsWithoutANodeAreReportedAndTheRestWritten) {
   Result<GltfBytes> no_skin = FormatGltf(skeleton, &motion, options);
   ASSERT_FALSE(no_skin.ok());
   EXPECT_NE(no_skin.message().find("no skin named 'Body' (its skins: 'skin 0')"), std::string::npos) << no_skin.message();
+}
+
+TEST(GltfWriter, NamesThatAreNotUtf8AreWrittenAsUtf8) {
+  // A BVH joint name may be any bytes, here Latin-1's "H\xfcfte": JSON is UTF-8, so the byte that is no
+  // UTF-8 becomes U+FFFD and the file still reads back.
+  SkeletonBuilder builder("latin1");
+  builder.Add("H\xfc" "fte", "", Vec3(0, 1, 0));
+  builder.Add("Spine", "H\xfc" "fte", Vec3(0, 0.2f, 0));
+  Result<Skeleton> skeleton = builder.Build("latin1.bvh");
+  ASSERT_TRUE(skeleton.ok()) << skeleton.message();
+  for (const char* name : {"latin1.gltf", "latin1.glb"}) {
+    SCOPED_TRACE(name);
+    const std::string path = TempPath(name);
+    Result<GltfReport> report = SaveGltf(path, *skeleton, nullptr, GltfWriteOptions{});
+    ASSERT_TRUE(report.ok()) << report.message();
+    const tinygltf::Model m = LoadTiny(path);
+    ASSERT_EQ(m.nodes.size(), 2u);
+    EXPECT_EQ(m.nodes[0].name, "H\xef\xbf\xbd" "fte");
+    EXPECT_EQ(m.nodes[1].name, "Spine");
+    std::remove(path.c_str());
+  }
 }
 
 TEST(GltfWriter, AllocatesNothingPerKey) {
