@@ -231,14 +231,23 @@ def main():
                 or page_state["outputs"] != message["outputs"]:
             fail(f"page stats {page_state} differ from the feed's {message}")
 
-        # A joint's name on hover: move the mouse onto the first visible joint.
-        point = page.evaluate("window.animeraViewer.JointOnScreen()")
-        if not point:
-            fail("no joint on screen")
-        page.call("Input.dispatchMouseEvent", type="mouseMoved", x=point["x"], y=point["y"])
-        tip = wait_for("a joint name on hover", lambda: page.evaluate(PAGE_STATE)["tip"], timeout=15)
-        if point["joint"] not in tip:
-            fail(f"hovering {point} shows '{tip}'")
+        # A joint's name on hover: move the mouse onto the first visible joint. The figures move, so a
+        # joint may have left the point by the time the page handles the move: each try aims at where
+        # the joint is then, and the tip must name the joint aimed at.
+        hovered = {}
+
+        def hover():
+            point = page.evaluate("window.animeraViewer.JointOnScreen()")
+            if not point:
+                fail("no joint on screen")
+            page.call("Input.dispatchMouseEvent", type="mouseMoved", x=point["x"], y=point["y"])
+            time.sleep(0.1)
+            tip = page.evaluate(PAGE_STATE)["tip"]
+            hovered.update(point=point, tip=tip)
+            return tip
+        tip = wait_for("a joint name on hover", hover, timeout=15)
+        if hovered["point"]["joint"] not in tip:
+            fail(f"hovering {hovered['point']} shows '{tip}'")
         print("hover:", tip)
 
         shot = page.call("Page.captureScreenshot", format="png")
@@ -275,7 +284,7 @@ def main():
 
         # The mouse orbits (left drag) and zooms (wheel).
         view = page.evaluate("window.animeraViewer.Camera()")
-        x, y = point["x"], point["y"]
+        x, y = hovered["point"]["x"], hovered["point"]["y"]
         page.call("Input.dispatchMouseEvent", type="mousePressed", x=x, y=y, button="left", buttons=1, clickCount=1)
         for step in range(1, 11):
             page.call("Input.dispatchMouseEvent", type="mouseMoved", x=x + 20 * step, y=y, button="left", buttons=1)
