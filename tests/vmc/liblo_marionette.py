@@ -6,7 +6,9 @@
 #   liblo_marionette.py SECONDS FRAMES
 #
 # Prints {"port":N} once listening on 127.0.0.1, then one JSON line per datagram received, as liblo
-# decoded it, until FRAMES frames (datagrams ending in /VMC/Ext/Blend/Apply) or SECONDS pass:
+# decoded it, until FRAMES frames (datagrams ending in /VMC/Ext/Blend/Apply) or SECONDS pass, or, once
+# frames have come, IDLE_SECONDS pass without a datagram (the sender is done: a frame the server did not
+# send while it built its retarget never comes):
 #   {"size":BYTES,"bundle":true,"messages":[[address,types,[args...]],...]}
 # and last {"done":true,"frames":F,"datagrams":D}. Floats print as %.9g so they read back exactly.
 #
@@ -17,6 +19,8 @@ import select
 import socket
 import sys
 import time
+
+IDLE_SECONDS = 2.0
 
 try:
     import liblo
@@ -48,11 +52,15 @@ def main():
     print('{"port":%d}' % inbox.getsockname()[1], flush=True)
     deadline = time.monotonic() + seconds
     frames = datagrams = 0
+    last = time.monotonic()
     while frames < frames_wanted and time.monotonic() < deadline:
         ready, _, _ = select.select([inbox], [], [], 0.05)
         if not ready:
+            if frames and time.monotonic() - last > IDLE_SECONDS:
+                break
             continue
         data = inbox.recv(65536)
+        last = time.monotonic()
         datagrams += 1
         del messages[:]
         del bundles[:]
