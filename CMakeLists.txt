@@ -33,10 +33,13 @@ target_compile_features(animera_flags INTERFACE cxx_std_20)
 target_compile_options(animera_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
   -Wno-sign-conversion $<$<BOOL:${ANIMERA_WERROR}>:-Werror>)
 # GCC 12 reports -Wrestrict for `"literal" + std::string` after inlining (GCC bug 105651), a false
-# positive in libstdc++ itself; it is silenced for that compiler version only.
+# positive in libstdc++ itself; and -Warray-bounds and -Wstringop-overflow/-overread inside libstdc++'s
+# std::string copies whenever those headers come through a precompiled header (cmake/pch.cmake), which
+# keeps them from being treated as system headers (GCC bugs 105329, 105545). They are silenced for that
+# compiler version only; AddressSanitizer (tools/dev.sh sanitize) checks the bounds at run time instead.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_GREATER_EQUAL 12
    AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
-  target_compile_options(animera_flags INTERFACE -Wno-restrict)
+  target_compile_options(animera_flags INTERFACE -Wno-restrict -Wno-array-bounds -Wno-stringop-overflow -Wno-stringop-overread)
 endif()
 if(ANIMERA_SANITIZE)
   target_compile_options(animera_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer

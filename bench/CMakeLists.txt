@@ -13,8 +13,8 @@ target_link_libraries(animera_bench_kernels PUBLIC animera_rig)
 # inline templates are kept from leaking out of these files.
 if(NOT ANIMERA_SCALAR_REFERENCE AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
   target_sources(animera_bench_kernels PRIVATE glm_avx2.cc glm_avx512.cc)
-  set_source_files_properties(glm_avx2.cc PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
-  set_source_files_properties(glm_avx512.cc PROPERTIES COMPILE_OPTIONS "-mavx512f;-mavx512vl;-mavx512dq;-mfma")
+  set_source_files_properties(glm_avx2.cc PROPERTIES SKIP_PRECOMPILE_HEADERS ON COMPILE_OPTIONS "-mavx2;-mfma")
+  set_source_files_properties(glm_avx512.cc PROPERTIES SKIP_PRECOMPILE_HEADERS ON COMPILE_OPTIONS "-mavx512f;-mavx512vl;-mavx512dq;-mfma")
 endif()
 
 # The network benchmarks: the server against a raw relay doing no work, in the same run.
@@ -37,3 +37,9 @@ endif()
 # Delivery timing over real captures with simulated arrivals (and this machine's own, recorded live).
 add_library(animera_bench_timing STATIC timing_bench.cc)
 target_link_libraries(animera_bench_timing PUBLIC animera_tools animera_server animera_timing)
+
+foreach(target animera_bench_kernels animera_bench_network animera_bench_timing kernel_bench engine_bench io_bench)
+  if(TARGET ${target})
+    animera_reuse_pch(${target})
+  endif()
+endforeach()

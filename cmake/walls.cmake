@@ -6,6 +6,7 @@
 # build/include/LIBRARY/FOLDER/FILE.h -> src/FOLDER/FILE.h, made at configure time and again whenever a
 # header appears or goes (the globs are CONFIGURE_DEPENDS).
 include(${CMAKE_CURRENT_LIST_DIR}/folders.cmake)
+include(${CMAKE_CURRENT_LIST_DIR}/pch.cmake)
 
 # animera_library(FOLDER [PROGRAM NAME | INTERFACE] SOURCES...): FOLDER's library (animera_FOLDER, or the
 # program NAME, or an interface library), linked PUBLIC to the libraries of the folders its row uses and
@@ -29,6 +30,9 @@ function(animera_library folder)
     add_library(${target} STATIC ${arg_UNPARSED_ARGUMENTS})
   endif()
   set_property(GLOBAL PROPERTY ANIMERA_TARGET_${folder} ${target})
+  if(NOT arg_INTERFACE)
+    animera_reuse_pch(${target})
+  endif()
   # The layering check runs first, so a wrong include is explained before a compiler misses its header.
   add_dependencies(${target} animera_layering)
 

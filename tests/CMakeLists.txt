@@ -5,33 +5,36 @@ include(GoogleTest)
 # Real captures come from Debian's assimp-testmodels package (tools/setup.sh installs it).
 set(ANIMERA_CAPTURE_DIR "/usr/share/assimp/models/BVH" CACHE PATH "Directory holding 01_01.bvh, 01_03.bvh, Boxing_Toes.bvh")
 
-# The tests' own code is compiled at -O1: what they test is the libraries', built as the build type
-# says, and GoogleTest's macros take twice as long to compile at -O3 for no gain. Every test reuses one
-# precompiled GoogleTest header, made with the shared test code (the same flags, so it is valid for all).
-add_compile_options(-O1)
-# GCC 12 at -O1 reports bounds and overflow "errors" inside libstdc++'s std::string copies that cannot
-# happen (the -Wrestrict family the top CMakeLists.txt silences, GCC bugs 105329 and 105651); silenced
-# for that compiler and the tests' own code only.
-if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_GREATER_EQUAL 12
-   AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
-  add_compile_options(-Wno-array-bounds -Wno-stringop-overflow -Wno-stringop-overread)
-endif()
+# The tests' own code is compiled without optimisation: what they test is the libraries', built as the
+# build type says, and GoogleTest's macros take twice as long to compile at -O3 for no gain. The shared
+# test code, whose world-space oracle turns millions of rotations, keeps -O2. Every test reuses one
+# precompiled header of GoogleTest and the libraries' common headers (cmake/pch.cmake), made once with
+# the tests' flags.
+add_compile_options(-O0)
 
 # Shared test code: the world-space oracle, random rigs, paths to test data.
 add_library(animera_test_support STATIC test_support.cc oracle.cc random_rig.cc test_skeletons.cc python_peer.cc)
 target_link_libraries(animera_test_support PUBLIC animera_io GTest::gtest)
-target_precompile_headers(animera_test_support PRIVATE <gtest/gtest.h> <string> <vector> <memory> <optional>)
+target_compile_options(animera_test_support PRIVATE -O2)
 target_compile_definitions(animera_test_support PUBLIC
   ANIMERA_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   ANIMERA_CHARACTERS_DIR="${PROJECT_SOURCE_DIR}/src/io/characters"
   ANIMERA_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
   ANIMERA_CAPTURE_DIR="${ANIMERA_CAPTURE_DIR}")
+if(TARGET animera_pch)  # GCC (cmake/pch.cmake)
+  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/test_pch_anchor.cc "// The translation unit the tests' precompiled header is made with.\n")
+  add_library(animera_test_pch OBJECT ${CMAKE_CURRENT_BINARY_DIR}/test_pch_anchor.cc)
+  target_link_libraries(animera_test_pch PRIVATE animera_test_support)
+  target_precompile_headers(animera_test_pch PRIVATE <gtest/gtest.h> ${ANIMERA_PCH_HEADERS})
+endif()
 
 # One executable per feature, so a feature's tests build and run on their own.
 function(animera_test name)
   add_executable(${name} ${name}.cc)
   target_link_libraries(${name} PRIVATE animera_test_support GTest::gtest_main)
-  target_precompile_headers(${name} REUSE_FROM animera_test_support)
+  if(TARGET animera_pch)
+    target_precompile_headers(${name} REUSE_FROM animera_test_pch)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 900)
 endfunction()
 
