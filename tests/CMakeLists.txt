@@ -467,3 +467,7 @@ foreach(t outbox_test admission_test)
   animera_test(${t})
   target_link_libraries(${t} PRIVATE animera_engine)
 endforeach()
+
+# The longest tests defined here (seconds of real time each) start first, so that they run beside the
+# many short ones instead of after them: ctest starts the costliest first on a fresh build.
+set_tests_properties(cli.shared_key cli.vmc_against_liblo viewer.view_files cli.demo_short PROPERTIES COST 1000)

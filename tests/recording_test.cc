@@ -19,6 +19,7 @@
 
 #include "net/udp_socket.h"
 #include "test_support.h"
+#include "base/text_reader.h"
 #include "tools/recording.h"
 
 namespace animera::tools {
@@ -35,8 +36,8 @@ std::string TempPath(const std::string& name) {
 }
 
 std::vector<uint8_t> ReadBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  const std::string text = ReadFile(path).value();
+  return {text.begin(), text.end()};
 }
 
 void WriteBytes(const std::string& path, std::span<const uint8_t> bytes) {

@@ -87,7 +87,7 @@ case "${1:-}" in
       "llvm-cov$llvm" report "$fuzz/fuzz_$name" -instr-profile="$fuzz/profiles/$name.profdata" $files |
         awk 'NR > 2 && !/^-/ { printf "  %-38s lines %5s, %5s missed: %7s; branches %5s, %5s missed: %7s\n", $1, $8, $9, $10, $11, $12, $13 }'
     done <<'TARGETS'
-native src/protocols/native/decoder.cc src/protocols/native/messages.cc src/protocols/ingress.cc src/protocols/shared_key/shared_key.cc src/engine/engine.cc src/engine/address_tokens.cc
+native src/protocols/native/decoder.cc src/protocols/native/messages.cc src/protocols/ingress.cc src/protocols/shared_key/shared_key.cc src/engine/engine.cc src/engine/streams.cc src/engine/outputs.cc src/engine/subscriptions.cc src/engine/admission.cc src/engine/answers.cc src/engine/destinations.cc src/engine/outbox.cc src/engine/address_tokens.cc
 vmc src/protocols/osc/osc.cc src/protocols/vmc/decoder.cc src/protocols/vmc/humanoid.cc
 bvh src/io/bvh.cc src/io/bvh_channels.cc src/io/bvh_writer.cc
 skel src/io/skeleton_file.cc

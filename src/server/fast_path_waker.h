@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 //
 // Keeps control traffic prompt while the loop waits in one ingress socket's blocking receive (the
-// blocking mode's fast path, server.cc RunBlocking). That receive returns on a frame or on its
+// blocking mode's fast path, run_modes.h). That receive returns on a frame or on its
 // SO_RCVTIMEO, which the kernel rounds up to its tick (4 to 10 ms), so a Subscribe arriving between
 // frames of a 120 fps stream would wait up to one frame interval. The waker's thread watches the
 // subscriber sockets (epoll, one shot each) and, when one becomes readable, sends an empty datagram from
