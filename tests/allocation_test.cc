@@ -49,7 +49,7 @@ void ExpectSteadyStateAllocatesNothing(PoseBoard* board) {
   test::CollectingTransmitter shell;
   shell.now = 2;
   shell.seen = [&](const Outbound& o) {
-    if (auto t = test::ChallengeTokenOf(o.bytes)) tokens[o.to.port()] = std::move(*t);
+    if (auto t = test::ChallengeTokenOf(o.bytes)) tokens[o.to->port()] = std::move(*t);
   };
   Outbox out(shell, OutboxCapacity(engine.config()));
   auto feed = [&](std::vector<uint8_t>& d, bool ingress, const net::Endpoint& from) {

@@ -65,7 +65,7 @@ struct Harness final : Transmitter {
     sent_to.resize(std::min(sent_to.size(), sent.size()));  // a test cleared `sent`
     for (size_t i = 0; i < datagrams.size(); ++i) {
       sent.emplace_back(datagrams[i].bytes.begin(), datagrams[i].bytes.end());
-      sent_to.push_back(datagrams[i].to);
+      sent_to.push_back(*datagrams[i].to);
       taken[i] = 1;
     }
   }
@@ -308,6 +308,56 @@ TEST(Engine, KeepsOnlyTheNewestFrameOfABatch) {
   ASSERT_EQ(frames.size(), 1u);
   EXPECT_EQ(frames[0]->sequence(), 3u);
   EXPECT_EQ(h.drops(DropReason::kSupersededInBatch), 2u);
+}
+
+// A decoder that takes frames and subscriptions on one socket, as a protocol may: the native ingress
+// and control decoders behind one.
+class MixedDecoder final : public IngressDecoder {
+ public:
+  void Decode(Datagram& d, IngressSink& sink) override {
+    (native::Inspect(d.bytes).kind == native::MessageKind::kSourceFrame ? ingress_ : control_).Decode(d, sink);
+  }
+
+ private:
+  native::Decoder ingress_{native::Port::kIngress};
+  native::Decoder control_{native::Port::kSubscribers, &DefaultOutputFormat()};
+};
+
+// Frames listed in the outbox point at their recipients' addresses: a control request later in the same
+// batch, which adds recipients (and grows their list), finds the earlier frames sent already, each to the
+// addresses that were its recipients. (Under AddressSanitizer a frame left pointing into the old list
+// would be a use after free.)
+TEST(Engine, ControlLaterInABatchDoesNotMoveTheAddressesOfFramesListedBeforeIt) {
+  ServerConfig config = DefaultServerConfig();
+  config.publish_every_frame = true;  // each frame is listed as it is decoded
+  config.validate_addresses = false;
+  Harness h(config);
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  std::vector<std::vector<uint8_t>> batch = {Frame("mocap", 1, pose)};
+  std::vector<net::Endpoint> from = {h.source};
+  for (uint16_t port = 41001; port <= 41006; ++port) {  // more than the recipient list's first capacity
+    batch.push_back(Subscribe("mocap", "humanik", port));
+    from.push_back(net::Endpoint::LoopbackV4(port));
+  }
+  batch.push_back(Frame("mocap", 2, pose));
+  from.push_back(h.source);
+  std::vector<Datagram> datagrams;
+  for (size_t i = 0; i < batch.size(); ++i) datagrams.push_back({std::span<uint8_t>(batch[i]), from[i], h.now, false, 0});
+  h.sent.clear();
+  MixedDecoder mixed;
+  h.engine.OnDatagrams(datagrams, mixed, h.now, h.out);
+  std::map<uint64_t, std::vector<uint16_t>> ports_of_sequence;
+  for (size_t i = 0; i < h.sent.size(); ++i) {
+    if (native::Inspect(h.sent[i]).kind != native::MessageKind::kTargetFrame) continue;
+    ports_of_sequence[fb::GetTargetFrame(h.sent[i].data())->sequence()].push_back(h.sent_to[i].port());
+  }
+  EXPECT_EQ(ports_of_sequence[1], std::vector<uint16_t>{h.client.port()}) << "frame 1 went to the one subscriber it had";
+  EXPECT_EQ(ports_of_sequence[2], (std::vector<uint16_t>{h.client.port(), 41001, 41002, 41003, 41004, 41005, 41006}))
+      << "frame 2 to every subscriber, each at its own address";
 }
 
 // Every kind of bad input is counted under its own reason and the good stream keeps flowing.

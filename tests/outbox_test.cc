@@ -47,9 +47,10 @@ TEST(Outbox, SendsEachFrameToEveryAddressAndCountsItWhole) {
   CountingEncoder encoder(1, 2);
   size_t in_flight = 0;
   std::vector<net::Endpoint> to;
-  shell.seen = [&](const Outbound& o) { to.push_back(o.to); };
+  shell.seen = [&](const Outbound& o) { to.push_back(*o.to); };
+  const net::Endpoint addresses[] = {To(5000), To(5001), To(5002)};  // they stay put until sent, as recipients do
   out.BeginFrame(encoder, 0, in_flight);
-  for (int port : {5000, 5001, 5002}) out.PushFrame(encoder.Datagrams(0), To(static_cast<uint16_t>(port)), 0, true, 400);
+  for (const net::Endpoint& address : addresses) out.PushFrame(encoder.Datagrams(0), address, 0, true, 400);
   out.EndFrame();
   EXPECT_EQ(in_flight, 1u) << "the slot waits while its datagrams do";
   EXPECT_EQ(shell.transmits, 0u) << "nothing leaves before the flush";
@@ -72,9 +73,10 @@ TEST(Outbox, AFrameWithADatagramRefusedIsCountedAsFailedAndTheOthersStillGo) {
   Outbox out(shell, 64);
   CountingEncoder encoder(1, 3);
   size_t in_flight = 0;
-  shell.refuse = [](const Outbound& o) { return o.to.port() == 5001 && !o.ends_frame; };
+  shell.refuse = [](const Outbound& o) { return o.to->port() == 5001 && !o.ends_frame; };
+  const net::Endpoint addresses[] = {To(5000), To(5001), To(5002)};
   out.BeginFrame(encoder, 0, in_flight);
-  for (int port : {5000, 5001, 5002}) out.PushFrame(encoder.Datagrams(0), To(static_cast<uint16_t>(port)), 0, false, 0);
+  for (const net::Endpoint& address : addresses) out.PushFrame(encoder.Datagrams(0), address, 0, false, 0);
   out.EndFrame();
   out.Flush();
   EXPECT_EQ(shell.datagrams, 9u);
@@ -88,15 +90,16 @@ TEST(Outbox, AFullOutboxSendsInPartsAndKeepsTheOpenFramesSlot) {
   Outbox out(shell, 4);
   CountingEncoder first(1, 3), second(2, 3);
   size_t first_in_flight = 0, second_in_flight = 0;
+  const net::Endpoint addresses[] = {To(5000), To(5001), To(5002)};
   out.BeginFrame(first, 0, first_in_flight);
-  out.PushFrame(first.Datagrams(0), To(5000), 0, true, 0);
+  out.PushFrame(first.Datagrams(0), addresses[0], 0, true, 0);
   out.EndFrame();
   out.BeginFrame(second, 1, second_in_flight);
-  out.PushFrame(second.Datagrams(1), To(5001), 0, true, 0);  // the fourth datagram fills it; the fifth sends
+  out.PushFrame(second.Datagrams(1), addresses[1], 0, true, 0);  // the fourth datagram fills it; the fifth sends
   EXPECT_EQ(shell.transmits, 1u) << "sent in part when full";
   EXPECT_EQ(first_in_flight, 0u) << "the first frame went whole: its slot is free";
   EXPECT_EQ(second_in_flight, 1u) << "the second is still being listed: its slot stays held";
-  out.PushFrame(second.Datagrams(1), To(5002), 0, true, 0);
+  out.PushFrame(second.Datagrams(1), addresses[2], 0, true, 0);
   out.EndFrame();
   out.Flush();
   EXPECT_EQ(second_in_flight, 0u);

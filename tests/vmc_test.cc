@@ -471,7 +471,7 @@ struct Harness {
     shell.now = 2;
     shell.seen = [this](const engine::Outbound& o) {
       sent.emplace_back(o.bytes.begin(), o.bytes.end());
-      sent_to.push_back(o.to);
+      sent_to.push_back(*o.to);
     };
   }
   void Run(IngressDecoder& decoder, std::vector<std::vector<uint8_t>> datagrams, uint16_t port = 40000) {

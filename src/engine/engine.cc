@@ -187,6 +187,8 @@ void Engine::Emit(Output& o, std::span<const Quat> source, Vec3 source_root, con
 // --- Announcements and control ----------------------------------------------------------------------
 
 void Engine::OnSkeleton(const SkeletonAnnouncement& a, const Datagram& from) {
+  // Control events may change recipient lists, which waiting frames point into: send those first.
+  out_->Flush();
   Stream* existing = streams_.Find(a.stream);
   if (existing != nullptr && !streams_.Claim(*existing, from.from, now_ns_)) return Drop(DropReason::kForeignSource);
   if (existing == nullptr && streams_.size() >= config_.max_streams) return Drop(DropReason::kStreamLimit);
@@ -209,6 +211,7 @@ void Engine::SetSkeleton(Stream& stream, std::shared_ptr<const Skeleton> skeleto
 }
 
 void Engine::OnControl(const ControlRequest& request, const Datagram& from) {
+  out_->Flush();  // as in OnSkeleton
   const Admission::Verdict verdict = admission_.Check(request.token, from.from, now_ns_);
   if (verdict == Admission::Verdict::kChallenge) return Challenge(request, from, true);
   if (request.kind == ControlRequest::Kind::kStats) {

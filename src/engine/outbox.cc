@@ -14,31 +14,14 @@ void Outbox::Reserve(size_t capacity) {
   frames_.reserve(capacity);
 }
 
-void Outbox::BeginFrame(EgressEncoder& encoder, size_t slot, size_t& in_flight) {
-  ++in_flight;
-  frames_.push_back({&encoder, slot, &in_flight});
-  frame_open_ = true;
-}
-
-void Outbox::PushFrame(std::span<const std::span<const uint8_t>> datagrams, const net::Endpoint& to, uint8_t socket, bool keyed,
-                       uint64_t receive_ns) {
-  for (size_t i = 0; i < datagrams.size(); ++i) {
-    if (datagrams_.size() == datagrams_.capacity()) Flush();
-    datagrams_.push_back({datagrams[i], to, socket, keyed, true, i + 1 == datagrams.size(), receive_ns});
-  }
-}
-
-void Outbox::EndFrame() { frame_open_ = false; }
-
 void Outbox::Reply(std::vector<uint8_t> bytes, const net::Endpoint& to, uint8_t socket, bool keyed) {
   if (datagrams_.size() == datagrams_.capacity()) Flush();
-  auto reply = std::make_unique<std::vector<uint8_t>>(std::move(bytes));
-  datagrams_.push_back({*reply, to, socket, keyed, false, false, 0});
+  auto reply = std::make_unique<HeldReply>(HeldReply{std::move(bytes), to});
+  datagrams_.push_back({reply->bytes, &reply->to, socket, keyed, false, false, 0});
   replies_.push_back(std::move(reply));
 }
 
-void Outbox::Flush() {
-  if (datagrams_.empty()) return;
+void Outbox::Send() {
   const uint64_t send_ns = transmitter_.Now();
   for (const Frame& f : frames_) f.encoder->StampSendTime(f.slot, send_ns);
   sent_.assign(datagrams_.size(), 0);

@@ -31,10 +31,11 @@ namespace animera::engine {
 inline constexpr uint8_t kDestinationSocket = 0xFF;
 
 // A datagram to send from the subscriber socket `socket` (or kDestinationSocket). Its bytes live in an
-// encoder's slot or in the outbox (a reply) until the flush that sends it returns.
+// encoder's slot or in the outbox (a reply), and its address in the output's recipient list or in the
+// outbox, until the flush that sends it returns.
 struct Outbound {
   std::span<const uint8_t> bytes;
-  net::Endpoint to;
+  const net::Endpoint* to = nullptr;
   uint8_t socket = 0;
   bool keyed = false;       // a shared key tags it: a property of its format (OutputFormat::keyed, ControlEncoder::keyed)
   bool is_frame = false;    // part of a retargeted frame
@@ -74,18 +75,41 @@ class Outbox {
   // A frame in `slot` of `encoder`: its datagrams are listed with PushFrame until EndFrame.
   // `in_flight` (the output's count of slots waiting to be sent) is incremented now and decremented
   // once the frame has gone; it must outlive the frame's flush.
-  void BeginFrame(EgressEncoder& encoder, size_t slot, size_t& in_flight);
-  // The frame's datagrams once more, to `to`. Sends what the outbox holds first when it is full.
+  void BeginFrame(EgressEncoder& encoder, size_t slot, size_t& in_flight) {
+    ++in_flight;
+    frames_.push_back({&encoder, slot, &in_flight});
+    frame_open_ = true;
+  }
+  // The frame's datagrams once more, to `to`, which must stay where it is until the frame is sent (the
+  // engine flushes before any control event changes a recipient list). Sends what the outbox holds
+  // first when it is full. Inline:
+  // it runs once per address of every frame. Each entry is written in place (a temporary copied in
+  // costs a store-forwarding stall per datagram).
   void PushFrame(std::span<const std::span<const uint8_t>> datagrams, const net::Endpoint& to, uint8_t socket, bool keyed,
-                 uint64_t receive_ns);
-  void EndFrame();
+                 uint64_t receive_ns) {
+    const size_t count = datagrams.size();
+    for (size_t i = 0; i < count; ++i) {
+      if (datagrams_.size() == datagrams_.capacity()) Flush();
+      Outbound& o = datagrams_.emplace_back();
+      o.bytes = datagrams[i];
+      o.to = &to;
+      o.socket = socket;
+      o.keyed = keyed;
+      o.is_frame = true;
+      o.ends_frame = i + 1 == count;
+      o.receive_ns = receive_ns;
+    }
+  }
+  void EndFrame() { frame_open_ = false; }
 
   // An answer to a control request; the outbox keeps its bytes until they are sent.
   void Reply(std::vector<uint8_t> bytes, const net::Endpoint& to, uint8_t socket, bool keyed);
 
   // Sends everything listed: the frames' send time is stamped, the transmitter sends, each frame sent
   // whole to an address is counted and timed, the rest counted as failures. A no-op when empty.
-  void Flush();
+  void Flush() {
+    if (!datagrams_.empty()) Send();
+  }
 
   bool empty() const { return datagrams_.empty(); }
   const SendCounts& counts() const { return counts_; }
@@ -96,13 +120,19 @@ class Outbox {
     size_t slot;
     size_t* in_flight;
   };
+  void Send();
+
   Transmitter& transmitter_;
   std::vector<Outbound> datagrams_;
   std::vector<char> sent_;
   std::vector<Frame> frames_;  // slots with datagrams in datagrams_
   bool frame_open_ = false;    // the last of frames_ is still being listed
   bool frame_whole_ = true;    // every datagram so far of the frame being credited was sent
-  std::vector<std::unique_ptr<std::vector<uint8_t>>> replies_;  // each reply's bytes, at a fixed address
+  struct HeldReply {
+    std::vector<uint8_t> bytes;
+    net::Endpoint to;
+  };
+  std::vector<std::unique_ptr<HeldReply>> replies_;  // each reply's bytes and address, at a fixed place
   SendCounts counts_;
 };
 

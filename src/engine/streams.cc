@@ -5,11 +5,6 @@
 
 namespace animera::engine {
 
-Stream* StreamTable::Find(std::string_view name) {
-  auto it = streams_.find(name);
-  return it == streams_.end() ? nullptr : it->second.get();
-}
-
 Stream& StreamTable::Create(std::string_view name, uint64_t now_ns) {
   auto stream = std::make_unique<Stream>();
   stream->name = std::string(name);
@@ -25,16 +20,11 @@ void StreamTable::Erase(Stream& stream) {
   ++version_;
 }
 
-bool StreamTable::Claim(Stream& stream, const net::Endpoint& from, uint64_t now_ns) {
-  const bool owner = stream.bound && stream.source.SameHost(from);
-  if (!owner) {
-    const bool silent = now_ns - stream.last_heard_ns > uint64_t{config_.stream_timeout_ms} * 1'000'000;
-    const bool may_take_over = !config_.takeover.empty() && net::Allowed(config_.takeover, from);
-    if (stream.bound && !silent && !may_take_over) return false;
-    stream.bound = true;
-  }
-  stream.source = from;  // the port may change: a restarted source, a new socket
-  stream.last_heard_ns = now_ns;
+bool StreamTable::MayTakeOver(Stream& stream, const net::Endpoint& from, uint64_t now_ns) {
+  const bool silent = now_ns - stream.last_heard_ns > uint64_t{config_.stream_timeout_ms} * 1'000'000;
+  const bool may_take_over = !config_.takeover.empty() && net::Allowed(config_.takeover, from);
+  if (stream.bound && !silent && !may_take_over) return false;
+  stream.bound = true;
   return true;
 }
 

@@ -53,14 +53,24 @@ class StreamTable {
   // `config` is the engine's, read as it is at each call; `board` may be null.
   StreamTable(const EngineConfig& config, PoseBoard* board) : config_(config), board_(board) {}
 
-  Stream* Find(std::string_view name);
+  // Frame path: inline, allocation-free.
+  Stream* Find(std::string_view name) {
+    auto it = streams_.find(name);
+    return it == streams_.end() ? nullptr : it->second.get();
+  }
   // A new stream (no stream of that name may exist), last heard at `now_ns`.
   Stream& Create(std::string_view name, uint64_t now_ns);
   void Erase(Stream& stream);
 
   // May `from` speak for the stream? Its own host may; another only once the stream is silent for
-  // stream_timeout_ms, or when listed in `takeover`. Binds the stream to `from` when it may.
-  bool Claim(Stream& stream, const net::Endpoint& from, uint64_t now_ns);
+  // stream_timeout_ms, or when listed in `takeover`. Binds the stream to `from` when it may. Frame path:
+  // inline for the owner's frames.
+  bool Claim(Stream& stream, const net::Endpoint& from, uint64_t now_ns) {
+    if (!(stream.bound && stream.source.SameHost(from)) && !MayTakeOver(stream, from, now_ns)) return false;
+    stream.source = from;  // the port may change: a restarted source, a new socket
+    stream.last_heard_ns = now_ns;
+    return true;
+  }
   // A new skeleton is a new sequence of frames; its outputs must be rebuilt (the caller's job).
   void SetSkeleton(Stream& stream, std::shared_ptr<const Skeleton> skeleton);
   // Marks streams with no frame for stream_timeout_ms stale.
@@ -86,6 +96,9 @@ class StreamTable {
     using is_transparent = void;
     size_t operator()(std::string_view s) const { return std::hash<std::string_view>()(s); }
   };
+
+  // Another host, or a first one: binds the stream when it may have it.
+  bool MayTakeOver(Stream& stream, const net::Endpoint& from, uint64_t now_ns);
 
   const EngineConfig& config_;
   PoseBoard* board_;

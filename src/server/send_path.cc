@@ -55,12 +55,12 @@ void SendPath::Transmit(std::span<const engine::Outbound> out, std::span<char> s
   const size_t destinations = senders_.size() - 2;  // the first destination socket
   for (size_t i = 0; i < out.size(); ++i) {
     size_t sender = out[i].socket < destinations ? out[i].socket : 0;  // IPv4 clients of an IPv6 socket are fine
-    if (out[i].socket == engine::kDestinationSocket) sender = destinations + (out[i].to.is_v6() ? 1 : 0);
+    if (out[i].socket == engine::kDestinationSocket) sender = destinations + (out[i].to->is_v6() ? 1 : 0);
     if (senders_[sender] == nullptr) continue;  // no IPv6 on this machine: counted as not sent
     const std::span<const uint8_t> tag = tagging && out[i].keyed ? std::span<const uint8_t>(tags_[i]) : std::span<const uint8_t>();
-    if (!batches_[sender].Add(out[i].bytes, out[i].to, tag)) {
+    if (!batches_[sender].Add(out[i].bytes, *out[i].to, tag)) {
       Flush(sender, sent);  // batch full: send what we have and start again
-      batches_[sender].Add(out[i].bytes, out[i].to, tag);
+      batches_[sender].Add(out[i].bytes, *out[i].to, tag);
     }
     index_[sender].push_back(i);
   }

@@ -67,7 +67,7 @@ void EngineDriver::Transmit(std::span<const engine::Outbound> out, std::span<cha
   for (size_t i = 0; i < out.size(); ++i) {
     const engine::Outbound& o = out[i];
     if (o.bytes.empty() || o.bytes.size() > kMaxDatagram) Fail("empty or larger than a UDP datagram", i, o.bytes.size());
-    if (!o.to.valid()) Fail("no address to send to", i, o.bytes.size());
+    if (o.to == nullptr || !o.to->valid()) Fail("no address to send to", i, o.bytes.size());
     // Every byte is read, as the socket would, so AddressSanitizer sees a datagram that points at freed
     // or foreign memory (the verifiers below skip the bytes of strings and vectors).
     uint8_t sum = 0;
