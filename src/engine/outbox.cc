@@ -16,9 +16,8 @@ void Outbox::Reserve(size_t capacity) {
 
 void Outbox::Reply(std::vector<uint8_t> bytes, const net::Endpoint& to, uint8_t socket, bool keyed) {
   if (datagrams_.size() == datagrams_.capacity()) Flush();
-  auto reply = std::make_unique<HeldReply>(HeldReply{std::move(bytes), to});
-  datagrams_.push_back({reply->bytes, &reply->to, socket, keyed, false, false, 0});
-  replies_.push_back(std::move(reply));
+  HeldReply& reply = replies_.emplace_back(HeldReply{std::move(bytes), to});
+  datagrams_.push_back({reply.bytes, &reply.to, socket, keyed, false, false, 0});
 }
 
 void Outbox::Send() {

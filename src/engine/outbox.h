@@ -16,7 +16,7 @@
 
 #include <cstddef>
 #include <cstdint>
-#include <memory>
+#include <deque>
 #include <span>
 #include <vector>
 
@@ -132,7 +132,7 @@ class Outbox {
     std::vector<uint8_t> bytes;
     net::Endpoint to;
   };
-  std::vector<std::unique_ptr<HeldReply>> replies_;  // each reply's bytes and address, at a fixed place
+  std::deque<HeldReply> replies_;  // each reply's bytes and address, at a fixed place (a deque does not move them)
   SendCounts counts_;
 };
 
