@@ -31,15 +31,21 @@ animera_folder(protocols/shared_key USES base)
 animera_folder(protocols/native     USES protocols FLATBUFFERS PROTOCOL_HEADERS)
 animera_folder(protocols/osc)
 animera_folder(protocols/vmc        USES protocols protocols/osc)
+# The mocap systems' streams, each a folder (docs/suits.md).
+animera_folder(protocols/mocopi     USES protocols)
 # The registries: a row per ingress protocol (listeners) and per output format.
 # Its users see the rows, not the protocols behind them.
-animera_folder(protocols/registry   USES protocols HIDES protocols/native protocols/vmc)
+animera_folder(protocols/registry   USES protocols HIDES protocols/native protocols/vmc
+                                    protocols/mocopi)
 animera_folder(engine               USES protocols)
 # The shell knows the registries' rows, not the protocols behind them.
 animera_folder(server               USES engine io protocols/registry protocols/shared_key)
 animera_folder(viewer               USES server)
 animera_folder(client               USES protocols protocols/native protocols/shared_key timing net FLATBUFFERS)
-animera_folder(tools                USES client protocols/osc FLATBUFFERS)
+# Mocap systems imitated, for `play --as`: apart from protocols/, so an emulator and the decoder it
+# feeds share no code.
+animera_folder(emulators            USES rig net)
+animera_folder(tools                USES client protocols/osc emulators FLATBUFFERS)
 animera_folder(bench                USES viewer tools io DIRECTORY bench)
 animera_folder(cli                  USES viewer tools io bench)
 

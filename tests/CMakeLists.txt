@@ -88,6 +88,8 @@ animera_test(osc_test)
 target_link_libraries(osc_test PRIVATE animera_protocols_osc)
 
 # VMC out and in without sockets.
+animera_test(mocopi_test)
+target_link_libraries(mocopi_test PRIVATE animera_protocols_mocopi animera_emulators animera_test_allocations)
 animera_test(vmc_test)
 target_link_libraries(vmc_test PRIVATE animera_server animera_protocols_native animera_protocols_vmc)
 
@@ -254,6 +256,9 @@ foreach(t player_test recording_test tools_e2e_test replay_sessions_test)
   target_link_libraries(${t} PRIVATE animera_tools animera_test_loopback animera_test_tools)
 endforeach()
 target_link_libraries(replay_sessions_test PRIVATE animera_test_allocations)
+# Every mocap system we take, played as its software streams it, through its listener, to a recorder.
+animera_test(systems_test)
+target_link_libraries(systems_test PRIVATE animera_tools animera_emulators animera_test_loopback animera_test_tools)
 
 # The tools as a user runs them, including the cases that must fail.
 add_test(NAME cli.play_help COMMAND animera play --help)

@@ -3,12 +3,14 @@
 // The registry of character file formats (io/formats.h): content before extension, the built-in
 // characters by name, clips only when asked for, errors that name the file.
 #include <filesystem>
+#include <map>
 
 #include <gtest/gtest.h>
 
 #include "base/text_reader.h"
 #include "io/bvh.h"
 #include "io/formats.h"
+#include "rig/system_skeletons.h"
 #include "rig/unity_humanoid.h"
 #include "test_support.h"
 
@@ -98,14 +100,24 @@ TEST(Formats, ClipsComeOnlyWhenAskedFor) {
 
 TEST(Formats, BuiltinCharactersLoadByName) {
   const std::vector<std::string> names = BuiltinCharacterNames();
-  EXPECT_EQ(names, (std::vector<std::string>{"humanik", "ipi", "cmu", "unity"}));
+  std::vector<std::string> want{"humanik", "ipi", "cmu", "unity"};
+  std::map<std::string, Skeleton> from_rig{{"unity", UnityHumanoid()}};
+  for (const SystemSkeleton& s : SystemSkeletons()) {
+    want.emplace_back(s.name);
+    from_rig.emplace(std::string(s.name), s.skeleton());
+  }
+  EXPECT_EQ(names, want);
   for (const std::string& name : names) {
     Result<CharacterFile> c = LoadCharacter(name, SkeletonOnly());
     ASSERT_TRUE(c.ok()) << name << ": " << c.message();
-    EXPECT_EQ(c->path, "built-in " + name + (name == "humanik" || name == "unity" ? ".skel" : ".bvh"));
-    // The same joints as its source: the file in the source tree, or rig's Unity humanoid.
-    Skeleton source = UnityHumanoid();
-    if (name != "unity") {
+    const bool rig = from_rig.count(name) > 0;
+    EXPECT_EQ(c->path, "built-in " + name + (name == "humanik" || rig ? ".skel" : ".bvh"));
+    // The same joints as its source: the file in the source tree, or rig's skeleton (exactly).
+    Skeleton source;
+    if (rig) {
+      source = from_rig.at(name);
+      EXPECT_EQ(c->skeleton, source) << name;
+    } else {
       Result<CharacterFile> file = LoadCharacter(test::BuiltinCharacter(c->path.substr(9)), SkeletonOnly());
       ASSERT_TRUE(file.ok()) << file.message();
       source = std::move(file->skeleton);

@@ -10,6 +10,9 @@
 #include <vector>
 
 #include "base/text_reader.h"
+#include "io/formats.h"
+#include "rig/joint_map.h"
+#include "rig/system_skeletons.h"
 #include "test_skeletons.h"
 #include "test_support.h"
 
@@ -103,7 +106,9 @@ TEST(NameFamilies, IdsAreUniqueAndFindable) {
     EXPECT_EQ(FindFamily(family.id), &family);
     EXPECT_FALSE(family.description.empty()) << family.id;
   }
-  EXPECT_EQ(ids, (std::set<std::string_view>{"cmu", "biovision", "ipi", "humanik", "unity", "vrm1", "unreal"}));
+  std::set<std::string_view> want{"cmu", "biovision", "ipi", "humanik", "unity", "vrm1", "unreal"};
+  for (const SystemSkeleton& s : SystemSkeletons()) want.insert(s.name);
+  EXPECT_EQ(ids, want);
   EXPECT_EQ(FindFamily("auto"), nullptr);
   EXPECT_EQ(FindFamily("CMU"), nullptr);
 }
@@ -285,6 +290,30 @@ TEST(DetectFamily, NameListsMatchTheCaptureFiles) {
   };
   EXPECT_EQ(JointNamesInFile(test::Capture("01_01.bvh")), names_of(kCmu0101));
   EXPECT_EQ(JointNamesInFile(test::Capture("Boxing_Toes.bvh")), names_of(kBoxingToes));
+}
+
+}  // namespace
+}  // namespace animera
+
+namespace animera {
+namespace {
+
+// Each mocap system's skeleton is found as its own family, every row of the family names one of its
+// joints, and an automatic map onto humanik gives every body role of the family a joint.
+TEST(NameFamilies, EachSystemSkeletonIsItsOwnFamily) {
+  const Skeleton humanik = LoadCharacter("humanik", SkeletonOnly()).value().skeleton;
+  for (const SystemSkeleton& system : SystemSkeletons()) {
+    const Skeleton& s = system.skeleton();
+    EXPECT_EQ(s.name(), system.name);
+    const FamilyMatch match = DetectFamily(s);
+    ASSERT_NE(match.family, nullptr) << system.name;
+    EXPECT_EQ(match.family->id, system.name);
+    for (const FamilyJoint& row : system.joints) EXPECT_GE(s.Find(row.joint), 0) << system.name << ": " << row.joint;
+    const JointMap map = AutoJointMap(s, humanik);
+    size_t mapped = 0;
+    for (int source : map.source_of_target) mapped += source >= 0 ? 1 : 0;
+    EXPECT_GE(mapped, 20u) << system.name << ": " << map.description;
+  }
 }
 
 }  // namespace

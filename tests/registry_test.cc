@@ -64,9 +64,11 @@ class TestDecoder final : public IngressDecoder {
   bool announced_ = false;
 };
 
-std::unique_ptr<IngressDecoder> MakeTestDecoder(const ListenerSettings& s) { return std::make_unique<TestDecoder>(s); }
+Result<std::unique_ptr<IngressDecoder>> MakeTestDecoder(const ListenerSettings& s) {
+  return Result<std::unique_ptr<IngressDecoder>>(std::make_unique<TestDecoder>(s));
+}
 
-const ListenerKind kTestListener{"test", "test-in", "a test protocol", 47999, false, false, true, &MakeTestDecoder};
+const ListenerKind kTestListener{"test", "test-in", "a test protocol", 47999, false, false, "stream skeleton", &MakeTestDecoder};
 
 // --- A test format out: "TOUT", the sequence, then each target joint's rotation --------------------
 
@@ -107,7 +109,7 @@ std::vector<uint8_t> TestFrame(uint64_t sequence, std::span<const Quat> pose) {
 TEST(Registry, ATestOnlyProtocolAndFormatRunThroughTheServerAsRows) {
   const auto cmu = std::make_shared<const Skeleton>(LoadCharacter(test::BuiltinCharacter("cmu.bvh"), SkeletonOnly()).value().skeleton);
   server::ServerConfig config = server::DefaultServerConfig();
-  config.listeners.push_back({&kTestListener, "127.0.0.1:0", {"performer", cmu}});
+  config.listeners.push_back({&kTestListener, "127.0.0.1:0", {"performer", cmu, {}}});
   test::DatagramCollector receiver;
   engine::Destination out;
   out.address = receiver.endpoint();

@@ -59,37 +59,6 @@ std::string TempPath(const std::string& name) {
   return ::testing::TempDir() + "tools_e2e_" + std::to_string(::getpid()) + "_" + name;
 }
 
-struct CsvRow {
-  uint64_t frame;
-  std::string joint;
-  Quat q;
-  Vec3 p;
-  uint64_t sequence, capture, source_send, server_receive, server_send, arrival;
-  std::string stream;
-};
-
-std::vector<CsvRow> ParseCsv(const std::string& text) {
-  std::vector<CsvRow> rows;
-  std::istringstream in(text);
-  std::string line;
-  std::getline(in, line);
-  EXPECT_EQ(line,
-            "frame,joint,qx,qy,qz,qw,px,py,pz,sequence,capture_time_ns,source_send_time_ns,server_receive_time_ns,"
-            "server_send_time_ns,arrival_ns,stream");
-  while (std::getline(in, line)) {
-    std::vector<std::string> f;
-    std::stringstream fields(line);
-    for (std::string s; std::getline(fields, s, ',');) f.push_back(s);
-    EXPECT_EQ(f.size(), 16u) << line;
-    if (f.size() != 16) continue;
-    const auto u = [&](size_t i) { return std::strtoull(f[i].c_str(), nullptr, 10); };
-    const auto x = [&](size_t i) { return std::strtof(f[i].c_str(), nullptr); };
-    rows.push_back({u(0), f[1], Quat{x(2), x(3), x(4), x(5)}, Vec3(x(6), x(7), x(8)), u(9), u(10), u(11), u(12), u(13),
-                    u(14), f[15]});
-  }
-  return rows;
-}
-
 TEST(ToolsEndToEnd, PlayServeRecordDumpEqualsTheOfflineRetarget) {
   // Every frame retargeted: on a loaded machine the server would otherwise send only the newest of each
   // receive batch, and the count below would measure the machine's load, not the path.

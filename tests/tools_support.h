@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -52,5 +53,17 @@ struct DumpOutput {
   std::string out, problems;
 };
 DumpOutput RunDump(const std::string& path, bool csv);
+
+// One row of `dump --csv`: a joint of a recorded TargetFrame.
+struct CsvRow {
+  uint64_t frame;
+  std::string joint;
+  Quat q;
+  Vec3 p;
+  uint64_t sequence, capture, source_send, server_receive, server_send, arrival;
+  std::string stream;
+};
+// Every row, after checking the header line.
+std::vector<CsvRow> ParseCsv(const std::string& text);
 
 }  // namespace animera::tools

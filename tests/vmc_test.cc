@@ -27,6 +27,7 @@
 #include "rig/retarget_builder.h"
 #include "server/config.h"
 #include "collecting_transmitter.h"
+#include "recording_sink.h"
 #include "test_support.h"
 #include "protocols/registry/output_formats.h"
 
@@ -255,29 +256,7 @@ TEST(Vmc, BoneDirectionsInUnitySpaceEqualTheCaptures) {
 
 // --- VMC in -------------------------------------------------------------------------------------------
 
-struct Sink final : IngressSink {
-  struct Pose {
-    std::string stream;
-    uint64_t session, sequence;
-    std::vector<Quat> rotations;
-    Vec3 root;
-  };
-  std::vector<Pose> poses;
-  std::vector<Skeleton> skeletons;
-  DropCounts drops{};
-  void OnPose(SourcePose& p, const Datagram&) override {
-    poses.push_back({std::string(p.stream), p.session, p.sequence, {p.rotations.begin(), p.rotations.end()}, p.root_position});
-  }
-  void OnSkeleton(const SkeletonAnnouncement& a, const Datagram&) override { skeletons.push_back(a.Read("test").value()); }
-  void OnControl(const ControlRequest&, const Datagram&) override { ADD_FAILURE() << "VMC has no control requests"; }
-  void OnDrop(DropReason r) override { ++drops[static_cast<size_t>(r)]; }
-  uint64_t dropped(DropReason r) const { return drops[static_cast<size_t>(r)]; }
-  uint64_t total_drops() const {
-    uint64_t n = 0;
-    for (uint64_t d : drops) n += d;
-    return n;
-  }
-};
+using Sink = test::RecordingSink;
 
 void Feed(vmc::Decoder& decoder, Sink& sink, std::span<const uint8_t> bytes, uint16_t port = 39000) {
   std::vector<uint8_t> copy(bytes.begin(), bytes.end());

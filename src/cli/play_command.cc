@@ -8,8 +8,10 @@
 #include "cli/retarget_setup.h"
 #include "io/formats.h"
 #include "net/endpoint.h"
-#include "tools/player.h"
+#include "emulators/emulator.h"
 #include "protocols/native/messages.h"
+#include "rig/retarget_clip.h"
+#include "tools/player.h"
 
 namespace animera::cli {
 namespace {
@@ -17,6 +19,8 @@ namespace {
 constexpr const char* kHelp =
     "usage: animera play FILE [--clip NAME] [--skin NAME] [--to HOST:PORT] [--stream NAME]\n"
     "                    [--fps F | --speed X] [--loop] [--frames N] [--key FILE] [--quiet]\n"
+    "       animera play FILE --as SYSTEM [--actor NAME] [--actor-id N] [--from HOST:PORT] [--to HOST:PORT]\n"
+    "                    [retarget options] [--fps F | --speed X] [--loop] [--frames N] [--quiet]\n"
     "\n"
     "Streams a capture (a character file with a clip: BVH, glTF/VRM, FBX) to a server as a live source:\n"
     "announces the skeleton (again about once a second), then sends one SourceFrame per capture frame at\n"
@@ -24,6 +28,10 @@ constexpr const char* kHelp =
     "frames sent, the time taken and how far the send intervals strayed from the intended ones\n"
     "(p50/p99/max). Sends the socket refuses (no server listening) are counted and reported; playing\n"
     "goes on.\n"
+    "\n"
+    "With --as, plays the capture as that mocap system's software would stream it: retargeted onto the\n"
+    "system's skeleton (the built-in character of the same name), in its own protocol, to its default\n"
+    "port unless --to says otherwise (docs/suits.md). Systems: %s.\n"
     "\n"
     "options:\n"
     "  --clip NAME      which clip of a file with several (glTF animations, FBX takes); default: the first\n"
@@ -35,17 +43,27 @@ constexpr const char* kHelp =
     "  --loop           start again from the first frame at the end (the sequence continues)\n"
     "  --frames N       stop after N frames\n"
     "  --key FILE       the server's shared key (animera keygen): every datagram leaves tagged\n"
+    "  --as SYSTEM      stream as this system does (see above); --stream and --key do not apply\n"
+    "  --actor NAME     --as: the performer's name, where the protocol carries one (default Actor)\n"
+    "  --actor-id N     --as: the performer's number (character id, skeleton id, avatar index; default 0)\n"
+    "  --from HOST:PORT --as: the socket's own address (a NatNet server's command port)\n"
     "  --spin-us N      spin this long before each frame instead of sleeping (default 200)\n"
     "  --quiet          print nothing but errors\n";
 
 }  // namespace
 
 int RunPlay(const std::vector<std::string>& arguments) {
-  Result<Args> args = ParseArgs(arguments, {{"clip"}, {"skin"}, {"to"}, {"stream"}, {"fps"}, {"speed"}, {"loop", false},
-                                            {"frames"}, {"quiet", false}, {"spin-us"}, {"key"}, {"help", false}});
+  std::vector<OptionSpec> specs = {{"clip"},  {"skin"},   {"to"},    {"stream"},   {"fps"},   {"speed"},
+                                    {"loop", false}, {"frames"}, {"quiet", false}, {"spin-us"}, {"key"}, {"as"},
+                                    {"actor"}, {"actor-id"}, {"from"}, {"help", false}};
+  for (OptionSpec& spec : RetargetOptionSpecs()) specs.push_back(std::move(spec));
+  Result<Args> args = ParseArgs(arguments, specs);
   if (!args) return Fail(args.message() + " (see animera play --help)", kExitUsage);
   if (args->Has("help")) {
-    std::printf("%s", kHelp);
+    std::string systems;
+    for (const emulators::EmulatorKind& k : emulators::EmulatorKinds()) systems += (systems.empty() ? "" : ", ") + std::string(k.name);
+    std::printf(kHelp, systems.c_str());
+    std::printf("\nretarget options (--as):\n%s", RetargetOptionsHelp().c_str());
     return kExitOk;
   }
   if (args->positional.size() != 1) {
@@ -55,10 +73,40 @@ int RunPlay(const std::vector<std::string>& arguments) {
   }
   const std::string file = args->positional[0];
   tools::PlayOptions options;
-  Result<net::Endpoint> to = net::Endpoint::Parse(
-      args->Get("to").value_or("127.0.0.1:" + std::to_string(native::kDefaultIngressPort)));
+  const emulators::EmulatorKind* system = nullptr;
+  if (args->Has("as")) {
+    Result<const emulators::EmulatorKind*> found = emulators::FindEmulator(*args->Get("as"));
+    if (!found) return Fail("--as: " + found.message(), kExitUsage);
+    system = *found;
+    for (const char* native_only : {"stream", "key"}) {
+      if (args->Has(native_only)) return Fail(std::string("--") + native_only + " does not apply with --as", kExitUsage);
+    }
+  } else {
+    for (const char* system_only : {"actor", "actor-id", "from", "map", "preset", "no-align", "source-axes", "target-axes",
+                                    "root-scale", "isa"}) {
+      if (args->Has(system_only)) return Fail(std::string("--") + system_only + " needs --as", kExitUsage);
+    }
+  }
+  const uint16_t default_port = system ? system->default_port : native::kDefaultIngressPort;
+  Result<net::Endpoint> to = net::Endpoint::Parse(args->Get("to").value_or("127.0.0.1"), default_port);
   if (!to) return Fail("--to: " + to.message(), kExitUsage);
   options.server = *to;
+  if (args->Has("from")) {
+    Result<net::Endpoint> from = net::Endpoint::Parse(*args->Get("from"));
+    if (!from) return Fail("--from: " + from.message(), kExitUsage);
+    options.bind = *from;
+  }
+  emulators::Actor actor;
+  actor.name = args->Get("actor").value_or(actor.name);
+  if (actor.name.empty()) return Fail("--actor: the name is empty", kExitUsage);
+  Result<std::optional<double>> actor_id = args->GetNumber("actor-id");
+  if (!actor_id) return Fail(actor_id.message(), kExitUsage);
+  if (actor_id->has_value()) {
+    if (!(**actor_id >= 0 && **actor_id <= 65535) || std::floor(**actor_id) != **actor_id) {
+      return Fail("--actor-id expects a whole number from 0 to 65535", kExitUsage);
+    }
+    actor.id = static_cast<uint32_t>(**actor_id);
+  }
   options.stream = args->Get("stream").value_or(std::filesystem::path(file).stem().string());
   if (options.stream.empty()) return Fail("--stream: the stream name is empty", kExitUsage);
   if (args->Has("fps") && args->Has("speed")) return Fail("give --fps or --speed, not both", kExitUsage);
@@ -91,14 +139,32 @@ int RunPlay(const std::vector<std::string>& arguments) {
   if (!capture) return Fail(capture.message(), kExitFailure);
   if (!capture->motion) return Fail(capture->path + ": has no motion to play (a skeleton without a clip)", kExitFailure);
   for (const std::string& w : capture->warnings) std::fprintf(stderr, "animera: warning: %s\n", w.c_str());
+  // --as: the capture on the system's skeleton, as its software would have it.
+  Skeleton skeleton = capture->skeleton;
+  Motion motion = std::move(*capture->motion);
+  std::unique_ptr<emulators::Emulator> emulator;
+  if (system != nullptr) {
+    Result<CharacterFile> character = LoadCharacter(std::string(system->character), SkeletonOnly());
+    if (!character) return Fail(character.message(), kExitFailure);
+    Result<RetargetSetup> setup = SetUpRetarget(*args, skeleton, character->skeleton);
+    if (!setup) return Fail(setup.message(), kExitFailure);
+    motion = RetargetClip(setup->retarget, motion);
+    skeleton = character->skeleton;
+    Result<std::unique_ptr<emulators::Emulator>> made = system->make(skeleton, actor);
+    if (!made) return Fail(made.message(), kExitFailure);
+    emulator = std::move(*made);
+    options.emulator = emulator.get();
+    if (!quiet) std::printf("play: onto %s: %s\n", skeleton.name().c_str(), setup->retarget.coverage.Summary().c_str());
+  }
   if (!quiet) {
-    std::printf("play: %s (%zu joints, %zu frames at %.4g fps) to %s as stream '%s'\n", file.c_str(),
-                capture->skeleton.size(), capture->motion->frame_count(), 1.0 / capture->motion->frame_time,
-                options.server.ToString().c_str(), options.stream.c_str());
+    std::printf("play: %s (%zu joints, %zu frames at %.4g fps) to %s as %s\n", file.c_str(), skeleton.size(),
+                motion.frame_count(), 1.0 / motion.frame_time, options.server.ToString().c_str(),
+                system ? (std::string(system->name) + " actor '" + actor.name + "'").c_str()
+                       : ("stream '" + options.stream + "'").c_str());
     std::fflush(stdout);
   }
   const std::atomic<bool>* stop = tools::StopOnSignals();
-  Result<tools::PlayReport> report = tools::Play(capture->skeleton, *capture->motion, options, stop);
+  Result<tools::PlayReport> report = tools::Play(skeleton, motion, options, stop);
   if (!report) return Fail(report.message(), kExitFailure);
   if (!quiet) std::printf("play: %s\n", report->Format().c_str());
   return kExitOk;

@@ -1,22 +1,13 @@
 // SPDX-License-Identifier: MIT
 #include "client/sender.h"
 
-#include <random>
 #include <utility>
 
 #include "net/udp_socket.h"
 #include "protocols/native/messages.h"
+#include "protocols/source_slots.h"
 
 namespace animera::client {
-namespace {
-
-uint64_t RandomSession() {
-  std::random_device device;
-  const uint64_t high = device(), low = device();
-  return (high << 32) ^ low;
-}
-
-}  // namespace
 
 Sender::Sender(net::Endpoint server, std::string stream, uint64_t session, std::unique_ptr<Transport> transport)
     : server_(server), stream_(std::move(stream)), session_(session), transport_(std::move(transport)) {}
@@ -35,7 +26,7 @@ Result<Sender> Sender::Open(const net::Endpoint& server, std::string stream, con
     if (!udp) return MakeError("sender '" + stream + "': " + udp.message());
     transport = std::move(*udp);
   }
-  const uint64_t session = options.session ? *options.session : RandomSession();
+  const uint64_t session = options.session ? *options.session : NewSession();
   return Sender(server, std::move(stream), session, std::move(transport));
 }
 

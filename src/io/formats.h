@@ -59,7 +59,7 @@ Result<CharacterFile> LoadCharacter(const std::string& name_or_path, const LoadO
 // by extension.
 Result<CharacterFile> ParseCharacter(std::string_view bytes, const std::string& where, const LoadOptions& options = {});
 
-// The built-in characters, by name: humanik, ipi, cmu, unity.
+// The built-in characters, by name: humanik, ipi, cmu, unity, then the mocap systems' (mocopi...).
 std::vector<std::string> BuiltinCharacterNames();
 bool IsBuiltinCharacter(std::string_view name);
 

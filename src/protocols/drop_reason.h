@@ -48,6 +48,12 @@ enum class DropReason : uint8_t {
   kVmcExtraArguments,      // more arguments than the message takes: the extra ones were ignored, the message used
   kVmcBone,                // a bone name the stream's skeleton does not have
   kVmcSenders,             // a new sender while the listener already follows as many as it may
+  // Mocap systems (protocols/mocopi, ...): a datagram that breaks the system's format is dropped whole.
+  kMocopiNotMocopi,        // not a mocopi packet: no head field of type "sony motion format"
+  kMocopiTruncated,        // a field's length runs past the end of the packet or of its container
+  kMocopiVersion,          // a head version other than 1
+  kMocopiBones,            // a definition or frame whose bones are missing, repeated or out of range
+  kSourceSenders,          // a new sender or actor while the listener already follows as many as it may
   // Who may send what (engine/engine_config.h).
   kNotAllowed,             // from an address outside the allowlist of the port it came to
   kForeignSource,          // a frame or announcement for a live stream another host owns

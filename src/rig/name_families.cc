@@ -4,6 +4,8 @@
 #include <array>
 #include <unordered_map>
 
+#include "rig/system_skeletons.h"
+
 namespace animera {
 
 namespace {
@@ -474,10 +476,18 @@ std::string_view RoleName(Role role) {
   return i < std::size(kRoleNames) ? kRoleNames[i] : std::string_view("none");
 }
 
-std::span<const NameFamily> NameFamilies() { return kFamilies; }
+std::span<const NameFamily> NameFamilies() {
+  // The mocap systems' families (rig/system_skeletons.h) after the file families, so ties go to these.
+  static const std::vector<NameFamily> all = [] {
+    std::vector<NameFamily> families(std::begin(kFamilies), std::end(kFamilies));
+    for (const SystemSkeleton& s : SystemSkeletons()) families.push_back({s.name, s.description, s.joints});
+    return families;
+  }();
+  return all;
+}
 
 const NameFamily* FindFamily(std::string_view id) {
-  for (const NameFamily& family : kFamilies) {
+  for (const NameFamily& family : NameFamilies()) {
     if (family.id == id) return &family;
   }
   return nullptr;
@@ -533,7 +543,7 @@ std::vector<Role> AssignRoles(const Skeleton& skeleton, const NameFamily& family
 FamilyMatch DetectFamily(const Skeleton& skeleton) {
   FamilyMatch best;
   const NameFamily* best_family = nullptr;
-  for (const NameFamily& family : kFamilies) {
+  for (const NameFamily& family : NameFamilies()) {
     size_t matched = 0;
     for (const Role role : AssignRoles(skeleton, family)) matched += role != kCount ? 1 : 0;
     if (matched > best.matched) {

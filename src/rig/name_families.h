@@ -29,8 +29,8 @@ struct NameFamily {
   std::span<const FamilyJoint> joints;
 };
 
-// In table order: cmu, biovision, ipi, humanik, unity, vrm1, unreal. FindFamily returns nullptr for an
-// unknown id.
+// In table order: cmu, biovision, ipi, humanik, unity, vrm1, unreal, then the mocap systems' own
+// (rig/system_skeletons.h). FindFamily returns nullptr for an unknown id.
 std::span<const NameFamily> NameFamilies();
 const NameFamily* FindFamily(std::string_view id);
 

@@ -21,7 +21,7 @@ Result<uint32_t> ParseMilliseconds(const TextReader& reader, std::string_view to
   return static_cast<uint32_t>(value);
 }
 
-// `listen KIND HOST[:PORT] [stream NAME] [skeleton FILE]`.
+// `listen KIND HOST[:PORT] [SETTING VALUE]...`, with the settings the kind's row takes.
 template <class Resolve>
 Result<Listener> ParseListen(const TextReader& reader, const std::vector<std::string_view>& t, const Resolve& resolve) {
   std::string kinds;
@@ -32,9 +32,18 @@ Result<Listener> ParseListen(const TextReader& reader, const std::vector<std::st
   Listener listener{*kind, std::string(t[2]), {}};
   const std::string what = "listen " + std::string(t[1]);
   if (Result<net::Endpoint> e = ParseListenAddress(**kind, listener.address); !e) return reader.Fail(what + ": " + e.message());
-  if (t.size() > 3 && !(*kind)->settings) return reader.Fail(what + ": takes only an address");
+  if (t.size() > 3 && (*kind)->settings.empty()) return reader.Fail(what + ": takes only an address");
+  std::vector<std::string_view> takes;
+  for (std::string_view rest = (*kind)->settings; !rest.empty();) {
+    const size_t space = rest.find(' ');
+    takes.push_back(rest.substr(0, space));
+    rest = space == std::string_view::npos ? std::string_view() : rest.substr(space + 1);
+  }
   for (size_t i = 3; i < t.size(); i += 2) {
     if (i + 1 >= t.size()) return reader.Fail(what + ": " + Quoted(t[i]) + " needs a value");
+    if (std::find(takes.begin(), takes.end(), t[i]) == takes.end()) {
+      return reader.Fail(what + ": unknown setting " + Quoted(t[i]) + " (" + std::string((*kind)->settings) + ")");
+    }
     if (t[i] == "stream") {
       listener.settings.stream = std::string(t[i + 1]);
     } else if (t[i] == "skeleton") {
@@ -42,8 +51,12 @@ Result<Listener> ParseListen(const TextReader& reader, const std::vector<std::st
       if (!skeleton) return reader.Fail(what + " skeleton: " + skeleton.message());
       listener.settings.skeleton = std::make_shared<const Skeleton>(std::move(skeleton->skeleton));
     } else {
-      return reader.Fail(what + ": unknown setting " + Quoted(t[i]) + " (stream, skeleton)");
+      listener.settings.options.emplace_back(t[i], t[i + 1]);
     }
+  }
+  // The protocol judges its own settings now, so the error names this line.
+  if (Result<std::unique_ptr<IngressDecoder>> decoder = (*kind)->make(listener.settings); !decoder) {
+    return reader.Fail(what + ": " + decoder.message());
   }
   return listener;
 }

@@ -31,7 +31,9 @@ Result<std::vector<std::unique_ptr<ListeningSocket>>> BindListeners(const Server
     s->socket = std::move(*socket);
     s->local = s->socket.LocalEndpoint();
     s->kind = listener.kind;
-    s->decoder = listener.kind->make(listener.settings);
+    Result<std::unique_ptr<IngressDecoder>> decoder = listener.kind->make(listener.settings);
+    if (!decoder) return MakeError("listen " + std::string(listener.kind->name) + " " + listener.address + ": " + decoder.message());
+    s->decoder = std::move(*decoder);
     s->subscribers = s->decoder->serves_subscribers();
     s->index = s->subscribers ? subscribers++ : sources++;
     sockets.push_back(std::move(s));

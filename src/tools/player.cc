@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <vector>
 
 #include <flatbuffers/flatbuffers.h>
@@ -75,10 +76,117 @@ std::string PlayReport::Format() const {
   return out;
 }
 
+namespace {
+
+// Where the frames go: our protocol through client::Sender, or an emulated system's datagrams.
+class Outlet {
+ public:
+  virtual ~Outlet() = default;
+  // The first announcement, then the repeats (the same bytes, or the emulator's description again).
+  virtual Status Announce() = 0;
+  virtual client::SendStatus Repeat() = 0;
+  // Frame f of the motion, the k-th sent, due at `deadline`.
+  virtual client::SendStatus Send(const Motion& motion, size_t f, uint64_t k, uint64_t deadline, uint64_t elapsed_ns) = 0;
+  // Answers the requests waiting on the socket; returns how many there were.
+  virtual uint64_t Answer() { return 0; }
+  virtual uint64_t sequence() const = 0;
+};
+
+class NativeOutlet final : public Outlet {
+ public:
+  static Result<std::unique_ptr<Outlet>> Open(const Skeleton& skeleton, const PlayOptions& options, const std::string& where) {
+    client::SenderOptions sender_options;
+    sender_options.session = options.session;
+    sender_options.key = options.key;
+    Result<client::Sender> sender = client::Sender::Open(options.server, options.stream, sender_options);
+    if (!sender) return MakeError(where + ": " + sender.message());
+    auto outlet = std::unique_ptr<NativeOutlet>(new NativeOutlet(skeleton, std::move(*sender)));
+    // Re-announcements send these bytes as they are, so the loop builds nothing.
+    native::BuildSkeletonAnnouncement(outlet->announcement_, options.stream, outlet->sender_.session(), skeleton);
+    if (outlet->announcement_.GetSize() > kMaxDatagram) {
+      return MakeError(where + ": the announcement of '" + skeleton.name() + "' (" + std::to_string(skeleton.size()) +
+                       " joints) takes " + std::to_string(outlet->announcement_.GetSize()) + " bytes, more than one datagram");
+    }
+    return std::unique_ptr<Outlet>(std::move(outlet));
+  }
+  Status Announce() override { return sender_.Announce(skeleton_); }
+  client::SendStatus Repeat() override { return sender_.transport().Send(native::Bytes(announcement_)); }
+  client::SendStatus Send(const Motion& motion, size_t f, uint64_t, uint64_t deadline, uint64_t) override {
+    return sender_.SendFrame(motion.Frame(f), motion.root_positions[f], deadline);
+  }
+  uint64_t sequence() const override { return sender_.sequence(); }
+
+ private:
+  NativeOutlet(const Skeleton& skeleton, client::Sender sender) : skeleton_(skeleton), sender_(std::move(sender)) {}
+  const Skeleton& skeleton_;
+  client::Sender sender_;
+  flatbuffers::FlatBufferBuilder announcement_;
+};
+
+class EmulatedOutlet final : public Outlet {
+ public:
+  static Result<std::unique_ptr<Outlet>> Open(const PlayOptions& options, const std::string& where) {
+    const net::Endpoint local = options.bind ? *options.bind : net::Endpoint::Any(options.server.family(), 0);
+    Result<net::UdpSocket> socket = net::UdpSocket::Bind(local);
+    if (!socket) return MakeError(where + ": " + socket.message());
+    return std::unique_ptr<Outlet>(new EmulatedOutlet(*options.emulator, options.server, std::move(*socket)));
+  }
+  Status Announce() override {
+    const client::SendStatus s = Repeat();
+    if (s) return Ok{};
+    return MakeError(s.message());
+  }
+  client::SendStatus Repeat() override {
+    datagrams_.Clear();
+    emulator_.Describe(datagrams_);
+    return SendAll(server_);
+  }
+  client::SendStatus Send(const Motion& motion, size_t f, uint64_t k, uint64_t, uint64_t elapsed_ns) override {
+    datagrams_.Clear();
+    emulator_.Encode({motion.Frame(f), motion.root_positions[f], k, elapsed_ns}, datagrams_);
+    sequence_ = k + 1;
+    return SendAll(server_);
+  }
+  uint64_t Answer() override {
+    uint64_t answered = 0;
+    while (socket_.Receive(requests_) > 0) {
+      for (const net::ReceivedDatagram& d : requests_.datagrams()) {
+        datagrams_.Clear();
+        emulator_.Answer(d.bytes, datagrams_);
+        (void)SendAll(d.sender);  // a client that went away is no failure of the stream
+        ++answered;
+      }
+    }
+    return answered;
+  }
+  uint64_t sequence() const override { return sequence_; }
+
+ private:
+  EmulatedOutlet(emulators::Emulator& emulator, net::Endpoint server, net::UdpSocket socket)
+      : emulator_(emulator), server_(server), socket_(std::move(socket)), requests_(8, kMaxDatagram) {}
+  // Every datagram; the first failure is the one reported.
+  client::SendStatus SendAll(const net::Endpoint& to) {
+    int first = 0;
+    for (size_t i = 0; i < datagrams_.size(); ++i) {
+      const int r = socket_.SendTo(datagrams_[i], to);
+      if (r < 0 && first == 0) first = r;
+    }
+    return first == 0 ? client::SendStatus() : client::SendStatus::System(-first, to);
+  }
+  emulators::Emulator& emulator_;
+  net::Endpoint server_;
+  net::UdpSocket socket_;
+  net::ReceiveBatch requests_;
+  emulators::Datagrams datagrams_;
+  uint64_t sequence_ = 0;
+};
+
+}  // namespace
+
 Result<PlayReport> Play(const Skeleton& skeleton, const Motion& motion, const PlayOptions& options,
                         const std::atomic<bool>* stop) {
   const std::string where = "play to " + options.server.ToString();
-  if (options.stream.empty()) return MakeError(where + ": the stream name is empty");
+  if (options.stream.empty() && options.emulator == nullptr) return MakeError(where + ": the stream name is empty");
   if (motion.frame_count() == 0) return MakeError(where + ": the capture has no frames");
   if (motion.joint_count != skeleton.size() || motion.rotations.size() != motion.frame_count() * motion.joint_count) {
     return MakeError(where + ": the motion has " + std::to_string(motion.joint_count) + " joints per frame, the skeleton " +
@@ -91,31 +199,22 @@ Result<PlayReport> Play(const Skeleton& skeleton, const Motion& motion, const Pl
   if (!(period_exact_ns >= 1.0) || !std::isfinite(period_exact_ns)) {
     return MakeError(where + ": a frame period of " + std::to_string(period_s) + " s cannot be played");
   }
-
-  client::SenderOptions sender_options;
-  sender_options.session = options.session;
-  sender_options.key = options.key;
-  Result<client::Sender> sender = client::Sender::Open(options.server, options.stream, sender_options);
-  if (!sender) return MakeError(where + ": " + sender.message());
-  // Re-announcements send these bytes as they are, so the loop builds nothing.
-  flatbuffers::FlatBufferBuilder announcement;
-  native::BuildSkeletonAnnouncement(announcement, options.stream, sender->session(), skeleton);
-  if (announcement.GetSize() > kMaxDatagram) {
-    return MakeError(where + ": the announcement of '" + skeleton.name() + "' (" + std::to_string(skeleton.size()) +
-                     " joints) takes " + std::to_string(announcement.GetSize()) + " bytes, more than one datagram");
-  }
+  Result<std::unique_ptr<Outlet>> opened =
+      options.emulator != nullptr ? EmulatedOutlet::Open(options, where) : NativeOutlet::Open(skeleton, options, where);
+  if (!opened) return opened.error();
+  Outlet& outlet = **opened;
 
   PlayReport report;
   report.period_ns = static_cast<uint64_t>(std::llround(period_exact_ns));
-  // A Status from the announcement, a SendStatus from frames: only the first failure is spelled out, so
-  // a refusing server costs the frame loop a count, not an allocation per frame.
+  // A Status from the first announcement, a SendStatus from the rest: only the first failure is spelled
+  // out, so a refusing server costs the frame loop a count, not an allocation per frame.
   const auto count_failure = [&report](const auto& s, uint64_t& failures) {
     if (s) return;
     ++failures;
     if (report.first_failure.empty()) report.first_failure = s.message();
   };
   ++report.announcements;
-  count_failure(sender->Announce(skeleton), report.announcements_failed);
+  count_failure(outlet.Announce(), report.announcements_failed);
 
   const size_t frame_count = motion.frame_count();
   uint64_t total = options.max_frames > 0 ? options.max_frames : (options.loop ? UINT64_MAX : frame_count);
@@ -134,7 +233,7 @@ Result<PlayReport> Play(const Skeleton& skeleton, const Motion& motion, const Pl
       report.stopped = true;
       break;
     }
-    count_failure(sender->SendFrame(motion.Frame(f), motion.root_positions[f], deadline), report.frames_failed);
+    count_failure(outlet.Send(motion, f, k, deadline, deadline - start), report.frames_failed);
     now = net::MonotonicNowNs();
     report.interval_error.Record(now, deadline);
     if (report.frames++ == 0) first_send = now;
@@ -143,16 +242,17 @@ Result<PlayReport> Play(const Skeleton& skeleton, const Motion& motion, const Pl
       f = 0;
       if (k + 1 < total) ++report.loops;
     }
-    // After the frame, so the announcement never delays one.
+    // After the frame, so neither an announcement nor an answer ever delays one.
+    report.requests += outlet.Answer();
     if (now >= next_announce) {
       ++report.announcements;
-      count_failure(sender->transport().Send(native::Bytes(announcement)), report.announcements_failed);
+      count_failure(outlet.Repeat(), report.announcements_failed);
       next_announce += announce_ns;
       if (next_announce <= now) next_announce = now + announce_ns;
     }
   }
   report.duration_ns = last_send - first_send;
-  report.last_sequence = sender->sequence();
+  report.last_sequence = outlet.sequence();
   return report;
 }
 

@@ -1,10 +1,11 @@
 // SPDX-License-Identifier: MIT
 //
 // The BVH player behind `animera play` (and the demo): streams a capture to a server as a live source
-// through client::Sender. The skeleton is announced first and again about once a second (announcements
-// travel over UDP too); frame k is due at start + k * period, computed from the start so the rate
-// never drifts, waited for with a Pacer and stamped with its deadline as capture_time_ns. Send failures
-// (ECONNREFUSED while no server listens) are counted, not fatal: UDP servers come and go.
+// through client::Sender, or as an emulated mocap system would (emulators/emulator.h). The skeleton is
+// announced (described) first and again about once a second (announcements travel over UDP too); frame
+// k is due at start + k * period, computed from the start so the rate never drifts, waited for with a
+// Pacer and stamped with its deadline as capture_time_ns. Send failures (ECONNREFUSED while no server
+// listens) are counted, not fatal: UDP servers come and go.
 //
 // Once started, the frame loop allocates nothing (re-announcements send bytes built once) but to
 // describe a refused send, and blocks only in the pacer's sleep and the non-blocking send.
@@ -16,6 +17,7 @@
 #include <string>
 
 #include "base/result.h"
+#include "emulators/emulator.h"
 #include "rig/motion.h"
 #include "net/endpoint.h"
 #include "protocols/shared_key/shared_key.h"
@@ -35,6 +37,11 @@ struct PlayOptions {
   std::optional<uint64_t> session;  // absent: random (client::SenderOptions)
   std::optional<SharedKey> key = std::nullopt;     // the server's shared key: every datagram tagged
   uint64_t spin_ns = 200'000;       // Pacer: spin this long before each deadline
+  // Not null: send what this emulated system would (its own description and frames) instead of our
+  // protocol; the stream name, session and key do not apply. Requests that come to the socket are
+  // answered between frames.
+  emulators::Emulator* emulator = nullptr;
+  std::optional<net::Endpoint> bind;  // the socket's own address (default: an ephemeral port)
 };
 
 struct PlayReport {
@@ -43,6 +50,7 @@ struct PlayReport {
   uint64_t frames_failed = 0;    // of those, the ones the socket refused (counted; the sequence advanced)
   uint64_t announcements = 0, announcements_failed = 0;
   uint64_t loops = 0;            // restarts from frame 0
+  uint64_t requests = 0;         // emulated: requests that came to the socket (and were answered)
   uint64_t last_sequence = 0;
   uint64_t duration_ns = 0;      // from the first frame's send to the last's
   bool stopped = false;          // the stop flag ended it

@@ -20,6 +20,12 @@ animera_fuzz_target(joint_map SOURCES joint_map_fuzz.cc LIBS animera_fuzz_suppor
 animera_fuzz_target(recording SOURCES recording_fuzz.cc LIBS animera_tools DICT dict/recording.dict
   ARGS -max_len=65536)
 animera_fuzz_target(character SOURCES character_fuzz.cc file_guard.cc LIBS animera_io DICT dict/character.dict ARGS -max_len=65536)
+# The mocap systems' decoders, each through the same harness: primed by the system's emulator.
+set(animera_fuzz_systems mocopi)
+foreach(system ${animera_fuzz_systems})
+  animera_fuzz_target(${system} SOURCES source_fuzz.cc LIBS animera_fuzz_support animera_emulators ARGS -max_len=65507)
+  target_compile_definitions(fuzz_${system} PRIVATE ANIMERA_FUZZ_SYSTEM="${system}")
+endforeach()
 
 # The seed corpora, rebuilt whenever the generator, the script or a file they read changes: made by
 # make_seeds (protocol datagrams, recordings, maps: things built with the project's own writers) and
@@ -30,7 +36,7 @@ set(ANIMERA_GLTF_AVATAR_DIR
     "/usr/share/doc/castle-game-engine-doc/examples/animations/expose_transformations_to_animate_children/data/humanoid"
     CACHE PATH "Directory of castle-game-engine-doc's humanoid.gltf and humanoid.bin (a glTF seed)")
 add_executable(animera_make_seeds make_seeds.cc)
-target_link_libraries(animera_make_seeds PRIVATE animera_fuzz_support animera_tools)
+target_link_libraries(animera_make_seeds PRIVATE animera_fuzz_support animera_tools animera_emulators)
 file(GLOB_RECURSE seed_inputs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/io/characters/* ${PROJECT_SOURCE_DIR}/tests/data/*)
 set(seeds ${CMAKE_CURRENT_BINARY_DIR}/seeds)
 add_custom_command(
@@ -47,5 +53,6 @@ add_custom_command(
 add_custom_target(animera_fuzz_seeds ALL DEPENDS ${seeds}/.stamp)
 
 # Everything `tools/dev.sh fuzz` needs: the fuzzers and their seeds.
+list(TRANSFORM animera_fuzz_systems PREPEND fuzz_ OUTPUT_VARIABLE animera_fuzz_system_targets)
 add_custom_target(animera_fuzz DEPENDS animera_fuzz_seeds fuzz_native fuzz_vmc fuzz_bvh fuzz_skel fuzz_server_config
-  fuzz_joint_map fuzz_recording fuzz_character)
+  fuzz_joint_map fuzz_recording fuzz_character ${animera_fuzz_system_targets})

@@ -8,7 +8,8 @@
 //
 //   make_seeds OUT_DIR CAPTURE.bvh
 //
-// writes OUT_DIR/<target>/<name> for the targets native, vmc, recording, joint_map, bvh and skel. Frames
+// writes OUT_DIR/<target>/<name> for the targets native, vmc, recording, joint_map, bvh, skel and each mocap
+// system's (emulators/). Frames
 // come from the real capture. Every output is a pure function of the inputs (no clocks, no randomness
 // but for the VMC sessions, which no seed contains).
 #include <cmath>
@@ -21,12 +22,15 @@
 
 #include "fuzz/engine_driver.h"
 #include "fuzz/fixtures.h"
+#include "emulators/emulator.h"
 #include "io/bvh.h"
 #include "io/formats.h"
 #include "io/skeleton_file.h"
 #include "protocols/native/messages.h"
 #include "protocols/osc/osc.h"
 #include "rig/joint_map.h"
+#include "rig/retarget_builder.h"
+#include "rig/retarget_clip.h"
 #include "tools/recording.h"
 #include "protocols/registry/output_formats.h"
 
@@ -340,6 +344,29 @@ void CharacterSeeds(Out& out, const BvhFile& capture) {
   out.Write("bvh", "formatted_cmu_rest.bvh", FormatBvh(Builtin("cmu"), rest));
 }
 
+// Each mocap system's stream, as its emulator writes it for the capture on the system's skeleton: the
+// description and a few frames, one seed per datagram (source_fuzz.cc).
+void SystemSeeds(Out& out, const BvhFile& capture) {
+  for (const emulators::EmulatorKind& system : emulators::EmulatorKinds()) {
+    const Skeleton& skeleton = Builtin(std::string(system.character));
+    const Retarget onto = BuildRetarget(capture.skeleton, skeleton, AutoJointMap(capture.skeleton, skeleton)).value();
+    const Motion motion = RetargetClip(onto, capture.motion);
+    emulators::Actor actor;
+    actor.name = "Seed";
+    std::unique_ptr<emulators::Emulator> emulator = system.make(skeleton, actor).value();
+    emulators::Datagrams datagrams;
+    emulator->Describe(datagrams);
+    for (size_t i = 0; i < datagrams.size(); ++i) out.Write(std::string(system.name), "description_" + std::to_string(i), datagrams[i]);
+    for (size_t f = 0; f < motion.frame_count(); f += motion.frame_count() / 4) {
+      datagrams.Clear();
+      emulator->Encode({motion.Frame(f), motion.root_positions[f], f, static_cast<uint64_t>(f) * 8'333'333}, datagrams);
+      for (size_t i = 0; i < datagrams.size(); ++i) {
+        out.Write(std::string(system.name), "frame_" + std::to_string(f) + "_" + std::to_string(i), datagrams[i]);
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace animera::fuzz
 
@@ -355,6 +382,7 @@ int main(int argc, char** argv) {
   RecordingSeeds(out, native, vmc);
   JointMapSeeds(out);
   CharacterSeeds(out, *capture);
+  SystemSeeds(out, *capture);
   std::printf("make_seeds: %zu seeds in %s\n", out.written, argv[1]);
   return 0;
 }

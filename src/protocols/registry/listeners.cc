@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "protocols/registry/listeners.h"
 
+#include "protocols/mocopi/decoder.h"
 #include "protocols/native/decoder.h"
 #include "protocols/registry/output_formats.h"
 #include "protocols/vmc/decoder.h"
@@ -8,24 +9,28 @@
 namespace animera {
 namespace {
 
-std::unique_ptr<IngressDecoder> NativeSources(const ListenerSettings&) { return std::make_unique<native::Decoder>(native::Port::kIngress); }
+using Made = Result<std::unique_ptr<IngressDecoder>>;
 
-std::unique_ptr<IngressDecoder> NativeSubscribers(const ListenerSettings&) {
-  return std::make_unique<native::Decoder>(native::Port::kSubscribers, FindOutputFormat("native").value());
+Made NativeSources(const ListenerSettings&) { return Made(std::make_unique<native::Decoder>(native::Port::kIngress)); }
+
+Made NativeSubscribers(const ListenerSettings&) {
+  return Made(std::make_unique<native::Decoder>(native::Port::kSubscribers, FindOutputFormat("native").value()));
 }
 
-std::unique_ptr<IngressDecoder> VmcPerformers(const ListenerSettings& s) {
-  return std::make_unique<vmc::Decoder>(vmc::DecoderOptions{s.stream, s.skeleton});
-}
+Made VmcPerformers(const ListenerSettings& s) { return Made(std::make_unique<vmc::Decoder>(vmc::DecoderOptions{s.stream, s.skeleton})); }
+
+Made MocopiApps(const ListenerSettings& s) { return Made(std::make_unique<mocopi::Decoder>(mocopi::DecoderOptions{s.stream})); }
 
 // One row per kind of socket. VMC is never keyed: performer apps cannot add a tag.
 const ListenerKind kListenerKinds[] = {
-    {"ingress", "ingress", "sources: SourceFrames and SkeletonAnnouncements (protocol/README.md)", 47800, true, true, false,
+    {"ingress", "ingress", "sources: SourceFrames and SkeletonAnnouncements (protocol/README.md)", 47800, true, true, "",
      &NativeSources},
-    {"subscribers", "subscribers", "subscribers: Subscriptions and StatsRequests (protocol/README.md)", 47801, true, true, false,
+    {"subscribers", "subscribers", "subscribers: Subscriptions and StatsRequests (protocol/README.md)", 47801, true, true, "",
      &NativeSubscribers},
     {"vmc", "vmc-in", "VMC performers (OSC; docs/vmc.md): each sender a stream, vmc:ADDRESS:PORT unless named", 39539, false,
-     false, true, &VmcPerformers},
+     false, "stream skeleton", &VmcPerformers},
+    {"mocopi", "mocopi-in", "Sony mocopi apps (docs/suits.md): each sender host a stream, mocopi:ADDRESS unless named", 12351,
+     false, false, "stream", &MocopiApps},
 };
 
 }  // namespace

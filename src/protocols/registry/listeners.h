@@ -12,6 +12,8 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 #include "base/result.h"
 #include "net/endpoint.h"
@@ -24,6 +26,16 @@ namespace animera {
 struct ListenerSettings {
   std::string stream;                        // every sender's stream name; empty: the protocol's own naming
   std::shared_ptr<const Skeleton> skeleton;  // the senders' skeleton; null: the protocol's own
+  // The protocol's own settings (`listen natnet HOST server ADDRESS`), as given, in the line's order.
+  std::vector<std::pair<std::string, std::string>> options;
+
+  // The value of the option `name`; null when the line does not set it.
+  const std::string* Option(std::string_view name) const {
+    for (const auto& [key, value] : options) {
+      if (key == name) return &value;
+    }
+    return nullptr;
+  }
 };
 
 struct ListenerKind {
@@ -34,9 +46,12 @@ struct ListenerKind {
   // With no `listen` line of this kind (and no flag), listen on loopback (127.0.0.1 and ::1) at the
   // default port; else only where asked.
   bool on_by_default = false;
-  bool keyed = false;     // with a shared key: datagrams in must carry its tag, and those sent back carry it
-  bool settings = false;  // takes `stream NAME` and `skeleton FILE`
-  std::unique_ptr<IngressDecoder> (*make)(const ListenerSettings& settings) = nullptr;
+  bool keyed = false;  // with a shared key: datagrams in must carry its tag, and those sent back carry it
+  // The settings a `listen` line may give after the address, separated by spaces: "stream skeleton"
+  // (`stream NAME`, `skeleton FILE`), and the protocol's own, which reach the decoder as options.
+  std::string_view settings;
+  // Fails, naming the setting, for settings the protocol cannot use.
+  Result<std::unique_ptr<IngressDecoder>> (*make)(const ListenerSettings& settings) = nullptr;
 };
 
 // Every row, in the order the startup report lists them.

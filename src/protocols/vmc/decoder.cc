@@ -4,8 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <random>
 
+#include "protocols/source_slots.h"
 #include "protocols/vmc/humanoid.h"
 
 namespace animera::vmc {
@@ -26,13 +26,6 @@ DropReason OscDrop(osc::ReadResult r) {
     case osc::ReadResult::kCount: break;
   }
   return DropReason::kOscNotOsc;
-}
-
-uint64_t RandomSession() {
-  std::random_device device;
-  uint64_t s = 0;
-  while (s == 0) s = (static_cast<uint64_t>(device()) << 32) ^ device();
-  return s;
 }
 
 // Reads `count` floats; false when an argument is missing or of another type.
@@ -124,7 +117,7 @@ Decoder::Sender* Decoder::SenderFor(const Datagram& d, IngressSink& sink) {
   auto s = std::make_unique<Sender>();
   s->address = d.from;
   s->stream = options_.stream.empty() ? "vmc:" + d.from.ToString() : options_.stream;
-  s->session = RandomSession();
+  s->session = NewSession();
   s->bones.resize(options_.skeleton ? options_.skeleton->size() : Humanoid().size());
   if (options_.skeleton) {
     // The configured skeleton's bones start at its rest pose.

@@ -1,0 +1,30 @@
+// SPDX-License-Identifier: MIT
+#include "emulators/emulator.h"
+
+#include "emulators/mocopi.h"
+
+namespace animera::emulators {
+namespace {
+
+// One row per emulated system, named as its listener row is (protocols/registry/listeners.cc).
+const EmulatorKind kEmulatorKinds[] = {
+    {"mocopi", "Sony mocopi app: a skeleton definition, then frames of local rotations (UDP)", kMocopiPort, "mocopi",
+     &MakeMocopi},
+};
+
+std::span<const EmulatorKind> Rows() { return kEmulatorKinds; }
+
+}  // namespace
+
+std::span<const EmulatorKind> EmulatorKinds() { return Rows(); }
+
+Result<const EmulatorKind*> FindEmulator(std::string_view name) {
+  std::string names;
+  for (const EmulatorKind& k : Rows()) {
+    if (k.name == name) return &k;
+    names += (names.empty() ? "" : ", ") + std::string(k.name);
+  }
+  return MakeError("unknown system '" + std::string(name) + "' to play as (" + names + ")");
+}
+
+}  // namespace animera::emulators

@@ -1,0 +1,15 @@
+// SPDX-License-Identifier: MIT
+#include "rig/system_skeletons.h"
+
+#include "rig/mocopi_skeleton.h"
+
+namespace animera {
+
+std::span<const SystemSkeleton> SystemSkeletons() {
+  static const SystemSkeleton kRows[] = {
+      {"mocopi", "Sony mocopi (27 bones)", &MocopiSkeleton, MocopiFamily()},
+  };
+  return kRows;
+}
+
+}  // namespace animera
