@@ -273,6 +273,20 @@ echo "$out" | grep -q "sent 30 frames"
 ]=])
 add_test(NAME cli.play_without_server
   COMMAND sh -c "${play_without_server}" sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh)
+# As a mocap system: retargeted onto its skeleton first; an unknown system is refused with the list.
+set(play_as [=[
+out=$("$1" play "$2" --as mocopi --to 127.0.0.1:9 --frames 30 --fps 300) || exit 1
+echo "$out"
+echo "$out" | grep -q "onto mocopi: mapped" || exit 1
+echo "$out" | grep -q "sent 30 frames" || exit 1
+err=$("$1" play "$2" --as nosuch 2>&1) && exit 1
+echo "$err"
+echo "$err" | grep -q "unknown system 'nosuch' to play as (mocopi" || exit 1
+err=$("$1" play "$2" --as mocopi --stream x 2>&1) && exit 1
+echo "$err" | grep -q "does not apply with --as"
+]=])
+add_test(NAME cli.play_as_a_system
+  COMMAND sh -c "${play_as}" sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh)
 # SIGINT stops play cleanly, and it still prints what it sent.
 set(play_sigint [=[
 "$1" play "$2" --to 127.0.0.1:9 --loop > "$3" &
