@@ -287,11 +287,18 @@ echo "$err" | grep -q "does not apply with --as"
 ]=])
 add_test(NAME cli.play_as_a_system
   COMMAND sh -c "${play_as}" sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh)
-# SIGINT stops play cleanly, and it still prints what it sent.
+# SIGINT stops play cleanly, and it still prints what it sent. Sent once play says it has begun: a
+# background job of a script starts with SIGINT ignored until play installs its handler.
 set(play_sigint [=[
 "$1" play "$2" --to 127.0.0.1:9 --loop > "$3" &
 pid=$!
-sleep 0.5
+i=0
+while ! grep -q "^play: .* frames at" "$3"
+do
+  sleep 0.05
+  i=$((i + 1))
+  test $i -lt 600 || { kill $pid; exit 1; }
+done
 kill -INT $pid
 wait $pid || exit 1
 cat "$3"

@@ -156,6 +156,8 @@ int RunPlay(const std::vector<std::string>& arguments) {
     options.emulator = emulator.get();
     if (!quiet) std::printf("play: onto %s: %s\n", skeleton.name().c_str(), setup->retarget.coverage.Summary().c_str());
   }
+  // Before the line that says playing has begun, so whoever waits for it may stop it with SIGINT.
+  const std::atomic<bool>* stop = tools::StopOnSignals();
   if (!quiet) {
     std::printf("play: %s (%zu joints, %zu frames at %.4g fps) to %s as %s\n", file.c_str(), skeleton.size(),
                 motion.frame_count(), 1.0 / motion.frame_time, options.server.ToString().c_str(),
@@ -163,7 +165,6 @@ int RunPlay(const std::vector<std::string>& arguments) {
                        : ("stream '" + options.stream + "'").c_str());
     std::fflush(stdout);
   }
-  const std::atomic<bool>* stop = tools::StopOnSignals();
   Result<tools::PlayReport> report = tools::Play(skeleton, motion, options, stop);
   if (!report) return Fail(report.message(), kExitFailure);
   if (!quiet) std::printf("play: %s\n", report->Format().c_str());
