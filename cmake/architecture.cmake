@@ -52,7 +52,8 @@ animera_folder(cli                  USES viewer tools io bench)
 # The files of tests/ and bench/ that read or build the wire format's bytes themselves, and so may
 # include <flatbuffers/...> and protocol/*_generated.h (tests/ has no row: it may include every folder).
 set(ANIMERA_WIRE_FORMAT_FILES
-  bench/latency_bench.cc
+  bench/server_path.h
+  bench/server_path.cc
   bench/throughput_bench.cc
   bench/flood_bench.cc
   tests/native_client.h)
