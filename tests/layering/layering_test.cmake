@@ -86,7 +86,7 @@ write_file(${tree} src/cli/args.h)
 write_file(${tree} src/cli/main.cc [[#include "args.h"]] [[#include "bench/latency_bench.h"]]
   [[#include "viewer/viewer.h"]])
 write_file(${tree} bench/latency_bench.h [[#include "server/server.h"]])
-write_file(${tree} bench/latency_bench.cc [[#include "latency_bench.h"]] "#include <flatbuffers/flatbuffers.h>")
+write_file(${tree} bench/server_path.cc [[#include "latency_bench.h"]] "#include <flatbuffers/flatbuffers.h>")
 write_file(${tree} tests/native_client.h "#include <flatbuffers/flatbuffers.h>"
   [[#include "protocols/native/messages.h"]])
 write_file(${tree} tests/fuzz/fixtures.h [[#include "cli/args.h"]])
