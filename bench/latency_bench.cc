@@ -12,12 +12,17 @@
 #include "net/udp_socket.h"
 #include "relay_path.h"
 #include "server_path.h"
+#include "source_path.h"
 #include "svg_plot.h"
 #include "synthetic_rig.h"
 
 namespace animera::bench {
 
 using net::MonotonicNowNs;
+
+// What every source's frames are retargeted onto: a full humanoid that each system's skeleton maps to
+// by its joints' names, as tests/systems_test.cc retargets them.
+constexpr std::string_view kSourceTarget = "humanik";
 
 Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options) {
   LatencyReport report;
@@ -55,23 +60,43 @@ Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options) {
     if (Status s = viewer_path.Start(options, source, pair.target, /*with_viewer=*/true); !s) return s.error();
   }
 
+  if (!options.sources.empty() && (options.busy_poll || options.to)) {
+    return MakeError("--source compares servers of our own in blocking mode");
+  }
+  std::vector<std::unique_ptr<SourcePath>> source_paths;
+  report.sources.resize(options.sources.size());
+  for (size_t k = 0; k < options.sources.size(); ++k) {
+    for (size_t before = 0; before < k; ++before) {
+      if (options.sources[before] == options.sources[k]) return MakeError("--source names " + options.sources[k] + " twice");
+    }
+    Result<LatencySource> found = FindLatencySource(options.sources[k]);
+    if (!found) return found.error();
+    source_paths.push_back(std::make_unique<SourcePath>());
+    if (Status s = source_paths.back()->Start(*found, kSourceTarget, report.sources[k]); !s) return s.error();
+  }
+
   if (!options.busy_poll) {
-    // Blocking: every path up at once, frames taking turns between them.
+    // Blocking: every path up at once, frames taking turns between them: the server, the server with a
+    // viewer, each source, then the relay.
     if (Status s = relay_path.Start(relay_mode, report.reply_bytes); !s) return s.error();
     const uint64_t start = MonotonicNowNs() + 10'000'000;
-    const uint64_t paths = options.viewer ? 3 : 2;
+    const uint64_t first_source = options.viewer ? 2 : 1;
+    const uint64_t paths = first_source + source_paths.size() + 1;
     for (uint64_t i = 0; i < warmup + frames; ++i) {
       wait(i, start);
       move(i);
-      LatencyReport* counted = i >= warmup ? &report : nullptr;
-      // With three paths the order turns each round, so no path always follows the same one.
-      const uint64_t turn = options.viewer ? (i + i / paths) % paths : i % paths;
+      const bool counted = i >= warmup;
+      // With more than two paths the order turns each round, so no path always follows the same one.
+      const uint64_t turn = paths > 2 ? (i + i / paths) % paths : i % paths;
       if (turn == 0) {
-        server_path.RoundTrip(pose, counted);
-      } else if (turn == 1 && options.viewer) {
-        viewer_path.RoundTrip(pose, counted);
+        server_path.RoundTrip(pose, counted ? &report : nullptr);
+      } else if (turn + 1 == paths) {
+        relay_path.RoundTrip(request, counted ? &report : nullptr);
+      } else if (turn < first_source) {
+        viewer_path.RoundTrip(pose, counted ? &report : nullptr);
       } else {
-        relay_path.RoundTrip(request, counted);
+        const size_t k = turn - first_source;
+        source_paths[k]->RoundTrip(counted ? &report.sources[k] : nullptr);
       }
     }
     viewer_path.ReportViewer(report);
@@ -131,11 +156,17 @@ std::string FormatLatencyReport(const LatencyReport& r) {
   std::string out;
   char line[512];
   const Quantiles s = Of(r.server.round_trip), w = Of(r.raw.round_trip);
+  std::string turns = "alternating server and raw relay";
+  if (r.options.viewer || !r.sources.empty()) {
+    turns = r.options.viewer ? "server, server with a viewer, " : "server, ";
+    for (const SourceLatency& x : r.sources) turns += x.system + " source, ";
+    turns += "raw relay in turn";
+  }
   std::snprintf(line, sizeof line,
                 "latency benchmark: %s, %.0f Hz (%s), %.1f s, %s mode\n"
                 "  datagrams: %zu bytes in, %zu bytes out%s\n",
                 r.options.vmc ? "VMC out (cmu to the unity character, 55 bones)" : (std::to_string(r.options.joints) + " joints").c_str(),
-                r.options.rate_hz, r.options.viewer ? "server, server with a viewer and raw relay in turn" : "alternating server and raw relay",
+                r.options.rate_hz, turns.c_str(),
                 r.options.seconds, r.options.busy_poll ? "busy-poll" : "blocking", r.request_bytes, r.reply_bytes,
                 r.options.vmc ? " (the last of the frame's bundles; the round trip ends when it arrives)" : "");
   out += line;
@@ -176,6 +207,46 @@ std::string FormatLatencyReport(const LatencyReport& r) {
                   Us(q.max));
     out += line;
   }
+  if (!r.sources.empty()) {
+    const SourceLatency& first = r.sources.front();
+    std::snprintf(line, sizeof line,
+                  "  sources: a server of ours each, with the system's listener, fed by its emulator; TargetFrames onto %s (%zu joints)\n",
+                  first.target.c_str(), first.target_joints);
+    out += line;
+    for (const SourceLatency& x : r.sources) {
+      std::snprintf(line, sizeof line, "    %-12s stream \"%s\", %zu joints (%s), %zu datagram%s of %zu bytes in all per frame, answers %zu bytes\n",
+                    x.system.c_str(), x.stream.c_str(), x.joints, x.character.c_str(), x.datagrams, x.datagrams == 1 ? "" : "s",
+                    x.request_bytes, x.reply_bytes);
+      out += line;
+    }
+    out += "  round trip (us)        p50      p90      p99    p99.9      max   frames  lost\n";
+    for (const SourceLatency& x : r.sources) {
+      const Quantiles q = Of(x.path.round_trip);
+      std::snprintf(line, sizeof line, "  %-15s %8.2f %8.2f %8.2f %8.2f %8.2f %8" PRIu64 " %5" PRIu64 "\n", x.system.c_str(), Us(q.p50),
+                    Us(q.p90), Us(q.p99), Us(q.p999), Us(q.max), x.path.sent, x.path.lost);
+      out += line;
+    }
+    // Each protocol's server stage beside our own protocol's, from the same run.
+    const bool native = !r.options.vmc;  // VMC out carries no timestamps: no native stage to compare with
+    out += native ? "  server stage (us)      p50      p90      p99    p99.9      max   / native: p50      p99\n"
+                  : "  server stage (us)      p50      p90      p99    p99.9      max\n";
+    if (native) {
+      std::snprintf(line, sizeof line, "  %-15s %8.2f %8.2f %8.2f %8.2f %8.2f   (%zu joints)\n", "native", Us(ss.p50), Us(ss.p90),
+                    Us(ss.p99), Us(ss.p999), Us(ss.max), r.options.joints);
+      out += line;
+    }
+    for (const SourceLatency& x : r.sources) {
+      const Quantiles q = Of(x.server_stage);
+      std::snprintf(line, sizeof line, "  %-15s %8.2f %8.2f %8.2f %8.2f %8.2f", x.system.c_str(), Us(q.p50), Us(q.p90), Us(q.p99),
+                    Us(q.p999), Us(q.max));
+      out += line;
+      if (native) {
+        std::snprintf(line, sizeof line, " %16.3f %8.3f", Ratio(q.p50, ss.p50), Ratio(q.p99, ss.p99));
+        out += line;
+      }
+      out += "\n";
+    }
+  }
   std::snprintf(line, sizeof line,
                 "{\"benchmark\":\"latency\",\"mode\":\"%s\",\"output\":\"%s\",\"joints\":%zu,\"rate_hz\":%.0f,\"seconds\":%.2f,"
                 "\"request_bytes\":%zu,\"reply_bytes\":%zu,\"unit\":\"us\",",
@@ -198,6 +269,25 @@ std::string FormatLatencyReport(const LatencyReport& r) {
                   Ratio(v.p50, s.p50), Ratio(v.p99, s.p99), Ratio(vs.p50, ss.p50), Ratio(vs.p99, ss.p99), r.viewer_ticks,
                   r.viewer_frames_sent, r.viewer_frames_skipped, r.page_bytes, r.with_viewer.sent, r.with_viewer.lost);
     out += line;
+  }
+  if (!r.sources.empty()) {
+    out += "\"sources\":[";
+    for (size_t k = 0; k < r.sources.size(); ++k) {
+      const SourceLatency& x = r.sources[k];
+      const Quantiles q = Of(x.server_stage);
+      std::snprintf(line, sizeof line,
+                    "%s{\"system\":\"%s\",\"stream\":\"%s\",\"character\":\"%s\",\"joints\":%zu,\"target\":\"%s\",\"target_joints\":%zu,"
+                    "\"datagrams\":%zu,\"request_bytes\":%zu,\"reply_bytes\":%zu,",
+                    k ? "," : "", x.system.c_str(), x.stream.c_str(), x.character.c_str(), x.joints, x.target.c_str(), x.target_joints,
+                    x.datagrams, x.request_bytes, x.reply_bytes);
+      out += line;
+      out += "\"round_trip\":" + QuantilesJson(Of(x.path.round_trip)) + ",\"stages\":{\"network_in\":" + QuantilesJson(Of(x.network_in)) +
+             ",\"server\":" + QuantilesJson(q) + ",\"network_out\":" + QuantilesJson(Of(x.network_out)) + "},";
+      std::snprintf(line, sizeof line, "\"stage_over_native\":{\"p50\":%.3f,\"p99\":%.3f},\"frames\":%" PRIu64 ",\"lost\":%" PRIu64 "}",
+                    Ratio(q.p50, ss.p50), Ratio(q.p99, ss.p99), x.path.sent, x.path.lost);
+      out += line;
+    }
+    out += "],";
   }
   std::snprintf(line, sizeof line, "\"frames\":{\"server\":%" PRIu64 ",\"raw\":%" PRIu64 "},\"lost\":{\"server\":%" PRIu64
                 ",\"raw\":%" PRIu64 "}}\n",
@@ -228,6 +318,10 @@ Status WriteLatencySvg(const std::string& path, const LatencyReport& r) {
   chart.x_ticks = {{0.0, "p0"}, {0.30103, "p50"}, {1.0, "p90"}, {2.0, "p99"}, {3.0, "p99.9"}};
   chart.series.push_back({"server", "#d62728", curve(r.server.round_trip)});
   chart.series.push_back({"raw relay", "#1f77b4", curve(r.raw.round_trip)});
+  const char* colours[] = {"#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf"};
+  for (size_t k = 0; k < r.sources.size(); ++k) {
+    chart.series.push_back({r.sources[k].system + " source", colours[k % std::size(colours)], curve(r.sources[k].path.round_trip)});
+  }
   return WriteFile(path, RenderSvg(chart));
 }
 

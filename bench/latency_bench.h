@@ -3,12 +3,19 @@
 // `animera bench latency`: round trips through the server against round trips through a raw relay doing
 // no work (raw_relay.h), interleaved frame by frame in one run so both meet the same machine. One client
 // thread sends a timestamped source frame, waits for its answer, and records the round trip and, for
-// the server, the stages its timestamps reveal; even frames go to the server, odd ones to the relay.
+// the server, the stages its timestamps reveal; frames take turns between the paths (two: even frames
+// to the server, odd ones to the relay; more: the order turning each round).
 // With `vmc`, the server's answer is VMC (a frame of OSC bundles) and only round trips are timed.
+// With `sources`, each mocap system named takes its turn too, through a server of its own
+// (source_path.h), so each protocol's server stage is measured beside our own protocol's in one run.
+//
+// The paths, each a room of its own: server_path.h (our protocol in), relay_path.h (the floor),
+// source_path.h (a mocap system's protocol in), latency_client.h (the client socket they share).
 #pragma once
 
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "base/latency_histogram.h"
 #include "base/result.h"
@@ -35,11 +42,29 @@ struct LatencyBenchOptions {
   // that reads every message, in the same run: frames go in turn to the server without a viewer, the
   // server with one, and the relay. Blocking mode, our own server, native output only.
   bool viewer = false;
+  // Mocap systems as sources (`--source mocopi,vmc`): a row of emulators::EmulatorKinds(), or "vmc" (a
+  // VMC performer). Each gets a server of ours with that system's listener, fed by its emulator, and a
+  // subscription onto the built-in humanik character; its frames take turns with the other paths'.
+  // Blocking mode and our own servers only.
+  std::vector<std::string> sources;
 };
 
 struct PathLatency {
   LatencyHistogram round_trip;
   uint64_t sent = 0, lost = 0;
+};
+
+// One mocap system's path (LatencyBenchOptions::sources).
+struct SourceLatency {
+  std::string system;     // the source's name, as given
+  std::string character;  // the built-in character the system streams
+  std::string stream;     // the decoder's name for the stream, from the server's stats
+  std::string target;     // the character the subscription retargets onto
+  size_t joints = 0, target_joints = 0;
+  size_t datagrams = 0, request_bytes = 0;  // per frame, as the emulator sends it
+  size_t reply_bytes = 0;                   // the TargetFrame's
+  PathLatency path;
+  LatencyHistogram network_in, server_stage, network_out;  // from the TargetFrames' timestamps
 };
 
 struct LatencyReport {
@@ -51,6 +76,7 @@ struct LatencyReport {
   LatencyHistogram network_in, server_stage, network_out;  // the server path's stages
   LatencyHistogram jitter;        // |output interval - input interval| between consecutive server frames
   size_t request_bytes = 0, reply_bytes = 0;
+  std::vector<SourceLatency> sources;  // in the order of options.sources
 };
 
 Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options);

@@ -54,6 +54,7 @@ animera_folder(cli                  USES viewer tools io bench)
 set(ANIMERA_WIRE_FORMAT_FILES
   bench/server_path.h
   bench/server_path.cc
+  bench/source_path.cc
   bench/throughput_bench.cc
   bench/flood_bench.cc
   tests/native_client.h)

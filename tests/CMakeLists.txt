@@ -66,6 +66,16 @@ add_test(NAME cli.bench_latency_vmc_smoke COMMAND animera bench latency --vmc --
 set_tests_properties(cli.bench_latency_vmc_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"output\":\"vmc\".*\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+"
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
+# A mocap system as a source: its server answered with TargetFrames, whose server stage was timed.
+add_test(NAME cli.bench_latency_source_smoke COMMAND animera bench latency --source mocopi --seconds 1 --rate 500)
+set_tests_properties(cli.bench_latency_source_smoke PROPERTIES RUN_SERIAL TRUE
+  PASS_REGULAR_EXPRESSION "\"sources\":\\[\\{\"system\":\"mocopi\",\"stream\":\"mocopi:[^\"]+\".*\"stages\":\\{\"network_in\":\\{[^}]*\\},\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+"
+  FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
+# VMC in, from the benchmark's VMC performer (four bundles a frame).
+add_test(NAME cli.bench_latency_source_vmc_smoke COMMAND animera bench latency --source vmc --seconds 1 --rate 500)
+set_tests_properties(cli.bench_latency_source_vmc_smoke PROPERTIES RUN_SERIAL TRUE
+  PASS_REGULAR_EXPRESSION "\"sources\":\\[\\{\"system\":\"vmc\",\"stream\":\"vmc:[^\"]+\".*\"datagrams\":4,.*\"stages\":\\{\"network_in\":\\{[^}]*\\},\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+"
+  FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 set_tests_properties(cli.bench_latency_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+.*\"raw\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+.*\"ratio\":\\{\"p50\"")
 set_tests_properties(cli.bench_throughput_smoke PROPERTIES RUN_SERIAL TRUE

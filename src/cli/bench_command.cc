@@ -6,6 +6,7 @@
 #include "bench/flood_bench.h"
 #include "bench/kernel_table.h"
 #include "bench/latency_bench.h"
+#include "bench/source_path.h"
 #include "bench/throughput_bench.h"
 #include "bench/timing_bench.h"
 #include "cli/args.h"
@@ -18,7 +19,7 @@ namespace {
 constexpr const char* kHelp =
     "usage: animera bench kernel [--joints N] [--isa NAME] [--quick]\n"
     "       animera bench latency [--joints N] [--rate HZ] [--seconds S] [--busy-poll] [--vmc] [--viewer] [--to HOST:PORT]\n"
-    "                             [--to-subscribers HOST:PORT] [--svg FILE]\n"
+    "                             [--to-subscribers HOST:PORT] [--source SYSTEM[,SYSTEM...]] [--svg FILE]\n"
     "       animera bench throughput [--joints N] [--step-seconds S] [--quick] [--svg FILE]\n"
     "       animera bench throughput --to HOST:PORT [--rate FPS] [--seconds S] [--streams N] [--subscribers M]\n"
     "       animera bench flood [--subscribes N] [--joints N] [--hosts N] [--rate HZ] [--seconds S] [--proven]\n"
@@ -42,6 +43,9 @@ constexpr const char* kHelp =
     "OSC bundles to the benchmark as a destination); a round trip ends at the bundle holding Apply.\n"
     "--viewer: a second server of ours with the web viewer on and a page connected takes every third\n"
     "frame, so the two servers (viewer and none) are compared in one run.\n"
+    "--source SYSTEM,...: each mocap system (a name of `animera play --as`, or vmc: a VMC performer)\n"
+    "takes its turn too, through a server of ours with that system's listener, fed by its emulator and\n"
+    "answering in TargetFrames onto humanik: each protocol's server stage beside our own protocol's.\n"
     "Defaults: 150 joints, 1000 Hz, 5 s.\n"
     "\n"
     "throughput: the highest frame rate one pinned server core sustains with under 0.1% loss, against a\n"
@@ -218,7 +222,7 @@ int RunTiming(const std::vector<std::string>& arguments) {
 
 int RunLatency(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"joints"}, {"rate"}, {"seconds"}, {"busy-poll", false}, {"vmc", false}, {"to"},
-                                            {"to-subscribers"}, {"svg"}, {"viewer", false}, {"help", false}});
+                                            {"to-subscribers"}, {"svg"}, {"viewer", false}, {"source"}, {"help", false}});
   if (!args) return Fail(args.message(), kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -245,6 +249,18 @@ int RunLatency(const std::vector<std::string>& arguments) {
       if (!e) return Fail("--" + std::string(name) + ": " + e.message(), kExitUsage);
       *target = *e;
     }
+  }
+  if (const auto list = args->Get("source")) {
+    for (size_t at = 0; at <= list->size();) {
+      const size_t comma = std::min(list->find(',', at), list->size());
+      if (comma > at) options.sources.push_back(list->substr(at, comma - at));
+      at = comma + 1;
+    }
+    if (options.sources.empty()) return Fail("--source names no system", kExitUsage);
+    for (const std::string& name : options.sources) {
+      if (Result<bench::LatencySource> found = bench::FindLatencySource(name); !found) return Fail("--source: " + found.message(), kExitUsage);
+    }
+    if (options.busy_poll || options.to) return Fail("--source compares servers of our own in blocking mode", kExitUsage);
   }
   options.svg_path = args->Get("svg").value_or("");
   Result<bench::LatencyReport> report = bench::RunLatencyBench(options);
