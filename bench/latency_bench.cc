@@ -86,7 +86,8 @@ Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options) {
       wait(i, start);
       move(i);
       const bool counted = i >= warmup;
-      // With more than two paths the order turns each round, so no path always follows the same one.
+      // With more than two paths the order turns each round, so each path takes every place in a round.
+      // A turn keeps the cyclic order: a path follows the same one every time but at a round's first frame.
       const uint64_t turn = paths > 2 ? (i + i / paths) % paths : i % paths;
       if (turn == 0) {
         server_path.RoundTrip(pose, counted ? &report : nullptr);
