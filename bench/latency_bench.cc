@@ -1,336 +1,28 @@
 // SPDX-License-Identifier: MIT
 #include "latency_bench.h"
 
-#include <sys/socket.h>
 #include <time.h>
-#include <unistd.h>
 
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
-#include <thread>
 
-#include <flatbuffers/flatbuffers.h>
-
+#include "base/text_reader.h"
 #include "io/formats.h"
 #include "net/udp_socket.h"
-#include "raw_relay.h"
-#include "server/server.h"
-#include "synthetic_rig.h"
-#include "base/text_reader.h"
-#include "subscriptions.h"
+#include "relay_path.h"
+#include "server_path.h"
+#include "source_path.h"
 #include "svg_plot.h"
-#include "protocols/native/messages.h"
-#include "viewer/viewer.h"
-#include "protocols/registry/output_formats.h"
+#include "synthetic_rig.h"
 
 namespace animera::bench {
-namespace {
 
 using net::MonotonicNowNs;
 
-constexpr uint64_t kTimeoutNs = 100'000'000;  // a frame without an answer by then is lost
-
-// One client socket. Blocking, with a receive timeout: one system call per answer, like the relay. Or,
-// in busy-poll mode, spinning on a non-blocking socket as a latency-sensitive client would; the phases
-// then keep only two spinners (client, and server or relay) on the machine at a time.
-class Client {
- public:
-  static Result<Client> Open(bool spin = false) {
-    net::SocketOptions options;
-    options.nonblocking = spin;
-    options.kernel_timestamps = false;
-    options.receive_buffer_bytes = 1 << 20;
-    Result<net::UdpSocket> socket = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), options);
-    if (!socket) return socket.error();
-    if (!spin) {
-      const timeval timeout{0, 100'000};
-      setsockopt(socket->fd(), SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
-    }
-    Client c;
-    c.socket_ = std::move(*socket);
-    return c;
-  }
-  int Send(std::span<const uint8_t> bytes, const net::Endpoint& to) { return socket_.SendTo(bytes, to); }
-  net::Endpoint local() const { return socket_.LocalEndpoint(); }
-  net::UdpSocket& socket() { return socket_; }
-  // Receives one datagram into `buffer`: its length, or -1 past the deadline.
-  ssize_t Receive(uint8_t* buffer, size_t capacity, uint64_t deadline_ns) {
-    for (;;) {
-      const ssize_t n = recv(socket_.fd(), buffer, capacity, 0);
-      if (n >= 0) return n;
-      if (MonotonicNowNs() >= deadline_ns) return -1;
-    }
-  }
-  // Empties the socket of answers that came after their frame was given up.
-  void Drain(uint8_t* buffer, size_t capacity) {
-    while (recv(socket_.fd(), buffer, capacity, MSG_DONTWAIT) >= 0) {
-    }
-  }
-
- private:
-  net::UdpSocket socket_;
-};
-
-// The path through the server: ours (started here) or a running one, subscribed with the target
-// skeleton inline. One round trip sends a frame and waits for the answer with its sequence.
-// A page of the viewer: a WebSocket connection on its own thread that takes every byte the viewer sends.
-class ViewerPage {
- public:
-  Status Open(const net::Endpoint& viewer) {
-    fd_ = socket(AF_INET, SOCK_STREAM, 0);
-    if (fd_ < 0 || connect(fd_, viewer.sockaddr_ptr(), viewer.sockaddr_length()) != 0) return MakeError("viewer page: cannot connect");
-    const std::string upgrade = "GET / HTTP/1.1\r\nHost: " + viewer.ToString() +
-                                "\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
-                                "Sec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: animera-viewer\r\n\r\n";
-    if (send(fd_, upgrade.data(), upgrade.size(), MSG_NOSIGNAL) != static_cast<ssize_t>(upgrade.size())) return MakeError("viewer page: cannot send");
-    char head[512];
-    const ssize_t n = recv(fd_, head, sizeof head - 1, 0);
-    if (n <= 0 || std::string_view(head, static_cast<size_t>(n)).find(" 101 ") == std::string_view::npos) {
-      return MakeError("viewer page: the viewer refused the WebSocket");
-    }
-    reader_ = std::thread([this] {
-      char buffer[65536];
-      for (;;) {
-        const ssize_t got = recv(fd_, buffer, sizeof buffer, 0);
-        if (got <= 0) return;
-        bytes_.fetch_add(static_cast<uint64_t>(got), std::memory_order_relaxed);
-      }
-    });
-    return Ok{};
-  }
-  ~ViewerPage() {
-    if (fd_ >= 0) shutdown(fd_, SHUT_RDWR);
-    if (reader_.joinable()) reader_.join();
-    if (fd_ >= 0) close(fd_);
-  }
-  uint64_t bytes() const { return bytes_.load(std::memory_order_relaxed); }
-
- private:
-  int fd_ = -1;
-  std::thread reader_;
-  std::atomic<uint64_t> bytes_{0};
-};
-
-class ServerPath {
- public:
-  // `with_viewer`: the server publishes to a pose board, and the web viewer serves it to one page.
-  Status Start(const LatencyBenchOptions& options, const Skeleton& source, const Skeleton& target, bool with_viewer = false) {
-    with_viewer_ = with_viewer;
-    vmc_ = options.vmc;
-    Result<Client> client = Client::Open(options.busy_poll);
-    if (!client) return client.error();
-    client_ = std::move(*client);
-    if (options.to && vmc_) return MakeError("--vmc measures our own server (it sends VMC to the benchmark's socket)");
-    if (options.to) {
-      ingress_ = *options.to;
-      subscribers_ = options.to_subscribers.value_or(options.to->WithPort(static_cast<uint16_t>(options.to->port() + 1)));
-    } else {
-      server::ServerConfig config = server::DefaultServerConfig();
-      config.listeners = server::ServerConfig::EphemeralListeners();
-      config.stats_interval_ms = 3'600'000;
-      if (vmc_) {
-        engine::Destination vmc;
-        vmc.address = client_.local();
-        vmc.stream = "latency";
-        vmc.character = "unity";
-        vmc.format = FindOutputFormat("vmc").value();
-        config.destinations.push_back(std::move(vmc));
-      }
-      server::ServeOptions serve;
-      serve.handle_signals = false;
-      serve.summary = false;
-      serve.busy_poll = options.busy_poll;
-      serve.pose_board = with_viewer;
-      Result<std::unique_ptr<server::Server>> started = server::Server::Start(std::move(config), serve);
-      if (!started) return started.error();
-      own_ = std::move(*started);
-      if (with_viewer) {
-        viewer::ViewerOptions viewing;
-        viewing.address = net::Endpoint::LoopbackV4(0);
-        Result<std::unique_ptr<viewer::Viewer>> v = viewer::Viewer::Of(*own_, viewing);
-        if (!v) return v.error();
-        viewer_ = std::move(*v);
-        page_ = std::make_unique<ViewerPage>();
-        if (Status opened = page_->Open(viewer_->address()); !opened) return opened;
-      }
-      ingress_ = own_->Bound("ingress")[0];
-      subscribers_ = own_->Bound("subscribers")[0];
-      thread_ = std::thread([this] { own_->Run(); });
-    }
-    flatbuffers::FlatBufferBuilder announcement;
-    native::BuildSkeletonAnnouncement(announcement, "latency", 1, source);
-    if (vmc_) {
-      // A destination: no subscription, frames flow once the announced skeleton's retarget is built.
-      const std::vector<Quat> rest(source.size(), kIdentityQuat);
-      for (int attempt = 0; attempt < 20; ++attempt) {
-        client_.Send(native::Bytes(announcement), ingress_);
-        std::this_thread::sleep_for(std::chrono::milliseconds(50));
-        if (RoundTrip(rest, nullptr)) return Ok{};
-      }
-      return MakeError("no VMC from the server at " + ingress_.ToString());
-    }
-    SubscriptionRequest request;
-    request.stream = "latency";
-    request.target = target;
-    client::SessionOptions session;
-    session.attempts = 20;  // one Subscribe every 100 ms within the default 2 s
-    subscription_ = Subscriptions();
-    if (Status added = subscription_.Add(client_.socket(), subscribers_, std::move(request), session); !added) return added;
-    return subscription_.WaitUntilActive([&] { client_.Send(native::Bytes(announcement), ingress_); },
-                                         MonotonicNowNs() + session.ack_timeout_ns);
-  }
-
-  void Stop() {
-    subscription_.Unsubscribe();
-    page_.reset();
-    viewer_.reset();
-    if (own_) {
-      own_->Stop();
-      thread_.join();
-      own_.reset();
-    }
-  }
-  ~ServerPath() { Stop(); }
-
-  // The frame as sent, for the relay to send the same bytes.
-  std::span<const uint8_t> frame() const { return native::Bytes(builder_); }
-
-  // One frame there and back; false when no answer came within the timeout.
-  bool RoundTrip(std::span<const Quat> pose, LatencyReport* report) {
-    ++sequence_;
-    // Built before the clock is read, so the round trip starts where the relay's does: at the send
-    // call. The send time goes into the finished buffer in place.
-    native::BuildSourceFrame(builder_, {"latency", sequence_, 1, 1, 1, Vec3(0, 90, 0)}, pose);
-    auto* frame = flatbuffers::GetMutableRoot<fb::SourceFrame>(builder_.GetBufferPointer());
-    const uint64_t sent = MonotonicNowNs();
-    frame->mutate_capture_time_ns(sent);
-    frame->mutate_send_time_ns(sent);
-    client_.Send(native::Bytes(builder_), ingress_);
-    ssize_t n;
-    while ((n = client_.Receive(buffer_.data(), buffer_.size(), sent + kTimeoutNs)) >= 0) {
-      const uint64_t received = MonotonicNowNs();
-      const std::span<const uint8_t> d(buffer_.data(), static_cast<size_t>(n));
-      if (!subscription_.empty()) subscription_.OnDatagram(0, d, received);
-      if (vmc_) {
-        // The frame's last bundle ends with Apply; the others are its bones.
-        if (!EndsFrame(d)) continue;
-        reply_bytes_ = d.size();
-        if (report == nullptr) return true;
-        ++report->server.sent;
-        report->server.round_trip.Record(received - sent);
-        return true;
-      }
-      if (native::Inspect(d).kind != native::MessageKind::kTargetFrame) continue;
-      const fb::TargetFrame* answer = fb::GetTargetFrame(d.data());
-      if (answer->sequence() != sequence_) continue;
-      reply_bytes_ = d.size();
-      if (report == nullptr) return true;
-      if (with_viewer_) {
-        ++report->with_viewer.sent;
-        report->with_viewer.round_trip.Record(received - sent);
-        if (answer->server_send_time_ns() >= answer->server_receive_time_ns()) {
-          report->with_viewer_stage.Record(answer->server_send_time_ns() - answer->server_receive_time_ns());
-        }
-        KeepAlive(received);
-        return true;
-      }
-      ++report->server.sent;
-      report->server.round_trip.Record(received - sent);
-      if (answer->server_receive_time_ns() >= sent) report->network_in.Record(answer->server_receive_time_ns() - sent);
-      if (answer->server_send_time_ns() >= answer->server_receive_time_ns()) {
-        report->server_stage.Record(answer->server_send_time_ns() - answer->server_receive_time_ns());
-      }
-      if (received >= answer->server_send_time_ns()) report->network_out.Record(received - answer->server_send_time_ns());
-      if (last_send_ != 0) {
-        const int64_t out = static_cast<int64_t>(received - last_receive_), in = static_cast<int64_t>(sent - last_send_);
-        report->jitter.Record(static_cast<uint64_t>(std::llabs(out - in)));
-      }
-      last_send_ = sent;
-      last_receive_ = received;
-      KeepAlive(received);
-      return true;
-    }
-    if (report != nullptr) {
-      PathLatency& path = with_viewer_ ? report->with_viewer : report->server;
-      ++path.sent, ++path.lost;
-    }
-    client_.Drain(buffer_.data(), buffer_.size());
-    last_send_ = 0;
-    return false;
-  }
-  size_t reply_bytes() const { return reply_bytes_; }
-  // Heartbeats (and anything else the session has due), after a round trip rather than within one.
-  void KeepAlive(uint64_t now_ns) { subscription_.SendDue(now_ns); }
-  // A new phase starts a new output-interval series.
-  void BreakJitterSeries() { last_send_ = 0; }
-  // With a viewer: what it did while the server ran.
-  void ReportViewer(LatencyReport& report) const {
-    if (!viewer_) return;
-    const viewer::ViewerCounters c = viewer_->counters();
-    report.viewer_ticks = c.ticks;
-    report.viewer_frames_sent = c.frames_sent;
-    report.viewer_frames_skipped = c.frames_skipped;
-    report.page_bytes = page_->bytes();
-  }
-
- private:
-  static bool EndsFrame(std::span<const uint8_t> d) {
-    constexpr std::string_view kApply = "/VMC/Ext/Blend/Apply";
-    return std::string_view(reinterpret_cast<const char*>(d.data()), d.size()).find(kApply) != std::string_view::npos;
-  }
-
-  std::unique_ptr<server::Server> own_;
-  std::thread thread_;
-  std::unique_ptr<viewer::Viewer> viewer_;
-  std::unique_ptr<ViewerPage> page_;  // declared after the viewer: closed before it
-  net::Endpoint ingress_, subscribers_;
-  bool vmc_ = false;
-  bool with_viewer_ = false;
-  Client client_;
-  flatbuffers::FlatBufferBuilder builder_;
-  std::vector<uint8_t> buffer_ = std::vector<uint8_t>(65536);
-  uint64_t sequence_ = 0;
-  size_t reply_bytes_ = 0;
-  uint64_t last_send_ = 0, last_receive_ = 0;
-  Subscriptions subscription_;  // none with VMC out
-};
-
-// The path through the raw relay, sending the same bytes and getting as many back.
-class RelayPath {
- public:
-  Status Start(RelayMode mode, size_t reply_bytes) {
-    Result<std::unique_ptr<RawRelay>> relay = RawRelay::Start(mode, reply_bytes);
-    if (!relay) return relay.error();
-    relay_ = std::move(*relay);
-    Result<Client> client = Client::Open(mode == RelayMode::kBusyPoll);
-    if (!client) return client.error();
-    client_ = std::move(*client);
-    return Ok{};
-  }
-  void Stop() { relay_.reset(); }
-  bool RoundTrip(std::span<const uint8_t> bytes, LatencyReport* report) {
-    const uint64_t sent = MonotonicNowNs();
-    client_.Send(bytes, relay_->endpoint());
-    const ssize_t n = client_.Receive(buffer_.data(), buffer_.size(), sent + kTimeoutNs);
-    const uint64_t received = MonotonicNowNs();
-    if (report != nullptr) ++report->raw.sent;
-    if (n < 0) {
-      if (report != nullptr) ++report->raw.lost;
-      client_.Drain(buffer_.data(), buffer_.size());
-      return false;
-    }
-    if (report != nullptr) report->raw.round_trip.Record(received - sent);
-    return true;
-  }
-
- private:
-  std::unique_ptr<RawRelay> relay_;
-  Client client_;
-  std::vector<uint8_t> buffer_ = std::vector<uint8_t>(65536);
-};
-
-}  // namespace
+// What every source's frames are retargeted onto: a full humanoid that each system's skeleton maps to
+// by its joints' names, as tests/systems_test.cc retargets them.
+constexpr std::string_view kSourceTarget = "humanik";
 
 Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options) {
   LatencyReport report;
@@ -368,23 +60,44 @@ Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options) {
     if (Status s = viewer_path.Start(options, source, pair.target, /*with_viewer=*/true); !s) return s.error();
   }
 
+  if (!options.sources.empty() && (options.busy_poll || options.to)) {
+    return MakeError("--source compares servers of our own in blocking mode");
+  }
+  std::vector<std::unique_ptr<SourcePath>> source_paths;
+  report.sources.resize(options.sources.size());
+  for (size_t k = 0; k < options.sources.size(); ++k) {
+    for (size_t before = 0; before < k; ++before) {
+      if (options.sources[before] == options.sources[k]) return MakeError("--source names " + options.sources[k] + " twice");
+    }
+    Result<LatencySource> found = FindLatencySource(options.sources[k]);
+    if (!found) return found.error();
+    source_paths.push_back(std::make_unique<SourcePath>());
+    if (Status s = source_paths.back()->Start(*found, kSourceTarget, report.sources[k]); !s) return s.error();
+  }
+
   if (!options.busy_poll) {
-    // Blocking: every path up at once, frames taking turns between them.
+    // Blocking: every path up at once, frames taking turns between them: the server, the server with a
+    // viewer, each source, then the relay.
     if (Status s = relay_path.Start(relay_mode, report.reply_bytes); !s) return s.error();
     const uint64_t start = MonotonicNowNs() + 10'000'000;
-    const uint64_t paths = options.viewer ? 3 : 2;
+    const uint64_t first_source = options.viewer ? 2 : 1;
+    const uint64_t paths = first_source + source_paths.size() + 1;
     for (uint64_t i = 0; i < warmup + frames; ++i) {
       wait(i, start);
       move(i);
-      LatencyReport* counted = i >= warmup ? &report : nullptr;
-      // With three paths the order turns each round, so no path always follows the same one.
-      const uint64_t turn = options.viewer ? (i + i / paths) % paths : i % paths;
+      const bool counted = i >= warmup;
+      // With more than two paths the order turns each round, so each path takes every place in a round.
+      // A turn keeps the cyclic order: a path follows the same one every time but at a round's first frame.
+      const uint64_t turn = paths > 2 ? (i + i / paths) % paths : i % paths;
       if (turn == 0) {
-        server_path.RoundTrip(pose, counted);
-      } else if (turn == 1 && options.viewer) {
-        viewer_path.RoundTrip(pose, counted);
+        server_path.RoundTrip(pose, counted ? &report : nullptr);
+      } else if (turn + 1 == paths) {
+        relay_path.RoundTrip(request, counted ? &report : nullptr);
+      } else if (turn < first_source) {
+        viewer_path.RoundTrip(pose, counted ? &report : nullptr);
       } else {
-        relay_path.RoundTrip(request, counted);
+        const size_t k = turn - first_source;
+        source_paths[k]->RoundTrip(counted ? &report.sources[k] : nullptr);
       }
     }
     viewer_path.ReportViewer(report);
@@ -444,11 +157,17 @@ std::string FormatLatencyReport(const LatencyReport& r) {
   std::string out;
   char line[512];
   const Quantiles s = Of(r.server.round_trip), w = Of(r.raw.round_trip);
+  std::string turns = "alternating server and raw relay";
+  if (r.options.viewer || !r.sources.empty()) {
+    turns = r.options.viewer ? "server, server with a viewer, " : "server, ";
+    for (const SourceLatency& x : r.sources) turns += x.system + " source, ";
+    turns += "raw relay in turn";
+  }
   std::snprintf(line, sizeof line,
                 "latency benchmark: %s, %.0f Hz (%s), %.1f s, %s mode\n"
                 "  datagrams: %zu bytes in, %zu bytes out%s\n",
                 r.options.vmc ? "VMC out (cmu to the unity character, 55 bones)" : (std::to_string(r.options.joints) + " joints").c_str(),
-                r.options.rate_hz, r.options.viewer ? "server, server with a viewer and raw relay in turn" : "alternating server and raw relay",
+                r.options.rate_hz, turns.c_str(),
                 r.options.seconds, r.options.busy_poll ? "busy-poll" : "blocking", r.request_bytes, r.reply_bytes,
                 r.options.vmc ? " (the last of the frame's bundles; the round trip ends when it arrives)" : "");
   out += line;
@@ -489,6 +208,46 @@ std::string FormatLatencyReport(const LatencyReport& r) {
                   Us(q.max));
     out += line;
   }
+  if (!r.sources.empty()) {
+    const SourceLatency& first = r.sources.front();
+    std::snprintf(line, sizeof line,
+                  "  sources: a server of ours each, with the system's listener, fed by its emulator; TargetFrames onto %s (%zu joints)\n",
+                  first.target.c_str(), first.target_joints);
+    out += line;
+    for (const SourceLatency& x : r.sources) {
+      std::snprintf(line, sizeof line, "    %-12s stream \"%s\", %zu joints (%s), %zu datagram%s of %zu bytes in all per frame, answers %zu bytes\n",
+                    x.system.c_str(), x.stream.c_str(), x.joints, x.character.c_str(), x.datagrams, x.datagrams == 1 ? "" : "s",
+                    x.request_bytes, x.reply_bytes);
+      out += line;
+    }
+    out += "  round trip (us)        p50      p90      p99    p99.9      max   frames  lost\n";
+    for (const SourceLatency& x : r.sources) {
+      const Quantiles q = Of(x.path.round_trip);
+      std::snprintf(line, sizeof line, "  %-15s %8.2f %8.2f %8.2f %8.2f %8.2f %8" PRIu64 " %5" PRIu64 "\n", x.system.c_str(), Us(q.p50),
+                    Us(q.p90), Us(q.p99), Us(q.p999), Us(q.max), x.path.sent, x.path.lost);
+      out += line;
+    }
+    // Each protocol's server stage beside our own protocol's, from the same run.
+    const bool native = !r.options.vmc;  // VMC out carries no timestamps: no native stage to compare with
+    out += native ? "  server stage (us)      p50      p90      p99    p99.9      max   / native: p50      p99\n"
+                  : "  server stage (us)      p50      p90      p99    p99.9      max\n";
+    if (native) {
+      std::snprintf(line, sizeof line, "  %-15s %8.2f %8.2f %8.2f %8.2f %8.2f   (%zu joints)\n", "native", Us(ss.p50), Us(ss.p90),
+                    Us(ss.p99), Us(ss.p999), Us(ss.max), r.options.joints);
+      out += line;
+    }
+    for (const SourceLatency& x : r.sources) {
+      const Quantiles q = Of(x.server_stage);
+      std::snprintf(line, sizeof line, "  %-15s %8.2f %8.2f %8.2f %8.2f %8.2f", x.system.c_str(), Us(q.p50), Us(q.p90), Us(q.p99),
+                    Us(q.p999), Us(q.max));
+      out += line;
+      if (native) {
+        std::snprintf(line, sizeof line, " %16.3f %8.3f", Ratio(q.p50, ss.p50), Ratio(q.p99, ss.p99));
+        out += line;
+      }
+      out += "\n";
+    }
+  }
   std::snprintf(line, sizeof line,
                 "{\"benchmark\":\"latency\",\"mode\":\"%s\",\"output\":\"%s\",\"joints\":%zu,\"rate_hz\":%.0f,\"seconds\":%.2f,"
                 "\"request_bytes\":%zu,\"reply_bytes\":%zu,\"unit\":\"us\",",
@@ -511,6 +270,25 @@ std::string FormatLatencyReport(const LatencyReport& r) {
                   Ratio(v.p50, s.p50), Ratio(v.p99, s.p99), Ratio(vs.p50, ss.p50), Ratio(vs.p99, ss.p99), r.viewer_ticks,
                   r.viewer_frames_sent, r.viewer_frames_skipped, r.page_bytes, r.with_viewer.sent, r.with_viewer.lost);
     out += line;
+  }
+  if (!r.sources.empty()) {
+    out += "\"sources\":[";
+    for (size_t k = 0; k < r.sources.size(); ++k) {
+      const SourceLatency& x = r.sources[k];
+      const Quantiles q = Of(x.server_stage);
+      std::snprintf(line, sizeof line,
+                    "%s{\"system\":\"%s\",\"stream\":\"%s\",\"character\":\"%s\",\"joints\":%zu,\"target\":\"%s\",\"target_joints\":%zu,"
+                    "\"datagrams\":%zu,\"request_bytes\":%zu,\"reply_bytes\":%zu,",
+                    k ? "," : "", x.system.c_str(), x.stream.c_str(), x.character.c_str(), x.joints, x.target.c_str(), x.target_joints,
+                    x.datagrams, x.request_bytes, x.reply_bytes);
+      out += line;
+      out += "\"round_trip\":" + QuantilesJson(Of(x.path.round_trip)) + ",\"stages\":{\"network_in\":" + QuantilesJson(Of(x.network_in)) +
+             ",\"server\":" + QuantilesJson(q) + ",\"network_out\":" + QuantilesJson(Of(x.network_out)) + "},";
+      std::snprintf(line, sizeof line, "\"stage_over_native\":{\"p50\":%.3f,\"p99\":%.3f},\"frames\":%" PRIu64 ",\"lost\":%" PRIu64 "}",
+                    Ratio(q.p50, ss.p50), Ratio(q.p99, ss.p99), x.path.sent, x.path.lost);
+      out += line;
+    }
+    out += "],";
   }
   std::snprintf(line, sizeof line, "\"frames\":{\"server\":%" PRIu64 ",\"raw\":%" PRIu64 "},\"lost\":{\"server\":%" PRIu64
                 ",\"raw\":%" PRIu64 "}}\n",
@@ -541,6 +319,10 @@ Status WriteLatencySvg(const std::string& path, const LatencyReport& r) {
   chart.x_ticks = {{0.0, "p0"}, {0.30103, "p50"}, {1.0, "p90"}, {2.0, "p99"}, {3.0, "p99.9"}};
   chart.series.push_back({"server", "#d62728", curve(r.server.round_trip)});
   chart.series.push_back({"raw relay", "#1f77b4", curve(r.raw.round_trip)});
+  const char* colours[] = {"#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf"};
+  for (size_t k = 0; k < r.sources.size(); ++k) {
+    chart.series.push_back({r.sources[k].system + " source", colours[k % std::size(colours)], curve(r.sources[k].path.round_trip)});
+  }
   return WriteFile(path, RenderSvg(chart));
 }
 
