@@ -115,6 +115,21 @@ TEST(Mocopi, EmulatedFramesCarryTheirRotationsExactly) {
   EXPECT_EQ(sink.announcements[1].session, sink.announcements[0].session);
 }
 
+TEST(Mocopi, AnAbsurdUnixTimeIsNoCaptureTime) {
+  Emulated app;
+  mocopi::Decoder decoder;
+  RecordingSink sink;
+  Feed(decoder, sink, app.Definition());
+  for (double t : {1e300, -5.0, std::numeric_limits<double>::quiet_NaN(), 1.7e9}) {
+    std::vector<uint8_t> frame = app.Frame(0, std::vector<Quat>(kMocopiBones, kIdentityQuat), Vec3(0.0f));
+    std::memcpy(frame.data() + ValueAt(frame, "uttm"), &t, 8);
+    Feed(decoder, sink, frame);
+  }
+  ASSERT_EQ(sink.poses.size(), 4u);
+  for (size_t i = 0; i < 3; ++i) EXPECT_EQ(sink.poses[i].capture_time_ns, 0u);
+  EXPECT_EQ(sink.poses[3].capture_time_ns, 1'700'000'000'000'000'000u);
+}
+
 TEST(Mocopi, DecodingAFrameAllocatesNothing) {
   Emulated app;
   mocopi::Decoder decoder;

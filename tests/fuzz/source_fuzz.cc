@@ -1,12 +1,18 @@
 // SPDX-License-Identifier: MIT
 //
 // A mocap system's decoder (the listener row ANIMERA_FUZZ_SYSTEM names, protocols/registry): any bytes
-// as one UDP datagram from a sender the decoder already follows. For each input a new decoder hears the
-// system's emulator (emulators/) describe its built-in skeleton and send one frame, then the input, then
+// as one UDP datagram from a sender the decoder already follows. The decoder has heard the system's
+// emulator (emulators/) describe its built-in skeleton and send one frame; then comes the input, then
 // the end of the batch. The oracle is the ingress seam's contract, checked as the engine relies on it:
 // an announcement reads back as a valid skeleton of at most kMaxJoints joints, every pose belongs to a
 // stream this decoder announced and has exactly that skeleton's joint count, and every drop has a
 // reason. A breach aborts, so the fuzzer reports it as a crash.
+//
+// Priming builds a skeleton, which costs far more than most inputs, and most inputs are dropped whole.
+// A decoder drops a datagram without changing what it follows (the decoders' contract, which their
+// tests check case by case), so after an input that ended in one drop and nothing else the primed
+// decoder is used again; after any other it is made and primed afresh. Every input so meets a decoder
+// in the primed state, and a crash reproduces from its input alone.
 #include <cstdio>
 #include <cstdlib>
 #include <map>
@@ -35,11 +41,13 @@ class CheckingSink final : public IngressSink {
     const auto it = joints_.find(std::string(pose.stream));
     if (it == joints_.end()) Breach("a pose for a stream never announced: " + std::string(pose.stream));
     if (pose.rotations.size() != it->second) Breach("a pose whose joint count is not its skeleton's");
+    OnAnything();
     volatile float sum = 0;
     for (const Quat& q : pose.rotations) sum = sum + q.x + q.y + q.z + q.w;  // every rotation readable
     (void)sum;
   }
   void OnSkeleton(const SkeletonAnnouncement& a, const Datagram&) override {
+    OnAnything();
     Result<Skeleton> s = a.Read("fuzz");
     if (!s) return;  // the engine drops it (kBadSkeleton)
     if (s->empty() || s->size() > kMaxJoints) Breach("an announced skeleton of " + std::to_string(s->size()) + " joints");
@@ -48,7 +56,10 @@ class CheckingSink final : public IngressSink {
   void OnControl(const ControlRequest&, const Datagram&) override { Breach("a source decoder reported a control request"); }
   void OnDrop(DropReason reason) override {
     if (reason == DropReason::kNone || reason >= DropReason::kCount) Breach("a drop without a reason");
+    ++drops;
   }
+  void OnAnything() { ++events; }
+  uint64_t drops = 0, events = 0;  // events: poses and announcements
 
  private:
   std::map<std::string, size_t> joints_;
@@ -84,10 +95,16 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size > kMaxDatagram) return -1;  // no UDP datagram is larger
   static const fuzz::Priming priming;
   static const ListenerKind& kind = *FindListenerKind(ANIMERA_FUZZ_SYSTEM).value();
-  std::unique_ptr<IngressDecoder> decoder = kind.make(ListenerSettings{}).value();
-  fuzz::CheckingSink sink;
-  uint64_t now = 1'000'000'000;
-  for (const auto& d : priming.datagrams) fuzz::Feed(*decoder, sink, d, now += 1'000'000);
+  static std::unique_ptr<IngressDecoder> decoder;
+  static fuzz::CheckingSink sink;
+  static uint64_t now = 1'000'000'000;
+  if (!decoder) {
+    decoder = kind.make(ListenerSettings{}).value();
+    sink = fuzz::CheckingSink();
+    for (const auto& d : priming.datagrams) fuzz::Feed(*decoder, sink, d, now += 1'000'000);
+  }
+  const uint64_t drops = sink.drops, events = sink.events;
   fuzz::Feed(*decoder, sink, std::span<const uint8_t>(data, size), now + 1'000'000);
+  if (sink.drops != drops + 1 || sink.events != events) decoder.reset();
   return 0;
 }

@@ -266,7 +266,8 @@ void Decoder::OnFrame(Senders::Slot& slot, std::span<const uint8_t> fram, Datagr
   pose.stream = s.stream;
   pose.session = slot.session;
   pose.sequence = number;
-  pose.capture_time_ns = std::isfinite(unix_time) && unix_time > 0 ? static_cast<uint64_t>(unix_time * 1e9) : 0;
+  // The app's Unix time, when it is one (1970 to 2200): anything else is no capture time, not a frame to drop.
+  pose.capture_time_ns = unix_time > 0 && unix_time < 7.3e9 ? static_cast<uint64_t>(unix_time * 1e9) : 0;
   pose.receive_ns = d.receive_ns;
   pose.rotations = s.rotations;
   pose.root_position = root;
