@@ -2,6 +2,7 @@
 #include "emulators/emulator.h"
 
 #include "emulators/mocopi.h"
+#include "emulators/xsens.h"
 
 namespace animera::emulators {
 namespace {
@@ -10,6 +11,7 @@ namespace {
 const EmulatorKind kEmulatorKinds[] = {
     {"mocopi", "Sony mocopi app: a skeleton definition, then frames of local rotations (UDP)", kMocopiPort, "mocopi",
      &MakeMocopi},
+    {"xsens", "Xsens MVN: meta data, the T-pose, then a quaternion pose datagram per sample (UDP)", kXsensPort, "xsens", &MakeXsens},
 };
 
 std::span<const EmulatorKind> Rows() { return kEmulatorKinds; }

@@ -53,6 +53,13 @@ enum class DropReason : uint8_t {
   kMocopiTruncated,        // a field's length runs past the end of the packet or of its container
   kMocopiVersion,          // a head version other than 1
   kMocopiBones,            // a definition or frame whose bones are missing, repeated or out of range
+  kXsensNotXsens,          // not an MVN datagram: no "MXTP" and a message type of two hex digits
+  kXsensTruncated,         // shorter than its header, or with a payload size, items or strings that disagree with its size
+  kXsensType,              // a message type the decoder does not use, or a character's second pose type
+  kXsensSegments,          // a pose whose segment ids are missing, repeated or out of range, or whose header counts are not MVN's
+  kXsensIncomplete,        // a sample split over datagrams that did not all arrive, in order
+  kXsensTimeCode,          // a time code datagram that is not "HH:MM:SS.mmm"
+  kXsensCharacter,         // a character the listener is not set to follow
   kSourceSenders,          // a new sender or actor while the listener already follows as many as it may
   // Who may send what (engine/engine_config.h).
   kNotAllowed,             // from an address outside the allowlist of the port it came to

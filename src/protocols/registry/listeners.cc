@@ -1,10 +1,14 @@
 // SPDX-License-Identifier: MIT
 #include "protocols/registry/listeners.h"
 
+#include <cctype>
+#include <cstdlib>
+
 #include "protocols/mocopi/decoder.h"
 #include "protocols/native/decoder.h"
 #include "protocols/registry/output_formats.h"
 #include "protocols/vmc/decoder.h"
+#include "protocols/xsens/decoder.h"
 
 namespace animera {
 namespace {
@@ -21,6 +25,29 @@ Made VmcPerformers(const ListenerSettings& s) { return Made(std::make_unique<vmc
 
 Made MocopiApps(const ListenerSettings& s) { return Made(std::make_unique<mocopi::Decoder>(mocopi::DecoderOptions{s.stream})); }
 
+// `character N` follows one character id only; `unit m|cm|auto` says what MVN's positions are in.
+Made XsensStreamers(const ListenerSettings& s) {
+  xsens::DecoderOptions options;
+  if (const std::string* id = s.Option("character")) {
+    char* end = nullptr;
+    const unsigned long value = std::strtoul(id->c_str(), &end, 10);
+    if (id->empty() || *end != '\0' || !std::isdigit(static_cast<unsigned char>(id->front())) || value > 255) {
+      return MakeError("xsens: character must be a whole number from 0 to 255, not '" + *id + "'");
+    }
+    options.character = static_cast<uint8_t>(value);
+  }
+  if (const std::string* unit = s.Option("unit")) {
+    if (*unit == "m") {
+      options.units_per_meter = 1.0;
+    } else if (*unit == "cm") {
+      options.units_per_meter = 100.0;
+    } else if (*unit != "auto") {
+      return MakeError("xsens: unit must be m, cm or auto, not '" + *unit + "'");
+    }
+  }
+  return Made(std::make_unique<xsens::Decoder>(options));
+}
+
 // One row per kind of socket. VMC is never keyed: performer apps cannot add a tag.
 const ListenerKind kListenerKinds[] = {
     {"ingress", "ingress", "sources: SourceFrames and SkeletonAnnouncements (protocol/README.md)", 47800, true, true, "",
@@ -31,6 +58,8 @@ const ListenerKind kListenerKinds[] = {
      false, "stream skeleton", &VmcPerformers},
     {"mocopi", "mocopi-in", "Sony mocopi apps (docs/suits.md): each sender host a stream, mocopi:ADDRESS unless named", 12351,
      false, false, "stream", &MocopiApps},
+    {"xsens", "xsens-in", "Xsens MVN network streamers (docs/suits.md): each character a stream, xsens:NAME", 9763, false, false,
+     "character unit", &XsensStreamers},
 };
 
 }  // namespace
