@@ -367,6 +367,14 @@ TEST(Xsens, EachKindOfBadDatagramIsDroppedWithItsReason) {
   }
   headless.U32(0);
   EXPECT_EQ(OnlyDrop({}, Mxtp(scale, headless.b)), DropReason::kBadSkeleton);
+  Writer doubled;
+  doubled.U32(24);
+  for (size_t j = 0; j < 24; ++j) {
+    doubled.Text(XsensSkeleton()[j % 23].name);
+    doubled.F32(0), doubled.F32(0), doubled.F32(static_cast<float>(j));
+  }
+  doubled.U32(0);
+  EXPECT_EQ(OnlyDrop({}, Mxtp(scale, doubled.b)), DropReason::kBadSkeleton);
   // A character the listener is not set to follow.
   xsens::DecoderOptions only_one;
   only_one.character = 1;

@@ -9,7 +9,7 @@
 // two segment origins.
 //
 // The built-in character "xsens" (io/formats.h) is the 23 body segments of an adult 1.80 m tall, the
-// pelvis origin (between the hips) at 0.932 m: what `play --as xsens` streams and what an MVN character
+// pelvis origin (between the hips) 0.93 m up: what `play --as xsens` streams and what an MVN character
 // looks like until its own T-pose (a scale datagram) arrives. Its origins lie on a 1/1024 m grid, so
 // that offsets summed into origins and origins differenced into offsets are exact in float both ways:
 // the skeleton a T-pose datagram of it rebuilds is this one, bit for bit.

@@ -97,12 +97,16 @@ Decoder::Characters::Slot* Decoder::CharacterFor(const Header& h, const Datagram
 }
 
 std::string Decoder::StreamName(const Key& key, const std::string& name) const {
-  const std::string base = kPrefix + (name.empty() ? std::to_string(key.id) : name);
-  if (name.empty()) return base;
-  for (const auto& other : characters_.slots()) {
-    if (other->key.host == key.host && other->key.id != key.id && other->state.stream == base) return base + ":" + std::to_string(key.id);
-  }
-  return base;
+  const auto taken = [&](const std::string& stream) {
+    for (const auto& other : characters_.slots()) {
+      if (other->key.host == key.host && other->key.id != key.id && other->state.stream == stream) return true;
+    }
+    return false;
+  };
+  // Each try that is taken is another character's name, so this ends within as many tries as there are characters.
+  std::string stream = kPrefix + (name.empty() ? std::to_string(key.id) : name);
+  while (taken(stream)) stream += ":" + std::to_string(key.id);
+  return stream;
 }
 
 void Decoder::Restart(Characters::Slot& slot) {

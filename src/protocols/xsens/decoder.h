@@ -7,8 +7,8 @@
 //
 // Streams. MVN streams every character of its scene to one port, each datagram tagged with the
 // character's id; objects it tracks (props as characters of their own) are characters too. Each
-// character of each sender host is one stream: "xsens:NAME" once its meta data datagram has named it
-// (":ID" added when another character of the host has the name), "xsens:ID" before. Parsing one
+// character of each sender host is one stream: "xsens:NAME" once its meta data datagram has named it,
+// "xsens:ID" before (":ID" added while another character of the host has the name). Parsing one
 // character's datagrams never touches another's state. At most max_characters are followed; one
 // silent for character_timeout_ns makes room.
 //
