@@ -71,6 +71,11 @@ add_test(NAME cli.bench_latency_source_smoke COMMAND animera bench latency --sou
 set_tests_properties(cli.bench_latency_source_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"sources\":\\[\\{\"system\":\"mocopi\",\"stream\":\"mocopi:[^\"]+\".*\"stages\":\\{\"network_in\":\\{[^}]*\\},\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+"
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
+# Xsens MVN in, from its emulator: one quaternion pose datagram a frame, the stream named by the meta data.
+add_test(NAME cli.bench_latency_source_xsens_smoke COMMAND animera bench latency --source xsens --seconds 1 --rate 500)
+set_tests_properties(cli.bench_latency_source_xsens_smoke PROPERTIES RUN_SERIAL TRUE
+  PASS_REGULAR_EXPRESSION "\"sources\":\\[\\{\"system\":\"xsens\",\"stream\":\"xsens:Actor\".*\"datagrams\":1,.*\"stages\":\\{\"network_in\":\\{[^}]*\\},\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+"
+  FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 # VMC in, from the benchmark's VMC performer (four bundles a frame).
 add_test(NAME cli.bench_latency_source_vmc_smoke COMMAND animera bench latency --source vmc --seconds 1 --rate 500)
 set_tests_properties(cli.bench_latency_source_vmc_smoke PROPERTIES RUN_SERIAL TRUE
