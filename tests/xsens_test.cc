@@ -657,6 +657,18 @@ TEST(Xsens, CharactersAreStreamsOfTheirOwn) {
   EXPECT_EQ(sink.announcements.back().stream, "xsens:2");
   EXPECT_EQ(sink.skeletons.back().size(), 1u);
   EXPECT_EQ(sink.skeletons.back()[0].name, "Object");
+  // Whatever an object's T-pose names, it stays one joint.
+  HeaderFields scale = object;
+  scale.type = "13";
+  Writer segment;
+  segment.U32(1);
+  segment.Text("Pelvis");
+  segment.F32(1), segment.F32(2), segment.F32(3);
+  segment.U32(0);
+  Feed(decoder, sink, Mxtp(scale, segment.b));
+  EXPECT_EQ(sink.total_drops(), 0u);
+  EXPECT_EQ(sink.announcements.back().stream, "xsens:2");
+  EXPECT_EQ(sink.skeletons.back().size(), 1u);
   // Ben drops out for three seconds and comes back: the same stream, announced again before its pose
   // (the engine may have forgotten it), and the same session as the counter went on.
   for (uint32_t n = 4; n <= 6; ++n) Feed(decoder, sink, first.Whole(n, SomeRotations(23)), 50000, n * 1'000'000'000ull);

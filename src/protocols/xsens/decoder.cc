@@ -163,6 +163,8 @@ void Decoder::OnMeta(Characters::Slot& slot, const Header& h, std::span<const ui
 
 void Decoder::OnTPose(Characters::Slot& slot, const Header& h, std::span<const uint8_t> payload, const Datagram& d, IngressSink& sink) {
   Character& c = slot.state;
+  // An object's skeleton is one joint at the origin, whatever its T-pose names.
+  if (c.posed && c.model.layout.object) return Announce(slot, d, sink);
   TPose tpose = c.tpose;
   if (const DropReason bad = ReadTPose(payload, tpose); bad != DropReason::kNone) return sink.OnDrop(bad);
   Model model = c.model;
