@@ -32,7 +32,7 @@ Made XsensStreamers(const ListenerSettings& s) {
     char* end = nullptr;
     const unsigned long value = std::strtoul(id->c_str(), &end, 10);
     if (id->empty() || *end != '\0' || !std::isdigit(static_cast<unsigned char>(id->front())) || value > 255) {
-      return MakeError("xsens: character must be a whole number from 0 to 255, not '" + *id + "'");
+      return MakeError("character must be a whole number from 0 to 255, not '" + *id + "'");
     }
     options.character = static_cast<uint8_t>(value);
   }
@@ -42,7 +42,7 @@ Made XsensStreamers(const ListenerSettings& s) {
     } else if (*unit == "cm") {
       options.units_per_meter = 100.0;
     } else if (*unit != "auto") {
-      return MakeError("xsens: unit must be m, cm or auto, not '" + *unit + "'");
+      return MakeError("unit must be m, cm or auto, not '" + *unit + "'");
     }
   }
   return Made(std::make_unique<xsens::Decoder>(options));

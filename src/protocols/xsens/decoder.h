@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: MIT
 //
 // Xsens MVN in: MVN Animate's or Analyze's network streamer (docs/suits.md, "Xsens MVN"). Big-endian
-// datagrams with a 24-byte header (protocols/xsens/wire.h); the wire facts are Xsens' "MVN real-time
-// network streaming Protocol Specification" (MV0305P rev. N) and Xsens' ROS 2 driver
-// (xsens/xsens_mvn_ros2), as /work/shared/reference/suit-protocols.md section 1 lists them.
+// datagrams with a 24-byte header (protocols/xsens/wire.h). The wire facts are Xsens' "MVN real-time
+// network streaming Protocol Specification" (MV0305P rev. N), and for what it leaves open (the
+// character id's offset, objects as one-segment characters, finger names, props before fingers)
+// Xsens' ROS 2 driver (xsens/xsens_mvn_ros2, src/pkgs/xsens_mvn_ros2_stream).
 //
 // Streams. MVN streams every character of its scene to one port, each datagram tagged with the
 // character's id; objects it tracks (props as characters of their own) are characters too. Each
