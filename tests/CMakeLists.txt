@@ -71,6 +71,11 @@ add_test(NAME cli.bench_latency_source_smoke COMMAND animera bench latency --sou
 set_tests_properties(cli.bench_latency_source_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"sources\":\\[\\{\"system\":\"mocopi\",\"stream\":\"mocopi:[^\"]+\".*\"stages\":\\{\"network_in\":\\{[^}]*\\},\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+"
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
+# Xsens MVN in, from its emulator: one quaternion pose datagram a frame, the stream named by the meta data.
+add_test(NAME cli.bench_latency_source_xsens_smoke COMMAND animera bench latency --source xsens --seconds 1 --rate 500)
+set_tests_properties(cli.bench_latency_source_xsens_smoke PROPERTIES RUN_SERIAL TRUE
+  PASS_REGULAR_EXPRESSION "\"sources\":\\[\\{\"system\":\"xsens\",\"stream\":\"xsens:Actor\".*\"datagrams\":1,.*\"stages\":\\{\"network_in\":\\{[^}]*\\},\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+"
+  FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 # VMC in, from the benchmark's VMC performer (four bundles a frame).
 add_test(NAME cli.bench_latency_source_vmc_smoke COMMAND animera bench latency --source vmc --seconds 1 --rate 500)
 set_tests_properties(cli.bench_latency_source_vmc_smoke PROPERTIES RUN_SERIAL TRUE
@@ -100,6 +105,8 @@ target_link_libraries(osc_test PRIVATE animera_protocols_osc)
 # VMC out and in without sockets.
 animera_test(mocopi_test)
 target_link_libraries(mocopi_test PRIVATE animera_protocols_mocopi animera_emulators animera_test_allocations)
+animera_test(xsens_test)
+target_link_libraries(xsens_test PRIVATE animera_protocols_xsens animera_protocols_registry animera_emulators animera_test_allocations)
 animera_test(vmc_test)
 target_link_libraries(vmc_test PRIVATE animera_server animera_protocols_native animera_protocols_vmc)
 
