@@ -248,8 +248,10 @@ TEST(PresetJointMap, MapsEveryRoleSharedByTwoFamilies) {
         shared += expected >= 0 ? 1 : 0;
         EXPECT_EQ(map->source_of_target[t], expected) << preset << ": " << target[t].name;
       }
-      // Every family has at least the 21 body roles of Biovision, the smallest table.
-      EXPECT_GE(shared, 21u) << preset;
+      // Every family has at least the 21 body roles of Biovision, the smallest table, but for Axis
+      // Neuron's, which has no toes.
+      const bool toeless = from.id == "axis" || to.id == "axis";
+      EXPECT_GE(shared, toeless ? 19u : 21u) << preset;
       Result<JointMap> detected = PresetJointMap("auto:auto", source, target);
       ASSERT_TRUE(detected.ok()) << preset << ": " << detected.message();
       EXPECT_EQ(detected->source_of_target, map->source_of_target) << preset;

@@ -150,6 +150,7 @@ TEST(NameFamilies, EveryFamilyCoversTheBody) {
                        kLeftLowerLeg, kLeftFoot,     kLeftToes};
   for (const NameFamily& family : NameFamilies()) {
     for (const Role role : body) {
+      if (family.id == "axis" && role == kLeftToes) continue;  // Axis Neuron's feet end in end sites
       const bool found = std::any_of(family.joints.begin(), family.joints.end(),
                                      [&](const FamilyJoint& row) { return row.role == role; });
       EXPECT_TRUE(found) << family.id << " lacks " << RoleName(role);

@@ -319,7 +319,8 @@ constexpr FamilyJoint kUnreal[] = {
     {kRightLittle3, "pinky_03_r"},
 };
 
-// Table order decides ties in DetectFamily: CMU before HumanIK, which share most body names.
+// Table order decides the ties DetectFamily's count of missing roles leaves: CMU before HumanIK, which
+// share most body names.
 constexpr NameFamily kFamilies[] = {
     {"cmu", "CMU motion capture BVH", kCmu},
     {"biovision", "Biovision-style BVH (Boxing_Toes.bvh)", kBiovision},
@@ -543,12 +544,21 @@ std::vector<Role> AssignRoles(const Skeleton& skeleton, const NameFamily& family
 FamilyMatch DetectFamily(const Skeleton& skeleton) {
   FamilyMatch best;
   const NameFamily* best_family = nullptr;
+  size_t best_missing = 0;
   for (const NameFamily& family : NameFamilies()) {
     size_t matched = 0;
     for (const Role role : AssignRoles(skeleton, family)) matched += role != kCount ? 1 : 0;
-    if (matched > best.matched) {
+    // On a tie the family with fewer roles the skeleton lacks fits it better: Axis Neuron's bones bear
+    // HumanIK's names, but HumanIK has toes and Axis Neuron none.
+    std::array<bool, static_cast<size_t>(kCount)> roles{};
+    for (const FamilyJoint& row : family.joints) roles[static_cast<size_t>(row.role)] = true;
+    size_t missing = 0;
+    for (const bool has : roles) missing += has ? 1 : 0;
+    missing -= matched;
+    if (matched > best.matched || (matched == best.matched && best_family != nullptr && missing < best_missing)) {
       best.matched = matched;
       best_family = &family;
+      best_missing = missing;
     }
   }
   if (best.matched >= kMinFamilyMatch) best.family = best_family;

@@ -43,8 +43,9 @@ std::string NormalizeJointName(std::string_view name);
 // Fewer joints than this matching a family's names is taken as "not that family".
 inline constexpr size_t kMinFamilyMatch = 3;
 
-// The family whose names match most of the skeleton's joints (the earlier family in table order on a
-// tie; nullptr when none matches at least kMinFamilyMatch), and how many joints matched: the joints
+// The family whose names match most of the skeleton's joints (on a tie, the one with fewer roles the
+// skeleton lacks, then the earlier in table order; nullptr when none matches at least kMinFamilyMatch),
+// and how many joints matched: the joints
 // AssignRoles gives a role. `matched` is the best count even when `family` is nullptr.
 struct FamilyMatch {
   const NameFamily* family = nullptr;

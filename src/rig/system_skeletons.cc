@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "rig/system_skeletons.h"
 
+#include "rig/axis_skeleton.h"
 #include "rig/mocopi_skeleton.h"
 
 namespace animera {
@@ -8,6 +9,7 @@ namespace animera {
 std::span<const SystemSkeleton> SystemSkeletons() {
   static const SystemSkeleton kRows[] = {
       {"mocopi", "Sony mocopi (27 bones)", &MocopiSkeleton, MocopiFamily()},
+      {"axis", "Noitom Axis Neuron (59 bones)", &AxisSkeleton, AxisFamily()},
   };
   return kRows;
 }
