@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "emulators/emulator.h"
 
+#include "emulators/axis.h"
 #include "emulators/mocopi.h"
 
 namespace animera::emulators {
@@ -10,6 +11,8 @@ namespace {
 const EmulatorKind kEmulatorKinds[] = {
     {"mocopi", "Sony mocopi app: a skeleton definition, then frames of local rotations (UDP)", kMocopiPort, "mocopi",
      &MakeMocopi},
+    {"axis", "Noitom Axis Neuron: BVH broadcast frames, binary with displacement, every avatar by name (UDP)", kAxisPort,
+     "axis", &MakeAxis},
 };
 
 std::span<const EmulatorKind> Rows() { return kEmulatorKinds; }

@@ -53,6 +53,12 @@ enum class DropReason : uint8_t {
   kMocopiTruncated,        // a field's length runs past the end of the packet or of its container
   kMocopiVersion,          // a head version other than 1
   kMocopiBones,            // a definition or frame whose bones are missing, repeated or out of range
+  kAxisNotAxis,            // Axis Neuron BVH: neither a binary frame (FF DD) nor text that begins with an avatar index
+  kAxisHeader,             // a binary header cut short, without its tokens, or with flags that are not 0 or 1 or disagree with DataCount
+  kAxisVersion,            // a binary frame of a data version other than 1.x
+  kAxisLength,             // a binary frame longer than its header says, or a frame that outgrows the reassembly buffer
+  kAxisIncomplete,         // a frame split over datagrams whose rest never came before the next frame began
+  kAxisText,               // a text frame with a missing or malformed avatar index, name or float
   kSourceSenders,          // a new sender or actor while the listener already follows as many as it may
   // Who may send what (engine/engine_config.h).
   kNotAllowed,             // from an address outside the allowlist of the port it came to

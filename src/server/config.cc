@@ -50,6 +50,7 @@ Result<Listener> ParseListen(const TextReader& reader, const std::vector<std::st
       Result<CharacterFile> skeleton = LoadCharacter(resolve(t[i + 1]), SkeletonOnly());
       if (!skeleton) return reader.Fail(what + " skeleton: " + skeleton.message());
       listener.settings.skeleton = std::make_shared<const Skeleton>(std::move(skeleton->skeleton));
+      listener.settings.skeleton_file = std::string(t[i + 1]);
     } else {
       listener.settings.options.emplace_back(t[i], t[i + 1]);
     }

@@ -1,6 +1,9 @@
 // SPDX-License-Identifier: MIT
 #include "protocols/registry/listeners.h"
 
+#include "base/text_reader.h"
+#include "math/euler.h"
+#include "protocols/axis/decoder.h"
 #include "protocols/mocopi/decoder.h"
 #include "protocols/native/decoder.h"
 #include "protocols/registry/output_formats.h"
@@ -21,6 +24,25 @@ Made VmcPerformers(const ListenerSettings& s) { return Made(std::make_unique<vmc
 
 Made MocopiApps(const ListenerSettings& s) { return Made(std::make_unique<mocopi::Decoder>(mocopi::DecoderOptions{s.stream})); }
 
+// `skeleton FILE`: the performer's BVH export, checked against the broadcast's bones; `rotation ORDER`:
+// Axis Neuron's rotation order for its BVH output (YXZ unless changed there).
+Made AxisNeurons(const ListenerSettings& s) {
+  axis::DecoderOptions options;
+  if (s.skeleton) {
+    if (Status fits = axis::CheckSkeleton(*s.skeleton, s.skeleton_file.empty() ? "the skeleton" : s.skeleton_file); !fits) {
+      return fits.error();
+    }
+    options.skeleton = s.skeleton;
+  }
+  for (const auto& [name, value] : s.options) {
+    if (name != "rotation") return MakeError("unknown setting " + Quoted(name));
+    const std::optional<EulerOrder> order = ParseEulerOrder(value);
+    if (!order) return MakeError("rotation " + Quoted(value) + ": not a rotation order (three axes, e.g. YXZ)");
+    options.rotation = *order;
+  }
+  return Made(std::make_unique<axis::Decoder>(std::move(options)));
+}
+
 // One row per kind of socket. VMC is never keyed: performer apps cannot add a tag.
 const ListenerKind kListenerKinds[] = {
     {"ingress", "ingress", "sources: SourceFrames and SkeletonAnnouncements (protocol/README.md)", 47800, true, true, "",
@@ -31,6 +53,8 @@ const ListenerKind kListenerKinds[] = {
      false, "stream skeleton", &VmcPerformers},
     {"mocopi", "mocopi-in", "Sony mocopi apps (docs/suits.md): each sender host a stream, mocopi:ADDRESS unless named", 12351,
      false, false, "stream", &MocopiApps},
+    {"axis", "axis-in", "Noitom Axis Neuron / Axis Studio BVH broadcasts (docs/suits.md): each avatar a stream, axis:NAME",
+     axis::kDefaultPort, false, false, "skeleton rotation", &AxisNeurons},
 };
 
 }  // namespace

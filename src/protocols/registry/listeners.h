@@ -26,6 +26,7 @@ namespace animera {
 struct ListenerSettings {
   std::string stream;                        // every sender's stream name; empty: the protocol's own naming
   std::shared_ptr<const Skeleton> skeleton;  // the senders' skeleton; null: the protocol's own
+  std::string skeleton_file;                 // where `skeleton` was read from, for messages
   // The protocol's own settings (`listen natnet HOST server ADDRESS`), as given, in the line's order.
   std::vector<std::pair<std::string, std::string>> options;
 
