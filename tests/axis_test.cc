@@ -8,6 +8,7 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -334,6 +335,23 @@ TEST(Axis, TheReferenceBoneIsComposedIntoTheRoot) {
   EXPECT_EQ(sink.poses[0].rotations[1], kIdentityQuat);
 }
 
+// With displacement, the bones' own positions are sent too; the skeleton's offsets stay the stream's.
+TEST(Axis, TheBonesPositionsOtherThanTheHipsAreNotUsed) {
+  std::vector<float> values(354, 999.0f);
+  for (size_t j = 0; j < kAxisBones; ++j) values[6 * j + 3] = values[6 * j + 4] = values[6 * j + 5] = 0.0f;
+  values[0] = 1, values[1] = 2, values[2] = 3;
+  Header h;
+  h.displacement = true;
+  axis::Decoder decoder;
+  RecordingSink sink;
+  Feed(decoder, sink, Binary(h, values));
+  ASSERT_EQ(sink.poses.size(), 1u);
+  EXPECT_EQ(sink.poses[0].root, Vec3(1, 2, 3));
+  for (const Quat& q : sink.poses[0].rotations) EXPECT_EQ(q, kIdentityQuat);
+  ASSERT_EQ(sink.skeletons.size(), 1u);
+  EXPECT_EQ(sink.skeletons[0], AxisSkeleton());
+}
+
 TEST(Axis, DecodingAFrameAllocatesNothing) {
   struct CountingSink final : IngressSink {
     uint64_t poses = 0, other = 0;
@@ -620,6 +638,11 @@ TEST(Axis, StreamsAreNamedByTheAvatarOrItsIndex) {
 }
 
 TEST(Axis, SocketsAreBounded) {
+  // As the listener makes it: 16 sockets and 32 avatars, 10 s of silence to make room.
+  EXPECT_EQ(axis::DecoderOptions{}.max_senders, 16u);
+  EXPECT_EQ(axis::DecoderOptions{}.max_avatars, 32u);
+  EXPECT_EQ(axis::DecoderOptions{}.sender_timeout_ns, 10 * kSecond);
+  EXPECT_EQ(axis::kMaxPendingBytes, 16384u);
   Emulated neuron;
   axis::DecoderOptions options;
   options.max_senders = 1;
@@ -654,6 +677,21 @@ TEST(Axis, TheListenerTakesTheExportAndTheRotationOrder) {
   EXPECT_EQ(sink.skeletons[0], performer);
   ASSERT_EQ(sink.poses.size(), 1u);
   EXPECT_TRUE(test::RotationNear(sink.poses[0].rotations[14], FromGlm(glm::angleAxis(glm::radians(90.0f), glm::vec3(0, 0, 1))), 1e-6));
+
+  // A taller performer's export: its offsets and end sites are the stream's.
+  SkeletonBuilder taller("taller");
+  for (const Joint& j : performer.joints()) {
+    taller.Add(j.name, j.parent < 0 ? "" : performer[static_cast<size_t>(j.parent)].name, j.offset * 1.1f, kIdentityQuat,
+               j.end_site ? std::optional<Vec3>(*j.end_site * 1.1f) : std::nullopt);
+  }
+  settings.skeleton = std::make_shared<const Skeleton>(taller.Build().value());
+  settings.options.clear();
+  decoder = kind.make(settings).value();
+  Feed(*decoder, sink, Binary(Header{}, Rotations(Vec3(0, 90, 0))));
+  ASSERT_EQ(sink.skeletons.size(), 2u);
+  EXPECT_EQ(sink.skeletons[1], *settings.skeleton);
+  EXPECT_NEAR(sink.skeletons[1][0].offset.y, 106.864f * 1.1f, 1e-3);
+  EXPECT_NEAR(sink.skeletons[1][12].end_site->y, 18.4f * 1.1f, 1e-4);
 
   ListenerSettings other;
   other.skeleton = std::make_shared<const Skeleton>(LoadCharacter("humanik", SkeletonOnly()).value().skeleton);
