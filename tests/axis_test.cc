@@ -628,10 +628,13 @@ TEST(Axis, StreamsAreNamedByTheAvatarOrItsIndex) {
   sdk.index = 7;
   sdk.name = "Studio Avatar";
   Feed(decoder, sink, Binary(sdk, Rotations(Vec3(0, 90, 0))));
-  ASSERT_EQ(sink.poses.size(), 3u);
+  Feed(decoder, sink, Text(8, "\xe6\xbc\x94\xe5\x91\x98", Rotations(Vec3(0, 90, 0))));  // UTF-8 in the string form
+  EXPECT_EQ(sink.total_drops(), 0u);
+  ASSERT_EQ(sink.poses.size(), 4u);
   EXPECT_EQ(sink.poses[0].stream, "axis:5");
   EXPECT_EQ(sink.poses[1].stream, "axis:6");
   EXPECT_EQ(sink.poses[2].stream, "axis:Studio Avatar");
+  EXPECT_EQ(sink.poses[3].stream, "axis:8");
   EXPECT_NE(decoder.Summary().find("axis avatar 7 from 127.0.0.1: stream axis:Studio Avatar, 1 frames, binary (sdk header)"),
             std::string::npos)
       << decoder.Summary();
@@ -712,6 +715,28 @@ TEST(Axis, TheListenerTakesTheExportAndTheRotationOrder) {
   ASSERT_FALSE(refused.ok());
   EXPECT_NE(refused.message().find("studio.bvh: joint 10"), std::string::npos) << refused.message();
   EXPECT_NE(refused.message().find("Neck1"), std::string::npos) << refused.message();
+
+  // Rest rotations or other axes would change what the floats mean.
+  SkeletonBuilder turned("turned");
+  for (const Joint& j : AxisSkeleton().joints()) {
+    turned.Add(j.name, j.parent < 0 ? "" : AxisSkeleton()[static_cast<size_t>(j.parent)].name, j.offset,
+               j.name == "LeftArm" ? FromGlm(glm::angleAxis(0.5f, glm::vec3(0, 0, 1))) : kIdentityQuat);
+  }
+  other.skeleton = std::make_shared<const Skeleton>(turned.Build().value());
+  other.skeleton_file = "turned.skel";
+  refused = kind.make(other);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.message().find("turned.skel: joint 'LeftArm' has a rest rotation"), std::string::npos) << refused.message();
+  SkeletonBuilder metres("metres");
+  metres.SetAxes(AxisConvention{Axis::kPosY, Axis::kPosZ, Handedness::kRight, 1.0});
+  for (const Joint& j : AxisSkeleton().joints()) {
+    metres.Add(j.name, j.parent < 0 ? "" : AxisSkeleton()[static_cast<size_t>(j.parent)].name, j.offset * 0.01f);
+  }
+  other.skeleton = std::make_shared<const Skeleton>(metres.Build().value());
+  other.skeleton_file = "metres.skel";
+  refused = kind.make(other);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.message().find("metres.skel: axes"), std::string::npos) << refused.message();
 
   ListenerSettings order;
   order.options = {{"rotation", "YXY"}};

@@ -7,7 +7,7 @@
 //     longer: the decoder judges it), it is handed on; shorter than its header says, it waits for the
 //     datagrams that follow, whatever their first bytes, until the length is reached (a longer total
 //     is kAxisLength). FF DD without the rest of a header is kAxisHeader.
-//   - Any other datagram is text (printable ASCII and white space, else kAxisNotAxis): each "||" ends a
+//   - Any other datagram is text (IsTextByte, else kAxisNotAxis): each "||" ends a
 //     frame, and text after the last one waits for the next datagram. A frame's text begins with its
 //     avatar index, so text that starts with anything but a digit is not a frame (kAxisNotAxis for a
 //     datagram's first, kAxisText after a terminator).

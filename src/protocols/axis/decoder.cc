@@ -48,7 +48,13 @@ Status CheckSkeleton(const Skeleton& skeleton, const std::string& file) {
     return MakeError(file + ": " + std::to_string(skeleton.size()) + " joints; Axis Neuron broadcasts " +
                      std::to_string(axis.size()) + " bones, in the order of its BVH export");
   }
+  if (skeleton.axes() != axis.axes()) {
+    return MakeError(file + ": axes " + ToString(skeleton.axes()) + "; Axis Neuron's are BVH's (" + ToString(axis.axes()) + ")");
+  }
   for (size_t j = 0; j < axis.size(); ++j) {
+    if (skeleton[j].rest_rotation != kIdentityQuat) {
+      return MakeError(file + ": joint " + Quoted(skeleton[j].name) + " has a rest rotation; in Axis Neuron's BVH all zero is the rest pose");
+    }
     const int parent = skeleton[j].parent;
     if (skeleton[j].name != axis[j].name || parent != axis[j].parent) {
       return MakeError(file + ": joint " + std::to_string(j) + " is " + Quoted(skeleton[j].name) + " under " +
@@ -58,18 +64,6 @@ Status CheckSkeleton(const Skeleton& skeleton, const std::string& file) {
     }
   }
   return Ok{};
-}
-
-std::string_view FormName(Form form) {
-  switch (form) {
-    case Form::kBinarySdk:
-      return "binary (sdk header)";
-    case Form::kBinaryV11:
-      return "binary (v11 header)";
-    case Form::kText:
-      break;
-  }
-  return "text";
 }
 
 Decoder::Decoder(DecoderOptions options)

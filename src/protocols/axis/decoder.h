@@ -53,7 +53,8 @@ struct DecoderOptions {
 };
 
 // Whether `skeleton` (read from `file`) can be an Axis stream's: Axis Neuron's 59 bones by name, in
-// broadcast order, under the same parents. The error names the file and the first joint that differs.
+// broadcast order, under the same parents, without rest rotations, in BVH axes. The error names the
+// file and the first joint that differs.
 Status CheckSkeleton(const Skeleton& skeleton, const std::string& file);
 
 class Decoder final : public IngressDecoder, private FrameAssembler::Consumer {

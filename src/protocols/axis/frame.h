@@ -35,6 +35,7 @@ struct Frame {
   std::span<const float> values;  // ChannelCount(bones, layout) floats, in storage the reader was given
 };
 
-std::string_view FormName(Form form);  // "sdk", "v11", "text"
+// "binary (sdk header)", "binary (v11 header)", "text": for summaries.
+std::string_view FormName(Form form);
 
 }  // namespace animera::axis

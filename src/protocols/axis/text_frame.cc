@@ -18,7 +18,7 @@ std::string_view NextToken(std::string_view text, size_t& at) {
 
 }  // namespace
 
-bool IsTextByte(unsigned char c) { return (c >= 0x20 && c < 0x7F) || c == '\t' || c == '\r' || c == '\n'; }
+bool IsTextByte(unsigned char c) { return (c >= 0x20 && c != 0x7F) || c == '\t' || c == '\r' || c == '\n'; }
 
 DropReason ReadTextFrame(std::string_view text, size_t bones, std::span<float> values, Frame& frame) {
   size_t at = 0;

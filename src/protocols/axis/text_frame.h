@@ -17,7 +17,8 @@ namespace animera::axis {
 
 inline constexpr std::string_view kTerminator = "||";
 
-// Whether a byte may appear in the string form: printable ASCII and white space.
+// Whether a byte may appear in the string form: printable ASCII, white space, and the bytes of UTF-8
+// beyond ASCII (in names).
 bool IsTextByte(unsigned char c);
 
 // One frame's text, everything before its terminator, for `bones` bones; the floats are parsed into
