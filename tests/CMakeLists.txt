@@ -66,6 +66,16 @@ add_test(NAME cli.bench_latency_vmc_smoke COMMAND animera bench latency --vmc --
 set_tests_properties(cli.bench_latency_vmc_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"output\":\"vmc\".*\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+"
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
+# A mocap system as a source: its server answered with TargetFrames, whose server stage was timed.
+add_test(NAME cli.bench_latency_source_smoke COMMAND animera bench latency --source mocopi --seconds 1 --rate 500)
+set_tests_properties(cli.bench_latency_source_smoke PROPERTIES RUN_SERIAL TRUE
+  PASS_REGULAR_EXPRESSION "\"sources\":\\[\\{\"system\":\"mocopi\",\"stream\":\"mocopi:[^\"]+\".*\"stages\":\\{\"network_in\":\\{[^}]*\\},\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+"
+  FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
+# VMC in, from the benchmark's VMC performer (four bundles a frame).
+add_test(NAME cli.bench_latency_source_vmc_smoke COMMAND animera bench latency --source vmc --seconds 1 --rate 500)
+set_tests_properties(cli.bench_latency_source_vmc_smoke PROPERTIES RUN_SERIAL TRUE
+  PASS_REGULAR_EXPRESSION "\"sources\":\\[\\{\"system\":\"vmc\",\"stream\":\"vmc:[^\"]+\".*\"datagrams\":4,.*\"stages\":\\{\"network_in\":\\{[^}]*\\},\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+"
+  FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 set_tests_properties(cli.bench_latency_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+.*\"raw\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+.*\"ratio\":\\{\"p50\"")
 set_tests_properties(cli.bench_throughput_smoke PROPERTIES RUN_SERIAL TRUE
@@ -275,11 +285,32 @@ echo "$out" | grep -q "sent 30 frames"
 ]=])
 add_test(NAME cli.play_without_server
   COMMAND sh -c "${play_without_server}" sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh)
-# SIGINT stops play cleanly, and it still prints what it sent.
+# As a mocap system: retargeted onto its skeleton first; an unknown system is refused with the list.
+set(play_as [=[
+out=$("$1" play "$2" --as mocopi --to 127.0.0.1:9 --frames 30 --fps 300) || exit 1
+echo "$out"
+echo "$out" | grep -q "onto mocopi: mapped" || exit 1
+echo "$out" | grep -q "sent 30 frames" || exit 1
+err=$("$1" play "$2" --as nosuch 2>&1) && exit 1
+echo "$err"
+echo "$err" | grep -q "unknown system 'nosuch' to play as (mocopi" || exit 1
+err=$("$1" play "$2" --as mocopi --stream x 2>&1) && exit 1
+echo "$err" | grep -q "does not apply with --as"
+]=])
+add_test(NAME cli.play_as_a_system
+  COMMAND sh -c "${play_as}" sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh)
+# SIGINT stops play cleanly, and it still prints what it sent. Sent once play says it has begun: a
+# background job of a script starts with SIGINT ignored until play installs its handler.
 set(play_sigint [=[
 "$1" play "$2" --to 127.0.0.1:9 --loop > "$3" &
 pid=$!
-sleep 0.5
+i=0
+while ! grep -q "^play: .* frames at" "$3"
+do
+  sleep 0.05
+  i=$((i + 1))
+  test $i -lt 600 || { kill $pid; exit 1; }
+done
 kill -INT $pid
 wait $pid || exit 1
 cat "$3"
