@@ -109,7 +109,7 @@ std::vector<uint8_t> TestFrame(uint64_t sequence, std::span<const Quat> pose) {
 TEST(Registry, ATestOnlyProtocolAndFormatRunThroughTheServerAsRows) {
   const auto cmu = std::make_shared<const Skeleton>(LoadCharacter(test::BuiltinCharacter("cmu.bvh"), SkeletonOnly()).value().skeleton);
   server::ServerConfig config = server::DefaultServerConfig();
-  config.listeners.push_back({&kTestListener, "127.0.0.1:0", {"performer", cmu, {}}});
+  config.listeners.push_back({&kTestListener, "127.0.0.1:0", {"performer", cmu, {}, {}}});
   test::DatagramCollector receiver;
   engine::Destination out;
   out.address = receiver.endpoint();

@@ -26,9 +26,9 @@ namespace animera {
 struct ListenerSettings {
   std::string stream;                        // every sender's stream name; empty: the protocol's own naming
   std::shared_ptr<const Skeleton> skeleton;  // the senders' skeleton; null: the protocol's own
-  std::string skeleton_file;                 // where `skeleton` was read from, for messages
   // The protocol's own settings (`listen natnet HOST server ADDRESS`), as given, in the line's order.
   std::vector<std::pair<std::string, std::string>> options;
+  std::string skeleton_file;  // where `skeleton` was read from, as the `listen` line names it: for messages
 
   // The value of the option `name`; null when the line does not set it.
   const std::string* Option(std::string_view name) const {
