@@ -7,7 +7,8 @@
 // reference bone, 354 with displacement and 360 with both: the count alone tells which.
 //
 // Rotation floats are degrees about the axes of the output's rotation order, in that order, and
-// compose as BVH channels do (math/euler.h): for "YXZ", Axis Neuron's default, L = Ry(a0) Rx(a1) Rz(a2).
+// compose as BVH channels do (math/euler.h): for "YXZ", the order of Axis Neuron's BVH exports,
+// L = Ry(a0) Rx(a1) Rz(a2).
 // Positions are centimetres in BVH space. The reference bone, when sent, is taken as the Hips' parent:
 // its rotation and position are composed into the root's. The other bones' positions (displacement) are
 // not used: the skeleton's offsets are the stream's.

@@ -36,10 +36,11 @@
 
 namespace animera::axis {
 
-// Axis Neuron's default rotation order for the BVH output, "YXZ": L = Ry Rx Rz.
+// The rotation order of Axis Neuron's BVH exports and what readers of its broadcast ask it for, "YXZ":
+// L = Ry Rx Rz.
 inline constexpr EulerOrder kDefaultRotation{{1, 0, 2}};
-// Where Axis Neuron's BVH broadcast is sent by default: the UDP port third-party readers use (Noitom's
-// SDK samples connect by TCP to 7001).
+// The listener's port unless told another: the UDP port third-party readers of the broadcast use (Axis
+// Neuron sends where its Broadcasting settings say; Noitom's SDK samples connect by TCP to 7001).
 inline constexpr uint16_t kDefaultPort = 7002;
 
 struct DecoderOptions {

@@ -25,7 +25,7 @@ Made VmcPerformers(const ListenerSettings& s) { return Made(std::make_unique<vmc
 Made MocopiApps(const ListenerSettings& s) { return Made(std::make_unique<mocopi::Decoder>(mocopi::DecoderOptions{s.stream})); }
 
 // `skeleton FILE`: the performer's BVH export, checked against the broadcast's bones; `rotation ORDER`:
-// Axis Neuron's rotation order for its BVH output (YXZ unless changed there).
+// Axis Neuron's Rotation setting for its BVH output, when not YXZ.
 Made AxisNeurons(const ListenerSettings& s) {
   axis::DecoderOptions options;
   if (s.skeleton) {
