@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "emulators/emulator.h"
 
+#include "emulators/axis.h"
 #include "emulators/mocopi.h"
 #include "emulators/xsens.h"
 
@@ -12,6 +13,8 @@ const EmulatorKind kEmulatorKinds[] = {
     {"mocopi", "Sony mocopi app: a skeleton definition, then frames of local rotations (UDP)", kMocopiPort, "mocopi",
      &MakeMocopi},
     {"xsens", "Xsens MVN: meta data, the T-pose, then a quaternion pose datagram per sample (UDP)", kXsensPort, "xsens", &MakeXsens},
+    {"axis", "Noitom Axis Neuron: BVH broadcast frames, binary with displacement, every avatar by name (UDP)", kAxisPort,
+     "axis", &MakeAxis},
 };
 
 std::span<const EmulatorKind> Rows() { return kEmulatorKinds; }

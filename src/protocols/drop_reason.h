@@ -60,6 +60,12 @@ enum class DropReason : uint8_t {
   kXsensIncomplete,        // a sample split over datagrams that did not all arrive, in order
   kXsensTimeCode,          // a time code datagram that is not "HH:MM:SS.mmm"
   kXsensCharacter,         // a character the listener is not set to follow
+  kAxisNotAxis,            // Axis Neuron BVH: neither a binary frame (FF DD) nor text that begins with an avatar index
+  kAxisHeader,             // a binary header cut short, without its tokens, or with flags that are not 0 or 1 or disagree with DataCount
+  kAxisVersion,            // a binary frame of a data version other than 1.x
+  kAxisLength,             // a binary frame longer than its header says, or a frame that outgrows the reassembly buffer
+  kAxisIncomplete,         // a frame split over datagrams whose rest never came before the next frame began
+  kAxisText,               // a text frame with a missing or malformed avatar index, name or float
   kSourceSenders,          // a new sender or actor while the listener already follows as many as it may
   // Who may send what (engine/engine_config.h).
   kNotAllowed,             // from an address outside the allowlist of the port it came to

@@ -4,4 +4,5 @@
 animera_library(rig skeleton.cc name_families.cc joint_map.cc retarget_builder.cc retarget_clip.cc unity_humanoid.cc
   system_skeletons.cc
   mocopi_skeleton.cc
-  xsens_skeleton.cc)
+  xsens_skeleton.cc
+  axis_skeleton.cc)

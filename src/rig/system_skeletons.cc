@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "rig/system_skeletons.h"
 
+#include "rig/axis_skeleton.h"
 #include "rig/mocopi_skeleton.h"
 #include "rig/xsens_skeleton.h"
 
@@ -10,6 +11,7 @@ std::span<const SystemSkeleton> SystemSkeletons() {
   static const SystemSkeleton kRows[] = {
       {"mocopi", "Sony mocopi (27 bones)", &MocopiSkeleton, MocopiFamily()},
       {"xsens", "Xsens MVN (23 segments)", &XsensSkeleton, XsensFamily()},
+      {"axis", "Noitom Axis Neuron (59 bones)", &AxisSkeleton, AxisFamily()},
   };
   return kRows;
 }

@@ -4,6 +4,9 @@
 #include <cctype>
 #include <cstdlib>
 
+#include "base/text_reader.h"
+#include "math/euler.h"
+#include "protocols/axis/decoder.h"
 #include "protocols/mocopi/decoder.h"
 #include "protocols/native/decoder.h"
 #include "protocols/registry/output_formats.h"
@@ -48,6 +51,25 @@ Made XsensStreamers(const ListenerSettings& s) {
   return Made(std::make_unique<xsens::Decoder>(options));
 }
 
+// `skeleton FILE`: the performer's BVH export, checked against the broadcast's bones; `rotation ORDER`:
+// Axis Neuron's Rotation setting for its BVH output, when not YXZ.
+Made AxisNeurons(const ListenerSettings& s) {
+  axis::DecoderOptions options;
+  if (s.skeleton) {
+    if (Status fits = axis::CheckSkeleton(*s.skeleton, s.skeleton_file.empty() ? "the skeleton" : s.skeleton_file); !fits) {
+      return fits.error();
+    }
+    options.skeleton = s.skeleton;
+  }
+  for (const auto& [name, value] : s.options) {
+    if (name != "rotation") return MakeError("unknown setting " + Quoted(name));
+    const std::optional<EulerOrder> order = ParseEulerOrder(value);
+    if (!order) return MakeError("rotation " + Quoted(value) + ": not a rotation order (three axes, e.g. YXZ)");
+    options.rotation = *order;
+  }
+  return Made(std::make_unique<axis::Decoder>(std::move(options)));
+}
+
 // One row per kind of socket. VMC is never keyed: performer apps cannot add a tag.
 const ListenerKind kListenerKinds[] = {
     {"ingress", "ingress", "sources: SourceFrames and SkeletonAnnouncements (protocol/README.md)", 47800, true, true, "",
@@ -60,6 +82,8 @@ const ListenerKind kListenerKinds[] = {
      false, false, "stream", &MocopiApps},
     {"xsens", "xsens-in", "Xsens MVN network streamers (docs/suits.md): each character a stream, xsens:NAME", 9763, false, false,
      "character unit", &XsensStreamers},
+    {"axis", "axis-in", "Noitom Axis Neuron / Axis Studio BVH broadcasts (docs/suits.md): each avatar a stream, axis:NAME",
+     axis::kDefaultPort, false, false, "skeleton rotation", &AxisNeurons},
 };
 
 }  // namespace
