@@ -90,6 +90,8 @@ target_link_libraries(osc_test PRIVATE animera_protocols_osc)
 # VMC out and in without sockets.
 animera_test(mocopi_test)
 target_link_libraries(mocopi_test PRIVATE animera_protocols_mocopi animera_emulators animera_test_allocations)
+animera_test(natnet_test)
+target_link_libraries(natnet_test PRIVATE animera_protocols_natnet animera_emulators animera_server animera_test_allocations)
 animera_test(vmc_test)
 target_link_libraries(vmc_test PRIVATE animera_server animera_protocols_native animera_protocols_vmc)
 

@@ -2,6 +2,7 @@
 #include "emulators/emulator.h"
 
 #include "emulators/mocopi.h"
+#include "emulators/natnet.h"
 
 namespace animera::emulators {
 namespace {
@@ -10,6 +11,8 @@ namespace {
 const EmulatorKind kEmulatorKinds[] = {
     {"mocopi", "Sony mocopi app: a skeleton definition, then frames of local rotations (UDP)", kMocopiPort, "mocopi",
      &MakeMocopi},
+    {"natnet", "OptiTrack Motive (NatNet 4.2): model definitions (and answers to a client's requests), then frames of global bones (UDP)",
+     kNatNetDataPort, "natnet", &MakeNatNet},
 };
 
 std::span<const EmulatorKind> Rows() { return kEmulatorKinds; }

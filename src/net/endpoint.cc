@@ -177,6 +177,12 @@ bool Endpoint::is_loopback() const {
   return false;
 }
 
+bool Endpoint::is_multicast() const {
+  if (is_v4()) return (ntohl(address_.v4.sin_addr.s_addr) >> 28) == 0xE;
+  if (is_v6()) return IN6_IS_ADDR_MULTICAST(&address_.v6.sin6_addr);
+  return false;
+}
+
 Endpoint Endpoint::WithPort(uint16_t port) const {
   Endpoint e = *this;
   if (is_v4()) e.address_.v4.sin_port = htons(port);

@@ -52,6 +52,7 @@ class Endpoint {
   uint16_t port() const;  // host byte order
   bool is_unspecified() const;  // 0.0.0.0 or ::, the wildcard
   bool is_loopback() const;     // 127.0.0.0/8, ::1 or an IPv4-mapped 127.x.y.z
+  bool is_multicast() const;    // 224.0.0.0/4 or ff00::/8: a group, joined rather than bound
   // The host's address bytes (4 or 16), an IPv4-mapped IPv6 address (::ffff:a.b.c.d, what a dual-stack
   // socket reports for an IPv4 peer) as its 4 IPv4 bytes; empty for an empty endpoint.
   std::span<const uint8_t> host_bytes() const;

@@ -2,6 +2,9 @@
 #include "net/udp_socket.h"
 
 #include <fcntl.h>
+#include <ifaddrs.h>
+#include <net/if.h>
+#include <netinet/in.h>
 #include <sys/socket.h>
 #include <time.h>
 #include <unistd.h>
@@ -201,8 +204,33 @@ Result<UdpSocket> UdpSocket::Bind(const Endpoint& local, const SocketOptions& op
   if (options.kernel_timestamps) {
     if (Status s = set(SO_TIMESTAMPNS, 1, "SO_TIMESTAMPNS"); !s) return s.error();
   }
+  if (options.reuse_address) {
+    if (Status s = set(SO_REUSEADDR, 1, "SO_REUSEADDR"); !s) return s.error();
+  }
   if (::bind(fd, local.sockaddr_ptr(), local.sockaddr_length()) != 0) return SystemError(where + ": bind", errno);
   return socket;
+}
+
+Status UdpSocket::JoinGroup(const Endpoint& group) {
+  const std::string where = "udp socket " + LocalEndpoint().ToString() + ": join " + group.WithPort(0).ToString();
+  if (!group.is_v4() || !group.is_multicast()) return MakeError(where + ": not an IPv4 multicast group");
+  ifaddrs* interfaces = nullptr;
+  if (::getifaddrs(&interfaces) != 0) return SystemError(where + ": getifaddrs", errno);
+  int joined = 0, last_error = ENODEV;
+  for (const ifaddrs* i = interfaces; i != nullptr; i = i->ifa_next) {
+    if (i->ifa_addr == nullptr || i->ifa_addr->sa_family != AF_INET || (i->ifa_flags & IFF_UP) == 0) continue;
+    ip_mreq membership{};
+    membership.imr_multiaddr = reinterpret_cast<const sockaddr_in*>(group.sockaddr_ptr())->sin_addr;
+    membership.imr_interface = reinterpret_cast<const sockaddr_in*>(i->ifa_addr)->sin_addr;
+    if (::setsockopt(fd_, IPPROTO_IP, IP_ADD_MEMBERSHIP, &membership, sizeof membership) == 0) {
+      ++joined;
+    } else if (errno != EADDRINUSE) {  // EADDRINUSE: the interface is joined already, through another of its addresses
+      last_error = errno;
+    }
+  }
+  ::freeifaddrs(interfaces);
+  if (joined == 0) return SystemError(where + ": no interface took it", last_error);
+  return Ok{};
 }
 
 Status UdpSocket::Connect(const Endpoint& peer) {

@@ -35,6 +35,7 @@ struct SocketOptions {
   int send_buffer_bytes = 0;     // SO_SNDBUF when > 0 (capped at wmem_max)
   bool nonblocking = true;       // O_NONBLOCK; Receive and Send(SendBatch&) never block either way
   bool kernel_timestamps = true; // SO_TIMESTAMPNS: ReceivedDatagram::kernel_realtime_ns
+  bool reuse_address = false;    // SO_REUSEADDR: other sockets on this machine may bind the port too (multicast)
 };
 
 // One received datagram, valid until the next Receive into the same batch.
@@ -134,6 +135,11 @@ class UdpSocket {
   // A socket of the endpoint's family bound to it (port 0: an ephemeral port, see LocalEndpoint).
   // An IPv6 socket keeps the system's IPV6_V6ONLY default. Errors name the endpoint and the cause.
   static Result<UdpSocket> Bind(const Endpoint& local, const SocketOptions& options = {});
+
+  // Joins the IPv4 multicast group `group` (its port is ignored) on every interface that is up and
+  // has an IPv4 address (loopback included), so the group's datagrams to the bound port arrive here.
+  // Fails when no interface takes the membership, or for an IPv6 group (not supported).
+  Status JoinGroup(const Endpoint& group);
 
   // Fixes the peer: Send(span) goes there and the kernel delivers only the peer's datagrams. Errors
   // (asynchronous ICMP ones included, such as ECONNREFUSED) are then reported by the calls that follow.

@@ -54,6 +54,14 @@ enum class DropReason : uint8_t {
   kMocopiVersion,          // a head version other than 1
   kMocopiBones,            // a definition or frame whose bones are missing, repeated or out of range
   kSourceSenders,          // a new sender or actor while the listener already follows as many as it may
+  // OptiTrack NatNet (protocols/natnet).
+  kNatNetNotNatNet,        // shorter than a message header, or a message id NatNet does not define
+  kNatNetIgnored,          // a message a client does not use (requests, responses, strings; frames of markers only)
+  kNatNetTruncated,        // shorter than its header's payload size
+  kNatNetLayout,           // a message that does not parse to its last byte with its NatNet version's layout
+  kNatNetVersion,          // a server info of a NatNet version we do not decode (2.0 to 4.x)
+  kNatNetBones,            // a frame's skeleton with a bone its definition does not have, or one twice
+  kNatNetUntracked,        // a skeleton or rigid body Motive did not track in the frame
   // Who may send what (engine/engine_config.h).
   kNotAllowed,             // from an address outside the allowlist of the port it came to
   kForeignSource,          // a frame or announcement for a live stream another host owns

@@ -82,6 +82,16 @@ class IngressSink {
   ~IngressSink() = default;
 };
 
+// A datagram a decoder asks the shell to send from the decoder's own socket: a request to the software
+// that streams to it (a NatNet client's connect, its requests for definitions, its keep-alives), so the
+// replies come back to that socket. Its bytes are the decoder's and stay valid until its next call.
+struct OutgoingDatagram {
+  std::span<const uint8_t> bytes;
+  net::Endpoint to;
+};
+// The most a decoder is asked for at once.
+inline constexpr size_t kMaxOutgoing = 8;
+
 class IngressDecoder {
  public:
   virtual ~IngressDecoder() = default;
@@ -94,6 +104,14 @@ class IngressDecoder {
   // What the server prints about this socket's senders at exit (lines ending in '\n'), beyond the
   // engine's own counts: what the protocol tells of its senders that frames do not carry. Off the frame path.
   virtual std::string Summary() const { return {}; }
+  // What to send from this socket now (`now_ns`: CLOCK_MONOTONIC): the shell asks after every receive
+  // batch and at every tick of its timer (50 ms), with room for kMaxOutgoing, and sends each of the
+  // first N (the return value) once, untagged and without waiting: one the socket refuses is lost, and
+  // a decoder that needs it sends it again on its own schedule. Frame path: allocates nothing.
+  virtual size_t Outgoing(uint64_t now_ns, std::span<OutgoingDatagram> out) {
+    (void)now_ns, (void)out;
+    return 0;
+  }
 };
 
 // Checks rotations and renormalises, in place, any within kNormTolerance of unit length. Returns

@@ -2,12 +2,14 @@
 #include "rig/system_skeletons.h"
 
 #include "rig/mocopi_skeleton.h"
+#include "rig/natnet_skeleton.h"
 
 namespace animera {
 
 std::span<const SystemSkeleton> SystemSkeletons() {
   static const SystemSkeleton kRows[] = {
       {"mocopi", "Sony mocopi (27 bones)", &MocopiSkeleton, MocopiFamily()},
+      {"natnet", "OptiTrack Motive (21 bones)", &NatNetSkeleton, NatNetFamily()},
   };
   return kRows;
 }

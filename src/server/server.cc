@@ -4,6 +4,8 @@
 #include <sys/prctl.h>
 #include <uv.h>
 
+#include <algorithm>
+#include <array>
 #include <csignal>
 #include <optional>
 
@@ -57,6 +59,8 @@ struct Server::Loop final : LoopDriver {
   BlockingMode blocking;
   net::ReceiveBatch received;
   std::vector<Datagram> inbound;
+  std::array<OutgoingDatagram, kMaxOutgoing> outgoing;  // a decoder's requests (IngressDecoder::Outgoing)
+  net::SendBatch requests{kMaxOutgoing};
   uv_timer_t tick{}, stop_timer{};
   uv_signal_t sigint{}, sigterm{}, sighup{};
   uv_async_t stop_async{};
@@ -69,6 +73,7 @@ struct Server::Loop final : LoopDriver {
   // After every engine call: the clock follows the engine's next deadline.
   void Rearm() { clock->Arm(engine->NextClockDeadline()); }
   void HandleBatch(ListeningSocket& s, int n);
+  void SendRequests(ListeningSocket& s, uint64_t now);
   void RequestStop() {
     stopping_ = true;
     uv_stop(&uv);
@@ -123,6 +128,15 @@ void Server::Loop::HandleBatch(ListeningSocket& s, int n) {
   // Control requests are timed by their arrival, read right after the receive call returned.
   engine->OnDatagrams(inbound, *s.decoder, inbound.back().receive_ns, *outbox);
   Rearm();
+  SendRequests(s, inbound.back().receive_ns);
+}
+
+void Server::Loop::SendRequests(ListeningSocket& s, uint64_t now) {
+  const size_t n = std::min(s.decoder->Outgoing(now, outgoing), outgoing.size());
+  if (n == 0) return;
+  requests.Clear();
+  for (size_t i = 0; i < n; ++i) requests.Add(outgoing[i].bytes, outgoing[i].to);
+  s.socket.Send(requests);  // never waits; one refused is the decoder's to send again
 }
 
 void Server::Loop::Drain(ListeningSocket& s) {
@@ -140,6 +154,7 @@ void Server::Loop::OnTick() {
   const uint64_t now = Now();
   engine->Tick(now, *outbox);
   Rearm();
+  for (auto& s : sockets) SendRequests(*s, now);
   report.Tick(now, [&] { return engine->Snapshot(now, outbox->counts()); });
 }
 

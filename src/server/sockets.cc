@@ -16,7 +16,14 @@ Result<std::vector<std::unique_ptr<ListeningSocket>>> BindListeners(const Server
     options.receive_buffer_bytes = 4 << 20;
     options.send_buffer_bytes = 4 << 20;
     options.kernel_timestamps = false;  // the receive time is read after recvmmsg; the kernel's is unused
-    Result<net::UdpSocket> socket = net::UdpSocket::Bind(*address, options);
+    // A multicast group is joined on the wildcard address of its port, shared with other programs that
+    // listen to the group (Motive's own clients on this machine), so unicast replies reach it too.
+    const bool group = address->is_multicast();
+    options.reuse_address = group;
+    Result<net::UdpSocket> socket = net::UdpSocket::Bind(group ? net::Endpoint::AnyV4(address->port()) : *address, options);
+    if (socket && group) {
+      if (Status joined = socket->JoinGroup(*address); !joined) return MakeError(config.source + ": " + joined.message());
+    }
     if (!socket) {
       const auto same_kind = [&](const Listener& l) { return l.kind == listener.kind; };
       const bool optional_v6 = address->is_v6() && listener.address.rfind("[::1]", 0) == 0 &&

@@ -2,6 +2,7 @@
 #include "protocols/registry/listeners.h"
 
 #include "protocols/mocopi/decoder.h"
+#include "protocols/natnet/decoder.h"
 #include "protocols/native/decoder.h"
 #include "protocols/registry/output_formats.h"
 #include "protocols/vmc/decoder.h"
@@ -21,6 +22,12 @@ Made VmcPerformers(const ListenerSettings& s) { return Made(std::make_unique<vmc
 
 Made MocopiApps(const ListenerSettings& s) { return Made(std::make_unique<mocopi::Decoder>(mocopi::DecoderOptions{s.stream})); }
 
+Made MotiveServers(const ListenerSettings& s) {
+  Result<natnet::DecoderOptions> options = natnet::ParseDecoderOptions(s.options);
+  if (!options) return options.error();
+  return Made(std::make_unique<natnet::Decoder>(std::move(*options)));
+}
+
 // One row per kind of socket. VMC is never keyed: performer apps cannot add a tag.
 const ListenerKind kListenerKinds[] = {
     {"ingress", "ingress", "sources: SourceFrames and SkeletonAnnouncements (protocol/README.md)", 47800, true, true, "",
@@ -31,6 +38,10 @@ const ListenerKind kListenerKinds[] = {
      false, "stream skeleton", &VmcPerformers},
     {"mocopi", "mocopi-in", "Sony mocopi apps (docs/suits.md): each sender host a stream, mocopi:ADDRESS unless named", 12351,
      false, false, "stream", &MocopiApps},
+    {"natnet", "natnet-in",
+     "OptiTrack Motive (NatNet; docs/suits.md): each skeleton and rigid body a stream, natnet:NAME; a client of Motive with "
+     "`server HOST`",
+     1511, false, false, "server version coordinates", &MotiveServers},
 };
 
 }  // namespace
