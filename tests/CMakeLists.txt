@@ -187,6 +187,9 @@ add_library(animera_test_loopback STATIC loopback.cc)
 target_link_libraries(animera_test_loopback PUBLIC animera_server animera_net GTest::gtest)
 animera_test(server_e2e_test)
 target_link_libraries(server_e2e_test PRIVATE animera_test_loopback animera_client)
+# The NatNet listener as a client of Motive, and on a multicast group.
+animera_test(natnet_server_test)
+target_link_libraries(natnet_server_test PRIVATE animera_test_loopback animera_emulators)
 animera_test(shared_key_test)
 target_link_libraries(shared_key_test PRIVATE animera_test_loopback animera_client)
 # The known answers in shared_key_test.cc, computed again by implementations we did not write (OpenSSL
