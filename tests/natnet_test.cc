@@ -500,7 +500,77 @@ TEST(NatNet, DefinitionsThatCannotBeASkeletonAreDroppedWithTheirReason) {
   EXPECT_EQ(both.poses.size(), 1u);
 }
 
+TEST(NatNet, DatasetsAndSectionsWeDoNotUseAreSkipped) {
+  // 3.0 definitions: a marker set, a force plate, a device and a camera before the skeleton.
+  Message m(5);
+  m.Put<int32_t>(5);
+  m.Put<int32_t>(0).Text("Markers").Put<int32_t>(2).Text("a").Text("b");
+  m.Put<int32_t>(3).Put<int32_t>(1).Text("FP-1");
+  for (int i = 0; i < 2 + 3 + 144 + 12; ++i) m.Put(0.5f);
+  m.Put<int32_t>(1).Put<int32_t>(0).Put<int32_t>(2).Text("Fx").Text("Fy");
+  m.Put<int32_t>(4).Put<int32_t>(2).Text("EMG").Text("SN-2").Put<int32_t>(0).Put<int32_t>(0).Put<int32_t>(1).Text("ch");
+  m.Put<int32_t>(5).Text("Camera 1").V3(Vec3(1.0f)).Q(kIdentityQuat);
+  const std::vector<uint8_t> skeleton = Definitions({Builtin("Actor", 1)});
+  m.Put<int32_t>(2);
+  const std::vector<uint8_t> tail(skeleton.begin() + 12, skeleton.end());  // past the header, count and type
+  for (uint8_t b : tail) m.Put(b);
+  natnet::Decoder decoder = PassiveV3();
+  RecordingSink sink;
+  Feed(decoder, sink, m.Done());
+  EXPECT_EQ(sink.total_drops(), 0u);
+  ASSERT_EQ(sink.skeletons.size(), 1u);
+  EXPECT_EQ(sink.skeletons[0], NatNetSkeleton());
+  // A 3.0 frame with a marker set, legacy and labeled markers, a force plate and a device.
+  Message f(7);
+  f.Put<int32_t>(77);
+  f.Put<int32_t>(1).Text("Markers").Put<int32_t>(2).V3(Vec3(1.0f)).V3(Vec3(2.0f));
+  f.Put<int32_t>(1).V3(Vec3(3.0f));
+  f.Put<int32_t>(0);  // rigid bodies
+  const HandPose pose = Posed(1);
+  f.Put<int32_t>(1).Put<int32_t>(1).Put(static_cast<int32_t>(pose.bones.size()));
+  for (const HandRecord& r : pose.bones) f.Put(r.id).V3(r.position).Q(r.rotation).Put(0.0f).Put<int16_t>(1);
+  f.Put<int32_t>(1).Put<int32_t>(5).V3(Vec3(4.0f)).Put(0.01f).Put<int16_t>(0).Put(0.0f);  // a labeled marker
+  f.Put<int32_t>(1).Put<int32_t>(1).Put<int32_t>(2).Put<int32_t>(3).Put(1.0f).Put(2.0f).Put(3.0f).Put<int32_t>(1).Put(4.0f);
+  f.Put<int32_t>(1).Put<int32_t>(2).Put<int32_t>(1).Put<int32_t>(2).Put(5.0f).Put(6.0f);
+  f.Put<uint32_t>(0).Put<uint32_t>(0).Put(2.0).Put<uint64_t>(1).Put<uint64_t>(2).Put<uint64_t>(3).Put<int16_t>(0).Put<int32_t>(0);
+  Feed(decoder, sink, f.Done());
+  EXPECT_EQ(sink.total_drops(), 0u);
+  ASSERT_EQ(sink.poses.size(), 1u);
+  EXPECT_EQ(sink.poses[0].sequence, 77u);
+  EXPECT_EQ(sink.poses[0].rotations[3], pose.bones[3].rotation);
+  // 4.2 definitions: an asset and a type this decoder never heard of, passed over by their sizes.
+  natnet::DecoderOptions v42;
+  v42.version = natnet::Version{4, 2};
+  natnet::Decoder later(v42);
+  const std::vector<uint8_t> sized = Definitions({Builtin("Actor", 1)}, true);
+  Message g(5);
+  g.Put<int32_t>(3);
+  g.Put<int32_t>(6).Put<int32_t>(5).Put<uint8_t>(1).Put<uint32_t>(0xFFFFFFFF);
+  g.Put<int32_t>(9).Put<int32_t>(0);
+  for (auto it = sized.begin() + 8; it != sized.end(); ++it) g.Put(*it);  // the skeleton's type, size and description
+  RecordingSink later_sink;
+  Feed(later, later_sink, g.Done());
+  EXPECT_EQ(later_sink.total_drops(), 0u);
+  ASSERT_EQ(later_sink.skeletons.size(), 1u);
+  EXPECT_EQ(later_sink.skeletons[0], NatNetSkeleton());
+}
+
+TEST(NatNet, VersionsAfter42AreReadAs42) {
+  Played motive;  // 4.2
+  natnet::DecoderOptions options;
+  options.version = natnet::ParseVersion("4.3");
+  natnet::Decoder decoder(options);
+  RecordingSink sink;
+  Feed(decoder, sink, motive.Definitions());
+  Feed(decoder, sink, motive.Frame(1, SomePose(0.0f), Vec3(0.0f)));
+  EXPECT_EQ(sink.total_drops(), 0u);
+  EXPECT_EQ(sink.poses.size(), 1u);
+}
+
 TEST(NatNet, HostsAndActorsAreBounded) {
+  EXPECT_EQ(natnet::DecoderOptions{}.max_servers, 4u);
+  EXPECT_EQ(natnet::DecoderOptions{}.max_actors, 64u);
+  EXPECT_EQ(natnet::DecoderOptions{}.server_timeout_ns, 10'000'000'000u);
   natnet::DecoderOptions options;
   options.version = natnet::Version{3, 0};
   options.max_actors = 1;
@@ -543,6 +613,10 @@ TEST(NatNet, TwoSkeletonsAndARigidBodyAreThreeStreams) {
   EXPECT_EQ(sink.poses[1].rotations[5], Posed(1, 0.1f).bones[5].rotation);
   EXPECT_EQ(sink.poses[2].rotations[5], Posed(2, 0.2f).bones[5].rotation);
   EXPECT_NE(sink.poses[1].session, sink.poses[2].session);
+  // The sword out of the cameras' sight: its pose dropped, the skeletons' still there.
+  Feed(decoder, sink, Frame(11, {Posed(1), Posed(2)}, {{7, Vec3(0.0f), kIdentityQuat, false}}));
+  EXPECT_EQ(OnlyDrop(sink), DropReason::kNatNetUntracked);
+  EXPECT_EQ(sink.poses.size(), 5u);
 }
 
 TEST(NatNet, AnActorThatLeavesAndComesBackGoesOnInItsSession) {
@@ -634,7 +708,7 @@ TEST(NatNet, BonesNamedAfterTheirSkeletonLoseThePrefix) {
   EXPECT_EQ(sink.skeletons[0], NatNetSkeleton());
 }
 
-TEST(NatNet, CoordinatesCanBeSetAndAreOtherwiseDecidedOnce) {
+TEST(NatNet, TheCoordinatesSettingWinsOverThePositions) {
   // Global bones read as local give other rotations; the setting wins over what the positions suggest.
   Played motive;
   natnet::DecoderOptions options;
