@@ -488,6 +488,10 @@ TEST(NatNet, DefinitionsThatCannotBeASkeletonAreDroppedWithTheirReason) {
   stretched.bones[2].rest = Quat{0.0f, 0.0f, 0.0f, 1.5f};
   Feed(decoder, sink, Definitions({stretched}, true));
   EXPECT_EQ(OnlyDrop(sink), DropReason::kNotNormalized);
+  // A skeleton whose stated size is nothing at all (the fuzzer's first find: a string read from no bytes).
+  RecordingSink empty;
+  Feed(decoder, empty, Message(5).Put<int32_t>(1).Put<int32_t>(2).Put<int32_t>(0).Done());
+  EXPECT_EQ(OnlyDrop(empty), DropReason::kNatNetLayout);
   // A definition read with the wrong version's layout.
   EXPECT_EQ(drop(Definitions({Builtin("Actor", 1)}, true)), DropReason::kNatNetLayout);
   // One name for two skeletons: the first is the stream.
@@ -553,6 +557,20 @@ TEST(NatNet, DatasetsAndSectionsWeDoNotUseAreSkipped) {
   EXPECT_EQ(later_sink.total_drops(), 0u);
   ASSERT_EQ(later_sink.skeletons.size(), 1u);
   EXPECT_EQ(later_sink.skeletons[0], NatNetSkeleton());
+}
+
+TEST(NatNet, RestRotationsOf42AreTheSkeletonsRests) {
+  natnet::DecoderOptions v42;
+  v42.version = natnet::Version{4, 2};
+  natnet::Decoder decoder(v42);
+  RecordingSink sink;
+  HandSkeleton turned = Builtin("Actor", 1);
+  const Quat quarter = Normalize(Quat{0.0f, 0.0f, 1.0f, 1.0f});  // 90 degrees about Z
+  turned.bones[6].rest = quarter;  // LUArm
+  Feed(decoder, sink, Definitions({turned}, true));
+  ASSERT_EQ(sink.skeletons.size(), 1u);
+  EXPECT_TRUE(test::RotationNear(sink.skeletons[0][6].rest_rotation, quarter, 1e-7));  // as the skeleton builder keeps it
+  EXPECT_EQ(sink.skeletons[0][5].rest_rotation, kIdentityQuat);
 }
 
 TEST(NatNet, VersionsAfter42AreReadAs42) {

@@ -111,7 +111,7 @@ class Reader {
   }
   // A 0-terminated string (without its terminator), inside the bytes.
   std::string_view String() {
-    if (!ok_) return {};
+    if (!ok_ || at_ == bytes_.size()) return ok_ = false, std::string_view();  // (memchr may not see a null pointer)
     const void* end = std::memchr(bytes_.data() + at_, 0, bytes_.size() - at_);
     if (end == nullptr) return ok_ = false, std::string_view();
     const size_t length = static_cast<size_t>(static_cast<const uint8_t*>(end) - (bytes_.data() + at_));
