@@ -70,7 +70,9 @@ struct ControlRequest {
 
 // What a decoder reports to. Every datagram ends in exactly one of: a pose, an announcement, a control
 // request, one or more drops, or (for protocols that assemble frames from several datagrams) nothing
-// yet. A protocol message that is ignored (VMC's unknown addresses) is counted as a drop too.
+// yet. A protocol message that is ignored (VMC's unknown addresses) is counted as a drop too. A datagram
+// that carries several actors (NatNet's frames and model definitions) gives a pose, an announcement or
+// a drop per actor; one the decoder uses for itself (NatNet's server info) gives nothing.
 class IngressSink {
  public:
   virtual void OnPose(SourcePose& pose, const Datagram& from) = 0;
