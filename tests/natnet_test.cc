@@ -657,6 +657,41 @@ TEST(NatNet, AnActorThatLeavesAndComesBackGoesOnInItsSession) {
   EXPECT_EQ(bob, (std::vector<uint64_t>{10, 13}));
 }
 
+TEST(NatNet, AMessageDroppedWholeChangesNothing) {
+  natnet::Decoder decoder = PassiveV3();
+  RecordingSink sink;
+  Feed(decoder, sink, Definitions({Builtin("Alice", 1)}));
+  Feed(decoder, sink, Frame(10, {Posed(1)}));
+  HandPose untracked = Posed(1);
+  for (HandRecord& r : untracked.bones) r.tracked = false;
+  Feed(decoder, sink, Frame(3, {untracked}));  // an earlier frame number, but no pose: no restart
+  HandSkeleton two_roots = Builtin("Alice", 1);
+  two_roots.bones[13].parent = 0;
+  Feed(decoder, sink, Definitions({two_roots}));  // unusable: Alice stays as she was
+  Feed(decoder, sink, Frame(11, {Posed(1)}));
+  EXPECT_EQ(sink.dropped(DropReason::kNatNetUntracked), 1u);
+  EXPECT_EQ(sink.dropped(DropReason::kBadSkeleton), 1u);
+  ASSERT_EQ(sink.poses.size(), 2u);
+  EXPECT_EQ(sink.poses[1].session, sink.poses[0].session);
+  // A host that sends only what is dropped is not followed.
+  Feed(decoder, sink, Frame(1, {Posed(1)}), 2'000'000, net::Endpoint::Parse("10.0.0.7:1511").value());
+  EXPECT_EQ(sink.dropped(DropReason::kUnknownStream), 1u);
+  EXPECT_EQ(decoder.Summary().find("natnet server 10.0.0.7"), std::string::npos) << decoder.Summary();
+}
+
+TEST(NatNet, DefinitionsOfNoSkeletonOrRigidBodyEndTheStreams) {
+  natnet::Decoder decoder = PassiveV3();
+  RecordingSink sink;
+  Feed(decoder, sink, Definitions({Builtin("Alice", 1)}));
+  Feed(decoder, sink, Frame(1, {Posed(1)}));
+  Feed(decoder, sink, Definitions({}));  // Motive's assets all removed
+  EXPECT_EQ(sink.total_drops(), 0u);
+  EXPECT_EQ(sink.announcements.size(), 1u);
+  Feed(decoder, sink, Frame(2, {Posed(1)}));
+  EXPECT_EQ(OnlyDrop(sink), DropReason::kUnknownStream);
+  EXPECT_EQ(sink.poses.size(), 1u);
+}
+
 TEST(NatNet, UntrackedBonesKeepTheirLastTrackedValue) {
   natnet::Decoder decoder = PassiveV3();
   RecordingSink sink;

@@ -132,45 +132,58 @@ void Decoder::Decode(Datagram& d, IngressSink& sink) {
   if (size < d.bytes.size() - kHeaderSize) return sink.OnDrop(DropReason::kNatNetLayout);  // bytes after the message
   const std::span<const uint8_t> payload = std::span<const uint8_t>(d.bytes).subspan(kHeaderSize);
 
-  bool made = false;
-  Servers::Slot* slot = servers_.FindOrMake(d.from.WithPort(0), d.receive_ns, made);
-  if (slot == nullptr) return sink.OnDrop(DropReason::kSourceSenders);
+  // A host is followed from the first message it sends that is used: one dropped leaves the decoder as it was.
+  Servers::Slot* slot = servers_.Find(d.from.WithPort(0), d.receive_ns);
   if (conversation_.FromServer(d.from)) conversation_.OnHeard(d.receive_ns);
-  if (id == MessageId::kServerInfo) return OnServerInfo(*slot, payload, d, sink);
-  if (id == MessageId::kModelDef) return OnDefinitions(*slot, payload, d, sink);
-  OnFrame(*slot, payload, d, sink);
+  if (id == MessageId::kServerInfo) return OnServerInfo(slot, payload, d, sink);
+  if (id == MessageId::kModelDef) return OnDefinitions(slot, payload, d, sink);
+  OnFrame(slot, payload, d, sink);
 }
 
-void Decoder::OnServerInfo(Servers::Slot& slot, std::span<const uint8_t> payload, const Datagram& d, IngressSink& sink) {
-  Server& s = slot.state;
+Decoder::Servers::Slot* Decoder::Follow(Servers::Slot* slot, const Datagram& d, IngressSink& sink) {
+  if (slot != nullptr) return slot;
+  bool made = false;
+  slot = servers_.FindOrMake(d.from.WithPort(0), d.receive_ns, made);
+  if (slot == nullptr) sink.OnDrop(DropReason::kSourceSenders);
+  return slot;
+}
+
+void Decoder::OnServerInfo(Servers::Slot* slot, std::span<const uint8_t> payload, const Datagram& d, IngressSink& sink) {
   ServerInfo info;
   if (!ParseServerInfo(payload, info)) return sink.OnDrop(DropReason::kNatNetLayout);
   if (!Decodable(info.natnet)) return sink.OnDrop(DropReason::kNatNetVersion);
+  if ((slot = Follow(slot, d, sink)) == nullptr) return;
   if (conversation_.FromServer(d.from)) conversation_.OnServerInfo(d.receive_ns, info.multicast);
+  Server& s = slot->state;
   if (s.info && *s.info != info) {
     // Another Motive run, or another version: the frames that follow are a new run, and definitions
     // are read again with the version it states.
-    slot.session = NewSession();
+    slot->session = NewSession();
     s.numbered = false;
     s.definitions = 0;
   }
   s.info = info;
 }
 
-void Decoder::OnDefinitions(Servers::Slot& slot, std::span<const uint8_t> payload, const Datagram& d, IngressSink& sink) {
-  Server& s = slot.state;
+void Decoder::OnDefinitions(Servers::Slot* slot, std::span<const uint8_t> payload, const Datagram& d, IngressSink& sink) {
   const uint64_t fingerprint = Fingerprint(payload);
-  bool dropped = false;  // an actor of these definitions was: the datagram has its drop
-  if (fingerprint != s.definitions) {
-    // Read aside and taken only when it parses: a bad message leaves the last definitions in place.
-    if (const DropReason r = ParseModelDefinitions(payload, Layout(VersionOf(s)), read_); r != DropReason::kNone) {
+  if (slot == nullptr || fingerprint != slot->state.definitions) {
+    // Read aside and taken only when something of it can be used: a bad message leaves the last
+    // definitions in place.
+    const Version version = slot != nullptr ? VersionOf(slot->state) : options_.version.value_or(kDefaultVersion);
+    if (const DropReason r = ParseModelDefinitions(payload, Layout(version), read_); r != DropReason::kNone) {
       return sink.OnDrop(r);
     }
+    std::vector<std::unique_ptr<Actor>>* old_actors = slot != nullptr ? &slot->state.actors : nullptr;
     std::vector<std::unique_ptr<Actor>> next;
+    bool dropped = false;
+    const auto drop = [&](DropReason r) {
+      sink.OnDrop(r);
+      dropped = true;
+    };
     for (const ActorDescription& description : read_.actors) {
       if (next.size() == options_.max_actors) {
-        sink.OnDrop(DropReason::kSourceSenders);
-        dropped = true;
+        drop(DropReason::kSourceSenders);
         continue;
       }
       const bool skeleton = description.kind == ActorDescription::Kind::kSkeleton;
@@ -179,33 +192,33 @@ void Decoder::OnDefinitions(Servers::Slot& slot, std::span<const uint8_t> payloa
       bool taken = false;
       for (const auto& a : next) taken |= a->stream() == stream || (a->kind() == description.kind && a->id() == description.id);
       if (taken) {
-        sink.OnDrop(DropReason::kBadSkeleton);  // two actors of one name or id
-        dropped = true;
+        drop(DropReason::kBadSkeleton);  // two actors of one name or id
         continue;
       }
       // An actor described as before keeps its state (the coordinates it was decided to use).
-      Actor* old = Find(s.actors, description.kind, description.id);
+      Actor* old = old_actors != nullptr ? Find(*old_actors, description.kind, description.id) : nullptr;
       if (old != nullptr && old->fingerprint() == description.fingerprint && old->stream() == stream) {
-        for (auto& a : s.actors) {
+        for (auto& a : *old_actors) {
           if (a.get() == old) next.push_back(std::move(a));
         }
         continue;
       }
       auto actor = std::make_unique<Actor>();
       if (const DropReason r = actor->Build(description, stream); r != DropReason::kNone) {
-        sink.OnDrop(r);
-        dropped = true;
+        drop(r);
         continue;
       }
       next.push_back(std::move(actor));
     }
-    s.actors = std::move(next);
-    s.definitions = fingerprint;
+    if (next.empty() && dropped) return;  // nothing of it usable: each actor's drop is counted
+    if ((slot = Follow(slot, d, sink)) == nullptr) return;
+    slot->state.actors = std::move(next);
+    slot->state.definitions = fingerprint;
   }
   if (conversation_.FromServer(d.from)) conversation_.OnDefinitions(d.receive_ns);
-  if (s.actors.empty() && !dropped) return sink.OnDrop(DropReason::kNatNetIgnored);  // marker sets and the like only
-  for (const auto& a : s.actors) {
-    const uint64_t session = SessionOf(slot.session, a->fingerprint());
+  // Definitions of no skeleton or rigid body are used too: Motive has none now.
+  for (const auto& a : slot->state.actors) {
+    const uint64_t session = SessionOf(slot->session, a->fingerprint());
     const SkeletonAnnouncement announcement{
         a->stream(), session, a->fingerprint() ^ session,
         [](const void* context, const std::string&) -> Result<Skeleton> { return *static_cast<const Skeleton*>(context); },
@@ -214,19 +227,28 @@ void Decoder::OnDefinitions(Servers::Slot& slot, std::span<const uint8_t> payloa
   }
 }
 
-void Decoder::OnFrame(Servers::Slot& slot, std::span<const uint8_t> payload, Datagram& d, IngressSink& sink) {
-  Server& s = slot.state;
-  const Layout layout(VersionOf(s));
+void Decoder::OnFrame(Servers::Slot* slot, std::span<const uint8_t> payload, Datagram& d, IngressSink& sink) {
+  const Layout layout(slot != nullptr ? VersionOf(slot->state) : options_.version.value_or(kDefaultVersion));
   FrameView frame;
   if (const DropReason r = ParseFrame(payload, layout, frame); r != DropReason::kNone) return sink.OnDrop(r);
   if ((frame.params & kFrameModelsChanged) != 0 && conversation_.FromServer(d.from)) conversation_.OnModelsChanged();
-  const uint32_t number = static_cast<uint32_t>(frame.number);
-  // A frame number that goes backwards is Motive counting again (a restart, a take played from its start).
-  if (s.numbered && number < s.last_frame) slot.session = NewSession();
-  s.numbered = true;
-  s.last_frame = number;
-  ++s.frames;
   if (frame.rigid_bodies == 0 && frame.skeletons == 0) return sink.OnDrop(DropReason::kNatNetIgnored);  // markers only
+  if (slot == nullptr) return sink.OnDrop(DropReason::kUnknownStream);  // a host that described nothing
+  Server& s = slot->state;
+  // The frame counts once it gives a pose. A frame number that goes backwards is Motive counting again
+  // (a restart, a take played from its start): a new session.
+  const uint32_t number = static_cast<uint32_t>(frame.number);
+  bool counted = false;
+  const auto emit = [&](Actor& actor, Vec3 root) {
+    if (!counted) {
+      counted = true;
+      if (s.numbered && number < s.last_frame) slot->session = NewSession();
+      s.numbered = true;
+      s.last_frame = number;
+      ++s.frames;
+    }
+    Emit(*slot, actor, frame.number, frame.timestamp, root, d, sink);
+  };
 
   Reader bodies(frame.rigid_body_bytes);
   for (uint32_t i = 0; i < frame.rigid_bodies; ++i) {
@@ -241,7 +263,7 @@ void Decoder::OnFrame(Servers::Slot& slot, std::span<const uint8_t> payload, Dat
       sink.OnDrop(r);
       continue;
     }
-    Emit(slot, *actor, frame.number, frame.timestamp, root, d, sink);
+    emit(*actor, root);
   }
   Reader skeletons(frame.skeleton_bytes);
   for (uint32_t i = 0; i < frame.skeletons; ++i) {
@@ -258,7 +280,7 @@ void Decoder::OnFrame(Servers::Slot& slot, std::span<const uint8_t> payload, Dat
       sink.OnDrop(r);
       continue;
     }
-    Emit(slot, *actor, frame.number, frame.timestamp, root, d, sink);
+    emit(*actor, root);
   }
 }
 

@@ -23,6 +23,10 @@
 // changes is a new session of that actor's stream. A frame whose params say the tracked models changed
 // has the definitions asked for again (with a server).
 //
+// A message dropped whole changes nothing the decoder follows: a host is followed from its first used
+// message, definitions none of whose actors can be used leave the last ones in place, and a frame counts
+// (its number, a restart) once it gives a pose.
+//
 // Frame path: Decode reads frames in place and allocates nothing once the definitions have been read.
 #pragma once
 
@@ -82,9 +86,11 @@ class Decoder final : public IngressDecoder {
   using Servers = SourceSlots<net::Endpoint, Server>;
 
   Version VersionOf(const Server& s) const;
-  void OnServerInfo(Servers::Slot& slot, std::span<const uint8_t> payload, const Datagram& d, IngressSink& sink);
-  void OnDefinitions(Servers::Slot& slot, std::span<const uint8_t> payload, const Datagram& d, IngressSink& sink);
-  void OnFrame(Servers::Slot& slot, std::span<const uint8_t> payload, Datagram& d, IngressSink& sink);
+  // `slot`: the sender's host, or null for one not followed yet (Follow makes it, once it is used).
+  Servers::Slot* Follow(Servers::Slot* slot, const Datagram& d, IngressSink& sink);
+  void OnServerInfo(Servers::Slot* slot, std::span<const uint8_t> payload, const Datagram& d, IngressSink& sink);
+  void OnDefinitions(Servers::Slot* slot, std::span<const uint8_t> payload, const Datagram& d, IngressSink& sink);
+  void OnFrame(Servers::Slot* slot, std::span<const uint8_t> payload, Datagram& d, IngressSink& sink);
   void Emit(Servers::Slot& slot, Actor& actor, int32_t number, double timestamp, Vec3 root, Datagram& d, IngressSink& sink);
 
   DecoderOptions options_;
