@@ -2,6 +2,7 @@
 #include "emulators/emulator.h"
 
 #include "emulators/mocopi.h"
+#include "emulators/xsens.h"
 #include "emulators/natnet.h"
 
 namespace animera::emulators {
@@ -11,6 +12,7 @@ namespace {
 const EmulatorKind kEmulatorKinds[] = {
     {"mocopi", "Sony mocopi app: a skeleton definition, then frames of local rotations (UDP)", kMocopiPort, "mocopi",
      &MakeMocopi},
+    {"xsens", "Xsens MVN: meta data, the T-pose, then a quaternion pose datagram per sample (UDP)", kXsensPort, "xsens", &MakeXsens},
     {"natnet", "OptiTrack Motive (NatNet 4.2): model definitions (and answers to a client's requests), then frames of global bones (UDP)",
      kNatNetDataPort, "natnet", &MakeNatNet},
 };

@@ -2,6 +2,7 @@
 #include "rig/system_skeletons.h"
 
 #include "rig/mocopi_skeleton.h"
+#include "rig/xsens_skeleton.h"
 #include "rig/natnet_skeleton.h"
 
 namespace animera {
@@ -9,6 +10,7 @@ namespace animera {
 std::span<const SystemSkeleton> SystemSkeletons() {
   static const SystemSkeleton kRows[] = {
       {"mocopi", "Sony mocopi (27 bones)", &MocopiSkeleton, MocopiFamily()},
+      {"xsens", "Xsens MVN (23 segments)", &XsensSkeleton, XsensFamily()},
       {"natnet", "OptiTrack Motive (21 bones)", &NatNetSkeleton, NatNetFamily()},
   };
   return kRows;

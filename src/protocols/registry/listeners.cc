@@ -1,11 +1,15 @@
 // SPDX-License-Identifier: MIT
 #include "protocols/registry/listeners.h"
 
+#include <cctype>
+#include <cstdlib>
+
 #include "protocols/mocopi/decoder.h"
 #include "protocols/natnet/decoder.h"
 #include "protocols/native/decoder.h"
 #include "protocols/registry/output_formats.h"
 #include "protocols/vmc/decoder.h"
+#include "protocols/xsens/decoder.h"
 
 namespace animera {
 namespace {
@@ -21,6 +25,29 @@ Made NativeSubscribers(const ListenerSettings&) {
 Made VmcPerformers(const ListenerSettings& s) { return Made(std::make_unique<vmc::Decoder>(vmc::DecoderOptions{s.stream, s.skeleton})); }
 
 Made MocopiApps(const ListenerSettings& s) { return Made(std::make_unique<mocopi::Decoder>(mocopi::DecoderOptions{s.stream})); }
+
+// `character N` follows one character id only; `unit m|cm|auto` says what MVN's positions are in.
+Made XsensStreamers(const ListenerSettings& s) {
+  xsens::DecoderOptions options;
+  if (const std::string* id = s.Option("character")) {
+    char* end = nullptr;
+    const unsigned long value = std::strtoul(id->c_str(), &end, 10);
+    if (id->empty() || *end != '\0' || !std::isdigit(static_cast<unsigned char>(id->front())) || value > 255) {
+      return MakeError("character must be a whole number from 0 to 255, not '" + *id + "'");
+    }
+    options.character = static_cast<uint8_t>(value);
+  }
+  if (const std::string* unit = s.Option("unit")) {
+    if (*unit == "m") {
+      options.units_per_meter = 1.0;
+    } else if (*unit == "cm") {
+      options.units_per_meter = 100.0;
+    } else if (*unit != "auto") {
+      return MakeError("unit must be m, cm or auto, not '" + *unit + "'");
+    }
+  }
+  return Made(std::make_unique<xsens::Decoder>(options));
+}
 
 Made MotiveServers(const ListenerSettings& s) {
   Result<natnet::DecoderOptions> options = natnet::ParseDecoderOptions(s.options);
@@ -38,6 +65,8 @@ const ListenerKind kListenerKinds[] = {
      false, "stream skeleton", &VmcPerformers},
     {"mocopi", "mocopi-in", "Sony mocopi apps (docs/suits.md): each sender host a stream, mocopi:ADDRESS unless named", 12351,
      false, false, "stream", &MocopiApps},
+    {"xsens", "xsens-in", "Xsens MVN network streamers (docs/suits.md): each character a stream, xsens:NAME", 9763, false, false,
+     "character unit", &XsensStreamers},
     {"natnet", "natnet-in",
      "OptiTrack Motive (NatNet; docs/suits.md): each skeleton and rigid body a stream, natnet:NAME; a client of Motive with "
      "`server HOST`",
