@@ -109,6 +109,8 @@ animera_test(xsens_test)
 target_link_libraries(xsens_test PRIVATE animera_protocols_xsens animera_protocols_registry animera_emulators animera_test_allocations)
 animera_test(axis_test)
 target_link_libraries(axis_test PRIVATE animera_server animera_protocols_axis animera_emulators animera_test_allocations)
+animera_test(natnet_test)
+target_link_libraries(natnet_test PRIVATE animera_protocols_natnet animera_emulators animera_server animera_test_allocations)
 animera_test(vmc_test)
 target_link_libraries(vmc_test PRIVATE animera_server animera_protocols_native animera_protocols_vmc)
 
@@ -204,6 +206,9 @@ add_library(animera_test_loopback STATIC loopback.cc)
 target_link_libraries(animera_test_loopback PUBLIC animera_server animera_net GTest::gtest)
 animera_test(server_e2e_test)
 target_link_libraries(server_e2e_test PRIVATE animera_test_loopback animera_client)
+# The NatNet listener as a client of Motive, and on a multicast group.
+animera_test(natnet_server_test)
+target_link_libraries(natnet_server_test PRIVATE animera_test_loopback animera_emulators)
 animera_test(shared_key_test)
 target_link_libraries(shared_key_test PRIVATE animera_test_loopback animera_client)
 # The known answers in shared_key_test.cc, computed again by implementations we did not write (OpenSSL

@@ -3,4 +3,5 @@
 animera_library(emulators emulators.cc
   mocopi.cc
   xsens.cc
-  axis.cc)
+  axis.cc
+  natnet.cc)

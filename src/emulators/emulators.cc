@@ -4,6 +4,7 @@
 #include "emulators/axis.h"
 #include "emulators/mocopi.h"
 #include "emulators/xsens.h"
+#include "emulators/natnet.h"
 
 namespace animera::emulators {
 namespace {
@@ -15,6 +16,8 @@ const EmulatorKind kEmulatorKinds[] = {
     {"xsens", "Xsens MVN: meta data, the T-pose, then a quaternion pose datagram per sample (UDP)", kXsensPort, "xsens", &MakeXsens},
     {"axis", "Noitom Axis Neuron: BVH broadcast frames, binary with displacement, every avatar by name (UDP)", kAxisPort,
      "axis", &MakeAxis},
+    {"natnet", "OptiTrack Motive (NatNet 4.2): model definitions (and answers to a client's requests), then frames of global bones (UDP)",
+     kNatNetDataPort, "natnet", &MakeNatNet},
 };
 
 std::span<const EmulatorKind> Rows() { return kEmulatorKinds; }

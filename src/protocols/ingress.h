@@ -70,7 +70,9 @@ struct ControlRequest {
 
 // What a decoder reports to. Every datagram ends in exactly one of: a pose, an announcement, a control
 // request, one or more drops, or (for protocols that assemble frames from several datagrams) nothing
-// yet. A protocol message that is ignored (VMC's unknown addresses) is counted as a drop too.
+// yet. A protocol message that is ignored (VMC's unknown addresses) is counted as a drop too. A datagram
+// that carries several actors (NatNet's frames and model definitions) gives a pose, an announcement or
+// a drop per actor; one the decoder uses for itself (NatNet's server info) gives nothing.
 class IngressSink {
  public:
   virtual void OnPose(SourcePose& pose, const Datagram& from) = 0;
@@ -81,6 +83,16 @@ class IngressSink {
  protected:
   ~IngressSink() = default;
 };
+
+// A datagram a decoder asks the shell to send from the decoder's own socket: a request to the software
+// that streams to it (a NatNet client's connect, its requests for definitions, its keep-alives), so the
+// replies come back to that socket. Its bytes are the decoder's and stay valid until its next call.
+struct OutgoingDatagram {
+  std::span<const uint8_t> bytes;
+  net::Endpoint to;
+};
+// The most a decoder is asked for at once.
+inline constexpr size_t kMaxOutgoing = 8;
 
 class IngressDecoder {
  public:
@@ -94,6 +106,14 @@ class IngressDecoder {
   // What the server prints about this socket's senders at exit (lines ending in '\n'), beyond the
   // engine's own counts: what the protocol tells of its senders that frames do not carry. Off the frame path.
   virtual std::string Summary() const { return {}; }
+  // What to send from this socket now (`now_ns`: CLOCK_MONOTONIC): the shell asks after every receive
+  // batch and at every tick of its timer (50 ms), with room for kMaxOutgoing, and sends each of the
+  // first N (the return value) once, untagged and without waiting: one the socket refuses is lost, and
+  // a decoder that needs it sends it again on its own schedule. Frame path: allocates nothing.
+  virtual size_t Outgoing(uint64_t now_ns, std::span<OutgoingDatagram> out) {
+    (void)now_ns, (void)out;
+    return 0;
+  }
 };
 
 // Checks rotations and renormalises, in place, any within kNormTolerance of unit length. Returns

@@ -5,4 +5,5 @@ animera_library(rig skeleton.cc name_families.cc joint_map.cc retarget_builder.c
   system_skeletons.cc
   mocopi_skeleton.cc
   xsens_skeleton.cc
-  axis_skeleton.cc)
+  axis_skeleton.cc
+  natnet_skeleton.cc)

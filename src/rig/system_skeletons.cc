@@ -4,6 +4,7 @@
 #include "rig/axis_skeleton.h"
 #include "rig/mocopi_skeleton.h"
 #include "rig/xsens_skeleton.h"
+#include "rig/natnet_skeleton.h"
 
 namespace animera {
 
@@ -12,6 +13,7 @@ std::span<const SystemSkeleton> SystemSkeletons() {
       {"mocopi", "Sony mocopi (27 bones)", &MocopiSkeleton, MocopiFamily()},
       {"xsens", "Xsens MVN (23 segments)", &XsensSkeleton, XsensFamily()},
       {"axis", "Noitom Axis Neuron (59 bones)", &AxisSkeleton, AxisFamily()},
+      {"natnet", "OptiTrack Motive (21 bones)", &NatNetSkeleton, NatNetFamily()},
   };
   return kRows;
 }

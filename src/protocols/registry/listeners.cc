@@ -8,6 +8,7 @@
 #include "math/euler.h"
 #include "protocols/axis/decoder.h"
 #include "protocols/mocopi/decoder.h"
+#include "protocols/natnet/decoder.h"
 #include "protocols/native/decoder.h"
 #include "protocols/registry/output_formats.h"
 #include "protocols/vmc/decoder.h"
@@ -70,6 +71,12 @@ Made AxisNeurons(const ListenerSettings& s) {
   return Made(std::make_unique<axis::Decoder>(std::move(options)));
 }
 
+Made MotiveServers(const ListenerSettings& s) {
+  Result<natnet::DecoderOptions> options = natnet::ParseDecoderOptions(s.options);
+  if (!options) return options.error();
+  return Made(std::make_unique<natnet::Decoder>(std::move(*options)));
+}
+
 // One row per kind of socket. VMC is never keyed: performer apps cannot add a tag.
 const ListenerKind kListenerKinds[] = {
     {"ingress", "ingress", "sources: SourceFrames and SkeletonAnnouncements (protocol/README.md)", 47800, true, true, "",
@@ -84,6 +91,10 @@ const ListenerKind kListenerKinds[] = {
      "character unit", &XsensStreamers},
     {"axis", "axis-in", "Noitom Axis Neuron / Axis Studio BVH broadcasts (docs/suits.md): each avatar a stream, axis:NAME",
      axis::kDefaultPort, false, false, "skeleton rotation", &AxisNeurons},
+    {"natnet", "natnet-in",
+     "OptiTrack Motive (NatNet; docs/suits.md): each skeleton and rigid body a stream, natnet:NAME; a client of Motive with "
+     "`server HOST`",
+     1511, false, false, "server version coordinates", &MotiveServers},
 };
 
 }  // namespace
