@@ -33,10 +33,11 @@ animera_folder(protocols/osc)
 animera_folder(protocols/vmc        USES protocols protocols/osc)
 # The mocap systems' streams, each a folder (docs/suits.md).
 animera_folder(protocols/mocopi     USES protocols)
+animera_folder(protocols/rokoko     USES protocols)
 # The registries: a row per ingress protocol (listeners) and per output format.
 # Its users see the rows, not the protocols behind them.
 animera_folder(protocols/registry   USES protocols HIDES protocols/native protocols/vmc
-                                    protocols/mocopi)
+                                    protocols/mocopi protocols/rokoko)
 animera_folder(engine               USES protocols)
 # The shell knows the registries' rows, not the protocols behind them.
 animera_folder(server               USES engine io protocols/registry protocols/shared_key)

@@ -90,6 +90,12 @@ target_link_libraries(osc_test PRIVATE animera_protocols_osc)
 # VMC out and in without sockets.
 animera_test(mocopi_test)
 target_link_libraries(mocopi_test PRIVATE animera_protocols_mocopi animera_emulators animera_test_allocations)
+# Rokoko Studio: frames by hand and from the emulator; liblz4 writes the test's own LZ4 frames.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+animera_test(rokoko_test)
+target_link_libraries(rokoko_test PRIVATE animera_protocols_rokoko animera_protocols_registry animera_emulators
+  animera_test_allocations PkgConfig::LZ4)
 animera_test(vmc_test)
 target_link_libraries(vmc_test PRIVATE animera_server animera_protocols_native animera_protocols_vmc)
 

@@ -7,6 +7,8 @@
 # For the fuzz build (tools/dev.sh fuzz): clang and its runtimes with libFuzzer (libclang-rt-14-dev on
 # Debian 12, whose clang is 14).
 # nlohmann-json3-dev: the JSON the glTF writer edits (src/io), and the viewer's JSON feed read in its C++ test.
+# Rokoko Studio's stream (src/protocols/rokoko, src/emulators): libsimdjson-dev (its JSON, read without
+# allocating), liblz4-dev (its LZ4 frames).
 # The web viewer: libwebsockets-dev (its HTTP and WebSocket server), libjs-three (three.js, served to the
 # page from the package); for its tests, chromium (the headless browser the page is tested in).
 # Safe to run again: it installs only what is missing, and does nothing when everything is there.
@@ -17,6 +19,7 @@ packages=(
   libglm-dev libuv1-dev libflatbuffers-dev flatbuffers-compiler libsodium-dev
   libgtest-dev libbenchmark-dev
   libtinygltf-dev libassimp-dev nlohmann-json3-dev
+  libsimdjson-dev liblz4-dev
   assimp-testmodels castle-game-engine-doc
   python3-liblo python3-cryptography
   clang libclang-rt-14-dev

@@ -2,6 +2,7 @@
 #include "emulators/emulator.h"
 
 #include "emulators/mocopi.h"
+#include "emulators/rokoko.h"
 
 namespace animera::emulators {
 namespace {
@@ -10,6 +11,8 @@ namespace {
 const EmulatorKind kEmulatorKinds[] = {
     {"mocopi", "Sony mocopi app: a skeleton definition, then frames of local rotations (UDP)", kMocopiPort, "mocopi",
      &MakeMocopi},
+    {"rokoko", "Rokoko Studio Live: JSON v3 scene frames of world rotations, LZ4-framed (UDP)", kRokokoPort, "rokoko",
+     &MakeRokoko},
 };
 
 std::span<const EmulatorKind> Rows() { return kEmulatorKinds; }

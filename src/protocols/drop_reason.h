@@ -53,6 +53,14 @@ enum class DropReason : uint8_t {
   kMocopiTruncated,        // a field's length runs past the end of the packet or of its container
   kMocopiVersion,          // a head version other than 1
   kMocopiBones,            // a definition or frame whose bones are missing, repeated or out of range
+  kRokokoNotRokoko,        // neither an LZ4 frame nor a JSON object
+  kRokokoLz4,              // an LZ4 frame that does not decompress, or decompresses past the bound
+  kRokokoJson,             // JSON that does not parse
+  kRokokoVersion,          // a JSON version other than 3 (v2, or Studio 1's v2.5: version 3 with trackers)
+  kRokokoLayout,           // a field missing or of the wrong type
+  kRokokoNoBody,           // an actor with neither suit nor gloves: no pose (its other actors are used)
+  kRokokoFace,             // an actor's face: ignored
+  kRokokoProp,             // a prop: ignored
   kSourceSenders,          // a new sender or actor while the listener already follows as many as it may
   // Who may send what (engine/engine_config.h).
   kNotAllowed,             // from an address outside the allowlist of the port it came to

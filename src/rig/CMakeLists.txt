@@ -3,4 +3,5 @@
 # the Unity humanoid VMC speaks of, and the skeletons mocap systems stream (system_skeletons.h).
 animera_library(rig skeleton.cc name_families.cc joint_map.cc retarget_builder.cc retarget_clip.cc unity_humanoid.cc
   system_skeletons.cc
-  mocopi_skeleton.cc)
+  mocopi_skeleton.cc
+  rokoko_skeleton.cc)

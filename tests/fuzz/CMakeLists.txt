@@ -21,7 +21,7 @@ animera_fuzz_target(recording SOURCES recording_fuzz.cc LIBS animera_tools DICT 
   ARGS -max_len=65536)
 animera_fuzz_target(character SOURCES character_fuzz.cc file_guard.cc LIBS animera_io DICT dict/character.dict ARGS -max_len=65536)
 # The mocap systems' decoders, each through the same harness: primed by the system's emulator.
-set(animera_fuzz_systems mocopi)
+set(animera_fuzz_systems mocopi rokoko)
 foreach(system ${animera_fuzz_systems})
   animera_fuzz_target(${system} SOURCES source_fuzz.cc LIBS animera_fuzz_support animera_emulators ARGS -max_len=65507)
   target_compile_definitions(fuzz_${system} PRIVATE ANIMERA_FUZZ_SYSTEM="${system}")

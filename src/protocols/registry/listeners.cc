@@ -1,9 +1,13 @@
 // SPDX-License-Identifier: MIT
 #include "protocols/registry/listeners.h"
 
+#include <charconv>
+#include <cmath>
+
 #include "protocols/mocopi/decoder.h"
 #include "protocols/native/decoder.h"
 #include "protocols/registry/output_formats.h"
+#include "protocols/rokoko/decoder.h"
 #include "protocols/vmc/decoder.h"
 
 namespace animera {
@@ -21,6 +25,34 @@ Made VmcPerformers(const ListenerSettings& s) { return Made(std::make_unique<vmc
 
 Made MocopiApps(const ListenerSettings& s) { return Made(std::make_unique<mocopi::Decoder>(mocopi::DecoderOptions{s.stream})); }
 
+// A setting's number, whole and within [lo, hi].
+Result<double> Number(const std::string& name, const std::string& text, double lo, double hi) {
+  double value = 0;
+  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (error != std::errc() || end != text.data() + text.size() || !std::isfinite(value) || value < lo || value > hi) {
+    return MakeError(name + " must be a number from " + std::to_string(static_cast<long>(lo)) + " to " +
+                     std::to_string(static_cast<long>(hi)) + " (got '" + text + "')");
+  }
+  return value;
+}
+
+Made RokokoStudios(const ListenerSettings& s) {
+  rokoko::DecoderOptions options;
+  if (const std::string* text = s.Option("max_actors")) {
+    Result<double> n = Number("max_actors", *text, 1, 256);
+    if (!n) return n.error();
+    if (*n != std::floor(*n)) return MakeError("max_actors must be a whole number (got '" + *text + "')");
+    options.max_actors = static_cast<size_t>(*n);
+  }
+  if (const std::string* text = s.Option("actor_timeout")) {
+    Result<double> seconds = Number("actor_timeout", *text, 0, 3600);
+    if (!seconds) return seconds.error();
+    if (!(*seconds > 0)) return MakeError("actor_timeout must be more than 0 seconds (got '" + *text + "')");
+    options.actor_timeout_ns = static_cast<uint64_t>(std::llround(*seconds * 1e9));
+  }
+  return Made(std::make_unique<rokoko::Decoder>(options));
+}
+
 // One row per kind of socket. VMC is never keyed: performer apps cannot add a tag.
 const ListenerKind kListenerKinds[] = {
     {"ingress", "ingress", "sources: SourceFrames and SkeletonAnnouncements (protocol/README.md)", 47800, true, true, "",
@@ -31,6 +63,8 @@ const ListenerKind kListenerKinds[] = {
      false, "stream skeleton", &VmcPerformers},
     {"mocopi", "mocopi-in", "Sony mocopi apps (docs/suits.md): each sender host a stream, mocopi:ADDRESS unless named", 12351,
      false, false, "stream", &MocopiApps},
+    {"rokoko", "rokoko-in", "Rokoko Studio Live, JSON v3 (docs/suits.md): each actor a stream, rokoko:NAME", 14043, false, false,
+     "max_actors actor_timeout", &RokokoStudios},
 };
 
 }  // namespace
