@@ -18,6 +18,7 @@
 #include "emulators/rokoko.h"
 #include "protocols/registry/listeners.h"
 #include "protocols/rokoko/decoder.h"
+#include "protocols/rokoko/lz4_frame.h"
 #include "protocols/rokoko/payload.h"
 #include "recording_sink.h"
 #include "rig/name_families.h"
@@ -103,7 +104,7 @@ std::string Replace(std::string text, const std::string& from, const std::string
   return text;
 }
 
-std::vector<uint8_t> Lz4(std::string_view text, bool largest = false);
+std::vector<uint8_t> Lz4(std::string_view text, bool largest = false, int flags = 0);
 
 // --- Frames written by hand -------------------------------------------------------------------------
 
@@ -280,6 +281,13 @@ TEST(Rokoko, EmulatedFramesCarryTheirRotationsLz4AndPlain) {
   }
 }
 
+// A frame's text made longer than a datagram's by spaces before its last brace.
+std::string Padded(const std::vector<uint8_t>& json, size_t spaces) {
+  std::string text(json.begin(), json.end());
+  text.insert(text.size() - 1, spaces, ' ');
+  return text;
+}
+
 TEST(Rokoko, DecodingAFrameAllocatesNothing) {
   for (const bool lz4 : {true, false}) {
     emulators::RokokoScene scene;
@@ -288,10 +296,31 @@ TEST(Rokoko, DecodingAFrameAllocatesNothing) {
     Studio studio(scene);
     std::vector<std::vector<uint8_t>> frames;
     for (uint64_t k = 0; k < 100; ++k) frames.push_back(studio.Frame(k, Bent(static_cast<float>(k % 7) * 0.1f)));
+    if (lz4) {
+      // LZ4 frames in 4 MiB linked blocks, the largest LZ4 has, and with 300 KiB of text: each size
+      // allocates the first time it comes (frames 1 and 2), and never again (frames 100 and 101).
+      emulators::RokokoScene plain_scene = Plain();
+      plain_scene.more_actors = {"Second"};
+      Studio plain(plain_scene);
+      const auto largest = [&](uint64_t k) {
+        const std::vector<uint8_t> text = plain.Frame(k, Rest());
+        return Lz4(std::string_view(reinterpret_cast<const char*>(text.data()), text.size()), true);
+      };
+      const auto longest = [&](uint64_t k) { return Lz4(Padded(plain.Frame(k, Rest()), 300'000)); };
+      frames[1] = largest(1);
+      ASSERT_EQ(frames[1][5] >> 4, 7);  // the block descriptor: 4 MiB
+      frames[2] = longest(2);
+      frames.push_back(largest(100));
+      frames.push_back(longest(101));
+    }
     rokoko::Decoder decoder;
     RecordingSink first;
-    Feed(decoder, first, frames[0]);
-    ASSERT_EQ(first.poses.size(), 2u);
+    for (size_t k = 0; k < (lz4 ? 3u : 1u); ++k) {
+      Datagram d{frames[k], net::Endpoint::LoopbackV4(50000), 1'000'000 + k, false, 0};
+      decoder.Decode(d, first);
+    }
+    ASSERT_EQ(first.total_drops(), 0u);
+    ASSERT_EQ(first.poses.size(), lz4 ? 6u : 2u);
     struct CountingSink final : IngressSink {
       uint64_t poses = 0, drops = 0;
       void OnPose(SourcePose&, const Datagram&) override { ++poses; }
@@ -299,14 +328,10 @@ TEST(Rokoko, DecodingAFrameAllocatesNothing) {
       void OnControl(const ControlRequest&, const Datagram&) override {}
       void OnDrop(DropReason) override { ++drops; }
     } counting;
-    if (lz4) {
-      // A frame in 4 MiB linked blocks, the largest LZ4 has: the decoder was ready for it from the start.
-      const std::vector<uint8_t> plain = Studio(Plain()).Frame(100, Rest());
-      frames.push_back(Lz4(std::string_view(reinterpret_cast<const char*>(plain.data()), plain.size()), true));
-      ASSERT_EQ(frames.back()[5] >> 4, 7);  // the block descriptor: 4 MiB
-    }
     std::vector<Datagram> datagrams;
-    for (size_t k = 1; k < frames.size(); ++k) datagrams.push_back({frames[k], net::Endpoint::LoopbackV4(50000), 2'000'000 + k, false, 0});
+    for (size_t k = lz4 ? 3 : 1; k < frames.size(); ++k) {
+      datagrams.push_back({frames[k], net::Endpoint::LoopbackV4(50000), 2'000'000 + k, false, 0});
+    }
     // operator new is counted; liblz4 allocates with malloc, which the C heap's totals show.
     const struct mallinfo2 heap_before = mallinfo2();
     const uint64_t before = test::Allocations();
@@ -315,21 +340,44 @@ TEST(Rokoko, DecodingAFrameAllocatesNothing) {
     const struct mallinfo2 heap_after = mallinfo2();
     EXPECT_EQ(heap_after.uordblks, heap_before.uordblks);
     EXPECT_EQ(heap_after.hblkhd, heap_before.hblkhd);
-    EXPECT_EQ(counting.poses, 2 * datagrams.size() - (lz4 ? 1 : 0));  // the largest-block frame has one actor
+    EXPECT_EQ(counting.poses, 2 * datagrams.size());
     EXPECT_EQ(counting.drops, 0u);
   }
 }
 
+TEST(Rokoko, EncodingAFrameAllocatesNothingOnceTheBuffersHaveGrown) {
+  emulators::RokokoScene scene;
+  scene.more_actors = {"Second"};
+  scene.face = true;
+  scene.props = 2;
+  Studio studio(scene);
+  const std::vector<Quat> pose = Bent();
+  for (uint64_t k = 0; k < 3; ++k) studio.Frame(k, pose);
+  const uint64_t before = test::Allocations();
+  for (uint64_t k = 3; k < 50; ++k) {
+    studio.out.Clear();
+    studio.emulator->Encode({pose, Vec3(0.0f, 0.95f, 0.0f), k, k * 16'666'667}, studio.out);
+  }
+  EXPECT_EQ(test::Allocations(), before);
+  EXPECT_EQ(studio.out.size(), 1u);
+}
+
 // --- Drops -------------------------------------------------------------------------------------------
 
-// An LZ4 frame of `text`; with `largest`, in 4 MiB linked blocks (the streaming functions keep the block
-// size asked for, where LZ4F_compressFrame would shrink it to the text's).
-std::vector<uint8_t> Lz4(std::string_view text, bool largest) {
+// An LZ4 frame of `text` written by liblz4; with `largest`, in 4 MiB linked blocks (the streaming
+// functions keep the block size asked for, where LZ4F_compressFrame would shrink it to the text's);
+// `flags`, FLG's bits: 0x20 independent blocks, 0x10 block checksums, 0x08 the content size, 0x04 the
+// content checksum.
+std::vector<uint8_t> Lz4(std::string_view text, bool largest, int flags) {
   LZ4F_preferences_t preferences{};
   if (largest) {
     preferences.frameInfo.blockSizeID = LZ4F_max4MB;
     preferences.frameInfo.blockMode = LZ4F_blockLinked;
   }
+  if (flags & 0x20) preferences.frameInfo.blockMode = LZ4F_blockIndependent;
+  if (flags & 0x10) preferences.frameInfo.blockChecksumFlag = LZ4F_blockChecksumEnabled;
+  if (flags & 0x08) preferences.frameInfo.contentSize = text.size();
+  if (flags & 0x04) preferences.frameInfo.contentChecksumFlag = LZ4F_contentChecksumEnabled;
   std::vector<uint8_t> frame(LZ4F_compressBound(text.size(), &preferences) + LZ4F_HEADER_SIZE_MAX);
   LZ4F_cctx* context = nullptr;
   EXPECT_FALSE(LZ4F_isError(LZ4F_createCompressionContext(&context, LZ4F_VERSION)));
@@ -339,6 +387,25 @@ std::vector<uint8_t> Lz4(std::string_view text, bool largest) {
   LZ4F_freeCompressionContext(context);
   frame.resize(at);
   return frame;
+}
+
+TEST(Rokoko, Liblz4FramesOfEveryKindDecompress) {
+  EXPECT_EQ(rokoko::XxHash32({}), 0x02CC5D05u);  // the empty input's, from xxHash's own tests
+  Studio studio(Plain());
+  const std::vector<uint8_t> json = studio.Frame(1, Bent());
+  // 300 KiB of text: several 64 KiB blocks, linked or not, each with its checksum or not, and the
+  // content's size and checksum (a 32-bit xxHash over the whole text: ours and liblz4's agree).
+  const std::string text = Padded(json, 300'000);
+  for (const bool largest : {false, true}) {
+    for (const int flags : {0, 0x20, 0x10, 0x08, 0x04, 0x3C}) {
+      rokoko::Decoder decoder;
+      RecordingSink sink;
+      Feed(decoder, sink, Lz4(text, largest, flags));
+      EXPECT_EQ(sink.total_drops(), 0u) << "flags " << flags << (largest ? " in 4 MiB blocks" : "");
+      ASSERT_EQ(sink.poses.size(), 1u);
+      for (size_t j = 0; j < kRokokoJoints; ++j) EXPECT_TRUE(test::RotationNear(sink.poses[0].rotations[j], Bent()[j], 1e-6));
+    }
+  }
 }
 
 TEST(Rokoko, EachKindOfBadDatagramIsDroppedWithItsReason) {
@@ -369,6 +436,17 @@ TEST(Rokoko, EachKindOfBadDatagramIsDroppedWithItsReason) {
   std::vector<uint8_t> corrupt = frame;
   corrupt[6] ^= 0xFF;  // the frame descriptor's checksum no longer matches
   EXPECT_EQ(drop(corrupt), DropReason::kRokokoLz4);
+  corrupt = frame;
+  corrupt[4] |= 0x01;  // a dictionary we do not have
+  EXPECT_EQ(drop(corrupt), DropReason::kRokokoLz4);
+  corrupt = frame;
+  corrupt[frame.size() / 2] ^= 0x55;  // a block's bytes
+  EXPECT_EQ(drop(corrupt), DropReason::kRokokoLz4);
+  for (const bool block : {true, false}) {
+    std::vector<uint8_t> checked = Lz4(good, false, block ? 0x10 : 0x04);
+    checked[checked.size() - (block ? 9 : 1)] ^= 0x01;  // the block's checksum, or the content's
+    EXPECT_EQ(drop(checked), DropReason::kRokokoLz4) << (block ? "block" : "content");
+  }
   // JSON that does not parse.
   EXPECT_EQ(text(good.substr(0, good.size() / 2)), DropReason::kRokokoJson);
   EXPECT_EQ(text(good + " {}"), DropReason::kRokokoJson);

@@ -84,6 +84,9 @@ static_assert(std::size(kBlendShapes) == 52);
 // JSON text built in one string whose capacity is kept from frame to frame.
 class Json {
  public:
+  Json() { text_.reserve(kReserved); }
+  // A scene of a few actors fits without the text growing.
+  static constexpr size_t kReserved = size_t{1} << 16;
   void Clear() { text_.clear(); }
   Json& Raw(std::string_view s) {
     text_ += s;
@@ -180,11 +183,12 @@ class Rokoko final : public Emulator {
 
     std::vector<uint8_t>& bytes = out.Add();
     const std::string& text = json_.text();
+    LZ4F_preferences_t preferences{};
+    bytes.reserve(LZ4F_compressFrameBound(Json::kReserved, &preferences));
     if (!scene_.lz4) {
       bytes.assign(text.begin(), text.end());
       return;
     }
-    LZ4F_preferences_t preferences{};
     bytes.resize(LZ4F_compressFrameBound(text.size(), &preferences));
     const size_t size = LZ4F_compressFrame(bytes.data(), bytes.size(), text.data(), text.size(), &preferences);
     bytes.resize(LZ4F_isError(size) ? 0 : size);

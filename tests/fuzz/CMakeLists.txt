@@ -23,7 +23,11 @@ animera_fuzz_target(character SOURCES character_fuzz.cc file_guard.cc LIBS anime
 # The mocap systems' decoders, each through the same harness: primed by the system's emulator.
 set(animera_fuzz_systems mocopi rokoko)
 foreach(system ${animera_fuzz_systems})
-  animera_fuzz_target(${system} SOURCES source_fuzz.cc LIBS animera_fuzz_support animera_emulators ARGS -max_len=65507)
+  set(dict)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/dict/${system}.dict)
+    set(dict DICT dict/${system}.dict)
+  endif()
+  animera_fuzz_target(${system} SOURCES source_fuzz.cc LIBS animera_fuzz_support animera_emulators ${dict} ARGS -max_len=65507)
   target_compile_definitions(fuzz_${system} PRIVATE ANIMERA_FUZZ_SYSTEM="${system}")
 endforeach()
 

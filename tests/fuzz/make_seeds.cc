@@ -23,6 +23,7 @@
 #include "fuzz/engine_driver.h"
 #include "fuzz/fixtures.h"
 #include "emulators/emulator.h"
+#include "emulators/rokoko.h"
 #include "io/bvh.h"
 #include "io/formats.h"
 #include "io/skeleton_file.h"
@@ -357,11 +358,18 @@ void SystemSeeds(Out& out, const BvhFile& capture) {
     emulators::Datagrams datagrams;
     emulator->Describe(datagrams);
     for (size_t i = 0; i < datagrams.size(); ++i) out.Write(std::string(system.name), "description_" + std::to_string(i), datagrams[i]);
+    // Rokoko Studio also streams its JSON uncompressed: frames as text too, which mutations change
+    // field by field where they would only break an LZ4 frame.
+    std::unique_ptr<emulators::Emulator> text = system.name == "rokoko" ? emulators::MakeRokokoJson(skeleton, actor).value() : nullptr;
     for (size_t f = 0; f < motion.frame_count(); f += motion.frame_count() / 4) {
-      datagrams.Clear();
-      emulator->Encode({motion.Frame(f), motion.root_positions[f], f, static_cast<uint64_t>(f) * 8'333'333}, datagrams);
-      for (size_t i = 0; i < datagrams.size(); ++i) {
-        out.Write(std::string(system.name), "frame_" + std::to_string(f) + "_" + std::to_string(i), datagrams[i]);
+      for (emulators::Emulator* e : {emulator.get(), text.get()}) {
+        if (e == nullptr) continue;
+        datagrams.Clear();
+        e->Encode({motion.Frame(f), motion.root_positions[f], f, static_cast<uint64_t>(f) * 8'333'333}, datagrams);
+        for (size_t i = 0; i < datagrams.size(); ++i) {
+          out.Write(std::string(system.name), (e == text.get() ? "text_" : "frame_") + std::to_string(f) + "_" + std::to_string(i),
+                    datagrams[i]);
+        }
       }
     }
   }

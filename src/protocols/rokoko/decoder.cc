@@ -127,7 +127,8 @@ void Decoder::OnActor(const ActorFrame& a, const SceneFrame& scene, const Datagr
   pose.stream = s.stream;
   pose.session = slot->session;
   pose.sequence = sequence;
-  pose.capture_time_ns = scene.timestamp >= 0 && scene.timestamp < 1e10 ? static_cast<uint64_t>(std::llround(scene.timestamp * 1e9)) : 0;
+  // Beyond 9e9 s (285 years) the nanoseconds would not fit: no capture time then.
+  pose.capture_time_ns = scene.timestamp >= 0 && scene.timestamp < 9e9 ? static_cast<uint64_t>(std::llround(scene.timestamp * 1e9)) : 0;
   pose.receive_ns = d.receive_ns;
   pose.rotations = s.rotations;
   pose.root_position = (a.present & 1) ? a.hip_position : s.skeleton[0].offset;

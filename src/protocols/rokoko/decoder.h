@@ -17,14 +17,15 @@
 // forgot the stream learns it again). A frame's world rotations become local ones (local_rotations.h);
 // joints the frame lacks hold their rest pose. The root translation is the hip's position.
 //
-// Dropped, counted: see decode(). The meta flags say what an actor must carry: with hasBody the 21 body
+// Dropped, counted. The meta flags say what an actor must carry: with hasBody the 21 body
 // joints, with hasLeftGlove / hasRightGlove that hand's 15 finger joints; an actor missing any, or
 // naming a joint twice, is dropped (joints), one with neither body nor gloves gives no pose
 // (rokoko_no_body). Faces and props are ignored and counted (rokoko_face, rokoko_prop). A datagram that
 // breaks the format (rokoko, rokoko_lz4, rokoko_json, rokoko_version, rokoko_layout) is dropped whole;
 // an actor's own faults drop that actor's frame only.
 //
-// Frame path: Decode allocates nothing once an actor is followed; new actors and new skeletons allocate.
+// Frame path: Decode allocates nothing once an actor is followed and a frame as long has been read; new
+// actors, new skeletons and texts longer than any before (the buffers double, up to 1 MiB) allocate.
 #pragma once
 
 #include <array>

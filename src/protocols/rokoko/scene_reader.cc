@@ -3,6 +3,7 @@
 
 #include <simdjson.h>
 
+#include <algorithm>
 #include <cfloat>
 #include <cmath>
 #include <cstring>
@@ -176,7 +177,7 @@ SceneReader::SceneReader(size_t max_actors) : parser_(std::make_unique<Parser>()
   const Skeleton& skeleton = RokokoSkeleton();
   for (size_t j = 0; j < skeleton.size(); ++j) parser_->joints.emplace(skeleton[j].name, static_cast<uint8_t>(j));
   // On failure every Read tries again, and reports the text as not parsed.
-  const simdjson::error_code allocated = parser_->parser.allocate(kMaxText, kMaxDepth);
+  const simdjson::error_code allocated = parser_->parser.allocate(kInitialText, kMaxDepth);
   (void)allocated;
 }
 
@@ -184,8 +185,16 @@ SceneReader::~SceneReader() = default;
 
 DropReason SceneReader::Read(const PaddedText& text, SceneFrame& scene) {
   scene = SceneFrame{};
+  // The parser grows as Payload's buffer does, doubling, so that texts a little longer each time do
+  // not each allocate (simdjson would allocate for the exact length).
+  od::parser& parser = parser_->parser;
+  if (text.size > parser.capacity()) {
+    size_t capacity = std::max(parser.capacity(), kInitialText);
+    while (capacity < text.size) capacity *= 2;
+    if (parser.allocate(std::min(capacity, kMaxText), kMaxDepth) != simdjson::SUCCESS) return DropReason::kRokokoJson;
+  }
   od::document doc;
-  if (const auto e = parser_->parser.iterate(simdjson::padded_string_view(text.data, text.size, text.capacity)).get(doc)) {
+  if (const auto e = parser.iterate(simdjson::padded_string_view(text.data, text.size, text.capacity)).get(doc)) {
     return Failed(e);
   }
   od::object root;
@@ -231,8 +240,13 @@ DropReason SceneReader::Read(const PaddedText& text, SceneFrame& scene) {
         od::array list;
         if (const auto e = sv.get_array().get(list)) return Failed(e);
         const bool is_actors = skey == "actors";
-        if (is_actors) read = 0, scene.actors_sent = 0, actors = true;
-        if (!is_actors) scene.props = 0;
+        if (is_actors) {
+          read = 0;  // a key given twice: its last value counts
+          scene.actors_sent = 0;
+          actors = true;
+        } else {
+          scene.props = 0;
+        }
         for (auto element : list) {
           od::value item;
           if (const auto e = element.get(item)) return Failed(e);

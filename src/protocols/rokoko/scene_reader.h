@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 //
 // Reads one Rokoko Studio JSON v3 frame into plain numbers, with simdjson's On-Demand API: one parser,
-// allocated once for kMaxText bytes, reused for every datagram.
+// reused for every datagram, allocated for kInitialText bytes of text and doubled (up to kMaxText) when
+// a longer text comes.
 //
 //   { "version": 3, "fps": 60,
 //     "scene": { "timestamp": 12.345,
@@ -18,7 +19,8 @@
 // toe ends and finger tips) are skipped: On-Demand checks their brackets and strings, not their numbers.
 // Body keys are the built-in rokoko skeleton's joint names (rig/rokoko_skeleton.h).
 //
-// Frame path: Read allocates nothing and throws nothing (simdjson's error codes only).
+// Frame path: Read throws nothing (simdjson's error codes only) and allocates nothing once the parser has
+// read a text as long.
 #pragma once
 
 #include <array>
