@@ -243,10 +243,10 @@ TEST(Rokoko, TheBuiltInCharacterIsStudiosActorInTheSmartsuitTPose) {
     EXPECT_NEAR(rest.world_position[j].y, rest.world_position[mirror].y, 1e-6) << s[j].name;
     EXPECT_NEAR(rest.world_position[j].z, rest.world_position[mirror].z, 1e-6) << s[j].name;
   }
-  // Its family knows every joint: the chest is Unity's UpperChest, as the Unity plugin maps it.
+  // Its family knows every joint; the chest, the shoulders' parent, plays the chest's role.
   EXPECT_EQ(DetectFamily(s).family, FindFamily("rokoko"));
   EXPECT_EQ(DetectFamily(s).matched, kRokokoJoints);
-  EXPECT_EQ(RoleOfName(*FindFamily("rokoko"), "chest"), Role::kUpperChest);
+  EXPECT_EQ(RoleOfName(*FindFamily("rokoko"), "chest"), Role::kChest);
 }
 
 // --- Our emulator's frames ---------------------------------------------------------------------------
@@ -502,6 +502,25 @@ TEST(Rokoko, FacesAndPropsAreIgnoredAndCountedAndTheBodyIsUsed) {
   EXPECT_EQ(sink.dropped(DropReason::kRokokoProp), 2u);
   EXPECT_EQ(sink.total_drops(), 3u);
   EXPECT_EQ(sink.poses.size(), 1u);
+  // A scene with neither actors nor props gives nothing.
+  RecordingSink empty;
+  Feed(decoder, empty, std::string(R"({"version":3,"fps":60,"scene":{"timestamp":5,"actors":[],"props":[]}})"));
+  EXPECT_EQ(empty.total_drops(), 0u);
+  EXPECT_TRUE(empty.poses.empty());
+  EXPECT_TRUE(empty.announcements.empty());
+}
+
+TEST(Rokoko, AnActorsOwnFaultDropsOnlyThatActorsFrame) {
+  emulators::RokokoScene both = Plain();
+  both.more_actors = {"Second"};
+  Studio studio(both, "First");
+  const std::string second_hip = "\"hip\":{\"position\":{\"x\":1,\"y\":0.95,\"z\":0},\"rotation\":{\"x\":0,\"y\":0,\"z\":0,\"w\":1}},";
+  rokoko::Decoder decoder;
+  RecordingSink sink;
+  Feed(decoder, sink, Replace(studio.Json(0, Rest()), second_hip, ""));
+  EXPECT_EQ(OnlyDrop(sink), DropReason::kJointCountMismatch);
+  ASSERT_EQ(sink.poses.size(), 1u);
+  EXPECT_EQ(sink.poses[0].stream, "rokoko:First");
 }
 
 TEST(Rokoko, ARepeatedTimestampIsADuplicateAndATimestampBackIsARestart) {

@@ -107,7 +107,7 @@ using enum Role;
 constexpr FamilyJoint kFamily[] = {
     {kHips, "hip"},
     {kSpine, "spine"},
-    {kUpperChest, "chest"},
+    {kChest, "chest"},
     {kNeck, "neck"},
     {kHead, "head"},
     {kLeftShoulder, "leftShoulder"},

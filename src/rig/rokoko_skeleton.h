@@ -33,8 +33,8 @@ inline constexpr size_t kRokokoRightHandFirst = kRokokoBodyJoints + kRokokoHandJ
 
 // Built once, on first use (thread-safe); named "rokoko".
 const Skeleton& RokokoSkeleton();
-// The joints' humanoid roles. Studio's chest is the shoulders' parent, Unity's UpperChest, as the
-// Unity plugin maps it; no joint is the Chest.
+// The joints' humanoid roles. Studio's chest, the shoulders' parent, is the chest, as CMU's Spine1 is
+// (Rokoko's Unity plugin drives Unity's UpperChest with it); no joint is the upper chest.
 std::span<const FamilyJoint> RokokoFamily();
 
 }  // namespace animera

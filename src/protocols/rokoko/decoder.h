@@ -13,9 +13,10 @@
 // makes room for another.
 //
 // Skeleton: the built-in rokoko character scaled to the actor's dimensions (actor_skeleton.h),
-// announced on an actor's first frame, when it changes and once a second after (so a server that
-// forgot the stream learns it again). A frame's world rotations become local ones (local_rotations.h);
-// joints the frame lacks hold their rest pose. The root translation is the hip's position.
+// announced on an actor's first frame, when it changes or the actor restarts, and once a second after
+// (so a server that forgot the stream learns it again). A frame's world rotations become local ones
+// (local_rotations.h); joints the frame lacks hold their rest pose. The root translation is the hip's
+// position.
 //
 // Dropped, counted. The meta flags say what an actor must carry: with hasBody the 21 body
 // joints, with hasLeftGlove / hasRightGlove that hand's 15 finger joints; an actor missing any, or
