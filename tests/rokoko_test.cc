@@ -530,13 +530,13 @@ TEST(Rokoko, ARepeatedTimestampIsADuplicateAndATimestampBackIsARestart) {
   Feed(decoder, sink, studio.Frame(10, Rest()), 1'000'000);
   Feed(decoder, sink, studio.Frame(10, Rest()), 2'000'000);
   EXPECT_EQ(sink.dropped(DropReason::kDuplicate), 1u);
-  // A frame lost on the way: the sequence skips it.
+  // A frame lost on the way: Studio numbers no frames, so the next one is counted as the next.
   Feed(decoder, sink, studio.Frame(12, Rest()), 3'000'000);
   // Studio's clock starts again.
   Feed(decoder, sink, studio.Frame(0, Rest()), 4'000'000);
   Feed(decoder, sink, studio.Frame(1, Rest()), 5'000'000);
   ASSERT_EQ(sink.poses.size(), 4u);
-  EXPECT_EQ(sink.poses[1].sequence, sink.poses[0].sequence + 2);
+  EXPECT_EQ(sink.poses[1].sequence, sink.poses[0].sequence + 1);
   EXPECT_EQ(sink.poses[1].session, sink.poses[0].session);
   EXPECT_NE(sink.poses[2].session, sink.poses[1].session);
   EXPECT_EQ(sink.poses[2].sequence, 0u);
@@ -572,14 +572,14 @@ TEST(Rokoko, TwoActorsAtOnceAndOneThatGoesAndComesBack) {
   EXPECT_NE(sink.poses[0].session, sink.poses[1].session);
   EXPECT_EQ(sink.poses[1].root, Vec3(1.0f, 0.95f, 0.0f));
   for (size_t j = 0; j < kRokokoJoints; ++j) EXPECT_TRUE(test::RotationNear(sink.poses[1].rotations[j], pose[j], 1e-6));
-  // The second actor leaves for half a second and comes back: the same run, the frames between missed.
+  // The second actor leaves for half a second and comes back: the same run, its next frame.
   for (uint64_t k = 1; k <= 30; ++k) Feed(decoder, sink, one.Frame(k, pose), 1'000'000 + k * 16'666'667);
   Feed(decoder, sink, two.Frame(31, pose), 1'000'000 + 31 * 16'666'667);
   ASSERT_EQ(sink.poses.size(), 2u + 30u + 2u);
   const RecordingSink::Pose& back = sink.poses.back();
   EXPECT_EQ(back.stream, "rokoko:Second");
   EXPECT_EQ(back.session, sink.poses[1].session);
-  EXPECT_EQ(back.sequence, 31u);
+  EXPECT_EQ(back.sequence, 1u);
   // Gone for longer than the timeout: a new run when it comes back.
   for (uint64_t k = 32; k <= 120; ++k) Feed(decoder, sink, one.Frame(k, pose), 1'000'000 + k * 16'666'667);
   Feed(decoder, sink, two.Frame(121, pose), 1'000'000 + 121 * 16'666'667);

@@ -21,14 +21,6 @@ uint64_t Required(const ActorFrame& a) {
   return mask;
 }
 
-// Frames of `fps` in `seconds` (> 0), at least one: Studio's frames come 1 / fps apart.
-uint64_t Steps(double seconds, double fps) {
-  if (!(fps > 0)) return 1;
-  const double frames = seconds * fps;
-  if (!(frames < 1e9)) return 1'000'000'000;
-  return std::max<uint64_t>(1, static_cast<uint64_t>(std::llround(frames)));
-}
-
 }  // namespace
 
 Decoder::Decoder(DecoderOptions options)
@@ -114,7 +106,8 @@ void Decoder::OnActor(const ActorFrame& a, const SceneFrame& scene, const Datagr
 
   if (s.running && scene.timestamp < s.timestamp) Restart(*slot);  // Studio's clock started again
   if (s.running && scene.timestamp == s.timestamp) return sink.OnDrop(DropReason::kDuplicate);
-  const uint64_t sequence = s.running ? s.sequence + Steps(scene.timestamp - s.timestamp, scene.fps) : 0;
+  // Studio numbers no frames: an actor's frames are counted as they come (protocols/ingress.h).
+  const uint64_t sequence = s.running ? s.sequence + 1 : 0;
 
   if (s.announce || d.receive_ns >= s.announced_ns + options_.announce_every_ns) Announce(*slot, d, sink);
   s.rotations = scratch_;

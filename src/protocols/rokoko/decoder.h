@@ -6,11 +6,10 @@
 // Streams. Every actor is a stream, "rokoko:NAME" after its Studio profile name (actors[].name), so a
 // subscriber finds it again across Studio's restarts; one datagram carries poses for all of them. A
 // restart is a new session: scene.timestamp going backwards, the actor coming from another address,
-// coming back after actor_timeout_ns without a frame, or its dimensions changing its skeleton. The
-// sequence counts frames by the timestamp: it advances by the frames of `fps` the timestamp moved
-// (at least one), so frames lost on the way show as gaps; a timestamp repeated is a duplicate. The
-// capture time is the timestamp. At most max_actors actors are followed; one silent for actor_timeout_ns
-// makes room for another.
+// coming back after actor_timeout_ns without a frame, or its dimensions changing its skeleton. Studio
+// numbers no frames, so the sequence counts an actor's frames as they come (frames lost on the way
+// show as no gap); a timestamp repeated is a duplicate. The capture time is the timestamp. At most
+// max_actors actors are followed; one silent for actor_timeout_ns makes room for another.
 //
 // Skeleton: the built-in rokoko character scaled to the actor's dimensions (actor_skeleton.h),
 // announced on an actor's first frame, when it changes or the actor restarts, and once a second after
