@@ -559,9 +559,7 @@ TEST(Rokoko, TwoActorsAtOnceAndOneThatGoesAndComesBack) {
   emulators::RokokoScene both;
   both.more_actors = {"Second"};
   Studio two(both, "First"), one({}, "First");
-  rokoko::DecoderOptions options;
-  options.actor_timeout_ns = 1'000'000'000;
-  rokoko::Decoder decoder(options);
+  rokoko::Decoder decoder;  // an actor may be missing for 1 s
   RecordingSink sink;
   const std::vector<Quat> pose = Bent();
   Feed(decoder, sink, two.Frame(0, pose, Vec3(0.0f, 0.95f, 0.0f)), 1'000'000);
@@ -608,6 +606,18 @@ TEST(Rokoko, AnActorNamedTwiceInOneFrameIsUsedOnce) {
   EXPECT_EQ(OnlyDrop(sink), DropReason::kDuplicate);
   ASSERT_EQ(sink.poses.size(), 1u);
   EXPECT_EQ(sink.poses[0].root, Vec3(0.0f, 0.95f, 0.0f));  // the first entry's, not the second's (1 m along +X)
+}
+
+TEST(Rokoko, SixteenActorsAreFollowedByDefault) {
+  emulators::RokokoScene crowd;
+  for (int k = 2; k <= 17; ++k) crowd.more_actors.push_back("Actor " + std::to_string(k));
+  Studio studio(crowd, "Actor 1");
+  rokoko::Decoder decoder;
+  RecordingSink sink;
+  Feed(decoder, sink, studio.Frame(0, Rest()));
+  EXPECT_EQ(OnlyDrop(sink), DropReason::kSourceSenders);
+  EXPECT_EQ(sink.poses.size(), 16u);
+  EXPECT_EQ(sink.poses.back().stream, "rokoko:Actor 16");
 }
 
 TEST(Rokoko, ActorsAreBoundedAndASilentOneMakesRoom) {
