@@ -2,6 +2,8 @@
 # Mocap systems' software, imitated (emulator.h): one file per system and the table of their rows.
 animera_library(emulators emulators.cc
   mocopi.cc
+  xsens.cc
+  axis.cc
   rokoko.cc)
 # Rokoko Studio's LZ4 frames (liblz4, Debian's liblz4-dev).
 find_package(PkgConfig REQUIRED)

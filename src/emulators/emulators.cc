@@ -1,8 +1,10 @@
 // SPDX-License-Identifier: MIT
 #include "emulators/emulator.h"
 
+#include "emulators/axis.h"
 #include "emulators/mocopi.h"
 #include "emulators/rokoko.h"
+#include "emulators/xsens.h"
 
 namespace animera::emulators {
 namespace {
@@ -11,6 +13,9 @@ namespace {
 const EmulatorKind kEmulatorKinds[] = {
     {"mocopi", "Sony mocopi app: a skeleton definition, then frames of local rotations (UDP)", kMocopiPort, "mocopi",
      &MakeMocopi},
+    {"xsens", "Xsens MVN: meta data, the T-pose, then a quaternion pose datagram per sample (UDP)", kXsensPort, "xsens", &MakeXsens},
+    {"axis", "Noitom Axis Neuron: BVH broadcast frames, binary with displacement, every avatar by name (UDP)", kAxisPort,
+     "axis", &MakeAxis},
     {"rokoko", "Rokoko Studio Live: JSON v3 scene frames of world rotations, LZ4-framed (UDP)", kRokokoPort, "rokoko",
      &MakeRokoko},
 };

@@ -53,6 +53,19 @@ enum class DropReason : uint8_t {
   kMocopiTruncated,        // a field's length runs past the end of the packet or of its container
   kMocopiVersion,          // a head version other than 1
   kMocopiBones,            // a definition or frame whose bones are missing, repeated or out of range
+  kXsensNotXsens,          // not an MVN datagram: no "MXTP" and a message type of two hex digits
+  kXsensTruncated,         // shorter than its header, or with a payload size, items or strings that disagree with its size
+  kXsensType,              // a message type the decoder does not use, or a character's second pose type
+  kXsensSegments,          // a pose whose segment ids are missing, repeated or out of range, or whose header counts are not MVN's
+  kXsensIncomplete,        // a sample split over datagrams that did not all arrive, in order
+  kXsensTimeCode,          // a time code datagram that is not "HH:MM:SS.mmm"
+  kXsensCharacter,         // a character the listener is not set to follow
+  kAxisNotAxis,            // Axis Neuron BVH: neither a binary frame (FF DD) nor text that begins with an avatar index
+  kAxisHeader,             // a binary header cut short, without its tokens, or with flags that are not 0 or 1 or disagree with DataCount
+  kAxisVersion,            // a binary frame of a data version other than 1.x
+  kAxisLength,             // a binary frame longer than its header says, or a frame that outgrows the reassembly buffer
+  kAxisIncomplete,         // a frame split over datagrams whose rest never came before the next frame began
+  kAxisText,               // a text frame with a missing or malformed avatar index, name or float
   kRokokoNotRokoko,        // neither an LZ4 frame nor a JSON object
   kRokokoLz4,              // an LZ4 frame that does not decompress, or decompresses past the bound
   kRokokoJson,             // JSON that does not parse

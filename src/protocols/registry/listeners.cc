@@ -1,14 +1,20 @@
 // SPDX-License-Identifier: MIT
 #include "protocols/registry/listeners.h"
 
+#include <cctype>
 #include <charconv>
 #include <cmath>
+#include <cstdlib>
 
+#include "base/text_reader.h"
+#include "math/euler.h"
+#include "protocols/axis/decoder.h"
 #include "protocols/mocopi/decoder.h"
 #include "protocols/native/decoder.h"
 #include "protocols/registry/output_formats.h"
 #include "protocols/rokoko/decoder.h"
 #include "protocols/vmc/decoder.h"
+#include "protocols/xsens/decoder.h"
 
 namespace animera {
 namespace {
@@ -24,6 +30,48 @@ Made NativeSubscribers(const ListenerSettings&) {
 Made VmcPerformers(const ListenerSettings& s) { return Made(std::make_unique<vmc::Decoder>(vmc::DecoderOptions{s.stream, s.skeleton})); }
 
 Made MocopiApps(const ListenerSettings& s) { return Made(std::make_unique<mocopi::Decoder>(mocopi::DecoderOptions{s.stream})); }
+
+// `character N` follows one character id only; `unit m|cm|auto` says what MVN's positions are in.
+Made XsensStreamers(const ListenerSettings& s) {
+  xsens::DecoderOptions options;
+  if (const std::string* id = s.Option("character")) {
+    char* end = nullptr;
+    const unsigned long value = std::strtoul(id->c_str(), &end, 10);
+    if (id->empty() || *end != '\0' || !std::isdigit(static_cast<unsigned char>(id->front())) || value > 255) {
+      return MakeError("character must be a whole number from 0 to 255, not '" + *id + "'");
+    }
+    options.character = static_cast<uint8_t>(value);
+  }
+  if (const std::string* unit = s.Option("unit")) {
+    if (*unit == "m") {
+      options.units_per_meter = 1.0;
+    } else if (*unit == "cm") {
+      options.units_per_meter = 100.0;
+    } else if (*unit != "auto") {
+      return MakeError("unit must be m, cm or auto, not '" + *unit + "'");
+    }
+  }
+  return Made(std::make_unique<xsens::Decoder>(options));
+}
+
+// `skeleton FILE`: the performer's BVH export, checked against the broadcast's bones; `rotation ORDER`:
+// Axis Neuron's Rotation setting for its BVH output, when not YXZ.
+Made AxisNeurons(const ListenerSettings& s) {
+  axis::DecoderOptions options;
+  if (s.skeleton) {
+    if (Status fits = axis::CheckSkeleton(*s.skeleton, s.skeleton_file.empty() ? "the skeleton" : s.skeleton_file); !fits) {
+      return fits.error();
+    }
+    options.skeleton = s.skeleton;
+  }
+  for (const auto& [name, value] : s.options) {
+    if (name != "rotation") return MakeError("unknown setting " + Quoted(name));
+    const std::optional<EulerOrder> order = ParseEulerOrder(value);
+    if (!order) return MakeError("rotation " + Quoted(value) + ": not a rotation order (three axes, e.g. YXZ)");
+    options.rotation = *order;
+  }
+  return Made(std::make_unique<axis::Decoder>(std::move(options)));
+}
 
 // A setting's number, whole and within [lo, hi].
 Result<double> Number(const std::string& name, const std::string& text, double lo, double hi) {
@@ -63,6 +111,10 @@ const ListenerKind kListenerKinds[] = {
      false, "stream skeleton", &VmcPerformers},
     {"mocopi", "mocopi-in", "Sony mocopi apps (docs/suits.md): each sender host a stream, mocopi:ADDRESS unless named", 12351,
      false, false, "stream", &MocopiApps},
+    {"xsens", "xsens-in", "Xsens MVN network streamers (docs/suits.md): each character a stream, xsens:NAME", 9763, false, false,
+     "character unit", &XsensStreamers},
+    {"axis", "axis-in", "Noitom Axis Neuron / Axis Studio BVH broadcasts (docs/suits.md): each avatar a stream, axis:NAME",
+     axis::kDefaultPort, false, false, "skeleton rotation", &AxisNeurons},
     {"rokoko", "rokoko-in", "Rokoko Studio Live, JSON v3 (docs/suits.md): each actor a stream, rokoko:NAME", 14043, false, false,
      "max_actors actor_timeout", &RokokoStudios},
 };
