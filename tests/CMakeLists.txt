@@ -111,6 +111,12 @@ animera_test(axis_test)
 target_link_libraries(axis_test PRIVATE animera_server animera_protocols_axis animera_emulators animera_test_allocations)
 animera_test(natnet_test)
 target_link_libraries(natnet_test PRIVATE animera_protocols_natnet animera_emulators animera_server animera_test_allocations)
+# Rokoko Studio: frames by hand and from the emulator; liblz4 writes the test's own LZ4 frames.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+animera_test(rokoko_test)
+target_link_libraries(rokoko_test PRIVATE animera_protocols_rokoko animera_protocols_registry animera_emulators
+  animera_test_allocations PkgConfig::LZ4)
 animera_test(vmc_test)
 target_link_libraries(vmc_test PRIVATE animera_server animera_protocols_native animera_protocols_vmc)
 

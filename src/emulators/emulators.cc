@@ -3,6 +3,7 @@
 
 #include "emulators/axis.h"
 #include "emulators/mocopi.h"
+#include "emulators/rokoko.h"
 #include "emulators/xsens.h"
 #include "emulators/natnet.h"
 
@@ -18,6 +19,8 @@ const EmulatorKind kEmulatorKinds[] = {
      "axis", &MakeAxis},
     {"natnet", "OptiTrack Motive (NatNet 4.2): model definitions (and answers to a client's requests), then frames of global bones (UDP)",
      kNatNetDataPort, "natnet", &MakeNatNet},
+    {"rokoko", "Rokoko Studio Live: JSON v3 scene frames of world rotations, LZ4-framed (UDP)", kRokokoPort, "rokoko",
+     &MakeRokoko},
 };
 
 std::span<const EmulatorKind> Rows() { return kEmulatorKinds; }

@@ -66,6 +66,14 @@ enum class DropReason : uint8_t {
   kAxisLength,             // a binary frame longer than its header says, or a frame that outgrows the reassembly buffer
   kAxisIncomplete,         // a frame split over datagrams whose rest never came before the next frame began
   kAxisText,               // a text frame with a missing or malformed avatar index, name or float
+  kRokokoNotRokoko,        // neither an LZ4 frame nor a JSON object
+  kRokokoLz4,              // an LZ4 frame that does not decompress, or decompresses past the bound
+  kRokokoJson,             // JSON that does not parse
+  kRokokoVersion,          // a JSON version other than 3 (v2, or Studio 1's v2.5: version 3 with trackers)
+  kRokokoLayout,           // a field missing or of the wrong type
+  kRokokoNoBody,           // an actor with neither suit nor gloves: no pose (its other actors are used)
+  kRokokoFace,             // an actor's face: ignored
+  kRokokoProp,             // a prop: ignored
   kSourceSenders,          // a new sender or actor while the listener already follows as many as it may
   // OptiTrack NatNet (protocols/natnet).
   kNatNetNotNatNet,        // shorter than a message header, or a message id NatNet does not define

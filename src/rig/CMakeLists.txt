@@ -6,4 +6,5 @@ animera_library(rig skeleton.cc name_families.cc joint_map.cc retarget_builder.c
   mocopi_skeleton.cc
   xsens_skeleton.cc
   axis_skeleton.cc
-  natnet_skeleton.cc)
+  natnet_skeleton.cc
+  rokoko_skeleton.cc)
