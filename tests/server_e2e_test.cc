@@ -290,12 +290,17 @@ TEST(ServerEndToEnd, DestinationsReachAnyAddressWhateverTheSubscriberSockets) {
   Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
   ASSERT_TRUE(sender.ok());
   ASSERT_TRUE(sender->Announce(cmu).ok());
-  std::this_thread::sleep_for(50ms);  // the retarget builds when the skeleton arrives
+  // The retarget builds when the skeleton arrives, and frames before it is built are not sent: one
+  // frame every 20 ms until the first VMC comes (a slow build, under the sanitizers, takes longer).
   const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
-  ASSERT_TRUE(sender->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
   net::ReceiveBatch batch(8);
   pollfd p{receiver->fd(), POLLIN, 0};
-  ASSERT_EQ(poll(&p, 1, 2000), 1) << "no VMC at the IPv6 destination";
+  int ready = 0;
+  for (int i = 0; i < 100 && ready == 0; ++i) {
+    ASSERT_TRUE(sender->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
+    ready = poll(&p, 1, 20);
+  }
+  ASSERT_EQ(ready, 1) << "no VMC at the IPv6 destination";
   ASSERT_GE(receiver->Receive(batch), 1);
   EXPECT_EQ(std::string(reinterpret_cast<const char*>(batch[0].bytes.data()), 7), "#bundle");
 }
