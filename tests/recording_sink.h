@@ -1,10 +1,11 @@
 // SPDX-License-Identifier: MIT
 //
 // An IngressSink that keeps what a decoder reports (poses copied, skeletons read, drops counted), for
-// the decoders' unit tests.
+// the decoders' unit tests. Kept in deques, so a reference to one stays good while more come.
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <string>
 #include <vector>
 
@@ -27,9 +28,9 @@ struct RecordingSink final : IngressSink {
     uint64_t session, fingerprint;
     Skeleton skeleton;
   };
-  std::vector<Pose> poses;
-  std::vector<Skeleton> skeletons;
-  std::vector<Announcement> announcements;
+  std::deque<Pose> poses;
+  std::deque<Skeleton> skeletons;
+  std::deque<Announcement> announcements;
   DropCounts drops{};
 
   void OnPose(SourcePose& p, const Datagram&) override {
