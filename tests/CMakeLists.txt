@@ -76,6 +76,11 @@ add_test(NAME cli.bench_latency_source_xsens_smoke COMMAND animera bench latency
 set_tests_properties(cli.bench_latency_source_xsens_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"sources\":\\[\\{\"system\":\"xsens\",\"stream\":\"xsens:Actor\".*\"datagrams\":1,.*\"stages\":\\{\"network_in\":\\{[^}]*\\},\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+"
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
+# Axis Neuron in, from its emulator: one binary BVH frame a datagram, the stream named by the avatar.
+add_test(NAME cli.bench_latency_source_axis_smoke COMMAND animera bench latency --source axis --seconds 1 --rate 500)
+set_tests_properties(cli.bench_latency_source_axis_smoke PROPERTIES RUN_SERIAL TRUE
+  PASS_REGULAR_EXPRESSION "\"sources\":\\[\\{\"system\":\"axis\",\"stream\":\"axis:Actor\".*\"datagrams\":1,.*\"stages\":\\{\"network_in\":\\{[^}]*\\},\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+"
+  FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 # VMC in, from the benchmark's VMC performer (four bundles a frame).
 add_test(NAME cli.bench_latency_source_vmc_smoke COMMAND animera bench latency --source vmc --seconds 1 --rate 500)
 set_tests_properties(cli.bench_latency_source_vmc_smoke PROPERTIES RUN_SERIAL TRUE
