@@ -239,6 +239,11 @@ add_test(NAME viewer.browser
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/browser_test.py $<TARGET_FILE:animera>
           ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${CMAKE_CURRENT_BINARY_DIR}/viewer)
 set_tests_properties(viewer.browser PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 600)
+# One host's slow connections flood the viewer (the server's open-file limit set to 1024): page loads from
+# another keep working, the log stays short and the server idle.
+add_test(NAME viewer.connection_flood
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/connection_flood_test.py $<TARGET_FILE:animera>)
+set_tests_properties(viewer.connection_flood PROPERTIES TIMEOUT 120)
 # `animera view` with no live source: a recording made here, a BVH capture, a character without a clip.
 add_test(NAME viewer.view_files
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/view_files_test.py $<TARGET_FILE:animera>

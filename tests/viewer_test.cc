@@ -25,6 +25,7 @@
 #include "rig/retarget_builder.h"
 #include "server/server.h"
 #include "test_support.h"
+#include "viewer/connection_caps.h"
 #include "viewer/view_model.h"
 #include "viewer/viewer.h"
 
@@ -469,6 +470,27 @@ TEST(Viewer, APageThatStopsReadingIsSkippedNotQueued) {
   ASSERT_FALSE(a.is_null());
   ASSERT_FALSE(b.is_null());
   EXPECT_GT(b["tick"].get<uint64_t>(), a["tick"].get<uint64_t>());
+}
+
+TEST(Viewer, ConnectionCapsPerHostAndInAll) {
+  ConnectionCaps caps(3, 2);
+  const net::Endpoint a = *net::Endpoint::Parse("127.0.0.2:1000"), a2 = a.WithPort(1001), a3 = a.WithPort(1002);
+  const net::Endpoint b = *net::Endpoint::Parse("127.0.0.1:1000"), c = *net::Endpoint::Parse("[::1]:5");
+  int handles[5];
+  EXPECT_TRUE(caps.Admit(a));
+  caps.Opened(&handles[0], a);
+  caps.Opened(&handles[1], a2);  // the same host from another port
+  EXPECT_EQ(caps.open_from(a3), 2u);
+  EXPECT_FALSE(caps.Admit(a3));  // the host's cap
+  EXPECT_TRUE(caps.Admit(b));
+  caps.Opened(&handles[2], b);
+  EXPECT_FALSE(caps.Admit(c));  // the total cap
+  caps.Closed(&handles[0]);
+  caps.Closed(&handles[0]);  // twice: ignored
+  caps.Closed(&handles[4]);  // never opened: ignored
+  EXPECT_EQ(caps.open(), 2u);
+  EXPECT_TRUE(caps.Admit(a3));
+  EXPECT_TRUE(caps.Admit(c));
 }
 
 }  // namespace

@@ -14,6 +14,6 @@ add_custom_command(
   VERBATIM)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(WEBSOCKETS REQUIRED IMPORTED_TARGET libwebsockets)
-animera_library(viewer view_model.cc viewer.cc ${CMAKE_CURRENT_BINARY_DIR}/page_files.cc)
+animera_library(viewer connection_caps.cc view_model.cc viewer.cc ${CMAKE_CURRENT_BINARY_DIR}/page_files.cc)
 target_link_libraries(animera_viewer PRIVATE PkgConfig::WEBSOCKETS)
 target_compile_definitions(animera_viewer PUBLIC ANIMERA_THREE_DIR="${ANIMERA_THREE_DIR}")

@@ -4,11 +4,17 @@
 #include <libwebsockets.h>
 #include <sys/ioctl.h>
 
+#include <sys/resource.h>
+#include <sys/socket.h>
+
 #include <algorithm>
 #include <charconv>
+#include <chrono>
 #include <cstring>
+#include <mutex>
 #include <thread>
 
+#include "viewer/connection_caps.h"
 #include "viewer/page_files.h"
 #include "viewer/view_model.h"
 
@@ -118,7 +124,8 @@ struct Viewer::State {
   StatsInfo previous_stats;
   bool have_stats = false;
 
-  std::atomic<uint64_t> ticks{0}, frames_sent{0}, frames_skipped{0}, refused{0};
+  ConnectionCaps caps{0, 0};
+  std::atomic<uint64_t> ticks{0}, frames_sent{0}, frames_skipped{0}, refused{0}, over_caps{0};
   std::atomic<uint32_t> pages{0};
 
   void Tick();
@@ -233,13 +240,24 @@ int HttpCallback(lws* wsi, lws_callback_reasons reason, void* user, void* in, si
   switch (reason) {
     case LWS_CALLBACK_FILTER_NETWORK_CONNECTION: {
       Viewer::State& state = StateOf(wsi);
-      if (state.options.allow.empty()) return 0;
       const auto* args = static_cast<const lws_filter_network_conn_args*>(user);
       const net::Endpoint peer = net::Endpoint::FromSockaddr(reinterpret_cast<const sockaddr*>(&args->cli_addr), args->clilen);
-      if (net::Allowed(state.options.allow, peer)) return 0;
-      state.refused.fetch_add(1, std::memory_order_relaxed);
+      if (!state.options.allow.empty() && !net::Allowed(state.options.allow, peer)) {
+        state.refused.fetch_add(1, std::memory_order_relaxed);
+        return 1;
+      }
+      if (state.caps.Admit(peer)) return 0;
+      state.over_caps.fetch_add(1, std::memory_order_relaxed);
       return 1;
     }
+    case LWS_CALLBACK_SERVER_NEW_CLIENT_INSTANTIATED: {
+      sockaddr_storage address{};
+      socklen_t length = sizeof address;
+      if (getpeername(lws_get_socket_fd(wsi), reinterpret_cast<sockaddr*>(&address), &length) != 0) return 0;
+      StateOf(wsi).caps.Opened(wsi, net::Endpoint::FromSockaddr(reinterpret_cast<const sockaddr*>(&address), length));
+      return 0;
+    }
+    case LWS_CALLBACK_WSI_DESTROY: StateOf(wsi).caps.Closed(wsi); return 0;
     case LWS_CALLBACK_HTTP: {
       // Only the page's own files; /three/ is a file mount onto the three.js package.
       std::string_view uri(static_cast<const char*>(in), len);
@@ -320,9 +338,37 @@ void OnTimer(lws_sorted_usec_list_t* sul) {
   lws_sul_schedule(state.context, 0, sul, OnTimer, state.interval_us);
 }
 
+// libwebsockets' own messages, at most kLogBurst in any kLogWindow: a flood of failing connections
+// must not become a flood of log lines. The count left out is given with the next line let through.
 void LogLine(int level, const char* line) {
   (void)level;
+  constexpr int kLogBurst = 10;
+  constexpr std::chrono::seconds kLogWindow{10};
+  static std::mutex mutex;
+  static std::chrono::steady_clock::time_point window_start;
+  static int in_window = 0;
+  static uint64_t left_out = 0;
+  const std::lock_guard lock(mutex);
+  const auto now = std::chrono::steady_clock::now();
+  if (now - window_start >= kLogWindow) window_start = now, in_window = 0;
+  if (in_window++ >= kLogBurst) {
+    ++left_out;
+    return;
+  }
+  if (left_out != 0) {
+    std::fprintf(stderr, "animera viewer: libwebsockets: (%llu more messages left out)\n", static_cast<unsigned long long>(left_out));
+    left_out = 0;
+  }
   std::fprintf(stderr, "animera viewer: libwebsockets: %s", line);
+}
+
+// The connections the viewer may hold: the options' caps, within what the process may open (its other
+// sockets and files need room too).
+uint32_t ConnectionLimit(uint32_t wanted) {
+  rlimit files{};
+  if (getrlimit(RLIMIT_NOFILE, &files) != 0 || files.rlim_cur == RLIM_INFINITY) return wanted;
+  const rlim_t spare = files.rlim_cur > 128 ? files.rlim_cur / 2 : 16;
+  return static_cast<uint32_t>(std::min<rlim_t>(wanted, spare));
 }
 
 }  // namespace
@@ -345,7 +391,12 @@ Result<std::unique_ptr<Viewer>> Viewer::Start(const engine::PoseBoard& board, st
 
   // Quiet while listening: a port in use is reported once, below, in our words.
   lws_set_log_level(0, LogLine);
+  const uint32_t connections = ConnectionLimit(s.options.max_connections);
+  s.caps = ConnectionCaps(connections, std::min(connections, s.options.max_connections_per_host));
   lws_context_creation_info info{};
+  info.fd_limit_per_thread = connections + 8;  // and the listening sockets and libwebsockets' cancel pipe
+  info.max_http_header_pool2 = connections;    // every admitted connection can be read at once
+  info.timeout_secs_ah_idle = 5;
   info.port = s.options.address.port();
   info.iface = s.iface.c_str();
   info.protocols = s.protocols;
@@ -403,7 +454,7 @@ ViewerCounters Viewer::counters() const {
   const State& s = *state_;
   return {s.ticks.load(std::memory_order_relaxed), s.frames_sent.load(std::memory_order_relaxed),
           s.frames_skipped.load(std::memory_order_relaxed), s.refused.load(std::memory_order_relaxed),
-          s.pages.load(std::memory_order_relaxed)};
+          s.over_caps.load(std::memory_order_relaxed), s.pages.load(std::memory_order_relaxed)};
 }
 
 }  // namespace animera::viewer

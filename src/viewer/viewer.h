@@ -41,6 +41,10 @@ struct ViewerOptions {
   std::string three_dir = ANIMERA_THREE_DIR;  // Debian's libjs-three, served under /three/
   std::vector<net::AddressRange> allow;       // who may connect; empty: anyone who can reach the address
   double rate_hz = 60;                        // frame messages per second
+  // Connections held at once, in all and from one address; more are closed as they come. Lowered to
+  // half the process's open-file limit when that is smaller.
+  uint32_t max_connections = 256;
+  uint32_t max_connections_per_host = 16;
   FILE* log = stderr;
 };
 
@@ -49,6 +53,7 @@ struct ViewerCounters {
   uint64_t frames_sent = 0;      // frame messages written to pages
   uint64_t frames_skipped = 0;   // frame messages a page was not ready for, replaced by a newer one
   uint64_t refused = 0;          // connections refused (address not allowed, or a foreign origin)
+  uint64_t over_caps = 0;        // connections closed as they came: max_connections or the per-host cap reached
   uint32_t pages = 0;            // WebSocket connections open now
 };
 
