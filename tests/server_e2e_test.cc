@@ -3,7 +3,13 @@
 // The whole path over real loopback sockets on ephemeral ports: a sender streaming a real capture, the
 // server on its event loop in a thread, two subscribers with different target skeletons. Each receives
 // frames equal to the offline retarget of the same input.
+#include <dirent.h>
 #include <poll.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <set>
+#include <sstream>
 
 #include <optional>
 #include <thread>
@@ -303,6 +309,71 @@ TEST(ServerEndToEnd, DestinationsReachAnyAddressWhateverTheSubscriberSockets) {
   ASSERT_EQ(ready, 1) << "no VMC at the IPv6 destination";
   ASSERT_GE(receiver->Receive(batch), 1);
   EXPECT_EQ(std::string(reinterpret_cast<const char*>(batch[0].bytes.data()), 7), "#bundle");
+}
+
+// The UDP addresses this process's sockets are bound to, read from /proc (the kernel's own account).
+std::vector<std::string> BoundUdpAddresses() {
+  std::set<std::string> inodes;
+  if (DIR* fds = opendir("/proc/self/fd")) {
+    while (const dirent* e = readdir(fds)) {
+      char target[64] = {};
+      const std::string link = std::string("/proc/self/fd/") + e->d_name;
+      const ssize_t n = readlink(link.c_str(), target, sizeof target - 1);
+      const std::string_view t(target, n > 0 ? static_cast<size_t>(n) : 0);
+      if (t.starts_with("socket:[")) inodes.insert(std::string(t.substr(8, t.size() - 9)));
+    }
+    closedir(fds);
+  }
+  std::vector<std::string> bound;
+  for (const char* table : {"/proc/self/net/udp", "/proc/self/net/udp6"}) {
+    std::ifstream in(table);
+    std::string line;
+    std::getline(in, line);  // the header
+    while (std::getline(in, line)) {
+      std::istringstream fields(line);
+      std::string slot, local, remote, state, queues, timer, retransmits, uid, timeout, inode;
+      fields >> slot >> local >> remote >> state >> queues >> timer >> retransmits >> uid >> timeout >> inode;
+      if (inodes.count(inode) != 0) bound.push_back(local);  // hex address:port
+    }
+  }
+  return bound;
+}
+
+bool IsWildcard(const std::string& hex_address) {
+  const std::string host = hex_address.substr(0, hex_address.find(':'));
+  return host.find_first_not_of('0') == std::string::npos;
+}
+
+// A server kept on loopback, with destinations on loopback, opens no UDP port beyond it: each
+// destination's socket is bound where the kernel routes to it from, not to 0.0.0.0 or ::.
+TEST(ServerEndToEnd, DestinationSocketsAreBoundWhereTheDestinationsAre) {
+  Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), {.nonblocking = false});
+  ASSERT_TRUE(receiver.ok());
+  Result<net::UdpSocket> receiver6 = net::UdpSocket::Bind(net::Endpoint::LoopbackV6(0), {.nonblocking = false});
+  server::ServerConfig config = server::DefaultServerConfig();
+  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "humanik", {}, FindOutputFormat("native").value(), {}});
+  if (receiver6) config.destinations.push_back({receiver6->LocalEndpoint(), "mocap", "unity", {}, FindOutputFormat("vmc").value(), {}});
+  RunningServer server(config);
+  const std::vector<std::string> bound = BoundUdpAddresses();
+  ASSERT_GE(bound.size(), 3u) << "the receivers' and the server's sockets are listed";
+  for (const std::string& address : bound) EXPECT_FALSE(IsWildcard(address)) << "a UDP socket bound to every interface: " << address;
+
+  // And frames still reach both.
+  const Skeleton cmu = Builtin("cmu.bvh");
+  Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
+  ASSERT_TRUE(sender.ok());
+  ASSERT_TRUE(sender->Announce(cmu).ok());
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  for (net::UdpSocket* r : {&*receiver, receiver6 ? &*receiver6 : nullptr}) {
+    if (r == nullptr) continue;
+    pollfd p{r->fd(), POLLIN, 0};
+    int ready = 0;
+    for (int i = 0; i < 100 && ready == 0; ++i) {
+      ASSERT_TRUE(sender->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
+      ready = poll(&p, 1, 20);
+    }
+    EXPECT_EQ(ready, 1) << "no frame at " << r->LocalEndpoint().ToString();
+  }
 }
 
 // Datagrams the kernel refuses in the middle of a send batch (a broadcast address without

@@ -1,31 +1,96 @@
 // SPDX-License-Identifier: MIT
 #include "server/send_path.h"
 
+#include <algorithm>
+
 namespace animera::server {
 
+namespace {
+
+constexpr size_t kBatch = 256;
+
+// The address the kernel sends to `to` from (what a connected socket is bound to), port 0.
+Result<net::Endpoint> SourceAddressFor(const net::Endpoint& to) {
+  Result<net::UdpSocket> probe = net::UdpSocket::Bind(net::Endpoint::Any(to.family(), 0));
+  if (!probe) return probe.error();
+  if (Status s = probe->Connect(to); !s) return s.error();
+  return probe->LocalEndpoint().WithPort(0);
+}
+
+}  // namespace
+
 SendPath::SendPath(std::vector<net::UdpSocket*> subscribers, const std::optional<SharedKey>& key)
-    : key_(key), senders_(std::move(subscribers)) {}
+    : key_(key), subscriber_count_(subscribers.size()), senders_(std::move(subscribers)) {}
 
 Result<std::unique_ptr<SendPath>> SendPath::Open(std::vector<net::UdpSocket*> subscribers, const std::optional<SharedKey>& key,
                                                  size_t capacity) {
   std::unique_ptr<SendPath> path(new SendPath(std::move(subscribers), key));
+  for (size_t i = 0; i < path->senders_.size(); ++i) {
+    path->batches_.emplace_back(kBatch);
+    path->index_.emplace_back().reserve(kBatch);
+  }
+  path->tags_.reserve(capacity);
+  return path;
+}
+
+std::vector<std::string> SendPath::Aim(std::span<const engine::Destination> destinations) {
   net::SocketOptions send_only;
   send_only.send_buffer_bytes = 4 << 20;
   send_only.receive_buffer_bytes = 4096;  // nothing is read from it
   send_only.kernel_timestamps = false;
-  Result<net::UdpSocket> v4 = net::UdpSocket::Bind(net::Endpoint::AnyV4(0), send_only);
-  if (!v4) return MakeError("destination socket: " + v4.message());
-  path->destination_v4_ = std::move(*v4);
-  path->senders_.push_back(&path->destination_v4_);
-  Result<net::UdpSocket> v6 = net::UdpSocket::Bind(net::Endpoint::AnyV6(0), send_only);
-  if (v6) path->destination_v6_ = std::move(*v6);
-  path->senders_.push_back(v6 ? &path->destination_v6_ : nullptr);
-  for (size_t i = 0; i < path->senders_.size(); ++i) {
-    path->batches_.emplace_back(256);
-    path->index_.emplace_back().reserve(256);
+  std::vector<std::unique_ptr<net::UdpSocket>> sockets;
+  std::vector<Route> routes;
+  std::vector<std::string> unreachable;
+  for (const engine::Destination& d : destinations) {
+    const net::Endpoint host = d.address.WithPort(0);
+    if (std::any_of(routes.begin(), routes.end(), [&](const Route& r) { return r.host == host; })) continue;
+    Result<net::Endpoint> local = SourceAddressFor(d.address);
+    if (!local) {
+      unreachable.push_back("destination " + d.address.ToString() + ": no route (" + local.message() + "); its frames are not sent");
+      continue;
+    }
+    const auto bound_there = [&](const std::unique_ptr<net::UdpSocket>& s) { return s->LocalEndpoint().WithPort(0) == *local; };
+    auto socket = std::find_if(sockets.begin(), sockets.end(), bound_there);
+    if (socket == sockets.end()) {
+      // One already open keeps its port: a receiver that filters by sender sees no change on reload.
+      auto kept = std::find_if(destination_sockets_.begin(), destination_sockets_.end(),
+                               [&](const std::unique_ptr<net::UdpSocket>& s) { return s && bound_there(s); });
+      if (kept != destination_sockets_.end()) {
+        sockets.push_back(std::move(*kept));
+      } else {
+        Result<net::UdpSocket> opened = net::UdpSocket::Bind(*local, send_only);
+        if (!opened) {
+          unreachable.push_back("destination " + d.address.ToString() + ": " + opened.message() + "; its frames are not sent");
+          continue;
+        }
+        sockets.push_back(std::make_unique<net::UdpSocket>(std::move(*opened)));
+      }
+      socket = sockets.end() - 1;
+    }
+    routes.push_back({host, subscriber_count_ + static_cast<size_t>(socket - sockets.begin())});
   }
-  path->tags_.reserve(capacity);
-  return path;
+  destination_sockets_ = std::move(sockets);
+  routes_ = std::move(routes);
+  last_route_ = 0;
+  senders_.resize(subscriber_count_);
+  for (const auto& s : destination_sockets_) senders_.push_back(s.get());
+  batches_.erase(batches_.begin() + static_cast<std::ptrdiff_t>(subscriber_count_), batches_.end());
+  index_.resize(subscriber_count_);
+  for (size_t i = subscriber_count_; i < senders_.size(); ++i) {
+    batches_.emplace_back(kBatch);
+    index_.emplace_back().reserve(kBatch);
+  }
+  return unreachable;
+}
+
+size_t SendPath::SenderFor(const net::Endpoint& destination) {
+  // A handful of destinations, and an output's frame goes to its addresses in a row: the last route
+  // found is tried first.
+  if (last_route_ < routes_.size() && routes_[last_route_].host.SameHost(destination)) return routes_[last_route_].sender;
+  for (size_t k = 0; k < routes_.size(); ++k) {
+    if (routes_[k].host.SameHost(destination)) return routes_[last_route_ = k].sender;
+  }
+  return senders_.size();  // no route: not sent
 }
 
 uint64_t SendPath::Now() { return net::MonotonicNowNs(); }
@@ -52,11 +117,10 @@ void SendPath::Transmit(std::span<const engine::Outbound> out, std::span<char> s
       tags_[i] = same ? tags_[i - 1] : key_->TagOf(out[i].bytes);
     }
   }
-  const size_t destinations = senders_.size() - 2;  // the first destination socket
   for (size_t i = 0; i < out.size(); ++i) {
-    size_t sender = out[i].socket < destinations ? out[i].socket : 0;  // IPv4 clients of an IPv6 socket are fine
-    if (out[i].socket == engine::kDestinationSocket) sender = destinations + (out[i].to->is_v6() ? 1 : 0);
-    if (senders_[sender] == nullptr) continue;  // no IPv6 on this machine: counted as not sent
+    size_t sender = out[i].socket < subscriber_count_ ? out[i].socket : 0;  // IPv4 clients of an IPv6 socket are fine
+    if (out[i].socket == engine::kDestinationSocket) sender = SenderFor(*out[i].to);
+    if (sender >= senders_.size()) continue;  // no route to it: counted as not sent
     const std::span<const uint8_t> tag = tagging && out[i].keyed ? std::span<const uint8_t>(tags_[i]) : std::span<const uint8_t>();
     if (!batches_[sender].Add(out[i].bytes, *out[i].to, tag)) {
       Flush(sender, sent);  // batch full: send what we have and start again

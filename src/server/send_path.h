@@ -1,18 +1,20 @@
 // SPDX-License-Identifier: MIT
 //
 // The send path: the shell's Transmitter (engine/outbox.h). Each datagram leaves from its socket (a
-// subscriber's from the socket the subscriber spoke to, a destination's from the wildcard socket of its
-// family, which reaches any interface), keyed ones carry the shared key's tag (computed once per frame,
-// however many addresses it goes to, and sent as a second iovec), and each socket's share goes in
-// sendmmsg batches.
+// subscriber's from the socket the subscriber spoke to, a destination's from a socket bound to the
+// address the kernel routes to it from, so a server kept on loopback opens no port beyond it), keyed
+// ones carry the shared key's tag (computed once per frame, however many addresses it goes to, and sent
+// as a second iovec), and each socket's share goes in sendmmsg batches.
 #pragma once
 
 #include <memory>
 #include <optional>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "base/result.h"
+#include "engine/engine_config.h"
 #include "engine/outbox.h"
 #include "net/udp_socket.h"
 #include "protocols/shared_key/shared_key.h"
@@ -27,6 +29,11 @@ class SendPath final : public engine::Transmitter {
   static Result<std::unique_ptr<SendPath>> Open(std::vector<net::UdpSocket*> subscribers, const std::optional<SharedKey>& key,
                                                 size_t capacity);
 
+  // Opens a socket for each local address the destinations are reached from (keeping those already
+  // open) and closes the rest: at start and on each reload, never on the frame path. Returns a line
+  // per destination no route leads to; its frames are counted as not sent.
+  std::vector<std::string> Aim(std::span<const engine::Destination> destinations);
+
   uint64_t Now() override;
   void Transmit(std::span<const engine::Outbound> datagrams, std::span<char> sent) override;
 
@@ -35,10 +42,19 @@ class SendPath final : public engine::Transmitter {
   void Flush(size_t sender, std::span<char> sent);
 
   const std::optional<SharedKey>& key_;
-  // Sockets frames leave from: the subscriber sockets, then the IPv4 and IPv6 destination sockets (null
-  // where the machine has no IPv6), each with its batch and the outbound index of each entry.
+  struct Route {
+    net::Endpoint host;  // a destination's address, port 0
+    size_t sender;
+  };
+  size_t SenderFor(const net::Endpoint& destination);
+
+  // Sockets frames leave from: the subscriber sockets, then the destination sockets (one per local
+  // address), each with its batch and the outbound index of each entry.
+  size_t subscriber_count_;
   std::vector<net::UdpSocket*> senders_;
-  net::UdpSocket destination_v4_, destination_v6_;
+  std::vector<std::unique_ptr<net::UdpSocket>> destination_sockets_;
+  std::vector<Route> routes_;
+  size_t last_route_ = 0;
   std::vector<net::SendBatch> batches_;
   std::vector<std::vector<size_t>> index_;
   std::vector<SharedKey::Tag> tags_;  // per outbound datagram, when tagged
