@@ -284,7 +284,7 @@ TEST(ServerEndToEnd, StaticDestinationReceivesFramesWithoutSubscribing) {
   EXPECT_EQ(frame->sequence(), 1u);
 }
 
-// A destination leaves from a socket of its own family that is bound to no address: an IPv6 receiver
+// A destination leaves from a socket of its own, bound where the kernel routes to it from: an IPv6 receiver
 // gets VMC while every subscriber socket is IPv4 loopback.
 TEST(ServerEndToEnd, DestinationsReachAnyAddressWhateverTheSubscriberSockets) {
   Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV6(0), {.nonblocking = false});
