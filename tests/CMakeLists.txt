@@ -38,13 +38,22 @@ function(animera_test name)
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 900)
 endfunction()
 
-foreach(t
+# The retarget's math, each against the oracle: characters, maps, builds, the kernel, real captures.
+set(animera_math_tests
     quoted_test conventions_test seed_example_test axes_test euler_test skeleton_test
     bvh_test skeleton_file_test formats_test name_families_test joint_map_test
     retarget_builder_test oracle_test kernel_isa_test captures_test seed_rigs_test offline_test
     slerp_test key_sampling_test)
+foreach(t ${animera_math_tests})
   animera_test(${t})
 endforeach()
+add_custom_target(animera_math_tests DEPENDS ${animera_math_tests})
+# The scalar-reference build runs these with the kernel's portable backend. The rest of the suite
+# (protocols, server, tools) does not depend on which backend turns the rotations, and runs in the
+# SIMD build; `tools/dev.sh test` builds only `animera_math_tests` in the scalar one.
+if(ANIMERA_SCALAR_REFERENCE)
+  return()
+endif()
 
 # The command line is tested as a user runs it, including the cases that must fail.
 add_test(NAME cli.retarget_csv

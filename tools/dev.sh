@@ -2,7 +2,8 @@
 # SPDX-License-Identifier: MIT
 # One entry point for a fresh machine: installs what is missing, builds, and runs.
 #   tools/dev.sh demo    the main job on the embedded default: the live demo
-#   tools/dev.sh test    the whole test suite, in the SIMD build and in the scalar-reference build
+#   tools/dev.sh test    the whole test suite in the SIMD build, and the retarget's math tests in the
+#                        scalar-reference build
 #   tools/dev.sh sanitize  the whole test suite under AddressSanitizer and UndefinedBehaviorSanitizer
 #   tools/dev.sh fuzz    the libFuzzer targets (docs/fuzzing.md): a Clang build of their own (build-fuzz/),
 #                        each target over its seeds and then fuzzing for a few seconds
@@ -36,7 +37,10 @@ case "${1:-}" in
     ;;
   test)
     configure_and_build build -DANIMERA_WERROR=ON
-    configure_and_build build-scalar -DANIMERA_WERROR=ON -DANIMERA_SCALAR_REFERENCE=ON -DANIMERA_BENCHMARKS=OFF
+    # The scalar-reference kernel: the retarget's math tests only (tests/CMakeLists.txt says why).
+    cmake -S . -B build-scalar -DCMAKE_BUILD_TYPE=Release -DANIMERA_WERROR=ON -DANIMERA_SCALAR_REFERENCE=ON \
+      -DANIMERA_BENCHMARKS=OFF >/dev/null
+    cmake --build build-scalar -j "$jobs" --target animera_math_tests
     ctest --test-dir build --output-on-failure -j "$jobs"
     ctest --test-dir build-scalar --output-on-failure -j "$jobs"
     ;;
