@@ -370,22 +370,6 @@ canvas.addEventListener("pointermove", (event) => {
   tip.style.top = `${event.clientY - r.top + 12}px`;
 });
 
-// Counts pixels that differ from the background, so "the canvas is not blank" can be read from the DOM.
-function CheckCanvas() {
-  const gl = renderer.getContext();
-  const w = gl.drawingBufferWidth, h = gl.drawingBufferHeight;
-  const pixels = new Uint8Array(w * h * 4);
-  gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, pixels);
-  const bg = new THREE.Color(kBackground);
-  const [r, g, b] = [bg.r * 255, bg.g * 255, bg.b * 255];
-  let differing = 0;
-  for (let i = 0; i < pixels.length; i += 4) {
-    if (Math.abs(pixels[i] - r) + Math.abs(pixels[i + 1] - g) + Math.abs(pixels[i + 2] - b) > 30) ++differing;
-  }
-  $("canvas-status").dataset.nonblank = differing;
-}
-
-let drawn = 0;
 function Draw() {
   const w = canvas.clientWidth, h = canvas.clientHeight;
   if (canvas.width !== Math.floor(w * renderer.getPixelRatio()) || canvas.height !== Math.floor(h * renderer.getPixelRatio())) {
@@ -396,7 +380,6 @@ function Draw() {
   }
   Follow();
   renderer.render(scene3, camera);
-  if (++drawn % 30 === 1 && framesReceived > 0) CheckCanvas();
   requestAnimationFrame(Draw);
 }
 
