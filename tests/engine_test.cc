@@ -864,6 +864,33 @@ TEST(Engine, AStreamBelongsToTheHostThatAnnouncedIt) {
   EXPECT_EQ(h.drops(DropReason::kForeignSource), 3u) << "and then it is that host's";
 }
 
+// network_in is the network's latency: a send time from a replayed recording (minutes old) or another
+// host's clock is not counted in it, and the frame itself is taken as any other.
+TEST(Engine, NetworkLatencyLeavesOutSendTimesOlderThanASecond) {
+  Harness h;
+  const Skeleton cmu = Cmu();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  const auto sent_at = [&](uint64_t sequence, uint64_t send_time_ns) {
+    flatbuffers::FlatBufferBuilder b;
+    native::BuildSourceFrame(b, {"mocap", sequence, 7, 0, send_time_ns, Vec3(0)}, pose);
+    return Bytes(b);
+  };
+  const auto network_in = [&] {
+    for (const StageLatencyInfo& stage : h.Snapshot().latency) {
+      if (stage.stage == "network_in") return stage;
+    }
+    return StageLatencyInfo{};
+  };
+  h.now = 600'000 * kMs;  // ten minutes of uptime
+  h.Ingress({Announcement("mocap", cmu), sent_at(1, h.now - 2 * kMs)});
+  EXPECT_EQ(network_in().count, 1u);
+  EXPECT_EQ(network_in().max_ns / kMs, 2u);
+  h.Ingress({sent_at(2, h.now - 300'000 * kMs)});  // recorded five minutes ago
+  EXPECT_EQ(network_in().count, 1u) << "a replayed send time is not network latency";
+  EXPECT_EQ(network_in().max_ns / kMs, 2u);
+  EXPECT_EQ(h.Snapshot().streams[0].frames, 2u) << "and the frame is taken";
+}
+
 TEST(Engine, ATakeoverHostMayTakeALiveStream) {
   ServerConfig config = DefaultServerConfig();
   config.takeover = {Range("127.0.0.3")};

@@ -86,7 +86,12 @@ void Engine::OnPose(SourcePose& pose, const Datagram& from) {
   ++stream.frames;
   stream.last_frame_ns = pose.receive_ns;
   stream.stale = false;
-  if (pose.send_time_ns != 0 && pose.send_time_ns <= pose.receive_ns) stats_.network_in.Record(pose.receive_ns - pose.send_time_ns);
+  // A send time more than a second before arrival is not the network's doing: a clock of another host,
+  // or a recording replayed with the times it was made at.
+  constexpr uint64_t kMostNetworkLatencyNs = 1'000'000'000;
+  if (pose.send_time_ns != 0 && pose.send_time_ns <= pose.receive_ns && pose.receive_ns - pose.send_time_ns <= kMostNetworkLatencyNs) {
+    stats_.network_in.Record(pose.receive_ns - pose.send_time_ns);
+  }
   if (pose.capture_time_ns != 0 && pose.capture_time_ns <= pose.send_time_ns) {
     stats_.capture.Record(pose.send_time_ns - pose.capture_time_ns);
   }
