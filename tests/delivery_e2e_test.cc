@@ -96,6 +96,7 @@ TEST(DeliveryEndToEnd, ClockSubscriberGets90HzOfTheOfflineRetargetAtTheStampedIn
   std::vector<double> intervals;
   uint64_t last_send = 0, first_send = 0;
   size_t frames = 0, interpolated = 0, continued = 0;
+  int64_t first_index = -1;
   double worst = 0, worst_root = 0;
   while (reader->Next(r) == tools::ReadResult::kRecord) {
     if (native::Inspect(r.payload).kind != native::MessageKind::kTargetFrame) continue;
@@ -107,8 +108,9 @@ TEST(DeliveryEndToEnd, ClockSubscriberGets90HzOfTheOfflineRetargetAtTheStampedIn
     // Where the stamped instant lies among the capture's frames: the newest frame is sequence s, frame
     // s - 1, captured (the player's deadline) at capture_time_ns.
     const int64_t past = static_cast<int64_t>(f.pose_time_ns()) - static_cast<int64_t>(f.capture_time_ns());
-    const double at = static_cast<double>(f.sequence() - 1) + static_cast<double>(past) / period;
-    if (at < 1) continue;
+    // Before the first frame the server had (the newest when the clock first ticked), that frame held.
+    if (first_index < 0) first_index = static_cast<int64_t>(f.sequence()) - 1;
+    const double at = std::max(static_cast<double>(first_index), static_cast<double>(f.sequence() - 1) + static_cast<double>(past) / period);
     std::vector<Quat> want(humanik.size());
     Vec3 root(0.0f);
     if (past <= 0) {
@@ -123,9 +125,11 @@ TEST(DeliveryEndToEnd, ClockSubscriberGets90HzOfTheOfflineRetargetAtTheStampedIn
       const size_t newest = f.sequence() - 1;
       Vec3 ra(0.0f), rb(0.0f);
       const std::vector<Quat> qa = offline(newest - 1, ra), qb = offline(newest, rb);
-      // Continued past the newest frame at the share of the speed the server carries.
+      // Continued past the newest frame at the share of the speed the server carries, for at most its
+      // bound; past the bound, held there (still stamped with the instant it stands for).
       const timing::TimelineOptions server_timeline;
-      const double s = server_timeline.continuation_gain * static_cast<double>(past) / period;
+      const double continued_for = std::min(static_cast<double>(past), server_timeline.max_extrapolation_frames * period);
+      const double s = server_timeline.continuation_gain * continued_for / period;
       for (size_t j = 0; j < want.size(); ++j) want[j] = timing::Continue(qa[j], qb[j], s, server_timeline.max_turn_radians);
       root = rb + (rb - ra) * static_cast<float>(s);
       ++continued;
@@ -145,7 +149,7 @@ TEST(DeliveryEndToEnd, ClockSubscriberGets90HzOfTheOfflineRetargetAtTheStampedIn
   EXPECT_NEAR(Median(intervals), 1e9 / 90, 200'000);  // the server's clock, not the source's 8.3 ms
   EXPECT_NEAR(static_cast<double>(frames - 1) / seconds, 90.0, 3.0);
   EXPECT_GT(interpolated, frames / 2);
-  EXPECT_LT(worst, 1e-4) << "radians, worst joint of any frame";
+  EXPECT_LT(worst, 1e-6) << "radians, worst joint of any frame, the first included";
   EXPECT_LT(worst_root, 1e-2) << "target units";
 }
 

@@ -681,6 +681,134 @@ TEST(Engine, AClockSkipsTheTicksItMissedAndStopsWhenItsStreamIsStale) {
   EXPECT_NE(h.engine.NextClockDeadline(), 0u);
 }
 
+// The rotation a fraction `s` of the way from `a` to `b`, the short way: the textbook formula in
+// double, sharing no code with the server's.
+Quat ShortSlerp(const Quat& a, const Quat& b, double s) {
+  const glm::dquat qa = glm::normalize(ToGlmD(a));
+  glm::dquat qb = glm::normalize(ToGlmD(b));
+  if (glm::dot(qa, qb) < 0) qb = -qb;
+  // The half angle from the chord, which keeps its digits where acos of a dot product near 1 does not.
+  const double theta = 2.0 * std::asin(std::min(1.0, glm::length(qb - qa) / 2.0));
+  if (theta < 1e-12) return a;
+  const glm::dquat q = qa * (std::sin((1 - s) * theta) / std::sin(theta)) + qb * (std::sin(s * theta) / std::sin(theta));
+  return FromGlm(glm::normalize(q));
+}
+
+// A clock output's frame is the interpolation of the retargeted frames around its instant, on every
+// joint, from the first tick on. humanik's Spine reads CMU's LowerBack and Spine, its Head Neck1 and
+// Head: slerping each source joint and multiplying is not the slerp of the product.
+TEST(Engine, ClockFramesInterpolateTheRetargetedFramesOnEveryJoint) {
+  const Result<BvhFile> capture = LoadBvh(test::Capture("01_01.bvh"));
+  ASSERT_TRUE(capture.ok()) << capture.message();
+  const Skeleton& cmu = capture->skeleton;
+  Harness h;
+  const Skeleton& humanik = *h.engine.config().characters.at("humanik");
+  const Retarget offline = BuildRetarget(cmu, humanik, RetargetOptions{}, "test").value();
+  ASSERT_FALSE(offline.table.chains.empty()) << "the case needs joints driven by a product of source joints";
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik", 1, SubscriptionAction::kSubscribe, true, timing::ClockDelivery(90, 1)), h.client);
+  h.RunBuilds();
+
+  // 120 fps on the server's own clock (capture = receive), ticks at 90 Hz between the frames.
+  const uint64_t period = 8'333'333, start = h.now;
+  std::vector<std::vector<Quat>> retargeted;
+  std::vector<Vec3> roots;
+  size_t ticks = 0, interpolated = 0;
+  double worst = 0, worst_root = 0;
+  for (size_t f = 0; f < 120; ++f) {
+    h.now = start + f * period;
+    std::vector<Quat> target(humanik.size());
+    Vec3 root(0.0f);
+    RetargetJob{&offline.table, capture->motion.Frame(f), capture->motion.root_positions[f], target, &root}.Run();
+    retargeted.push_back(std::move(target));
+    roots.push_back(root);
+    flatbuffers::FlatBufferBuilder b;
+    native::BuildSourceFrame(b, {"mocap", f + 1, 7, h.now, h.now, capture->motion.root_positions[f]}, capture->motion.Frame(f));
+    h.Ingress({Bytes(b)});
+    for (uint64_t due = h.engine.NextClockDeadline(); due != 0 && std::max(due, h.now) < h.now + period;
+         due = h.engine.NextClockDeadline()) {
+      h.sent.clear();
+      h.OnClock(std::max(due, h.now));
+      const std::vector<const fb::TargetFrame*> frames = Frames(h);
+      ASSERT_EQ(frames.size(), 1u);
+      ++ticks;
+      // Where the stamped instant lies among the frames sent so far.
+      const double at = static_cast<double>(static_cast<int64_t>(frames[0]->pose_time_ns()) - static_cast<int64_t>(start)) /
+                        static_cast<double>(period);
+      ASSERT_GE(at, -2.5) << "at most the default period (1/60 s) before the first frame";
+      ASSERT_LE(at, static_cast<double>(f)) << "the instant is never past the newest frame here (delay 1)";
+      const size_t a = at <= 0 ? 0 : std::min(static_cast<size_t>(at), f);
+      const double s = at <= 0 ? 0 : at - static_cast<double>(a);
+      interpolated += s > 0;
+      const size_t b_index = std::min(a + 1, f);
+      const std::span<const Quat> got = native::Rotations(*frames[0]);
+      ASSERT_EQ(got.size(), humanik.size());
+      for (size_t j = 0; j < got.size(); ++j) {
+        const double e = AngleBetween(got[j], ShortSlerp(retargeted[a][j], retargeted[b_index][j], s));
+        worst = std::max(worst, e);
+      }
+      const Vec3 want_root = roots[a] + (roots[b_index] - roots[a]) * static_cast<float>(s);
+      worst_root = std::max(worst_root, static_cast<double>(glm::length(native::ToVec3(frames[0]->root_position()) - want_root)));
+    }
+  }
+  EXPECT_GT(ticks, 85u);
+  EXPECT_GT(interpolated, ticks / 2);
+  EXPECT_LT(worst, 1e-6) << "radians, the worst joint of any tick";
+  EXPECT_LT(worst_root, 1e-4) << "target units";
+}
+
+// 744 proven subscribers on 12 hosts, each asking for a 1000 Hz clock of its own (another delay each),
+// would cost 16 million joints a second if all were served. The clock budgets hold them to 400 000 in all
+// and 100 000 per host, and a live subscriber of the stream keeps every frame while the clocks run.
+TEST(Engine, ClockDeliveriesAreBoundedInAllAndPerHost) {
+  Harness h;
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  const size_t hosts = 12, per_host = 62;
+  for (size_t i = 0; i < hosts * per_host; ++i) {
+    h.now += 25 * kMs;  // within each host's request budget
+    const std::string host = "127.0.1." + std::to_string(1 + i / per_host);
+    const net::Endpoint from = net::Endpoint::Parse(host + ":" + std::to_string(45000 + i % per_host)).value();
+    h.Control(Subscribe("mocap", "humanik", 1, SubscriptionAction::kSubscribe, true, timing::ClockDelivery(1000, 0.01 * static_cast<double>(i))),
+              from);
+    h.RunBuilds();
+  }
+  const EngineConfig& config = h.engine.config();
+  const double per_output = 1000.0 * static_cast<double>(std::max<size_t>(config.characters.at("humanik")->size(), kMinClockJoints));
+  const size_t clocks = h.engine.output_count() - 1;
+  EXPECT_EQ(clocks, static_cast<size_t>(config.max_clock_joint_rate / per_output));
+  EXPECT_EQ(h.drops(DropReason::kSubscriptionLimit), hosts * per_host - clocks);
+  size_t per_host_refusals = 0, total_refusals = 0;
+  for (const AckInfo& ack : Acks(h)) {
+    per_host_refusals += ack.message.find("(max_clock_joint_rate_per_host)") != std::string::npos;
+    total_refusals += ack.message.find("(max_clock_joint_rate)") != std::string::npos;
+  }
+  EXPECT_GT(per_host_refusals, 0u);
+  EXPECT_GT(total_refusals, 0u);
+  EXPECT_EQ(per_host_refusals + total_refusals, hosts * per_host - clocks);
+
+  // One second of the stream at 120 fps, every clock tick in between served.
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  h.sent.clear();
+  size_t live = 0, clock_frames = 0;
+  const uint64_t start = h.now;
+  for (uint64_t f = 0; f < 120; ++f) {
+    h.now = start + f * 8'333'333;
+    h.Ingress({Frame("mocap", f + 1, pose)});
+    for (uint64_t due = h.engine.NextClockDeadline(); due != 0 && std::max(due, h.now) < h.now + 8'333'333;
+         due = h.engine.NextClockDeadline()) {
+      h.OnClock(std::max(due, h.now));
+    }
+    for (size_t i = 0; i < h.sent.size(); ++i) ++(h.sent_to[i] == h.client ? live : clock_frames);
+    h.sent.clear();
+  }
+  EXPECT_EQ(live, 120u) << "the live subscriber keeps every frame";
+  EXPECT_LE(static_cast<double>(clock_frames), config.max_clock_joint_rate / static_cast<double>(kMinClockJoints));
+  EXPECT_GE(clock_frames, clocks * 990) << "the clocks that were accepted run";
+}
+
 TEST(Engine, ARepeatedSubscribeKeepsItsBuildAndIsAnsweredAgain) {
   Harness h;
   h.Ingress({Announcement("mocap", Cmu())});

@@ -6,6 +6,7 @@
 #include "timing/delivery.h"
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -166,21 +167,54 @@ TEST(Timeline, ExtrapolationIsExactWithinItsBoundThenHolds) {
     EXPECT_LT(WorstError(m, rotations, Seconds(newest + past)), kFloatTolerance);
     EXPECT_NEAR(out.root.x, m.RootAt(Seconds(newest + past)).x, 1e-4);
   }
-  // Past the bound: the pose at the bound, held, and it says so.
+  // Past the bound: the pose at the bound, held, and it says so; stamped with the instant it stands for.
   for (int64_t past : {2 * kPeriod + 1, 5 * kPeriod, 100 * kPeriod}) {
     ASSERT_TRUE(timeline.SampleAt(newest + past, bound, out));
     EXPECT_EQ(out.kind, SampleKind::kHeld);
-    EXPECT_EQ(out.source_time_ns, newest + bound);
+    EXPECT_EQ(out.source_time_ns, newest + past);
+    EXPECT_EQ(out.local_time_ns, timeline.clock().ToLocal(newest + past));
     EXPECT_LT(WorstError(m, rotations, Seconds(newest + bound)), kFloatTolerance);
   }
-  // No bound: the newest frame held. Before the oldest frame: the oldest, held.
+  // No bound: the newest frame held. Before the oldest frame: the oldest, held. Both stamped as asked.
   ASSERT_TRUE(timeline.SampleAt(newest + kPeriod, 0, out));
   EXPECT_EQ(out.kind, SampleKind::kHeld);
+  EXPECT_EQ(out.source_time_ns, newest + kPeriod);
   EXPECT_LT(WorstError(m, rotations, Seconds(newest)), kFloatTolerance);
-  ASSERT_TRUE(timeline.SampleAt(0, bound, out));
+  ASSERT_TRUE(timeline.SampleAt(kPeriod / 2, bound, out));
   EXPECT_EQ(out.kind, SampleKind::kHeld);
-  EXPECT_EQ(out.source_time_ns, kPeriod);
+  EXPECT_EQ(out.source_time_ns, kPeriod / 2);
   EXPECT_LT(WorstError(m, rotations, Seconds(kPeriod)), kFloatTolerance);
+}
+
+// A clock that outruns its source: each held frame says it stands for its own tick's instant, one tick
+// after the one before, never the hold limit again and again (docs/timing.md, Late data).
+TEST(Timeline, HeldClockFramesAreStampedWithTheirTicksInstant) {
+  const SteadyMotion m = SteadyMotion::Random(3, 6);
+  Timeline timeline(3, {});
+  for (uint64_t i = 0; i < 4; ++i) {
+    const int64_t t = static_cast<int64_t>(i + 1) * kPeriod;
+    ASSERT_TRUE(timeline.Add(Frame(i, t, t, m.Pose(Seconds(t)), m.RootAt(Seconds(t)))));
+  }
+  std::vector<Quat> rotations(3);
+  SampledPose out{rotations};
+  DeliveryCursor cursor;
+  const Delivery clock = ClockDelivery(100, 0);
+  const int64_t tick = 10'000'000;
+  size_t held = 0;
+  for (int64_t now = 4 * kPeriod + 3 * kPeriod; now < 4 * kPeriod + 20 * kPeriod; now += tick) {
+    ASSERT_TRUE(timeline.Sample(clock, now, cursor, out));
+    ASSERT_EQ(out.kind, SampleKind::kHeld);
+    EXPECT_EQ(out.source_time_ns, timeline.clock().ToSource(now));
+    EXPECT_EQ(out.local_time_ns, now);
+    ++held;
+  }
+  EXPECT_GT(held, 10u);
+  // A prediction with one frame has no motion to continue: held, and it still stands for newest + H.
+  Timeline single(3, {});
+  ASSERT_TRUE(single.Add(Frame(0, kPeriod, kPeriod, m.Pose(Seconds(kPeriod)), m.RootAt(Seconds(kPeriod)))));
+  ASSERT_TRUE(single.Predict(kPeriod, out));
+  EXPECT_EQ(out.kind, SampleKind::kHeld);
+  EXPECT_EQ(out.source_time_ns, 2 * kPeriod);
 }
 
 // The default continuation carries a share g of the speed: past the newest frame by p, the pose is the
@@ -270,7 +304,8 @@ TEST(Timeline, ClockDeliveryNeverStepsBackwards) {
   DeliveryCursor cursor;
   const Delivery clock = ClockDelivery(144, 8);
   const int64_t offset = 5'000'000'000;  // local = source + 5 s
-  int64_t last = 0, next_tick = offset, arrival = 0, capture = 0, raw_last = 0;
+  // The first ticks come before the first frame: held, and stamped with their own (negative) instants.
+  int64_t last = std::numeric_limits<int64_t>::min(), next_tick = offset, arrival = 0, capture = 0, raw_last = 0;
   int raw_backwards = 0;
   for (uint64_t i = 0; i < 2000; ++i) {
     capture += i < 1000 ? kPeriod : 4 * kPeriod;

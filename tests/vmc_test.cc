@@ -665,5 +665,60 @@ TEST(Vmc, MalformedInputIsCountedWhileTheStreamKeepsFlowing) {
   }
 }
 
+// The sequences of the TargetFrames among `sent`, in order.
+std::vector<uint64_t> SequencesSent(const std::vector<std::vector<uint8_t>>& sent) {
+  std::vector<uint64_t> sequences;
+  for (const auto& d : sent) {
+    if (native::Inspect(d).kind == native::MessageKind::kTargetFrame) sequences.push_back(fb::GetTargetFrame(d.data())->sequence());
+  }
+  return sequences;
+}
+
+// A frame that lacks a bone is complete only when the next frame begins, in the next frame's datagram
+// and so in its receive batch: it still goes out, one frame late, instead of being superseded.
+TEST(Vmc, AFrameLackingABoneGoesOutOneFrameLateNotSuperseded) {
+  Harness h(server::DefaultServerConfig());
+  vmc::Decoder vmc_in({"performer", nullptr});
+  native::Decoder control(native::Port::kSubscribers, &DefaultOutputFormat());
+  const auto whole = [](float y) { return Bundle({BonePos("Hips", Vec3(0, y, 0)), BonePos("Spine", Vec3(0, 0.1f, 0)), kApply}); };
+  const auto lacking = [](float y) { return Bundle({BonePos("Hips", Vec3(0, y, 0)), kApply}); };
+  h.Run(vmc_in, {whole(1.0f)});
+  h.Run(control, {Subscription("performer", "humanik")}, 50001);
+  h.TakeSent();
+  h.Run(vmc_in, {whole(1.1f)});
+  EXPECT_EQ(SequencesSent(h.TakeSent()), (std::vector<uint64_t>{2}));
+  h.Run(vmc_in, {lacking(1.2f)});
+  EXPECT_TRUE(SequencesSent(h.TakeSent()).empty()) << "it waits for the next frame to begin";
+  h.Run(vmc_in, {whole(1.3f)});
+  EXPECT_EQ(SequencesSent(h.TakeSent()), (std::vector<uint64_t>{3, 4})) << "the late frame, then the next";
+  // Both in one receive batch, too.
+  h.Run(vmc_in, {lacking(1.4f), whole(1.5f)});
+  EXPECT_EQ(SequencesSent(h.TakeSent()), (std::vector<uint64_t>{5, 6}));
+  EXPECT_EQ(h.dropped(DropReason::kSupersededInBatch), 0u);
+  // Two whole frames in one batch are still one frame out: the newest.
+  h.Run(vmc_in, {whole(1.6f), whole(1.7f)});
+  EXPECT_EQ(SequencesSent(h.TakeSent()), (std::vector<uint64_t>{8}));
+  EXPECT_EQ(h.dropped(DropReason::kSupersededInBatch), 1u);
+}
+
+// A subscriber waiting for a VMC stream: the stream's first frame announces it and starts the
+// retarget's build, so no output can send that frame. It is counted (`building`), so every frame in is
+// sent or counted under a reason.
+TEST(Vmc, AStreamsFirstFrameWhileItsRetargetBuildsIsCounted) {
+  Harness h(server::DefaultServerConfig());
+  vmc::Decoder vmc_in({"performer", nullptr});
+  native::Decoder control(native::Port::kSubscribers, &DefaultOutputFormat());
+  h.Run(control, {Subscription("performer", "humanik")}, 50001);
+  h.TakeSent();
+  const auto whole = [](float y) { return Bundle({BonePos("Hips", Vec3(0, y, 0)), BonePos("Spine", Vec3(0, 0.1f, 0)), kApply}); };
+  h.Run(vmc_in, {whole(1.0f)});
+  EXPECT_TRUE(SequencesSent(h.TakeSent()).empty());
+  EXPECT_EQ(h.dropped(DropReason::kRetargetBuilding), 1u);
+  h.Run(vmc_in, {whole(1.1f)});
+  EXPECT_EQ(SequencesSent(h.TakeSent()), (std::vector<uint64_t>{2}));
+  EXPECT_EQ(h.engine.stats().frames_in, 2u);
+  EXPECT_EQ(h.dropped(DropReason::kRetargetBuilding), 1u) << "built: the next frame went out";
+}
+
 }  // namespace
 }  // namespace animera

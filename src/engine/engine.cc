@@ -59,7 +59,7 @@ void Engine::OnDatagrams(std::span<Datagram> batch, IngressDecoder& decoder, uin
     decoder.Decode(d, *this);
   }
   for (Stream* s : touched_) {
-    Publish(*s);
+    if (s->has_pending) Publish(*s);
     s->has_pending = false;
   }
   touched_.clear();
@@ -91,7 +91,11 @@ void Engine::OnPose(SourcePose& pose, const Datagram& from) {
     stats_.capture.Record(pose.send_time_ns - pose.capture_time_ns);
   }
   stream.pending = pose;
-  if (config_.publish_every_frame) {
+  if (config_.publish_every_frame || pose.late) {
+    if (stream.has_pending) {
+      Drop(DropReason::kSupersededInBatch);  // the batch's older frame, never sent
+      stream.has_pending = false;
+    }
     Publish(stream);
     return;
   }
@@ -111,24 +115,29 @@ void Engine::Publish(Stream& stream) {
     stream.track->Write(pose.rotations, pose.root_position);
     stream.next_observed_ns = pose.receive_ns + board_->interval_ns();
   }
+  bool missed = false;  // by an output whose retarget is still building
   for (Output* o : stream.outputs) {
-    if (!o->live()) continue;
-    if (o->timeline == nullptr) {
-      Emit(*o, pose.rotations, pose.root_position, stamps, pose.receive_ns, observed);
+    if (!o->live()) {
+      missed = missed || (o->state == Output::State::kBuilding && !o->recipients.empty());
       continue;
     }
+    if (o->timeline == nullptr) {
+      const size_t slot = TakeSlot(*o);
+      const Vec3 root = Retarget(*o, pose.rotations, pose.root_position, o->slots[slot].rotations);
+      Send(*o, slot, stamps, root, pose.receive_ns, observed);
+      continue;
+    }
+    // The timeline holds the retargeted frames, so what it interpolates, continues and smooths is the
+    // target's pose: a joint driven by a product of source joints moves as the product does.
+    const Vec3 root = Retarget(*o, pose.rotations, pose.root_position, o->retargeted);
     const timing::TimedFrame frame{pose.session, pose.sequence, static_cast<int64_t>(pose.capture_time_ns),
-                                   static_cast<int64_t>(pose.receive_ns), pose.rotations, pose.root_position};
+                                   static_cast<int64_t>(pose.receive_ns), o->retargeted, root};
     if (!o->timeline->Add(frame)) continue;  // not newer on the source's clock
     o->newest = stamps;
     if (o->spec.delivery.mode == timing::DeliveryMode::kClock) continue;  // sent by OnClock
-    timing::SampledPose sampled{o->sampled};
-    if (!o->timeline->Sample(o->spec.delivery, static_cast<int64_t>(pose.receive_ns), o->cursor, sampled)) continue;
-    FrameStamps at = stamps;
-    at.pose_time_ns = static_cast<uint64_t>(sampled.source_time_ns);
-    at.pose_server_time_ns = static_cast<uint64_t>(sampled.local_time_ns);
-    Emit(*o, o->sampled, sampled.root, at, pose.receive_ns, observed);
+    SendSampled(*o, pose.receive_ns, stamps, pose.receive_ns, observed);
   }
+  if (missed) Drop(DropReason::kRetargetBuilding);
 }
 
 void Engine::OnClock(uint64_t now_ns, Outbox& out) {
@@ -138,16 +147,11 @@ void Engine::OnClock(uint64_t now_ns, Outbox& out) {
     if (!o->live() || o->stream->stale || now_ns < o->next_tick_ns) continue;
     o->next_tick_ns = o->next_tick_ns == 0 ? now_ns + o->tick_ns : o->next_tick_ns + o->tick_ns;
     if (o->next_tick_ns <= now_ns) o->next_tick_ns += (now_ns - o->next_tick_ns) / o->tick_ns * o->tick_ns + o->tick_ns;
-    timing::SampledPose sampled{o->sampled};
-    if (!o->timeline->Sample(o->spec.delivery, static_cast<int64_t>(now_ns), o->cursor, sampled)) continue;
-    FrameStamps at = o->newest;
-    at.pose_time_ns = static_cast<uint64_t>(sampled.source_time_ns);
-    at.pose_server_time_ns = static_cast<uint64_t>(sampled.local_time_ns);
     // The board gets a clock's frames at its own interval, as Publish writes the streams'.
     const bool observed = o->track && now_ns >= o->next_observed_ns;
     if (observed) o->next_observed_ns = now_ns + board_->interval_ns();
     // The server stage counts from the tick: how long the frame took to go, not how long it was meant to wait.
-    Emit(*o, o->sampled, sampled.root, at, now_ns, observed);
+    SendSampled(*o, now_ns, o->newest, now_ns, observed);
   }
   Finish();
 }
@@ -162,23 +166,38 @@ uint64_t Engine::NextClockDeadline() const {
   return next;
 }
 
-void Engine::Emit(Output& o, std::span<const Quat> source, Vec3 source_root, const FrameStamps& stamps, uint64_t receive_ns,
-                  bool observed) {
+size_t Engine::TakeSlot(Output& o) {
   // Every slot of this output waits to be sent (only with publish_every_frame): send them first.
   if (o.in_flight == o.slots.size()) out_->Flush();
-  const size_t slot = o.next_slot;
-  o.next_slot = slot + 1 == o.slots.size() ? 0 : slot + 1;
+  return o.next_slot;
+}
+
+Vec3 Engine::Retarget(const Output& o, std::span<const Quat> source, Vec3 source_root, std::span<Quat> target) {
   const RetargetTable& table = o.retarget->table;
   Vec3 root(0.0f);
+  RetargetJob{&table, source, source_root, target, table.root.target_joint >= 0 ? &root : nullptr}.Run();
+  ++stats_.kernel_runs;
+  return root;
+}
+
+void Engine::SendSampled(Output& o, uint64_t now_ns, FrameStamps stamps, uint64_t receive_ns, bool observed) {
+  const size_t slot = TakeSlot(o);
+  timing::SampledPose sampled{o.slots[slot].rotations};
+  if (!o.timeline->Sample(o.spec.delivery, static_cast<int64_t>(now_ns), o.cursor, sampled)) return;
+  stamps.pose_time_ns = static_cast<uint64_t>(sampled.source_time_ns);
+  stamps.pose_server_time_ns = static_cast<uint64_t>(sampled.local_time_ns);
+  Send(o, slot, stamps, sampled.root, receive_ns, observed);
+}
+
+void Engine::Send(Output& o, size_t slot, const FrameStamps& stamps, Vec3 root, uint64_t receive_ns, bool observed) {
+  o.next_slot = slot + 1 == o.slots.size() ? 0 : slot + 1;
   const Output::SlotView& view = o.slots[slot];
-  RetargetJob{&table, source, source_root, view.rotations, table.root.target_joint >= 0 ? &root : nullptr}.Run();
   // Finite by construction: unit rotations in (checked in OnPose) through unit sandwiches stay unit,
   // and the root out is at most kMaxRootScale * (kMaxJoints + 1) * kMaxCoordinate times a unit ratio
   // (offsets and root positions are bounded by kMaxCoordinate), about 1e15, far inside float. A
-  // timeline's samples are unit rotations, and roots between or a bounded step past checked ones.
+  // timeline's samples are unit rotations, and roots between or a bounded step past such ones.
   o.encoder->Encode(slot, stamps, root);
   if (observed && o.track) o.track->Write(view.rotations, root);
-  ++stats_.kernel_runs;
   out_->BeginFrame(*o.encoder, slot, o.in_flight);
   for (const Output::Recipient& r : o.recipients) out_->PushFrame(view.datagrams, r.address, r.socket, o.spec.format->keyed, receive_ns);
   out_->EndFrame();

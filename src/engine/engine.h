@@ -83,11 +83,16 @@ class Engine : private IngressSink {
   void OnDrop(DropReason reason) override { Drop(reason); }
 
   void Publish(Stream& stream);
-  // Runs the kernel from `source` into the output's next slot and lists its datagrams for every
-  // recipient; `receive_ns` is what the server latency stage counts from. `observed`: the frame is also
-  // written to the pose board (at most once per board interval).
-  void Emit(Output& output, std::span<const Quat> source, Vec3 source_root, const FrameStamps& stamps, uint64_t receive_ns,
-            bool observed);
+  // The slot the output's next frame goes into (its waiting frames sent first when every slot waits).
+  size_t TakeSlot(Output& output);
+  // The kernel from `source` into `target`; the target root's translation is returned.
+  Vec3 Retarget(const Output& output, std::span<const Quat> source, Vec3 source_root, std::span<Quat> target);
+  // The pose the output's delivery asks for at `now_ns`, sampled from its timeline into its next slot
+  // and sent; `stamps` are the newest frame's, given the sample's instant.
+  void SendSampled(Output& output, uint64_t now_ns, FrameStamps stamps, uint64_t receive_ns, bool observed);
+  // Encodes `slot` (its rotations written) and lists its datagrams for every recipient; `receive_ns` is
+  // what the server latency stage counts from. `observed`: the frame is also written to the pose board.
+  void Send(Output& output, size_t slot, const FrameStamps& stamps, Vec3 root, uint64_t receive_ns, bool observed);
   void Challenge(const ControlRequest& request, const Datagram& from, bool count_drop);
   void AnswerStats(const ControlRequest& request, const Datagram& from);
   // The stream named so, made (with its destinations and waiting subscriptions) when there is none.

@@ -32,6 +32,7 @@ struct Destination {
   friend bool operator==(const Destination&, const Destination&) = default;
 };
 inline constexpr const char* kEveryStream = "*";
+inline constexpr uint32_t kMinClockJoints = 32;
 
 struct EngineConfig {
   std::map<std::string, std::shared_ptr<const Skeleton>> characters;  // name -> skeleton
@@ -53,6 +54,13 @@ struct EngineConfig {
   // queued or running.
   uint32_t max_output_joints = 16'384;
   uint32_t max_builds_per_host = 4;
+  // A clock delivery sends on its own clock whatever the source's rate: each of its frames is a wake, a
+  // sample of every target joint, an encoding and a send. A Subscribe that needs a new clock output is
+  // refused when the clock outputs would cost more than this many joints per second in all, or those
+  // its host asked for more than the per-host figure. An output costs its rate times its target's
+  // joints, at least kMinClockJoints of them (a frame of one joint still costs a send).
+  uint32_t max_clock_joint_rate = 400'000;
+  uint32_t max_clock_joint_rate_per_host = 100'000;
   // Off (the default): of several frames of one stream in one receive batch only the newest is
   // retargeted, so a server that fell behind catches up at once. On: every frame is retargeted and sent
   // (for recording every pose; under overload the backlog then grows instead).

@@ -122,8 +122,9 @@ Output* OutputTable::Install(std::unique_ptr<RetargetBuild> build) {
     timing::TimelineOptions options;
     options.smooth = delivery.smooth;
     options.smoothing = delivery.smoothing;
-    o.timeline = std::make_unique<timing::Timeline>(build->source->size(), options);
-    o.sampled.assign(build->source->size(), Quat{});
+    const size_t joints = o.retarget->table.target_joint_count;
+    o.timeline = std::make_unique<timing::Timeline>(joints, options);
+    o.retargeted.assign(joints, Quat{});
     o.cursor = {};
     if (delivery.mode == timing::DeliveryMode::kClock) {
       o.tick_ns = static_cast<uint64_t>(std::llround(1e9 / delivery.rate_hz));
@@ -137,15 +138,39 @@ Output* OutputTable::Install(std::unique_ptr<RetargetBuild> build) {
   return &o;
 }
 
-std::string OutputTable::OverBudget(const Stream& stream, const OutputSpec& spec) const {
+std::string OutputTable::OverBudget(const Stream& stream, const OutputSpec& spec, const net::Endpoint& requester) const {
   for (const Output* o : stream.outputs) {
     if (SameOutput(o->spec, spec)) return {};  // shared: costs nothing more
   }
   size_t joints = spec.target->size();
   for (const auto& [id, o] : outputs_) joints += o->spec.target->size();
-  if (joints <= config_.max_output_joints) return {};
-  return "the server's outputs would have " + std::to_string(joints) + " target joints, over its limit of " +
-         std::to_string(config_.max_output_joints) + " (max_output_joints)";
+  if (joints > config_.max_output_joints) {
+    return "the server's outputs would have " + std::to_string(joints) + " target joints, over its limit of " +
+           std::to_string(config_.max_output_joints) + " (max_output_joints)";
+  }
+  const double cost = ClockCost(spec);
+  if (cost == 0) return {};
+  const net::Endpoint host = requester.valid() ? requester.WithPort(0) : net::Endpoint();
+  double total = cost, from_host = cost;
+  for (const auto& [id, o] : outputs_) {
+    const double c = ClockCost(o->spec);
+    total += c;
+    if (host.valid() && o->requested_by == host) from_host += c;
+  }
+  const auto over = [](double would_cost, uint32_t limit, const char* whose, const char* name) {
+    return "the clock deliveries " + std::string(whose) + " would cost " + std::to_string(std::llround(would_cost)) +
+           " joints per second, over the limit of " + std::to_string(limit) + " (" + name + ")";
+  };
+  if (total > config_.max_clock_joint_rate) return over(total, config_.max_clock_joint_rate, "of this server", "max_clock_joint_rate");
+  if (host.valid() && from_host > config_.max_clock_joint_rate_per_host) {
+    return over(from_host, config_.max_clock_joint_rate_per_host, "this host asked for", "max_clock_joint_rate_per_host");
+  }
+  return {};
+}
+
+double ClockCost(const OutputSpec& spec) {
+  if (spec.delivery.mode != timing::DeliveryMode::kClock) return 0;
+  return spec.delivery.rate_hz * static_cast<double>(std::max<size_t>(spec.target->size(), kMinClockJoints));
 }
 
 std::string OutputTable::BuildsBusy(const net::Endpoint& host) const {

@@ -79,13 +79,12 @@ struct Output {
   size_t in_flight = 0;  // slots whose datagrams wait in an outbox (engine/outbox.h)
   std::shared_ptr<PoseTrack> track;  // with a pose board, once ready: the newest target pose
   uint64_t next_observed_ns = 0;     // a clock output's frames before this are not written to the board
-  // A delivery other than plain latest: the stream's frames on a timeline (made with the encoder), and
-  // the pose sampled from it in the source's joint order, which the kernel then retargets. Slerp and
-  // lerp commute with the kernel's per-joint sandwich and its affine root, so this equals interpolating
-  // the retargeted frames.
+  // A delivery other than plain latest: the stream's frames retargeted as they come (into
+  // `retargeted`) and kept on a timeline of the target's joints (made with the encoder), which is
+  // sampled straight into a slot; so a frame between two is the interpolation of the retargeted frames.
   std::unique_ptr<timing::Timeline> timeline;
   timing::DeliveryCursor cursor;
-  std::vector<Quat> sampled;
+  std::vector<Quat> retargeted;
   FrameStamps newest;             // of the newest frame on the timeline
   uint64_t tick_ns = 0;           // clock: the period
   uint64_t next_tick_ns = 0;      // clock: when the next frame is due; 0: at the next OnClock
@@ -116,8 +115,10 @@ class OutputTable {
   // stale (its output is gone, or a newer build was started).
   Output* Install(std::unique_ptr<RetargetBuild> build);
 
-  // Why a new output for `spec` would pass max_output_joints; empty when it would not or shares one.
-  std::string OverBudget(const Stream& stream, const OutputSpec& spec) const;
+  // Why a new output for `spec`, asked for by `requester`, would pass max_output_joints or a clock
+  // budget (max_clock_joint_rate, in all and for the requester's host); empty when it would not or
+  // shares one.
+  std::string OverBudget(const Stream& stream, const OutputSpec& spec, const net::Endpoint& requester) const;
   // max_builds_per_host reached for `host`: why; else empty.
   std::string BuildsBusy(const net::Endpoint& host) const;
 
@@ -152,5 +153,8 @@ class OutputTable {
 // Frame slots per output: one when only the newest frame of a batch is published, a ring when every
 // frame is (several may then wait in the outbox at once).
 size_t SlotsFor(const EngineConfig& config);
+// What a clock output costs per second, in joints sampled and sent (EngineConfig::max_clock_joint_rate);
+// 0 for any other delivery.
+double ClockCost(const OutputSpec& spec);
 
 }  // namespace animera::engine

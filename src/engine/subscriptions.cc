@@ -130,7 +130,7 @@ void Subscriptions::Subscribe(const ControlRequest& request, const Datagram& fro
   }
   // A repeated Subscribe (the client missed the answer) keeps its output and its build.
   if (s->output == nullptr || !SameOutput(s->output->spec, *spec)) {
-    if (const std::string over = outputs_.OverBudget(*stream, *spec); !over.empty()) {
+    if (const std::string over = outputs_.OverBudget(*stream, *spec, from.from); !over.empty()) {
       Remove(*s);
       return refuse(DropReason::kSubscriptionLimit, where + ": " + over);
     }
@@ -164,7 +164,7 @@ void Subscriptions::OnStream(Stream& stream, Outbox& out, DropCounts& drops) {
     if (!sub->is_static && sub->output == nullptr && sub->stream == stream.name) waiting.push_back(sub.get());
   }
   for (Subscription* sub : waiting) {
-    std::string over = outputs_.OverBudget(stream, sub->wanted);
+    std::string over = outputs_.OverBudget(stream, sub->wanted, sub->address);
     if (over.empty()) over = outputs_.BuildsBusy(sub->address);
     if (!over.empty()) {
       Count(drops, DropReason::kSubscriptionLimit);

@@ -23,6 +23,7 @@ constexpr Text kTexts[] = {
     {"stale", "a frame older than its stream's newest"},
     {"duplicate", "a frame repeating a sequence number"},
     {"superseded", "a frame replaced by a newer one in the same receive batch"},
+    {"building", "a frame that came while a retarget of its stream was still building"},
     {"skeleton", "a skeleton that does not validate"},
     {"subscription", "a subscription that cannot be served"},
     {"limit", "a subscription over the limits"},

@@ -27,6 +27,7 @@ enum class DropReason : uint8_t {
   kStale,                  // older than the newest frame of its stream
   kDuplicate,              // the same sequence number again
   kSupersededInBatch,      // an older frame of a stream that had a newer one in the same receive batch
+  kRetargetBuilding,       // a frame an output of its stream missed: that output's retarget was still building
   kBadSkeleton,            // an announced or inline skeleton that does not validate
   kBadSubscription,        // a subscription missing its target, naming an unknown character, or with a bad map
   kSubscriptionLimit,      // too many subscriptions, or from one address too often

@@ -36,6 +36,9 @@ struct SourcePose {
   uint64_t receive_ns = 0;
   std::span<Quat> rotations;  // local to the parent
   Vec3 root_position{0.0f};   // the root joint's local translation
+  // Completed only when the next frame began (a VMC frame that lacked bones), so the next one usually
+  // comes in the same receive batch: the engine sends this one at once instead of letting it be superseded.
+  bool late = false;
 };
 
 // A stream's skeleton. Reading it is deferred: senders repeat announcements, and an unchanged one

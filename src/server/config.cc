@@ -250,6 +250,8 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
           {"subscribe_requests_per_second", &ServerConfig::subscribe_requests_per_second, 1},
           {"max_output_joints", &ServerConfig::max_output_joints, 1},
           {"max_builds_per_host", &ServerConfig::max_builds_per_host, 1},
+          {"max_clock_joint_rate", &ServerConfig::max_clock_joint_rate, 0},
+          {"max_clock_joint_rate_per_host", &ServerConfig::max_clock_joint_rate_per_host, 0},
           {"receive_batch", &ServerConfig::receive_batch, 1},
           {"stats_interval_ms", &ServerConfig::stats_interval_ms, 10},
           {"token_period_ms", &ServerConfig::token_period_ms, 1000},

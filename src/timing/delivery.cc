@@ -165,14 +165,18 @@ bool Timeline::SampleAt(int64_t t, int64_t max_extrapolation_ns, SampledPose& ou
   out.sequence = sequence_;
   const size_t n = history_.size();
   const PoseView oldest = history_.oldest(), newest = history_.newest();
+  // A held pose still stands for the instant asked for (docs/timing.md, Late data): the stamp says when
+  // it is shown for, the kind says that it was held.
   if (t <= oldest.time_ns) {
     CopyFrame(oldest, out);
+    out.source_time_ns = t;
     out.kind = t == oldest.time_ns ? SampleKind::kFrame : SampleKind::kHeld;
   } else if (t >= newest.time_ns) {
     const int64_t past = t - newest.time_ns;
     const int64_t extra = std::min(past, std::max<int64_t>(max_extrapolation_ns, 0));
     if (extra == 0 || n == 1) {
       CopyFrame(newest, out);
+      out.source_time_ns = t;
       out.kind = past == 0 ? SampleKind::kFrame : SampleKind::kHeld;
     } else {
       const PoseView before = history_.at(n - 2);
@@ -182,7 +186,7 @@ bool Timeline::SampleAt(int64_t t, int64_t max_extrapolation_ns, SampledPose& ou
         out.rotations[j] = Continue(before.rotations[j], newest.rotations[j], s, options_.max_turn_radians);
       }
       Lerp(before.root, newest.root, 1.0 + s, out.root);
-      out.source_time_ns = newest.time_ns + extra;
+      out.source_time_ns = t;
       out.kind = extra < past ? SampleKind::kHeld : SampleKind::kExtrapolated;
     }
   } else {
@@ -213,6 +217,7 @@ bool Timeline::Predict(int64_t horizon_ns, SampledPose& out) const {
   const int64_t horizon = std::clamp<int64_t>(horizon_ns, 0, static_cast<int64_t>(options_.max_prediction_seconds * 1e9));
   if (n == 1 || horizon == 0) {
     CopyFrame(newest, out);
+    out.source_time_ns = newest.time_ns + horizon;  // the instant predicted for, as below
     out.kind = horizon == 0 ? SampleKind::kFrame : SampleKind::kHeld;
   } else {
     const PoseView before = history_.at(n - 2);

@@ -216,7 +216,7 @@ void Decoder::OnBone(std::string_view name, const float v[7]) {
     ++s.previous_updated;
   } else {
     s.late = false;
-    if (b.frame == s.frame) Complete(s);  // the bone again: the next frame has begun
+    if (b.frame == s.frame) Complete(s, true);  // the bone again: the next frame has begun
     ++s.updated;
     b.frame = s.frame;
   }
@@ -276,7 +276,7 @@ void Decoder::Announce(Sender& s) {
   sink_->OnSkeleton(a, *datagram_);
 }
 
-void Decoder::Complete(Sender& s) {
+void Decoder::Complete(Sender& s, bool late) {
   if (s.updated == 0) return;  // nothing new since the last frame
   // A bone the skeleton lacks, or one that moved, needs a new skeleton first.
   bool changed = !s.announced;
@@ -307,6 +307,7 @@ void Decoder::Complete(Sender& s) {
     pose.receive_ns = datagram_->receive_ns;
     pose.rotations = s.rotations;
     pose.root_position = change.Position(s.root_position + Rotate(s.root_rotation, hips.position));
+    pose.late = late;
     sink_->OnPose(pose, *datagram_);
   }
   s.previous_updated = s.updated;

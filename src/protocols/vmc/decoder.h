@@ -74,7 +74,8 @@ class Decoder final : public IngressDecoder, private osc::Visitor {
   void OnMessage(const osc::Message& message, osc::Arguments arguments) override;
   Sender* SenderFor(const Datagram& d, IngressSink& sink);
   void OnBone(std::string_view name, const float values[7]);
-  void Complete(Sender& s);
+  // `late`: completed because the next frame began (SourcePose::late).
+  void Complete(Sender& s, bool late = false);
   void Announce(Sender& s);
 
   DecoderOptions options_;
