@@ -32,9 +32,11 @@ std::vector<uint8_t> Bytes(const flatbuffers::FlatBufferBuilder& b) {
 // A running engine with ready subscribers (one by default; `identical` ones share one output, the others
 // each have their own target skeleton), and a queue of source frames to feed it.
 struct EngineRig final : engine::Transmitter {
-  explicit EngineRig(size_t joints, size_t subscribers = 1, bool identical = true) : pair(MakeSyntheticPair(joints, 150, false)) {
+  explicit EngineRig(size_t joints, size_t subscribers = 1, bool identical = true, timing::Delivery delivery = {},
+                     server::ServerConfig config = server::DefaultServerConfig())
+      : pair(MakeSyntheticPair(joints, 150, false)) {
     engine = std::make_unique<engine::Engine>(
-        server::DefaultServerConfig(), [this](std::unique_ptr<engine::RetargetBuild> b) { builds.push_back(std::move(b)); }, 1);
+        std::move(config), [this](std::unique_ptr<engine::RetargetBuild> b) { builds.push_back(std::move(b)); }, 1);
     out = std::make_unique<engine::Outbox>(*this, engine::OutboxCapacity(engine->config()));
     flatbuffers::FlatBufferBuilder b;
     native::BuildSkeletonAnnouncement(b, "bench", 1, pair.source);
@@ -44,6 +46,7 @@ struct EngineRig final : engine::Transmitter {
       SubscriptionRequest request;
       request.stream = "bench";
       request.target = i == 0 || identical ? pair.target : MakeSyntheticTarget(pair.parents, static_cast<uint32_t>(1000 + i));
+      request.delivery = delivery;
       native::BuildSubscription(b, request);
       std::vector<uint8_t> subscription = Bytes(b);
       from = net::Endpoint::LoopbackV4(static_cast<uint16_t>(2000 + i));
@@ -73,8 +76,8 @@ struct EngineRig final : engine::Transmitter {
   }
 
   void Feed(std::span<uint8_t> d, bool ingress) {
-    Datagram in{d, from, 2, false, 0};
-    engine->OnDatagrams(std::span<Datagram>(&in, 1), ingress ? ingress_decoder : subscriber_decoder, 2, *out);
+    Datagram in{d, from, now, false, 0};
+    engine->OnDatagrams(std::span<Datagram>(&in, 1), ingress ? ingress_decoder : subscriber_decoder, now, *out);
   }
   // The shell's send, without the sockets.
   uint64_t Now() override { return 3; }
@@ -102,6 +105,7 @@ struct EngineRig final : engine::Transmitter {
   std::vector<uint8_t> token;  // of the last Challenge
   std::optional<SharedKey> key;  // set: frames arrive tagged and are verified, and what leaves is tagged
   bool setting_up = true;      // afterwards Transmit looks for no Challenge
+  uint64_t now = 2;            // the receive time of what Feed gives the engine
 };
 
 // The whole frame path: one datagram in, verified, sequenced, retargeted into the subscriber's
@@ -219,6 +223,47 @@ void FanOut(benchmark::State& state) {
       static_cast<double>(rig.engine->stats().kernel_runs) / static_cast<double>(rig.engine->stats().frames_in);
 }
 
+// Clock deliveries (docs/server.md, max_clock_joint_rate): 12 outputs of N joints, each on its own
+// 1000 Hz clock, fed a 120 fps stream; one iteration is one millisecond's OnClock, 12 frames each the
+// interpolation of two retargeted frames, encoded and listed for sending (sockets excluded). The frames
+// of the stream are fed outside the timing. The clock budget's worth of such frames per second is
+// max_clock_joint_rate / max(N, 32) of them.
+void ClockTicks(benchmark::State& state) {
+  server::ServerConfig config = server::DefaultServerConfig();
+  // The cost is asked for here, not the limits: one host asks for all twelve.
+  config.max_clock_joint_rate = config.max_clock_joint_rate_per_host = 100'000'000;
+  config.max_builds_per_host = 64;
+  const size_t outputs = 12;
+  EngineRig rig(static_cast<size_t>(state.range(0)), outputs, false, timing::ClockDelivery(1000, 1), std::move(config));
+  const uint64_t frame_period = 8'333'333, tick = 1'000'000;
+  uint64_t next_frame = 0, sequence = 0, now = 1'000'000'000;
+  flatbuffers::FlatBufferBuilder b;
+  std::vector<Quat> pose(rig.pair.source.size(), kIdentityQuat);
+  std::vector<uint8_t> frame;
+  const uint64_t frames_before = rig.out->counts().frames_out;
+  for (auto _ : state) {
+    now += tick;
+    if (now >= next_frame) {
+      state.PauseTiming();
+      ++sequence;
+      for (size_t j = 0; j < pose.size(); ++j) {
+        const float a = 0.001f * static_cast<float>(sequence * (j + 1) % 1000);
+        pose[j] = Quat{std::sin(a), 0.0f, 0.0f, std::cos(a)};
+      }
+      native::BuildSourceFrame(b, {"bench", sequence, 1, now, now, Vec3(0, 1, 0)}, pose);
+      frame = Bytes(b);
+      rig.now = now;
+      rig.Feed(frame, true);
+      next_frame = now + frame_period;
+      state.ResumeTiming();
+    }
+    rig.engine->OnClock(now, *rig.out);
+  }
+  const double sent = static_cast<double>(rig.out->counts().frames_out - frames_before);
+  if (sent < static_cast<double>(state.iterations() * (outputs - 1))) state.SkipWithError("the clocks did not all send");
+  state.counters["frames_per_iteration"] = sent / static_cast<double>(state.iterations());
+}
+
 // VMC out: one 55-bone frame of the built-in unity character encoded (Unity-space floats written into
 // the prebuilt bundles), and the same with the retarget before it.
 struct VmcRig {
@@ -266,6 +311,7 @@ void VmcRetargetAndEncode(benchmark::State& state) {
 BENCHMARK(FramePath)->ArgNames({"joints", "keyed"})->Args({150, 0})->Args({150, 1});
 BENCHMARK(ForgedSubscribe)->Arg(1024);
 BENCHMARK(FanOut)->ArgNames({"subscribers", "identical"})->Args({16, 1})->Args({16, 0});
+BENCHMARK(ClockTicks)->Arg(32)->Arg(150);
 BENCHMARK(VmcEncode);
 BENCHMARK(VmcRetargetAndEncode);
 BENCHMARK(Verify)->Arg(150);

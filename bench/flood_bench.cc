@@ -260,15 +260,7 @@ Result<OverloadReport> RunOverloadBench(const OverloadBenchOptions& options) {
   report.options = options;
   // The load's subscriptions heartbeat, but at twice the rate the server sustains a heartbeat may wait
   // behind frames past the default expiry: a long one keeps the load from ending for that alone.
-  const std::string config_path = "/tmp/animera-overload-" + std::to_string(getpid()) + ".conf";
-  if (FILE* f = std::fopen(config_path.c_str(), "w")) {
-    std::fprintf(f, "subscription_expiry_ms 3600000\n");
-    std::fclose(f);
-  } else {
-    return MakeError("cannot write " + config_path);
-  }
-  Result<ServerProcess> server = ServerProcess::Start({"--config", config_path});
-  std::remove(config_path.c_str());
+  Result<ServerProcess> server = ServerProcess::StartWithSettings("subscription_expiry_ms 3600000\n");
   if (!server) return server.error();
 
   // The sustained rate first, unless given: the most the server delivered in rising 1 s steps, each

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <fstream>
 #include <thread>
 
@@ -48,6 +49,17 @@ Result<ServerProcess> ServerProcess::Start(const std::vector<std::string>& extra
   if (p.pid_ < 0) return MakeError("cannot start a server process");
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   return p;
+}
+
+Result<ServerProcess> ServerProcess::StartWithSettings(const std::string& settings) {
+  const std::string path = "/tmp/animera-bench-" + std::to_string(getpid()) + ".conf";
+  FILE* f = std::fopen(path.c_str(), "w");
+  if (f == nullptr) return MakeError("cannot write " + path);
+  std::fputs(settings.c_str(), f);
+  std::fclose(f);
+  Result<ServerProcess> server = Start({"--config", path});  // read by the time Start returns
+  std::remove(path.c_str());
+  return server;
 }
 
 ServerProcess::ServerProcess(ServerProcess&& other) noexcept

@@ -19,6 +19,8 @@ class ServerProcess {
  public:
   // `extra`: more `animera serve` arguments (e.g. --config FILE).
   static Result<ServerProcess> Start(const std::vector<std::string>& extra = {});
+  // With `settings` (lines of a configuration file, docs/server.md) as its --config.
+  static Result<ServerProcess> StartWithSettings(const std::string& settings);
   ServerProcess(ServerProcess&& other) noexcept;
   ServerProcess& operator=(ServerProcess&&) = delete;
   ~ServerProcess();

@@ -177,13 +177,23 @@ struct Target {
   virtual net::Endpoint ingress() const = 0;
 };
 
+// Capacity is what is measured here, not the defences against load: every subscriber comes from this
+// one host, 256 of them at 16 x 16, each with an output of its own (150 joints), so the per-host limits
+// and the output budget are raised past that.
+constexpr const char* kCapacitySettings =
+    "max_subscriptions_per_address 1024\n"
+    "subscribe_requests_per_second 100000\n"
+    "max_builds_per_host 1024\n"
+    "max_output_joints 1000000\n";
+
 class ServerTarget : public Target {
  public:
   Status Start(int cpu) {
-    server::ServerConfig config = server::DefaultServerConfig();
+    Result<server::ServerConfig> settings = server::ParseServerConfig(kCapacitySettings, "the throughput benchmark's settings");
+    if (!settings) return settings.error();
+    server::ServerConfig config = std::move(*settings);
     config.listeners = server::ServerConfig::EphemeralListeners();
     config.stats_interval_ms = 3'600'000;
-    config.max_subscriptions_per_address = 1024;
     config.publish_every_frame = true;  // capacity: every frame retargeted and sent, none skipped
     server::ServeOptions serve;
     serve.handle_signals = false;
@@ -363,7 +373,6 @@ Result<ThroughputReport> RunThroughputBench(const ThroughputBenchOptions& option
     if (!c) return c.error();
     report.cases.push_back(std::move(*c));
   }
-  if (options.quick) report.rss_streams = report.rss_subscribers = 4;
   Result<uint64_t> rss = MeasureServerPeakRss(report.rss_streams, report.rss_subscribers, options.joints,
                                               options.quick ? 100 : 250, options.quick ? 0.5 : 2.0);
   if (!rss) return rss.error();
@@ -482,7 +491,7 @@ Result<RatePoint> OfferLoad(const net::Endpoint& ingress, const net::Endpoint& s
 
 Result<uint64_t> MeasureServerPeakRss(size_t streams, size_t per_stream, size_t joints, double rate_per_stream, double seconds) {
   // The server as its own process, so its resident memory is its own.
-  Result<ServerProcess> server = ServerProcess::Start();
+  Result<ServerProcess> server = ServerProcess::StartWithSettings(kCapacitySettings);
   if (!server) return server.error();
   Result<RatePoint> load = OfferLoad(server->ingress(), server->subscribers(), streams, per_stream, joints,
                                      rate_per_stream * static_cast<double>(streams), seconds);

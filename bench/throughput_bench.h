@@ -59,7 +59,7 @@ struct ThroughputReport {
   std::vector<ThroughputCase> cases;
   std::vector<ThroughputRatio> ratios;  // one per fan-out, in options.fan_outs order
   uint64_t peak_rss_bytes = 0;        // VmHWM of a server process serving rss_streams x rss_subscribers
-  size_t rss_streams = 16, rss_subscribers = 16;  // 4 x 4 with --quick: 256 rig builds are slow under sanitizers
+  size_t rss_streams = 16, rss_subscribers = 16;  // --quick too: the smoke run reaches the full case
   uint64_t baseline_rss_bytes = 0;    // VmHWM before any server ran
 };
 
