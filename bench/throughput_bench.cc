@@ -253,8 +253,10 @@ Status Subscribe(const SyntheticPair& pair, size_t streams, size_t per_stream, S
       MonotonicNowNs() + options.ack_timeout_ns);
 }
 
-// Offers rising rates until the loss passes the limit, then narrows the edge; returns the curve and the
-// highest rate sustained.
+constexpr double kLowestRate = 100;  // frames per second, all streams: below this, nothing is sustained
+
+// Offers rising rates until the loss passes the limit (falling ones first while the starting rate
+// already loses frames), then narrows the edge; returns the curve and the highest rate sustained.
 ThroughputCase Sweep(const std::string& name, size_t streams, size_t subscribers, Sender& sender, Receivers& receivers,
                      const net::Endpoint& ingress, const ThroughputBenchOptions& options) {
   ThroughputCase c;
@@ -277,10 +279,12 @@ ThroughputCase Sweep(const std::string& name, size_t streams, size_t subscribers
     return p.loss < options.loss_limit;
   };
   double good = 0, bad = 0;
-  for (double rate = options.quick ? 5000 : 10000; rate < 5e6; rate *= options.quick ? 4 : 1.6) {
+  for (double rate = options.quick ? 5000 : 10000; rate < 5e6 && rate >= kLowestRate;) {
     if (!step(rate)) {
       bad = rate;
-      break;
+      if (good > 0) break;
+      rate /= 4;  // the first rate already lost frames (a wide fan-out, a loaded machine): look below it
+      continue;
     }
     good = std::max(good, c.curve.back().offered);
     // Short of the asked rate with nothing lost: the generator offered all it could. A short step that
@@ -289,6 +293,8 @@ ThroughputCase Sweep(const std::string& name, size_t streams, size_t subscribers
       c.generator_limited = true;
       break;
     }
+    if (bad > 0) break;  // passed below a rate that failed: the edge lies between them
+    rate *= options.quick ? 4 : 1.6;
   }
   for (int i = 0; i < (options.quick ? 1 : 4) && good > 0 && bad > 0 && !c.generator_limited; ++i) {
     const double mid = (good + bad) / 2;
