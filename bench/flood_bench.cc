@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <optional>
 #include <thread>
@@ -21,6 +22,7 @@
 #include "subscriptions.h"
 #include "synthetic_rig.h"
 #include "throughput_bench.h"
+#include "timing/delivery.h"
 
 namespace animera::bench {
 namespace {
@@ -151,6 +153,8 @@ class Flooder {
       r.stream = "mocap";  // the live stream itself: the worst case
       r.request_id = i + 1;
       r.target = MakeSyntheticTarget(pair.parents, static_cast<uint32_t>(1000 + i));
+      // Another delay each, so that no two share an output.
+      if (o.clock_hz > 0) r.delivery = timing::ClockDelivery(o.clock_hz, std::fmod(0.001 * static_cast<double>(i), 16.0));
       if (Status added = subscriptions_.Add(sockets_[i], server, std::move(r), once); !added) return added;
     }
     return Ok{};
@@ -326,9 +330,10 @@ std::string FormatFloodReport(const FloodReport& r) {
   std::string out;
   char line[512];
   std::snprintf(line, sizeof line,
-                "flood: %zu %s Subscribes with %zu-joint skeletons from %zu addresses, against a %.0f fps stream to one "
+                "flood: %zu %s Subscribes with %zu-joint skeletons from %zu addresses%s, against a %.0f fps stream to one "
                 "live subscriber\n",
-                o.subscribes, o.proven ? "proven (challenges answered)" : "forged", o.joints, o.hosts, o.rate_hz);
+                o.subscribes, o.proven ? "proven (challenges answered)" : "forged", o.joints, o.hosts,
+                o.clock_hz > 0 ? (", each for its own " + std::to_string(std::lround(o.clock_hz)) + " Hz clock").c_str() : "", o.rate_hz);
   out += line;
   out += "phase   frames sent  kept     kept %   max gap     latency p50 / p99 / max\n";
   for (const auto& [name, p] : {std::pair{"quiet", &r.quiet}, std::pair{"flood", &r.flood}}) {

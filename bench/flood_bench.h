@@ -30,6 +30,7 @@ struct FloodBenchOptions {
   double quiet_seconds = 3, flood_seconds = 3;
   bool proven = false;
   int realtime_priority = 0;  // the server's `--realtime-priority`; 0: not given
+  double clock_hz = 0;        // each flooding Subscribe asks for a clock delivery of its own at this rate; 0: latest
 };
 
 struct FloodPhase {

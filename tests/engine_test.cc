@@ -758,8 +758,8 @@ TEST(Engine, ClockFramesInterpolateTheRetargetedFramesOnEveryJoint) {
 }
 
 // 744 proven subscribers on 12 hosts, each asking for a 1000 Hz clock of its own (another delay each),
-// would cost 16 million joints a second if all were served. The clock budgets hold them to 400 000 in all
-// and 100 000 per host, and a live subscriber of the stream keeps every frame while the clocks run.
+// would cost 16 million joints a second if all were served. The clock budgets hold them to theirs, in all
+// and per host, and a live subscriber of the stream keeps every frame while the clocks run.
 TEST(Engine, ClockDeliveriesAreBoundedInAllAndPerHost) {
   Harness h;
   const Skeleton cmu = Cmu();

@@ -23,7 +23,7 @@ constexpr const char* kHelp =
     "       animera bench throughput [--joints N] [--step-seconds S] [--quick] [--svg FILE]\n"
     "       animera bench throughput --to HOST:PORT [--rate FPS] [--seconds S] [--streams N] [--subscribers M]\n"
     "       animera bench flood [--subscribes N] [--joints N] [--hosts N] [--rate HZ] [--seconds S] [--proven]\n"
-    "                           [--realtime-priority N]\n"
+    "                           [--realtime-priority N] [--clock HZ]\n"
     "       animera bench overload [--seconds S] [--joints N] [--sustained FPS]\n"
     "       animera bench timing [--arrivals RECORDING] [--record-seconds S] [--clock-seconds S] [--captures FILE,...]\n"
     "                            [--continuation GAIN] [--seed N] [--quick]\n"
@@ -58,7 +58,7 @@ constexpr const char* kHelp =
     "joints (default 1024) from --hosts loopback addresses (default 100), each unanswered (forged), or with\n"
     "--proven each Challenge answered; the live subscriber's frames kept, largest gap and latency in both\n"
     "phases, and the server's resident memory. Default S: 3. --realtime-priority N: the server runs with\n"
-    "`serve --realtime-priority N`.\n"
+    "`serve --realtime-priority N`. --clock HZ: each Subscribe asks for its own clock delivery at HZ.\n"
     "\n"
     "overload: the same live subscriber while a server process is offered twice the frame rate it\n"
     "sustains (the most it delivers in rising steps, or --sustained) for S seconds (default 60):\n"
@@ -126,7 +126,7 @@ int RunThroughput(const std::vector<std::string>& arguments) {
 
 int RunFlood(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"subscribes"}, {"joints"}, {"hosts"}, {"rate"}, {"seconds"}, {"proven", false},
-                                            {"realtime-priority"}, {"help", false}});
+                                            {"realtime-priority"}, {"clock"}, {"help", false}});
   if (!args) return Fail(args.message(), kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -135,7 +135,7 @@ int RunFlood(const std::vector<std::string>& arguments) {
   bench::FloodBenchOptions options;
   for (auto [name, lo, hi] : {std::tuple{"subscribes", 1.0, 10000.0}, std::tuple{"joints", 1.0, 1024.0},
                               std::tuple{"hosts", 1.0, 60000.0}, std::tuple{"rate", 1.0, 1000.0}, std::tuple{"seconds", 0.5, 600.0},
-                              std::tuple{"realtime-priority", 1.0, 99.0}}) {
+                              std::tuple{"realtime-priority", 1.0, 99.0}, std::tuple{"clock", 1.0, 1000.0}}) {
     Result<std::optional<double>> v = args->GetNumber(name);
     if (!v) return Fail(v.message(), kExitUsage);
     if (!*v) continue;
@@ -147,6 +147,7 @@ int RunFlood(const std::vector<std::string>& arguments) {
     if (n == "rate") options.rate_hz = **v;
     if (n == "seconds") options.quiet_seconds = options.flood_seconds = **v;
     if (n == "realtime-priority") options.realtime_priority = static_cast<int>(**v);
+    if (n == "clock") options.clock_hz = **v;
   }
   options.proven = args->Has("proven");
   Result<bench::FloodReport> report = bench::RunFloodBench(options);

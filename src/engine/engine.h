@@ -7,8 +7,9 @@
 // the engine what recvmmsg returned, with the decoder of the socket it came from; tests feed it directly.
 //
 // Frame path (OnPose): check the pose against its stream's skeleton and sequence, keep only the newest
-// pose per stream in the batch, run each ready output's kernel straight into its encoder's slot, and
-// list the datagrams in the outbox. In steady state this allocates nothing, throws nothing and takes no
+// pose per stream in the batch (a pose its decoder completed late goes at once), run each ready output's
+// kernel straight into its encoder's slot (or onto its delivery's timeline, sampled from there into the
+// slot), and list the datagrams in the outbox. In steady state this allocates nothing, throws nothing and takes no
 // locks. Every call sends what it listed before it returns.
 //
 // The rest is in rooms of its own: streams (engine/streams.h), outputs and their builds

@@ -59,8 +59,9 @@ struct EngineConfig {
   // refused when the clock outputs would cost more than this many joints per second in all, or those
   // its host asked for more than the per-host figure. An output costs its rate times its target's
   // joints, at least kMinClockJoints of them (a frame of one joint still costs a send).
-  uint32_t max_clock_joint_rate = 400'000;
-  uint32_t max_clock_joint_rate_per_host = 100'000;
+  // The defaults allow 2000 clock frames a second (22 humanik outputs at 90 Hz): measured in docs/server.md.
+  uint32_t max_clock_joint_rate = 64'000;
+  uint32_t max_clock_joint_rate_per_host = 32'000;
   // Off (the default): of several frames of one stream in one receive batch only the newest is
   // retargeted, so a server that fell behind catches up at once. On: every frame is retargeted and sent
   // (for recording every pose; under overload the backlog then grows instead).
