@@ -89,7 +89,7 @@ set_tests_properties(cli.bench_latency_source_vmc_smoke PROPERTIES RUN_SERIAL TR
 set_tests_properties(cli.bench_latency_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+.*\"raw\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+.*\"ratio\":\\{\"p50\"")
 set_tests_properties(cli.bench_throughput_smoke PROPERTIES RUN_SERIAL TRUE
-  PASS_REGULAR_EXPRESSION "\"sustained_fps\":[1-9].*\"ratios\":\\[\\{\"subscribers\":1,\"identical\":false,\"server_over_raw\":(0\\.0*[1-9]|[1-9]).*\"peak_rss\":\\{\"streams\":4,\"subscribers\":4,\"bytes\":[1-9]")
+  PASS_REGULAR_EXPRESSION "\"sustained_fps\":[1-9].*\"ratios\":\\[\\{\"subscribers\":1,\"identical\":false,\"server_over_raw\":(0\\.0*[1-9]|[1-9]).*\"peak_rss\":\\{\"streams\":16,\"subscribers\":16,\"bytes\":[1-9]")
 # A pass pattern makes ctest ignore the exit code; a sanitizer report or an error still fails the run.
 set_tests_properties(cli.bench_latency_smoke cli.bench_throughput_smoke PROPERTIES
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")

@@ -576,7 +576,12 @@ TEST(Sampler, SamplesTheReceivedFramesOnTheSourceTimelineAtRenderTime) {
       last_pose = out.pose_time_ns;
       EXPECT_LE(out.pose_time_ns, newest.pose_time_ns + 2 * kPeriod);
       interpolated += out.kind == timing::SampleKind::kInterpolated;
-      const double t = static_cast<double>(out.pose_time_ns - kEpoch) * 1e-9;
+      // A held sample stands for its own instant and shows a frame's pose: before the first frame, the
+      // first one's; past the continuation's bound (a frame late), the pose at the bound.
+      const uint64_t shown = out.kind != timing::SampleKind::kHeld ? out.pose_time_ns
+                             : out.pose_time_ns < newest.pose_time_ns ? kEpoch + kPeriod
+                                                                      : newest.pose_time_ns + kPeriod;
+      const double t = static_cast<double>(static_cast<int64_t>(shown - kEpoch)) * 1e-9;
       for (size_t j = 0; j < 3; ++j) worst = std::max(worst, AngleBetween(out.rotations[j], truth(j, t)));
       worst_root = std::max(worst_root, std::abs(static_cast<double>(out.root_position.x) - 50 * t));
     }
