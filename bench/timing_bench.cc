@@ -272,7 +272,14 @@ void Simulate(const Capture& capture, const std::vector<int64_t>& arrival, doubl
           const double step = AngleBetween(out_rotations[j], previous[v][j]) - AngleBetween(truth_now[j], truth_previous[j]);
           f.steps.push_back(Degrees(std::max(step, 0.0)));
         }
-        f.latency.push_back(static_cast<double>(t - LocalOfSource(out.source_time_ns)) * 1e-6);
+        // A held pose stands for the instant asked for (its stamp) but shows the pose at the hold's
+        // limit, before the oldest frame or a bound past the newest: the latency is that pose's.
+        int64_t shown = out.source_time_ns;
+        if (out.kind == timing::SampleKind::kHeld) {
+          const int64_t bound = std::llround(raw_options.max_extrapolation_frames * timeline.period_ns());
+          shown = std::clamp(shown, timeline.history().oldest().time_ns, timeline.history().newest().time_ns + bound);
+        }
+        f.latency.push_back(static_cast<double>(t - LocalOfSource(shown)) * 1e-6);
       }
       std::copy(out_rotations.begin(), out_rotations.end(), previous[v].begin());
     }
