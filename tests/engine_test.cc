@@ -761,12 +761,12 @@ TEST(Engine, ClockFramesInterpolateTheRetargetedFramesOnEveryJoint) {
 // would cost 16 million joints a second if all were served. The clock budgets hold them to theirs, in all
 // and per host, and a live subscriber of the stream keeps every frame while the clocks run.
 TEST(Engine, ClockDeliveriesAreBoundedInAllAndPerHost) {
+  const size_t hosts = 12, per_host = 62;
   Harness h;
   const Skeleton cmu = Cmu();
   h.Ingress({Announcement("mocap", cmu)});
-  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.Control(Subscribe("mocap", "humanik"), h.client);  // the live subscriber
   h.RunBuilds();
-  const size_t hosts = 12, per_host = 62;
   for (size_t i = 0; i < hosts * per_host; ++i) {
     h.now += 25 * kMs;  // within each host's request budget
     const std::string host = "127.0.1." + std::to_string(1 + i / per_host);
