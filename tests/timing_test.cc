@@ -535,6 +535,19 @@ TEST(WakeMargin, CoversTheRecentWorstLatenessThenDecaysBackWithinBounds) {
   EXPECT_EQ(m.margin(), 2'000'000u);
 }
 
+// However late the wakes, the spin before a deadline is at most a quarter of the time since the one
+// before it: fast or many clocks cannot make the loop spin a whole core.
+TEST(WakeMargin, SpinsAtMostAQuarterOfTheGapBetweenDeadlines) {
+  WakeMargin m;
+  const uint64_t t = 1'000'000'000;
+  m.Woke(t, t + 5'000'000);  // late wakes: the margin goes to its 2 ms ceiling
+  ASSERT_EQ(m.margin(), 2'000'000u);
+  EXPECT_EQ(m.MarginBefore(11'111'111), 2'000'000u);  // 90 Hz: the whole margin fits
+  EXPECT_EQ(m.MarginBefore(1'000'000), 250'000u);     // 1000 Hz: a quarter of its period
+  EXPECT_EQ(m.MarginBefore(100'000), 25'000u);        // ten 1000 Hz clocks out of phase
+  EXPECT_EQ(m.MarginBefore(UINT64_MAX), 2'000'000u);  // no deadline before it
+}
+
 TEST(Timeline, AddAndSampleAllocateNothing) {
   const SteadyMotion m = SteadyMotion::Random(55, 1);
   TimelineOptions options;

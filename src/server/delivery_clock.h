@@ -37,6 +37,8 @@ class DeliveryClock {
   int fd_ = -1;
   uint64_t deadline_ns_ = 0;  // what fd_ is armed for; 0: disarmed
   uint64_t wake_ns_ = 0;      // when it is armed to fire
+  uint64_t margin_ns_ = 0;    // how long before deadline_ns_ (the wake margin, within its spin share)
+  uint64_t last_tick_ns_ = 0; // the deadline ticked last
   timing::WakeMargin margin_;
 };
 

@@ -13,4 +13,8 @@ void WakeMargin::Woke(uint64_t planned_ns, uint64_t woke_ns) {
       std::clamp(margin, static_cast<double>(options_.min_ns), static_cast<double>(options_.max_ns)));
 }
 
+uint64_t WakeMargin::MarginBefore(uint64_t gap_ns) const {
+  return std::min(margin_ns_, static_cast<uint64_t>(static_cast<double>(gap_ns) * options_.spin_share));
+}
+
 }  // namespace animera::timing
