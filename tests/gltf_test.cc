@@ -26,6 +26,7 @@
 #include <string_view>
 #include <vector>
 
+#include "base/text_reader.h"
 #include "io/formats.h"
 #include "math/axes.h"
 #include "oracle.h"
@@ -1431,6 +1432,16 @@ TEST(GltfBroken, SyntheticFilesFailNamingTheNodeOrAccessor) {
     EXPECT_EQ(file.message().rfind("synthetic.gltf: ", 0), 0u) << c.name << ": " << file.message();
     EXPECT_TRUE(Contains(file.message(), c.says)) << c.name << ": " << file.message();
   }
+}
+
+// A node's name may be a megabyte long: a message shows its first bytes, never the whole of it.
+TEST(GltfBroken, AHugeNodeNameIsCutInTheMessage) {
+  const std::string huge(1 << 20, 'n');
+  const Result<CharacterFile> file =
+      Parse(GltfWriter().Json(R"({"name":")" + huge + R"(","rotation":[0,0,0,0]})", R"({"joints":[0]})"));
+  ASSERT_FALSE(file.ok());
+  EXPECT_TRUE(Contains(file.message(), "node 0 " + QuotedName(huge) + ": rotation (0 0 0 0)")) << file.message().substr(0, 300);
+  EXPECT_LT(file.message().size(), 400u);
 }
 
 // Cut short anywhere and with bytes changed at random, a VRM gives an error or a character, never a

@@ -17,8 +17,10 @@
 #include <gtest/gtest.h>
 
 #include "io/bvh.h"
+#include "base/text_reader.h"
 #include "loopback.h"
 #include "net/udp_socket.h"
+#include "rig/skeleton.h"
 #include "test_support.h"
 #include "tools/player.h"
 #include "tools_support.h"
@@ -273,6 +275,21 @@ TEST(Player, RejectsWhatCannotBePlayed) {
   Motion wrong = capture.motion;
   wrong.joint_count = 3;
   EXPECT_FALSE(Play(capture.skeleton, wrong, options).ok());
+}
+
+// A skeleton's name comes from its file, where it may be a megabyte long: the message cuts it.
+TEST(Player, AnAnnouncementTooLargeNamesTheSkeletonCut) {
+  const BvhFile& capture = Capture();
+  const std::string huge(1 << 20, 'n');
+  SkeletonBuilder builder(huge);
+  for (const Joint& j : capture.skeleton.joints()) builder.Add(j);
+  Result<Skeleton> skeleton = builder.Build("huge");
+  ASSERT_TRUE(skeleton) << skeleton.message();
+  const Collector collector;
+  Result<PlayReport> r = Play(*skeleton, capture.motion, Options(collector, 1));
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.message().find("the announcement of " + QuotedName(huge)), std::string::npos) << r.message().substr(0, 300);
+  EXPECT_LT(r.message().size(), 400u);
 }
 
 }  // namespace

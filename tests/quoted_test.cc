@@ -47,5 +47,15 @@ TEST(Quoted, CutsEscapedBytesByTheirCountBeforeEscaping) {
   EXPECT_EQ(Quoted("ab\nc", short_style), R"("ab\nc")");
 }
 
+TEST(QuotedName, CutsALongNameAtACharacterBoundaryWithAnEllipsis) {
+  EXPECT_EQ(QuotedName("Hips"), "'Hips'");
+  EXPECT_EQ(QuotedName(std::string(kShownNameBytes, 'a')), "'" + std::string(kShownNameBytes, 'a') + "'");
+  EXPECT_EQ(QuotedName(std::string(1 << 20, 'a')), "'" + std::string(kShownNameBytes, 'a') + "...'");
+  // 63 ASCII bytes and a two-byte character that would straddle the cut: the character goes whole.
+  EXPECT_EQ(QuotedName(std::string(63, 'a') + "\xc3\xbc" + "tail"), "'" + std::string(63, 'a') + "...'");
+  // A name is any bytes: control characters and the quote are escaped, as Quoted's escape style does.
+  EXPECT_EQ(QuotedName("a'b\n"), R"('a\'b\n')");
+}
+
 }  // namespace
 }  // namespace animera

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "base/text_reader.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -178,6 +179,17 @@ std::string Quoted(std::string_view text, const QuoteStyle& style) {
   }
   if (text.size() > shown.size()) quoted.append("...");
   quoted.push_back(style.quote);
+  return quoted;
+}
+
+std::string QuotedName(std::string_view name) {
+  size_t shown = std::min(name.size(), kShownNameBytes);
+  // Back to the start of a character: a UTF-8 continuation byte is 10xxxxxx.
+  while (shown < name.size() && shown > 0 && (static_cast<unsigned char>(name[shown]) & 0xC0) == 0x80) --shown;
+  std::string quoted(1, '\'');
+  AppendEscaped(quoted, name.substr(0, shown), '\'');
+  if (shown < name.size()) quoted.append("...");
+  quoted.push_back('\'');
   return quoted;
 }
 

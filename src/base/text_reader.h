@@ -59,6 +59,12 @@ struct QuoteStyle {
 // megabyte message.
 std::string Quoted(std::string_view text, const QuoteStyle& style = {});
 
+// A name read from a file (a joint's, a node's, a clip's, a skeleton's) as every message shows it: in
+// single quotes, at most kShownNameBytes bytes of it and never part of a character, longer names ending
+// in "..." inside the quotes, control characters and invalid UTF-8 escaped as Quoted's `escape` does.
+inline constexpr size_t kShownNameBytes = 64;
+std::string QuotedName(std::string_view name);
+
 // Parses a whole token as a finite number; false for anything else (including "1.5x", "nan", "inf").
 bool ParseFloat(std::string_view token, float& value);
 bool ParseDouble(std::string_view token, double& value);

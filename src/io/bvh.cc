@@ -65,7 +65,7 @@ struct Hierarchy {
   bool saw_motion = false;  // the reader stands on the MOTION line
 };
 
-std::string JointPrefix(const PendingJoint& joint) { return "joint " + Quoted(joint.name) + ": "; }
+std::string JointPrefix(const PendingJoint& joint) { return "joint " + QuotedName(joint.name) + ": "; }
 
 // Reads HIERARCHY up to and including the MOTION line (or the end of the text, which leaves
 // saw_motion false).
@@ -83,7 +83,7 @@ Result<Hierarchy> ReadHierarchy(TextReader& reader) {
 
   auto describe_open = [&](const OpenBlock& block) {
     const std::string& name = joints[block.joint].name;
-    return (block.end_site ? "the End Site of joint " + Quoted(name) : "joint " + Quoted(name)) +
+    return (block.end_site ? "the End Site of joint " + QuotedName(name) : "joint " + QuotedName(name)) +
            " (opened on line " + std::to_string(block.line) + ")";
   };
   // An error inside a block names its joint.
@@ -109,7 +109,7 @@ Result<Hierarchy> ReadHierarchy(TextReader& reader) {
     }
     if (keyword == "ROOT" || keyword == "JOINT") {
       if (keyword == "ROOT" && !joints.empty()) {
-        return reader.Fail("a second ROOT (the first, " + Quoted(joints[0].name) + ", is on line " +
+        return reader.Fail("a second ROOT (the first, " + QuotedName(joints[0].name) + ", is on line " +
                            std::to_string(root_line) + "); a BVH file holds exactly one skeleton");
       }
       if (keyword == "JOINT") {
@@ -352,7 +352,7 @@ Result<BvhFile> ParseBvhText(std::string_view text, const std::string& where) {
       if (!good) {
         const auto& [joint, channel] = value_owner[v];
         return reader.Fail("frame " + std::to_string(frame) + ": value " + std::to_string(v + 1) + " " +
-                           Quoted(t[v]) + " (joint " + Quoted(hierarchy.joints[joint].name) + " " +
+                           Quoted(t[v]) + " (joint " + QuotedName(hierarchy.joints[joint].name) + " " +
                            std::string(kChannelNames[static_cast<int>(channel)]) +
                            ") is not a finite number");
       }

@@ -111,7 +111,7 @@ Result<tinygltf::Model> LoadModel(std::string_view bytes, const std::string& whe
 Result<KeyTrack> ReadSampler(const Context& c, const tinygltf::Animation& animation, const std::string& clip, int index,
                             int width, const std::string& target) {
   const tinygltf::AnimationSampler& gs = animation.samplers[index];
-  const std::string what = Cat("clip '", clip, "' sampler ", Str(index), " (", target, ")");
+  const std::string what = Cat("clip ", QuotedName(clip), " sampler ", Str(index), " (", target, ")");
   KeyTrack s;
   s.width = width;
   if (gs.interpolation == "LINEAR" || gs.interpolation.empty()) {
@@ -210,7 +210,7 @@ Result<Motion> GltfReader::SampleClip(int index, const std::string& name) {
   std::vector<std::string> scaled, repeated;
   for (size_t k = 0; k < animation.channels.size(); ++k) {
     const tinygltf::AnimationChannel& channel = animation.channels[k];
-    const std::string what = Cat("clip '", name, "' channel ", Str(k));
+    const std::string what = Cat("clip ", QuotedName(name), " channel ", Str(k));
     if (channel.target_node < 0) continue;  // targets something other than a node (an extension's)
     if (channel.target_node >= static_cast<int>(node_count)) {
       return c_.Fail(Cat(what, ": target node ", Str(channel.target_node), " is out of range (the file has ",
@@ -250,9 +250,9 @@ Result<Motion> GltfReader::SampleClip(int index, const std::string& name) {
     slot = &s;
   }
   if (!scaled.empty())
-    c_.Warn(Cat("clip '", name, "': animated scale is ignored (a skeleton holds no scale): ", List(scaled)));
+    c_.Warn(Cat("clip ", QuotedName(name), ": animated scale is ignored (a skeleton holds no scale): ", List(scaled)));
   if (!repeated.empty())
-    c_.Warn(Cat("clip '", name, "': targets animated twice; the first channel is used: ", List(repeated)));
+    c_.Warn(Cat("clip ", QuotedName(name), ": targets animated twice; the first channel is used: ", List(repeated)));
 
   std::vector<const KeyTrack*> used;
   for (size_t n = 0; n < node_count; ++n) {
@@ -261,7 +261,7 @@ Result<Motion> GltfReader::SampleClip(int index, const std::string& name) {
   }
   double start = 0, end = 0;
   if (used.empty()) {
-    c_.Warn(Cat("clip '", name, "' moves none of the skeleton's joints; it is one frame of the nodes' pose"));
+    c_.Warn(Cat("clip ", QuotedName(name), " moves none of the skeleton's joints; it is one frame of the nodes' pose"));
   } else {
     start = std::numeric_limits<double>::infinity();
     end = -start;
@@ -273,13 +273,13 @@ Result<Motion> GltfReader::SampleClip(int index, const std::string& name) {
   const double rate = FrameRate(used);
   const double frames_exact = (end - start) * rate;
   if (frames_exact > static_cast<double>(kMaxFrames)) {
-    return c_.Fail(Cat("clip '", name, "' lasts ", Num(end - start), " s, ", Num(frames_exact, 10), " frames at ",
+    return c_.Fail(Cat("clip ", QuotedName(name), " lasts ", Num(end - start), " s, ", Num(frames_exact, 10), " frames at ",
                        Num(rate), " Hz; this reader takes at most ", Str(kMaxFrames)));
   }
   // A last key within a thousandth of a frame of a frame's time is that frame (key times are floats).
   const size_t frames = frames_exact > 0 ? static_cast<size_t>(std::ceil(frames_exact - 1e-3)) + 1 : 1;
   if (frames * skin_.joints.size() > kMaxFrameValues) {
-    return c_.Fail(Cat("clip '", name, "': ", Str(frames), " frames of ", Str(skin_.joints.size()),
+    return c_.Fail(Cat("clip ", QuotedName(name), ": ", Str(frames), " frames of ", Str(skin_.joints.size()),
                        " joints is more than this reader holds"));
   }
 
@@ -324,12 +324,12 @@ Result<Motion> GltfReader::SampleClip(int index, const std::string& name) {
   std::vector<std::string> moved;
   for (size_t i = 0; i < skin_.joints.size(); ++i) {
     if (worst_offset[i] > 1e-4 + 1e-3 * glm::length(dvec3(skin_.rest[i].offset))) {
-      moved.push_back(Cat("'", skin_.joints[i].name, "' (", Num(worst_offset[i]), ")"));
+      moved.push_back(Cat(QuotedName(skin_.joints[i].name), " (", Num(worst_offset[i]), ")"));
     }
   }
   if (!moved.empty()) {
-    c_.Warn(Cat("clip '", name,
-                "': translations of joints other than the root are not kept (a frame carries the root's); "
+    c_.Warn(Cat("clip ", QuotedName(name),
+                ": translations of joints other than the root are not kept (a frame carries the root's); "
                 "these move away from their rest offsets by up to: ",
                 List(moved)));
   }
@@ -353,7 +353,7 @@ Result<CharacterFile> GltfReader::Read(const LoadOptions& options) {
     std::string name = c_.model.animations[a].name.empty() ? Cat("animation ", Str(a)) : c_.model.animations[a].name;
     if (clip_names.count(name) != 0) {
       const std::string unique = Cat(name, " (animation ", Str(a), ")");
-      c_.Warn(Cat("two animations are named '", name, "'; animation ", Str(a), " is called '", unique, "'"));
+      c_.Warn(Cat("two animations are named ", QuotedName(name), "; animation ", Str(a), " is called ", QuotedName(unique)));
       name = unique;
     }
     clip_names.insert(name);
@@ -364,7 +364,7 @@ Result<CharacterFile> GltfReader::Read(const LoadOptions& options) {
     if (!options.clip.empty()) {
       const auto it = std::find(file.clips.begin(), file.clips.end(), options.clip);
       if (it == file.clips.end())
-        return c_.Fail(Cat("has no clip named '", options.clip, "' (clips: ", List(file.clips, 50), ")"));
+        return c_.Fail(Cat("has no clip named ", QuotedName(options.clip), " (clips: ", List(file.clips, 50), ")"));
       chosen = static_cast<int>(it - file.clips.begin());
     }
     Result<Motion> motion = SampleClip(chosen, file.clips[static_cast<size_t>(chosen)]);

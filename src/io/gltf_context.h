@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "base/result.h"
+#include "base/text_reader.h"
 
 namespace animera::gltf {
 
@@ -56,11 +57,11 @@ struct Context {
   std::string NodeLabel(int node) const {
     if (node < 0 || node >= static_cast<int>(model.nodes.size())) return Cat("node ", Str(node));
     const std::string& name = model.nodes[node].name;
-    return name.empty() ? Cat("node ", Str(node)) : Cat("node ", Str(node), " '", name, "'");
+    return name.empty() ? Cat("node ", Str(node)) : Cat("node ", Str(node), " ", QuotedName(name));
   }
   std::string SkinLabel(int skin) const {
     const std::string& name = model.skins[skin].name;
-    return name.empty() ? Cat("skin ", Str(skin)) : Cat("skin '", name, "'");
+    return name.empty() ? Cat("skin ", Str(skin)) : Cat("skin ", QuotedName(name));
   }
 };
 

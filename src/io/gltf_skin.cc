@@ -121,7 +121,7 @@ Result<std::vector<SkinJoint>> CollectJoints(const Context& c, int skin, const s
       const std::string suffix = j.node < 0 ? std::string("origin") : Str(j.node);
       std::string unique = Cat(name, "_", suffix);
       for (int k = 2; taken.count(unique) != 0; ++k) unique = Cat(name, "_", suffix, "_", Str(k));
-      renamed.push_back(Cat(j.node < 0 ? std::string("the added root") : c.NodeLabel(j.node), " -> '", unique, "'"));
+      renamed.push_back(Cat(j.node < 0 ? std::string("the added root") : c.NodeLabel(j.node), " -> ", QuotedName(unique)));
       name = unique;
     }
     taken.insert(name);
@@ -235,7 +235,7 @@ Status SkinReader::BuildRestPose(int skin) {
       }
       std::string why;
       if (!Decompose(m, &why))
-        return c_.Fail(Cat("inverse bind matrix of joint '", j.name, "' (", c_.NodeLabel(j.node), ") ", why));
+        return c_.Fail(Cat("inverse bind matrix of joint ", QuotedName(j.name), " (", c_.NodeLabel(j.node), ") ", why));
       world_matrix[i] = glm::inverse(m);
       from_bind_[i] = true;
     } else {
@@ -256,7 +256,7 @@ Status SkinReader::BuildRestPose(int skin) {
     std::string why;
     const std::optional<Decomposed> d = Decompose(world_matrix[i], &why);
     if (!d) {
-      return c_.Fail(Cat("joint '", j.name, "' (", c_.NodeLabel(j.node), "): its rest transform ",
+      return c_.Fail(Cat("joint ", QuotedName(j.name), " (", c_.NodeLabel(j.node), "): its rest transform ",
                          from_bind_[i] ? "(the inverse of its inverse bind matrix) " : "", why));
     }
     rest_world_[i] = {d->trs.t, d->trs.r};
@@ -271,9 +271,9 @@ Status SkinReader::BuildRestPose(int skin) {
                               std::abs(sc.z - mean) < 1e-4 * mean && !l->sheared;
       if (!is_uniform) {
         non_uniform.push_back(
-            Cat("'", j.name, "' (", Num(sc.x), " ", Num(sc.y), " ", Num(sc.z), l->sheared ? ", sheared" : "", ")"));
+            Cat(QuotedName(j.name), " (", Num(sc.x), " ", Num(sc.y), " ", Num(sc.z), l->sheared ? ", sheared" : "", ")"));
       } else if (std::abs(mean - 1.0) > 1e-4) {
-        uniform.push_back(Cat("'", j.name, "' (", Num(mean), ")"));
+        uniform.push_back(Cat(QuotedName(j.name), " (", Num(mean), ")"));
       }
     }
   }
@@ -328,7 +328,7 @@ void SkinReader::CompareWithNodePose() {
     }
     constexpr double kAngle = 0.1 / 57.29577951308232;
     if (local_angle > kAngle || world_angle > kAngle) {
-      differ.push_back(Cat("'", j.name, "' ", Deg(local_angle), " (", Deg(world_angle), " in the world)"));
+      differ.push_back(Cat(QuotedName(j.name), " ", Deg(local_angle), " (", Deg(world_angle), " in the world)"));
     }
   }
   if (differ.empty() && worst_position <= 1e-4) return;
@@ -340,8 +340,8 @@ void SkinReader::CompareWithNodePose() {
                 " joints are rotated otherwise, relative to their parents: ", List(differ, 64));
   }
   if (worst_position > 1e-4) {
-    text += Cat(differ.empty() ? "" : "; ", "the two poses place joints up to ", Num(worst_position), " apart ('",
-                worst_position_joint, "')");
+    text += Cat(differ.empty() ? "" : "; ", "the two poses place joints up to ", Num(worst_position), " apart (",
+                QuotedName(worst_position_joint), ")");
   }
   c_.Warn(text);
 }
@@ -361,7 +361,7 @@ Result<int> ChooseSkin(const Context& c, const LoadOptions& options, const std::
     for (size_t i = 0; i < names.size(); ++i) {
       if (names[i] == options.skin) return static_cast<int>(i);
     }
-    return c.Fail(Cat("has no skin named '", options.skin, "' (", listing, ")"));
+    return c.Fail(Cat("has no skin named ", QuotedName(options.skin), " (", listing, ")"));
   }
   if (skins.size() == 1) return 0;
   if (humanoid) {

@@ -177,7 +177,7 @@ std::vector<int> MatchJoints(const Skeleton& skeleton, const tinygltf::Model& mo
       }
     }
     if (node_of[j] < 0) {
-      warnings.push_back(where + ": joint '" + skeleton[j].name + "': no node of that name is left; the joint is not animated");
+      warnings.push_back(where + ": joint " + QuotedName(skeleton[j].name) + ": no node of that name is left; the joint is not animated");
     }
   }
   return node_of;
@@ -205,10 +205,10 @@ Result<Plan> PlanFileTracks(const Skeleton& skeleton, const tinygltf::Model& mod
   for (size_t s = 0; s < model.skins.size(); ++s) {
     const std::string label = model.skins[s].name.empty() ? "skin " + std::to_string(s) : model.skins[s].name;
     if (options.skin.empty() || label == options.skin) skins.push_back(static_cast<int>(s));
-    names += (names.empty() ? "'" : ", '") + label + "'";
+    names += (names.empty() ? "" : ", ") + QuotedName(label);
   }
   if (!options.skin.empty() && skins.empty()) {
-    return MakeError(where + ": no skin named '" + options.skin + "' (" +
+    return MakeError(where + ": no skin named " + QuotedName(options.skin) + " (" +
                      (model.skins.empty() ? std::string("the file has no skins") : "its skins: " + names) + ")");
   }
   const std::vector<int> node_of = MatchJoints(skeleton, model, skins, where, warnings);
@@ -236,8 +236,8 @@ Result<Plan> PlanFileTracks(const Skeleton& skeleton, const tinygltf::Model& mod
       fixed = LocalMatrix(model.nodes[p]) * fixed;
     }
     if (k != kNoParent && (k == track.joint || !skeleton.IsAncestorOrSelf(k, track.joint))) {
-      warnings.push_back(where + ": joint '" + skeleton[j].name + "': its node lies below joint '" + skeleton[k].name +
-                         "''s node, which is not its ancestor in the skeleton; the joint is not animated");
+      warnings.push_back(where + ": joint " + QuotedName(skeleton[j].name) + ": its node lies below joint " + QuotedName(skeleton[k].name) +
+                         "'s node, which is not its ancestor in the skeleton; the joint is not animated");
       continue;
     }
     for (int a = track.joint; a != k; a = skeleton[a].parent) track.path.push_back(a);
@@ -266,7 +266,7 @@ Result<Plan> PlanFileTracks(const Skeleton& skeleton, const tinygltf::Model& mod
   if (worst > kSamePoseRadians) {
     char degrees[32];
     std::snprintf(degrees, sizeof degrees, "%.1f", worst * 180 / 3.14159265358979323846);
-    warnings.push_back(where + ": joint '" + skeleton[worst_joint].name + "': its rest rotation is " + degrees +
+    warnings.push_back(where + ": joint " + QuotedName(skeleton[worst_joint].name) + ": its rest rotation is " + degrees +
                        " degrees from both its node's and its bind pose (and the worst of the joints): the keys "
                        "assume the skeleton's frames are the nodes' frames (docs/formats.md, glTF output)");
   }

@@ -43,7 +43,7 @@ std::optional<Humanoid> ReadHumanoid(const Context& c) {
     if (bone.empty()) {
       c.Warn(Cat(where, ": has no bone name; skipped"));
     } else if (!index || *index < 0 || *index >= n) {
-      c.Warn(Cat(where, " '", bone, "': node ", index ? Str(*index) : std::string("(not a number)"),
+      c.Warn(Cat(where, " ", QuotedName(bone), ": node ", index ? Str(*index) : std::string("(not a number)"),
                  " is not a node of this file; skipped"));
     } else {
       h.bones.push_back({bone, *index});
@@ -106,14 +106,14 @@ std::vector<Role> HumanoidRoles(const Context& c, const Humanoid& humanoid, cons
   for (const HumanBone& b : humanoid.bones) {
     const auto it = std::find(joint_nodes.begin(), joint_nodes.end(), b.node);
     if (it == joint_nodes.end()) {
-      not_joints.push_back(Cat("'", b.bone, "' (", c.NodeLabel(b.node), ")"));
+      not_joints.push_back(Cat(QuotedName(b.bone), " (", c.NodeLabel(b.node), ")"));
       continue;
     }
     const Role role = RoleOfName(family, b.bone);
     if (role == Role::kCount) continue;  // eyes, jaw...: humanoid bones no Role stands for
     Role& slot = roles[static_cast<size_t>(it - joint_nodes.begin())];
     if (given.count(role) != 0 || slot != Role::kCount) {
-      c.Warn(Cat("VRM humanoid bone '", b.bone, "' (", c.NodeLabel(b.node),
+      c.Warn(Cat("VRM humanoid bone ", QuotedName(b.bone), " (", c.NodeLabel(b.node),
                  ") repeats a bone or a node; the first is kept"));
       continue;
     }

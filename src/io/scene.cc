@@ -127,8 +127,8 @@ Status SceneReader::CollectModels() {
     const size_t tag = name.find(kHelperTag);
     if (!IsFinite(matrix)) {
       return MakeError(where_ + ": node " +
-                       (tag == std::string::npos ? Quoted(name) + ": its transform"
-                                                 : Quoted(name.substr(0, tag)) + ": its " + name.substr(tag + kHelperTag.size())) +
+                       (tag == std::string::npos ? QuotedName(name) + ": its transform"
+                                                 : QuotedName(name.substr(0, tag)) + ": its " + name.substr(tag + kHelperTag.size())) +
                        " is not finite");
     }
     int parent = p.parent;
@@ -196,21 +196,21 @@ Status SceneReader::ChooseJoints() {
       }
       if (candidates.empty()) candidates = ModelsNamed(name);
       if (candidates.empty()) {
-        return MakeError(where_ + ": mesh " + Quoted(mesh->mName.C_Str()) + " skins to bone " + Quoted(name) +
+        return MakeError(where_ + ": mesh " + QuotedName(mesh->mName.C_Str()) + " skins to bone " + QuotedName(name) +
                          ", which no node is named");
       }
       if (candidates.size() > 1) {
-        return MakeError(where_ + ": mesh " + Quoted(mesh->mName.C_Str()) + " skins to bone " + Quoted(name) + ", and " +
+        return MakeError(where_ + ": mesh " + QuotedName(mesh->mName.C_Str()) + " skins to bone " + QuotedName(name) + ", and " +
                          std::to_string(candidates.size()) + " nodes have that name");
       }
       const int model = candidates[0];
       const dmat4 offset = FromAssimp(bone->mOffsetMatrix);
       if (!IsFinite(offset) || !(std::abs(glm::determinant(offset)) > 1e-30)) {
-        return MakeError(where_ + ": bone " + Quoted(name) + ": its offset (inverse bind) matrix in mesh " +
-                         Quoted(mesh->mName.C_Str()) + " is " + (IsFinite(offset) ? "singular" : "not finite"));
+        return MakeError(where_ + ": bone " + QuotedName(name) + ": its offset (inverse bind) matrix in mesh " +
+                         QuotedName(mesh->mName.C_Str()) + " is " + (IsFinite(offset) ? "singular" : "not finite"));
       }
       const dmat4 bind = mesh_world * glm::inverse(offset);
-      if (!IsFinite(bind)) return MakeError(where_ + ": bone " + Quoted(name) + ": its bind pose is not finite");
+      if (!IsFinite(bind)) return MakeError(where_ + ": bone " + QuotedName(name) + ": its bind pose is not finite");
       if (!is_bone_[model]) {
         is_bone_[model] = true;
         bind_[model] = bind;
@@ -265,7 +265,7 @@ Status SceneReader::ChooseJoints() {
   if (root == 0) {
     const bool bones = std::find(is_bone_.begin(), is_bone_.end(), true) != is_bone_.end();
     warnings_.push_back(where_ + ": the " + (bones ? "bones" : "animated nodes") +
-                        " have no common ancestor below the scene root, so the scene root " + Quoted(models_[0].name) +
+                        " have no common ancestor below the scene root, so the scene root " + QuotedName(models_[0].name) +
                         " is the root joint");
   }
   std::vector<bool> in(n, false);
@@ -398,8 +398,8 @@ Result<CharacterFile> SceneReader::Read(const LoadOptions& options) {
       }
       if (chosen < 0) {
         std::string names;
-        for (const std::string& c : file.clips) names += (names.empty() ? "" : ", ") + Quoted(c);
-        return MakeError(where_ + ": no take named " + Quoted(options.clip) +
+        for (const std::string& c : file.clips) names += (names.empty() ? "" : ", ") + QuotedName(c);
+        return MakeError(where_ + ": no take named " + QuotedName(options.clip) +
                          (file.clips.empty() ? " (the file has no takes)" : " (takes: " + names + ")"));
       }
     } else if (!file.clips.empty()) {

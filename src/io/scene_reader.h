@@ -119,7 +119,7 @@ class SceneReader {
   std::vector<Binding> Bind(const aiAnimation& take, std::vector<std::string>* unresolved) const;
   // Model `model`'s local transform at `ticks` from its keys.
   dmat4 Evaluate(int model, const ModelKeys& keys, double ticks) const;
-  std::string Node(int model) const { return where_ + ": node " + Quoted(models_[model].name); }
+  std::string Node(int model) const { return where_ + ": node " + QuotedName(models_[model].name); }
 
   const aiScene& scene_;
   std::string where_;

@@ -150,7 +150,7 @@ dmat4 SceneReader::Evaluate(int model, const ModelKeys& keys, double ticks) cons
 }
 
 Result<Motion> SceneReader::SampleTake(const aiAnimation& take, const std::string& take_name) {
-  const std::string where = where_ + ": take " + Quoted(take_name);
+  const std::string where = where_ + ": take " + QuotedName(take_name);
   // The file's frame rate: assimp gives ticks as frames at the FBX TimeMode's rate. TimeMode "default"
   // names none (assimp then counts seconds); FBX's default is 30 frames a second.
   double frame_mode = -1;
@@ -192,7 +192,7 @@ Result<Motion> SceneReader::SampleTake(const aiAnimation& take, const std::strin
     if (!finite_keys(ch->mPositionKeys, ch->mNumPositionKeys, vec_ok) ||
         !finite_keys(ch->mScalingKeys, ch->mNumScalingKeys, vec_ok) ||
         !finite_keys(ch->mRotationKeys, ch->mNumRotationKeys, quat_ok)) {
-      return MakeError(where + ": node " + Quoted(ch->mNodeName.C_Str()) + ": a key is not finite");
+      return MakeError(where + ": node " + QuotedName(ch->mNodeName.C_Str()) + ": a key is not finite");
     }
   }
 
@@ -229,7 +229,7 @@ Result<Motion> SceneReader::SampleTake(const aiAnimation& take, const std::strin
       const int m = joints_[j];
       const dmat4 local = bindings[m].animated() ? Evaluate(m, keys[m], ticks) : rest_local[j];
       world[j] = j == 0 ? top * local : world[joint_of_[models_[m].parent]] * local;
-      if (!IsFinite(world[j])) return MakeError(where + ": node " + Quoted(models_[m].name) + ": frame " +
+      if (!IsFinite(world[j])) return MakeError(where + ": node " + QuotedName(models_[m].name) + ": frame " +
                                                 std::to_string(f) + " is not finite");
     }
     std::span<Quat> out = motion.Frame(f);
@@ -237,7 +237,7 @@ Result<Motion> SceneReader::SampleTake(const aiAnimation& take, const std::strin
     for (size_t j = 0; j < joints_.size(); ++j) {
       parts[j] = Decompose(world[j]);
       if (parts[j].singular) {
-        return MakeError(where + ": node " + Quoted(models_[joints_[j]].name) + ": frame " + std::to_string(f) +
+        return MakeError(where + ": node " + QuotedName(models_[joints_[j]].name) + ": frame " + std::to_string(f) +
                          " scales it to nothing");
       }
       const int p = j == 0 ? -1 : joint_of_[models_[joints_[j]].parent];

@@ -76,9 +76,9 @@ Result<JointLine> ReadJoint(const TextReader& reader) {
   JointLine joint;
   joint.name = std::string(t[1]);
   if (joint.name == "-" || IsKey(joint.name)) {
-    return reader.Fail("joint " + Quoted(joint.name) + ": this word cannot be a joint name");
+    return reader.Fail("joint " + QuotedName(joint.name) + ": this word cannot be a joint name");
   }
-  const std::string prefix = "joint " + Quoted(joint.name) + ": ";
+  const std::string prefix = "joint " + QuotedName(joint.name) + ": ";
   if (IsKey(t[2])) return reader.Fail(prefix + "the parent comes before " + Quoted(t[2]) + " ('-' for the root)");
   if (t[2] != "-") joint.parent = std::string(t[2]);
   size_t i = 3;
@@ -221,14 +221,14 @@ Result<SkeletonFile> ParseSkeletonFile(std::string_view text, const std::string&
     } else if (keyword == "joint") {
       Result<JointLine> joint = ReadJoint(reader);
       if (!joint) return joint.error();
-      const std::string prefix = "joint " + Quoted(joint->name) + ": ";
+      const std::string prefix = "joint " + QuotedName(joint->name) + ": ";
       if (const auto it = index.find(joint->name); it != index.end()) {
         return reader.Fail(prefix + "name is used by more than one joint (first on line " +
                            std::to_string(lines[it->second]) + ")");
       }
       if (joint->parent.empty()) {
         if (have_root) {
-          return reader.Fail(prefix + "is a second root (the first is " + Quoted(joints[0].name) +
+          return reader.Fail(prefix + "is a second root (the first is " + QuotedName(joints[0].name) +
                              " on line " + std::to_string(lines[0]) + "); a skeleton has exactly one root");
         }
         have_root = true;

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <unordered_map>
 
+#include "base/text_reader.h"
+
 namespace animera {
 
 int Skeleton::Find(std::string_view joint_name) const {
@@ -50,7 +52,7 @@ bool IsFinite(const Vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) &
 Result<Skeleton> SkeletonBuilder::Build(std::string_view where) const {
   const std::string prefix = where.empty() ? std::string() : std::string(where) + ": ";
   auto fail = [&](const std::string& joint, const std::string& what) {
-    return MakeError(prefix + "joint '" + joint + "': " + what);
+    return MakeError(prefix + "joint " + QuotedName(joint) + ": " + what);
   };
   if (pending_.empty()) return MakeError(prefix + "skeleton has no joints");
 
@@ -69,7 +71,7 @@ Result<Skeleton> SkeletonBuilder::Build(std::string_view where) const {
     if (p.parent_by_name) {
       if (!p.parent_name.empty()) {
         auto it = by_name.find(p.parent_name);
-        if (it == by_name.end()) return fail(p.joint.name, "parent '" + p.parent_name + "' does not exist");
+        if (it == by_name.end()) return fail(p.joint.name, "parent " + QuotedName(p.parent_name) + " does not exist");
         parent[i] = static_cast<int>(it->second);
       }
     } else {
@@ -81,8 +83,8 @@ Result<Skeleton> SkeletonBuilder::Build(std::string_view where) const {
     if (parent[i] == static_cast<int>(i)) return fail(p.joint.name, "is its own parent");
     if (parent[i] == kNoParent) {
       if (root != -1) {
-        return fail(p.joint.name, "is a second root (the first is '" + pending_[root].joint.name +
-                                      "'); a skeleton has exactly one root");
+        return fail(p.joint.name, "is a second root (the first is " + QuotedName(pending_[root].joint.name) +
+                                      "); a skeleton has exactly one root");
       }
       root = static_cast<int>(i);
     }
@@ -100,8 +102,8 @@ Result<Skeleton> SkeletonBuilder::Build(std::string_view where) const {
         return fail(pending_[i].joint.name, "parent cycle " + path + " -> " + pending_[i].joint.name);
       }
     }
-    return fail(pending_[i].joint.name, "parent '" + pending_[parent[i]].joint.name +
-                                            "' comes after it; list parents before children");
+    return fail(pending_[i].joint.name, "parent " + QuotedName(pending_[parent[i]].joint.name) +
+                                            " comes after it; list parents before children");
   }
 
   Skeleton skeleton;
@@ -140,8 +142,8 @@ Result<Skeleton> SkeletonBuilder::Build(std::string_view where) const {
       if (roles_[i] == Role::kCount) continue;
       int& h = holder[static_cast<size_t>(roles_[i])];
       if (h >= 0) {
-        return fail(pending_[i].joint.name, "is the " + std::string(RoleName(roles_[i])) + ", and so is '" +
-                                                pending_[static_cast<size_t>(h)].joint.name + "'");
+        return fail(pending_[i].joint.name, "is the " + std::string(RoleName(roles_[i])) + ", and so is " +
+                                                QuotedName(pending_[static_cast<size_t>(h)].joint.name));
       }
       h = static_cast<int>(i);
     }

@@ -11,6 +11,7 @@
 
 #include <flatbuffers/flatbuffers.h>
 
+#include "base/text_reader.h"
 #include "client/sender.h"
 #include "net/udp_socket.h"
 #include "protocols/native/messages.h"
@@ -104,7 +105,7 @@ class NativeOutlet final : public Outlet {
     // Re-announcements send these bytes as they are, so the loop builds nothing.
     native::BuildSkeletonAnnouncement(outlet->announcement_, options.stream, outlet->sender_.session(), skeleton);
     if (outlet->announcement_.GetSize() > kMaxDatagram) {
-      return MakeError(where + ": the announcement of '" + skeleton.name() + "' (" + std::to_string(skeleton.size()) +
+      return MakeError(where + ": the announcement of " + QuotedName(skeleton.name()) + " (" + std::to_string(skeleton.size()) +
                        " joints) takes " + std::to_string(outlet->announcement_.GetSize()) + " bytes, more than one datagram");
     }
     return std::unique_ptr<Outlet>(std::move(outlet));
