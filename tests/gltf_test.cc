@@ -28,6 +28,8 @@
 
 #include "base/text_reader.h"
 #include "io/formats.h"
+#include "io/glb.h"
+#include "io/json_depth.h"
 #include "math/axes.h"
 #include "oracle.h"
 #include "rig/joint_map.h"
@@ -1432,6 +1434,51 @@ TEST(GltfBroken, SyntheticFilesFailNamingTheNodeOrAccessor) {
     EXPECT_EQ(file.message().rfind("synthetic.gltf: ", 0), 0u) << c.name << ": " << file.message();
     EXPECT_TRUE(Contains(file.message(), c.says)) << c.name << ": " << file.message();
   }
+}
+
+// A file's JSON nested 20 000 deep in a node's extras (40 KB) overflowed the stack inside TinyGLTF, which
+// follows extras by recursion: the reader measures the nesting first, in .gltf and .glb alike.
+TEST(GltfBroken, JsonNestedTwentyThousandDeepIsRefusedNamingTheFile) {
+  const auto nested = [](size_t depth) { return std::string(depth, '[') + std::string(depth, ']'); };
+  const auto file = [&](size_t depth) {
+    return GltfWriter().Json(R"({"name":"a","extras":)" + nested(depth) + "}", R"({"joints":[0]})");
+  };
+  const Result<CharacterFile> deep = Parse(file(20000));
+  ASSERT_FALSE(deep.ok());
+  EXPECT_EQ(deep.message(), "synthetic.gltf: its JSON nests arrays and objects more than 512 deep; a glTF file is "
+                            "read to at most that depth");
+  const Result<CharacterFile> glb = ParseCharacter(WriteGlb(file(20000), std::nullopt), "synthetic.glb");
+  ASSERT_FALSE(glb.ok());
+  EXPECT_TRUE(Contains(glb.message(), "synthetic.glb: its JSON nests arrays and objects more than 512 deep"));
+  // At the bound (the file, its nodes and the node are three more levels) the file still loads.
+  const Result<CharacterFile> at_bound = Parse(file(kMaxJsonDepth - 3));
+  EXPECT_TRUE(at_bound.ok()) << at_bound.message();
+  EXPECT_FALSE(Parse(file(kMaxJsonDepth - 2)).ok());
+}
+
+TEST(GltfBroken, JsonLargerThanTheLoadLimitAllowsIsRefused) {
+  const std::string json =
+      GltfWriter().Json(R"({"name":"a","extras":")" + std::string(100000, 'x') + R"("})", R"({"joints":[0]})");
+  LoadOptions options;
+  EXPECT_TRUE(Parse(json, options).ok());
+  options.limits.bytes = 1 << 20;  // a JSON of up to 64 KiB
+  const Result<CharacterFile> refused = Parse(json, options);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_TRUE(Contains(refused.message(), "synthetic.gltf: its JSON is " + std::to_string(json.size()) +
+                                              " bytes; with the load limit of 1 MiB this reader takes at most 65536"))
+      << refused.message();
+  EXPECT_TRUE(Contains(refused.message(), "ANIMERA_MAX_LOAD_MB"));
+}
+
+TEST(JsonDepth, CountsBracketsOutsideStringsOnly) {
+  EXPECT_EQ(JsonDepth(""), 0u);
+  EXPECT_EQ(JsonDepth("1"), 0u);
+  EXPECT_EQ(JsonDepth(R"({"a":[1,{"b":[]}]})"), 4u);
+  EXPECT_EQ(JsonDepth(R"({"a":"[[[{{{"})"), 1u);
+  EXPECT_EQ(JsonDepth(R"({"a\"[[":"\\",  "b":[[]]})"), 3u);  // an escaped quote ends no string
+  EXPECT_EQ(JsonDepth(R"([[]] [[[]]])"), 3u);
+  EXPECT_EQ(JsonDepth("]]][["), 2u);  // a stray close bracket never goes below zero
+  EXPECT_EQ(JsonDepth(std::string(1000, '['), 10), 11u);  // counting stops past `stop`
 }
 
 // A node's name may be a megabyte long: a message shows its first bytes, never the whole of it.

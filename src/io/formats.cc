@@ -2,6 +2,7 @@
 #include "io/formats.h"
 
 #include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 
 #include "base/text_reader.h"
@@ -84,6 +85,17 @@ const EmbeddedFile* FindBuiltin(std::string_view name) {
 }
 
 }  // namespace
+
+uint64_t LoadLimits::DefaultLoadBytes() {
+  static const uint64_t bytes = [] {
+    constexpr uint64_t kMiB = uint64_t{1} << 20;
+    const char* text = std::getenv("ANIMERA_MAX_LOAD_MB");
+    long long megabytes = 0;
+    if (text == nullptr || !ParseInt(text, megabytes) || megabytes <= 0 || megabytes > (1LL << 40)) return 512 * kMiB;
+    return static_cast<uint64_t>(megabytes) * kMiB;
+  }();
+  return bytes;
+}
 
 std::span<const CharacterFormat> CharacterFormats() { return kFormats; }
 

@@ -7,6 +7,7 @@
 // is expected: "humanik", "unity". To add a format, see docs/architecture.md.
 #pragma once
 
+#include <cstdint>
 #include <optional>
 #include <span>
 #include <string>
@@ -20,11 +21,22 @@
 
 namespace animera {
 
+// How much memory reading one file may take, checked before a parser allocates it (docs/formats.md,
+// "Limits"): a file that would need more is refused with an error that names the file and the limit.
+struct LoadLimits {
+  uint64_t bytes = DefaultLoadBytes();
+
+  // 512 MiB, or ANIMERA_MAX_LOAD_MB mebibytes when that is set to a positive whole number: the way a
+  // user raises the limit for every command and the server alike.
+  static uint64_t DefaultLoadBytes();
+};
+
 // What a caller wants from a file.
 struct LoadOptions {
   bool with_motion = true;  // read the clip; false: the skeleton alone (a clip is then neither read nor checked)
   std::string clip;         // which clip, for files with several (glTF animations, FBX takes); empty: the first
   std::string skin;         // which skin, for glTF files with several; empty: the only one
+  LoadLimits limits = {};
 };
 // The common request of everything that wants a character, not a clip.
 inline LoadOptions SkeletonOnly() { return LoadOptions{false, {}, {}}; }

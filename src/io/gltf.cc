@@ -31,6 +31,7 @@
 #include "io/gltf_nodes.h"
 #include "io/gltf_skin.h"
 #include "io/gltf_vrm.h"
+#include "io/json_depth.h"
 #include "io/key_sampling.h"
 
 namespace animera {
@@ -67,16 +68,38 @@ bool KeepImageAsIs(tinygltf::Image*, const int, std::string*, std::string*, int,
   return true;
 }
 
-Result<tinygltf::Model> LoadModel(std::string_view bytes, const std::string& where,
+// The JSON is measured before TinyGLTF parses it: its nesting, which TinyGLTF follows by recursion, and
+// its size, since the parsed tree of a JSON text takes several times the text.
+constexpr uint64_t kJsonTreeFactor = 16;
+
+Status CheckJson(std::string_view json, const LoadLimits& limits, const std::string& where) {
+  if (json.size() > limits.bytes / kJsonTreeFactor) {
+    return MakeError(Cat(where, ": its JSON is ", Str(json.size()), " bytes; with the load limit of ",
+                         Str(static_cast<size_t>(limits.bytes >> 20)), " MiB this reader takes at most ",
+                         Str(static_cast<size_t>(limits.bytes / kJsonTreeFactor)),
+                         " (ANIMERA_MAX_LOAD_MB raises it; docs/formats.md)"));
+  }
+  if (JsonDepth(json) > kMaxJsonDepth) {
+    return MakeError(Cat(where, ": its JSON nests arrays and objects more than ", Str(kMaxJsonDepth),
+                         " deep; a glTF file is read to at most that depth"));
+  }
+  return Ok{};
+}
+
+Result<tinygltf::Model> LoadModel(std::string_view bytes, const std::string& where, const LoadLimits& limits,
                                   std::vector<std::string>& warnings) {
   if (bytes.size() > std::numeric_limits<unsigned int>::max()) {
     return MakeError(Cat(where, ": is ", Str(bytes.size()), " bytes; glTF files over 4 GiB are not read"));
   }
   // TinyGLTF 2.7 checks a BIN chunk's length without the chunk's own 8-byte header, so a chunk that
   // claims those bytes would have it read past the end of the file: the container is checked first.
+  std::string_view json = bytes;
   if (IsGlb(bytes)) {
-    if (Result<GlbChunks> chunks = ReadGlb(bytes, where); !chunks) return chunks.error();
+    Result<GlbChunks> chunks = ReadGlb(bytes, where);
+    if (!chunks) return chunks.error();
+    json = chunks->json;
   }
+  if (Status s = CheckJson(json, limits, where); !s) return s.error();
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&KeepImageAsIs, nullptr);
   tinygltf::Model model;
@@ -405,7 +428,7 @@ bool IsGltf(std::string_view bytes) {
 
 Result<CharacterFile> ParseGltfCharacter(std::string_view bytes, const std::string& where, const LoadOptions& options) {
   std::vector<std::string> warnings;
-  Result<tinygltf::Model> model = LoadModel(bytes, where, warnings);
+  Result<tinygltf::Model> model = LoadModel(bytes, where, options.limits, warnings);
   if (!model) return model.error();
   Result<CharacterFile> read = GltfReader(*model, where, warnings).Read(options);
   if (!read) return read.error();

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "io/gltf_accessors.h"
+#include "io/json_depth.h"
 
 namespace animera::gltf {
 namespace {
@@ -15,7 +16,7 @@ namespace {
 // Members keep the file's order: ordered_json, not json's sorted map.
 using Json = nlohmann::ordered_json;
 
-constexpr int kMaxDepth = 512;
+constexpr int kMaxDepth = static_cast<int>(kMaxJsonDepth);
 constexpr std::string_view kDataUri = "data:application/octet-stream;base64,";
 
 // The base file's JSON. A parse callback bounds the nesting: the parser itself never recurses, but the

@@ -20,6 +20,7 @@
 #include "base/text_reader.h"
 #include "io/glb.h"
 #include "io/gltf_json.h"
+#include "io/json_depth.h"
 #include "io/gltf_tracks.h"
 
 namespace animera {
@@ -109,6 +110,16 @@ void AddLines(std::vector<std::string>& out, const std::string& prefix, const st
 
 Result<tinygltf::Model> LoadModel(const std::string& bytes, const std::string& path, std::vector<std::string>& warnings) {
   if (bytes.size() > std::numeric_limits<unsigned int>::max()) return MakeError(path + ": too large for glTF (over 4 GiB)");
+  // TinyGLTF follows the JSON's nesting by recursion (json_depth.h), so it is measured first.
+  std::string_view json = bytes;
+  if (IsGlb(bytes)) {
+    Result<GlbChunks> chunks = ReadGlb(bytes, path);
+    if (!chunks) return chunks.error();
+    json = chunks->json;
+  }
+  if (JsonDepth(json) > kMaxJsonDepth) {
+    return MakeError(path + ": its JSON nests arrays and objects more than " + std::to_string(kMaxJsonDepth) + " deep");
+  }
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&KeepImageBytes, nullptr);
   tinygltf::Model model;
