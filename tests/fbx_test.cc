@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <random>
@@ -22,6 +23,7 @@
 #include <gtest/gtest.h>
 
 #include "base/text_reader.h"
+#include "io/fbx_budget.h"
 #include "io/formats.h"
 #include "io/scene.h"
 #include "math/axes.h"
@@ -780,6 +782,97 @@ TEST(FbxBroken, NotFiniteTransformsAndKeysAreErrorsNamingTheNode) {
   EXPECT_TRUE(Mentions(moved.message(), TempPath("nan_key.fbx") + ": take 'Wave': node 'Hips': a key is not finite"));
   Result<CharacterFile> skeleton = LoadCharacter(TempPath("nan_key.fbx"), SkeletonOnly());
   EXPECT_TRUE(skeleton) << skeleton.message();
+}
+
+// --- Limits: what a file may make assimp allocate, measured before assimp reads it (io/fbx_budget.h) ---------------
+
+// The first array property of the record `name` in a binary FBX 7.4 (32-bit record headers): the offset
+// of its type byte, found by the name's length byte and bytes; its element count follows the type.
+size_t ArrayOf(const std::string& bytes, const std::string& name) {
+  const size_t at = bytes.find(static_cast<char>(name.size()) + name);
+  return at == std::string::npos ? at : at + 1 + name.size();
+}
+
+void SetCount(std::string& bytes, size_t array, uint32_t count) { std::memcpy(&bytes[array + 1], &count, 4); }
+
+TEST(FbxLimits, ACompressedArrayDeclaringMillionsOfElementsIsRefusedBeforeAssimpAllocatesThem) {
+  Result<std::string> bytes = ReadFile(Avatar());
+  ASSERT_TRUE(bytes);
+  const size_t vertices = ArrayOf(*bytes, "Vertices");
+  ASSERT_NE(vertices, std::string::npos);
+  ASSERT_EQ((*bytes)[vertices], 'd');
+  ASSERT_EQ((*bytes)[vertices + 5], 1) << "the avatar's vertices are a compressed array";
+  // 2^24 doubles (128 MiB) against a limit of 64 MiB.
+  std::string raised = *bytes;
+  SetCount(raised, vertices, 1u << 24);
+  LoadOptions options;
+  options.limits.bytes = 64 << 20;
+  Result<CharacterFile> file = ParseCharacter(raised, "raised.fbx", options);
+  ASSERT_FALSE(file);
+  EXPECT_TRUE(Mentions(file.message(), "raised.fbx: reading it would take more than the load limit of 64.0 MiB: its "
+                                       "arrays decode to at least 128."));
+  EXPECT_TRUE(Mentions(file.message(), "(the largest, 'Vertices' at byte " + std::to_string(vertices - 21) +
+                                           ", 128.0 MiB)"));
+  EXPECT_TRUE(Mentions(file.message(), "ANIMERA_MAX_LOAD_MB raises the limit"));
+  // 2^26 doubles are the default limit of 512 MiB by themselves, and the file has other arrays.
+  SetCount(raised, vertices, 1u << 26);
+  Result<CharacterFile> by_default = ParseCharacter(raised, "raised.fbx");
+  ASSERT_FALSE(by_default);
+  EXPECT_TRUE(Mentions(by_default.message(), "more than the load limit of 512.0 MiB"));
+  // The file as it is fits a limit of 2 MiB: its arrays decode to about a megabyte.
+  options.limits.bytes = 2 << 20;
+  Result<CharacterFile> avatar = ParseCharacter(*bytes, "avatar.fbx", options);
+  EXPECT_TRUE(avatar) << avatar.message();
+}
+
+TEST(FbxLimits, AnAsciiArrayIsCountedByItsDeclaredLength) {
+  Result<std::string> bytes = ReadFile(Pivots());
+  ASSERT_TRUE(bytes);
+  std::string text = *bytes;
+  const std::string times = "KeyTime: *2 {";
+  ASSERT_NE(text.find(times), std::string::npos);
+  text.replace(text.find(times), times.size(), "KeyTime: *268435456 {");
+  Result<CharacterFile> file = ParseCharacter(text, "long.fbx");
+  ASSERT_FALSE(file);
+  EXPECT_TRUE(Mentions(file.message(), "long.fbx: reading it would take more than the load limit of 512.0 MiB"));
+  EXPECT_TRUE(Mentions(file.message(), "(the largest, 'KeyTime' at byte " + std::to_string(text.find("KeyTime: *268435456")) +
+                                           ", 2048.0 MiB)"));
+}
+
+// A rotation curve that turns 1e23 degrees between two keys made assimp's converter add a key per 180
+// degrees: 3 GB and more than a minute. Measured first, it is refused at once.
+TEST(FbxLimits, ACurveTurningAHugeAngleIsRefusedByTheKeysItWouldMake) {
+  Result<std::string> bytes = ReadFile(Pivots());
+  ASSERT_TRUE(bytes);
+  const auto with_turn = [&](const std::string& degrees) {
+    std::string text = *bytes;
+    const std::string keys = "a: 10,40\n";
+    EXPECT_NE(text.find(keys), std::string::npos);
+    text.replace(text.find(keys), keys.size(), "a: 10," + degrees + "\n");
+    return text;
+  };
+  Result<CharacterFile> huge = ParseCharacter(with_turn("1e23"), "turn.fbx");
+  ASSERT_FALSE(huge);
+  EXPECT_TRUE(Mentions(huge.message(), "turn.fbx: reading it would take more than the load limit of 512.0 MiB"));
+  EXPECT_TRUE(Mentions(huge.message(), "keys (80 bytes each)"));
+  // 1.8e7 degrees make 100 000 keys, 8 MB: refused under a limit of 4 MiB, read under the default.
+  LoadOptions options;
+  options.limits.bytes = 4 << 20;
+  Result<CharacterFile> small_limit = ParseCharacter(with_turn("1.8e7"), "turn.fbx", options);
+  ASSERT_FALSE(small_limit);
+  EXPECT_TRUE(Mentions(small_limit.message(), "its takes make at least 100"));
+  Result<CharacterFile> read = ParseCharacter(with_turn("1.8e7"), "turn.fbx");
+  EXPECT_TRUE(read) << read.message();
+}
+
+TEST(FbxLimits, EveryFileAssimpShipsIsMeasuredUnderTheDefaultLimit) {
+  for (const auto& entry : std::filesystem::recursive_directory_iterator(AssimpFbxDir())) {
+    if (!entry.is_regular_file()) continue;
+    Result<std::string> bytes = ReadFile(entry.path().string());
+    ASSERT_TRUE(bytes);
+    const fbx::FbxCost cost = fbx::MeasureFbx(*bytes, LoadLimits{}.bytes);
+    EXPECT_LT(cost.bytes(), uint64_t{64} << 20) << entry.path();
+  }
 }
 
 }  // namespace

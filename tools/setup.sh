@@ -18,7 +18,7 @@ packages=(
   cmake g++ make pkg-config
   libglm-dev libuv1-dev libflatbuffers-dev flatbuffers-compiler libsodium-dev
   libgtest-dev libbenchmark-dev
-  libtinygltf-dev libassimp-dev nlohmann-json3-dev
+  libtinygltf-dev libassimp-dev nlohmann-json3-dev zlib1g-dev
   libsimdjson-dev liblz4-dev
   assimp-testmodels castle-game-engine-doc
   python3-liblo python3-cryptography

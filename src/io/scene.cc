@@ -17,6 +17,7 @@
 #include <glm/matrix.hpp>
 
 #include "base/text_reader.h"
+#include "io/fbx_budget.h"
 #include "io/scene_reader.h"
 
 namespace animera {
@@ -443,6 +444,7 @@ Result<CharacterFile> ParseSceneCharacter(std::string_view bytes, const std::str
   std::transform(hint.begin(), hint.end(), hint.begin(), [](unsigned char c) { return std::tolower(c); });
   if (hint.empty() || IsFbx(bytes)) hint = "fbx";
 
+  if (Status s = fbx::CheckFbxCost(bytes, options.limits, where); !s) return s.error();
   Assimp::Importer importer;
   // Keep pivots and pre/post rotations as separate "$AssimpFbx$" helper nodes: this reader folds them
   // into their joint itself (docs/formats.md says why), and so knows each component.
