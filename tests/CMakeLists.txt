@@ -505,6 +505,12 @@ add_test(NAME cli.retarget_rejects_unknown_clip
 add_test(NAME cli.retarget_rejects_vrm_of_a_skeleton
   COMMAND animera retarget --source ${ANIMERA_CAPTURE_DIR}/01_01.bvh --target humanik --out ${CMAKE_CURRENT_BINARY_DIR}/cli_retarget.vrm)
 set_tests_properties(cli.retarget_rejects_vrm_of_a_skeleton PROPERTIES WILL_FAIL TRUE)
+# A plain glTF target (a skin, no VRM humanoid map) is no VRM either: refused, not written without VRM's extension.
+add_test(NAME cli.retarget_rejects_vrm_of_a_plain_gltf
+  COMMAND animera retarget --source ${ANIMERA_CAPTURE_DIR}/01_01.bvh
+          --target ${ANIMERA_CAPTURE_DIR}/../glTF2/simple_skin/simple_skin.gltf --out ${CMAKE_CURRENT_BINARY_DIR}/cli_plain.vrm)
+set_tests_properties(cli.retarget_rejects_vrm_of_a_plain_gltf PROPERTIES
+  PASS_REGULAR_EXPRESSION "cli_plain.vrm: a .vrm is written into a VRM target's own file; .*simple_skin.gltf is a glTF without a VRM humanoid map")
 
 # Delivery timing (src/timing) against analytic motion.
 animera_test(timing_test)

@@ -1101,6 +1101,73 @@ TEST(Vrm, AutoJointMapUsesTheFilesRoles) {
 // Small VRM files: a humanoid bone on a node outside the skin is warned about, bones without a Role
 // (eyes, jaw) take none, VRM 1.0's thumb names are its own, and of several skins the one holding the
 // hips is the body.
+// A VRM animation (.vrma, VRMC_vrm_animation) and a VRM 1.0 file without a skinned mesh have a humanoid map
+// and no skin: the humanoid bones are the joints, in the nodes' pose, and the clip plays on them.
+std::string SkinlessHumanoid(const std::string& extension, const std::string& meta) {
+  GltfWriter w;
+  const int times = w.Add({0, 1}, "SCALAR");
+  const float h = static_cast<float>(std::sqrt(0.5));
+  const int turn = w.Add({0, 0, 0, 1, h, 0, 0, h}, "VEC4");  // none, then 90 degrees about X
+  const int lift = w.Add({0, 1, 0, 0, 1.1f, 0}, "VEC3");
+  const std::string nodes = R"({"name":"Hips","translation":[0,1,0],"children":[1]},)"
+                            R"({"name":"Spine","translation":[0,0.2,0],"children":[2]},)"
+                            R"({"name":"Neck","translation":[0,0.3,0],"children":[3]},)"
+                            R"({"name":"Head","translation":[0,0.1,0]})";
+  const std::string animation =
+      R"({"name":"nod","channels":[{"sampler":0,"target":{"node":1,"path":"rotation"}},)"
+      R"({"sampler":1,"target":{"node":0,"path":"translation"}}],"samplers":[{"input":)" + std::to_string(times) +
+      R"(,"output":)" + std::to_string(turn) + R"(},{"input":)" + std::to_string(times) + R"(,"output":)" +
+      std::to_string(lift) + "}]}";
+  const std::string humanoid =
+      R"("humanoid":{"humanBones":{"hips":{"node":0},"spine":{"node":1},"head":{"node":3}}})";
+  return WriteGlb(w.Json(nodes, "", animation,
+                         R"(,"extensionsUsed":[")" + extension + R"("],"extensions":{")" + extension +
+                             R"(":{"specVersion":"1.0",)" + meta + humanoid + "}}"),
+                  std::nullopt);
+}
+
+TEST(Vrm, AVrmAnimationWithoutASkinIsItsHumanoidAndPlays) {
+  const Result<CharacterFile> file = ParseCharacter(SkinlessHumanoid("VRMC_vrm_animation", ""), "nod.vrma");
+  ASSERT_TRUE(file.ok()) << file.message();
+  EXPECT_EQ(file->format, "gltf");
+  const Skeleton& skeleton = file->skeleton;
+  ASSERT_EQ(skeleton.size(), 3u);  // Neck, no humanoid bone, folds into Head
+  EXPECT_EQ(skeleton[0].name, "Hips");
+  EXPECT_EQ(skeleton[1].name, "Spine");
+  EXPECT_EQ(skeleton[2].name, "Head");
+  EXPECT_NEAR(skeleton[2].offset.y, 0.4, 1e-6);
+  const NameFamily& vrm1 = *FindFamily("vrm1");
+  ASSERT_EQ(skeleton.roles().size(), 3u);
+  EXPECT_EQ(skeleton.roles()[0], RoleOfName(vrm1, "hips"));
+  EXPECT_EQ(skeleton.roles()[1], RoleOfName(vrm1, "spine"));
+  EXPECT_EQ(skeleton.roles()[2], RoleOfName(vrm1, "head"));
+  EXPECT_EQ(skeleton.name(), "nod");  // no title: the file's stem
+  EXPECT_TRUE(Contains(AllWarnings(*file), "nod.vrma: has no skin; the joints are its VRM humanoid's 3 bones"));
+  ASSERT_TRUE(file->motion);
+  const Motion& motion = *file->motion;
+  ASSERT_EQ(motion.frame_count(), 31u);  // keys a second apart: sampled at 30 Hz
+  const double half = std::sqrt(0.5);
+  EXPECT_TRUE(test::RotationNear(motion.Frame(30)[1], Quat{static_cast<float>(half), 0, 0, static_cast<float>(half)}, 1e-6));
+  const double quarter = std::sin(3.14159265358979323846 / 8);
+  EXPECT_TRUE(test::RotationNear(motion.Frame(15)[1],
+                                 Quat{static_cast<float>(quarter), 0, 0, static_cast<float>(std::cos(3.14159265358979323846 / 8))}, 1e-6));
+  EXPECT_NEAR(motion.root_positions[30].y, 1.1, 1e-6);
+  EXPECT_TRUE(test::RotationNear(motion.Frame(30)[0], Quat{}, 1e-9));
+}
+
+TEST(Vrm, AVrmOneFileWithoutASkinIsItsHumanoid) {
+  const Result<CharacterFile> file =
+      ParseCharacter(SkinlessHumanoid("VRMC_vrm", R"("meta":{"name":"Tiny"},)"), "tiny.vrm", SkeletonOnly());
+  ASSERT_TRUE(file.ok()) << file.message();
+  EXPECT_EQ(file->skeleton.size(), 3u);
+  EXPECT_EQ(file->skeleton.name(), "Tiny");
+  EXPECT_EQ(file->skeleton.roles()[0], RoleOfName(*FindFamily("vrm1"), "hips"));
+  // A plain glTF without a skin is still no character.
+  const Result<CharacterFile> plain = Parse(GltfWriter().Json(R"({"name":"a"})", ""));
+  ASSERT_FALSE(plain.ok());
+  EXPECT_TRUE(Contains(plain.message(), "has no skin"));
+}
+
 TEST(Vrm, HumanoidMapEdgeCases) {
   const std::string nodes =
       R"({"name":"pelvis","children":[1,4]},{"name":"thumb1","children":[2]},{"name":"thumb2","children":[3]},)"

@@ -32,7 +32,7 @@ constexpr const char* kHelp =
     "BVH output writes the target skeleton and its motion. glTF output (.glb binary, .gltf JSON with the\n"
     "buffer embedded) writes one animation named after the source clip: into a copy of the target's own\n"
     "file when the target is a glTF or VRM file (its meshes, materials, skins, images and extensions\n"
-    "kept; .vrm: a VRM target as VRM), otherwise a skeleton of the target's joints in glTF's axes and\n"
+    "kept; .vrm: only for a VRM target, written as VRM), otherwise a skeleton of the target's joints in glTF's axes and\n"
     "metres.\n"
     "\n"
     "options:\n"
@@ -76,12 +76,12 @@ int RunRetarget(const std::vector<std::string>& arguments) {
   Result<CharacterFile> target = LoadCharacter(*args->Get("target"), LoadOptions{false, {}, args->Get("skin").value_or("")});
   if (!target) return Fail(target.message(), kExitFailure);
   for (const std::string& w : target->warnings) std::fprintf(stderr, "animera: warning: %s\n", w.c_str());
-  // A glTF or VRM target is written back whole with the animation; anything else as a skeleton alone,
-  // which a .vrm cannot be (it has no humanoid map).
+  // A glTF or VRM target is written back whole with the animation; anything else as a skeleton alone.
+  // A .vrm is a VRM target's own file: a skeleton alone or a plain glTF has no humanoid map to carry.
   const bool into_target = gltf && target->format == "gltf" && !IsBuiltinCharacter(*args->Get("target"));
-  if (gltf && !into_target && out.ends_with(".vrm")) {
-    return Fail("--out " + out + ": a .vrm is written into a glTF or VRM target's own file; " + target->path +
-                    " is not one (write .glb or .gltf)",
+  if (gltf && out.ends_with(".vrm") && (!into_target || target->skeleton.roles().empty())) {
+    return Fail("--out " + out + ": a .vrm is written into a VRM target's own file; " + target->path +
+                    (into_target ? " is a glTF without a VRM humanoid map" : " is not one") + " (write .glb or .gltf)",
                 kExitUsage);
   }
 

@@ -58,14 +58,14 @@ Result<CharacterFile> ParseSkelCharacter(std::string_view bytes, const std::stri
 
 constexpr std::string_view kBvhExtensions[] = {".bvh"};
 constexpr std::string_view kSkelExtensions[] = {".skel"};
-constexpr std::string_view kGltfExtensions[] = {".gltf", ".glb", ".vrm"};
+constexpr std::string_view kGltfExtensions[] = {".gltf", ".glb", ".vrm", ".vrma"};
 constexpr std::string_view kSceneExtensions[] = {".fbx"};
 
 const CharacterFormat kFormats[] = {
     {"bvh", "Biovision BVH: a skeleton and its motion", kBvhExtensions, &IsBvh, &ParseBvhCharacter},
     {"skel", "AnimeraMera .skel: a skeleton with rest rotations and axes (docs/formats.md)", kSkelExtensions, &IsSkel,
      &ParseSkelCharacter},
-    {"gltf", "glTF 2.0 and VRM: a skin's joints, its bind pose, animations as clips", kGltfExtensions, &IsGltf,
+    {"gltf", "glTF 2.0, VRM and VRM animation: a skin's joints (a skinless VRM's humanoid), its bind pose, animations as clips", kGltfExtensions, &IsGltf,
      &ParseGltfCharacter},
     {"fbx", "FBX (through assimp): the armature's bones, takes as clips", kSceneExtensions, &IsFbx, &ParseSceneCharacter},
 };

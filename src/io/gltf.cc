@@ -430,6 +430,16 @@ Result<CharacterFile> ParseGltfCharacter(std::string_view bytes, const std::stri
   std::vector<std::string> warnings;
   Result<tinygltf::Model> model = LoadModel(bytes, where, options.limits, warnings);
   if (!model) return model.error();
+  // A VRM animation (.vrma), or a VRM 1.0 file without a skinned mesh, has a humanoid but no skin: its
+  // humanoid bones are the joints (the reader below reads the map again, with its warnings).
+  std::vector<std::string> map_warnings;
+  if (const std::optional<Humanoid> humanoid = ReadHumanoid(Context{*model, where, map_warnings})) {
+    if (std::optional<tinygltf::Skin> skin = HumanoidSkin(*model, *humanoid)) {
+      warnings.push_back(Cat(where, ": has no skin; the joints are its VRM humanoid's ", Str(skin->joints.size()),
+                             " bones and the nodes between them, in the nodes' pose"));
+      model->skins.push_back(std::move(*skin));
+    }
+  }
   Result<CharacterFile> read = GltfReader(*model, where, warnings).Read(options);
   if (!read) return read.error();
   read->warnings = std::move(warnings);

@@ -33,7 +33,9 @@ std::string StringOf(const tinygltf::Value& v) { return v.IsString() ? v.Get<std
 
 std::optional<Humanoid> ReadHumanoid(const Context& c) {
   const auto& extensions = c.model.extensions;
-  const auto vrm1 = extensions.find("VRMC_vrm");
+  // A VRM animation (.vrma) maps its humanoid as VRM 1.0 does, under an extension of its own.
+  const char* vrm1_name = extensions.count("VRMC_vrm") != 0 ? "VRMC_vrm" : "VRMC_vrm_animation";
+  const auto vrm1 = extensions.find(vrm1_name);
   const auto vrm0 = extensions.find("VRM");
   if (vrm1 == extensions.end() && vrm0 == extensions.end()) return std::nullopt;
   Humanoid h;
@@ -50,16 +52,16 @@ std::optional<Humanoid> ReadHumanoid(const Context& c) {
     }
   };
   if (vrm1 != extensions.end()) {
-    if (vrm0 != extensions.end()) c.Warn("has both VRM 0.x and VRM 1.0 extensions; reading VRM 1.0 (VRMC_vrm)");
+    if (vrm0 != extensions.end()) c.Warn(Cat("has both VRM 0.x and VRM 1.0 extensions; reading VRM 1.0 (", vrm1_name, ")"));
     h.version = 1;
     const tinygltf::Value& ext = vrm1->second;
     h.title = StringOf(Member(Member(ext, "meta"), "name"));
     const tinygltf::Value& bones = Member(Member(ext, "humanoid"), "humanBones");
     if (!bones.IsObject()) {
-      c.Warn("VRMC_vrm.humanoid.humanBones is not an object; no humanoid roles");
+      c.Warn(Cat(vrm1_name, ".humanoid.humanBones is not an object; no humanoid roles"));
       return h;
     }
-    for (const std::string& key : bones.Keys()) add(key, Member(Member(bones, key), "node"), "VRMC_vrm humanBones");
+    for (const std::string& key : bones.Keys()) add(key, Member(Member(bones, key), "node"), Cat(vrm1_name, " humanBones"));
   } else {
     h.version = 0;
     const tinygltf::Value& ext = vrm0->second;
@@ -75,6 +77,15 @@ std::optional<Humanoid> ReadHumanoid(const Context& c) {
     }
   }
   return h;
+}
+
+std::optional<tinygltf::Skin> HumanoidSkin(const tinygltf::Model& model, const Humanoid& humanoid) {
+  if (!model.skins.empty() || humanoid.version != 1 || humanoid.bones.empty()) return std::nullopt;
+  tinygltf::Skin skin;
+  for (const HumanBone& b : humanoid.bones) {
+    if (std::find(skin.joints.begin(), skin.joints.end(), b.node) == skin.joints.end()) skin.joints.push_back(b.node);
+  }
+  return skin;
 }
 
 int BodySkin(const tinygltf::Model& model, const Humanoid& humanoid) {

@@ -20,14 +20,19 @@ struct HumanBone {
 };
 
 struct Humanoid {
-  int version = 0;  // 0: VRM 0.x (extension "VRM"), 1: VRM 1.0 ("VRMC_vrm")
+  int version = 0;  // 0: VRM 0.x (extension "VRM"), 1: VRM 1.0 ("VRMC_vrm", or a .vrma's "VRMC_vrm_animation")
   std::vector<HumanBone> bones;
   std::string title;  // meta.title (0.x) or meta.name (1.0); may be empty
 };
 
-// The humanoid map of a VRM file, or nothing for plain glTF. Entries that cannot be read are warned
+// The humanoid map of a VRM file or a VRM animation, or nothing for plain glTF. Entries that cannot be read are warned
 // about and skipped: the skeleton is still usable without them. With both extensions, 1.0's is read.
 std::optional<Humanoid> ReadHumanoid(const Context& c);
+
+// For a VRM 1.0 file or a VRM animation (.vrma) without a skin: a skin of the humanoid bones' nodes,
+// without inverse bind matrices, so the character is its humanoid in the nodes' pose. Nothing for a
+// file with a skin, for VRM 0.x (which requires one) and for a map without bones.
+std::optional<tinygltf::Skin> HumanoidSkin(const tinygltf::Model& model, const Humanoid& humanoid);
 
 // Among the file's skins, the body's: the one holding the hips, and among several that do, the one
 // holding most humanoid bones; -1 when no skin holds the hips.

@@ -20,6 +20,7 @@ animera_fuzz_target(joint_map SOURCES joint_map_fuzz.cc LIBS animera_fuzz_suppor
 animera_fuzz_target(recording SOURCES recording_fuzz.cc LIBS animera_tools DICT dict/recording.dict
   ARGS -max_len=65536)
 animera_fuzz_target(character SOURCES character_fuzz.cc file_guard.cc LIBS animera_io DICT dict/character.dict ARGS -max_len=65536)
+animera_fuzz_target(fbx SOURCES fbx_fuzz.cc file_guard.cc LIBS animera_io DICT dict/fbx.dict ARGS -max_len=131072)
 # The mocap systems' decoders, each through the same harness: primed by the system's emulator.
 set(animera_fuzz_systems mocopi xsens axis natnet rokoko)
 foreach(system ${animera_fuzz_systems})
@@ -59,4 +60,4 @@ add_custom_target(animera_fuzz_seeds ALL DEPENDS ${seeds}/.stamp)
 # Everything `tools/dev.sh fuzz` needs: the fuzzers and their seeds.
 list(TRANSFORM animera_fuzz_systems PREPEND fuzz_ OUTPUT_VARIABLE animera_fuzz_system_targets)
 add_custom_target(animera_fuzz DEPENDS animera_fuzz_seeds fuzz_native fuzz_vmc fuzz_bvh fuzz_skel fuzz_server_config
-  fuzz_joint_map fuzz_recording fuzz_character ${animera_fuzz_system_targets})
+  fuzz_joint_map fuzz_recording fuzz_character fuzz_fbx ${animera_fuzz_system_targets})

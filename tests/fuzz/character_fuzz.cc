@@ -8,7 +8,7 @@
 // character with its motion; set, the skeleton alone (SkeletonOnly). Names are files of an empty,
 // read-only temporary directory, and the reading runs under a FileGuard (file_guard.h): a glTF's buffer
 // and image URIs, wherever they point, open nothing, and an attempt to write aborts. FBX content
-// (assimp) is left out: see docs/fuzzing.md.
+// (assimp) has a target of its own, fbx_fuzz.cc.
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -77,7 +77,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   for (const CharacterFormat& f : CharacterFormats()) {
     if (recognised == nullptr && f.recognise(bytes)) recognised = &f;
   }
-  if (recognised != nullptr && recognised->name == "fbx") return -1;  // assimp: not fuzzed (docs/fuzzing.md)
+  if (recognised != nullptr && recognised->name == "fbx") return -1;  // fbx_fuzz.cc is its target
   if (recognised != nullptr) {
     const std::string_view extension = recognised->name != "gltf" ? recognised->extensions.front()
                                        : bytes.substr(0, 4) == "glTF"  ? ".glb"

@@ -6,6 +6,8 @@
   skel       the built-in and test-data .skel files
   character  all of those, the small self-contained glTF files of assimp's test models, castle-game-engine's
              humanoid avatar repacked as a .glb holding its skeleton alone, and small VRM 0.x and 1.0 files
+  fbx        the project's FBX test characters (ASCII, small), assimp's FBX test models up to 128 KiB (binary
+             and ASCII, compressed and uncompressed arrays), and a take whose curve turns 1e23 degrees
   server_config  the example configuration of docs/server.md, as written and made loadable
   joint_map  map files from tests/data, if any
 
@@ -244,6 +246,17 @@ def main():
     write(out, "character", "tiny_vrm0.vrm", tiny_vrm(0))
     write(out, "character", "tiny_vrm1.vrm", tiny_vrm(1))
     write(out, "character", "tiny_vrm1.glb", glb(json.loads(tiny_vrm(1)), b""))
+
+    # FBX: the ASCII test rigs, assimp's test models under -max_len, and a curve the load limit refuses.
+    for path in test_data:
+        if path.suffix == ".fbx" and path.stat().st_size <= 131072:
+            write(out, "fbx", path.name, path.read_bytes())
+            if path.name == "pivots.fbx":
+                write(out, "fbx", "pivots_huge_turn.fbx", path.read_bytes().replace(b"a: 10,40\n", b"a: 10,1e23\n"))
+    fbx_models = args.captures.parent / "FBX"
+    for path in sorted(fbx_models.glob("*")) if fbx_models.is_dir() else []:
+        if path.is_file() and path.suffix.lower() == ".fbx" and path.stat().st_size <= 131072:
+            write(out, "fbx", "assimp_" + path.name, path.read_bytes())
 
     # The documented example, as written (its character file does not exist, so it stops there), and
     # made to load: the optional parts chosen, the missing files left out, names that resolve.
