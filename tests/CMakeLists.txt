@@ -505,6 +505,14 @@ add_test(NAME cli.retarget_rejects_unknown_clip
 add_test(NAME cli.retarget_rejects_vrm_of_a_skeleton
   COMMAND animera retarget --source ${ANIMERA_CAPTURE_DIR}/01_01.bvh --target humanik --out ${CMAKE_CURRENT_BINARY_DIR}/cli_retarget.vrm)
 set_tests_properties(cli.retarget_rejects_vrm_of_a_skeleton PROPERTIES WILL_FAIL TRUE)
+# The load limit is raised (or lowered) for every command by ANIMERA_MAX_LOAD_MB: the Blender avatar's FBX
+# measures just over 1 MiB (docs/formats.md, Limits).
+add_test(NAME cli.load_limit_from_environment COMMAND animera inspect ${PROJECT_SOURCE_DIR}/tests/data/characters/avatar.fbx)
+set_tests_properties(cli.load_limit_from_environment PROPERTIES ENVIRONMENT ANIMERA_MAX_LOAD_MB=1
+  PASS_REGULAR_EXPRESSION "avatar.fbx: reading it would take more than the load limit of 1.0 MiB")
+add_test(NAME cli.load_limit_raised_from_environment COMMAND animera inspect ${PROJECT_SOURCE_DIR}/tests/data/characters/avatar.fbx)
+set_tests_properties(cli.load_limit_raised_from_environment PROPERTIES ENVIRONMENT ANIMERA_MAX_LOAD_MB=2
+  PASS_REGULAR_EXPRESSION "avatar.fbx: 17 joints")
 # A plain glTF target (a skin, no VRM humanoid map) is no VRM either: refused, not written without VRM's extension.
 add_test(NAME cli.retarget_rejects_vrm_of_a_plain_gltf
   COMMAND animera retarget --source ${ANIMERA_CAPTURE_DIR}/01_01.bvh

@@ -736,16 +736,22 @@ TEST(FbxBroken, RandomBytesNamedFbxAreAnError) {
   EXPECT_TRUE(Mentions(empty.message(), TempPath("empty.fbx") + ": "));
 }
 
+// pivots.fbx with the first `from` replaced by `to`.
+std::string PivotsWith(const std::string& from, const std::string& to) {
+  Result<std::string> bytes = ReadFile(Pivots());
+  EXPECT_TRUE(bytes);
+  std::string text = bytes ? *bytes : std::string();
+  const size_t at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  if (at != std::string::npos) text.replace(at, from.size(), to);
+  return text;
+}
+
 TEST(FbxBroken, AnAssertionInsideAssimpIsTheFilesErrorNotAnAbort) {
   // Hips' translation curve connected to a component that is not X, Y or Z: assimp 5.2 drops the curve,
   // then trips its own assertion (!inputs.empty()), which Debian's build (assertions on) turns into
   // std::abort() unless io/scene.cc's handler makes it an error.
-  Result<std::string> bytes = ReadFile(Pivots());
-  ASSERT_TRUE(bytes);
-  std::string text = *bytes;
-  const std::string curve = "C: \"OP\",505,504, \"d|X\"";
-  ASSERT_NE(text.find(curve), std::string::npos);
-  text.replace(text.find(curve), curve.size(), "C: \"OP\",505,504, \"d|W\"");
+  const std::string text = PivotsWith("C: \"OP\",505,504, \"d|X\"", "C: \"OP\",505,504, \"d|W\"");
   Result<CharacterFile> file = LoadBytes(text, "assert.fbx");
   ASSERT_FALSE(file);
   EXPECT_TRUE(Mentions(file.message(), TempPath("assert.fbx") + ": assimp cannot read it as FBX: assimp's check '!inputs.empty()' failed"));
@@ -826,12 +832,7 @@ TEST(FbxLimits, ACompressedArrayDeclaringMillionsOfElementsIsRefusedBeforeAssimp
 }
 
 TEST(FbxLimits, AnAsciiArrayIsCountedByItsDeclaredLength) {
-  Result<std::string> bytes = ReadFile(Pivots());
-  ASSERT_TRUE(bytes);
-  std::string text = *bytes;
-  const std::string times = "KeyTime: *2 {";
-  ASSERT_NE(text.find(times), std::string::npos);
-  text.replace(text.find(times), times.size(), "KeyTime: *268435456 {");
+  const std::string text = PivotsWith("KeyTime: *2 {", "KeyTime: *268435456 {");
   Result<CharacterFile> file = ParseCharacter(text, "long.fbx");
   ASSERT_FALSE(file);
   EXPECT_TRUE(Mentions(file.message(), "long.fbx: reading it would take more than the load limit of 512.0 MiB"));
@@ -842,15 +843,7 @@ TEST(FbxLimits, AnAsciiArrayIsCountedByItsDeclaredLength) {
 // A rotation curve that turns 1e23 degrees between two keys made assimp's converter add a key per 180
 // degrees: 3 GB and more than a minute. Measured first, it is refused at once.
 TEST(FbxLimits, ACurveTurningAHugeAngleIsRefusedByTheKeysItWouldMake) {
-  Result<std::string> bytes = ReadFile(Pivots());
-  ASSERT_TRUE(bytes);
-  const auto with_turn = [&](const std::string& degrees) {
-    std::string text = *bytes;
-    const std::string keys = "a: 10,40\n";
-    EXPECT_NE(text.find(keys), std::string::npos);
-    text.replace(text.find(keys), keys.size(), "a: 10," + degrees + "\n");
-    return text;
-  };
+  const auto with_turn = [](const std::string& degrees) { return PivotsWith("a: 10,40\n", "a: 10," + degrees + "\n"); };
   Result<CharacterFile> huge = ParseCharacter(with_turn("1e23"), "turn.fbx");
   ASSERT_FALSE(huge);
   EXPECT_TRUE(Mentions(huge.message(), "turn.fbx: reading it would take more than the load limit of 512.0 MiB"));

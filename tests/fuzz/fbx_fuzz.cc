@@ -14,6 +14,11 @@
 #include "fuzz/file_guard.h"
 #include "io/formats.h"
 
+// assimp 5.2 leaks what it had parsed of a file it then refuses (tests/fbx_test.cc shows it with a cut
+// file); the leak is allocated and lost inside libassimp, so LeakSanitizer ignores leaks from there, and
+// only there.
+extern "C" const char* __lsan_default_suppressions() { return "leak:libassimp.so\n"; }
+
 namespace {
 
 [[noreturn]] void Fail(const char* what) {
