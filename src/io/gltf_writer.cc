@@ -118,7 +118,7 @@ Result<tinygltf::Model> LoadModel(const std::string& bytes, const std::string& p
     json = chunks->json;
   }
   if (JsonDepth(json) > kMaxJsonDepth) {
-    return MakeError(path + ": its JSON nests arrays and objects more than " + std::to_string(kMaxJsonDepth) + " deep");
+    return MakeError(path + ": its JSON is nested more than " + std::to_string(kMaxJsonDepth) + " deep");
   }
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&KeepImageBytes, nullptr);
