@@ -15,9 +15,11 @@
 #include "io/formats.h"
 
 // assimp 5.2 leaks what it had parsed of a file it then refuses (tests/fbx_test.cc shows it with a cut
-// file); the leak is allocated and lost inside libassimp, so LeakSanitizer ignores leaks from there, and
-// only there.
-extern "C" const char* __lsan_default_suppressions() { return "leak:libassimp.so\n"; }
+// file), and the zlib stream of a compressed array that does not inflate (it never calls inflateEnd).
+// Both are allocated and lost inside libassimp, so LeakSanitizer ignores leaks from there; the second's
+// stack, unwound fast, stops inside libz (built without frame pointers) at inflateInit2_, and is named
+// by that. The measure's uncompress() always ends its stream.
+extern "C" const char* __lsan_default_suppressions() { return "leak:libassimp.so\nleak:inflateInit2_\n"; }
 
 namespace {
 
