@@ -1523,29 +1523,41 @@ TEST(GltfBroken, JsonNestedTwentyThousandDeepIsRefusedNamingTheFile) {
   EXPECT_FALSE(Parse(file(kMaxJsonDepth - 2)).ok());
 }
 
-TEST(GltfBroken, JsonLargerThanTheLoadLimitAllowsIsRefused) {
-  const std::string json =
-      GltfWriter().Json(R"({"name":"a","extras":")" + std::string(100000, 'x') + R"("})", R"({"joints":[0]})");
+TEST(GltfBroken, JsonWhoseTreeWouldPassTheLoadLimitIsRefused) {
+  // 100 000 numbers in a node's extras: a tree of 19.2 MB and more by json_depth.h's measure.
+  std::string numbers = "[0";
+  for (int i = 1; i < 100000; ++i) numbers += ",0";
+  const std::string json = GltfWriter().Json(R"({"name":"a","extras":)" + numbers + "]}", R"({"joints":[0]})");
   LoadOptions options;
   EXPECT_TRUE(Parse(json, options).ok());
-  options.limits.bytes = 1 << 20;  // a JSON of up to 64 KiB
+  options.limits.bytes = 16 << 20;
   const Result<CharacterFile> refused = Parse(json, options);
   ASSERT_FALSE(refused.ok());
-  EXPECT_TRUE(Contains(refused.message(), "synthetic.gltf: its JSON is " + std::to_string(json.size()) +
-                                              " bytes; with the load limit of 1 MiB this reader takes at most 65536"))
+  EXPECT_TRUE(Contains(refused.message(), "synthetic.gltf: its JSON of " + std::to_string(json.size()) + " bytes holds "))
       << refused.message();
-  EXPECT_TRUE(Contains(refused.message(), "ANIMERA_MAX_LOAD_MB"));
+  EXPECT_TRUE(Contains(refused.message(), "more than the load limit of 16 MiB (ANIMERA_MAX_LOAD_MB raises it"));
+  // A long string costs its bytes, not a value per byte: a megabyte of it passes the same limit.
+  const std::string text =
+      GltfWriter().Json(R"({"name":"a","extras":")" + std::string(1 << 20, 'x') + R"("})", R"({"joints":[0]})");
+  const Result<CharacterFile> string = Parse(text, options);
+  EXPECT_TRUE(string.ok()) << string.message();
 }
 
 TEST(JsonDepth, CountsBracketsOutsideStringsOnly) {
-  EXPECT_EQ(JsonDepth(""), 0u);
-  EXPECT_EQ(JsonDepth("1"), 0u);
-  EXPECT_EQ(JsonDepth(R"({"a":[1,{"b":[]}]})"), 4u);
-  EXPECT_EQ(JsonDepth(R"({"a":"[[[{{{"})"), 1u);
-  EXPECT_EQ(JsonDepth(R"({"a\"[[":"\\",  "b":[[]]})"), 3u);  // an escaped quote ends no string
-  EXPECT_EQ(JsonDepth(R"([[]] [[[]]])"), 3u);
-  EXPECT_EQ(JsonDepth("]]][["), 2u);  // a stray close bracket never goes below zero
-  EXPECT_EQ(JsonDepth(std::string(1000, '['), 10), 11u);  // counting stops past `stop`
+  EXPECT_EQ(MeasureJson("").depth, 0u);
+  EXPECT_EQ(MeasureJson("1").depth, 0u);
+  EXPECT_EQ(MeasureJson(R"({"a":[1,{"b":[]}]})").depth, 4u);
+  EXPECT_EQ(MeasureJson(R"({"a":"[[[{{{"})").depth, 1u);
+  EXPECT_EQ(MeasureJson(R"({"a\"[[":"\\",  "b":[[]]})").depth, 3u);  // an escaped quote ends no string
+  EXPECT_EQ(MeasureJson(R"([[]] [[[]]])").depth, 3u);
+  EXPECT_EQ(MeasureJson("]]][[").depth, 2u);  // a stray close bracket never goes below zero
+  EXPECT_EQ(MeasureJson(std::string(1000, '['), 10).depth, 11u);  // counting stops past `stop`
+}
+
+TEST(JsonDepth, CountsValuesBySeparatorsAndOpenings) {
+  EXPECT_EQ(MeasureJson(R"({"a":[1,2,3],"b":"x,y:z"})").values, 7u);  // { [ : , , , :
+  EXPECT_EQ(MeasureJson("[]").values, 1u);
+  EXPECT_EQ(MeasureJson(R"("a,b,c")").values, 0u);
 }
 
 // A node's name may be a megabyte long: a message shows its first bytes, never the whole of it.

@@ -69,19 +69,17 @@ bool KeepImageAsIs(tinygltf::Image*, const int, std::string*, std::string*, int,
 }
 
 // The JSON is measured before TinyGLTF parses it: its nesting, which TinyGLTF follows by recursion, and
-// its size, since the parsed tree of a JSON text takes several times the text.
-constexpr uint64_t kJsonTreeFactor = 16;
-
+// what its tree of the JSON will take (json_depth.h).
 Status CheckJson(std::string_view json, const LoadLimits& limits, const std::string& where) {
-  if (json.size() > limits.bytes / kJsonTreeFactor) {
-    return MakeError(Cat(where, ": its JSON is ", Str(json.size()), " bytes; with the load limit of ",
-                         Str(static_cast<size_t>(limits.bytes >> 20)), " MiB this reader takes at most ",
-                         Str(static_cast<size_t>(limits.bytes / kJsonTreeFactor)),
-                         " (ANIMERA_MAX_LOAD_MB raises it; docs/formats.md)"));
-  }
-  if (JsonDepth(json) > kMaxJsonDepth) {
+  const JsonShape shape = MeasureJson(json);
+  if (shape.depth > kMaxJsonDepth) {
     return MakeError(Cat(where, ": its JSON nests arrays and objects more than ", Str(kMaxJsonDepth),
                          " deep; a glTF file is read to at most that depth"));
+  }
+  if (const size_t tree = shape.TreeBytes(json.size()); tree > limits.bytes) {
+    return MakeError(Cat(where, ": its JSON of ", Str(json.size()), " bytes holds ", Str(shape.values),
+                         " values, whose tree would take ", Str(tree >> 20), " MiB, more than the load limit of ",
+                         Str(static_cast<size_t>(limits.bytes >> 20)), " MiB (ANIMERA_MAX_LOAD_MB raises it; docs/formats.md)"));
   }
   return Ok{};
 }

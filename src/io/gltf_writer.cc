@@ -117,7 +117,7 @@ Result<tinygltf::Model> LoadModel(const std::string& bytes, const std::string& p
     if (!chunks) return chunks.error();
     json = chunks->json;
   }
-  if (JsonDepth(json) > kMaxJsonDepth) {
+  if (MeasureJson(json).depth > kMaxJsonDepth) {
     return MakeError(path + ": its JSON is nested more than " + std::to_string(kMaxJsonDepth) + " deep");
   }
   tinygltf::TinyGLTF loader;

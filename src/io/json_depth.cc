@@ -1,13 +1,14 @@
 // SPDX-License-Identifier: MIT
-// A JSON text's nesting depth, in one pass over its bytes (json_depth.h).
+// A JSON text's nesting and value count, in one pass over its bytes (json_depth.h).
 #include "io/json_depth.h"
 
 #include <algorithm>
 
 namespace animera {
 
-size_t JsonDepth(std::string_view json, size_t stop) {
-  size_t depth = 0, deepest = 0;
+JsonShape MeasureJson(std::string_view json, size_t stop) {
+  JsonShape shape;
+  size_t depth = 0;
   bool in_string = false;
   for (size_t i = 0; i < json.size(); ++i) {
     const char c = json[i];
@@ -20,13 +21,16 @@ size_t JsonDepth(std::string_view json, size_t stop) {
     } else if (c == '"') {
       in_string = true;
     } else if (c == '[' || c == '{') {
-      deepest = std::max(deepest, ++depth);
-      if (deepest > stop) break;
-    } else if ((c == ']' || c == '}') && depth > 0) {
-      --depth;
+      ++shape.values;
+      shape.depth = std::max(shape.depth, ++depth);
+      if (shape.depth > stop) break;
+    } else if (c == ']' || c == '}') {
+      if (depth > 0) --depth;
+    } else if (c == ',' || c == ':') {
+      ++shape.values;
     }
   }
-  return deepest;
+  return shape;
 }
 
 }  // namespace animera
