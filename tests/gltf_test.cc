@@ -1543,7 +1543,7 @@ TEST(GltfBroken, JsonWhoseTreeWouldPassTheLoadLimitIsRefused) {
   EXPECT_TRUE(string.ok()) << string.message();
 }
 
-TEST(JsonDepth, CountsBracketsOutsideStringsOnly) {
+TEST(MeasureJson, CountsBracketsOutsideStringsOnly) {
   EXPECT_EQ(MeasureJson("").depth, 0u);
   EXPECT_EQ(MeasureJson("1").depth, 0u);
   EXPECT_EQ(MeasureJson(R"({"a":[1,{"b":[]}]})").depth, 4u);
@@ -1554,7 +1554,7 @@ TEST(JsonDepth, CountsBracketsOutsideStringsOnly) {
   EXPECT_EQ(MeasureJson(std::string(1000, '['), 10).depth, 11u);  // counting stops past `stop`
 }
 
-TEST(JsonDepth, CountsValuesBySeparatorsAndOpenings) {
+TEST(MeasureJson, CountsValuesBySeparatorsAndOpenings) {
   EXPECT_EQ(MeasureJson(R"({"a":[1,2,3],"b":"x,y:z"})").values, 7u);  // { [ : , , , :
   EXPECT_EQ(MeasureJson("[]").values, 1u);
   EXPECT_EQ(MeasureJson(R"("a,b,c")").values, 0u);
