@@ -858,7 +858,7 @@ TEST(FbxLimits, ACurveTurningAHugeAngleIsRefusedByTheKeysItWouldMake) {
   EXPECT_TRUE(read) << read.message();
 }
 
-TEST(FbxLimits, EveryFileAssimpShipsIsMeasuredUnderTheDefaultLimit) {
+TEST(FbxLimits, EveryFbxFileAssimpShipsMeasuresUnder64MiB) {
   for (const auto& entry : std::filesystem::recursive_directory_iterator(AssimpFbxDir())) {
     if (!entry.is_regular_file()) continue;
     Result<std::string> bytes = ReadFile(entry.path().string());
