@@ -31,6 +31,7 @@
 #include "io/gltf_nodes.h"
 #include "io/gltf_skin.h"
 #include "io/gltf_vrm.h"
+#include "io/json_depth.h"
 #include "io/key_sampling.h"
 
 namespace animera {
@@ -67,16 +68,36 @@ bool KeepImageAsIs(tinygltf::Image*, const int, std::string*, std::string*, int,
   return true;
 }
 
-Result<tinygltf::Model> LoadModel(std::string_view bytes, const std::string& where,
+// The JSON is measured before TinyGLTF parses it: its nesting, which TinyGLTF follows by recursion, and
+// what its tree of the JSON will take (json_depth.h).
+Status CheckJson(std::string_view json, const LoadLimits& limits, const std::string& where) {
+  const JsonShape shape = MeasureJson(json);
+  if (shape.depth > kMaxJsonDepth) {
+    return MakeError(Cat(where, ": its JSON nests arrays and objects more than ", Str(kMaxJsonDepth),
+                         " deep; a glTF file is read to at most that depth"));
+  }
+  if (const size_t tree = shape.TreeBytes(json.size()); tree > limits.bytes) {
+    return MakeError(Cat(where, ": its JSON of ", Str(json.size()), " bytes holds ", Str(shape.values),
+                         " values, whose tree would take ", Str(tree >> 20), " MiB, more than the load limit of ",
+                         Str(static_cast<size_t>(limits.bytes >> 20)), " MiB (ANIMERA_MAX_LOAD_MB raises it; docs/formats.md)"));
+  }
+  return Ok{};
+}
+
+Result<tinygltf::Model> LoadModel(std::string_view bytes, const std::string& where, const LoadLimits& limits,
                                   std::vector<std::string>& warnings) {
   if (bytes.size() > std::numeric_limits<unsigned int>::max()) {
     return MakeError(Cat(where, ": is ", Str(bytes.size()), " bytes; glTF files over 4 GiB are not read"));
   }
   // TinyGLTF 2.7 checks a BIN chunk's length without the chunk's own 8-byte header, so a chunk that
   // claims those bytes would have it read past the end of the file: the container is checked first.
+  std::string_view json = bytes;
   if (IsGlb(bytes)) {
-    if (Result<GlbChunks> chunks = ReadGlb(bytes, where); !chunks) return chunks.error();
+    Result<GlbChunks> chunks = ReadGlb(bytes, where);
+    if (!chunks) return chunks.error();
+    json = chunks->json;
   }
+  if (Status s = CheckJson(json, limits, where); !s) return s.error();
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&KeepImageAsIs, nullptr);
   tinygltf::Model model;
@@ -111,7 +132,7 @@ Result<tinygltf::Model> LoadModel(std::string_view bytes, const std::string& whe
 Result<KeyTrack> ReadSampler(const Context& c, const tinygltf::Animation& animation, const std::string& clip, int index,
                             int width, const std::string& target) {
   const tinygltf::AnimationSampler& gs = animation.samplers[index];
-  const std::string what = Cat("clip '", clip, "' sampler ", Str(index), " (", target, ")");
+  const std::string what = Cat("clip ", QuotedName(clip), " sampler ", Str(index), " (", target, ")");
   KeyTrack s;
   s.width = width;
   if (gs.interpolation == "LINEAR" || gs.interpolation.empty()) {
@@ -210,7 +231,7 @@ Result<Motion> GltfReader::SampleClip(int index, const std::string& name) {
   std::vector<std::string> scaled, repeated;
   for (size_t k = 0; k < animation.channels.size(); ++k) {
     const tinygltf::AnimationChannel& channel = animation.channels[k];
-    const std::string what = Cat("clip '", name, "' channel ", Str(k));
+    const std::string what = Cat("clip ", QuotedName(name), " channel ", Str(k));
     if (channel.target_node < 0) continue;  // targets something other than a node (an extension's)
     if (channel.target_node >= static_cast<int>(node_count)) {
       return c_.Fail(Cat(what, ": target node ", Str(channel.target_node), " is out of range (the file has ",
@@ -250,9 +271,9 @@ Result<Motion> GltfReader::SampleClip(int index, const std::string& name) {
     slot = &s;
   }
   if (!scaled.empty())
-    c_.Warn(Cat("clip '", name, "': animated scale is ignored (a skeleton holds no scale): ", List(scaled)));
+    c_.Warn(Cat("clip ", QuotedName(name), ": animated scale is ignored (a skeleton holds no scale): ", List(scaled)));
   if (!repeated.empty())
-    c_.Warn(Cat("clip '", name, "': targets animated twice; the first channel is used: ", List(repeated)));
+    c_.Warn(Cat("clip ", QuotedName(name), ": targets animated twice; the first channel is used: ", List(repeated)));
 
   std::vector<const KeyTrack*> used;
   for (size_t n = 0; n < node_count; ++n) {
@@ -261,7 +282,7 @@ Result<Motion> GltfReader::SampleClip(int index, const std::string& name) {
   }
   double start = 0, end = 0;
   if (used.empty()) {
-    c_.Warn(Cat("clip '", name, "' moves none of the skeleton's joints; it is one frame of the nodes' pose"));
+    c_.Warn(Cat("clip ", QuotedName(name), " moves none of the skeleton's joints; it is one frame of the nodes' pose"));
   } else {
     start = std::numeric_limits<double>::infinity();
     end = -start;
@@ -273,13 +294,13 @@ Result<Motion> GltfReader::SampleClip(int index, const std::string& name) {
   const double rate = FrameRate(used);
   const double frames_exact = (end - start) * rate;
   if (frames_exact > static_cast<double>(kMaxFrames)) {
-    return c_.Fail(Cat("clip '", name, "' lasts ", Num(end - start), " s, ", Num(frames_exact, 10), " frames at ",
+    return c_.Fail(Cat("clip ", QuotedName(name), " lasts ", Num(end - start), " s, ", Num(frames_exact, 10), " frames at ",
                        Num(rate), " Hz; this reader takes at most ", Str(kMaxFrames)));
   }
   // A last key within a thousandth of a frame of a frame's time is that frame (key times are floats).
   const size_t frames = frames_exact > 0 ? static_cast<size_t>(std::ceil(frames_exact - 1e-3)) + 1 : 1;
   if (frames * skin_.joints.size() > kMaxFrameValues) {
-    return c_.Fail(Cat("clip '", name, "': ", Str(frames), " frames of ", Str(skin_.joints.size()),
+    return c_.Fail(Cat("clip ", QuotedName(name), ": ", Str(frames), " frames of ", Str(skin_.joints.size()),
                        " joints is more than this reader holds"));
   }
 
@@ -324,12 +345,12 @@ Result<Motion> GltfReader::SampleClip(int index, const std::string& name) {
   std::vector<std::string> moved;
   for (size_t i = 0; i < skin_.joints.size(); ++i) {
     if (worst_offset[i] > 1e-4 + 1e-3 * glm::length(dvec3(skin_.rest[i].offset))) {
-      moved.push_back(Cat("'", skin_.joints[i].name, "' (", Num(worst_offset[i]), ")"));
+      moved.push_back(Cat(QuotedName(skin_.joints[i].name), " (", Num(worst_offset[i]), ")"));
     }
   }
   if (!moved.empty()) {
-    c_.Warn(Cat("clip '", name,
-                "': translations of joints other than the root are not kept (a frame carries the root's); "
+    c_.Warn(Cat("clip ", QuotedName(name),
+                ": translations of joints other than the root are not kept (a frame carries the root's); "
                 "these move away from their rest offsets by up to: ",
                 List(moved)));
   }
@@ -353,7 +374,7 @@ Result<CharacterFile> GltfReader::Read(const LoadOptions& options) {
     std::string name = c_.model.animations[a].name.empty() ? Cat("animation ", Str(a)) : c_.model.animations[a].name;
     if (clip_names.count(name) != 0) {
       const std::string unique = Cat(name, " (animation ", Str(a), ")");
-      c_.Warn(Cat("two animations are named '", name, "'; animation ", Str(a), " is called '", unique, "'"));
+      c_.Warn(Cat("two animations are named ", QuotedName(name), "; animation ", Str(a), " is called ", QuotedName(unique)));
       name = unique;
     }
     clip_names.insert(name);
@@ -364,7 +385,7 @@ Result<CharacterFile> GltfReader::Read(const LoadOptions& options) {
     if (!options.clip.empty()) {
       const auto it = std::find(file.clips.begin(), file.clips.end(), options.clip);
       if (it == file.clips.end())
-        return c_.Fail(Cat("has no clip named '", options.clip, "' (clips: ", List(file.clips, 50), ")"));
+        return c_.Fail(Cat("has no clip named ", QuotedName(options.clip), " (clips: ", List(file.clips, 50), ")"));
       chosen = static_cast<int>(it - file.clips.begin());
     }
     Result<Motion> motion = SampleClip(chosen, file.clips[static_cast<size_t>(chosen)]);
@@ -405,8 +426,18 @@ bool IsGltf(std::string_view bytes) {
 
 Result<CharacterFile> ParseGltfCharacter(std::string_view bytes, const std::string& where, const LoadOptions& options) {
   std::vector<std::string> warnings;
-  Result<tinygltf::Model> model = LoadModel(bytes, where, warnings);
+  Result<tinygltf::Model> model = LoadModel(bytes, where, options.limits, warnings);
   if (!model) return model.error();
+  // A VRM animation (.vrma), or a VRM 1.0 file without a skinned mesh, has a humanoid but no skin: its
+  // humanoid bones are the joints (the reader below reads the map again, with its warnings).
+  std::vector<std::string> map_warnings;
+  if (const std::optional<Humanoid> humanoid = ReadHumanoid(Context{*model, where, map_warnings})) {
+    if (std::optional<tinygltf::Skin> skin = HumanoidSkin(*model, *humanoid)) {
+      warnings.push_back(Cat(where, ": has no skin; the joints are its VRM humanoid's ", Str(skin->joints.size()),
+                             " bones and the nodes between them, in the nodes' pose"));
+      model->skins.push_back(std::move(*skin));
+    }
+  }
   Result<CharacterFile> read = GltfReader(*model, where, warnings).Read(options);
   if (!read) return read.error();
   read->warnings = std::move(warnings);
