@@ -222,6 +222,9 @@ animera_test(natnet_server_test)
 target_link_libraries(natnet_server_test PRIVATE animera_test_loopback animera_emulators)
 animera_test(shared_key_test)
 target_link_libraries(shared_key_test PRIVATE animera_test_loopback animera_client)
+# The replay guard on keyed datagrams' nonces, without sockets.
+animera_test(replay_guard_test)
+target_link_libraries(replay_guard_test PRIVATE animera_protocols_shared_key)
 # The known answers in shared_key_test.cc, computed again by implementations we did not write (OpenSSL
 # through Debian's python3-cryptography).
 add_test(NAME shared_key.reference

@@ -6,6 +6,7 @@
 #include <deque>
 #include <map>
 #include <random>
+#include <set>
 
 #include <gtest/gtest.h>
 
@@ -851,7 +852,9 @@ TEST(Engine, AStreamBelongsToTheHostThatAnnouncedIt) {
   ASSERT_EQ(Frames(h).size(), 2u) << "the real source is not locked out";
   EXPECT_EQ(Frames(h)[1]->sequence(), 2u);
 
-  // The source restarts: same host, new port, new session.
+  // The source restarts on a new port with a new session: once its old socket has been silent for the
+  // stream's timeout, the stream is the new one's.
+  h.now += 1001 * kMs;
   h.IngressFrom({Frame("mocap", 1, pose, Vec3(0), 8)}, At("127.0.0.1:40999"));
   EXPECT_EQ(Frames(h).size(), 3u);
   EXPECT_EQ(h.Snapshot().streams[0].restarts, 1u);
@@ -862,6 +865,28 @@ TEST(Engine, AStreamBelongsToTheHostThatAnnouncedIt) {
   EXPECT_EQ(Frames(h).size(), 4u);
   h.Ingress({Frame("mocap", 3, pose)});
   EXPECT_EQ(h.drops(DropReason::kForeignSource), 3u) << "and then it is that host's";
+}
+
+// Without a key, anyone may forge the owner's address. One frame from that address on another port,
+// with a session of its own, is not the owner: it takes nothing over, and the owner's next frame goes out.
+TEST(Engine, AnotherPortOfTheOwnersAddressIsNotTheOwner) {
+  Harness h;
+  const Skeleton cmu = Cmu();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  h.Ingress({Frame("mocap", 1, pose)});
+  ASSERT_EQ(Frames(h).size(), 1u);
+  const net::Endpoint forged = h.source.WithPort(h.source.port() + 1);
+  h.IngressFrom({Frame("mocap", 1, pose, Vec3(0), 666)}, forged);
+  h.IngressFrom({Announcement("mocap", cmu, 666)}, forged);
+  EXPECT_EQ(h.drops(DropReason::kForeignSource), 2u);
+  EXPECT_EQ(h.Snapshot().streams[0].restarts, 0u);
+  h.Ingress({Frame("mocap", 2, pose)});
+  ASSERT_EQ(Frames(h).size(), 2u) << "the real source is not locked out";
+  EXPECT_EQ(Frames(h)[1]->sequence(), 2u);
+  EXPECT_EQ(h.drops(DropReason::kStale), 0u);
 }
 
 TEST(Engine, ATakeoverHostMayTakeALiveStream) {
@@ -931,6 +956,73 @@ TEST(Engine, StreamsAreBoundedAndForgotten) {
     h.Tick();
   }
   EXPECT_EQ(h.Snapshot().streams.size(), 2u);
+}
+
+// Invented streams filling max_streams hold it only while they send: a new source takes the place of one
+// silent for stream_timeout_ms, not stream_forget_ms later.
+TEST(Engine, AFullStreamTableTakesANewSourceOnceAnInventedStreamIsSilent) {
+  ServerConfig config = DefaultServerConfig();
+  config.max_streams = 4;
+  Harness h(std::move(config));
+  const Skeleton cmu = Cmu();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  const net::Endpoint flood = At("127.0.0.9:6000");
+  for (int i = 0; i < 4; ++i) h.IngressFrom({Announcement("invented" + std::to_string(i), cmu)}, flood);
+  h.now += 500 * kMs;
+  h.Ingress({Announcement("studio", cmu)});
+  EXPECT_EQ(h.drops(DropReason::kStreamLimit), 1u) << "while the invented streams are live, none gives way";
+  h.now += 501 * kMs;
+  h.Ingress({Announcement("studio", cmu)});
+  EXPECT_EQ(h.drops(DropReason::kStreamLimit), 1u);
+  EXPECT_EQ(h.Snapshot().streams.size(), 4u);
+  h.Control(Subscribe("studio", "humanik"), h.client);
+  h.RunBuilds();
+  h.Ingress({Frame("studio", 1, pose)});
+  EXPECT_EQ(Frames(h).size(), 1u) << "the new source flows";
+}
+
+// Streams a proven client waits for, and streams from a host in allow takeover, come before invented
+// ones: they take the place of a live stream nobody subscribes to, while the streams clients subscribe
+// to are kept.
+TEST(Engine, AStreamAClientWaitsForComesBeforeInventedOnes) {
+  ServerConfig config = DefaultServerConfig();
+  config.max_streams = 4;
+  config.takeover = {Range("10.0.0.2")};
+  Harness h(std::move(config));
+  const Skeleton cmu = Cmu();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  const net::Endpoint flood = At("127.0.0.9:6000");
+  h.Ingress({Announcement("studio", cmu)});
+  h.Control(Subscribe("studio", "humanik"), h.client);
+  h.RunBuilds();
+  for (int i = 0; i < 10; ++i) h.IngressFrom({Announcement("invented" + std::to_string(i), cmu)}, flood);
+  EXPECT_EQ(h.drops(DropReason::kStreamLimit), 7u);
+  h.Control(Subscribe("stage", "humanik", 2), At("127.0.0.1:40010"));
+  ASSERT_EQ(Acks(h).back().status, AckStatus::kPending);
+  const auto flood_frames = [&](uint64_t sequence) {
+    for (int i = 0; i < 3; ++i) h.IngressFrom({Frame("invented" + std::to_string(i), sequence, pose)}, flood);
+  };
+  flood_frames(1);  // live: an ordinary newcomer would wait
+  h.Ingress({Announcement("stage", cmu)});
+  EXPECT_EQ(h.drops(DropReason::kStreamLimit), 7u) << "the stream a client waits for got a place";
+  h.RunBuilds();
+  EXPECT_EQ(Acks(h).back().status, AckStatus::kOk);
+  h.now += 10 * kMs;
+  flood_frames(2);
+  h.IngressFrom({Announcement("backup", cmu)}, At("10.0.0.2:7000"));
+  EXPECT_EQ(h.drops(DropReason::kStreamLimit), 7u) << "so did the takeover host's";
+  h.now += 10 * kMs;
+  flood_frames(3);
+  h.IngressFrom({Announcement("invented99", cmu)}, flood);
+  EXPECT_EQ(h.drops(DropReason::kStreamLimit), 8u) << "an invented stream takes no live stream's place";
+  std::set<std::string> names;
+  for (const auto& s : h.Snapshot().streams) names.insert(s.name);
+  EXPECT_EQ(names.count("studio"), 1u) << "the subscribed stream is kept";
+  EXPECT_EQ(names.count("stage"), 1u);
+  EXPECT_EQ(names.count("backup"), 1u);
+  h.Ingress({Frame("studio", 1, pose)});
+  h.Ingress({Frame("stage", 1, pose, Vec3(0), 8)});
+  EXPECT_EQ(Frames(h).size(), 2u) << "both subscribed streams flow";
 }
 
 // Limits count hosts, not ports: one machine opening many sockets is still one machine.

@@ -16,6 +16,7 @@
 #include "client/subscriber.h"
 #include "io/formats.h"
 #include "loopback.h"
+#include "native_client.h"
 #include "net/udp_socket.h"
 #include "protocols/native/messages.h"
 #include "protocols/shared_key/shared_key.h"
@@ -221,6 +222,215 @@ TEST(SharedKey, AKeyedServerServesKeyedClientsAndDropsEverythingElseUnanswered) 
   }
   EXPECT_EQ(subscriber->counters().drops[static_cast<size_t>(DropReason::kUnauthenticated)], 1u);
   EXPECT_EQ(subscriber->counters().frames, frames);
+}
+
+// --- Replays under the key ------------------------------------------------------------------------
+//
+// A peer by hand over a bare socket: every datagram it sends is tagged and handed back whole, so a test
+// can send exactly those bytes again (a replay), from the same socket or another host's.
+struct RawPeer {
+  const SharedKey& key;
+  net::UdpSocket socket;
+  std::vector<uint8_t> token;  // the server's, once a Challenge came
+  std::vector<AckInfo> acks;
+  size_t frames = 0;           // verified TargetFrames read so far
+
+  explicit RawPeer(const SharedKey& k, const char* address = "127.0.0.1:0")
+      : key(k), socket(std::move(net::UdpSocket::Bind(net::Endpoint::Parse(address).value()).value())) {}
+  std::vector<uint8_t> Send(std::vector<uint8_t> message, const net::Endpoint& to) {
+    if (!token.empty()) message = test::WithToken(message, token);
+    const SharedKey::Tag tag = key.TagOf(message);
+    EXPECT_GE(socket.SendTo(message, to, tag), 0);
+    message.insert(message.end(), tag.begin(), tag.end());
+    return message;
+  }
+  void Resend(std::span<const uint8_t> datagram, const net::Endpoint& to) { EXPECT_GE(socket.SendTo(datagram, to), 0); }
+  // Reads for `duration`: tokens, acknowledgements and frames that verify.
+  void Read(std::chrono::milliseconds duration) {
+    net::ReceiveBatch batch(64, net::ReceiveBatch::kDefaultSlotCapacity);
+    const auto end = std::chrono::steady_clock::now() + duration;
+    do {
+      const int n = socket.Receive(batch);
+      for (int i = 0; i < n; ++i) {
+        const std::optional<std::span<const uint8_t>> body = key.Verify(batch[static_cast<size_t>(i)].bytes);
+        if (!body) continue;
+        if (std::optional<std::vector<uint8_t>> t = test::ChallengeTokenOf(*body)) token = std::move(*t);
+        const native::MessageKind kind = native::Inspect(*body).kind;
+        if (kind == native::MessageKind::kSubscriptionAck) acks.push_back(native::ReadSubscriptionAck(*fb::GetSubscriptionAck(body->data())));
+        if (kind == native::MessageKind::kTargetFrame) ++frames;
+      }
+      if (n <= 0) std::this_thread::sleep_for(1ms);
+    } while (std::chrono::steady_clock::now() < end);
+  }
+};
+
+server::ServerConfig KeyedConfig(const SharedKey& key) {
+  server::ServerConfig config = server::DefaultServerConfig();
+  config.key = key;
+  return config;
+}
+
+std::vector<uint8_t> Request(SubscriptionAction action, uint64_t request_id = 1) {
+  SubscriptionRequest r;
+  r.action = action;
+  r.stream = "mocap";
+  r.character = "humanik";
+  r.request_id = request_id;
+  flatbuffers::FlatBufferBuilder b;
+  native::BuildSubscription(b, r);
+  const std::span<const uint8_t> bytes = native::Bytes(b);
+  return {bytes.begin(), bytes.end()};
+}
+std::vector<uint8_t> AnnouncementOf(const Skeleton& skeleton) {
+  flatbuffers::FlatBufferBuilder b;
+  native::BuildSkeletonAnnouncement(b, "mocap", 7, skeleton);
+  const std::span<const uint8_t> bytes = native::Bytes(b);
+  return {bytes.begin(), bytes.end()};
+}
+std::vector<uint8_t> FrameOf(uint64_t sequence, std::span<const Quat> pose) {
+  flatbuffers::FlatBufferBuilder b;
+  native::BuildSourceFrame(b, {"mocap", sequence, 7, 0, 0, Vec3(0)}, pose);
+  const std::span<const uint8_t> bytes = native::Bytes(b);
+  return {bytes.begin(), bytes.end()};
+}
+
+// Subscribes as a client does: the Challenge, then the request again with its token, until Ok.
+void SubscribeByHand(RawPeer& client, const net::Endpoint& server) {
+  client.acks.clear();
+  client.Send(Request(SubscriptionAction::kSubscribe), server);
+  client.Read(50ms);
+  ASSERT_FALSE(client.token.empty()) << "no Challenge";
+  if (client.acks.empty()) client.Send(Request(SubscriptionAction::kSubscribe), server);
+  for (int i = 0; i < 100 && (client.acks.empty() || client.acks.back().status != AckStatus::kOk); ++i) client.Read(10ms);
+  ASSERT_FALSE(client.acks.empty());
+  ASSERT_EQ(client.acks.back().status, AckStatus::kOk);
+}
+
+// Frames from `source`, 5 ms apart; what `client` receives meanwhile is counted.
+size_t FramesReceived(RawPeer& source, const net::Endpoint& ingress, RawPeer& client, uint64_t& sequence, std::span<const Quat> pose,
+                      int count) {
+  const size_t before = client.frames;
+  for (int i = 0; i < count; ++i) {
+    source.Send(FrameOf(++sequence, pose), ingress);
+    client.Read(5ms);
+  }
+  client.Read(50ms);
+  return client.frames - before;
+}
+
+TEST(SharedKey, AReplayedUnsubscribeEndsNothing) {
+  const SharedKey key = SharedKey::Generate();
+  test::RunningServer server(KeyedConfig(key));
+  const Skeleton cmu = Cmu();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  RawPeer source(key), client(key);
+  source.Send(AnnouncementOf(cmu), server.ingress());
+  SubscribeByHand(client, server.subscribers());
+  uint64_t sequence = 0;
+  ASSERT_GE(FramesReceived(source, server.ingress(), client, sequence, pose, 5), 4u);
+  const std::vector<uint8_t> unsubscribe = client.Send(Request(SubscriptionAction::kUnsubscribe), server.subscribers());
+  client.Read(50ms);
+  ASSERT_EQ(FramesReceived(source, server.ingress(), client, sequence, pose, 5), 0u) << "it unsubscribed";
+  SubscribeByHand(client, server.subscribers());
+  // The captured Unsubscribe sent again, from the client's own address and port, token and all.
+  client.Resend(unsubscribe, server.subscribers());
+  client.Read(50ms);
+  EXPECT_GE(FramesReceived(source, server.ingress(), client, sequence, pose, 10), 8u) << "the replay ended the subscription";
+}
+
+TEST(SharedKey, AReplayedHeartbeatKeepsNoDepartedSubscriptionAlive) {
+  const SharedKey key = SharedKey::Generate();
+  server::ServerConfig config = KeyedConfig(key);
+  config.heartbeat_interval_ms = 100;
+  config.subscription_expiry_ms = 400;
+  test::RunningServer server(std::move(config));
+  const Skeleton cmu = Cmu();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  RawPeer source(key), client(key);
+  source.Send(AnnouncementOf(cmu), server.ingress());
+  SubscribeByHand(client, server.subscribers());
+  const std::vector<uint8_t> heartbeat = client.Send(Request(SubscriptionAction::kHeartbeat), server.subscribers());
+  // The client has gone; its last heartbeat is sent again and again in its name, while frames flow.
+  uint64_t sequence = 0;
+  size_t late = 0;
+  for (int i = 0; i < 75; ++i) {
+    if (i % 5 == 0) client.Resend(heartbeat, server.subscribers());
+    const size_t before = client.frames;
+    source.Send(FrameOf(++sequence, pose), server.ingress());
+    client.Read(20ms);
+    if (i >= 45) late += client.frames - before;  // 900 ms on: over twice the expiry after the last real heartbeat
+  }
+  EXPECT_EQ(late, 0u) << "frames still went to the departed client's address";
+}
+
+TEST(SharedKey, OldFramesReplayedFromAnotherHostTakeNothingOver) {
+  const SharedKey key = SharedKey::Generate();
+  server::ServerConfig config = KeyedConfig(key);
+  config.stream_timeout_ms = 200;
+  test::RunningServer server(std::move(config));
+  const Skeleton cmu = Cmu();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  RawPeer source(key), attacker(key, "127.0.0.2:0");
+  source.Send(AnnouncementOf(cmu), server.ingress());
+  client::SubscriberOptions options;
+  options.key = key;
+  SubscriptionRequest request;
+  request.stream = "mocap";
+  request.character = "humanik";
+  Result<client::Subscriber> subscriber = client::Subscriber::Subscribe(server.subscribers(), request, options);
+  ASSERT_TRUE(subscriber.ok()) << subscriber.message();
+  const std::vector<uint8_t> captured = source.Send(FrameOf(1, pose), server.ingress());
+  client::TargetFrame got;
+  ASSERT_TRUE(subscriber->WaitForFrame(0, 2s, got));
+  // 10 000 frames later (the sequence jumps there), the source pauses past the stream's timeout.
+  for (uint64_t s = 10'002; s <= 10'011; ++s) source.Send(FrameOf(s, pose), server.ingress()), std::this_thread::sleep_for(2ms);
+  ASSERT_TRUE(subscriber->WaitForFrame(10'010, 2s, got));
+  std::this_thread::sleep_for(300ms);
+  attacker.Resend(captured, server.ingress());
+  std::this_thread::sleep_for(50ms);
+  source.Send(FrameOf(10'012, pose), server.ingress());
+  EXPECT_TRUE(subscriber->WaitForFrame(10'011, 1s, got)) << "the real source was locked out";
+  const Result<StatsInfo> stats = subscriber->RequestStats();
+  ASSERT_TRUE(stats.ok()) << stats.message();
+  EXPECT_EQ(DropsOf(*stats, "replayed"), 1u);
+  EXPECT_EQ(DropsOf(*stats, "foreign"), 0u);
+}
+
+TEST(SharedKey, AfterARestartCapturedDatagramsMakeNoStream) {
+  const SharedKey key = SharedKey::Generate();
+  const Skeleton cmu = Cmu();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  RawPeer source(key), attacker(key, "127.0.0.2:0");
+  std::vector<std::vector<uint8_t>> captured;
+  {
+    test::RunningServer first(KeyedConfig(key));
+    captured.push_back(source.Send(AnnouncementOf(cmu), first.ingress()));
+    for (uint64_t s = 1; s <= 5; ++s) captured.push_back(source.Send(FrameOf(s, pose), first.ingress()));
+    std::this_thread::sleep_for(20ms);
+  }
+  test::RunningServer second(KeyedConfig(key));
+  for (const auto& d : captured) attacker.Resend(d, second.ingress());
+  std::this_thread::sleep_for(50ms);
+  // The real source, running on through the restart: it announces again, and its frames go on.
+  source.Send(AnnouncementOf(cmu), second.ingress());
+  client::SubscriberOptions options;
+  options.key = key;
+  SubscriptionRequest request;
+  request.stream = "mocap";
+  request.character = "humanik";
+  Result<client::Subscriber> subscriber = client::Subscriber::Subscribe(second.subscribers(), request, options);
+  ASSERT_TRUE(subscriber.ok()) << subscriber.message();
+  client::TargetFrame got;
+  bool flowed = false;
+  for (uint64_t s = 6; s <= 40 && !flowed; ++s) {
+    source.Send(FrameOf(s, pose), second.ingress());
+    flowed = subscriber->WaitForFrame(5, 20ms, got);
+  }
+  EXPECT_TRUE(flowed) << "the real source's frames did not reach its subscriber";
+  const Result<StatsInfo> stats = subscriber->RequestStats();
+  ASSERT_TRUE(stats.ok()) << stats.message();
+  EXPECT_EQ(DropsOf(*stats, "untimely"), captured.size());
+  EXPECT_EQ(DropsOf(*stats, "foreign"), 0u);
 }
 
 }  // namespace

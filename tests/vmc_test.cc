@@ -434,6 +434,47 @@ TEST(VmcDecoder, EachSenderIsAStreamUpToTheLimit) {
   EXPECT_EQ(sink.dropped(DropReason::kVmcSenders), 1u);
 }
 
+void FeedFrom(vmc::Decoder& decoder, Sink& sink, std::span<const uint8_t> bytes, const net::Endpoint& from) {
+  std::vector<uint8_t> copy(bytes.begin(), bytes.end());
+  Datagram d{copy, from, 1'000'000, false, 0};
+  decoder.Decode(d, sink);
+  decoder.EndBatch(sink);
+}
+
+// 2000 ports of one machine, each sending frames, hold at most a quarter of the slots: a performer on
+// another machine is followed at once, not after the flood has been silent for the sender timeout.
+TEST(VmcDecoder, OneHostsFloodOfPortsLeavesSlotsForOtherHosts) {
+  vmc::Decoder decoder({});
+  Sink sink;
+  const std::vector<uint8_t> frame = Bundle({BonePos("Hips", Vec3(0, 1, 0)), kApply});
+  for (int port = 0; port < 2000; ++port) FeedFrom(decoder, sink, frame, net::Endpoint::LoopbackV4(static_cast<uint16_t>(20000 + port)));
+  EXPECT_EQ(sink.poses.size(), 4u);
+  EXPECT_EQ(sink.dropped(DropReason::kVmcSenders), 1996u);
+  FeedFrom(decoder, sink, frame, net::Endpoint::Parse("127.0.0.2:39000").value());
+  ASSERT_EQ(sink.poses.size(), 5u) << "the performer is followed";
+  EXPECT_EQ(sink.poses.back().stream, "vmc:127.0.0.2:39000");
+}
+
+// A full table of senders that complete no frames (a bone now and then, no Apply) gives way to a
+// newcomer; one of senders streaming frames does not.
+TEST(VmcDecoder, SendersCompletingNoFramesGiveWayToANewcomer) {
+  vmc::Decoder decoder({"", nullptr, 4});
+  Sink sink;
+  const auto host = [](int i) { return net::Endpoint::Parse("127.0.0." + std::to_string(10 + i) + ":39000").value(); };
+  const std::vector<uint8_t> bone = Bundle({BonePos("Hips", Vec3(0, 1, 0))});
+  const std::vector<uint8_t> frame = Bundle({BonePos("Hips", Vec3(0, 1, 0)), kApply});
+  for (int i = 0; i < 4; ++i) FeedFrom(decoder, sink, bone, host(i));
+  EXPECT_TRUE(sink.poses.empty());
+  FeedFrom(decoder, sink, frame, host(4));
+  ASSERT_EQ(sink.poses.size(), 1u) << "the newcomer took an idle sender's slot";
+  EXPECT_EQ(sink.dropped(DropReason::kVmcSenders), 0u);
+  for (int i = 5; i < 8; ++i) FeedFrom(decoder, sink, frame, host(i));
+  EXPECT_EQ(sink.poses.size(), 4u);
+  FeedFrom(decoder, sink, frame, host(8));
+  EXPECT_EQ(sink.poses.size(), 4u) << "every slot streams: the newcomer waits";
+  EXPECT_EQ(sink.dropped(DropReason::kVmcSenders), 1u);
+}
+
 // --- Through the engine -------------------------------------------------------------------------------
 
 struct Harness {

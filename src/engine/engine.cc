@@ -191,18 +191,57 @@ void Engine::OnSkeleton(const SkeletonAnnouncement& a, const Datagram& from) {
   out_->Flush();
   Stream* existing = streams_.Find(a.stream);
   if (existing != nullptr && !streams_.Claim(*existing, from.from, now_ns_)) return Drop(DropReason::kForeignSource);
-  if (existing == nullptr && streams_.size() >= config_.max_streams) return Drop(DropReason::kStreamLimit);
+  Stream* replaced = nullptr;  // a full table: the stream the new one takes the place of
+  if (existing == nullptr && streams_.size() >= config_.max_streams) {
+    replaced = Replaceable(subscriptions_.Awaits(a.stream) || Trusted(from.from));
+    if (replaced == nullptr) return Drop(DropReason::kStreamLimit);
+  }
   if (a.stream.empty() || a.stream.size() > kMaxStreamName) return Drop(DropReason::kStreamName);
   if (existing != nullptr && existing->announced && a.fingerprint == existing->announcement_fingerprint) return;
   Result<Skeleton> skeleton = a.Read("stream '" + std::string(a.stream) + "' from " + from.from.ToString());
   if (!skeleton) return Drop(DropReason::kBadSkeleton);
-  // A stream exists from its first valid announcement, and belongs to the host that made it.
+  if (replaced != nullptr) Forget(*replaced);
+  // A stream exists from its first valid announcement, and belongs to the sender that made it.
   Stream& stream = existing != nullptr ? *existing : StreamNamed(a.stream);
   if (existing == nullptr) streams_.Claim(stream, from.from, now_ns_);
   stream.announced = true;
   stream.announcement_fingerprint = a.fingerprint;
   if (stream.skeleton && *stream.skeleton == *skeleton) return;
   SetSkeleton(stream, std::make_shared<const Skeleton>(std::move(*skeleton)));
+}
+
+bool Engine::Listened(const Stream& stream) {
+  for (const Output* o : stream.outputs) {
+    for (const Output::Recipient& r : o->recipients) {
+      if (!r.subscription->is_static) return true;
+    }
+  }
+  return false;
+}
+
+bool Engine::Trusted(const net::Endpoint& from) const { return !config_.takeover.empty() && net::Allowed(config_.takeover, from); }
+
+Stream* Engine::Replaceable(bool preferred) {
+  // A stream somebody subscribes to, or the configuration names, is never replaced. Of the rest, an
+  // ordinary newcomer may take the place of one silent for stream_timeout_ms, so a table filled with
+  // invented streams frees up within that instead of stream_forget_ms; a preferred newcomer (a stream a
+  // client waits for, or a host in allow takeover) also the place of a live stream no client wants,
+  // unless that stream's own sender is in allow takeover. The longest silent goes first.
+  const uint64_t timeout = uint64_t{config_.stream_timeout_ms} * 1'000'000;
+  Stream* chosen = nullptr;
+  streams_.ForEach([&](Stream& s) {
+    if (streams_.Configured(s.name) || Listened(s)) return;
+    const bool silent = now_ns_ - s.last_heard_ns > timeout;
+    if (!silent && !(preferred && !Trusted(s.source))) return;
+    if (chosen == nullptr || s.last_heard_ns < chosen->last_heard_ns) chosen = &s;
+  });
+  return chosen;
+}
+
+void Engine::Forget(Stream& stream) {
+  std::erase(touched_, &stream);  // a pose of it waiting in this batch goes with it
+  subscriptions_.RemoveAllOf(stream);
+  streams_.Erase(stream);
 }
 
 void Engine::SetSkeleton(Stream& stream, std::shared_ptr<const Skeleton> skeleton) {
@@ -265,17 +304,9 @@ void Engine::Tick(uint64_t now_ns, Outbox& out) {
   const uint64_t forget = uint64_t{config_.stream_forget_ms} * 1'000'000;
   std::vector<Stream*> forgotten;
   streams_.ForEach([&](Stream& s) {
-    if (now_ns - s.last_heard_ns <= forget || streams_.Configured(s.name)) return;
-    bool listened = false;
-    for (const Output* o : s.outputs) {
-      for (const Output::Recipient& r : o->recipients) listened = listened || !r.subscription->is_static;
-    }
-    if (!listened) forgotten.push_back(&s);
+    if (now_ns - s.last_heard_ns > forget && !streams_.Configured(s.name) && !Listened(s)) forgotten.push_back(&s);
   });
-  for (Stream* s : forgotten) {
-    subscriptions_.RemoveAllOf(*s);
-    streams_.Erase(*s);
-  }
+  for (Stream* s : forgotten) Forget(*s);
   admission_.Expire(now_ns);
   if (board_ != nullptr && streams_.version() + outputs_.version() != published_version_) PublishScene();
   Finish();

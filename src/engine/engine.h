@@ -93,6 +93,15 @@ class Engine : private IngressSink {
   // The stream named so, made (with its destinations and waiting subscriptions) when there is none.
   Stream& StreamNamed(std::string_view name);
   void SetSkeleton(Stream& stream, std::shared_ptr<const Skeleton> skeleton);
+  // A client subscribes to the stream (configured destinations aside).
+  static bool Listened(const Stream& stream);
+  // A host in allow takeover.
+  bool Trusted(const net::Endpoint& from) const;
+  // With the stream table full: the stream a new one may take the place of, or null. `preferred`: the
+  // newcomer is a stream a client waits for, or comes from a host in allow takeover.
+  Stream* Replaceable(bool preferred);
+  // The stream and its recipients removed.
+  void Forget(Stream& stream);
   // Subscribes every configured destination not marked as already running.
   void AddDestinations(const std::vector<bool>& running);
   // Sends what the call listed and frees what no frame points into any more.

@@ -58,9 +58,9 @@ struct EngineConfig {
   // (for recording every pose; under overload the backlog then grows instead).
   bool publish_every_frame = false;
 
-  // Who may send. Empty: anyone (the default, for loopback). A stream belongs to the host that announced
-  // it (or sent its first frame); others may take it over only once it is stale, or at any time when
-  // listed in `takeover`.
+  // Who may send. Empty: anyone (the default, for loopback). A stream belongs to the sender (address and
+  // port) that announced it (or sent its first frame); others may take it over only once it is stale, or
+  // at any time when listed in `takeover`.
   std::vector<net::AddressRange> allow_sources, allow_subscribers, takeover;
 
   // Address validation (engine/address_tokens.h): a control request is served only when it carries a

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 //
-// The stream table: each source stream's skeleton, sequence and liveness, and the host it belongs to
-// (source binding). What is retargeted from a stream is in its outputs (engine/outputs.h).
+// The stream table: each source stream's skeleton, sequence and liveness, and the sender (address and
+// port) it belongs to (source binding). What is retargeted from a stream is in its outputs (engine/outputs.h).
 #pragma once
 
 #include <cstdint>
@@ -33,8 +33,8 @@ struct Stream {
   uint64_t last_frame_ns = 0;
   bool stale = true;
   std::vector<Output*> outputs;
-  // The host it belongs to (source binding): set by the announcement that made it, or by the first
-  // frame of a configured stream; `last_heard_ns` is when that host last sent a frame or announcement.
+  // The sender it belongs to (source binding): set by the announcement that made it, or by the first
+  // frame of a configured stream; `last_heard_ns` is when that sender last sent a frame or announcement.
   net::Endpoint source;
   bool bound = false;
   uint64_t last_heard_ns = 0;
@@ -62,12 +62,13 @@ class StreamTable {
   Stream& Create(std::string_view name, uint64_t now_ns);
   void Erase(Stream& stream);
 
-  // May `from` speak for the stream? Its own host may; another only once the stream is silent for
-  // stream_timeout_ms, or when listed in `takeover`. Binds the stream to `from` when it may. Frame path:
-  // inline for the owner's frames.
+  // May `from` speak for the stream? Its own sender (address and port) may; any other, another port of
+  // the same host included, only once the stream is silent for stream_timeout_ms, or when listed in
+  // `takeover`: a forged frame from the owner's address on another port is not the owner. Binds the
+  // stream to `from` when it may. Frame path: inline for the owner's frames.
   bool Claim(Stream& stream, const net::Endpoint& from, uint64_t now_ns) {
-    if (!(stream.bound && stream.source.SameHost(from)) && !MayTakeOver(stream, from, now_ns)) return false;
-    stream.source = from;  // the port may change: a restarted source, a new socket
+    if (!(stream.bound && stream.source == from) && !MayTakeOver(stream, from, now_ns)) return false;
+    stream.source = from;
     stream.last_heard_ns = now_ns;
     return true;
   }

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "engine/subscriptions.h"
 
+#include <algorithm>
 #include <vector>
 
 #include "engine/answers.h"
@@ -174,6 +175,13 @@ void Subscriptions::OnStream(Stream& stream, Outbox& out, DropCounts& drops) {
     }
     outputs_.Attach(*sub, outputs_.For(stream, std::move(sub->wanted), sub->address));
   }
+}
+
+bool Subscriptions::Awaits(std::string_view stream) const {
+  return std::any_of(by_id_.begin(), by_id_.end(), [&](const auto& entry) {
+    const Subscription& s = *entry.second;
+    return !s.is_static && s.output == nullptr && s.stream == stream;
+  });
 }
 
 void Subscriptions::OnBuilt(Output& output, Outbox& out, DropCounts& drops) {

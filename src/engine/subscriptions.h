@@ -45,6 +45,8 @@ class Subscriptions {
   void Serve(const ControlRequest& request, const Datagram& from, uint64_t now_ns, Outbox& out, DropCounts& drops);
   // A new stream: the subscriptions that came before it get their outputs (or are refused).
   void OnStream(Stream& stream, Outbox& out, DropCounts& drops);
+  // Whether a client's subscription waits for a stream of this name (one not on the server yet).
+  bool Awaits(std::string_view stream) const;
   // `output`'s build finished: its subscribers are answered; when it failed they are told and removed
   // (destinations wait for a skeleton that works).
   void OnBuilt(Output& output, Outbox& out, DropCounts& drops);

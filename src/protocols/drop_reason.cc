@@ -76,11 +76,13 @@ constexpr Text kTexts[] = {
     {"natnet_bones", "a NatNet skeleton frame with unknown or repeated bones"},
     {"natnet_untracked", "a NatNet skeleton or rigid body not tracked in the frame"},
     {"not_allowed", "a datagram from an address outside the port's allowlist"},
-    {"foreign", "a frame or announcement for a live stream another host owns"},
+    {"foreign", "a frame or announcement for a live stream another sender owns"},
     {"streams", "an announcement for a new stream over max_streams"},
     {"stream_name", "an empty stream name or one longer than 256 bytes"},
     {"unproven", "a request without a valid address token, answered with a Challenge (each client's first is one)"},
     {"unauthenticated", "a datagram without a good tag of the shared key"},
+    {"replayed", "a keyed datagram whose nonce was taken already, or far behind its sender's newest"},
+    {"untimely", "a keyed datagram sent before the server started or more than key_freshness_ms from its clock"},
 };
 static_assert(std::size(kTexts) == static_cast<size_t>(DropReason::kCount));
 

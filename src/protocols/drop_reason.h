@@ -85,11 +85,13 @@ enum class DropReason : uint8_t {
   kNatNetUntracked,        // a skeleton or rigid body Motive did not track in the frame
   // Who may send what (engine/engine_config.h).
   kNotAllowed,             // from an address outside the allowlist of the port it came to
-  kForeignSource,          // a frame or announcement for a live stream another host owns
+  kForeignSource,          // a frame or announcement for a live stream another sender owns
   kStreamLimit,            // an announcement for a new stream while the server has max_streams
   kStreamName,             // an empty stream name, or one longer than kMaxStreamName
   kUnproven,               // a request without a valid address token: answered with a Challenge at most
   kUnauthenticated,        // with a shared key set: a native datagram without a good tag (protocols/shared_key/shared_key.h)
+  kReplayed,               // a keyed datagram taken already (protocols/shared_key/replay_guard.h)
+  kUntimely,               // a keyed datagram sent before the server started or too far from its clock
   kCount
 };
 

@@ -253,6 +253,7 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
           {"receive_batch", &ServerConfig::receive_batch, 1},
           {"stats_interval_ms", &ServerConfig::stats_interval_ms, 10},
           {"token_period_ms", &ServerConfig::token_period_ms, 1000},
+          {"key_freshness_ms", &ServerConfig::key_freshness_ms, 100},
       };
       const Setting* setting = nullptr;
       for (const Setting& s : kSettings) {

@@ -47,6 +47,9 @@ struct ServerConfig : engine::EngineConfig {
   std::vector<Listener> listeners = DefaultListeners();
   // Set: datagrams of keyed listeners and formats carry its tag, and those in without a good one are dropped.
   std::optional<SharedKey> key = std::nullopt;
+  // With a key: a keyed datagram sent more than this from the server's wall clock is refused
+  // (protocols/shared_key/replay_guard.h); keyed hosts' clocks must agree within it.
+  uint32_t key_freshness_ms = 10'000;
   uint32_t receive_batch = 64;        // datagrams per recvmmsg
   uint32_t stats_interval_ms = 1000;  // the live stats line
 

@@ -11,6 +11,7 @@
 
 #include "engine/engine.h"
 #include "protocols/registry/output_formats.h"
+#include "protocols/shared_key/replay_guard.h"
 #include "server/background.h"
 #include "server/delivery_clock.h"
 #include "server/realtime.h"
@@ -45,6 +46,9 @@ struct Server::Loop final : LoopDriver {
   ServeOptions options;
   uv_loop_t uv{};
   std::optional<SharedKey> key;  // set: keyed listeners' datagrams are verified in, keyed datagrams tagged out
+  // With a key: each verified datagram taken once, and only when sent since this server started.
+  const uint64_t started_wall_ns = SharedKey::WallClockNs();
+  std::optional<ReplayGuard> guard;
   std::vector<std::unique_ptr<ListeningSocket>> sockets;
   std::vector<std::unique_ptr<Poll>> polls;
   std::unique_ptr<SendPath> send;
@@ -108,6 +112,7 @@ void Server::Loop::RunClock() {
 
 void Server::Loop::HandleBatch(ListeningSocket& s, int n) {
   inbound.clear();
+  const uint64_t wall_ns = key ? SharedKey::WallClockNs() : 0;
   for (size_t i = 0; i < static_cast<size_t>(n); ++i) {
     const net::ReceivedDatagram& d = received[i];
     if (!s.subscribers && blocking.IsWake(d.sender)) continue;  // not a datagram of anyone's
@@ -117,6 +122,11 @@ void Server::Loop::HandleBatch(ListeningSocket& s, int n) {
       const std::optional<std::span<uint8_t>> body = key->Verify(bytes);
       if (!body) {
         engine->CountRejected(DropReason::kUnauthenticated);
+        continue;
+      }
+      const std::span<const uint8_t, SharedKey::kNonceSize> nonce(bytes.data() + body->size(), SharedKey::kNonceSize);
+      if (const ReplayGuard::Verdict v = guard->Admit(nonce, wall_ns); v != ReplayGuard::Verdict::kFresh) {
+        engine->CountRejected(v == ReplayGuard::Verdict::kReplayed ? DropReason::kReplayed : DropReason::kUntimely);
         continue;
       }
       bytes = *body;
@@ -153,6 +163,7 @@ void Server::Loop::Drain(ListeningSocket& s) {
 void Server::Loop::OnTick() {
   const uint64_t now = Now();
   engine->Tick(now, *outbox);
+  if (guard) guard->Expire(SharedKey::WallClockNs());
   Rearm();
   for (auto& s : sockets) SendRequests(*s, now);
   report.Tick(now, [&] { return engine->Snapshot(now, outbox->counts()); });
@@ -168,6 +179,9 @@ void Server::Loop::Install(ServerConfig& config) {
     if (d.format == nullptr) d.format = &DefaultOutputFormat();
   }
   key = config.key;
+  const uint64_t freshness_ns = uint64_t{config.key_freshness_ms} * 1'000'000;
+  if (key && !guard) guard.emplace(started_wall_ns, freshness_ns);
+  if (guard) guard->set_freshness(freshness_ns);
   config.datagram_trailer = key ? SharedKey::kTagSize : 0;  // the engine's answers leave room for the tag
   report.set_interval(config.stats_interval_ms);
 }

@@ -3,6 +3,7 @@
 
 #include <fcntl.h>
 #include <sodium.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -26,15 +27,24 @@ void InitSodium() {
   if (sodium_init() < 0) std::abort();
 }
 
-// This process's nonces: a random prefix drawn once, and a counter.
+// This process's nonces: a random sender id drawn once, and a counter.
 struct NonceSource {
-  std::array<uint8_t, 16> prefix{};
+  uint64_t sender = 0;
   std::atomic<uint64_t> counter{0};
   NonceSource() {
     InitSodium();
-    randombytes_buf(prefix.data(), prefix.size());
+    randombytes_buf(&sender, sizeof sender);
   }
 };
+
+void StoreLe(uint64_t v, uint8_t* out) {
+  for (size_t i = 0; i < 8; ++i) out[i] = static_cast<uint8_t>(v >> (8 * i));
+}
+uint64_t LoadLe(const uint8_t* in) {
+  uint64_t v = 0;
+  for (size_t i = 0; i < 8; ++i) v |= uint64_t{in[i]} << (8 * i);
+  return v;
+}
 NonceSource& Nonces() {
   static NonceSource source;  // drawn when a key is made (Parse, Generate), never first on a frame path
   return source;
@@ -99,12 +109,22 @@ Status SharedKey::Create(const std::string& path) {
   return Ok{};
 }
 
+uint64_t SharedKey::WallClockNs() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<uint64_t>(ts.tv_sec) * 1'000'000'000ull + static_cast<uint64_t>(ts.tv_nsec);
+}
+
+SharedKey::Nonce SharedKey::ReadNonce(std::span<const uint8_t, kNonceSize> nonce) {
+  return {LoadLe(nonce.data()), LoadLe(nonce.data() + 8), LoadLe(nonce.data() + 16)};
+}
+
 SharedKey::Tag SharedKey::TagOf(std::span<const uint8_t> bytes) const {
   NonceSource& source = Nonces();
   std::array<uint8_t, kNonceSize> nonce;
-  std::memcpy(nonce.data(), source.prefix.data(), source.prefix.size());
-  const uint64_t count = source.counter.fetch_add(1, std::memory_order_relaxed);
-  for (size_t i = 0; i < 8; ++i) nonce[16 + i] = static_cast<uint8_t>(count >> (8 * i));
+  StoreLe(WallClockNs(), nonce.data());
+  StoreLe(source.sender, nonce.data() + 8);
+  StoreLe(source.counter.fetch_add(1, std::memory_order_relaxed), nonce.data() + 16);
   return TagOf(bytes, nonce);
 }
 

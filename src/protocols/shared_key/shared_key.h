@@ -8,11 +8,13 @@
 // decoder reads it. VMC traffic is never tagged: its receivers and performer apps would not know the
 // trailer.
 //
-// Nonces never repeat under one key: each process draws a random 16-byte prefix once and counts the
-// other 8 bytes up, so two senders sharing the key collide only if their prefixes do (1 in 2^128).
+// A nonce is the send time (CLOCK_REALTIME nanoseconds, 8 bytes little-endian), the sender: a random
+// 8-byte id each process draws once, and that process's counter (8 bytes little-endian, counted up). Nonces
+// never repeat under one key: within a process the counter does not, and two processes collide only if
+// their ids do (1 in 2^64).
 //
-// The tag proves who made a datagram, not when: a recorded datagram replayed later still verifies, and
-// the protocol's own sequence numbers, sessions and address tokens are what refuse it.
+// The tag proves who made a datagram, not when; the nonce says when, and the server's ReplayGuard
+// (replay_guard.h) takes each keyed datagram once and only fresh.
 #pragma once
 
 #include <array>
@@ -33,6 +35,15 @@ class SharedKey {
   static constexpr size_t kMacSize = 16;
   static constexpr size_t kTagSize = kNonceSize + kMacSize;  // the nonce, then the authenticator
   using Tag = std::array<uint8_t, kTagSize>;
+  // A nonce's three parts.
+  struct Nonce {
+    uint64_t time_ns = 0;  // CLOCK_REALTIME when the tag was made
+    uint64_t sender = 0;   // drawn at random once per process
+    uint64_t counter = 0;  // the process's tags so far
+  };
+  static Nonce ReadNonce(std::span<const uint8_t, kNonceSize> nonce);
+  // CLOCK_REALTIME in nanoseconds: the clock of nonces' send times.
+  static uint64_t WallClockNs();
 
   // A key file: 64 hexadecimal digits on one line; blank lines and '#' comments aside. Errors name the
   // file and the line.
@@ -45,7 +56,8 @@ class SharedKey {
   // Writes a new key file readable by its owner only; refuses to overwrite one.
   static Status Create(const std::string& path);
 
-  // The tag of `bytes`, with the next nonce of this process. Allocates nothing, never blocks, thread-safe.
+  // The tag of `bytes`, with the next nonce of this process, stamped now. Allocates nothing, never
+  // blocks, thread-safe.
   Tag TagOf(std::span<const uint8_t> bytes) const;
   // With a given nonce: for known-answer tests. Never reuse a nonce for other bytes.
   Tag TagOf(std::span<const uint8_t> bytes, std::span<const uint8_t, kNonceSize> nonce) const;

@@ -50,6 +50,7 @@ struct Decoder::Sender {
   uint64_t session = 0;
   uint64_t sequence = 0;
   uint64_t last_seen_ns = 0;
+  uint64_t last_frame_ns = 0;  // when it last completed a frame; 0: never
   float time = 0.0f;
   bool applies = false;      // has sent /VMC/Ext/Blend/Apply
   bool apply_seen = false;   // in the frame being assembled
@@ -101,13 +102,25 @@ Decoder::Sender* Decoder::SenderFor(const Datagram& d, IngressSink& sink) {
   for (auto& s : senders_) {
     if (s->address == d.from) return s.get();
   }
-  // A new sender (allocation is fine: it happens once per performer).
+  // A new sender (allocation is fine: it happens once per performer). Senders streaming frames come
+  // before the rest: a newcomer takes the place of the longest-silent sender that is silent past the
+  // timeout or has completed no frame for kStreamingNs, and never of one streaming. One host holds at most
+  // max_senders_per_host slots (when it holds that many, a newcomer of its own may take only one of
+  // them), so a flood of ports from one machine leaves the other slots to other machines.
+  size_t of_host = 0;
+  for (const auto& s : senders_) of_host += s->address.SameHost(d.from) ? 1 : 0;
+  const bool host_full = of_host >= options_.max_senders_per_host;
   std::unique_ptr<Sender>* slot = nullptr;
-  if (senders_.size() < options_.max_senders) {
+  if (senders_.size() < options_.max_senders && !host_full) {
     slot = &senders_.emplace_back();
   } else {
     for (auto& s : senders_) {
-      if (d.receive_ns - s->last_seen_ns > options_.sender_timeout_ns) slot = &s;
+      const bool silent = d.receive_ns - s->last_seen_ns > options_.sender_timeout_ns;
+      const bool streaming = s->last_frame_ns != 0 && d.receive_ns - s->last_frame_ns <= kStreamingNs;
+      if ((silent || !streaming) && (!host_full || s->address.SameHost(d.from)) &&
+          (slot == nullptr || s->last_seen_ns < (*slot)->last_seen_ns)) {
+        slot = &s;
+      }
     }
     if (slot == nullptr) {
       sink.OnDrop(DropReason::kVmcSenders);
@@ -312,6 +325,7 @@ void Decoder::Complete(Sender& s) {
   s.previous_updated = s.updated;
   s.updated = 0;
   s.apply_seen = false;
+  s.last_frame_ns = datagram_->receive_ns;
   ++s.frame;
 }
 

@@ -2,7 +2,9 @@
 //
 // VMC in: the server as a Marionette. Performer apps (Virtual Motion Capture, VSeeFace, XR Animator,
 // webcam and VR trackers) send OSC bundles of /VMC/Ext/Bone/Pos, /VMC/Ext/Root/Pos and
-// /VMC/Ext/Blend/Apply; each sender (address and port) becomes one source stream.
+// /VMC/Ext/Blend/Apply; each sender (address and port) becomes one source stream. Senders are followed
+// in a bounded table (DecoderOptions): one streaming frames keeps its slot, one host holds at most a few,
+// and a newcomer takes the slot of a sender silent for the timeout or completing no frames.
 //
 // Skeleton. By default the normalised humanoid VMC assumes: the bones the sender has sent, in Unity's
 // humanoid hierarchy (a missing bone's children hang from its nearest present ancestor), offsets from
@@ -50,7 +52,11 @@ struct DecoderOptions {
   std::shared_ptr<const Skeleton> skeleton;  // null: the normalised humanoid
   size_t max_senders = 16;                   // senders followed at once
   uint64_t sender_timeout_ns = 10'000'000'000ull;  // a sender silent this long makes room for a new one
+  size_t max_senders_per_host = 4;           // of them from one IP address
 };
+
+// A sender that has completed no frame for this long may give its slot to a newcomer.
+inline constexpr uint64_t kStreamingNs = 1'000'000'000;
 
 class Decoder final : public IngressDecoder, private osc::Visitor {
  public:
