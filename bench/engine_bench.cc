@@ -20,6 +20,7 @@
 #include "synthetic_rig.h"
 #include "protocols/native/messages.h"
 #include "protocols/registry/output_formats.h"
+#include "protocols/shared_key/replay_guard.h"
 #include "protocols/shared_key/shared_key.h"
 
 namespace animera::bench {
@@ -110,6 +111,7 @@ struct EngineRig final : engine::Transmitter {
 void FeedFrames(benchmark::State& state, EngineRig& rig) {
   size_t next = 0;
   uint64_t session = 1;
+  ReplayGuard guard(0, uint64_t{3600} * 1'000'000'000);  // the tags are made before the timing, in batches
   // With a key, each frame carries its tag after its bytes, as it arrives from a keyed source.
   const auto tag_all = [&] {
     for (auto& f : rig.frames) {
@@ -134,8 +136,11 @@ void FeedFrames(benchmark::State& state, EngineRig& rig) {
     std::span<uint8_t> datagram(rig.frames[next++]);
     if (rig.key) {
       const std::optional<std::span<uint8_t>> body = rig.key->Verify(datagram);
-      if (!body) {
-        state.SkipWithError("a tag did not verify");
+      // And taken once, as the shell's replay guard takes it (one wall-clock read per receive batch).
+      const std::span<const uint8_t, SharedKey::kNonceSize> nonce(datagram.data() + datagram.size() - SharedKey::kTagSize,
+                                                                  SharedKey::kNonceSize);
+      if (!body || guard.Admit(nonce, SharedKey::WallClockNs()) != ReplayGuard::Verdict::kFresh) {
+        state.SkipWithError("a tag did not verify, or was not fresh");
         return;
       }
       datagram = *body;
@@ -261,8 +266,8 @@ void VmcRetargetAndEncode(benchmark::State& state) {
   }
 }
 
-// keyed: the same with a shared key (protocols/shared_key/shared_key.h): the frame's tag verified on the way in,
-// the TargetFrame's computed on the way out.
+// keyed: the same with a shared key (protocols/shared_key/shared_key.h): the frame's tag verified and its
+// nonce taken by the replay guard on the way in, the TargetFrame's computed on the way out.
 BENCHMARK(FramePath)->ArgNames({"joints", "keyed"})->Args({150, 0})->Args({150, 1});
 BENCHMARK(ForgedSubscribe)->Arg(1024);
 BENCHMARK(FanOut)->ArgNames({"subscribers", "identical"})->Args({16, 1})->Args({16, 0});

@@ -275,7 +275,11 @@ StatsInfo SettledStats(server::Server& server, uint64_t frames, uint64_t repeate
 
 TEST(ReplaySessions, ASourceRecordingReplayedAgainIsAcceptedOnlyWithNewSessions) {
   const std::string& path = SourceRecording();
-  test::RunningServer server;
+  // Each pass is a new socket: it takes the stream once the last pass's has been silent this long
+  // (SettledStats waits longer).
+  server::ServerConfig config = server::DefaultServerConfig();
+  config.stream_timeout_ms = 100;
+  test::RunningServer server(std::move(config));
   ReplayOptions options;
   options.destination = server.ingress();
   options.speed = 2;

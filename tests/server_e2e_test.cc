@@ -109,7 +109,9 @@ TEST(ServerEndToEnd, TwoSubscribersWithDifferentSkeletonsReceiveTheOfflineRetarg
 // A seeded lossy link between sender and server: drops become gaps, duplicates and late frames are
 // dropped under their reasons, and the subscriber still ends on the newest frame.
 TEST(ServerEndToEnd, LossyLinkIsCountedAndTheNewestFrameWins) {
-  RunningServer server;
+  server::ServerConfig config = server::DefaultServerConfig();
+  config.stream_timeout_ms = 50;
+  RunningServer server(std::move(config));
   const Skeleton cmu = Builtin("cmu.bvh");
   Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
   ASSERT_TRUE(sender.ok());
@@ -122,6 +124,9 @@ TEST(ServerEndToEnd, LossyLinkIsCountedAndTheNewestFrameWins) {
   auto lossy = std::make_unique<client::LossyTransport>(std::move(*udp), 2026, 0.1, 0.1, 0.1);
   client::LossyTransport* link = lossy.get();
   sender->SetTransport(std::move(lossy));
+  // The link's socket is another port than the one that announced: it takes the stream once that one
+  // has been silent for the stream's timeout.
+  std::this_thread::sleep_for(100ms);
   const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
   for (int i = 0; i < 1000; ++i) {
     ASSERT_TRUE(sender->SendFrame(pose, Vec3(0, 17, 0), net::MonotonicNowNs()).ok());
@@ -187,9 +192,10 @@ TEST(ServerEndToEnd, ASubscriberSubscribesAgainAfterTheServerRestarts) {
   const std::string ingress = server->ingress().ToString(), subscribers = server->subscribers().ToString();
   const Skeleton cmu = Builtin("cmu.bvh");
   const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  // One source streaming through the restart, from one socket.
+  Result<client::Sender> sender = client::Sender::Open(server->ingress(), "mocap");
+  ASSERT_TRUE(sender.ok()) << sender.message();
   const auto stream_for = [&](std::chrono::milliseconds how_long) {
-    Result<client::Sender> sender = client::Sender::Open(server->ingress(), "mocap");
-    ASSERT_TRUE(sender.ok()) << sender.message();
     ASSERT_TRUE(sender->Announce(cmu).ok());
     for (auto until = std::chrono::steady_clock::now() + how_long; std::chrono::steady_clock::now() < until;) {
       (void)sender->SendFrame(pose, Vec3(0, 90, 0), 0);  // a refusal while the server is down is expected

@@ -45,6 +45,8 @@ TEST_P(PlayedAs, EqualsTheOfflineRetargetThroughTheSystemsSkeleton) {
 
   server::ServerConfig config = server::DefaultServerConfig();
   config.publish_every_frame = true;  // every frame retargeted, so the count measures the path, not the machine
+  // Each Play is a new socket: it takes the stream once the last one's has been silent this long.
+  config.stream_timeout_ms = 100;
   ASSERT_TRUE(config.Listen(system.name, {"127.0.0.1:0"}).ok());
   test::RunningServer server(std::move(config));
   const net::Endpoint listener = server.get().Bound(system.name).at(0);
