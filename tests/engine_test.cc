@@ -83,9 +83,10 @@ struct Harness final : Transmitter {
   void Reconfigure(ServerConfig config) { engine.Reconfigure(WithFormats(config), now, out); }
   StatsInfo Snapshot() const { return engine.Snapshot(now, out.counts()); }
   void Ingress(std::vector<std::vector<uint8_t>> datagrams) { IngressFrom(std::move(datagrams), source); }
-  void IngressFrom(std::vector<std::vector<uint8_t>> datagrams, const net::Endpoint& from) {
+  // `keyed`: as the shell hands over datagrams whose shared-key tag verified.
+  void IngressFrom(std::vector<std::vector<uint8_t>> datagrams, const net::Endpoint& from, bool keyed = false) {
     std::vector<Datagram> batch;
-    for (auto& d : datagrams) batch.push_back({std::span<uint8_t>(d), from, now, false, 0});
+    for (auto& d : datagrams) batch.push_back({std::span<uint8_t>(d), from, now, false, 0, keyed});
     engine.OnDatagrams(batch, ingress, now, out);
   }
   // As a client does: with the token the server gave this address, and, when the server challenges
@@ -1023,6 +1024,28 @@ TEST(Engine, AStreamAClientWaitsForComesBeforeInventedOnes) {
   h.Ingress({Frame("studio", 1, pose)});
   h.Ingress({Frame("stage", 1, pose, Vec3(0), 8)});
   EXPECT_EQ(Frames(h).size(), 2u) << "both subscribed streams flow";
+}
+
+// With a key, keyed senders (native ones) come before unkeyed ones (a VMC or mocap listener's, which have
+// no tag): a keyed stream takes the place of a live unkeyed one nobody subscribes to, and is not given up
+// for another keyed newcomer while it is live.
+TEST(Engine, AKeyedSendersStreamComesBeforeUnkeyedOnes) {
+  ServerConfig config = DefaultServerConfig();
+  config.max_streams = 2;
+  Harness h(std::move(config));
+  const Skeleton cmu = Cmu();
+  const net::Endpoint unkeyed = At("127.0.0.9:39539");
+  h.IngressFrom({Announcement("vmc:a", cmu), Announcement("vmc:b", cmu)}, unkeyed);
+  h.IngressFrom({Announcement("studio", cmu)}, h.source, true);
+  EXPECT_EQ(h.drops(DropReason::kStreamLimit), 0u) << "the keyed stream got a place";
+  h.IngressFrom({Announcement("stage", cmu)}, At("127.0.0.1:40002"), true);
+  EXPECT_EQ(h.drops(DropReason::kStreamLimit), 0u) << "in place of the other unkeyed stream";
+  h.IngressFrom({Announcement("booth", cmu)}, At("127.0.0.1:40003"), true);
+  h.IngressFrom({Announcement("vmc:c", cmu)}, unkeyed);
+  EXPECT_EQ(h.drops(DropReason::kStreamLimit), 2u) << "no live keyed stream gives way";
+  std::set<std::string> names;
+  for (const auto& s : h.Snapshot().streams) names.insert(s.name);
+  EXPECT_EQ(names, (std::set<std::string>{"studio", "stage"}));
 }
 
 // Limits count hosts, not ports: one machine opening many sockets is still one machine.

@@ -193,7 +193,7 @@ void Engine::OnSkeleton(const SkeletonAnnouncement& a, const Datagram& from) {
   if (existing != nullptr && !streams_.Claim(*existing, from.from, now_ns_)) return Drop(DropReason::kForeignSource);
   Stream* replaced = nullptr;  // a full table: the stream the new one takes the place of
   if (existing == nullptr && streams_.size() >= config_.max_streams) {
-    replaced = Replaceable(subscriptions_.Awaits(a.stream) || Trusted(from.from));
+    replaced = Replaceable(subscriptions_.Awaits(a.stream) || from.authenticated || Trusted(from.from));
     if (replaced == nullptr) return Drop(DropReason::kStreamLimit);
   }
   if (a.stream.empty() || a.stream.size() > kMaxStreamName) return Drop(DropReason::kStreamName);
@@ -203,7 +203,10 @@ void Engine::OnSkeleton(const SkeletonAnnouncement& a, const Datagram& from) {
   if (replaced != nullptr) Forget(*replaced);
   // A stream exists from its first valid announcement, and belongs to the sender that made it.
   Stream& stream = existing != nullptr ? *existing : StreamNamed(a.stream);
-  if (existing == nullptr) streams_.Claim(stream, from.from, now_ns_);
+  if (existing == nullptr) {
+    streams_.Claim(stream, from.from, now_ns_);
+    stream.proven = from.authenticated || Trusted(from.from);
+  }
   stream.announced = true;
   stream.announcement_fingerprint = a.fingerprint;
   if (stream.skeleton && *stream.skeleton == *skeleton) return;
@@ -225,14 +228,15 @@ Stream* Engine::Replaceable(bool preferred) {
   // A stream somebody subscribes to, or the configuration names, is never replaced. Of the rest, an
   // ordinary newcomer may take the place of one silent for stream_timeout_ms, so a table filled with
   // invented streams frees up within that instead of stream_forget_ms; a preferred newcomer (a stream a
-  // client waits for, or a host in allow takeover) also the place of a live stream no client wants,
-  // unless that stream's own sender is in allow takeover. The longest silent goes first.
+  // client waits for, a keyed sender's, or one from a host in allow takeover) also the place of a live
+  // stream no client wants, unless that stream was itself made by a keyed sender or a takeover host.
+  // The longest silent goes first.
   const uint64_t timeout = uint64_t{config_.stream_timeout_ms} * 1'000'000;
   Stream* chosen = nullptr;
   streams_.ForEach([&](Stream& s) {
     if (streams_.Configured(s.name) || Listened(s)) return;
     const bool silent = now_ns_ - s.last_heard_ns > timeout;
-    if (!silent && !(preferred && !Trusted(s.source))) return;
+    if (!silent && !(preferred && !s.proven && !Trusted(s.source))) return;
     if (chosen == nullptr || s.last_heard_ns < chosen->last_heard_ns) chosen = &s;
   });
   return chosen;

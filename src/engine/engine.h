@@ -98,7 +98,7 @@ class Engine : private IngressSink {
   // A host in allow takeover.
   bool Trusted(const net::Endpoint& from) const;
   // With the stream table full: the stream a new one may take the place of, or null. `preferred`: the
-  // newcomer is a stream a client waits for, or comes from a host in allow takeover.
+  // newcomer is a stream a client waits for, or comes keyed or from a host in allow takeover.
   Stream* Replaceable(bool preferred);
   // The stream and its recipients removed.
   void Forget(Stream& stream);

@@ -37,6 +37,7 @@ struct Stream {
   // frame of a configured stream; `last_heard_ns` is when that sender last sent a frame or announcement.
   net::Endpoint source;
   bool bound = false;
+  bool proven = false;  // made by a datagram with a good shared-key tag, or by a host in allow takeover
   uint64_t last_heard_ns = 0;
   // The newest pose of the current batch, published after the batch.
   SourcePose pending;

@@ -21,6 +21,7 @@ struct Datagram {
   uint64_t receive_ns = 0;   // CLOCK_MONOTONIC
   bool truncated = false;    // larger than the receive slot: cut by the kernel
   uint8_t socket = 0;        // which listening socket of its kind it came in on (replies leave from it)
+  bool authenticated = false;  // its shared-key tag verified and its nonce fresh (the shell checks both)
 };
 
 }  // namespace animera

@@ -118,6 +118,7 @@ void Server::Loop::HandleBatch(ListeningSocket& s, int n) {
     if (!s.subscribers && blocking.IsWake(d.sender)) continue;  // not a datagram of anyone's
     // The batch's slots are our own memory: frames may be renormalised in place.
     std::span<uint8_t> bytes(const_cast<uint8_t*>(d.bytes.data()), d.bytes.size());
+    bool authenticated = false;
     if (key && s.kind->keyed && !d.truncated) {  // a truncated one lost its tag: the decoder drops it as oversize
       const std::optional<std::span<uint8_t>> body = key->Verify(bytes);
       if (!body) {
@@ -130,8 +131,9 @@ void Server::Loop::HandleBatch(ListeningSocket& s, int n) {
         continue;
       }
       bytes = *body;
+      authenticated = true;
     }
-    inbound.push_back({bytes, d.sender, d.receive_time_ns, d.truncated, s.index});
+    inbound.push_back({bytes, d.sender, d.receive_time_ns, d.truncated, s.index, authenticated});
   }
   if (!s.subscribers) blocking.Saw(s, static_cast<size_t>(n));
   if (inbound.empty()) return;
