@@ -42,7 +42,7 @@ foreach(t
     quoted_test conventions_test seed_example_test axes_test euler_test skeleton_test
     bvh_test skeleton_file_test formats_test name_families_test joint_map_test
     retarget_builder_test oracle_test kernel_isa_test captures_test seed_rigs_test offline_test
-    slerp_test key_sampling_test)
+    slerp_test key_sampling_test auto_map_test)
   animera_test(${t})
 endforeach()
 

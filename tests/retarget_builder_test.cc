@@ -2,6 +2,7 @@
 //
 // Retarget builder behaviour beyond the oracle: rest-pose alignment, root scaling, handedness, coverage and
 // the errors it reports.
+#include <algorithm>
 #include <random>
 
 #include <glm/geometric.hpp>
@@ -112,6 +113,126 @@ TEST(RigBuilder, AlignmentMatchesEverySingleChildBoneOnRandomRigs) {
   EXPECT_GT(bones, 1000u);
 }
 
+// Each mapped target joint with exactly one mapped joint below it on another source joint, with that joint.
+std::vector<std::pair<size_t, size_t>> SingleChildBones(const Skeleton& target, const std::vector<int>& m) {
+  std::vector<std::pair<size_t, size_t>> bones;
+  for (size_t j = 0; j < target.size(); ++j) {
+    if (m[j] < 0) continue;
+    std::vector<size_t> next;
+    for (size_t c = j + 1; c < target.size(); ++c) {
+      int a = target[c].parent;
+      while (a != kNoParent && m[a] < 0) a = target[a].parent;
+      if (m[c] >= 0 && a == static_cast<int>(j) && m[c] != m[j]) next.push_back(c);
+    }
+    if (next.size() == 1) bones.emplace_back(j, next[0]);
+  }
+  return bones;
+}
+
+// The largest angle, over random poses, between a single-child target bone and its source bone.
+double WorstBoneAngleDeg(const Skeleton& source, const Skeleton& target, const std::vector<int>& m, std::mt19937& rng,
+                         int poses, size_t* bones_checked = nullptr) {
+  const Retarget rig = BuildRetarget(source, target, JointMap{m, "given"}).value();
+  double worst = 0;
+  for (int i = 0; i < poses; ++i) {
+    const std::vector<Quat> pose = test::RandomPose(rng, source.size());
+    const std::vector<glm::dvec3> sp = test::WorldPositions(source, test::ToDouble(pose), glm::dvec3(0));
+    const std::vector<glm::dvec3> tp = test::WorldPositions(target, test::ToDouble(RunRetarget(rig, pose)), glm::dvec3(0));
+    for (const auto& [j, next] : SingleChildBones(target, m)) {
+      const glm::dvec3 t = tp[next] - tp[j], s = sp[m[next]] - sp[m[j]];
+      if (glm::length(t) < 1e-6 || glm::length(s) < 1e-6) continue;
+      worst = std::max(worst, AngleDeg(t, s));
+      if (bones_checked != nullptr) ++*bones_checked;
+    }
+  }
+  return worst;
+}
+
+TEST(RigBuilder, SingleChildBonesFollowThroughSkippedJointsOfNoLength) {
+  // CMU's hand: LeftFingerBase sits on LeftHand (no offset) and rotates; the bone LeftHand -> LFingers is
+  // rigid in LeftFingerBase's frame, so the target hand must turn with LeftFingerBase too.
+  SkeletonBuilder s("cmu hand");
+  s.Add("LeftHand", "", Vec3(0));
+  s.Add("LeftFingerBase", "LeftHand", Vec3(0));
+  s.Add("LFingers", "LeftFingerBase", Vec3(0.7f, 0, 0));
+  SkeletonBuilder t("game hand");
+  t.Add("hand", "", Vec3(0), FromGlm(glm::angleAxis(0.3, glm::normalize(glm::dvec3(1, 2, 3)))));
+  t.Add("fingers", "hand", Vec3(0, 1, 0.2f));
+  const Skeleton source = std::move(s.Build().value()), target = std::move(t.Build().value());
+  std::mt19937 rng(13);
+  EXPECT_LT(WorstBoneAngleDeg(source, target, {0, 2}, rng, 50), 1e-3);
+  const Retarget rig = BuildRetarget(source, target, JointMap{{0, 2}, "given"}).value();
+  ASSERT_EQ(rig.coverage.chains.size(), 1u);
+  EXPECT_EQ(rig.coverage.chains[0].second, (std::vector<std::string>{"LeftHand", "LeftFingerBase"}));
+
+  // Random rigs whose skipped source joints add no length: every single-child bone follows in every pose.
+  size_t bones = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const test::RandomRig r = test::MakeRandomRig(rng);
+    std::vector<bool> read(r.source.size(), false);
+    for (const int m : r.map.source_of_target) {
+      if (m >= 0) read[m] = true;
+    }
+    SkeletonBuilder zeroed("zeroed");
+    for (size_t i = 0; i < r.source.size(); ++i) {
+      Joint joint = r.source[i];
+      if (!read[i]) joint.offset = Vec3(0);
+      zeroed.Add(std::move(joint));
+    }
+    const Skeleton source_zeroed = std::move(zeroed.Build().value());
+    ASSERT_LT(WorstBoneAngleDeg(source_zeroed, r.target, r.map.source_of_target, rng, 5, &bones), 1e-3) << "trial " << trial;
+  }
+  EXPECT_GT(bones, 1000u);
+}
+
+TEST(RigBuilder, ABoneBentAtASkippedJointIsOffByAtMostItsBend) {
+  // CMU's neck: Neck -> Neck1 -> Head, two segments of about equal length. No rotation of one frame keeps
+  // a straight target bone on both, so the target neck turns with Neck and misses by less than Neck1 turns.
+  SkeletonBuilder s("cmu neck");
+  s.Add("Neck", "", Vec3(0));
+  s.Add("Neck1", "Neck", Vec3(-0.0542f, 1.7462f, 0.1720f));
+  s.Add("Head", "Neck1", Vec3(0.1041f, 1.7614f, -0.1240f));
+  SkeletonBuilder t("game neck");
+  t.Add("neck", "", Vec3(0));
+  t.Add("head", "neck", Vec3(0, 3, 0));
+  const Skeleton source = std::move(s.Build().value()), target = std::move(t.Build().value());
+  const Retarget rig = BuildRetarget(source, target, JointMap{{0, 2}, "given"}).value();
+  std::mt19937 rng(14);
+  double worst_share = 0;
+  for (int i = 0; i < 500; ++i) {
+    const std::vector<Quat> pose = test::RandomPose(rng, 3);
+    const double bend = 2 * std::acos(std::min(1.0, std::abs(static_cast<double>(pose[1].w)))) * 57.29577951308232;
+    const std::vector<glm::dvec3> sp = test::WorldPositions(source, test::ToDouble(pose), glm::dvec3(0));
+    const std::vector<glm::dvec3> tp = test::WorldPositions(target, test::ToDouble(RunRetarget(rig, pose)), glm::dvec3(0));
+    const double miss = AngleDeg(tp[1] - tp[0], sp[2] - sp[0]);
+    ASSERT_LE(miss, bend + 1e-3) << "pose " << i;
+    if (bend > 1) worst_share = std::max(worst_share, miss / bend);
+  }
+  EXPECT_LT(worst_share, 0.55);  // about half: the bend moves only the upper of two equal segments
+  EXPECT_GT(worst_share, 0.4);
+}
+
+TEST(RigBuilder, RootScaleIsTheHeightRatioWhenTheTopmostPairIsNotTheHips) {
+  // castle-game-engine's avatar onto CMU: only the feet and the neck pair up, so a foot is the topmost
+  // mapped joint; a foot a micrometre above the other is no measure of the character's size.
+  SkeletonBuilder s("avatar");
+  s.Add("Corpse", "", Vec3(0, 1.6f, 0));
+  s.Add("Neck", "Corpse", Vec3(0, 0.5f, 0));
+  s.Add("Foot.L", "Corpse", Vec3(0.1f, -1.6f, 0));
+  s.Add("Foot.R", "Corpse", Vec3(-0.1f, -1.600001f, 0));
+  SkeletonBuilder t("cmu");
+  t.Add("Hips", "", Vec3(0, 17, 0));
+  t.Add("LeftFoot", "Hips", Vec3(2, -17, 0));
+  t.Add("LeftToe", "LeftFoot", Vec3(0, -1, 2));
+  t.Add("RightFoot", "Hips", Vec3(-2, -17, 0));
+  t.Add("Neck", "Hips", Vec3(0, 20, 0));
+  const Skeleton source = std::move(s.Build().value()), target = std::move(t.Build().value());
+  Result<Retarget> rig = BuildRetarget(source, target, JointMap{{-1, 2, -1, 3, 1}, "feet and neck"});
+  ASSERT_TRUE(rig.ok()) << rig.message();
+  EXPECT_EQ(rig->table.root.target_joint, 1);
+  EXPECT_NEAR(rig->root_scale, 38.0 / 2.100001, 1e-4);  // heights: toe to neck, foot to neck
+}
+
 TEST(RigBuilder, RootTranslationScalesByHipHeight) {
   // Source legs 1 long, target legs 2.5 long: hips at height 1 and 2.5 above the lowest joint.
   SkeletonBuilder s("short");
@@ -179,7 +300,7 @@ TEST(RigBuilder, UpAxisConversionTurnsYUpIntoZUp) {
 TEST(RigBuilder, CoverageReportsChainsUnmappedAndUnused) {
   SkeletonBuilder s("cmu-like");
   s.Add("Hips", "", Vec3(0));
-  s.Add("LowerBack", "Hips", Vec3(0));
+  s.Add("LowerBack", "Hips", Vec3(0, 1, 0));
   s.Add("Spine", "LowerBack", Vec3(0, 2, 0));
   s.Add("Finger", "Spine", Vec3(0, 1, 0));
   SkeletonBuilder t("game");

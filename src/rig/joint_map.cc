@@ -6,6 +6,7 @@
 #include <unordered_map>
 
 #include "base/text_reader.h"
+#include "rig/hierarchy_fit.h"
 #include "rig/name_families.h"
 
 namespace animera {
@@ -102,6 +103,19 @@ Result<ResolvedFamily> ResolveFamily(std::string_view id, std::string_view prese
   return ResolvedFamily{family, false};
 }
 
+// Leaves out the pairs that break either hierarchy, keeping their lines in the map; returns the note for
+// its description: ", 2 left out to follow both hierarchies ('Spine1', 'Spine2')", or nothing.
+std::string FitAndNote(const Skeleton& source, const Skeleton& target, JointMap& map) {
+  const std::vector<LeftOutPair> left_out = FitToHierarchies(source, target, map.source_of_target);
+  if (left_out.empty()) return {};
+  std::string names;
+  for (const LeftOutPair& pair : left_out) {
+    names += Cat(names.empty() ? "" : ", ", "'", target[pair.target].name, "'");
+    map.left_out.push_back(pair.line);
+  }
+  return Cat(", ", std::to_string(left_out.size()), " left out to follow both hierarchies (", names, ")");
+}
+
 }  // namespace
 
 Result<JointMap> ParseJointMap(std::string_view text, const std::string& where, const Skeleton& source,
@@ -184,7 +198,8 @@ Result<JointMap> PresetJointMap(std::string_view preset, const Skeleton& source,
   };
   JointMap map;
   map.source_of_target.assign(target.size(), -1);
-  const size_t mapped = MatchByRole(roles(source, *source_family), roles(target, *target_family), map.source_of_target);
+  const size_t by_role = MatchByRole(roles(source, *source_family), roles(target, *target_family), map.source_of_target);
+  const std::string left_out = FitAndNote(source, target, map);
   const bool source_detected = source_family->detected;
   const bool target_detected = target_family->detected;
   const std::string_view detected = source_detected && target_detected ? " (both detected)"
@@ -193,7 +208,8 @@ Result<JointMap> PresetJointMap(std::string_view preset, const Skeleton& source,
                                                                        : "";
   map.description =
       Cat("preset ", source_family->family->id, ":", target_family->family->id, detected, ", ",
-          std::to_string(mapped), " of ", std::to_string(target.size()), " target joints mapped by role");
+          std::to_string(by_role - map.left_out.size()), " of ", std::to_string(target.size()),
+          " target joints mapped by role", left_out);
   return map;
 }
 
@@ -237,13 +253,15 @@ JointMap AutoJointMap(const Skeleton& source, const Skeleton& target) {
     }
   }
 
+  const std::string left_out = FitAndNote(source, target, map);
+
   auto family_id = [](const Skeleton& skeleton, const FamilyMatch& match) {
     if (!skeleton.roles().empty()) return std::string_view("roles from the file");
     return match.family != nullptr ? match.family->id : std::string_view("unknown");
   };
   map.description = Cat("auto: ", family_id(source, source_family), " -> ", family_id(target, target_family), ", ",
-                        std::to_string(by_role), " by role, ", std::to_string(by_name), " by name, ",
-                        std::to_string(target.size() - by_role - by_name), " of ",
+                        std::to_string(by_role), " by role, ", std::to_string(by_name), " by name", left_out, ", ",
+                        std::to_string(target.size() - by_role - by_name + map.left_out.size()), " of ",
                         std::to_string(target.size()), " target joints unmapped");
   return map;
 }

@@ -19,6 +19,8 @@ namespace animera {
 struct JointMap {
   std::vector<int> source_of_target;  // per target joint: the source joint index, or -1 for unmapped
   std::string description;            // how the map was made, e.g. "preset cmu:biovision", "file walk.map"
+  // Pairs a preset or the automatic map left out to follow both hierarchies, one line each saying why.
+  std::vector<std::string> left_out = {};  // (initialised so that {map, description} stays complete)
 };
 
 // Errors name the file, the line and the joint (unknown target or source joint, duplicate target).
@@ -27,11 +29,13 @@ Result<JointMap> ParseJointMap(std::string_view text, const std::string& where, 
 Result<JointMap> LoadJointMap(const std::string& path, const Skeleton& source, const Skeleton& target);
 
 // `preset` is "SOURCE:TARGET" family ids (e.g. "cmu:humanik"); either side may be "auto" or omitted
-// ("cmu:" or ":unreal" or "cmu") to detect that side's family. Joints are matched by role.
+// ("cmu:" or ":unreal" or "cmu") to detect that side's family. Joints are matched by role; pairs that
+// break either hierarchy are left out (rig/hierarchy_fit.h) and listed in `left_out`.
 Result<JointMap> PresetJointMap(std::string_view preset, const Skeleton& source, const Skeleton& target);
 
 // Detects both families and matches by role; target joints left over are matched to the source joint
-// with the same normalised name. Never fails; coverage tells how well it did.
+// with the same normalised name; then the fewest pairs that break either hierarchy are left out, so the
+// rig builder accepts the map. Never fails; the description and coverage tell how well it did.
 JointMap AutoJointMap(const Skeleton& source, const Skeleton& target);
 
 // Formats as a map file that ParseJointMap reads back.

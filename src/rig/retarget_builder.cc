@@ -35,16 +35,51 @@ glm::dquat SwingBetween(glm::dvec3 from, glm::dvec3 to) {
   return glm::normalize(glm::dquat(1.0 + d, c.x, c.y, c.z));
 }
 
-double HipHeight(const std::vector<glm::dvec3>& positions, const Skeleton& skeleton,
-                 const std::vector<glm::dquat>& world_rotation, int hips, glm::dvec3 up) {
-  double lowest = std::numeric_limits<double>::max();
+// A character's rest pose along its up axis: its lowest and highest joint or end site, and the height of
+// the joint that takes root motion above the lowest.
+struct Standing {
+  double height = 0;  // highest minus lowest
+  double hips = 0;    // the root-motion joint above the lowest
+};
+Standing MeasureStanding(const std::vector<glm::dvec3>& positions, const Skeleton& skeleton,
+                         const std::vector<glm::dquat>& world_rotation, int hips, glm::dvec3 up) {
+  double lowest = std::numeric_limits<double>::max(), highest = std::numeric_limits<double>::lowest();
   for (size_t i = 0; i < skeleton.size(); ++i) {
-    lowest = std::min(lowest, glm::dot(positions[i], up));
+    const double h = glm::dot(positions[i], up);
+    lowest = std::min(lowest, h);
+    highest = std::max(highest, h);
     if (skeleton[i].end_site) {
-      lowest = std::min(lowest, glm::dot(positions[i] + world_rotation[i] * glm::dvec3(*skeleton[i].end_site), up));
+      const double e = glm::dot(positions[i] + world_rotation[i] * glm::dvec3(*skeleton[i].end_site), up);
+      lowest = std::min(lowest, e);
+      highest = std::max(highest, e);
     }
   }
-  return glm::dot(positions[hips], up) - lowest;
+  return Standing{highest - lowest, glm::dot(positions[hips], up) - lowest};
+}
+
+// A topmost mapped joint lower than this share of its character's height is no hip (a foot, a hand):
+// its height above the floor says nothing of the character's size.
+constexpr double kMinHipShare = 0.25;
+
+// The ratio of the two characters' sizes: of their hip heights when both topmost mapped joints stand as
+// hips do, else of their whole heights; `fallback` (the unit ratio) when a measure is zero.
+double SizeRatio(const Standing& source, const Standing& target, double fallback) {
+  const bool hips = source.hips >= kMinHipShare * source.height && target.hips >= kMinHipShare * target.height;
+  const double s = hips ? source.hips : source.height, t = hips ? target.hips : target.height;
+  return s > 1e-9 && t > 1e-9 ? t / s : fallback;
+}
+
+// The joint the source bone from `top` down to `bottom` hangs from: when exactly one joint on the path
+// gives the bone its length (the others have no offset, like CMU's LeftFingerBase on LeftHand), that
+// joint's parent, whose frame the whole bone is rigid in; otherwise `top`.
+int RigidBoneRoot(const Skeleton& source, int top, int bottom) {
+  double length = 0;
+  for (int p = bottom; p != top; p = source[p].parent) length += glm::length(glm::dvec3(source[p].offset));
+  int root = top, segments = 0;
+  for (int p = bottom; p != top; p = source[p].parent) {
+    if (glm::length(glm::dvec3(source[p].offset)) > 1e-6 * length) root = source[p].parent, ++segments;
+  }
+  return segments == 1 ? root : top;
 }
 
 std::string JoinNames(const std::vector<std::string>& names) {
@@ -72,6 +107,7 @@ std::string Coverage::Format() const {
     for (const std::string& n : chain) c += (c.empty() ? "" : " * ") + n;
     s += "  chain: " + target + " <- " + c + "\n";
   }
+  for (const std::string& line : left_out) s += "  " + line + "\n";
   s += "unmapped target joints (keep their rest rotation): " + JoinNames(unmapped_targets) + "\n";
   s += "unused source joints: " + JoinNames(unused_sources) + "\n";
   return s;
@@ -140,8 +176,6 @@ Result<Retarget> BuildRetarget(const Skeleton& source, const Skeleton& target, c
       }
     }
   }
-  std::vector<std::vector<uint32_t>> chain(nt);  // source joints, root side first
-  std::vector<bool> source_used(ns, false);
   for (size_t j = 0; j < nt; ++j) {
     if (m[j] < 0) continue;
     const int a = mapped_ancestor[j];
@@ -152,7 +186,40 @@ Result<Retarget> BuildRetarget(const Skeleton& source, const Skeleton& target, c
                        "', which is not an ancestor of '" + source[m[j]].name +
                        "' in the source; the map must follow both hierarchies");
     }
-    for (int s = m[j]; s != ma; s = source[s].parent) chain[j].push_back(static_cast<uint32_t>(s));
+  }
+  // Each mapped joint's bone: the one mapped joint below it on another source joint, when there is one.
+  std::vector<int> bone_end(nt, -1);
+  for (size_t j = 0; j < nt; ++j) {
+    int next = -1, count = 0;
+    for (size_t c = j + 1; m[j] >= 0 && c < nt; ++c) {
+      if (m[c] >= 0 && mapped_ancestor[c] == static_cast<int>(j) && m[c] != m[j]) next = static_cast<int>(c), ++count;
+    }
+    if (count == 1) bone_end[j] = next;
+  }
+  // The source joint each mapped target joint turns with: its own, except that a bone whose source is
+  // rigid in the frame of a skipped joint below it (docs/math.md, "Rest-pose alignment") turns with the
+  // chain down to that joint, so it follows the source bone in every frame. Not when a joint mapped below
+  // reads a source joint off that chain; a second target joint on the same source joint turns with the first.
+  std::vector<int> reads(m);
+  for (size_t j = 0; j < nt; ++j) {
+    const int a = mapped_ancestor[j];
+    if (m[j] >= 0 && a >= 0 && m[a] == m[j]) reads[j] = reads[a];
+    if (bone_end[j] < 0 || reads[j] != m[j]) continue;
+    const int root = RigidBoneRoot(source, m[j], m[bone_end[j]]);
+    bool below = true;
+    for (size_t d = j + 1; d < nt && below; ++d) {
+      if (m[d] >= 0 && m[d] != m[j] && target.IsAncestorOrSelf(static_cast<int>(j), static_cast<int>(d))) {
+        below = source.IsAncestorOrSelf(root, m[d]);
+      }
+    }
+    if (below) reads[j] = root;
+  }
+  std::vector<std::vector<uint32_t>> chain(nt);  // source joints, root side first
+  std::vector<bool> source_used(ns, false);
+  for (size_t j = 0; j < nt; ++j) {
+    if (m[j] < 0) continue;
+    const int ma = mapped_ancestor[j] < 0 ? -1 : reads[mapped_ancestor[j]];
+    for (int s = reads[j]; s != ma; s = source[s].parent) chain[j].push_back(static_cast<uint32_t>(s));
     std::reverse(chain[j].begin(), chain[j].end());
     for (uint32_t s : chain[j]) source_used[s] = true;
   }
@@ -166,12 +233,8 @@ Result<Retarget> BuildRetarget(const Skeleton& source, const Skeleton& target, c
     const int p = target[j].parent;
     rest_local[j] = ToGlmD(target[j].rest_rotation);
     rest_world[j] = p == kNoParent ? rest_local[j] : rest_world[p] * rest_local[j];
-    if (!options.align_rest_pose || m[j] < 0) continue;
-    int next = -1, count = 0;
-    for (size_t c = j + 1; c < nt; ++c) {
-      if (m[c] >= 0 && mapped_ancestor[c] == static_cast<int>(j) && m[c] != m[j]) next = static_cast<int>(c), ++count;
-    }
-    if (count != 1) continue;
+    const int next = bone_end[j];
+    if (!options.align_rest_pose || next < 0) continue;
     const glm::dvec3 bone_local = glm::conjugate(target_rest.world_rotation[j]) *
                                   (target_rest.world_position[next] - target_rest.world_position[j]);
     const glm::dvec3 bone_world = rest_world[j] * bone_local;
@@ -198,9 +261,9 @@ Result<Retarget> BuildRetarget(const Skeleton& source, const Skeleton& target, c
       plans[j].a = FromGlm(glm::normalize(rest_local[j]));
       continue;
     }
-    const int ma = mapped_ancestor[j] < 0 ? -1 : m[mapped_ancestor[j]];
+    const int ma = mapped_ancestor[j] < 0 ? -1 : reads[mapped_ancestor[j]];
     plans[j].a = FromGlm(glm::normalize(glm::conjugate(parent_world(j)) * source_world(ma)));
-    plans[j].c = FromGlm(glm::normalize(glm::conjugate(source_world(m[j])) * rest_world[j]));
+    plans[j].c = FromGlm(glm::normalize(glm::conjugate(source_world(reads[j])) * rest_world[j]));
     plans[j].sources = chain[j];
   }
   // The mirror's vector part picks up det(F) = -1: components the mirror keeps change sign.
@@ -223,14 +286,14 @@ Result<Retarget> BuildRetarget(const Skeleton& source, const Skeleton& target, c
     } else {
       const RestPose source_rest = ComputeRestPose(source);
       const RestPose aligned = ComputeRestPose(target, rest_local);
-      const double hs = HipHeight(source_rest.world_position, source, source_rest.world_rotation, hips_source,
-                                  AxisVector(source_axes.up));
-      const double ht = HipHeight(aligned.world_position, target, aligned.world_rotation, hips_target,
-                                  AxisVector(target_axes.up));
-      if (hs > 1e-9 && ht > 1e-9) rig.root_scale = ht / hs;
+      const Standing hs = MeasureStanding(source_rest.world_position, source, source_rest.world_rotation, hips_source,
+                                          AxisVector(source_axes.up));
+      const Standing ht = MeasureStanding(aligned.world_position, target, aligned.world_rotation, hips_target,
+                                          AxisVector(target_axes.up));
+      rig.root_scale = SizeRatio(hs, ht, rig.root_scale);
     }
     if (!(rig.root_scale > 0) || rig.root_scale > kMaxRootScale) {
-      return MakeError("root scale " + std::to_string(rig.root_scale) + (options.root_scale ? "" : " (the ratio of the hip heights)") +
+      return MakeError("root scale " + std::to_string(rig.root_scale) + (options.root_scale ? "" : " (the ratio of the characters' sizes)") +
                        " is out of range: it must be above 0 and at most " + std::to_string(static_cast<int>(kMaxRootScale)));
     }
     RootMotion& root = table.root;
@@ -256,6 +319,7 @@ Result<Retarget> BuildRetarget(const Skeleton& source, const Skeleton& target, c
 
   Coverage& coverage = rig.coverage;
   coverage.map_description = map.description.empty() ? "given" : map.description;
+  coverage.left_out = map.left_out;
   coverage.source_joints = ns;
   coverage.target_joints = nt;
   for (size_t j = 0; j < nt; ++j) {

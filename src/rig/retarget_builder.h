@@ -33,8 +33,9 @@ struct RetargetOptions {
   // Swing each mapped target bone onto the source's rest bone direction first, so a difference of rest
   // poses (A-pose vs T-pose, splayed legs) does not leak into the result.
   bool align_rest_pose = true;
-  // Factor for root translation; by default the ratio of the skeletons' rest hip heights (falling back
-  // to the unit ratio when a hip height is zero). At most kMaxRootScale, given or computed.
+  // Factor for root translation; by default the ratio of the characters' sizes: their rest hip heights,
+  // or their whole heights when the topmost mapped joint is not a hip (a foot), falling back to the unit
+  // ratio when a size is zero (docs/math.md, "Root translation"). At most kMaxRootScale, given or computed.
   std::optional<double> root_scale;
   // Axis conventions; by default each skeleton's own.
   std::optional<AxisConvention> source_axes;
@@ -53,10 +54,11 @@ struct Coverage {
   std::vector<std::pair<std::string, std::string>> mapped;  // (target, source), target order
   std::vector<std::string> unmapped_targets;                // keep their rest local rotation
   std::vector<std::string> unused_sources;                  // read by no target joint
+  std::vector<std::string> left_out;  // pairs the map left out to follow both hierarchies, and why (JointMap)
   // Target joints that read several source joints composed: (target, source chain root first).
   std::vector<std::pair<std::string, std::vector<std::string>>> chains;
 
-  // A multi-line report: counts, then mapped pairs, chains, unmapped and unused joints.
+  // A multi-line report: counts, then mapped pairs, chains, pairs left out, unmapped and unused joints.
   std::string Format() const;
   // One line: "mapped 21/21 target joints, 0 unmapped, 10 of 31 source joints unused, 2 chains".
   std::string Summary() const;
