@@ -197,6 +197,46 @@ TEST(FitToHierarchies, KeepsAsManyPairsAsAnExhaustiveSearch) {
   EXPECT_GT(fitted, 100u);
 }
 
+TEST(FitToHierarchies, OnATieKeepsTheJointNearerTheRoot) {
+  // Target chain t0 -> t1 on two sibling source joints: one of them must go.
+  const Skeleton source = test::BuildNamed({{"s0", ""}, {"s1", "s0"}, {"s2", "s0"}}, "source");
+  const Skeleton target = test::BuildNamed({{"t0", ""}, {"t1", "t0"}}, "target");
+  std::vector<int> m = {1, 2};
+  const std::vector<LeftOutPair> left_out = FitToHierarchies(source, target, m);
+  EXPECT_EQ(m, (std::vector<int>{1, -1}));
+  ASSERT_EQ(left_out.size(), 1u);
+  EXPECT_EQ(left_out[0].line, "'t1' <- 's2' left out: its ancestor 't0' <- 's1' reads a joint that is not above 's2' in the source");
+}
+
+TEST(FitToHierarchies, FitsChainsTooLongToSearchExhaustively) {
+  // 3000 target joints in one chain, each on a random joint of a small source tree: past the exact
+  // search's memory bound, so they are fitted root first; the result must still follow both.
+  std::mt19937 rng(4);
+  const Skeleton source = test::RandomSkeleton(rng, 30, false, "s");
+  SkeletonBuilder chain("chain");
+  for (int i = 0; i < 3000; ++i) {
+    Joint joint;
+    joint.name = "t" + std::to_string(i);
+    joint.parent = i - 1;
+    chain.Add(std::move(joint));
+  }
+  const Skeleton target = std::move(chain.Build().value());
+  std::vector<int> m(target.size());
+  for (int& s : m) s = std::uniform_int_distribution<int>(0, 29)(rng);
+  const std::vector<LeftOutPair> left_out = FitToHierarchies(source, target, m);
+  EXPECT_TRUE(FollowsBothHierarchies(source, target, m));
+  EXPECT_GT(left_out.size(), 0u);
+  EXPECT_GE(m[0], 0);  // the root is kept: nothing above it to conflict with
+}
+
+TEST(AutoJointMap, EveryBuiltInCharacterOntoEveryOtherBuilds) {
+  for (const std::string& from : BuiltinCharacterNames()) {
+    for (const std::string& to : BuiltinCharacterNames()) {
+      EXPECT_EQ(BuildsAutomatically(Builtin(from), Builtin(to)), "") << from << " onto " << to;
+    }
+  }
+}
+
 // castle-game-engine-doc's characters (Debian's castle-game-engine-doc; tools/setup.sh installs it).
 constexpr const char* kKnightFile =
     "/usr/share/doc/castle-game-engine-doc/examples/fps_game/data/knight_creature/knight.gltf";
@@ -213,12 +253,12 @@ TEST(AutoJointMap, RealGltfCharactersOntoEveryBuiltInCharacterBuild) {
     }
   }
   // The avatar's only pairs with CMU are its feet and neck: a foot is the topmost mapped joint, and the
-  // root scale is the ratio of the characters' heights, not of two feet's heights above the floor.
+  // root scale is the ratio of how far those pairs spread, not of two feet's heights above the floor.
   const Skeleton avatar = Builtin(kAvatarFile), cmu = Builtin("cmu");
   Result<Retarget> rig = BuildRetarget(avatar, cmu, AutoJointMap(avatar, cmu));
   ASSERT_TRUE(rig.ok()) << rig.message();
-  EXPECT_GT(rig->root_scale, 5.0);
-  EXPECT_LT(rig->root_scale, 50.0);
+  EXPECT_GT(rig->root_scale, 15.0);  // 18.4: about CMU's height in its own units over the avatar's in metres
+  EXPECT_LT(rig->root_scale, 22.0);
 }
 
 }  // namespace

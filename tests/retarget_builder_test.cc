@@ -212,7 +212,7 @@ TEST(RigBuilder, ABoneBentAtASkippedJointIsOffByAtMostItsBend) {
   EXPECT_GT(worst_share, 0.4);
 }
 
-TEST(RigBuilder, RootScaleIsTheHeightRatioWhenTheTopmostPairIsNotTheHips) {
+TEST(RigBuilder, RootScaleIsTheSpreadRatioWhenTheTopmostPairIsNotTheHips) {
   // castle-game-engine's avatar onto CMU: only the feet and the neck pair up, so a foot is the topmost
   // mapped joint; a foot a micrometre above the other is no measure of the character's size.
   SkeletonBuilder s("avatar");
@@ -230,7 +230,24 @@ TEST(RigBuilder, RootScaleIsTheHeightRatioWhenTheTopmostPairIsNotTheHips) {
   Result<Retarget> rig = BuildRetarget(source, target, JointMap{{-1, 2, -1, 3, 1}, "feet and neck"});
   ASSERT_TRUE(rig.ok()) << rig.message();
   EXPECT_EQ(rig->table.root.target_joint, 1);
-  EXPECT_NEAR(rig->root_scale, 38.0 / 2.100001, 1e-4);  // heights: toe to neck, foot to neck
+  // How far the mapped joints spread from the topmost (the left foot): to the right foot and to the neck.
+  const double target_spread = 4 + std::hypot(2.0, 37.0), source_spread = 0.2 + std::hypot(0.1, 2.1);
+  EXPECT_NEAR(rig->root_scale, target_spread / source_spread, 1e-4);
+
+  // A VMC performer that sends only its upper body: hips with nothing below them, onto a character with legs.
+  SkeletonBuilder upper("upper body");
+  upper.Add("Hips", "", Vec3(0));
+  upper.Add("Spine", "Hips", Vec3(0, 0.1f, 0));
+  upper.Add("Head", "Spine", Vec3(0, 0.5f, 0));
+  SkeletonBuilder whole("whole body");
+  whole.Add("Hips", "", Vec3(0, 1, 0));
+  whole.Add("Spine", "Hips", Vec3(0, 0.2f, 0));
+  whole.Add("Head", "Spine", Vec3(0, 0.8f, 0));
+  whole.Add("Foot", "Hips", Vec3(0, -1, 0));
+  const Skeleton upper_body = std::move(upper.Build().value()), whole_body = std::move(whole.Build().value());
+  Result<Retarget> legless = BuildRetarget(upper_body, whole_body, JointMap{{0, 1, 2, -1}, "upper body"});
+  ASSERT_TRUE(legless.ok()) << legless.message();
+  EXPECT_NEAR(legless->root_scale, (0.2 + 1.0) / (0.1 + 0.6), 1e-6);
 }
 
 TEST(RigBuilder, RootTranslationScalesByHipHeight) {

@@ -18,7 +18,9 @@ std::string RetargetOptionsHelp() {
          "  --source-axes SPEC    source axis convention: bvh|maya|unity|unreal|blender or\n"
          "                        up=y,forward=z,hand=right,unit=cm (default: the skeleton's own)\n"
          "  --target-axes SPEC    target axis convention (same forms)\n"
-         "  --root-scale X        root translation factor (default: ratio of rest hip heights)\n"
+         "  --root-scale X        root translation factor (default: ratio of the rest hip\n"
+         "                        heights; when the topmost mapped joint stands low, a foot, of the mapped\n"
+         "                        joints' spread from it)\n"
          "  --isa NAME            kernel backend: scalar|avx2|avx512 (default: the best this CPU runs)\n";
 }
 

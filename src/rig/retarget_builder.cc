@@ -57,15 +57,24 @@ Standing MeasureStanding(const std::vector<glm::dvec3>& positions, const Skeleto
   return Standing{highest - lowest, glm::dot(positions[hips], up) - lowest};
 }
 
-// A topmost mapped joint lower than this share of its character's height is no hip (a foot, a hand):
-// its height above the floor says nothing of the character's size.
+// How far the given joints spread from one of them, summed.
+double Spread(const std::vector<glm::dvec3>& positions, const std::vector<int>& joints, int from) {
+  double sum = 0;
+  for (const int j : joints) sum += glm::length(positions[j] - positions[from]);
+  return sum;
+}
+
+// A topmost mapped joint lower than this share of its character's height is no hip (a foot, or hips with
+// no legs below them): its height above the lowest point says nothing of the character's size.
 constexpr double kMinHipShare = 0.25;
 
 // The ratio of the two characters' sizes: of their hip heights when both topmost mapped joints stand as
-// hips do, else of their whole heights; `fallback` (the unit ratio) when a measure is zero.
-double SizeRatio(const Standing& source, const Standing& target, double fallback) {
+// hips do, else of how far the mapped joints spread from the topmost one (the same pairs on both sides);
+// `fallback` (the unit ratio) when a measure is zero.
+double SizeRatio(const Standing& source, const Standing& target, double source_spread, double target_spread,
+                 double fallback) {
   const bool hips = source.hips >= kMinHipShare * source.height && target.hips >= kMinHipShare * target.height;
-  const double s = hips ? source.hips : source.height, t = hips ? target.hips : target.height;
+  const double s = hips ? source.hips : source_spread, t = hips ? target.hips : target_spread;
   return s > 1e-9 && t > 1e-9 ? t / s : fallback;
 }
 
@@ -290,7 +299,12 @@ Result<Retarget> BuildRetarget(const Skeleton& source, const Skeleton& target, c
                                           AxisVector(source_axes.up));
       const Standing ht = MeasureStanding(aligned.world_position, target, aligned.world_rotation, hips_target,
                                           AxisVector(target_axes.up));
-      rig.root_scale = SizeRatio(hs, ht, rig.root_scale);
+      std::vector<int> mapped_targets, mapped_sources;
+      for (size_t k = 0; k < nt; ++k) {
+        if (m[k] >= 0) mapped_targets.push_back(static_cast<int>(k)), mapped_sources.push_back(m[k]);
+      }
+      rig.root_scale = SizeRatio(hs, ht, Spread(source_rest.world_position, mapped_sources, hips_source),
+                                 Spread(aligned.world_position, mapped_targets, hips_target), rig.root_scale);
     }
     if (!(rig.root_scale > 0) || rig.root_scale > kMaxRootScale) {
       return MakeError("root scale " + std::to_string(rig.root_scale) + (options.root_scale ? "" : " (the ratio of the characters' sizes)") +
