@@ -165,6 +165,24 @@ TEST(RigBuilder, SingleChildBonesFollowThroughSkippedJointsOfNoLength) {
   ASSERT_EQ(rig.coverage.chains.size(), 1u);
   EXPECT_EQ(rig.coverage.chains[0].second, (std::vector<std::string>{"LeftHand", "LeftFingerBase"}));
 
+  // A twist bone on the hand's own source joint carries the thumb, beside the fingers: the thumb reads
+  // LThumb, off the LeftFingerBase chain, so the hand keeps reading LeftHand alone.
+  SkeletonBuilder st("cmu hand with thumb");
+  st.Add("LeftHand", "", Vec3(0));
+  st.Add("LeftFingerBase", "LeftHand", Vec3(0));
+  st.Add("LFingers", "LeftFingerBase", Vec3(0.7f, 0, 0));
+  st.Add("LThumb", "LeftHand", Vec3(0.2f, 0.2f, 0));
+  SkeletonBuilder tt("game hand with twist");
+  tt.Add("hand", "", Vec3(0));
+  tt.Add("hand_twist", "hand", Vec3(0.1f, 0, 0));
+  tt.Add("thumb", "hand_twist", Vec3(0.1f, 0.2f, 0));
+  tt.Add("fingers", "hand", Vec3(0.8f, 0, 0));
+  const Skeleton thumbed = std::move(st.Build().value()), twisted = std::move(tt.Build().value());
+  Result<Retarget> off_chain = BuildRetarget(thumbed, twisted, JointMap{{0, 0, 3, 2}, "twist and thumb"});
+  ASSERT_TRUE(off_chain.ok()) << off_chain.message();
+  EXPECT_EQ(off_chain->coverage.chains,
+            (std::vector<std::pair<std::string, std::vector<std::string>>>{{"fingers", {"LeftFingerBase", "LFingers"}}}));
+
   // Random rigs whose skipped source joints add no length: every single-child bone follows in every pose.
   size_t bones = 0;
   for (int trial = 0; trial < 200; ++trial) {

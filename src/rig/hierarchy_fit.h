@@ -22,8 +22,10 @@ struct LeftOutPair {
 };
 
 // Unmaps the smallest set of target joints after which `source_of_target` (per target joint: a source
-// joint index, or -1) follows both hierarchies; on a tie it keeps the joint nearer the target root. Returns
-// the pairs left out in target order; none when the map already followed both.
+// joint index, or -1) follows both hierarchies; on a tie it keeps the joint nearer the target root. Rigs too
+// large for the exact search (millions of joint and mapped-ancestor pairs) are fitted root first instead,
+// which may leave out more. Returns the pairs left out in target order; none when the map already followed
+// both.
 std::vector<LeftOutPair> FitToHierarchies(const Skeleton& source, const Skeleton& target,
                                           std::vector<int>& source_of_target);
 
