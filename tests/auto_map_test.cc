@@ -89,7 +89,7 @@ TEST(AutoJointMap, OntoEveryBuiltInCharacterBuildsForRandomHumanoidRigs) {
   const auto families = NameFamilies();
   std::vector<std::pair<std::string, Skeleton>> characters;
   for (const std::string& name : BuiltinCharacterNames()) characters.emplace_back(name, Builtin(name));
-  size_t left_out = 0, builds = 0;
+  size_t left_out = 0, builds = 0, preset_builds = 0;
   for (int trial = 0; trial < 60; ++trial) {
     std::vector<Role> roles;
     const NameFamily& family = families[std::uniform_int_distribution<size_t>(0, families.size() - 1)(rng)];
@@ -130,6 +130,12 @@ TEST(AutoJointMap, OntoEveryBuiltInCharacterBuildsForRandomHumanoidRigs) {
       for (const bool onto : {true, false}) {
         const Skeleton& source = onto ? rig : character;
         const Skeleton& target = onto ? character : rig;
+        // Presets pair by role alone and are fitted the same way (a side matching no family is refused).
+        if (const Result<JointMap> preset = PresetJointMap("auto:auto", source, target); preset.ok()) {
+          const Result<Retarget> from_preset = BuildRetarget(source, target, *preset);
+          ASSERT_TRUE(from_preset.ok()) << from_preset.message() << " (" << preset->description << "), trial " << trial;
+          ++preset_builds;
+        }
         ASSERT_EQ(BuildsAutomatically(source, target), "")
             << "trial " << trial << ", " << source.name() << " onto " << target.name();
         ++builds;
@@ -139,6 +145,7 @@ TEST(AutoJointMap, OntoEveryBuiltInCharacterBuildsForRandomHumanoidRigs) {
   }
   // The shuffles must have broken hierarchies often enough for the fit to have mattered.
   EXPECT_GT(left_out, builds / 5) << left_out << " of " << builds;
+  EXPECT_GT(preset_builds, builds / 2) << preset_builds << " of " << builds;
 }
 
 // Whether every kept pair's nearest kept ancestor reads a source ancestor (or the same joint) of its own.
