@@ -226,6 +226,7 @@ TEST(RigBuilder, ABoneBentAtASkippedJointIsOffByAtMostItsBend) {
     ASSERT_LE(miss, bend + 1e-3) << "pose " << i;
     if (bend > 1) worst_share = std::max(worst_share, miss / bend);
   }
+  RecordProperty("worst_miss_per_bend", std::to_string(worst_share));
   EXPECT_LT(worst_share, 0.55);  // about half: the bend moves only the upper of two equal segments
   EXPECT_GT(worst_share, 0.4);
 }

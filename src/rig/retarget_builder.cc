@@ -91,6 +91,29 @@ int RigidBoneRoot(const Skeleton& source, int top, int bottom) {
   return segments == 1 ? root : top;
 }
 
+// The source joint each mapped target joint turns with: its own, except that a bone whose source is rigid
+// in the frame of a skipped joint below it (RigidBoneRoot; docs/math.md, "Rest-pose alignment") turns with
+// the chain down to that joint, so it follows the source bone in every frame. Not when a joint mapped below
+// reads a source joint off that chain; a second target joint on the same source joint turns with the first.
+std::vector<int> SourceJointsTurnedWith(const Skeleton& source, const Skeleton& target, const std::vector<int>& m,
+                                        const std::vector<int>& mapped_ancestor, const std::vector<int>& bone_end) {
+  std::vector<int> reads(m);
+  for (size_t j = 0; j < target.size(); ++j) {
+    const int a = mapped_ancestor[j];
+    if (m[j] >= 0 && a >= 0 && m[a] == m[j]) reads[j] = reads[a];
+    if (bone_end[j] < 0 || reads[j] != m[j]) continue;
+    const int root = RigidBoneRoot(source, m[j], m[bone_end[j]]);
+    bool below = true;
+    for (size_t d = j + 1; d < target.size() && below; ++d) {
+      if (m[d] >= 0 && m[d] != m[j] && target.IsAncestorOrSelf(static_cast<int>(j), static_cast<int>(d))) {
+        below = source.IsAncestorOrSelf(root, m[d]);
+      }
+    }
+    if (below) reads[j] = root;
+  }
+  return reads;
+}
+
 std::string JoinNames(const std::vector<std::string>& names) {
   std::string s;
   for (const std::string& n : names) s += (s.empty() ? "" : ", ") + n;
@@ -205,24 +228,7 @@ Result<Retarget> BuildRetarget(const Skeleton& source, const Skeleton& target, c
     }
     if (count == 1) bone_end[j] = next;
   }
-  // The source joint each mapped target joint turns with: its own, except that a bone whose source is
-  // rigid in the frame of a skipped joint below it (docs/math.md, "Rest-pose alignment") turns with the
-  // chain down to that joint, so it follows the source bone in every frame. Not when a joint mapped below
-  // reads a source joint off that chain; a second target joint on the same source joint turns with the first.
-  std::vector<int> reads(m);
-  for (size_t j = 0; j < nt; ++j) {
-    const int a = mapped_ancestor[j];
-    if (m[j] >= 0 && a >= 0 && m[a] == m[j]) reads[j] = reads[a];
-    if (bone_end[j] < 0 || reads[j] != m[j]) continue;
-    const int root = RigidBoneRoot(source, m[j], m[bone_end[j]]);
-    bool below = true;
-    for (size_t d = j + 1; d < nt && below; ++d) {
-      if (m[d] >= 0 && m[d] != m[j] && target.IsAncestorOrSelf(static_cast<int>(j), static_cast<int>(d))) {
-        below = source.IsAncestorOrSelf(root, m[d]);
-      }
-    }
-    if (below) reads[j] = root;
-  }
+  const std::vector<int> reads = SourceJointsTurnedWith(source, target, m, mapped_ancestor, bone_end);
   std::vector<std::vector<uint32_t>> chain(nt);  // source joints, root side first
   std::vector<bool> source_used(ns, false);
   for (size_t j = 0; j < nt; ++j) {
