@@ -108,6 +108,32 @@ TEST(Captures, WithAlignmentLimbBoneDirectionsAgreeWithinOneDegree) {
   }
 }
 
+// Boxing's Neck -> Head bone reads CMU's Neck -> Neck1 -> Head, bent at Neck1 with length on both sides: no
+// rotation of one frame keeps a straight bone on it, and the miss stays within the angle Neck1 turns.
+TEST(Captures, BoxingNeckMissesTheBentCmuNeckByAtMostNeck1sTurn) {
+  const Pair p = LoadPair("01_01.bvh");
+  const Retarget rig = BuildRetarget(p.source.skeleton, p.target.skeleton, p.map).value();
+  const Motion out = RetargetClip(rig, p.source.motion);
+  const Skeleton& ts = p.target.skeleton;
+  const int neck = ts.Find("Neck"), head = ts.Find("Head"), neck1 = p.source.skeleton.Find("Neck1");
+  const int source_neck = p.map.source_of_target[neck], source_head = p.map.source_of_target[head];
+  double worst = 0, sum = 0, worst_turn = 0;
+  for (size_t f = 0; f < out.frame_count(); ++f) {
+    const std::vector<glm::dvec3> sp = test::WorldPositions(p.source.skeleton, test::ToDouble(p.source.motion.Frame(f)), glm::dvec3(0));
+    const std::vector<glm::dvec3> tp = test::WorldPositions(ts, test::ToDouble(out.Frame(f)), glm::dvec3(0));
+    const double miss = AngleDeg(tp[head] - tp[neck], sp[source_head] - sp[source_neck]);
+    const double turn = 2 * std::acos(std::min(1.0, std::abs(static_cast<double>(p.source.motion.Frame(f)[neck1].w)))) * 57.29577951308232;
+    ASSERT_LE(miss, turn + 1e-3) << "frame " << f;
+    worst = std::max(worst, miss);
+    worst_turn = std::max(worst_turn, turn);
+    sum += miss;
+  }
+  RecordProperty("worst_neck_miss_degrees", std::to_string(worst));
+  RecordProperty("mean_neck_miss_degrees", std::to_string(sum / static_cast<double>(out.frame_count())));
+  RecordProperty("worst_neck1_turn_degrees", std::to_string(worst_turn));
+  EXPECT_GT(worst, 10.0);  // the bend is real in this capture: the narrowed promise in docs/math.md matters
+}
+
 TEST(Captures, RootTranslationPutsTheTargetHipsAtScaledHeight) {
   const Pair p = LoadPair("01_01.bvh");
   const Retarget rig = BuildRetarget(p.source.skeleton, p.target.skeleton, p.map).value();
