@@ -78,6 +78,60 @@ TEST(Oracle, RetargetTableMatchesWorldSpaceRetargetOnRandomRigs) {
   EXPECT_GT(compared, 50000u);
 }
 
+// Where a mapped joint's one mapped child sits below skipped source joints of which exactly one adds
+// length, the source bone is rigid in the frame of that joint's parent: the world-space retarget of a map
+// that gives the mapped joint that source joint instead. Worked out here from offsets alone.
+std::vector<int> RigidBoneMap(const Skeleton& source, const Skeleton& target, const std::vector<int>& m) {
+  std::vector<int> out = m;
+  for (size_t j = 0; j < target.size(); ++j) {
+    if (m[j] < 0) continue;
+    std::vector<size_t> below;  // mapped joints whose nearest mapped ancestor is j
+    for (size_t c = j + 1; c < target.size(); ++c) {
+      int a = target[c].parent;
+      while (a != kNoParent && m[a] < 0) a = target[a].parent;
+      if (m[c] >= 0 && a == static_cast<int>(j)) below.push_back(c);
+    }
+    if (below.size() != 1 || m[below[0]] == m[j]) continue;
+    int with_length = 0, parent_of_it = m[j];
+    for (int s = m[below[0]]; s != m[j]; s = source[s].parent) {
+      if (source[s].offset != Vec3(0.0f)) ++with_length, parent_of_it = source[s].parent;
+    }
+    if (with_length == 1) out[j] = parent_of_it;
+  }
+  return out;
+}
+
+TEST(Oracle, ARigidBoneTurnsAsTheWorldSpaceRetargetOfItsLastSkippedJoint) {
+  std::mt19937 rng(20261224);
+  test::RandomRigOptions rigid;
+  rigid.unread_source_length = false;  // skipped joints sit on their parents
+  rigid.shared_source = 0;             // no second target joint on one source joint
+  size_t moved = 0, compared = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const test::RandomRig r = test::MakeRandomRig(rng, rigid);
+    RetargetOptions options;
+    options.align_rest_pose = trial % 2 == 1;
+    if (trial % 3 == 0) options.source_axes = RandomAxes(rng), options.target_axes = RandomAxes(rng);
+    const Result<Retarget> rig = BuildRetarget(r.source, r.target, r.map, options);
+    ASSERT_TRUE(rig.ok()) << rig.message();
+    OracleRig oracle = MakeOracle(r, *rig, options.align_rest_pose);
+    oracle.source_of_target = RigidBoneMap(r.source, r.target, r.map.source_of_target);
+    for (size_t j = 0; j < r.target.size(); ++j) moved += oracle.source_of_target[j] != r.map.source_of_target[j];
+    for (int pose = 0; pose < 3; ++pose) {
+      const std::vector<Quat> source = test::RandomPose(rng, r.source.size());
+      const std::vector<Quat> got = RunRetarget(*rig, source);
+      const std::vector<glm::dquat> want = test::OracleRetarget(oracle, source);
+      for (size_t j = 0; j < got.size(); ++j) {
+        ASSERT_TRUE(test::RotationNear(ToGlmD(got[j]), want[j], kTolerance))
+            << "trial " << trial << " pose " << pose << " target joint " << r.target[j].name;
+        ++compared;
+      }
+    }
+  }
+  EXPECT_GT(moved, 300u);  // the rigid bones must be there, or the test proves less than it says
+  EXPECT_GT(compared, 20000u);
+}
+
 TEST(Oracle, RestPoseInGivesRestPoseOutWithoutAlignment) {
   std::mt19937 rng(7);
   for (int trial = 0; trial < 300; ++trial) {

@@ -79,6 +79,19 @@ RandomRig MakeRandomRig(std::mt19937& rng, const RandomRigOptions& options) {
   }
   rig.target = std::move(builder.Build("random target").value());
   rig.map.source_of_target = map;
+  if (!options.unread_source_length) {
+    std::vector<bool> read(ns, false);
+    for (const int s : map) {
+      if (s >= 0) read[static_cast<size_t>(s)] = true;
+    }
+    SkeletonBuilder zeroed(rig.source.name());
+    for (size_t i = 0; i < ns; ++i) {
+      Joint joint = rig.source[i];
+      if (!read[i]) joint.offset = Vec3(0.0f);
+      zeroed.Add(std::move(joint));
+    }
+    rig.source = std::move(zeroed.Build("random source").value());
+  }
   rig.map.description = "random";
   return rig;
 }

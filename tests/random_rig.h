@@ -25,6 +25,9 @@ struct RandomRigOptions {
   double extra_target = 0.15;      // probability of an extra, unmapped target joint above a joint
   double shared_source = 0.05;     // probability of a second target joint on the same source joint
   double extra_root = 0.3;         // probability of an unmapped target root above everything
+  // false: source joints no target joint reads have no offset (they sit on their parent, as CMU's
+  // LeftFingerBase does), so each source bone between mapped joints is rigid in one joint's frame.
+  bool unread_source_length = true;
 };
 
 struct RandomRig {

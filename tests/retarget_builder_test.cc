@@ -184,21 +184,12 @@ TEST(RigBuilder, SingleChildBonesFollowThroughSkippedJointsOfNoLength) {
             (std::vector<std::pair<std::string, std::vector<std::string>>>{{"fingers", {"LeftFingerBase", "LFingers"}}}));
 
   // Random rigs whose skipped source joints add no length: every single-child bone follows in every pose.
+  test::RandomRigOptions rigid;
+  rigid.unread_source_length = false;
   size_t bones = 0;
   for (int trial = 0; trial < 200; ++trial) {
-    const test::RandomRig r = test::MakeRandomRig(rng);
-    std::vector<bool> read(r.source.size(), false);
-    for (const int m : r.map.source_of_target) {
-      if (m >= 0) read[m] = true;
-    }
-    SkeletonBuilder zeroed("zeroed");
-    for (size_t i = 0; i < r.source.size(); ++i) {
-      Joint joint = r.source[i];
-      if (!read[i]) joint.offset = Vec3(0);
-      zeroed.Add(std::move(joint));
-    }
-    const Skeleton source_zeroed = std::move(zeroed.Build().value());
-    ASSERT_LT(WorstBoneAngleDeg(source_zeroed, r.target, r.map.source_of_target, rng, 5, &bones), 1e-3) << "trial " << trial;
+    const test::RandomRig r = test::MakeRandomRig(rng, rigid);
+    ASSERT_LT(WorstBoneAngleDeg(r.source, r.target, r.map.source_of_target, rng, 5, &bones), 1e-3) << "trial " << trial;
   }
   EXPECT_GT(bones, 1000u);
 }
