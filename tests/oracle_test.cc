@@ -45,6 +45,22 @@ AxisConvention RandomAxes(std::mt19937& rng) {
 
 constexpr double kTolerance = 1e-5;  // radians
 
+// The table against the oracle in three random poses, joint by joint.
+void ExpectOracleOnRandomPoses(const Retarget& rig, const OracleRig& oracle, const test::RandomRig& r, std::mt19937& rng,
+                               size_t& compared) {
+  for (int pose = 0; pose < 3; ++pose) {
+    const std::vector<Quat> source = test::RandomPose(rng, r.source.size());
+    const std::vector<Quat> got = RunRetarget(rig, source);
+    const std::vector<glm::dquat> want = test::OracleRetarget(oracle, source);
+    for (size_t j = 0; j < got.size(); ++j) {
+      ASSERT_TRUE(test::RotationNear(ToGlmD(got[j]), want[j], kTolerance))
+          << "pose " << pose << " target joint " << r.target[j].name << " of " << got.size() << " (maps to "
+          << oracle.source_of_target[j] << ")";
+      ++compared;
+    }
+  }
+}
+
 TEST(Oracle, RetargetTableMatchesWorldSpaceRetargetOnRandomRigs) {
   std::mt19937 rng(20261212);
   const std::vector<Isa> isas = SupportedIsas();
@@ -60,17 +76,7 @@ TEST(Oracle, RetargetTableMatchesWorldSpaceRetargetOnRandomRigs) {
     chains += rig->coverage.chains.size();
     unmapped += rig->coverage.unmapped_targets.size();
     const OracleRig oracle = MakeOracle(r, *rig, options.align_rest_pose);
-    for (int pose = 0; pose < 3; ++pose) {
-      const std::vector<Quat> source = test::RandomPose(rng, r.source.size());
-      const std::vector<Quat> got = RunRetarget(*rig, source);
-      const std::vector<glm::dquat> want = test::OracleRetarget(oracle, source);
-      for (size_t j = 0; j < got.size(); ++j) {
-        ASSERT_TRUE(test::RotationNear(ToGlmD(got[j]), want[j], kTolerance))
-            << "trial " << trial << " pose " << pose << " target joint " << r.target[j].name << " of "
-            << got.size() << " (maps to " << r.map.source_of_target[j] << ")";
-        ++compared;
-      }
-    }
+    ASSERT_NO_FATAL_FAILURE(ExpectOracleOnRandomPoses(*rig, oracle, r, rng, compared)) << "trial " << trial;
   }
   // The random rigs must actually exercise chains and unmapped joints, or the test proves less than it says.
   EXPECT_GT(chains, 500u);
@@ -117,16 +123,7 @@ TEST(Oracle, ARigidBoneTurnsAsTheWorldSpaceRetargetOfItsLastSkippedJoint) {
     OracleRig oracle = MakeOracle(r, *rig, options.align_rest_pose);
     oracle.source_of_target = RigidBoneMap(r.source, r.target, r.map.source_of_target);
     for (size_t j = 0; j < r.target.size(); ++j) moved += oracle.source_of_target[j] != r.map.source_of_target[j];
-    for (int pose = 0; pose < 3; ++pose) {
-      const std::vector<Quat> source = test::RandomPose(rng, r.source.size());
-      const std::vector<Quat> got = RunRetarget(*rig, source);
-      const std::vector<glm::dquat> want = test::OracleRetarget(oracle, source);
-      for (size_t j = 0; j < got.size(); ++j) {
-        ASSERT_TRUE(test::RotationNear(ToGlmD(got[j]), want[j], kTolerance))
-            << "trial " << trial << " pose " << pose << " target joint " << r.target[j].name;
-        ++compared;
-      }
-    }
+    ASSERT_NO_FATAL_FAILURE(ExpectOracleOnRandomPoses(*rig, oracle, r, rng, compared)) << "trial " << trial;
   }
   EXPECT_GT(moved, 300u);  // the rigid bones must be there, or the test proves less than it says
   EXPECT_GT(compared, 20000u);
