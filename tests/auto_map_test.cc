@@ -64,7 +64,12 @@ TEST(AutoJointMap, LeavesOutTheFewestPairsForArmsBesideTheSpine) {
   const Skeleton knight = test::BuildNamed(kKnight, "knight");
   const Skeleton humanik = Builtin("humanik");
   const JointMap map = AutoJointMap(knight, humanik);
-  ASSERT_TRUE(BuildRetarget(knight, humanik, map).ok()) << BuildsAutomatically(knight, humanik);
+  const Result<Retarget> rig = BuildRetarget(knight, humanik, map);
+  ASSERT_TRUE(rig.ok()) << BuildsAutomatically(knight, humanik);
+  EXPECT_TRUE(Contains(rig->coverage.Format(),
+                       "  'Spine2' <- 'spine_2' left out: 'spine_2' is not above 'upper_arm_l', which its descendant "
+                       "'LeftArm' <- 'upper_arm_l' reads\n"))
+      << rig->coverage.Format();
   // Keeping Spine1 <- spine_1 and Spine2 <- spine_2 would cost both arms; the two spine pairs go instead.
   const auto source_of = [&](const char* target_joint) {
     const int s = map.source_of_target[static_cast<size_t>(humanik.Find(target_joint))];
