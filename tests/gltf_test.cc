@@ -952,6 +952,38 @@ TEST(GltfSynthetic, FramesCarryNodeRotationsWhateverTheBindPose) {
   EXPECT_TRUE(test::RotationNear(ToGlmD(m.Frame(0)[0]), glm::dquat(1, 0, 0, 0), 1e-6));
 }
 
+// A hip bob under a still root: the hips' animated translation is kept, carried by the root position
+// (what the retarget's root motion follows), so the hips stand where the file puts them. A prop's
+// bone that moves is not carried (it would move the body) and is named in a warning.
+TEST(GltfSynthetic, AHipBobUnderAStillRootIsCarriedByTheRootPosition) {
+  GltfWriter w;
+  const int t = w.Add({0.0f, 1.0f}, "SCALAR");
+  const int hips = w.Add({0, 1, 0, 0, 1.2f, 0.1f}, "VEC3");
+  const int sword = w.Add({0.5f, 0, 0, 0.5f, 0.3f, 0}, "VEC3");
+  const std::string nodes =
+      R"({"name":"root","children":[1,4]},{"name":"hips","translation":[0,1,0],"children":[2]},)"
+      R"({"name":"spine","translation":[0,0.5,0],"children":[3]},{"name":"head","translation":[0,0.5,0]},)"
+      R"({"name":"sword","translation":[0.5,0,0]})";
+  const std::string animation =
+      R"({"channels":[{"sampler":0,"target":{"node":1,"path":"translation"}},{"sampler":1,"target":{"node":4,"path":"translation"}}],)"
+      R"("samplers":[{"input":)" + std::to_string(t) + R"(,"output":)" + std::to_string(hips) + R"(},{"input":)" +
+      std::to_string(t) + R"(,"output":)" + std::to_string(sword) + "}]}";
+  const Result<CharacterFile> file = Parse(w.Json(nodes, R"({"joints":[0,1,2,3,4]})", animation));
+  ASSERT_TRUE(file.ok()) << file.message();
+  const Motion& m = *file->motion;
+  ASSERT_GE(m.frame_count(), 2u);
+  const size_t last = m.frame_count() - 1;
+  EXPECT_NEAR(glm::length(m.root_positions[0]), 0.0f, 1e-6f);
+  // The hips at the end: the root position plus their rest offset is where the file's key puts them.
+  const Vec3 hips_at_end = m.root_positions[last] + file->skeleton[1].offset;
+  EXPECT_NEAR(hips_at_end.x, 0.0f, 1e-5f);
+  EXPECT_NEAR(hips_at_end.y, 1.2f, 1e-5f);
+  EXPECT_NEAR(hips_at_end.z, 0.1f, 1e-5f);
+  const std::string warnings = AllWarnings(*file);
+  EXPECT_TRUE(Contains(warnings, "'sword'")) << warnings;
+  EXPECT_FALSE(Contains(warnings, "'hips'")) << warnings;
+}
+
 TEST(GltfSynthetic, SkinsAreChosenByNameAndSeveralNeedAChoice) {
   GltfWriter w;
   const std::string nodes = R"({"name":"a","children":[1]},{"name":"b"},{"name":"hair"})";

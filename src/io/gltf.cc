@@ -313,6 +313,7 @@ Result<Motion> GltfReader::SampleClip(int index, const std::string& name) {
   std::vector<Trs> pose(node_count);
   std::vector<dmat4> world(skin_.joints.size());
   std::vector<double> worst_offset(skin_.joints.size(), 0.0);
+  std::vector<dvec3> drift(frames * skin_.joints.size(), dvec3(0.0));  // from where the rest offset puts it, in the world
   for (size_t f = 0; f < frames; ++f) {
     const double t = start + static_cast<double>(f) / rate;
     for (size_t n = 0; n < node_count; ++n) {
@@ -339,18 +340,35 @@ Result<Motion> GltfReader::SampleClip(int index, const std::string& name) {
         const dmat3 parent_rotation = NearestRotation(dmat3(world[j.parent]));
         const dvec3 offset = glm::transpose(parent_rotation) * (dvec3(world[i][3]) - dvec3(world[j.parent][3]));
         worst_offset[i] = std::max(worst_offset[i], glm::length(offset - dvec3(skin_.rest[i].offset)));
+        drift[f * skin_.joints.size() + i] = parent_rotation * (offset - dvec3(skin_.rest[i].offset));
       }
     }
   }
-  std::vector<std::string> moved;
+  std::vector<size_t> moving;
   for (size_t i = 0; i < skin_.joints.size(); ++i) {
-    if (worst_offset[i] > 1e-4 + 1e-3 * glm::length(dvec3(skin_.rest[i].offset))) {
-      moved.push_back(Cat(QuotedName(skin_.joints[i].name), " (", Num(worst_offset[i]), ")"));
-    }
+    if (worst_offset[i] > 1e-4 + 1e-3 * glm::length(dvec3(skin_.rest[i].offset))) moving.push_back(i);
   }
+  // A clip that moves the hips under a still root (a hip bob): the hips' world position is what the
+  // retarget's root motion follows, so the root carries the hips' drift and every joint from the hips
+  // down stands where the file puts it. Only the one moving joint most of the skeleton hangs from
+  // (not a prop's bone) is carried so.
+  const size_t joint_count = skin_.joints.size();
+  std::vector<size_t> below(joint_count, 1);  // joints at or below each, children after parents
+  for (size_t i = joint_count; i-- > 1;) {
+    if (skin_.joints[i].parent != kNoParent) below[static_cast<size_t>(skin_.joints[i].parent)] += below[i];
+  }
+  std::vector<size_t> carriers;
+  std::copy_if(moving.begin(), moving.end(), std::back_inserter(carriers), [&](size_t i) { return 2 * below[i] >= joint_count; });
+  if (carriers.size() == 1) {
+    const size_t carried = carriers[0];
+    for (size_t f = 0; f < frames; ++f) motion.root_positions[f] += Vec3(drift[f * joint_count + carried]);
+    std::erase(moving, carried);
+  }
+  std::vector<std::string> moved;
+  for (const size_t i : moving) moved.push_back(Cat(QuotedName(skin_.joints[i].name), " (", Num(worst_offset[i]), ")"));
   if (!moved.empty()) {
     c_.Warn(Cat("clip ", QuotedName(name),
-                ": translations of joints other than the root are not kept (a frame carries the root's); "
+                ": translations of these joints are not kept (a frame carries the root's, and the hips' where the root is still); "
                 "these move away from their rest offsets by up to: ",
                 List(moved)));
   }
