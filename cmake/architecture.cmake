@@ -23,6 +23,9 @@ animera_folder(timing               USES math)
 animera_folder(kernel               USES math)
 animera_folder(rig                  USES kernel)
 animera_folder(io                   USES rig)
+# Contact-aware retargeting after the kernel (docs/contacts.md): read by the engine's outputs and the
+# offline retarget alike.
+animera_folder(contacts             USES rig)
 animera_folder(net                  USES base)
 # The seams: the top-level files of src/protocols (ingress.h, egress.h, control.h, datagram.h,
 # drop_reason, sequence).
@@ -42,7 +45,7 @@ animera_folder(protocols/rokoko     USES protocols)
 animera_folder(protocols/registry   USES protocols HIDES protocols/native protocols/vmc
                                     protocols/mocopi protocols/xsens protocols/axis protocols/natnet
                                     protocols/rokoko)
-animera_folder(engine               USES protocols)
+animera_folder(engine               USES protocols contacts)
 # The shell knows the registries' rows, not the protocols behind them.
 animera_folder(server               USES engine io protocols/registry protocols/shared_key)
 animera_folder(viewer               USES server)

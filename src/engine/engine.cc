@@ -172,6 +172,7 @@ void Engine::Emit(Output& o, std::span<const Quat> source, Vec3 source_root, con
   Vec3 root(0.0f);
   const Output::SlotView& view = o.slots[slot];
   RetargetJob{&table, source, source_root, view.rotations, table.root.target_joint >= 0 ? &root : nullptr}.Run();
+  if (o.contacts) RunContacts(o, source, source_root, stamps, receive_ns, view.rotations, root);
   // Finite by construction: unit rotations in (checked in OnPose) through unit sandwiches stay unit,
   // and the root out is at most kMaxRootScale * (kMaxJoints + 1) * kMaxCoordinate times a unit ratio
   // (offsets and root positions are bounded by kMaxCoordinate), about 1e15, far inside float. A
@@ -182,6 +183,17 @@ void Engine::Emit(Output& o, std::span<const Quat> source, Vec3 source_root, con
   out_->BeginFrame(*o.encoder, slot, o.in_flight);
   for (const Output::Recipient& r : o.recipients) out_->PushFrame(view.datagrams, r.address, r.socket, o.spec.format->keyed, receive_ns);
   out_->EndFrame();
+}
+
+void Engine::RunContacts(Output& o, std::span<const Quat> source, Vec3 source_root, const FrameStamps& stamps,
+                         uint64_t receive_ns, std::span<Quat> target, Vec3 root) {
+  if (o.stream->restarts() != o.contact_restarts) {
+    o.contact_restarts = o.stream->restarts();
+    o.contacts->Reset();
+  }
+  // The pose's own instant on the source's clock, which the offline retarget reproduces from frame times.
+  const uint64_t at = stamps.pose_time_ns != 0 ? stamps.pose_time_ns : stamps.capture_time_ns != 0 ? stamps.capture_time_ns : receive_ns;
+  o.contacts->Run(source, source_root, static_cast<int64_t>(at), target, root);
 }
 
 // --- Announcements and control ----------------------------------------------------------------------

@@ -88,6 +88,9 @@ class Engine : private IngressSink {
   // written to the pose board (at most once per board interval).
   void Emit(Output& output, std::span<const Quat> source, Vec3 source_root, const FrameStamps& stamps, uint64_t receive_ns,
             bool observed);
+  // The output's contacts pass on the kernel's output `target` and `root` for this frame.
+  void RunContacts(Output& o, std::span<const Quat> source, Vec3 source_root, const FrameStamps& stamps, uint64_t receive_ns,
+                   std::span<Quat> target, Vec3 root);
   void Challenge(const ControlRequest& request, const Datagram& from, bool count_drop);
   void AnswerStats(const ControlRequest& request, const Datagram& from);
   // The stream named so, made (with its destinations and waiting subscriptions) when there is none.

@@ -17,7 +17,22 @@ bool SameOutput(const OutputSpec& a, const OutputSpec& b) {
 size_t SlotsFor(const EngineConfig& config) { return config.publish_every_frame ? 16 : 1; }
 
 void RetargetBuild::Run() {
-  result = BuildRetarget(*source, *spec.target, spec.retarget, where + " joint map");
+  if (spec.retarget.contacts) {
+    Result<JointMap> map = ChooseJointMap(*source, *spec.target, spec.retarget, where + " joint map");
+    if (!map) {
+      result = map.error();
+      return;
+    }
+    Result<contacts::ContactRetarget> built = contacts::BuildContactRetarget(*source, *spec.target, *map, spec.retarget);
+    if (!built) {
+      result = MakeError(where + ": " + built.message());
+      return;
+    }
+    result = std::move(built->retarget);
+    contacts = std::move(built->contacts);
+  } else {
+    result = BuildRetarget(*source, *spec.target, spec.retarget, where + " joint map");
+  }
   if (!result) return;
   Result<std::unique_ptr<EgressEncoder>> made =
       spec.format->make(EncoderSetup{stream, spec.target.get(), &result->table, generation, slots, time_origin_ns});
@@ -106,11 +121,14 @@ Output* OutputTable::Install(std::unique_ptr<RetargetBuild> build) {
     o.failure = build->result.message();
     o.retarget.reset();
     o.encoder.reset();
+    o.contacts.reset();
     o.slots.clear();
     return &o;
   }
   o.retarget = std::make_shared<const Retarget>(std::move(*build->result));
   o.encoder = std::move(build->encoder);
+  o.contacts = std::move(build->contacts);
+  o.contact_restarts = o.stream->restarts();
   o.slots.clear();
   for (size_t i = 0; i < o.encoder->slots(); ++i) {
     o.slots.push_back({o.encoder->Rotations(i).first(o.retarget->table.target_joint_count), o.encoder->Datagrams(i)});

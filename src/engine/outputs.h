@@ -13,6 +13,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "contacts/contacts_pass.h"
 #include "engine/engine_config.h"
 #include "engine/pose_board.h"
 #include "net/endpoint.h"
@@ -46,6 +47,7 @@ struct RetargetBuild {
   size_t slots = 1;
   uint64_t time_origin_ns = 0;
   Result<Retarget> result = MakeError("not built");
+  std::unique_ptr<contacts::ContactsPass> contacts;  // with contacts on
   std::unique_ptr<EgressEncoder> encoder;
   void Run();
 };
@@ -60,6 +62,10 @@ struct Output {
   uint32_t generation = 0;
   std::shared_ptr<const Retarget> retarget;
   std::unique_ptr<EgressEncoder> encoder;
+  // With contacts on: the pass after the kernel, its state this output's; reset when the stream's
+  // source restarts (its restart count then differs from the one seen).
+  std::unique_ptr<contacts::ContactsPass> contacts;
+  uint64_t contact_restarts = 0;
   // The encoder's slots as plain data, read once when it is installed (they never change), so the frame
   // path reaches the kernel's output and the datagrams without a call into the encoder.
   struct SlotView {

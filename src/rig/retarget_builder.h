@@ -41,6 +41,11 @@ struct RetargetOptions {
   std::optional<AxisConvention> target_axes;
   // Backend the table is laid out for; by default BestIsa().
   std::optional<Isa> isa;
+  // Contact-aware retargeting after the kernel (src/contacts/, docs/contacts.md): planted feet, legs
+  // solved by two-bone IK, root translation scaled by the legs' length ratio. Off: the kernel's output
+  // as it is. The blend is how long a foot takes to plant and to let go, in seconds.
+  bool contacts = false;
+  double contact_blend_seconds = 0.1;
 
   friend bool operator==(const RetargetOptions&, const RetargetOptions&) = default;
 };

@@ -1,0 +1,201 @@
+// SPDX-License-Identifier: MIT
+#include "contacts/contacts_pass.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <glm/geometric.hpp>
+
+#include "contacts/two_bone_ik.h"
+
+namespace animera::contacts {
+namespace {
+
+// Longer than this between two frames and the take is taken to have restarted.
+constexpr float kMaxFrameGapSeconds = 0.5f;
+
+// World rotations and positions along a path, from the skeleton's root.
+struct PathPose {
+  std::array<glm::quat, kMaxLegPath> rotation;
+  std::array<glm::vec3, kMaxLegPath> position;
+};
+
+// Forward kinematics down `path`; `translated` is the joint whose local translation is `translation`
+// instead of its offset (-1: none).
+void WalkPath(std::span<const uint32_t> path, std::span<const Quat> local, const std::vector<glm::vec3>& offsets,
+              int32_t translated, Vec3 translation, PathPose& pose) {
+  glm::quat rotation(1, 0, 0, 0);
+  glm::vec3 position(0.0f);
+  for (size_t i = 0; i < path.size(); ++i) {
+    const uint32_t j = path[i];
+    const glm::vec3 offset = static_cast<int32_t>(j) == translated ? translation : offsets[j];
+    position += rotation * offset;
+    rotation = rotation * ToGlm(local[j]);
+    pose.rotation[i] = rotation;
+    pose.position[i] = position;
+  }
+}
+
+float Smoothstep(float x) { return x * x * (3.0f - 2.0f * x); }
+
+glm::vec3 WithHeight(glm::vec3 p, glm::vec3 up, float height) { return p + up * (height - glm::dot(p, up)); }
+
+}  // namespace
+
+ContactsPass::ContactsPass(ContactRig rig) : rig_(std::move(rig)) {
+  const float leg = rig_.source_leg_length;
+  const ContactSettings& s = rig_.settings;
+  thresholds_ = {s.height_on * leg, s.height_off * leg, s.speed_on * leg, s.speed_off * leg};
+}
+
+void ContactsPass::Reset() {
+  floor_.Reset();
+  feet_ = {};
+  primed_ = false;
+  last_time_ns_ = 0;
+}
+
+void ContactsPass::Run(std::span<const Quat> source, Vec3 source_root, int64_t time_ns, std::span<Quat> target,
+                       Vec3 target_root) {
+  if (source.size() != rig_.source_joint_count || target.size() != rig_.target_joint_count) return;
+  float dt = primed_ ? static_cast<float>(static_cast<double>(time_ns - last_time_ns_) * 1e-9) : 0.0f;
+  if (dt > kMaxFrameGapSeconds) {
+    Reset();
+    dt = 0;
+  }
+  last_time_ns_ = time_ns;
+
+  // The source's feet: where they are, the floor under them, and which points touch it.
+  std::array<glm::vec3, 2> ankle, toe;
+  float lowest = std::numeric_limits<float>::max();
+  PathPose pose;
+  for (int side = 0; side < 2; ++side) {
+    const LegRig& leg = rig_.legs[side];
+    WalkPath(leg.source_path, source, rig_.source_offsets, 0, source_root, pose);
+    ankle[side] = pose.position[leg.source_foot];
+    toe[side] = leg.source_toe >= 0 ? pose.position[leg.source_toe] : ankle[side];
+    lowest = std::min(lowest, glm::dot(ankle[side], rig_.source_up) - leg.source_ankle_height);
+    if (leg.source_toe >= 0) lowest = std::min(lowest, glm::dot(toe[side], rig_.source_up) - leg.source_toe_height);
+  }
+  floor_.Add(lowest);
+  const float floor = floor_.floor();
+  for (int side = 0; side < 2; ++side) {
+    const LegRig& leg = rig_.legs[side];
+    FootState& foot = feet_[side];
+    if (dt > 0) {
+      const float ankle_height = glm::dot(ankle[side], rig_.source_up) - floor - leg.source_ankle_height;
+      foot.ankle_contact = NextContact(foot.ankle_contact, ankle_height, glm::length(ankle[side] - foot.source_ankle) / dt, thresholds_);
+      if (leg.source_toe >= 0) {
+        const float toe_height = glm::dot(toe[side], rig_.source_up) - floor - leg.source_toe_height;
+        foot.toe_contact = NextContact(foot.toe_contact, toe_height, glm::length(toe[side] - foot.source_toe) / dt, thresholds_);
+      }
+    }
+    foot.source_ankle = ankle[side];
+    foot.source_toe = toe[side];
+  }
+  primed_ = true;
+  for (int side = 0; side < 2; ++side) SolveLeg(side, dt, target, target_root);
+}
+
+void ContactsPass::SolveLeg(int side, float dt, std::span<Quat> target, Vec3 target_root) {
+  const LegRig& leg = rig_.legs[side];
+  FootState& foot = feet_[side];
+  PathPose fk;
+  WalkPath(leg.target_path, target, rig_.target_offsets, rig_.target_root_joint, target_root, fk);
+  const glm::vec3 up = rig_.target_up;
+  const bool has_toe = leg.toe >= 0;
+  const glm::vec3 fk_ankle = fk.position[leg.foot];
+  const glm::vec3 fk_toe = has_toe ? fk.position[leg.toe] : fk_ankle;
+
+  // Plant: lock the contact point where it is as contact begins, or as it moves from heel to toe, on
+  // the floor at its rest height. A foot planted again while letting go locks where it was shown.
+  const bool planted = foot.ankle_contact || foot.toe_contact;
+  const bool on_toe = planted && !foot.ankle_contact && has_toe;
+  if (planted && (!foot.planted || on_toe != foot.on_toe)) {
+    const bool shown = foot.weight > 0;
+    const glm::vec3 point = on_toe ? (shown ? foot.toe_out : fk_toe) : (shown ? foot.ankle_out : fk_ankle);
+    foot.lock = WithHeight(point, up, target_floor() + (on_toe ? leg.toe_height : leg.ankle_height));
+  }
+  foot.planted = planted;
+  foot.on_toe = on_toe;
+  const float step = rig_.settings.blend_seconds > 0 ? dt / static_cast<float>(rig_.settings.blend_seconds) : 1.0f;
+  foot.weight = planted ? std::min(1.0f, foot.weight + step) : std::max(0.0f, foot.weight - step);
+  if (foot.weight <= 0) {
+    foot.ankle_out = fk_ankle;
+    foot.toe_out = fk_toe;
+    return;
+  }
+  const float w = Smoothstep(foot.weight);
+
+  // The foot keeps its FK orientation; flat on the floor it is turned so the toe is at its rest height.
+  glm::quat foot_world = fk.rotation[leg.foot];
+  if (has_toe && foot.ankle_contact && foot.toe_contact) {
+    const glm::vec3 v = foot_world * leg.toe_offset;
+    const float rise = leg.toe_height - leg.ankle_height;
+    const glm::vec3 flat = v - up * glm::dot(v, up);
+    const float length = glm::length(v), across = glm::length(flat);
+    if (across > 1e-6f && std::abs(rise) < length) {
+      const glm::vec3 wanted = flat * (std::sqrt(length * length - rise * rise) / across) + up * rise;
+      foot_world = glm::normalize(glm::slerp(glm::quat(1, 0, 0, 0), SwingBetween(v, wanted), w) * foot_world);
+    }
+  }
+  const glm::vec3 planted_ankle = on_toe ? foot.lock - foot_world * leg.toe_offset : foot.lock;
+  const glm::vec3 goal = fk_ankle + (planted_ankle - fk_ankle) * w;
+
+  LegChain chain;
+  chain.hip = fk.position[leg.upper];
+  chain.knee = fk.position[leg.lower];
+  chain.ankle = fk_ankle;
+  chain.upper_world = fk.rotation[leg.upper];
+  chain.lower_world = fk.rotation[leg.lower];
+  chain.bend = fk.rotation[leg.upper] * leg.bend_in_upper;
+  const LegSolution solved = SolveTwoBoneIk(chain, goal, rig_.settings.soft_reach);
+
+  // New locals down the leg: the solved world rotations on the upper leg, lower leg and foot, the
+  // locals of any joints between them kept.
+  glm::quat parent = leg.upper == 0 ? glm::quat(1, 0, 0, 0) : fk.rotation[leg.upper - 1];
+  for (uint32_t i = leg.upper; i <= leg.foot; ++i) {
+    const uint32_t j = leg.target_path[i];
+    glm::quat world = parent * ToGlm(target[j]);
+    if (i == leg.upper) world = solved.upper_world;
+    if (i == leg.lower) world = solved.lower_world;
+    if (i == leg.foot) world = foot_world;
+    if (i == leg.upper || i == leg.lower || i == leg.foot) target[j] = FromGlm(glm::normalize(glm::conjugate(parent) * world));
+    parent = world;
+  }
+  foot.ankle_out = solved.ankle;
+  foot.toe_out = has_toe ? solved.ankle + foot_world * leg.toe_offset : solved.ankle;
+}
+
+Result<ContactRetarget> BuildContactRetarget(const Skeleton& source, const Skeleton& target, const JointMap& map,
+                                             const RetargetOptions& options) {
+  ContactRetarget out;
+  if (!options.contacts) {
+    Result<Retarget> plain = BuildRetarget(source, target, map, options);
+    if (!plain) return plain.error();
+    out.retarget = std::move(*plain);
+    return out;
+  }
+  RetargetOptions scaled = options;
+  if (!scaled.root_scale) {
+    Result<double> ratio = LegLengthRatio(source, target, map);
+    if (!ratio) return ratio.error();
+    scaled.root_scale = *ratio;
+  }
+  Result<Retarget> built = BuildRetarget(source, target, map, scaled);
+  if (!built) return built.error();
+  Result<ContactRig> rig = BuildContactRig(source, target, map, *built, options);
+  if (!rig) return rig.error();
+  for (const LegRig& leg : rig->legs) {
+    if (leg.target_path.size() > kMaxLegPath || leg.source_path.size() > kMaxLegPath) {
+      return MakeError("contacts: a leg of '" + target.name() + "' or '" + source.name() + "' is more than " +
+                       std::to_string(kMaxLegPath) + " joints from the root");
+    }
+  }
+  out.retarget = std::move(*built);
+  out.contacts = std::make_unique<ContactsPass>(std::move(*rig));
+  return out;
+}
+
+}  // namespace animera::contacts

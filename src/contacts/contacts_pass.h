@@ -1,0 +1,73 @@
+// SPDX-License-Identifier: MIT
+//
+// The per-output contacts pass: after the kernel, each frame, it finds the source's foot contacts,
+// plants the target's feet where each contact began and reaches them with two-bone IK on the legs
+// (docs/contacts.md). Its state is the previous frame's and a bounded floor estimate: fixed in size,
+// set up at construction, so Run allocates nothing, throws nothing and takes no locks. Live outputs and
+// the offline retarget run this same class frame by frame, so they agree.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <span>
+
+#include "contacts/contact_detector.h"
+#include "contacts/contact_rig.h"
+#include "math/quat.h"
+
+namespace animera::contacts {
+
+// The most joints from a skeleton's root to a toe that a leg may have.
+inline constexpr size_t kMaxLegPath = 32;
+
+// One foot's state, readable for tests and benchmarks.
+struct FootState {
+  bool ankle_contact = false, toe_contact = false;  // the source's, this frame
+  bool planted = false;       // the source foot is in contact (either point)
+  bool on_toe = false;        // planted on the toe only: the toe is locked, not the ankle
+  float weight = 0;           // 0: the kernel's leg; 1: fully planted (the blend between)
+  glm::vec3 lock{0.0f};       // target world position of the locked point
+  glm::vec3 source_ankle{0.0f}, source_toe{0.0f};  // previous frame's source positions
+  glm::vec3 ankle_out{0.0f}, toe_out{0.0f};        // the target's, as this pass left them
+};
+
+class ContactsPass {
+ public:
+  explicit ContactsPass(ContactRig rig);
+
+  // Forgets the frames seen: the next one starts a new take (a source restart).
+  void Reset();
+  // One frame. `source` and `source_root` are its input to the kernel, `time_ns` its instant (any clock
+  // that advances with the source's frames); `target` is the kernel's output for it and is changed in
+  // place on the legs; `target_root` is the translation the kernel gave the target's root joint.
+  // Frames whose sizes differ from the rig's are left as they are.
+  void Run(std::span<const Quat> source, Vec3 source_root, int64_t time_ns, std::span<Quat> target, Vec3 target_root);
+
+  const ContactRig& rig() const { return rig_; }
+  const FootState& foot(int side) const { return feet_[side]; }
+  // The source's floor height (source units, along its up axis) and the target's.
+  float source_floor() const { return floor_.floor(); }
+  float target_floor() const { return floor_.floor() * rig_.target_floor_scale; }
+
+ private:
+  void SolveLeg(int side, float dt, std::span<Quat> target, Vec3 target_root);
+
+  ContactRig rig_;
+  ContactThresholds thresholds_;
+  FloorEstimate floor_;
+  std::array<FootState, 2> feet_;
+  bool primed_ = false;
+  int64_t last_time_ns_ = 0;
+};
+
+// The built retarget, with its contacts pass when the options ask for one (the root scale then the
+// legs' length ratio unless given).
+struct ContactRetarget {
+  Retarget retarget;
+  std::unique_ptr<ContactsPass> contacts;  // null: contacts off
+};
+Result<ContactRetarget> BuildContactRetarget(const Skeleton& source, const Skeleton& target, const JointMap& map,
+                                             const RetargetOptions& options);
+
+}  // namespace animera::contacts
