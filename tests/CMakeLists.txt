@@ -46,6 +46,13 @@ foreach(t
   animera_test(${t})
 endforeach()
 
+# Contact-aware retargeting: the two-bone IK against a numerical oracle, contacts on captures, and the
+# engine's output with contacts against the offline retarget.
+foreach(t two_bone_ik_test contacts_test)
+  animera_test(${t})
+  target_link_libraries(${t} PRIVATE animera_contacts)
+endforeach()
+
 # The command line is tested as a user runs it, including the cases that must fail.
 add_test(NAME cli.retarget_csv
   COMMAND animera retarget --source ${ANIMERA_CAPTURE_DIR}/01_01.bvh
