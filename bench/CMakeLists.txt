@@ -2,7 +2,8 @@
 # Benchmarks, and the code `animera bench` runs: animera_bench (its row in cmake/architecture.cmake)
 # carries the three libraries below and the tree of bench/'s headers, included as "bench/...".
 animera_library(bench INTERFACE)
-target_link_libraries(animera_bench INTERFACE animera_bench_kernels animera_bench_network animera_bench_timing)
+target_link_libraries(animera_bench INTERFACE animera_bench_kernels animera_bench_network animera_bench_timing
+  animera_bench_contacts)
 
 # The competing kernels (naive world-space, GLM AoS, ours, memcpy) live in one library so that the
 # Google Benchmark program and `animera bench kernel` measure exactly the same code.
@@ -42,7 +43,11 @@ endif()
 add_library(animera_bench_timing STATIC timing_bench.cc)
 target_link_libraries(animera_bench_timing PUBLIC animera_tools animera_server animera_timing)
 
-foreach(target animera_bench_kernels animera_bench_network animera_bench_timing kernel_bench engine_bench io_bench)
+# Foot contacts on real captures: rotation copy against contacts on (docs/contacts.md).
+add_library(animera_bench_contacts STATIC contacts_bench.cc)
+target_link_libraries(animera_bench_contacts PUBLIC animera_io animera_contacts)
+
+foreach(target animera_bench_kernels animera_bench_network animera_bench_timing animera_bench_contacts kernel_bench engine_bench io_bench)
   if(TARGET ${target})
     animera_reuse_pch(${target})
   endif()

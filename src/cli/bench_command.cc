@@ -9,6 +9,7 @@
 #include "bench/source_path.h"
 #include "bench/throughput_bench.h"
 #include "bench/timing_bench.h"
+#include "bench/contacts_bench.h"
 #include "cli/args.h"
 #include "cli/commands.h"
 #include "net/endpoint.h"
@@ -27,6 +28,7 @@ constexpr const char* kHelp =
     "       animera bench overload [--seconds S] [--joints N] [--sustained FPS]\n"
     "       animera bench timing [--arrivals RECORDING] [--record-seconds S] [--clock-seconds S] [--captures FILE,...]\n"
     "                            [--continuation GAIN] [--seed N] [--quick]\n"
+    "       animera bench contacts [--captures-dir DIR] [--quick]\n"
     "\n"
     "Times the retarget kernel against a naive world-space implementation, a GLM quaternion loop and\n"
     "memcpy, side by side in one run, and the FMA bound of each ISA. The GLM loop and the kernel are\n"
@@ -64,6 +66,11 @@ constexpr const char* kHelp =
     "sustains (the most it delivers in rising steps, or --sustained) for S seconds (default 60):\n"
     "frames kept, latency before, during and after, resident memory each second, and how soon after\n"
     "the overload latency recovers.\n"
+    "\n"
+    "contacts: CMU 01_01, 01_03 and Boxing_Toes onto humanik, humanik with longer and shorter legs and\n"
+    "castle-game-engine-doc's avatar and knight when installed, rotation copy against --contacts on: foot\n"
+    "skate, contact height error, floor penetration, bone-direction change outside the legs\n"
+    "(docs/contacts.md).\n"
     "\n"
     "timing: each delivery mode (latest; clock with a delay of 0.25, 0.5, 1, 1.5 source frames; predict 0.5 and 1\n"
     "source frame; with and without smoothing) on the real captures 01_01, 01_03 and Boxing_Toes (or\n"
@@ -220,6 +227,22 @@ int RunTiming(const std::vector<std::string>& arguments) {
   return kExitOk;
 }
 
+int RunContacts(const std::vector<std::string>& arguments) {
+  Result<Args> args = ParseArgs(arguments, {{"captures-dir"}, {"quick", false}, {"help", false}});
+  if (!args) return Fail(args.message(), kExitUsage);
+  if (args->Has("help")) {
+    std::printf("%s", kHelp);
+    return kExitOk;
+  }
+  bench::ContactsBenchOptions options;
+  options.capture_dir = args->Get("captures-dir").value_or(options.capture_dir);
+  options.quick = args->Has("quick");
+  Result<std::string> report = bench::RunContactsBench(options);
+  if (!report) return Fail(report.message(), kExitFailure);
+  std::printf("%s", report->c_str());
+  return kExitOk;
+}
+
 int RunLatency(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"joints"}, {"rate"}, {"seconds"}, {"busy-poll", false}, {"vmc", false}, {"to"},
                                             {"to-subscribers"}, {"svg"}, {"viewer", false}, {"source"}, {"help", false}});
@@ -284,6 +307,7 @@ int RunBench(const std::vector<std::string>& arguments) {
   if (arguments[0] == "flood") return RunFlood({arguments.begin() + 1, arguments.end()});
   if (arguments[0] == "overload") return RunOverload({arguments.begin() + 1, arguments.end()});
   if (arguments[0] == "timing") return RunTiming({arguments.begin() + 1, arguments.end()});
+  if (arguments[0] == "contacts") return RunContacts({arguments.begin() + 1, arguments.end()});
   if (arguments[0] != "kernel") return Fail("unknown benchmark '" + arguments[0] + "' (see animera bench --help)", kExitUsage);
   Result<Args> args = ParseArgs({arguments.begin() + 1, arguments.end()}, {{"joints"}, {"isa"}, {"quick", false}, {"help", false}});
   if (!args) return Fail(args.message(), kExitUsage);

@@ -12,7 +12,7 @@
 #include "io/csv.h"
 #include "io/formats.h"
 #include "io/gltf_writer.h"
-#include "rig/retarget_clip.h"
+#include "contacts/contact_clip.h"
 
 namespace animera::cli {
 
@@ -94,14 +94,15 @@ int RunRetarget(const std::vector<std::string>& arguments) {
                 1.0 / source->motion->frame_time);
     std::printf("target: %s (%zu joints)\n", args->Get("target")->c_str(), target->skeleton.size());
     std::printf("%s", rig.coverage.Format().c_str());
-    std::printf("kernel: %s (%u lanes), rest-pose alignment %s, root scale %.6g\n",
+    std::printf("kernel: %s (%u lanes), rest-pose alignment %s, root scale %.6g%s\n",
                 std::string(IsaName(rig.table.isa)).c_str(), rig.table.lane_width,
-                args->Has("no-align") ? "off" : "on", rig.root_scale);
+                args->Has("no-align") ? "off" : "on", rig.root_scale,
+                setup->contacts ? " (the legs' length ratio unless given), contacts on" : "");
   }
 
   const bool tty = !quiet && isatty(STDERR_FILENO);
   const auto started = std::chrono::steady_clock::now();
-  const Motion motion = RetargetClip(rig, *source->motion, [&](size_t done, size_t total) {
+  const Motion motion = contacts::RetargetClipWithContacts(rig, setup->contacts.get(), *source->motion, [&](size_t done, size_t total) {
     if (tty) std::fprintf(stderr, "\rretargeting %zu/%zu frames (%zu%%)", done, total, total ? done * 100 / total : 100);
   });
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();

@@ -7,7 +7,7 @@
 namespace animera::cli {
 
 std::vector<OptionSpec> RetargetOptionSpecs() {
-  return {{"map"}, {"preset"}, {"no-align", false}, {"source-axes"}, {"target-axes"}, {"root-scale"}, {"isa"}};
+  return {{"map"}, {"preset"}, {"no-align", false}, {"source-axes"}, {"target-axes"}, {"root-scale"}, {"isa"}, {"contacts"}, {"contact-blend"}};
 }
 
 std::string RetargetOptionsHelp() {
@@ -19,7 +19,10 @@ std::string RetargetOptionsHelp() {
          "                        up=y,forward=z,hand=right,unit=cm (default: the skeleton's own)\n"
          "  --target-axes SPEC    target axis convention (same forms)\n"
          "  --root-scale X        root translation factor (default: ratio of rest hip heights)\n"
-         "  --isa NAME            kernel backend: scalar|avx2|avx512 (default: the best this CPU runs)\n";
+         "  --isa NAME            kernel backend: scalar|avx2|avx512 (default: the best this CPU runs)\n"
+         "  --contacts on|off     planted feet: source foot contacts, leg IK, the root scaled by the\n"
+         "                        legs' length ratio (default: off; docs/contacts.md)\n"
+         "  --contact-blend S     seconds a foot takes to plant and let go (default: 0.1)\n";
 }
 
 Result<RetargetSetup> SetUpRetarget(const Args& args, const Skeleton& source, const Skeleton& target) {
@@ -47,9 +50,21 @@ Result<RetargetSetup> SetUpRetarget(const Args& args, const Skeleton& source, co
     if (!IsaSupported(*isa)) return MakeError("--isa: this CPU or build cannot run '" + *name + "'");
     options.isa = *isa;
   }
-  Result<Retarget> retarget = BuildRetarget(source, target, *map, options);
-  if (!retarget) return retarget.error();
-  return RetargetSetup{std::move(*map), std::move(*retarget)};
+  if (const auto contacts = args.Get("contacts")) {
+    if (*contacts != "on" && *contacts != "off") return MakeError("--contacts: expected on or off, not '" + *contacts + "'");
+    options.contacts = *contacts == "on";
+  }
+  Result<std::optional<double>> blend = args.GetNumber("contact-blend");
+  if (!blend) return blend.error();
+  if (*blend) {
+    if (!(**blend >= 0) || **blend > kMaxContactBlendSeconds) {
+      return MakeError("--contact-blend: seconds from 0 to " + std::to_string(static_cast<int>(kMaxContactBlendSeconds)));
+    }
+    options.contact_blend_seconds = **blend;
+  }
+  Result<contacts::ContactRetarget> built = contacts::BuildContactRetarget(source, target, *map, options);
+  if (!built) return built.error();
+  return RetargetSetup{std::move(*map), std::move(built->retarget), std::move(built->contacts)};
 }
 
 std::string ClipList(const std::vector<std::string>& clips) {

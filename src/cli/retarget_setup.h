@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 //
 // The options every command that builds a retarget shares (--map, --preset, --no-align, --source-axes,
-// --target-axes, --root-scale, --isa), turned into a joint map and a retarget; and how the commands
+// --target-axes, --root-scale, --isa, --contacts, --contact-blend), turned into a joint map and a retarget; and how the commands
 // load a character file's clip (--clip) and skin (--skin).
 #pragma once
 
@@ -10,6 +10,7 @@
 
 #include "base/result.h"
 #include "cli/args.h"
+#include "contacts/contacts_pass.h"
 #include "io/formats.h"
 #include "rig/joint_map.h"
 #include "rig/retarget_builder.h"
@@ -24,6 +25,7 @@ std::string RetargetOptionsHelp();
 struct RetargetSetup {
   JointMap map;
   Retarget retarget;
+  std::unique_ptr<contacts::ContactsPass> contacts;  // --contacts on
 };
 Result<RetargetSetup> SetUpRetarget(const Args& args, const Skeleton& source, const Skeleton& target);
 

@@ -21,6 +21,8 @@ namespace animera {
 // The largest root scale a retarget takes: a thousand (metres onto a character in millimetres). Larger
 // ones only come from degenerate skeletons or typing errors, and would carry root positions out of float.
 inline constexpr double kMaxRootScale = 1000.0;
+// The longest a foot may take to plant or let go with contacts on, in seconds.
+inline constexpr double kMaxContactBlendSeconds = 10.0;
 
 // How a retarget is built: which joint reads which, and the builder's settings. One value type for every
 // place that asks for a retarget (the command line, a subscription, a configured destination, the

@@ -2,6 +2,7 @@
 #include "server/config.h"
 
 #include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <limits>
 #include <map>
@@ -208,18 +209,29 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
           Result<const OutputFormat*> format = FindOutputFormat(value);
           if (!format) return reader.Fail("destination: " + format.message());
           d.format = *format;
+        } else if (k == "contacts") {
+          if (value != "on" && value != "off") return reader.Fail("destination: expected `contacts on|off`, not " + Quoted(value));
+          d.retarget.contacts = value == "on";
+        } else if (k == "contact-blend") {
+          char* end = nullptr;
+          const double seconds = std::strtod(value.c_str(), &end);
+          if (end == value.c_str() || *end != '\0' || !(seconds >= 0) || seconds > kMaxContactBlendSeconds) {
+            return reader.Fail("destination: contact-blend must be seconds from 0 to " + std::to_string(static_cast<int>(kMaxContactBlendSeconds)) +
+                               ", not " + Quoted(value));
+          }
+          d.retarget.contact_blend_seconds = seconds;
         } else if (k == "map") {
           Result<std::string> map = ReadFile(resolve(value));
           if (!map) return reader.Fail("destination map: " + map.message());
           d.retarget.joint_map = std::move(*map);
         } else {
-          return reader.Fail("destination: unknown setting " + Quoted(k) + " (stream, character, format, preset, map, no-align, delivery)");
+          return reader.Fail("destination: unknown setting " + Quoted(k) + " (stream, character, format, preset, map, no-align, contacts, contact-blend, delivery)");
         }
       }
       if (address.empty() || d.stream.empty() || character.empty()) {
         return reader.Fail(
             "expected `destination HOST:PORT stream NAME|* character NAME [format " + OutputFormatNames() +
-            "] [preset P | map FILE] [no-align] [delivery MODE...]`");
+            "] [preset P | map FILE] [no-align] [contacts on|off] [contact-blend S] [delivery MODE...]`");
       }
       Result<net::Endpoint> resolved = net::Endpoint::Parse(address);
       if (!resolved) return reader.Fail("destination: " + resolved.message());

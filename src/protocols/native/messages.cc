@@ -224,7 +224,9 @@ void BuildSubscription(flatbuffers::FlatBufferBuilder& builder, const Subscripti
   const auto axes = o.target_axes ? WriteAxes(builder, *o.target_axes) : 0;
   // 0 on the wire: the hip-height ratio.
   const auto options =
-      fb::CreateRetargetOptions(builder, o.align_rest_pose, static_cast<float>(o.root_scale.value_or(0.0)), axes);
+      fb::CreateRetargetOptions(builder, o.align_rest_pose, static_cast<float>(o.root_scale.value_or(0.0)), axes, o.contacts,
+                                o.contact_blend_seconds == RetargetOptions{}.contact_blend_seconds ? 0.0f
+                                                                                                   : static_cast<float>(o.contact_blend_seconds));
   const auto token = r.token.empty() ? 0 : builder.CreateVector(r.token);
   // Latest, unsmoothed, is what an absent field means: it is left out, and older servers see the same bytes.
   const timing::Delivery& d = r.delivery;
@@ -331,6 +333,13 @@ Result<SubscriptionRequest> ReadSubscription(const fb::Subscription& s, const st
       return MakeError(where + ": target axes: " + problem);
     }
     if (o->target_axes() != nullptr) r.retarget.target_axes = ReadAxes(o->target_axes());
+    r.retarget.contacts = o->contacts();
+    const float blend = o->contact_blend();
+    if (!std::isfinite(blend) || blend < 0 || blend > kMaxContactBlendSeconds) {
+      return MakeError(where + ": contact_blend must be from 0 (the default) to " + std::to_string(static_cast<int>(kMaxContactBlendSeconds)) +
+                       " seconds, not " + std::to_string(blend));
+    }
+    if (blend > 0) r.retarget.contact_blend_seconds = blend;
   }
   if (const fb::Delivery* d = s.delivery()) {
     Result<timing::Delivery> delivery = ReadDelivery(*d);
