@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <cstdlib>
 
 #include <glm/geometric.hpp>
 
@@ -54,9 +55,9 @@ struct Figures {
 };
 
 struct SourceContacts {
-  // Per frame and foot: ankle and toe in source contact; the source floor estimate.
+  // Per frame, foot and point (ankle, toe): in source contact; the point's contact height (source).
   std::vector<std::array<std::array<bool, 2>, 2>> contact;
-  std::vector<float> floor;
+  std::vector<std::array<std::array<float, 2>, 2>> height;
 };
 
 struct PairResult {
@@ -87,15 +88,13 @@ Figures Measure(const Skeleton& target, const Motion& m, const contacts::Contact
   const size_t frames = m.frame_count();
   for (size_t f = 0; f < frames; ++f) {
     Fk(target, m, f, rotation, position);
-    const float floor = static_cast<float>(source.floor[f] * root_scale);
     bool below = false;
     for (int side = 0; side < 2; ++side) {
       const LegRig& leg = rig.legs[side];
       for (int point = 0; point < 2; ++point) {
-        if (point == 1 && leg.toe < 0) continue;
+        if (point == 1 && (leg.toe < 0 || leg.source_toe < 0)) continue;
         const glm::vec3 p = position[leg.target_path[point == 0 ? leg.foot : static_cast<uint32_t>(leg.toe)]];
-        const float rest = point == 0 ? leg.ankle_height : leg.toe_height;
-        const double height = glm::dot(p, up) - floor - rest;
+        const double height = glm::dot(p, up) - source.height[f][side][point] * root_scale;
         below = below || height < -0.5 * units_per_cm;
         const bool now = source.contact[f][side][point], before = f > 0 && source.contact[f - 1][side][point];
         if (now) heights.push_back(std::abs(height) / units_per_cm);
@@ -179,7 +178,16 @@ PairResult MeasurePair(const std::string& capture_name, const CharacterFile& cap
     std::array<std::array<bool, 2>, 2> c{};
     for (int side = 0; side < 2; ++side) c[side] = {pass.foot(side).ankle_contact, pass.foot(side).toe_contact};
     seen.contact.push_back(c);
-    seen.floor.push_back(pass.source_floor());
+    std::array<std::array<float, 2>, 2> heights{};
+    for (int side = 0; side < 2; ++side) {
+      for (int point = 0; point < 2; ++point) heights[side][point] = pass.source_contact_height(side, point);
+    }
+    seen.height.push_back(heights);
+    if (getenv("CONTACTS_DEBUG") && capture_name == getenv("CONTACTS_DEBUG") && character_name == "humanik") {
+      const auto& ft = pass.foot(0);
+      const glm::vec3 d = ft.on_toe ? ft.toe_out - ft.lock : ft.ankle_out - ft.lock;
+      std::fprintf(stderr, "%zu a%d t%d p%d toe%d w%.2f d=(%.2f %.2f %.2f) floor %.2f srcA %.2f\n", f, ft.ankle_contact, ft.toe_contact, ft.planted, ft.on_toe, ft.weight, d.x, d.y, d.z, pass.contact_height(0, 0), ft.source_ankle.y);
+    }
     r.contact_frames += c[0][0] || c[0][1] || c[1][0] || c[1][1];
   }
   r.frames = clip.frame_count();

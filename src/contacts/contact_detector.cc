@@ -5,9 +5,9 @@
 
 namespace animera::contacts {
 
-void FloorEstimate::Add(float lowest) {
+void FloorEstimate::Add(float height) {
   if (frames_++ % kEvery != 0) return;
-  samples_[next_] = lowest;
+  samples_[next_] = height;
   next_ = (next_ + 1) % kWindow;
   count_ = std::min(count_ + 1, kWindow);
   // A quantile by selection on a copy: linear in the window, only on the frames that sample.

@@ -10,16 +10,18 @@
 
 namespace animera::contacts {
 
-// The floor as a low quantile (the 10th percentile) of the feet's lowest height, sampled every
-// kEvery frames over the last kWindow samples: one wild frame, a jump or a lifted foot do not move it,
-// and a capture whose floor is not at zero finds its own.
+// Where a contact point's floor is: a low quantile (the 10th percentile) of the point's height,
+// sampled every kEvery frames over the last kWindow samples (about 8 s at 120 Hz). Feet are planted
+// most of the time they are low, so this is the point's height when planted: the floor under it plus
+// its own height over the floor. One wild frame, a jump or a lifted foot do not move it, and a capture
+// whose floor is not at zero finds its own.
 class FloorEstimate {
  public:
-  static constexpr uint32_t kWindow = 64;
-  static constexpr uint32_t kEvery = 4;
+  static constexpr uint32_t kWindow = 128;
+  static constexpr uint32_t kEvery = 8;
 
-  // One frame's lowest foot point (each point's height minus its rest height above the floor).
-  void Add(float lowest);
+  // One frame's height of the point.
+  void Add(float height);
   float floor() const { return floor_; }
   bool known() const { return count_ > 0; }
   void Reset() { *this = FloorEstimate(); }

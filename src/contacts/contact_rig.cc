@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 
 #include <glm/geometric.hpp>
 
@@ -71,16 +70,6 @@ double LegLength(const RestPose& rest, int upper, int lower, int foot) {
          glm::length(rest.world_position[foot] - rest.world_position[lower]);
 }
 
-// The lowest joint or end site along `up`: the rest floor.
-double RestFloor(const Skeleton& s, const RestPose& rest, glm::dvec3 up) {
-  double lowest = std::numeric_limits<double>::max();
-  for (size_t i = 0; i < s.size(); ++i) {
-    lowest = std::min(lowest, glm::dot(rest.world_position[i], up));
-    if (s[i].end_site) lowest = std::min(lowest, glm::dot(rest.world_position[i] + rest.world_rotation[i] * glm::dvec3(*s[i].end_site), up));
-  }
-  return lowest;
-}
-
 // The first child of `joint`, or -1.
 int FirstChild(const Skeleton& s, int joint) {
   for (size_t i = static_cast<size_t>(joint) + 1; i < s.size(); ++i) {
@@ -128,8 +117,6 @@ Result<ContactRig> BuildContactRig(const Skeleton& source, const Skeleton& targe
   std::vector<glm::dquat> aligned_local;
   for (const Quat& q : retarget.target_rest_local) aligned_local.push_back(ToGlmD(q));
   const RestPose target_rest = ComputeRestPose(target, aligned_local);
-  const double source_floor = RestFloor(source, source_rest, source_up);
-  const double target_floor = RestFloor(target, target_rest, target_up);
   const glm::dvec3 forward = AxisVector(target_axes.forward);
   double source_legs = 0;
   for (int side = 0; side < 2; ++side) {
@@ -146,18 +133,12 @@ Result<ContactRig> BuildContactRig(const Skeleton& source, const Skeleton& targe
                                  (target_rest.world_position[toe] - target_rest.world_position[foot]));
     }
     leg.bend_in_upper = glm::vec3(glm::conjugate(target_rest.world_rotation[joints[0]]) * forward);
-    leg.ankle_height = static_cast<float>(glm::dot(target_rest.world_position[foot], target_up) - target_floor);
-    if (toe >= 0) leg.toe_height = static_cast<float>(glm::dot(target_rest.world_position[toe], target_up) - target_floor);
 
     const int source_foot = m[foot];
     const int source_toe = toe >= 0 && m[toe] >= 0 && m[toe] != source_foot ? m[toe] : FirstChild(source, source_foot);
     leg.source_path = PathTo(source, source_toe >= 0 ? source_toe : source_foot);
     leg.source_foot = IndexIn(leg.source_path, source_foot);
     leg.source_toe = source_toe >= 0 ? static_cast<int32_t>(IndexIn(leg.source_path, source_toe)) : -1;
-    leg.source_ankle_height = static_cast<float>(glm::dot(source_rest.world_position[source_foot], source_up) - source_floor);
-    if (source_toe >= 0) {
-      leg.source_toe_height = static_cast<float>(glm::dot(source_rest.world_position[source_toe], source_up) - source_floor);
-    }
     source_legs += LegLength(source_rest, m[joints[0]], m[joints[1]], source_foot);
   }
   rig.source_leg_length = static_cast<float>(source_legs / 2);

@@ -2,7 +2,7 @@
 //
 // What the contacts pass reads, built once off the frame path from the two characters, the joint map
 // and the built retarget: each leg's joints on both sides, the paths forward kinematics walks to them,
-// the legs' lengths and rest heights, and the thresholds in the source's units. Holds no names.
+// the legs' lengths, and the thresholds in the source's units. Holds no names.
 #pragma once
 
 #include <array>
@@ -36,11 +36,9 @@ struct LegRig {
   int32_t toe = -1;                   // -1: the target has no toe joint on this leg
   glm::vec3 toe_offset{0.0f};         // the target toe in the foot's frame
   glm::vec3 bend_in_upper{0.0f};      // forward (where a knee bends) in the upper leg's frame at rest
-  float ankle_height = 0, toe_height = 0;  // target, above its rest floor, target units
   std::vector<uint32_t> source_path;  // source joints: root ... foot [, toe]
   uint32_t source_foot = 0;
   int32_t source_toe = -1;
-  float source_ankle_height = 0, source_toe_height = 0;  // above the source's rest floor, source units
 };
 
 struct ContactRig {
@@ -50,7 +48,7 @@ struct ContactRig {
   int32_t target_root_joint = -1;  // the joint the retarget's root translation drives
   glm::vec3 source_up{0, 1, 0}, target_up{0, 1, 0};
   float source_leg_length = 0;   // mean of the two legs, source units
-  float target_floor_scale = 1;  // target floor height = this * source floor height (the root scale)
+  float target_floor_scale = 1;  // target heights = this * source heights (the root scale)
   std::array<LegRig, 2> legs;    // left, right
 };
 

@@ -50,7 +50,7 @@ ContactsPass::ContactsPass(ContactRig rig) : rig_(std::move(rig)) {
 }
 
 void ContactsPass::Reset() {
-  floor_.Reset();
+  for (FloorEstimate& floor : floors_) floor.Reset();
   feet_ = {};
   primed_ = false;
   last_time_ns_ = 0;
@@ -66,33 +66,27 @@ void ContactsPass::Run(std::span<const Quat> source, Vec3 source_root, int64_t t
   }
   last_time_ns_ = time_ns;
 
-  // The source's feet: where they are, the floor under them, and which points touch it.
-  std::array<glm::vec3, 2> ankle, toe;
-  float lowest = std::numeric_limits<float>::max();
+  // The source's feet: where they are, each point's height when planted, and which points touch.
   PathPose pose;
   for (int side = 0; side < 2; ++side) {
     const LegRig& leg = rig_.legs[side];
-    WalkPath(leg.source_path, source, rig_.source_offsets, 0, source_root, pose);
-    ankle[side] = pose.position[leg.source_foot];
-    toe[side] = leg.source_toe >= 0 ? pose.position[leg.source_toe] : ankle[side];
-    lowest = std::min(lowest, glm::dot(ankle[side], rig_.source_up) - leg.source_ankle_height);
-    if (leg.source_toe >= 0) lowest = std::min(lowest, glm::dot(toe[side], rig_.source_up) - leg.source_toe_height);
-  }
-  floor_.Add(lowest);
-  const float floor = floor_.floor();
-  for (int side = 0; side < 2; ++side) {
-    const LegRig& leg = rig_.legs[side];
     FootState& foot = feet_[side];
-    if (dt > 0) {
-      const float ankle_height = glm::dot(ankle[side], rig_.source_up) - floor - leg.source_ankle_height;
-      foot.ankle_contact = NextContact(foot.ankle_contact, ankle_height, glm::length(ankle[side] - foot.source_ankle) / dt, thresholds_);
-      if (leg.source_toe >= 0) {
-        const float toe_height = glm::dot(toe[side], rig_.source_up) - floor - leg.source_toe_height;
-        foot.toe_contact = NextContact(foot.toe_contact, toe_height, glm::length(toe[side] - foot.source_toe) / dt, thresholds_);
-      }
+    WalkPath(leg.source_path, source, rig_.source_offsets, 0, source_root, pose);
+    const glm::vec3 ankle = pose.position[leg.source_foot];
+    const glm::vec3 toe = leg.source_toe >= 0 ? pose.position[leg.source_toe] : ankle;
+    for (int point = 0; point < 2; ++point) {
+      if (point == kToe && leg.source_toe < 0) continue;
+      const glm::vec3 at = point == kAnkle ? ankle : toe;
+      FloorEstimate& floor = floors_[side * 2 + point];
+      const float height = glm::dot(at, rig_.source_up);
+      floor.Add(height);
+      if (dt <= 0) continue;
+      const glm::vec3 before = point == kAnkle ? foot.source_ankle : foot.source_toe;
+      bool& contact = point == kAnkle ? foot.ankle_contact : foot.toe_contact;
+      contact = NextContact(contact, height - floor.floor(), glm::length(at - before) / dt, thresholds_);
     }
-    foot.source_ankle = ankle[side];
-    foot.source_toe = toe[side];
+    foot.source_ankle = ankle;
+    foot.source_toe = toe;
   }
   primed_ = true;
   for (int side = 0; side < 2; ++side) SolveLeg(side, dt, target, target_root);
@@ -104,7 +98,7 @@ void ContactsPass::SolveLeg(int side, float dt, std::span<Quat> target, Vec3 tar
   PathPose fk;
   WalkPath(leg.target_path, target, rig_.target_offsets, rig_.target_root_joint, target_root, fk);
   const glm::vec3 up = rig_.target_up;
-  const bool has_toe = leg.toe >= 0;
+  const bool has_toe = leg.toe >= 0 && leg.source_toe >= 0;
   const glm::vec3 fk_ankle = fk.position[leg.foot];
   const glm::vec3 fk_toe = has_toe ? fk.position[leg.toe] : fk_ankle;
 
@@ -115,7 +109,7 @@ void ContactsPass::SolveLeg(int side, float dt, std::span<Quat> target, Vec3 tar
   if (planted && (!foot.planted || on_toe != foot.on_toe)) {
     const bool shown = foot.weight > 0;
     const glm::vec3 point = on_toe ? (shown ? foot.toe_out : fk_toe) : (shown ? foot.ankle_out : fk_ankle);
-    foot.lock = WithHeight(point, up, target_floor() + (on_toe ? leg.toe_height : leg.ankle_height));
+    foot.lock = WithHeight(point, up, contact_height(side, on_toe ? kToe : kAnkle));
   }
   foot.planted = planted;
   foot.on_toe = on_toe;
@@ -128,11 +122,11 @@ void ContactsPass::SolveLeg(int side, float dt, std::span<Quat> target, Vec3 tar
   }
   const float w = Smoothstep(foot.weight);
 
-  // The foot keeps its FK orientation; flat on the floor it is turned so the toe is at its rest height.
+  // The foot keeps its FK orientation; flat on the floor it is turned so the toe is at its contact height.
   glm::quat foot_world = fk.rotation[leg.foot];
   if (has_toe && foot.ankle_contact && foot.toe_contact) {
     const glm::vec3 v = foot_world * leg.toe_offset;
-    const float rise = leg.toe_height - leg.ankle_height;
+    const float rise = contact_height(side, kToe) - contact_height(side, kAnkle);
     const glm::vec3 flat = v - up * glm::dot(v, up);
     const float length = glm::length(v), across = glm::length(flat);
     if (across > 1e-6f && std::abs(rise) < length) {

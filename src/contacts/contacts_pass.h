@@ -46,16 +46,19 @@ class ContactsPass {
 
   const ContactRig& rig() const { return rig_; }
   const FootState& foot(int side) const { return feet_[side]; }
-  // The source's floor height (source units, along its up axis) and the target's.
-  float source_floor() const { return floor_.floor(); }
-  float target_floor() const { return floor_.floor() * rig_.target_floor_scale; }
+  // A contact point: the ankle, or the toe.
+  static constexpr int kAnkle = 0, kToe = 1;
+  // The height of a point when its foot is planted: the source's (its floor, along the source's up
+  // axis, in source units) and the target's (the source's times the root scale, target units).
+  float source_contact_height(int side, int point) const { return floors_[side * 2 + point].floor(); }
+  float contact_height(int side, int point) const { return source_contact_height(side, point) * rig_.target_floor_scale; }
 
  private:
   void SolveLeg(int side, float dt, std::span<Quat> target, Vec3 target_root);
 
   ContactRig rig_;
   ContactThresholds thresholds_;
-  FloorEstimate floor_;
+  std::array<FloorEstimate, 4> floors_;  // per foot, ankle then toe
   std::array<FootState, 2> feet_;
   bool primed_ = false;
   int64_t last_time_ns_ = 0;
