@@ -55,9 +55,10 @@ struct Figures {
 };
 
 struct SourceContacts {
-  // Per frame, foot and point (ankle, toe): in source contact; the point's contact height (source).
+  // Per frame, foot and point (ankle, toe): in source contact; the point's height and its floor (the
+  // pass's estimate), source units along the source's up.
   std::vector<std::array<std::array<bool, 2>, 2>> contact;
-  std::vector<std::array<std::array<float, 2>, 2>> height;
+  std::vector<std::array<std::array<float, 2>, 2>> height, floor;
 };
 
 struct PairResult {
@@ -68,7 +69,8 @@ struct PairResult {
   size_t frames = 0, contact_frames = 0;
 };
 
-// The figures of one retargeted clip `m` on `target` with root scale `root_scale`.
+// The figures of one retargeted clip `m` on `target`; source heights are scaled by `root_scale` (the
+// legs' length ratio, for both retargets).
 Figures Measure(const Skeleton& target, const Motion& m, const contacts::ContactRig& rig, const SourceContacts& source,
                 double root_scale, const Motion* reference, double units_per_cm, double leg_length) {
   Figures out;
@@ -95,7 +97,7 @@ Figures Measure(const Skeleton& target, const Motion& m, const contacts::Contact
         if (point == 1 && (leg.toe < 0 || leg.source_toe < 0)) continue;
         const glm::vec3 p = position[leg.target_path[point == 0 ? leg.foot : static_cast<uint32_t>(leg.toe)]];
         const double height = glm::dot(p, up) - source.height[f][side][point] * root_scale;
-        below = below || height < -0.5 * units_per_cm;
+        below = below || glm::dot(p, up) < source.floor[f][side][point] * root_scale - 0.5 * units_per_cm;
         const bool now = source.contact[f][side][point], before = f > 0 && source.contact[f - 1][side][point];
         if (now) heights.push_back(std::abs(height) / units_per_cm);
         if (now && before) {
@@ -103,6 +105,7 @@ Figures Measure(const Skeleton& target, const Motion& m, const contacts::Contact
           travel[side][point] += glm::length(d - up * glm::dot(d, up));
         }
         if (!now && before) {
+          if (getenv("CONTACTS_RUNS") && reference) std::fprintf(stderr, "run end %zu side %d point %d travel %.2f\n", f, side, point, travel[side][point]);
           skates.push_back(travel[side][point]);
           travel[side][point] = 0;
         }
@@ -178,14 +181,17 @@ PairResult MeasurePair(const std::string& capture_name, const CharacterFile& cap
     std::array<std::array<bool, 2>, 2> c{};
     for (int side = 0; side < 2; ++side) c[side] = {pass.foot(side).ankle_contact, pass.foot(side).toe_contact};
     seen.contact.push_back(c);
-    std::array<std::array<float, 2>, 2> heights{};
+    std::array<std::array<float, 2>, 2> heights{}, floors{};
     for (int side = 0; side < 2; ++side) {
-      for (int point = 0; point < 2; ++point) heights[side][point] = pass.source_contact_height(side, point);
+      const contacts::FootState& foot = pass.foot(side);
+      heights[side] = {glm::dot(foot.source_ankle, pass.rig().source_up), glm::dot(foot.source_toe, pass.rig().source_up)};
+      for (int point = 0; point < 2; ++point) floors[side][point] = pass.source_contact_height(side, point);
     }
     seen.height.push_back(heights);
+    seen.floor.push_back(floors);
     if (getenv("CONTACTS_DEBUG") && capture_name == getenv("CONTACTS_DEBUG") && character_name == "humanik") {
       const auto& ft = pass.foot(0);
-      const glm::vec3 d = ft.on_toe ? ft.toe_out - ft.lock : ft.ankle_out - ft.lock;
+      const glm::vec3 d = ft.on_toe ? ft.toe_out - ft.toe_lock : ft.ankle_out - ft.ankle_lock;
       std::fprintf(stderr, "%zu a%d t%d p%d toe%d w%.2f d=(%.2f %.2f %.2f) floor %.2f srcA %.2f\n", f, ft.ankle_contact, ft.toe_contact, ft.planted, ft.on_toe, ft.weight, d.x, d.y, d.z, pass.contact_height(0, 0), ft.source_ankle.y);
     }
     r.contact_frames += c[0][0] || c[0][1] || c[1][0] || c[1][1];
@@ -203,7 +209,7 @@ PairResult MeasurePair(const std::string& capture_name, const CharacterFile& cap
   leg /= 2;
   r.leg_ratio = planted->retarget.root_scale;
   r.hip_ratio = copy->retarget.root_scale;
-  r.copy = Measure(target, copied, rig, seen, copy->retarget.root_scale, nullptr, units_per_cm, leg);
+  r.copy = Measure(target, copied, rig, seen, planted->retarget.root_scale, nullptr, units_per_cm, leg);
   r.contacts = Measure(target, with, rig, seen, planted->retarget.root_scale, &copied, units_per_cm, leg);
   return r;
 }

@@ -10,7 +10,7 @@
 
 namespace animera::contacts {
 
-// Where a contact point's floor is: a low quantile (the 10th percentile) of the point's height,
+// Where a contact point's floor is: a low quantile (the 5th percentile) of the point's height,
 // sampled every kEvery frames over the last kWindow samples (about 8 s at 120 Hz). Feet are planted
 // most of the time they are low, so this is the point's height when planted: the floor under it plus
 // its own height over the floor. One wild frame, a jump or a lifted foot do not move it, and a capture

@@ -102,17 +102,21 @@ void ContactsPass::SolveLeg(int side, float dt, std::span<Quat> target, Vec3 tar
   const glm::vec3 fk_ankle = fk.position[leg.foot];
   const glm::vec3 fk_toe = has_toe ? fk.position[leg.toe] : fk_ankle;
 
-  // Plant: lock the contact point where it is as contact begins, or as it moves from heel to toe, on
-  // the floor at its rest height. A foot planted again while letting go locks where it was shown.
-  const bool planted = foot.ankle_contact || foot.toe_contact;
-  const bool on_toe = planted && !foot.ankle_contact && has_toe;
-  if (planted && (!foot.planted || on_toe != foot.on_toe)) {
-    const bool shown = foot.weight > 0;
-    const glm::vec3 point = on_toe ? (shown ? foot.toe_out : fk_toe) : (shown ? foot.ankle_out : fk_ankle);
-    foot.lock = WithHeight(point, up, contact_height(side, on_toe ? kToe : kAnkle));
-  }
+  // Plant: each point is locked where it is as its contact begins (where it was shown, if the foot
+  // is still blended in). Only the horizontal is held: the height is the source's, scaled, so a foot
+  // rolling on the floor rolls on the target's.
+  const bool toe_contact = foot.toe_contact && has_toe;
+  const bool planted = foot.ankle_contact || toe_contact;
+  const bool shown = foot.weight > 0;
+  if (foot.ankle_contact && !foot.ankle_locked) foot.ankle_lock = shown ? foot.ankle_out : fk_ankle;
+  if (toe_contact && !foot.toe_locked) foot.toe_lock = shown ? foot.toe_out : fk_toe;
+  foot.ankle_locked = foot.ankle_contact;
+  foot.toe_locked = toe_contact;
+  foot.ankle_lock = WithHeight(foot.ankle_lock, up, SourceHeight(side, kAnkle));
+  foot.toe_lock = WithHeight(foot.toe_lock, up, SourceHeight(side, kToe));
+  // The foot's last goal is kept while it lets go, so it blends out from where it was planted.
+  if (planted) foot.on_toe = !foot.ankle_contact;
   foot.planted = planted;
-  foot.on_toe = on_toe;
   const float step = rig_.settings.blend_seconds > 0 ? dt / static_cast<float>(rig_.settings.blend_seconds) : 1.0f;
   foot.weight = planted ? std::min(1.0f, foot.weight + step) : std::max(0.0f, foot.weight - step);
   if (foot.weight <= 0) {
@@ -122,20 +126,28 @@ void ContactsPass::SolveLeg(int side, float dt, std::span<Quat> target, Vec3 tar
   }
   const float w = Smoothstep(foot.weight);
 
-  // The foot keeps its FK orientation; flat on the floor it is turned so the toe is at its contact height.
+  // The foot keeps its FK orientation, except that with heel and toe both down it is turned about the
+  // ankle towards the toe's lock: flat on the floor, and not swivelling.
   glm::quat foot_world = fk.rotation[leg.foot];
-  if (has_toe && foot.ankle_contact && foot.toe_contact) {
-    const glm::vec3 v = foot_world * leg.toe_offset;
-    const float rise = contact_height(side, kToe) - contact_height(side, kAnkle);
-    const glm::vec3 flat = v - up * glm::dot(v, up);
-    const float length = glm::length(v), across = glm::length(flat);
-    if (across > 1e-6f && std::abs(rise) < length) {
-      const glm::vec3 wanted = flat * (std::sqrt(length * length - rise * rise) / across) + up * rise;
+  if (foot.ankle_locked && foot.toe_locked) {
+    const glm::vec3 v = foot_world * leg.toe_offset, wanted = foot.toe_lock - foot.ankle_lock;
+    if (glm::length(wanted) > 1e-3f * glm::length(v)) {
       foot_world = glm::normalize(glm::slerp(glm::quat(1, 0, 0, 0), SwingBetween(v, wanted), w) * foot_world);
     }
   }
-  const glm::vec3 planted_ankle = on_toe ? foot.lock - foot_world * leg.toe_offset : foot.lock;
-  const glm::vec3 goal = fk_ankle + (planted_ankle - fk_ankle) * w;
+  const glm::vec3 planted_ankle = foot.on_toe ? foot.toe_lock - foot_world * leg.toe_offset : foot.ankle_lock;
+  glm::vec3 goal = fk_ankle + (planted_ankle - fk_ankle) * w;
+  // A goal below the leg's reach is raised until it is in reach, rather than clamped towards the hip:
+  // the foot then stays where it was planted and only floats, and floating is what the height reports.
+  const glm::vec3 hip = fk.position[leg.upper];
+  const float reach = (1.0f - rig_.settings.soft_reach) *
+                      (glm::length(fk.position[leg.lower] - hip) + glm::length(fk_ankle - fk.position[leg.lower]));
+  const glm::vec3 to_goal = goal - hip;
+  const float below = -glm::dot(to_goal, up);
+  const glm::vec3 across = to_goal + up * below;
+  if (below > 0 && glm::dot(to_goal, to_goal) > reach * reach && glm::dot(across, across) < reach * reach) {
+    goal = hip + across - up * std::sqrt(reach * reach - glm::dot(across, across));
+  }
 
   LegChain chain;
   chain.hip = fk.position[leg.upper];

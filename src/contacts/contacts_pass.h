@@ -21,15 +21,17 @@ namespace animera::contacts {
 // The most joints from a skeleton's root to a toe that a leg may have.
 inline constexpr size_t kMaxLegPath = 32;
 
-// One foot's state, readable for tests and benchmarks.
+// One foot's state, readable for tests and benchmarks. Positions are target world ones unless named
+// source.
 struct FootState {
   bool ankle_contact = false, toe_contact = false;  // the source's, this frame
   bool planted = false;       // the source foot is in contact (either point)
-  bool on_toe = false;        // planted on the toe only: the toe is locked, not the ankle
+  bool on_toe = false;        // planted (or last planted) on the toe only: its goal follows the toe's lock
+  bool ankle_locked = false, toe_locked = false;
   float weight = 0;           // 0: the kernel's leg; 1: fully planted (the blend between)
-  glm::vec3 lock{0.0f};       // target world position of the locked point
-  glm::vec3 source_ankle{0.0f}, source_toe{0.0f};  // previous frame's source positions
-  glm::vec3 ankle_out{0.0f}, toe_out{0.0f};        // the target's, as this pass left them
+  glm::vec3 ankle_lock{0.0f}, toe_lock{0.0f};       // where each point was planted
+  glm::vec3 source_ankle{0.0f}, source_toe{0.0f};  // this frame's source positions (source units)
+  glm::vec3 ankle_out{0.0f}, toe_out{0.0f};        // as this pass left them
 };
 
 class ContactsPass {
@@ -55,6 +57,11 @@ class ContactsPass {
 
  private:
   void SolveLeg(int side, float dt, std::span<Quat> target, Vec3 target_root);
+  // This frame's source height of a point, scaled to the target.
+  float SourceHeight(int side, int point) const {
+    const FootState& f = feet_[side];
+    return glm::dot(point == kAnkle ? f.source_ankle : f.source_toe, rig_.source_up) * rig_.target_floor_scale;
+  }
 
   ContactRig rig_;
   ContactThresholds thresholds_;
