@@ -1,2 +1,171 @@
 // SPDX-License-Identifier: MIT
+//
+// The contacts pass on a real capture (CMU 01_01 onto humanik): off, it changes nothing; on, it finds
+// the source's contacts wherever the capture's floor is, leaves every joint outside the legs as the
+// kernel made it, and holds planted feet where rotation copy slides them.
+#include <cmath>
+
 #include <gtest/gtest.h>
+
+#include <glm/geometric.hpp>
+
+#include "contacts/contact_clip.h"
+#include "io/bvh.h"
+#include "io/formats.h"
+#include "test_support.h"
+
+namespace animera::contacts {
+namespace {
+
+struct Fixture {
+  BvhFile capture = LoadBvh(test::Capture("01_01.bvh")).value();
+  Skeleton humanik = std::move(LoadCharacter(test::BuiltinCharacter("humanik.skel"), SkeletonOnly()).value().skeleton);
+  JointMap map = AutoJointMap(capture.skeleton, humanik);
+};
+
+RetargetOptions On() {
+  RetargetOptions o;
+  o.contacts = true;
+  return o;
+}
+
+// World positions of every joint of `s` in frame `f` of `m`.
+std::vector<glm::vec3> Positions(const Skeleton& s, const Motion& m, size_t f) {
+  std::vector<glm::quat> rotation(s.size());
+  std::vector<glm::vec3> position(s.size());
+  for (size_t j = 0; j < s.size(); ++j) {
+    const int p = s[j].parent;
+    const glm::vec3 offset = j == m.translated_joint ? m.root_positions[f] : s[j].offset;
+    rotation[j] = p == kNoParent ? ToGlm(m.Frame(f)[j]) : rotation[p] * ToGlm(m.Frame(f)[j]);
+    position[j] = p == kNoParent ? offset : position[p] + rotation[p] * offset;
+  }
+  return position;
+}
+
+TEST(Contacts, OffBuildsTheSameRetargetAndChangesNoFrame) {
+  const Fixture x;
+  Result<ContactRetarget> off = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, RetargetOptions{});
+  ASSERT_TRUE(off.ok()) << off.message();
+  EXPECT_EQ(off->contacts, nullptr);
+  const Retarget plain = BuildRetarget(x.capture.skeleton, x.humanik, x.map).value();
+  EXPECT_EQ(off->retarget.root_scale, plain.root_scale);
+  const Motion a = RetargetClipWithContacts(off->retarget, off->contacts.get(), x.capture.motion);
+  const Motion b = RetargetClip(plain, x.capture.motion);
+  EXPECT_EQ(a.rotations, b.rotations);  // bit for bit
+  EXPECT_EQ(a.root_positions, b.root_positions);
+}
+
+TEST(Contacts, ScalesTheRootByTheLegsLengthRatio) {
+  const Fixture x;
+  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
+  // humanik's legs: 46 + 44 cm. The source's, from its rest pose.
+  const RestPose rest = ComputeRestPose(x.capture.skeleton);
+  double source = 0;
+  for (const char* side : {"Left", "Right"}) {
+    const int up = x.capture.skeleton.Find(std::string(side) + "UpLeg"), knee = x.capture.skeleton.Find(std::string(side) + "Leg"),
+              ankle = x.capture.skeleton.Find(std::string(side) + "Foot");
+    source += glm::length(rest.world_position[knee] - rest.world_position[up]) + glm::length(rest.world_position[ankle] - rest.world_position[knee]);
+  }
+  EXPECT_NEAR(on.retarget.root_scale, 90.0 / (source / 2), 1e-6);  // float offsets
+  // A scale given is kept.
+  RetargetOptions given = On();
+  given.root_scale = 2.5;
+  EXPECT_EQ(BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, given).value().retarget.root_scale, 2.5);
+}
+
+TEST(Contacts, ChangesNoJointOutsideTheLegs) {
+  const Fixture x;
+  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
+  const Motion copied = RetargetClip(on.retarget, x.capture.motion);
+  const Motion planted = RetargetClipWithContacts(on.retarget, on.contacts.get(), x.capture.motion);
+  std::vector<bool> leg(x.humanik.size(), false);
+  for (const char* name : {"LeftUpLeg", "LeftLeg", "LeftFoot", "RightUpLeg", "RightLeg", "RightFoot"}) leg[x.humanik.Find(name)] = true;
+  size_t legs_changed = 0;
+  for (size_t f = 0; f < copied.frame_count(); ++f) {
+    for (size_t j = 0; j < x.humanik.size(); ++j) {
+      if (leg[j]) {
+        legs_changed += !(copied.Frame(f)[j] == planted.Frame(f)[j]);
+      } else {
+        ASSERT_EQ(copied.Frame(f)[j], planted.Frame(f)[j]) << "frame " << f << " joint " << x.humanik[j].name;
+      }
+    }
+    ASSERT_EQ(copied.root_positions[f], planted.root_positions[f]);
+  }
+  EXPECT_GT(legs_changed, copied.frame_count());  // the pass did act on the legs
+}
+
+// The frames in which the pass sees the left ankle in contact.
+std::vector<bool> LeftAnkleContacts(ContactsPass& pass, const Retarget& retarget, const Motion& source) {
+  Motion out = RetargetClip(retarget, source);
+  pass.Reset();
+  std::vector<bool> contact;
+  for (size_t f = 0; f < source.frame_count(); ++f) {
+    pass.Run(source.Frame(f), source.root_positions[f], FrameTimeNs(f, source.frame_time), out.Frame(f), out.root_positions[f]);
+    contact.push_back(pass.foot(0).ankle_contact);
+  }
+  return contact;
+}
+
+TEST(Contacts, FindsTheSameContactsWhereverTheCapturesFloorIs) {
+  const Fixture x;
+  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
+  const std::vector<bool> at_zero = LeftAnkleContacts(*on.contacts, on.retarget, x.capture.motion);
+  Motion raised = x.capture.motion;
+  for (Vec3& p : raised.root_positions) p.y += 40.0f;  // a floor 40 units (two metres) up
+  const std::vector<bool> at_forty = LeftAnkleContacts(*on.contacts, on.retarget, raised);
+  size_t contacts = 0, differ = 0;
+  for (size_t f = 0; f < at_zero.size(); ++f) {
+    contacts += at_zero[f];
+    differ += at_zero[f] != at_forty[f];
+  }
+  // Walking: the left foot is down a good part of the time, and up the rest.
+  EXPECT_GT(contacts, at_zero.size() / 4);
+  EXPECT_LT(contacts, at_zero.size() * 9 / 10);
+  EXPECT_LE(differ, at_zero.size() / 200);  // float rounding of heights near a threshold, at most
+}
+
+// The horizontal travel of the left ankle during the frames where `contact` holds.
+double Skate(const Skeleton& s, const Motion& m, const std::vector<bool>& contact) {
+  const int ankle = s.Find("LeftFoot");
+  double travel = 0;
+  for (size_t f = 1; f < m.frame_count(); ++f) {
+    if (!contact[f] || !contact[f - 1]) continue;
+    glm::vec3 d = Positions(s, m, f)[ankle] - Positions(s, m, f - 1)[ankle];
+    d.y = 0;
+    travel += glm::length(d);
+  }
+  return travel;
+}
+
+TEST(Contacts, HoldsPlantedFeetWhereRotationCopySlidesThem) {
+  const Fixture x;
+  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
+  const std::vector<bool> contact = LeftAnkleContacts(*on.contacts, on.retarget, x.capture.motion);
+  const Motion copied = RetargetClip(on.retarget, x.capture.motion);
+  const Motion planted = RetargetClipWithContacts(on.retarget, on.contacts.get(), x.capture.motion);
+  const double copy_skate = Skate(x.humanik, copied, contact), planted_skate = Skate(x.humanik, planted, contact);
+  EXPECT_GT(copy_skate, 100.0);  // centimetres over the clip: rotation copy slides
+  EXPECT_LT(planted_skate, copy_skate / 5);
+}
+
+TEST(Contacts, ResetStartsAgainAsNew) {
+  const Fixture x;
+  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
+  const Motion first = RetargetClipWithContacts(on.retarget, on.contacts.get(), x.capture.motion);
+  const Motion again = RetargetClipWithContacts(on.retarget, on.contacts.get(), x.capture.motion);  // Reset first
+  EXPECT_EQ(first.rotations, again.rotations);
+}
+
+TEST(Contacts, ACharacterWithoutLegsIsAnErrorNamingWhatIsMissing) {
+  const Fixture x;
+  SkeletonBuilder b("Stick");
+  b.Add("Hips", "", Vec3(0, 100, 0));
+  b.Add("Spine", "Hips", Vec3(0, 10, 0));
+  const Skeleton stick = b.Build().value();
+  Result<ContactRetarget> built = BuildContactRetarget(x.capture.skeleton, stick, AutoJointMap(x.capture.skeleton, stick), On());
+  ASSERT_FALSE(built.ok());
+  EXPECT_NE(built.message().find("contacts: target 'Stick' has no joint playing"), std::string::npos) << built.message();
+}
+
+}  // namespace
+}  // namespace animera::contacts
