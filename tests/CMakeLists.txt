@@ -57,6 +57,15 @@ endforeach()
 add_test(NAME cli.retarget_csv
   COMMAND animera retarget --source ${ANIMERA_CAPTURE_DIR}/01_01.bvh
           --target ${ANIMERA_CAPTURE_DIR}/Boxing_Toes.bvh --out ${CMAKE_CURRENT_BINARY_DIR}/cli_retarget.csv)
+add_test(NAME cli.retarget_contacts
+  COMMAND animera retarget --source ${ANIMERA_CAPTURE_DIR}/01_01.bvh --target humanik --contacts on
+          --out ${CMAKE_CURRENT_BINARY_DIR}/cli_retarget_contacts.csv)
+set_tests_properties(cli.retarget_contacts PROPERTIES PASS_REGULAR_EXPRESSION "legs' length ratio unless given\\), contacts on.*wrote"
+  FAIL_REGULAR_EXPRESSION "animera: error")
+add_test(NAME cli.bench_contacts_smoke COMMAND animera bench contacts --quick)
+set_tests_properties(cli.bench_contacts_smoke PROPERTIES
+  PASS_REGULAR_EXPRESSION "\"bench\":\"contacts\".*\"skate_cm\":\\{\"p50\":[0-9]"
+  FAIL_REGULAR_EXPRESSION "animera: error")
 add_test(NAME cli.inspect_pair
   COMMAND animera inspect ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${ANIMERA_CAPTURE_DIR}/Boxing_Toes.bvh)
 add_test(NAME cli.bench_kernel_smoke COMMAND animera bench kernel --joints 20 --quick)

@@ -40,8 +40,8 @@ TEST(Allocation, CountingAllocatorSeesAllocations) {
 }
 
 // With a pose board, every pose is also written to it (the viewer's feed), and that allocates nothing
-// either.
-void ExpectSteadyStateAllocatesNothing(PoseBoard* board) {
+// either; nor does the contacts pass after the kernel.
+void ExpectSteadyStateAllocatesNothing(PoseBoard* board, bool contacts = false) {
   std::vector<std::unique_ptr<RetargetBuild>> builds;
   native::Decoder ingress_decoder(native::Port::kIngress), control_decoder(native::Port::kSubscribers, &DefaultOutputFormat());
   Engine engine(server::DefaultServerConfig(), [&](std::unique_ptr<RetargetBuild> b) { builds.push_back(std::move(b)); }, 1, board);
@@ -65,6 +65,7 @@ void ExpectSteadyStateAllocatesNothing(PoseBoard* board) {
     SubscriptionRequest r;
     r.stream = "mocap";
     r.character = rig;
+    r.retarget.contacts = contacts;
     native::BuildSubscription(b, r);
     std::vector<uint8_t> s = Bytes(b);
     const net::Endpoint client = net::Endpoint::LoopbackV4(rig[0] == 'h' ? 2000 : 2001);
@@ -84,7 +85,8 @@ void ExpectSteadyStateAllocatesNothing(PoseBoard* board) {
   std::vector<Quat> pose(cmu.size(), kIdentityQuat);
   for (uint64_t i = 1; i <= 1100; ++i) {
     pose[3] = FromGlm(glm::angleAxis(0.001 * static_cast<double>(i), glm::dvec3(0, 1, 0)));
-    native::BuildSourceFrame(b, {"mocap", i, 1, i, i, Vec3(0, 1, 0)}, pose);
+    // Captured at 120 Hz, so the contacts pass sees feet at rest, planted.
+    native::BuildSourceFrame(b, {"mocap", i, 1, i * 8'333'333, i * 8'333'333, Vec3(0, 1, 0)}, pose);
     frames.push_back(Bytes(b));
   }
   SubscriptionRequest heartbeat;
@@ -124,6 +126,8 @@ void ExpectSteadyStateAllocatesNothing(PoseBoard* board) {
 }
 
 TEST(Allocation, SteadyStateFramePathAllocatesNothing) { ExpectSteadyStateAllocatesNothing(nullptr); }
+
+TEST(Allocation, SteadyStateFramePathWithContactsAllocatesNothing) { ExpectSteadyStateAllocatesNothing(nullptr, true); }
 
 TEST(Allocation, SteadyStateFramePathWithAPoseBoardAllocatesNothing) {
   PoseBoard board;

@@ -13,6 +13,7 @@
 #include "io/skeleton_file.h"
 #include "io/formats.h"
 #include "kernel/retarget_job.h"
+#include "contacts/contact_clip.h"
 #include "engine/engine.h"
 #include "protocols/native/decoder.h"
 #include "protocols/native/messages.h"
@@ -294,6 +295,99 @@ TEST(Engine, FramesEqualTheOfflineRetargetOfTheSameInput) {
     for (size_t j = 0; j < want.size(); ++j) ASSERT_EQ(got[j], want[j]) << "frame " << f << " joint " << j;
     EXPECT_EQ(native::ToVec3(frames[f]->root_position()), root);
   }
+}
+
+// With contacts on, the output carries state from frame to frame: live equals the offline retarget
+// (what `animera retarget --contacts on` writes) frame for frame, when the frames carry the capture
+// times the player stamps (tools::Play: the clip's frame f at start + round(f * frame_time)).
+struct ContactsCase {
+  BvhFile capture = LoadBvh(test::Capture("01_01.bvh")).value();
+  Skeleton humanik = std::move(LoadCharacter(test::BuiltinCharacter("humanik.skel"), SkeletonOnly()).value().skeleton);
+
+  std::vector<uint8_t> Subscription() const {
+    SubscriptionRequest r;
+    r.stream = "mocap";
+    r.character = "humanik";
+    r.retarget.contacts = true;
+    flatbuffers::FlatBufferBuilder b;
+    native::BuildSubscription(b, r);
+    return Bytes(b);
+  }
+  // Clip frame `f` as a played frame with this sequence, session and start time.
+  std::vector<uint8_t> Played(size_t f, uint64_t sequence, uint64_t session, uint64_t start_ns, size_t first) const {
+    const uint64_t at = start_ns + static_cast<uint64_t>(contacts::FrameTimeNs(f - first, capture.motion.frame_time));
+    flatbuffers::FlatBufferBuilder b;
+    native::BuildSourceFrame(b, {"mocap", sequence, session, at, at, capture.motion.root_positions[f]}, capture.motion.Frame(f));
+    return Bytes(b);
+  }
+  // The offline retarget with contacts of clip frames [first, last).
+  Motion Offline(size_t first, size_t last) const {
+    Motion part = capture.motion;
+    part.rotations.assign(capture.motion.rotations.begin() + static_cast<ptrdiff_t>(first * part.joint_count),
+                          capture.motion.rotations.begin() + static_cast<ptrdiff_t>(last * part.joint_count));
+    part.root_positions.assign(capture.motion.root_positions.begin() + static_cast<ptrdiff_t>(first),
+                               capture.motion.root_positions.begin() + static_cast<ptrdiff_t>(last));
+    RetargetOptions on;
+    on.contacts = true;
+    contacts::ContactRetarget built = contacts::BuildContactRetarget(capture.skeleton, humanik, AutoJointMap(capture.skeleton, humanik), on).value();
+    return contacts::RetargetClipWithContacts(built.retarget, built.contacts.get(), part);
+  }
+};
+
+void ExpectFramesEqual(const std::vector<const fb::TargetFrame*>& frames, size_t from, const Motion& want, bool& legs_moved,
+                       const Motion* copy = nullptr) {
+  ASSERT_LE(from + want.frame_count(), frames.size());
+  for (size_t f = 0; f < want.frame_count(); ++f) {
+    const std::span<const Quat> got = native::Rotations(*frames[from + f]);
+    for (size_t j = 0; j < want.joint_count; ++j) ASSERT_EQ(got[j], want.Frame(f)[j]) << "frame " << f << " joint " << j;
+    ASSERT_EQ(native::ToVec3(frames[from + f]->root_position()), want.root_positions[f]) << "frame " << f;
+    if (copy != nullptr) legs_moved = legs_moved || !std::equal(got.begin(), got.end(), copy->Frame(f).begin());
+  }
+}
+
+TEST(Engine, FramesWithContactsEqualTheOfflineRetargetWithContacts) {
+  Harness h;
+  const ContactsCase c;
+  h.Ingress({Announcement("mocap", c.capture.skeleton)});
+  h.Control(c.Subscription(), h.client);
+  h.RunBuilds();
+  constexpr size_t kFrames = 600;
+  const uint64_t start = 5'000'000'000;
+  for (size_t f = 0; f < kFrames; ++f) h.Ingress({c.Played(f, f + 1, 7, start, 0)});
+  const auto frames = Frames(h);
+  ASSERT_EQ(frames.size(), kFrames);
+  const Motion want = c.Offline(0, kFrames);
+  // The pass changed the legs (else this would only repeat the test without contacts).
+  RetargetOptions on;
+  on.contacts = true;
+  const Retarget scaled = contacts::BuildContactRetarget(c.capture.skeleton, c.humanik, AutoJointMap(c.capture.skeleton, c.humanik), on).value().retarget;
+  Motion part = c.capture.motion;
+  part.rotations.resize(kFrames * part.joint_count);
+  part.root_positions.resize(kFrames);
+  const Motion copy = RetargetClip(scaled, part);
+  bool legs_moved = false;
+  ExpectFramesEqual(frames, 0, want, legs_moved, &copy);
+  EXPECT_TRUE(legs_moved);
+}
+
+// A source that restarts (a new session) starts its outputs' contacts afresh: after it, the frames
+// equal the offline retarget of the clip from where the new session begins.
+TEST(Engine, ASourceRestartResetsTheContactsPass) {
+  Harness h;
+  const ContactsCase c;
+  h.Ingress({Announcement("mocap", c.capture.skeleton)});
+  h.Control(c.Subscription(), h.client);
+  h.RunBuilds();
+  const uint64_t start = 5'000'000'000;
+  for (size_t f = 0; f < 300; ++f) h.Ingress({c.Played(f, f + 1, 7, start, 0)});
+  // The new session goes on at the same pace, so only the restart can tell the pass to start again.
+  const uint64_t resumed = start + static_cast<uint64_t>(contacts::FrameTimeNs(300, c.capture.motion.frame_time));
+  h.Ingress({Announcement("mocap", c.capture.skeleton, 8)});
+  for (size_t f = 300; f < 600; ++f) h.Ingress({c.Played(f, f - 299, 8, resumed, 300)});
+  const auto frames = Frames(h);
+  ASSERT_EQ(frames.size(), 600u);
+  bool unused = false;
+  ExpectFramesEqual(frames, 300, c.Offline(300, 600), unused);
 }
 
 TEST(Engine, KeepsOnlyTheNewestFrameOfABatch) {

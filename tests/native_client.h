@@ -52,7 +52,8 @@ inline std::vector<uint8_t> WithToken(std::span<const uint8_t> request, std::spa
     }
     flatbuffers::Offset<fb::RetargetOptions> options = 0;
     if (const fb::RetargetOptions* o = s.options()) {
-      options = fb::CreateRetargetOptions(b, o->align_rest_pose(), o->root_scale(), CopyAxes(b, o->target_axes()));
+      options = fb::CreateRetargetOptions(b, o->align_rest_pose(), o->root_scale(), CopyAxes(b, o->target_axes()), o->contacts(),
+                                          o->contact_blend());
     }
     const auto stream = CopyString(b, s.stream()), character = CopyString(b, s.character());
     const auto map = CopyString(b, s.joint_map()), preset = CopyString(b, s.preset());

@@ -451,7 +451,35 @@ TEST(WireRoundTrip, SubscriptionByRigNameKeepsDefaults) {
   EXPECT_TRUE(r->retarget.align_rest_pose);
   EXPECT_FALSE(r->retarget.root_scale.has_value()) << "0 on the wire: automatic";
   EXPECT_FALSE(r->retarget.target_axes.has_value());
+  EXPECT_FALSE(r->retarget.contacts);
   EXPECT_TRUE(r->token.empty());
+}
+
+TEST(WireRoundTrip, SubscriptionContactsAndTheirBlendRoundTrip) {
+  SubscriptionRequest want;
+  want.stream = "mocap";
+  want.character = "humanik";
+  want.retarget.contacts = true;
+  want.retarget.contact_blend_seconds = 0.25;
+  flatbuffers::FlatBufferBuilder b;
+  BuildSubscription(b, want);
+  Result<SubscriptionRequest> r = ReadSubscription(*fb::GetSubscription(b.GetBufferPointer()), "c");
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_TRUE(r->retarget.contacts);
+  EXPECT_EQ(r->retarget.contact_blend_seconds, 0.25);
+  // The default blend travels as 0 and reads back as the default.
+  want.retarget.contact_blend_seconds = RetargetOptions{}.contact_blend_seconds;
+  BuildSubscription(b, want);
+  EXPECT_EQ(ReadSubscription(*fb::GetSubscription(b.GetBufferPointer()), "c")->retarget, want.retarget);
+  // A blend out of range is refused, saying why.
+  b.Clear();
+  const auto stream = b.CreateString("mocap");
+  b.Finish(fb::CreateSubscription(b, fb::SubscriptionAction::Subscribe, stream, 1, 0, 0, 0, 0,
+                                  fb::CreateRetargetOptions(b, true, 0, 0, true, 1e9f)),
+           fb::SubscriptionIdentifier());
+  Result<SubscriptionRequest> bad = ReadSubscription(*fb::GetSubscription(b.GetBufferPointer()), "c");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.message().find("contact_blend"), std::string::npos) << bad.message();
 }
 
 TEST(WireRoundTrip, SubscriptionDeliveryRoundTripsAndLatestIsLeftOut) {

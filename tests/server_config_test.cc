@@ -67,6 +67,26 @@ TEST(ServerConfig, DestinationsAreCheckedAndResolvedWhenTheFileLoads) {
   EXPECT_TRUE(named->destinations[0].address.is_loopback()) << "resolved once, at load";
 }
 
+TEST(ServerConfig, ADestinationTakesContactsAndTheirBlend) {
+  Result<ServerConfig> config = ParseServerConfig(std::string(kListen) +
+                                                      "destination 127.0.0.1:9000 stream mocap character humanik contacts on contact-blend 0.2\n"
+                                                      "destination 127.0.0.1:9001 stream mocap character humanik contacts off\n"
+                                                      "destination 127.0.0.1:9002 stream mocap character humanik\n",
+                                                  "studio.conf");
+  ASSERT_TRUE(config.ok()) << config.message();
+  ASSERT_EQ(config->destinations.size(), 3u);
+  EXPECT_TRUE(config->destinations[0].retarget.contacts);
+  EXPECT_EQ(config->destinations[0].retarget.contact_blend_seconds, 0.2);
+  EXPECT_FALSE(config->destinations[1].retarget.contacts);
+  EXPECT_EQ(config->destinations[2].retarget, RetargetOptions{});  // off by default
+  for (const auto& [bad, says] : {std::pair{"contacts maybe", "contacts on|off"}, std::pair{"contact-blend -1", "contact-blend"},
+                                  std::pair{"contact-blend soon", "'soon'"}}) {
+    const std::string message = ErrorOf(std::string(kListen) + "destination 127.0.0.1:9 stream * character unity " + bad + "\n");
+    EXPECT_TRUE(Mentions(message, "studio.conf:3:")) << bad << ": " << message;
+    EXPECT_TRUE(Mentions(message, says)) << bad << ": " << message;
+  }
+}
+
 TEST(ServerConfig, ADestinationTakesADeliveryAtTheEndOfItsLine) {
   Result<ServerConfig> config = ParseServerConfig(std::string(kListen) +
                                                       "destination 127.0.0.1:39539 stream * character unity format vmc delivery clock 90 delay 1.5 smooth\n"
