@@ -6,7 +6,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
-#include <cstdlib>
 
 #include <glm/geometric.hpp>
 
@@ -105,7 +104,6 @@ Figures Measure(const Skeleton& target, const Motion& m, const contacts::Contact
           travel[side][point] += glm::length(d - up * glm::dot(d, up));
         }
         if (!now && before) {
-          if (getenv("CONTACTS_RUNS") && reference) std::fprintf(stderr, "run end %zu side %d point %d travel %.2f\n", f, side, point, travel[side][point]);
           skates.push_back(travel[side][point]);
           travel[side][point] = 0;
         }
@@ -189,11 +187,6 @@ PairResult MeasurePair(const std::string& capture_name, const CharacterFile& cap
     }
     seen.height.push_back(heights);
     seen.floor.push_back(floors);
-    if (getenv("CONTACTS_DEBUG") && capture_name == getenv("CONTACTS_DEBUG") && character_name == "humanik") {
-      const auto& ft = pass.foot(0);
-      const glm::vec3 d = ft.on_toe ? ft.toe_out - ft.toe_lock : ft.ankle_out - ft.ankle_lock;
-      std::fprintf(stderr, "%zu a%d t%d p%d toe%d w%.2f d=(%.2f %.2f %.2f) floor %.2f srcA %.2f\n", f, ft.ankle_contact, ft.toe_contact, ft.planted, ft.on_toe, ft.weight, d.x, d.y, d.z, pass.contact_height(0, 0), ft.source_ankle.y);
-    }
     r.contact_frames += c[0][0] || c[0][1] || c[1][0] || c[1][1];
   }
   r.frames = clip.frame_count();

@@ -10,6 +10,7 @@
 #include <optional>
 #include <vector>
 
+#include "contacts/contacts_pass.h"
 #include "kernel/retarget_job.h"
 #include "rig/joint_map.h"
 #include "rig/retarget_builder.h"
@@ -210,6 +211,44 @@ void Retarget(benchmark::State& state) {
   }
 }
 
+// The contacts pass per frame against the kernel alone, side by side: CMU 01_01 onto humanik (22 joints),
+// the capture's frames in order at its 120 Hz, so feet plant, blend and let go as they do live. Both
+// run the same retarget (the root scaled by the legs' ratio); contacts=1 adds the pass after the kernel.
+void ContactsPass(benchmark::State& state) {
+  Result<CharacterFile> capture = LoadCharacter("/usr/share/assimp/models/BVH/01_01.bvh");
+  Result<CharacterFile> humanik = LoadCharacter("humanik", SkeletonOnly());
+  if (!capture || !humanik) {
+    state.SkipWithError(!capture ? capture.message().c_str() : humanik.message().c_str());
+    return;
+  }
+  RetargetOptions on;
+  on.contacts = true;
+  const Skeleton& source = capture->skeleton;
+  Result<contacts::ContactRetarget> built =
+      contacts::BuildContactRetarget(source, humanik->skeleton, AutoJointMap(source, humanik->skeleton), on);
+  if (!built) {
+    state.SkipWithError(built.message().c_str());
+    return;
+  }
+  const bool with_contacts = state.range(0) != 0;
+  const Motion& motion = *capture->motion;
+  const RetargetTable& table = built->retarget.table;
+  AlignedVector<Quat> target(table.target_joint_count);
+  Vec3 root(0.0f);
+  const int64_t period = std::llround(motion.frame_time * 1e9);
+  size_t f = 0;
+  int64_t time = 0;
+  for (auto _ : state) {
+    RetargetJob{&table, motion.Frame(f), motion.root_positions[f], target, &root}.Run();
+    if (with_contacts) built->contacts->Run(motion.Frame(f), motion.root_positions[f], time, target, root);
+    benchmark::DoNotOptimize(target.data());
+    benchmark::ClobberMemory();
+    f = f + 1 == motion.frame_count() ? 0 : f + 1;
+    time += period;
+  }
+  state.counters["joints"] = static_cast<double>(table.target_joint_count);
+}
+
 // Fan-out: one source frame to `subscribers` addresses, identical subscribers sharing one output (one
 // kernel run, one datagram) or each with its own retarget.
 void FanOut(benchmark::State& state) {
@@ -271,6 +310,7 @@ BENCHMARK(VmcRetargetAndEncode);
 BENCHMARK(Verify)->Arg(150);
 BENCHMARK(CheckRotations)->Arg(150);
 BENCHMARK(Retarget)->Arg(150);
+BENCHMARK(ContactsPass)->ArgNames({"contacts"})->Arg(0)->Arg(1);
 
 }  // namespace
 }  // namespace animera::bench
