@@ -49,6 +49,9 @@ struct ContactRig {
   glm::vec3 source_up{0, 1, 0}, target_up{0, 1, 0};
   float source_leg_length = 0;   // mean of the two legs, source units
   float target_floor_scale = 1;  // target heights = this * source heights (the root scale)
+  // How far to move the target's root along up so its upper legs are where the source's are, scaled:
+  // the hips' height above the upper leg joints differs between characters (target units).
+  float pelvis_step = 0;
   std::array<LegRig, 2> legs;    // left, right
 };
 

@@ -14,6 +14,8 @@ namespace {
 
 // Longer than this between two frames and the take is taken to have restarted.
 constexpr float kMaxFrameGapSeconds = 0.5f;
+// The IK's smooth clamp band is never narrower than this fraction of a leg's reach.
+constexpr float kNarrowestSoftBand = 0.002f;
 
 // World rotations and positions along a path, from the skeleton's root.
 struct PathPose {
@@ -40,6 +42,18 @@ void WalkPath(std::span<const uint32_t> path, std::span<const Quat> local, const
 float Smoothstep(float x) { return x * x * (3.0f - 2.0f * x); }
 
 glm::vec3 WithHeight(glm::vec3 p, glm::vec3 up, float height) { return p + up * (height - glm::dot(p, up)); }
+
+// Moves the root joint's translation by `step` in world coordinates: one constant in the frame the root
+// translation is expressed in (its parent's rest frame), so the kernel does it.
+void RaisePelvis(const Skeleton& target, glm::vec3 step, Retarget& retarget) {
+  RootMotion& root = retarget.table.root;
+  if (root.target_joint < 0) return;
+  glm::quat parent_world(1, 0, 0, 0);
+  for (int j = target[root.target_joint].parent; j != kNoParent; j = target[j].parent) {
+    parent_world = ToGlm(retarget.target_rest_local[j]) * parent_world;
+  }
+  root.constant += glm::conjugate(parent_world) * step;
+}
 
 }  // namespace
 
@@ -139,9 +153,12 @@ void ContactsPass::SolveLeg(int side, float dt, std::span<Quat> target, Vec3 tar
   glm::vec3 goal = fk_ankle + (planted_ankle - fk_ankle) * w;
   // A goal below the leg's reach is raised until it is in reach, rather than clamped towards the hip:
   // the foot then stays where it was planted and only floats, and floating is what the height reports.
+  // The smooth clamp's band starts no nearer than the FK leg's own extension, so a leg the capture
+  // holds straight is not bent by it.
   const glm::vec3 hip = fk.position[leg.upper];
-  const float reach = (1.0f - rig_.settings.soft_reach) *
-                      (glm::length(fk.position[leg.lower] - hip) + glm::length(fk_ankle - fk.position[leg.lower]));
+  const float full = glm::length(fk.position[leg.lower] - hip) + glm::length(fk_ankle - fk.position[leg.lower]);
+  const float soft = std::clamp(1.0f - glm::length(fk_ankle - hip) / full, kNarrowestSoftBand, rig_.settings.soft_reach);
+  const float reach = (1.0f - soft) * full;
   const glm::vec3 to_goal = goal - hip;
   const float below = -glm::dot(to_goal, up);
   const glm::vec3 across = to_goal + up * below;
@@ -156,7 +173,7 @@ void ContactsPass::SolveLeg(int side, float dt, std::span<Quat> target, Vec3 tar
   chain.upper_world = fk.rotation[leg.upper];
   chain.lower_world = fk.rotation[leg.lower];
   chain.bend = fk.rotation[leg.upper] * leg.bend_in_upper;
-  const LegSolution solved = SolveTwoBoneIk(chain, goal, rig_.settings.soft_reach);
+  const LegSolution solved = SolveTwoBoneIk(chain, goal, soft);
 
   // New locals down the leg: the solved world rotations on the upper leg, lower leg and foot, the
   // locals of any joints between them kept.
@@ -199,6 +216,7 @@ Result<ContactRetarget> BuildContactRetarget(const Skeleton& source, const Skele
                        std::to_string(kMaxLegPath) + " joints from the root");
     }
   }
+  RaisePelvis(target, rig->pelvis_step * rig->target_up, *built);
   out.retarget = std::move(*built);
   out.contacts = std::make_unique<ContactsPass>(std::move(*rig));
   return out;
