@@ -17,8 +17,8 @@ namespace animera::contacts {
 // whose floor is not at zero finds its own.
 class FloorEstimate {
  public:
-  static constexpr uint32_t kWindow = 128;
-  static constexpr uint32_t kEvery = 8;
+  static constexpr uint32_t kWindow = 64;
+  static constexpr uint32_t kEvery = 16;
 
   // One frame's height of the point.
   void Add(float height);

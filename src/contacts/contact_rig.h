@@ -24,7 +24,7 @@ struct ContactSettings {
   // A contact point (ankle or toe) is in contact once it is lower than height_on above the floor and
   // slower than speed_on, and leaves it once it is higher than height_off or faster than speed_off.
   float height_on = 0.05f, height_off = 0.08f;
-  float speed_on = 0.5f, speed_off = 1.0f;
+  float speed_on = 0.3f, speed_off = 0.6f;
   float soft_reach = 0.02f;  // the IK's smooth clamp starts at 98 % of a leg's full reach
 };
 
