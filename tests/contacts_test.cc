@@ -156,6 +156,27 @@ TEST(Contacts, ResetStartsAgainAsNew) {
   EXPECT_EQ(first.rotations, again.rotations);
 }
 
+// More than half a second between two frames is a new take: the pass starts afresh, as after Reset.
+TEST(Contacts, AGapInTheFramesStartsAfresh) {
+  const Fixture x;
+  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
+  const Motion& clip = x.capture.motion;
+  Motion continued = RetargetClip(on.retarget, clip);
+  on.contacts->Reset();
+  for (size_t f = 0; f < 600; ++f) {
+    const int64_t t = FrameTimeNs(f, clip.frame_time) + (f >= 300 ? 1'000'000'000 : 0);  // one second missing
+    on.contacts->Run(clip.Frame(f), clip.root_positions[f], t, continued.Frame(f), continued.root_positions[f]);
+  }
+  Motion fresh = RetargetClip(on.retarget, clip);
+  on.contacts->Reset();
+  for (size_t f = 300; f < 600; ++f) {
+    on.contacts->Run(clip.Frame(f), clip.root_positions[f], FrameTimeNs(f - 300, clip.frame_time), fresh.Frame(f), fresh.root_positions[f]);
+  }
+  for (size_t f = 300; f < 600; ++f) {
+    for (size_t j = 0; j < x.humanik.size(); ++j) ASSERT_EQ(continued.Frame(f)[j], fresh.Frame(f)[j]) << "frame " << f << " joint " << j;
+  }
+}
+
 TEST(Contacts, ACharacterWithoutLegsIsAnErrorNamingWhatIsMissing) {
   const Fixture x;
   SkeletonBuilder b("Stick");

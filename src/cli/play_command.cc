@@ -6,6 +6,7 @@
 #include "cli/args.h"
 #include "cli/commands.h"
 #include "cli/retarget_setup.h"
+#include "contacts/contact_clip.h"
 #include "io/formats.h"
 #include "net/endpoint.h"
 #include "emulators/emulator.h"
@@ -148,7 +149,7 @@ int RunPlay(const std::vector<std::string>& arguments) {
     if (!character) return Fail(character.message(), kExitFailure);
     Result<RetargetSetup> setup = SetUpRetarget(*args, skeleton, character->skeleton);
     if (!setup) return Fail(setup.message(), kExitFailure);
-    motion = RetargetClip(setup->retarget, motion);
+    motion = contacts::RetargetClipWithContacts(setup->retarget, setup->contacts.get(), motion);
     skeleton = character->skeleton;
     Result<std::unique_ptr<emulators::Emulator>> made = system->make(skeleton, actor);
     if (!made) return Fail(made.message(), kExitFailure);
