@@ -78,6 +78,7 @@ void ContactsPass::Run(std::span<const Quat> source, Vec3 source_root, int64_t t
     Reset();
     dt = 0;
   }
+  dt = std::max(dt, 0.0f);  // a frame stamped before the last (a reordered source clock) changes no state
   last_time_ns_ = time_ns;
 
   // The source's feet: where they are, each point's height when planted, and which points touch.
@@ -151,10 +152,10 @@ void ContactsPass::SolveLeg(int side, float dt, std::span<Quat> target, Vec3 tar
   }
   const glm::vec3 planted_ankle = foot.on_toe ? foot.toe_lock - foot_world * leg.toe_offset : foot.ankle_lock;
   glm::vec3 goal = fk_ankle + (planted_ankle - fk_ankle) * w;
-  // A goal below the leg's reach is raised until it is in reach, rather than clamped towards the hip:
-  // the foot then stays where it was planted and only floats, and floating is what the height reports.
   // The smooth clamp's band starts no nearer than the FK leg's own extension, so a leg the capture
-  // holds straight is not bent by it.
+  // holds straight is not bent by it. A goal below the leg's reach is raised until it is in reach,
+  // rather than clamped towards the hip: the foot then stays where it was planted and only floats, and
+  // floating is what the height error reports.
   const glm::vec3 hip = fk.position[leg.upper];
   const float full = glm::length(fk.position[leg.lower] - hip) + glm::length(fk_ankle - fk.position[leg.lower]);
   const float soft = std::clamp(1.0f - glm::length(fk_ankle - hip) / full, kNarrowestSoftBand, rig_.settings.soft_reach);
@@ -167,12 +168,12 @@ void ContactsPass::SolveLeg(int side, float dt, std::span<Quat> target, Vec3 tar
   }
 
   LegChain chain;
-  chain.hip = fk.position[leg.upper];
+  chain.hip = hip;
   chain.knee = fk.position[leg.lower];
   chain.ankle = fk_ankle;
   chain.upper_world = fk.rotation[leg.upper];
   chain.lower_world = fk.rotation[leg.lower];
-  chain.bend = fk.rotation[leg.upper] * leg.bend_in_upper;
+  chain.bend = chain.upper_world * leg.bend_in_upper;
   const LegSolution solved = SolveTwoBoneIk(chain, goal, soft);
 
   // New locals down the leg: the solved world rotations on the upper leg, lower leg and foot, the
