@@ -154,7 +154,7 @@ Skeleton WithLegs(const Skeleton& base, double factor, const std::string& name) 
 }
 
 PairResult MeasurePair(const std::string& capture_name, const CharacterFile& capture, const std::string& character_name,
-                       const Skeleton& target) {
+                       const Skeleton& target, double blend_seconds) {
   PairResult r;
   r.capture = capture_name;
   r.character = character_name;
@@ -162,6 +162,7 @@ PairResult MeasurePair(const std::string& capture_name, const CharacterFile& cap
   const JointMap map = AutoJointMap(source, target);
   RetargetOptions on;
   on.contacts = true;
+  on.contact_blend_seconds = blend_seconds;
   Result<ContactRetarget> copy = contacts::BuildContactRetarget(source, target, map, RetargetOptions{});
   Result<ContactRetarget> planted = contacts::BuildContactRetarget(source, target, map, on);
   if (!copy || !planted) {
@@ -250,7 +251,7 @@ Result<std::string> RunContactsBench(const ContactsBenchOptions& options) {
   bool first = true;
   for (const auto& [capture_name, capture] : captures) {
     for (const auto& [character_name, character] : characters) {
-      const PairResult r = MeasurePair(capture_name, capture, character_name, character);
+      const PairResult r = MeasurePair(capture_name, capture, character_name, character, options.blend_seconds);
       if (!r.skipped.empty()) {
         table += capture_name + " onto " + character_name + ": skipped: " + r.skipped + "\n";
         continue;

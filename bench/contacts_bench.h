@@ -20,12 +20,14 @@
 #include <vector>
 
 #include "base/result.h"
+#include "rig/retarget_builder.h"
 
 namespace animera::bench {
 
 struct ContactsBenchOptions {
   std::string capture_dir = "/usr/share/assimp/models/BVH";
   std::string castle_dir = "/usr/share/doc/castle-game-engine-doc/examples/fps_game/data";
+  double blend_seconds = RetargetOptions{}.contact_blend_seconds;  // contacts on's blend in and out
   bool quick = false;  // one capture onto one character: a smoke run
 };
 

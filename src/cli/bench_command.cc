@@ -28,7 +28,7 @@ constexpr const char* kHelp =
     "       animera bench overload [--seconds S] [--joints N] [--sustained FPS]\n"
     "       animera bench timing [--arrivals RECORDING] [--record-seconds S] [--clock-seconds S] [--captures FILE,...]\n"
     "                            [--continuation GAIN] [--seed N] [--quick]\n"
-    "       animera bench contacts [--captures-dir DIR] [--quick]\n"
+    "       animera bench contacts [--captures-dir DIR] [--blend S] [--quick]\n"
     "\n"
     "Times the retarget kernel against a naive world-space implementation, a GLM quaternion loop and\n"
     "memcpy, side by side in one run, and the FMA bound of each ISA. The GLM loop and the kernel are\n"
@@ -228,7 +228,7 @@ int RunTiming(const std::vector<std::string>& arguments) {
 }
 
 int RunContacts(const std::vector<std::string>& arguments) {
-  Result<Args> args = ParseArgs(arguments, {{"captures-dir"}, {"quick", false}, {"help", false}});
+  Result<Args> args = ParseArgs(arguments, {{"captures-dir"}, {"blend"}, {"quick", false}, {"help", false}});
   if (!args) return Fail(args.message(), kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -236,6 +236,7 @@ int RunContacts(const std::vector<std::string>& arguments) {
   }
   bench::ContactsBenchOptions options;
   options.capture_dir = args->Get("captures-dir").value_or(options.capture_dir);
+  if (Status s = NumberOption(*args, "blend", 0.0, kMaxContactBlendSeconds, options.blend_seconds); !s) return Fail(s.message(), kExitUsage);
   options.quick = args->Has("quick");
   Result<std::string> report = bench::RunContactsBench(options);
   if (!report) return Fail(report.message(), kExitFailure);
