@@ -142,12 +142,19 @@ void ContactsPass::SolveLeg(int side, float dt, std::span<Quat> target, Vec3 tar
   const float w = Smoothstep(foot.weight);
 
   // The foot keeps its FK orientation, except that with heel and toe both down it is turned about the
-  // ankle towards the toe's lock: flat on the floor, and not swivelling.
+  // ankle so the toe lands over the toe's lock: not swivelling, and pitched by the foot's own length
+  // (the toe's height then follows from the two locks, so neither point slides as heights change),
+  // but never lower than the source's toe.
   glm::quat foot_world = fk.rotation[leg.foot];
   if (foot.ankle_locked && foot.toe_locked) {
-    const glm::vec3 v = foot_world * leg.toe_offset, wanted = foot.toe_lock - foot.ankle_lock;
-    if (glm::length(wanted) > 1e-3f * glm::length(v)) {
-      foot_world = glm::normalize(glm::slerp(glm::quat(1, 0, 0, 0), SwingBetween(v, wanted), w) * foot_world);
+    const glm::vec3 v = foot_world * leg.toe_offset, between = foot.toe_lock - foot.ankle_lock;
+    const glm::vec3 across = between - up * glm::dot(between, up);
+    const float length = glm::length(v), apart = glm::length(across);
+    if (apart > 1e-3f * length) {
+      // Never lower than the source's toe, scaled: a foot longer than that would otherwise dig in.
+      const float reach = apart < length ? std::copysign(std::sqrt(length * length - apart * apart), glm::dot(between, up)) : 0.0f;
+      const float rise = std::max(reach, glm::dot(between, up));
+      foot_world = glm::normalize(glm::slerp(glm::quat(1, 0, 0, 0), SwingBetween(v, across + up * rise), w) * foot_world);
     }
   }
   const glm::vec3 planted_ankle = foot.on_toe ? foot.toe_lock - foot_world * leg.toe_offset : foot.ankle_lock;
