@@ -140,6 +140,9 @@ void ContactsPass::SolveLeg(int side, float dt, std::span<Quat> target, Vec3 tar
     return;
   }
   const float w = Smoothstep(foot.weight);
+  // Across the floor a foot plants at once: its lock is where it is shown as contact begins, so there is
+  // nothing to blend in, and blending in would let it slide. Letting go, and the height, are blended.
+  const float held = planted ? 1.0f : w;
 
   // The foot keeps its FK orientation, except that with heel and toe both down it is turned about the
   // ankle so the toe lands over the toe's lock: not swivelling, and pitched by the foot's own length
@@ -154,11 +157,12 @@ void ContactsPass::SolveLeg(int side, float dt, std::span<Quat> target, Vec3 tar
       // Never lower than the source's toe, scaled: a foot longer than that would otherwise dig in.
       const float reach = apart < length ? std::copysign(std::sqrt(length * length - apart * apart), glm::dot(between, up)) : 0.0f;
       const float rise = std::max(reach, glm::dot(between, up));
-      foot_world = glm::normalize(glm::slerp(glm::quat(1, 0, 0, 0), SwingBetween(v, across + up * rise), w) * foot_world);
+      foot_world = glm::normalize(glm::slerp(glm::quat(1, 0, 0, 0), SwingBetween(v, across + up * rise), held) * foot_world);
     }
   }
   const glm::vec3 planted_ankle = foot.on_toe ? foot.toe_lock - foot_world * leg.toe_offset : foot.ankle_lock;
-  glm::vec3 goal = fk_ankle + (planted_ankle - fk_ankle) * w;
+  const glm::vec3 step_to = planted_ankle - fk_ankle, rise_to = up * glm::dot(step_to, up);
+  glm::vec3 goal = fk_ankle + (step_to - rise_to) * held + rise_to * w;
   // The smooth clamp's band starts no nearer than the FK leg's own extension, so a leg the capture
   // holds straight is not bent by it. A goal below the leg's reach is raised until it is in reach,
   // rather than clamped towards the hip: the foot then stays where it was planted and only floats, and
