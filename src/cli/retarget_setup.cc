@@ -22,7 +22,7 @@ std::string RetargetOptionsHelp() {
          "  --isa NAME            kernel backend: scalar|avx2|avx512 (default: the best this CPU runs)\n"
          "  --contacts on|off     planted feet: source foot contacts, leg IK, the root scaled by the\n"
          "                        legs' length ratio (default: off; docs/contacts.md)\n"
-         "  --contact-blend S     seconds a foot takes to plant and let go (default: 0.1)\n";
+         "  --contact-blend S     seconds a foot takes to settle and to let go (default: 0.1)\n";
 }
 
 Result<RetargetSetup> SetUpRetarget(const Args& args, const Skeleton& source, const Skeleton& target) {

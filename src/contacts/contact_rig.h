@@ -20,7 +20,7 @@ namespace animera::contacts {
 
 // The settings a person chooses; lengths in leg lengths of the source, speeds in leg lengths per second.
 struct ContactSettings {
-  double blend_seconds = 0.1;  // how long a foot takes to plant and to let go
+  double blend_seconds = 0.1;  // how long a planted foot takes to settle to its height and to let go
   // A contact point (ankle or toe) is in contact once it is lower than height_on above the floor and
   // slower than speed_on, and leaves it once it is higher than height_off or faster than speed_off.
   float height_on = 0.05f, height_off = 0.08f;

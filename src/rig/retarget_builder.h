@@ -45,7 +45,8 @@ struct RetargetOptions {
   std::optional<Isa> isa;
   // Contact-aware retargeting after the kernel (src/contacts/, docs/contacts.md): planted feet, legs
   // solved by two-bone IK, root translation scaled by the legs' length ratio. Off: the kernel's output
-  // as it is. The blend is how long a foot takes to plant and to let go, in seconds.
+  // as it is. The blend is how long a planted foot takes to settle to its height and to let go, in
+  // seconds (across the floor it plants at once).
   bool contacts = false;
   double contact_blend_seconds = 0.1;
 
