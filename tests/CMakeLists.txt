@@ -38,13 +38,22 @@ function(animera_test name)
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 900)
 endfunction()
 
-foreach(t
+# The retarget's math, each against the oracle: characters, maps, builds, the kernel, real captures.
+set(animera_math_tests
     quoted_test conventions_test seed_example_test axes_test euler_test skeleton_test
     bvh_test skeleton_file_test formats_test name_families_test joint_map_test
     retarget_builder_test oracle_test kernel_isa_test captures_test seed_rigs_test offline_test
-    slerp_test key_sampling_test)
+    slerp_test key_sampling_test auto_map_test)
+foreach(t ${animera_math_tests})
   animera_test(${t})
 endforeach()
+add_custom_target(animera_math_tests DEPENDS ${animera_math_tests})
+# The scalar-reference build runs these with the kernel's portable backend. The rest of the suite
+# (protocols, server, tools) does not depend on which backend turns the rotations, and runs in the
+# SIMD build; `tools/dev.sh test` builds only `animera_math_tests` in the scalar one.
+if(ANIMERA_SCALAR_REFERENCE)
+  return()
+endif()
 
 # Contact-aware retargeting: the two-bone IK against a numerical oracle, contacts on captures, and the
 # engine's output with contacts against the offline retarget.
@@ -105,7 +114,7 @@ set_tests_properties(cli.bench_latency_source_vmc_smoke PROPERTIES RUN_SERIAL TR
 set_tests_properties(cli.bench_latency_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+.*\"raw\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+.*\"ratio\":\\{\"p50\"")
 set_tests_properties(cli.bench_throughput_smoke PROPERTIES RUN_SERIAL TRUE
-  PASS_REGULAR_EXPRESSION "\"sustained_fps\":[1-9].*\"ratios\":\\[\\{\"subscribers\":1,\"identical\":false,\"server_over_raw\":(0\\.0*[1-9]|[1-9]).*\"peak_rss\":\\{\"streams\":4,\"subscribers\":4,\"bytes\":[1-9]")
+  PASS_REGULAR_EXPRESSION "\"sustained_fps\":[1-9].*\"ratios\":\\[\\{\"subscribers\":1,\"identical\":false,\"server_over_raw\":(0\\.0*[1-9]|[1-9]).*\"peak_rss\":\\{\"streams\":16,\"subscribers\":16,\"bytes\":[1-9]")
 # A pass pattern makes ctest ignore the exit code; a sanitizer report or an error still fails the run.
 set_tests_properties(cli.bench_latency_smoke cli.bench_throughput_smoke PROPERTIES
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
@@ -238,6 +247,9 @@ animera_test(natnet_server_test)
 target_link_libraries(natnet_server_test PRIVATE animera_test_loopback animera_emulators)
 animera_test(shared_key_test)
 target_link_libraries(shared_key_test PRIVATE animera_test_loopback animera_client)
+# The replay guard on keyed datagrams' nonces, without sockets.
+animera_test(replay_guard_test)
+target_link_libraries(replay_guard_test PRIVATE animera_protocols_shared_key)
 # The known answers in shared_key_test.cc, computed again by implementations we did not write (OpenSSL
 # through Debian's python3-cryptography).
 add_test(NAME shared_key.reference
@@ -255,6 +267,11 @@ add_test(NAME viewer.browser
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/browser_test.py $<TARGET_FILE:animera>
           ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${CMAKE_CURRENT_BINARY_DIR}/viewer)
 set_tests_properties(viewer.browser PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 600)
+# One host's slow connections flood the viewer (the server's open-file limit set to 1024): page loads from
+# another keep working, the log stays short and the server idle.
+add_test(NAME viewer.connection_flood
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/connection_flood_test.py $<TARGET_FILE:animera>)
+set_tests_properties(viewer.connection_flood PROPERTIES TIMEOUT 120)
 # `animera view` with no live source: a recording made here, a BVH capture, a character without a clip.
 add_test(NAME viewer.view_files
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/view_files_test.py $<TARGET_FILE:animera>
@@ -521,6 +538,20 @@ add_test(NAME cli.retarget_rejects_unknown_clip
 add_test(NAME cli.retarget_rejects_vrm_of_a_skeleton
   COMMAND animera retarget --source ${ANIMERA_CAPTURE_DIR}/01_01.bvh --target humanik --out ${CMAKE_CURRENT_BINARY_DIR}/cli_retarget.vrm)
 set_tests_properties(cli.retarget_rejects_vrm_of_a_skeleton PROPERTIES WILL_FAIL TRUE)
+# The load limit is raised (or lowered) for every command by ANIMERA_MAX_LOAD_MB: the Blender avatar's FBX
+# measures just over 1 MiB (docs/formats.md, Limits).
+add_test(NAME cli.load_limit_from_environment COMMAND animera inspect ${PROJECT_SOURCE_DIR}/tests/data/characters/avatar.fbx)
+set_tests_properties(cli.load_limit_from_environment PROPERTIES ENVIRONMENT ANIMERA_MAX_LOAD_MB=1
+  PASS_REGULAR_EXPRESSION "avatar.fbx: reading it would take more than the load limit of 1.0 MiB")
+add_test(NAME cli.load_limit_raised_from_environment COMMAND animera inspect ${PROJECT_SOURCE_DIR}/tests/data/characters/avatar.fbx)
+set_tests_properties(cli.load_limit_raised_from_environment PROPERTIES ENVIRONMENT ANIMERA_MAX_LOAD_MB=2
+  PASS_REGULAR_EXPRESSION "avatar.fbx: 17 joints")
+# A plain glTF target (a skin, no VRM humanoid map) is no VRM either: refused, not written without VRM's extension.
+add_test(NAME cli.retarget_rejects_vrm_of_a_plain_gltf
+  COMMAND animera retarget --source ${ANIMERA_CAPTURE_DIR}/01_01.bvh
+          --target ${ANIMERA_CAPTURE_DIR}/../glTF2/simple_skin/simple_skin.gltf --out ${CMAKE_CURRENT_BINARY_DIR}/cli_plain.vrm)
+set_tests_properties(cli.retarget_rejects_vrm_of_a_plain_gltf PROPERTIES
+  PASS_REGULAR_EXPRESSION "cli_plain.vrm: a .vrm is written into a VRM target's own file; .*simple_skin.gltf is a glTF without a VRM humanoid map")
 
 # Delivery timing (src/timing) against analytic motion.
 animera_test(timing_test)

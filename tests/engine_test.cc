@@ -6,6 +6,7 @@
 #include <deque>
 #include <map>
 #include <random>
+#include <set>
 
 #include <gtest/gtest.h>
 
@@ -83,9 +84,10 @@ struct Harness final : Transmitter {
   void Reconfigure(ServerConfig config) { engine.Reconfigure(WithFormats(config), now, out); }
   StatsInfo Snapshot() const { return engine.Snapshot(now, out.counts()); }
   void Ingress(std::vector<std::vector<uint8_t>> datagrams) { IngressFrom(std::move(datagrams), source); }
-  void IngressFrom(std::vector<std::vector<uint8_t>> datagrams, const net::Endpoint& from) {
+  // `keyed`: as the shell hands over datagrams whose shared-key tag verified.
+  void IngressFrom(std::vector<std::vector<uint8_t>> datagrams, const net::Endpoint& from, bool keyed = false) {
     std::vector<Datagram> batch;
-    for (auto& d : datagrams) batch.push_back({std::span<uint8_t>(d), from, now, false, 0});
+    for (auto& d : datagrams) batch.push_back({std::span<uint8_t>(d), from, now, false, 0, keyed});
     engine.OnDatagrams(batch, ingress, now, out);
   }
   // As a client does: with the token the server gave this address, and, when the server challenges
@@ -775,6 +777,134 @@ TEST(Engine, AClockSkipsTheTicksItMissedAndStopsWhenItsStreamIsStale) {
   EXPECT_NE(h.engine.NextClockDeadline(), 0u);
 }
 
+// The rotation a fraction `s` of the way from `a` to `b`, the short way: the textbook formula in
+// double, sharing no code with the server's.
+Quat ShortSlerp(const Quat& a, const Quat& b, double s) {
+  const glm::dquat qa = glm::normalize(ToGlmD(a));
+  glm::dquat qb = glm::normalize(ToGlmD(b));
+  if (glm::dot(qa, qb) < 0) qb = -qb;
+  // The half angle from the chord, which keeps its digits where acos of a dot product near 1 does not.
+  const double theta = 2.0 * std::asin(std::min(1.0, glm::length(qb - qa) / 2.0));
+  if (theta < 1e-12) return a;
+  const glm::dquat q = qa * (std::sin((1 - s) * theta) / std::sin(theta)) + qb * (std::sin(s * theta) / std::sin(theta));
+  return FromGlm(glm::normalize(q));
+}
+
+// A clock output's frame is the interpolation of the retargeted frames around its instant, on every
+// joint, from the first tick on. humanik's Spine reads CMU's LowerBack and Spine, its Head Neck1 and
+// Head: slerping each source joint and multiplying is not the slerp of the product.
+TEST(Engine, ClockFramesInterpolateTheRetargetedFramesOnEveryJoint) {
+  const Result<BvhFile> capture = LoadBvh(test::Capture("01_01.bvh"));
+  ASSERT_TRUE(capture.ok()) << capture.message();
+  const Skeleton& cmu = capture->skeleton;
+  Harness h;
+  const Skeleton& humanik = *h.engine.config().characters.at("humanik");
+  const Retarget offline = BuildRetarget(cmu, humanik, RetargetOptions{}, "test").value();
+  ASSERT_FALSE(offline.table.chains.empty()) << "the case needs joints driven by a product of source joints";
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik", 1, SubscriptionAction::kSubscribe, true, timing::ClockDelivery(90, 1)), h.client);
+  h.RunBuilds();
+
+  // 120 fps on the server's own clock (capture = receive), ticks at 90 Hz between the frames.
+  const uint64_t period = 8'333'333, start = h.now;
+  std::vector<std::vector<Quat>> retargeted;
+  std::vector<Vec3> roots;
+  size_t ticks = 0, interpolated = 0;
+  double worst = 0, worst_root = 0;
+  for (size_t f = 0; f < 120; ++f) {
+    h.now = start + f * period;
+    std::vector<Quat> target(humanik.size());
+    Vec3 root(0.0f);
+    RetargetJob{&offline.table, capture->motion.Frame(f), capture->motion.root_positions[f], target, &root}.Run();
+    retargeted.push_back(std::move(target));
+    roots.push_back(root);
+    flatbuffers::FlatBufferBuilder b;
+    native::BuildSourceFrame(b, {"mocap", f + 1, 7, h.now, h.now, capture->motion.root_positions[f]}, capture->motion.Frame(f));
+    h.Ingress({Bytes(b)});
+    for (uint64_t due = h.engine.NextClockDeadline(); due != 0 && std::max(due, h.now) < h.now + period;
+         due = h.engine.NextClockDeadline()) {
+      h.sent.clear();
+      h.OnClock(std::max(due, h.now));
+      const std::vector<const fb::TargetFrame*> frames = Frames(h);
+      ASSERT_EQ(frames.size(), 1u);
+      ++ticks;
+      // Where the stamped instant lies among the frames sent so far.
+      const double at = static_cast<double>(static_cast<int64_t>(frames[0]->pose_time_ns()) - static_cast<int64_t>(start)) /
+                        static_cast<double>(period);
+      ASSERT_GE(at, -2.5) << "at most the default period (1/60 s) before the first frame";
+      ASSERT_LE(at, static_cast<double>(f)) << "the instant is never past the newest frame here (delay 1)";
+      const size_t a = at <= 0 ? 0 : std::min(static_cast<size_t>(at), f);
+      const double s = at <= 0 ? 0 : at - static_cast<double>(a);
+      interpolated += s > 0;
+      const size_t b_index = std::min(a + 1, f);
+      const std::span<const Quat> got = native::Rotations(*frames[0]);
+      ASSERT_EQ(got.size(), humanik.size());
+      for (size_t j = 0; j < got.size(); ++j) {
+        const double e = AngleBetween(got[j], ShortSlerp(retargeted[a][j], retargeted[b_index][j], s));
+        worst = std::max(worst, e);
+      }
+      const Vec3 want_root = roots[a] + (roots[b_index] - roots[a]) * static_cast<float>(s);
+      worst_root = std::max(worst_root, static_cast<double>(glm::length(native::ToVec3(frames[0]->root_position()) - want_root)));
+    }
+  }
+  EXPECT_GT(ticks, 85u);
+  EXPECT_GT(interpolated, ticks / 2);
+  EXPECT_LT(worst, 1e-6) << "radians, the worst joint of any tick";
+  EXPECT_LT(worst_root, 1e-4) << "target units";
+}
+
+// 744 proven subscribers on 12 hosts, each asking for a 1000 Hz clock of its own (another delay each),
+// would cost 16 million joints a second if all were served. The clock budgets hold them to theirs, in all
+// and per host, and a live subscriber of the stream keeps every frame while the clocks run.
+TEST(Engine, ClockDeliveriesAreBoundedInAllAndPerHost) {
+  const size_t hosts = 12, per_host = 62;
+  Harness h;
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik"), h.client);  // the live subscriber
+  h.RunBuilds();
+  for (size_t i = 0; i < hosts * per_host; ++i) {
+    h.now += 25 * kMs;  // within each host's request budget
+    const std::string host = "127.0.1." + std::to_string(1 + i / per_host);
+    const net::Endpoint from = net::Endpoint::Parse(host + ":" + std::to_string(45000 + i % per_host)).value();
+    h.Control(Subscribe("mocap", "humanik", 1, SubscriptionAction::kSubscribe, true, timing::ClockDelivery(1000, 0.01 * static_cast<double>(i))),
+              from);
+    h.RunBuilds();
+  }
+  const EngineConfig& config = h.engine.config();
+  const double per_output = 1000.0 * static_cast<double>(std::max<size_t>(config.characters.at("humanik")->size(), kMinClockJoints));
+  const size_t clocks = h.engine.output_count() - 1;
+  EXPECT_EQ(clocks, static_cast<size_t>(config.max_clock_joint_rate / per_output));
+  EXPECT_EQ(h.drops(DropReason::kSubscriptionLimit), hosts * per_host - clocks);
+  size_t per_host_refusals = 0, total_refusals = 0;
+  for (const AckInfo& ack : Acks(h)) {
+    per_host_refusals += ack.message.find("(max_clock_joint_rate_per_host)") != std::string::npos;
+    total_refusals += ack.message.find("(max_clock_joint_rate)") != std::string::npos;
+  }
+  EXPECT_GT(per_host_refusals, 0u);
+  EXPECT_GT(total_refusals, 0u);
+  EXPECT_EQ(per_host_refusals + total_refusals, hosts * per_host - clocks);
+
+  // One second of the stream at 120 fps, every clock tick in between served.
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  h.sent.clear();
+  size_t live = 0, clock_frames = 0;
+  const uint64_t start = h.now;
+  for (uint64_t f = 0; f < 120; ++f) {
+    h.now = start + f * 8'333'333;
+    h.Ingress({Frame("mocap", f + 1, pose)});
+    for (uint64_t due = h.engine.NextClockDeadline(); due != 0 && std::max(due, h.now) < h.now + 8'333'333;
+         due = h.engine.NextClockDeadline()) {
+      h.OnClock(std::max(due, h.now));
+    }
+    for (size_t i = 0; i < h.sent.size(); ++i) ++(h.sent_to[i] == h.client ? live : clock_frames);
+    h.sent.clear();
+  }
+  EXPECT_EQ(live, 120u) << "the live subscriber keeps every frame";
+  EXPECT_LE(static_cast<double>(clock_frames), config.max_clock_joint_rate / static_cast<double>(kMinClockJoints));
+  EXPECT_GE(clock_frames, clocks * 990) << "the clocks that were accepted run";
+}
+
 TEST(Engine, ARepeatedSubscribeKeepsItsBuildAndIsAnsweredAgain) {
   Harness h;
   h.Ingress({Announcement("mocap", Cmu())});
@@ -945,7 +1075,9 @@ TEST(Engine, AStreamBelongsToTheHostThatAnnouncedIt) {
   ASSERT_EQ(Frames(h).size(), 2u) << "the real source is not locked out";
   EXPECT_EQ(Frames(h)[1]->sequence(), 2u);
 
-  // The source restarts: same host, new port, new session.
+  // The source restarts on a new port with a new session: once its old socket has been silent for the
+  // stream's timeout, the stream is the new one's.
+  h.now += 1001 * kMs;
   h.IngressFrom({Frame("mocap", 1, pose, Vec3(0), 8)}, At("127.0.0.1:40999"));
   EXPECT_EQ(Frames(h).size(), 3u);
   EXPECT_EQ(h.Snapshot().streams[0].restarts, 1u);
@@ -956,6 +1088,55 @@ TEST(Engine, AStreamBelongsToTheHostThatAnnouncedIt) {
   EXPECT_EQ(Frames(h).size(), 4u);
   h.Ingress({Frame("mocap", 3, pose)});
   EXPECT_EQ(h.drops(DropReason::kForeignSource), 3u) << "and then it is that host's";
+}
+
+// network_in is the network's latency: a send time from a replayed recording (minutes old) or another
+// host's clock is not counted in it, and the frame itself is taken as any other.
+TEST(Engine, NetworkLatencyLeavesOutSendTimesOlderThanASecond) {
+  Harness h;
+  const Skeleton cmu = Cmu();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  const auto sent_at = [&](uint64_t sequence, uint64_t send_time_ns) {
+    flatbuffers::FlatBufferBuilder b;
+    native::BuildSourceFrame(b, {"mocap", sequence, 7, 0, send_time_ns, Vec3(0)}, pose);
+    return Bytes(b);
+  };
+  const auto network_in = [&] {
+    for (const StageLatencyInfo& stage : h.Snapshot().latency) {
+      if (stage.stage == "network_in") return stage;
+    }
+    return StageLatencyInfo{};
+  };
+  h.now = 600'000 * kMs;  // ten minutes of uptime
+  h.Ingress({Announcement("mocap", cmu), sent_at(1, h.now - 2 * kMs)});
+  EXPECT_EQ(network_in().count, 1u);
+  EXPECT_EQ(network_in().max_ns / kMs, 2u);
+  h.Ingress({sent_at(2, h.now - 300'000 * kMs)});  // recorded five minutes ago
+  EXPECT_EQ(network_in().count, 1u) << "a replayed send time is not network latency";
+  EXPECT_EQ(network_in().max_ns / kMs, 2u);
+  EXPECT_EQ(h.Snapshot().streams[0].frames, 2u) << "and the frame is taken";
+}
+
+// Without a key, anyone may forge the owner's address. One frame from that address on another port,
+// with a session of its own, is not the owner: it takes nothing over, and the owner's next frame goes out.
+TEST(Engine, AnotherPortOfTheOwnersAddressIsNotTheOwner) {
+  Harness h;
+  const Skeleton cmu = Cmu();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  h.Ingress({Frame("mocap", 1, pose)});
+  ASSERT_EQ(Frames(h).size(), 1u);
+  const net::Endpoint forged = h.source.WithPort(h.source.port() + 1);
+  h.IngressFrom({Frame("mocap", 1, pose, Vec3(0), 666)}, forged);
+  h.IngressFrom({Announcement("mocap", cmu, 666)}, forged);
+  EXPECT_EQ(h.drops(DropReason::kForeignSource), 2u);
+  EXPECT_EQ(h.Snapshot().streams[0].restarts, 0u);
+  h.Ingress({Frame("mocap", 2, pose)});
+  ASSERT_EQ(Frames(h).size(), 2u) << "the real source is not locked out";
+  EXPECT_EQ(Frames(h)[1]->sequence(), 2u);
+  EXPECT_EQ(h.drops(DropReason::kStale), 0u);
 }
 
 TEST(Engine, ATakeoverHostMayTakeALiveStream) {
@@ -1025,6 +1206,95 @@ TEST(Engine, StreamsAreBoundedAndForgotten) {
     h.Tick();
   }
   EXPECT_EQ(h.Snapshot().streams.size(), 2u);
+}
+
+// Invented streams filling max_streams hold it only while they send: a new source takes the place of one
+// silent for stream_timeout_ms, not stream_forget_ms later.
+TEST(Engine, AFullStreamTableTakesANewSourceOnceAnInventedStreamIsSilent) {
+  ServerConfig config = DefaultServerConfig();
+  config.max_streams = 4;
+  Harness h(std::move(config));
+  const Skeleton cmu = Cmu();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  const net::Endpoint flood = At("127.0.0.9:6000");
+  for (int i = 0; i < 4; ++i) h.IngressFrom({Announcement("invented" + std::to_string(i), cmu)}, flood);
+  h.now += 500 * kMs;
+  h.Ingress({Announcement("studio", cmu)});
+  EXPECT_EQ(h.drops(DropReason::kStreamLimit), 1u) << "while the invented streams are live, none gives way";
+  h.now += 501 * kMs;
+  h.Ingress({Announcement("studio", cmu)});
+  EXPECT_EQ(h.drops(DropReason::kStreamLimit), 1u);
+  EXPECT_EQ(h.Snapshot().streams.size(), 4u);
+  h.Control(Subscribe("studio", "humanik"), h.client);
+  h.RunBuilds();
+  h.Ingress({Frame("studio", 1, pose)});
+  EXPECT_EQ(Frames(h).size(), 1u) << "the new source flows";
+}
+
+// Streams a proven client waits for, and streams from a host in allow takeover, come before invented
+// ones: they take the place of a live stream nobody subscribes to, while the streams clients subscribe
+// to are kept.
+TEST(Engine, AStreamAClientWaitsForComesBeforeInventedOnes) {
+  ServerConfig config = DefaultServerConfig();
+  config.max_streams = 4;
+  config.takeover = {Range("10.0.0.2")};
+  Harness h(std::move(config));
+  const Skeleton cmu = Cmu();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  const net::Endpoint flood = At("127.0.0.9:6000");
+  h.Ingress({Announcement("studio", cmu)});
+  h.Control(Subscribe("studio", "humanik"), h.client);
+  h.RunBuilds();
+  for (int i = 0; i < 10; ++i) h.IngressFrom({Announcement("invented" + std::to_string(i), cmu)}, flood);
+  EXPECT_EQ(h.drops(DropReason::kStreamLimit), 7u);
+  h.Control(Subscribe("stage", "humanik", 2), At("127.0.0.1:40010"));
+  ASSERT_EQ(Acks(h).back().status, AckStatus::kPending);
+  const auto flood_frames = [&](uint64_t sequence) {
+    for (int i = 0; i < 3; ++i) h.IngressFrom({Frame("invented" + std::to_string(i), sequence, pose)}, flood);
+  };
+  flood_frames(1);  // live: an ordinary newcomer would wait
+  h.Ingress({Announcement("stage", cmu)});
+  EXPECT_EQ(h.drops(DropReason::kStreamLimit), 7u) << "the stream a client waits for got a place";
+  h.RunBuilds();
+  EXPECT_EQ(Acks(h).back().status, AckStatus::kOk);
+  h.now += 10 * kMs;
+  flood_frames(2);
+  h.IngressFrom({Announcement("backup", cmu)}, At("10.0.0.2:7000"));
+  EXPECT_EQ(h.drops(DropReason::kStreamLimit), 7u) << "so did the takeover host's";
+  h.now += 10 * kMs;
+  flood_frames(3);
+  h.IngressFrom({Announcement("invented99", cmu)}, flood);
+  EXPECT_EQ(h.drops(DropReason::kStreamLimit), 8u) << "an invented stream takes no live stream's place";
+  std::set<std::string> names;
+  for (const auto& s : h.Snapshot().streams) names.insert(s.name);
+  EXPECT_EQ(names.count("studio"), 1u) << "the subscribed stream is kept";
+  EXPECT_EQ(names.count("stage"), 1u);
+  EXPECT_EQ(names.count("backup"), 1u);
+  h.Ingress({Frame("studio", 1, pose)});
+  h.Ingress({Frame("stage", 1, pose, Vec3(0), 8)});
+  EXPECT_EQ(Frames(h).size(), 2u) << "both subscribed streams flow";
+}
+
+// With a key, keyed senders (native ones) come before unkeyed ones (a VMC or mocap listener's, which have
+// no tag): a keyed stream takes the place of a live unkeyed one nobody subscribes to, and is not given up
+// for another keyed newcomer while it is live.
+TEST(Engine, AKeyedSendersStreamComesBeforeUnkeyedOnes) {
+  ServerConfig config = DefaultServerConfig();
+  config.max_streams = 2;
+  Harness h(std::move(config));
+  const Skeleton cmu = Cmu();
+  const net::Endpoint unkeyed = At("127.0.0.9:39539");
+  h.IngressFrom({Announcement("vmc:a", cmu), Announcement("vmc:b", cmu)}, unkeyed);
+  h.IngressFrom({Announcement("studio", cmu)}, h.source, true);
+  EXPECT_EQ(h.drops(DropReason::kStreamLimit), 0u) << "the keyed stream got a place";
+  h.IngressFrom({Announcement("stage", cmu)}, At("127.0.0.1:40002"), true);
+  EXPECT_EQ(h.drops(DropReason::kStreamLimit), 0u) << "in place of the other unkeyed stream";
+  h.IngressFrom({Announcement("booth", cmu)}, At("127.0.0.1:40003"), true);
+  h.IngressFrom({Announcement("vmc:c", cmu)}, unkeyed);
+  EXPECT_EQ(h.drops(DropReason::kStreamLimit), 2u) << "no live keyed stream gives way";
+  std::set<std::string> names;
+  for (const auto& s : h.Snapshot().streams) names.insert(s.name);
+  EXPECT_EQ(names, (std::set<std::string>{"studio", "stage"}));
 }
 
 // Limits count hosts, not ports: one machine opening many sockets is still one machine.

@@ -3,7 +3,13 @@
 // The whole path over real loopback sockets on ephemeral ports: a sender streaming a real capture, the
 // server on its event loop in a thread, two subscribers with different target skeletons. Each receives
 // frames equal to the offline retarget of the same input.
+#include <dirent.h>
 #include <poll.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <set>
+#include <sstream>
 
 #include <optional>
 #include <thread>
@@ -109,7 +115,9 @@ TEST(ServerEndToEnd, TwoSubscribersWithDifferentSkeletonsReceiveTheOfflineRetarg
 // A seeded lossy link between sender and server: drops become gaps, duplicates and late frames are
 // dropped under their reasons, and the subscriber still ends on the newest frame.
 TEST(ServerEndToEnd, LossyLinkIsCountedAndTheNewestFrameWins) {
-  RunningServer server;
+  server::ServerConfig config = server::DefaultServerConfig();
+  config.stream_timeout_ms = 50;
+  RunningServer server(std::move(config));
   const Skeleton cmu = Builtin("cmu.bvh");
   Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
   ASSERT_TRUE(sender.ok());
@@ -122,6 +130,9 @@ TEST(ServerEndToEnd, LossyLinkIsCountedAndTheNewestFrameWins) {
   auto lossy = std::make_unique<client::LossyTransport>(std::move(*udp), 2026, 0.1, 0.1, 0.1);
   client::LossyTransport* link = lossy.get();
   sender->SetTransport(std::move(lossy));
+  // The link's socket is another port than the one that announced: it takes the stream once that one
+  // has been silent for the stream's timeout.
+  std::this_thread::sleep_for(100ms);
   const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
   for (int i = 0; i < 1000; ++i) {
     ASSERT_TRUE(sender->SendFrame(pose, Vec3(0, 17, 0), net::MonotonicNowNs()).ok());
@@ -187,9 +198,10 @@ TEST(ServerEndToEnd, ASubscriberSubscribesAgainAfterTheServerRestarts) {
   const std::string ingress = server->ingress().ToString(), subscribers = server->subscribers().ToString();
   const Skeleton cmu = Builtin("cmu.bvh");
   const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  // One source streaming through the restart, from one socket.
+  Result<client::Sender> sender = client::Sender::Open(server->ingress(), "mocap");
+  ASSERT_TRUE(sender.ok()) << sender.message();
   const auto stream_for = [&](std::chrono::milliseconds how_long) {
-    Result<client::Sender> sender = client::Sender::Open(server->ingress(), "mocap");
-    ASSERT_TRUE(sender.ok()) << sender.message();
     ASSERT_TRUE(sender->Announce(cmu).ok());
     for (auto until = std::chrono::steady_clock::now() + how_long; std::chrono::steady_clock::now() < until;) {
       (void)sender->SendFrame(pose, Vec3(0, 90, 0), 0);  // a refusal while the server is down is expected
@@ -278,7 +290,7 @@ TEST(ServerEndToEnd, StaticDestinationReceivesFramesWithoutSubscribing) {
   EXPECT_EQ(frame->sequence(), 1u);
 }
 
-// A destination leaves from a socket of its own family that is bound to no address: an IPv6 receiver
+// A destination leaves from a socket of its own, bound where the kernel routes to it from: an IPv6 receiver
 // gets VMC while every subscriber socket is IPv4 loopback.
 TEST(ServerEndToEnd, DestinationsReachAnyAddressWhateverTheSubscriberSockets) {
   Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV6(0), {.nonblocking = false});
@@ -303,6 +315,71 @@ TEST(ServerEndToEnd, DestinationsReachAnyAddressWhateverTheSubscriberSockets) {
   ASSERT_EQ(ready, 1) << "no VMC at the IPv6 destination";
   ASSERT_GE(receiver->Receive(batch), 1);
   EXPECT_EQ(std::string(reinterpret_cast<const char*>(batch[0].bytes.data()), 7), "#bundle");
+}
+
+// The UDP addresses this process's sockets are bound to, read from /proc (the kernel's own account).
+std::vector<std::string> BoundUdpAddresses() {
+  std::set<std::string> inodes;
+  if (DIR* fds = opendir("/proc/self/fd")) {
+    while (const dirent* e = readdir(fds)) {
+      char target[64] = {};
+      const std::string link = std::string("/proc/self/fd/") + e->d_name;
+      const ssize_t n = readlink(link.c_str(), target, sizeof target - 1);
+      const std::string_view t(target, n > 0 ? static_cast<size_t>(n) : 0);
+      if (t.starts_with("socket:[")) inodes.insert(std::string(t.substr(8, t.size() - 9)));
+    }
+    closedir(fds);
+  }
+  std::vector<std::string> bound;
+  for (const char* table : {"/proc/self/net/udp", "/proc/self/net/udp6"}) {
+    std::ifstream in(table);
+    std::string line;
+    std::getline(in, line);  // the header
+    while (std::getline(in, line)) {
+      std::istringstream fields(line);
+      std::string slot, local, remote, state, queues, timer, retransmits, uid, timeout, inode;
+      fields >> slot >> local >> remote >> state >> queues >> timer >> retransmits >> uid >> timeout >> inode;
+      if (inodes.count(inode) != 0) bound.push_back(local);  // hex address:port
+    }
+  }
+  return bound;
+}
+
+bool IsWildcard(const std::string& hex_address) {
+  const std::string host = hex_address.substr(0, hex_address.find(':'));
+  return host.find_first_not_of('0') == std::string::npos;
+}
+
+// A server kept on loopback, with destinations on loopback, opens no UDP port beyond it: each
+// destination's socket is bound where the kernel routes to it from, not to 0.0.0.0 or ::.
+TEST(ServerEndToEnd, DestinationSocketsAreBoundWhereTheDestinationsAre) {
+  Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), {.nonblocking = false});
+  ASSERT_TRUE(receiver.ok());
+  Result<net::UdpSocket> receiver6 = net::UdpSocket::Bind(net::Endpoint::LoopbackV6(0), {.nonblocking = false});
+  server::ServerConfig config = server::DefaultServerConfig();
+  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "humanik", {}, FindOutputFormat("native").value(), {}});
+  if (receiver6) config.destinations.push_back({receiver6->LocalEndpoint(), "mocap", "unity", {}, FindOutputFormat("vmc").value(), {}});
+  RunningServer server(config);
+  const std::vector<std::string> bound = BoundUdpAddresses();
+  ASSERT_GE(bound.size(), 3u) << "the receivers' and the server's sockets are listed";
+  for (const std::string& address : bound) EXPECT_FALSE(IsWildcard(address)) << "a UDP socket bound to every interface: " << address;
+
+  // And frames still reach both.
+  const Skeleton cmu = Builtin("cmu.bvh");
+  Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
+  ASSERT_TRUE(sender.ok());
+  ASSERT_TRUE(sender->Announce(cmu).ok());
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  for (net::UdpSocket* r : {&*receiver, receiver6 ? &*receiver6 : nullptr}) {
+    if (r == nullptr) continue;
+    pollfd p{r->fd(), POLLIN, 0};
+    int ready = 0;
+    for (int i = 0; i < 100 && ready == 0; ++i) {
+      ASSERT_TRUE(sender->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
+      ready = poll(&p, 1, 20);
+    }
+    EXPECT_EQ(ready, 1) << "no frame at " << r->LocalEndpoint().ToString();
+  }
 }
 
 // Datagrams the kernel refuses in the middle of a send batch (a broadcast address without

@@ -434,6 +434,47 @@ TEST(VmcDecoder, EachSenderIsAStreamUpToTheLimit) {
   EXPECT_EQ(sink.dropped(DropReason::kVmcSenders), 1u);
 }
 
+void FeedFrom(vmc::Decoder& decoder, Sink& sink, std::span<const uint8_t> bytes, const net::Endpoint& from) {
+  std::vector<uint8_t> copy(bytes.begin(), bytes.end());
+  Datagram d{copy, from, 1'000'000, false, 0};
+  decoder.Decode(d, sink);
+  decoder.EndBatch(sink);
+}
+
+// 2000 ports of one machine, each sending frames, hold at most a quarter of the slots: a performer on
+// another machine is followed at once, not after the flood has been silent for the sender timeout.
+TEST(VmcDecoder, OneHostsFloodOfPortsLeavesSlotsForOtherHosts) {
+  vmc::Decoder decoder({});
+  Sink sink;
+  const std::vector<uint8_t> frame = Bundle({BonePos("Hips", Vec3(0, 1, 0)), kApply});
+  for (int port = 0; port < 2000; ++port) FeedFrom(decoder, sink, frame, net::Endpoint::LoopbackV4(static_cast<uint16_t>(20000 + port)));
+  EXPECT_EQ(sink.poses.size(), 4u);
+  EXPECT_EQ(sink.dropped(DropReason::kVmcSenders), 1996u);
+  FeedFrom(decoder, sink, frame, net::Endpoint::Parse("127.0.0.2:39000").value());
+  ASSERT_EQ(sink.poses.size(), 5u) << "the performer is followed";
+  EXPECT_EQ(sink.poses.back().stream, "vmc:127.0.0.2:39000");
+}
+
+// A full table of senders that complete no frames (a bone now and then, no Apply) gives way to a
+// newcomer; one of senders streaming frames does not.
+TEST(VmcDecoder, SendersCompletingNoFramesGiveWayToANewcomer) {
+  vmc::Decoder decoder({"", nullptr, 4});
+  Sink sink;
+  const auto host = [](int i) { return net::Endpoint::Parse("127.0.0." + std::to_string(10 + i) + ":39000").value(); };
+  const std::vector<uint8_t> bone = Bundle({BonePos("Hips", Vec3(0, 1, 0))});
+  const std::vector<uint8_t> frame = Bundle({BonePos("Hips", Vec3(0, 1, 0)), kApply});
+  for (int i = 0; i < 4; ++i) FeedFrom(decoder, sink, bone, host(i));
+  EXPECT_TRUE(sink.poses.empty());
+  FeedFrom(decoder, sink, frame, host(4));
+  ASSERT_EQ(sink.poses.size(), 1u) << "the newcomer took an idle sender's slot";
+  EXPECT_EQ(sink.dropped(DropReason::kVmcSenders), 0u);
+  for (int i = 5; i < 8; ++i) FeedFrom(decoder, sink, frame, host(i));
+  EXPECT_EQ(sink.poses.size(), 4u);
+  FeedFrom(decoder, sink, frame, host(8));
+  EXPECT_EQ(sink.poses.size(), 4u) << "every slot streams: the newcomer waits";
+  EXPECT_EQ(sink.dropped(DropReason::kVmcSenders), 1u);
+}
+
 // --- Through the engine -------------------------------------------------------------------------------
 
 struct Harness {
@@ -663,6 +704,61 @@ TEST(Vmc, MalformedInputIsCountedWhileTheStreamKeepsFlowing) {
     EXPECT_EQ(h.dropped(c.reason), before[static_cast<size_t>(c.reason)] + 1) << c.what;
     EXPECT_EQ(TargetFrames(h.TakeSent()).size(), 1u) << "the live frame after " << c.what;
   }
+}
+
+// The sequences of the TargetFrames among `sent`, in order.
+std::vector<uint64_t> SequencesSent(const std::vector<std::vector<uint8_t>>& sent) {
+  std::vector<uint64_t> sequences;
+  for (const auto& d : sent) {
+    if (native::Inspect(d).kind == native::MessageKind::kTargetFrame) sequences.push_back(fb::GetTargetFrame(d.data())->sequence());
+  }
+  return sequences;
+}
+
+// A frame that lacks a bone is complete only when the next frame begins, in the next frame's datagram
+// and so in its receive batch: it still goes out, one frame late, instead of being superseded.
+TEST(Vmc, AFrameLackingABoneGoesOutOneFrameLateNotSuperseded) {
+  Harness h(server::DefaultServerConfig());
+  vmc::Decoder vmc_in({"performer", nullptr});
+  native::Decoder control(native::Port::kSubscribers, &DefaultOutputFormat());
+  const auto whole = [](float y) { return Bundle({BonePos("Hips", Vec3(0, y, 0)), BonePos("Spine", Vec3(0, 0.1f, 0)), kApply}); };
+  const auto lacking = [](float y) { return Bundle({BonePos("Hips", Vec3(0, y, 0)), kApply}); };
+  h.Run(vmc_in, {whole(1.0f)});
+  h.Run(control, {Subscription("performer", "humanik")}, 50001);
+  h.TakeSent();
+  h.Run(vmc_in, {whole(1.1f)});
+  EXPECT_EQ(SequencesSent(h.TakeSent()), (std::vector<uint64_t>{2}));
+  h.Run(vmc_in, {lacking(1.2f)});
+  EXPECT_TRUE(SequencesSent(h.TakeSent()).empty()) << "it waits for the next frame to begin";
+  h.Run(vmc_in, {whole(1.3f)});
+  EXPECT_EQ(SequencesSent(h.TakeSent()), (std::vector<uint64_t>{3, 4})) << "the late frame, then the next";
+  // Both in one receive batch, too.
+  h.Run(vmc_in, {lacking(1.4f), whole(1.5f)});
+  EXPECT_EQ(SequencesSent(h.TakeSent()), (std::vector<uint64_t>{5, 6}));
+  EXPECT_EQ(h.dropped(DropReason::kSupersededInBatch), 0u);
+  // Two whole frames in one batch are still one frame out: the newest.
+  h.Run(vmc_in, {whole(1.6f), whole(1.7f)});
+  EXPECT_EQ(SequencesSent(h.TakeSent()), (std::vector<uint64_t>{8}));
+  EXPECT_EQ(h.dropped(DropReason::kSupersededInBatch), 1u);
+}
+
+// A subscriber waiting for a VMC stream: the stream's first frame announces it and starts the
+// retarget's build, so no output can send that frame. It is counted (`building`), so every frame in is
+// sent or counted under a reason.
+TEST(Vmc, AStreamsFirstFrameWhileItsRetargetBuildsIsCounted) {
+  Harness h(server::DefaultServerConfig());
+  vmc::Decoder vmc_in({"performer", nullptr});
+  native::Decoder control(native::Port::kSubscribers, &DefaultOutputFormat());
+  h.Run(control, {Subscription("performer", "humanik")}, 50001);
+  h.TakeSent();
+  const auto whole = [](float y) { return Bundle({BonePos("Hips", Vec3(0, y, 0)), BonePos("Spine", Vec3(0, 0.1f, 0)), kApply}); };
+  h.Run(vmc_in, {whole(1.0f)});
+  EXPECT_TRUE(SequencesSent(h.TakeSent()).empty());
+  EXPECT_EQ(h.dropped(DropReason::kRetargetBuilding), 1u);
+  h.Run(vmc_in, {whole(1.1f)});
+  EXPECT_EQ(SequencesSent(h.TakeSent()), (std::vector<uint64_t>{2}));
+  EXPECT_EQ(h.engine.stats().frames_in, 2u);
+  EXPECT_EQ(h.dropped(DropReason::kRetargetBuilding), 1u) << "built: the next frame went out";
 }
 
 }  // namespace

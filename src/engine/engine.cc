@@ -59,7 +59,7 @@ void Engine::OnDatagrams(std::span<Datagram> batch, IngressDecoder& decoder, uin
     decoder.Decode(d, *this);
   }
   for (Stream* s : touched_) {
-    Publish(*s);
+    if (s->has_pending) Publish(*s);
     s->has_pending = false;
   }
   touched_.clear();
@@ -86,12 +86,21 @@ void Engine::OnPose(SourcePose& pose, const Datagram& from) {
   ++stream.frames;
   stream.last_frame_ns = pose.receive_ns;
   stream.stale = false;
-  if (pose.send_time_ns != 0 && pose.send_time_ns <= pose.receive_ns) stats_.network_in.Record(pose.receive_ns - pose.send_time_ns);
+  // A send time more than a second before arrival is not the network's doing: a clock of another host,
+  // or a recording replayed with the times it was made at.
+  constexpr uint64_t kMostNetworkLatencyNs = 1'000'000'000;
+  if (pose.send_time_ns != 0 && pose.send_time_ns <= pose.receive_ns && pose.receive_ns - pose.send_time_ns <= kMostNetworkLatencyNs) {
+    stats_.network_in.Record(pose.receive_ns - pose.send_time_ns);
+  }
   if (pose.capture_time_ns != 0 && pose.capture_time_ns <= pose.send_time_ns) {
     stats_.capture.Record(pose.send_time_ns - pose.capture_time_ns);
   }
   stream.pending = pose;
-  if (config_.publish_every_frame) {
+  if (config_.publish_every_frame || pose.late) {
+    if (stream.has_pending) {
+      Drop(DropReason::kSupersededInBatch);  // the batch's older frame, never sent
+      stream.has_pending = false;
+    }
     Publish(stream);
     return;
   }
@@ -111,24 +120,31 @@ void Engine::Publish(Stream& stream) {
     stream.track->Write(pose.rotations, pose.root_position);
     stream.next_observed_ns = pose.receive_ns + board_->interval_ns();
   }
+  // The pose's own instant on the source's clock, which the offline retarget reproduces from frame times.
+  const uint64_t at = pose.capture_time_ns != 0 ? pose.capture_time_ns : pose.receive_ns;
+  bool missed = false;  // by an output whose retarget is still building
   for (Output* o : stream.outputs) {
-    if (!o->live()) continue;
-    if (o->timeline == nullptr) {
-      Emit(*o, pose.rotations, pose.root_position, stamps, pose.receive_ns, observed);
+    if (!o->live()) {
+      missed = missed || (o->state == Output::State::kBuilding && !o->recipients.empty());
       continue;
     }
+    if (o->timeline == nullptr) {
+      const size_t slot = TakeSlot(*o);
+      const Vec3 root = Retarget(*o, pose.rotations, pose.root_position, at, o->slots[slot].rotations);
+      Send(*o, slot, stamps, root, pose.receive_ns, observed);
+      continue;
+    }
+    // The timeline holds the retargeted frames, so what it interpolates, continues and smooths is the
+    // target's pose: a joint driven by a product of source joints moves as the product does.
+    const Vec3 root = Retarget(*o, pose.rotations, pose.root_position, at, o->retargeted);
     const timing::TimedFrame frame{pose.session, pose.sequence, static_cast<int64_t>(pose.capture_time_ns),
-                                   static_cast<int64_t>(pose.receive_ns), pose.rotations, pose.root_position};
+                                   static_cast<int64_t>(pose.receive_ns), o->retargeted, root};
     if (!o->timeline->Add(frame)) continue;  // not newer on the source's clock
     o->newest = stamps;
     if (o->spec.delivery.mode == timing::DeliveryMode::kClock) continue;  // sent by OnClock
-    timing::SampledPose sampled{o->sampled};
-    if (!o->timeline->Sample(o->spec.delivery, static_cast<int64_t>(pose.receive_ns), o->cursor, sampled)) continue;
-    FrameStamps at = stamps;
-    at.pose_time_ns = static_cast<uint64_t>(sampled.source_time_ns);
-    at.pose_server_time_ns = static_cast<uint64_t>(sampled.local_time_ns);
-    Emit(*o, o->sampled, sampled.root, at, pose.receive_ns, observed);
+    SendSampled(*o, pose.receive_ns, stamps, pose.receive_ns, observed);
   }
+  if (missed) Drop(DropReason::kRetargetBuilding);
 }
 
 void Engine::OnClock(uint64_t now_ns, Outbox& out) {
@@ -138,16 +154,11 @@ void Engine::OnClock(uint64_t now_ns, Outbox& out) {
     if (!o->live() || o->stream->stale || now_ns < o->next_tick_ns) continue;
     o->next_tick_ns = o->next_tick_ns == 0 ? now_ns + o->tick_ns : o->next_tick_ns + o->tick_ns;
     if (o->next_tick_ns <= now_ns) o->next_tick_ns += (now_ns - o->next_tick_ns) / o->tick_ns * o->tick_ns + o->tick_ns;
-    timing::SampledPose sampled{o->sampled};
-    if (!o->timeline->Sample(o->spec.delivery, static_cast<int64_t>(now_ns), o->cursor, sampled)) continue;
-    FrameStamps at = o->newest;
-    at.pose_time_ns = static_cast<uint64_t>(sampled.source_time_ns);
-    at.pose_server_time_ns = static_cast<uint64_t>(sampled.local_time_ns);
     // The board gets a clock's frames at its own interval, as Publish writes the streams'.
     const bool observed = o->track && now_ns >= o->next_observed_ns;
     if (observed) o->next_observed_ns = now_ns + board_->interval_ns();
     // The server stage counts from the tick: how long the frame took to go, not how long it was meant to wait.
-    Emit(*o, o->sampled, sampled.root, at, now_ns, observed);
+    SendSampled(*o, now_ns, o->newest, now_ns, observed);
   }
   Finish();
 }
@@ -162,38 +173,48 @@ uint64_t Engine::NextClockDeadline() const {
   return next;
 }
 
-void Engine::Emit(Output& o, std::span<const Quat> source, Vec3 source_root, const FrameStamps& stamps, uint64_t receive_ns,
-                  bool observed) {
+size_t Engine::TakeSlot(Output& o) {
   // Every slot of this output waits to be sent (only with publish_every_frame): send them first.
   if (o.in_flight == o.slots.size()) out_->Flush();
-  const size_t slot = o.next_slot;
-  o.next_slot = slot + 1 == o.slots.size() ? 0 : slot + 1;
+  return o.next_slot;
+}
+
+Vec3 Engine::Retarget(Output& o, std::span<const Quat> source, Vec3 source_root, uint64_t time_ns, std::span<Quat> target) {
   const RetargetTable& table = o.retarget->table;
   Vec3 root(0.0f);
+  RetargetJob{&table, source, source_root, target, table.root.target_joint >= 0 ? &root : nullptr}.Run();
+  ++stats_.kernel_runs;
+  if (o.contacts) {
+    if (o.stream->restarts() != o.contact_restarts) {
+      o.contact_restarts = o.stream->restarts();
+      o.contacts->Reset();
+    }
+    o.contacts->Run(source, source_root, static_cast<int64_t>(time_ns), target, root);
+  }
+  return root;
+}
+
+void Engine::SendSampled(Output& o, uint64_t now_ns, FrameStamps stamps, uint64_t receive_ns, bool observed) {
+  const size_t slot = TakeSlot(o);
+  timing::SampledPose sampled{o.slots[slot].rotations};
+  if (!o.timeline->Sample(o.spec.delivery, static_cast<int64_t>(now_ns), o.cursor, sampled)) return;
+  stamps.pose_time_ns = static_cast<uint64_t>(sampled.source_time_ns);
+  stamps.pose_server_time_ns = static_cast<uint64_t>(sampled.local_time_ns);
+  Send(o, slot, stamps, sampled.root, receive_ns, observed);
+}
+
+void Engine::Send(Output& o, size_t slot, const FrameStamps& stamps, Vec3 root, uint64_t receive_ns, bool observed) {
+  o.next_slot = slot + 1 == o.slots.size() ? 0 : slot + 1;
   const Output::SlotView& view = o.slots[slot];
-  RetargetJob{&table, source, source_root, view.rotations, table.root.target_joint >= 0 ? &root : nullptr}.Run();
-  if (o.contacts) RunContacts(o, source, source_root, stamps, receive_ns, view.rotations, root);
   // Finite by construction: unit rotations in (checked in OnPose) through unit sandwiches stay unit,
   // and the root out is at most kMaxRootScale * (kMaxJoints + 1) * kMaxCoordinate times a unit ratio
   // (offsets and root positions are bounded by kMaxCoordinate), about 1e15, far inside float. A
-  // timeline's samples are unit rotations, and roots between or a bounded step past checked ones.
+  // timeline's samples are unit rotations, and roots between or a bounded step past such ones.
   o.encoder->Encode(slot, stamps, root);
   if (observed && o.track) o.track->Write(view.rotations, root);
-  ++stats_.kernel_runs;
   out_->BeginFrame(*o.encoder, slot, o.in_flight);
   for (const Output::Recipient& r : o.recipients) out_->PushFrame(view.datagrams, r.address, r.socket, o.spec.format->keyed, receive_ns);
   out_->EndFrame();
-}
-
-void Engine::RunContacts(Output& o, std::span<const Quat> source, Vec3 source_root, const FrameStamps& stamps,
-                         uint64_t receive_ns, std::span<Quat> target, Vec3 root) {
-  if (o.stream->restarts() != o.contact_restarts) {
-    o.contact_restarts = o.stream->restarts();
-    o.contacts->Reset();
-  }
-  // The pose's own instant on the source's clock, which the offline retarget reproduces from frame times.
-  const uint64_t at = stamps.pose_time_ns != 0 ? stamps.pose_time_ns : stamps.capture_time_ns != 0 ? stamps.capture_time_ns : receive_ns;
-  o.contacts->Run(source, source_root, static_cast<int64_t>(at), target, root);
 }
 
 // --- Announcements and control ----------------------------------------------------------------------
@@ -203,18 +224,61 @@ void Engine::OnSkeleton(const SkeletonAnnouncement& a, const Datagram& from) {
   out_->Flush();
   Stream* existing = streams_.Find(a.stream);
   if (existing != nullptr && !streams_.Claim(*existing, from.from, now_ns_)) return Drop(DropReason::kForeignSource);
-  if (existing == nullptr && streams_.size() >= config_.max_streams) return Drop(DropReason::kStreamLimit);
+  Stream* replaced = nullptr;  // a full table: the stream the new one takes the place of
+  if (existing == nullptr && streams_.size() >= config_.max_streams) {
+    replaced = Replaceable(subscriptions_.Awaits(a.stream) || from.authenticated || Trusted(from.from));
+    if (replaced == nullptr) return Drop(DropReason::kStreamLimit);
+  }
   if (a.stream.empty() || a.stream.size() > kMaxStreamName) return Drop(DropReason::kStreamName);
   if (existing != nullptr && existing->announced && a.fingerprint == existing->announcement_fingerprint) return;
   Result<Skeleton> skeleton = a.Read("stream '" + std::string(a.stream) + "' from " + from.from.ToString());
   if (!skeleton) return Drop(DropReason::kBadSkeleton);
-  // A stream exists from its first valid announcement, and belongs to the host that made it.
+  if (replaced != nullptr) Forget(*replaced);
+  // A stream exists from its first valid announcement, and belongs to the sender that made it.
   Stream& stream = existing != nullptr ? *existing : StreamNamed(a.stream);
-  if (existing == nullptr) streams_.Claim(stream, from.from, now_ns_);
+  if (existing == nullptr) {
+    streams_.Claim(stream, from.from, now_ns_);
+    stream.proven = from.authenticated || Trusted(from.from);
+  }
   stream.announced = true;
   stream.announcement_fingerprint = a.fingerprint;
   if (stream.skeleton && *stream.skeleton == *skeleton) return;
   SetSkeleton(stream, std::make_shared<const Skeleton>(std::move(*skeleton)));
+}
+
+bool Engine::Listened(const Stream& stream) {
+  for (const Output* o : stream.outputs) {
+    for (const Output::Recipient& r : o->recipients) {
+      if (!r.subscription->is_static) return true;
+    }
+  }
+  return false;
+}
+
+bool Engine::Trusted(const net::Endpoint& from) const { return !config_.takeover.empty() && net::Allowed(config_.takeover, from); }
+
+Stream* Engine::Replaceable(bool preferred) {
+  // A stream somebody subscribes to, or the configuration names, is never replaced. Of the rest, an
+  // ordinary newcomer may take the place of one silent for stream_timeout_ms, so a table filled with
+  // invented streams frees up within that instead of stream_forget_ms; a preferred newcomer (a stream a
+  // client waits for, a keyed sender's, or one from a host in allow takeover) also the place of a live
+  // stream no client wants, unless that stream was itself made by a keyed sender or a takeover host.
+  // The longest silent goes first.
+  const uint64_t timeout = uint64_t{config_.stream_timeout_ms} * 1'000'000;
+  Stream* chosen = nullptr;
+  streams_.ForEach([&](Stream& s) {
+    if (streams_.Configured(s.name) || Listened(s)) return;
+    const bool silent = now_ns_ - s.last_heard_ns > timeout;
+    if (!silent && !(preferred && !s.proven && !Trusted(s.source))) return;
+    if (chosen == nullptr || s.last_heard_ns < chosen->last_heard_ns) chosen = &s;
+  });
+  return chosen;
+}
+
+void Engine::Forget(Stream& stream) {
+  std::erase(touched_, &stream);  // a pose of it waiting in this batch goes with it
+  subscriptions_.RemoveAllOf(stream);
+  streams_.Erase(stream);
 }
 
 void Engine::SetSkeleton(Stream& stream, std::shared_ptr<const Skeleton> skeleton) {
@@ -277,17 +341,9 @@ void Engine::Tick(uint64_t now_ns, Outbox& out) {
   const uint64_t forget = uint64_t{config_.stream_forget_ms} * 1'000'000;
   std::vector<Stream*> forgotten;
   streams_.ForEach([&](Stream& s) {
-    if (now_ns - s.last_heard_ns <= forget || streams_.Configured(s.name)) return;
-    bool listened = false;
-    for (const Output* o : s.outputs) {
-      for (const Output::Recipient& r : o->recipients) listened = listened || !r.subscription->is_static;
-    }
-    if (!listened) forgotten.push_back(&s);
+    if (now_ns - s.last_heard_ns > forget && !streams_.Configured(s.name) && !Listened(s)) forgotten.push_back(&s);
   });
-  for (Stream* s : forgotten) {
-    subscriptions_.RemoveAllOf(*s);
-    streams_.Erase(*s);
-  }
+  for (Stream* s : forgotten) Forget(*s);
   admission_.Expire(now_ns);
   if (board_ != nullptr && streams_.version() + outputs_.version() != published_version_) PublishScene();
   Finish();

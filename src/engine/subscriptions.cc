@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "engine/subscriptions.h"
 
+#include <algorithm>
 #include <vector>
 
 #include "engine/answers.h"
@@ -130,7 +131,7 @@ void Subscriptions::Subscribe(const ControlRequest& request, const Datagram& fro
   }
   // A repeated Subscribe (the client missed the answer) keeps its output and its build.
   if (s->output == nullptr || !SameOutput(s->output->spec, *spec)) {
-    if (const std::string over = outputs_.OverBudget(*stream, *spec); !over.empty()) {
+    if (const std::string over = outputs_.OverBudget(*stream, *spec, from.from); !over.empty()) {
       Remove(*s);
       return refuse(DropReason::kSubscriptionLimit, where + ": " + over);
     }
@@ -164,7 +165,7 @@ void Subscriptions::OnStream(Stream& stream, Outbox& out, DropCounts& drops) {
     if (!sub->is_static && sub->output == nullptr && sub->stream == stream.name) waiting.push_back(sub.get());
   }
   for (Subscription* sub : waiting) {
-    std::string over = outputs_.OverBudget(stream, sub->wanted);
+    std::string over = outputs_.OverBudget(stream, sub->wanted, sub->address);
     if (over.empty()) over = outputs_.BuildsBusy(sub->address);
     if (!over.empty()) {
       Count(drops, DropReason::kSubscriptionLimit);
@@ -174,6 +175,13 @@ void Subscriptions::OnStream(Stream& stream, Outbox& out, DropCounts& drops) {
     }
     outputs_.Attach(*sub, outputs_.For(stream, std::move(sub->wanted), sub->address));
   }
+}
+
+bool Subscriptions::Awaits(std::string_view stream) const {
+  return std::any_of(by_id_.begin(), by_id_.end(), [&](const auto& entry) {
+    const Subscription& s = *entry.second;
+    return !s.is_static && s.output == nullptr && s.stream == stream;
+  });
 }
 
 void Subscriptions::OnBuilt(Output& output, Outbox& out, DropCounts& drops) {

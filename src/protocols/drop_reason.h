@@ -27,6 +27,7 @@ enum class DropReason : uint8_t {
   kStale,                  // older than the newest frame of its stream
   kDuplicate,              // the same sequence number again
   kSupersededInBatch,      // an older frame of a stream that had a newer one in the same receive batch
+  kRetargetBuilding,       // a frame an output of its stream missed: that output's retarget was still building
   kBadSkeleton,            // an announced or inline skeleton that does not validate
   kBadSubscription,        // a subscription missing its target, naming an unknown character, or with a bad map
   kSubscriptionLimit,      // too many subscriptions, or from one address too often
@@ -85,11 +86,13 @@ enum class DropReason : uint8_t {
   kNatNetUntracked,        // a skeleton or rigid body Motive did not track in the frame
   // Who may send what (engine/engine_config.h).
   kNotAllowed,             // from an address outside the allowlist of the port it came to
-  kForeignSource,          // a frame or announcement for a live stream another host owns
+  kForeignSource,          // a frame or announcement for a live stream another sender owns
   kStreamLimit,            // an announcement for a new stream while the server has max_streams
   kStreamName,             // an empty stream name, or one longer than kMaxStreamName
   kUnproven,               // a request without a valid address token: answered with a Challenge at most
   kUnauthenticated,        // with a shared key set: a native datagram without a good tag (protocols/shared_key/shared_key.h)
+  kReplayed,               // a keyed datagram taken already (protocols/shared_key/replay_guard.h)
+  kUntimely,               // a keyed datagram sent before the server started or too far from its clock
   kCount
 };
 
