@@ -120,6 +120,8 @@ void Engine::Publish(Stream& stream) {
     stream.track->Write(pose.rotations, pose.root_position);
     stream.next_observed_ns = pose.receive_ns + board_->interval_ns();
   }
+  // The pose's own instant on the source's clock, which the offline retarget reproduces from frame times.
+  const uint64_t at = pose.capture_time_ns != 0 ? pose.capture_time_ns : pose.receive_ns;
   bool missed = false;  // by an output whose retarget is still building
   for (Output* o : stream.outputs) {
     if (!o->live()) {
@@ -128,13 +130,13 @@ void Engine::Publish(Stream& stream) {
     }
     if (o->timeline == nullptr) {
       const size_t slot = TakeSlot(*o);
-      const Vec3 root = Retarget(*o, pose.rotations, pose.root_position, o->slots[slot].rotations);
+      const Vec3 root = Retarget(*o, pose.rotations, pose.root_position, at, o->slots[slot].rotations);
       Send(*o, slot, stamps, root, pose.receive_ns, observed);
       continue;
     }
     // The timeline holds the retargeted frames, so what it interpolates, continues and smooths is the
     // target's pose: a joint driven by a product of source joints moves as the product does.
-    const Vec3 root = Retarget(*o, pose.rotations, pose.root_position, o->retargeted);
+    const Vec3 root = Retarget(*o, pose.rotations, pose.root_position, at, o->retargeted);
     const timing::TimedFrame frame{pose.session, pose.sequence, static_cast<int64_t>(pose.capture_time_ns),
                                    static_cast<int64_t>(pose.receive_ns), o->retargeted, root};
     if (!o->timeline->Add(frame)) continue;  // not newer on the source's clock
@@ -177,11 +179,18 @@ size_t Engine::TakeSlot(Output& o) {
   return o.next_slot;
 }
 
-Vec3 Engine::Retarget(const Output& o, std::span<const Quat> source, Vec3 source_root, std::span<Quat> target) {
+Vec3 Engine::Retarget(Output& o, std::span<const Quat> source, Vec3 source_root, uint64_t time_ns, std::span<Quat> target) {
   const RetargetTable& table = o.retarget->table;
   Vec3 root(0.0f);
   RetargetJob{&table, source, source_root, target, table.root.target_joint >= 0 ? &root : nullptr}.Run();
   ++stats_.kernel_runs;
+  if (o.contacts) {
+    if (o.stream->restarts() != o.contact_restarts) {
+      o.contact_restarts = o.stream->restarts();
+      o.contacts->Reset();
+    }
+    o.contacts->Run(source, source_root, static_cast<int64_t>(time_ns), target, root);
+  }
   return root;
 }
 

@@ -86,8 +86,10 @@ class Engine : private IngressSink {
   void Publish(Stream& stream);
   // The slot the output's next frame goes into (its waiting frames sent first when every slot waits).
   size_t TakeSlot(Output& output);
-  // The kernel from `source` into `target`; the target root's translation is returned.
-  Vec3 Retarget(const Output& output, std::span<const Quat> source, Vec3 source_root, std::span<Quat> target);
+  // The kernel from `source` into `target`, then the output's contacts pass if it has one (its state
+  // reset when the stream's source has restarted since); `time_ns` is the pose's instant on the
+  // source's clock. The target root's translation is returned.
+  Vec3 Retarget(Output& output, std::span<const Quat> source, Vec3 source_root, uint64_t time_ns, std::span<Quat> target);
   // The pose the output's delivery asks for at `now_ns`, sampled from its timeline into its next slot
   // and sent; `stamps` are the newest frame's, given the sample's instant.
   void SendSampled(Output& output, uint64_t now_ns, FrameStamps stamps, uint64_t receive_ns, bool observed);

@@ -21,6 +21,8 @@ namespace animera {
 // The largest root scale a retarget takes: a thousand (metres onto a character in millimetres). Larger
 // ones only come from degenerate skeletons or typing errors, and would carry root positions out of float.
 inline constexpr double kMaxRootScale = 1000.0;
+// The longest a foot may take to plant or let go with contacts on, in seconds.
+inline constexpr double kMaxContactBlendSeconds = 10.0;
 
 // How a retarget is built: which joint reads which, and the builder's settings. One value type for every
 // place that asks for a retarget (the command line, a subscription, a configured destination, the
@@ -43,6 +45,12 @@ struct RetargetOptions {
   std::optional<AxisConvention> target_axes;
   // Backend the table is laid out for; by default BestIsa().
   std::optional<Isa> isa;
+  // Contact-aware retargeting after the kernel (src/contacts/, docs/contacts.md): planted feet, legs
+  // solved by two-bone IK, root translation scaled by the legs' length ratio. Off: the kernel's output
+  // as it is. The blend is how long a planted foot takes to settle to its height and to let go, in
+  // seconds (across the floor it plants at once).
+  bool contacts = false;
+  double contact_blend_seconds = 0.1;
 
   friend bool operator==(const RetargetOptions&, const RetargetOptions&) = default;
 };
