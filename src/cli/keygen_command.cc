@@ -14,8 +14,8 @@ constexpr const char* kHelp =
     "Writes a new random shared key to FILE (readable by its owner only; an existing file is never\n"
     "overwritten). Give the same file to the server (`key FILE` in its configuration, or serve --key)\n"
     "and to every client (--key FILE on play, record and replay): every native-protocol datagram then\n"
-    "carries a 16-byte tag of the key, and the server drops any without a good one (`unauthenticated`).\n"
-    "See docs/server.md, Security.\n";
+    "carries a 40-byte tag of the key, and the server drops any without a good one (`unauthenticated`),\n"
+    "and any it has seen before or that is not fresh (`replayed`, `untimely`). See docs/server.md, Security.\n";
 
 }  // namespace
 
