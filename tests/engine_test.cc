@@ -853,6 +853,55 @@ TEST(Engine, ClockFramesInterpolateTheRetargetedFramesOnEveryJoint) {
   EXPECT_LT(worst_root, 1e-4) << "target units";
 }
 
+// With contacts on, a clock output's frame is the interpolation of the contacts pass's frames (the
+// offline retarget with contacts) around its instant: the timeline holds the corrected legs.
+TEST(Engine, ClockFramesWithContactsInterpolateTheOfflineRetargetWithContacts) {
+  Harness h;
+  const ContactsCase c;
+  SubscriptionRequest r;
+  r.stream = "mocap";
+  r.character = "humanik";
+  r.retarget.contacts = true;
+  r.delivery = timing::ClockDelivery(90, 1);
+  flatbuffers::FlatBufferBuilder request;
+  native::BuildSubscription(request, r);
+  h.Ingress({Announcement("mocap", c.capture.skeleton)});
+  h.Control(Bytes(request), h.client);
+  h.RunBuilds();
+
+  constexpr size_t kFrames = 240;
+  const Motion want = c.Offline(0, kFrames);
+  const uint64_t start = h.now;
+  std::vector<int64_t> times;  // each frame's instant, as the player stamps it
+  for (size_t f = 0; f < kFrames; ++f) times.push_back(static_cast<int64_t>(start) + contacts::FrameTimeNs(f, c.capture.motion.frame_time));
+  size_t ticks = 0, interpolated = 0;
+  double worst = 0;
+  for (size_t f = 0; f < kFrames; ++f) {
+    h.now = static_cast<uint64_t>(times[f]);  // the server's clock is the capture's: capture = receive
+    h.Ingress({c.Played(f, f + 1, 7, start, 0)});
+    const uint64_t next = f + 1 < kFrames ? static_cast<uint64_t>(times[f + 1]) : h.now + 8'333'333;
+    for (uint64_t due = h.engine.NextClockDeadline(); due != 0 && std::max(due, h.now) < next; due = h.engine.NextClockDeadline()) {
+      h.sent.clear();
+      h.OnClock(std::max(due, h.now));
+      const std::vector<const fb::TargetFrame*> frames = Frames(h);
+      ASSERT_EQ(frames.size(), 1u);
+      const int64_t at = static_cast<int64_t>(frames[0]->pose_time_ns());
+      if (at < times[0] || at > times[f]) continue;  // held before the first frame, or past the newest
+      ++ticks;
+      const size_t a = static_cast<size_t>(std::upper_bound(times.begin(), times.begin() + static_cast<ptrdiff_t>(f) + 1, at) - times.begin()) - 1;
+      const size_t b = std::min(a + 1, f);
+      const double s = b == a ? 0.0 : static_cast<double>(at - times[a]) / static_cast<double>(times[b] - times[a]);
+      interpolated += s > 0;
+      const std::span<const Quat> got = native::Rotations(*frames[0]);
+      ASSERT_EQ(got.size(), want.joint_count);
+      for (size_t j = 0; j < got.size(); ++j) worst = std::max(worst, AngleBetween(got[j], ShortSlerp(want.Frame(a)[j], want.Frame(b)[j], s)));
+    }
+  }
+  EXPECT_GT(ticks, 150u);
+  EXPECT_GT(interpolated, ticks / 2);
+  EXPECT_LT(worst, 1e-6) << "radians, the worst joint of any tick";
+}
+
 // 744 proven subscribers on 12 hosts, each asking for a 1000 Hz clock of its own (another delay each),
 // would cost 16 million joints a second if all were served. The clock budgets hold them to theirs, in all
 // and per host, and a live subscriber of the stream keeps every frame while the clocks run.
