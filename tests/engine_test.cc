@@ -306,11 +306,12 @@ struct ContactsCase {
   BvhFile capture = LoadBvh(test::Capture("01_01.bvh")).value();
   Skeleton humanik = std::move(LoadCharacter(test::BuiltinCharacter("humanik.skel"), SkeletonOnly()).value().skeleton);
 
-  std::vector<uint8_t> Subscription() const {
+  std::vector<uint8_t> Subscription(timing::Delivery delivery = {}) const {
     SubscriptionRequest r;
     r.stream = "mocap";
     r.character = "humanik";
     r.retarget.contacts = true;
+    r.delivery = delivery;
     flatbuffers::FlatBufferBuilder b;
     native::BuildSubscription(b, r);
     return Bytes(b);
@@ -858,15 +859,8 @@ TEST(Engine, ClockFramesInterpolateTheRetargetedFramesOnEveryJoint) {
 TEST(Engine, ClockFramesWithContactsInterpolateTheOfflineRetargetWithContacts) {
   Harness h;
   const ContactsCase c;
-  SubscriptionRequest r;
-  r.stream = "mocap";
-  r.character = "humanik";
-  r.retarget.contacts = true;
-  r.delivery = timing::ClockDelivery(90, 1);
-  flatbuffers::FlatBufferBuilder request;
-  native::BuildSubscription(request, r);
   h.Ingress({Announcement("mocap", c.capture.skeleton)});
-  h.Control(Bytes(request), h.client);
+  h.Control(c.Subscription(timing::ClockDelivery(90, 1)), h.client);
   h.RunBuilds();
 
   constexpr size_t kFrames = 240;

@@ -8,6 +8,7 @@
 #include <glm/geometric.hpp>
 
 #include "contacts/two_bone_ik.h"
+#include "math/swing.h"
 
 namespace animera::contacts {
 namespace {

@@ -6,6 +6,8 @@
 
 #include <glm/geometric.hpp>
 
+#include "math/swing.h"
+
 namespace animera::contacts {
 
 float SoftReach(float distance, float full_reach, float soft) {
@@ -14,21 +16,6 @@ float SoftReach(float distance, float full_reach, float soft) {
   // Slope 1 where it starts, full_reach approached as distance grows.
   const float band = full_reach - knee;
   return knee + band * (1.0f - std::exp(-(distance - knee) / band));
-}
-
-glm::quat SwingBetween(glm::vec3 from, glm::vec3 to) {
-  from = glm::normalize(from);
-  to = glm::normalize(to);
-  const float d = glm::dot(from, to);
-  if (d < -1.0f + 1e-6f) {
-    // Opposite: half a turn about any axis perpendicular to `from`.
-    glm::vec3 axis = glm::cross(from, glm::vec3(1, 0, 0));
-    if (glm::dot(axis, axis) < 1e-6f) axis = glm::cross(from, glm::vec3(0, 1, 0));
-    axis = glm::normalize(axis);
-    return glm::quat(0.0f, axis.x, axis.y, axis.z);
-  }
-  const glm::vec3 c = glm::cross(from, to);
-  return glm::normalize(glm::quat(1.0f + d, c.x, c.y, c.z));
 }
 
 namespace {

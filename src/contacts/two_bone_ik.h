@@ -34,7 +34,4 @@ float SoftReach(float distance, float full_reach, float soft);
 // solution puts it, so the thigh keeps its twist. `soft` as in SoftReach.
 LegSolution SolveTwoBoneIk(const LegChain& leg, glm::vec3 goal, float soft);
 
-// The shortest rotation taking direction `from` onto direction `to` (neither need be unit).
-glm::quat SwingBetween(glm::vec3 from, glm::vec3 to);
-
 }  // namespace animera::contacts

@@ -7,19 +7,12 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "base/little_endian.h"
+
 namespace animera::engine {
 namespace {
 
 static_assert(crypto_shorthash_BYTES == 8 && crypto_shorthash_KEYBYTES == 16);
-
-void StoreLe(uint64_t v, uint8_t* out) {
-  for (int i = 0; i < 8; ++i) out[i] = static_cast<uint8_t>(v >> (8 * i));
-}
-uint64_t LoadLe(const uint8_t* in) {
-  uint64_t v = 0;
-  for (int i = 0; i < 8; ++i) v |= uint64_t{in[i]} << (8 * i);
-  return v;
-}
 
 }  // namespace
 

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 #include "rig/retarget_builder.h"
+#include "math/swing.h"
 
 #include <algorithm>
 #include <cmath>
@@ -19,21 +20,6 @@ constexpr uint32_t kSignBit = 0x80000000u;
 // quaternion, conjugating by a mirror F maps the vector part v to det(F) F v, here (x, y, z) -> (x, -y, -z).
 constexpr glm::dvec3 kMirrorScale{-1.0, 1.0, 1.0};
 glm::dquat MirrorRotation(const glm::dquat& q) { return glm::dquat(q.w, q.x, -q.y, -q.z); }
-
-// The shortest rotation taking direction `from` onto direction `to`.
-glm::dquat SwingBetween(glm::dvec3 from, glm::dvec3 to) {
-  from = glm::normalize(from);
-  to = glm::normalize(to);
-  const double d = glm::dot(from, to);
-  if (d < -1.0 + 1e-12) {
-    // Opposite directions: half a turn about any axis perpendicular to `from`.
-    glm::dvec3 axis = glm::cross(from, glm::dvec3(1, 0, 0));
-    if (glm::length(axis) < 1e-6) axis = glm::cross(from, glm::dvec3(0, 1, 0));
-    return glm::angleAxis(3.14159265358979323846, glm::normalize(axis));
-  }
-  const glm::dvec3 c = glm::cross(from, to);
-  return glm::normalize(glm::dquat(1.0 + d, c.x, c.y, c.z));
-}
 
 // A character's rest pose along its up axis: its lowest and highest joint or end site, and the height of
 // the joint that takes root motion above the lowest.

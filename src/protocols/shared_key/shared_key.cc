@@ -13,6 +13,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "base/little_endian.h"
 #include "base/text_reader.h"
 
 namespace animera {
@@ -37,14 +38,6 @@ struct NonceSource {
   }
 };
 
-void StoreLe(uint64_t v, uint8_t* out) {
-  for (size_t i = 0; i < 8; ++i) out[i] = static_cast<uint8_t>(v >> (8 * i));
-}
-uint64_t LoadLe(const uint8_t* in) {
-  uint64_t v = 0;
-  for (size_t i = 0; i < 8; ++i) v |= uint64_t{in[i]} << (8 * i);
-  return v;
-}
 NonceSource& Nonces() {
   static NonceSource source;  // drawn when a key is made (Parse, Generate), never first on a frame path
   return source;
