@@ -80,39 +80,41 @@ add_test(NAME cli.inspect_pair
 add_test(NAME cli.bench_kernel_smoke COMMAND animera bench kernel --joints 20 --quick)
 # The network benchmarks as smoke runs: they start, measure both paths and print their JSON. Their
 # figures are not judged here (timing on a shared machine); run alone, as they pin threads to cores.
+# A timed figure that was measured: a positive decimal (a server stage may take under 1 us).
+set(kPositive "([0-9]*[1-9][0-9]*\\.[0-9]+|[0-9]+\\.[0-9]*[1-9][0-9]*)")
 add_test(NAME cli.bench_latency_smoke COMMAND animera bench latency --seconds 1 --rate 500)
 add_test(NAME cli.bench_throughput_smoke COMMAND animera bench throughput --quick)
 # With a viewer and its page on a second server: both servers answered and the page was sent frames.
 add_test(NAME cli.bench_latency_viewer_smoke COMMAND animera bench latency --viewer --seconds 1 --rate 300)
 set_tests_properties(cli.bench_latency_viewer_smoke PROPERTIES RUN_SERIAL TRUE
-  PASS_REGULAR_EXPRESSION "\"with_viewer\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+.*\"viewer\":\\{\"ticks\":[1-9][0-9]*,\"frames_sent\":[1-9]"
+  PASS_REGULAR_EXPRESSION "\"with_viewer\":\\{\"p50\":${kPositive}.*\"viewer\":\\{\"ticks\":[1-9][0-9]*,\"frames_sent\":[1-9]"
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 add_test(NAME cli.bench_latency_vmc_smoke COMMAND animera bench latency --vmc --seconds 1 --rate 500)
 set_tests_properties(cli.bench_latency_vmc_smoke PROPERTIES RUN_SERIAL TRUE
-  PASS_REGULAR_EXPRESSION "\"output\":\"vmc\".*\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+"
+  PASS_REGULAR_EXPRESSION "\"output\":\"vmc\".*\"server\":\\{\"p50\":${kPositive}"
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 # A mocap system as a source: its server answered with TargetFrames, whose server stage was timed.
 add_test(NAME cli.bench_latency_source_smoke COMMAND animera bench latency --source mocopi --seconds 1 --rate 500)
 set_tests_properties(cli.bench_latency_source_smoke PROPERTIES RUN_SERIAL TRUE
-  PASS_REGULAR_EXPRESSION "\"sources\":\\[\\{\"system\":\"mocopi\",\"stream\":\"mocopi:[^\"]+\".*\"stages\":\\{\"network_in\":\\{[^}]*\\},\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+"
+  PASS_REGULAR_EXPRESSION "\"sources\":\\[\\{\"system\":\"mocopi\",\"stream\":\"mocopi:[^\"]+\".*\"stages\":\\{\"network_in\":\\{[^}]*\\},\"server\":\\{\"p50\":${kPositive}"
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 # Xsens MVN in, from its emulator: one quaternion pose datagram a frame, the stream named by the meta data.
 add_test(NAME cli.bench_latency_source_xsens_smoke COMMAND animera bench latency --source xsens --seconds 1 --rate 500)
 set_tests_properties(cli.bench_latency_source_xsens_smoke PROPERTIES RUN_SERIAL TRUE
-  PASS_REGULAR_EXPRESSION "\"sources\":\\[\\{\"system\":\"xsens\",\"stream\":\"xsens:Actor\".*\"datagrams\":1,.*\"stages\":\\{\"network_in\":\\{[^}]*\\},\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+"
+  PASS_REGULAR_EXPRESSION "\"sources\":\\[\\{\"system\":\"xsens\",\"stream\":\"xsens:Actor\".*\"datagrams\":1,.*\"stages\":\\{\"network_in\":\\{[^}]*\\},\"server\":\\{\"p50\":${kPositive}"
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 # Axis Neuron in, from its emulator: one binary BVH frame a datagram, the stream named by the avatar.
 add_test(NAME cli.bench_latency_source_axis_smoke COMMAND animera bench latency --source axis --seconds 1 --rate 500)
 set_tests_properties(cli.bench_latency_source_axis_smoke PROPERTIES RUN_SERIAL TRUE
-  PASS_REGULAR_EXPRESSION "\"sources\":\\[\\{\"system\":\"axis\",\"stream\":\"axis:Actor\".*\"datagrams\":1,.*\"stages\":\\{\"network_in\":\\{[^}]*\\},\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+"
+  PASS_REGULAR_EXPRESSION "\"sources\":\\[\\{\"system\":\"axis\",\"stream\":\"axis:Actor\".*\"datagrams\":1,.*\"stages\":\\{\"network_in\":\\{[^}]*\\},\"server\":\\{\"p50\":${kPositive}"
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 # VMC in, from the benchmark's VMC performer (four bundles a frame).
 add_test(NAME cli.bench_latency_source_vmc_smoke COMMAND animera bench latency --source vmc --seconds 1 --rate 500)
 set_tests_properties(cli.bench_latency_source_vmc_smoke PROPERTIES RUN_SERIAL TRUE
-  PASS_REGULAR_EXPRESSION "\"sources\":\\[\\{\"system\":\"vmc\",\"stream\":\"vmc:[^\"]+\".*\"datagrams\":4,.*\"stages\":\\{\"network_in\":\\{[^}]*\\},\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+"
+  PASS_REGULAR_EXPRESSION "\"sources\":\\[\\{\"system\":\"vmc\",\"stream\":\"vmc:[^\"]+\".*\"datagrams\":4,.*\"stages\":\\{\"network_in\":\\{[^}]*\\},\"server\":\\{\"p50\":${kPositive}"
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 set_tests_properties(cli.bench_latency_smoke PROPERTIES RUN_SERIAL TRUE
-  PASS_REGULAR_EXPRESSION "\"server\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+.*\"raw\":\\{\"p50\":0*[1-9][0-9]*\\.[0-9]+.*\"ratio\":\\{\"p50\"")
+  PASS_REGULAR_EXPRESSION "\"server\":\\{\"p50\":${kPositive}.*\"raw\":\\{\"p50\":${kPositive}.*\"ratio\":\\{\"p50\"")
 set_tests_properties(cli.bench_throughput_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"sustained_fps\":[1-9].*\"ratios\":\\[\\{\"subscribers\":1,\"identical\":false,\"server_over_raw\":(0\\.0*[1-9]|[1-9]).*\"peak_rss\":\\{\"streams\":16,\"subscribers\":16,\"bytes\":[1-9]")
 # A pass pattern makes ctest ignore the exit code; a sanitizer report or an error still fails the run.
