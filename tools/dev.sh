@@ -45,8 +45,11 @@ case "${1:-}" in
     ctest --test-dir build-scalar --output-on-failure -j "$jobs"
     ;;
   sanitize)
+    # -O1 with line tables only: what the sanitizers' reports need (file:line in each frame), and the build
+    # takes about half the time of -O2 -g.
     configure_and_build build-sanitize -DANIMERA_WERROR=ON -DANIMERA_SANITIZE=ON -DANIMERA_BENCHMARKS=OFF \
-      -DCMAKE_BUILD_TYPE=RelWithDebInfo
+      -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
+      -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG"
     ctest --test-dir build-sanitize --output-on-failure -j "$jobs"
     ;;
   fuzz)

@@ -12,14 +12,16 @@
 #include <optional>
 
 #include "base/text_reader.h"
+#include "tools/listing_text.h"
 #include "tools/recording.h"
 #include "protocols/native/messages.h"
-#include "protocols/osc/osc.h"
 
 namespace animera::tools {
 namespace {
 
 using native::MessageKind;
+using listing::Hex, listing::Join, listing::kListedString, listing::OscLine, listing::Printf, listing::VmcTally,
+    listing::WalkOsc;
 
 constexpr size_t kKinds = static_cast<size_t>(MessageKind::kUnknown) + 1;
 
@@ -40,27 +42,12 @@ const char* KindName(MessageKind kind) {
 
 std::string_view View(const flatbuffers::String* s) { return s ? s->string_view() : std::string_view(); }
 
-std::string Printf(const char* format, auto... values) {
-  char text[512];
-  std::snprintf(text, sizeof text, format, values...);
-  return text;
-}
-
 // A time relative to the frame's capture ("+12.3 us"), or "-" when the frame does not carry it.
 std::string Since(uint64_t t, uint64_t capture) {
   if (t == 0) return "-";
   if (capture == 0) return Printf("%" PRIu64 " ns", t);
   return Printf("%+.1f us", static_cast<double>(static_cast<int64_t>(t - capture)) / 1e3);
 }
-
-std::string Join(const std::vector<std::string>& names) {
-  if (names.empty()) return "-";
-  std::string out;
-  for (const std::string& n : names) out += (out.empty() ? "" : ", ") + n;
-  return out;
-}
-
-std::string Hex(uint64_t v) { return Printf("0x%016" PRIx64, v); }
 
 std::string Utc(uint64_t realtime_ns) {
   const time_t seconds = static_cast<time_t>(realtime_ns / 1'000'000'000);
@@ -71,156 +58,7 @@ std::string Utc(uint64_t realtime_ns) {
   return text;
 }
 
-// ---- OSC
-
 constexpr size_t kMessageColumn = 33;  // where a listing line's message starts: "%9s %13s %7s  "
-
-uint32_t BigEndian32(const uint8_t* p) {
-  return uint32_t{p[0]} << 24 | uint32_t{p[1]} << 16 | uint32_t{p[2]} << 8 | uint32_t{p[3]};
-}
-
-// The fewest digits that read back to the same value (std::to_chars), so "0.95" and not "0.949999988".
-template <class T>
-std::string Shortest(T value) {
-  char text[64];
-  const auto [end, error] = std::to_chars(text, text + sizeof text, value);
-  return error == std::errc() ? std::string(text, end) : "?";
-}
-
-// Strings in the listing: whole, in double quotes, escaped (UTF-8 as it is: VRM bone names need not be
-// ASCII); a char argument in single quotes.
-constexpr QuoteStyle kListedString{.quote = '"', .most = std::string_view::npos, .trim = false, .escape = true};
-constexpr QuoteStyle kListedChar{.quote = '\'', .most = std::string_view::npos, .trim = false, .escape = true};
-
-// 1 is "immediately"; a time after 1970 is shown in UTC to the microsecond; anything else as its bits.
-std::string TimeTagText(osc::TimeTag t) {
-  if (t == osc::kImmediately) return "immediately";
-  constexpr uint64_t kUnixEpoch = 2'208'988'800;  // 1970-01-01 in NTP seconds (since 1900)
-  const uint64_t seconds = t >> 32;
-  if (seconds < kUnixEpoch) return Hex(t);
-  const time_t unix_seconds = static_cast<time_t>(seconds - kUnixEpoch);
-  tm u{};
-  gmtime_r(&unix_seconds, &u);
-  char text[64];
-  std::strftime(text, sizeof text, "%Y-%m-%d %H:%M:%S", &u);
-  return Printf("%s.%06u UTC", text, static_cast<unsigned>(((t & 0xffffffffu) * 1'000'000) >> 32));
-}
-
-std::string BlobText(std::span<const uint8_t> blob) {
-  constexpr size_t kShown = 32;
-  std::string out = Printf("blob[%zu]:", blob.size());
-  for (size_t i = 0; i < std::min(blob.size(), kShown); ++i) out += Printf("%02x", blob[i]);
-  return blob.size() > kShown ? out + "..." : out;
-}
-
-// A message as one line: address, type tags with their ',', then each argument after a space.
-std::string MessageText(const osc::Message& m, osc::Arguments a) {
-  std::string out = std::string(m.address) + " ," + std::string(m.type_tags);
-  while (a.remaining() > 0) {
-    out += ' ';
-    switch (a.next_tag()) {
-      case 'i': { int32_t v = 0; a.NextInt(v); out += std::to_string(v); break; }
-      case 'f': { float v = 0; a.NextFloat(v); out += Shortest(v); break; }
-      case 's': { std::string_view v; a.NextString(v); out += Quoted(v, kListedString); break; }
-      case 'S': { std::string_view v; a.NextSymbol(v); out += Quoted(v, kListedString); break; }
-      case 'b': { std::span<const uint8_t> v; a.NextBlob(v); out += BlobText(v); break; }
-      case 'h': { int64_t v = 0; a.NextInt64(v); out += std::to_string(v); break; }
-      case 't': { osc::TimeTag v = 0; a.NextTimeTag(v); out += Hex(v); break; }
-      case 'd': { double v = 0; a.NextDouble(v); out += Shortest(v); break; }
-      case 'c': { char v = 0; a.NextChar(v); out += Quoted(std::string_view(&v, 1), kListedChar); break; }
-      case 'r': { uint32_t v = 0; a.NextRgba(v); out += Printf("0x%08" PRIx32, v); break; }
-      case 'm': { uint32_t v = 0; a.NextMidi(v); out += Printf("0x%08" PRIx32, v); break; }
-      case 'T': case 'F': { bool v = false; a.NextBool(v); out += v ? "true" : "false"; break; }
-      case 'N': a.NextNil(); out += "nil"; break;
-      case 'I': a.NextInfinitum(); out += "infinitum"; break;
-      case '[': a.NextArrayBegin(); out += '['; break;
-      case ']': a.NextArrayEnd(); out += ']'; break;
-      default:  // the reader accepts no other tag; should one appear, it is not read as a value
-        if (!a.Skip()) return out;
-        out += '?';
-        break;
-    }
-  }
-  return out;
-}
-
-// What the VMC messages of one datagram amount to: "VMC: root, 18 bones" or "VMC: 14 bones, OK 1,
-// T 0.35, Apply".
-struct VmcTally {
-  uint64_t roots = 0, bones = 0, blends = 0, applies = 0, other = 0;
-  std::optional<int32_t> ok;
-  std::optional<float> time;
-
-  void Add(const osc::Message& m, osc::Arguments a) {
-    const std::string_view address = m.address;
-    if (!address.starts_with("/VMC/")) return;
-    int32_t i = 0;
-    float f = 0;
-    if (address == "/VMC/Ext/Bone/Pos") {
-      ++bones;
-    } else if (address == "/VMC/Ext/Root/Pos") {
-      ++roots;
-    } else if (address == "/VMC/Ext/Blend/Val") {
-      ++blends;
-    } else if (address == "/VMC/Ext/Blend/Apply") {
-      ++applies;
-    } else if (address == "/VMC/Ext/OK" && a.NextInt(i)) {
-      ok = i;
-    } else if (address == "/VMC/Ext/T" && a.NextFloat(f)) {
-      time = f;
-    } else {
-      ++other;
-    }
-  }
-
-  std::string Text() const {
-    std::vector<std::string> parts;
-    const auto count = [&](uint64_t n, const char* one, const char* many) {
-      if (n == 1) parts.emplace_back(one);
-      if (n > 1) parts.push_back(Printf("%" PRIu64 " %s", n, many));
-    };
-    count(roots, "root", "roots");
-    count(bones, "1 bone", "bones");
-    count(blends, "1 blend shape value", "blend shape values");
-    if (ok) parts.push_back(Printf("OK %d", *ok));
-    if (time) parts.push_back("T " + Shortest(*time));
-    count(other, "1 other VMC message", "other VMC messages");
-    count(applies, "Apply", "Applies");
-    if (parts.empty()) return "";
-    return "VMC: " + Join(parts);
-  }
-};
-
-struct OscLine {
-  size_t depth;  // 0: the datagram itself (on the record's line); each bundle adds 1
-  std::string text;
-};
-
-// Walks a packet osc::Validate accepted, so every element size in it is trusted: appends a line per
-// bundle and message to `lines`, calls on_message(message, arguments) for each message in order, and
-// returns how many messages the packet holds. Each message is read by osc::Read on its own bytes.
-template <class F>
-size_t WalkOsc(std::span<const uint8_t> packet, size_t depth, std::vector<OscLine>& lines, F& on_message) {
-  if (packet[0] == '/') {
-    osc::Read(packet, [&](const osc::Message& m, osc::Arguments a) {
-      lines.push_back({depth, MessageText(m, a)});
-      on_message(m, a);
-    });
-    return 1;
-  }
-  const size_t at = lines.size();
-  lines.push_back({depth, ""});
-  size_t messages = 0;
-  for (size_t i = osc::kBundleHeaderSize; i < packet.size();) {
-    const size_t size = BigEndian32(packet.data() + i);
-    messages += WalkOsc(packet.subspan(i + osc::kElementPrefixSize, size), depth + 1, lines, on_message);
-    i += osc::kElementPrefixSize + size;
-  }
-  const osc::TimeTag time_tag = uint64_t{BigEndian32(packet.data() + 8)} << 32 | BigEndian32(packet.data() + 12);
-  lines[at].text = Printf("OSC bundle (time tag %s): %zu message%s", TimeTagText(time_tag).c_str(), messages,
-                          messages == 1 ? "" : "s");
-  return messages;
-}
 
 // ---- The listing and the CSV
 
