@@ -40,7 +40,7 @@ if(ANIMERA_BENCHMARKS)
 endif()
 
 # Delivery timing over real captures with simulated arrivals (and this machine's own, recorded live).
-add_library(animera_bench_timing STATIC timing_bench.cc)
+add_library(animera_bench_timing STATIC timing_bench.cc timing_arrivals.cc)
 target_link_libraries(animera_bench_timing PUBLIC animera_tools animera_server animera_timing)
 
 # Foot contacts on real captures: rotation copy against contacts on (docs/contacts.md).

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "timing_bench.h"
 
+#include "timing_arrivals.h"
+
 #include <poll.h>
 #include <pthread.h>
 #include <sched.h>
@@ -31,147 +33,13 @@ namespace animera::bench {
 namespace {
 
 using timing::Delivery;
+using timing_model::Arrivals, timing_model::Capture, timing_model::IntervalDeviations, timing_model::IntervalP95OverNominal,
+    timing_model::kLost, timing_model::kStart, timing_model::LocalOfSource, timing_model::Percentile, timing_model::ReadDelays,
+    timing_model::RecordRealDelays, timing_model::SourceClock;
 
-constexpr int64_t kLost = INT64_MIN;
-constexpr double kDriftPpm = 30;                       // the source clock runs this much fast
-constexpr int64_t kSourceEpoch = 1'000'000'000'000;    // and this far from the local clock
-constexpr int64_t kStart = 5'000'000'000;              // local time of the first capture frame
 constexpr double kWarmupSeconds = 0.5;                 // ticks before this are not counted
 
 double Degrees(double radians) { return radians * 180.0 / 3.14159265358979323846; }
-
-double Percentile(std::vector<double> values, double q) {
-  if (values.empty()) return 0;
-  const size_t rank = std::min(values.size() - 1, static_cast<size_t>(q * static_cast<double>(values.size())));
-  std::nth_element(values.begin(), values.begin() + static_cast<ptrdiff_t>(rank), values.end());
-  return values[rank];
-}
-
-struct Capture {
-  std::string name;
-  Motion motion;
-  // Source frame k is capture frame 2k, captured at local time kStart + 2k * frame_time.
-  size_t source_frames() const { return (motion.frame_count() + 1) / 2; }
-  int64_t source_period_ns() const { return std::llround(2 * motion.frame_time * 1e9); }
-  int64_t LocalCapture(size_t k) const { return kStart + std::llround(static_cast<double>(2 * k) * motion.frame_time * 1e9); }
-  // The true pose at local time `local`: the full-rate capture, slerped between its frames.
-  void Truth(int64_t local, std::vector<Quat>& out) const {
-    const double f = std::clamp(static_cast<double>(local - kStart) * 1e-9 / motion.frame_time, 0.0,
-                                static_cast<double>(motion.frame_count() - 1));
-    const size_t a = std::min(static_cast<size_t>(f), motion.frame_count() - 1), b = std::min(a + 1, motion.frame_count() - 1);
-    const auto fa = motion.Frame(a), fb = motion.Frame(b);
-    for (size_t j = 0; j < out.size(); ++j) out[j] = timing::Slerp(fa[j], fb[j], f - static_cast<double>(a));
-  }
-};
-
-int64_t SourceClock(int64_t local) { return kSourceEpoch + std::llround(static_cast<double>(local) * (1 + kDriftPpm * 1e-6)); }
-int64_t LocalOfSource(int64_t source) {
-  return std::llround(static_cast<double>(source - kSourceEpoch) / (1 + kDriftPpm * 1e-6));
-}
-
-// Delays (capture to arrival) of real frames, in order.
-Result<std::vector<int64_t>> ReadDelays(const std::string& path) {
-  Result<tools::RecordingReader> reader = tools::RecordingReader::Open(path);
-  if (!reader) return reader.error();
-  std::vector<int64_t> delays;
-  tools::Record record;
-  while (reader->Next(record) == tools::ReadResult::kRecord) {
-    if (native::Inspect(record.payload).kind != native::MessageKind::kSourceFrame) continue;
-    const auto* frame = flatbuffers::GetRoot<fb::SourceFrame>(record.payload.data());
-    if (frame->capture_time_ns() == 0) continue;
-    delays.push_back(static_cast<int64_t>(record.arrival_ns) - static_cast<int64_t>(frame->capture_time_ns()));
-  }
-  if (delays.size() < 100) return MakeError(path + ": fewer than 100 SourceFrames with capture times");
-  // Another host's capture clock is not ours: keep the delays' spread and put the least at 0.1 ms.
-  const int64_t least = *std::min_element(delays.begin(), delays.end());
-  if (least < 0 || least > 10'000'000) {
-    for (int64_t& d : delays) d = d - least + 100'000;
-  }
-  return delays;
-}
-
-// `animera play` into `record --listen` on loopback for `seconds`: this machine's own jitter.
-Result<std::vector<int64_t>> RecordRealDelays(const Capture& capture, const Skeleton& skeleton, double seconds) {
-  const std::string path = (std::filesystem::temp_directory_path() / ("animera-timing-" + std::to_string(::getpid()) + ".rec")).string();
-  tools::RecordOptions record;
-  record.path = path;
-  record.listen = net::Endpoint::Parse("127.0.0.1:0").value();
-  record.duration_seconds = seconds + 1;
-  Result<tools::Recorder> recorder = tools::Recorder::Open(record);
-  if (!recorder) return recorder.error();
-  std::atomic<bool> stop{false};
-  tools::RecordReport report;
-  std::thread listening([&] { report = recorder->Run(&stop); });
-  tools::PlayOptions play;
-  play.server = recorder->local_endpoint();
-  play.stream = "timing";
-  play.fps = 1e9 / static_cast<double>(capture.source_period_ns());
-  play.loop = true;
-  play.max_frames = static_cast<uint64_t>(seconds * play.fps);
-  Result<tools::PlayReport> played = tools::Play(skeleton, capture.motion, play);
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  stop = true;
-  listening.join();
-  if (!played) return played.error();
-  Result<std::vector<int64_t>> delays = ReadDelays(path);
-  std::filesystem::remove(path);
-  return delays;
-}
-
-struct ArrivalModel {
-  std::string name;
-  std::string description;
-};
-
-// Local arrival time of each source frame of `capture` (kLost: never arrives).
-std::vector<int64_t> Arrivals(const std::string& model, const Capture& capture, const std::vector<int64_t>& real,
-                              double heavy_scale, uint32_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  const size_t n = capture.source_frames();
-  std::vector<int64_t> arrival(n);
-  if (model == "heavy") {
-    int64_t queue = 0;
-    for (size_t k = 0; k < n; ++k) {
-      // A stall beyond a quarter second is a dropout, not jitter: the tail is cut there.
-      const double extra = std::min(heavy_scale * (std::pow(1.0 - u(rng), -1.0 / 1.5) - 1.0), 250e6);
-      queue = std::max(queue, capture.LocalCapture(k) + 300'000 + static_cast<int64_t>(extra));
-      arrival[k] = queue;
-    }
-    return arrival;
-  }
-  const size_t offset = static_cast<size_t>(rng() % real.size());
-  for (size_t k = 0; k < n; ++k) arrival[k] = capture.LocalCapture(k) + real[(offset + k) % real.size()];
-  const double loss = model == "loss1" ? 0.01 : model == "loss5" ? 0.05 : 0.0;
-  for (size_t k = 0; k < n; ++k) {
-    if (loss > 0 && u(rng) < loss) arrival[k] = kLost;
-    if (model == "burst5" && u(rng) < 0.01) {
-      for (size_t b = k; b < std::min(n, k + 5); ++b) arrival[b] = kLost;
-      k += 4;
-    }
-  }
-  return arrival;
-}
-
-// Arrival intervals' deviation from nominal (sequence steps times the period), in order of sequence.
-std::vector<double> IntervalDeviations(const std::vector<int64_t>& arrival, int64_t period) {
-  std::vector<double> deviation;
-  int64_t last = kLost;
-  size_t last_k = 0;
-  for (size_t k = 0; k < arrival.size(); ++k) {
-    if (arrival[k] == kLost) continue;
-    if (last != kLost) deviation.push_back(std::abs(static_cast<double>(arrival[k] - last) - static_cast<double>((k - last_k) * period)));
-    last = arrival[k];
-    last_k = k;
-  }
-  return deviation;
-}
-
-double IntervalP95OverNominal(const std::vector<int64_t>& arrival, int64_t period) {
-  std::vector<double> intervals;
-  for (size_t k = 1; k < arrival.size(); ++k) intervals.push_back(static_cast<double>(arrival[k] - arrival[k - 1]));
-  return Percentile(intervals, 0.95) / static_cast<double>(period);
-}
 
 // References, not modes: the true pose where a perfect delivery would put it, to show the least error
 // the lag itself costs. kDelayed: the truth at (display instant - D); kAhead: the truth H source frames
@@ -197,6 +65,7 @@ std::vector<Variant> Variants() {
     add("latest", Delivery{}, 0);
     for (const char* d : {"0.25", "0.5", "1", "1.5"}) add(std::string("clock D=") + d, timing::ClockDelivery(0, std::atof(d)), std::atof(d));
     for (double h : {0.5, 1.0}) add("predict H=" + std::string(h == 0.5 ? "0.5" : "1"), timing::PredictDelivery(h), 0);
+    add("predict auto", timing::PredictAutoDelivery(0), 0);  // the display instant is the tick itself
   }
   v.push_back({"ideal clock D=0.5", Delivery{}, 0.5, Ideal::kDelayed, 0.5});
   v.push_back({"ideal predict H=1", Delivery{}, 0, Ideal::kAhead, 1});
@@ -212,7 +81,7 @@ struct Row {
   double display_hz = 0;
   std::string variant;
   double now_p50 = 0, now_p99 = 0, intended_p50 = 0, intended_p99 = 0, step_p99 = 0, jitter_p99_us = 0, latency_p50_ms = 0;
-  bool clock = false, latest = false, predict_1 = false, smooth = false;
+  bool clock = false, latest = false, predict_1 = false, predict_auto = false, smooth = false;
 };
 
 // Samples every variant at each display tick over one capture and arrival sequence.
@@ -241,8 +110,9 @@ void Simulate(const Capture& capture, const std::vector<int64_t>& arrival, doubl
     while (next < order.size() && arrival[order[next]] <= t) {
       const size_t k = order[next++];
       const int64_t local = capture.LocalCapture(k);
+      // The frame's age on arrival, as a source whose clock agrees with ours lets the receiver measure it.
       const timing::TimedFrame frame{1, k + 1, SourceClock(local), arrival[k], capture.motion.Frame(2 * k),
-                                     capture.motion.root_positions[2 * k]};
+                                     capture.motion.root_positions[2 * k], arrival[k] - local};
       raw.Add(frame);
       smoothed.Add(frame);
       newest_local = std::max(newest_local, local);
@@ -329,9 +199,12 @@ Result<ClockAccuracy> MeasureServerClock(double rate_hz, double seconds, const C
   if (!receiver) return receiver.error();
   server::ServerConfig config = server::DefaultServerConfig();
   config.listeners = server::ServerConfig::EphemeralListeners();
-  engine::Destination destination{receiver->LocalEndpoint(), "timing", "cmu", {}, FindOutputFormat("native").value(),
-                                  timing::ClockDelivery(rate_hz, 1)};
-  config.destinations.push_back(destination);
+  engine::Destination& destination = config.destinations.emplace_back();
+  destination.address = receiver->LocalEndpoint();
+  destination.stream = "timing";
+  destination.character = "cmu";
+  destination.format = FindOutputFormat("native").value();
+  destination.delivery = timing::ClockDelivery(rate_hz, 1);
   server::ServeOptions serve;
   serve.handle_signals = false;
   serve.summary = false;
@@ -421,7 +294,13 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
   }
   const double heavy_scale = (lo + hi) / 2;
 
-  const std::vector<std::string> models = {"real", "heavy", "loss1", "loss5", "burst5"};
+  // Each model on this machine's loopback, then behind a network path of 10, 30 and 60 ms.
+  std::vector<std::string> models = {"real", "heavy", "loss1", "loss5", "burst5"};
+  for (size_t base = 0, n = models.size(); base < n; ++base) {
+    for (const char* latency : {"+10ms", "+30ms", "+60ms"}) {
+      if (!options.quick || (base == 0 && std::string(latency) == "+30ms")) models.push_back(models[base] + latency);
+    }
+  }
   const std::vector<double> displays = options.quick ? std::vector<double>{90} : std::vector<double>{60, 90, 144};
   const std::vector<Variant> variants = Variants();
 
@@ -478,7 +357,9 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
         const bool mode = var.ideal == Ideal::kNone;
         r.clock = mode && var.delivery.mode == timing::DeliveryMode::kClock;
         r.latest = mode && var.delivery.mode == timing::DeliveryMode::kLatest;
-        r.predict_1 = mode && var.delivery.mode == timing::DeliveryMode::kPredict && var.delivery.horizon_frames == 1.0;
+        r.predict_1 = mode && var.delivery.mode == timing::DeliveryMode::kPredict && !var.delivery.horizon_auto &&
+                      var.delivery.horizon_frames == 1.0;
+        r.predict_auto = mode && var.delivery.mode == timing::DeliveryMode::kPredict && var.delivery.horizon_auto;
         r.smooth = var.delivery.smooth;
         r.jitter_p99_us = !mode ? 0 : r.clock ? Percentile(clock_accuracy[d].interval, 0.99) : Percentile(jitter, 0.99) * 1e-3;
         r.latency_p50_ms = Percentile(f.latency, 0.5);
@@ -496,39 +377,46 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
   out += line;
   out += "\nerror: degrees per joint against the true pose at the display instant (now) and at display - D (intended)\n";
   out += "step: p99 degrees a joint turned between ticks beyond the truth; jitter: p99 output interval deviation\n\n";
-  std::snprintf(line, sizeof line, "%-7s %4s %-22s %9s %9s %9s %9s %8s %10s %10s\n", "arrival", "Hz", "mode", "now p50", "now p99",
+  std::snprintf(line, sizeof line, "%-10s %4s %-22s %9s %9s %9s %9s %8s %10s %10s\n", "arrival", "Hz", "mode", "now p50", "now p99",
                 "int p50", "int p99", "step p99", "jitter us", "latency ms");
   out += line;
   for (const Row& r : rows) {
-    std::snprintf(line, sizeof line, "%-7s %4.0f %-22s %9.3f %9.3f %9.3f %9.3f %8.3f %10.1f %10.2f\n", r.arrival.c_str(), r.display_hz,
+    std::snprintf(line, sizeof line, "%-10s %4.0f %-22s %9.3f %9.3f %9.3f %9.3f %8.3f %10.1f %10.2f\n", r.arrival.c_str(), r.display_hz,
                   r.variant.c_str(), r.now_p50, r.now_p99, r.intended_p50, r.intended_p99, r.step_p99, r.jitter_p99_us, r.latency_p50_ms);
     out += line;
   }
   // The goals, judged per arrival model and display rate.
   out += "\n";
   std::string goals_json;
-  bool clock_beats_latest = true, predict_beats_latest = true;
+  // The clock and predict H goals on the loopback models; predict auto's where a network adds latency.
+  bool clock_beats_latest = true, predict_beats_latest = true, auto_beats_latest = true;
   for (const std::string& model : models) {
+    const bool latency_added = model.find('+') != std::string::npos;
     for (double hz : displays) {
-      double latest = 0, best_clock = 1e9, predict = 0;
+      double latest = 0, best_clock = 1e9, predict = 0, predict_auto = 0;
       std::string best;
       for (const Row& r : rows) {
         if (r.arrival != model || r.display_hz != hz) continue;
         if (r.latest && !r.smooth) latest = r.now_p99;
         if (r.predict_1 && !r.smooth) predict = r.now_p99;
+        if (r.predict_auto && !r.smooth) predict_auto = r.now_p99;
         if (r.clock && r.now_p99 < best_clock) {
           best_clock = r.now_p99;
           best = r.variant;
         }
       }
-      clock_beats_latest = clock_beats_latest && best_clock < latest;
-      predict_beats_latest = predict_beats_latest && predict < latest;
-      std::snprintf(line, sizeof line, "%-7s %4.0f Hz: latest p99 %.3f, best clock (%s) %.3f, predict H=1 %.3f\n", model.c_str(), hz, latest,
-                    best.c_str(), best_clock, predict);
+      if (latency_added) {
+        auto_beats_latest = auto_beats_latest && predict_auto < latest;
+      } else {
+        clock_beats_latest = clock_beats_latest && best_clock < latest;
+        predict_beats_latest = predict_beats_latest && predict < latest;
+      }
+      std::snprintf(line, sizeof line, "%-10s %4.0f Hz: latest p99 %.3f, best clock (%s) %.3f, predict H=1 %.3f, predict auto %.3f\n",
+                    model.c_str(), hz, latest, best.c_str(), best_clock, predict, predict_auto);
       out += line;
       goals_json += std::string(goals_json.empty() ? "" : ",") + "{\"arrival\":\"" + model + "\",\"display_hz\":" + Json(hz) +
                     ",\"latest_p99\":" + Json(latest) + ",\"best_clock\":\"" + best + "\",\"best_clock_p99\":" + Json(best_clock) +
-                    ",\"predict_1_p99\":" + Json(predict) + "}";
+                    ",\"predict_1_p99\":" + Json(predict) + ",\"predict_auto_p99\":" + Json(predict_auto) + "}";
     }
   }
   std::string clock_json;
@@ -563,9 +451,9 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
   const std::string realtime_goal = !realtime ? "not measured (real-time priority not permitted)" : realtime_p99 <= 100 ? "met" : "NOT met";
   std::snprintf(line, sizeof line,
                 "goals: a clock mode under latest's p99 everywhere: %s; clock p99 <= 100 us: %s (real-time loop: %s); predict H=1 under "
-                "latest's p99: %s\n",
+                "latest's p99: %s; predict auto under latest's p99 behind 10 ms or more: %s\n",
                 clock_beats_latest ? "met" : "NOT met", blocking_p99 <= 100 ? "met" : "NOT met", realtime_goal.c_str(),
-                predict_beats_latest ? "met" : "NOT met");
+                predict_beats_latest ? "met" : "NOT met", auto_beats_latest ? "met" : "NOT met");
   out += line;
 
   std::string json = "{\"benchmark\":\"timing\",\"captures\":[";
@@ -582,7 +470,9 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
   json += "],\"goals\":{\"clock_below_latest\":" + std::string(clock_beats_latest ? "true" : "false") +
           ",\"clock_p99_within_100us\":" + std::string(blocking_p99 <= 100 ? "true" : "false") +
           ",\"realtime_clock_p99_within_100us\":" + std::string(!realtime ? "null" : realtime_p99 <= 100 ? "true" : "false") +
-          ",\"predict_1_below_latest\":" + std::string(predict_beats_latest ? "true" : "false") + ",\"cases\":[" + goals_json + "]}}";
+          ",\"predict_1_below_latest\":" + std::string(predict_beats_latest ? "true" : "false") +
+          ",\"predict_auto_below_latest_with_latency\":" + std::string(auto_beats_latest ? "true" : "false") + ",\"cases\":[" + goals_json +
+          "]}}";
   out += "\n" + json + "\n";
   return out;
 }

@@ -13,8 +13,11 @@
 //              arrival interval p95 is 3x nominal
 //   loss1, loss5   the real delays with 1 % and 5 % of frames lost at random
 //   burst5     the real delays with bursts of 5 lost frames, one burst per 100 frames on average
+//   MODEL+10ms, +30ms, +60ms   each of those behind a network path of that latency, with jitter
+//              (timing_arrivals.h); the frames' capture-to-receive delays are known, as a source whose
+//              clock agrees with ours makes them
 // A display clock (60, 90, 144 Hz, its phase unrelated to the source's) samples each mode at every tick:
-// latest; clock with D = 0.25, 0.5, 1, 1.5 source frames; predict with H = 0.5, 1 source frame; each with and
+// latest; clock with D = 0.25, 0.5, 1, 1.5 source frames; predict with H = 0.5, 1 source frame and auto; each with and
 // without One-Euro smoothing; and two references that are not modes, the truth where a perfect clock
 // D = 0.5 and a perfect predict H = 1 would put the pose ("ideal", jitter 0): the error their lag alone
 // costs. Per joint and tick: the angle between the delivered pose and the true pose

@@ -565,7 +565,7 @@ target_link_libraries(delivery_e2e_test PRIVATE animera_tools animera_test_loopb
 # The timing benchmark as a smoke run: one capture, one display rate, every mode, the goals and the JSON.
 add_test(NAME cli.bench_timing_smoke COMMAND animera bench timing --quick)
 set_tests_properties(cli.bench_timing_smoke PROPERTIES RUN_SERIAL TRUE
-  PASS_REGULAR_EXPRESSION "\"benchmark\":\"timing\".*\"mode\":\"clock D=1\",\"now_p50\":[0-9].*\"goals\":\\{"
+  PASS_REGULAR_EXPRESSION "\"benchmark\":\"timing\".*\"mode\":\"clock D=1\",\"now_p50\":[0-9].*\"arrival\":\"real\\+30ms\",\"display_hz\":90,\"mode\":\"predict auto\",\"now_p50\":[0-9].*\"goals\":\\{"
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 
 # A protocol is one registry row: a test-only decoder and encoder through the real server.

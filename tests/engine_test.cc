@@ -744,6 +744,40 @@ TEST(Engine, AnotherDeliveryIsAnotherOutputAndTheSameOneIsShared) {
   EXPECT_EQ(h.sent[0], h.sent[1]) << "one clock output, the same bytes to each address";
 }
 
+// Each frame 21 ms old on arrival (1 ms from capture to send, 20 ms on the network), its send time on a
+// clock the server's agrees with: predict auto stamps it for 21 ms plus the declared display latency
+// past its capture; a frame whose send time is not believable (over a second old) adds nothing measured.
+TEST(Engine, PredictAutoAimsEachFrameAtItsAgePlusTheDisplayLatency) {
+  Harness h;
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik", 1, SubscriptionAction::kSubscribe, true, timing::PredictAutoDelivery(5)), h.client);
+  h.RunBuilds();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  const auto frame = [&](uint64_t sequence, uint64_t capture, uint64_t send) {
+    flatbuffers::FlatBufferBuilder b;
+    native::BuildSourceFrame(b, {"mocap", sequence, 7, capture, send, Vec3(0)}, pose);
+    h.sent.clear();
+    h.Ingress({Bytes(b)});
+    const auto frames = Frames(h);
+    return frames.size() == 1 ? static_cast<int64_t>(frames[0]->pose_time_ns() - capture) : int64_t{-1};
+  };
+  for (uint64_t i = 1; i <= 5; ++i) {
+    h.now += 10 * kMs;
+    EXPECT_EQ(frame(i, h.now - 21 * kMs, h.now - 20 * kMs), static_cast<int64_t>(26 * kMs)) << i;
+  }
+  Harness unmeasured;
+  unmeasured.Ingress({Announcement("mocap", cmu)});
+  unmeasured.Control(Subscribe("mocap", "humanik", 1, SubscriptionAction::kSubscribe, true, timing::PredictAutoDelivery(5)),
+                     unmeasured.client);
+  unmeasured.RunBuilds();
+  flatbuffers::FlatBufferBuilder b;
+  native::BuildSourceFrame(b, {"mocap", 1, 7, unmeasured.now - 2'000 * kMs, unmeasured.now - 2'000 * kMs, Vec3(0)}, pose);
+  unmeasured.Ingress({Bytes(b)});
+  ASSERT_EQ(Frames(unmeasured).size(), 1u);
+  EXPECT_EQ(Frames(unmeasured)[0]->pose_time_ns() - (unmeasured.now - 2'000 * kMs), 5 * kMs);
+}
+
 TEST(Engine, AClockSkipsTheTicksItMissedAndStopsWhenItsStreamIsStale) {
   Harness h;
   const Skeleton cmu = Cmu();

@@ -499,6 +499,9 @@ TEST(WireRoundTrip, SubscriptionDeliveryRoundTripsAndLatestIsLeftOut) {
   want.delivery = timing::PredictDelivery(0.5);
   BuildSubscription(b, want);
   EXPECT_EQ(ReadSubscription(*fb::GetSubscription(b.GetBufferPointer()), "c")->delivery, want.delivery);
+  want.delivery = timing::PredictAutoDelivery(20);
+  BuildSubscription(b, want);
+  EXPECT_EQ(ReadSubscription(*fb::GetSubscription(b.GetBufferPointer()), "c")->delivery, want.delivery);
   // Latest is what an absent table means, so it is not written: an older server reads the same bytes.
   want.delivery = timing::Delivery{};
   BuildSubscription(b, want);

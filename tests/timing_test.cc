@@ -257,11 +257,12 @@ TEST(Timeline, ExtrapolationTurnsNoJointBeyondTheLimit) {
   EXPECT_NEAR(Angle(rotations[0], FromGlm(AxisAngle(axis, 0.18))), 0.0, kFloatTolerance);
 }
 
-TEST(Timeline, PredictionIsExactUndampedAndFollowsTheDampingLaw) {
+TEST(Timeline, PredictionIsExactUndampedAndFollowsTheDampingLawAndTheGain) {
   const SteadyMotion m = SteadyMotion::Random(9, 21, 4.0);
-  for (double damping_frames : {0.0, 4.0}) {
+  for (const auto& [damping_frames, gain] : {std::pair{0.0, 1.0}, std::pair{4.0, 1.0}, std::pair{4.0, 0.5}, std::pair{0.0, 0.25}}) {
     TimelineOptions options;
     options.prediction_damping_frames = damping_frames;
+    options.prediction_gain = gain;
     Timeline timeline(9, options);
     for (uint64_t i = 0; i < 12; ++i) {
       const int64_t t = static_cast<int64_t>(i + 1) * kPeriod;
@@ -277,18 +278,76 @@ TEST(Timeline, PredictionIsExactUndampedAndFollowsTheDampingLaw) {
       ASSERT_TRUE(timeline.Sample(predict, 0, cursor, out));
       const double h = h_frames * Seconds(kPeriod);
       const double tau = damping_frames * Seconds(kPeriod);
-      const double travelled = tau > 0 ? tau * (1 - std::exp(-h / tau)) : h;
+      const double travelled = gain * (tau > 0 ? tau * (1 - std::exp(-h / tau)) : h);
       EXPECT_EQ(out.kind, SampleKind::kPredicted);
       EXPECT_NEAR(static_cast<double>(out.source_time_ns), static_cast<double>(newest) + h * 1e9, 2.0);
       EXPECT_LT(WorstError(m, rotations, Seconds(newest) + travelled), kFloatTolerance) << damping_frames << " " << h_frames;
-      if (damping_frames > 0) {
-        EXPECT_GT(WorstError(m, rotations, Seconds(newest) + h), 1e-4);  // damping did act
+      if (damping_frames > 0 || gain < 1) {
+        EXPECT_GT(WorstError(m, rotations, Seconds(newest) + h), 1e-4);  // damping or the gain did act
       }
     }
     // Bounded: a horizon past max_prediction_seconds predicts only that far.
     ASSERT_TRUE(timeline.Predict(10'000'000'000, out));
     EXPECT_EQ(out.source_time_ns, newest + static_cast<int64_t>(options.max_prediction_seconds * 1e9));
   }
+}
+
+TEST(TransitFloor, IsTheLeastMeasuredDelayOverItsWindow) {
+  TransitFloor floor;
+  EXPECT_EQ(floor.floor_ns(), 0);  // nothing measured
+  floor.Observe(-1);
+  EXPECT_EQ(floor.floor_ns(), 0);
+  floor.Observe(9'000'000);
+  floor.Observe(7'000'000);
+  floor.Observe(-1);  // unmeasured frames are not counted
+  floor.Observe(8'000'000);
+  EXPECT_EQ(floor.floor_ns(), 7'000'000);
+  // The least leaves the window after kWindow measured frames.
+  for (size_t i = 0; i + 1 < TransitFloor::kWindow; ++i) floor.Observe(12'000'000);
+  EXPECT_EQ(floor.floor_ns(), 8'000'000);
+  floor.Observe(12'000'000);
+  EXPECT_EQ(floor.floor_ns(), 12'000'000);
+  floor.Restart();
+  EXPECT_EQ(floor.floor_ns(), 0);
+}
+
+// predict auto predicts for the instant the pose will be seen: its horizon is the newest frame's true
+// age at the sample (the clocks 1000 s apart, every frame 30 ms late plus up to 6 ms of jitter, the
+// frames' send-to-receive delays measured) plus the declared display latency.
+TEST(Timeline, PredictAutoAimsAtTheInstantThePoseIsSeen) {
+  const SteadyMotion m = SteadyMotion::Random(5, 33, 3.0);
+  Timeline timeline(5, TimelineOptions{});
+  std::mt19937 rng(4);
+  std::uniform_int_distribution<int64_t> jitter(0, 6'000'000);
+  constexpr int64_t kSourceAhead = 1'000'000'000'000;  // source clock minus local clock
+  constexpr int64_t kLatency = 30'000'000;
+  int64_t receive = 0, capture_local = 0;
+  for (uint64_t i = 0; i < 40; ++i) {
+    capture_local = static_cast<int64_t>(i + 1) * kPeriod;
+    const int64_t delay = kLatency + jitter(rng);
+    receive = std::max(receive, capture_local + delay);
+    TimedFrame f = Frame(i, capture_local + kSourceAhead, receive, m.Pose(Seconds(capture_local)), m.RootAt(Seconds(capture_local)));
+    f.transit_ns = receive - capture_local;
+    ASSERT_TRUE(timeline.Add(f));
+  }
+  const int64_t now = receive + 2'500'000;
+  std::vector<Quat> rotations(5);
+  SampledPose out{rotations};
+  for (double display_ms : {0.0, 15.0}) {
+    DeliveryCursor cursor;
+    ASSERT_TRUE(timeline.Sample(PredictAutoDelivery(display_ms), now, cursor, out));
+    EXPECT_EQ(out.kind, SampleKind::kPredicted);
+    const double seen = static_cast<double>(now - capture_local) + display_ms * 1e6;  // the true age when seen
+    // Within 0.1 ms: the mapping's estimate rises by follow_ppm (200 ppm) between its lowest samples.
+    EXPECT_NEAR(static_cast<double>(out.source_time_ns - (capture_local + kSourceAhead)), seen, 1e5) << display_ms;
+  }
+  // Without measured delays only the age past the earliest arrivals is known.
+  Timeline unmeasured(5, TimelineOptions{});
+  for (uint64_t i = 0; i < 3; ++i) {
+    const int64_t t = static_cast<int64_t>(i + 1) * kPeriod;
+    ASSERT_TRUE(unmeasured.Add(Frame(i, t + kSourceAhead, t + kLatency, m.Pose(Seconds(t)), m.RootAt(Seconds(t)))));
+  }
+  EXPECT_EQ(unmeasured.AgeAt(3 * kPeriod + kLatency + 1'000'000), 1'000'000);
 }
 
 TEST(Timeline, ClockDeliveryNeverStepsBackwards) {
@@ -505,7 +564,17 @@ TEST(Delivery, ParsesEachModeAndNamesWhatIsWrong) {
   EXPECT_EQ(clock->smoothing.beta, 0.25);
   EXPECT_EQ(ParseDelivery("clock 60")->delay_frames, 1.0);
   EXPECT_EQ(ParseDelivery("predict 0.5")->horizon_frames, 0.5);
-  for (const char* text : {"latest", "clock 144 delay 0.5", "predict 1 smooth 1.5 0.5", "clock 90 delay 1 smooth 3 0"}) {
+  EXPECT_TRUE(ParseDelivery("predict auto")->horizon_auto);
+  EXPECT_EQ(ParseDelivery("predict auto")->display_latency_ms, 0.0);
+  EXPECT_EQ(*ParseDelivery("predict auto display 20 smooth"), [] {
+    Delivery d = PredictAutoDelivery(20);
+    d.smooth = true;
+    return d;
+  }());
+  EXPECT_NE(ParseDelivery("predict auto display").message().find("display latency"), std::string::npos);
+  EXPECT_NE(ParseDelivery("predict auto display 5000").message().find("0 to 1000"), std::string::npos);
+  for (const char* text : {"latest", "clock 144 delay 0.5", "predict 1 smooth 1.5 0.5", "clock 90 delay 1 smooth 3 0",
+                           "predict auto", "predict auto display 12.5 smooth 2 0.5"}) {
     Result<Delivery> d = ParseDelivery(text);
     ASSERT_TRUE(d) << text;
     EXPECT_EQ(*ParseDelivery(FormatDelivery(*d)), *d) << text;

@@ -8,6 +8,27 @@
 #include "kernel/retarget_job.h"
 
 namespace animera::engine {
+namespace {
+
+// The pose's one-way delay from its send time, or -1 when it has none worth the name: a send time more
+// than a second before arrival is not the network's doing (a clock of another host, or a recording
+// replayed with the times it was made at).
+int64_t NetworkTransit(const SourcePose& pose) {
+  constexpr uint64_t kMostNetworkLatencyNs = 1'000'000'000;
+  if (pose.send_time_ns == 0 || pose.send_time_ns > pose.receive_ns || pose.receive_ns - pose.send_time_ns > kMostNetworkLatencyNs) {
+    return -1;
+  }
+  return static_cast<int64_t>(pose.receive_ns - pose.send_time_ns);
+}
+
+// How old the pose was when it arrived, where its send time shows the clocks agree (capture and send
+// times are on the source's one clock); -1 otherwise. What predict auto adds to a frame's age.
+int64_t ArrivalAge(const SourcePose& pose) {
+  if (NetworkTransit(pose) < 0 || pose.capture_time_ns == 0 || pose.capture_time_ns > pose.send_time_ns) return -1;
+  return static_cast<int64_t>(pose.receive_ns - pose.capture_time_ns);
+}
+
+}  // namespace
 
 Engine::Engine(EngineConfig config, BuildQueue queue, uint64_t now_ns, PoseBoard* board)
     : config_(std::move(config)),
@@ -86,12 +107,7 @@ void Engine::OnPose(SourcePose& pose, const Datagram& from) {
   ++stream.frames;
   stream.last_frame_ns = pose.receive_ns;
   stream.stale = false;
-  // A send time more than a second before arrival is not the network's doing: a clock of another host,
-  // or a recording replayed with the times it was made at.
-  constexpr uint64_t kMostNetworkLatencyNs = 1'000'000'000;
-  if (pose.send_time_ns != 0 && pose.send_time_ns <= pose.receive_ns && pose.receive_ns - pose.send_time_ns <= kMostNetworkLatencyNs) {
-    stats_.network_in.Record(pose.receive_ns - pose.send_time_ns);
-  }
+  if (const int64_t transit = NetworkTransit(pose); transit >= 0) stats_.network_in.Record(static_cast<uint64_t>(transit));
   if (pose.capture_time_ns != 0 && pose.capture_time_ns <= pose.send_time_ns) {
     stats_.capture.Record(pose.send_time_ns - pose.capture_time_ns);
   }
@@ -138,7 +154,7 @@ void Engine::Publish(Stream& stream) {
     // target's pose: a joint driven by a product of source joints moves as the product does.
     const Vec3 root = Retarget(*o, pose.rotations, pose.root_position, at, o->retargeted);
     const timing::TimedFrame frame{pose.session, pose.sequence, static_cast<int64_t>(pose.capture_time_ns),
-                                   static_cast<int64_t>(pose.receive_ns), o->retargeted, root};
+                                   static_cast<int64_t>(pose.receive_ns), o->retargeted, root, ArrivalAge(pose)};
     if (!o->timeline->Add(frame)) continue;  // not newer on the source's clock
     o->newest = stamps;
     if (o->spec.delivery.mode == timing::DeliveryMode::kClock) continue;  // sent by OnClock

@@ -53,6 +53,14 @@ Delivery PredictDelivery(double horizon_frames) {
   return d;
 }
 
+Delivery PredictAutoDelivery(double display_latency_ms) {
+  Delivery d;
+  d.mode = DeliveryMode::kPredict;
+  d.horizon_auto = true;
+  d.display_latency_ms = display_latency_ms;
+  return d;
+}
+
 Result<Delivery> ParseDelivery(std::span<const std::string_view> words) {
   Delivery d;
   size_t i = 0;
@@ -75,12 +83,22 @@ Result<Delivery> ParseDelivery(std::span<const std::string_view> words) {
       ++i;
       read = take("'delay' needs a number of source frames (delay 1)", "the delay (source frames)", 0, 16, d.delay_frames);
     }
+  } else if (mode == "predict" && i < words.size() && words[i] == "auto") {
+    ++i;
+    d.mode = DeliveryMode::kPredict;
+    d.horizon_auto = true;
+    if (i < words.size() && words[i] == "display") {
+      ++i;
+      read = take("'display' needs the consumer's display latency in ms (display 20)", "the display latency (ms)", 0, 1000,
+                  d.display_latency_ms);
+    }
   } else if (mode == "predict") {
     d.mode = DeliveryMode::kPredict;
-    read = take("'predict' needs a horizon in source frames (predict 1)", "the prediction horizon (source frames)", 0, 16,
-                d.horizon_frames);
+    read = take("'predict' needs a horizon in source frames (predict 1) or 'auto'", "the prediction horizon (source frames)", 0,
+                16, d.horizon_frames);
   } else {
-    return MakeError("a delivery is 'latest', 'clock RATE [delay FRAMES]' or 'predict FRAMES', not '" + std::string(mode) + "'");
+    return MakeError("a delivery is 'latest', 'clock RATE [delay FRAMES]', 'predict FRAMES' or 'predict auto [display MS]', not '" +
+                     std::string(mode) + "'");
   }
   if (!read) return read.error();
   if (i < words.size() && words[i] == "smooth") {
@@ -110,6 +128,7 @@ Result<Delivery> ParseDelivery(std::string_view text) {
 std::string FormatDelivery(const Delivery& d) {
   std::string text = d.mode == DeliveryMode::kLatest  ? "latest"
                      : d.mode == DeliveryMode::kClock ? "clock " + Trim(d.rate_hz) + " delay " + Trim(d.delay_frames)
+                     : d.horizon_auto                 ? "predict auto display " + Trim(d.display_latency_ms)
                                                       : "predict " + Trim(d.horizon_frames);
   if (d.smooth) text += " smooth " + Trim(d.smoothing.min_cutoff_hz) + " " + Trim(d.smoothing.beta);
   return text;
@@ -132,6 +151,7 @@ bool Timeline::Add(const TimedFrame& f) {
   if (has_session_ && f.session != session_) {
     clock_.Restart();
     period_.Restart();
+    transit_.Restart();
   }
   if (clock_.Observe(capture, f.receive_ns) && had_clock) {
     // The source's clock is a new one: what is held moves onto it, keeping its local instants.
@@ -143,6 +163,7 @@ bool Timeline::Add(const TimedFrame& f) {
   }
   if (!history_.empty() && capture <= history_.newest().time_ns) return false;
   period_.Observe(f.sequence, capture);
+  transit_.Observe(f.transit_ns);
   has_session_ = true;
   session_ = f.session;
   sequence_ = f.sequence;
@@ -222,11 +243,12 @@ bool Timeline::Predict(int64_t horizon_ns, SampledPose& out) const {
   } else {
     const PoseView before = history_.at(n - 2);
     // A velocity decaying with time constant tau carries the joint tau (1 - e^(-h/tau)) intervals' worth
-    // of its speed in time h, never more than tau: a wrong guess fades instead of growing.
+    // of its speed in time h, never more than tau: a wrong guess fades instead of growing. Of that, the
+    // gain's share.
     const double h = static_cast<double>(horizon);
     const double tau = options_.prediction_damping_frames * period_ns();
     const double travelled = tau > 0 ? tau * -std::expm1(-h / tau) : h;
-    const double s = travelled / static_cast<double>(newest.time_ns - before.time_ns);
+    const double s = options_.prediction_gain * travelled / static_cast<double>(newest.time_ns - before.time_ns);
     for (size_t j = 0; j < out.rotations.size(); ++j) {
       out.rotations[j] = Continue(before.rotations[j], newest.rotations[j], s, options_.max_turn_radians);
     }
@@ -238,6 +260,11 @@ bool Timeline::Predict(int64_t horizon_ns, SampledPose& out) const {
   return true;
 }
 
+int64_t Timeline::AgeAt(int64_t now_ns) const {
+  if (history_.empty()) return 0;
+  return std::max<int64_t>(now_ns - clock_.ToLocal(history_.newest().time_ns), 0) + transit_.floor_ns();
+}
+
 bool Timeline::Sample(const Delivery& d, int64_t now_ns, DeliveryCursor& cursor, SampledPose& out) const {
   if (history_.empty()) return false;
   const double period = period_ns();
@@ -247,7 +274,9 @@ bool Timeline::Sample(const Delivery& d, int64_t now_ns, DeliveryCursor& cursor,
       sampled = SampleAt(history_.newest().time_ns, 0, out);
       break;
     case DeliveryMode::kPredict:
-      sampled = Predict(std::llround(d.horizon_frames * period), out);
+      sampled = Predict(d.horizon_auto ? AgeAt(now_ns) + std::llround(d.display_latency_ms * 1e6)
+                                       : std::llround(d.horizon_frames * period),
+                        out);
       break;
     case DeliveryMode::kClock: {
       int64_t target = clock_.ToSource(now_ns - std::llround(d.delay_frames * period));

@@ -10,6 +10,10 @@
 //                        held; its instant never goes backwards
 //   predict H            the pose H source frames after the newest frame, from each joint's angular
 //                        velocity over the last two frames, damped and bounded (TimelineOptions)
+//   predict auto [display MS]  the same, H the newest frame's age when sampled (the time since the
+//                        earliest arrivals say it reached us, plus the least capture-to-receive delay the
+//                        frames measured: TransitFloor) plus the display latency MS the consumer declares:
+//                        the pose at the instant it will be seen
 //   ... smooth [MIN_CUTOFF [BETA]]  any of the above on frames first passed through the One-Euro filter
 //
 // The source timeline is the source's capture clock (SourceFrame.capture_time_ns), mapped onto the
@@ -32,6 +36,7 @@
 #include "timing/clock_mapping.h"
 #include "timing/one_euro.h"
 #include "timing/pose_history.h"
+#include "timing/transit_floor.h"
 
 namespace animera::timing {
 
@@ -42,6 +47,8 @@ struct Delivery {
   double rate_hz = 0;         // kClock: the output clock, 1 to 1000 Hz
   double delay_frames = 1;    // kClock: D, in source frames, 0 to 16
   double horizon_frames = 0;  // kPredict: H, in source frames, 0 to 16
+  bool horizon_auto = false;  // kPredict: H from the frame's age and display_latency_ms instead
+  double display_latency_ms = 0;  // kPredict auto: from send to display at the consumer, 0 to 1000
   bool smooth = false;
   OneEuroOptions smoothing;
 
@@ -49,9 +56,10 @@ struct Delivery {
 };
 Delivery ClockDelivery(double rate_hz, double delay_frames);
 Delivery PredictDelivery(double horizon_frames);
+Delivery PredictAutoDelivery(double display_latency_ms);
 
 // Reads the words of a delivery, as a configuration line or a command-line option spells it:
-// "latest", "clock 90", "clock 90 delay 1.5", "predict 1", each optionally followed by "smooth" and up
+// "latest", "clock 90", "clock 90 delay 1.5", "predict 1", "predict auto display 20", each optionally followed by "smooth" and up
 // to two numbers (min cutoff in Hz, beta). The error says which word is wrong and why.
 Result<Delivery> ParseDelivery(std::span<const std::string_view> words);
 Result<Delivery> ParseDelivery(std::string_view text);  // the same, split at spaces
@@ -66,6 +74,9 @@ struct TimelineOptions {
   // in docs/timing.md (`bench timing --continuation G`).
   double continuation_gain = 0.25;
   double prediction_damping_frames = 1;   // kPredict: the velocity's decay time; 0: undamped (benchmarked: docs/timing.md)
+  // kPredict: the share of that damped travel carried: below 1 for the reason continuation_gain is
+  // (measured in docs/timing.md: 0.5 puts predict auto under latest's p99 on every arrival model).
+  double prediction_gain = 0.5;
   double max_prediction_seconds = 0.25;   // kPredict: H is cut to this
   double max_turn_radians = 0.8;          // continued motion turns no joint further than this (~46 degrees)
   double default_period_seconds = 1.0 / 60;  // the frame period until the source's is known
@@ -82,6 +93,7 @@ struct TimedFrame {
   int64_t receive_ns = 0;   // local clock
   std::span<const Quat> rotations;
   Vec3 root{0.0f};
+  int64_t transit_ns = -1;  // receive minus capture, where the clocks agree (TransitFloor); -1: not measured
 };
 
 enum class SampleKind : uint8_t {
@@ -123,6 +135,9 @@ class Timeline {
   bool SampleAt(int64_t source_ns, int64_t max_extrapolation_ns, SampledPose& out) const;
   // The newest frame continued `horizon_ns` (damped as the options say). False before the first frame.
   bool Predict(int64_t horizon_ns, SampledPose& out) const;
+  // How old the newest frame's pose is at local time `now_ns` (predict auto's horizon, before the display
+  // latency): since the mapping's arrival instant, plus the delay all arrivals share. 0 before a frame.
+  int64_t AgeAt(int64_t now_ns) const;
 
   const ClockMapping& clock() const { return clock_; }
   double period_ns() const;
@@ -138,6 +153,7 @@ class Timeline {
   FramePeriod period_;
   PoseHistory history_;
   OneEuroFilter filter_;
+  TransitFloor transit_;
   std::vector<Quat> scratch_;  // a frame being filtered
   bool has_session_ = false;
   uint64_t session_ = 0, sequence_ = 0;

@@ -234,7 +234,8 @@ void BuildSubscription(flatbuffers::FlatBufferBuilder& builder, const Subscripti
                             ? 0
                             : fb::CreateDelivery(builder, static_cast<fb::DeliveryMode>(d.mode), static_cast<float>(d.rate_hz),
                                                  static_cast<float>(d.delay_frames), static_cast<float>(d.horizon_frames), d.smooth,
-                                                 static_cast<float>(d.smoothing.min_cutoff_hz), static_cast<float>(d.smoothing.beta));
+                                                 static_cast<float>(d.smoothing.min_cutoff_hz), static_cast<float>(d.smoothing.beta),
+                                                 d.horizon_auto, static_cast<float>(d.display_latency_ms));
   builder.Finish(fb::CreateSubscription(builder, static_cast<fb::SubscriptionAction>(r.action), stream, r.request_id, character,
                                         target, map, preset, options, token, delivery),
                  fb::SubscriptionIdentifier());
@@ -288,7 +289,13 @@ Result<timing::Delivery> ReadDelivery(const fb::Delivery& d) {
       add("clock", d.rate_hz());
       add(" delay", d.delay_frames());
       break;
-    case fb::DeliveryMode::Predict: add("predict", d.horizon_frames()); break;
+    case fb::DeliveryMode::Predict:
+      if (d.horizon_auto()) {
+        add("predict auto display", d.display_latency_ms());
+      } else {
+        add("predict", d.horizon_frames());
+      }
+      break;
     default: return MakeError("unknown mode " + std::to_string(static_cast<int>(d.mode())));
   }
   if (d.smooth()) {
