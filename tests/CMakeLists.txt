@@ -55,9 +55,10 @@ if(ANIMERA_SCALAR_REFERENCE)
   return()
 endif()
 
-# Contact-aware retargeting: the two-bone IK against a numerical oracle, contacts on captures, and the
-# engine's output with contacts against the offline retarget.
-foreach(t two_bone_ik_test contacts_test)
+# Contact-aware retargeting: the two-bone IK against a numerical oracle, contacts on captures, leg roles
+# found by their words (castle's avatar and knight), and the engine's output with contacts against the
+# offline retarget.
+foreach(t two_bone_ik_test contacts_test leg_roles_test)
   animera_test(${t})
   target_link_libraries(${t} PRIVATE animera_contacts)
 endforeach()

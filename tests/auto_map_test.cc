@@ -81,7 +81,8 @@ TEST(AutoJointMap, LeavesOutTheFewestPairsForArmsBesideTheSpine) {
   EXPECT_EQ(source_of("LeftFoot"), "foot_l");
   EXPECT_EQ(source_of("Spine1"), "-");
   EXPECT_EQ(source_of("Spine2"), "-");
-  EXPECT_TRUE(Contains(map.description, "2 left out to follow both hierarchies ('Spine1', 'Spine2')")) << map.description;
+  // The pelvis plays the hips (rig/leg_roles.h: the joint above both legs), but the spine is not below it.
+  EXPECT_TRUE(Contains(map.description, "3 left out to follow both hierarchies ('Hips', 'Spine1', 'Spine2')")) << map.description;
   // And the reverse: the humanik's arms below its spine cannot drive the knight's spine and arms both.
   EXPECT_EQ(BuildsAutomatically(humanik, knight), "");
 }
@@ -264,13 +265,17 @@ TEST(AutoJointMap, RealGltfCharactersOntoEveryBuiltInCharacterBuild) {
       EXPECT_EQ(BuildsAutomatically(character, file), "") << name << " onto " << path;
     }
   }
-  // The avatar's only pairs with CMU are its feet and neck: a foot is the topmost mapped joint, and the
-  // root scale is the ratio of how far those pairs spread, not of two feet's heights above the floor.
+  // The avatar's legs are found by their words (Leg1.L, Leg2.L, Foot.L; rig/leg_roles.h) and the joint
+  // above both plays the hips, so the hips are the topmost mapped joint and the root scale is the ratio
+  // of the hips' heights above the feet, not of how far the pairs spread (18.4, CMU's height in its own
+  // units over the avatar's in metres: the avatar's legs are short for its height).
   const Skeleton avatar = Builtin(kAvatarFile), cmu = Builtin("cmu");
-  Result<Retarget> rig = BuildRetarget(avatar, cmu, AutoJointMap(avatar, cmu));
+  const JointMap map = AutoJointMap(avatar, cmu);
+  EXPECT_EQ(map.source_of_target[static_cast<size_t>(cmu.Find("Hips"))], avatar.Find("Corpse"));
+  Result<Retarget> rig = BuildRetarget(avatar, cmu, map);
   ASSERT_TRUE(rig.ok()) << rig.message();
-  EXPECT_GT(rig->root_scale, 15.0);  // 18.4: about CMU's height in its own units over the avatar's in metres
-  EXPECT_LT(rig->root_scale, 22.0);
+  EXPECT_GT(rig->root_scale, 9.0);  // 10.7
+  EXPECT_LT(rig->root_scale, 12.5);
 }
 
 }  // namespace

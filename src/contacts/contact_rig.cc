@@ -6,26 +6,17 @@
 
 #include <glm/geometric.hpp>
 
-#include "rig/name_families.h"
-
 namespace animera::contacts {
 namespace {
 
 constexpr Role kLegRoles[2][4] = {{Role::kLeftUpperLeg, Role::kLeftLowerLeg, Role::kLeftFoot, Role::kLeftToes},
                                   {Role::kRightUpperLeg, Role::kRightLowerLeg, Role::kRightFoot, Role::kRightToes}};
 
-// The target's roles: the file's own, else its naming family's.
-std::vector<Role> TargetRoles(const Skeleton& target) {
-  if (!target.roles().empty()) return target.roles();
-  const FamilyMatch match = DetectFamily(target);
-  return match.family != nullptr ? AssignRoles(target, *match.family) : std::vector<Role>(target.size(), Role::kCount);
-}
-
 // Per leg, the target joints playing upper leg, lower leg, foot and toes (-1: none).
 using LegJoints = std::array<std::array<int, 4>, 2>;
 
 Result<LegJoints> FindLegs(const Skeleton& source, const Skeleton& target, const JointMap& map) {
-  const std::vector<Role> roles = TargetRoles(target);
+  const std::vector<Role> roles = AutoRoles(target);
   LegJoints legs;
   for (int side = 0; side < 2; ++side) {
     for (int k = 0; k < 4; ++k) {

@@ -7,6 +7,7 @@
 
 #include "base/text_reader.h"
 #include "rig/hierarchy_fit.h"
+#include "rig/leg_roles.h"
 #include "rig/name_families.h"
 
 namespace animera {
@@ -213,17 +214,22 @@ Result<JointMap> PresetJointMap(std::string_view preset, const Skeleton& source,
   return map;
 }
 
+std::vector<Role> AutoRoles(const Skeleton& skeleton) {
+  const FamilyMatch family = DetectFamily(skeleton);
+  std::vector<Role> roles = !skeleton.roles().empty() ? skeleton.roles()
+                            : family.family != nullptr ? AssignRoles(skeleton, *family.family)
+                                                       : std::vector<Role>(skeleton.size(), Role::kCount);
+  AddLegRolesByName(skeleton, roles);
+  return roles;
+}
+
 JointMap AutoJointMap(const Skeleton& source, const Skeleton& target) {
   const FamilyMatch source_family = DetectFamily(source);
   const FamilyMatch target_family = DetectFamily(target);
   // Roles the file declares (VRM's humanoid map) are taken as they are; otherwise they come from the
   // detected family, and a skeleton whose family is unknown has none: its joints match by name only.
-  const auto roles = [](const Skeleton& skeleton, const FamilyMatch& family) {
-    if (!skeleton.roles().empty()) return skeleton.roles();
-    return family.family != nullptr ? AssignRoles(skeleton, *family.family) : std::vector<Role>(skeleton.size(), Role::kCount);
-  };
-  const std::vector<Role> source_roles = roles(source, source_family);
-  const std::vector<Role> target_roles = roles(target, target_family);
+  const std::vector<Role> source_roles = AutoRoles(source);
+  const std::vector<Role> target_roles = AutoRoles(target);
 
   JointMap map;
   map.source_of_target.assign(target.size(), -1);

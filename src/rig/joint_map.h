@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "base/result.h"
+#include "rig/role.h"
 #include "rig/skeleton.h"
 
 namespace animera {
@@ -37,6 +38,10 @@ Result<JointMap> PresetJointMap(std::string_view preset, const Skeleton& source,
 // with the same normalised name; then the fewest pairs that break either hierarchy are left out, so the
 // rig builder accepts the map. Never fails; the description and coverage tell how well it did.
 JointMap AutoJointMap(const Skeleton& source, const Skeleton& target);
+
+// The roles AutoJointMap matches a skeleton's joints by: the file's own (VRM's humanoid map), else its
+// detected family's, with legs no family names found by their words (rig/leg_roles.h).
+std::vector<Role> AutoRoles(const Skeleton& skeleton);
 
 // Formats as a map file that ParseJointMap reads back.
 std::string FormatJointMap(const JointMap& map, const Skeleton& source, const Skeleton& target);
