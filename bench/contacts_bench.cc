@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 
@@ -49,15 +50,22 @@ void Fk(const Skeleton& s, const Motion& m, size_t f, std::vector<glm::quat>& ro
 
 struct Figures {
   Percentiles skate_cm, skate_pct, height_cm;
+  Percentiles raised_height_cm;      // height, over the frames whose goal the pass raised into reach
   double penetration_pct = 0;
+  double free_penetration_pct = 0;   // frames penetrating with that foot in no source contact (swinging)
   double off_legs_degrees = 0;
 };
 
 struct SourceContacts {
-  // Per frame, foot and point (ankle, toe): in source contact; the point's height and its floor (the
-  // pass's estimate), source units along the source's up.
+  // Per frame, foot and point (ankle, toe): in source contact; the point's height, source units along
+  // the source's up.
   std::vector<std::array<std::array<bool, 2>, 2>> contact;
-  std::vector<std::array<std::array<float, 2>, 2>> height, floor;
+  std::vector<std::array<std::array<float, 2>, 2>> height;
+  // Per foot and point, the floor the source's contacts define: the median of the point's height over
+  // the frames it is in contact (source units along up), one for the clip.
+  std::array<std::array<double, 2>, 2> contact_floor{};
+  // Per frame and foot: the pass raised the foot's goal, out of the leg's reach, until it was in reach.
+  std::vector<std::array<bool, 2>> raised;
 };
 
 struct PairResult {
@@ -65,6 +73,7 @@ struct PairResult {
   std::string skipped;  // why the pair was not measured
   Figures copy, contacts;
   double leg_ratio = 0, hip_ratio = 0;
+  double source_penetration_pct = 0;  // the capture's own points below their floor, for comparison
   size_t frames = 0, contact_frames = 0;
 };
 
@@ -86,19 +95,28 @@ Figures Measure(const Skeleton& target, const Motion& m, const contacts::Contact
     for (size_t j = 0; j < target.size(); ++j) in_leg[j] = in_leg[j] || target.IsAncestorOrSelf(static_cast<int>(upper), static_cast<int>(j));
   }
   size_t penetrating = 0;
+  std::vector<double> raised_heights;
+  size_t penetrating_free = 0;
   const size_t frames = m.frame_count();
   for (size_t f = 0; f < frames; ++f) {
     Fk(target, m, f, rotation, position);
-    bool below = false;
+    bool below = false, free_below = false;
     for (int side = 0; side < 2; ++side) {
       const LegRig& leg = rig.legs[side];
       for (int point = 0; point < 2; ++point) {
         if (point == 1 && (leg.toe < 0 || leg.source_toe < 0)) continue;
         const glm::vec3 p = position[leg.target_path[point == 0 ? leg.foot : static_cast<uint32_t>(leg.toe)]];
         const double height = glm::dot(p, up) - source.height[f][side][point] * root_scale;
-        below = below || glm::dot(p, up) < source.floor[f][side][point] * root_scale - 0.5 * units_per_cm;
+        // Below the floor by more than 0.5 cm beyond how far the source's own point is below it, scaled:
+        // the penetration the retarget adds, not the capture's.
+        const double floor = source.contact_floor[side][point] * root_scale;
+        const double source_below = std::min(0.0, source.height[f][side][point] * root_scale - floor);
+        const bool under = glm::dot(p, up) - floor < source_below - 0.5 * units_per_cm;
+        below = below || under;
+        free_below = free_below || (under && !source.contact[f][side][0] && !source.contact[f][side][1]);
         const bool now = source.contact[f][side][point], before = f > 0 && source.contact[f - 1][side][point];
         if (now) heights.push_back(std::abs(height) / units_per_cm);
+        if (now && source.raised[f][side]) raised_heights.push_back(std::abs(height) / units_per_cm);
         if (now && before) {
           const glm::vec3 d = p - last[side][point];
           travel[side][point] += glm::length(d - up * glm::dot(d, up));
@@ -111,6 +129,7 @@ Figures Measure(const Skeleton& target, const Motion& m, const contacts::Contact
       }
     }
     penetrating += below;
+    penetrating_free += free_below;
     if (reference != nullptr) {
       Fk(target, *reference, f, ref_rotation, ref_position);
       for (size_t j = 1; j < target.size(); ++j) {
@@ -135,7 +154,9 @@ Figures Measure(const Skeleton& target, const Motion& m, const contacts::Contact
   out.skate_cm = Summarise(skates_cm);
   out.skate_pct = Summarise(skates_pct);
   out.height_cm = Summarise(heights);
+  out.raised_height_cm = Summarise(raised_heights);
   out.penetration_pct = frames ? 100.0 * static_cast<double>(penetrating) / static_cast<double>(frames) : 0;
+  out.free_penetration_pct = frames ? 100.0 * static_cast<double>(penetrating_free) / static_cast<double>(frames) : 0;
   return out;
 }
 
@@ -180,20 +201,40 @@ PairResult MeasurePair(const std::string& capture_name, const CharacterFile& cap
     std::array<std::array<bool, 2>, 2> c{};
     for (int side = 0; side < 2; ++side) c[side] = {pass.foot(side).ankle_contact, pass.foot(side).toe_contact};
     seen.contact.push_back(c);
-    std::array<std::array<float, 2>, 2> heights{}, floors{};
+    std::array<std::array<float, 2>, 2> heights{};
     for (int side = 0; side < 2; ++side) {
       const contacts::FootState& foot = pass.foot(side);
       heights[side] = {glm::dot(foot.source_ankle, pass.rig().source_up), glm::dot(foot.source_toe, pass.rig().source_up)};
-      for (int point = 0; point < 2; ++point) floors[side][point] = pass.source_contact_height(side, point);
     }
+    seen.raised.push_back({pass.foot(0).raised, pass.foot(1).raised});
     seen.height.push_back(heights);
-    seen.floor.push_back(floors);
     r.contact_frames += c[0][0] || c[0][1] || c[1][0] || c[1][1];
   }
   r.frames = clip.frame_count();
   const contacts::ContactRig& rig = pass.rig();
   const AxisConvention axes = target.axes();
   const double units_per_cm = axes.units_per_meter / 100.0;
+  for (int side = 0; side < 2; ++side) {
+    for (int point = 0; point < 2; ++point) {
+      std::vector<double> heights;
+      for (size_t f = 0; f < r.frames; ++f) {
+        if (seen.contact[f][side][point]) heights.push_back(seen.height[f][side][point]);
+      }
+      seen.contact_floor[side][point] = Summarise(heights).p50;
+    }
+  }
+  size_t source_below = 0;  // frames where the capture's own ankle or toe is below its floor
+  for (size_t f = 0; f < r.frames; ++f) {
+    bool below = false;
+    for (int side = 0; side < 2; ++side) {
+      for (int point = 0; point < 2; ++point) {
+        below = below || (seen.height[f][side][point] - seen.contact_floor[side][point]) * planted->retarget.root_scale <
+                             -0.5 * units_per_cm;
+      }
+    }
+    source_below += below;
+  }
+  r.source_penetration_pct = r.frames ? 100.0 * static_cast<double>(source_below) / static_cast<double>(r.frames) : 0;
   double leg = 0;
   const RestPose rest = ComputeRestPose(target);
   for (const LegRig& l : rig.legs) {
@@ -214,9 +255,11 @@ std::string Json(const Percentiles& p) {
   return s;
 }
 std::string Json(const Figures& f) {
-  char s[96];
-  std::snprintf(s, sizeof s, ",\"penetration_pct\":%.3f,\"off_legs_degrees\":%.6f}", f.penetration_pct, f.off_legs_degrees);
-  return "{\"skate_cm\":" + Json(f.skate_cm) + ",\"skate_pct_leg\":" + Json(f.skate_pct) + ",\"height_error_cm\":" + Json(f.height_cm) + s;
+  char s[160];
+  std::snprintf(s, sizeof s, ",\"penetration_pct\":%.3f,\"free_penetration_pct\":%.3f,\"off_legs_degrees\":%.6f}", f.penetration_pct,
+                f.free_penetration_pct, f.off_legs_degrees);
+  return "{\"skate_cm\":" + Json(f.skate_cm) + ",\"skate_pct_leg\":" + Json(f.skate_pct) + ",\"height_error_cm\":" + Json(f.height_cm) +
+         ",\"height_error_raised_cm\":" + Json(f.raised_height_cm) + s;
 }
 
 }  // namespace
@@ -245,8 +288,8 @@ Result<std::string> RunContactsBench(const ContactsBenchOptions& options) {
   }
   std::string table, json = "{\"bench\":\"contacts\",\"pairs\":[";
   char line[512];
-  std::snprintf(line, sizeof line, "%-12s %-20s %-9s %26s %26s %22s %6s %8s\n", "capture", "character", "mode",
-                "skate cm p50/p95/max", "skate %leg p50/p95/max", "height cm p50/p95/max", "pen %", "off-leg");
+  std::snprintf(line, sizeof line, "%-12s %-20s %-9s %26s %26s %22s %6s %8s %9s\n", "capture", "character", "mode",
+                "skate cm p50/p95/max", "skate %leg p50/p95/max", "height cm p50/p95/max", "pen %", "off-leg", "src pen %");
   table += line;
   bool first = true;
   for (const auto& [capture_name, capture] : captures) {
@@ -257,16 +300,16 @@ Result<std::string> RunContactsBench(const ContactsBenchOptions& options) {
         continue;
       }
       for (const auto& [mode, f] : {std::pair{"copy", &r.copy}, std::pair{"contacts", &r.contacts}}) {
-        std::snprintf(line, sizeof line, "%-12s %-20s %-9s %8.2f/%7.2f/%8.2f %8.2f/%7.2f/%8.2f %6.2f/%6.2f/%7.2f %6.2f %8.4f\n",
+        std::snprintf(line, sizeof line, "%-12s %-20s %-9s %8.2f/%7.2f/%8.2f %8.2f/%7.2f/%8.2f %6.2f/%6.2f/%7.2f %6.2f %8.4f %9.2f\n",
                       capture_name.c_str(), character_name.c_str(), mode, f->skate_cm.p50, f->skate_cm.p95, f->skate_cm.max,
                       f->skate_pct.p50, f->skate_pct.p95, f->skate_pct.max, f->height_cm.p50, f->height_cm.p95, f->height_cm.max,
-                      f->penetration_pct, f->off_legs_degrees);
+                      f->penetration_pct, f->off_legs_degrees, r.source_penetration_pct);
         table += line;
       }
       char head[256];
       std::snprintf(head, sizeof head, "{\"capture\":\"%s\",\"character\":\"%s\",\"frames\":%zu,\"contact_frames\":%zu,"
-                    "\"leg_ratio\":%.5f,\"hip_ratio\":%.5f,", capture_name.c_str(), character_name.c_str(), r.frames,
-                    r.contact_frames, r.leg_ratio, r.hip_ratio);
+                    "\"leg_ratio\":%.5f,\"hip_ratio\":%.5f,\"source_penetration_pct\":%.3f,", capture_name.c_str(), character_name.c_str(),
+                    r.frames, r.contact_frames, r.leg_ratio, r.hip_ratio, r.source_penetration_pct);
       json += std::string(first ? "" : ",") + head + "\"copy\":" + Json(r.copy) + ",\"contacts\":" + Json(r.contacts) + "}";
       first = false;
     }

@@ -148,6 +148,38 @@ TEST(Contacts, HoldsPlantedFeetWhereRotationCopySlidesThem) {
   EXPECT_LT(planted_skate, copy_skate / 5);
 }
 
+// With heel and toe both down, a foot longer than the source's, scaled, would put its toe lower than the
+// source's: the heel is lifted rather than the toe pitched up off its lock, so the toe stays planted.
+TEST(Contacts, APlantedToeStaysOnItsLockWhileTheHeelIsDownToo) {
+  const Fixture x;
+  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
+  Motion out = RetargetClip(on.retarget, x.capture.motion);
+  ContactsPass& pass = *on.contacts;
+  const int toe = x.humanik.Find("LeftToeBase");
+  double run = 0, longest = 0;
+  size_t both_down = 0;
+  glm::vec3 last(0.0f);
+  bool before = false;
+  for (size_t f = 0; f < x.capture.motion.frame_count(); ++f) {
+    pass.Run(x.capture.motion.Frame(f), x.capture.motion.root_positions[f], FrameTimeNs(f, x.capture.motion.frame_time), out.Frame(f),
+             out.root_positions[f]);
+    const glm::vec3 at = Positions(x.humanik, out, f)[toe];
+    const bool now = pass.foot(0).toe_contact;
+    both_down += now && pass.foot(0).ankle_contact;
+    if (now && before) {
+      glm::vec3 d = at - last;
+      d.y = 0;
+      run += glm::length(d);
+    }
+    if (!now) run = 0;
+    longest = std::max(longest, run);
+    last = at;
+    before = now;
+  }
+  EXPECT_GT(both_down, x.capture.motion.frame_count() / 10);  // walking: heel and toe down together often
+  EXPECT_LT(longest, 0.05);  // centimetres of travel within one contact of the toe
+}
+
 TEST(Contacts, ResetStartsAgainAsNew) {
   const Fixture x;
   ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();

@@ -135,6 +135,7 @@ void ContactsPass::SolveLeg(int side, float dt, std::span<Quat> target, Vec3 tar
   foot.planted = planted;
   const float step = rig_.settings.blend_seconds > 0 ? dt / static_cast<float>(rig_.settings.blend_seconds) : 1.0f;
   foot.weight = planted ? std::min(1.0f, foot.weight + step) : std::max(0.0f, foot.weight - step);
+  foot.raised = false;
   if (foot.weight <= 0) {
     foot.ankle_out = fk_ankle;
     foot.toe_out = fk_toe;
@@ -147,21 +148,22 @@ void ContactsPass::SolveLeg(int side, float dt, std::span<Quat> target, Vec3 tar
 
   // The foot keeps its FK orientation, except that with heel and toe both down it is turned about the
   // ankle so the toe lands over the toe's lock: not swivelling, and pitched by the foot's own length
-  // (the toe's height then follows from the two locks, so neither point slides as heights change),
-  // but never lower than the source's toe.
+  // (the toe's height then follows from the two locks, so neither point slides as heights change).
+  // Where that would put the toe lower than the source's, scaled (a foot longer than the source's),
+  // the ankle is lifted instead of the toe being pitched up, which would pull it off its lock.
   glm::quat foot_world = fk.rotation[leg.foot];
+  float heel_lift = 0;
   if (foot.ankle_locked && foot.toe_locked) {
     const glm::vec3 v = foot_world * leg.toe_offset, between = foot.toe_lock - foot.ankle_lock;
     const glm::vec3 across = between - up * glm::dot(between, up);
     const float length = glm::length(v), apart = glm::length(across);
     if (apart > 1e-3f * length) {
-      // Never lower than the source's toe, scaled: a foot longer than that would otherwise dig in.
-      const float reach = apart < length ? std::copysign(std::sqrt(length * length - apart * apart), glm::dot(between, up)) : 0.0f;
-      const float rise = std::max(reach, glm::dot(between, up));
-      foot_world = glm::normalize(glm::slerp(glm::quat(1, 0, 0, 0), SwingBetween(v, across + up * rise), held) * foot_world);
+      const float drop = apart < length ? std::copysign(std::sqrt(length * length - apart * apart), glm::dot(between, up)) : 0.0f;
+      heel_lift = std::max(0.0f, glm::dot(between, up) - drop) * held;
+      foot_world = glm::normalize(glm::slerp(glm::quat(1, 0, 0, 0), SwingBetween(v, across + up * drop), held) * foot_world);
     }
   }
-  const glm::vec3 planted_ankle = foot.on_toe ? foot.toe_lock - foot_world * leg.toe_offset : foot.ankle_lock;
+  const glm::vec3 planted_ankle = foot.on_toe ? foot.toe_lock - foot_world * leg.toe_offset : foot.ankle_lock + up * heel_lift;
   const glm::vec3 step_to = planted_ankle - fk_ankle, rise_to = up * glm::dot(step_to, up);
   glm::vec3 goal = fk_ankle + (step_to - rise_to) * held + rise_to * w;
   // The smooth clamp's band starts no nearer than the FK leg's own extension, so a leg the capture
@@ -175,9 +177,8 @@ void ContactsPass::SolveLeg(int side, float dt, std::span<Quat> target, Vec3 tar
   const glm::vec3 to_goal = goal - hip;
   const float below = -glm::dot(to_goal, up);
   const glm::vec3 across = to_goal + up * below;
-  if (below > 0 && glm::dot(to_goal, to_goal) > reach * reach && glm::dot(across, across) < reach * reach) {
-    goal = hip + across - up * std::sqrt(reach * reach - glm::dot(across, across));
-  }
+  foot.raised = below > 0 && glm::dot(to_goal, to_goal) > reach * reach && glm::dot(across, across) < reach * reach;
+  if (foot.raised) goal = hip + across - up * std::sqrt(reach * reach - glm::dot(across, across));
 
   LegChain chain;
   chain.hip = hip;

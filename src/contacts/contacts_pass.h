@@ -32,6 +32,7 @@ struct FootState {
   glm::vec3 ankle_lock{0.0f}, toe_lock{0.0f};       // where each point was planted
   glm::vec3 source_ankle{0.0f}, source_toe{0.0f};  // this frame's source positions (source units)
   glm::vec3 ankle_out{0.0f}, toe_out{0.0f};        // as this pass left them
+  bool raised = false;  // this frame's goal was out of the leg's reach and raised until in reach
 };
 
 class ContactsPass {
