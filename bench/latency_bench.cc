@@ -28,9 +28,14 @@ Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options) {
   LatencyReport report;
   report.options = options;
   const SyntheticPair pair = MakeSyntheticPair(options.joints, 150, /*source_axes=*/false);
-  const Skeleton cmu = options.vmc ? LoadCharacter("cmu", SkeletonOnly()).value().skeleton : Skeleton();
-  const Skeleton& source = options.vmc ? cmu : pair.source;
+  // VMC and contacts need humanoids: the built-in cmu skeleton (onto unity for VMC, humanik for contacts).
+  const bool humanoid = options.vmc || options.contacts;
+  const Skeleton cmu = humanoid ? LoadCharacter("cmu", SkeletonOnly()).value().skeleton : Skeleton();
+  const Skeleton humanik = options.contacts ? LoadCharacter("humanik", SkeletonOnly()).value().skeleton : Skeleton();
+  const Skeleton& source = humanoid ? cmu : pair.source;
+  const Skeleton& target = options.contacts ? humanik : pair.target;
   const size_t joints = source.size();
+  if (options.contacts) report.options.joints = joints;
   std::vector<Quat> pose(joints, kIdentityQuat);
   const uint64_t period = static_cast<uint64_t>(1e9 / options.rate_hz);
   const uint64_t frames = static_cast<uint64_t>(options.seconds * options.rate_hz);
@@ -45,19 +50,21 @@ Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options) {
   auto move = [&](uint64_t i) { pose[i % joints] = FromGlm(glm::angleAxis(0.001 * static_cast<double>(i), glm::dvec3(0, 1, 0))); };
 
   ServerPath server_path;
-  if (Status s = server_path.Start(options, source, pair.target); !s) return s.error();
+  if (Status s = server_path.Start(options, source, target); !s) return s.error();
   server_path.RoundTrip(pose, nullptr);  // learn the answer's size for the relay
   report.request_bytes = server_path.frame().size();
   report.reply_bytes = server_path.reply_bytes();
   const std::vector<uint8_t> request(server_path.frame().begin(), server_path.frame().end());
   RelayPath relay_path;
 
-  if (options.viewer && (options.busy_poll || options.to || options.vmc)) {
-    return MakeError("--viewer compares two servers of our own in blocking mode with native output");
+  if ((options.viewer || options.contacts) && (options.busy_poll || options.to || options.vmc || (options.viewer && options.contacts))) {
+    return MakeError("--viewer and --contacts each compare two servers of our own in blocking mode with native output");
   }
-  ServerPath viewer_path;
-  if (options.viewer) {
-    if (Status s = viewer_path.Start(options, source, pair.target, /*with_viewer=*/true); !s) return s.error();
+  // The second server: with a viewer, or with contacts on.
+  ServerPath second_path;
+  if (options.viewer || options.contacts) {
+    const ServerPath::Extra extra = options.viewer ? ServerPath::Extra::kViewer : ServerPath::Extra::kContacts;
+    if (Status s = second_path.Start(options, source, target, extra); !s) return s.error();
   }
 
   if (!options.sources.empty() && (options.busy_poll || options.to)) {
@@ -76,11 +83,11 @@ Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options) {
   }
 
   if (!options.busy_poll) {
-    // Blocking: every path up at once, frames taking turns between them: the server, the server with a
-    // viewer, each source, then the relay.
+    // Blocking: every path up at once, frames taking turns between them: the server, the second server
+    // (with a viewer or contacts on), each source, then the relay.
     if (Status s = relay_path.Start(relay_mode, report.reply_bytes); !s) return s.error();
     const uint64_t start = MonotonicNowNs() + 10'000'000;
-    const uint64_t first_source = options.viewer ? 2 : 1;
+    const uint64_t first_source = options.viewer || options.contacts ? 2 : 1;
     const uint64_t paths = first_source + source_paths.size() + 1;
     for (uint64_t i = 0; i < warmup + frames; ++i) {
       wait(i, start);
@@ -94,13 +101,13 @@ Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options) {
       } else if (turn + 1 == paths) {
         relay_path.RoundTrip(request, counted ? &report : nullptr);
       } else if (turn < first_source) {
-        viewer_path.RoundTrip(pose, counted ? &report : nullptr);
+        second_path.RoundTrip(pose, counted ? &report : nullptr);
       } else {
         const size_t k = turn - first_source;
         source_paths[k]->RoundTrip(counted ? &report.sources[k] : nullptr);
       }
     }
-    viewer_path.ReportViewer(report);
+    second_path.ReportViewer(report);
     return report;
   }
 
@@ -112,7 +119,7 @@ Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options) {
   for (int phase = 0; phase < 2 * kPhases; ++phase) {
     const bool on_server = phase % 2 == 0;
     if (on_server) {
-      if (Status s = server_path.Start(options, source, pair.target); !s) return s.error();
+      if (Status s = server_path.Start(options, source, target); !s) return s.error();
       server_path.BreakJitterSeries();
     } else {
       if (Status s = relay_path.Start(relay_mode, report.reply_bytes); !s) return s.error();
@@ -158,15 +165,17 @@ std::string FormatLatencyReport(const LatencyReport& r) {
   char line[512];
   const Quantiles s = Of(r.server.round_trip), w = Of(r.raw.round_trip);
   std::string turns = "alternating server and raw relay";
-  if (r.options.viewer || !r.sources.empty()) {
-    turns = r.options.viewer ? "server, server with a viewer, " : "server, ";
+  if (r.options.viewer || r.options.contacts || !r.sources.empty()) {
+    turns = r.options.viewer ? "server, server with a viewer, " : r.options.contacts ? "server, server with contacts on, " : "server, ";
     for (const SourceLatency& x : r.sources) turns += x.system + " source, ";
     turns += "raw relay in turn";
   }
   std::snprintf(line, sizeof line,
                 "latency benchmark: %s, %.0f Hz (%s), %.1f s, %s mode\n"
                 "  datagrams: %zu bytes in, %zu bytes out%s\n",
-                r.options.vmc ? "VMC out (cmu to the unity character, 55 bones)" : (std::to_string(r.options.joints) + " joints").c_str(),
+                r.options.vmc        ? "VMC out (cmu to the unity character, 55 bones)"
+                : r.options.contacts ? "cmu onto humanik (31 joints onto 22)"
+                                     : (std::to_string(r.options.joints) + " joints").c_str(),
                 r.options.rate_hz, turns.c_str(),
                 r.options.seconds, r.options.busy_poll ? "busy-poll" : "blocking", r.request_bytes, r.reply_bytes,
                 r.options.vmc ? " (the last of the frame's bundles; the round trip ends when it arrives)" : "");
@@ -196,6 +205,19 @@ std::string FormatLatencyReport(const LatencyReport& r) {
     std::snprintf(line, sizeof line, "  viewer: %" PRIu64 " frame messages composed, %" PRIu64 " sent to its page (%" PRIu64
                   " skipped), %" PRIu64 " bytes read by the page\n",
                   r.viewer_ticks, r.viewer_frames_sent, r.viewer_frames_skipped, r.page_bytes);
+    out += line;
+  }
+  const Quantiles c = Of(r.with_contacts.round_trip), cs = Of(r.with_contacts_stage);
+  if (r.options.contacts) {
+    std::snprintf(line, sizeof line, "  server, contacts %8.2f %8.2f %8.2f %8.2f %8.2f %8" PRIu64 " %5" PRIu64 "\n", Us(c.p50), Us(c.p90),
+                  Us(c.p99), Us(c.p999), Us(c.max), r.with_contacts.sent, r.with_contacts.lost);
+    out += line;
+    std::snprintf(line, sizeof line, "  contacts / off   %8.3f %8.3f %8.3f %8.3f %8.3f   (round trip)\n", Ratio(c.p50, s.p50),
+                  Ratio(c.p90, s.p90), Ratio(c.p99, s.p99), Ratio(c.p999, s.p999), Ratio(c.max, s.max));
+    out += line;
+    std::snprintf(line, sizeof line, "  contacts / off   %8.3f %8.3f %8.3f %8.3f %8.3f   (server stage: %.2f us p50 on, %.2f us off)\n",
+                  Ratio(cs.p50, ss.p50), Ratio(cs.p90, ss.p90), Ratio(cs.p99, ss.p99), Ratio(cs.p999, ss.p999), Ratio(cs.max, ss.max),
+                  Us(cs.p50), Us(ss.p50));
     out += line;
   }
   if (r.options.vmc) out += "  server stages: VMC carries no timestamps, so only round trips are timed\n";
@@ -269,6 +291,15 @@ std::string FormatLatencyReport(const LatencyReport& r) {
                   ",\"lost\":%" PRIu64 "},",
                   Ratio(v.p50, s.p50), Ratio(v.p99, s.p99), Ratio(vs.p50, ss.p50), Ratio(vs.p99, ss.p99), r.viewer_ticks,
                   r.viewer_frames_sent, r.viewer_frames_skipped, r.page_bytes, r.with_viewer.sent, r.with_viewer.lost);
+    out += line;
+  }
+  if (r.options.contacts) {
+    out += "\"with_contacts\":" + QuantilesJson(c) + ",\"with_contacts_stage\":" + QuantilesJson(cs) + ",";
+    std::snprintf(line, sizeof line,
+                  "\"contacts_ratio\":{\"p50\":%.3f,\"p99\":%.3f,\"stage_p50\":%.3f,\"stage_p99\":%.3f},\"contacts\":{\"frames\":%" PRIu64
+                  ",\"lost\":%" PRIu64 "},",
+                  Ratio(c.p50, s.p50), Ratio(c.p99, s.p99), Ratio(cs.p50, ss.p50), Ratio(cs.p99, ss.p99), r.with_contacts.sent,
+                  r.with_contacts.lost);
     out += line;
   }
   if (!r.sources.empty()) {

@@ -47,6 +47,11 @@ struct LatencyBenchOptions {
   // subscription onto the built-in humanik character; its frames take turns with the other paths'.
   // Blocking mode and our own servers only.
   std::vector<std::string> sources;
+  // Contacts on beside off in the same run: the server path and a second server of ours whose
+  // subscription asks `contacts on` (docs/contacts.md), frames in turn. Both retarget the built-in cmu
+  // skeleton onto the built-in humanik (humanoids, so the legs map). Blocking mode, our own servers,
+  // native output only.
+  bool contacts = false;
 };
 
 struct PathLatency {
@@ -72,6 +77,8 @@ struct LatencyReport {
   PathLatency server, raw;
   PathLatency with_viewer;                 // options.viewer: the server with a viewer and a page
   LatencyHistogram with_viewer_stage;      // its server stage
+  PathLatency with_contacts;               // options.contacts: the server with contacts on
+  LatencyHistogram with_contacts_stage;    // its server stage
   uint64_t viewer_ticks = 0, viewer_frames_sent = 0, viewer_frames_skipped = 0, page_bytes = 0;
   LatencyHistogram network_in, server_stage, network_out;  // the server path's stages
   LatencyHistogram jitter;        // |output interval - input interval| between consecutive server frames

@@ -22,8 +22,9 @@ bool EndsVmcFrame(std::span<const uint8_t> d) {
 
 }  // namespace
 
-Status ServerPath::Start(const LatencyBenchOptions& options, const Skeleton& source, const Skeleton& target, bool with_viewer) {
-  with_viewer_ = with_viewer;
+Status ServerPath::Start(const LatencyBenchOptions& options, const Skeleton& source, const Skeleton& target, Extra extra) {
+  extra_ = extra;
+  const bool with_viewer = extra == Extra::kViewer;
   vmc_ = options.vmc;
   Result<LatencyClient> client = LatencyClient::Open(options.busy_poll);
   if (!client) return client.error();
@@ -80,6 +81,7 @@ Status ServerPath::Start(const LatencyBenchOptions& options, const Skeleton& sou
   SubscriptionRequest request;
   request.stream = "latency";
   request.target = target;
+  request.retarget.contacts = extra == Extra::kContacts;
   client::SessionOptions session;
   session.attempts = 20;  // one Subscribe every 100 ms within the default 2 s
   subscription_ = Subscriptions();
@@ -130,11 +132,14 @@ bool ServerPath::RoundTrip(std::span<const Quat> pose, LatencyReport* report) {
     if (answer->sequence() != sequence_) continue;
     reply_bytes_ = d.size();
     if (report == nullptr) return true;
-    if (with_viewer_) {
-      ++report->with_viewer.sent;
-      report->with_viewer.round_trip.Record(received - sent);
+    if (extra_ != Extra::kNone) {
+      const bool viewer = extra_ == Extra::kViewer;
+      PathLatency& path = viewer ? report->with_viewer : report->with_contacts;
+      ++path.sent;
+      path.round_trip.Record(received - sent);
       if (answer->server_send_time_ns() >= answer->server_receive_time_ns()) {
-        report->with_viewer_stage.Record(answer->server_send_time_ns() - answer->server_receive_time_ns());
+        (viewer ? report->with_viewer_stage : report->with_contacts_stage)
+            .Record(answer->server_send_time_ns() - answer->server_receive_time_ns());
       }
       KeepAlive(received);
       return true;
@@ -156,7 +161,7 @@ bool ServerPath::RoundTrip(std::span<const Quat> pose, LatencyReport* report) {
     return true;
   }
   if (report != nullptr) {
-    PathLatency& path = with_viewer_ ? report->with_viewer : report->server;
+    PathLatency& path = extra_ == Extra::kViewer ? report->with_viewer : extra_ == Extra::kContacts ? report->with_contacts : report->server;
     ++path.sent, ++path.lost;
   }
   client_.Drain(buffer_.data(), buffer_.size());

@@ -34,8 +34,11 @@ class ServerPath {
   ServerPath& operator=(const ServerPath&) = delete;
   ~ServerPath() { Stop(); }
 
-  // `with_viewer`: the server publishes to a pose board, and the web viewer serves it to one page.
-  Status Start(const LatencyBenchOptions& options, const Skeleton& source, const Skeleton& target, bool with_viewer = false);
+  // What a second server of ours adds, beside the plain one, and is measured apart: a viewer (the
+  // server publishes to a pose board and the web viewer serves it to one page), or contacts on in the
+  // subscription.
+  enum class Extra { kNone, kViewer, kContacts };
+  Status Start(const LatencyBenchOptions& options, const Skeleton& source, const Skeleton& target, Extra extra = Extra::kNone);
   void Stop();
 
   // The frame as sent, for the relay to send the same bytes.
@@ -58,7 +61,7 @@ class ServerPath {
   std::unique_ptr<ViewerPage> page_;  // declared after the viewer: closed before it
   net::Endpoint ingress_, subscribers_;
   bool vmc_ = false;
-  bool with_viewer_ = false;
+  Extra extra_ = Extra::kNone;
   LatencyClient client_;
   flatbuffers::FlatBufferBuilder builder_;
   std::vector<uint8_t> buffer_ = std::vector<uint8_t>(65536);

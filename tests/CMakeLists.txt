@@ -94,6 +94,11 @@ add_test(NAME cli.bench_latency_vmc_smoke COMMAND animera bench latency --vmc --
 set_tests_properties(cli.bench_latency_vmc_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"output\":\"vmc\".*\"server\":\\{\"p50\":${kPositive}"
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
+# Contacts on beside off: both servers answered, and the server stage with contacts on was timed.
+add_test(NAME cli.bench_latency_contacts_smoke COMMAND animera bench latency --contacts --seconds 1 --rate 500)
+set_tests_properties(cli.bench_latency_contacts_smoke PROPERTIES RUN_SERIAL TRUE
+  PASS_REGULAR_EXPRESSION "\"server\":\\{\"p50\":${kPositive}.*\"with_contacts_stage\":\\{\"p50\":${kPositive}.*\"contacts\":\\{\"frames\":[1-9]"
+  FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 # A mocap system as a source: its server answered with TargetFrames, whose server stage was timed.
 add_test(NAME cli.bench_latency_source_smoke COMMAND animera bench latency --source mocopi --seconds 1 --rate 500)
 set_tests_properties(cli.bench_latency_source_smoke PROPERTIES RUN_SERIAL TRUE

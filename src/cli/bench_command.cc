@@ -19,7 +19,7 @@ namespace {
 
 constexpr const char* kHelp =
     "usage: animera bench kernel [--joints N] [--isa NAME] [--quick]\n"
-    "       animera bench latency [--joints N] [--rate HZ] [--seconds S] [--busy-poll] [--vmc] [--viewer] [--to HOST:PORT]\n"
+    "       animera bench latency [--joints N] [--rate HZ] [--seconds S] [--busy-poll] [--vmc] [--viewer] [--contacts] [--to HOST:PORT]\n"
     "                             [--to-subscribers HOST:PORT] [--source SYSTEM[,SYSTEM...]] [--svg FILE]\n"
     "       animera bench throughput [--joints N] [--step-seconds S] [--quick] [--svg FILE]\n"
     "       animera bench throughput --to HOST:PORT [--rate FPS] [--seconds S] [--streams N] [--subscribers M]\n"
@@ -45,6 +45,8 @@ constexpr const char* kHelp =
     "OSC bundles to the benchmark as a destination); a round trip ends at the bundle holding Apply.\n"
     "--viewer: a second server of ours with the web viewer on and a page connected takes every third\n"
     "frame, so the two servers (viewer and none) are compared in one run.\n"
+    "--contacts: both servers retarget the cmu skeleton onto humanik, the second with contacts on\n"
+    "(docs/contacts.md), taking every third frame: contacts on beside off in one run.\n"
     "--source SYSTEM,...: each mocap system (a name of `animera play --as`, or vmc: a VMC performer)\n"
     "takes its turn too, through a server of ours with that system's listener, fed by its emulator and\n"
     "answering in TargetFrames onto humanik: each protocol's server stage beside our own protocol's.\n"
@@ -247,7 +249,8 @@ int RunContacts(const std::vector<std::string>& arguments) {
 
 int RunLatency(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"joints"}, {"rate"}, {"seconds"}, {"busy-poll", false}, {"vmc", false}, {"to"},
-                                            {"to-subscribers"}, {"svg"}, {"viewer", false}, {"source"}, {"help", false}});
+                                            {"to-subscribers"}, {"svg"}, {"viewer", false}, {"source"}, {"contacts", false},
+                                            {"help", false}});
   if (!args) return Fail(args.message(), kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -267,6 +270,8 @@ int RunLatency(const std::vector<std::string>& arguments) {
   options.busy_poll = args->Has("busy-poll");
   options.vmc = args->Has("vmc");
   options.viewer = args->Has("viewer");
+  options.contacts = args->Has("contacts");
+  if (options.contacts && args->Has("joints")) return Fail("--contacts retargets the built-in cmu skeleton onto humanik", kExitUsage);
   if (options.vmc && (args->Has("to") || args->Has("joints"))) return Fail("--vmc measures our own server with its own skeletons", kExitUsage);
   for (auto [name, target] : {std::pair{"to", &options.to}, std::pair{"to-subscribers", &options.to_subscribers}}) {
     if (const auto text = args->Get(name)) {
