@@ -197,7 +197,8 @@ PairResult MeasurePair(const std::string& capture_name, const CharacterFile& cap
   ContactsPass& pass = *planted->contacts;
   SourceContacts seen;
   for (size_t f = 0; f < clip.frame_count(); ++f) {
-    pass.Run(clip.Frame(f), clip.root_positions[f], contacts::FrameTimeNs(f, clip.frame_time), with.Frame(f), with.root_positions[f]);
+    with.root_positions[f] =
+        pass.Run(clip.Frame(f), clip.root_positions[f], contacts::FrameTimeNs(f, clip.frame_time), with.Frame(f), with.root_positions[f]);
     std::array<std::array<bool, 2>, 2> c{};
     for (int side = 0; side < 2; ++side) c[side] = {pass.foot(side).ankle_contact, pass.foot(side).toe_contact};
     seen.contact.push_back(c);

@@ -249,7 +249,7 @@ void ContactsPass(benchmark::State& state) {
   int64_t time = 0;
   for (auto _ : state) {
     RetargetJob{&table, motion.Frame(f), motion.root_positions[f], target, &root}.Run();
-    if (with_contacts) built->contacts->Run(motion.Frame(f), motion.root_positions[f], time, target, root);
+    if (with_contacts) root = built->contacts->Run(motion.Frame(f), motion.root_positions[f], time, target, root);
     benchmark::DoNotOptimize(target.data());
     benchmark::ClobberMemory();
     f = f + 1 == motion.frame_count() ? 0 : f + 1;

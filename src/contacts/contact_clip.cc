@@ -15,8 +15,8 @@ Motion RetargetClipWithContacts(const Retarget& retarget, ContactsPass* contacts
   if (contacts == nullptr) return out;
   contacts->Reset();
   for (size_t f = 0; f < out.frame_count(); ++f) {
-    contacts->Run(source.Frame(f), source.root_positions[f], FrameTimeNs(f, source.frame_time), out.Frame(f),
-                  out.root_positions[f]);
+    out.root_positions[f] = contacts->Run(source.Frame(f), source.root_positions[f], FrameTimeNs(f, source.frame_time),
+                                          out.Frame(f), out.root_positions[f]);
   }
   return out;
 }

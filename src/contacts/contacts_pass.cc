@@ -17,12 +17,19 @@ namespace {
 constexpr float kMaxFrameGapSeconds = 0.5f;
 // The IK's smooth clamp band is never narrower than this fraction of a leg's reach.
 constexpr float kNarrowestSoftBand = 0.002f;
+// The pelvis is lowered at most this fraction of a leg so planted feet reach the floor.
+constexpr float kMaxPelvisDrop = 0.1f;
 
-// World rotations and positions along a path, from the skeleton's root.
-struct PathPose {
-  std::array<glm::quat, kMaxLegPath> rotation;
-  std::array<glm::vec3, kMaxLegPath> position;
-};
+// How far the hip must come down, along up, for a goal below it to be within `reach`: 0 when it is
+// already, or when it is too far across for lowering to help.
+float DropToReach(glm::vec3 hip, glm::vec3 goal, float reach, glm::vec3 up) {
+  const glm::vec3 to_goal = goal - hip;
+  const float below = -glm::dot(to_goal, up);
+  const float across = glm::dot(to_goal, to_goal) - below * below;
+  if (below <= 0 || glm::dot(to_goal, to_goal) <= reach * reach || across >= reach * reach) return 0;
+  return below - std::sqrt(reach * reach - across);
+}
+
 
 // Forward kinematics down `path`; `translated` is the joint whose local translation is `translation`
 // instead of its offset (-1: none).
@@ -67,13 +74,14 @@ ContactsPass::ContactsPass(ContactRig rig) : rig_(std::move(rig)) {
 void ContactsPass::Reset() {
   for (FloorEstimate& floor : floors_) floor.Reset();
   feet_ = {};
+  pelvis_drop_ = 0;
   primed_ = false;
   last_time_ns_ = 0;
 }
 
-void ContactsPass::Run(std::span<const Quat> source, Vec3 source_root, int64_t time_ns, std::span<Quat> target,
+Vec3 ContactsPass::Run(std::span<const Quat> source, Vec3 source_root, int64_t time_ns, std::span<Quat> target,
                        Vec3 target_root) {
-  if (source.size() != rig_.source_joint_count || target.size() != rig_.target_joint_count) return;
+  if (source.size() != rig_.source_joint_count || target.size() != rig_.target_joint_count) return target_root;
   float dt = primed_ ? static_cast<float>(static_cast<double>(time_ns - last_time_ns_) * 1e-9) : 0.0f;
   if (dt > kMaxFrameGapSeconds) {
     Reset();
@@ -105,13 +113,30 @@ void ContactsPass::Run(std::span<const Quat> source, Vec3 source_root, int64_t t
     foot.source_toe = toe;
   }
   primed_ = true;
-  for (int side = 0; side < 2; ++side) SolveLeg(side, dt, target, target_root);
+  for (int side = 0; side < 2; ++side) PlanLeg(side, dt, target, target_root);
+  // The pelvis comes down as far as a planted leg needs to reach its goal (at most kMaxPelvisDrop of
+  // the leg), at once, and goes back up over the blend time, so the body never pops.
+  float needed = 0;
+  if (rig_.target_root_joint >= 0) {
+    for (const LegPlan& plan : plans_) needed = std::max(needed, std::min(plan.drop, kMaxPelvisDrop * plan.full));
+  }
+  const float decay = rig_.settings.blend_seconds > 0 ? std::exp(-dt / static_cast<float>(rig_.settings.blend_seconds)) : 0.0f;
+  pelvis_drop_ = std::max(needed, pelvis_drop_ * decay);
+  if (pelvis_drop_ < 1e-6f * plans_[0].full) pelvis_drop_ = 0;
+  for (int side = 0; side < 2; ++side) ReachLeg(side, pelvis_drop_, target);
+  if (pelvis_drop_ <= 0) return target_root;
+  // The root translation is in the root joint's parent's frame, which the pass's path walks through.
+  const std::span<const uint32_t> path = rig_.legs[0].target_path;
+  glm::quat parent(1, 0, 0, 0);
+  for (size_t i = 0; i < path.size() && static_cast<int32_t>(path[i]) != rig_.target_root_joint; ++i) parent = plans_[0].fk.rotation[i];
+  return target_root + glm::conjugate(parent) * (-rig_.target_up * pelvis_drop_);
 }
 
-void ContactsPass::SolveLeg(int side, float dt, std::span<Quat> target, Vec3 target_root) {
+void ContactsPass::PlanLeg(int side, float dt, std::span<const Quat> target, Vec3 target_root) {
   const LegRig& leg = rig_.legs[side];
   FootState& foot = feet_[side];
-  PathPose fk;
+  LegPlan& plan = plans_[side];
+  PathPose& fk = plan.fk;
   WalkPath(leg.target_path, target, rig_.target_offsets, rig_.target_root_joint, target_root, fk);
   const glm::vec3 up = rig_.target_up;
   const bool has_toe = leg.toe >= 0 && leg.source_toe >= 0;
@@ -136,11 +161,14 @@ void ContactsPass::SolveLeg(int side, float dt, std::span<Quat> target, Vec3 tar
   const float step = rig_.settings.blend_seconds > 0 ? dt / static_cast<float>(rig_.settings.blend_seconds) : 1.0f;
   foot.weight = planted ? std::min(1.0f, foot.weight + step) : std::max(0.0f, foot.weight - step);
   foot.raised = false;
-  if (foot.weight <= 0) {
-    foot.ankle_out = fk_ankle;
-    foot.toe_out = fk_toe;
-    return;
-  }
+  plan.active = foot.weight > 0;
+  plan.foot_world = fk.rotation[leg.foot];
+  plan.goal = fk_ankle;
+  const glm::vec3 hip = fk.position[leg.upper];
+  plan.full = glm::length(fk.position[leg.lower] - hip) + glm::length(fk_ankle - fk.position[leg.lower]);
+  plan.soft = std::clamp(1.0f - glm::length(fk_ankle - hip) / plan.full, kNarrowestSoftBand, rig_.settings.soft_reach);
+  plan.drop = 0;
+  if (!plan.active) return;
   const float w = Smoothstep(foot.weight);
   // Across the floor a foot plants at once: its lock is where it is shown as contact begins, so there is
   // nothing to blend in, and blending in would let it slide. Letting go, and the height, are blended.
@@ -165,24 +193,44 @@ void ContactsPass::SolveLeg(int side, float dt, std::span<Quat> target, Vec3 tar
   }
   const glm::vec3 planted_ankle = foot.on_toe ? foot.toe_lock - foot_world * leg.toe_offset : foot.ankle_lock + up * heel_lift;
   const glm::vec3 step_to = planted_ankle - fk_ankle, rise_to = up * glm::dot(step_to, up);
-  glm::vec3 goal = fk_ankle + (step_to - rise_to) * held + rise_to * w;
+  plan.goal = fk_ankle + (step_to - rise_to) * held + rise_to * w;
+  plan.foot_world = foot_world;
+  plan.drop = DropToReach(hip, plan.goal, (1.0f - plan.soft) * plan.full, up);
+}
+
+void ContactsPass::ReachLeg(int side, float pelvis_drop, std::span<Quat> target) {
+  const LegRig& leg = rig_.legs[side];
+  FootState& foot = feet_[side];
+  LegPlan& plan = plans_[side];
+  const PathPose& fk = plan.fk;
+  const glm::vec3 up = rig_.target_up;
+  const bool has_toe = leg.toe >= 0 && leg.source_toe >= 0;
+  if (!plan.active && pelvis_drop <= 0) {
+    foot.ankle_out = fk.position[leg.foot];
+    foot.toe_out = has_toe ? fk.position[leg.toe] : foot.ankle_out;
+    return;
+  }
+  // The pelvis lowered moves the whole leg down; a foot not planted is kept where the kernel put it.
+  const glm::vec3 down = up * pelvis_drop;
+  const glm::vec3 hip = fk.position[leg.upper] - down;
+  glm::vec3 goal = plan.goal;
   // The smooth clamp's band starts no nearer than the FK leg's own extension, so a leg the capture
-  // holds straight is not bent by it. A goal below the leg's reach is raised until it is in reach,
-  // rather than clamped towards the hip: the foot then stays where it was planted and only floats, and
-  // floating is what the height error reports.
-  const glm::vec3 hip = fk.position[leg.upper];
-  const float full = glm::length(fk.position[leg.lower] - hip) + glm::length(fk_ankle - fk.position[leg.lower]);
-  const float soft = std::clamp(1.0f - glm::length(fk_ankle - hip) / full, kNarrowestSoftBand, rig_.settings.soft_reach);
-  const float reach = (1.0f - soft) * full;
+  // holds straight is not bent by it. A goal still below the leg's reach (the pelvis lowered at most
+  // kMaxPelvisDrop) is raised until it is in reach, rather than clamped towards the hip: the foot then
+  // stays where it was planted and only floats, and floating is what the height error reports.
+  const float reach = (1.0f - plan.soft) * plan.full;
   const glm::vec3 to_goal = goal - hip;
   const float below = -glm::dot(to_goal, up);
   const glm::vec3 across = to_goal + up * below;
   foot.raised = below > 0 && glm::dot(to_goal, to_goal) > reach * reach && glm::dot(across, across) < reach * reach;
   if (foot.raised) goal = hip + across - up * std::sqrt(reach * reach - glm::dot(across, across));
+  const float soft = plan.soft;
+  const glm::quat foot_world = plan.foot_world;
+  const glm::vec3 fk_ankle = fk.position[leg.foot] - down;
 
   LegChain chain;
   chain.hip = hip;
-  chain.knee = fk.position[leg.lower];
+  chain.knee = fk.position[leg.lower] - down;
   chain.ankle = fk_ankle;
   chain.upper_world = fk.rotation[leg.upper];
   chain.lower_world = fk.rotation[leg.lower];

@@ -21,6 +21,12 @@ namespace animera::contacts {
 // The most joints from a skeleton's root to a toe that a leg may have.
 inline constexpr size_t kMaxLegPath = 32;
 
+// World rotations and positions along a leg's path of joints, from the skeleton's root.
+struct PathPose {
+  std::array<glm::quat, kMaxLegPath> rotation;
+  std::array<glm::vec3, kMaxLegPath> position;
+};
+
 // One foot's state, readable for tests and benchmarks. Positions are target world ones unless named
 // source.
 struct FootState {
@@ -44,8 +50,9 @@ class ContactsPass {
   // One frame. `source` and `source_root` are its input to the kernel, `time_ns` its instant (any clock
   // that advances with the source's frames); `target` is the kernel's output for it and is changed in
   // place on the legs; `target_root` is the translation the kernel gave the target's root joint.
-  // Frames whose sizes differ from the rig's are left as they are.
-  void Run(std::span<const Quat> source, Vec3 source_root, int64_t time_ns, std::span<Quat> target, Vec3 target_root);
+  // Frames whose sizes differ from the rig's are left as they are. Returns the target root's
+  // translation to send: `target_root`, lowered along up while a planted leg cannot reach its goal.
+  Vec3 Run(std::span<const Quat> source, Vec3 source_root, int64_t time_ns, std::span<Quat> target, Vec3 target_root);
 
   const ContactRig& rig() const { return rig_; }
   const FootState& foot(int side) const { return feet_[side]; }
@@ -57,7 +64,9 @@ class ContactsPass {
   float contact_height(int side, int point) const { return source_contact_height(side, point) * rig_.target_floor_scale; }
 
  private:
-  void SolveLeg(int side, float dt, std::span<Quat> target, Vec3 target_root);
+  // One leg's goal this frame (its state updated), then the IK reaching it with the pelvis lowered.
+  void PlanLeg(int side, float dt, std::span<const Quat> target, Vec3 target_root);
+  void ReachLeg(int side, float pelvis_drop, std::span<Quat> target);
   // This frame's source height of a point, scaled to the target.
   float SourceHeight(int side, int point) const {
     const FootState& f = feet_[side];
@@ -68,6 +77,17 @@ class ContactsPass {
   ContactThresholds thresholds_;
   std::array<FloorEstimate, 4> floors_;  // per foot, ankle then toe
   std::array<FootState, 2> feet_;
+  // A leg's plan between PlanLeg and ReachLeg: its FK, the ankle's goal, the foot's world rotation, the
+  // leg's full reach and soft band, and how far the pelvis must come down for the goal to be in reach.
+  struct LegPlan {
+    PathPose fk;
+    glm::vec3 goal{0.0f};
+    glm::quat foot_world{1, 0, 0, 0};
+    float full = 0, soft = 0, drop = 0;
+    bool active = false;
+  };
+  std::array<LegPlan, 2> plans_;
+  float pelvis_drop_ = 0;  // target units, along up
   bool primed_ = false;
   int64_t last_time_ns_ = 0;
 };

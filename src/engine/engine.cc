@@ -189,7 +189,7 @@ Vec3 Engine::Retarget(Output& o, std::span<const Quat> source, Vec3 source_root,
       o.contact_restarts = o.stream->restarts();
       o.contacts->Reset();
     }
-    o.contacts->Run(source, source_root, static_cast<int64_t>(time_ns), target, root);
+    root = o.contacts->Run(source, source_root, static_cast<int64_t>(time_ns), target, root);
   }
   return root;
 }
