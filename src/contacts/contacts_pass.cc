@@ -69,6 +69,12 @@ ContactsPass::ContactsPass(ContactRig rig) : rig_(std::move(rig)) {
   const float leg = rig_.source_leg_length;
   const ContactSettings& s = rig_.settings;
   thresholds_ = {s.height_on * leg, s.height_off * leg, s.speed_on * leg, s.speed_off * leg};
+  // The pelvis can be lowered only through a root joint both legs hang from.
+  const std::vector<uint32_t>& left = rig_.legs[0].target_path;
+  const std::vector<uint32_t>& right = rig_.legs[1].target_path;
+  for (size_t i = 0; i < left.size() && i < right.size() && left[i] == right[i]; ++i) {
+    if (static_cast<int32_t>(left[i]) == rig_.target_root_joint) root_in_path_ = static_cast<int32_t>(i);
+  }
 }
 
 void ContactsPass::Reset() {
@@ -115,9 +121,10 @@ Vec3 ContactsPass::Run(std::span<const Quat> source, Vec3 source_root, int64_t t
   primed_ = true;
   for (int side = 0; side < 2; ++side) PlanLeg(side, dt, target, target_root);
   // The pelvis comes down as far as a planted leg needs to reach its goal (at most kMaxPelvisDrop of
-  // the leg), at once, and goes back up over the blend time, so the body never pops.
+  // the leg) as soon as it needs to, and goes back up over the blend time rather than at once when a
+  // contact ends.
   float needed = 0;
-  if (rig_.target_root_joint >= 0) {
+  if (root_in_path_ >= 0) {
     for (const LegPlan& plan : plans_) needed = std::max(needed, std::min(plan.drop, kMaxPelvisDrop * plan.full));
   }
   const float decay = rig_.settings.blend_seconds > 0 ? std::exp(-dt / static_cast<float>(rig_.settings.blend_seconds)) : 0.0f;
@@ -125,10 +132,8 @@ Vec3 ContactsPass::Run(std::span<const Quat> source, Vec3 source_root, int64_t t
   if (pelvis_drop_ < 1e-6f * plans_[0].full) pelvis_drop_ = 0;
   for (int side = 0; side < 2; ++side) ReachLeg(side, pelvis_drop_, target);
   if (pelvis_drop_ <= 0) return target_root;
-  // The root translation is in the root joint's parent's frame, which the pass's path walks through.
-  const std::span<const uint32_t> path = rig_.legs[0].target_path;
-  glm::quat parent(1, 0, 0, 0);
-  for (size_t i = 0; i < path.size() && static_cast<int32_t>(path[i]) != rig_.target_root_joint; ++i) parent = plans_[0].fk.rotation[i];
+  // The root translation is in the root joint's parent's frame, which the legs' paths walk through.
+  const glm::quat parent = root_in_path_ > 0 ? plans_[0].fk.rotation[static_cast<size_t>(root_in_path_) - 1] : glm::quat(1, 0, 0, 0);
   return target_root + glm::conjugate(parent) * (-rig_.target_up * pelvis_drop_);
 }
 

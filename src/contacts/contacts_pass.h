@@ -87,7 +87,8 @@ class ContactsPass {
     bool active = false;
   };
   std::array<LegPlan, 2> plans_;
-  float pelvis_drop_ = 0;  // target units, along up
+  float pelvis_drop_ = 0;     // target units, along up
+  int32_t root_in_path_ = -1;  // where the root joint is on both legs' paths (-1: not on them, no drop)
   bool primed_ = false;
   int64_t last_time_ns_ = 0;
 };
