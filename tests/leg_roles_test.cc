@@ -5,7 +5,9 @@
 // automatic map pairing the legs, and contacts building on them.
 #include <gtest/gtest.h>
 
+#include "contacts/contact_clip.h"
 #include "contacts/contacts_pass.h"
+#include "io/bvh.h"
 #include "io/formats.h"
 #include "rig/joint_map.h"
 #include "rig/leg_roles.h"
@@ -145,6 +147,30 @@ TEST(LegRoles, TheAutomaticMapPairsTheLegsAndContactsBuildOnThem) {
     ASSERT_TRUE(built.ok()) << target.name() << ": " << built.message();
     EXPECT_NE(built->contacts, nullptr);
   }
+}
+
+// The knight's root motion goes to its spine_1 (the topmost mapped joint), beside its pelvis: lowering
+// that root would move no leg, so the pass never moves it.
+TEST(LegRoles, ContactsLowerNoRootTheLegsDoNotHangFrom) {
+  const BvhFile capture = LoadBvh(test::Capture("01_01.bvh")).value();
+  const Skeleton knight = Knight();
+  const JointMap map = AutoJointMap(capture.skeleton, knight);
+  RetargetOptions on;
+  on.contacts = true;
+  contacts::ContactRetarget built = contacts::BuildContactRetarget(capture.skeleton, knight, map, on).value();
+  ASSERT_EQ(built.retarget.table.root.target_joint, knight.Find("spine_1"));
+  const Motion copied = RetargetClip(built.retarget, capture.motion);
+  const Motion planted = contacts::RetargetClipWithContacts(built.retarget, built.contacts.get(), capture.motion);
+  size_t raised = 0;
+  for (size_t f = 0; f < copied.frame_count(); ++f) ASSERT_EQ(copied.root_positions[f], planted.root_positions[f]) << "frame " << f;
+  built.contacts->Reset();
+  Motion again = copied;
+  for (size_t f = 0; f < again.frame_count(); ++f) {
+    built.contacts->Run(capture.motion.Frame(f), capture.motion.root_positions[f], contacts::FrameTimeNs(f, capture.motion.frame_time),
+                        again.Frame(f), again.root_positions[f]);
+    raised += built.contacts->foot(0).raised || built.contacts->foot(1).raised;
+  }
+  EXPECT_GT(raised, 0u);  // goals were out of reach: a pass lowering any root would have moved it
 }
 
 }  // namespace
