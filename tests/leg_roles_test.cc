@@ -2,7 +2,8 @@
 //
 // Leg roles found by their words on skeletons no naming family covers, named as castle-game-engine's
 // avatar and knight name theirs: the roles, the control bones beside the legs left alone, the
-// automatic map pairing the legs, and contacts building on them.
+// automatic map pairing the legs, and contacts building on them (and lowering no root the legs do not
+// hang from).
 #include <gtest/gtest.h>
 
 #include "contacts/contact_clip.h"
