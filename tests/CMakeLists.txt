@@ -55,9 +55,10 @@ if(ANIMERA_SCALAR_REFERENCE)
   return()
 endif()
 
-# Contact-aware retargeting: the two-bone IK against a numerical oracle, contacts on captures, and the
-# engine's output with contacts against the offline retarget.
-foreach(t two_bone_ik_test contacts_test)
+# Contact-aware retargeting: the two-bone IK against a numerical oracle, contacts on captures, leg roles
+# found by their words (castle's avatar and knight), and the engine's output with contacts against the
+# offline retarget.
+foreach(t two_bone_ik_test contacts_test leg_roles_test)
   animera_test(${t})
   target_link_libraries(${t} PRIVATE animera_contacts)
 endforeach()
@@ -92,6 +93,11 @@ set_tests_properties(cli.bench_latency_viewer_smoke PROPERTIES RUN_SERIAL TRUE
 add_test(NAME cli.bench_latency_vmc_smoke COMMAND animera bench latency --vmc --seconds 1 --rate 500)
 set_tests_properties(cli.bench_latency_vmc_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"output\":\"vmc\".*\"server\":\\{\"p50\":${kPositive}"
+  FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
+# Contacts on beside off: both servers answered, and the server stage with contacts on was timed.
+add_test(NAME cli.bench_latency_contacts_smoke COMMAND animera bench latency --contacts --seconds 1 --rate 500)
+set_tests_properties(cli.bench_latency_contacts_smoke PROPERTIES RUN_SERIAL TRUE
+  PASS_REGULAR_EXPRESSION "\"server\":\\{\"p50\":${kPositive}.*\"with_contacts_stage\":\\{\"p50\":${kPositive}.*\"contacts\":\\{\"frames\":[1-9]"
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 # A mocap system as a source: its server answered with TargetFrames, whose server stage was timed.
 add_test(NAME cli.bench_latency_source_smoke COMMAND animera bench latency --source mocopi --seconds 1 --rate 500)
