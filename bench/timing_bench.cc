@@ -86,10 +86,11 @@ struct Row {
 
 // Samples every variant at each display tick over one capture and arrival sequence.
 void Simulate(const Capture& capture, const std::vector<int64_t>& arrival, double display_hz, double phase,
-              const std::vector<Variant>& variants, double continuation_gain, std::vector<Figures>& figures) {
+              const std::vector<Variant>& variants, const TimingBenchOptions& gains, std::vector<Figures>& figures) {
   const size_t joints = capture.motion.joint_count;
   timing::TimelineOptions raw_options, smooth_options;
-  raw_options.continuation_gain = smooth_options.continuation_gain = continuation_gain;
+  raw_options.continuation_gain = smooth_options.continuation_gain = gains.continuation_gain;
+  raw_options.prediction_gain = smooth_options.prediction_gain = gains.prediction_gain;
   smooth_options.smooth = true;
   timing::Timeline raw(joints, raw_options), smoothed(joints, smooth_options);
   std::vector<size_t> order;
@@ -340,7 +341,7 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
     for (size_t d = 0; d < displays.size(); ++d) {
       std::vector<Figures> figures(variants.size());
       for (size_t c = 0; c < captures.size(); ++c) {
-        Simulate(captures[c], arrivals[c], displays[d], 0.37 + 0.21 * static_cast<double>(c), variants, options.continuation_gain, figures);
+        Simulate(captures[c], arrivals[c], displays[d], 0.37 + 0.21 * static_cast<double>(c), variants, options, figures);
       }
       for (size_t v = 0; v < variants.size(); ++v) {
         const Variant& var = variants[v];
@@ -373,7 +374,8 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
   std::snprintf(line, sizeof line, "captures:");
   out += line;
   for (const Capture& c : captures) out += " " + c.name + " (" + std::to_string(c.source_frames()) + " source frames)";
-  std::snprintf(line, sizeof line, "\nclock modes continue past the newest frame at %.3g of its speed", options.continuation_gain);
+  std::snprintf(line, sizeof line, "\nclock modes continue past the newest frame at %.3g of its speed, predictions carry %.3g of their travel",
+                options.continuation_gain, options.prediction_gain);
   out += line;
   out += "\nerror: degrees per joint against the true pose at the display instant (now) and at display - D (intended)\n";
   out += "step: p99 degrees a joint turned between ticks beyond the truth; jitter: p99 output interval deviation\n\n";
@@ -459,7 +461,7 @@ Result<std::string> RunTimingBench(const TimingBenchOptions& options) {
   std::string json = "{\"benchmark\":\"timing\",\"captures\":[";
   for (size_t c = 0; c < captures.size(); ++c) json += std::string(c ? "," : "") + "\"" + captures[c].name + "\"";
   json += "],\"real_arrivals\":\"" + (options.arrivals.empty() ? std::string("play to record --listen, loopback") : options.arrivals) + "\"";
-  json += ",\"continuation_gain\":" + Json(options.continuation_gain) + ",\"heavy_scale_ms\":" + Json(heavy_scale * 1e-6) + ",\"arrivals\":{" + arrivals_json + "},\"clock\":[" + clock_json + "],\"rows\":[";
+  json += ",\"continuation_gain\":" + Json(options.continuation_gain) + ",\"prediction_gain\":" + Json(options.prediction_gain) + ",\"heavy_scale_ms\":" + Json(heavy_scale * 1e-6) + ",\"arrivals\":{" + arrivals_json + "},\"clock\":[" + clock_json + "],\"rows\":[";
   for (size_t i = 0; i < rows.size(); ++i) {
     const Row& r = rows[i];
     json += std::string(i ? "," : "") + "{\"arrival\":\"" + r.arrival + "\",\"display_hz\":" + Json(r.display_hz) + ",\"mode\":\"" +

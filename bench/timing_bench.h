@@ -48,6 +48,7 @@ struct TimingBenchOptions {
   double record_seconds = 10;         // of the recording made for the real arrivals
   double clock_seconds = 5;           // per display rate, for the server clock's accuracy
   double continuation_gain = timing::TimelineOptions{}.continuation_gain;  // the clock modes' (timing/delivery.h)
+  double prediction_gain = timing::TimelineOptions{}.prediction_gain;      // the predict modes'
   bool quick = false;                 // one capture, one display rate: a smoke run
   uint32_t seed = 1;
 };

@@ -27,7 +27,7 @@ constexpr const char* kHelp =
     "                           [--realtime-priority N] [--clock HZ]\n"
     "       animera bench overload [--seconds S] [--joints N] [--sustained FPS]\n"
     "       animera bench timing [--arrivals RECORDING] [--record-seconds S] [--clock-seconds S] [--captures FILE,...]\n"
-    "                            [--continuation GAIN] [--seed N] [--quick]\n"
+    "                            [--continuation GAIN] [--prediction-gain GAIN] [--seed N] [--quick]\n"
     "       animera bench contacts [--captures-dir DIR] [--blend S] [--quick]\n"
     "\n"
     "Times the retarget kernel against a naive world-space implementation, a GLM quaternion loop and\n"
@@ -83,7 +83,8 @@ constexpr const char* kHelp =
     "against the true pose, steps, output jitter, latency; and the server's clock accuracy at each rate\n"
     "(--clock-seconds each, default 5): its default loop, busy-polling, and at real-time priority where\n"
     "this process may raise it. A table, the goals, then one JSON object. --continuation GAIN (0 to 1): the\n"
-    "share of the speed the clock modes carry past the newest frame, instead of the server's (0.25).\n";
+    "share of the speed the clock modes carry past the newest frame, instead of the server's (0.25);\n"
+    "--prediction-gain GAIN (0 to 1): the share of their damped travel predictions carry (0.5).\n";
 
 int RunThroughput(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"joints"}, {"step-seconds"}, {"quick", false}, {"svg"}, {"to"}, {"rate"},
@@ -202,7 +203,7 @@ Status NumberOption(const Args& args, const char* name, double lo, double hi, do
 
 int RunTiming(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"arrivals"}, {"record-seconds"}, {"clock-seconds"}, {"captures"}, {"seed"},
-                                            {"continuation"}, {"quick", false}, {"help", false}});
+                                            {"continuation"}, {"prediction-gain"}, {"quick", false}, {"help", false}});
   if (!args) return Fail(args.message(), kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -212,7 +213,8 @@ int RunTiming(const std::vector<std::string>& arguments) {
   double seed = options.seed;
   for (auto [name, lo, hi, out] : {std::tuple{"record-seconds", 2.0, 3600.0, &options.record_seconds},
                                    std::tuple{"clock-seconds", 0.1, 3600.0, &options.clock_seconds}, std::tuple{"seed", 0.0, 4e9, &seed},
-                                   std::tuple{"continuation", 0.0, 1.0, &options.continuation_gain}}) {
+                                   std::tuple{"continuation", 0.0, 1.0, &options.continuation_gain},
+                                   std::tuple{"prediction-gain", 0.0, 1.0, &options.prediction_gain}}) {
     if (Status s = NumberOption(*args, name, lo, hi, *out); !s) return Fail(s.message(), kExitUsage);
   }
   options.seed = static_cast<uint32_t>(seed);
