@@ -13,11 +13,13 @@
 namespace animera::bench {
 namespace {
 
-// Runs `body` enough times to last about `seconds` (calibrated once), returns ns per call. A variant with
-// a `probe` is the FMA probe, whose samples are converted to that ISA's bound per joint.
+// `body(n)` runs a variant n times in its own loop, so the call through std::function is paid once per
+// sample and not in every call (at 16 joints it was a fifth of the kernel's time). Calibrated once to last
+// about `seconds`; returns ns per call. A variant with a `probe` is the FMA probe, whose samples are
+// converted to that ISA's bound per joint.
 struct Timed {
-  explicit Timed(std::function<void()> b, const FmaProbe* p = nullptr) : body(std::move(b)), probe(p) {}
-  std::function<void()> body;
+  explicit Timed(std::function<void(uint64_t)> b, const FmaProbe* p = nullptr) : body(std::move(b)), probe(p) {}
+  std::function<void(uint64_t)> body;
   const FmaProbe* probe = nullptr;
   uint64_t calls = 1;
   std::vector<double> samples;
@@ -26,7 +28,7 @@ struct Timed {
 void Calibrate(Timed& t, double seconds) {
   for (;;) {
     const auto start = std::chrono::steady_clock::now();
-    for (uint64_t i = 0; i < t.calls; ++i) t.body();
+    t.body(t.calls);
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (elapsed >= seconds / 4 || t.calls > (1ull << 30)) {
       t.calls = std::max<uint64_t>(1, static_cast<uint64_t>(static_cast<double>(t.calls) * seconds / std::max(elapsed, 1e-9)));
@@ -38,7 +40,7 @@ void Calibrate(Timed& t, double seconds) {
 
 double Sample(Timed& t) {
   const auto start = std::chrono::steady_clock::now();
-  for (uint64_t i = 0; i < t.calls; ++i) t.body();
+  t.body(t.calls);
   return std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - start).count() /
          static_cast<double>(t.calls);
 }
@@ -95,14 +97,24 @@ KernelComparison CompareKernels(const KernelComparisonOptions& options) {
   for (Isa isa : isas) probes.push_back(FmaProbeFor(isa));
   volatile float probe_sink = 0;
   std::vector<Timed> variants;
-  variants.emplace_back([&] { RetargetNaive(any, any.pose, target, scratch); Escape(target.data()); });
-  variants.emplace_back([&] { CopyMemcpy(any.pose, target); Escape(target.data()); });
+  variants.emplace_back([&](uint64_t calls) {
+    for (uint64_t k = 0; k < calls; ++k) RetargetNaive(any, any.pose, target, scratch), Escape(target.data());
+  });
+  variants.emplace_back([&](uint64_t calls) {
+    for (uint64_t k = 0; k < calls; ++k) CopyMemcpy(any.pose, target), Escape(target.data());
+  });
   for (size_t i = 0; i < isas.size(); ++i) {
     const KernelBenchRig* rig = &rigs[i];
     const FmaProbe* probe = &probes[i];
-    variants.emplace_back([&, rig] { RetargetGlm(*rig, rig->pose, target); Escape(target.data()); });
-    variants.emplace_back([&, rig] { RetargetKernel(*rig, rig->pose, target); Escape(target.data()); });
-    variants.emplace_back([&, probe] { probe_sink = probe_sink + probe->Run(); }, probe);
+    variants.emplace_back([&, rig](uint64_t calls) {
+      for (uint64_t k = 0; k < calls; ++k) RetargetGlm(*rig, rig->pose, target), Escape(target.data());
+    });
+    variants.emplace_back([&, rig](uint64_t calls) {
+      for (uint64_t k = 0; k < calls; ++k) RetargetKernel(*rig, rig->pose, target), Escape(target.data());
+    });
+    variants.emplace_back([&, probe](uint64_t calls) {
+      for (uint64_t k = 0; k < calls; ++k) probe_sink = probe_sink + probe->Run();
+    }, probe);
   }
   for (Timed& t : variants) Calibrate(t, options.round_seconds);
   const double per_joint = 1.0 / static_cast<double>(std::max<size_t>(n, 1));

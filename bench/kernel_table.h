@@ -16,8 +16,10 @@ namespace animera::bench {
 struct KernelComparisonOptions {
   size_t joints = 150;
   std::vector<Isa> isas;       // the ISAs compared, each supported here; empty: every supported one
-  int rounds = 21;             // timed rounds per variant; the median is reported
-  double round_seconds = 0.01; // length of one variant's round
+  // Many short rounds: on a shared machine a round the scheduler interrupts is an outlier the median
+  // drops, and at 0.5 ms few are (at 10 ms, with a parallel build running, most were).
+  int rounds = 201;              // timed rounds per variant; the median is reported
+  double round_seconds = 0.0005; // length of one variant's round
 };
 
 // One ISA: the GLM loop and the kernel backend compiled with the same flags, and the FMA bound at the
