@@ -124,6 +124,7 @@ add_test(NAME cli.rejects_missing_file COMMAND animera inspect ${CMAKE_CURRENT_B
 set_tests_properties(cli.rejects_missing_file PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli.exit_codes COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/exit_codes_test.sh $<TARGET_FILE:animera>)
 add_test(NAME cli.realtime_refused COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/realtime_refused_test.sh $<TARGET_FILE:animera>)
+add_test(NAME cli.realtime_default COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/realtime_default_test.sh $<TARGET_FILE:animera>)
 add_test(NAME cli.rejects_unknown_command COMMAND animera frobnicate)
 set_tests_properties(cli.rejects_unknown_command PROPERTIES WILL_FAIL TRUE)
 
@@ -555,6 +556,9 @@ add_test(NAME cli.retarget_rejects_vrm_of_a_plain_gltf
 set_tests_properties(cli.retarget_rejects_vrm_of_a_plain_gltf PROPERTIES
   PASS_REGULAR_EXPRESSION "cli_plain.vrm: a .vrm is written into a VRM target's own file; .*simple_skin.gltf is a glTF without a VRM humanoid map")
 
+# The loop thread's priority: the rule on invented rights, without privileges.
+animera_test(realtime_test)
+target_link_libraries(realtime_test PRIVATE animera_server)
 # Delivery timing (src/timing) against analytic motion.
 animera_test(timing_test)
 target_link_libraries(timing_test PRIVATE animera_timing animera_test_allocations)

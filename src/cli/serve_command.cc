@@ -9,6 +9,7 @@
 #include "kernel/isa.h"
 #include "protocols/registry/listeners.h"
 #include "server/config.h"
+#include "server/realtime.h"
 #include "server/server.h"
 #include "viewer/viewer.h"
 
@@ -18,7 +19,7 @@ namespace {
 std::string Help() {
   return "usage: animera serve [--config FILE] [--LISTENER ADDRS...] [--FORMAT-out ADDRS...] [--duration SECONDS]\n"
          "                     [--key FILE] [--viewer [HOST:]PORT] [--display | --no-display] [--quiet]\n"
-         "                     [--busy-poll | --realtime-priority N]\n"
+         "                     [--busy-poll | --realtime-priority N | --normal-priority]\n"
          "\n"
          "Runs the live retargeting server. Sources send skeletons and frames to the ingress address; clients\n"
          "subscribe on the subscriber address and receive each frame retargeted to their own skeleton.\n"
@@ -37,16 +38,19 @@ std::string Help() {
          "  --no-display         no live stats line\n"
          "  --quiet              no startup report and no summary\n"
          "  --busy-poll          latency mode: spin on the sockets instead of sleeping (takes a whole core)\n"
-         "  --realtime-priority N  run the event loop at real-time priority N (SCHED_FIFO, 1-99), so its\n"
-         "                       wake-ups (frames, clock deliveries) come first on a busy machine; needs\n"
-         "                       CAP_SYS_NICE or an rtprio limit, else a warning and the usual priority\n";
+         "  --realtime-priority N  run the event loop at real-time priority N (SCHED_FIFO, 1-99; default 10\n"
+         "                       unless --busy-poll), so its wake-ups (frames, clock deliveries) come first on a\n"
+         "                       busy machine; needs CAP_SYS_NICE or an rtprio limit (`ulimit -r`), else nice -10\n"
+         "                       where RLIMIT_NICE allows it, else the usual priority, with one line saying so\n"
+         "  --normal-priority    leave the event loop at the usual priority (no attempt, no note)\n";
 }
 
 }  // namespace
 
 int RunServe(const std::vector<std::string>& arguments) {
   std::vector<OptionSpec> specs = {{"config"}, {"duration"}, {"key"}, {"viewer"}, {"display", false}, {"no-display", false},
-                                   {"quiet", false}, {"busy-poll", false}, {"realtime-priority"}, {"help", false}};
+                                   {"quiet", false}, {"busy-poll", false}, {"realtime-priority"}, {"normal-priority", false},
+                                   {"help", false}};
   for (std::vector<OptionSpec> more : {ListenerFlagSpecs(), OutputFlagSpecs()}) specs.insert(specs.end(), more.begin(), more.end());
   Result<Args> args = ParseArgs(arguments, specs);
   if (!args) return Fail(args.message() + " (see animera serve --help)", kExitUsage);
@@ -70,6 +74,9 @@ int RunServe(const std::vector<std::string>& arguments) {
   if (*realtime && (**realtime < 1 || **realtime > 99 || **realtime != static_cast<int>(**realtime))) {
     return Fail("--realtime-priority: a whole number from 1 to 99", kExitUsage);
   }
+  if (*realtime && args->Has("normal-priority")) {
+    return Fail("--realtime-priority and --normal-priority: one or the other", kExitUsage);
+  }
   if (*realtime && args->Has("busy-poll")) {
     return Fail("--realtime-priority and --busy-poll: a real-time thread that never sleeps is throttled by the kernel", kExitUsage);
   }
@@ -91,7 +98,10 @@ int RunServe(const std::vector<std::string>& arguments) {
   options.summary = !args->Has("quiet");
   options.duration_seconds = duration->value_or(0);
   options.busy_poll = args->Has("busy-poll");
-  options.realtime_priority = static_cast<int>(realtime->value_or(0));
+  // A blocking loop asks for real-time priority unless told not to; a busy one never does.
+  const bool by_default = !*realtime && !options.busy_poll && !args->Has("normal-priority");
+  options.realtime_priority = by_default ? server::kDefaultRealtimePriority : static_cast<int>(realtime->value_or(0));
+  options.realtime_by_default = by_default;
   options.adjust = [flags = *args, key = *key](server::ServerConfig& reloaded) {
     if (key) reloaded.key = key;
     return ApplyOutputFlags(flags, reloaded);

@@ -306,7 +306,8 @@ int Server::Run() {
     RunBusy(l, l.sockets);
   } else {
     if (Status s = l.blocking.Start(l.sockets); !s) l.Log(s.message());
-    const RealtimeScope realtime(&l.uv, l.pool_start, l.options.realtime_priority, [&](const std::string& m) { l.Log(m); });
+    const RealtimeScope realtime(&l.uv, l.pool_start, {l.options.realtime_priority, l.options.realtime_by_default},
+                                 [&](const std::string& m) { l.Log(m); });
     l.blocking.Run(l);
     l.blocking.Stop();
   }

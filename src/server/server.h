@@ -40,9 +40,12 @@ struct ServeOptions {
   // 1-99: Run raises its thread to SCHED_FIFO at this priority for the loop (and restores it after), so
   // a wake-up preempts ordinary threads at once instead of after the scheduler's granularity
   // (milliseconds on a busy machine). Retarget builds and the other threads keep the ordinary policy.
-  // Not with busy_poll (a real-time thread that never sleeps is throttled by the kernel). Refused by the
-  // system (no CAP_SYS_NICE, RLIMIT_RTPRIO too low): a warning on the log, and the loop runs as before.
+  // Not with busy_poll (a real-time thread that never sleeps is throttled by the kernel). Not allowed
+  // (no CAP_SYS_NICE, RLIMIT_RTPRIO too low): a lower nice value where allowed, and one line on the log
+  // (server/realtime.h). 0: the thread keeps its priority (the default here; `serve` asks for
+  // kDefaultRealtimePriority unless told not to).
   int realtime_priority = 0;
+  bool realtime_by_default = false;  // the operator did not ask: where not allowed, a note, not a warning
   // Publish poses to a pose board (engine/pose_board.h) for observers on other threads (the viewer): at
   // most one per stream every pose_board_interval_ns (120 Hz, twice the viewer's rate, by default).
   bool pose_board = false;

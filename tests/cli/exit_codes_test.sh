@@ -25,6 +25,7 @@ expect 2 serve --vmc-out 127.0.0.1:99999
 expect 2 serve --realtime-priority 0
 expect 2 serve --realtime-priority 100
 expect 2 serve --realtime-priority 5 --busy-poll
+expect 2 serve --realtime-priority 5 --normal-priority
 expect 2 play --to bad:addr x.bvh
 expect 2 replay --speed abc x
 expect 2 record --out x.rec --subscribe 127.0.0.1:9 --stream s --character unity --delivery "clock often"
