@@ -21,6 +21,7 @@
 #include "timing/delivery.h"
 #include "timing/rotation_motion.h"
 #include "net/udp_socket.h"
+#include "server/realtime.h"
 #include "server/server.h"
 #include "tools/player.h"
 #include "tools/recorder.h"
@@ -297,10 +298,12 @@ struct ClockAccuracy {
   std::vector<double> interval, arrival;
 };
 
-// The server's loops: the default, busy-polling, and the default at real-time priority 10.
+// The server's loops: blocking at the ordinary priority (`serve --normal-priority`, serve's default
+// until 2026-12-25), busy-polling, and blocking at real-time priority 10 (serve's default where the
+// process may raise it).
 enum class ClockLoop { kBlocking, kBusyPoll, kRealtime };
 constexpr ClockLoop kClockLoops[] = {ClockLoop::kBlocking, ClockLoop::kBusyPoll, ClockLoop::kRealtime};
-constexpr int kBenchRealtimePriority = 10;
+constexpr int kBenchRealtimePriority = server::kDefaultRealtimePriority;
 
 const char* ClockLoopLabel(ClockLoop loop) {
   switch (loop) {

@@ -78,8 +78,8 @@ constexpr const char* kHelp =
     "`record --listen` for --record-seconds, default 10, or --arrivals RECORDING), a heavy-tailed model,\n"
     "1 % and 5 % loss and bursts of 5 lost frames, sampled by display clocks of 60, 90 and 144 Hz: error\n"
     "against the true pose, steps, output jitter, latency; and the server's clock accuracy at each rate\n"
-    "(--clock-seconds each, default 5): its default loop, busy-polling, and at real-time priority where\n"
-    "this process may raise it. A table, the goals, then one JSON object. --continuation GAIN (0 to 1): the\n"
+    "(--clock-seconds each, default 5): its blocking loop at the ordinary priority (serve --normal-priority),\n"
+    "busy-polling, and at real-time priority 10 (serve's default) where this process may raise it. A table, the goals, then one JSON object. --continuation GAIN (0 to 1): the\n"
     "share of the speed the clock modes carry past the newest frame, instead of the server's (0.25).\n";
 
 int RunThroughput(const std::vector<std::string>& arguments) {
