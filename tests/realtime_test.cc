@@ -29,22 +29,16 @@ TEST(LoopPriority, NothingAskedChangesNothingAndSaysNothing) {
   EXPECT_TRUE(plan.note.empty());
 }
 
-TEST(LoopPriority, CapSysNiceRaisesToThePriorityAsked) {
-  PriorityRights rights = Ordinary();
-  rights.cap_sys_nice = true;
-  const PriorityPlan plan = PlanLoopPriority(rights, {kDefaultRealtimePriority, true});
-  EXPECT_EQ(plan.action, Action::kFifo);
-  EXPECT_EQ(plan.value, kDefaultRealtimePriority);
-  EXPECT_TRUE(plan.note.empty()) << plan.note;
-}
-
-TEST(LoopPriority, AnRtprioLimitAtOrAboveThePriorityRaisesToIt) {
-  PriorityRights rights = Ordinary();
-  rights.rtprio_limit = 10;
-  const PriorityPlan plan = PlanLoopPriority(rights, {10, false});
-  EXPECT_EQ(plan.action, Action::kFifo);
-  EXPECT_EQ(plan.value, 10);
-  EXPECT_TRUE(plan.note.empty()) << plan.note;
+TEST(LoopPriority, CapSysNiceOrAnRtprioLimitAtOrAboveThePriorityRaisesToIt) {
+  PriorityRights capable = Ordinary(), limited = Ordinary();
+  capable.cap_sys_nice = true;
+  limited.rtprio_limit = 10;
+  for (const PriorityRights& rights : {capable, limited}) {
+    const PriorityPlan plan = PlanLoopPriority(rights, {kDefaultRealtimePriority, true});
+    EXPECT_EQ(plan.action, Action::kFifo);
+    EXPECT_EQ(plan.value, kDefaultRealtimePriority);
+    EXPECT_TRUE(plan.note.empty()) << plan.note;
+  }
 }
 
 TEST(LoopPriority, AnRtprioLimitBelowThePriorityRaisesToTheLimitAndSaysSo) {

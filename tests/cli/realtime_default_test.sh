@@ -13,21 +13,23 @@ fifo_threads() {
   for stat in /proc/"$1"/task/*/stat; do awk '$41 == 1 && $40 == 10' "$stat"; done 2>/dev/null | wc -l
 }
 
-if chrt -f 10 true 2>/dev/null; then
-  serve >/dev/null 2>&1 &
+# Threads at SCHED_FIFO 10 half a second into a one-second serve with the arguments given.
+fifo_threads_of_serve() {
+  serve "$@" >/dev/null 2>&1 &
   pid=$!
   sleep 0.5
-  raised=$(fifo_threads $pid)
-  wait $pid || { echo "serve failed"; exit 1; }
+  count=$(fifo_threads $pid)
+  wait $pid || { echo "serve $* failed" >&2; return 1; }
+  echo "$count"
+}
+
+if chrt -f 10 true 2>/dev/null; then
+  raised=$(fifo_threads_of_serve) || exit 1
   if [ "$raised" != 1 ]; then
     echo "by default with the right to raise it: $raised threads at SCHED_FIFO 10, expected 1"
     exit 1
   fi
-  serve --normal-priority >/dev/null 2>&1 &
-  pid=$!
-  sleep 0.5
-  raised=$(fifo_threads $pid)
-  wait $pid || { echo "serve --normal-priority failed"; exit 1; }
+  raised=$(fifo_threads_of_serve --normal-priority) || exit 1
   if [ "$raised" != 0 ]; then
     echo "--normal-priority: $raised threads at SCHED_FIFO 10, expected none"
     exit 1
