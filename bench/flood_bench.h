@@ -29,7 +29,7 @@ struct FloodBenchOptions {
   double rate_hz = 120;       // of the live stream
   double quiet_seconds = 3, flood_seconds = 3;
   bool proven = false;
-  int realtime_priority = 0;  // the server's `--realtime-priority`; 0: not given
+  int realtime_priority = 0;  // the server's `--realtime-priority`; 0: not given (serve's default: 10 where allowed)
   double clock_hz = 0;        // each flooding Subscribe asks for a clock delivery of its own at this rate; 0: latest
 };
 
