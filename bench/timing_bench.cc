@@ -381,8 +381,8 @@ Result<ClockAccuracy> MeasureServerClock(double rate_hz, double seconds, const C
   loop.join();
   if (!played) return played.error();
   if (accuracy.interval.size() < static_cast<size_t>(seconds * rate_hz / 2)) {
-    return MakeError("the server's clock at " + std::to_string(rate_hz) + " Hz sent " + std::to_string(accuracy.interval.size()) +
-                     " frames in " + std::to_string(seconds) + " s");
+    return MakeError("the server's clock at " + std::to_string(rate_hz) + " Hz" + ClockLoopLabel(kind) + " sent " +
+                     std::to_string(accuracy.interval.size()) + " frames in " + std::to_string(seconds) + " s");
   }
   return accuracy;
 }
