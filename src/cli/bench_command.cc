@@ -81,10 +81,11 @@ constexpr const char* kHelp =
     "1 % and 5 % loss and bursts of 5 lost frames, each also behind 10, 30 and 60 ms of network latency\n"
     "with jitter, sampled by display clocks of 60, 90 and 144 Hz: error\n"
     "against the true pose, steps, output jitter, latency; and the server's clock accuracy at each rate\n"
-    "(--clock-seconds each, default 5): its default loop, busy-polling, and at real-time priority where\n"
-    "this process may raise it. A table, the goals, then one JSON object. --continuation GAIN (0 to 1): the\n"
-    "share of the speed the clock modes carry past the newest frame, instead of the server's (0.25);\n"
-    "--prediction-gain GAIN (0 to 1): the share of their damped travel predictions carry (0.5).\n";
+    "(--clock-seconds each, default 5): its blocking loop at the ordinary priority (serve --normal-priority),\n"
+    "busy-polling, and at real-time priority 10 (serve's default) where this process may raise it. A table, the\n"
+    "goals, then one JSON object. --continuation GAIN (0 to 1): the share of the speed the clock modes carry past\n"
+    "the newest frame, instead of the server's (0.25); --prediction-gain GAIN (0 to 1): the share of their damped\n"
+    "travel predictions carry (0.5).\n";
 
 int RunThroughput(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"joints"}, {"step-seconds"}, {"quick", false}, {"svg"}, {"to"}, {"rate"},
