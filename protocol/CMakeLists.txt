@@ -3,7 +3,7 @@
 find_package(FlatBuffers REQUIRED)
 
 set(ANIMERA_SCHEMAS common source_frame skeleton_announcement subscription subscription_ack target_frame
-    stats_request stats challenge)
+    stats_request stats challenge output_description)
 set(generated_dir ${CMAKE_CURRENT_BINARY_DIR}/generated)
 set(generated_headers)
 foreach(schema ${ANIMERA_SCHEMAS})

@@ -249,6 +249,9 @@ animera_test(natnet_server_test)
 target_link_libraries(natnet_server_test PRIVATE animera_test_loopback animera_emulators)
 animera_test(shared_key_test)
 target_link_libraries(shared_key_test PRIVATE animera_test_loopback animera_client)
+# Multicast destinations: the engine's in-band descriptions, and receivers joining a group over loopback.
+animera_test(multicast_test)
+target_link_libraries(multicast_test PRIVATE animera_test_loopback animera_client animera_protocols_native)
 # The replay guard on keyed datagrams' nonces, without sockets.
 animera_test(replay_guard_test)
 target_link_libraries(replay_guard_test PRIVATE animera_protocols_shared_key)

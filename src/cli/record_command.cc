@@ -13,7 +13,7 @@ namespace animera::cli {
 namespace {
 
 constexpr const char* kHelp =
-    "usage: animera record --out FILE --listen HOST:PORT [--key FILE] [--duration S] [--quiet]\n"
+    "usage: animera record --out FILE --listen HOST:PORT [--interface IF] [--key FILE] [--duration S] [--quiet]\n"
     "       animera record --out FILE --subscribe HOST:PORT --stream NAME (--target FILE | --character NAME)\n"
     "                      [--preset P | --map FILE] [--no-align] [--delivery \"MODE ...\"] [--key FILE] [--duration S]\n"
     "                      [--quiet]\n"
@@ -25,7 +25,9 @@ constexpr const char* kHelp =
     "a server's --vmc-out or a VMC performer app; the report counts its frames (Blend/Apply).\n"
     "\n"
     "  --out FILE             the recording to write (replaced if it exists)\n"
-    "  --listen HOST:PORT     bind this address and record whatever arrives (point a source at it)\n"
+    "  --listen HOST:PORT     bind this address and record whatever arrives (point a source at it); a\n"
+    "                         multicast group (a server's multicast destination) is joined\n"
+    "  --interface IF         with a group: join it on this interface only (default: every one up)\n"
     "  --subscribe HOST:PORT  subscribe to a server's subscriber port and record its acknowledgements\n"
     "                         and target frames; heartbeats keep the subscription alive\n"
     "  --stream NAME          the stream to subscribe to\n"
@@ -46,7 +48,7 @@ constexpr const char* kHelp =
 
 int RunRecord(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"out"}, {"listen"}, {"subscribe"}, {"stream"}, {"target"}, {"character"}, {"rig"},
-                                            {"preset"}, {"map"}, {"no-align", false}, {"delivery"}, {"duration"}, {"key"}, {"quiet", false},
+                                            {"preset"}, {"map"}, {"no-align", false}, {"delivery"}, {"duration"}, {"key"}, {"interface"}, {"quiet", false},
                                             {"help", false}});
   if (!args) return Fail(args.message() + " (see animera record --help)", kExitUsage);
   if (args->Has("help")) {
@@ -77,7 +79,9 @@ int RunRecord(const std::vector<std::string>& arguments) {
     Result<net::Endpoint> listen = net::Endpoint::Parse(*args->Get("listen"));
     if (!listen) return Fail("--listen: " + listen.message(), kExitUsage);
     options.listen = *listen;
+    options.interface = args->Get("interface").value_or("");
   } else {
+    if (args->Has("interface")) return Fail("--interface goes with --listen", kExitUsage);
     Result<net::Endpoint> server = net::Endpoint::Parse(*args->Get("subscribe"));
     if (!server) return Fail("--subscribe: " + server.message(), kExitUsage);
     if (!args->Has("stream")) return Fail("--subscribe needs --stream", kExitUsage);

@@ -51,6 +51,7 @@ std::vector<OptionSpec> OutputFlagSpecs() {
     specs.push_back({Option(format.name, "character")});
     specs.push_back({Option(format.name, "stream")});
   }
+  specs.push_back({"destination"});
   return specs;
 }
 
@@ -76,6 +77,9 @@ std::string OutputFlagsHelp() {
     help += HelpLine("--" + Option(name, "character") + " NAME", "the character sent so (default: " + std::string(format.character) + ")");
     help += HelpLine("--" + Option(name, "stream") + " NAME", "the stream sent so (default: every stream)");
   }
+  help += HelpLine("--destination \"LINE\"", "add destinations as the configuration's `destination` lines give them "
+                                            "(docs/server.md), several separated by ';': e.g. \"239.1.2.3:9000 stream S "
+                                            "character C ttl 4 interface eth1\", a multicast group");
   return help;
 }
 
@@ -89,6 +93,9 @@ Status ApplyListenerFlags(const Args& args, server::ServerConfig& config) {
 }
 
 Status ApplyOutputFlags(const Args& args, server::ServerConfig& config, std::string_view stream) {
+  if (const auto lines = args.Get("destination")) {
+    if (Status s = server::AddDestinations(config, *lines, "--destination"); !s) return s;
+  }
   for (const OutputFormat& format : OutputFormats()) {
     if (format.flag.empty()) continue;
     const std::string flag(format.flag), character_flag = Option(format.name, "character"), stream_flag = Option(format.name, "stream");

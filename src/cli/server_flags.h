@@ -3,7 +3,8 @@
 // The `serve` and `demo` flags the registries give: one per listener kind (`--ingress`, `--subscribers`,
 // `--vmc-in`: protocols/registry/listeners.h), each replacing the configuration's addresses of that
 // kind, and one per output format that names a flag (`--vmc-out ADDRS` with `--vmc-character NAME` and
-// `--vmc-stream NAME`: protocols/registry/output_formats.h), each adding destinations.
+// `--vmc-stream NAME`: protocols/registry/output_formats.h), each adding destinations, and
+// `--destination "LINE[; LINE]"`, destinations as the configuration file writes them (a multicast group).
 #pragma once
 
 #include <string>

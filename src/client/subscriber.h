@@ -65,12 +65,15 @@ struct SubscriberOptions {
   // The server's shared key, when it has one: what is sent is tagged, and what arrives without a good
   // tag is dropped (kUnauthenticated).
   std::optional<SharedKey> key = std::nullopt;
+  // Join only: the interface to join the group on ("eth1"); empty: every interface that is up.
+  std::string interface;
 };
 
 struct SubscriberCounters {
   uint64_t datagrams = 0;        // everything the socket delivered
   uint64_t frames = 0;           // TargetFrames kept as the newest (each one Latest() could return)
   uint64_t acks = 0;             // SubscriptionAcks for this subscription, repeats included
+  uint64_t descriptions = 0;     // Join: the group's OutputDescriptions of the stream, repeats included
   uint64_t stats = 0;            // Stats replies
   uint64_t heartbeats_sent = 0;
   uint64_t send_failures = 0;    // heartbeats, subscriptions and stats requests the socket refused
@@ -78,7 +81,8 @@ struct SubscriberCounters {
   // Datagrams dropped, by reason: kTooLarge (truncated), the Inspect reasons, kWrongPort (a valid
   // message a client does not take), kUnknownStream (a frame of another stream), kUnknownSubscription
   // (an ack for another request), kJointCountMismatch (more than kMaxJoints rotations), kStale
-  // (older than the newest frame), kDuplicate (the newest frame again).
+  // (older than the newest frame), kDuplicate (the newest frame again), and for Join kUndescribed (a
+  // frame of a generation no description has named yet).
   DropCounts drops{};
 };
 
@@ -103,9 +107,19 @@ class Subscriber {
   static Result<Subscriber> Subscribe(const net::Endpoint& server, SubscriptionRequest request,
                                       const SubscriberOptions& options = {});
 
+  // Joins the multicast group a server's destination sends to (`group`: its address and port) instead
+  // of subscribing: nothing is ever sent. The socket is bound to the group's address and port (shared
+  // with other receivers on this host), so only the group's datagrams arrive. A frame is kept once the
+  // group's OutputDescription (the server sends one about every 250 ms) has named its stream and
+  // retarget generation; ack() then holds the description as an Ok acknowledgement would (the stream,
+  // the target joints in frame order, their count). Waits up to options.ack_timeout for the first
+  // description and fails naming the group when none came. With options.key, only datagrams with a
+  // good tag are read.
+  static Result<Subscriber> Join(const net::Endpoint& group, std::string stream, const SubscriberOptions& options = {});
+
   Subscriber(Subscriber&&) noexcept;
   Subscriber& operator=(Subscriber&&) noexcept;
-  // Stops the receive thread, then sends an Unsubscribe.
+  // Stops the receive thread, then sends an Unsubscribe (a Subscriber that joined a group leaves it).
   ~Subscriber();
 
   // Copies the newest frame into `out`; false (and `out` untouched) before the first frame. Lock-free
@@ -126,7 +140,8 @@ class Subscriber {
   bool WaitForFrame(uint64_t after_sequence, std::chrono::nanoseconds timeout, TargetFrame& out) const;
 
   // Sends a StatsRequest from this subscription's socket and waits for the matching Stats reply,
-  // resending up to three times within the timeout. Fails at the timeout naming the server.
+  // resending up to three times within the timeout. Fails at the timeout naming the server, and at once
+  // for a Subscriber that joined a group (no server to ask).
   Result<StatsInfo> RequestStats(std::chrono::milliseconds timeout = std::chrono::milliseconds(1000));
 
   // The newest acknowledgement for this subscription: the Ok that Subscribe returned with, or a later

@@ -12,6 +12,19 @@ void AddDestination(const EngineConfig& config, size_t index, Stream& stream, Su
   subscriptions.AddStatic(index, stream, DestinationSpec(config, index), now_ns);
 }
 
+void DescribeToGroups(Output& o, uint64_t now_ns, Outbox& out) {
+  if (o.state != Output::State::kReady || now_ns < o.next_description_ns) return;
+  const std::span<const uint8_t> description = o.encoder->Description();
+  if (description.empty()) return;
+  bool described = false;
+  for (const Output::Recipient& r : o.recipients) {
+    if (!r.address.is_multicast()) continue;
+    out.Reply(std::vector<uint8_t>(description.begin(), description.end()), r.address, r.socket, o.spec.format->keyed);
+    described = true;
+  }
+  if (described) o.next_description_ns = now_ns + kDescriptionPeriodNs;
+}
+
 std::vector<bool> CarryOver(const EngineConfig& running, EngineConfig& next, Subscriptions& subscriptions) {
   for (auto& [name, skeleton] : next.characters) {
     auto was = running.characters.find(name);

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "engine/engine_config.h"
+#include "engine/outbox.h"
 #include "engine/outputs.h"
 #include "engine/streams.h"
 #include "engine/subscriptions.h"
@@ -20,6 +21,13 @@ OutputSpec DestinationSpec(const EngineConfig& config, size_t index);
 
 // Puts destination `index` on `stream` (a subscription of its own, unless it is there already).
 void AddDestination(const EngineConfig& config, size_t index, Stream& stream, Subscriptions& subscriptions, uint64_t now_ns);
+
+// Receivers of a multicast group never subscribe, so no acknowledgement tells them what the frames are:
+// a ready output with a group among its recipients sends each group its format's description
+// (EgressEncoder::Description) when it is built and every kDescriptionPeriodNs after, so a receiver that
+// joins late can read its frames within that period (and the engine's tick).
+inline constexpr uint64_t kDescriptionPeriodNs = 250'000'000;
+void DescribeToGroups(Output& output, uint64_t now_ns, Outbox& out);
 
 // Before `next` replaces `running`: characters equal to running ones take the running definition (so
 // their outputs are not rebuilt), destinations equal to running ones keep their subscriptions (moved to

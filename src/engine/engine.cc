@@ -325,7 +325,10 @@ StatsInfo Engine::Snapshot(uint64_t now_ns, const SendCounts& sends) const {
 
 void Engine::CompleteBuild(std::unique_ptr<RetargetBuild> build, Outbox& out) {
   out_ = &out;
-  if (Output* o = outputs_.Install(std::move(build))) subscriptions_.OnBuilt(*o, out, stats_.drops);
+  if (Output* o = outputs_.Install(std::move(build))) {
+    DescribeToGroups(*o, now_ns_, out);  // before its first frame
+    subscriptions_.OnBuilt(*o, out, stats_.drops);
+  }
   Finish();
 }
 
@@ -345,6 +348,7 @@ void Engine::Tick(uint64_t now_ns, Outbox& out) {
   });
   for (Stream* s : forgotten) Forget(*s);
   admission_.Expire(now_ns);
+  outputs_.ForEach([&](Output& o) { DescribeToGroups(o, now_ns, out); });
   if (board_ != nullptr && streams_.version() + outputs_.version() != published_version_) PublishScene();
   Finish();
 }

@@ -135,6 +135,7 @@ Output* OutputTable::Install(std::unique_ptr<RetargetBuild> build) {
   }
   o.next_slot = 0;
   o.in_flight = 0;
+  o.next_description_ns = 0;  // a new generation is described at once
   const timing::Delivery& delivery = o.spec.delivery;
   if (delivery != timing::Delivery{}) {
     timing::TimelineOptions options;

@@ -94,6 +94,7 @@ struct Output {
   FrameStamps newest;             // of the newest frame on the timeline
   uint64_t tick_ns = 0;           // clock: the period
   uint64_t next_tick_ns = 0;      // clock: when the next frame is due; 0: at the next OnClock
+  uint64_t next_description_ns = 0;  // when its multicast groups are next described (engine/destinations.h)
 
   bool live() const { return state == State::kReady && !recipients.empty(); }
 };

@@ -211,18 +211,35 @@ Result<UdpSocket> UdpSocket::Bind(const Endpoint& local, const SocketOptions& op
   return socket;
 }
 
-Status UdpSocket::JoinGroup(const Endpoint& group) {
+Status UdpSocket::JoinGroup(const Endpoint& group, const std::string& interface) {
   const std::string where = "udp socket " + LocalEndpoint().ToString() + ": join " + group.WithPort(0).ToString();
-  if (!group.is_v4() || !group.is_multicast()) return MakeError(where + ": not an IPv4 multicast group");
+  if (!group.is_multicast()) return MakeError(where + ": not a multicast group");
+  unsigned only = 0;
+  if (!interface.empty()) {
+    Result<unsigned> index = InterfaceIndex(interface);
+    if (!index) return MakeError(where + ": " + index.message());
+    only = *index;
+  }
   ifaddrs* interfaces = nullptr;
   if (::getifaddrs(&interfaces) != 0) return SystemError(where + ": getifaddrs", errno);
   int joined = 0, last_error = ENODEV;
   for (const ifaddrs* i = interfaces; i != nullptr; i = i->ifa_next) {
-    if (i->ifa_addr == nullptr || i->ifa_addr->sa_family != AF_INET || (i->ifa_flags & IFF_UP) == 0) continue;
-    ip_mreq membership{};
-    membership.imr_multiaddr = reinterpret_cast<const sockaddr_in*>(group.sockaddr_ptr())->sin_addr;
-    membership.imr_interface = reinterpret_cast<const sockaddr_in*>(i->ifa_addr)->sin_addr;
-    if (::setsockopt(fd_, IPPROTO_IP, IP_ADD_MEMBERSHIP, &membership, sizeof membership) == 0) {
+    if (i->ifa_addr == nullptr || i->ifa_addr->sa_family != group.family() || (i->ifa_flags & IFF_UP) == 0) continue;
+    const unsigned index = ::if_nametoindex(i->ifa_name);
+    if (only != 0 && index != only) continue;
+    int result = 0;
+    if (group.is_v4()) {
+      ip_mreqn membership{};
+      membership.imr_multiaddr = reinterpret_cast<const sockaddr_in*>(group.sockaddr_ptr())->sin_addr;
+      membership.imr_ifindex = static_cast<int>(index);
+      result = ::setsockopt(fd_, IPPROTO_IP, IP_ADD_MEMBERSHIP, &membership, sizeof membership);
+    } else {
+      ipv6_mreq membership{};
+      membership.ipv6mr_multiaddr = reinterpret_cast<const sockaddr_in6*>(group.sockaddr_ptr())->sin6_addr;
+      membership.ipv6mr_interface = index;
+      result = ::setsockopt(fd_, IPPROTO_IPV6, IPV6_JOIN_GROUP, &membership, sizeof membership);
+    }
+    if (result == 0) {
       ++joined;
     } else if (errno != EADDRINUSE) {  // EADDRINUSE: the interface is joined already, through another of its addresses
       last_error = errno;
@@ -231,6 +248,32 @@ Status UdpSocket::JoinGroup(const Endpoint& group) {
   ::freeifaddrs(interfaces);
   if (joined == 0) return SystemError(where + ": no interface took it", last_error);
   return Ok{};
+}
+
+Status UdpSocket::SetMulticastSending(int family, uint8_t ttl, unsigned interface_index) {
+  const std::string where = "udp socket " + LocalEndpoint().ToString() + ": multicast";
+  const int hops = ttl, loop = 1;
+  int result = 0;
+  if (family == AF_INET) {
+    const unsigned char ttl_byte = ttl, loop_byte = 1;
+    ip_mreqn out{};
+    out.imr_ifindex = static_cast<int>(interface_index);
+    result = ::setsockopt(fd_, IPPROTO_IP, IP_MULTICAST_TTL, &ttl_byte, sizeof ttl_byte) |
+             ::setsockopt(fd_, IPPROTO_IP, IP_MULTICAST_LOOP, &loop_byte, sizeof loop_byte) |
+             (interface_index != 0 ? ::setsockopt(fd_, IPPROTO_IP, IP_MULTICAST_IF, &out, sizeof out) : 0);
+  } else {
+    result = ::setsockopt(fd_, IPPROTO_IPV6, IPV6_MULTICAST_HOPS, &hops, sizeof hops) |
+             ::setsockopt(fd_, IPPROTO_IPV6, IPV6_MULTICAST_LOOP, &loop, sizeof loop) |
+             (interface_index != 0 ? ::setsockopt(fd_, IPPROTO_IPV6, IPV6_MULTICAST_IF, &interface_index, sizeof interface_index) : 0);
+  }
+  if (result != 0) return SystemError(where, errno);
+  return Ok{};
+}
+
+Result<unsigned> InterfaceIndex(const std::string& name) {
+  const unsigned index = ::if_nametoindex(name.c_str());
+  if (index == 0) return MakeError("no network interface named '" + name + "'");
+  return index;
 }
 
 Status UdpSocket::Connect(const Endpoint& peer) {

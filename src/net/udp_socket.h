@@ -24,6 +24,9 @@
 
 namespace animera::net {
 
+// The index of the network interface named `name` ("eth0"); an error naming it when there is none.
+Result<unsigned> InterfaceIndex(const std::string& name);
+
 // Nanoseconds of CLOCK_MONOTONIC.
 uint64_t MonotonicNowNs();
 // The system's text for an errno value, given as the positive errno or as the negative value the calls
@@ -136,10 +139,14 @@ class UdpSocket {
   // An IPv6 socket keeps the system's IPV6_V6ONLY default. Errors name the endpoint and the cause.
   static Result<UdpSocket> Bind(const Endpoint& local, const SocketOptions& options = {});
 
-  // Joins the IPv4 multicast group `group` (its port is ignored) on every interface that is up and
-  // has an IPv4 address (loopback included), so the group's datagrams to the bound port arrive here.
-  // Fails when no interface takes the membership, or for an IPv6 group (not supported).
-  Status JoinGroup(const Endpoint& group);
+  // Joins the multicast group `group` (its port is ignored; IPv4 or IPv6, of the socket's family) on
+  // the interface named `interface`, or, when it is empty, on every interface that is up and has an
+  // address of the group's family (loopback included), so the group's datagrams to the bound port
+  // arrive here. Fails when no interface takes the membership.
+  Status JoinGroup(const Endpoint& group, const std::string& interface = {});
+  // For sending to multicast groups: at most `ttl` router hops (IP_MULTICAST_TTL, IPV6_MULTICAST_HOPS),
+  // out of interface `interface_index` (0: the route's), and looped back to this host's own members.
+  Status SetMulticastSending(int family, uint8_t ttl, unsigned interface_index);
 
   // Fixes the peer: Send(span) goes there and the kernel delivers only the peer's datagrams. Errors
   // (asynchronous ICMP ones included, such as ECONNREFUSED) are then reported by the calls that follow.

@@ -84,6 +84,7 @@ constexpr Text kTexts[] = {
     {"unauthenticated", "a datagram without a good tag of the shared key"},
     {"replayed", "a keyed datagram whose nonce was taken already, or far behind its sender's newest"},
     {"untimely", "a keyed datagram sent before the server started or more than key_freshness_ms from its clock"},
+    {"undescribed", "a multicast frame of a retarget generation its group's description has not named yet"},
 };
 static_assert(std::size(kTexts) == static_cast<size_t>(DropReason::kCount));
 

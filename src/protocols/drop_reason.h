@@ -93,6 +93,7 @@ enum class DropReason : uint8_t {
   kUnauthenticated,        // with a shared key set: a native datagram without a good tag (protocols/shared_key/shared_key.h)
   kReplayed,               // a keyed datagram taken already (protocols/shared_key/replay_guard.h)
   kUntimely,               // a keyed datagram sent before the server started or too far from its clock
+  kUndescribed,            // a multicast frame of a retarget generation its group's description has not named yet
   kCount
 };
 

@@ -63,6 +63,10 @@ class EgressEncoder {
   virtual std::span<const std::span<const uint8_t>> Datagrams(size_t slot) const = 0;
   // Just before the send call: formats that carry their send time write it.
   virtual void StampSendTime(size_t, uint64_t) {}
+  // What a receiver that never subscribed (a multicast group's) needs to read the frames, sent to such
+  // receivers beside them every few hundred milliseconds; built with the encoder. Empty: the format
+  // needs none (VMC names every bone in every frame).
+  virtual std::span<const uint8_t> Description() const { return {}; }
 };
 
 // One output format: a row of the registry (protocols/registry/output_formats.h). Rows are long-lived

@@ -9,6 +9,7 @@
 
 #include "base/text_reader.h"
 #include "io/formats.h"
+#include "net/udp_socket.h"
 #include "protocols/registry/output_formats.h"
 
 namespace animera::server {
@@ -61,6 +62,24 @@ Result<Listener> ParseListen(const TextReader& reader, const std::vector<std::st
     return reader.Fail(what + ": " + decoder.message());
   }
   return listener;
+}
+
+// A destination's `ttl N` (0 to 255) or `interface IF`: for a multicast group only (CheckMulticast).
+Status ParseMulticastSetting(std::string_view setting, const std::string& value, engine::Destination& d) {
+  if (setting == "ttl") {
+    long long ttl = 0;
+    if (!ParseInt(value, ttl) || ttl < 0 || ttl > 255) return MakeError("ttl must be a whole number from 0 to 255, not " + Quoted(value));
+    d.multicast_ttl = static_cast<uint8_t>(ttl);
+    return Ok{};
+  }
+  if (Result<unsigned> index = net::InterfaceIndex(value); !index) return index.error();
+  d.multicast_interface = value;
+  return Ok{};
+}
+
+Status CheckMulticast(const engine::Destination& d) {
+  if (d.address.is_multicast() || (d.multicast_ttl == 1 && d.multicast_interface.empty())) return Ok{};
+  return MakeError("ttl and interface are for a multicast group (224.0.0.0/4 or ff00::/8), not " + Quoted(d.address.ToString()));
 }
 
 }  // namespace
@@ -120,9 +139,10 @@ ServerConfig DefaultServerConfig() {
   return config;
 }
 
-Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string& path) {
-  ServerConfig config = DefaultServerConfig();
-  config.source = path;
+namespace {
+
+// The lines of `text` into `config`.
+Status ParseLines(ServerConfig& config, std::string_view text, const std::string& path) {
   const std::filesystem::path base = std::filesystem::path(path).parent_path();
   auto resolve = [&](std::string_view file) {
     const std::filesystem::path p(std::string{file});
@@ -224,14 +244,16 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
           Result<std::string> map = ReadFile(resolve(value));
           if (!map) return reader.Fail("destination map: " + map.message());
           d.retarget.joint_map = std::move(*map);
+        } else if (k == "ttl" || k == "interface") {
+          if (Status s = ParseMulticastSetting(k, value, d); !s) return reader.Fail("destination: " + s.message());
         } else {
-          return reader.Fail("destination: unknown setting " + Quoted(k) + " (stream, character, format, preset, map, no-align, contacts, contact-blend, delivery)");
+          return reader.Fail("destination: unknown setting " + Quoted(k) + " (stream, character, format, preset, map, no-align, contacts, contact-blend, ttl, interface, delivery)");
         }
       }
       if (address.empty() || d.stream.empty() || character.empty()) {
         return reader.Fail(
             "expected `destination HOST:PORT stream NAME|* character NAME [format " + OutputFormatNames() +
-            "] [preset P | map FILE] [no-align] [contacts on|off] [contact-blend S] [delivery MODE...]`");
+            "] [preset P | map FILE] [no-align] [contacts on|off] [contact-blend S] [ttl N] [interface IF] [delivery MODE...]`");
       }
       Result<net::Endpoint> resolved = net::Endpoint::Parse(address);
       if (!resolved) return reader.Fail("destination: " + resolved.message());
@@ -239,6 +261,7 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
         return reader.Fail("destination: " + Quoted(address) + " is not an address frames can be sent to");
       }
       d.address = *resolved;
+      if (Status s = CheckMulticast(d); !s) return reader.Fail("destination: " + s.message());
       if (!config.characters.count(character)) return reader.Fail("destination: no character named " + Quoted(character));
       d.character = character;
       if (!d.retarget.preset.empty() && !d.retarget.joint_map.empty()) {
@@ -280,12 +303,31 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
       config.*(setting->field) = *value;
     }
   }
+  return Ok{};
+}
+
+}  // namespace
+
+Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string& path) {
+  ServerConfig config = DefaultServerConfig();
+  config.source = path;
+  if (Status s = ParseLines(config, text, path); !s) return s.error();
   if (config.receive_batch > 1024) return MakeError(path + ": receive_batch is at most 1024");
   if (config.subscription_expiry_ms <= config.heartbeat_interval_ms) {
     return MakeError(path + ": subscription_expiry_ms must be longer than heartbeat_interval_ms");
   }
   if (config.listeners.empty()) return MakeError(path + ": nothing to listen on");
   return config;
+}
+
+Status AddDestinations(ServerConfig& config, std::string_view lines, const std::string& where) {
+  std::string text;
+  for (size_t start = 0; start <= lines.size();) {
+    const size_t end = std::min(lines.find(';', start), lines.size());
+    text += "destination " + std::string(lines.substr(start, end - start)) + "\n";
+    start = end + 1;
+  }
+  return ParseLines(config, text, where);
 }
 
 Result<ServerConfig> LoadServerConfig(const std::string& path) {

@@ -9,6 +9,7 @@
 //   character hero chars/hero.skel          # a named character (any character file), relative to this file
 //   stream cmu skeleton cmu                 # a stream's source skeleton when the source does not announce
 //   destination 127.0.0.1:39539 stream cmu character unity [format vmc] [preset P | map FILE] [no-align]
+//   destination 239.1.2.3:9000 stream cmu character unity [ttl N] [interface IF]   # a multicast group
 //   key animera.key                         # a shared key: every native datagram tagged (protocols/shared_key/shared_key.h)
 //   stream_timeout_ms 1000                  # and the other settings below
 //
@@ -70,5 +71,8 @@ ServerConfig DefaultServerConfig();
 // Errors name the file, the line and what is wrong; relative paths are taken from the file's directory.
 Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string& path);
 Result<ServerConfig> LoadServerConfig(const std::string& path);
+// `lines`: destination lines without the word `destination`, separated by ';' (`serve --destination`),
+// added to `config` as its file's would be; errors name `where` and the line.
+Status AddDestinations(ServerConfig& config, std::string_view lines, const std::string& where);
 
 }  // namespace animera::server

@@ -17,6 +17,27 @@ Result<net::Endpoint> SourceAddressFor(const net::Endpoint& to) {
   return probe->LocalEndpoint().WithPort(0);
 }
 
+// A multicast group's socket: bound where the kernel sends the group's datagrams from (out of the
+// destination's interface when it names one), with the destination's TTL; one per group, since the
+// socket carries them.
+Result<net::UdpSocket> OpenGroupSocket(const engine::Destination& d, const net::SocketOptions& options) {
+  unsigned interface_index = 0;
+  if (!d.multicast_interface.empty()) {
+    Result<unsigned> index = net::InterfaceIndex(d.multicast_interface);
+    if (!index) return index.error();
+    interface_index = *index;
+  }
+  const int family = d.address.family();
+  Result<net::UdpSocket> probe = net::UdpSocket::Bind(net::Endpoint::Any(family, 0));
+  if (!probe) return probe.error();
+  if (Status s = probe->SetMulticastSending(family, d.multicast_ttl, interface_index); !s) return s.error();
+  if (Status s = probe->Connect(d.address); !s) return MakeError("no route (" + s.message() + ")");
+  Result<net::UdpSocket> socket = net::UdpSocket::Bind(probe->LocalEndpoint().WithPort(0), options);
+  if (!socket) return socket.error();
+  if (Status s = socket->SetMulticastSending(family, d.multicast_ttl, interface_index); !s) return s.error();
+  return socket;
+}
+
 }  // namespace
 
 SendPath::SendPath(std::vector<net::UdpSocket*> subscribers, const std::optional<SharedKey>& key)
@@ -44,6 +65,16 @@ std::vector<std::string> SendPath::Aim(std::span<const engine::Destination> dest
   for (const engine::Destination& d : destinations) {
     const net::Endpoint host = d.address.WithPort(0);
     if (std::any_of(routes.begin(), routes.end(), [&](const Route& r) { return r.host == host; })) continue;
+    if (d.address.is_multicast()) {
+      Result<net::UdpSocket> opened = OpenGroupSocket(d, send_only);
+      if (!opened) {
+        unreachable.push_back("destination " + d.address.ToString() + ": " + opened.message() + "; its frames are not sent");
+        continue;
+      }
+      sockets.push_back(std::make_unique<net::UdpSocket>(std::move(*opened)));
+      routes.push_back({host, subscriber_count_ + sockets.size() - 1});
+      continue;
+    }
     Result<net::Endpoint> local = SourceAddressFor(d.address);
     if (!local) {
       unreachable.push_back("destination " + d.address.ToString() + ": no route (" + local.message() + "); its frames are not sent");

@@ -2,7 +2,8 @@
 //
 // The send path: the shell's Transmitter (engine/outbox.h). Each datagram leaves from its socket (a
 // subscriber's from the socket the subscriber spoke to, a destination's from a socket bound to the
-// address the kernel routes to it from, so a server kept on loopback opens no port beyond it), keyed
+// address the kernel routes to it from, so a server kept on loopback opens no port beyond it; a
+// multicast group's from a socket of its own that carries the group's TTL and interface), keyed
 // ones carry the shared key's tag (computed once per frame, however many addresses it goes to, and sent
 // as a second iovec), and each socket's share goes in sendmmsg batches.
 #pragma once

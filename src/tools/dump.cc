@@ -33,6 +33,7 @@ const char* KindName(MessageKind kind) {
     case MessageKind::kStatsRequest: return "StatsRequest";
     case MessageKind::kStats: return "Stats";
     case MessageKind::kChallenge: return "Challenge";
+    case MessageKind::kOutputDescription: return "OutputDescription";
     case MessageKind::kUnknown: break;
   }
   return "not a message";
@@ -491,6 +492,12 @@ class Dumper {
                       " frames out, %u subscribers",
                       Hex(s.request_id()).c_str(), static_cast<double>(s.uptime_ns()) / 1e9, s.datagrams_in(), s.frames_in(),
                       s.frames_out(), s.subscribers());
+      }
+      case MessageKind::kOutputDescription: {
+        const auto& d = *flatbuffers::GetRoot<fb::OutputDescription>(data);
+        return Printf("OutputDescription '%s' generation %u: character '%s', %u joints, root joint %d",
+                      std::string(View(d.stream())).c_str(), d.retarget_generation(), std::string(View(d.character())).c_str(),
+                      d.target() != nullptr ? d.target()->joints()->size() : 0u, d.root_joint());
       }
       case MessageKind::kUnknown: break;
     }

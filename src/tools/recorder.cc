@@ -112,8 +112,17 @@ Result<Recorder> Recorder::Open(RecordOptions options) {
       options.description = "subscribe " + options.server.ToString() + " stream " + options.subscription.stream;
     }
   } else {
-    Result<net::UdpSocket> socket = net::UdpSocket::Bind(*options.listen, options.socket);
+    // A group is joined on a socket bound to it, which other receivers on this host may share.
+    const bool group = options.listen->is_multicast();
+    net::SocketOptions socket_options = options.socket;
+    socket_options.reuse_address = socket_options.reuse_address || group;
+    Result<net::UdpSocket> socket = net::UdpSocket::Bind(*options.listen, socket_options);
     if (!socket) return MakeError("record: " + socket.message());
+    if (group) {
+      if (Status joined = socket->JoinGroup(*options.listen, options.interface); !joined) return MakeError("record: " + joined.message());
+    } else if (!options.interface.empty()) {
+      return MakeError("record: --interface is for a multicast group, not " + options.listen->ToString());
+    }
     s->socket = std::move(*socket);
     if (options.description.empty()) options.description = "listen " + s->socket.LocalEndpoint().ToString();
   }

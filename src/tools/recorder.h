@@ -6,7 +6,8 @@
 //
 // Two modes:
 //   - listen: binds an address and records whatever arrives there, from anyone (in place of a server,
-//     or on a port a source is pointed at);
+//     or on a port a source is pointed at); a multicast group's address is joined (on `interface`, or
+//     every interface that is up), so a server's multicast destination is recorded without subscribing;
 //   - subscribe: subscribes to a server's subscriber port from its own socket, connected to the server
 //     so only the server's datagrams arrive, and records them all: the SubscriptionAcks (they carry the
 //     target joint order dump needs), then the TargetFrames. The conversation is a client
@@ -45,6 +46,7 @@ struct RecordOptions {
   // "subscribe 127.0.0.1:47801 stream mocap").
   std::string description;
   std::optional<net::Endpoint> listen;  // listen mode, or
+  std::string interface;                // listen mode on a multicast group: the interface to join it on
   net::Endpoint server;                 // subscribe mode: the server's subscriber address
   SubscriptionRequest subscription;  // subscribe mode: the stream, target, map, options
   double duration_seconds = 0;          // > 0: stop after this long

@@ -5,6 +5,7 @@
 
 #include "base/aligned_allocator.h"
 #include "protocols/native/messages.h"
+#include "protocols/native/output_description.h"
 
 namespace animera::native {
 namespace {
@@ -58,6 +59,7 @@ class FrameEncoder final : public EgressEncoder {
       slot.root = frame->mutable_root_position();
       slot.rotations = std::span<Quat>(reinterpret_cast<Quat*>(frame->mutable_rotations()->data()), joints);
     }
+    description_ = BuildOutputDescription(setup.stream, *setup.target, setup.generation, setup.table->root.target_joint);
   }
 
   size_t slots() const override { return slots_.size(); }
@@ -81,6 +83,8 @@ class FrameEncoder final : public EgressEncoder {
 
   void StampSendTime(size_t slot, uint64_t now_ns) override { flatbuffers::WriteScalar(slots_[slot].server_send_time, now_ns); }
 
+  std::span<const uint8_t> Description() const override { return description_; }
+
  private:
   struct Slot {
     std::span<const uint8_t> view;
@@ -90,6 +94,7 @@ class FrameEncoder final : public EgressEncoder {
     AlignedVector<uint8_t> bytes;
   };
   std::vector<Slot> slots_;
+  std::vector<uint8_t> description_;
 };
 
 }  // namespace

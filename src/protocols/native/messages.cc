@@ -99,6 +99,7 @@ Inspection Inspect(std::span<const uint8_t> datagram) {
       {fb::StatsRequestIdentifier(), MessageKind::kStatsRequest, Verify<fb::StatsRequest>},
       {fb::StatsIdentifier(), MessageKind::kStats, Verify<fb::Stats>},
       {fb::ChallengeIdentifier(), MessageKind::kChallenge, Verify<fb::Challenge>},
+      {fb::OutputDescriptionIdentifier(), MessageKind::kOutputDescription, Verify<fb::OutputDescription>},
   };
   for (const Known& k : kKnown) {
     if (std::memcmp(id, k.identifier, 4) != 0) continue;

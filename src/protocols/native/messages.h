@@ -17,6 +17,7 @@
 #include "base/result.h"
 #include "math/quat.h"
 #include "protocol/challenge_generated.h"
+#include "protocol/output_description_generated.h"
 #include "protocol/skeleton_announcement_generated.h"
 #include "protocol/source_frame_generated.h"
 #include "protocol/stats_generated.h"
@@ -46,6 +47,7 @@ enum class MessageKind : uint8_t {
   kStatsRequest,
   kStats,
   kChallenge,
+  kOutputDescription,
   kUnknown
 };
 
