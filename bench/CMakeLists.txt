@@ -23,7 +23,7 @@ endif()
 # system's protocol in (fed by its emulator, or by the VMC performer).
 add_library(animera_bench_network STATIC latency_bench.cc latency_client.cc server_path.cc relay_path.cc viewer_page.cc
     source_path.cc vmc_performer.cc throughput_bench.cc flood_bench.cc server_process.cc raw_relay.cc subscriptions.cc
-    svg_plot.cc)
+    svg_plot.cc fanout_bench.cc)
 target_link_libraries(animera_bench_network PUBLIC animera_bench_kernels animera_server animera_viewer animera_client
     animera_tools)
 

@@ -252,6 +252,18 @@ target_link_libraries(shared_key_test PRIVATE animera_test_loopback animera_clie
 # Multicast destinations: the engine's in-band descriptions, and receivers joining a group over loopback.
 animera_test(multicast_test)
 target_link_libraries(multicast_test PRIVATE animera_test_loopback animera_client animera_protocols_native)
+# On real network stacks: a server and two render nodes in network namespaces (tests/netns/netns.sh),
+# as root; skipped, saying why, elsewhere.
+foreach(group 239.255.77.1:47950 [ff15::77]:47950)
+  string(FIND "${group}" "[" v6)
+  set(name netns.multicast_ipv4)
+  if(v6 EQUAL 0)
+    set(name netns.multicast_ipv6)
+  endif()
+  add_test(NAME ${name} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/netns/multicast_test.sh $<TARGET_FILE:animera>
+           ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${CMAKE_CURRENT_SOURCE_DIR} ${group})
+  set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)
+endforeach()
 # The replay guard on keyed datagrams' nonces, without sockets.
 animera_test(replay_guard_test)
 target_link_libraries(replay_guard_test PRIVATE animera_protocols_shared_key)

@@ -144,10 +144,12 @@ TEST(Multicast, TheConfigurationTakesTtlAndInterfaceForAGroupOnly) {
                                 "destination [ff15::77]:9000 stream s character humanik\n", "studio.conf");
   ASSERT_TRUE(config.ok()) << config.message();
   ASSERT_EQ(config->destinations.size(), 2u);
-  EXPECT_EQ(config->destinations[0].multicast_ttl, 4);
-  EXPECT_EQ(config->destinations[0].multicast_interface, "lo");
-  EXPECT_EQ(config->destinations[1].multicast_ttl, 1) << "one hop: the link, unless told";
+  ASSERT_EQ(config->groups.size(), 1u) << "the line that gave settings";
+  EXPECT_EQ(config->groups[0].address, config->destinations[0].address);
+  EXPECT_EQ(config->groups[0].ttl, 4);
+  EXPECT_EQ(config->groups[0].interface, "lo");
   EXPECT_TRUE(config->destinations[1].address.is_multicast());
+  EXPECT_EQ(server::MulticastGroup{}.ttl, 1) << "one hop: the link, unless told";
 
   const auto error = [](const std::string& line) {
     Result<server::ServerConfig> c = server::ParseServerConfig(line + "\n", "studio.conf");
@@ -164,7 +166,8 @@ TEST(Multicast, TheConfigurationTakesTtlAndInterfaceForAGroupOnly) {
   server::ServerConfig flags = server::DefaultServerConfig();
   ASSERT_TRUE(server::AddDestinations(flags, "239.1.2.3:9000 stream s character humanik ttl 2; 127.0.0.1:9 stream s character ipi", "--destination").ok());
   ASSERT_EQ(flags.destinations.size(), 2u);
-  EXPECT_EQ(flags.destinations[0].multicast_ttl, 2);
+  ASSERT_EQ(flags.groups.size(), 1u);
+  EXPECT_EQ(flags.groups[0].ttl, 2);
   EXPECT_EQ(flags.destinations[1].character, "ipi");
   const Status bad = server::AddDestinations(flags, "239.1.2.3:9000 stream s character nobody", "--destination");
   ASSERT_FALSE(bad.ok());
@@ -193,9 +196,8 @@ struct GroupFixture {
 
   static server::ServerConfig Config(const net::Endpoint& group, std::optional<SharedKey> key) {
     server::ServerConfig config = server::DefaultServerConfig();
-    engine::Destination d = To(group.ToString());
-    d.multicast_interface = "lo";
-    config.destinations = {d};
+    config.destinations = {To(group.ToString())};
+    config.groups = {{group, 1, "lo"}};
     config.key = key;
     return config;
   }
@@ -296,6 +298,37 @@ TEST(Multicast, WithAKeyReceiversReadOnlyTaggedDatagrams) {
   Result<client::Subscriber> wrong = client::Subscriber::Join(group, "mocap", other);
   ASSERT_FALSE(wrong.ok()) << "another key's receiver reads nothing";
   EXPECT_NE(wrong.message().find("no description of the stream"), std::string::npos) << wrong.message();
+}
+
+TEST(Multicast, VmcBundlesReachAReceiverThatJoinsTheGroup) {
+  const net::Endpoint group = net::Endpoint::Parse("239.255.71.4:47934").value();
+  if (auto missing = LoopbackMulticastMissing(group)) GTEST_SKIP() << *missing;
+  Result<net::UdpSocket> receiver = net::UdpSocket::Bind(group, {.reuse_address = true});
+  ASSERT_TRUE(receiver.ok()) << receiver.message();
+  ASSERT_TRUE(receiver->JoinGroup(group, "lo").ok());
+  server::ServerConfig config = server::DefaultServerConfig();
+  engine::Destination d = To(group.ToString(), "vmc");
+  d.character = "unity";
+  config.destinations = {d};
+  config.groups = {{group, 1, "lo"}};
+  test::RunningServer server(config);
+  client::Sender sender = client::Sender::Open(server.ingress(), "mocap").value();
+  const Skeleton cmu = Builtin("cmu");
+  ASSERT_TRUE(sender.Announce(cmu).ok());
+  std::this_thread::sleep_for(100ms);  // built
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  net::ReceiveBatch batch(16);
+  size_t bundles = 0;
+  for (int f = 0; f < 10; ++f) {
+    ASSERT_TRUE(sender.SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
+    pollfd p{receiver->fd(), POLLIN, 0};
+    if (::poll(&p, 1, 500) != 1) continue;
+    for (int n = receiver->Receive(batch), i = 0; i < n; ++i) {
+      const std::span<const uint8_t> bytes = batch[static_cast<size_t>(i)].bytes;
+      bundles += bytes.size() > 8 && std::string_view(reinterpret_cast<const char*>(bytes.data()), 7) == "#bundle";
+    }
+  }
+  EXPECT_GE(bundles, 10u) << "VMC frames are OSC bundles, several a frame";
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "protocols/native/messages.h"
 #include "protocols/ingress.h"
+#include "protocols/native/output_description.h"
 
 #include <sys/mman.h>
 #include <unistd.h>
@@ -106,6 +107,7 @@ void ReadEverything(std::span<const uint8_t> d, MessageKind kind) {
     case MessageKind::kStatsRequest: (void)fb::GetStatsRequest(d.data())->request_id(); break;
     case MessageKind::kStats: (void)ReadStats(*fb::GetStats(d.data())); break;
     case MessageKind::kChallenge: EXPECT_LE(ChallengeToken(*fb::GetChallenge(d.data())).size(), d.size()); break;
+    case MessageKind::kOutputDescription: (void)ReadOutputDescription(*fb::GetOutputDescription(d.data()), where); break;
     case MessageKind::kUnknown: ADD_FAILURE() << "an unknown message was accepted"; break;
   }
 }
@@ -123,6 +125,7 @@ bool GeneratedVerifierAccepts(std::span<const uint8_t> d, MessageKind kind) {
     case MessageKind::kStatsRequest: return fb::VerifyStatsRequestBuffer(v);
     case MessageKind::kStats: return fb::VerifyStatsBuffer(v);
     case MessageKind::kChallenge: return fb::VerifyChallengeBuffer(v);
+    case MessageKind::kOutputDescription: return fb::VerifyOutputDescriptionBuffer(v);
     case MessageKind::kUnknown: return false;
   }
   return false;
@@ -138,6 +141,7 @@ const char* IdentifierOf(MessageKind kind) {
     case MessageKind::kStatsRequest: return "AMSQ";
     case MessageKind::kStats: return "AMST";
     case MessageKind::kChallenge: return "AMCH";
+    case MessageKind::kOutputDescription: return "AMOD";
     case MessageKind::kUnknown: return nullptr;
   }
   return nullptr;
@@ -290,6 +294,11 @@ Buffer ChallengeBytes() {
   return Copy(b);
 }
 
+Buffer DescriptionBytes() {
+  const std::vector<uint8_t> bytes = BuildOutputDescription("mocap-1", TestSkeleton(), 3, 0);
+  return Buffer(bytes.begin(), bytes.end());
+}
+
 Buffer TargetFrameBytes(bool with_rotations) {
   flatbuffers::FlatBufferBuilder b;
   const auto stream = b.CreateString("mocap-1");
@@ -314,7 +323,8 @@ std::vector<Sample> AllSamples() {
           {"TargetFrame", MessageKind::kTargetFrame, TargetFrameBytes(true)},
           {"StatsRequest", MessageKind::kStatsRequest, StatsRequestBytes()},
           {"Stats", MessageKind::kStats, StatsBytes()},
-          {"Challenge", MessageKind::kChallenge, ChallengeBytes()}};
+          {"Challenge", MessageKind::kChallenge, ChallengeBytes()},
+          {"OutputDescription", MessageKind::kOutputDescription, DescriptionBytes()}};
 }
 
 // --- Round trips ------------------------------------------------------------------------------------

@@ -1,8 +1,10 @@
 // SPDX-License-Identifier: MIT
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <tuple>
 
+#include "bench/fanout_bench.h"
 #include "bench/flood_bench.h"
 #include "bench/kernel_table.h"
 #include "bench/latency_bench.h"
@@ -29,6 +31,7 @@ constexpr const char* kHelp =
     "       animera bench timing [--arrivals RECORDING] [--record-seconds S] [--clock-seconds S] [--captures FILE,...]\n"
     "                            [--continuation GAIN] [--seed N] [--quick]\n"
     "       animera bench contacts [--captures-dir DIR] [--blend S] [--quick]\n"
+    "       animera bench fanout [--receivers N,N...] [--rate HZ] [--seconds S]\n"
     "\n"
     "Times the retarget kernel against a naive world-space implementation, a GLM quaternion loop and\n"
     "memcpy, side by side in one run, and the FMA bound of each ISA. The GLM loop and the kernel are\n"
@@ -61,6 +64,11 @@ constexpr const char* kHelp =
     "--proven each Challenge answered; the live subscriber's frames kept, largest gap and latency in both\n"
     "phases, and the server's resident memory. Default S: 3. --realtime-priority N: the server runs with\n"
     "`serve --realtime-priority N`. --clock HZ: each Subscribe asks for its own clock delivery at HZ.\n"
+    "\n"
+    "fanout: one stream to N receivers (default 1, 4, 16, 64) as N unicast destinations and as one\n"
+    "multicast group on lo the N join, side by side: the server process's CPU per source frame (median\n"
+    "of 1 s windows), datagrams and bytes on the wire per frame, and the worst receiver's share of\n"
+    "frames. Defaults: 1000 Hz, 3 s per case.\n"
     "\n"
     "overload: the same live subscriber while a server process is offered twice the frame rate it\n"
     "sustains (the most it delivers in rising steps, or --sustained) for S seconds (default 60):\n"
@@ -160,6 +168,36 @@ int RunFlood(const std::vector<std::string>& arguments) {
   Result<bench::FloodReport> report = bench::RunFloodBench(options);
   if (!report) return Fail(report.message(), kExitFailure);
   std::printf("%s", bench::FormatFloodReport(*report).c_str());
+  return kExitOk;
+}
+
+int RunFanout(const std::vector<std::string>& arguments) {
+  Result<Args> args = ParseArgs(arguments, {{"receivers"}, {"rate"}, {"seconds"}, {"help", false}});
+  if (!args) return Fail(args.message(), kExitUsage);
+  if (args->Has("help")) {
+    std::printf("%s", kHelp);
+    return kExitOk;
+  }
+  bench::FanoutBenchOptions options;
+  if (const auto list = args->Get("receivers")) {
+    options.receivers.clear();
+    for (const std::string& item : SplitCommas(*list)) {
+      const long n = std::strtol(item.c_str(), nullptr, 10);
+      if (n < 1 || n > 256) return Fail("--receivers: each from 1 to 256, not '" + item + "'", kExitUsage);
+      options.receivers.push_back(static_cast<size_t>(n));
+    }
+    if (options.receivers.empty()) return Fail("--receivers names no count", kExitUsage);
+  }
+  for (auto [name, lo, hi] : {std::tuple{"rate", 1.0, 10000.0}, std::tuple{"seconds", 1.0, 600.0}}) {
+    Result<std::optional<double>> v = args->GetNumber(name);
+    if (!v) return Fail(v.message(), kExitUsage);
+    if (!*v) continue;
+    if (**v < lo || **v > hi) return Fail(std::string("--") + name + " is out of range", kExitUsage);
+    (std::string_view(name) == "rate" ? options.rate_hz : options.seconds) = **v;
+  }
+  Result<bench::FanoutReport> report = bench::RunFanoutBench(options);
+  if (!report) return Fail(report.message(), kExitFailure);
+  std::printf("%s", bench::FormatFanoutReport(*report).c_str());
   return kExitOk;
 }
 
@@ -308,6 +346,7 @@ int RunBench(const std::vector<std::string>& arguments) {
   if (arguments[0] == "throughput") return RunThroughput({arguments.begin() + 1, arguments.end()});
   if (arguments[0] == "flood") return RunFlood({arguments.begin() + 1, arguments.end()});
   if (arguments[0] == "overload") return RunOverload({arguments.begin() + 1, arguments.end()});
+  if (arguments[0] == "fanout") return RunFanout({arguments.begin() + 1, arguments.end()});
   if (arguments[0] == "timing") return RunTiming({arguments.begin() + 1, arguments.end()});
   if (arguments[0] == "contacts") return RunContacts({arguments.begin() + 1, arguments.end()});
   if (arguments[0] != "kernel") return Fail("unknown benchmark '" + arguments[0] + "' (see animera bench --help)", kExitUsage);

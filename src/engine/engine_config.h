@@ -28,10 +28,6 @@ struct Destination {
   RetargetOptions retarget;              // the map and the builder's options
   const OutputFormat* format = nullptr;  // a row of protocols/registry/output_formats.h; required
   timing::Delivery delivery;             // when frames go out and which pose each is (default: latest)
-  // A multicast group's (address.is_multicast()): how many router hops its datagrams may cross, and the
-  // interface they leave by (empty: the one the route to the group names). The shell reads them.
-  uint8_t multicast_ttl = 1;
-  std::string multicast_interface;
 
   friend bool operator==(const Destination&, const Destination&) = default;
 };

@@ -64,22 +64,29 @@ Result<Listener> ParseListen(const TextReader& reader, const std::vector<std::st
   return listener;
 }
 
-// A destination's `ttl N` (0 to 255) or `interface IF`: for a multicast group only (CheckMulticast).
-Status ParseMulticastSetting(std::string_view setting, const std::string& value, engine::Destination& d) {
+// A destination's `ttl N` (0 to 255) or `interface IF`, for a multicast group only (AddGroup).
+Status ParseMulticastSetting(std::string_view setting, const std::string& value, std::optional<MulticastGroup>& group) {
+  if (!group) group.emplace();
   if (setting == "ttl") {
     long long ttl = 0;
     if (!ParseInt(value, ttl) || ttl < 0 || ttl > 255) return MakeError("ttl must be a whole number from 0 to 255, not " + Quoted(value));
-    d.multicast_ttl = static_cast<uint8_t>(ttl);
+    group->ttl = static_cast<uint8_t>(ttl);
     return Ok{};
   }
   if (Result<unsigned> index = net::InterfaceIndex(value); !index) return index.error();
-  d.multicast_interface = value;
+  group->interface = value;
   return Ok{};
 }
 
-Status CheckMulticast(const engine::Destination& d) {
-  if (d.address.is_multicast() || (d.multicast_ttl == 1 && d.multicast_interface.empty())) return Ok{};
-  return MakeError("ttl and interface are for a multicast group (224.0.0.0/4 or ff00::/8), not " + Quoted(d.address.ToString()));
+// The settings of a destination line that gave some, once its address is known.
+Status AddGroup(ServerConfig& config, const net::Endpoint& address, std::optional<MulticastGroup> group) {
+  if (!group) return Ok{};
+  if (!address.is_multicast()) {
+    return MakeError("ttl and interface are for a multicast group (224.0.0.0/4 or ff00::/8), not " + Quoted(address.ToString()));
+  }
+  group->address = address;
+  config.groups.push_back(std::move(*group));
+  return Ok{};
 }
 
 }  // namespace
@@ -205,6 +212,7 @@ Status ParseLines(ServerConfig& config, std::string_view text, const std::string
       d.format = &DefaultOutputFormat();
       const std::string address(t.size() > 1 ? t[1] : "");
       std::string character;
+      std::optional<MulticastGroup> group;
       for (size_t i = 2; i < t.size(); ++i) {
         const std::string_view k = t[i];
         if (k == "no-align") {
@@ -245,7 +253,7 @@ Status ParseLines(ServerConfig& config, std::string_view text, const std::string
           if (!map) return reader.Fail("destination map: " + map.message());
           d.retarget.joint_map = std::move(*map);
         } else if (k == "ttl" || k == "interface") {
-          if (Status s = ParseMulticastSetting(k, value, d); !s) return reader.Fail("destination: " + s.message());
+          if (Status s = ParseMulticastSetting(k, value, group); !s) return reader.Fail("destination: " + s.message());
         } else {
           return reader.Fail("destination: unknown setting " + Quoted(k) + " (stream, character, format, preset, map, no-align, contacts, contact-blend, ttl, interface, delivery)");
         }
@@ -261,7 +269,7 @@ Status ParseLines(ServerConfig& config, std::string_view text, const std::string
         return reader.Fail("destination: " + Quoted(address) + " is not an address frames can be sent to");
       }
       d.address = *resolved;
-      if (Status s = CheckMulticast(d); !s) return reader.Fail("destination: " + s.message());
+      if (Status s = AddGroup(config, d.address, std::move(group)); !s) return reader.Fail("destination: " + s.message());
       if (!config.characters.count(character)) return reader.Fail("destination: no character named " + Quoted(character));
       d.character = character;
       if (!d.retarget.preset.empty() && !d.retarget.joint_map.empty()) {

@@ -40,6 +40,14 @@ struct Listener {
   ListenerSettings settings;
 };
 
+// How the shell sends to a multicast destination's group: at most `ttl` router hops (1: the local link),
+// out of `interface` (empty: the one the route to the group names).
+struct MulticastGroup {
+  net::Endpoint address;  // its port is ignored
+  uint8_t ttl = 1;
+  std::string interface;
+};
+
 // What the engine is configured with, plus where the server listens and how its loop runs.
 struct ServerConfig : engine::EngineConfig {
   std::string source = "embedded defaults";  // the file it came from, for messages
@@ -51,6 +59,8 @@ struct ServerConfig : engine::EngineConfig {
   // With a key: a keyed datagram sent more than this from the server's wall clock is refused
   // (protocols/shared_key/replay_guard.h); keyed hosts' clocks must agree within it.
   uint32_t key_freshness_ms = 10'000;
+  // The multicast destinations given a `ttl` or an `interface`; the first line for a group decides.
+  std::vector<MulticastGroup> groups;
   uint32_t receive_batch = 64;        // datagrams per recvmmsg
   uint32_t stats_interval_ms = 1000;  // the live stats line
 

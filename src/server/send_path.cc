@@ -18,23 +18,22 @@ Result<net::Endpoint> SourceAddressFor(const net::Endpoint& to) {
 }
 
 // A multicast group's socket: bound where the kernel sends the group's datagrams from (out of the
-// destination's interface when it names one), with the destination's TTL; one per group, since the
-// socket carries them.
-Result<net::UdpSocket> OpenGroupSocket(const engine::Destination& d, const net::SocketOptions& options) {
+// group's interface when it names one), with its TTL; one per group, since the socket carries them.
+Result<net::UdpSocket> OpenGroupSocket(const net::Endpoint& address, const MulticastGroup& group, const net::SocketOptions& options) {
   unsigned interface_index = 0;
-  if (!d.multicast_interface.empty()) {
-    Result<unsigned> index = net::InterfaceIndex(d.multicast_interface);
+  if (!group.interface.empty()) {
+    Result<unsigned> index = net::InterfaceIndex(group.interface);
     if (!index) return index.error();
     interface_index = *index;
   }
-  const int family = d.address.family();
+  const int family = address.family();
   Result<net::UdpSocket> probe = net::UdpSocket::Bind(net::Endpoint::Any(family, 0));
   if (!probe) return probe.error();
-  if (Status s = probe->SetMulticastSending(family, d.multicast_ttl, interface_index); !s) return s.error();
-  if (Status s = probe->Connect(d.address); !s) return MakeError("no route (" + s.message() + ")");
+  if (Status s = probe->SetMulticastSending(family, group.ttl, interface_index); !s) return s.error();
+  if (Status s = probe->Connect(address); !s) return MakeError("no route (" + s.message() + ")");
   Result<net::UdpSocket> socket = net::UdpSocket::Bind(probe->LocalEndpoint().WithPort(0), options);
   if (!socket) return socket.error();
-  if (Status s = socket->SetMulticastSending(family, d.multicast_ttl, interface_index); !s) return s.error();
+  if (Status s = socket->SetMulticastSending(family, group.ttl, interface_index); !s) return s.error();
   return socket;
 }
 
@@ -54,7 +53,7 @@ Result<std::unique_ptr<SendPath>> SendPath::Open(std::vector<net::UdpSocket*> su
   return path;
 }
 
-std::vector<std::string> SendPath::Aim(std::span<const engine::Destination> destinations) {
+std::vector<std::string> SendPath::Aim(std::span<const engine::Destination> destinations, std::span<const MulticastGroup> groups) {
   net::SocketOptions send_only;
   send_only.send_buffer_bytes = 4 << 20;
   send_only.receive_buffer_bytes = 4096;  // nothing is read from it
@@ -66,7 +65,8 @@ std::vector<std::string> SendPath::Aim(std::span<const engine::Destination> dest
     const net::Endpoint host = d.address.WithPort(0);
     if (std::any_of(routes.begin(), routes.end(), [&](const Route& r) { return r.host == host; })) continue;
     if (d.address.is_multicast()) {
-      Result<net::UdpSocket> opened = OpenGroupSocket(d, send_only);
+      const auto given = std::find_if(groups.begin(), groups.end(), [&](const MulticastGroup& g) { return g.address.SameHost(host); });
+      Result<net::UdpSocket> opened = OpenGroupSocket(d.address, given != groups.end() ? *given : MulticastGroup{}, send_only);
       if (!opened) {
         unreachable.push_back("destination " + d.address.ToString() + ": " + opened.message() + "; its frames are not sent");
         continue;

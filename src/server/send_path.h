@@ -19,6 +19,7 @@
 #include "engine/outbox.h"
 #include "net/udp_socket.h"
 #include "protocols/shared_key/shared_key.h"
+#include "server/config.h"
 
 namespace animera::server {
 
@@ -31,9 +32,10 @@ class SendPath final : public engine::Transmitter {
                                                 size_t capacity);
 
   // Opens a socket for each local address the destinations are reached from (keeping those already
-  // open) and closes the rest: at start and on each reload, never on the frame path. Returns a line
-  // per destination no route leads to; its frames are counted as not sent.
-  std::vector<std::string> Aim(std::span<const engine::Destination> destinations);
+  // open) and closes the rest, and a socket for each multicast group with its `groups` entry's TTL and
+  // interface (else one hop, the route's interface): at start and on each reload, never on the frame
+  // path. Returns a line per destination no route leads to; its frames are counted as not sent.
+  std::vector<std::string> Aim(std::span<const engine::Destination> destinations, std::span<const MulticastGroup> groups = {});
 
   uint64_t Now() override;
   void Transmit(std::span<const engine::Outbound> datagrams, std::span<char> sent) override;

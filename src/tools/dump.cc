@@ -352,7 +352,7 @@ class Dumper {
     ++report.vmc_rows;
   }
 
-  // Joint names for the CSV, from the announcements and acks recorded so far.
+  // Joint names for the CSV, from the announcements, acks and output descriptions recorded so far.
   void Learn(MessageKind kind, const uint8_t* data) {
     if (kind == MessageKind::kSkeletonAnnouncement) {
       const auto& a = *flatbuffers::GetRoot<fb::SkeletonAnnouncement>(data);
@@ -365,6 +365,13 @@ class Dumper {
       std::vector<std::string>& names = target_names_[std::string(View(a.stream()))];
       names.clear();
       for (const flatbuffers::String* s : *a.target_joints()) names.emplace_back(View(s));
+    } else if (kind == MessageKind::kOutputDescription) {
+      // A multicast group's: the same names, in frame order.
+      const auto& d = *flatbuffers::GetRoot<fb::OutputDescription>(data);
+      if (d.target() == nullptr) return;
+      std::vector<std::string>& names = target_names_[std::string(View(d.stream()))];
+      names.clear();
+      for (const fb::Joint* j : *d.target()->joints()) names.emplace_back(View(j->name()));
     }
   }
 

@@ -17,10 +17,11 @@
 // server_receive_time_ns,server_send_time_ns,arrival_ns,stream. One row per joint per frame (SourceFrame
 // or TargetFrame), in the frame's rotation order; `frame` counts the frames written from 0. Joint names
 // come from the newest SkeletonAnnouncement of the frame's stream (source frames) or the newest
-// SubscriptionAck for it carrying target_joints (target frames) recorded before the frame; without
-// one, or when the count differs, joints are named by index: "#0", "#1", ... px,py,pz is the frame's
-// root_position on the row of the joint it moves (source frames: joint 0, the root; target frames:
-// root_joint, none when -1) and 0,0,0 on every other row, since the wire carries no rest offsets.
+// SubscriptionAck carrying target_joints or OutputDescription (a multicast group's) for it (target
+// frames) recorded before the frame; without one, or when the count differs, joints are named by
+// index: "#0", "#1", ... px,py,pz is the frame's root_position on the row of the joint it moves (source
+// frames: joint 0, the root; target frames: root_joint, none when -1) and 0,0,0 on every other row,
+// since the wire carries no rest offsets.
 // Times are nanoseconds as the frame carries them (0: absent; a SourceFrame has no server times and
 // its send_time_ns is the source_send_time_ns column); arrival_ns is the recording host's
 // CLOCK_MONOTONIC receive time. Floats are written with 9 significant digits, so they read back bit

@@ -16,6 +16,7 @@
 #include "fuzz/engine_driver.h"
 #include "fuzz/fixtures.h"
 #include "protocols/native/messages.h"
+#include "protocols/native/output_description.h"
 
 namespace animera::fuzz {
 namespace {
@@ -126,6 +127,15 @@ void ReadEveryField(std::span<const uint8_t> bytes) {
           },
           [&](flatbuffers::FlatBufferBuilder& b) { native::BuildChallenge(b, request_id, token); }, native::MessageKind::kChallenge,
           "a challenge does not verify once written again");
+      break;
+    }
+    case native::MessageKind::kOutputDescription: {
+      Result<native::OutputDescriptionInfo> d = native::ReadOutputDescription(*fb::GetOutputDescription(data), "fuzz");
+      if (!d) break;
+      const std::vector<uint8_t> written = native::BuildOutputDescription(d->stream, d->target, d->retarget_generation, d->root_joint);
+      if (written.empty()) break;  // larger once written again (a skeleton's defaults spelled out): nothing to read back
+      Result<native::OutputDescriptionInfo> back = native::ReadOutputDescription(*fb::GetOutputDescription(written.data()), "again");
+      if (!back || back->target.size() != d->target.size() || back->stream != d->stream) Mismatch("a description does not read back");
       break;
     }
     case native::MessageKind::kUnknown: break;

@@ -1,0 +1,81 @@
+# SPDX-License-Identifier: MIT
+# Hosts on a private network for tests, made of Linux network namespaces: each host a namespace with
+# one interface, eth0, on a bridge that lives in a namespace of its own, so the machine's own network
+# is never touched and nothing sent can leave. Addresses are 10.77.0.N/24 and fd00:77::N/64 (N from 1,
+# in the order the hosts are named); multicast routes on eth0, and the bridge floods multicast to every
+# port (no IGMP snooping), as an unmanaged switch does.
+#
+# Use, from a bash test run as root (ctest's SKIP_RETURN_CODE 77 for the skip):
+#   source tests/netns/netns.sh
+#   netns_require || exit 77         # not root, no `ip netns`, or namespaces refused: says why
+#   netns_begin server node1 node2   # made now, torn down on exit (an EXIT trap), even on failure
+#   netns_exec node1 some-command &  # runs in that host
+#   netns_addr4 server               # 10.77.0.1
+#   netns_tx_packets server          # datagrams its eth0 has sent so far
+# Names carry the test's process id, so parallel tests never share a namespace or an interface.
+# A test that sets its own EXIT trap calls netns_end from it.
+
+NETNS_PREFIX="am$$"
+NETNS_HOSTS=()
+
+netns_require() {
+  if [ "$(id -u)" != 0 ]; then echo "SKIP: network namespaces need root"; return 1; fi
+  if ! command -v ip > /dev/null || ! ip netns list > /dev/null 2>&1; then
+    echo "SKIP: no \`ip netns\` (iproute2)"; return 1
+  fi
+  if ! ip netns add "${NETNS_PREFIX}probe" 2> /dev/null; then echo "SKIP: network namespaces refused here"; return 1; fi
+  ip netns del "${NETNS_PREFIX}probe"
+}
+
+netns_name() { echo "${NETNS_PREFIX}$1"; }
+
+netns_exec() {
+  local host=$1
+  shift
+  ip netns exec "$(netns_name "$host")" "$@"
+}
+
+netns_begin() {
+  trap netns_end EXIT
+  local switch
+  switch=$(netns_name switch)
+  ip netns add "$switch"
+  ip -n "$switch" link add br0 type bridge mcast_snooping 0
+  ip -n "$switch" link set br0 up
+  local n=0 host ns
+  for host in "$@"; do
+    n=$((n + 1))
+    ns=$(netns_name "$host")
+    ip netns add "$ns"
+    NETNS_HOSTS+=("$host")
+    ip -n "$ns" link set lo up
+    # The pair is made inside the host's namespace and its far end moved to the switch: no interface
+    # ever appears in the machine's own namespace.
+    ip -n "$ns" link add eth0 type veth peer name "port$n" netns "$switch"
+    ip -n "$switch" link set "port$n" master br0 up
+    ip -n "$ns" addr add "10.77.0.$n/24" dev eth0
+    ip -n "$ns" addr add "fd00:77::$n/64" dev eth0 nodad
+    ip -n "$ns" link set eth0 up
+    ip -n "$ns" route add 224.0.0.0/4 dev eth0
+  done
+}
+
+netns_addr4() {
+  local i
+  for i in "${!NETNS_HOSTS[@]}"; do
+    [ "${NETNS_HOSTS[$i]}" = "$1" ] && echo "10.77.0.$((i + 1))" && return 0
+  done
+  return 1
+}
+
+netns_tx_packets() { netns_exec "$1" cat /sys/class/net/eth0/statistics/tx_packets; }
+
+netns_end() {
+  local host
+  for host in "${NETNS_HOSTS[@]}" switch; do
+    # Whatever a test left running in a host goes with it.
+    ip netns pids "$(netns_name "$host")" 2> /dev/null | xargs -r kill 2> /dev/null || true
+    ip netns del "$(netns_name "$host")" 2> /dev/null || true
+  done
+  NETNS_HOSTS=()
+}
