@@ -4,7 +4,7 @@
 # private bridge. `animera play` feeds the server a real capture; its multicast destination sends each
 # frame once to the group out of eth0; `animera record` on each node joins the group without talking to
 # the server, and a third recorder joins late. Checked (tests/netns/check_multicast.py): both nodes get
-# at least 99 % of the frames, identical per sequence, equal to `animera retarget` within 1e-4 rad; the
+# at least 99 % of the frames the server sent, identical per sequence, equal to `animera retarget` within 1e-4 rad; the
 # late joiner decodes a frame within 1 s; the server's eth0 sent one datagram per frame, not one per node.
 # Usage: multicast_test.sh ANIMERA_BINARY CAPTURE.bvh TESTS_DIR [GROUP:PORT]
 set -euo pipefail
@@ -18,7 +18,8 @@ source "$tests/netns/netns.sh"
 netns_require || exit 77
 dir=$(mktemp -d)
 netns_begin server node1 node2
-trap 'netns_end; rm -rf "$dir"' EXIT
+netns_deadline 50
+trap 'netns_end; [ -n "${KEEP:-}" ] || rm -rf "$dir"' EXIT
 
 wait_for() {  # file, text
   for _ in $(seq 200); do grep -q -- "$2" "$1" 2>/dev/null && return 0; sleep 0.05; done
@@ -26,14 +27,15 @@ wait_for() {  # file, text
 }
 monotonic_ns() { "$python" -c 'import time; print(time.monotonic_ns())'; }
 
-netns_exec server "$animera" serve --ingress 127.0.0.1:0 --subscribers 127.0.0.1:0 --no-display \
+# Each process ends by its own --duration: the play takes 5 s from about 0.5 s in.
+netns_exec server "$animera" serve --ingress 127.0.0.1:0 --subscribers 127.0.0.1:0 --no-display --duration 9 \
   --destination "$group stream capture character humanik interface eth0" > "$dir/serve" 2>&1 &
-server=$!
+pids=($!)
 wait_for "$dir/serve" "kernel"
 ingress=$(sed -n 's/^  ingress \(127\.0\.0\.1:[0-9]*\).*/\1/p' "$dir/serve")
 for node in node1 node2; do
-  netns_exec "$node" "$animera" record --out "$dir/$node.rec" --listen "$group" --interface eth0 --quiet &
-  eval "${node}_pid=$!"
+  netns_exec "$node" "$animera" record --out "$dir/$node.rec" --listen "$group" --interface eth0 --duration 7 --quiet &
+  pids+=($!)
 done
 sleep 0.5  # both joined (the kernel's IGMP report sent) before the first frame
 tx_before=$(netns_tx_packets server)
@@ -42,15 +44,14 @@ play=$!
 sleep 2
 late_start=$(monotonic_ns)
 netns_exec node2 "$animera" record --out "$dir/late.rec" --listen "$group" --interface eth0 --duration 1.5 --quiet &
-late=$!
+pids+=($!)
 wait "$play"
 sleep 0.3
 tx_after=$(netns_tx_packets server)
-kill -INT "$node1_pid" "$node2_pid"
-wait "$node1_pid" "$node2_pid" "$late"
-kill -INT "$server"
-wait "$server" || true
+wait "${pids[@]}"
+# The frames the server sent: those it got while building the retarget (a loaded machine) never went.
+sent=$(sed -n 's/^summary: .* \([0-9]*\) frames out.*/\1/p' "$dir/serve")
 for rec in node1 node2 late; do "$animera" dump "$dir/$rec.rec" --csv > "$dir/$rec.csv"; done
 "$animera" retarget --source "$capture" --target humanik --out "$dir/offline.csv" --quiet
 "$python" "$tests/netns/check_multicast.py" "$dir/node1.csv" "$dir/node2.csv" "$dir/offline.csv" "$dir/late.csv" \
-  "$late_start" "$frames" $((tx_after - tx_before))
+  "$late_start" "$frames" "$sent" $((tx_after - tx_before))

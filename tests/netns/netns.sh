@@ -12,8 +12,10 @@
 #   netns_exec node1 some-command &  # runs in that host
 #   netns_addr4 server               # 10.77.0.1
 #   netns_tx_packets server          # datagrams its eth0 has sent so far
-# Names carry the test's process id, so parallel tests never share a namespace or an interface.
-# A test that sets its own EXIT trap calls netns_end from it.
+# Names carry the test's process id, so parallel tests never share a namespace or an interface; those
+# of a test killed outright are removed by the next one. A test that sets its own EXIT trap calls
+# netns_end from it. `netns_deadline S` ends the test (through its traps) after S seconds: keep it under
+# ctest's TIMEOUT, whose kill would leave the namespaces behind until then.
 
 NETNS_PREFIX="am$$"
 NETNS_HOSTS=()
@@ -37,6 +39,9 @@ netns_exec() {
 
 netns_begin() {
   trap netns_end EXIT
+  # A signal (ctest's timeout, ^C) ends the test through the EXIT trap too.
+  trap 'exit 1' TERM INT HUP
+  netns_reap
   local switch
   switch=$(netns_name switch)
   ip netns add "$switch"
@@ -60,6 +65,12 @@ netns_begin() {
   done
 }
 
+netns_deadline() {
+  local test=$$
+  (sleep "$1"; echo "netns: deadline of $1 s passed"; kill -TERM "$test") &
+  NETNS_WATCHDOG=$!
+}
+
 netns_addr4() {
   local i
   for i in "${!NETNS_HOSTS[@]}"; do
@@ -70,8 +81,21 @@ netns_addr4() {
 
 netns_tx_packets() { netns_exec "$1" cat /sys/class/net/eth0/statistics/tx_packets; }
 
+# Namespaces left by a test that was killed outright (SIGKILL runs no trap): ours by their prefix, and
+# only those whose process is gone.
+netns_reap() {
+  local ns pid
+  for ns in $(ip netns list | awk '{print $1}' | grep -E '^am[0-9]+(switch|[a-z])' || true); do
+    pid=$(echo "$ns" | sed -E 's/^am([0-9]+).*/\1/')
+    [ "$pid" = "$$" ] || kill -0 "$pid" 2> /dev/null && continue
+    ip netns pids "$ns" 2> /dev/null | xargs -r kill 2> /dev/null || true
+    ip netns del "$ns" 2> /dev/null || true
+  done
+}
+
 netns_end() {
   local host
+  [ -n "${NETNS_WATCHDOG:-}" ] && kill "$NETNS_WATCHDOG" 2> /dev/null
   for host in "${NETNS_HOSTS[@]}" switch; do
     # Whatever a test left running in a host goes with it.
     ip netns pids "$(netns_name "$host")" 2> /dev/null | xargs -r kill 2> /dev/null || true
