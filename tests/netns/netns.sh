@@ -40,7 +40,7 @@ netns_exec() {
 netns_begin() {
   trap netns_end EXIT
   # A signal (ctest's timeout, ^C) ends the test through the EXIT trap too.
-  trap 'exit 1' TERM INT HUP
+  trap 'echo "netns: stopped by a signal (a deadline passed, or the runner gave up)"; exit 1' TERM INT HUP
   netns_reap
   local switch
   switch=$(netns_name switch)
@@ -67,7 +67,8 @@ netns_begin() {
 
 netns_deadline() {
   local test=$$
-  (sleep "$1"; echo "netns: deadline of $1 s passed"; kill -TERM "$test") &
+  # Detached from the test's output, so a runner reading it does not wait for the watchdog's sleep.
+  (sleep "$1"; kill -TERM "$test") > /dev/null 2>&1 &
   NETNS_WATCHDOG=$!
 }
 
@@ -95,7 +96,10 @@ netns_reap() {
 
 netns_end() {
   local host
-  [ -n "${NETNS_WATCHDOG:-}" ] && kill "$NETNS_WATCHDOG" 2> /dev/null
+  if [ -n "${NETNS_WATCHDOG:-}" ]; then
+    pkill -P "$NETNS_WATCHDOG" sleep 2> /dev/null || true
+    kill "$NETNS_WATCHDOG" 2> /dev/null || true
+  fi
   for host in "${NETNS_HOSTS[@]}" switch; do
     # Whatever a test left running in a host goes with it.
     ip netns pids "$(netns_name "$host")" 2> /dev/null | xargs -r kill 2> /dev/null || true
