@@ -4,7 +4,8 @@
 // subscriber port (native::kDefaultSubscriberPort), then a background thread receives the TargetFrames,
 // keeps the newest, and sends the heartbeats that keep the subscription alive. The conversation is a
 // SubscriptionSession (client/session.h): challenges answered, and a subscription the server forgot (it
-// restarted) or that went silent subscribed again.
+// restarted) or that went silent subscribed again. Or, instead of subscribing, it joins the multicast
+// group a server's destination sends to (Join) and reads the same frames there, described in-band.
 //
 // Threads: Latest() may be called from any number of threads at once and takes no lock: the receive
 // thread publishes each kept frame into preallocated storage under a sequence lock (base/seqlock.h:
