@@ -176,6 +176,13 @@ TEST(Multicast, TheConfigurationTakesTtlAndInterfaceForAGroupOnly) {
 
 // --- Over loopback -----------------------------------------------------------------------------------
 
+// A group and a port no socket of this host holds now, so test runs side by side keep to their own.
+net::Endpoint FreeGroup(const char* address) {
+  const net::Endpoint group = net::Endpoint::Parse(std::string(address) + ":0").value();
+  Result<net::UdpSocket> probe = net::UdpSocket::Bind(group);
+  return probe ? group.WithPort(probe->LocalEndpoint().port()) : group.WithPort(47931);
+}
+
 // A group on loopback, or a reason to skip: the kernel may refuse multicast on `lo`.
 std::optional<std::string> LoopbackMulticastMissing(const net::Endpoint& group) {
   Result<net::UdpSocket> probe = net::UdpSocket::Bind(net::Endpoint::AnyV4(0));
@@ -232,7 +239,7 @@ client::SubscriberOptions OnLoopback(std::optional<SharedKey> key = std::nullopt
 }
 
 TEST(Multicast, ReceiversThatJoinTheGroupEachGetEveryFrameOfOneDatagram) {
-  const net::Endpoint group = net::Endpoint::Parse("239.255.71.1:47931").value();
+  const net::Endpoint group = FreeGroup("239.255.71.1");
   if (auto missing = LoopbackMulticastMissing(group)) GTEST_SKIP() << *missing;
   GroupFixture fixture(group);
   Result<client::Subscriber> a = client::Subscriber::Join(group, "mocap", OnLoopback());
@@ -269,7 +276,7 @@ TEST(Multicast, ReceiversThatJoinTheGroupEachGetEveryFrameOfOneDatagram) {
 }
 
 TEST(Multicast, ALateJoinerReadsFramesWithinASecond) {
-  const net::Endpoint group = net::Endpoint::Parse("239.255.71.2:47932").value();
+  const net::Endpoint group = FreeGroup("239.255.71.2");
   if (auto missing = LoopbackMulticastMissing(group)) GTEST_SKIP() << *missing;
   GroupFixture fixture(group);
   std::this_thread::sleep_for(700ms);  // the stream is live and described long before the receiver joins
@@ -283,7 +290,7 @@ TEST(Multicast, ALateJoinerReadsFramesWithinASecond) {
 }
 
 TEST(Multicast, WithAKeyReceiversReadOnlyTaggedDatagrams) {
-  const net::Endpoint group = net::Endpoint::Parse("239.255.71.3:47933").value();
+  const net::Endpoint group = FreeGroup("239.255.71.3");
   if (auto missing = LoopbackMulticastMissing(group)) GTEST_SKIP() << *missing;
   const SharedKey key = SharedKey::Generate();
   GroupFixture fixture(group, key);
@@ -301,7 +308,7 @@ TEST(Multicast, WithAKeyReceiversReadOnlyTaggedDatagrams) {
 }
 
 TEST(Multicast, VmcBundlesReachAReceiverThatJoinsTheGroup) {
-  const net::Endpoint group = net::Endpoint::Parse("239.255.71.4:47934").value();
+  const net::Endpoint group = FreeGroup("239.255.71.4");
   if (auto missing = LoopbackMulticastMissing(group)) GTEST_SKIP() << *missing;
   Result<net::UdpSocket> receiver = net::UdpSocket::Bind(group, {.reuse_address = true});
   ASSERT_TRUE(receiver.ok()) << receiver.message();
