@@ -9,6 +9,7 @@
 //   character hero chars/hero.skel          # a named character (any character file), relative to this file
 //   stream cmu skeleton cmu                 # a stream's source skeleton when the source does not announce
 //   destination 127.0.0.1:39539 stream cmu character unity [format vmc] [preset P | map FILE] [no-align]
+//   destination 239.1.2.3:9000 stream cmu character unity [ttl N] [interface IF]   # a multicast group
 //   key animera.key                         # a shared key: every native datagram tagged (protocols/shared_key/shared_key.h)
 //   stream_timeout_ms 1000                  # and the other settings below
 //
@@ -39,6 +40,14 @@ struct Listener {
   ListenerSettings settings;
 };
 
+// How the shell sends to a multicast destination's group: at most `ttl` router hops (1: the local link),
+// out of `interface` (empty: the one the route to the group names).
+struct MulticastGroup {
+  net::Endpoint address;  // its port is ignored
+  uint8_t ttl = 1;
+  std::string interface;
+};
+
 // What the engine is configured with, plus where the server listens and how its loop runs.
 struct ServerConfig : engine::EngineConfig {
   std::string source = "embedded defaults";  // the file it came from, for messages
@@ -50,6 +59,8 @@ struct ServerConfig : engine::EngineConfig {
   // With a key: a keyed datagram sent more than this from the server's wall clock is refused
   // (protocols/shared_key/replay_guard.h); keyed hosts' clocks must agree within it.
   uint32_t key_freshness_ms = 10'000;
+  // The multicast destinations given a `ttl` or an `interface`; the first line for a group decides.
+  std::vector<MulticastGroup> groups;
   uint32_t receive_batch = 64;        // datagrams per recvmmsg
   uint32_t stats_interval_ms = 1000;  // the live stats line
 
@@ -70,5 +81,8 @@ ServerConfig DefaultServerConfig();
 // Errors name the file, the line and what is wrong; relative paths are taken from the file's directory.
 Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string& path);
 Result<ServerConfig> LoadServerConfig(const std::string& path);
+// `lines`: destination lines without the word `destination`, separated by ';' (`serve --destination`),
+// added to `config` as its file's would be; errors name `where` and the line.
+Status AddDestinations(ServerConfig& config, std::string_view lines, const std::string& where);
 
 }  // namespace animera::server

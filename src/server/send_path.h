@@ -2,7 +2,8 @@
 //
 // The send path: the shell's Transmitter (engine/outbox.h). Each datagram leaves from its socket (a
 // subscriber's from the socket the subscriber spoke to, a destination's from a socket bound to the
-// address the kernel routes to it from, so a server kept on loopback opens no port beyond it), keyed
+// address the kernel routes to it from, so a server kept on loopback opens no port beyond it; a
+// multicast group's from a socket of its own that carries the group's TTL and interface), keyed
 // ones carry the shared key's tag (computed once per frame, however many addresses it goes to, and sent
 // as a second iovec), and each socket's share goes in sendmmsg batches.
 #pragma once
@@ -18,6 +19,7 @@
 #include "engine/outbox.h"
 #include "net/udp_socket.h"
 #include "protocols/shared_key/shared_key.h"
+#include "server/config.h"
 
 namespace animera::server {
 
@@ -30,9 +32,10 @@ class SendPath final : public engine::Transmitter {
                                                 size_t capacity);
 
   // Opens a socket for each local address the destinations are reached from (keeping those already
-  // open) and closes the rest: at start and on each reload, never on the frame path. Returns a line
-  // per destination no route leads to; its frames are counted as not sent.
-  std::vector<std::string> Aim(std::span<const engine::Destination> destinations);
+  // open) and closes the rest, and a socket for each multicast group with its `groups` entry's TTL and
+  // interface (else one hop, the route's interface): at start and on each reload, never on the frame
+  // path. Returns a line per destination no route leads to; its frames are counted as not sent.
+  std::vector<std::string> Aim(std::span<const engine::Destination> destinations, std::span<const MulticastGroup> groups = {});
 
   uint64_t Now() override;
   void Transmit(std::span<const engine::Outbound> datagrams, std::span<char> sent) override;

@@ -35,6 +35,7 @@ const char* KindName(MessageKind kind) {
     case MessageKind::kStatsRequest: return "StatsRequest";
     case MessageKind::kStats: return "Stats";
     case MessageKind::kChallenge: return "Challenge";
+    case MessageKind::kOutputDescription: return "OutputDescription";
     case MessageKind::kUnknown: break;
   }
   return "not a message";
@@ -189,7 +190,7 @@ class Dumper {
     ++report.vmc_rows;
   }
 
-  // Joint names for the CSV, from the announcements and acks recorded so far.
+  // Joint names for the CSV, from the announcements, acks and output descriptions recorded so far.
   void Learn(MessageKind kind, const uint8_t* data) {
     if (kind == MessageKind::kSkeletonAnnouncement) {
       const auto& a = *flatbuffers::GetRoot<fb::SkeletonAnnouncement>(data);
@@ -202,6 +203,13 @@ class Dumper {
       std::vector<std::string>& names = target_names_[std::string(View(a.stream()))];
       names.clear();
       for (const flatbuffers::String* s : *a.target_joints()) names.emplace_back(View(s));
+    } else if (kind == MessageKind::kOutputDescription) {
+      // A multicast group's: the same names, in frame order.
+      const auto& d = *flatbuffers::GetRoot<fb::OutputDescription>(data);
+      if (d.target() == nullptr) return;
+      std::vector<std::string>& names = target_names_[std::string(View(d.stream()))];
+      names.clear();
+      for (const fb::Joint* j : *d.target()->joints()) names.emplace_back(View(j->name()));
     }
   }
 
@@ -329,6 +337,12 @@ class Dumper {
                       " frames out, %u subscribers",
                       Hex(s.request_id()).c_str(), static_cast<double>(s.uptime_ns()) / 1e9, s.datagrams_in(), s.frames_in(),
                       s.frames_out(), s.subscribers());
+      }
+      case MessageKind::kOutputDescription: {
+        const auto& d = *flatbuffers::GetRoot<fb::OutputDescription>(data);
+        return Printf("OutputDescription '%s' generation %u: character '%s', %u joints, root joint %d",
+                      std::string(View(d.stream())).c_str(), d.retarget_generation(), std::string(View(d.character())).c_str(),
+                      d.target() != nullptr ? d.target()->joints()->size() : 0u, d.root_joint());
       }
       case MessageKind::kUnknown: break;
     }
