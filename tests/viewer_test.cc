@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -285,10 +286,11 @@ struct Running {
   std::vector<Quat> pose = SomePose(cmu.size());
   Vec3 root{5, 90, -20};
 
-  explicit Running(ViewerOptions options = {}) {
+  explicit Running(ViewerOptions options = {}, const std::function<void(server::ServerConfig&)>& configure = {}) {
     server::ServerConfig config = server::DefaultServerConfig();
     config.listeners = server::ServerConfig::EphemeralListeners();
     config.stats_interval_ms = 200;
+    if (configure) configure(config);
     server::ServeOptions serve;
     serve.handle_signals = false;
     serve.summary = false;
@@ -341,7 +343,8 @@ TEST(Viewer, FeedCarriesTheServersPosesStatsAndCoverage) {
   EXPECT_EQ(scene["streams"][0]["joints"].size(), r.cmu.size());
   ASSERT_EQ(scene["targets"].size(), 1u);
   const json& target = scene["targets"][0];
-  EXPECT_EQ(target["character"], "HumanIK");
+  EXPECT_EQ(target["character"], "humanik");
+  EXPECT_EQ(target["skeleton"], "HumanIK");
   EXPECT_EQ(target["subscriptions"], 1);
   EXPECT_EQ(target["coverage"]["summary"], subscriber->ack().message);
   EXPECT_EQ(target["joints"].get<std::vector<std::string>>(), subscriber->ack().target_joints);
@@ -394,6 +397,29 @@ TEST(Viewer, FeedCarriesTheServersPosesStatsAndCoverage) {
   }
   EXPECT_TRUE(matched) << "no stats message equal to the server's snapshot";
   EXPECT_EQ(r.viewer->counters().pages, 1u);
+}
+
+// A character is listed by the name the configuration gives it, not by its file's own name (a glTF's
+// is often its root node's, "Armature").
+TEST(Viewer, TargetsAreListedByTheConfigurationsName) {
+  Running r({}, [](server::ServerConfig& config) { config.characters["hero"] = std::make_shared<const Skeleton>(Builtin("humanik.skel")); });
+  ASSERT_TRUE(r.viewer);
+  SubscriptionRequest request;
+  request.stream = "mocap";
+  request.character = "hero";
+  Result<client::Subscriber> subscriber = client::Subscriber::Subscribe(r.server->Bound("subscribers")[0], request);
+  ASSERT_TRUE(subscriber.ok()) << subscriber.message();
+  Connection page(r.viewer->address());
+  ASSERT_TRUE(page.Upgrade());
+  json scene;
+  for (int i = 0; i < 200 && (scene.is_null() || scene["targets"].empty()); ++i) scene = page.Next("scene");
+  ASSERT_FALSE(scene.is_null());
+  ASSERT_EQ(scene["targets"].size(), 1u);
+  EXPECT_EQ(scene["targets"][0]["character"], "hero");
+  EXPECT_EQ(scene["targets"][0]["skeleton"], "HumanIK");
+  EXPECT_EQ(scene["targets"][0]["delivery"], "latest");
+  ASSERT_EQ(scene["streams"].size(), 1u);
+  EXPECT_EQ(scene["streams"][0]["character"], r.cmu.name()) << "a skeleton the stream announced keeps its own name";
 }
 
 TEST(Viewer, ServesThePageAndThreeJsAndNothingElse) {

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include <atomic>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <thread>
 
@@ -89,10 +90,14 @@ int RunView(const std::vector<std::string>& arguments) {
   if (!sink) return Fail("view: " + sink.message(), kExitFailure);
   server::ServerConfig config = server::DefaultServerConfig();
   config.listeners = server::ServerConfig::EphemeralListeners();
-  for (const std::string& name : SplitCommas(args->Get("targets").value_or("humanik"))) {
+  for (std::string name : SplitCommas(args->Get("targets").value_or("humanik"))) {
     if (config.characters.count(name) == 0) {
       Result<CharacterFile> target = LoadCharacter(name, SkeletonOnly());
       if (!target) return Fail("--targets: " + target.message(), kExitFailure);
+      // A file is named as a configuration would name it, by its stem (avatar.gltf: "avatar"), unless a
+      // built-in or another target has that name already.
+      const std::string stem = std::filesystem::path(name).stem().string();
+      if (!stem.empty() && config.characters.count(stem) == 0) name = stem;
       config.characters[name] = std::make_shared<const Skeleton>(std::move(target->skeleton));
     }
     engine::Destination d;

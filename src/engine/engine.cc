@@ -351,9 +351,16 @@ void Engine::Tick(uint64_t now_ns, Outbox& out) {
 
 void Engine::PublishScene() {
   published_version_ = streams_.version() + outputs_.version();
+  // Observers name a character as the configuration does; a file's own name is often its root node's.
+  const auto character_name = [&](const std::shared_ptr<const Skeleton>& skeleton) {
+    for (const auto& [name, known] : config_.characters) {
+      if (known == skeleton) return name;
+    }
+    return skeleton->name();
+  };
   ObservedScene scene;
   streams_.ForEach([&](const Stream& s) {
-    if (s.skeleton && s.track) scene.streams.push_back({s.name, s.skeleton, s.track});
+    if (s.skeleton && s.track) scene.streams.push_back({s.name, character_name(s.skeleton), s.skeleton, s.track});
   });
   std::sort(scene.streams.begin(), scene.streams.end(), [](const ObservedStream& a, const ObservedStream& b) { return a.name < b.name; });
   outputs_.ForEach([&](const Output& o) {
@@ -361,9 +368,11 @@ void Engine::PublishScene() {
     ObservedOutput seen;
     seen.id = o.id;
     seen.stream = o.stream->name;
+    seen.character = character_name(o.spec.target);
     seen.target = o.spec.target;
     seen.target_axes = o.spec.retarget.target_axes.value_or(o.spec.target->axes());
     seen.format = o.spec.format;
+    seen.delivery = o.spec.delivery;
     seen.coverage = o.retarget->coverage;
     seen.root_joint = o.retarget->table.root.target_joint;
     for (const Output::Recipient& r : o.recipients) ++(r.subscription->is_static ? seen.destinations : seen.subscriptions);

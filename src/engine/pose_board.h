@@ -21,6 +21,7 @@
 #include "protocols/egress.h"
 #include "rig/retarget_builder.h"
 #include "rig/skeleton.h"
+#include "timing/delivery.h"
 
 namespace animera::engine {
 
@@ -42,8 +43,11 @@ class PoseTrack {
   Seqlock lock_;  // the rotations, then the root position
 };
 
+// `character`: the name the configuration gives the skeleton (`character hero FILE`, a built-in's
+// name), or, for one that came with the stream or the subscription, the skeleton's own name.
 struct ObservedStream {
   std::string name;
+  std::string character;
   std::shared_ptr<const Skeleton> skeleton;
   std::shared_ptr<const PoseTrack> track;  // the source pose, in the skeleton's joint order
 };
@@ -51,9 +55,11 @@ struct ObservedStream {
 struct ObservedOutput {
   uint64_t id = 0;
   std::string stream;
+  std::string character;
   std::shared_ptr<const Skeleton> target;
   AxisConvention target_axes;  // the convention its rotations are in (a subscriber may ask for another)
   const OutputFormat* format = nullptr;
+  timing::Delivery delivery;
   Coverage coverage;
   int root_joint = -1;  // the target joint whose local translation the track's root position is; -1: none
   uint32_t subscriptions = 0, destinations = 0;

@@ -167,14 +167,15 @@ std::string SceneMessage(const engine::ObservedScene& scene) {
   Unsigned(out, scene.version);
   out += ",\"streams\":";
   List(out, scene.streams, [&](const engine::ObservedStream& s) {
-    out += "{\"name\":" + JsonString(s.name) + ",\"character\":" + JsonString(s.skeleton->name()) + ",";
+    out += "{\"name\":" + JsonString(s.name) + ",\"character\":" + JsonString(s.character) + ",\"skeleton\":" + JsonString(s.skeleton->name()) + ",";
     SkeletonFields(out, *s.skeleton, s.skeleton->axes());
     out += '}';
   });
   out += ",\"targets\":";
   List(out, scene.outputs, [&](const engine::ObservedOutput& o) {
     out += "{\"id\":" + JsonString(std::to_string(o.id)) + ",\"stream\":" + JsonString(o.stream) +
-           ",\"character\":" + JsonString(o.target->name()) + ",\"format\":" + JsonString(o.format->name) +
+           ",\"character\":" + JsonString(o.character) + ",\"skeleton\":" + JsonString(o.target->name()) + ",\"format\":" + JsonString(o.format->name) +
+           ",\"delivery\":" + JsonString(timing::FormatDelivery(o.delivery)) +
            ",\"subscriptions\":" + std::to_string(o.subscriptions) + ",\"destinations\":" + std::to_string(o.destinations) + ",";
     SkeletonFields(out, *o.target, o.target_axes);
     const Coverage& c = o.coverage;

@@ -216,7 +216,8 @@ def main():
             else None)(page.evaluate(PAGE_STATE)))
         print("page:", json.dumps({k: state[k] for k in ("streams", "targets", "frames", "frames_in", "subscribers")}))
         targets = " | ".join(state["targets"])
-        if "HumanIK" not in targets or "Unity" not in targets or "(vmc)" not in targets or "(native)" not in targets:
+        # Listed by the configuration's names (a file's own name may be its root node's, "Armature").
+        if "humanik/" not in targets or "unity/" not in targets or "(vmc)" not in targets or "(native)" not in targets:
             fail("targets listed: " + targets)
         if "server" not in state["latency_stages"]:
             fail(f"latency stages shown: {state['latency_stages']}")
@@ -252,6 +253,47 @@ def main():
         if page_state["frames_in"] != message["frames_in"] or page_state["subscribers"] != message["subscribers"] \
                 or page_state["outputs"] != message["outputs"]:
             fail(f"page stats {page_state} differ from the feed's {message}")
+
+        # The server's count of recipients is named as the targets name theirs: subscriptions and
+        # destinations (the server counts both), never "subscribers" beside them.
+        recipients = page.evaluate("""(() => {
+          const rows = Array.from(document.querySelectorAll("#stats-totals tr")).map((tr) => [tr.cells[0].textContent, tr.cells[1].textContent]);
+          const targets = Array.from(document.querySelectorAll("#target-list li")).map((li) => li.textContent);
+          return { rows, targets };
+        })()""")
+        listed = sum(int(n) for t in recipients["targets"] for n in re.findall(r"(\d+) (?:subscriptions?|destinations?)\b", t))
+        total = [v for k, v in recipients["rows"] if k == "subscriptions and destinations"]
+        if any("subscriber" in k for k, _ in recipients["rows"]) or total != [str(listed)] or listed != 2:
+            fail(f"the server's rows {recipients['rows']} beside the targets {recipients['targets']}")
+        print("recipients:", total[0], "=", " + ".join(recipients["targets"]))
+
+        # The latency table fits the panel however long a stage took: a replayed or stalled stage can
+        # reach seconds (8,340,271 us) and a count millions.
+        overflow = page.evaluate("""(() => {
+          const big = { stage: "network_in", count: 12345678, p50_ns: 8340271000, p90_ns: 8340271000, p99_ns: 8340271000, max_ns: 8340271000 };
+          window.animeraViewer.Receive({ type: "stats", uptime_ns: 1, datagrams_in: 1, frames_in: 1, frames_out: 1, subscribers: 2, outputs: 2,
+            streams_total: 1, frames_in_per_s: 0, frames_out_per_s: 0, latency: [big, Object.assign({}, big, { stage: "server" })], drops: [], streams: [] });
+          const panel = document.getElementById("panel").getBoundingClientRect();
+          const cells = Array.from(document.querySelectorAll("#stats-latency td"));
+          const right = Math.max(...cells.map((td) => td.getBoundingClientRect().right));
+          return { panel_right: panel.right, cells_right: right, texts: cells.map((td) => td.textContent),
+                   scroll: document.getElementById("panel").scrollWidth, client: document.getElementById("panel").clientWidth };
+        })()""")
+        if not overflow or overflow["cells_right"] > overflow["panel_right"] or overflow["scroll"] > overflow["client"]:
+            fail(f"the latency table overflows the panel: {overflow}")
+        print(f"latency table with 8,340,271 us: {' '.join(overflow['texts'][6:12])}, right edge {overflow['cells_right']:.0f} "
+              f"within the panel's {overflow['panel_right']:.0f}")
+
+        # With one height, every figure stands 1.7 m tall at one depth, side by side on its own spot,
+        # however far the capture walks in its own units (CMU's 0.24 m actor walks some 0.5 m, which
+        # scaled to 1.7 m would carry it 3.5 m toward the camera and draw it twice the others' size).
+        for _ in range(12):
+            drawn = page.evaluate("window.animeraViewer.Figures()")
+            slots = [float(x) for x in page.evaluate('document.getElementById("canvas-status").dataset.offsets').split(",")]
+            if len(drawn) != 3 or any(abs(d["z"]) > 0.1 or abs(d["x"] - x) > 0.1 or not 1.0 < d["height"] < 2.0 for d, x in zip(drawn, slots)):
+                fail(f"with one height, the figures stand at {drawn} (their spots {slots})")
+            time.sleep(0.25)
+        print("one height:", ", ".join(f"{d['label']} {d['height']:.2f} m at ({d['x']:.2f}, {d['z']:.2f})" for d in drawn))
 
         # A joint's name on hover: move the mouse onto the first visible joint. The figures move, so a
         # joint may have left the point by the time the page handles the move: each try aims at where
@@ -323,13 +365,13 @@ def main():
               f"zoom: {turned['distance']:.2f} m -> {zoomed['distance']:.2f} m")
 
         # Picking one target shows the source and that target, and its coverage.
-        humanik = page.evaluate('document.querySelector("#target-list li[data-character=HumanIK]").dataset.id')
+        humanik = page.evaluate('document.querySelector("#target-list li[data-character=humanik]").dataset.id')
         choose("target-select", humanik)
         shown = canvas_status()["offsets"].split(",")
         coverage = page.evaluate('document.getElementById("coverage-summary").textContent')
-        if len(shown) != 2 or not coverage.startswith("HumanIK:"):
-            fail(f"with HumanIK picked: figures at {shown}, coverage '{coverage}'")
-        print("picked HumanIK:", coverage)
+        if len(shown) != 2 or not coverage.startswith("humanik:"):
+            fail(f"with humanik picked: figures at {shown}, coverage '{coverage}'")
+        print("picked humanik:", coverage)
 
         # Nothing the page did showed an error or a warning in the console (a missing file included),
         # but for the GL driver's note that the canvas's pixels were read back: with --disable-gpu the

@@ -15,6 +15,9 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import ws_client  # noqa: E402
 
 
+AVATAR = "/usr/share/doc/castle-game-engine-doc/examples/third_person_navigation/data/avatar/avatar.gltf"
+
+
 def fail(message):
     print("FAIL: " + message)
     sys.exit(1)
@@ -37,7 +40,7 @@ def record_source(animera, capture, path):
     print(line + out)
 
 
-def check_view(animera, path, stream, targets):
+def check_view(animera, path, stream, targets, listed=None):
     view = subprocess.Popen([animera, "view", path, "--viewer", "127.0.0.1:0", "--targets", ",".join(targets), "--seconds", "60"],
                             stdout=subprocess.PIPE, text=True)
     try:
@@ -54,6 +57,8 @@ def check_view(animera, path, stream, targets):
         characters = sorted(t["character"] for t in scene["targets"])
         if names != [stream] or len(characters) != len(targets):
             fail(f"{path}: streams {names}, targets {characters}")
+        if listed is not None and characters != sorted(listed):
+            fail(f"{path}: targets listed as {characters}, not {sorted(listed)}")
         first = feed.next("frame")
         writes = first["streams"][0]["writes"]
         while time.monotonic() < deadline:
@@ -75,6 +80,12 @@ def main():
     check_view(animera, recording, "01_01", ["humanik", "unity"])
     check_view(animera, capture, "capture", ["humanik"])
     check_view(animera, character, "capture", ["unity"])
+    # A file target is listed by its stem, as a configuration names it, not by the file's own name
+    # (castle-game-engine-doc's avatar calls itself "Armature", its root node's name).
+    if os.path.exists(AVATAR):
+        check_view(animera, capture, "capture", ["humanik", AVATAR], listed=["humanik", "avatar"])
+    else:
+        print("avatar check skipped: castle-game-engine-doc is not installed")
     print("PASS")
     return 0
 
