@@ -295,6 +295,67 @@ def main():
             time.sleep(0.25)
         print("one height:", ", ".join(f"{d['label']} {d['height']:.2f} m at ({d['x']:.2f}, {d['z']:.2f})" for d in drawn))
 
+        def choose(element, value):
+            page.evaluate(f"""(() => {{ const e = document.getElementById("{element}");
+              if (e.type === "checkbox") e.checked = {str(value).lower()}; else e.value = "{value}";
+              e.dispatchEvent(new Event("change")); return true; }})()""")
+
+        # A label under each figure: the source's stream and character, each target's character, stream,
+        # format and delivery, left to right as the figures stand, on the canvas.
+        shown = page.evaluate("""(() => {
+          const r = document.getElementById("canvas").getBoundingClientRect();
+          return { canvas: [r.left, r.top, r.right, r.bottom], labels: Array.from(document.querySelectorAll("#labels .label")).map((d) => {
+            const b = d.getBoundingClientRect();
+            return { key: d.dataset.key, text: d.textContent, x: (b.left + b.right) / 2, top: b.top, hidden: d.hidden };
+          }) };
+        })()""")
+        texts = [label["text"] for label in shown["labels"]]
+        xs = [label["x"] for label in shown["labels"]]
+        left, top, right, bottom = shown["canvas"]
+        if len(texts) != 3 or not texts[0].startswith("mocap") or "source" not in texts[0] \
+                or not all("mocap → " in t and "latest" in t for t in texts[1:]) or not ("unity" in texts[1] and "humanik" in texts[2]) \
+                or xs != sorted(xs) or not all(left <= label["x"] <= right and top <= label["top"] <= bottom for label in shown["labels"]):
+            fail(f"labels under the figures: {shown}")
+        print("labels:", " | ".join(texts))
+
+        # The overlay: the page's frame rate, the server stage's p99 as the latency table shows it, the drops.
+        def overlay_state():
+            return page.evaluate("""(() => {
+              const o = document.getElementById("overlay");
+              const row = document.querySelector('#stats-latency tr[data-stage="server"]');
+              return { text: o.textContent, fps: Number(o.dataset.fps || 0), p99: o.dataset.serverP99, drops: Number(o.dataset.drops),
+                       table_p99: row ? row.cells[4].textContent : null,
+                       table_drops: Array.from(document.querySelectorAll("#stats-drops li[data-count]")).reduce((n, li) => n + Number(li.dataset.count), 0) };
+            })()""")
+        o = wait_for("the overlay to show the frame rate and the server's latency", lambda: (
+            lambda o: o if o["fps"] > 0 and o["p99"] and o["p99"] == o["table_p99"] and o["drops"] == o["table_drops"] else None)(overlay_state()),
+            timeout=15)
+        print("overlay:", o["text"])
+
+        # Camera presets look from the front, the side and above.
+        def look(preset):
+            choose("camera-select", preset)
+            return page.evaluate("window.animeraViewer.Camera()")["direction"]
+        views = {preset: look(preset) for preset in ("side", "top", "front")}
+        if views["side"][0] < 0.95 or views["top"][1] < 0.99 or views["front"][2] < 0.95:
+            fail(f"camera presets look from {views}")
+        print("camera presets:", {k: [round(x, 2) for x in v] for k, v in views.items()})
+
+        # In an 800 px tall window every section of the panel is reachable: each folds to its heading,
+        # and folded, all headings fit.
+        page.call("Emulation.setDeviceMetricsOverride", width=1280, height=800, deviceScaleFactor=1, mobile=False)
+        folded = page.evaluate("""(() => {
+          const sections = Array.from(document.querySelectorAll("#panel details.section"));
+          sections.forEach((d) => { d.open = false; });
+          const out = sections.map((d) => [d.querySelector("summary").textContent, d.getBoundingClientRect().bottom]);
+          sections.forEach((d) => { d.open = true; });
+          return out;
+        })()""")
+        page.call("Emulation.clearDeviceMetricsOverride")
+        if len(folded) < 5 or any(bottom > 800 for _, bottom in folded):
+            fail(f"folded, the panel's sections end at {folded}")
+        print("sections folded:", ", ".join(f"{name} {bottom:.0f} px" for name, bottom in folded))
+
         # A joint's name on hover: move the mouse onto the first visible joint. The figures move, so a
         # joint may have left the point by the time the page handles the move: each try aims at where
         # the joint is then, and the tip must name the joint aimed at.
@@ -327,11 +388,6 @@ def main():
 
         # Overlaid, every figure stands at the origin; side by side, each has its own place. Joint axes
         # show on every figure shown.
-        def choose(element, value):
-            page.evaluate(f"""(() => {{ const e = document.getElementById("{element}");
-              if (e.type === "checkbox") e.checked = {str(value).lower()}; else e.value = "{value}";
-              e.dispatchEvent(new Event("change")); return true; }})()""")
-
         def canvas_status():
             return page.evaluate('Object.assign({}, document.getElementById("canvas-status").dataset)')
         side = canvas_status()["offsets"].split(",")

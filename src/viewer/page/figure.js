@@ -128,6 +128,6 @@ export class Figure {
       low = Math.min(low, v.y), high = Math.max(high, v.y);
     }
     const n = Math.max(this.spheres.length, 1);
-    return { label: this.label, x: x / n, z: z / n, height: high - low };
+    return { label: this.label, x: x / n, z: z / n, low, height: high - low };
   }
 }

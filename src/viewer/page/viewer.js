@@ -6,6 +6,7 @@
 import * as THREE from "/three/build/three.module.js";
 import { OrbitControls } from "/three/examples/jsm/controls/OrbitControls.js";
 import { Figure } from "/figure.js";
+import { Labels, Overlay } from "/overlay.js";
 import { $, Text, Fill, ShowLists, ShowCoverage, ShowFidelity, ShowStats } from "/panel.js";
 
 const kBackground = 0x1d2026;
@@ -26,6 +27,10 @@ controls.target.set(0, 0.9, 0);
 controls.update();
 scene3.add(new THREE.GridHelper(10, 20, 0x444b57, 0x30353e));
 scene3.add(new THREE.HemisphereLight(0xffffff, 0x404050, 1.0));
+const labels = new Labels($("labels"));
+const overlay = new Overlay($("overlay"));
+// Where each camera preset looks from (follow keeps the direction and tracks the figures).
+const kViews = { front: [0, 0.15, 1], side: [1, 0.15, 0], top: [0, 1, 0.001] };
 
 // --- State from the server ---------------------------------------------------------------------------
 
@@ -71,19 +76,29 @@ function Layout() {
   SelectedTargets().forEach((t) => shown.add("t:" + t.id));
   const overlay = $("layout-select").value === "overlay";
   const oneHeight = $("height-toggle").checked;
-  const follow = $("follow-toggle").checked;
-  const offsets = [];
+  const inPlace = $("place-toggle").checked;
+  const offsets = [], entries = [];
   let slot = 0;
   for (const [key, f] of figures) {
     f.group.visible = shown.has(key);
     if (!f.group.visible) continue;
     const x = overlay ? 0 : slot * kSpacing;
-    f.place(new THREE.Vector3(x, 0, 0), oneHeight && f.height > 0.01 ? 1.7 / f.height : 1, follow);
+    f.place(new THREE.Vector3(x, 0, 0), oneHeight && f.height > 0.01 ? 1.7 / f.height : 1, inPlace);
     offsets.push(x);
+    entries.push([key, f, ...LabelOf(key)]);
     ++slot;
   }
   $("canvas-status").dataset.offsets = offsets.join(",");
+  labels.Set(entries);
   FrameAll(slot);
+}
+
+// A figure's label: the source's stream and character; a target's character, stream, format and delivery.
+function LabelOf(key) {
+  const s = key.startsWith("s:") && scene.streams.find((x) => "s:" + x.name === key);
+  if (s) return [s.name, s.character ? `${s.character}, source` : "source"];
+  const t = scene.targets.find((x) => "t:" + x.id === key);
+  return t ? [t.character, `${t.stream} → ${t.format}, ${t.delivery}`] : [key, ""];
 }
 
 // Backs the camera off (keeping its direction) until `slots` figures side by side fit the view's width,
@@ -96,9 +111,29 @@ function FrameAll(slots) {
   const halfWidth = row / 2 + 1.0;
   const tanHalf = Math.tan((camera.fov * Math.PI) / 360);
   const distance = Math.max(3.5, halfWidth / (tanHalf * camera.aspect), 1.3 / tanHalf);
-  const direction = camera.position.clone().sub(controls.target).normalize();
+  const preset = kViews[$("camera-select").value];
+  const direction = preset ? new THREE.Vector3(...preset).normalize() : camera.position.clone().sub(controls.target).normalize();
   controls.target.set(row / 2, 0.9, 0);
   camera.position.copy(controls.target).addScaledVector(direction, distance);
+  controls.update();
+}
+
+// The follow preset: the camera glides after the middle of the figures shown as they walk about.
+function Follow() {
+  if ($("camera-select").value !== "follow") return;
+  const centre = new THREE.Vector3();
+  let n = 0;
+  for (const f of figures.values()) {
+    const d = f.group.visible ? f.Drawn() : null;
+    if (!d) continue;
+    centre.add(new THREE.Vector3(d.x, 0, d.z));
+    ++n;
+  }
+  if (n === 0) return;
+  centre.divideScalar(n).setY(0.9);
+  const delta = centre.sub(controls.target).multiplyScalar(0.2);
+  camera.position.add(delta);
+  controls.target.add(delta);
   controls.update();
 }
 
@@ -134,7 +169,7 @@ function OnFrame(message) {
 function OnMessage(message) {
   if (message.type === "scene") OnScene(message);
   else if (message.type === "frame") OnFrame(message);
-  else if (message.type === "stats") ShowStats(message);
+  else if (message.type === "stats") ShowStats(message), overlay.Stats(message);
 }
 
 function Connect() {
@@ -154,7 +189,8 @@ $("stream-select").onchange = RefreshTargets;
 $("target-select").onchange = () => { ShowCoverage(SelectedTargets()[0]); Layout(); ShowFidelity(SelectedTargets()[0], FrameOf(SelectedTargets()[0])); };
 $("layout-select").onchange = Layout;
 $("height-toggle").onchange = Layout;
-$("follow-toggle").onchange = Layout;
+$("place-toggle").onchange = Layout;
+$("camera-select").onchange = () => FrameAll(framedSlots);
 
 const raycaster = new THREE.Raycaster();
 const pointer = new THREE.Vector2();
@@ -185,7 +221,10 @@ function Draw() {
     camera.updateProjectionMatrix();
     FrameAll(framedSlots);
   }
+  Follow();
   renderer.render(scene3, camera);
+  labels.Place(camera, canvas);
+  overlay.Drew();
   requestAnimationFrame(Draw);
 }
 
