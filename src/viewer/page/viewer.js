@@ -230,18 +230,26 @@ function Draw() {
 
 // For tests.
 window.animeraViewer = {
-  // Where on the page the highest joint of the first target shown is, and its name.
+  // Where on the page the highest joint of the first target shown is, and its name: of the joints no
+  // other joint shown is drawn within 12 px of (fingers and eyes crowd together), so a hover there
+  // can only pick that one.
   JointOnScreen() {
+    const r = canvas.getBoundingClientRect();
+    const v = new THREE.Vector3();
+    const onScreen = [];
     for (const [key, f] of figures) {
-      if (!key.startsWith("t:") || !f.group.visible || !f.p) continue;
-      let best = 0;
-      for (let j = 1; j < f.joints.length; ++j) if (f.p[3 * j + 1] > f.p[3 * best + 1]) best = j;
-      const v = new THREE.Vector3();
-      f.spheres[best].getWorldPosition(v).project(camera);
-      const r = canvas.getBoundingClientRect();
-      return { x: r.left + ((v.x + 1) / 2) * r.width, y: r.top + ((1 - v.y) / 2) * r.height, joint: f.joints[best] };
+      if (!f.group.visible || !f.p) continue;
+      f.group.updateMatrixWorld(true);
+      f.spheres.forEach((m, j) => {
+        m.getWorldPosition(v).project(camera);
+        onScreen.push({ target: key.startsWith("t:"), figure: f, x: r.left + ((v.x + 1) / 2) * r.width, y: r.top + ((1 - v.y) / 2) * r.height, joint: f.joints[j] });
+      });
     }
-    return null;
+    const first = onScreen.find((o) => o.target);
+    const alone = (o) => onScreen.every((other) => other === o || Math.hypot(other.x - o.x, other.y - o.y) > 12);
+    const candidates = onScreen.filter((o) => first && o.figure === first.figure && alone(o));
+    candidates.sort((a, b) => a.y - b.y);
+    return candidates.length ? { x: candidates[0].x, y: candidates[0].y, joint: candidates[0].joint } : null;
   },
   // The camera's distance from what it orbits, and the direction it looks from.
   Camera() {
