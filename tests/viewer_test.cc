@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <thread>
 
@@ -440,6 +441,33 @@ TEST(Viewer, ServesThePageAndThreeJsAndNothingElse) {
   Connection climbing(r.viewer->address());
   const std::string escape = climbing.Get("/three/../../../../etc/passwd");
   EXPECT_EQ(escape.find(" 200 "), std::string::npos) << "a path out of the three.js directory: " << escape;
+}
+
+// A character file the configuration names is served by that name, read-only, and nothing else on
+// disk is: not by a path, not by a path climbing out of it.
+TEST(Viewer, ServesTheNamedCharacterFilesAndNothingElse) {
+  const std::string path = ::testing::TempDir() + "viewer_test_hero.gltf";
+  const std::string contents = R"({"asset":{"version":"2.0"}})";
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  ASSERT_NE(f, nullptr);
+  std::fwrite(contents.data(), 1, contents.size(), f);
+  std::fclose(f);
+  ViewerOptions options;
+  options.character_files = {{"hero", path}};
+  Running r(options);
+  ASSERT_TRUE(r.viewer);
+  Connection c(r.viewer->address());
+  const std::string head = c.Get("/characters/hero");
+  EXPECT_NE(head.find(" 200 "), std::string::npos) << head;
+  const size_t at = head.find("content-length: ");
+  ASSERT_NE(at, std::string::npos) << head;
+  EXPECT_EQ(c.Body(std::stoul(head.substr(at + 16))), contents);
+  for (const std::string& other : std::vector<std::string>{"/characters/", "/characters/villain", "/characters/../../../etc/passwd", "/characters/%2e%2e/%2e%2e/etc/passwd",
+                                  "/characters/" + path, "/characters//etc/passwd", "/characters/hero%00"}) {
+    Connection refused(r.viewer->address());
+    EXPECT_EQ(refused.Get(other).find(" 200 "), std::string::npos) << other;
+  }
+  std::remove(path.c_str());
 }
 
 // Another origin's page in a browser may not read the poses, nor one reached through a rebound DNS name,

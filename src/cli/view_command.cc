@@ -89,8 +89,10 @@ int RunView(const std::vector<std::string>& arguments) {
   Result<net::UdpSocket> sink = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), sink_options);
   if (!sink) return Fail("view: " + sink.message(), kExitFailure);
   server::ServerConfig config = server::DefaultServerConfig();
+  std::vector<std::pair<std::string, std::string>> drawn_files;  // characters the page draws from their files
   config.listeners = server::ServerConfig::EphemeralListeners();
-  for (std::string name : SplitCommas(args->Get("targets").value_or("humanik"))) {
+  for (const std::string& spec : SplitCommas(args->Get("targets").value_or("humanik"))) {
+    std::string name = spec;
     if (config.characters.count(name) == 0) {
       Result<CharacterFile> target = LoadCharacter(name, SkeletonOnly());
       if (!target) return Fail("--targets: " + target.message(), kExitFailure);
@@ -99,6 +101,7 @@ int RunView(const std::vector<std::string>& arguments) {
       const std::string stem = std::filesystem::path(name).stem().string();
       if (!stem.empty() && config.characters.count(stem) == 0) name = stem;
       config.characters[name] = std::make_shared<const Skeleton>(std::move(target->skeleton));
+      if (target->format == "gltf") drawn_files.emplace_back(name, spec);  // glTF, GLB, VRM: three.js's GLTFLoader reads them
     }
     engine::Destination d;
     d.address = sink->LocalEndpoint();
@@ -117,6 +120,7 @@ int RunView(const std::vector<std::string>& arguments) {
   const server::Server* s = server->get();
   viewer::ViewerOptions viewing;
   viewing.address = *viewer_address;
+  viewing.character_files = std::move(drawn_files);
   Result<std::unique_ptr<viewer::Viewer>> view = viewer::Viewer::Of(*s, viewing, /*or_any_port=*/!args->Has("viewer"));
   if (!view) return Fail(view.message(), kExitFailure);
 

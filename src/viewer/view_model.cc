@@ -162,12 +162,18 @@ void SkeletonFields(std::string& out, const Skeleton& skeleton, const AxisConven
 
 }  // namespace
 
-std::string SceneMessage(const engine::ObservedScene& scene) {
+std::string SceneMessage(const engine::ObservedScene& scene, std::span<const std::pair<std::string, std::string>> models) {
+  const auto model = [&](const std::string& character) {
+    for (const auto& [name, path] : models) {
+      if (name == character) return ",\"model\":" + JsonString("/characters/" + name);
+    }
+    return std::string();
+  };
   std::string out = "{\"type\":\"scene\",\"version\":";
   Unsigned(out, scene.version);
   out += ",\"streams\":";
   List(out, scene.streams, [&](const engine::ObservedStream& s) {
-    out += "{\"name\":" + JsonString(s.name) + ",\"character\":" + JsonString(s.character) + ",\"skeleton\":" + JsonString(s.skeleton->name()) + ",";
+    out += "{\"name\":" + JsonString(s.name) + ",\"character\":" + JsonString(s.character) + ",\"skeleton\":" + JsonString(s.skeleton->name()) + model(s.character) + ",";
     SkeletonFields(out, *s.skeleton, s.skeleton->axes());
     out += '}';
   });
@@ -175,7 +181,7 @@ std::string SceneMessage(const engine::ObservedScene& scene) {
   List(out, scene.outputs, [&](const engine::ObservedOutput& o) {
     out += "{\"id\":" + JsonString(std::to_string(o.id)) + ",\"stream\":" + JsonString(o.stream) +
            ",\"character\":" + JsonString(o.character) + ",\"skeleton\":" + JsonString(o.target->name()) + ",\"format\":" + JsonString(o.format->name) +
-           ",\"delivery\":" + JsonString(timing::FormatDelivery(o.delivery)) +
+           ",\"delivery\":" + JsonString(timing::FormatDelivery(o.delivery)) + model(o.character) +
            ",\"subscriptions\":" + std::to_string(o.subscriptions) + ",\"destinations\":" + std::to_string(o.destinations) + ",";
     SkeletonFields(out, *o.target, o.target_axes);
     const Coverage& c = o.coverage;

@@ -92,6 +92,8 @@ const char* MimeType(std::string_view name) {
   if (name.ends_with(".html")) return "text/html; charset=utf-8";
   if (name.ends_with(".js")) return "text/javascript; charset=utf-8";
   if (name.ends_with(".css")) return "text/css; charset=utf-8";
+  if (name.ends_with(".gltf")) return "model/gltf+json";
+  if (name.ends_with(".glb") || name.ends_with(".vrm")) return "model/gltf-binary";
   return "application/octet-stream";
 }
 
@@ -144,7 +146,7 @@ void Viewer::State::ComposeScene() {
     const auto s = std::find_if(scene->streams.begin(), scene->streams.end(), [&](const engine::ObservedStream& x) { return x.name == o.stream; });
     bones.push_back(s == scene->streams.end() ? std::vector<MappedBone>{} : MappedBones(*s->skeleton, *o.target, o.coverage));
   }
-  scene_message.Set(SceneMessage(*scene));
+  scene_message.Set(SceneMessage(*scene, options.character_files));
 }
 
 void Viewer::State::Tick() {
@@ -262,6 +264,18 @@ int HttpCallback(lws* wsi, lws_callback_reasons reason, void* user, void* in, si
       // Only the page's own files; /three/ is a file mount onto the three.js package.
       std::string_view uri(static_cast<const char*>(in), len);
       if (uri.empty() || uri == "/") uri = "/index.html";
+      // A character file by its configured name: the name is looked up in the list, never a path.
+      if (uri.starts_with("/characters/")) {
+        transfer->file = nullptr;
+        const std::string_view name = uri.substr(12);
+        for (const auto& [character, path] : StateOf(wsi).options.character_files) {
+          if (character != name) continue;
+          const int served = lws_serve_http_file(wsi, path.c_str(), MimeType(path), nullptr, 0);
+          return served < 0 || (served > 0 && lws_http_transaction_completed(wsi)) ? -1 : 0;
+        }
+        if (lws_return_http_status(wsi, HTTP_STATUS_NOT_FOUND, nullptr)) return -1;
+        return lws_http_transaction_completed(wsi) ? -1 : 0;
+      }
       transfer->file = FindPageFile(uri.substr(1));
       transfer->offset = 0;
       if (transfer->file == nullptr || lws_hdr_total_length(wsi, WSI_TOKEN_GET_URI) <= 0) {

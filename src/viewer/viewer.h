@@ -40,6 +40,10 @@ struct ViewerOptions {
   net::Endpoint address = net::Endpoint::LoopbackV4(kDefaultViewerPort);  // TCP; port 0: any free port
   std::string three_dir = ANIMERA_THREE_DIR;  // Debian's libjs-three, served under /three/
   std::vector<net::AddressRange> allow;       // who may connect; empty: anyone who can reach the address
+  // Character files the page may draw (glTF, GLB, VRM: a mesh skinned by the live pose), by the name
+  // the configuration gives the character; each is served read-only under /characters/NAME, and no
+  // other file on disk is reachable (the name is looked up, never read as a path).
+  std::vector<std::pair<std::string, std::string>> character_files;  // name, path
   double rate_hz = 60;                        // frame messages per second
   // Connections held at once, in all and from one address; more are closed as they come. Lowered to
   // half the process's open-file limit when that is smaller.
