@@ -269,6 +269,11 @@ add_test(NAME viewer.browser
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/browser_test.py $<TARGET_FILE:animera>
           ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${CMAKE_CURRENT_BINARY_DIR}/viewer)
 set_tests_properties(viewer.browser PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 600)
+# A character drawn as its skinned mesh in headless Chromium: castle-game-engine-doc's avatar.gltf walking
+# onto itself; skipped when Chromium or the avatar is absent.
+add_test(NAME viewer.mesh
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/mesh_test.py $<TARGET_FILE:animera> ${CMAKE_CURRENT_BINARY_DIR}/viewer)
+set_tests_properties(viewer.mesh PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 300)
 # One host's slow connections flood the viewer (the server's open-file limit set to 1024): page loads from
 # another keep working, the log stays short and the server idle.
 add_test(NAME viewer.connection_flood

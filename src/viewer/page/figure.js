@@ -51,11 +51,14 @@ export class Figure {
     this.axes.visible = false;
     this.group.add(this.axes);
     this.p = null;
+    this.q = null;
+    this.mesh = null;  // a CharacterMesh (mesh.js) when the character's file is drawn
     this.spot = new THREE.Vector3();  // where the figure stands, on the floor, in the view
     this.anchored = false;
     parent.add(this.group);
   }
   dispose() {
+    if (this.mesh) this.mesh.dispose();
     this.parent.remove(this.group);
     this.spheres.forEach((m) => m.material.dispose());
     this.bones.geometry.dispose();
@@ -83,8 +86,15 @@ export class Figure {
     for (let j = 0; j < n; ++j) x += this.p[3 * j], z += this.p[3 * j + 2];
     return { x: x / Math.max(n, 1), z: z / Math.max(n, 1) };
   }
+  // The joints and bones drawn or not (over a mesh they are on demand).
+  showSkeleton(shown) {
+    this.bones.visible = shown;
+    this.spheres.forEach((m) => { m.visible = shown; });
+  }
   update(p, q, showAxes) {
     this.p = p;
+    this.q = q;
+    if (this.mesh) this.mesh.pose(p, q);
     this.anchor();
     const n = this.joints.length;
     for (let j = 0; j < n; ++j) this.spheres[j].position.set(p[3 * j], p[3 * j + 1], p[3 * j + 2]);

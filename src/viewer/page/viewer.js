@@ -6,6 +6,7 @@
 import * as THREE from "/three/build/three.module.js";
 import { OrbitControls } from "/three/examples/jsm/controls/OrbitControls.js";
 import { Figure } from "/figure.js";
+import { CharacterMesh } from "/mesh.js";
 import { Labels, Overlay } from "/overlay.js";
 import { $, Text, Fill, ShowLists, ShowCoverage, ShowFidelity, ShowStats } from "/panel.js";
 
@@ -27,6 +28,9 @@ controls.target.set(0, 0.9, 0);
 controls.update();
 scene3.add(new THREE.GridHelper(10, 20, 0x444b57, 0x30353e));
 scene3.add(new THREE.HemisphereLight(0xffffff, 0x404050, 1.0));
+const sun = new THREE.DirectionalLight(0xffffff, 0.6);
+sun.position.set(2, 4, 3);
+scene3.add(sun);
 const labels = new Labels($("labels"));
 const overlay = new Overlay($("overlay"));
 // Where each camera preset looks from (follow keeps the direction and tracks the figures).
@@ -55,6 +59,13 @@ function OnScene(message) {
   figures = new Map();
   for (const s of scene.streams) figures.set("s:" + s.name, new Figure(scene3, s.name, s.joints, s.parents, s.basis, s.height, kSourceColour));
   for (const t of scene.targets) figures.set("t:" + t.id, new Figure(scene3, t.character, t.joints, t.parents, t.basis, t.height, 0x8a8f99));
+  // A character whose file the viewer serves is drawn as its mesh.
+  for (const x of [...scene.streams.map((s) => ["s:" + s.name, s]), ...scene.targets.map((t) => ["t:" + t.id, t])]) {
+    const [key, of] = x;
+    if (!of.model) continue;
+    const f = figures.get(key);
+    f.mesh = new CharacterMesh(f.group, of.model, of.joints, of.basis, () => ShowSkeletons());
+  }
   ShowLists(scene);
   Fill($("stream-select"), scene.streams.map((s) => [s.name, s.name]), true);
   RefreshTargets();
@@ -137,6 +148,12 @@ function Follow() {
   controls.update();
 }
 
+// Over a drawn mesh, the joints and bones show on demand.
+function ShowSkeletons() {
+  const over = $("bones-toggle").checked;
+  for (const f of figures.values()) f.showSkeleton(!(f.mesh && f.mesh.root) || over);
+}
+
 function OnFrame(message) {
   ++framesReceived;
   lastFrame = message;
@@ -190,6 +207,7 @@ $("target-select").onchange = () => { ShowCoverage(SelectedTargets()[0]); Layout
 $("layout-select").onchange = Layout;
 $("height-toggle").onchange = Layout;
 $("place-toggle").onchange = Layout;
+$("bones-toggle").onchange = ShowSkeletons;
 $("camera-select").onchange = () => FrameAll(framedSlots);
 
 const raycaster = new THREE.Raycaster();
@@ -259,6 +277,26 @@ window.animeraViewer = {
   },
   // Each figure shown: where its joints are drawn (their centre on the floor, their height).
   Figures() { return [...figures.values()].filter((f) => f.group.visible).map((f) => f.Drawn()).filter((d) => d); },
+  // The first figure shown drawn from its file: whether its mesh loaded, the screen box of its joints,
+  // and where vertex `vertex` of its skinned mesh `skin` is, by three.js's skinning and by the live
+  // pose (mesh.js).
+  Mesh(skin, vertex) {
+    const f = [...figures.values()].find((x) => x.group.visible && x.mesh);
+    if (!f) return null;
+    const out = { label: f.label, loaded: !!f.mesh.root, failure: f.mesh.failure, skeleton: f.bones.visible };
+    if (!f.mesh.root || !f.p) return out;
+    const r = canvas.getBoundingClientRect();
+    const v = new THREE.Vector3();
+    const screen = (a) => { v.fromArray(a).project(camera); return [r.left + ((v.x + 1) / 2) * r.width, r.top + ((1 - v.y) / 2) * r.height]; };
+    f.group.updateMatrixWorld(true);
+    const xs = [], ys = [];
+    for (const m of f.spheres) { const [x, y] = screen(m.getWorldPosition(new THREE.Vector3()).toArray()); xs.push(x); ys.push(y); }
+    out.box = [Math.min(...xs), Math.min(...ys), Math.max(...xs), Math.max(...ys)];
+    out.skins = f.mesh.skins.map((m) => m.geometry.attributes.position.count);
+    const at = f.mesh.Vertex(skin, vertex, f.p, f.q);
+    if (at) Object.assign(out, { three: at.three, live: at.live, unmapped: at.unmapped, three_screen: screen(at.three), live_screen: screen(at.live) });
+    return out;
+  },
   // A message handled as if the server had sent it.
   Receive(message) { OnMessage(message); },
 };
