@@ -294,6 +294,10 @@ def main():
                 fail(f"with one height, the figures stand at {drawn} (their spots {slots})")
             time.sleep(0.25)
         print("one height:", ", ".join(f"{d['label']} {d['height']:.2f} m at ({d['x']:.2f}, {d['z']:.2f})" for d in drawn))
+        # Characters without a mesh are drawn with a volume along each bone (co-located joints have none).
+        if any(d["volumes"] < 0.6 * d["bones"] for d in drawn):
+            fail(f"bone volumes drawn: {[(d['label'], d['volumes'], d['bones']) for d in drawn]}")
+        print("bone volumes:", ", ".join(f"{d['label']} {d['volumes']} of {d['bones']}" for d in drawn))
 
         def choose(element, value):
             page.evaluate(f"""(() => {{ const e = document.getElementById("{element}");

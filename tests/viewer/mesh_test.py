@@ -68,8 +68,9 @@ def main():
           e.dispatchEvent(new Event("change")); return true; }})()""")
         first = wait_for("the avatar's mesh to load", lambda: (lambda m: m if m and m.get("loaded") and "three" in m else None)(
             page.evaluate("window.animeraViewer.Mesh(0, 0)")))
-        if first["failure"] or first["skeleton"]:
-            fail(f"mesh: {first}")
+        volumes = [d["volumes"] for d in page.evaluate("window.animeraViewer.Figures()") if d["label"] == first["label"]]
+        if first["failure"] or first["skeleton"] or volumes != [0]:
+            fail(f"mesh: {first}, bone volumes {volumes}")
 
         # Skinned vertices where the live pose puts them, and following it.
         # Of each skinned mesh (the avatar has three: its body, its limbs' sticks, its joints' balls).

@@ -5,6 +5,8 @@
 import * as THREE from "/three/build/three.module.js";
 
 const jointGeometry = new THREE.SphereBufferGeometry(0.018, 10, 8);
+const volumeGeometry = new THREE.CylinderBufferGeometry(1, 1, 1, 10, 1);  // unit radius and length, along Y
+const kUp = new THREE.Vector3(0, 1, 0);
 
 // Green within 5 degrees, through yellow at 25, red from 45; grey where no bone is measured.
 export function FidelityColour(degrees) {
@@ -36,6 +38,14 @@ export class Figure {
     boneGeometry.setAttribute("position", new THREE.BufferAttribute(this.bonePositions, 3));
     this.bones = new THREE.LineSegments(boneGeometry, new THREE.LineBasicMaterial({ color: colour }));
     this.group.add(this.bones);
+    // A volume along each bone, so a character without a mesh reads as a body, not as sticks.
+    this.volumeMaterial = new THREE.MeshLambertMaterial({ color: colour, transparent: true, opacity: 0.55 });
+    this.volumes = parents.map((parent) => {
+      if (parent < 0) return null;
+      const m = new THREE.Mesh(volumeGeometry, this.volumeMaterial);
+      this.group.add(m);
+      return m;
+    });
     this.axisPositions = new Float32Array(joints.length * 18);
     const axisColours = new Float32Array(joints.length * 18);
     const rgb = [[1, 0.25, 0.25], [0.3, 1, 0.3], [0.35, 0.5, 1]];
@@ -63,6 +73,7 @@ export class Figure {
     this.spheres.forEach((m) => m.material.dispose());
     this.bones.geometry.dispose();
     this.axes.geometry.dispose();
+    this.volumeMaterial.dispose();
   }
   // Scaled about its own centre on the floor, which stands on `spot` when anchored: figures of every
   // size then stand side by side at one depth however far each capture walks in its own units.
@@ -91,6 +102,7 @@ export class Figure {
     this.bones.visible = shown;
     this.spheres.forEach((m) => { m.visible = shown; });
   }
+  showVolumes(shown) { this.volumesShown = shown; }
   update(p, q, showAxes) {
     this.p = p;
     this.q = q;
@@ -107,6 +119,7 @@ export class Figure {
     }
     this.bones.geometry.attributes.position.needsUpdate = true;
     this.bones.geometry.computeBoundingSphere();
+    this.placeVolumes(p);
     this.axes.visible = showAxes;
     if (showAxes) {
       const rotation = new THREE.Quaternion();
@@ -123,6 +136,25 @@ export class Figure {
       this.axes.geometry.computeBoundingSphere();
     }
   }
+  // Each bone's volume from its joint's parent to the joint: a radius of 15 % of its length, at most
+  // 2.5 % of the character's height (a long spine stays slim); none for co-located joints.
+  placeVolumes(p) {
+    const a = new THREE.Vector3(), b = new THREE.Vector3();
+    const widest = 0.025 * Math.max(this.height, 0.01);
+    this.volumes.forEach((m, j) => {
+      if (!m) return;
+      const parent = this.parents[j];
+      a.set(p[3 * parent], p[3 * parent + 1], p[3 * parent + 2]);
+      b.set(p[3 * j], p[3 * j + 1], p[3 * j + 2]);
+      const length = a.distanceTo(b);
+      m.visible = this.volumesShown !== false && length > 1e-4 * Math.max(this.height, 0.01);
+      if (!m.visible) return;
+      const radius = Math.min(0.15 * length, widest);
+      m.position.addVectors(a, b).multiplyScalar(0.5);
+      m.quaternion.setFromUnitVectors(kUp, b.sub(a).divideScalar(length));
+      m.scale.set(radius, length, radius);
+    });
+  }
   colourJoints(fidelity) {
     for (let j = 0; j < this.joints.length; ++j) this.spheres[j].material.color.set(FidelityColour(fidelity ? fidelity[j] : null));
   }
@@ -138,6 +170,7 @@ export class Figure {
       low = Math.min(low, v.y), high = Math.max(high, v.y);
     }
     const n = Math.max(this.spheres.length, 1);
-    return { label: this.label, x: x / n, z: z / n, low, height: high - low };
+    const volumes = this.volumes.filter((m) => m && m.visible).length;
+    return { label: this.label, x: x / n, z: z / n, low, height: high - low, volumes, bones: this.volumes.filter((m) => m).length };
   }
 }

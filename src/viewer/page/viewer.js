@@ -151,7 +151,10 @@ function Follow() {
 // Over a drawn mesh, the joints and bones show on demand.
 function ShowSkeletons() {
   const over = $("bones-toggle").checked;
-  for (const f of figures.values()) f.showSkeleton(!(f.mesh && f.mesh.root) || over);
+  for (const f of figures.values()) {
+    f.showSkeleton(!(f.mesh && f.mesh.root) || over);
+    f.showVolumes(!(f.mesh && f.mesh.root));
+  }
 }
 
 function OnFrame(message) {
