@@ -379,6 +379,33 @@ def main():
             fail(f"hovering {hovered['point']} shows '{tip}'")
         print("hover:", tip)
 
+        # Mapping at a glance: the map's unmapped joints marked on the first target, and a click on one
+        # of its mapped joints names the source joint it is mapped from.
+        coverage_of_first = page.evaluate("""(() => ({
+          mapped: Array.from(document.querySelectorAll("#coverage-mapped li")).map((li) => [li.dataset.joint, li.dataset.source]),
+          unmapped: document.querySelectorAll("#coverage-unmapped li").length,
+          character: document.getElementById("coverage-summary").textContent.split(":")[0] }))()""")
+        marked = [d["unmapped"] for d in page.evaluate("window.animeraViewer.Figures()") if d["label"] == coverage_of_first["character"]]
+        if marked != [coverage_of_first["unmapped"]] or not coverage_of_first["unmapped"]:
+            fail(f"unmapped joints marked {marked}, the coverage lists {coverage_of_first['unmapped']}")
+        sources = dict(coverage_of_first["mapped"])
+        clicked = {}
+
+        def click():
+            point = page.evaluate(f"window.animeraViewer.JointOnScreen({json.dumps(list(sources))})")
+            if not point:
+                fail("no mapped joint on screen")
+            page.call("Input.dispatchMouseEvent", type="mousePressed", x=point["x"], y=point["y"], button="left", buttons=1, clickCount=1)
+            page.call("Input.dispatchMouseEvent", type="mouseReleased", x=point["x"], y=point["y"], button="left", buttons=0, clickCount=1)
+            time.sleep(0.1)
+            info = page.evaluate('Object.assign({text: document.getElementById("joint-info").textContent}, document.getElementById("joint-info").dataset)')
+            clicked.update(point=point, info=info)
+            return info.get("joint") == point["joint"]
+        wait_for("a click on a mapped joint to name its source", click, timeout=20)
+        if clicked["info"]["sources"] != sources[clicked["point"]["joint"]] or clicked["info"]["unmapped"] != "no":
+            fail(f"clicking {clicked['point']} shows {clicked['info']}, the map says {sources[clicked['point']['joint']]}")
+        print(f"mapping: {marked[0]} unmapped joints marked; click:", clicked["info"]["text"])
+
         shot = page.call("Page.captureScreenshot", format="png")
         path = os.path.join(out_dir, "viewer_screenshot.png")
         with open(path, "wb") as f:

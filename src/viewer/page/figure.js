@@ -8,6 +8,8 @@ const jointGeometry = new THREE.SphereBufferGeometry(0.018, 10, 8);
 const volumeGeometry = new THREE.CylinderBufferGeometry(1, 1, 1, 10, 1);  // unit radius and length, along Y
 const kUp = new THREE.Vector3(0, 1, 0);
 
+export const kUnmappedColour = 0xc050c0;  // a target joint the map leaves out
+
 // Green within 5 degrees, through yellow at 25, red from 45; grey where no bone is measured.
 export function FidelityColour(degrees) {
   if (degrees === null || degrees === undefined) return 0x8a8f99;
@@ -155,8 +157,15 @@ export class Figure {
       m.scale.set(radius, length, radius);
     });
   }
-  colourJoints(fidelity) {
-    for (let j = 0; j < this.joints.length; ++j) this.spheres[j].material.color.set(FidelityColour(fidelity ? fidelity[j] : null));
+  // `unmapped`: the joints the map leaves out, marked in a colour of their own.
+  colourJoints(fidelity, unmapped) {
+    for (let j = 0; j < this.joints.length; ++j) {
+      this.spheres[j].material.color.set(unmapped && unmapped.has(j) ? kUnmappedColour : FidelityColour(fidelity ? fidelity[j] : null));
+    }
+  }
+  // The source figure's joints a picked target joint is mapped from, drawn white.
+  highlight(joints, colour) {
+    this.spheres.forEach((m, j) => m.material.color.set(joints.has(j) ? 0xffffff : colour));
   }
   // Where the joints are drawn, in the view's frame: their centre on the floor and their extent.
   Drawn() {
@@ -171,6 +180,7 @@ export class Figure {
     }
     const n = Math.max(this.spheres.length, 1);
     const volumes = this.volumes.filter((m) => m && m.visible).length;
-    return { label: this.label, x: x / n, z: z / n, low, height: high - low, volumes, bones: this.volumes.filter((m) => m).length };
+    const unmapped = this.spheres.filter((m) => m.material.color.getHex() === kUnmappedColour).length;
+    return { label: this.label, x: x / n, z: z / n, low, height: high - low, volumes, bones: this.volumes.filter((m) => m).length, unmapped };
   }
 }

@@ -57,6 +57,7 @@ function OnScene(message) {
   scene = message;
   for (const f of figures.values()) f.dispose();
   figures = new Map();
+  for (const t of scene.targets) t.unmappedJoints = new Set(t.coverage.unmapped.map((name) => t.joints.indexOf(name)));
   for (const s of scene.streams) figures.set("s:" + s.name, new Figure(scene3, s.name, s.joints, s.parents, s.basis, s.height, kSourceColour));
   for (const t of scene.targets) figures.set("t:" + t.id, new Figure(scene3, t.character, t.joints, t.parents, t.basis, t.height, 0x8a8f99));
   // A character whose file the viewer serves is drawn as its mesh.
@@ -169,7 +170,8 @@ function OnFrame(message) {
     const f = figures.get("t:" + t.id);
     if (!f) continue;
     f.update(t.p, t.q, showAxes);
-    f.colourJoints(t.fidelity);
+    const of = scene.targets.find((x) => x.id === t.id);
+    f.colourJoints(t.fidelity, of && of.unmappedJoints);
   }
   let withAxes = 0;
   for (const f of figures.values()) withAxes += f.group.visible && f.axes.visible ? 1 : 0;
@@ -215,13 +217,50 @@ $("camera-select").onchange = () => FrameAll(framedSlots);
 
 const raycaster = new THREE.Raycaster();
 const pointer = new THREE.Vector2();
-canvas.addEventListener("pointermove", (event) => {
+// The joint under the mouse, of the figures shown (and drawn: over a mesh, when the bones show).
+function JointAt(event) {
   const r = canvas.getBoundingClientRect();
   pointer.set(((event.clientX - r.left) / r.width) * 2 - 1, -((event.clientY - r.top) / r.height) * 2 + 1);
   raycaster.setFromCamera(pointer, camera);
   const spheres = [];
-  for (const f of figures.values()) if (f.group.visible) spheres.push(...f.spheres);
-  const hit = raycaster.intersectObjects(spheres)[0];
+  for (const f of figures.values()) if (f.group.visible) spheres.push(...f.spheres.filter((m) => m.visible));
+  return raycaster.intersectObjects(spheres)[0];
+}
+
+// Mapping at a glance: a click on a target joint says what it is mapped from (the source joints, the
+// chain it stands for), its fidelity, or that the map leaves it out, and draws those source joints white.
+let pressedAt = null;
+canvas.addEventListener("pointerdown", (event) => { pressedAt = [event.clientX, event.clientY]; });
+canvas.addEventListener("click", (event) => {
+  if (!pressedAt || Math.hypot(event.clientX - pressedAt[0], event.clientY - pressedAt[1]) > 4) return;  // a drag orbits
+  const hit = JointAt(event);
+  const key = hit && [...figures].find(([, f]) => f === hit.object.userData.figure)[0];
+  const t = key && key.startsWith("t:") && scene.targets.find((x) => "t:" + x.id === key);
+  if (!t) return;
+  const name = t.joints[hit.object.userData.joint];
+  const sources = t.coverage.mapped.filter(([target]) => target === name).map(([, source]) => source);
+  const chain = t.coverage.chains.find(([target]) => target === name);
+  const frame = FrameOf(t);
+  const degrees = frame ? frame.fidelity[hit.object.userData.joint] : null;
+  const info = $("joint-info");
+  info.dataset.joint = name;
+  info.dataset.sources = sources.join(",");
+  info.dataset.chain = chain ? chain[1].join(",") : "";
+  info.dataset.unmapped = t.coverage.unmapped.includes(name) ? "yes" : "no";
+  Text(info, info.dataset.unmapped === "yes" ? `${t.character} ${name}: unmapped`
+    : `${t.character} ${name} ← ${sources.join(", ")}${chain ? ` (chain ${chain[1].join(" · ")})` : ""}` +
+      (degrees !== null && degrees !== undefined ? `, fidelity ${degrees.toFixed(1)}°` : ", no fidelity (an end or a branch)"));
+  const source = figures.get("s:" + t.stream);
+  const stream = scene.streams.find((s) => s.name === t.stream);
+  if (source && stream) {
+    const named = new Set([...sources, ...(chain ? chain[1] : [])]);
+    source.highlight(new Set(stream.joints.map((j, i) => (named.has(j) ? i : -1)).filter((i) => i >= 0)), kSourceColour);
+  }
+});
+
+canvas.addEventListener("pointermove", (event) => {
+  const r = canvas.getBoundingClientRect();
+  const hit = JointAt(event);
   const tip = $("tip");
   tip.hidden = !hit;
   if (!hit) return;
@@ -253,8 +292,8 @@ function Draw() {
 window.animeraViewer = {
   // Where on the page the highest joint of the first target shown is, and its name: of the joints no
   // other joint shown is drawn within 12 px of (fingers and eyes crowd together), so a hover there
-  // can only pick that one.
-  JointOnScreen() {
+  // can only pick that one; of `only` (joint names) when given.
+  JointOnScreen(only) {
     const r = canvas.getBoundingClientRect();
     const v = new THREE.Vector3();
     const onScreen = [];
@@ -268,7 +307,7 @@ window.animeraViewer = {
     }
     const first = onScreen.find((o) => o.target);
     const alone = (o) => onScreen.every((other) => other === o || Math.hypot(other.x - o.x, other.y - o.y) > 12);
-    const candidates = onScreen.filter((o) => first && o.figure === first.figure && alone(o));
+    const candidates = onScreen.filter((o) => first && o.figure === first.figure && alone(o) && (!only || only.includes(o.joint)));
     candidates.sort((a, b) => a.y - b.y);
     return candidates.length ? { x: candidates[0].x, y: candidates[0].y, joint: candidates[0].joint } : null;
   },
