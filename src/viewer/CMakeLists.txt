@@ -3,7 +3,7 @@
 # three.js from Debian's libjs-three, read where the package puts it.
 set(ANIMERA_THREE_DIR "/usr/share/javascript/three" CACHE PATH "Debian's libjs-three, served to the viewer's page under /three/")
 set(page_files ${CMAKE_CURRENT_SOURCE_DIR}/page/index.html ${CMAKE_CURRENT_SOURCE_DIR}/page/viewer.js
-    ${CMAKE_CURRENT_SOURCE_DIR}/page/figure.js ${CMAKE_CURRENT_SOURCE_DIR}/page/panel.js ${CMAKE_CURRENT_SOURCE_DIR}/page/overlay.js ${CMAKE_CURRENT_SOURCE_DIR}/page/mesh.js
+    ${CMAKE_CURRENT_SOURCE_DIR}/page/figure.js ${CMAKE_CURRENT_SOURCE_DIR}/page/panel.js ${CMAKE_CURRENT_SOURCE_DIR}/page/overlay.js ${CMAKE_CURRENT_SOURCE_DIR}/page/mesh.js ${CMAKE_CURRENT_SOURCE_DIR}/page/graphs.js
     ${CMAKE_CURRENT_SOURCE_DIR}/page/viewer.css)
 add_custom_command(
   OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/page_files.cc

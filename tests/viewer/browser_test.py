@@ -336,6 +336,23 @@ def main():
             timeout=15)
         print("overlay:", o["text"])
 
+        # The last 10 s as graphs: frame message intervals, each stage's p99 (the newest equal to the
+        # latency table's), drops per second, each with several points.
+        def graphs():
+            g = page.evaluate("""(() => {
+              const of = (id) => { const d = document.getElementById(id).dataset; return { points: Number(d.points || 0), last: JSON.parse(d.last || "{}") }; };
+              const row = document.querySelector('#stats-latency tr[data-stage="server"]');
+              return { intervals: of("graph-intervals"), latency: of("graph-latency"), drops: of("graph-drops"),
+                       table_p99: row ? parseFloat(row.cells[4].textContent) : null };
+            })()""")
+            server = g["latency"]["last"].get("server")
+            ok = g["intervals"]["points"] >= 3 and g["latency"]["points"] >= 3 and g["drops"]["points"] >= 2 and server is not None \
+                and g["table_p99"] is not None and abs(server - g["table_p99"]) <= 0.05 * g["table_p99"] + 0.1
+            return g if ok else None
+        g = wait_for("the graphs of the last 10 s", graphs, timeout=30)
+        print(f"graphs: {g['intervals']['points']} frame intervals, {g['latency']['points']} latency points (server p99 "
+              f"{g['latency']['last']['server']:.1f} us, the table's {g['table_p99']}), {g['drops']['points']} drop rates")
+
         # Camera presets look from the front, the side and above.
         def look(preset):
             choose("camera-select", preset)

@@ -55,11 +55,12 @@ export class Overlay {
   Drew() {
     ++this.draws;
     const now = performance.now();
-    if (now - this.since < 1000) return;
+    if (now - this.since < 1000) return false;
     this.fps = (this.draws * 1000) / (now - this.since);
     this.draws = 0;
     this.since = now;
     this.Show();
+    return true;  // once a second
   }
   Stats(s) {
     const server = s.latency.find((l) => l.stage === "server");

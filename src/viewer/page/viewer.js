@@ -7,6 +7,7 @@ import * as THREE from "/three/build/three.module.js";
 import { OrbitControls } from "/three/examples/jsm/controls/OrbitControls.js";
 import { Figure } from "/figure.js";
 import { CharacterMesh } from "/mesh.js";
+import { Graphs } from "/graphs.js";
 import { Labels, Overlay } from "/overlay.js";
 import { $, Text, Fill, ShowLists, ShowCoverage, ShowFidelity, ShowStats } from "/panel.js";
 
@@ -33,6 +34,7 @@ sun.position.set(2, 4, 3);
 scene3.add(sun);
 const labels = new Labels($("labels"));
 const overlay = new Overlay($("overlay"));
+const graphs = new Graphs($("graph-intervals"), $("graph-latency"), $("graph-drops"));
 // Where each camera preset looks from (follow keeps the direction and tracks the figures).
 const kViews = { front: [0, 0.15, 1], side: [1, 0.15, 0], top: [0, 1, 0.001] };
 
@@ -190,8 +192,8 @@ function OnFrame(message) {
 
 function OnMessage(message) {
   if (message.type === "scene") OnScene(message);
-  else if (message.type === "frame") OnFrame(message);
-  else if (message.type === "stats") ShowStats(message), overlay.Stats(message);
+  else if (message.type === "frame") OnFrame(message), graphs.Frame(performance.now());
+  else if (message.type === "stats") ShowStats(message), overlay.Stats(message), graphs.Stats(message, performance.now());
 }
 
 function Connect() {
@@ -284,7 +286,7 @@ function Draw() {
   Follow();
   renderer.render(scene3, camera);
   labels.Place(camera, canvas);
-  overlay.Drew();
+  if (overlay.Drew()) graphs.Draw(performance.now());
   requestAnimationFrame(Draw);
 }
 
