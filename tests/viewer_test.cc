@@ -454,6 +454,7 @@ TEST(Viewer, ServesTheNamedCharacterFilesAndNothingElse) {
   std::fclose(f);
   ViewerOptions options;
   options.character_files = {{"hero", path}};
+  options.stream_files = {{"mocap", path}};
   Running r(options);
   ASSERT_TRUE(r.viewer);
   Connection c(r.viewer->address());
@@ -462,8 +463,11 @@ TEST(Viewer, ServesTheNamedCharacterFilesAndNothingElse) {
   const size_t at = head.find("content-length: ");
   ASSERT_NE(at, std::string::npos) << head;
   EXPECT_EQ(c.Body(std::stoul(head.substr(at + 16))), contents);
+  Connection actor(r.viewer->address());
+  EXPECT_NE(actor.Get("/streams/mocap").find(" 200 "), std::string::npos) << "the stream's source file";
   for (const std::string& other : std::vector<std::string>{"/characters/", "/characters/villain", "/characters/../../../etc/passwd", "/characters/%2e%2e/%2e%2e/etc/passwd",
-                                  "/characters/" + path, "/characters//etc/passwd", "/characters/hero%00"}) {
+                                  "/characters/" + path, "/characters//etc/passwd", "/characters/hero%00", "/streams/hero",
+                                  "/characters/mocap", "/streams/../characters/hero/../../etc/passwd"}) {
     Connection refused(r.viewer->address());
     EXPECT_EQ(refused.Get(other).find(" 200 "), std::string::npos) << other;
   }

@@ -121,6 +121,7 @@ int RunView(const std::vector<std::string>& arguments) {
   viewer::ViewerOptions viewing;
   viewing.address = *viewer_address;
   viewing.character_files = std::move(drawn_files);
+  if (capture && capture->format == "gltf") viewing.stream_files.emplace_back(args->Get("stream").value_or("capture"), path);
   Result<std::unique_ptr<viewer::Viewer>> view = viewer::Viewer::Of(*s, viewing, /*or_any_port=*/!args->Has("viewer"));
   if (!view) return Fail(view.message(), kExitFailure);
 

@@ -162,18 +162,20 @@ void SkeletonFields(std::string& out, const Skeleton& skeleton, const AxisConven
 
 }  // namespace
 
-std::string SceneMessage(const engine::ObservedScene& scene, std::span<const std::pair<std::string, std::string>> models) {
-  const auto model = [&](const std::string& character) {
-    for (const auto& [name, path] : models) {
-      if (name == character) return ",\"model\":" + JsonString("/characters/" + name);
+std::string SceneMessage(const engine::ObservedScene& scene, std::span<const std::pair<std::string, std::string>> models,
+                         std::span<const std::pair<std::string, std::string>> stream_models) {
+  const auto model_in = [](std::span<const std::pair<std::string, std::string>> files, const std::string& key, const char* under) {
+    for (const auto& [name, path] : files) {
+      if (name == key) return ",\"model\":" + JsonString(under + name);
     }
     return std::string();
   };
+  const auto model = [&](const std::string& character) { return model_in(models, character, "/characters/"); };
   std::string out = "{\"type\":\"scene\",\"version\":";
   Unsigned(out, scene.version);
   out += ",\"streams\":";
   List(out, scene.streams, [&](const engine::ObservedStream& s) {
-    out += "{\"name\":" + JsonString(s.name) + ",\"character\":" + JsonString(s.character) + ",\"skeleton\":" + JsonString(s.skeleton->name()) + model(s.character) + ",";
+    out += "{\"name\":" + JsonString(s.name) + ",\"character\":" + JsonString(s.character) + ",\"skeleton\":" + JsonString(s.skeleton->name()) + model_in(stream_models, s.name, "/streams/") + ",";
     SkeletonFields(out, *s.skeleton, s.skeleton->axes());
     out += '}';
   });

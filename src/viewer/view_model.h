@@ -60,9 +60,11 @@ std::vector<std::optional<float>> BoneAngles(const WorldPose& source, const Worl
                                              size_t target_joints);
 
 // The messages, one JSON object each.
-// `models`: the characters with a file the page may draw (ViewerOptions::character_files); each
-// stream or target of one carries `model`, the file's address on the viewer.
-std::string SceneMessage(const engine::ObservedScene& scene, std::span<const std::pair<std::string, std::string>> models = {});
+// `models`: the characters with a file the page may draw (ViewerOptions::character_files), and
+// `stream_models` the streams (ViewerOptions::stream_files); each target or stream of one carries
+// `model`, the file's address on the viewer.
+std::string SceneMessage(const engine::ObservedScene& scene, std::span<const std::pair<std::string, std::string>> models = {},
+                         std::span<const std::pair<std::string, std::string>> stream_models = {});
 struct PoseView {
   std::string_view key;  // a stream's name, or an output's id as text
   uint64_t writes = 0;   // poses written to the track so far

@@ -146,7 +146,7 @@ void Viewer::State::ComposeScene() {
     const auto s = std::find_if(scene->streams.begin(), scene->streams.end(), [&](const engine::ObservedStream& x) { return x.name == o.stream; });
     bones.push_back(s == scene->streams.end() ? std::vector<MappedBone>{} : MappedBones(*s->skeleton, *o.target, o.coverage));
   }
-  scene_message.Set(SceneMessage(*scene, options.character_files));
+  scene_message.Set(SceneMessage(*scene, options.character_files, options.stream_files));
 }
 
 void Viewer::State::Tick() {
@@ -264,11 +264,14 @@ int HttpCallback(lws* wsi, lws_callback_reasons reason, void* user, void* in, si
       // Only the page's own files; /three/ is a file mount onto the three.js package.
       std::string_view uri(static_cast<const char*>(in), len);
       if (uri.empty() || uri == "/") uri = "/index.html";
-      // A character file by its configured name: the name is looked up in the list, never a path.
-      if (uri.starts_with("/characters/")) {
+      // A character file by its configured name (or a stream's source file by the stream's): the name
+      // is looked up in the list, never read as a path.
+      const bool stream = uri.starts_with("/streams/");
+      if (stream || uri.starts_with("/characters/")) {
         transfer->file = nullptr;
-        const std::string_view name = uri.substr(12);
-        for (const auto& [character, path] : StateOf(wsi).options.character_files) {
+        const std::string_view name = uri.substr(stream ? 9 : 12);
+        const ViewerOptions& o = StateOf(wsi).options;
+        for (const auto& [character, path] : stream ? o.stream_files : o.character_files) {
           if (character != name) continue;
           const int served = lws_serve_http_file(wsi, path.c_str(), MimeType(path), nullptr, 0);
           return served < 0 || (served > 0 && lws_http_transaction_completed(wsi)) ? -1 : 0;

@@ -44,6 +44,9 @@ struct ViewerOptions {
   // the configuration gives the character; each is served read-only under /characters/NAME, and no
   // other file on disk is reachable (the name is looked up, never read as a path).
   std::vector<std::pair<std::string, std::string>> character_files;  // name, path
+  // The same for the source actors of streams played from a file (`view`), by stream name, under
+  // /streams/NAME.
+  std::vector<std::pair<std::string, std::string>> stream_files;  // stream, path
   double rate_hz = 60;                        // frame messages per second
   // Connections held at once, in all and from one address; more are closed as they come. Lowered to
   // half the process's open-file limit when that is smaller.

@@ -104,6 +104,12 @@ def main():
         with open(os.path.join(out_dir, "mesh_screenshot.png"), "wb") as f:
             f.write(base64.b64decode(full["data"]))
 
+        # The source actor, played from the same file, is drawn as its mesh too.
+        actor = wait_for("the actor's mesh to load", lambda: (lambda m: m if m and m.get("loaded") else None)(
+            page.evaluate('window.animeraViewer.Mesh(0, 0, "s")')))
+        if actor["failure"] or actor["skeleton"]:
+            fail(f"the actor's mesh: {actor}")
+
         # The bones over the mesh, on demand.
         page.evaluate("""(() => { const e = document.getElementById("bones-toggle"); e.checked = true;
           e.dispatchEvent(new Event("change")); return true; })()""")

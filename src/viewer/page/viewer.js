@@ -321,11 +321,11 @@ window.animeraViewer = {
   },
   // Each figure shown: where its joints are drawn (their centre on the floor, their height).
   Figures() { return [...figures.values()].filter((f) => f.group.visible).map((f) => f.Drawn()).filter((d) => d); },
-  // The first figure shown drawn from its file: whether its mesh loaded, the screen box of its joints,
-  // and where vertex `vertex` of its skinned mesh `skin` is, by three.js's skinning and by the live
-  // pose (mesh.js).
-  Mesh(skin, vertex) {
-    const f = [...figures.values()].find((x) => x.group.visible && x.mesh);
+  // The first figure shown drawn from its file, of the targets ("t") or the sources ("s"): whether its
+  // mesh loaded, the screen box of its joints, and where vertex `vertex` of its skinned mesh `skin`
+  // is, by three.js's skinning and by the live pose (mesh.js).
+  Mesh(skin, vertex, kind = "t") {
+    const f = [...figures].filter(([key]) => key.startsWith(kind + ":")).map(([, x]) => x).find((x) => x.group.visible && x.mesh);
     if (!f) return null;
     const out = { label: f.label, loaded: !!f.mesh.root, failure: f.mesh.failure, skeleton: f.bones.visible };
     if (!f.mesh.root || !f.p) return out;
