@@ -11,6 +11,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <functional>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -285,10 +287,11 @@ struct Running {
   std::vector<Quat> pose = SomePose(cmu.size());
   Vec3 root{5, 90, -20};
 
-  explicit Running(ViewerOptions options = {}) {
+  explicit Running(ViewerOptions options = {}, const std::function<void(server::ServerConfig&)>& configure = {}) {
     server::ServerConfig config = server::DefaultServerConfig();
     config.listeners = server::ServerConfig::EphemeralListeners();
     config.stats_interval_ms = 200;
+    if (configure) configure(config);
     server::ServeOptions serve;
     serve.handle_signals = false;
     serve.summary = false;
@@ -341,7 +344,8 @@ TEST(Viewer, FeedCarriesTheServersPosesStatsAndCoverage) {
   EXPECT_EQ(scene["streams"][0]["joints"].size(), r.cmu.size());
   ASSERT_EQ(scene["targets"].size(), 1u);
   const json& target = scene["targets"][0];
-  EXPECT_EQ(target["character"], "HumanIK");
+  EXPECT_EQ(target["character"], "humanik");
+  EXPECT_EQ(target["skeleton"], "HumanIK");
   EXPECT_EQ(target["subscriptions"], 1);
   EXPECT_EQ(target["coverage"]["summary"], subscriber->ack().message);
   EXPECT_EQ(target["joints"].get<std::vector<std::string>>(), subscriber->ack().target_joints);
@@ -396,6 +400,29 @@ TEST(Viewer, FeedCarriesTheServersPosesStatsAndCoverage) {
   EXPECT_EQ(r.viewer->counters().pages, 1u);
 }
 
+// A character is listed by the name the configuration gives it, not by its file's own name (a glTF's
+// is often its root node's, "Armature").
+TEST(Viewer, TargetsAreListedByTheConfigurationsName) {
+  Running r({}, [](server::ServerConfig& config) { config.characters["hero"] = std::make_shared<const Skeleton>(Builtin("humanik.skel")); });
+  ASSERT_TRUE(r.viewer);
+  SubscriptionRequest request;
+  request.stream = "mocap";
+  request.character = "hero";
+  Result<client::Subscriber> subscriber = client::Subscriber::Subscribe(r.server->Bound("subscribers")[0], request);
+  ASSERT_TRUE(subscriber.ok()) << subscriber.message();
+  Connection page(r.viewer->address());
+  ASSERT_TRUE(page.Upgrade());
+  json scene;
+  for (int i = 0; i < 200 && (scene.is_null() || scene["targets"].empty()); ++i) scene = page.Next("scene");
+  ASSERT_FALSE(scene.is_null());
+  ASSERT_EQ(scene["targets"].size(), 1u);
+  EXPECT_EQ(scene["targets"][0]["character"], "hero");
+  EXPECT_EQ(scene["targets"][0]["skeleton"], "HumanIK");
+  EXPECT_EQ(scene["targets"][0]["delivery"], "latest");
+  ASSERT_EQ(scene["streams"].size(), 1u);
+  EXPECT_EQ(scene["streams"][0]["character"], r.cmu.name()) << "a skeleton the stream announced keeps its own name";
+}
+
 TEST(Viewer, ServesThePageAndThreeJsAndNothingElse) {
   Running r;
   ASSERT_TRUE(r.viewer);
@@ -414,6 +441,37 @@ TEST(Viewer, ServesThePageAndThreeJsAndNothingElse) {
   Connection climbing(r.viewer->address());
   const std::string escape = climbing.Get("/three/../../../../etc/passwd");
   EXPECT_EQ(escape.find(" 200 "), std::string::npos) << "a path out of the three.js directory: " << escape;
+}
+
+// A character file the configuration names is served by that name, read-only, and nothing else on
+// disk is: not by a path, not by a path climbing out of it.
+TEST(Viewer, ServesTheNamedCharacterFilesAndNothingElse) {
+  const std::string path = ::testing::TempDir() + "viewer_test_hero.gltf";
+  const std::string contents = R"({"asset":{"version":"2.0"}})";
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  ASSERT_NE(f, nullptr);
+  std::fwrite(contents.data(), 1, contents.size(), f);
+  std::fclose(f);
+  ViewerOptions options;
+  options.character_files = {{"hero", path}};
+  options.stream_files = {{"mocap", path}};
+  Running r(options);
+  ASSERT_TRUE(r.viewer);
+  Connection c(r.viewer->address());
+  const std::string head = c.Get("/characters/hero");
+  EXPECT_NE(head.find(" 200 "), std::string::npos) << head;
+  const size_t at = head.find("content-length: ");
+  ASSERT_NE(at, std::string::npos) << head;
+  EXPECT_EQ(c.Body(std::stoul(head.substr(at + 16))), contents);
+  Connection actor(r.viewer->address());
+  EXPECT_NE(actor.Get("/streams/mocap").find(" 200 "), std::string::npos) << "the stream's source file";
+  for (const std::string& other : std::vector<std::string>{"/characters/", "/characters/villain", "/characters/../../../etc/passwd", "/characters/%2e%2e/%2e%2e/etc/passwd",
+                                  "/characters/" + path, "/characters//etc/passwd", "/characters/hero%00", "/streams/hero",
+                                  "/characters/mocap", "/streams/../characters/hero/../../etc/passwd"}) {
+    Connection refused(r.viewer->address());
+    EXPECT_EQ(refused.Get(other).find(" 200 "), std::string::npos) << other;
+  }
+  std::remove(path.c_str());
 }
 
 // Another origin's page in a browser may not read the poses, nor one reached through a rebound DNS name,

@@ -216,7 +216,8 @@ def main():
             else None)(page.evaluate(PAGE_STATE)))
         print("page:", json.dumps({k: state[k] for k in ("streams", "targets", "frames", "frames_in", "subscribers")}))
         targets = " | ".join(state["targets"])
-        if "HumanIK" not in targets or "Unity" not in targets or "(vmc)" not in targets or "(native)" not in targets:
+        # Listed by the configuration's names (a file's own name may be its root node's, "Armature").
+        if "humanik/" not in targets or "unity/" not in targets or "(vmc)" not in targets or "(native)" not in targets:
             fail("targets listed: " + targets)
         if "server" not in state["latency_stages"]:
             fail(f"latency stages shown: {state['latency_stages']}")
@@ -253,6 +254,129 @@ def main():
                 or page_state["outputs"] != message["outputs"]:
             fail(f"page stats {page_state} differ from the feed's {message}")
 
+        # The server's count of recipients is named as the targets name theirs: subscriptions and
+        # destinations (the server counts both), never "subscribers" beside them.
+        recipients = page.evaluate("""(() => {
+          const rows = Array.from(document.querySelectorAll("#stats-totals tr")).map((tr) => [tr.cells[0].textContent, tr.cells[1].textContent]);
+          const targets = Array.from(document.querySelectorAll("#target-list li")).map((li) => li.textContent);
+          return { rows, targets };
+        })()""")
+        listed = sum(int(n) for t in recipients["targets"] for n in re.findall(r"(\d+) (?:subscriptions?|destinations?)\b", t))
+        total = [v for k, v in recipients["rows"] if k == "subscriptions and destinations"]
+        if any("subscriber" in k for k, _ in recipients["rows"]) or total != [str(listed)] or listed != 2:
+            fail(f"the server's rows {recipients['rows']} beside the targets {recipients['targets']}")
+        print("recipients:", total[0], "=", " + ".join(recipients["targets"]))
+
+        # The latency table fits the panel however long a stage took: a replayed or stalled stage can
+        # reach seconds (8,340,271 us) and a count millions.
+        overflow = page.evaluate("""(() => {
+          const big = { stage: "network_in", count: 12345678, p50_ns: 8340271000, p90_ns: 8340271000, p99_ns: 8340271000, max_ns: 8340271000 };
+          window.animeraViewer.Receive({ type: "stats", uptime_ns: 1, datagrams_in: 1, frames_in: 1, frames_out: 1, subscribers: 2, outputs: 2,
+            streams_total: 1, frames_in_per_s: 0, frames_out_per_s: 0, latency: [big, Object.assign({}, big, { stage: "server" })], drops: [], streams: [] });
+          const panel = document.getElementById("panel").getBoundingClientRect();
+          const cells = Array.from(document.querySelectorAll("#stats-latency td"));
+          const right = Math.max(...cells.map((td) => td.getBoundingClientRect().right));
+          return { panel_right: panel.right, cells_right: right, texts: cells.map((td) => td.textContent),
+                   scroll: document.getElementById("panel").scrollWidth, client: document.getElementById("panel").clientWidth };
+        })()""")
+        if not overflow or overflow["cells_right"] > overflow["panel_right"] or overflow["scroll"] > overflow["client"]:
+            fail(f"the latency table overflows the panel: {overflow}")
+        print(f"latency table with 8,340,271 us: {' '.join(overflow['texts'][6:12])}, right edge {overflow['cells_right']:.0f} "
+              f"within the panel's {overflow['panel_right']:.0f}")
+
+        # With one height, every figure stands 1.7 m tall at one depth, side by side on its own spot,
+        # however far the capture walks in its own units (CMU's 0.24 m actor walks some 0.5 m, which
+        # scaled to 1.7 m would carry it 3.5 m toward the camera and draw it twice the others' size).
+        for _ in range(12):
+            drawn = page.evaluate("window.animeraViewer.Figures()")
+            slots = [float(x) for x in page.evaluate('document.getElementById("canvas-status").dataset.offsets').split(",")]
+            if len(drawn) != 3 or any(abs(d["z"]) > 0.1 or abs(d["x"] - x) > 0.1 or not 1.0 < d["height"] < 2.0 for d, x in zip(drawn, slots)):
+                fail(f"with one height, the figures stand at {drawn} (their spots {slots})")
+            time.sleep(0.25)
+        print("one height:", ", ".join(f"{d['label']} {d['height']:.2f} m at ({d['x']:.2f}, {d['z']:.2f})" for d in drawn))
+        # Characters without a mesh are drawn with a volume along each bone (co-located joints have none).
+        if any(d["volumes"] < 0.6 * d["bones"] for d in drawn):
+            fail(f"bone volumes drawn: {[(d['label'], d['volumes'], d['bones']) for d in drawn]}")
+        print("bone volumes:", ", ".join(f"{d['label']} {d['volumes']} of {d['bones']}" for d in drawn))
+
+        def choose(element, value):
+            page.evaluate(f"""(() => {{ const e = document.getElementById("{element}");
+              if (e.type === "checkbox") e.checked = {str(value).lower()}; else e.value = "{value}";
+              e.dispatchEvent(new Event("change")); return true; }})()""")
+
+        # A label under each figure: the source's stream and character, each target's character, stream,
+        # format and delivery, left to right as the figures stand, on the canvas.
+        shown = page.evaluate("""(() => {
+          const r = document.getElementById("canvas").getBoundingClientRect();
+          return { canvas: [r.left, r.top, r.right, r.bottom], labels: Array.from(document.querySelectorAll("#labels .label")).map((d) => {
+            const b = d.getBoundingClientRect();
+            return { key: d.dataset.key, text: d.textContent, x: (b.left + b.right) / 2, top: b.top, hidden: d.hidden };
+          }) };
+        })()""")
+        texts = [label["text"] for label in shown["labels"]]
+        xs = [label["x"] for label in shown["labels"]]
+        left, top, right, bottom = shown["canvas"]
+        if len(texts) != 3 or not texts[0].startswith("mocap") or "source" not in texts[0] \
+                or not all("mocap → " in t and "latest" in t for t in texts[1:]) or not ("unity" in texts[1] and "humanik" in texts[2]) \
+                or xs != sorted(xs) or not all(left <= label["x"] <= right and top <= label["top"] <= bottom for label in shown["labels"]):
+            fail(f"labels under the figures: {shown}")
+        print("labels:", " | ".join(texts))
+
+        # The overlay: the page's frame rate, the server stage's p99 as the latency table shows it, the drops.
+        def overlay_state():
+            return page.evaluate("""(() => {
+              const o = document.getElementById("overlay");
+              const row = document.querySelector('#stats-latency tr[data-stage="server"]');
+              return { text: o.textContent, fps: Number(o.dataset.fps || 0), p99: o.dataset.serverP99, drops: Number(o.dataset.drops),
+                       table_p99: row ? row.cells[4].textContent : null,
+                       table_drops: Array.from(document.querySelectorAll("#stats-drops li[data-count]")).reduce((n, li) => n + Number(li.dataset.count), 0) };
+            })()""")
+        o = wait_for("the overlay to show the frame rate and the server's latency", lambda: (
+            lambda o: o if o["fps"] > 0 and o["p99"] and o["p99"] == o["table_p99"] and o["drops"] == o["table_drops"] else None)(overlay_state()),
+            timeout=15)
+        print("overlay:", o["text"])
+
+        # The last 10 s as graphs: frame message intervals, each stage's p99 (the newest equal to the
+        # latency table's), drops per second, each with several points.
+        def graphs():
+            g = page.evaluate("""(() => {
+              const of = (id) => { const d = document.getElementById(id).dataset; return { points: Number(d.points || 0), last: JSON.parse(d.last || "{}") }; };
+              const row = document.querySelector('#stats-latency tr[data-stage="server"]');
+              return { intervals: of("graph-intervals"), latency: of("graph-latency"), drops: of("graph-drops"),
+                       table_p99: row ? parseFloat(row.cells[4].textContent) : null };
+            })()""")
+            server = g["latency"]["last"].get("server")
+            ok = g["intervals"]["points"] >= 3 and g["latency"]["points"] >= 3 and g["drops"]["points"] >= 2 and server is not None \
+                and g["table_p99"] is not None and abs(server - g["table_p99"]) <= 0.05 * g["table_p99"] + 0.1
+            return g if ok else None
+        g = wait_for("the graphs of the last 10 s", graphs, timeout=30)
+        print(f"graphs: {g['intervals']['points']} frame intervals, {g['latency']['points']} latency points (server p99 "
+              f"{g['latency']['last']['server']:.1f} us, the table's {g['table_p99']}), {g['drops']['points']} drop rates")
+
+        # Camera presets look from the front, the side and above.
+        def look(preset):
+            choose("camera-select", preset)
+            return page.evaluate("window.animeraViewer.Camera()")["direction"]
+        views = {preset: look(preset) for preset in ("side", "top", "front")}
+        if views["side"][0] < 0.95 or views["top"][1] < 0.99 or views["front"][2] < 0.95:
+            fail(f"camera presets look from {views}")
+        print("camera presets:", {k: [round(x, 2) for x in v] for k, v in views.items()})
+
+        # In an 800 px tall window every section of the panel is reachable: each folds to its heading,
+        # and folded, all headings fit.
+        page.call("Emulation.setDeviceMetricsOverride", width=1280, height=800, deviceScaleFactor=1, mobile=False)
+        folded = page.evaluate("""(() => {
+          const sections = Array.from(document.querySelectorAll("#panel details.section"));
+          sections.forEach((d) => { d.open = false; });
+          const out = sections.map((d) => [d.querySelector("summary").textContent, d.getBoundingClientRect().bottom]);
+          sections.forEach((d) => { d.open = true; });
+          return out;
+        })()""")
+        page.call("Emulation.clearDeviceMetricsOverride")
+        if len(folded) < 5 or any(bottom > 800 for _, bottom in folded):
+            fail(f"folded, the panel's sections end at {folded}")
+        print("sections folded:", ", ".join(f"{name} {bottom:.0f} px" for name, bottom in folded))
+
         # A joint's name on hover: move the mouse onto the first visible joint. The figures move, so a
         # joint may have left the point by the time the page handles the move: each try aims at where
         # the joint is then, and the tip must name the joint aimed at.
@@ -272,6 +396,33 @@ def main():
             fail(f"hovering {hovered['point']} shows '{tip}'")
         print("hover:", tip)
 
+        # Mapping at a glance: the map's unmapped joints marked on the first target, and a click on one
+        # of its mapped joints names the source joint it is mapped from.
+        coverage_of_first = page.evaluate("""(() => ({
+          mapped: Array.from(document.querySelectorAll("#coverage-mapped li")).map((li) => [li.dataset.joint, li.dataset.source]),
+          unmapped: document.querySelectorAll("#coverage-unmapped li").length,
+          character: document.getElementById("coverage-summary").textContent.split(":")[0] }))()""")
+        marked = [d["unmapped"] for d in page.evaluate("window.animeraViewer.Figures()") if d["label"] == coverage_of_first["character"]]
+        if marked != [coverage_of_first["unmapped"]] or not coverage_of_first["unmapped"]:
+            fail(f"unmapped joints marked {marked}, the coverage lists {coverage_of_first['unmapped']}")
+        sources = dict(coverage_of_first["mapped"])
+        clicked = {}
+
+        def click():
+            point = page.evaluate(f"window.animeraViewer.JointOnScreen({json.dumps(list(sources))})")
+            if not point:
+                fail("no mapped joint on screen")
+            page.call("Input.dispatchMouseEvent", type="mousePressed", x=point["x"], y=point["y"], button="left", buttons=1, clickCount=1)
+            page.call("Input.dispatchMouseEvent", type="mouseReleased", x=point["x"], y=point["y"], button="left", buttons=0, clickCount=1)
+            time.sleep(0.1)
+            info = page.evaluate('Object.assign({text: document.getElementById("joint-info").textContent}, document.getElementById("joint-info").dataset)')
+            clicked.update(point=point, info=info)
+            return info.get("joint") == point["joint"]
+        wait_for("a click on a mapped joint to name its source", click, timeout=20)
+        if clicked["info"]["sources"] != sources[clicked["point"]["joint"]] or clicked["info"]["unmapped"] != "no":
+            fail(f"clicking {clicked['point']} shows {clicked['info']}, the map says {sources[clicked['point']['joint']]}")
+        print(f"mapping: {marked[0]} unmapped joints marked; click:", clicked["info"]["text"])
+
         shot = page.call("Page.captureScreenshot", format="png")
         path = os.path.join(out_dir, "viewer_screenshot.png")
         with open(path, "wb") as f:
@@ -285,11 +436,6 @@ def main():
 
         # Overlaid, every figure stands at the origin; side by side, each has its own place. Joint axes
         # show on every figure shown.
-        def choose(element, value):
-            page.evaluate(f"""(() => {{ const e = document.getElementById("{element}");
-              if (e.type === "checkbox") e.checked = {str(value).lower()}; else e.value = "{value}";
-              e.dispatchEvent(new Event("change")); return true; }})()""")
-
         def canvas_status():
             return page.evaluate('Object.assign({}, document.getElementById("canvas-status").dataset)')
         side = canvas_status()["offsets"].split(",")
@@ -323,13 +469,13 @@ def main():
               f"zoom: {turned['distance']:.2f} m -> {zoomed['distance']:.2f} m")
 
         # Picking one target shows the source and that target, and its coverage.
-        humanik = page.evaluate('document.querySelector("#target-list li[data-character=HumanIK]").dataset.id')
+        humanik = page.evaluate('document.querySelector("#target-list li[data-character=humanik]").dataset.id')
         choose("target-select", humanik)
         shown = canvas_status()["offsets"].split(",")
         coverage = page.evaluate('document.getElementById("coverage-summary").textContent')
-        if len(shown) != 2 or not coverage.startswith("HumanIK:"):
-            fail(f"with HumanIK picked: figures at {shown}, coverage '{coverage}'")
-        print("picked HumanIK:", coverage)
+        if len(shown) != 2 or not coverage.startswith("humanik:"):
+            fail(f"with humanik picked: figures at {shown}, coverage '{coverage}'")
+        print("picked humanik:", coverage)
 
         # Nothing the page did showed an error or a warning in the console (a missing file included),
         # but for the GL driver's note that the canvas's pixels were read back: with --disable-gpu the

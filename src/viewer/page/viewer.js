@@ -1,13 +1,16 @@
 // SPDX-License-Identifier: MIT
 //
 // The viewer's page: reads the server's scene, frame and stats messages over one WebSocket and draws
-// the chosen stream's source skeleton next to (or over) its targets. Joint positions arrive in the
-// display frame (metres, Y up); the page does no kinematics. What it shows it also writes into the DOM
-// (data attributes, lists) so a test can read it.
+// the chosen stream's source skeleton next to (or over) its targets (figure.js), with the panel
+// (panel.js) beside it. What it shows it also writes into the DOM so a test can read it.
 import * as THREE from "/three/build/three.module.js";
 import { OrbitControls } from "/three/examples/jsm/controls/OrbitControls.js";
+import { Figure } from "/figure.js";
+import { CharacterMesh } from "/mesh.js";
+import { Graphs } from "/graphs.js";
+import { Labels, Overlay } from "/overlay.js";
+import { $, Text, Fill, ShowLists, ShowCoverage, ShowFidelity, ShowStats } from "/panel.js";
 
-const $ = (id) => document.getElementById(id);
 const kBackground = 0x1d2026;
 const kSourceColour = 0x6fa8ff;
 const kSpacing = 1.2;  // metres between skeletons side by side
@@ -26,95 +29,14 @@ controls.target.set(0, 0.9, 0);
 controls.update();
 scene3.add(new THREE.GridHelper(10, 20, 0x444b57, 0x30353e));
 scene3.add(new THREE.HemisphereLight(0xffffff, 0x404050, 1.0));
-
-const jointGeometry = new THREE.SphereBufferGeometry(0.018, 10, 8);
-
-// One drawn skeleton: a sphere per joint (hover picks them), bone lines, optional axis lines.
-class Figure {
-  constructor(label, joints, parents, basis, height, colour) {
-    this.label = label;
-    this.height = height;
-    this.joints = joints;
-    this.parents = parents;
-    this.basis = basis.map((b) => new THREE.Vector3(b[0], b[1], b[2]));
-    this.group = new THREE.Group();
-    this.spheres = joints.map((name, i) => {
-      const m = new THREE.Mesh(jointGeometry, new THREE.MeshLambertMaterial({ color: colour }));
-      m.userData = { figure: this, joint: i };
-      this.group.add(m);
-      return m;
-    });
-    const bones = parents.filter((p) => p >= 0).length;
-    this.bonePositions = new Float32Array(Math.max(bones, 1) * 6);
-    const boneGeometry = new THREE.BufferGeometry();
-    boneGeometry.setAttribute("position", new THREE.BufferAttribute(this.bonePositions, 3));
-    this.bones = new THREE.LineSegments(boneGeometry, new THREE.LineBasicMaterial({ color: colour }));
-    this.group.add(this.bones);
-    this.axisPositions = new Float32Array(joints.length * 18);
-    const axisColours = new Float32Array(joints.length * 18);
-    const rgb = [[1, 0.25, 0.25], [0.3, 1, 0.3], [0.35, 0.5, 1]];
-    for (let j = 0; j < joints.length; ++j) {
-      for (let a = 0; a < 3; ++a) {
-        for (let e = 0; e < 2; ++e) axisColours.set(rgb[a], j * 18 + a * 6 + e * 3);
-      }
-    }
-    const axisGeometry = new THREE.BufferGeometry();
-    axisGeometry.setAttribute("position", new THREE.BufferAttribute(this.axisPositions, 3));
-    axisGeometry.setAttribute("color", new THREE.BufferAttribute(axisColours, 3));
-    this.axes = new THREE.LineSegments(axisGeometry, new THREE.LineBasicMaterial({ vertexColors: THREE.VertexColors }));
-    this.axes.visible = false;
-    this.group.add(this.axes);
-    this.p = null;
-    scene3.add(this.group);
-  }
-  dispose() {
-    scene3.remove(this.group);
-    this.spheres.forEach((m) => m.material.dispose());
-    this.bones.geometry.dispose();
-    this.axes.geometry.dispose();
-  }
-  update(p, q, showAxes) {
-    this.p = p;
-    const n = this.joints.length;
-    for (let j = 0; j < n; ++j) this.spheres[j].position.set(p[3 * j], p[3 * j + 1], p[3 * j + 2]);
-    let k = 0;
-    for (let j = 0; j < n; ++j) {
-      const parent = this.parents[j];
-      if (parent < 0) continue;
-      this.bonePositions.set([p[3 * parent], p[3 * parent + 1], p[3 * parent + 2], p[3 * j], p[3 * j + 1], p[3 * j + 2]], k);
-      k += 6;
-    }
-    this.bones.geometry.attributes.position.needsUpdate = true;
-    this.bones.geometry.computeBoundingSphere();
-    this.axes.visible = showAxes;
-    if (showAxes) {
-      const rotation = new THREE.Quaternion();
-      const v = new THREE.Vector3();
-      for (let j = 0; j < n; ++j) {
-        rotation.set(q[4 * j], q[4 * j + 1], q[4 * j + 2], q[4 * j + 3]);
-        for (let a = 0; a < 3; ++a) {
-          v.copy(this.basis[a]).applyQuaternion(rotation).multiplyScalar(0.07 / this.group.scale.x);  // 7 cm on screen
-          const o = j * 18 + a * 6;
-          this.axisPositions.set([p[3 * j], p[3 * j + 1], p[3 * j + 2], p[3 * j] + v.x, p[3 * j + 1] + v.y, p[3 * j + 2] + v.z], o);
-        }
-      }
-      this.axes.geometry.attributes.position.needsUpdate = true;
-      this.axes.geometry.computeBoundingSphere();
-    }
-  }
-  colourJoints(fidelity) {
-    for (let j = 0; j < this.joints.length; ++j) this.spheres[j].material.color.set(FidelityColour(fidelity ? fidelity[j] : null));
-  }
-}
-
-// Green within 5 degrees, through yellow at 25, red from 45; grey where no bone is measured.
-function FidelityColour(degrees) {
-  if (degrees === null || degrees === undefined) return 0x8a8f99;
-  const t = Math.min(Math.max((degrees - 5) / 40, 0), 1);
-  const c = new THREE.Color();
-  c.setHSL((1 - t) * 0.33, 0.85, 0.5);
-  return c.getHex();
-}
+const sun = new THREE.DirectionalLight(0xffffff, 0.6);
+sun.position.set(2, 4, 3);
+scene3.add(sun);
+const labels = new Labels($("labels"));
+const overlay = new Overlay($("overlay"));
+const graphs = new Graphs($("graph-intervals"), $("graph-latency"), $("graph-drops"));
+// Where each camera preset looks from (follow keeps the direction and tracks the figures).
+const kViews = { front: [0, 0.15, 1], side: [1, 0.15, 0], top: [0, 1, 0.001] };
 
 // --- State from the server ---------------------------------------------------------------------------
 
@@ -122,24 +44,6 @@ let scene = { version: -1, streams: [], targets: [] };
 let figures = new Map();  // "s:" + stream name or "t:" + target id -> Figure
 let framesReceived = 0;
 let lastFrame = null;
-
-function Text(element, text) { element.textContent = text; return element; }
-function Item(list, text, data) {
-  const li = Text(document.createElement("li"), text);
-  for (const [k, v] of Object.entries(data || {})) li.dataset[k] = v;
-  list.appendChild(li);
-  return li;
-}
-function Fill(select, options, keep) {
-  const previous = keep ? select.value : "";
-  select.textContent = "";
-  for (const [value, label] of options) {
-    const o = Text(document.createElement("option"), label);
-    o.value = value;
-    select.appendChild(o);
-  }
-  if (options.some(([v]) => v === previous)) select.value = previous;
-}
 
 function SelectedStream() { return scene.streams.find((s) => s.name === $("stream-select").value) || scene.streams[0]; }
 function SelectedTargets() {
@@ -149,21 +53,23 @@ function SelectedTargets() {
   const id = $("target-select").value;
   return id === "*" ? of : of.filter((t) => t.id === id);
 }
+function FrameOf(t) { return t && lastFrame ? lastFrame.targets.find((x) => x.id === t.id) : null; }
 
 function OnScene(message) {
   scene = message;
   for (const f of figures.values()) f.dispose();
   figures = new Map();
-  for (const s of scene.streams) figures.set("s:" + s.name, new Figure(s.name, s.joints, s.parents, s.basis, s.height, kSourceColour));
-  for (const t of scene.targets) figures.set("t:" + t.id, new Figure(t.character, t.joints, t.parents, t.basis, t.height, 0x8a8f99));
-  const streams = $("stream-list"), targets = $("target-list");
-  streams.textContent = "";
-  targets.textContent = "";
-  for (const s of scene.streams) Item(streams, `${s.name}: ${s.character || "(unnamed)"}, ${s.joints.length} joints, ${s.axes}`, { name: s.name });
-  for (const t of scene.targets) {
-    Item(targets, `${t.stream} → ${t.character} (${t.format}): ${t.joints.length} joints, ${t.subscriptions} subscriptions, ${t.destinations} destinations`,
-         { id: t.id, stream: t.stream, character: t.character });
+  for (const t of scene.targets) t.unmappedJoints = new Set(t.coverage.unmapped.map((name) => t.joints.indexOf(name)));
+  for (const s of scene.streams) figures.set("s:" + s.name, new Figure(scene3, s.name, s.joints, s.parents, s.basis, s.height, kSourceColour));
+  for (const t of scene.targets) figures.set("t:" + t.id, new Figure(scene3, t.character, t.joints, t.parents, t.basis, t.height, 0x8a8f99));
+  // A character whose file the viewer serves is drawn as its mesh.
+  for (const x of [...scene.streams.map((s) => ["s:" + s.name, s]), ...scene.targets.map((t) => ["t:" + t.id, t])]) {
+    const [key, of] = x;
+    if (!of.model) continue;
+    const f = figures.get(key);
+    f.mesh = new CharacterMesh(f.group, of.model, of.joints, of.basis, () => ShowSkeletons());
   }
+  ShowLists(scene);
   Fill($("stream-select"), scene.streams.map((s) => [s.name, s.name]), true);
   RefreshTargets();
 }
@@ -172,21 +78,8 @@ function RefreshTargets() {
   const stream = SelectedStream();
   const of = stream ? scene.targets.filter((t) => t.stream === stream.name) : [];
   Fill($("target-select"), [["*", "all of this stream"], ...of.map((t) => [t.id, `${t.character} (${t.format})`])], true);
-  ShowCoverage();
+  ShowCoverage(SelectedTargets()[0]);
   Layout();
-}
-
-function ShowCoverage() {
-  const t = SelectedTargets()[0];
-  Text($("coverage-summary"), t ? `${t.character}: ${t.coverage.summary} (map: ${t.coverage.map})` : "no target");
-  const mapped = $("coverage-mapped"), unmapped = $("coverage-unmapped"), chains = $("coverage-chains");
-  mapped.textContent = "";
-  unmapped.textContent = "";
-  chains.textContent = "";
-  if (!t) return;
-  for (const [target, source] of t.coverage.mapped) Item(mapped, `${target} ← ${source}`, { joint: target, source });
-  for (const j of t.coverage.unmapped) Item(unmapped, j, { joint: j });
-  for (const [target, sources] of t.coverage.chains) Item(chains, `${target} ← ${sources.join(" · ")}`, { joint: target });
 }
 
 // Which figures show, and where: the source at the origin, targets to its right, or all at the origin.
@@ -197,42 +90,57 @@ function Layout() {
   SelectedTargets().forEach((t) => shown.add("t:" + t.id));
   const overlay = $("layout-select").value === "overlay";
   const oneHeight = $("height-toggle").checked;
-  const offsets = [];
+  const inPlace = $("place-toggle").checked;
+  const offsets = [], entries = [];
   let slot = 0;
   for (const [key, f] of figures) {
     f.group.visible = shown.has(key);
     if (!f.group.visible) continue;
-    f.group.position.x = overlay ? 0 : slot * kSpacing;
-    const scale = oneHeight && f.height > 0.01 ? 1.7 / f.height : 1;
-    f.group.scale.setScalar(scale);
-    f.spheres.forEach((m) => m.scale.setScalar(1 / scale));  // joints keep their size on screen
-    offsets.push(f.group.position.x);
+    const x = overlay ? 0 : slot * kSpacing;
+    f.place(new THREE.Vector3(x, 0, 0), oneHeight && f.height > 0.01 ? 1.7 / f.height : 1, inPlace);
+    offsets.push(x);
+    entries.push([key, f, ...LabelOf(key)]);
     ++slot;
   }
   $("canvas-status").dataset.offsets = offsets.join(",");
+  labels.Set(entries);
   FrameAll(slot);
 }
 
-// Backs the camera off (keeping its direction) until `slots` figures side by side fit the view's width.
+// A figure's label: the source's stream and character; a target's character, stream, format and delivery.
+function LabelOf(key) {
+  const s = key.startsWith("s:") && scene.streams.find((x) => "s:" + x.name === key);
+  if (s) return [s.name, s.character ? `${s.character}, source` : "source"];
+  const t = scene.targets.find((x) => "t:" + x.id === key);
+  return t ? [t.character, `${t.stream} → ${t.format}, ${t.delivery}`] : [key, ""];
+}
+
+// Backs the camera off (keeping its direction) until `slots` figures side by side fit the view's width,
+// looking at the middle of the row.
 let framedSlots = 0;
 function FrameAll(slots) {
   framedSlots = slots;
-  const halfWidth = (Math.max(slots, 1) - 1) * kSpacing / 2 + 1.0;
+  const overlay = $("layout-select").value === "overlay";
+  const row = overlay ? 0 : (Math.max(slots, 1) - 1) * kSpacing;
+  const halfWidth = row / 2 + 1.0;
   const tanHalf = Math.tan((camera.fov * Math.PI) / 360);
   const distance = Math.max(3.5, halfWidth / (tanHalf * camera.aspect), 1.3 / tanHalf);
-  const direction = camera.position.clone().sub(controls.target).normalize();
+  const preset = kViews[$("camera-select").value];
+  const direction = preset ? new THREE.Vector3(...preset).normalize() : camera.position.clone().sub(controls.target).normalize();
+  controls.target.set(row / 2, 0.9, 0);
   camera.position.copy(controls.target).addScaledVector(direction, distance);
   controls.update();
 }
 
-// Keeps the visible figures' roots in the middle of the view as a capture walks about.
+// The follow preset: the camera glides after the middle of the figures shown as they walk about.
 function Follow() {
-  if (!$("follow-toggle").checked) return;
+  if ($("camera-select").value !== "follow") return;
   const centre = new THREE.Vector3();
   let n = 0;
   for (const f of figures.values()) {
-    if (!f.group.visible || !f.p) continue;
-    centre.add(new THREE.Vector3(f.p[0], 0, f.p[2]).multiply(f.group.scale).add(f.group.position));
+    const d = f.group.visible ? f.Drawn() : null;
+    if (!d) continue;
+    centre.add(new THREE.Vector3(d.x, 0, d.z));
     ++n;
   }
   if (n === 0) return;
@@ -241,6 +149,15 @@ function Follow() {
   camera.position.add(delta);
   controls.target.add(delta);
   controls.update();
+}
+
+// Over a drawn mesh, the joints and bones show on demand.
+function ShowSkeletons() {
+  const over = $("bones-toggle").checked;
+  for (const f of figures.values()) {
+    f.showSkeleton(!(f.mesh && f.mesh.root) || over);
+    f.showVolumes(!(f.mesh && f.mesh.root));
+  }
 }
 
 function OnFrame(message) {
@@ -255,7 +172,8 @@ function OnFrame(message) {
     const f = figures.get("t:" + t.id);
     if (!f) continue;
     f.update(t.p, t.q, showAxes);
-    f.colourJoints(t.fidelity);
+    const of = scene.targets.find((x) => x.id === t.id);
+    f.colourJoints(t.fidelity, of && of.unmappedJoints);
   }
   let withAxes = 0;
   for (const f of figures.values()) withAxes += f.group.visible && f.axes.visible ? 1 : 0;
@@ -267,64 +185,16 @@ function OnFrame(message) {
   counter.dataset.tick = message.tick;
   counter.dataset.writes = writes;
   Text(counter, `frames shown ${framesReceived}, source poses ${writes}`);
-  if (framesReceived % 15 === 1) ShowFidelity(message);
-}
-
-function ShowFidelity(message) {
-  const list = $("fidelity-list");
-  list.textContent = "";
-  const t = SelectedTargets()[0];
-  const frame = t && message.targets.find((x) => x.id === t.id);
-  if (!frame) return;
-  const rows = [];
-  frame.fidelity.forEach((d, j) => { if (d !== null) rows.push([d, t.joints[j]]); });
-  rows.sort((a, b) => b[0] - a[0]);
-  for (const [d, joint] of rows) {
-    const li = Item(list, "", { joint, degrees: d.toFixed(1) });
-    const swatch = document.createElement("span");
-    swatch.className = "swatch";
-    swatch.style.background = "#" + new THREE.Color(FidelityColour(d)).getHexString();
-    li.appendChild(swatch);
-    li.appendChild(document.createTextNode(`${joint} ${d.toFixed(1)}°`));
-  }
-}
-
-function Micros(ns) { return (ns / 1000).toFixed(ns < 10000 ? 1 : 0); }
-
-function OnStats(s) {
-  const section = $("stats");
-  section.dataset.uptimeNs = s.uptime_ns;
-  section.dataset.framesIn = s.frames_in;
-  section.dataset.framesOut = s.frames_out;
-  section.dataset.subscribers = s.subscribers;
-  section.dataset.outputs = s.outputs;
-  const totals = $("stats-totals");
-  totals.textContent = "";
-  const rows = [["frames in /s", s.frames_in_per_s.toFixed(0)], ["frames out /s", s.frames_out_per_s.toFixed(0)],
-                ["frames in", s.frames_in], ["frames out", s.frames_out], ["datagrams in", s.datagrams_in],
-                ["subscribers", s.subscribers], ["outputs", s.outputs], ["streams", s.streams_total],
-                ["uptime s", (s.uptime_ns / 1e9).toFixed(1)]];
-  for (const [k, v] of rows) {
-    const tr = totals.insertRow();
-    Text(tr.insertCell(), k);
-    Text(tr.insertCell(), String(v));
-  }
-  const latency = $("stats-latency");
-  latency.textContent = "";
-  const head = latency.insertRow();
-  for (const h of ["stage", "count", "p50", "p90", "p99", "max"]) Text(head.insertCell(), h);
-  for (const l of s.latency) {
-    const tr = latency.insertRow();
-    tr.dataset.stage = l.stage;
-    for (const v of [l.stage, l.count, Micros(l.p50_ns), Micros(l.p90_ns), Micros(l.p99_ns), Micros(l.max_ns)]) Text(tr.insertCell(), String(v));
-  }
-  const drops = $("stats-drops");
-  drops.textContent = "";
-  if (s.drops.length === 0) Item(drops, "none");
-  for (const d of s.drops) Item(drops, `${d.reason} ${d.count}: ${d.description}`, { reason: d.reason, count: d.count }).title = d.description;
+  if (framesReceived % 15 === 1) ShowFidelity(SelectedTargets()[0], FrameOf(SelectedTargets()[0]));
 }
 
 // --- Connection --------------------------------------------------------------------------------------
+
+function OnMessage(message) {
+  if (message.type === "scene") OnScene(message);
+  else if (message.type === "frame") OnFrame(message), graphs.Frame(performance.now());
+  else if (message.type === "stats") ShowStats(message), overlay.Stats(message), graphs.Stats(message, performance.now());
+}
 
 function Connect() {
   const socket = new WebSocket(`ws://${location.host}/`, "animera-viewer");
@@ -334,30 +204,65 @@ function Connect() {
     Text($("connection"), "disconnected; retrying…");
     setTimeout(Connect, 1000);
   };
-  socket.onmessage = (event) => {
-    const message = JSON.parse(event.data);
-    if (message.type === "scene") OnScene(message);
-    else if (message.type === "frame") OnFrame(message);
-    else if (message.type === "stats") OnStats(message);
-  };
+  socket.onmessage = (event) => OnMessage(JSON.parse(event.data));
 }
 
 // --- Interaction and drawing ------------------------------------------------------------------------
 
 $("stream-select").onchange = RefreshTargets;
-$("target-select").onchange = () => { ShowCoverage(); Layout(); if (lastFrame) ShowFidelity(lastFrame); };
+$("target-select").onchange = () => { ShowCoverage(SelectedTargets()[0]); Layout(); ShowFidelity(SelectedTargets()[0], FrameOf(SelectedTargets()[0])); };
 $("layout-select").onchange = Layout;
 $("height-toggle").onchange = Layout;
+$("place-toggle").onchange = Layout;
+$("bones-toggle").onchange = ShowSkeletons;
+$("camera-select").onchange = () => FrameAll(framedSlots);
 
 const raycaster = new THREE.Raycaster();
 const pointer = new THREE.Vector2();
-canvas.addEventListener("pointermove", (event) => {
+// The joint under the mouse, of the figures shown (and drawn: over a mesh, when the bones show).
+function JointAt(event) {
   const r = canvas.getBoundingClientRect();
   pointer.set(((event.clientX - r.left) / r.width) * 2 - 1, -((event.clientY - r.top) / r.height) * 2 + 1);
   raycaster.setFromCamera(pointer, camera);
   const spheres = [];
-  for (const f of figures.values()) if (f.group.visible) spheres.push(...f.spheres);
-  const hit = raycaster.intersectObjects(spheres)[0];
+  for (const f of figures.values()) if (f.group.visible) spheres.push(...f.spheres.filter((m) => m.visible));
+  return raycaster.intersectObjects(spheres)[0];
+}
+
+// Mapping at a glance: a click on a target joint says what it is mapped from (the source joints, the
+// chain it stands for), its fidelity, or that the map leaves it out, and draws those source joints white.
+let pressedAt = null;
+canvas.addEventListener("pointerdown", (event) => { pressedAt = [event.clientX, event.clientY]; });
+canvas.addEventListener("click", (event) => {
+  if (!pressedAt || Math.hypot(event.clientX - pressedAt[0], event.clientY - pressedAt[1]) > 4) return;  // a drag orbits
+  const hit = JointAt(event);
+  const key = hit && [...figures].find(([, f]) => f === hit.object.userData.figure)[0];
+  const t = key && key.startsWith("t:") && scene.targets.find((x) => "t:" + x.id === key);
+  if (!t) return;
+  const name = t.joints[hit.object.userData.joint];
+  const sources = t.coverage.mapped.filter(([target]) => target === name).map(([, source]) => source);
+  const chain = t.coverage.chains.find(([target]) => target === name);
+  const frame = FrameOf(t);
+  const degrees = frame ? frame.fidelity[hit.object.userData.joint] : null;
+  const info = $("joint-info");
+  info.dataset.joint = name;
+  info.dataset.sources = sources.join(",");
+  info.dataset.chain = chain ? chain[1].join(",") : "";
+  info.dataset.unmapped = t.coverage.unmapped.includes(name) ? "yes" : "no";
+  Text(info, info.dataset.unmapped === "yes" ? `${t.character} ${name}: unmapped`
+    : `${t.character} ${name} ← ${sources.join(", ")}${chain ? ` (chain ${chain[1].join(" · ")})` : ""}` +
+      (degrees !== null && degrees !== undefined ? `, fidelity ${degrees.toFixed(1)}°` : ", no fidelity (an end or a branch)"));
+  const source = figures.get("s:" + t.stream);
+  const stream = scene.streams.find((s) => s.name === t.stream);
+  if (source && stream) {
+    const named = new Set([...sources, ...(chain ? chain[1] : [])]);
+    source.highlight(new Set(stream.joints.map((j, i) => (named.has(j) ? i : -1)).filter((i) => i >= 0)), kSourceColour);
+  }
+});
+
+canvas.addEventListener("pointermove", (event) => {
+  const r = canvas.getBoundingClientRect();
+  const hit = JointAt(event);
   const tip = $("tip");
   tip.hidden = !hit;
   if (!hit) return;
@@ -380,22 +285,33 @@ function Draw() {
   }
   Follow();
   renderer.render(scene3, camera);
+  labels.Place(camera, canvas);
+  if (overlay.Drew()) graphs.Draw(performance.now());
   requestAnimationFrame(Draw);
 }
 
-// For tests: where on the page the highest joint of the first target shown is, and its name.
+// For tests.
 window.animeraViewer = {
-  JointOnScreen() {
+  // Where on the page the highest joint of the first target shown is, and its name: of the joints no
+  // other joint shown is drawn within 12 px of (fingers and eyes crowd together), so a hover there
+  // can only pick that one; of `only` (joint names) when given.
+  JointOnScreen(only) {
+    const r = canvas.getBoundingClientRect();
+    const v = new THREE.Vector3();
+    const onScreen = [];
     for (const [key, f] of figures) {
-      if (!key.startsWith("t:") || !f.group.visible || !f.p) continue;
-      let best = 0;
-      for (let j = 1; j < f.joints.length; ++j) if (f.p[3 * j + 1] > f.p[3 * best + 1]) best = j;
-      const v = new THREE.Vector3();
-      f.spheres[best].getWorldPosition(v).project(camera);
-      const r = canvas.getBoundingClientRect();
-      return { x: r.left + ((v.x + 1) / 2) * r.width, y: r.top + ((1 - v.y) / 2) * r.height, joint: f.joints[best] };
+      if (!f.group.visible || !f.p) continue;
+      f.group.updateMatrixWorld(true);
+      f.spheres.forEach((m, j) => {
+        m.getWorldPosition(v).project(camera);
+        onScreen.push({ target: key.startsWith("t:"), figure: f, x: r.left + ((v.x + 1) / 2) * r.width, y: r.top + ((1 - v.y) / 2) * r.height, joint: f.joints[j] });
+      });
     }
-    return null;
+    const first = onScreen.find((o) => o.target);
+    const alone = (o) => onScreen.every((other) => other === o || Math.hypot(other.x - o.x, other.y - o.y) > 12);
+    const candidates = onScreen.filter((o) => first && o.figure === first.figure && alone(o) && (!only || only.includes(o.joint)));
+    candidates.sort((a, b) => a.y - b.y);
+    return candidates.length ? { x: candidates[0].x, y: candidates[0].y, joint: candidates[0].joint } : null;
   },
   // The camera's distance from what it orbits, and the direction it looks from.
   Camera() {
@@ -403,6 +319,30 @@ window.animeraViewer = {
     const d = offset.length();
     return { distance: d, direction: [offset.x / d, offset.y / d, offset.z / d] };
   },
+  // Each figure shown: where its joints are drawn (their centre on the floor, their height).
+  Figures() { return [...figures.values()].filter((f) => f.group.visible).map((f) => f.Drawn()).filter((d) => d); },
+  // The first figure shown drawn from its file, of the targets ("t") or the sources ("s"): whether its
+  // mesh loaded, the screen box of its joints, and where vertex `vertex` of its skinned mesh `skin`
+  // is, by three.js's skinning and by the live pose (mesh.js).
+  Mesh(skin, vertex, kind = "t") {
+    const f = [...figures].filter(([key]) => key.startsWith(kind + ":")).map(([, x]) => x).find((x) => x.group.visible && x.mesh);
+    if (!f) return null;
+    const out = { label: f.label, loaded: !!f.mesh.root, failure: f.mesh.failure, skeleton: f.bones.visible };
+    if (!f.mesh.root || !f.p) return out;
+    const r = canvas.getBoundingClientRect();
+    const v = new THREE.Vector3();
+    const screen = (a) => { v.fromArray(a).project(camera); return [r.left + ((v.x + 1) / 2) * r.width, r.top + ((1 - v.y) / 2) * r.height]; };
+    f.group.updateMatrixWorld(true);
+    const xs = [], ys = [];
+    for (const m of f.spheres) { const [x, y] = screen(m.getWorldPosition(new THREE.Vector3()).toArray()); xs.push(x); ys.push(y); }
+    out.box = [Math.min(...xs), Math.min(...ys), Math.max(...xs), Math.max(...ys)];
+    out.skins = f.mesh.skins.map((m) => m.geometry.attributes.position.count);
+    const at = f.mesh.Vertex(skin, vertex, f.p, f.q);
+    if (at) Object.assign(out, { three: at.three, live: at.live, unmapped: at.unmapped, three_screen: screen(at.three), live_screen: screen(at.live) });
+    return out;
+  },
+  // A message handled as if the server had sent it.
+  Receive(message) { OnMessage(message); },
 };
 
 Connect();
