@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: MIT
 cmake_minimum_required(VERSION 3.20)
-project(AnimeraMera VERSION 0.4.0 LANGUAGES CXX)
+project(AnimeraMera VERSION 0.4.0 LANGUAGES CXX C)
 
 option(ANIMERA_SCALAR_REFERENCE "Build only the scalar reference kernel (no SIMD)" OFF)
 option(ANIMERA_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)

@@ -7,7 +7,7 @@
 # uses, and a CMakeLists.txt in it calling animera_library.
 #
 #   animera_folder(FOLDER [USES folder...] [HIDES folder...] [FILES path...] [DIRECTORY path]
-#                  [FLATBUFFERS] [PROTOCOL_HEADERS])
+#                  [FLATBUFFERS] [PROTOCOL_HEADERS] [IDL_TYPES])
 #     USES              the folders it includes and links (each named on an earlier row); the rows that
 #                       use it may include them too
 #     HIDES             folders it includes and links that the rows using it may not include: their
@@ -16,6 +16,8 @@
 #     DIRECTORY         where the folder is, when not src/FOLDER
 #     FLATBUFFERS       may include <flatbuffers/...>: it reads or builds native messages itself
 #     PROTOCOL_HEADERS  may include the headers flatc generates (protocol/*_generated.h), and links them
+#     IDL_TYPES         may include the C types idlc generates from protocol/*.idl (protocol/pose.h), and
+#                       links them and Cyclone DDS
 
 animera_folder(base)
 animera_folder(math                 USES base)
@@ -40,16 +42,19 @@ animera_folder(protocols/xsens      USES protocols)
 animera_folder(protocols/axis       USES protocols)
 animera_folder(protocols/natnet     USES protocols)
 animera_folder(protocols/rokoko     USES protocols)
+# The DDS output (Cyclone DDS): the pose topic's encoder, and the publisher the shell hands frames to.
+animera_folder(protocols/dds        USES protocols IDL_TYPES)
 # The registries: a row per ingress protocol (listeners) and per output format.
 # Its users see the rows, not the protocols behind them.
 animera_folder(protocols/registry   USES protocols HIDES protocols/native protocols/vmc
                                     protocols/mocopi protocols/xsens protocols/axis protocols/natnet
-                                    protocols/rokoko)
+                                    protocols/rokoko protocols/dds)
 animera_folder(engine               USES protocols contacts)
 # The shell knows the registries' rows, not the protocols behind them.
 animera_folder(server               USES engine io protocols/registry protocols/shared_key)
 animera_folder(viewer               USES server)
-animera_folder(client               USES protocols protocols/native protocols/shared_key timing net FLATBUFFERS)
+animera_folder(client               USES protocols protocols/native protocols/shared_key protocols/dds timing net FLATBUFFERS
+                                    IDL_TYPES)
 # Mocap systems imitated, for `play --as`: apart from protocols/, so an emulator and the decoder it
 # feeds share no code.
 animera_folder(emulators            USES rig net)

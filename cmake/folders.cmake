@@ -6,7 +6,7 @@
 # One row of the table; see cmake/architecture.cmake. A row may use only rows above it, so the table is
 # in dependency order and has no cycle.
 function(animera_folder folder)
-  cmake_parse_arguments(PARSE_ARGV 1 arg "FLATBUFFERS;PROTOCOL_HEADERS" "DIRECTORY" "USES;HIDES;FILES")
+  cmake_parse_arguments(PARSE_ARGV 1 arg "FLATBUFFERS;PROTOCOL_HEADERS;IDL_TYPES" "DIRECTORY" "USES;HIDES;FILES")
   if(arg_UNPARSED_ARGUMENTS)
     message(FATAL_ERROR "architecture: row '${folder}': unknown words ${arg_UNPARSED_ARGUMENTS}")
   endif()
@@ -45,6 +45,7 @@ function(animera_folder folder)
   set_property(GLOBAL PROPERTY ANIMERA_DIRECTORY_${folder} ${arg_DIRECTORY})
   set_property(GLOBAL PROPERTY ANIMERA_FLATBUFFERS_${folder} ${arg_FLATBUFFERS})
   set_property(GLOBAL PROPERTY ANIMERA_PROTOCOL_HEADERS_${folder} ${arg_PROTOCOL_HEADERS})
+  set_property(GLOBAL PROPERTY ANIMERA_IDL_TYPES_${folder} ${arg_IDL_TYPES})
 endfunction()
 
 # The library a folder builds: animera_FOLDER, '/' as '_' (protocols/native: animera_protocols_native).

@@ -72,6 +72,10 @@ function(animera_library folder)
   if(protocol_headers)
     target_link_libraries(${target} ${scope} animera_protocol)
   endif()
+  get_property(idl_types GLOBAL PROPERTY ANIMERA_IDL_TYPES_${folder})
+  if(idl_types)
+    target_link_libraries(${target} ${scope} animera_protocol_idl)
+  endif()
 endfunction()
 
 # The tree of links to FOLDER's headers, on TARGET's include path with SCOPE: every .h in the folder's

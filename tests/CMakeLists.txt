@@ -581,3 +581,7 @@ endforeach()
 # The longest tests defined here (seconds of real time each) start first, so that they run beside the
 # many short ones instead of after them: ctest starts the costliest first on a fresh build.
 set_tests_properties(cli.shared_key cli.vmc_against_liblo viewer.view_files cli.demo_short PROPERTIES COST 1000)
+
+# The DDS output end to end (a reader in another process on loopback), its destination line, its ring.
+animera_test(dds_test)
+target_link_libraries(dds_test PRIVATE animera_tools animera_test_loopback animera_test_tools)

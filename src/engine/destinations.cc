@@ -1,7 +1,17 @@
 // SPDX-License-Identifier: MIT
 #include "engine/destinations.h"
 
+#include <netinet/in.h>
+
 namespace animera::engine {
+
+net::Endpoint SinkAddress(uint16_t n) {
+  sockaddr_in6 address{};
+  address.sin6_family = AF_INET6;
+  address.sin6_addr.s6_addr[0] = 0x01;  // 100::/64
+  address.sin6_port = htons(n);
+  return net::Endpoint::FromSockaddr(reinterpret_cast<const sockaddr*>(&address), sizeof address);
+}
 
 OutputSpec DestinationSpec(const EngineConfig& config, size_t index) {
   const Destination& d = config.destinations[index];

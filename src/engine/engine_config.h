@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,15 +23,21 @@ namespace animera::engine {
 
 // Frames sent to an address nobody subscribed from: no acknowledgements, no heartbeats, no expiry.
 struct Destination {
-  net::Endpoint address;
+  net::Endpoint address;  // with a sink, SinkAddress(n): no host, only the shell's name for the sink
   std::string stream;  // kEveryStream: each stream the server has, as it appears
   std::string character;
   RetargetOptions retarget;              // the map and the builder's options
   const OutputFormat* format = nullptr;  // a row of protocols/registry/output_formats.h; required
   timing::Delivery delivery;             // when frames go out and which pose each is (default: latest)
+  // A format with a transport of its own (OutputFormat::open_sink): where the shell's sink publishes.
+  std::optional<SinkSetup> sink;
 
   friend bool operator==(const Destination&, const Destination&) = default;
 };
+// The address of the configuration's n-th destination with a sink (from 1): [100::]:n, in the
+// discard-only prefix (RFC 6666), so the engine routes its frames like any destination's, the shell
+// hands them to the sink, and nothing is ever sent there.
+net::Endpoint SinkAddress(uint16_t n);
 inline constexpr const char* kEveryStream = "*";
 inline constexpr uint32_t kMinClockJoints = 32;
 

@@ -65,6 +65,28 @@ class EgressEncoder {
   virtual void StampSendTime(size_t, uint64_t) {}
 };
 
+// Where a destination of a format with a transport of its own (DDS) goes: the format's row opens a sink
+// for it, and the shell hands the sink each frame's datagrams instead of sending them to an address.
+struct SinkSetup {
+  std::string topic;      // the DDS topic
+  std::string character;  // the destination's character, with the stream the key of its samples
+  bool reliable = false;  // reliable delivery; else best effort (the default)
+  uint32_t history = 1;   // samples kept per instance
+  uint32_t domain = 0;    // the DDS domain
+
+  friend bool operator==(const SinkSetup&, const SinkSetup&) = default;
+};
+
+class FrameSink {
+ public:
+  virtual ~FrameSink() = default;
+  // Frame path: copies the datagram for the sink's own thread, or refuses it (false: counted as not
+  // sent); allocates nothing, throws nothing and never blocks.
+  virtual bool Offer(std::span<const uint8_t> datagram) = 0;
+  // The sink's own counts, for the server's summary ("" when nothing to say).
+  virtual std::string Summary() const = 0;
+};
+
 // One output format: a row of the registry (protocols/registry/output_formats.h). Rows are long-lived
 // (static), so outputs, destinations and subscriptions refer to them by pointer.
 struct OutputFormat {
@@ -77,6 +99,8 @@ struct OutputFormat {
   std::string_view flag;
   uint16_t default_port = 0;
   std::string_view character;
+  // Set for a format with a transport of its own: a sink per destination, opened off the frame path.
+  Result<std::unique_ptr<FrameSink>> (*open_sink)(const SinkSetup& setup) = nullptr;
 };
 
 }  // namespace animera

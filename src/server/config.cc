@@ -63,6 +63,47 @@ Result<Listener> ParseListen(const TextReader& reader, const std::vector<std::st
   return listener;
 }
 
+// `destination dds topic T stream S character C [qos reliable|best-effort] [history N] [domain D]`: frames
+// published on a DDS topic rather than sent to an address; the destination is the configuration's
+// `number`-th with a sink.
+Result<engine::Destination> ParseDdsDestination(const TextReader& reader, const std::vector<std::string_view>& t,
+                                                const ServerConfig& config, uint16_t number) {
+  const std::string form = "expected `destination dds topic NAME stream NAME|* character NAME [qos reliable|best-effort] [history N] [domain D]`";
+  engine::Destination d;
+  d.format = FindOutputFormat("dds").value();
+  d.address = engine::SinkAddress(number);
+  SinkSetup sink;
+  for (size_t i = 2; i < t.size(); i += 2) {
+    if (i + 1 >= t.size()) return reader.Fail("destination dds: " + Quoted(t[i]) + " needs a value");
+    const std::string_view k = t[i], value = t[i + 1];
+    long long n = 0;
+    if (k == "topic") {
+      sink.topic = std::string(value);
+    } else if (k == "stream") {
+      d.stream = std::string(value);
+    } else if (k == "character" || k == "rig") {
+      sink.character = std::string(value);
+    } else if (k == "qos") {
+      if (value != "reliable" && value != "best-effort") return reader.Fail("destination dds: expected `qos reliable|best-effort`, not " + Quoted(value));
+      sink.reliable = value == "reliable";
+    } else if (k == "history") {
+      if (!ParseInt(value, n) || n < 1 || n > 1000) return reader.Fail("destination dds: history is 1 to 1000 samples, not " + Quoted(value));
+      sink.history = static_cast<uint32_t>(n);
+    } else if (k == "domain") {
+      // DDS maps domains to ports: 232 is the last whose ports fit in 16 bits.
+      if (!ParseInt(value, n) || n < 0 || n > 232) return reader.Fail("destination dds: domain is 0 to 232, not " + Quoted(value));
+      sink.domain = static_cast<uint32_t>(n);
+    } else {
+      return reader.Fail("destination dds: unknown setting " + Quoted(k) + " (topic, stream, character, qos, history, domain)");
+    }
+  }
+  if (sink.topic.empty() || d.stream.empty() || sink.character.empty()) return reader.Fail(form);
+  if (!config.characters.count(sink.character)) return reader.Fail("destination dds: no character named " + Quoted(sink.character));
+  d.character = sink.character;
+  d.sink = std::move(sink);
+  return d;
+}
+
 }  // namespace
 
 std::vector<Listener> ServerConfig::DefaultListeners() {
@@ -180,6 +221,11 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
     } else if (key == "validate_addresses") {
       if (t.size() != 2 || (t[1] != "on" && t[1] != "off")) return reader.Fail("expected `validate_addresses on|off`");
       config.validate_addresses = t[1] == "on";
+    } else if (key == "destination" && t.size() > 1 && t[1] == "dds") {
+      const auto sinks = std::count_if(config.destinations.begin(), config.destinations.end(), [](const engine::Destination& d) { return d.sink.has_value(); });
+      Result<engine::Destination> d = ParseDdsDestination(reader, t, config, static_cast<uint16_t>(sinks + 1));
+      if (!d) return d.error();
+      config.destinations.push_back(std::move(*d));
     } else if (key == "destination") {
       engine::Destination d;
       d.format = &DefaultOutputFormat();
@@ -208,6 +254,7 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
         else if (k == "format") {
           Result<const OutputFormat*> format = FindOutputFormat(value);
           if (!format) return reader.Fail("destination: " + format.message());
+          if ((*format)->open_sink != nullptr) return reader.Fail("destination: format " + Quoted(value) + " has a line of its own (`destination " + value + " ...`)");
           d.format = *format;
         } else if (k == "contacts") {
           if (value != "on" && value != "off") return reader.Fail("destination: expected `contacts on|off`, not " + Quoted(value));

@@ -41,7 +41,9 @@ std::vector<std::string> SendPath::Aim(std::span<const engine::Destination> dest
   std::vector<std::unique_ptr<net::UdpSocket>> sockets;
   std::vector<Route> routes;
   std::vector<std::string> unreachable;
+  AimSinks(destinations, unreachable);
   for (const engine::Destination& d : destinations) {
+    if (d.sink) continue;
     const net::Endpoint host = d.address.WithPort(0);
     if (std::any_of(routes.begin(), routes.end(), [&](const Route& r) { return r.host == host; })) continue;
     Result<net::Endpoint> local = SourceAddressFor(d.address);
@@ -83,6 +85,40 @@ std::vector<std::string> SendPath::Aim(std::span<const engine::Destination> dest
   return unreachable;
 }
 
+void SendPath::AimSinks(std::span<const engine::Destination> destinations, std::vector<std::string>& unopened) {
+  std::vector<SinkRoute> sinks;
+  for (const engine::Destination& d : destinations) {
+    if (!d.sink) continue;
+    auto kept = std::find_if(sinks_.begin(), sinks_.end(), [&](const SinkRoute& r) { return r.sink && r.address == d.address && r.setup == *d.sink; });
+    if (kept != sinks_.end()) {
+      sinks.push_back(std::move(*kept));
+      continue;
+    }
+    Result<std::unique_ptr<FrameSink>> opened = d.format->open_sink(*d.sink);
+    if (!opened) {
+      unopened.push_back("destination " + std::string(d.format->name) + " " + d.sink->topic + ": " + opened.message() + "; its frames are not sent");
+      continue;
+    }
+    sinks.push_back({d.address, *d.sink, std::move(*opened)});
+  }
+  sinks_ = std::move(sinks);
+}
+
+FrameSink* SendPath::SinkFor(const net::Endpoint& address) const {
+  for (const SinkRoute& r : sinks_) {
+    if (r.address == address) return r.sink.get();
+  }
+  return nullptr;
+}
+
+std::vector<std::string> SendPath::SinkSummaries() const {
+  std::vector<std::string> lines;
+  for (const SinkRoute& r : sinks_) {
+    if (std::string line = r.sink->Summary(); !line.empty()) lines.push_back(std::move(line));
+  }
+  return lines;
+}
+
 size_t SendPath::SenderFor(const net::Endpoint& destination) {
   // A handful of destinations, and an output's frame goes to its addresses in a row: the last route
   // found is tried first.
@@ -119,7 +155,15 @@ void SendPath::Transmit(std::span<const engine::Outbound> out, std::span<char> s
   }
   for (size_t i = 0; i < out.size(); ++i) {
     size_t sender = out[i].socket < subscriber_count_ ? out[i].socket : 0;  // IPv4 clients of an IPv6 socket are fine
-    if (out[i].socket == engine::kDestinationSocket) sender = SenderFor(*out[i].to);
+    if (out[i].socket == engine::kDestinationSocket) {
+      if (!sinks_.empty()) {
+        if (FrameSink* sink = SinkFor(*out[i].to)) {
+          sent[i] = sink->Offer(out[i].bytes) ? 1 : 0;
+          continue;
+        }
+      }
+      sender = SenderFor(*out[i].to);
+    }
     if (sender >= senders_.size()) continue;  // no route to it: counted as not sent
     const std::span<const uint8_t> tag = tagging && out[i].keyed ? std::span<const uint8_t>(tags_[i]) : std::span<const uint8_t>();
     if (!batches_[sender].Add(out[i].bytes, *out[i].to, tag)) {

@@ -4,7 +4,8 @@
 // subscriber's from the socket the subscriber spoke to, a destination's from a socket bound to the
 // address the kernel routes to it from, so a server kept on loopback opens no port beyond it), keyed
 // ones carry the shared key's tag (computed once per frame, however many addresses it goes to, and sent
-// as a second iovec), and each socket's share goes in sendmmsg batches.
+// as a second iovec), and each socket's share goes in sendmmsg batches. A destination of a format with a
+// transport of its own (DDS) is a sink instead: its frames are offered to it and never reach a socket.
 #pragma once
 
 #include <memory>
@@ -31,8 +32,11 @@ class SendPath final : public engine::Transmitter {
 
   // Opens a socket for each local address the destinations are reached from (keeping those already
   // open) and closes the rest: at start and on each reload, never on the frame path. Returns a line
-  // per destination no route leads to; its frames are counted as not sent.
+  // per destination no route leads to; its frames are counted as not sent. Sinks likewise: one per
+  // destination that has one, kept when its destination is unchanged.
   std::vector<std::string> Aim(std::span<const engine::Destination> destinations);
+  // A line per sink with something to say, for the summary.
+  std::vector<std::string> SinkSummaries() const;
 
   uint64_t Now() override;
   void Transmit(std::span<const engine::Outbound> datagrams, std::span<char> sent) override;
@@ -47,6 +51,13 @@ class SendPath final : public engine::Transmitter {
     size_t sender;
   };
   size_t SenderFor(const net::Endpoint& destination);
+  struct SinkRoute {
+    net::Endpoint address;  // engine::SinkAddress
+    SinkSetup setup;
+    std::unique_ptr<FrameSink> sink;
+  };
+  void AimSinks(std::span<const engine::Destination> destinations, std::vector<std::string>& unopened);
+  FrameSink* SinkFor(const net::Endpoint& address) const;
 
   // Sockets frames leave from: the subscriber sockets, then the destination sockets (one per local
   // address), each with its batch and the outbound index of each entry.
@@ -54,6 +65,7 @@ class SendPath final : public engine::Transmitter {
   std::vector<net::UdpSocket*> senders_;
   std::vector<std::unique_ptr<net::UdpSocket>> destination_sockets_;
   std::vector<Route> routes_;
+  std::vector<SinkRoute> sinks_;
   size_t last_route_ = 0;
   std::vector<net::SendBatch> batches_;
   std::vector<std::vector<size_t>> index_;

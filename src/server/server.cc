@@ -316,6 +316,7 @@ int Server::Run() {
   if (l.options.summary) {
     std::printf("%s", FormatSummary(final_stats).c_str());
     for (const auto& s : l.sockets) std::printf("%s", s->decoder->Summary().c_str());
+    for (const std::string& line : l.send->SinkSummaries()) std::printf("%s\n", line.c_str());
   }
   return 0;
 }
