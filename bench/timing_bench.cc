@@ -330,7 +330,7 @@ Result<ClockAccuracy> MeasureServerClock(double rate_hz, double seconds, const C
   server::ServerConfig config = server::DefaultServerConfig();
   config.listeners = server::ServerConfig::EphemeralListeners();
   engine::Destination destination{receiver->LocalEndpoint(), "timing", "cmu", {}, FindOutputFormat("native").value(),
-                                  timing::ClockDelivery(rate_hz, 1), std::nullopt};
+                                  timing::ClockDelivery(rate_hz, 1)};
   config.destinations.push_back(destination);
   server::ServeOptions serve;
   serve.handle_signals = false;

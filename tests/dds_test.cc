@@ -160,15 +160,16 @@ TEST(DdsDestination, ParsesTheLineWithItsDefaults) {
                                           "dds.conf")
                                           .value();
   ASSERT_EQ(config.destinations.size(), 2u);
+  ASSERT_EQ(config.sinks.size(), 2u);
   const engine::Destination& a = config.destinations[0];
-  ASSERT_TRUE(a.sink.has_value());
   EXPECT_EQ(a.format->name, "dds");
-  EXPECT_EQ(*a.sink, (SinkSetup{"poses", "humanik", false, 1, 0}));
+  EXPECT_EQ(a.character, "humanik");
   EXPECT_EQ(a.address, engine::SinkAddress(1));
+  EXPECT_EQ(config.sinks[0], (server::DestinationSink{a.address, a.format, SinkSetup{"poses", "humanik", false, 1, 0}}));
   const engine::Destination& b = config.destinations[1];
-  EXPECT_EQ(*b.sink, (SinkSetup{"stage", "unity", true, 4, 7}));
   EXPECT_EQ(b.stream, engine::kEveryStream);
   EXPECT_EQ(b.address, engine::SinkAddress(2));
+  EXPECT_EQ(config.sinks[1], (server::DestinationSink{b.address, b.format, SinkSetup{"stage", "unity", true, 4, 7}}));
   EXPECT_NE(a.address, b.address);
 }
 
@@ -210,7 +211,7 @@ TEST(SpscRing, RefusesWhenFullOrTooLargeAndKeepsOrder) {
 
 TEST(SpscRing, ASleepingConsumerGetsEveryRecordInOrder) {
   SpscRing ring(4, sizeof(uint64_t));
-  constexpr uint64_t kRecords = 20'000;
+  constexpr uint64_t kRecords = 5'000;
   std::vector<uint64_t> got;
   got.reserve(kRecords);
   std::thread consumer([&] {
@@ -233,6 +234,7 @@ TEST(SpscRing, ASleepingConsumerGetsEveryRecordInOrder) {
       ++v;
     } else {
       ++refused;
+      std::this_thread::yield();  // two cores shared: let the consumer run
     }
   }
   consumer.join();

@@ -8,7 +8,6 @@
 #include <cstdint>
 #include <map>
 #include <memory>
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,14 +22,12 @@ namespace animera::engine {
 
 // Frames sent to an address nobody subscribed from: no acknowledgements, no heartbeats, no expiry.
 struct Destination {
-  net::Endpoint address;  // with a sink, SinkAddress(n): no host, only the shell's name for the sink
+  net::Endpoint address;  // SinkAddress(n) for a format with a sink of its own: the shell's name for the sink
   std::string stream;  // kEveryStream: each stream the server has, as it appears
   std::string character;
   RetargetOptions retarget;              // the map and the builder's options
   const OutputFormat* format = nullptr;  // a row of protocols/registry/output_formats.h; required
   timing::Delivery delivery;             // when frames go out and which pose each is (default: latest)
-  // A format with a transport of its own (OutputFormat::open_sink): where the shell's sink publishes.
-  std::optional<SinkSetup> sink;
 
   friend bool operator==(const Destination&, const Destination&) = default;
 };

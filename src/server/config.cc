@@ -64,14 +64,12 @@ Result<Listener> ParseListen(const TextReader& reader, const std::vector<std::st
 }
 
 // `destination dds topic T stream S character C [qos reliable|best-effort] [history N] [domain D]`: frames
-// published on a DDS topic rather than sent to an address; the destination is the configuration's
-// `number`-th with a sink.
-Result<engine::Destination> ParseDdsDestination(const TextReader& reader, const std::vector<std::string_view>& t,
-                                                const ServerConfig& config, uint16_t number) {
+// published on a DDS topic rather than sent to an address; a destination and its sink.
+Status ParseDdsDestination(const TextReader& reader, const std::vector<std::string_view>& t, ServerConfig& config) {
   const std::string form = "expected `destination dds topic NAME stream NAME|* character NAME [qos reliable|best-effort] [history N] [domain D]`";
   engine::Destination d;
   d.format = FindOutputFormat("dds").value();
-  d.address = engine::SinkAddress(number);
+  d.address = engine::SinkAddress(static_cast<uint16_t>(config.sinks.size() + 1));
   SinkSetup sink;
   for (size_t i = 2; i < t.size(); i += 2) {
     if (i + 1 >= t.size()) return reader.Fail("destination dds: " + Quoted(t[i]) + " needs a value");
@@ -100,8 +98,9 @@ Result<engine::Destination> ParseDdsDestination(const TextReader& reader, const 
   if (sink.topic.empty() || d.stream.empty() || sink.character.empty()) return reader.Fail(form);
   if (!config.characters.count(sink.character)) return reader.Fail("destination dds: no character named " + Quoted(sink.character));
   d.character = sink.character;
-  d.sink = std::move(sink);
-  return d;
+  config.sinks.push_back({d.address, d.format, std::move(sink)});
+  config.destinations.push_back(std::move(d));
+  return Ok{};
 }
 
 }  // namespace
@@ -222,10 +221,7 @@ Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string&
       if (t.size() != 2 || (t[1] != "on" && t[1] != "off")) return reader.Fail("expected `validate_addresses on|off`");
       config.validate_addresses = t[1] == "on";
     } else if (key == "destination" && t.size() > 1 && t[1] == "dds") {
-      const auto sinks = std::count_if(config.destinations.begin(), config.destinations.end(), [](const engine::Destination& d) { return d.sink.has_value(); });
-      Result<engine::Destination> d = ParseDdsDestination(reader, t, config, static_cast<uint16_t>(sinks + 1));
-      if (!d) return d.error();
-      config.destinations.push_back(std::move(*d));
+      if (Status s = ParseDdsDestination(reader, t, config); !s) return s.error();
     } else if (key == "destination") {
       engine::Destination d;
       d.format = &DefaultOutputFormat();

@@ -9,6 +9,7 @@
 //   character hero chars/hero.skel          # a named character (any character file), relative to this file
 //   stream cmu skeleton cmu                 # a stream's source skeleton when the source does not announce
 //   destination 127.0.0.1:39539 stream cmu character unity [format vmc] [preset P | map FILE] [no-align]
+//   destination dds topic poses stream cmu character humanik [qos reliable|best-effort] [history N] [domain D]
 //   key animera.key                         # a shared key: every native datagram tagged (protocols/shared_key/shared_key.h)
 //   stream_timeout_ms 1000                  # and the other settings below
 //
@@ -39,6 +40,16 @@ struct Listener {
   ListenerSettings settings;
 };
 
+// A destination of a format with a transport of its own (`destination dds ...`): the sink the shell
+// opens for it (OutputFormat::open_sink) and hands the frames sent to `address`.
+struct DestinationSink {
+  net::Endpoint address;  // its destination's, engine::SinkAddress(n)
+  const OutputFormat* format = nullptr;
+  SinkSetup setup;
+
+  friend bool operator==(const DestinationSink&, const DestinationSink&) = default;
+};
+
 // What the engine is configured with, plus where the server listens and how its loop runs.
 struct ServerConfig : engine::EngineConfig {
   std::string source = "embedded defaults";  // the file it came from, for messages
@@ -52,6 +63,7 @@ struct ServerConfig : engine::EngineConfig {
   uint32_t key_freshness_ms = 10'000;
   uint32_t receive_batch = 64;        // datagrams per recvmmsg
   uint32_t stats_interval_ms = 1000;  // the live stats line
+  std::vector<DestinationSink> sinks;  // one per destination whose format has a sink, in line order
 
   // Replaces the listeners of `kind` (a registry row's name) with `addresses`.
   Status Listen(std::string_view kind, const std::vector<std::string>& addresses, const ListenerSettings& settings = {});

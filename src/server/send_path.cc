@@ -33,7 +33,7 @@ Result<std::unique_ptr<SendPath>> SendPath::Open(std::vector<net::UdpSocket*> su
   return path;
 }
 
-std::vector<std::string> SendPath::Aim(std::span<const engine::Destination> destinations) {
+std::vector<std::string> SendPath::Aim(std::span<const engine::Destination> destinations, std::span<const DestinationSink> sinks) {
   net::SocketOptions send_only;
   send_only.send_buffer_bytes = 4 << 20;
   send_only.receive_buffer_bytes = 4096;  // nothing is read from it
@@ -41,9 +41,9 @@ std::vector<std::string> SendPath::Aim(std::span<const engine::Destination> dest
   std::vector<std::unique_ptr<net::UdpSocket>> sockets;
   std::vector<Route> routes;
   std::vector<std::string> unreachable;
-  AimSinks(destinations, unreachable);
+  AimSinks(sinks, unreachable);
   for (const engine::Destination& d : destinations) {
-    if (d.sink) continue;
+    if (d.format->open_sink != nullptr) continue;
     const net::Endpoint host = d.address.WithPort(0);
     if (std::any_of(routes.begin(), routes.end(), [&](const Route& r) { return r.host == host; })) continue;
     Result<net::Endpoint> local = SourceAddressFor(d.address);
@@ -85,28 +85,28 @@ std::vector<std::string> SendPath::Aim(std::span<const engine::Destination> dest
   return unreachable;
 }
 
-void SendPath::AimSinks(std::span<const engine::Destination> destinations, std::vector<std::string>& unopened) {
+void SendPath::AimSinks(std::span<const DestinationSink> wanted, std::vector<std::string>& unopened) {
   std::vector<SinkRoute> sinks;
-  for (const engine::Destination& d : destinations) {
-    if (!d.sink) continue;
-    auto kept = std::find_if(sinks_.begin(), sinks_.end(), [&](const SinkRoute& r) { return r.sink && r.address == d.address && r.setup == *d.sink; });
+  for (const DestinationSink& s : wanted) {
+    // One kept open is not discovered again: its readers see no gap on reload.
+    auto kept = std::find_if(sinks_.begin(), sinks_.end(), [&](const SinkRoute& r) { return r.sink && r.route == s; });
     if (kept != sinks_.end()) {
       sinks.push_back(std::move(*kept));
       continue;
     }
-    Result<std::unique_ptr<FrameSink>> opened = d.format->open_sink(*d.sink);
+    Result<std::unique_ptr<FrameSink>> opened = s.format->open_sink(s.setup);
     if (!opened) {
-      unopened.push_back("destination " + std::string(d.format->name) + " " + d.sink->topic + ": " + opened.message() + "; its frames are not sent");
+      unopened.push_back("destination " + std::string(s.format->name) + " topic " + s.setup.topic + ": " + opened.message() + "; its frames are not sent");
       continue;
     }
-    sinks.push_back({d.address, *d.sink, std::move(*opened)});
+    sinks.push_back({s, std::move(*opened)});
   }
   sinks_ = std::move(sinks);
 }
 
 FrameSink* SendPath::SinkFor(const net::Endpoint& address) const {
   for (const SinkRoute& r : sinks_) {
-    if (r.address == address) return r.sink.get();
+    if (r.route.address == address) return r.sink.get();
   }
   return nullptr;
 }

@@ -17,6 +17,7 @@
 #include "base/result.h"
 #include "engine/engine_config.h"
 #include "engine/outbox.h"
+#include "server/config.h"
 #include "net/udp_socket.h"
 #include "protocols/shared_key/shared_key.h"
 
@@ -33,8 +34,8 @@ class SendPath final : public engine::Transmitter {
   // Opens a socket for each local address the destinations are reached from (keeping those already
   // open) and closes the rest: at start and on each reload, never on the frame path. Returns a line
   // per destination no route leads to; its frames are counted as not sent. Sinks likewise: one per
-  // destination that has one, kept when its destination is unchanged.
-  std::vector<std::string> Aim(std::span<const engine::Destination> destinations);
+  // of `sinks`, kept when unchanged.
+  std::vector<std::string> Aim(std::span<const engine::Destination> destinations, std::span<const DestinationSink> sinks);
   // A line per sink with something to say, for the summary.
   std::vector<std::string> SinkSummaries() const;
 
@@ -52,11 +53,10 @@ class SendPath final : public engine::Transmitter {
   };
   size_t SenderFor(const net::Endpoint& destination);
   struct SinkRoute {
-    net::Endpoint address;  // engine::SinkAddress
-    SinkSetup setup;
+    DestinationSink route;
     std::unique_ptr<FrameSink> sink;
   };
-  void AimSinks(std::span<const engine::Destination> destinations, std::vector<std::string>& unopened);
+  void AimSinks(std::span<const DestinationSink> sinks, std::vector<std::string>& unopened);
   FrameSink* SinkFor(const net::Endpoint& address) const;
 
   // Sockets frames leave from: the subscriber sockets, then the destination sockets (one per local

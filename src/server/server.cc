@@ -191,7 +191,7 @@ void Server::Loop::Install(ServerConfig& config) {
 void Server::Loop::Reloaded(Result<ServerConfig>& config) {
   if (!config) return Log("reload failed, keeping the running configuration: " + config.message());
   Install(*config);
-  for (const std::string& line : send->Aim(config->destinations)) Log(line);
+  for (const std::string& line : send->Aim(config->destinations, config->sinks)) Log(line);
   engine->Reconfigure(std::move(*config), Now(), *outbox);
   Rearm();
   Log("reloaded " + options.config_path + " (listening addresses change only on restart)");
@@ -215,7 +215,7 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
   Result<std::unique_ptr<SendPath>> send = SendPath::Open(std::move(subscriber_sockets), l->key, capacity);
   if (!send) return send.error();
   l->send = std::move(*send);
-  for (const std::string& line : l->send->Aim(config.destinations)) l->Log(line);
+  for (const std::string& line : l->send->Aim(config.destinations, config.sinks)) l->Log(line);
   l->outbox = std::make_unique<engine::Outbox>(*l->send, capacity);
   l->inbound.reserve(config.receive_batch);
   Result<DeliveryClock> clock = DeliveryClock::Create();
