@@ -8,6 +8,7 @@
 #include <cstdio>
 
 #include "base/text_reader.h"
+#include "dds_path.h"
 #include "io/formats.h"
 #include "net/udp_socket.h"
 #include "relay_path.h"
@@ -75,13 +76,21 @@ Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options) {
     if (Status s = source_paths.back()->Start(*found, kSourceTarget, report.sources[k]); !s) return s.error();
   }
 
+  if (options.dds && (options.busy_poll || options.to || options.vmc)) {
+    return MakeError("--dds compares servers of our own in blocking mode with native output");
+  }
+  DdsPath dds_path;
+  if (options.dds) {
+    if (Status s = dds_path.Start(source, pair.target); !s) return s.error();
+  }
+
   if (!options.busy_poll) {
     // Blocking: every path up at once, frames taking turns between them: the server, the server with a
-    // viewer, each source, then the relay.
+    // viewer, each source, DDS, then the relay.
     if (Status s = relay_path.Start(relay_mode, report.reply_bytes); !s) return s.error();
     const uint64_t start = MonotonicNowNs() + 10'000'000;
     const uint64_t first_source = options.viewer ? 2 : 1;
-    const uint64_t paths = first_source + source_paths.size() + 1;
+    const uint64_t paths = first_source + source_paths.size() + (options.dds ? 1 : 0) + 1;
     for (uint64_t i = 0; i < warmup + frames; ++i) {
       wait(i, start);
       move(i);
@@ -95,9 +104,10 @@ Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options) {
         relay_path.RoundTrip(request, counted ? &report : nullptr);
       } else if (turn < first_source) {
         viewer_path.RoundTrip(pose, counted ? &report : nullptr);
-      } else {
-        const size_t k = turn - first_source;
+      } else if (const size_t k = turn - first_source; k < source_paths.size()) {
         source_paths[k]->RoundTrip(counted ? &report.sources[k] : nullptr);
+      } else {
+        dds_path.RoundTrip(pose, counted ? &report : nullptr);
       }
     }
     viewer_path.ReportViewer(report);
@@ -163,6 +173,11 @@ std::string FormatLatencyReport(const LatencyReport& r) {
     for (const SourceLatency& x : r.sources) turns += x.system + " source, ";
     turns += "raw relay in turn";
   }
+  if (r.options.dds) {
+    turns = r.options.viewer ? "server, server with a viewer, " : "server, ";
+    for (const SourceLatency& x : r.sources) turns += x.system + " source, ";
+    turns += "DDS, raw relay in turn";
+  }
   std::snprintf(line, sizeof line,
                 "latency benchmark: %s, %.0f Hz (%s), %.1f s, %s mode\n"
                 "  datagrams: %zu bytes in, %zu bytes out%s\n",
@@ -196,6 +211,22 @@ std::string FormatLatencyReport(const LatencyReport& r) {
     std::snprintf(line, sizeof line, "  viewer: %" PRIu64 " frame messages composed, %" PRIu64 " sent to its page (%" PRIu64
                   " skipped), %" PRIu64 " bytes read by the page\n",
                   r.viewer_ticks, r.viewer_frames_sent, r.viewer_frames_skipped, r.page_bytes);
+    out += line;
+  }
+  if (r.options.dds) {
+    const Quantiles d = Of(r.dds.round_trip), ds = Of(r.dds_stage), dout = Of(r.dds_out);
+    out += "  DDS out: a second server of ours, destination dds (best effort, history 1), a DdsReader here\n";
+    std::snprintf(line, sizeof line, "  dds              %8.2f %8.2f %8.2f %8.2f %8.2f %8" PRIu64 " %5" PRIu64 "   (round trip)\n", Us(d.p50),
+                  Us(d.p90), Us(d.p99), Us(d.p999), Us(d.max), r.dds.sent, r.dds.lost);
+    out += line;
+    std::snprintf(line, sizeof line, "  dds / native     %8.3f %8.3f %8.3f %8.3f %8.3f   (round trip)\n", Ratio(d.p50, s.p50), Ratio(d.p90, s.p90),
+                  Ratio(d.p99, s.p99), Ratio(d.p999, s.p999), Ratio(d.max, s.max));
+    out += line;
+    std::snprintf(line, sizeof line, "  dds stage        %8.2f %8.2f %8.2f %8.2f %8.2f   (receive -> ring; native server stage p50 %.2f)\n",
+                  Us(ds.p50), Us(ds.p90), Us(ds.p99), Us(ds.p999), Us(ds.max), Us(Of(r.server_stage).p50));
+    out += line;
+    std::snprintf(line, sizeof line, "  dds out          %8.2f %8.2f %8.2f %8.2f %8.2f   (ring -> DDS thread -> dds_write -> reader)\n",
+                  Us(dout.p50), Us(dout.p90), Us(dout.p99), Us(dout.p999), Us(dout.max));
     out += line;
   }
   if (r.options.vmc) out += "  server stages: VMC carries no timestamps, so only round trips are timed\n";
@@ -271,6 +302,14 @@ std::string FormatLatencyReport(const LatencyReport& r) {
                   r.viewer_frames_sent, r.viewer_frames_skipped, r.page_bytes, r.with_viewer.sent, r.with_viewer.lost);
     out += line;
   }
+  if (r.options.dds) {
+    const Quantiles d = Of(r.dds.round_trip);
+    out += "\"dds\":{\"round_trip\":" + QuantilesJson(d) + ",\"stage\":" + QuantilesJson(Of(r.dds_stage)) + ",\"out\":" +
+           QuantilesJson(Of(r.dds_out)) + ",";
+    std::snprintf(line, sizeof line, "\"over_native\":{\"p50\":%.3f,\"p99\":%.3f},\"frames\":%" PRIu64 ",\"lost\":%" PRIu64 "},",
+                  Ratio(d.p50, s.p50), Ratio(d.p99, s.p99), r.dds.sent, r.dds.lost);
+    out += line;
+  }
   if (!r.sources.empty()) {
     out += "\"sources\":[";
     for (size_t k = 0; k < r.sources.size(); ++k) {
@@ -323,6 +362,7 @@ Status WriteLatencySvg(const std::string& path, const LatencyReport& r) {
   for (size_t k = 0; k < r.sources.size(); ++k) {
     chart.series.push_back({r.sources[k].system + " source", colours[k % std::size(colours)], curve(r.sources[k].path.round_trip)});
   }
+  if (r.options.dds) chart.series.push_back({"dds", "#bcbd22", curve(r.dds.round_trip)});
   return WriteFile(path, RenderSvg(chart));
 }
 

@@ -6,11 +6,12 @@
 // the server, the stages its timestamps reveal; frames take turns between the paths (two: even frames
 // to the server, odd ones to the relay; more: the order turning each round).
 // With `vmc`, the server's answer is VMC (a frame of OSC bundles) and only round trips are timed.
+// With `dds`, the DDS output takes its turn too (dds_path.h).
 // With `sources`, each mocap system named takes its turn too, through a server of its own
 // (source_path.h), so each protocol's server stage is measured beside our own protocol's in one run.
 //
 // The paths, each a room of its own: server_path.h (our protocol in), relay_path.h (the floor),
-// source_path.h (a mocap system's protocol in), latency_client.h (the client socket they share).
+// source_path.h (a mocap system's protocol in), dds_path.h (DDS out), latency_client.h (the client socket they share).
 #pragma once
 
 #include <optional>
@@ -47,6 +48,10 @@ struct LatencyBenchOptions {
   // subscription onto the built-in humanik character; its frames take turns with the other paths'.
   // Blocking mode and our own servers only.
   std::vector<std::string> sources;
+  // The native subscription against the DDS output (dds_path.h) in the same run: a second server of
+  // ours publishes each frame on a DDS topic, read by a client::DdsReader here; frames take turns with
+  // the other paths'. Blocking mode, our own servers, native output only.
+  bool dds = false;
 };
 
 struct PathLatency {
@@ -77,6 +82,8 @@ struct LatencyReport {
   LatencyHistogram jitter;        // |output interval - input interval| between consecutive server frames
   size_t request_bytes = 0, reply_bytes = 0;
   std::vector<SourceLatency> sources;  // in the order of options.sources
+  PathLatency dds;                     // options.dds: the DDS output's round trips
+  LatencyHistogram dds_stage, dds_out;  // its server stage, and hand-off to the sample's arrival
 };
 
 Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options);

@@ -93,6 +93,12 @@ add_test(NAME cli.bench_latency_vmc_smoke COMMAND animera bench latency --vmc --
 set_tests_properties(cli.bench_latency_vmc_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"output\":\"vmc\".*\"server\":\\{\"p50\":${kPositive}"
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
+# The DDS output beside the native subscription: samples came back through a DdsReader, none lost.
+add_test(NAME cli.bench_latency_dds_smoke COMMAND animera bench latency --dds --seconds 1 --rate 300)
+set_tests_properties(cli.bench_latency_dds_smoke PROPERTIES RUN_SERIAL TRUE
+  ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/bench/cyclonedds_loopback.xml"
+  PASS_REGULAR_EXPRESSION "\"dds\":\\{\"round_trip\":\\{\"p50\":${kPositive}.*\"lost\":0\\}"
+  FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 # A mocap system as a source: its server answered with TargetFrames, whose server stage was timed.
 add_test(NAME cli.bench_latency_source_smoke COMMAND animera bench latency --source mocopi --seconds 1 --rate 500)
 set_tests_properties(cli.bench_latency_source_smoke PROPERTIES RUN_SERIAL TRUE

@@ -20,7 +20,7 @@ namespace {
 constexpr const char* kHelp =
     "usage: animera bench kernel [--joints N] [--isa NAME] [--quick]\n"
     "       animera bench latency [--joints N] [--rate HZ] [--seconds S] [--busy-poll] [--vmc] [--viewer] [--to HOST:PORT]\n"
-    "                             [--to-subscribers HOST:PORT] [--source SYSTEM[,SYSTEM...]] [--svg FILE]\n"
+    "                             [--to-subscribers HOST:PORT] [--source SYSTEM[,SYSTEM...]] [--dds] [--svg FILE]\n"
     "       animera bench throughput [--joints N] [--step-seconds S] [--quick] [--svg FILE]\n"
     "       animera bench throughput --to HOST:PORT [--rate FPS] [--seconds S] [--streams N] [--subscribers M]\n"
     "       animera bench flood [--subscribes N] [--joints N] [--hosts N] [--rate HZ] [--seconds S] [--proven]\n"
@@ -48,6 +48,8 @@ constexpr const char* kHelp =
     "--source SYSTEM,...: each mocap system (a name of `animera play --as`, or vmc: a VMC performer)\n"
     "takes its turn too, through a server of ours with that system's listener, fed by its emulator and\n"
     "answering in TargetFrames onto humanik: each protocol's server stage beside our own protocol's.\n"
+    "--dds: the DDS output takes its turn too: a server of ours with `destination dds`, read by a\n"
+    "DdsReader in the benchmark (DDS settings from CYCLONEDDS_URI), beside the native subscription.\n"
     "Defaults: 150 joints, 1000 Hz, 5 s.\n"
     "\n"
     "throughput: the highest frame rate one pinned server core sustains with under 0.1% loss, against a\n"
@@ -247,7 +249,7 @@ int RunContacts(const std::vector<std::string>& arguments) {
 
 int RunLatency(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"joints"}, {"rate"}, {"seconds"}, {"busy-poll", false}, {"vmc", false}, {"to"},
-                                            {"to-subscribers"}, {"svg"}, {"viewer", false}, {"source"}, {"help", false}});
+                                            {"to-subscribers"}, {"svg"}, {"viewer", false}, {"dds", false}, {"source"}, {"help", false}});
   if (!args) return Fail(args.message(), kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -267,6 +269,10 @@ int RunLatency(const std::vector<std::string>& arguments) {
   options.busy_poll = args->Has("busy-poll");
   options.vmc = args->Has("vmc");
   options.viewer = args->Has("viewer");
+  options.dds = args->Has("dds");
+  if (options.dds && (options.busy_poll || args->Has("to") || options.vmc)) {
+    return Fail("--dds compares servers of our own in blocking mode with native output", kExitUsage);
+  }
   if (options.vmc && (args->Has("to") || args->Has("joints"))) return Fail("--vmc measures our own server with its own skeletons", kExitUsage);
   for (auto [name, target] : {std::pair{"to", &options.to}, std::pair{"to-subscribers", &options.to_subscribers}}) {
     if (const auto text = args->Get(name)) {
