@@ -2,19 +2,25 @@
 //
 // The running server's event-loop thread allocates nothing per frame in steady state: recvmmsg into the
 // slab, verification, retargeting for two subscribers, sendmmsg, with heartbeats and a repeated
-// announcement in between. Counted by a replacement global allocator, per thread.
+// announcement in between; and with a DDS destination beside them (its publisher's thread, not the
+// loop, calls DDS). Counted by a replacement global allocator, per thread.
+#include <unistd.h>
+
 #include <atomic>
+#include <cstdlib>
 #include <optional>
 #include <thread>
 
 #include <gtest/gtest.h>
 
 #include "allocation_counter.h"
+#include "client/dds_reader.h"
 #include "client/sender.h"
 #include "client/subscriber.h"
 #include "io/skeleton_file.h"
 #include "io/formats.h"
 #include "net/udp_socket.h"
+#include "server/config.h"
 #include "server/server.h"
 #include "test_support.h"
 
@@ -23,9 +29,19 @@ namespace {
 
 using namespace std::chrono_literals;
 
-// `key`: with a shared key, every datagram verified in and tagged out as well.
-void ExpectNoAllocationPerFrame(std::optional<SharedKey> key) {
+// `key`: with a shared key, every datagram verified in and tagged out as well. `dds`: frames published
+// on a DDS topic too.
+void ExpectNoAllocationPerFrame(std::optional<SharedKey> key, bool dds = false) {
   server::ServerConfig config = server::DefaultServerConfig();
+  std::optional<client::DdsReader> reader;
+  if (dds) {
+    ::setenv("CYCLONEDDS_URI", "file://" ANIMERA_TEST_SOURCE_DIR "/../bench/cyclonedds_loopback.xml", 1);
+    const uint32_t domain = 1 + static_cast<uint32_t>(::getpid()) % 200;
+    config = server::ParseServerConfig("destination dds topic allocation stream mocap character humanik domain " + std::to_string(domain) + "\n",
+                                       "allocation.conf")
+                 .value();
+    reader.emplace(client::DdsReader::Open({"allocation", domain}).value());
+  }
   config.key = key;
   config.listeners = server::ServerConfig::EphemeralListeners();
   config.stats_interval_ms = 3'600'000;  // the stats snapshot (strings) is not part of the frame path
@@ -83,6 +99,10 @@ void ExpectNoAllocationPerFrame(std::optional<SharedKey> key) {
   EXPECT_EQ(subscribers[0].counters().drops[static_cast<size_t>(DropReason::kUnauthenticated)], 0u);
   EXPECT_GT(subscribers[0].counters().heartbeats_sent - heartbeats_before, 0u) << "the window must include heartbeats";
   EXPECT_EQ(allocations, 0u) << "heap allocations on the event-loop thread during 1000 frames";
+  if (reader) {
+    std::vector<client::DdsPose> poses;
+    EXPECT_GT(reader->Take(poses, 1'000'000'000), 0u) << "the DDS destination published";
+  }
   (*s)->Stop();
   loop.join();
 }
@@ -90,6 +110,8 @@ void ExpectNoAllocationPerFrame(std::optional<SharedKey> key) {
 TEST(ServerAllocation, EventLoopAllocatesNothingPerFrameInSteadyState) { ExpectNoAllocationPerFrame(std::nullopt); }
 
 TEST(ServerAllocation, NorWithASharedKey) { ExpectNoAllocationPerFrame(SharedKey::Generate()); }
+
+TEST(ServerAllocation, NorWithADdsDestination) { ExpectNoAllocationPerFrame(std::nullopt, /*dds=*/true); }
 
 }  // namespace
 }  // namespace animera

@@ -11,6 +11,8 @@
 # allocating), liblz4-dev (its LZ4 frames).
 # The web viewer: libwebsockets-dev (its HTTP and WebSocket server), libjs-three (three.js, served to the
 # page from the package); for its tests, chromium (the headless browser the page is tested in).
+# The DDS output (src/protocols/dds): cyclonedds-dev (Eclipse Cyclone DDS), cyclonedds-tools (idlc, which
+# generates the pose topic's C code from protocol/pose.idl in the build; ddsperf).
 # Safe to run again: it installs only what is missing, and does nothing when everything is there.
 set -euo pipefail
 
@@ -24,6 +26,7 @@ packages=(
   python3-liblo python3-cryptography
   clang libclang-rt-14-dev
   libwebsockets-dev libjs-three chromium
+  cyclonedds-dev cyclonedds-tools
 )
 
 missing=()
