@@ -28,6 +28,7 @@
 #include "rig/joint_map.h"
 #include "rig/retarget_builder.h"
 #include "server/config.h"
+#include "server/send_path.h"
 #include "test_support.h"
 #include "tools/player.h"
 #include "tools_support.h"
@@ -189,6 +190,44 @@ TEST(DdsDestination, RefusesBadSettingsNamingTheLine) {
     EXPECT_NE(config.message().find("dds.conf:1"), std::string::npos) << config.message();
     EXPECT_NE(config.message().find(want), std::string::npos) << config.message();
   }
+}
+
+// A sink that takes `room` datagrams and refuses the rest, as a publisher whose ring is full does.
+struct CountingSink final : FrameSink {
+  static inline size_t room = 0;
+  static inline std::vector<std::vector<uint8_t>> taken;
+  bool Offer(std::span<const uint8_t> d) override {
+    if (taken.size() >= room) return false;
+    taken.emplace_back(d.begin(), d.end());
+    return true;
+  }
+  std::string Summary() const override { return ""; }
+};
+Result<std::unique_ptr<FrameSink>> OpenCountingSink(const SinkSetup&) { return std::unique_ptr<FrameSink>(new CountingSink); }
+
+TEST(DdsDestination, TheSendPathOffersItsFramesToItsSinkAndCountsRefusalsAsNotSent) {
+  const OutputFormat format{"counting", "test", false, nullptr, "", 0, "", &OpenCountingSink};
+  const std::optional<SharedKey> no_key;
+  std::unique_ptr<server::SendPath> path = server::SendPath::Open({}, no_key, 8).value();
+  engine::Destination d;
+  d.address = engine::SinkAddress(1);
+  d.stream = "s";
+  d.character = "humanik";
+  d.format = &format;
+  const std::vector<engine::Destination> destinations{d};
+  const std::vector<server::DestinationSink> sinks{{d.address, &format, SinkSetup{"t", "humanik"}}};
+  EXPECT_TRUE(path->Aim(destinations, sinks).empty());
+  CountingSink::room = 1;
+  CountingSink::taken.clear();
+  const uint8_t a[] = {1, 2}, b[] = {3};
+  const engine::Outbound out[] = {{a, &d.address, engine::kDestinationSocket, false, true, true, 0},
+                                  {b, &d.address, engine::kDestinationSocket, false, true, true, 0}};
+  char sent[2] = {9, 9};
+  path->Transmit(out, sent);
+  EXPECT_EQ(sent[0], 1);
+  EXPECT_EQ(sent[1], 0) << "refused: not sent";
+  ASSERT_EQ(CountingSink::taken.size(), 1u);
+  EXPECT_EQ(CountingSink::taken[0], (std::vector<uint8_t>{1, 2}));
 }
 
 TEST(SpscRing, RefusesWhenFullOrTooLargeAndKeepsOrder) {
