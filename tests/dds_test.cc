@@ -99,18 +99,29 @@ std::vector<ReadPose> ReadPoses(const std::string& path) {
   return poses;
 }
 
-TEST(DdsOutput, AReaderInAnotherProcessGetsTheOfflineRetarget) {
+// The destination line's settings after its stream and character, and whether the reader asks for
+// reliable delivery.
+struct DdsCase {
+  const char* stream;
+  const char* settings;
+  bool reliable;
+};
+
+class DdsOutput : public ::testing::TestWithParam<DdsCase> {};
+
+TEST_P(DdsOutput, AReaderInAnotherProcessGetsTheOfflineRetarget) {
   UseLoopbackOnly();
   const std::string topic = "animera_test_poses";
   const std::string out = ::testing::TempDir() + "dds_read_" + std::to_string(::getpid()) + ".txt";
   constexpr size_t kFrames = 360;  // 3 s at 120 Hz: discovery takes the first few hundred milliseconds
-  client::DdsReaderOptions options{topic, TestDomain()};
+  client::DdsReaderOptions options{topic, TestDomain(), GetParam().reliable};
   const pid_t child = ::fork();
   ASSERT_GE(child, 0);
   if (child == 0) ReadInChild(options, kFrames, out);
 
   server::ServerConfig config =
-      server::ParseServerConfig("destination dds topic " + topic + " stream walk character humanik domain " + std::to_string(TestDomain()) + "\n",
+      server::ParseServerConfig("destination dds topic " + topic + " stream " + GetParam().stream + " character humanik domain " +
+                                    std::to_string(TestDomain()) + " " + GetParam().settings + "\n",
                                 "dds.conf")
           .value();
   config.publish_every_frame = true;
@@ -154,6 +165,11 @@ TEST(DdsOutput, AReaderInAnotherProcessGetsTheOfflineRetarget) {
   }
 }
 
+// Best effort by default; reliable, with every stream of the server on the topic (one instance each).
+INSTANTIATE_TEST_SUITE_P(Qos, DdsOutput,
+                         ::testing::Values(DdsCase{"walk", "", false}, DdsCase{"*", "qos reliable history 8", true}),
+                         [](const ::testing::TestParamInfo<DdsCase>& p) { return p.param.reliable ? "ReliableEveryStream" : "BestEffort"; });
+
 TEST(DdsDestination, ParsesTheLineWithItsDefaults) {
   const server::ServerConfig config = server::ParseServerConfig(
                                           "destination dds topic poses stream cmu character humanik\n"
@@ -194,6 +210,7 @@ TEST(DdsDestination, RefusesBadSettingsNamingTheLine) {
 
 // A sink that takes `room` datagrams and refuses the rest, as a publisher whose ring is full does.
 struct CountingSink final : FrameSink {
+  static inline size_t opened = 0;
   static inline size_t room = 0;
   static inline std::vector<std::vector<uint8_t>> taken;
   bool Offer(std::span<const uint8_t> d) override {
@@ -203,7 +220,10 @@ struct CountingSink final : FrameSink {
   }
   std::string Summary() const override { return ""; }
 };
-Result<std::unique_ptr<FrameSink>> OpenCountingSink(const SinkSetup&) { return std::unique_ptr<FrameSink>(new CountingSink); }
+Result<std::unique_ptr<FrameSink>> OpenCountingSink(const SinkSetup&) {
+  ++CountingSink::opened;
+  return std::unique_ptr<FrameSink>(new CountingSink);
+}
 
 TEST(DdsDestination, TheSendPathOffersItsFramesToItsSinkAndCountsRefusalsAsNotSent) {
   const OutputFormat format{"counting", "test", false, nullptr, "", 0, "", &OpenCountingSink};
@@ -228,6 +248,14 @@ TEST(DdsDestination, TheSendPathOffersItsFramesToItsSinkAndCountsRefusalsAsNotSe
   EXPECT_EQ(sent[1], 0) << "refused: not sent";
   ASSERT_EQ(CountingSink::taken.size(), 1u);
   EXPECT_EQ(CountingSink::taken[0], (std::vector<uint8_t>{1, 2}));
+
+  // A reload: the unchanged sink stays open (no new discovery), a changed one is opened anew.
+  const size_t opened = CountingSink::opened;
+  EXPECT_TRUE(path->Aim(destinations, sinks).empty());
+  EXPECT_EQ(CountingSink::opened, opened);
+  const std::vector<server::DestinationSink> changed{{d.address, &format, SinkSetup{"t", "humanik", true}}};
+  EXPECT_TRUE(path->Aim(destinations, changed).empty());
+  EXPECT_EQ(CountingSink::opened, opened + 1);
 }
 
 TEST(SpscRing, RefusesWhenFullOrTooLargeAndKeepsOrder) {
