@@ -25,6 +25,8 @@
 #include "engine/engine_config.h"
 #include "kernel/retarget_job.h"
 #include "loopback.h"
+#include "protocols/dds/pose_record.h"
+#include "protocols/dds/publisher.h"
 #include "rig/joint_map.h"
 #include "rig/retarget_builder.h"
 #include "server/config.h"
@@ -256,6 +258,23 @@ TEST(DdsDestination, TheSendPathOffersItsFramesToItsSinkAndCountsRefusalsAsNotSe
   const std::vector<server::DestinationSink> changed{{d.address, &format, SinkSetup{"t", "humanik", true}}};
   EXPECT_TRUE(path->Aim(destinations, changed).empty());
   EXPECT_EQ(CountingSink::opened, opened + 1);
+}
+
+TEST(DdsPublisher, WritesEachRecordAndCountsWhatItCouldNotWrite) {
+  UseLoopbackOnly();
+  std::unique_ptr<FrameSink> publisher = dds::OpenPublisher(SinkSetup{"animera_test_summary", "humanik", false, 1, TestDomain()}).value();
+  std::vector<uint8_t> record(dds::RecordBytes(2, 4));
+  dds::PoseRecordHeader header;
+  header.joints = 2;
+  header.stream_bytes = 4;
+  std::memcpy(record.data(), &header, sizeof header);
+  std::memcpy(record.data() + sizeof header + 2 * sizeof(Quat), "walk", 4);
+  for (int i = 0; i < 3; ++i) EXPECT_TRUE(publisher->Offer(record));
+  const uint8_t torn[] = {1, 2, 3};
+  EXPECT_TRUE(publisher->Offer(torn)) << "taken: the thread finds it is no record";
+  const std::string want = "dds topic animera_test_summary: 3 samples written, 0 frames refused (ring full), 1 writes failed";
+  for (int i = 0; i < 200 && publisher->Summary() != want; ++i) std::this_thread::sleep_for(10ms);
+  EXPECT_EQ(publisher->Summary(), want);
 }
 
 TEST(SpscRing, RefusesWhenFullOrTooLargeAndKeepsOrder) {
