@@ -591,3 +591,7 @@ set_tests_properties(cli.shared_key cli.vmc_against_liblo viewer.view_files cli.
 # The DDS output end to end (a reader in another process on loopback), its destination line, its ring.
 animera_test(dds_test)
 target_link_libraries(dds_test PRIVATE animera_tools animera_test_loopback animera_test_tools)
+
+# Clock deliveries on the wall clock's grid: two servers fed the same source tick together.
+animera_test(aligned_clock_test)
+target_link_libraries(aligned_clock_test PRIVATE animera_client animera_protocols_native animera_test_loopback)

@@ -147,11 +147,22 @@ void Engine::Publish(Stream& stream) {
   if (missed) Drop(DropReason::kRetargetBuilding);
 }
 
-void Engine::OnClock(uint64_t now_ns, Outbox& out) {
+void Engine::OnClock(uint64_t now_ns, Outbox& out, int64_t wall_minus_local_ns) {
   now_ns_ = now_ns;
   out_ = &out;
   for (Output* o : outputs_.clocked()) {
     if (!o->live() || o->stream->stale || now_ns < o->next_tick_ns) continue;
+    if (o->spec.delivery.align_realtime) {
+      // The pose is the one at the grid instant, not at the wake a few microseconds after it, so
+      // servers on one grid sample the same instant; the first call only finds the grid.
+      const uint64_t tick = o->next_tick_ns;
+      o->next_tick_ns = timing::NextAlignedTick(now_ns, o->tick_ns, wall_minus_local_ns);
+      if (tick == 0) continue;
+      const bool observed = o->track && now_ns >= o->next_observed_ns;
+      if (observed) o->next_observed_ns = now_ns + board_->interval_ns();
+      SendSampled(*o, tick, o->newest, now_ns, observed);
+      continue;
+    }
     o->next_tick_ns = o->next_tick_ns == 0 ? now_ns + o->tick_ns : o->next_tick_ns + o->tick_ns;
     if (o->next_tick_ns <= now_ns) o->next_tick_ns += (now_ns - o->next_tick_ns) / o->tick_ns * o->tick_ns + o->tick_ns;
     // The board gets a clock's frames at its own interval, as Publish writes the streams'.

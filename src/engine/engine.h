@@ -53,7 +53,8 @@ class Engine : private IngressSink {
   void Tick(uint64_t now_ns, Outbox& out);
   // Outputs with a clock delivery send the pose of their timeline at `now_ns` when a tick of theirs is
   // due (a tick missed because the loop was late is skipped, not sent in a burst). Frame path.
-  void OnClock(uint64_t now_ns, Outbox& out);
+  // `wall_minus_local_ns`: CLOCK_REALTIME minus CLOCK_MONOTONIC now, for clocks aligned to the wall clock.
+  void OnClock(uint64_t now_ns, Outbox& out, int64_t wall_minus_local_ns = 0);
   // When OnClock next has something to send (CLOCK_MONOTONIC ns); 0: no clock delivery is running. A
   // clock output that has not ticked yet is due at once.
   uint64_t NextClockDeadline() const;

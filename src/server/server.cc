@@ -2,6 +2,7 @@
 #include "server/server.h"
 
 #include <sys/prctl.h>
+#include <time.h>
 #include <uv.h>
 
 #include <algorithm>
@@ -32,6 +33,15 @@ void CloseAll(uv_loop_t* uv, bool keep_signals = false) {
         if (!uv_is_closing(h) && !(keep != nullptr && h->type == UV_SIGNAL)) uv_close(h, nullptr);
       },
       keep_signals ? uv : nullptr);
+}
+
+// CLOCK_REALTIME minus CLOCK_MONOTONIC now, read at every tick so aligned clocks follow the wall
+// clock's steps and slews (two vDSO reads, no system call).
+int64_t WallMinusMonotonicNs() {
+  timespec wall{}, mono{};
+  clock_gettime(CLOCK_REALTIME, &wall);
+  clock_gettime(CLOCK_MONOTONIC, &mono);
+  return (static_cast<int64_t>(wall.tv_sec) - static_cast<int64_t>(mono.tv_sec)) * 1'000'000'000 + (wall.tv_nsec - mono.tv_nsec);
 }
 
 }  // namespace
@@ -106,7 +116,7 @@ void Server::Loop::RunClock() {
   };
   const uint64_t tick_ns = options.busy_poll ? clock->Due(false, nullptr) : clock->Due(true, serve);
   if (tick_ns == 0) return;
-  engine->OnClock(tick_ns, *outbox);
+  engine->OnClock(tick_ns, *outbox, WallMinusMonotonicNs());
   Rearm();
 }
 

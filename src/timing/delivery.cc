@@ -75,6 +75,11 @@ Result<Delivery> ParseDelivery(std::span<const std::string_view> words) {
       ++i;
       read = take("'delay' needs a number of source frames (delay 1)", "the delay (source frames)", 0, 16, d.delay_frames);
     }
+    if (read && i < words.size() && words[i] == "align") {
+      if (++i >= words.size() || words[i] != "realtime") return MakeError("'align' takes 'realtime' (align realtime)");
+      ++i;
+      d.align_realtime = true;
+    }
   } else if (mode == "predict") {
     d.mode = DeliveryMode::kPredict;
     read = take("'predict' needs a horizon in source frames (predict 1)", "the prediction horizon (source frames)", 0, 16,
@@ -111,8 +116,14 @@ std::string FormatDelivery(const Delivery& d) {
   std::string text = d.mode == DeliveryMode::kLatest  ? "latest"
                      : d.mode == DeliveryMode::kClock ? "clock " + Trim(d.rate_hz) + " delay " + Trim(d.delay_frames)
                                                       : "predict " + Trim(d.horizon_frames);
+  if (d.align_realtime) text += " align realtime";
   if (d.smooth) text += " smooth " + Trim(d.smoothing.min_cutoff_hz) + " " + Trim(d.smoothing.beta);
   return text;
+}
+
+uint64_t NextAlignedTick(uint64_t now_ns, uint64_t period_ns, int64_t wall_minus_local_ns) {
+  const uint64_t wall = now_ns + static_cast<uint64_t>(wall_minus_local_ns);  // modulo 2^64, as the clocks wrap
+  return now_ns + (period_ns - wall % period_ns);
 }
 
 Timeline::Timeline(size_t joints, TimelineOptions options)

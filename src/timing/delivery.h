@@ -8,6 +8,8 @@
 //                        it; when that instant is past the newest frame, the motion continued at
 //                        `continuation_gain` of its speed for at most `max_extrapolation_frames`, then
 //                        held; its instant never goes backwards
+//   clock ... align realtime  the clock's ticks on the wall clock's grid (CLOCK_REALTIME multiples of
+//                        the period), so servers whose wall clocks agree (PTP, NTP) tick together
 //   predict H            the pose H source frames after the newest frame, from each joint's angular
 //                        velocity over the last two frames, damped and bounded (TimelineOptions)
 //   ... smooth [MIN_CUTOFF [BETA]]  any of the above on frames first passed through the One-Euro filter
@@ -44,6 +46,7 @@ struct Delivery {
   double horizon_frames = 0;  // kPredict: H, in source frames, 0 to 16
   bool smooth = false;
   OneEuroOptions smoothing;
+  bool align_realtime = false;  // kClock: ticks at wall clock instants that are multiples of the period
 
   friend bool operator==(const Delivery&, const Delivery&) = default;
 };
@@ -57,6 +60,10 @@ Result<Delivery> ParseDelivery(std::span<const std::string_view> words);
 Result<Delivery> ParseDelivery(std::string_view text);  // the same, split at spaces
 // The words ParseDelivery reads back to the same Delivery: "clock 90 delay 1 smooth 1.5 0.5".
 std::string FormatDelivery(const Delivery& delivery);
+
+// An aligned clock's next tick on the local clock: the first instant after `now_ns` at which the wall
+// clock (local + `wall_minus_local_ns`) is a whole multiple of `period_ns`.
+uint64_t NextAlignedTick(uint64_t now_ns, uint64_t period_ns, int64_t wall_minus_local_ns);
 
 struct TimelineOptions {
   size_t capacity = 16;                   // frames kept
