@@ -85,7 +85,7 @@ Result<Delivery> ParseDelivery(std::span<const std::string_view> words) {
     read = take("'predict' needs a horizon in source frames (predict 1)", "the prediction horizon (source frames)", 0, 16,
                 d.horizon_frames);
   } else {
-    return MakeError("a delivery is 'latest', 'clock RATE [delay FRAMES]' or 'predict FRAMES', not '" + std::string(mode) + "'");
+    return MakeError("a delivery is 'latest', 'clock RATE [delay FRAMES] [align realtime]' or 'predict FRAMES', not '" + std::string(mode) + "'");
   }
   if (!read) return read.error();
   if (i < words.size() && words[i] == "smooth") {
