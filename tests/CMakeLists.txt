@@ -99,6 +99,12 @@ add_test(NAME cli.bench_latency_contacts_smoke COMMAND animera bench latency --c
 set_tests_properties(cli.bench_latency_contacts_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"server\":\\{\"p50\":${kPositive}.*\"with_contacts_stage\":\\{\"p50\":${kPositive}.*\"contacts\":\\{\"frames\":[1-9]"
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
+# The DDS output beside the native subscription: samples came back through a DdsReader, none lost.
+add_test(NAME cli.bench_latency_dds_smoke COMMAND animera bench latency --dds --seconds 1 --rate 300)
+set_tests_properties(cli.bench_latency_dds_smoke PROPERTIES RUN_SERIAL TRUE
+  ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/bench/cyclonedds_loopback.xml"
+  PASS_REGULAR_EXPRESSION "\"dds\":\\{\"round_trip\":\\{\"p50\":${kPositive}.*\"lost\":0\\}"
+  FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
 # A mocap system as a source: its server answered with TargetFrames, whose server stage was timed.
 add_test(NAME cli.bench_latency_source_smoke COMMAND animera bench latency --source mocopi --seconds 1 --rate 500)
 set_tests_properties(cli.bench_latency_source_smoke PROPERTIES RUN_SERIAL TRUE
@@ -611,3 +617,11 @@ endforeach()
 # The longest tests defined here (seconds of real time each) start first, so that they run beside the
 # many short ones instead of after them: ctest starts the costliest first on a fresh build.
 set_tests_properties(cli.shared_key cli.vmc_against_liblo viewer.view_files cli.demo_short PROPERTIES COST 1000)
+
+# The DDS output end to end (a reader in another process on loopback), its destination line, its ring.
+animera_test(dds_test)
+target_link_libraries(dds_test PRIVATE animera_tools animera_test_loopback animera_test_tools)
+
+# Clock deliveries on the wall clock's grid: two servers fed the same source tick together.
+animera_test(aligned_clock_test)
+target_link_libraries(aligned_clock_test PRIVATE animera_client animera_protocols_native animera_test_loopback)

@@ -22,7 +22,7 @@ namespace animera::engine {
 
 // Frames sent to an address nobody subscribed from: no acknowledgements, no heartbeats, no expiry.
 struct Destination {
-  net::Endpoint address;
+  net::Endpoint address;  // SinkAddress(n) for a format with a sink of its own: the shell's name for the sink
   std::string stream;  // kEveryStream: each stream the server has, as it appears
   std::string character;
   RetargetOptions retarget;              // the map and the builder's options
@@ -31,6 +31,10 @@ struct Destination {
 
   friend bool operator==(const Destination&, const Destination&) = default;
 };
+// The address of the configuration's n-th destination with a sink (from 1): [100::]:n, in the
+// discard-only prefix (RFC 6666), so the engine routes its frames like any destination's, the shell
+// hands them to the sink, and nothing is ever sent there.
+net::Endpoint SinkAddress(uint16_t n);
 inline constexpr const char* kEveryStream = "*";
 inline constexpr uint32_t kMinClockJoints = 32;
 

@@ -89,6 +89,46 @@ Status AddGroup(ServerConfig& config, const net::Endpoint& address, std::optiona
   return Ok{};
 }
 
+// `destination dds topic T stream S character C [qos reliable|best-effort] [history N] [domain D]`: frames
+// published on a DDS topic rather than sent to an address; a destination and its sink.
+Status ParseDdsDestination(const TextReader& reader, const std::vector<std::string_view>& t, ServerConfig& config) {
+  const std::string form = "expected `destination dds topic NAME stream NAME|* character NAME [qos reliable|best-effort] [history N] [domain D]`";
+  engine::Destination d;
+  d.format = FindOutputFormat("dds").value();
+  d.address = engine::SinkAddress(static_cast<uint16_t>(config.sinks.size() + 1));
+  SinkSetup sink;
+  for (size_t i = 2; i < t.size(); i += 2) {
+    if (i + 1 >= t.size()) return reader.Fail("destination dds: " + Quoted(t[i]) + " needs a value");
+    const std::string_view k = t[i], value = t[i + 1];
+    long long n = 0;
+    if (k == "topic") {
+      sink.topic = std::string(value);
+    } else if (k == "stream") {
+      d.stream = std::string(value);
+    } else if (k == "character" || k == "rig") {
+      sink.character = std::string(value);
+    } else if (k == "qos") {
+      if (value != "reliable" && value != "best-effort") return reader.Fail("destination dds: expected `qos reliable|best-effort`, not " + Quoted(value));
+      sink.reliable = value == "reliable";
+    } else if (k == "history") {
+      if (!ParseInt(value, n) || n < 1 || n > 1000) return reader.Fail("destination dds: history is 1 to 1000 samples, not " + Quoted(value));
+      sink.history = static_cast<uint32_t>(n);
+    } else if (k == "domain") {
+      // DDS maps domains to ports: 232 is the last whose ports fit in 16 bits.
+      if (!ParseInt(value, n) || n < 0 || n > 232) return reader.Fail("destination dds: domain is 0 to 232, not " + Quoted(value));
+      sink.domain = static_cast<uint32_t>(n);
+    } else {
+      return reader.Fail("destination dds: unknown setting " + Quoted(k) + " (topic, stream, character, qos, history, domain)");
+    }
+  }
+  if (sink.topic.empty() || d.stream.empty() || sink.character.empty()) return reader.Fail(form);
+  if (!config.characters.count(sink.character)) return reader.Fail("destination dds: no character named " + Quoted(sink.character));
+  d.character = sink.character;
+  config.sinks.push_back({d.address, d.format, std::move(sink)});
+  config.destinations.push_back(std::move(d));
+  return Ok{};
+}
+
 }  // namespace
 
 std::vector<Listener> ServerConfig::DefaultListeners() {
@@ -207,6 +247,8 @@ Status ParseLines(ServerConfig& config, std::string_view text, const std::string
     } else if (key == "validate_addresses") {
       if (t.size() != 2 || (t[1] != "on" && t[1] != "off")) return reader.Fail("expected `validate_addresses on|off`");
       config.validate_addresses = t[1] == "on";
+    } else if (key == "destination" && t.size() > 1 && t[1] == "dds") {
+      if (Status s = ParseDdsDestination(reader, t, config); !s) return s.error();
     } else if (key == "destination") {
       engine::Destination d;
       d.format = &DefaultOutputFormat();
@@ -236,6 +278,7 @@ Status ParseLines(ServerConfig& config, std::string_view text, const std::string
         else if (k == "format") {
           Result<const OutputFormat*> format = FindOutputFormat(value);
           if (!format) return reader.Fail("destination: " + format.message());
+          if ((*format)->open_sink != nullptr) return reader.Fail("destination: format " + Quoted(value) + " has a line of its own (`destination " + value + " ...`)");
           d.format = *format;
         } else if (k == "contacts") {
           if (value != "on" && value != "off") return reader.Fail("destination: expected `contacts on|off`, not " + Quoted(value));

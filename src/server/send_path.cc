@@ -53,7 +53,8 @@ Result<std::unique_ptr<SendPath>> SendPath::Open(std::vector<net::UdpSocket*> su
   return path;
 }
 
-std::vector<std::string> SendPath::Aim(std::span<const engine::Destination> destinations, std::span<const MulticastGroup> groups) {
+std::vector<std::string> SendPath::Aim(std::span<const engine::Destination> destinations, std::span<const MulticastGroup> groups,
+                                       std::span<const DestinationSink> sinks) {
   net::SocketOptions send_only;
   send_only.send_buffer_bytes = 4 << 20;
   send_only.receive_buffer_bytes = 4096;  // nothing is read from it
@@ -61,7 +62,9 @@ std::vector<std::string> SendPath::Aim(std::span<const engine::Destination> dest
   std::vector<std::unique_ptr<net::UdpSocket>> sockets;
   std::vector<Route> routes;
   std::vector<std::string> unreachable;
+  AimSinks(sinks, unreachable);
   for (const engine::Destination& d : destinations) {
+    if (d.format->open_sink != nullptr) continue;
     const net::Endpoint host = d.address.WithPort(0);
     if (std::any_of(routes.begin(), routes.end(), [&](const Route& r) { return r.host == host; })) continue;
     if (d.address.is_multicast()) {
@@ -114,6 +117,40 @@ std::vector<std::string> SendPath::Aim(std::span<const engine::Destination> dest
   return unreachable;
 }
 
+void SendPath::AimSinks(std::span<const DestinationSink> wanted, std::vector<std::string>& unopened) {
+  std::vector<SinkRoute> sinks;
+  for (const DestinationSink& s : wanted) {
+    // One kept open is not discovered again: its readers see no gap on reload.
+    auto kept = std::find_if(sinks_.begin(), sinks_.end(), [&](const SinkRoute& r) { return r.sink && r.route == s; });
+    if (kept != sinks_.end()) {
+      sinks.push_back(std::move(*kept));
+      continue;
+    }
+    Result<std::unique_ptr<FrameSink>> opened = s.format->open_sink(s.setup);
+    if (!opened) {
+      unopened.push_back("destination " + std::string(s.format->name) + " topic " + s.setup.topic + ": " + opened.message() + "; its frames are not sent");
+      continue;
+    }
+    sinks.push_back({s, std::move(*opened)});
+  }
+  sinks_ = std::move(sinks);
+}
+
+FrameSink* SendPath::SinkFor(const net::Endpoint& address) const {
+  for (const SinkRoute& r : sinks_) {
+    if (r.route.address == address) return r.sink.get();
+  }
+  return nullptr;
+}
+
+std::vector<std::string> SendPath::SinkSummaries() const {
+  std::vector<std::string> lines;
+  for (const SinkRoute& r : sinks_) {
+    if (std::string line = r.sink->Summary(); !line.empty()) lines.push_back(std::move(line));
+  }
+  return lines;
+}
+
 size_t SendPath::SenderFor(const net::Endpoint& destination) {
   // A handful of destinations, and an output's frame goes to its addresses in a row: the last route
   // found is tried first.
@@ -150,7 +187,15 @@ void SendPath::Transmit(std::span<const engine::Outbound> out, std::span<char> s
   }
   for (size_t i = 0; i < out.size(); ++i) {
     size_t sender = out[i].socket < subscriber_count_ ? out[i].socket : 0;  // IPv4 clients of an IPv6 socket are fine
-    if (out[i].socket == engine::kDestinationSocket) sender = SenderFor(*out[i].to);
+    if (out[i].socket == engine::kDestinationSocket) {
+      if (!sinks_.empty()) {
+        if (FrameSink* sink = SinkFor(*out[i].to)) {
+          sent[i] = sink->Offer(out[i].bytes) ? 1 : 0;
+          continue;
+        }
+      }
+      sender = SenderFor(*out[i].to);
+    }
     if (sender >= senders_.size()) continue;  // no route to it: counted as not sent
     const std::span<const uint8_t> tag = tagging && out[i].keyed ? std::span<const uint8_t>(tags_[i]) : std::span<const uint8_t>();
     if (!batches_[sender].Add(out[i].bytes, *out[i].to, tag)) {

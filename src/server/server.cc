@@ -2,6 +2,7 @@
 #include "server/server.h"
 
 #include <sys/prctl.h>
+#include <time.h>
 #include <uv.h>
 
 #include <algorithm>
@@ -32,6 +33,15 @@ void CloseAll(uv_loop_t* uv, bool keep_signals = false) {
         if (!uv_is_closing(h) && !(keep != nullptr && h->type == UV_SIGNAL)) uv_close(h, nullptr);
       },
       keep_signals ? uv : nullptr);
+}
+
+// CLOCK_REALTIME minus CLOCK_MONOTONIC now, read at every tick so aligned clocks follow the wall
+// clock's steps and slews (two vDSO reads, no system call).
+int64_t WallMinusMonotonicNs() {
+  timespec wall{}, mono{};
+  clock_gettime(CLOCK_REALTIME, &wall);
+  clock_gettime(CLOCK_MONOTONIC, &mono);
+  return (static_cast<int64_t>(wall.tv_sec) - static_cast<int64_t>(mono.tv_sec)) * 1'000'000'000 + (wall.tv_nsec - mono.tv_nsec);
 }
 
 }  // namespace
@@ -106,7 +116,7 @@ void Server::Loop::RunClock() {
   };
   const uint64_t tick_ns = options.busy_poll ? clock->Due(false, nullptr) : clock->Due(true, serve);
   if (tick_ns == 0) return;
-  engine->OnClock(tick_ns, *outbox);
+  engine->OnClock(tick_ns, *outbox, WallMinusMonotonicNs());
   Rearm();
 }
 
@@ -191,7 +201,7 @@ void Server::Loop::Install(ServerConfig& config) {
 void Server::Loop::Reloaded(Result<ServerConfig>& config) {
   if (!config) return Log("reload failed, keeping the running configuration: " + config.message());
   Install(*config);
-  for (const std::string& line : send->Aim(config->destinations, config->groups)) Log(line);
+  for (const std::string& line : send->Aim(config->destinations, config->groups, config->sinks)) Log(line);
   engine->Reconfigure(std::move(*config), Now(), *outbox);
   Rearm();
   Log("reloaded " + options.config_path + " (listening addresses change only on restart)");
@@ -215,7 +225,7 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
   Result<std::unique_ptr<SendPath>> send = SendPath::Open(std::move(subscriber_sockets), l->key, capacity);
   if (!send) return send.error();
   l->send = std::move(*send);
-  for (const std::string& line : l->send->Aim(config.destinations, config.groups)) l->Log(line);
+  for (const std::string& line : l->send->Aim(config.destinations, config.groups, config.sinks)) l->Log(line);
   l->outbox = std::make_unique<engine::Outbox>(*l->send, capacity);
   l->inbound.reserve(config.receive_batch);
   Result<DeliveryClock> clock = DeliveryClock::Create();
@@ -317,6 +327,7 @@ int Server::Run() {
   if (l.options.summary) {
     std::printf("%s", FormatSummary(final_stats).c_str());
     for (const auto& s : l.sockets) std::printf("%s", s->decoder->Summary().c_str());
+    for (const std::string& line : l.send->SinkSummaries()) std::printf("%s\n", line.c_str());
   }
   return 0;
 }

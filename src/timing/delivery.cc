@@ -83,6 +83,11 @@ Result<Delivery> ParseDelivery(std::span<const std::string_view> words) {
       ++i;
       read = take("'delay' needs a number of source frames (delay 1)", "the delay (source frames)", 0, 16, d.delay_frames);
     }
+    if (read && i < words.size() && words[i] == "align") {
+      if (++i >= words.size() || words[i] != "realtime") return MakeError("'align' takes 'realtime' (align realtime)");
+      ++i;
+      d.align_realtime = true;
+    }
   } else if (mode == "predict" && i < words.size() && words[i] == "auto") {
     ++i;
     d.mode = DeliveryMode::kPredict;
@@ -97,7 +102,7 @@ Result<Delivery> ParseDelivery(std::span<const std::string_view> words) {
     read = take("'predict' needs a horizon in source frames (predict 1) or 'auto'", "the prediction horizon (source frames)", 0,
                 16, d.horizon_frames);
   } else {
-    return MakeError("a delivery is 'latest', 'clock RATE [delay FRAMES]', 'predict FRAMES' or 'predict auto [display MS]', not '" +
+    return MakeError("a delivery is 'latest', 'clock RATE [delay FRAMES] [align realtime]', 'predict FRAMES' or 'predict auto [display MS]', not '" +
                      std::string(mode) + "'");
   }
   if (!read) return read.error();
@@ -130,8 +135,14 @@ std::string FormatDelivery(const Delivery& d) {
                      : d.mode == DeliveryMode::kClock ? "clock " + Trim(d.rate_hz) + " delay " + Trim(d.delay_frames)
                      : d.horizon_auto                 ? "predict auto display " + Trim(d.display_latency_ms)
                                                       : "predict " + Trim(d.horizon_frames);
+  if (d.align_realtime) text += " align realtime";
   if (d.smooth) text += " smooth " + Trim(d.smoothing.min_cutoff_hz) + " " + Trim(d.smoothing.beta);
   return text;
+}
+
+uint64_t NextAlignedTick(uint64_t now_ns, uint64_t period_ns, int64_t wall_minus_local_ns) {
+  const uint64_t wall = now_ns + static_cast<uint64_t>(wall_minus_local_ns);  // modulo 2^64, as the clocks wrap
+  return now_ns + (period_ns - wall % period_ns);
 }
 
 Timeline::Timeline(size_t joints, TimelineOptions options)
