@@ -238,7 +238,7 @@ TEST(DdsDestination, TheSendPathOffersItsFramesToItsSinkAndCountsRefusalsAsNotSe
   d.format = &format;
   const std::vector<engine::Destination> destinations{d};
   const std::vector<server::DestinationSink> sinks{{d.address, &format, SinkSetup{"t", "humanik"}}};
-  EXPECT_TRUE(path->Aim(destinations, sinks).empty());
+  EXPECT_TRUE(path->Aim(destinations, {}, sinks).empty());
   CountingSink::room = 1;
   CountingSink::taken.clear();
   const uint8_t a[] = {1, 2}, b[] = {3};
@@ -253,10 +253,10 @@ TEST(DdsDestination, TheSendPathOffersItsFramesToItsSinkAndCountsRefusalsAsNotSe
 
   // A reload: the unchanged sink stays open (no new discovery), a changed one is opened anew.
   const size_t opened = CountingSink::opened;
-  EXPECT_TRUE(path->Aim(destinations, sinks).empty());
+  EXPECT_TRUE(path->Aim(destinations, {}, sinks).empty());
   EXPECT_EQ(CountingSink::opened, opened);
   const std::vector<server::DestinationSink> changed{{d.address, &format, SinkSetup{"t", "humanik", true}}};
-  EXPECT_TRUE(path->Aim(destinations, changed).empty());
+  EXPECT_TRUE(path->Aim(destinations, {}, changed).empty());
   EXPECT_EQ(CountingSink::opened, opened + 1);
 }
 

@@ -76,7 +76,7 @@ TEST(PoseBoard, EachPublishedSceneHasANewVersion) {
   EXPECT_EQ(board.Scene()->version, 0u);
   const std::shared_ptr<const ObservedScene> before = board.Scene();
   ObservedScene next;
-  next.streams.push_back({"mocap", nullptr, nullptr});
+  next.streams.push_back({"mocap", "mocap", nullptr, nullptr});
   board.Publish(std::move(next));
   EXPECT_EQ(board.Scene()->version, 1u);
   EXPECT_EQ(board.Scene()->streams.size(), 1u);
