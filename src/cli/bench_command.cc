@@ -95,7 +95,7 @@ constexpr const char* kHelp =
     "busy-polling, and at real-time priority 10 (serve's default) where this process may raise it. A table, the\n"
     "goals, then one JSON object. --continuation GAIN (0 to 1): the share of the speed the clock modes carry past\n"
     "the newest frame, instead of the server's (0.25); --prediction-gain GAIN (0 to 1): the share of their damped\n"
-    "travel predictions carry (0.5).\n";
+    "travel predictions carry (0.4).\n";
 
 int RunThroughput(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"joints"}, {"step-seconds"}, {"quick", false}, {"svg"}, {"to"}, {"rate"},

@@ -82,8 +82,8 @@ struct TimelineOptions {
   double continuation_gain = 0.25;
   double prediction_damping_frames = 1;   // kPredict: the velocity's decay time; 0: undamped (benchmarked: docs/timing.md)
   // kPredict: the share of that damped travel carried: below 1 for the reason continuation_gain is
-  // (measured in docs/timing.md: 0.5 puts predict auto under latest's p99 on every arrival model).
-  double prediction_gain = 0.5;
+  // (measured in docs/timing.md: 0.4 puts predict auto under latest's p99 behind every latency measured).
+  double prediction_gain = 0.4;
   double max_prediction_seconds = 0.25;   // kPredict: H is cut to this
   double max_turn_radians = 0.8;          // continued motion turns no joint further than this (~46 degrees)
   double default_period_seconds = 1.0 / 60;  // the frame period until the source's is known
