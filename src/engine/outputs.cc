@@ -152,6 +152,7 @@ Output* OutputTable::Install(std::unique_ptr<RetargetBuild> build) {
   }
   o.state = Output::State::kReady;
   if (board_ != nullptr) o.track = std::make_shared<PoseTrack>(o.retarget->table.target_joint_count);
+  o.contact_track = board_ != nullptr && o.contacts ? std::make_shared<ContactTrack>(o.contacts->rig()) : nullptr;
   ++version_;
   return &o;
 }

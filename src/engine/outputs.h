@@ -84,6 +84,7 @@ struct Output {
   size_t next_slot = 0;
   size_t in_flight = 0;  // slots whose datagrams wait in an outbox (engine/outbox.h)
   std::shared_ptr<PoseTrack> track;  // with a pose board, once ready: the newest target pose
+  std::shared_ptr<ContactTrack> contact_track;  // with a pose board and contacts on: its planted feet
   uint64_t next_observed_ns = 0;     // a clock output's frames before this are not written to the board
   // A delivery other than plain latest: the stream's frames retargeted as they come (into
   // `retargeted`) and kept on a timeline of the target's joints (made with the encoder), which is

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "base/seqlock.h"
+#include "engine/contact_track.h"
 #include "math/axes.h"
 #include "math/quat.h"
 #include "protocols/egress.h"
@@ -58,6 +59,7 @@ struct ObservedOutput {
   int root_joint = -1;  // the target joint whose local translation the track's root position is; -1: none
   uint32_t subscriptions = 0, destinations = 0;
   std::shared_ptr<const PoseTrack> track;  // the target pose, in the target's joint order
+  std::shared_ptr<const ContactTrack> contacts;  // with contacts on: its planted feet; else null
 };
 
 struct ObservedScene {

@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "protocols/drop_reason.h"
+#include "viewer/contact_markers.h"
 
 namespace animera::viewer {
 
@@ -190,7 +191,9 @@ std::string SceneMessage(const engine::ObservedScene& scene) {
       Names(out, chain.second);
       out += "]";
     });
-    out += "}}";
+    out += '}';
+    ContactSceneField(out, o);
+    out += '}';
   });
   return out + "}";
 }
@@ -239,6 +242,7 @@ std::string FrameMessage(uint64_t tick, std::span<const PoseView> streams, std::
       if (d) Number(out, *d);
       else out += "null";
     });
+    ContactFrameField(out, v.feet);
     out += '}';
   });
   return out + "}";

@@ -61,11 +61,13 @@ std::vector<std::optional<float>> BoneAngles(const WorldPose& source, const Worl
 
 // The messages, one JSON object each.
 std::string SceneMessage(const engine::ObservedScene& scene);
+struct FootMarker;  // contact_markers.h
 struct PoseView {
   std::string_view key;  // a stream's name, or an output's id as text
   uint64_t writes = 0;   // poses written to the track so far
   const WorldPose* pose = nullptr;
   const std::vector<std::optional<float>>* fidelity = nullptr;  // outputs only
+  const std::array<FootMarker, 2>* feet = nullptr;  // outputs with contacts on only (contact_markers.h)
 };
 std::string FrameMessage(uint64_t tick, std::span<const PoseView> streams, std::span<const PoseView> targets);
 // `rates` from the snapshot before, `seconds` apart (0: none yet).

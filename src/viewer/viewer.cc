@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "viewer/connection_caps.h"
+#include "viewer/contact_markers.h"
 #include "viewer/page_files.h"
 #include "viewer/view_model.h"
 
@@ -120,6 +121,7 @@ struct Viewer::State {
   std::vector<WorldPose> stream_poses, target_poses;
   std::vector<uint64_t> stream_writes, target_writes;
   std::vector<std::vector<std::optional<float>>> fidelity;
+  std::vector<FootMarkers> feet;  // per output of `scene`; shown for those with contacts on
   std::vector<Quat> rotations;
   StatsInfo previous_stats;
   bool have_stats = false;
@@ -130,6 +132,7 @@ struct Viewer::State {
 
   void Tick();
   void ComposeScene();
+  void ReadFeet(const engine::ObservedOutput& o, FootMarkers& shown) const;
   int SendNext(lws* wsi, Page& page);
 };
 
@@ -140,11 +143,18 @@ void Viewer::State::ComposeScene() {
   target_poses.assign(scene->outputs.size(), {});
   target_writes.assign(scene->outputs.size(), 0);
   fidelity.assign(scene->outputs.size(), {});
+  feet.assign(scene->outputs.size(), {});
   for (const engine::ObservedOutput& o : scene->outputs) {
     const auto s = std::find_if(scene->streams.begin(), scene->streams.end(), [&](const engine::ObservedStream& x) { return x.name == o.stream; });
     bones.push_back(s == scene->streams.end() ? std::vector<MappedBone>{} : MappedBones(*s->skeleton, *o.target, o.coverage));
   }
   scene_message.Set(SceneMessage(*scene));
+}
+
+// An output's planted feet as the engine last wrote them; a copy a write kept overlapping keeps what was shown.
+void Viewer::State::ReadFeet(const engine::ObservedOutput& o, FootMarkers& shown) const {
+  engine::ObservedFeet observed;
+  if (o.contacts && o.contacts->Read(observed)) shown = DisplayFeet(observed, o.target_axes);
 }
 
 void Viewer::State::Tick() {
@@ -171,6 +181,7 @@ void Viewer::State::Tick() {
     } else if (target_poses[i].positions.empty()) {
       ComputeWorldPose(*o.target, o.target_axes, {}, -1, root, target_poses[i]);
     }
+    ReadFeet(o, feet[i]);
     fidelity[i].assign(o.target->size(), std::nullopt);
     for (size_t k = 0; k < scene->streams.size(); ++k) {
       if (scene->streams[k].name == o.stream) fidelity[i] = BoneAngles(stream_poses[k], target_poses[i], bones[i], o.target->size());
@@ -180,7 +191,7 @@ void Viewer::State::Tick() {
   std::vector<PoseView> streams, targets;
   for (size_t i = 0; i < scene->streams.size(); ++i) streams.push_back({scene->streams[i].name, stream_writes[i], &stream_poses[i], nullptr});
   for (size_t i = 0; i < scene->outputs.size(); ++i) ids.push_back(std::to_string(scene->outputs[i].id));
-  for (size_t i = 0; i < scene->outputs.size(); ++i) targets.push_back({ids[i], target_writes[i], &target_poses[i], &fidelity[i]});
+  for (size_t i = 0; i < scene->outputs.size(); ++i) targets.push_back({ids[i], target_writes[i], &target_poses[i], &fidelity[i], scene->outputs[i].contacts ? &feet[i] : nullptr});
   const uint64_t tick = ticks.fetch_add(1, std::memory_order_relaxed) + 1;
   frame_message.Set(FrameMessage(tick, streams, targets));
 

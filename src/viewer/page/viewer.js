@@ -6,6 +6,7 @@
 // (data attributes, lists) so a test can read it.
 import * as THREE from "/three/build/three.module.js";
 import { OrbitControls } from "/three/examples/jsm/controls/OrbitControls.js";
+import { ContactMarkers } from "/contacts.js";
 
 const $ = (id) => document.getElementById(id);
 const kBackground = 0x1d2026;
@@ -28,6 +29,7 @@ scene3.add(new THREE.GridHelper(10, 20, 0x444b57, 0x30353e));
 scene3.add(new THREE.HemisphereLight(0xffffff, 0x404050, 1.0));
 
 const jointGeometry = new THREE.SphereBufferGeometry(0.018, 10, 8);
+const contactMarkers = new ContactMarkers(camera, canvas);
 
 // One drawn skeleton: a sphere per joint (hover picks them), bone lines, optional axis lines.
 class Figure {
@@ -165,6 +167,7 @@ function OnScene(message) {
          { id: t.id, stream: t.stream, character: t.character });
   }
   Fill($("stream-select"), scene.streams.map((s) => [s.name, s.name]), true);
+  contactMarkers.OnScene(scene, figures);
   RefreshTargets();
 }
 
@@ -257,6 +260,7 @@ function OnFrame(message) {
     f.update(t.p, t.q, showAxes);
     f.colourJoints(t.fidelity);
   }
+  contactMarkers.OnFrame(message);
   let withAxes = 0;
   for (const f of figures.values()) withAxes += f.group.visible && f.axes.visible ? 1 : 0;
   $("canvas-status").dataset.axisFigures = withAxes;
@@ -379,6 +383,7 @@ function Draw() {
     FrameAll(framedSlots);
   }
   Follow();
+  contactMarkers.Place();
   renderer.render(scene3, camera);
   requestAnimationFrame(Draw);
 }
@@ -397,6 +402,7 @@ window.animeraViewer = {
     }
     return null;
   },
+  Contacts() { return contactMarkers.State(); },
   // The camera's distance from what it orbits, and the direction it looks from.
   Camera() {
     const offset = camera.position.clone().sub(controls.target);
