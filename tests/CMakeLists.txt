@@ -275,6 +275,12 @@ add_test(NAME viewer.browser
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/browser_test.py $<TARGET_FILE:animera>
           ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${CMAKE_CURRENT_BINARY_DIR}/viewer)
 set_tests_properties(viewer.browser PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 600)
+# Planted feet in the browser: HumanIK twice, contacts off and on, side by side and labelled, a disc under
+# a planted foot of the one with contacts on (docs/viewer.md, Contacts).
+add_test(NAME viewer.browser_contacts
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/contacts_browser_test.py $<TARGET_FILE:animera>
+          ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${CMAKE_CURRENT_BINARY_DIR}/viewer)
+set_tests_properties(viewer.browser_contacts PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 600)
 # One host's slow connections flood the viewer (the server's open-file limit set to 1024): page loads from
 # another keep working, the log stays short and the server idle.
 add_test(NAME viewer.connection_flood

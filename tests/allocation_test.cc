@@ -121,6 +121,12 @@ void ExpectSteadyStateAllocatesNothing(PoseBoard* board, bool contacts = false) 
     for (const ObservedOutput& o : scene->outputs) {
       ASSERT_TRUE(o.track->Read(rotations, root, writes));
       EXPECT_EQ(writes, 1100u) << "every frame reached the board";
+      ASSERT_EQ(o.contacts != nullptr, contacts);
+      ObservedFeet feet;
+      if (contacts) {
+        ASSERT_TRUE(o.contacts->Read(feet));
+        EXPECT_TRUE(feet[0].planted() && feet[1].planted()) << "feet at rest, planted, reached the board";
+      }
     }
   }
 }
@@ -132,6 +138,11 @@ TEST(Allocation, SteadyStateFramePathWithContactsAllocatesNothing) { ExpectStead
 TEST(Allocation, SteadyStateFramePathWithAPoseBoardAllocatesNothing) {
   PoseBoard board;
   ExpectSteadyStateAllocatesNothing(&board);
+}
+
+TEST(Allocation, SteadyStateFramePathWithContactsAndAPoseBoardAllocatesNothing) {
+  PoseBoard board;
+  ExpectSteadyStateAllocatesNothing(&board, true);
 }
 
 

@@ -26,6 +26,7 @@
 #include "server/server.h"
 #include "test_support.h"
 #include "viewer/connection_caps.h"
+#include "viewer/contact_markers.h"
 #include "viewer/view_model.h"
 #include "viewer/viewer.h"
 
@@ -491,6 +492,98 @@ TEST(Viewer, ConnectionCapsPerHostAndInAll) {
   EXPECT_EQ(caps.open(), 2u);
   EXPECT_TRUE(caps.Admit(a3));
   EXPECT_TRUE(caps.Admit(c));
+}
+
+// --- Contact markers ---------------------------------------------------------------------------------
+
+// A frame's target says which feet are planted, and where, for an output with contacts on; with
+// contacts off it has none.
+TEST(ViewModel, FrameMessageSaysWhichFeetArePlanted) {
+  WorldPose pose;
+  pose.positions.assign(2, glm::vec3(0.0f));
+  pose.rotations.assign(2, glm::quat(1, 0, 0, 0));
+  const std::vector<std::optional<float>> fidelity(2);
+  engine::ObservedFeet observed;
+  observed[0] = {true, false, 1.0f, Vec3(10, 0, 20), Vec3(0.0f)};  // the left heel down, in centimetres
+  observed[1] = {false, false, 0.5f, Vec3(0.0f), Vec3(0.0f)};      // the right foot lifting
+  const AxisConvention centimetres{Axis::kPosY, Axis::kPosZ, Handedness::kRight, 0.01};
+  const FootMarkers feet = DisplayFeet(observed, centimetres);
+  const PoseView targets[] = {{"1", 5, &pose, &fidelity, &feet}, {"2", 5, &pose, &fidelity, nullptr}};
+  const json frame = json::parse(FrameMessage(7, {}, targets));
+  const json& left = frame["targets"][0]["contacts"][0];
+  EXPECT_EQ(left["side"], "left");
+  EXPECT_EQ(left["planted"], true);
+  EXPECT_EQ(left["heel"], true);
+  EXPECT_EQ(left["toe"], false);
+  EXPECT_DOUBLE_EQ(left["weight"].get<double>(), 1.0);
+  EXPECT_NEAR(left["heel_lock"][0].get<double>(), 0.1, 1e-6) << "in the display frame: metres";
+  EXPECT_NEAR(left["heel_lock"][2].get<double>(), 0.2, 1e-6);
+  const json& right = frame["targets"][0]["contacts"][1];
+  EXPECT_EQ(right["side"], "right");
+  EXPECT_EQ(right["planted"], false);
+  EXPECT_TRUE(frame["targets"][1]["contacts"].is_null()) << "contacts off";
+}
+
+// Through the running server: a source standing still is planted on both feet, so the feed marks both
+// feet of a HumanIK with contacts on planted, locked under its feet as shown, and a HumanIK with
+// contacts off has no contacts.
+TEST(Viewer, FeedMarksThePlantedFeetOfAnOutputWithContactsOn) {
+  Running r;
+  ASSERT_TRUE(r.viewer);
+  std::vector<client::Subscriber> subscribers;
+  for (const bool contacts : {false, true}) {
+    SubscriptionRequest request;
+    request.stream = "mocap";
+    request.character = "humanik";
+    request.retarget.contacts = contacts;
+    Result<client::Subscriber> s = client::Subscriber::Subscribe(r.server->Bound("subscribers")[0], request);
+    ASSERT_TRUE(s.ok()) << s.message();
+    subscribers.push_back(std::move(*s));
+  }
+  Connection page(r.viewer->address());
+  ASSERT_TRUE(page.Upgrade());
+  json scene;
+  for (int i = 0; i < 200 && (scene.is_null() || scene["targets"].size() < 2); ++i) scene = page.Next("scene");
+  ASSERT_FALSE(scene.is_null());
+  ASSERT_EQ(scene["targets"].size(), 2u);
+  const Skeleton humanik = Builtin("humanik.skel");
+  std::string with_contacts;
+  for (const json& t : scene["targets"]) {
+    if (t["contacts"].is_null()) continue;
+    with_contacts = t["id"];
+    const json& feet = t["contacts"]["feet"];
+    ASSERT_EQ(feet.size(), 2u);
+    EXPECT_EQ(humanik[feet[0]["ankle"].get<size_t>()].name, "LeftFoot");
+    EXPECT_EQ(humanik[feet[1]["ankle"].get<size_t>()].name, "RightFoot");
+  }
+  ASSERT_FALSE(with_contacts.empty()) << "one target's scene has contacts";
+
+  // Once both feet have blended in, each lock is under its ankle as the feed shows it.
+  json frame, feet;
+  for (int i = 0; i < 300; ++i) {
+    frame = page.Next("frame");
+    ASSERT_FALSE(frame.is_null());
+    for (const json& t : frame["targets"]) {
+      if (t["id"] != with_contacts) {
+        EXPECT_TRUE(t["contacts"].is_null());
+      } else {
+        feet = t["contacts"];
+      }
+    }
+    if (!feet.is_null() && feet[0]["weight"] == 1 && feet[1]["weight"] == 1) break;
+  }
+  ASSERT_FALSE(feet.is_null());
+  const json& target = *std::find_if(frame["targets"].begin(), frame["targets"].end(), [&](const json& t) { return t["id"] == with_contacts; });
+  for (size_t side = 0; side < 2; ++side) {
+    const json& foot = feet[side];
+    EXPECT_EQ(foot["planted"], true) << side;
+    EXPECT_EQ(foot["heel"], true) << side;
+    EXPECT_DOUBLE_EQ(foot["weight"].get<double>(), 1.0) << side;
+    const size_t ankle = scene["targets"][with_contacts == scene["targets"][0]["id"] ? 0 : 1]["contacts"]["feet"][side]["ankle"].get<size_t>();
+    for (const size_t k : {size_t{0}, size_t{2}}) {
+      EXPECT_NEAR(foot["heel_lock"][k].get<double>(), target["p"][3 * ankle + k].get<double>(), 1e-3) << side << " axis " << k;
+    }
+  }
 }
 
 }  // namespace

@@ -100,6 +100,31 @@ class DevTools:
         return r["result"].get("value")
 
 
+def open_page(chromium, profile, processes, url):
+    """Starts a headless Chromium (added to `processes`) with its profile in `profile`, and opens `url`."""
+    browser = subprocess.Popen([chromium, "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
+                                "--enable-unsafe-swiftshader", "--no-first-run", "--window-size=1280,1400",
+                                f"--user-data-dir={profile}", "--remote-debugging-port=0", "about:blank"],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    processes.append(browser)
+    devtools_port = None
+    while devtools_port is None:
+        line = browser.stderr.readline()
+        if not line:
+            fail("chromium ended before opening its DevTools port")
+        m = re.search(r"DevTools listening on ws://127\.0\.0\.1:(\d+)/", line)
+        if m:
+            devtools_port = int(m.group(1))
+    # Chromium goes on logging (software GL's warnings): read it all, or a full pipe would stall it.
+    threading.Thread(target=lambda: [None for _ in browser.stderr], daemon=True).start()
+    page = DevTools(devtools_port)
+    page.call("Page.enable")
+    page.call("Runtime.enable")
+    page.call("Log.enable")
+    page.call("Page.navigate", url=url)
+    return page
+
+
 # What the page shows, read from its DOM.
 PAGE_STATE = """(() => {
   const q = (s) => Array.from(document.querySelectorAll(s));
@@ -189,26 +214,7 @@ def main():
                                            "--character", "humanik"], stdout=subprocess.DEVNULL))
 
         profile = tempfile.mkdtemp(prefix="animera-chromium-")
-        browser = subprocess.Popen([chromium, "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
-                                    "--enable-unsafe-swiftshader", "--no-first-run", "--window-size=1280,1400",
-                                    f"--user-data-dir={profile}", "--remote-debugging-port=0", "about:blank"],
-                                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        processes.append(browser)
-        devtools_port = None
-        while devtools_port is None:
-            line = browser.stderr.readline()
-            if not line:
-                fail("chromium ended before opening its DevTools port")
-            m = re.search(r"DevTools listening on ws://127\.0\.0\.1:(\d+)/", line)
-            if m:
-                devtools_port = int(m.group(1))
-        # Chromium goes on logging (software GL's warnings): read it all, or a full pipe would stall it.
-        threading.Thread(target=lambda: [None for _ in browser.stderr], daemon=True).start()
-        page = DevTools(devtools_port)
-        page.call("Page.enable")
-        page.call("Runtime.enable")
-        page.call("Log.enable")
-        page.call("Page.navigate", url=f"http://127.0.0.1:{viewer_port}/")
+        page = open_page(chromium, profile, processes, f"http://127.0.0.1:{viewer_port}/")
 
         state = wait_for("the page to show the stream, both targets, stats and fidelity", lambda: (
             lambda s: s if s and s["connected"] == "yes" and s["streams"] == ["mocap"] and len(s["targets"]) == 2
