@@ -548,9 +548,12 @@ TEST(Viewer, FeedMarksThePlantedFeetOfAnOutputWithContactsOn) {
   ASSERT_EQ(scene["targets"].size(), 2u);
   const Skeleton humanik = Builtin("humanik.skel");
   std::string with_contacts;
-  for (const json& t : scene["targets"]) {
+  size_t with_contacts_at = 0;  // its place in the scene's targets
+  for (size_t i = 0; i < scene["targets"].size(); ++i) {
+    const json& t = scene["targets"][i];
     if (t["contacts"].is_null()) continue;
     with_contacts = t["id"];
+    with_contacts_at = i;
     const json& feet = t["contacts"]["feet"];
     ASSERT_EQ(feet.size(), 2u);
     EXPECT_EQ(humanik[feet[0]["ankle"].get<size_t>()].name, "LeftFoot");
@@ -579,7 +582,7 @@ TEST(Viewer, FeedMarksThePlantedFeetOfAnOutputWithContactsOn) {
     EXPECT_EQ(foot["planted"], true) << side;
     EXPECT_EQ(foot["heel"], true) << side;
     EXPECT_DOUBLE_EQ(foot["weight"].get<double>(), 1.0) << side;
-    const size_t ankle = scene["targets"][with_contacts == scene["targets"][0]["id"] ? 0 : 1]["contacts"]["feet"][side]["ankle"].get<size_t>();
+    const size_t ankle = scene["targets"][with_contacts_at]["contacts"]["feet"][side]["ankle"].get<size_t>();
     for (const size_t k : {size_t{0}, size_t{2}}) {
       EXPECT_NEAR(foot["heel_lock"][k].get<double>(), target["p"][3 * ankle + k].get<double>(), 1e-3) << side << " axis " << k;
     }

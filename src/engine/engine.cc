@@ -228,7 +228,7 @@ void Engine::Send(Output& o, size_t slot, const FrameStamps& stamps, Vec3 root, 
   // timeline's samples are unit rotations, and roots between or a bounded step past such ones.
   o.encoder->Encode(slot, stamps, root);
   if (observed && o.track) o.track->Write(view.rotations, root);
-  if (observed && o.contact_track) o.contact_track->Write(*o.contacts);
+  if (observed && o.contact_track && o.contacts) o.contact_track->Write(*o.contacts);
   out_->BeginFrame(*o.encoder, slot, o.in_flight);
   for (const Output::Recipient& r : o.recipients) out_->PushFrame(view.datagrams, r.address, r.socket, o.spec.format->keyed, receive_ns);
   out_->EndFrame();
