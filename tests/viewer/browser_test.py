@@ -100,6 +100,22 @@ class DevTools:
         return r["result"].get("value")
 
 
+def find_chromium():
+    """Chromium's path; exits 77 (skipped) when it is not installed."""
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    if not chromium:
+        print("SKIP: chromium is not installed (tools/setup.sh installs it)")
+        sys.exit(77)
+    return chromium
+
+
+def stop(processes):
+    for p in processes:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+
+
 def open_page(chromium, profile, processes, url):
     """Starts a headless Chromium (added to `processes`) with its profile in `profile`, and opens `url`."""
     browser = subprocess.Popen([chromium, "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
@@ -190,10 +206,7 @@ def png_pixels_differing(png, background=(0x1D, 0x20, 0x26)):
 
 def main():
     animera, capture, out_dir = sys.argv[1:4]
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    if not chromium:
-        print("SKIP: chromium is not installed (tools/setup.sh installs it)")
-        return 77
+    chromium = find_chromium()
     os.makedirs(out_dir, exist_ok=True)
     processes = []
     profile = None
@@ -355,10 +368,7 @@ def main():
         print("PASS")
         return 0
     finally:
-        for p in processes:
-            if p.poll() is None:
-                p.kill()
-                p.wait()
+        stop(processes)
         if profile:
             shutil.rmtree(profile, ignore_errors=True)
 

@@ -18,7 +18,7 @@ import sys
 import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from browser_test import fail, open_page, read_line_matching, wait_for  # noqa: E402
+from browser_test import fail, find_chromium, open_page, read_line_matching, stop, wait_for  # noqa: E402
 
 # Metres, world: how far a planted foot's disc may be from the line between its ankle and toe, across the
 # floor (the foot is held on its lock, so only a goal out of the leg's reach moves it off).
@@ -36,10 +36,7 @@ def across_floor_to_segment(point, a, b):
 
 def main():
     animera, capture, out_dir = sys.argv[1:4]
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    if not chromium:
-        print("SKIP: chromium is not installed (tools/setup.sh installs it)")
-        return 77
+    chromium = find_chromium()
     os.makedirs(out_dir, exist_ok=True)
     processes = []
     profile = tempfile.mkdtemp(prefix="animera-chromium-")
@@ -101,10 +98,7 @@ def main():
         print("PASS")
         return 0
     finally:
-        for p in processes:
-            if p.poll() is None:
-                p.kill()
-                p.wait()
+        stop(processes)
         shutil.rmtree(profile, ignore_errors=True)
 
 
