@@ -506,7 +506,7 @@ TEST(ViewModel, FrameMessageSaysWhichFeetArePlanted) {
   engine::ObservedFeet observed;
   observed[0] = {true, false, 1.0f, Vec3(10, 0, 20), Vec3(0.0f)};  // the left heel down, in centimetres
   observed[1] = {false, false, 0.5f, Vec3(0.0f), Vec3(0.0f)};      // the right foot lifting
-  const AxisConvention centimetres{Axis::kPosY, Axis::kPosZ, Handedness::kRight, 0.01};
+  const AxisConvention centimetres{Axis::kPosY, Axis::kPosZ, Handedness::kRight, 100.0};
   const FootMarkers feet = DisplayFeet(observed, centimetres);
   const PoseView targets[] = {{"1", 5, &pose, &fidelity, &feet}, {"2", 5, &pose, &fidelity, nullptr}};
   const json frame = json::parse(FrameMessage(7, {}, targets));
@@ -551,6 +551,7 @@ TEST(Viewer, FeedMarksThePlantedFeetOfAnOutputWithContactsOn) {
   size_t with_contacts_at = 0;  // its place in the scene's targets
   for (size_t i = 0; i < scene["targets"].size(); ++i) {
     const json& t = scene["targets"][i];
+    ASSERT_TRUE(t.contains("contacts")) << "each target says whether its output has contacts on";
     if (t["contacts"].is_null()) continue;
     with_contacts = t["id"];
     with_contacts_at = i;
@@ -567,6 +568,7 @@ TEST(Viewer, FeedMarksThePlantedFeetOfAnOutputWithContactsOn) {
     frame = page.Next("frame");
     ASSERT_FALSE(frame.is_null());
     for (const json& t : frame["targets"]) {
+      ASSERT_TRUE(t.contains("contacts"));
       if (t["id"] != with_contacts) {
         EXPECT_TRUE(t["contacts"].is_null());
       } else {
