@@ -59,7 +59,7 @@ def main():
 
         def contacts():
             state = page.evaluate("window.animeraViewer && window.animeraViewer.Contacts ? window.animeraViewer.Contacts() : null")
-            return state if state and len(state["labels"]) == 2 else None
+            return state if state and len(state["labels"]) == 2 and all(l["x"] is not None for l in state["labels"]) else None
         state = wait_for("two labelled targets", contacts)
         labels = sorted(state["labels"], key=lambda l: l["x"])
         texts = sorted(l["text"] for l in labels)

@@ -48,6 +48,7 @@ export class ContactMarkers {
   AddLabel(target, figure) {
     const element = document.createElement("div");
     element.className = "contact-label";
+    element.hidden = true;  // until placed under its figure
     element.dataset.id = target.id;
     element.dataset.contacts = target.contacts ? "on" : "off";
     element.textContent = `${target.character}: contacts ${target.contacts ? "on" : "off"}`;
