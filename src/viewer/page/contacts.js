@@ -33,7 +33,10 @@ export class ContactMarkers {
       const figure = figures.get("t:" + t.id);
       if (!figure) continue;
       const item = document.querySelector(`#target-list li[data-id="${t.id}"]`);
-      if (item) item.dataset.contacts = t.contacts ? "on" : "off";
+      if (item) {
+        item.dataset.contacts = t.contacts ? "on" : "off";
+        if (t.contacts) item.append(", contacts on");
+      }
       if (withContacts.has(t.stream)) this.AddLabel(t, figure);
       if (!t.contacts) continue;
       for (const foot of t.contacts.feet) {
@@ -52,7 +55,7 @@ export class ContactMarkers {
     element.dataset.id = target.id;
     element.dataset.contacts = target.contacts ? "on" : "off";
     element.textContent = `${target.character}: contacts ${target.contacts ? "on" : "off"}`;
-    Object.assign(element.style, { position: "absolute", pointerEvents: "none", transform: "translate(-50%, 0)", padding: "1px 6px",
+    Object.assign(element.style, { position: "absolute", pointerEvents: "none", transform: "translate(-50%, 0)", whiteSpace: "nowrap", padding: "1px 6px",
                                    borderRadius: "3px", background: "#000a", color: target.contacts ? "#ffb347" : "#d8dbe2" });
     this.canvas.parentElement.appendChild(element);
     this.labels.push({ id: target.id, figure, element });
