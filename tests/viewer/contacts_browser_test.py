@@ -69,6 +69,9 @@ def main():
         if len(offsets) != 3 or len(set(offsets)) != 3 or labels[0]["x"] >= labels[1]["x"] - 20:
             fail(f"not side by side: figures at {offsets}, labels at {labels}")
         on = next(l["id"] for l in labels if l["text"].endswith("on"))
+        listed = page.evaluate('Array.from(document.querySelectorAll("#target-list li")).map((li) => [li.dataset.id, li.textContent])')
+        if [i for i, text in listed if text.endswith(", contacts on")] != [on]:
+            fail(f"the target list: {listed}")
         if {m["id"] for m in state["markers"]} != {on}:
             fail(f"markers {state['markers']} belong to other targets than {on}")
         print("side by side:", json.dumps(labels))
