@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "protocols/drop_reason.h"
+#include "viewer/contact_markers.h"
 
 namespace animera::viewer {
 
@@ -199,7 +200,9 @@ std::string SceneMessage(const engine::ObservedScene& scene, std::span<const std
       Names(out, chain.second);
       out += "]";
     });
-    out += "}}";
+    out += '}';
+    ContactSceneField(out, o);
+    out += '}';
   });
   return out + "}";
 }
@@ -248,6 +251,7 @@ std::string FrameMessage(uint64_t tick, std::span<const PoseView> streams, std::
       if (d) Number(out, *d);
       else out += "null";
     });
+    ContactFrameField(out, v.feet);
     out += '}';
   });
   return out + "}";

@@ -65,11 +65,13 @@ std::vector<std::optional<float>> BoneAngles(const WorldPose& source, const Worl
 // `model`, the file's address on the viewer.
 std::string SceneMessage(const engine::ObservedScene& scene, std::span<const std::pair<std::string, std::string>> models = {},
                          std::span<const std::pair<std::string, std::string>> stream_models = {});
+struct FootMarker;  // contact_markers.h
 struct PoseView {
   std::string_view key;  // a stream's name, or an output's id as text
   uint64_t writes = 0;   // poses written to the track so far
   const WorldPose* pose = nullptr;
   const std::vector<std::optional<float>>* fidelity = nullptr;  // outputs only
+  const std::array<FootMarker, 2>* feet = nullptr;  // outputs with contacts on only (contact_markers.h)
 };
 std::string FrameMessage(uint64_t tick, std::span<const PoseView> streams, std::span<const PoseView> targets);
 // `rates` from the snapshot before, `seconds` apart (0: none yet).

@@ -10,6 +10,7 @@ import { CharacterMesh } from "/mesh.js";
 import { Graphs } from "/graphs.js";
 import { Labels, Overlay } from "/overlay.js";
 import { $, Text, Fill, ShowLists, ShowCoverage, ShowFidelity, ShowStats } from "/panel.js";
+import { ContactMarkers } from "/contacts.js";
 
 const kBackground = 0x1d2026;
 const kSourceColour = 0x6fa8ff;
@@ -37,6 +38,7 @@ const overlay = new Overlay($("overlay"));
 const graphs = new Graphs($("graph-intervals"), $("graph-latency"), $("graph-drops"));
 // Where each camera preset looks from (follow keeps the direction and tracks the figures).
 const kViews = { front: [0, 0.15, 1], side: [1, 0.15, 0], top: [0, 1, 0.001] };
+const contactMarkers = new ContactMarkers(camera, canvas);
 
 // --- State from the server ---------------------------------------------------------------------------
 
@@ -71,6 +73,7 @@ function OnScene(message) {
   }
   ShowLists(scene);
   Fill($("stream-select"), scene.streams.map((s) => [s.name, s.name]), true);
+  contactMarkers.OnScene(scene, figures);
   RefreshTargets();
 }
 
@@ -175,6 +178,7 @@ function OnFrame(message) {
     const of = scene.targets.find((x) => x.id === t.id);
     f.colourJoints(t.fidelity, of && of.unmappedJoints);
   }
+  contactMarkers.OnFrame(message);
   let withAxes = 0;
   for (const f of figures.values()) withAxes += f.group.visible && f.axes.visible ? 1 : 0;
   $("canvas-status").dataset.axisFigures = withAxes;
@@ -284,6 +288,7 @@ function Draw() {
     FrameAll(framedSlots);
   }
   Follow();
+  contactMarkers.Place();
   renderer.render(scene3, camera);
   labels.Place(camera, canvas);
   if (overlay.Drew()) graphs.Draw(performance.now());
@@ -313,6 +318,7 @@ window.animeraViewer = {
     candidates.sort((a, b) => a.y - b.y);
     return candidates.length ? { x: candidates[0].x, y: candidates[0].y, joint: candidates[0].joint } : null;
   },
+  Contacts() { return contactMarkers.State(); },
   // The camera's distance from what it orbits, and the direction it looks from.
   Camera() {
     const offset = camera.position.clone().sub(controls.target);
