@@ -63,7 +63,7 @@ def main():
         state = wait_for("two labelled targets", contacts)
         labels = sorted(state["labels"], key=lambda l: l["x"])
         texts = sorted(l["text"] for l in labels)
-        if texts != ["HumanIK: contacts off", "HumanIK: contacts on"]:
+        if texts != ["humanik: contacts off", "humanik: contacts on"]:
             fail(f"labels: {texts}")
         offsets = page.evaluate('document.getElementById("canvas-status").dataset.offsets').split(",")
         if len(offsets) != 3 or len(set(offsets)) != 3 or labels[0]["x"] >= labels[1]["x"] - 20:
