@@ -116,10 +116,18 @@ def stop(processes):
             p.wait()
 
 
-def open_page(chromium, profile, processes, url):
+def fail_on_console_problems(page):
+    """Fails on any error or warning the page's console showed, but the software GL's ReadPixels stall."""
+    page.evaluate("1")  # the events sent before this answer are read
+    problems = [p for p in page.console_problems if "GPU stall due to ReadPixels" not in p]
+    if problems:
+        fail("the console showed: " + " | ".join(problems[:5]))
+
+
+def open_page(chromium, profile, processes, url, window="1280,1400"):
     """Starts a headless Chromium (added to `processes`) with its profile in `profile`, and opens `url`."""
     browser = subprocess.Popen([chromium, "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
-                                "--enable-unsafe-swiftshader", "--no-first-run", "--window-size=1280,1400",
+                                "--enable-unsafe-swiftshader", "--no-first-run", f"--window-size={window}",
                                 f"--user-data-dir={profile}", "--remote-debugging-port=0", "about:blank"],
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     processes.append(browser)
@@ -499,10 +507,7 @@ def main():
         # Nothing the page did showed an error or a warning in the console (a missing file included),
         # but for the GL driver's note that the canvas's pixels were read back: with --disable-gpu the
         # browser's software compositor reads every WebGL frame back to draw it (the page reads none).
-        page.evaluate("1")
-        problems = [p for p in page.console_problems if "GPU stall due to ReadPixels" not in p]
-        if problems:
-            fail("the console showed: " + " | ".join(problems[:5]))
+        fail_on_console_problems(page)
 
         # Stop the server: what the page showed never exceeds what its summary counts.
         serve.send_signal(2)

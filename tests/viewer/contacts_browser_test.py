@@ -18,7 +18,7 @@ import sys
 import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from browser_test import fail, find_chromium, open_page, read_line_matching, stop, wait_for  # noqa: E402
+from browser_test import fail, fail_on_console_problems, find_chromium, open_page, read_line_matching, stop, wait_for  # noqa: E402
 
 # Metres, world: how far a planted foot's disc may be from the line between its ankle and toe, across the
 # floor (the foot is held on its lock, so only a goal out of the leg's reach moves it off).
@@ -94,10 +94,7 @@ def main():
             f.write(base64.b64decode(shot["data"]))
         print("screenshot:", path)
 
-        page.evaluate("1")
-        problems = [p for p in page.console_problems if "GPU stall due to ReadPixels" not in p]
-        if problems:
-            fail("the console showed: " + " | ".join(problems[:5]))
+        fail_on_console_problems(page)
         print("PASS")
         return 0
     finally:

@@ -16,12 +16,10 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import browser_test  # noqa: E402
-from browser_test import DevTools, fail, png_pixels_differing, wait_for  # noqa: E402
+from browser_test import fail, fail_on_console_problems, open_page, png_pixels_differing, stop, wait_for  # noqa: E402
 
 AVATAR = "/usr/share/doc/castle-game-engine-doc/examples/third_person_navigation/data/avatar/avatar.gltf"
 VERTICES = [0, 100, 200, 300, 400, 500, 600, 700, 800, 900]
@@ -41,25 +39,7 @@ def main():
         processes.append(view)
         port = int(re.search(r"at http://127\.0\.0\.1:(\d+)/", view.stdout.readline()).group(1))
         profile = tempfile.mkdtemp(prefix="animera-chromium-")
-        browser = subprocess.Popen([chromium, "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
-                                    "--enable-unsafe-swiftshader", "--no-first-run", "--window-size=1280,900",
-                                    f"--user-data-dir={profile}", "--remote-debugging-port=0", "about:blank"],
-                                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        processes.append(browser)
-        devtools_port = None
-        while devtools_port is None:
-            line = browser.stderr.readline()
-            if not line:
-                fail("chromium ended before opening its DevTools port")
-            m = re.search(r"DevTools listening on ws://127\.0\.0\.1:(\d+)/", line)
-            if m:
-                devtools_port = int(m.group(1))
-        threading.Thread(target=lambda: [None for _ in browser.stderr], daemon=True).start()
-        page = DevTools(devtools_port)
-        page.call("Page.enable")
-        page.call("Runtime.enable")
-        page.call("Log.enable")
-        page.call("Page.navigate", url=f"http://127.0.0.1:{port}/")
+        page = open_page(chromium, profile, processes, f"http://127.0.0.1:{port}/", window="1280,900")
 
         # The target alone, drawn from its file.
         target = wait_for("the target listed", lambda: page.evaluate(
@@ -116,17 +96,11 @@ def main():
         if not page.evaluate("window.animeraViewer.Mesh(0, 0)")["skeleton"]:
             fail("the bones-over-the-mesh toggle showed no bones")
 
-        page.evaluate("1")
-        problems = [p for p in page.console_problems if "GPU stall due to ReadPixels" not in p]
-        if problems:
-            fail("the console showed: " + " | ".join(problems[:5]))
+        fail_on_console_problems(page)
         print("PASS")
         return 0
     finally:
-        for p in processes:
-            if p.poll() is None:
-                p.kill()
-                p.wait()
+        stop(processes)
         if profile:
             shutil.rmtree(profile, ignore_errors=True)
 
