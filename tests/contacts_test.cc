@@ -99,6 +99,60 @@ TEST(Contacts, ChangesNoJointOutsideTheLegs) {
   EXPECT_GT(legs_changed, copied.frame_count());  // the pass did act on the legs
 }
 
+// The frames in which the pass sees the left ankle in contact.
+std::vector<bool> LeftAnkleContacts(ContactsPass& pass, const Retarget& retarget, const Motion& source) {
+  Motion out = RetargetClip(retarget, source);
+  pass.Reset();
+  std::vector<bool> contact;
+  for (size_t f = 0; f < source.frame_count(); ++f) {
+    pass.Run(source.Frame(f), source.root_positions[f], FrameTimeNs(f, source.frame_time), out.Frame(f), out.root_positions[f]);
+    contact.push_back(pass.foot(0).ankle_contact);
+  }
+  return contact;
+}
+
+TEST(Contacts, FindsTheSameContactsWhereverTheCapturesFloorIs) {
+  const Fixture x;
+  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
+  const std::vector<bool> at_zero = LeftAnkleContacts(*on.contacts, on.retarget, x.capture.motion);
+  Motion raised = x.capture.motion;
+  for (Vec3& p : raised.root_positions) p.y += 40.0f;  // a floor 40 units (two metres) up
+  const std::vector<bool> at_forty = LeftAnkleContacts(*on.contacts, on.retarget, raised);
+  size_t contacts = 0, differ = 0;
+  for (size_t f = 0; f < at_zero.size(); ++f) {
+    contacts += at_zero[f];
+    differ += at_zero[f] != at_forty[f];
+  }
+  // Walking: the left foot is down a good part of the time, and up the rest.
+  EXPECT_GT(contacts, at_zero.size() / 4);
+  EXPECT_LT(contacts, at_zero.size() * 9 / 10);
+  EXPECT_LE(differ, at_zero.size() / 200);  // float rounding of heights near a threshold, at most
+}
+
+// The horizontal travel of the left ankle during the frames where `contact` holds.
+double Skate(const Skeleton& s, const Motion& m, const std::vector<bool>& contact) {
+  const int ankle = s.Find("LeftFoot");
+  double travel = 0;
+  for (size_t f = 1; f < m.frame_count(); ++f) {
+    if (!contact[f] || !contact[f - 1]) continue;
+    glm::vec3 d = Positions(s, m, f)[ankle] - Positions(s, m, f - 1)[ankle];
+    d.y = 0;
+    travel += glm::length(d);
+  }
+  return travel;
+}
+
+TEST(Contacts, HoldsPlantedFeetWhereRotationCopySlidesThem) {
+  const Fixture x;
+  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
+  const std::vector<bool> contact = LeftAnkleContacts(*on.contacts, on.retarget, x.capture.motion);
+  const Motion copied = RetargetClip(on.retarget, x.capture.motion);
+  const Motion planted = RetargetClipWithContacts(on.retarget, on.contacts.get(), x.capture.motion);
+  const double copy_skate = Skate(x.humanik, copied, contact), planted_skate = Skate(x.humanik, planted, contact);
+  EXPECT_GT(copy_skate, 100.0);  // centimetres over the clip: rotation copy slides
+  EXPECT_LT(planted_skate, copy_skate / 5);
+}
+
 // Where the locked foot is out of the leg's reach, the pelvis comes down so the leg reaches it, rather
 // than the goal being raised into reach (the foot floating above where it is planted).
 TEST(Contacts, LowersThePelvisSoPlantedFeetReachTheirGoals) {
