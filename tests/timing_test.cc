@@ -326,7 +326,8 @@ TEST(Timeline, PredictAutoAimsAtTheInstantThePoseIsSeen) {
     capture_local = static_cast<int64_t>(i + 1) * kPeriod;
     const int64_t delay = kLatency + jitter(rng);
     receive = std::max(receive, capture_local + delay);
-    TimedFrame f = Frame(i, capture_local + kSourceAhead, receive, m.Pose(Seconds(capture_local)), m.RootAt(Seconds(capture_local)));
+    const std::vector<Quat> pose = m.Pose(Seconds(capture_local));  // outlives the frame's span of it
+    TimedFrame f = Frame(i, capture_local + kSourceAhead, receive, pose, m.RootAt(Seconds(capture_local)));
     f.transit_ns = receive - capture_local;
     ASSERT_TRUE(timeline.Add(f));
   }
