@@ -168,6 +168,23 @@ std::string QuantilesJson(const Quantiles& q) {
   return s;
 }
 
+// A second server of ours beside the first, in the text: its round trips, then its round trip and server
+// stage over the first's (`row` and `versus` name the lines, `with`/`without` the stage's two figures).
+void AppendSecondServer(std::string& out, const char* row, const char* versus, const char* with, const char* without,
+                        const PathLatency& path, const Quantiles& c, const Quantiles& cs, const Quantiles& s, const Quantiles& ss) {
+  char line[512];
+  std::snprintf(line, sizeof line, "  %-16s %8.2f %8.2f %8.2f %8.2f %8.2f %8" PRIu64 " %5" PRIu64 "\n", row, Us(c.p50), Us(c.p90),
+                Us(c.p99), Us(c.p999), Us(c.max), path.sent, path.lost);
+  out += line;
+  std::snprintf(line, sizeof line, "  %-16s %8.3f %8.3f %8.3f %8.3f %8.3f   (round trip)\n", versus, Ratio(c.p50, s.p50),
+                Ratio(c.p90, s.p90), Ratio(c.p99, s.p99), Ratio(c.p999, s.p999), Ratio(c.max, s.max));
+  out += line;
+  std::snprintf(line, sizeof line, "  %-16s %8.3f %8.3f %8.3f %8.3f %8.3f   (server stage: %.2f us p50 %s, %.2f us %s)\n", versus,
+                Ratio(cs.p50, ss.p50), Ratio(cs.p90, ss.p90), Ratio(cs.p99, ss.p99), Ratio(cs.p999, ss.p999), Ratio(cs.max, ss.max),
+                Us(cs.p50), with, Us(ss.p50), without);
+  out += line;
+}
+
 }  // namespace
 
 std::string FormatLatencyReport(const LatencyReport& r) {
@@ -207,16 +224,7 @@ std::string FormatLatencyReport(const LatencyReport& r) {
   out += line;
   const Quantiles v = Of(r.with_viewer.round_trip), vs = Of(r.with_viewer_stage), ss = Of(r.server_stage);
   if (r.options.viewer) {
-    std::snprintf(line, sizeof line, "  server + viewer  %8.2f %8.2f %8.2f %8.2f %8.2f %8" PRIu64 " %5" PRIu64 "\n", Us(v.p50), Us(v.p90),
-                  Us(v.p99), Us(v.p999), Us(v.max), r.with_viewer.sent, r.with_viewer.lost);
-    out += line;
-    std::snprintf(line, sizeof line, "  viewer / none    %8.3f %8.3f %8.3f %8.3f %8.3f   (round trip)\n", Ratio(v.p50, s.p50),
-                  Ratio(v.p90, s.p90), Ratio(v.p99, s.p99), Ratio(v.p999, s.p999), Ratio(v.max, s.max));
-    out += line;
-    std::snprintf(line, sizeof line, "  viewer / none    %8.3f %8.3f %8.3f %8.3f %8.3f   (server stage: %.2f us p50 with, %.2f us without)\n",
-                  Ratio(vs.p50, ss.p50), Ratio(vs.p90, ss.p90), Ratio(vs.p99, ss.p99), Ratio(vs.p999, ss.p999), Ratio(vs.max, ss.max),
-                  Us(vs.p50), Us(ss.p50));
-    out += line;
+    AppendSecondServer(out, "server + viewer", "viewer / none", "with", "without", r.with_viewer, v, vs, s, ss);
     std::snprintf(line, sizeof line, "  viewer: %" PRIu64 " frame messages composed, %" PRIu64 " sent to its page (%" PRIu64
                   " skipped), %" PRIu64 " bytes read by the page\n",
                   r.viewer_ticks, r.viewer_frames_sent, r.viewer_frames_skipped, r.page_bytes);
@@ -224,16 +232,7 @@ std::string FormatLatencyReport(const LatencyReport& r) {
   }
   const Quantiles c = Of(r.with_contacts.round_trip), cs = Of(r.with_contacts_stage);
   if (r.options.contacts) {
-    std::snprintf(line, sizeof line, "  server, contacts %8.2f %8.2f %8.2f %8.2f %8.2f %8" PRIu64 " %5" PRIu64 "\n", Us(c.p50), Us(c.p90),
-                  Us(c.p99), Us(c.p999), Us(c.max), r.with_contacts.sent, r.with_contacts.lost);
-    out += line;
-    std::snprintf(line, sizeof line, "  contacts / off   %8.3f %8.3f %8.3f %8.3f %8.3f   (round trip)\n", Ratio(c.p50, s.p50),
-                  Ratio(c.p90, s.p90), Ratio(c.p99, s.p99), Ratio(c.p999, s.p999), Ratio(c.max, s.max));
-    out += line;
-    std::snprintf(line, sizeof line, "  contacts / off   %8.3f %8.3f %8.3f %8.3f %8.3f   (server stage: %.2f us p50 on, %.2f us off)\n",
-                  Ratio(cs.p50, ss.p50), Ratio(cs.p90, ss.p90), Ratio(cs.p99, ss.p99), Ratio(cs.p999, ss.p999), Ratio(cs.max, ss.max),
-                  Us(cs.p50), Us(ss.p50));
-    out += line;
+    AppendSecondServer(out, "server, contacts", "contacts / off", "on", "off", r.with_contacts, c, cs, s, ss);
   }
   if (r.options.dds) {
     const Quantiles d = Of(r.dds.round_trip), ds = Of(r.dds_stage), dout = Of(r.dds_out);

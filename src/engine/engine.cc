@@ -138,6 +138,7 @@ void Engine::Publish(Stream& stream) {
   }
   // The pose's own instant on the source's clock, which the offline retarget reproduces from frame times.
   const uint64_t at = pose.capture_time_ns != 0 ? pose.capture_time_ns : pose.receive_ns;
+  const int64_t arrival_age = ArrivalAge(pose);  // the same for every output's timeline
   bool missed = false;  // by an output whose retarget is still building
   for (Output* o : stream.outputs) {
     if (!o->live()) {
@@ -154,7 +155,7 @@ void Engine::Publish(Stream& stream) {
     // target's pose: a joint driven by a product of source joints moves as the product does.
     const Vec3 root = Retarget(*o, pose.rotations, pose.root_position, at, o->retargeted);
     const timing::TimedFrame frame{pose.session, pose.sequence, static_cast<int64_t>(pose.capture_time_ns),
-                                   static_cast<int64_t>(pose.receive_ns), o->retargeted, root, ArrivalAge(pose)};
+                                   static_cast<int64_t>(pose.receive_ns), o->retargeted, root, arrival_age};
     if (!o->timeline->Add(frame)) continue;  // not newer on the source's clock
     o->newest = stamps;
     if (o->spec.delivery.mode == timing::DeliveryMode::kClock) continue;  // sent by OnClock
