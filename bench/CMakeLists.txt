@@ -22,7 +22,7 @@ endif()
 # The latency benchmark's paths are rooms of their own: the server (our protocol in), the relay, a mocap
 # system's protocol in (fed by its emulator, or by the VMC performer).
 add_library(animera_bench_network STATIC latency_bench.cc latency_client.cc server_path.cc relay_path.cc viewer_page.cc
-    source_path.cc dds_path.cc vmc_performer.cc throughput_bench.cc flood_bench.cc server_process.cc raw_relay.cc
+    source_path.cc dds_path.cc vmc_performer.cc throughput_bench.cc throughput_report.cc flood_bench.cc server_process.cc raw_relay.cc
     subscriptions.cc svg_plot.cc fanout_bench.cc)
 target_link_libraries(animera_bench_network PUBLIC animera_bench_kernels animera_server animera_viewer animera_client
     animera_tools)

@@ -9,11 +9,11 @@
 #include <string_view>
 #include <vector>
 
+#include "rig/joint_name.h"
 #include "rig/role.h"
 #include "rig/skeleton.h"
 
 namespace animera {
-
 
 // One row of a family's table. A role has one primary row; alias rows (listed after it) give other
 // names the family uses for the same role, e.g. iPi's "Hip" and "Hips".
@@ -33,12 +33,6 @@ struct NameFamily {
 // (rig/system_skeletons.h). FindFamily returns nullptr for an unknown id.
 std::span<const NameFamily> NameFamilies();
 const NameFamily* FindFamily(std::string_view id);
-
-// Lower case, alphanumerics only, with namespaces ("mixamorig:", "Character1_") and common rig prefixes
-// removed, and side markers spelled out: "mixamorig:LeftArm", "left_arm" and "Left Arm" all give
-// "leftarm"; "upperarm_l" gives "leftupperarm"... (see name_families.cc and docs/joint-maps.md for the
-// exact rules).
-std::string NormalizeJointName(std::string_view name);
 
 // Fewer joints than this matching a family's names is taken as "not that family".
 inline constexpr size_t kMinFamilyMatch = 3;
