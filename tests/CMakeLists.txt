@@ -277,6 +277,15 @@ foreach(group 239.255.77.1:47950 [ff15::77]:47950)
            ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${CMAKE_CURRENT_SOURCE_DIR} ${group})
   set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)
 endforeach()
+# The DDS output across the same hosts: Cyclone's discovery over the bridge, `animera dds-listen` on
+# two nodes.
+add_test(NAME netns.dds COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/netns/dds_test.sh $<TARGET_FILE:animera>
+         ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${CMAKE_CURRENT_SOURCE_DIR})
+set_tests_properties(netns.dds PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)
+# Clock deliveries on the wall clock's grid across hosts: two servers and a render node recording both.
+add_test(NAME netns.aligned_clocks COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/netns/aligned_clocks_test.sh $<TARGET_FILE:animera>
+         ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${CMAKE_CURRENT_SOURCE_DIR})
+set_tests_properties(netns.aligned_clocks PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)
 # The replay guard on keyed datagrams' nonces, without sockets.
 animera_test(replay_guard_test)
 target_link_libraries(replay_guard_test PRIVATE animera_protocols_shared_key)
@@ -627,6 +636,9 @@ set_tests_properties(cli.shared_key cli.vmc_against_liblo viewer.view_files cli.
 # The DDS output end to end (a reader in another process on loopback), its destination line, its ring.
 animera_test(dds_test)
 target_link_libraries(dds_test PRIVATE animera_tools animera_test_loopback animera_test_tools)
+# `animera dds-listen`'s room: the samples of a topic as lines or CSV rows, and its stops.
+animera_test(dds_listen_test)
+target_link_libraries(dds_listen_test PRIVATE animera_tools animera_test_loopback animera_test_tools)
 
 # Clock deliveries on the wall clock's grid: two servers fed the same source tick together.
 animera_test(aligned_clock_test)

@@ -132,6 +132,7 @@ TEST(ToolsEndToEnd, PlayServeRecordDumpEqualsTheOfflineRetarget) {
       ASSERT_LE(row.source_send, row.server_receive);
       ASSERT_LE(row.server_receive, row.server_send);
       ASSERT_LE(row.server_send, row.arrival);
+      ASSERT_EQ(row.pose_time, row.capture) << "latest delivery: the pose instant is the capture's";
     }
   }
   // The first may go while the rig builds, and loopback may drop a few; nearly all must be there.
@@ -173,6 +174,7 @@ TEST(ToolsEndToEnd, ListenRecordingHoldsThePlayersDatagramsAndTheirJointNames) {
     ASSERT_EQ(rows[i].p, j == 0 ? capture.motion.root_positions[f] : Vec3(0.0f));
     ASSERT_EQ(rows[i].sequence, f + 1);
     ASSERT_EQ(rows[i].server_receive, 0u);
+    ASSERT_EQ(rows[i].pose_time, 0u) << "a source frame has no pose instant";
   }
   std::remove(path.c_str());
 }

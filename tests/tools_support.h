@@ -62,6 +62,7 @@ struct CsvRow {
   Vec3 p;
   uint64_t sequence, capture, source_send, server_receive, server_send, arrival;
   std::string stream;
+  uint64_t pose_time;
 };
 // Every row, after checking the header line.
 std::vector<CsvRow> ParseCsv(const std::string& text);

@@ -13,6 +13,7 @@ animera_library(cli PROGRAM animera
   record_command.cc
   replay_command.cc
   dump_command.cc
+  dds_listen_command.cc
   keygen_command.cc
   view_command.cc
   server_flags.cc

@@ -22,6 +22,7 @@ int RunPlay(const std::vector<std::string>& args);
 int RunRecord(const std::vector<std::string>& args);
 int RunReplay(const std::vector<std::string>& args);
 int RunDump(const std::vector<std::string>& args);
+int RunDdsListen(const std::vector<std::string>& args);
 int RunView(const std::vector<std::string>& args);
 int RunKeygen(const std::vector<std::string>& args);
 

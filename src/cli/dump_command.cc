@@ -17,7 +17,7 @@ constexpr const char* kHelp =
     "  /VMC/Ext/Bone/Pos ,sfffffff \"Hips\" 0 0.95 0 0 0 0 1\n"
     "anything else shown as not a message). With --csv, one row per joint per frame:\n"
     "  frame,joint,qx,qy,qz,qw,px,py,pz,sequence,capture_time_ns,source_send_time_ns,\n"
-    "  server_receive_time_ns,server_send_time_ns,arrival_ns,stream\n"
+    "  server_receive_time_ns,server_send_time_ns,arrival_ns,stream,pose_time_ns\n"
     "with joint names from the recorded announcement or acknowledgement, or for a VMC recording one row\n"
     "per /VMC/Ext/Bone/Pos:\n"
     "  record,frame,arrival_ns,bone,px,py,pz,qx,qy,qz,qw\n"

@@ -20,6 +20,7 @@ constexpr const char* kUsage =
     "  record     record datagrams as they arrive (a source's, or a subscription's) to a file\n"
     "  replay     send a recording again with its recorded timing (sources get new sessions; --exact)\n"
     "  dump       list a recording, or write its frames as CSV\n"
+    "  dds-listen take the Pose samples of a DDS topic (a `destination dds`) as lines or CSV\n"
     "  view       show a recording or a capture in the web viewer, with target characters\n"
     "  retarget   retarget a whole clip (any character file) onto a target character, to CSV, BVH,\n"
     "             or glTF (.glb, .gltf, .vrm)\n"
@@ -53,6 +54,7 @@ int main(int argc, char** argv) {
   if (command == "record") return RunRecord(args);
   if (command == "replay") return RunReplay(args);
   if (command == "dump") return RunDump(args);
+  if (command == "dds-listen") return RunDdsListen(args);
   if (command == "keygen") return RunKeygen(args);
   if (command == "view") return RunView(args);
   if (command == "retarget") return RunRetarget(args);

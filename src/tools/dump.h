@@ -14,7 +14,7 @@
 // OSC that fails validation, is "not a message:" with the reason.
 //
 // CSV columns: frame,joint,qx,qy,qz,qw,px,py,pz,sequence,capture_time_ns,source_send_time_ns,
-// server_receive_time_ns,server_send_time_ns,arrival_ns,stream. One row per joint per frame (SourceFrame
+// server_receive_time_ns,server_send_time_ns,arrival_ns,stream,pose_time_ns. One row per joint per frame (SourceFrame
 // or TargetFrame), in the frame's rotation order; `frame` counts the frames written from 0. Joint names
 // come from the newest SkeletonAnnouncement of the frame's stream (source frames) or the newest
 // SubscriptionAck carrying target_joints or OutputDescription (a multicast group's) for it (target
@@ -23,7 +23,8 @@
 // frames: joint 0, the root; target frames: root_joint, none when -1) and 0,0,0 on every other row,
 // since the wire carries no rest offsets.
 // Times are nanoseconds as the frame carries them (0: absent; a SourceFrame has no server times and
-// its send_time_ns is the source_send_time_ns column); arrival_ns is the recording host's
+// its send_time_ns is the source_send_time_ns column; pose_time_ns, a TargetFrame's instant of the
+// source timeline, is 0 for source frames); arrival_ns is the recording host's
 // CLOCK_MONOTONIC receive time. Floats are written with 9 significant digits, so they read back bit
 // for bit.
 //

@@ -4,43 +4,28 @@
 # the offline retarget of the same capture and against the server's interface counters; prints the
 # figures and exits 1 naming the first check that fails.
 # Usage: check_multicast.py NODE1.csv NODE2.csv OFFLINE.csv LATE.csv LATE_START_NS PLAYED SENT TX_PACKETS
-# (PLAYED: frames the source sent; SENT: frames the server sent to the group, from its summary.)
-import csv
-import math
+#        DESCRIPTIONS DESCRIPTION_BYTES FRAGMENTS REASSEMBLED REASSEMBLY_FAILS Ip4|Ip6
+# (PLAYED: frames the source sent; SENT: frames the server sent to the group, from its summary;
+# DESCRIPTIONS: OutputDescriptions node1 recorded, of DESCRIPTION_BYTES each; FRAGMENTS: IP fragments the
+# server made, REASSEMBLED and REASSEMBLY_FAILS: datagrams node1's IP stack reassembled or failed to.)
+import os
 import sys
 
-node1, node2, offline, late, late_start, played, frames, tx_packets = sys.argv[1:9]
-late_start, played, frames, tx_packets = int(late_start), int(played), int(frames), int(tx_packets)
+sys.dont_write_bytecode = True  # no __pycache__ in the source tree
+sys.path.insert(0, os.path.dirname(__file__))
+import checks  # noqa: E402
+from checks import fail  # noqa: E402
+
+node1, node2, offline, late = sys.argv[1:5]
+late_start, played, frames, tx_packets, descriptions, description_bytes, fragments, reassembled, reassembly_fails = (
+    int(v) for v in sys.argv[5:14])
+ip = sys.argv[14]
 
 
 def frames_of(path):
-    """sequence -> rows (every column but `frame` and arrival_ns), and sequence -> first arrival."""
-    rows, arrival, names = {}, {}, {}
-    with open(path) as f:
-        for r in csv.DictReader(f):
-            s = int(r["sequence"])
-            rows.setdefault(s, []).append(tuple(v for k, v in r.items() if k not in ("frame", "arrival_ns")))
-            arrival.setdefault(s, int(r["arrival_ns"]))
-            names.setdefault(s, r["joint"])
-    return rows, arrival, names
-
-
-def angle(a, b):
-    """Radians between two rotations (x, y, z, w), sign-agnostic: 2 atan2(|v|, |w|) of b^-1 a, which
-    keeps its digits near 0 (acos of a dot product loses them: 1e-7 in the dot is 9e-4 rad)."""
-    na, nb = math.sqrt(sum(x * x for x in a)), math.sqrt(sum(x * x for x in b))
-    ax, ay, az, aw = (x / na for x in a)
-    bx, by, bz, bw = (-b[0] / nb, -b[1] / nb, -b[2] / nb, b[3] / nb)
-    x = bw * ax + bx * aw + by * az - bz * ay
-    y = bw * ay - bx * az + by * aw + bz * ax
-    z = bw * az + bx * ay - by * ax + bz * aw
-    w = bw * aw - bx * ax - by * ay - bz * az
-    return 2 * math.atan2(math.sqrt(x * x + y * y + z * z), abs(w))
-
-
-def fail(message):
-    print("FAIL: " + message)
-    sys.exit(1)
+    """sequence -> rows (every column but `frame` and arrival_ns), sequence -> first arrival, -> first joint."""
+    rows, first = checks.frames_of(path, ("frame", "arrival_ns"))
+    return rows, {s: int(r["arrival_ns"]) for s, r in first.items()}, {s: r["joint"] for s, r in first.items()}
 
 
 print(f"server: {frames} of the {played} frames played sent to the group")
@@ -61,17 +46,7 @@ if differ:
 if any(n.startswith("#") for n in names_a.values()):
     fail("node1 has frames no description named")
 
-reference = {}
-with open(offline) as f:
-    for r in csv.DictReader(f):
-        reference.setdefault(int(r["frame"]), []).append([float(r[k]) for k in ("qx", "qy", "qz", "qw")])
-worst = 0.0
-for s, rows in a.items():
-    expected = reference.get(s - 1)  # the player's sequence counts frames from 1
-    if expected is None or len(expected) != len(rows):
-        fail(f"sequence {s}: no offline frame {s - 1} of {len(rows)} joints")
-    for row, q in zip(rows, expected):
-        worst = max(worst, angle([float(v) for v in row[1:5]], q))
+worst = checks.worst_against_offline({s: [[float(v) for v in row[1:5]] for row in rows] for s, rows in a.items()}, offline)
 print(f"largest angle from the offline retarget: {worst:.2e} rad")
 if worst > 1e-4:
     fail("a joint differs from the offline retarget by more than 1e-4 rad")
@@ -89,4 +64,17 @@ if took > 1.0:
 print(f"server eth0 tx_packets during the run: {tx_packets} for {len(a)} frames to two nodes")
 if tx_packets < frames or tx_packets > 1.1 * frames + 40:
     fail("the server sent other than one datagram per frame")
+# The description is one UDP datagram, larger than the 1500-byte link's payload (1472 bytes after IPv4's
+# and UDP's headers, 1452 after IPv6's): the server's IP stack sends it in fragments, the nodes' put it
+# together. The frames fit and are never fragmented.
+payload = 1452 if ip == "Ip6" else 1472
+print(f"descriptions: node1 recorded {descriptions} of {description_bytes} bytes ({payload} fit a frame); server made "
+      f"{fragments} IP fragments, node1 reassembled {reassembled} datagrams ({reassembly_fails} failed)")
+if descriptions == 0:
+    fail("node1 recorded no description")
+if description_bytes > payload:
+    if fragments < 2 * descriptions or reassembled < descriptions or reassembly_fails:
+        fail("a description larger than the link's frames did not go as fragments node1 reassembled")
+elif fragments:
+    fail("the server fragmented datagrams that fit the link's frames")
 print("ok")

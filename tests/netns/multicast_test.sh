@@ -38,6 +38,11 @@ for node in node1 node2; do
   pids+=($!)
 done
 sleep 0.5  # both joined (the kernel's IGMP report sent) before the first frame
+ip=""; [[ $group == \[* ]] && ip=Ip6  # the IP stack's counters: IPv4's or IPv6's
+ip_counters() {  # fragments the server made, datagrams node1 reassembled and failed to
+  echo "$(netns_ip_counter server ${ip}FragCreates) $(netns_ip_counter node1 ${ip}ReasmOKs) $(netns_ip_counter node1 ${ip}ReasmFails)"
+}
+read -r frag_before reasm_before fails_before <<< "$(ip_counters)"
 tx_before=$(netns_tx_packets server)
 netns_exec server "$animera" play "$capture" --to "$ingress" --stream capture --frames "$frames" --fps 120 --quiet &
 play=$!
@@ -49,9 +54,13 @@ wait "$play"
 sleep 0.3
 tx_after=$(netns_tx_packets server)
 wait "${pids[@]}"
+read -r frag_after reasm_after fails_after <<< "$(ip_counters)"
 # The frames the server sent: those it got while building the retarget (a loaded machine) never went.
 sent=$(sed -n 's/^summary: .* \([0-9]*\) frames out.*/\1/p' "$dir/serve")
 for rec in node1 node2 late; do "$animera" dump "$dir/$rec.rec" --csv > "$dir/$rec.csv"; done
+# The descriptions node1 recorded, and their size (the listing's bytes column).
+descriptions=$("$animera" dump "$dir/node1.rec" | awk '$4 == "OutputDescription" { n++; bytes = $3 } END { print n + 0, bytes + 0 }')
 "$animera" retarget --source "$capture" --target humanik --out "$dir/offline.csv" --quiet
 "$python" "$tests/netns/check_multicast.py" "$dir/node1.csv" "$dir/node2.csv" "$dir/offline.csv" "$dir/late.csv" \
-  "$late_start" "$frames" "$sent" $((tx_after - tx_before))
+  "$late_start" "$frames" "$sent" $((tx_after - tx_before)) $descriptions $((frag_after - frag_before)) \
+  $((reasm_after - reasm_before)) $((fails_after - fails_before)) "${ip:-Ip4}"

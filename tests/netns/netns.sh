@@ -12,6 +12,7 @@
 #   netns_exec node1 some-command &  # runs in that host
 #   netns_addr4 server               # 10.77.0.1
 #   netns_tx_packets server          # datagrams its eth0 has sent so far
+#   netns_ip_counter node1 ReasmOKs  # a counter of its IP stack (/proc/net/snmp, snmp6)
 # Names carry the test's process id, so parallel tests never share a namespace or an interface; those
 # of a test killed outright are removed by the next one. A test that sets its own EXIT trap calls
 # netns_end from it. `netns_deadline S` ends the test (through its traps) after S seconds: keep it under
@@ -81,6 +82,17 @@ netns_addr4() {
 }
 
 netns_tx_packets() { netns_exec "$1" cat /sys/class/net/eth0/statistics/tx_packets; }
+
+# A counter of a host's IP stack: IPv4's from /proc/net/snmp (FragCreates, ReasmOKs, ReasmFails...), or
+# IPv6's from /proc/net/snmp6 (Ip6FragCreates, Ip6ReasmOKs...). /proc/net is the namespace's own.
+netns_ip_counter() {
+  if [[ $2 == Ip6* ]]; then
+    netns_exec "$1" awk -v name="$2" '$1 == name { print $2 }' /proc/net/snmp6
+  else
+    netns_exec "$1" awk -v name="$2" '$1 == "Ip:" && !head { head = 1; split($0, names); next }
+      $1 == "Ip:" { for (i = 2; i <= NF; i++) if (names[i] == name) print $i }' /proc/net/snmp
+  fi
+}
 
 # Namespaces left by a test that was killed outright (SIGKILL runs no trap): ours by their prefix, and
 # only those whose process is gone.

@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# The DDS output on real network stacks (tests/netns/netns.sh): a server host and two render nodes on a
+# private bridge. `animera play` feeds the server a real capture; its `destination dds` publishes each
+# frame as a Pose sample; `animera dds-listen` on each node finds the server's writer by Cyclone DDS's
+# multicast discovery across the bridge and takes the samples. Checked (tests/netns/check_dds.py): both
+# nodes get at least 99 % of the samples the server wrote, field for field identical per sequence, equal
+# to `animera retarget` within 1e-4 rad.
+# Usage: dds_test.sh ANIMERA_BINARY CAPTURE.bvh TESTS_DIR
+set -euo pipefail
+animera=$1
+capture=$2
+tests=$3
+frames=600
+topic=netns_poses
+python=/usr/bin/python3
+source "$tests/netns/netns.sh"
+netns_require || exit 77
+dir=$(mktemp -d)
+netns_begin server node1 node2
+netns_deadline 50
+trap 'netns_end; [ -n "${KEEP:-}" ] || rm -rf "$dir"' EXIT
+
+wait_for() {  # file, text
+  for _ in $(seq 200); do grep -q -- "$2" "$1" 2>/dev/null && return 0; sleep 0.05; done
+  echo "timed out waiting for '$2' in $1:"; cat "$1"; return 1
+}
+
+# Cyclone on eth0 by name, multicast on: left to itself it picks an interface by its own ranking, and a
+# CYCLONEDDS_URI in the caller's environment (the loopback one of the benchmarks) would keep discovery
+# off the bridge, so the test would say nothing about crossing hosts.
+cat > "$dir/cyclonedds.xml" << 'XML'
+<CycloneDDS><Domain id="any"><General>
+  <Interfaces><NetworkInterface name="eth0" multicast="true"/></Interfaces>
+  <AllowMulticast>true</AllowMulticast>
+</General></Domain></CycloneDDS>
+XML
+export CYCLONEDDS_URI="file://$dir/cyclonedds.xml"
+
+# Every frame of a receive batch published, not only its newest: on a loaded machine frames come in
+# twos, and the test compares what was written with what the nodes took.
+echo "publish_every_frame on" > "$dir/serve.conf"
+# Each process ends by its own --duration: the play takes 5 s from about 1.5 s in.
+netns_exec server "$animera" serve --config "$dir/serve.conf" --ingress 127.0.0.1:0 --subscribers 127.0.0.1:0 --no-display \
+  --duration 11 --destination "dds topic $topic stream capture character humanik" > "$dir/serve" 2>&1 &
+pids=($!)
+wait_for "$dir/serve" "kernel"
+ingress=$(sed -n 's/^  ingress \(127\.0\.0\.1:[0-9]*\).*/\1/p' "$dir/serve")
+for node in node1 node2; do
+  netns_exec "$node" "$animera" dds-listen --topic "$topic" --csv --duration 9 > "$dir/$node.csv" 2> "$dir/$node.err" &
+  pids+=($!)
+done
+sleep 1.5  # the nodes' participants and the server's writer found each other before the first frame
+netns_exec server "$animera" play "$capture" --to "$ingress" --stream capture --frames "$frames" --fps 120 --quiet
+wait "${pids[@]}"
+cat "$dir/node1.err" "$dir/node2.err"
+written=$(sed -n "s/.*dds topic $topic: \([0-9]*\) samples written.*/\1/p" "$dir/serve")
+"$animera" retarget --source "$capture" --target humanik --out "$dir/offline.csv" --quiet
+"$python" "$tests/netns/check_dds.py" "$dir/node1.csv" "$dir/node2.csv" "$dir/offline.csv" "$frames" "${written:-0}"
