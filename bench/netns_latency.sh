@@ -49,7 +49,7 @@ pids+=($!)
 sleep 1.5  # discovery done before the first frame
 netns_exec server "$animera" play "$capture" --to "$ingress" --stream capture --frames "$frames" --fps "$fps" --quiet
 wait "${pids[@]}"
-"$animera" dump "$dir/native.rec" --csv > "$dir/native.csv"
+"$animera" dump "$dir/native.rec" --csv > "$dir/native.csv" 2> /dev/null  # (warns: no description names the joints)
 echo "netns latency: $frames frames of $(basename "$capture") at $fps fps onto humanik, server host -> node host," \
   "load $(cut -d' ' -f1-3 /proc/loadavg), $(date -u +%FT%TZ)"
 /usr/bin/python3 - "$dir/native.csv" "$dir/dds.csv" "$frames" << 'PY'
