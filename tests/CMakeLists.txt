@@ -383,6 +383,20 @@ add_test(NAME cli.play_help COMMAND animera play --help)
 add_test(NAME cli.record_help COMMAND animera record --help)
 add_test(NAME cli.replay_help COMMAND animera replay --help)
 add_test(NAME cli.dump_help COMMAND animera dump --help)
+add_test(NAME cli.dds_listen_help COMMAND animera dds-listen --help)
+set_tests_properties(cli.dds_listen_help PROPERTIES PASS_REGULAR_EXPRESSION "usage: animera dds-listen --topic T")
+# dds-listen's wrong command lines: each refused with exit code 2, naming what is wrong.
+set(dds_listen_usage [=[
+for case in ":needs --topic" "--topic t --qos fast:--qos expects reliable or best-effort" \
+            "--topic t --domain 233:--domain expects a whole number from 0 to 232" \
+            "--topic t --samples 0:--samples expects a whole number" "--topic t --duration 0:--duration must be positive" \
+            "--topic t extra:unexpected argument 'extra'"; do
+  err=$("$1" dds-listen ${case%%:*} 2>&1) ; rc=$?
+  test $rc = 2 || { echo "'${case%%:*}': exit code $rc"; exit 1; }
+  echo "$err" | grep -q -- "${case#*:}" || { echo "'${case%%:*}': $err"; exit 1; }
+done
+]=])
+add_test(NAME cli.dds_listen_usage COMMAND sh -c "${dds_listen_usage}" sh $<TARGET_FILE:animera>)
 # No server listening: the refused sends are counted and reported, and play still succeeds.
 set(play_without_server [=[
 out=$("$1" play "$2" --to 127.0.0.1:9 --frames 30 --fps 300) || exit 1

@@ -17,7 +17,7 @@ constexpr const char* kHelp =
     "Joins a DDS domain and takes the Pose samples (protocol/pose.idl) of a topic, as a server's\n"
     "`destination dds topic T ...` publishes them, finding its writers by DDS's own discovery (Cyclone DDS\n"
     "reads its network settings from the file CYCLONEDDS_URI names). Prints one line per sample:\n"
-    "  sample 3: 'capture' on 'humanik' seq 14 session 0x..., generation 1, 22 joints, root joint 0; capture ...\n"
+    "  sample 2: '01_01' on 'humanik' seq 12 session 0x025e1d7d625fdeb8, generation 1, 22 joints, root joint 0; ...\n"
     "with the pose, receive, send and arrival times after the capture; with --csv, one row per joint per\n"
     "sample:\n"
     "  sample,joint,qx,qy,qz,qw,px,py,pz,sequence,capture_time_ns,pose_time_ns,server_receive_time_ns,\n"

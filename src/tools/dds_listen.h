@@ -5,8 +5,8 @@
 // enough samples came, the time is up or the stop flag is set.
 //
 // Listing: one line per sample,
-//   sample 3: 'capture' on 'humanik' seq 14 session 0x..., generation 1, 22 joints, root joint 0;
-//   capture 5688831145076 ns, pose +0.0 us, server receive +86.2 us, server send +102.2 us, arrival +533.4 us
+//   sample 2: '01_01' on 'humanik' seq 12 session 0x025e1d7d625fdeb8, generation 1, 22 joints, root joint 0;
+//   capture 47804647521668 ns, pose +0.0 us, server receive +41.3 us, server send +46.0 us, arrival +828.7 us
 // CSV columns: sample,joint,qx,qy,qz,qw,px,py,pz,sequence,capture_time_ns,pose_time_ns,
 // server_receive_time_ns,server_send_time_ns,arrival_ns,stream,character,session,generation. One row per
 // joint per sample in the sample's joint order; `sample` counts the samples written from 0, `joint` is

@@ -47,13 +47,12 @@ pids=($!)
 wait_for "$dir/serve" "kernel"
 ingress=$(sed -n 's/^  ingress \(127\.0\.0\.1:[0-9]*\).*/\1/p' "$dir/serve")
 for node in node1 node2; do
-  netns_exec "$node" "$animera" dds-listen --topic "$topic" --csv --duration 9 > "$dir/$node.csv" 2> "$dir/$node.err" &
+  netns_exec "$node" "$animera" dds-listen --topic "$topic" --csv --duration 9 > "$dir/$node.csv" &
   pids+=($!)
 done
 sleep 1.5  # the nodes' participants and the server's writer found each other before the first frame
 netns_exec server "$animera" play "$capture" --to "$ingress" --stream capture --frames "$frames" --fps 120 --quiet
 wait "${pids[@]}"
-cat "$dir/node1.err" "$dir/node2.err"
 written=$(sed -n "s/.*dds topic $topic: \([0-9]*\) samples written.*/\1/p" "$dir/serve")
 "$animera" retarget --source "$capture" --target humanik --out "$dir/offline.csv" --quiet
 "$python" "$tests/netns/check_dds.py" "$dir/node1.csv" "$dir/node2.csv" "$dir/offline.csv" "$frames" "${written:-0}"
