@@ -15,8 +15,8 @@ from checks import fail  # noqa: E402
 
 PERIOD_NS = 20_000_000  # clock 50
 # What two servers' frames of one tick must share, each with how far apart they may be (ns): the pose
-# instant, up to the two servers' estimates of the source clock made from the same frames (the bound of
-# AlignedClock.TwoServersFedTheSameSourceEmitTheSamePoseInstantAtTheSameTick). A field frames gain later
+# instant, up to the two servers' estimates of the source clock, each made from the frames it had (the
+# bound of AlignedClock.TwoServersFedTheSameSourceEmitTheSamePoseInstantAtTheSameTick). A field frames gain later
 # (a timecode) is one more entry.
 SHARED_AT_A_TICK = {"pose_time_ns": 2_000_000}
 WARM_UP_TICKS = 12  # 240 ms
@@ -37,7 +37,7 @@ def ticks_of(path):
     had, and here the two had different ones (two plays), so the first few estimates differ more."""
     _, first = checks.frames_of(path, (), key="frame")
     ticks, late = {}, []
-    for frame, row in sorted(first.items())[WARM_UP_TICKS:]:
+    for _, row in sorted(first.items())[WARM_UP_TICKS:]:
         wall = int(row["server_send_time_ns"]) + WALL_MINUS_MONOTONIC + PERIOD_NS // 4
         late.append(wall % PERIOD_NS - PERIOD_NS // 4)
         if int(row["pose_time_ns"]) <= int(row["capture_time_ns"]):
@@ -51,8 +51,8 @@ def differences(a, b):
 
 
 def compare(name, path1, path2):
-    """Both servers' ticks, the ticks they share, each field's differences over them, and the two
-    servers' median delays after the grid (ns)."""
+    """Each field's differences over the ticks both servers sent a frame at, and the two servers' median
+    delays after the grid (ns)."""
     a, late_a = ticks_of(path1)
     b, late_b = ticks_of(path2)
     shared = sorted(set(a) & set(b))
@@ -64,11 +64,11 @@ def compare(name, path1, path2):
                     for f, d in diffs.items() if d))
     if len(shared) < 50:
         fail(f"{name}: under 50 ticks (of 150 in the 3 s played) both servers sent a frame between source frames at")
-    return a, b, shared, diffs, medians
+    return diffs, medians
 
 
 aligned1, aligned2, free1, free2 = sys.argv[1:5]
-_, _, _, diffs, late = compare("aligned", aligned1, aligned2)
+diffs, late = compare("aligned", aligned1, aligned2)
 for field, d in diffs.items():
     if max(d) > SHARED_AT_A_TICK[field]:
         fail(f"aligned: {field} differs by {max(d)} ns at a tick, over {SHARED_AT_A_TICK[field]}")
@@ -77,12 +77,13 @@ if max(abs(x) for x in late) > 1_000_000:
 
 # Without align each server ticks at its own phase (when its output went live) and samples the pose
 # there: the instants at one grid period differ by the phases' distance, not by the estimates' error.
-_, _, _, diffs, late = compare("not aligned", free1, free2)
+diffs, late = compare("not aligned", free1, free2)
 apart = abs(late[0] - late[1])  # both frames of a tick are in its period: apart by the phases' difference
 median_pose = statistics.median(diffs["pose_time_ns"])
 print(f"not aligned: tick phases {apart / 1e3:.1f} us apart")
-if max(abs(x) for x in late) < 1_000_000:
-    fail("not aligned: both servers' frames leave within 1 ms of the grid, as if aligned")
+# Each phase falls anywhere in the period: both within 200 us of the grid by chance is 1 run in 2500.
+if max(abs(x) for x in late) < 200_000:
+    fail("not aligned: both servers' frames leave within 200 us of the grid, as if aligned")
 if abs(median_pose - apart) > SHARED_AT_A_TICK["pose_time_ns"]:
     fail(f"not aligned: pose instants {median_pose} ns apart at a tick, not the phases' {apart} ns")
 print("ok")
