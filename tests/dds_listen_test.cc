@@ -41,7 +41,8 @@ void UseLoopbackOnly() {
   ::setenv("CYCLONEDDS_URI", ("file://" + path).c_str(), 1);
 }
 
-uint32_t TestDomain() { return 1 + static_cast<uint32_t>(::getpid() + 101) % 200; }
+// A domain of its own per run, so tests running at once on one machine never see each other's samples.
+uint32_t TestDomain() { return 1 + static_cast<uint32_t>(::getpid()) % 200; }
 
 std::vector<std::string> Split(const std::string& line) {
   std::vector<std::string> fields;
