@@ -415,7 +415,9 @@ err=$("$1" play "$2" --as nosuch 2>&1) && exit 1
 echo "$err"
 echo "$err" | grep -q "unknown system 'nosuch' to play as (mocopi" || exit 1
 err=$("$1" play "$2" --as mocopi --stream x 2>&1) && exit 1
-echo "$err" | grep -q "does not apply with --as"
+echo "$err" | grep -q "does not apply with --as" || exit 1
+err=$("$1" play "$2" --as mocopi --to 127.0.0.1:9,127.0.0.1:10 2>&1) && exit 1
+echo "$err" | grep -q "an emulated system plays to one server"
 ]=])
 add_test(NAME cli.play_as_a_system
   COMMAND sh -c "${play_as}" sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh)

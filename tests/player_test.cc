@@ -16,7 +16,9 @@
 
 #include <gtest/gtest.h>
 
+#include "emulators/emulator.h"
 #include "io/bvh.h"
+#include "io/formats.h"
 #include "base/text_reader.h"
 #include "loopback.h"
 #include "net/udp_socket.h"
@@ -193,6 +195,46 @@ TEST(Player, AnnouncesAgainPeriodically) {
   EXPECT_EQ(announcements.size(), report->announcements);
   EXPECT_GE(announcements.size(), 3u);  // at the start, then about every 50 ms of 200
   for (const Datagram* a : announcements) EXPECT_EQ(a->bytes, announcements[0]->bytes);
+}
+
+TEST(Player, EveryServerGetsTheSameSourceFrames) {
+  Collector first, second, third;
+  PlayOptions options = Options(first, 30);
+  options.also_to = {second.endpoint(), third.endpoint()};
+  options.fps = 300;
+  const BvhFile& capture = Capture();
+  Result<PlayReport> report = Play(capture.skeleton, capture.motion, options);
+  ASSERT_TRUE(report.ok()) << report.message();
+  EXPECT_EQ(report->frames, 30u);
+  EXPECT_EQ(report->frames_failed, 0u);
+  const std::vector<Datagram> all[] = {first.Wait(31), second.Wait(31), third.Wait(31)};
+  for (const std::vector<Datagram>& got : all) {
+    ASSERT_EQ(got.size(), 31u);
+    ASSERT_EQ(Kind(got[0]), native::MessageKind::kSkeletonAnnouncement);
+    EXPECT_EQ(got[0].bytes, all[0][0].bytes) << "the same announcement, session and all";
+    const std::vector<const Datagram*> frames = Frames(got);
+    const std::vector<const Datagram*> reference = Frames(all[0]);
+    ASSERT_EQ(frames.size(), 30u);
+    for (size_t i = 0; i < frames.size(); ++i) {
+      // One source: the same session, sequence, capture time and pose; only the send time is each send's.
+      const fb::SourceFrame& f = Frame(*frames[i]);
+      const fb::SourceFrame& r = Frame(*reference[i]);
+      EXPECT_EQ(f.session(), r.session());
+      EXPECT_EQ(f.sequence(), i + 1);
+      EXPECT_EQ(f.capture_time_ns(), r.capture_time_ns());
+      const std::span<const Quat> sent = native::Rotations(f), want = native::Rotations(r);
+      ASSERT_EQ(sent.size(), want.size());
+      ASSERT_EQ(std::memcmp(sent.data(), want.data(), want.size_bytes()), 0) << "frame " << i;
+    }
+  }
+  // An emulated system's software sends to one address: several are refused, not quietly cut to one.
+  const emulators::EmulatorKind& mocopi = *emulators::FindEmulator("mocopi").value();
+  const Skeleton suit = LoadCharacter(std::string(mocopi.character), SkeletonOnly()).value().skeleton;
+  std::unique_ptr<emulators::Emulator> emulator = mocopi.make(suit, emulators::Actor{}).value();
+  options.emulator = emulator.get();
+  Result<PlayReport> emulated = Play(suit, capture.motion, options);
+  ASSERT_FALSE(emulated.ok());
+  EXPECT_NE(emulated.message().find("an emulated system plays to one server"), std::string::npos) << emulated.message();
 }
 
 TEST(Player, RefusedSendsAreCountedAndPlayingGoesOn) {

@@ -18,7 +18,7 @@ namespace animera::cli {
 namespace {
 
 constexpr const char* kHelp =
-    "usage: animera play FILE [--clip NAME] [--skin NAME] [--to HOST:PORT] [--stream NAME]\n"
+    "usage: animera play FILE [--clip NAME] [--skin NAME] [--to HOST:PORT[,HOST:PORT...]] [--stream NAME]\n"
     "                    [--fps F | --speed X] [--loop] [--frames N] [--key FILE] [--quiet]\n"
     "       animera play FILE --as SYSTEM [--actor NAME] [--actor-id N] [--from HOST:PORT] [--to HOST:PORT]\n"
     "                    [retarget options] [--fps F | --speed X] [--loop] [--frames N] [--quiet]\n"
@@ -37,7 +37,8 @@ constexpr const char* kHelp =
     "options:\n"
     "  --clip NAME      which clip of a file with several (glTF animations, FBX takes); default: the first\n"
     "  --skin NAME      which skin of a glTF file with several\n"
-    "  --to HOST:PORT   the server's ingress address (default 127.0.0.1:47800)\n"
+    "  --to HOST:PORT   the server's ingress address (default 127.0.0.1:47800); several, comma-separated:\n"
+    "                   the same datagrams to each, as one source (not with --as)\n"
     "  --stream NAME    the stream name (default: the file name without its extension)\n"
     "  --fps F          play at F frames per second instead of the file's frame time\n"
     "  --speed X        play X times as fast as recorded (0.5: half speed)\n"
@@ -89,9 +90,19 @@ int RunPlay(const std::vector<std::string>& arguments) {
     }
   }
   const uint16_t default_port = system ? system->default_port : native::kDefaultIngressPort;
-  Result<net::Endpoint> to = net::Endpoint::Parse(args->Get("to").value_or("127.0.0.1"), default_port);
-  if (!to) return Fail("--to: " + to.message(), kExitUsage);
-  options.server = *to;
+  // --to A,B,...: the first is the server, the rest get the same datagrams (tools::PlayOptions::also_to).
+  const std::vector<std::string> servers = SplitCommas(args->Get("to").value_or("127.0.0.1"));
+  if (servers.empty()) return Fail("--to: no address", kExitUsage);
+  if (system != nullptr && servers.size() > 1) return Fail("--to: an emulated system plays to one server", kExitUsage);
+  for (size_t i = 0; i < servers.size(); ++i) {
+    Result<net::Endpoint> to = net::Endpoint::Parse(servers[i], default_port);
+    if (!to) return Fail("--to: " + to.message(), kExitUsage);
+    if (i == 0) {
+      options.server = *to;
+    } else {
+      options.also_to.push_back(*to);
+    }
+  }
   if (args->Has("from")) {
     Result<net::Endpoint> from = net::Endpoint::Parse(*args->Get("from"));
     if (!from) return Fail("--from: " + from.message(), kExitUsage);
@@ -160,8 +171,10 @@ int RunPlay(const std::vector<std::string>& arguments) {
   // Before the line that says playing has begun, so whoever waits for it may stop it with SIGINT.
   const std::atomic<bool>* stop = tools::StopOnSignals();
   if (!quiet) {
+    std::string to = options.server.ToString();
+    for (const net::Endpoint& also : options.also_to) to += ", " + also.ToString();
     std::printf("play: %s (%zu joints, %zu frames at %.4g fps) to %s as %s\n", file.c_str(), skeleton.size(),
-                motion.frame_count(), 1.0 / motion.frame_time, options.server.ToString().c_str(),
+                motion.frame_count(), 1.0 / motion.frame_time, to.c_str(),
                 system ? (std::string(system->name) + " actor '" + actor.name + "'").c_str()
                        : ("stream '" + options.stream + "'").c_str());
     std::fflush(stdout);

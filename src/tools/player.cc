@@ -99,28 +99,52 @@ class NativeOutlet final : public Outlet {
     client::SenderOptions sender_options;
     sender_options.session = options.session;
     sender_options.key = options.key;
-    Result<client::Sender> sender = client::Sender::Open(options.server, options.stream, sender_options);
-    if (!sender) return MakeError(where + ": " + sender.message());
-    auto outlet = std::unique_ptr<NativeOutlet>(new NativeOutlet(skeleton, std::move(*sender)));
+    std::vector<client::Sender> senders;
+    std::vector<net::Endpoint> servers = {options.server};
+    servers.insert(servers.end(), options.also_to.begin(), options.also_to.end());
+    for (const net::Endpoint& server : servers) {
+      Result<client::Sender> sender = client::Sender::Open(server, options.stream, sender_options);
+      if (!sender) return MakeError(where + ": " + sender.message());
+      sender_options.session = sender->session();  // every server sees the one source
+      senders.push_back(std::move(*sender));
+    }
+    auto outlet = std::unique_ptr<NativeOutlet>(new NativeOutlet(skeleton, std::move(senders)));
     // Re-announcements send these bytes as they are, so the loop builds nothing.
-    native::BuildSkeletonAnnouncement(outlet->announcement_, options.stream, outlet->sender_.session(), skeleton);
+    native::BuildSkeletonAnnouncement(outlet->announcement_, options.stream, outlet->senders_[0].session(), skeleton);
     if (outlet->announcement_.GetSize() > kMaxDatagram) {
       return MakeError(where + ": the announcement of " + QuotedName(skeleton.name()) + " (" + std::to_string(skeleton.size()) +
                        " joints) takes " + std::to_string(outlet->announcement_.GetSize()) + " bytes, more than one datagram");
     }
     return std::unique_ptr<Outlet>(std::move(outlet));
   }
-  Status Announce() override { return sender_.Announce(skeleton_); }
-  client::SendStatus Repeat() override { return sender_.transport().Send(native::Bytes(announcement_)); }
-  client::SendStatus Send(const Motion& motion, size_t f, uint64_t, uint64_t deadline, uint64_t) override {
-    return sender_.SendFrame(motion.Frame(f), motion.root_positions[f], deadline);
+  // Each returns the first server's failure, if any; every server is sent to regardless.
+  Status Announce() override {
+    Status first = Ok{};
+    for (client::Sender& s : senders_) {
+      if (Status sent = s.Announce(skeleton_); !sent && first) first = sent;
+    }
+    return first;
   }
-  uint64_t sequence() const override { return sender_.sequence(); }
+  client::SendStatus Repeat() override {
+    return ForEach([this](client::Sender& s) { return s.transport().Send(native::Bytes(announcement_)); });
+  }
+  client::SendStatus Send(const Motion& motion, size_t f, uint64_t, uint64_t deadline, uint64_t) override {
+    return ForEach([&](client::Sender& s) { return s.SendFrame(motion.Frame(f), motion.root_positions[f], deadline); });
+  }
+  uint64_t sequence() const override { return senders_[0].sequence(); }
 
  private:
-  NativeOutlet(const Skeleton& skeleton, client::Sender sender) : skeleton_(skeleton), sender_(std::move(sender)) {}
+  NativeOutlet(const Skeleton& skeleton, std::vector<client::Sender> senders) : skeleton_(skeleton), senders_(std::move(senders)) {}
+  template <class F>
+  client::SendStatus ForEach(F send) {
+    client::SendStatus first;
+    for (client::Sender& s : senders_) {
+      if (client::SendStatus sent = send(s); !sent && first) first = sent;
+    }
+    return first;
+  }
   const Skeleton& skeleton_;
-  client::Sender sender_;
+  std::vector<client::Sender> senders_;  // the first to options.server, then one per options.also_to
   flatbuffers::FlatBufferBuilder announcement_;
 };
 
@@ -186,8 +210,10 @@ class EmulatedOutlet final : public Outlet {
 
 Result<PlayReport> Play(const Skeleton& skeleton, const Motion& motion, const PlayOptions& options,
                         const std::atomic<bool>* stop) {
-  const std::string where = "play to " + options.server.ToString();
+  std::string where = "play to " + options.server.ToString();
+  for (const net::Endpoint& also : options.also_to) where += ", " + also.ToString();
   if (options.stream.empty() && options.emulator == nullptr) return MakeError(where + ": the stream name is empty");
+  if (options.emulator != nullptr && !options.also_to.empty()) return MakeError(where + ": an emulated system plays to one server");
   if (motion.frame_count() == 0) return MakeError(where + ": the capture has no frames");
   if (motion.joint_count != skeleton.size() || motion.rotations.size() != motion.frame_count() * motion.joint_count) {
     return MakeError(where + ": the motion has " + std::to_string(motion.joint_count) + " joints per frame, the skeleton " +

@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "base/result.h"
 #include "emulators/emulator.h"
@@ -28,6 +29,9 @@ namespace animera::tools {
 
 struct PlayOptions {
   net::Endpoint server;   // the server's ingress address
+  // Our protocol only: these servers get every announcement and frame too, as one source (one session,
+  // the same sequences and capture times), so several servers can be fed the same frames.
+  std::vector<net::Endpoint> also_to;
   std::string stream;     // not empty
   double fps = 0;         // > 0: this rate instead of the capture's frame time
   double speed = 1;       // > 0: the capture's frame time divided by this (ignored when fps is set)

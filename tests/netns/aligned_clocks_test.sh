@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
-# Aligned clocks across hosts (tests/netns/netns.sh): two server hosts and a render node on a private
-# bridge. Each server has the same two clock destinations to the node, one on `delivery clock 50 delay 1
-# align realtime` and one without `align realtime`, and is fed CMU 01_01 by an `animera play` of its own
-# on its host, the two plays started together (one capture, one source clock: the hosts share the
-# machine's CLOCK_MONOTONIC). The node records all four (`animera record --listen`). Checked
-# (tests/netns/check_aligned.py): aligned, the two servers' frames of each wall-clock tick carry the same
-# pose instant (within 2 ms, the bound of the loopback test AlignedClock.*) and leave within 1 ms of the
-# grid (median); without align, they leave at each server's own phase and sample there.
+# Aligned clocks across hosts (tests/netns/netns.sh): two server hosts, a render node and a source host on
+# a private bridge. Each server has the same two clock destinations to the node, one on `delivery clock
+# 50 delay 1 align realtime` and one without `align realtime`, and both are fed CMU 01_01 by one `animera
+# play` on the source host sending every datagram to each (`--to A,B`: one session, the same frames).
+# The node records all four outputs (`animera record --listen`). Checked (tests/netns/check_aligned.py):
+# aligned, the two servers' frames of each wall-clock tick carry the same pose instant (within 2 ms, the
+# bound of the loopback test AlignedClock.*) and leave within 1 ms of the grid (median); without align,
+# each server's frames leave at its own phase and carry the pose instant of that phase, not the grid's.
 # Usage: aligned_clocks_test.sh ANIMERA_BINARY CAPTURE.bvh TESTS_DIR
 set -euo pipefail
 animera=$1
@@ -18,7 +18,7 @@ python=/usr/bin/python3
 source "$tests/netns/netns.sh"
 netns_require || exit 77
 dir=$(mktemp -d)
-netns_begin server1 server2 node
+netns_begin server1 server2 node source
 netns_deadline 50
 trap 'netns_end; [ -n "${KEEP:-}" ] || rm -rf "$dir"' EXIT
 
@@ -33,16 +33,12 @@ pids=()
 n=0
 for server in server1 server2; do
   n=$((n + 1))  # server N sends to the node's ports 479N1 (aligned) and 479N2 (not)
-  netns_exec "$server" "$animera" serve --ingress 127.0.0.1:0 --subscribers 127.0.0.1:0 --no-display --duration 8 \
-    --destination "$node:479${n}1 $clock align realtime; $node:479${n}2 $clock" > "$dir/$server" 2>&1 &
+  netns_exec "$server" "$animera" serve --ingress "$(netns_addr4 $server):47800" --subscribers 127.0.0.1:0 --no-display \
+    --duration 8 --destination "$node:479${n}1 $clock align realtime; $node:479${n}2 $clock" > "$dir/$server" 2>&1 &
   pids+=($!)
   sleep 0.007  # started 7 ms apart, as on loopback: unaligned clocks need not tick together
 done
-ingress=()
-for server in server1 server2; do
-  wait_for "$dir/$server" "kernel"
-  ingress+=("$(sed -n 's/^  ingress \(127\.0\.0\.1:[0-9]*\).*/\1/p' "$dir/$server")")
-done
+for server in server1 server2; do wait_for "$dir/$server" "kernel"; done
 record() {  # file, port
   netns_exec node "$animera" record --out "$dir/$1" --listen "$node:$2" --duration 6 --quiet &
   pids+=($!)
@@ -52,9 +48,8 @@ for n in 1 2; do
   record "s$n-free.rec" "479${n}2"
 done
 sleep 0.5
-netns_exec server1 "$animera" play "$capture" --to "${ingress[0]}" --stream capture --frames "$frames" --fps 120 --quiet &
-play1=$!
-netns_exec server2 "$animera" play "$capture" --to "${ingress[1]}" --stream capture --frames "$frames" --fps 120 --quiet
-wait "$play1" "${pids[@]}"
-for rec in "$dir"/*.rec; do "$animera" dump "$rec" --csv > "${rec%.rec}.csv"; done
+netns_exec source "$animera" play "$capture" --to "$(netns_addr4 server1):47800,$(netns_addr4 server2):47800" \
+  --stream capture --frames "$frames" --fps 120 --quiet
+wait "${pids[@]}"
+for rec in "$dir"/*.rec; do "$animera" dump "$rec" --csv > "${rec%.rec}.csv" 2> /dev/null; done  # (warns: no names)
 "$python" "$tests/netns/check_aligned.py" "$dir/s1-aligned.csv" "$dir/s2-aligned.csv" "$dir/s1-free.csv" "$dir/s2-free.csv"

@@ -19,7 +19,10 @@ PERIOD_NS = 20_000_000  # clock 50
 # bound of AlignedClock.TwoServersFedTheSameSourceEmitTheSamePoseInstantAtTheSameTick). A field frames gain later
 # (a timecode) is one more entry.
 SHARED_AT_A_TICK = {"pose_time_ns": 2_000_000}
-WARM_UP_TICKS = 12  # 240 ms
+WARM_UP_TICKS = 10  # 200 ms
+# A server's two outputs estimate the source clock from the same frames at the same receive times, so
+# their pose instants differ by the instants sampled, within this (ns).
+SAME_SERVER_NS = 200_000
 
 # The hosts are namespaces of one machine: one CLOCK_MONOTONIC and one CLOCK_REALTIME, so the servers'
 # send times map onto the wall clock's grid with one offset.
@@ -27,21 +30,18 @@ WALL_MINUS_MONOTONIC = time.clock_gettime_ns(time.CLOCK_REALTIME) - time.monoton
 
 
 def ticks_of(path):
-    """grid instant -> the frame of that tick's first row, for the ticks whose pose lies between two source
-    frames the server had (the two plays' frames are some milliseconds apart in phase, so where a server
-    holds or continues past its newest frame the instants differ by that, aligned or not); and the frames'
-    delays after their grid instant (ns). A send from a quarter period before a grid instant to three
-    quarters after is that instant's: aligned frames leave microseconds after it, and a send so close to it
-    must not fall either side by the microseconds of clock reading between here and the server. The first
-    WARM_UP_TICKS are left out: each server's estimate of the source clock is made from the frames it has
-    had, and here the two had different ones (two plays), so the first few estimates differ more."""
+    """grid instant -> the first row of the frame sent at it, and the frames' delays after their grid
+    instant (ns). A send from a quarter period before a grid instant to three quarters after is that
+    instant's: aligned frames leave microseconds after it, and a send so close to it must not fall either
+    side by the microseconds of clock reading between here and the server. An output's first
+    WARM_UP_TICKS are left out: its timeline then holds a frame or two, and each server's estimate of
+    the source clock is made from the few it has."""
     _, first = checks.frames_of(path, (), key="frame")
     ticks, late = {}, []
     for _, row in sorted(first.items())[WARM_UP_TICKS:]:
         wall = int(row["server_send_time_ns"]) + WALL_MINUS_MONOTONIC + PERIOD_NS // 4
         late.append(wall % PERIOD_NS - PERIOD_NS // 4)
-        if int(row["pose_time_ns"]) <= int(row["capture_time_ns"]):
-            ticks[wall // PERIOD_NS] = row
+        ticks[wall // PERIOD_NS] = row
     return ticks, late
 
 
@@ -63,7 +63,7 @@ def compare(name, path1, path2):
           ", ".join(f"{f} apart: median {statistics.median(d) / 1e3:.1f} us, at most {max(d) / 1e3:.1f} us"
                     for f, d in diffs.items() if d))
     if len(shared) < 50:
-        fail(f"{name}: under 50 ticks (of 150 in the 3 s played) both servers sent a frame between source frames at")
+        fail(f"{name}: under 50 ticks (of 150 in the 3 s played) both servers sent a frame at")
     return diffs, medians
 
 
@@ -75,15 +75,31 @@ for field, d in diffs.items():
 if max(abs(x) for x in late) > 1_000_000:
     fail("aligned: a server's frames leave over 1 ms after the grid instant (median)")
 
-# Without align each server ticks at its own phase (when its output went live) and samples the pose
-# there: the instants at one grid period differ by the phases' distance, not by the estimates' error.
-diffs, late = compare("not aligned", free1, free2)
-apart = abs(late[0] - late[1])  # both frames of a tick are in its period: apart by the phases' difference
+# Without align each server ticks at its own phase, set by when its output started, and samples the pose
+# there rather than at the grid instant: its frame of a period carries the aligned frame's pose instant
+# plus that phase, and the two servers' frames differ by their phases' difference. How close the two
+# phases fall is chance (one source starts both outputs at nearly the same moment), so that difference is
+# reported and checked against the phases, not required to be large.
+bound = SHARED_AT_A_TICK["pose_time_ns"]
+phases = []
+for n, (aligned, free) in enumerate(((aligned1, free1), (aligned2, free2)), 1):
+    on_grid, _ = ticks_of(aligned)
+    own, late = ticks_of(free)
+    phase = statistics.median(late)
+    after = statistics.median(int(own[t]["pose_time_ns"]) - int(on_grid[t]["pose_time_ns"]) for t in set(own) & set(on_grid))
+    print(f"server{n} not aligned: ticks {phase / 1e3:.1f} us after the grid (median), pose instants {after / 1e3:.1f} us "
+          "after the aligned output's")
+    if abs(after - phase) > SAME_SERVER_NS:
+        fail(f"server{n} not aligned: the pose instant is not the one at its own tick")
+    phases.append(phase)
+# Aligned frames leave a few microseconds after the grid; an unaligned phase within 20 us of it on both
+# servers by chance is 1 run in 500.
+if max(abs(p) for p in phases) < 20_000:
+    fail("not aligned: both servers' frames leave within 20 us of the grid, as if aligned")
+diffs, _ = compare("not aligned", free1, free2)
+apart = abs(phases[0] - phases[1])  # both frames of a tick are in its period: apart by the phases' difference
 median_pose = statistics.median(diffs["pose_time_ns"])
 print(f"not aligned: tick phases {apart / 1e3:.1f} us apart")
-# Each phase falls anywhere in the period: both within 200 us of the grid by chance is 1 run in 2500.
-if max(abs(x) for x in late) < 200_000:
-    fail("not aligned: both servers' frames leave within 200 us of the grid, as if aligned")
-if abs(median_pose - apart) > SHARED_AT_A_TICK["pose_time_ns"]:
+if abs(median_pose - apart) > bound:
     fail(f"not aligned: pose instants {median_pose} ns apart at a tick, not the phases' {apart} ns")
 print("ok")
