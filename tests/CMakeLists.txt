@@ -277,6 +277,15 @@ foreach(group 239.255.77.1:47950 [ff15::77]:47950)
            ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${CMAKE_CURRENT_SOURCE_DIR} ${group})
   set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)
 endforeach()
+# The DDS output across the same hosts: Cyclone's discovery over the bridge, `animera dds-listen` on
+# two nodes.
+add_test(NAME netns.dds COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/netns/dds_test.sh $<TARGET_FILE:animera>
+         ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${CMAKE_CURRENT_SOURCE_DIR})
+set_tests_properties(netns.dds PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)
+# Clock deliveries on the wall clock's grid across hosts: two servers and a render node recording both.
+add_test(NAME netns.aligned_clocks COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/netns/aligned_clocks_test.sh $<TARGET_FILE:animera>
+         ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${CMAKE_CURRENT_SOURCE_DIR})
+set_tests_properties(netns.aligned_clocks PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)
 # The replay guard on keyed datagrams' nonces, without sockets.
 animera_test(replay_guard_test)
 target_link_libraries(replay_guard_test PRIVATE animera_protocols_shared_key)
@@ -374,6 +383,20 @@ add_test(NAME cli.play_help COMMAND animera play --help)
 add_test(NAME cli.record_help COMMAND animera record --help)
 add_test(NAME cli.replay_help COMMAND animera replay --help)
 add_test(NAME cli.dump_help COMMAND animera dump --help)
+add_test(NAME cli.dds_listen_help COMMAND animera dds-listen --help)
+set_tests_properties(cli.dds_listen_help PROPERTIES PASS_REGULAR_EXPRESSION "usage: animera dds-listen --topic T")
+# dds-listen's wrong command lines: each refused with exit code 2, naming what is wrong.
+set(dds_listen_usage [=[
+for case in ":needs --topic" "--topic t --qos fast:--qos expects reliable or best-effort" \
+            "--topic t --domain 233:--domain expects a whole number from 0 to 232" \
+            "--topic t --samples 0:--samples expects a whole number" "--topic t --duration 0:--duration must be positive" \
+            "--topic t extra:unexpected argument 'extra'"; do
+  err=$("$1" dds-listen ${case%%:*} 2>&1) ; rc=$?
+  test $rc = 2 || { echo "'${case%%:*}': exit code $rc"; exit 1; }
+  echo "$err" | grep -q -- "${case#*:}" || { echo "'${case%%:*}': $err"; exit 1; }
+done
+]=])
+add_test(NAME cli.dds_listen_usage COMMAND sh -c "${dds_listen_usage}" sh $<TARGET_FILE:animera>)
 # No server listening: the refused sends are counted and reported, and play still succeeds.
 set(play_without_server [=[
 out=$("$1" play "$2" --to 127.0.0.1:9 --frames 30 --fps 300) || exit 1
@@ -392,7 +415,9 @@ err=$("$1" play "$2" --as nosuch 2>&1) && exit 1
 echo "$err"
 echo "$err" | grep -q "unknown system 'nosuch' to play as (mocopi" || exit 1
 err=$("$1" play "$2" --as mocopi --stream x 2>&1) && exit 1
-echo "$err" | grep -q "does not apply with --as"
+echo "$err" | grep -q "does not apply with --as" || exit 1
+err=$("$1" play "$2" --as mocopi --to 127.0.0.1:9,127.0.0.1:10 2>&1) && exit 1
+echo "$err" | grep -q "an emulated system plays to one server"
 ]=])
 add_test(NAME cli.play_as_a_system
   COMMAND sh -c "${play_as}" sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh)
@@ -627,6 +652,9 @@ set_tests_properties(cli.shared_key cli.vmc_against_liblo viewer.view_files cli.
 # The DDS output end to end (a reader in another process on loopback), its destination line, its ring.
 animera_test(dds_test)
 target_link_libraries(dds_test PRIVATE animera_tools animera_test_loopback animera_test_tools)
+# `animera dds-listen`'s room: the samples of a topic as lines or CSV rows, and its stops.
+animera_test(dds_listen_test)
+target_link_libraries(dds_listen_test PRIVATE animera_tools animera_test_loopback animera_test_tools)
 
 # Clock deliveries on the wall clock's grid: two servers fed the same source tick together.
 animera_test(aligned_clock_test)
