@@ -264,7 +264,7 @@ animera_test(shared_key_test)
 target_link_libraries(shared_key_test PRIVATE animera_test_loopback animera_client)
 # Multicast destinations: the engine's in-band descriptions, and receivers joining a group over loopback.
 animera_test(multicast_test)
-target_link_libraries(multicast_test PRIVATE animera_test_loopback animera_client animera_protocols_native)
+target_link_libraries(multicast_test PRIVATE animera_test_loopback animera_client animera_protocols_native animera_test_allocations)
 # On real network stacks: a server and two render nodes in network namespaces (tests/netns/netns.sh),
 # as root; skipped, saying why, elsewhere.
 foreach(group 239.255.77.1:47950 [ff15::77]:47950)

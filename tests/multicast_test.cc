@@ -23,6 +23,7 @@
 #include "protocols/native/output_description.h"
 #include "protocols/registry/output_formats.h"
 #include "server/config.h"
+#include "allocation_counter.h"
 #include "test_support.h"
 
 namespace animera {
@@ -123,6 +124,28 @@ TEST(Multicast, AGroupIsDescribedWhenBuiltAndEveryQuarterSecondAndAUnicastAddres
   }
   EXPECT_EQ(h.Count(group, native::MessageKind::kOutputDescription), 5u) << "at 0, 250, 500, 750 and 1000 ms";
   EXPECT_EQ(h.Count(unicast, native::MessageKind::kOutputDescription), 0u);
+}
+
+// The description every 250 ms goes from the encoder's own bytes: the loop thread allocates nothing for it.
+TEST(Multicast, DescribingAGroupAllocatesNothing) {
+  server::ServerConfig config = server::DefaultServerConfig();
+  config.destinations = {To("239.255.0.1:9000")};
+  Harness h(std::move(config));
+  flatbuffers::FlatBufferBuilder b;
+  native::BuildSkeletonAnnouncement(b, "mocap", 7, Builtin("cmu"));
+  h.Ingress(b);
+  h.RunBuilds();
+  ASSERT_EQ(h.sent.size(), 1u) << "described when built";
+  h.sent.reserve(64);  // the harness's own record of what went, grown before counting
+  const size_t sent_before = h.sent.size();
+  const uint64_t built = h.now, before = test::Allocations();
+  for (uint64_t t = 50; t <= 1000; t += 50) {
+    h.now = built + t * kMs;
+    h.engine.Tick(h.now, h.out);
+  }
+  const uint64_t allocations = test::Allocations() - before;
+  ASSERT_EQ(h.Count(net::Endpoint::Parse("239.255.0.1:9000").value(), native::MessageKind::kOutputDescription), 5u);
+  EXPECT_EQ(allocations, h.sent.size() - sent_before) << "one per datagram, the harness's copy of it; none in the engine";
 }
 
 TEST(Multicast, VmcNeedsNoDescription) {

@@ -29,7 +29,7 @@ void DescribeToGroups(Output& o, uint64_t now_ns, Outbox& out) {
   bool described = false;
   for (const Output::Recipient& r : o.recipients) {
     if (!r.address.is_multicast()) continue;
-    out.Reply(std::vector<uint8_t>(description.begin(), description.end()), r.address, r.socket, o.spec.format->keyed);
+    out.PushDatagram(description, r.address, r.socket, o.spec.format->keyed);  // the encoder keeps its bytes
     described = true;
   }
   if (described) o.next_description_ns = now_ns + kDescriptionPeriodNs;

@@ -101,6 +101,17 @@ class Outbox {
     }
   }
   void EndFrame() { frame_open_ = false; }
+  // A datagram that is not a frame and whose bytes and address stay where they are until the flush
+  // that sends it (a multicast group's in-band description: its encoder's bytes, its recipient's
+  // address). Allocates nothing once the outbox has its capacity.
+  void PushDatagram(std::span<const uint8_t> bytes, const net::Endpoint& to, uint8_t socket, bool keyed) {
+    if (datagrams_.size() == datagrams_.capacity()) Flush();
+    Outbound& o = datagrams_.emplace_back();
+    o.bytes = bytes;
+    o.to = &to;
+    o.socket = socket;
+    o.keyed = keyed;
+  }
 
   // An answer to a control request; the outbox keeps its bytes until they are sent.
   void Reply(std::vector<uint8_t> bytes, const net::Endpoint& to, uint8_t socket, bool keyed);
