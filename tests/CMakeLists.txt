@@ -308,6 +308,12 @@ add_test(NAME viewer.browser_contacts
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/contacts_browser_test.py $<TARGET_FILE:animera>
           ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${CMAKE_CURRENT_BINARY_DIR}/viewer)
 set_tests_properties(viewer.browser_contacts PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 600)
+# The timeline of `animera view` in the browser: pause, scrub, step, loop and speed, the pose shown at each
+# frame against the file's (docs/viewer.md, The timeline); it saves the screenshot docs/view-timeline.png is.
+add_test(NAME viewer.timeline
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/timeline_test.py $<TARGET_FILE:animera>
+          ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${CMAKE_CURRENT_BINARY_DIR}/viewer)
+set_tests_properties(viewer.timeline PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 600)
 # One host's slow connections flood the viewer (the server's open-file limit set to 1024): page loads from
 # another keep working, the log stays short and the server idle.
 add_test(NAME viewer.connection_flood
@@ -364,6 +370,9 @@ foreach(t player_test recording_test tools_e2e_test replay_sessions_test)
   animera_test(${t})
   target_link_libraries(${t} PRIVATE animera_tools animera_test_loopback animera_test_tools)
 endforeach()
+# `view`'s timeline: the page's commands, the channel to the player, the playhead, the driven player.
+animera_test(timeline_test)
+target_link_libraries(timeline_test PRIVATE animera_tools animera_viewer animera_test_loopback animera_test_tools)
 target_link_libraries(replay_sessions_test PRIVATE animera_test_allocations)
 # Every mocap system we take, played as its software streams it, through its listener, to a recorder.
 animera_test(systems_test)

@@ -228,6 +228,20 @@ class Connection {
         (origin.empty() ? std::string() : "Origin: " + origin + "\r\n"));
     return head.find(" 101 ") != std::string::npos;
   }
+  // Sends a text message as a browser would: one frame, masked (RFC 6455, 5.3).
+  bool Send(std::string_view text) {
+    std::string frame = {static_cast<char>(0x81)};
+    if (text.size() < 126) {
+      frame += static_cast<char>(0x80 | text.size());
+    } else {
+      frame += static_cast<char>(0x80 | 126);
+      frame += static_cast<char>(text.size() >> 8), frame += static_cast<char>(text.size() & 0xFF);
+    }
+    const char mask[4] = {0x12, 0x34, 0x56, 0x78};
+    frame.append(mask, 4);
+    for (size_t i = 0; i < text.size(); ++i) frame += static_cast<char>(text[i] ^ mask[i % 4]);
+    return send(fd_, frame.data(), frame.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(frame.size());
+  }
   // The next text message, parsed; null when the connection ends or times out.
   json Message() {
     std::string payload;
@@ -529,6 +543,81 @@ TEST(Viewer, APageThatStopsReadingIsSkippedNotQueued) {
   ASSERT_FALSE(a.is_null());
   ASSERT_FALSE(b.is_null());
   EXPECT_GT(b["tick"].get<uint64_t>(), a["tick"].get<uint64_t>());
+}
+
+// Waits until `done` says the viewer's counters are as wanted.
+bool WaitForCounters(const Viewer& viewer, const std::function<bool(const ViewerCounters&)>& done) {
+  for (int i = 0; i < 300; ++i, std::this_thread::sleep_for(10ms)) {
+    if (done(viewer.counters())) return true;
+  }
+  return false;
+}
+
+// `view`'s viewer: its own page drives the player; what is not a command is counted and dropped, and a
+// client that sends no Origin (not a browser's page) may watch but not drive.
+TEST(Viewer, APageOfItsOwnOriginDrivesThePlayer) {
+  PlayerControl player;
+  ViewerOptions options;
+  options.player = &player;
+  Running r(options);
+  ASSERT_TRUE(r.viewer);
+  player.Publish({.frame = 7, .frames = 100, .loop_first = 0, .loop_last = 99, .speed = 1, .playing = 0});
+  Connection page(r.viewer->address());
+  ASSERT_TRUE(page.Upgrade("http://" + r.viewer->address().ToString()));
+  const json frame = page.Next("frame");
+  ASSERT_FALSE(frame.is_null());
+  EXPECT_EQ(frame["player"]["frame"], 7);
+  EXPECT_EQ(frame["player"]["frames"], 100);
+  EXPECT_EQ(frame["player"]["playing"], false);
+
+  ASSERT_TRUE(page.Send(R"({"command":"seek","frame":42})"));
+  ASSERT_TRUE(page.Send(R"({"command":"seek","frame":4.2})"));
+  ASSERT_TRUE(page.Send("{not json"));
+  ASSERT_TRUE(page.Send(R"({"command":"step","by":1,"then":"more"})"));
+  ASSERT_TRUE(page.Send(R"({"command":"seek","frame":)" + std::string(300, '1') + "}"));  // over 256 bytes
+  ASSERT_TRUE(page.Send(R"({"command":"pause"})"));
+  EXPECT_TRUE(WaitForCounters(*r.viewer, [](const ViewerCounters& c) { return c.commands == 2 && c.commands_refused == 4; }))
+      << r.viewer->counters().commands << " commands, " << r.viewer->counters().commands_refused << " refused";
+  PlayerCommand got;
+  ASSERT_TRUE(player.Receive(got));
+  EXPECT_EQ(got.kind, PlayerCommand::Kind::kSeek);
+  EXPECT_EQ(got.frame, 42);
+  ASSERT_TRUE(player.Receive(got));
+  EXPECT_EQ(got.kind, PlayerCommand::Kind::kPause);
+  EXPECT_FALSE(player.Receive(got));
+
+  Connection no_origin(r.viewer->address());
+  ASSERT_TRUE(no_origin.Upgrade());
+  ASSERT_FALSE(no_origin.Next("frame").is_null());
+  ASSERT_TRUE(no_origin.Send(R"({"command":"play"})"));
+  EXPECT_TRUE(WaitForCounters(*r.viewer, [](const ViewerCounters& c) { return c.commands_ignored == 1; }));
+  EXPECT_FALSE(player.Receive(got));
+  EXPECT_EQ(r.viewer->counters().commands, 2u);
+}
+
+// `serve --viewer`'s viewer has no player: a command from its own page changes nothing, the feed says
+// there is no player and the source's poses go on arriving.
+TEST(Viewer, WithoutAPlayerACommandChangesNothing) {
+  Running r;
+  ASSERT_TRUE(r.viewer);
+  Connection page(r.viewer->address());
+  ASSERT_TRUE(page.Upgrade("http://" + r.viewer->address().ToString()));
+  json before = page.Next("frame");
+  for (int i = 0; i < 200 && !before.is_null() && before["streams"].empty(); ++i) before = page.Next("frame");
+  ASSERT_FALSE(before.is_null());
+  ASSERT_FALSE(before["streams"].empty());
+  EXPECT_TRUE(before["player"].is_null());
+  ASSERT_TRUE(page.Send(R"({"command":"pause"})"));
+  ASSERT_TRUE(page.Send(R"({"command":"seek","frame":0})"));
+  EXPECT_TRUE(WaitForCounters(*r.viewer, [](const ViewerCounters& c) { return c.commands_ignored == 2; }));
+  const uint64_t writes = before["streams"][0]["writes"].get<uint64_t>();
+  json after = page.Next("frame");
+  for (int i = 0; i < 300 && !after.is_null() && after["streams"][0]["writes"].get<uint64_t>() < writes + 20; ++i) after = page.Next("frame");
+  ASSERT_FALSE(after.is_null());
+  EXPECT_GE(after["streams"][0]["writes"].get<uint64_t>(), writes + 20) << "the source's poses stopped";
+  EXPECT_TRUE(after["player"].is_null());
+  EXPECT_EQ(r.viewer->counters().commands, 0u);
+  EXPECT_EQ(r.viewer->counters().commands_refused, 0u);
 }
 
 TEST(Viewer, ConnectionCapsPerHostAndInAll) {

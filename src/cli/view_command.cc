@@ -27,7 +27,8 @@ constexpr const char* kHelp =
     "Shows a recording or a capture in the web viewer, with no live source: a server on loopback ports,\n"
     "FILE played into it again and again, and each target character retargeted from it. FILE is a\n"
     "recording of sources (`animera record --listen`, .rec) or any character file (BVH, .skel, glTF/VRM,\n"
-    "FBX): its clip, or its rest pose when it has none. Prints the viewer's address; runs until SIGINT.\n"
+    "FBX): its clip, or its rest pose when it has none; the page's timeline plays, pauses, scrubs and\n"
+    "loops a character file's clip. Prints the viewer's address; runs until SIGINT.\n"
     "\n"
     "  --targets NAMES      comma-separated characters, files or built-in names (default: humanik)\n"
     "  --viewer [HOST:]PORT where the viewer listens (default 127.0.0.1:47880, or any free port when that\n"
@@ -118,8 +119,11 @@ int RunView(const std::vector<std::string>& arguments) {
   Result<std::unique_ptr<server::Server>> server = server::Server::Start(std::move(config), serve);
   if (!server) return Fail(server.message(), kExitFailure);
   const server::Server* s = server->get();
+  // A capture is played by our player, which the page's timeline drives; a recording is replayed as it is.
+  PlayerControl timeline;
   viewer::ViewerOptions viewing;
   viewing.address = *viewer_address;
+  if (!recording) viewing.player = &timeline;
   viewing.character_files = std::move(drawn_files);
   if (capture && capture->format == "gltf") viewing.stream_files.emplace_back(args->Get("stream").value_or("capture"), path);
   Result<std::unique_ptr<viewer::Viewer>> view = viewer::Viewer::Of(*s, viewing, /*or_any_port=*/!args->Has("viewer"));
@@ -140,7 +144,7 @@ int RunView(const std::vector<std::string>& arguments) {
       play.server = s->Bound("ingress")[0];
       play.stream = args->Get("stream").value_or("capture");
       play.speed = speed->value_or(1);
-      play.loop = true;
+      play.control = &timeline;
       Result<tools::PlayReport> r = tools::Play(capture->skeleton, *capture->motion, play, &stop);
       report = r ? r->Format() : "player: " + r.message();
     }

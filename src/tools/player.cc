@@ -15,6 +15,7 @@
 #include "client/sender.h"
 #include "net/udp_socket.h"
 #include "protocols/native/messages.h"
+#include "tools/playhead.h"
 
 namespace animera::tools {
 namespace {
@@ -218,8 +219,11 @@ Result<PlayReport> Play(const Skeleton& skeleton, const Motion& motion, const Pl
   count_failure(outlet.Announce(), report.announcements_failed);
 
   const size_t frame_count = motion.frame_count();
-  uint64_t total = options.max_frames > 0 ? options.max_frames : (options.loop ? UINT64_MAX : frame_count);
-  if (!options.loop && total > frame_count) total = frame_count;
+  const bool endless = options.loop || options.control != nullptr;
+  uint64_t total = options.max_frames > 0 ? options.max_frames : (endless ? UINT64_MAX : frame_count);
+  if (!endless && total > frame_count) total = frame_count;
+  std::optional<Playhead> playhead;
+  if (options.control != nullptr) playhead.emplace(frame_count);
   const uint64_t announce_ns = static_cast<uint64_t>(std::max(0.001, options.announce_interval_seconds) * 1e9);
   const Pacer pacer(options.spin_ns);
   // A millisecond's head start lets the announcement be read before the first frame arrives.
@@ -234,12 +238,21 @@ Result<PlayReport> Play(const Skeleton& skeleton, const Motion& motion, const Pl
       report.stopped = true;
       break;
     }
+    if (playhead) {
+      // The commands that came while waiting, applied just before the send they change.
+      for (PlayerCommand command; options.control->Receive(command);) playhead->Apply(command);
+      bool wrapped = false;
+      f = playhead->Next(&wrapped);
+      report.loops += wrapped ? 1 : 0;
+    }
     count_failure(outlet.Send(motion, f, k, deadline, deadline - start), report.frames_failed);
     now = net::MonotonicNowNs();
     report.interval_error.Record(now, deadline);
     if (report.frames++ == 0) first_send = now;
     last_send = now;
-    if (++f == frame_count) {
+    if (playhead) {
+      options.control->Publish(playhead->Position());
+    } else if (++f == frame_count) {
       f = 0;
       if (k + 1 < total) ++report.loops;
     }

@@ -16,6 +16,7 @@
 #include <optional>
 #include <string>
 
+#include "base/player_control.h"
 #include "base/result.h"
 #include "emulators/emulator.h"
 #include "rig/motion.h"
@@ -42,6 +43,10 @@ struct PlayOptions {
   // answered between frames.
   emulators::Emulator* emulator = nullptr;
   std::optional<net::Endpoint> bind;  // the socket's own address (default: an ephemeral port)
+  // Not null: a page drives it (`view`'s timeline): which frame goes out is a tools::Playhead's, fed
+  // the commands waiting before each send; the position is published after it. It then plays until
+  // stopped or max_frames, paused or not, looping within its range; `loop` does not apply.
+  PlayerControl* control = nullptr;
 };
 
 struct PlayReport {
@@ -49,7 +54,7 @@ struct PlayReport {
   uint64_t frames = 0;           // frames built and handed to the socket
   uint64_t frames_failed = 0;    // of those, the ones the socket refused (counted; the sequence advanced)
   uint64_t announcements = 0, announcements_failed = 0;
-  uint64_t loops = 0;            // restarts from frame 0
+  uint64_t loops = 0;            // restarts from frame 0 (with a control, from the loop range's first)
   uint64_t requests = 0;         // emulated: requests that came to the socket (and were answered)
   uint64_t last_sequence = 0;
   uint64_t duration_ns = 0;      // from the first frame's send to the last's

@@ -233,7 +233,7 @@ void PoseFields(std::string& out, const PoseView& v) {
 
 }  // namespace
 
-std::string FrameMessage(uint64_t tick, std::span<const PoseView> streams, std::span<const PoseView> targets) {
+std::string FrameMessage(uint64_t tick, std::span<const PoseView> streams, std::span<const PoseView> targets, std::string_view player) {
   std::string out = "{\"type\":\"frame\",\"tick\":";
   Unsigned(out, tick);
   out += ",\"streams\":";
@@ -254,6 +254,8 @@ std::string FrameMessage(uint64_t tick, std::span<const PoseView> streams, std::
     ContactFrameField(out, v.feet);
     out += '}';
   });
+  out += ",\"player\":";
+  out += player;
   return out + "}";
 }
 

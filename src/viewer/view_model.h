@@ -73,7 +73,9 @@ struct PoseView {
   const std::vector<std::optional<float>>* fidelity = nullptr;  // outputs only
   const std::array<FootMarker, 2>* feet = nullptr;  // outputs with contacts on only (contact_markers.h)
 };
-std::string FrameMessage(uint64_t tick, std::span<const PoseView> streams, std::span<const PoseView> targets);
+// `player`: the frame message's `player` field, JSON (viewer/player_commands.h's PlayerJson).
+std::string FrameMessage(uint64_t tick, std::span<const PoseView> streams, std::span<const PoseView> targets,
+                         std::string_view player = "null");
 // `rates` from the snapshot before, `seconds` apart (0: none yet).
 std::string StatsMessage(const StatsInfo& now, const StatsInfo& before, double seconds);
 

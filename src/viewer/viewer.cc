@@ -17,6 +17,7 @@
 #include "viewer/connection_caps.h"
 #include "viewer/contact_markers.h"
 #include "viewer/page_files.h"
+#include "viewer/player_commands.h"
 #include "viewer/view_model.h"
 
 namespace animera::viewer {
@@ -49,9 +50,11 @@ struct Message {
   }
 };
 
-// Per WebSocket connection (libwebsockets allocates it zeroed): the serial of what it last took.
+// Per WebSocket connection (libwebsockets allocates it zeroed): the serial of what it last took, and
+// whether it may drive the player (a browser's page of our origin, with a player to drive).
 struct Page {
   uint64_t scene, stats, frame;
+  bool may_command;
 };
 
 // Per HTTP connection: the embedded file being sent and how far.
@@ -130,12 +133,14 @@ struct Viewer::State {
 
   ConnectionCaps caps{0, 0};
   std::atomic<uint64_t> ticks{0}, frames_sent{0}, frames_skipped{0}, refused{0}, over_caps{0};
+  std::atomic<uint64_t> commands{0}, commands_refused{0}, commands_ignored{0};
   std::atomic<uint32_t> pages{0};
 
   void Tick();
   void ComposeScene();
   void ReadFeet(const engine::ObservedOutput& o, FootMarkers& shown) const;
   int SendNext(lws* wsi, Page& page);
+  void Command(lws* wsi, const Page& page, std::string_view text);
 };
 
 void Viewer::State::ComposeScene() {
@@ -195,7 +200,7 @@ void Viewer::State::Tick() {
   for (size_t i = 0; i < scene->outputs.size(); ++i) ids.push_back(std::to_string(scene->outputs[i].id));
   for (size_t i = 0; i < scene->outputs.size(); ++i) targets.push_back({ids[i], target_writes[i], &target_poses[i], &fidelity[i], scene->outputs[i].contacts ? &feet[i] : nullptr});
   const uint64_t tick = ticks.fetch_add(1, std::memory_order_relaxed) + 1;
-  frame_message.Set(FrameMessage(tick, streams, targets));
+  frame_message.Set(FrameMessage(tick, streams, targets, options.player ? PlayerJson(options.player->Position()) : "null"));
 
   if (stats) {
     StatsInfo latest = stats();
@@ -242,6 +247,15 @@ int Viewer::State::SendNext(lws* wsi, Page& page) {
     lws_callback_on_writable(wsi);
   }
   return 0;
+}
+
+void Viewer::State::Command(lws* wsi, const Page& page, std::string_view text) {
+  const bool one_text_message = !lws_frame_is_binary(wsi) && lws_is_first_fragment(wsi);
+  switch (HandToPlayer(page.may_command ? options.player : nullptr, one_text_message, text)) {
+    case CommandOutcome::kTaken: commands.fetch_add(1, std::memory_order_relaxed); break;
+    case CommandOutcome::kRefused: commands_refused.fetch_add(1, std::memory_order_relaxed); break;
+    case CommandOutcome::kIgnored: commands_ignored.fetch_add(1, std::memory_order_relaxed); break;
+  }
 }
 
 namespace {
@@ -346,13 +360,20 @@ int PageCallback(lws* wsi, lws_callback_reasons reason, void* user, void* in, si
       return 1;
     }
     case LWS_CALLBACK_ESTABLISHED:
-      *page = Page{};
+      // The Origin was checked when the connection was filtered; a client that sends none (not a
+      // browser's page) may watch but not drive.
+      *page = Page{0, 0, 0, StateOf(wsi).options.player != nullptr && !Header(wsi, WSI_TOKEN_ORIGIN).empty()};
       StateOf(wsi).pages.fetch_add(1, std::memory_order_relaxed);
       lws_callback_on_writable(wsi);
       return 0;
     case LWS_CALLBACK_CLOSED: StateOf(wsi).pages.fetch_sub(1, std::memory_order_relaxed); return 0;
     case LWS_CALLBACK_SERVER_WRITEABLE: return StateOf(wsi).SendNext(wsi, *page);
-    case LWS_CALLBACK_RECEIVE: return 0;  // read-only: nothing a page says is acted on
+    case LWS_CALLBACK_RECEIVE:
+      // A command fits one receive; a longer message comes in pieces and is refused once, at its last.
+      if (lws_is_final_fragment(wsi) && lws_remaining_packet_payload(wsi) == 0) {
+        StateOf(wsi).Command(wsi, *page, std::string_view(static_cast<const char*>(in), len));
+      }
+      return 0;
     default: break;
   }
   (void)in, (void)len;
@@ -482,7 +503,9 @@ ViewerCounters Viewer::counters() const {
   const State& s = *state_;
   return {s.ticks.load(std::memory_order_relaxed), s.frames_sent.load(std::memory_order_relaxed),
           s.frames_skipped.load(std::memory_order_relaxed), s.refused.load(std::memory_order_relaxed),
-          s.over_caps.load(std::memory_order_relaxed), s.pages.load(std::memory_order_relaxed)};
+          s.over_caps.load(std::memory_order_relaxed), s.commands.load(std::memory_order_relaxed),
+          s.commands_refused.load(std::memory_order_relaxed), s.commands_ignored.load(std::memory_order_relaxed),
+          s.pages.load(std::memory_order_relaxed)};
 }
 
 }  // namespace animera::viewer

@@ -7,9 +7,11 @@
 // It is one more consumer of poses and never makes the frame path wait: at its own rate (60 Hz) it
 // copies the latest poses out of the engine's pose board (engine/pose_board.h, a seqlock per track)
 // and composes one frame message for every page. A page whose connection has not taken the previous
-// message yet skips to the newest one when it can: nothing queues. It is read-only: nothing a page
-// sends is acted on, and it serves the poses, the joint names, the coverage reports and the stats,
-// never the configuration. WebSocket upgrades from another origin are refused (a web page elsewhere
+// message yet skips to the newest one when it can: nothing queues. It is read-only unless it is given
+// a player to drive (`view`): then a page of its own origin may send the player commands
+// (viewer/player_commands.h), and the frame message says where the player is; nothing else a page
+// sends is acted on. It serves the poses, the joint names, the coverage reports and the stats, never
+// the configuration. WebSocket upgrades from another origin are refused (a web page elsewhere
 // cannot read the poses through a browser), and so is any connection from an address outside `allow`.
 #pragma once
 
@@ -22,6 +24,7 @@
 #include <string_view>
 #include <vector>
 
+#include "base/player_control.h"
 #include "base/result.h"
 #include "engine/pose_board.h"
 #include "net/address_range.h"
@@ -52,6 +55,9 @@ struct ViewerOptions {
   // half the process's open-file limit when that is smaller.
   uint32_t max_connections = 256;
   uint32_t max_connections_per_host = 16;
+  // Not null: the player feeding the server (`view`), which must outlive the viewer; pages may drive
+  // it. Null (`serve --viewer`): whatever a page sends is ignored.
+  PlayerControl* player = nullptr;
   FILE* log = stderr;
 };
 
@@ -61,6 +67,10 @@ struct ViewerCounters {
   uint64_t frames_skipped = 0;   // frame messages a page was not ready for, replaced by a newer one
   uint64_t refused = 0;          // connections refused (address not allowed, or a foreign origin)
   uint64_t over_caps = 0;        // connections closed as they came: max_connections or the per-host cap reached
+  uint64_t commands = 0;         // player commands handed to the player
+  uint64_t commands_refused = 0; // messages to a player that are not a command (player_commands.h), dropped
+  uint64_t commands_ignored = 0; // messages with no player to drive, from a connection without the page's
+                                 // Origin, or while the player's ring was full, dropped
   uint32_t pages = 0;            // WebSocket connections open now
 };
 

@@ -11,6 +11,7 @@ import { Graphs } from "/graphs.js";
 import { Labels, Overlay } from "/overlay.js";
 import { $, Text, Fill, ShowLists, ShowCoverage, ShowFidelity, ShowStats } from "/panel.js";
 import { ContactMarkers } from "/contacts.js";
+import { Timeline } from "/timeline.js";
 
 const kBackground = 0x1d2026;
 const kSourceColour = 0x6fa8ff;
@@ -39,6 +40,8 @@ const graphs = new Graphs($("graph-intervals"), $("graph-latency"), $("graph-dro
 // Where each camera preset looks from (follow keeps the direction and tracks the figures).
 const kViews = { front: [0, 0.15, 1], side: [1, 0.15, 0], top: [0, 1, 0.001] };
 const contactMarkers = new ContactMarkers(camera, canvas);
+let socket = null;
+const timeline = new Timeline($("timeline"), (command) => { if (socket && socket.readyState === WebSocket.OPEN) socket.send(JSON.stringify(command)); });
 
 // --- State from the server ---------------------------------------------------------------------------
 
@@ -179,6 +182,7 @@ function OnFrame(message) {
     f.colourJoints(t.fidelity, of && of.unmappedJoints);
   }
   contactMarkers.OnFrame(message);
+  timeline.Update(message.player);
   let withAxes = 0;
   for (const f of figures.values()) withAxes += f.group.visible && f.axes.visible ? 1 : 0;
   $("canvas-status").dataset.axisFigures = withAxes;
@@ -201,7 +205,7 @@ function OnMessage(message) {
 }
 
 function Connect() {
-  const socket = new WebSocket(`ws://${location.host}/`, "animera-viewer");
+  socket = new WebSocket(`ws://${location.host}/`, "animera-viewer");
   socket.onopen = () => { document.body.dataset.connected = "yes"; Text($("connection"), `live from ${location.host}`); };
   socket.onclose = () => {
     document.body.dataset.connected = "no";
@@ -347,6 +351,9 @@ window.animeraViewer = {
     if (at) Object.assign(out, { three: at.three, live: at.live, unmapped: at.unmapped, three_screen: screen(at.three), live_screen: screen(at.live) });
     return out;
   },
+  // The last scene and frame messages, as they came.
+  Scene() { return scene; },
+  LastFrame() { return lastFrame; },
   // A message handled as if the server had sent it.
   Receive(message) { OnMessage(message); },
 };
