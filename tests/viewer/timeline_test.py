@@ -87,6 +87,51 @@ def world_rotations(bvh, frame):
     return {joints[j][0]: world[j] for j in range(len(joints))}
 
 
+def read_retarget_csv(path, frames):
+    """Of `animera retarget`'s CSV, each joint's local rotation (w, x, y, z) in each of `frames`."""
+    out = {f: {} for f in frames}
+    with open(path) as f:
+        next(f)
+        for line in f:
+            frame, joint, qx, qy, qz, qw = line.split(",")[:6]
+            if int(frame) in out:
+                out[int(frame)][joint] = (float(qw), float(qx), float(qy), float(qz))
+    return out
+
+
+def matrix(q):
+    w, x, y, z = q
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / n, x / n, y / n, z / n
+    return [[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
+
+
+def product(a, b):
+    return [[sum(a[i][k] * b[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+
+
+def transposed(a):
+    return [list(r) for r in zip(*a)]
+
+
+def target_display_rotations(local, joints, parents, basis):
+    """Each target joint's world rotation in the display frame, as a matrix: its locals under its parents',
+    carried into the display frame by the skeleton's basis (B W Bᵀ)."""
+    b = transposed(basis)  # the basis vectors as columns
+    world = []
+    for j, name in enumerate(joints):
+        m = matrix(local[name])
+        world.append(m if parents[j] < 0 else product(world[parents[j]], m))
+    return [product(product(b, w), transposed(b)) for w in world]
+
+
+def matrix_angle_degrees(a, b):
+    trace = sum(product(transposed(a), b)[i][i] for i in range(3))
+    return math.degrees(math.acos(max(-1.0, min(1.0, (trace - 1) / 2))))
+
+
 def angle_degrees(a, b):
     dot = abs(sum(x * y for x, y in zip(a, b))) / math.sqrt(sum(x * x for x in a) * sum(y * y for y in b))
     return math.degrees(2 * math.acos(min(1.0, dot)))
@@ -95,9 +140,9 @@ def angle_degrees(a, b):
 # --- The page ----------------------------------------------------------------------------------------
 
 TIMELINE = """(() => { const e = document.getElementById("timeline"); return e.hidden ? null : Object.assign({}, e.dataset); })()"""
-# The source stream's joints (from the scene) and rotations (x, y, z, w, from the last frame message).
+# The source stream's rotations (x, y, z, w per joint, one flat list) in the last frame message.
 SOURCE_POSE = """(() => { const f = window.animeraViewer.LastFrame();
-  return f && f.streams.length ? { q: f.streams[0].q, writes: f.streams[0].writes } : null; })()"""
+  return f && f.streams.length && f.targets.length ? { q: f.streams[0].q, writes: f.streams[0].writes, target: f.targets[0].q } : null; })()"""
 
 
 def main():
@@ -105,6 +150,11 @@ def main():
     chromium = find_chromium()
     os.makedirs(out_dir, exist_ok=True)
     bvh = read_bvh(capture)
+    checked = (100, 1234, len(bvh[2]) - 1, 0, 2000, 2001, 500, 540, 1500)
+    # The target's oracle: the offline retarget of the same file onto the same character.
+    offline = os.path.join(out_dir, "timeline_humanik.csv")
+    subprocess.run([animera, "retarget", "--source", capture, "--target", "humanik", "--out", offline, "--quiet"], check=True)
+    retargeted = read_retarget_csv(offline, checked)
     processes, profile = [], None
     try:
         view = subprocess.Popen([animera, "view", capture, "--viewer", "127.0.0.1:0", "--seconds", "400"], stdout=subprocess.PIPE, text=True)
@@ -122,6 +172,8 @@ def main():
         missing = [j[0] for j in bvh[0] if j[0] not in joints]
         if missing:
             fail(f"the stream lacks the file's joints {missing}")
+        target = page.evaluate("window.animeraViewer.Scene().targets[0]")
+        target_rotations = {n: target_display_rotations(retargeted[n], target["joints"], target["parents"], target["basis"]) for n in checked}
         playing = [int(wait_for("the player to move on", lambda: page.evaluate(TIMELINE))["frame"])]
         playing.append(int(wait_for("the player to move on", lambda: (lambda t: t if int(t["frame"]) != playing[0] else None)(page.evaluate(TIMELINE)))["frame"]))
         print(f"playing: frames {playing[0]} then {playing[1]} of {frames}")
@@ -138,15 +190,20 @@ def main():
         print(f"paused at frame {held['frame']}: {later['writes'] - writes} poses of it written in 2 s")
 
         def shows(n):
-            """Waits until the bar says frame n and the page's last frame message has the pose the player sent
-            (two in a row alike), then returns the worst joint's angle from the file's frame n."""
+            """Waits until the bar says frame n and the page's last frame message has the file's frame n, the
+            source's and the target's; returns the worst joint's angle from the file's, and the offline
+            retarget's, frame n."""
             wait_for(f"the timeline at frame {n}", lambda: (lambda t: t if int(t["frame"]) == n else None)(page.evaluate(TIMELINE)))
             want = world_rotations(bvh, n)
             index = {name: joints.index(name) for name in want}
 
             def worst():
-                q = page.evaluate(SOURCE_POSE)["q"]
-                return max(angle_degrees(want[name], (q[i][3], q[i][0], q[i][1], q[i][2])) for name, i in index.items())
+                pose = page.evaluate(SOURCE_POSE)
+                q, t = pose["q"], pose["target"]
+                source = max(angle_degrees(want[name], (q[4 * i + 3], q[4 * i], q[4 * i + 1], q[4 * i + 2])) for name, i in index.items())
+                target = max(matrix_angle_degrees(m, matrix((t[4 * j + 3], t[4 * j], t[4 * j + 1], t[4 * j + 2])))
+                             for j, m in enumerate(target_rotations[n]))
+                return max(source, target)
             deadline = time.monotonic() + 10
             w = worst()
             while w > TOLERANCE_DEGREES and time.monotonic() < deadline:
@@ -168,8 +225,8 @@ def main():
             w = shows(n)
             worst_seen = max(worst_seen, w)
             if w > TOLERANCE_DEGREES:
-                fail(f"scrubbed to frame {n}: a joint {w:.4f} degrees from the file's frame {n}")
-        print(f"scrubbed to 5 frames: every joint within {worst_seen:.5f} degrees of the file's")
+                fail(f"scrubbed to frame {n}: a joint {w:.4f} degrees from the file's frame {n} or the offline retarget's")
+        print(f"scrubbed to 5 frames: every joint within {worst_seen:.5f} degrees of the file's (source) and the offline retarget's (humanik)")
 
         # A frame on and back, by the arrow keys and by the buttons.
         key("ArrowRight", "ArrowRight", 39)
