@@ -557,11 +557,11 @@ bool WaitForCounters(const Viewer& viewer, const std::function<bool(const Viewer
 // client that sends no Origin (not a browser's page) may watch but not drive.
 TEST(Viewer, APageOfItsOwnOriginDrivesThePlayer) {
   PlayerControl player;
+  player.Publish({.frame = 7, .frames = 100, .loop_first = 0, .loop_last = 99, .speed = 1, .playing = 0});
   ViewerOptions options;
   options.player = &player;
   Running r(options);
   ASSERT_TRUE(r.viewer);
-  player.Publish({.frame = 7, .frames = 100, .loop_first = 0, .loop_last = 99, .speed = 1, .playing = 0});
   Connection page(r.viewer->address());
   ASSERT_TRUE(page.Upgrade("http://" + r.viewer->address().ToString()));
   const json frame = page.Next("frame");
