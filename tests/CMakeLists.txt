@@ -372,7 +372,7 @@ foreach(t player_test recording_test tools_e2e_test replay_sessions_test)
 endforeach()
 # `view`'s timeline: the page's commands, the channel to the player, the playhead, the driven player.
 animera_test(timeline_test)
-target_link_libraries(timeline_test PRIVATE animera_tools animera_viewer animera_test_loopback animera_test_tools)
+target_link_libraries(timeline_test PRIVATE animera_tools animera_viewer animera_test_loopback animera_test_tools animera_test_allocations)
 target_link_libraries(replay_sessions_test PRIVATE animera_test_allocations)
 # Every mocap system we take, played as its software streams it, through its listener, to a recorder.
 animera_test(systems_test)

@@ -13,6 +13,7 @@
 
 #include <gtest/gtest.h>
 
+#include "allocation_counter.h"
 #include "base/player_control.h"
 #include "loopback.h"
 #include "protocols/native/messages.h"
@@ -220,6 +221,25 @@ TEST(Playhead, SpeedSkipsOrRepeatsFrames) {
   playhead.Apply(Command(Kind::kSpeed, 0, 0, 3));
   playhead.Apply(Command(Kind::kSeek, 8));  // 8, then 11 wraps to 1
   EXPECT_EQ(NextFrames(playhead, 2), (std::vector<size_t>{8, 1}));
+}
+
+// What the player's frame loop does with the channel, each frame: take the commands, apply them, pick
+// the frame, publish the position. None of it allocates (the viewer's side neither, but for parsing).
+TEST(Playhead, TheChannelAndThePlayheadAllocateNothing) {
+  PlayerControl control;
+  tools::Playhead playhead(2752);
+  const uint64_t before = test::Allocations();
+  size_t sum = 0;
+  for (int64_t i = 0; i < 1000; ++i) {
+    (void)control.Send(Command(i % 3 == 0 ? Kind::kSeek : Kind::kStep, i % 3 == 0 ? i : 1));
+    if (i % 100 == 0) (void)control.Send(Command(Kind::kLoop, i, i + 50));
+    for (PlayerCommand c; control.Receive(c);) playhead.Apply(c);
+    sum += playhead.Next();
+    control.Publish(playhead.Position());
+    sum += control.Position().frame;
+  }
+  EXPECT_EQ(test::Allocations() - before, 0u);
+  EXPECT_GT(sum, 0u);
 }
 
 // --- The player driven through the channel ---------------------------------------------------------
