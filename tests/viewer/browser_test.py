@@ -9,6 +9,7 @@ saves a screenshot.
 usage: browser_test.py ANIMERA CAPTURE OUT_DIR; exit 77 (skipped) only when Chromium is not installed.
 """
 import base64
+import contextlib
 import json
 import math
 import os
@@ -114,6 +115,18 @@ def stop(processes):
         if p.poll() is None:
             p.kill()
             p.wait()
+
+
+@contextlib.contextmanager
+def processes_and_profile():
+    """A list for the processes a test starts and a browser profile directory: the processes killed and
+    the directory removed on the way out, however the test ends."""
+    processes, profile = [], tempfile.mkdtemp(prefix="animera-chromium-")
+    try:
+        yield processes, profile
+    finally:
+        stop(processes)
+        shutil.rmtree(profile, ignore_errors=True)
 
 
 def fail_on_console_problems(page):

@@ -3,7 +3,8 @@
 and the test drives the timeline as a user would (the pause button, the slider, the arrow keys, the
 step and loop buttons, the speed) and reads back what the page was sent: at each frame N it scrubs to,
 the source's world rotations in the page's last frame message equal the file's frame N, computed here
-from the BVH text itself (within 0.01 degrees, either sign of each quaternion). The console stays clean.
+from the BVH text itself, and HumanIK's equal those `animera retarget` writes for frame N (within 0.01
+degrees, either sign of each quaternion). The console stays clean.
 It saves a screenshot of the page with its timeline.
 
 usage: timeline_test.py ANIMERA CAPTURE OUT_DIR; exit 77 (skipped) only when Chromium is not installed.
@@ -12,14 +13,12 @@ import base64
 import math
 import os
 import re
-import shutil
 import subprocess
 import sys
-import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from browser_test import fail, fail_on_console_problems, find_chromium, open_page, stop, wait_for  # noqa: E402
+from browser_test import fail, fail_on_console_problems, find_chromium, open_page, processes_and_profile, wait_for  # noqa: E402
 
 TOLERANCE_DEGREES = 0.01
 
@@ -155,12 +154,10 @@ def main():
     offline = os.path.join(out_dir, "timeline_humanik.csv")
     subprocess.run([animera, "retarget", "--source", capture, "--target", "humanik", "--out", offline, "--quiet"], check=True)
     retargeted = read_retarget_csv(offline, checked)
-    processes, profile = [], None
-    try:
+    with processes_and_profile() as (processes, profile):
         view = subprocess.Popen([animera, "view", capture, "--viewer", "127.0.0.1:0", "--seconds", "400"], stdout=subprocess.PIPE, text=True)
         processes.append(view)
         port = int(re.search(r"at http://127\.0\.0\.1:(\d+)/", view.stdout.readline()).group(1))
-        profile = tempfile.mkdtemp(prefix="animera-chromium-")
         page = open_page(chromium, profile, processes, f"http://127.0.0.1:{port}/", window="1280,900")
 
         bar = wait_for("the timeline to show", lambda: page.evaluate(TIMELINE))
@@ -279,10 +276,6 @@ def main():
         fail_on_console_problems(page)
         print("PASS")
         return 0
-    finally:
-        stop(processes)
-        if profile:
-            shutil.rmtree(profile, ignore_errors=True)
 
 
 if __name__ == "__main__":
