@@ -7,6 +7,7 @@
 // held frame at its rate, and a loop range wraps.
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <thread>
 #include <vector>
@@ -19,6 +20,7 @@
 #include "protocols/native/messages.h"
 #include "tools/player.h"
 #include "tools/playhead.h"
+#include "tools/recorded_clip.h"
 #include "tools_support.h"
 #include "viewer/player_commands.h"
 
@@ -339,6 +341,54 @@ TEST(DrivenPlayer, PlaysALoopRangeOverAndOver) {
   }
   for (size_t i = 1; i < shown.size(); ++i) EXPECT_EQ(shown[i], shown[i - 1] == 104 ? 100 : shown[i - 1] + 1) << i;
   EXPECT_GE(player.control.Position().loop_first, 100u);
+}
+
+// --- A recording as a clip ---------------------------------------------------------------------------
+
+// `streams` played one after the other into a listening recorder: the recording `view` is given.
+std::string RecordPlayed(const std::string& name, std::vector<std::string> streams, uint64_t frames) {
+  const std::string path = ::testing::TempDir() + "/animera_timeline_" + name;
+  tools::RecordOptions record;
+  record.path = path;
+  record.listen = net::Endpoint::LoopbackV4(0);
+  tools::RunningRecorder recorder(record);
+  for (const std::string& stream : streams) {
+    tools::PlayOptions play;
+    play.server = recorder.endpoint();
+    play.stream = stream;
+    play.fps = 240;
+    play.max_frames = frames;
+    EXPECT_TRUE(tools::Play(tools::Capture().skeleton, tools::Capture().motion, play).ok());
+  }
+  std::this_thread::sleep_for(100ms);
+  recorder.Finish();
+  return path;
+}
+
+TEST(RecordedClip, ARecordedStreamIsItsFramesInOrderBitForBit) {
+  const std::string path = RecordPlayed("clip.rec", {"walk"}, 90);
+  const Result<tools::RecordedClip> clip = tools::LoadRecordedClip(path);
+  ASSERT_TRUE(clip.ok()) << clip.message();
+  const BvhFile& capture = tools::Capture();
+  EXPECT_EQ(clip->stream, "walk");
+  ASSERT_EQ(clip->skeleton.size(), capture.skeleton.size());
+  for (size_t j = 0; j < clip->skeleton.size(); ++j) EXPECT_EQ(clip->skeleton[j].name, capture.skeleton[j].name);
+  ASSERT_EQ(clip->motion.frame_count(), 90u);
+  for (size_t f = 0; f < 90; ++f) {
+    ASSERT_TRUE(std::memcmp(clip->motion.Frame(f).data(), capture.motion.Frame(f).data(), capture.motion.Frame(f).size_bytes()) == 0) << f;
+    EXPECT_EQ(clip->motion.root_positions[f], capture.motion.root_positions[f]) << f;
+  }
+  EXPECT_NEAR(clip->motion.frame_time, 1.0 / 240, 0.5 / 240);  // the arrivals' median interval
+  std::remove(path.c_str());
+}
+
+TEST(RecordedClip, TwoStreamsAreForReplayNotAClip) {
+  const std::string path = RecordPlayed("two.rec", {"walk", "run"}, 10);
+  const Result<tools::RecordedClip> clip = tools::LoadRecordedClip(path);
+  ASSERT_FALSE(clip.ok());
+  EXPECT_NE(clip.message().find("more than one stream (walk, run)"), std::string::npos) << clip.message();
+  EXPECT_NE(clip.message().find(path), std::string::npos) << clip.message();
+  std::remove(path.c_str());
 }
 
 }  // namespace

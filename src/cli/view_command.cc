@@ -13,6 +13,7 @@
 #include "server/config.h"
 #include "server/server.h"
 #include "tools/player.h"
+#include "tools/recorded_clip.h"
 #include "tools/recording.h"
 #include "tools/replayer.h"
 #include "viewer/viewer.h"
@@ -27,8 +28,9 @@ constexpr const char* kHelp =
     "Shows a recording or a capture in the web viewer, with no live source: a server on loopback ports,\n"
     "FILE played into it again and again, and each target character retargeted from it. FILE is a\n"
     "recording of sources (`animera record --listen`, .rec) or any character file (BVH, .skel, glTF/VRM,\n"
-    "FBX): its clip, or its rest pose when it has none; the page's timeline plays, pauses, scrubs and\n"
-    "loops a character file's clip. Prints the viewer's address; runs until SIGINT.\n"
+    "FBX): its clip, or its rest pose when it has none. The page's timeline plays, pauses, scrubs and\n"
+    "loops a character file's clip or a recording of one stream (any other is replayed as recorded).\n"
+    "Prints the viewer's address; runs until SIGINT.\n"
     "\n"
     "  --targets NAMES      comma-separated characters, files or built-in names (default: humanik)\n"
     "  --viewer [HOST:]PORT where the viewer listens (default 127.0.0.1:47880, or any free port when that\n"
@@ -74,9 +76,20 @@ int RunView(const std::vector<std::string>& arguments) {
   Result<net::Endpoint> viewer_address = viewer::ParseViewerAddress(args->Get("viewer").value_or(std::to_string(viewer::kDefaultViewerPort)));
   if (!viewer_address) return Fail("--viewer: " + viewer_address.message(), kExitUsage);
 
-  const bool recording = IsRecording(path);
+  // A recording of one source stream is played as a clip, as a capture is; any other is replayed as recorded.
+  const bool recording_file = IsRecording(path);
+  std::optional<tools::RecordedClip> recorded;
+  if (recording_file) {
+    if (Result<tools::RecordedClip> clip = tools::LoadRecordedClip(path)) recorded = std::move(*clip);
+  }
+  const bool recording = recording_file && !recorded;  // replayed as recorded
   std::optional<CharacterFile> capture;
-  if (!recording) {
+  if (recorded) {
+    capture = CharacterFile{};
+    capture->skeleton = std::move(recorded->skeleton);
+    capture->motion = std::move(recorded->motion);
+    capture->format = "recording";
+  } else if (!recording) {
     Result<CharacterFile> file = LoadClip(path, args->Get("clip").value_or(""), args->Get("skin").value_or(""));
     if (!file) return Fail(file.message(), kExitFailure);
     if (!file->motion) file->motion = RestPoseMotion(file->skeleton);
@@ -119,7 +132,7 @@ int RunView(const std::vector<std::string>& arguments) {
   Result<std::unique_ptr<server::Server>> server = server::Server::Start(std::move(config), serve);
   if (!server) return Fail(server.message(), kExitFailure);
   const server::Server* s = server->get();
-  // A capture is played by our player, which the page's timeline drives; a recording is replayed as it is.
+  // A capture (or a recorded clip) is played by our player, which the page's timeline drives.
   PlayerControl timeline;
   viewer::ViewerOptions viewing;
   viewing.address = *viewer_address;
@@ -142,14 +155,14 @@ int RunView(const std::vector<std::string>& arguments) {
     } else {
       tools::PlayOptions play;
       play.server = s->Bound("ingress")[0];
-      play.stream = args->Get("stream").value_or("capture");
+      play.stream = recorded ? recorded->stream : args->Get("stream").value_or("capture");
       play.speed = speed->value_or(1);
       play.control = &timeline;
       Result<tools::PlayReport> r = tools::Play(capture->skeleton, *capture->motion, play, &stop);
       report = r ? r->Format() : "player: " + r.message();
     }
   });
-  std::printf("view: %s (%s) in the viewer at %s\n", path.c_str(), recording ? "a recording" : capture->format.c_str(), (*view)->Url().c_str());
+  std::printf("view: %s (%s) in the viewer at %s\n", path.c_str(), recording ? "a recording, replayed" : capture->format.c_str(), (*view)->Url().c_str());
   std::fflush(stdout);
   const int code = (*server)->Run();
   stop = true;

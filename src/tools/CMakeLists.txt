@@ -1,3 +1,3 @@
 # SPDX-License-Identifier: MIT
 # The tools around the server: the player, the recording format, recorder, replay and dump.
-animera_library(tools pacer.cc playhead.cc recording.cc player.cc recorder.cc replayer.cc replay_sessions.cc dump.cc listing_text.cc)
+animera_library(tools pacer.cc playhead.cc recorded_clip.cc recording.cc player.cc recorder.cc replayer.cc replay_sessions.cc dump.cc listing_text.cc)

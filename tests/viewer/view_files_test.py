@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: MIT
 """`animera view FILE` with no live source: a recording of a source (made here by `record --listen`
 from `play`), a BVH capture, and a character file without a clip (its rest pose). For each, the
-viewer's feed lists the file's stream and every target, and the poses keep coming (the file loops).
+viewer's feed lists the file's stream and every target, the timeline's player has the file's frames
+(the recording's 120), and the poses keep coming (the file loops).
 
 usage: view_files_test.py ANIMERA CAPTURE CHARACTER OUT_DIR
 """
@@ -40,7 +41,7 @@ def record_source(animera, capture, path):
     print(line + out)
 
 
-def check_view(animera, path, stream, targets, listed=None):
+def check_view(animera, path, stream, targets, listed=None, frames=None):
     view = subprocess.Popen([animera, "view", path, "--viewer", "127.0.0.1:0", "--targets", ",".join(targets), "--seconds", "60"],
                             stdout=subprocess.PIPE, text=True)
     try:
@@ -60,6 +61,11 @@ def check_view(animera, path, stream, targets, listed=None):
         if listed is not None and characters != sorted(listed):
             fail(f"{path}: targets listed as {characters}, not {sorted(listed)}")
         first = feed.next("frame")
+        # The timeline's player, over the file's frames (a recording's: those recorded).
+        while frames is not None and first["player"] is None and time.monotonic() < deadline:
+            first = feed.next("frame")
+        if frames is not None and (first["player"] is None or first["player"]["frames"] != frames):
+            fail(f"{path}: the player has {first['player']} for the file's {frames} frames")
         writes = first["streams"][0]["writes"]
         while time.monotonic() < deadline:
             frame = feed.next("frame")
@@ -77,9 +83,9 @@ def main():
     os.makedirs(out_dir, exist_ok=True)
     recording = os.path.join(out_dir, "view_source.rec")
     record_source(animera, capture, recording)
-    check_view(animera, recording, "01_01", ["humanik", "unity"])
-    check_view(animera, capture, "capture", ["humanik"])
-    check_view(animera, character, "capture", ["unity"])
+    check_view(animera, recording, "01_01", ["humanik", "unity"], frames=120)
+    check_view(animera, capture, "capture", ["humanik"], frames=2752)
+    check_view(animera, character, "capture", ["unity"], frames=1)
     # A file target is listed by its stem, as a configuration names it, not by the file's own name
     # (castle-game-engine-doc's avatar calls itself "Armature", its root node's name).
     if os.path.exists(AVATAR):
