@@ -232,6 +232,7 @@ target_link_libraries(udp_socket_test PRIVATE animera_net)
 # The server's configuration file.
 animera_test(server_config_test)
 target_link_libraries(server_config_test PRIVATE animera_server)
+target_compile_definitions(server_config_test PRIVATE ANIMERA_AVATAR_GLTF="${ANIMERA_AVATAR_GLTF}")
 
 # The server engine without sockets.
 animera_test(engine_test)
@@ -302,6 +303,11 @@ set_tests_properties(viewer.browser PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TR
 add_test(NAME viewer.mesh
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/mesh_test.py $<TARGET_FILE:animera> ${CMAKE_CURRENT_BINARY_DIR}/viewer)
 set_tests_properties(viewer.mesh PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 300)
+# The same for a configuration's glTF character under `animera serve --config`, fed by `animera play`; an
+# FBX character drawn with volumes; every path but the configured character's file refused.
+add_test(NAME viewer.serve_mesh
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/serve_mesh_test.py $<TARGET_FILE:animera> ${CMAKE_CURRENT_BINARY_DIR}/viewer)
+set_tests_properties(viewer.serve_mesh PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 300)
 # Planted feet in the browser: HumanIK twice, contacts off and on, side by side and labelled, a disc under
 # a planted foot of the one with contacts on (docs/viewer.md, Contacts).
 add_test(NAME viewer.browser_contacts

@@ -3,6 +3,8 @@
 // The server's configuration file: what it accepts, and errors that name the file and the line.
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "net/address_range.h"
 #include "server/config.h"
 #include "protocols/registry/output_formats.h"
@@ -131,6 +133,36 @@ TEST(ServerConfig, AllowlistsAndStreamBounds) {
     const std::string message = ErrorOf(std::string(kListen) + bad + "\n");
     EXPECT_TRUE(Mentions(message, "studio.conf:3:")) << bad << ": " << message;
   }
+}
+
+// What the web viewer may serve (serve --viewer draws the glTF ones as meshes): each `character`
+// line's file, resolved from the configuration's directory, with the format that read it; a later
+// line for the same name replaces it, and the built-in characters have none.
+TEST(ServerConfig, RemembersEachCharactersFileAndFormat) {
+  const std::string directory = std::string(ANIMERA_TEST_DATA_DIR) + "/characters";
+  Result<ServerConfig> config = ParseServerConfig(std::string(kListen) +
+                                                      "character hero ../formats/humanoid.skel\n"
+                                                      "character suit avatar.fbx\n"
+                                                      "character twice avatar.fbx\n"
+                                                      "character twice ../formats/humanoid.skel\n",
+                                                  directory + "/studio.conf");
+  ASSERT_TRUE(config.ok()) << config.message();
+  ASSERT_EQ(config->character_files.size(), 3u);
+  EXPECT_EQ(config->character_files.at("hero").path, directory + "/../formats/humanoid.skel");
+  EXPECT_EQ(config->character_files.at("hero").format, "skel");
+  EXPECT_EQ(config->character_files.at("suit").path, directory + "/avatar.fbx");
+  EXPECT_EQ(config->character_files.at("suit").format, "fbx");
+  EXPECT_EQ(config->character_files.at("twice").format, "skel");
+  EXPECT_EQ(config->character_files.count("humanik"), 0u);
+  EXPECT_EQ(config->characters.count("humanik"), 1u);
+}
+
+TEST(ServerConfig, AGltfCharactersFileIsRecordedAsGltf) {
+  if (!std::filesystem::exists(ANIMERA_AVATAR_GLTF)) GTEST_SKIP() << ANIMERA_AVATAR_GLTF << " is not installed (castle-game-engine-doc)";
+  Result<ServerConfig> config = ParseServerConfig(std::string(kListen) + "character avatar " + ANIMERA_AVATAR_GLTF + "\n", "studio.conf");
+  ASSERT_TRUE(config.ok()) << config.message();
+  EXPECT_EQ(config->character_files.at("avatar").path, ANIMERA_AVATAR_GLTF);
+  EXPECT_EQ(config->character_files.at("avatar").format, "gltf");
 }
 
 TEST(AddressRange, HoldsWhatItsPrefixSays) {

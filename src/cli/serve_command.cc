@@ -89,6 +89,11 @@ int RunServe(const std::vector<std::string>& arguments) {
     viewing->address = *e;
     // The viewer serves what subscribers receive, so the same hosts may watch it.
     viewing->allow = config->allow_subscribers;
+    // The characters loaded from glTF, GLB or VRM are drawn as their meshes (three.js's GLTFLoader
+    // reads them), each file served read-only by the character's name; the rest (FBX too) as volumes.
+    for (const auto& [name, file] : config->character_files) {
+      if (file.format == "gltf") viewing->character_files.emplace_back(name, file.path);
+    }
   }
 
   server::ServeOptions options;

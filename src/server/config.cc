@@ -215,9 +215,11 @@ Status ParseLines(ServerConfig& config, std::string_view text, const std::string
       config.listeners.push_back(std::move(*listener));
     } else if (key == "character" || key == "rig") {
       if (Status s = expect(3, "character NAME FILE"); !s) return s.error();
-      Result<CharacterFile> skeleton = LoadCharacter(resolve(t[2]), SkeletonOnly());
+      const std::string file = resolve(t[2]);
+      Result<CharacterFile> skeleton = LoadCharacter(file, SkeletonOnly());
       if (!skeleton) return reader.Fail("character " + Quoted(t[1]) + ": " + skeleton.message());
       config.characters[std::string(t[1])] = std::make_shared<const Skeleton>(std::move(skeleton->skeleton));
+      config.character_files[std::string(t[1])] = {file, skeleton->format};
     } else if (key == "stream") {
       if (t.size() != 4 || t[2] != "skeleton") return reader.Fail("expected `stream NAME skeleton CHARACTER`");
       if (!config.characters.count(std::string(t[3]))) {

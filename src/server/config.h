@@ -20,6 +20,7 @@
 // the default addresses of their kind.
 #pragma once
 
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -75,6 +76,13 @@ struct ServerConfig : engine::EngineConfig {
   uint32_t receive_batch = 64;        // datagrams per recvmmsg
   uint32_t stats_interval_ms = 1000;  // the live stats line
   std::vector<DestinationSink> sinks;  // one per destination whose format has a sink, in line order
+  // The file each `character` line loaded, by the character's name, with the registry entry that read
+  // it (io/formats.h: "gltf" for glTF, GLB and VRM): the files the web viewer may serve its page.
+  struct CharacterSource {
+    std::string path;  // as resolved from the configuration's directory
+    std::string format;
+  };
+  std::map<std::string, CharacterSource> character_files;
 
   // Replaces the listeners of `kind` (a registry row's name) with `addresses`.
   Status Listen(std::string_view kind, const std::vector<std::string>& addresses, const ListenerSettings& settings = {});

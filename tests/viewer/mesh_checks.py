@@ -1,0 +1,79 @@
+# SPDX-License-Identifier: MIT
+"""What the mesh tests check on a page that draws a character from its file (page/mesh.js), shared by
+mesh_test.py (`animera view`) and serve_mesh_test.py (`animera serve --config`): the target shown alone,
+its mesh loaded with no bone volumes, skinned vertices where the live pose puts them and following it,
+and the mesh's pixels in the character's screen box.
+"""
+import base64
+import math
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from browser_test import fail, png_pixels_differing, wait_for  # noqa: E402
+
+# castle-game-engine-doc's avatar: a glTF with its buffers inside, three skinned meshes and a walk clip.
+AVATAR = "/usr/share/doc/castle-game-engine-doc/examples/third_person_navigation/data/avatar/avatar.gltf"
+VERTICES = [0, 100, 200, 300, 400, 500, 600, 700, 800, 900]
+
+
+def show_target(page, character):
+    """Picks the target whose character is `character` (the configuration's name) alone; its id."""
+    target = wait_for(f"the target {character} listed", lambda: page.evaluate(
+        f'(() => {{ const li = [...document.querySelectorAll("#target-list li")].find((x) => x.dataset.character === "{character}");'
+        " return li ? li.dataset.id : null; })()"))
+    page.evaluate(f"""(() => {{ const e = document.getElementById("target-select"); e.value = "{target}";
+      e.dispatchEvent(new Event("change")); return true; }})()""")
+    return target
+
+
+def wait_for_mesh(page, kind="t"):
+    """The first shown figure of `kind` ("t" targets, "s" sources) drawn from its file, once its mesh
+    has loaded and the live pose reached it; fails if it is drawn with its bones or bone volumes."""
+    mesh = wait_for("the mesh to load", lambda: (lambda m: m if m and m.get("loaded") and "three" in m else None)(
+        page.evaluate(f'window.animeraViewer.Mesh(0, 0, "{kind}")')))
+    volumes = [d["volumes"] for d in page.evaluate("window.animeraViewer.Figures()") if d["label"] == mesh["label"]]
+    if mesh["failure"] or mesh["skeleton"] or volumes != [0]:
+        fail(f"mesh: {mesh}, bone volumes {volumes}")
+    return mesh
+
+
+def check_skinning_follows_the_pose(page, skins, seconds=1.0):
+    """Vertices of each skinned mesh where three.js's skinning puts them and where the frame's joint
+    transforms (times the file's inverse bind matrices) do, within 1 mm, at two moments between which
+    they moved at least 1 cm. Returns (worst distance, largest move) in metres."""
+    def vertices():
+        return [m for s in range(skins) for v in VERTICES
+                for m in [page.evaluate(f"window.animeraViewer.Mesh({s}, {v})")] if "three" in m]
+    before = vertices()
+    time.sleep(seconds)
+    after = vertices()
+    if not before or len(after) != len(before):
+        fail(f"read {len(before)} and then {len(after)} skinned vertices")
+    worst, moved = 0.0, 0.0
+    for a, b in zip(before, after):
+        for m in (a, b):
+            if m["unmapped"]:
+                fail(f"a vertex weighted to a bone no joint names: {m}")
+            worst = max(worst, math.dist(m["three"], m["live"]))
+        moved = max(moved, math.dist(a["three"], b["three"]))
+    if worst > 1e-3 or moved < 0.01:
+        fail(f"skinned vertices {worst * 1000:.3f} mm from the live pose's, moving at most {moved * 1000:.1f} mm in {seconds} s")
+    print(f"skinned vertices: within {worst * 1e6:.1f} um of the live pose's; moved up to {moved * 100:.1f} cm in {seconds} s")
+    return worst, moved
+
+
+def check_mesh_drawn_in_its_box(page, screenshot_path, least=0.15):
+    """At least `least` of the character's screen box (its joints' extent) drawn; saves the whole page."""
+    x0, y0, x1, y1 = page.evaluate("window.animeraViewer.Mesh(0, 0)")["box"]
+    shot = page.call("Page.captureScreenshot", format="png", clip={"x": x0, "y": y0, "width": max(x1 - x0, 1), "height": max(y1 - y0, 1), "scale": 1})
+    differing, width, height = png_pixels_differing(base64.b64decode(shot["data"]))
+    share = differing / max(width * height, 1)
+    print(f"mesh pixels: {differing} of {width}x{height} in the character's box ({share:.0%})")
+    if share < least:
+        fail("the mesh is hardly drawn in its box")
+    full = page.call("Page.captureScreenshot", format="png")
+    with open(screenshot_path, "wb") as f:
+        f.write(base64.b64decode(full["data"]))
+    return share

@@ -1,0 +1,103 @@
+# SPDX-License-Identifier: MIT
+"""A configuration's glTF character drawn as its mesh: `animera serve --config` with castle-game-engine-doc's
+avatar.gltf as `character avatar FILE` and the test's FBX avatar as `character fbx_avatar FILE`, each a
+destination of the stream `animera play` feeds with the avatar's walk. Headless Chromium loads the
+viewer's page: the glTF character is drawn as its skinned mesh, its vertices following the live pose,
+its pixels filling its screen box (mesh_checks.py); the FBX one, which three.js's GLTFLoader cannot read,
+with a volume along each bone. The viewer serves the glTF file under the character's name and refuses
+every other path: the FBX character's, a name the configuration does not give, the file's own name, a
+path out of /characters/.
+
+usage: serve_mesh_test.py ANIMERA OUT_DIR; exit 77 (skipped) when Chromium or the avatar is not installed.
+"""
+import os
+import re
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import urllib.error
+import urllib.request
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from browser_test import fail, fail_on_console_problems, open_page, read_line_matching, stop, wait_for  # noqa: E402
+from mesh_checks import AVATAR, check_mesh_drawn_in_its_box, check_skinning_follows_the_pose, show_target, wait_for_mesh  # noqa: E402
+
+FBX_AVATAR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "data", "characters", "avatar.fbx")
+
+
+def status_of(url):
+    """The HTTP status of a GET of `url`, and the body when it is 200."""
+    try:
+        with urllib.request.urlopen(url, timeout=10) as r:
+            return r.status, r.read()
+    except urllib.error.HTTPError as e:
+        return e.code, b""
+
+
+def main():
+    animera, out_dir = sys.argv[1:3]
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    if not chromium or not os.path.exists(AVATAR):
+        print("SKIP: chromium or castle-game-engine-doc is not installed (tools/setup.sh installs them)")
+        return 77
+    os.makedirs(out_dir, exist_ok=True)
+    processes, profile, directory = [], None, tempfile.mkdtemp(prefix="animera-serve-mesh-")
+    try:
+        sink = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # the destinations' address; nobody reads it
+        sink.bind(("127.0.0.1", 0))
+        config = os.path.join(directory, "meshes.conf")
+        with open(config, "w") as f:
+            f.write(f"character avatar {AVATAR}\ncharacter fbx_avatar {os.path.abspath(FBX_AVATAR)}\n"
+                    f"destination 127.0.0.1:{sink.getsockname()[1]} stream mocap character avatar\n"
+                    f"destination 127.0.0.1:{sink.getsockname()[1]} stream mocap character fbx_avatar\n")
+        serve = subprocess.Popen([animera, "serve", "--config", config, "--viewer", "127.0.0.1:0", "--ingress", "127.0.0.1:0",
+                                  "--subscribers", "127.0.0.1:0", "--no-display"], stdout=subprocess.PIPE, text=True)
+        processes.append(serve)
+        lines = []
+        ingress = read_line_matching(serve, r"ingress (127\.0\.0\.1:\d+)", lines).group(1)
+        viewer = read_line_matching(serve, r"viewer (http://127\.0\.0\.1:\d+)/", lines).group(1)
+        processes.append(subprocess.Popen([animera, "play", AVATAR, "--clip", "walk", "--to", ingress, "--stream", "mocap",
+                                           "--loop", "--quiet"]))
+
+        # The glTF file, by the character's name, and nothing else.
+        status, body = status_of(viewer + "/characters/avatar")
+        with open(AVATAR, "rb") as f:
+            if status != 200 or body != f.read():
+                fail(f"/characters/avatar: status {status}, {len(body)} bytes, not the file's")
+        for path in ["/characters/fbx_avatar", "/characters/nobody", "/characters/avatar.gltf", "/characters/../meshes.conf",
+                     "/characters/%2e%2e%2fmeshes.conf", "/characters/" + AVATAR, "/streams/mocap", "/" + config]:
+            status, _ = status_of(viewer + path)
+            if status != 404:
+                fail(f"{path}: status {status}, not refused")
+
+        profile = tempfile.mkdtemp(prefix="animera-chromium-")
+        page = open_page(chromium, profile, processes, viewer + "/", window="1280,900")
+
+        # The glTF character alone, drawn as its mesh, its skinned vertices following the live pose.
+        show_target(page, "avatar")
+        first = wait_for_mesh(page)
+        check_skinning_follows_the_pose(page, len(first["skins"]))
+        check_mesh_drawn_in_its_box(page, os.path.join(out_dir, "serve_mesh_screenshot.png"))
+
+        # The FBX character with its bone volumes: no mesh of a target shown.
+        show_target(page, "fbx_avatar")
+        drawn = wait_for("the FBX character drawn", lambda: [d for d in page.evaluate("window.animeraViewer.Figures()") or []
+                                                             if "fbx_avatar" in d["label"]])
+        if drawn[0]["volumes"] == 0 or page.evaluate("window.animeraViewer.Mesh(0, 0)") is not None:
+            fail(f"the FBX character: {drawn}, mesh {page.evaluate('window.animeraViewer.Mesh(0, 0)')}")
+        print(f"fbx_avatar: {drawn[0]['volumes']} bone volumes")
+
+        fail_on_console_problems(page)
+        print("PASS")
+        return 0
+    finally:
+        stop(processes)
+        if profile:
+            shutil.rmtree(profile, ignore_errors=True)
+        shutil.rmtree(directory, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
