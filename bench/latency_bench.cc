@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: MIT
 #include "latency_bench.h"
 
+#include <poll.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <cinttypes>
 #include <cmath>
@@ -21,6 +23,26 @@ namespace animera::bench {
 
 using net::MonotonicNowNs;
 
+// --viewer-hold: the viewer's URL on stderr, then, until a line arrives on stdin, a frame to each server
+// every 10 ms, uncounted, so their subscriptions stay alive and a page loading meanwhile shows poses.
+Status HoldUntilALine(const std::string& url, ServerPath& plain, ServerPath& viewed, std::vector<Quat>& pose) {
+  std::fprintf(stderr, "bench latency: viewer %s (measuring after a line on stdin)\n", url.c_str());
+  std::fflush(stderr);
+  for (uint64_t i = 0;; ++i) {
+    pollfd in{STDIN_FILENO, POLLIN, 0};
+    if (poll(&in, 1, 10) > 0) {
+      char line[256];
+      if (std::fgets(line, sizeof line, stdin) == nullptr) return MakeError("--viewer-hold: stdin ended before a line");
+      return Ok{};
+    }
+    pose[i % pose.size()] = FromGlm(glm::angleAxis(0.01 * static_cast<double>(i), glm::dvec3(0, 1, 0)));
+    plain.RoundTrip(pose, nullptr);
+    viewed.RoundTrip(pose, nullptr);
+    plain.KeepAlive(MonotonicNowNs());
+    viewed.KeepAlive(MonotonicNowNs());
+  }
+}
+
 // What every source's frames are retargeted onto: a full humanoid that each system's skeleton maps to
 // by its joints' names, as tests/systems_test.cc retargets them.
 constexpr std::string_view kSourceTarget = "humanik";
@@ -30,13 +52,15 @@ Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options) {
   report.options = options;
   const SyntheticPair pair = MakeSyntheticPair(options.joints, 150, /*source_axes=*/false);
   // VMC and contacts need humanoids: the built-in cmu skeleton (onto unity for VMC, humanik for contacts).
-  const bool humanoid = options.vmc || options.contacts;
+  // So do the viewer's page characters, whose bones must map to move: cmu onto humanik.
+  const bool onto_humanik = options.contacts || !options.viewer_characters.empty();
+  const bool humanoid = options.vmc || onto_humanik;
   const Skeleton cmu = humanoid ? LoadCharacter("cmu", SkeletonOnly()).value().skeleton : Skeleton();
-  const Skeleton humanik = options.contacts ? LoadCharacter("humanik", SkeletonOnly()).value().skeleton : Skeleton();
+  const Skeleton humanik = onto_humanik ? LoadCharacter("humanik", SkeletonOnly()).value().skeleton : Skeleton();
   const Skeleton& source = humanoid ? cmu : pair.source;
-  const Skeleton& target = options.contacts ? humanik : pair.target;
+  const Skeleton& target = onto_humanik ? humanik : pair.target;
   const size_t joints = source.size();
-  if (options.contacts) report.options.joints = joints;
+  if (onto_humanik) report.options.joints = joints;
   std::vector<Quat> pose(joints, kIdentityQuat);
   const uint64_t period = static_cast<uint64_t>(1e9 / options.rate_hz);
   const uint64_t frames = static_cast<uint64_t>(options.seconds * options.rate_hz);
@@ -66,6 +90,9 @@ Result<LatencyReport> RunLatencyBench(const LatencyBenchOptions& options) {
   if (options.viewer || options.contacts) {
     const ServerPath::Extra extra = options.viewer ? ServerPath::Extra::kViewer : ServerPath::Extra::kContacts;
     if (Status s = second_path.Start(options, source, target, extra); !s) return s.error();
+  }
+  if (options.viewer_hold) {
+    if (Status held = HoldUntilALine(second_path.viewer_url(), server_path, second_path, pose); !held) return held.error();
   }
 
   if (!options.sources.empty() && (options.busy_poll || options.to)) {
@@ -206,7 +233,7 @@ std::string FormatLatencyReport(const LatencyReport& r) {
                 "latency benchmark: %s, %.0f Hz (%s), %.1f s, %s mode\n"
                 "  datagrams: %zu bytes in, %zu bytes out%s\n",
                 r.options.vmc        ? "VMC out (cmu to the unity character, 55 bones)"
-                : r.options.contacts ? "cmu onto humanik (31 joints onto 22)"
+                : r.options.contacts || !r.options.viewer_characters.empty() ? "cmu onto humanik (31 joints onto 22)"
                                      : (std::to_string(r.options.joints) + " joints").c_str(),
                 r.options.rate_hz, turns.c_str(),
                 r.options.seconds, r.options.busy_poll ? "busy-poll" : "blocking", r.request_bytes, r.reply_bytes,
@@ -229,6 +256,11 @@ std::string FormatLatencyReport(const LatencyReport& r) {
                   " skipped), %" PRIu64 " bytes read by the page\n",
                   r.viewer_ticks, r.viewer_frames_sent, r.viewer_frames_skipped, r.page_bytes);
     out += line;
+    if (!r.options.viewer_characters.empty()) {
+      out += "  the page's characters (drawn as meshes; on both servers, destinations of the stream):";
+      for (const std::string& file : r.options.viewer_characters) out += " " + file;
+      out += "\n";
+    }
   }
   const Quantiles c = Of(r.with_contacts.round_trip), cs = Of(r.with_contacts_stage);
   if (r.options.contacts) {
@@ -322,6 +354,7 @@ std::string FormatLatencyReport(const LatencyReport& r) {
                   Ratio(v.p50, s.p50), Ratio(v.p99, s.p99), Ratio(vs.p50, ss.p50), Ratio(vs.p99, ss.p99), r.viewer_ticks,
                   r.viewer_frames_sent, r.viewer_frames_skipped, r.page_bytes, r.with_viewer.sent, r.with_viewer.lost);
     out += line;
+    out += "\"viewer_characters\":" + std::to_string(r.options.viewer_characters.size()) + ",";
   }
   if (r.options.contacts) {
     out += "\"with_contacts\":" + QuantilesJson(c) + ",\"with_contacts_stage\":" + QuantilesJson(cs) + ",";

@@ -43,6 +43,15 @@ struct LatencyBenchOptions {
   // that reads every message, in the same run: frames go in turn to the server without a viewer, the
   // server with one, and the relay. Blocking mode, our own server, native output only.
   bool viewer = false;
+  // With `viewer`: character files (glTF, GLB, VRM) the page draws as skinned meshes. Both servers get
+  // each as a character and a destination of the stream (sent to a socket nobody reads), so the viewer
+  // is still all that differs; the source is then the built-in cmu skeleton and the subscription's
+  // target humanik (humanoids, so the characters' bones map and move).
+  std::vector<std::string> viewer_characters;
+  // With `viewer`: print the viewer's URL on stderr and measure only after a line arrives on stdin, so
+  // a browser page can be opened on it and load first (bench/latency_viewer_page.py). Until then
+  // frames go to both servers, uncounted.
+  bool viewer_hold = false;
   // Mocap systems as sources (`--source mocopi,vmc`): a row of emulators::EmulatorKinds(), or "vmc" (a
   // VMC performer). Each gets a server of ours with that system's listener, fed by its emulator, and a
   // subscription onto the built-in humanik character; its frames take turns with the other paths'.

@@ -3,9 +3,11 @@
 
 #include <chrono>
 #include <cstdlib>
+#include <filesystem>
 #include <string>
 #include <string_view>
 
+#include "io/formats.h"
 #include "protocols/native/messages.h"
 #include "protocols/registry/output_formats.h"
 
@@ -18,6 +20,28 @@ using net::MonotonicNowNs;
 bool EndsVmcFrame(std::span<const uint8_t> d) {
   constexpr std::string_view kApply = "/VMC/Ext/Blend/Apply";
   return std::string_view(reinterpret_cast<const char*>(d.data()), d.size()).find(kApply) != std::string_view::npos;
+}
+
+// The page's characters (LatencyBenchOptions::viewer_characters) into `config`: each file a character
+// named by its stem and place (avatar_1, avatar_2, ...) and a destination of the stream, sent to `sink`.
+// Returns each name with its file, for the viewer to serve.
+Result<std::vector<std::pair<std::string, std::string>>> AddPageCharacters(const std::vector<std::string>& files,
+                                                                           const net::Endpoint& sink, server::ServerConfig& config) {
+  std::vector<std::pair<std::string, std::string>> drawn;
+  for (size_t i = 0; i < files.size(); ++i) {
+    Result<CharacterFile> file = LoadCharacter(files[i], SkeletonOnly());
+    if (!file) return MakeError("--viewer-characters: " + file.message());
+    if (file->format != "gltf") return MakeError("--viewer-characters: " + files[i] + " is not glTF, GLB or VRM (the page draws only those)");
+    const std::string name = std::filesystem::path(files[i]).stem().string() + "_" + std::to_string(i + 1);
+    config.characters[name] = std::make_shared<const Skeleton>(std::move(file->skeleton));
+    engine::Destination d;
+    d.address = sink;
+    d.stream = "latency";
+    d.character = name;
+    config.destinations.push_back(std::move(d));
+    drawn.emplace_back(name, files[i]);
+  }
+  return drawn;
 }
 
 }  // namespace
@@ -37,6 +61,18 @@ Status ServerPath::Start(const LatencyBenchOptions& options, const Skeleton& sou
     server::ServerConfig config = server::DefaultServerConfig();
     config.listeners = server::ServerConfig::EphemeralListeners();
     config.stats_interval_ms = 3'600'000;
+    std::vector<std::pair<std::string, std::string>> drawn;
+    if (!options.viewer_characters.empty()) {
+      // On both servers alike, so that the viewer is still all that differs between them.
+      net::SocketOptions quiet;
+      quiet.receive_buffer_bytes = 4096;
+      Result<net::UdpSocket> sink = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), quiet);
+      if (!sink) return sink.error();
+      page_sink_ = std::move(*sink);
+      Result<std::vector<std::pair<std::string, std::string>>> added = AddPageCharacters(options.viewer_characters, page_sink_->LocalEndpoint(), config);
+      if (!added) return added.error();
+      drawn = std::move(*added);
+    }
     if (vmc_) {
       engine::Destination vmc;
       vmc.address = client_.local();
@@ -56,6 +92,7 @@ Status ServerPath::Start(const LatencyBenchOptions& options, const Skeleton& sou
     if (with_viewer) {
       viewer::ViewerOptions viewing;
       viewing.address = net::Endpoint::LoopbackV4(0);
+      viewing.character_files = std::move(drawn);
       Result<std::unique_ptr<viewer::Viewer>> v = viewer::Viewer::Of(*own_, viewing);
       if (!v) return v.error();
       viewer_ = std::move(*v);

@@ -8,6 +8,8 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
+#include <string>
 #include <span>
 #include <thread>
 #include <vector>
@@ -19,6 +21,7 @@
 #include "latency_client.h"
 #include "math/quat.h"
 #include "net/endpoint.h"
+#include "net/udp_socket.h"
 #include "rig/skeleton.h"
 #include "server/server.h"
 #include "subscriptions.h"
@@ -53,12 +56,15 @@ class ServerPath {
   void BreakJitterSeries() { last_send_ = 0; }
   // With a viewer: what it did while the server ran.
   void ReportViewer(LatencyReport& report) const;
+  // With a viewer: where a browser opens its page.
+  std::string viewer_url() const { return viewer_ ? viewer_->Url() : ""; }
 
  private:
   std::unique_ptr<server::Server> own_;
   std::thread thread_;
   std::unique_ptr<viewer::Viewer> viewer_;
   std::unique_ptr<ViewerPage> page_;  // declared after the viewer: closed before it
+  std::optional<net::UdpSocket> page_sink_;  // where the page's characters are sent; nobody reads it
   net::Endpoint ingress_, subscribers_;
   bool vmc_ = false;
   Extra extra_ = Extra::kNone;

@@ -90,6 +90,13 @@ add_test(NAME cli.bench_latency_viewer_smoke COMMAND animera bench latency --vie
 set_tests_properties(cli.bench_latency_viewer_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"with_viewer\":\\{\"p50\":${kPositive}.*\"viewer\":\\{\"ticks\":[1-9][0-9]*,\"frames_sent\":[1-9]"
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
+# The same with a real page: headless Chromium drawing four skinned glTF characters while the bench
+# measures (bench/latency_viewer_page.py, one short run); skipped when Chromium or the avatar is absent.
+add_test(NAME cli.bench_latency_viewer_page_smoke
+  COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/bench/latency_viewer_page.py $<TARGET_FILE:animera> --runs 1 --seconds 1)
+set_tests_properties(cli.bench_latency_viewer_page_smoke PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 300
+  PASS_REGULAR_EXPRESSION "page: 4 meshes drawn.*medians of the runs"
+  FAIL_REGULAR_EXPRESSION "FAIL|Traceback|runtime error|Sanitizer|animera: error")
 add_test(NAME cli.bench_latency_vmc_smoke COMMAND animera bench latency --vmc --seconds 1 --rate 500)
 set_tests_properties(cli.bench_latency_vmc_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"output\":\"vmc\".*\"server\":\\{\"p50\":${kPositive}"

@@ -23,6 +23,7 @@ constexpr const char* kHelp =
     "usage: animera bench kernel [--joints N] [--isa NAME] [--quick]\n"
     "       animera bench latency [--joints N] [--rate HZ] [--seconds S] [--busy-poll] [--vmc] [--viewer] [--contacts] [--to HOST:PORT]\n"
     "                             [--to-subscribers HOST:PORT] [--source SYSTEM[,SYSTEM...]] [--dds] [--svg FILE]\n"
+    "                             [--viewer-characters FILE,...] [--viewer-hold]\n"
     "       animera bench throughput [--joints N] [--step-seconds S] [--quick] [--svg FILE]\n"
     "       animera bench throughput --to HOST:PORT [--rate FPS] [--seconds S] [--streams N] [--subscribers M]\n"
     "       animera bench flood [--subscribes N] [--joints N] [--hosts N] [--rate HZ] [--seconds S] [--proven]\n"
@@ -47,7 +48,10 @@ constexpr const char* kHelp =
     "--vmc: the server answers in VMC (the cmu skeleton retargeted onto the unity character, sent as\n"
     "OSC bundles to the benchmark as a destination); a round trip ends at the bundle holding Apply.\n"
     "--viewer: a second server of ours with the web viewer on and a page connected takes every third\n"
-    "frame, so the two servers (viewer and none) are compared in one run.\n"
+    "frame, so the two servers (viewer and none) are compared in one run. --viewer-characters: glTF\n"
+    "files the page draws as meshes, each a destination of both servers (the source cmu, the\n"
+    "subscription onto humanik); --viewer-hold: print the viewer's URL on stderr and measure after a\n"
+    "line on stdin, so a browser can open it first (bench/latency_viewer_page.py).\n"
     "--contacts: both servers retarget the cmu skeleton onto humanik, the second with contacts on\n"
     "(docs/contacts.md), taking every third frame: contacts on beside off in one run.\n"
     "--source SYSTEM,...: each mocap system (a name of `animera play --as`, or vmc: a VMC performer)\n"
@@ -293,7 +297,7 @@ int RunContacts(const std::vector<std::string>& arguments) {
 
 int RunLatency(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"joints"}, {"rate"}, {"seconds"}, {"busy-poll", false}, {"vmc", false}, {"to"},
-                                            {"to-subscribers"}, {"svg"}, {"viewer", false}, {"source"}, {"contacts", false},
+                                            {"to-subscribers"}, {"svg"}, {"viewer", false}, {"viewer-characters"}, {"viewer-hold", false}, {"source"}, {"contacts", false},
                                             {"dds", false}, {"help", false}});
   if (!args) return Fail(args.message(), kExitUsage);
   if (args->Has("help")) {
@@ -314,6 +318,12 @@ int RunLatency(const std::vector<std::string>& arguments) {
   options.busy_poll = args->Has("busy-poll");
   options.vmc = args->Has("vmc");
   options.viewer = args->Has("viewer");
+  if (const auto files = args->Get("viewer-characters")) options.viewer_characters = SplitCommas(*files);
+  options.viewer_hold = args->Has("viewer-hold");
+  if ((!options.viewer_characters.empty() || options.viewer_hold) && !options.viewer) {
+    return Fail("--viewer-characters and --viewer-hold go with --viewer", kExitUsage);
+  }
+  if (!options.viewer_characters.empty() && args->Has("joints")) return Fail("--viewer-characters retargets the built-in cmu skeleton", kExitUsage);
   options.contacts = args->Has("contacts");
   if (options.contacts && args->Has("joints")) return Fail("--contacts retargets the built-in cmu skeleton onto humanik", kExitUsage);
   options.dds = args->Has("dds");
