@@ -16,7 +16,6 @@ import argparse
 import base64
 import json
 import os
-import re
 import shutil
 import statistics
 import subprocess
@@ -27,7 +26,7 @@ import time
 import urllib.parse
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "viewer"))
-from browser_test import fail, open_page, stop, wait_for  # noqa: E402
+from browser_test import fail, open_page, read_line_matching, stop, wait_for  # noqa: E402
 from mesh_checks import AVATAR  # noqa: E402
 
 EXAMPLES = "/usr/share/doc/castle-game-engine-doc/examples/"
@@ -67,13 +66,7 @@ def run_once(animera, chromium, seconds, characters):
                                   "--viewer-hold", "--seconds", str(seconds)],
                                  stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         processes.append(bench)
-        url = None
-        while url is None:
-            line = bench.stderr.readline()
-            if not line:
-                fail("the bench ended before printing its viewer's URL")
-            m = re.search(r"bench latency: viewer (http://\S+)", line)
-            url = m.group(1) if m else None
+        url = read_line_matching(bench, r"bench latency: viewer (http://\S+)", [], bench.stderr).group(1)
         # The rest of its stderr, but the avatar's note (its nodes' pose is not its bind pose), once per load.
         threading.Thread(target=lambda: [sys.stderr.write(x) for x in bench.stderr if "is not the bind pose" not in x], daemon=True).start()
         page = open_page(chromium, profile, processes, url, window="1280,900")

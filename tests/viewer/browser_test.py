@@ -46,10 +46,10 @@ def wait_for(what, predicate, timeout=TIMEOUT):
     fail("timed out waiting for " + what)
 
 
-def read_line_matching(process, pattern, lines):
-    """Reads the process's stdout until a line matches; keeps every line read in `lines`."""
+def read_line_matching(process, pattern, lines, stream=None):
+    """Reads the process's stdout (or `stream`) until a line matches; keeps every line read in `lines`."""
     while True:
-        line = process.stdout.readline()
+        line = (stream or process.stdout).readline()
         if not line:
             fail(f"the process ended before printing /{pattern}/: {''.join(lines)}")
         lines.append(line)

@@ -7,6 +7,7 @@ and the mesh's pixels in the character's screen box.
 import base64
 import math
 import os
+import shutil
 import sys
 import time
 
@@ -16,6 +17,15 @@ from browser_test import fail, png_pixels_differing, wait_for  # noqa: E402
 # castle-game-engine-doc's avatar: a glTF with its buffers inside, three skinned meshes and a walk clip.
 AVATAR = "/usr/share/doc/castle-game-engine-doc/examples/third_person_navigation/data/avatar/avatar.gltf"
 VERTICES = [0, 100, 200, 300, 400, 500, 600, 700, 800, 900]
+
+
+def chromium_and_avatar():
+    """Chromium's path; exits 77 (skipped) when it or the avatar is not installed."""
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    if not chromium or not os.path.exists(AVATAR):
+        print("SKIP: chromium or castle-game-engine-doc is not installed (tools/setup.sh installs them)")
+        sys.exit(77)
+    return chromium
 
 
 def show_target(page, character):

@@ -18,15 +18,13 @@ import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from browser_test import fail, fail_on_console_problems, open_page, stop, wait_for  # noqa: E402
-from mesh_checks import AVATAR, check_mesh_drawn_in_its_box, check_skinning_follows_the_pose, show_target, wait_for_mesh  # noqa: E402
+from mesh_checks import (AVATAR, check_mesh_drawn_in_its_box, check_skinning_follows_the_pose, chromium_and_avatar,  # noqa: E402
+                         show_target, wait_for_mesh)
 
 
 def main():
     animera, out_dir = sys.argv[1:3]
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    if not chromium or not os.path.exists(AVATAR):
-        print("SKIP: chromium or castle-game-engine-doc is not installed (tools/setup.sh installs them)")
-        return 77
+    chromium = chromium_and_avatar()
     os.makedirs(out_dir, exist_ok=True)
     processes, profile = [], None
     try:
