@@ -22,16 +22,20 @@ bool EndsVmcFrame(std::span<const uint8_t> d) {
   return std::string_view(reinterpret_cast<const char*>(d.data()), d.size()).find(kApply) != std::string_view::npos;
 }
 
+// Characters by name, with their files (ViewerOptions::character_files).
+using NamedFiles = std::vector<std::pair<std::string, std::string>>;
+
 // The page's characters (LatencyBenchOptions::viewer_characters) into `config`: each file a character
 // named by its stem and place (avatar_1, avatar_2, ...) and a destination of the stream, sent to `sink`.
 // Returns each name with its file, for the viewer to serve.
-Result<std::vector<std::pair<std::string, std::string>>> AddPageCharacters(const std::vector<std::string>& files,
-                                                                           const net::Endpoint& sink, server::ServerConfig& config) {
-  std::vector<std::pair<std::string, std::string>> drawn;
+Result<NamedFiles> AddPageCharacters(const std::vector<std::string>& files, const net::Endpoint& sink, server::ServerConfig& config) {
+  NamedFiles drawn;
   for (size_t i = 0; i < files.size(); ++i) {
     Result<CharacterFile> file = LoadCharacter(files[i], SkeletonOnly());
     if (!file) return MakeError("--viewer-characters: " + file.message());
-    if (file->format != "gltf") return MakeError("--viewer-characters: " + files[i] + " is not glTF, GLB or VRM (the page draws only those)");
+    if (file->format != "gltf") {
+      return MakeError("--viewer-characters: " + files[i] + " is not glTF, GLB or VRM (the page draws only those)");
+    }
     const std::string name = std::filesystem::path(files[i]).stem().string() + "_" + std::to_string(i + 1);
     config.characters[name] = std::make_shared<const Skeleton>(std::move(file->skeleton));
     engine::Destination d;
@@ -61,7 +65,7 @@ Status ServerPath::Start(const LatencyBenchOptions& options, const Skeleton& sou
     server::ServerConfig config = server::DefaultServerConfig();
     config.listeners = server::ServerConfig::EphemeralListeners();
     config.stats_interval_ms = 3'600'000;
-    std::vector<std::pair<std::string, std::string>> drawn;
+    NamedFiles drawn;
     if (!options.viewer_characters.empty()) {
       // On both servers alike, so that the viewer is still all that differs between them.
       net::SocketOptions quiet;
@@ -69,7 +73,7 @@ Status ServerPath::Start(const LatencyBenchOptions& options, const Skeleton& sou
       Result<net::UdpSocket> sink = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), quiet);
       if (!sink) return sink.error();
       page_sink_ = std::move(*sink);
-      Result<std::vector<std::pair<std::string, std::string>>> added = AddPageCharacters(options.viewer_characters, page_sink_->LocalEndpoint(), config);
+      Result<NamedFiles> added = AddPageCharacters(options.viewer_characters, page_sink_->LocalEndpoint(), config);
       if (!added) return added.error();
       drawn = std::move(*added);
     }

@@ -297,7 +297,8 @@ int RunContacts(const std::vector<std::string>& arguments) {
 
 int RunLatency(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"joints"}, {"rate"}, {"seconds"}, {"busy-poll", false}, {"vmc", false}, {"to"},
-                                            {"to-subscribers"}, {"svg"}, {"viewer", false}, {"viewer-characters"}, {"viewer-hold", false}, {"source"}, {"contacts", false},
+                                            {"to-subscribers"}, {"svg"}, {"viewer", false}, {"viewer-characters"}, {"viewer-hold", false},
+                                            {"source"}, {"contacts", false},
                                             {"dds", false}, {"help", false}});
   if (!args) return Fail(args.message(), kExitUsage);
   if (args->Has("help")) {
@@ -323,7 +324,9 @@ int RunLatency(const std::vector<std::string>& arguments) {
   if ((!options.viewer_characters.empty() || options.viewer_hold) && !options.viewer) {
     return Fail("--viewer-characters and --viewer-hold go with --viewer", kExitUsage);
   }
-  if (!options.viewer_characters.empty() && args->Has("joints")) return Fail("--viewer-characters retargets the built-in cmu skeleton", kExitUsage);
+  if (!options.viewer_characters.empty() && args->Has("joints")) {
+    return Fail("--viewer-characters retargets the built-in cmu skeleton", kExitUsage);
+  }
   options.contacts = args->Has("contacts");
   if (options.contacts && args->Has("joints")) return Fail("--contacts retargets the built-in cmu skeleton onto humanik", kExitUsage);
   options.dds = args->Has("dds");

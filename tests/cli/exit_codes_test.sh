@@ -31,6 +31,10 @@ expect 2 replay --speed abc x
 expect 2 record --out x.rec --subscribe 127.0.0.1:9 --stream s --character unity --delivery "clock often"
 expect 2 record --out x.rec --listen 127.0.0.1:0 --delivery "clock 90"
 expect 2 bench timing --record-seconds 0
+expect 2 bench latency --viewer-hold
+expect 2 bench latency --viewer-characters x.gltf
+expect 2 bench latency --viewer --viewer-characters x.gltf --joints 20
+expect 1 bench latency --viewer --viewer-characters /no/such/file.gltf --seconds 0.1
 expect 2 retarget a b c d
 expect 2 inspect
 expect 1 inspect /no/such/file.bvh
