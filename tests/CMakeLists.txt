@@ -327,6 +327,11 @@ add_test(NAME viewer.connection_flood
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/connection_flood_test.py $<TARGET_FILE:animera>)
 set_tests_properties(viewer.connection_flood PROPERTIES TIMEOUT 120)
 # `animera view` with no live source: a recording made here, a BVH capture, a character without a clip.
+# `animera view --listen GROUP:PORT`: the viewer on a server's multicast destination (on `lo`), showing
+# the pose the server's own viewer shows for that output.
+add_test(NAME viewer.view_group
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/view_group_test.py $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh)
+set_tests_properties(viewer.view_group PROPERTIES TIMEOUT 120)
 add_test(NAME viewer.view_files
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/view_files_test.py $<TARGET_FILE:animera>
           ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${PROJECT_SOURCE_DIR}/src/io/characters/humanik.skel ${CMAKE_CURRENT_BINARY_DIR}/viewer)

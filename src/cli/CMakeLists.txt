@@ -15,6 +15,7 @@ animera_library(cli PROGRAM animera
   dump_command.cc
   keygen_command.cc
   view_command.cc
+  view_group.cc
   server_flags.cc
 )
 target_compile_definitions(animera PRIVATE ANIMERA_VERSION="${PROJECT_VERSION}")

@@ -8,6 +8,7 @@
 #include "cli/args.h"
 #include "cli/commands.h"
 #include "cli/retarget_setup.h"
+#include "cli/view_group.h"
 #include "io/formats.h"
 #include "net/udp_socket.h"
 #include "server/config.h"
@@ -57,6 +58,7 @@ Motion RestPoseMotion(const Skeleton& skeleton) {
 }  // namespace
 
 int RunView(const std::vector<std::string>& arguments) {
+  if (ListensToAGroup(arguments)) return RunViewGroup(arguments);
   Result<Args> args = ParseArgs(arguments, {{"targets"}, {"viewer"}, {"seconds"}, {"speed"}, {"stream"}, {"clip"}, {"skin"}, {"help", false}});
   if (!args) return Fail(args.message() + " (see animera view --help)", kExitUsage);
   if (args->Has("help")) {
