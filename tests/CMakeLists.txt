@@ -90,6 +90,13 @@ add_test(NAME cli.bench_latency_viewer_smoke COMMAND animera bench latency --vie
 set_tests_properties(cli.bench_latency_viewer_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"with_viewer\":\\{\"p50\":${kPositive}.*\"viewer\":\\{\"ticks\":[1-9][0-9]*,\"frames_sent\":[1-9]"
   FAIL_REGULAR_EXPRESSION "runtime error|Sanitizer|animera: error")
+# The same with a real page: headless Chromium drawing four skinned glTF characters while the bench
+# measures (bench/latency_viewer_page.py, one short run); skipped when Chromium or the avatar is absent.
+add_test(NAME cli.bench_latency_viewer_page_smoke
+  COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/bench/latency_viewer_page.py $<TARGET_FILE:animera> --runs 1 --seconds 1)
+set_tests_properties(cli.bench_latency_viewer_page_smoke PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 300
+  PASS_REGULAR_EXPRESSION "page: 4 meshes drawn.*medians of the runs"
+  FAIL_REGULAR_EXPRESSION "FAIL|Traceback|runtime error|Sanitizer|animera: error")
 add_test(NAME cli.bench_latency_vmc_smoke COMMAND animera bench latency --vmc --seconds 1 --rate 500)
 set_tests_properties(cli.bench_latency_vmc_smoke PROPERTIES RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "\"output\":\"vmc\".*\"server\":\\{\"p50\":${kPositive}"
@@ -232,6 +239,7 @@ target_link_libraries(udp_socket_test PRIVATE animera_net)
 # The server's configuration file.
 animera_test(server_config_test)
 target_link_libraries(server_config_test PRIVATE animera_server)
+target_compile_definitions(server_config_test PRIVATE ANIMERA_AVATAR_GLTF="${ANIMERA_AVATAR_GLTF}")
 
 # The server engine without sockets.
 animera_test(engine_test)
@@ -311,6 +319,11 @@ set_tests_properties(viewer.browser PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TR
 add_test(NAME viewer.mesh
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/mesh_test.py $<TARGET_FILE:animera> ${CMAKE_CURRENT_BINARY_DIR}/viewer)
 set_tests_properties(viewer.mesh PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 300)
+# The same for a configuration's glTF character under `animera serve --config`, fed by `animera play`; an
+# FBX character drawn with volumes; every path but the configured character's file refused.
+add_test(NAME viewer.serve_mesh
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/serve_mesh_test.py $<TARGET_FILE:animera> ${CMAKE_CURRENT_BINARY_DIR}/viewer)
+set_tests_properties(viewer.serve_mesh PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE TIMEOUT 300)
 # Planted feet in the browser: HumanIK twice, contacts off and on, side by side and labelled, a disc under
 # a planted foot of the one with contacts on (docs/viewer.md, Contacts).
 add_test(NAME viewer.browser_contacts
@@ -329,6 +342,11 @@ add_test(NAME viewer.connection_flood
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/connection_flood_test.py $<TARGET_FILE:animera>)
 set_tests_properties(viewer.connection_flood PROPERTIES TIMEOUT 120)
 # `animera view` with no live source: a recording made here, a BVH capture, a character without a clip.
+# `animera view --listen GROUP:PORT`: the viewer on a server's multicast destination (on `lo`), showing
+# the pose the server's own viewer shows for that output.
+add_test(NAME viewer.view_group
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/view_group_test.py $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh)
+set_tests_properties(viewer.view_group PROPERTIES TIMEOUT 120)
 add_test(NAME viewer.view_files
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/view_files_test.py $<TARGET_FILE:animera>
           ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${PROJECT_SOURCE_DIR}/src/io/characters/humanik.skel ${CMAKE_CURRENT_BINARY_DIR}/viewer)
