@@ -17,6 +17,7 @@ animera_library(cli PROGRAM animera
   keygen_command.cc
   view_command.cc
   view_group.cc
+  view_targets.cc
   server_flags.cc
 )
 target_compile_definitions(animera PRIVATE ANIMERA_VERSION="${PROJECT_VERSION}")

@@ -8,6 +8,7 @@
 #include "cli/args.h"
 #include "cli/commands.h"
 #include "cli/retarget_setup.h"
+#include "cli/view_targets.h"
 #include "cli/view_group.h"
 #include "io/formats.h"
 #include "net/udp_socket.h"
@@ -25,6 +26,8 @@ namespace {
 constexpr const char* kHelp =
     "usage: animera view FILE [--targets NAMES] [--viewer [HOST:]PORT] [--seconds S] [--speed X]\n"
     "                    [--stream NAME] [--clip NAME] [--skin NAME]\n"
+    "       animera view --listen GROUP:PORT --stream NAME --character NAME|FILE [--targets NAMES] ...\n"
+    "                    (another server's multicast destination: animera view --listen G --help)\n"
     "\n"
     "Shows a recording or a capture in the web viewer, with no live source: a server on loopback ports,\n"
     "FILE played into it again and again, and each target character retargeted from it. FILE is a\n"
@@ -105,26 +108,10 @@ int RunView(const std::vector<std::string>& arguments) {
   Result<net::UdpSocket> sink = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), sink_options);
   if (!sink) return Fail("view: " + sink.message(), kExitFailure);
   server::ServerConfig config = server::DefaultServerConfig();
-  std::vector<std::pair<std::string, std::string>> drawn_files;  // characters the page draws from their files
   config.listeners = server::ServerConfig::EphemeralListeners();
-  for (const std::string& spec : SplitCommas(args->Get("targets").value_or("humanik"))) {
-    std::string name = spec;
-    if (config.characters.count(name) == 0) {
-      Result<CharacterFile> target = LoadCharacter(name, SkeletonOnly());
-      if (!target) return Fail("--targets: " + target.message(), kExitFailure);
-      // A file is named as a configuration would name it, by its stem (avatar.gltf: "avatar"), unless a
-      // built-in or another target has that name already.
-      const std::string stem = std::filesystem::path(name).stem().string();
-      if (!stem.empty() && config.characters.count(stem) == 0) name = stem;
-      config.characters[name] = std::make_shared<const Skeleton>(std::move(target->skeleton));
-      if (target->format == "gltf") drawn_files.emplace_back(name, spec);  // glTF, GLB, VRM: three.js's GLTFLoader reads them
-    }
-    engine::Destination d;
-    d.address = sink->LocalEndpoint();
-    d.stream = engine::kEveryStream;
-    d.character = name;
-    config.destinations.push_back(std::move(d));
-  }
+  Result<std::vector<std::pair<std::string, std::string>>> drawn_files =
+      AddViewTargets(config, args->Get("targets").value_or("humanik"), sink->LocalEndpoint(), engine::kEveryStream);
+  if (!drawn_files) return Fail(drawn_files.message(), kExitFailure);
 
   server::ServeOptions serve;
   serve.pose_board = true;
@@ -139,7 +126,7 @@ int RunView(const std::vector<std::string>& arguments) {
   viewer::ViewerOptions viewing;
   viewing.address = *viewer_address;
   if (!recording) viewing.player = &timeline;
-  viewing.character_files = std::move(drawn_files);
+  viewing.character_files = std::move(*drawn_files);
   if (capture && capture->format == "gltf") viewing.stream_files.emplace_back(args->Get("stream").value_or("capture"), path);
   Result<std::unique_ptr<viewer::Viewer>> view = viewer::Viewer::Of(*s, viewing, /*or_any_port=*/!args->Has("viewer"));
   if (!view) return Fail(view.message(), kExitFailure);

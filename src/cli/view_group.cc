@@ -10,6 +10,7 @@
 
 #include "cli/args.h"
 #include "cli/commands.h"
+#include "cli/view_targets.h"
 #include "client/sender.h"
 #include "client/subscriber.h"
 #include "io/formats.h"
@@ -86,23 +87,9 @@ int RunViewGroup(const std::vector<std::string>& arguments) {
   if (!sink) return Fail("view: " + sink.message(), kExitFailure);
   server::ServerConfig config = server::DefaultServerConfig();
   config.listeners = server::ServerConfig::EphemeralListeners();
-  std::vector<std::pair<std::string, std::string>> drawn;
-  for (const std::string& spec : SplitCommas(args->Get("targets").value_or(""))) {
-    std::string name = spec;
-    if (config.characters.count(name) == 0) {
-      Result<CharacterFile> target = LoadCharacter(name, SkeletonOnly());
-      if (!target) return Fail("--targets: " + target.message(), kExitFailure);
-      const std::string stem = std::filesystem::path(name).stem().string();
-      if (!stem.empty() && config.characters.count(stem) == 0) name = stem;
-      config.characters[name] = std::make_shared<const Skeleton>(std::move(target->skeleton));
-      if (target->format == "gltf") drawn.emplace_back(name, spec);
-    }
-    engine::Destination d;
-    d.address = sink->LocalEndpoint();
-    d.stream = stream;
-    d.character = name;
-    config.destinations.push_back(std::move(d));
-  }
+  Result<std::vector<std::pair<std::string, std::string>>> drawn =
+      AddViewTargets(config, args->Get("targets").value_or(""), sink->LocalEndpoint(), stream);
+  if (!drawn) return Fail(drawn.message(), kExitFailure);
   server::ServeOptions serve;
   serve.pose_board = true;
   serve.display = false;
@@ -112,7 +99,7 @@ int RunViewGroup(const std::vector<std::string>& arguments) {
   if (!server) return Fail(server.message(), kExitFailure);
   viewer::ViewerOptions viewing;
   viewing.address = *viewer_address;
-  viewing.character_files = std::move(drawn);
+  viewing.character_files = std::move(*drawn);
   if (character->format == "gltf") viewing.stream_files.emplace_back(stream, character_name);
   Result<std::unique_ptr<viewer::Viewer>> view = viewer::Viewer::Of(**server, viewing, /*or_any_port=*/!args->Has("viewer"));
   if (!view) return Fail(view.message(), kExitFailure);
