@@ -600,6 +600,9 @@ target_link_libraries(realtime_test PRIVATE animera_server)
 # Delivery timing (src/timing) against analytic motion.
 animera_test(timing_test)
 target_link_libraries(timing_test PRIVATE animera_timing animera_test_allocations)
+# SMPTE timecode (src/timing/timecode.h) against a frame-by-frame oracle over a day at every rate.
+animera_test(timecode_test)
+target_link_libraries(timecode_test PRIVATE animera_timing)
 
 # Delivery on the server's clock, end to end: the player, the server, a recorder and a VMC receiver.
 animera_test(delivery_e2e_test)
