@@ -18,7 +18,7 @@ namespace {
 
 std::string Help() {
   return "usage: animera serve [--config FILE] [--LISTENER ADDRS...] [--FORMAT-out ADDRS...] [--duration SECONDS]\n"
-         "                     [--key FILE] [--viewer [HOST:]PORT] [--display | --no-display] [--quiet]\n"
+         "                     [--key FILE] [--timecode \"RATE [drop]\"] [--viewer [HOST:]PORT] [--display | --no-display] [--quiet]\n"
          "                     [--busy-poll | --realtime-priority N | --normal-priority]\n"
          "\n"
          "Runs the live retargeting server. Sources send skeletons and frames to the ingress address; clients\n"
@@ -30,6 +30,9 @@ std::string Help() {
          ListenerFlagsHelp() + OutputFlagsHelp() +
          "  --key FILE           a shared key (animera keygen): datagrams of the keyed protocols without its tag\n"
          "                       are dropped, and all they send carries it (replaces the configuration's `key`)\n"
+         "  --timecode \"RATE [drop]\"  every frame carries SMPTE timecode at RATE (23.976, 24, 25, 29.97, 30, 50,\n"
+         "                       59.94, 60; drop: drop-frame at 29.97 and 59.94; replaces the configuration's\n"
+         "                       `timecode`; docs/timing.md, Timecode)\n"
          "  --viewer [HOST:]PORT serve the web viewer there (host 127.0.0.1 unless given; port 0: any free\n"
          "                       port): source and target skeletons live, the stats, coverage and fidelity\n"
          "                       (docs/viewer.md)\n"
@@ -48,7 +51,7 @@ std::string Help() {
 }  // namespace
 
 int RunServe(const std::vector<std::string>& arguments) {
-  std::vector<OptionSpec> specs = {{"config"}, {"duration"}, {"key"}, {"viewer"}, {"display", false}, {"no-display", false},
+  std::vector<OptionSpec> specs = {{"config"}, {"duration"}, {"key"}, {"timecode"}, {"viewer"}, {"display", false}, {"no-display", false},
                                    {"quiet", false}, {"busy-poll", false}, {"realtime-priority"}, {"normal-priority", false},
                                    {"help", false}};
   for (std::vector<OptionSpec> more : {ListenerFlagSpecs(), OutputFlagSpecs()}) specs.insert(specs.end(), more.begin(), more.end());
@@ -67,6 +70,7 @@ int RunServe(const std::vector<std::string>& arguments) {
   Result<std::optional<SharedKey>> key = KeyOption(*args);
   if (!key) return Fail(key.message(), kExitFailure);
   if (*key) config->key = *key;
+  if (Status s = ApplyTimecodeFlag(*args, *config); !s) return Fail(s.message(), kExitUsage);
   Result<std::optional<double>> duration = args->GetNumber("duration");
   if (!duration) return Fail(duration.message(), kExitUsage);
   Result<std::optional<double>> realtime = args->GetNumber("realtime-priority");
@@ -104,6 +108,7 @@ int RunServe(const std::vector<std::string>& arguments) {
   options.realtime_by_default = by_default;
   options.adjust = [flags = *args, key = *key](server::ServerConfig& reloaded) {
     if (key) reloaded.key = key;
+    if (Status s = ApplyTimecodeFlag(flags, reloaded); !s) return s;
     return ApplyOutputFlags(flags, reloaded);
   };
   const bool quiet = args->Has("quiet");

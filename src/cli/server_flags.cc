@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "cli/server_flags.h"
 
+#include <algorithm>
 #include <cstdio>
 
 #include "protocols/registry/listeners.h"
@@ -117,6 +118,21 @@ Status ApplyOutputFlags(const Args& args, server::ServerConfig& config, std::str
       config.destinations.push_back(std::move(d));
     }
   }
+  return Ok{};
+}
+
+Status ApplyTimecodeFlag(const Args& args, server::ServerConfig& config) {
+  const auto text = args.Get("timecode");
+  if (!text) return Ok{};
+  std::vector<std::string_view> words;
+  for (size_t start = 0; start < text->size();) {
+    const size_t end = std::min(text->find(' ', start), text->size());
+    if (end > start) words.push_back(std::string_view(*text).substr(start, end - start));
+    start = end + 1;
+  }
+  Result<std::optional<timing::TimecodeRate>> rate = server::ParseTimecodeSetting(words);
+  if (!rate) return MakeError("--timecode: " + rate.message());
+  config.timecode = *rate;
   return Ok{};
 }
 

@@ -4,7 +4,8 @@
 // `--vmc-in`: protocols/registry/listeners.h), each replacing the configuration's addresses of that
 // kind, and one per output format that names a flag (`--vmc-out ADDRS` with `--vmc-character NAME` and
 // `--vmc-stream NAME`: protocols/registry/output_formats.h), each adding destinations, and
-// `--destination "LINE[; LINE]"`, destinations as the configuration file writes them (a multicast group).
+// `--destination "LINE[; LINE]"`, destinations as the configuration file writes them (a multicast group);
+// and `--timecode "RATE [drop]"`, the configuration's `timecode` line.
 #pragma once
 
 #include <string>
@@ -27,5 +28,7 @@ std::string OutputFlagsHelp();
 Status ApplyListenerFlags(const Args& args, server::ServerConfig& config);
 // `stream`: the stream a destination sends when its --FORMAT-stream flag is absent.
 Status ApplyOutputFlags(const Args& args, server::ServerConfig& config, std::string_view stream = engine::kEveryStream);
+// `--timecode "RATE [drop]"` or `--timecode off`, replacing the configuration's; nothing when absent.
+Status ApplyTimecodeFlag(const Args& args, server::ServerConfig& config);
 
 }  // namespace animera::cli

@@ -57,6 +57,10 @@ size_t DdsReader::Take(std::vector<DdsPose>& out, uint64_t timeout_ns) {
       }
       pose.root_position = Vec3(s.root_position.x, s.root_position.y, s.root_position.z);
       pose.root_joint = s.root_joint;
+      if (s.timecode.rate_numerator != 0) {
+        pose.timecode = timing::Timecode{s.timecode.hours, s.timecode.minutes, s.timecode.seconds, s.timecode.frames,
+                                         {s.timecode.rate_numerator, s.timecode.rate_denominator, s.timecode.drop_frame}};
+      }
       ++taken;
     }
     dds_return_loan(state_->reader, samples, n);

@@ -7,11 +7,13 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "base/result.h"
 #include "math/quat.h"
+#include "timing/timecode.h"
 
 namespace animera::client {
 
@@ -28,6 +30,7 @@ struct DdsPose {
   std::vector<Quat> rotations;
   Vec3 root_position{0.0f};
   int32_t root_joint = -1;
+  std::optional<timing::Timecode> timecode;  // of the instant the pose shows; none without the server's `timecode`
 };
 
 struct DdsReaderOptions {

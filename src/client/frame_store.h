@@ -37,6 +37,7 @@ class FrameStore {
     uint64_t source_session = 0;
     uint64_t pose_time_ns = 0;
     uint64_t kept_index = 0;  // the how-manyth frame kept, from 0
+    uint64_t timecode = 0;    // timing::PackTimecode's word; 0: none
   };
 
   FrameStore() : lock_(kHeaderWords + Seqlock::WordsFor(kMaxJoints * sizeof(Quat))) {}
@@ -56,6 +57,7 @@ class FrameStore {
         h.source_session,
         h.pose_time_ns,
         h.kept_index,
+        h.timecode,
     };
     lock_.BeginWrite();
     lock_.Store(0, std::as_bytes(std::span(packed)));
@@ -93,12 +95,13 @@ class FrameStore {
       h.source_session = packed[9];
       h.pose_time_ns = packed[10];
       h.kept_index = packed[11];
+      h.timecode = packed[12];
       return true;
     }
   }
 
  private:
-  static constexpr size_t kHeaderWords = 12;
+  static constexpr size_t kHeaderWords = 13;
   static uint32_t Bits(float f) { return std::bit_cast<uint32_t>(f); }
   static float Float(uint64_t low) { return std::bit_cast<float>(static_cast<uint32_t>(low)); }
 

@@ -114,6 +114,7 @@ void CopyOut(const FrameStore::Header& h, const std::string& stream, TargetFrame
   out.retarget_generation = h.retarget_generation;
   out.source_session = h.source_session;
   out.pose_time_ns = h.pose_time_ns;
+  out.timecode = timing::UnpackTimecode(h.timecode);
 }
 
 }  // namespace

@@ -27,6 +27,7 @@
 #include "protocols/drop_reason.h"
 #include "protocols/native/messages.h"
 #include "protocols/shared_key/shared_key.h"
+#include "timing/timecode.h"
 
 namespace animera::client {
 
@@ -51,6 +52,9 @@ struct TargetFrame {
   // The instant of the source's capture clock this pose is (timing/delivery.h): the capture time for a
   // frame sent as it came, between or past capture times for a clock or predict delivery.
   uint64_t pose_time_ns = 0;
+  // The SMPTE timecode of the instant the frame shows, from a server with a `timecode` setting
+  // (docs/timing.md, Timecode); none otherwise.
+  std::optional<timing::Timecode> timecode;
 };
 
 struct SubscriberOptions {

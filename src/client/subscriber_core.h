@@ -187,6 +187,7 @@ struct Subscriber::Core {
     h.count = static_cast<uint32_t>(count);
     h.source_session = source_session;
     h.pose_time_ns = pose_time;
+    h.timecode = timing::PackTimecode(native::FromWire(frame.timecode()));
     h.kept_index = kept.load(std::memory_order_relaxed);
     store.Write(h, rotations != nullptr ? rotations->Data() : nullptr);
     recent[h.kept_index % Subscriber::kRecentFrames].Write(h, rotations != nullptr ? rotations->Data() : nullptr);

@@ -66,8 +66,9 @@ void Engine::Finish() {
 
 // --- Frame path -------------------------------------------------------------------------------------
 
-void Engine::OnDatagrams(std::span<Datagram> batch, IngressDecoder& decoder, uint64_t now_ns, Outbox& out) {
+void Engine::OnDatagrams(std::span<Datagram> batch, IngressDecoder& decoder, uint64_t now_ns, Outbox& out, int64_t wall_minus_local_ns) {
   now_ns_ = now_ns;
+  wall_minus_local_ns_ = wall_minus_local_ns;
   out_ = &out;
   touched_.clear();
   const std::vector<net::AddressRange>& allowed = decoder.serves_subscribers() ? config_.allow_subscribers : config_.allow_sources;
@@ -130,7 +131,7 @@ void Engine::OnPose(SourcePose& pose, const Datagram& from) {
 
 void Engine::Publish(Stream& stream) {
   const SourcePose& pose = stream.pending;
-  const FrameStamps stamps{pose.sequence, pose.session, pose.capture_time_ns, pose.send_time_ns, pose.receive_ns};
+  const FrameStamps stamps{pose.sequence, pose.session, pose.capture_time_ns, pose.send_time_ns, pose.receive_ns, 0, 0, PoseTimecode(pose)};
   const bool observed = stream.track && pose.receive_ns >= stream.next_observed_ns;
   if (observed) {
     stream.track->Write(pose.rotations, pose.root_position);
@@ -166,18 +167,24 @@ void Engine::Publish(Stream& stream) {
 
 void Engine::OnClock(uint64_t now_ns, Outbox& out, int64_t wall_minus_local_ns) {
   now_ns_ = now_ns;
+  wall_minus_local_ns_ = wall_minus_local_ns;
   out_ = &out;
   for (Output* o : outputs_.clocked()) {
     if (!o->live() || o->stream->stale || now_ns < o->next_tick_ns) continue;
     if (o->spec.delivery.align_realtime) {
       // The pose is the one at the grid instant, not at the wake a few microseconds after it, so
       // servers on one grid sample the same instant; the first call only finds the grid.
-      const uint64_t tick = o->next_tick_ns;
+      const uint64_t tick = o->next_tick_ns, tick_wall = o->next_tick_wall_ns;
       o->next_tick_ns = timing::NextAlignedTick(now_ns, o->tick_ns, wall_minus_local_ns);
+      // The same grid instant on the wall clock, exactly: the timecode of a tick must not depend on the
+      // few nanoseconds between the two clocks' reads.
+      o->next_tick_wall_ns = o->next_tick_ns + static_cast<uint64_t>(wall_minus_local_ns);
       if (tick == 0) continue;
       const bool observed = o->track && now_ns >= o->next_observed_ns;
       if (observed) o->next_observed_ns = now_ns + board_->interval_ns();
-      SendSampled(*o, tick, o->newest, now_ns, observed);
+      FrameStamps stamps = o->newest;
+      stamps.timecode = WallTimecode(tick_wall);
+      SendSampled(*o, tick, stamps, now_ns, observed);
       continue;
     }
     o->next_tick_ns = o->next_tick_ns == 0 ? now_ns + o->tick_ns : o->next_tick_ns + o->tick_ns;
@@ -186,7 +193,9 @@ void Engine::OnClock(uint64_t now_ns, Outbox& out, int64_t wall_minus_local_ns) 
     const bool observed = o->track && now_ns >= o->next_observed_ns;
     if (observed) o->next_observed_ns = now_ns + board_->interval_ns();
     // The server stage counts from the tick: how long the frame took to go, not how long it was meant to wait.
-    SendSampled(*o, now_ns, o->newest, now_ns, observed);
+    FrameStamps stamps = o->newest;
+    stamps.timecode = WallTimecode(now_ns + static_cast<uint64_t>(wall_minus_local_ns));
+    SendSampled(*o, now_ns, stamps, now_ns, observed);
   }
   Finish();
 }
@@ -199,6 +208,17 @@ uint64_t Engine::NextClockDeadline() const {
     next = next == 0 ? due : std::min(next, due);
   }
   return next;
+}
+
+std::optional<timing::Timecode> Engine::WallTimecode(uint64_t wall_ns) const {
+  if (!config_.timecode) return std::nullopt;
+  return timing::FromInstant(wall_ns % timing::kDayNs, *config_.timecode);  // POSIX days are 86400 s: UTC midnight
+}
+
+std::optional<timing::Timecode> Engine::PoseTimecode(const SourcePose& pose) const {
+  if (!config_.timecode) return std::nullopt;
+  if (std::optional<timing::Timecode> own = timing::Conform(pose.timecode, *config_.timecode)) return own;
+  return WallTimecode(pose.receive_ns + static_cast<uint64_t>(wall_minus_local_ns_));
 }
 
 size_t Engine::TakeSlot(Output& o) {

@@ -48,7 +48,8 @@ class Engine : private IngressSink {
   ~Engine();
 
   // One receive batch from one socket, read by that socket's decoder. `now_ns` times control requests.
-  void OnDatagrams(std::span<Datagram> batch, IngressDecoder& decoder, uint64_t now_ns, Outbox& out);
+  // `wall_minus_local_ns`: CLOCK_REALTIME minus CLOCK_MONOTONIC now, for the timecode of an arrival.
+  void OnDatagrams(std::span<Datagram> batch, IngressDecoder& decoder, uint64_t now_ns, Outbox& out, int64_t wall_minus_local_ns = 0);
   // Expiry and stale streams; call every few tens of milliseconds.
   void Tick(uint64_t now_ns, Outbox& out);
   // Outputs with a clock delivery send the pose of their timeline at `now_ns` when a tick of theirs is
@@ -117,10 +118,15 @@ class Engine : private IngressSink {
   void Finish();
   void PublishScene();
   void Drop(DropReason reason) { ++stats_.drops[static_cast<size_t>(reason)]; }
+  // With a timecode configured: the timecode of an instant of the wall clock (ns since the epoch), and
+  // the one a pose arriving now carries (its source's, else its arrival's on the wall clock).
+  std::optional<timing::Timecode> WallTimecode(uint64_t wall_ns) const;
+  std::optional<timing::Timecode> PoseTimecode(const SourcePose& pose) const;
 
   EngineConfig config_;
   uint64_t started_ns_;
   uint64_t now_ns_ = 0;   // of the call being handled
+  int64_t wall_minus_local_ns_ = 0;  // of the call being handled
   Outbox* out_ = nullptr;  // the outbox of the call being handled
   PoseBoard* board_;
   StreamTable streams_;

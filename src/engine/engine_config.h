@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,7 @@
 #include "rig/retarget_builder.h"
 #include "rig/skeleton.h"
 #include "timing/delivery.h"
+#include "timing/timecode.h"
 
 namespace animera::engine {
 
@@ -70,6 +72,10 @@ struct EngineConfig {
   // retargeted, so a server that fell behind catches up at once. On: every frame is retargeted and sent
   // (for recording every pose; under overload the backlog then grows instead).
   bool publish_every_frame = false;
+  // Set (`timecode RATE [drop]`): every frame carries a SMPTE timecode at this rate (docs/timing.md,
+  // Timecode): the source's where it sends one, else the server clock's. Unset (the default): none, and
+  // frames are the bytes they were.
+  std::optional<timing::TimecodeRate> timecode;
 
   // Who may send. Empty: anyone (the default, for loopback). A stream belongs to the sender (address and
   // port) that announced it (or sent its first frame); others may take it over only once it is stale, or

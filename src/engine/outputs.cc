@@ -35,7 +35,7 @@ void RetargetBuild::Run() {
   }
   if (!result) return;
   Result<std::unique_ptr<EgressEncoder>> made =
-      spec.format->make(EncoderSetup{stream, spec.target.get(), &result->table, generation, slots, time_origin_ns});
+      spec.format->make(EncoderSetup{stream, spec.target.get(), &result->table, generation, slots, time_origin_ns, timecode});
   if (!made) {
     result = MakeError(where + ": " + made.message());
     return;
@@ -108,6 +108,7 @@ void OutputTable::StartBuild(Output& o) {
   build->where = "output " + std::string(o.spec.format->name) + " of stream '" + stream.name + "' to '" + o.spec.target->name() + "'";
   build->slots = SlotsFor(config_);
   build->time_origin_ns = time_origin_ns_;
+  build->timecode = config_.timecode.has_value();
   queue_(std::move(build));
 }
 

@@ -46,6 +46,7 @@ struct RetargetBuild {
   std::string where;  // names the output in messages
   size_t slots = 1;
   uint64_t time_origin_ns = 0;
+  bool timecode = false;  // the encoder lays out a timecode
   Result<Retarget> result = MakeError("not built");
   std::unique_ptr<contacts::ContactsPass> contacts;  // with contacts on
   std::unique_ptr<EgressEncoder> encoder;
@@ -95,6 +96,7 @@ struct Output {
   FrameStamps newest;             // of the newest frame on the timeline
   uint64_t tick_ns = 0;           // clock: the period
   uint64_t next_tick_ns = 0;      // clock: when the next frame is due; 0: at the next OnClock
+  uint64_t next_tick_wall_ns = 0; // an aligned clock: that tick on the wall clock, a whole number of periods
   uint64_t next_description_ns = 0;  // when its multicast groups are next described (engine/destinations.h)
 
   bool live() const { return state == State::kReady && !recipients.empty(); }

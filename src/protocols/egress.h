@@ -15,6 +15,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -23,6 +24,7 @@
 #include "kernel/retarget_table.h"
 #include "math/quat.h"
 #include "rig/skeleton.h"
+#include "timing/timecode.h"
 
 namespace animera {
 
@@ -37,6 +39,9 @@ struct FrameStamps {
   // time and the receive time for a frame sent as it came; 0: the same as those.
   uint64_t pose_time_ns = 0;
   uint64_t pose_server_time_ns = 0;
+  // The SMPTE timecode of the instant the frame shows (docs/timing.md, Timecode); only when the
+  // output's EncoderSetup::timecode is on.
+  std::optional<timing::Timecode> timecode;
 };
 
 // Everything an encoder is built from.
@@ -47,6 +52,7 @@ struct EncoderSetup {
   uint32_t generation = 0;                // changes whenever the output is rebuilt
   size_t slots = 1;
   uint64_t time_origin_ns = 0;            // the server's start (for formats that send relative time)
+  bool timecode = false;                  // frames carry a timecode (a format lays out room for it)
 };
 
 class EgressEncoder {

@@ -21,6 +21,7 @@
 #include "protocols/drop_reason.h"
 #include "protocols/egress.h"
 #include "rig/skeleton.h"
+#include "timing/timecode.h"
 
 namespace animera {
 
@@ -36,6 +37,8 @@ struct SourcePose {
   uint64_t receive_ns = 0;
   std::span<Quat> rotations;  // local to the parent
   Vec3 root_position{0.0f};   // the root joint's local translation
+  // The source's own timecode of the frame, where its protocol carries one (docs/timing.md, Timecode).
+  timing::SourceTimecode timecode;
   // Completed only when the next frame began (a VMC frame that lacked bones), so the next one usually
   // comes in the same receive batch: the engine sends this one at once instead of letting it be superseded.
   bool late = false;

@@ -22,7 +22,9 @@
 
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "base/result.h"
@@ -89,6 +91,9 @@ struct ServerConfig : engine::EngineConfig {
 
 // The embedded defaults, with the built-in characters.
 ServerConfig DefaultServerConfig();
+
+// `timecode RATE [drop]` or `timecode off` without the word `timecode`: the rate, or none.
+Result<std::optional<timing::TimecodeRate>> ParseTimecodeSetting(std::span<const std::string_view> words);
 
 // Errors name the file, the line and what is wrong; relative paths are taken from the file's directory.
 Result<ServerConfig> ParseServerConfig(std::string_view text, const std::string& path);

@@ -148,7 +148,7 @@ void Server::Loop::HandleBatch(ListeningSocket& s, int n) {
   if (!s.subscribers) blocking.Saw(s, static_cast<size_t>(n));
   if (inbound.empty()) return;
   // Control requests are timed by their arrival, read right after the receive call returned.
-  engine->OnDatagrams(inbound, *s.decoder, inbound.back().receive_ns, *outbox);
+  engine->OnDatagrams(inbound, *s.decoder, inbound.back().receive_ns, *outbox, WallMinusMonotonicNs());
   Rearm();
   SendRequests(s, inbound.back().receive_ns);
 }

@@ -20,7 +20,7 @@ namespace animera::tools {
 namespace {
 
 using native::MessageKind;
-using listing::Hex, listing::Join, listing::kListedString, listing::OscLine, listing::Printf, listing::VmcTally,
+using listing::Hex, listing::Join, listing::TimecodeText, listing::kListedString, listing::OscLine, listing::Printf, listing::VmcTally,
     listing::WalkOsc;
 
 constexpr size_t kKinds = static_cast<size_t>(MessageKind::kUnknown) + 1;
@@ -280,7 +280,8 @@ class Dumper {
         return Printf("SourceFrame '%s' seq %" PRIu64 " session %s, %zu joints; capture %s, send %s, arrival %s",
                       std::string(View(f.stream())).c_str(), f.sequence(), Hex(f.session()).c_str(), native::Rotations(f).size(),
                       f.capture_time_ns() ? Printf("%" PRIu64 " ns", f.capture_time_ns()).c_str() : "-",
-                      Since(f.send_time_ns(), f.capture_time_ns()).c_str(), Since(arrival, f.capture_time_ns()).c_str());
+                      Since(f.send_time_ns(), f.capture_time_ns()).c_str(), Since(arrival, f.capture_time_ns()).c_str()) +
+               TimecodeText(native::FromWire(f.timecode()));
       }
       case MessageKind::kSkeletonAnnouncement: {
         const auto& a = *flatbuffers::GetRoot<fb::SkeletonAnnouncement>(data);
@@ -321,7 +322,8 @@ class Dumper {
                       std::string(View(f.stream())).c_str(), f.sequence(), f.retarget_generation(), native::Rotations(f).size(),
                       f.root_joint(), c ? Printf("%" PRIu64 " ns", c).c_str() : "-", Since(f.source_send_time_ns(), c).c_str(),
                       Since(f.server_receive_time_ns(), c).c_str(), Since(f.server_send_time_ns(), c).c_str(),
-                      Since(arrival, c).c_str());
+                      Since(arrival, c).c_str()) +
+               TimecodeText(native::FromWire(f.timecode()));
       }
       case MessageKind::kStatsRequest: {
         const auto& r = *flatbuffers::GetRoot<fb::StatsRequest>(data);

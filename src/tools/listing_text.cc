@@ -102,4 +102,9 @@ std::string VmcTally::Text() const {
   return "VMC: " + Join(parts);
 }
 
+std::string TimecodeText(const std::optional<timing::Timecode>& timecode) {
+  if (!timecode) return "";
+  return ", timecode " + timing::FormatTimecode(*timecode) + " at " + timing::FormatTimecodeRate(timecode->rate);
+}
+
 }  // namespace animera::tools::listing

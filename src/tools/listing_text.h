@@ -16,6 +16,7 @@
 
 #include "base/text_reader.h"
 #include "protocols/osc/osc.h"
+#include "timing/timecode.h"
 
 namespace animera::tools::listing {
 
@@ -49,6 +50,9 @@ constexpr QuoteStyle kListedChar{.quote = '\'', .most = std::string_view::npos, 
 
 // 1 is "immediately"; a time after 1970 is shown in UTC to the microsecond; anything else as its bits.
 std::string TimeTagText(osc::TimeTag t);
+
+// A frame's timecode for its listing line: ", timecode 01:00:00;02 at 29.97 drop"; "" for none.
+std::string TimecodeText(const std::optional<timing::Timecode>& timecode);
 
 // A message as one line: address, type tags with their ',', then each argument after a space.
 std::string MessageText(const osc::Message& m, osc::Arguments a);

@@ -40,6 +40,7 @@ class PoseEncoder final : public EgressEncoder {
     h.capture_time_ns = stamps.capture_time_ns;
     h.pose_time_ns = stamps.pose_time_ns != 0 ? stamps.pose_time_ns : stamps.capture_time_ns;
     h.server_receive_time_ns = stamps.server_receive_time_ns;
+    h.timecode = timing::PackTimecode(stamps.timecode);
     h.root[0] = root_translation.x;
     h.root[1] = root_translation.y;
     h.root[2] = root_translation.z;

@@ -27,6 +27,7 @@ struct alignas(16) PoseRecordHeader {
   float root[3] = {0, 0, 0};
   uint32_t joints = 0;
   uint32_t stream_bytes = 0;
+  uint64_t timecode = 0;  // timing::PackTimecode's word; 0: none
 };
 
 // Limits of a record, so the publisher's ring holds any the encoder makes.

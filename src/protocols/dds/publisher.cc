@@ -8,6 +8,7 @@
 #include "protocol/pose.h"
 #include "protocols/dds/pose_record.h"
 #include "protocols/dds/topic.h"
+#include "timing/timecode.h"
 
 namespace animera::dds {
 namespace {
@@ -75,6 +76,10 @@ class Publisher final : public FrameSink {
     sample.rotations._release = false;
     sample.root_position = {h.root[0], h.root[1], h.root[2]};
     sample.root_joint = h.root_joint;
+    if (const std::optional<timing::Timecode> t = timing::UnpackTimecode(h.timecode)) {
+      sample.timecode = {t->hours, t->minutes, t->seconds, t->frames, static_cast<uint16_t>(t->rate.numerator),
+                         static_cast<uint16_t>(t->rate.denominator), t->rate.drop_frame};
+    }
     if (dds_write(writer_, &sample) < 0) {
       failed_.fetch_add(1, std::memory_order_relaxed);
     } else {

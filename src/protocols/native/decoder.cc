@@ -85,6 +85,7 @@ void Decoder::Decode(Datagram& d, IngressSink& sink) {
       // The datagram is our receive buffer, so the verified rotations may be renormalised where they lie.
       pose.rotations = std::span<Quat>(const_cast<Quat*>(Rotations(*frame).data()), frame->rotations()->size());
       pose.root_position = ToVec3(frame->root_position());
+      if (const std::optional<timing::Timecode> timecode = FromWire(frame->timecode())) pose.timecode = timing::SourceTimecode::Fields(*timecode);
       return sink.OnPose(pose, d);
     }
     case MessageKind::kSkeletonAnnouncement: {

@@ -38,6 +38,9 @@ class FrameEncoder final : public EgressEncoder {
     t.add_retarget_generation(setup.generation);
     t.add_source_session(0);
     t.add_pose_time_ns(0);
+    // Room for a timecode only when the server is set to send one, so without it the bytes are as before.
+    const fb::Timecode no_timecode(0, 0, 0, 0, 0, 0, false);
+    if (setup.timecode) t.add_timecode(&no_timecode);
     b.Finish(t.Finish(), fb::TargetFrameIdentifier());
     // Every field is present and the buffers never move, so each field's address is found once; a frame
     // is then plain stores (FlatBuffers scalars are little-endian, as WriteScalar writes them). A slot
@@ -57,6 +60,7 @@ class FrameEncoder final : public EgressEncoder {
       slot.session = at(fb::TargetFrame::VT_SOURCE_SESSION);
       slot.pose_time = at(fb::TargetFrame::VT_POSE_TIME_NS);
       slot.root = frame->mutable_root_position();
+      slot.timecode = frame->mutable_timecode();
       slot.rotations = std::span<Quat>(reinterpret_cast<Quat*>(frame->mutable_rotations()->data()), joints);
     }
     description_ = BuildOutputDescription(setup.stream, *setup.target, setup.generation, setup.table->root.target_joint);
@@ -77,6 +81,7 @@ class FrameEncoder final : public EgressEncoder {
     f.root->mutate_x(root_translation.x);
     f.root->mutate_y(root_translation.y);
     f.root->mutate_z(root_translation.z);
+    if (f.timecode != nullptr) *f.timecode = s.timecode ? ToWire(*s.timecode) : fb::Timecode(0, 0, 0, 0, 0, 0, false);
   }
 
   std::span<const std::span<const uint8_t>> Datagrams(size_t slot) const override { return {&slots_[slot].view, 1}; }
@@ -90,6 +95,7 @@ class FrameEncoder final : public EgressEncoder {
     std::span<const uint8_t> view;
     uint8_t *sequence, *capture_time, *source_send_time, *server_receive_time, *server_send_time, *session, *pose_time;
     fb::Vec3* root;
+    fb::Timecode* timecode;  // null: frames carry none
     std::span<Quat> rotations;
     AlignedVector<uint8_t> bytes;
   };

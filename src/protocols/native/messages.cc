@@ -148,6 +148,10 @@ void BuildSourceFrame(flatbuffers::FlatBufferBuilder& builder, const SourceFrame
   frame.add_rotations(vector);
   const fb::Vec3 root(fields.root_position.x, fields.root_position.y, fields.root_position.z);
   frame.add_root_position(&root);
+  if (fields.timecode) {
+    const fb::Timecode timecode = ToWire(*fields.timecode);
+    frame.add_timecode(&timecode);
+  }
   builder.Finish(frame.Finish(), fb::SourceFrameIdentifier());
 }
 

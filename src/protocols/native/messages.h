@@ -28,6 +28,7 @@
 #include "protocols/control.h"
 #include "protocols/datagram.h"
 #include "rig/skeleton.h"
+#include "timing/timecode.h"
 #include "protocols/drop_reason.h"
 
 namespace animera::native {
@@ -76,6 +77,17 @@ inline std::span<const animera::Quat> Rotations(const fb::TargetFrame& frame) {
 }
 inline animera::Vec3 ToVec3(const fb::Vec3* v) { return v ? animera::Vec3(v->x(), v->y(), v->z()) : animera::Vec3(0.0f); }
 
+// Timecodes between the wire and timing::Timecode; a null pointer is none.
+inline fb::Timecode ToWire(const animera::timing::Timecode& t) {
+  return fb::Timecode(t.hours, t.minutes, t.seconds, t.frames, static_cast<uint16_t>(t.rate.numerator),
+                      static_cast<uint16_t>(t.rate.denominator), t.rate.drop_frame);
+}
+inline std::optional<animera::timing::Timecode> FromWire(const fb::Timecode* t) {
+  if (t == nullptr) return std::nullopt;
+  return animera::timing::Timecode{t->hours(), t->minutes(), t->seconds(), t->frames(),
+                                   {t->rate_numerator(), t->rate_denominator(), t->drop_frame()}};
+}
+
 struct SourceFrameFields {
   std::string_view stream;
   uint64_t sequence = 0;
@@ -83,6 +95,7 @@ struct SourceFrameFields {
   uint64_t capture_time_ns = 0;
   uint64_t send_time_ns = 0;
   animera::Vec3 root_position{0.0f};
+  std::optional<animera::timing::Timecode> timecode;  // the source's own; rate unknown: the server's
 };
 // Builds a finished SourceFrame in `builder` (cleared first).
 void BuildSourceFrame(flatbuffers::FlatBufferBuilder& builder, const SourceFrameFields& fields,
