@@ -22,6 +22,7 @@
 #include "server/config.h"
 #include "test_support.h"
 #include "timing/delivery.h"
+#include "timing/timecode.h"
 
 namespace animera {
 namespace {
@@ -52,6 +53,7 @@ TEST(AlignedClock, TheNextTickIsTheNextWholePeriodOfTheWallClock) {
 struct Tick {
   uint64_t pose_time_ns;
   uint64_t send_ns;
+  std::optional<timing::Timecode> timecode;
 };
 
 // The frames one collector got, by grid instant (the wall clock's period number at the send).
@@ -64,7 +66,7 @@ std::map<int64_t, Tick> ByGridInstant(const std::vector<test::CollectedDatagram>
     const int64_t wall = static_cast<int64_t>(f.server_send_time_ns()) + wall_minus_mono;
     const int64_t instant = wall / static_cast<int64_t>(period_ns);
     lateness_ns.push_back(static_cast<uint64_t>(wall % static_cast<int64_t>(period_ns)));
-    ticks[instant] = {f.pose_time_ns(), f.server_send_time_ns()};
+    ticks[instant] = {f.pose_time_ns(), f.server_send_time_ns(), native::FromWire(f.timecode())};
   }
   return ticks;
 }
@@ -75,7 +77,10 @@ TEST(AlignedClock, TwoServersFedTheSameSourceEmitTheSamePoseInstantAtTheSameTick
   std::optional<test::RunningServer> servers[2];
   const test::DatagramCollector* outs[2] = {&first_out, &second_out};
   for (int k = 0; k < 2; ++k) {
-    const std::string line = "destination " + outs[k]->endpoint().ToString() + " stream walk character humanik delivery clock 50 delay 1 align realtime\n";
+    // Timecode at 50 frames a second: every tick falls on the first nanosecond of a frame, where a
+    // tick's instant a nanosecond early would be labelled with the frame before.
+    const std::string line = "timecode 50\ndestination " + outs[k]->endpoint().ToString() +
+                             " stream walk character humanik delivery clock 50 delay 1 align realtime\n";
     servers[k].emplace(server::ParseServerConfig(line, "aligned.conf").value());
     // Started 7 ms apart: an unaligned clock would tick 7 ms apart too.
     std::this_thread::sleep_for(7ms);
@@ -114,15 +119,23 @@ TEST(AlignedClock, TwoServersFedTheSameSourceEmitTheSamePoseInstantAtTheSameTick
     worst_late[k] = late[k].back();
     EXPECT_LT(median[k], 1'000'000u) << "ns after the grid instant, median, server " << k;
   }
-  size_t shared = 0;
+  size_t shared = 0, same_timecode = 0;
   int64_t worst = 0;
   for (const auto& [instant, tick] : a) {
     const auto other = b.find(instant);
     if (other == b.end()) continue;
     ++shared;
+    // Each tick's timecode is its grid instant's time of day (UTC), at 50 frames a second.
+    const int64_t second_of_day = instant / 50 % 86400;
+    ASSERT_TRUE(tick.timecode.has_value());
+    EXPECT_EQ(timing::FormatTimecode(*tick.timecode),
+              timing::FormatTimecode({static_cast<uint8_t>(second_of_day / 3600), static_cast<uint8_t>(second_of_day / 60 % 60),
+                                      static_cast<uint8_t>(second_of_day % 60), static_cast<uint8_t>(instant % 50), {50, 1}}));
+    same_timecode += tick.timecode == other->second.timecode;
     worst = std::max(worst, std::abs(static_cast<int64_t>(tick.pose_time_ns) - static_cast<int64_t>(other->second.pose_time_ns)));
   }
   EXPECT_GE(shared, 40u) << "grid instants both servers sent a frame at";
+  EXPECT_EQ(same_timecode, shared) << "ticks at which the two servers' frames carry the same timecode";
   // The same instant up to the two servers' estimates of the source clock, made from the same frames.
   EXPECT_LT(worst, 2'000'000) << "ns between the two servers' pose instants at one tick";
   std::printf("%zu shared ticks; pose instants differ by at most %.1f us; frames leave %.1f / %.1f us after the grid (median), %.1f / %.1f at worst\n",

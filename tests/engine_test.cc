@@ -50,6 +50,7 @@ struct Harness final : Transmitter {
   size_t transmits = 0;  // calls of the transmitter
   net::Endpoint client = net::Endpoint::LoopbackV4(40000);
   net::Endpoint source = net::Endpoint::LoopbackV4(40001);
+  int64_t wall_minus_local = 0;  // what the shell would read: CLOCK_REALTIME minus CLOCK_MONOTONIC
 
   explicit Harness(ServerConfig config = DefaultServerConfig(), PoseBoard* board = nullptr, size_t outbox = 0)
       : engine(WithFormats(config), [this](std::unique_ptr<RetargetBuild> b) { builds.push_back(std::move(b)); }, now, board),
@@ -80,7 +81,7 @@ struct Harness final : Transmitter {
     }
   }
   void Tick() { engine.Tick(now, out); }
-  void OnClock(uint64_t at) { engine.OnClock(at, out); }
+  void OnClock(uint64_t at) { engine.OnClock(at, out, wall_minus_local); }
   void Reconfigure(ServerConfig config) { engine.Reconfigure(WithFormats(config), now, out); }
   StatsInfo Snapshot() const { return engine.Snapshot(now, out.counts()); }
   void Ingress(std::vector<std::vector<uint8_t>> datagrams) { IngressFrom(std::move(datagrams), source); }
@@ -88,7 +89,7 @@ struct Harness final : Transmitter {
   void IngressFrom(std::vector<std::vector<uint8_t>> datagrams, const net::Endpoint& from, bool keyed = false) {
     std::vector<Datagram> batch;
     for (auto& d : datagrams) batch.push_back({std::span<uint8_t>(d), from, now, false, 0, keyed});
-    engine.OnDatagrams(batch, ingress, now, out);
+    engine.OnDatagrams(batch, ingress, now, out, wall_minus_local);
   }
   // As a client does: with the token the server gave this address, and, when the server challenges
   // it instead of answering, once more with the new token (the Challenge is then taken out of `sent`).
@@ -810,6 +811,94 @@ TEST(Engine, AClockSkipsTheTicksItMissedAndStopsWhenItsStreamIsStale) {
   EXPECT_EQ(tick(h.now), 0u);
   h.Ingress({Frame("mocap", 2, pose)});  // and starts again with the stream
   EXPECT_NE(h.engine.NextClockDeadline(), 0u);
+}
+
+std::vector<uint8_t> FrameWithTimecode(uint64_t sequence, std::span<const Quat> rotations, std::optional<timing::Timecode> timecode) {
+  flatbuffers::FlatBufferBuilder b;
+  native::BuildSourceFrame(b, {"mocap", sequence, 7, 10, 20, Vec3(0.0f)}, rotations, timecode);
+  return Bytes(b);
+}
+
+ServerConfig WithTimecode(const char* rate) {
+  ServerConfig config = DefaultServerConfig();
+  config.timecode = timing::ParseTimecodeRate(rate, false).value();
+  return config;
+}
+
+std::string TimecodeOf(const fb::TargetFrame* frame) {
+  const std::optional<timing::Timecode> t = native::FromWire(frame->timecode());
+  return t ? timing::FormatTimecode(*t) + " at " + timing::FormatTimecodeRate(t->rate) : "none";
+}
+
+constexpr uint64_t kHourNs = 3'600'000 * kMs;
+
+TEST(Engine, WithoutATimecodeSettingFramesCarryNone) {
+  Harness h;
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  h.Ingress({FrameWithTimecode(1, pose, timing::Timecode{1, 2, 3, 4, {}})});
+  ASSERT_EQ(Frames(h).size(), 1u);
+  EXPECT_EQ(Frames(h)[0]->timecode(), nullptr);
+  // The frame's bytes have no room for one: the encoder lays out what it did before timecode.
+  Harness with(WithTimecode("25"));
+  with.Ingress({Announcement("mocap", cmu)});
+  with.Control(Subscribe("mocap", "humanik"), with.client);
+  with.RunBuilds();
+  with.Ingress({FrameWithTimecode(1, pose, std::nullopt)});
+  ASSERT_EQ(Frames(with).size(), 1u);
+  EXPECT_NE(Frames(with)[0]->timecode(), nullptr);
+  EXPECT_GT(with.sent.back().size(), h.sent.back().size());
+}
+
+TEST(Engine, AFrameCarriesTheSourcesTimecodeElseItsArrivalsOnTheServerClock) {
+  Harness h(WithTimecode("25"));
+  // The server clock reads 10:00:00.040 (UTC) at h.now: the second frame of 10:00:00 at 25.
+  h.wall_minus_local = static_cast<int64_t>(10 * kHourNs + 40 * kMs) - static_cast<int64_t>(h.now);
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  const auto sent = [&](std::vector<uint8_t> frame) {
+    h.sent.clear();
+    h.Ingress({std::move(frame)});
+    EXPECT_EQ(Frames(h).size(), 1u);
+    return Frames(h).empty() ? "no frame" : TimecodeOf(Frames(h)[0]);
+  };
+  // The source's, counting at the server's rate where it says none (NatNet's), or converted from its own.
+  EXPECT_EQ(sent(FrameWithTimecode(1, pose, timing::Timecode{1, 2, 3, 4, {}})), "01:02:03:04 at 25");
+  EXPECT_EQ(sent(FrameWithTimecode(2, pose, timing::Timecode{1, 2, 3, 49, {50, 1}})), "01:02:03:24 at 25");
+  // None, or one that is no label at its rate: the arrival's on the server clock.
+  EXPECT_EQ(sent(FrameWithTimecode(3, pose, std::nullopt)), "10:00:00:01 at 25");
+  EXPECT_EQ(sent(FrameWithTimecode(4, pose, timing::Timecode{1, 2, 3, 25, {}})), "10:00:00:01 at 25");
+  h.now += 40 * kMs;
+  EXPECT_EQ(sent(FrameWithTimecode(5, pose, std::nullopt)), "10:00:00:02 at 25");
+}
+
+TEST(Engine, AClockFrameCarriesItsTicksTimecodeNotTheSources) {
+  Harness h(WithTimecode("25"));
+  h.wall_minus_local = static_cast<int64_t>(10 * kHourNs) - static_cast<int64_t>(h.now);  // h.now is 10:00:00.000
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik", 1, SubscriptionAction::kSubscribe, true, timing::ClockDelivery(100, 1)), h.client);
+  h.RunBuilds();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  h.Ingress({FrameWithTimecode(1, pose, timing::Timecode{1, 2, 3, 4, {}})});
+  const uint64_t start = h.now;
+  const auto tick = [&](uint64_t at) {
+    h.sent.clear();
+    h.now = at;
+    h.OnClock(at);
+    EXPECT_EQ(Frames(h).size(), 1u);
+    return Frames(h).empty() ? "no frame" : TimecodeOf(Frames(h)[0]);
+  };
+  EXPECT_EQ(tick(start), "10:00:00:00 at 25");
+  EXPECT_EQ(tick(start + 30 * kMs), "10:00:00:00 at 25");
+  EXPECT_EQ(tick(start + 40 * kMs), "10:00:00:01 at 25");
+  EXPECT_EQ(tick(start + kHourNs), "11:00:00:00 at 25");
 }
 
 // The rotation a fraction `s` of the way from `a` to `b`, the short way: the textbook formula in

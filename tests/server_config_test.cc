@@ -111,6 +111,24 @@ TEST(ServerConfig, ADestinationTakesADeliveryAtTheEndOfItsLine) {
   }
 }
 
+TEST(ServerConfig, TimecodeIsOffByDefaultAndTakesARateAndDrop) {
+  Result<ServerConfig> none = ParseServerConfig(kListen, "studio.conf");
+  ASSERT_TRUE(none.ok()) << none.message();
+  EXPECT_FALSE(none->timecode.has_value());
+  Result<ServerConfig> df = ParseServerConfig(std::string(kListen) + "timecode 29.97 drop\n", "studio.conf");
+  ASSERT_TRUE(df.ok()) << df.message();
+  ASSERT_TRUE(df->timecode.has_value());
+  EXPECT_EQ(*df->timecode, (timing::TimecodeRate{30000, 1001, true}));
+  Result<ServerConfig> off = ParseServerConfig(std::string(kListen) + "timecode 25\ntimecode off\n", "studio.conf");
+  ASSERT_TRUE(off.ok()) << off.message();
+  EXPECT_FALSE(off->timecode.has_value());
+  for (const char* bad : {"timecode", "timecode 25 drop", "timecode 48", "timecode 29.97 dropped", "timecode 30 drop extra"}) {
+    const std::string message = ErrorOf(std::string(kListen) + bad + "\n");
+    EXPECT_TRUE(Mentions(message, "studio.conf:3:")) << bad << ": " << message;
+  }
+  EXPECT_TRUE(Mentions(ErrorOf(std::string(kListen) + "timecode 25 drop\n"), "29.97 and 59.94"));
+}
+
 TEST(ServerConfig, AllowlistsAndStreamBounds) {
   Result<ServerConfig> config = ParseServerConfig(std::string(kListen) +
                                                       "allow sources 10.0.0.0/8 192.168.1.20\n"

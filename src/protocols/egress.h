@@ -41,7 +41,7 @@ struct FrameStamps {
   uint64_t pose_server_time_ns = 0;
   // The SMPTE timecode of the instant the frame shows (docs/timing.md, Timecode); only when the
   // output's EncoderSetup::timecode is on.
-  std::optional<timing::Timecode> timecode;
+  std::optional<timing::Timecode> timecode = std::nullopt;
 };
 
 // Everything an encoder is built from.

@@ -133,7 +133,7 @@ DropReason InspectSubscriptionHeader(std::span<const uint8_t> datagram) {
 }
 
 void BuildSourceFrame(flatbuffers::FlatBufferBuilder& builder, const SourceFrameFields& fields,
-                      std::span<const animera::Quat> rotations) {
+                      std::span<const animera::Quat> rotations, const std::optional<animera::timing::Timecode>& timecode) {
   builder.Clear();
   const auto stream = builder.CreateString(fields.stream.data(), fields.stream.size());
   fb::Quat* out = nullptr;
@@ -148,9 +148,9 @@ void BuildSourceFrame(flatbuffers::FlatBufferBuilder& builder, const SourceFrame
   frame.add_rotations(vector);
   const fb::Vec3 root(fields.root_position.x, fields.root_position.y, fields.root_position.z);
   frame.add_root_position(&root);
-  if (fields.timecode) {
-    const fb::Timecode timecode = ToWire(*fields.timecode);
-    frame.add_timecode(&timecode);
+  if (timecode) {
+    const fb::Timecode wire = ToWire(*timecode);
+    frame.add_timecode(&wire);
   }
   builder.Finish(frame.Finish(), fb::SourceFrameIdentifier());
 }

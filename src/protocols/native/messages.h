@@ -95,11 +95,12 @@ struct SourceFrameFields {
   uint64_t capture_time_ns = 0;
   uint64_t send_time_ns = 0;
   animera::Vec3 root_position{0.0f};
-  std::optional<animera::timing::Timecode> timecode;  // the source's own; rate unknown: the server's
 };
-// Builds a finished SourceFrame in `builder` (cleared first).
+// Builds a finished SourceFrame in `builder` (cleared first); `timecode`: the source's own (a rate of
+// 0: it counts at the server's).
 void BuildSourceFrame(flatbuffers::FlatBufferBuilder& builder, const SourceFrameFields& fields,
-                      std::span<const animera::Quat> rotations);
+                      std::span<const animera::Quat> rotations,
+                      const std::optional<animera::timing::Timecode>& timecode = std::nullopt);
 
 // --- Skeletons --------------------------------------------------------------------------------------
 
