@@ -223,6 +223,33 @@ TEST(NatNet, ThePublicSamplesDecodeToARigidBodyStream) {
       << decoder.Summary();
 }
 
+TEST(NatNet, AFramesTimecodeIsTheSdksPackedSmpteLabel) {
+  const std::vector<uint8_t> info = Sample("serverinfo_packet_v3.bin"), definitions = Sample("modeldef_packet_v3.bin"),
+                             frame = Sample("mocapframe_packet_v3.bin");
+  const auto decoded = [&](const std::vector<uint8_t>& bytes) {
+    natnet::Decoder decoder;
+    RecordingSink sink;
+    Feed(decoder, sink, info);
+    Feed(decoder, sink, definitions);
+    Feed(decoder, sink, bytes);
+    EXPECT_EQ(sink.total_drops(), 0u);
+    EXPECT_EQ(sink.poses.size(), 1u);
+    return sink.poses.empty() ? timing::SourceTimecode{} : sink.poses[0].timecode;
+  };
+  // The public frame was captured without a timecode generator: its timecode is 0, none.
+  EXPECT_EQ(decoded(frame).kind, timing::SourceTimecode::Kind::kNone);
+  // The same frame with 10:20:30:05 and subframe 1 where NatNet 3.0 puts them: the suffix's first two
+  // u32s, 46 bytes before the end (then the f64 timestamp, three u64 times, the i16 params, the i32 tag).
+  std::vector<uint8_t> coded = frame;
+  const size_t at = coded.size() - 46;
+  const uint8_t timecode[8] = {0x05, 0x1e, 0x14, 0x0a, 0x01, 0x00, 0x00, 0x00};
+  ASSERT_EQ(std::vector<uint8_t>(coded.begin() + static_cast<ptrdiff_t>(at), coded.begin() + static_cast<ptrdiff_t>(at) + 8), std::vector<uint8_t>(8, 0));
+  std::copy(std::begin(timecode), std::end(timecode), coded.begin() + static_cast<ptrdiff_t>(at));
+  const timing::SourceTimecode t = decoded(coded);
+  ASSERT_EQ(t.kind, timing::SourceTimecode::Kind::kFields);
+  EXPECT_EQ(t.fields, (timing::Timecode{10, 20, 30, 5, {}})) << "Motive says no rate";
+}
+
 TEST(NatNet, ThePublicOccludedFrameDecodesWithItsRigidBodysDefinition) {
   // python_natnet kept no definitions for it; its test makes up FakeTree, id 7, as we do here.
   natnet::Decoder decoder = PassiveV3();

@@ -22,6 +22,7 @@ struct RecordingSink final : IngressSink {
     std::vector<Quat> rotations;
     Vec3 root;
     uint64_t capture_time_ns = 0;
+    timing::SourceTimecode timecode;
   };
   struct Announcement {
     std::string stream;
@@ -35,7 +36,7 @@ struct RecordingSink final : IngressSink {
 
   void OnPose(SourcePose& p, const Datagram&) override {
     poses.push_back({std::string(p.stream), p.session, p.sequence, {p.rotations.begin(), p.rotations.end()}, p.root_position,
-                     p.capture_time_ns});
+                     p.capture_time_ns, p.timecode});
   }
   void OnSkeleton(const SkeletonAnnouncement& a, const Datagram&) override {
     skeletons.push_back(a.Read("test").value());

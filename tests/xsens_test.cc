@@ -724,6 +724,39 @@ TEST(Xsens, NamesNameStreamsOncePerHost) {
       << decoder.Summary();
 }
 
+TEST(Xsens, APoseCarriesTheTimeCodeOfItsSample) {
+  xsens::Decoder decoder;
+  RecordingSink sink;
+  Emulated mvn;
+  FeedAll(decoder, sink, mvn.Describe());
+  Feed(decoder, sink, mvn.Whole(30, SomeRotations(23)));
+  ASSERT_EQ(sink.poses.size(), 1u);
+  EXPECT_EQ(sink.poses.back().timecode.kind, timing::SourceTimecode::Kind::kNone) << "no time code datagram yet";
+  // Sample 60 is at 1000 ms of the recording clock; its time code datagram says 11:02:03.456.
+  HeaderFields tc;
+  tc.type = "25";
+  tc.sample = 60;
+  tc.time_ms = 1000;
+  Writer code;
+  code.Text("11:02:03.456");
+  Feed(decoder, sink, Mxtp(tc, code.b));
+  constexpr uint64_t kAt = ((11 * 60 + 2) * 60 + 3) * 1000 + 456;  // ms since midnight
+  Feed(decoder, sink, mvn.Whole(60, SomeRotations(23)));
+  ASSERT_EQ(sink.poses.size(), 2u);
+  ASSERT_EQ(sink.poses.back().timecode.kind, timing::SourceTimecode::Kind::kInstant);
+  EXPECT_EQ(sink.poses.back().timecode.instant_ns, kAt * 1'000'000);
+  // A later sample without one of its own: the time code plus the recording clock's time since.
+  Feed(decoder, sink, mvn.Whole(120, SomeRotations(23)));
+  ASSERT_EQ(sink.poses.size(), 3u);
+  EXPECT_EQ(sink.poses.back().timecode.instant_ns, (kAt + 1000) * 1'000'000);
+  const timing::TimecodeRate r25 = timing::ParseTimecodeRate("25", false).value();
+  EXPECT_EQ(timing::FormatTimecode(timing::Conform(sink.poses.back().timecode, r25).value()), "11:02:04:11");
+  // The recording clock went back (a new recording): the old time code says nothing of it.
+  Feed(decoder, sink, mvn.Whole(30, SomeRotations(23)));
+  ASSERT_EQ(sink.poses.size(), 4u);
+  EXPECT_EQ(sink.poses.back().timecode.kind, timing::SourceTimecode::Kind::kNone);
+}
+
 TEST(Xsens, CharactersAreBoundedAndASilentOneMakesRoom) {
   xsens::DecoderOptions options;
   options.max_characters = 2;

@@ -247,7 +247,7 @@ void Decoder::OnFrame(Servers::Slot* slot, std::span<const uint8_t> payload, Dat
       s.last_frame = number;
       ++s.frames;
     }
-    Emit(*slot, actor, frame.number, frame.timestamp, root, d, sink);
+    Emit(*slot, actor, frame, root, d, sink);
   };
 
   Reader bodies(frame.rigid_body_bytes);
@@ -284,12 +284,14 @@ void Decoder::OnFrame(Servers::Slot* slot, std::span<const uint8_t> payload, Dat
   }
 }
 
-void Decoder::Emit(Servers::Slot& slot, Actor& actor, int32_t number, double timestamp, Vec3 root, Datagram& d, IngressSink& sink) {
+void Decoder::Emit(Servers::Slot& slot, Actor& actor, const FrameView& frame, Vec3 root, Datagram& d, IngressSink& sink) {
   SourcePose pose;
   pose.stream = actor.stream();
   pose.session = SessionOf(slot.session, actor.fingerprint());
-  pose.sequence = static_cast<uint32_t>(number);
+  pose.sequence = static_cast<uint32_t>(frame.number);
+  const double timestamp = frame.timestamp;
   pose.capture_time_ns = std::isfinite(timestamp) && timestamp > 0 && timestamp < 1e9 ? static_cast<uint64_t>(timestamp * 1e9) : 0;
+  pose.timecode = SmpteTimecode(frame.timecode);
   pose.receive_ns = d.receive_ns;
   pose.rotations = actor.rotations();
   pose.root_position = root;

@@ -42,6 +42,7 @@
 #include "protocols/ingress.h"
 #include "protocols/natnet/actor.h"
 #include "protocols/natnet/conversation.h"
+#include "protocols/natnet/frame.h"
 #include "protocols/natnet/messages.h"
 #include "protocols/natnet/model_definitions.h"
 #include "protocols/source_slots.h"
@@ -91,7 +92,7 @@ class Decoder final : public IngressDecoder {
   void OnServerInfo(Servers::Slot* slot, std::span<const uint8_t> payload, const Datagram& d, IngressSink& sink);
   void OnDefinitions(Servers::Slot* slot, std::span<const uint8_t> payload, const Datagram& d, IngressSink& sink);
   void OnFrame(Servers::Slot* slot, std::span<const uint8_t> payload, Datagram& d, IngressSink& sink);
-  void Emit(Servers::Slot& slot, Actor& actor, int32_t number, double timestamp, Vec3 root, Datagram& d, IngressSink& sink);
+  void Emit(Servers::Slot& slot, Actor& actor, const FrameView& frame, Vec3 root, Datagram& d, IngressSink& sink);
 
   DecoderOptions options_;
   Conversation conversation_;

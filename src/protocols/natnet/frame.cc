@@ -108,7 +108,8 @@ DropReason ParseFrame(std::span<const uint8_t> payload, const Layout& layout, Fr
 
   // The suffix. From 3.0 the precision time stamps are told by the bytes left: 46 without, 54 with.
   if (layout.software_latency()) r.Skip(1, 4);
-  r.Skip(2, 4);  // timecode, subframe
+  out.timecode = r.Get<uint32_t>();
+  out.timecode_subframe = r.Get<uint32_t>();
   if (layout.double_timestamp()) {
     out.timestamp = r.Get<double>();
   } else {
@@ -122,6 +123,12 @@ DropReason ParseFrame(std::span<const uint8_t> payload, const Layout& layout, Fr
   r.I32();  // end of data
   if (!r.at_end()) return DropReason::kNatNetLayout;
   return DropReason::kNone;
+}
+
+timing::SourceTimecode SmpteTimecode(uint32_t timecode) {
+  if (timecode == 0) return {};
+  const auto byte = [timecode](int shift) { return static_cast<uint8_t>(timecode >> shift & 0xff); };
+  return timing::SourceTimecode::Fields({byte(24), byte(16), byte(8), byte(0), {}});
 }
 
 }  // namespace animera::natnet

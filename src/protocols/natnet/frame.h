@@ -22,6 +22,7 @@
 
 #include "protocols/drop_reason.h"
 #include "protocols/natnet/wire.h"
+#include "timing/timecode.h"
 
 namespace animera::natnet {
 
@@ -35,8 +36,16 @@ struct FrameView {
   uint32_t skeletons = 0;                  // each: i32 id, i32 bone count, the bones' records
   std::span<const uint8_t> skeleton_bytes;
   double timestamp = 0;                    // seconds, on Motive's clock
+  uint32_t timecode = 0;                   // SMPTE, packed as SmpteTimecode reads it; 0: none
+  uint32_t timecode_subframe = 0;
   uint16_t params = 0;
 };
+
+// The frame's SMPTE timecode as the NatNet SDK unpacks it (NatNet_DecodeTimecode: hours = timecode >> 24,
+// minutes >> 16, seconds >> 8, frames the low byte, each 8 bits; the subframe a u32 of its own, not part
+// of the label). Motive says no rate: the label counts at the server's. 0 is none: the SDK's sample reads
+// the field only "for systems with an eSync and SMPTE timecode generator".
+timing::SourceTimecode SmpteTimecode(uint32_t timecode);
 
 // kNone, or kNatNetLayout for a payload that does not parse with `layout` to its last byte.
 DropReason ParseFrame(std::span<const uint8_t> payload, const Layout& layout, FrameView& out);

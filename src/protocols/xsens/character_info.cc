@@ -112,4 +112,13 @@ DropReason ReadTimeCode(std::span<const uint8_t> payload, std::array<char, 12>& 
   return DropReason::kNone;
 }
 
+uint64_t TimeCodeMilliseconds(const std::array<char, 12>& code) {
+  const auto digits = [&](size_t at, size_t count) {
+    uint64_t v = 0;
+    for (size_t i = at; i < at + count; ++i) v = v * 10 + static_cast<uint64_t>(code[i] - '0');
+    return v;
+  };
+  return ((digits(0, 2) * 60 + digits(3, 2)) * 60 + digits(6, 2)) * 1000 + digits(9, 3);
+}
+
 }  // namespace animera::xsens

@@ -52,5 +52,7 @@ DropReason ReadMetaName(std::span<const uint8_t> payload, std::string_view& name
 
 // A time code payload: kNone, kXsensTruncated or kXsensTimeCode.
 DropReason ReadTimeCode(std::span<const uint8_t> payload, std::array<char, 12>& code);
+// A time code ReadTimeCode took, in milliseconds: HH * 3600000 + MM * 60000 + SS * 1000 + mmm.
+uint64_t TimeCodeMilliseconds(const std::array<char, 12>& code);
 
 }  // namespace animera::xsens

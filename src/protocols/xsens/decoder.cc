@@ -57,6 +57,8 @@ void Decoder::Decode(Datagram& d, IngressSink& sink) {
       std::array<char, 12> code;
       if (const DropReason bad = ReadTimeCode(payload, code); bad != DropReason::kNone) return sink.OnDrop(bad);
       slot->state.time_code = code;  // for the summary: the header's time code times the poses
+      slot->state.time_code_ms = TimeCodeMilliseconds(code);
+      slot->state.time_code_clock_ms = h.time_ms;
       return;
     }
     default:
@@ -252,6 +254,10 @@ void Decoder::OnSample(Characters::Slot& slot, const SampleAssembler::Step& samp
   pose.receive_ns = d.receive_ns;
   pose.rotations = std::span<Quat>(c.rotations).first(joints);
   pose.root_position = c.positions[0];
+  if (c.time_code && h.time_ms >= c.time_code_clock_ms) {
+    constexpr uint64_t kDayMs = 86'400'000;
+    pose.timecode = timing::SourceTimecode::Instant((c.time_code_ms + (h.time_ms - c.time_code_clock_ms)) % kDayMs * 1'000'000);
+  }
   sink.OnPose(pose, d);
 }
 

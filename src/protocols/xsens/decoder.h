@@ -18,6 +18,11 @@
 // segment count or pose type) each begin a new session. The sample counter, unwrapped, is the
 // sequence; the time code (milliseconds since MVN's recording clock started) the capture time.
 //
+// Timecode. A pose carries, as its source's timecode (an instant since midnight), the last Time Code
+// datagram's HH:MM:SS.mmm plus the recording clock's milliseconds between that datagram's header and
+// the pose's: the time code of its own sample when MVN sends one per sample. None before the first
+// time code datagram, or once the recording clock went back past it (a new recording).
+//
 // Poses. Quaternion poses (type 02; global rotations, each joint's local rotation is its parent's
 // inverse times its own) or Unity poses (type 05; local rotations, Unity's axes), whichever the
 // character streams: the other type is dropped while the first keeps coming, and taken (a new
@@ -91,6 +96,10 @@ class Decoder final : public IngressDecoder {
     uint64_t sequence = 0;
     uint64_t samples = 0;
     std::optional<std::array<char, 12>> time_code;
+    // The last time code datagram: its HH:MM:SS.mmm in ms, and its header's time (MVN's recording
+    // clock, ms), so a pose's time code is that plus the recording clock's time since.
+    uint64_t time_code_ms = 0;
+    uint32_t time_code_clock_ms = 0;
   };
   using Characters = SourceSlots<Key, Character>;
 
