@@ -39,7 +39,8 @@ constexpr uint64_t kSession = 7;
 // A TargetFrame whose every field derives from `sequence`, so a reader can tell a torn copy: rotation j
 // is (sequence, j, retarget_generation, 1), the times are sequence*10 + 0..3, the root is (sequence, 0, 0).
 std::vector<uint8_t> BuildFrame(uint64_t sequence, uint32_t retarget_generation, size_t joints,
-                                std::string_view stream = kStream, uint64_t session = kSession) {
+                                std::string_view stream = kStream, uint64_t session = kSession,
+                                std::optional<timing::Timecode> timecode = std::nullopt) {
   flatbuffers::FlatBufferBuilder b;
   const auto name = b.CreateString(stream.data(), stream.size());
   std::vector<fb::Quat> q;
@@ -60,6 +61,8 @@ std::vector<uint8_t> BuildFrame(uint64_t sequence, uint32_t retarget_generation,
   f.add_root_joint(0);
   f.add_retarget_generation(retarget_generation);
   f.add_source_session(session);
+  const fb::Timecode wire = timecode ? native::ToWire(*timecode) : fb::Timecode();
+  if (timecode) f.add_timecode(&wire);
   b.Finish(f.Finish(), fb::TargetFrameIdentifier());
   const std::span<const uint8_t> bytes = native::Bytes(b);
   return {bytes.begin(), bytes.end()};
@@ -294,6 +297,24 @@ TEST(Subscriber, LatestReturnsTheNewestFrame) {
   EXPECT_EQ(again.sequence, 3u);
   EXPECT_EQ(again.rotations, frame.rotations);
   EXPECT_TRUE(Eventually([&] { return s.counters().frames == 3; }));
+}
+
+TEST(Subscriber, AFramesTimecodeIsReadAndAFrameWithoutOneHasNone) {
+  FakeServer server;
+  Subscriber s = SubscribeOrDie(server);
+  TargetFrame frame;
+  frame.rotations.reserve(kMaxJoints);
+  const timing::Timecode df{1, 0, 0, 2, {30000, 1001, true}};
+  server.Send(BuildFrame(1, 1, 4, kStream, kSession, df));
+  ASSERT_TRUE(s.WaitForFrame(0, std::chrono::seconds(1), frame));
+  ASSERT_TRUE(frame.timecode.has_value());
+  EXPECT_EQ(*frame.timecode, df);
+  server.SendFrame(2);
+  ASSERT_TRUE(s.WaitForFrame(1, std::chrono::seconds(1), frame));
+  EXPECT_FALSE(frame.timecode.has_value());
+  // The recent frames keep theirs.
+  ASSERT_TRUE(s.Recent(0, frame));
+  EXPECT_EQ(frame.timecode, df);
 }
 
 TEST(Subscriber, OlderFramesDoNotReplaceANewerOne) {

@@ -70,7 +70,7 @@ uint32_t TestDomain() { return 1 + static_cast<uint32_t>(::getpid()) % 200; }
   }
   std::ofstream file(out);
   for (const client::DdsPose& p : poses) {
-    file << p.stream << ' ' << p.character << ' ' << p.sequence << ' ' << p.rotations.size();
+    file << p.stream << ' ' << p.character << ' ' << p.sequence << ' ' << timing::PackTimecode(p.timecode) << ' ' << p.rotations.size();
     char q[80];
     for (const Quat& r : p.rotations) {
       std::snprintf(q, sizeof q, " %.9g %.9g %.9g %.9g", r.x, r.y, r.z, r.w);
@@ -85,6 +85,7 @@ uint32_t TestDomain() { return 1 + static_cast<uint32_t>(::getpid()) % 200; }
 struct ReadPose {
   std::string stream, character;
   uint64_t sequence = 0;
+  std::optional<timing::Timecode> timecode;
   std::vector<Quat> rotations;
 };
 
@@ -93,7 +94,9 @@ std::vector<ReadPose> ReadPoses(const std::string& path) {
   std::ifstream file(path);
   for (ReadPose p; file >> p.stream >> p.character >> p.sequence;) {
     size_t joints = 0;
-    file >> joints;
+    uint64_t timecode = 0;
+    file >> timecode >> joints;
+    p.timecode = timing::UnpackTimecode(timecode);
     p.rotations.resize(joints);
     for (Quat& q : p.rotations) file >> q.x >> q.y >> q.z >> q.w;
     poses.push_back(p);
@@ -122,7 +125,7 @@ TEST_P(DdsOutput, AReaderInAnotherProcessGetsTheOfflineRetarget) {
   if (child == 0) ReadInChild(options, kFrames, out);
 
   server::ServerConfig config =
-      server::ParseServerConfig("destination dds topic " + topic + " stream " + GetParam().stream + " character humanik domain " +
+      server::ParseServerConfig("timecode 25\ndestination dds topic " + topic + " stream " + GetParam().stream + " character humanik domain " +
                                     std::to_string(TestDomain()) + " " + GetParam().settings + "\n",
                                 "dds.conf")
           .value();
@@ -156,6 +159,11 @@ TEST_P(DdsOutput, AReaderInAnotherProcessGetsTheOfflineRetarget) {
     EXPECT_EQ(p.stream, "walk");
     EXPECT_EQ(p.character, "humanik");
     EXPECT_GT(p.sequence, previous) << "in order, each once";
+    // With `timecode 25`, each sample carries one: its arrival's on the server clock (the player sends
+    // none of its own).
+    ASSERT_TRUE(p.timecode.has_value()) << "sequence " << p.sequence;
+    EXPECT_EQ(p.timecode->rate, (timing::TimecodeRate{25, 1, false}));
+    EXPECT_TRUE(timing::Valid(*p.timecode));
     previous = p.sequence;
     ASSERT_EQ(p.rotations.size(), humanik.size());
     // The player numbers frames from 1 in capture order.

@@ -453,6 +453,46 @@ TEST(ToolsEndToEnd, ReplaySelectsByTimeScalesBySpeedAndLoops) {
   std::remove(path.c_str());
 }
 
+TEST(ToolsEndToEnd, DumpListsAFramesTimecode) {
+  const std::string path = TempPath("timecode.rec");
+  const std::vector<Quat> rotations(4, kIdentityQuat);
+  {
+    Result<RecordingWriter> writer = RecordingWriter::Create(path, "timecode test");
+    ASSERT_TRUE(writer.ok()) << writer.message();
+    flatbuffers::FlatBufferBuilder b;
+    native::BuildSourceFrame(b, {"mocap", 1, 7, 10, 20, Vec3(0.0f)}, rotations, timing::Timecode{10, 20, 30, 5, {}});
+    ASSERT_TRUE(writer->Append(native::Bytes(b), 100).ok());
+    const timing::Timecode df{1, 0, 0, 2, {30000, 1001, true}};
+    b.Clear();
+    const auto stream = b.CreateString("mocap");
+    const auto vector = b.CreateVectorOfStructs(reinterpret_cast<const fb::Quat*>(rotations.data()), rotations.size());
+    const fb::Timecode wire = native::ToWire(df);
+    fb::TargetFrameBuilder f(b);
+    f.add_stream(stream);
+    f.add_sequence(1);
+    f.add_rotations(vector);
+    f.add_timecode(&wire);
+    b.Finish(f.Finish(), fb::TargetFrameIdentifier());
+    ASSERT_TRUE(writer->Append(native::Bytes(b), 200).ok());
+    b.Clear();
+    native::BuildSourceFrame(b, {"mocap", 2, 7, 10, 20, Vec3(0.0f)}, rotations);
+    ASSERT_TRUE(writer->Append(native::Bytes(b), 300).ok());
+    ASSERT_TRUE(writer->Close().ok());
+  }
+  const DumpOutput listing = RunDump(path, false);
+  ASSERT_TRUE(listing.report.ok()) << listing.problems;
+  std::istringstream lines(listing.out);
+  std::vector<std::string> frames;
+  for (std::string line; std::getline(lines, line);) {
+    if (Contains(line, "Frame 'mocap'")) frames.push_back(line);
+  }
+  ASSERT_EQ(frames.size(), 3u) << listing.out;
+  EXPECT_TRUE(Contains(frames[0], ", timecode 10:20:30:05")) << frames[0];
+  EXPECT_FALSE(Contains(frames[0], " at ")) << "the source said no rate: " << frames[0];
+  EXPECT_TRUE(Contains(frames[1], ", timecode 01:00:00;02 at 29.97 drop")) << frames[1];
+  EXPECT_FALSE(Contains(frames[2], "timecode")) << frames[2];
+}
+
 TEST(ToolsEndToEnd, BadRecordingsThroughDumpAndReplay) {
   const std::string path = TempPath("bad.rec");
   const std::vector<std::vector<uint8_t>> payloads = WriteTimedRecording(path, 30, 100'000);

@@ -104,7 +104,8 @@ std::string VmcTally::Text() const {
 
 std::string TimecodeText(const std::optional<timing::Timecode>& timecode) {
   if (!timecode) return "";
-  return ", timecode " + timing::FormatTimecode(*timecode) + " at " + timing::FormatTimecodeRate(timecode->rate);
+  const std::string label = ", timecode " + timing::FormatTimecode(*timecode);
+  return timecode->rate.known() ? label + " at " + timing::FormatTimecodeRate(timecode->rate) : label;
 }
 
 }  // namespace animera::tools::listing

@@ -51,7 +51,8 @@ constexpr QuoteStyle kListedChar{.quote = '\'', .most = std::string_view::npos, 
 // 1 is "immediately"; a time after 1970 is shown in UTC to the microsecond; anything else as its bits.
 std::string TimeTagText(osc::TimeTag t);
 
-// A frame's timecode for its listing line: ", timecode 01:00:00;02 at 29.97 drop"; "" for none.
+// A frame's timecode for its listing line: ", timecode 01:00:00;02 at 29.97 drop" (no " at" for a
+// source's that says no rate); "" for none.
 std::string TimecodeText(const std::optional<timing::Timecode>& timecode);
 
 // A message as one line: address, type tags with their ',', then each argument after a space.
