@@ -147,7 +147,8 @@ TEST(Allocation, SteadyStateFramePathWithContactsAndAPoseBoardAllocatesNothing) 
 
 
 // Deliveries other than latest: a clock output in the native format and a smoothed one in VMC, and a
-// predicting one, each fed a thousand frames with the clock ticking between them.
+// predicting one, each fed a thousand frames with the clock ticking between them; with timecode on, and
+// every other source frame bringing a timecode of its own.
 TEST(Allocation, SteadyStateClockAndPredictDeliveriesAllocateNothing) {
   std::vector<std::unique_ptr<RetargetBuild>> builds;
   server::ServerConfig config = server::DefaultServerConfig();
@@ -166,10 +167,17 @@ TEST(Allocation, SteadyStateClockAndPredictDeliveriesAllocateNothing) {
   add(41001, "unity", FindOutputFormat("vmc").value(), smoothed_clock);
   add(41002, "ipi", FindOutputFormat("native").value(), timing::PredictDelivery(1));
   config.stream_skeletons["mocap"] = "cmu";
+  config.timecode = timing::ParseTimecodeRate("29.97", true).value();
   Engine engine(std::move(config), [&](std::unique_ptr<RetargetBuild> b) { builds.push_back(std::move(b)); }, 1);
   native::Decoder decoder(native::Port::kIngress);
   test::CollectingTransmitter shell;
   shell.now = 2;
+  size_t native_frames = 0, labelled = 0;
+  shell.seen = [&](const Outbound& o) {
+    if (native::Inspect(o.bytes).kind != native::MessageKind::kTargetFrame) return;
+    ++native_frames;
+    labelled += fb::GetTargetFrame(o.bytes.data())->timecode() != nullptr;
+  };
   Outbox out(shell, OutboxCapacity(engine.config()));
   for (auto& build : builds) {
     build->Run();
@@ -182,17 +190,19 @@ TEST(Allocation, SteadyStateClockAndPredictDeliveriesAllocateNothing) {
   constexpr uint64_t kPeriod = 8'333'333, kStart = 1'000'000'000;
   for (uint64_t i = 1; i <= 1100; ++i) {
     pose[3] = FromGlm(glm::angleAxis(0.01 * static_cast<double>(i), glm::dvec3(0, 1, 0)));
-    native::BuildSourceFrame(b, {"mocap", i, 1, kStart + i * kPeriod, kStart + i * kPeriod, Vec3(0, 1, 0)}, pose);
+    const timing::Timecode own{1, 2, 3, static_cast<uint8_t>(i % 24), {24, 1}};
+    native::BuildSourceFrame(b, {"mocap", i, 1, kStart + i * kPeriod, kStart + i * kPeriod, Vec3(0, 1, 0)}, pose,
+                             i % 2 == 0 ? std::optional<timing::Timecode>(own) : std::nullopt);
     frames.push_back(Bytes(b));
   }
   const net::Endpoint source = net::Endpoint::LoopbackV4(1000);
   const auto step = [&](size_t i) {
     const uint64_t arrival = kStart + (i + 1) * kPeriod + 500'000;
     Datagram in{std::span<uint8_t>(frames[i]), source, arrival, false, 0};
-    engine.OnDatagrams(std::span<Datagram>(&in, 1), decoder, arrival, out);
+    engine.OnDatagrams(std::span<Datagram>(&in, 1), decoder, arrival, out, 5'000'000'000);
     // The shell's clock: every deadline until the next frame arrives.
     for (uint64_t due = engine.NextClockDeadline(); due != 0 && due < arrival + kPeriod; due = engine.NextClockDeadline()) {
-      engine.OnClock(std::max(due, arrival), out);
+      engine.OnClock(std::max(due, arrival), out, 5'000'000'000);
     }
   };
   for (size_t i = 0; i < 100; ++i) step(i);  // warm-up
@@ -207,6 +217,8 @@ TEST(Allocation, SteadyStateClockAndPredictDeliveriesAllocateNothing) {
   const uint64_t sent = out.counts().frames_out - frames_out_before;
   EXPECT_NEAR(static_cast<double>(sent), 2250.0, 3.0);
   EXPECT_EQ(allocations, 0u) << "heap allocations during 1000 frames with clock and predict deliveries";
+  EXPECT_GT(native_frames, 1000u);
+  EXPECT_EQ(labelled, native_frames) << "native frames that carried a timecode";
 }
 
 // VMC both ways: a performer's bundles in through the VMC decoder, retargeted onto the unity character
