@@ -853,6 +853,28 @@ TEST(Engine, WithoutATimecodeSettingFramesCarryNone) {
   EXPECT_GT(with.sent.back().size(), h.sent.back().size());
 }
 
+TEST(Engine, AReloadThatTurnsTimecodeOnOrOffRebuildsTheOutputs) {
+  Harness h;
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  const auto labelled = [&](uint64_t sequence) {
+    h.sent.clear();
+    h.Ingress({FrameWithTimecode(sequence, pose, std::nullopt)});
+    EXPECT_EQ(Frames(h).size(), 1u);
+    return !Frames(h).empty() && Frames(h)[0]->timecode() != nullptr;
+  };
+  EXPECT_FALSE(labelled(1));
+  h.Reconfigure(WithTimecode("25"));
+  h.RunBuilds();
+  EXPECT_TRUE(labelled(2));
+  h.Reconfigure(DefaultServerConfig());
+  h.RunBuilds();
+  EXPECT_FALSE(labelled(3));
+}
+
 TEST(Engine, AFrameCarriesTheSourcesTimecodeElseItsArrivalsOnTheServerClock) {
   Harness h(WithTimecode("25"));
   // The server clock reads 10:00:00.040 (UTC) at h.now: the second frame of 10:00:00 at 25.

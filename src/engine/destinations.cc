@@ -68,10 +68,10 @@ std::vector<bool> CarryOver(const EngineConfig& running, EngineConfig& next, Sub
 
 std::vector<Output*> OutputsToRebuild(const EngineConfig& previous, const EngineConfig& now, OutputTable& outputs) {
   // The encoders' layouts: slots per output, and whether frames have room for a timecode.
-  const bool slots_changed = SlotsFor(now) != SlotsFor(previous) || now.timecode.has_value() != previous.timecode.has_value();
+  const bool layout_changed = SlotsFor(now) != SlotsFor(previous) || now.timecode.has_value() != previous.timecode.has_value();
   std::vector<Output*> changed;
   outputs.ForEach([&](Output& o) {
-    bool rebuild = slots_changed && o.state != Output::State::kWaitingForSkeleton;
+    bool rebuild = layout_changed && o.state != Output::State::kWaitingForSkeleton;
     for (const auto& [name, skeleton] : previous.characters) {
       if (skeleton != o.spec.target) continue;
       auto current = now.characters.find(name);
