@@ -238,7 +238,7 @@ Status ParseLines(ServerConfig& config, std::string_view text, const std::string
       }
     } else if (key == "timecode") {
       Result<std::optional<timing::TimecodeRate>> rate = ParseTimecodeSetting({t.begin() + 1, t.end()});
-      if (!rate) return reader.Fail(rate.message());
+      if (!rate) return reader.Fail("timecode: " + rate.message());
       config.timecode = *rate;
     } else if (key == "publish_every_frame") {
       if (t.size() != 2 || (t[1] != "on" && t[1] != "off")) return reader.Fail("expected `publish_every_frame on|off`");
@@ -367,7 +367,7 @@ Result<std::optional<timing::TimecodeRate>> ParseTimecodeSetting(std::span<const
   const bool drop = words.size() == 2 && words[1] == "drop";
   if (words.size() == 1 && words[0] == "off") return std::optional<timing::TimecodeRate>();
   if (words.empty() || words.size() > 2 || (words.size() == 2 && !drop)) {
-    return MakeError("expected `timecode RATE [drop]` (23.976, 24, 25, 29.97, 30, 50, 59.94, 60; drop at 29.97 and 59.94) or `timecode off`");
+    return MakeError("expected RATE [drop] (23.976, 24, 25, 29.97, 30, 50, 59.94, 60; drop at 29.97 and 59.94) or off");
   }
   Result<timing::TimecodeRate> rate = timing::ParseTimecodeRate(words[0], drop);
   if (!rate) return rate.error();

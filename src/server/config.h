@@ -92,7 +92,8 @@ struct ServerConfig : engine::EngineConfig {
 // The embedded defaults, with the built-in characters.
 ServerConfig DefaultServerConfig();
 
-// `timecode RATE [drop]` or `timecode off` without the word `timecode`: the rate, or none.
+// `timecode RATE [drop]` or `timecode off` without the word `timecode`: the rate, or none. Messages say
+// what is wrong; the caller names the line or the flag.
 Result<std::optional<timing::TimecodeRate>> ParseTimecodeSetting(std::span<const std::string_view> words);
 
 // Errors name the file, the line and what is wrong; relative paths are taken from the file's directory.

@@ -34,12 +34,12 @@ Result<TimecodeRate> ParseTimecodeRate(std::string_view name, bool drop) {
     if (r.name != name) continue;
     TimecodeRate rate = r.rate;
     if (drop && !(rate.denominator == 1001 && rate.nominal() % 30 == 0)) {
-      return MakeError("timecode: drop-frame is counted at 29.97 and 59.94 only, not " + std::string(name));
+      return MakeError("drop-frame is counted at 29.97 and 59.94 only, not " + std::string(name));
     }
     rate.drop_frame = drop;
     return rate;
   }
-  return MakeError("timecode: unknown rate '" + std::string(name) + "' (23.976, 24, 25, 29.97, 30, 50, 59.94, 60)");
+  return MakeError("unknown rate '" + std::string(name) + "' (23.976, 24, 25, 29.97, 30, 50, 59.94, 60)");
 }
 
 std::string FormatTimecodeRate(TimecodeRate rate) {

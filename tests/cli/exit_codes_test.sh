@@ -22,6 +22,8 @@ expect 2 serve --ingress nonsense
 expect 2 serve --subscribers 127.0.0.1:notaport
 expect 2 serve --duration soon
 expect 2 serve --vmc-out 127.0.0.1:99999
+expect 2 serve --timecode "25 drop"
+expect 2 serve --timecode 48
 expect 2 serve --realtime-priority 0
 expect 2 serve --realtime-priority 100
 expect 2 serve --realtime-priority 5 --busy-poll
