@@ -163,6 +163,17 @@ void FramePath(benchmark::State& state) {
   state.counters["in_bytes"] = static_cast<double>(rig.frames[0].size());
 }
 
+// The same with `timecode 29.97 drop`: each frame labelled with its arrival's timecode (the source sends
+// none), the label written into the TargetFrame.
+void FramePathWithTimecode(benchmark::State& state) {
+  server::ServerConfig config = server::DefaultServerConfig();
+  config.timecode = timing::ParseTimecodeRate("29.97", true).value();
+  EngineRig rig(static_cast<size_t>(state.range(0)), 1, true, {}, std::move(config));
+  FeedFrames(state, rig);
+  if (rig.out->counts().frames_out == 0) state.SkipWithError("no frames went out");
+  state.counters["frames_out"] = static_cast<double>(rig.out->counts().frames_out);
+}
+
 // A forged Subscribe with an inline skeleton of N joints, as a flood brings them: what the engine spends
 // on one before it answers with a Challenge (address validation, protocol/README.md).
 void ForgedSubscribe(benchmark::State& state) {
@@ -353,6 +364,7 @@ void VmcRetargetAndEncode(benchmark::State& state) {
 // keyed: the same with a shared key (protocols/shared_key/shared_key.h): the frame's tag verified and its
 // nonce taken by the replay guard on the way in, the TargetFrame's computed on the way out.
 BENCHMARK(FramePath)->ArgNames({"joints", "keyed"})->Args({150, 0})->Args({150, 1});
+BENCHMARK(FramePathWithTimecode)->ArgName("joints")->Arg(150);
 BENCHMARK(ForgedSubscribe)->Arg(1024);
 BENCHMARK(FanOut)->ArgNames({"subscribers", "identical"})->Args({16, 1})->Args({16, 0});
 BENCHMARK(ClockTicks)->Arg(32)->Arg(150);

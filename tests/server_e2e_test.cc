@@ -5,8 +5,10 @@
 // frames equal to the offline retarget of the same input.
 #include <dirent.h>
 #include <poll.h>
+#include <time.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -187,6 +189,39 @@ TEST(ServerEndToEnd, PendingSubscriptionCompletesWhenTheSourceAnnounces) {
   subscribing.join();
   ASSERT_TRUE(sub->ok()) << sub->message();
   EXPECT_EQ((*sub)->ack().status, AckStatus::kOk);
+}
+
+// With `timecode 25`: a Sender's timecode reaches the subscriber as the source's, through the real
+// server; a frame without one is labelled with its arrival on the server's wall clock, at the same rate.
+TEST(ServerEndToEnd, ASendersTimecodeReachesTheSubscriber) {
+  server::ServerConfig config = server::DefaultServerConfig();
+  config.timecode = timing::ParseTimecodeRate("25", false).value();
+  RunningServer server(config);
+  Result<client::Sender> sender = client::Sender::Open(server.ingress(), "labelled");
+  ASSERT_TRUE(sender.ok()) << sender.message();
+  const Skeleton cmu = Builtin("cmu.bvh");
+  ASSERT_TRUE(sender->Announce(cmu).ok());
+  SubscriptionRequest request;
+  request.stream = "labelled";
+  request.character = "humanik";
+  Result<client::Subscriber> sub = client::Subscriber::Subscribe(server.subscribers(), request);
+  ASSERT_TRUE(sub.ok()) << sub.message();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  client::TargetFrame frame;
+  ASSERT_TRUE(sender->SendFrame(pose, Vec3(0.0f), net::MonotonicNowNs(), timing::Timecode{10, 20, 30, 5, {}}).ok());
+  ASSERT_TRUE(sub->WaitForFrame(0, 2s, frame));
+  ASSERT_TRUE(frame.timecode.has_value());
+  EXPECT_EQ(*frame.timecode, (timing::Timecode{10, 20, 30, 5, {25, 1}}));
+  ASSERT_TRUE(sender->SendFrame(pose, Vec3(0.0f), net::MonotonicNowNs()).ok());
+  ASSERT_TRUE(sub->WaitForFrame(frame.sequence, 2s, frame));
+  ASSERT_TRUE(frame.timecode.has_value());
+  EXPECT_EQ(frame.timecode->rate, (timing::TimecodeRate{25, 1, false}));
+  // Within a second of the wall clock's time of day now (its frame count at 25, midnight aside).
+  timespec wall{};
+  clock_gettime(CLOCK_REALTIME, &wall);
+  const uint64_t now_ns = static_cast<uint64_t>(wall.tv_sec) * 1'000'000'000 + static_cast<uint64_t>(wall.tv_nsec);
+  const int64_t now_frames = static_cast<int64_t>(now_ns % timing::kDayNs / 40'000'000);
+  EXPECT_LE(std::abs(static_cast<int64_t>(timing::ToFrameCount(*frame.timecode)) - now_frames), 25) << timing::FormatTimecode(*frame.timecode);
 }
 
 // The server restarts on the same ports: the subscriber's token and subscription mean nothing to the

@@ -44,7 +44,8 @@ Status Sender::Announce(const Skeleton& skeleton) {
   return Ok{};
 }
 
-SendStatus Sender::SendFrame(std::span<const Quat> rotations, Vec3 root_position, uint64_t capture_time_ns) {
+SendStatus Sender::SendFrame(std::span<const Quat> rotations, Vec3 root_position, uint64_t capture_time_ns,
+                             const std::optional<timing::Timecode>& timecode) {
   if (rotations.size() > kMaxJoints) {
     return SendStatus::Frame(SendStatus::Kind::kTooManyJoints, rotations.size(), kMaxJoints);
   }
@@ -59,7 +60,7 @@ SendStatus Sender::SendFrame(std::span<const Quat> rotations, Vec3 root_position
   fields.root_position = root_position;
   // Stamped as late as possible: the server measures network time from it.
   fields.send_time_ns = net::MonotonicNowNs();
-  native::BuildSourceFrame(builder_, fields, rotations);
+  native::BuildSourceFrame(builder_, fields, rotations, timecode);
   return transport_->Send(native::Bytes(builder_));
 }
 

@@ -17,6 +17,7 @@
 #include "math/quat.h"
 #include "net/endpoint.h"
 #include "rig/skeleton.h"
+#include "timing/timecode.h"
 
 namespace animera::client {
 
@@ -53,7 +54,10 @@ class Sender {
   // kMaxJoints rotations or a count that differs from the announced skeleton's joints. Once the
   // builder has grown, allocates nothing, failures included (the status names no stream: the caller
   // knows which sender it asked).
-  SendStatus SendFrame(std::span<const Quat> rotations, Vec3 root_position, uint64_t capture_time_ns);
+  // `timecode`: the source's own SMPTE timecode of the frame, if it has one (a rate of 0: it counts at
+  // the server's; docs/timing.md, Timecode).
+  SendStatus SendFrame(std::span<const Quat> rotations, Vec3 root_position, uint64_t capture_time_ns,
+                       const std::optional<timing::Timecode>& timecode = std::nullopt);
 
   uint64_t sequence() const { return sequence_; }  // of the last frame built; 0 before the first
   uint64_t session() const { return session_; }
