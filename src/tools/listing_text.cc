@@ -102,4 +102,10 @@ std::string VmcTally::Text() const {
   return "VMC: " + Join(parts);
 }
 
+std::string TimecodeText(const std::optional<timing::Timecode>& timecode) {
+  if (!timecode) return "";
+  const std::string label = ", timecode " + timing::FormatTimecode(*timecode);
+  return timecode->rate.known() ? label + " at " + timing::FormatTimecodeRate(timecode->rate) : label;
+}
+
 }  // namespace animera::tools::listing
