@@ -133,7 +133,7 @@ class Dumper {
       layout_ = layout;
       std::fputs(layout == Layout::kVmc ? "record,frame,arrival_ns,bone,px,py,pz,qx,qy,qz,qw\n"
                                         : "frame,joint,qx,qy,qz,qw,px,py,pz,sequence,capture_time_ns,source_send_time_ns,"
-                                          "server_receive_time_ns,server_send_time_ns,arrival_ns,stream,pose_time_ns\n",
+                                          "server_receive_time_ns,server_send_time_ns,arrival_ns,stream,pose_time_ns,timecode\n",
                  out_);
     }
     return layout_ == layout;
@@ -215,6 +215,7 @@ class Dumper {
 
   struct Times {
     uint64_t sequence, capture, source_send, server_receive, server_send, arrival, pose;
+    std::string timecode;  // HH:MM:SS:FF (";" before the frames when drop-frame); empty when the frame has none
   };
 
   void Rows(std::span<const Quat> rotations, const std::vector<std::string>* names, int root, Vec3 root_position,
@@ -231,9 +232,9 @@ class Dumper {
       const Vec3 p = static_cast<int>(j) == root ? root_position : Vec3(0.0f);
       const std::string joint = named ? CsvField((*names)[j]) : "#" + std::to_string(j);
       std::fprintf(out_, "%" PRIu64 ",%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%" PRIu64 ",%" PRIu64 ",%" PRIu64 ",%" PRIu64
-                         ",%" PRIu64 ",%" PRIu64 ",%s,%" PRIu64 "\n",
+                         ",%" PRIu64 ",%" PRIu64 ",%s,%" PRIu64 ",%s\n",
                    frames_written_, joint.c_str(), q.x, q.y, q.z, q.w, p.x, p.y, p.z, t.sequence, t.capture, t.source_send,
-                   t.server_receive, t.server_send, t.arrival, quoted.c_str(), t.pose);
+                   t.server_receive, t.server_send, t.arrival, quoted.c_str(), t.pose, t.timecode.c_str());
     }
     ++frames_written_;
   }
@@ -241,7 +242,8 @@ class Dumper {
   void SourceRows(const fb::SourceFrame& f, const Record& record, DumpReport& report) {
     const auto found = source_names_.find(View(f.stream()));
     Rows(native::Rotations(f), found == source_names_.end() ? nullptr : &found->second, 0, native::ToVec3(f.root_position()),
-         {f.sequence(), f.capture_time_ns(), f.send_time_ns(), 0, 0, record.arrival_ns, 0}, View(f.stream()), report);
+         {f.sequence(), f.capture_time_ns(), f.send_time_ns(), 0, 0, record.arrival_ns, 0, CsvTimecode(native::FromWire(f.timecode()))},
+         View(f.stream()), report);
   }
 
   void TargetRows(const fb::TargetFrame& f, const Record& record, DumpReport& report) {
@@ -249,8 +251,12 @@ class Dumper {
     Rows(native::Rotations(f), found == target_names_.end() ? nullptr : &found->second, f.root_joint(),
          native::ToVec3(f.root_position()),
          {f.sequence(), f.capture_time_ns(), f.source_send_time_ns(), f.server_receive_time_ns(), f.server_send_time_ns(),
-          record.arrival_ns, f.pose_time_ns()},
+          record.arrival_ns, f.pose_time_ns(), CsvTimecode(native::FromWire(f.timecode()))},
          View(f.stream()), report);
+  }
+
+  static std::string CsvTimecode(const std::optional<timing::Timecode>& timecode) {
+    return timecode ? timing::FormatTimecode(*timecode) : std::string();
   }
 
   // Names with a comma, quote or line break are quoted as RFC 4180 says.

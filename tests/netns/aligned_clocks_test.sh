@@ -6,7 +6,8 @@
 # play` on the source host sending every datagram to each (`--to A,B`: one session, the same frames).
 # The node records all four outputs (`animera record --listen`). Checked (tests/netns/check_aligned.py):
 # aligned, the two servers' frames of each wall-clock tick carry the same pose instant (within 2 ms, the
-# bound of the loopback test AlignedClock.*) and leave within 1 ms of the grid (median); without align,
+# bound of the loopback test AlignedClock.*) and the same SMPTE timecode (`--timecode 50`: the tick's
+# grid instant's), and leave within 1 ms of the grid (median); without align,
 # each server's frames leave at its own phase and carry the pose instant of that phase, not the grid's.
 # Usage: aligned_clocks_test.sh ANIMERA_BINARY CAPTURE.bvh TESTS_DIR
 set -euo pipefail
@@ -33,7 +34,7 @@ pids=()
 n=0
 for server in server1 server2; do
   n=$((n + 1))  # server N sends to the node's ports 479N1 (aligned) and 479N2 (not)
-  netns_exec "$server" "$animera" serve --ingress "$(netns_addr4 $server):47800" --subscribers 127.0.0.1:0 --no-display \
+  netns_exec "$server" "$animera" serve --ingress "$(netns_addr4 $server):47800" --subscribers 127.0.0.1:0 --no-display --timecode 50 \
     --duration 8 --destination "$node:479${n}1 $clock align realtime; $node:479${n}2 $clock" > "$dir/$server" 2>&1 &
   pids+=($!)
   sleep 0.007  # started 7 ms apart, as on loopback: unaligned clocks need not tick together

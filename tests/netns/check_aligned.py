@@ -16,9 +16,9 @@ from checks import fail  # noqa: E402
 PERIOD_NS = 20_000_000  # clock 50
 # What two servers' frames of one tick must share, each with how far apart they may be (ns): the pose
 # instant, up to the two servers' estimates of the source clock, each made from the frames it had (the
-# bound of AlignedClock.TwoServersFedTheSameSourceEmitTheSamePoseInstantAtTheSameTick). A field frames gain later
-# (a timecode) is one more entry.
-SHARED_AT_A_TICK = {"pose_time_ns": 2_000_000}
+# bound of AlignedClock.TwoServersFedTheSameSourceEmitTheSamePoseInstantAtTheSameTick), and the SMPTE
+# timecode, which is the tick's grid instant's: equal (a label is compared as equal or not, 0 or 1).
+SHARED_AT_A_TICK = {"pose_time_ns": 2_000_000, "timecode": 0}
 WARM_UP_TICKS = 10  # 200 ms
 # A server's two outputs estimate the source clock from the same frames at the same receive times, so
 # their pose instants differ by the instants sampled, within this (ns).
@@ -47,7 +47,13 @@ def ticks_of(path):
 
 def differences(a, b):
     """Field -> |a - b| for two frames of one tick, over the fields of SHARED_AT_A_TICK."""
-    return {field: abs(int(a[field]) - int(b[field])) for field in SHARED_AT_A_TICK}
+    def apart(field):
+        if field == "timecode":
+            if not a[field]:
+                fail("a frame carries no timecode")
+            return int(a[field] != b[field])
+        return abs(int(a[field]) - int(b[field]))
+    return {field: apart(field) for field in SHARED_AT_A_TICK}
 
 
 def compare(name, path1, path2):
@@ -60,7 +66,8 @@ def compare(name, path1, path2):
     medians = (statistics.median(late_a), statistics.median(late_b)) if late_a and late_b else (0, 0)
     print(f"{name}: {len(a)} and {len(b)} frames, {len(shared)} ticks shared; after the grid (median) "
           f"{medians[0] / 1e3:.1f} / {medians[1] / 1e3:.1f} us; " +
-          ", ".join(f"{f} apart: median {statistics.median(d) / 1e3:.1f} us, at most {max(d) / 1e3:.1f} us"
+          ", ".join(f"{f} differs at {sum(d)} of {len(d)} ticks" if f == "timecode" else
+                    f"{f} apart: median {statistics.median(d) / 1e3:.1f} us, at most {max(d) / 1e3:.1f} us"
                     for f, d in diffs.items() if d))
     if len(shared) < 50:
         fail(f"{name}: under 50 ticks (of 150 in the 3 s played) both servers sent a frame at")
@@ -71,7 +78,7 @@ aligned1, aligned2, free1, free2 = sys.argv[1:5]
 diffs, late = compare("aligned", aligned1, aligned2)
 for field, d in diffs.items():
     if max(d) > SHARED_AT_A_TICK[field]:
-        fail(f"aligned: {field} differs by {max(d)} ns at a tick, over {SHARED_AT_A_TICK[field]}")
+        fail(f"aligned: {field} differs by {max(d)} at a tick, over {SHARED_AT_A_TICK[field]}")
 if max(abs(x) for x in late) > 1_000_000:
     fail("aligned: a server's frames leave over 1 ms after the grid instant (median)")
 
