@@ -493,6 +493,14 @@ TEST(ToolsEndToEnd, DumpListsAFramesTimecode) {
   EXPECT_FALSE(Contains(frames[0], " at ")) << "the source said no rate: " << frames[0];
   EXPECT_TRUE(Contains(frames[1], ", timecode 01:00:00;02 at 29.97 drop")) << frames[1];
   EXPECT_FALSE(Contains(frames[2], "timecode")) << frames[2];
+
+  // The CSV's last column: each frame's label (4 rows each), empty for the frame without one.
+  const DumpOutput csv = RunDump(path, true);
+  const std::vector<CsvRow> rows = ParseCsv(csv.out);
+  ASSERT_EQ(rows.size(), 12u) << csv.out;
+  EXPECT_EQ(rows[0].timecode, "10:20:30:05");
+  EXPECT_EQ(rows[4].timecode, "01:00:00;02");
+  EXPECT_EQ(rows[8].timecode, "");
 }
 
 TEST(ToolsEndToEnd, BadRecordingsThroughDumpAndReplay) {

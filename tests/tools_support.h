@@ -63,6 +63,7 @@ struct CsvRow {
   uint64_t sequence, capture, source_send, server_receive, server_send, arrival;
   std::string stream;
   uint64_t pose_time;
+  std::string timecode;  // empty: the frame carries none
 };
 // Every row, after checking the header line.
 std::vector<CsvRow> ParseCsv(const std::string& text);

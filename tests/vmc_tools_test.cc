@@ -287,7 +287,7 @@ TEST(VmcDump, CsvHasOneRowPerBonePosNumberedByFrame) {
   WriteRecording(path, {});
   EXPECT_EQ(RunDump(path, true).out,
             "frame,joint,qx,qy,qz,qw,px,py,pz,sequence,capture_time_ns,source_send_time_ns,server_receive_time_ns,"
-            "server_send_time_ns,arrival_ns,stream,pose_time_ns\n");
+            "server_send_time_ns,arrival_ns,stream,pose_time_ns,timecode\n");
   std::remove(path.c_str());
 }
 
