@@ -6,6 +6,8 @@
 // hang from).
 #include <gtest/gtest.h>
 
+#include <glm/geometric.hpp>
+
 #include "contacts/contact_clip.h"
 #include "contacts/contacts_pass.h"
 #include "io/bvh.h"
@@ -150,28 +152,43 @@ TEST(LegRoles, TheAutomaticMapPairsTheLegsAndContactsBuildOnThem) {
   }
 }
 
-// The knight's root motion goes to its spine_1 (the topmost mapped joint), beside its pelvis: lowering
-// that root would move no leg, so the pass never moves it.
-TEST(LegRoles, ContactsLowerNoRootTheLegsDoNotHangFrom) {
+// The world position of joint `j` of `s` in frame `f` of `m`.
+glm::vec3 WorldPosition(const Skeleton& s, const Motion& m, size_t f, int j) {
+  glm::vec3 position(0.0f);
+  for (int k = j; k != kNoParent; k = s[k].parent) {
+    const glm::vec3 offset = static_cast<size_t>(k) == m.translated_joint ? glm::vec3(m.root_positions[f]) : glm::vec3(s[k].offset);
+    glm::quat above(1, 0, 0, 0);
+    for (int p = s[k].parent; p != kNoParent; p = s[p].parent) above = ToGlm(m.Frame(f)[p]) * above;
+    position += above * offset;
+  }
+  return position;
+}
+
+// The knight's pelvis (the legs) and spine_1 hang beside each other from body_ctrl, which nothing maps:
+// the root motion goes to body_ctrl, above both, so the legs walk with the capture's hips and contacts
+// can lower them (on spine_1 the legs stood at rest while the body walked away).
+TEST(LegRoles, TheKnightsRootMotionMovesItsLegsAndContactsLowerThem) {
   const BvhFile capture = LoadBvh(test::Capture("01_01.bvh")).value();
   const Skeleton knight = Knight();
   const JointMap map = AutoJointMap(capture.skeleton, knight);
   RetargetOptions on;
   on.contacts = true;
   contacts::ContactRetarget built = contacts::BuildContactRetarget(capture.skeleton, knight, map, on).value();
-  ASSERT_EQ(built.retarget.table.root.target_joint, knight.Find("spine_1"));
+  EXPECT_EQ(built.retarget.table.root.target_joint, knight.Find("body_ctrl"));
+  EXPECT_EQ(built.retarget.root_source, capture.skeleton.Find("Hips"));
   const Motion copied = RetargetClip(built.retarget, capture.motion);
   const Motion planted = contacts::RetargetClipWithContacts(built.retarget, built.contacts.get(), capture.motion);
-  size_t raised = 0;
-  for (size_t f = 0; f < copied.frame_count(); ++f) ASSERT_EQ(copied.root_positions[f], planted.root_positions[f]) << "frame " << f;
-  built.contacts->Reset();
-  Motion again = copied;
-  for (size_t f = 0; f < again.frame_count(); ++f) {
-    built.contacts->Run(capture.motion.Frame(f), capture.motion.root_positions[f], contacts::FrameTimeNs(f, capture.motion.frame_time),
-                        again.Frame(f), again.root_positions[f]);
-    raised += built.contacts->foot(0).raised || built.contacts->foot(1).raised;
-  }
-  EXPECT_GT(raised, 0u);  // goals were out of reach: a pass lowering any root would have moved it
+  // The capture's hips cross the floor; the knight's thigh goes as far, scaled.
+  const size_t last = copied.frame_count() - 1;
+  glm::vec3 hips = capture.motion.root_positions[last] - capture.motion.root_positions[0];
+  glm::vec3 thigh = WorldPosition(knight, copied, last, knight.Find("thigh_l")) - WorldPosition(knight, copied, 0, knight.Find("thigh_l"));
+  hips.y = thigh.y = 0;
+  const float expected = glm::length(hips) * static_cast<float>(built.retarget.root_scale);
+  EXPECT_GT(expected, 1.0f);  // metres: 01_01 walks about
+  EXPECT_NEAR(glm::length(thigh), expected, 0.1f * expected);
+  size_t lowered = 0;
+  for (size_t f = 0; f < copied.frame_count(); ++f) lowered += planted.root_positions[f].y < copied.root_positions[f].y;
+  EXPECT_GT(lowered, copied.frame_count() / 20);  // planted legs out of reach bring the pelvis down
 }
 
 }  // namespace

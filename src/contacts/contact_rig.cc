@@ -134,12 +134,12 @@ Result<ContactRig> BuildContactRig(const Skeleton& source, const Skeleton& targe
   }
   rig.source_leg_length = static_cast<float>(source_legs / 2);
   // The hips above the upper legs, at rest, on each side (the mean of both legs).
-  const int hips = retarget.table.root.target_joint;
-  if (hips >= 0 && m[hips] >= 0) {
+  const int hips = retarget.table.root.target_joint, source_hips = retarget.root_source;
+  if (hips >= 0 && source_hips >= 0) {
     double source_drop = 0, target_drop = 0;
     for (const auto& joints : *legs) {
       target_drop += glm::dot(target_rest.world_position[hips] - target_rest.world_position[joints[0]], target_up) / 2;
-      source_drop += glm::dot(source_rest.world_position[m[hips]] - source_rest.world_position[m[joints[0]]], source_up) / 2;
+      source_drop += glm::dot(source_rest.world_position[source_hips] - source_rest.world_position[m[joints[0]]], source_up) / 2;
     }
     rig.pelvis_step = static_cast<float>(target_drop - retarget.root_scale * source_drop);
   }

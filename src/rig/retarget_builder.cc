@@ -64,6 +64,16 @@ double SizeRatio(const Standing& source, const Standing& target, double source_s
   return s > 1e-9 && t > 1e-9 ? t / s : fallback;
 }
 
+// The lowest joint of `s` that is an ancestor of (or is) every one of `joints`; -1 for none.
+int CommonAncestor(const Skeleton& s, const std::vector<int>& joints) {
+  int common = joints.empty() ? -1 : joints.front();
+  for (const int joint : joints) {
+    while (common != kNoParent && !s.IsAncestorOrSelf(common, joint)) common = s[common].parent;
+    if (common == kNoParent) return -1;
+  }
+  return common;
+}
+
 // The joint the source bone from `top` down to `bottom` hangs from: when exactly one joint on the path
 // gives the bone its length (the others have no offset, like CMU's LeftFingerBase on LeftHand), that
 // joint's parent, whose frame the whole bone is rigid in; otherwise `top`.
@@ -273,15 +283,19 @@ Result<Retarget> BuildRetarget(const Skeleton& source, const Skeleton& target, c
   rig.table = PackRetargetTable(isa, static_cast<uint32_t>(ns), plans, mirror ? mirror_sign : nullptr);
   RetargetTable& table = rig.table;
 
-  // Root motion: the topmost mapped target joint (its ancestors are all unmapped and stay at rest) takes
-  // the source hips' world position, scaled, in its parent's rest frame.
-  int hips_target = -1;
-  for (size_t j = 0; j < nt && hips_target < 0; ++j) {
-    if (m[j] >= 0) hips_target = static_cast<int>(j);
+  // Root motion: the lowest target joint above every mapped one (its ancestors are all unmapped and stay
+  // at rest) takes the source hips' world position, scaled, in its parent's rest frame. Normally that is
+  // the topmost mapped joint, the hips; when mapped joints hang beside each other from an unmapped one
+  // (a pelvis and a spine under a body control) it is that joint, so the legs move with the body.
+  std::vector<int> mapped_targets, mapped_sources;
+  for (size_t k = 0; k < nt; ++k) {
+    if (m[k] >= 0) mapped_targets.push_back(static_cast<int>(k)), mapped_sources.push_back(m[k]);
   }
+  const int hips_target = CommonAncestor(target, mapped_targets);
+  const int hips_source = hips_target < 0 ? -1 : m[hips_target] >= 0 ? m[hips_target] : CommonAncestor(source, mapped_sources);
   rig.root_scale = unit_scale;
-  if (hips_target >= 0) {
-    const int hips_source = m[hips_target];
+  if (hips_source >= 0) {
+    rig.root_source = hips_source;
     if (options.root_scale) {
       rig.root_scale = *options.root_scale;
     } else {
@@ -291,10 +305,6 @@ Result<Retarget> BuildRetarget(const Skeleton& source, const Skeleton& target, c
                                           AxisVector(source_axes.up));
       const Standing ht = MeasureStanding(aligned.world_position, target, aligned.world_rotation, hips_target,
                                           AxisVector(target_axes.up));
-      std::vector<int> mapped_targets, mapped_sources;
-      for (size_t k = 0; k < nt; ++k) {
-        if (m[k] >= 0) mapped_targets.push_back(static_cast<int>(k)), mapped_sources.push_back(m[k]);
-      }
       rig.root_scale = SizeRatio(hs, ht, Spread(source_rest.world_position, mapped_sources, hips_source),
                                  Spread(aligned.world_position, mapped_targets, hips_target), rig.root_scale);
     }

@@ -80,6 +80,7 @@ struct Retarget {
   // aligned to the source's when alignment is on.
   std::vector<Quat> target_rest_local;
   double root_scale = 1.0;
+  int root_source = -1;  // the source joint whose world position the root motion follows (the hips)
   glm::dmat3 conversion{1.0};  // source coordinates -> target coordinates (see ConversionMatrix)
 };
 
