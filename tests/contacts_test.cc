@@ -3,6 +3,8 @@
 // The contacts pass on a real capture (CMU 01_01 onto humanik): off, it changes nothing; on, it finds
 // the source's contacts wherever the capture's floor is, leaves every joint outside the legs as the
 // kernel made it, and holds planted feet where rotation copy slides them.
+#include <algorithm>
+#include <array>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -206,6 +208,71 @@ TEST(Contacts, APlantedToeStaysOnItsLockWhileTheHeelIsDownToo) {
   }
   EXPECT_GT(both_down, x.capture.motion.frame_count() / 10);  // walking: heel and toe down together often
   EXPECT_LT(longest, 0.05);  // centimetres of travel within one contact of the toe
+}
+
+// Frames in which a foot neither of whose points is in the source's contact has its ankle or toe more
+// than 0.5 cm below the floor, beyond how far the source's own point is below it, scaled. Each point's
+// floor is the median of its source height over the frames it is in contact, scaled: computed here from
+// the whole clip, not as the pass follows it.
+size_t SwingFramesBelowTheFloor(const Fixture& x, ContactRetarget& on, bool with_contacts) {
+  const Motion& clip = x.capture.motion;
+  Motion out = RetargetClip(on.retarget, clip);
+  ContactsPass& pass = *on.contacts;
+  pass.Reset();
+  const float scale = static_cast<float>(on.retarget.root_scale);
+  std::vector<std::array<std::array<float, 2>, 2>> source(clip.frame_count());
+  std::vector<std::array<std::array<bool, 2>, 2>> contact(clip.frame_count());
+  std::array<std::array<std::vector<float>, 2>, 2> planted;
+  for (size_t f = 0; f < clip.frame_count(); ++f) {
+    Motion& shown = out;
+    const Vec3 root = pass.Run(clip.Frame(f), clip.root_positions[f], FrameTimeNs(f, clip.frame_time), shown.Frame(f), shown.root_positions[f]);
+    if (with_contacts) shown.root_positions[f] = root;
+    for (int side = 0; side < 2; ++side) {
+      const FootState& foot = pass.foot(side);
+      source[f][side] = {foot.source_ankle.y * scale, foot.source_toe.y * scale};
+      contact[f][side] = {foot.ankle_contact, foot.toe_contact};
+      for (int point = 0; point < 2; ++point) {
+        if (contact[f][side][point]) planted[side][point].push_back(source[f][side][point]);
+      }
+    }
+  }
+  if (!with_contacts) out = RetargetClip(on.retarget, clip);
+  std::array<std::array<float, 2>, 2> floor{};
+  for (int side = 0; side < 2; ++side) {
+    for (int point = 0; point < 2; ++point) {
+      std::vector<float>& h = planted[side][point];
+      std::nth_element(h.begin(), h.begin() + static_cast<long>(h.size() / 2), h.end());
+      floor[side][point] = h[h.size() / 2];
+    }
+  }
+  const int joints[2][2] = {{x.humanik.Find("LeftFoot"), x.humanik.Find("LeftToeBase")},
+                            {x.humanik.Find("RightFoot"), x.humanik.Find("RightToeBase")}};
+  size_t below = 0;
+  for (size_t f = 0; f < clip.frame_count(); ++f) {
+    const std::vector<glm::vec3> at = Positions(x.humanik, out, f);
+    bool any = false;
+    for (int side = 0; side < 2; ++side) {
+      if (contact[f][side][0] || contact[f][side][1]) continue;
+      for (int point = 0; point < 2; ++point) {
+        const float allowed = std::min(floor[side][point], source[f][side][point]) - 0.5f;  // humanik: cm
+        any = any || at[joints[side][point]].y < allowed;
+      }
+    }
+    below += any;
+  }
+  return below;
+}
+
+// A swinging foot is the kernel's, except that where it would go below the floor it is lifted: the pass
+// keeps each point of a foot not planted at least at its planted height (or the source's, if lower).
+TEST(Contacts, KeepsAFootNotPlantedAboveTheFloor) {
+  const Fixture x;
+  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
+  const size_t kernel = SwingFramesBelowTheFloor(x, on, false);
+  const size_t planted = SwingFramesBelowTheFloor(x, on, true);
+  const size_t frames = x.capture.motion.frame_count();
+  EXPECT_GT(kernel, frames / 100) << kernel << " of " << frames;  // rotation copy puts a swinging foot under the floor on 7 % of frames
+  EXPECT_LT(planted, frames / 500) << planted << " of " << frames;
 }
 
 TEST(Contacts, ResetStartsAgainAsNew) {

@@ -19,6 +19,8 @@ constexpr float kMaxFrameGapSeconds = 0.5f;
 constexpr float kNarrowestSoftBand = 0.002f;
 // The pelvis is lowered at most this fraction of a leg so planted feet reach the floor.
 constexpr float kMaxPelvisDrop = 0.1f;
+// A point's planted height follows its height over the frames it is in contact with this time constant.
+constexpr float kPlantedHeightSeconds = 2.0f;
 
 // How far the hip must come down, along up, for a goal below it to be within `reach`: 0 when it is
 // already, or when it is too far across for lowering to help.
@@ -79,6 +81,7 @@ ContactsPass::ContactsPass(ContactRig rig) : rig_(std::move(rig)) {
 
 void ContactsPass::Reset() {
   for (FloorEstimate& floor : floors_) floor.Reset();
+  planted_heights_ = {};
   feet_ = {};
   pelvis_drop_ = 0;
   primed_ = false;
@@ -114,6 +117,10 @@ Vec3 ContactsPass::Run(std::span<const Quat> source, Vec3 source_root, int64_t t
       const glm::vec3 before = point == kAnkle ? foot.source_ankle : foot.source_toe;
       bool& contact = point == kAnkle ? foot.ankle_contact : foot.toe_contact;
       contact = NextContact(contact, height - floor.floor(), glm::length(at - before) / dt, thresholds_);
+      if (!contact) continue;
+      PlantedHeight& planted = planted_heights_[side * 2 + point];
+      planted.height = planted.known ? planted.height + (height - planted.height) * std::min(1.0f, dt / kPlantedHeightSeconds) : height;
+      planted.known = true;
     }
     foot.source_ankle = ankle;
     foot.source_toe = toe;
@@ -173,7 +180,10 @@ void ContactsPass::PlanLeg(int side, float dt, std::span<const Quat> target, Vec
   plan.full = glm::length(fk.position[leg.lower] - hip) + glm::length(fk_ankle - fk.position[leg.lower]);
   plan.soft = std::clamp(1.0f - glm::length(fk_ankle - hip) / plan.full, kNarrowestSoftBand, rig_.settings.soft_reach);
   plan.drop = 0;
-  if (!plan.active) return;
+  if (!plan.active) {
+    LiftAboveFloor(side);
+    return;
+  }
   const float w = Smoothstep(foot.weight);
   // Across the floor a foot plants at once: its lock is where it is shown as contact begins, so there is
   // nothing to blend in, and blending in would let it slide. Letting go, and the height, are blended.
@@ -201,6 +211,28 @@ void ContactsPass::PlanLeg(int side, float dt, std::span<const Quat> target, Vec
   plan.goal = fk_ankle + (step_to - rise_to) * held + rise_to * w;
   plan.foot_world = foot_world;
   plan.drop = DropToReach(hip, plan.goal, (1.0f - plan.soft) * plan.full, up);
+  LiftAboveFloor(side);
+}
+
+void ContactsPass::LiftAboveFloor(int side) {
+  FootState& foot = feet_[side];
+  foot.lifted = false;
+  if (foot.planted) return;
+  const LegRig& leg = rig_.legs[side];
+  LegPlan& plan = plans_[side];
+  const glm::vec3 up = rig_.target_up;
+  float lift = 0;
+  for (int point = 0; point < 2; ++point) {
+    const PlantedHeight& planted = planted_heights_[side * 2 + point];
+    if (!planted.known || (point == kToe && (leg.toe < 0 || leg.source_toe < 0))) continue;
+    const glm::vec3 at = point == kAnkle ? plan.goal : plan.goal + plan.foot_world * leg.toe_offset;
+    const float floor = std::min(planted.height * rig_.target_floor_scale, SourceHeight(side, point));
+    lift = std::max(lift, floor - glm::dot(at, up));
+  }
+  if (lift <= 0) return;
+  plan.goal += up * lift;
+  plan.active = true;
+  foot.lifted = true;
 }
 
 void ContactsPass::ReachLeg(int side, float pelvis_drop, std::span<Quat> target) {

@@ -39,6 +39,7 @@ struct FootState {
   glm::vec3 source_ankle{0.0f}, source_toe{0.0f};  // this frame's source positions (source units)
   glm::vec3 ankle_out{0.0f}, toe_out{0.0f};        // as this pass left them
   bool raised = false;  // this frame's goal was out of the leg's reach and raised until in reach
+  bool lifted = false;  // not planted, and lifted so neither point is below the floor
 };
 
 class ContactsPass {
@@ -67,6 +68,9 @@ class ContactsPass {
   // One leg's goal this frame (its state updated), then the IK reaching it with the pelvis lowered.
   void PlanLeg(int side, float dt, std::span<const Quat> target, Vec3 target_root);
   void ReachLeg(int side, float pelvis_drop, std::span<Quat> target);
+  // A foot not planted whose ankle or toe the plan would put below the floor is lifted along up until
+  // neither is: no point lower than its planted height, or than the source's own point if that is lower.
+  void LiftAboveFloor(int side);
   // This frame's source height of a point, scaled to the target.
   float SourceHeight(int side, int point) const {
     const FootState& f = feet_[side];
@@ -76,6 +80,13 @@ class ContactsPass {
   ContactRig rig_;
   ContactThresholds thresholds_;
   std::array<FloorEstimate, 4> floors_;  // per foot, ankle then toe
+  // Per point, as floors_: its height while in contact (source units along up), followed over
+  // kPlantedHeightSeconds; the floor a foot not planted is kept above.
+  struct PlantedHeight {
+    float height = 0;
+    bool known = false;
+  };
+  std::array<PlantedHeight, 4> planted_heights_{};
   std::array<FootState, 2> feet_;
   // A leg's plan between PlanLeg and ReachLeg: its FK, the ankle's goal, the foot's world rotation, the
   // leg's full reach and soft band, and how far the pelvis must come down for the goal to be in reach.
