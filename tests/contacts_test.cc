@@ -210,11 +210,14 @@ TEST(Contacts, APlantedToeStaysOnItsLockWhileTheHeelIsDownToo) {
   EXPECT_LT(longest, 0.05);  // centimetres of travel within one contact of the toe
 }
 
-// Frames in which a foot neither of whose points is in the source's contact has its ankle or toe more
-// than 0.5 cm below the floor, beyond how far the source's own point is below it, scaled. Each point's
-// floor is the median of its source height over the frames it is in contact, scaled: computed here from
-// the whole clip, not as the pass follows it.
-size_t SwingFramesBelowTheFloor(const Fixture& x, ContactRetarget& on, bool with_contacts) {
+// Which points FramesBelowTheFloor looks at: both of a foot with neither in the source's contact, or
+// those in contact.
+enum class Points { kSwinging, kInContact };
+
+// Frames in which a point (of `points`) is more than 0.5 cm below the floor, beyond how far the
+// source's own point is below it, scaled. Each point's floor is the median of its source height over
+// the frames it is in contact, scaled: computed here from the whole clip, not as the pass follows it.
+size_t FramesBelowTheFloor(const Fixture& x, ContactRetarget& on, bool with_contacts, Points points) {
   const Motion& clip = x.capture.motion;
   Motion out = RetargetClip(on.retarget, clip);
   ContactsPass& pass = *on.contacts;
@@ -252,8 +255,9 @@ size_t SwingFramesBelowTheFloor(const Fixture& x, ContactRetarget& on, bool with
     const std::vector<glm::vec3> at = Positions(x.humanik, out, f);
     bool any = false;
     for (int side = 0; side < 2; ++side) {
-      if (contact[f][side][0] || contact[f][side][1]) continue;
+      const bool swinging = !contact[f][side][0] && !contact[f][side][1];
       for (int point = 0; point < 2; ++point) {
+        if (points == Points::kSwinging ? !swinging : !contact[f][side][point]) continue;
         const float allowed = std::min(floor[side][point], source[f][side][point]) - 0.5f;  // humanik: cm
         any = any || at[joints[side][point]].y < allowed;
       }
@@ -268,10 +272,22 @@ size_t SwingFramesBelowTheFloor(const Fixture& x, ContactRetarget& on, bool with
 TEST(Contacts, KeepsAFootNotPlantedAboveTheFloor) {
   const Fixture x;
   ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
-  const size_t kernel = SwingFramesBelowTheFloor(x, on, false);
-  const size_t planted = SwingFramesBelowTheFloor(x, on, true);
+  const size_t kernel = FramesBelowTheFloor(x, on, false, Points::kSwinging);
+  const size_t planted = FramesBelowTheFloor(x, on, true, Points::kSwinging);
   const size_t frames = x.capture.motion.frame_count();
-  EXPECT_GT(kernel, frames / 100) << kernel << " of " << frames;  // rotation copy puts a swinging foot under the floor on 7 % of frames
+  EXPECT_GT(kernel, frames / 100) << kernel << " of " << frames;  // rotation copy puts swinging feet under it
+  EXPECT_LT(planted, frames / 500) << planted << " of " << frames;
+}
+
+// A foot comes into contact where the kernel put it and settles to its planted height over the blend
+// time; where the kernel put it under the floor it is lifted at once rather than settling up from below.
+TEST(Contacts, APointComingIntoContactIsLiftedOutOfTheFloor) {
+  const Fixture x;
+  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
+  const size_t kernel = FramesBelowTheFloor(x, on, false, Points::kInContact);
+  const size_t planted = FramesBelowTheFloor(x, on, true, Points::kInContact);
+  const size_t frames = x.capture.motion.frame_count();
+  EXPECT_GT(kernel, frames / 10) << kernel << " of " << frames;  // rotation copy: many
   EXPECT_LT(planted, frames / 500) << planted << " of " << frames;
 }
 

@@ -217,7 +217,6 @@ void ContactsPass::PlanLeg(int side, float dt, std::span<const Quat> target, Vec
 void ContactsPass::LiftAboveFloor(int side) {
   FootState& foot = feet_[side];
   foot.lifted = false;
-  if (foot.planted) return;
   const LegRig& leg = rig_.legs[side];
   LegPlan& plan = plans_[side];
   const glm::vec3 up = rig_.target_up;
@@ -225,6 +224,8 @@ void ContactsPass::LiftAboveFloor(int side) {
   for (int point = 0; point < 2; ++point) {
     const PlantedHeight& planted = planted_heights_[side * 2 + point];
     if (!planted.known || (point == kToe && (leg.toe < 0 || leg.source_toe < 0))) continue;
+    // A planted foot's point out of contact is where the planted one puts it; lifting it would lift that.
+    if (foot.planted && !(point == kAnkle ? foot.ankle_contact : foot.toe_contact)) continue;
     const glm::vec3 at = point == kAnkle ? plan.goal : plan.goal + plan.foot_world * leg.toe_offset;
     const float floor = std::min(planted.height * rig_.target_floor_scale, SourceHeight(side, point));
     lift = std::max(lift, floor - glm::dot(at, up));

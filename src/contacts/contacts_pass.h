@@ -39,7 +39,7 @@ struct FootState {
   glm::vec3 source_ankle{0.0f}, source_toe{0.0f};  // this frame's source positions (source units)
   glm::vec3 ankle_out{0.0f}, toe_out{0.0f};        // as this pass left them
   bool raised = false;  // this frame's goal was out of the leg's reach and raised until in reach
-  bool lifted = false;  // not planted, and lifted so neither point is below the floor
+  bool lifted = false;  // this frame's goal was lifted so no point is below the floor
 };
 
 class ContactsPass {
@@ -68,8 +68,9 @@ class ContactsPass {
   // One leg's goal this frame (its state updated), then the IK reaching it with the pelvis lowered.
   void PlanLeg(int side, float dt, std::span<const Quat> target, Vec3 target_root);
   void ReachLeg(int side, float pelvis_drop, std::span<Quat> target);
-  // A foot not planted whose ankle or toe the plan would put below the floor is lifted along up until
-  // neither is: no point lower than its planted height, or than the source's own point if that is lower.
+  // A foot whose ankle or toe the plan would put below the floor is lifted along up until neither is:
+  // no point lower than its planted height, or than the source's own point if that is lower. Of a
+  // planted foot only the points in contact count (a foot settling onto the floor from below).
   void LiftAboveFloor(int side);
   // This frame's source height of a point, scaled to the target.
   float SourceHeight(int side, int point) const {
