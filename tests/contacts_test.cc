@@ -291,6 +291,34 @@ TEST(Contacts, APointComingIntoContactIsLiftedOutOfTheFloor) {
   EXPECT_LT(planted, frames / 500) << planted << " of " << frames;
 }
 
+// Boxing on the balls of the feet: a foot planted on its toe alone is pitched about the toe where its
+// kernel orientation would put the ankle lower than its planted height (or the source's, if lower).
+TEST(Contacts, AFootOnItsToeKeepsItsAnkleAboveItsPlantedHeight) {
+  Fixture x;
+  x.capture = LoadBvh(test::Capture("Boxing_Toes.bvh")).value();
+  x.map = AutoJointMap(x.capture.skeleton, x.humanik);
+  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
+  const Motion& clip = x.capture.motion;
+  Motion out = RetargetClip(on.retarget, clip);
+  ContactsPass& pass = *on.contacts;
+  const float scale = static_cast<float>(on.retarget.root_scale);
+  const int ankles[2] = {x.humanik.Find("LeftFoot"), x.humanik.Find("RightFoot")};
+  size_t on_toe = 0, below = 0;
+  for (size_t f = 0; f < clip.frame_count(); ++f) {
+    out.root_positions[f] = pass.Run(clip.Frame(f), clip.root_positions[f], FrameTimeNs(f, clip.frame_time), out.Frame(f), out.root_positions[f]);
+    const std::vector<glm::vec3> at = Positions(x.humanik, out, f);
+    for (int side = 0; side < 2; ++side) {
+      const FootState& foot = pass.foot(side);
+      if (!foot.planted || !foot.on_toe || foot.weight < 1) continue;
+      ++on_toe;
+      const float floor = std::min(pass.planted_height(side, ContactsPass::kAnkle), foot.source_ankle.y * scale);
+      below += at[ankles[side]].y < floor - 0.01f;  // humanik: cm
+    }
+  }
+  EXPECT_GT(on_toe, clip.frame_count() / 4);
+  EXPECT_EQ(below, 0u) << "of " << on_toe;
+}
+
 TEST(Contacts, ResetStartsAgainAsNew) {
   const Fixture x;
   ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();

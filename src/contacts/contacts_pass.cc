@@ -53,6 +53,19 @@ float Smoothstep(float x) { return x * x * (3.0f - 2.0f * x); }
 
 glm::vec3 WithHeight(glm::vec3 p, glm::vec3 up, float height) { return p + up * (height - glm::dot(p, up)); }
 
+// `foot_world` pitched about the toe, the least that keeps the foot's vector from ankle to toe
+// (`toe_offset` in the foot's frame) rising no more than `most_rise` along `up`: the ankle then no
+// lower than the toe's height minus that.
+glm::quat WithRiseAtMost(glm::quat foot_world, glm::vec3 toe_offset, glm::vec3 up, float most_rise) {
+  const glm::vec3 v = foot_world * toe_offset;
+  const float rise = glm::dot(v, up), length = glm::length(v);
+  const glm::vec3 across = v - up * rise;
+  if (rise <= most_rise || glm::length(across) < 1e-3f * length) return foot_world;
+  const float wanted = std::max(most_rise, -length);
+  const glm::vec3 pitched = glm::normalize(across) * std::sqrt(length * length - wanted * wanted) + up * wanted;
+  return glm::normalize(SwingBetween(v, pitched) * foot_world);
+}
+
 // Moves the root joint's translation by `step` in world coordinates: one constant in the frame the root
 // translation is expressed in (its parent's rest frame), so the kernel does it.
 void RaisePelvis(const Skeleton& target, glm::vec3 step, Retarget& retarget) {
@@ -205,6 +218,14 @@ void ContactsPass::PlanLeg(int side, float dt, std::span<const Quat> target, Vec
       heel_lift = std::max(0.0f, glm::dot(between, up) - drop) * held;
       foot_world = glm::normalize(glm::slerp(glm::quat(1, 0, 0, 0), SwingBetween(v, across + up * drop), held) * foot_world);
     }
+  }
+  // On the toe alone, the foot is pitched about it where its FK orientation would put the ankle below
+  // the floor (a heel lifting less on the target than the toe's height allows).
+  const PlantedHeight& ankle_height = planted_heights_[side * 2 + kAnkle];
+  if (foot.on_toe && has_toe && ankle_height.known) {
+    const float floor = std::min(ankle_height.height * rig_.target_floor_scale, SourceHeight(side, kAnkle));
+    const glm::quat pitched = WithRiseAtMost(foot_world, leg.toe_offset, up, glm::dot(foot.toe_lock, up) - floor);
+    foot_world = glm::normalize(glm::slerp(foot_world, pitched, held));
   }
   const glm::vec3 planted_ankle = foot.on_toe ? foot.toe_lock - foot_world * leg.toe_offset : foot.ankle_lock + up * heel_lift;
   const glm::vec3 step_to = planted_ankle - fk_ankle, rise_to = up * glm::dot(step_to, up);

@@ -63,6 +63,9 @@ class ContactsPass {
   // axis, in source units) and the target's (the source's times the root scale, target units).
   float source_contact_height(int side, int point) const { return floors_[side * 2 + point].floor(); }
   float contact_height(int side, int point) const { return source_contact_height(side, point) * rig_.target_floor_scale; }
+  // A point's height while in contact, followed over its contact frames (target units): the floor a foot
+  // is kept above (LiftAboveFloor). 0 until the point has been in contact.
+  float planted_height(int side, int point) const { return planted_heights_[side * 2 + point].height * rig_.target_floor_scale; }
 
  private:
   // One leg's goal this frame (its state updated), then the IK reaching it with the pelvis lowered.
