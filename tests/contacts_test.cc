@@ -210,9 +210,9 @@ TEST(Contacts, APlantedToeStaysOnItsLockWhileTheHeelIsDownToo) {
   EXPECT_LT(longest, 0.05);  // centimetres of travel within one contact of the toe
 }
 
-// Which points FramesBelowTheFloor looks at: both of a foot with neither in the source's contact, or
-// those in contact.
-enum class Points { kSwinging, kInContact };
+// Which points FramesBelowTheFloor looks at: both of a foot with neither in the source's contact, those
+// in contact, or all.
+enum class Points { kSwinging, kInContact, kAll };
 
 // Frames in which a point (of `points`) is more than 0.5 cm below the floor, beyond how far the
 // source's own point is below it, scaled. Each point's floor is the median of its source height over
@@ -257,7 +257,8 @@ size_t FramesBelowTheFloor(const Fixture& x, ContactRetarget& on, bool with_cont
     for (int side = 0; side < 2; ++side) {
       const bool swinging = !contact[f][side][0] && !contact[f][side][1];
       for (int point = 0; point < 2; ++point) {
-        if (points == Points::kSwinging ? !swinging : !contact[f][side][point]) continue;
+        if (points == Points::kSwinging && !swinging) continue;
+        if (points == Points::kInContact && !contact[f][side][point]) continue;
         const float allowed = std::min(floor[side][point], source[f][side][point]) - 0.5f;  // humanik: cm
         any = any || at[joints[side][point]].y < allowed;
       }
@@ -317,6 +318,18 @@ TEST(Contacts, AFootOnItsToeKeepsItsAnkleAboveItsPlantedHeight) {
   }
   EXPECT_GT(on_toe, clip.frame_count() / 4);
   EXPECT_EQ(below, 0u) << "of " << on_toe;
+}
+
+// Boxing moves its weight about on the feet: each point's planted height is the median of its recent
+// contact heights, not an average the lifted heel pulls about, so no point goes far under the floor.
+TEST(Contacts, BoxingPutsAFootUnderTheFloorOnFewFrames) {
+  Fixture x;
+  x.capture = LoadBvh(test::Capture("Boxing_Toes.bvh")).value();
+  x.map = AutoJointMap(x.capture.skeleton, x.humanik);
+  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
+  const size_t planted = FramesBelowTheFloor(x, on, true, Points::kAll);
+  const size_t frames = x.capture.motion.frame_count();
+  EXPECT_LT(planted, frames * 3 / 200) << planted << " of " << frames;
 }
 
 TEST(Contacts, ResetStartsAgainAsNew) {

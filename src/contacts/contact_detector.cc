@@ -12,7 +12,7 @@ void FloorEstimate::Add(float height) {
   count_ = std::min(count_ + 1, kWindow);
   // A quantile by selection on a copy: linear in the window, only on the frames that sample.
   std::copy(samples_.begin(), samples_.begin() + count_, scratch_.begin());
-  const uint32_t k = count_ / 20;
+  const uint32_t k = count_ / divisor_;
   std::nth_element(scratch_.begin(), scratch_.begin() + k, scratch_.begin() + count_);
   floor_ = scratch_[k];
 }

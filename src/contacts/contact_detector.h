@@ -20,15 +20,20 @@ class FloorEstimate {
   static constexpr uint32_t kWindow = 64;
   static constexpr uint32_t kEvery = 16;
 
+  // The quantile taken is 1 / `quantile_divisor` of the window: 20 for the 5th percentile (the floor),
+  // 2 for the median (a point's planted height, fed the frames it is in contact).
+  explicit FloorEstimate(uint32_t quantile_divisor = 20) : divisor_(quantile_divisor) {}
+
   // One frame's height of the point.
   void Add(float height);
   float floor() const { return floor_; }
   bool known() const { return count_ > 0; }
-  void Reset() { *this = FloorEstimate(); }
+  void Reset() { *this = FloorEstimate(divisor_); }
 
  private:
   std::array<float, kWindow> samples_{};
   std::array<float, kWindow> scratch_{};
+  uint32_t divisor_ = 20;
   uint32_t count_ = 0, next_ = 0, frames_ = 0;
   float floor_ = 0;
 };

@@ -19,8 +19,6 @@ constexpr float kMaxFrameGapSeconds = 0.5f;
 constexpr float kNarrowestSoftBand = 0.002f;
 // The pelvis is lowered at most this fraction of a leg so planted feet reach the floor.
 constexpr float kMaxPelvisDrop = 0.1f;
-// A point's planted height follows its height over the frames it is in contact with this time constant.
-constexpr float kPlantedHeightSeconds = 2.0f;
 
 // How far the hip must come down, along up, for a goal below it to be within `reach`: 0 when it is
 // already, or when it is too far across for lowering to help.
@@ -94,7 +92,7 @@ ContactsPass::ContactsPass(ContactRig rig) : rig_(std::move(rig)) {
 
 void ContactsPass::Reset() {
   for (FloorEstimate& floor : floors_) floor.Reset();
-  planted_heights_ = {};
+  for (FloorEstimate& planted : planted_heights_) planted.Reset();
   feet_ = {};
   pelvis_drop_ = 0;
   primed_ = false;
@@ -130,10 +128,7 @@ Vec3 ContactsPass::Run(std::span<const Quat> source, Vec3 source_root, int64_t t
       const glm::vec3 before = point == kAnkle ? foot.source_ankle : foot.source_toe;
       bool& contact = point == kAnkle ? foot.ankle_contact : foot.toe_contact;
       contact = NextContact(contact, height - floor.floor(), glm::length(at - before) / dt, thresholds_);
-      if (!contact) continue;
-      PlantedHeight& planted = planted_heights_[side * 2 + point];
-      planted.height = planted.known ? planted.height + (height - planted.height) * std::min(1.0f, dt / kPlantedHeightSeconds) : height;
-      planted.known = true;
+      if (contact) planted_heights_[side * 2 + point].Add(height);
     }
     foot.source_ankle = ankle;
     foot.source_toe = toe;
@@ -221,9 +216,9 @@ void ContactsPass::PlanLeg(int side, float dt, std::span<const Quat> target, Vec
   }
   // On the toe alone, the foot is pitched about it where its FK orientation would put the ankle below
   // the floor (a heel lifting less on the target than the toe's height allows).
-  const PlantedHeight& ankle_height = planted_heights_[side * 2 + kAnkle];
-  if (foot.on_toe && has_toe && ankle_height.known) {
-    const float floor = std::min(ankle_height.height * rig_.target_floor_scale, SourceHeight(side, kAnkle));
+  const FloorEstimate& ankle_height = planted_heights_[side * 2 + kAnkle];
+  if (foot.on_toe && has_toe && ankle_height.known()) {
+    const float floor = std::min(ankle_height.floor() * rig_.target_floor_scale, SourceHeight(side, kAnkle));
     const glm::quat pitched = WithRiseAtMost(foot_world, leg.toe_offset, up, glm::dot(foot.toe_lock, up) - floor);
     foot_world = glm::normalize(glm::slerp(foot_world, pitched, held));
   }
@@ -243,12 +238,12 @@ void ContactsPass::LiftAboveFloor(int side) {
   const glm::vec3 up = rig_.target_up;
   float lift = 0;
   for (int point = 0; point < 2; ++point) {
-    const PlantedHeight& planted = planted_heights_[side * 2 + point];
-    if (!planted.known || (point == kToe && (leg.toe < 0 || leg.source_toe < 0))) continue;
+    const FloorEstimate& planted = planted_heights_[side * 2 + point];
+    if (!planted.known() || (point == kToe && (leg.toe < 0 || leg.source_toe < 0))) continue;
     // A planted foot's point out of contact is where the planted one puts it; lifting it would lift that.
     if (foot.planted && !(point == kAnkle ? foot.ankle_contact : foot.toe_contact)) continue;
     const glm::vec3 at = point == kAnkle ? plan.goal : plan.goal + plan.foot_world * leg.toe_offset;
-    const float floor = std::min(planted.height * rig_.target_floor_scale, SourceHeight(side, point));
+    const float floor = std::min(planted.floor() * rig_.target_floor_scale, SourceHeight(side, point));
     lift = std::max(lift, floor - glm::dot(at, up));
   }
   if (lift <= 0) return;

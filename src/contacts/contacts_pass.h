@@ -63,9 +63,9 @@ class ContactsPass {
   // axis, in source units) and the target's (the source's times the root scale, target units).
   float source_contact_height(int side, int point) const { return floors_[side * 2 + point].floor(); }
   float contact_height(int side, int point) const { return source_contact_height(side, point) * rig_.target_floor_scale; }
-  // A point's height while in contact, followed over its contact frames (target units): the floor a foot
-  // is kept above (LiftAboveFloor). 0 until the point has been in contact.
-  float planted_height(int side, int point) const { return planted_heights_[side * 2 + point].height * rig_.target_floor_scale; }
+  // A point's height while in contact, the median over its recent contact frames (target units): the
+  // floor a foot is kept above (LiftAboveFloor). 0 until the point has been in contact.
+  float planted_height(int side, int point) const { return planted_heights_[side * 2 + point].floor() * rig_.target_floor_scale; }
 
  private:
   // One leg's goal this frame (its state updated), then the IK reaching it with the pelvis lowered.
@@ -84,13 +84,9 @@ class ContactsPass {
   ContactRig rig_;
   ContactThresholds thresholds_;
   std::array<FloorEstimate, 4> floors_;  // per foot, ankle then toe
-  // Per point, as floors_: its height while in contact (source units along up), followed over
-  // kPlantedHeightSeconds; the floor a foot not planted is kept above.
-  struct PlantedHeight {
-    float height = 0;
-    bool known = false;
-  };
-  std::array<PlantedHeight, 4> planted_heights_{};
+  // Per point, as floors_: the median of its height over the frames it is in contact (source units
+  // along up), sampled as floors_ are; the floor a foot is kept above.
+  std::array<FloorEstimate, 4> planted_heights_{FloorEstimate(2), FloorEstimate(2), FloorEstimate(2), FloorEstimate(2)};
   std::array<FootState, 2> feet_;
   // A leg's plan between PlanLeg and ReachLeg: its FK, the ankle's goal, the foot's world rotation, the
   // leg's full reach and soft band, and how far the pelvis must come down for the goal to be in reach.
