@@ -22,7 +22,7 @@ namespace {
 
 constexpr const char* kHelp =
     "usage: animera view FILE [--targets NAMES] [--viewer [HOST:]PORT] [--seconds S] [--speed X]\n"
-    "                    [--stream NAME] [--clip NAME] [--skin NAME]\n"
+    "                    [--stream NAME] [--clip NAME] [--skin NAME] [--contacts]\n"
     "\n"
     "Shows a recording or a capture in the web viewer, with no live source: a server on loopback ports,\n"
     "FILE played into it again and again, and each target character retargeted from it. FILE is a\n"
@@ -35,7 +35,8 @@ constexpr const char* kHelp =
     "  --seconds S          stop after this long\n"
     "  --speed X            play faster or slower\n"
     "  --stream NAME        the stream a character file is played as (default: capture)\n"
-    "  --clip NAME, --skin NAME  which clip and skin of a file with several\n";
+    "  --clip NAME, --skin NAME  which clip and skin of a file with several\n"
+    "  --contacts           every target with contacts on (docs/contacts.md): the viewer marks planted feet\n";
 
 bool IsRecording(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -57,7 +58,7 @@ Motion RestPoseMotion(const Skeleton& skeleton) {
 }  // namespace
 
 int RunView(const std::vector<std::string>& arguments) {
-  Result<Args> args = ParseArgs(arguments, {{"targets"}, {"viewer"}, {"seconds"}, {"speed"}, {"stream"}, {"clip"}, {"skin"}, {"help", false}});
+  Result<Args> args = ParseArgs(arguments, {{"targets"}, {"viewer"}, {"seconds"}, {"speed"}, {"stream"}, {"clip"}, {"skin"}, {"contacts", false}, {"help", false}});
   if (!args) return Fail(args.message() + " (see animera view --help)", kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -107,6 +108,7 @@ int RunView(const std::vector<std::string>& arguments) {
     d.address = sink->LocalEndpoint();
     d.stream = engine::kEveryStream;
     d.character = name;
+    d.retarget.contacts = args->Has("contacts");
     config.destinations.push_back(std::move(d));
   }
 

@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: MIT
 """`animera view FILE` with no live source: a recording of a source (made here by `record --listen`
 from `play`), a BVH capture, and a character file without a clip (its rest pose). For each, the
-viewer's feed lists the file's stream and every target, and the poses keep coming (the file loops).
+viewer's feed lists the file's stream and every target, and the poses keep coming (the file loops);
+with `--contacts`, every target's output has contacts on.
 
 usage: view_files_test.py ANIMERA CAPTURE CHARACTER OUT_DIR
 """
@@ -40,9 +41,9 @@ def record_source(animera, capture, path):
     print(line + out)
 
 
-def check_view(animera, path, stream, targets, listed=None):
-    view = subprocess.Popen([animera, "view", path, "--viewer", "127.0.0.1:0", "--targets", ",".join(targets), "--seconds", "60"],
-                            stdout=subprocess.PIPE, text=True)
+def check_view(animera, path, stream, targets, listed=None, contacts=False):
+    view = subprocess.Popen([animera, "view", path, "--viewer", "127.0.0.1:0", "--targets", ",".join(targets), "--seconds", "60"] +
+                            (["--contacts"] if contacts else []), stdout=subprocess.PIPE, text=True)
     try:
         line = view.stdout.readline()
         m = re.search(r"at http://127\.0\.0\.1:(\d+)/", line)
@@ -59,6 +60,9 @@ def check_view(animera, path, stream, targets, listed=None):
             fail(f"{path}: streams {names}, targets {characters}")
         if listed is not None and characters != sorted(listed):
             fail(f"{path}: targets listed as {characters}, not {sorted(listed)}")
+        with_contacts = sorted(t["character"] for t in scene["targets"] if t.get("contacts"))
+        if with_contacts != (characters if contacts else []):
+            fail(f"{path}: targets with contacts on: {with_contacts}, asked {'all' if contacts else 'none'}")
         first = feed.next("frame")
         writes = first["streams"][0]["writes"]
         while time.monotonic() < deadline:
@@ -79,6 +83,7 @@ def main():
     record_source(animera, capture, recording)
     check_view(animera, recording, "01_01", ["humanik", "unity"])
     check_view(animera, capture, "capture", ["humanik"])
+    check_view(animera, capture, "capture", ["humanik"], contacts=True)  # the viewer's contact markers
     check_view(animera, character, "capture", ["unity"])
     # A file target is listed by its stem, as a configuration names it, not by the file's own name
     # (castle-game-engine-doc's avatar calls itself "Armature", its root node's name).
