@@ -2,8 +2,8 @@
 //
 // Leg roles found by their words on skeletons no naming family covers, named as castle-game-engine's
 // avatar and knight name theirs: the roles, the control bones beside the legs left alone, the
-// automatic map pairing the legs, and contacts building on them (and lowering no root the legs do not
-// hang from).
+// automatic map pairing the legs, and contacts building on them (the knight's root motion above both
+// its pelvis and its spine, so its legs walk and can be lowered).
 #include <gtest/gtest.h>
 
 #include <glm/geometric.hpp>
