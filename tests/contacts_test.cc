@@ -332,6 +332,44 @@ TEST(Contacts, BoxingPutsAFootUnderTheFloorOnFewFrames) {
   EXPECT_LT(planted, frames * 3 / 200) << planted << " of " << frames;
 }
 
+// CMU 01_03 onto shorter legs: a foot planted on its heel alone is pitched about the heel where its kernel orientation
+// would put the toe lower than its planted height (or the source's, if lower).
+TEST(Contacts, AFootOnItsHeelKeepsItsToeAboveItsPlantedHeight) {
+  Fixture x;
+  x.capture = LoadBvh(test::Capture("01_03.bvh")).value();
+  // humanik with its shins and feet 0.75 times as long (the pelvis lowered to match): its toes point
+  // down further than the source's, scaled.
+  SkeletonBuilder shorter("HumanIK short legs");
+  shorter.SetAxes(x.humanik.axes());
+  for (Joint j : x.humanik.joints()) {
+    if (j.name.ends_with("Foot") || (j.name.ends_with("Leg") && !j.name.ends_with("UpLeg"))) j.offset *= 0.75f;
+    if (j.parent == kNoParent) j.offset *= 0.875f;
+    shorter.Add(j);
+  }
+  x.humanik = std::move(shorter.Build("HumanIK short legs").value());
+  x.map = AutoJointMap(x.capture.skeleton, x.humanik);
+  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
+  const Motion& clip = x.capture.motion;
+  Motion out = RetargetClip(on.retarget, clip);
+  ContactsPass& pass = *on.contacts;
+  const float scale = static_cast<float>(on.retarget.root_scale);
+  const int toes[2] = {x.humanik.Find("LeftToeBase"), x.humanik.Find("RightToeBase")};
+  size_t on_heel = 0, below = 0;
+  for (size_t f = 0; f < clip.frame_count(); ++f) {
+    out.root_positions[f] = pass.Run(clip.Frame(f), clip.root_positions[f], FrameTimeNs(f, clip.frame_time), out.Frame(f), out.root_positions[f]);
+    const std::vector<glm::vec3> at = Positions(x.humanik, out, f);
+    for (int side = 0; side < 2; ++side) {
+      const FootState& foot = pass.foot(side);
+      if (!foot.ankle_contact || foot.toe_contact || foot.weight < 1 || foot.raised) continue;
+      ++on_heel;
+      const float floor = std::min(pass.planted_height(side, ContactsPass::kToe), foot.source_toe.y * scale);
+      below += at[toes[side]].y < floor - 0.01f;  // humanik: cm
+    }
+  }
+  EXPECT_GT(on_heel, clip.frame_count() / 25);
+  EXPECT_EQ(below, 0u) << "of " << on_heel;
+}
+
 TEST(Contacts, ResetStartsAgainAsNew) {
   const Fixture x;
   ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();

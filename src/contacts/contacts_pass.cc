@@ -51,15 +51,15 @@ float Smoothstep(float x) { return x * x * (3.0f - 2.0f * x); }
 
 glm::vec3 WithHeight(glm::vec3 p, glm::vec3 up, float height) { return p + up * (height - glm::dot(p, up)); }
 
-// `foot_world` pitched about the toe, the least that keeps the foot's vector from ankle to toe
-// (`toe_offset` in the foot's frame) rising no more than `most_rise` along `up`: the ankle then no
-// lower than the toe's height minus that.
-glm::quat WithRiseAtMost(glm::quat foot_world, glm::vec3 toe_offset, glm::vec3 up, float most_rise) {
+// `foot_world` pitched, the least that keeps the rise of the foot's vector from ankle to toe
+// (`toe_offset` in the foot's frame) along `up` within [least, most]: about the toe, the ankle then
+// no lower than the toe's height minus `most`; about the ankle, the toe no lower than its plus `least`.
+glm::quat WithRiseWithin(glm::quat foot_world, glm::vec3 toe_offset, glm::vec3 up, float least, float most) {
   const glm::vec3 v = foot_world * toe_offset;
   const float rise = glm::dot(v, up), length = glm::length(v);
   const glm::vec3 across = v - up * rise;
-  if (rise <= most_rise || glm::length(across) < 1e-3f * length) return foot_world;
-  const float wanted = std::max(most_rise, -length);
+  const float wanted = std::clamp(std::clamp(rise, least, std::max(least, most)), -length, length);
+  if (wanted == rise || glm::length(across) < 1e-3f * length) return foot_world;
   const glm::vec3 pitched = glm::normalize(across) * std::sqrt(length * length - wanted * wanted) + up * wanted;
   return glm::normalize(SwingBetween(v, pitched) * foot_world);
 }
@@ -214,13 +214,19 @@ void ContactsPass::PlanLeg(int side, float dt, std::span<const Quat> target, Vec
       foot_world = glm::normalize(glm::slerp(glm::quat(1, 0, 0, 0), SwingBetween(v, across + up * drop), held) * foot_world);
     }
   }
-  // On the toe alone, the foot is pitched about it where its FK orientation would put the ankle below
-  // the floor (a heel lifting less on the target than the toe's height allows).
+  // On one point alone, the foot is pitched about it where its FK orientation would put the other below
+  // the floor (on the toe, a heel lifting less on the target than the toe's height allows; on the heel,
+  // a toe pointing down further).
   const FloorEstimate& ankle_height = planted_heights_[side * 2 + kAnkle];
+  const FloorEstimate& toe_height = planted_heights_[side * 2 + kToe];
+  constexpr float kAny = std::numeric_limits<float>::max();
   if (foot.on_toe && has_toe && ankle_height.known()) {
     const float floor = std::min(ankle_height.floor() * rig_.target_floor_scale, SourceHeight(side, kAnkle));
-    const glm::quat pitched = WithRiseAtMost(foot_world, leg.toe_offset, up, glm::dot(foot.toe_lock, up) - floor);
+    const glm::quat pitched = WithRiseWithin(foot_world, leg.toe_offset, up, -kAny, glm::dot(foot.toe_lock, up) - floor);
     foot_world = glm::normalize(glm::slerp(foot_world, pitched, held));
+  } else if (foot.ankle_locked && !foot.toe_locked && has_toe && toe_height.known()) {
+    const float floor = std::min(toe_height.floor() * rig_.target_floor_scale, SourceHeight(side, kToe));
+    foot_world = WithRiseWithin(foot_world, leg.toe_offset, up, floor - glm::dot(foot.ankle_lock, up), kAny);
   }
   const glm::vec3 planted_ankle = foot.on_toe ? foot.toe_lock - foot_world * leg.toe_offset : foot.ankle_lock + up * heel_lift;
   const glm::vec3 step_to = planted_ankle - fk_ankle, rise_to = up * glm::dot(step_to, up);
