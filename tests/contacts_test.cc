@@ -292,32 +292,45 @@ TEST(Contacts, APointComingIntoContactIsLiftedOutOfTheFloor) {
   EXPECT_LT(planted, frames / 500) << planted << " of " << frames;
 }
 
+// The frames with a foot fully planted on `point` alone (the goal in reach), and those of them where its
+// other point is lower than that point's planted height (or the source's, if lower).
+struct OnePoint {
+  size_t frames = 0, below = 0;
+};
+OnePoint OtherPointBelowItsPlantedHeight(const Fixture& x, int point) {
+  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
+  const Motion& clip = x.capture.motion;
+  Motion out = RetargetClip(on.retarget, clip);
+  ContactsPass& pass = *on.contacts;
+  const float scale = static_cast<float>(on.retarget.root_scale);
+  const int other = point == ContactsPass::kAnkle ? ContactsPass::kToe : ContactsPass::kAnkle;
+  const char* names[2][2] = {{"LeftFoot", "LeftToeBase"}, {"RightFoot", "RightToeBase"}};
+  OnePoint count;
+  for (size_t f = 0; f < clip.frame_count(); ++f) {
+    out.root_positions[f] = pass.Run(clip.Frame(f), clip.root_positions[f], FrameTimeNs(f, clip.frame_time), out.Frame(f), out.root_positions[f]);
+    const std::vector<glm::vec3> at = Positions(x.humanik, out, f);
+    for (int side = 0; side < 2; ++side) {
+      const FootState& foot = pass.foot(side);
+      const bool contact[2] = {foot.ankle_contact, foot.toe_contact};
+      if (!contact[point] || contact[other] || foot.weight < 1 || foot.raised) continue;
+      ++count.frames;
+      const float source = (other == ContactsPass::kAnkle ? foot.source_ankle : foot.source_toe).y * scale;
+      const float floor = std::min(pass.planted_height(side, other), source);
+      count.below += at[x.humanik.Find(names[side][other])].y < floor - 0.01f;  // humanik: cm
+    }
+  }
+  return count;
+}
+
 // Boxing on the balls of the feet: a foot planted on its toe alone is pitched about the toe where its
 // kernel orientation would put the ankle lower than its planted height (or the source's, if lower).
 TEST(Contacts, AFootOnItsToeKeepsItsAnkleAboveItsPlantedHeight) {
   Fixture x;
   x.capture = LoadBvh(test::Capture("Boxing_Toes.bvh")).value();
   x.map = AutoJointMap(x.capture.skeleton, x.humanik);
-  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
-  const Motion& clip = x.capture.motion;
-  Motion out = RetargetClip(on.retarget, clip);
-  ContactsPass& pass = *on.contacts;
-  const float scale = static_cast<float>(on.retarget.root_scale);
-  const int ankles[2] = {x.humanik.Find("LeftFoot"), x.humanik.Find("RightFoot")};
-  size_t on_toe = 0, below = 0;
-  for (size_t f = 0; f < clip.frame_count(); ++f) {
-    out.root_positions[f] = pass.Run(clip.Frame(f), clip.root_positions[f], FrameTimeNs(f, clip.frame_time), out.Frame(f), out.root_positions[f]);
-    const std::vector<glm::vec3> at = Positions(x.humanik, out, f);
-    for (int side = 0; side < 2; ++side) {
-      const FootState& foot = pass.foot(side);
-      if (!foot.planted || !foot.on_toe || foot.weight < 1) continue;
-      ++on_toe;
-      const float floor = std::min(pass.planted_height(side, ContactsPass::kAnkle), foot.source_ankle.y * scale);
-      below += at[ankles[side]].y < floor - 0.01f;  // humanik: cm
-    }
-  }
-  EXPECT_GT(on_toe, clip.frame_count() / 4);
-  EXPECT_EQ(below, 0u) << "of " << on_toe;
+  const OnePoint on_toe = OtherPointBelowItsPlantedHeight(x, ContactsPass::kToe);
+  EXPECT_GT(on_toe.frames, x.capture.motion.frame_count() / 4);
+  EXPECT_EQ(on_toe.below, 0u) << "of " << on_toe.frames;
 }
 
 // Boxing moves its weight about on the feet: each point's planted height is the median of its recent
@@ -332,8 +345,8 @@ TEST(Contacts, BoxingPutsAFootUnderTheFloorOnFewFrames) {
   EXPECT_LT(planted, frames * 3 / 200) << planted << " of " << frames;
 }
 
-// CMU 01_03 onto shorter legs: a foot planted on its heel alone is pitched about the heel where its kernel orientation
-// would put the toe lower than its planted height (or the source's, if lower).
+// CMU 01_03 onto shorter legs: a foot planted on its heel alone is pitched about the heel where its
+// kernel orientation would put the toe lower than its planted height (or the source's, if lower).
 TEST(Contacts, AFootOnItsHeelKeepsItsToeAboveItsPlantedHeight) {
   Fixture x;
   x.capture = LoadBvh(test::Capture("01_03.bvh")).value();
@@ -348,26 +361,9 @@ TEST(Contacts, AFootOnItsHeelKeepsItsToeAboveItsPlantedHeight) {
   }
   x.humanik = std::move(shorter.Build("HumanIK short legs").value());
   x.map = AutoJointMap(x.capture.skeleton, x.humanik);
-  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
-  const Motion& clip = x.capture.motion;
-  Motion out = RetargetClip(on.retarget, clip);
-  ContactsPass& pass = *on.contacts;
-  const float scale = static_cast<float>(on.retarget.root_scale);
-  const int toes[2] = {x.humanik.Find("LeftToeBase"), x.humanik.Find("RightToeBase")};
-  size_t on_heel = 0, below = 0;
-  for (size_t f = 0; f < clip.frame_count(); ++f) {
-    out.root_positions[f] = pass.Run(clip.Frame(f), clip.root_positions[f], FrameTimeNs(f, clip.frame_time), out.Frame(f), out.root_positions[f]);
-    const std::vector<glm::vec3> at = Positions(x.humanik, out, f);
-    for (int side = 0; side < 2; ++side) {
-      const FootState& foot = pass.foot(side);
-      if (!foot.ankle_contact || foot.toe_contact || foot.weight < 1 || foot.raised) continue;
-      ++on_heel;
-      const float floor = std::min(pass.planted_height(side, ContactsPass::kToe), foot.source_toe.y * scale);
-      below += at[toes[side]].y < floor - 0.01f;  // humanik: cm
-    }
-  }
-  EXPECT_GT(on_heel, clip.frame_count() / 25);
-  EXPECT_EQ(below, 0u) << "of " << on_heel;
+  const OnePoint on_heel = OtherPointBelowItsPlantedHeight(x, ContactsPass::kAnkle);
+  EXPECT_GT(on_heel.frames, x.capture.motion.frame_count() / 25);
+  EXPECT_EQ(on_heel.below, 0u) << "of " << on_heel.frames;
 }
 
 TEST(Contacts, ResetStartsAgainAsNew) {
