@@ -3,6 +3,8 @@
 // The contacts pass on a real capture (CMU 01_01 onto humanik): off, it changes nothing; on, it finds
 // the source's contacts wherever the capture's floor is, leaves every joint outside the legs as the
 // kernel made it, and holds planted feet where rotation copy slides them.
+#include <algorithm>
+#include <array>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -206,6 +208,162 @@ TEST(Contacts, APlantedToeStaysOnItsLockWhileTheHeelIsDownToo) {
   }
   EXPECT_GT(both_down, x.capture.motion.frame_count() / 10);  // walking: heel and toe down together often
   EXPECT_LT(longest, 0.05);  // centimetres of travel within one contact of the toe
+}
+
+// Which points FramesBelowTheFloor looks at: both of a foot with neither in the source's contact, those
+// in contact, or all.
+enum class Points { kSwinging, kInContact, kAll };
+
+// Frames in which a point (of `points`) is more than 0.5 cm below the floor, beyond how far the
+// source's own point is below it, scaled. Each point's floor is the median of its source height over
+// the frames it is in contact, scaled: computed here from the whole clip, not as the pass follows it.
+size_t FramesBelowTheFloor(const Fixture& x, ContactRetarget& on, bool with_contacts, Points points) {
+  const Motion& clip = x.capture.motion;
+  Motion out = RetargetClip(on.retarget, clip);
+  ContactsPass& pass = *on.contacts;
+  pass.Reset();
+  const float scale = static_cast<float>(on.retarget.root_scale);
+  std::vector<std::array<std::array<float, 2>, 2>> source(clip.frame_count());
+  std::vector<std::array<std::array<bool, 2>, 2>> contact(clip.frame_count());
+  std::array<std::array<std::vector<float>, 2>, 2> planted;
+  for (size_t f = 0; f < clip.frame_count(); ++f) {
+    Motion& shown = out;
+    const Vec3 root = pass.Run(clip.Frame(f), clip.root_positions[f], FrameTimeNs(f, clip.frame_time), shown.Frame(f), shown.root_positions[f]);
+    if (with_contacts) shown.root_positions[f] = root;
+    for (int side = 0; side < 2; ++side) {
+      const FootState& foot = pass.foot(side);
+      source[f][side] = {foot.source_ankle.y * scale, foot.source_toe.y * scale};
+      contact[f][side] = {foot.ankle_contact, foot.toe_contact};
+      for (int point = 0; point < 2; ++point) {
+        if (contact[f][side][point]) planted[side][point].push_back(source[f][side][point]);
+      }
+    }
+  }
+  if (!with_contacts) out = RetargetClip(on.retarget, clip);
+  std::array<std::array<float, 2>, 2> floor{};
+  for (int side = 0; side < 2; ++side) {
+    for (int point = 0; point < 2; ++point) {
+      std::vector<float>& h = planted[side][point];
+      std::nth_element(h.begin(), h.begin() + static_cast<long>(h.size() / 2), h.end());
+      floor[side][point] = h[h.size() / 2];
+    }
+  }
+  const int joints[2][2] = {{x.humanik.Find("LeftFoot"), x.humanik.Find("LeftToeBase")},
+                            {x.humanik.Find("RightFoot"), x.humanik.Find("RightToeBase")}};
+  size_t below = 0;
+  for (size_t f = 0; f < clip.frame_count(); ++f) {
+    const std::vector<glm::vec3> at = Positions(x.humanik, out, f);
+    bool any = false;
+    for (int side = 0; side < 2; ++side) {
+      const bool swinging = !contact[f][side][0] && !contact[f][side][1];
+      for (int point = 0; point < 2; ++point) {
+        if (points == Points::kSwinging && !swinging) continue;
+        if (points == Points::kInContact && !contact[f][side][point]) continue;
+        const float allowed = std::min(floor[side][point], source[f][side][point]) - 0.5f;  // humanik: cm
+        any = any || at[joints[side][point]].y < allowed;
+      }
+    }
+    below += any;
+  }
+  return below;
+}
+
+// A swinging foot is the kernel's, except that where it would go below the floor it is lifted: the pass
+// keeps each point of a foot not planted at least at its planted height (or the source's, if lower).
+TEST(Contacts, KeepsAFootNotPlantedAboveTheFloor) {
+  const Fixture x;
+  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
+  const size_t kernel = FramesBelowTheFloor(x, on, false, Points::kSwinging);
+  const size_t planted = FramesBelowTheFloor(x, on, true, Points::kSwinging);
+  const size_t frames = x.capture.motion.frame_count();
+  EXPECT_GT(kernel, frames / 100) << kernel << " of " << frames;  // rotation copy puts swinging feet under it
+  EXPECT_LT(planted, frames / 500) << planted << " of " << frames;
+}
+
+// A foot comes into contact where the kernel put it and settles to its planted height over the blend
+// time; where the kernel put it under the floor it is lifted at once rather than settling up from below.
+TEST(Contacts, APointComingIntoContactIsLiftedOutOfTheFloor) {
+  const Fixture x;
+  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
+  const size_t kernel = FramesBelowTheFloor(x, on, false, Points::kInContact);
+  const size_t planted = FramesBelowTheFloor(x, on, true, Points::kInContact);
+  const size_t frames = x.capture.motion.frame_count();
+  EXPECT_GT(kernel, frames / 10) << kernel << " of " << frames;  // rotation copy: many
+  EXPECT_LT(planted, frames / 500) << planted << " of " << frames;
+}
+
+// The frames with a foot fully planted on `point` alone (the goal in reach), and those of them where its
+// other point is lower than that point's planted height (or the source's, if lower).
+struct OnePoint {
+  size_t frames = 0, below = 0;
+};
+OnePoint OtherPointBelowItsPlantedHeight(const Fixture& x, int point) {
+  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
+  const Motion& clip = x.capture.motion;
+  Motion out = RetargetClip(on.retarget, clip);
+  ContactsPass& pass = *on.contacts;
+  const float scale = static_cast<float>(on.retarget.root_scale);
+  const int other = point == ContactsPass::kAnkle ? ContactsPass::kToe : ContactsPass::kAnkle;
+  const char* names[2][2] = {{"LeftFoot", "LeftToeBase"}, {"RightFoot", "RightToeBase"}};
+  OnePoint count;
+  for (size_t f = 0; f < clip.frame_count(); ++f) {
+    out.root_positions[f] = pass.Run(clip.Frame(f), clip.root_positions[f], FrameTimeNs(f, clip.frame_time), out.Frame(f), out.root_positions[f]);
+    const std::vector<glm::vec3> at = Positions(x.humanik, out, f);
+    for (int side = 0; side < 2; ++side) {
+      const FootState& foot = pass.foot(side);
+      const bool contact[2] = {foot.ankle_contact, foot.toe_contact};
+      if (!contact[point] || contact[other] || foot.weight < 1 || foot.raised) continue;
+      ++count.frames;
+      const float source = (other == ContactsPass::kAnkle ? foot.source_ankle : foot.source_toe).y * scale;
+      const float floor = std::min(pass.planted_height(side, other), source);
+      count.below += at[x.humanik.Find(names[side][other])].y < floor - 0.01f;  // humanik: cm
+    }
+  }
+  return count;
+}
+
+// Boxing on the balls of the feet: a foot planted on its toe alone is pitched about the toe where its
+// kernel orientation would put the ankle lower than its planted height (or the source's, if lower).
+TEST(Contacts, AFootOnItsToeKeepsItsAnkleAboveItsPlantedHeight) {
+  Fixture x;
+  x.capture = LoadBvh(test::Capture("Boxing_Toes.bvh")).value();
+  x.map = AutoJointMap(x.capture.skeleton, x.humanik);
+  const OnePoint on_toe = OtherPointBelowItsPlantedHeight(x, ContactsPass::kToe);
+  EXPECT_GT(on_toe.frames, x.capture.motion.frame_count() / 4);
+  EXPECT_EQ(on_toe.below, 0u) << "of " << on_toe.frames;
+}
+
+// Boxing moves its weight about on the feet: each point's planted height is the median of its recent
+// contact heights, not an average the lifted heel pulls about, so no point goes far under the floor.
+TEST(Contacts, BoxingPutsAFootUnderTheFloorOnFewFrames) {
+  Fixture x;
+  x.capture = LoadBvh(test::Capture("Boxing_Toes.bvh")).value();
+  x.map = AutoJointMap(x.capture.skeleton, x.humanik);
+  ContactRetarget on = BuildContactRetarget(x.capture.skeleton, x.humanik, x.map, On()).value();
+  const size_t planted = FramesBelowTheFloor(x, on, true, Points::kAll);
+  const size_t frames = x.capture.motion.frame_count();
+  EXPECT_LT(planted, frames * 3 / 200) << planted << " of " << frames;
+}
+
+// CMU 01_03 onto shorter legs: a foot planted on its heel alone is pitched about the heel where its
+// kernel orientation would put the toe lower than its planted height (or the source's, if lower).
+TEST(Contacts, AFootOnItsHeelKeepsItsToeAboveItsPlantedHeight) {
+  Fixture x;
+  x.capture = LoadBvh(test::Capture("01_03.bvh")).value();
+  // humanik with its shins and feet 0.75 times as long (the pelvis lowered to match): its toes point
+  // down further than the source's, scaled.
+  SkeletonBuilder shorter("HumanIK short legs");
+  shorter.SetAxes(x.humanik.axes());
+  for (Joint j : x.humanik.joints()) {
+    if (j.name.ends_with("Foot") || (j.name.ends_with("Leg") && !j.name.ends_with("UpLeg"))) j.offset *= 0.75f;
+    if (j.parent == kNoParent) j.offset *= 0.875f;
+    shorter.Add(j);
+  }
+  x.humanik = std::move(shorter.Build("HumanIK short legs").value());
+  x.map = AutoJointMap(x.capture.skeleton, x.humanik);
+  const OnePoint on_heel = OtherPointBelowItsPlantedHeight(x, ContactsPass::kAnkle);
+  EXPECT_GT(on_heel.frames, x.capture.motion.frame_count() / 25);
+  EXPECT_EQ(on_heel.below, 0u) << "of " << on_heel.frames;
 }
 
 TEST(Contacts, ResetStartsAgainAsNew) {

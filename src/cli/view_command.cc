@@ -25,7 +25,7 @@ namespace {
 
 constexpr const char* kHelp =
     "usage: animera view FILE [--targets NAMES] [--viewer [HOST:]PORT] [--seconds S] [--speed X]\n"
-    "                    [--stream NAME] [--clip NAME] [--skin NAME]\n"
+    "                    [--stream NAME] [--clip NAME] [--skin NAME] [--contacts]\n"
     "       animera view --listen GROUP:PORT --stream NAME --character NAME|FILE [--targets NAMES] ...\n"
     "                    (another server's multicast destination: animera view --listen G --help)\n"
     "\n"
@@ -42,7 +42,8 @@ constexpr const char* kHelp =
     "  --seconds S          stop after this long\n"
     "  --speed X            play faster or slower\n"
     "  --stream NAME        the stream a character file is played as (default: capture)\n"
-    "  --clip NAME, --skin NAME  which clip and skin of a file with several\n";
+    "  --clip NAME, --skin NAME  which clip and skin of a file with several\n"
+    "  --contacts           every target with contacts on (docs/contacts.md): the viewer marks planted feet\n";
 
 bool IsRecording(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -65,7 +66,7 @@ Motion RestPoseMotion(const Skeleton& skeleton) {
 
 int RunView(const std::vector<std::string>& arguments) {
   if (ListensToAGroup(arguments)) return RunViewGroup(arguments);
-  Result<Args> args = ParseArgs(arguments, {{"targets"}, {"viewer"}, {"seconds"}, {"speed"}, {"stream"}, {"clip"}, {"skin"}, {"help", false}});
+  Result<Args> args = ParseArgs(arguments, {{"targets"}, {"viewer"}, {"seconds"}, {"speed"}, {"stream"}, {"clip"}, {"skin"}, {"contacts", false}, {"help", false}});
   if (!args) return Fail(args.message() + " (see animera view --help)", kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -112,6 +113,7 @@ int RunView(const std::vector<std::string>& arguments) {
   Result<std::vector<std::pair<std::string, std::string>>> drawn_files =
       AddViewTargets(config, args->Get("targets").value_or("humanik"), sink->LocalEndpoint(), engine::kEveryStream);
   if (!drawn_files) return Fail(drawn_files.message(), kExitFailure);
+  for (engine::Destination& d : config.destinations) d.retarget.contacts = args->Has("contacts");
 
   server::ServeOptions serve;
   serve.pose_board = true;

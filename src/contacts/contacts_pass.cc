@@ -51,6 +51,19 @@ float Smoothstep(float x) { return x * x * (3.0f - 2.0f * x); }
 
 glm::vec3 WithHeight(glm::vec3 p, glm::vec3 up, float height) { return p + up * (height - glm::dot(p, up)); }
 
+// `foot_world` pitched, the least that keeps the rise of the foot's vector from ankle to toe
+// (`toe_offset` in the foot's frame) along `up` within [least, most]: about the toe, the ankle then
+// no lower than the toe's height minus `most`; about the ankle, the toe no lower than its plus `least`.
+glm::quat WithRiseWithin(glm::quat foot_world, glm::vec3 toe_offset, glm::vec3 up, float least, float most) {
+  const glm::vec3 v = foot_world * toe_offset;
+  const float rise = glm::dot(v, up), length = glm::length(v);
+  const glm::vec3 across = v - up * rise;
+  const float wanted = std::clamp(std::clamp(rise, least, std::max(least, most)), -length, length);
+  if (wanted == rise || glm::length(across) < 1e-3f * length) return foot_world;
+  const glm::vec3 pitched = glm::normalize(across) * std::sqrt(length * length - wanted * wanted) + up * wanted;
+  return glm::normalize(SwingBetween(v, pitched) * foot_world);
+}
+
 // Moves the root joint's translation by `step` in world coordinates: one constant in the frame the root
 // translation is expressed in (its parent's rest frame), so the kernel does it.
 void RaisePelvis(const Skeleton& target, glm::vec3 step, Retarget& retarget) {
@@ -79,6 +92,7 @@ ContactsPass::ContactsPass(ContactRig rig) : rig_(std::move(rig)) {
 
 void ContactsPass::Reset() {
   for (FloorEstimate& floor : floors_) floor.Reset();
+  for (FloorEstimate& planted : planted_heights_) planted.Reset();
   feet_ = {};
   pelvis_drop_ = 0;
   primed_ = false;
@@ -114,6 +128,7 @@ Vec3 ContactsPass::Run(std::span<const Quat> source, Vec3 source_root, int64_t t
       const glm::vec3 before = point == kAnkle ? foot.source_ankle : foot.source_toe;
       bool& contact = point == kAnkle ? foot.ankle_contact : foot.toe_contact;
       contact = NextContact(contact, height - floor.floor(), glm::length(at - before) / dt, thresholds_);
+      if (contact) planted_heights_[side * 2 + point].Add(height);
     }
     foot.source_ankle = ankle;
     foot.source_toe = toe;
@@ -173,7 +188,10 @@ void ContactsPass::PlanLeg(int side, float dt, std::span<const Quat> target, Vec
   plan.full = glm::length(fk.position[leg.lower] - hip) + glm::length(fk_ankle - fk.position[leg.lower]);
   plan.soft = std::clamp(1.0f - glm::length(fk_ankle - hip) / plan.full, kNarrowestSoftBand, rig_.settings.soft_reach);
   plan.drop = 0;
-  if (!plan.active) return;
+  if (!plan.active) {
+    LiftAboveFloor(side);
+    return;
+  }
   const float w = Smoothstep(foot.weight);
   // Across the floor a foot plants at once: its lock is where it is shown as contact begins, so there is
   // nothing to blend in, and blending in would let it slide. Letting go, and the height, are blended.
@@ -196,11 +214,48 @@ void ContactsPass::PlanLeg(int side, float dt, std::span<const Quat> target, Vec
       foot_world = glm::normalize(glm::slerp(glm::quat(1, 0, 0, 0), SwingBetween(v, across + up * drop), held) * foot_world);
     }
   }
+  // On one point alone, the foot is pitched about it where its FK orientation would put the other below
+  // the floor (on the toe, a heel lifting less on the target than the toe's height allows; on the heel,
+  // a toe pointing down further).
+  const FloorEstimate& ankle_height = planted_heights_[side * 2 + kAnkle];
+  const FloorEstimate& toe_height = planted_heights_[side * 2 + kToe];
+  constexpr float kAny = std::numeric_limits<float>::max();
+  if (foot.on_toe && has_toe && ankle_height.known()) {
+    const float floor = std::min(ankle_height.floor() * rig_.target_floor_scale, SourceHeight(side, kAnkle));
+    const glm::quat pitched = WithRiseWithin(foot_world, leg.toe_offset, up, -kAny, glm::dot(foot.toe_lock, up) - floor);
+    foot_world = glm::normalize(glm::slerp(foot_world, pitched, held));
+  } else if (foot.ankle_locked && !foot.toe_locked && has_toe && toe_height.known()) {
+    const float floor = std::min(toe_height.floor() * rig_.target_floor_scale, SourceHeight(side, kToe));
+    foot_world = WithRiseWithin(foot_world, leg.toe_offset, up, floor - glm::dot(foot.ankle_lock, up), kAny);
+  }
   const glm::vec3 planted_ankle = foot.on_toe ? foot.toe_lock - foot_world * leg.toe_offset : foot.ankle_lock + up * heel_lift;
   const glm::vec3 step_to = planted_ankle - fk_ankle, rise_to = up * glm::dot(step_to, up);
   plan.goal = fk_ankle + (step_to - rise_to) * held + rise_to * w;
   plan.foot_world = foot_world;
   plan.drop = DropToReach(hip, plan.goal, (1.0f - plan.soft) * plan.full, up);
+  LiftAboveFloor(side);
+}
+
+void ContactsPass::LiftAboveFloor(int side) {
+  FootState& foot = feet_[side];
+  foot.lifted = false;
+  const LegRig& leg = rig_.legs[side];
+  LegPlan& plan = plans_[side];
+  const glm::vec3 up = rig_.target_up;
+  float lift = 0;
+  for (int point = 0; point < 2; ++point) {
+    const FloorEstimate& planted = planted_heights_[side * 2 + point];
+    if (!planted.known() || (point == kToe && (leg.toe < 0 || leg.source_toe < 0))) continue;
+    // A planted foot's point out of contact is where the planted one puts it; lifting it would lift that.
+    if (foot.planted && !(point == kAnkle ? foot.ankle_contact : foot.toe_contact)) continue;
+    const glm::vec3 at = point == kAnkle ? plan.goal : plan.goal + plan.foot_world * leg.toe_offset;
+    const float floor = std::min(planted.floor() * rig_.target_floor_scale, SourceHeight(side, point));
+    lift = std::max(lift, floor - glm::dot(at, up));
+  }
+  if (lift <= 0) return;
+  plan.goal += up * lift;
+  plan.active = true;
+  foot.lifted = true;
 }
 
 void ContactsPass::ReachLeg(int side, float pelvis_drop, std::span<Quat> target) {

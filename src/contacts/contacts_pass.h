@@ -39,6 +39,7 @@ struct FootState {
   glm::vec3 source_ankle{0.0f}, source_toe{0.0f};  // this frame's source positions (source units)
   glm::vec3 ankle_out{0.0f}, toe_out{0.0f};        // as this pass left them
   bool raised = false;  // this frame's goal was out of the leg's reach and raised until in reach
+  bool lifted = false;  // this frame's goal was lifted so no point is below the floor
 };
 
 class ContactsPass {
@@ -62,11 +63,18 @@ class ContactsPass {
   // axis, in source units) and the target's (the source's times the root scale, target units).
   float source_contact_height(int side, int point) const { return floors_[side * 2 + point].floor(); }
   float contact_height(int side, int point) const { return source_contact_height(side, point) * rig_.target_floor_scale; }
+  // A point's height while in contact, the median over its recent contact frames (target units): the
+  // floor a foot is kept above (LiftAboveFloor). 0 until the point has been in contact.
+  float planted_height(int side, int point) const { return planted_heights_[side * 2 + point].floor() * rig_.target_floor_scale; }
 
  private:
   // One leg's goal this frame (its state updated), then the IK reaching it with the pelvis lowered.
   void PlanLeg(int side, float dt, std::span<const Quat> target, Vec3 target_root);
   void ReachLeg(int side, float pelvis_drop, std::span<Quat> target);
+  // A foot whose ankle or toe the plan would put below the floor is lifted along up until neither is:
+  // no point lower than its planted height, or than the source's own point if that is lower. Of a
+  // planted foot only the points in contact count (a foot settling onto the floor from below).
+  void LiftAboveFloor(int side);
   // This frame's source height of a point, scaled to the target.
   float SourceHeight(int side, int point) const {
     const FootState& f = feet_[side];
@@ -76,6 +84,9 @@ class ContactsPass {
   ContactRig rig_;
   ContactThresholds thresholds_;
   std::array<FloorEstimate, 4> floors_;  // per foot, ankle then toe
+  // Per point, as floors_: the median of its height over the frames it is in contact (source units
+  // along up), sampled as floors_ are; the floor a foot is kept above.
+  std::array<FloorEstimate, 4> planted_heights_{FloorEstimate(2), FloorEstimate(2), FloorEstimate(2), FloorEstimate(2)};
   std::array<FootState, 2> feet_;
   // A leg's plan between PlanLeg and ReachLeg: its FK, the ankle's goal, the foot's world rotation, the
   // leg's full reach and soft band, and how far the pelvis must come down for the goal to be in reach.

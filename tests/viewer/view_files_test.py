@@ -2,7 +2,8 @@
 """`animera view FILE` with no live source: a recording of a source (made here by `record --listen`
 from `play`), a BVH capture, and a character file without a clip (its rest pose). For each, the
 viewer's feed lists the file's stream and every target, the timeline's player has the file's frames
-(the recording's 120), and the poses keep coming (the file loops).
+(the recording's 120), and the poses keep coming (the file loops); with `--contacts`, every target's
+output has contacts on.
 
 usage: view_files_test.py ANIMERA CAPTURE CHARACTER OUT_DIR
 """
@@ -41,9 +42,9 @@ def record_source(animera, capture, path):
     print(line + out)
 
 
-def check_view(animera, path, stream, targets, listed=None, frames=None):
-    view = subprocess.Popen([animera, "view", path, "--viewer", "127.0.0.1:0", "--targets", ",".join(targets), "--seconds", "60"],
-                            stdout=subprocess.PIPE, text=True)
+def check_view(animera, path, stream, targets, listed=None, frames=None, contacts=False):
+    view = subprocess.Popen([animera, "view", path, "--viewer", "127.0.0.1:0", "--targets", ",".join(targets), "--seconds", "60"] +
+                            (["--contacts"] if contacts else []), stdout=subprocess.PIPE, text=True)
     try:
         line = view.stdout.readline()
         m = re.search(r"at http://127\.0\.0\.1:(\d+)/", line)
@@ -60,6 +61,9 @@ def check_view(animera, path, stream, targets, listed=None, frames=None):
             fail(f"{path}: streams {names}, targets {characters}")
         if listed is not None and characters != sorted(listed):
             fail(f"{path}: targets listed as {characters}, not {sorted(listed)}")
+        with_contacts = sorted(t["character"] for t in scene["targets"] if t.get("contacts"))
+        if with_contacts != (characters if contacts else []):
+            fail(f"{path}: targets with contacts on: {with_contacts}, asked {'all' if contacts else 'none'}")
         first = feed.next("frame")
         # The timeline's player, over the file's frames (a recording's: those recorded).
         while frames is not None and first["player"] is None and time.monotonic() < deadline:
@@ -85,6 +89,7 @@ def main():
     record_source(animera, capture, recording)
     check_view(animera, recording, "01_01", ["humanik", "unity"], frames=120)
     check_view(animera, capture, "capture", ["humanik"], frames=2752)
+    check_view(animera, capture, "capture", ["humanik"], contacts=True)  # the viewer's contact markers
     check_view(animera, character, "capture", ["unity"], frames=1)
     # A file target is listed by its stem, as a configuration names it, not by the file's own name
     # (castle-game-engine-doc's avatar calls itself "Armature", its root node's name).
