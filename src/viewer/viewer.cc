@@ -16,7 +16,7 @@
 
 #include "viewer/connection_caps.h"
 #include "viewer/contact_markers.h"
-#include "viewer/page_files.h"
+#include "viewer/http_files.h"
 #include "viewer/player_commands.h"
 #include "viewer/view_model.h"
 
@@ -57,12 +57,6 @@ struct Page {
   bool may_command;
 };
 
-// Per HTTP connection: the embedded file being sent and how far.
-struct Transfer {
-  const PageFile* file;
-  size_t offset;
-};
-
 // The address without its port, as libwebsockets' `iface` takes it.
 std::string HostOf(const net::Endpoint& e) {
   std::string text = e.ToString();
@@ -90,15 +84,6 @@ bool IsLoopbackHost(std::string_view host) {
     name = name.substr(0, colon);
   }
   return name == "localhost" || name.starts_with("127.") || name == "::1";
-}
-
-const char* MimeType(std::string_view name) {
-  if (name.ends_with(".html")) return "text/html; charset=utf-8";
-  if (name.ends_with(".js")) return "text/javascript; charset=utf-8";
-  if (name.ends_with(".css")) return "text/css; charset=utf-8";
-  if (name.ends_with(".gltf")) return "model/gltf+json";
-  if (name.ends_with(".glb") || name.ends_with(".vrm")) return "model/gltf-binary";
-  return "application/octet-stream";
 }
 
 }  // namespace
@@ -263,7 +248,7 @@ namespace {
 Viewer::State& StateOf(lws* wsi) { return *static_cast<Viewer::State*>(lws_context_user(lws_get_context(wsi))); }
 
 int HttpCallback(lws* wsi, lws_callback_reasons reason, void* user, void* in, size_t len) {
-  auto* transfer = static_cast<Transfer*>(user);
+  auto* transfer = static_cast<HttpTransfer*>(user);
   switch (reason) {
     case LWS_CALLBACK_FILTER_NETWORK_CONNECTION: {
       Viewer::State& state = StateOf(wsi);
@@ -285,61 +270,12 @@ int HttpCallback(lws* wsi, lws_callback_reasons reason, void* user, void* in, si
       return 0;
     }
     case LWS_CALLBACK_WSI_DESTROY: StateOf(wsi).caps.Closed(wsi); return 0;
-    case LWS_CALLBACK_HTTP: {
-      // Only the page's own files; /three/ is a file mount onto the three.js package.
-      std::string_view uri(static_cast<const char*>(in), len);
-      if (uri.empty() || uri == "/") uri = "/index.html";
-      // A character file by its configured name (or a stream's source file by the stream's): the name
-      // is looked up in the list, never read as a path.
-      const bool stream = uri.starts_with("/streams/");
-      if (stream || uri.starts_with("/characters/")) {
-        transfer->file = nullptr;
-        const std::string_view name = uri.substr(stream ? 9 : 12);
-        const ViewerOptions& o = StateOf(wsi).options;
-        for (const auto& [character, path] : stream ? o.stream_files : o.character_files) {
-          if (character != name) continue;
-          const int served = lws_serve_http_file(wsi, path.c_str(), MimeType(path), nullptr, 0);
-          return served < 0 || (served > 0 && lws_http_transaction_completed(wsi)) ? -1 : 0;
-        }
-        if (lws_return_http_status(wsi, HTTP_STATUS_NOT_FOUND, nullptr)) return -1;
-        return lws_http_transaction_completed(wsi) ? -1 : 0;
-      }
-      transfer->file = FindPageFile(uri.substr(1));
-      transfer->offset = 0;
-      if (transfer->file == nullptr || lws_hdr_total_length(wsi, WSI_TOKEN_GET_URI) <= 0) {
-        if (lws_return_http_status(wsi, HTTP_STATUS_NOT_FOUND, nullptr)) return -1;
-        return lws_http_transaction_completed(wsi) ? -1 : 0;
-      }
-      unsigned char buffer[LWS_PRE + 1024];
-      unsigned char *start = buffer + LWS_PRE, *p = start, *end = buffer + sizeof buffer - 1;
-      if (lws_add_http_common_headers(wsi, HTTP_STATUS_OK, MimeType(transfer->file->name), transfer->file->contents.size(), &p, end) ||
-          lws_add_http_header_by_name(wsi, reinterpret_cast<const unsigned char*>("cache-control:"),
-                                      reinterpret_cast<const unsigned char*>("no-store"), 8, &p, end) ||
-          lws_add_http_header_by_name(wsi, reinterpret_cast<const unsigned char*>("x-content-type-options:"),
-                                      reinterpret_cast<const unsigned char*>("nosniff"), 7, &p, end) ||
-          lws_finalize_write_http_header(wsi, start, &p, end)) {
-        return 1;
-      }
-      lws_callback_on_writable(wsi);
-      return 0;
-    }
-    case LWS_CALLBACK_HTTP_WRITEABLE: {
+    case LWS_CALLBACK_HTTP:
+      // Only the page's own files and the files the viewer was given; /three/ is a file mount onto the three.js package.
+      return AnswerHttpRequest(wsi, *transfer, std::string_view(static_cast<const char*>(in), len), StateOf(wsi).options);
+    case LWS_CALLBACK_HTTP_WRITEABLE:
       if (transfer == nullptr || transfer->file == nullptr) break;
-      constexpr size_t kChunk = 16 * 1024;
-      unsigned char buffer[LWS_PRE + kChunk];
-      const std::string_view body = transfer->file->contents;
-      const size_t n = std::min(kChunk, body.size() - transfer->offset);
-      std::memcpy(buffer + LWS_PRE, body.data() + transfer->offset, n);
-      transfer->offset += n;
-      const bool last = transfer->offset == body.size();
-      if (lws_write(wsi, buffer + LWS_PRE, n, last ? LWS_WRITE_HTTP_FINAL : LWS_WRITE_HTTP) != static_cast<int>(n)) return 1;
-      if (!last) {
-        lws_callback_on_writable(wsi);
-        return 0;
-      }
-      transfer->file = nullptr;
-      return lws_http_transaction_completed(wsi) ? -1 : 0;
-    }
+      return SendHttpPiece(wsi, *transfer);
     default: break;
   }
   return lws_callback_http_dummy(wsi, reason, user, in, len);
@@ -431,7 +367,7 @@ Result<std::unique_ptr<Viewer>> Viewer::Start(const engine::PoseBoard& board, st
   if (s.options.rate_hz > 0) s.interval_us = static_cast<lws_usec_t>(1e6 / s.options.rate_hz);
   s.iface = HostOf(s.options.address);
   s.three_origin = s.options.three_dir;
-  s.protocols[0] = {"http", HttpCallback, sizeof(Transfer), 0, 0, nullptr, 0};
+  s.protocols[0] = {"http", HttpCallback, sizeof(HttpTransfer), 0, 0, nullptr, 0};
   s.protocols[1] = {"animera-viewer", PageCallback, sizeof(Page), 1024, 0, nullptr, 0};
   s.three_mount.mountpoint = "/three";
   s.three_mount.mountpoint_len = 6;
