@@ -306,6 +306,9 @@ add_test(NAME shared_key.reference
 # its JSON) and compared with the server's frames and stats.
 animera_test(viewer_test)
 target_link_libraries(viewer_test PRIVATE animera_viewer animera_client)
+# The files beside a glTF that the viewer serves, from the glTF's JSON.
+animera_test(gltf_references_test)
+target_link_libraries(gltf_references_test PRIVATE animera_viewer)
 
 # The viewer in a real browser: headless Chromium (tools/setup.sh installs it) loads the page from
 # `animera serve --viewer` fed by `animera play`; skipped only when Chromium is absent. Serial, as the

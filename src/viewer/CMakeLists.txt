@@ -15,7 +15,7 @@ add_custom_command(
   VERBATIM)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(WEBSOCKETS REQUIRED IMPORTED_TARGET libwebsockets)
-animera_library(viewer connection_caps.cc contact_markers.cc http_files.cc player_commands.cc view_model.cc viewer.cc ${CMAKE_CURRENT_BINARY_DIR}/page_files.cc)
+animera_library(viewer connection_caps.cc contact_markers.cc gltf_references.cc http_files.cc player_commands.cc view_model.cc viewer.cc ${CMAKE_CURRENT_BINARY_DIR}/page_files.cc)
 find_package(nlohmann_json REQUIRED)
 target_link_libraries(animera_viewer PRIVATE PkgConfig::WEBSOCKETS nlohmann_json::nlohmann_json)
 target_compile_definitions(animera_viewer PUBLIC ANIMERA_THREE_DIR="${ANIMERA_THREE_DIR}")

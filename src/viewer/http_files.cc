@@ -6,6 +6,9 @@
 #include <algorithm>
 #include <cstring>
 
+#include "base/text_reader.h"
+#include "viewer/gltf_references.h"
+
 namespace animera::viewer {
 namespace {
 
@@ -15,6 +18,8 @@ const char* MimeType(std::string_view name) {
   if (name.ends_with(".css")) return "text/css; charset=utf-8";
   if (name.ends_with(".gltf")) return "model/gltf+json";
   if (name.ends_with(".glb") || name.ends_with(".vrm")) return "model/gltf-binary";
+  if (name.ends_with(".png")) return "image/png";
+  if (name.ends_with(".jpg") || name.ends_with(".jpeg")) return "image/jpeg";
   return "application/octet-stream";
 }
 
@@ -25,20 +30,49 @@ int NotFound(lws* wsi) {
 
 }  // namespace
 
-int AnswerHttpRequest(lws* wsi, HttpTransfer& transfer, std::string_view uri, const ViewerOptions& options) {
-  if (uri.empty() || uri == "/") uri = "/index.html";
-  // A character file by its configured name (or a stream's source file by the stream's): the name
-  // is looked up in the list, never read as a path.
-  const bool stream = uri.starts_with("/streams/");
-  if (stream || uri.starts_with("/characters/")) {
-    transfer.file = nullptr;
-    const std::string_view name = uri.substr(stream ? 9 : 12);
-    for (const auto& [character, path] : stream ? options.stream_files : options.character_files) {
-      if (character != name) continue;
-      const int served = lws_serve_http_file(wsi, path.c_str(), MimeType(path), nullptr, 0);
-      return served < 0 || (served > 0 && lws_http_transaction_completed(wsi)) ? -1 : 0;
+ServedFiles ServedFiles::Of(const ViewerOptions& options, FILE* log) {
+  ServedFiles served;
+  for (const auto& [list, under] : {std::pair{&options.character_files, "/characters/"}, std::pair{&options.stream_files, "/streams/"}}) {
+    for (const auto& [name, path] : *list) {
+      Served& file = served.files_.emplace_back(Served{under + name, path, {}});
+      if (!path.ends_with(".gltf")) continue;
+      std::string why;
+      if (const Result<std::string> text = ReadFile(path); !text) {
+        why = text.message();
+      } else if (Result<std::vector<std::string>> beside = GltfFileReferences(*text); !beside) {
+        why = path + ": " + beside.message();
+      } else {
+        file.beside = std::move(*beside);
+      }
+      if (!why.empty() && log != nullptr) std::fprintf(log, "animera viewer: %s; it is served, but not the files it names\n", why.c_str());
     }
-    return NotFound(wsi);
+  }
+  return served;
+}
+
+std::string ServedFiles::PathOf(std::string_view uri) const {
+  for (const Served& file : files_) {
+    if (uri == file.under) return file.path;
+  }
+  for (const Served& file : files_) {
+    if (!uri.starts_with(file.under + "/")) continue;
+    const std::string_view rest = uri.substr(file.under.size() + 1);
+    if (std::find(file.beside.begin(), file.beside.end(), rest) == file.beside.end()) continue;
+    const size_t slash = file.path.rfind('/');
+    return (slash == std::string::npos ? std::string() : file.path.substr(0, slash + 1)) + std::string(rest);
+  }
+  return {};
+}
+
+int AnswerHttpRequest(lws* wsi, HttpTransfer& transfer, std::string_view uri, const ServedFiles& files) {
+  if (uri.empty() || uri == "/") uri = "/index.html";
+  // A file on disk only as the list names it: the URI is looked up, never read as a path.
+  if (uri.starts_with("/streams/") || uri.starts_with("/characters/")) {
+    transfer.file = nullptr;
+    const std::string path = files.PathOf(uri);
+    if (path.empty()) return NotFound(wsi);
+    const int served = lws_serve_http_file(wsi, path.c_str(), MimeType(path), nullptr, 0);
+    return served < 0 || (served > 0 && lws_http_transaction_completed(wsi)) ? -1 : 0;
   }
   transfer.file = FindPageFile(uri.substr(1));
   transfer.offset = 0;

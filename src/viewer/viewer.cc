@@ -92,6 +92,7 @@ struct Viewer::State {
   const engine::PoseBoard* board = nullptr;
   std::function<StatsInfo()> stats;
   ViewerOptions options;
+  ServedFiles files;
   net::Endpoint bound;
   std::string iface, three_origin;
   lws_protocols protocols[3]{};
@@ -272,7 +273,7 @@ int HttpCallback(lws* wsi, lws_callback_reasons reason, void* user, void* in, si
     case LWS_CALLBACK_WSI_DESTROY: StateOf(wsi).caps.Closed(wsi); return 0;
     case LWS_CALLBACK_HTTP:
       // Only the page's own files and the files the viewer was given; /three/ is a file mount onto the three.js package.
-      return AnswerHttpRequest(wsi, *transfer, std::string_view(static_cast<const char*>(in), len), StateOf(wsi).options);
+      return AnswerHttpRequest(wsi, *transfer, std::string_view(static_cast<const char*>(in), len), StateOf(wsi).files);
     case LWS_CALLBACK_HTTP_WRITEABLE:
       if (transfer == nullptr || transfer->file == nullptr) break;
       return SendHttpPiece(wsi, *transfer);
@@ -364,6 +365,7 @@ Result<std::unique_ptr<Viewer>> Viewer::Start(const engine::PoseBoard& board, st
   s.board = &board;
   s.stats = std::move(stats);
   s.options = std::move(options);
+  s.files = ServedFiles::Of(s.options, s.options.log);
   if (s.options.rate_hz > 0) s.interval_us = static_cast<lws_usec_t>(1e6 / s.options.rate_hz);
   s.iface = HostOf(s.options.address);
   s.three_origin = s.options.three_dir;

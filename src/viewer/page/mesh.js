@@ -9,8 +9,6 @@
 import * as THREE from "/three/build/three.module.js";
 import { GLTFLoader } from "/three/examples/jsm/loaders/GLTFLoader.js";
 
-const loader = new GLTFLoader();
-
 function Component(attribute, index, k) { return [attribute.getX, attribute.getY, attribute.getZ, attribute.getW][k].call(attribute, index); }
 
 export class CharacterMesh {
@@ -26,7 +24,8 @@ export class CharacterMesh {
       this.failure = "a left-handed skeleton";
       return;
     }
-    loader.load(url, (gltf) => {
+    // The files its buffers and images name beside it, which the viewer serves under its URL.
+    new GLTFLoader().setResourcePath(`${url}/`).load(url, (gltf) => {
       this.root = gltf.scene;
       this.root.matrixAutoUpdate = false;
       this.root.matrix.copy(this.basis);
