@@ -4,7 +4,7 @@
 
 Each run starts `animera bench latency --viewer --viewer-characters A,B,C,D --viewer-hold` (four
 humanoids of castle-game-engine-doc: the avatar, a soldier, a knight and a humanoid, each copied with
-its buffers and images inside it, since the viewer serves a character's one file; both servers have
+its buffers and images inside it, as when the results were measured; both servers have
 the four as destinations, only the second a viewer), opens the viewer's page in headless Chromium (software WebGL, on the same cores), waits until
 all four characters are drawn as meshes, then lets the bench measure; the page keeps rendering
 throughout. It prints each run's report, then the medians of the runs' ratios, with viewer over

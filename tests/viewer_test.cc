@@ -507,16 +507,19 @@ TEST(Viewer, ServesTheFilesAGltfNamesBesideItAndNothingElse) {
   write("viewer_test_other.bin", "named, but listed after a refused one");
   write("viewer_test_unlisted.bin", "beside, but named by no glTF");
   write("viewer_test_broken.gltf", R"({"buffers":[{"uri":"viewer_test_beside.bin"})");
+  write("viewer_test_beside.glb", R"({"asset":{"version":"2.0"},"buffers":[{"uri":"viewer_test_beside.bin","byteLength":4}]})");
   std::FILE* log = std::tmpfile();
   ASSERT_NE(log, nullptr);
   ViewerOptions options;
-  options.character_files = {{"hero", directory + "viewer_test_beside.gltf"}, {"broken", directory + "viewer_test_broken.gltf"}};
+  options.character_files = {{"hero", directory + "viewer_test_beside.gltf"}, {"broken", directory + "viewer_test_broken.gltf"},
+                             {"binary", directory + "viewer_test_beside.glb"}};
+  options.stream_files = {{"mocap", directory + "viewer_test_beside.gltf"}};
   options.log = log;
   Running r(options);
   ASSERT_TRUE(r.viewer);
   for (const auto& [path, contents] : std::vector<std::pair<std::string, std::string>>{
            {"/characters/hero/viewer_test_beside.bin", buffer}, {"/characters/hero/viewer_test%20skin.png", image},
-           {"/characters/hero/viewer_test_other.bin", "named, but listed after a refused one"}}) {
+           {"/characters/hero/viewer_test_other.bin", "named, but listed after a refused one"}, {"/streams/mocap/viewer_test_beside.bin", buffer}}) {
     Connection c(r.viewer->address());
     const std::string head = c.Get(path);
     EXPECT_NE(head.find(" 200 "), std::string::npos) << path << ": " << head;
@@ -527,7 +530,7 @@ TEST(Viewer, ServesTheFilesAGltfNamesBesideItAndNothingElse) {
   for (const std::string& other : std::vector<std::string>{"/characters/hero/viewer_test_unlisted.bin", "/characters/hero/viewer_test_beside.gltf",
                                   "/characters/hero/", "/characters/hero/../hero/viewer_test_unlisted.bin", "/characters/hero/%2e%2e/viewer_test_beside.bin",
                                   "/characters/hero/viewer_test_beside.bin/x", "/characters/broken/viewer_test_beside.bin", "/characters/viewer_test_beside.bin",
-                                  "/streams/hero/viewer_test_beside.bin"}) {
+                                  "/streams/hero/viewer_test_beside.bin", "/characters/binary/viewer_test_beside.bin"}) {
     Connection refused(r.viewer->address());
     EXPECT_EQ(refused.Get(other).find(" 200 "), std::string::npos) << other;
   }
@@ -540,7 +543,7 @@ TEST(Viewer, ServesTheFilesAGltfNamesBesideItAndNothingElse) {
   EXPECT_EQ(std::count(logged.begin(), logged.end(), '\n'), 1) << logged;
   EXPECT_NE(logged.find(directory + "viewer_test_broken.gltf"), std::string::npos) << logged;
   for (const char* name : {"viewer_test_beside.gltf", "viewer_test_beside.bin", "viewer_test skin.png", "viewer_test_other.bin",
-                           "viewer_test_unlisted.bin", "viewer_test_broken.gltf"}) {
+                           "viewer_test_unlisted.bin", "viewer_test_broken.gltf", "viewer_test_beside.glb"}) {
     std::remove((directory + name).c_str());
   }
 }
