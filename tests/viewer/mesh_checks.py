@@ -2,7 +2,7 @@
 """What the mesh tests check on a page that draws a character from its file (page/mesh.js), shared by
 mesh_test.py (`animera view`) and serve_mesh_test.py (`animera serve --config`): the target shown alone,
 its mesh loaded with no bone volumes, skinned vertices where the live pose puts them and following it,
-and the mesh's pixels in the character's screen box.
+the mesh's pixels in the character's screen box, and the mesh the size of its skeleton.
 """
 import base64
 import math
@@ -87,3 +87,20 @@ def check_mesh_drawn_in_its_box(page, screenshot_path, least=0.15):
     with open(screenshot_path, "wb") as f:
         f.write(base64.b64decode(full["data"]))
     return share
+
+
+def check_mesh_the_size_of_its_skeleton(page, least=0.8, most=1.6):
+    """The skinned vertices' screen height (every 40th vertex of each skinned mesh, as three.js skins
+    them) against the character's joints' (its box): a mesh lies around its bones, from the soles to
+    above the head joint, so taller, never twice the height (the avatar 1.08 to 1.16; soldier1, whose
+    helmet rises far above its head joint, 1.46, and 2.02 when its armature node's scale was lost).
+    Returns the ratio."""
+    first = page.evaluate("window.animeraViewer.Mesh(0, 0)")
+    ys = [m["three_screen"][1] for s, count in enumerate(first["skins"]) for v in range(0, count, 40)
+          for m in [page.evaluate(f"window.animeraViewer.Mesh({s}, {v})")] if m and "three_screen" in m]
+    x0, y0, x1, y1 = first["box"]
+    ratio = (max(ys) - min(ys)) / max(y1 - y0, 1)
+    print(f"mesh height {max(ys) - min(ys):.0f} px against its joints' {y1 - y0:.0f} px ({ratio:.2f})")
+    if not least <= ratio <= most:
+        fail(f"the mesh is {ratio:.2f} times its skeleton's height on screen")
+    return ratio

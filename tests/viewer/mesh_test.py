@@ -18,8 +18,8 @@ import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from browser_test import fail, fail_on_console_problems, open_page, stop, wait_for  # noqa: E402
-from mesh_checks import (AVATAR, check_mesh_drawn_in_its_box, check_skinning_follows_the_pose, chromium_and_avatar,  # noqa: E402
-                         show_target, wait_for_mesh)
+from mesh_checks import (AVATAR, check_mesh_drawn_in_its_box, check_mesh_the_size_of_its_skeleton,  # noqa: E402
+                         check_skinning_follows_the_pose, chromium_and_avatar, show_target, wait_for_mesh)
 
 
 def main():
@@ -40,6 +40,7 @@ def main():
         first = wait_for_mesh(page)
         check_skinning_follows_the_pose(page, len(first["skins"]))
         check_mesh_drawn_in_its_box(page, os.path.join(out_dir, "mesh_screenshot.png"))
+        check_mesh_the_size_of_its_skeleton(page)
 
         # The source actor, played from the same file, is drawn as its mesh too.
         actor = wait_for("the actor's mesh to load", lambda: (lambda m: m if m and m.get("loaded") else None)(

@@ -23,8 +23,8 @@ import urllib.request
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from browser_test import fail, fail_on_console_problems, open_page, read_line_matching, stop, wait_for  # noqa: E402
-from mesh_checks import (AVATAR, check_mesh_drawn_in_its_box, check_skinning_follows_the_pose, chromium_and_avatar,  # noqa: E402
-                         show_target, wait_for_mesh)
+from mesh_checks import (AVATAR, check_mesh_drawn_in_its_box, check_mesh_the_size_of_its_skeleton,  # noqa: E402
+                         check_skinning_follows_the_pose, chromium_and_avatar, show_target, wait_for_mesh)
 
 SOLDIER = "/usr/share/doc/castle-game-engine-doc/examples/third_person_navigation/data/enemy/soldier1.gltf"
 FBX_AVATAR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "data", "characters", "avatar.fbx")
@@ -97,12 +97,15 @@ def main():
         first = wait_for_mesh(page)
         check_skinning_follows_the_pose(page, len(first["skins"]))
         check_mesh_drawn_in_its_box(page, os.path.join(out_dir, "serve_mesh_screenshot.png"))
+        check_mesh_the_size_of_its_skeleton(page)
 
-        # The soldier, its buffer read from beside it, drawn as its mesh.
+        # The soldier, its buffer read from beside it, drawn as its mesh, at the scale its armature
+        # node gives its bones (0.525).
         if soldier:
             show_target(page, "soldier1")
             wait_for_mesh(page)
             check_mesh_drawn_in_its_box(page, os.path.join(out_dir, "serve_mesh_soldier_screenshot.png"))
+            check_mesh_the_size_of_its_skeleton(page)
         else:
             print("soldier1.gltf not installed: its case skipped")
 

@@ -3,8 +3,9 @@
 // A character drawn as its own mesh: the glTF (GLB, VRM) file the viewer serves for it, read by
 // three.js's GLTFLoader with its materials, its bones posed each frame from the live joint transforms.
 // The server sends each joint's world position and rotation in the display frame; the bone's world
-// transform in the file's own frame is that, carried by the skeleton's basis C (world = T(p) R(q) C
-// in the figure's frame), and its local transform, which three.js composes back, follows from its
+// transform in the file's own frame is that, carried by the skeleton's basis C, with the scale its
+// bind pose has there (S: an armature node scaled 0.525 scales every bone under it; world = T(p) R(q)
+// C S in the figure's frame), and its local transform, which three.js composes back, follows from its
 // parent's. Bones no joint names keep their own local transforms.
 import * as THREE from "/three/build/three.module.js";
 import { GLTFLoader } from "/three/examples/jsm/loaders/GLTFLoader.js";
@@ -27,6 +28,9 @@ export class CharacterMesh {
     // The files its buffers and images name beside it, which the viewer serves under its URL.
     new GLTFLoader().setResourcePath(`${url}/`).load(url, (gltf) => {
       this.root = gltf.scene;
+      // Each joint's bone's world scale in the file, before the root takes the basis.
+      this.root.updateMatrixWorld(true);
+      this.scales = joints.map(() => new THREE.Vector3(1, 1, 1));
       this.root.matrixAutoUpdate = false;
       this.root.matrix.copy(this.basis);
       // Names as GLTFLoader keeps them (it drops ".", ":", "/", "[" and "]" and turns spaces into "_").
@@ -36,6 +40,7 @@ export class CharacterMesh {
       this.root.traverse((o) => {
         if (o === this.root) return;
         const joint = o.isBone && byName.has(o.name) ? byName.get(o.name) : -1;
+        if (joint >= 0) o.matrixWorld.decompose(new THREE.Vector3(), new THREE.Quaternion(), this.scales[joint]);
         this.posed.push([o, joint, new THREE.Matrix4()]);
         if (o.isSkinnedMesh) {
           o.frustumCulled = false;  // its bounds are the bind pose's, not the live one's
@@ -60,7 +65,7 @@ export class CharacterMesh {
   JointWorld(p, q, j, out) {
     const t = new THREE.Vector3(p[3 * j], p[3 * j + 1], p[3 * j + 2]);
     const r = new THREE.Quaternion(q[4 * j], q[4 * j + 1], q[4 * j + 2], q[4 * j + 3]);
-    return out.compose(t, r, new THREE.Vector3(1, 1, 1)).multiply(this.basis);
+    return out.compose(t, r, new THREE.Vector3(1, 1, 1)).multiply(this.basis).scale(this.scales[j]);
   }
   pose(p, q) {
     if (!this.root) return;
@@ -79,7 +84,7 @@ export class CharacterMesh {
   }
   // For tests: where vertex `index` of skinned mesh `skin` is, in the view, by three.js's own
   // skinning of the bones as posed (bone world times inverse bind matrix), and by the live joint
-  // transforms themselves (T(p) R(q) C times the file's inverse bind matrix), which share no code with
+  // transforms themselves (T(p) R(q) C S times the file's inverse bind matrix), which share no code with
   // the posing above.
   Vertex(skin, index, p, q) {
     const mesh = this.skins[skin];
