@@ -161,6 +161,20 @@ TEST(Oracle, RestPoseInGivesAlignedRestPoseOut) {
   }
 }
 
+// The deepest joint that is `joints`' ancestor or one of them (-1 when they share none), by trying
+// every joint: the rule written plainly, not as the builder walks it.
+int DeepestCommonAncestor(const Skeleton& s, const std::vector<int>& joints) {
+  int best = -1, best_depth = -1;
+  for (size_t a = 0; a < s.size(); ++a) {
+    bool above_all = !joints.empty();
+    for (const int j : joints) above_all = above_all && s.IsAncestorOrSelf(static_cast<int>(a), j);
+    int depth = 0;
+    for (int p = s[a].parent; p != kNoParent; p = s[p].parent) ++depth;
+    if (above_all && depth > best_depth) best = static_cast<int>(a), best_depth = depth;
+  }
+  return best;
+}
+
 TEST(Oracle, RootTranslationFollowsSourceHips) {
   std::mt19937 rng(9);
   size_t checked = 0;
@@ -170,14 +184,23 @@ TEST(Oracle, RootTranslationFollowsSourceHips) {
     if (trial % 2 == 0) options.source_axes = RandomAxes(rng), options.target_axes = RandomAxes(rng);
     const Result<Retarget> rig = BuildRetarget(r.source, r.target, r.map, options);
     ASSERT_TRUE(rig.ok()) << rig.message();
-    const int joint = rig->table.root.target_joint;
+    // The root motion's joint: the lowest above every mapped target joint; the source's, the joint it
+    // reads or else the lowest above every source joint the map reads.
+    std::vector<int> targets, sources;
+    for (size_t j = 0; j < r.target.size(); ++j) {
+      if (r.map.source_of_target[j] >= 0) targets.push_back(static_cast<int>(j)), sources.push_back(r.map.source_of_target[j]);
+    }
+    const int joint = DeepestCommonAncestor(r.target, targets);
+    ASSERT_EQ(rig->table.root.target_joint, joint) << "trial " << trial;
     if (joint < 0) continue;
+    const int hips = r.map.source_of_target[joint] >= 0 ? r.map.source_of_target[joint] : DeepestCommonAncestor(r.source, sources);
+    ASSERT_EQ(rig->root_source, hips) << "trial " << trial;
     const std::vector<Quat> source = test::RandomPose(rng, r.source.size());
     const Vec3 root_in(3.0f, -40.0f, 12.5f);
     Vec3 root_out(0.0f);
     RunRetarget(*rig, source, root_in, &root_out);
     const glm::dvec3 want = test::OracleRootTranslation(MakeOracle(r, *rig, true), source, root_in,
-                                                        r.map.source_of_target[joint], joint);
+                                                        hips, joint);
     ASSERT_NEAR(root_out.x, want.x, 1e-3 * (1 + std::abs(want.x))) << "trial " << trial;
     ASSERT_NEAR(root_out.y, want.y, 1e-3 * (1 + std::abs(want.y))) << "trial " << trial;
     ASSERT_NEAR(root_out.z, want.z, 1e-3 * (1 + std::abs(want.z))) << "trial " << trial;

@@ -222,9 +222,10 @@ TEST(RigBuilder, ABoneBentAtASkippedJointIsOffByAtMostItsBend) {
   EXPECT_GT(worst_share, 0.4);
 }
 
-TEST(RigBuilder, RootScaleIsTheSpreadRatioWhenTheTopmostPairIsNotTheHips) {
-  // castle-game-engine's avatar onto CMU: only the feet and the neck pair up, so a foot is the topmost
-  // mapped joint; a foot a micrometre above the other is no measure of the character's size.
+TEST(RigBuilder, RootMotionHangsWhereEveryMappedJointHangsAndALeglessSourceScalesBySpread) {
+  // castle-game-engine's avatar onto CMU: only the feet and the neck pair up, all hanging from the
+  // unmapped hips; the topmost mapped joint, a foot a micrometre above the other, would be no measure
+  // of the character's size, and root motion on it would leave the rest of the body at rest.
   SkeletonBuilder s("avatar");
   s.Add("Corpse", "", Vec3(0, 1.6f, 0));
   s.Add("Neck", "Corpse", Vec3(0, 0.5f, 0));
@@ -239,10 +240,11 @@ TEST(RigBuilder, RootScaleIsTheSpreadRatioWhenTheTopmostPairIsNotTheHips) {
   const Skeleton source = std::move(s.Build().value()), target = std::move(t.Build().value());
   Result<Retarget> rig = BuildRetarget(source, target, JointMap{{-1, 2, -1, 3, 1}, "feet and neck"});
   ASSERT_TRUE(rig.ok()) << rig.message();
-  EXPECT_EQ(rig->table.root.target_joint, 1);
-  // How far the mapped joints spread from the topmost (the left foot): to the right foot and to the neck.
-  const double target_spread = 4 + std::hypot(2.0, 37.0), source_spread = 0.2 + std::hypot(0.1, 2.1);
-  EXPECT_NEAR(rig->root_scale, target_spread / source_spread, 1e-4);
+  EXPECT_EQ(rig->table.root.target_joint, 0) << "the hips, which every mapped joint hangs from";
+  EXPECT_EQ(rig->root_source, 0) << "following the source's Corpse, which its mapped joints hang from";
+  // Both stand as hips do: the ratio of their heights above the lowest point (the target's toe end at
+  // -1, the source's right foot a micrometre below 0).
+  EXPECT_NEAR(rig->root_scale, 18.0 / 1.600001, 1e-4);
 
   // A VMC performer that sends only its upper body: hips with nothing below them, onto a character with legs.
   SkeletonBuilder upper("upper body");
