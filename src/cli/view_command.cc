@@ -104,23 +104,16 @@ int RunView(const std::vector<std::string>& arguments) {
 
   // Each target is a destination for every stream, sent to a socket of ours that nobody reads: the
   // server computes and sends its frames as for any receiver, and the viewer shows them.
-  net::SocketOptions sink_options;
-  sink_options.receive_buffer_bytes = 4096;
-  Result<net::UdpSocket> sink = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), sink_options);
-  if (!sink) return Fail("view: " + sink.message(), kExitFailure);
-  server::ServerConfig config = server::DefaultServerConfig();
-  config.listeners = server::ServerConfig::EphemeralListeners();
-  Result<std::vector<std::pair<std::string, std::string>>> drawn_files =
-      AddViewTargets(config, args->Get("targets").value_or("humanik"), sink->LocalEndpoint(), engine::kEveryStream);
-  if (!drawn_files) return Fail(drawn_files.message(), kExitFailure);
-  for (engine::Destination& d : config.destinations) d.retarget.contacts = args->Has("contacts");
+  Result<ViewSetup> setup = SetUpView(args->Get("targets").value_or("humanik"), engine::kEveryStream);
+  if (!setup) return Fail(setup.message(), kExitFailure);
+  for (engine::Destination& d : setup->config.destinations) d.retarget.contacts = args->Has("contacts");
 
   server::ServeOptions serve;
   serve.pose_board = true;
   serve.display = false;
   serve.summary = false;
   serve.duration_seconds = seconds->value_or(0);
-  Result<std::unique_ptr<server::Server>> server = server::Server::Start(std::move(config), serve);
+  Result<std::unique_ptr<server::Server>> server = server::Server::Start(std::move(setup->config), serve);
   if (!server) return Fail(server.message(), kExitFailure);
   const server::Server* s = server->get();
   // A capture (or a recorded clip) is played by our player, which the page's timeline drives.
@@ -128,7 +121,7 @@ int RunView(const std::vector<std::string>& arguments) {
   viewer::ViewerOptions viewing;
   viewing.address = *viewer_address;
   if (!recording) viewing.player = &timeline;
-  viewing.character_files = std::move(*drawn_files);
+  viewing.character_files = std::move(setup->drawn_files);
   if (capture && capture->format == "gltf") viewing.stream_files.emplace_back(args->Get("stream").value_or("capture"), path);
   Result<std::unique_ptr<viewer::Viewer>> view = viewer::Viewer::Of(*s, viewing, /*or_any_port=*/!args->Has("viewer"));
   if (!view) return Fail(view.message(), kExitFailure);

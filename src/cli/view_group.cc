@@ -81,25 +81,18 @@ int RunViewGroup(const std::vector<std::string>& arguments) {
 
   // A server of our own on loopback: the group's frames are its source, each target a destination
   // sent to a socket of ours nobody reads (as `view FILE` does).
-  net::SocketOptions sink_options;
-  sink_options.receive_buffer_bytes = 4096;
-  Result<net::UdpSocket> sink = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), sink_options);
-  if (!sink) return Fail("view: " + sink.message(), kExitFailure);
-  server::ServerConfig config = server::DefaultServerConfig();
-  config.listeners = server::ServerConfig::EphemeralListeners();
-  Result<std::vector<std::pair<std::string, std::string>>> drawn =
-      AddViewTargets(config, args->Get("targets").value_or(""), sink->LocalEndpoint(), stream);
-  if (!drawn) return Fail(drawn.message(), kExitFailure);
+  Result<ViewSetup> setup = SetUpView(args->Get("targets").value_or(""), stream);
+  if (!setup) return Fail(setup.message(), kExitFailure);
   server::ServeOptions serve;
   serve.pose_board = true;
   serve.display = false;
   serve.summary = false;
   serve.duration_seconds = seconds->value_or(0);
-  Result<std::unique_ptr<server::Server>> server = server::Server::Start(std::move(config), serve);
+  Result<std::unique_ptr<server::Server>> server = server::Server::Start(std::move(setup->config), serve);
   if (!server) return Fail(server.message(), kExitFailure);
   viewer::ViewerOptions viewing;
   viewing.address = *viewer_address;
-  viewing.character_files = std::move(*drawn);
+  viewing.character_files = std::move(setup->drawn_files);
   if (character->format == "gltf") viewing.stream_files.emplace_back(stream, character_name);
   Result<std::unique_ptr<viewer::Viewer>> view = viewer::Viewer::Of(**server, viewing, /*or_any_port=*/!args->Has("viewer"));
   if (!view) return Fail(view.message(), kExitFailure);

@@ -9,9 +9,14 @@
 
 namespace animera::cli {
 
-Result<std::vector<std::pair<std::string, std::string>>> AddViewTargets(server::ServerConfig& config, const std::string& targets,
-                                                                       const net::Endpoint& sink, const std::string& stream) {
-  std::vector<std::pair<std::string, std::string>> drawn;
+Result<ViewSetup> SetUpView(const std::string& targets, const std::string& stream) {
+  net::SocketOptions sink_options;
+  sink_options.receive_buffer_bytes = 4096;
+  Result<net::UdpSocket> sink = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), sink_options);
+  if (!sink) return MakeError("view: " + sink.message());
+  ViewSetup setup{std::move(*sink), server::DefaultServerConfig(), {}};
+  server::ServerConfig& config = setup.config;
+  config.listeners = server::ServerConfig::EphemeralListeners();
   for (const std::string& spec : SplitCommas(targets)) {
     std::string name = spec;
     if (config.characters.count(name) == 0) {
@@ -20,15 +25,15 @@ Result<std::vector<std::pair<std::string, std::string>>> AddViewTargets(server::
       const std::string stem = std::filesystem::path(name).stem().string();
       if (!stem.empty() && config.characters.count(stem) == 0) name = stem;
       config.characters[name] = std::make_shared<const Skeleton>(std::move(target->skeleton));
-      if (target->format == "gltf") drawn.emplace_back(name, spec);
+      if (target->format == "gltf") setup.drawn_files.emplace_back(name, spec);
     }
     engine::Destination d;
-    d.address = sink;
+    d.address = setup.sink.LocalEndpoint();
     d.stream = stream;
     d.character = name;
     config.destinations.push_back(std::move(d));
   }
-  return drawn;
+  return setup;
 }
 
 }  // namespace animera::cli
