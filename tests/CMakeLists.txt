@@ -384,6 +384,7 @@ set_tests_properties(cli.serve_rejects_bad_config PROPERTIES WILL_FAIL TRUE)
 # The running server's allocations, per thread.
 animera_test(server_allocation_test)
 target_link_libraries(server_allocation_test PRIVATE animera_server animera_client)
+target_link_options(server_allocation_test PRIVATE -rdynamic)  # function names in the stacks it prints on a failure
 
 # The counting allocator of the tests that show a path allocates nothing. An object library, so the
 # replacement operator new is always linked in.

@@ -39,6 +39,22 @@ TEST(Allocation, CountingAllocatorSeesAllocations) {
   EXPECT_EQ(test::Allocations(), before + 1);  // the counter works, so a zero below means something
 }
 
+TEST(Allocation, AThreadRecordsTheStacksOfItsAllocationsOnlyWhileAsked) {
+  test::ClearRecordedStacks();
+  test::ThisThreadRecordsStacks()->store(true);
+  for (int i = 0; i < 2; ++i) {
+    std::vector<int> v;
+    v.reserve(10);
+    g_escape = v.data();
+  }
+  test::ThisThreadRecordsStacks()->store(false);
+  std::vector<int> after;
+  after.reserve(10);
+  g_escape = after.data();
+  EXPECT_EQ(test::RecordedStacks(), 2);
+  test::PrintRecordedStacks();  // to stderr, for a failing test to show where it allocated
+}
+
 // With a pose board, every pose is also written to it (the viewer's feed), and that allocates nothing
 // either; nor does the contacts pass after the kernel.
 void ExpectSteadyStateAllocatesNothing(PoseBoard* board, bool contacts = false) {

@@ -52,7 +52,9 @@ void ExpectNoAllocationPerFrame(std::optional<SharedKey> key, bool dds = false) 
   Result<std::unique_ptr<server::Server>> s = server::Server::Start(std::move(config), options);
   ASSERT_TRUE(s.ok()) << s.message();
   std::atomic<const uint64_t*> loop_counter{nullptr};
+  std::atomic<std::atomic<bool>*> loop_records{nullptr};
   std::thread loop([&] {
+    loop_records = test::ThisThreadRecordsStacks();
     loop_counter = test::ThisThreadAllocations();
     (*s)->Run();
   });
@@ -89,16 +91,20 @@ void ExpectNoAllocationPerFrame(std::optional<SharedKey> key, bool dds = false) 
   };
   send(200);  // warm-up: builders and slabs reach their size
   while (loop_counter.load() == nullptr) std::this_thread::yield();
+  test::ClearRecordedStacks();
+  loop_records.load()->store(true);  // an allocation in the window says where it came from
   const uint64_t before = *loop_counter.load();
   const uint64_t frames_before = subscribers[0].counters().frames;
   const uint64_t heartbeats_before = subscribers[0].counters().heartbeats_sent;
   send(1000);
   std::this_thread::sleep_for(120ms);  // heartbeats, ticks
   const uint64_t allocations = *loop_counter.load() - before;  // a word read racily but only ever grows
+  loop_records.load()->store(false);
   EXPECT_GT(subscribers[0].counters().frames - frames_before, 900u);
   EXPECT_EQ(subscribers[0].counters().drops[static_cast<size_t>(DropReason::kUnauthenticated)], 0u);
   EXPECT_GT(subscribers[0].counters().heartbeats_sent - heartbeats_before, 0u) << "the window must include heartbeats";
   EXPECT_EQ(allocations, 0u) << "heap allocations on the event-loop thread during 1000 frames";
+  if (allocations != 0) test::PrintRecordedStacks();
   if (reader) {
     std::vector<client::DdsPose> poses;
     EXPECT_GT(reader->Take(poses, 1'000'000'000), 0u) << "the DDS destination published";
