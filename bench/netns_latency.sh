@@ -21,26 +21,15 @@ dir=$(mktemp -d)
 netns_begin server node
 trap 'netns_end; rm -rf "$dir"' EXIT
 
-wait_for() {  # file, text
-  for _ in $(seq 200); do grep -q -- "$2" "$1" 2>/dev/null && return 0; sleep 0.05; done
-  echo "timed out waiting for '$2' in $1:"; cat "$1"; return 1
-}
 
-# Cyclone on eth0 by name, multicast discovery across the bridge (as tests/netns/dds_test.sh).
-cat > "$dir/cyclonedds.xml" << 'XML'
-<CycloneDDS><Domain id="any"><General>
-  <Interfaces><NetworkInterface name="eth0" multicast="true"/></Interfaces>
-  <AllowMulticast>true</AllowMulticast>
-</General></Domain></CycloneDDS>
-XML
-export CYCLONEDDS_URI="file://$dir/cyclonedds.xml"
+netns_dds_on_eth0 "$dir"  # discovery across the bridge, not loopback
 node=$(netns_addr4 node)
 seconds=$(( frames / fps + 4 ))
 output="stream capture character humanik"
 netns_exec server "$animera" serve --ingress 127.0.0.1:0 --subscribers 127.0.0.1:0 --no-display --duration $((seconds + 2)) \
   --destination "$node:47990 $output; dds topic bench_poses $output" > "$dir/serve" 2>&1 &
 pids=($!)
-wait_for "$dir/serve" "kernel"
+netns_wait_for "$dir/serve" "kernel"
 ingress=$(sed -n 's/^  ingress \(127\.0\.0\.1:[0-9]*\).*/\1/p' "$dir/serve")
 netns_exec node "$animera" record --out "$dir/native.rec" --listen "$node:47990" --duration "$seconds" --quiet &
 pids+=($!)

@@ -107,13 +107,7 @@ int RunView(const std::vector<std::string>& arguments) {
   Result<ViewSetup> setup = SetUpView(args->Get("targets").value_or("humanik"), engine::kEveryStream);
   if (!setup) return Fail(setup.message(), kExitFailure);
   for (engine::Destination& d : setup->config.destinations) d.retarget.contacts = args->Has("contacts");
-
-  server::ServeOptions serve;
-  serve.pose_board = true;
-  serve.display = false;
-  serve.summary = false;
-  serve.duration_seconds = seconds->value_or(0);
-  Result<std::unique_ptr<server::Server>> server = server::Server::Start(std::move(setup->config), serve);
+  Result<std::unique_ptr<server::Server>> server = StartViewServer(*setup, seconds->value_or(0));
   if (!server) return Fail(server.message(), kExitFailure);
   const server::Server* s = server->get();
   // A capture (or a recorded clip) is played by our player, which the page's timeline drives.

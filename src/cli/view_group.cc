@@ -83,12 +83,7 @@ int RunViewGroup(const std::vector<std::string>& arguments) {
   // sent to a socket of ours nobody reads (as `view FILE` does).
   Result<ViewSetup> setup = SetUpView(args->Get("targets").value_or(""), stream);
   if (!setup) return Fail(setup.message(), kExitFailure);
-  server::ServeOptions serve;
-  serve.pose_board = true;
-  serve.display = false;
-  serve.summary = false;
-  serve.duration_seconds = seconds->value_or(0);
-  Result<std::unique_ptr<server::Server>> server = server::Server::Start(std::move(setup->config), serve);
+  Result<std::unique_ptr<server::Server>> server = StartViewServer(*setup, seconds->value_or(0));
   if (!server) return Fail(server.message(), kExitFailure);
   viewer::ViewerOptions viewing;
   viewing.address = *viewer_address;

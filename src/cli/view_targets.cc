@@ -36,4 +36,13 @@ Result<ViewSetup> SetUpView(const std::string& targets, const std::string& strea
   return setup;
 }
 
+Result<std::unique_ptr<server::Server>> StartViewServer(ViewSetup& setup, double seconds) {
+  server::ServeOptions serve;
+  serve.pose_board = true;
+  serve.display = false;
+  serve.summary = false;
+  serve.duration_seconds = seconds;
+  return server::Server::Start(std::move(setup.config), serve);
+}
+
 }  // namespace animera::cli

@@ -5,6 +5,7 @@
 // shows them.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -12,6 +13,7 @@
 #include "base/result.h"
 #include "net/udp_socket.h"
 #include "server/config.h"
+#include "server/server.h"
 
 namespace animera::cli {
 
@@ -27,5 +29,9 @@ struct ViewSetup {
   std::vector<std::pair<std::string, std::string>> drawn_files;
 };
 Result<ViewSetup> SetUpView(const std::string& targets, const std::string& stream);
+
+// The server on `setup`'s configuration (taken from it): poses for the viewer, no stats line and no
+// summary, stopping after `seconds` (0: at SIGINT).
+Result<std::unique_ptr<server::Server>> StartViewServer(ViewSetup& setup, double seconds);
 
 }  // namespace animera::cli

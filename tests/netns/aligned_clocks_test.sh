@@ -23,10 +23,6 @@ netns_begin server1 server2 node source
 netns_deadline 50
 trap 'netns_end; [ -n "${KEEP:-}" ] || rm -rf "$dir"' EXIT
 
-wait_for() {  # file, text
-  for _ in $(seq 200); do grep -q -- "$2" "$1" 2>/dev/null && return 0; sleep 0.05; done
-  echo "timed out waiting for '$2' in $1:"; cat "$1"; return 1
-}
 
 node=$(netns_addr4 node)
 clock="stream capture character humanik delivery clock 50 delay 1"
@@ -39,7 +35,7 @@ for server in server1 server2; do
   pids+=($!)
   sleep 0.007  # started 7 ms apart, as on loopback: unaligned clocks need not tick together
 done
-for server in server1 server2; do wait_for "$dir/$server" "kernel"; done
+for server in server1 server2; do netns_wait_for "$dir/$server" "kernel"; done
 record() {  # file, port
   netns_exec node "$animera" record --out "$dir/$1" --listen "$node:$2" --duration 6 --quiet &
   pids+=($!)

@@ -21,21 +21,8 @@ netns_begin server node1 node2
 netns_deadline 50
 trap 'netns_end; [ -n "${KEEP:-}" ] || rm -rf "$dir"' EXIT
 
-wait_for() {  # file, text
-  for _ in $(seq 200); do grep -q -- "$2" "$1" 2>/dev/null && return 0; sleep 0.05; done
-  echo "timed out waiting for '$2' in $1:"; cat "$1"; return 1
-}
 
-# Cyclone on eth0 by name, multicast on: left to itself it picks an interface by its own ranking, and a
-# CYCLONEDDS_URI in the caller's environment (the loopback one of the benchmarks) would keep discovery
-# off the bridge, so the test would say nothing about crossing hosts.
-cat > "$dir/cyclonedds.xml" << 'XML'
-<CycloneDDS><Domain id="any"><General>
-  <Interfaces><NetworkInterface name="eth0" multicast="true"/></Interfaces>
-  <AllowMulticast>true</AllowMulticast>
-</General></Domain></CycloneDDS>
-XML
-export CYCLONEDDS_URI="file://$dir/cyclonedds.xml"
+netns_dds_on_eth0 "$dir"  # discovery across the bridge, not loopback
 
 # Every frame of a receive batch published, not only its newest: on a loaded machine frames come in
 # twos, and the test compares what was written with what the nodes took.
@@ -44,7 +31,7 @@ echo "publish_every_frame on" > "$dir/serve.conf"
 netns_exec server "$animera" serve --config "$dir/serve.conf" --ingress 127.0.0.1:0 --subscribers 127.0.0.1:0 --no-display \
   --duration 11 --destination "dds topic $topic stream capture character humanik" > "$dir/serve" 2>&1 &
 pids=($!)
-wait_for "$dir/serve" "kernel"
+netns_wait_for "$dir/serve" "kernel"
 ingress=$(sed -n 's/^  ingress \(127\.0\.0\.1:[0-9]*\).*/\1/p' "$dir/serve")
 for node in node1 node2; do
   netns_exec "$node" "$animera" dds-listen --topic "$topic" --csv --duration 9 > "$dir/$node.csv" &

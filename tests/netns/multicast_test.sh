@@ -21,17 +21,13 @@ netns_begin server node1 node2
 netns_deadline 50
 trap 'netns_end; [ -n "${KEEP:-}" ] || rm -rf "$dir"' EXIT
 
-wait_for() {  # file, text
-  for _ in $(seq 200); do grep -q -- "$2" "$1" 2>/dev/null && return 0; sleep 0.05; done
-  echo "timed out waiting for '$2' in $1:"; cat "$1"; return 1
-}
 monotonic_ns() { "$python" -c 'import time; print(time.monotonic_ns())'; }
 
 # Each process ends by its own --duration: the play takes 5 s from about 0.5 s in.
 netns_exec server "$animera" serve --ingress 127.0.0.1:0 --subscribers 127.0.0.1:0 --no-display --duration 9 \
   --destination "$group stream capture character humanik interface eth0" > "$dir/serve" 2>&1 &
 pids=($!)
-wait_for "$dir/serve" "kernel"
+netns_wait_for "$dir/serve" "kernel"
 ingress=$(sed -n 's/^  ingress \(127\.0\.0\.1:[0-9]*\).*/\1/p' "$dir/serve")
 for node in node1 node2; do
   netns_exec "$node" "$animera" record --out "$dir/$node.rec" --listen "$group" --interface eth0 --duration 7 --quiet &

@@ -12,6 +12,8 @@
 #   netns_exec node1 some-command &  # runs in that host
 #   netns_addr4 server               # 10.77.0.1
 #   netns_tx_packets server          # datagrams its eth0 has sent so far
+#   netns_wait_for FILE TEXT         # until TEXT is in FILE (10 s), else prints FILE and fails
+#   netns_dds_on_eth0 DIR            # Cyclone DDS on eth0 with multicast discovery (CYCLONEDDS_URI)
 #   netns_ip_counter node1 ReasmOKs  # a counter of its IP stack (/proc/net/snmp, snmp6)
 # Names carry the test's process id, so parallel tests never share a namespace or an interface; those
 # of a test killed outright are removed by the next one. A test that sets its own EXIT trap calls
@@ -118,4 +120,22 @@ netns_end() {
     ip netns del "$(netns_name "$host")" 2> /dev/null || true
   done
   NETNS_HOSTS=()
+}
+
+netns_wait_for() {  # file, text
+  for _ in $(seq 200); do grep -q -- "$2" "$1" 2>/dev/null && return 0; sleep 0.05; done
+  echo "timed out waiting for '$2' in $1:"; cat "$1"; return 1
+}
+
+# Cyclone on eth0 by name, multicast on: left to itself it picks an interface by its own ranking, and a
+# CYCLONEDDS_URI in the caller's environment (the loopback one of the benchmarks) would keep discovery
+# off the bridge, so nothing would cross hosts. Writes DIR/cyclonedds.xml and exports CYCLONEDDS_URI.
+netns_dds_on_eth0() {
+  cat > "$1/cyclonedds.xml" << 'XML'
+<CycloneDDS><Domain id="any"><General>
+  <Interfaces><NetworkInterface name="eth0" multicast="true"/></Interfaces>
+  <AllowMulticast>true</AllowMulticast>
+</General></Domain></CycloneDDS>
+XML
+  export CYCLONEDDS_URI="file://$1/cyclonedds.xml"
 }
