@@ -579,6 +579,12 @@ add_test(NAME cli.vmc_record_dump
 # liblo marionette (what EVMC4U would see) and equal to the offline retarget; the same frames encoded
 # again by liblo into serve's VMC listener, retargeted onto HumanIK for record --subscribe, equal to the
 # direct retarget within 1e-4 rad.
+# docs/viewer.md's map of CMU onto castle's avatar, read from the page: it loads and maps every joint.
+add_test(NAME cli.doc_avatar_map
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/doc_avatar_map_test.sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh
+          ${PROJECT_SOURCE_DIR}/docs)
+set_tests_properties(cli.doc_avatar_map PROPERTIES SKIP_RETURN_CODE 77)
+
 add_test(NAME cli.vmc_against_liblo
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/vmc_liblo_test.sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh
           ${CMAKE_CURRENT_SOURCE_DIR})

@@ -36,7 +36,7 @@ struct RetargetOptions {
   // poses (A-pose vs T-pose, splayed legs) does not leak into the result.
   bool align_rest_pose = true;
   // Factor for root translation; by default the ratio of the characters' sizes: their rest hip heights,
-  // or, when the topmost mapped joint stands low (a foot), how far the mapped joints spread from it, falling
+  // or, when the joint taking root motion stands low (hips with no legs), how far the mapped joints spread from it, falling
   // back to the unit ratio when a size is zero (docs/math.md, "Root translation"). At most kMaxRootScale,
   // given or computed.
   std::optional<double> root_scale;
