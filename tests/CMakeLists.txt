@@ -684,6 +684,7 @@ foreach(t outbox_test admission_test)
   animera_test(${t})
   target_link_libraries(${t} PRIVATE animera_engine)
 endforeach()
+target_link_libraries(outbox_test PRIVATE animera_test_allocations)
 
 # The longest tests defined here (seconds of real time each) start first, so that they run beside the
 # many short ones instead of after them: ctest starts the costliest first on a fresh build.

@@ -2,12 +2,14 @@
 //
 // The outbox without an engine: frames listed to several addresses, sent in parts when it fills, each
 // frame's slot held until its last datagram has gone, frames counted whole or failed, replies kept until
-// sent, and the send time stamped before every transmit.
+// sent (in buffers reused, so steady replies allocate nothing), and the send time stamped before every
+// transmit.
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "allocation_counter.h"
 #include "collecting_transmitter.h"
 #include "engine/outbox.h"
 
@@ -119,11 +121,35 @@ TEST(Outbox, RepliesKeepTheirBytesAndTheirKeyUntilSent) {
     keyed.push_back(o.keyed);
     EXPECT_FALSE(o.is_frame);
   };
-  for (const char* text : {"one", "two", "three"}) out.Reply({text, text + std::string(text).size()}, To(6000), 1, text[0] == 't');
+  std::vector<uint8_t> bytes;
+  for (const std::string text : {"one", "two", "three"}) {
+    bytes.assign(text.begin(), text.end());
+    out.Reply(bytes, To(6000), 1, text[0] == 't');
+    bytes.assign(bytes.size(), '?');  // the outbox holds its own copy
+  }
   out.Flush();
   EXPECT_EQ(seen, (std::vector<std::string>{"one", "two", "three"}));
   EXPECT_EQ(keyed, (std::vector<bool>{false, true, true}));
   EXPECT_EQ(out.counts().frames_out, 0u) << "replies are not frames";
+}
+
+TEST(Outbox, RepliesReuseTheirBuffers) {
+  test::CollectingTransmitter shell;
+  size_t sent = 0;
+  shell.seen = [&](const Outbound&) { ++sent; };
+  Outbox out(shell, 4);
+  const net::Endpoint to = To(6000);
+  const std::vector<uint8_t> challenge(40, 7);
+  auto two_replies = [&] {
+    out.Reply(challenge, to, 1, true);
+    out.Reply(challenge, to, 1, true);
+    out.Flush();
+  };
+  two_replies();  // the buffers grow once
+  const uint64_t before = *test::ThisThreadAllocations();
+  for (int i = 0; i < 100; ++i) two_replies();
+  EXPECT_EQ(*test::ThisThreadAllocations() - before, 0u);
+  EXPECT_EQ(sent, 202u);
 }
 
 }  // namespace

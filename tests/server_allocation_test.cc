@@ -1,12 +1,14 @@
 // SPDX-License-Identifier: MIT
 //
 // The running server's event-loop thread allocates nothing per frame in steady state: recvmmsg into the
-// slab, verification, retargeting for two subscribers, sendmmsg, with heartbeats and a repeated
-// announcement in between; and with a DDS destination beside them (its publisher's thread, not the
+// slab, verification, retargeting for two subscribers, sendmmsg, with heartbeats, token renewals and a
+// repeated announcement in between; and with a DDS destination beside them (its publisher's thread, not the
 // loop, calls DDS). Counted by a replacement global allocator, per thread.
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cstdlib>
 #include <optional>
 #include <thread>
@@ -46,6 +48,7 @@ void ExpectNoAllocationPerFrame(std::optional<SharedKey> key, bool dds = false) 
   config.listeners = server::ServerConfig::EphemeralListeners();
   config.stats_interval_ms = 3'600'000;  // the stats snapshot (strings) is not part of the frame path
   config.heartbeat_interval_ms = 50;     // so heartbeats do arrive during the window
+  config.token_period_ms = 1000;         // and tokens are renewed during it (each period's first heartbeat)
   server::ServeOptions options;
   options.handle_signals = false;
   options.summary = false;
@@ -96,13 +99,17 @@ void ExpectNoAllocationPerFrame(std::optional<SharedKey> key, bool dds = false) 
   const uint64_t before = *loop_counter.load();
   const uint64_t frames_before = subscribers[0].counters().frames;
   const uint64_t heartbeats_before = subscribers[0].counters().heartbeats_sent;
+  const uint64_t challenges_before = subscribers[0].counters().challenges;
+  const auto window_start = std::chrono::steady_clock::now();
   send(1000);
-  std::this_thread::sleep_for(120ms);  // heartbeats, ticks
+  // Heartbeats and ticks, for more than a token period.
+  std::this_thread::sleep_until(std::max(std::chrono::steady_clock::now() + 120ms, window_start + 1200ms));
   const uint64_t allocations = *loop_counter.load() - before;  // a word read racily but only ever grows
   loop_records.load()->store(false);
   EXPECT_GT(subscribers[0].counters().frames - frames_before, 900u);
   EXPECT_EQ(subscribers[0].counters().drops[static_cast<size_t>(DropReason::kUnauthenticated)], 0u);
   EXPECT_GT(subscribers[0].counters().heartbeats_sent - heartbeats_before, 0u) << "the window must include heartbeats";
+  EXPECT_GT(subscribers[0].counters().challenges - challenges_before, 0u) << "and a token renewal";
   EXPECT_EQ(allocations, 0u) << "heap allocations on the event-loop thread during 1000 frames";
   if (allocations != 0) test::PrintRecordedStacks();
   if (reader) {

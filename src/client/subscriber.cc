@@ -216,6 +216,7 @@ SubscriberCounters Subscriber::counters() const {
   out.acks = c.acks.load(std::memory_order_relaxed);
   out.descriptions = c.descriptions.load(std::memory_order_relaxed);
   out.stats = c.stats.load(std::memory_order_relaxed);
+  out.challenges = c.challenges.load(std::memory_order_relaxed);
   out.heartbeats_sent = c.heartbeats_sent.load(std::memory_order_relaxed);
   out.send_failures = c.send_failures.load(std::memory_order_relaxed);
   out.receive_errors = c.receive_errors.load(std::memory_order_relaxed);

@@ -80,6 +80,7 @@ struct SubscriberCounters {
   uint64_t acks = 0;             // SubscriptionAcks for this subscription, repeats included
   uint64_t descriptions = 0;     // Join: the group's OutputDescriptions of the stream, repeats included
   uint64_t stats = 0;            // Stats replies
+  uint64_t challenges = 0;       // Challenges taken: a token the server issued, first or renewed
   uint64_t heartbeats_sent = 0;
   uint64_t send_failures = 0;    // heartbeats, subscriptions and stats requests the socket refused
   uint64_t receive_errors = 0;   // receive calls that failed with an errno

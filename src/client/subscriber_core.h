@@ -82,7 +82,7 @@ struct Subscriber::Core {
   std::atomic<uint64_t> stats_token_changes{0};
   std::atomic<uint64_t> next_stats_id{1};
 
-  std::atomic<uint64_t> datagrams{0}, frames{0}, acks{0}, descriptions{0}, stats{0}, heartbeats_sent{0}, send_failures{0},
+  std::atomic<uint64_t> datagrams{0}, frames{0}, acks{0}, descriptions{0}, stats{0}, challenges{0}, heartbeats_sent{0}, send_failures{0},
       receive_errors{0};
   std::array<std::atomic<uint64_t>, static_cast<size_t>(DropReason::kCount)> drops{};
 
@@ -245,6 +245,7 @@ struct Subscriber::Core {
       }
       session->AdoptToken(token);
     }
+    challenges.fetch_add(1, std::memory_order_relaxed);
     {
       std::lock_guard lock(stats_mutex);
       stats_token.assign(session->token().begin(), session->token().end());

@@ -353,10 +353,9 @@ void Engine::Challenge(const ControlRequest& request, const Datagram& from, bool
   // An Unsubscribe needs no answer. A Heartbeat gets one, so that a client whose token the server no
   // longer takes (it restarted) learns it at once.
   if (request.kind == ControlRequest::Kind::kUnsubscribe || !admission_.AllowRequest(from.from, now_ns_)) return;
-  std::vector<uint8_t> bytes;
-  request.replies->EncodeChallenge(request.request_id, admission_.Issue(from.from, now_ns_), bytes);
-  if (count_drop && !Admission::MayChallenge(bytes.size(), from.bytes.size())) return;
-  out_->Reply(std::move(bytes), from.from, from.socket, request.replies->keyed());
+  request.replies->EncodeChallenge(request.request_id, admission_.Issue(from.from, now_ns_), challenge_);
+  if (count_drop && !Admission::MayChallenge(challenge_.size(), from.bytes.size())) return;
+  out_->Reply(challenge_, from.from, from.socket, request.replies->keyed());
 }
 
 void Engine::AnswerStats(const ControlRequest& request, const Datagram& from) {
@@ -365,7 +364,7 @@ void Engine::AnswerStats(const ControlRequest& request, const Datagram& from) {
   info.request_id = request.request_id;
   std::vector<uint8_t> bytes;
   EncodeStats(*request.replies, std::move(info), config_, bytes);
-  out_->Reply(std::move(bytes), from.from, from.socket, request.replies->keyed());
+  out_->Reply(bytes, from.from, from.socket, request.replies->keyed());
 }
 
 StatsInfo Engine::Snapshot(uint64_t now_ns, const SendCounts& sends) const {

@@ -134,6 +134,7 @@ class Engine : private IngressSink {
   Admission admission_;
   Subscriptions subscriptions_;
   std::vector<Stream*> touched_;  // streams with a new pose in the current batch
+  std::vector<uint8_t> challenge_;  // a challenge's bytes, reused: token renewals are steady traffic
   EngineStats stats_;
   uint64_t published_version_ = 0;  // of the streams and outputs the board's scene shows
 };

@@ -14,9 +14,12 @@ void Outbox::Reserve(size_t capacity) {
   frames_.reserve(capacity);
 }
 
-void Outbox::Reply(std::vector<uint8_t> bytes, const net::Endpoint& to, uint8_t socket, bool keyed) {
+void Outbox::Reply(std::span<const uint8_t> bytes, const net::Endpoint& to, uint8_t socket, bool keyed) {
   if (datagrams_.size() == datagrams_.capacity()) Flush();
-  HeldReply& reply = replies_.emplace_back(HeldReply{std::move(bytes), to});
+  if (replies_used_ == replies_.size()) replies_.emplace_back();
+  HeldReply& reply = replies_[replies_used_++];
+  reply.bytes.assign(bytes.begin(), bytes.end());
+  reply.to = to;
   datagrams_.push_back({reply.bytes, &reply.to, socket, keyed, false, false, 0});
 }
 
@@ -43,7 +46,7 @@ void Outbox::Send() {
   for (size_t i = 0; i < done; ++i) --*frames_[i].in_flight;
   frames_.erase(frames_.begin(), frames_.begin() + static_cast<ptrdiff_t>(done));
   datagrams_.clear();
-  replies_.clear();
+  replies_used_ = 0;
 }
 
 }  // namespace animera::engine

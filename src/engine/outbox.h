@@ -113,8 +113,9 @@ class Outbox {
     o.keyed = keyed;
   }
 
-  // An answer to a control request; the outbox keeps its bytes until they are sent.
-  void Reply(std::vector<uint8_t> bytes, const net::Endpoint& to, uint8_t socket, bool keyed);
+  // An answer to a control request; the outbox keeps a copy of its bytes until they are sent, in a
+  // buffer it reuses, so that steady replies (token renewals) allocate nothing.
+  void Reply(std::span<const uint8_t> bytes, const net::Endpoint& to, uint8_t socket, bool keyed);
 
   // Sends everything listed: the frames' send time is stamped, the transmitter sends, each frame sent
   // whole to an address is counted and timed, the rest counted as failures. A no-op when empty.
@@ -143,7 +144,10 @@ class Outbox {
     std::vector<uint8_t> bytes;
     net::Endpoint to;
   };
-  std::deque<HeldReply> replies_;  // each reply's bytes and address, at a fixed place (a deque does not move them)
+  // Each reply's bytes and address, at a fixed place (a deque grown at its end does not move them);
+  // the first `replies_used_` wait to be sent, the rest keep their buffers for the next ones.
+  std::deque<HeldReply> replies_;
+  size_t replies_used_ = 0;
   SendCounts counts_;
 };
 

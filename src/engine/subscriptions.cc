@@ -37,7 +37,7 @@ void Subscriptions::Serve(const ControlRequest& request, const Datagram& from, u
       std::vector<uint8_t> bytes;
       const std::string message = "not subscribed to stream '" + std::string(request.stream) + "'; subscribe again";
       request.replies->EncodeAck(MakeAck(request.stream, request.request_id, AckStatus::kError, message, nullptr, config_), bytes);
-      out.Reply(std::move(bytes), from.from, from.socket, request.replies->keyed());
+      out.Reply(bytes, from.from, from.socket, request.replies->keyed());
     }
     return;
   }
@@ -84,7 +84,7 @@ void Subscriptions::Subscribe(const ControlRequest& request, const Datagram& fro
     ack.retry_after_ms = retry_after_ms;
     std::vector<uint8_t> bytes;
     request.replies->EncodeAck(ack, bytes);
-    out.Reply(std::move(bytes), from.from, from.socket, request.replies->keyed());
+    out.Reply(bytes, from.from, from.socket, request.replies->keyed());
   };
   const std::string where = "subscription from " + from.from.ToString();
   if (request.stream.empty() || request.stream.size() > kMaxStreamName) {
@@ -268,7 +268,7 @@ bool Subscriptions::SendAck(const Subscription& s, AckStatus status, const std::
   if (s.is_static || s.replies == nullptr) return true;  // a destination asked for nothing
   std::vector<uint8_t> bytes;
   const bool fits = EncodeAck(*s.replies, MakeAck(s.stream, s.request_id, status, message, s.output, config_), config_, bytes);
-  out.Reply(std::move(bytes), s.address, s.socket, s.replies->keyed());
+  out.Reply(bytes, s.address, s.socket, s.replies->keyed());
   return fits;
 }
 

@@ -73,7 +73,7 @@ struct StatsInfo {
 };
 
 // How a control protocol writes its answers. Implementations are long-lived (they outlive every
-// subscription that refers to them) and stateless.
+// subscription that refers to them) and used by the loop thread alone.
 class ControlEncoder {
  public:
   virtual ~ControlEncoder() = default;
@@ -83,6 +83,7 @@ class ControlEncoder {
   virtual void EncodeAck(const AckInfo& ack, std::vector<uint8_t>& out) const = 0;
   virtual void EncodeStats(const StatsInfo& stats, std::vector<uint8_t>& out) const = 0;
   // Asks the client at an unproven address to send request `request_id` again carrying `token`.
+  // Allocates nothing once `out` and the encoder have held a challenge: renewals are steady traffic.
   virtual void EncodeChallenge(uint64_t request_id, std::span<const uint8_t> token, std::vector<uint8_t>& out) const = 0;
 };
 

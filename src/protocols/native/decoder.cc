@@ -54,9 +54,8 @@ void ControlReplies::EncodeStats(const StatsInfo& stats, std::vector<uint8_t>& o
 }
 
 void ControlReplies::EncodeChallenge(uint64_t request_id, std::span<const uint8_t> token, std::vector<uint8_t>& out) const {
-  flatbuffers::FlatBufferBuilder builder(64);
-  BuildChallenge(builder, request_id, token);
-  Copy(builder, out);
+  BuildChallenge(challenge_builder_, request_id, token);
+  Copy(challenge_builder_, out);
 }
 
 void Decoder::Decode(Datagram& d, IngressSink& sink) {

@@ -6,6 +6,8 @@
 // port is dropped as kWrongPort.
 #pragma once
 
+#include <flatbuffers/flatbuffers.h>
+
 #include "protocols/control.h"
 #include "protocols/ingress.h"
 
@@ -23,6 +25,11 @@ class ControlReplies final : public ControlEncoder {
   void EncodeAck(const AckInfo& ack, std::vector<uint8_t>& out) const override;
   void EncodeStats(const StatsInfo& stats, std::vector<uint8_t>& out) const override;
   void EncodeChallenge(uint64_t request_id, std::span<const uint8_t> token, std::vector<uint8_t>& out) const override;
+
+ private:
+  // Reused: a token renewal comes with a subscriber's steady stream, and must allocate nothing. Only
+  // the loop thread encodes.
+  mutable flatbuffers::FlatBufferBuilder challenge_builder_{256};
 };
 
 class Decoder final : public IngressDecoder {
