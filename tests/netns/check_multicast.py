@@ -4,9 +4,9 @@
 # the offline retarget of the same capture and against the server's interface counters; prints the
 # figures and exits 1 naming the first check that fails.
 # Usage: check_multicast.py NODE1.csv NODE2.csv OFFLINE.csv LATE.csv LATE_START_NS PLAYED SENT TX_PACKETS
-#        DESCRIPTIONS DESCRIPTION_BYTES FRAGMENTS REASSEMBLED REASSEMBLY_FAILS Ip4|Ip6
+#        TX_FRAGMENTS DESCRIPTIONS DESCRIPTION_BYTES FRAGMENTS REASSEMBLED REASSEMBLY_FAILS Ip4|Ip6
 # (PLAYED: frames the source sent; SENT: frames the server sent to the group, from its summary;
-# DESCRIPTIONS: OutputDescriptions node1 recorded, of DESCRIPTION_BYTES each; FRAGMENTS: IP fragments the
+# TX_FRAGMENTS: of TX_PACKETS, the IP fragments; DESCRIPTIONS: OutputDescriptions node1 recorded, of DESCRIPTION_BYTES each; FRAGMENTS: IP fragments the
 # server made, REASSEMBLED and REASSEMBLY_FAILS: datagrams node1's IP stack reassembled or failed to.)
 import os
 import sys
@@ -17,9 +17,9 @@ import checks  # noqa: E402
 from checks import fail  # noqa: E402
 
 node1, node2, offline, late = sys.argv[1:5]
-late_start, played, frames, tx_packets, descriptions, description_bytes, fragments, reassembled, reassembly_fails = (
-    int(v) for v in sys.argv[5:14])
-ip = sys.argv[14]
+late_start, played, frames, tx_packets, tx_fragments, descriptions, description_bytes, fragments, reassembled, \
+    reassembly_fails = (int(v) for v in sys.argv[5:15])
+ip = sys.argv[15]
 
 
 def frames_of(path):
@@ -55,14 +55,19 @@ _, late_arrival, late_names = frames_of(late)
 named = [late_arrival[s] for s in late_arrival if not late_names[s].startswith("#")]
 if not named:
     fail("the late joiner decoded no frame")
-took = (min(named) - late_start) / 1e9
-print(f"late joiner: first decoded frame {took:.3f} s after it started")
+# Timed from its first datagram, which shows it has joined: how long a process takes to start on a
+# loaded machine is not the protocol's.
+joined = min(late_arrival.values())
+took = (min(named) - joined) / 1e9
+print(f"late joiner: first datagram {(joined - late_start) / 1e9:.3f} s after it was started, "
+      f"first decoded frame {took:.3f} s after that")
 if took > 1.0:
-    fail("the late joiner took over 1 s to decode a frame")
+    fail("the late joiner took over 1 s from joining to decode a frame")
 
-# One datagram per frame (and a description every 250 ms), not one per node.
-print(f"server eth0 tx_packets during the run: {tx_packets} for {len(a)} frames to two nodes")
-if tx_packets < frames or tx_packets > 1.1 * frames + 40:
+# One datagram per frame, not one per node; besides them a description every 250 ms (in fragments,
+# counted apart: a loaded machine that plays slower sends more of them).
+print(f"server eth0 tx_packets during the run: {tx_packets}, of which {tx_fragments} IP fragments, for {len(a)} frames to two nodes")
+if tx_packets - tx_fragments < frames or tx_packets - tx_fragments > 1.05 * frames + 40:
     fail("the server sent other than one datagram per frame")
 # The description is one UDP datagram, larger than the 1500-byte link's payload (1472 bytes after IPv4's
 # and UDP's headers, 1452 after IPv6's): the server's IP stack sends it in fragments, the nodes' put it

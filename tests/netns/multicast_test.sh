@@ -49,6 +49,7 @@ pids+=($!)
 wait "$play"
 sleep 0.3
 tx_after=$(netns_tx_packets server)
+frag_tx=$(netns_ip_counter server ${ip}FragCreates)  # of those packets, the fragments of descriptions
 wait "${pids[@]}"
 read -r frag_after reasm_after fails_after <<< "$(ip_counters)"
 # The frames the server sent: those it got while building the retarget (a loaded machine) never went.
@@ -58,5 +59,5 @@ for rec in node1 node2 late; do "$animera" dump "$dir/$rec.rec" --csv > "$dir/$r
 descriptions=$("$animera" dump "$dir/node1.rec" | awk '$4 == "OutputDescription" { n++; bytes = $3 } END { print n + 0, bytes + 0 }')
 "$animera" retarget --source "$capture" --target humanik --out "$dir/offline.csv" --quiet
 "$python" "$tests/netns/check_multicast.py" "$dir/node1.csv" "$dir/node2.csv" "$dir/offline.csv" "$dir/late.csv" \
-  "$late_start" "$frames" "$sent" $((tx_after - tx_before)) $descriptions $((frag_after - frag_before)) \
+  "$late_start" "$frames" "$sent" $((tx_after - tx_before)) $((frag_tx - frag_before)) $descriptions $((frag_after - frag_before)) \
   $((reasm_after - reasm_before)) $((fails_after - fails_before)) "${ip:-Ip4}"
