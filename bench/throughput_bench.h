@@ -22,8 +22,8 @@ struct ThroughputBenchOptions {
   size_t joints = 150;
   double step_seconds = 0.5;          // how long each offered rate is held
   double loss_limit = 0.001;          // sustained: less than this share of frames lost
-  std::vector<size_t> fan_outs{1, 4, 16};
-  std::vector<size_t> identical_fan_outs{16};  // subscribers asking for the same output
+  std::vector<size_t> fan_outs{1, 4, 16, 64};
+  std::vector<size_t> identical_fan_outs{16, 64};  // subscribers asking for the same output
   std::vector<size_t> stream_counts{1, 4, 16};
   bool quick = false;                 // a few short steps, for smoke tests
   std::string svg_path;               // the throughput curves, when set
