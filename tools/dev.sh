@@ -17,12 +17,6 @@ cd "$(dirname "$0")/.."
 tools/setup.sh
 
 jobs=$(nproc 2>/dev/null || echo 2)
-# Compiles through ccache: building the same sources again (another clone, the sanitizer build after a
-# fix, CI after a local run) compiles only what changed. CCACHE_BASEDIR keys the cache on paths relative
-# to the checkout, so clones at different places share it. Read by CMake when it makes a build directory.
-if command -v ccache > /dev/null; then
-  export CMAKE_C_COMPILER_LAUNCHER=ccache CMAKE_CXX_COMPILER_LAUNCHER=ccache CCACHE_BASEDIR=$PWD
-fi
 captures=/usr/share/assimp/models/BVH
 
 configure_and_build() {  # dir, extra cmake args...

@@ -13,12 +13,11 @@
 # page from the package); for its tests, chromium (the headless browser the page is tested in).
 # The DDS output (src/protocols/dds): cyclonedds-dev (Eclipse Cyclone DDS), cyclonedds-tools (idlc, which
 # generates the pose topic's C code from protocol/pose.idl in the build; ddsperf).
-# ccache: rebuilds of sources already compiled once, on this machine, come from its cache (tools/dev.sh).
 # Safe to run again: it installs only what is missing, and does nothing when everything is there.
 set -euo pipefail
 
 packages=(
-  cmake g++ make pkg-config ccache
+  cmake g++ make pkg-config
   libglm-dev libuv1-dev libflatbuffers-dev flatbuffers-compiler libsodium-dev
   libgtest-dev libbenchmark-dev
   libtinygltf-dev libassimp-dev nlohmann-json3-dev zlib1g-dev
