@@ -82,8 +82,8 @@ struct Subscriber::Core {
   std::atomic<uint64_t> stats_token_changes{0};
   std::atomic<uint64_t> next_stats_id{1};
 
-  std::atomic<uint64_t> datagrams{0}, frames{0}, acks{0}, descriptions{0}, stats{0}, challenges{0}, heartbeats_sent{0}, send_failures{0},
-      receive_errors{0};
+  std::atomic<uint64_t> datagrams{0}, frames{0}, acks{0}, descriptions{0}, stats{0}, challenges{0}, heartbeats_sent{0},
+      send_failures{0}, receive_errors{0};
   std::array<std::atomic<uint64_t>, static_cast<size_t>(DropReason::kCount)> drops{};
 
   ~Core() {
