@@ -387,13 +387,13 @@ Result<ThroughputReport> RunThroughputBench(const ThroughputBenchOptions& option
 
 
 Result<RatePoint> OfferLoad(const net::Endpoint& ingress, const net::Endpoint& subscribers, size_t streams, size_t per_stream,
-                            size_t joints, double rate, double seconds) {
+                            size_t joints, double rate, double seconds, bool identical) {
   const SyntheticPair pair = MakeSyntheticPair(joints, 150, false);
   Sender sender;
   Receivers receivers;
   if (Status s = sender.Open(pair, streams); !s) return s.error();
   if (Status s = receivers.Open(streams * per_stream); !s) return s.error();
-  if (Status s = Subscribe(pair, streams, per_stream, sender, receivers, ingress, subscribers); !s) return s.error();
+  if (Status s = Subscribe(pair, streams, per_stream, sender, receivers, ingress, subscribers, identical); !s) return s.error();
   receivers.Start(std::thread::hardware_concurrency() > 1 ? 1 : 0);
   const uint64_t start = MonotonicNowNs();
   const uint64_t sent = sender.Run(ingress, rate, seconds);

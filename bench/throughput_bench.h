@@ -66,9 +66,10 @@ struct ThroughputReport {
 Result<ThroughputReport> RunThroughputBench(const ThroughputBenchOptions& options);
 
 // A fixed load on a running server: `streams` streams at `rate` frames per second in all, each to
-// `per_stream` subscribers of their own; what was offered, delivered and lost.
+// `per_stream` subscribers of their own (each its own character, or, `identical`, all one character:
+// one shared output); what was offered, delivered and lost.
 Result<RatePoint> OfferLoad(const net::Endpoint& ingress, const net::Endpoint& subscribers, size_t streams, size_t per_stream,
-                            size_t joints, double rate, double seconds);
+                            size_t joints, double rate, double seconds, bool identical = false);
 // The peak resident memory (VmHWM) of a separate `animera serve` process under such a load.
 Result<uint64_t> MeasureServerPeakRss(size_t streams, size_t per_stream, size_t joints, double rate_per_stream, double seconds);
 std::string FormatThroughputReport(const ThroughputReport& report);

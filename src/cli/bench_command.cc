@@ -25,7 +25,7 @@ constexpr const char* kHelp =
     "                             [--to-subscribers HOST:PORT] [--source SYSTEM[,SYSTEM...]] [--dds] [--svg FILE]\n"
     "                             [--viewer-characters FILE,...] [--viewer-hold]\n"
     "       animera bench throughput [--joints N] [--step-seconds S] [--quick] [--svg FILE]\n"
-    "       animera bench throughput --to HOST:PORT [--rate FPS] [--seconds S] [--streams N] [--subscribers M]\n"
+    "       animera bench throughput --to HOST:PORT [--rate FPS] [--seconds S] [--streams N] [--subscribers M] [--identical]\n"
     "       animera bench flood [--subscribes N] [--joints N] [--hosts N] [--rate HZ] [--seconds S] [--proven]\n"
     "                           [--realtime-priority N] [--clock HZ]\n"
     "       animera bench overload [--seconds S] [--joints N] [--sustained FPS]\n"
@@ -64,7 +64,9 @@ constexpr const char* kHelp =
     "throughput: the highest frame rate one pinned server core sustains with under 0.1% loss, against a\n"
     "raw batched relay on the same core; fan-out to 1, 4, 16, 64 subscribers (each its own retarget) and to\n"
     "16 and 64 identical subscribers (one shared output), 1, 4, 16 streams; and the peak resident memory of a\n"
-    "server process serving 16 streams to 16 subscribers each.\n"
+    "server process serving 16 streams to 16 subscribers each. With --to: a fixed load on a running server\n"
+    "(its subscribers port the next one), each subscriber its own character, or with --identical one\n"
+    "character for all (one shared output).\n"
     "\n"
     "flood: a server process streaming a capture at 120 fps to one live subscriber, quiet for S seconds,\n"
     "then for S seconds under a flood of N Subscribes (default 1100) with inline skeletons of --joints\n"
@@ -103,7 +105,7 @@ constexpr const char* kHelp =
 
 int RunThroughput(const std::vector<std::string>& arguments) {
   Result<Args> args = ParseArgs(arguments, {{"joints"}, {"step-seconds"}, {"quick", false}, {"svg"}, {"to"}, {"rate"},
-                                            {"seconds"}, {"streams"}, {"subscribers"}, {"help", false}});
+                                            {"seconds"}, {"streams"}, {"subscribers"}, {"identical", false}, {"help", false}});
   if (!args) return Fail(args.message(), kExitUsage);
   if (args->Has("help")) {
     std::printf("%s", kHelp);
@@ -122,7 +124,7 @@ int RunThroughput(const std::vector<std::string>& arguments) {
     }
     Result<bench::RatePoint> load = bench::OfferLoad(*ingress, ingress->WithPort(static_cast<uint16_t>(ingress->port() + 1)),
                                                      static_cast<size_t>(numbers[3]), static_cast<size_t>(numbers[4]),
-                                                     static_cast<size_t>(numbers[0]), numbers[1], numbers[2]);
+                                                     static_cast<size_t>(numbers[0]), numbers[1], numbers[2], args->Has("identical"));
     if (!load) return Fail(load.message(), kExitFailure);
     std::printf("{\"benchmark\":\"load\",\"offered_fps\":%.0f,\"delivered_fps\":%.0f,\"loss\":%.5f}\n", load->offered,
                 load->delivered, load->loss);
