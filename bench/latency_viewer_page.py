@@ -10,7 +10,9 @@ all four characters are drawn as meshes, then lets the bench measure; the page k
 throughout. It prints each run's report, then the medians of the runs' ratios, with viewer over
 without: round trip and server stage, p50 and p99.
 
-usage: latency_viewer_page.py ANIMERA [--runs N] [--seconds S] [--out FILE]
+usage: latency_viewer_page.py ANIMERA [--runs N] [--seconds S] [--out FILE] [--bench-cpus LIST] [--browser-cpus LIST]
+(--bench-cpus, --browser-cpus: the CPUs the bench, with its servers, and Chromium may run on, as taskset
+takes them; by default both share every CPU.)
 """
 import argparse
 import base64
@@ -59,17 +61,21 @@ def self_contained(path, directory):
     return copy
 
 
-def run_once(animera, chromium, seconds, characters):
+def pinned(cpus):
+    return ["taskset", "-c", cpus] if cpus else []
+
+
+def run_once(animera, chromium, seconds, characters, bench_cpus=None, browser_cpus=None):
     processes, profile = [], tempfile.mkdtemp(prefix="animera-chromium-")
     try:
-        bench = subprocess.Popen([animera, "bench", "latency", "--viewer", "--viewer-characters", ",".join(characters),
+        bench = subprocess.Popen([*pinned(bench_cpus), animera, "bench", "latency", "--viewer", "--viewer-characters", ",".join(characters),
                                   "--viewer-hold", "--seconds", str(seconds)],
                                  stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         processes.append(bench)
         url = read_line_matching(bench, r"bench latency: viewer (http://\S+)", [], bench.stderr).group(1)
         # The rest of its stderr, but the avatar's note (its nodes' pose is not its bind pose), once per load.
         threading.Thread(target=lambda: [sys.stderr.write(x) for x in bench.stderr if "is not the bind pose" not in x], daemon=True).start()
-        page = open_page(chromium, profile, processes, url, window="1280,900")
+        page = open_page(chromium, profile, processes, url, window="1280,900", prefix=pinned(browser_cpus))
         # All of the stream's targets, side by side: the four characters and the bench's subscription (humanik).
         wait_for("the page's targets", lambda: page.evaluate('document.querySelectorAll("#target-list li").length') == len(characters) + 1)
         page.evaluate("""(() => { const e = document.getElementById("target-select"); e.value = "*";
@@ -99,6 +105,8 @@ def main():
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--seconds", type=float, default=10)
     parser.add_argument("--out", help="where the raw reports go (and stdout)")
+    parser.add_argument("--bench-cpus", help="the CPUs the bench and its servers run on (taskset -c)")
+    parser.add_argument("--browser-cpus", help="the CPUs Chromium runs on (taskset -c)")
     args = parser.parse_args()
     chromium = shutil.which("chromium") or shutil.which("chromium-browser")
     if not chromium or not all(os.path.exists(c) for c in CHARACTERS):
@@ -109,10 +117,11 @@ def main():
     try:
         characters = [self_contained(c, directory) for c in CHARACTERS]
         for run in range(args.runs):
-            report, result = run_once(args.animera, chromium, args.seconds, characters)
+            report, result = run_once(args.animera, chromium, args.seconds, characters, args.bench_cpus, args.browser_cpus)
             text += f"== run {run + 1} of {args.runs}: animera bench latency --viewer --viewer-characters "
             text += ",".join(os.path.basename(c) for c in CHARACTERS)
-            text += f" --viewer-hold --seconds {args.seconds:g}, headless Chromium on the page\n" + report
+            text += f" --viewer-hold --seconds {args.seconds:g}, headless Chromium on the page"
+            text += f" (bench on CPUs {args.bench_cpus or 'all'}, Chromium on {args.browser_cpus or 'all'})\n" + report
             ratios.append(result["viewer_ratio"])
             print(report, end="", flush=True)
     finally:

@@ -137,9 +137,10 @@ def fail_on_console_problems(page):
         fail("the console showed: " + " | ".join(problems[:5]))
 
 
-def open_page(chromium, profile, processes, url, window="1280,1400"):
-    """Starts a headless Chromium (added to `processes`) with its profile in `profile`, and opens `url`."""
-    browser = subprocess.Popen([chromium, "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
+def open_page(chromium, profile, processes, url, window="1280,1400", prefix=()):
+    """Starts a headless Chromium (added to `processes`) with its profile in `profile`, and opens `url`.
+    `prefix`: a command Chromium runs under (["taskset", "-c", "0"])."""
+    browser = subprocess.Popen([*prefix, chromium, "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
                                 "--enable-unsafe-swiftshader", "--no-first-run", f"--window-size={window}",
                                 f"--user-data-dir={profile}", "--remote-debugging-port=0", "about:blank"],
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
