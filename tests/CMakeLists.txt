@@ -241,8 +241,9 @@ animera_test(server_config_test)
 target_link_libraries(server_config_test PRIVATE animera_server)
 target_compile_definitions(server_config_test PRIVATE ANIMERA_AVATAR_GLTF="${ANIMERA_AVATAR_GLTF}")
 
-# The server engine without sockets.
+# The server engine without sockets (engine_harness.h), one program of four files by subject.
 animera_test(engine_test)
+target_sources(engine_test PRIVATE engine_delivery_test.cc engine_limits_test.cc engine_admission_test.cc)
 target_link_libraries(engine_test PRIVATE animera_server animera_protocols_native)
 
 # The sequence lock, and the pose board's tracks on it, under concurrent readers.

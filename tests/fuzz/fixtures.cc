@@ -58,7 +58,7 @@ const server::ServerConfig& DefaultConfig() {
   // Address validation off: a fuzzed request can never carry the token of an engine's random key, so with
   // it on every control input would stop at the token check. Off, they reach the parsers behind it (the
   // Subscription's body, the inline skeleton, the map); the check and its Challenge are unit-tested
-  // (tests/engine_test.cc), and the decoder's two-step verification runs either way.
+  // (tests/engine_admission_test.cc), and the decoder's two-step verification runs either way.
   static const server::ServerConfig config = [] {
     server::ServerConfig c = server::DefaultServerConfig();
     c.validate_addresses = false;
