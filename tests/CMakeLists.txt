@@ -185,6 +185,7 @@ add_custom_command(OUTPUT ${vrm_dir}/avatar_vrm0.vrm ${vrm_dir}/avatar_vrm1.vrm
   COMMENT "Making the VRM test characters")
 add_custom_target(animera_test_vrm DEPENDS ${vrm_dir}/avatar_vrm0.vrm ${vrm_dir}/avatar_vrm1.vrm)
 animera_test(gltf_test)
+target_sources(gltf_test PRIVATE gltf_synthetic_test.cc gltf_vrm_test.cc gltf_retarget_test.cc gltf_broken_test.cc)
 add_dependencies(gltf_test animera_test_vrm)
 target_compile_definitions(gltf_test PRIVATE ANIMERA_GENERATED_DIR="${vrm_dir}" ANIMERA_AVATAR_GLTF="${ANIMERA_AVATAR_GLTF}")
 animera_test(fbx_test)
