@@ -148,6 +148,7 @@ add_test(NAME cli.rejects_unknown_command COMMAND animera frobnicate)
 set_tests_properties(cli.rejects_unknown_command PROPERTIES WILL_FAIL TRUE)
 
 animera_test(native_messages_test)
+target_sources(native_messages_test PRIVATE native_inspect_test.cc native_checks_test.cc)
 target_link_libraries(native_messages_test PRIVATE animera_protocols_native)
 
 # OSC 1.0, checked against liblo (Debian's python3-liblo, an implementation we did not write).
