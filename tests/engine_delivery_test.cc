@@ -161,18 +161,14 @@ constexpr uint64_t kHourNs = 3'600'000 * kMs;
 TEST(Engine, WithoutATimecodeSettingFramesCarryNone) {
   Harness h;
   const Skeleton cmu = Cmu();
-  h.Ingress({Announcement("mocap", cmu)});
-  h.Control(Subscribe("mocap", "humanik"), h.client);
-  h.RunBuilds();
+  SubscribeHumanik(h, cmu);
   const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
   h.Ingress({FrameWithTimecode(1, pose, timing::Timecode{1, 2, 3, 4, {}})});
   ASSERT_EQ(Frames(h).size(), 1u);
   EXPECT_EQ(Frames(h)[0]->timecode(), nullptr);
   // The frame's bytes have no room for one: the encoder lays out what it did before timecode.
   Harness with(WithTimecode("25"));
-  with.Ingress({Announcement("mocap", cmu)});
-  with.Control(Subscribe("mocap", "humanik"), with.client);
-  with.RunBuilds();
+  SubscribeHumanik(with, cmu);
   with.Ingress({FrameWithTimecode(1, pose, std::nullopt)});
   ASSERT_EQ(Frames(with).size(), 1u);
   EXPECT_NE(Frames(with)[0]->timecode(), nullptr);
@@ -182,9 +178,7 @@ TEST(Engine, WithoutATimecodeSettingFramesCarryNone) {
 TEST(Engine, AReloadThatTurnsTimecodeOnOrOffRebuildsTheOutputs) {
   Harness h;
   const Skeleton cmu = Cmu();
-  h.Ingress({Announcement("mocap", cmu)});
-  h.Control(Subscribe("mocap", "humanik"), h.client);
-  h.RunBuilds();
+  SubscribeHumanik(h, cmu);
   const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
   const auto labelled = [&](uint64_t sequence) {
     h.sent.clear();
@@ -206,9 +200,7 @@ TEST(Engine, AFrameCarriesTheSourcesTimecodeElseItsArrivalsOnTheServerClock) {
   // The server clock reads 10:00:00.040 (UTC) at h.now: the second frame of 10:00:00 at 25.
   h.wall_minus_local = static_cast<int64_t>(10 * kHourNs + 40 * kMs) - static_cast<int64_t>(h.now);
   const Skeleton cmu = Cmu();
-  h.Ingress({Announcement("mocap", cmu)});
-  h.Control(Subscribe("mocap", "humanik"), h.client);
-  h.RunBuilds();
+  SubscribeHumanik(h, cmu);
   const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
   const auto sent = [&](std::vector<uint8_t> frame) {
     h.sent.clear();

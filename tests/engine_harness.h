@@ -155,6 +155,14 @@ inline std::vector<uint8_t> Subscribe(const std::string& stream, const std::stri
 
 inline Skeleton Cmu() { return std::move(LoadCharacter(test::BuiltinCharacter("cmu.bvh"), SkeletonOnly()).value().skeleton); }
 
+// The start most tests share: the source announces `source` as stream "mocap", the client subscribes to
+// it as HumanIK (answering the server's challenge), and the retarget is built.
+inline void SubscribeHumanik(Harness& h, const Skeleton& source) {
+  h.Ingress({Announcement("mocap", source)});
+  h.Control(Subscribe("mocap", "humanik"), h.client);
+  h.RunBuilds();
+}
+
 inline std::vector<const fb::TargetFrame*> Frames(const Harness& h) {
   std::vector<const fb::TargetFrame*> out;
   for (const auto& d : h.sent) {

@@ -29,9 +29,7 @@ TEST(Engine, ASharedOutputLastsAsLongAsItsLastRecipient) {
   const net::Endpoint destination = net::Endpoint::LoopbackV4(41100);
   config.destinations.push_back({destination, "mocap", "humanik", {}, FindOutputFormat("native").value(), {}});
   Harness h(std::move(config));
-  h.Ingress({Announcement("mocap", Cmu())});
-  h.Control(Subscribe("mocap", "humanik"), h.client);
-  h.RunBuilds();
+  SubscribeHumanik(h, Cmu());
   EXPECT_EQ(h.engine.output_count(), 1u) << "the destination and the subscriber share";
   EXPECT_EQ(h.engine.subscriber_count(), 2u);
   h.Control(Subscribe("mocap", "humanik", 1, SubscriptionAction::kUnsubscribe), h.client);
@@ -166,9 +164,7 @@ TEST(Engine, AStreamBelongsToTheHostThatAnnouncedIt) {
   const Skeleton cmu = Cmu();
   const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
   const net::Endpoint attacker = At("127.0.0.2:5000");
-  h.Ingress({Announcement("mocap", cmu)});
-  h.Control(Subscribe("mocap", "humanik"), h.client);
-  h.RunBuilds();
+  SubscribeHumanik(h, cmu);
   h.Ingress({Frame("mocap", 1, pose)});
   h.IngressFrom({Frame("mocap", 1'000'000, pose, Vec3(0), 666)}, attacker);
   const Skeleton ipi = std::move(LoadCharacter(test::BuiltinCharacter("ipi.bvh"), SkeletonOnly()).value().skeleton);
@@ -227,9 +223,7 @@ TEST(Engine, AnotherPortOfTheOwnersAddressIsNotTheOwner) {
   Harness h;
   const Skeleton cmu = Cmu();
   const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
-  h.Ingress({Announcement("mocap", cmu)});
-  h.Control(Subscribe("mocap", "humanik"), h.client);
-  h.RunBuilds();
+  SubscribeHumanik(h, cmu);
   h.Ingress({Frame("mocap", 1, pose)});
   ASSERT_EQ(Frames(h).size(), 1u);
   const net::Endpoint forged = h.source.WithPort(h.source.port() + 1);
@@ -445,9 +439,7 @@ TEST(Engine, StatsAlwaysFitsOneDatagram) {
 TEST(Engine, AbsurdValuesNeverLeaveTheServer) {
   Harness h;
   const Skeleton cmu = Cmu();
-  h.Ingress({Announcement("mocap", cmu)});
-  h.Control(Subscribe("mocap", "humanik"), h.client);
-  h.RunBuilds();
+  SubscribeHumanik(h, cmu);
   std::vector<Quat> pose(cmu.size(), kIdentityQuat);
   h.Ingress({Frame("mocap", 1, pose, Vec3(3e38f, 0, 0))});
   EXPECT_EQ(h.drops(DropReason::kOutOfRange), 1u);

@@ -44,9 +44,7 @@ TEST(Engine, PoseBoardHoldsTheSentPosesAndWhatTheyArePosesOf) {
   PoseBoard board;
   Harness h(DefaultServerConfig(), &board);
   const Skeleton cmu = Cmu();
-  h.Ingress({Announcement("mocap", cmu)});
-  h.Control(Subscribe("mocap", "humanik"), h.client);
-  h.RunBuilds();
+  SubscribeHumanik(h, cmu);
   EXPECT_EQ(board.Scene()->outputs.size(), 0u) << "published at Tick, not before";
   h.Tick();
   const std::shared_ptr<const ObservedScene> scene = board.Scene();
@@ -96,9 +94,7 @@ TEST(Engine, PoseBoardKeepsOnePosePerIntervalPerStream) {
   PoseBoard board(5 * kMs);
   Harness h(DefaultServerConfig(), &board);
   const Skeleton cmu = Cmu();
-  h.Ingress({Announcement("mocap", cmu)});
-  h.Control(Subscribe("mocap", "humanik"), h.client);
-  h.RunBuilds();
+  SubscribeHumanik(h, cmu);
   h.Tick();
   std::vector<Quat> pose(cmu.size(), kIdentityQuat);
   for (uint64_t f = 1; f <= 20; ++f) {
@@ -201,9 +197,7 @@ TEST(Engine, ASourceRestartResetsTheContactsPass) {
 TEST(Engine, KeepsOnlyTheNewestFrameOfABatch) {
   Harness h;
   const Skeleton cmu = Cmu();
-  h.Ingress({Announcement("mocap", cmu)});
-  h.Control(Subscribe("mocap", "humanik"), h.client);
-  h.RunBuilds();
+  SubscribeHumanik(h, cmu);
   const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
   h.Ingress({Frame("mocap", 1, pose), Frame("mocap", 2, pose), Frame("mocap", 3, pose)});
   const auto frames = Frames(h);
@@ -235,9 +229,7 @@ TEST(Engine, ControlLaterInABatchDoesNotMoveTheAddressesOfFramesListedBeforeIt) 
   config.validate_addresses = false;
   Harness h(config);
   const Skeleton cmu = Cmu();
-  h.Ingress({Announcement("mocap", cmu)});
-  h.Control(Subscribe("mocap", "humanik"), h.client);
-  h.RunBuilds();
+  SubscribeHumanik(h, cmu);
   const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
   std::vector<std::vector<uint8_t>> batch = {Frame("mocap", 1, pose)};
   std::vector<net::Endpoint> from = {h.source};
@@ -268,9 +260,7 @@ TEST(Engine, PublishEveryFrameSendsEveryFrameOfABatch) {
   config.publish_every_frame = true;
   Harness h(config);
   const Skeleton cmu = Cmu();
-  h.Ingress({Announcement("mocap", cmu)});
-  h.Control(Subscribe("mocap", "humanik"), h.client);
-  h.RunBuilds();
+  SubscribeHumanik(h, cmu);
   const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
   std::vector<std::vector<uint8_t>> batch;
   for (uint64_t i = 1; i <= 40; ++i) batch.push_back(Frame("mocap", i, pose));  // more than one ring of builders
@@ -409,9 +399,7 @@ TEST(Engine, HeartbeatsKeepSubscriptionsAliveAndSilenceExpiresThem) {
   config.subscription_expiry_ms = 300;
   config.heartbeat_interval_ms = 100;
   Harness h(config);
-  h.Ingress({Announcement("mocap", Cmu())});
-  h.Control(Subscribe("mocap", "humanik"), h.client);
-  h.RunBuilds();
+  SubscribeHumanik(h, Cmu());
   EXPECT_EQ(h.engine.subscriber_count(), 1u);
   for (int i = 0; i < 10; ++i) {
     h.now += 100 * kMs;
@@ -450,9 +438,7 @@ TEST(Engine, StreamsGoStaleAndARestartedSenderIsRecognised) {
 TEST(Engine, ANewSkeletonRebuildsEveryRigOfTheStream) {
   Harness h;
   const Skeleton cmu = Cmu();
-  h.Ingress({Announcement("mocap", cmu)});
-  h.Control(Subscribe("mocap", "humanik"), h.client);
-  h.RunBuilds();
+  SubscribeHumanik(h, cmu);
   const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
   h.Ingress({Frame("mocap", 1, pose)});
   ASSERT_EQ(Frames(h).size(), 1u);
