@@ -51,6 +51,15 @@ std::vector<std::string> Split(const std::string& line) {
   return fields;
 }
 
+// What was written to a temporary file; closes it.
+std::string ReadAll(std::FILE* file) {
+  std::string text(static_cast<size_t>(std::ftell(file)), '\0');
+  std::rewind(file);
+  text.resize(std::fread(text.data(), 1, text.size(), file));
+  std::fclose(file);
+  return text;
+}
+
 // Runs DdsListen on a temporary file while `play` feeds a server publishing on `topic`; the file's text.
 std::string ListenWhilePlaying(const tools::DdsListenOptions& options, uint64_t frames, tools::DdsListenReport& report) {
   const std::string line = "destination dds topic " + options.reader.topic + " stream walk character humanik domain " +
@@ -69,11 +78,7 @@ std::string ListenWhilePlaying(const tools::DdsListenOptions& options, uint64_t 
     EXPECT_TRUE(tools::Play(tools::Capture().skeleton, tools::Capture().motion, play).ok());
     listener.join();
   }
-  std::string text(static_cast<size_t>(std::ftell(out)), '\0');
-  std::rewind(out);
-  text.resize(std::fread(text.data(), 1, text.size(), out));
-  std::fclose(out);
-  return text;
+  return ReadAll(out);
 }
 
 TEST(DdsListen, WritesTheSamplesAsRowsEqualToTheOfflineRetargetAndStopsAfterN) {
@@ -134,8 +139,11 @@ TEST(DdsListen, ListsOneLinePerSample) {
   options.reader = {"animera_listen_lines", TestDomain(), false};
   options.max_samples = 10;
   options.duration_ns = 20'000'000'000;
+  std::FILE* progress = std::tmpfile();
+  options.progress = progress;
   tools::DdsListenReport report;
   const std::string text = ListenWhilePlaying(options, 360, report);
+  EXPECT_EQ(ReadAll(progress), "dds-listen: found 1 writer(s) of topic 'animera_listen_lines'\n") << "once, the server's writer";
   std::stringstream in(text);
   size_t lines = 0;
   for (std::string line; std::getline(in, line); ++lines) {
@@ -152,7 +160,11 @@ TEST(DdsListen, ASilentTopicEndsAtTheDurationAndAtTheStopFlag) {
   options.reader = {"animera_listen_silent", TestDomain(), false};
   options.duration_ns = 300'000'000;
   std::FILE* out = std::tmpfile();
+  std::FILE* progress = std::tmpfile();
+  options.progress = progress;
   const tools::DdsListenReport timed = tools::DdsListen(options, out).value();
+  EXPECT_EQ(ReadAll(progress), "") << "no writer, so none found";
+  options.progress = nullptr;
   EXPECT_EQ(timed.samples, 0u);
   EXPECT_GE(timed.duration_ns, 300'000'000u);
   EXPECT_LT(timed.duration_ns, 5'000'000'000u);

@@ -22,8 +22,9 @@ constexpr const char* kHelp =
     "sample:\n"
     "  sample,joint,qx,qy,qz,qw,px,py,pz,sequence,capture_time_ns,pose_time_ns,server_receive_time_ns,\n"
     "  server_send_time_ns,arrival_ns,stream,character,session,generation\n"
-    "(docs/tools.md). Stops after --samples, after --duration, or on SIGINT or SIGTERM, then says on\n"
-    "stderr how many samples it took.\n"
+    "(docs/tools.md). Says on stderr when it has found the topic's first writer (samples a best-effort\n"
+    "writer sends before that reach no one). Stops after --samples, after --duration, or on SIGINT or\n"
+    "SIGTERM, then says on stderr how many samples it took.\n"
     "\n"
     "options:\n"
     "  --topic T        the topic (a destination's `topic`)\n"
@@ -32,7 +33,7 @@ constexpr const char* kHelp =
     "  --samples N      stop after N samples\n"
     "  --duration S     stop after S seconds\n"
     "  --csv            the samples as CSV rows instead of lines\n"
-    "  --quiet          no summary at the end\n";
+    "  --quiet          neither the line when a writer is found nor the summary at the end\n";
 
 }  // namespace
 
@@ -70,6 +71,7 @@ int RunDdsListen(const std::vector<std::string>& arguments) {
   options.max_samples = static_cast<uint64_t>(samples->value_or(0));
   options.duration_ns = static_cast<uint64_t>(duration->value_or(0) * 1e9);
   options.csv = args->Has("csv");
+  if (!args->Has("quiet")) options.progress = stderr;
 
   Result<tools::DdsListenReport> report = tools::DdsListen(options, stdout, tools::StopOnSignals());
   if (!report) return Fail(report.message(), kExitFailure);

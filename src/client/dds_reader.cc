@@ -28,6 +28,12 @@ Result<DdsReader> DdsReader::Open(const DdsReaderOptions& options) {
   return DdsReader(std::unique_ptr<State>(new State{std::move(*topic), *reader, waitset}));
 }
 
+uint32_t DdsReader::Writers() const {
+  dds_subscription_matched_status_t status{};
+  if (dds_get_subscription_matched_status(state_->reader, &status) < 0) return 0;
+  return status.current_count;
+}
+
 size_t DdsReader::Take(std::vector<DdsPose>& out, uint64_t timeout_ns) {
   dds_waitset_wait(state_->waitset, nullptr, 0, static_cast<dds_duration_t>(timeout_ns));
   constexpr size_t kBatch = 32;

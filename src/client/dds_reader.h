@@ -48,6 +48,8 @@ class DdsReader {
 
   // Waits up to `timeout_ns` for samples, then appends every one there is to `out`; returns how many.
   size_t Take(std::vector<DdsPose>& out, uint64_t timeout_ns);
+  // How many writers of the topic this reader is matched with now (DDS discovery found them).
+  uint32_t Writers() const;
 
  private:
   struct State;

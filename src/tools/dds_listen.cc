@@ -62,6 +62,7 @@ Result<DdsListenReport> DdsListen(const DdsListenOptions& options, std::FILE* ou
   DdsListenReport report;
   const uint64_t start = net::MonotonicNowNs();
   std::vector<client::DdsPose> poses;
+  bool found = false;
   for (;;) {
     const uint64_t now = net::MonotonicNowNs();
     if (stop != nullptr && stop->load()) {
@@ -71,7 +72,15 @@ Result<DdsListenReport> DdsListen(const DdsListenOptions& options, std::FILE* ou
     if (options.duration_ns > 0 && now - start >= options.duration_ns) break;
     const uint64_t wait = options.duration_ns > 0 ? std::min(kWakeNs, options.duration_ns - (now - start)) : kWakeNs;
     poses.clear();
-    if (reader->Take(poses, wait) == 0) continue;
+    const size_t taken = reader->Take(poses, wait);
+    if (!found && options.progress != nullptr) {
+      if (const uint32_t writers = reader->Writers(); writers > 0) {
+        std::fprintf(options.progress, "dds-listen: found %u writer(s) of topic '%s'\n", writers, options.reader.topic.c_str());
+        std::fflush(options.progress);
+        found = true;
+      }
+    }
+    if (taken == 0) continue;
     const uint64_t arrival = net::MonotonicNowNs();
     for (const client::DdsPose& p : poses) {
       (options.csv ? WriteRows : WriteLine)(out, report.samples, p, arrival);

@@ -31,6 +31,9 @@ struct DdsListenOptions {
   uint64_t max_samples = 0;         // > 0: stop after this many
   uint64_t duration_ns = 0;         // > 0: stop after this long
   bool csv = false;
+  // If set, told when the first writer is found: a script starts its source after that line, so no
+  // sample is sent before discovery has matched the two ends (best effort keeps none for later).
+  std::FILE* progress = nullptr;
 };
 
 struct DdsListenReport {

@@ -27,6 +27,11 @@ b, _ = checks.frames_of(node2, ("sample", "arrival_ns"))
 for name, got in (("node1", a), ("node2", b)):
     share = len(got) / written
     print(f"{name}: {len(got)} of {written} samples ({100 * share:.1f} %)")
+    # Which ones a node lacks tells discovery (the first few) from loss on the way (scattered).
+    other = b if name == "node1" else a
+    lacking = sorted(set(other) - set(got))
+    if got:
+        print(f"{name}: sequences {min(got)} to {max(got)}; lacking the other node's {lacking[:20]}")
     if share < 0.99:
         fail(f"{name} received under 99 % of the samples")
     if any(len(rows) != len(next(iter(got.values()))) for rows in got.values()):
