@@ -596,6 +596,7 @@ add_test(NAME cli.vmc_against_liblo
 find_package(TinyGLTF REQUIRED)
 find_package(assimp REQUIRED)
 animera_test(gltf_writer_test)
+target_sources(gltf_writer_test PRIVATE gltf_writer_skinned_test.cc gltf_writer_base_files_test.cc)
 target_link_libraries(gltf_writer_test PRIVATE TinyGLTF::TinyGLTF assimp::assimp animera_test_allocations)
 # The GLB container on its own, read back by TinyGLTF too.
 animera_test(glb_test)
