@@ -163,6 +163,7 @@ target_link_libraries(xsens_test PRIVATE animera_protocols_xsens animera_protoco
 animera_test(axis_test)
 target_link_libraries(axis_test PRIVATE animera_server animera_protocols_axis animera_emulators animera_test_allocations)
 animera_test(natnet_test)
+target_sources(natnet_test PRIVATE natnet_drops_test.cc natnet_streams_test.cc)
 target_link_libraries(natnet_test PRIVATE animera_protocols_natnet animera_emulators animera_server animera_test_allocations)
 # Rokoko Studio: frames by hand and from the emulator; liblz4 writes the test's own LZ4 frames.
 find_package(PkgConfig REQUIRED)
