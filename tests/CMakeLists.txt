@@ -191,6 +191,7 @@ target_sources(gltf_test PRIVATE gltf_synthetic_test.cc gltf_vrm_test.cc gltf_re
 add_dependencies(gltf_test animera_test_vrm)
 target_compile_definitions(gltf_test PRIVATE ANIMERA_GENERATED_DIR="${vrm_dir}" ANIMERA_AVATAR_GLTF="${ANIMERA_AVATAR_GLTF}")
 animera_test(fbx_test)
+target_sources(fbx_test PRIVATE fbx_pivots_test.cc fbx_blender_test.cc)
 # fbx_test reads the files again with assimp itself, to check the loader against assimp's own keys and glTF importer.
 find_package(assimp REQUIRED)
 target_link_libraries(fbx_test PRIVATE assimp::assimp)

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: MIT
-"""Writes the FBX characters under tests/data/characters that tests/fbx_test.cc reads.
+"""Writes the FBX characters under tests/data/characters that tests/fbx*_test.cc read.
 
   avatar.fbx  Castle Game Engine's humanoid avatar (Debian's castle-game-engine-doc,
               examples/fps_game/data/avatar/avatar.gltf) imported by Blender's glTF importer and written
