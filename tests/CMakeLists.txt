@@ -170,6 +170,7 @@ target_link_libraries(natnet_test PRIVATE animera_protocols_natnet animera_emula
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
 animera_test(rokoko_test)
+target_sources(rokoko_test PRIVATE rokoko_drops_test.cc rokoko_streams_test.cc)
 target_link_libraries(rokoko_test PRIVATE animera_protocols_rokoko animera_protocols_registry animera_emulators
   animera_test_allocations PkgConfig::LZ4)
 animera_test(vmc_test)
