@@ -47,6 +47,7 @@ set(animera_math_tests
 foreach(t ${animera_math_tests})
   animera_test(${t})
 endforeach()
+target_sources(bvh_test PRIVATE bvh_bad_input_test.cc)
 add_custom_target(animera_math_tests DEPENDS ${animera_math_tests})
 # The scalar-reference build runs these with the kernel's portable backend. The rest of the suite
 # (protocols, server, tools) does not depend on which backend turns the rotations, and runs in the
