@@ -171,7 +171,10 @@ TEST(DeliveryEndToEnd, ClockSubscriberGets90HzOfTheOfflineRetargetAtTheStampedIn
               seconds, interpolated, continued, worst, worst_root);
   EXPECT_GT(frames, 200u);
   EXPECT_NEAR(Median(intervals), 1e9 / 90, 200'000);  // the server's clock, not the source's 8.3 ms
-  EXPECT_NEAR(static_cast<double>(frames - 1) / seconds, 90.0, 3.0);
+  // Never above the clock's rate; below it only by ticks a loaded machine woke too late for (a
+  // sanitizer build beside two parallel builds: 86.5 Hz). The source's 120 fps would fail either way.
+  EXPECT_LE(static_cast<double>(frames - 1) / seconds, 90.0 * 1.02);
+  EXPECT_GE(static_cast<double>(frames - 1) / seconds, 90.0 * 0.9);
   EXPECT_GT(interpolated, frames / 2);
   EXPECT_LT(worst, 1e-6) << "radians, worst joint of any frame, the first included";
   EXPECT_LT(worst_root, 1e-2) << "target units";
@@ -205,7 +208,10 @@ TEST(DeliveryEndToEnd, VmcDestinationOnA60HzClockStampsEachPosesInstant) {
     steps.push_back(times[i] - times[i - 1]);
     gaps.push_back(arrivals[i] - arrivals[i - 1]);
   }
-  EXPECT_NEAR(Median(gaps), 1.0 / 60, 0.0005);
+  // Sent at the clock's rate, not the source's 120 fps (8.3 ms apart). Arrivals are this process's
+  // wake-ups, which a loaded machine bunches (a sanitizer build beside two parallel builds: a median
+  // of 16.1 ms), so they are held to 2 ms; the instants the poses carry are the exact check.
+  EXPECT_NEAR(Median(gaps), 1.0 / 60, 0.002);
   EXPECT_NEAR(Median(steps), 1.0 / 60, 0.0005);  // consecutive poses are one tick apart on the source's timeline
 }
 
