@@ -308,6 +308,7 @@ add_test(NAME shared_key.reference
 # The web viewer: its model, and the running viewer's feed read over a WebSocket (nlohmann-json reads
 # its JSON) and compared with the server's frames and stats.
 animera_test(viewer_test)
+target_sources(viewer_test PRIVATE viewer_feed_test.cc viewer_files_test.cc viewer_access_test.cc)
 target_link_libraries(viewer_test PRIVATE animera_viewer animera_client)
 # The files beside a glTF that the viewer serves, from the glTF's JSON.
 animera_test(gltf_references_test)
