@@ -171,6 +171,7 @@ animera_test(rokoko_test)
 target_link_libraries(rokoko_test PRIVATE animera_protocols_rokoko animera_protocols_registry animera_emulators
   animera_test_allocations PkgConfig::LZ4)
 animera_test(vmc_test)
+target_sources(vmc_test PRIVATE vmc_decoder_test.cc vmc_engine_test.cc)
 target_link_libraries(vmc_test PRIVATE animera_server animera_protocols_native animera_protocols_vmc)
 
 # The built-in characters.
