@@ -161,6 +161,7 @@ target_link_libraries(mocopi_test PRIVATE animera_protocols_mocopi animera_emula
 animera_test(xsens_test)
 target_link_libraries(xsens_test PRIVATE animera_protocols_xsens animera_protocols_registry animera_emulators animera_test_allocations)
 animera_test(axis_test)
+target_sources(axis_test PRIVATE axis_datagrams_test.cc axis_streams_test.cc)
 target_link_libraries(axis_test PRIVATE animera_server animera_protocols_axis animera_emulators animera_test_allocations)
 animera_test(natnet_test)
 target_link_libraries(natnet_test PRIVATE animera_protocols_natnet animera_emulators animera_server animera_test_allocations)
