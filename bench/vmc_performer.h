@@ -8,7 +8,7 @@
 // decoder learns the bones from the frames.
 //
 // Unlike the rows of emulators/, it writes its bundles with protocols/osc, the OSC code the VMC decoder
-// reads them with: a benchmark's source, not a check of the decoder (tests/osc_test.cc checks the OSC
+// reads them with: a benchmark's source, not a check of the decoder (tests/osc_liblo_test.cc checks the OSC
 // code against liblo).
 //
 // Frame path: Encode reuses the buffers of `out` and allocates nothing once they have grown.

@@ -153,6 +153,7 @@ target_link_libraries(native_messages_test PRIVATE animera_protocols_native)
 
 # OSC 1.0, checked against liblo (Debian's python3-liblo, an implementation we did not write).
 animera_test(osc_test)
+target_sources(osc_test PRIVATE osc_malformed_test.cc osc_writer_test.cc osc_liblo_test.cc)
 target_link_libraries(osc_test PRIVATE animera_protocols_osc)
 
 # VMC out and in without sockets.

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: MIT
 #
-# The liblo side of tests/osc_test.cc: an OSC implementation we did not write, to check our codec against.
+# The liblo side of tests/osc_liblo_test.cc: an OSC implementation we did not write, to check our codec against.
 # Run with /usr/bin/python3 (Debian's python3-liblo).
 #
 #   liblo_peer.py receive   prints {"port":N}, then one JSON line per message and bundle boundary liblo
