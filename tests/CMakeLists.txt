@@ -532,6 +532,7 @@ add_test(NAME cli.demo_short COMMAND animera demo --seconds 1.5)
 # The tools with VMC: OSC listing and CSV, and a server's --vmc-out recorded, dumped and replayed to a
 # liblo marionette (Debian's python3-liblo, run with /usr/bin/python3).
 animera_test(vmc_tools_test)
+target_sources(vmc_tools_test PRIVATE vmc_tools_liblo_test.cc)
 target_link_libraries(vmc_tools_test PRIVATE animera_tools animera_test_loopback animera_test_tools)
 
 # record --listen takes a server's VMC output; dump lists it as OSC and writes the VMC CSV.
