@@ -265,6 +265,7 @@ foreach(t client_transport_test client_subscriber_test client_session_test)
   animera_test(${t})
   target_link_libraries(${t} PRIVATE animera_client)
 endforeach()
+target_sources(client_subscriber_test PRIVATE client_subscriber_frames_test.cc client_subscriber_sampler_test.cc)
 
 # The server over real loopback sockets, with the client library.
 add_library(animera_test_loopback STATIC loopback.cc)
