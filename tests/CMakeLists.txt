@@ -409,6 +409,7 @@ foreach(t player_test recording_test tools_e2e_test replay_sessions_test)
   animera_test(${t})
   target_link_libraries(${t} PRIVATE animera_tools animera_test_loopback animera_test_tools)
 endforeach()
+target_sources(tools_e2e_test PRIVATE tools_e2e_recorder_test.cc tools_e2e_replay_test.cc)
 # `view`'s timeline: the page's commands, the channel to the player, the playhead, the driven player.
 animera_test(timeline_test)
 target_link_libraries(timeline_test PRIVATE animera_tools animera_viewer animera_test_loopback animera_test_tools animera_test_allocations)
