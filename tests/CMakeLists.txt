@@ -271,6 +271,7 @@ target_sources(client_subscriber_test PRIVATE client_subscriber_frames_test.cc c
 add_library(animera_test_loopback STATIC loopback.cc)
 target_link_libraries(animera_test_loopback PUBLIC animera_server animera_net GTest::gtest)
 animera_test(server_e2e_test)
+target_sources(server_e2e_test PRIVATE server_e2e_destinations_test.cc server_e2e_sockets_test.cc)
 target_link_libraries(server_e2e_test PRIVATE animera_test_loopback animera_client)
 # The NatNet listener as a client of Motive, and on a multicast group.
 animera_test(natnet_server_test)

@@ -1,55 +1,31 @@
 // SPDX-License-Identifier: MIT
 //
-// The whole path over real loopback sockets on ephemeral ports: a sender streaming a real capture, the
-// server on its event loop in a thread, two subscribers with different target skeletons. Each receives
-// frames equal to the offline retarget of the same input.
-#include <dirent.h>
-#include <poll.h>
+// The whole path over real loopback sockets on ephemeral ports (server_e2e_harness.h): a sender streaming
+// a real capture, the server on its event loop in a thread, two subscribers with different target
+// skeletons, each receiving frames equal to the offline retarget of the same input; a lossy link, a
+// pending subscription, timecodes, a server restart, an unknown rig and garbage on the wire.
+// (server_e2e_destinations_test.cc sends to destinations, server_e2e_sockets_test.cc checks the
+// server's sockets.)
 #include <time.h>
-#include <unistd.h>
-
-#include <cstdlib>
-#include <fstream>
-#include <set>
-#include <sstream>
 
 #include <optional>
 #include <thread>
 
-#include <gtest/gtest.h>
-
 #include "client/sender.h"
-#include "client/subscriber.h"
 #include "client/transport.h"
 #include "io/bvh.h"
-#include "io/skeleton_file.h"
-#include "io/formats.h"
 #include "kernel/retarget_job.h"
-#include "loopback.h"
 #include "net/udp_socket.h"
-#include "protocols/native/messages.h"
 #include "rig/joint_map.h"
 #include "rig/retarget_builder.h"
 #include "server/server.h"
-#include "test_support.h"
-#include "protocols/registry/output_formats.h"
+#include "server_e2e_harness.h"
 
 namespace animera {
 namespace {
 
+using namespace server_e2e_harness;
 using namespace std::chrono_literals;
-using test::RunningServer;
-
-Result<client::Subscriber> SubscribeTo(const RunningServer& server, const std::string& stream, const std::string& rig,
-                                       std::optional<Skeleton> inline_target = std::nullopt) {
-  SubscriptionRequest request;
-  request.stream = stream;
-  request.character = rig;
-  request.target = std::move(inline_target);
-  return client::Subscriber::Subscribe(server.subscribers(), request);
-}
-
-Skeleton Builtin(const std::string& file) { return std::move(LoadCharacter(test::BuiltinCharacter(file), SkeletonOnly()).value().skeleton); }
 
 // Frames are compared to RetargetJob on a rig built here from the same skeletons and map.
 struct Expected {
@@ -300,281 +276,6 @@ TEST(ServerEndToEnd, GarbageOnTheWireIsCountedAndTheStreamKeepsFlowing) {
   EXPECT_EQ(empty, 20u);
   EXPECT_EQ(identifier, 40u);
   EXPECT_EQ(stats->frames_in, 20u);
-}
-
-TEST(ServerEndToEnd, StaticDestinationReceivesFramesWithoutSubscribing) {
-  Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), {.nonblocking = false});
-  ASSERT_TRUE(receiver.ok());
-  server::ServerConfig config = server::DefaultServerConfig();
-  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "humanik", {}, FindOutputFormat("native").value(), {}});
-  RunningServer server(config);
-  const Skeleton cmu = Builtin("cmu.bvh");
-  Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
-  ASSERT_TRUE(sender.ok());
-  ASSERT_TRUE(sender->Announce(cmu).ok());
-  std::this_thread::sleep_for(50ms);  // the rig builds when the skeleton arrives
-  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
-  ASSERT_TRUE(sender->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
-  net::ReceiveBatch batch(4);
-  pollfd p{receiver->fd(), POLLIN, 0};
-  ASSERT_EQ(poll(&p, 1, 2000), 1) << "no frame at the destination";
-  ASSERT_EQ(receiver->Receive(batch), 1);
-  ASSERT_EQ(native::Inspect(batch[0].bytes).kind, native::MessageKind::kTargetFrame);
-  const fb::TargetFrame* frame = fb::GetTargetFrame(batch[0].bytes.data());
-  EXPECT_EQ(frame->rotations()->size(), 22u);
-  EXPECT_EQ(frame->sequence(), 1u);
-}
-
-// A destination leaves from a socket of its own, bound where the kernel routes to it from: an IPv6 receiver
-// gets VMC while every subscriber socket is IPv4 loopback.
-TEST(ServerEndToEnd, DestinationsReachAnyAddressWhateverTheSubscriberSockets) {
-  Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV6(0), {.nonblocking = false});
-  if (!receiver.ok()) GTEST_SKIP() << "no IPv6 loopback on this machine: " << receiver.message();
-  server::ServerConfig config = server::DefaultServerConfig();
-  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "unity", {}, FindOutputFormat("vmc").value(), {}});
-  RunningServer server(config);  // subscriber sockets: 127.0.0.1 only
-  const Skeleton cmu = Builtin("cmu.bvh");
-  Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
-  ASSERT_TRUE(sender.ok());
-  ASSERT_TRUE(sender->Announce(cmu).ok());
-  // The retarget builds when the skeleton arrives, and frames before it is built are not sent: one
-  // frame every 20 ms until the first VMC comes (a slow build, under the sanitizers, takes longer).
-  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
-  net::ReceiveBatch batch(8);
-  pollfd p{receiver->fd(), POLLIN, 0};
-  int ready = 0;
-  for (int i = 0; i < 100 && ready == 0; ++i) {
-    ASSERT_TRUE(sender->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
-    ready = poll(&p, 1, 20);
-  }
-  ASSERT_EQ(ready, 1) << "no VMC at the IPv6 destination";
-  ASSERT_GE(receiver->Receive(batch), 1);
-  EXPECT_EQ(std::string(reinterpret_cast<const char*>(batch[0].bytes.data()), 7), "#bundle");
-}
-
-// The UDP addresses this process's sockets are bound to, read from /proc (the kernel's own account).
-std::vector<std::string> BoundUdpAddresses() {
-  std::set<std::string> inodes;
-  if (DIR* fds = opendir("/proc/self/fd")) {
-    while (const dirent* e = readdir(fds)) {
-      char target[64] = {};
-      const std::string link = std::string("/proc/self/fd/") + e->d_name;
-      const ssize_t n = readlink(link.c_str(), target, sizeof target - 1);
-      const std::string_view t(target, n > 0 ? static_cast<size_t>(n) : 0);
-      if (t.starts_with("socket:[")) inodes.insert(std::string(t.substr(8, t.size() - 9)));
-    }
-    closedir(fds);
-  }
-  std::vector<std::string> bound;
-  for (const char* table : {"/proc/self/net/udp", "/proc/self/net/udp6"}) {
-    std::ifstream in(table);
-    std::string line;
-    std::getline(in, line);  // the header
-    while (std::getline(in, line)) {
-      std::istringstream fields(line);
-      std::string slot, local, remote, state, queues, timer, retransmits, uid, timeout, inode;
-      fields >> slot >> local >> remote >> state >> queues >> timer >> retransmits >> uid >> timeout >> inode;
-      if (inodes.count(inode) != 0) bound.push_back(local);  // hex address:port
-    }
-  }
-  return bound;
-}
-
-bool IsWildcard(const std::string& hex_address) {
-  const std::string host = hex_address.substr(0, hex_address.find(':'));
-  return host.find_first_not_of('0') == std::string::npos;
-}
-
-// A server kept on loopback, with destinations on loopback, opens no UDP port beyond it: each
-// destination's socket is bound where the kernel routes to it from, not to 0.0.0.0 or ::.
-TEST(ServerEndToEnd, DestinationSocketsAreBoundWhereTheDestinationsAre) {
-  Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), {.nonblocking = false});
-  ASSERT_TRUE(receiver.ok());
-  Result<net::UdpSocket> receiver6 = net::UdpSocket::Bind(net::Endpoint::LoopbackV6(0), {.nonblocking = false});
-  server::ServerConfig config = server::DefaultServerConfig();
-  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "humanik", {}, FindOutputFormat("native").value(), {}});
-  if (receiver6) config.destinations.push_back({receiver6->LocalEndpoint(), "mocap", "unity", {}, FindOutputFormat("vmc").value(), {}});
-  RunningServer server(config);
-  const std::vector<std::string> bound = BoundUdpAddresses();
-  ASSERT_GE(bound.size(), 3u) << "the receivers' and the server's sockets are listed";
-  for (const std::string& address : bound) EXPECT_FALSE(IsWildcard(address)) << "a UDP socket bound to every interface: " << address;
-
-  // And frames still reach both.
-  const Skeleton cmu = Builtin("cmu.bvh");
-  Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
-  ASSERT_TRUE(sender.ok());
-  ASSERT_TRUE(sender->Announce(cmu).ok());
-  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
-  for (net::UdpSocket* r : {&*receiver, receiver6 ? &*receiver6 : nullptr}) {
-    if (r == nullptr) continue;
-    pollfd p{r->fd(), POLLIN, 0};
-    int ready = 0;
-    for (int i = 0; i < 100 && ready == 0; ++i) {
-      ASSERT_TRUE(sender->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
-      ready = poll(&p, 1, 20);
-    }
-    EXPECT_EQ(ready, 1) << "no frame at " << r->LocalEndpoint().ToString();
-  }
-}
-
-// Datagrams the kernel refuses in the middle of a send batch (a broadcast address without
-// SO_BROADCAST) cost their destination its frame and no other: the counts follow each datagram.
-TEST(ServerEndToEnd, ARefusedDatagramIsCountedForItsOwnDestination) {
-  Result<net::UdpSocket> receiver = net::UdpSocket::Bind(net::Endpoint::LoopbackV4(0), {.nonblocking = false});
-  ASSERT_TRUE(receiver.ok());
-  server::ServerConfig config = server::DefaultServerConfig();
-  // The refused one first, and in VMC: four datagrams of one frame, all refused, ahead of the good one.
-  config.destinations.push_back({net::Endpoint::Parse("255.255.255.255:9").value(), "mocap", "unity", {}, FindOutputFormat("vmc").value(), {}});
-  config.destinations.push_back({receiver->LocalEndpoint(), "mocap", "humanik", {}, FindOutputFormat("native").value(), {}});
-  RunningServer server(config);
-  const Skeleton cmu = Builtin("cmu.bvh");
-  Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
-  ASSERT_TRUE(sender.ok());
-  ASSERT_TRUE(sender->Announce(cmu).ok());
-  std::this_thread::sleep_for(100ms);  // the retarget builds when the skeleton arrives
-  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
-  constexpr int kFrames = 5;
-  net::ReceiveBatch batch(8);
-  int received = 0;
-  for (int i = 0; i < kFrames; ++i) {
-    ASSERT_TRUE(sender->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
-    pollfd p{receiver->fd(), POLLIN, 0};
-    if (poll(&p, 1, 1000) == 1) received += receiver->Receive(batch);
-  }
-  EXPECT_EQ(received, kFrames) << "the good destination gets every frame";
-  std::this_thread::sleep_for(150ms);  // a stats interval
-  const StatsInfo stats = server.get().LatestStats();
-  uint64_t refused = 0;
-  for (const auto& [reason, count] : stats.drops) refused += reason == "send" ? count : 0;
-  EXPECT_EQ(stats.frames_out, static_cast<uint64_t>(kFrames)) << "only the good destination's frames went out";
-  EXPECT_EQ(refused, static_cast<uint64_t>(kFrames)) << "one refused frame per source frame, the broadcast one";
-}
-
-// A Subscribe from an address that never answers (as a forger's victim would not): over real sockets on
-// another loopback address, it gets one Challenge, no larger than three times itself, and no frame.
-TEST(ServerEndToEnd, AForgedSubscribeGetsOnlyAChallenge) {
-  RunningServer server;
-  Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
-  ASSERT_TRUE(sender.ok());
-  const Skeleton cmu = Builtin("cmu.bvh");
-  ASSERT_TRUE(sender->Announce(cmu).ok());
-  Result<net::UdpSocket> victim = net::UdpSocket::Bind(net::Endpoint::Parse("127.0.0.7:0").value());
-  ASSERT_TRUE(victim.ok()) << victim.message();
-  SubscriptionRequest r;
-  r.stream = "mocap";
-  r.character = "humanik";
-  r.request_id = 9;
-  flatbuffers::FlatBufferBuilder b;
-  native::BuildSubscription(b, r);
-  ASSERT_GE(victim->SendTo(native::Bytes(b), server.subscribers()), 0);
-  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
-  for (int i = 0; i < 20; ++i) {
-    ASSERT_TRUE(sender->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
-    std::this_thread::sleep_for(5ms);
-  }
-  std::this_thread::sleep_for(50ms);
-  net::ReceiveBatch batch(16, net::ReceiveBatch::kDefaultSlotCapacity);
-  size_t received = 0, bytes = 0;
-  for (int n; (n = victim->Receive(batch)) > 0;) {
-    for (int i = 0; i < n; ++i) {
-      ++received;
-      bytes += batch[static_cast<size_t>(i)].bytes.size();
-      EXPECT_EQ(native::Inspect(batch[static_cast<size_t>(i)].bytes).kind, native::MessageKind::kChallenge);
-    }
-  }
-  EXPECT_EQ(received, 1u);
-  EXPECT_LE(bytes, 3 * b.GetSize());
-}
-
-// While frames stream the server waits in the ingress socket's receive call, whose timeout the kernel
-// rounds up to its tick; a request on the subscriber port ends that wait at once (the waker), rather
-// than at the next frame or the timeout.
-TEST(ServerEndToEnd, ControlTrafficEndsTheFastPathWait) {
-  RunningServer server;
-  const Skeleton cmu = Builtin("cmu.bvh");
-  Result<client::Sender> sender = client::Sender::Open(server.ingress(), "mocap");
-  ASSERT_TRUE(sender.ok());
-  ASSERT_TRUE(sender->Announce(cmu).ok());
-  Result<client::Subscriber> sub = SubscribeTo(server, "mocap", "ipi");
-  ASSERT_TRUE(sub.ok()) << sub.message();
-  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
-  client::TargetFrame got;
-  for (int i = 0; i < 100; ++i) {  // a streak: the loop takes its fast path
-    ASSERT_TRUE(sender->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
-    ASSERT_TRUE(sub->WaitForFrame(sender->sequence() - 1, 2s, got)) << i;
-  }
-  ASSERT_GT(server.get().fast_path_entries(), 0u);
-  const uint64_t wakes = server.get().fast_path_wakes();
-  for (int i = 0; i < 5; ++i) {
-    ASSERT_TRUE(sub->RequestStats().ok());
-    ASSERT_TRUE(sender->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());  // still streaming
-    ASSERT_TRUE(sub->WaitForFrame(sender->sequence() - 1, 2s, got));
-  }
-  EXPECT_GT(server.get().fast_path_wakes(), wakes) << "the stats requests woke the fast path";
-  const Result<StatsInfo> stats = sub->RequestStats();
-  ASSERT_TRUE(stats.ok()) << stats.message();
-  for (const auto& [reason, count] : stats->drops) EXPECT_NE(reason, "empty") << "wake datagrams are not counted as anything";
-}
-
-// While frames stream on one ingress socket the server waits in that socket's receive call; control
-// traffic and frames on another ingress socket must still be served promptly.
-TEST(ServerEndToEnd, StreamingOnOneSocketStillServesTheOthers) {
-  Result<net::UdpSocket> probe = net::UdpSocket::Bind(net::Endpoint::LoopbackV6(0));
-  if (!probe.ok()) GTEST_SKIP() << "no IPv6 loopback on this machine: " << probe.message();
-  RunningServer server(server::DefaultServerConfig(), {"127.0.0.1:0", "[::1]:0"});
-  const Skeleton cmu = Builtin("cmu.bvh");
-  Result<client::Sender> v4 = client::Sender::Open(server.ingress(0), "four");
-  Result<client::Sender> v6 = client::Sender::Open(server.ingress(1), "six");
-  ASSERT_TRUE(v4.ok() && v6.ok());
-  ASSERT_TRUE(v4->Announce(cmu).ok());
-  ASSERT_TRUE(v6->Announce(cmu).ok());
-  SubscriptionRequest request;
-  request.character = "ipi";
-  request.stream = "four";
-  Result<client::Subscriber> four = client::Subscriber::Subscribe(server.subscribers(), request);
-  request.stream = "six";
-  Result<client::Subscriber> six = client::Subscriber::Subscribe(server.subscribers(), request);
-  ASSERT_TRUE(four.ok() && six.ok());
-  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
-  client::TargetFrame got;
-  for (int i = 0; i < 200; ++i) {  // long enough a streak to put the server on its fast path
-    ASSERT_TRUE(v4->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
-    ASSERT_TRUE(four->WaitForFrame(v4->sequence() - 1, 2s, got)) << i;
-  }
-  EXPECT_GT(server.get().fast_path_entries(), 0u) << "the streak should have put the loop on its fast path";
-  // Control traffic is answered while frames flow on the other socket.
-  const uint64_t asked = net::MonotonicNowNs();
-  const Result<StatsInfo> stats = four->RequestStats();
-  ASSERT_TRUE(stats.ok()) << stats.message();
-  EXPECT_LT(net::MonotonicNowNs() - asked, 500'000'000u);
-  // A frame on the IPv6 socket gets through, and so do v4 frames after it.
-  const uint64_t sent = net::MonotonicNowNs();
-  ASSERT_TRUE(v6->SendFrame(pose, Vec3(0), sent).ok());
-  ASSERT_TRUE(six->WaitForFrame(0, 2s, got));
-  EXPECT_LT(got.client_receive_time_ns - sent, 50'000'000u) << "the other ingress socket waited too long";
-  ASSERT_TRUE(v4->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
-  EXPECT_TRUE(four->WaitForFrame(v4->sequence() - 1, 2s, got));
-}
-
-TEST(ServerEndToEnd, WorksOverIpv6Loopback) {
-  Result<net::UdpSocket> probe = net::UdpSocket::Bind(net::Endpoint::LoopbackV6(0));
-  if (!probe.ok()) GTEST_SKIP() << "no IPv6 loopback on this machine: " << probe.message();
-  RunningServer server(server::DefaultServerConfig(), {"[::1]:0"}, {"[::1]:0"});
-  const Skeleton cmu = Builtin("cmu.bvh");
-  Result<client::Sender> sender = client::Sender::Open(server.ingress(), "six");
-  ASSERT_TRUE(sender.ok());
-  ASSERT_TRUE(sender->Announce(cmu).ok());
-  SubscriptionRequest request;
-  request.stream = "six";
-  request.character = "ipi";
-  Result<client::Subscriber> sub = client::Subscriber::Subscribe(server.subscribers(), request);
-  ASSERT_TRUE(sub.ok()) << sub.message();
-  EXPECT_TRUE(sub->local_endpoint().is_v6());
-  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
-  ASSERT_TRUE(sender->SendFrame(pose, Vec3(0), net::MonotonicNowNs()).ok());
-  client::TargetFrame got;
-  EXPECT_TRUE(sub->WaitForFrame(0, 2s, got));
-  EXPECT_EQ(got.rotations.size(), 22u);
 }
 
 }  // namespace
