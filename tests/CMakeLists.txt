@@ -672,6 +672,7 @@ animera_test(realtime_test)
 target_link_libraries(realtime_test PRIVATE animera_server)
 # Delivery timing (src/timing) against analytic motion.
 animera_test(timing_test)
+target_sources(timing_test PRIVATE timing_clocks_test.cc timing_parts_test.cc)
 target_link_libraries(timing_test PRIVATE animera_timing animera_test_allocations)
 # SMPTE timecode (src/timing/timecode.h) against a frame-by-frame oracle over a day at every rate.
 animera_test(timecode_test)

@@ -8,7 +8,7 @@
 //   dspeed    = dspeed + alpha(derivative_cutoff_hz) (speed - dspeed)
 //   cutoff    = min_cutoff_hz + beta * dspeed
 //   output    = Slerp(previous output, input, alpha(cutoff))
-// On one axis this is the scalar filter on the angle exactly (tests/timing_test.cc checks it so).
+// On one axis this is the scalar filter on the angle exactly (tests/timing_parts_test.cc checks it so).
 // Storage is allocated by the constructor; Filter allocates nothing.
 #pragma once
 
