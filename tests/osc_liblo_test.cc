@@ -26,7 +26,6 @@ namespace animera::osc {
 namespace {
 
 using namespace harness;
-using namespace std::string_literals;
 using Clock = std::chrono::steady_clock;
 
 // ---- Cross-check with liblo

@@ -19,7 +19,6 @@ namespace animera::osc {
 namespace {
 
 using namespace harness;
-using namespace std::string_literals;
 
 // ---- Exact bytes
 

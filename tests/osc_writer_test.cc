@@ -10,7 +10,6 @@ namespace animera::osc {
 namespace {
 
 using namespace harness;
-using namespace std::string_literals;
 
 // ---- Writer
 

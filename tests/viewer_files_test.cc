@@ -11,8 +11,6 @@ namespace animera::viewer {
 namespace {
 
 using namespace harness;
-using namespace std::chrono_literals;
-using nlohmann::json;
 
 TEST(Viewer, ServesThePageAndThreeJsAndNothingElse) {
   Running r;

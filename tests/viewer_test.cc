@@ -16,7 +16,6 @@ namespace animera::viewer {
 namespace {
 
 using namespace harness;
-using namespace std::chrono_literals;
 using nlohmann::json;
 
 TEST(ViewModel, WorldPoseMatchesTheSkeletonsOwnKinematicsInTheDisplayFrame) {
