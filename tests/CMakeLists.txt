@@ -154,6 +154,7 @@ target_link_libraries(native_messages_test PRIVATE animera_protocols_native)
 
 # OSC 1.0, checked against liblo (Debian's python3-liblo, an implementation we did not write).
 animera_test(osc_test)
+target_sources(osc_test PRIVATE osc_malformed_test.cc osc_writer_test.cc osc_liblo_test.cc)
 target_link_libraries(osc_test PRIVATE animera_protocols_osc)
 
 # VMC out and in without sockets.
@@ -163,6 +164,7 @@ animera_test(xsens_test)
 target_sources(xsens_test PRIVATE xsens_drops_test.cc xsens_streams_test.cc)
 target_link_libraries(xsens_test PRIVATE animera_protocols_xsens animera_protocols_registry animera_emulators animera_test_allocations)
 animera_test(axis_test)
+target_sources(axis_test PRIVATE axis_datagrams_test.cc axis_streams_test.cc)
 target_link_libraries(axis_test PRIVATE animera_server animera_protocols_axis animera_emulators animera_test_allocations)
 animera_test(natnet_test)
 target_sources(natnet_test PRIVATE natnet_drops_test.cc natnet_streams_test.cc)
@@ -175,6 +177,7 @@ target_sources(rokoko_test PRIVATE rokoko_drops_test.cc rokoko_streams_test.cc)
 target_link_libraries(rokoko_test PRIVATE animera_protocols_rokoko animera_protocols_registry animera_emulators
   animera_test_allocations PkgConfig::LZ4)
 animera_test(vmc_test)
+target_sources(vmc_test PRIVATE vmc_decoder_test.cc vmc_engine_test.cc)
 target_link_libraries(vmc_test PRIVATE animera_server animera_protocols_native animera_protocols_vmc)
 
 # The built-in characters.
@@ -267,11 +270,13 @@ foreach(t client_transport_test client_subscriber_test client_session_test)
   animera_test(${t})
   target_link_libraries(${t} PRIVATE animera_client)
 endforeach()
+target_sources(client_subscriber_test PRIVATE client_subscriber_frames_test.cc client_subscriber_sampler_test.cc)
 
 # The server over real loopback sockets, with the client library.
 add_library(animera_test_loopback STATIC loopback.cc)
 target_link_libraries(animera_test_loopback PUBLIC animera_server animera_net GTest::gtest)
 animera_test(server_e2e_test)
+target_sources(server_e2e_test PRIVATE server_e2e_destinations_test.cc server_e2e_sockets_test.cc)
 target_link_libraries(server_e2e_test PRIVATE animera_test_loopback animera_client)
 # The NatNet listener as a client of Motive, and on a multicast group.
 animera_test(natnet_server_test)
@@ -313,6 +318,7 @@ add_test(NAME shared_key.reference
 # The web viewer: its model, and the running viewer's feed read over a WebSocket (nlohmann-json reads
 # its JSON) and compared with the server's frames and stats.
 animera_test(viewer_test)
+target_sources(viewer_test PRIVATE viewer_feed_test.cc viewer_files_test.cc viewer_access_test.cc)
 target_link_libraries(viewer_test PRIVATE animera_viewer animera_client)
 # The files beside a glTF that the viewer serves, from the glTF's JSON.
 animera_test(gltf_references_test)
@@ -409,6 +415,7 @@ foreach(t player_test recording_test tools_e2e_test replay_sessions_test)
   animera_test(${t})
   target_link_libraries(${t} PRIVATE animera_tools animera_test_loopback animera_test_tools)
 endforeach()
+target_sources(tools_e2e_test PRIVATE tools_e2e_recorder_test.cc tools_e2e_replay_test.cc)
 # `view`'s timeline: the page's commands, the channel to the player, the playhead, the driven player.
 animera_test(timeline_test)
 target_link_libraries(timeline_test PRIVATE animera_tools animera_viewer animera_test_loopback animera_test_tools animera_test_allocations)
@@ -533,6 +540,7 @@ add_test(NAME cli.demo_short COMMAND animera demo --seconds 1.5)
 # The tools with VMC: OSC listing and CSV, and a server's --vmc-out recorded, dumped and replayed to a
 # liblo marionette (Debian's python3-liblo, run with /usr/bin/python3).
 animera_test(vmc_tools_test)
+target_sources(vmc_tools_test PRIVATE vmc_tools_liblo_test.cc)
 target_link_libraries(vmc_tools_test PRIVATE animera_tools animera_test_loopback animera_test_tools)
 
 # record --listen takes a server's VMC output; dump lists it as OSC and writes the VMC CSV.
@@ -670,6 +678,7 @@ animera_test(realtime_test)
 target_link_libraries(realtime_test PRIVATE animera_server)
 # Delivery timing (src/timing) against analytic motion.
 animera_test(timing_test)
+target_sources(timing_test PRIVATE timing_clocks_test.cc timing_parts_test.cc)
 target_link_libraries(timing_test PRIVATE animera_timing animera_test_allocations)
 # SMPTE timecode (src/timing/timecode.h) against a frame-by-frame oracle over a day at every rate.
 animera_test(timecode_test)
