@@ -119,18 +119,31 @@ TEST(AlignedClock, TwoServersFedTheSameSourceEmitTheSamePoseInstantAtTheSameTick
     worst_late[k] = late[k].back();
     EXPECT_LT(median[k], 1'000'000u) << "ns after the grid instant, median, server " << k;
   }
+  // Each tick's timecode is its grid instant's time of day (UTC), at 50 frames a second. A frame is
+  // filed under the grid instant it was sent in, so one sent more than a period late (an overloaded
+  // machine: 60 ms once) is filed under a later instant than the tick it carries; it must carry an
+  // earlier one, never a later, and such frames must be rare. The rest are compared across servers.
+  const auto on_time = [](int64_t instant, const Tick& tick) {
+    const timing::Timecode& t = *tick.timecode;
+    const int64_t labelled = ((int64_t{t.hours} * 60 + t.minutes) * 60 + t.seconds) * 50 + t.frames;
+    EXPECT_LE(labelled, instant % (86400 * 50)) << "a tick's timecode is never of a grid instant after its send";
+    return labelled == instant % (86400 * 50);
+  };
+  size_t late_ticks = 0;
+  for (const std::map<int64_t, Tick>* ticks : {&a, &b}) {
+    for (const auto& [instant, tick] : *ticks) {
+      ASSERT_TRUE(tick.timecode.has_value());
+      EXPECT_EQ(tick.timecode->rate, (timing::TimecodeRate{50, 1})) << timing::FormatTimecode(*tick.timecode);
+      late_ticks += !on_time(instant, tick);
+    }
+  }
+  EXPECT_LE(late_ticks * 10, a.size() + b.size()) << late_ticks << " frames sent more than a period after their tick";
   size_t shared = 0, same_timecode = 0, within = 0;
   int64_t worst = 0;
   for (const auto& [instant, tick] : a) {
     const auto other = b.find(instant);
-    if (other == b.end()) continue;
+    if (other == b.end() || !on_time(instant, tick) || !on_time(instant, other->second)) continue;
     ++shared;
-    // Each tick's timecode is its grid instant's time of day (UTC), at 50 frames a second.
-    const int64_t second_of_day = instant / 50 % 86400;
-    ASSERT_TRUE(tick.timecode.has_value());
-    EXPECT_EQ(timing::FormatTimecode(*tick.timecode),
-              timing::FormatTimecode({static_cast<uint8_t>(second_of_day / 3600), static_cast<uint8_t>(second_of_day / 60 % 60),
-                                      static_cast<uint8_t>(second_of_day % 60), static_cast<uint8_t>(instant % 50), {50, 1}}));
     same_timecode += tick.timecode == other->second.timecode;
     const int64_t apart = std::abs(static_cast<int64_t>(tick.pose_time_ns) - static_cast<int64_t>(other->second.pose_time_ns));
     worst = std::max(worst, apart);
@@ -143,8 +156,8 @@ TEST(AlignedClock, TwoServersFedTheSameSourceEmitTheSamePoseInstantAtTheSameTick
   // estimate 6.8 ms off at a tick, its frames delayed; unaligned clocks differ at every tick, by the
   // 7 ms between the servers' starts.)
   EXPECT_GE(within * 10, shared * 9) << within << " of " << shared << " shared ticks with pose instants within 2 ms";
-  std::printf("%zu shared ticks, %zu with pose instants within 2 ms; they differ by at most %.1f us; frames leave %.1f / %.1f us after the grid (median), %.1f / %.1f at worst\n",
-              shared, within, static_cast<double>(worst) / 1e3, static_cast<double>(median[0]) / 1e3, static_cast<double>(median[1]) / 1e3,
+  std::printf("%zu frames sent more than a period late; %zu shared ticks, %zu with pose instants within 2 ms; they differ by at most %.1f us; frames leave %.1f / %.1f us after the grid (median), %.1f / %.1f at worst\n",
+              late_ticks, shared, within, static_cast<double>(worst) / 1e3, static_cast<double>(median[0]) / 1e3, static_cast<double>(median[1]) / 1e3,
               static_cast<double>(worst_late[0]) / 1e3, static_cast<double>(worst_late[1]) / 1e3);
 }
 
