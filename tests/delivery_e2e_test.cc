@@ -72,7 +72,7 @@ TEST(DeliveryEndToEnd, ClockSubscriberGets90HzOfTheOfflineRetargetAtTheStampedIn
   record.subscription.character = "humanik";
   record.subscription.delivery = timing::ClockDelivery(90, 1);
   tools::RunningRecorder recorder(record);
-  std::this_thread::sleep_for(100ms);  // subscribed (pending) before the source starts
+  ASSERT_TRUE(server.WaitForSubscribers(1));  // subscribed (pending) before the source starts
   const tools::PlayReport played = PlayCapture(server.ingress(), 300);
   ASSERT_EQ(played.frames, 300u);
   // 300 frames on one socket would take the loop to recvmmsg's wait (docs/server.md); a clock keeps it

@@ -3,6 +3,7 @@
 
 #include <poll.h>
 
+#include <thread>
 #include <utility>
 
 #include <gtest/gtest.h>
@@ -26,6 +27,15 @@ RunningServer::RunningServer(server::ServerConfig config, std::vector<std::strin
 RunningServer::~RunningServer() {
   server_->Stop();
   thread_.join();
+}
+
+bool RunningServer::WaitForSubscribers(uint32_t n, std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (server_->LatestStats().subscribers < n) {
+    if (std::chrono::steady_clock::now() >= end) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return true;
 }
 
 DatagramCollector::DatagramCollector() {

@@ -30,6 +30,9 @@ class RunningServer {
   net::Endpoint ingress(size_t i = 0) const { return server_->Bound("ingress").at(i); }
   net::Endpoint subscribers(size_t i = 0) const { return server_->Bound("subscribers").at(i); }
   server::Server& get() { return *server_; }
+  // Waits until the server counts at least `n` subscriptions (pending ones too), as its stats say
+  // every 50 ms; false after `timeout`. A test's source starts after this rather than after a sleep.
+  bool WaitForSubscribers(uint32_t n, std::chrono::milliseconds timeout = std::chrono::milliseconds(5000));
 
  private:
   std::unique_ptr<server::Server> server_;

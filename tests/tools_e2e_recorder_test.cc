@@ -40,6 +40,7 @@ TEST(ToolsEndToEnd, ARecorderKeepsItsSubscriptionAliveWithHeartbeats) {
   record.subscription.stream = "mocap";
   record.subscription.character = "humanik";
   RunningRecorder recorder(record);
+  ASSERT_TRUE(server.WaitForSubscribers(1));
   PlayOptions play;
   play.server = server.ingress();
   play.stream = "mocap";
@@ -80,6 +81,7 @@ TEST(ToolsEndToEnd, ARecorderSubscribesAgainAfterTheServerRestarts) {
   record.subscription.stream = "mocap";
   record.subscription.character = "humanik";
   RunningRecorder recorder(record);
+  ASSERT_TRUE(first->WaitForSubscribers(1));
   const BvhFile& capture = Capture();
   PlayOptions play;
   play.server = ingress;
@@ -89,7 +91,8 @@ TEST(ToolsEndToEnd, ARecorderSubscribesAgainAfterTheServerRestarts) {
   ASSERT_TRUE(Play(capture.skeleton, capture.motion, play).ok());
   first.reset();  // the server goes away and comes back on the same ports, knowing nobody
   RunningServer second(config, {ingress.ToString()}, {subscribers.ToString()});
-  std::this_thread::sleep_for(200ms);  // a heartbeat, its Error, and the new Subscribe
+  // A heartbeat, the new server's Error to it, and the recorder's new Subscribe.
+  ASSERT_TRUE(second.WaitForSubscribers(1)) << "the recorder subscribed again";
   ASSERT_TRUE(Play(capture.skeleton, capture.motion, play).ok());
   std::this_thread::sleep_for(100ms);
   const RecordReport& recorded = recorder.Finish();

@@ -44,7 +44,7 @@ TEST(ToolsEndToEnd, PlayServeRecordDumpEqualsTheOfflineRetarget) {
   record.subscription.stream = "mocap";
   record.subscription.target = humanik->skeleton;
   RunningRecorder recorder(record);
-  std::this_thread::sleep_for(100ms);  // subscribed (pending) before the source starts
+  ASSERT_TRUE(server.WaitForSubscribers(1));  // subscribed (pending) before the source starts
 
   constexpr uint64_t kFrames = 150;
   PlayOptions play;
