@@ -80,6 +80,8 @@ TEST(ToolsEndToEnd, ARecorderSubscribesAgainAfterTheServerRestarts) {
   record.server = subscribers;
   record.subscription.stream = "mocap";
   record.subscription.character = "humanik";
+  std::FILE* progress = std::tmpfile();
+  record.progress = progress;
   RunningRecorder recorder(record);
   ASSERT_TRUE(first->WaitForSubscribers(1));
   const BvhFile& capture = Capture();
@@ -98,6 +100,13 @@ TEST(ToolsEndToEnd, ARecorderSubscribesAgainAfterTheServerRestarts) {
   const RecordReport& recorded = recorder.Finish();
   ASSERT_TRUE(recorded.failure.empty()) << recorded.failure;
   EXPECT_GE(recorded.subscribes, 2u);
+  // Told of each acknowledgement: the first server's and the second's, each before the stream started.
+  std::string told(static_cast<size_t>(std::ftell(progress)), '\0');
+  std::rewind(progress);
+  told.resize(std::fread(told.data(), 1, told.size(), progress));
+  std::fclose(progress);
+  EXPECT_EQ(told, "record: subscribed (pending: the stream has not started)\n"
+                  "record: subscribed (pending: the stream has not started)\n");
 
   Result<RecordingReader> reader = RecordingReader::Open(path);
   ASSERT_TRUE(reader.ok());

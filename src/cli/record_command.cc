@@ -22,7 +22,9 @@ constexpr const char* kHelp =
     "(docs/tools.md) for `animera replay` and `animera dump`. Stops on SIGINT or SIGTERM, or after\n"
     "--duration; the file is written at least every 100 ms, so a recorder killed outright still leaves\n"
     "a file readable up to its last whole record. Any datagram is recorded: VMC (OSC) as well, e.g. from\n"
-    "a server's --vmc-out or a VMC performer app; the report counts its frames (Blend/Apply).\n"
+    "a server's --vmc-out or a VMC performer app; the report counts its frames (Blend/Apply). With\n"
+    "--subscribe it says when the server has acknowledged the subscription (again after a restart):\n"
+    "  record: subscribed (pending: the stream has not started)\n"
     "\n"
     "  --out FILE             the recording to write (replaced if it exists)\n"
     "  --listen HOST:PORT     bind this address and record whatever arrives (point a source at it); a\n"
@@ -125,6 +127,7 @@ int RunRecord(const std::vector<std::string>& arguments) {
     }
   }
 
+  if (!quiet) options.progress = stdout;
   Result<tools::Recorder> recorder = tools::Recorder::Open(std::move(options));
   if (!recorder) return Fail(recorder.message(), kExitFailure);
   if (!quiet) {

@@ -180,6 +180,19 @@ RecordReport Recorder::Run(const std::atomic<bool>* stop) {
     }
   };
 
+  // Says when the session enters an acknowledged state, once per subscription.
+  bool acknowledged = false;
+  const auto tell_acknowledged = [&] {
+    using SessionState = client::SubscriptionSession::State;
+    const SessionState state = session->state();
+    const bool now_acknowledged = state == SessionState::kPending || state == SessionState::kActive;
+    if (now_acknowledged && !acknowledged && o.progress != nullptr) {
+      std::fprintf(o.progress, "record: subscribed (%s)\n", state == SessionState::kActive ? "live" : "pending: the stream has not started");
+      std::fflush(o.progress);
+    }
+    acknowledged = now_acknowledged;
+  };
+
   uint64_t last_arrival = 0;
   while (r.failure.empty()) {
     uint64_t now = net::MonotonicNowNs();
@@ -247,6 +260,7 @@ RecordReport Recorder::Run(const std::atomic<bool>* stop) {
       }
       if (!r.failure.empty() || static_cast<size_t>(n) < s.batch.capacity()) break;
     }
+    if (session) tell_acknowledged();
   }
 
   if (session) {

@@ -27,6 +27,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <cstdio>
 #include <memory>
 #include <optional>
 #include <string>
@@ -58,6 +59,10 @@ struct RecordOptions {
   // The shared key of the traffic recorded: what the recorder sends is tagged, and what arrives is
   // recorded without its tag, or counted as unauthenticated and not recorded.
   std::optional<SharedKey> key = std::nullopt;
+  // Subscribe mode: if set, told each time the server acknowledges the subscription (again, after it
+  // restarted): "record: subscribed (live)" or "(pending: the stream has not started)". A script
+  // starts its source after this line.
+  std::FILE* progress = nullptr;
 };
 
 struct RecordReport {

@@ -57,8 +57,7 @@ vmc=$(sed -n 's/^  vmc 127\.0\.0\.1:\([0-9]*\).*/\1/p' "$dir/serve2")
 "$animera" record --out "$dir/humanik.rec" --subscribe "$subscribers" --stream performer --character humanik > "$dir/record" &
 record=$!
 pids+=($record)
-wait_for "$dir/record" "subscribing"  # started (a loaded machine can take longer than the sleep), then
-sleep 0.3  # subscribed (pending) before the performer starts
+wait_for "$dir/record" "record: subscribed"  # acknowledged (pending) before the performer starts
 "$python" -u "$tests/vmc/liblo_performer.py" "$dir/received" "$vmc" 0.01
 sleep 0.3
 kill -INT "$record"
