@@ -101,12 +101,8 @@ TEST(ToolsEndToEnd, ARecorderSubscribesAgainAfterTheServerRestarts) {
   ASSERT_TRUE(recorded.failure.empty()) << recorded.failure;
   EXPECT_GE(recorded.subscribes, 2u);
   // Told of each acknowledgement: the first server's and the second's, each before the stream started.
-  std::string told(static_cast<size_t>(std::ftell(progress)), '\0');
-  std::rewind(progress);
-  told.resize(std::fread(told.data(), 1, told.size(), progress));
-  std::fclose(progress);
-  EXPECT_EQ(told, "record: subscribed (pending: the stream has not started)\n"
-                  "record: subscribed (pending: the stream has not started)\n");
+  EXPECT_EQ(ReadAndClose(progress), "record: subscribed (pending: the stream has not started)\n"
+                                    "record: subscribed (pending: the stream has not started)\n");
 
   Result<RecordingReader> reader = RecordingReader::Open(path);
   ASSERT_TRUE(reader.ok());
@@ -129,6 +125,33 @@ TEST(ToolsEndToEnd, ARecorderSubscribesAgainAfterTheServerRestarts) {
   EXPECT_EQ(sessions.size(), 2u) << "frames from both runs of the player";
   EXPECT_GE(frames, 30u);
   std::remove(path.c_str());
+}
+
+TEST(ToolsEndToEnd, ARecorderSaysItsSubscriptionIsLiveWhenTheStreamIsAlreadyPlaying) {
+  RunningServer server;
+  PlayOptions play;
+  play.server = server.ingress();
+  play.stream = "mocap";
+  play.fps = 100;
+  play.max_frames = 150;
+  const BvhFile& capture = Capture();
+  std::thread player([&] { EXPECT_TRUE(Play(capture.skeleton, capture.motion, play).ok()); });
+  for (int i = 0; i < 200 && server.get().LatestStats().streams.empty(); ++i) std::this_thread::sleep_for(10ms);
+  RecordOptions record;
+  record.path = TempPath("live.rec");
+  record.server = server.subscribers();
+  record.subscription.stream = "mocap";
+  record.subscription.character = "humanik";
+  std::FILE* progress = std::tmpfile();
+  record.progress = progress;
+  {
+    RunningRecorder recorder(record);
+    EXPECT_TRUE(server.WaitForSubscribers(1));
+    player.join();
+    EXPECT_GT(recorder.Finish().frames, 0u);
+  }
+  EXPECT_EQ(ReadAndClose(progress), "record: subscribed (live)\n");
+  std::remove(record.path.c_str());
 }
 
 TEST(ToolsEndToEnd, RecordingFailsClearlyWithoutAServerOrWithARefusal) {
