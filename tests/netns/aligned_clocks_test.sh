@@ -37,14 +37,17 @@ for server in server1 server2; do
 done
 for server in server1 server2; do netns_wait_for "$dir/$server" "kernel"; done
 record() {  # file, port
-  netns_exec node "$animera" record --out "$dir/$1" --listen "$node:$2" --duration 6 --quiet &
+  netns_exec node "$animera" record --out "$dir/$1" --listen "$node:$2" --duration 6 > "$dir/$1.out" &
   pids+=($!)
 }
 for n in 1 2; do
   record "s$n-aligned.rec" "479${n}1"
   record "s$n-free.rec" "479${n}2"
 done
-sleep 0.5
+for n in 1 2; do  # each recorder bound before the first frame
+  netns_wait_for "$dir/s$n-aligned.rec.out" "record: listening"
+  netns_wait_for "$dir/s$n-free.rec.out" "record: listening"
+done
 netns_exec source "$animera" play "$capture" --to "$(netns_addr4 server1):47800,$(netns_addr4 server2):47800" \
   --stream capture --frames "$frames" --fps 120 --quiet
 wait "${pids[@]}"
