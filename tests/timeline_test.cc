@@ -130,16 +130,39 @@ TEST(PlayerControl, CommandsArriveInOrderAndAFullRingRefusesWithoutWaiting) {
 
 TEST(PlayerControl, PositionIsTheOnePublishedLast) {
   PlayerControl control;
-  EXPECT_EQ(control.Position().frames, 0u);
+  PlayerPosition p{.frame = 7, .frames = 7};
+  ASSERT_TRUE(control.Read(p));
+  EXPECT_EQ(p.frames, 0u) << "none published yet";
   control.Publish({.frame = 3, .frames = 9, .loop_first = 1, .loop_last = 8, .speed = 2, .playing = 1});
   control.Publish({.frame = 4, .frames = 9, .loop_first = 2, .loop_last = 7, .speed = 0.5, .playing = 0});
-  const PlayerPosition p = control.Position();
+  ASSERT_TRUE(control.Read(p));
   EXPECT_EQ(p.frame, 4u);
   EXPECT_EQ(p.frames, 9u);
   EXPECT_EQ(p.loop_first, 2u);
   EXPECT_EQ(p.loop_last, 7u);
   EXPECT_EQ(p.speed, 0.5);
   EXPECT_EQ(p.playing, 0u);
+}
+
+}  // namespace
+struct PlayerControlTestAccess {
+  static Seqlock& Position(PlayerControl& c) { return c.position_; }
+};
+namespace {
+
+// A player's thread descheduled in the middle of a write (an overloaded machine: the viewer hid its
+// timeline for a frame when this read made up "no player"): the reader keeps what it had.
+TEST(PlayerControl, AReadAWriteKeepsOverlappingLeavesThePositionAsItWas) {
+  PlayerControl control;
+  control.Publish({.frame = 3, .frames = 9, .loop_first = 0, .loop_last = 8, .speed = 1, .playing = 1});
+  PlayerPosition p;
+  ASSERT_TRUE(control.Read(p));
+  PlayerControlTestAccess::Position(control).BeginWrite();
+  EXPECT_FALSE(control.Read(p));
+  EXPECT_EQ(p.frames, 9u) << "what it had, not a position of no player";
+  EXPECT_EQ(p.frame, 3u);
+  PlayerControlTestAccess::Position(control).EndWrite();
+  EXPECT_TRUE(control.Read(p));
 }
 
 // --- The playhead ---------------------------------------------------------------------------------
@@ -238,13 +261,21 @@ TEST(Playhead, TheChannelAndThePlayheadAllocateNothing) {
     for (PlayerCommand c; control.Receive(c);) playhead.Apply(c);
     sum += playhead.Next();
     control.Publish(playhead.Position());
-    sum += control.Position().frame;
+    PlayerPosition p;
+    if (control.Read(p)) sum += p.frame;
   }
   EXPECT_EQ(test::Allocations() - before, 0u);
   EXPECT_GT(sum, 0u);
 }
 
 // --- The player driven through the channel ---------------------------------------------------------
+
+// The position the player published last, read whole (a test may wait out a write in progress).
+PlayerPosition Latest(const PlayerControl& control) {
+  PlayerPosition p;
+  while (!control.Read(p)) std::this_thread::yield();
+  return p;
+}
 
 // The capture played at 200 frames a second to a bare receiver, driven by `control`, until destroyed.
 struct DrivenPlayer {
@@ -272,7 +303,7 @@ struct DrivenPlayer {
   // Waits until the player says it sent `frame` (paused or not, as `playing`).
   bool WaitFor(uint64_t frame, bool playing) {
     for (auto until = std::chrono::steady_clock::now() + 3s; std::chrono::steady_clock::now() < until; std::this_thread::sleep_for(1ms)) {
-      const PlayerPosition p = control.Position();
+      const PlayerPosition p = Latest(control);
       if (p.frames != 0 && p.frame == frame && (p.playing != 0) == playing) return true;
     }
     return false;
@@ -303,8 +334,8 @@ TEST(DrivenPlayer, PausedItSendsTheHeldFrameAtItsRateAndASeekSendsExactlyThatFra
   const Motion& motion = tools::Capture().motion;
   ASSERT_TRUE(player.WaitFor(20, true));
   ASSERT_TRUE(player.control.Send(Command(Kind::kPause)));
-  for (int tries = 0; player.control.Position().playing != 0 && tries < 1000; ++tries) std::this_thread::sleep_for(1ms);
-  const uint64_t held = player.control.Position().frame;
+  for (int tries = 0; Latest(player.control).playing != 0 && tries < 1000; ++tries) std::this_thread::sleep_for(1ms);
+  const uint64_t held = Latest(player.control).frame;
   std::vector<std::vector<Quat>> frames = player.FramesOver(200ms);
   EXPECT_GE(frames.size(), 20u) << "paused, the player stopped sending";  // 40 due at 200 a second
   for (const auto& f : frames) ASSERT_TRUE(SameBits(f, motion.Frame(held))) << "held frame " << held;
@@ -340,7 +371,7 @@ TEST(DrivenPlayer, PlaysALoopRangeOverAndOver) {
     shown.push_back(n);
   }
   for (size_t i = 1; i < shown.size(); ++i) EXPECT_EQ(shown[i], shown[i - 1] == 104 ? 100 : shown[i - 1] + 1) << i;
-  EXPECT_GE(player.control.Position().loop_first, 100u);
+  EXPECT_GE(Latest(player.control).loop_first, 100u);
 }
 
 // --- A recording as a clip ---------------------------------------------------------------------------

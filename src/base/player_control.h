@@ -68,20 +68,26 @@ class PlayerControl {
     position_.Store(0, std::as_bytes(std::span(&position, 1)));
     position_.EndWrite();
   }
-  // Any thread: the position last published (frames 0 before the first); a copy torn by a write is
-  // taken again, and a few tries cover any write, which is a handful of stores.
-  PlayerPosition Position() const {
-    PlayerPosition p;
+  // Any thread: copies the position last published into `p` (frames 0 before the first) and returns
+  // true. A copy torn by a write is taken again; when a write overlaps every try (the player's thread
+  // descheduled in the middle of one, for as long as the scheduler keeps it off), it returns false
+  // and leaves `p` as it was, so a caller keeps what it showed rather than a "no player" it made up.
+  bool Read(PlayerPosition& p) const {
     for (int tries = 0; tries < 64; ++tries) {
       uint64_t sequence = 0;
       if (!position_.BeginRead(sequence)) continue;
-      position_.Load(0, std::as_writable_bytes(std::span(&p, 1)));
-      if (position_.EndRead(sequence)) return p;
+      PlayerPosition copy;
+      position_.Load(0, std::as_writable_bytes(std::span(&copy, 1)));
+      if (position_.EndRead(sequence)) {
+        p = copy;
+        return true;
+      }
     }
-    return {};
+    return false;
   }
 
  private:
+  friend struct PlayerControlTestAccess;  // holds a write open, as a descheduled player would
   SpscRing commands_;
   Seqlock position_;
 };

@@ -116,6 +116,7 @@ struct Viewer::State {
   std::vector<Quat> rotations;
   StatsInfo previous_stats;
   bool have_stats = false;
+  PlayerPosition player_position;  // the player's, as last read whole
 
   ConnectionCaps caps{0, 0};
   std::atomic<uint64_t> ticks{0}, frames_sent{0}, frames_skipped{0}, refused{0}, over_caps{0};
@@ -186,7 +187,8 @@ void Viewer::State::Tick() {
   for (size_t i = 0; i < scene->outputs.size(); ++i) ids.push_back(std::to_string(scene->outputs[i].id));
   for (size_t i = 0; i < scene->outputs.size(); ++i) targets.push_back({ids[i], target_writes[i], &target_poses[i], &fidelity[i], scene->outputs[i].contacts ? &feet[i] : nullptr});
   const uint64_t tick = ticks.fetch_add(1, std::memory_order_relaxed) + 1;
-  frame_message.Set(FrameMessage(tick, streams, targets, options.player ? PlayerJson(options.player->Position()) : "null"));
+  if (options.player) options.player->Read(player_position);  // a read a write kept overlapping keeps the last
+  frame_message.Set(FrameMessage(tick, streams, targets, options.player ? PlayerJson(player_position) : "null"));
 
   if (stats) {
     StatsInfo latest = stats();
