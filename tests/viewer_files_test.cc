@@ -4,7 +4,10 @@
 // the configuration names, and the files a glTF names beside it; nothing else on disk.
 #include <algorithm>
 #include <cstdio>
+#include <optional>
+#include <string_view>
 
+#include "io/glb.h"
 #include "viewer_harness.h"
 
 namespace animera::viewer {
@@ -64,7 +67,8 @@ TEST(Viewer, ServesTheNamedCharacterFilesAndNothingElse) {
 }
 
 // A glTF's buffers and images that are files beside it are served under its character's name, and only
-// those; a glTF that does not parse is still served itself, with one line naming it.
+// those, whether the glTF is a .gltf or the JSON chunk of a .glb or .vrm; a glTF that does not parse
+// (or a .glb that is not one) is still served itself, with one line naming it.
 TEST(Viewer, ServesTheFilesAGltfNamesBesideItAndNothingElse) {
   const std::string directory = ::testing::TempDir();
   const auto write = [&](const std::string& name, const std::string& contents) {
@@ -81,19 +85,24 @@ TEST(Viewer, ServesTheFilesAGltfNamesBesideItAndNothingElse) {
   write("viewer_test_other.bin", "named, but listed after a refused one");
   write("viewer_test_unlisted.bin", "beside, but named by no glTF");
   write("viewer_test_broken.gltf", R"({"buffers":[{"uri":"viewer_test_beside.bin"})");
-  write("viewer_test_beside.glb", R"({"asset":{"version":"2.0"},"buffers":[{"uri":"viewer_test_beside.bin","byteLength":4}]})");
+  // A .glb and a .vrm read for their JSON chunk; a .glb that is not one is served, but nothing beside it.
+  write("viewer_test_beside.glb", WriteGlb(R"({"asset":{"version":"2.0"},"buffers":[{"uri":"viewer_test_beside.bin","byteLength":4}]})", std::nullopt));
+  write("viewer_test_beside.vrm", WriteGlb(R"({"asset":{"version":"2.0"},"images":[{"uri":"viewer_test%20skin.png"}]})", std::string_view("\0\0\0\0", 4)));
+  write("viewer_test_fake.glb", R"({"asset":{"version":"2.0"},"buffers":[{"uri":"viewer_test_beside.bin","byteLength":4}]})");
   std::FILE* log = std::tmpfile();
   ASSERT_NE(log, nullptr);
   ViewerOptions options;
   options.character_files = {{"hero", directory + "viewer_test_beside.gltf"}, {"broken", directory + "viewer_test_broken.gltf"},
-                             {"binary", directory + "viewer_test_beside.glb"}};
+                             {"binary", directory + "viewer_test_beside.glb"}, {"avatar", directory + "viewer_test_beside.vrm"},
+                             {"fake", directory + "viewer_test_fake.glb"}};
   options.stream_files = {{"mocap", directory + "viewer_test_beside.gltf"}};
   options.log = log;
   Running r(options);
   ASSERT_TRUE(r.viewer);
   for (const auto& [path, contents] : std::vector<std::pair<std::string, std::string>>{
            {"/characters/hero/viewer_test_beside.bin", buffer}, {"/characters/hero/viewer_test%20skin.png", image},
-           {"/characters/hero/viewer_test_other.bin", "named, but listed after a refused one"}, {"/streams/mocap/viewer_test_beside.bin", buffer}}) {
+           {"/characters/hero/viewer_test_other.bin", "named, but listed after a refused one"}, {"/streams/mocap/viewer_test_beside.bin", buffer},
+           {"/characters/binary/viewer_test_beside.bin", buffer}, {"/characters/avatar/viewer_test%20skin.png", image}}) {
     Connection c(r.viewer->address());
     const std::string head = c.Get(path);
     EXPECT_NE(head.find(" 200 "), std::string::npos) << path << ": " << head;
@@ -104,7 +113,8 @@ TEST(Viewer, ServesTheFilesAGltfNamesBesideItAndNothingElse) {
   for (const std::string& other : std::vector<std::string>{"/characters/hero/viewer_test_unlisted.bin", "/characters/hero/viewer_test_beside.gltf",
                                   "/characters/hero/", "/characters/hero/../hero/viewer_test_unlisted.bin", "/characters/hero/%2e%2e/viewer_test_beside.bin",
                                   "/characters/hero/viewer_test_beside.bin/x", "/characters/broken/viewer_test_beside.bin", "/characters/viewer_test_beside.bin",
-                                  "/streams/hero/viewer_test_beside.bin", "/characters/binary/viewer_test_beside.bin"}) {
+                                  "/streams/hero/viewer_test_beside.bin", "/characters/fake/viewer_test_beside.bin",
+                                  "/characters/binary/viewer_test%20skin.png"}) {
     Connection refused(r.viewer->address());
     EXPECT_EQ(refused.Get(other).find(" 200 "), std::string::npos) << other;
   }
@@ -114,10 +124,12 @@ TEST(Viewer, ServesTheFilesAGltfNamesBesideItAndNothingElse) {
   std::string logged(4096, '\0');
   logged.resize(std::fread(logged.data(), 1, logged.size(), log));
   std::fclose(log);
-  EXPECT_EQ(std::count(logged.begin(), logged.end(), '\n'), 1) << logged;
+  EXPECT_EQ(std::count(logged.begin(), logged.end(), '\n'), 2) << logged;
   EXPECT_NE(logged.find(directory + "viewer_test_broken.gltf"), std::string::npos) << logged;
+  EXPECT_NE(logged.find(directory + "viewer_test_fake.glb: not a .glb"), std::string::npos) << logged;
   for (const char* name : {"viewer_test_beside.gltf", "viewer_test_beside.bin", "viewer_test skin.png", "viewer_test_other.bin",
-                           "viewer_test_unlisted.bin", "viewer_test_broken.gltf", "viewer_test_beside.glb"}) {
+                           "viewer_test_unlisted.bin", "viewer_test_broken.gltf", "viewer_test_beside.glb", "viewer_test_beside.vrm",
+                           "viewer_test_fake.glb"}) {
     std::remove((directory + name).c_str());
   }
 }

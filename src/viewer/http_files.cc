@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "base/text_reader.h"
+#include "io/glb.h"
 #include "viewer/gltf_references.h"
 
 namespace animera::viewer {
@@ -23,6 +24,21 @@ const char* MimeType(std::string_view name) {
   return "application/octet-stream";
 }
 
+// The files a served glTF names beside it: from a .gltf's JSON, or a .glb's or .vrm's JSON chunk.
+Result<std::vector<std::string>> FilesNamedBy(const std::string& path) {
+  const Result<std::string> bytes = ReadFile(path);
+  if (!bytes) return bytes.error();
+  std::string_view json = *bytes;
+  if (!path.ends_with(".gltf")) {
+    const Result<GlbChunks> chunks = ReadGlb(*bytes, path);
+    if (!chunks) return chunks.error();
+    json = chunks->json;
+  }
+  Result<std::vector<std::string>> beside = GltfFileReferences(json);
+  if (!beside) return MakeError(path + ": " + beside.message());
+  return beside;
+}
+
 int NotFound(lws* wsi) {
   if (lws_return_http_status(wsi, HTTP_STATUS_NOT_FOUND, nullptr)) return -1;
   return lws_http_transaction_completed(wsi) ? -1 : 0;
@@ -35,16 +51,12 @@ ServedFiles ServedFiles::Of(const ViewerOptions& options, FILE* log) {
   for (const auto& [list, under] : {std::pair{&options.character_files, "/characters/"}, std::pair{&options.stream_files, "/streams/"}}) {
     for (const auto& [name, path] : *list) {
       Served& file = served.files_.emplace_back(Served{under + name, path, {}});
-      if (!path.ends_with(".gltf")) continue;
-      std::string why;
-      if (const Result<std::string> text = ReadFile(path); !text) {
-        why = text.message();
-      } else if (Result<std::vector<std::string>> beside = GltfFileReferences(*text); !beside) {
-        why = path + ": " + beside.message();
-      } else {
+      if (!path.ends_with(".gltf") && !path.ends_with(".glb") && !path.ends_with(".vrm")) continue;
+      if (Result<std::vector<std::string>> beside = FilesNamedBy(path); beside) {
         file.beside = std::move(*beside);
+      } else if (log != nullptr) {
+        std::fprintf(log, "animera viewer: %s; it is served, but not the files it names\n", beside.message().c_str());
       }
-      if (!why.empty() && log != nullptr) std::fprintf(log, "animera viewer: %s; it is served, but not the files it names\n", why.c_str());
     }
   }
   return served;

@@ -24,8 +24,9 @@ namespace animera::viewer {
 class ServedFiles {
  public:
   ServedFiles() = default;
-  // Reads each glTF (.gltf) of `options`' character and stream files for the files it names beside it;
-  // one that cannot be read is still served itself, and a line naming it goes to `log` (when not null).
+  // Reads each glTF (.gltf, or a .glb's or .vrm's JSON chunk) of `options`' character and stream files
+  // for the files it names beside it; one that cannot be read is still served itself, and a line
+  // naming it goes to `log` (when not null).
   static ServedFiles Of(const ViewerOptions& options, FILE* log);
   // The path on disk served under `uri` (as libwebsockets gives it: decoded, "." and ".." resolved),
   // or empty.

@@ -45,7 +45,7 @@ struct ViewerOptions {
   std::vector<net::AddressRange> allow;       // who may connect; empty: anyone who can reach the address
   // Character files the page may draw (glTF, GLB, VRM: a mesh skinned by the live pose), by the name
   // the configuration gives the character; each is served read-only under /characters/NAME, and
-  // beside a .gltf the files its buffers and images name under /characters/NAME/URI
+  // beside a .gltf, .glb or .vrm the files its buffers and images name under /characters/NAME/URI
   // (viewer/http_files.h). No other file on disk is reachable: requests are looked up, never read as paths.
   std::vector<std::pair<std::string, std::string>> character_files;  // name, path
   // The same for the source actors of streams played from a file (`view`), by stream name, under
