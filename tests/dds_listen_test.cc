@@ -51,15 +51,6 @@ std::vector<std::string> Split(const std::string& line) {
   return fields;
 }
 
-// What was written to a temporary file; closes it.
-std::string ReadAll(std::FILE* file) {
-  std::string text(static_cast<size_t>(std::ftell(file)), '\0');
-  std::rewind(file);
-  text.resize(std::fread(text.data(), 1, text.size(), file));
-  std::fclose(file);
-  return text;
-}
-
 // Runs DdsListen on a temporary file while `play` feeds a server publishing on `topic`; the file's text.
 std::string ListenWhilePlaying(const tools::DdsListenOptions& options, uint64_t frames, tools::DdsListenReport& report) {
   const std::string line = "destination dds topic " + options.reader.topic + " stream walk character humanik domain " +
@@ -78,7 +69,7 @@ std::string ListenWhilePlaying(const tools::DdsListenOptions& options, uint64_t 
     EXPECT_TRUE(tools::Play(tools::Capture().skeleton, tools::Capture().motion, play).ok());
     listener.join();
   }
-  return ReadAll(out);
+  return test::ReadAndClose(out);
 }
 
 TEST(DdsListen, WritesTheSamplesAsRowsEqualToTheOfflineRetargetAndStopsAfterN) {
@@ -143,7 +134,7 @@ TEST(DdsListen, ListsOneLinePerSample) {
   options.progress = progress;
   tools::DdsListenReport report;
   const std::string text = ListenWhilePlaying(options, 360, report);
-  EXPECT_EQ(ReadAll(progress), "dds-listen: found 1 writer(s) of topic 'animera_listen_lines'\n") << "once, the server's writer";
+  EXPECT_EQ(test::ReadAndClose(progress), "dds-listen: found 1 writer(s) of topic 'animera_listen_lines'\n") << "once, the server's writer";
   std::stringstream in(text);
   size_t lines = 0;
   for (std::string line; std::getline(in, line); ++lines) {
@@ -163,7 +154,7 @@ TEST(DdsListen, ASilentTopicEndsAtTheDurationAndAtTheStopFlag) {
   std::FILE* progress = std::tmpfile();
   options.progress = progress;
   const tools::DdsListenReport timed = tools::DdsListen(options, out).value();
-  EXPECT_EQ(ReadAll(progress), "") << "no writer, so none found";
+  EXPECT_EQ(test::ReadAndClose(progress), "") << "no writer, so none found";
   options.progress = nullptr;
   EXPECT_EQ(timed.samples, 0u);
   EXPECT_GE(timed.duration_ns, 300'000'000u);

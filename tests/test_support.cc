@@ -8,6 +8,16 @@ namespace animera::test {
 
 std::string TestData(const std::string& name) { return std::string(ANIMERA_TEST_DATA_DIR) + "/" + name; }
 
+std::string ReadAndClose(std::FILE* file) {
+  std::string text;
+  std::fflush(file);
+  std::rewind(file);
+  char buffer[65536];
+  for (size_t n; (n = std::fread(buffer, 1, sizeof buffer, file)) > 0;) text.append(buffer, n);
+  std::fclose(file);
+  return text;
+}
+
 std::string BuiltinCharacter(const std::string& name) { return std::string(ANIMERA_CHARACTERS_DIR) + "/" + name; }
 
 std::string Capture(const std::string& name) {

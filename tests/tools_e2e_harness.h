@@ -7,12 +7,12 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <cstdio>
 #include <string>
 
 #include <gtest/gtest.h>
 
 #include "loopback.h"
+#include "test_support.h"
 #include "tools_support.h"
 
 namespace animera::tools::tools_e2e_harness {
@@ -26,14 +26,7 @@ inline ::testing::AssertionResult Contains(const std::string& text, const std::s
   return ::testing::AssertionFailure() << "'" << text << "' does not contain '" << part << "'";
 }
 
-// What was written to a temporary file; closes it.
-inline std::string ReadAndClose(std::FILE* file) {
-  std::string text(static_cast<size_t>(std::ftell(file)), '\0');
-  std::rewind(file);
-  text.resize(std::fread(text.data(), 1, text.size(), file));
-  std::fclose(file);
-  return text;
-}
+using test::ReadAndClose;
 
 inline std::string TempPath(const std::string& name) {
   return ::testing::TempDir() + "tools_e2e_" + std::to_string(::getpid()) + "_" + name;

@@ -23,14 +23,8 @@ DumpOutput RunDump(const std::string& path, bool csv) {
   std::FILE* out = std::tmpfile();
   std::FILE* problems = std::tmpfile();
   d.report = Dump(path, DumpOptions{csv}, out, problems);
-  for (auto [file, text] : {std::pair{out, &d.out}, std::pair{problems, &d.problems}}) {
-    std::fflush(file);
-    std::rewind(file);
-    char buffer[65536];
-    size_t n;
-    while ((n = std::fread(buffer, 1, sizeof buffer, file)) > 0) text->append(buffer, n);
-    std::fclose(file);
-  }
+  d.out = test::ReadAndClose(out);
+  d.problems = test::ReadAndClose(problems);
   return d;
 }
 

@@ -120,10 +120,7 @@ TEST(Viewer, ServesTheFilesAGltfNamesBesideItAndNothingElse) {
   }
   Connection broken(r.viewer->address());
   EXPECT_NE(broken.Get("/characters/broken").find(" 200 "), std::string::npos) << "the glTF that does not parse, itself";
-  std::rewind(log);
-  std::string logged(4096, '\0');
-  logged.resize(std::fread(logged.data(), 1, logged.size(), log));
-  std::fclose(log);
+  const std::string logged = test::ReadAndClose(log);
   EXPECT_EQ(std::count(logged.begin(), logged.end(), '\n'), 2) << logged;
   EXPECT_NE(logged.find(directory + "viewer_test_broken.gltf"), std::string::npos) << logged;
   EXPECT_NE(logged.find(directory + "viewer_test_fake.glb: not a .glb"), std::string::npos) << logged;
