@@ -241,6 +241,37 @@ TEST(Engine, AClockFrameCarriesItsTicksTimecodeNotTheSources) {
   EXPECT_EQ(tick(start + kHourNs), "11:00:00:00 at 25");
 }
 
+// An aligned clock's tick the loop wakes for late still sends the pose and timecode of the grid
+// instant it was due at, then skips to the next grid instant after the wake (docs/timing.md).
+TEST(Engine, AnAlignedTickWokenLateSendsTheInstantItWasDueAtThenSkipsToTheNext) {
+  ServerConfig config = WithTimecode("50");
+  timing::Delivery aligned = timing::ClockDelivery(50, 1);
+  aligned.align_realtime = true;  // a destination's, as `align realtime` on its line
+  config.destinations.push_back({net::Endpoint::LoopbackV4(41500), "mocap", "humanik", {}, FindOutputFormat("native").value(), aligned});
+  Harness h(std::move(config));
+  const Skeleton cmu = Cmu();
+  h.Ingress({Announcement("mocap", cmu)});
+  h.RunBuilds();
+  const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
+  h.Ingress({Frame("mocap", 1, pose)});
+  const uint64_t start = h.now;
+  h.wall_minus_local = static_cast<int64_t>(10 * kHourNs) - static_cast<int64_t>(start);  // start is 10:00:00.000, on the grid
+  const auto tick = [&](uint64_t at) {
+    h.sent.clear();
+    h.now = at;
+    h.OnClock(at);
+    return Frames(h).size() == 1 ? TimecodeOf(Frames(h)[0]) : std::to_string(Frames(h).size()) + " frames";
+  };
+  EXPECT_EQ(tick(start), "0 frames") << "the first call only finds the grid";
+  EXPECT_EQ(h.engine.NextClockDeadline(), start + 20 * kMs);
+  EXPECT_EQ(tick(start + 20 * kMs), "10:00:00:01 at 50");
+  EXPECT_EQ(h.engine.NextClockDeadline(), start + 40 * kMs);
+  // Woken 50 ms after the tick at 40 ms: that tick's frame, one, then the grid instant after the wake.
+  EXPECT_EQ(tick(start + 90 * kMs), "10:00:00:02 at 50");
+  EXPECT_EQ(h.engine.NextClockDeadline(), start + 100 * kMs);
+  EXPECT_EQ(tick(start + 100 * kMs), "10:00:00:05 at 50");
+}
+
 // The rotation a fraction `s` of the way from `a` to `b`, the short way: the textbook formula in
 // double, sharing no code with the server's.
 Quat ShortSlerp(const Quat& a, const Quat& b, double s) {
