@@ -242,15 +242,22 @@ TEST(Engine, AClockFrameCarriesItsTicksTimecodeNotTheSources) {
 }
 
 // An aligned clock's tick the loop wakes for late still sends the pose and timecode of the grid
-// instant it was due at, then skips to the next grid instant after the wake (docs/timing.md).
-TEST(Engine, AnAlignedTickWokenLateSendsTheInstantItWasDueAtThenSkipsToTheNext) {
+// instant it was due at, then skips to the next grid instant after the wake (docs/timing.md). The
+// same for a destination's `align realtime` and a subscription's, which the wire carries.
+class AlignedTick : public ::testing::TestWithParam<bool> {};
+
+TEST_P(AlignedTick, WokenLateSendsTheInstantItWasDueAtThenSkipsToTheNext) {
+  const bool subscribed = GetParam();
   ServerConfig config = WithTimecode("50");
   timing::Delivery aligned = timing::ClockDelivery(50, 1);
-  aligned.align_realtime = true;  // a destination's, as `align realtime` on its line
-  config.destinations.push_back({net::Endpoint::LoopbackV4(41500), "mocap", "humanik", {}, FindOutputFormat("native").value(), aligned});
+  aligned.align_realtime = true;
+  if (!subscribed) {
+    config.destinations.push_back({net::Endpoint::LoopbackV4(41500), "mocap", "humanik", {}, FindOutputFormat("native").value(), aligned});
+  }
   Harness h(std::move(config));
   const Skeleton cmu = Cmu();
   h.Ingress({Announcement("mocap", cmu)});
+  if (subscribed) h.Control(Subscribe("mocap", "humanik", 1, SubscriptionAction::kSubscribe, true, aligned), h.client);
   h.RunBuilds();
   const std::vector<Quat> pose(cmu.size(), kIdentityQuat);
   h.Ingress({Frame("mocap", 1, pose)});
@@ -271,6 +278,9 @@ TEST(Engine, AnAlignedTickWokenLateSendsTheInstantItWasDueAtThenSkipsToTheNext) 
   EXPECT_EQ(h.engine.NextClockDeadline(), start + 100 * kMs);
   EXPECT_EQ(tick(start + 100 * kMs), "10:00:00:05 at 50");
 }
+
+INSTANTIATE_TEST_SUITE_P(Engine, AlignedTick, ::testing::Values(false, true),
+                         [](const ::testing::TestParamInfo<bool>& p) { return p.param ? "Subscription" : "Destination"; });
 
 // The rotation a fraction `s` of the way from `a` to `b`, the short way: the textbook formula in
 // double, sharing no code with the server's.

@@ -60,7 +60,8 @@ inline std::vector<uint8_t> WithToken(std::span<const uint8_t> request, std::spa
     flatbuffers::Offset<fb::Delivery> delivery = 0;
     if (const fb::Delivery* d = s.delivery()) {
       delivery = fb::CreateDelivery(b, d->mode(), d->rate_hz(), d->delay_frames(), d->horizon_frames(), d->smooth(),
-                                    d->smooth_min_cutoff_hz(), d->smooth_beta(), d->horizon_auto(), d->display_latency_ms());
+                                    d->smooth_min_cutoff_hz(), d->smooth_beta(), d->horizon_auto(), d->display_latency_ms(),
+                                    d->align_realtime());
     }
     const auto t = b.CreateVector(token.data(), token.size());
     b.Finish(fb::CreateSubscription(b, s.action(), stream, s.request_id(), character, target, map, preset, options, t, delivery),

@@ -195,6 +195,10 @@ TEST(WireRoundTrip, SubscriptionDeliveryRoundTripsAndLatestIsLeftOut) {
   want.delivery = timing::PredictAutoDelivery(20);
   BuildSubscription(b, want);
   EXPECT_EQ(ReadSubscription(*fb::GetSubscription(b.GetBufferPointer()), "c")->delivery, want.delivery);
+  want.delivery = timing::ParseDelivery("clock 50 delay 1 align realtime").value();  // a subscription's own aligned clock
+  BuildSubscription(b, want);
+  EXPECT_TRUE(ReadSubscription(*fb::GetSubscription(b.GetBufferPointer()), "c")->delivery.align_realtime);
+  EXPECT_EQ(ReadSubscription(*fb::GetSubscription(b.GetBufferPointer()), "c")->delivery, want.delivery);
   // Latest is what an absent table means, so it is not written: an older server reads the same bytes.
   want.delivery = timing::Delivery{};
   BuildSubscription(b, want);

@@ -240,7 +240,7 @@ void BuildSubscription(flatbuffers::FlatBufferBuilder& builder, const Subscripti
                             : fb::CreateDelivery(builder, static_cast<fb::DeliveryMode>(d.mode), static_cast<float>(d.rate_hz),
                                                  static_cast<float>(d.delay_frames), static_cast<float>(d.horizon_frames), d.smooth,
                                                  static_cast<float>(d.smoothing.min_cutoff_hz), static_cast<float>(d.smoothing.beta),
-                                                 d.horizon_auto, static_cast<float>(d.display_latency_ms));
+                                                 d.horizon_auto, static_cast<float>(d.display_latency_ms), d.align_realtime);
   builder.Finish(fb::CreateSubscription(builder, static_cast<fb::SubscriptionAction>(r.action), stream, r.request_id, character,
                                         target, map, preset, options, token, delivery),
                  fb::SubscriptionIdentifier());
@@ -293,6 +293,7 @@ Result<timing::Delivery> ReadDelivery(const fb::Delivery& d) {
     case fb::DeliveryMode::Clock:
       add("clock", d.rate_hz());
       add(" delay", d.delay_frames());
+      if (d.align_realtime()) words += " align realtime";
       break;
     case fb::DeliveryMode::Predict:
       if (d.horizon_auto()) {
