@@ -33,10 +33,10 @@ for node in node1 node2; do
   netns_exec "$node" "$animera" record --out "$dir/$node.rec" --listen "$group" --interface eth0 --duration 7 > "$dir/$node.out" &
   pids+=($!)
 done
-# Both joined before the first frame: each says so once its socket is in the group, and the 0.2 s
-# after lets the kernel's membership report go out.
+# Both joined before the first frame: each says so once its socket is in the group, and the 0.5 s
+# after (as long as this used to sleep in all) lets the kernel's membership report go out.
 for node in node1 node2; do netns_wait_for "$dir/$node.out" "record: listening"; done
-sleep 0.2
+sleep 0.5
 ip=""; [[ $group == \[* ]] && ip=Ip6  # the IP stack's counters: IPv4's or IPv6's
 ip_counters() {  # fragments the server made, datagrams node1 reassembled and failed to
   echo "$(netns_ip_counter server ${ip}FragCreates) $(netns_ip_counter node1 ${ip}ReasmOKs) $(netns_ip_counter node1 ${ip}ReasmFails)"
