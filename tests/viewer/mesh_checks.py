@@ -49,28 +49,40 @@ def wait_for_mesh(page, kind="t"):
     return mesh
 
 
-def check_skinning_follows_the_pose(page, skins, seconds=1.0):
+def check_skinning_follows_the_pose(page, skins, seconds=20.0):
     """Vertices of each skinned mesh where three.js's skinning puts them and where the frame's joint
-    transforms (times the file's inverse bind matrices) do, within 1 mm, at two moments between which
-    they moved at least 1 cm. Returns (worst distance, largest move) in metres."""
+    transforms (times the file's inverse bind matrices) do, within 1 mm, at a first moment and at
+    later ones until they have moved at least 1 cm (within `seconds`). A looping clip comes back to
+    the first pose once a period (the avatar's walk every 0.6 s), so one fixed interval can land on
+    it (reading the vertices takes seconds, longer under load); each wait is 0.15 s longer than the
+    last, so the reads cannot all land on it. Returns (worst distance, largest move) in metres."""
     def vertices():
         return [m for s in range(skins) for v in VERTICES
                 for m in [page.evaluate(f"window.animeraViewer.Mesh({s}, {v})")] if "three" in m]
-    before = vertices()
-    time.sleep(seconds)
-    after = vertices()
-    if not before or len(after) != len(before):
-        fail(f"read {len(before)} and then {len(after)} skinned vertices")
-    worst, moved = 0.0, 0.0
-    for a, b in zip(before, after):
-        for m in (a, b):
+
+    def farthest(ms):
+        worst = 0.0
+        for m in ms:
             if m["unmapped"]:
                 fail(f"a vertex weighted to a bone no joint names: {m}")
             worst = max(worst, math.dist(m["three"], m["live"]))
-        moved = max(moved, math.dist(a["three"], b["three"]))
+        return worst
+    before = vertices()
+    if not before:
+        fail("read no skinned vertices")
+    worst, moved, started, wait = farthest(before), 0.0, time.monotonic(), 0.0
+    while moved < 0.01 and time.monotonic() - started < seconds:
+        wait += 0.15
+        time.sleep(wait)
+        after = vertices()
+        if len(after) != len(before):
+            fail(f"read {len(before)} and then {len(after)} skinned vertices")
+        worst = max(worst, farthest(after))
+        moved = max(moved, max(math.dist(a["three"], b["three"]) for a, b in zip(before, after)))
     if worst > 1e-3 or moved < 0.01:
         fail(f"skinned vertices {worst * 1000:.3f} mm from the live pose's, moving at most {moved * 1000:.1f} mm in {seconds} s")
-    print(f"skinned vertices: within {worst * 1e6:.1f} um of the live pose's; moved up to {moved * 100:.1f} cm in {seconds} s")
+    print(f"skinned vertices: within {worst * 1e6:.1f} um of the live pose's; moved up to {moved * 100:.1f} cm"
+          f" in {time.monotonic() - started:.2f} s")
     return worst, moved
 
 
