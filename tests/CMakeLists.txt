@@ -676,6 +676,9 @@ set_tests_properties(cli.retarget_rejects_vrm_of_a_plain_gltf PROPERTIES
 # The loop thread's priority: the rule on invented rights, without privileges.
 animera_test(realtime_test)
 target_link_libraries(realtime_test PRIVATE animera_server)
+# The worker pool: results back on the loop thread, and at once to a real-time loop on one core.
+animera_test(worker_pool_test)
+target_link_libraries(worker_pool_test PRIVATE animera_server)
 # Delivery timing (src/timing) against analytic motion.
 animera_test(timing_test)
 target_sources(timing_test PRIVATE timing_clocks_test.cc timing_parts_test.cc)

@@ -1,10 +1,9 @@
 // SPDX-License-Identifier: MIT
 //
-// Work the loop hands to libuv's thread pool and takes back on the loop thread: retarget builds, and
-// configuration reloads (SIGHUP: the file read and checked off the loop, one reload at a time).
+// Work the loop hands to its worker pool (server/worker_pool.h) and takes back on the loop thread:
+// retarget builds, and configuration reloads (SIGHUP: the file read and checked off the loop, one
+// reload at a time).
 #pragma once
-
-#include <uv.h>
 
 #include <functional>
 #include <memory>
@@ -13,6 +12,7 @@
 #include "base/result.h"
 #include "engine/outputs.h"
 #include "server/config.h"
+#include "server/worker_pool.h"
 
 namespace animera::server {
 
@@ -20,11 +20,11 @@ class BuildQueue {
  public:
   using Done = std::function<void(std::unique_ptr<engine::RetargetBuild>)>;
   // `done` runs on the loop thread with each finished build (builds cancelled at shutdown are dropped).
-  BuildQueue(uv_loop_t* uv, Done done) : uv_(uv), done_(std::move(done)) {}
+  BuildQueue(WorkerPool& pool, Done done) : pool_(pool), done_(std::move(done)) {}
   void Push(std::unique_ptr<engine::RetargetBuild> build);
 
  private:
-  uv_loop_t* uv_;
+  WorkerPool& pool_;
   Done done_;
 };
 
@@ -33,13 +33,13 @@ class Reloader {
   using Done = std::function<void(Result<ServerConfig>&)>;
   // `adjust` runs after each load on the worker thread (what the command line added); a failure of
   // either keeps the running configuration. `done` runs on the loop thread.
-  Reloader(uv_loop_t* uv, std::string path, std::function<Status(ServerConfig&)> adjust, Done done)
-      : uv_(uv), path_(std::move(path)), adjust_(std::move(adjust)), done_(std::move(done)) {}
+  Reloader(WorkerPool& pool, std::string path, std::function<Status(ServerConfig&)> adjust, Done done)
+      : pool_(pool), path_(std::move(path)), adjust_(std::move(adjust)), done_(std::move(done)) {}
   // False when a reload is already under way.
   bool Start();
 
  private:
-  uv_loop_t* uv_;
+  WorkerPool& pool_;
   std::string path_;
   std::function<Status(ServerConfig&)> adjust_;
   Done done_;

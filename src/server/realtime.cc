@@ -79,10 +79,8 @@ PriorityRights ReadPriorityRights() {
   return rights;
 }
 
-RealtimeScope::RealtimeScope(uv_loop_t* uv, uv_work_t& pool_start, const PriorityRequest& request,
-                             const std::function<void(const std::string&)>& log) {
+RealtimeScope::RealtimeScope(const PriorityRequest& request, const std::function<void(const std::string&)>& log) {
   if (request.priority <= 0) return;
-  uv_queue_work(uv, &pool_start, [](uv_work_t*) {}, nullptr);  // starts the pool at the old policy
   PriorityRights rights = ReadPriorityRights();
   nice_ = rights.nice;
   PriorityPlan plan = PlanLoopPriority(rights, request);

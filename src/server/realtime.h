@@ -4,12 +4,12 @@
 // (a frame, a clock delivery) preempts ordinary threads at once instead of after the scheduler's
 // granularity. What to do is decided by a pure rule (PlanLoopPriority) on what the system allows
 // (ReadPriorityRights), so the rule is tested without privileges. Threads inherit their creator's policy,
-// so libuv's worker pool (the retarget builds) is started first, at the old policy.
+// so the server's worker pool (server/worker_pool.h, the retarget builds) is started first, at the old
+// policy.
 #pragma once
 
 #include <pthread.h>
 #include <sched.h>
-#include <uv.h>
 
 #include <functional>
 #include <string>
@@ -56,10 +56,8 @@ PriorityRights ReadPriorityRights();
 class RealtimeScope {
  public:
   // Applies PlanLoopPriority to the calling thread and logs its note; a SCHED_FIFO request the system
-  // refuses anyway is planned again without it. `pool_start` (a no-op work request that starts the pool)
-  // must outlive the loop's run.
-  RealtimeScope(uv_loop_t* uv, uv_work_t& pool_start, const PriorityRequest& request,
-                const std::function<void(const std::string&)>& log);
+  // refuses anyway is planned again without it.
+  RealtimeScope(const PriorityRequest& request, const std::function<void(const std::string&)>& log);
   ~RealtimeScope();
   RealtimeScope(const RealtimeScope&) = delete;
   RealtimeScope& operator=(const RealtimeScope&) = delete;

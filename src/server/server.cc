@@ -9,6 +9,7 @@
 #include <array>
 #include <csignal>
 #include <optional>
+#include <thread>
 
 #include "engine/engine.h"
 #include "protocols/registry/output_formats.h"
@@ -19,6 +20,7 @@
 #include "server/run_modes.h"
 #include "server/send_path.h"
 #include "server/sockets.h"
+#include "server/worker_pool.h"
 
 namespace animera::server {
 namespace {
@@ -67,6 +69,9 @@ struct Server::Loop final : LoopDriver {
   std::unique_ptr<engine::Engine> engine;
   std::unique_ptr<BuildQueue> builds;
   std::unique_ptr<Reloader> reloader;
+  // After the two that post to it, so it is joined (its work ended) before they go.
+  std::unique_ptr<WorkerPool> workers;
+  std::unique_ptr<LoopWake> stop_wake;  // Stop() from another thread
   std::optional<DeliveryClock> clock;
   uv_poll_t clock_poll{};
   StatsReport report;
@@ -77,8 +82,6 @@ struct Server::Loop final : LoopDriver {
   net::SendBatch requests{kMaxOutgoing};
   uv_timer_t tick{}, stop_timer{};
   uv_signal_t sigint{}, sigterm{}, sighup{};
-  uv_async_t stop_async{};
-  uv_work_t pool_start{};  // starts libuv's worker pool before a real-time raise (RealtimeScope)
   bool stopping_ = false;
 
   Loop(const ServeOptions& o, const ServerConfig& config)
@@ -232,12 +235,17 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
   if (!clock) return clock.error();
   l->clock.emplace(std::move(*clock));
 
-  l->builds = std::make_unique<BuildQueue>(&l->uv, [l](std::unique_ptr<engine::RetargetBuild> build) {
+  // Builds are few and short (milliseconds); a reload takes one worker at most.
+  Result<std::unique_ptr<WorkerPool>> workers =
+      WorkerPool::Start(&l->uv, std::clamp<size_t>(std::thread::hardware_concurrency(), 1, 4));
+  if (!workers) return workers.error();
+  l->workers = std::move(*workers);
+  l->builds = std::make_unique<BuildQueue>(*l->workers, [l](std::unique_ptr<engine::RetargetBuild> build) {
     l->engine->CompleteBuild(std::move(build), *l->outbox);
     l->Rearm();
   });
   if (!options.config_path.empty()) {
-    l->reloader = std::make_unique<Reloader>(&l->uv, options.config_path, options.adjust,
+    l->reloader = std::make_unique<Reloader>(*l->workers, options.config_path, options.adjust,
                                              [l](Result<ServerConfig>& reloaded) { l->Reloaded(reloaded); });
   }
   if (options.pose_board) l->board = std::make_unique<engine::PoseBoard>(options.pose_board_interval_ns);
@@ -266,8 +274,9 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
   uv_timer_init(&l->uv, &l->tick);
   l->tick.data = l;
   uv_timer_start(&l->tick, [](uv_timer_t* t) { static_cast<Loop*>(t->data)->OnTick(); }, 50, 50);
-  uv_async_init(&l->uv, &l->stop_async, [](uv_async_t* a) { static_cast<Loop*>(a->data)->RequestStop(); });
-  l->stop_async.data = l;
+  Result<std::unique_ptr<LoopWake>> stop_wake = LoopWake::Start(&l->uv, [l] { l->RequestStop(); });
+  if (!stop_wake) return stop_wake.error();
+  l->stop_wake = std::move(*stop_wake);
   if (options.duration_seconds > 0) {
     uv_timer_init(&l->uv, &l->stop_timer);
     l->stop_timer.data = l;
@@ -293,7 +302,7 @@ Server::~Server() {
   // The signal handles go on catching, unreferenced: they do not keep the loop running.
   for (uv_signal_t* s : {&loop_->sigint, &loop_->sigterm, &loop_->sighup}) uv_unref(reinterpret_cast<uv_handle_t*>(s));
   CloseAll(&loop_->uv, /*keep_signals=*/true);
-  // Let close callbacks and retarget builds still running finish before the loop goes.
+  // Let the close callbacks run before the loop goes (the workers are joined with the loop's state).
   uv_run(&loop_->uv, UV_RUN_DEFAULT);
   CloseAll(&loop_->uv);
   // Closing the last signal handle put back the default action, which would kill the process on a late
@@ -316,7 +325,7 @@ int Server::Run() {
     RunBusy(l, l.sockets);
   } else {
     if (Status s = l.blocking.Start(l.sockets); !s) l.Log(s.message());
-    const RealtimeScope realtime(&l.uv, l.pool_start, {l.options.realtime_priority, l.options.realtime_by_default},
+    const RealtimeScope realtime({l.options.realtime_priority, l.options.realtime_by_default},
                                  [&](const std::string& m) { l.Log(m); });
     l.blocking.Run(l);
     l.blocking.Stop();
@@ -332,7 +341,7 @@ int Server::Run() {
   return 0;
 }
 
-void Server::Stop() { uv_async_send(&loop_->stop_async); }
+void Server::Stop() { loop_->stop_wake->Notify(); }
 
 uint64_t Server::fast_path_entries() const { return loop_->blocking.entries(); }
 uint64_t Server::fast_path_wakes() const { return loop_->blocking.wakes(); }

@@ -4,10 +4,11 @@
 // listening socket (server/sockets.h: one per configured listener, its decoder from the listener
 // registry) is a uv_poll_t driving our own batched system calls (recvmmsg until the socket is drained);
 // what the engine sends leaves through the send path (server/send_path.h); retarget builds and reloads
-// go to libuv's thread pool (server/background.h); clock deliveries wake on a timer of their own
-// (server/delivery_clock.h); SIGINT/SIGTERM stop the loop, SIGHUP reloads the configuration (a bad one
-// keeps the old and says why), and a timer drives expiry and the stats (server/stats_report.h). How the
-// loop waits is server/run_modes.h. The shell knows no protocol: only the registries' rows.
+// go to the server's worker threads (server/background.h, server/worker_pool.h); clock deliveries
+// wake on a timer of their own (server/delivery_clock.h); SIGINT/SIGTERM stop the loop, SIGHUP reloads
+// the configuration (a bad one keeps the old and says why), and a timer drives expiry and the stats
+// (server/stats_report.h). How the loop waits is server/run_modes.h. The shell knows no protocol: only
+// the registries' rows.
 #pragma once
 
 #include <atomic>

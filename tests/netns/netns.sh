@@ -40,6 +40,15 @@ netns_exec() {
   ip netns exec "$(netns_name "$host")" "$@"
 }
 
+# Starts a command in a host's namespace in the background; its pid (the command's own, since `ip
+# netns exec` execs it) in NETNS_PID, for a signal that ends it when the test is done with it.
+netns_spawn() {
+  local host=$1
+  shift
+  ip netns exec "$(netns_name "$host")" "$@" &
+  NETNS_PID=$!
+}
+
 netns_begin() {
   trap netns_end EXIT
   # A signal (ctest's timeout, ^C) ends the test through the EXIT trap too.
