@@ -24,6 +24,7 @@
 #include "rig/joint_map.h"
 #include "rig/retarget_builder.h"
 #include "server/server.h"
+#include "server/worker_pool.h"
 #include "test_support.h"
 #include "timing/rotation_motion.h"
 #include "tools/player.h"
@@ -257,8 +258,8 @@ TEST(DeliveryEndToEnd, RealtimePriorityRaisesTheLoopThreadAloneAndRestoresIt) {
   ASSERT_EQ(sched_getparam(loop_tid, &param), 0);
   EXPECT_EQ(param.sched_priority, 7);
 
-  // A subscription makes the loop queue a retarget build: libuv's workers must not have inherited the
-  // loop's policy.
+  // A subscription makes the loop queue a retarget build: the server's workers must not have inherited
+  // the loop's policy.
   tools::RecordOptions record;
   record.path = ::testing::TempDir() + "delivery_realtime_" + std::to_string(::getpid()) + ".rec";
   record.server = running.Bound("subscribers")[0];
@@ -272,7 +273,7 @@ TEST(DeliveryEndToEnd, RealtimePriorityRaisesTheLoopThreadAloneAndRestoresIt) {
   EXPECT_TRUE(report.failure.empty()) << report.failure;
   EXPECT_GT(report.frames, 0u) << "the build ran and frames were sent";
   const std::vector<std::pair<pid_t, int>> others = OtherThreadPolicies(loop_tid);
-  EXPECT_GE(others.size(), 5u) << "the test's own thread and libuv's worker pool";
+  EXPECT_GE(others.size(), 1 + server::ServerWorkerThreads()) << "the test's own thread and the server's workers";
   for (const auto& [tid, other_policy] : others) EXPECT_EQ(other_policy, SCHED_OTHER) << "thread " << tid;
 
   running.Stop();

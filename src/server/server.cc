@@ -9,7 +9,6 @@
 #include <array>
 #include <csignal>
 #include <optional>
-#include <thread>
 
 #include "engine/engine.h"
 #include "protocols/registry/output_formats.h"
@@ -235,9 +234,7 @@ Result<std::unique_ptr<Server>> Server::Start(ServerConfig config, ServeOptions 
   if (!clock) return clock.error();
   l->clock.emplace(std::move(*clock));
 
-  // Builds are few and short (milliseconds); a reload takes one worker at most.
-  Result<std::unique_ptr<WorkerPool>> workers =
-      WorkerPool::Start(&l->uv, std::clamp<size_t>(std::thread::hardware_concurrency(), 1, 4));
+  Result<std::unique_ptr<WorkerPool>> workers = WorkerPool::Start(&l->uv, ServerWorkerThreads());
   if (!workers) return workers.error();
   l->workers = std::move(*workers);
   l->builds = std::make_unique<BuildQueue>(*l->workers, [l](std::unique_ptr<engine::RetargetBuild> build) {

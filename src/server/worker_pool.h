@@ -12,6 +12,7 @@
 
 #include <uv.h>
 
+#include <algorithm>
 #include <condition_variable>
 #include <cstddef>
 #include <deque>
@@ -42,6 +43,9 @@ class LoopWake {
   std::function<void()> on_wake_;
   uv_poll_t poll_{};
 };
+
+// The server's worker count: builds are few and short (milliseconds), a reload takes one at most.
+inline size_t ServerWorkerThreads() { return std::clamp<size_t>(std::thread::hardware_concurrency(), 1, 4); }
 
 class WorkerPool {
  public:
