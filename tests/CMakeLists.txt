@@ -375,6 +375,10 @@ add_test(NAME cli.serve_vmc_out_survives_reload
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/serve_vmc_reload_test.sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh)
 add_test(NAME cli.shared_key
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/shared_key_test.sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh)
+# --quiet against a live server: record --subscribe and dds-listen print nothing, and still do their work.
+add_test(NAME cli.quiet
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/quiet_test.sh $<TARGET_FILE:animera> ${ANIMERA_CAPTURE_DIR}/01_01.bvh ${PROJECT_SOURCE_DIR})
+set_tests_properties(cli.quiet PROPERTIES TIMEOUT 60)
 add_test(NAME cli.serve_embedded_default_runs
   COMMAND animera serve --duration 0.3 --ingress 127.0.0.1:0 --subscribers 127.0.0.1:0 --no-display)
 set_tests_properties(cli.serve_embedded_default_runs PROPERTIES FAIL_REGULAR_EXPRESSION "reachable beyond")
