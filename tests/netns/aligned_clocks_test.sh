@@ -30,15 +30,15 @@ pids=()
 n=0
 for server in server1 server2; do
   n=$((n + 1))  # server N sends to the node's ports 479N1 (aligned) and 479N2 (not)
-  netns_exec "$server" "$animera" serve --ingress "$(netns_addr4 $server):47800" --subscribers 127.0.0.1:0 --no-display --timecode 50 \
-    --duration 8 --destination "$node:479${n}1 $clock align realtime; $node:479${n}2 $clock" > "$dir/$server" 2>&1 &
-  pids+=($!)
+  netns_spawn "$server" "$animera" serve --ingress "$(netns_addr4 $server):47800" --subscribers 127.0.0.1:0 --no-display --timecode 50 \
+    --duration 30 --destination "$node:479${n}1 $clock align realtime; $node:479${n}2 $clock" > "$dir/$server" 2>&1
+  pids+=($NETNS_PID)
   sleep 0.007  # started 7 ms apart, as on loopback: unaligned clocks need not tick together
 done
 for server in server1 server2; do netns_wait_for "$dir/$server" "kernel"; done
 record() {  # file, port
-  netns_exec node "$animera" record --out "$dir/$1" --listen "$node:$2" --duration 6 > "$dir/$1.out" &
-  pids+=($!)
+  netns_spawn node "$animera" record --out "$dir/$1" --listen "$node:$2" --duration 30 > "$dir/$1.out"
+  pids+=($NETNS_PID)
 }
 for n in 1 2; do
   record "s$n-aligned.rec" "479${n}1"
@@ -50,6 +50,8 @@ for n in 1 2; do  # each recorder bound before the first frame
 done
 netns_exec source "$animera" play "$capture" --to "$(netns_addr4 server1):47800,$(netns_addr4 server2):47800" \
   --stream capture --frames "$frames" --fps 120 --quiet
+sleep 0.5  # the clocks' last ticks (delay 1: 20 ms at 50 Hz) and their way to the node
+kill -TERM "${pids[@]}"  # the servers and recorders run until now; their 30 s --duration only bounds them
 wait "${pids[@]}"
 for rec in "$dir"/*.rec; do "$animera" dump "$rec" --csv > "${rec%.rec}.csv" 2> /dev/null; done  # (warns: no names)
 "$python" "$tests/netns/check_aligned.py" "$dir/s1-aligned.csv" "$dir/s2-aligned.csv" "$dir/s1-free.csv" "$dir/s2-free.csv"

@@ -27,16 +27,16 @@ netns_dds_on_eth0 "$dir"  # discovery across the bridge, not loopback
 # Every frame of a receive batch published, not only its newest: on a loaded machine frames come in
 # twos, and the test compares what was written with what the nodes took.
 echo "publish_every_frame on" > "$dir/serve.conf"
-# Each process ends by its own --duration: the play takes 5 s from when both readers have found the
-# writer, typically 1 s in, at worst 6 s in.
-netns_exec server "$animera" serve --config "$dir/serve.conf" --ingress 127.0.0.1:0 --subscribers 127.0.0.1:0 --no-display \
-  --duration 14 --destination "dds topic $topic stream capture character humanik" > "$dir/serve" 2>&1 &
-pids=($!)
+# The server and the listeners run until the play has ended (SIGTERM then, after which each writes its
+# summary; their 30 s --duration only bounds them), however long discovery takes.
+netns_spawn server "$animera" serve --config "$dir/serve.conf" --ingress 127.0.0.1:0 --subscribers 127.0.0.1:0 --no-display \
+  --duration 30 --destination "dds topic $topic stream capture character humanik" > "$dir/serve" 2>&1
+pids=($NETNS_PID)
 netns_wait_for "$dir/serve" "kernel"
 ingress=$(sed -n 's/^  ingress \(127\.0\.0\.1:[0-9]*\).*/\1/p' "$dir/serve")
 for node in node1 node2; do
-  netns_exec "$node" "$animera" dds-listen --topic "$topic" --csv --duration 12 > "$dir/$node.csv" 2> "$dir/$node.err" &
-  pids+=($!)
+  netns_spawn "$node" "$animera" dds-listen --topic "$topic" --csv --duration 30 > "$dir/$node.csv" 2> "$dir/$node.err"
+  pids+=($NETNS_PID)
 done
 # No frame before discovery has matched the ends: a best-effort writer's samples before then reach no
 # one, and a fixed sleep (1.5 s here once) is a guess a loaded machine can beat. Each reader says when
@@ -45,6 +45,8 @@ done
 for node in node1 node2; do netns_wait_for "$dir/$node.err" "found 1 writer"; done
 sleep 0.5
 netns_exec server "$animera" play "$capture" --to "$ingress" --stream capture --frames "$frames" --fps 120 --quiet
+sleep 0.5  # the last samples' way to the nodes
+kill -TERM "${pids[@]}"
 wait "${pids[@]}"
 cat "$dir/node1.err" "$dir/node2.err"
 written=$(sed -n "s/.*dds topic $topic: \([0-9]*\) samples written.*/\1/p" "$dir/serve")
