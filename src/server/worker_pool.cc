@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstring>
 #include <string>
+#include <system_error>
 
 namespace animera::server {
 
@@ -45,7 +46,11 @@ Result<std::unique_ptr<WorkerPool>> WorkerPool::Start(uv_loop_t* uv, size_t thre
   Result<std::unique_ptr<LoopWake>> wake = LoopWake::Start(uv, [p = pool.get()] { p->HandBack(); });
   if (!wake) return wake.error();
   pool->wake_ = std::move(*wake);
-  for (size_t i = 0; i < threads; ++i) pool->threads_.emplace_back([p = pool.get()] { p->Work(); });
+  try {
+    for (size_t i = 0; i < threads; ++i) pool->threads_.emplace_back([p = pool.get()] { p->Work(); });
+  } catch (const std::system_error& e) {  // the threads already started are joined as the pool goes
+    return MakeError(std::string("starting the server's worker threads: ") + e.what());
+  }
   return pool;
 }
 
