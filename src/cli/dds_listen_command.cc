@@ -52,8 +52,8 @@ int RunDdsListen(const std::vector<std::string>& arguments) {
   const std::string qos = args->Get("qos").value_or("best-effort");
   if (qos != "best-effort" && qos != "reliable") return Fail("--qos expects reliable or best-effort", kExitUsage);
   options.reader.reliable = qos == "reliable";
-  // Every sample, not the newest: a listener that falls behind while it writes (a sanitizer build on a
-  // busy machine lost 15 in a row with 64) keeps 8.5 s of them at 120 Hz.
+  // Every sample, not the newest: a listener that falls behind while it writes keeps up to 8.5 s of
+  // them at 120 Hz.
   options.reader.history = 1024;
   Result<std::optional<double>> domain = args->GetNumber("domain");
   Result<std::optional<double>> samples = args->GetNumber("samples");

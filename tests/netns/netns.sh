@@ -10,6 +10,7 @@
 #   netns_require || exit 77         # not root, no `ip netns`, or namespaces refused: says why
 #   netns_begin server node1 node2   # made now, torn down on exit (an EXIT trap), even on failure
 #   netns_exec node1 some-command &  # runs in that host
+#   netns_spawn node1 some-command   # the same in the background, its pid in NETNS_PID (for kill -TERM)
 #   netns_addr4 server               # 10.77.0.1
 #   netns_tx_packets server          # datagrams its eth0 has sent so far
 #   netns_wait_for FILE TEXT         # until TEXT is in FILE (10 s), else prints FILE and fails
